@@ -1,0 +1,175 @@
+//! The feedback estimator (eq. 35, Fig. 6) and its stability bound.
+//!
+//! x(t_k) = x(t_{k-1}) + J1^+(x(t_{k-1})) (q1M'(t_k) + K (q1M(t_k) - q1(x(t_{k-1})))) Ts,
+//! with K a non-negative diagonal gain; K = 0 is the uncorrected eq. (27).
+//!
+//! # The stability bound on K (the paper's §4.2.2, derived)
+//! Let x* be the true pose and δ_k = x* - x(t_k) the estimation error. The residual of eq. (28) is,
+//! to first order, e = q1M - q1(x) = J1 δ. For a robot at rest (q1M' = 0) eq. (35) gives
+//! δ_k = δ_{k-1} - Ts J1^+ K J1 δ_{k-1} = (I - Ts M) δ_{k-1},  M = J1^+ K J1.
+//! With J1^+ = (J1^T J1)^{-1} J1^T, M is similar to the symmetric matrix
+//! (J1^T J1)^{-1/2} J1^T K J1 (J1^T J1)^{-1/2}, so its eigenvalues are real and lie in
+//! [k_min, k_max] (a Rayleigh quotient of K). For n = 3, M = J1^{-1} K J1 and its eigenvalues are
+//! exactly the k_i. The error recursion is asymptotically stable iff every eigenvalue λ of M has
+//! |1 - Ts λ| < 1, i.e. 0 < λ < 2/Ts. Hence:
+//! - **0 <= k_i < 2/Ts for every drive is sufficient at every pose** (and necessary for n = 3, and
+//!   for any n with a uniform gain K = k I, where M = k I): that is [`stability_bound`], and gains
+//!   outside it are rejected.
+//! - With K = k I the error contracts by exactly `1 - k Ts` per sample ([`error_contraction`]),
+//!   the discrete counterpart of the continuous e' = -K e (eq. 32) whose factor is exp(-k Ts).
+//!   For Ts k < 1 the decay is monotone; 1 < Ts k < 2 converges while alternating in sign, and
+//!   k = 1/Ts is dead-beat. The paper's K = 10 gives 0.8 per sample at Ts = 0.02 s and 0.98 at
+//!   Ts = 0.002 s; the bounds are 100 and 1000 1/s.
+//! - k = 0 leaves δ unchanged: the uncorrected eq. (27) integrates the velocity errors and drifts.
+//!
+//! While the robot moves, the same recursion is driven by the O(Ts^2) per-sample error of
+//! integrating q1M' with the Jacobian of the previous sample, which the correction keeps bounded.
+
+use super::feedforward::check_ts;
+use super::lsq::{DriveHistory, pinv_apply};
+use super::{DirectKinematics, Sample, Status};
+use crate::error::{Error, Result};
+use crate::math::{Pose, Real, wrap_angle};
+use crate::model::Robot;
+
+/// The largest gain (exclusive) for which eq. (35) is stable at sampling period `ts`: 2/Ts [1/s].
+#[must_use]
+pub fn stability_bound(ts: Real) -> Real {
+    2.0 / ts
+}
+
+/// The factor by which the error of eq. (35) shrinks per sample for a uniform gain k: 1 - k Ts.
+#[must_use]
+pub fn error_contraction(k: Real, ts: Real) -> Real {
+    1.0 - k * ts
+}
+
+/// The feedback gain K of eq. (35).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Gain {
+    /// K = k I [1/s].
+    Uniform(Real),
+    /// K = diag(k_1..k_n) [1/s].
+    PerDrive(Vec<Real>),
+}
+
+/// Options of the feedback estimator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeedbackOptions {
+    /// Sampling period Ts [s].
+    pub ts: Real,
+    /// The gain K; `Gain::Uniform(0.0)` is the paper's uncorrected eq. (27).
+    pub gain: Gain,
+    /// A drive whose measurement moves more than this between two samples is a fault [rad].
+    pub max_drive_step: Real,
+}
+
+impl Default for FeedbackOptions {
+    /// The paper's real-time setting: Ts = 0.002 s, K = 10 I.
+    fn default() -> Self {
+        Self { ts: 0.002, gain: Gain::Uniform(10.0), max_drive_step: 1.0 }
+    }
+}
+
+/// The feedback direct kinematics of eq. (35).
+#[derive(Debug, Clone)]
+pub struct Feedback<'r> {
+    robot: &'r Robot,
+    ts: Real,
+    max_drive_step: Real,
+    k: Vec<Real>,
+    x: Pose,
+    xd: Option<Pose>,
+    history: DriveHistory,
+    residual: Vec<Real>,
+}
+
+impl<'r> Feedback<'r> {
+    /// An estimator for `robot` starting at its home pose. Rejects gains that are negative, not
+    /// finite or at or above [`stability_bound`], and a per-drive gain of the wrong length.
+    pub fn new(robot: &'r Robot, options: FeedbackOptions) -> Result<Self> {
+        check_ts(options.ts, options.max_drive_step)?;
+        let n = robot.n_legs();
+        let k = match options.gain {
+            Gain::Uniform(k) => vec![k; n],
+            Gain::PerDrive(k) if k.len() == n => k,
+            Gain::PerDrive(k) => return Err(Error::Dimension { what: "the gain", got: k.len(), legs: n }),
+        };
+        let bound = stability_bound(options.ts);
+        for (i, &g) in k.iter().enumerate() {
+            if !(g.is_finite() && g >= 0.0 && g < bound) {
+                return Err(Error::GainOutOfBounds { drive: i + 1, gain: g, bound, ts: options.ts });
+            }
+        }
+        Ok(Self {
+            robot,
+            ts: options.ts,
+            max_drive_step: options.max_drive_step,
+            k,
+            x: robot.home(),
+            xd: None,
+            history: DriveHistory::new(n),
+            residual: vec![0.0; n],
+        })
+    }
+
+    /// The paper's eq. (27): no correction (K = 0).
+    pub fn uncorrected(robot: &'r Robot, ts: Real) -> Result<Self> {
+        Self::new(robot, FeedbackOptions { ts, gain: Gain::Uniform(0.0), ..FeedbackOptions::default() })
+    }
+
+    /// The residual e = q1M - q1(x(t_{k-1})) of eq. (28) used by the last step [rad].
+    #[must_use]
+    pub fn residual(&self) -> &[Real] {
+        &self.residual
+    }
+
+    /// The gains k_i [1/s].
+    #[must_use]
+    pub fn gains(&self) -> &[Real] {
+        &self.k
+    }
+}
+
+impl DirectKinematics for Feedback<'_> {
+    fn name(&self) -> &'static str {
+        "feedback"
+    }
+
+    fn reset(&mut self, pose: Pose, q: &[Real]) {
+        self.x = pose;
+        self.xd = None;
+        self.history.reset(q);
+    }
+
+    fn step(&mut self, sample: &Sample<'_>) -> Status {
+        if let Err(s) = self.history.accept(sample, self.ts, self.max_drive_step) {
+            return s;
+        }
+        let (dq, k, q_m, residual) = (&self.history.dq, &self.k, sample.q, &mut self.residual);
+        // eq. (35): x(t_k) = x(t_{k-1}) + J1^+(x(t_{k-1})) (q1M'(t_k) + K (q1M(t_k) - q1(x(t_{k-1})))) Ts
+        // with q1(x(t_{k-1})) = atan2 of the elbow's arm vector p_i (eq. 22), the residual e of
+        // eq. (28) folded into (-pi, pi] so that unwrapped measurements work.
+        let result = pinv_apply(self.robot, &self.x, |i, p| {
+            let e = wrap_angle(q_m[i] - p.y.atan2(p.x));
+            residual[i] = e;
+            dq[i] + k[i] * e
+        });
+        match result {
+            Ok(xd) => {
+                self.x += xd * self.ts;
+                self.xd = Some(xd);
+                Status::Updated
+            }
+            Err(s) => s,
+        }
+    }
+
+    fn pose(&self) -> Pose {
+        self.x
+    }
+
+    fn velocity(&self) -> Option<Pose> {
+        self.xd
+    }
+}

@@ -1,0 +1,95 @@
+//! The feedforward estimator (eq. 26, Fig. 5).
+//!
+//! x(t_k) = x(t_{k-1}) + J1^+(x_d(t_k)) q1'(t_k) Ts, with J1^+ the inverse (n = 3, eq. 24) or the
+//! left pseudo-inverse (n > 3, eq. 25) of J1 evaluated at the *desired* pose x_d(t_k). It needs the
+//! desired trajectory; when the actual pose departs from it, the Jacobian is evaluated at the wrong
+//! place and the estimate drifts (the paper's §5 remark).
+
+use super::lsq::{DriveHistory, pinv_apply};
+use super::{DirectKinematics, Sample, Status};
+use crate::error::{Error, Result};
+use crate::math::{Pose, Real};
+use crate::model::Robot;
+
+/// Options of the feedforward estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeedforwardOptions {
+    /// Sampling period Ts [s].
+    pub ts: Real,
+    /// A drive whose measurement moves more than this between two samples is a fault [rad].
+    pub max_drive_step: Real,
+}
+
+impl Default for FeedforwardOptions {
+    fn default() -> Self {
+        Self { ts: 0.002, max_drive_step: 1.0 }
+    }
+}
+
+pub(crate) fn check_ts(ts: Real, max_drive_step: Real) -> Result<()> {
+    if !(ts.is_finite() && ts > 0.0) {
+        return Err(Error::InvalidOption(format!("the sampling period Ts must be positive and finite, got {ts}")));
+    }
+    if !(max_drive_step > 0.0) {
+        return Err(Error::InvalidOption(format!("max_drive_step must be positive, got {max_drive_step}")));
+    }
+    Ok(())
+}
+
+/// The feedforward direct kinematics of eq. (26).
+#[derive(Debug, Clone)]
+pub struct Feedforward<'r> {
+    robot: &'r Robot,
+    options: FeedforwardOptions,
+    x: Pose,
+    xd: Option<Pose>,
+    history: DriveHistory,
+}
+
+impl<'r> Feedforward<'r> {
+    /// An estimator for `robot` starting at its home pose.
+    pub fn new(robot: &'r Robot, options: FeedforwardOptions) -> Result<Self> {
+        check_ts(options.ts, options.max_drive_step)?;
+        Ok(Self { robot, options, x: robot.home(), xd: None, history: DriveHistory::new(robot.n_legs()) })
+    }
+}
+
+impl DirectKinematics for Feedforward<'_> {
+    fn name(&self) -> &'static str {
+        "feedforward"
+    }
+
+    fn reset(&mut self, pose: Pose, q: &[Real]) {
+        self.x = pose;
+        self.xd = None;
+        self.history.reset(q);
+    }
+
+    fn step(&mut self, sample: &Sample<'_>) -> Status {
+        let Some(desired) = sample.desired else { return Status::NoDesired };
+        if !desired.iter().all(|v| v.is_finite()) {
+            return Status::NonFinite { drive: 0 };
+        }
+        if let Err(s) = self.history.accept(sample, self.options.ts, self.options.max_drive_step) {
+            return s;
+        }
+        let dq = &self.history.dq;
+        // eq. (26): x(t_k) = x(t_{k-1}) + J1^+(x_d(t_k)) q1'(t_k) Ts
+        match pinv_apply(self.robot, &desired, |i, _| dq[i]) {
+            Ok(xd) => {
+                self.x += xd * self.options.ts;
+                self.xd = Some(xd);
+                Status::Updated
+            }
+            Err(s) => s,
+        }
+    }
+
+    fn pose(&self) -> Pose {
+        self.x
+    }
+
+    fn velocity(&self) -> Option<Pose> {
+        self.xd
+    }
+}

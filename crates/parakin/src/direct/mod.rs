@@ -1,0 +1,131 @@
+//! Direct kinematics: drive coordinates q1 -> platform pose x (the paper's §4).
+//!
+//! Three methods behind one [`DirectKinematics`] trait, each a cyclic state machine stepped once
+//! per sample, with all state allocated at construction (the steps allocate nothing):
+//! - [`Newton`]: Newton's method on Z = [x; q2] (eqs. 17–19), with velocities (eq. 20) and
+//!   accelerations (eq. 21); [`NewtonReduced`] is the same least-squares problem on x alone.
+//! - [`Feedforward`]: eq. (26), integrating J1^+(x_d) q1' with the desired pose x_d.
+//! - [`Feedback`]: eq. (35), integrating J1^+(x) (q1M' + K e) with the residual e of eq. (28);
+//!   with K = 0 it is the uncorrected eq. (27).
+//!
+//! Naming: `*Options` are plain option structs with `Default`; every step returns a [`Status`]
+//! (an outcome, never a panic). Inputs with NaN or infinity are rejected by status and the
+//! estimate is held, so it stays finite.
+
+mod feedback;
+mod feedforward;
+mod lsq;
+mod newton;
+
+pub use feedback::{Feedback, FeedbackOptions, Gain, error_contraction, stability_bound};
+pub use feedforward::{Feedforward, FeedforwardOptions};
+pub use newton::{Newton, NewtonOptions, NewtonReduced, NewtonReport};
+
+use core::fmt;
+
+use crate::math::{Pose, Real};
+
+/// The outcome of one solve or estimator step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Status {
+    /// Newton's method met |dZ| <= epsilon.
+    Converged {
+        /// Newton steps taken.
+        iterations: u32,
+        /// |f(Z, q1)| at the solution [m] (not zero for inconsistent measurements).
+        residual: Real,
+    },
+    /// An estimator applied its equation once.
+    Updated,
+    /// Newton's method used all its iterations; the last good estimate is kept.
+    OutOfIterations {
+        /// Steps taken.
+        iterations: u32,
+        /// |f(Z, q1)| at the last iterate [m].
+        residual: Real,
+    },
+    /// The linear system of the step was singular (a parallel singularity, or a leg's serial one).
+    Singular,
+    /// A drive measurement (1-based `drive`) was NaN or infinite; the sample was not used.
+    NonFinite {
+        /// Drive number, 1-based.
+        drive: usize,
+    },
+    /// A drive measurement jumped by more than the configured plausible step; the sample was not used.
+    Jump {
+        /// Drive number, 1-based.
+        drive: usize,
+    },
+    /// The pose at which the Jacobian is needed is out of reach of a leg; the estimate is kept.
+    Unreachable {
+        /// Leg number, 1-based.
+        leg: usize,
+    },
+    /// The feedforward estimator was stepped without a desired pose.
+    NoDesired,
+    /// A slice had the wrong length for the robot.
+    Dimension,
+}
+
+impl Status {
+    /// Whether the pose estimate was updated from this sample.
+    #[must_use]
+    pub fn is_ok(&self) -> bool {
+        matches!(self, Status::Converged { .. } | Status::Updated)
+    }
+}
+
+impl fmt::Display for Status {
+    /// The `status` column of a poses CSV: `ok`, or a short reason.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Status::Converged { .. } | Status::Updated => f.write_str("ok"),
+            Status::OutOfIterations { .. } => f.write_str("not-converged"),
+            Status::Singular => f.write_str("singular"),
+            Status::NonFinite { drive } => write!(f, "nonfinite:q{drive}"),
+            Status::Jump { drive } => write!(f, "jump:q{drive}"),
+            Status::Unreachable { leg } => write!(f, "unreachable:leg{leg}"),
+            Status::NoDesired => f.write_str("no-desired"),
+            Status::Dimension => f.write_str("dimension"),
+        }
+    }
+}
+
+/// One sample of measured drive coordinates (and what an estimator may need beside them).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Sample<'a> {
+    /// Measured drive angles q1M(t_k) [rad], n values.
+    pub q: &'a [Real],
+    /// Measured drive velocities q1M'(t_k) [rad/s]; `None`: backward differences of `q`.
+    pub dq: Option<&'a [Real]>,
+    /// Drive accelerations [rad/s^2] (used by Newton for eq. 21).
+    pub ddq: Option<&'a [Real]>,
+    /// The desired pose x_d(t_k) (needed by the feedforward estimator, eq. 26).
+    pub desired: Option<Pose>,
+}
+
+/// The common interface of the direct-kinematics methods (SPEC §7: the first output row is the
+/// start pose; each later sample applies the method's equation once, from the previous estimate).
+pub trait DirectKinematics {
+    /// A short name: `newton`, `newton-x`, `feedforward` or `feedback`.
+    fn name(&self) -> &'static str;
+    /// Sets the estimate to `pose` and takes `q` as the sample at the start (for differences).
+    fn reset(&mut self, pose: Pose, q: &[Real]);
+    /// Processes one sample; on a status that is not ok, the estimate is left as it was.
+    fn step(&mut self, sample: &Sample<'_>) -> Status;
+    /// The current pose estimate.
+    fn pose(&self) -> Pose;
+    /// The current velocity estimate, where the method has one.
+    fn velocity(&self) -> Option<Pose>;
+    /// The current acceleration estimate, where the method has one.
+    fn acceleration(&self) -> Option<Pose> {
+        None
+    }
+}
+
+/// Finds the first non-finite entry (1-based), if any.
+#[inline]
+pub(crate) fn first_non_finite(v: &[Real]) -> Option<usize> {
+    v.iter().position(|x| !x.is_finite()).map(|i| i + 1)
+}

@@ -1,0 +1,497 @@
+//! Newton's method for the direct kinematics (eqs. 17–21).
+//!
+//! **The paper's formulation, [`Newton`].** Unknowns Z = [x; q2] = [x, y, psi, phi_1..phi_n],
+//! equations f(Z, q1) = 0 of eq. (16), 2n of them. Each step solves eq. (18),
+//! Phi_Z dZ = -f, then Z <- Z + dZ (eq. 19), until |dZ| <= epsilon (|dZ| is the Euclidean norm of
+//! the mixed vector, metres and radians). For n > 3 there are more equations (2n) than unknowns
+//! (3 + n), and eq. (18) is solved in the least-squares sense (Gauss–Newton), so that inconsistent,
+//! noisy drive measurements give the least-squares pose instead of a failure.
+//!
+//! How the least-squares step is solved: through the normal equations, exactly, with the passive
+//! unknowns eliminated in closed form. Leg i's two rows of Phi_Z read `G_i dx + h_i dphi_i`, with
+//! G_i = [I | perp(w_i)] and h_i = l2_i (sin phi_i, -cos phi_i) (see `kinematics::closure`):
+//! each phi_i appears in its own leg's rows only. Minimising sum |f_i + G_i dx + h_i dphi_i|^2
+//! over dphi_i gives dphi_i = perp(n_i) . (f_i + G_i dx) / l2_i with n_i = (cos phi_i, sin phi_i),
+//! and leaves sum (n_i . (f_i + G_i dx))^2, a 3-unknown problem with rows a_i = G_i^T n_i =
+//! [n_x, n_y, w_i x n_i] solved by a 3x3 Cholesky (see `lsq.rs` for why normal equations). This is
+//! the Schur complement of the (3+n)x(3+n) normal matrix, not an approximation; a test checks it
+//! against a dense SVD least-squares solve of the full system.
+//!
+//! **The reduced formulation, [`NewtonReduced`]** (`newton-x`): unknowns x alone, residuals
+//! g_i(x) = |C_i(x) - B_i(q_i)| - l2_i (the distance constraints, phi eliminated exactly), rows
+//! a_i = [n_x, n_y, w_i x n_i] with n_i = (C_i - B_i)/|C_i - B_i|. It needs no sine or cosine of
+//! the passive angles. Its least-squares metric, sum (|C_i - B_i| - l2_i)^2, equals the paper
+//! formulation's sum |f_i|^2 minimised over q2 (for fixed x, the nearest point of the circle
+//! |C - B_i| = l2 is at that distance), so both converge to the same least-squares pose.
+//!
+//! Velocities (eq. 20) and accelerations (eq. 21) solve the same structured least-squares systems
+//! with the same factor.
+
+use super::lsq::{Chol3, Normal3};
+use super::{DirectKinematics, Sample, Status, first_non_finite};
+use crate::math::{Pose, Real, Vector2, Vector3, cross, perp, rotate, unwrap_near};
+use crate::model::Robot;
+
+/// Options of Newton's method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonOptions {
+    /// Stop when |dZ| <= epsilon [m and rad].
+    pub epsilon: Real,
+    /// At most this many steps per solve.
+    pub max_iterations: u32,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        Self { epsilon: 1e-12, max_iterations: 50 }
+    }
+}
+
+/// The result of one Newton solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonReport {
+    /// Converged, out of iterations, singular, or a rejected input.
+    pub status: Status,
+    /// Steps taken.
+    pub iterations: u32,
+    /// |f(Z, q1)| at the returned point [m] (eq. 16; for `newton-x`, |g(x)|).
+    pub residual: Real,
+    /// |dZ| of the last step [m and rad].
+    pub step: Real,
+}
+
+/// Per-leg scratch, allocated once.
+#[derive(Debug, Clone, Copy, Default)]
+struct LegScratch {
+    /// (cos q_i, sin q_i)
+    eq: Vector2<Real>,
+    /// w_i = Rot(psi) b_i
+    w: Vector2<Real>,
+    /// unit distal direction n_i
+    n: Vector2<Real>,
+    /// f_i (the leg's residual, eq. 16)
+    f: Vector2<Real>,
+}
+
+/// The state shared by both formulations: the solution and what eqs. (20)–(21) need.
+#[derive(Debug, Clone)]
+struct Solution {
+    x: Pose,
+    phi: Vec<Real>,
+    legs: Vec<LegScratch>,
+    normal: Normal3,
+    velocity: Option<Pose>,
+    acceleration: Option<Pose>,
+    phi_dot: Vec<Real>,
+}
+
+impl Solution {
+    fn new(robot: &Robot) -> Self {
+        let n = robot.n_legs();
+        Self {
+            x: robot.home(),
+            phi: vec![0.0; n],
+            legs: vec![LegScratch::default(); n],
+            normal: Normal3::new(),
+            velocity: None,
+            acceleration: None,
+            phi_dot: vec![0.0; n],
+        }
+    }
+
+    /// Eq. (20): Phi_Z Z' = -Phi_q1 q1', in the least-squares sense, at the current solution
+    /// (whose `legs` and `normal` are those of the last evaluation). Leg i's rows:
+    /// G_i x' + h_i phi_i' + k_i q_i' = 0 with k_i = l1 (sin q_i, -cos q_i).
+    fn velocities(&mut self, robot: &Robot, chol: &Chol3, dq: &[Real]) -> Pose {
+        let mut r = Vector3::zeros();
+        for ((leg, s), &qd) in robot.legs().iter().zip(&self.legs).zip(dq) {
+            let kq = -perp(&s.eq) * (leg.proximal * qd);
+            let a = Vector3::new(s.n.x, s.n.y, cross(&s.w, &s.n));
+            r -= a * s.n.dot(&kq);
+        }
+        let xd = chol.solve(&r);
+        for (((leg, s), &qd), pd) in robot.legs().iter().zip(&self.legs).zip(dq).zip(self.phi_dot.iter_mut()) {
+            let kq = -perp(&s.eq) * (leg.proximal * qd);
+            let g = xd.xy() + perp(&s.w) * xd.z;
+            *pd = perp(&s.n).dot(&(g + kq)) / leg.distal;
+        }
+        xd
+    }
+
+    /// Eq. (21): Phi_Z' Z' + Phi_Z Z'' + Phi_q1' q1' + Phi_q1 q1'' = 0 for Z'', least squares.
+    /// Leg i: G_i x'' + h_i phi_i'' = omega^2 w_i - l1 q_i'^2 e(q_i) - l2 phi_i'^2 e(phi_i) - k_i q_i''.
+    fn accelerations(&self, robot: &Robot, chol: &Chol3, xd: &Pose, dq: &[Real], ddq: &[Real]) -> Pose {
+        let mut r = Vector3::zeros();
+        for (((leg, s), (&qd, &qdd)), &pd) in
+            robot.legs().iter().zip(&self.legs).zip(dq.iter().zip(ddq)).zip(&self.phi_dot)
+        {
+            let rhs = s.w * (xd.z * xd.z)
+                - s.eq * (leg.proximal * qd * qd)
+                - s.n * (leg.distal * pd * pd)
+                + perp(&s.eq) * (leg.proximal * qdd);
+            let a = Vector3::new(s.n.x, s.n.y, cross(&s.w, &s.n));
+            r += a * s.n.dot(&rhs);
+        }
+        chol.solve(&r)
+    }
+
+    fn derivatives(&mut self, robot: &Robot, dq: Option<&[Real]>, ddq: Option<&[Real]>) -> Status {
+        self.velocity = None;
+        self.acceleration = None;
+        let Some(dq) = dq else { return Status::Updated };
+        if let Some(d) = first_non_finite(dq) {
+            return Status::NonFinite { drive: d };
+        }
+        let Some(chol) = self.normal.factor() else { return Status::Singular };
+        let xd = self.velocities(robot, &chol, dq);
+        self.velocity = Some(xd);
+        if let Some(ddq) = ddq {
+            if let Some(d) = first_non_finite(ddq) {
+                return Status::NonFinite { drive: d };
+            }
+            self.acceleration = Some(self.accelerations(robot, &chol, &xd, dq, ddq));
+        }
+        Status::Updated
+    }
+}
+
+fn check_q(robot: &Robot, q1: &[Real]) -> Option<Status> {
+    if q1.len() != robot.n_legs() {
+        return Some(Status::Dimension);
+    }
+    first_non_finite(q1).map(|drive| Status::NonFinite { drive })
+}
+
+fn rejected(status: Status) -> NewtonReport {
+    NewtonReport { status, iterations: 0, residual: Real::INFINITY, step: 0.0 }
+}
+
+/// Newton's method on Z = [x; q2] (eqs. 17–19), the paper's formulation. See the module docs.
+#[derive(Debug, Clone)]
+pub struct Newton<'r> {
+    robot: &'r Robot,
+    /// Options (may be changed between solves).
+    pub options: NewtonOptions,
+    sol: Solution,
+    trial_phi: Vec<Real>,
+}
+
+impl<'r> Newton<'r> {
+    /// A solver for `robot`, starting from its home pose; allocates its workspace once.
+    #[must_use]
+    pub fn new(robot: &'r Robot, options: NewtonOptions) -> Self {
+        Self { robot, options, sol: Solution::new(robot), trial_phi: vec![0.0; robot.n_legs()] }
+    }
+
+    /// Evaluates f (eq. 16) and the reduced normal equations at (x, phi); returns |f|^2.
+    fn evaluate(&mut self, x: &Pose, phi: &[Real]) -> Real {
+        let (s, c) = x.z.sin_cos();
+        let e = x.xy();
+        let mut normal = Normal3::new();
+        let mut f2 = 0.0;
+        for ((leg, sc), &ph) in self.robot.legs().iter().zip(self.sol.legs.iter_mut()).zip(phi) {
+            let (sp, cp) = ph.sin_cos();
+            sc.w = rotate(c, s, &leg.platform);
+            sc.n = Vector2::new(cp, sp);
+            sc.f = e + sc.w - leg.base - sc.eq * leg.proximal - sc.n * leg.distal;
+            f2 += sc.f.norm_squared();
+            let a = Vector3::new(sc.n.x, sc.n.y, cross(&sc.w, &sc.n));
+            normal.add(&a, -sc.n.dot(&sc.f));
+        }
+        self.sol.normal = normal;
+        f2
+    }
+
+    /// Solves f(Z, q1) = 0 from the start pose `start`, with q2 started at the distal-arm
+    /// directions that `start` and `q1` imply (phi_i = angle of C_i(start) - B_i(q_i)).
+    pub fn solve(&mut self, q1: &[Real], start: &Pose) -> NewtonReport {
+        if let Some(s) = check_q(self.robot, q1) {
+            return rejected(s);
+        }
+        if !start.iter().all(|v| v.is_finite()) {
+            return rejected(Status::NonFinite { drive: 0 });
+        }
+        let (s, c) = start.z.sin_cos();
+        for (i, leg) in self.robot.legs().iter().enumerate() {
+            let (sq, cq) = q1[i].sin_cos();
+            let u = start.xy() + rotate(c, s, &leg.platform) - leg.base - Vector2::new(cq, sq) * leg.proximal;
+            self.trial_phi[i] = u.y.atan2(u.x);
+        }
+        self.iterate(q1, *start)
+    }
+
+    /// Solves f(Z, q1) = 0 from an explicit Z^(0) = [x^(0); q2^(0)] (3 + n values).
+    pub fn solve_z(&mut self, q1: &[Real], z0: &[Real]) -> NewtonReport {
+        if let Some(s) = check_q(self.robot, q1) {
+            return rejected(s);
+        }
+        if z0.len() != 3 + self.robot.n_legs() {
+            return rejected(Status::Dimension);
+        }
+        if first_non_finite(z0).is_some() {
+            return rejected(Status::NonFinite { drive: 0 });
+        }
+        self.trial_phi.copy_from_slice(&z0[3..]);
+        self.iterate(q1, Pose::new(z0[0], z0[1], z0[2]))
+    }
+
+    fn iterate(&mut self, q1: &[Real], mut x: Pose) -> NewtonReport {
+        for (sc, &q) in self.sol.legs.iter_mut().zip(q1) {
+            let (s, c) = q.sin_cos();
+            sc.eq = Vector2::new(c, s);
+        }
+        let mut phi = core::mem::take(&mut self.trial_phi);
+        let mut step = Real::INFINITY;
+        let mut iterations = 0;
+        let eps2 = self.options.epsilon * self.options.epsilon;
+        let report = loop {
+            let f2 = self.evaluate(&x, &phi);
+            if step * step <= eps2 {
+                break NewtonReport {
+                    status: Status::Converged { iterations, residual: f2.sqrt() },
+                    iterations,
+                    residual: f2.sqrt(),
+                    step,
+                };
+            }
+            if iterations >= self.options.max_iterations || !f2.is_finite() {
+                let residual = f2.sqrt();
+                break NewtonReport {
+                    status: Status::OutOfIterations { iterations, residual },
+                    iterations,
+                    residual,
+                    step,
+                };
+            }
+            let Some(chol) = self.sol.normal.factor() else {
+                break NewtonReport { status: Status::Singular, iterations, residual: f2.sqrt(), step };
+            };
+            // eq. (18) in the least-squares sense, then eq. (19): Z^(k+1) = Z^(k) + dZ^(k)
+            let dx = chol.solve(&self.sol.normal.r);
+            let mut d2 = dx.norm_squared();
+            for ((leg, sc), ph) in self.robot.legs().iter().zip(&self.sol.legs).zip(phi.iter_mut()) {
+                let g = sc.f + dx.xy() + perp(&sc.w) * dx.z;
+                let dphi = perp(&sc.n).dot(&g) / leg.distal;
+                *ph += dphi;
+                d2 += dphi * dphi;
+            }
+            x += dx;
+            step = d2.sqrt();
+            iterations += 1;
+        };
+        if report.status.is_ok() {
+            self.sol.x = x;
+            for (p, &new) in self.sol.phi.iter_mut().zip(&phi) {
+                *p = unwrap_near(new, *p);
+            }
+        }
+        self.trial_phi = phi;
+        report
+    }
+
+    /// The last solution's pose x.
+    #[must_use]
+    pub fn pose(&self) -> Pose {
+        self.sol.x
+    }
+
+    /// The last solution's passive coordinates q2 = (phi_1..phi_n) [rad].
+    #[must_use]
+    pub fn q2(&self) -> &[Real] {
+        &self.sol.phi
+    }
+
+    /// The passive velocities phi' of the last [`Newton::velocities`] call [rad/s].
+    #[must_use]
+    pub fn q2_dot(&self) -> &[Real] {
+        &self.sol.phi_dot
+    }
+
+    /// Eq. (20) at the last solution: x' from q1' (and phi' in [`Newton::q2_dot`]).
+    /// `None` if the system is singular or the input is not finite.
+    pub fn velocities(&mut self, dq1: &[Real]) -> Option<Pose> {
+        self.sol.derivatives(self.robot, Some(dq1), None);
+        self.sol.velocity
+    }
+
+    /// Eqs. (20) and (21) at the last solution: (x', x'') from q1', q1''.
+    pub fn velocities_accelerations(&mut self, dq1: &[Real], ddq1: &[Real]) -> Option<(Pose, Pose)> {
+        self.sol.derivatives(self.robot, Some(dq1), Some(ddq1));
+        Some((self.sol.velocity?, self.sol.acceleration?))
+    }
+}
+
+impl DirectKinematics for Newton<'_> {
+    fn name(&self) -> &'static str {
+        "newton"
+    }
+
+    fn reset(&mut self, pose: Pose, _q: &[Real]) {
+        self.sol.x = pose;
+        self.sol.velocity = None;
+        self.sol.acceleration = None;
+    }
+
+    /// Solves from the previous solution (a warm start); then eqs. (20)–(21) where the sample has
+    /// drive velocities and accelerations.
+    fn step(&mut self, sample: &Sample<'_>) -> Status {
+        let start = self.sol.x;
+        let report = self.solve(sample.q, &start);
+        if !report.status.is_ok() {
+            return report.status;
+        }
+        match self.sol.derivatives(self.robot, sample.dq, sample.ddq) {
+            Status::Updated => report.status,
+            other => other,
+        }
+    }
+
+    fn pose(&self) -> Pose {
+        self.sol.x
+    }
+
+    fn velocity(&self) -> Option<Pose> {
+        self.sol.velocity
+    }
+
+    fn acceleration(&self) -> Option<Pose> {
+        self.sol.acceleration
+    }
+}
+
+/// Gauss–Newton on x alone with the distance constraints |C_i - B_i| = l2_i (`newton-x`).
+/// Same least-squares pose as [`Newton`]; see the module docs.
+#[derive(Debug, Clone)]
+pub struct NewtonReduced<'r> {
+    robot: &'r Robot,
+    /// Options (may be changed between solves).
+    pub options: NewtonOptions,
+    sol: Solution,
+}
+
+impl<'r> NewtonReduced<'r> {
+    /// A solver for `robot`, starting from its home pose; allocates its workspace once.
+    #[must_use]
+    pub fn new(robot: &'r Robot, options: NewtonOptions) -> Self {
+        Self { robot, options, sol: Solution::new(robot) }
+    }
+
+    /// Evaluates g(x) and the normal equations; stores n_i, w_i. Returns |g|^2 (NaN if a C_i = B_i).
+    fn evaluate(&mut self, x: &Pose) -> Real {
+        let (s, c) = x.z.sin_cos();
+        let e = x.xy();
+        let mut normal = Normal3::new();
+        let mut g2 = 0.0;
+        for (leg, sc) in self.robot.legs().iter().zip(self.sol.legs.iter_mut()) {
+            sc.w = rotate(c, s, &leg.platform);
+            let u = e + sc.w - leg.base - sc.eq * leg.proximal;
+            let rho = u.norm();
+            if rho <= 1e-15 {
+                return Real::NAN;
+            }
+            sc.n = u / rho;
+            let g = rho - leg.distal;
+            // f_i at the optimal phi_i = atan2(u): (|u| - l2) n_i
+            sc.f = sc.n * g;
+            g2 += g * g;
+            let a = Vector3::new(sc.n.x, sc.n.y, cross(&sc.w, &sc.n));
+            normal.add(&a, -g);
+        }
+        self.sol.normal = normal;
+        g2
+    }
+
+    /// Solves for x from the start pose `start`.
+    pub fn solve(&mut self, q1: &[Real], start: &Pose) -> NewtonReport {
+        if let Some(s) = check_q(self.robot, q1) {
+            return rejected(s);
+        }
+        if !start.iter().all(|v| v.is_finite()) {
+            return rejected(Status::NonFinite { drive: 0 });
+        }
+        for (sc, &q) in self.sol.legs.iter_mut().zip(q1) {
+            let (s, c) = q.sin_cos();
+            sc.eq = Vector2::new(c, s);
+        }
+        let mut x = *start;
+        let mut step = Real::INFINITY;
+        let mut iterations = 0;
+        let report = loop {
+            let g2 = self.evaluate(&x);
+            if step <= self.options.epsilon && g2.is_finite() {
+                break NewtonReport {
+                    status: Status::Converged { iterations, residual: g2.sqrt() },
+                    iterations,
+                    residual: g2.sqrt(),
+                    step,
+                };
+            }
+            if iterations >= self.options.max_iterations || !g2.is_finite() {
+                let residual = if g2.is_finite() { g2.sqrt() } else { Real::INFINITY };
+                break NewtonReport { status: Status::OutOfIterations { iterations, residual }, iterations, residual, step };
+            }
+            let Some(chol) = self.sol.normal.factor() else {
+                break NewtonReport { status: Status::Singular, iterations, residual: g2.sqrt(), step };
+            };
+            let dx = chol.solve(&self.sol.normal.r);
+            x += dx;
+            step = dx.norm();
+            iterations += 1;
+        };
+        if report.status.is_ok() {
+            self.sol.x = x;
+            for (p, sc) in self.sol.phi.iter_mut().zip(&self.sol.legs) {
+                *p = unwrap_near(sc.n.y.atan2(sc.n.x), *p);
+            }
+        }
+        report
+    }
+
+    /// The last solution's pose x.
+    #[must_use]
+    pub fn pose(&self) -> Pose {
+        self.sol.x
+    }
+
+    /// The passive angles at the last solution (directions of C_i - B_i) [rad].
+    #[must_use]
+    pub fn q2(&self) -> &[Real] {
+        &self.sol.phi
+    }
+}
+
+impl DirectKinematics for NewtonReduced<'_> {
+    fn name(&self) -> &'static str {
+        "newton-x"
+    }
+
+    fn reset(&mut self, pose: Pose, _q: &[Real]) {
+        self.sol.x = pose;
+        self.sol.velocity = None;
+        self.sol.acceleration = None;
+    }
+
+    fn step(&mut self, sample: &Sample<'_>) -> Status {
+        let start = self.sol.x;
+        let report = self.solve(sample.q, &start);
+        if !report.status.is_ok() {
+            return report.status;
+        }
+        match self.sol.derivatives(self.robot, sample.dq, sample.ddq) {
+            Status::Updated => report.status,
+            other => other,
+        }
+    }
+
+    fn pose(&self) -> Pose {
+        self.sol.x
+    }
+
+    fn velocity(&self) -> Option<Pose> {
+        self.sol.velocity
+    }
+
+    fn acceleration(&self) -> Option<Pose> {
+        self.sol.acceleration
+    }
+}

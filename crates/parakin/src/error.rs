@@ -1,0 +1,140 @@
+//! The library's one error type.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in `parakin`, with the numbers that explain it.
+///
+/// Solver outcomes (Newton not converging, an estimator rejecting a sample) are not errors: they are
+/// reported as a [`Status`](crate::direct::Status). Errors are for inputs that cannot be used at all.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// The robot file is not valid TOML or does not have the expected shape.
+    #[error("{message}")]
+    RobotFile {
+        /// What the parser said, with line and column where it knows them.
+        message: String,
+    },
+    /// A robot has fewer than three legs.
+    #[error("a planar parallel robot needs at least 3 legs, this one has {legs}")]
+    TooFewLegs {
+        /// Number of legs found.
+        legs: usize,
+    },
+    /// A length, mass or inertia that must be positive is not.
+    #[error("{}{name} must be positive and finite, got {value}", leg_prefix(*leg))]
+    NonPositive {
+        /// Leg number, 1-based (0 for the platform and the robot as a whole).
+        leg: usize,
+        /// The key that is wrong.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A value that must be finite (or non-negative) is not.
+    #[error("{what} must be finite{extra}, got {value}")]
+    NotFinite {
+        /// Which value.
+        what: String,
+        /// ", and non-negative" or "".
+        extra: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The elbow (working mode) is neither +1 nor -1.
+    #[error("leg {leg}: elbow must be +1 or -1, got {value}")]
+    Elbow {
+        /// Leg number, 1-based.
+        leg: usize,
+        /// The value found.
+        value: i64,
+    },
+    /// Two legs share a base joint.
+    #[error("legs {first} and {second} have coincident base joints at ({x}, {y})")]
+    CoincidentBases {
+        /// First leg, 1-based.
+        first: usize,
+        /// Second leg, 1-based.
+        second: usize,
+        /// Base x [m].
+        x: f64,
+        /// Base y [m].
+        y: f64,
+    },
+    /// The home pose does not assemble.
+    #[error("home pose ({x}, {y}, {psi}) does not assemble: {source}")]
+    HomeDoesNotAssemble {
+        /// Home x [m].
+        x: f64,
+        /// Home y [m].
+        y: f64,
+        /// Home psi [rad].
+        psi: f64,
+        /// Why.
+        source: Box<Error>,
+    },
+    /// A pose is out of reach of a leg (inverse kinematics has no solution).
+    #[error(
+        "leg {leg} cannot reach the pose: base-to-platform-joint distance {distance:.6} m is {shortfall:.6} m {side} the arm range [{min_reach:.6}, {max_reach:.6}] m"
+    )]
+    Unreachable {
+        /// Leg number, 1-based.
+        leg: usize,
+        /// |C_i - A_i| [m].
+        distance: f64,
+        /// By how much the distance lies outside the reachable range [m].
+        shortfall: f64,
+        /// "beyond" or "inside".
+        side: &'static str,
+        /// |l1 - l2| [m].
+        min_reach: f64,
+        /// l1 + l2 [m].
+        max_reach: f64,
+    },
+    /// A leg is exactly at its serial singularity, where J1 is undefined.
+    #[error("leg {leg} is at its serial singularity (arms aligned): the Jacobian J1 is undefined")]
+    SerialSingular {
+        /// Leg number, 1-based.
+        leg: usize,
+    },
+    /// A pose or other input contains NaN or infinity.
+    #[error("{what} is not finite")]
+    NonFiniteInput {
+        /// Which input.
+        what: &'static str,
+    },
+    /// A slice has the wrong length for this robot.
+    #[error("{what} has {got} entries, the robot has {legs} legs")]
+    Dimension {
+        /// Which argument.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// Number of legs.
+        legs: usize,
+    },
+    /// An estimator gain is outside its stability bound.
+    #[error(
+        "feedback gain k{drive} = {gain} is outside the stability bound 0 <= k < 2/Ts = {bound} (Ts = {ts} s)"
+    )]
+    GainOutOfBounds {
+        /// Drive number, 1-based.
+        drive: usize,
+        /// The gain [1/s].
+        gain: f64,
+        /// 2/Ts [1/s].
+        bound: f64,
+        /// Sampling period [s].
+        ts: f64,
+    },
+    /// A sampling period or other option is invalid.
+    #[error("{0}")]
+    InvalidOption(String),
+}
+
+fn leg_prefix(leg: usize) -> String {
+    if leg == 0 { String::new() } else { format!("leg {leg}: ") }
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T> = core::result::Result<T, Error>;

@@ -1,0 +1,17 @@
+//! The kinematic model of planar n-RRR robots.
+//!
+//! Naming: `*_into` functions write into caller-provided slices and allocate nothing (the real-time
+//! paths use them); the others return owned `nalgebra` matrices and are for analysis and tests.
+//! Entry points: [`inverse_kinematics`] / [`leg_ik`] (eq. 22), [`jacobian`] and [`jacobian_dot`]
+//! (J1 of eq. 23 and its time derivative), [`loop_closure`] with [`phi_z`], [`phi_q1`],
+//! [`phi_z_dot`], [`phi_q1_dot`] (eqs. 16, 18, 20, 21), and [`conditioning`] (singularity measures).
+
+mod closure;
+mod ik;
+mod jacobian;
+mod singularity;
+
+pub use closure::{loop_closure, phi_q1, phi_q1_dot, phi_z, phi_z_dot};
+pub use ik::{InverseKinematics, LegIk, elbow_point, inverse_kinematics, inverse_kinematics_into, leg_ik};
+pub use jacobian::{jacobian, jacobian_dot, jacobian_row, leg_rate};
+pub use singularity::{Conditioning, conditioning};

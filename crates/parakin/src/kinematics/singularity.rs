@@ -1,0 +1,71 @@
+//! Singularity measures at a pose.
+//!
+//! What they mean for a user:
+//! - [`Conditioning::condition_number`]: sigma_max / sigma_min of J1 with its rotation column divided
+//!   by the platform radius L = max |b_i| (so that a rotation rate omega counts as the speed L omega
+//!   of the platform joints). 1 is ideal; it grows without bound towards a parallel (type II)
+//!   singularity, where the platform gains a motion that the drives no longer see or resist, and it
+//!   is infinite at a serial singularity. It is the worst-case amplification of a relative drive
+//!   error into a relative pose error. Values above a few hundred mean poorly determined poses.
+//! - [`Conditioning::sigma_min`]: the smallest singular value of the scaled J1 [rad/m]: a platform
+//!   motion of 1 mm (or L x 1 mrad) moves the drives by at least sigma_min mrad. Its inverse bounds
+//!   how far the platform can move for one radian of drive error.
+//! - [`Conditioning::leg_sine`]: per leg |sin(phi_i - q_i)|, the sine of the angle between its two
+//!   arms: 0 when they are aligned (stretched or folded, the serial singularity of that leg: the
+//!   drive then loses control of the elbow's motion along the arm), 1 at right angles.
+
+use nalgebra::{Matrix3, SymmetricEigen};
+
+use super::ik::leg_ik;
+use super::jacobian::row_parts;
+use crate::error::Result;
+use crate::math::{Pose, Real};
+use crate::model::Robot;
+
+/// Singularity measures at one pose (see the module documentation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conditioning {
+    /// Condition number of J1 with the rotation column scaled by the platform radius [-];
+    /// `f64::INFINITY` at a singularity.
+    pub condition_number: Real,
+    /// Smallest singular value of the scaled J1 [rad/m].
+    pub sigma_min: Real,
+    /// Largest singular value of the scaled J1 [rad/m] (infinite at a serial singularity).
+    pub sigma_max: Real,
+    /// Per leg, |sin| of the angle between the proximal and distal arms [-].
+    pub leg_sine: Vec<Real>,
+}
+
+/// The singularity measures at `pose`. An unreachable pose is an error.
+pub fn conditioning(robot: &Robot, pose: &Pose) -> Result<Conditioning> {
+    let l = robot.characteristic_length();
+    let mut jtj = Matrix3::zeros();
+    let mut leg_sine = Vec::with_capacity(robot.n_legs());
+    let mut serial = false;
+    for (i, leg) in robot.legs().iter().enumerate() {
+        let ik = leg_ik(robot, i, pose)?;
+        let (mut n, den) = row_parts(leg, &ik);
+        let sine = (den / (leg.proximal * leg.distal)).abs().min(1.0);
+        leg_sine.push(sine);
+        if sine <= super::jacobian::SERIAL_EPS {
+            serial = true;
+            continue;
+        }
+        n.z /= l;
+        let row = n / den;
+        jtj += row * row.transpose();
+    }
+    if serial {
+        return Ok(Conditioning {
+            condition_number: Real::INFINITY,
+            sigma_min: 0.0,
+            sigma_max: Real::INFINITY,
+            leg_sine,
+        });
+    }
+    let eig = SymmetricEigen::new(jtj).eigenvalues;
+    let max = eig.max().max(0.0).sqrt();
+    let min = eig.min().max(0.0).sqrt();
+    let condition_number = if min > max * 1e-15 { max / min } else { Real::INFINITY };
+    Ok(Conditioning { condition_number, sigma_min: min, sigma_max: max, leg_sine })
+}

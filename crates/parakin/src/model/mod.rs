@@ -1,0 +1,12 @@
+//! The robot model: legs, platform, dynamics parameters, the robot file and the built-in robots.
+//!
+//! Naming: [`Robot`] is the validated, immutable model; [`RobotFile`] is its serde form (SPEC §4).
+//! Entry points: [`Robot::builtin`], [`Robot::from_toml_str`], [`Robot::from_file`],
+//! [`Robot::to_toml`]; [`samples`] holds the robots shared by tests, examples and benches.
+
+mod file;
+mod robot;
+pub mod samples;
+
+pub use file::{LegEntry, PlatformEntry, RobotFile};
+pub use robot::{Leg, LegDynamics, PlatformDynamics, Robot};

@@ -1,0 +1,250 @@
+//! The validated robot.
+
+use crate::error::{Error, Result};
+use crate::kinematics;
+use crate::math::{Pose, Real, Vector2};
+
+/// Dynamics parameters of one leg (SPEC §3–§4). Defaults are the `paper` robot's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegDynamics {
+    /// Mass of the driven (proximal) arm [kg].
+    pub proximal_mass: Real,
+    /// Distance of the proximal arm's centre of mass from A_i [m].
+    pub proximal_com: Real,
+    /// Inertia of the proximal arm about its centre of mass [kg m^2].
+    pub proximal_inertia: Real,
+    /// Mass of the distal arm [kg].
+    pub distal_mass: Real,
+    /// Distance of the distal arm's centre of mass from B_i [m].
+    pub distal_com: Real,
+    /// Inertia of the distal arm about its centre of mass [kg m^2].
+    pub distal_inertia: Real,
+    /// Drive rotor inertia reflected to the drive axis [kg m^2].
+    pub rotor_inertia: Real,
+    /// Viscous friction at the drive [N m s/rad].
+    pub friction: Real,
+    /// Torque limit of the drive [N m].
+    pub torque_limit: Real,
+}
+
+impl Default for LegDynamics {
+    fn default() -> Self {
+        Self {
+            proximal_mass: 1.0,
+            proximal_com: 0.225,
+            proximal_inertia: 0.016875,
+            distal_mass: 0.6,
+            distal_com: 0.225,
+            distal_inertia: 0.010125,
+            rotor_inertia: 0.002,
+            friction: 0.02,
+            torque_limit: 15.0,
+        }
+    }
+}
+
+/// Dynamics parameters of the platform.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlatformDynamics {
+    /// Platform mass [kg].
+    pub mass: Real,
+    /// Platform inertia about its centre of mass [kg m^2].
+    pub inertia: Real,
+    /// Centre of mass in platform coordinates [m].
+    pub com: Vector2<Real>,
+}
+
+impl Default for PlatformDynamics {
+    fn default() -> Self {
+        Self { mass: 2.0, inertia: 0.02, com: Vector2::zeros() }
+    }
+}
+
+/// One RRR leg (SPEC §2): base joint A_i, proximal arm l1, elbow B_i, distal arm l2, platform joint C_i.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leg {
+    /// Base joint A_i in the base frame [m]; the drive axis.
+    pub base: Vector2<Real>,
+    /// Platform joint b_i in platform coordinates [m]: C_i = E + Rot(psi) b_i.
+    pub platform: Vector2<Real>,
+    /// Proximal (driven) arm length l1 [m].
+    pub proximal: Real,
+    /// Distal arm length l2 [m].
+    pub distal: Real,
+    /// Working mode e_i: +1 puts B_i left of the directed line A_i -> C_i, -1 right.
+    pub elbow: Real,
+    /// Dynamics parameters.
+    pub dynamics: LegDynamics,
+}
+
+/// A validated, immutable planar n-RRR parallel robot (n >= 3).
+///
+/// Built with [`Robot::new`] (which validates), [`Robot::builtin`] or from a robot file. Every
+/// algorithm takes it by shared reference; scratch space lives in the algorithms' own workspaces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot {
+    name: String,
+    gravity: Vector2<Real>,
+    legs: Vec<Leg>,
+    platform: PlatformDynamics,
+    home: Pose,
+    characteristic_length: Real,
+}
+
+fn check_positive(leg: usize, name: &'static str, value: Real) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::NonPositive { leg, name, value })
+    }
+}
+
+fn check_non_negative(leg: usize, name: &'static str, value: Real) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::NotFinite { what: where_(leg, name), extra: ", and non-negative", value })
+    }
+}
+
+fn check_finite(leg: usize, name: &'static str, value: Real) -> Result<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::NotFinite { what: where_(leg, name), extra: "", value })
+    }
+}
+
+fn where_(leg: usize, name: &str) -> String {
+    if leg == 0 { name.to_string() } else { format!("leg {leg}: {name}") }
+}
+
+impl Robot {
+    /// Validates and builds a robot. Legs are numbered from 1 in error messages.
+    ///
+    /// Rejects fewer than 3 legs, non-finite or non-positive lengths and masses, negative inertias,
+    /// friction or torque limits, elbows other than ±1, coincident base joints, a platform whose
+    /// joints all coincide with E (its orientation would not be determined), and a home pose where
+    /// the robot does not assemble.
+    pub fn new(
+        name: impl Into<String>,
+        gravity: Vector2<Real>,
+        legs: Vec<Leg>,
+        platform: PlatformDynamics,
+        home: Pose,
+    ) -> Result<Self> {
+        if legs.len() < 3 {
+            return Err(Error::TooFewLegs { legs: legs.len() });
+        }
+        check_finite(0, "gravity x", gravity.x)?;
+        check_finite(0, "gravity y", gravity.y)?;
+        for (i, leg) in legs.iter().enumerate() {
+            let n = i + 1;
+            check_finite(n, "base x", leg.base.x)?;
+            check_finite(n, "base y", leg.base.y)?;
+            check_finite(n, "platform x", leg.platform.x)?;
+            check_finite(n, "platform y", leg.platform.y)?;
+            check_positive(n, "proximal", leg.proximal)?;
+            check_positive(n, "distal", leg.distal)?;
+            if leg.elbow != 1.0 && leg.elbow != -1.0 {
+                return Err(Error::Elbow { leg: n, value: leg.elbow as i64 });
+            }
+            let d = &leg.dynamics;
+            check_positive(n, "proximal_mass", d.proximal_mass)?;
+            check_positive(n, "distal_mass", d.distal_mass)?;
+            check_finite(n, "proximal_com", d.proximal_com)?;
+            check_finite(n, "distal_com", d.distal_com)?;
+            check_non_negative(n, "proximal_inertia", d.proximal_inertia)?;
+            check_non_negative(n, "distal_inertia", d.distal_inertia)?;
+            check_non_negative(n, "rotor_inertia", d.rotor_inertia)?;
+            check_non_negative(n, "friction", d.friction)?;
+            check_positive(n, "torque_limit", d.torque_limit)?;
+        }
+        for i in 0..legs.len() {
+            for j in i + 1..legs.len() {
+                if (legs[i].base - legs[j].base).norm() <= 1e-9 {
+                    return Err(Error::CoincidentBases {
+                        first: i + 1,
+                        second: j + 1,
+                        x: legs[i].base.x,
+                        y: legs[i].base.y,
+                    });
+                }
+            }
+        }
+        check_positive(0, "platform mass", platform.mass)?;
+        check_non_negative(0, "platform inertia", platform.inertia)?;
+        check_finite(0, "platform com x", platform.com.x)?;
+        check_finite(0, "platform com y", platform.com.y)?;
+        for (k, v) in home.iter().enumerate() {
+            check_finite(0, ["home x", "home y", "home psi"][k], *v)?;
+        }
+        // The characteristic length that makes J1's rotation column commensurable with its
+        // translation columns: the platform radius, max |b_i| (see `kinematics::singularity`).
+        let characteristic_length = legs.iter().map(|l| l.platform.norm()).fold(0.0, Real::max);
+        if characteristic_length <= 1e-9 {
+            return Err(Error::InvalidOption(
+                "all platform joints coincide with E: the platform's orientation psi is not determined"
+                    .to_string(),
+            ));
+        }
+        let robot = Self { name: name.into(), gravity, legs, platform, home, characteristic_length };
+        if let Err(e) = kinematics::inverse_kinematics(&robot, &home) {
+            return Err(Error::HomeDoesNotAssemble {
+                x: home.x,
+                y: home.y,
+                psi: home.z,
+                source: Box::new(e),
+            });
+        }
+        Ok(robot)
+    }
+
+    /// The robot's name.
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// In-plane gravity [m/s^2].
+    #[must_use]
+    pub fn gravity(&self) -> Vector2<Real> {
+        self.gravity
+    }
+
+    /// The legs, in order.
+    #[must_use]
+    pub fn legs(&self) -> &[Leg] {
+        &self.legs
+    }
+
+    /// Number of legs n (= number of drives).
+    #[must_use]
+    pub fn n_legs(&self) -> usize {
+        self.legs.len()
+    }
+
+    /// Platform dynamics parameters.
+    #[must_use]
+    pub fn platform(&self) -> &PlatformDynamics {
+        &self.platform
+    }
+
+    /// The home pose: a pose where the robot assembles.
+    #[must_use]
+    pub fn home(&self) -> Pose {
+        self.home
+    }
+
+    /// The platform radius max |b_i| [m], used to scale rotations into lengths.
+    #[must_use]
+    pub fn characteristic_length(&self) -> Real {
+        self.characteristic_length
+    }
+
+    /// Whether the robot is redundantly actuated (n > 3).
+    #[must_use]
+    pub fn is_redundant(&self) -> bool {
+        self.legs.len() > 3
+    }
+}

@@ -1,0 +1,62 @@
+//! The sample robots shared by tests, examples and benchmarks (Pinocchio's `sample-models`).
+
+use super::robot::{Leg, LegDynamics, PlatformDynamics, Robot};
+use crate::math::{Pose, Real, Vector2};
+
+fn leg(base: [Real; 2], platform: [Real; 2], l1: Real, l2: Real, elbow: Real) -> Leg {
+    Leg {
+        base: Vector2::from(base),
+        platform: Vector2::from(platform),
+        proximal: l1,
+        distal: l2,
+        elbow,
+        dynamics: LegDynamics { proximal_com: 0.5 * l1, distal_com: 0.5 * l2, ..LegDynamics::default() },
+    }
+}
+
+fn paper_legs() -> Vec<Leg> {
+    vec![
+        leg([0.0, 0.0], [-0.1, -0.1], 0.45, 0.45, 1.0),
+        leg([1.0, 0.0], [0.1, -0.1], 0.45, 0.45, 1.0),
+        leg([1.0, 1.0], [0.1, 0.1], 0.45, 0.45, 1.0),
+        leg([0.0, 1.0], [-0.1, 0.1], 0.45, 0.45, 1.0),
+    ]
+}
+
+/// The built-in `paper` robot of SPEC §3: a 1 m square frame, drives at the corners, a 0.2 m square
+/// platform, arms of 0.45 m, home at the centre.
+#[must_use]
+pub fn paper() -> Robot {
+    Robot::new(
+        "paper",
+        Vector2::zeros(),
+        paper_legs(),
+        PlatformDynamics::default(),
+        Pose::new(0.5, 0.5, 0.0),
+    )
+    .expect("the built-in paper robot is valid")
+}
+
+/// The `paper` robot with leg 4 removed: the non-redundant 3-RRR counterpart (n = 3).
+#[must_use]
+pub fn paper3() -> Robot {
+    let mut legs = paper_legs();
+    legs.truncate(3);
+    Robot::new("paper3", Vector2::zeros(), legs, PlatformDynamics::default(), Pose::new(0.5, 0.5, 0.0))
+        .expect("the built-in paper3 robot is valid")
+}
+
+/// `n` legs (3 to 8) evenly spaced: bases on a circle of radius 0.55 m about (0.5, 0.5), platform
+/// joints on a circle of radius 0.1 m, arms of 0.3 m, all elbows +1, home at the centre.
+#[must_use]
+pub fn ring(n: usize) -> Robot {
+    let legs = (0..n)
+        .map(|i| {
+            let a = core::f64::consts::TAU * i as Real / n as Real + 0.25 * core::f64::consts::PI;
+            let (s, c) = a.sin_cos();
+            leg([0.5 + 0.55 * c, 0.5 + 0.55 * s], [0.1 * c, 0.1 * s], 0.3, 0.3, 1.0)
+        })
+        .collect();
+    Robot::new(format!("ring{n}"), Vector2::zeros(), legs, PlatformDynamics::default(), Pose::new(0.5, 0.5, 0.0))
+        .expect("the ring sample robots are valid")
+}
