@@ -71,10 +71,15 @@ fn ik_three_legs_by_hand() {
     let x = Pose::new(0.52, 0.49, 0.3);
     for (i, leg) in ring.legs().iter().enumerate() {
         let (s, c) = x.z.sin_cos();
-        let ci = nalgebra::Vector2::new(x.x + c * leg.platform.x - s * leg.platform.y, x.y + s * leg.platform.x + c * leg.platform.y);
+        let ci = nalgebra::Vector2::new(
+            x.x + c * leg.platform.x - s * leg.platform.y,
+            x.y + s * leg.platform.x + c * leg.platform.y,
+        );
         let d = ci - leg.base;
         let r = d.norm();
-        let expect = d.y.atan2(d.x) + leg.elbow * ((r * r + leg.proximal.powi(2) - leg.distal.powi(2)) / (2.0 * leg.proximal * r)).acos();
+        let expect = d.y.atan2(d.x)
+            + leg.elbow
+                * ((r * r + leg.proximal.powi(2) - leg.distal.powi(2)) / (2.0 * leg.proximal * r)).acos();
         let got = leg_ik(&ring, i, &x).unwrap().q;
         assert!(wrap_angle(got - expect).abs() < 1e-13, "leg {i}");
     }
@@ -106,7 +111,10 @@ fn unreachable_names_leg_and_shortfall() {
     let msg = inverse_kinematics(&robot, &x).unwrap_err().to_string();
     assert!(msg.starts_with("leg 1 cannot reach the pose"), "{msg}");
     assert!(msg.contains(" m beyond the arm range"), "{msg}");
-    assert!(matches!(inverse_kinematics(&robot, &Pose::new(f64::NAN, 0.5, 0.0)), Err(Error::NonFiniteInput { .. })));
+    assert!(matches!(
+        inverse_kinematics(&robot, &Pose::new(f64::NAN, 0.5, 0.0)),
+        Err(Error::NonFiniteInput { .. })
+    ));
     let mut q = [0.0; 4];
     assert!(inverse_kinematics_into(&robot, &x, &mut q).is_err());
     assert!(inverse_kinematics_into(&robot, &robot.home(), &mut q[..3]).is_err());
@@ -217,7 +225,8 @@ fn second_order_drive_kinematics() {
         let h = 1e-4;
         let q = |s: f64| inverse_kinematics(&robot, &common::circle(&robot, 0.08, 2.0, s).0).unwrap().q1();
         let (qp, q0, qm) = (q(t + h), q(t), q(t - h));
-        let qdd = jacobian(&robot, &x).unwrap() * Vector3::from(a) + jacobian_dot(&robot, &x, &v).unwrap() * Vector3::from(v);
+        let qdd = jacobian(&robot, &x).unwrap() * Vector3::from(a)
+            + jacobian_dot(&robot, &x, &v).unwrap() * Vector3::from(v);
         for i in 0..4 {
             let fd = (wrap_angle(qp[i] - q0[i]) - wrap_angle(q0[i] - qm[i])) / (h * h);
             assert!((qdd[i] - fd).abs() < 1e-4 * (1.0 + fd.abs()), "leg {i}: {} vs {fd}", qdd[i]);

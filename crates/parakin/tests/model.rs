@@ -95,7 +95,8 @@ fn unknown_key() {
 
 #[test]
 fn missing_key() {
-    let text: String = paper_text().lines().filter(|l| !l.starts_with("distal = ")).collect::<Vec<_>>().join("\n");
+    let text: String =
+        paper_text().lines().filter(|l| !l.starts_with("distal = ")).collect::<Vec<_>>().join("\n");
     let msg = err(&text);
     assert!(msg.contains("missing field `distal`"), "{msg}");
     let msg = err("name = \"x\"\n");
@@ -131,8 +132,14 @@ fn non_positive_lengths_and_masses() {
 
 #[test]
 fn elbow_must_be_plus_or_minus_one() {
-    assert_eq!(err(&paper_text().replacen("elbow = 1", "elbow = 0", 1)), "leg 1: elbow must be +1 or -1, got 0");
-    assert_eq!(err(&paper_text().replacen("elbow = 1", "elbow = 2", 2).replacen("elbow = 2", "elbow = 1", 1)), "leg 2: elbow must be +1 or -1, got 2");
+    assert_eq!(
+        err(&paper_text().replacen("elbow = 1", "elbow = 0", 1)),
+        "leg 1: elbow must be +1 or -1, got 0"
+    );
+    assert_eq!(
+        err(&paper_text().replacen("elbow = 1", "elbow = 2", 2).replacen("elbow = 2", "elbow = 1", 1)),
+        "leg 2: elbow must be +1 or -1, got 2"
+    );
 }
 
 #[test]
@@ -154,7 +161,10 @@ fn coincident_bases() {
 #[test]
 fn home_that_does_not_assemble() {
     let msg = err(&paper_text().replacen("home = [0.5, 0.5, 0.0]", "home = [1.2, 0.5, 0.0]", 1));
-    assert!(msg.starts_with("home pose (1.2, 0.5, 0) does not assemble: leg 1 cannot reach the pose"), "{msg}");
+    assert!(
+        msg.starts_with("home pose (1.2, 0.5, 0) does not assemble: leg 1 cannot reach the pose"),
+        "{msg}"
+    );
     assert!(msg.contains("is 0.270470 m beyond the arm range [0.000000, 0.900000] m"), "{msg}");
 }
 

@@ -22,8 +22,15 @@
 //!   Ts = 0.002 s; the bounds are 100 and 1000 1/s.
 //! - k = 0 leaves δ unchanged: the uncorrected eq. (27) integrates the velocity errors and drifts.
 //!
-//! While the robot moves, the same recursion is driven by the O(Ts^2) per-sample error of
-//! integrating q1M' with the Jacobian of the previous sample, which the correction keeps bounded.
+//! # A one-sample lead while the robot moves
+//! Eq. (35) compares the *new* measurement q1M(t_k) with q1 of the *previous* estimate, so the
+//! residual contains the motion of the last sample, J1 x' Ts, which the velocity term q1M' Ts has
+//! already integrated. To first order δ_k = (1 - k Ts) δ_{k-1} - k Ts^2 x', whose fixed point is
+//! δ = -x' Ts: at steady speed the estimate runs one sample *ahead* of the true pose, whatever K.
+//! (At the paper's real-time setting, 0.2 m/s and Ts = 0.002 s, that is 0.4 mm.) This is the
+//! paper's algorithm and the default. [`FeedbackOptions::compensate_lead`] compares the measurement
+//! with q1(x(t_{k-1})) + q1M' Ts instead (the residual at t_{k-1}), which leaves
+//! δ_k = (1 - k Ts) δ_{k-1} + O(Ts^2): the same stability bound, no lead.
 
 use super::feedforward::check_ts;
 use super::lsq::{DriveHistory, pinv_apply};
@@ -62,12 +69,14 @@ pub struct FeedbackOptions {
     pub gain: Gain,
     /// A drive whose measurement moves more than this between two samples is a fault [rad].
     pub max_drive_step: Real,
+    /// Remove the one-sample lead of eq. (35) (see the module docs); `false` is the paper's eq. (35).
+    pub compensate_lead: bool,
 }
 
 impl Default for FeedbackOptions {
-    /// The paper's real-time setting: Ts = 0.002 s, K = 10 I.
+    /// The paper's real-time setting: Ts = 0.002 s, K = 10 I, eq. (35) as written.
     fn default() -> Self {
-        Self { ts: 0.002, gain: Gain::Uniform(10.0), max_drive_step: 1.0 }
+        Self { ts: 0.002, gain: Gain::Uniform(10.0), max_drive_step: 1.0, compensate_lead: false }
     }
 }
 
@@ -77,6 +86,7 @@ pub struct Feedback<'r> {
     robot: &'r Robot,
     ts: Real,
     max_drive_step: Real,
+    compensate_lead: bool,
     k: Vec<Real>,
     x: Pose,
     xd: Option<Pose>,
@@ -105,6 +115,7 @@ impl<'r> Feedback<'r> {
             robot,
             ts: options.ts,
             max_drive_step: options.max_drive_step,
+            compensate_lead: options.compensate_lead,
             k,
             x: robot.home(),
             xd: None,
@@ -143,21 +154,26 @@ impl DirectKinematics for Feedback<'_> {
     }
 
     fn step(&mut self, sample: &Sample<'_>) -> Status {
-        if let Err(s) = self.history.accept(sample, self.ts, self.max_drive_step) {
-            return s;
-        }
+        let dt = match self.history.accept(sample, self.ts, self.max_drive_step) {
+            Ok(dt) => dt,
+            Err(s) => return s,
+        };
         let (dq, k, q_m, residual) = (&self.history.dq, &self.k, sample.q, &mut self.residual);
+        let lead = if self.compensate_lead { dt } else { 0.0 };
+        // After rejected samples the velocity term integrates over the whole gap dt, while the
+        // correction is applied once with Ts, so the contraction 1 - k Ts (and the bound) is kept.
+        let correction_scale = self.ts / dt;
         // eq. (35): x(t_k) = x(t_{k-1}) + J1^+(x(t_{k-1})) (q1M'(t_k) + K (q1M(t_k) - q1(x(t_{k-1})))) Ts
         // with q1(x(t_{k-1})) = atan2 of the elbow's arm vector p_i (eq. 22), the residual e of
         // eq. (28) folded into (-pi, pi] so that unwrapped measurements work.
         let result = pinv_apply(self.robot, &self.x, |i, p| {
-            let e = wrap_angle(q_m[i] - p.y.atan2(p.x));
+            let e = wrap_angle(q_m[i] - lead * dq[i] - p.y.atan2(p.x));
             residual[i] = e;
-            dq[i] + k[i] * e
+            dq[i] + k[i] * e * correction_scale
         });
         match result {
             Ok(xd) => {
-                self.x += xd * self.ts;
+                self.x += xd * dt;
                 self.xd = Some(xd);
                 Status::Updated
             }

@@ -28,7 +28,9 @@ impl Default for FeedforwardOptions {
 
 pub(crate) fn check_ts(ts: Real, max_drive_step: Real) -> Result<()> {
     if !(ts.is_finite() && ts > 0.0) {
-        return Err(Error::InvalidOption(format!("the sampling period Ts must be positive and finite, got {ts}")));
+        return Err(Error::InvalidOption(format!(
+            "the sampling period Ts must be positive and finite, got {ts}"
+        )));
     }
     if !(max_drive_step > 0.0) {
         return Err(Error::InvalidOption(format!("max_drive_step must be positive, got {max_drive_step}")));
@@ -70,14 +72,15 @@ impl DirectKinematics for Feedforward<'_> {
         if !desired.iter().all(|v| v.is_finite()) {
             return Status::NonFinite { drive: 0 };
         }
-        if let Err(s) = self.history.accept(sample, self.options.ts, self.options.max_drive_step) {
-            return s;
-        }
+        let dt = match self.history.accept(sample, self.options.ts, self.options.max_drive_step) {
+            Ok(dt) => dt,
+            Err(s) => return s,
+        };
         let dq = &self.history.dq;
         // eq. (26): x(t_k) = x(t_{k-1}) + J1^+(x_d(t_k)) q1'(t_k) Ts
         match pinv_apply(self.robot, &desired, |i, _| dq[i]) {
             Ok(xd) => {
-                self.x += xd * self.options.ts;
+                self.x += xd * dt;
                 self.xd = Some(xd);
                 Status::Updated
             }

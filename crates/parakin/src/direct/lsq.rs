@@ -98,13 +98,19 @@ mod tests {
 
     #[test]
     fn cholesky_solves_and_detects_singular() {
-        let rows = [Vector3::new(1.0, 2.0, 0.5), Vector3::new(-1.0, 0.3, 2.0), Vector3::new(0.2, 1.0, -1.0), Vector3::new(1.0, 1.0, 1.0)];
+        let rows = [
+            Vector3::new(1.0, 2.0, 0.5),
+            Vector3::new(-1.0, 0.3, 2.0),
+            Vector3::new(0.2, 1.0, -1.0),
+            Vector3::new(1.0, 1.0, 1.0),
+        ];
         let mut n = Normal3::new();
         for (k, a) in rows.iter().enumerate() {
             n.add(a, k as Real - 1.5);
         }
         let x = n.factor().unwrap().solve(&n.r);
-        let full = n.s.upper_triangle() + n.s.upper_triangle().transpose() - Matrix3::from_diagonal(&n.s.diagonal());
+        let full =
+            n.s.upper_triangle() + n.s.upper_triangle().transpose() - Matrix3::from_diagonal(&n.s.diagonal());
         assert!((full * x - n.r).norm() < 1e-13);
         let mut sing = Normal3::new();
         sing.add(&Vector3::new(1.0, 2.0, 3.0), 1.0);
@@ -188,8 +194,9 @@ impl DriveHistory {
 
     /// Checks the sample and fills `self.dq` with q1M'(t_k): the measured velocities, or the backward
     /// difference over the time since the last accepted sample. On a bad sample, returns its status
-    /// and counts it as a gap.
-    pub fn accept(&mut self, sample: &super::Sample<'_>, ts: Real, max_step: Real) -> Result<(), Status> {
+    /// and counts it as a gap. On success returns the time since the last accepted sample [s]: the
+    /// step over which the estimator integrates (Ts, or a multiple after rejected samples).
+    pub fn accept(&mut self, sample: &super::Sample<'_>, ts: Real, max_step: Real) -> Result<Real, Status> {
         let n = self.last_q.len();
         if sample.q.len() != n || sample.dq.is_some_and(|d| d.len() != n) {
             return Err(Status::Dimension);
@@ -218,6 +225,6 @@ impl DriveHistory {
         }
         self.last_q.copy_from_slice(sample.q);
         self.gap = 1;
-        Ok(())
+        Ok(dt)
     }
 }

@@ -110,7 +110,8 @@ impl Solution {
             r -= a * s.n.dot(&kq);
         }
         let xd = chol.solve(&r);
-        for (((leg, s), &qd), pd) in robot.legs().iter().zip(&self.legs).zip(dq).zip(self.phi_dot.iter_mut()) {
+        for (((leg, s), &qd), pd) in robot.legs().iter().zip(&self.legs).zip(dq).zip(self.phi_dot.iter_mut())
+        {
             let kq = -perp(&s.eq) * (leg.proximal * qd);
             let g = xd.xy() + perp(&s.w) * xd.z;
             *pd = perp(&s.n).dot(&(g + kq)) / leg.distal;
@@ -125,9 +126,7 @@ impl Solution {
         for (((leg, s), (&qd, &qdd)), &pd) in
             robot.legs().iter().zip(&self.legs).zip(dq.iter().zip(ddq)).zip(&self.phi_dot)
         {
-            let rhs = s.w * (xd.z * xd.z)
-                - s.eq * (leg.proximal * qd * qd)
-                - s.n * (leg.distal * pd * pd)
+            let rhs = s.w * (xd.z * xd.z) - s.eq * (leg.proximal * qd * qd) - s.n * (leg.distal * pd * pd)
                 + perp(&s.eq) * (leg.proximal * qdd);
             let a = Vector3::new(s.n.x, s.n.y, cross(&s.w, &s.n));
             r += a * s.n.dot(&rhs);
@@ -428,7 +427,12 @@ impl<'r> NewtonReduced<'r> {
             }
             if iterations >= self.options.max_iterations || !g2.is_finite() {
                 let residual = if g2.is_finite() { g2.sqrt() } else { Real::INFINITY };
-                break NewtonReport { status: Status::OutOfIterations { iterations, residual }, iterations, residual, step };
+                break NewtonReport {
+                    status: Status::OutOfIterations { iterations, residual },
+                    iterations,
+                    residual,
+                    step,
+                };
             }
             let Some(chol) = self.sol.normal.factor() else {
                 break NewtonReport { status: Status::Singular, iterations, residual: g2.sqrt(), step };

@@ -92,11 +92,7 @@ pub struct Robot {
 }
 
 fn check_positive(leg: usize, name: &'static str, value: Real) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::NonPositive { leg, name, value })
-    }
+    if value.is_finite() && value > 0.0 { Ok(()) } else { Err(Error::NonPositive { leg, name, value }) }
 }
 
 fn check_non_negative(leg: usize, name: &'static str, value: Real) -> Result<()> {

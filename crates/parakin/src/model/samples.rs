@@ -27,14 +27,8 @@ fn paper_legs() -> Vec<Leg> {
 /// platform, arms of 0.45 m, home at the centre.
 #[must_use]
 pub fn paper() -> Robot {
-    Robot::new(
-        "paper",
-        Vector2::zeros(),
-        paper_legs(),
-        PlatformDynamics::default(),
-        Pose::new(0.5, 0.5, 0.0),
-    )
-    .expect("the built-in paper robot is valid")
+    Robot::new("paper", Vector2::zeros(), paper_legs(), PlatformDynamics::default(), Pose::new(0.5, 0.5, 0.0))
+        .expect("the built-in paper robot is valid")
 }
 
 /// The `paper` robot with leg 4 removed: the non-redundant 3-RRR counterpart (n = 3).
@@ -57,6 +51,12 @@ pub fn ring(n: usize) -> Robot {
             leg([0.5 + 0.55 * c, 0.5 + 0.55 * s], [0.1 * c, 0.1 * s], 0.3, 0.3, 1.0)
         })
         .collect();
-    Robot::new(format!("ring{n}"), Vector2::zeros(), legs, PlatformDynamics::default(), Pose::new(0.5, 0.5, 0.0))
-        .expect("the ring sample robots are valid")
+    Robot::new(
+        format!("ring{n}"),
+        Vector2::zeros(),
+        legs,
+        PlatformDynamics::default(),
+        Pose::new(0.5, 0.5, 0.0),
+    )
+    .expect("the ring sample robots are valid")
 }

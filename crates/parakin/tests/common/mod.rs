@@ -38,10 +38,11 @@ pub fn random_pose(robot: &Robot, rng: &mut Rng, spread: f64, max_cond: f64) -> 
             h.y + rng.uniform(-spread, spread),
             h.z + rng.uniform(-0.5, 0.5),
         );
-        if let Ok(c) = conditioning(robot, &x) {
-            if c.condition_number < max_cond && c.leg_sine.iter().all(|s| *s > 0.05) {
-                return x;
-            }
+        if let Ok(c) = conditioning(robot, &x)
+            && c.condition_number < max_cond
+            && c.leg_sine.iter().all(|s| *s > 0.05)
+        {
+            return x;
         }
     }
 }
@@ -62,16 +63,18 @@ pub fn random_robot(n: usize, rng: &mut Rng) -> Robot {
                     platform: Vector2::new(rp * pa.cos(), rp * pa.sin()),
                     proximal: l1,
                     distal: l2,
-                    elbow: if rng.next_u64() % 2 == 0 { 1.0 } else { -1.0 },
+                    elbow: if rng.next_u64().is_multiple_of(2) { 1.0 } else { -1.0 },
                     dynamics: LegDynamics::default(),
                 }
             })
             .collect();
         let home = Pose::new(0.5, 0.5, 0.0);
-        if let Ok(robot) = Robot::new(format!("random{n}"), Vector2::zeros(), legs, PlatformDynamics::default(), home) {
-            if conditioning(&robot, &home).is_ok_and(|c| c.condition_number < 50.0 && c.leg_sine.iter().all(|s| *s > 0.1)) {
-                return robot;
-            }
+        if let Ok(robot) =
+            Robot::new(format!("random{n}"), Vector2::zeros(), legs, PlatformDynamics::default(), home)
+            && conditioning(&robot, &home)
+                .is_ok_and(|c| c.condition_number < 50.0 && c.leg_sine.iter().all(|s| *s > 0.1))
+        {
+            return robot;
         }
     }
 }

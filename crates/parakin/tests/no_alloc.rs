@@ -1,0 +1,86 @@
+//! The real-time paths allocate nothing: a counting global allocator watches the estimator steps
+//! and Newton solves (issue 3). This test binary holds one test so that no other thread allocates
+//! while it counts.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use parakin::direct::*;
+use parakin::kinematics::{inverse_kinematics, inverse_kinematics_into};
+use parakin::{Pose, Robot};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator; only counts.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn steps_and_solves_allocate_nothing() {
+    for name in ["paper", "paper3", "ring8"] {
+        let robot = Robot::builtin(name).unwrap();
+        let n = robot.n_legs();
+        // Everything allocated up front.
+        let poses: Vec<Pose> = (0..500)
+            .map(|k| {
+                let t = k as f64 * 0.002;
+                robot.home() + Pose::new(0.05 * (3.0 * t).sin(), 0.04 * (2.0 * t).cos() - 0.04, 0.2 * t.sin())
+            })
+            .collect();
+        let qs: Vec<Vec<f64>> = poses.iter().map(|x| inverse_kinematics(&robot, x).unwrap().q1()).collect();
+        let mut qbuf = vec![0.0; n];
+        let dq = vec![0.01; n];
+        let ddq = vec![0.0; n];
+        let mut nan = qs[0].clone();
+        nan[0] = f64::NAN;
+        let mut fb = Feedback::new(&robot, FeedbackOptions::default()).unwrap();
+        let mut fbc =
+            Feedback::new(&robot, FeedbackOptions { compensate_lead: true, ..Default::default() }).unwrap();
+        let mut ff = Feedforward::new(&robot, FeedforwardOptions::default()).unwrap();
+        let mut newton = Newton::new(&robot, NewtonOptions::default());
+        let mut reduced = NewtonReduced::new(&robot, NewtonOptions::default());
+        for e in [&mut fb as &mut dyn DirectKinematics, &mut fbc, &mut ff, &mut newton, &mut reduced] {
+            e.reset(poses[0], &qs[0]);
+        }
+
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let mut ok = 0usize;
+        for (x, q) in poses.iter().zip(&qs).skip(1) {
+            let s = Sample { q, dq: None, ddq: None, desired: Some(*x) };
+            let sv = Sample { q, dq: Some(&dq), ddq: Some(&ddq), desired: Some(*x) };
+            for e in [&mut fb as &mut dyn DirectKinematics, &mut fbc, &mut ff, &mut reduced] {
+                ok += usize::from(e.step(&s).is_ok());
+            }
+            ok += usize::from(newton.step(&sv).is_ok());
+            ok += usize::from(newton.solve(q, &robot.home()).status.is_ok());
+            ok += usize::from(reduced.solve(q, &robot.home()).status.is_ok());
+            ok += usize::from(inverse_kinematics_into(&robot, x, &mut qbuf).is_ok());
+            // The fault path too.
+            let bad = Sample { q: &nan, ..s };
+            ok += usize::from(!fb.step(&bad).is_ok());
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "{name}: {} allocations in the real-time loop", after - before);
+        assert_eq!(ok, 499 * 9, "{name}: every step succeeded");
+    }
+}
