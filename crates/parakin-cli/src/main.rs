@@ -1,1 +1,17 @@
-fn main() {}
+//! `parakin`: the command line (SPEC §7).
+
+use clap::Parser;
+use parakin_cli::cli::Cli;
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    match parakin_cli::cmd::dispatch(cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the chain of contexts joined, never a backtrace or a panic.
+            let msg = e.chain().map(|c| c.to_string()).collect::<Vec<_>>().join(": ");
+            eprintln!("parakin: error: {}", msg.replace('\n', " "));
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

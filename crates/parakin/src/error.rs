@@ -56,19 +56,19 @@ pub enum Error {
         first: usize,
         /// Second leg, 1-based.
         second: usize,
-        /// Base x [m].
+        /// Base x \[m\].
         x: f64,
-        /// Base y [m].
+        /// Base y \[m\].
         y: f64,
     },
     /// The home pose does not assemble.
     #[error("home pose ({x}, {y}, {psi}) does not assemble: {source}")]
     HomeDoesNotAssemble {
-        /// Home x [m].
+        /// Home x \[m\].
         x: f64,
-        /// Home y [m].
+        /// Home y \[m\].
         y: f64,
-        /// Home psi [rad].
+        /// Home psi \[rad\].
         psi: f64,
         /// Why.
         source: Box<Error>,
@@ -80,15 +80,15 @@ pub enum Error {
     Unreachable {
         /// Leg number, 1-based.
         leg: usize,
-        /// |C_i - A_i| [m].
+        /// |C_i - A_i| \[m\].
         distance: f64,
-        /// By how much the distance lies outside the reachable range [m].
+        /// By how much the distance lies outside the reachable range \[m\].
         shortfall: f64,
         /// "beyond" or "inside".
         side: &'static str,
-        /// |l1 - l2| [m].
+        /// |l1 - l2| \[m\].
         min_reach: f64,
-        /// l1 + l2 [m].
+        /// l1 + l2 \[m\].
         max_reach: f64,
     },
     /// A leg is exactly at its serial singularity, where J1 is undefined.
@@ -120,11 +120,11 @@ pub enum Error {
     GainOutOfBounds {
         /// Drive number, 1-based.
         drive: usize,
-        /// The gain [1/s].
+        /// The gain \[1/s\].
         gain: f64,
-        /// 2/Ts [1/s].
+        /// 2/Ts \[1/s\].
         bound: f64,
-        /// Sampling period [s].
+        /// Sampling period \[s\].
         ts: f64,
     },
     /// A sampling period or other option is invalid.

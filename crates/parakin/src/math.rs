@@ -8,10 +8,10 @@ pub use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 /// The scalar type of the whole crate.
 pub type Real = f64;
 
-/// A platform pose `(x [m], y [m], psi [rad])`; also used for its velocity and acceleration.
+/// A platform pose `(x \[m\], y \[m\], psi \[rad\])`; also used for its velocity and acceleration.
 pub type Pose = Vector3<Real>;
 
-/// Tolerance used to call a floating-point quantity zero in geometric tests [m or rad].
+/// Tolerance used to call a floating-point quantity zero in geometric tests \[m or rad\].
 pub const GEOMETRY_EPS: Real = 1e-12;
 
 /// The perpendicular of `v`, rotated by +90 degrees: `(-v_y, v_x)`.

@@ -39,7 +39,7 @@ use crate::error::{Error, Result};
 use crate::math::{Pose, Real, wrap_angle};
 use crate::model::Robot;
 
-/// The largest gain (exclusive) for which eq. (35) is stable at sampling period `ts`: 2/Ts [1/s].
+/// The largest gain (exclusive) for which eq. (35) is stable at sampling period `ts`: 2/Ts \[1/s\].
 #[must_use]
 pub fn stability_bound(ts: Real) -> Real {
     2.0 / ts
@@ -54,20 +54,20 @@ pub fn error_contraction(k: Real, ts: Real) -> Real {
 /// The feedback gain K of eq. (35).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Gain {
-    /// K = k I [1/s].
+    /// K = k I \[1/s\].
     Uniform(Real),
-    /// K = diag(k_1..k_n) [1/s].
+    /// K = diag(k_1..k_n) \[1/s\].
     PerDrive(Vec<Real>),
 }
 
 /// Options of the feedback estimator.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FeedbackOptions {
-    /// Sampling period Ts [s].
+    /// Sampling period Ts \[s\].
     pub ts: Real,
     /// The gain K; `Gain::Uniform(0.0)` is the paper's uncorrected eq. (27).
     pub gain: Gain,
-    /// A drive whose measurement moves more than this between two samples is a fault [rad].
+    /// A drive whose measurement moves more than this between two samples is a fault \[rad\].
     pub max_drive_step: Real,
     /// Remove the one-sample lead of eq. (35) (see the module docs); `false` is the paper's eq. (35).
     pub compensate_lead: bool,
@@ -129,13 +129,13 @@ impl<'r> Feedback<'r> {
         Self::new(robot, FeedbackOptions { ts, gain: Gain::Uniform(0.0), ..FeedbackOptions::default() })
     }
 
-    /// The residual e = q1M - q1(x(t_{k-1})) of eq. (28) used by the last step [rad].
+    /// The residual e = q1M - q1(x(t_{k-1})) of eq. (28) used by the last step \[rad\].
     #[must_use]
     pub fn residual(&self) -> &[Real] {
         &self.residual
     }
 
-    /// The gains k_i [1/s].
+    /// The gains k_i \[1/s\].
     #[must_use]
     pub fn gains(&self) -> &[Real] {
         &self.k

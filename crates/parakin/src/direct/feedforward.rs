@@ -14,9 +14,9 @@ use crate::model::Robot;
 /// Options of the feedforward estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FeedforwardOptions {
-    /// Sampling period Ts [s].
+    /// Sampling period Ts \[s\].
     pub ts: Real,
-    /// A drive whose measurement moves more than this between two samples is a fault [rad].
+    /// A drive whose measurement moves more than this between two samples is a fault \[rad\].
     pub max_drive_step: Real,
 }
 

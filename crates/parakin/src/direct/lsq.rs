@@ -176,17 +176,20 @@ where
 #[derive(Debug, Clone)]
 pub(crate) struct DriveHistory {
     pub last_q: Vec<Real>,
+    /// Whether `last_q` holds a real sample (false after a reset with a bad one).
+    pub valid: bool,
     pub gap: u32,
     pub dq: Vec<Real>,
 }
 
 impl DriveHistory {
     pub fn new(n: usize) -> Self {
-        Self { last_q: vec![0.0; n], gap: 1, dq: vec![0.0; n] }
+        Self { last_q: vec![0.0; n], valid: false, gap: 1, dq: vec![0.0; n] }
     }
 
     pub fn reset(&mut self, q: &[Real]) {
-        if q.len() == self.last_q.len() && q.iter().all(|v| v.is_finite()) {
+        self.valid = q.len() == self.last_q.len() && q.iter().all(|v| v.is_finite());
+        if self.valid {
             self.last_q.copy_from_slice(q);
         }
         self.gap = 1;
@@ -194,7 +197,7 @@ impl DriveHistory {
 
     /// Checks the sample and fills `self.dq` with q1M'(t_k): the measured velocities, or the backward
     /// difference over the time since the last accepted sample. On a bad sample, returns its status
-    /// and counts it as a gap. On success returns the time since the last accepted sample [s]: the
+    /// and counts it as a gap. On success returns the time since the last accepted sample \[s\]: the
     /// step over which the estimator integrates (Ts, or a multiple after rejected samples).
     pub fn accept(&mut self, sample: &super::Sample<'_>, ts: Real, max_step: Real) -> Result<Real, Status> {
         let n = self.last_q.len();
@@ -205,6 +208,9 @@ impl DriveHistory {
             .or_else(|| sample.dq.and_then(super::first_non_finite))
             .map(|drive| Status::NonFinite { drive });
         let bad = bad.or_else(|| {
+            if !self.valid {
+                return None;
+            }
             sample
                 .q
                 .iter()
@@ -220,9 +226,13 @@ impl DriveHistory {
         for i in 0..n {
             self.dq[i] = match sample.dq {
                 Some(d) => d[i],
+                // Without a reference sample (the start sample was bad) the first good one is
+                // taken as at rest.
+                None if !self.valid => 0.0,
                 None => crate::math::wrap_angle(sample.q[i] - self.last_q[i]) / dt,
             };
         }
+        self.valid = true;
         self.last_q.copy_from_slice(sample.q);
         self.gap = 1;
         Ok(dt)

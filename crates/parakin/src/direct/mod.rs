@@ -33,7 +33,7 @@ pub enum Status {
     Converged {
         /// Newton steps taken.
         iterations: u32,
-        /// |f(Z, q1)| at the solution [m] (not zero for inconsistent measurements).
+        /// |f(Z, q1)| at the solution \[m\] (not zero for inconsistent measurements).
         residual: Real,
     },
     /// An estimator applied its equation once.
@@ -42,7 +42,7 @@ pub enum Status {
     OutOfIterations {
         /// Steps taken.
         iterations: u32,
-        /// |f(Z, q1)| at the last iterate [m].
+        /// |f(Z, q1)| at the last iterate \[m\].
         residual: Real,
     },
     /// The linear system of the step was singular (a parallel singularity, or a leg's serial one).
@@ -95,11 +95,11 @@ impl fmt::Display for Status {
 /// One sample of measured drive coordinates (and what an estimator may need beside them).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Sample<'a> {
-    /// Measured drive angles q1M(t_k) [rad], n values.
+    /// Measured drive angles q1M(t_k) \[rad\], n values.
     pub q: &'a [Real],
-    /// Measured drive velocities q1M'(t_k) [rad/s]; `None`: backward differences of `q`.
+    /// Measured drive velocities q1M'(t_k) \[rad/s\]; `None`: backward differences of `q`.
     pub dq: Option<&'a [Real]>,
-    /// Drive accelerations [rad/s^2] (used by Newton for eq. 21).
+    /// Drive accelerations \[rad/s^2\] (used by Newton for eq. 21).
     pub ddq: Option<&'a [Real]>,
     /// The desired pose x_d(t_k) (needed by the feedforward estimator, eq. 26).
     pub desired: Option<Pose>,

@@ -35,7 +35,7 @@ use crate::model::Robot;
 /// Options of Newton's method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NewtonOptions {
-    /// Stop when |dZ| <= epsilon [m and rad].
+    /// Stop when |dZ| <= epsilon \[m and rad\].
     pub epsilon: Real,
     /// At most this many steps per solve.
     pub max_iterations: u32,
@@ -54,9 +54,9 @@ pub struct NewtonReport {
     pub status: Status,
     /// Steps taken.
     pub iterations: u32,
-    /// |f(Z, q1)| at the returned point [m] (eq. 16; for `newton-x`, |g(x)|).
+    /// |f(Z, q1)| at the returned point \[m\] (eq. 16; for `newton-x`, |g(x)|).
     pub residual: Real,
-    /// |dZ| of the last step [m and rad].
+    /// |dZ| of the last step \[m and rad\].
     pub step: Real,
 }
 
@@ -294,13 +294,13 @@ impl<'r> Newton<'r> {
         self.sol.x
     }
 
-    /// The last solution's passive coordinates q2 = (phi_1..phi_n) [rad].
+    /// The last solution's passive coordinates q2 = (phi_1..phi_n) \[rad\].
     #[must_use]
     pub fn q2(&self) -> &[Real] {
         &self.sol.phi
     }
 
-    /// The passive velocities phi' of the last [`Newton::velocities`] call [rad/s].
+    /// The passive velocities phi' of the last [`Newton::velocities`] call \[rad/s\].
     #[must_use]
     pub fn q2_dot(&self) -> &[Real] {
         &self.sol.phi_dot
@@ -457,7 +457,7 @@ impl<'r> NewtonReduced<'r> {
         self.sol.x
     }
 
-    /// The passive angles at the last solution (directions of C_i - B_i) [rad].
+    /// The passive angles at the last solution (directions of C_i - B_i) \[rad\].
     #[must_use]
     pub fn q2(&self) -> &[Real] {
         &self.sol.phi

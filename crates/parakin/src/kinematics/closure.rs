@@ -28,7 +28,7 @@ fn unit(a: Real) -> Vector2<Real> {
     Vector2::new(c, s)
 }
 
-/// The residual f(Z, q1) of eq. (16), 2n values [m].
+/// The residual f(Z, q1) of eq. (16), 2n values \[m\].
 pub fn loop_closure(robot: &Robot, z: &[Real], q1: &[Real]) -> Result<DVector<Real>> {
     let n = robot.n_legs();
     check(robot, z, "Z", 3 + n)?;

@@ -4,33 +4,33 @@ use crate::error::{Error, Result};
 use crate::math::{Pose, Real, Vector2, perp, rotate};
 use crate::model::{Leg, Robot};
 
-/// Relative tolerance within which a distance at the edge of the reach is taken as on it [-].
+/// Relative tolerance within which a distance at the edge of the reach is taken as on it \[-\].
 const REACH_TOL: Real = 1e-12;
 
 /// The inverse kinematics of one leg at one pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegIk {
-    /// Rotated platform vector w_i = Rot(psi) b_i [m].
+    /// Rotated platform vector w_i = Rot(psi) b_i \[m\].
     pub w: Vector2<Real>,
-    /// Platform joint C_i = E + w_i [m].
+    /// Platform joint C_i = E + w_i \[m\].
     pub c: Vector2<Real>,
-    /// Elbow B_i [m].
+    /// Elbow B_i \[m\].
     pub b: Vector2<Real>,
-    /// Drive angle q_i, in (-pi, pi] [rad].
+    /// Drive angle q_i, in (-pi, pi] \[rad\].
     pub q: Real,
-    /// Passive angle phi_i of the distal arm B_i -> C_i, in (-pi, pi] [rad].
+    /// Passive angle phi_i of the distal arm B_i -> C_i, in (-pi, pi] \[rad\].
     pub phi: Real,
 }
 
 impl LegIk {
-    /// The proximal arm vector p_i = B_i - A_i [m].
+    /// The proximal arm vector p_i = B_i - A_i \[m\].
     #[inline]
     #[must_use]
     pub fn proximal_vector(&self, leg: &Leg) -> Vector2<Real> {
         self.b - leg.base
     }
 
-    /// The distal arm vector u_i = C_i - B_i [m].
+    /// The distal arm vector u_i = C_i - B_i \[m\].
     #[inline]
     #[must_use]
     pub fn distal_vector(&self) -> Vector2<Real> {
@@ -102,13 +102,13 @@ pub struct InverseKinematics {
 }
 
 impl InverseKinematics {
-    /// The drive coordinates q1 = (q_1 .. q_n) [rad].
+    /// The drive coordinates q1 = (q_1 .. q_n) \[rad\].
     #[must_use]
     pub fn q1(&self) -> Vec<Real> {
         self.legs.iter().map(|l| l.q).collect()
     }
 
-    /// The passive coordinates q2 = (phi_1 .. phi_n) [rad].
+    /// The passive coordinates q2 = (phi_1 .. phi_n) \[rad\].
     #[must_use]
     pub fn q2(&self) -> Vec<Real> {
         self.legs.iter().map(|l| l.phi).collect()

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::math::{Pose, Real, Vector3, cross, perp};
 use crate::model::{Leg, Robot};
 
-/// Below this |sin(phi_i - q_i)| a leg is taken as exactly serial-singular (J1 undefined) [-].
+/// Below this |sin(phi_i - q_i)| a leg is taken as exactly serial-singular (J1 undefined) \[-\].
 pub(crate) const SERIAL_EPS: Real = 1e-12;
 
 /// Numerator `n_i = [u_x, u_y, w_i x u_i]` and denominator `p_i x u_i` of row i of J1 (eq. 23).
@@ -55,6 +55,24 @@ pub fn jacobian(robot: &Robot, pose: &Pose) -> Result<DMatrix<Real>> {
         j.row_mut(i).copy_from(&jacobian_row(leg, i, &ik)?.transpose());
     }
     Ok(j)
+}
+
+/// The rows of J1 (eq. 23) at `pose` written into `rows` (length n); allocates nothing.
+pub fn jacobian_into(robot: &Robot, pose: &Pose, rows: &mut [Vector3<Real>]) -> Result<()> {
+    if rows.len() != robot.n_legs() {
+        return Err(Error::Dimension { what: "rows", got: rows.len(), legs: robot.n_legs() });
+    }
+    if !pose.iter().all(|v| v.is_finite()) {
+        return Err(Error::NonFiniteInput { what: "pose" });
+    }
+    let (s, c) = pose.z.sin_cos();
+    let e = pose.xy();
+    for (i, (leg, row)) in robot.legs().iter().zip(rows.iter_mut()).enumerate() {
+        let (w, cj, b) = super::ik::elbow_point(leg, i, &e, c, s)?;
+        let ik = LegIk { w, c: cj, b, q: 0.0, phi: 0.0 };
+        *row = jacobian_row(leg, i, &ik)?;
+    }
+    Ok(())
 }
 
 /// Drive velocity q_i' and row derivative (d/dt row i of J1) of one leg at pose velocity `vel`.

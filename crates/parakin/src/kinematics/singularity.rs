@@ -7,7 +7,7 @@
 //!   singularity, where the platform gains a motion that the drives no longer see or resist, and it
 //!   is infinite at a serial singularity. It is the worst-case amplification of a relative drive
 //!   error into a relative pose error. Values above a few hundred mean poorly determined poses.
-//! - [`Conditioning::sigma_min`]: the smallest singular value of the scaled J1 [rad/m]: a platform
+//! - [`Conditioning::sigma_min`]: the smallest singular value of the scaled J1 \[rad/m\]: a platform
 //!   motion of 1 mm (or L x 1 mrad) moves the drives by at least sigma_min mrad. Its inverse bounds
 //!   how far the platform can move for one radian of drive error.
 //! - [`Conditioning::leg_sine`]: per leg |sin(phi_i - q_i)|, the sine of the angle between its two
@@ -25,14 +25,14 @@ use crate::model::Robot;
 /// Singularity measures at one pose (see the module documentation).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Conditioning {
-    /// Condition number of J1 with the rotation column scaled by the platform radius [-];
+    /// Condition number of J1 with the rotation column scaled by the platform radius \[-\];
     /// `f64::INFINITY` at a singularity.
     pub condition_number: Real,
-    /// Smallest singular value of the scaled J1 [rad/m].
+    /// Smallest singular value of the scaled J1 \[rad/m\].
     pub sigma_min: Real,
-    /// Largest singular value of the scaled J1 [rad/m] (infinite at a serial singularity).
+    /// Largest singular value of the scaled J1 \[rad/m\] (infinite at a serial singularity).
     pub sigma_max: Real,
-    /// Per leg, |sin| of the angle between the proximal and distal arms [-].
+    /// Per leg, |sin| of the angle between the proximal and distal arms \[-\].
     pub leg_sine: Vec<Real>,
 }
 

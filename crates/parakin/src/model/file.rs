@@ -7,18 +7,18 @@ use super::samples;
 use crate::error::{Error, Result};
 use crate::math::{Pose, Vector2};
 
-/// One `[[leg]]` table of a robot file. Optional dynamics keys default to the `paper` values.
+/// One `[\[leg\]]` table of a robot file. Optional dynamics keys default to the `paper` values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct LegEntry {
-    /// A_i [m].
+    /// A_i \[m\].
     pub base: [f64; 2],
-    /// b_i [m], platform coordinates.
+    /// b_i \[m\], platform coordinates.
     pub platform: [f64; 2],
-    /// l1 [m].
+    /// l1 \[m\].
     pub proximal: f64,
-    /// l2 [m].
+    /// l2 \[m\].
     pub distal: f64,
     /// +1 or -1.
     pub elbow: i64,
@@ -46,13 +46,13 @@ pub struct LegEntry {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlatformEntry {
-    /// Platform mass [kg] (default 2.0).
+    /// Platform mass \[kg\] (default 2.0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mass: Option<f64>,
-    /// Inertia about the centre of mass [kg m^2] (default 0.02).
+    /// Inertia about the centre of mass \[kg m^2\] (default 0.02).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inertia: Option<f64>,
-    /// Centre of mass, platform coordinates [m] (default E).
+    /// Centre of mass, platform coordinates \[m\] (default E).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub com: Option<[f64; 2]>,
     /// A pose `[x, y, psi]` where the robot assembles.
@@ -65,7 +65,7 @@ pub struct PlatformEntry {
 pub struct RobotFile {
     /// The robot's name.
     pub name: String,
-    /// In-plane gravity [m/s^2] (default (0, 0)).
+    /// In-plane gravity \[m/s^2\] (default (0, 0)).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gravity: Option<[f64; 2]>,
     /// The legs, at least three.

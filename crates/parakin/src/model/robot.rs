@@ -7,23 +7,23 @@ use crate::math::{Pose, Real, Vector2};
 /// Dynamics parameters of one leg (SPEC §3–§4). Defaults are the `paper` robot's.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegDynamics {
-    /// Mass of the driven (proximal) arm [kg].
+    /// Mass of the driven (proximal) arm \[kg\].
     pub proximal_mass: Real,
-    /// Distance of the proximal arm's centre of mass from A_i [m].
+    /// Distance of the proximal arm's centre of mass from A_i \[m\].
     pub proximal_com: Real,
-    /// Inertia of the proximal arm about its centre of mass [kg m^2].
+    /// Inertia of the proximal arm about its centre of mass \[kg m^2\].
     pub proximal_inertia: Real,
-    /// Mass of the distal arm [kg].
+    /// Mass of the distal arm \[kg\].
     pub distal_mass: Real,
-    /// Distance of the distal arm's centre of mass from B_i [m].
+    /// Distance of the distal arm's centre of mass from B_i \[m\].
     pub distal_com: Real,
-    /// Inertia of the distal arm about its centre of mass [kg m^2].
+    /// Inertia of the distal arm about its centre of mass \[kg m^2\].
     pub distal_inertia: Real,
-    /// Drive rotor inertia reflected to the drive axis [kg m^2].
+    /// Drive rotor inertia reflected to the drive axis \[kg m^2\].
     pub rotor_inertia: Real,
-    /// Viscous friction at the drive [N m s/rad].
+    /// Viscous friction at the drive \[N m s/rad\].
     pub friction: Real,
-    /// Torque limit of the drive [N m].
+    /// Torque limit of the drive \[N m\].
     pub torque_limit: Real,
 }
 
@@ -46,11 +46,11 @@ impl Default for LegDynamics {
 /// Dynamics parameters of the platform.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlatformDynamics {
-    /// Platform mass [kg].
+    /// Platform mass \[kg\].
     pub mass: Real,
-    /// Platform inertia about its centre of mass [kg m^2].
+    /// Platform inertia about its centre of mass \[kg m^2\].
     pub inertia: Real,
-    /// Centre of mass in platform coordinates [m].
+    /// Centre of mass in platform coordinates \[m\].
     pub com: Vector2<Real>,
 }
 
@@ -63,13 +63,13 @@ impl Default for PlatformDynamics {
 /// One RRR leg (SPEC §2): base joint A_i, proximal arm l1, elbow B_i, distal arm l2, platform joint C_i.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Leg {
-    /// Base joint A_i in the base frame [m]; the drive axis.
+    /// Base joint A_i in the base frame \[m\]; the drive axis.
     pub base: Vector2<Real>,
-    /// Platform joint b_i in platform coordinates [m]: C_i = E + Rot(psi) b_i.
+    /// Platform joint b_i in platform coordinates \[m\]: C_i = E + Rot(psi) b_i.
     pub platform: Vector2<Real>,
-    /// Proximal (driven) arm length l1 [m].
+    /// Proximal (driven) arm length l1 \[m\].
     pub proximal: Real,
-    /// Distal arm length l2 [m].
+    /// Distal arm length l2 \[m\].
     pub distal: Real,
     /// Working mode e_i: +1 puts B_i left of the directed line A_i -> C_i, -1 right.
     pub elbow: Real,
@@ -202,7 +202,7 @@ impl Robot {
         &self.name
     }
 
-    /// In-plane gravity [m/s^2].
+    /// In-plane gravity \[m/s^2\].
     #[must_use]
     pub fn gravity(&self) -> Vector2<Real> {
         self.gravity
@@ -232,7 +232,7 @@ impl Robot {
         self.home
     }
 
-    /// The platform radius max |b_i| [m], used to scale rotations into lengths.
+    /// The platform radius max |b_i| \[m\], used to scale rotations into lengths.
     #[must_use]
     pub fn characteristic_length(&self) -> Real {
         self.characteristic_length

@@ -60,3 +60,19 @@ pub fn ring(n: usize) -> Robot {
     )
     .expect("the ring sample robots are valid")
 }
+
+/// A smooth test motion shared by tests, benchmarks and the demo: a circle of radius `radius` \[m\]
+/// through the home position, traversed at `rate` \[rad/s\] (so at speed radius x rate), with the
+/// orientation following a slow sine trend psi = home_psi + 0.2 sin(0.7 t). Returns the pose, its
+/// velocity and its acceleration at time `t` \[s\].
+#[must_use]
+pub fn circle_motion(robot: &Robot, radius: Real, rate: Real, t: Real) -> (Pose, Pose, Pose) {
+    let h = robot.home();
+    let (s, c) = (rate * t).sin_cos();
+    let (amp, w) = (0.2, 0.7);
+    let (sp, cp) = (w * t).sin_cos();
+    let x = Pose::new(h.x + radius * (c - 1.0), h.y + radius * s, h.z + amp * sp);
+    let v = Pose::new(-radius * rate * s, radius * rate * c, amp * w * cp);
+    let a = Pose::new(-radius * rate * rate * c, -radius * rate * rate * s, -amp * w * w * sp);
+    (x, v, a)
+}

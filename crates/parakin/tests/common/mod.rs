@@ -87,15 +87,7 @@ pub fn closure_residual(robot: &Robot, x: &Pose) -> f64 {
     parakin::kinematics::loop_closure(robot, &z, &ik.q1()).unwrap().norm()
 }
 
-/// A smooth test trajectory: a circle of radius `r` about home at angular rate `w` with a sine
-/// trend of psi; returns (pose, velocity, acceleration) at time t.
+/// The shared smooth test motion (see `parakin::model::samples::circle_motion`).
 pub fn circle(robot: &Robot, r: f64, w: f64, t: f64) -> (Pose, Pose, Pose) {
-    let h = robot.home();
-    let (s, c) = (w * t).sin_cos();
-    let psi_amp = 0.2;
-    let pw = 0.7;
-    let x = Pose::new(h.x + r * (c - 1.0), h.y + r * s, h.z + psi_amp * (pw * t).sin());
-    let v = Pose::new(-r * w * s, r * w * c, psi_amp * pw * (pw * t).cos());
-    let a = Pose::new(-r * w * w * c, -r * w * w * s, -psi_amp * pw * pw * (pw * t).sin());
-    (x, v, a)
+    parakin::model::samples::circle_motion(robot, r, w, t)
 }

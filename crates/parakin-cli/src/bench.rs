@@ -1,0 +1,284 @@
+//! `parakin bench`: times the real-time operations on the `paper` robot, and how the step cost grows
+//! with the number of legs, beside a generic peer — the same Newton problem through the
+//! `levenberg-marquardt` crate — run in the same process (SPEC §7 fixes the JSON shape).
+//!
+//! How it measures: each operation runs over a precomputed trajectory (the shared circle motion at
+//! Ts = 2 ms). The median is over batches of [`BATCH`] calls (per-call mean of each batch); the
+//! worst case is the slowest *single* call, timed one by one, and so includes the timer's own cost
+//! (reported as `timer_overhead_ns`).
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use anyhow::Result;
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use nalgebra::{DMatrix, DVector, Dyn, Owned, Vector3};
+use parakin::direct::{
+    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Newton, NewtonOptions,
+    NewtonReduced, Sample,
+};
+use parakin::kinematics::{inverse_kinematics, inverse_kinematics_into, jacobian_into, loop_closure, phi_z};
+use parakin::model::samples::circle_motion;
+use parakin::{Pose, Robot};
+
+use crate::cli::BenchArgs;
+
+/// Calls per timed batch for the median.
+pub const BATCH: usize = 16;
+
+/// One benchmark's figures.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Figure {
+    /// Name (peers end in `_peer`).
+    pub name: String,
+    /// Median time per call \[ns\].
+    pub median_ns: f64,
+    /// Slowest single call \[ns\] (includes the timer overhead, and any preemption by the OS).
+    pub worst_ns: f64,
+    /// 99.9th percentile of single calls \[ns\] (includes the timer overhead).
+    pub p999_ns: f64,
+    /// Number of timed calls.
+    pub iterations: usize,
+}
+
+/// A trajectory fixture: poses and drive angles at Ts.
+#[derive(Debug, Clone)]
+pub struct Fixture {
+    /// Sampling period \[s\].
+    pub ts: f64,
+    /// True poses.
+    pub poses: Vec<Pose>,
+    /// Drive angles q1 = f1(x) of each pose.
+    pub q: Vec<Vec<f64>>,
+}
+
+impl Fixture {
+    /// `samples` samples of the shared circle motion (0.08 m radius, 2 rad/s) at Ts = 2 ms.
+    #[must_use]
+    pub fn new(robot: &Robot, samples: usize) -> Self {
+        let ts = 0.002;
+        let poses: Vec<Pose> =
+            (0..samples).map(|k| circle_motion(robot, 0.08, 2.0, k as f64 * ts).0).collect();
+        let q = poses
+            .iter()
+            .map(|x| inverse_kinematics(robot, x).expect("the fixture is reachable").q1())
+            .collect();
+        Self { ts, poses, q }
+    }
+}
+
+/// Times `f(i)` for `calls` calls (rounded up to whole batches) and for the worst single call.
+pub fn measure(name: &str, calls: usize, mut f: impl FnMut(usize)) -> Figure {
+    let batches = calls.div_ceil(BATCH).max(1);
+    for i in 0..BATCH * 8 {
+        f(i);
+    }
+    let mut per_call = Vec::with_capacity(batches);
+    let mut i = 0;
+    for _ in 0..batches {
+        let t0 = Instant::now();
+        for _ in 0..BATCH {
+            f(i);
+            i += 1;
+        }
+        per_call.push(t0.elapsed().as_nanos() as f64 / BATCH as f64);
+    }
+    let mut single = Vec::with_capacity(batches * BATCH);
+    for _ in 0..batches * BATCH {
+        let t0 = Instant::now();
+        f(i);
+        single.push(t0.elapsed().as_nanos() as f64);
+        i += 1;
+    }
+    per_call.sort_by(f64::total_cmp);
+    single.sort_by(f64::total_cmp);
+    Figure {
+        name: name.to_string(),
+        median_ns: per_call[per_call.len() / 2],
+        worst_ns: single[single.len() - 1],
+        p999_ns: single[(single.len() * 999) / 1000],
+        iterations: 2 * batches * BATCH,
+    }
+}
+
+/// The timer's own cost: the median of timing nothing \[ns\].
+#[must_use]
+pub fn timer_overhead() -> f64 {
+    let mut v: Vec<f64> = (0..10_000)
+        .map(|_| {
+            let t0 = Instant::now();
+            t0.elapsed().as_nanos() as f64
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// The paper's Newton problem (eqs. 16–19: min |f(Z, q1)|^2 over Z) for the generic peer solver.
+#[derive(Debug)]
+pub struct LmProblem<'a> {
+    /// The robot.
+    pub robot: &'a Robot,
+    /// Measured drive angles.
+    pub q: Vec<f64>,
+    /// The unknowns Z = [x; q2].
+    pub z: DVector<f64>,
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for LmProblem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+    fn set_params(&mut self, z: &DVector<f64>) {
+        self.z.copy_from(z);
+    }
+    fn params(&self) -> DVector<f64> {
+        self.z.clone()
+    }
+    fn residuals(&self) -> Option<DVector<f64>> {
+        loop_closure(self.robot, self.z.as_slice(), &self.q).ok()
+    }
+    fn jacobian(&self) -> Option<DMatrix<f64>> {
+        phi_z(self.robot, self.z.as_slice()).ok()
+    }
+}
+
+/// Z^(0) = [x; q2(x)] for the peer's start.
+fn z_start(robot: &Robot, x: &Pose) -> DVector<f64> {
+    let ik = inverse_kinematics(robot, x).expect("reachable start");
+    let mut z = vec![x.x, x.y, x.z];
+    z.extend(ik.q2());
+    DVector::from_vec(z)
+}
+
+/// Runs every benchmark; `scale` multiplies the number of calls.
+#[must_use]
+pub fn run_all(scale: f64) -> Vec<Figure> {
+    let calls = |base: f64| ((base * scale) as usize).max(BATCH);
+    let robot = Robot::builtin("paper").expect("built in");
+    let fx = Fixture::new(&robot, 1000);
+    let m = fx.poses.len();
+    let mut out = Vec::new();
+    let mut q = vec![0.0; robot.n_legs()];
+    out.push(measure("ik", calls(4e5), |i| {
+        let _ = black_box(inverse_kinematics_into(&robot, black_box(&fx.poses[i % m]), &mut q));
+    }));
+    let mut rows = vec![Vector3::zeros(); robot.n_legs()];
+    out.push(measure("jacobian", calls(4e5), |i| {
+        let _ = black_box(jacobian_into(&robot, black_box(&fx.poses[i % m]), &mut rows));
+    }));
+    out.push(step_figure("feedback_step", &robot, &fx, calls(4e5), |r| {
+        Box::new(Feedback::new(r, FeedbackOptions::default()).expect("valid"))
+    }));
+    out.push(step_figure("feedforward_step", &robot, &fx, calls(4e5), |r| {
+        Box::new(Feedforward::new(r, FeedforwardOptions::default()).expect("valid"))
+    }));
+    let mut newton = Newton::new(&robot, NewtonOptions::default());
+    let home = robot.home();
+    out.push(measure("newton_warm", calls(1e5), |i| {
+        let k = 1 + i % (m - 1);
+        black_box(newton.solve(&fx.q[k], &fx.poses[k - 1]));
+    }));
+    out.push(measure("newton_home", calls(5e4), |i| {
+        black_box(newton.solve(&fx.q[i % m], &home));
+    }));
+    let mut reduced = NewtonReduced::new(&robot, NewtonOptions::default());
+    out.push(measure("newton_x_warm", calls(1e5), |i| {
+        let k = 1 + i % (m - 1);
+        black_box(reduced.solve(&fx.q[k], &fx.poses[k - 1]));
+    }));
+    out.push(measure("newton_x_home", calls(5e4), |i| {
+        black_box(reduced.solve(&fx.q[i % m], &home));
+    }));
+    // The peer: Levenberg–Marquardt (levenberg-marquardt crate, dynamic nalgebra matrices) on the
+    // same least-squares problem with Phi_Z, to comparable tolerances.
+    let lm = || LevenbergMarquardt::new().with_ftol(1e-14).with_xtol(1e-14).with_gtol(1e-14);
+    let starts_warm: Vec<DVector<f64>> =
+        (0..m).map(|k| z_start(&robot, &fx.poses[k.saturating_sub(1)])).collect();
+    let start_home = z_start(&robot, &home);
+    out.push(measure("newton_warm_lm_peer", calls(1e4), |i| {
+        let k = 1 + i % (m - 1);
+        let p = LmProblem { robot: &robot, q: fx.q[k].clone(), z: starts_warm[k].clone() };
+        black_box(lm().minimize(p));
+    }));
+    out.push(measure("newton_home_lm_peer", calls(5e3), |i| {
+        let p = LmProblem { robot: &robot, q: fx.q[i % m].clone(), z: start_home.clone() };
+        black_box(lm().minimize(p));
+    }));
+    for n in 3..=8 {
+        let ring = Robot::builtin(&format!("ring{n}")).expect("built in");
+        let rf = Fixture::new(&ring, 500);
+        out.push(step_figure(&format!("feedback_step_n{n}"), &ring, &rf, calls(1e5), |r| {
+            Box::new(Feedback::new(r, FeedbackOptions::default()).expect("valid"))
+        }));
+        let mut newton = Newton::new(&ring, NewtonOptions::default());
+        let len = rf.poses.len();
+        out.push(measure(&format!("newton_warm_n{n}"), calls(5e4), |i| {
+            let k = 1 + i % (len - 1);
+            black_box(newton.solve(&rf.q[k], &rf.poses[k - 1]));
+        }));
+    }
+    out
+}
+
+/// Times one estimator step along the fixture, restarting at its end.
+fn step_figure<'r>(
+    name: &str,
+    robot: &'r Robot,
+    fx: &Fixture,
+    calls: usize,
+    make: impl Fn(&'r Robot) -> Box<dyn DirectKinematics + 'r>,
+) -> Figure {
+    let mut est = make(robot);
+    let m = fx.poses.len();
+    est.reset(fx.poses[0], &fx.q[0]);
+    measure(name, calls, |i| {
+        let k = i % m;
+        if k == 0 {
+            est.reset(fx.poses[0], &fx.q[0]);
+            return;
+        }
+        let s = Sample { q: &fx.q[k], dq: None, ddq: None, desired: Some(fx.poses[k]) };
+        black_box(est.step(black_box(&s)));
+    })
+}
+
+fn find<'a>(figs: &'a [Figure], name: &str) -> Option<&'a Figure> {
+    figs.iter().find(|f| f.name == name)
+}
+
+/// Runs `parakin bench`.
+pub fn run(args: &BenchArgs) -> Result<()> {
+    if !(args.scale.is_finite() && args.scale > 0.0) {
+        anyhow::bail!("--scale must be positive, got {}", args.scale);
+    }
+    let overhead = timer_overhead();
+    let figs = run_all(args.scale);
+    if args.json {
+        let json = serde_json::json!({ "benchmarks": figs, "timer_overhead_ns": overhead, "batch": BATCH });
+        println!("{json}");
+        return Ok(());
+    }
+    println!(
+        "{:<24} {:>12} {:>12} {:>12} {:>10}",
+        "benchmark", "median [ns]", "p99.9 [ns]", "worst [ns]", "calls"
+    );
+    for f in &figs {
+        println!(
+            "{:<24} {:>12.1} {:>12.0} {:>12.0} {:>10}",
+            f.name, f.median_ns, f.p999_ns, f.worst_ns, f.iterations
+        );
+    }
+    println!("timer overhead (in every worst case): {overhead:.0} ns; medians over batches of {BATCH} calls");
+    for (ours, peer) in [("newton_warm", "newton_warm_lm_peer"), ("newton_home", "newton_home_lm_peer")] {
+        if let (Some(a), Some(b)) = (find(&figs, ours), find(&figs, peer)) {
+            println!("{peer} / {ours}: {:.1}x (medians)", b.median_ns / a.median_ns);
+        }
+    }
+    for (a, b) in [("newton_x_warm", "newton_warm"), ("newton_x_home", "newton_home")] {
+        if let (Some(x), Some(y)) = (find(&figs, a), find(&figs, b)) {
+            println!("{a} / {b}: {:.2} (medians)", x.median_ns / y.median_ns);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,131 @@
+//! Argument definitions (clap derive), SPEC §7.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// Kinematics and direct kinematics for the path control of planar redundant parallel robots.
+#[derive(Debug, Parser)]
+#[command(name = "parakin", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The main job: the paper's scenario end to end, built in.
+    Run(RunArgs),
+    /// Robot files: print a built-in robot or a validated file.
+    Robot {
+        /// What to do with the robot.
+        #[command(subcommand)]
+        action: RobotAction,
+    },
+    /// Inverse kinematics: a poses CSV to a joints CSV (eq. 22, eq. 23).
+    Ik(IkArgs),
+    /// Direct kinematics: a joints CSV to a poses CSV (Newton, feedforward or feedback).
+    Fk(FkArgs),
+    /// Time the real-time operations (median and worst case, with a generic peer solver).
+    Bench(BenchArgs),
+}
+
+/// `parakin robot ...`
+#[derive(Debug, Subcommand)]
+pub enum RobotAction {
+    /// Print a robot as a robot file (SPEC §4).
+    Show {
+        /// A built-in name (paper, paper3, ring3..ring8) or a robot file.
+        robot: String,
+    },
+}
+
+/// `parakin run`
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Output folder.
+    #[arg(long, default_value = "parakin-out")]
+    pub output: PathBuf,
+}
+
+/// `parakin ik`
+#[derive(Debug, Args)]
+pub struct IkArgs {
+    /// A built-in robot name or a robot file.
+    #[arg(long)]
+    pub robot: String,
+    /// Poses CSV: t,x,y,psi [,vx,vy,omega [,ax,ay,alpha]] (a trajectory CSV works).
+    #[arg(long)]
+    pub input: PathBuf,
+    /// Joints CSV to write: t,q1..qn [,dq1..dqn [,ddq1..ddqn]].
+    #[arg(long)]
+    pub output: PathBuf,
+}
+
+/// The direct-kinematics methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Method {
+    /// Newton's method on Z = [x; q2] (eqs. 17–21).
+    Newton,
+    /// Gauss–Newton on x alone with the distance constraints (same least-squares pose).
+    #[value(name = "newton-x")]
+    NewtonX,
+    /// The feedforward estimator (eq. 26); needs --desired.
+    Feedforward,
+    /// The feedback estimator (eq. 35); --gain 0 is eq. (27).
+    Feedback,
+}
+
+/// `parakin fk`
+#[derive(Debug, Args)]
+pub struct FkArgs {
+    /// A built-in robot name or a robot file.
+    #[arg(long)]
+    pub robot: String,
+    /// Joints CSV: t,q1..qn [,dq1..dqn [,ddq1..ddqn]].
+    #[arg(long)]
+    pub input: PathBuf,
+    /// Poses CSV to write: t,x,y,psi [,vx,vy,omega [,ax,ay,alpha]],status.
+    #[arg(long)]
+    pub output: PathBuf,
+    /// Direct-kinematics method.
+    #[arg(long, value_enum, default_value = "newton")]
+    pub method: Method,
+    /// Feedback gain K [1/s]: one number (K = k I) or n comma-separated numbers.
+    #[arg(long, default_value = "10")]
+    pub gain: String,
+    /// Sampling period Ts [s] (default: the spacing of the input's t column, which must be uniform).
+    #[arg(long)]
+    pub ts: Option<f64>,
+    /// Desired trajectory CSV (t,x,y,psi,...) for the feedforward estimator, sampled as the input.
+    #[arg(long)]
+    pub desired: Option<PathBuf>,
+    /// Start pose x,y,psi (default: the robot's home; feedforward: the first desired pose).
+    #[arg(long, allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// Newton: stop when |dZ| <= epsilon [m, rad].
+    #[arg(long, default_value_t = 1e-12)]
+    pub epsilon: f64,
+    /// Newton: most steps per sample.
+    #[arg(long, default_value_t = 50)]
+    pub max_iterations: u32,
+    /// Feedback: remove the one-sample lead of eq. (35) (compare with the previous sample).
+    #[arg(long)]
+    pub compensate_lead: bool,
+    /// A drive moving more than this between samples is flagged as a jump and not used [rad].
+    #[arg(long, default_value_t = 1.0)]
+    pub max_drive_step: f64,
+}
+
+/// `parakin bench`
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Print one JSON object (SPEC §7) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Scale the number of timed calls (1.0 is about 10 s in all).
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f64,
+}

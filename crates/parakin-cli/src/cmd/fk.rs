@@ -1,0 +1,194 @@
+//! `parakin fk`: joints CSV -> poses CSV by Newton's method, the feedforward or the feedback
+//! estimator (SPEC §7). Measurement faults are flagged in the `status` column and the run goes on;
+//! a file that cannot be read is an error.
+
+use anyhow::{Result, bail};
+use parakin::Pose;
+use parakin::direct::{
+    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Gain, Newton,
+    NewtonOptions, NewtonReduced, Sample, Status,
+};
+
+use super::{num, numbered, parse_pose};
+use crate::cli::{FkArgs, Method};
+use crate::output::{Table, write_csv};
+
+/// Relative tolerance of "uniformly spaced" and of matching sample times.
+const TIME_TOL: f64 = 1e-6;
+
+fn gains(text: &str, n: usize) -> Result<Gain> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("--gain '{text}' is not a number or a comma-separated list"))?;
+    match v.len() {
+        1 => Ok(Gain::Uniform(v[0])),
+        len if len == n => Ok(Gain::PerDrive(v)),
+        len => bail!("--gain has {len} values: give one (K = k I) or one per drive ({n})"),
+    }
+}
+
+fn sampling_period(args: &FkArgs, t: &[f64], table: &Table) -> Result<Option<f64>> {
+    if let Some(ts) = args.ts {
+        if !(ts.is_finite() && ts > 0.0) {
+            bail!("--ts must be a positive number of seconds, got {ts}");
+        }
+        return Ok(Some(ts));
+    }
+    if t.len() < 2 {
+        return Ok(None);
+    }
+    let ts = t[1] - t[0];
+    for k in 2..t.len() {
+        let step = t[k] - t[k - 1];
+        if (step - ts).abs() > TIME_TOL * ts {
+            bail!(
+                "{} line {}: the samples are not uniformly spaced (step {step} s, first step {ts} s); give --ts",
+                table.file,
+                table.line(k)
+            );
+        }
+    }
+    Ok(Some(ts))
+}
+
+/// Runs `parakin fk`.
+pub fn run(args: &FkArgs) -> Result<()> {
+    let robot = crate::load_robot(&args.robot)?;
+    let n = robot.n_legs();
+    let table = Table::read(&args.input)?;
+    let t = table.times()?;
+    let q_names = numbered("q", n);
+    table.require(&q_names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
+    let dq_names = numbered("dq", n);
+    let ddq_names = numbered("ddq", n);
+    let has_dq = table.group(&dq_names)?;
+    let has_ddq = table.group(&ddq_names)?;
+    if has_ddq && !has_dq {
+        bail!("{}: has ddq columns but no dq columns", table.file);
+    }
+    let read = |names: &[String]| -> Result<Vec<Vec<f64>>> {
+        (0..table.len()).map(|row| names.iter().map(|c| table.number(row, c)).collect()).collect()
+    };
+    let q = read(&q_names)?;
+    let dq = if has_dq { Some(read(&dq_names)?) } else { None };
+    let ddq = if has_ddq { Some(read(&ddq_names)?) } else { None };
+    // Only the estimators need Ts; Newton takes any sample times.
+    let ts_result = sampling_period(args, &t, &table);
+    let ts = ts_result.as_ref().ok().copied().flatten();
+    let need_ts = || -> Result<f64> {
+        match &ts_result {
+            Err(e) => bail!("{e}"),
+            Ok(None) => bail!("{}: one sample gives no sampling period; give --ts", table.file),
+            Ok(Some(ts)) => Ok(*ts),
+        }
+    };
+
+    let desired: Option<Vec<Pose>> = match &args.desired {
+        None => None,
+        Some(path) => {
+            let d = Table::read(path)?;
+            let td = d.times()?;
+            d.require(&["x", "y", "psi"].map(String::from), " (a trajectory has t,x,y,psi,...)")?;
+            if d.len() < table.len() {
+                bail!("{}: {} samples, the joints file has {}", d.file, d.len(), table.len());
+            }
+            for (row, (a, b)) in t.iter().zip(&td).enumerate() {
+                if (a - b).abs() > TIME_TOL * ts.unwrap_or(1.0) {
+                    bail!("{} line {}: t = {b} where {} has t = {a}", d.file, d.line(row), table.file);
+                }
+            }
+            Some(
+                (0..table.len())
+                    .map(|r| Ok(Pose::new(d.finite(r, "x")?, d.finite(r, "y")?, d.finite(r, "psi")?)))
+                    .collect::<Result<_>>()?,
+            )
+        }
+    };
+    let start = match (&args.start, args.method, &desired) {
+        (Some(s), ..) => parse_pose(s, "--start")?,
+        (None, Method::Feedforward, Some(d)) => d[0],
+        _ => robot.home(),
+    };
+    let newton_opts = NewtonOptions { epsilon: args.epsilon, max_iterations: args.max_iterations };
+    if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
+        bail!("--epsilon must be positive, got {}", args.epsilon);
+    }
+    let mut estimator: Box<dyn DirectKinematics + '_> = match args.method {
+        Method::Newton => Box::new(Newton::new(&robot, newton_opts)),
+        Method::NewtonX => Box::new(NewtonReduced::new(&robot, newton_opts)),
+        Method::Feedforward => {
+            if desired.is_none() {
+                bail!("--method feedforward needs --desired trajectory.csv (eq. 26 uses the desired pose)");
+            }
+            Box::new(Feedforward::new(
+                &robot,
+                FeedforwardOptions { ts: need_ts()?, max_drive_step: args.max_drive_step },
+            )?)
+        }
+        Method::Feedback => Box::new(Feedback::new(
+            &robot,
+            FeedbackOptions {
+                ts: need_ts()?,
+                gain: gains(&args.gain, n)?,
+                max_drive_step: args.max_drive_step,
+                compensate_lead: args.compensate_lead,
+            },
+        )?),
+    };
+    let is_newton = matches!(args.method, Method::Newton | Method::NewtonX);
+    let mut header: Vec<String> = ["t", "x", "y", "psi"].map(String::from).to_vec();
+    let write_v = is_newton && has_dq;
+    let write_a = is_newton && has_ddq;
+    if write_v {
+        header.extend(["vx", "vy", "omega"].map(String::from));
+    }
+    if write_a {
+        header.extend(["ax", "ay", "alpha"].map(String::from));
+    }
+    header.push("status".into());
+
+    estimator.reset(start, &q[0]);
+    let mut rows = Vec::with_capacity(table.len());
+    let mut flagged = 0usize;
+    for k in 0..table.len() {
+        let status = if k == 0 && !is_newton {
+            // SPEC §7: an estimator's first row is its start pose.
+            match q[0].iter().position(|v| !v.is_finite()) {
+                Some(i) => Status::NonFinite { drive: i + 1 },
+                None => Status::Updated,
+            }
+        } else {
+            let sample = Sample {
+                q: &q[k],
+                dq: dq.as_ref().map(|d| d[k].as_slice()),
+                ddq: ddq.as_ref().map(|d| d[k].as_slice()),
+                desired: desired.as_ref().map(|d| d[k]),
+            };
+            estimator.step(&sample)
+        };
+        flagged += usize::from(!status.is_ok());
+        let x = estimator.pose();
+        let mut out = vec![num(t[k]), num(x.x), num(x.y), num(x.z)];
+        let blank = || vec![String::new(); 3];
+        if write_v {
+            let v = estimator.velocity().filter(|_| status.is_ok());
+            out.extend(v.map_or_else(blank, |v| v.iter().map(|c| num(*c)).collect()));
+        }
+        if write_a {
+            let a = estimator.acceleration().filter(|_| status.is_ok());
+            out.extend(a.map_or_else(blank, |a| a.iter().map(|c| num(*c)).collect()));
+        }
+        out.push(status.to_string());
+        rows.push(out);
+    }
+    write_csv(&args.output, &header, &rows)?;
+    eprintln!(
+        "fk: {} samples by {} on robot '{}'; {flagged} flagged in the status column",
+        table.len(),
+        estimator.name(),
+        robot.name()
+    );
+    Ok(())
+}

@@ -1,0 +1,46 @@
+//! One module per subcommand; [`dispatch`] runs the parsed command line.
+
+pub mod fk;
+pub mod ik;
+pub mod robot;
+pub mod run;
+
+use anyhow::Result;
+
+use crate::cli::{Cli, Command, RobotAction};
+
+/// Runs a parsed command line.
+pub fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Robot { action: RobotAction::Show { robot } } => robot::show(&robot),
+        Command::Ik(args) => ik::run(&args),
+        Command::Fk(args) => fk::run(&args),
+        Command::Bench(args) => crate::bench::run(&args),
+    }
+}
+
+/// Formats a number for CSV output: the shortest text that reads back to the same `f64`.
+#[must_use]
+pub fn num(v: f64) -> String {
+    format!("{v}")
+}
+
+/// Column names `prefix1..prefixn`.
+#[must_use]
+pub fn numbered(prefix: &str, n: usize) -> Vec<String> {
+    (1..=n).map(|i| format!("{prefix}{i}")).collect()
+}
+
+/// Parses `x,y,psi`.
+pub fn parse_pose(text: &str, what: &str) -> Result<parakin::Pose> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("{what} '{text}' is not three numbers x,y,psi"))?;
+    if v.len() != 3 || !v.iter().all(|x| x.is_finite()) {
+        anyhow::bail!("{what} '{text}' is not three finite numbers x,y,psi");
+    }
+    Ok(parakin::Pose::new(v[0], v[1], v[2]))
+}

@@ -1,0 +1,7 @@
+//! File formats: CSV tables with located errors (SPEC §5) and atomic writes (no partial output).
+
+mod table;
+mod write;
+
+pub use table::Table;
+pub use write::{write_atomic, write_csv};

@@ -1,0 +1,319 @@
+//! End-to-end: the built binary on files in temporary folders (issues 2 and 3), including bad
+//! files, which must give one clear line, a non-zero exit and no output file.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use parakin::kinematics::inverse_kinematics;
+use parakin::model::samples::circle_motion;
+use parakin::{Pose, Robot};
+
+fn parakin(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_parakin")).args(args).current_dir(dir).output().expect("the binary runs")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(out.status.success(), "failed: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+/// A failing run: exit code 1, exactly one line on stderr, which contains each of `needles`.
+fn fails(out: &Output, needles: &[&str]) {
+    assert_eq!(out.status.code(), Some(1), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.starts_with("parakin: error: "), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "'{n}' not in: {err}");
+    }
+    assert!(!err.contains("panicked"));
+}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().unwrap()
+}
+
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let h = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r.records().map(|x| x.unwrap().iter().map(String::from).collect()).collect();
+    (h, rows)
+}
+
+/// Writes the test motion as a trajectory CSV.
+fn write_trajectory(path: &Path, ts: f64, steps: usize) {
+    let robot = Robot::builtin("paper").unwrap();
+    let mut s = String::from("t,x,y,psi,vx,vy,omega,ax,ay,alpha\n");
+    for k in 0..=steps {
+        let t = k as f64 * ts;
+        let (x, v, a) = circle_motion(&robot, 0.08, 2.0, t);
+        let f: Vec<String> = x.iter().chain(v.iter()).chain(a.iter()).map(|c| c.to_string()).collect();
+        s += &format!("{t},{}\n", f.join(","));
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+#[test]
+fn robot_show_round_trips() {
+    let d = tmp();
+    let text = ok(&parakin(&["robot", "show", "paper"], d.path()));
+    assert!(text.contains("[[leg]]") && text.contains("home = [0.5, 0.5, 0.0]"));
+    assert_eq!(Robot::from_toml_str(&text).unwrap(), Robot::builtin("paper").unwrap());
+    std::fs::write(d.path().join("r.toml"), &text).unwrap();
+    assert_eq!(ok(&parakin(&["robot", "show", "r.toml"], d.path())), text);
+}
+
+#[test]
+fn robot_show_bad_files() {
+    let d = tmp();
+    let good = Robot::builtin("paper").unwrap().to_toml();
+    std::fs::write(d.path().join("bad.toml"), good.replacen("elbow = 1", "elbow = 3", 1)).unwrap();
+    fails(
+        &parakin(&["robot", "show", "bad.toml"], d.path()),
+        &["bad.toml: leg 1: elbow must be +1 or -1, got 3"],
+    );
+    std::fs::write(d.path().join("syntax.toml"), good.replacen("distal = 0.45", "distal = [", 1)).unwrap();
+    fails(&parakin(&["robot", "show", "syntax.toml"], d.path()), &["syntax.toml: line ", "column"]);
+    fails(&parakin(&["robot", "show", "nosuch"], d.path()), &["neither a built-in robot", "paper"]);
+}
+
+#[test]
+fn ik_writes_joints_with_velocities_and_accelerations() {
+    let d = tmp();
+    write_trajectory(&d.path().join("traj.csv"), 0.01, 300);
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], d.path()));
+    let (h, rows) = read_csv(&d.path().join("joints.csv"));
+    assert_eq!(h.join(","), "t,q1,q2,q3,q4,dq1,dq2,dq3,dq4,ddq1,ddq2,ddq3,ddq4");
+    assert_eq!(rows.len(), 301);
+    let robot = Robot::builtin("paper").unwrap();
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    for (k, row) in rows.iter().enumerate() {
+        let x = circle_motion(&robot, 0.08, 2.0, k as f64 * 0.01).0;
+        let q = inverse_kinematics(&robot, &x).unwrap().q1();
+        for i in 0..4 {
+            // Unwrapped, so equal modulo 2 pi; continuous along the file.
+            assert!(parakin::math::wrap_angle(num(&row[1 + i]) - q[i]).abs() < 1e-13);
+            if k > 0 {
+                assert!((num(&row[1 + i]) - num(&rows[k - 1][1 + i])).abs() < 0.5);
+            }
+        }
+        // dq against central differences of q.
+        if k > 0 && k < 300 {
+            for i in 0..4 {
+                let fd = (num(&rows[k + 1][1 + i]) - num(&rows[k - 1][1 + i])) / 0.02;
+                assert!((num(&row[5 + i]) - fd).abs() < 1e-3 * (1.0 + fd.abs()), "row {k}");
+                let fdd = (num(&rows[k + 1][5 + i]) - num(&rows[k - 1][5 + i])) / 0.02;
+                assert!((num(&row[9 + i]) - fdd).abs() < 1e-2 * (1.0 + fdd.abs()), "row {k}");
+            }
+        }
+    }
+    // Poses only: q columns only.
+    std::fs::write(d.path().join("p.csv"), "t,x,y,psi\n0,0.5,0.5,0\n0.1,0.52,0.5,0.1\n").unwrap();
+    ok(&parakin(&["ik", "--robot", "paper3", "--input", "p.csv", "--output", "q.csv"], d.path()));
+    assert_eq!(read_csv(&d.path().join("q.csv")).0.join(","), "t,q1,q2,q3");
+}
+
+#[test]
+fn ik_bad_inputs_leave_no_output() {
+    let d = tmp();
+    let p = d.path();
+    let cases: Vec<(&str, &str, Vec<&str>)> = vec![
+        (
+            "unreach.csv",
+            "t,x,y,psi\n0,0.5,0.5,0\n0.1,1.2,0.5,0\n",
+            vec!["unreach.csv line 3 (t = 0.1)", "leg 1 cannot reach", "0.270470 m beyond"],
+        ),
+        ("text.csv", "t,x,y,psi\n0,0.5,abc,0\n", vec!["text.csv line 2, column 'y': 'abc' is not a number"]),
+        ("nan.csv", "t,x,y,psi\n0,0.5,NaN,0\n", vec!["nan.csv line 2, column 'y'", "not a finite number"]),
+        ("cols.csv", "t,x,y\n0,0.5,0.5\n", vec!["cols.csv: missing column 'psi'"]),
+        ("ragged.csv", "t,x,y,psi\n0,0.5,0.5\n", vec!["ragged.csv: line 2: 3 fields where the header has 4"]),
+        (
+            "time.csv",
+            "t,x,y,psi\n0,0.5,0.5,0\n0,0.5,0.5,0\n",
+            vec!["time.csv line 3: t = 0 does not increase"],
+        ),
+        (
+            "partial.csv",
+            "t,x,y,psi,vx,vy\n0,0.5,0.5,0,0,0\n",
+            vec!["has some of the columns vx,vy,omega but not 'omega'"],
+        ),
+        ("empty.csv", "t,x,y,psi\n", vec!["empty.csv: no data rows"]),
+    ];
+    for (name, text, needles) in cases {
+        std::fs::write(p.join(name), text).unwrap();
+        fails(&parakin(&["ik", "--robot", "paper", "--input", name, "--output", "out.csv"], p), &needles);
+        assert!(!p.join("out.csv").exists(), "{name}: no output file");
+    }
+    fails(
+        &parakin(&["ik", "--robot", "paper", "--input", "none.csv", "--output", "out.csv"], p),
+        &["cannot read none.csv"],
+    );
+    // An existing output survives a failing run; no temporary file is left behind.
+    std::fs::write(p.join("out.csv"), "precious").unwrap();
+    fails(
+        &parakin(&["ik", "--robot", "paper", "--input", "unreach.csv", "--output", "out.csv"], p),
+        &["leg 1"],
+    );
+    assert_eq!(std::fs::read_to_string(p.join("out.csv")).unwrap(), "precious");
+    let leftovers: Vec<PathBuf> = std::fs::read_dir(p)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|f| f.to_string_lossy().contains("parakin-tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+fn fk_round_trip(method: &str, extra: &[&str], tol: f64) {
+    let d = tmp();
+    let p = d.path();
+    write_trajectory(&p.join("traj.csv"), 0.002, 1000);
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], p));
+    let mut args =
+        vec!["fk", "--robot", "paper", "--input", "joints.csv", "--output", "poses.csv", "--method", method];
+    args.extend_from_slice(extra);
+    ok(&parakin(&args, p));
+    let (h, rows) = read_csv(&p.join("poses.csv"));
+    assert_eq!(h[..4].join(","), "t,x,y,psi");
+    assert_eq!(h.last().unwrap(), "status");
+    let (_, traj) = read_csv(&p.join("traj.csv"));
+    assert_eq!(rows.len(), traj.len());
+    let mut worst: f64 = 0.0;
+    for (r, t) in rows.iter().zip(&traj) {
+        assert_eq!(r.last().unwrap(), "ok");
+        for c in 0..4 {
+            worst = worst.max((r[c].parse::<f64>().unwrap() - t[c].parse::<f64>().unwrap()).abs());
+        }
+    }
+    assert!(worst < tol, "{method}: worst {worst}");
+    if method.starts_with("newton") {
+        // With dq and ddq in the input, Newton writes velocities and accelerations (eqs. 20, 21).
+        assert_eq!(h.join(","), "t,x,y,psi,vx,vy,omega,ax,ay,alpha,status");
+        for (r, t) in rows.iter().zip(&traj) {
+            for c in 4..10 {
+                let (a, b) = (r[c].parse::<f64>().unwrap(), t[c].parse::<f64>().unwrap());
+                assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()), "column {c}: {a} vs {b}");
+            }
+        }
+    }
+}
+
+#[test]
+fn fk_newton_recovers_the_trajectory() {
+    fk_round_trip("newton", &[], 1e-12);
+    fk_round_trip("newton-x", &[], 1e-12);
+}
+
+#[test]
+fn fk_estimators_track_the_trajectory() {
+    // The paper's real-time setting: Ts = 0.002 s from the file, K = 10; the measured dq columns
+    // are used. Feedback's one-sample lead is x' Ts = 0.32 mm here.
+    fk_round_trip("feedback", &["--gain", "10"], 6e-4);
+    // Compensated, what is left is the O(Ts^2) term over k Ts: about Ts |x''| / (2 k) = 3e-5 m.
+    fk_round_trip("feedback", &["--gain", "10,10,10,10", "--compensate-lead"], 1e-4);
+    fk_round_trip("feedforward", &["--desired", "traj.csv"], 2e-3);
+}
+
+#[test]
+fn fk_flags_faults_and_carries_on() {
+    let d = tmp();
+    let p = d.path();
+    let robot = Robot::builtin("paper").unwrap();
+    let mut s = String::from("t,q1,q2,q3,q4\n");
+    for k in 0..50 {
+        let x = circle_motion(&robot, 0.08, 2.0, k as f64 * 0.02).0;
+        let mut q = inverse_kinematics(&robot, &x).unwrap().q1();
+        if k == 10 {
+            q[1] = f64::NAN;
+        }
+        if k == 20 {
+            q[3] += 2.5;
+        }
+        s += &format!(
+            "{},{}\n",
+            k as f64 * 0.02,
+            q.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",")
+        );
+    }
+    std::fs::write(p.join("j.csv"), s).unwrap();
+    for method in ["feedback", "newton"] {
+        ok(&parakin(
+            &[
+                "fk",
+                "--robot",
+                "paper",
+                "--input",
+                "j.csv",
+                "--output",
+                "o.csv",
+                "--method",
+                method,
+                "--start",
+                "0.5,0.5,0",
+            ],
+            p,
+        ));
+        let (_, rows) = read_csv(&p.join("o.csv"));
+        assert_eq!(rows[10].last().unwrap(), "nonfinite:q2", "{method}");
+        if method == "feedback" {
+            assert_eq!(rows[20].last().unwrap(), "jump:q4");
+        }
+        assert_eq!(rows[49].last().unwrap(), "ok");
+        assert!(rows.iter().all(|r| r[1..4].iter().all(|v| v.parse::<f64>().unwrap().is_finite())));
+    }
+}
+
+#[test]
+fn fk_bad_inputs() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(p.join("j.csv"), "t,q1,q2,q3\n0,1,2,3\n0.1,1,2,3\n").unwrap();
+    let fk = |extra: &[&str]| {
+        let mut a = vec!["fk", "--robot", "paper", "--input", "j.csv", "--output", "o.csv"];
+        a.extend_from_slice(extra);
+        parakin(&a, p)
+    };
+    fails(&fk(&[]), &["j.csv: missing column 'q4' (robot 'paper' has 4 drives)"]);
+    std::fs::write(p.join("j.csv"), "t,q1,q2,q3,q4\n0,1,2,3,4\n0.1,1,2,3,4\n0.3,1,2,3,4\n").unwrap();
+    fails(&fk(&["--method", "feedback"]), &["j.csv line 4: the samples are not uniformly spaced", "--ts"]);
+    fails(
+        &fk(&["--method", "feedback", "--ts", "0.02", "--gain", "150"]),
+        &["feedback gain k1 = 150 is outside the stability bound 0 <= k < 2/Ts = 100"],
+    );
+    fails(&fk(&["--method", "feedback", "--ts", "0.02", "--gain", "1,2"]), &["--gain has 2 values"]);
+    fails(&fk(&["--method", "feedforward", "--ts", "0.02"]), &["needs --desired"]);
+    fails(&fk(&["--start", "0.5,0.5"]), &["--start '0.5,0.5' is not three finite numbers"]);
+    assert!(!p.join("o.csv").exists());
+}
+
+#[test]
+fn bench_json_has_the_spec_shape() {
+    let d = tmp();
+    let out = ok(&parakin(&["bench", "--json", "--scale", "0.001"], d.path()));
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let list = v["benchmarks"].as_array().unwrap();
+    for name in [
+        "ik",
+        "jacobian",
+        "feedback_step",
+        "feedforward_step",
+        "newton_warm",
+        "newton_home",
+        "newton_warm_lm_peer",
+    ] {
+        let b = list.iter().find(|b| b["name"] == name).unwrap_or_else(|| panic!("{name}"));
+        assert!(b["median_ns"].as_f64().unwrap() > 0.0);
+        assert!(b["worst_ns"].as_f64().unwrap() >= b["median_ns"].as_f64().unwrap() * 0.5);
+        assert!(b["iterations"].as_u64().unwrap() > 0);
+    }
+}
+
+#[test]
+fn run_writes_the_kinematics_demo() {
+    let d = tmp();
+    let out = ok(&parakin(&["run", "--output", "out"], d.path()));
+    assert!(out.contains("feedback") && out.contains("0.002"));
+    let (h, rows) = read_csv(&d.path().join("out/poses-feedback-rt.csv"));
+    assert_eq!(h.join(","), "t,x,y,psi,status");
+    assert_eq!(rows.len(), 3001);
+    let _ = Pose::zeros();
+}
