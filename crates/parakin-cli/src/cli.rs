@@ -28,6 +28,8 @@ pub enum Command {
     Ik(IkArgs),
     /// Direct kinematics: a joints CSV to a poses CSV (Newton, feedforward or feedback).
     Fk(FkArgs),
+    /// Plan a path (path file or G-code) into a trajectory sampled at Ts (eqs. 4–15).
+    Plan(PlanArgs),
     /// Time the real-time operations (median and worst case, with a generic peer solver).
     Bench(BenchArgs),
 }
@@ -117,6 +119,44 @@ pub struct FkArgs {
     /// A drive moving more than this between samples is flagged as a jump and not used [rad].
     #[arg(long, default_value_t = 1.0)]
     pub max_drive_step: f64,
+}
+
+/// `parakin plan`
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// Robot to check the trajectory against (reach, conditioning, drive speeds); a built-in name or a file.
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Path file (SPEC §6), G-code (*.ngc, *.gcode, *.nc), or `demo` (the paper's Fig. 7 path).
+    #[arg(long)]
+    pub path: String,
+    /// Sampling period Ts [s].
+    #[arg(long)]
+    pub ts: f64,
+    /// Trajectory CSV to write: t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment.
+    #[arg(long)]
+    pub output: PathBuf,
+    /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home, or 0.5,0.5).
+    #[arg(long, allow_hyphen_values = true)]
+    pub origin: Option<String>,
+    /// Largest allowed condition number of the scaled J1 along the path.
+    #[arg(long, default_value_t = 100.0)]
+    pub max_condition: f64,
+    /// Stop where the curvature jumps, removing the jumps of the normal acceleration (costs time).
+    #[arg(long)]
+    pub stop_at_curvature_jumps: bool,
+    /// G-code limits: path speed [m/s] (G0 moves at it).
+    #[arg(long, default_value_t = 0.2)]
+    pub speed: f64,
+    /// G-code limits: tangential and centripetal acceleration [m/s^2].
+    #[arg(long, default_value_t = 2.0)]
+    pub accel: f64,
+    /// G-code limits: angular speed [rad/s].
+    #[arg(long, default_value_t = 2.0)]
+    pub omega: f64,
+    /// G-code limits: angular acceleration [rad/s^2].
+    #[arg(long, default_value_t = 10.0)]
+    pub alpha: f64,
 }
 
 /// `parakin bench`

@@ -317,3 +317,44 @@ fn run_writes_the_kinematics_demo() {
     assert_eq!(rows.len(), 3001);
     let _ = Pose::zeros();
 }
+
+#[test]
+fn plan_demo_and_files() {
+    let d = tmp();
+    let p = d.path();
+    let out =
+        parakin(&["plan", "--robot", "paper", "--path", "demo", "--ts", "0.02", "--output", "t.csv"], p);
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("plan: 2 segments, length 0.7758") && err.contains("worst condition number"),
+        "{err}"
+    );
+    let (h, rows) = read_csv(&p.join("t.csv"));
+    assert_eq!(h.join(","), "t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment");
+    assert!(rows.len() > 400);
+    // The trajectory feeds `ik` directly.
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "t.csv", "--output", "j.csv"], p));
+    // G-code with a warning.
+    std::fs::write(p.join("part.ngc"), "G21 G90\nM3 S100\nG1 X10 Y0 F600\nG2 X20 Y0 R5\nM30\n").unwrap();
+    let out =
+        parakin(&["plan", "--robot", "paper", "--path", "part.ngc", "--ts", "0.002", "--output", "g.csv"], p);
+    ok(&out);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("warning: part.ngc: line 2: M3"));
+    // Bad programs and paths: one line, no output.
+    std::fs::write(p.join("bad.ngc"), "G21\nG1 X10 F600\nG7 X1\n").unwrap();
+    fails(
+        &parakin(&["plan", "--path", "bad.ngc", "--ts", "0.002", "--output", "b.csv"], p),
+        &["bad.ngc: line 3: unsupported G-code G7"],
+    );
+    std::fs::write(
+        p.join("far.toml"),
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [1.3, 0.5]\nspeed = 0.1\n",
+    )
+    .unwrap();
+    fails(
+        &parakin(&["plan", "--robot", "paper", "--path", "far.toml", "--ts", "0.02", "--output", "b.csv"], p),
+        &["far.toml on robot 'paper': t = ", "segment 1)"],
+    );
+    assert!(!p.join("b.csv").exists());
+}

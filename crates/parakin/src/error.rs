@@ -130,6 +130,34 @@ pub enum Error {
     /// A sampling period or other option is invalid.
     #[error("{0}")]
     InvalidOption(String),
+    /// A path (file or G-code program) that cannot be planned: where, and why.
+    #[error("{place}: {message}")]
+    Path {
+        /// Where: "segment 3 (arc, line 12)", "line 17", or "path".
+        place: String,
+        /// Why.
+        message: String,
+    },
+    /// A trajectory sample fails a check against the robot.
+    #[error("t = {t} s (sample {sample}, segment {segment}): {source}")]
+    Sample {
+        /// Time of the sample [s].
+        t: f64,
+        /// Sample index k (t = k Ts).
+        sample: u64,
+        /// Segment number, 1-based.
+        segment: usize,
+        /// What is wrong there.
+        source: Box<Error>,
+    },
+    /// A pose is closer to a singularity than allowed.
+    #[error("condition number {condition:.1} exceeds the limit {limit} (too close to a singularity)")]
+    IllConditioned {
+        /// The condition number of the scaled J1.
+        condition: f64,
+        /// The configured limit.
+        limit: f64,
+    },
 }
 
 fn leg_prefix(leg: usize) -> String {

@@ -30,6 +30,7 @@ pub mod error;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod trajectory;
 
 pub use error::{Error, Result};
 pub use math::{Pose, Real};

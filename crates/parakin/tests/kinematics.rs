@@ -286,7 +286,7 @@ fn serial_singularity_is_an_error_not_nan() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: common::cases(64), ..ProptestConfig::default() })]
 
     /// Random valid robots of 3 to 6 legs at random reachable poses: IK closes the loop, and the
     /// analytic Jacobians agree with finite differences.

@@ -2,6 +2,7 @@
 
 pub mod fk;
 pub mod ik;
+pub mod plan;
 pub mod robot;
 pub mod run;
 
@@ -16,14 +17,16 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Robot { action: RobotAction::Show { robot } } => robot::show(&robot),
         Command::Ik(args) => ik::run(&args),
         Command::Fk(args) => fk::run(&args),
+        Command::Plan(args) => plan::run(&args),
         Command::Bench(args) => crate::bench::run(&args),
     }
 }
 
-/// Formats a number for CSV output: the shortest text that reads back to the same `f64`.
+/// Formats a number for CSV output: the shortest text that reads back to the same `f64`
+/// (exponent notation for very small and very large magnitudes).
 #[must_use]
 pub fn num(v: f64) -> String {
-    format!("{v}")
+    format!("{v:?}")
 }
 
 /// Column names `prefix1..prefixn`.

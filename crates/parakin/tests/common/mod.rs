@@ -91,3 +91,9 @@ pub fn closure_residual(robot: &Robot, x: &Pose) -> f64 {
 pub fn circle(robot: &Robot, r: f64, w: f64, t: f64) -> (Pose, Pose, Pose) {
     parakin::model::samples::circle_motion(robot, r, w, t)
 }
+
+/// Number of property-test cases: `default`, or `PROPTEST_CASES` from the environment (raise it
+/// from the command line for a longer stress run).
+pub fn cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+}

@@ -1,0 +1,76 @@
+//! Checks of a planned trajectory against a robot: every sample reachable, none closer to a
+//! singularity than a condition-number limit, and the drive speeds q1' = J1 x' and accelerations
+//! q1'' = J1 x'' + J1' x' (eq. 23) that it asks for.
+
+use super::planner::TrajectorySample;
+use crate::error::{Error, Result};
+use crate::kinematics::{conditioning, jacobian_row, leg_ik, leg_rate};
+use crate::math::Real;
+use crate::model::Robot;
+
+/// What to check.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotCheck {
+    /// Largest allowed condition number of the scaled J1 (see `kinematics::singularity`) [-].
+    pub max_condition: Real,
+}
+
+impl Default for RobotCheck {
+    /// A condition number of at most 100.
+    fn default() -> Self {
+        Self { max_condition: 100.0 }
+    }
+}
+
+/// What the trajectory asks of the robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotReport {
+    /// The largest condition number along the trajectory, and the time where it occurs [s].
+    pub worst_condition: (Real, Real),
+    /// Per drive, the largest |q_i'| [rad/s].
+    pub max_drive_speed: Vec<Real>,
+    /// Per drive, the largest |q_i''| [rad/s^2].
+    pub max_drive_accel: Vec<Real>,
+}
+
+/// Checks every sample; the first failing one is an error with its time, sample, segment and leg.
+pub fn check_robot(
+    robot: &Robot,
+    samples: &[TrajectorySample],
+    ts: Real,
+    check: &RobotCheck,
+) -> Result<RobotReport> {
+    let n = robot.n_legs();
+    let mut report = RobotReport {
+        worst_condition: (0.0, 0.0),
+        max_drive_speed: vec![0.0; n],
+        max_drive_accel: vec![0.0; n],
+    };
+    for s in samples {
+        let at = |e: Error| Error::Sample {
+            t: s.t,
+            sample: (s.t / ts).round() as u64,
+            segment: s.segment,
+            source: Box::new(e),
+        };
+        let c = conditioning(robot, &s.pose).map_err(at)?;
+        if !(c.condition_number <= check.max_condition) {
+            return Err(at(Error::IllConditioned {
+                condition: c.condition_number,
+                limit: check.max_condition,
+            }));
+        }
+        if c.condition_number > report.worst_condition.0 {
+            report.worst_condition = (c.condition_number, s.t);
+        }
+        for (i, leg) in robot.legs().iter().enumerate() {
+            let ik = leg_ik(robot, i, &s.pose).map_err(at)?;
+            let row = jacobian_row(leg, i, &ik).map_err(at)?;
+            let (qd, row_dot) = leg_rate(leg, i, &ik, &s.velocity).map_err(at)?;
+            let qdd = row.dot(&s.acceleration) + row_dot.dot(&s.velocity);
+            report.max_drive_speed[i] = report.max_drive_speed[i].max(qd.abs());
+            report.max_drive_accel[i] = report.max_drive_accel[i].max(qdd.abs());
+        }
+    }
+    Ok(report)
+}

@@ -1,0 +1,187 @@
+//! Piecewise cubic curves — the Ferguson (Hermite) cubic, the cubic Bézier curve and cubic
+//! B-splines — with a numerical arc-length parameterisation (eq. 4a has no closed form here).
+//!
+//! Each piece is P(u) = c0 + c1 u + c2 u^2 + c3 u^3, u in [0, 1]. The arc length is tabulated at
+//! [`NODES`] sub-intervals per piece by the 8-point Gauss–Legendre rule (the integrand |P'(u)| is
+//! the square root of a quartic: smooth, and integrated to ~1e-15 relative away from cusps), and
+//! s -> u is inverted by Newton's method from the nearest node, safeguarded by bisection.
+
+use super::geometry::Frame;
+use super::quadrature::gauss8;
+use crate::math::{Real, Vector2, cross};
+
+/// Arc-length table nodes per cubic piece.
+pub const NODES: usize = 32;
+
+/// One cubic piece in power form.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cubic {
+    /// Coefficients c0..c3.
+    pub c: [Vector2<Real>; 4],
+}
+
+impl Cubic {
+    /// The Ferguson cubic from `p0` to `p1` with end tangent vectors `t0`, `t1` (P'(0), P'(1)).
+    #[must_use]
+    pub fn hermite(p0: Vector2<Real>, t0: Vector2<Real>, p1: Vector2<Real>, t1: Vector2<Real>) -> Self {
+        Self { c: [p0, t0, (p1 - p0) * 3.0 - t0 * 2.0 - t1, (p0 - p1) * 2.0 + t0 + t1] }
+    }
+
+    /// The cubic Bézier curve with control points `b0..b3`.
+    #[must_use]
+    pub fn bezier(b0: Vector2<Real>, b1: Vector2<Real>, b2: Vector2<Real>, b3: Vector2<Real>) -> Self {
+        Self { c: [b0, (b1 - b0) * 3.0, (b2 - b1 * 2.0 + b0) * 3.0, b3 - b2 * 3.0 + b1 * 3.0 - b0] }
+    }
+
+    /// P(u).
+    #[must_use]
+    pub fn point(&self, u: Real) -> Vector2<Real> {
+        let c = &self.c;
+        c[0] + (c[1] + (c[2] + c[3] * u) * u) * u
+    }
+
+    /// P'(u).
+    #[must_use]
+    pub fn d1(&self, u: Real) -> Vector2<Real> {
+        let c = &self.c;
+        c[1] + (c[2] * 2.0 + c[3] * (3.0 * u)) * u
+    }
+
+    /// P''(u).
+    #[must_use]
+    pub fn d2(&self, u: Real) -> Vector2<Real> {
+        self.c[2] * 2.0 + self.c[3] * (6.0 * u)
+    }
+
+    fn speed(&self, u: Real) -> Real {
+        self.d1(u).norm()
+    }
+}
+
+/// A chain of cubic pieces with its arc-length table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CubicPath {
+    pieces: Vec<Cubic>,
+    /// Cumulative arc length at the nodes: piece i, node j at `table[i * NODES + j]`; one more at the end.
+    table: Vec<Real>,
+}
+
+impl CubicPath {
+    /// Builds the path and its arc-length table. Pieces must join (each ends where the next starts).
+    #[must_use]
+    pub fn new(pieces: Vec<Cubic>) -> Self {
+        let mut table = Vec::with_capacity(pieces.len() * NODES + 1);
+        let mut s = 0.0;
+        for p in &pieces {
+            for j in 0..NODES {
+                table.push(s);
+                let (a, b) = (j as Real / NODES as Real, (j + 1) as Real / NODES as Real);
+                s += gauss8(a, b, |u| p.speed(u));
+            }
+        }
+        table.push(s);
+        Self { pieces, table }
+    }
+
+    /// The pieces.
+    #[must_use]
+    pub fn pieces(&self) -> &[Cubic] {
+        &self.pieces
+    }
+
+    /// Total arc length [m].
+    #[must_use]
+    pub fn length(&self) -> Real {
+        *self.table.last().unwrap_or(&0.0)
+    }
+
+    /// The piece and parameter u at arc length `s`.
+    #[must_use]
+    pub fn locate(&self, s: Real) -> (usize, Real) {
+        let s = s.clamp(0.0, self.length());
+        // the last node whose length is <= s
+        let k = self.table.partition_point(|&v| v <= s).saturating_sub(1).min(self.table.len() - 2);
+        let (piece, node) = (k / NODES, k % NODES);
+        let p = &self.pieces[piece];
+        let (mut lo, mut hi) = (node as Real / NODES as Real, (node + 1) as Real / NODES as Real);
+        let (s_lo, s_hi) = (self.table[k], self.table[k + 1]);
+        let a = lo;
+        let mut u = if s_hi > s_lo { lo + (hi - lo) * (s - s_lo) / (s_hi - s_lo) } else { lo };
+        for _ in 0..60 {
+            let f = s_lo + gauss8(a, u, |v| p.speed(v)) - s;
+            if f.abs() <= 1e-16 * (1.0 + s) {
+                break;
+            }
+            if f > 0.0 {
+                hi = u;
+            } else {
+                lo = u;
+            }
+            let d = p.speed(u);
+            let next = if d > 1e-300 { u - f / d } else { f64::NAN };
+            // Newton inside the bracket, bisection otherwise.
+            let next = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
+            let done = (next - u).abs() <= 1e-17;
+            u = next;
+            if done {
+                break;
+            }
+        }
+        (piece, u)
+    }
+
+    /// Point, unit tangent and curvature at arc length `s`.
+    #[must_use]
+    pub fn frame(&self, s: Real) -> Frame {
+        let (i, u) = self.locate(s);
+        let p = &self.pieces[i];
+        let d1 = p.d1(u);
+        let d2 = p.d2(u);
+        let speed = d1.norm();
+        if speed <= 1e-300 {
+            // A cusp (degenerate control points): the tangent is the direction of P''.
+            let t = d2.try_normalize(0.0).unwrap_or(Vector2::new(1.0, 0.0));
+            return Frame { point: p.point(u), tangent: t, curvature: 0.0 };
+        }
+        Frame { point: p.point(u), tangent: d1 / speed, curvature: cross(&d1, &d2) / speed.powi(3) }
+    }
+
+    /// max |curvature|: sampled at 8 points per table node, each local maximum then refined by a
+    /// golden-section search between its neighbours (so the speed cap sqrt(accel / kappa_max) holds).
+    #[must_use]
+    pub fn max_curvature(&self) -> Real {
+        let kappa = |p: &Cubic, u: Real| {
+            let (d1, d2) = (p.d1(u), p.d2(u));
+            let sp = d1.norm();
+            if sp > 1e-12 { (cross(&d1, &d2) / sp.powi(3)).abs() } else { 0.0 }
+        };
+        let m_samples = NODES * 8;
+        let step = 1.0 / m_samples as Real;
+        let mut m: Real = 0.0;
+        for p in &self.pieces {
+            let k: Vec<Real> = (0..=m_samples).map(|j| kappa(p, j as Real * step)).collect();
+            for j in 0..=m_samples {
+                let left = if j > 0 { k[j - 1] } else { Real::NEG_INFINITY };
+                let right = if j < m_samples { k[j + 1] } else { Real::NEG_INFINITY };
+                m = m.max(k[j]);
+                if k[j] >= left && k[j] >= right {
+                    let (mut a, mut b) = (
+                        ((j as Real) - 1.0).max(0.0) * step,
+                        ((j as Real) + 1.0).min(m_samples as Real) * step,
+                    );
+                    const G: Real = 0.618_033_988_749_894_8;
+                    for _ in 0..60 {
+                        let (c, d) = (b - G * (b - a), a + G * (b - a));
+                        if kappa(p, c) > kappa(p, d) {
+                            b = d;
+                        } else {
+                            a = c;
+                        }
+                    }
+                    m = m.max(kappa(p, 0.5 * (a + b)));
+                }
+            }
+        }
+        m
+    }
+}

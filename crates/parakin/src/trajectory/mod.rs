@@ -1,0 +1,57 @@
+//! Trajectory planning (the paper's §3): paths of lines, arcs, spirals, Ferguson cubics, Bézier
+//! curves and B-splines, time-parameterised by the acceleration polynomial (eqs. 4–14) and sampled
+//! at t = k Ts (eq. 15); G-code as an input; checks of a planned path against a robot.
+//!
+//! Entry points: [`PathSpec::from_toml_str`] (SPEC §6) or [`gcode::parse`] give a [`PathSpec`];
+//! [`Plan::new`] plans it; [`Plan::samples`] samples it; [`check_robot`] checks the samples
+//! against a robot; [`demo_path`] is the paper's Fig. 7 path.
+
+mod checks;
+pub mod cubic;
+pub mod gcode;
+pub mod geometry;
+pub mod path;
+pub mod planner;
+mod quadrature;
+pub mod spline;
+pub mod time_law;
+
+pub use checks::{RobotCheck, RobotReport, check_robot};
+pub use geometry::{Frame, Geometry};
+pub use path::{Limits, PathSpec, SegmentSpec, Timing};
+pub use planner::{CurvatureJump, Plan, TrajectorySample};
+
+/// The paper's demonstration path (Fig. 7) on the `paper` robot, as a path file: from the
+/// workspace centre an Archimedean spiral of 1.5 turns out to a radius of 0.12 m, then an arc back
+/// to the centre; the orientation follows a slow sine-like trend (up to 0.25 rad on the spiral,
+/// back to 0 on the arc: each a rest-to-rest polynomial turn, whose shape is a smoothed half-wave).
+/// Feed speed 0.1 m/s within the limits below. The paper gives no dimensions; these are ours.
+pub const DEMO_PATH: &str = r#"# The paper's Fig. 7 path: spiral and arc, psi with a slow sine trend.
+start = [0.5, 0.5, 0.0]
+[limits]
+speed = 0.1
+accel = 1.0
+omega = 1.0
+alpha = 5.0
+[[segment]]
+kind = "spiral"
+center = [0.5, 0.5]
+turns = 1.5
+end_radius = 0.12
+ccw = true
+psi_end = 0.25
+speed = 0.1
+[[segment]]
+kind = "arc"
+center = [0.44, 0.5]
+to = [0.5, 0.5]
+ccw = true
+psi_end = 0.0
+speed = 0.1
+"#;
+
+/// The paper's demonstration path ([`DEMO_PATH`]) parsed.
+#[must_use]
+pub fn demo_path() -> PathSpec {
+    PathSpec::from_toml_str(DEMO_PATH).expect("the built-in demo path is valid")
+}
