@@ -26,6 +26,7 @@
 #![deny(missing_docs)]
 
 pub mod direct;
+pub mod dynamics;
 pub mod error;
 pub mod kinematics;
 pub mod math;
