@@ -30,6 +30,8 @@ pub enum Command {
     Fk(FkArgs),
     /// Plan a path (path file or G-code) into a trajectory sampled at Ts (eqs. 4–15).
     Plan(PlanArgs),
+    /// Simulate path control: planner, controller, dynamics, sensors and estimators (SPEC §8).
+    Simulate(SimulateArgs),
     /// Time the real-time operations (median and worst case, with a generic peer solver).
     Bench(BenchArgs),
 }
@@ -157,6 +159,16 @@ pub struct PlanArgs {
     /// G-code limits: angular acceleration [rad/s^2].
     #[arg(long, default_value_t = 10.0)]
     pub alpha: f64,
+}
+
+/// `parakin simulate`
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Scenario file (see SCENARIO.md).
+    pub scenario: PathBuf,
+    /// Output folder.
+    #[arg(long, default_value = "parakin-out")]
+    pub output: PathBuf,
 }
 
 /// `parakin bench`

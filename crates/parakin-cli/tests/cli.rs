@@ -6,7 +6,7 @@ use std::process::{Command, Output};
 
 use parakin::kinematics::inverse_kinematics;
 use parakin::model::samples::circle_motion;
-use parakin::{Pose, Robot};
+use parakin::Robot;
 
 fn parakin(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_parakin")).args(args).current_dir(dir).output().expect("the binary runs")
@@ -308,14 +308,95 @@ fn bench_json_has_the_spec_shape() {
 }
 
 #[test]
-fn run_writes_the_kinematics_demo() {
+fn run_writes_the_papers_scenario_from_a_clean_folder() {
     let d = tmp();
-    let out = ok(&parakin(&["run", "--output", "out"], d.path()));
-    assert!(out.contains("feedback") && out.contains("0.002"));
-    let (h, rows) = read_csv(&d.path().join("out/poses-feedback-rt.csv"));
-    assert_eq!(h.join(","), "t,x,y,psi,status");
-    assert_eq!(rows.len(), 3001);
-    let _ = Pose::zeros();
+    let out = ok(&parakin(&["run"], d.path()));
+    assert!(
+        out.contains("feedback")
+            && out.contains("Ts = 0.002 s")
+            && out.contains("tracking (true vs desired)"),
+        "{out}"
+    );
+    for case in ["sim", "rt"] {
+        let dir = d.path().join("parakin-out").join(case);
+        for f in [
+            "trajectory.csv",
+            "true.csv",
+            "joints.csv",
+            "torques.csv",
+            "summary.json",
+            "poses-newton.csv",
+            "poses-feedforward.csv",
+            "poses-feedback.csv",
+        ] {
+            assert!(dir.join(f).exists(), "{case}/{f}");
+        }
+        let (h, rows) = read_csv(&dir.join("poses-feedback.csv"));
+        assert_eq!(h.join(","), "t,x,y,psi,status");
+        let (_, truth) = read_csv(&dir.join("true.csv"));
+        assert_eq!(rows.len(), truth.len());
+        assert_eq!(rows.len(), if case == "sim" { 501 } else { 5001 });
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        let est = summary["estimators"].as_array().unwrap();
+        assert_eq!(est.len(), 3);
+        for e in est {
+            let m = e["max_error_true"].as_array().unwrap();
+            assert!(m.iter().all(|v| v.as_f64().unwrap().is_finite()));
+            // every estimator within a centimetre of the truth on the paper's scenario
+            assert!(m[0].as_f64().unwrap() < 0.01 && m[1].as_f64().unwrap() < 0.01, "{case}: {e}");
+        }
+        // the recorded errors agree with the CSVs
+        let fb = est.iter().find(|e| e["name"] == "feedback").unwrap();
+        let max_x = rows
+            .iter()
+            .zip(&truth)
+            .map(|(r, t)| (r[1].parse::<f64>().unwrap() - t[1].parse::<f64>().unwrap()).abs())
+            .fold(0.0, f64::max);
+        assert!((max_x - fb["max_error_true"][0].as_f64().unwrap()).abs() < 1e-12, "{case}: {max_x}");
+    }
+}
+
+#[test]
+fn simulate_a_scenario_file_with_relative_files() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::create_dir(p.join("cfg")).unwrap();
+    std::fs::write(p.join("cfg/robot.toml"), Robot::builtin("paper").unwrap().to_toml()).unwrap();
+    std::fs::write(
+        p.join("cfg/path.toml"),
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [0.55, 0.5]\nspeed = 0.05\n",
+    )
+    .unwrap();
+    std::fs::write(p.join("cfg/u.csv"), "t,u1,u2,u3,u4\n0,0,0,0,0\n").unwrap();
+    let sc = "robot = \"robot.toml\"\nduration = 2.0\nts = 0.002\npath = \"path.toml\"\n[controller]\nkind = \"computed-torque\"\n[[estimator]]\nmethod = \"newton\"\n[[estimator]]\nmethod = \"feedback\"\ngain = [10, 10, 10, 10]\n[sensor]\ncounts = 131072\nnoise = 1e-5\nseed = 7\n";
+    std::fs::write(p.join("cfg/s.toml"), sc).unwrap();
+    let out = ok(&parakin(&["simulate", "cfg/s.toml", "--output", "o"], p));
+    assert!(out.contains("newton") && out.contains("wrote o"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("o/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 1000);
+    let track = summary["max_tracking_error"].as_array().unwrap();
+    assert!(track[0].as_f64().unwrap() < 1e-3, "{summary}");
+    // Open loop with zero torques: the robot stays at rest.
+    std::fs::write(p.join("cfg/ol.toml"), "robot = \"paper\"\nduration = 0.5\nts = 0.002\n[controller]\nkind = \"open-loop\"\ntorques = \"u.csv\"\n").unwrap();
+    ok(&parakin(&["simulate", "cfg/ol.toml", "--output", "ol"], p));
+    let (_, truth) = read_csv(&p.join("ol/true.csv"));
+    assert!(truth.iter().all(|r| r[1] == "0.5" && r[2] == "0.5"));
+    assert!(!p.join("ol/trajectory.csv").exists(), "no desired trajectory in open loop");
+    // Errors: one line, nothing written.
+    std::fs::write(p.join("cfg/bad.toml"), sc.replace("ts = 0.002", "ts = -1")).unwrap();
+    fails(
+        &parakin(&["simulate", "cfg/bad.toml", "--output", "bad"], p),
+        &["cfg/bad.toml: ts must be positive, got -1"],
+    );
+    std::fs::write(p.join("cfg/bad2.toml"), sc.replace("kind = \"computed-torque\"", "kind = \"telepathy\""))
+        .unwrap();
+    fails(
+        &parakin(&["simulate", "cfg/bad2.toml", "--output", "bad"], p),
+        &["cfg/bad2.toml: controller.kind `telepathy`"],
+    );
+    assert!(!p.join("bad").exists());
 }
 
 #[test]

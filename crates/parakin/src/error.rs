@@ -141,7 +141,7 @@ pub enum Error {
     /// A trajectory sample fails a check against the robot.
     #[error("t = {t} s (sample {sample}, segment {segment}): {source}")]
     Sample {
-        /// Time of the sample [s].
+        /// Time of the sample \[s\].
         t: f64,
         /// Sample index k (t = k Ts).
         sample: u64,

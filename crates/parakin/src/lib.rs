@@ -31,6 +31,7 @@ pub mod error;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod simulation;
 pub mod trajectory;
 
 pub use error::{Error, Result};

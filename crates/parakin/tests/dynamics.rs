@@ -22,7 +22,10 @@ fn random_state(robot: &Robot, rng: &mut Rng) -> State {
 
 #[test]
 fn eq2_matches_the_dae_with_lagrange_multipliers() {
-    let robot = Robot::from_toml_str(&Robot::builtin("paper").unwrap().to_toml().replace("gravity = [0.0, 0.0]", "gravity = [0.0, -9.81]")).unwrap();
+    let robot = Robot::from_toml_str(
+        &Robot::builtin("paper").unwrap().to_toml().replace("gravity = [0.0, 0.0]", "gravity = [0.0, -9.81]"),
+    )
+    .unwrap();
     let dynamics = Dynamics::new(&robot);
     let mut rng = Rng(21);
     for _ in 0..40 {
@@ -33,7 +36,10 @@ fn eq2_matches_the_dae_with_lagrange_multipliers() {
         let bm = dynamics.body_motion(&x).unwrap();
         let sd = &bm.r * DVector::from_column_slice(x.velocity.as_slice());
         let h = 1e-6;
-        let gamma = (dynamics.constraint_jacobian(&(&bm.s + &sd * h)) - dynamics.constraint_jacobian(&(&bm.s - &sd * h))) / (2.0 * h) * &sd;
+        let gamma = (dynamics.constraint_jacobian(&(&bm.s + &sd * h))
+            - dynamics.constraint_jacobian(&(&bm.s - &sd * h)))
+            / (2.0 * h)
+            * &sd;
         // The state is consistent: f(s) = 0 and Phi_s s' = 0.
         assert!(dynamics.constraints(&bm.s).norm() < 1e-13);
         assert!((dynamics.constraint_jacobian(&bm.s) * &sd).norm() < 1e-12);
@@ -41,7 +47,10 @@ fn eq2_matches_the_dae_with_lagrange_multipliers() {
         // The platform's angle and the centre E: theta_P'' = psi'', and E'' from the com's.
         assert!((sdd[2] - ydd.z).abs() < 1e-6 * (1.0 + ydd.z.abs()), "{} vs {}", sdd[2], ydd.z);
         // com = E (paper robot: c_P = 0), so x_P'' = x''
-        assert!((sdd[0] - ydd.x).abs() < 1e-6 * (1.0 + ydd.norm()) && (sdd[1] - ydd.y).abs() < 1e-6 * (1.0 + ydd.norm()));
+        assert!(
+            (sdd[0] - ydd.x).abs() < 1e-6 * (1.0 + ydd.norm())
+                && (sdd[1] - ydd.y).abs() < 1e-6 * (1.0 + ydd.norm())
+        );
         // And every body: s'' = R y'' + R' y'.
         let from_eq2 = &bm.r * DVector::from_column_slice(ydd.as_slice()) + &bm.bias;
         assert!((&sdd - &from_eq2).amax() < 1e-6 * (1.0 + from_eq2.amax()));
@@ -99,7 +108,12 @@ fn unforced_frictionless_motion_conserves_energy() {
     }
     assert!(d2.kinetic_energy(&y).unwrap() < 0.99 * e0);
     // With gravity, kinetic plus potential energy is conserved.
-    let robot = Robot::from_toml_str(&frictionless(&Robot::builtin("paper").unwrap()).to_toml().replace("gravity = [0.0, 0.0]", "gravity = [0.0, -9.81]")).unwrap();
+    let robot = Robot::from_toml_str(
+        &frictionless(&Robot::builtin("paper").unwrap())
+            .to_toml()
+            .replace("gravity = [0.0, 0.0]", "gravity = [0.0, -9.81]"),
+    )
+    .unwrap();
     let d3 = Dynamics::new(&robot);
     let mut z = State { pose: Pose::new(0.5, 0.5, 0.0), velocity: Pose::zeros() };
     let total = |s: &State| d3.kinetic_energy(s).unwrap() + d3.potential_energy(s).unwrap();

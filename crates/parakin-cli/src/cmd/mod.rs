@@ -5,6 +5,7 @@ pub mod ik;
 pub mod plan;
 pub mod robot;
 pub mod run;
+pub mod simulate;
 
 use anyhow::Result;
 
@@ -18,6 +19,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Ik(args) => ik::run(&args),
         Command::Fk(args) => fk::run(&args),
         Command::Plan(args) => plan::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
         Command::Bench(args) => crate::bench::run(&args),
     }
 }

@@ -17,41 +17,46 @@ fn is_gcode(path: &str) -> bool {
     [".ngc", ".gcode", ".nc"].iter().any(|e| lower.ends_with(e))
 }
 
-/// Reads the path: `demo`, G-code or a path file.
-pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
-    if args.path == "demo" {
-        let mut p = demo_path();
-        p.stop_at_curvature_jumps |= args.stop_at_curvature_jumps;
-        return Ok(p);
+/// Reads a path: `demo`, G-code (placed at `origin`, default the home position, with `limits`),
+/// or a path file. G-code warnings go to stderr.
+pub fn read_path(path: &str, home: Pose, origin: Option<Vector2<f64>>, limits: Limits) -> Result<PathSpec> {
+    if path == "demo" {
+        return Ok(demo_path());
     }
-    let text = std::fs::read_to_string(&args.path).with_context(|| format!("cannot read {}", args.path))?;
-    let mut spec = if is_gcode(&args.path) {
-        let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
-        let origin = match &args.origin {
-            Some(o) => {
-                let v: Vec<f64> = o.split(',').filter_map(|s| s.trim().parse().ok()).collect();
-                if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
-                    bail!("--origin '{o}' is not two numbers x,y");
-                }
-                Vector2::new(v[0], v[1])
-            }
-            None => home.xy(),
-        };
-        let limits = Limits { speed: args.speed, accel: args.accel, omega: args.omega, alpha: args.alpha };
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {path}"))?;
+    if is_gcode(path) {
+        let origin = origin.unwrap_or(home.xy());
         let options = GcodeOptions {
             origin,
             start: Pose::new(origin.x, origin.y, home.z),
             limits,
             stop_at_curvature_jumps: false,
         };
-        let program = parse(&text, &options).map_err(|e| anyhow::anyhow!("{}: {e}", args.path))?;
+        let program = parse(&text, &options).map_err(|e| anyhow::anyhow!("{path}: {e}"))?;
         for w in &program.warnings {
-            eprintln!("parakin: warning: {}: {w}", args.path);
+            eprintln!("parakin: warning: {path}: {w}");
         }
-        program.path
+        Ok(program.path)
     } else {
-        PathSpec::from_toml_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", args.path))?
+        PathSpec::from_toml_str(&text).map_err(|e| anyhow::anyhow!("{path}: {e}"))
+    }
+}
+
+/// Reads the path of `parakin plan`.
+pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
+    let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
+    let origin = match &args.origin {
+        Some(o) => {
+            let v: Vec<f64> = o.split(',').filter_map(|s| s.trim().parse().ok()).collect();
+            if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
+                bail!("--origin '{o}' is not two numbers x,y");
+            }
+            Some(Vector2::new(v[0], v[1]))
+        }
+        None => None,
     };
+    let limits = Limits { speed: args.speed, accel: args.accel, omega: args.omega, alpha: args.alpha };
+    let mut spec = read_path(&args.path, home, origin, limits)?;
     spec.stop_at_curvature_jumps |= args.stop_at_curvature_jumps;
     Ok(spec)
 }

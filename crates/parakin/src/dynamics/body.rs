@@ -33,7 +33,7 @@ pub enum Distribution {
     /// u = J1 (J1^T J1)^-1 tau: the least sum of squared torques.
     MinimumNorm,
     /// The minimum-norm torques plus an internal preload along the null space of J1^T (n > 3):
-    /// u = u_min + p z / max|z_i|, so that the drives work against each other with up to `p` [N m]
+    /// u = u_min + p z / max|z_i|, so that the drives work against each other with up to `p` \[N m\]
     /// and do not cross zero torque (backlash) while |u_min,i| < p |z_i| / max|z|. It produces no
     /// platform motion (J1^T z = 0). For n = 3 it equals `MinimumNorm`.
     Preloaded(Real),
@@ -234,7 +234,9 @@ impl<'r> Dynamics<'r> {
         let mut h = Vector3::zeros();
         // q_i' = (row theta_1i of R) . y'
         let yd = &x.velocity;
-        let qd: Vec<Real> = (0..self.robot.n_legs()).map(|i| (0..3).map(|k| bm.r[(3 + 6 * i + 2, k)] * yd[k]).sum()).collect();
+        let qd: Vec<Real> = (0..self.robot.n_legs())
+            .map(|i| (0..3).map(|k| bm.r[(3 + 6 * i + 2, k)] * yd[k]).sum())
+            .collect();
         let g = self.right_side(&qd);
         for row in 0..m.len() {
             let ri = Vector3::new(bm.r[(row, 0)], bm.r[(row, 1)], bm.r[(row, 2)]);
@@ -253,7 +255,9 @@ impl<'r> Dynamics<'r> {
         let (my, h, j1) = self.terms(x)?;
         let tau = j1.transpose() * DVector::from_column_slice(u);
         let rhs = Vector3::new(tau[0], tau[1], tau[2]) - h;
-        my.cholesky().map(|c| c.solve(&rhs)).ok_or_else(|| Error::InvalidOption("the reduced mass matrix is singular".into()))
+        my.cholesky()
+            .map(|c| c.solve(&rhs))
+            .ok_or_else(|| Error::InvalidOption("the reduced mass matrix is singular".into()))
     }
 
     /// Inverse dynamics with the redundant drive: the torques u with J1^T u = tau, where
@@ -263,46 +267,53 @@ impl<'r> Dynamics<'r> {
         let tau = my * acceleration + h;
         // minimum norm: u = J1 (J1^T J1)^-1 tau
         let jtj: Matrix3<Real> = Matrix3::from_fn(|a, b| j1.column(a).dot(&j1.column(b)));
-        let k = jtj.cholesky().ok_or_else(|| Error::InvalidOption("J1 is singular: no torque distribution".into()))?.solve(&tau);
-        let mut u: Vec<Real> = (0..j1.nrows()).map(|i| j1.row(i).transpose().dot(&DVector::from_column_slice(k.as_slice()))).collect();
-        if let Distribution::Preloaded(p) = dist {
-            if j1.nrows() > 3 {
-                // A null-space vector of J1^T: the projection z = (I - J1 (J1^T J1)^-1 J1^T) c of
-                // c = (1, .., 1) (or of a unit vector, should that lie in the range of J1).
-                let nr = j1.nrows();
-                let project = |c: &DVector<Real>| -> DVector<Real> {
-                    let jtc = Vector3::from_fn(|a, _| j1.column(a).dot(c));
-                    let k = jtj.cholesky().map(|ch| ch.solve(&jtc)).unwrap_or_else(Vector3::zeros);
-                    c - &j1 * k
-                };
-                let candidates = std::iter::once(DVector::from_element(nr, 1.0)).chain((0..nr).map(|i| {
-                    let mut e = DVector::zeros(nr);
-                    e[i] = 1.0;
-                    e
-                }));
-                if let Some(z) = candidates.map(|c| project(&c)).find(|z| z.amax() > 1e-6) {
-                    let zmax = z.amax();
-                    for (ui, zi) in u.iter_mut().zip(z.iter()) {
-                        *ui += p * zi / zmax;
-                    }
+        let k = jtj
+            .cholesky()
+            .ok_or_else(|| Error::InvalidOption("J1 is singular: no torque distribution".into()))?
+            .solve(&tau);
+        let mut u: Vec<Real> = (0..j1.nrows())
+            .map(|i| j1.row(i).transpose().dot(&DVector::from_column_slice(k.as_slice())))
+            .collect();
+        if let Distribution::Preloaded(p) = dist
+            && j1.nrows() > 3
+        {
+            // A null-space vector of J1^T: the projection z = (I - J1 (J1^T J1)^-1 J1^T) c of
+            // c = (1, .., 1) (or of a unit vector, should that lie in the range of J1).
+            let nr = j1.nrows();
+            let project = |c: &DVector<Real>| -> DVector<Real> {
+                let jtc = Vector3::from_fn(|a, _| j1.column(a).dot(c));
+                let k = jtj.cholesky().map(|ch| ch.solve(&jtc)).unwrap_or_else(Vector3::zeros);
+                c - &j1 * k
+            };
+            let candidates = std::iter::once(DVector::from_element(nr, 1.0)).chain((0..nr).map(|i| {
+                let mut e = DVector::zeros(nr);
+                e[i] = 1.0;
+                e
+            }));
+            if let Some(z) = candidates.map(|c| project(&c)).find(|z| z.amax() > 1e-6) {
+                let zmax = z.amax();
+                for (ui, zi) in u.iter_mut().zip(z.iter()) {
+                    *ui += p * zi / zmax;
                 }
             }
         }
         Ok(u)
     }
 
-    /// Kinetic energy 1/2 y'^T R^T M R y' [J].
+    /// Kinetic energy 1/2 y'^T R^T M R y' \[J\].
     pub fn kinetic_energy(&self, x: &State) -> Result<Real> {
         let (my, _, _) = self.terms(x)?;
         Ok(0.5 * x.velocity.dot(&(my * x.velocity)))
     }
 
-    /// Potential energy of in-plane gravity, -sum m g . r_com [J].
+    /// Potential energy of in-plane gravity, -sum m g . r_com \[J\].
     pub fn potential_energy(&self, x: &State) -> Result<Real> {
         let bm = self.body_motion(x)?;
         let m = self.mass_diagonal();
         let g = self.robot.gravity();
-        Ok((0..(1 + 2 * self.robot.n_legs())).map(|b| -m[3 * b] * (g.x * bm.s[3 * b] + g.y * bm.s[3 * b + 1])).sum())
+        Ok((0..(1 + 2 * self.robot.n_legs()))
+            .map(|b| -m[3 * b] * (g.x * bm.s[3 * b] + g.y * bm.s[3 * b + 1]))
+            .sum())
     }
 
     /// The state form of eq. (3): X' = f(X) + g(X) u, with X = [y; y'].
@@ -342,7 +353,9 @@ impl<'r> Dynamics<'r> {
             }
         }
         let (my, _, j1) = self.terms(x)?;
-        let minv = my.try_inverse().ok_or_else(|| Error::InvalidOption("the reduced mass matrix is singular".into()))?;
+        let minv = my
+            .try_inverse()
+            .ok_or_else(|| Error::InvalidOption("the reduced mass matrix is singular".into()))?;
         let mut b = DMatrix::zeros(6, n);
         for i in 0..n {
             let col = minv * Vector3::new(j1[(i, 0)], j1[(i, 1)], j1[(i, 2)]);

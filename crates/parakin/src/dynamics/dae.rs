@@ -85,7 +85,12 @@ impl Dynamics<'_> {
     /// [M, -Phi_s^T; Phi_s, 0] [s''; lambda] = [g + T u; -gamma], solved by SVD least squares
     /// (the constraints of a redundantly actuated robot are independent, but the solve tolerates
     /// rank loss).
-    pub fn dae_accelerations(&self, x: &State, u: &[Real], gamma: &DVector<Real>) -> Result<(DVector<Real>, DVector<Real>)> {
+    pub fn dae_accelerations(
+        &self,
+        x: &State,
+        u: &[Real],
+        gamma: &DVector<Real>,
+    ) -> Result<(DVector<Real>, DVector<Real>)> {
         let bm = self.body_motion(x)?;
         let n = self.robot().n_legs();
         let dim = 3 + 6 * n;

@@ -10,9 +10,12 @@ use super::body::{Dynamics, State};
 use crate::error::Result;
 use crate::math::Real;
 
-/// One RK4 step of length `h` [s] with the torques `u` held.
+/// One RK4 step of length `h` \[s\] with the torques `u` held.
 pub fn rk4_step(dynamics: &Dynamics<'_>, x: &State, u: &[Real], h: Real) -> Result<State> {
-    let add = |a: &State, k: &State, f: Real| State { pose: a.pose + k.pose * f, velocity: a.velocity + k.velocity * f };
+    let add = |a: &State, k: &State, f: Real| State {
+        pose: a.pose + k.pose * f,
+        velocity: a.velocity + k.velocity * f,
+    };
     let k1 = dynamics.state_derivative(x, u)?;
     let k2 = dynamics.state_derivative(&add(x, &k1, h / 2.0), u)?;
     let k3 = dynamics.state_derivative(&add(x, &k2, h / 2.0), u)?;

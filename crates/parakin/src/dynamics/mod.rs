@@ -19,5 +19,5 @@ mod body;
 pub mod dae;
 mod integrate;
 
-pub use body::{BodyMotion, Dynamics, Distribution, State};
+pub use body::{BodyMotion, Distribution, Dynamics, State};
 pub use integrate::rk4_step;

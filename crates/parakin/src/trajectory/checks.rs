@@ -11,7 +11,7 @@ use crate::model::Robot;
 /// What to check.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotCheck {
-    /// Largest allowed condition number of the scaled J1 (see `kinematics::singularity`) [-].
+    /// Largest allowed condition number of the scaled J1 (see `kinematics::singularity`) \[-\].
     pub max_condition: Real,
 }
 
@@ -25,11 +25,11 @@ impl Default for RobotCheck {
 /// What the trajectory asks of the robot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotReport {
-    /// The largest condition number along the trajectory, and the time where it occurs [s].
+    /// The largest condition number along the trajectory, and the time where it occurs \[s\].
     pub worst_condition: (Real, Real),
-    /// Per drive, the largest |q_i'| [rad/s].
+    /// Per drive, the largest |q_i'| \[rad/s\].
     pub max_drive_speed: Vec<Real>,
-    /// Per drive, the largest |q_i''| [rad/s^2].
+    /// Per drive, the largest |q_i''| \[rad/s^2\].
     pub max_drive_accel: Vec<Real>,
 }
 

@@ -89,7 +89,7 @@ impl CubicPath {
         &self.pieces
     }
 
-    /// Total arc length [m].
+    /// Total arc length \[m\].
     #[must_use]
     pub fn length(&self) -> Real {
         *self.table.last().unwrap_or(&0.0)

@@ -17,7 +17,7 @@ use crate::math::{Pose, Real, Vector2, perp};
 /// Where and how a program is placed and limited.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GcodeOptions {
-    /// The robot-frame position of program (0, 0) [m].
+    /// The robot-frame position of program (0, 0) \[m\].
     pub origin: Vector2<Real>,
     /// The start pose (where the platform is when the program starts).
     pub start: Pose,

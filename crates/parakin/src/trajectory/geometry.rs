@@ -12,11 +12,11 @@ use crate::math::{Real, Vector2, cross, perp};
 /// Point, unit tangent and signed curvature at one arc length.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame {
-    /// Point [m].
+    /// Point \[m\].
     pub point: Vector2<Real>,
     /// Unit tangent.
     pub tangent: Vector2<Real>,
-    /// Signed curvature [1/m], positive to the left.
+    /// Signed curvature \[1/m\], positive to the left.
     pub curvature: Real,
 }
 
@@ -89,7 +89,7 @@ impl Spiral {
     }
 
     /// A circular arc from `start` about `center` to `end` (`ccw` or clockwise); `end == start` is a
-    /// full circle. A radius mismatch up to `tolerance` [m] is absorbed by a spiral that ends
+    /// full circle. A radius mismatch up to `tolerance` \[m\] is absorbed by a spiral that ends
     /// exactly at `end`; a larger one is an error.
     pub fn arc(
         start: Vector2<Real>,
@@ -190,7 +190,7 @@ pub enum Geometry {
 }
 
 impl Geometry {
-    /// Arc length s of the whole curve (eq. 4a) [m].
+    /// Arc length s of the whole curve (eq. 4a) \[m\].
     #[must_use]
     pub fn length(&self) -> Real {
         match self {
@@ -212,7 +212,7 @@ impl Geometry {
         }
     }
 
-    /// An upper bound of |curvature| over the curve [1/m] (exact for lines and spirals, sampled
+    /// An upper bound of |curvature| over the curve \[1/m\] (exact for lines and spirals, sampled
     /// densely for cubics).
     #[must_use]
     pub fn max_curvature(&self) -> Real {
@@ -230,7 +230,7 @@ impl Geometry {
     }
 }
 
-/// The angle [rad] between two unit tangents.
+/// The angle \[rad\] between two unit tangents.
 #[must_use]
 pub fn turn_angle(a: &Vector2<Real>, b: &Vector2<Real>) -> Real {
     cross(a, b).atan2(a.dot(b)).abs()

@@ -12,16 +12,16 @@ use crate::math::{Pose, Real, Vector2};
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Limits {
-    /// Path speed [m/s].
+    /// Path speed \[m/s\].
     #[serde(default = "Limits::default_speed")]
     pub speed: Real,
-    /// Tangential and centripetal acceleration, each [m/s^2].
+    /// Tangential and centripetal acceleration, each \[m/s^2\].
     #[serde(default = "Limits::default_accel")]
     pub accel: Real,
-    /// Angular speed [rad/s].
+    /// Angular speed \[rad/s\].
     #[serde(default = "Limits::default_omega")]
     pub omega: Real,
-    /// Angular acceleration [rad/s^2].
+    /// Angular acceleration \[rad/s^2\].
     #[serde(default = "Limits::default_alpha")]
     pub alpha: Real,
 }
@@ -68,14 +68,14 @@ impl Default for Limits {
 pub enum Timing {
     /// The paper's formulation: speeds at the segment's end.
     Explicit {
-        /// Path speed at the end [m/s].
+        /// Path speed at the end \[m/s\].
         v_end: Real,
-        /// Angular speed at the end [rad/s].
+        /// Angular speed at the end \[rad/s\].
         omega_end: Real,
     },
     /// A feed speed; the planner chooses the junction speeds within the limits.
     Feed {
-        /// Feed speed [m/s].
+        /// Feed speed \[m/s\].
         speed: Real,
     },
 }
@@ -85,7 +85,7 @@ pub enum Timing {
 pub struct SegmentSpec {
     /// Its curve, starting where the previous segment ended.
     pub geometry: Geometry,
-    /// Orientation at the end [rad].
+    /// Orientation at the end \[rad\].
     pub psi_end: Real,
     /// How it is timed.
     pub timing: Timing,
@@ -106,7 +106,7 @@ pub struct PathSpec {
     pub stop_at_curvature_jumps: bool,
 }
 
-/// One `[[segment]]` table (SPEC §6). Which keys apply depends on `kind`.
+/// One `[\[segment\]]` table (SPEC §6). Which keys apply depends on `kind`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]
@@ -117,7 +117,7 @@ pub struct SegmentEntry {
     pub ccw: Option<bool>,
     pub turns: Option<Real>,
     pub end_radius: Option<Real>,
-    /// Spiral leaving its own centre: the direction it leaves in [rad] (default 0).
+    /// Spiral leaving its own centre: the direction it leaves in \[rad\] (default 0).
     pub start_angle: Option<Real>,
     pub start_tangent: Option<[Real; 2]>,
     pub end_tangent: Option<[Real; 2]>,
@@ -144,7 +144,7 @@ pub struct PathFile {
     pub segment: Vec<toml::Spanned<SegmentEntry>>,
 }
 
-/// The tolerance on an arc's radius mismatch between start and end [m] (as G-code controllers
+/// The tolerance on an arc's radius mismatch between start and end \[m\] (as G-code controllers
 /// allow): absorbed by a spiral that ends exactly at the end point.
 pub const ARC_TOLERANCE: Real = 1e-5;
 

@@ -29,9 +29,9 @@ use super::time_law::{Profile, samples_for};
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, perp};
 
-/// Tangent turn above which a junction is a corner that must be passed at rest [rad].
+/// Tangent turn above which a junction is a corner that must be passed at rest \[rad\].
 pub const CORNER_TOLERANCE: Real = 1e-6;
-/// Curvature difference above which a junction's normal acceleration jumps [1/m].
+/// Curvature difference above which a junction's normal acceleration jumps \[1/m\].
 pub const CURVATURE_TOLERANCE: Real = 1e-9;
 /// The fewest sampling periods a feed segment is passed in (its speed cap is length / (this Ts)).
 pub const MIN_SEGMENT_SAMPLES: Real = 4.0;
@@ -46,7 +46,7 @@ const QUINTIC_PEAK_ACCEL: Real = 5.773_502_691_896_258;
 /// One phase of a segment's path parameter: a profile over `samples` periods from `s0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Phase {
-    /// Arc length at the phase's start, from the segment's start [m].
+    /// Arc length at the phase's start, from the segment's start \[m\].
     pub s0: Real,
     /// Its number of sampling periods.
     pub samples: u64,
@@ -61,7 +61,7 @@ pub struct PlannedSegment {
     pub geometry: Geometry,
     /// The path parameter's phases (one for an explicit segment).
     pub phases: Vec<Phase>,
-    /// Orientation at the start [rad].
+    /// Orientation at the start \[rad\].
     pub psi0: Real,
     /// The orientation's profile over the whole segment (eqs. 11–14).
     pub psi: Profile,
@@ -76,18 +76,18 @@ pub struct PlannedSegment {
 /// A jump of the normal acceleration at a junction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CurvatureJump {
-    /// Time of the junction [s].
+    /// Time of the junction \[s\].
     pub t: Real,
     /// The segment that starts there (1-based).
     pub segment: usize,
-    /// |v^2 (kappa_after - kappa_before)| [m/s^2].
+    /// |v^2 (kappa_after - kappa_before)| \[m/s^2\].
     pub size: Real,
 }
 
 /// One trajectory sample (SPEC §5 trajectory CSV, plus the segment).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrajectorySample {
-    /// t = k Ts [s].
+    /// t = k Ts \[s\].
     pub t: Real,
     /// (x, y, psi).
     pub pose: Pose,
@@ -102,15 +102,15 @@ pub struct TrajectorySample {
 /// A planned path.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
-    /// Sampling period Ts [s].
+    /// Sampling period Ts \[s\].
     pub ts: Real,
     /// The planned segments.
     pub segments: Vec<PlannedSegment>,
     /// Jumps of the normal acceleration at junctions.
     pub curvature_jumps: Vec<CurvatureJump>,
-    /// Speed at each junction, from the start (index 0) to the end [m/s].
+    /// Speed at each junction, from the start (index 0) to the end \[m/s\].
     pub junction_speeds: Vec<Real>,
-    /// The acceleration the feed phases were planned with (<= limits.accel) [m/s^2].
+    /// The acceleration the feed phases were planned with (<= limits.accel) \[m/s^2\].
     pub planned_accel: Real,
 }
 
@@ -118,7 +118,7 @@ fn path_err(place: &str, message: String) -> Error {
     Error::Path { place: place.to_string(), message }
 }
 
-/// Shortest time of a rest-to-rest quintic turn of `dpsi` within the limits [s].
+/// Shortest time of a rest-to-rest quintic turn of `dpsi` within the limits \[s\].
 fn psi_time(dpsi: Real, limits: &Limits) -> Real {
     let d = dpsi.abs();
     (QUINTIC_PEAK_SPEED * d / limits.omega).max((QUINTIC_PEAK_ACCEL * d / limits.alpha).sqrt())
@@ -154,19 +154,19 @@ impl Plan {
         self.segments.last().map_or(0, |s| s.first_sample + s.samples)
     }
 
-    /// Duration [s].
+    /// Duration \[s\].
     #[must_use]
     pub fn duration(&self) -> Real {
         self.total_samples() as Real * self.ts
     }
 
-    /// Path length [m].
+    /// Path length \[m\].
     #[must_use]
     pub fn length(&self) -> Real {
         self.segments.iter().map(|s| s.geometry.length()).sum()
     }
 
-    /// Start time of segment `i` (0-based) [s].
+    /// Start time of segment `i` (0-based) \[s\].
     #[must_use]
     pub fn segment_start(&self, i: usize) -> Real {
         self.segments[i].first_sample as Real * self.ts

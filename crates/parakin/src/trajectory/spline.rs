@@ -8,7 +8,7 @@
 //! points as knots). The first point (where the segment starts) always has infinite weight, so the
 //! path stays continuous.
 //!
-//! `smoothing` is a tolerance: the RMS distance [m] of the curve from the given points; lambda is
+//! `smoothing` is a tolerance: the RMS distance \[m\] of the curve from the given points; lambda is
 //! found by bisection on log(lambda) so that the RMS distance equals it (capped at the straight
 //! least-squares line, lambda -> infinity).
 
@@ -135,7 +135,7 @@ pub fn bspline(start: Vector2<Real>, points: &[Vector2<Real>], smoothing: Real) 
     Ok(CubicPath::new(pieces(&t, &g, &gamma)))
 }
 
-/// The RMS distance [m] of a fitted spline's knots from the given points (for reports and tests).
+/// The RMS distance \[m\] of a fitted spline's knots from the given points (for reports and tests).
 #[must_use]
 pub fn rms_distance(path: &CubicPath, points: &[Vector2<Real>]) -> Real {
     let knots: Vec<Vector2<Real>> = path.pieces().iter().map(|p| p.point(1.0)).collect();

@@ -8,7 +8,7 @@
 //! a(0) = 0 forces a0 = 0, and the three remaining conditions at T then fix a1 and a2 *only* when
 //! T = 2 s_f / (v_i + v_f), eq. (6). With T rounded up to a multiple of Ts (or set by the other
 //! coordinate), the quartic cannot meet them all; the profile is then the unique quintic
-//! a = a1 t + a2 t^2 + a3 t^3. Writing A1 = a1 T^2, A2 = a2 T^3, A3 = a3 T^4 [m/s], the conditions
+//! a = a1 t + a2 t^2 + a3 t^3. Writing A1 = a1 T^2, A2 = a2 T^3, A3 = a3 T^4 \[m/s\], the conditions
 //! a(T) = 0, v(T) = v_f, s(T) = s_f give
 //! A3 = 120 (s_f / T - (v_i + v_f) / 2),  A2 = -6 (v_f - v_i) - 1.5 A3,  A1 = 6 (v_f - v_i) + 0.5 A3,
 //! so A3 = 0 — the quartic of eq. (9), a2 = 6 (v_i - v_f) / T^3, a1 = -a2 T — exactly when T is
@@ -17,7 +17,7 @@
 use crate::error::{Error, Result};
 use crate::math::Real;
 
-/// A time within this of a whole multiple of Ts is that multiple [s] (SPEC §6).
+/// A time within this of a whole multiple of Ts is that multiple \[s\] (SPEC §6).
 pub const ROUNDING_TOLERANCE: Real = 1e-9;
 
 /// The number of samples k with k Ts >= t (t rounded up to a whole multiple of Ts, eq. 15).
@@ -30,15 +30,15 @@ pub fn samples_for(t: Real, ts: Real) -> u64 {
 /// One polynomial profile s(t) = v_i t + a1 t^3/6 + a2 t^4/12 + a3 t^5/20 on [0, T].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Profile {
-    /// Duration T [s].
+    /// Duration T \[s\].
     pub duration: Real,
-    /// Distance s_f (or angle) covered [m or rad].
+    /// Distance s_f (or angle) covered \[m or rad\].
     pub distance: Real,
     /// Start speed v_i.
     pub v_start: Real,
     /// End speed v_f.
     pub v_end: Real,
-    /// Coefficients a1 [/s^3], a2 [/s^4], a3 [/s^5] of a = a1 t + a2 t^2 + a3 t^3 (a0 = 0).
+    /// Coefficients a1 \[/s^3\], a2 \[/s^4\], a3 \[/s^5\] of a = a1 t + a2 t^2 + a3 t^3 (a0 = 0).
     pub a: [Real; 3],
 }
 

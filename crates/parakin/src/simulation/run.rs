@@ -1,0 +1,354 @@
+//! The simulation loop.
+
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand::rngs::SmallRng;
+use rand_distr::{Distribution as _, Normal};
+
+use super::scenario::{Controller, Scenario, VelocitySource};
+use crate::direct::{
+    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Newton, NewtonOptions,
+    NewtonReduced, Sample, Status,
+};
+use crate::dynamics::{Dynamics, State, rk4_step};
+use crate::error::{Error, Result};
+use crate::kinematics::{jacobian, leg_ik, leg_rate};
+use crate::math::{Pose, Real, unwrap_near, wrap_angle};
+use crate::trajectory::TrajectorySample;
+
+/// One control period as the simulation saw it.
+#[derive(Debug, Clone, Copy)]
+pub struct Record<'a> {
+    /// Sample index k.
+    pub k: u64,
+    /// t = k Ts \[s\].
+    pub t: Real,
+    /// The desired sample (none in open loop).
+    pub desired: Option<&'a TrajectorySample>,
+    /// The plant's true state.
+    pub plant: &'a State,
+    /// Measured drive angles \[rad\] (unwrapped).
+    pub q: &'a [Real],
+    /// Measured or differenced drive velocities \[rad/s\].
+    pub dq: &'a [Real],
+    /// Each estimator's pose estimate and status.
+    pub estimates: &'a [(Pose, Status)],
+    /// Applied (saturated) torques \[N m\].
+    pub torques: &'a [Real],
+}
+
+/// Receives every control period (CSV writers, plots and reports live outside the library).
+pub trait Sink {
+    /// Called once per control period, in order.
+    fn record(&mut self, record: &Record<'_>);
+}
+
+/// Per-estimator figures of a run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EstimatorSummary {
+    /// `feedback`, `newton`, ... with a number if the method appears twice.
+    pub name: String,
+    /// Max |error| of x, y \[m\] and psi \[rad\] against the true (plant) pose.
+    pub max_error_true: [Real; 3],
+    /// RMS error of x, y, psi against the true pose.
+    pub rms_error_true: [Real; 3],
+    /// Max |error| against the desired pose (absent in open loop).
+    pub max_error_desired: Option<[Real; 3]>,
+    /// RMS error against the desired pose.
+    pub rms_error_desired: Option<[Real; 3]>,
+    /// Mean time of one step \[ns\].
+    pub mean_step_ns: Real,
+    /// Worst time of one step \[ns\].
+    pub worst_step_ns: Real,
+    /// Samples whose status was not ok.
+    pub flagged: u64,
+}
+
+/// The figures of a whole run (`summary.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Summary {
+    /// Control periods simulated (samples written: this + 1).
+    pub steps: u64,
+    /// Ts \[s\].
+    pub ts: Real,
+    /// Per estimator.
+    pub estimators: Vec<EstimatorSummary>,
+    /// Per drive, the number of periods its torque was saturated.
+    pub saturations: Vec<u64>,
+    /// Max |x_true - x_desired| in x, y \[m\] and psi \[rad\] (the tracking error; absent in open loop).
+    pub max_tracking_error: Option<[Real; 3]>,
+    /// RMS tracking error.
+    pub rms_tracking_error: Option<[Real; 3]>,
+}
+
+struct Stats {
+    max: [Real; 3],
+    sum2: [Real; 3],
+    n: u64,
+}
+
+impl Stats {
+    fn new() -> Self {
+        Self { max: [0.0; 3], sum2: [0.0; 3], n: 0 }
+    }
+    fn add(&mut self, e: &Pose) {
+        let e = [e.x, e.y, wrap_angle(e.z)];
+        for ((m, s2), v) in self.max.iter_mut().zip(self.sum2.iter_mut()).zip(e) {
+            *m = m.max(v.abs());
+            *s2 += v * v;
+        }
+        self.n += 1;
+    }
+    fn rms(&self) -> [Real; 3] {
+        let n = self.n.max(1) as Real;
+        self.sum2.map(|s| (s / n).sqrt())
+    }
+}
+
+fn make_estimator<'r>(
+    robot: &'r crate::model::Robot,
+    spec: &super::scenario::EstimatorSpec,
+    ts: Real,
+) -> Result<Box<dyn DirectKinematics + 'r>> {
+    Ok(match spec.method.as_str() {
+        "newton" => Box::new(Newton::new(robot, NewtonOptions::default())),
+        "newton-x" => Box::new(NewtonReduced::new(robot, NewtonOptions::default())),
+        "feedforward" => Box::new(Feedforward::new(robot, FeedforwardOptions { ts, ..Default::default() })?),
+        _ => Box::new(Feedback::new(
+            robot,
+            FeedbackOptions {
+                ts,
+                gain: spec.gain.clone(),
+                compensate_lead: spec.compensate_lead,
+                ..Default::default()
+            },
+        )?),
+    })
+}
+
+/// Runs a scenario, reporting each control period to `sink`.
+pub fn simulate(sc: &Scenario, sink: &mut dyn Sink) -> Result<Summary> {
+    let n = sc.model.n_legs();
+    let plant_dyn = Dynamics::new(&sc.plant);
+    let model_dyn = Dynamics::new(&sc.model);
+    let est_ts = sc.ts * Real::from(sc.estimation_every);
+    let mut estimators =
+        sc.estimators.iter().map(|e| make_estimator(&sc.model, e, est_ts)).collect::<Result<Vec<_>>>()?;
+    let mut names: Vec<String> = Vec::new();
+    for e in &sc.estimators {
+        let count = sc.estimators.iter().filter(|x| x.method == e.method).count();
+        let base = e.method.clone();
+        let name = if count > 1 {
+            format!("{base}-{}", names.iter().filter(|x| x.starts_with(&base)).count() + 1)
+        } else {
+            base
+        };
+        names.push(name);
+    }
+    let steps = (sc.duration / sc.ts).round() as u64;
+    let mut state = State { pose: sc.start, velocity: Pose::zeros() };
+    let mut rng = SmallRng::seed_from_u64(sc.sensor.seed);
+    let angle_noise =
+        Normal::new(0.0, sc.sensor.noise.max(0.0)).map_err(|e| Error::InvalidOption(e.to_string()))?;
+    let vel_noise = match sc.sensor.velocity {
+        VelocitySource::Measured(s) => {
+            Some(Normal::new(0.0, s.max(0.0)).map_err(|e| Error::InvalidOption(e.to_string()))?)
+        }
+        VelocitySource::Differenced => None,
+    };
+    let quantum = if sc.sensor.counts > 0 { core::f64::consts::TAU / sc.sensor.counts as Real } else { 0.0 };
+    let mut q = vec![0.0; n];
+    let mut q_prev: Option<Vec<Real>> = None;
+    let mut dq = vec![0.0; n];
+    let mut u = vec![0.0; n];
+    let mut estimates: Vec<(Pose, Status)> = vec![(sc.start, Status::Updated); estimators.len()];
+    let mut est_stats: Vec<(Stats, Stats, f64, f64, u64, u64)> =
+        (0..estimators.len()).map(|_| (Stats::new(), Stats::new(), 0.0, 0.0, 0, 0)).collect();
+    let mut track = Stats::new();
+    let mut saturations = vec![0u64; n];
+    let mut q_desired_prev: Option<Vec<Real>> = None;
+    for k in 0..=steps {
+        let t = k as Real * sc.ts;
+        let desired = sc.desired.as_ref().map(|p| p.sample(k.min(p.total_samples())));
+        // Before the path starts / after it ends the plan holds its first / last sample at rest.
+        let desired = desired.map(|mut d| {
+            d.t = t;
+            if sc.desired.as_ref().is_some_and(|p| k > p.total_samples()) {
+                d.velocity = Pose::zeros();
+                d.acceleration = Pose::zeros();
+            }
+            d
+        });
+        let at = |e: Error| Error::Sample {
+            t,
+            sample: k,
+            segment: desired.map_or(0, |d| d.segment),
+            source: Box::new(e),
+        };
+        if let Controller::Ideal = sc.controller {
+            let d = desired.as_ref().expect("checked at resolve");
+            state = State { pose: d.pose, velocity: d.velocity };
+        }
+        // Measure the drives of the plant.
+        for i in 0..n {
+            let ik = leg_ik(&sc.plant, i, &state.pose).map_err(at)?;
+            let mut m = ik.q + sc.sensor.encoder_offset[i];
+            if quantum > 0.0 {
+                m = (m / quantum).round() * quantum;
+            }
+            if sc.sensor.noise > 0.0 {
+                m += angle_noise.sample(&mut rng);
+            }
+            q[i] = match &q_prev {
+                Some(p) => unwrap_near(m, p[i]),
+                None => m,
+            };
+            dq[i] = match (vel_noise, &q_prev) {
+                (Some(noise), _) => {
+                    let leg = &sc.plant.legs()[i];
+                    let (qd, _) = leg_rate(leg, i, &ik, &state.velocity).map_err(at)?;
+                    qd + if sc.sensor.noise > 0.0 || noise.std_dev() > 0.0 {
+                        noise.sample(&mut rng)
+                    } else {
+                        0.0
+                    }
+                }
+                (None, Some(p)) => (q[i] - p[i]) / sc.ts,
+                (None, None) => 0.0,
+            };
+        }
+        // Estimate.
+        for (j, est) in estimators.iter_mut().enumerate() {
+            if k == 0 {
+                est.reset(sc.start, &q);
+                let status = if matches!(sc.estimators[j].method.as_str(), "newton" | "newton-x") {
+                    est.step(&Sample { q: &q, dq: None, ddq: None, desired: desired.map(|d| d.pose) })
+                } else {
+                    Status::Updated
+                };
+                estimates[j] = (est.pose(), status);
+            } else if k % u64::from(sc.estimation_every) == 0 {
+                let sample = Sample {
+                    q: &q,
+                    dq: if vel_noise.is_some() { Some(&dq) } else { None },
+                    ddq: None,
+                    desired: desired.map(|d| d.pose),
+                };
+                let t0 = Instant::now();
+                let status = est.step(&sample);
+                let dt = t0.elapsed().as_nanos() as f64;
+                let s = &mut est_stats[j];
+                s.2 += dt;
+                s.3 = s.3.max(dt);
+                s.4 += 1;
+                estimates[j] = (est.pose(), status);
+            }
+            let s = &mut est_stats[j];
+            s.0.add(&(estimates[j].0 - state.pose));
+            if let Some(d) = &desired {
+                s.1.add(&(estimates[j].0 - d.pose));
+            }
+            s.5 += u64::from(!estimates[j].1.is_ok());
+        }
+        // Control (with the model robot).
+        match &sc.controller {
+            Controller::Ideal => u.iter_mut().for_each(|v| *v = 0.0),
+            Controller::OpenLoop(table) => {
+                let row = table.iter().rev().find(|(tr, _)| *tr <= t + 1e-9).or_else(|| table.first());
+                if let Some((_, uu)) = row {
+                    u.copy_from_slice(uu);
+                }
+            }
+            Controller::Pd { kp, kd } => {
+                let d = desired.as_ref().expect("checked at resolve");
+                let mut qd_now = vec![0.0; n];
+                for i in 0..n {
+                    let ik = leg_ik(&sc.model, i, &d.pose).map_err(at)?;
+                    let leg = &sc.model.legs()[i];
+                    let (qdd, _) = leg_rate(leg, i, &ik, &d.velocity).map_err(at)?;
+                    let qdes = match &q_desired_prev {
+                        Some(p) => unwrap_near(ik.q, p[i]),
+                        None => unwrap_near(ik.q, q[i]),
+                    };
+                    qd_now[i] = qdes;
+                    u[i] = kp * wrap_angle(qdes - q[i]) + kd * (qdd - dq[i]);
+                }
+                q_desired_prev = Some(qd_now);
+            }
+            Controller::ComputedTorque { kp, kd, estimator, distribution } => {
+                let d = desired.as_ref().expect("checked at resolve");
+                let xh = estimates[*estimator].0;
+                // x^' = J1^+(x^) q1M' (eq. 25)
+                let j = jacobian(&sc.model, &xh).map_err(at)?;
+                let xhd = j
+                    .clone()
+                    .svd(true, true)
+                    .solve(&nalgebra::DVector::from_column_slice(&dq), 1e-12)
+                    .map_err(|e| at(Error::InvalidOption(e.to_string())))?;
+                let xhd = Pose::new(xhd[0], xhd[1], xhd[2]);
+                let mut e = d.pose - xh;
+                e.z = wrap_angle(e.z);
+                let acc = d.acceleration + (d.velocity - xhd) * *kd + e * *kp;
+                let uu =
+                    model_dyn.inverse(&State { pose: xh, velocity: xhd }, &acc, *distribution).map_err(at)?;
+                u.copy_from_slice(&uu);
+            }
+        }
+        for (i, leg) in sc.plant.legs().iter().enumerate() {
+            let lim = leg.dynamics.torque_limit;
+            if u[i].abs() > lim {
+                u[i] = u[i].clamp(-lim, lim);
+                saturations[i] += 1;
+            }
+        }
+        if let Some(d) = &desired {
+            track.add(&(state.pose - d.pose));
+        }
+        sink.record(&Record {
+            k,
+            t,
+            desired: desired.as_ref(),
+            plant: &state,
+            q: &q,
+            dq: &dq,
+            estimates: &estimates,
+            torques: &u,
+        });
+        q_prev = Some(q.clone());
+        // Integrate the plant over [t_k, t_k+1) with u held.
+        if k < steps && !matches!(sc.controller, Controller::Ideal) {
+            let h = sc.ts / Real::from(sc.substeps);
+            for _ in 0..sc.substeps {
+                state = rk4_step(&plant_dyn, &state, &u, h).map_err(at)?;
+            }
+            if !state.pose.iter().chain(state.velocity.iter()).all(|v| v.is_finite()) {
+                return Err(at(Error::InvalidOption(
+                    "the plant's state is no longer finite (unstable control?)".into(),
+                )));
+            }
+        }
+    }
+    let estimators_summary = names
+        .into_iter()
+        .zip(est_stats)
+        .map(|(name, (st, sd, sum, worst, count, flagged))| EstimatorSummary {
+            name,
+            max_error_true: st.max,
+            rms_error_true: st.rms(),
+            max_error_desired: sc.desired.as_ref().map(|_| sd.max),
+            rms_error_desired: sc.desired.as_ref().map(|_| sd.rms()),
+            mean_step_ns: if count > 0 { sum / count as f64 } else { 0.0 },
+            worst_step_ns: worst,
+            flagged,
+        })
+        .collect();
+    Ok(Summary {
+        steps,
+        ts: sc.ts,
+        estimators: estimators_summary,
+        saturations,
+        max_tracking_error: sc.desired.as_ref().map(|_| track.max),
+        rms_tracking_error: sc.desired.as_ref().map(|_| track.rms()),
+    })
+}

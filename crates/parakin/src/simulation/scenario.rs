@@ -1,0 +1,467 @@
+//! The scenario: its file form and its resolved form.
+
+use serde::Deserialize;
+
+use crate::direct::Gain;
+use crate::dynamics::Distribution;
+use crate::error::{Error, Result};
+use crate::math::{Pose, Real, Vector2};
+use crate::model::{Leg, Robot};
+use crate::trajectory::Plan;
+
+/// The built-in "simulation" scenario of the paper's Fig. 8: the estimators tested directly on the
+/// Fig. 7 path without control (the plant follows the desired trajectory exactly), Ts = 0.02 s.
+pub const PAPER_SIM: &str = r#"# The paper's simulation case (Fig. 8): direct kinematics without control.
+robot = "paper"
+duration = 10.0
+ts = 0.02
+path = "demo"
+[controller]
+kind = "ideal"
+[[estimator]]
+method = "newton"
+[[estimator]]
+method = "feedforward"
+[[estimator]]
+method = "feedback"
+gain = 10.0
+"#;
+
+/// The built-in "real-time" scenario of the paper's Figs. 9–10: Ts = 0.002 s, K = 10, the
+/// proportional (PD) drive controller, a slightly miscalibrated plant (ours: base joints off by
+/// up to 0.5 mm, arm lengths by up to 0.3 mm, encoder zero offsets up to 1 mrad) and 2^16-count
+/// encoders.
+pub const PAPER_RT: &str = r#"# The paper's real-time case (Figs. 9-10): P(D) control of a miscalibrated robot.
+robot = "paper"
+duration = 10.0
+ts = 0.002
+path = "demo"
+[controller]
+kind = "pd"
+kp = 150.0
+kd = 6.0
+[[estimator]]
+method = "newton"
+[[estimator]]
+method = "feedforward"
+[[estimator]]
+method = "feedback"
+gain = 10.0
+[sensor]
+counts = 65536
+velocity = "differenced"
+[calibration]
+base = [[0.0005, 0.0], [0.0, 0.0003], [-0.0004, 0.0002], [0.0, -0.0005]]
+proximal = [0.0003, -0.0002, 0.0, 0.0001]
+distal = [-0.0002, 0.0003, 0.0002, 0.0]
+encoder_offset = [0.001, -0.0005, 0.0, 0.0008]
+"#;
+
+/// `[controller]` of a scenario file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct ControllerEntry {
+    pub kind: String,
+    pub kp: Option<Real>,
+    pub kd: Option<Real>,
+    pub estimator: Option<usize>,
+    pub distribution: Option<String>,
+    pub preload: Option<Real>,
+    pub torques: Option<String>,
+}
+
+/// One `[\[estimator\]]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct EstimatorEntry {
+    pub method: String,
+    pub gain: Option<toml::Value>,
+    pub compensate_lead: Option<bool>,
+}
+
+/// `[sensor]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct SensorEntry {
+    pub counts: Option<u64>,
+    pub noise: Option<Real>,
+    pub velocity: Option<String>,
+    pub velocity_noise: Option<Real>,
+    pub seed: Option<u64>,
+}
+
+/// `[calibration]`: the plant's errors against the named robot (the model does not know them).
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    /// Per leg, the base joint's offset \[m\].
+    #[serde(default)]
+    pub base: Vec<[Real; 2]>,
+    /// Per leg, the platform joint's offset in platform coordinates \[m\].
+    #[serde(default)]
+    pub platform: Vec<[Real; 2]>,
+    /// Per leg, the proximal arm's length error \[m\].
+    #[serde(default)]
+    pub proximal: Vec<Real>,
+    /// Per leg, the distal arm's length error \[m\].
+    #[serde(default)]
+    pub distal: Vec<Real>,
+    /// Per drive, the encoder's zero offset: measured = true + offset \[rad\].
+    #[serde(default)]
+    pub encoder_offset: Vec<Real>,
+}
+
+/// A scenario file (SPEC §8 and `SCENARIO.md`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct ScenarioFile {
+    pub robot: String,
+    pub model: Option<String>,
+    pub duration: Real,
+    pub ts: Real,
+    pub estimation_ts: Option<Real>,
+    pub start: Option<[Real; 3]>,
+    pub path: Option<String>,
+    pub substeps: Option<u32>,
+    pub controller: ControllerEntry,
+    #[serde(default)]
+    pub estimator: Vec<EstimatorEntry>,
+    pub sensor: Option<SensorEntry>,
+    pub calibration: Option<Calibration>,
+}
+
+impl ScenarioFile {
+    /// Parses a scenario file's text; errors carry the line.
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        toml::from_str(text).map_err(|e| {
+            let message = e.message().trim().replace('\n', "; ");
+            let place = e.span().map_or_else(
+                || "scenario".to_string(),
+                |s| format!("line {}", text[..s.start.min(text.len())].matches('\n').count() + 1),
+            );
+            Error::Path { place, message }
+        })
+    }
+}
+
+/// How the drive velocities are obtained.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum VelocitySource {
+    /// Backward differences of the measured angles.
+    Differenced,
+    /// Measured (a tachometer), with Gaussian noise of this standard deviation \[rad/s\].
+    Measured(Real),
+}
+
+/// The drive encoders.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sensor {
+    /// Counts per revolution; 0 is an ideal encoder.
+    pub counts: u64,
+    /// Gaussian angle noise, standard deviation \[rad\].
+    pub noise: Real,
+    /// Where the velocities come from.
+    pub velocity: VelocitySource,
+    /// Noise seed.
+    pub seed: u64,
+    /// Per drive zero offset \[rad\].
+    pub encoder_offset: Vec<Real>,
+}
+
+/// The controller.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Controller {
+    /// No dynamics: the plant follows the desired trajectory exactly (the paper's simulation case).
+    Ideal,
+    /// u = Kp (q1d - q1M) + Kd (q1d' - q1M') with q1d = f1(x_d) of the model (the paper's test).
+    Pd {
+        /// \[N m/rad\].
+        kp: Real,
+        /// \[N m s/rad\].
+        kd: Real,
+    },
+    /// Computed torque in Cartesian coordinates on the estimate x^ of one estimator:
+    /// x'' = x_d'' + Kd (x_d' - x^') + Kp (x_d - x^), u from eq. (2) of the model and the distribution.
+    ComputedTorque {
+        /// \[1/s^2\].
+        kp: Real,
+        /// \[1/s\].
+        kd: Real,
+        /// Index (0-based) of the estimator whose x^ is used.
+        estimator: usize,
+        /// Torque distribution among the redundant drives.
+        distribution: Distribution,
+    },
+    /// Torques from a table: rows (t, u), each held over [t_k, t_k+1).
+    OpenLoop(Vec<(Real, Vec<Real>)>),
+}
+
+/// One estimator to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimatorSpec {
+    /// `newton`, `newton-x`, `feedforward` or `feedback`.
+    pub method: String,
+    /// The feedback gain.
+    pub gain: Gain,
+    /// Feedback: remove the one-sample lead.
+    pub compensate_lead: bool,
+}
+
+/// A resolved scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The plant (with its calibration errors applied).
+    pub plant: Robot,
+    /// The controller's and estimators' robot.
+    pub model: Robot,
+    /// Duration \[s\].
+    pub duration: Real,
+    /// Control period Ts \[s\].
+    pub ts: Real,
+    /// Estimators step every this many control periods.
+    pub estimation_every: u32,
+    /// Initial pose of the plant, at rest.
+    pub start: Pose,
+    /// The desired trajectory, planned at Ts (none in open loop).
+    pub desired: Option<Plan>,
+    /// The controller.
+    pub controller: Controller,
+    /// The estimators.
+    pub estimators: Vec<EstimatorSpec>,
+    /// The encoders.
+    pub sensor: Sensor,
+    /// RK4 steps per control period.
+    pub substeps: u32,
+}
+
+impl ScenarioFile {
+    /// Checks the timing keys (ts, duration, estimation_ts) before anything is planned.
+    pub fn check_timing(&self) -> Result<()> {
+        let bad = |m: String| Error::InvalidOption(m);
+        if !(self.ts.is_finite() && self.ts > 0.0) {
+            return Err(bad(format!("ts must be positive, got {}", self.ts)));
+        }
+        if !(self.duration.is_finite() && self.duration >= 0.0) {
+            return Err(bad(format!("duration must be non-negative, got {}", self.duration)));
+        }
+        Ok(())
+    }
+
+    /// Everything of the scenario but the robots, the path and the torque table, which the caller
+    /// resolves (files are the binary's business): controller, estimators, sensor, timing.
+    pub fn resolve(
+        &self,
+        plant: Robot,
+        model: Robot,
+        desired: Option<Plan>,
+        torques: Option<Vec<(Real, Vec<Real>)>>,
+    ) -> Result<Scenario> {
+        let bad = |m: String| Error::InvalidOption(m);
+        self.check_timing()?;
+        if plant.n_legs() != model.n_legs() {
+            return Err(bad(format!(
+                "the plant has {} legs and the model {}",
+                plant.n_legs(),
+                model.n_legs()
+            )));
+        }
+        let n = model.n_legs();
+        let estimation_every = match self.estimation_ts {
+            None => 1,
+            Some(e) => {
+                let m = (e / self.ts).round();
+                if !(m >= 1.0 && (m * self.ts - e).abs() <= 1e-9) {
+                    return Err(bad(format!(
+                        "estimation_ts = {e} must be a whole multiple of ts = {}",
+                        self.ts
+                    )));
+                }
+                m as u32
+            }
+        };
+        let c = &self.controller;
+        let gains = |kp: Real, kd: Real| -> Result<(Real, Real)> {
+            let (p, d) = (c.kp.unwrap_or(kp), c.kd.unwrap_or(kd));
+            if !(p.is_finite() && p >= 0.0 && d.is_finite() && d >= 0.0) {
+                return Err(bad(format!("controller gains must be non-negative, got kp = {p}, kd = {d}")));
+            }
+            Ok((p, d))
+        };
+        let controller = match c.kind.as_str() {
+            "ideal" => Controller::Ideal,
+            "pd" => {
+                let (kp, kd) = gains(150.0, 6.0)?;
+                Controller::Pd { kp, kd }
+            }
+            "computed-torque" => {
+                let (kp, kd) = gains(400.0, 40.0)?;
+                let estimator = c.estimator.unwrap_or(1);
+                if estimator == 0 || estimator > self.estimator.len() {
+                    return Err(bad(format!(
+                        "controller.estimator = {estimator}: there are {} [[estimator]] tables (1-based)",
+                        self.estimator.len()
+                    )));
+                }
+                let distribution = match c.distribution.as_deref().unwrap_or("minimum-norm") {
+                    "minimum-norm" => Distribution::MinimumNorm,
+                    "preloaded" => Distribution::Preloaded(c.preload.unwrap_or(0.5)),
+                    other => {
+                        return Err(bad(format!(
+                            "controller.distribution `{other}`: minimum-norm or preloaded"
+                        )));
+                    }
+                };
+                Controller::ComputedTorque { kp, kd, estimator: estimator - 1, distribution }
+            }
+            "open-loop" => Controller::OpenLoop(
+                torques.ok_or_else(|| bad("an open-loop controller needs `torques`".into()))?,
+            ),
+            other => {
+                return Err(bad(format!(
+                    "controller.kind `{other}`: pd, computed-torque, open-loop or ideal"
+                )));
+            }
+        };
+        if desired.is_none() && !matches!(controller, Controller::OpenLoop(_)) {
+            return Err(bad("a closed-loop scenario needs a `path`".into()));
+        }
+        let estimators = self
+            .estimator
+            .iter()
+            .map(|e| {
+                if !["newton", "newton-x", "feedforward", "feedback"].contains(&e.method.as_str()) {
+                    return Err(bad(format!(
+                        "estimator method `{}`: newton, newton-x, feedforward or feedback",
+                        e.method
+                    )));
+                }
+                if e.method == "feedforward" && desired.is_none() {
+                    return Err(bad(
+                        "the feedforward estimator needs the desired trajectory (a `path`)".into()
+                    ));
+                }
+                let gain = match &e.gain {
+                    None => Gain::Uniform(10.0),
+                    Some(toml::Value::Float(k)) => Gain::Uniform(*k),
+                    Some(toml::Value::Integer(k)) => Gain::Uniform(*k as Real),
+                    Some(toml::Value::Array(a)) => Gain::PerDrive(
+                        a.iter()
+                            .map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as Real)))
+                            .collect::<Option<Vec<_>>>()
+                            .ok_or_else(|| bad("gain: a number or a list of numbers".into()))?,
+                    ),
+                    Some(_) => return Err(bad("gain: a number or a list of numbers".into())),
+                };
+                let est_ts = self.ts * Real::from(estimation_every);
+                if e.method == "feedback" {
+                    // validates the gain against the stability bound 2 / Ts of the estimation period
+                    crate::direct::Feedback::new(
+                        &model,
+                        crate::direct::FeedbackOptions {
+                            ts: est_ts,
+                            gain: gain.clone(),
+                            ..Default::default()
+                        },
+                    )
+                    .map_err(|x| bad(format!("estimator `feedback`: {x}")))?;
+                }
+                Ok(EstimatorSpec {
+                    method: e.method.clone(),
+                    gain,
+                    compensate_lead: e.compensate_lead.unwrap_or(false),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let s = self.sensor.clone().unwrap_or_default();
+        let velocity = match s.velocity.as_deref().unwrap_or("differenced") {
+            "differenced" => VelocitySource::Differenced,
+            "measured" => VelocitySource::Measured(s.velocity_noise.unwrap_or(0.0)),
+            other => return Err(bad(format!("sensor.velocity `{other}`: differenced or measured"))),
+        };
+        let offsets = self.calibration.as_ref().map(|c| c.encoder_offset.clone()).unwrap_or_default();
+        let encoder_offset = if offsets.is_empty() { vec![0.0; n] } else { offsets };
+        if encoder_offset.len() != n {
+            return Err(bad(format!(
+                "calibration.encoder_offset has {} values, the robot has {n} drives",
+                encoder_offset.len()
+            )));
+        }
+        let noise = s.noise.unwrap_or(0.0);
+        if !(noise.is_finite() && noise >= 0.0) {
+            return Err(bad(format!("sensor.noise must be non-negative, got {noise}")));
+        }
+        let substeps = self.substeps.unwrap_or(10);
+        if substeps == 0 {
+            return Err(bad("substeps must be at least 1".into()));
+        }
+        let start = self
+            .start
+            .map(Pose::from)
+            .or_else(|| desired.as_ref().map(|p| p.sample(0).pose))
+            .unwrap_or(plant.home());
+        Ok(Scenario {
+            plant,
+            model,
+            duration: self.duration,
+            ts: self.ts,
+            estimation_every,
+            start,
+            desired,
+            controller,
+            estimators,
+            sensor: Sensor {
+                counts: s.counts.unwrap_or(0),
+                noise,
+                velocity,
+                seed: s.seed.unwrap_or(1),
+                encoder_offset,
+            },
+            substeps,
+        })
+    }
+}
+
+/// The plant: `robot` with the calibration errors applied (and validated again).
+pub fn calibrate(robot: &Robot, cal: &Calibration) -> Result<Robot> {
+    let n = robot.n_legs();
+    for (name, len) in [
+        ("base", cal.base.len()),
+        ("platform", cal.platform.len()),
+        ("proximal", cal.proximal.len()),
+        ("distal", cal.distal.len()),
+    ] {
+        if len != 0 && len != n {
+            return Err(Error::InvalidOption(format!(
+                "calibration.{name} has {len} entries, the robot has {n} legs"
+            )));
+        }
+    }
+    let legs: Vec<Leg> = robot
+        .legs()
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let mut l = *l;
+            if let Some(d) = cal.base.get(i) {
+                l.base += Vector2::from(*d);
+            }
+            if let Some(d) = cal.platform.get(i) {
+                l.platform += Vector2::from(*d);
+            }
+            l.proximal += cal.proximal.get(i).copied().unwrap_or(0.0);
+            l.distal += cal.distal.get(i).copied().unwrap_or(0.0);
+            l
+        })
+        .collect();
+    Robot::new(
+        format!("{} (calibrated plant)", robot.name()),
+        robot.gravity(),
+        legs,
+        *robot.platform(),
+        robot.home(),
+    )
+}

@@ -1,0 +1,177 @@
+//! Closed-loop path control (issue 5): model-based control on a perfect plant, the effect of
+//! calibration errors, feedback versus feedforward under a desired/actual mismatch, open loop.
+
+use parakin::dynamics::{Distribution, Dynamics, State};
+use parakin::simulation::*;
+use parakin::trajectory::{Plan, demo_path};
+use parakin::{Pose, Robot};
+
+struct Nothing;
+impl Sink for Nothing {
+    fn record(&mut self, _: &Record<'_>) {}
+}
+
+fn scenario(text: &str, torques: Option<Vec<(f64, Vec<f64>)>>) -> Scenario {
+    let file = ScenarioFile::from_toml_str(text).unwrap();
+    let robot = Robot::builtin(&file.robot).unwrap();
+    let plant = match &file.calibration {
+        Some(c) => calibrate(&robot, c).unwrap(),
+        None => robot.clone(),
+    };
+    let desired = file.path.as_ref().map(|_| Plan::new(&demo_path(), file.ts).unwrap());
+    file.resolve(plant, robot, desired, torques).unwrap()
+}
+
+const CT: &str = r#"
+robot = "paper"
+duration = 10.0
+ts = 0.002
+path = "demo"
+[controller]
+kind = "computed-torque"
+kp = 400.0
+kd = 40.0
+estimator = 1
+[[estimator]]
+method = "newton"
+[[estimator]]
+method = "feedback"
+gain = 10.0
+[[estimator]]
+method = "feedforward"
+"#;
+
+const MISCALIBRATED: &str = r#"
+[calibration]
+base = [[0.0005, 0.0], [0.0, 0.0003], [-0.0004, 0.0002], [0.0, -0.0005]]
+proximal = [0.0003, -0.0002, 0.0, 0.0001]
+distal = [-0.0002, 0.0003, 0.0002, 0.0]
+encoder_offset = [0.001, -0.0005, 0.0, 0.0008]
+"#;
+
+fn norm2(v: &[f64; 3]) -> f64 {
+    v[0].hypot(v[1])
+}
+
+#[test]
+fn computed_torque_tracks_the_demo_path_on_a_perfect_plant() {
+    let s = simulate(&scenario(CT, None), &mut Nothing).unwrap();
+    let track = s.max_tracking_error.unwrap();
+    eprintln!("computed torque, perfect plant: tracking {track:?}");
+    // Stated bound: 0.1 mm and 0.1 mrad along the whole Fig. 7 path at Ts = 2 ms. What is left is
+    // the zero-order hold of the torques and the half-period lag of the differenced drive
+    // velocities in x^' (about |x''| Ts / 2 = 1 mm/s, through Kd = 40 /s and Kp = 400 /s^2: ~0.1 mm).
+    assert!(norm2(&track) < 1e-4 && track[2] < 1e-4, "{track:?}");
+    // Newton's estimate is the true pose (perfect model, ideal encoders).
+    assert!(norm2(&s.estimators[0].max_error_true) < 1e-9);
+    assert!(s.saturations.iter().all(|&c| c == 0));
+}
+
+#[test]
+fn calibration_errors_raise_the_error() {
+    let perfect = simulate(&scenario(CT, None), &mut Nothing).unwrap();
+    let text = format!("{CT}{MISCALIBRATED}");
+    let bad = simulate(&scenario(&text, None), &mut Nothing).unwrap();
+    let (tp, tb) = (perfect.max_tracking_error.unwrap(), bad.max_tracking_error.unwrap());
+    eprintln!("tracking perfect {tp:?}, miscalibrated {tb:?}");
+    // The model believes Newton's pose; the plant is elsewhere by the calibration errors' effect
+    // (errors of 0.2–0.5 mm and encoder offsets up to 1 mrad): the position error grows several
+    // times, the orientation error by two orders of magnitude, and both stay of the size of the
+    // calibration errors.
+    assert!(norm2(&tb) > 3.0 * norm2(&tp) && norm2(&tb) > 1e-4 && norm2(&tb) < 5e-3, "{tb:?}");
+    assert!(tb[2] > 30.0 * tp[2] && tb[2] < 2e-2, "{tb:?}");
+    assert!(norm2(&bad.estimators[0].max_error_true) > 1e-4, "the estimate is off by the calibration");
+}
+
+#[test]
+fn feedback_stays_bounded_where_feedforward_drifts_under_mismatch() {
+    // A weak PD controller: the plant lags the desired path by centimetres, so x_d is not x.
+    let text = r#"
+robot = "paper"
+duration = 10.0
+ts = 0.002
+path = "demo"
+[controller]
+kind = "pd"
+kp = 3.0
+kd = 0.3
+[[estimator]]
+method = "feedback"
+gain = 10.0
+[[estimator]]
+method = "feedforward"
+"#;
+    let s = simulate(&scenario(text, None), &mut Nothing).unwrap();
+    let track = s.max_tracking_error.unwrap();
+    let (fb, ff) = (&s.estimators[0], &s.estimators[1]);
+    eprintln!("mismatch {track:?}: feedback {:?}, feedforward {:?}", fb.max_error_true, ff.max_error_true);
+    assert!(norm2(&track) > 5e-3, "a real mismatch");
+    assert!(norm2(&fb.max_error_true) < 1e-3, "feedback bounded: {:?}", fb.max_error_true);
+    assert!(norm2(&ff.max_error_true) > 3.0 * norm2(&fb.max_error_true), "feedforward drifts");
+}
+
+#[test]
+fn open_loop_reproduces_inverse_dynamics() {
+    // Torques from the inverse dynamics of the planned path, held over each period: the plant
+    // follows the path up to the zero-order hold's error.
+    let robot = Robot::builtin("paper").unwrap();
+    let plan = Plan::new(&demo_path(), 0.002).unwrap();
+    let dynamics = Dynamics::new(&robot);
+    let table: Vec<(f64, Vec<f64>)> = (0..=500)
+        .map(|k| {
+            // the torque at the middle of the period approximates the period's average
+            let a = plan.sample(k);
+            let b = plan.sample(k + 1);
+            let x = State { pose: (a.pose + b.pose) / 2.0, velocity: (a.velocity + b.velocity) / 2.0 };
+            let acc = (a.acceleration + b.acceleration) / 2.0;
+            (a.t, dynamics.inverse(&x, &acc, Distribution::MinimumNorm).unwrap())
+        })
+        .collect();
+    let text = "robot = \"paper\"\nduration = 1.0\nts = 0.002\n[controller]\nkind = \"open-loop\"\ntorques = \"u.csv\"\n[[estimator]]\nmethod = \"newton\"\n";
+    struct Track(Vec<Pose>);
+    impl Sink for Track {
+        fn record(&mut self, r: &Record<'_>) {
+            self.0.push(r.plant.pose);
+        }
+    }
+    let mut sink = Track(Vec::new());
+    let s = simulate(&scenario(text, Some(table)), &mut sink).unwrap();
+    assert_eq!(s.steps, 500);
+    let mut worst: f64 = 0.0;
+    for (k, p) in sink.0.iter().enumerate() {
+        worst = worst.max((p - plan.sample(k as u64).pose).norm());
+    }
+    eprintln!("open loop vs plan over 1 s: {worst:e}");
+    assert!(worst < 1e-4, "{worst}");
+    assert!(norm2(&s.estimators[0].max_error_true) < 1e-9);
+}
+
+#[test]
+fn scenario_errors() {
+    let e = |t: &str| {
+        let f = ScenarioFile::from_toml_str(t).and_then(|f| {
+            let r = Robot::builtin("paper").unwrap();
+            let d = f.path.as_ref().map(|_| Plan::new(&demo_path(), f.ts).unwrap());
+            f.resolve(r.clone(), r, d, None)
+        });
+        f.unwrap_err().to_string()
+    };
+    let base = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n";
+    assert!(e(&format!("{base}[controller]\nkind = \"magic\"\n")).contains("controller.kind `magic`"));
+    assert!(
+        e(&format!(
+            "{base}[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"feedback\"\ngain = 2000.0\n"
+        ))
+        .contains("is outside the stability bound 0 <= k < 2/Ts = 1000")
+    );
+    let msg = e(&format!("{base}[controller]\nkind = \"pd\"\ncolour = 1\n"));
+    assert!(msg.starts_with("line 7: unknown field `colour`"), "{msg}");
+    assert!(
+        e("robot = \"paper\"\nduration = 1.0\nts = 0.002\n[controller]\nkind = \"pd\"\n")
+            .contains("needs a `path`")
+    );
+    assert!(
+        e(&format!("{base}estimation_ts = 0.003\n[controller]\nkind = \"pd\"\n")).contains("whole multiple")
+    );
+    assert!(e(&format!("{base}[controller]\nkind = \"computed-torque\"\nestimator = 2\n[[estimator]]\nmethod = \"newton\"\n")).contains("there are 1 [[estimator]]"));
+}
