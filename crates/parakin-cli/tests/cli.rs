@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use parakin::Robot;
 use parakin::kinematics::inverse_kinematics;
 use parakin::model::samples::circle_motion;
-use parakin::Robot;
 
 fn parakin(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_parakin")).args(args).current_dir(dir).output().expect("the binary runs")
