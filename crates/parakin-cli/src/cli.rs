@@ -32,6 +32,8 @@ pub enum Command {
     Plan(PlanArgs),
     /// Simulate path control: planner, controller, dynamics, sensors and estimators (SPEC §8).
     Simulate(SimulateArgs),
+    /// Draw the reachable region, a conditioning heat map and the orientation range over the plane.
+    Workspace(WorkspaceArgs),
     /// Time the real-time operations (median and worst case, with a generic peer solver).
     Bench(BenchArgs),
 }
@@ -169,6 +171,32 @@ pub struct SimulateArgs {
     /// Output folder.
     #[arg(long, default_value = "parakin-out")]
     pub output: PathBuf,
+}
+
+/// `parakin workspace`
+#[derive(Debug, Args)]
+pub struct WorkspaceArgs {
+    /// A built-in robot name or a robot file.
+    #[arg(long)]
+    pub robot: String,
+    /// Orientation of the conditioning map [rad].
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub psi: f64,
+    /// A path (file, G-code or `demo`) to draw on top.
+    #[arg(long)]
+    pub path: Option<String>,
+    /// The map: SVG, or PNG for `*.png`.
+    #[arg(long)]
+    pub output: PathBuf,
+    /// Grid points per side.
+    #[arg(long, default_value_t = 100)]
+    pub resolution: usize,
+    /// Orientations sampled for the orientation range.
+    #[arg(long, default_value_t = 72)]
+    pub psi_samples: usize,
+    /// Condition numbers above this count as singular in the orientation range (and top the scale).
+    #[arg(long, default_value_t = 100.0)]
+    pub max_condition: f64,
 }
 
 /// `parakin bench`

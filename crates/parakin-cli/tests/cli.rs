@@ -439,3 +439,153 @@ fn plan_demo_and_files() {
     );
     assert!(!p.join("b.csv").exists());
 }
+
+/// The points of every `<polyline points="...">` of an SVG, as counts.
+fn polyline_counts(svg: &str) -> Vec<usize> {
+    svg.split("<polyline")
+        .skip(1)
+        .filter_map(|p| p.split("points=\"").nth(1))
+        .map(|p| p.split('"').next().unwrap_or("").split_whitespace().count())
+        .collect()
+}
+
+#[test]
+fn plots_are_valid_and_carry_their_data() {
+    let d = tmp();
+    let p = d.path();
+    ok(&parakin(&["run", "--output", "o"], p));
+    let dir = p.join("o/sim");
+    let samples = read_csv(&dir.join("true.csv")).1.len();
+    for f in ["path.svg", "kinematics.svg", "errors.svg", "tracking.svg", "drives.svg"] {
+        let svg = std::fs::read_to_string(dir.join(f)).unwrap();
+        assert!(svg.trim_start().starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{f}");
+        let labels: &[&str] = if f == "path.svg" { &["x [m]", "y [m]"] } else { &["t [s]"] };
+        for label in labels {
+            assert!(svg.contains(label), "{f}: axis label {label}");
+        }
+        let counts = polyline_counts(&svg);
+        assert!(
+            counts.iter().filter(|&&c| c == samples).count() >= 3,
+            "{f}: polylines with every sample: {counts:?} (samples {samples})"
+        );
+    }
+    let errors = std::fs::read_to_string(dir.join("errors.svg")).unwrap();
+    for name in ["newton", "feedforward", "feedback", "[mm]", "[mrad]"] {
+        assert!(errors.contains(name), "legend/unit {name}");
+    }
+    // The report is self-contained: no external resource.
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    for bad in ["src=\"http", "href=\"http", "<script src", "<link"] {
+        assert!(!html.contains(bad), "report references {bad}");
+    }
+    assert!(html.contains("id=\"slider\"") && html.contains("id=\"play\""));
+    // PNG: the workspace map.
+    ok(&parakin(
+        &[
+            "workspace",
+            "--robot",
+            "paper",
+            "--path",
+            "demo",
+            "--resolution",
+            "30",
+            "--psi-samples",
+            "12",
+            "--output",
+            "w.png",
+        ],
+        p,
+    ));
+    let png = std::fs::read(p.join("w.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(u32::from_be_bytes([png[16], png[17], png[18], png[19]]), 1400, "IHDR width");
+    ok(&parakin(
+        &["workspace", "--robot", "paper", "--resolution", "20", "--psi-samples", "8", "--output", "w.svg"],
+        p,
+    ));
+    let svg = std::fs::read_to_string(p.join("w.svg")).unwrap();
+    assert!(
+        svg.contains("orientation range") && svg.matches("<rect").count() >= 2 * 400,
+        "a cell per grid point in each map"
+    );
+    fails(
+        &parakin(&["workspace", "--robot", "paper", "--resolution", "1", "--output", "x.svg"], p),
+        &["--resolution"],
+    );
+}
+
+fn chromium() -> Option<std::path::PathBuf> {
+    if let Ok(p) = std::env::var("CHROMIUM") {
+        return Some(p.into());
+    }
+    ["/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/bin/google-chrome"]
+        .iter()
+        .map(std::path::PathBuf::from)
+        .find(|p| p.exists())
+}
+
+#[test]
+fn report_works_in_a_browser() {
+    let Some(browser) = chromium() else {
+        assert!(
+            std::env::var("PARAKIN_REQUIRE_BROWSER").is_err(),
+            "PARAKIN_REQUIRE_BROWSER is set but no Chromium was found"
+        );
+        eprintln!("SKIPPED report_works_in_a_browser: Chromium is not installed (apt-get install chromium)");
+        return;
+    };
+    let d = tmp();
+    let p = d.path();
+    ok(&parakin(&["run", "--output", "o"], p));
+    let report = p.join("o/rt/report.html");
+    let url = format!("file://{}#selftest", report.display());
+    let profile = tempfile::tempdir().unwrap();
+    let flags = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--enable-logging=stderr",
+        "--v=0",
+    ];
+    let out = Command::new(&browser)
+        .args(flags)
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .args(["--virtual-time-budget=5000", "--dump-dom", &url])
+        .output()
+        .expect("chromium runs");
+    let dom = String::from_utf8_lossy(&out.stdout);
+    let log = String::from_utf8_lossy(&out.stderr);
+    // The page moved its slider and the robot moved with it.
+    let selftest =
+        dom.split("<pre id=\"selftest\">").nth(1).and_then(|s| s.split("</pre>").next()).unwrap_or("");
+    assert!(selftest.starts_with("ok ") && selftest.contains("moved=true"), "selftest: {selftest:?}\n{log}");
+    let errors =
+        dom.split("<pre id=\"errors\">").nth(1).and_then(|s| s.split("</pre>").next()).unwrap_or("?");
+    assert_eq!(errors, "", "script errors in the page");
+    let console_errors: Vec<&str> = log
+        .lines()
+        .filter(|l| l.contains("CONSOLE") && (l.contains("Uncaught") || l.contains("Error")))
+        .collect();
+    assert!(console_errors.is_empty(), "console errors: {console_errors:?}");
+    // A screenshot, as a person would see it.
+    let shot = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("report.png");
+    let status = Command::new(&browser)
+        .args(&flags[..8])
+        .arg(format!("--user-data-dir={}", profile.path().display()))
+        .args([
+            "--window-size=1200,1400",
+            &format!("--screenshot={}", shot.display()),
+            &format!("file://{}", report.display()),
+        ])
+        .output()
+        .expect("chromium runs");
+    assert!(status.status.success());
+    let png = std::fs::read(&shot).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    eprintln!("screenshot: {}", shot.display());
+}

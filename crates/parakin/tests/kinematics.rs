@@ -302,3 +302,34 @@ proptest! {
         prop_assert_eq!(Robot::from_toml_str(&robot.to_toml()).unwrap(), robot);
     }
 }
+
+#[test]
+fn workspace_map_agrees_with_ik() {
+    let robot = paper();
+    let map = workspace_map(&robot, 0.2, 41, 36, 100.0);
+    let mut rng = Rng(31);
+    let (mut reach, mut out) = (0, 0);
+    for _ in 0..400 {
+        let (i, j) = ((rng.next_u64() % 41) as usize, (rng.next_u64() % 41) as usize);
+        let x = Pose::new(map.xs[i], map.ys[j], 0.2);
+        let ik = inverse_kinematics(&robot, &x);
+        assert_eq!(map.condition[j][i].is_some(), ik.is_ok(), "at {x:?}");
+        if let Some(c) = map.condition[j][i] {
+            assert_eq!(c, conditioning(&robot, &x).unwrap().condition_number);
+            reach += 1;
+        } else {
+            out += 1;
+            assert_eq!(
+                map.orientation_range[j][i] > 0.0,
+                (0..36).any(|k| {
+                    let p = Pose::new(x.x, x.y, -PI + k as f64 * std::f64::consts::TAU / 36.0);
+                    inverse_kinematics(&robot, &p).is_ok()
+                        && conditioning(&robot, &p).unwrap().condition_number <= 100.0
+                })
+            );
+        }
+    }
+    assert!(reach > 50 && out > 50, "both kinds sampled: {reach} {out}");
+    // The centre of the paper robot turns all the way round.
+    assert!((map.orientation_range[20][20] - std::f64::consts::TAU).abs() < 1e-12);
+}

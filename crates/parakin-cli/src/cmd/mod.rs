@@ -6,6 +6,7 @@ pub mod plan;
 pub mod robot;
 pub mod run;
 pub mod simulate;
+pub mod workspace;
 
 use anyhow::Result;
 
@@ -20,6 +21,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Fk(args) => fk::run(&args),
         Command::Plan(args) => plan::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Workspace(args) => workspace::run(&args),
         Command::Bench(args) => crate::bench::run(&args),
     }
 }

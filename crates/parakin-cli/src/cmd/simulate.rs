@@ -7,53 +7,56 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use parakin::Robot;
+use parakin::direct::Status;
+use parakin::dynamics::State;
 use parakin::simulation::{Record, ScenarioFile, Sink, Summary, calibrate, simulate};
-use parakin::trajectory::{Limits, Plan};
+use parakin::trajectory::{Limits, Plan, TrajectorySample};
+use parakin::{Pose, Robot};
 
 use super::{num, numbered};
 use crate::cli::SimulateArgs;
+use crate::output::plots::{Panel, Series, svg_string, write_chart};
+use crate::output::report::{Animation, write_report};
 use crate::output::{Table, write_atomic, write_csv};
 
-/// Collects every control period as CSV rows.
+/// Collects every control period (numbers; CSV, plots and the report are made from them).
 struct Collect {
     n: usize,
     names: Vec<String>,
-    desired: Vec<Vec<String>>,
-    truth: Vec<Vec<String>>,
-    joints: Vec<Vec<String>>,
-    poses: Vec<Vec<Vec<String>>>,
-    torques: Vec<Vec<String>>,
+    t: Vec<f64>,
+    desired: Vec<TrajectorySample>,
+    truth: Vec<State>,
+    q: Vec<Vec<f64>>,
+    dq: Vec<Vec<f64>>,
+    est: Vec<Vec<(Pose, Status)>>,
+    torques: Vec<Vec<f64>>,
     progress: Option<ProgressBar>,
 }
 
 impl Sink for Collect {
     fn record(&mut self, r: &Record<'_>) {
-        let t = num(r.t);
+        self.t.push(r.t);
         if let Some(d) = r.desired {
-            let mut row = vec![t.clone()];
-            row.extend(d.pose.iter().chain(d.velocity.iter()).chain(d.acceleration.iter()).map(|v| num(*v)));
-            self.desired.push(row);
+            self.desired.push(*d);
         }
-        let mut row = vec![t.clone()];
-        row.extend(r.plant.pose.iter().chain(r.plant.velocity.iter()).map(|v| num(*v)));
-        self.truth.push(row);
-        let mut row = vec![t.clone()];
-        row.extend(r.q.iter().chain(r.dq.iter()).map(|v| num(*v)));
-        self.joints.push(row);
-        for (j, (pose, status)) in r.estimates.iter().enumerate() {
-            let mut row = vec![t.clone()];
-            row.extend(pose.iter().map(|v| num(*v)));
-            row.push(status.to_string());
-            self.poses[j].push(row);
+        self.truth.push(*r.plant);
+        self.q.push(r.q.to_vec());
+        self.dq.push(r.dq.to_vec());
+        for (j, e) in r.estimates.iter().enumerate() {
+            self.est[j].push(*e);
         }
-        let mut row = vec![t];
-        row.extend(r.torques.iter().map(|v| num(*v)));
-        self.torques.push(row);
+        self.torques.push(r.torques.to_vec());
         if let Some(p) = &self.progress {
             p.set_position(r.k);
         }
     }
+}
+
+fn rows<T>(t: &[f64], data: &[T], f: impl Fn(&T) -> Vec<f64>) -> Vec<Vec<String>> {
+    t.iter()
+        .zip(data)
+        .map(|(t, d)| std::iter::once(num(*t)).chain(f(d).into_iter().map(num)).collect())
+        .collect()
 }
 
 fn resolve(base: &Path, name: &str) -> String {
@@ -118,10 +121,12 @@ pub fn run_scenario(
     let mut sink = Collect {
         n,
         names: Vec::new(),
+        t: Vec::new(),
         desired: Vec::new(),
         truth: Vec::new(),
-        joints: Vec::new(),
-        poses: vec![Vec::new(); scenario.estimators.len()],
+        q: Vec::new(),
+        dq: Vec::new(),
+        est: vec![Vec::new(); scenario.estimators.len()],
         torques: Vec::new(),
         progress,
     };
@@ -130,34 +135,189 @@ pub fn run_scenario(
         p.finish_and_clear();
     }
     sink.names = summary.estimators.iter().map(|e| e.name.clone()).collect();
-    write_outputs(&sink, &summary, out)?;
+    write_outputs(&sink, &summary, out, origin, &scenario.plant)?;
     Ok((summary, sink.names.clone(), scenario.model))
 }
 
-fn write_outputs(c: &Collect, summary: &Summary, out: &Path) -> Result<()> {
+fn write_outputs(c: &Collect, summary: &Summary, out: &Path, origin: &str, plant: &Robot) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
     if !c.desired.is_empty() {
+        let r = rows(&c.t, &c.desired, |d| {
+            d.pose.iter().chain(d.velocity.iter()).chain(d.acceleration.iter()).copied().collect()
+        });
         write_csv(
             &out.join("trajectory.csv"),
             &s(&["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"]),
-            &c.desired,
+            &r,
         )?;
     }
-    write_csv(&out.join("true.csv"), &s(&["t", "x", "y", "psi", "vx", "vy", "omega"]), &c.truth)?;
+    let r = rows(&c.t, &c.truth, |x| x.pose.iter().chain(x.velocity.iter()).copied().collect());
+    write_csv(&out.join("true.csv"), &s(&["t", "x", "y", "psi", "vx", "vy", "omega"]), &r)?;
     let mut h = vec!["t".to_string()];
     h.extend(numbered("q", c.n));
     h.extend(numbered("dq", c.n));
-    write_csv(&out.join("joints.csv"), &h, &c.joints)?;
-    for (name, rows) in c.names.iter().zip(&c.poses) {
-        write_csv(&out.join(format!("poses-{name}.csv")), &s(&["t", "x", "y", "psi", "status"]), rows)?;
+    let joints: Vec<Vec<f64>> =
+        c.q.iter().zip(&c.dq).map(|(q, d)| q.iter().chain(d).copied().collect()).collect();
+    write_csv(&out.join("joints.csv"), &h, &rows(&c.t, &joints, Clone::clone))?;
+    for (name, est) in c.names.iter().zip(&c.est) {
+        let r: Vec<Vec<String>> =
+            c.t.iter()
+                .zip(est)
+                .map(|(t, (p, st))| vec![num(*t), num(p.x), num(p.y), num(p.z), st.to_string()])
+                .collect();
+        write_csv(&out.join(format!("poses-{name}.csv")), &s(&["t", "x", "y", "psi", "status"]), &r)?;
     }
     let mut h = vec!["t".to_string()];
     h.extend(numbered("u", c.n));
-    write_csv(&out.join("torques.csv"), &h, &c.torques)?;
+    write_csv(&out.join("torques.csv"), &h, &rows(&c.t, &c.torques, Clone::clone))?;
     let json = serde_json::to_string_pretty(summary)?;
     write_atomic(&out.join("summary.json"), |w| Ok(w.write_all(json.as_bytes())?))?;
-    Ok(())
+    let charts = charts(c, plant);
+    let mut inline = Vec::new();
+    for (file, title, x_label, panels, equal) in &charts {
+        write_chart(&out.join(file), title, x_label, panels, *equal)?;
+        let h = 300 * panels.len().max(1) as u32 + 40;
+        inline.push((
+            title.clone(),
+            svg_string(title, x_label, panels, (960, if *equal { 760 } else { h }), *equal)?,
+        ));
+    }
+    let anim = Animation {
+        t: c.t.clone(),
+        poses: c.truth.iter().map(|x| x.pose).collect(),
+        path: c.desired.iter().map(|d| (d.pose.x, d.pose.y)).collect(),
+    };
+    write_report(&out.join("report.html"), &format!("parakin: {origin}"), plant, summary, &inline, &anim)
+}
+
+type Chart = (String, String, String, Vec<Panel>, bool);
+
+/// The run's charts: path in the plane (Figs. 3/7), kinematic components (Fig. 4), errors of each
+/// estimator against the true and the desired pose (Figs. 8–9), desired against computed (Fig. 10),
+/// drive angles and torques with their limits.
+fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
+    let xy = |v: &[(f64, f64)]| v.to_vec();
+    let series_t = |name: &str, f: &dyn Fn(usize) -> f64| {
+        Series::new(name, c.t.iter().enumerate().map(|(k, t)| (*t, f(k))).collect())
+    };
+    let mut out = Vec::new();
+    let mut path = Vec::new();
+    if !c.desired.is_empty() {
+        path.push(Series::new(
+            "desired",
+            xy(&c.desired.iter().map(|d| (d.pose.x, d.pose.y)).collect::<Vec<_>>()),
+        ));
+    }
+    path.push(Series::new("true (plant)", c.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect()));
+    for (name, est) in c.names.iter().zip(&c.est) {
+        path.push(Series::new(format!("estimate: {name}"), est.iter().map(|(p, _)| (p.x, p.y)).collect()));
+    }
+    out.push((
+        "path.svg".into(),
+        "Path in the plane".into(),
+        "x [m]".into(),
+        vec![Panel { title: String::new(), y_label: "y [m]".into(), series: path }],
+        true,
+    ));
+    if !c.desired.is_empty() {
+        let d = &c.desired;
+        let comp = |title: &str,
+                    unit_xy: &str,
+                    unit_psi: &str,
+                    f: &dyn Fn(&TrajectorySample) -> parakin::Pose| Panel {
+            title: title.into(),
+            y_label: format!("x, y {unit_xy}; psi {unit_psi}"),
+            series: vec![
+                series_t("x", &|k| f(&d[k]).x),
+                series_t("y", &|k| f(&d[k]).y),
+                series_t("psi", &|k| f(&d[k]).z),
+            ],
+        };
+        out.push((
+            "kinematics.svg".into(),
+            "Desired trajectory: positions, velocities, accelerations".into(),
+            "t [s]".into(),
+            vec![
+                comp("position", "[m]", "[rad]", &|s| s.pose),
+                comp("velocity", "[m/s]", "[rad/s]", &|s| s.velocity),
+                comp("acceleration", "[m/s^2]", "[rad/s^2]", &|s| s.acceleration),
+            ],
+            false,
+        ));
+    }
+    let mut panels = vec![
+        Panel {
+            title: "position error against the true pose".into(),
+            y_label: "|x^ - x| [mm]".into(),
+            series: Vec::new(),
+        },
+        Panel {
+            title: "orientation error against the true pose".into(),
+            y_label: "psi^ - psi [mrad]".into(),
+            series: Vec::new(),
+        },
+    ];
+    if !c.desired.is_empty() {
+        panels.push(Panel {
+            title: "position error against the desired pose".into(),
+            y_label: "|x^ - x_d| [mm]".into(),
+            series: Vec::new(),
+        });
+        panels.push(Panel {
+            title: "orientation error against the desired pose".into(),
+            y_label: "psi^ - psi_d [mrad]".into(),
+            series: Vec::new(),
+        });
+    }
+    for (name, est) in c.names.iter().zip(&c.est) {
+        panels[0].series.push(series_t(name, &|k| (est[k].0.xy() - c.truth[k].pose.xy()).norm() * 1e3));
+        panels[1]
+            .series
+            .push(series_t(name, &|k| parakin::math::wrap_angle(est[k].0.z - c.truth[k].pose.z) * 1e3));
+        if !c.desired.is_empty() {
+            panels[2].series.push(series_t(name, &|k| (est[k].0.xy() - c.desired[k].pose.xy()).norm() * 1e3));
+            panels[3]
+                .series
+                .push(series_t(name, &|k| parakin::math::wrap_angle(est[k].0.z - c.desired[k].pose.z) * 1e3));
+        }
+    }
+    out.push(("errors.svg".into(), "Errors of the direct kinematics".into(), "t [s]".into(), panels, false));
+    if !c.desired.is_empty() {
+        let mut p = Vec::new();
+        for (label, idx, unit) in [("x", 0usize, "[m]"), ("y", 1, "[m]"), ("psi", 2, "[rad]")] {
+            let mut series = vec![series_t("desired", &|k| c.desired[k].pose[idx])];
+            for (name, est) in c.names.iter().zip(&c.est) {
+                series.push(series_t(&format!("computed: {name}"), &|k| est[k].0[idx]));
+            }
+            p.push(Panel { title: label.into(), y_label: format!("{label} {unit}"), series });
+        }
+        out.push((
+            "tracking.svg".into(),
+            "Desired against computed trajectory".into(),
+            "t [s]".into(),
+            p,
+            false,
+        ));
+    }
+    let mut angles =
+        Panel { title: "measured drive angles".into(), y_label: "q [rad]".into(), series: Vec::new() };
+    let mut torques = Panel {
+        title: "drive torques (dashed: limits)".into(),
+        y_label: "u [N m]".into(),
+        series: Vec::new(),
+    };
+    for i in 0..c.n {
+        angles.series.push(series_t(&format!("q{}", i + 1), &|k| c.q[k][i]));
+        torques.series.push(series_t(&format!("u{}", i + 1), &|k| c.torques[k][i]));
+    }
+    let lim = plant.legs().iter().map(|l| l.dynamics.torque_limit).fold(0.0, f64::max);
+    let (t0, t1) = (c.t.first().copied().unwrap_or(0.0), c.t.last().copied().unwrap_or(0.0));
+    for (name, v) in [("+limit", lim), ("-limit", -lim)] {
+        torques.series.push(Series { name: name.into(), points: vec![(t0, v), (t1, v)], dashed: true });
+    }
+    out.push(("drives.svg".into(), "Drives".into(), "t [s]".into(), vec![angles, torques], false));
+    out
 }
 
 /// Runs `parakin simulate`.

@@ -1,5 +1,7 @@
 //! File formats: CSV tables with located errors (SPEC §5) and atomic writes (no partial output).
 
+pub mod plots;
+pub mod report;
 mod table;
 mod write;
 

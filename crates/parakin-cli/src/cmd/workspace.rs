@@ -1,0 +1,121 @@
+//! `parakin workspace`: the reachable region with a heat map of log10 of the condition number at
+//! one orientation, and the range of reachable, well-conditioned orientations over the plane, with
+//! a planned path on top when `--path` is given.
+
+use anyhow::{Context, Result, anyhow, bail};
+use parakin::kinematics::workspace_map;
+use parakin::trajectory::{Limits, Plan};
+use plotters::prelude::*;
+
+use crate::cli::WorkspaceArgs;
+use crate::output::plots::heat_map;
+use crate::output::write_atomic;
+
+/// Runs `parakin workspace`.
+pub fn run(args: &WorkspaceArgs) -> Result<()> {
+    if args.resolution < 2 || args.resolution > 2000 {
+        bail!("--resolution must be between 2 and 2000, got {}", args.resolution);
+    }
+    if !(args.max_condition > 1.0) {
+        bail!("--max-condition must be above 1, got {}", args.max_condition);
+    }
+    let robot = crate::load_robot(&args.robot)?;
+    let map = workspace_map(&robot, args.psi, args.resolution, args.psi_samples.max(1), args.max_condition);
+    let mut overlay = Vec::new();
+    if let Some(p) = &args.path {
+        let spec = super::plan::read_path(p, robot.home(), None, Limits::default())?;
+        let plan = Plan::new(&spec, 0.01).map_err(|e| anyhow!("{p}: {e}"))?;
+        overlay.push((
+            format!("path {p}"),
+            plan.samples().iter().map(|s| (s.pose.x, s.pose.y)).collect::<Vec<_>>(),
+        ));
+    }
+    let log_cond: Vec<Vec<f64>> =
+        map.condition.iter().map(|r| r.iter().map(|c| c.map_or(f64::NAN, f64::log10)).collect()).collect();
+    let range_deg: Vec<Vec<f64>> = map
+        .orientation_range
+        .iter()
+        .map(|r| r.iter().map(|v| if *v > 0.0 { v.to_degrees() } else { f64::NAN }).collect())
+        .collect();
+    let top = args.max_condition.log10();
+    let title_c = format!("condition number at psi = {} rad", args.psi);
+    let maps = Maps {
+        name: robot.name().to_string(),
+        title_c,
+        xs: map.xs.clone(),
+        ys: map.ys.clone(),
+        log_cond,
+        range_deg,
+        top,
+        overlay,
+    };
+    crate::output::plots::ensure_fonts();
+    let size = (1400, 760);
+    if args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+        let tmp = args.output.with_extension(format!("parakin-tmp-{}.png", std::process::id()));
+        let r = draw(BitMapBackend::new(&tmp, size).into_drawing_area(), &maps).and_then(|()| {
+            std::fs::rename(&tmp, &args.output)
+                .with_context(|| format!("cannot write {}", args.output.display()))
+        });
+        if r.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        r?;
+    } else {
+        let mut s = String::new();
+        draw(SVGBackend::with_string(&mut s, size).into_drawing_area(), &maps)?;
+        write_atomic(&args.output, |w| Ok(w.write_all(s.as_bytes())?))?;
+    }
+    let reachable = map.condition.iter().flatten().filter(|c| c.is_some()).count();
+    eprintln!(
+        "workspace: {} of {} grid points reachable at psi = {}",
+        reachable,
+        args.resolution * args.resolution,
+        args.psi
+    );
+    Ok(())
+}
+
+struct Maps {
+    name: String,
+    title_c: String,
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    log_cond: Vec<Vec<f64>>,
+    range_deg: Vec<Vec<f64>>,
+    top: f64,
+    overlay: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, m: &Maps) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
+    let root = root
+        .titled(&format!("Workspace of robot '{}' (grey: out of reach)", m.name), ("sans-serif", 22))
+        .map_err(|e| anyhow!("plot: {e}"))?;
+    let (a, b) = root.split_horizontally(root.dim_in_pixel().0 / 2);
+    heat_map(
+        &a,
+        &m.title_c,
+        &m.xs,
+        &m.ys,
+        &m.log_cond,
+        (0.0, m.top),
+        &format!("log10, 0 to {:.1}", m.top),
+        &m.overlay,
+    )?;
+    heat_map(
+        &b,
+        "orientation range",
+        &m.xs,
+        &m.ys,
+        &m.range_deg,
+        (0.0, 360.0),
+        "degrees, 0 to 360",
+        &m.overlay,
+    )?;
+    root.present().map_err(|e| anyhow!("plot: {e}"))?;
+    Ok(())
+}

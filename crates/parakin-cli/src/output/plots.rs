@@ -1,0 +1,267 @@
+//! Plots (plotters: SVG, and PNG drawn with an embedded DejaVu Sans font, so no system font
+//! library is needed). Each chart has a title, axes with units and a legend. A file name ending in
+//! `.png` gives a PNG, anything else an SVG. Files are written atomically.
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{Context, Result, anyhow};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::write_atomic;
+
+static FONT: Once = Once::new();
+
+/// Registers the embedded font (once).
+pub fn ensure_fonts() {
+    FONT.call_once(|| {
+        // The font is compiled in; registering it cannot fail for a valid TTF.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            plotters::style::FontStyle::Normal,
+            include_bytes!("../../assets/DejaVuSans.ttf"),
+        );
+    });
+}
+
+/// One line of a chart.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend text.
+    pub name: String,
+    /// Points (x, y).
+    pub points: Vec<(f64, f64)>,
+    /// Dashed (e.g. a limit) instead of solid.
+    pub dashed: bool,
+}
+
+impl Series {
+    /// A solid line.
+    #[must_use]
+    pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self { name: name.into(), points, dashed: false }
+    }
+}
+
+/// One panel: a y label and its lines, over a shared x label.
+#[derive(Debug, Clone)]
+pub struct Panel {
+    /// Panel title.
+    pub title: String,
+    /// y axis label with its unit.
+    pub y_label: String,
+    /// The lines.
+    pub series: Vec<Series>,
+}
+
+const COLORS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-12 * (1.0 + hi.abs()));
+    (lo - pad, hi + pad)
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    x_label: &str,
+    equal: bool,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (x0, x1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let (mut y0, mut y1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    let (mut x0, mut x1) = (x0, x1);
+    if equal {
+        // the same scale on both axes (paths in the plane)
+        let (w, h) = area.dim_in_pixel();
+        let (dx, dy) = (x1 - x0, y1 - y0);
+        let aspect = f64::from(w.max(1)) / f64::from(h.max(1));
+        if dx / dy > aspect {
+            let c = 0.5 * (y0 + y1);
+            y0 = c - 0.5 * dx / aspect;
+            y1 = c + 0.5 * dx / aspect;
+        } else {
+            let c = 0.5 * (x0 + x1);
+            x0 = c - 0.5 * dy * aspect;
+            x1 = c + 0.5 * dy * aspect;
+        }
+    }
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 18))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| anyhow!("plot: {e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(&panel.y_label)
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| anyhow!("plot: {e}"))?;
+    for (i, s) in panel.series.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        let style = color.stroke_width(if s.dashed { 1 } else { 2 });
+        let series = if s.dashed {
+            chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6, 4, style))
+        } else {
+            chart.draw_series(LineSeries::new(s.points.iter().copied(), style))
+        }
+        .map_err(|e| anyhow!("plot: {e}"))?;
+        series
+            .label(&s.name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(|e| anyhow!("plot: {e}"))?;
+    Ok(())
+}
+
+fn render<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+    equal: bool,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(|e| anyhow!("plot: {e}"))?;
+    let areas = root.split_evenly((panels.len(), 1));
+    for (a, p) in areas.iter().zip(panels) {
+        draw_panel(a, p, x_label, equal)?;
+    }
+    root.present().map_err(|e| anyhow!("plot: {e}"))?;
+    Ok(())
+}
+
+/// A chart as SVG text.
+pub fn svg_string(
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+    size: (u32, u32),
+    equal: bool,
+) -> Result<String> {
+    ensure_fonts();
+    let mut s = String::new();
+    render(SVGBackend::with_string(&mut s, size).into_drawing_area(), title, x_label, panels, equal)?;
+    Ok(s)
+}
+
+/// Writes a chart to `path` (SVG, or PNG for `*.png`), atomically.
+pub fn write_chart(path: &Path, title: &str, x_label: &str, panels: &[Panel], equal: bool) -> Result<()> {
+    ensure_fonts();
+    let h = 300 * panels.len().max(1) as u32 + 40;
+    let size = (960, if equal { 760 } else { h });
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+        let tmp = path.with_extension(format!("parakin-tmp-{}.png", std::process::id()));
+        let result =
+            render(BitMapBackend::new(&tmp, size).into_drawing_area(), title, x_label, panels, equal)
+                .and_then(|()| {
+                    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+                });
+        if result.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        result
+    } else {
+        let s = svg_string(title, x_label, panels, size, equal)?;
+        write_atomic(path, |w| Ok(w.write_all(s.as_bytes())?))
+    }
+}
+
+/// A heat map of `values` (NaN: unreachable, drawn grey) over a grid, with optional overlaid
+/// paths; `legend` describes the colour scale. Returns nothing; writes `path` atomically.
+#[allow(clippy::too_many_arguments)]
+pub fn heat_map<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    xs: &[f64],
+    ys: &[f64],
+    values: &[Vec<f64>],
+    scale: (f64, f64),
+    legend: &str,
+    overlay: &[(String, Vec<(f64, f64)>)],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let (x0, x1) = (xs[0], xs[xs.len() - 1]);
+    let (y0, y1) = (ys[0], ys[ys.len() - 1]);
+    let (dx, dy) = ((x1 - x0) / (xs.len() - 1).max(1) as f64, (y1 - y0) / (ys.len() - 1).max(1) as f64);
+    let mut chart = ChartBuilder::on(area)
+        .caption(format!("{title} ({legend})"), ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x0 - dx / 2.0..x1 + dx / 2.0, y0 - dy / 2.0..y1 + dy / 2.0)
+        .map_err(|e| anyhow!("plot: {e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(|e| anyhow!("plot: {e}"))?;
+    let (lo, hi) = scale;
+    let cells =
+        ys.iter().enumerate().flat_map(|(j, &y)| xs.iter().enumerate().map(move |(i, &x)| (i, j, x, y)));
+    chart
+        .draw_series(cells.map(|(i, j, x, y)| {
+            let v = values[j][i];
+            let color = if v.is_finite() {
+                let f = ((v - lo) / (hi - lo)).clamp(0.0, 1.0);
+                ViridisRGB::get_color(f)
+            } else {
+                RGBColor(210, 210, 210)
+            };
+            Rectangle::new([(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)], color.filled())
+        }))
+        .map_err(|e| anyhow!("plot: {e}"))?;
+    for (k, (name, pts)) in overlay.iter().enumerate() {
+        let color = if k == 0 { RED } else { WHITE };
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+            .map_err(|e| anyhow!("plot: {e}"))?
+            .label(name.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    }
+    if !overlay.is_empty() {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| anyhow!("plot: {e}"))?;
+    }
+    Ok(())
+}
