@@ -18,7 +18,7 @@ use super::write_atomic;
 /// What the animation shows.
 #[derive(Debug, Clone)]
 pub struct Animation {
-    /// Times [s].
+    /// Times \[s\].
     pub t: Vec<f64>,
     /// Poses of the robot to draw (the plant's true poses).
     pub poses: Vec<parakin::Pose>,

@@ -9,19 +9,19 @@ use crate::model::Robot;
 /// orientations at which the robot can stand there.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorkspaceMap {
-    /// Grid x coordinates [m].
+    /// Grid x coordinates \[m\].
     pub xs: Vec<Real>,
-    /// Grid y coordinates [m].
+    /// Grid y coordinates \[m\].
     pub ys: Vec<Real>,
-    /// `condition[j][i]` at (xs[i], ys[j]) and the map's psi: the condition number of the scaled
+    /// `condition[j]\[i\]` at `(xs[i], ys[j])` and the map's psi: the condition number of the scaled
     /// J1, `None` where the pose is out of reach.
     pub condition: Vec<Vec<Option<Real>>>,
-    /// `orientation_range[j][i]`: the measure [rad] of the orientations psi in [-pi, pi) at which
+    /// `orientation_range[j]\[i\]`: the measure \[rad\] of the orientations psi in [-pi, pi) at which
     /// the pose is reachable with a condition number at most the map's limit.
     pub orientation_range: Vec<Vec<Real>>,
 }
 
-/// The bounding box of the base joints, widened by `margin` [m].
+/// The bounding box of the base joints, widened by `margin` \[m\].
 #[must_use]
 pub fn base_box(robot: &Robot, margin: Real) -> (Real, Real, Real, Real) {
     let xs = robot.legs().iter().map(|l| l.base.x);
