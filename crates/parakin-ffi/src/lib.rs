@@ -1,0 +1,433 @@
+//! A stable C ABI for controllers: robots (built-in or from a robot file), inverse kinematics,
+//! J1, Newton's method, and the feedback (eq. 35) and feedforward (eq. 26) estimators as
+//! create/step/free. Every function returns a [`ParakinStatus`] code (0 = ok); the message of the
+//! last error on the calling thread is [`parakin_last_error`]. No panic crosses the boundary:
+//! every entry point catches unwinding and reports [`ParakinStatus::Panic`].
+//!
+//! Handles are opaque. An estimator keeps its own copy of the robot, so the robot handle may be
+//! freed while the estimator lives. The step functions allocate nothing.
+
+use std::cell::RefCell;
+use std::ffi::{CStr, CString, c_char};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use parakin::direct::{
+    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Gain, Newton, NewtonOptions,
+    Sample, Status,
+};
+use parakin::kinematics::{inverse_kinematics_into, jacobian_into};
+use parakin::math::Vector3;
+use parakin::{Error, Pose, Robot};
+
+/// Result codes of every function.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParakinStatus {
+    /// Success.
+    Ok = 0,
+    /// A null pointer, a wrong length or an invalid option.
+    InvalidArgument = 1,
+    /// A robot file that cannot be read or is not valid.
+    RobotFile = 2,
+    /// A pose out of reach of a leg.
+    Unreachable = 3,
+    /// A singular configuration (serial or parallel).
+    Singular = 4,
+    /// Newton's method did not converge.
+    NotConverged = 5,
+    /// A non-finite input (NaN or infinity).
+    NonFinite = 6,
+    /// A feedback gain outside its stability bound 0 <= k < 2/Ts.
+    GainOutOfBounds = 7,
+    /// A measurement rejected by an estimator (a jump or a missing desired pose); estimate held.
+    Rejected = 8,
+    /// An internal error (a caught panic); please report it.
+    Panic = 9,
+}
+
+/// An opaque robot.
+#[derive(Debug)]
+pub struct ParakinRobot {
+    robot: Robot,
+}
+
+enum Kind {
+    Feedback(Feedback<'static>),
+    Feedforward(Feedforward<'static>),
+}
+
+/// An opaque estimator (feedback or feedforward).
+pub struct ParakinEstimator {
+    kind: Kind,
+    /// The robot the estimator borrows, owned here (leaked at creation, reclaimed in free).
+    robot: *mut Robot,
+    n: usize,
+}
+
+impl std::fmt::Debug for ParakinEstimator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ParakinEstimator").field("legs", &self.n).finish()
+    }
+}
+
+thread_local! {
+    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+}
+
+fn set_error(msg: &str) {
+    LAST_ERROR.with(|e| *e.borrow_mut() = CString::new(msg.replace('\0', " ")).unwrap_or_default());
+}
+
+fn fail(code: ParakinStatus, msg: &str) -> ParakinStatus {
+    set_error(msg);
+    code
+}
+
+fn from_error(e: &Error) -> ParakinStatus {
+    let code = match e {
+        Error::Unreachable { .. } => ParakinStatus::Unreachable,
+        Error::SerialSingular { .. } | Error::IllConditioned { .. } => ParakinStatus::Singular,
+        Error::NonFiniteInput { .. } => ParakinStatus::NonFinite,
+        Error::GainOutOfBounds { .. } => ParakinStatus::GainOutOfBounds,
+        Error::RobotFile { .. } | Error::HomeDoesNotAssemble { .. } => ParakinStatus::RobotFile,
+        _ => ParakinStatus::InvalidArgument,
+    };
+    fail(code, &e.to_string())
+}
+
+fn from_status(s: Status) -> ParakinStatus {
+    let code = match s {
+        Status::Converged { .. } | Status::Updated => return ParakinStatus::Ok,
+        Status::OutOfIterations { .. } => ParakinStatus::NotConverged,
+        Status::Singular => ParakinStatus::Singular,
+        Status::NonFinite { .. } => ParakinStatus::NonFinite,
+        Status::Unreachable { .. } => ParakinStatus::Unreachable,
+        Status::Dimension => ParakinStatus::InvalidArgument,
+        _ => ParakinStatus::Rejected,
+    };
+    fail(code, &format!("estimator: {s}"))
+}
+
+/// Runs `f`, turning a panic into [`ParakinStatus::Panic`].
+fn guard(f: impl FnOnce() -> ParakinStatus) -> ParakinStatus {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|_| fail(ParakinStatus::Panic, "internal error (panic)"))
+}
+
+/// The message of the last error on this thread (empty if none); valid until the next call that
+/// fails on this thread.
+#[unsafe(no_mangle)]
+pub extern "C" fn parakin_last_error() -> *const c_char {
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+fn put_robot(robot: Robot, out: *mut *mut ParakinRobot) -> ParakinStatus {
+    // SAFETY: `out` was checked non-null by the caller of this helper.
+    unsafe { *out = Box::into_raw(Box::new(ParakinRobot { robot })) };
+    ParakinStatus::Ok
+}
+
+/// A built-in robot by name (`paper`, `paper3`, `ring3`..`ring8`).
+///
+/// # Safety
+/// `name` must be a NUL-terminated string and `out` a valid pointer to a handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_robot_builtin(name: *const c_char, out: *mut *mut ParakinRobot) -> ParakinStatus {
+    guard(|| {
+        if name.is_null() || out.is_null() {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        }
+        // SAFETY: checked non-null; the caller promises a NUL-terminated string.
+        let name = unsafe { CStr::from_ptr(name) }.to_string_lossy();
+        match Robot::builtin(&name) {
+            Some(r) => put_robot(r, out),
+            None => fail(ParakinStatus::InvalidArgument, &format!("no built-in robot '{name}'")),
+        }
+    })
+}
+
+/// A robot from a robot file (SPEC §4).
+///
+/// # Safety
+/// `path` must be a NUL-terminated string and `out` a valid pointer to a handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_robot_from_file(path: *const c_char, out: *mut *mut ParakinRobot) -> ParakinStatus {
+    guard(|| {
+        if path.is_null() || out.is_null() {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        }
+        // SAFETY: checked non-null; the caller promises a NUL-terminated string.
+        let path = unsafe { CStr::from_ptr(path) }.to_string_lossy().into_owned();
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) => return fail(ParakinStatus::RobotFile, &format!("cannot read {path}: {e}")),
+        };
+        match Robot::from_toml_str(&text) {
+            Ok(r) => put_robot(r, out),
+            Err(e) => fail(ParakinStatus::RobotFile, &format!("{path}: {e}")),
+        }
+    })
+}
+
+/// Frees a robot (null is ignored).
+///
+/// # Safety
+/// `robot` must come from a `parakin_robot_*` constructor and not be used afterwards.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_robot_free(robot: *mut ParakinRobot) {
+    if !robot.is_null() {
+        // SAFETY: created by Box::into_raw in put_robot; the caller gives up the handle.
+        drop(unsafe { Box::from_raw(robot) });
+    }
+}
+
+/// The number of legs (drives) n, or 0 for a null handle.
+///
+/// # Safety
+/// `robot` must be a valid handle or null.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_robot_legs(robot: *const ParakinRobot) -> usize {
+    // SAFETY: the caller promises a valid handle or null.
+    unsafe { robot.as_ref() }.map_or(0, |r| r.robot.n_legs())
+}
+
+/// # Safety
+/// `p` must point to `len` readable doubles.
+unsafe fn slice<'a>(p: *const f64, len: usize) -> Option<&'a [f64]> {
+    // SAFETY: the caller promises `len` readable values.
+    (!p.is_null()).then(|| unsafe { std::slice::from_raw_parts(p, len) })
+}
+
+/// # Safety
+/// `p` must point to `len` writable doubles.
+unsafe fn slice_mut<'a>(p: *mut f64, len: usize) -> Option<&'a mut [f64]> {
+    // SAFETY: the caller promises `len` writable values.
+    (!p.is_null()).then(|| unsafe { std::slice::from_raw_parts_mut(p, len) })
+}
+
+fn pose_of(p: &[f64]) -> Pose {
+    Pose::new(p[0], p[1], p[2])
+}
+
+/// Inverse kinematics q1 = f1(x) (eq. 22): writes the n drive angles of `pose` (x, y, psi) into `q`.
+///
+/// # Safety
+/// `robot` valid; `pose` 3 readable doubles; `q` n writable doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_ik(robot: *const ParakinRobot, pose: *const f64, q: *mut f64) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(r) = (unsafe { robot.as_ref() }) else { return fail(ParakinStatus::InvalidArgument, "null robot") };
+        let n = r.robot.n_legs();
+        // SAFETY: as above.
+        let (Some(x), Some(q)) = (unsafe { slice(pose, 3) }, unsafe { slice_mut(q, n) }) else {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        };
+        match inverse_kinematics_into(&r.robot, &pose_of(x), q) {
+            Ok(()) => ParakinStatus::Ok,
+            Err(e) => from_error(&e),
+        }
+    })
+}
+
+/// The Jacobian J1 of eq. (23) at `pose`, n x 3, written row by row into `j` (3n doubles).
+///
+/// # Safety
+/// `robot` valid; `pose` 3 readable doubles; `j` 3n writable doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_jacobian(robot: *const ParakinRobot, pose: *const f64, j: *mut f64) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(r) = (unsafe { robot.as_ref() }) else { return fail(ParakinStatus::InvalidArgument, "null robot") };
+        let n = r.robot.n_legs();
+        // SAFETY: as above.
+        let (Some(x), Some(out)) = (unsafe { slice(pose, 3) }, unsafe { slice_mut(j, 3 * n) }) else {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        };
+        let mut rows = vec![Vector3::zeros(); n];
+        match jacobian_into(&r.robot, &pose_of(x), &mut rows) {
+            Ok(()) => {
+                for (i, row) in rows.iter().enumerate() {
+                    out[3 * i..3 * i + 3].copy_from_slice(row.as_slice());
+                }
+                ParakinStatus::Ok
+            }
+            Err(e) => from_error(&e),
+        }
+    })
+}
+
+/// Newton's method (eqs. 17–19): the pose (least squares for a redundant robot) whose drive
+/// angles are `q` (n values), from `start` (3 values); writes `pose_out` (3) and, if not null,
+/// the iterations taken.
+///
+/// # Safety
+/// `robot` valid; `q` n readable doubles; `start` 3 readable; `pose_out` 3 writable;
+/// `iterations` null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_newton(
+    robot: *const ParakinRobot,
+    q: *const f64,
+    start: *const f64,
+    pose_out: *mut f64,
+    iterations: *mut u32,
+) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(r) = (unsafe { robot.as_ref() }) else { return fail(ParakinStatus::InvalidArgument, "null robot") };
+        let n = r.robot.n_legs();
+        // SAFETY: as above.
+        let (Some(q), Some(s), Some(out)) = (unsafe { slice(q, n) }, unsafe { slice(start, 3) }, unsafe { slice_mut(pose_out, 3) }) else {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        };
+        let mut newton = Newton::new(&r.robot, NewtonOptions::default());
+        let report = newton.solve(q, &pose_of(s));
+        if !iterations.is_null() {
+            // SAFETY: non-null, the caller promises it is writable.
+            unsafe { *iterations = report.iterations };
+        }
+        let code = from_status(report.status);
+        if code == ParakinStatus::Ok {
+            out.copy_from_slice(newton.pose().as_slice());
+        }
+        code
+    })
+}
+
+fn make_estimator(r: &ParakinRobot, out: *mut *mut ParakinEstimator, build: impl FnOnce(&'static Robot) -> Result<Kind, Error>) -> ParakinStatus {
+    let robot: *mut Robot = Box::into_raw(Box::new(r.robot.clone()));
+    // SAFETY: `robot` stays allocated until parakin_estimator_free reclaims it, after the
+    // estimator that borrows it is dropped.
+    let leaked: &'static Robot = unsafe { &*robot };
+    match build(leaked) {
+        Ok(kind) => {
+            let e = ParakinEstimator { kind, robot, n: leaked.n_legs() };
+            // SAFETY: `out` checked non-null by the caller of this helper.
+            unsafe { *out = Box::into_raw(Box::new(e)) };
+            ParakinStatus::Ok
+        }
+        Err(e) => {
+            // SAFETY: nothing borrows the robot any more.
+            drop(unsafe { Box::from_raw(robot) });
+            from_error(&e)
+        }
+    }
+}
+
+/// The feedback estimator of eq. (35) with period `ts` [s] and gains `gains` (`n_gains` = 1 for
+/// K = k I, or n), started at the robot's home pose.
+///
+/// # Safety
+/// `robot` valid; `gains` `n_gains` readable doubles; `out` a valid pointer to a handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_feedback_create(
+    robot: *const ParakinRobot,
+    ts: f64,
+    gains: *const f64,
+    n_gains: usize,
+    out: *mut *mut ParakinEstimator,
+) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let (Some(r), Some(g)) = (unsafe { robot.as_ref() }, unsafe { slice(gains, n_gains) }) else {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        };
+        if out.is_null() {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        }
+        let gain = if g.len() == 1 { Gain::Uniform(g[0]) } else { Gain::PerDrive(g.to_vec()) };
+        make_estimator(r, out, |rb| Ok(Kind::Feedback(Feedback::new(rb, FeedbackOptions { ts, gain, ..Default::default() })?)))
+    })
+}
+
+/// The feedforward estimator of eq. (26) with period `ts` [s], started at the robot's home pose.
+///
+/// # Safety
+/// `robot` valid; `out` a valid pointer to a handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_feedforward_create(robot: *const ParakinRobot, ts: f64, out: *mut *mut ParakinEstimator) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(r) = (unsafe { robot.as_ref() }) else { return fail(ParakinStatus::InvalidArgument, "null robot") };
+        if out.is_null() {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        }
+        make_estimator(r, out, |rb| Ok(Kind::Feedforward(Feedforward::new(rb, FeedforwardOptions { ts, ..Default::default() })?)))
+    })
+}
+
+fn est_mut(e: &mut ParakinEstimator) -> &mut dyn DirectKinematics {
+    match &mut e.kind {
+        Kind::Feedback(f) => f,
+        Kind::Feedforward(f) => f,
+    }
+}
+
+/// Sets the estimate to `pose` (3) with `q` (n) as the start sample (for the differences).
+///
+/// # Safety
+/// `est` valid; `pose` 3 readable doubles; `q` n readable doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_estimator_reset(est: *mut ParakinEstimator, pose: *const f64, q: *const f64) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(e) = (unsafe { est.as_mut() }) else { return fail(ParakinStatus::InvalidArgument, "null estimator") };
+        // SAFETY: as above.
+        let (Some(x), Some(q)) = (unsafe { slice(pose, 3) }, unsafe { slice(q, e.n) }) else {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        };
+        est_mut(e).reset(pose_of(x), q);
+        ParakinStatus::Ok
+    })
+}
+
+/// One step with the measured drive angles `q` (n), optional measured velocities `dq` (n, or
+/// null for backward differences) and the desired pose `desired` (3; needed by feedforward, null
+/// otherwise); writes the estimate into `pose_out` (3). On a rejected sample the estimate is held
+/// and written, and the code says why. Allocates nothing.
+///
+/// # Safety
+/// `est` valid; `q` n readable; `dq` null or n readable; `desired` null or 3 readable;
+/// `pose_out` 3 writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_estimator_step(
+    est: *mut ParakinEstimator,
+    q: *const f64,
+    dq: *const f64,
+    desired: *const f64,
+    pose_out: *mut f64,
+) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(e) = (unsafe { est.as_mut() }) else { return fail(ParakinStatus::InvalidArgument, "null estimator") };
+        let n = e.n;
+        // SAFETY: as above.
+        let (Some(q), Some(out)) = (unsafe { slice(q, n) }, unsafe { slice_mut(pose_out, 3) }) else {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        };
+        // SAFETY: null or readable, as promised.
+        let dq = unsafe { slice(dq, n) };
+        // SAFETY: null or readable, as promised.
+        let desired = unsafe { slice(desired, 3) }.map(pose_of);
+        let d = est_mut(e);
+        let status = d.step(&Sample { q, dq, ddq: None, desired });
+        out.copy_from_slice(d.pose().as_slice());
+        from_status(status)
+    })
+}
+
+/// Frees an estimator (null is ignored).
+///
+/// # Safety
+/// `est` must come from a `parakin_*_create` function and not be used afterwards.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_estimator_free(est: *mut ParakinEstimator) {
+    if est.is_null() {
+        return;
+    }
+    // SAFETY: created by Box::into_raw in make_estimator; the caller gives up the handle.
+    let e = unsafe { Box::from_raw(est) };
+    let robot = e.robot;
+    drop(e); // the estimator, which borrows the robot, goes first
+    // SAFETY: created by Box::into_raw in make_estimator and no longer borrowed.
+    drop(unsafe { Box::from_raw(robot) });
+}
