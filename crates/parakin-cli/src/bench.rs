@@ -205,6 +205,7 @@ pub fn run_all(scale: f64) -> Vec<Figure> {
         let p = LmProblem { robot: &robot, q: fx.q[i % m].clone(), z: start_home.clone() };
         black_box(lm().minimize(p));
     }));
+    out.push(ffi_step_figure(&fx, calls(4e5)));
     for n in 3..=8 {
         let ring = Robot::builtin(&format!("ring{n}")).expect("built in");
         let rf = Fixture::new(&ring, 500);
@@ -219,6 +220,100 @@ pub fn run_all(scale: f64) -> Vec<Figure> {
         }));
     }
     out
+}
+
+/// The feedback step through the C interface (`parakin_estimator_step` of parakin-ffi, called
+/// through its `extern "C"` symbol as a C controller would: argument checks, the panic guard and
+/// the status mapping included).
+#[allow(unsafe_code)]
+fn ffi_step_figure(fx: &Fixture, calls: usize) -> Figure {
+    use parakin_ffi::*;
+    let mut robot: *mut ParakinRobot = std::ptr::null_mut();
+    let mut est: *mut ParakinEstimator = std::ptr::null_mut();
+    let gain = 10.0;
+    let mut pose = [0.0; 3];
+    // SAFETY: valid NUL-terminated name and out-pointers; the handles are freed below.
+    unsafe {
+        parakin_robot_builtin(c"paper".as_ptr(), &mut robot);
+        parakin_feedback_create(robot, fx.ts, &gain, 1, &mut est);
+        parakin_estimator_reset(est, fx.poses[0].as_ptr(), fx.q[0].as_ptr());
+    }
+    let m = fx.poses.len();
+    let fig = measure("feedback_step_ffi", calls, |i| {
+        let k = i % m;
+        // SAFETY: valid handles and arrays of the robot's length.
+        unsafe {
+            if k == 0 {
+                parakin_estimator_reset(est, fx.poses[0].as_ptr(), fx.q[0].as_ptr());
+            } else {
+                black_box(parakin_estimator_step(
+                    est,
+                    fx.q[k].as_ptr(),
+                    std::ptr::null(),
+                    std::ptr::null(),
+                    pose.as_mut_ptr(),
+                ));
+            }
+        }
+    });
+    // SAFETY: the handles came from the constructors above.
+    unsafe {
+        parakin_estimator_free(est);
+        parakin_robot_free(robot);
+    }
+    fig
+}
+
+/// The worst single feedback step over `steps` consecutive steps (a real-time claim needs the
+/// worst case, not the median): timed one by one along the fixture.
+#[must_use]
+pub fn worst_of(steps: u64) -> Figure {
+    let robot = Robot::builtin("paper").expect("built in");
+    let fx = Fixture::new(&robot, 1000);
+    let m = fx.poses.len();
+    let mut fb = Feedback::new(&robot, FeedbackOptions::default()).expect("valid");
+    fb.reset(fx.poses[0], &fx.q[0]);
+    let mut worst: f64 = 0.0;
+    let mut sum = 0.0;
+    let mut hist = [0u64; 8];
+    let mut all: Vec<u32> = Vec::with_capacity(steps as usize);
+    for i in 0..steps {
+        let k = (i as usize) % m;
+        if k == 0 {
+            fb.reset(fx.poses[0], &fx.q[0]);
+            continue;
+        }
+        let s = Sample { q: &fx.q[k], dq: None, ddq: None, desired: None };
+        let t0 = Instant::now();
+        black_box(fb.step(black_box(&s)));
+        let dt = t0.elapsed().as_nanos() as f64;
+        sum += dt;
+        worst = worst.max(dt);
+        all.push(dt.min(f64::from(u32::MAX)) as u32);
+        let b = [250.0, 500.0, 1e3, 1e4, 1e5, 1e6, 1e7].iter().position(|e| dt < *e).unwrap_or(7);
+        hist[b] += 1;
+    }
+    eprintln!(
+        "feedback_step over {steps} steps: mean {:.1} ns (with the timer), worst {worst:.0} ns; histogram <250ns {} <500ns {} <1us {} <10us {} <100us {} <1ms {} <10ms {} more {}",
+        sum / steps as f64,
+        hist[0],
+        hist[1],
+        hist[2],
+        hist[3],
+        hist[4],
+        hist[5],
+        hist[6],
+        hist[7]
+    );
+    all.sort_unstable();
+    let at = |q: f64| f64::from(all.get(((all.len().max(1) - 1) as f64 * q) as usize).copied().unwrap_or(0));
+    Figure {
+        name: format!("feedback_step_worst_of_{steps}"),
+        median_ns: at(0.5),
+        worst_ns: worst,
+        p999_ns: at(0.999),
+        iterations: all.len(),
+    }
 }
 
 /// Times one estimator step along the fixture, restarting at its end.
@@ -253,7 +348,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         anyhow::bail!("--scale must be positive, got {}", args.scale);
     }
     let overhead = timer_overhead();
-    let figs = run_all(args.scale);
+    let mut figs = run_all(args.scale);
+    if args.worst_of > 0 {
+        figs.push(worst_of(args.worst_of));
+    }
     if args.json {
         let json = serde_json::json!({ "benchmarks": figs, "timer_overhead_ns": overhead, "batch": BATCH });
         println!("{json}");
@@ -275,7 +373,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             println!("{peer} / {ours}: {:.1}x (medians)", b.median_ns / a.median_ns);
         }
     }
-    for (a, b) in [("newton_x_warm", "newton_warm"), ("newton_x_home", "newton_home")] {
+    for (a, b) in [
+        ("newton_x_warm", "newton_warm"),
+        ("newton_x_home", "newton_home"),
+        ("feedback_step_ffi", "feedback_step"),
+    ] {
         if let (Some(x), Some(y)) = (find(&figs, a), find(&figs, b)) {
             println!("{a} / {b}: {:.2} (medians)", x.median_ns / y.median_ns);
         }

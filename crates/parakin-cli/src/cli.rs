@@ -34,6 +34,8 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Draw the reachable region, a conditioning heat map and the orientation range over the plane.
     Workspace(WorkspaceArgs),
+    /// Run the control and estimation step on a periodic real-time timer against the simulated plant.
+    Rt(RtArgs),
     /// Time the real-time operations (median and worst case, with a generic peer solver).
     Bench(BenchArgs),
 }
@@ -199,13 +201,41 @@ pub struct WorkspaceArgs {
     pub max_condition: f64,
 }
 
+/// `parakin rt`
+#[derive(Debug, Args)]
+pub struct RtArgs {
+    /// Scenario file (see SCENARIO.md).
+    pub scenario: PathBuf,
+    /// Period [s] (default: the scenario's ts).
+    #[arg(long)]
+    pub period: Option<f64>,
+    /// Duration [s] (default: the scenario's).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Ask for SCHED_FIFO with this priority (1–99).
+    #[arg(long)]
+    pub priority: Option<i32>,
+    /// Pin the loop to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Sleep until this many microseconds before each deadline, then spin (0: sleep only).
+    #[arg(long, default_value_t = 0.0)]
+    pub spin: f64,
+    /// Print one JSON object (the report and the run's summary).
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// `parakin bench`
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Print one JSON object (SPEC §7) instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Scale the number of timed calls (1.0 is about 10 s in all).
+    /// Scale the number of timed calls (1.0 is a few seconds in all).
     #[arg(long, default_value_t = 1.0)]
     pub scale: f64,
+    /// Also time this many consecutive feedback steps one by one for the worst case (e.g. 10000000).
+    #[arg(long, default_value_t = 0)]
+    pub worst_of: u64,
 }

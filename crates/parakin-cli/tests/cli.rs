@@ -589,3 +589,31 @@ fn report_works_in_a_browser() {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     eprintln!("screenshot: {}", shot.display());
 }
+
+#[test]
+fn rt_loop_reports_latency_and_computation() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(p.join("s.toml"), "robot = \"paper\"\nduration = 0.4\nts = 0.002\npath = \"demo\"\nsubsteps = 2\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"feedback\"\ngain = 10.0\n").unwrap();
+    let out = ok(&parakin(&["rt", "s.toml", "--json"], p));
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let rt = &v["rt"];
+    assert_eq!(rt["periods"], 201);
+    assert_eq!(rt["period_s"], 0.002);
+    for h in ["wakeup_latency", "computation", "plant"] {
+        let counts = rt[h]["counts"].as_array().unwrap();
+        assert_eq!(counts.iter().map(|c| c.as_u64().unwrap()).sum::<u64>(), 201, "{h}: every period counted");
+        assert_eq!(counts.len(), rt[h]["edges_ns"].as_array().unwrap().len() + 1);
+        for k in ["median_ns", "mean_ns", "p999_ns", "worst_ns"] {
+            assert!(rt[h][k].as_f64().unwrap() >= 0.0, "{h}.{k}");
+        }
+    }
+    // The computation (measurement, estimator, controller) fits in the period.
+    assert!(rt["computation"]["median_ns"].as_f64().unwrap() < 2e6);
+    assert!(rt["computation_misses"].as_u64().is_some() && rt["overruns"].as_u64().is_some());
+    assert!(v["summary"]["estimators"][0]["name"] == "feedback");
+    // The human form and a refused option.
+    let text = ok(&parakin(&["rt", "s.toml", "--duration", "0.05", "--spin", "50"], p));
+    assert!(text.contains("OS wake-up latency") && text.contains("computation misses"));
+    fails(&parakin(&["rt", "s.toml", "--period", "0"], p), &["--period must be at least"]);
+}

@@ -12,8 +12,8 @@ use std::ffi::{CStr, CString, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use parakin::direct::{
-    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Gain, Newton, NewtonOptions,
-    Sample, Status,
+    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Gain, Newton,
+    NewtonOptions, Sample, Status,
 };
 use parakin::kinematics::{inverse_kinematics_into, jacobian_into};
 use parakin::math::Vector3;
@@ -131,7 +131,10 @@ fn put_robot(robot: Robot, out: *mut *mut ParakinRobot) -> ParakinStatus {
 /// # Safety
 /// `name` must be a NUL-terminated string and `out` a valid pointer to a handle.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn parakin_robot_builtin(name: *const c_char, out: *mut *mut ParakinRobot) -> ParakinStatus {
+pub unsafe extern "C" fn parakin_robot_builtin(
+    name: *const c_char,
+    out: *mut *mut ParakinRobot,
+) -> ParakinStatus {
     guard(|| {
         if name.is_null() || out.is_null() {
             return fail(ParakinStatus::InvalidArgument, "null argument");
@@ -150,7 +153,10 @@ pub unsafe extern "C" fn parakin_robot_builtin(name: *const c_char, out: *mut *m
 /// # Safety
 /// `path` must be a NUL-terminated string and `out` a valid pointer to a handle.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn parakin_robot_from_file(path: *const c_char, out: *mut *mut ParakinRobot) -> ParakinStatus {
+pub unsafe extern "C" fn parakin_robot_from_file(
+    path: *const c_char,
+    out: *mut *mut ParakinRobot,
+) -> ParakinStatus {
     guard(|| {
         if path.is_null() || out.is_null() {
             return fail(ParakinStatus::InvalidArgument, "null argument");
@@ -213,10 +219,16 @@ fn pose_of(p: &[f64]) -> Pose {
 /// # Safety
 /// `robot` valid; `pose` 3 readable doubles; `q` n writable doubles.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn parakin_ik(robot: *const ParakinRobot, pose: *const f64, q: *mut f64) -> ParakinStatus {
+pub unsafe extern "C" fn parakin_ik(
+    robot: *const ParakinRobot,
+    pose: *const f64,
+    q: *mut f64,
+) -> ParakinStatus {
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
-        let Some(r) = (unsafe { robot.as_ref() }) else { return fail(ParakinStatus::InvalidArgument, "null robot") };
+        let Some(r) = (unsafe { robot.as_ref() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null robot");
+        };
         let n = r.robot.n_legs();
         // SAFETY: as above.
         let (Some(x), Some(q)) = (unsafe { slice(pose, 3) }, unsafe { slice_mut(q, n) }) else {
@@ -234,10 +246,16 @@ pub unsafe extern "C" fn parakin_ik(robot: *const ParakinRobot, pose: *const f64
 /// # Safety
 /// `robot` valid; `pose` 3 readable doubles; `j` 3n writable doubles.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn parakin_jacobian(robot: *const ParakinRobot, pose: *const f64, j: *mut f64) -> ParakinStatus {
+pub unsafe extern "C" fn parakin_jacobian(
+    robot: *const ParakinRobot,
+    pose: *const f64,
+    j: *mut f64,
+) -> ParakinStatus {
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
-        let Some(r) = (unsafe { robot.as_ref() }) else { return fail(ParakinStatus::InvalidArgument, "null robot") };
+        let Some(r) = (unsafe { robot.as_ref() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null robot");
+        };
         let n = r.robot.n_legs();
         // SAFETY: as above.
         let (Some(x), Some(out)) = (unsafe { slice(pose, 3) }, unsafe { slice_mut(j, 3 * n) }) else {
@@ -273,10 +291,14 @@ pub unsafe extern "C" fn parakin_newton(
 ) -> ParakinStatus {
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
-        let Some(r) = (unsafe { robot.as_ref() }) else { return fail(ParakinStatus::InvalidArgument, "null robot") };
+        let Some(r) = (unsafe { robot.as_ref() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null robot");
+        };
         let n = r.robot.n_legs();
         // SAFETY: as above.
-        let (Some(q), Some(s), Some(out)) = (unsafe { slice(q, n) }, unsafe { slice(start, 3) }, unsafe { slice_mut(pose_out, 3) }) else {
+        let (Some(q), Some(s), Some(out)) =
+            (unsafe { slice(q, n) }, unsafe { slice(start, 3) }, unsafe { slice_mut(pose_out, 3) })
+        else {
             return fail(ParakinStatus::InvalidArgument, "null argument");
         };
         let mut newton = Newton::new(&r.robot, NewtonOptions::default());
@@ -293,7 +315,11 @@ pub unsafe extern "C" fn parakin_newton(
     })
 }
 
-fn make_estimator(r: &ParakinRobot, out: *mut *mut ParakinEstimator, build: impl FnOnce(&'static Robot) -> Result<Kind, Error>) -> ParakinStatus {
+fn make_estimator(
+    r: &ParakinRobot,
+    out: *mut *mut ParakinEstimator,
+    build: impl FnOnce(&'static Robot) -> Result<Kind, Error>,
+) -> ParakinStatus {
     let robot: *mut Robot = Box::into_raw(Box::new(r.robot.clone()));
     // SAFETY: `robot` stays allocated until parakin_estimator_free reclaims it, after the
     // estimator that borrows it is dropped.
@@ -335,7 +361,9 @@ pub unsafe extern "C" fn parakin_feedback_create(
             return fail(ParakinStatus::InvalidArgument, "null argument");
         }
         let gain = if g.len() == 1 { Gain::Uniform(g[0]) } else { Gain::PerDrive(g.to_vec()) };
-        make_estimator(r, out, |rb| Ok(Kind::Feedback(Feedback::new(rb, FeedbackOptions { ts, gain, ..Default::default() })?)))
+        make_estimator(r, out, |rb| {
+            Ok(Kind::Feedback(Feedback::new(rb, FeedbackOptions { ts, gain, ..Default::default() })?))
+        })
     })
 }
 
@@ -344,14 +372,22 @@ pub unsafe extern "C" fn parakin_feedback_create(
 /// # Safety
 /// `robot` valid; `out` a valid pointer to a handle.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn parakin_feedforward_create(robot: *const ParakinRobot, ts: f64, out: *mut *mut ParakinEstimator) -> ParakinStatus {
+pub unsafe extern "C" fn parakin_feedforward_create(
+    robot: *const ParakinRobot,
+    ts: f64,
+    out: *mut *mut ParakinEstimator,
+) -> ParakinStatus {
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
-        let Some(r) = (unsafe { robot.as_ref() }) else { return fail(ParakinStatus::InvalidArgument, "null robot") };
+        let Some(r) = (unsafe { robot.as_ref() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null robot");
+        };
         if out.is_null() {
             return fail(ParakinStatus::InvalidArgument, "null argument");
         }
-        make_estimator(r, out, |rb| Ok(Kind::Feedforward(Feedforward::new(rb, FeedforwardOptions { ts, ..Default::default() })?)))
+        make_estimator(r, out, |rb| {
+            Ok(Kind::Feedforward(Feedforward::new(rb, FeedforwardOptions { ts, ..Default::default() })?))
+        })
     })
 }
 
@@ -367,10 +403,16 @@ fn est_mut(e: &mut ParakinEstimator) -> &mut dyn DirectKinematics {
 /// # Safety
 /// `est` valid; `pose` 3 readable doubles; `q` n readable doubles.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn parakin_estimator_reset(est: *mut ParakinEstimator, pose: *const f64, q: *const f64) -> ParakinStatus {
+pub unsafe extern "C" fn parakin_estimator_reset(
+    est: *mut ParakinEstimator,
+    pose: *const f64,
+    q: *const f64,
+) -> ParakinStatus {
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
-        let Some(e) = (unsafe { est.as_mut() }) else { return fail(ParakinStatus::InvalidArgument, "null estimator") };
+        let Some(e) = (unsafe { est.as_mut() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null estimator");
+        };
         // SAFETY: as above.
         let (Some(x), Some(q)) = (unsafe { slice(pose, 3) }, unsafe { slice(q, e.n) }) else {
             return fail(ParakinStatus::InvalidArgument, "null argument");
@@ -398,7 +440,9 @@ pub unsafe extern "C" fn parakin_estimator_step(
 ) -> ParakinStatus {
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
-        let Some(e) = (unsafe { est.as_mut() }) else { return fail(ParakinStatus::InvalidArgument, "null estimator") };
+        let Some(e) = (unsafe { est.as_mut() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null estimator");
+        };
         let n = e.n;
         // SAFETY: as above.
         let (Some(q), Some(out)) = (unsafe { slice(q, n) }, unsafe { slice_mut(pose_out, 3) }) else {

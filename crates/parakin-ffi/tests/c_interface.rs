@@ -28,7 +28,10 @@ fn header_is_current() {
         std::fs::write(&path, &fresh).unwrap();
     }
     let checked_in = std::fs::read_to_string(&path).unwrap_or_default();
-    assert!(checked_in == fresh, "include/parakin.h is stale: run `PARAKIN_BLESS=1 cargo test -p parakin-ffi header_is_current`");
+    assert!(
+        checked_in == fresh,
+        "include/parakin.h is stale: run `PARAKIN_BLESS=1 cargo test -p parakin-ffi header_is_current`"
+    );
 }
 
 /// The folder holding this test binary's profile's libparakin_ffi.a (target/<profile>).
@@ -73,7 +76,9 @@ fn c_example_matches_rust() {
     let text = String::from_utf8(run.stdout).unwrap();
     // The same in Rust.
     let robot = Robot::builtin("paper").unwrap();
-    let mut fb = Feedback::new(&robot, FeedbackOptions { ts: 0.002, gain: Gain::Uniform(10.0), ..Default::default() }).unwrap();
+    let mut fb =
+        Feedback::new(&robot, FeedbackOptions { ts: 0.002, gain: Gain::Uniform(10.0), ..Default::default() })
+            .unwrap();
     let x0 = circle_motion(&robot, 0.08, 2.0, 0.0).0;
     fb.reset(x0, &inverse_kinematics(&robot, &x0).unwrap().q1());
     let mut start = x0;

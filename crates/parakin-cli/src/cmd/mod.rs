@@ -4,6 +4,7 @@ pub mod fk;
 pub mod ik;
 pub mod plan;
 pub mod robot;
+pub mod rt;
 pub mod run;
 pub mod simulate;
 pub mod workspace;
@@ -22,6 +23,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Plan(args) => plan::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Workspace(args) => workspace::run(&args),
+        Command::Rt(args) => rt::run(&args),
         Command::Bench(args) => crate::bench::run(&args),
     }
 }

@@ -9,7 +9,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use parakin::direct::Status;
 use parakin::dynamics::State;
-use parakin::simulation::{Record, ScenarioFile, Sink, Summary, calibrate, simulate};
+use parakin::simulation::{Record, Scenario, ScenarioFile, Sink, Summary, calibrate, simulate};
 use parakin::trajectory::{Limits, Plan, TrajectorySample};
 use parakin::{Pose, Robot};
 
@@ -77,15 +77,25 @@ fn read_torques(path: &str, n: usize) -> Result<Vec<(f64, Vec<f64>)>> {
         .collect()
 }
 
-/// Runs a scenario given as text (`origin` names it in messages; `base` resolves its file names)
-/// and writes its outputs into `out`.
-pub fn run_scenario(
-    text: &str,
-    origin: &str,
-    base: &Path,
-    out: &Path,
-) -> Result<(Summary, Vec<String>, Robot)> {
-    let file = ScenarioFile::from_toml_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
+/// Overrides of a scenario's timing (for `parakin rt`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Overrides {
+    /// Control period [s].
+    pub ts: Option<f64>,
+    /// Duration [s].
+    pub duration: Option<f64>,
+}
+
+/// Reads and resolves a scenario given as text (`origin` names it in messages; `base` resolves
+/// its file names).
+pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> Result<Scenario> {
+    let mut file = ScenarioFile::from_toml_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
+    if let Some(ts) = over.ts {
+        file.ts = ts;
+    }
+    if let Some(d) = over.duration {
+        file.duration = d;
+    }
     file.check_timing().map_err(|e| anyhow!("{origin}: {e}"))?;
     let robot = crate::load_robot(&resolve(base, &file.robot))?;
     let model = match &file.model {
@@ -107,7 +117,17 @@ pub fn run_scenario(
         Some(t) => Some(read_torques(&resolve(base, t), model.n_legs())?),
         None => None,
     };
-    let scenario = file.resolve(plant, model, desired, torques).map_err(|e| anyhow!("{origin}: {e}"))?;
+    file.resolve(plant, model, desired, torques).map_err(|e| anyhow!("{origin}: {e}"))
+}
+
+/// Runs a scenario given as text and writes its outputs into `out`.
+pub fn run_scenario(
+    text: &str,
+    origin: &str,
+    base: &Path,
+    out: &Path,
+) -> Result<(Summary, Vec<String>, Robot)> {
+    let scenario = load_scenario(text, origin, base, Overrides::default())?;
     let n = scenario.model.n_legs();
     let steps = (scenario.duration / scenario.ts).round() as u64;
     let progress = std::io::stderr().is_terminal().then(|| {

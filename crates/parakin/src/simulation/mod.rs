@@ -16,7 +16,7 @@
 mod run;
 mod scenario;
 
-pub use run::{EstimatorSummary, Record, Sink, Summary, simulate};
+pub use run::{EstimatorSummary, Record, Simulation, Sink, Summary, simulate};
 pub use scenario::{
     Calibration, Controller, EstimatorSpec, PAPER_RT, PAPER_SIM, Scenario, ScenarioFile, Sensor,
     VelocitySource, calibrate,

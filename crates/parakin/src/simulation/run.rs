@@ -127,131 +127,187 @@ fn make_estimator<'r>(
     })
 }
 
-/// Runs a scenario, reporting each control period to `sink`.
-pub fn simulate(sc: &Scenario, sink: &mut dyn Sink) -> Result<Summary> {
-    let n = sc.model.n_legs();
-    let plant_dyn = Dynamics::new(&sc.plant);
-    let model_dyn = Dynamics::new(&sc.model);
-    let est_ts = sc.ts * Real::from(sc.estimation_every);
-    let mut estimators =
-        sc.estimators.iter().map(|e| make_estimator(&sc.model, e, est_ts)).collect::<Result<Vec<_>>>()?;
-    let mut names: Vec<String> = Vec::new();
-    for e in &sc.estimators {
-        let count = sc.estimators.iter().filter(|x| x.method == e.method).count();
-        let base = e.method.clone();
-        let name = if count > 1 {
-            format!("{base}-{}", names.iter().filter(|x| x.starts_with(&base)).count() + 1)
-        } else {
-            base
-        };
-        names.push(name);
+/// The running state of a simulation, stepped one control period at a time (so a real-time loop
+/// can drive it period by period; [`simulate`] runs it as fast as it goes).
+pub struct Simulation<'s> {
+    sc: &'s Scenario,
+    n: usize,
+    plant_dyn: Dynamics<'s>,
+    model_dyn: Dynamics<'s>,
+    estimators: Vec<Box<dyn DirectKinematics + 's>>,
+    names: Vec<String>,
+    steps: u64,
+    state: State,
+    rng: SmallRng,
+    angle_noise: Normal<Real>,
+    vel_noise: Option<Normal<Real>>,
+    quantum: Real,
+    q: Vec<Real>,
+    q_prev: Vec<Real>,
+    have_prev: bool,
+    dq: Vec<Real>,
+    u: Vec<Real>,
+    estimates: Vec<(Pose, Status)>,
+    est_stats: Vec<(Stats, Stats, f64, f64, u64, u64)>,
+    track: Stats,
+    saturations: Vec<u64>,
+    q_desired_prev: Option<Vec<Real>>,
+    desired: Option<TrajectorySample>,
+}
+
+impl core::fmt::Debug for Simulation<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Simulation").field("steps", &self.steps).field("state", &self.state).finish()
     }
-    let steps = (sc.duration / sc.ts).round() as u64;
-    let mut state = State { pose: sc.start, velocity: Pose::zeros() };
-    let mut rng = SmallRng::seed_from_u64(sc.sensor.seed);
-    let angle_noise =
-        Normal::new(0.0, sc.sensor.noise.max(0.0)).map_err(|e| Error::InvalidOption(e.to_string()))?;
-    let vel_noise = match sc.sensor.velocity {
-        VelocitySource::Measured(s) => {
-            Some(Normal::new(0.0, s.max(0.0)).map_err(|e| Error::InvalidOption(e.to_string()))?)
+}
+
+impl<'s> Simulation<'s> {
+    /// Prepares a run of `sc`: the plant at its start pose, at rest; the estimators built.
+    pub fn new(sc: &'s Scenario) -> Result<Self> {
+        let n = sc.model.n_legs();
+        let est_ts = sc.ts * Real::from(sc.estimation_every);
+        let estimators =
+            sc.estimators.iter().map(|e| make_estimator(&sc.model, e, est_ts)).collect::<Result<Vec<_>>>()?;
+        let mut names: Vec<String> = Vec::new();
+        for e in &sc.estimators {
+            let count = sc.estimators.iter().filter(|x| x.method == e.method).count();
+            let base = e.method.clone();
+            let name = if count > 1 {
+                format!("{base}-{}", names.iter().filter(|x| x.starts_with(&base)).count() + 1)
+            } else {
+                base
+            };
+            names.push(name);
         }
-        VelocitySource::Differenced => None,
-    };
-    let quantum = if sc.sensor.counts > 0 { core::f64::consts::TAU / sc.sensor.counts as Real } else { 0.0 };
-    let mut q = vec![0.0; n];
-    let mut q_prev: Option<Vec<Real>> = None;
-    let mut dq = vec![0.0; n];
-    let mut u = vec![0.0; n];
-    let mut estimates: Vec<(Pose, Status)> = vec![(sc.start, Status::Updated); estimators.len()];
-    let mut est_stats: Vec<(Stats, Stats, f64, f64, u64, u64)> =
-        (0..estimators.len()).map(|_| (Stats::new(), Stats::new(), 0.0, 0.0, 0, 0)).collect();
-    let mut track = Stats::new();
-    let mut saturations = vec![0u64; n];
-    let mut q_desired_prev: Option<Vec<Real>> = None;
-    for k in 0..=steps {
+        let angle_noise =
+            Normal::new(0.0, sc.sensor.noise.max(0.0)).map_err(|e| Error::InvalidOption(e.to_string()))?;
+        let vel_noise = match sc.sensor.velocity {
+            VelocitySource::Measured(s) => {
+                Some(Normal::new(0.0, s.max(0.0)).map_err(|e| Error::InvalidOption(e.to_string()))?)
+            }
+            VelocitySource::Differenced => None,
+        };
+        let m = estimators.len();
+        Ok(Self {
+            sc,
+            n,
+            plant_dyn: Dynamics::new(&sc.plant),
+            model_dyn: Dynamics::new(&sc.model),
+            estimators,
+            names,
+            steps: (sc.duration / sc.ts).round() as u64,
+            state: State { pose: sc.start, velocity: Pose::zeros() },
+            rng: SmallRng::seed_from_u64(sc.sensor.seed),
+            angle_noise,
+            vel_noise,
+            quantum: if sc.sensor.counts > 0 {
+                core::f64::consts::TAU / sc.sensor.counts as Real
+            } else {
+                0.0
+            },
+            q: vec![0.0; n],
+            q_prev: vec![0.0; n],
+            have_prev: false,
+            dq: vec![0.0; n],
+            u: vec![0.0; n],
+            estimates: vec![(sc.start, Status::Updated); m],
+            est_stats: (0..m).map(|_| (Stats::new(), Stats::new(), 0.0, 0.0, 0, 0)).collect(),
+            track: Stats::new(),
+            saturations: vec![0; n],
+            q_desired_prev: None,
+            desired: None,
+        })
+    }
+
+    /// The number of control periods (samples are k = 0 ..= this).
+    #[must_use]
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn at(&self, k: u64, e: Error) -> Error {
+        Error::Sample {
+            t: k as Real * self.sc.ts,
+            sample: k,
+            segment: self.desired.map_or(0, |d| d.segment),
+            source: Box::new(e),
+        }
+    }
+
+    /// Control period k: measure the plant, step the estimators, compute and saturate the torques,
+    /// and report to `sink`. Returns the time the estimators and the controller took [ns] (the
+    /// controller's computation, which a real-time loop must fit into the period).
+    pub fn control(&mut self, k: u64, sink: &mut dyn Sink) -> Result<f64> {
+        let sc = self.sc;
+        let n = self.n;
         let t = k as Real * sc.ts;
-        let desired = sc.desired.as_ref().map(|p| p.sample(k.min(p.total_samples())));
-        // Before the path starts / after it ends the plan holds its first / last sample at rest.
-        let desired = desired.map(|mut d| {
+        let desired = sc.desired.as_ref().map(|p| {
+            // Before the path starts / after it ends the plan holds its first / last sample at rest.
+            let mut d = p.sample(k.min(p.total_samples()));
             d.t = t;
-            if sc.desired.as_ref().is_some_and(|p| k > p.total_samples()) {
+            if k > p.total_samples() {
                 d.velocity = Pose::zeros();
                 d.acceleration = Pose::zeros();
             }
             d
         });
-        let at = |e: Error| Error::Sample {
-            t,
-            sample: k,
-            segment: desired.map_or(0, |d| d.segment),
-            source: Box::new(e),
-        };
-        if let Controller::Ideal = sc.controller {
-            let d = desired.as_ref().expect("checked at resolve");
-            state = State { pose: d.pose, velocity: d.velocity };
+        self.desired = desired;
+        let segment = desired.map_or(0, |d| d.segment);
+        let at = |e: Error| Error::Sample { t, sample: k, segment, source: Box::new(e) };
+        if let (Controller::Ideal, Some(d)) = (&sc.controller, &desired) {
+            self.state = State { pose: d.pose, velocity: d.velocity };
         }
         // Measure the drives of the plant.
         for i in 0..n {
-            let ik = leg_ik(&sc.plant, i, &state.pose).map_err(at)?;
+            let ik = leg_ik(&sc.plant, i, &self.state.pose).map_err(at)?;
             let mut m = ik.q + sc.sensor.encoder_offset[i];
-            if quantum > 0.0 {
-                m = (m / quantum).round() * quantum;
+            if self.quantum > 0.0 {
+                m = (m / self.quantum).round() * self.quantum;
             }
             if sc.sensor.noise > 0.0 {
-                m += angle_noise.sample(&mut rng);
+                m += self.angle_noise.sample(&mut self.rng);
             }
-            q[i] = match &q_prev {
-                Some(p) => unwrap_near(m, p[i]),
-                None => m,
-            };
-            dq[i] = match (vel_noise, &q_prev) {
+            self.q[i] = if self.have_prev { unwrap_near(m, self.q_prev[i]) } else { m };
+            self.dq[i] = match (self.vel_noise, self.have_prev) {
                 (Some(noise), _) => {
                     let leg = &sc.plant.legs()[i];
-                    let (qd, _) = leg_rate(leg, i, &ik, &state.velocity).map_err(at)?;
-                    qd + if sc.sensor.noise > 0.0 || noise.std_dev() > 0.0 {
-                        noise.sample(&mut rng)
-                    } else {
-                        0.0
-                    }
+                    let (qd, _) = leg_rate(leg, i, &ik, &self.state.velocity).map_err(at)?;
+                    qd + if noise.std_dev() > 0.0 { noise.sample(&mut self.rng) } else { 0.0 }
                 }
-                (None, Some(p)) => (q[i] - p[i]) / sc.ts,
-                (None, None) => 0.0,
+                (None, true) => (self.q[i] - self.q_prev[i]) / sc.ts,
+                (None, false) => 0.0,
             };
         }
+        let t0 = Instant::now();
         // Estimate.
-        for (j, est) in estimators.iter_mut().enumerate() {
+        for (j, est) in self.estimators.iter_mut().enumerate() {
             if k == 0 {
-                est.reset(sc.start, &q);
+                est.reset(sc.start, &self.q);
                 let status = if matches!(sc.estimators[j].method.as_str(), "newton" | "newton-x") {
-                    est.step(&Sample { q: &q, dq: None, ddq: None, desired: desired.map(|d| d.pose) })
+                    est.step(&Sample { q: &self.q, dq: None, ddq: None, desired: desired.map(|d| d.pose) })
                 } else {
                     Status::Updated
                 };
-                estimates[j] = (est.pose(), status);
-            } else if k % u64::from(sc.estimation_every) == 0 {
+                self.estimates[j] = (est.pose(), status);
+            } else if k.is_multiple_of(u64::from(sc.estimation_every)) {
                 let sample = Sample {
-                    q: &q,
-                    dq: if vel_noise.is_some() { Some(&dq) } else { None },
+                    q: &self.q,
+                    dq: if self.vel_noise.is_some() { Some(&self.dq) } else { None },
                     ddq: None,
                     desired: desired.map(|d| d.pose),
                 };
-                let t0 = Instant::now();
+                let s0 = Instant::now();
                 let status = est.step(&sample);
-                let dt = t0.elapsed().as_nanos() as f64;
-                let s = &mut est_stats[j];
+                let dt = s0.elapsed().as_nanos() as f64;
+                let s = &mut self.est_stats[j];
                 s.2 += dt;
                 s.3 = s.3.max(dt);
                 s.4 += 1;
-                estimates[j] = (est.pose(), status);
+                self.estimates[j] = (est.pose(), status);
             }
-            let s = &mut est_stats[j];
-            s.0.add(&(estimates[j].0 - state.pose));
-            if let Some(d) = &desired {
-                s.1.add(&(estimates[j].0 - d.pose));
-            }
-            s.5 += u64::from(!estimates[j].1.is_ok());
         }
         // Control (with the model robot).
+        let u = &mut self.u;
         match &sc.controller {
             Controller::Ideal => u.iter_mut().for_each(|v| *v = 0.0),
             Controller::OpenLoop(table) => {
@@ -267,88 +323,126 @@ pub fn simulate(sc: &Scenario, sink: &mut dyn Sink) -> Result<Summary> {
                     let ik = leg_ik(&sc.model, i, &d.pose).map_err(at)?;
                     let leg = &sc.model.legs()[i];
                     let (qdd, _) = leg_rate(leg, i, &ik, &d.velocity).map_err(at)?;
-                    let qdes = match &q_desired_prev {
+                    let qdes = match &self.q_desired_prev {
                         Some(p) => unwrap_near(ik.q, p[i]),
-                        None => unwrap_near(ik.q, q[i]),
+                        None => unwrap_near(ik.q, self.q[i]),
                     };
                     qd_now[i] = qdes;
-                    u[i] = kp * wrap_angle(qdes - q[i]) + kd * (qdd - dq[i]);
+                    u[i] = kp * wrap_angle(qdes - self.q[i]) + kd * (qdd - self.dq[i]);
                 }
-                q_desired_prev = Some(qd_now);
+                self.q_desired_prev = Some(qd_now);
             }
             Controller::ComputedTorque { kp, kd, estimator, distribution } => {
                 let d = desired.as_ref().expect("checked at resolve");
-                let xh = estimates[*estimator].0;
+                let xh = self.estimates[*estimator].0;
                 // x^' = J1^+(x^) q1M' (eq. 25)
                 let j = jacobian(&sc.model, &xh).map_err(at)?;
                 let xhd = j
-                    .clone()
                     .svd(true, true)
-                    .solve(&nalgebra::DVector::from_column_slice(&dq), 1e-12)
+                    .solve(&nalgebra::DVector::from_column_slice(&self.dq), 1e-12)
                     .map_err(|e| at(Error::InvalidOption(e.to_string())))?;
                 let xhd = Pose::new(xhd[0], xhd[1], xhd[2]);
                 let mut e = d.pose - xh;
                 e.z = wrap_angle(e.z);
                 let acc = d.acceleration + (d.velocity - xhd) * *kd + e * *kp;
-                let uu =
-                    model_dyn.inverse(&State { pose: xh, velocity: xhd }, &acc, *distribution).map_err(at)?;
-                u.copy_from_slice(&uu);
+                let uu = self
+                    .model_dyn
+                    .inverse(&State { pose: xh, velocity: xhd }, &acc, *distribution)
+                    .map_err(at)?;
+                self.u.copy_from_slice(&uu);
             }
         }
         for (i, leg) in sc.plant.legs().iter().enumerate() {
             let lim = leg.dynamics.torque_limit;
-            if u[i].abs() > lim {
-                u[i] = u[i].clamp(-lim, lim);
-                saturations[i] += 1;
+            if self.u[i].abs() > lim {
+                self.u[i] = self.u[i].clamp(-lim, lim);
+                self.saturations[i] += 1;
             }
         }
+        let compute_ns = t0.elapsed().as_nanos() as f64;
+        for (j, est) in self.estimates.iter().enumerate() {
+            let s = &mut self.est_stats[j];
+            s.0.add(&(est.0 - self.state.pose));
+            if let Some(d) = &desired {
+                s.1.add(&(est.0 - d.pose));
+            }
+            s.5 += u64::from(!est.1.is_ok());
+        }
         if let Some(d) = &desired {
-            track.add(&(state.pose - d.pose));
+            self.track.add(&(self.state.pose - d.pose));
         }
         sink.record(&Record {
             k,
             t,
             desired: desired.as_ref(),
-            plant: &state,
-            q: &q,
-            dq: &dq,
-            estimates: &estimates,
-            torques: &u,
+            plant: &self.state,
+            q: &self.q,
+            dq: &self.dq,
+            estimates: &self.estimates,
+            torques: &self.u,
         });
-        q_prev = Some(q.clone());
-        // Integrate the plant over [t_k, t_k+1) with u held.
-        if k < steps && !matches!(sc.controller, Controller::Ideal) {
-            let h = sc.ts / Real::from(sc.substeps);
-            for _ in 0..sc.substeps {
-                state = rk4_step(&plant_dyn, &state, &u, h).map_err(at)?;
-            }
-            if !state.pose.iter().chain(state.velocity.iter()).all(|v| v.is_finite()) {
-                return Err(at(Error::InvalidOption(
-                    "the plant's state is no longer finite (unstable control?)".into(),
-                )));
-            }
+        self.q_prev.copy_from_slice(&self.q);
+        self.have_prev = true;
+        Ok(compute_ns)
+    }
+
+    /// Integrates the plant over [t_k, t_k+1) with the torques of period k held.
+    pub fn advance(&mut self, k: u64) -> Result<()> {
+        let sc = self.sc;
+        if matches!(sc.controller, Controller::Ideal) {
+            return Ok(());
+        }
+        let h = sc.ts / Real::from(sc.substeps);
+        for _ in 0..sc.substeps {
+            self.state = rk4_step(&self.plant_dyn, &self.state, &self.u, h).map_err(|e| self.at(k, e))?;
+        }
+        if !self.state.pose.iter().chain(self.state.velocity.iter()).all(|v| v.is_finite()) {
+            return Err(self.at(
+                k,
+                Error::InvalidOption("the plant's state is no longer finite (unstable control?)".into()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The figures of the run so far.
+    #[must_use]
+    pub fn summary(&self) -> Summary {
+        let sc = self.sc;
+        let estimators = self
+            .names
+            .iter()
+            .zip(&self.est_stats)
+            .map(|(name, (st, sd, sum, worst, count, flagged))| EstimatorSummary {
+                name: name.clone(),
+                max_error_true: st.max,
+                rms_error_true: st.rms(),
+                max_error_desired: sc.desired.as_ref().map(|_| sd.max),
+                rms_error_desired: sc.desired.as_ref().map(|_| sd.rms()),
+                mean_step_ns: if *count > 0 { sum / *count as f64 } else { 0.0 },
+                worst_step_ns: *worst,
+                flagged: *flagged,
+            })
+            .collect();
+        Summary {
+            steps: self.steps,
+            ts: sc.ts,
+            estimators,
+            saturations: self.saturations.clone(),
+            max_tracking_error: sc.desired.as_ref().map(|_| self.track.max),
+            rms_tracking_error: sc.desired.as_ref().map(|_| self.track.rms()),
         }
     }
-    let estimators_summary = names
-        .into_iter()
-        .zip(est_stats)
-        .map(|(name, (st, sd, sum, worst, count, flagged))| EstimatorSummary {
-            name,
-            max_error_true: st.max,
-            rms_error_true: st.rms(),
-            max_error_desired: sc.desired.as_ref().map(|_| sd.max),
-            rms_error_desired: sc.desired.as_ref().map(|_| sd.rms()),
-            mean_step_ns: if count > 0 { sum / count as f64 } else { 0.0 },
-            worst_step_ns: worst,
-            flagged,
-        })
-        .collect();
-    Ok(Summary {
-        steps,
-        ts: sc.ts,
-        estimators: estimators_summary,
-        saturations,
-        max_tracking_error: sc.desired.as_ref().map(|_| track.max),
-        rms_tracking_error: sc.desired.as_ref().map(|_| track.rms()),
-    })
+}
+
+/// Runs a scenario, reporting each control period to `sink`.
+pub fn simulate(sc: &Scenario, sink: &mut dyn Sink) -> Result<Summary> {
+    let mut sim = Simulation::new(sc)?;
+    for k in 0..=sim.steps() {
+        sim.control(k, sink)?;
+        if k < sim.steps() {
+            sim.advance(k)?;
+        }
+    }
+    Ok(sim.summary())
 }
