@@ -339,7 +339,7 @@ fn make_estimator(
     }
 }
 
-/// The feedback estimator of eq. (35) with period `ts` [s] and gains `gains` (`n_gains` = 1 for
+/// The feedback estimator of eq. (35) with period `ts` \[s\] and gains `gains` (`n_gains` = 1 for
 /// K = k I, or n), started at the robot's home pose.
 ///
 /// # Safety
@@ -367,7 +367,7 @@ pub unsafe extern "C" fn parakin_feedback_create(
     })
 }
 
-/// The feedforward estimator of eq. (26) with period `ts` [s], started at the robot's home pose.
+/// The feedforward estimator of eq. (26) with period `ts` \[s\], started at the robot's home pose.
 ///
 /// # Safety
 /// `robot` valid; `out` a valid pointer to a handle.

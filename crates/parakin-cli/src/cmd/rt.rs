@@ -1,4 +1,4 @@
-//! `parakin rt SCENARIO.toml [--period P] [--duration D]`: the control and estimation step on a
+//! `parakin rt SCENARIO.toml \[--period P\] \[--duration D\]`: the control and estimation step on a
 //! periodic timer (absolute-time sleeps with `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`, so
 //! the period does not drift), against the simulated plant stepped in lock-step.
 //!
@@ -25,7 +25,7 @@ impl Sink for Discard {
     fn record(&mut self, _: &Record<'_>) {}
 }
 
-/// Upper bucket edges of the histograms [ns]; the last bucket is everything above.
+/// Upper bucket edges of the histograms \[ns\]; the last bucket is everything above.
 pub const BUCKETS_NS: [u64; 14] = [
     1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000, 200_000, 500_000, 1_000_000, 2_000_000, 5_000_000,
     10_000_000, 20_000_000,
@@ -36,15 +36,15 @@ pub const BUCKETS_NS: [u64; 14] = [
 pub struct Histogram {
     /// Counts per bucket: below each edge of `edges_ns`, then the rest.
     pub counts: Vec<u64>,
-    /// The bucket edges [ns].
+    /// The bucket edges \[ns\].
     pub edges_ns: Vec<u64>,
-    /// Mean [ns].
+    /// Mean \[ns\].
     pub mean_ns: f64,
-    /// Median [ns].
+    /// Median \[ns\].
     pub median_ns: f64,
-    /// 99.9th percentile [ns].
+    /// 99.9th percentile \[ns\].
     pub p999_ns: f64,
-    /// Worst [ns].
+    /// Worst \[ns\].
     pub worst_ns: f64,
 }
 
@@ -71,7 +71,7 @@ impl Histogram {
 /// The report of `parakin rt`.
 #[derive(Debug, Clone, Serialize)]
 pub struct RtReport {
-    /// The period [s].
+    /// The period \[s\].
     pub period_s: f64,
     /// Periods run.
     pub periods: u64,
@@ -95,7 +95,7 @@ pub struct RtReport {
 mod os {
     //! The few system calls of the real-time loop.
 
-    /// CLOCK_MONOTONIC now [ns].
+    /// CLOCK_MONOTONIC now \[ns\].
     pub fn now_ns() -> i128 {
         let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
         // SAFETY: `ts` is a valid, writable timespec.

@@ -80,9 +80,9 @@ fn read_torques(path: &str, n: usize) -> Result<Vec<(f64, Vec<f64>)>> {
 /// Overrides of a scenario's timing (for `parakin rt`).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Overrides {
-    /// Control period [s].
+    /// Control period \[s\].
     pub ts: Option<f64>,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration: Option<f64>,
 }
 

@@ -235,7 +235,7 @@ impl<'s> Simulation<'s> {
     }
 
     /// Control period k: measure the plant, step the estimators, compute and saturate the torques,
-    /// and report to `sink`. Returns the time the estimators and the controller took [ns] (the
+    /// and report to `sink`. Returns the time the estimators and the controller took \[ns\] (the
     /// controller's computation, which a real-time loop must fit into the period).
     pub fn control(&mut self, k: u64, sink: &mut dyn Sink) -> Result<f64> {
         let sc = self.sc;
