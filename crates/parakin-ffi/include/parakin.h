@@ -140,7 +140,7 @@ enum ParakinStatus parakin_newton(const struct ParakinRobot *robot,
                                   uint32_t *iterations);
 
 /*
- The feedback estimator of eq. (35) with period `ts` [s] and gains `gains` (`n_gains` = 1 for
+ The feedback estimator of eq. (35) with period `ts` \[s\] and gains `gains` (`n_gains` = 1 for
  K = k I, or n), started at the robot's home pose.
 
  # Safety
@@ -153,7 +153,7 @@ enum ParakinStatus parakin_feedback_create(const struct ParakinRobot *robot,
                                            struct ParakinEstimator **out);
 
 /*
- The feedforward estimator of eq. (26) with period `ts` [s], started at the robot's home pose.
+ The feedforward estimator of eq. (26) with period `ts` \[s\], started at the robot's home pose.
 
  # Safety
  `robot` valid; `out` a valid pointer to a handle.
