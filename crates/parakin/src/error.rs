@@ -1,5 +1,7 @@
 //! The library's one error type.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
 use thiserror::Error;
 
 /// Everything that can go wrong in `parakin`, with the numbers that explain it.

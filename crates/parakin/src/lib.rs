@@ -24,13 +24,20 @@
 //! The library does mathematics only; files, plots and the command line live in `parakin-cli`.
 
 #![deny(missing_docs)]
+#![cfg_attr(not(feature = "std"), no_std)]
+
+extern crate alloc;
+
+mod prelude;
 
 pub mod direct;
+#[cfg(feature = "std")]
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+#[cfg(feature = "std")]
 pub mod simulation;
 pub mod trajectory;
 

@@ -3,6 +3,8 @@
 //! Everything is SI: metres, radians, seconds. A pose is `Vector3` `(x, y, psi)` of the platform's
 //! reference point E (SPEC §2); planar vectors are `Vector2`.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
 pub use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 /// The scalar type of the whole crate.

@@ -38,6 +38,8 @@ use super::{DirectKinematics, Sample, Status};
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, wrap_angle};
 use crate::model::Robot;
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 /// The largest gain (exclusive) for which eq. (35) is stable at sampling period `ts`: 2/Ts \[1/s\].
 #[must_use]
@@ -167,9 +169,17 @@ impl DirectKinematics for Feedback<'_> {
         // with q1(x(t_{k-1})) = atan2 of the elbow's arm vector p_i (eq. 22), the residual e of
         // eq. (28) folded into (-pi, pi] so that unwrapped measurements work.
         let result = pinv_apply(self.robot, &self.x, |i, p| {
-            let e = wrap_angle(q_m[i] - lead * dq[i] - p.y.atan2(p.x));
-            residual[i] = e;
-            dq[i] + k[i] * e * correction_scale
+            // (lengths were checked by `accept`: `get` only keeps a panic path out of the step)
+            let (qm, d, ki) = (
+                q_m.get(i).copied().unwrap_or(0.0),
+                dq.get(i).copied().unwrap_or(0.0),
+                k.get(i).copied().unwrap_or(0.0),
+            );
+            let e = wrap_angle(qm - lead * d - p.y.atan2(p.x));
+            if let Some(r) = residual.get_mut(i) {
+                *r = e;
+            }
+            d + ki * e * correction_scale
         });
         match result {
             Ok(xd) => {

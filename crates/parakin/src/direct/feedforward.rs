@@ -10,6 +10,8 @@ use super::{DirectKinematics, Sample, Status};
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real};
 use crate::model::Robot;
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 /// Options of the feedforward estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -78,7 +80,7 @@ impl DirectKinematics for Feedforward<'_> {
         };
         let dq = &self.history.dq;
         // eq. (26): x(t_k) = x(t_{k-1}) + J1^+(x_d(t_k)) q1'(t_k) Ts
-        match pinv_apply(self.robot, &desired, |i, _| dq[i]) {
+        match pinv_apply(self.robot, &desired, |i, _| dq.get(i).copied().unwrap_or(0.0)) {
             Ok(xd) => {
                 self.x += xd * dt;
                 self.xd = Some(xd);

@@ -9,6 +9,8 @@
 //! method, whose fixed point is set by the residual, not by the step's linear solve.
 
 use crate::math::{Matrix3, Real, Vector3};
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 /// A symmetric 3x3 system S x = r, accumulated as S = sum a a^T, r = sum a b.
 #[derive(Debug, Clone, Copy)]
@@ -93,6 +95,7 @@ impl Chol3 {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 
@@ -152,7 +155,9 @@ where
         let v = drive(i, &p);
         if n_legs == 3 {
             square.set_row(i, &row.transpose());
-            v3[i] = v;
+            if let Some(slot) = v3.get_mut(i) {
+                *slot = v;
+            }
         } else {
             normal.add(&row, v);
         }
@@ -223,13 +228,14 @@ impl DriveHistory {
             return Err(status);
         }
         let dt = ts * self.gap as Real;
-        for i in 0..n {
-            self.dq[i] = match sample.dq {
-                Some(d) => d[i],
+        let valid = self.valid;
+        for (i, ((d, q), last)) in self.dq.iter_mut().zip(sample.q).zip(&self.last_q).enumerate() {
+            *d = match sample.dq.and_then(|m| m.get(i)) {
+                Some(m) => *m,
                 // Without a reference sample (the start sample was bad) the first good one is
                 // taken as at rest.
-                None if !self.valid => 0.0,
-                None => crate::math::wrap_angle(sample.q[i] - self.last_q[i]) / dt,
+                None if !valid => 0.0,
+                None => crate::math::wrap_angle(q - last) / dt,
             };
         }
         self.valid = true;

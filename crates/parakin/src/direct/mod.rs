@@ -11,7 +11,15 @@
 //! Naming: `*Options` are plain option structs with `Default`; every step returns a [`Status`]
 //! (an outcome, never a panic). Inputs with NaN or infinity are rejected by status and the
 //! estimate is held, so it stays finite.
+//!
+//! No panic paths: this module denies clippy's `indexing_slicing`, `unwrap_used`, `expect_used`
+//! and `panic` lints (slices are walked with iterators or `get`, lengths are checked on entry and
+//! reported as [`Status::Dimension`]), and `tests/no_alloc.rs` proves that the steps allocate
+//! nothing.
+#![deny(clippy::indexing_slicing, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+#[allow(unused_imports)]
+use crate::prelude::*;
 mod feedback;
 mod feedforward;
 mod lsq;

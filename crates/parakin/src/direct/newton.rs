@@ -31,6 +31,8 @@ use super::lsq::{Chol3, Normal3};
 use super::{DirectKinematics, Sample, Status, first_non_finite};
 use crate::math::{Pose, Real, Vector2, Vector3, cross, perp, rotate, unwrap_near};
 use crate::model::Robot;
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 /// Options of Newton's method.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -211,10 +213,10 @@ impl<'r> Newton<'r> {
             return rejected(Status::NonFinite { drive: 0 });
         }
         let (s, c) = start.z.sin_cos();
-        for (i, leg) in self.robot.legs().iter().enumerate() {
-            let (sq, cq) = q1[i].sin_cos();
+        for ((leg, &q), phi) in self.robot.legs().iter().zip(q1).zip(self.trial_phi.iter_mut()) {
+            let (sq, cq) = q.sin_cos();
             let u = start.xy() + rotate(c, s, &leg.platform) - leg.base - Vector2::new(cq, sq) * leg.proximal;
-            self.trial_phi[i] = u.y.atan2(u.x);
+            *phi = u.y.atan2(u.x);
         }
         self.iterate(q1, *start)
     }
@@ -230,8 +232,9 @@ impl<'r> Newton<'r> {
         if first_non_finite(z0).is_some() {
             return rejected(Status::NonFinite { drive: 0 });
         }
-        self.trial_phi.copy_from_slice(&z0[3..]);
-        self.iterate(q1, Pose::new(z0[0], z0[1], z0[2]))
+        let (x, phi) = z0.split_at(3);
+        self.trial_phi.copy_from_slice(phi);
+        self.iterate(q1, Pose::from_column_slice(x))
     }
 
     fn iterate(&mut self, q1: &[Real], mut x: Pose) -> NewtonReport {

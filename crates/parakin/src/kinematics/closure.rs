@@ -7,6 +7,8 @@
 //! perp(w_i) in column psi, and `l2 (sin phi_i, -cos phi_i)` in column 3+i; Phi_q1 has
 //! `l1 (sin q_i, -cos q_i)` in column i.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::{Error, Result};

@@ -3,6 +3,8 @@
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, Vector2, perp, rotate};
 use crate::model::{Leg, Robot};
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 /// Relative tolerance within which a distance at the edge of the reach is taken as on it \[-\].
 const REACH_TOL: Real = 1e-12;

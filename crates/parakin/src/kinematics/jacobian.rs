@@ -6,6 +6,8 @@
 //! `[u_x, u_y, w_i x u_i] / (p_i x u_i)`.
 //! The denominator p_i x u_i = l1 l2 sin(phi_i - q_i) vanishes at the leg's serial singularity.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
 use nalgebra::DMatrix;
 
 use super::ik::{LegIk, leg_ik};

@@ -14,6 +14,8 @@
 //!   arms: 0 when they are aligned (stretched or folded, the serial singularity of that leg: the
 //!   drive then loses control of the elbow's motion along the arm), 1 at right angles.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
 use nalgebra::{Matrix3, SymmetricEigen};
 
 use super::ik::leg_ik;

@@ -4,6 +4,8 @@ use super::ik::inverse_kinematics;
 use super::singularity::conditioning;
 use crate::math::{Pose, Real};
 use crate::model::Robot;
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 /// A grid over the plane with, per point, the conditioning at one orientation and the range of
 /// orientations at which the robot can stand there.

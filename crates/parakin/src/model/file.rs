@@ -3,7 +3,6 @@
 use serde::{Deserialize, Serialize};
 
 use super::robot::{Leg, LegDynamics, PlatformDynamics, Robot};
-use super::samples;
 use crate::error::{Error, Result};
 use crate::math::{Pose, Vector2};
 
@@ -187,23 +186,4 @@ impl Robot {
         // Serialising plain numbers and strings cannot fail.
         toml::to_string(&self.to_file()).unwrap_or_default()
     }
-
-    /// A built-in robot by name: `paper` (SPEC §3), `paper3` (the paper's robot without leg 4, the
-    /// non-redundant counterpart), or `ring3` .. `ring8` (n legs evenly spaced on a circle, for
-    /// studies of how cost grows with n). `None` for other names.
-    #[must_use]
-    pub fn builtin(name: &str) -> Option<Self> {
-        match name {
-            "paper" => Some(samples::paper()),
-            "paper3" => Some(samples::paper3()),
-            _ => {
-                let n: usize = name.strip_prefix("ring")?.parse().ok()?;
-                (3..=8).contains(&n).then(|| samples::ring(n))
-            }
-        }
-    }
-
-    /// Names accepted by [`Robot::builtin`].
-    pub const BUILTIN_NAMES: &'static [&'static str] =
-        &["paper", "paper3", "ring3", "ring4", "ring5", "ring6", "ring7", "ring8"];
 }

@@ -4,9 +4,11 @@
 //! Entry points: [`Robot::builtin`], [`Robot::from_toml_str`], [`Robot::from_file`],
 //! [`Robot::to_toml`]; [`samples`] holds the robots shared by tests, examples and benches.
 
+#[cfg(feature = "std")]
 mod file;
 mod robot;
 pub mod samples;
 
+#[cfg(feature = "std")]
 pub use file::{LegEntry, PlatformEntry, RobotFile};
 pub use robot::{Leg, LegDynamics, PlatformDynamics, Robot};

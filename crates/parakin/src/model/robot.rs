@@ -3,6 +3,8 @@
 use crate::error::{Error, Result};
 use crate::kinematics;
 use crate::math::{Pose, Real, Vector2};
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 /// Dynamics parameters of one leg (SPEC §3–§4). Defaults are the `paper` robot's.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -2,6 +2,8 @@
 
 use super::robot::{Leg, LegDynamics, PlatformDynamics, Robot};
 use crate::math::{Pose, Real, Vector2};
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 fn leg(base: [Real; 2], platform: [Real; 2], l1: Real, l2: Real, elbow: Real) -> Leg {
     Leg {
@@ -75,4 +77,25 @@ pub fn circle_motion(robot: &Robot, radius: Real, rate: Real, t: Real) -> (Pose,
     let v = Pose::new(-radius * rate * s, radius * rate * c, amp * w * cp);
     let a = Pose::new(-radius * rate * rate * c, -radius * rate * rate * s, -amp * w * w * sp);
     (x, v, a)
+}
+
+impl Robot {
+    /// A built-in robot by name: `paper` (SPEC §3), `paper3` (the paper's robot without leg 4, the
+    /// non-redundant counterpart), or `ring3` .. `ring8` (n legs evenly spaced on a circle, for
+    /// studies of how cost grows with n). `None` for other names.
+    #[must_use]
+    pub fn builtin(name: &str) -> Option<Self> {
+        match name {
+            "paper" => Some(paper()),
+            "paper3" => Some(paper3()),
+            _ => {
+                let n: usize = name.strip_prefix("ring")?.parse().ok()?;
+                (3..=8).contains(&n).then(|| ring(n))
+            }
+        }
+    }
+
+    /// Names accepted by [`Robot::builtin`].
+    pub const BUILTIN_NAMES: &'static [&'static str] =
+        &["paper", "paper3", "ring3", "ring4", "ring5", "ring6", "ring7", "ring8"];
 }

@@ -6,19 +6,31 @@
 //! [`Plan::new`] plans it; [`Plan::samples`] samples it; [`check_robot`] checks the samples
 //! against a robot; [`demo_path`] is the paper's Fig. 7 path.
 
+#[cfg(feature = "std")]
 mod checks;
+#[cfg(feature = "std")]
 pub mod cubic;
+#[cfg(feature = "std")]
 pub mod gcode;
+#[cfg(feature = "std")]
 pub mod geometry;
+#[cfg(feature = "std")]
 pub mod path;
+#[cfg(feature = "std")]
 pub mod planner;
+#[cfg(feature = "std")]
 mod quadrature;
+#[cfg(feature = "std")]
 pub mod spline;
 pub mod time_law;
 
+#[cfg(feature = "std")]
 pub use checks::{RobotCheck, RobotReport, check_robot};
+#[cfg(feature = "std")]
 pub use geometry::{Frame, Geometry};
+#[cfg(feature = "std")]
 pub use path::{Limits, PathSpec, SegmentSpec, Timing};
+#[cfg(feature = "std")]
 pub use planner::{CurvatureJump, Plan, TrajectorySample};
 
 /// The paper's demonstration path (Fig. 7) on the `paper` robot, as a path file: from the
@@ -26,6 +38,7 @@ pub use planner::{CurvatureJump, Plan, TrajectorySample};
 /// to the centre; the orientation follows a slow sine-like trend (up to 0.25 rad on the spiral,
 /// back to 0 on the arc: each a rest-to-rest polynomial turn, whose shape is a smoothed half-wave).
 /// Feed speed 0.1 m/s within the limits below. The paper gives no dimensions; these are ours.
+#[cfg(feature = "std")]
 pub const DEMO_PATH: &str = r#"# The paper's Fig. 7 path: spiral and arc, psi with a slow sine trend.
 start = [0.5, 0.5, 0.0]
 [limits]
@@ -51,6 +64,7 @@ speed = 0.1
 "#;
 
 /// The paper's demonstration path ([`DEMO_PATH`]) parsed.
+#[cfg(feature = "std")]
 #[must_use]
 pub fn demo_path() -> PathSpec {
     PathSpec::from_toml_str(DEMO_PATH).expect("the built-in demo path is valid")

@@ -16,6 +16,8 @@
 
 use crate::error::{Error, Result};
 use crate::math::Real;
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 /// A time within this of a whole multiple of Ts is that multiple \[s\] (SPEC §6).
 pub const ROUNDING_TOLERANCE: Real = 1e-9;
