@@ -608,8 +608,9 @@ fn rt_loop_reports_latency_and_computation() {
             assert!(rt[h][k].as_f64().unwrap() >= 0.0, "{h}.{k}");
         }
     }
-    // The computation (measurement, estimator, controller) fits in the period.
-    assert!(rt["computation"]["median_ns"].as_f64().unwrap() < 2e6);
+    // The computation (measurement, estimator, controller) stays below the period: checked on the
+    // 99.9th percentile, which one preemption of a shared machine cannot move.
+    assert!(rt["computation"]["p999_ns"].as_f64().unwrap() < 2e6, "{rt}");
     assert!(rt["computation_misses"].as_u64().is_some() && rt["overruns"].as_u64().is_some());
     assert!(v["summary"]["estimators"][0]["name"] == "feedback");
     // The human form and a refused option.

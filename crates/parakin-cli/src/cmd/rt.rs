@@ -141,6 +141,12 @@ mod os {
         unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) == 0 }
     }
 
+    /// Locks the process's memory (no page faults in the loop); false where not permitted.
+    pub fn lock_memory() -> bool {
+        // SAFETY: mlockall takes flags only.
+        unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) == 0 }
+    }
+
     /// Pins this thread to `cpu`; false where not permitted.
     pub fn pin(cpu: usize) -> bool {
         // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET writes inside it.
@@ -166,6 +172,9 @@ pub fn run(args: &RtArgs) -> Result<()> {
     let scenario =
         load_scenario(&text, &origin, &base, Overrides { ts: args.period, duration: args.duration })?;
     let realtime_priority = args.priority.map(|p| {
+        if !os::lock_memory() {
+            eprintln!("parakin: warning: locking memory (mlockall) was not permitted; page faults may delay the loop");
+        }
         let ok = os::realtime(p);
         if !ok {
             eprintln!("parakin: warning: SCHED_FIFO priority {p} was not permitted here (needs CAP_SYS_NICE or root with an RT budget); running at normal priority");

@@ -151,7 +151,8 @@ pub struct Simulation<'s> {
     est_stats: Vec<(Stats, Stats, f64, f64, u64, u64)>,
     track: Stats,
     saturations: Vec<u64>,
-    q_desired_prev: Option<Vec<Real>>,
+    q_desired: Vec<Real>,
+    have_q_desired: bool,
     desired: Option<TrajectorySample>,
 }
 
@@ -214,7 +215,8 @@ impl<'s> Simulation<'s> {
             est_stats: (0..m).map(|_| (Stats::new(), Stats::new(), 0.0, 0.0, 0, 0)).collect(),
             track: Stats::new(),
             saturations: vec![0; n],
-            q_desired_prev: None,
+            q_desired: vec![0.0; n],
+            have_q_desired: false,
             desired: None,
         })
     }
@@ -318,19 +320,17 @@ impl<'s> Simulation<'s> {
             }
             Controller::Pd { kp, kd } => {
                 let d = desired.as_ref().expect("checked at resolve");
-                let mut qd_now = vec![0.0; n];
+                // q1d = f1(x_d), unwrapped along the run; q1d' = J1(x_d) x_d' (no allocation)
                 for i in 0..n {
                     let ik = leg_ik(&sc.model, i, &d.pose).map_err(at)?;
                     let leg = &sc.model.legs()[i];
                     let (qdd, _) = leg_rate(leg, i, &ik, &d.velocity).map_err(at)?;
-                    let qdes = match &self.q_desired_prev {
-                        Some(p) => unwrap_near(ik.q, p[i]),
-                        None => unwrap_near(ik.q, self.q[i]),
-                    };
-                    qd_now[i] = qdes;
+                    let reference = if self.have_q_desired { self.q_desired[i] } else { self.q[i] };
+                    let qdes = unwrap_near(ik.q, reference);
+                    self.q_desired[i] = qdes;
                     u[i] = kp * wrap_angle(qdes - self.q[i]) + kd * (qdd - self.dq[i]);
                 }
-                self.q_desired_prev = Some(qd_now);
+                self.have_q_desired = true;
             }
             Controller::ComputedTorque { kp, kd, estimator, distribution } => {
                 let d = desired.as_ref().expect("checked at resolve");
