@@ -618,3 +618,49 @@ fn rt_loop_reports_latency_and_computation() {
     assert!(text.contains("OS wake-up latency") && text.contains("computation misses"));
     fails(&parakin(&["rt", "s.toml", "--period", "0"], p), &["--period must be at least"]);
 }
+
+#[test]
+fn a_failing_run_leaves_the_output_folder_as_it_was() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(p.join("s.toml"), "robot = \"paper\"\nduration = 0.2\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"feedback\"\n").unwrap();
+    ok(&parakin(&["simulate", "s.toml", "--output", "out"], p));
+    let snapshot = |dir: &Path| -> Vec<(String, Vec<u8>)> {
+        let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let before = snapshot(&p.join("out"));
+    assert!(before.iter().any(|(n, _)| n == "summary.json"));
+    // A scenario that fails mid-run: its path leaves the workspace after a few seconds.
+    std::fs::write(
+        p.join("far.toml"),
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [1.3, 0.5]\nspeed = 0.2\n",
+    )
+    .unwrap();
+    std::fs::write(p.join("bad.toml"), "robot = \"paper\"\nduration = 6.0\nts = 0.01\npath = \"far.toml\"\n[controller]\nkind = \"ideal\"\n[[estimator]]\nmethod = \"feedback\"\n").unwrap();
+    let out = parakin(&["simulate", "bad.toml", "--output", "out"], p);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot reach"));
+    assert_eq!(snapshot(&p.join("out")), before, "the earlier output is intact");
+    let leftovers: Vec<String> = std::fs::read_dir(p)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("parakin-tmp") || n.contains("parakin-old"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    // A successful run replaces it whole.
+    ok(&parakin(&["simulate", "s.toml", "--output", "out"], p));
+    // A folder that is not a parakin output is written into, not replaced.
+    std::fs::create_dir(p.join("mine")).unwrap();
+    std::fs::write(p.join("mine/notes.txt"), "keep me").unwrap();
+    ok(&parakin(&["simulate", "s.toml", "--output", "mine"], p));
+    assert_eq!(std::fs::read_to_string(p.join("mine/notes.txt")).unwrap(), "keep me");
+    assert!(p.join("mine/summary.json").exists());
+}

@@ -22,15 +22,24 @@ use crate::cli::RunArgs;
 pub fn run(args: &RunArgs) -> Result<()> {
     println!("parakin run: the paper's experiment (Böhm, Belda, Valášek §5) on the built-in `paper` robot");
     println!("  path: Fig. 7 (Archimedean spiral out of the centre, arc back; psi up to 0.25 rad and back)");
-    for (tag, text, what) in [
-        ("sim", PAPER_SIM, "simulation, Ts = 0.02 s, estimators on the ideal trajectory (Fig. 8)"),
-        ("rt", PAPER_RT, "real-time setting, Ts = 0.002 s, PD control, miscalibrated plant (Figs. 9-10)"),
-    ] {
-        let out = args.output.join(tag);
-        let (summary, _, _) = run_scenario(text, tag, Path::new("."), &out)?;
+    let mut summaries = serde_json::Map::new();
+    let mut printed = Vec::new();
+    crate::output::write_dir_atomic(&args.output, |dir| {
+        for (tag, text, what) in [
+            ("sim", PAPER_SIM, "simulation, Ts = 0.02 s, estimators on the ideal trajectory (Fig. 8)"),
+            ("rt", PAPER_RT, "real-time setting, Ts = 0.002 s, PD control, miscalibrated plant (Figs. 9-10)"),
+        ] {
+            let (summary, _, _) = run_scenario(text, tag, Path::new("."), &dir.join(tag))?;
+            summaries.insert(tag.to_string(), serde_json::to_value(&summary)?);
+            printed.push((tag, what, summary));
+        }
+        let json = serde_json::to_string_pretty(&serde_json::Value::Object(summaries.clone()))?;
+        crate::output::write_atomic(&dir.join("summary.json"), |w| Ok(w.write_all(json.as_bytes())?))
+    })?;
+    for (tag, what, summary) in &printed {
         println!();
         println!("{what}");
-        print_summary(tag, &summary);
+        print_summary(tag, summary);
     }
     println!();
     println!(

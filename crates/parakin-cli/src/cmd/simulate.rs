@@ -17,7 +17,7 @@ use super::{num, numbered};
 use crate::cli::SimulateArgs;
 use crate::output::plots::{Panel, Series, svg_string, write_chart};
 use crate::output::report::{Animation, write_report};
-use crate::output::{Table, write_atomic, write_csv};
+use crate::output::{Table, write_atomic, write_csv, write_dir_atomic};
 
 /// Collects every control period (numbers; CSV, plots and the report are made from them).
 struct Collect {
@@ -155,7 +155,7 @@ pub fn run_scenario(
         p.finish_and_clear();
     }
     sink.names = summary.estimators.iter().map(|e| e.name.clone()).collect();
-    write_outputs(&sink, &summary, out, origin, &scenario.plant)?;
+    write_dir_atomic(out, |dir| write_outputs(&sink, &summary, dir, origin, &scenario.plant))?;
     Ok((summary, sink.names.clone(), scenario.model))
 }
 

@@ -6,4 +6,4 @@ mod table;
 mod write;
 
 pub use table::Table;
-pub use write::{write_atomic, write_csv};
+pub use write::{write_atomic, write_csv, write_dir_atomic};

@@ -41,3 +41,41 @@ pub fn write_csv(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result
         Ok(())
     })
 }
+
+/// Writes a whole output folder atomically: `fill` writes into a fresh temporary folder beside
+/// `out`, which then replaces `out`, so a failing run leaves no half-written folder and an existing
+/// output survives it. An existing `out` is replaced only when it is empty or an earlier parakin
+/// output (it holds `summary.json`); any other existing folder is written into file by file
+/// (each file still atomic) and nothing in it is removed.
+pub fn write_dir_atomic(out: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let replaceable = !out.exists()
+        || out.join("summary.json").exists()
+        || std::fs::read_dir(out).map(|mut d| d.next().is_none()).unwrap_or(false);
+    if !replaceable {
+        return fill(out);
+    }
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).with_context(|| format!("cannot create {}", parent.display()))?;
+    let tmp = parent.join(format!(".{name}.parakin-tmp-{}", std::process::id()));
+    let old = parent.join(format!(".{name}.parakin-old-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    if let Err(e) = fill(&tmp) {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    if out.exists() {
+        std::fs::rename(out, &old).with_context(|| format!("cannot replace {}", out.display()))?;
+    }
+    if let Err(e) = std::fs::rename(&tmp, out) {
+        let _ = std::fs::rename(&old, out);
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e).with_context(|| format!("cannot write {}", out.display()));
+    }
+    let _ = std::fs::remove_dir_all(&old);
+    Ok(())
+}

@@ -321,14 +321,13 @@ impl<'s> Simulation<'s> {
             Controller::Pd { kp, kd } => {
                 let d = desired.as_ref().expect("checked at resolve");
                 // q1d = f1(x_d), unwrapped along the run; q1d' = J1(x_d) x_d' (no allocation)
-                for i in 0..n {
+                for (i, (ui, leg)) in u.iter_mut().zip(sc.model.legs()).enumerate() {
                     let ik = leg_ik(&sc.model, i, &d.pose).map_err(at)?;
-                    let leg = &sc.model.legs()[i];
                     let (qdd, _) = leg_rate(leg, i, &ik, &d.velocity).map_err(at)?;
                     let reference = if self.have_q_desired { self.q_desired[i] } else { self.q[i] };
                     let qdes = unwrap_near(ik.q, reference);
                     self.q_desired[i] = qdes;
-                    u[i] = kp * wrap_angle(qdes - self.q[i]) + kd * (qdd - self.dq[i]);
+                    *ui = kp * wrap_angle(qdes - self.q[i]) + kd * (qdd - self.dq[i]);
                 }
                 self.have_q_desired = true;
             }
