@@ -1,6 +1,6 @@
 //! The real-time paths allocate nothing: a counting global allocator watches the estimator steps
-//! and Newton solves (issue 3). This test binary holds one test so that no other thread allocates
-//! while it counts.
+//! and Newton solves (issue 3). Only the allocations of the thread that runs the test are
+//! counted (the test harness's own threads may allocate at any time).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -13,11 +13,22 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Whether this thread's allocations are counted.
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.with(std::cell::Cell::get) {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 // SAFETY: forwards to the system allocator; only counts.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -26,7 +37,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -63,6 +74,7 @@ fn steps_and_solves_allocate_nothing() {
             e.reset(poses[0], &qs[0]);
         }
 
+        COUNTING.with(|c| c.set(true));
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         let mut ok = 0usize;
         for (x, q) in poses.iter().zip(&qs).skip(1) {
@@ -80,6 +92,7 @@ fn steps_and_solves_allocate_nothing() {
             ok += usize::from(!fb.step(&bad).is_ok());
         }
         let after = ALLOCATIONS.load(Ordering::SeqCst);
+        COUNTING.with(|c| c.set(false));
         assert_eq!(after - before, 0, "{name}: {} allocations in the real-time loop", after - before);
         assert_eq!(ok, 499 * 9, "{name}: every step succeeded");
     }
