@@ -80,6 +80,9 @@ pub enum Method {
     /// Gauss–Newton on x alone with the distance constraints (same least-squares pose).
     #[value(name = "newton-x")]
     NewtonX,
+    /// Newton on all drives with fault detection and isolation by the redundant drive.
+    #[value(name = "newton-fdi")]
+    NewtonFdi,
     /// The feedforward estimator (eq. 26); needs --desired.
     Feedforward,
     /// The feedback estimator (eq. 35); --gain 0 is eq. (27).
@@ -125,6 +128,12 @@ pub struct FkArgs {
     /// A drive moving more than this between samples is flagged as a jump and not used [rad].
     #[arg(long, default_value_t = 1.0)]
     pub max_drive_step: f64,
+    /// newton-fdi: encoder counts per revolution (its threshold's resolution term; 0: ideal).
+    #[arg(long, default_value_t = 65536)]
+    pub counts: u64,
+    /// newton-fdi: calibration tolerance [m] (its threshold's calibration term).
+    #[arg(long, default_value_t = 5e-4)]
+    pub calibration_tolerance: f64,
 }
 
 /// `parakin plan`

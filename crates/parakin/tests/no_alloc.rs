@@ -73,6 +73,12 @@ fn steps_and_solves_allocate_nothing() {
         for e in [&mut fb as &mut dyn DirectKinematics, &mut fbc, &mut ff, &mut newton, &mut reduced] {
             e.reset(poses[0], &qs[0]);
         }
+        let subs = if n > 3 { leave_one_out_robots(&robot).unwrap() } else { Vec::new() };
+        let mut fdi = (n > 3).then(|| FaultTolerant::new(&robot, &subs, FdiOptions::default()).unwrap());
+        if let Some(f) = fdi.as_mut() {
+            f.reset(poses[0], &qs[0]);
+        }
+        let mut faulty = qs[0].clone();
 
         COUNTING.with(|c| c.set(true));
         let before = ALLOCATIONS.load(Ordering::SeqCst);
@@ -90,10 +96,21 @@ fn steps_and_solves_allocate_nothing() {
             // The fault path too.
             let bad = Sample { q: &nan, ..s };
             ok += usize::from(!fb.step(&bad).is_ok());
+            // Fault detection and isolation, with a jump on drive 1 half way.
+            if let Some(f) = fdi.as_mut() {
+                faulty.copy_from_slice(q);
+                if x.x != poses[0].x && ok > 2000 {
+                    faulty[0] += 0.1;
+                }
+                ok += usize::from(f.step(&Sample { q: &faulty, ..s }).is_ok());
+            }
         }
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         COUNTING.with(|c| c.set(false));
         assert_eq!(after - before, 0, "{name}: {} allocations in the real-time loop", after - before);
-        assert_eq!(ok, 499 * 9, "{name}: every step succeeded");
+        assert_eq!(ok, 499 * if n > 3 { 10 } else { 9 }, "{name}: every step succeeded");
+        if let Some(f) = &fdi {
+            assert_eq!(f.state().isolated, Some(0), "{name}: the jump was isolated");
+        }
     }
 }

@@ -175,3 +175,40 @@ fn scenario_errors() {
     );
     assert!(e(&format!("{base}[controller]\nkind = \"computed-torque\"\nestimator = 2\n[[estimator]]\nmethod = \"newton\"\n")).contains("there are 1 [[estimator]]"));
 }
+
+#[test]
+fn injected_faults_are_detected_and_isolated_in_the_loop() {
+    // A jump on drive 2 at t = 1 s and, in a second run, a stuck drive 3: the PD controller runs on
+    // the (faulty) measurements; newton-fdi isolates the drive and keeps the true pose.
+    for (fault, name) in [
+        ("kind = \"jump\"\ndrive = 2\ntime = 1.0\nsize = 0.05\n", "jump"),
+        ("kind = \"stuck\"\ndrive = 3\ntime = 1.0\n", "stuck"),
+        ("kind = \"nan\"\ndrive = 1\ntime = 1.0\n", "nan"),
+    ] {
+        let text = format!(
+            "robot = \"paper\"\nduration = 3.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"computed-torque\"\nestimator = 1\n[[estimator]]\nmethod = \"newton-fdi\"\n[[estimator]]\nmethod = \"newton\"\n[sensor]\ncounts = 65536\n[[fault]]\n{fault}"
+        );
+        let s = simulate(&scenario(&text, None), &mut Nothing).unwrap();
+        let (fdi, plain) = (&s.estimators[0], &s.estimators[1]);
+        eprintln!(
+            "{name}: fdi detected after {:?} s, error after {:?}; newton {:?}",
+            fdi.fault_detected_after, fdi.max_error_after_fault, plain.max_error_after_fault
+        );
+        let delay = fdi.fault_detected_after.expect("detected");
+        assert!(delay < 0.5, "{name}: {delay}");
+        let e = fdi.max_error_after_fault.unwrap();
+        // A jump or a lost sample is isolated at once (error at the encoder's resolution); a stuck
+        // encoder only once the drive has moved by a few counts: the estimate, and the controller
+        // that uses it, follow the frozen reading until then (stated bound 3 mm and 10 mrad).
+        let (bound_xy, bound_psi) = if name == "stuck" { (3e-3, 1e-2) } else { (2e-4, 1e-3) };
+        assert!(norm2(&e) < bound_xy && e[2] < bound_psi, "{name}: {e:?}");
+        assert!(norm2(&plain.max_error_after_fault.unwrap()) > 2.0 * norm2(&e) || name == "nan", "{name}");
+        if name == "jump" {
+            // Plain Newton takes the faulty drive in: its least-squares pose is off.
+            assert!(norm2(&plain.max_error_after_fault.unwrap()) > 3.0 * norm2(&e));
+        }
+        if name == "nan" {
+            assert_eq!(delay, 0.0);
+        }
+    }
+}

@@ -115,8 +115,23 @@ pub fn run(args: &FkArgs) -> Result<()> {
     if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
         bail!("--epsilon must be positive, got {}", args.epsilon);
     }
+    let subsets = if args.method == Method::NewtonFdi {
+        parakin::direct::leave_one_out_robots(&robot)?
+    } else {
+        Vec::new()
+    };
     let mut estimator: Box<dyn DirectKinematics + '_> = match args.method {
         Method::Newton => Box::new(Newton::new(&robot, newton_opts)),
+        Method::NewtonFdi => Box::new(parakin::direct::FaultTolerant::new(
+            &robot,
+            &subsets,
+            parakin::direct::FdiOptions {
+                counts: args.counts,
+                calibration_tolerance: args.calibration_tolerance,
+                ts: need_ts()?,
+                ..Default::default()
+            },
+        )?),
         Method::NewtonX => Box::new(NewtonReduced::new(&robot, newton_opts)),
         Method::Feedforward => {
             if desired.is_none() {
@@ -137,10 +152,10 @@ pub fn run(args: &FkArgs) -> Result<()> {
             },
         )?),
     };
-    let is_newton = matches!(args.method, Method::Newton | Method::NewtonX);
+    let is_newton = matches!(args.method, Method::Newton | Method::NewtonX | Method::NewtonFdi);
     let mut header: Vec<String> = ["t", "x", "y", "psi"].map(String::from).to_vec();
-    let write_v = is_newton && has_dq;
-    let write_a = is_newton && has_ddq;
+    let write_v = matches!(args.method, Method::Newton | Method::NewtonX) && has_dq;
+    let write_a = matches!(args.method, Method::Newton | Method::NewtonX) && has_ddq;
     if write_v {
         header.extend(["vx", "vy", "omega"].map(String::from));
     }

@@ -20,11 +20,13 @@
 
 #[allow(unused_imports)]
 use crate::prelude::*;
+mod fdi;
 mod feedback;
 mod feedforward;
 mod lsq;
 mod newton;
 
+pub use fdi::{FaultTolerant, FdiOptions, FdiState, leave_one_out_robots};
 pub use feedback::{Feedback, FeedbackOptions, Gain, error_contraction, stability_bound};
 pub use feedforward::{Feedforward, FeedforwardOptions};
 pub use newton::{Newton, NewtonOptions, NewtonReduced, NewtonReport};
@@ -74,13 +76,19 @@ pub enum Status {
     NoDesired,
     /// A slice had the wrong length for the robot.
     Dimension,
+    /// A drive (1-based) was found inconsistent with the others and is excluded; the estimate
+    /// comes from the remaining drives (fault isolation, `FaultTolerant`).
+    Isolated {
+        /// Drive number, 1-based.
+        drive: usize,
+    },
 }
 
 impl Status {
     /// Whether the pose estimate was updated from this sample.
     #[must_use]
     pub fn is_ok(&self) -> bool {
-        matches!(self, Status::Converged { .. } | Status::Updated)
+        matches!(self, Status::Converged { .. } | Status::Updated | Status::Isolated { .. })
     }
 }
 
@@ -96,6 +104,7 @@ impl fmt::Display for Status {
             Status::Unreachable { leg } => write!(f, "unreachable:leg{leg}"),
             Status::NoDesired => f.write_str("no-desired"),
             Status::Dimension => f.write_str("dimension"),
+            Status::Isolated { drive } => write!(f, "isolated:q{drive}"),
         }
     }
 }

@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rand::rngs::SmallRng;
 use rand_distr::{Distribution as _, Normal};
 
-use super::scenario::{Controller, Scenario, VelocitySource};
+use super::scenario::{Controller, FaultKind, Scenario, VelocitySource};
 use crate::direct::{
     DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Newton, NewtonOptions,
     NewtonReduced, Sample, Status,
@@ -63,6 +63,12 @@ pub struct EstimatorSummary {
     pub worst_step_ns: Real,
     /// Samples whose status was not ok.
     pub flagged: u64,
+    /// With injected faults: time from the first fault to this estimator's first flag or
+    /// isolation [s] (absent when it never flagged one).
+    pub fault_detected_after: Option<Real>,
+    /// With injected faults: max |error| of x, y [m] and psi [rad] against the true pose from the
+    /// first fault on.
+    pub max_error_after_fault: Option<[Real; 3]>,
 }
 
 /// The figures of a whole run (`summary.json`).
@@ -110,10 +116,21 @@ fn make_estimator<'r>(
     robot: &'r crate::model::Robot,
     spec: &super::scenario::EstimatorSpec,
     ts: Real,
+    sc: &'r Scenario,
 ) -> Result<Box<dyn DirectKinematics + 'r>> {
     Ok(match spec.method.as_str() {
         "newton" => Box::new(Newton::new(robot, NewtonOptions::default())),
         "newton-x" => Box::new(NewtonReduced::new(robot, NewtonOptions::default())),
+        "newton-fdi" => Box::new(crate::direct::FaultTolerant::new(
+            robot,
+            &sc.model_subsets,
+            crate::direct::FdiOptions {
+                counts: sc.sensor.counts,
+                calibration_tolerance: spec.calibration_tolerance,
+                ts,
+                ..Default::default()
+            },
+        )?),
         "feedforward" => Box::new(Feedforward::new(robot, FeedforwardOptions { ts, ..Default::default() })?),
         _ => Box::new(Feedback::new(
             robot,
@@ -154,6 +171,9 @@ pub struct Simulation<'s> {
     q_desired: Vec<Real>,
     have_q_desired: bool,
     desired: Option<TrajectorySample>,
+    stuck: Vec<Option<Real>>,
+    detected: Vec<Option<Real>>,
+    after_fault: Vec<Stats>,
 }
 
 impl core::fmt::Debug for Simulation<'_> {
@@ -167,8 +187,11 @@ impl<'s> Simulation<'s> {
     pub fn new(sc: &'s Scenario) -> Result<Self> {
         let n = sc.model.n_legs();
         let est_ts = sc.ts * Real::from(sc.estimation_every);
-        let estimators =
-            sc.estimators.iter().map(|e| make_estimator(&sc.model, e, est_ts)).collect::<Result<Vec<_>>>()?;
+        let estimators = sc
+            .estimators
+            .iter()
+            .map(|e| make_estimator(&sc.model, e, est_ts, sc))
+            .collect::<Result<Vec<_>>>()?;
         let mut names: Vec<String> = Vec::new();
         for e in &sc.estimators {
             let count = sc.estimators.iter().filter(|x| x.method == e.method).count();
@@ -218,6 +241,9 @@ impl<'s> Simulation<'s> {
             q_desired: vec![0.0; n],
             have_q_desired: false,
             desired: None,
+            stuck: vec![None; sc.faults.len()],
+            detected: vec![None; m],
+            after_fault: (0..m).map(|_| Stats::new()).collect(),
         })
     }
 
@@ -269,14 +295,16 @@ impl<'s> Simulation<'s> {
             if sc.sensor.noise > 0.0 {
                 m += self.angle_noise.sample(&mut self.rng);
             }
-            self.q[i] = if self.have_prev { unwrap_near(m, self.q_prev[i]) } else { m };
+            let m = self.inject(i, t, m);
+            self.q[i] = if self.have_prev && m.is_finite() { unwrap_near(m, self.q_prev[i]) } else { m };
             self.dq[i] = match (self.vel_noise, self.have_prev) {
                 (Some(noise), _) => {
                     let leg = &sc.plant.legs()[i];
                     let (qd, _) = leg_rate(leg, i, &ik, &self.state.velocity).map_err(at)?;
                     qd + if noise.std_dev() > 0.0 { noise.sample(&mut self.rng) } else { 0.0 }
                 }
-                (None, true) => (self.q[i] - self.q_prev[i]) / sc.ts,
+                (None, true) if self.q[i].is_finite() => (self.q[i] - self.q_prev[i]) / sc.ts,
+                (None, true) => 0.0,
                 (None, false) => 0.0,
             };
         }
@@ -370,6 +398,17 @@ impl<'s> Simulation<'s> {
         if let Some(d) = &desired {
             self.track.add(&(self.state.pose - d.pose));
         }
+        if let Some(t_fault) = self.first_fault()
+            && t + 1e-12 >= t_fault
+        {
+            for (j, (pose, status)) in self.estimates.iter().enumerate() {
+                self.after_fault[j].add(&(pose - self.state.pose));
+                if self.detected[j].is_none() && !matches!(status, Status::Converged { .. } | Status::Updated)
+                {
+                    self.detected[j] = Some(t - t_fault);
+                }
+            }
+        }
         sink.record(&Record {
             k,
             t,
@@ -380,9 +419,38 @@ impl<'s> Simulation<'s> {
             estimates: &self.estimates,
             torques: &self.u,
         });
-        self.q_prev.copy_from_slice(&self.q);
-        self.have_prev = true;
+        // a non-finite sample is not a reference for the next difference
+        if self.q.iter().all(|v| v.is_finite()) {
+            self.q_prev.copy_from_slice(&self.q);
+            self.have_prev = true;
+        }
         Ok(compute_ns)
+    }
+
+    fn first_fault(&self) -> Option<Real> {
+        self.sc.faults.iter().map(|f| f.time).reduce(Real::min)
+    }
+
+    /// The measurement of drive `i` at time `t` with the injected faults applied.
+    fn inject(&mut self, i: usize, t: Real, m: Real) -> Real {
+        let mut m = m;
+        for (f, stuck) in self.sc.faults.iter().zip(self.stuck.iter_mut()) {
+            if f.drive != i || t + 1e-12 < f.time {
+                continue;
+            }
+            match f.kind {
+                FaultKind::Jump(size) => m += size,
+                FaultKind::Drift(rate) => m += rate * (t - f.time),
+                FaultKind::Stuck => m = *stuck.get_or_insert(m),
+                FaultKind::NotANumber => {
+                    if stuck.is_none() {
+                        *stuck = Some(0.0);
+                        m = Real::NAN;
+                    }
+                }
+            }
+        }
+        m
     }
 
     /// Integrates the plant over [t_k, t_k+1) with the torques of period k held.
@@ -412,7 +480,8 @@ impl<'s> Simulation<'s> {
             .names
             .iter()
             .zip(&self.est_stats)
-            .map(|(name, (st, sd, sum, worst, count, flagged))| EstimatorSummary {
+            .enumerate()
+            .map(|(j, (name, (st, sd, sum, worst, count, flagged)))| EstimatorSummary {
                 name: name.clone(),
                 max_error_true: st.max,
                 rms_error_true: st.rms(),
@@ -421,6 +490,8 @@ impl<'s> Simulation<'s> {
                 mean_step_ns: if *count > 0 { sum / *count as f64 } else { 0.0 },
                 worst_step_ns: *worst,
                 flagged: *flagged,
+                fault_detected_after: if sc.faults.is_empty() { None } else { self.detected[j] },
+                max_error_after_fault: (!sc.faults.is_empty()).then(|| self.after_fault[j].max),
             })
             .collect();
         Summary {

@@ -79,6 +79,7 @@ pub struct EstimatorEntry {
     pub method: String,
     pub gain: Option<toml::Value>,
     pub compensate_lead: Option<bool>,
+    pub calibration_tolerance: Option<Real>,
 }
 
 /// `[sensor]`.
@@ -132,6 +133,48 @@ pub struct ScenarioFile {
     pub estimator: Vec<EstimatorEntry>,
     pub sensor: Option<SensorEntry>,
     pub calibration: Option<Calibration>,
+    #[serde(default)]
+    pub fault: Vec<FaultEntry>,
+}
+
+/// One `[[fault]]`: a measurement fault injected into one drive's encoder.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FaultEntry {
+    /// Drive, 1-based.
+    pub drive: usize,
+    /// When it starts [s].
+    pub time: Real,
+    /// `jump` (an offset of `size` rad from then on), `stuck` (the reading freezes), `drift`
+    /// (`size` rad/s), or `nan` (one non-finite sample).
+    pub kind: String,
+    /// Size of a jump [rad] or a drift [rad/s].
+    #[serde(default)]
+    pub size: Real,
+}
+
+/// A measurement fault (see [`FaultEntry`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FaultKind {
+    /// Offset [rad].
+    Jump(Real),
+    /// The reading freezes.
+    Stuck,
+    /// A growing offset [rad/s].
+    Drift(Real),
+    /// One non-finite sample.
+    NotANumber,
+}
+
+/// A resolved fault.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fault {
+    /// Drive, 0-based.
+    pub drive: usize,
+    /// Start [s].
+    pub time: Real,
+    /// What happens.
+    pub kind: FaultKind,
 }
 
 impl ScenarioFile {
@@ -209,6 +252,8 @@ pub struct EstimatorSpec {
     pub gain: Gain,
     /// Feedback: remove the one-sample lead.
     pub compensate_lead: bool,
+    /// `newton-fdi`: the calibration tolerance of its threshold [m].
+    pub calibration_tolerance: Real,
 }
 
 /// A resolved scenario.
@@ -236,6 +281,10 @@ pub struct Scenario {
     pub sensor: Sensor,
     /// RK4 steps per control period.
     pub substeps: u32,
+    /// Injected measurement faults.
+    pub faults: Vec<Fault>,
+    /// The model's leave-one-out robots (for `newton-fdi`; empty otherwise).
+    pub model_subsets: Vec<Robot>,
 }
 
 impl ScenarioFile {
@@ -333,10 +382,17 @@ impl ScenarioFile {
             .estimator
             .iter()
             .map(|e| {
-                if !["newton", "newton-x", "feedforward", "feedback"].contains(&e.method.as_str()) {
+                if !["newton", "newton-x", "newton-fdi", "feedforward", "feedback"]
+                    .contains(&e.method.as_str())
+                {
                     return Err(bad(format!(
-                        "estimator method `{}`: newton, newton-x, feedforward or feedback",
+                        "estimator method `{}`: newton, newton-x, newton-fdi, feedforward or feedback",
                         e.method
+                    )));
+                }
+                if e.method == "newton-fdi" && n < 4 {
+                    return Err(bad(format!(
+                        "estimator `newton-fdi` needs a redundant robot, the model has {n} legs"
                     )));
                 }
                 if e.method == "feedforward" && desired.is_none() {
@@ -373,6 +429,7 @@ impl ScenarioFile {
                     method: e.method.clone(),
                     gain,
                     compensate_lead: e.compensate_lead.unwrap_or(false),
+                    calibration_tolerance: e.calibration_tolerance.unwrap_or(5e-4),
                 })
             })
             .collect::<Result<Vec<_>>>()?;
@@ -398,6 +455,31 @@ impl ScenarioFile {
         if substeps == 0 {
             return Err(bad("substeps must be at least 1".into()));
         }
+        let faults = self
+            .fault
+            .iter()
+            .map(|f| {
+                if f.drive == 0 || f.drive > n {
+                    return Err(bad(format!("fault.drive = {}: the robot has drives 1 to {n}", f.drive)));
+                }
+                let kind = match f.kind.as_str() {
+                    "jump" => FaultKind::Jump(f.size),
+                    "stuck" => FaultKind::Stuck,
+                    "drift" => FaultKind::Drift(f.size),
+                    "nan" => FaultKind::NotANumber,
+                    other => return Err(bad(format!("fault.kind `{other}`: jump, stuck, drift or nan"))),
+                };
+                if !(f.time.is_finite() && f.size.is_finite()) {
+                    return Err(bad("fault time and size must be finite".into()));
+                }
+                Ok(Fault { drive: f.drive - 1, time: f.time, kind })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let model_subsets = if estimators.iter().any(|e| e.method == "newton-fdi") {
+            crate::direct::leave_one_out_robots(&model)?
+        } else {
+            Vec::new()
+        };
         let start = self
             .start
             .map(Pose::from)
@@ -421,6 +503,8 @@ impl ScenarioFile {
                 encoder_offset,
             },
             substeps,
+            faults,
+            model_subsets,
         })
     }
 }

@@ -1,0 +1,353 @@
+//! Fault detection and isolation with the redundant drive.
+//!
+//! With n > 3 measured drives and three degrees of freedom, the residual e = q1M - q1(x) of
+//! eq. (28) at the least-squares pose x is the part of the measurement error that no pose
+//! explains (it lies in the left null space of J1, of dimension n - 3). A drive whose measurement
+//! is wrong (a jump, a stuck or a drifting encoder) shows up there.
+//!
+//! **Detection.** Without a fault, each drive's error is bounded by half an encoder count Δ/2 plus
+//! the calibration's effect ε_cal, and the residual, a projection of the error, by its norm:
+//! ‖e‖₂ <= sqrt(n) (Δ/2 + ε_cal). A calibration tolerance of δ metres (arm lengths, joint
+//! positions) moves a drive angle by at most about δ ‖J1_i,xy‖ (the translational part of that
+//! drive's row of J1, rad/m). So the threshold is
+//! τ = margin · sqrt(n) · (Δ/2 + δ max_i ‖J1_i,xy‖), with Δ = 2π / counts and the margin
+//! [`FdiOptions::margin`] (default 2). A residual above τ is a detected fault.
+//!
+//! **Isolation.** One parity relation (n = 4) detects but cannot tell by its direction which drive
+//! is at fault: every single-drive fault moves the residual along the same null vector. The time
+//! history can: the pose from the n - 1 other drives (leave-one-out, each a 3-leg robot for n = 4)
+//! stays on the robot's path only when the faulty drive is the one left out. The isolated drive is
+//! the one whose leave-one-out pose is nearest (position, and rotation times the platform radius)
+//! to the prediction from the last fault-free estimate and velocity. From then on the estimate is
+//! the pose of the other drives; the drive is readmitted when its residual against that pose stays
+//! below τ for [`FdiOptions::recover_samples`] samples.
+//!
+//! A drive with a vanishing component in the parity relation cannot be detected at that pose;
+//! away from singular poses the n - 1 remaining drives still determine the pose.
+
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use super::newton::{NewtonOptions, NewtonReduced};
+use super::{DirectKinematics, Sample, Status};
+use crate::error::{Error, Result};
+use crate::kinematics::{elbow_point, jacobian_row, leg_ik};
+use crate::math::{Pose, Real, wrap_angle};
+use crate::model::Robot;
+
+/// Options of the fault detector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FdiOptions {
+    /// Encoder counts per revolution (the resolution Δ = 2π / counts); 0 for ideal encoders.
+    pub counts: u64,
+    /// Calibration tolerance δ of lengths and joint positions [m].
+    pub calibration_tolerance: Real,
+    /// Safety factor on the bound [-].
+    pub margin: Real,
+    /// Samples with a small residual before an isolated drive is readmitted.
+    pub recover_samples: u32,
+    /// Sampling period [s] (for the prediction).
+    pub ts: Real,
+}
+
+impl Default for FdiOptions {
+    /// 2^16 counts, 0.5 mm calibration tolerance, margin 2, 50 samples to recover, Ts = 2 ms.
+    fn default() -> Self {
+        Self { counts: 65536, calibration_tolerance: 5e-4, margin: 2.0, recover_samples: 50, ts: 0.002 }
+    }
+}
+
+/// What the detector concluded at the last sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FdiState {
+    /// ‖e‖₂ at the least-squares pose of all drives [rad].
+    pub residual: Real,
+    /// The threshold τ at this pose [rad].
+    pub threshold: Real,
+    /// The drive excluded (0-based), if any.
+    pub isolated: Option<usize>,
+}
+
+/// Newton's method on all drives with fault detection and isolation (method `newton-fdi`).
+#[derive(Debug, Clone)]
+pub struct FaultTolerant<'r> {
+    robot: &'r Robot,
+    options: FdiOptions,
+    full: NewtonReduced<'r>,
+    subsets: Vec<(NewtonReduced<'r>, Vec<Real>)>,
+    x: Pose,
+    velocity: Pose,
+    state: FdiState,
+    clean: u32,
+    residual: Vec<Real>,
+    /// Per drive: the last measured value, samples since it changed, and the motion the
+    /// estimate asked of it since then [rad].
+    last_q: Vec<Real>,
+    unchanged: Vec<u32>,
+    expected_motion: Vec<Real>,
+    last_model_q: Vec<Real>,
+}
+
+/// A robot without leg `skip` (for the leave-one-out poses).
+fn without(robot: &Robot, skip: usize) -> Result<Robot> {
+    let legs = robot.legs().iter().enumerate().filter(|(i, _)| *i != skip).map(|(_, l)| *l).collect();
+    Robot::new(
+        format!("{} without leg {}", robot.name(), skip + 1),
+        robot.gravity(),
+        legs,
+        *robot.platform(),
+        robot.home(),
+    )
+}
+
+/// The n leave-one-out robots of `robot` (each without one leg), which [`FaultTolerant`]
+/// borrows; build them once, beside the robot.
+pub fn leave_one_out_robots(robot: &Robot) -> Result<Vec<Robot>> {
+    let n = robot.n_legs();
+    if n < 4 {
+        return Err(Error::InvalidOption(format!(
+            "fault isolation needs a redundant robot (n > 3), this one has {n} legs"
+        )));
+    }
+    (0..n).map(|i| without(robot, i)).collect()
+}
+
+impl<'r> FaultTolerant<'r> {
+    /// A detector for a redundant robot (n > 3) with its leave-one-out robots
+    /// ([`leave_one_out_robots`]); all its state is allocated here, a step allocates nothing.
+    pub fn new(robot: &'r Robot, subsets: &'r [Robot], options: FdiOptions) -> Result<Self> {
+        let n = robot.n_legs();
+        if n < 4 || subsets.len() != n || subsets.iter().any(|r| r.n_legs() != n - 1) {
+            return Err(Error::InvalidOption(format!(
+                "fault isolation needs a redundant robot (n > 3) and its {n} leave-one-out robots"
+            )));
+        }
+        if !(options.margin > 0.0 && options.calibration_tolerance >= 0.0 && options.ts > 0.0) {
+            return Err(Error::InvalidOption(
+                "FDI options: margin and ts must be positive, the tolerance non-negative".into(),
+            ));
+        }
+        let subsets = subsets
+            .iter()
+            .map(|r| (NewtonReduced::new(r, NewtonOptions::default()), vec![0.0; n - 1]))
+            .collect();
+        Ok(Self {
+            robot,
+            options,
+            full: NewtonReduced::new(robot, NewtonOptions::default()),
+            subsets,
+            x: robot.home(),
+            velocity: Pose::zeros(),
+            state: FdiState { residual: 0.0, threshold: 0.0, isolated: None },
+            clean: 0,
+            residual: vec![0.0; n],
+            last_q: vec![0.0; n],
+            unchanged: vec![0; n],
+            expected_motion: vec![0.0; n],
+            last_model_q: vec![0.0; n],
+        })
+    }
+
+    /// The detector's state after the last sample.
+    #[must_use]
+    pub fn state(&self) -> FdiState {
+        self.state
+    }
+
+    /// Residual e = q1M - q1(x) per drive at `x` [rad]; `None` if `x` is out of reach.
+    fn residuals(&mut self, q: &[Real], x: &Pose) -> Option<Real> {
+        let (s, c) = x.z.sin_cos();
+        let mut sum = 0.0;
+        for (i, (leg, e)) in self.robot.legs().iter().zip(self.residual.iter_mut()).enumerate() {
+            let (_, _, b) = elbow_point(leg, i, &x.xy(), c, s).ok()?;
+            let p = b - leg.base;
+            *e = wrap_angle(q.get(i).copied().unwrap_or(0.0) - p.y.atan2(p.x));
+            sum += *e * *e;
+        }
+        Some(sum.sqrt())
+    }
+
+    /// τ at pose `x` (module docs).
+    fn threshold(&self, x: &Pose) -> Real {
+        let o = &self.options;
+        let quantum = if o.counts > 0 { core::f64::consts::TAU / o.counts as Real } else { 0.0 };
+        let mut gain: Real = 0.0;
+        for (i, leg) in self.robot.legs().iter().enumerate() {
+            if let Ok(ik) = leg_ik(self.robot, i, x)
+                && let Ok(row) = jacobian_row(leg, i, &ik)
+            {
+                gain = gain.max(row.x.hypot(row.y));
+            }
+        }
+        let n = self.robot.n_legs() as Real;
+        // a floor of 1e-9 rad keeps ideal sensors from flagging rounding
+        o.margin * n.sqrt() * (quantum / 2.0 + o.calibration_tolerance * gain) + 1e-9
+    }
+
+    /// The pose from all drives but `skip`, solved from `start`.
+    fn leave_one_out(&mut self, q: &[Real], skip: usize, start: &Pose) -> Option<Pose> {
+        let (newton, qs) = self.subsets.get_mut(skip)?;
+        for (dst, (_, v)) in qs.iter_mut().zip(q.iter().enumerate().filter(|(i, _)| *i != skip)) {
+            *dst = *v;
+        }
+        let r = newton.solve(qs, start);
+        r.status.is_ok().then(|| newton.pose())
+    }
+}
+
+impl FaultTolerant<'_> {
+    /// Takes `x` as the new estimate and updates the per-drive stuck bookkeeping.
+    fn accept(&mut self, q: &[Real], x: Pose) -> Status {
+        self.velocity = (x - self.x) / self.options.ts;
+        self.x = x;
+        if self.residuals(q, &x).is_some() {
+            for i in 0..self.robot.n_legs() {
+                let (Some(&qi), Some(&e)) = (q.get(i), self.residual.get(i)) else { continue };
+                let model_q = qi - e;
+                let (Some(last), Some(un), Some(mo), Some(lm)) = (
+                    self.last_q.get_mut(i),
+                    self.unchanged.get_mut(i),
+                    self.expected_motion.get_mut(i),
+                    self.last_model_q.get_mut(i),
+                ) else {
+                    continue;
+                };
+                if qi == *last {
+                    *un += 1;
+                    *mo += wrap_angle(model_q - *lm).abs();
+                } else {
+                    *un = 0;
+                    *mo = 0.0;
+                }
+                *last = qi;
+                *lm = model_q;
+            }
+        }
+        match self.state.isolated {
+            Some(i) => Status::Isolated { drive: i + 1 },
+            None => Status::Updated,
+        }
+    }
+}
+
+impl DirectKinematics for FaultTolerant<'_> {
+    fn name(&self) -> &'static str {
+        "newton-fdi"
+    }
+
+    fn reset(&mut self, pose: Pose, q: &[Real]) {
+        self.x = pose;
+        self.velocity = Pose::zeros();
+        self.state.isolated = None;
+        self.clean = 0;
+        self.full.reset(pose, q);
+        for (dst, v) in self.last_q.iter_mut().zip(q) {
+            *dst = *v;
+        }
+        self.unchanged.iter_mut().for_each(|u| *u = 0);
+        self.expected_motion.iter_mut().for_each(|m| *m = 0.0);
+        if self.residuals(q, &pose).is_some() {
+            for ((m, e), qi) in self.last_model_q.iter_mut().zip(&self.residual).zip(q) {
+                *m = qi - e;
+            }
+        }
+    }
+
+    fn step(&mut self, sample: &Sample<'_>) -> Status {
+        let q = sample.q;
+        if q.len() != self.robot.n_legs() {
+            return Status::Dimension;
+        }
+        if let Some(d) = super::first_non_finite(q) {
+            return Status::NonFinite { drive: d };
+        }
+        let start = self.x;
+        let predicted = self.x + self.velocity * self.options.ts;
+        let l = self.robot.characteristic_length();
+        let distance = |a: &Pose, b: &Pose| {
+            ((a.xy() - b.xy()).norm_squared() + (l * wrap_angle(a.z - b.z)).powi(2)).sqrt()
+        };
+        // The least-squares pose of all drives and its residual.
+        let full = self.full.solve(q, &start);
+        let x_all = if full.status.is_ok() { Some(self.full.pose()) } else { None };
+        let res_all = x_all.and_then(|x| self.residuals(q, &x)).unwrap_or(Real::INFINITY);
+        let tau = self.threshold(&x_all.unwrap_or(start));
+        self.state.residual = res_all;
+        self.state.threshold = tau;
+        let new_x = match self.state.isolated {
+            None if res_all <= tau => x_all,
+            None => {
+                // Detected. A stuck encoder: a drive whose reading has not changed while the pose
+                // asked it to move by more than four counts is the culprit.
+                let quantum = if self.options.counts > 0 {
+                    core::f64::consts::TAU / self.options.counts as Real
+                } else {
+                    1e-9
+                };
+                let stuck = (0..self.robot.n_legs())
+                    .filter(|&i| {
+                        self.unchanged.get(i).is_some_and(|&u| u >= 3)
+                            && self.expected_motion.get(i).is_some_and(|&m| m > 4.0 * quantum)
+                    })
+                    .max_by(|&a, &b| {
+                        self.expected_motion
+                            .get(a)
+                            .unwrap_or(&0.0)
+                            .total_cmp(self.expected_motion.get(b).unwrap_or(&0.0))
+                    });
+                if let Some(i) = stuck
+                    && let Some(xi) = self.leave_one_out(q, i, &start)
+                {
+                    self.state.isolated = Some(i);
+                    self.clean = 0;
+                    return self.accept(q, xi);
+                }
+                // Otherwise (a jump): leave-one-out against the prediction.
+                let mut best: Option<(usize, Pose, Real)> = None;
+                for i in 0..self.robot.n_legs() {
+                    if let Some(xi) = self.leave_one_out(q, i, &start) {
+                        let d = distance(&xi, &predicted);
+                        if best.is_none_or(|(_, _, bd)| d < bd) {
+                            best = Some((i, xi, d));
+                        }
+                    }
+                }
+                best.map(|(i, xi, _)| {
+                    self.state.isolated = Some(i);
+                    self.clean = 0;
+                    xi
+                })
+            }
+            Some(i) => {
+                let xi = self.leave_one_out(q, i, &start);
+                // Readmit the drive when it agrees with the others' pose for long enough.
+                if let Some(x) = xi
+                    && self.residuals(q, &x).is_some()
+                {
+                    let e_i = self.residual.get(i).copied().unwrap_or(Real::INFINITY).abs();
+                    if e_i <= tau {
+                        self.clean += 1;
+                    } else {
+                        self.clean = 0;
+                    }
+                    if self.clean >= self.options.recover_samples {
+                        self.state.isolated = None;
+                    }
+                }
+                xi
+            }
+        };
+        match new_x {
+            Some(x) => self.accept(q, x),
+            None => Status::Singular,
+        }
+    }
+
+    fn pose(&self) -> Pose {
+        self.x
+    }
+
+    fn velocity(&self) -> Option<Pose> {
+        Some(self.velocity)
+    }
+}

@@ -1,0 +1,139 @@
+//! Fault detection and isolation with the redundant drive (issue 8): a seeded sweep over drives,
+//! fault sizes, fault kinds and poses, with the detection, isolation and false-alarm rates stated.
+
+mod common;
+
+use common::Rng;
+use parakin::direct::{DirectKinematics, FaultTolerant, FdiOptions, Sample, Status, leave_one_out_robots};
+use parakin::kinematics::inverse_kinematics;
+use parakin::model::samples::circle_motion;
+use parakin::{Pose, Robot};
+
+const TS: f64 = 0.002;
+const COUNTS: u64 = 65536;
+
+fn quantize(q: f64) -> f64 {
+    let d = std::f64::consts::TAU / COUNTS as f64;
+    (q / d).round() * d
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    Jump(f64),
+    Stuck,
+}
+
+/// One trial: the robot on a circle about a random centre offset, a fault on `drive` from sample
+/// 200 on; returns (false alarms before the fault, detection delay in samples, isolated drive,
+/// worst pose error after isolation [m]).
+fn trial(
+    robot: &Robot,
+    subs: &[Robot],
+    rng: &mut Rng,
+    drive: usize,
+    kind: Kind,
+) -> (u32, Option<u32>, Option<usize>, f64) {
+    let offset = Pose::new(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(-0.3, 0.3));
+    let (radius, rate) = (rng.uniform(0.02, 0.06), rng.uniform(1.0, 3.0));
+    let pose = |k: usize| circle_motion(robot, radius, rate, k as f64 * TS).0 + offset;
+    let mut fdi = FaultTolerant::new(
+        robot,
+        subs,
+        FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
+    )
+    .unwrap();
+    let q0: Vec<f64> = inverse_kinematics(robot, &pose(0)).unwrap().q1().into_iter().map(quantize).collect();
+    fdi.reset(pose(0), &q0);
+    let (mut false_alarms, mut detected, mut isolated, mut worst) = (0u32, None, None, 0.0f64);
+    let fault_at = 200;
+    let mut stuck_value = 0.0;
+    for k in 1..600 {
+        let x = pose(k);
+        let mut q: Vec<f64> = inverse_kinematics(robot, &x).unwrap().q1().into_iter().map(quantize).collect();
+        if k == fault_at {
+            stuck_value = q[drive];
+        }
+        if k >= fault_at {
+            match kind {
+                Kind::Jump(f) => q[drive] += f,
+                Kind::Stuck => q[drive] = stuck_value,
+            }
+        }
+        let st = fdi.step(&Sample { q: &q, ..Default::default() });
+        assert!(st.is_ok(), "{st:?} at k = {k}, drive {drive}, {kind:?}, state {:?}", fdi.state());
+        let flagged = matches!(st, Status::Isolated { .. });
+        if k < fault_at && flagged {
+            false_alarms += 1;
+        }
+        if k >= fault_at && flagged && detected.is_none() {
+            detected = Some((k - fault_at) as u32);
+            isolated = fdi.state().isolated;
+        }
+        if detected.is_some() {
+            worst = worst.max((fdi.pose().xy() - x.xy()).norm());
+        }
+    }
+    (false_alarms, detected, isolated, worst)
+}
+
+#[test]
+fn isolation_picks_the_faulty_drive() {
+    let robot = Robot::builtin("paper").unwrap();
+    let subs = leave_one_out_robots(&robot).unwrap();
+    let mut rng = Rng(2026);
+    let kinds = [Kind::Jump(0.03), Kind::Jump(0.1), Kind::Jump(-0.3), Kind::Stuck];
+    let (mut trials, mut detections, mut correct, mut false_alarm_samples) = (0u32, 0u32, 0u32, 0u32);
+    let mut delays_stuck = Vec::new();
+    let mut missed_jumps = 0u32;
+    let mut worst_error: f64 = 0.0;
+    for drive in 0..4 {
+        for kind in kinds {
+            for _ in 0..10 {
+                let (fa, det, iso, err) = trial(&robot, &subs, &mut rng, drive, kind);
+                trials += 1;
+                false_alarm_samples += fa;
+                if det.is_none() && matches!(kind, Kind::Jump(_)) {
+                    missed_jumps += 1;
+                }
+                if let Some(d) = det {
+                    detections += 1;
+                    if iso == Some(drive) {
+                        correct += 1;
+                        worst_error = worst_error.max(err);
+                    }
+                    if matches!(kind, Kind::Stuck) {
+                        delays_stuck.push(d);
+                    }
+                }
+            }
+        }
+    }
+    let fault_free_samples = trials * 199;
+    let detection_rate = f64::from(detections) / f64::from(trials);
+    let isolation_rate = f64::from(correct) / f64::from(detections.max(1));
+    let false_alarm_rate = f64::from(false_alarm_samples) / f64::from(fault_free_samples);
+    delays_stuck.sort_unstable();
+    eprintln!(
+        "FDI sweep: {trials} trials (4 drives x 4 fault kinds x 10 poses): detection rate {detection_rate:.3}, correct isolation {isolation_rate:.3}, \
+         false alarms {false_alarm_samples} in {fault_free_samples} fault-free samples ({false_alarm_rate:.2e}); stuck-encoder delays {:?} samples; \
+         worst pose error after isolation {worst_error:.2e} m",
+        delays_stuck
+    );
+    // Stated rates: every jump of 0.03 rad and more detected at once; stuck encoders detected
+    // once the robot has moved the drive by enough counts (at least 95 % within the 0.8 s after
+    // the fault: a drive that hardly moves there cannot be told from a stuck one); at least 95 %
+    // isolated to the right drive; no false alarm in the fault-free samples.
+    assert_eq!(missed_jumps, 0);
+    assert!(detection_rate >= 0.95 * 0.25 + 0.75, "{detection_rate}");
+    assert!(isolation_rate >= 0.95, "{isolation_rate}");
+    assert_eq!(false_alarm_samples, 0);
+    // The three remaining drives keep the pose within 2 mm (three drives can be much worse
+    // conditioned than four: the singular poses the redundant drive is there to remove).
+    assert!(worst_error < 2e-3, "{worst_error}");
+}
+
+#[test]
+fn fdi_needs_a_redundant_robot() {
+    let r3 = Robot::builtin("paper3").unwrap();
+    assert!(leave_one_out_robots(&r3).is_err());
+}
