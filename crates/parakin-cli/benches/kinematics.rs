@@ -47,7 +47,7 @@ fn kinematics(c: &mut Criterion) {
                     k = 1;
                     est.reset(fx.poses[0], &fx.q[0]);
                 }
-                let s = Sample { q: &fx.q[k], dq: None, ddq: None, desired: Some(fx.poses[k]) };
+                let s = Sample { q: &fx.q[k], dq: None, ddq: None, desired: Some(fx.poses[k]), missed: 0 };
                 black_box(est.step(&s))
             })
         });

@@ -283,7 +283,7 @@ pub fn worst_of(steps: u64) -> Figure {
             fb.reset(fx.poses[0], &fx.q[0]);
             continue;
         }
-        let s = Sample { q: &fx.q[k], dq: None, ddq: None, desired: None };
+        let s = Sample { q: &fx.q[k], dq: None, ddq: None, desired: None, missed: 0 };
         let t0 = Instant::now();
         black_box(fb.step(black_box(&s)));
         let dt = t0.elapsed().as_nanos() as f64;
@@ -333,7 +333,7 @@ fn step_figure<'r>(
             est.reset(fx.poses[0], &fx.q[0]);
             return;
         }
-        let s = Sample { q: &fx.q[k], dq: None, ddq: None, desired: Some(fx.poses[k]) };
+        let s = Sample { q: &fx.q[k], dq: None, ddq: None, desired: Some(fx.poses[k]), missed: 0 };
         black_box(est.step(black_box(&s)));
     })
 }

@@ -263,6 +263,45 @@ fn fk_flags_faults_and_carries_on() {
 }
 
 #[test]
+fn fk_reports_and_bridges_missing_samples() {
+    // Drop samples 30 and 31 of a joints file: the estimators integrate over the gap and the
+    // status column says `gap:2`; the result matches the complete file's within a few counts.
+    let d = tmp();
+    let p = d.path();
+    write_trajectory(&p.join("traj.csv"), 0.002, 400);
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "full.csv"], p));
+    let text = std::fs::read_to_string(p.join("full.csv")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let cut: Vec<&str> =
+        lines.iter().enumerate().filter(|(i, _)| *i != 31 && *i != 32).map(|(_, l)| *l).collect();
+    // without the dq columns, so the velocities are differenced across the gap
+    let strip = |ls: &[&str]| {
+        ls.iter().map(|l| l.split(',').take(5).collect::<Vec<_>>().join(",")).collect::<Vec<_>>().join("\n")
+    };
+    std::fs::write(p.join("gap.csv"), strip(&cut)).unwrap();
+    std::fs::write(p.join("nogap.csv"), strip(&lines)).unwrap();
+    for method in ["feedback", "newton-fdi"] {
+        ok(&parakin(
+            &["fk", "--robot", "paper", "--input", "gap.csv", "--output", "g.csv", "--method", method],
+            p,
+        ));
+        ok(&parakin(
+            &["fk", "--robot", "paper", "--input", "nogap.csv", "--output", "n.csv", "--method", method],
+            p,
+        ));
+        let (_, g) = read_csv(&p.join("g.csv"));
+        let (_, n) = read_csv(&p.join("n.csv"));
+        assert_eq!(g[30].last().unwrap(), "gap:2", "{method}");
+        assert_eq!(g.len() + 2, n.len());
+        let (a, b) = (g.last().unwrap(), n.last().unwrap());
+        for c in 1..4 {
+            let (x, y) = (a[c].parse::<f64>().unwrap(), b[c].parse::<f64>().unwrap());
+            assert!((x - y).abs() < 1e-5, "{method} column {c}: {x} vs {y}");
+        }
+    }
+}
+
+#[test]
 fn fk_bad_inputs() {
     let d = tmp();
     let p = d.path();
@@ -273,8 +312,12 @@ fn fk_bad_inputs() {
         parakin(&a, p)
     };
     fails(&fk(&[]), &["j.csv: missing column 'q4' (robot 'paper' has 4 drives)"]);
+    std::fs::write(p.join("j.csv"), "t,q1,q2,q3,q4\n0,1,2,3,4\n0.1,1,2,3,4\n0.25,1,2,3,4\n").unwrap();
+    fails(
+        &fk(&["--method", "feedback"]),
+        &["j.csv line 4: the step", "is not a whole number of sampling periods of 0.1 s", "--ts"],
+    );
     std::fs::write(p.join("j.csv"), "t,q1,q2,q3,q4\n0,1,2,3,4\n0.1,1,2,3,4\n0.3,1,2,3,4\n").unwrap();
-    fails(&fk(&["--method", "feedback"]), &["j.csv line 4: the samples are not uniformly spaced", "--ts"]);
     fails(
         &fk(&["--method", "feedback", "--ts", "0.02", "--gain", "150"]),
         &["feedback gain k1 = 150 is outside the stability bound 0 <= k < 2/Ts = 100"],

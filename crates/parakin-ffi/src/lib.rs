@@ -453,7 +453,7 @@ pub unsafe extern "C" fn parakin_estimator_step(
         // SAFETY: null or readable, as promised.
         let desired = unsafe { slice(desired, 3) }.map(pose_of);
         let d = est_mut(e);
-        let status = d.step(&Sample { q, dq, ddq: None, desired });
+        let status = d.step(&Sample { q, dq, ddq: None, desired, missed: 0 });
         out.copy_from_slice(d.pose().as_slice());
         from_status(status)
     })

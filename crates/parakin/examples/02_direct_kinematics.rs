@@ -25,7 +25,7 @@ fn main() -> Result<(), parakin::Error> {
         for k in 1..=3000 {
             let x = circle_motion(&robot, 0.08, 2.0, k as f64 * ts).0;
             let q = inverse_kinematics(&robot, &x)?.q1();
-            let status = e.step(&Sample { q: &q, dq: None, ddq: None, desired: Some(x) });
+            let status = e.step(&Sample { q: &q, dq: None, ddq: None, desired: Some(x), missed: 0 });
             assert!(status.is_ok(), "{status}");
             *w = w.max((e.pose() - x).norm());
         }

@@ -183,7 +183,7 @@ fn run(est: &mut dyn DirectKinematics, data: &[(Pose, Vec<f64>)], desired_offset
     est.reset(data[0].0, &data[0].1);
     let mut worst: f64 = 0.0;
     for (x, q) in &data[1..] {
-        let s = Sample { q, dq: None, ddq: None, desired: Some(x + desired_offset) };
+        let s = Sample { q, dq: None, ddq: None, desired: Some(x + desired_offset), missed: 0 };
         assert!(est.step(&s).is_ok());
         worst = worst.max((est.pose() - x).norm());
     }
@@ -380,7 +380,7 @@ fn the_three_agree_on_a_smooth_trajectory() {
             }
             let (mut wn, mut wf, mut wff): (f64, f64, f64) = (0.0, 0.0, 0.0);
             for (x, q) in &data[1..] {
-                let s = Sample { q, dq: None, ddq: None, desired: Some(*x) };
+                let s = Sample { q, dq: None, ddq: None, desired: Some(*x), missed: 0 };
                 assert!(newton.step(&s).is_ok() && fb.step(&s).is_ok() && ff.step(&s).is_ok());
                 wn = wn.max((newton.pose() - x).norm());
                 wf = wf.max((fb.pose() - newton.pose()).norm());
@@ -425,7 +425,7 @@ fn non_finite_inputs_are_rejected_and_the_estimate_recovers() {
                 q[0] += 3.0; // a glitch
             }
             let before = est.pose();
-            let st = est.step(&Sample { q: &q, dq: None, ddq: None, desired: Some(*x) });
+            let st = est.step(&Sample { q: &q, dq: None, ddq: None, desired: Some(*x), missed: 0 });
             match k {
                 20 => assert_eq!(st, Status::NonFinite { drive: 3 }, "{}", est.name()),
                 30 => assert_eq!(st, Status::NonFinite { drive: 2 }, "{}", est.name()),

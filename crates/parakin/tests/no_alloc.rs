@@ -84,8 +84,8 @@ fn steps_and_solves_allocate_nothing() {
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         let mut ok = 0usize;
         for (x, q) in poses.iter().zip(&qs).skip(1) {
-            let s = Sample { q, dq: None, ddq: None, desired: Some(*x) };
-            let sv = Sample { q, dq: Some(&dq), ddq: Some(&ddq), desired: Some(*x) };
+            let s = Sample { q, dq: None, ddq: None, desired: Some(*x), missed: 0 };
+            let sv = Sample { q, dq: Some(&dq), ddq: Some(&ddq), desired: Some(*x), missed: 0 };
             for e in [&mut fb as &mut dyn DirectKinematics, &mut fbc, &mut ff, &mut reduced] {
                 ok += usize::from(e.step(&s).is_ok());
             }

@@ -29,28 +29,34 @@ fn gains(text: &str, n: usize) -> Result<Gain> {
     }
 }
 
-fn sampling_period(args: &FkArgs, t: &[f64], table: &Table) -> Result<Option<f64>> {
-    if let Some(ts) = args.ts {
-        if !(ts.is_finite() && ts > 0.0) {
-            bail!("--ts must be a positive number of seconds, got {ts}");
+/// The sampling period and, per row, the samples missing before it. Ts is `--ts` or the smallest
+/// step of the `t` column; every step must be a whole multiple of it (a larger multiple is a gap
+/// of missing samples, which the estimators integrate over and the status column reports).
+fn sampling_period(args: &FkArgs, t: &[f64], table: &Table) -> Result<(Option<f64>, Vec<u32>)> {
+    let mut missed = vec![0u32; t.len()];
+    let ts = match args.ts {
+        Some(ts) => {
+            if !(ts.is_finite() && ts > 0.0) {
+                bail!("--ts must be a positive number of seconds, got {ts}");
+            }
+            ts
         }
-        return Ok(Some(ts));
-    }
-    if t.len() < 2 {
-        return Ok(None);
-    }
-    let ts = t[1] - t[0];
-    for k in 2..t.len() {
+        None if t.len() < 2 => return Ok((None, missed)),
+        None => t.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min),
+    };
+    for k in 1..t.len() {
         let step = t[k] - t[k - 1];
-        if (step - ts).abs() > TIME_TOL * ts {
+        let m = (step / ts).round();
+        if m < 1.0 || (step - m * ts).abs() > TIME_TOL * ts * m {
             bail!(
-                "{} line {}: the samples are not uniformly spaced (step {step} s, first step {ts} s); give --ts",
+                "{} line {}: the step {step} s is not a whole number of sampling periods of {ts} s; give --ts",
                 table.file,
                 table.line(k)
             );
         }
+        missed[k] = m as u32 - 1;
     }
-    Ok(Some(ts))
+    Ok((Some(ts), missed))
 }
 
 /// Runs `parakin fk`.
@@ -76,12 +82,13 @@ pub fn run(args: &FkArgs) -> Result<()> {
     let ddq = if has_ddq { Some(read(&ddq_names)?) } else { None };
     // Only the estimators need Ts; Newton takes any sample times.
     let ts_result = sampling_period(args, &t, &table);
-    let ts = ts_result.as_ref().ok().copied().flatten();
+    let ts = ts_result.as_ref().ok().and_then(|r| r.0);
+    let missed: Vec<u32> = ts_result.as_ref().map(|r| r.1.clone()).unwrap_or_else(|_| vec![0; t.len()]);
     let need_ts = || -> Result<f64> {
         match &ts_result {
             Err(e) => bail!("{e}"),
-            Ok(None) => bail!("{}: one sample gives no sampling period; give --ts", table.file),
-            Ok(Some(ts)) => Ok(*ts),
+            Ok((None, _)) => bail!("{}: one sample gives no sampling period; give --ts", table.file),
+            Ok((Some(ts), _)) => Ok(*ts),
         }
     };
 
@@ -180,6 +187,7 @@ pub fn run(args: &FkArgs) -> Result<()> {
                 dq: dq.as_ref().map(|d| d[k].as_slice()),
                 ddq: ddq.as_ref().map(|d| d[k].as_slice()),
                 desired: desired.as_ref().map(|d| d[k]),
+                missed: missed[k],
             };
             estimator.step(&sample)
         };
@@ -195,7 +203,12 @@ pub fn run(args: &FkArgs) -> Result<()> {
             let a = estimator.acceleration().filter(|_| status.is_ok());
             out.extend(a.map_or_else(blank, |a| a.iter().map(|c| num(*c)).collect()));
         }
-        out.push(status.to_string());
+        // A gap before an otherwise good sample is reported, too.
+        out.push(if status.is_ok() && missed[k] > 0 {
+            format!("gap:{}", missed[k])
+        } else {
+            status.to_string()
+        });
         rows.push(out);
     }
     write_csv(&args.output, &header, &rows)?;

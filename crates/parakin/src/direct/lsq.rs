@@ -206,6 +206,7 @@ impl DriveHistory {
     /// step over which the estimator integrates (Ts, or a multiple after rejected samples).
     pub fn accept(&mut self, sample: &super::Sample<'_>, ts: Real, max_step: Real) -> Result<Real, Status> {
         let n = self.last_q.len();
+        self.gap = self.gap.saturating_add(sample.missed);
         if sample.q.len() != n || sample.dq.is_some_and(|d| d.len() != n) {
             return Err(Status::Dimension);
         }

@@ -120,6 +120,9 @@ pub struct Sample<'a> {
     pub ddq: Option<&'a [Real]>,
     /// The desired pose x_d(t_k) (needed by the feedforward estimator, eq. 26).
     pub desired: Option<Pose>,
+    /// Samples missing since the previous one (a gap of `missed + 1` periods): the estimators
+    /// integrate over the whole gap.
+    pub missed: u32,
 }
 
 /// The common interface of the direct-kinematics methods (SPEC §7: the first output row is the

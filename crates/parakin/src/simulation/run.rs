@@ -314,7 +314,13 @@ impl<'s> Simulation<'s> {
             if k == 0 {
                 est.reset(sc.start, &self.q);
                 let status = if matches!(sc.estimators[j].method.as_str(), "newton" | "newton-x") {
-                    est.step(&Sample { q: &self.q, dq: None, ddq: None, desired: desired.map(|d| d.pose) })
+                    est.step(&Sample {
+                        q: &self.q,
+                        dq: None,
+                        ddq: None,
+                        desired: desired.map(|d| d.pose),
+                        missed: 0,
+                    })
                 } else {
                     Status::Updated
                 };
@@ -325,6 +331,7 @@ impl<'s> Simulation<'s> {
                     dq: if self.vel_noise.is_some() { Some(&self.dq) } else { None },
                     ddq: None,
                     desired: desired.map(|d| d.pose),
+                    missed: 0,
                 };
                 let s0 = Instant::now();
                 let status = est.step(&sample);
