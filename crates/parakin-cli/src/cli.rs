@@ -128,6 +128,9 @@ pub struct FkArgs {
     /// A drive moving more than this between samples is flagged as a jump and not used [rad].
     #[arg(long, default_value_t = 1.0)]
     pub max_drive_step: f64,
+    /// Condition number of J1 above which a sample's status says `near-singular` (see `condition`).
+    #[arg(long, default_value_t = 1000.0)]
+    pub max_condition: f64,
     /// newton-fdi: encoder counts per revolution (its threshold's resolution term; 0: ideal).
     #[arg(long, default_value_t = 65536)]
     pub counts: u64,

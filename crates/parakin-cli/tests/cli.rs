@@ -174,12 +174,15 @@ fn fk_round_trip(method: &str, extra: &[&str], tol: f64) {
     ok(&parakin(&args, p));
     let (h, rows) = read_csv(&p.join("poses.csv"));
     assert_eq!(h[..4].join(","), "t,x,y,psi");
-    assert_eq!(h.last().unwrap(), "status");
+    assert_eq!(h[h.len() - 2], "status");
+    assert_eq!(h.last().unwrap(), "condition");
     let (_, traj) = read_csv(&p.join("traj.csv"));
     assert_eq!(rows.len(), traj.len());
     let mut worst: f64 = 0.0;
     for (r, t) in rows.iter().zip(&traj) {
-        assert_eq!(r.last().unwrap(), "ok");
+        assert_eq!(r[r.len() - 2], "ok");
+        let c: f64 = r.last().unwrap().parse().unwrap();
+        assert!((1.0..10.0).contains(&c), "condition {c}");
         for c in 0..4 {
             worst = worst.max((r[c].parse::<f64>().unwrap() - t[c].parse::<f64>().unwrap()).abs());
         }
@@ -187,7 +190,7 @@ fn fk_round_trip(method: &str, extra: &[&str], tol: f64) {
     assert!(worst < tol, "{method}: worst {worst}");
     if method.starts_with("newton") {
         // With dq and ddq in the input, Newton writes velocities and accelerations (eqs. 20, 21).
-        assert_eq!(h.join(","), "t,x,y,psi,vx,vy,omega,ax,ay,alpha,status");
+        assert_eq!(h.join(","), "t,x,y,psi,vx,vy,omega,ax,ay,alpha,status,condition");
         for (r, t) in rows.iter().zip(&traj) {
             for c in 4..10 {
                 let (a, b) = (r[c].parse::<f64>().unwrap(), t[c].parse::<f64>().unwrap());
@@ -253,11 +256,12 @@ fn fk_flags_faults_and_carries_on() {
             p,
         ));
         let (_, rows) = read_csv(&p.join("o.csv"));
-        assert_eq!(rows[10].last().unwrap(), "nonfinite:q2", "{method}");
+        let status = |r: &Vec<String>| r[r.len() - 2].clone();
+        assert_eq!(status(&rows[10]), "nonfinite:q2", "{method}");
         if method == "feedback" {
-            assert_eq!(rows[20].last().unwrap(), "jump:q4");
+            assert_eq!(status(&rows[20]), "jump:q4");
         }
-        assert_eq!(rows[49].last().unwrap(), "ok");
+        assert_eq!(status(&rows[49]), "ok");
         assert!(rows.iter().all(|r| r[1..4].iter().all(|v| v.parse::<f64>().unwrap().is_finite())));
     }
 }
@@ -291,7 +295,7 @@ fn fk_reports_and_bridges_missing_samples() {
         ));
         let (_, g) = read_csv(&p.join("g.csv"));
         let (_, n) = read_csv(&p.join("n.csv"));
-        assert_eq!(g[30].last().unwrap(), "gap:2", "{method}");
+        assert_eq!(g[30][g[30].len() - 2], "gap:2", "{method}");
         assert_eq!(g.len() + 2, n.len());
         let (a, b) = (g.last().unwrap(), n.last().unwrap());
         for c in 1..4 {
@@ -299,6 +303,51 @@ fn fk_reports_and_bridges_missing_samples() {
             assert!((x - y).abs() < 1e-5, "{method} column {c}: {x} vs {y}");
         }
     }
+}
+
+#[test]
+fn fk_near_a_singularity_degrades_gracefully() {
+    // Towards the edge of the workspace (leg 1 stretching): the condition number in the output
+    // grows, the status says near-singular, and nothing is NaN.
+    let d = tmp();
+    let p = d.path();
+    let robot = Robot::builtin("paper").unwrap();
+    let mut s = String::from("t,q1,q2,q3,q4\n");
+    for k in 0..60 {
+        let r = 0.9 - 0.1 * 10f64.powf(-(k as f64) / 10.0);
+        let x = parakin::Pose::new(0.1 + r / 2f64.sqrt(), 0.1 + r / 2f64.sqrt(), 0.0);
+        let q = inverse_kinematics(&robot, &x).unwrap().q1();
+        s += &format!(
+            "{},{}\n",
+            k as f64 * 0.01,
+            q.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",")
+        );
+    }
+    std::fs::write(p.join("edge.csv"), s).unwrap();
+    ok(&parakin(
+        &[
+            "fk",
+            "--robot",
+            "paper",
+            "--input",
+            "edge.csv",
+            "--output",
+            "e.csv",
+            "--method",
+            "newton",
+            "--start",
+            "0.66,0.66,0",
+            "--max-condition",
+            "50",
+        ],
+        p,
+    ));
+    let (_, rows) = read_csv(&p.join("e.csv"));
+    let cond: Vec<f64> =
+        rows.iter().map(|r| r.last().unwrap().parse::<f64>().unwrap_or(f64::INFINITY)).collect();
+    assert!(cond[59] > 10.0 * cond[0], "{} vs {}", cond[59], cond[0]);
+    assert!(rows.iter().any(|r| r[r.len() - 2] == "near-singular"));
+    assert!(rows.iter().all(|r| r[1..4].iter().all(|v| v.parse::<f64>().unwrap().is_finite())));
 }
 
 #[test]

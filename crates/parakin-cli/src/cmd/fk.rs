@@ -170,6 +170,8 @@ pub fn run(args: &FkArgs) -> Result<()> {
         header.extend(["ax", "ay", "alpha"].map(String::from));
     }
     header.push("status".into());
+    // An extra column (SPEC §5 allows them at the end): the condition number of J1 at the estimate.
+    header.push("condition".into());
 
     estimator.reset(start, &q[0]);
     let mut rows = Vec::with_capacity(table.len());
@@ -203,12 +205,22 @@ pub fn run(args: &FkArgs) -> Result<()> {
             let a = estimator.acceleration().filter(|_| status.is_ok());
             out.extend(a.map_or_else(blank, |a| a.iter().map(|c| num(*c)).collect()));
         }
-        // A gap before an otherwise good sample is reported, too.
-        out.push(if status.is_ok() && missed[k] > 0 {
+        // The conditioning at the estimate: how well the drives determine the pose there.
+        let condition =
+            parakin::kinematics::conditioning(&robot, &x).map_or(f64::INFINITY, |c| c.condition_number);
+        // A gap before an otherwise good sample is reported, too, and so is a pose near a singularity.
+        let label = if !status.is_ok() {
+            status.to_string()
+        } else if !(condition <= args.max_condition) {
+            "near-singular".to_string()
+        } else if missed[k] > 0 {
             format!("gap:{}", missed[k])
         } else {
             status.to_string()
-        });
+        };
+        flagged += usize::from(status.is_ok() && label != "ok");
+        out.push(label);
+        out.push(if condition.is_finite() { num(condition) } else { "inf".to_string() });
         rows.push(out);
     }
     write_csv(&args.output, &header, &rows)?;
