@@ -51,8 +51,16 @@ pub fn wrap_angle(a: Real) -> Real {
     if a > -PI && a <= PI {
         return a;
     }
-    let w = a - TAU * (a / TAU).round();
-    if w <= -PI { w + TAU } else { w }
+    // `%` is exact (fmod), so this stays in range for any magnitude (a found by fuzzing: the
+    // round-based form left multiples of 2 pi of 1e175-rad inputs unreduced).
+    let r = a % TAU;
+    if r > PI {
+        r - TAU
+    } else if r <= -PI {
+        r + TAU
+    } else {
+        r
+    }
 }
 
 /// Returns the representative of `angle` (mod 2 pi) nearest to `reference`: the unwrapping step that

@@ -541,3 +541,20 @@ fn robot_checks_name_time_segment_and_leg() {
     let msg = e.to_string();
     assert!(msg.starts_with("t = ") && msg.contains("(sample ") && msg.contains("segment 1): "), "{msg}");
 }
+
+#[test]
+fn gcode_fuzz_findings() {
+    // Regressions from fuzzing (issue 8): a code number that overflowed the parser's number
+    // type; comments may hold any number.
+    let opts = GcodeOptions {
+        origin: v(0.5, 0.5),
+        start: Pose::new(0.5, 0.5, 0.0),
+        limits: Limits::default(),
+        stop_at_curvature_jumps: false,
+    };
+    let e = parse("G1 X1 F100\nG41234567 X2\n", &opts).unwrap_err().to_string();
+    assert_eq!(e, "line 2: the code number after G is too long");
+    assert!(parse("(part M1234567)\nG1 X1 F100 ; T99999999\n", &opts).is_ok());
+    assert!((parakin::math::wrap_angle(4.034880275012215e175)).abs() <= PI);
+    assert!((parakin::math::wrap_angle(-1e308)).abs() <= PI);
+}

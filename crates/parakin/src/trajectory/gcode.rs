@@ -69,9 +69,44 @@ fn word(
     }
 }
 
+/// Rejects code numbers (G, M, T) with more than five digits before the point: the `gcode`
+/// crate's number type overflows on them (found by fuzzing).
+fn check_code_numbers(src: &str) -> Result<()> {
+    for (i, line) in src.lines().enumerate() {
+        // outside comments: before `;`, and not inside parentheses
+        let code = line.split(';').next().unwrap_or("");
+        let mut depth = 0;
+        let b: Vec<u8> = code
+            .bytes()
+            .filter(|c| {
+                match c {
+                    b'(' => depth += 1,
+                    b')' => depth = (depth - 1).max(0),
+                    _ => return depth == 0,
+                }
+                false
+            })
+            .collect();
+        for (k, c) in b.iter().enumerate() {
+            if matches!(c.to_ascii_uppercase(), b'G' | b'M' | b'T') {
+                let digits =
+                    b[k + 1..].iter().skip_while(|c| **c == b' ').take_while(|c| c.is_ascii_digit()).count();
+                if digits > 5 {
+                    return Err(err(i + 1, format!("the code number after {} is too long", *c as char)));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Parses a program into a path.
 pub fn parse(src: &str, options: &GcodeOptions) -> Result<GcodeProgram> {
-    let program = ::gcode::parse(src).map_err(|d| {
+    check_code_numbers(src)?;
+    // The parser should not panic; should it anyway on some input, that is an error here.
+    let parsed = std::panic::catch_unwind(|| ::gcode::parse(src))
+        .map_err(|_| err(1, "the G-code parser failed on this program"))?;
+    let program = parsed.map_err(|d| {
         let first = d.iter().next();
         let line = first.map_or(1, |x| x.span.line + 1);
         err(line, first.map_or_else(|| "cannot be parsed".to_string(), |x| x.kind.to_string()))
