@@ -12,6 +12,18 @@
 //! (an outcome, never a panic). Inputs with NaN or infinity are rejected by status and the
 //! estimate is held, so it stays finite.
 //!
+//! # Measurement faults: the policy
+//! | fault | detected by | status | handling |
+//! |---|---|---|---|
+//! | NaN or infinite angle or velocity | every method | `nonfinite:qI` | sample not used; estimate held; the next good sample integrates over the gap |
+//! | missing samples (a gap in time) | the caller says so in [`Sample::missed`] (`fk`: from the `t` column) | `gap:N` in `fk` | the estimators integrate over the whole gap; the feedback correction is applied once (the bound 2/Ts keeps holding) |
+//! | encoder jump (spike) | feedback, feedforward: a step above `max_drive_step`; `newton-fdi`: the parity residual | `jump:qI`; `isolated:qI` | sample not used (feedback/feedforward) or the drive excluded (`newton-fdi`) |
+//! | stuck encoder | `newton-fdi`: a frozen reading the pose says should move, once the parity residual exceeds its threshold | `isolated:qI` | the drive is excluded until it agrees with the others again |
+//! | out of reach / singular | every method | `unreachable:legI`, `singular`; `fk` adds `near-singular` and the condition number | estimate held |
+//!
+//! A single estimator without redundancy (feedback, feedforward, Newton on n = 3) cannot tell a
+//! stuck encoder from a drive at rest; `newton-fdi` needs n > 3.
+//!
 //! No panic paths: this module denies clippy's `indexing_slicing`, `unwrap_used`, `expect_used`
 //! and `panic` lints (slices are walked with iterators or `get`, lengths are checked on entry and
 //! reported as [`Status::Dimension`]), and `tests/no_alloc.rs` proves that the steps allocate
