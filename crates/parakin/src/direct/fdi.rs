@@ -40,13 +40,13 @@ use crate::model::Robot;
 pub struct FdiOptions {
     /// Encoder counts per revolution (the resolution Δ = 2π / counts); 0 for ideal encoders.
     pub counts: u64,
-    /// Calibration tolerance δ of lengths and joint positions [m].
+    /// Calibration tolerance δ of lengths and joint positions \[m\].
     pub calibration_tolerance: Real,
-    /// Safety factor on the bound [-].
+    /// Safety factor on the bound \[-\].
     pub margin: Real,
     /// Samples with a small residual before an isolated drive is readmitted.
     pub recover_samples: u32,
-    /// Sampling period [s] (for the prediction).
+    /// Sampling period \[s\] (for the prediction).
     pub ts: Real,
 }
 
@@ -60,9 +60,9 @@ impl Default for FdiOptions {
 /// What the detector concluded at the last sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FdiState {
-    /// ‖e‖₂ at the least-squares pose of all drives [rad].
+    /// ‖e‖₂ at the least-squares pose of all drives \[rad\].
     pub residual: Real,
-    /// The threshold τ at this pose [rad].
+    /// The threshold τ at this pose \[rad\].
     pub threshold: Real,
     /// The drive excluded (0-based), if any.
     pub isolated: Option<usize>,
@@ -81,7 +81,7 @@ pub struct FaultTolerant<'r> {
     clean: u32,
     residual: Vec<Real>,
     /// Per drive: the last measured value, samples since it changed, and the motion the
-    /// estimate asked of it since then [rad].
+    /// estimate asked of it since then \[rad\].
     last_q: Vec<Real>,
     unchanged: Vec<u32>,
     expected_motion: Vec<Real>,
@@ -154,7 +154,7 @@ impl<'r> FaultTolerant<'r> {
         self.state
     }
 
-    /// Residual e = q1M - q1(x) per drive at `x` [rad]; `None` if `x` is out of reach.
+    /// Residual e = q1M - q1(x) per drive at `x` \[rad\]; `None` if `x` is out of reach.
     fn residuals(&mut self, q: &[Real], x: &Pose) -> Option<Real> {
         let (s, c) = x.z.sin_cos();
         let mut sum = 0.0;

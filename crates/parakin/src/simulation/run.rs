@@ -64,9 +64,9 @@ pub struct EstimatorSummary {
     /// Samples whose status was not ok.
     pub flagged: u64,
     /// With injected faults: time from the first fault to this estimator's first flag or
-    /// isolation [s] (absent when it never flagged one).
+    /// isolation \[s\] (absent when it never flagged one).
     pub fault_detected_after: Option<Real>,
-    /// With injected faults: max |error| of x, y [m] and psi [rad] against the true pose from the
+    /// With injected faults: max |error| of x, y \[m\] and psi \[rad\] against the true pose from the
     /// first fault on.
     pub max_error_after_fault: Option<[Real; 3]>,
 }

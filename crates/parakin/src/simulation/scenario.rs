@@ -137,18 +137,18 @@ pub struct ScenarioFile {
     pub fault: Vec<FaultEntry>,
 }
 
-/// One `[[fault]]`: a measurement fault injected into one drive's encoder.
+/// One `[\[fault\]]`: a measurement fault injected into one drive's encoder.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultEntry {
     /// Drive, 1-based.
     pub drive: usize,
-    /// When it starts [s].
+    /// When it starts \[s\].
     pub time: Real,
     /// `jump` (an offset of `size` rad from then on), `stuck` (the reading freezes), `drift`
     /// (`size` rad/s), or `nan` (one non-finite sample).
     pub kind: String,
-    /// Size of a jump [rad] or a drift [rad/s].
+    /// Size of a jump \[rad\] or a drift \[rad/s\].
     #[serde(default)]
     pub size: Real,
 }
@@ -156,11 +156,11 @@ pub struct FaultEntry {
 /// A measurement fault (see [`FaultEntry`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FaultKind {
-    /// Offset [rad].
+    /// Offset \[rad\].
     Jump(Real),
     /// The reading freezes.
     Stuck,
-    /// A growing offset [rad/s].
+    /// A growing offset \[rad/s\].
     Drift(Real),
     /// One non-finite sample.
     NotANumber,
@@ -171,7 +171,7 @@ pub enum FaultKind {
 pub struct Fault {
     /// Drive, 0-based.
     pub drive: usize,
-    /// Start [s].
+    /// Start \[s\].
     pub time: Real,
     /// What happens.
     pub kind: FaultKind,
@@ -252,7 +252,7 @@ pub struct EstimatorSpec {
     pub gain: Gain,
     /// Feedback: remove the one-sample lead.
     pub compensate_lead: bool,
-    /// `newton-fdi`: the calibration tolerance of its threshold [m].
+    /// `newton-fdi`: the calibration tolerance of its threshold \[m\].
     pub calibration_tolerance: Real,
 }
 
