@@ -33,7 +33,7 @@
 //! δ_k = (1 - k Ts) δ_{k-1} + O(Ts^2): the same stability bound, no lead.
 
 use super::feedforward::check_ts;
-use super::lsq::{DriveHistory, pinv_apply};
+use super::lsq::{DriveHistory, integrate, pinv_apply};
 use super::{DirectKinematics, Sample, Status};
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, wrap_angle};
@@ -181,14 +181,7 @@ impl DirectKinematics for Feedback<'_> {
             }
             d + ki * e * correction_scale
         });
-        match result {
-            Ok(xd) => {
-                self.x += xd * dt;
-                self.xd = Some(xd);
-                Status::Updated
-            }
-            Err(s) => s,
-        }
+        integrate(&mut self.x, &mut self.xd, result, dt)
     }
 
     fn pose(&self) -> Pose {

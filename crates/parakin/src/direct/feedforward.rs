@@ -5,7 +5,7 @@
 //! desired trajectory; when the actual pose departs from it, the Jacobian is evaluated at the wrong
 //! place and the estimate drifts (the paper's §5 remark).
 
-use super::lsq::{DriveHistory, pinv_apply};
+use super::lsq::{DriveHistory, integrate, pinv_apply};
 use super::{DirectKinematics, Sample, Status};
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real};
@@ -80,14 +80,8 @@ impl DirectKinematics for Feedforward<'_> {
         };
         let dq = &self.history.dq;
         // eq. (26): x(t_k) = x(t_{k-1}) + J1^+(x_d(t_k)) q1'(t_k) Ts
-        match pinv_apply(self.robot, &desired, |i, _| dq.get(i).copied().unwrap_or(0.0)) {
-            Ok(xd) => {
-                self.x += xd * dt;
-                self.xd = Some(xd);
-                Status::Updated
-            }
-            Err(s) => s,
-        }
+        let result = pinv_apply(self.robot, &desired, |i, _| dq.get(i).copied().unwrap_or(0.0));
+        integrate(&mut self.x, &mut self.xd, result, dt)
     }
 
     fn pose(&self) -> Pose {

@@ -176,6 +176,25 @@ where
     }
 }
 
+/// The explicit integration step of eqs. (26) and (35): x += x' dt with the x' that
+/// [`pinv_apply`] gave, or its status when it gave none (the estimate is then held).
+#[inline]
+pub(crate) fn integrate(
+    x: &mut Pose,
+    velocity: &mut Option<Pose>,
+    xd: Result<Vector3<Real>, Status>,
+    dt: Real,
+) -> Status {
+    match xd {
+        Ok(xd) => {
+            *x += xd * dt;
+            *velocity = Some(xd);
+            Status::Updated
+        }
+        Err(s) => s,
+    }
+}
+
 /// Drive-velocity bookkeeping shared by the estimators: the last accepted sample, the samples since
 /// it, and the plausibility check. Preallocated; no allocation per step.
 #[derive(Debug, Clone)]

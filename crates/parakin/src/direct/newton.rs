@@ -323,43 +323,50 @@ impl<'r> Newton<'r> {
     }
 }
 
-impl DirectKinematics for Newton<'_> {
-    fn name(&self) -> &'static str {
-        "newton"
-    }
+/// The `DirectKinematics` face of both formulations: a solve from the previous solution (a warm
+/// start), then eqs. (20)–(21) where the sample has drive velocities and accelerations.
+macro_rules! newton_kinematics {
+    ($ty:ident, $name:literal) => {
+        impl DirectKinematics for $ty<'_> {
+            fn name(&self) -> &'static str {
+                $name
+            }
 
-    fn reset(&mut self, pose: Pose, _q: &[Real]) {
-        self.sol.x = pose;
-        self.sol.velocity = None;
-        self.sol.acceleration = None;
-    }
+            fn reset(&mut self, pose: Pose, _q: &[Real]) {
+                self.sol.x = pose;
+                self.sol.velocity = None;
+                self.sol.acceleration = None;
+            }
 
-    /// Solves from the previous solution (a warm start); then eqs. (20)–(21) where the sample has
-    /// drive velocities and accelerations.
-    fn step(&mut self, sample: &Sample<'_>) -> Status {
-        let start = self.sol.x;
-        let report = self.solve(sample.q, &start);
-        if !report.status.is_ok() {
-            return report.status;
+            fn step(&mut self, sample: &Sample<'_>) -> Status {
+                let start = self.sol.x;
+                let report = self.solve(sample.q, &start);
+                if !report.status.is_ok() {
+                    return report.status;
+                }
+                match self.sol.derivatives(self.robot, sample.dq, sample.ddq) {
+                    Status::Updated => report.status,
+                    other => other,
+                }
+            }
+
+            fn pose(&self) -> Pose {
+                self.sol.x
+            }
+
+            fn velocity(&self) -> Option<Pose> {
+                self.sol.velocity
+            }
+
+            fn acceleration(&self) -> Option<Pose> {
+                self.sol.acceleration
+            }
         }
-        match self.sol.derivatives(self.robot, sample.dq, sample.ddq) {
-            Status::Updated => report.status,
-            other => other,
-        }
-    }
-
-    fn pose(&self) -> Pose {
-        self.sol.x
-    }
-
-    fn velocity(&self) -> Option<Pose> {
-        self.sol.velocity
-    }
-
-    fn acceleration(&self) -> Option<Pose> {
-        self.sol.acceleration
-    }
+    };
 }
+
+newton_kinematics!(Newton, "newton");
+newton_kinematics!(NewtonReduced, "newton-x");
 
 /// Gauss–Newton on x alone with the distance constraints |C_i - B_i| = l2_i (`newton-x`).
 /// Same least-squares pose as [`Newton`]; see the module docs.
@@ -464,41 +471,5 @@ impl<'r> NewtonReduced<'r> {
     #[must_use]
     pub fn q2(&self) -> &[Real] {
         &self.sol.phi
-    }
-}
-
-impl DirectKinematics for NewtonReduced<'_> {
-    fn name(&self) -> &'static str {
-        "newton-x"
-    }
-
-    fn reset(&mut self, pose: Pose, _q: &[Real]) {
-        self.sol.x = pose;
-        self.sol.velocity = None;
-        self.sol.acceleration = None;
-    }
-
-    fn step(&mut self, sample: &Sample<'_>) -> Status {
-        let start = self.sol.x;
-        let report = self.solve(sample.q, &start);
-        if !report.status.is_ok() {
-            return report.status;
-        }
-        match self.sol.derivatives(self.robot, sample.dq, sample.ddq) {
-            Status::Updated => report.status,
-            other => other,
-        }
-    }
-
-    fn pose(&self) -> Pose {
-        self.sol.x
-    }
-
-    fn velocity(&self) -> Option<Pose> {
-        self.sol.velocity
-    }
-
-    fn acceleration(&self) -> Option<Pose> {
-        self.sol.acceleration
     }
 }
