@@ -15,7 +15,7 @@ use parakin::{Pose, Robot};
 
 use super::{num, numbered};
 use crate::cli::SimulateArgs;
-use crate::output::plots::{Panel, Series, svg_string, write_chart};
+use crate::output::plots::{Panel, Series, chart_size, svg_string};
 use crate::output::report::{Animation, write_report};
 use crate::output::{Table, write_atomic, write_csv, write_dir_atomic};
 
@@ -196,12 +196,10 @@ fn write_outputs(c: &Collect, summary: &Summary, out: &Path, origin: &str, plant
     let charts = charts(c, plant);
     let mut inline = Vec::new();
     for (file, title, x_label, panels, equal) in &charts {
-        write_chart(&out.join(file), title, x_label, panels, *equal)?;
-        let h = 300 * panels.len().max(1) as u32 + 40;
-        inline.push((
-            title.clone(),
-            svg_string(title, x_label, panels, (960, if *equal { 760 } else { h }), *equal)?,
-        ));
+        // rendered once: the .svg file and the report's inline copy are the same text
+        let svg = svg_string(title, x_label, panels, chart_size(panels.len(), *equal), *equal)?;
+        write_atomic(&out.join(file), |w| Ok(w.write_all(svg.as_bytes())?))?;
+        inline.push((title.clone(), svg));
     }
     let anim = Animation {
         t: c.t.clone(),

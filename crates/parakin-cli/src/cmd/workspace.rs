@@ -2,13 +2,13 @@
 //! one orientation, and the range of reachable, well-conditioned orientations over the plane, with
 //! a planned path on top when `--path` is given.
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow, bail};
 use parakin::kinematics::workspace_map;
 use parakin::trajectory::{Limits, Plan};
 use plotters::prelude::*;
 
 use crate::cli::WorkspaceArgs;
-use crate::output::plots::heat_map;
+use crate::output::plots::{heat_map, write_png_atomic};
 use crate::output::write_atomic;
 
 /// Runs `parakin workspace`.
@@ -52,15 +52,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     crate::output::plots::ensure_fonts();
     let size = (1400, 760);
     if args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
-        let tmp = args.output.with_extension(format!("parakin-tmp-{}.png", std::process::id()));
-        let r = draw(BitMapBackend::new(&tmp, size).into_drawing_area(), &maps).and_then(|()| {
-            std::fs::rename(&tmp, &args.output)
-                .with_context(|| format!("cannot write {}", args.output.display()))
-        });
-        if r.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        r?;
+        write_png_atomic(&args.output, size, |root| draw(root, &maps))?;
     } else {
         let mut s = String::new();
         draw(SVGBackend::with_string(&mut s, size).into_drawing_area(), &maps)?;

@@ -1,6 +1,6 @@
 //! Plots (plotters: SVG, and PNG drawn with an embedded DejaVu Sans font, so no system font
-//! library is needed). Each chart has a title, axes with units and a legend. A file name ending in
-//! `.png` gives a PNG, anything else an SVG. Files are written atomically.
+//! library is needed). Each chart has a title, axes with units and a legend. Files are written
+//! atomically ([`write_png_atomic`], or the SVG text through `write_atomic`).
 
 use std::path::Path;
 use std::sync::Once;
@@ -8,8 +8,6 @@ use std::sync::Once;
 use anyhow::{Context, Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-
-use super::write_atomic;
 
 static FONT: Once = Once::new();
 
@@ -177,26 +175,28 @@ pub fn svg_string(
     Ok(s)
 }
 
-/// Writes a chart to `path` (SVG, or PNG for `*.png`), atomically.
-pub fn write_chart(path: &Path, title: &str, x_label: &str, panels: &[Panel], equal: bool) -> Result<()> {
+/// The pixel size of a chart with `panels` panels: 960 wide, 300 a panel and 40 for the title;
+/// 960 x 760 for a plane drawn at equal scale.
+#[must_use]
+pub fn chart_size(panels: usize, equal: bool) -> (u32, u32) {
+    (960, if equal { 760 } else { 300 * panels.max(1) as u32 + 40 })
+}
+
+/// Writes a PNG of `size` that `draw` paints, atomically (a temporary file renamed on success).
+pub fn write_png_atomic(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
+) -> Result<()> {
     ensure_fonts();
-    let h = 300 * panels.len().max(1) as u32 + 40;
-    let size = (960, if equal { 760 } else { h });
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
-        let tmp = path.with_extension(format!("parakin-tmp-{}.png", std::process::id()));
-        let result =
-            render(BitMapBackend::new(&tmp, size).into_drawing_area(), title, x_label, panels, equal)
-                .and_then(|()| {
-                    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
-                });
-        if result.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        result
-    } else {
-        let s = svg_string(title, x_label, panels, size, equal)?;
-        write_atomic(path, |w| Ok(w.write_all(s.as_bytes())?))
+    let tmp = path.with_extension(format!("parakin-tmp-{}.png", std::process::id()));
+    let result = draw(BitMapBackend::new(&tmp, size).into_drawing_area()).and_then(|()| {
+        std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
+    result
 }
 
 /// A heat map of `values` (NaN: unreachable, drawn grey) over a grid, with optional overlaid
