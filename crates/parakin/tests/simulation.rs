@@ -212,3 +212,12 @@ fn injected_faults_are_detected_and_isolated_in_the_loop() {
         }
     }
 }
+
+#[test]
+fn repeated_methods_are_numbered_by_their_own_kind() {
+    // Regression: `newton-x` listed first used to shift the numbers of the `newton`s after it.
+    let text = "robot = \"paper\"\nduration = 0.02\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"ideal\"\n[[estimator]]\nmethod = \"newton-x\"\n[[estimator]]\nmethod = \"newton\"\n[[estimator]]\nmethod = \"newton\"\n";
+    let s = simulate(&scenario(text, None), &mut Nothing).unwrap();
+    let names: Vec<&str> = s.estimators.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(names, ["newton-x", "newton-1", "newton-2"]);
+}

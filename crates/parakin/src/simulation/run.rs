@@ -192,17 +192,20 @@ impl<'s> Simulation<'s> {
             .iter()
             .map(|e| make_estimator(&sc.model, e, est_ts, sc))
             .collect::<Result<Vec<_>>>()?;
-        let mut names: Vec<String> = Vec::new();
-        for e in &sc.estimators {
-            let count = sc.estimators.iter().filter(|x| x.method == e.method).count();
-            let base = e.method.clone();
-            let name = if count > 1 {
-                format!("{base}-{}", names.iter().filter(|x| x.starts_with(&base)).count() + 1)
-            } else {
-                base
-            };
-            names.push(name);
-        }
+        // A method listed more than once is numbered by its place among its kind: `feedback-1`, ...
+        let names: Vec<String> = sc
+            .estimators
+            .iter()
+            .enumerate()
+            .map(|(j, e)| {
+                let same = |x: &&super::scenario::EstimatorSpec| x.method == e.method;
+                if sc.estimators.iter().filter(same).count() > 1 {
+                    format!("{}-{}", e.method, sc.estimators[..j].iter().filter(same).count() + 1)
+                } else {
+                    e.method.clone()
+                }
+            })
+            .collect();
         let angle_noise =
             Normal::new(0.0, sc.sensor.noise.max(0.0)).map_err(|e| Error::InvalidOption(e.to_string()))?;
         let vel_noise = match sc.sensor.velocity {
