@@ -151,7 +151,7 @@ pub struct PlanArgs {
     /// Sampling period Ts [s].
     #[arg(long)]
     pub ts: f64,
-    /// Trajectory CSV to write: t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment.
+    /// Trajectory CSV to write: t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment,line,motion.
     #[arg(long)]
     pub output: PathBuf,
     /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home, or 0.5,0.5).
@@ -175,6 +175,17 @@ pub struct PlanArgs {
     /// G-code limits: angular acceleration [rad/s^2].
     #[arg(long, default_value_t = 10.0)]
     pub alpha: f64,
+    /// Corner tolerance [m]: how far the path may leave a corner so as not to stop there (a
+    /// curvature-continuous blend); 0 = exact stop at every corner. Overrides a path file's.
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+    /// Cap on every drive speed |dq_i/dt| [rad/s] (needs --robot); 0 = none. Overrides a path file's.
+    #[arg(long)]
+    pub drive_speed: Option<f64>,
+    /// Cap on every drive acceleration |d2q_i/dt2| [rad/s^2] (needs --robot); 0 = none. Overrides a
+    /// path file's.
+    #[arg(long)]
+    pub drive_accel: Option<f64>,
 }
 
 /// `parakin simulate`

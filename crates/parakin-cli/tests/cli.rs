@@ -500,7 +500,7 @@ fn plan_demo_and_files() {
     ok(&out);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("plan: 2 segments, length 0.7758") && err.contains("worst condition number"),
+        err.contains("plan: 2 segments, length 0.7896") && err.contains("worst condition number"),
         "{err}"
     );
     let (h, rows) = read_csv(&p.join("t.csv"));

@@ -9,7 +9,11 @@ fn main() -> Result<(), parakin::Error> {
     let plan = Plan::new(&path, 0.02)?;
     let samples = plan.samples();
     println!("length {:.4} m, duration {:.2} s, {} samples", plan.length(), plan.duration(), samples.len());
-    println!("junction speeds {:?}", plan.junction_speeds);
+    let sum = &plan.summary;
+    println!(
+        "{} polynomial pieces, largest jerk {:.3} m/s^3, {} jumps of the normal acceleration",
+        sum.pieces, sum.max_jerk, sum.jump_count
+    );
     let peak = samples.iter().map(|s| s.velocity.xy().norm()).fold(0.0, f64::max);
     println!("peak speed {peak:.4} m/s");
     let robot = Robot::builtin("paper").expect("built in");

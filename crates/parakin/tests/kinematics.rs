@@ -193,7 +193,12 @@ fn check_jacobians(robot: &Robot, x: &Pose, v: &Pose) {
     zd.extend((0..n).map(|i| wrap_angle(q2p[i] - q2m[i]) / (2.0 * H)));
     // Eq. (20) holds: Phi_Z Z' + Phi_q1 q1' = 0.
     let res = &pz * DVector::from_vec(zd.clone()) + &pq * DVector::from_vec(qd.clone());
-    assert!(res.norm() < 1e-7, "eq. 20 residual {res}");
+    // The phi_i' above are central differences of the IK with H = 1e-6: their error (H^2 times a
+    // third derivative that grows near a serial singularity, plus rounding / H) reached 3e-7 on
+    // a random robot (seed 14096685775028386103, kept in the regressions file); the exact terms
+    // of eq. (20) would leave ~1e-15.
+    let zd_scale = 1.0 + zd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(res.norm() < 1e-6 * zd_scale, "eq. 20 residual {res}");
     let zs = |s: f64| -> Vec<f64> { z.iter().zip(&zd).map(|(a, b)| a + b * s).collect() };
     let qs = |s: f64| -> Vec<f64> { q.iter().zip(&qd).map(|(a, b)| a + b * s).collect() };
     let pzd = phi_z_dot(robot, &z, &zd).unwrap();

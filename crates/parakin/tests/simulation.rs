@@ -142,7 +142,10 @@ fn open_loop_reproduces_inverse_dynamics() {
         worst = worst.max((p - plan.sample(k as u64).pose).norm());
     }
     eprintln!("open loop vs plan over 1 s: {worst:e}");
-    assert!(worst < 1e-4, "{worst}");
+    // The zero-order hold's error grows with the jerk of the plan: in its first second the demo
+    // path follows the curvature limit near the spiral's centre by short ramps (1.05e-4 m
+    // measured).
+    assert!(worst < 2e-4, "{worst}");
     assert!(norm2(&s.estimators[0].max_error_true) < 1e-9);
 }
 
@@ -200,7 +203,14 @@ fn injected_faults_are_detected_and_isolated_in_the_loop() {
         // A jump or a lost sample is isolated at once (error at the encoder's resolution); a stuck
         // encoder only once the drive has moved by a few counts: the estimate, and the controller
         // that uses it, follow the frozen reading until then (stated bound 3 mm and 10 mrad).
-        let (bound_xy, bound_psi) = if name == "stuck" { (3e-3, 1e-2) } else { (2e-4, 1e-3) };
+        // A NaN removes drive 1 for good: from then on the pose comes from three 16-bit encoders
+        // (1e-4 rad a count) through the 3-drive J1, which amplifies their quantisation more
+        // (2.6e-4 m measured on the demo path planned by the look-ahead planner).
+        let (bound_xy, bound_psi) = match name {
+            "stuck" => (3e-3, 1e-2),
+            "nan" => (4e-4, 1e-3),
+            _ => (2e-4, 1e-3),
+        };
         assert!(norm2(&e) < bound_xy && e[2] < bound_psi, "{name}: {e:?}");
         assert!(norm2(&plain.max_error_after_fault.unwrap()) > 2.0 * norm2(&e) || name == "nan", "{name}");
         if name == "jump" {

@@ -9,7 +9,7 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use common::Rng;
 use nalgebra::Vector2;
 use parakin::math::cross;
-use parakin::trajectory::cubic::{Cubic, CubicPath};
+use parakin::trajectory::cubic::{Cubic, CubicPath, Piece as _};
 use parakin::trajectory::gcode::{GcodeOptions, parse};
 use parakin::trajectory::geometry::{Geometry, Line, Spiral};
 use parakin::trajectory::spline::{bspline, rms_distance};
@@ -226,13 +226,11 @@ fn check_plan(plan: &Plan, limits: &Limits, feed: bool) {
             );
         }
     }
-    // No reversal and zero tangential acceleration at every segment end (eq. 10).
-    for seg in &plan.segments {
-        for p in &seg.phases {
-            assert!(p.profile.speed_range().0 >= -1e-12, "reversal in {}", seg.place);
-            assert_eq!(p.profile.eval(0.0).2, 0.0);
-            assert!(p.profile.eval(p.profile.duration).2.abs() < 1e-9);
-        }
+    // No reversal and zero tangential acceleration at every piece's ends (eq. 10).
+    for p in &plan.pieces {
+        assert!(p.profile.speed_range().0 >= -1e-12, "reversal in segment {}", p.segment);
+        assert_eq!(p.profile.eval(0.0).2, 0.0);
+        assert!(p.profile.eval(p.profile.duration).2.abs() < 1e-9);
     }
 }
 
@@ -275,8 +273,9 @@ omega_end = 0.0
     let path = PathSpec::from_toml_str(text).unwrap();
     let plan = Plan::new(&path, 0.01).unwrap();
     // segment 1: t1 = 2 0.1 / (0 + 0.1) = 2 s, t2 = 2 0.05 / 0.1 = 1 s -> 2 s; segment 2: 2 s.
-    assert_eq!(plan.segments[0].samples, 200);
-    assert_eq!(plan.segments[1].samples, 200);
+    assert_eq!(plan.pieces.len(), 2);
+    assert_eq!((plan.pieces[0].start.k, plan.pieces[1].start.k, plan.total_samples()), (0, 200, 400));
+    assert!(plan.pieces.iter().all(|p| p.start.frac == 0.0));
     let s = plan.sample(200);
     assert!((s.velocity.x - 0.1).abs() < 1e-12 && (s.velocity.z - 0.1).abs() < 1e-12);
     assert!((s.pose - Pose::new(0.6, 0.5, 0.05)).norm() < 1e-12);
@@ -308,15 +307,18 @@ speed = 0.1
 "#;
     let path = PathSpec::from_toml_str(text).unwrap();
     let plan = Plan::new(&path, 0.002).unwrap();
-    assert_eq!(plan.curvature_jumps.len(), 1);
-    let j = plan.curvature_jumps[0];
-    let v = plan.junction_speeds[1];
-    assert!(v > 0.05 && (j.size - v * v / 0.1).abs() < 1e-12 && j.segment == 2);
+    assert_eq!(plan.curvature_jumps().len(), 1);
+    let j = plan.curvature_jumps()[0];
+    // the speed where the arc starts
+    let first_arc = plan.pieces.iter().find(|p| p.segment == 2).unwrap();
+    let v = first_arc.profile.v_start;
+    assert!(v > 0.05 && (j.size - v * v / 0.1).abs() < 1e-12 && j.segment == 2, "{v} {j:?}");
     check_plan(&plan, &path.limits, true);
     let mut stop = path.clone();
     stop.stop_at_curvature_jumps = true;
     let plan2 = Plan::new(&stop, 0.002).unwrap();
-    assert!(plan2.curvature_jumps.is_empty() && plan2.junction_speeds[1] == 0.0);
+    let first_arc = plan2.pieces.iter().find(|p| p.segment == 2).unwrap();
+    assert!(plan2.curvature_jumps().is_empty() && first_arc.profile.v_start == 0.0);
     assert!(plan2.duration() > plan.duration(), "stopping costs time");
     check_plan(&plan2, &path.limits, true);
 }
@@ -517,11 +519,13 @@ proptest! {
         let ts = [0.02, 0.002][(seed % 2) as usize];
         let plan = Plan::new(&path, ts).unwrap();
         check_plan(&plan, &path.limits, true);
-        // Each segment ends where the next starts, with the same orientation.
-        for w in plan.segments.windows(2) {
-            let a = &w[0];
-            prop_assert!((a.geometry.end() - w[1].geometry.frame(0.0).point).norm() < 1e-12);
-            prop_assert!((a.psi0 + a.psi.distance - w[1].psi0).abs() < 1e-12);
+        // Each piece ends where the next starts, with the same orientation.
+        for w in plan.pieces.windows(2) {
+            let (a, b) = (&w[0], &w[1]);
+            let end = a.eval(a.duration, 0.0);
+            let start = b.eval(0.0, 0.0);
+            prop_assert!((end.pose - start.pose).norm() < 1e-9, "{:?} {:?}", end.pose, start.pose);
+            prop_assert!((end.velocity - start.velocity).norm() < 1e-9);
         }
     }
 }

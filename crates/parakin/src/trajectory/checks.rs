@@ -33,6 +33,70 @@ pub struct RobotReport {
     pub max_drive_accel: Vec<Real>,
 }
 
+/// Checks samples one at a time (a streaming trajectory), gathering the report.
+#[derive(Debug, Clone)]
+pub struct RobotChecker<'r> {
+    robot: &'r Robot,
+    check: RobotCheck,
+    ts: Real,
+    report: RobotReport,
+}
+
+impl<'r> RobotChecker<'r> {
+    /// A checker of `robot`'s samples at period `ts`.
+    #[must_use]
+    pub fn new(robot: &'r Robot, ts: Real, check: RobotCheck) -> Self {
+        let n = robot.n_legs();
+        Self {
+            robot,
+            check,
+            ts,
+            report: RobotReport {
+                worst_condition: (0.0, 0.0),
+                max_drive_speed: vec![0.0; n],
+                max_drive_accel: vec![0.0; n],
+            },
+        }
+    }
+
+    /// Checks one sample; an error names its time, sample, segment and leg.
+    pub fn check(&mut self, s: &TrajectorySample) -> Result<()> {
+        let robot = self.robot;
+        let at = |e: Error| Error::Sample {
+            t: s.t,
+            sample: (s.t / self.ts).round() as u64,
+            segment: s.segment,
+            source: Box::new(e),
+        };
+        let c = conditioning(robot, &s.pose).map_err(at)?;
+        if !(c.condition_number <= self.check.max_condition) {
+            return Err(at(Error::IllConditioned {
+                condition: c.condition_number,
+                limit: self.check.max_condition,
+            }));
+        }
+        if c.condition_number > self.report.worst_condition.0 {
+            self.report.worst_condition = (c.condition_number, s.t);
+        }
+        for (i, leg) in robot.legs().iter().enumerate() {
+            let ik = leg_ik(robot, i, &s.pose).map_err(at)?;
+            let row = jacobian_row(leg, i, &ik).map_err(at)?;
+            let (qd, row_dot) = leg_rate(leg, i, &ik, &s.velocity).map_err(at)?;
+            // eq. (23) and its derivative: q1' = J1 x', q1'' = J1 x'' + J1' x'
+            let qdd = row.dot(&s.acceleration) + row_dot.dot(&s.velocity);
+            self.report.max_drive_speed[i] = self.report.max_drive_speed[i].max(qd.abs());
+            self.report.max_drive_accel[i] = self.report.max_drive_accel[i].max(qdd.abs());
+        }
+        Ok(())
+    }
+
+    /// What the samples so far ask of the robot.
+    #[must_use]
+    pub fn report(&self) -> &RobotReport {
+        &self.report
+    }
+}
+
 /// Checks every sample; the first failing one is an error with its time, sample, segment and leg.
 pub fn check_robot(
     robot: &Robot,
@@ -40,37 +104,9 @@ pub fn check_robot(
     ts: Real,
     check: &RobotCheck,
 ) -> Result<RobotReport> {
-    let n = robot.n_legs();
-    let mut report = RobotReport {
-        worst_condition: (0.0, 0.0),
-        max_drive_speed: vec![0.0; n],
-        max_drive_accel: vec![0.0; n],
-    };
+    let mut checker = RobotChecker::new(robot, ts, *check);
     for s in samples {
-        let at = |e: Error| Error::Sample {
-            t: s.t,
-            sample: (s.t / ts).round() as u64,
-            segment: s.segment,
-            source: Box::new(e),
-        };
-        let c = conditioning(robot, &s.pose).map_err(at)?;
-        if !(c.condition_number <= check.max_condition) {
-            return Err(at(Error::IllConditioned {
-                condition: c.condition_number,
-                limit: check.max_condition,
-            }));
-        }
-        if c.condition_number > report.worst_condition.0 {
-            report.worst_condition = (c.condition_number, s.t);
-        }
-        for (i, leg) in robot.legs().iter().enumerate() {
-            let ik = leg_ik(robot, i, &s.pose).map_err(at)?;
-            let row = jacobian_row(leg, i, &ik).map_err(at)?;
-            let (qd, row_dot) = leg_rate(leg, i, &ik, &s.velocity).map_err(at)?;
-            let qdd = row.dot(&s.acceleration) + row_dot.dot(&s.velocity);
-            report.max_drive_speed[i] = report.max_drive_speed[i].max(qd.abs());
-            report.max_drive_accel[i] = report.max_drive_accel[i].max(qdd.abs());
-        }
+        checker.check(s)?;
     }
-    Ok(report)
+    Ok(checker.report)
 }

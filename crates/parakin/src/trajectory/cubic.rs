@@ -13,6 +13,17 @@ use crate::math::{Real, Vector2, cross};
 /// Arc-length table nodes per cubic piece.
 pub const NODES: usize = 32;
 
+/// A polynomial piece P(u), u in [0, 1], with its first two derivatives: what [`PolyPath`]
+/// needs for its arc-length table and frames.
+pub trait Piece {
+    /// P(u).
+    fn point(&self, u: Real) -> Vector2<Real>;
+    /// P'(u).
+    fn d1(&self, u: Real) -> Vector2<Real>;
+    /// P''(u).
+    fn d2(&self, u: Real) -> Vector2<Real>;
+}
+
 /// One cubic piece in power form.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cubic {
@@ -32,51 +43,50 @@ impl Cubic {
     pub fn bezier(b0: Vector2<Real>, b1: Vector2<Real>, b2: Vector2<Real>, b3: Vector2<Real>) -> Self {
         Self { c: [b0, (b1 - b0) * 3.0, (b2 - b1 * 2.0 + b0) * 3.0, b3 - b2 * 3.0 + b1 * 3.0 - b0] }
     }
+}
 
-    /// P(u).
-    #[must_use]
-    pub fn point(&self, u: Real) -> Vector2<Real> {
+impl Piece for Cubic {
+    fn point(&self, u: Real) -> Vector2<Real> {
         let c = &self.c;
         c[0] + (c[1] + (c[2] + c[3] * u) * u) * u
     }
 
-    /// P'(u).
-    #[must_use]
-    pub fn d1(&self, u: Real) -> Vector2<Real> {
+    fn d1(&self, u: Real) -> Vector2<Real> {
         let c = &self.c;
         c[1] + (c[2] * 2.0 + c[3] * (3.0 * u)) * u
     }
 
-    /// P''(u).
-    #[must_use]
-    pub fn d2(&self, u: Real) -> Vector2<Real> {
+    fn d2(&self, u: Real) -> Vector2<Real> {
         self.c[2] * 2.0 + self.c[3] * (6.0 * u)
-    }
-
-    fn speed(&self, u: Real) -> Real {
-        self.d1(u).norm()
     }
 }
 
-/// A chain of cubic pieces with its arc-length table.
+fn speed<P: Piece>(p: &P, u: Real) -> Real {
+    p.d1(u).norm()
+}
+
+/// A chain of polynomial pieces with its arc-length table.
 #[derive(Debug, Clone, PartialEq)]
-pub struct CubicPath {
-    pieces: Vec<Cubic>,
+pub struct PolyPath<P> {
+    pieces: Vec<P>,
     /// Cumulative arc length at the nodes: piece i, node j at `table[i * NODES + j]`; one more at the end.
     table: Vec<Real>,
 }
 
-impl CubicPath {
+/// A chain of cubic pieces (Hermite, Bézier, B-spline).
+pub type CubicPath = PolyPath<Cubic>;
+
+impl<P: Piece> PolyPath<P> {
     /// Builds the path and its arc-length table. Pieces must join (each ends where the next starts).
     #[must_use]
-    pub fn new(pieces: Vec<Cubic>) -> Self {
+    pub fn new(pieces: Vec<P>) -> Self {
         let mut table = Vec::with_capacity(pieces.len() * NODES + 1);
         let mut s = 0.0;
         for p in &pieces {
             for j in 0..NODES {
                 table.push(s);
                 let (a, b) = (j as Real / NODES as Real, (j + 1) as Real / NODES as Real);
-                s += gauss8(a, b, |u| p.speed(u));
+                s += gauss8(a, b, |u| speed(p, u));
             }
         }
         table.push(s);
@@ -85,7 +95,7 @@ impl CubicPath {
 
     /// The pieces.
     #[must_use]
-    pub fn pieces(&self) -> &[Cubic] {
+    pub fn pieces(&self) -> &[P] {
         &self.pieces
     }
 
@@ -108,7 +118,7 @@ impl CubicPath {
         let a = lo;
         let mut u = if s_hi > s_lo { lo + (hi - lo) * (s - s_lo) / (s_hi - s_lo) } else { lo };
         for _ in 0..60 {
-            let f = s_lo + gauss8(a, u, |v| p.speed(v)) - s;
+            let f = s_lo + gauss8(a, u, |v| speed(p, v)) - s;
             if f.abs() <= 1e-16 * (1.0 + s) {
                 break;
             }
@@ -117,7 +127,7 @@ impl CubicPath {
             } else {
                 lo = u;
             }
-            let d = p.speed(u);
+            let d = speed(p, u);
             let next = if d > 1e-300 { u - f / d } else { f64::NAN };
             // Newton inside the bracket, bisection otherwise.
             let next = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
@@ -146,11 +156,54 @@ impl CubicPath {
         Frame { point: p.point(u), tangent: d1 / speed, curvature: cross(&d1, &d2) / speed.powi(3) }
     }
 
+    /// max |curvature| over the arc lengths [s0, s1]: sampled at 9 points of the parameter per
+    /// piece the range touches, the largest then refined by a golden-section search between its
+    /// neighbours (cheap: in the parameter u, no arc-length inversion inside).
+    #[must_use]
+    pub fn max_curvature_between(&self, s0: Real, s1: Real) -> Real {
+        let (i0, u0) = self.locate(s0);
+        let (i1, u1) = self.locate(s1);
+        let kappa = |p: &P, u: Real| {
+            let (d1, d2) = (p.d1(u), p.d2(u));
+            let sp = d1.norm();
+            if sp > 1e-12 { (cross(&d1, &d2) / sp.powi(3)).abs() } else { 0.0 }
+        };
+        let mut m: Real = 0.0;
+        for i in i0..=i1 {
+            let p = &self.pieces[i];
+            let a = if i == i0 { u0 } else { 0.0 };
+            let b = if i == i1 { u1 } else { 1.0 };
+            if b < a {
+                continue;
+            }
+            const N: usize = 8;
+            let h = (b - a) / N as Real;
+            let ks: [Real; N + 1] = core::array::from_fn(|j| kappa(p, a + h * j as Real));
+            let (j, &kj) =
+                ks.iter().enumerate().fold((0, &0.0), |best, x| if x.1 > best.1 { x } else { best });
+            m = m.max(kj);
+            if h > 0.0 {
+                let (mut lo, mut hi) = (a + h * (j as Real - 1.0).max(0.0), a + h * ((j + 1).min(N) as Real));
+                const G: Real = 0.618_033_988_749_894_8;
+                for _ in 0..30 {
+                    let (c, d) = (hi - G * (hi - lo), lo + G * (hi - lo));
+                    if kappa(p, c) > kappa(p, d) {
+                        hi = d;
+                    } else {
+                        lo = c;
+                    }
+                }
+                m = m.max(kappa(p, 0.5 * (lo + hi)));
+            }
+        }
+        m
+    }
+
     /// max |curvature|: sampled at 8 points per table node, each local maximum then refined by a
     /// golden-section search between its neighbours (so the speed cap sqrt(accel / kappa_max) holds).
     #[must_use]
     pub fn max_curvature(&self) -> Real {
-        let kappa = |p: &Cubic, u: Real| {
+        let kappa = |p: &P, u: Real| {
             let (d1, d2) = (p.d1(u), p.d2(u));
             let sp = d1.norm();
             if sp > 1e-12 { (cross(&d1, &d2) / sp.powi(3)).abs() } else { 0.0 }

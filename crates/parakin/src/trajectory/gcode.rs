@@ -10,7 +10,7 @@
 //! are listed as warnings; other unsupported codes are errors with their line number.
 
 use super::geometry::{Geometry, Line, Spiral};
-use super::path::{ARC_TOLERANCE, Limits, PathSpec, SegmentSpec, Timing};
+use super::path::{ARC_TOLERANCE, Limits, Motion, PathSpec, SegmentSpec, Timing};
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, Vector2, perp};
 
@@ -250,6 +250,8 @@ pub fn parse(src: &str, options: &GcodeOptions) -> Result<GcodeProgram> {
             psi_end,
             timing: Timing::Feed { speed },
             place: format!("line {line} (G{mode})"),
+            line,
+            motion: if mode == 0 { Motion::Rapid } else { Motion::Feed },
         });
         pos = end;
         psi = psi_end;

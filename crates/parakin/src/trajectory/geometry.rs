@@ -4,6 +4,7 @@
 //! (positive turning left), so that the acceleration x'' = T s'' + N kappa s'^2 has its
 //! centripetal term.
 
+use super::blend::BlendCurve;
 use super::cubic::CubicPath;
 use super::quadrature::composite;
 use crate::error::{Error, Result};
@@ -170,6 +171,12 @@ impl Spiral {
         Frame { point: self.center + er * r, tangent: d / speed2.sqrt(), curvature }
     }
 
+    /// Whether it is a circular arc (constant curvature).
+    #[must_use]
+    pub fn is_arc(&self) -> bool {
+        self.b == 0.0
+    }
+
     /// The largest |curvature| along the spiral (at its smallest radius).
     fn max_curvature(&self) -> Real {
         let r = self.r0.min(self.radius(self.sweep));
@@ -187,6 +194,8 @@ pub enum Geometry {
     Spiral(Spiral),
     /// A piecewise cubic: Hermite, Bézier or B-spline.
     Cubic(CubicPath),
+    /// A corner blend of the planner (a curvature-continuous quintic, `blend.rs`).
+    Blend(BlendCurve),
 }
 
 impl Geometry {
@@ -197,6 +206,7 @@ impl Geometry {
             Geometry::Line(l) => l.length,
             Geometry::Spiral(s) => s.length,
             Geometry::Cubic(c) => c.length(),
+            Geometry::Blend(b) => b.length(),
         }
     }
 
@@ -209,6 +219,7 @@ impl Geometry {
             }
             Geometry::Spiral(sp) => sp.frame(s),
             Geometry::Cubic(c) => c.frame(s),
+            Geometry::Blend(b) => b.frame(s),
         }
     }
 
@@ -220,6 +231,7 @@ impl Geometry {
             Geometry::Line(_) => 0.0,
             Geometry::Spiral(s) => s.max_curvature(),
             Geometry::Cubic(c) => c.max_curvature(),
+            Geometry::Blend(b) => b.max_curvature(),
         }
     }
 

@@ -7,6 +7,8 @@
 //! against a robot; [`demo_path`] is the paper's Fig. 7 path.
 
 #[cfg(feature = "std")]
+pub mod blend;
+#[cfg(feature = "std")]
 mod checks;
 #[cfg(feature = "std")]
 pub mod cubic;
@@ -25,19 +27,26 @@ pub mod spline;
 pub mod time_law;
 
 #[cfg(feature = "std")]
-pub use checks::{RobotCheck, RobotReport, check_robot};
+pub use checks::{RobotCheck, RobotChecker, RobotReport, check_robot};
 #[cfg(feature = "std")]
 pub use geometry::{Frame, Geometry};
 #[cfg(feature = "std")]
-pub use path::{Limits, PathSpec, SegmentSpec, Timing};
+pub use path::{Limits, Motion, PathSpec, SegmentSpec, Timing};
 #[cfg(feature = "std")]
-pub use planner::{CurvatureJump, Plan, TrajectorySample};
+pub use planner::{CurvatureJump, Plan, PlanOptions, PlanStream, PlanSummary, TrajectorySample};
 
 /// The paper's demonstration path (Fig. 7) on the `paper` robot, as a path file: from the
 /// workspace centre an Archimedean spiral of 1.5 turns out to a radius of 0.12 m, then an arc back
 /// to the centre; the orientation follows a slow sine-like trend (up to 0.25 rad on the spiral,
-/// back to 0 on the arc: each a rest-to-rest polynomial turn, whose shape is a smoothed half-wave).
+/// back to 0 on the arc: each a smoothstep along the path, whose shape is a smoothed half-wave).
 /// Feed speed 0.1 m/s within the limits below. The paper gives no dimensions; these are ours.
+///
+/// The arc is tangent to the spiral where they meet: its centre lies on the spiral's end normal,
+/// at the radius 0.0603368 m that brings it back through the centre (0.5, 0.5). With
+/// b = 0.12 / (3 pi) the spiral's end tangent is (-b, -0.12) / |.|, so the centre is
+/// (0.38, 0.5) + rho (0.12, -b) / |.| = (0.44, 0.5 - 0.02 / pi). The curvature still changes
+/// there (8.4 -> 16.6 1/m): the normal acceleration steps by v^2 8.2 1/m = 0.082 m/s^2 at the
+/// feed, within `accel`, and the plan reports it.
 #[cfg(feature = "std")]
 pub const DEMO_PATH: &str = r#"# The paper's Fig. 7 path: spiral and arc, psi with a slow sine trend.
 start = [0.5, 0.5, 0.0]
@@ -56,7 +65,7 @@ psi_end = 0.25
 speed = 0.1
 [[segment]]
 kind = "arc"
-center = [0.44, 0.5]
+center = [0.44, 0.4936338022763242]
 to = [0.5, 0.5]
 ccw = true
 psi_end = 0.0

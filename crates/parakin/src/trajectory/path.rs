@@ -24,6 +24,16 @@ pub struct Limits {
     /// Angular acceleration \[rad/s^2\].
     #[serde(default = "Limits::default_alpha")]
     pub alpha: Real,
+    /// How far the path may leave a corner between feed segments so as not to stop there \[m\]
+    /// (a curvature-continuous blend); 0 = an exact stop at every corner (G61).
+    #[serde(default)]
+    pub tolerance: Real,
+    /// Cap on every drive speed |q_i'| along the path \[rad/s\]; 0 = none (needs a robot).
+    #[serde(default)]
+    pub drive_speed: Real,
+    /// Cap on every drive acceleration |q_i''| \[rad/s^2\]; 0 = none (needs a robot).
+    #[serde(default)]
+    pub drive_accel: Real,
 }
 
 impl Limits {
@@ -52,14 +62,41 @@ impl Limits {
                 });
             }
         }
+        for (name, v) in [
+            ("tolerance", self.tolerance),
+            ("drive_speed", self.drive_speed),
+            ("drive_accel", self.drive_accel),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::Path {
+                    place: "limits".into(),
+                    message: format!("{name} must be zero or positive, got {v}"),
+                });
+            }
+        }
         Ok(())
+    }
+
+    /// Whether drive-space limits are set (they need a robot).
+    #[must_use]
+    pub fn has_drive_limits(&self) -> bool {
+        self.drive_speed > 0.0 || self.drive_accel > 0.0
     }
 }
 
 impl Default for Limits {
-    /// The SPEC §6 example's values: 0.2 m/s, 2 m/s^2, 2 rad/s, 10 rad/s^2.
+    /// 0.2 m/s, 2 m/s^2, 2 rad/s, 10 rad/s^2; exact stops at corners (tolerance 0); no drive
+    /// limits.
     fn default() -> Self {
-        Self { speed: 0.2, accel: 2.0, omega: 2.0, alpha: 10.0 }
+        Self {
+            speed: 0.2,
+            accel: 2.0,
+            omega: 2.0,
+            alpha: 10.0,
+            tolerance: 0.0,
+            drive_speed: 0.0,
+            drive_accel: 0.0,
+        }
     }
 }
 
@@ -78,6 +115,44 @@ pub enum Timing {
         /// Feed speed \[m/s\].
         speed: Real,
     },
+    /// A stop of a given length at the segment's start point (G4); the segment has no length.
+    Dwell {
+        /// Duration \[s\].
+        seconds: Real,
+    },
+}
+
+/// What a segment (and each trajectory sample on it) is: SPEC §5's `motion` column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Motion {
+    /// A positioning move (G0).
+    Rapid,
+    /// A programmed move at a feed (G1–G3, a path file's segment).
+    #[default]
+    Feed,
+    /// A corner blend inserted by the planner.
+    Blend,
+    /// A dwell or programmed stop (G4, M0/M1).
+    Dwell,
+}
+
+impl Motion {
+    /// The name written in the trajectory CSV.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Motion::Rapid => "rapid",
+            Motion::Feed => "feed",
+            Motion::Blend => "blend",
+            Motion::Dwell => "dwell",
+        }
+    }
+}
+
+impl core::fmt::Display for Motion {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// One segment ready for planning.
@@ -91,6 +166,10 @@ pub struct SegmentSpec {
     pub timing: Timing,
     /// Where it came from, for messages: "segment 3 (arc, line 12)" or "line 17 (G2)".
     pub place: String,
+    /// The source line (of the path file's `[[segment]]` or the G-code block), 0 if none.
+    pub line: usize,
+    /// What kind of move it is.
+    pub motion: Motion,
 }
 
 /// A path ready for planning.
@@ -183,10 +262,11 @@ impl PathSpec {
             let line = line_of(text, spanned.span().start);
             let entry = spanned.get_ref();
             let place = format!("segment {} ({}, line {line})", i + 1, entry.kind);
-            let seg = build(entry, at, psi, &place).map_err(|e| match e {
+            let mut seg = build(entry, at, psi, &place).map_err(|e| match e {
                 Error::Path { .. } => e,
                 other => Error::Path { place: place.clone(), message: other.to_string() },
             })?;
+            seg.line = line;
             at = seg.geometry.end();
             psi = seg.psi_end;
             segments.push(seg);
@@ -311,5 +391,5 @@ fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Resu
     if !psi_end.is_finite() {
         return Err(err("`psi_end` must be finite".into()));
     }
-    Ok(SegmentSpec { geometry, psi_end, timing, place: place.to_string() })
+    Ok(SegmentSpec { geometry, psi_end, timing, place: place.to_string(), line: 0, motion: Motion::Feed })
 }

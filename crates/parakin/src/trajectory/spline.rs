@@ -14,7 +14,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::cubic::{Cubic, CubicPath};
+use super::cubic::{Cubic, CubicPath, Piece as _};
 use crate::error::{Error, Result};
 use crate::math::{Real, Vector2};
 
