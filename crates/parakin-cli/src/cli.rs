@@ -177,14 +177,14 @@ pub struct PlanArgs {
     pub alpha: f64,
     /// Corner tolerance [m]: how far the path may leave a corner so as not to stop there (a
     /// curvature-continuous blend); 0 = exact stop at every corner. Overrides a path file's.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub tolerance: Option<f64>,
     /// Cap on every drive speed |dq_i/dt| [rad/s] (needs --robot); 0 = none. Overrides a path file's.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub drive_speed: Option<f64>,
     /// Cap on every drive acceleration |d2q_i/dt2| [rad/s^2] (needs --robot); 0 = none. Overrides a
     /// path file's.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub drive_accel: Option<f64>,
 }
 

@@ -504,8 +504,9 @@ fn plan_demo_and_files() {
         "{err}"
     );
     let (h, rows) = read_csv(&p.join("t.csv"));
-    assert_eq!(h.join(","), "t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment");
+    assert_eq!(h.join(","), "t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment,line,motion");
     assert!(rows.len() > 400);
+    assert!(rows.iter().all(|r| r[12] == "feed") && rows[0][11] == "8" && rows.last().unwrap()[11] == "16");
     // The trajectory feeds `ik` directly.
     ok(&parakin(&["ik", "--robot", "paper", "--input", "t.csv", "--output", "j.csv"], p));
     // G-code with a warning.
@@ -530,6 +531,50 @@ fn plan_demo_and_files() {
         &["far.toml on robot 'paper': t = ", "segment 1)"],
     );
     assert!(!p.join("b.csv").exists());
+}
+
+#[test]
+fn plan_blends_corners_within_the_tolerance() {
+    let d = tmp();
+    let p = d.path();
+    // a square of 20 mm: three corners inside the path
+    let mut text = String::from("start = [0.45, 0.45, 0.0]\n[limits]\nspeed = 0.1\naccel = 1.0\n");
+    for (x, y) in [(0.47, 0.45), (0.47, 0.47), (0.45, 0.47), (0.45, 0.45)] {
+        text += &format!("[[segment]]\nkind = \"line\"\nto = [{x}, {y}]\nspeed = 0.05\n");
+    }
+    std::fs::write(p.join("square.toml"), &text).unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["plan", "--path", "square.toml", "--ts", "0.002", "--output", "s.csv"];
+        args.extend_from_slice(extra);
+        let out = parakin(&args, p);
+        ok(&out);
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let exact = run(&[]);
+    assert!(exact.contains("corners: 0 blended within 0 m") && exact.contains("3 exact"), "{exact}");
+    let dur = |e: &str| -> f64 { e.split("duration ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap() };
+    let blended = run(&["--tolerance", "0.0005"]);
+    assert!(blended.contains("corners: 3 blended within 0.0005 m") && blended.contains("0 exact"), "{blended}");
+    assert!(dur(&blended) < dur(&exact), "{blended}\n{exact}");
+    let (_, rows) = read_csv(&p.join("s.csv"));
+    assert!(rows.iter().any(|r| r[12] == "blend"), "blend samples are marked");
+    // the largest deviation stated is within the tolerance
+    let dev: f64 = blended.split("largest deviation ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!(dev > 0.0 && dev <= 0.0005);
+    // drive limits need a robot; with one they slow the plan down
+    fails(
+        &parakin(&["plan", "--path", "square.toml", "--ts", "0.002", "--output", "x.csv", "--drive-speed", "0.2"], p),
+        &["square.toml: drive limits (--drive-speed, --drive-accel or the path file's) need --robot"],
+    );
+    assert!(!p.join("x.csv").exists());
+    let limited = run(&["--robot", "paper", "--tolerance", "0.0005", "--drive-speed", "0.05"]);
+    assert!(dur(&limited) > dur(&blended), "{limited}");
+    let peak: f64 = limited.split("peak drive speeds [").nth(1).unwrap().split(']').next().unwrap().split(", ").map(|x| x.parse::<f64>().unwrap()).fold(0.0, f64::max);
+    assert!(peak <= 0.05 * 1.01, "{limited}");
+    fails(
+        &parakin(&["plan", "--path", "square.toml", "--ts", "0.002", "--output", "x.csv", "--tolerance", "-1"], p),
+        &["square.toml: limits: tolerance must be zero or positive, got -1"],
+    );
 }
 
 /// The points of every `<polyline points="...">` of an SVG, as counts.

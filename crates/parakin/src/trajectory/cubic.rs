@@ -65,6 +65,36 @@ fn speed<P: Piece>(p: &P, u: Real) -> Real {
     p.d1(u).norm()
 }
 
+/// max |curvature| of `p` over u in [a, b]: 5 samples, the largest refined by a golden-section
+/// search between its neighbours (12 steps: the bracket shrinks to 0.3 % and the curvature,
+/// flat at its maximum, is found to ~1e-5 relative).
+fn max_kappa<P: Piece>(p: &P, a: Real, b: Real) -> Real {
+    let kappa = |u: Real| {
+        let (d1, d2) = (p.d1(u), p.d2(u));
+        let sp = d1.norm();
+        if sp > 1e-12 { (cross(&d1, &d2) / sp.powi(3)).abs() } else { 0.0 }
+    };
+    const N: usize = 4;
+    let h = (b - a) / N as Real;
+    let ks: [Real; N + 1] = core::array::from_fn(|j| kappa(a + h * j as Real));
+    let (j, &kj) = ks.iter().enumerate().fold((0, &0.0), |best, x| if x.1 > best.1 { x } else { best });
+    let mut m = kj;
+    if h > 0.0 {
+        let (mut lo, mut hi) = (a + h * (j as Real - 1.0).max(0.0), a + h * ((j + 1).min(N) as Real));
+        const G: Real = 0.618_033_988_749_894_8;
+        for _ in 0..12 {
+            let (c, d) = (hi - G * (hi - lo), lo + G * (hi - lo));
+            if kappa(c) > kappa(d) {
+                hi = d;
+            } else {
+                lo = c;
+            }
+        }
+        m = m.max(kappa(0.5 * (lo + hi)));
+    }
+    m
+}
+
 /// A chain of polynomial pieces with its arc-length table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolyPath<P> {
@@ -156,6 +186,51 @@ impl<P: Piece> PolyPath<P> {
         Frame { point: p.point(u), tangent: d1 / speed, curvature: cross(&d1, &d2) / speed.powi(3) }
     }
 
+    /// The arc length at parameter `u` of piece `i` (the table and one Gauss–Legendre rule).
+    #[must_use]
+    pub fn arc_length_at(&self, i: usize, u: Real) -> Real {
+        let u = u.clamp(0.0, 1.0);
+        let node = ((u * NODES as Real).floor() as usize).min(NODES - 1);
+        let a = node as Real / NODES as Real;
+        let p = &self.pieces[i];
+        self.table[i * NODES + node] + gauss8(a, u, |v| speed(p, v))
+    }
+
+    /// The signed curvature and its derivative along the arc length at `s` \[1/m, 1/m^2\]
+    /// (one arc-length inversion; the derivative by a central difference in the parameter).
+    #[must_use]
+    pub fn curvature_slope(&self, s: Real) -> (Real, Real) {
+        let (i, u) = self.locate(s);
+        let p = &self.pieces[i];
+        let k = |u: Real| {
+            let (d1, d2) = (p.d1(u), p.d2(u));
+            let sp = d1.norm();
+            if sp > 1e-300 { cross(&d1, &d2) / sp.powi(3) } else { 0.0 }
+        };
+        let h = 1e-5;
+        let (lo, hi) = ((u - h).max(0.0), (u + h).min(1.0));
+        let sp = speed(p, u);
+        let slope = if hi > lo && sp > 1e-300 { (k(hi) - k(lo)) / ((hi - lo) * sp) } else { 0.0 };
+        (k(u), slope)
+    }
+
+    /// Cells of equal parameter steps, `per_piece` a piece: (s0, s1, max |curvature| over the
+    /// cell), all in the parameter (no arc-length inversion).
+    #[must_use]
+    pub fn parameter_cells(&self, per_piece: usize) -> Vec<(Real, Real, Real)> {
+        let mut out = Vec::with_capacity(self.pieces.len() * per_piece);
+        for (i, p) in self.pieces.iter().enumerate() {
+            let mut s0 = self.table[i * NODES];
+            for j in 0..per_piece {
+                let (a, b) = (j as Real / per_piece as Real, (j + 1) as Real / per_piece as Real);
+                let s1 = if j + 1 == per_piece { self.table[(i + 1) * NODES] } else { self.arc_length_at(i, b) };
+                out.push((s0, s1, max_kappa(p, a, b)));
+                s0 = s1;
+            }
+        }
+        out
+    }
+
     /// max |curvature| over the arc lengths [s0, s1]: sampled at 9 points of the parameter per
     /// piece the range touches, the largest then refined by a golden-section search between its
     /// neighbours (cheap: in the parameter u, no arc-length inversion inside).
@@ -163,37 +238,12 @@ impl<P: Piece> PolyPath<P> {
     pub fn max_curvature_between(&self, s0: Real, s1: Real) -> Real {
         let (i0, u0) = self.locate(s0);
         let (i1, u1) = self.locate(s1);
-        let kappa = |p: &P, u: Real| {
-            let (d1, d2) = (p.d1(u), p.d2(u));
-            let sp = d1.norm();
-            if sp > 1e-12 { (cross(&d1, &d2) / sp.powi(3)).abs() } else { 0.0 }
-        };
         let mut m: Real = 0.0;
         for i in i0..=i1 {
-            let p = &self.pieces[i];
             let a = if i == i0 { u0 } else { 0.0 };
             let b = if i == i1 { u1 } else { 1.0 };
-            if b < a {
-                continue;
-            }
-            const N: usize = 8;
-            let h = (b - a) / N as Real;
-            let ks: [Real; N + 1] = core::array::from_fn(|j| kappa(p, a + h * j as Real));
-            let (j, &kj) =
-                ks.iter().enumerate().fold((0, &0.0), |best, x| if x.1 > best.1 { x } else { best });
-            m = m.max(kj);
-            if h > 0.0 {
-                let (mut lo, mut hi) = (a + h * (j as Real - 1.0).max(0.0), a + h * ((j + 1).min(N) as Real));
-                const G: Real = 0.618_033_988_749_894_8;
-                for _ in 0..30 {
-                    let (c, d) = (hi - G * (hi - lo), lo + G * (hi - lo));
-                    if kappa(p, c) > kappa(p, d) {
-                        hi = d;
-                    } else {
-                        lo = c;
-                    }
-                }
-                m = m.max(kappa(p, 0.5 * (lo + hi)));
+            if b >= a {
+                m = m.max(max_kappa(&self.pieces[i], a, b));
             }
         }
         m

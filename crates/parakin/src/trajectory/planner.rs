@@ -304,17 +304,21 @@ impl Piece {
             let sc = self.s0 + s;
             let (k, ks) = match constant {
                 Some(k) => (k, 0.0),
-                None => {
-                    let h = 1e-6 * len.max(1e-9);
-                    let (lo, hi) = ((sc - h).max(0.0), (sc + h).min(len));
-                    let k = self.curve.frame(sc).curvature;
-                    let ks = if hi > lo {
-                        (self.curve.frame(hi).curvature - self.curve.frame(lo).curvature) / (hi - lo)
-                    } else {
-                        0.0
-                    };
-                    (k, ks)
-                }
+                None => match &*self.curve {
+                    Geometry::Cubic(c) => c.curvature_slope(sc),
+                    Geometry::Blend(b) => b.curvature_slope(sc),
+                    _ => {
+                        let h = 1e-6 * len.max(1e-9);
+                        let (lo, hi) = ((sc - h).max(0.0), (sc + h).min(len));
+                        let k = self.curve.frame(sc).curvature;
+                        let ks = if hi > lo {
+                            (self.curve.frame(hi).curvature - self.curve.frame(lo).curvature) / (hi - lo)
+                        } else {
+                            0.0
+                        };
+                        (k, ks)
+                    }
+                },
             };
             let tangential = j - k * k * v * v * v;
             let normal = 3.0 * k * v * a + ks * v * v * v;
@@ -882,12 +886,17 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         self.summary.length += span.sb - span.sa;
         match span.kind {
             SpanKind::Feed { feed } => {
-                let bounds = self.cell_bounds(&span);
-                let n = bounds.len() - 1;
+                // a whole blend: cells in its parameter, with their largest curvatures (cheap)
+                let ranges: Vec<(Real, Real, Option<Real>)> = match &*span.curve {
+                    Geometry::Blend(b) if span.sa == 0.0 && span.sb == b.length() => {
+                        b.parameter_cells(self.cell_count(&span)).into_iter().map(|(a, c, k)| (a, c, Some(k))).collect()
+                    }
+                    _ => self.cell_bounds(&span).windows(2).map(|w| (w[0], w[1], None)).collect(),
+                };
+                let n = ranges.len();
                 let mut cells = Vec::with_capacity(n);
-                for w in bounds.windows(2) {
-                    let (s0, s1) = (w[0], w[1]);
-                    let (cap, acc) = self.cell_limits(&span, s0, s1, feed)?;
+                for (s0, s1, kmax) in ranges {
+                    let (cap, acc) = self.cell_limits(&span, s0, s1, feed, kmax)?;
                     cells.push(Cell { span: id, s0, s1, cap, acc, feed: true, whole: n == 1 });
                 }
                 self.spans.push_back(span);
@@ -1028,7 +1037,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     }
 
     /// The speed cap and the tangential acceleration cap over [s0, s1] of `span`.
-    fn cell_limits(&self, span: &Span, s0: Real, s1: Real, feed: Real) -> Result<(Real, Real)> {
+    fn cell_limits(&self, span: &Span, s0: Real, s1: Real, feed: Real, kmax: Option<Real>) -> Result<(Real, Real)> {
         let lim = &self.opts.limits;
         let mut cap = feed;
         let mut acc = lim.accel;
@@ -1051,6 +1060,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         // the largest curvature over the cell: exact for arcs and spirals (monotone), refined for
         // polynomial curves
         let kmax = match &*span.curve {
+            _ if kmax.is_some() => kmax.unwrap_or(0.0),
             Geometry::Line(_) => 0.0,
             Geometry::Spiral(_) => {
                 span.curve.frame(s0).curvature.abs().max(span.curve.frame(s1).curvature.abs())

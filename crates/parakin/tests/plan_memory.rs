@@ -1,0 +1,100 @@
+//! The streaming planner's memory does not grow with the path (issue 11): a global allocator that
+//! tracks the bytes in use and their peak watches a plan of 2 000 and of 40 000 segments (a
+//! raster with a blend at every corner). The whole-path design held every sample (~1 KB each).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicIsize, Ordering};
+
+use nalgebra::Vector2;
+use parakin::Pose;
+use parakin::trajectory::geometry::{Geometry, Line};
+use parakin::trajectory::{Limits, Motion, PlanOptions, PlanStream, SegmentSpec, Timing};
+
+struct Tracking;
+
+static IN_USE: AtomicIsize = AtomicIsize::new(0);
+static PEAK: AtomicIsize = AtomicIsize::new(0);
+
+fn grow(bytes: usize) {
+    let now = IN_USE.fetch_add(bytes as isize, Ordering::SeqCst) + bytes as isize;
+    PEAK.fetch_max(now, Ordering::SeqCst);
+}
+
+// SAFETY: forwards to the system allocator; only counts.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Tracking {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        grow(layout.size());
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        IN_USE.fetch_sub(layout.size() as isize, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        IN_USE.fetch_sub(layout.size() as isize, Ordering::SeqCst);
+        grow(new_size);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Tracking = Tracking;
+
+/// A raster: 1 mm across, 0.5 mm up, 40 times, then back down the same way (a reversal).
+fn vertex(i: u64) -> Vector2<f64> {
+    let k = i % 160;
+    let k = if k <= 80 { k } else { 160 - k };
+    Vector2::new(0.46 + 1e-3 * ((k + 1) / 2) as f64, 0.49 + 0.5e-3 * (k / 2) as f64)
+}
+
+/// Plans `n` segments as a stream; returns (samples, the peak of the bytes in use above the
+/// start).
+fn stream(n: u64) -> (u64, isize) {
+    let segments = (0..n).map(|i| {
+        Ok(SegmentSpec {
+            geometry: Geometry::Line(Line::new(vertex(i), vertex(i + 1))),
+            psi_end: 0.0,
+            timing: Timing::Feed { speed: 0.05 },
+            place: format!("move {}", i + 1),
+            line: i as usize + 1,
+            motion: Motion::Feed,
+        })
+    });
+    let start = vertex(0);
+    let options = PlanOptions {
+        ts: 0.002,
+        start: Pose::new(start.x, start.y, 0.0),
+        limits: Limits { tolerance: 1e-4, ..Limits::default() },
+        stop_at_curvature_jumps: false,
+        robot: None,
+        listed_jumps: 20,
+    };
+    let base = IN_USE.load(Ordering::SeqCst);
+    PEAK.store(base, Ordering::SeqCst);
+    let mut plan = PlanStream::new(segments, options).unwrap();
+    let mut count = 0;
+    for s in plan.by_ref() {
+        s.unwrap();
+        count += 1;
+    }
+    assert_eq!(plan.summary().segments as u64, n);
+    (count, PEAK.load(Ordering::SeqCst) - base)
+}
+
+#[test]
+fn peak_memory_does_not_grow_with_the_path() {
+    let (short_samples, short_peak) = stream(2_000);
+    let (long_samples, long_peak) = stream(40_000);
+    eprintln!("2 000 segments: {short_samples} samples, peak {short_peak} B; 40 000: {long_samples} samples, peak {long_peak} B");
+    assert!(long_samples > 15 * short_samples);
+    // the look-ahead window, not the path: the same peak within a few kilobytes, far below one
+    // byte per sample of the long plan
+    assert!(long_peak < short_peak + 16_384, "{long_peak} B against {short_peak} B");
+    // holding the samples (as the whole-path design did) needs this much
+    let whole = long_samples as usize * std::mem::size_of::<parakin::trajectory::TrajectorySample>();
+    assert!((long_peak as usize) * 50 < whole, "{long_peak} B against {whole} B for the samples");
+}
