@@ -157,6 +157,9 @@ pub struct PlanArgs {
     /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home, or 0.5,0.5).
     #[arg(long, allow_hyphen_values = true)]
     pub origin: Option<String>,
+    /// G-code: multiply program lengths by this before placing them at --origin (F is not scaled).
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub scale: f64,
     /// Largest allowed condition number of the scaled J1 along the path.
     #[arg(long, default_value_t = 100.0)]
     pub max_condition: f64,

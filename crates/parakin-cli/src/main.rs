@@ -9,8 +9,11 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             // One line: the chain of contexts joined, never a backtrace or a panic.
+            // A G-code program's refusals are listed one a line (`file:line: why`).
             let msg = e.chain().map(|c| c.to_string()).collect::<Vec<_>>().join(": ");
-            eprintln!("parakin: error: {}", msg.replace('\n', " "));
+            for line in msg.lines() {
+                eprintln!("parakin: error: {line}");
+            }
             std::process::ExitCode::FAILURE
         }
     }

@@ -514,12 +514,15 @@ fn plan_demo_and_files() {
     let out =
         parakin(&["plan", "--robot", "paper", "--path", "part.ngc", "--ts", "0.002", "--output", "g.csv"], p);
     ok(&out);
-    assert!(String::from_utf8_lossy(&out.stderr).contains("warning: part.ngc: line 2: M3"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("warning: part.ngc: M3 (spindle on) in 1 block, first at line 2: ignored")
+    );
     // Bad programs and paths: one line, no output.
     std::fs::write(p.join("bad.ngc"), "G21\nG1 X10 F600\nG7 X1\n").unwrap();
     fails(
         &parakin(&["plan", "--path", "bad.ngc", "--ts", "0.002", "--output", "b.csv"], p),
-        &["bad.ngc: line 3: unsupported G-code G7"],
+        &["bad.ngc:3: `G7`: is not a code of the planar dialect"],
     );
     std::fs::write(
         p.join("far.toml"),
@@ -552,28 +555,134 @@ fn plan_blends_corners_within_the_tolerance() {
     };
     let exact = run(&[]);
     assert!(exact.contains("corners: 0 blended within 0 m") && exact.contains("3 exact"), "{exact}");
-    let dur = |e: &str| -> f64 { e.split("duration ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap() };
+    let dur =
+        |e: &str| -> f64 { e.split("duration ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap() };
     let blended = run(&["--tolerance", "0.0005"]);
-    assert!(blended.contains("corners: 3 blended within 0.0005 m") && blended.contains("0 exact"), "{blended}");
+    assert!(
+        blended.contains("corners: 3 blended within 0.0005 m") && blended.contains("0 exact"),
+        "{blended}"
+    );
     assert!(dur(&blended) < dur(&exact), "{blended}\n{exact}");
     let (_, rows) = read_csv(&p.join("s.csv"));
     assert!(rows.iter().any(|r| r[12] == "blend"), "blend samples are marked");
     // the largest deviation stated is within the tolerance
-    let dev: f64 = blended.split("largest deviation ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    let dev: f64 =
+        blended.split("largest deviation ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
     assert!(dev > 0.0 && dev <= 0.0005);
     // drive limits need a robot; with one they slow the plan down
     fails(
-        &parakin(&["plan", "--path", "square.toml", "--ts", "0.002", "--output", "x.csv", "--drive-speed", "0.2"], p),
+        &parakin(
+            &["plan", "--path", "square.toml", "--ts", "0.002", "--output", "x.csv", "--drive-speed", "0.2"],
+            p,
+        ),
         &["square.toml: drive limits (--drive-speed, --drive-accel or the path file's) need --robot"],
     );
     assert!(!p.join("x.csv").exists());
     let limited = run(&["--robot", "paper", "--tolerance", "0.0005", "--drive-speed", "0.05"]);
     assert!(dur(&limited) > dur(&blended), "{limited}");
-    let peak: f64 = limited.split("peak drive speeds [").nth(1).unwrap().split(']').next().unwrap().split(", ").map(|x| x.parse::<f64>().unwrap()).fold(0.0, f64::max);
+    let peak: f64 = limited
+        .split("peak drive speeds [")
+        .nth(1)
+        .unwrap()
+        .split(']')
+        .next()
+        .unwrap()
+        .split(", ")
+        .map(|x| x.parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
     assert!(peak <= 0.05 * 1.01, "{limited}");
     fails(
-        &parakin(&["plan", "--path", "square.toml", "--ts", "0.002", "--output", "x.csv", "--tolerance", "-1"], p),
+        &parakin(
+            &["plan", "--path", "square.toml", "--ts", "0.002", "--output", "x.csv", "--tolerance", "-1"],
+            p,
+        ),
         &["square.toml: limits: tolerance must be zero or positive, got -1"],
+    );
+}
+
+#[test]
+fn gcode_errors_warnings_placement() {
+    let d = tmp();
+    let p = d.path();
+    // every refusal of the file, one line each as file:line, and nothing written
+    std::fs::write(p.join("many.ngc"), "G21\nG1 X1 F100\nG81 X1 Y1\nO100 sub\n#1=2\nG41 X2\n").unwrap();
+    let out = parakin(&["plan", "--path", "many.ngc", "--ts", "0.002", "--output", "m.csv"], p);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<_> = err.lines().collect();
+    assert_eq!(
+        lines,
+        [
+            "parakin: error: many.ngc:3: `G81`: canned cycles cannot be followed (a planar robot has no drilling axis)",
+            "parakin: error: many.ngc:4: `O100 sub`: O-word subroutines and control flow cannot be followed (expand them into moves)",
+            "parakin: error: many.ngc:5: `#1=2`: # parameters and expressions cannot be followed (write the numbers out)",
+            "parakin: error: many.ngc:6: `G41`: cutter radius compensation cannot be followed (program the tool's centre path)",
+        ],
+        "{err}"
+    );
+    assert!(!p.join("m.csv").exists());
+    // a G-code program named .txt: the path file's error says what it looks like
+    std::fs::write(p.join("part.txt"), "G21 G90\nG1 X10 F600\n").unwrap();
+    fails(
+        &parakin(&["plan", "--path", "part.txt", "--ts", "0.002", "--output", "x.csv"], p),
+        &["part.txt: ", "(this looks like G-code: name it *.ngc, *.nc, *.gcode or *.tap)"],
+    );
+    // placement: --origin and --scale, the approach said on stderr, summaries once per code
+    std::fs::write(
+        p.join("part.ngc"),
+        "G21 G90\nG0 Z5\nG0 X0 Y0\nG1 Z-1 F100\nG1 X40 F600\nY40\nG0 Z5\nM30\n",
+    )
+    .unwrap();
+    let out = parakin(
+        &[
+            "plan",
+            "--robot",
+            "paper",
+            "--path",
+            "part.ngc",
+            "--ts",
+            "0.002",
+            "--output",
+            "g.csv",
+            "--origin",
+            "0.45,0.45",
+            "--scale",
+            "0.5",
+            "--tolerance",
+            "0.0001",
+        ],
+        p,
+    );
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("plan: approach: a G0 move from the robot's start (0.500000, 0.500000) to the program's first position (0.450000, 0.450000), 70.711 mm, before line 3"), "{err}");
+    assert!(
+        err.contains("warning: part.ngc: Z moved in 3 blocks (first at line 2, from -1 to 5 program units)"),
+        "{err}"
+    );
+    assert!(err.contains("corners: 2 blended within 0.0001 m"), "{err}"); // the approach into the first cut, and the cut's corner
+    let (h, rows) = read_csv(&p.join("g.csv"));
+    assert_eq!(h[11..], ["line", "motion"]);
+    let last = rows.last().unwrap();
+    // 40 mm at scale 0.5 from (0.45, 0.45): the part ends at (0.47, 0.47)
+    let (x, y): (f64, f64) = (last[1].parse().unwrap(), last[2].parse().unwrap());
+    assert!((x - 0.47).abs() < 1e-12 && (y - 0.47).abs() < 1e-12, "{x} {y}");
+    assert!(
+        rows.iter().any(|r| r[12] == "rapid" && r[11] == "3")
+            && rows.iter().any(|r| r[12] == "feed" && r[11] == "5")
+    );
+    // a part that does not fit: the line, the margin and the hint
+    std::fs::write(p.join("big.ngc"), "G21 G90\nG0 X0 Y0\nG1 X100 F600\nX450\n").unwrap();
+    fails(
+        &parakin(&["plan", "--robot", "paper", "--path", "big.ngc", "--ts", "0.002", "--output", "x.csv"], p),
+        &[
+            "big.ngc:4: the toolpath leaves the robot's workspace at (",
+            "place the part with --origin X,Y (now 0.5, 0.5) or shrink it with --scale (now 1)",
+        ],
+    );
+    fails(
+        &parakin(&["plan", "--path", "big.ngc", "--ts", "0.002", "--output", "x.csv", "--scale", "0"], p),
+        &["--scale must be a positive number, got 0"],
     );
 }
 

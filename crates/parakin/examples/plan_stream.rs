@@ -13,7 +13,11 @@ use parakin::trajectory::{Limits, Motion, PlanOptions, PlanStream, SegmentSpec, 
 fn peak_rss_kib() -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l[6..].trim().trim_end_matches(" kB").trim().parse().unwrap_or(0)))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .map(|l| l[6..].trim().trim_end_matches(" kB").trim().parse().unwrap_or(0))
+        })
         .unwrap_or(0)
 }
 
@@ -22,7 +26,7 @@ fn peak_rss_kib() -> u64 {
 fn vertex(i: u64) -> nalgebra::Vector2<f64> {
     let k = i % 160;
     let k = if k <= 80 { k } else { 160 - k };
-    nalgebra::Vector2::new(0.46 + 1e-3 * ((k + 1) / 2) as f64, 0.49 + 0.5e-3 * (k / 2) as f64)
+    nalgebra::Vector2::new(0.46 + 1e-3 * k.div_ceil(2) as f64, 0.49 + 0.5e-3 * (k / 2) as f64)
 }
 
 fn main() {
@@ -40,6 +44,7 @@ fn main() {
             place: format!("move {}", i + 1),
             line: i as usize + 1,
             motion: Motion::Feed,
+            tolerance: None,
         })
     });
     let options = PlanOptions {

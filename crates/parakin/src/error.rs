@@ -140,6 +140,15 @@ pub enum Error {
         /// Why.
         message: String,
     },
+    /// A G-code program with lines that cannot be followed: each as "line N: why", one per line
+    /// (the first 20; `count` is the number of them all).
+    #[error("{message}")]
+    Program {
+        /// How many lines were refused.
+        count: usize,
+        /// "line 3: ...\nline 9: ...".
+        message: String,
+    },
     /// A trajectory sample fails a check against the robot.
     #[error("t = {t} s (sample {sample}, segment {segment}): {source}")]
     Sample {

@@ -47,12 +47,8 @@ pub fn path_file(data: &[u8]) {
 /// A G-code program: parse, and plan when small.
 pub fn gcode(data: &[u8]) {
     let text = String::from_utf8_lossy(data);
-    let opts = GcodeOptions {
-        origin: nalgebra::Vector2::new(0.5, 0.5),
-        start: Pose::new(0.5, 0.5, 0.0),
-        limits: Limits::default(),
-        stop_at_curvature_jumps: false,
-    };
+    let opts =
+        GcodeOptions::at(nalgebra::Vector2::new(0.5, 0.5), Pose::new(0.5, 0.5, 0.0), Limits::default());
     if let Ok(program) = parse(&text, &opts) {
         plan_small(&program.path);
     }

@@ -48,7 +48,7 @@ static GLOBAL: Tracking = Tracking;
 fn vertex(i: u64) -> Vector2<f64> {
     let k = i % 160;
     let k = if k <= 80 { k } else { 160 - k };
-    Vector2::new(0.46 + 1e-3 * ((k + 1) / 2) as f64, 0.49 + 0.5e-3 * (k / 2) as f64)
+    Vector2::new(0.46 + 1e-3 * k.div_ceil(2) as f64, 0.49 + 0.5e-3 * (k / 2) as f64)
 }
 
 /// Plans `n` segments as a stream; returns (samples, the peak of the bytes in use above the
@@ -62,6 +62,7 @@ fn stream(n: u64) -> (u64, isize) {
             place: format!("move {}", i + 1),
             line: i as usize + 1,
             motion: Motion::Feed,
+            tolerance: None,
         })
     });
     let start = vertex(0);
@@ -89,7 +90,9 @@ fn stream(n: u64) -> (u64, isize) {
 fn peak_memory_does_not_grow_with_the_path() {
     let (short_samples, short_peak) = stream(2_000);
     let (long_samples, long_peak) = stream(40_000);
-    eprintln!("2 000 segments: {short_samples} samples, peak {short_peak} B; 40 000: {long_samples} samples, peak {long_peak} B");
+    eprintln!(
+        "2 000 segments: {short_samples} samples, peak {short_peak} B; 40 000: {long_samples} samples, peak {long_peak} B"
+    );
     assert!(long_samples > 15 * short_samples);
     // the look-ahead window, not the path: the same peak within a few kilobytes, far below one
     // byte per sample of the long plan

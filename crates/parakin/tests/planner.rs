@@ -344,6 +344,7 @@ fn dwell_holds_still() {
         place: format!("line {line}"),
         line,
         motion: if matches!(timing, Timing::Dwell { .. }) { Motion::Dwell } else { Motion::Feed },
+        tolerance: None,
     };
     use parakin::trajectory::geometry::{Geometry, Line};
     let a = v(0.5, 0.5);

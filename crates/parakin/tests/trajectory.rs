@@ -372,12 +372,7 @@ T1 M6
 M30
 G1 X100
 ";
-    let opts = GcodeOptions {
-        origin: v(0.5, 0.5),
-        start: Pose::new(0.5, 0.5, 0.0),
-        limits: Limits::default(),
-        stop_at_curvature_jumps: false,
-    };
+    let opts = GcodeOptions::at(v(0.5, 0.5), Pose::new(0.5, 0.5, 0.0), Limits::default());
     let prog = parse(src, &opts).unwrap();
     let segs = &prog.path.segments;
     let mm = |x: f64, y: f64| v(0.5 + x * 1e-3, 0.5 + y * 1e-3);
@@ -401,8 +396,12 @@ G1 X100
         Timing::Feed { speed } => assert!((speed - 0.01).abs() < 1e-15, "F600 mm/min = 0.01 m/s"),
         _ => panic!(),
     }
-    assert!(prog.warnings.iter().any(|w| w.starts_with("line 11: M3")));
-    assert!(prog.warnings.iter().any(|w| w.contains("tool T1")));
+    assert!(
+        prog.warnings.iter().any(|w| w == "M3 (spindle on) in 1 block, first at line 11: ignored"),
+        "{:?}",
+        prog.warnings
+    );
+    assert!(prog.warnings.iter().any(|w| w == "T (tool select) in 1 block, first at line 12: ignored"));
     assert_eq!(segs[0].place, "line 5 (G1)");
     // It plans.
     let plan = Plan::new(&prog.path, 0.002).unwrap();
@@ -411,32 +410,27 @@ G1 X100
 
 #[test]
 fn gcode_errors_name_their_line() {
-    let opts = GcodeOptions {
-        origin: v(0.5, 0.5),
-        start: Pose::new(0.5, 0.5, 0.0),
-        limits: Limits::default(),
-        stop_at_curvature_jumps: false,
-    };
+    let opts = GcodeOptions::at(v(0.5, 0.5), Pose::new(0.5, 0.5, 0.0), Limits::default());
     let e = |src: &str| parse(src, &opts).unwrap_err().to_string();
-    assert_eq!(e("G21\nG1 X10\n"), "line 2: G1 without a feed rate F");
+    assert_eq!(e("G21\nG1 X10\n"), "line 2: `G1`: G1 without a feed rate F");
     assert_eq!(
-        e("G1 X1 F100\nG18\n"),
-        "line 2: G18 selects another plane: only the XY plane (G17) is supported"
+        e("G1 X1 F100\nG18\nG2 X3 Z1 I1\n"),
+        "line 3: `G2`: an arc in the XZ plane (G18) cannot be followed: only XY-plane arcs (G17)"
     );
-    assert_eq!(e("G1 X1 F100\nG5 X3\n"), "line 2: unsupported G-code G5");
+    assert_eq!(e("G1 X1 F100\nG5 X3\n"), "line 2: `G5`: is not a code of the planar dialect");
     assert!(
         e("G1 X1 F100\n\nG2 X5 Y0 R1\n")
-            .starts_with("line 3: the radius 0.001000 m is shorter than half the chord")
+            .starts_with("line 3: `G2` R: the radius 0.001000 m is shorter than half the chord")
     );
-    assert!(e("G1 X1 F100\nG2 X5 Y0 I1 J0\n").starts_with("line 2: the arc's end is"));
+    assert!(e("G1 X1 F100\nG2 X5 Y0 I1 J0\n").starts_with("line 2: `G2`: the arc's end is"));
     assert_eq!(
         e("G1 X1 F100\nG2 X1 Y0 R3\n"),
-        "line 2: an R-form arc cannot be a full circle (its end is its start): use I/J"
+        "line 2: `G2` R: an R-form arc cannot be a full circle (its end is its start): use I/J"
     );
-    assert_eq!(e("G1 X1 F100\nM98\n"), "line 2: unsupported M-code M98");
-    assert_eq!(e("X5\n"), "line 1: coordinates without a motion mode (G0, G1, G2 or G3)");
-    assert_eq!(e("G1 X1 Q4 F100\n"), "line 1: unsupported word Q");
-    assert!(e("G1 X1 F100\nG1 X#1\n").starts_with("line 2:"));
+    assert_eq!(e("G1 X1 F100\nM98\n"), "line 2: `M98`: unknown M code");
+    assert_eq!(e("X5\n"), "line 1: `X5`: coordinates without a motion mode (G0, G1, G2 or G3)");
+    assert_eq!(e("G1 X1 G4 F100\n"), "line 1: `G4`: a dwell needs P (seconds)");
+    assert!(e("G1 X1 F100\nG1 X#1\n").starts_with("line 2: `X#1`: # parameters"));
 }
 
 /// A random chain of segments (lines, arcs, spirals, Bézier, B-splines) with random feeds.
@@ -550,12 +544,7 @@ fn robot_checks_name_time_segment_and_leg() {
 fn gcode_fuzz_findings() {
     // Regressions from fuzzing (issue 8): a code number that overflowed the parser's number
     // type; comments may hold any number.
-    let opts = GcodeOptions {
-        origin: v(0.5, 0.5),
-        start: Pose::new(0.5, 0.5, 0.0),
-        limits: Limits::default(),
-        stop_at_curvature_jumps: false,
-    };
+    let opts = GcodeOptions::at(v(0.5, 0.5), Pose::new(0.5, 0.5, 0.0), Limits::default());
     let e = parse("G1 X1 F100\nG41234567 X2\n", &opts).unwrap_err().to_string();
     assert_eq!(e, "line 2: the code number after G is too long");
     assert!(parse("(part M1234567)\nG1 X1 F100 ; T99999999\n", &opts).is_ok());

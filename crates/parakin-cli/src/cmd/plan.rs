@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use parakin::math::Vector2;
-use parakin::trajectory::gcode::{GcodeOptions, parse};
+use parakin::trajectory::gcode::{GcodeOptions, Segments, check, parse};
 use parakin::trajectory::{
     Limits, PathSpec, PlanOptions, PlanStream, PlanSummary, RobotCheck, RobotChecker, TrajectorySample,
     demo_path,
@@ -19,9 +19,33 @@ use super::num;
 use crate::cli::PlanArgs;
 use crate::output::write_atomic;
 
-fn is_gcode(path: &str) -> bool {
+/// Whether a path argument names a G-code program (by its extension).
+pub fn is_gcode(path: &str) -> bool {
     let lower = path.to_ascii_lowercase();
-    [".ngc", ".gcode", ".nc"].iter().any(|e| lower.ends_with(e))
+    [".ngc", ".gcode", ".nc", ".tap"].iter().any(|e| lower.ends_with(e))
+}
+
+/// A G-code reading's error as the user reads it: `file:line: why`, one line each.
+pub fn gcode_error(path: &str, e: &parakin::Error) -> anyhow::Error {
+    let lines = match e {
+        parakin::Error::Program { message, .. } => message.clone(),
+        other => other.to_string(),
+    };
+    let text: Vec<String> = lines
+        .lines()
+        .map(|l| match l.strip_prefix("line ").and_then(|r| r.split_once(": ")) {
+            Some((n, why)) if n.chars().all(|c| c.is_ascii_digit()) => format!("{path}:{n}: {why}"),
+            _ => format!("{path}: {l}"),
+        })
+        .collect();
+    anyhow::anyhow!("{}", text.join("\n"))
+}
+
+/// G-code placement: program zero at `origin` (default: the home position), lengths times
+/// `scale`, the robot starting at `home`.
+pub fn gcode_options(home: Pose, origin: Option<Vector2<f64>>, scale: f64, limits: Limits) -> GcodeOptions {
+    let origin = origin.unwrap_or(home.xy());
+    GcodeOptions { origin, scale, start: home, home, limits, stop_at_curvature_jumps: false }
 }
 
 /// Reads a path: `demo`, G-code (placed at `origin`, default the home position, with `limits`),
@@ -32,44 +56,66 @@ pub fn read_path(path: &str, home: Pose, origin: Option<Vector2<f64>>, limits: L
     }
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {path}"))?;
     if is_gcode(path) {
-        let origin = origin.unwrap_or(home.xy());
-        let options = GcodeOptions {
-            origin,
-            start: Pose::new(origin.x, origin.y, home.z),
-            limits,
-            stop_at_curvature_jumps: false,
-        };
-        let program = parse(&text, &options).map_err(|e| anyhow::anyhow!("{path}: {e}"))?;
+        let program =
+            parse(&text, &gcode_options(home, origin, 1.0, limits)).map_err(|e| gcode_error(path, &e))?;
         for w in &program.warnings {
             eprintln!("parakin: warning: {path}: {w}");
         }
         Ok(program.path)
     } else {
-        PathSpec::from_toml_str(&text).map_err(|e| anyhow::anyhow!("{path}: {e}"))
+        PathSpec::from_toml_str(&text).map_err(|e| toml_path_error(path, &text, e))
     }
 }
 
-/// Reads the path of `parakin plan`, with the command line's limits applied.
-pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
-    let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
-    let origin = match &args.origin {
+/// A path file's error; where the file is not TOML at all, a hint at G-code's extensions.
+fn toml_path_error(path: &str, text: &str, e: parakin::Error) -> anyhow::Error {
+    let looks_like_gcode = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('(') && !l.starts_with(';') && !l.starts_with('%'))
+        .is_some_and(|l| {
+            let c = l.chars().next().unwrap_or(' ').to_ascii_uppercase();
+            matches!(c, 'G' | 'M' | 'N' | 'X' | 'Y' | 'F' | 'T' | 'S')
+                && l.chars().nth(1).is_some_and(|d| d.is_ascii_digit() || d == ' ' || d == '-')
+        });
+    if looks_like_gcode {
+        anyhow::anyhow!("{path}: {e} (this looks like G-code: name it *.ngc, *.nc, *.gcode or *.tap)")
+    } else {
+        anyhow::anyhow!("{path}: {e}")
+    }
+}
+
+fn parse_origin(args: &PlanArgs) -> Result<Option<Vector2<f64>>> {
+    match &args.origin {
         Some(o) => {
             let v: Vec<f64> = o.split(',').filter_map(|s| s.trim().parse().ok()).collect();
             if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
                 bail!("--origin '{o}' is not two numbers x,y");
             }
-            Some(Vector2::new(v[0], v[1]))
+            Ok(Some(Vector2::new(v[0], v[1])))
         }
-        None => None,
-    };
-    let limits = Limits {
+        None => Ok(None),
+    }
+}
+
+fn cli_limits(args: &PlanArgs) -> Limits {
+    Limits {
         speed: args.speed,
         accel: args.accel,
         omega: args.omega,
         alpha: args.alpha,
-        ..Limits::default()
-    };
-    let mut spec = read_path(&args.path, home, origin, limits)?;
+        tolerance: args.tolerance.unwrap_or(0.0),
+        drive_speed: args.drive_speed.unwrap_or(0.0),
+        drive_accel: args.drive_accel.unwrap_or(0.0),
+    }
+}
+
+/// Reads the path of `parakin plan` (a path file or `demo`), with the command line's limits
+/// applied.
+pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
+    let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
+    let origin = parse_origin(args)?;
+    let mut spec = read_path(&args.path, home, origin, cli_limits(args))?;
     spec.stop_at_curvature_jumps |= args.stop_at_curvature_jumps;
     if let Some(t) = args.tolerance {
         spec.limits.tolerance = t;
@@ -80,11 +126,16 @@ pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
     if let Some(v) = args.drive_accel {
         spec.limits.drive_accel = v;
     }
-    spec.limits.validate().map_err(|e| anyhow::anyhow!("{}: {e}", args.path))?;
-    if spec.limits.has_drive_limits() && robot.is_none() {
+    check_limits(args, &spec.limits, robot)?;
+    Ok(spec)
+}
+
+fn check_limits(args: &PlanArgs, limits: &Limits, robot: Option<&Robot>) -> Result<()> {
+    limits.validate().map_err(|e| anyhow::anyhow!("{}: {e}", args.path))?;
+    if limits.has_drive_limits() && robot.is_none() {
         bail!("{}: drive limits (--drive-speed, --drive-accel or the path file's) need --robot", args.path);
     }
-    Ok(spec)
+    Ok(())
 }
 
 /// Running peaks of a trajectory: speed, tangential and normal acceleration, omega, alpha.
@@ -128,22 +179,77 @@ fn plural(n: impl Into<u64>, one: &str, many: &str) -> String {
 /// Runs `parakin plan`.
 pub fn run(args: &PlanArgs) -> Result<()> {
     let robot = args.robot.as_deref().map(crate::load_robot).transpose()?;
+    if !(args.scale.is_finite() && args.scale > 0.0) {
+        bail!("--scale must be a positive number, got {}", args.scale);
+    }
+    if is_gcode(&args.path) {
+        return run_gcode(args, robot.as_ref());
+    }
+    if args.scale != 1.0 {
+        bail!("--scale applies to G-code programs; {} is a path file", args.path);
+    }
     let spec = load_path(args, robot.as_ref())?;
     let opts = options(&spec, args.ts, robot.as_ref());
-    let mut checker = robot
-        .as_ref()
-        .map(|r| RobotChecker::new(r, args.ts, RobotCheck { max_condition: args.max_condition }));
+    let segments = spec.segments.iter().cloned().map(Ok);
+    write_plan(args, &spec, opts, segments, robot.as_ref(), &args.path)
+}
+
+/// `parakin plan` on G-code: one reading for every error and the warnings, then the moves
+/// streamed into the planner.
+fn run_gcode(args: &PlanArgs, robot: Option<&Robot>) -> Result<()> {
+    let path = &args.path;
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {path}"))?;
+    let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
+    let limits = cli_limits(args);
+    check_limits(args, &limits, robot)?;
+    let mut gopts = gcode_options(home, parse_origin(args)?, args.scale, limits);
+    gopts.stop_at_curvature_jumps = args.stop_at_curvature_jumps;
+    let report = check(&text, &gopts, robot).map_err(|e| gcode_error(path, &e))?;
+    for w in &report.warnings {
+        eprintln!("parakin: warning: {path}: {w}");
+    }
+    for n in &report.notes {
+        eprintln!("plan: {n}");
+    }
+    let spec = PathSpec {
+        start: gopts.start,
+        limits,
+        segments: Vec::new(),
+        stop_at_curvature_jumps: gopts.stop_at_curvature_jumps,
+    };
+    let opts = options(&spec, args.ts, robot);
+    let segments = Segments::new(&text, gopts).map_err(|e| gcode_error(path, &e))?;
+    write_plan(args, &spec, opts, segments, robot, path)?;
+    eprintln!(
+        "plan: the program's moves at their feeds take {:.6} s (length {:.6} m, {} segments, the approach included), without acceleration",
+        report.feed_time, report.length, report.segments
+    );
+    Ok(())
+}
+
+fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpec>>>(
+    args: &PlanArgs,
+    spec: &PathSpec,
+    opts: PlanOptions,
+    segments: I,
+    robot: Option<&Robot>,
+    path_name: &str,
+) -> Result<()> {
+    let mut checker =
+        robot.map(|r| RobotChecker::new(r, args.ts, RobotCheck { max_condition: args.max_condition }));
     let mut peaks = Peaks::default();
     let mut count: u64 = 0;
     let mut summary = PlanSummary::default();
-    let path_name = args.path.clone();
+    let gcode = is_gcode(path_name);
+    let err = |e: parakin::Error| {
+        if gcode { gcode_error(path_name, &e) } else { anyhow::anyhow!("{path_name}: {e}") }
+    };
     write_atomic(&args.output, |w| {
-        let mut stream = PlanStream::new(spec.segments.iter().cloned().map(Ok), opts.clone())
-            .map_err(|e| anyhow::anyhow!("{path_name}: {e}"))?;
+        let mut stream = PlanStream::new(segments, opts).map_err(err)?;
         writeln!(w, "{}", HEADER.join(","))?;
         for s in stream.by_ref() {
-            let s = s.map_err(|e| anyhow::anyhow!("{path_name}: {e}"))?;
-            if let (Some(c), Some(r)) = (checker.as_mut(), robot.as_ref()) {
+            let s = s.map_err(err)?;
+            if let (Some(c), Some(r)) = (checker.as_mut(), robot) {
                 c.check(&s).map_err(|e| anyhow::anyhow!("{path_name} on robot '{}': {e}", r.name()))?;
             }
             peaks.add(&s);
@@ -157,7 +263,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         summary = stream.summary().clone();
         Ok(())
     })?;
-    report(args, &spec, &summary, &peaks, count, robot.as_ref(), checker.as_ref());
+    report(args, spec, &summary, &peaks, count, robot, checker.as_ref());
     Ok(())
 }
 

@@ -223,7 +223,8 @@ impl<P: Piece> PolyPath<P> {
             let mut s0 = self.table[i * NODES];
             for j in 0..per_piece {
                 let (a, b) = (j as Real / per_piece as Real, (j + 1) as Real / per_piece as Real);
-                let s1 = if j + 1 == per_piece { self.table[(i + 1) * NODES] } else { self.arc_length_at(i, b) };
+                let s1 =
+                    if j + 1 == per_piece { self.table[(i + 1) * NODES] } else { self.arc_length_at(i, b) };
                 out.push((s0, s1, max_kappa(p, a, b)));
                 s0 = s1;
             }

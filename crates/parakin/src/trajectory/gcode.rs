@@ -1,30 +1,100 @@
-//! G-code input (`*.ngc`, `*.gcode`, `*.nc`): G0/G1/G2/G3 in the XY plane (G17) with I/J or R arcs,
-//! F feed, G20/G21 units, G90/G91, comments, line numbers, and the C axis (degrees) as psi.
+//! G-code input (`*.ngc`, `*.gcode`, `*.nc`, `*.tap`): RS274/NGC as LinuxCNC reads it and CAM
+//! programs write it, in the XY plane of a planar robot.
 //!
-//! The syntax is read by the `gcode` crate. Its numbers are `f32`, so each argument's value is
-//! read again, as `f64`, from the source text its span points at: 123.456 mm stays 123.456 mm.
-//! Program coordinates are placed in the robot frame at `origin`. Every move becomes a feed segment
-//! (F in units per minute; G0 at the limits' speed), so the planner chooses the junction speeds.
-//! Arc centres I, J are incremental (relative to the arc's start) in both G90 and G91. Harmless
-//! words (spindle M3/M4/M5 and S, coolant M7/M8/M9, tools T and M6, G94, G40, G49, G80, G54, Z)
-//! are listed as warnings; other unsupported codes are errors with their line number.
+//! The meaning of every code follows the LinuxCNC G-code reference (linuxcnc.org/docs/html/
+//! gcode/g-code.html, m-code.html and overview.html: "Order of Execution", "Modal Groups"); each
+//! arm of the interpreter below names the section it follows.
+//!
+//! **Reading.** Lines are read by a small lexer of our own (the RS274/NGC word grammar: a letter
+//! and a number, spaces ignored anywhere, any case, `( )` and `;` comments, `N` numbers, `%`
+//! delimiters, `/` block delete). The `gcode` crate that read programs before gave messages such
+//! as "Unexpected: s (expected: number)" for `O100 sub` and stopped at the first; here every
+//! word keeps its text, so each message names the line, the word and why, and every error of the
+//! file is collected (the first 20 are listed).
+//!
+//! **What the robot follows**: G0, G1, G2/G3 (I/J or R) with F (units per minute, G94); G17;
+//! G20/G21; G90/G91 and G90.1/G91.1 (arc centres absolute or relative: G91.1, LinuxCNC's
+//! default, unless told); G4 P (a dwell, seconds); G61/G61.1 (exact stop: tolerance 0) and
+//! G64 [P tol] [Q q] (blending within P program units; G64 alone: the path limits' tolerance; Q
+//! merges runs of G1 moves that stay within q of one line, LinuxCNC's naive CAM detector);
+//! G54–G59.3 with G10 L2/L20; G92, G92.1, G92.2, G92.3; G53 (machine coordinates for one move);
+//! G28/G30 (to the robot's home pose, through the given intermediate point, for the given axes);
+//! M0/M1 (a stop); M2/M30 (the end); the C axis (degrees) is psi.
+//!
+//! **What the planar robot does not have**: Z and the other axes (A, B, U, V, W) are tracked,
+//! not followed: a move of them alone leaves the robot still, and each is summarised once (how
+//! many blocks moved it, the first line, its range). Tool, spindle, coolant and other machine
+//! codes (T, M6, S, M3/M4/M5, M7–M9, G40, G43/G49 H, G80, G94, M62–M65, M100+, ...) are accepted
+//! with one summary warning per code (count and first line).
+//!
+//! **What cannot be followed** is an error: arcs in G18/G19 (the plane selection alone is
+//! accepted), cutter compensation G41/G42, inverse-time and per-revolution feeds G93/G95, canned
+//! cycles G73/G76/G81–G89, O-word subroutines and control flow, `#` parameters and `[ ]`
+//! expressions, and words the dialect does not have.
+//!
+//! **Placement**: machine coordinates (program units, after G20/G21) are multiplied by `scale`
+//! and placed with machine (0, 0) at `origin` in the robot frame. The program starts at program
+//! zero; where the robot starts elsewhere (its home pose, or a path file's start), a G0 approach
+//! move goes first: straight to the target of the program's first move if that is an absolute
+//! G0, to program zero otherwise. F is the speed along the placed path (it is not scaled).
 
 use super::geometry::{Geometry, Line, Spiral};
 use super::path::{ARC_TOLERANCE, Limits, Motion, PathSpec, SegmentSpec, Timing};
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, Vector2, perp};
+use crate::model::Robot;
 
 /// Where and how a program is placed and limited.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GcodeOptions {
-    /// The robot-frame position of program (0, 0) \[m\].
+    /// The robot-frame position of machine (0, 0) \[m\].
     pub origin: Vector2<Real>,
-    /// The start pose (where the platform is when the program starts).
+    /// Multiplies program lengths before the placement.
+    pub scale: Real,
+    /// The pose the robot is at when the program starts (its home, or a path file's start).
     pub start: Pose,
-    /// Limits (G0 moves at `limits.speed`).
+    /// The robot's home pose: where G28 and G30 go.
+    pub home: Pose,
+    /// Limits (G0 moves at `limits.speed`; F is capped to it).
     pub limits: Limits,
     /// Stop where the curvature jumps.
     pub stop_at_curvature_jumps: bool,
+}
+
+impl GcodeOptions {
+    /// Program zero at `origin`, the robot starting at `start` (also its home), scale 1.
+    #[must_use]
+    pub fn at(origin: Vector2<Real>, start: Pose, limits: Limits) -> Self {
+        Self { origin, scale: 1.0, start, home: start, limits, stop_at_curvature_jumps: false }
+    }
+}
+
+/// One refusal: the line, and what and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GcodeError {
+    /// Source line, 1-based.
+    pub line: usize,
+    /// "G81: canned cycles cannot be followed (...)".
+    pub message: String,
+}
+
+/// The errors of a program listed at once.
+pub const LISTED_ERRORS: usize = 20;
+
+/// What a reading of the whole program found besides its moves.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GcodeReport {
+    /// One line per ignored code or axis (count and first line), per capped feed, etc.
+    pub warnings: Vec<String>,
+    /// What was added: the approach move.
+    pub notes: Vec<String>,
+    /// Segments the program gives (the approach included).
+    pub segments: usize,
+    /// The program's length in the plane, placed \[m\].
+    pub length: Real,
+    /// The time of its moves at their feeds (capped), without acceleration: length / feed
+    /// summed over the moves, plus the dwells \[s\].
+    pub feed_time: Real,
 }
 
 /// A parsed program: the path and the warnings about what was ignored.
@@ -32,233 +102,24 @@ pub struct GcodeOptions {
 pub struct GcodeProgram {
     /// The path, in the robot frame.
     pub path: PathSpec,
-    /// One line per ignored word, with its line number.
+    /// One line per ignored code or axis (with counts), capped feeds, the approach move.
     pub warnings: Vec<String>,
+    /// The reading's report.
+    pub report: GcodeReport,
 }
 
-fn err(line: usize, message: impl Into<String>) -> Error {
-    Error::Path { place: format!("line {line}"), message: message.into() }
-}
-
-/// One word (letter and value) of a block, its value read as `f64` from the source.
-#[derive(Debug, Clone, Copy)]
-struct Word {
-    letter: char,
-    value: Real,
-}
-
-fn word(
-    src: &str,
-    letter: char,
-    value: &::gcode::Value,
-    span: ::gcode::core::Span,
-    line: usize,
-) -> Result<Word> {
-    match value {
-        ::gcode::Value::Literal(f) => {
-            let text = src.get(span.start..span.start + span.length).unwrap_or("");
-            let digits = text.trim_start().get(1..).unwrap_or("").trim();
-            let v = digits.parse::<Real>().unwrap_or(*f as Real);
-            if !v.is_finite() {
-                return Err(err(line, format!("{letter} is not a finite number")));
-            }
-            Ok(Word { letter: letter.to_ascii_uppercase(), value: v })
-        }
-        ::gcode::Value::Variable(v) => Err(err(line, format!("parameters are not supported ({letter}{v})"))),
-        _ => Err(err(line, format!("unsupported value of {letter}"))),
+fn program_error(errors: &[GcodeError], more: usize) -> Error {
+    let mut message: Vec<String> = errors.iter().map(|e| format!("line {}: {}", e.line, e.message)).collect();
+    if more > 0 {
+        message.push(format!("... and {more} more"));
     }
+    Error::Program { count: errors.len() + more, message: message.join("\n") }
 }
 
-/// Rejects code numbers (G, M, T) with more than five digits before the point: the `gcode`
-/// crate's number type overflows on them (found by fuzzing).
-fn check_code_numbers(src: &str) -> Result<()> {
-    for (i, line) in src.lines().enumerate() {
-        // outside comments: before `;`, and not inside parentheses
-        let code = line.split(';').next().unwrap_or("");
-        let mut depth = 0;
-        let b: Vec<u8> = code
-            .bytes()
-            .filter(|c| {
-                match c {
-                    b'(' => depth += 1,
-                    b')' => depth = (depth - 1).max(0),
-                    _ => return depth == 0,
-                }
-                false
-            })
-            .collect();
-        for (k, c) in b.iter().enumerate() {
-            if matches!(c.to_ascii_uppercase(), b'G' | b'M' | b'T') {
-                let digits =
-                    b[k + 1..].iter().skip_while(|c| **c == b' ').take_while(|c| c.is_ascii_digit()).count();
-                if digits > 5 {
-                    return Err(err(i + 1, format!("the code number after {} is too long", *c as char)));
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Parses a program into a path.
+/// Parses a whole program into a path (both readings: first every error, then the moves).
 pub fn parse(src: &str, options: &GcodeOptions) -> Result<GcodeProgram> {
-    check_code_numbers(src)?;
-    // The parser should not panic; should it anyway on some input, that is an error here.
-    let parsed = std::panic::catch_unwind(|| ::gcode::parse(src))
-        .map_err(|_| err(1, "the G-code parser failed on this program"))?;
-    let program = parsed.map_err(|d| {
-        let first = d.iter().next();
-        let line = first.map_or(1, |x| x.span.line + 1);
-        err(line, first.map_or_else(|| "cannot be parsed".to_string(), |x| x.kind.to_string()))
-    })?;
-    options.limits.validate()?;
-    let mut warnings = Vec::new();
-    let mut segments = Vec::new();
-    let mut scale = 1e-3; // G21: millimetres
-    let mut absolute = true;
-    let mut motion: Option<u32> = None;
-    let mut feed: Option<Real> = None; // [m/s]
-    let mut pos = options.start.xy();
-    let mut psi = options.start.z;
-    'blocks: for block in &program.blocks {
-        let line = block.span.line + 1;
-        let mut words: Vec<Word> = Vec::new();
-        let mut gs: Vec<(u32, Option<u32>)> = Vec::new();
-        let mut ms: Vec<u32> = Vec::new();
-        for code in &block.codes {
-            match code {
-                ::gcode::Code::General(g) => {
-                    gs.push((g.number.major(), g.number.minor().map(|m| m.get())));
-                    for a in &g.args {
-                        words.push(word(src, a.letter, &a.value, a.span, line)?);
-                    }
-                }
-                ::gcode::Code::Miscellaneous(m) => {
-                    ms.push(m.number.major());
-                    for a in &m.args {
-                        words.push(word(src, a.letter, &a.value, a.span, line)?);
-                    }
-                }
-                ::gcode::Code::ToolChange(t) => {
-                    warnings.push(format!("line {line}: tool T{} ignored", t.number.major()));
-                    for a in &t.args {
-                        words.push(word(src, a.letter, &a.value, a.span, line)?);
-                    }
-                }
-                _ => return Err(err(line, "unsupported code")),
-            }
-        }
-        for w in &block.word_addresses {
-            words.push(word(src, w.letter, &w.value, w.span, line)?);
-        }
-        for &(g, minor) in &gs {
-            match (g, minor) {
-                (0..=3, None) => motion = Some(g),
-                (17, None) => {}
-                (18 | 19, None) => {
-                    return Err(err(
-                        line,
-                        format!("G{g} selects another plane: only the XY plane (G17) is supported"),
-                    ));
-                }
-                (20, None) => scale = 0.0254,
-                (21, None) => scale = 1e-3,
-                (90, None) => absolute = true,
-                (91, None) => absolute = false,
-                (94, None) | (40, None) | (49, None) | (80, None) | (54, None) => {
-                    warnings.push(format!("line {line}: G{g} ignored"));
-                }
-                (g, Some(m)) => return Err(err(line, format!("unsupported G-code G{g}.{m}"))),
-                (g, None) => return Err(err(line, format!("unsupported G-code G{g}"))),
-            }
-        }
-        for &m in &ms {
-            match m {
-                2 | 30 => {
-                    break 'blocks;
-                }
-                3..=9 => warnings.push(format!("line {line}: M{m} (spindle, tool or coolant) ignored")),
-                _ => return Err(err(line, format!("unsupported M-code M{m}"))),
-            }
-        }
-        let get = |c: char| words.iter().rev().find(|w| w.letter == c).map(|w| w.value);
-        for w in &words {
-            match w.letter {
-                'X' | 'Y' | 'C' | 'I' | 'J' | 'R' | 'F' => {}
-                'S' => warnings.push(format!("line {line}: spindle speed S ignored")),
-                'Z' => warnings.push(format!("line {line}: Z ignored (a planar robot)")),
-                other => return Err(err(line, format!("unsupported word {other}"))),
-            }
-        }
-        if let Some(f) = get('F') {
-            if !(f > 0.0) {
-                return Err(err(line, format!("feed F must be positive, got {f}")));
-            }
-            feed = Some(f * scale / 60.0);
-        }
-        let (x, y, c) = (get('X'), get('Y'), get('C'));
-        let (i, j, r) = (get('I'), get('J'), get('R'));
-        let moves = x.is_some() || y.is_some() || c.is_some() || i.is_some() || j.is_some() || r.is_some();
-        if !moves {
-            continue;
-        }
-        let Some(mode) = motion else {
-            return Err(err(line, "coordinates without a motion mode (G0, G1, G2 or G3)"));
-        };
-        let target = |axis: Option<Real>, current: Real, origin: Real| match axis {
-            None => current,
-            Some(v) if absolute => origin + v * scale,
-            Some(v) => current + v * scale,
-        };
-        let end = Vector2::new(target(x, pos.x, options.origin.x), target(y, pos.y, options.origin.y));
-        let psi_end = match c {
-            None => psi,
-            Some(deg) if absolute => deg.to_radians(),
-            Some(deg) => psi + deg.to_radians(),
-        };
-        let speed = if mode == 0 {
-            options.limits.speed
-        } else {
-            feed.ok_or_else(|| err(line, format!("G{mode} without a feed rate F")))?
-        };
-        let geometry = match mode {
-            0 | 1 => {
-                if i.is_some() || j.is_some() || r.is_some() {
-                    return Err(err(line, format!("I, J or R on a straight move G{mode}")));
-                }
-                if (end - pos).norm() <= 1e-12 && (psi_end - psi).abs() <= 1e-15 {
-                    continue;
-                }
-                Geometry::Line(Line::new(pos, end))
-            }
-            _ => {
-                let ccw = mode == 3;
-                let center = match (i.is_some() || j.is_some(), r) {
-                    (true, Some(_)) => return Err(err(line, "an arc takes I/J or R, not both")),
-                    (true, None) => pos + Vector2::new(i.unwrap_or(0.0), j.unwrap_or(0.0)) * scale,
-                    (false, Some(r)) => radius_center(pos, end, r * scale, ccw).map_err(|m| err(line, m))?,
-                    (false, None) => return Err(err(line, format!("G{mode} needs I/J or R"))),
-                };
-                Geometry::Spiral(
-                    Spiral::arc(pos, center, end, ccw, ARC_TOLERANCE)
-                        .map_err(|e| err(line, e.to_string()))?,
-                )
-            }
-        };
-        segments.push(SegmentSpec {
-            geometry,
-            psi_end,
-            timing: Timing::Feed { speed },
-            place: format!("line {line} (G{mode})"),
-            line,
-            motion: if mode == 0 { Motion::Rapid } else { Motion::Feed },
-        });
-        pos = end;
-        psi = psi_end;
-    }
-    if segments.is_empty() {
-        return Err(err(1, "the program has no motion"));
-    }
+    let report = check(src, options, None)?;
+    let segments = Segments::new(src, *options)?.collect::<Result<Vec<_>>>()?;
     Ok(GcodeProgram {
         path: PathSpec {
             start: options.start,
@@ -266,8 +127,993 @@ pub fn parse(src: &str, options: &GcodeOptions) -> Result<GcodeProgram> {
             segments,
             stop_at_curvature_jumps: options.stop_at_curvature_jumps,
         },
-        warnings,
+        warnings: report.warnings.iter().chain(&report.notes).cloned().collect(),
+        report,
     })
+}
+
+/// Reads the whole program once: every error (the first [`LISTED_ERRORS`] listed, each with its
+/// line), the summary warnings, and — with a robot — the first program line whose toolpath
+/// leaves the robot's reach.
+pub fn check(src: &str, options: &GcodeOptions, robot: Option<&Robot>) -> Result<GcodeReport> {
+    let mut it = Segments::new(src, *options)?;
+    let mut report = GcodeReport::default();
+    let mut errors = Vec::new();
+    let mut more = 0;
+    let mut reach: Option<Error> = None;
+    while let Some(item) = it.next_item() {
+        match item {
+            Err(e) => {
+                if errors.len() < LISTED_ERRORS {
+                    errors.push(e);
+                } else {
+                    more += 1;
+                }
+            }
+            Ok(seg) => {
+                report.segments += 1;
+                let l = seg.geometry.length();
+                report.length += l;
+                report.feed_time += match seg.timing {
+                    Timing::Feed { speed } => l / speed,
+                    Timing::Dwell { seconds } => seconds,
+                    Timing::Explicit { .. } => 0.0,
+                };
+                if let (Some(r), None) = (robot, &reach) {
+                    reach = reach_error(r, &seg, options);
+                }
+            }
+        }
+    }
+    if !errors.is_empty() {
+        return Err(program_error(&errors, more));
+    }
+    if report.segments == 0 {
+        return Err(Error::Path { place: "program".into(), message: "has no motion in the plane".into() });
+    }
+    if let Some(e) = reach {
+        return Err(e);
+    }
+    report.warnings = it.summary();
+    report.notes = it.notes.clone();
+    Ok(report)
+}
+
+/// The first point of `seg` out of the robot's reach (checked at the ends and 15 points between,
+/// at the segment's end orientation), as an error naming the line, the margin and what to do.
+fn reach_error(robot: &Robot, seg: &SegmentSpec, options: &GcodeOptions) -> Option<Error> {
+    let g = &seg.geometry;
+    let l = g.length();
+    for j in 0..=16 {
+        let p = g.frame(l * j as Real / 16.0).point;
+        let pose = Pose::new(p.x, p.y, seg.psi_end);
+        if let Err(e) = crate::kinematics::inverse_kinematics(robot, &pose) {
+            let margin = match &e {
+                Error::Unreachable { leg, shortfall, side, .. } => format!(
+                    "leg {leg} would need {:.3} mm {} its arm range",
+                    shortfall * 1e3,
+                    if *side == "beyond" { "more than" } else { "less than" }
+                ),
+                other => other.to_string(),
+            };
+            return Some(Error::Path {
+                place: format!("line {}", seg.line),
+                message: format!(
+                    "the toolpath leaves the robot's workspace at ({:.6}, {:.6}) m: {margin}; place the part with --origin X,Y (now {}, {}) or shrink it with --scale (now {}); `parakin workspace --path` draws the placed part on the reachable region",
+                    p.x, p.y, options.origin.x, options.origin.y, options.scale
+                ),
+            });
+        }
+    }
+    None
+}
+
+// ---------------------------------------------------------------------------------------------
+// The lexer
+
+/// One word of a block: its letter, value and text as written.
+#[derive(Debug, Clone)]
+struct Word<'a> {
+    letter: char,
+    value: Real,
+    text: &'a str,
+}
+
+/// The words of one line, or why it cannot be read. `None`: nothing to do (empty, a comment, a
+/// deleted block, `%`).
+fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
+    let trimmed = line.trim_start();
+    // Block delete (LinuxCNC overview, "Block Delete"): a line starting with `/` is skipped, as
+    // with the block-delete switch on.
+    if trimmed.starts_with('/') || trimmed.starts_with('%') {
+        return Ok(None);
+    }
+    let bytes = line.as_bytes();
+    let mut words = Vec::new();
+    let mut i = 0;
+    while i < bytes.len() {
+        let c = bytes[i] as char;
+        match c {
+            ' ' | '\t' | '\r' => i += 1,
+            ';' => break,
+            '(' => {
+                // Comments do not nest in RS274/NGC, but CAM output (Estlcam) writes
+                // "(Drill, 0.5mm (R))": the comment ends where its parentheses balance.
+                let mut depth = 0;
+                let mut end = None;
+                for (k, ch) in line[i..].char_indices() {
+                    match ch {
+                        '(' => depth += 1,
+                        ')' => {
+                            depth -= 1;
+                            if depth == 0 {
+                                end = Some(k);
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                match end {
+                    Some(e) => i += e + 1,
+                    None => {
+                        return Err(format!(
+                            "`{}`: a comment that is not closed on its line",
+                            line[i..].trim_end()
+                        ));
+                    }
+                }
+            }
+            ')' => return Err("`)` closes a comment that was not opened".into()),
+            '#' => {
+                let end = line[i..].find([';', '(']).map_or(line.len(), |e| i + e);
+                return Err(format!(
+                    "`{}`: # parameters and expressions cannot be followed (write the numbers out)",
+                    line[i..end].trim()
+                ));
+            }
+            '[' => {
+                return Err(format!(
+                    "`{}`: [ ] expressions cannot be followed (write the numbers out)",
+                    line[i..].trim_end()
+                ));
+            }
+            c if c.is_ascii_alphabetic() => {
+                let letter = c.to_ascii_uppercase();
+                let start = i;
+                i += 1;
+                if letter == 'O' {
+                    let end = line[i..].find([';', '(']).map_or(line.len(), |e| i + e);
+                    return Err(format!(
+                        "`{}`: O-word subroutines and control flow cannot be followed (expand them into moves)",
+                        line[start..end].trim()
+                    ));
+                }
+                // the number: spaces are allowed anywhere inside it (RS274/NGC)
+                let mut digits = String::new();
+                while i < bytes.len() {
+                    let d = bytes[i] as char;
+                    if d == ' ' || d == '\t' {
+                        i += 1;
+                    } else if d.is_ascii_digit() || d == '.' || ((d == '-' || d == '+') && digits.is_empty())
+                    {
+                        digits.push(d);
+                        i += 1;
+                    } else {
+                        break;
+                    }
+                }
+                let text = line[start..i].trim_end();
+                if i < bytes.len() && (bytes[i] == b'#' || bytes[i] == b'[') {
+                    // the word as written: through its balanced brackets, or to the next space
+                    let mut depth = 0;
+                    let mut end = line.len();
+                    for (k, ch) in line[i..].char_indices() {
+                        match ch {
+                            '[' => depth += 1,
+                            ']' => {
+                                depth -= 1;
+                                if depth == 0 {
+                                    end = i + k + 1;
+                                    break;
+                                }
+                            }
+                            ' ' | '\t' | ';' | '(' if depth == 0 => {
+                                end = i + k;
+                                break;
+                            }
+                            _ => {}
+                        }
+                    }
+                    return Err(format!(
+                        "`{}`: # parameters and [ ] expressions cannot be followed (write the numbers out)",
+                        &line[start..end]
+                    ));
+                }
+                let value: Real =
+                    digits.parse().map_err(|_| format!("`{text}`: {letter} needs a number after it"))?;
+                if !value.is_finite() {
+                    return Err(format!("`{text}`: not a finite number"));
+                }
+                words.push(Word { letter, value, text });
+            }
+            other => return Err(format!("`{other}` is not a word of G-code here")),
+        }
+    }
+    Ok(if words.is_empty() { None } else { Some(words) })
+}
+
+// ---------------------------------------------------------------------------------------------
+// The interpreter
+
+/// An axis the robot does not have, tracked: blocks that moved it, the first line, its range.
+#[derive(Debug, Clone, Copy)]
+struct Tracked {
+    value: Real,
+    blocks: usize,
+    first: usize,
+    lo: Real,
+    hi: Real,
+}
+
+/// A code accepted without effect: how often, and where first.
+#[derive(Debug, Clone)]
+struct Ignored {
+    code: String,
+    what: &'static str,
+    count: usize,
+    first: usize,
+}
+
+/// A run of G1 lines being merged (G64 Q).
+#[derive(Debug, Clone)]
+struct Run {
+    start: Vector2<Real>,
+    points: Vec<Vector2<Real>>,
+    line: usize,
+    speed: Real,
+    tolerance: Option<Real>,
+}
+
+/// The program read block by block as a stream of segments (in the robot frame, starting where
+/// the robot is). Errors come as they are met; [`check`] collects them all first.
+#[derive(Debug)]
+pub struct Segments<'a> {
+    lines: core::iter::Enumerate<core::str::Lines<'a>>,
+    opt: GcodeOptions,
+    // modal state
+    units: Real,
+    absolute: bool,
+    arc_absolute: bool,
+    motion: Option<u32>,
+    plane: u32,
+    feed: Option<Real>,
+    coord: usize,
+    offsets: [Vector2<Real>; 9],
+    g92: Vector2<Real>,
+    g92_saved: Vector2<Real>,
+    /// Machine position (program units times `units`, before scale and placement) \[m\].
+    pos: Vector2<Real>,
+    psi: Real,
+    tolerance: Option<Real>,
+    naive: Option<Real>,
+    // bookkeeping
+    tracked: [Option<Tracked>; 6],
+    ignored: Vec<Ignored>,
+    capped: Option<(usize, Real, usize)>,
+    notes: Vec<String>,
+    queue: std::collections::VecDeque<SegmentSpec>,
+    run: Option<Run>,
+    started: bool,
+    ended: bool,
+    at: Vector2<Real>,
+    at_psi: Real,
+}
+
+/// The axes tracked but not followed.
+const OTHER_AXES: [char; 6] = ['Z', 'A', 'B', 'U', 'V', 'W'];
+
+impl<'a> Segments<'a> {
+    /// The reader of `src` with `options`.
+    pub fn new(src: &'a str, options: GcodeOptions) -> Result<Self> {
+        options.limits.validate()?;
+        if !(options.scale.is_finite() && options.scale > 0.0) {
+            return Err(Error::InvalidOption(format!("--scale must be positive, got {}", options.scale)));
+        }
+        if !options
+            .origin
+            .iter()
+            .chain(options.start.iter())
+            .chain(options.home.iter())
+            .all(|v| v.is_finite())
+        {
+            return Err(Error::InvalidOption("the origin and the start pose must be finite".into()));
+        }
+        Ok(Self {
+            lines: src.lines().enumerate(),
+            opt: options,
+            units: 1e-3,
+            absolute: true,
+            arc_absolute: false,
+            motion: None,
+            plane: 17,
+            feed: None,
+            coord: 0,
+            offsets: [Vector2::zeros(); 9],
+            g92: Vector2::zeros(),
+            g92_saved: Vector2::zeros(),
+            pos: Vector2::zeros(),
+            psi: options.start.z,
+            tolerance: None,
+            naive: None,
+            tracked: [None; 6],
+            ignored: Vec::new(),
+            capped: None,
+            notes: Vec::new(),
+            queue: std::collections::VecDeque::new(),
+            run: None,
+            started: false,
+            ended: false,
+            at: options.start.xy(),
+            at_psi: options.start.z,
+        })
+    }
+
+    /// The robot-frame point of machine position `p`.
+    fn place(&self, p: &Vector2<Real>) -> Vector2<Real> {
+        self.opt.origin + p * self.opt.scale
+    }
+
+    fn offset(&self) -> Vector2<Real> {
+        self.offsets[self.coord] + self.g92
+    }
+
+    /// The summary warnings: one per ignored code and per tracked axis, and the capped feed.
+    #[must_use]
+    pub fn summary(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (k, t) in self.tracked.iter().enumerate() {
+            if let Some(t) = t {
+                out.push(format!(
+                    "{} moved in {} block{} (first at line {}, from {} to {} program units): not an axis of the planar robot, its moves take no time here",
+                    OTHER_AXES[k],
+                    t.blocks,
+                    if t.blocks == 1 { "" } else { "s" },
+                    t.first,
+                    fmt_num(t.lo),
+                    fmt_num(t.hi)
+                ));
+            }
+        }
+        for i in &self.ignored {
+            out.push(format!(
+                "{} ({}) in {} block{}, first at line {}: ignored",
+                i.code,
+                i.what,
+                i.count,
+                if i.count == 1 { "" } else { "s" },
+                i.first
+            ));
+        }
+        if let Some((line, f, n)) = self.capped {
+            out.push(format!(
+                "line {line}: F is {} m/s, above the speed limit {} m/s: capped to it ({n} block{} in all)",
+                fmt_num(f),
+                fmt_num(self.opt.limits.speed),
+                if n == 1 { "" } else { "s" }
+            ));
+        }
+        out
+    }
+
+    fn ignore(&mut self, code: String, what: &'static str, line: usize) {
+        match self.ignored.iter_mut().find(|i| i.code == code) {
+            Some(i) => i.count += 1,
+            None => self.ignored.push(Ignored { code, what, count: 1, first: line }),
+        }
+    }
+
+    /// The next segment or error.
+    fn next_item(&mut self) -> Option<core::result::Result<SegmentSpec, GcodeError>> {
+        loop {
+            if let Some(s) = self.queue.pop_front() {
+                return Some(Ok(s));
+            }
+            if self.ended {
+                return None;
+            }
+            let Some((i, text)) = self.lines.next() else {
+                self.ended = true;
+                self.flush_run();
+                continue;
+            };
+            let line = i + 1;
+            if let Err(message) = self.block(text, line) {
+                return Some(Err(GcodeError { line, message }));
+            }
+        }
+    }
+
+    /// Interprets one block, in LinuxCNC's order of execution (overview, "G-code Order of
+    /// Execution").
+    fn block(&mut self, text: &str, line: usize) -> core::result::Result<(), String> {
+        let Some(words) = lex(text)? else {
+            return Ok(());
+        };
+        let mut gs: Vec<(u32, u32, &str)> = Vec::new();
+        let mut ms: Vec<(u32, &str)> = Vec::new();
+        let mut val: [Option<Real>; 26] = [None; 26];
+        let mut texts: [&str; 26] = [""; 26];
+        for w in &words {
+            match w.letter {
+                'N' => {}
+                'G' | 'M' => {
+                    let whole = w.value.trunc();
+                    let digits = w.text.chars().filter(char::is_ascii_digit).count();
+                    if w.value < 0.0 || digits > 5 {
+                        return Err(format!("the code number after {} is too long", w.letter));
+                    }
+                    let minor = ((w.value - whole) * 10.0).round() as u32;
+                    if w.letter == 'G' {
+                        gs.push((whole as u32, minor, w.text));
+                    } else {
+                        ms.push((whole as u32, w.text));
+                    }
+                }
+                l => {
+                    let k = (l as u8 - b'A') as usize;
+                    if val[k].is_some() {
+                        return Err(format!("`{}`: {l} is given twice in the block", w.text));
+                    }
+                    val[k] = Some(w.value);
+                    texts[k] = w.text;
+                }
+            }
+        }
+        let get = |c: char| val[(c as u8 - b'A') as usize];
+        let text_of = |c: char| texts[(c as u8 - b'A') as usize];
+        for (k, v) in val.iter().enumerate() {
+            let letter = (b'A' + k as u8) as char;
+            if v.is_some() && !"XYZABCUVWIJKRFSTPQLHDE".contains(letter) {
+                return Err(format!("`{}`: the word {letter} is not part of the dialect", texts[k]));
+            }
+        }
+        if get('E').is_some() {
+            return Err(format!(
+                "`{}`: E (an extruder) cannot be followed: this reads milling and plotting programs",
+                text_of('E')
+            ));
+        }
+        // Codes that cannot be followed, whatever else the block says.
+        for &(g, minor, t) in &gs {
+            let why = match (g, minor) {
+                (41 | 42, _) => {
+                    Some("cutter radius compensation cannot be followed (program the tool's centre path)")
+                }
+                (93, 0) => Some("inverse-time feed (G93) cannot be followed: only units per minute (G94)"),
+                (95, 0) => Some("feed per revolution (G95) cannot be followed: only units per minute (G94)"),
+                (73 | 76 | 81..=89, 0) => {
+                    Some("canned cycles cannot be followed (a planar robot has no drilling axis)")
+                }
+                (33 | 38 | 7 | 8 | 96 | 5, _) => Some("is not a code of the planar dialect"),
+                _ => None,
+            };
+            if let Some(why) = why {
+                return Err(format!("`{t}`: {why}"));
+            }
+        }
+        // 2–10: feed mode, F, S, T, M6, spindle, coolant, overrides (m-code.html, g-code.html)
+        if let Some(f) = get('F') {
+            if !(f > 0.0) {
+                return Err(format!("`{}`: the feed must be positive", text_of('F')));
+            }
+            let speed = f * self.units / 60.0; // units per minute (G94)
+            if speed > self.opt.limits.speed {
+                self.capped = Some(match self.capped {
+                    None => (line, speed, 1),
+                    Some((l, s, n)) => (l, s, n + 1),
+                });
+            }
+            self.feed = Some(speed.min(self.opt.limits.speed));
+        }
+        if get('S').is_some() {
+            self.ignore("S".into(), "spindle speed", line);
+        }
+        if get('T').is_some() {
+            self.ignore("T".into(), "tool select", line);
+        }
+        if get('H').is_some() && !gs.iter().any(|g| g.0 == 43) {
+            self.ignore("H".into(), "tool length offset number", line);
+        }
+        if get('D').is_some() {
+            self.ignore("D".into(), "cutter radius number", line);
+        }
+        let mut stop_after: Option<u32> = None;
+        for &(m, t) in &ms {
+            let what = match m {
+                0 | 1 => {
+                    stop_after = Some(m);
+                    continue;
+                }
+                2 | 30 => {
+                    stop_after = Some(m);
+                    continue;
+                }
+                3 | 4 => "spindle on",
+                5 => "spindle stop",
+                6 => "tool change",
+                7 | 8 => "coolant on",
+                9 => "coolant off",
+                48..=53 => "override switches",
+                60 => "pallet change pause",
+                61 => "set current tool",
+                62..=68 => "digital or analog output",
+                70..=73 => "modal state save and restore",
+                100..=199 => "user-defined M code",
+                300.. => "machine-specific M code",
+                _ => return Err(format!("`{t}`: unknown M code")),
+            };
+            self.ignore(format!("M{m}"), what, line);
+        }
+        // 11: dwell (g-code.html#gcode:g4)
+        let mut non_modal: Option<(u32, u32, &str)> = None;
+        for &(g, minor, t) in &gs {
+            match (g, minor) {
+                (0..=3, 0) => self.motion = Some(g),
+                (80, 0) => {
+                    self.motion = None;
+                    self.ignore("G80".into(), "cancel canned cycle", line);
+                }
+                (4, 0) | (10, 0) | (28, 0) | (30, 0) | (53, 0) | (92, 0) => {
+                    if non_modal.is_some() && g != 53 {
+                        return Err(format!("`{t}`: two codes of the non-modal group in one block"));
+                    }
+                    if g != 53 {
+                        non_modal = Some((g, minor, t));
+                    }
+                }
+                (28 | 30, 1) => self.ignore(
+                    format!("G{g}.1"),
+                    "store the home position (G28/G30 go to the robot's home pose)",
+                    line,
+                ),
+                (92, 1) => {
+                    self.g92 = Vector2::zeros();
+                    self.g92_saved = Vector2::zeros();
+                }
+                (92, 2) => self.g92 = Vector2::zeros(),
+                (92, 3) => self.g92 = self.g92_saved,
+                (17, 0) => self.plane = 17,
+                (18, 0) | (19, 0) => {
+                    self.plane = g;
+                    self.ignore(format!("G{g}"), "plane selection (arcs are followed only in G17)", line);
+                }
+                (20, 0) => self.units = 0.0254,
+                (21, 0) => self.units = 1e-3,
+                (40, 0) => self.ignore("G40".into(), "cutter compensation off", line),
+                (43, _) | (49, 0) => self.ignore(
+                    format!("G{g}{}", if minor > 0 { format!(".{minor}") } else { String::new() }),
+                    "tool length offset",
+                    line,
+                ),
+                (54..=59, 0) => self.coord = (g - 54) as usize,
+                (59, 1..=3) => self.coord = 5 + minor as usize,
+                (61, 0 | 1) => self.tolerance = Some(0.0),
+                (64, 0) => {
+                    // g-code.html#gcode:g64: P the tolerance, Q the naive CAM detector
+                    self.tolerance = get('P').map(|p| p.abs() * self.units * self.opt.scale);
+                    self.naive = get('Q').map(|q| q.abs() * self.units * self.opt.scale).filter(|q| *q > 0.0);
+                    if get('P').is_none() {
+                        self.tolerance = None;
+                    }
+                }
+                (90, 0) => self.absolute = true,
+                (91, 0) => self.absolute = false,
+                (90, 1) => self.arc_absolute = true,
+                (91, 1) => self.arc_absolute = false,
+                (94, 0) => self.ignore("G94".into(), "units-per-minute feed mode, the one followed", line),
+                (97, 0) => self.ignore("G97".into(), "spindle RPM mode", line),
+                (98 | 99, 0) => self.ignore(format!("G{g}"), "canned cycle return level", line),
+                (g, m) => {
+                    return Err(format!(
+                        "`{t}`: unknown G code G{g}{}",
+                        if m > 0 { format!(".{m}") } else { String::new() }
+                    ));
+                }
+            }
+        }
+        let machine = gs.iter().any(|g| g.0 == 53 && g.1 == 0);
+        let axes_given = "XYCZABUVW".chars().any(|c| get(c).is_some());
+        // 20: home, coordinate data, offsets (the non-modal group)
+        if let Some((g, _, t)) = non_modal {
+            match g {
+                4 => {
+                    // G4 P: dwell P seconds
+                    let p = get('P').ok_or_else(|| format!("`{t}`: a dwell needs P (seconds)"))?;
+                    if !(p >= 0.0) {
+                        return Err(format!("`{t}`: the dwell P must not be negative"));
+                    }
+                    self.push_dwell(p, line);
+                }
+                10 => self.g10(&get, t, line)?,
+                28 | 30 => {
+                    // g-code.html#gcode:g28-g28.1: to the intermediate point of the given axes,
+                    // then home for those axes (all of them if none is given)
+                    let xy_given = get('X').is_some() || get('Y').is_some();
+                    if xy_given {
+                        let mid = self.target(get('X'), get('Y'), false);
+                        self.push_line(mid, self.psi, Motion::Rapid, self.opt.limits.speed, line, t)?;
+                    }
+                    self.track_axes(&get, line);
+                    if xy_given || !axes_given {
+                        let home = (self.opt.home.xy() - self.opt.origin) / self.opt.scale;
+                        let psi = if get('C').is_some() || !axes_given { self.opt.home.z } else { self.psi };
+                        self.push_line(home, psi, Motion::Rapid, self.opt.limits.speed, line, t)?;
+                    }
+                    return self.finish_block(stop_after, line);
+                }
+                92 => {
+                    // G92: the current point gets the given coordinates
+                    let cur = self.pos - self.offsets[self.coord];
+                    if let Some(x) = get('X') {
+                        self.g92.x = cur.x - x * self.units;
+                    }
+                    if let Some(y) = get('Y') {
+                        self.g92.y = cur.y - y * self.units;
+                    }
+                    self.g92_saved = self.g92;
+                    return self.finish_block(stop_after, line);
+                }
+                _ => {}
+            }
+            if g == 10 {
+                return self.finish_block(stop_after, line);
+            }
+        }
+        // 21: motion
+        let arc_words = get('I').is_some() || get('J').is_some() || get('R').is_some();
+        let plane_axes = get('X').is_some() || get('Y').is_some() || get('C').is_some();
+        if plane_axes || arc_words {
+            let Some(mode) = self.motion else {
+                return Err(format!(
+                    "`{}`: coordinates without a motion mode (G0, G1, G2 or G3)",
+                    words.iter().find(|w| "XYCIJR".contains(w.letter)).map_or("", |w| w.text)
+                ));
+            };
+            if machine && !self.absolute {
+                return Err("`G53`: machine coordinates need absolute distances (G90)".into());
+            }
+            let end = self.target(get('X'), get('Y'), machine);
+            let psi_end = match get('C') {
+                None => self.psi,
+                Some(deg) if self.absolute => deg.to_radians(),
+                Some(deg) => self.psi + deg.to_radians(),
+            };
+            let mode_text = gs.iter().find(|g| g.0 <= 3).map_or(format!("G{mode}"), |g| g.2.to_string());
+            match mode {
+                0 | 1 => {
+                    if arc_words {
+                        return Err(format!("`{mode_text}`: I, J or R on a straight move"));
+                    }
+                    let (motion, speed) = if mode == 0 {
+                        (Motion::Rapid, self.opt.limits.speed)
+                    } else {
+                        (
+                            Motion::Feed,
+                            self.feed.ok_or_else(|| format!("`{mode_text}`: G1 without a feed rate F"))?,
+                        )
+                    };
+                    self.push_line(end, psi_end, motion, speed, line, &mode_text)?;
+                }
+                _ => {
+                    if self.plane != 17 {
+                        return Err(format!(
+                            "`{mode_text}`: an arc in the {} plane (G{}) cannot be followed: only XY-plane arcs (G17)",
+                            if self.plane == 18 { "XZ" } else { "YZ" },
+                            self.plane
+                        ));
+                    }
+                    let speed =
+                        self.feed.ok_or_else(|| format!("`{mode_text}`: G{mode} without a feed rate F"))?;
+                    self.push_arc(end, psi_end, mode == 3, &get, speed, line, &mode_text)?;
+                }
+            }
+        }
+        self.track_axes(&get, line);
+        self.finish_block(stop_after, line)
+    }
+
+    fn finish_block(&mut self, stop_after: Option<u32>, line: usize) -> core::result::Result<(), String> {
+        match stop_after {
+            // m-code.html#mcode:m0-m1: a program stop (M1 optional: taken)
+            Some(0 | 1) => self.push_dwell(0.0, line),
+            // m-code.html#mcode:m2-m30: the end
+            Some(_) => {
+                self.flush_run();
+                self.ended = true;
+            }
+            None => {}
+        }
+        Ok(())
+    }
+
+    /// G10 L2 / L20 (g-code.html#gcode:g10-l2, #gcode:g10-l20).
+    fn g10(
+        &mut self,
+        get: &dyn Fn(char) -> Option<Real>,
+        t: &str,
+        line: usize,
+    ) -> core::result::Result<(), String> {
+        let l = get('L').ok_or_else(|| format!("`{t}`: G10 needs L (2 or 20 set a work offset)"))?;
+        if l == 1.0 || l == 10.0 || l == 11.0 {
+            self.ignore(format!("G10 L{l}"), "tool table", line);
+            return Ok(());
+        }
+        if l != 2.0 && l != 20.0 {
+            return Err(format!("`{t}` L{l}: only G10 L2 and L20 (work offsets) can be followed"));
+        }
+        if get('R').is_some_and(|r| r != 0.0) {
+            return Err(format!("`{t}` R: rotated coordinate systems cannot be followed"));
+        }
+        let p = get('P').unwrap_or(0.0);
+        if !((0.0..=9.0).contains(&p) && p.fract() == 0.0) {
+            return Err(format!("`{t}` P{p}: the coordinate system must be 0 (the current one) to 9"));
+        }
+        let k = if p == 0.0 { self.coord } else { p as usize - 1 };
+        let cur = self.pos - self.g92;
+        for (axis, c) in [('X', 0), ('Y', 1)] {
+            if let Some(v) = get(axis) {
+                self.offsets[k][c] = if l == 2.0 { v * self.units } else { cur[c] - v * self.units };
+            }
+        }
+        Ok(())
+    }
+
+    /// The machine position of a move's end from its X, Y words.
+    fn target(&self, x: Option<Real>, y: Option<Real>, machine: bool) -> Vector2<Real> {
+        let off = if machine { Vector2::zeros() } else { self.offset() };
+        let axis = |v: Option<Real>, c: usize| match v {
+            None => self.pos[c],
+            Some(v) if self.absolute || machine => off[c] + v * self.units,
+            Some(v) => self.pos[c] + v * self.units,
+        };
+        Vector2::new(axis(x, 0), axis(y, 1))
+    }
+
+    fn track_axes(&mut self, get: &dyn Fn(char) -> Option<Real>, line: usize) {
+        for (k, axis) in OTHER_AXES.iter().enumerate() {
+            if let Some(v) = get(*axis) {
+                let prev = self.tracked[k].map_or(0.0, |t| t.value);
+                let value = if self.absolute { v } else { prev + v };
+                let t = self.tracked[k].get_or_insert(Tracked {
+                    value,
+                    blocks: 0,
+                    first: line,
+                    lo: value,
+                    hi: value,
+                });
+                t.blocks += 1;
+                t.value = value;
+                t.lo = t.lo.min(value);
+                t.hi = t.hi.max(value);
+            }
+        }
+    }
+
+    fn segment(
+        &self,
+        geometry: Geometry,
+        psi_end: Real,
+        timing: Timing,
+        motion: Motion,
+        line: usize,
+        code: &str,
+    ) -> SegmentSpec {
+        SegmentSpec {
+            geometry,
+            psi_end,
+            timing,
+            place: format!("line {line} ({code})"),
+            line,
+            motion,
+            tolerance: self.tolerance,
+        }
+    }
+
+    /// The approach move before the first one, from where the robot is to the program's start.
+    fn approach(&mut self, to: Vector2<Real>, psi: Real, line: usize) {
+        self.started = true;
+        let from = self.at;
+        if (to - from).norm() <= 1e-12 && (psi - self.at_psi).abs() <= 1e-15 {
+            return;
+        }
+        self.notes.push(format!(
+            "approach: a G0 move from the robot's start ({:.6}, {:.6}) to the program's first position ({:.6}, {:.6}), {:.3} mm, before line {line}",
+            from.x,
+            from.y,
+            to.x,
+            to.y,
+            (to - from).norm() * 1e3
+        ));
+        let seg = self.segment(
+            Geometry::Line(Line::new(from, to)),
+            psi,
+            Timing::Feed { speed: self.opt.limits.speed },
+            Motion::Rapid,
+            line,
+            "approach",
+        );
+        self.at = to;
+        self.at_psi = psi;
+        self.queue.push_back(seg);
+    }
+
+    fn emit(&mut self, seg: SegmentSpec) {
+        self.at = seg.geometry.end();
+        self.at_psi = seg.psi_end;
+        self.queue.push_back(seg);
+    }
+
+    fn flush_run(&mut self) {
+        if let Some(run) = self.run.take() {
+            let end = *run.points.last().expect("a run has a point");
+            let mut seg = self.segment(
+                Geometry::Line(Line::new(run.start, end)),
+                self.at_psi,
+                Timing::Feed { speed: run.speed },
+                Motion::Feed,
+                run.line,
+                "G1",
+            );
+            seg.tolerance = run.tolerance;
+            self.emit(seg);
+        }
+    }
+
+    fn push_line(
+        &mut self,
+        end: Vector2<Real>,
+        psi_end: Real,
+        motion: Motion,
+        speed: Real,
+        line: usize,
+        code: &str,
+    ) -> core::result::Result<(), String> {
+        let to = self.place(&end);
+        if !self.started {
+            if motion == Motion::Rapid && self.absolute {
+                // the program's first move is a positioning move: the approach goes there directly
+                self.pos = end;
+                self.psi = psi_end;
+                self.approach(to, psi_end, line);
+                return Ok(());
+            }
+            let zero = self.place(&self.pos);
+            self.approach(zero, self.psi, line);
+        }
+        self.pos = end;
+        let psi0 = self.psi;
+        self.psi = psi_end;
+        let from = self.run.as_ref().map_or(self.at, |r| *r.points.last().expect("a run has a point"));
+        if (to - from).norm() <= 1e-12 && (psi_end - psi0).abs() <= 1e-15 {
+            return Ok(());
+        }
+        // G64 Q: merge runs of G1 moves that stay within q of one line
+        if let (Some(q), Motion::Feed) = (self.naive, motion)
+            && psi_end == psi0
+        {
+            if let Some(run) = &mut self.run {
+                let fits = run.speed == speed
+                    && run.tolerance == self.tolerance
+                    && run.points.len() < 256
+                    && run.points.iter().all(|p| distance_to_line(p, &run.start, &to) <= q);
+                if fits {
+                    run.points.push(to);
+                    return Ok(());
+                }
+            }
+            self.flush_run();
+            self.run = Some(Run { start: self.at, points: vec![to], line, speed, tolerance: self.tolerance });
+            return Ok(());
+        }
+        self.flush_run();
+        let seg = self.segment(
+            Geometry::Line(Line::new(self.at, to)),
+            psi_end,
+            Timing::Feed { speed },
+            motion,
+            line,
+            code,
+        );
+        self.emit(seg);
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push_arc(
+        &mut self,
+        end: Vector2<Real>,
+        psi_end: Real,
+        ccw: bool,
+        get: &dyn Fn(char) -> Option<Real>,
+        speed: Real,
+        line: usize,
+        code: &str,
+    ) -> core::result::Result<(), String> {
+        if !self.started {
+            let zero = self.place(&self.pos);
+            self.approach(zero, self.psi, line);
+        }
+        self.flush_run();
+        let start = self.pos;
+        let (i, j, r) = (get('I'), get('J'), get('R'));
+        if get('K').is_some() {
+            self.ignore("K".into(), "arc centre along Z in the XY plane", line);
+        }
+        // g-code.html#gcode:g2-g3: centre format (I, J relative to the start in G91.1,
+        // absolute in G90.1) or radius format (R > 0 the short way, R < 0 the long way)
+        let center = match (i.is_some() || j.is_some(), r) {
+            (true, Some(_)) => return Err(format!("`{code}`: an arc takes I/J or R, not both")),
+            (true, None) => {
+                let ij = Vector2::new(i.unwrap_or(0.0), j.unwrap_or(0.0)) * self.units;
+                if self.arc_absolute { self.offset() + ij } else { start + ij }
+            }
+            (false, Some(r)) => {
+                radius_center(start, end, r * self.units, ccw).map_err(|m| format!("`{code}` R: {m}"))?
+            }
+            (false, None) => return Err(format!("`{code}`: an arc needs I/J or R")),
+        };
+        let (a, b, c) = (self.place(&start), self.place(&end), self.place(&center));
+        self.pos = end;
+        self.psi = psi_end;
+        let geometry = Geometry::Spiral(
+            Spiral::arc(a, c, b, ccw, ARC_TOLERANCE * self.opt.scale.max(1.0))
+                .map_err(|e| format!("`{code}`: {e}"))?,
+        );
+        let seg = self.segment(geometry, psi_end, Timing::Feed { speed }, Motion::Feed, line, code);
+        self.emit(seg);
+        Ok(())
+    }
+
+    fn push_dwell(&mut self, seconds: Real, line: usize) {
+        if !self.started {
+            let zero = self.place(&self.pos);
+            self.approach(zero, self.psi, line);
+        }
+        self.flush_run();
+        let p = self.at;
+        let seg = self.segment(
+            Geometry::Line(Line::new(p, p)),
+            self.at_psi,
+            Timing::Dwell { seconds },
+            Motion::Dwell,
+            line,
+            if seconds > 0.0 { "G4" } else { "stop" },
+        );
+        self.queue.push_back(seg);
+    }
+}
+
+impl Iterator for Segments<'_> {
+    type Item = Result<SegmentSpec>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.next_item()
+            .map(|r| r.map_err(|e| Error::Path { place: format!("line {}", e.line), message: e.message }))
+    }
+}
+
+fn distance_to_line(p: &Vector2<Real>, a: &Vector2<Real>, b: &Vector2<Real>) -> Real {
+    let d = b - a;
+    let l = d.norm();
+    if l <= 1e-300 { (p - a).norm() } else { crate::math::cross(&d, &(p - a)).abs() / l }
+}
+
+/// A number for a message: at most 6 significant digits, no float noise.
+fn fmt_num(v: Real) -> String {
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
 }
 
 /// The centre of an R-form arc from `a` to `b`: R > 0 the short way (<= 180 deg), R < 0 the long way.

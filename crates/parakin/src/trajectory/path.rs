@@ -170,6 +170,8 @@ pub struct SegmentSpec {
     pub line: usize,
     /// What kind of move it is.
     pub motion: Motion,
+    /// Its own corner tolerance \[m\] (G-code's G61/G64 P), in place of the limits' `tolerance`.
+    pub tolerance: Option<Real>,
 }
 
 /// A path ready for planning.
@@ -391,5 +393,13 @@ fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Resu
     if !psi_end.is_finite() {
         return Err(err("`psi_end` must be finite".into()));
     }
-    Ok(SegmentSpec { geometry, psi_end, timing, place: place.to_string(), line: 0, motion: Motion::Feed })
+    Ok(SegmentSpec {
+        geometry,
+        psi_end,
+        timing,
+        place: place.to_string(),
+        line: 0,
+        motion: Motion::Feed,
+        tolerance: None,
+    })
 }

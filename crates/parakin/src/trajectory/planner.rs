@@ -676,6 +676,10 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             Smooth,
             Blend(super::blend::Blend),
         }
+        // the corner's tolerance: the smaller of its two segments' (G61/G64 per block)
+        let tolerance = next.as_ref().map_or(0.0, |n| {
+            seg.spec.tolerance.unwrap_or(limits.tolerance).min(n.spec.tolerance.unwrap_or(limits.tolerance))
+        });
         let junction = match &next {
             None => Junction::End,
             Some(n) => {
@@ -685,7 +689,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 let zero = l == 0.0 || n.curve.length() == 0.0;
                 if !(is_feed(&seg) && is_feed(n)) || zero {
                     if zero || angle > CORNER_TOLERANCE { Junction::Stop } else { Junction::Smooth }
-                } else if limits.tolerance == 0.0 {
+                } else if tolerance == 0.0 {
                     if angle > CORNER_TOLERANCE { Junction::Stop } else { Junction::Smooth }
                 } else if angle <= 1e-12 {
                     Junction::Smooth
@@ -698,7 +702,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                     };
                     let max_trim =
                         share(&seg, l).min(share(n, n.curve.length())).min(l - seg.start_trim).max(0.0);
-                    match corner_blend(&seg.curve, &n.curve, limits.tolerance, max_trim) {
+                    match corner_blend(&seg.curve, &n.curve, tolerance, max_trim) {
                         Some(b) if b.deviation < BLEND_MIN_DEVIATION => Junction::Smooth,
                         Some(b) => Junction::Blend(b),
                         None => Junction::Stop,
@@ -888,9 +892,11 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             SpanKind::Feed { feed } => {
                 // a whole blend: cells in its parameter, with their largest curvatures (cheap)
                 let ranges: Vec<(Real, Real, Option<Real>)> = match &*span.curve {
-                    Geometry::Blend(b) if span.sa == 0.0 && span.sb == b.length() => {
-                        b.parameter_cells(self.cell_count(&span)).into_iter().map(|(a, c, k)| (a, c, Some(k))).collect()
-                    }
+                    Geometry::Blend(b) if span.sa == 0.0 && span.sb == b.length() => b
+                        .parameter_cells(self.cell_count(&span))
+                        .into_iter()
+                        .map(|(a, c, k)| (a, c, Some(k)))
+                        .collect(),
                     _ => self.cell_bounds(&span).windows(2).map(|w| (w[0], w[1], None)).collect(),
                 };
                 let n = ranges.len();
@@ -1037,7 +1043,14 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     }
 
     /// The speed cap and the tangential acceleration cap over [s0, s1] of `span`.
-    fn cell_limits(&self, span: &Span, s0: Real, s1: Real, feed: Real, kmax: Option<Real>) -> Result<(Real, Real)> {
+    fn cell_limits(
+        &self,
+        span: &Span,
+        s0: Real,
+        s1: Real,
+        feed: Real,
+        kmax: Option<Real>,
+    ) -> Result<(Real, Real)> {
         let lim = &self.opts.limits;
         let mut cap = feed;
         let mut acc = lim.accel;
