@@ -213,6 +213,12 @@ pub struct WorkspaceArgs {
     /// A path (file, G-code or `demo`) to draw on top.
     #[arg(long)]
     pub path: Option<String>,
+    /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home).
+    #[arg(long, allow_hyphen_values = true)]
+    pub origin: Option<String>,
+    /// G-code: multiply program lengths by this before placing them at --origin.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub scale: f64,
     /// The map: SVG, or PNG for `*.png`.
     #[arg(long)]
     pub output: PathBuf,

@@ -684,6 +684,52 @@ fn gcode_errors_warnings_placement() {
         &parakin(&["plan", "--path", "big.ngc", "--ts", "0.002", "--output", "x.csv", "--scale", "0"], p),
         &["--scale must be a positive number, got 0"],
     );
+    // the workspace map draws the placed part, here halved so that it fits
+    ok(&parakin(
+        &[
+            "workspace",
+            "--robot",
+            "paper",
+            "--path",
+            "big.ngc",
+            "--scale",
+            "0.5",
+            "--origin",
+            "0.5,0.5",
+            "--resolution",
+            "20",
+            "--output",
+            "w.svg",
+        ],
+        p,
+    ));
+    assert!(p.join("w.svg").exists());
+}
+
+#[test]
+fn rapids_and_feeds_are_drawn_apart() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(p.join("part.ngc"), "G21 G90\nG0 X10 Y0\nG1 X10 Y10 F1200\nG0 X0 Y10\nG1 X0 Y0\nM30\n")
+        .unwrap();
+    std::fs::write(
+        p.join("s.toml"),
+        "robot = \"paper\"\nduration = 1.5\nts = 0.002\npath = \"part.ngc\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton\"\n",
+    )
+    .unwrap();
+    ok(&parakin(&["simulate", "s.toml", "--output", "out"], p));
+    let svg = std::fs::read_to_string(p.join("out/path.svg")).unwrap();
+    // the rapids: dashed (many short strokes), grey (127, 127, 127); the cuts solid in the first
+    // colour (the legend's text is drawn as glyph paths, so it is not read here)
+    assert!(svg.matches("stroke=\"#7F7F7F\"").count() > 10, "dashed grey rapids");
+    assert!(svg.contains("stroke=\"#1F77B4\""), "solid cuts");
+    let html = std::fs::read_to_string(p.join("out/report.html")).unwrap();
+    let rapids = html.split("const RAPIDS = ").nth(1).unwrap().split(';').next().unwrap();
+    assert!(
+        rapids.starts_with("[[[") && rapids.matches("]],[[").count() >= 1,
+        "two rapid stretches: {}",
+        &rapids[..rapids.len().min(80)]
+    );
 }
 
 /// The points of every `<polyline points="...">` of an SVG, as counts.

@@ -50,14 +50,20 @@ pub fn gcode_options(home: Pose, origin: Option<Vector2<f64>>, scale: f64, limit
 
 /// Reads a path: `demo`, G-code (placed at `origin`, default the home position, with `limits`),
 /// or a path file. G-code warnings go to stderr.
-pub fn read_path(path: &str, home: Pose, origin: Option<Vector2<f64>>, limits: Limits) -> Result<PathSpec> {
+pub fn read_path(
+    path: &str,
+    home: Pose,
+    origin: Option<Vector2<f64>>,
+    scale: f64,
+    limits: Limits,
+) -> Result<PathSpec> {
     if path == "demo" {
         return Ok(demo_path());
     }
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {path}"))?;
     if is_gcode(path) {
         let program =
-            parse(&text, &gcode_options(home, origin, 1.0, limits)).map_err(|e| gcode_error(path, &e))?;
+            parse(&text, &gcode_options(home, origin, scale, limits)).map_err(|e| gcode_error(path, &e))?;
         for w in &program.warnings {
             eprintln!("parakin: warning: {path}: {w}");
         }
@@ -86,7 +92,12 @@ fn toml_path_error(path: &str, text: &str, e: parakin::Error) -> anyhow::Error {
 }
 
 fn parse_origin(args: &PlanArgs) -> Result<Option<Vector2<f64>>> {
-    match &args.origin {
+    origin_arg(args.origin.as_deref())
+}
+
+/// Parses `--origin x,y`.
+pub fn origin_arg(origin: Option<&str>) -> Result<Option<Vector2<f64>>> {
+    match origin {
         Some(o) => {
             let v: Vec<f64> = o.split(',').filter_map(|s| s.trim().parse().ok()).collect();
             if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
@@ -115,7 +126,7 @@ fn cli_limits(args: &PlanArgs) -> Limits {
 pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
     let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
     let origin = parse_origin(args)?;
-    let mut spec = read_path(&args.path, home, origin, cli_limits(args))?;
+    let mut spec = read_path(&args.path, home, origin, 1.0, cli_limits(args))?;
     spec.stop_at_curvature_jumps |= args.stop_at_curvature_jumps;
     if let Some(t) = args.tolerance {
         spec.limits.tolerance = t;
@@ -289,7 +300,7 @@ fn report(
         "plan: peak speed {:.4} m/s, tangential accel {:.4} m/s^2, normal accel {:.4} m/s^2, omega {:.4} rad/s, alpha {:.4} rad/s^2",
         p[0], p[1], p[2], p[3], p[4]
     );
-    let tol = spec.limits.tolerance;
+    let tol = if summary.blends > 0 { summary.max_tolerance } else { spec.limits.tolerance };
     eprintln!(
         "plan: corners: {} blended within {} m (largest deviation {:.3e} m), {} exact, {} joined without a blend (turn below the tolerances)",
         summary.blends, tol, summary.max_deviation, summary.exact_stops, summary.joined

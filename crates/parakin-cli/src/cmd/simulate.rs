@@ -108,7 +108,7 @@ pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> 
     };
     let desired = match &file.path {
         Some(p) => {
-            let spec = super::plan::read_path(&resolve(base, p), model.home(), None, Limits::default())?;
+            let spec = super::plan::read_path(&resolve(base, p), model.home(), None, 1.0, Limits::default())?;
             Some(Plan::new(&spec, file.ts).map_err(|e| anyhow!("{p}: {e}"))?)
         }
         None => None,
@@ -201,12 +201,43 @@ fn write_outputs(c: &Collect, summary: &Summary, out: &Path, origin: &str, plant
         write_atomic(&out.join(file), |w| Ok(w.write_all(svg.as_bytes())?))?;
         inline.push((title.clone(), svg));
     }
+    let rapids =
+        motion_stretches(&c.desired).into_iter().filter(|s| s.dashed).map(|s| s.points).collect::<Vec<_>>();
     let anim = Animation {
+        rapids,
         t: c.t.clone(),
         poses: c.truth.iter().map(|x| x.pose).collect(),
         path: c.desired.iter().map(|d| (d.pose.x, d.pose.y)).collect(),
     };
     write_report(&out.join("report.html"), &format!("parakin: {origin}"), plant, summary, &inline, &anim)
+}
+
+/// The desired path cut where its motion changes between rapid (G0) and the rest: the cutting
+/// stretches solid in the first colour (one legend entry "desired"), the rapids dashed grey
+/// ("desired: rapid (G0)"). Neighbouring stretches share their joining point.
+fn motion_stretches(desired: &[TrajectorySample]) -> Vec<Series> {
+    let mut out: Vec<Series> = Vec::new();
+    let (mut named_feed, mut named_rapid) = (false, false);
+    let mut k = 0;
+    while k < desired.len() {
+        let rapid = desired[k].motion == parakin::trajectory::Motion::Rapid;
+        let mut j = k;
+        while j < desired.len() && (desired[j].motion == parakin::trajectory::Motion::Rapid) == rapid {
+            j += 1;
+        }
+        let end = (j + 1).min(desired.len());
+        let points: Vec<(f64, f64)> = desired[k..end].iter().map(|d| (d.pose.x, d.pose.y)).collect();
+        let name = match (rapid, named_feed, named_rapid) {
+            (false, false, _) => "desired",
+            (true, _, false) => "desired: rapid (G0)",
+            _ => "",
+        };
+        named_feed |= !rapid;
+        named_rapid |= rapid;
+        out.push(Series { name: name.into(), points, dashed: rapid, color: Some(if rapid { 7 } else { 0 }) });
+        k = j;
+    }
+    out
 }
 
 type Chart = (String, String, String, Vec<Panel>, bool);
@@ -215,17 +246,15 @@ type Chart = (String, String, String, Vec<Panel>, bool);
 /// estimator against the true and the desired pose (Figs. 8–9), desired against computed (Fig. 10),
 /// drive angles and torques with their limits.
 fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
-    let xy = |v: &[(f64, f64)]| v.to_vec();
     let series_t = |name: &str, f: &dyn Fn(usize) -> f64| {
         Series::new(name, c.t.iter().enumerate().map(|(k, t)| (*t, f(k))).collect())
     };
     let mut out = Vec::new();
     let mut path = Vec::new();
     if !c.desired.is_empty() {
-        path.push(Series::new(
-            "desired",
-            xy(&c.desired.iter().map(|d| (d.pose.x, d.pose.y)).collect::<Vec<_>>()),
-        ));
+        // the desired path as solid stretches where it cuts (feeds, blends, dwells) and dashed
+        // grey ones for the rapid moves (G0)
+        path.extend(motion_stretches(&c.desired));
     }
     path.push(Series::new("true (plant)", c.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect()));
     for (name, est) in c.names.iter().zip(&c.est) {
@@ -332,7 +361,12 @@ fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
     let lim = plant.legs().iter().map(|l| l.dynamics.torque_limit).fold(0.0, f64::max);
     let (t0, t1) = (c.t.first().copied().unwrap_or(0.0), c.t.last().copied().unwrap_or(0.0));
     for (name, v) in [("+limit", lim), ("-limit", -lim)] {
-        torques.series.push(Series { name: name.into(), points: vec![(t0, v), (t1, v)], dashed: true });
+        torques.series.push(Series {
+            name: name.into(),
+            points: vec![(t0, v), (t1, v)],
+            dashed: true,
+            color: None,
+        });
     }
     out.push(("drives.svg".into(), "Drives".into(), "t [s]".into(), vec![angles, torques], false));
     out

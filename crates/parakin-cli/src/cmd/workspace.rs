@@ -23,7 +23,11 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     let map = workspace_map(&robot, args.psi, args.resolution, args.psi_samples.max(1), args.max_condition);
     let mut overlay = Vec::new();
     if let Some(p) = &args.path {
-        let spec = super::plan::read_path(p, robot.home(), None, Limits::default())?;
+        if !(args.scale.is_finite() && args.scale > 0.0) {
+            bail!("--scale must be a positive number, got {}", args.scale);
+        }
+        let origin = super::plan::origin_arg(args.origin.as_deref())?;
+        let spec = super::plan::read_path(p, robot.home(), origin, args.scale, Limits::default())?;
         let plan = Plan::new(&spec, 0.01).map_err(|e| anyhow!("{p}: {e}"))?;
         overlay.push((
             format!("path {p}"),

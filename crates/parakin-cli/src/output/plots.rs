@@ -32,13 +32,17 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Dashed (e.g. a limit) instead of solid.
     pub dashed: bool,
+    /// The colour (an index into the palette) instead of the series' place; a series with a
+    /// colour of its own and an empty name has no legend entry (a further stretch of an earlier
+    /// series, e.g. the rapid moves of a path).
+    pub color: Option<usize>,
 }
 
 impl Series {
     /// A solid line.
     #[must_use]
     pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { name: name.into(), points, dashed: false }
+        Self { name: name.into(), points, dashed: false, color: None }
     }
 }
 
@@ -119,7 +123,7 @@ where
         .draw()
         .map_err(|e| anyhow!("plot: {e}"))?;
     for (i, s) in panel.series.iter().enumerate() {
-        let color = COLORS[i % COLORS.len()];
+        let color = COLORS[s.color.unwrap_or(i) % COLORS.len()];
         let style = color.stroke_width(if s.dashed { 1 } else { 2 });
         let series = if s.dashed {
             chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6, 4, style))
@@ -127,9 +131,11 @@ where
             chart.draw_series(LineSeries::new(s.points.iter().copied(), style))
         }
         .map_err(|e| anyhow!("plot: {e}"))?;
-        series
-            .label(&s.name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+        if !s.name.is_empty() {
+            series
+                .label(&s.name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+        }
     }
     chart
         .configure_series_labels()

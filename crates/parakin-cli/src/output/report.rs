@@ -24,6 +24,8 @@ pub struct Animation {
     pub poses: Vec<parakin::Pose>,
     /// The desired path in the plane.
     pub path: Vec<(f64, f64)>,
+    /// Its rapid (G0) stretches, drawn apart from the cutting moves.
+    pub rapids: Vec<Vec<(f64, f64)>>,
 }
 
 fn escape(s: &str) -> String {
@@ -88,6 +90,14 @@ pub fn html(
     frames.push(']');
     let bases = json_points(&robot.legs().iter().map(|l| l.base).collect::<Vec<_>>());
     let path = json_points(&anim.path.iter().map(|p| Vector2::new(p.0, p.1)).collect::<Vec<_>>());
+    let rapids = format!(
+        "[{}]",
+        anim.rapids
+            .iter()
+            .map(|r| json_points(&r.iter().map(|p| Vector2::new(p.0, p.1)).collect::<Vec<_>>()))
+            .collect::<Vec<_>>()
+            .join(",")
+    );
     let mut table = String::from(
         "<table><tr><th>estimator</th><th>max |e| vs true<br>x, y [mm]</th><th>psi [mrad]</th><th>RMS vs true<br>x, y [mm]</th><th>max |e| vs desired<br>x, y [mm]</th><th>psi [mrad]</th><th>mean step [ns]</th><th>worst step [ns]</th><th>flagged</th></tr>",
     );
@@ -172,7 +182,8 @@ figure svg {{ max-width: 100%; height: auto; }}
 <svg id="anim" viewBox="{view}" xmlns="http://www.w3.org/2000/svg">
 <g transform="scale(1,-1)">
 <polygon id="frame" fill="none" stroke="#888" stroke-width="0.004"/>
-<polyline id="path" fill="none" stroke="#1f77b4" stroke-width="0.003" stroke-dasharray="0.01 0.006"/>
+<polyline id="path" fill="none" stroke="#1f77b4" stroke-width="0.003"/>
+<g id="rapids" fill="none" stroke="#7f7f7f" stroke-width="0.003" stroke-dasharray="0.01 0.006"></g>
 <polyline id="trace" fill="none" stroke="#d62728" stroke-width="0.003"/>
 <g id="arms"></g>
 <polygon id="platform" fill="#ffbf7f" fill-opacity="0.7" stroke="#b35900" stroke-width="0.004"/>
@@ -189,11 +200,16 @@ window.addEventListener("error", function (e) {{ document.getElementById("errors
 const FRAMES = {frames};
 const BASES = {bases};
 const PATH = {path};
+const RAPIDS = {rapids};
 const ORDER = {order:?};
 const NS = "http://www.w3.org/2000/svg";
 const pts = a => a.map(p => p[0] + "," + p[1]).join(" ");
 document.getElementById("frame").setAttribute("points", pts(BASES));
 document.getElementById("path").setAttribute("points", pts(PATH));
+RAPIDS.forEach(function (r) {{
+  const l = document.createElementNS(NS, "polyline"); l.setAttribute("points", pts(r));
+  document.getElementById("rapids").appendChild(l);
+}});
 const arms = document.getElementById("arms");
 const prox = [], dist = [];
 BASES.forEach(function (a) {{

@@ -375,6 +375,9 @@ pub struct PlanSummary {
     pub joined: usize,
     /// The largest deviation of a blend from the programmed path \[m\].
     pub max_deviation: Real,
+    /// The largest corner tolerance a blend was made within \[m\] (G-code's G64 P may set it
+    /// per block).
+    pub max_tolerance: Real,
     /// Number of jumps of the normal acceleration.
     pub jump_count: usize,
     /// The jumps (all of them for [`Plan`], the first [`LISTED_JUMPS`] for a stream).
@@ -826,6 +829,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             Junction::Blend(b) => {
                 self.summary.blends += 1;
                 self.summary.max_deviation = self.summary.max_deviation.max(b.deviation);
+                self.summary.max_tolerance = self.summary.max_tolerance.max(tolerance);
                 let trim = b.trim;
                 let curve = Arc::new(Geometry::Blend(b.curve));
                 let len = curve.length();
@@ -1031,7 +1035,15 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 let total = span.curve.length().max(1e-300);
                 ((CELLS_PER_CUBIC * c.pieces().len()) as Real * len / total).ceil() as usize
             }
-            Geometry::Blend(_) => CELLS_PER_BLEND,
+            // no shorter than two periods at the feed (as along spirals): the samples resolve
+            // every polynomial and the jerk of the short ramps stays bounded
+            Geometry::Blend(_) => {
+                let min_cell = match span.kind {
+                    SpanKind::Feed { feed } => 2.0 * self.opts.ts * feed,
+                    _ => 0.0,
+                };
+                CELLS_PER_BLEND.min((len / min_cell.max(1e-300)).floor() as usize).max(4)
+            }
         };
         if span.psi.turns() {
             n = n.max(CELLS_TURNING);
