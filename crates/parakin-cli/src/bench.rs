@@ -1,6 +1,6 @@
 //! `parakin bench`: times the real-time operations on the `paper` robot, and how the step cost grows
 //! with the number of legs, beside a generic peer — the same Newton problem through the
-//! `levenberg-marquardt` crate — run in the same process (SPEC §7 fixes the JSON shape).
+//! `levenberg-marquardt` crate — run in the same process (the JSON shape is fixed: `{"benchmarks": [{"name", "median_ns", "worst_ns", "iterations"}]}`).
 //!
 //! How it measures: each operation runs over a precomputed trajectory (the shared circle motion at
 //! Ts = 2 ms). The median is over batches of [`BATCH`] calls (per-call mean of each batch); the

@@ -1,4 +1,4 @@
-//! Argument definitions (clap derive), SPEC §7.
+//! Argument definitions (clap derive), README.md.
 
 use std::path::PathBuf;
 
@@ -30,7 +30,7 @@ pub enum Command {
     Fk(FkArgs),
     /// Plan a path (path file or G-code) into a trajectory sampled at Ts (eqs. 4–15).
     Plan(PlanArgs),
-    /// Simulate path control: planner, controller, dynamics, sensors and estimators (SPEC §8).
+    /// Simulate path control: planner, controller, dynamics, sensors and estimators (docs/scenario.md).
     Simulate(SimulateArgs),
     /// Draw the reachable region, a conditioning heat map and the orientation range over the plane.
     Workspace(WorkspaceArgs),
@@ -43,7 +43,7 @@ pub enum Command {
 /// `parakin robot ...`
 #[derive(Debug, Subcommand)]
 pub enum RobotAction {
-    /// Print a robot as a robot file (SPEC §4).
+    /// Print a robot as a robot file (docs/formats.md#robot-file).
     Show {
         /// A built-in name (paper, paper3, ring3..ring8) or a robot file.
         robot: String,
@@ -105,7 +105,7 @@ pub struct FkArgs {
     #[arg(long, value_enum, default_value = "newton")]
     pub method: Method,
     /// Feedback gain K [1/s]: one number (K = k I) or n comma-separated numbers.
-    #[arg(long, default_value = "10")]
+    #[arg(long, default_value = "10", allow_hyphen_values = true)]
     pub gain: String,
     /// Sampling period Ts [s] (default: the spacing of the input's t column, which must be uniform).
     #[arg(long)]
@@ -145,7 +145,7 @@ pub struct PlanArgs {
     /// Robot to check the trajectory against (reach, conditioning, drive speeds); a built-in name or a file.
     #[arg(long)]
     pub robot: Option<String>,
-    /// Path file (SPEC §6), G-code (*.ngc, *.gcode, *.nc), or `demo` (the paper's Fig. 7 path).
+    /// Path file (docs/planning.md#the-path-file), G-code (*.ngc, *.gcode, *.nc), or `demo` (the paper's Fig. 7 path).
     #[arg(long)]
     pub path: String,
     /// Sampling period Ts [s].
@@ -194,7 +194,7 @@ pub struct PlanArgs {
 /// `parakin simulate`
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Scenario file (see SCENARIO.md).
+    /// Scenario file (see docs/scenario.md).
     pub scenario: PathBuf,
     /// Output folder.
     #[arg(long, default_value = "parakin-out")]
@@ -236,7 +236,7 @@ pub struct WorkspaceArgs {
 /// `parakin rt`
 #[derive(Debug, Args)]
 pub struct RtArgs {
-    /// Scenario file (see SCENARIO.md).
+    /// Scenario file (see docs/scenario.md).
     pub scenario: PathBuf,
     /// Period [s] (default: the scenario's ts).
     #[arg(long)]
@@ -261,7 +261,7 @@ pub struct RtArgs {
 /// `parakin bench`
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Print one JSON object (SPEC §7) instead of a table.
+    /// Print one JSON object (README.md) instead of a table.
     #[arg(long)]
     pub json: bool,
     /// Scale the number of timed calls (1.0 is a few seconds in all).

@@ -1,5 +1,5 @@
 //! The `parakin` command's internals: argument definitions, one module per subcommand, and the
-//! file formats of SPEC §5 (CSV tables) with atomic writes. The binary in `main.rs` only parses the
+//! file formats of docs/formats.md#csv-files (CSV tables) with atomic writes. The binary in `main.rs` only parses the
 //! arguments and prints the one-line error.
 
 pub mod bench;

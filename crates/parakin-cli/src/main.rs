@@ -1,4 +1,4 @@
-//! `parakin`: the command line (SPEC §7).
+//! `parakin`: the command line (README.md).
 
 use clap::Parser;
 use parakin_cli::cli::Cli;

@@ -732,6 +732,172 @@ fn rapids_and_feeds_are_drawn_apart() {
     );
 }
 
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
+}
+
+/// The README's tour, line by line as written, on the repository's `examples/` (copied into a
+/// temporary folder). `bench` and `run` are left out here: `run` is CI's main job, and `bench`
+/// times the estimators for seconds.
+#[test]
+fn the_readme_tour_runs_as_written() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let tour = readme
+        .split("## A short tour")
+        .nth(1)
+        .unwrap()
+        .split("```sh\n")
+        .nth(1)
+        .unwrap()
+        .split("```")
+        .next()
+        .unwrap();
+    let d = tmp();
+    let p = d.path();
+    copy_dir(&root.join("examples"), &p.join("examples"));
+    let mut ran = 0;
+    for line in tour.lines() {
+        let command = line.split('#').next().unwrap().trim();
+        let Some(rest) = command.strip_prefix("parakin ") else { continue };
+        let (args, redirect) = match rest.split_once(" > ") {
+            Some((a, file)) => (a, Some(file.trim())),
+            None => (rest, None),
+        };
+        let args: Vec<&str> = args.split_whitespace().collect();
+        if matches!(args[0], "bench" | "run") {
+            continue;
+        }
+        let out = parakin(&args, p);
+        assert!(out.status.success(), "`{command}` failed: {}", String::from_utf8_lossy(&out.stderr));
+        if let Some(file) = redirect {
+            std::fs::write(p.join(file), &out.stdout).unwrap();
+        }
+        ran += 1;
+    }
+    assert!(ran >= 11, "{ran} commands");
+    // the chain: the robot file reads back, Newton gave velocities, the simulation wrote its report
+    ok(&parakin(&["robot", "show", "paper.toml"], p));
+    let (h, _) = read_csv(&p.join("est.csv"));
+    assert!(h.contains(&"status".to_string()));
+    assert!(p.join("out/report.html").exists() && p.join("map.png").exists());
+}
+
+#[test]
+fn inputs_that_were_accepted_and_should_not_be() {
+    let d = tmp();
+    let p = d.path();
+    write_trajectory(&p.join("poses.csv"), 0.01, 50);
+    let before = std::fs::read(p.join("poses.csv")).unwrap();
+    // the output may not replace an input
+    fails(
+        &parakin(&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "poses.csv"], p),
+        &["--output poses.csv is also an input (poses.csv): it would be replaced; write to another file"],
+    );
+    fails(
+        &parakin(&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "./poses.csv"], p),
+        &["it would be replaced"],
+    );
+    assert_eq!(std::fs::read(p.join("poses.csv")).unwrap(), before, "the input is untouched");
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "joints.csv"], p));
+    let fk = |extra: &[&str]| {
+        let mut a = vec!["fk", "--robot", "paper", "--input", "joints.csv", "--output", "est.csv"];
+        a.extend_from_slice(extra);
+        parakin(&a, p)
+    };
+    fails(
+        &fk(&["--method", "newton", "--start", "5,5,0"]),
+        &["--start 5,5,0 is not a pose of robot 'paper': leg 1 cannot reach the pose"],
+    );
+    fails(&fk(&["--method", "newton", "--max-iterations", "0"]), &["--max-iterations must be at least 1"]);
+    fails(&fk(&["--method", "feedback", "--gain", "-1"]), &["outside the stability bound"]);
+    fails(
+        &parakin(
+            &[
+                "fk",
+                "--robot",
+                "paper3",
+                "--input",
+                "joints.csv",
+                "--output",
+                "est.csv",
+                "--method",
+                "newton",
+            ],
+            p,
+        ),
+        &["joints.csv: has a column q4 but robot 'paper3' has 3 drives (q1..q3)"],
+    );
+    fails(
+        &parakin(
+            &[
+                "fk",
+                "--robot",
+                "paper",
+                "--input",
+                "joints.csv",
+                "--output",
+                "joints.csv",
+                "--method",
+                "newton",
+            ],
+            p,
+        ),
+        &["it would be replaced"],
+    );
+    assert!(!p.join("est.csv").exists());
+    // workspace: the map's format by its name; a finite psi
+    fails(
+        &parakin(&["workspace", "--robot", "paper", "--output", "m.jpg", "--resolution", "10"], p),
+        &["--output m.jpg: the map is written as SVG (*.svg) or PNG (*.png)"],
+    );
+    fails(
+        &parakin(
+            &["workspace", "--robot", "paper", "--output", "m.svg", "--psi", "nan", "--resolution", "10"],
+            p,
+        ),
+        &["--psi must be a finite angle [rad], got NaN"],
+    );
+    fails(
+        &parakin(
+            &["workspace", "--robot", "paper", "--output", "no/such/dir/m.png", "--resolution", "10"],
+            p,
+        ),
+        &["cannot write no/such/dir/m.png: "],
+    );
+    // rt: a CPU the machine has, a SCHED_FIFO priority
+    std::fs::write(
+        p.join("s.toml"),
+        "robot = \"paper\"\nduration = 0.1\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n",
+    )
+    .unwrap();
+    let cpus = std::thread::available_parallelism().unwrap().get();
+    let too_many = cpus.to_string();
+    fails(
+        &parakin(&["rt", "s.toml", "--cpu", &too_many], p),
+        &[&format!("--cpu {cpus}: this machine has {cpus} CPUs, numbered 0 to {}", cpus - 1)],
+    );
+    fails(
+        &parakin(&["rt", "s.toml", "--priority", "200"], p),
+        &["--priority must be a SCHED_FIFO priority from 1 to 99, got 200"],
+    );
+    let out = ok(&parakin(&["rt", "s.toml", "--cpu", "0"], p));
+    assert!(
+        out.contains("real-time priority: not asked; CPU: pinned to 0")
+            || out.contains("CPU: pinning refused by the OS"),
+        "{out}"
+    );
+}
+
 /// The points of every `<polyline points="...">` of an SVG, as counts.
 fn polyline_counts(svg: &str) -> Vec<usize> {
     svg.split("<polyline")

@@ -83,7 +83,7 @@ const char *parakin_last_error(void);
 enum ParakinStatus parakin_robot_builtin(const char *name, struct ParakinRobot **out);
 
 /*
- A robot from a robot file (SPEC §4).
+ A robot from a robot file (docs/formats.md#robot-file).
 
  # Safety
  `path` must be a NUL-terminated string and `out` a valid pointer to a handle.

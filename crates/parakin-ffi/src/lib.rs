@@ -148,7 +148,7 @@ pub unsafe extern "C" fn parakin_robot_builtin(
     })
 }
 
-/// A robot from a robot file (SPEC §4).
+/// A robot from a robot file (docs/formats.md#robot-file).
 ///
 /// # Safety
 /// `path` must be a NUL-terminated string and `out` a valid pointer to a handle.

@@ -2,7 +2,7 @@
 //!
 //! Kinematics and direct kinematics for the path control of planar, redundantly actuated parallel
 //! robots, after Böhm, Belda and Valášek, "The Direct Kinematics for Path Control of Redundant
-//! Parallel Robots". The conventions (units, frames, elbow signs) are those of the project's SPEC.
+//! Parallel Robots". The conventions (units, frames, elbow signs) are those of docs/formats.md#conventions.
 //!
 //! - [`model`]: the validated, immutable [`Robot`] and its file form.
 //! - [`kinematics`]: inverse kinematics (eq. 22), J1 (eq. 23), loop closure (eq. 16) and its

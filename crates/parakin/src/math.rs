@@ -1,7 +1,7 @@
 //! Core numeric types and small planar helpers shared by every module.
 //!
 //! Everything is SI: metres, radians, seconds. A pose is `Vector3` `(x, y, psi)` of the platform's
-//! reference point E (SPEC §2); planar vectors are `Vector2`.
+//! reference point E (docs/formats.md#conventions); planar vectors are `Vector2`.
 
 #[allow(unused_imports)]
 use crate::prelude::*;
@@ -64,7 +64,7 @@ pub fn wrap_angle(a: Real) -> Real {
 }
 
 /// Returns the representative of `angle` (mod 2 pi) nearest to `reference`: the unwrapping step that
-/// keeps angles continuous along a trajectory (SPEC §2).
+/// keeps angles continuous along a trajectory (docs/formats.md#conventions).
 #[inline]
 #[must_use]
 pub fn unwrap_near(angle: Real, reference: Real) -> Real {

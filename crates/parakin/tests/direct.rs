@@ -133,6 +133,38 @@ fn noisy_measurements_give_the_least_squares_pose() {
 }
 
 #[test]
+fn large_inconsistencies_converge_to_the_least_squares_pose() {
+    // Issue 17: with +0.25..0.3 rad of inconsistency on one drive, the undamped Gauss-Newton step
+    // cycled and `fk --method newton` reported not-converged whatever the iterations. The line
+    // search on |f|^2 makes it converge; the pose is the least-squares one (an independent LM
+    // solve from the same start agrees, and Newton's residual is no worse).
+    let robot = Robot::builtin("paper").unwrap();
+    let mut rng = Rng(17);
+    let mut newton = Newton::new(&robot, NewtonOptions::default());
+    let mut converged = 0;
+    for k in 0..120 {
+        let x = random_pose(&robot, &mut rng, 0.1, 1e3);
+        let mut q = inverse_kinematics(&robot, &x).unwrap().q1();
+        let drive = k % 4;
+        q[drive] += [0.25, 0.27, 0.3, -0.3][k % 4];
+        let r = newton.solve(&q, &x);
+        assert!(r.status.is_ok(), "drive {} +0.25..0.3 rad: {r:?}", drive + 1);
+        converged += 1;
+        let ik = inverse_kinematics(&robot, &x).unwrap();
+        let mut z0 = vec![x.x, x.y, x.z];
+        z0.extend(ik.q2());
+        let problem = Closure { robot: &robot, q: q.clone(), z: DVector::from_vec(z0) };
+        let (solved, _) =
+            LevenbergMarquardt::new().with_ftol(1e-15).with_xtol(1e-15).with_gtol(1e-15).minimize(problem);
+        let lm_residual = loop_closure(&robot, solved.z.as_slice(), &q).unwrap().norm();
+        assert!(r.residual <= lm_residual * (1.0 + 1e-6), "{} vs LM {lm_residual}", r.residual);
+        let lm = Pose::new(solved.z[0], solved.z[1], solved.z[2]);
+        assert!((newton.pose() - lm).norm() < 1e-5, "{:?} vs {lm:?}", newton.pose());
+    }
+    assert_eq!(converged, 120);
+}
+
+#[test]
 fn velocities_and_accelerations_match_finite_differences() {
     let robot = Robot::builtin("paper").unwrap();
     let mut newton = Newton::new(&robot, NewtonOptions::default());

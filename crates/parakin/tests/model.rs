@@ -45,7 +45,7 @@ fn builtins_and_round_trip() {
 
 #[test]
 fn spec_example_file_parses_with_defaults() {
-    // The SPEC §4 example, with only the required keys of a leg.
+    // The docs/formats.md#robot-file example, with only the required keys of a leg.
     let text = r#"
 name = "minimal"
 [[leg]]

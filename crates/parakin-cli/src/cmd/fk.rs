@@ -1,5 +1,5 @@
 //! `parakin fk`: joints CSV -> poses CSV by Newton's method, the feedforward or the feedback
-//! estimator (SPEC §7). Measurement faults are flagged in the `status` column and the run goes on;
+//! estimator (README.md). Measurement faults are flagged in the `status` column and the run goes on;
 //! a file that cannot be read is an error.
 
 use anyhow::{Result, bail};
@@ -61,12 +61,29 @@ fn sampling_period(args: &FkArgs, t: &[f64], table: &Table) -> Result<(Option<f6
 
 /// Runs `parakin fk`.
 pub fn run(args: &FkArgs) -> Result<()> {
+    let mut inputs: Vec<&std::path::Path> = vec![&args.input];
+    if let Some(d) = &args.desired {
+        inputs.push(d);
+    }
+    super::refuse_overwrite(&args.output, &inputs)?;
+    if args.max_iterations == 0 {
+        bail!("--max-iterations must be at least 1");
+    }
     let robot = crate::load_robot(&args.robot)?;
     let n = robot.n_legs();
     let table = Table::read(&args.input)?;
     let t = table.times()?;
     let q_names = numbered("q", n);
     table.require(&q_names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
+    // a file with more drives than the robot: a drive would be silently ignored
+    let extra = format!("q{}", n + 1);
+    if table.has(&extra) {
+        bail!(
+            "{}: has a column {extra} but robot '{}' has {n} drives (q1..q{n}): is it the robot the angles were measured on?",
+            table.file,
+            robot.name()
+        );
+    }
     let dq_names = numbered("dq", n);
     let ddq_names = numbered("ddq", n);
     let has_dq = table.group(&dq_names)?;
@@ -114,7 +131,12 @@ pub fn run(args: &FkArgs) -> Result<()> {
         }
     };
     let start = match (&args.start, args.method, &desired) {
-        (Some(s), ..) => parse_pose(s, "--start")?,
+        (Some(s), ..) => {
+            let p = parse_pose(s, "--start")?;
+            parakin::kinematics::inverse_kinematics(&robot, &p)
+                .map_err(|e| anyhow::anyhow!("--start {s} is not a pose of robot '{}': {e}", robot.name()))?;
+            p
+        }
         (None, Method::Feedforward, Some(d)) => d[0],
         _ => robot.home(),
     };
@@ -170,7 +192,7 @@ pub fn run(args: &FkArgs) -> Result<()> {
         header.extend(["ax", "ay", "alpha"].map(String::from));
     }
     header.push("status".into());
-    // An extra column (SPEC §5 allows them at the end): the condition number of J1 at the estimate.
+    // An extra column (extra columns may follow the fixed ones: docs/formats.md#csv-files): the condition number of J1 at the estimate.
     header.push("condition".into());
 
     estimator.reset(start, &q[0]);
@@ -178,7 +200,7 @@ pub fn run(args: &FkArgs) -> Result<()> {
     let mut flagged = 0usize;
     for k in 0..table.len() {
         let status = if k == 0 && !is_newton {
-            // SPEC §7: an estimator's first row is its start pose.
+            // An estimator's first row is its start pose (README, `fk`).
             match q[0].iter().position(|v| !v.is_finite()) {
                 Some(i) => Status::NonFinite { drive: i + 1 },
                 None => Status::Updated,

@@ -1,5 +1,5 @@
 //! `parakin ik`: poses CSV -> joints CSV through q1 = f1(x) (eq. 22), q1' = J1 x' (eq. 23) and
-//! q1'' = J1 x'' + J1' x'. Angles are unwrapped along the file (SPEC §2).
+//! q1'' = J1 x'' + J1' x'. Angles are unwrapped along the file (docs/formats.md#conventions).
 
 use anyhow::{Result, anyhow, bail};
 use parakin::Pose;
@@ -16,6 +16,7 @@ fn triple(table: &Table, row: usize, names: [&str; 3]) -> Result<Pose> {
 
 /// Runs `parakin ik`.
 pub fn run(args: &IkArgs) -> Result<()> {
+    super::refuse_overwrite(&args.output, &[&args.input])?;
     let robot = crate::load_robot(&args.robot)?;
     let n = robot.n_legs();
     let table = Table::read(&args.input)?;

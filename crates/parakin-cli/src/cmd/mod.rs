@@ -35,6 +35,29 @@ pub fn num(v: f64) -> String {
     format!("{v:?}")
 }
 
+/// Refuses an `output` that is one of the `inputs`: writing it would replace the input (the
+/// output is renamed over it at the end, after a whole run of reading it).
+pub fn refuse_overwrite(output: &std::path::Path, inputs: &[&std::path::Path]) -> Result<()> {
+    let resolve = |p: &std::path::Path| -> Option<std::path::PathBuf> {
+        if let Ok(c) = std::fs::canonicalize(p) {
+            return Some(c);
+        }
+        let parent = p.parent().filter(|x| !x.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+        std::fs::canonicalize(parent).ok().map(|d| d.join(p.file_name().unwrap_or_default()))
+    };
+    let out = resolve(output);
+    for input in inputs {
+        if out.is_some() && resolve(input) == out {
+            anyhow::bail!(
+                "--output {} is also an input ({}): it would be replaced; write to another file",
+                output.display(),
+                input.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Column names `prefix1..prefixn`.
 #[must_use]
 pub fn numbered(prefix: &str, n: usize) -> Vec<String> {

@@ -171,6 +171,17 @@ pub fn run(args: &RtArgs) -> Result<()> {
     }
     let scenario =
         load_scenario(&text, &origin, &base, Overrides { ts: args.period, duration: args.duration })?;
+    if let Some(p) = args.priority
+        && !(1..=99).contains(&p)
+    {
+        bail!("--priority must be a SCHED_FIFO priority from 1 to 99, got {p}");
+    }
+    if let Some(c) = args.cpu {
+        let n = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+        if c >= n {
+            bail!("--cpu {c}: this machine has {n} CPUs, numbered 0 to {}", n - 1);
+        }
+    }
     let realtime_priority = args.priority.map(|p| {
         if !os::lock_memory() {
             eprintln!("parakin: warning: locking memory (mlockall) was not permitted; page faults may delay the loop");
@@ -239,6 +250,24 @@ pub fn run(args: &RtArgs) -> Result<()> {
         return Ok(());
     }
     println!("parakin rt: {} periods of {} s from {origin}", report.periods, report.period_s);
+    let said = |asked: Option<bool>, yes: String, no: String| match asked {
+        Some(true) => yes,
+        Some(false) => no,
+        None => "not asked".to_string(),
+    };
+    println!(
+        "  real-time priority: {}; CPU: {}",
+        said(
+            report.realtime_priority,
+            format!("SCHED_FIFO {}", args.priority.unwrap_or(0)),
+            "refused by the OS (normal priority)".into()
+        ),
+        said(
+            report.pinned,
+            format!("pinned to {}", args.cpu.unwrap_or(0)),
+            "pinning refused by the OS (unpinned)".into()
+        )
+    );
     println!(
         "  {:<22} {:>12} {:>12} {:>12} {:>12}",
         "", "median [ns]", "mean [ns]", "p99.9 [ns]", "worst [ns]"

@@ -19,6 +19,13 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     if !(args.max_condition > 1.0) {
         bail!("--max-condition must be above 1, got {}", args.max_condition);
     }
+    if !args.psi.is_finite() {
+        bail!("--psi must be a finite angle [rad], got {}", args.psi);
+    }
+    let ext = args.output.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+    if !matches!(ext.as_deref(), Some("svg" | "png")) {
+        bail!("--output {}: the map is written as SVG (*.svg) or PNG (*.png)", args.output.display());
+    }
     let robot = crate::load_robot(&args.robot)?;
     let map = workspace_map(&robot, args.psi, args.resolution, args.psi_samples.max(1), args.max_condition);
     let mut overlay = Vec::new();

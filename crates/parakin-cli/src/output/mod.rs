@@ -1,4 +1,4 @@
-//! File formats: CSV tables with located errors (SPEC §5) and atomic writes (no partial output).
+//! File formats: CSV tables with located errors (docs/formats.md#csv-files) and atomic writes (no partial output).
 
 pub mod plots;
 pub mod report;

@@ -42,6 +42,20 @@ impl Normal3 {
         self.r += a * b;
     }
 
+    /// Adds the row `a` with right-hand side `b`, weighted `w` (which may be negative: a
+    /// second-order term of a Newton model).
+    #[inline]
+    pub fn add_weighted(&mut self, a: &Vector3<Real>, b: Real, w: Real) {
+        let s = &mut self.s;
+        s[(0, 0)] += w * a.x * a.x;
+        s[(0, 1)] += w * a.x * a.y;
+        s[(0, 2)] += w * a.x * a.z;
+        s[(1, 1)] += w * a.y * a.y;
+        s[(1, 2)] += w * a.y * a.z;
+        s[(2, 2)] += w * a.z * a.z;
+        self.r += a * (w * b);
+    }
+
     /// The Cholesky factor of S, or `None` when S is (numerically) singular.
     #[inline]
     pub fn factor(&self) -> Option<Chol3> {

@@ -137,7 +137,7 @@ pub struct Sample<'a> {
     pub missed: u32,
 }
 
-/// The common interface of the direct-kinematics methods (SPEC §7: the first output row is the
+/// The common interface of the direct-kinematics methods (the first output row is the
 /// start pose; each later sample applies the method's equation once, from the previous estimate).
 pub trait DirectKinematics {
     /// A short name: `newton`, `newton-x`, `feedforward` or `feedback`.

@@ -175,17 +175,41 @@ pub struct Newton<'r> {
     pub options: NewtonOptions,
     sol: Solution,
     trial_phi: Vec<Real>,
+    /// A step's base point and direction of the passive coordinates.
+    base_phi: Vec<Real>,
+    dir_phi: Vec<Real>,
 }
+
+/// The damping a refused step starts with, and below which it is dropped (the normal matrix's
+/// entries are O(1): sums of unit vectors' products).
+const LAMBDA_START: Real = 1e-3;
+const LAMBDA_MIN: Real = 1e-9;
+/// Gauss–Newton steps (eq. 18 as the paper writes it) before the second-order terms join in.
+const GAUSS_NEWTON_ITERATIONS: u32 = 6;
 
 impl<'r> Newton<'r> {
     /// A solver for `robot`, starting from its home pose; allocates its workspace once.
     #[must_use]
     pub fn new(robot: &'r Robot, options: NewtonOptions) -> Self {
-        Self { robot, options, sol: Solution::new(robot), trial_phi: vec![0.0; robot.n_legs()] }
+        let n = robot.n_legs();
+        Self {
+            robot,
+            options,
+            sol: Solution::new(robot),
+            trial_phi: vec![0.0; n],
+            base_phi: vec![0.0; n],
+            dir_phi: vec![0.0; n],
+        }
     }
 
-    /// Evaluates f (eq. 16) and the reduced normal equations at (x, phi); returns |f|^2.
-    fn evaluate(&mut self, x: &Pose, phi: &[Real]) -> Real {
+    /// Evaluates f (eq. 16) and the reduced normal equations at (x, phi) with the
+    /// Levenberg–Marquardt damping `lambda` (0: eq. 18 itself); returns |f|^2.
+    ///
+    /// Damped, leg i's passive step minimises |g_i - l2 perp(n_i) dphi_i|^2 + lambda dphi_i^2
+    /// (g_i = f_i + G_i dx): dphi_i = l2 perp(n_i).g_i / (l2^2 + lambda), which leaves
+    /// (n_i.g_i)^2 + mu_i (perp(n_i).g_i)^2 with mu_i = lambda / (l2^2 + lambda): the rows a_i
+    /// (weight 1) and b_i = G_i^T perp(n_i) (weight mu_i), plus lambda I for dx.
+    fn evaluate(&mut self, x: &Pose, phi: &[Real], lambda: Real, second_order: bool) -> Real {
         let (s, c) = x.z.sin_cos();
         let e = x.xy();
         let mut normal = Normal3::new();
@@ -198,6 +222,26 @@ impl<'r> Newton<'r> {
             f2 += sc.f.norm_squared();
             let a = Vector3::new(sc.n.x, sc.n.y, cross(&sc.w, &sc.n));
             normal.add(&a, -sc.n.dot(&sc.f));
+            // the passive coordinate's curvature: l2^2 from J^T J, + l2 f.n from the second
+            // derivative of -l2 n(phi) (full Newton), + lambda
+            let c = leg.distal * leg.distal
+                + if second_order { leg.distal * sc.n.dot(&sc.f) } else { 0.0 }
+                + lambda;
+            let mu = 1.0 - leg.distal * leg.distal / c;
+            if mu != 0.0 {
+                let t = perp(&sc.n);
+                let b = Vector3::new(t.x, t.y, cross(&sc.w, &t));
+                normal.add_weighted(&b, -t.dot(&sc.f), mu);
+            }
+            if second_order {
+                // d2 f_i / dpsi^2 = -w_i: the Hessian's (psi, psi) entry gains -f_i.w_i
+                normal.add_weighted(&Vector3::new(0.0, 0.0, 1.0), 0.0, -sc.f.dot(&sc.w));
+            }
+        }
+        if lambda > 0.0 {
+            for e in [Vector3::x(), Vector3::y(), Vector3::z()] {
+                normal.add_weighted(&e, 0.0, lambda);
+            }
         }
         self.sol.normal = normal;
         f2
@@ -245,17 +289,17 @@ impl<'r> Newton<'r> {
         let mut phi = core::mem::take(&mut self.trial_phi);
         let mut step = Real::INFINITY;
         let mut iterations = 0;
-        let eps2 = self.options.epsilon * self.options.epsilon;
+        let mut lambda: Real = 0.0;
+        let mut second = false;
+        let mut f2 = self.evaluate(&x, &phi, lambda, second);
+        // Gauss–Newton on the least-squares problem (eq. 18), made globally convergent by
+        // Levenberg–Marquardt damping: with inconsistent drive readings (a large residual) the
+        // undamped step can overshoot and cycle. A step that does not lower |f|^2 is refused and
+        // the damping lambda raised tenfold; an accepted one lowers it tenfold (to 0 below
+        // LAMBDA_MIN). Near a consistent solution every full step is accepted with lambda = 0:
+        // eqs. (18)-(19) unchanged. Convergence is tested on the step, which vanishes at the
+        // least-squares pose whatever its residual.
         let report = loop {
-            let f2 = self.evaluate(&x, &phi);
-            if step * step <= eps2 {
-                break NewtonReport {
-                    status: Status::Converged { iterations, residual: f2.sqrt() },
-                    iterations,
-                    residual: f2.sqrt(),
-                    step,
-                };
-            }
             if iterations >= self.options.max_iterations || !f2.is_finite() {
                 let residual = f2.sqrt();
                 break NewtonReport {
@@ -266,21 +310,73 @@ impl<'r> Newton<'r> {
                 };
             }
             let Some(chol) = self.sol.normal.factor() else {
+                if second && lambda < 1e6 && iterations < self.options.max_iterations {
+                    // the Newton model is not convex here: damp it
+                    lambda = (lambda * 10.0).max(LAMBDA_START);
+                    iterations += 1;
+                    f2 = self.evaluate(&x, &phi, lambda, second);
+                    continue;
+                }
                 break NewtonReport { status: Status::Singular, iterations, residual: f2.sqrt(), step };
             };
-            // eq. (18) in the least-squares sense, then eq. (19): Z^(k+1) = Z^(k) + dZ^(k)
             let dx = chol.solve(&self.sol.normal.r);
             let mut d2 = dx.norm_squared();
-            for ((leg, sc), ph) in self.robot.legs().iter().zip(&self.sol.legs).zip(phi.iter_mut()) {
+            for (((leg, sc), dir), (base, &ph)) in self
+                .robot
+                .legs()
+                .iter()
+                .zip(&self.sol.legs)
+                .zip(self.dir_phi.iter_mut())
+                .zip(self.base_phi.iter_mut().zip(phi.iter()))
+            {
                 let g = sc.f + dx.xy() + perp(&sc.w) * dx.z;
-                let dphi = perp(&sc.n).dot(&g) / leg.distal;
-                *ph += dphi;
-                d2 += dphi * dphi;
+                let s2 = if second { leg.distal * sc.n.dot(&sc.f) } else { 0.0 };
+                *dir = leg.distal * perp(&sc.n).dot(&g) / (leg.distal * leg.distal + s2 + lambda);
+                *base = ph;
+                d2 += *dir * *dir;
             }
-            x += dx;
-            step = d2.sqrt();
+            let x0 = x;
+            // eq. (19): Z^(k+1) = Z^(k) + dZ^(k)
+            x = x0 + dx;
+            for ((p, &b), &d) in phi.iter_mut().zip(&self.base_phi).zip(&self.dir_phi) {
+                *p = b + d;
+            }
+            let lower = if lambda * 0.1 < LAMBDA_MIN { 0.0 } else { lambda * 0.1 };
+            // after GAUSS_NEWTON_ITERATIONS without convergence the residual is large (the drives
+            // disagree): full Newton, with the second-order terms, converges quadratically there
+            if iterations + 1 >= GAUSS_NEWTON_ITERATIONS {
+                second = true;
+            }
+            let trial = self.evaluate(&x, &phi, lower, second);
             iterations += 1;
+            // (a rise at the rounding level of |f|^2 — 1e-12 of it near the minimum — is no rise)
+            if trial <= f2 * (1.0 + 1e-9) + 1e-30 || !trial.is_finite() {
+                f2 = trial;
+                let damped = lambda > 0.0;
+                lambda = lower;
+                step = d2.sqrt();
+                // a damped step is short for the damping's sake: not a sign of convergence
+                if step <= self.options.epsilon && !damped {
+                    break NewtonReport {
+                        status: Status::Converged { iterations, residual: f2.sqrt() },
+                        iterations,
+                        residual: f2.sqrt(),
+                        step,
+                    };
+                }
+            } else {
+                // refused: back to Z^(k), more damping
+                x = x0;
+                phi.copy_from_slice(&self.base_phi);
+                lambda = (lambda * 10.0).max(LAMBDA_START);
+                second = true;
+                f2 = self.evaluate(&x, &phi, lambda, second);
+            }
         };
+        if report.status.is_ok() && (second || lambda > 0.0) {
+            // eqs. (20)-(21) reuse the normal equations at the solution: the plain J^T J
+            self.evaluate(&x, &phi, 0.0, false);
+        }
         if report.status.is_ok() {
             self.sol.x = x;
             for (p, &new) in self.sol.phi.iter_mut().zip(&phi) {

@@ -65,7 +65,7 @@ pub struct Dynamics<'r> {
 }
 
 impl<'r> Dynamics<'r> {
-    /// The dynamics of `robot` (SPEC §3–§4 parameters).
+    /// The dynamics of `robot` (docs/formats.md#robot-file parameters).
     #[must_use]
     pub fn new(robot: &'r Robot) -> Self {
         Self { robot }

@@ -42,7 +42,7 @@ impl LegIk {
 
 /// The elbow B_i and platform joint C_i of leg `index` (0-based) at the pose with position `e` and
 /// orientation cosine/sine `(cos_psi, sin_psi)`, without any trigonometric call: B_i is the
-/// intersection of the circles |B - A_i| = l1 and |B - C_i| = l2 chosen by the elbow sign (SPEC §2).
+/// intersection of the circles |B - A_i| = l1 and |B - C_i| = l2 chosen by the elbow sign (docs/formats.md#conventions).
 ///
 /// Returns `(w_i, C_i, B_i)`.
 #[inline]
@@ -81,7 +81,7 @@ pub fn elbow_point(
     Ok((w, c, b))
 }
 
-/// Inverse kinematics of one leg (eq. 22, SPEC §2):
+/// Inverse kinematics of one leg (eq. 22, docs/formats.md#conventions):
 /// q_i = atan2(C_i - A_i) + e_i acos((|C_i - A_i|^2 + l1^2 - l2^2) / (2 l1 |C_i - A_i|)),
 /// evaluated through the elbow point so that it costs two atan2 and no acos.
 pub fn leg_ik(robot: &Robot, index: usize, pose: &Pose) -> Result<LegIk> {

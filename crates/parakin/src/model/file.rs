@@ -1,4 +1,4 @@
-//! The robot file (SPEC §4): serde form, parsing with one-line errors, and writing.
+//! The robot file (docs/formats.md#robot-file): serde form, parsing with one-line errors, and writing.
 
 use serde::{Deserialize, Serialize};
 
@@ -58,7 +58,7 @@ pub struct PlatformEntry {
     pub home: [f64; 3],
 }
 
-/// A robot file as written on disk (SPEC §4).
+/// A robot file as written on disk (docs/formats.md#robot-file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotFile {
@@ -180,7 +180,7 @@ impl Robot {
         }
     }
 
-    /// The robot as robot-file text (SPEC §4); [`Robot::from_toml_str`] reads it back to an equal robot.
+    /// The robot as robot-file text (docs/formats.md#robot-file); [`Robot::from_toml_str`] reads it back to an equal robot.
     #[must_use]
     pub fn to_toml(&self) -> String {
         // Serialising plain numbers and strings cannot fail.

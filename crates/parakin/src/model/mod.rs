@@ -1,6 +1,6 @@
 //! The robot model: legs, platform, dynamics parameters, the robot file and the built-in robots.
 //!
-//! Naming: [`Robot`] is the validated, immutable model; [`RobotFile`] is its serde form (SPEC §4).
+//! Naming: [`Robot`] is the validated, immutable model; [`RobotFile`] is its serde form (docs/formats.md#robot-file).
 //! Entry points: [`Robot::builtin`], [`Robot::from_toml_str`], [`Robot::from_file`],
 //! [`Robot::to_toml`]; [`samples`] holds the robots shared by tests, examples and benches.
 

@@ -6,7 +6,7 @@ use crate::math::{Pose, Real, Vector2};
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-/// Dynamics parameters of one leg (SPEC §3–§4). Defaults are the `paper` robot's.
+/// Dynamics parameters of one leg (docs/formats.md#robot-file). Defaults are the `paper` robot's.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegDynamics {
     /// Mass of the driven (proximal) arm \[kg\].
@@ -62,7 +62,7 @@ impl Default for PlatformDynamics {
     }
 }
 
-/// One RRR leg (SPEC §2): base joint A_i, proximal arm l1, elbow B_i, distal arm l2, platform joint C_i.
+/// One RRR leg (docs/formats.md#conventions): base joint A_i, proximal arm l1, elbow B_i, distal arm l2, platform joint C_i.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Leg {
     /// Base joint A_i in the base frame \[m\]; the drive axis.

@@ -25,7 +25,7 @@ fn paper_legs() -> Vec<Leg> {
     ]
 }
 
-/// The built-in `paper` robot of SPEC §3: a 1 m square frame, drives at the corners, a 0.2 m square
+/// The built-in `paper` robot of docs/formats.md#the-built-in-robots: a 1 m square frame, drives at the corners, a 0.2 m square
 /// platform, arms of 0.45 m, home at the centre.
 #[must_use]
 pub fn paper() -> Robot {
@@ -80,7 +80,7 @@ pub fn circle_motion(robot: &Robot, radius: Real, rate: Real, t: Real) -> (Pose,
 }
 
 impl Robot {
-    /// A built-in robot by name: `paper` (SPEC §3), `paper3` (the paper's robot without leg 4, the
+    /// A built-in robot by name: `paper` (docs/formats.md#the-built-in-robots), `paper3` (the paper's robot without leg 4, the
     /// non-redundant counterpart), or `ring3` .. `ring8` (n legs evenly spaced on a circle, for
     /// studies of how cost grows with n). `None` for other names.
     #[must_use]

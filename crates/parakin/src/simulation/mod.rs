@@ -2,8 +2,8 @@
 //! dynamics (eq. 2) -> measured drive angles -> direct-kinematics estimates, with a plant whose
 //! geometry differs from the controller's model (calibration errors) and with sensor effects.
 //!
-//! The scenario file is documented in `SCENARIO.md` at the repository root; its fixed core is
-//! SPEC §8. [`ScenarioFile`] is its serde form; the command line resolves the files it names and
+//! The scenario file is documented in `docs/scenario.md` at the repository root; its fixed core is
+//! docs/scenario.md. [`ScenarioFile`] is its serde form; the command line resolves the files it names and
 //! builds a [`Scenario`]; [`simulate`] runs it and reports every sample to a [`Sink`], so the
 //! simulation knows nothing of CSV, plots or HTML.
 //!

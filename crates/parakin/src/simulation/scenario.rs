@@ -115,7 +115,7 @@ pub struct Calibration {
     pub encoder_offset: Vec<Real>,
 }
 
-/// A scenario file (SPEC §8 and `SCENARIO.md`).
+/// A scenario file (docs/scenario.md).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]

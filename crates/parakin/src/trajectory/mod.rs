@@ -2,7 +2,7 @@
 //! curves and B-splines, time-parameterised by the acceleration polynomial (eqs. 4–14) and sampled
 //! at t = k Ts (eq. 15); G-code as an input; checks of a planned path against a robot.
 //!
-//! Entry points: [`PathSpec::from_toml_str`] (SPEC §6) or [`gcode::parse`] give a [`PathSpec`];
+//! Entry points: [`PathSpec::from_toml_str`] (docs/planning.md#the-path-file) or [`gcode::parse`] give a [`PathSpec`];
 //! [`Plan::new`] plans it; [`Plan::samples`] samples it; [`check_robot`] checks the samples
 //! against a robot; [`demo_path`] is the paper's Fig. 7 path.
 

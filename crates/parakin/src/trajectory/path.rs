@@ -1,4 +1,4 @@
-//! The path file (SPEC §6) and the path specification the planner takes.
+//! The path file (docs/planning.md#the-path-file) and the path specification the planner takes.
 
 use serde::Deserialize;
 
@@ -8,7 +8,7 @@ use super::spline::bspline;
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, Vector2};
 
-/// Planning limits (SPEC §6), used where a segment gives a feed `speed`.
+/// Planning limits (docs/planning.md#the-path-file), used where a segment gives a feed `speed`.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Limits {
@@ -122,7 +122,7 @@ pub enum Timing {
     },
 }
 
-/// What a segment (and each trajectory sample on it) is: SPEC §5's `motion` column.
+/// What a segment (and each trajectory sample on it) is: the trajectory CSV's `motion` column (docs/formats.md#csv-files).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Motion {
     /// A positioning move (G0).
@@ -187,7 +187,7 @@ pub struct PathSpec {
     pub stop_at_curvature_jumps: bool,
 }
 
-/// One `[\[segment\]]` table (SPEC §6). Which keys apply depends on `kind`.
+/// One `[\[segment\]]` table (docs/planning.md#the-path-file). Which keys apply depends on `kind`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]

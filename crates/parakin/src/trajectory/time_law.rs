@@ -1,4 +1,4 @@
-//! The paper's time law (eqs. 5–14) and its quintic completion (SPEC §6).
+//! The paper's time law (eqs. 5–14) and its quintic completion (docs/planning.md#the-path-file).
 //!
 //! Along one segment (or one phase of one) the path parameter s(t) follows the acceleration
 //! polynomial a = a0 + a1 t + a2 t^2 (eq. 7), so v (eq. 8) and s (eq. 9, a quartic) with the
@@ -19,7 +19,7 @@ use crate::math::Real;
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-/// A time within this of a whole multiple of Ts is that multiple \[s\] (SPEC §6).
+/// A time within this of a whole multiple of Ts is that multiple \[s\] (docs/planning.md#the-path-file).
 pub const ROUNDING_TOLERANCE: Real = 1e-9;
 
 /// The number of samples k with k Ts >= t (t rounded up to a whole multiple of Ts, eq. 15).
