@@ -86,7 +86,7 @@ pub enum Error {
         distance: f64,
         /// By how much the distance lies outside the reachable range \[m\].
         shortfall: f64,
-        /// "beyond" or "inside".
+        /// "beyond" (too far) or "short of" (too close to the base).
         side: &'static str,
         /// |l1 - l2| \[m\].
         min_reach: f64,
@@ -117,7 +117,8 @@ pub enum Error {
     },
     /// An estimator gain is outside its stability bound.
     #[error(
-        "feedback gain k{drive} = {gain} is outside the stability bound 0 <= k < 2/Ts = {bound} (Ts = {ts} s)"
+        "feedback gain k{drive} = {gain} is outside the stability bound 0 <= k < 2/Ts = {} (Ts = {ts} s)",
+        crate::error::short(*.bound)
     )]
     GainOutOfBounds {
         /// Drive number, 1-based.
@@ -169,6 +170,14 @@ pub enum Error {
         /// The configured limit.
         limit: f64,
     },
+}
+
+/// A number for a message, without float noise: 12 significant digits at most
+/// (2/Ts = 200.00000000000426 reads 200).
+#[must_use]
+pub fn short(v: f64) -> alloc::string::String {
+    let r = format!("{v:.12e}").parse::<f64>().unwrap_or(v);
+    format!("{r}")
 }
 
 fn leg_prefix(leg: usize) -> String {

@@ -43,7 +43,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     }
     println!();
     println!(
-        "wrote {}/sim and {}/rt: trajectory.csv, true.csv, joints.csv, poses-*.csv, torques.csv, summary.json",
+        "wrote {}/sim and {}/rt: trajectory.csv, true.csv, joints.csv, poses-*.csv, torques.csv, summary.json, the plots (*.svg) and report.html",
         args.output.display(),
         args.output.display()
     );

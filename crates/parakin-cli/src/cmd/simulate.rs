@@ -383,26 +383,30 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     let (summary, _, _) = run_scenario(&text, &origin, &base, &args.output)?;
     print_summary(&origin, &summary);
-    println!("wrote {}", args.output.display());
+    println!(
+        "wrote {}: true.csv, joints.csv, poses-*.csv, torques.csv, summary.json, the plots (*.svg) and report.html",
+        args.output.display()
+    );
     Ok(())
 }
 
 /// A table a person can read in ten seconds.
 pub fn print_summary(case: &str, s: &Summary) {
     println!("{case}: {} periods of {} s", s.steps, s.ts);
+    // two header lines whose columns sit over the numbers (11 wide each)
     println!(
-        "  {:<14} {:>30} {:>30} {:>11} {:>7}",
-        "estimator",
-        "max error vs true x, y [mm], psi [mrad]",
-        "vs desired x, y [mm], psi [mrad]",
-        "step [ns]",
-        "flagged"
+        "  {:<14} {:^33}   {:^33} {:>11} {:>8}",
+        "", "max error vs true", "max error vs desired", "mean step", ""
+    );
+    println!(
+        "  {:<14} {:>11}{:>11}{:>11}   {:>11}{:>11}{:>11} {:>11} {:>8}",
+        "estimator", "x [mm]", "y [mm]", "psi [mrad]", "x [mm]", "y [mm]", "psi [mrad]", "[ns]", "flagged"
     );
     for e in &s.estimators {
-        let f = |v: &[f64; 3]| format!("{:8.4} {:8.4} {:8.4}", v[0] * 1e3, v[1] * 1e3, v[2] * 1e3);
-        let d = e.max_error_desired.as_ref().map_or_else(|| "-".to_string(), f);
+        let f = |v: &[f64; 3]| format!("{:11.4}{:11.4}{:11.4}", v[0] * 1e3, v[1] * 1e3, v[2] * 1e3);
+        let d = e.max_error_desired.as_ref().map_or_else(|| format!("{:>33}", "-"), f);
         println!(
-            "  {:<14} {:>30} {:>30} {:>11.0} {:>7}",
+            "  {:<14} {}   {} {:>11.0} {:>8}",
             e.name,
             f(&e.max_error_true),
             d,

@@ -185,7 +185,7 @@ pub struct Newton<'r> {
 const LAMBDA_START: Real = 1e-3;
 const LAMBDA_MIN: Real = 1e-9;
 /// Gauss–Newton steps (eq. 18 as the paper writes it) before the second-order terms join in.
-const GAUSS_NEWTON_ITERATIONS: u32 = 6;
+const GAUSS_NEWTON_ITERATIONS: u32 = 10;
 
 impl<'r> Newton<'r> {
     /// A solver for `robot`, starting from its home pose; allocates its workspace once.
@@ -222,13 +222,13 @@ impl<'r> Newton<'r> {
             f2 += sc.f.norm_squared();
             let a = Vector3::new(sc.n.x, sc.n.y, cross(&sc.w, &sc.n));
             normal.add(&a, -sc.n.dot(&sc.f));
-            // the passive coordinate's curvature: l2^2 from J^T J, + l2 f.n from the second
-            // derivative of -l2 n(phi) (full Newton), + lambda
-            let c = leg.distal * leg.distal
-                + if second_order { leg.distal * sc.n.dot(&sc.f) } else { 0.0 }
-                + lambda;
-            let mu = 1.0 - leg.distal * leg.distal / c;
-            if mu != 0.0 {
+            if second_order || lambda > 0.0 {
+                // the passive coordinate's curvature: l2^2 from J^T J, + l2 f.n from the second
+                // derivative of -l2 n(phi) (full Newton), + lambda
+                let c = leg.distal * leg.distal
+                    + if second_order { leg.distal * sc.n.dot(&sc.f) } else { 0.0 }
+                    + lambda;
+                let mu = 1.0 - leg.distal * leg.distal / c;
                 let t = perp(&sc.n);
                 let b = Vector3::new(t.x, t.y, cross(&sc.w, &t));
                 normal.add_weighted(&b, -t.dot(&sc.f), mu);

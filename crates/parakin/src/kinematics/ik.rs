@@ -64,7 +64,7 @@ pub fn elbow_point(
     let tol = REACH_TOL * max_reach;
     if !(r <= max_reach + tol && r >= min_reach - tol && r > tol) {
         let (side, shortfall) =
-            if r > max_reach || r.is_nan() { ("beyond", r - max_reach) } else { ("inside", min_reach - r) };
+            if r > max_reach || r.is_nan() { ("beyond", r - max_reach) } else { ("short of", min_reach - r) };
         return Err(Error::Unreachable {
             leg: index + 1,
             distance: r,
