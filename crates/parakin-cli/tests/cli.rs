@@ -723,6 +723,19 @@ fn rapids_and_feeds_are_drawn_apart() {
     // colour (the legend's text is drawn as glyph paths, so it is not read here)
     assert!(svg.matches("stroke=\"#7F7F7F\"").count() > 10, "dashed grey rapids");
     assert!(svg.contains("stroke=\"#1F77B4\""), "solid cuts");
+    // each estimator has one colour in every plot: newton the palette's third, feedback its fourth
+    std::fs::write(
+        p.join("s2.toml"),
+        "robot = \"paper\"\nduration = 1.5\nts = 0.002\npath = \"part.ngc\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton\"\n[[estimator]]\nmethod = \"feedback\"\n",
+    )
+    .unwrap();
+    ok(&parakin(&["simulate", "s2.toml", "--output", "out2"], p));
+    for plot in ["path.svg", "errors.svg", "tracking.svg"] {
+        let svg = std::fs::read_to_string(p.join("out2").join(plot)).unwrap();
+        for color in ["#2CA02C", "#FF7F0E"] {
+            assert!(svg.contains(&format!("stroke=\"{color}\"")), "{plot}: {color}");
+        }
+    }
     let html = std::fs::read_to_string(p.join("out/report.html")).unwrap();
     let rapids = html.split("const RAPIDS = ").nth(1).unwrap().split(';').next().unwrap();
     assert!(

@@ -256,9 +256,15 @@ fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
         // grey ones for the rapid moves (G0)
         path.extend(motion_stretches(&c.desired));
     }
-    path.push(Series::new("true (plant)", c.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect()));
-    for (name, est) in c.names.iter().zip(&c.est) {
-        path.push(Series::new(format!("estimate: {name}"), est.iter().map(|(p, _)| (p.x, p.y)).collect()));
+    path.push(colored(
+        Series::new("true (plant)", c.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect()),
+        TRUE_COLOR,
+    ));
+    for (i, (name, est)) in c.names.iter().zip(&c.est).enumerate() {
+        path.push(colored(
+            Series::new(format!("estimate: {name}"), est.iter().map(|(p, _)| (p.x, p.y)).collect()),
+            estimator_color(i),
+        ));
     }
     out.push((
         "path.svg".into(),
@@ -317,25 +323,36 @@ fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
             series: Vec::new(),
         });
     }
-    for (name, est) in c.names.iter().zip(&c.est) {
-        panels[0].series.push(series_t(name, &|k| (est[k].0.xy() - c.truth[k].pose.xy()).norm() * 1e3));
-        panels[1]
+    for (i, (name, est)) in c.names.iter().zip(&c.est).enumerate() {
+        let col = estimator_color(i);
+        panels[0]
             .series
-            .push(series_t(name, &|k| parakin::math::wrap_angle(est[k].0.z - c.truth[k].pose.z) * 1e3));
+            .push(colored(series_t(name, &|k| (est[k].0.xy() - c.truth[k].pose.xy()).norm() * 1e3), col));
+        panels[1].series.push(colored(
+            series_t(name, &|k| parakin::math::wrap_angle(est[k].0.z - c.truth[k].pose.z) * 1e3),
+            col,
+        ));
         if !c.desired.is_empty() {
-            panels[2].series.push(series_t(name, &|k| (est[k].0.xy() - c.desired[k].pose.xy()).norm() * 1e3));
-            panels[3]
-                .series
-                .push(series_t(name, &|k| parakin::math::wrap_angle(est[k].0.z - c.desired[k].pose.z) * 1e3));
+            panels[2].series.push(colored(
+                series_t(name, &|k| (est[k].0.xy() - c.desired[k].pose.xy()).norm() * 1e3),
+                col,
+            ));
+            panels[3].series.push(colored(
+                series_t(name, &|k| parakin::math::wrap_angle(est[k].0.z - c.desired[k].pose.z) * 1e3),
+                col,
+            ));
         }
     }
     out.push(("errors.svg".into(), "Errors of the direct kinematics".into(), "t [s]".into(), panels, false));
     if !c.desired.is_empty() {
         let mut p = Vec::new();
         for (label, idx, unit) in [("x", 0usize, "[m]"), ("y", 1, "[m]"), ("psi", 2, "[rad]")] {
-            let mut series = vec![series_t("desired", &|k| c.desired[k].pose[idx])];
-            for (name, est) in c.names.iter().zip(&c.est) {
-                series.push(series_t(&format!("computed: {name}"), &|k| est[k].0[idx]));
+            let mut series = vec![colored(series_t("desired", &|k| c.desired[k].pose[idx]), DESIRED_COLOR)];
+            for (i, (name, est)) in c.names.iter().zip(&c.est).enumerate() {
+                series.push(colored(
+                    series_t(&format!("computed: {name}"), &|k| est[k].0[idx]),
+                    estimator_color(i),
+                ));
             }
             p.push(Panel { title: label.into(), y_label: format!("{label} {unit}"), series });
         }
@@ -360,16 +377,44 @@ fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
     }
     let lim = plant.legs().iter().map(|l| l.dynamics.torque_limit).fold(0.0, f64::max);
     let (t0, t1) = (c.t.first().copied().unwrap_or(0.0), c.t.last().copied().unwrap_or(0.0));
-    for (name, v) in [("+limit", lim), ("-limit", -lim)] {
-        torques.series.push(Series {
+    let peak = c.torques.iter().flatten().fold(0.0f64, |m, u| m.max(u.abs()));
+    let limits = torque_limit_series(lim, peak, t0, t1);
+    if limits.is_empty() {
+        torques.title = format!("drive torques (the limits, +-{lim} N m, are far off this scale)");
+    }
+    torques.series.extend(limits);
+    out.push(("drives.svg".into(), "Drives".into(), "t [s]".into(), vec![angles, torques], false));
+    out
+}
+
+/// Palette places: the desired path, the plant, then one per estimator (the same in every plot).
+const DESIRED_COLOR: usize = 0;
+const TRUE_COLOR: usize = 1;
+
+fn estimator_color(i: usize) -> usize {
+    2 + i % 5
+}
+
+fn colored(mut s: Series, color: usize) -> Series {
+    s.color = Some(color);
+    s
+}
+
+/// The dashed torque-limit lines, drawn only where the torques come within half of the limit:
+/// otherwise they would squash torques of a few N m into a flat line at the scale of +-15.
+fn torque_limit_series(limit: f64, peak: f64, t0: f64, t1: f64) -> Vec<Series> {
+    if !(peak >= 0.5 * limit) {
+        return Vec::new();
+    }
+    [("+limit", limit), ("-limit", -limit)]
+        .into_iter()
+        .map(|(name, v)| Series {
             name: name.into(),
             points: vec![(t0, v), (t1, v)],
             dashed: true,
-            color: None,
-        });
-    }
-    out.push(("drives.svg".into(), "Drives".into(), "t [s]".into(), vec![angles, torques], false));
-    out
+            color: Some(7),
+        })
+        .collect()
 }
 
 /// Runs `parakin simulate`.
@@ -422,5 +467,26 @@ pub fn print_summary(case: &str, s: &Summary) {
             t[2] * 1e3,
             s.saturations
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn torque_limits_are_drawn_only_where_the_torques_come_near() {
+        assert!(torque_limit_series(15.0, 1.8, 0.0, 1.0).is_empty());
+        let l = torque_limit_series(15.0, 9.0, 0.0, 1.0);
+        assert_eq!(l.len(), 2);
+        assert!(l.iter().all(|s| s.dashed) && l[0].points[0].1 == 15.0 && l[1].points[1].1 == -15.0);
+    }
+
+    #[test]
+    fn every_estimator_keeps_its_colour() {
+        // places 2..6, never the desired path's or the plant's
+        let c: Vec<usize> = (0..5).map(estimator_color).collect();
+        assert_eq!(c, [2, 3, 4, 5, 6]);
+        assert!(!c.contains(&DESIRED_COLOR) && !c.contains(&TRUE_COLOR));
     }
 }
