@@ -911,6 +911,31 @@ fn inputs_that_were_accepted_and_should_not_be() {
     );
 }
 
+#[test]
+fn faults_are_flagged_alike_and_their_detection_is_printed() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("f.toml"),
+        "robot = \"paper\"\nduration = 2.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton-fdi\"\n[[estimator]]\nmethod = \"newton\"\n[[fault]]\nkind = \"jump\"\ndrive = 2\ntime = 1.0\nsize = 0.05\n",
+    )
+    .unwrap();
+    let out = ok(&parakin(&["simulate", "f.toml", "--output", "out"], p));
+    let line = out
+        .lines()
+        .find(|l| l.trim_start().starts_with("newton-fdi") && l.contains("fault detected"))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(line.contains("s after it began; from then, max error x"), "{line}");
+    // an isolated drive is a flagged sample here as in fk's status column: 1 s of isolation
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("out/summary.json")).unwrap()).unwrap();
+    let flagged = summary["estimators"][0]["flagged"].as_u64().unwrap();
+    assert!(flagged > 400, "{flagged} flagged samples of newton-fdi");
+    let poses = std::fs::read_to_string(p.join("out/poses-newton-fdi.csv")).unwrap();
+    let not_ok = poses.lines().skip(1).filter(|l| !l.ends_with(",ok")).count() as u64;
+    assert_eq!(not_ok, flagged, "the summary counts what the status column shows");
+}
+
 /// The points of every `<polyline points="...">` of an SVG, as counts.
 fn polyline_counts(svg: &str) -> Vec<usize> {
     svg.split("<polyline")

@@ -459,6 +459,26 @@ pub fn print_summary(case: &str, s: &Summary) {
             e.flagged
         );
     }
+    for e in &s.estimators {
+        if let (Some(t), Some(err)) = (e.fault_detected_after, &e.max_error_after_fault) {
+            println!(
+                "  {:<14} fault detected {:.4} s after it began; from then, max error x {:.4} mm, y {:.4} mm, psi {:.4} mrad",
+                e.name,
+                t,
+                err[0] * 1e3,
+                err[1] * 1e3,
+                err[2] * 1e3
+            );
+        } else if let Some(err) = &e.max_error_after_fault {
+            println!(
+                "  {:<14} fault not detected; from its start, max error x {:.4} mm, y {:.4} mm, psi {:.4} mrad",
+                e.name,
+                err[0] * 1e3,
+                err[1] * 1e3,
+                err[2] * 1e3
+            );
+        }
+    }
     if let Some(t) = &s.max_tracking_error {
         println!(
             "  tracking (true vs desired): max x {:.4} mm, y {:.4} mm, psi {:.4} mrad; torque saturations {:?}",

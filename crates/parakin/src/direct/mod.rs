@@ -102,6 +102,14 @@ impl Status {
     pub fn is_ok(&self) -> bool {
         matches!(self, Status::Converged { .. } | Status::Updated | Status::Isolated { .. })
     }
+
+    /// Whether the sample is *flagged*: its status column reads anything but `ok` — a rejected
+    /// sample, and also an estimate made without an isolated drive (which [`Status::is_ok`]
+    /// counts as an estimate). The one definition of a flagged sample for every command.
+    #[must_use]
+    pub fn flagged(&self) -> bool {
+        !matches!(self, Status::Converged { .. } | Status::Updated)
+    }
 }
 
 impl fmt::Display for Status {

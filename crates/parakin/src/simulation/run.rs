@@ -61,7 +61,8 @@ pub struct EstimatorSummary {
     pub mean_step_ns: Real,
     /// Worst time of one step \[ns\].
     pub worst_step_ns: Real,
-    /// Samples whose status was not ok.
+    /// Samples whose status was not `ok` ([`crate::direct::Status::flagged`]: isolated drives
+    /// included).
     pub flagged: u64,
     /// With injected faults: time from the first fault to this estimator's first flag or
     /// isolation \[s\] (absent when it never flagged one).
@@ -403,7 +404,7 @@ impl<'s> Simulation<'s> {
             if let Some(d) = &desired {
                 s.1.add(&(est.0 - d.pose));
             }
-            s.5 += u64::from(!est.1.is_ok());
+            s.5 += u64::from(est.1.flagged());
         }
         if let Some(d) = &desired {
             self.track.add(&(self.state.pose - d.pose));
