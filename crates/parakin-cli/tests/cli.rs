@@ -737,6 +737,9 @@ fn rapids_and_feeds_are_drawn_apart() {
         }
     }
     let html = std::fs::read_to_string(p.join("out/report.html")).unwrap();
+    // the RMS column has psi too: max x,y | psi | RMS x,y | psi | max vs desired x,y | psi
+    let header = html.split("<table><tr>").nth(1).unwrap().split("</tr>").next().unwrap();
+    assert_eq!(header.matches("psi [mrad]").count(), 3, "{header}");
     let rapids = html.split("const RAPIDS = ").nth(1).unwrap().split(';').next().unwrap();
     assert!(
         rapids.starts_with("[[[") && rapids.matches("]],[[").count() >= 1,

@@ -99,7 +99,7 @@ pub fn html(
             .join(",")
     );
     let mut table = String::from(
-        "<table><tr><th>estimator</th><th>max |e| vs true<br>x, y [mm]</th><th>psi [mrad]</th><th>RMS vs true<br>x, y [mm]</th><th>max |e| vs desired<br>x, y [mm]</th><th>psi [mrad]</th><th>mean step [ns]</th><th>worst step [ns]</th><th>flagged</th></tr>",
+        "<table><tr><th>estimator</th><th>max |e| vs true<br>x, y [mm]</th><th>psi [mrad]</th><th>RMS vs true<br>x, y [mm]</th><th>psi [mrad]</th><th>max |e| vs desired<br>x, y [mm]</th><th>psi [mrad]</th><th>mean step [ns]</th><th>worst step [ns]</th><th>flagged</th></tr>",
     );
     for e in &summary.estimators {
         let d = e.max_error_desired.map_or_else(
@@ -108,13 +108,14 @@ pub fn html(
         );
         let _ = write!(
             table,
-            "<tr><td>{}</td><td>{:.4}, {:.4}</td><td>{:.4}</td><td>{:.4}, {:.4}</td>{d}<td>{:.0}</td><td>{:.0}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{:.4}, {:.4}</td><td>{:.4}</td><td>{:.4}, {:.4}</td><td>{:.4}</td>{d}<td>{:.0}</td><td>{:.0}</td><td>{}</td></tr>",
             escape(&e.name),
             e.max_error_true[0] * 1e3,
             e.max_error_true[1] * 1e3,
             e.max_error_true[2] * 1e3,
             e.rms_error_true[0] * 1e3,
             e.rms_error_true[1] * 1e3,
+            e.rms_error_true[2] * 1e3,
             e.mean_step_ns,
             e.worst_step_ns,
             e.flagged
