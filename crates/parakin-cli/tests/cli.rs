@@ -939,6 +939,26 @@ fn faults_are_flagged_alike_and_their_detection_is_printed() {
     assert_eq!(not_ok, flagged, "the summary counts what the status column shows");
 }
 
+/// Explicit segments (the paper's v_end/omega_end) keep their time law exactly: the golden file
+/// is the output of the binary before the look-ahead planner (commit cb4a2d1) on the same path;
+/// the new output has two columns more (line, motion) and is otherwise byte for byte the same.
+#[test]
+fn explicit_segments_plan_as_before_byte_for_byte() {
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
+    let d = tmp();
+    let p = d.path();
+    std::fs::copy(golden.join("explicit.toml"), p.join("explicit.toml")).unwrap();
+    ok(&parakin(&["plan", "--path", "explicit.toml", "--ts", "0.05", "--output", "t.csv"], p));
+    let new = std::fs::read_to_string(p.join("t.csv")).unwrap();
+    let old = std::fs::read_to_string(golden.join("explicit-ts0.05.csv")).unwrap();
+    let cut: Vec<String> = new.lines().map(|l| l.split(',').take(11).collect::<Vec<_>>().join(",")).collect();
+    let old: Vec<&str> = old.lines().collect();
+    assert_eq!(cut.len(), old.len());
+    for (k, (a, b)) in cut.iter().zip(&old).enumerate() {
+        assert_eq!(a, b, "line {}", k + 1);
+    }
+}
+
 /// The points of every `<polyline points="...">` of an SVG, as counts.
 fn polyline_counts(svg: &str) -> Vec<usize> {
     svg.split("<polyline")
