@@ -111,6 +111,33 @@ method = "feedforward"
 }
 
 #[test]
+fn the_ideal_case_records_the_torques_its_motion_needs() {
+    // Issue 17: the simulation case wrote all-zero torques. The plant follows the plan exactly;
+    // its torques are the inverse dynamics of the desired motion (minimum-norm), and applying
+    // them to the plant in forward dynamics gives back the desired acceleration.
+    let robot = Robot::builtin("paper").unwrap();
+    let text = "robot = \"paper\"\nduration = 2.0\nts = 0.02\npath = \"demo\"\n[controller]\nkind = \"ideal\"\n[[estimator]]\nmethod = \"newton\"\n";
+    struct Torques(Vec<(State, Pose, Vec<f64>)>);
+    impl Sink for Torques {
+        fn record(&mut self, r: &Record<'_>) {
+            if let Some(d) = r.desired {
+                self.0.push((*r.plant, d.acceleration, r.torques.to_vec()));
+            }
+        }
+    }
+    let mut sink = Torques(Vec::new());
+    simulate(&scenario(text, None), &mut sink).unwrap();
+    let dynamics = Dynamics::new(&robot);
+    let mut peak: f64 = 0.0;
+    for (state, acc, u) in &sink.0 {
+        peak = peak.max(u.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+        let back = dynamics.forward(state, u).unwrap();
+        assert!((back - acc).norm() < 1e-9 * (1.0 + acc.norm()), "{back} vs {acc}");
+    }
+    assert!(peak > 0.01, "the torques are not zero: peak {peak} N m");
+}
+
+#[test]
 fn open_loop_reproduces_inverse_dynamics() {
     // Torques from the inverse dynamics of the planned path, held over each period: the plant
     // follows the path up to the zero-order hold's error.

@@ -350,7 +350,20 @@ impl<'s> Simulation<'s> {
         // Control (with the model robot).
         let u = &mut self.u;
         match &sc.controller {
-            Controller::Ideal => u.iter_mut().for_each(|v| *v = 0.0),
+            // The plant follows the desired motion exactly; the torques are those that motion
+            // needs (the plant's inverse dynamics, eq. 2, minimum-norm over the redundant drive):
+            // what the drives would have to give, for the torque plot and torques.csv.
+            Controller::Ideal => match &desired {
+                Some(d) => {
+                    let state = State { pose: d.pose, velocity: d.velocity };
+                    let tau = self
+                        .plant_dyn
+                        .inverse(&state, &d.acceleration, crate::dynamics::Distribution::MinimumNorm)
+                        .map_err(at)?;
+                    u.copy_from_slice(&tau);
+                }
+                None => u.iter_mut().for_each(|v| *v = 0.0),
+            },
             Controller::OpenLoop(table) => {
                 let row = table.iter().rev().find(|(tr, _)| *tr <= t + 1e-9).or_else(|| table.first());
                 if let Some((_, uu)) = row {
