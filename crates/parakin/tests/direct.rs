@@ -97,6 +97,22 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Closure<'_> {
     }
 }
 
+/// An independent least-squares solve: Levenberg–Marquardt (the `levenberg-marquardt` crate) on
+/// the full Z, started at the inverse kinematics of `x`. Returns Z and the solver's report.
+fn lm_from(
+    robot: &Robot,
+    q: &[f64],
+    x: &Pose,
+) -> (DVector<f64>, levenberg_marquardt::MinimizationReport<f64>) {
+    let ik = inverse_kinematics(robot, x).unwrap();
+    let mut z0 = vec![x.x, x.y, x.z];
+    z0.extend(ik.q2());
+    let problem = Closure { robot, q: q.to_vec(), z: DVector::from_vec(z0) };
+    let (solved, report) =
+        LevenbergMarquardt::new().with_ftol(1e-15).with_xtol(1e-15).with_gtol(1e-15).minimize(problem);
+    (solved.z, report)
+}
+
 #[test]
 fn noisy_measurements_give_the_least_squares_pose() {
     let robot = Robot::builtin("paper").unwrap();
@@ -113,18 +129,13 @@ fn noisy_measurements_give_the_least_squares_pose() {
         assert!(r.status.is_ok(), "{r:?}");
         assert!(r.residual > 1e-6, "inconsistent drives leave a residual");
         // Independent: Levenberg–Marquardt on the full Z from the true pose.
-        let ik = inverse_kinematics(&robot, &x).unwrap();
-        let mut z0 = vec![x.x, x.y, x.z];
-        z0.extend(ik.q2());
-        let problem = Closure { robot: &robot, q: q.clone(), z: DVector::from_vec(z0) };
-        let (solved, report) =
-            LevenbergMarquardt::new().with_ftol(1e-15).with_xtol(1e-15).with_gtol(1e-15).minimize(problem);
+        let (z, report) = lm_from(&robot, &q, &x);
         assert!(report.termination.was_successful(), "{:?}", report.termination);
-        let lm = Pose::new(solved.z[0], solved.z[1], solved.z[2]);
+        let lm = Pose::new(z[0], z[1], z[2]);
         // LM stops on its own tolerances: the poses agree to 1e-8, and Newton's objective is no
         // worse than LM's (to rounding).
         assert!((newton.pose() - lm).norm() < 1e-8, "{:?} vs {lm:?}", newton.pose());
-        let lm_residual = loop_closure(&robot, solved.z.as_slice(), &q).unwrap().norm();
+        let lm_residual = loop_closure(&robot, z.as_slice(), &q).unwrap().norm();
         assert!(r.residual <= lm_residual * (1.0 + 1e-9), "{} vs {lm_residual}", r.residual);
         // The reduced formulation minimises the same metric: same pose.
         assert!(reduced.solve(&q, &robot.home()).status.is_ok());
@@ -135,9 +146,10 @@ fn noisy_measurements_give_the_least_squares_pose() {
 #[test]
 fn large_inconsistencies_converge_to_the_least_squares_pose() {
     // Issue 17: with +0.25..0.3 rad of inconsistency on one drive, the undamped Gauss-Newton step
-    // cycled and `fk --method newton` reported not-converged whatever the iterations. The line
-    // search on |f|^2 makes it converge; the pose is the least-squares one (an independent LM
-    // solve from the same start agrees, and Newton's residual is no worse).
+    // cycled and `fk --method newton` reported not-converged whatever the iterations. The
+    // Levenberg–Marquardt damping and, after ten Gauss–Newton steps, the second-order terms make
+    // it converge; the pose is the least-squares one (an independent LM solve from the same start
+    // agrees, and Newton's residual is no worse).
     let robot = Robot::builtin("paper").unwrap();
     let mut rng = Rng(17);
     let mut newton = Newton::new(&robot, NewtonOptions::default());
@@ -150,15 +162,10 @@ fn large_inconsistencies_converge_to_the_least_squares_pose() {
         let r = newton.solve(&q, &x);
         assert!(r.status.is_ok(), "drive {} +0.25..0.3 rad: {r:?}", drive + 1);
         converged += 1;
-        let ik = inverse_kinematics(&robot, &x).unwrap();
-        let mut z0 = vec![x.x, x.y, x.z];
-        z0.extend(ik.q2());
-        let problem = Closure { robot: &robot, q: q.clone(), z: DVector::from_vec(z0) };
-        let (solved, _) =
-            LevenbergMarquardt::new().with_ftol(1e-15).with_xtol(1e-15).with_gtol(1e-15).minimize(problem);
-        let lm_residual = loop_closure(&robot, solved.z.as_slice(), &q).unwrap().norm();
+        let (z, _) = lm_from(&robot, &q, &x);
+        let lm_residual = loop_closure(&robot, z.as_slice(), &q).unwrap().norm();
         assert!(r.residual <= lm_residual * (1.0 + 1e-6), "{} vs LM {lm_residual}", r.residual);
-        let lm = Pose::new(solved.z[0], solved.z[1], solved.z[2]);
+        let lm = Pose::new(z[0], z[1], z[2]);
         assert!((newton.pose() - lm).norm() < 1e-5, "{:?} vs {lm:?}", newton.pose());
     }
     assert_eq!(converged, 120);

@@ -6,7 +6,7 @@ mod common;
 
 use std::f64::consts::{PI, TAU};
 
-use common::Rng;
+use common::{Rng, SegmentKind, random_segment};
 use nalgebra::Vector2;
 use parakin::Robot;
 use parakin::trajectory::*;
@@ -387,37 +387,13 @@ fn random_path(rng: &mut Rng) -> PathSpec {
         let psi = rng.uniform(-0.3, 0.3);
         let feed = rng.uniform(0.01, 0.4);
         let d = v(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06));
-        let to = at + d;
-        let seg = match (i + rng.next_u64()) % 5 {
-            0 | 4 => format!("kind = \"line\"\nto = [{}, {}]\n", to.x, to.y),
-            1 => {
-                let c = at + v(rng.uniform(-0.04, 0.04), rng.uniform(-0.04, 0.04));
-                let r = (at - c).norm();
-                let a = rng.uniform(0.0, TAU);
-                let end = c + v(a.cos(), a.sin()) * r;
-                format!(
-                    "kind = \"arc\"\ncenter = [{}, {}]\nto = [{}, {}]\nccw = {}\n",
-                    c.x,
-                    c.y,
-                    end.x,
-                    end.y,
-                    rng.next_u64().is_multiple_of(2)
-                )
-            }
-            2 => format!(
-                "kind = \"bezier\"\ncontrols = [[{}, {}], [{}, {}], [{}, {}]]\n",
-                at.x + d.y,
-                at.y - d.x,
-                to.x - d.y,
-                to.y + d.x,
-                to.x,
-                to.y
-            ),
-            _ => {
-                let m = at + d * 0.5 + v(-d.y, d.x) * 0.3;
-                format!("kind = \"bspline\"\npoints = [[{}, {}], [{}, {}]]\n", m.x, m.y, to.x, to.y)
-            }
+        let kind = match (i + rng.next_u64()) % 5 {
+            0 | 4 => SegmentKind::Line,
+            1 => SegmentKind::Arc { spread: 0.04 },
+            2 => SegmentKind::Bezier,
+            _ => SegmentKind::Bspline { smoothing: false },
         };
+        let seg = random_segment(rng, at, d, kind);
         let psi_key =
             if rng.next_u64().is_multiple_of(2) { format!("psi_end = {psi}\n") } else { String::new() };
         text += &format!("[[segment]]\n{seg}{psi_key}speed = {feed}\n");

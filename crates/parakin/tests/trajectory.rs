@@ -6,7 +6,7 @@ mod common;
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
-use common::Rng;
+use common::{Rng, SegmentKind, random_segment};
 use nalgebra::Vector2;
 use parakin::math::cross;
 use parakin::trajectory::cubic::{Cubic, CubicPath, Piece as _};
@@ -447,54 +447,14 @@ fn random_path(rng: &mut Rng) -> PathSpec {
         let psi = rng.uniform(-0.3, 0.3);
         let feed = rng.uniform(0.01, 0.4);
         let d = v(rng.uniform(-0.08, 0.08), rng.uniform(-0.08, 0.08));
-        let to = at + d;
-        let seg = match (i + rng.next_u64()) % 5 {
-            0 => format!("kind = \"line\"\nto = [{}, {}]\n", to.x, to.y),
-            1 => {
-                let c = at + v(rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05));
-                let r = (at - c).norm();
-                let a = rng.uniform(0.0, TAU);
-                let end = c + v(a.cos(), a.sin()) * r;
-                format!(
-                    "kind = \"arc\"\ncenter = [{}, {}]\nto = [{}, {}]\nccw = {}\n",
-                    c.x,
-                    c.y,
-                    end.x,
-                    end.y,
-                    rng.next_u64().is_multiple_of(2)
-                )
-            }
-            2 => format!(
-                "kind = \"bezier\"\ncontrols = [[{}, {}], [{}, {}], [{}, {}]]\n",
-                at.x + d.y,
-                at.y - d.x,
-                to.x - d.y,
-                to.y + d.x,
-                to.x,
-                to.y
-            ),
-            3 => {
-                let m = at + d * 0.5 + v(-d.y, d.x) * 0.3;
-                format!(
-                    "kind = \"bspline\"\npoints = [[{}, {}], [{}, {}]]\nsmoothing = {}\n",
-                    m.x,
-                    m.y,
-                    to.x,
-                    to.y,
-                    if rng.next_u64().is_multiple_of(2) { 0.0 } else { 1e-4 }
-                )
-            }
-            _ => {
-                let c = at + v(0.02, 0.0);
-                format!(
-                    "kind = \"spiral\"\ncenter = [{}, {}]\nturns = {}\nend_radius = {}\n",
-                    c.x,
-                    c.y,
-                    rng.uniform(0.2, 1.5),
-                    rng.uniform(0.01, 0.05)
-                )
-            }
+        let kind = match (i + rng.next_u64()) % 5 {
+            0 => SegmentKind::Line,
+            1 => SegmentKind::Arc { spread: 0.05 },
+            2 => SegmentKind::Bezier,
+            3 => SegmentKind::Bspline { smoothing: true },
+            _ => SegmentKind::Spiral,
         };
+        let seg = random_segment(rng, at, d, kind);
         text += &format!("[[segment]]\n{seg}psi_end = {psi}\nspeed = {feed}\n");
         let p = PathSpec::from_toml_str(&text).unwrap();
         at = p.segments.last().unwrap().geometry.end();

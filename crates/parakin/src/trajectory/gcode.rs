@@ -239,23 +239,8 @@ fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
             '(' => {
                 // Comments do not nest in RS274/NGC, but CAM output (Estlcam) writes
                 // "(Drill, 0.5mm (R))": the comment ends where its parentheses balance.
-                let mut depth = 0;
-                let mut end = None;
-                for (k, ch) in line[i..].char_indices() {
-                    match ch {
-                        '(' => depth += 1,
-                        ')' => {
-                            depth -= 1;
-                            if depth == 0 {
-                                end = Some(k);
-                                break;
-                            }
-                        }
-                        _ => {}
-                    }
-                }
-                match end {
-                    Some(e) => i += e + 1,
+                match balanced_end(&line[i..], '(', ')', &[]) {
+                    Some(e) => i += e,
                     None => {
                         return Err(format!(
                             "`{}`: a comment that is not closed on its line",
@@ -306,25 +291,8 @@ fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
                 let text = line[start..i].trim_end();
                 if i < bytes.len() && (bytes[i] == b'#' || bytes[i] == b'[') {
                     // the word as written: through its balanced brackets, or to the next space
-                    let mut depth = 0;
-                    let mut end = line.len();
-                    for (k, ch) in line[i..].char_indices() {
-                        match ch {
-                            '[' => depth += 1,
-                            ']' => {
-                                depth -= 1;
-                                if depth == 0 {
-                                    end = i + k + 1;
-                                    break;
-                                }
-                            }
-                            ' ' | '\t' | ';' | '(' if depth == 0 => {
-                                end = i + k;
-                                break;
-                            }
-                            _ => {}
-                        }
-                    }
+                    let end = balanced_end(&line[i..], '[', ']', &[' ', '\t', ';', '('])
+                        .map_or(line.len(), |e| i + e);
                     return Err(format!(
                         "`{}`: # parameters and [ ] expressions cannot be followed (write the numbers out)",
                         &line[start..end]
@@ -341,6 +309,26 @@ fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
         }
     }
     Ok(if words.is_empty() { None } else { Some(words) })
+}
+
+/// Where a run that starts at `text`'s beginning ends (exclusive): just after the `close` that
+/// balances its `open`s, or, outside any of them, at the first of `stops`. `None` if neither
+/// comes.
+fn balanced_end(text: &str, open: char, close: char, stops: &[char]) -> Option<usize> {
+    let mut depth = 0i32;
+    for (k, ch) in text.char_indices() {
+        if ch == open {
+            depth += 1;
+        } else if ch == close {
+            depth -= 1;
+            if depth == 0 {
+                return Some(k + ch.len_utf8());
+            }
+        } else if depth == 0 && stops.contains(&ch) {
+            return Some(k);
+        }
+    }
+    None
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -234,6 +234,13 @@ pub struct Piece {
 }
 
 impl Piece {
+    fn psi_at_rest(&self) -> bool {
+        match self.psi {
+            PsiLaw::Timed { profile, .. } => profile.v_end == 0.0,
+            PsiLaw::Along { .. } => true,
+        }
+    }
+
     /// The sample at local time `tau` (clamped to the piece), at global time `t`.
     #[must_use]
     pub fn eval(&self, tau: Real, t: Real) -> TrajectorySample {
@@ -1354,28 +1361,33 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         Ok(())
     }
 
-    fn push_piece(&mut self, p: Piece) {
-        let ts = self.opts.ts;
-        let at_rest = p.profile.v_end == 0.0 && p.psi_at_rest();
+    /// What every piece adds to the summary.
+    fn account(&mut self, p: &Piece) {
         self.summary.max_jerk = self.summary.max_jerk.max(p.max_jerk());
         self.summary.max_path_jerk = self.summary.max_path_jerk.max(p.max_path_jerk());
         self.summary.pieces += 1;
+    }
+
+    fn push_piece(&mut self, p: Piece) {
+        let ts = self.opts.ts;
+        let at_rest = p.profile.v_end == 0.0 && p.psi_at_rest();
+        self.account(&p);
         self.clock.advance(p.duration, ts);
-        let hold_from = p.clone();
-        self.out.push_back(p);
         // A stop lasts until the next sampling instant.
-        if at_rest && self.clock.frac > 0.0 {
+        let hold = (at_rest && self.clock.frac > 0.0).then(|| {
             let rest = ts - self.clock.frac;
-            let end = hold_from.eval(hold_from.duration, 0.0);
-            let s_end = hold_from.s0 + hold_from.profile.distance;
-            let hold = Piece {
+            let end = p.eval(p.duration, 0.0);
+            Piece {
                 start: self.clock,
                 duration: rest,
-                s0: s_end,
+                s0: p.s0 + p.profile.distance,
                 profile: Profile::with_duration(0.0, 0.0, 0.0, rest),
                 psi: PsiLaw::Timed { psi0: end.pose.z, profile: Profile::with_duration(0.0, 0.0, 0.0, 0.0) },
-                ..hold_from
-            };
+                ..p.clone()
+            }
+        });
+        self.out.push_back(p);
+        if let Some(hold) = hold {
             self.clock = Clock { k: self.clock.k + 1, frac: 0.0 };
             self.summary.pieces += 1;
             self.out.push_back(hold);
@@ -1383,9 +1395,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     }
 
     fn push_piece_whole(&mut self, p: Piece, samples: u64) {
-        self.summary.max_jerk = self.summary.max_jerk.max(p.max_jerk());
-        self.summary.max_path_jerk = self.summary.max_path_jerk.max(p.max_path_jerk());
-        self.summary.pieces += 1;
+        self.account(&p);
         self.clock.k += samples;
         self.out.push_back(p);
     }
@@ -1416,15 +1426,6 @@ fn ramps(len: Real, va: Real, vb: Real, cap: Real, slope: Real) -> Vec<(Real, Re
         last.0 += len - sum;
     }
     out
-}
-
-impl Piece {
-    fn psi_at_rest(&self) -> bool {
-        match self.psi {
-            PsiLaw::Timed { profile, .. } => profile.v_end == 0.0,
-            PsiLaw::Along { .. } => true,
-        }
-    }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -97,3 +97,70 @@ pub fn circle(robot: &Robot, r: f64, w: f64, t: f64) -> (Pose, Pose, Pose) {
 pub fn cases(default: u32) -> u32 {
     std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(default)
 }
+
+/// The kinds of a random path-file segment ([`random_segment`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SegmentKind {
+    Line,
+    /// An arc from the start about a centre within `spread` of it.
+    Arc {
+        spread: f64,
+    },
+    Bezier,
+    /// With a random smoothing (0 or 1e-4) if `smoothing`, else interpolating.
+    Bspline {
+        smoothing: bool,
+    },
+    Spiral,
+}
+
+/// The TOML keys of one random segment of `kind` from `at` towards `at + d` (a path file's
+/// `[[segment]]` body, without its psi and speed), shared by the planner's random-path tests.
+pub fn random_segment(rng: &mut Rng, at: Vector2<f64>, d: Vector2<f64>, kind: SegmentKind) -> String {
+    let v = Vector2::new;
+    let to = at + d;
+    match kind {
+        SegmentKind::Line => format!("kind = \"line\"\nto = [{}, {}]\n", to.x, to.y),
+        SegmentKind::Arc { spread } => {
+            let c = at + v(rng.uniform(-spread, spread), rng.uniform(-spread, spread));
+            let r = (at - c).norm();
+            let a = rng.uniform(0.0, std::f64::consts::TAU);
+            let end = c + v(a.cos(), a.sin()) * r;
+            format!(
+                "kind = \"arc\"\ncenter = [{}, {}]\nto = [{}, {}]\nccw = {}\n",
+                c.x,
+                c.y,
+                end.x,
+                end.y,
+                rng.next_u64().is_multiple_of(2)
+            )
+        }
+        SegmentKind::Bezier => format!(
+            "kind = \"bezier\"\ncontrols = [[{}, {}], [{}, {}], [{}, {}]]\n",
+            at.x + d.y,
+            at.y - d.x,
+            to.x - d.y,
+            to.y + d.x,
+            to.x,
+            to.y
+        ),
+        SegmentKind::Bspline { smoothing } => {
+            let m = at + d * 0.5 + v(-d.y, d.x) * 0.3;
+            let mut s = format!("kind = \"bspline\"\npoints = [[{}, {}], [{}, {}]]\n", m.x, m.y, to.x, to.y);
+            if smoothing {
+                s += &format!("smoothing = {}\n", if rng.next_u64().is_multiple_of(2) { 0.0 } else { 1e-4 });
+            }
+            s
+        }
+        SegmentKind::Spiral => {
+            let c = at + v(0.02, 0.0);
+            format!(
+                "kind = \"spiral\"\ncenter = [{}, {}]\nturns = {}\nend_radius = {}\n",
+                c.x,
+                c.y,
+                rng.uniform(0.2, 1.5),
+                rng.uniform(0.01, 0.05)
+            )
+        }
+    }
+}
