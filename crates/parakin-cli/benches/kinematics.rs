@@ -33,8 +33,8 @@ fn kinematics(c: &mut Criterion) {
             let _ = jacobian_into(&robot, black_box(&fx.poses[i]), &mut rows);
         })
     });
-    let mut fb = Feedback::new(&robot, FeedbackOptions::default()).unwrap();
-    let mut ff = Feedforward::new(&robot, FeedforwardOptions::default()).unwrap();
+    let mut fb = Feedback::new(robot.clone(), FeedbackOptions::default()).unwrap();
+    let mut ff = Feedforward::new(robot.clone(), FeedforwardOptions::default()).unwrap();
     for (name, est) in
         [("feedback_step", &mut fb as &mut dyn DirectKinematics), ("feedforward_step", &mut ff)]
     {
@@ -52,8 +52,8 @@ fn kinematics(c: &mut Criterion) {
             })
         });
     }
-    let mut newton = Newton::new(&robot, NewtonOptions::default());
-    let mut reduced = NewtonReduced::new(&robot, NewtonOptions::default());
+    let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
+    let mut reduced = NewtonReduced::new(robot.clone(), NewtonOptions::default());
     let home = robot.home();
     c.bench_function("newton_warm", |b| {
         b.iter(|| {
@@ -97,7 +97,7 @@ fn legs(c: &mut Criterion) {
     for n in 3..=8 {
         let robot = Robot::builtin(&format!("ring{n}")).unwrap();
         let fx = Fixture::new(&robot, 500);
-        let mut fb = Feedback::new(&robot, FeedbackOptions::default()).unwrap();
+        let mut fb = Feedback::new(robot.clone(), FeedbackOptions::default()).unwrap();
         fb.reset(fx.poses[0], &fx.q[0]);
         let mut k = 0;
         group.bench_function(format!("n{n}"), |b| {

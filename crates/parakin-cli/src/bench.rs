@@ -168,12 +168,12 @@ pub fn run_all(scale: f64) -> Vec<Figure> {
         let _ = black_box(jacobian_into(&robot, black_box(&fx.poses[i % m]), &mut rows));
     }));
     out.push(step_figure("feedback_step", &robot, &fx, calls(4e5), |r| {
-        Box::new(Feedback::new(r, FeedbackOptions::default()).expect("valid"))
+        Box::new(Feedback::new(r.clone(), FeedbackOptions::default()).expect("valid"))
     }));
     out.push(step_figure("feedforward_step", &robot, &fx, calls(4e5), |r| {
-        Box::new(Feedforward::new(r, FeedforwardOptions::default()).expect("valid"))
+        Box::new(Feedforward::new(r.clone(), FeedforwardOptions::default()).expect("valid"))
     }));
-    let mut newton = Newton::new(&robot, NewtonOptions::default());
+    let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
     let home = robot.home();
     out.push(measure("newton_warm", calls(1e5), |i| {
         let k = 1 + i % (m - 1);
@@ -182,7 +182,7 @@ pub fn run_all(scale: f64) -> Vec<Figure> {
     out.push(measure("newton_home", calls(5e4), |i| {
         black_box(newton.solve(&fx.q[i % m], &home));
     }));
-    let mut reduced = NewtonReduced::new(&robot, NewtonOptions::default());
+    let mut reduced = NewtonReduced::new(robot.clone(), NewtonOptions::default());
     out.push(measure("newton_x_warm", calls(1e5), |i| {
         let k = 1 + i % (m - 1);
         black_box(reduced.solve(&fx.q[k], &fx.poses[k - 1]));
@@ -210,9 +210,9 @@ pub fn run_all(scale: f64) -> Vec<Figure> {
         let ring = Robot::builtin(&format!("ring{n}")).expect("built in");
         let rf = Fixture::new(&ring, 500);
         out.push(step_figure(&format!("feedback_step_n{n}"), &ring, &rf, calls(1e5), |r| {
-            Box::new(Feedback::new(r, FeedbackOptions::default()).expect("valid"))
+            Box::new(Feedback::new(r.clone(), FeedbackOptions::default()).expect("valid"))
         }));
-        let mut newton = Newton::new(&ring, NewtonOptions::default());
+        let mut newton = Newton::new(ring.clone(), NewtonOptions::default());
         let len = rf.poses.len();
         out.push(measure(&format!("newton_warm_n{n}"), calls(5e4), |i| {
             let k = 1 + i % (len - 1);
@@ -271,7 +271,7 @@ pub fn worst_of(steps: u64) -> Figure {
     let robot = Robot::builtin("paper").expect("built in");
     let fx = Fixture::new(&robot, 1000);
     let m = fx.poses.len();
-    let mut fb = Feedback::new(&robot, FeedbackOptions::default()).expect("valid");
+    let mut fb = Feedback::new(robot.clone(), FeedbackOptions::default()).expect("valid");
     fb.reset(fx.poses[0], &fx.q[0]);
     let mut worst: f64 = 0.0;
     let mut sum = 0.0;

@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::builder::TypedValueParser as _;
+use clap::{Args, Parser, Subcommand};
+use parakin::direct::Method;
 
 /// Kinematics and direct kinematics for the path control of planar redundant parallel robots.
 #[derive(Debug, Parser)]
@@ -72,21 +74,13 @@ pub struct IkArgs {
     pub output: PathBuf,
 }
 
-/// The direct-kinematics methods.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Method {
-    /// Newton's method on Z = [x; q2] (eqs. 17–21).
-    Newton,
-    /// Gauss–Newton on x alone with the distance constraints (same least-squares pose).
-    #[value(name = "newton-x")]
-    NewtonX,
-    /// Newton on all drives with fault detection and isolation by the redundant drive.
-    #[value(name = "newton-fdi")]
-    NewtonFdi,
-    /// The feedforward estimator (eq. 26); needs --desired.
-    Feedforward,
-    /// The feedback estimator (eq. 35); --gain 0 is eq. (27).
-    Feedback,
+/// `--method`: the library's registry of direct-kinematics methods, each name with its description
+/// in the help (`parakin fk --help`).
+pub fn method_parser() -> impl clap::builder::TypedValueParser<Value = Method> {
+    clap::builder::PossibleValuesParser::new(
+        Method::ALL.map(|m| clap::builder::PossibleValue::new(m.name()).help(m.description())),
+    )
+    .try_map(|s| s.parse::<Method>())
 }
 
 /// `parakin fk`
@@ -102,7 +96,7 @@ pub struct FkArgs {
     #[arg(long)]
     pub output: PathBuf,
     /// Direct-kinematics method.
-    #[arg(long, value_enum, default_value = "newton")]
+    #[arg(long, value_parser = method_parser(), default_value = "newton")]
     pub method: Method,
     /// Feedback gain K [1/s]: one number (K = k I) or n comma-separated numbers.
     #[arg(long, default_value = "10", allow_hyphen_values = true)]

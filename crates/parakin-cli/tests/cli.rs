@@ -1183,3 +1183,78 @@ fn a_failing_run_leaves_the_output_folder_as_it_was() {
     assert_eq!(std::fs::read_to_string(p.join("mine/notes.txt")).unwrap(), "keep me");
     assert!(p.join("mine/summary.json").exists());
 }
+
+/// The registry of methods (issue 13): `fk --method`, the scenario's `[[estimator]]` and the C
+/// interface's `parakin_estimator_create` accept exactly the library's `Method::ALL` names.
+#[test]
+#[allow(unsafe_code)]
+fn every_interface_takes_exactly_the_registrys_methods() {
+    use parakin::direct::Method;
+    let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+    let d = tmp();
+    let p = d.path();
+    // The command line: the help lists the registry, every name runs, another name is refused.
+    let help = ok(&parakin(&["fk", "--help"], p));
+    let listed: Vec<&str> = help
+        .lines()
+        .filter_map(|l| l.trim_start().strip_prefix("- "))
+        .filter_map(|l| l.split(':').next())
+        .collect();
+    assert_eq!(listed, names, "{help}");
+    write_trajectory(&p.join("traj.csv"), 0.002, 20);
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], p));
+    for m in &names {
+        let out = format!("poses-{m}.csv");
+        let mut args =
+            vec!["fk", "--robot", "paper", "--input", "joints.csv", "--output", &out, "--method", m];
+        if Method::ALL.iter().any(|x| x.name() == *m && x.needs_desired()) {
+            args.extend(["--desired", "traj.csv"]);
+        }
+        ok(&parakin(&args, p));
+    }
+    let out = parakin(
+        &["fk", "--robot", "paper", "--input", "joints.csv", "--output", "x.csv", "--method", "lm"],
+        p,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("[possible values: {}]", names.join(", "))), "{err}");
+    // The scenario file: all of them in one run; another name is refused with the list.
+    let mut sc = String::from(
+        "robot = \"paper\"\nduration = 0.1\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"ideal\"\n",
+    );
+    for m in &names {
+        sc += &format!("[[estimator]]\nmethod = \"{m}\"\n");
+    }
+    std::fs::write(p.join("all.toml"), &sc).unwrap();
+    let text = ok(&parakin(&["simulate", "all.toml", "--output", "all"], p));
+    for m in &names {
+        assert!(text.contains(m), "{m} not in {text}");
+    }
+    std::fs::write(p.join("lm.toml"), sc.replace("method = \"feedback\"", "method = \"lm\"")).unwrap();
+    fails(
+        &parakin(&["simulate", "lm.toml", "--output", "lm"], p),
+        &["estimator method `lm`: newton, newton-x, newton-fdi, feedforward or feedback"],
+    );
+    // The C interface.
+    use parakin_ffi::*;
+    let mut robot: *mut ParakinRobot = std::ptr::null_mut();
+    // SAFETY: valid NUL-terminated strings and out-pointers; every handle is freed.
+    unsafe {
+        assert_eq!(parakin_robot_builtin(c"paper".as_ptr(), &mut robot), ParakinStatus::Ok);
+        for m in Method::ALL.iter().map(|m| std::ffi::CString::new(m.name()).unwrap()).chain([c"lm".into()]) {
+            let mut est: *mut ParakinEstimator = std::ptr::null_mut();
+            let code = parakin_estimator_create(robot, m.as_ptr(), 0.002, &mut est);
+            if m.as_bytes() == b"lm" {
+                assert_eq!(code, ParakinStatus::InvalidArgument);
+                let msg = std::ffi::CStr::from_ptr(parakin_last_error()).to_string_lossy().into_owned();
+                assert!(msg.contains("estimator method `lm`"), "{msg}");
+                assert!(est.is_null());
+            } else {
+                assert_eq!(code, ParakinStatus::Ok, "{m:?}");
+                parakin_estimator_free(est);
+            }
+        }
+        parakin_robot_free(robot);
+    }
+}

@@ -55,7 +55,8 @@ typedef enum ParakinStatus {
 } ParakinStatus;
 
 /*
- An opaque estimator (feedback or feedforward).
+ An opaque estimator of any method; it shares the robot (an `Arc`), so the robot handle may be
+ freed first.
  */
 typedef struct ParakinEstimator ParakinEstimator;
 
@@ -138,6 +139,20 @@ enum ParakinStatus parakin_newton(const struct ParakinRobot *robot,
                                   const double *start,
                                   double *pose_out,
                                   uint32_t *iterations);
+
+/*
+ An estimator of any direct-kinematics method by its name (`newton`, `newton-x`, `newton-fdi`,
+ `feedforward`, `feedback`, the names of `parakin fk --method`) with period `ts` \[s\] and the
+ method's default options (feedback: K = 10 I; newton-fdi: 2^16 counts, 0.5 mm calibration
+ tolerance), started at the robot's home pose. An unknown name is `InvalidArgument`.
+
+ # Safety
+ `robot` valid; `method` a NUL-terminated string; `out` a valid pointer to a handle.
+ */
+enum ParakinStatus parakin_estimator_create(const struct ParakinRobot *robot,
+                                            const char *method,
+                                            double ts,
+                                            struct ParakinEstimator **out);
 
 /*
  The feedback estimator of eq. (35) with period `ts` \[s\] and gains `gains` (`n_gains` = 1 for

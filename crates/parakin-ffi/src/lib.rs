@@ -1,19 +1,21 @@
 //! A stable C ABI for controllers: robots (built-in or from a robot file), inverse kinematics,
-//! J1, Newton's method, and the feedback (eq. 35) and feedforward (eq. 26) estimators as
-//! create/step/free. Every function returns a [`ParakinStatus`] code (0 = ok); the message of the
+//! J1, Newton's method, and every direct-kinematics method of the library's registry
+//! (`parakin_estimator_create` by name; the feedback (eq. 35) and feedforward (eq. 26) estimators
+//! also with their own options) as create/step/free. Every function returns a [`ParakinStatus`] code (0 = ok); the message of the
 //! last error on the calling thread is [`parakin_last_error`]. No panic crosses the boundary:
 //! every entry point catches unwinding and reports [`ParakinStatus::Panic`].
 //!
-//! Handles are opaque. An estimator keeps its own copy of the robot, so the robot handle may be
-//! freed while the estimator lives. The step functions allocate nothing.
+//! Handles are opaque. An estimator shares the robot (reference-counted), so the robot handle may
+//! be freed while the estimator lives. The step functions allocate nothing.
 
 use std::cell::RefCell;
 use std::ffi::{CStr, CString, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
+use std::sync::Arc;
+
 use parakin::direct::{
-    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Gain, Newton,
-    NewtonOptions, Sample, Status,
+    DirectKinematics, Estimator, Gain, Method, MethodOptions, Newton, NewtonOptions, Sample, Status,
 };
 use parakin::kinematics::{inverse_kinematics_into, jacobian_into};
 use parakin::math::Vector3;
@@ -48,26 +50,15 @@ pub enum ParakinStatus {
 /// An opaque robot.
 #[derive(Debug)]
 pub struct ParakinRobot {
-    robot: Robot,
+    robot: Arc<Robot>,
 }
 
-enum Kind {
-    Feedback(Feedback<'static>),
-    Feedforward(Feedforward<'static>),
-}
-
-/// An opaque estimator (feedback or feedforward).
+/// An opaque estimator of any method; it shares the robot (an `Arc`), so the robot handle may be
+/// freed first.
+#[derive(Debug)]
 pub struct ParakinEstimator {
-    kind: Kind,
-    /// The robot the estimator borrows, owned here (leaked at creation, reclaimed in free).
-    robot: *mut Robot,
+    estimator: Estimator,
     n: usize,
-}
-
-impl std::fmt::Debug for ParakinEstimator {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ParakinEstimator").field("legs", &self.n).finish()
-    }
 }
 
 thread_local! {
@@ -122,7 +113,7 @@ pub extern "C" fn parakin_last_error() -> *const c_char {
 
 fn put_robot(robot: Robot, out: *mut *mut ParakinRobot) -> ParakinStatus {
     // SAFETY: `out` was checked non-null by the caller of this helper.
-    unsafe { *out = Box::into_raw(Box::new(ParakinRobot { robot })) };
+    unsafe { *out = Box::into_raw(Box::new(ParakinRobot { robot: Arc::new(robot) })) };
     ParakinStatus::Ok
 }
 
@@ -301,7 +292,7 @@ pub unsafe extern "C" fn parakin_newton(
         else {
             return fail(ParakinStatus::InvalidArgument, "null argument");
         };
-        let mut newton = Newton::new(&r.robot, NewtonOptions::default());
+        let mut newton = Newton::new(r.robot.clone(), NewtonOptions::default());
         let report = newton.solve(q, &pose_of(s));
         if !iterations.is_null() {
             // SAFETY: non-null, the caller promises it is writable.
@@ -318,25 +309,52 @@ pub unsafe extern "C" fn parakin_newton(
 fn make_estimator(
     r: &ParakinRobot,
     out: *mut *mut ParakinEstimator,
-    build: impl FnOnce(&'static Robot) -> Result<Kind, Error>,
+    method: Method,
+    options: &MethodOptions,
 ) -> ParakinStatus {
-    let robot: *mut Robot = Box::into_raw(Box::new(r.robot.clone()));
-    // SAFETY: `robot` stays allocated until parakin_estimator_free reclaims it, after the
-    // estimator that borrows it is dropped.
-    let leaked: &'static Robot = unsafe { &*robot };
-    match build(leaked) {
-        Ok(kind) => {
-            let e = ParakinEstimator { kind, robot, n: leaked.n_legs() };
+    match method.build(r.robot.clone(), options) {
+        Ok(estimator) => {
+            let e = ParakinEstimator { estimator, n: r.robot.n_legs() };
             // SAFETY: `out` checked non-null by the caller of this helper.
             unsafe { *out = Box::into_raw(Box::new(e)) };
             ParakinStatus::Ok
         }
-        Err(e) => {
-            // SAFETY: nothing borrows the robot any more.
-            drop(unsafe { Box::from_raw(robot) });
-            from_error(&e)
-        }
+        Err(e) => from_error(&e),
     }
+}
+
+/// An estimator of any direct-kinematics method by its name (`newton`, `newton-x`, `newton-fdi`,
+/// `feedforward`, `feedback`, the names of `parakin fk --method`) with period `ts` \[s\] and the
+/// method's default options (feedback: K = 10 I; newton-fdi: 2^16 counts, 0.5 mm calibration
+/// tolerance), started at the robot's home pose. An unknown name is `InvalidArgument`.
+///
+/// # Safety
+/// `robot` valid; `method` a NUL-terminated string; `out` a valid pointer to a handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_estimator_create(
+    robot: *const ParakinRobot,
+    method: *const c_char,
+    ts: f64,
+    out: *mut *mut ParakinEstimator,
+) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(r) = (unsafe { robot.as_ref() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null robot");
+        };
+        if out.is_null() || method.is_null() {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        }
+        // SAFETY: non-null, NUL-terminated as promised.
+        let Ok(name) = unsafe { CStr::from_ptr(method) }.to_str() else {
+            return fail(ParakinStatus::InvalidArgument, "the method name is not UTF-8");
+        };
+        let method: Method = match name.parse() {
+            Ok(m) => m,
+            Err(e) => return from_error(&e),
+        };
+        make_estimator(r, out, method, &MethodOptions { ts, ..MethodOptions::default() })
+    })
 }
 
 /// The feedback estimator of eq. (35) with period `ts` \[s\] and gains `gains` (`n_gains` = 1 for
@@ -361,9 +379,7 @@ pub unsafe extern "C" fn parakin_feedback_create(
             return fail(ParakinStatus::InvalidArgument, "null argument");
         }
         let gain = if g.len() == 1 { Gain::Uniform(g[0]) } else { Gain::PerDrive(g.to_vec()) };
-        make_estimator(r, out, |rb| {
-            Ok(Kind::Feedback(Feedback::new(rb, FeedbackOptions { ts, gain, ..Default::default() })?))
-        })
+        make_estimator(r, out, Method::Feedback, &MethodOptions { ts, gain, ..MethodOptions::default() })
     })
 }
 
@@ -385,17 +401,8 @@ pub unsafe extern "C" fn parakin_feedforward_create(
         if out.is_null() {
             return fail(ParakinStatus::InvalidArgument, "null argument");
         }
-        make_estimator(r, out, |rb| {
-            Ok(Kind::Feedforward(Feedforward::new(rb, FeedforwardOptions { ts, ..Default::default() })?))
-        })
+        make_estimator(r, out, Method::Feedforward, &MethodOptions { ts, ..MethodOptions::default() })
     })
-}
-
-fn est_mut(e: &mut ParakinEstimator) -> &mut dyn DirectKinematics {
-    match &mut e.kind {
-        Kind::Feedback(f) => f,
-        Kind::Feedforward(f) => f,
-    }
 }
 
 /// Sets the estimate to `pose` (3) with `q` (n) as the start sample (for the differences).
@@ -417,7 +424,7 @@ pub unsafe extern "C" fn parakin_estimator_reset(
         let (Some(x), Some(q)) = (unsafe { slice(pose, 3) }, unsafe { slice(q, e.n) }) else {
             return fail(ParakinStatus::InvalidArgument, "null argument");
         };
-        est_mut(e).reset(pose_of(x), q);
+        e.estimator.reset(pose_of(x), q);
         ParakinStatus::Ok
     })
 }
@@ -452,7 +459,7 @@ pub unsafe extern "C" fn parakin_estimator_step(
         let dq = unsafe { slice(dq, n) };
         // SAFETY: null or readable, as promised.
         let desired = unsafe { slice(desired, 3) }.map(pose_of);
-        let d = est_mut(e);
+        let d = &mut e.estimator;
         let status = d.step(&Sample { q, dq, ddq: None, desired, missed: 0 });
         out.copy_from_slice(d.pose().as_slice());
         from_status(status)
@@ -469,9 +476,5 @@ pub unsafe extern "C" fn parakin_estimator_free(est: *mut ParakinEstimator) {
         return;
     }
     // SAFETY: created by Box::into_raw in make_estimator; the caller gives up the handle.
-    let e = unsafe { Box::from_raw(est) };
-    let robot = e.robot;
-    drop(e); // the estimator, which borrows the robot, goes first
-    // SAFETY: created by Box::into_raw in make_estimator and no longer borrowed.
-    drop(unsafe { Box::from_raw(robot) });
+    drop(unsafe { Box::from_raw(est) });
 }

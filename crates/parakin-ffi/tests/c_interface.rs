@@ -76,9 +76,11 @@ fn c_example_matches_rust() {
     let text = String::from_utf8(run.stdout).unwrap();
     // The same in Rust.
     let robot = Robot::builtin("paper").unwrap();
-    let mut fb =
-        Feedback::new(&robot, FeedbackOptions { ts: 0.002, gain: Gain::Uniform(10.0), ..Default::default() })
-            .unwrap();
+    let mut fb = Feedback::new(
+        robot.clone(),
+        FeedbackOptions { ts: 0.002, gain: Gain::Uniform(10.0), ..Default::default() },
+    )
+    .unwrap();
     let x0 = circle_motion(&robot, 0.08, 2.0, 0.0).0;
     fb.reset(x0, &inverse_kinematics(&robot, &x0).unwrap().q1());
     let mut start = x0;
@@ -93,7 +95,7 @@ fn c_example_matches_rust() {
         if k > 0 {
             assert!(fb.step(&Sample { q: &q, ..Default::default() }).is_ok());
         }
-        let mut newton = Newton::new(&robot, NewtonOptions::default());
+        let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
         assert!(newton.solve(&q, &start).status.is_ok());
         start = newton.pose();
         for c in 0..3 {

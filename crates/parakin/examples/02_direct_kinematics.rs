@@ -11,11 +11,12 @@ use parakin::kinematics::inverse_kinematics;
 use parakin::model::samples::circle_motion;
 
 fn main() -> Result<(), parakin::Error> {
-    let robot = Robot::builtin("paper").expect("built in");
+    // shared by the three estimators (each holds an `Arc`, no copy)
+    let robot = std::sync::Arc::new(Robot::builtin("paper").expect("built in"));
     let ts = 0.002;
-    let mut newton = Newton::new(&robot, NewtonOptions::default());
-    let mut ff = Feedforward::new(&robot, FeedforwardOptions { ts, ..Default::default() })?;
-    let mut fb = Feedback::new(&robot, FeedbackOptions { ts, ..Default::default() })?;
+    let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
+    let mut ff = Feedforward::new(robot.clone(), FeedforwardOptions { ts, ..Default::default() })?;
+    let mut fb = Feedback::new(robot.clone(), FeedbackOptions { ts, ..Default::default() })?;
     let x0 = circle_motion(&robot, 0.08, 2.0, 0.0).0;
     let q0 = inverse_kinematics(&robot, &x0)?.q1();
     let mut worst = [0.0f64; 3];

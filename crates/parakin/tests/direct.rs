@@ -20,8 +20,8 @@ fn robots() -> [Robot; 2] {
 fn newton_recovers_ik_poses_from_home() {
     for robot in robots() {
         let mut rng = Rng(3);
-        let mut newton = Newton::new(&robot, NewtonOptions::default());
-        let mut reduced = NewtonReduced::new(&robot, NewtonOptions::default());
+        let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
+        let mut reduced = NewtonReduced::new(robot.clone(), NewtonOptions::default());
         let mut worst: f64 = 0.0;
         let mut max_iter = 0;
         for _ in 0..3000 {
@@ -61,7 +61,7 @@ fn one_newton_step_is_the_dense_least_squares_step() {
         z0.extend(ik0.q2());
         let f = loop_closure(&robot, &z0, &q).unwrap();
         let dz = phi_z(&robot, &z0).unwrap().svd(true, true).solve(&(-f), 1e-14).unwrap();
-        let mut newton = Newton::new(&robot, NewtonOptions { epsilon: 1e9, max_iterations: 1 });
+        let mut newton = Newton::new(robot.clone(), NewtonOptions { epsilon: 1e9, max_iterations: 1 });
         let r = newton.solve_z(&q, &z0);
         assert_eq!(r.iterations, 1);
         let z1: Vec<f64> = [newton.pose().as_slice(), newton.q2()].concat();
@@ -117,8 +117,9 @@ fn lm_from(
 fn noisy_measurements_give_the_least_squares_pose() {
     let robot = Robot::builtin("paper").unwrap();
     let mut rng = Rng(9);
-    let mut newton = Newton::new(&robot, NewtonOptions { epsilon: 1e-13, max_iterations: 200 });
-    let mut reduced = NewtonReduced::new(&robot, NewtonOptions { epsilon: 1e-13, max_iterations: 200 });
+    let mut newton = Newton::new(robot.clone(), NewtonOptions { epsilon: 1e-13, max_iterations: 200 });
+    let mut reduced =
+        NewtonReduced::new(robot.clone(), NewtonOptions { epsilon: 1e-13, max_iterations: 200 });
     for _ in 0..200 {
         let x = random_pose(&robot, &mut rng, 0.12, 1e3);
         let mut q = inverse_kinematics(&robot, &x).unwrap().q1();
@@ -152,7 +153,7 @@ fn large_inconsistencies_converge_to_the_least_squares_pose() {
     // agrees, and Newton's residual is no worse).
     let robot = Robot::builtin("paper").unwrap();
     let mut rng = Rng(17);
-    let mut newton = Newton::new(&robot, NewtonOptions::default());
+    let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
     let mut converged = 0;
     for k in 0..120 {
         let x = random_pose(&robot, &mut rng, 0.1, 1e3);
@@ -174,7 +175,7 @@ fn large_inconsistencies_converge_to_the_least_squares_pose() {
 #[test]
 fn velocities_and_accelerations_match_finite_differences() {
     let robot = Robot::builtin("paper").unwrap();
-    let mut newton = Newton::new(&robot, NewtonOptions::default());
+    let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
     let pose_at = |newton: &mut Newton, t: f64| {
         let q = inverse_kinematics(&robot, &circle(&robot, 0.08, 2.0, t).0).unwrap().q1();
         assert!(newton.solve(&q, &robot.home()).status.is_ok());
@@ -236,9 +237,11 @@ fn feedback_error_decays_at_the_predicted_rate() {
         let q = inverse_kinematics(&robot, &x_true).unwrap().q1();
         let dq = vec![0.0; robot.n_legs()];
         for (k, ts) in [(10.0, 0.02), (10.0, 0.002), (60.0, 0.02), (95.0, 0.02)] {
-            let mut fb =
-                Feedback::new(&robot, FeedbackOptions { ts, gain: Gain::Uniform(k), ..Default::default() })
-                    .unwrap();
+            let mut fb = Feedback::new(
+                robot.clone(),
+                FeedbackOptions { ts, gain: Gain::Uniform(k), ..Default::default() },
+            )
+            .unwrap();
             fb.reset(x_true + Pose::new(2e-5, -1e-5, 3e-5), &q);
             let predicted = error_contraction(k, ts);
             let mut last = fb.pose() - x_true;
@@ -264,7 +267,7 @@ fn gain_bound_is_enforced() {
     let robot = Robot::builtin("paper").unwrap();
     assert_eq!(stability_bound(0.02), 100.0);
     let bad = |gain: Gain| {
-        Feedback::new(&robot, FeedbackOptions { ts: 0.02, gain, ..Default::default() }).unwrap_err()
+        Feedback::new(robot.clone(), FeedbackOptions { ts: 0.02, gain, ..Default::default() }).unwrap_err()
     };
     let e = bad(Gain::Uniform(100.0));
     assert!(matches!(e, Error::GainOutOfBounds { drive: 1, .. }));
@@ -279,10 +282,10 @@ fn gain_bound_is_enforced() {
         Error::GainOutOfBounds { drive: 3, .. }
     ));
     assert!(matches!(bad(Gain::PerDrive(vec![10.0; 3])), Error::Dimension { .. }));
-    assert!(Feedback::new(&robot, FeedbackOptions { ts: 0.0, ..Default::default() }).is_err());
+    assert!(Feedback::new(robot.clone(), FeedbackOptions { ts: 0.0, ..Default::default() }).is_err());
     assert!(
         Feedback::new(
-            &robot,
+            robot.clone(),
             FeedbackOptions {
                 ts: 0.02,
                 gain: Gain::PerDrive(vec![5.0, 10.0, 20.0, 99.0]),
@@ -300,10 +303,10 @@ fn gain_bound_is_enforced() {
 fn uncorrected_feedback_drifts_and_correction_bounds_it() {
     let robot = Robot::builtin("paper").unwrap();
     let data = samples(&robot, 0.02, 6.0);
-    let drift = run(&mut Feedback::uncorrected(&robot, 0.02).unwrap(), &data, Pose::zeros());
+    let drift = run(&mut Feedback::uncorrected(robot.clone(), 0.02).unwrap(), &data, Pose::zeros());
     let corrected = run(
         &mut Feedback::new(
-            &robot,
+            robot.clone(),
             FeedbackOptions { ts: 0.02, gain: Gain::Uniform(10.0), ..Default::default() },
         )
         .unwrap(),
@@ -313,12 +316,13 @@ fn uncorrected_feedback_drifts_and_correction_bounds_it() {
     eprintln!("eq. 27 worst error {drift:e}, eq. 35 (K = 10) {corrected:e}");
     assert!(drift > 3.0 * corrected, "{drift} vs {corrected}");
     // And eq. 27's error keeps growing: the second half is worse than the first.
-    let half = run(&mut Feedback::uncorrected(&robot, 0.02).unwrap(), &data[..data.len() / 2], Pose::zeros());
+    let half =
+        run(&mut Feedback::uncorrected(robot.clone(), 0.02).unwrap(), &data[..data.len() / 2], Pose::zeros());
     assert!(drift > 1.5 * half, "{drift} vs {half}");
     // A static offset is never corrected by eq. 27 and is by eq. 35.
     let x = robot.home();
     let q = inverse_kinematics(&robot, &x).unwrap().q1();
-    let mut fb = Feedback::uncorrected(&robot, 0.02).unwrap();
+    let mut fb = Feedback::uncorrected(robot.clone(), 0.02).unwrap();
     fb.reset(x + Pose::new(1e-3, 0.0, 0.0), &q);
     for _ in 0..100 {
         fb.step(&Sample { q: &q, ..Default::default() });
@@ -330,12 +334,21 @@ fn uncorrected_feedback_drifts_and_correction_bounds_it() {
 fn feedforward_exact_with_true_desired_and_drifts_when_off() {
     let robot = Robot::builtin("paper").unwrap();
     let opts = |ts| FeedforwardOptions { ts, ..Default::default() };
-    let e1 =
-        run(&mut Feedforward::new(&robot, opts(0.02)).unwrap(), &samples(&robot, 0.02, 3.0), Pose::zeros());
-    let e2 =
-        run(&mut Feedforward::new(&robot, opts(0.01)).unwrap(), &samples(&robot, 0.01, 3.0), Pose::zeros());
-    let e3 =
-        run(&mut Feedforward::new(&robot, opts(0.002)).unwrap(), &samples(&robot, 0.002, 3.0), Pose::zeros());
+    let e1 = run(
+        &mut Feedforward::new(robot.clone(), opts(0.02)).unwrap(),
+        &samples(&robot, 0.02, 3.0),
+        Pose::zeros(),
+    );
+    let e2 = run(
+        &mut Feedforward::new(robot.clone(), opts(0.01)).unwrap(),
+        &samples(&robot, 0.01, 3.0),
+        Pose::zeros(),
+    );
+    let e3 = run(
+        &mut Feedforward::new(robot.clone(), opts(0.002)).unwrap(),
+        &samples(&robot, 0.002, 3.0),
+        Pose::zeros(),
+    );
     eprintln!("feedforward x_d = x: worst error {e1:e} (Ts 0.02), {e2:e} (0.01), {e3:e} (0.002)");
     // Only the integration error of the sampled velocities remains: first order in Ts (the
     // module docs derive it), so halving Ts halves it and Ts / 10 divides it by 10.
@@ -344,7 +357,7 @@ fn feedforward_exact_with_true_desired_and_drifts_when_off() {
     // A robot at rest with x_d = x is tracked exactly.
     let x = Pose::new(0.55, 0.45, 0.1);
     let q = inverse_kinematics(&robot, &x).unwrap().q1();
-    let mut ff = Feedforward::new(&robot, opts(0.002)).unwrap();
+    let mut ff = Feedforward::new(robot.clone(), opts(0.002)).unwrap();
     ff.reset(x, &q);
     for _ in 0..1000 {
         assert!(ff.step(&Sample { q: &q, desired: Some(x), ..Default::default() }).is_ok());
@@ -352,7 +365,7 @@ fn feedforward_exact_with_true_desired_and_drifts_when_off() {
     assert_eq!(ff.pose(), x);
     // With the desired pose off by 2 cm and 0.1 rad, the Jacobian is taken at the wrong place.
     let off = run(
-        &mut Feedforward::new(&robot, opts(0.002)).unwrap(),
+        &mut Feedforward::new(robot.clone(), opts(0.002)).unwrap(),
         &samples(&robot, 0.002, 3.0),
         Pose::new(0.02, 0.0, 0.1),
     );
@@ -369,11 +382,13 @@ fn feedback_lead_is_one_sample_and_compensation_removes_it() {
     let robot = Robot::builtin("paper").unwrap();
     for ts in [0.02, 0.002] {
         let data = samples(&robot, ts, 6.0);
-        let mut fb =
-            Feedback::new(&robot, FeedbackOptions { ts, gain: Gain::Uniform(10.0), ..Default::default() })
-                .unwrap();
+        let mut fb = Feedback::new(
+            robot.clone(),
+            FeedbackOptions { ts, gain: Gain::Uniform(10.0), ..Default::default() },
+        )
+        .unwrap();
         let mut fc = Feedback::new(
-            &robot,
+            robot.clone(),
             FeedbackOptions { ts, gain: Gain::Uniform(10.0), compensate_lead: true, ..Default::default() },
         )
         .unwrap();
@@ -407,13 +422,14 @@ fn the_three_agree_on_a_smooth_trajectory() {
         for ts in [0.02, 0.002] {
             let (tol_fb, tol_ff) = (0.3 * ts, 1.0 * ts);
             let data = samples(&robot, ts, 6.0);
-            let mut newton = Newton::new(&robot, NewtonOptions::default());
+            let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
             let mut fb = Feedback::new(
-                &robot,
+                robot.clone(),
                 FeedbackOptions { ts, gain: Gain::Uniform(10.0), ..Default::default() },
             )
             .unwrap();
-            let mut ff = Feedforward::new(&robot, FeedforwardOptions { ts, ..Default::default() }).unwrap();
+            let mut ff =
+                Feedforward::new(robot.clone(), FeedforwardOptions { ts, ..Default::default() }).unwrap();
             for e in [&mut newton as &mut dyn DirectKinematics, &mut fb, &mut ff] {
                 e.reset(data[0].0, &data[0].1);
             }
@@ -438,12 +454,15 @@ fn the_three_agree_on_a_smooth_trajectory() {
 fn non_finite_inputs_are_rejected_and_the_estimate_recovers() {
     let robot = Robot::builtin("paper").unwrap();
     let data = samples(&robot, 0.02, 2.0);
-    let mut fb =
-        Feedback::new(&robot, FeedbackOptions { ts: 0.02, gain: Gain::Uniform(10.0), ..Default::default() })
-            .unwrap();
-    let mut ff = Feedforward::new(&robot, FeedforwardOptions { ts: 0.02, ..Default::default() }).unwrap();
-    let mut newton = Newton::new(&robot, NewtonOptions::default());
-    let mut reduced = NewtonReduced::new(&robot, NewtonOptions::default());
+    let mut fb = Feedback::new(
+        robot.clone(),
+        FeedbackOptions { ts: 0.02, gain: Gain::Uniform(10.0), ..Default::default() },
+    )
+    .unwrap();
+    let mut ff =
+        Feedforward::new(robot.clone(), FeedforwardOptions { ts: 0.02, ..Default::default() }).unwrap();
+    let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
+    let mut reduced = NewtonReduced::new(robot.clone(), NewtonOptions::default());
     let mut clean_fb = fb.clone();
     let mut clean_ff = ff.clone();
     for est in [&mut clean_fb as &mut dyn DirectKinematics, &mut clean_ff] {

@@ -26,7 +26,7 @@ fn eq2_matches_the_dae_with_lagrange_multipliers() {
         &Robot::builtin("paper").unwrap().to_toml().replace("gravity = [0.0, 0.0]", "gravity = [0.0, -9.81]"),
     )
     .unwrap();
-    let dynamics = Dynamics::new(&robot);
+    let dynamics = Dynamics::new(robot.clone());
     let mut rng = Rng(21);
     for _ in 0..40 {
         let x = random_state(&robot, &mut rng);
@@ -61,7 +61,7 @@ fn eq2_matches_the_dae_with_lagrange_multipliers() {
 fn inverse_dynamics_round_trips_through_forward() {
     for name in ["paper", "paper3", "ring5"] {
         let robot = Robot::builtin(name).unwrap();
-        let dynamics = Dynamics::new(&robot);
+        let dynamics = Dynamics::new(robot.clone());
         let mut rng = Rng(5);
         for _ in 0..50 {
             let x = random_state(&robot, &mut rng);
@@ -86,7 +86,7 @@ fn inverse_dynamics_round_trips_through_forward() {
 #[test]
 fn unforced_frictionless_motion_conserves_energy() {
     let robot = frictionless(&Robot::builtin("paper").unwrap());
-    let dynamics = Dynamics::new(&robot);
+    let dynamics = Dynamics::new(robot.clone());
     let mut x = State { pose: Pose::new(0.5, 0.5, 0.0), velocity: Pose::new(0.05, -0.03, 0.2) };
     let e0 = dynamics.kinetic_energy(&x).unwrap();
     let u = [0.0; 4];
@@ -101,7 +101,7 @@ fn unforced_frictionless_motion_conserves_energy() {
     assert!((x.pose - Pose::new(0.5, 0.5, 0.0)).norm() > 0.01, "it moved");
     // With friction, energy decreases.
     let robot = Robot::builtin("paper").unwrap();
-    let d2 = Dynamics::new(&robot);
+    let d2 = Dynamics::new(robot.clone());
     let mut y = State { pose: Pose::new(0.5, 0.5, 0.0), velocity: Pose::new(0.05, -0.03, 0.2) };
     for _ in 0..1000 {
         y = rk4_step(&d2, &y, &u, h).unwrap();
@@ -114,7 +114,7 @@ fn unforced_frictionless_motion_conserves_energy() {
             .replace("gravity = [0.0, 0.0]", "gravity = [0.0, -9.81]"),
     )
     .unwrap();
-    let d3 = Dynamics::new(&robot);
+    let d3 = Dynamics::new(robot.clone());
     let mut z = State { pose: Pose::new(0.5, 0.5, 0.0), velocity: Pose::zeros() };
     let total = |s: &State| d3.kinetic_energy(s).unwrap() + d3.potential_energy(s).unwrap();
     let e0 = total(&z);
@@ -128,7 +128,7 @@ fn unforced_frictionless_motion_conserves_energy() {
 #[test]
 fn linearisation_matches_finite_differences() {
     let robot = Robot::builtin("paper").unwrap();
-    let dynamics = Dynamics::new(&robot);
+    let dynamics = Dynamics::new(robot.clone());
     let mut rng = Rng(17);
     for _ in 0..20 {
         let x = random_state(&robot, &mut rng);

@@ -4,7 +4,9 @@
 mod common;
 
 use common::Rng;
-use parakin::direct::{DirectKinematics, FaultTolerant, FdiOptions, Sample, Status, leave_one_out_robots};
+use std::sync::Arc;
+
+use parakin::direct::{DirectKinematics, FaultTolerant, FdiOptions, Sample, Status};
 use parakin::kinematics::inverse_kinematics;
 use parakin::model::samples::circle_motion;
 use parakin::{Pose, Robot};
@@ -27,8 +29,7 @@ enum Kind {
 /// 200 on; returns (false alarms before the fault, detection delay in samples, isolated drive,
 /// worst pose error after isolation [m]).
 fn trial(
-    robot: &Robot,
-    subs: &[Robot],
+    robot: &Arc<Robot>,
     rng: &mut Rng,
     drive: usize,
     kind: Kind,
@@ -37,8 +38,7 @@ fn trial(
     let (radius, rate) = (rng.uniform(0.02, 0.06), rng.uniform(1.0, 3.0));
     let pose = |k: usize| circle_motion(robot, radius, rate, k as f64 * TS).0 + offset;
     let mut fdi = FaultTolerant::new(
-        robot,
-        subs,
+        robot.clone(),
         FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
     )
     .unwrap();
@@ -78,8 +78,7 @@ fn trial(
 
 #[test]
 fn isolation_picks_the_faulty_drive() {
-    let robot = Robot::builtin("paper").unwrap();
-    let subs = leave_one_out_robots(&robot).unwrap();
+    let robot = Arc::new(Robot::builtin("paper").unwrap());
     let mut rng = Rng(2026);
     let kinds = [Kind::Jump(0.03), Kind::Jump(0.1), Kind::Jump(-0.3), Kind::Stuck];
     let (mut trials, mut detections, mut correct, mut false_alarm_samples) = (0u32, 0u32, 0u32, 0u32);
@@ -89,7 +88,7 @@ fn isolation_picks_the_faulty_drive() {
     for drive in 0..4 {
         for kind in kinds {
             for _ in 0..10 {
-                let (fa, det, iso, err) = trial(&robot, &subs, &mut rng, drive, kind);
+                let (fa, det, iso, err) = trial(&robot, &mut rng, drive, kind);
                 trials += 1;
                 false_alarm_samples += fa;
                 if det.is_none() && matches!(kind, Kind::Jump(_)) {
@@ -135,5 +134,6 @@ fn isolation_picks_the_faulty_drive() {
 #[test]
 fn fdi_needs_a_redundant_robot() {
     let r3 = Robot::builtin("paper3").unwrap();
-    assert!(leave_one_out_robots(&r3).is_err());
+    let err = FaultTolerant::new(r3, FdiOptions::default()).unwrap_err().to_string();
+    assert!(err.contains("needs a redundant robot (n > 3), this one has 3 legs"), "{err}");
 }

@@ -58,9 +58,10 @@ pub fn gcode(data: &[u8]) {
 pub fn estimator_step(data: &[u8]) {
     let robot = Robot::builtin("paper").unwrap();
     let floats: Vec<f64> = data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect();
-    let mut fb = Feedback::new(&robot, FeedbackOptions { ts: 0.002, ..Default::default() }).unwrap();
-    let mut ff = Feedforward::new(&robot, FeedforwardOptions { ts: 0.002, ..Default::default() }).unwrap();
-    let mut nw = Newton::new(&robot, NewtonOptions::default());
+    let mut fb = Feedback::new(robot.clone(), FeedbackOptions { ts: 0.002, ..Default::default() }).unwrap();
+    let mut ff =
+        Feedforward::new(robot.clone(), FeedforwardOptions { ts: 0.002, ..Default::default() }).unwrap();
+    let mut nw = Newton::new(robot.clone(), NewtonOptions::default());
     let home = robot.home();
     let q0 = parakin::kinematics::inverse_kinematics(&robot, &home).unwrap().q1();
     for e in [&mut fb as &mut dyn DirectKinematics, &mut ff, &mut nw] {

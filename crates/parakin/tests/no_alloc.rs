@@ -64,17 +64,17 @@ fn steps_and_solves_allocate_nothing() {
         let ddq = vec![0.0; n];
         let mut nan = qs[0].clone();
         nan[0] = f64::NAN;
-        let mut fb = Feedback::new(&robot, FeedbackOptions::default()).unwrap();
+        let mut fb = Feedback::new(robot.clone(), FeedbackOptions::default()).unwrap();
         let mut fbc =
-            Feedback::new(&robot, FeedbackOptions { compensate_lead: true, ..Default::default() }).unwrap();
-        let mut ff = Feedforward::new(&robot, FeedforwardOptions::default()).unwrap();
-        let mut newton = Newton::new(&robot, NewtonOptions::default());
-        let mut reduced = NewtonReduced::new(&robot, NewtonOptions::default());
+            Feedback::new(robot.clone(), FeedbackOptions { compensate_lead: true, ..Default::default() })
+                .unwrap();
+        let mut ff = Feedforward::new(robot.clone(), FeedforwardOptions::default()).unwrap();
+        let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
+        let mut reduced = NewtonReduced::new(robot.clone(), NewtonOptions::default());
         for e in [&mut fb as &mut dyn DirectKinematics, &mut fbc, &mut ff, &mut newton, &mut reduced] {
             e.reset(poses[0], &qs[0]);
         }
-        let subs = if n > 3 { leave_one_out_robots(&robot).unwrap() } else { Vec::new() };
-        let mut fdi = (n > 3).then(|| FaultTolerant::new(&robot, &subs, FdiOptions::default()).unwrap());
+        let mut fdi = (n > 3).then(|| FaultTolerant::new(robot.clone(), FdiOptions::default()).unwrap());
         if let Some(f) = fdi.as_mut() {
             f.reset(poses[0], &qs[0]);
         }

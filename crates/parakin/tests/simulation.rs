@@ -55,7 +55,7 @@ fn norm2(v: &[f64; 3]) -> f64 {
 
 #[test]
 fn computed_torque_tracks_the_demo_path_on_a_perfect_plant() {
-    let s = simulate(&scenario(CT, None), &mut Nothing).unwrap();
+    let s = simulate(scenario(CT, None), &mut Nothing).unwrap();
     let track = s.max_tracking_error.unwrap();
     eprintln!("computed torque, perfect plant: tracking {track:?}");
     // Stated bound: 0.1 mm and 0.1 mrad along the whole Fig. 7 path at Ts = 2 ms. What is left is
@@ -69,9 +69,9 @@ fn computed_torque_tracks_the_demo_path_on_a_perfect_plant() {
 
 #[test]
 fn calibration_errors_raise_the_error() {
-    let perfect = simulate(&scenario(CT, None), &mut Nothing).unwrap();
+    let perfect = simulate(scenario(CT, None), &mut Nothing).unwrap();
     let text = format!("{CT}{MISCALIBRATED}");
-    let bad = simulate(&scenario(&text, None), &mut Nothing).unwrap();
+    let bad = simulate(scenario(&text, None), &mut Nothing).unwrap();
     let (tp, tb) = (perfect.max_tracking_error.unwrap(), bad.max_tracking_error.unwrap());
     eprintln!("tracking perfect {tp:?}, miscalibrated {tb:?}");
     // The model believes Newton's pose; the plant is elsewhere by the calibration errors' effect
@@ -101,7 +101,7 @@ gain = 10.0
 [[estimator]]
 method = "feedforward"
 "#;
-    let s = simulate(&scenario(text, None), &mut Nothing).unwrap();
+    let s = simulate(scenario(text, None), &mut Nothing).unwrap();
     let track = s.max_tracking_error.unwrap();
     let (fb, ff) = (&s.estimators[0], &s.estimators[1]);
     eprintln!("mismatch {track:?}: feedback {:?}, feedforward {:?}", fb.max_error_true, ff.max_error_true);
@@ -126,8 +126,8 @@ fn the_ideal_case_records_the_torques_its_motion_needs() {
         }
     }
     let mut sink = Torques(Vec::new());
-    simulate(&scenario(text, None), &mut sink).unwrap();
-    let dynamics = Dynamics::new(&robot);
+    simulate(scenario(text, None), &mut sink).unwrap();
+    let dynamics = Dynamics::new(robot.clone());
     let mut peak: f64 = 0.0;
     for (state, acc, u) in &sink.0 {
         peak = peak.max(u.iter().fold(0.0f64, |m, v| m.max(v.abs())));
@@ -143,7 +143,7 @@ fn open_loop_reproduces_inverse_dynamics() {
     // follows the path up to the zero-order hold's error.
     let robot = Robot::builtin("paper").unwrap();
     let plan = Plan::new(&demo_path(), 0.002).unwrap();
-    let dynamics = Dynamics::new(&robot);
+    let dynamics = Dynamics::new(robot.clone());
     let table: Vec<(f64, Vec<f64>)> = (0..=500)
         .map(|k| {
             // the torque at the middle of the period approximates the period's average
@@ -162,7 +162,7 @@ fn open_loop_reproduces_inverse_dynamics() {
         }
     }
     let mut sink = Track(Vec::new());
-    let s = simulate(&scenario(text, Some(table)), &mut sink).unwrap();
+    let s = simulate(scenario(text, Some(table)), &mut sink).unwrap();
     assert_eq!(s.steps, 500);
     let mut worst: f64 = 0.0;
     for (k, p) in sink.0.iter().enumerate() {
@@ -218,7 +218,7 @@ fn injected_faults_are_detected_and_isolated_in_the_loop() {
         let text = format!(
             "robot = \"paper\"\nduration = 3.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"computed-torque\"\nestimator = 1\n[[estimator]]\nmethod = \"newton-fdi\"\n[[estimator]]\nmethod = \"newton\"\n[sensor]\ncounts = 65536\n[[fault]]\n{fault}"
         );
-        let s = simulate(&scenario(&text, None), &mut Nothing).unwrap();
+        let s = simulate(scenario(&text, None), &mut Nothing).unwrap();
         let (fdi, plain) = (&s.estimators[0], &s.estimators[1]);
         eprintln!(
             "{name}: fdi detected after {:?} s, error after {:?}; newton {:?}",
@@ -254,7 +254,7 @@ fn injected_faults_are_detected_and_isolated_in_the_loop() {
 fn repeated_methods_are_numbered_by_their_own_kind() {
     // Regression: `newton-x` listed first used to shift the numbers of the `newton`s after it.
     let text = "robot = \"paper\"\nduration = 0.02\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"ideal\"\n[[estimator]]\nmethod = \"newton-x\"\n[[estimator]]\nmethod = \"newton\"\n[[estimator]]\nmethod = \"newton\"\n";
-    let s = simulate(&scenario(text, None), &mut Nothing).unwrap();
+    let s = simulate(scenario(text, None), &mut Nothing).unwrap();
     let names: Vec<&str> = s.estimators.iter().map(|e| e.name.as_str()).collect();
     assert_eq!(names, ["newton-x", "newton-1", "newton-2"]);
 }

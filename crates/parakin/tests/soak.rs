@@ -45,7 +45,7 @@ fn feedback_soak_stays_bounded() {
     // A closed loop path: the circle motion repeats every lcm of its periods; use its rate 2 rad/s
     // and the psi trend 0.7 rad/s, and evaluate t modulo 2 pi * 10 (both periods divide it).
     let period = std::f64::consts::TAU * 10.0;
-    let mut fb = Feedback::new(&robot, FeedbackOptions { ts, ..Default::default() }).unwrap();
+    let mut fb = Feedback::new(robot.clone(), FeedbackOptions { ts, ..Default::default() }).unwrap();
     let mut q = vec![0.0; 4];
     let x0 = circle_motion(&robot, 0.08, 2.0, 0.0).0;
     inverse_kinematics_into(&robot, &x0, &mut q).unwrap();

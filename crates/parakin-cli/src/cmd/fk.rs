@@ -4,13 +4,10 @@
 
 use anyhow::{Result, bail};
 use parakin::Pose;
-use parakin::direct::{
-    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Gain, Newton,
-    NewtonOptions, NewtonReduced, Sample, Status,
-};
+use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample};
 
 use super::{num, numbered, parse_pose};
-use crate::cli::{FkArgs, Method};
+use crate::cli::FkArgs;
 use crate::output::{Table, write_csv};
 
 /// Relative tolerance of "uniformly spaced" and of matching sample times.
@@ -144,47 +141,24 @@ pub fn run(args: &FkArgs) -> Result<()> {
     if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
         bail!("--epsilon must be positive, got {}", args.epsilon);
     }
-    let subsets = if args.method == Method::NewtonFdi {
-        parakin::direct::leave_one_out_robots(&robot)?
-    } else {
-        Vec::new()
+    if args.method.needs_desired() && desired.is_none() {
+        bail!("--method {} needs --desired trajectory.csv (eq. 26 uses the desired pose)", args.method);
+    }
+    let robot = std::sync::Arc::new(robot);
+    let options = MethodOptions {
+        // Newton's family takes any sample times; the others need the sampling period
+        ts: if args.method.needs_sampling_period() { need_ts()? } else { MethodOptions::default().ts },
+        newton: newton_opts,
+        gain: if args.method == Method::Feedback { gains(&args.gain, n)? } else { Gain::Uniform(0.0) },
+        compensate_lead: args.compensate_lead,
+        max_drive_step: args.max_drive_step,
+        counts: args.counts,
+        calibration_tolerance: args.calibration_tolerance,
     };
-    let mut estimator: Box<dyn DirectKinematics + '_> = match args.method {
-        Method::Newton => Box::new(Newton::new(&robot, newton_opts)),
-        Method::NewtonFdi => Box::new(parakin::direct::FaultTolerant::new(
-            &robot,
-            &subsets,
-            parakin::direct::FdiOptions {
-                counts: args.counts,
-                calibration_tolerance: args.calibration_tolerance,
-                ts: need_ts()?,
-                ..Default::default()
-            },
-        )?),
-        Method::NewtonX => Box::new(NewtonReduced::new(&robot, newton_opts)),
-        Method::Feedforward => {
-            if desired.is_none() {
-                bail!("--method feedforward needs --desired trajectory.csv (eq. 26 uses the desired pose)");
-            }
-            Box::new(Feedforward::new(
-                &robot,
-                FeedforwardOptions { ts: need_ts()?, max_drive_step: args.max_drive_step },
-            )?)
-        }
-        Method::Feedback => Box::new(Feedback::new(
-            &robot,
-            FeedbackOptions {
-                ts: need_ts()?,
-                gain: gains(&args.gain, n)?,
-                max_drive_step: args.max_drive_step,
-                compensate_lead: args.compensate_lead,
-            },
-        )?),
-    };
-    let is_newton = matches!(args.method, Method::Newton | Method::NewtonX | Method::NewtonFdi);
+    let mut estimator = args.method.build(robot.clone(), &options)?;
     let mut header: Vec<String> = ["t", "x", "y", "psi"].map(String::from).to_vec();
-    let write_v = matches!(args.method, Method::Newton | Method::NewtonX) && has_dq;
-    let write_a = matches!(args.method, Method::Newton | Method::NewtonX) && has_ddq;
+    let write_v = args.method.has_rates() && has_dq;
+    let write_a = args.method.has_rates() && has_ddq;
     if write_v {
         header.extend(["vx", "vy", "omega"].map(String::from));
     }
@@ -195,26 +169,18 @@ pub fn run(args: &FkArgs) -> Result<()> {
     // An extra column (extra columns may follow the fixed ones: docs/formats.md#csv-files): the condition number of J1 at the estimate.
     header.push("condition".into());
 
-    estimator.reset(start, &q[0]);
     let mut rows = Vec::with_capacity(table.len());
     let mut flagged = 0usize;
     for k in 0..table.len() {
-        let status = if k == 0 && !is_newton {
-            // An estimator's first row is its start pose (README, `fk`).
-            match q[0].iter().position(|v| !v.is_finite()) {
-                Some(i) => Status::NonFinite { drive: i + 1 },
-                None => Status::Updated,
-            }
-        } else {
-            let sample = Sample {
-                q: &q[k],
-                dq: dq.as_ref().map(|d| d[k].as_slice()),
-                ddq: ddq.as_ref().map(|d| d[k].as_slice()),
-                desired: desired.as_ref().map(|d| d[k]),
-                missed: missed[k],
-            };
-            estimator.step(&sample)
+        let sample = Sample {
+            q: &q[k],
+            dq: dq.as_ref().map(|d| d[k].as_slice()),
+            ddq: ddq.as_ref().map(|d| d[k].as_slice()),
+            desired: desired.as_ref().map(|d| d[k]),
+            missed: missed[k],
         };
+        // An estimator's first row is its start pose; Newton's family solves it (README, `fk`).
+        let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
         flagged += usize::from(!status.is_ok());
         let x = estimator.pose();
         let mut out = vec![num(t[k]), num(x.x), num(x.y), num(x.z)];

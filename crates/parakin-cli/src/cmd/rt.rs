@@ -201,7 +201,8 @@ pub fn run(args: &RtArgs) -> Result<()> {
     });
     os::tight_timer_slack();
     let spin_ns = (args.spin * 1e3).round() as i128;
-    let mut sim = Simulation::new(&scenario).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
+    let scenario = std::sync::Arc::new(scenario);
+    let mut sim = Simulation::new(scenario.clone()).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
     let period_ns = (scenario.ts * 1e9).round() as i128;
     let steps = sim.steps();
     let (mut wake, mut comp, mut plant) = (

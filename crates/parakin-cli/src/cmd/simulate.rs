@@ -126,7 +126,7 @@ pub fn run_scenario(
     origin: &str,
     base: &Path,
     out: &Path,
-) -> Result<(Summary, Vec<String>, Robot)> {
+) -> Result<(Summary, Vec<String>, std::sync::Arc<Robot>)> {
     let scenario = load_scenario(text, origin, base, Overrides::default())?;
     let n = scenario.model.n_legs();
     let steps = (scenario.duration / scenario.ts).round() as u64;
@@ -150,13 +150,14 @@ pub fn run_scenario(
         torques: Vec::new(),
         progress,
     };
-    let summary = simulate(&scenario, &mut sink).map_err(|e| anyhow!("{origin}: {e}"))?;
+    let scenario = std::sync::Arc::new(scenario);
+    let summary = simulate(scenario.clone(), &mut sink).map_err(|e| anyhow!("{origin}: {e}"))?;
     if let Some(p) = &sink.progress {
         p.finish_and_clear();
     }
     sink.names = summary.estimators.iter().map(|e| e.name.clone()).collect();
     write_dir_atomic(out, |dir| write_outputs(&sink, &summary, dir, origin, &scenario.plant))?;
-    Ok((summary, sink.names.clone(), scenario.model))
+    Ok((summary, sink.names.clone(), scenario.model.clone()))
 }
 
 fn write_outputs(c: &Collect, summary: &Summary, out: &Path, origin: &str, plant: &Robot) -> Result<()> {

@@ -34,6 +34,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::{elbow_point, jacobian_row, leg_ik};
 use crate::math::{Pose, Real, wrap_angle};
 use crate::model::Robot;
+use alloc::sync::Arc;
 
 /// Options of the fault detector.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,11 +71,11 @@ pub struct FdiState {
 
 /// Newton's method on all drives with fault detection and isolation (method `newton-fdi`).
 #[derive(Debug, Clone)]
-pub struct FaultTolerant<'r> {
-    robot: &'r Robot,
+pub struct FaultTolerant {
+    robot: Arc<Robot>,
     options: FdiOptions,
-    full: NewtonReduced<'r>,
-    subsets: Vec<(NewtonReduced<'r>, Vec<Real>)>,
+    full: NewtonReduced,
+    subsets: Vec<(NewtonReduced, Vec<Real>)>,
     x: Pose,
     velocity: Pose,
     state: FdiState,
@@ -101,8 +102,8 @@ fn without(robot: &Robot, skip: usize) -> Result<Robot> {
 }
 
 /// The n leave-one-out robots of `robot` (each without one leg), which [`FaultTolerant`]
-/// borrows; build them once, beside the robot.
-pub fn leave_one_out_robots(robot: &Robot) -> Result<Vec<Robot>> {
+/// builds for its isolation.
+fn leave_one_out_robots(robot: &Robot) -> Result<Vec<Robot>> {
     let n = robot.n_legs();
     if n < 4 {
         return Err(Error::InvalidOption(format!(
@@ -112,29 +113,25 @@ pub fn leave_one_out_robots(robot: &Robot) -> Result<Vec<Robot>> {
     (0..n).map(|i| without(robot, i)).collect()
 }
 
-impl<'r> FaultTolerant<'r> {
-    /// A detector for a redundant robot (n > 3) with its leave-one-out robots
-    /// ([`leave_one_out_robots`]); all its state is allocated here, a step allocates nothing.
-    pub fn new(robot: &'r Robot, subsets: &'r [Robot], options: FdiOptions) -> Result<Self> {
+impl FaultTolerant {
+    /// A detector for a redundant robot (n > 3); builds its n leave-one-out robots (each
+    /// without one leg) and all its state here, so a step allocates nothing.
+    pub fn new(robot: impl Into<Arc<Robot>>, options: FdiOptions) -> Result<Self> {
+        let robot: Arc<Robot> = robot.into();
         let n = robot.n_legs();
-        if n < 4 || subsets.len() != n || subsets.iter().any(|r| r.n_legs() != n - 1) {
-            return Err(Error::InvalidOption(format!(
-                "fault isolation needs a redundant robot (n > 3) and its {n} leave-one-out robots"
-            )));
-        }
+        let subsets = leave_one_out_robots(&robot)?;
         if !(options.margin > 0.0 && options.calibration_tolerance >= 0.0 && options.ts > 0.0) {
             return Err(Error::InvalidOption(
                 "FDI options: margin and ts must be positive, the tolerance non-negative".into(),
             ));
         }
         let subsets = subsets
-            .iter()
+            .into_iter()
             .map(|r| (NewtonReduced::new(r, NewtonOptions::default()), vec![0.0; n - 1]))
             .collect();
         Ok(Self {
-            robot,
             options,
-            full: NewtonReduced::new(robot, NewtonOptions::default()),
+            full: NewtonReduced::new(robot.clone(), NewtonOptions::default()),
             subsets,
             x: robot.home(),
             velocity: Pose::zeros(),
@@ -145,6 +142,7 @@ impl<'r> FaultTolerant<'r> {
             unchanged: vec![0; n],
             expected_motion: vec![0.0; n],
             last_model_q: vec![0.0; n],
+            robot,
         })
     }
 
@@ -173,7 +171,7 @@ impl<'r> FaultTolerant<'r> {
         let quantum = if o.counts > 0 { core::f64::consts::TAU / o.counts as Real } else { 0.0 };
         let mut gain: Real = 0.0;
         for (i, leg) in self.robot.legs().iter().enumerate() {
-            if let Ok(ik) = leg_ik(self.robot, i, x)
+            if let Ok(ik) = leg_ik(&self.robot, i, x)
                 && let Ok(row) = jacobian_row(leg, i, &ik)
             {
                 gain = gain.max(row.x.hypot(row.y));
@@ -195,7 +193,7 @@ impl<'r> FaultTolerant<'r> {
     }
 }
 
-impl FaultTolerant<'_> {
+impl FaultTolerant {
     /// Takes `x` as the new estimate and updates the per-drive stuck bookkeeping.
     fn accept(&mut self, q: &[Real], x: Pose) -> Status {
         self.velocity = (x - self.x) / self.options.ts;
@@ -230,7 +228,7 @@ impl FaultTolerant<'_> {
     }
 }
 
-impl DirectKinematics for FaultTolerant<'_> {
+impl DirectKinematics for FaultTolerant {
     fn name(&self) -> &'static str {
         "newton-fdi"
     }

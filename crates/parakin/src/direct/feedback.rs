@@ -40,6 +40,7 @@ use crate::math::{Pose, Real, wrap_angle};
 use crate::model::Robot;
 #[allow(unused_imports)]
 use crate::prelude::*;
+use alloc::sync::Arc;
 
 /// The largest gain (exclusive) for which eq. (35) is stable at sampling period `ts`: 2/Ts \[1/s\].
 #[must_use]
@@ -53,8 +54,9 @@ pub fn error_contraction(k: Real, ts: Real) -> Real {
     1.0 - k * ts
 }
 
-/// The feedback gain K of eq. (35).
+/// The feedback gain K of eq. (35). In a file: a number (K = k I) or a list of n numbers.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize), serde(untagged))]
 pub enum Gain {
     /// K = k I \[1/s\].
     Uniform(Real),
@@ -84,8 +86,8 @@ impl Default for FeedbackOptions {
 
 /// The feedback direct kinematics of eq. (35).
 #[derive(Debug, Clone)]
-pub struct Feedback<'r> {
-    robot: &'r Robot,
+pub struct Feedback {
+    robot: Arc<Robot>,
     ts: Real,
     max_drive_step: Real,
     compensate_lead: bool,
@@ -96,10 +98,11 @@ pub struct Feedback<'r> {
     residual: Vec<Real>,
 }
 
-impl<'r> Feedback<'r> {
+impl Feedback {
     /// An estimator for `robot` starting at its home pose. Rejects gains that are negative, not
     /// finite or at or above [`stability_bound`], and a per-drive gain of the wrong length.
-    pub fn new(robot: &'r Robot, options: FeedbackOptions) -> Result<Self> {
+    pub fn new(robot: impl Into<Arc<Robot>>, options: FeedbackOptions) -> Result<Self> {
+        let robot: Arc<Robot> = robot.into();
         check_ts(options.ts, options.max_drive_step)?;
         let n = robot.n_legs();
         let k = match options.gain {
@@ -114,7 +117,6 @@ impl<'r> Feedback<'r> {
             }
         }
         Ok(Self {
-            robot,
             ts: options.ts,
             max_drive_step: options.max_drive_step,
             compensate_lead: options.compensate_lead,
@@ -123,11 +125,12 @@ impl<'r> Feedback<'r> {
             xd: None,
             history: DriveHistory::new(n),
             residual: vec![0.0; n],
+            robot,
         })
     }
 
     /// The paper's eq. (27): no correction (K = 0).
-    pub fn uncorrected(robot: &'r Robot, ts: Real) -> Result<Self> {
+    pub fn uncorrected(robot: impl Into<Arc<Robot>>, ts: Real) -> Result<Self> {
         Self::new(robot, FeedbackOptions { ts, gain: Gain::Uniform(0.0), ..FeedbackOptions::default() })
     }
 
@@ -144,7 +147,7 @@ impl<'r> Feedback<'r> {
     }
 }
 
-impl DirectKinematics for Feedback<'_> {
+impl DirectKinematics for Feedback {
     fn name(&self) -> &'static str {
         "feedback"
     }
@@ -168,7 +171,7 @@ impl DirectKinematics for Feedback<'_> {
         // eq. (35): x(t_k) = x(t_{k-1}) + J1^+(x(t_{k-1})) (q1M'(t_k) + K (q1M(t_k) - q1(x(t_{k-1})))) Ts
         // with q1(x(t_{k-1})) = atan2 of the elbow's arm vector p_i (eq. 22), the residual e of
         // eq. (28) folded into (-pi, pi] so that unwrapped measurements work.
-        let result = pinv_apply(self.robot, &self.x, |i, p| {
+        let result = pinv_apply(&self.robot, &self.x, |i, p| {
             // (lengths were checked by `accept`: `get` only keeps a panic path out of the step)
             let (qm, d, ki) = (
                 q_m.get(i).copied().unwrap_or(0.0),

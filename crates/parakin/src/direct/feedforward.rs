@@ -12,6 +12,7 @@ use crate::math::{Pose, Real};
 use crate::model::Robot;
 #[allow(unused_imports)]
 use crate::prelude::*;
+use alloc::sync::Arc;
 
 /// Options of the feedforward estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,23 +43,24 @@ pub(crate) fn check_ts(ts: Real, max_drive_step: Real) -> Result<()> {
 
 /// The feedforward direct kinematics of eq. (26).
 #[derive(Debug, Clone)]
-pub struct Feedforward<'r> {
-    robot: &'r Robot,
+pub struct Feedforward {
+    robot: Arc<Robot>,
     options: FeedforwardOptions,
     x: Pose,
     xd: Option<Pose>,
     history: DriveHistory,
 }
 
-impl<'r> Feedforward<'r> {
+impl Feedforward {
     /// An estimator for `robot` starting at its home pose.
-    pub fn new(robot: &'r Robot, options: FeedforwardOptions) -> Result<Self> {
+    pub fn new(robot: impl Into<Arc<Robot>>, options: FeedforwardOptions) -> Result<Self> {
         check_ts(options.ts, options.max_drive_step)?;
-        Ok(Self { robot, options, x: robot.home(), xd: None, history: DriveHistory::new(robot.n_legs()) })
+        let robot: Arc<Robot> = robot.into();
+        Ok(Self { options, x: robot.home(), xd: None, history: DriveHistory::new(robot.n_legs()), robot })
     }
 }
 
-impl DirectKinematics for Feedforward<'_> {
+impl DirectKinematics for Feedforward {
     fn name(&self) -> &'static str {
         "feedforward"
     }
@@ -80,7 +82,7 @@ impl DirectKinematics for Feedforward<'_> {
         };
         let dq = &self.history.dq;
         // eq. (26): x(t_k) = x(t_{k-1}) + J1^+(x_d(t_k)) q1'(t_k) Ts
-        let result = pinv_apply(self.robot, &desired, |i, _| dq.get(i).copied().unwrap_or(0.0));
+        let result = pinv_apply(&self.robot, &desired, |i, _| dq.get(i).copied().unwrap_or(0.0));
         integrate(&mut self.x, &mut self.xd, result, dt)
     }
 

@@ -36,11 +36,13 @@ mod fdi;
 mod feedback;
 mod feedforward;
 mod lsq;
+mod method;
 mod newton;
 
-pub use fdi::{FaultTolerant, FdiOptions, FdiState, leave_one_out_robots};
+pub use fdi::{FaultTolerant, FdiOptions, FdiState};
 pub use feedback::{Feedback, FeedbackOptions, Gain, error_contraction, stability_bound};
 pub use feedforward::{Feedforward, FeedforwardOptions};
+pub use method::{Estimator, Method, MethodOptions};
 pub use newton::{Newton, NewtonOptions, NewtonReduced, NewtonReport};
 
 use core::fmt;

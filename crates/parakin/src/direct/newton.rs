@@ -33,6 +33,7 @@ use crate::math::{Pose, Real, Vector2, Vector3, cross, perp, rotate, unwrap_near
 use crate::model::Robot;
 #[allow(unused_imports)]
 use crate::prelude::*;
+use alloc::sync::Arc;
 
 /// Options of Newton's method.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -169,8 +170,8 @@ fn rejected(status: Status) -> NewtonReport {
 
 /// Newton's method on Z = [x; q2] (eqs. 17–19), the paper's formulation. See the module docs.
 #[derive(Debug, Clone)]
-pub struct Newton<'r> {
-    robot: &'r Robot,
+pub struct Newton {
+    robot: Arc<Robot>,
     /// Options (may be changed between solves).
     pub options: NewtonOptions,
     sol: Solution,
@@ -187,18 +188,19 @@ const LAMBDA_MIN: Real = 1e-9;
 /// Gauss–Newton steps (eq. 18 as the paper writes it) before the second-order terms join in.
 const GAUSS_NEWTON_ITERATIONS: u32 = 10;
 
-impl<'r> Newton<'r> {
+impl Newton {
     /// A solver for `robot`, starting from its home pose; allocates its workspace once.
     #[must_use]
-    pub fn new(robot: &'r Robot, options: NewtonOptions) -> Self {
+    pub fn new(robot: impl Into<Arc<Robot>>, options: NewtonOptions) -> Self {
+        let robot: Arc<Robot> = robot.into();
         let n = robot.n_legs();
         Self {
-            robot,
             options,
-            sol: Solution::new(robot),
+            sol: Solution::new(&robot),
             trial_phi: vec![0.0; n],
             base_phi: vec![0.0; n],
             dir_phi: vec![0.0; n],
+            robot,
         }
     }
 
@@ -250,7 +252,7 @@ impl<'r> Newton<'r> {
     /// Solves f(Z, q1) = 0 from the start pose `start`, with q2 started at the distal-arm
     /// directions that `start` and `q1` imply (phi_i = angle of C_i(start) - B_i(q_i)).
     pub fn solve(&mut self, q1: &[Real], start: &Pose) -> NewtonReport {
-        if let Some(s) = check_q(self.robot, q1) {
+        if let Some(s) = check_q(&self.robot, q1) {
             return rejected(s);
         }
         if !start.iter().all(|v| v.is_finite()) {
@@ -267,7 +269,7 @@ impl<'r> Newton<'r> {
 
     /// Solves f(Z, q1) = 0 from an explicit Z^(0) = [x^(0); q2^(0)] (3 + n values).
     pub fn solve_z(&mut self, q1: &[Real], z0: &[Real]) -> NewtonReport {
-        if let Some(s) = check_q(self.robot, q1) {
+        if let Some(s) = check_q(&self.robot, q1) {
             return rejected(s);
         }
         if z0.len() != 3 + self.robot.n_legs() {
@@ -408,13 +410,13 @@ impl<'r> Newton<'r> {
     /// Eq. (20) at the last solution: x' from q1' (and phi' in [`Newton::q2_dot`]).
     /// `None` if the system is singular or the input is not finite.
     pub fn velocities(&mut self, dq1: &[Real]) -> Option<Pose> {
-        self.sol.derivatives(self.robot, Some(dq1), None);
+        self.sol.derivatives(&self.robot, Some(dq1), None);
         self.sol.velocity
     }
 
     /// Eqs. (20) and (21) at the last solution: (x', x'') from q1', q1''.
     pub fn velocities_accelerations(&mut self, dq1: &[Real], ddq1: &[Real]) -> Option<(Pose, Pose)> {
-        self.sol.derivatives(self.robot, Some(dq1), Some(ddq1));
+        self.sol.derivatives(&self.robot, Some(dq1), Some(ddq1));
         Some((self.sol.velocity?, self.sol.acceleration?))
     }
 }
@@ -423,7 +425,7 @@ impl<'r> Newton<'r> {
 /// start), then eqs. (20)–(21) where the sample has drive velocities and accelerations.
 macro_rules! newton_kinematics {
     ($ty:ident, $name:literal) => {
-        impl DirectKinematics for $ty<'_> {
+        impl DirectKinematics for $ty {
             fn name(&self) -> &'static str {
                 $name
             }
@@ -440,7 +442,7 @@ macro_rules! newton_kinematics {
                 if !report.status.is_ok() {
                     return report.status;
                 }
-                match self.sol.derivatives(self.robot, sample.dq, sample.ddq) {
+                match self.sol.derivatives(&self.robot, sample.dq, sample.ddq) {
                     Status::Updated => report.status,
                     other => other,
                 }
@@ -467,18 +469,19 @@ newton_kinematics!(NewtonReduced, "newton-x");
 /// Gauss–Newton on x alone with the distance constraints |C_i - B_i| = l2_i (`newton-x`).
 /// Same least-squares pose as [`Newton`]; see the module docs.
 #[derive(Debug, Clone)]
-pub struct NewtonReduced<'r> {
-    robot: &'r Robot,
+pub struct NewtonReduced {
+    robot: Arc<Robot>,
     /// Options (may be changed between solves).
     pub options: NewtonOptions,
     sol: Solution,
 }
 
-impl<'r> NewtonReduced<'r> {
+impl NewtonReduced {
     /// A solver for `robot`, starting from its home pose; allocates its workspace once.
     #[must_use]
-    pub fn new(robot: &'r Robot, options: NewtonOptions) -> Self {
-        Self { robot, options, sol: Solution::new(robot) }
+    pub fn new(robot: impl Into<Arc<Robot>>, options: NewtonOptions) -> Self {
+        let robot: Arc<Robot> = robot.into();
+        Self { options, sol: Solution::new(&robot), robot }
     }
 
     /// Evaluates g(x) and the normal equations; stores n_i, w_i. Returns |g|^2 (NaN if a C_i = B_i).
@@ -508,7 +511,7 @@ impl<'r> NewtonReduced<'r> {
 
     /// Solves for x from the start pose `start`.
     pub fn solve(&mut self, q1: &[Real], start: &Pose) -> NewtonReport {
-        if let Some(s) = check_q(self.robot, q1) {
+        if let Some(s) = check_q(&self.robot, q1) {
             return rejected(s);
         }
         if !start.iter().all(|v| v.is_finite()) {

@@ -6,6 +6,7 @@ use crate::error::{Error, Result};
 use crate::kinematics::{jacobian_row, leg_ik, leg_rate};
 use crate::math::{Pose, Real, Vector2, perp, rotate};
 use crate::model::Robot;
+use std::sync::Arc;
 
 /// The state X = [y; y'] of eq. (3): platform pose and velocity.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,21 +61,21 @@ struct LegState {
 
 /// The dynamics of a robot (immutable, built from the robot's parameters).
 #[derive(Debug, Clone)]
-pub struct Dynamics<'r> {
-    robot: &'r Robot,
+pub struct Dynamics {
+    robot: Arc<Robot>,
 }
 
-impl<'r> Dynamics<'r> {
+impl Dynamics {
     /// The dynamics of `robot` (docs/formats.md#robot-file parameters).
     #[must_use]
-    pub fn new(robot: &'r Robot) -> Self {
-        Self { robot }
+    pub fn new(robot: impl Into<Arc<Robot>>) -> Self {
+        Self { robot: robot.into() }
     }
 
     /// The robot.
     #[must_use]
-    pub fn robot(&self) -> &'r Robot {
-        self.robot
+    pub fn robot(&self) -> &Robot {
+        &self.robot
     }
 
     fn legs(&self, x: &State) -> Result<Vec<LegState>> {
@@ -82,7 +83,7 @@ impl<'r> Dynamics<'r> {
         let (sn, cs) = y.z.sin_cos();
         let mut out = Vec::with_capacity(self.robot.n_legs());
         for (i, leg) in self.robot.legs().iter().enumerate() {
-            let ik = leg_ik(self.robot, i, y)?;
+            let ik = leg_ik(&self.robot, i, y)?;
             let row = jacobian_row(leg, i, &ik)?;
             let (qd, row_dot) = leg_rate(leg, i, &ik, yd)?;
             let qdd_bias = row_dot.dot(yd);

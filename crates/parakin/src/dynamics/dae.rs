@@ -18,7 +18,7 @@ fn e(a: Real) -> Vector2<Real> {
     Vector2::new(a.cos(), a.sin())
 }
 
-impl Dynamics<'_> {
+impl Dynamics {
     /// The constraints f(s) (6n values) of eq. (1).
     #[must_use]
     pub fn constraints(&self, s: &DVector<Real>) -> DVector<Real> {

@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::math::Real;
 
 /// One RK4 step of length `h` \[s\] with the torques `u` held.
-pub fn rk4_step(dynamics: &Dynamics<'_>, x: &State, u: &[Real], h: Real) -> Result<State> {
+pub fn rk4_step(dynamics: &Dynamics, x: &State, u: &[Real], h: Real) -> Result<State> {
     let add = |a: &State, k: &State, f: Real| State {
         pose: a.pose + k.pose * f,
         velocity: a.velocity + k.velocity * f,

@@ -7,10 +7,9 @@ use rand::rngs::SmallRng;
 use rand_distr::{Distribution as _, Normal};
 
 use super::scenario::{Controller, FaultKind, Scenario, VelocitySource};
-use crate::direct::{
-    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Newton, NewtonOptions,
-    NewtonReduced, Sample, Status,
-};
+use std::sync::Arc;
+
+use crate::direct::{DirectKinematics, Estimator, Sample, Status};
 use crate::dynamics::{Dynamics, State, rk4_step};
 use crate::error::{Error, Result};
 use crate::kinematics::{jacobian, leg_ik, leg_rate};
@@ -113,46 +112,14 @@ impl Stats {
     }
 }
 
-fn make_estimator<'r>(
-    robot: &'r crate::model::Robot,
-    spec: &super::scenario::EstimatorSpec,
-    ts: Real,
-    sc: &'r Scenario,
-) -> Result<Box<dyn DirectKinematics + 'r>> {
-    Ok(match spec.method.as_str() {
-        "newton" => Box::new(Newton::new(robot, NewtonOptions::default())),
-        "newton-x" => Box::new(NewtonReduced::new(robot, NewtonOptions::default())),
-        "newton-fdi" => Box::new(crate::direct::FaultTolerant::new(
-            robot,
-            &sc.model_subsets,
-            crate::direct::FdiOptions {
-                counts: sc.sensor.counts,
-                calibration_tolerance: spec.calibration_tolerance,
-                ts,
-                ..Default::default()
-            },
-        )?),
-        "feedforward" => Box::new(Feedforward::new(robot, FeedforwardOptions { ts, ..Default::default() })?),
-        _ => Box::new(Feedback::new(
-            robot,
-            FeedbackOptions {
-                ts,
-                gain: spec.gain.clone(),
-                compensate_lead: spec.compensate_lead,
-                ..Default::default()
-            },
-        )?),
-    })
-}
-
 /// The running state of a simulation, stepped one control period at a time (so a real-time loop
 /// can drive it period by period; [`simulate`] runs it as fast as it goes).
-pub struct Simulation<'s> {
-    sc: &'s Scenario,
+pub struct Simulation {
+    sc: Arc<Scenario>,
     n: usize,
-    plant_dyn: Dynamics<'s>,
-    model_dyn: Dynamics<'s>,
-    estimators: Vec<Box<dyn DirectKinematics + 's>>,
+    plant_dyn: Dynamics,
+    model_dyn: Dynamics,
+    estimators: Vec<Estimator>,
     names: Vec<String>,
     steps: u64,
     state: State,
@@ -177,21 +144,21 @@ pub struct Simulation<'s> {
     after_fault: Vec<Stats>,
 }
 
-impl core::fmt::Debug for Simulation<'_> {
+impl core::fmt::Debug for Simulation {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("Simulation").field("steps", &self.steps).field("state", &self.state).finish()
     }
 }
 
-impl<'s> Simulation<'s> {
+impl Simulation {
     /// Prepares a run of `sc`: the plant at its start pose, at rest; the estimators built.
-    pub fn new(sc: &'s Scenario) -> Result<Self> {
+    pub fn new(sc: impl Into<Arc<Scenario>>) -> Result<Self> {
+        let sc: Arc<Scenario> = sc.into();
         let n = sc.model.n_legs();
-        let est_ts = sc.ts * Real::from(sc.estimation_every);
         let estimators = sc
             .estimators
             .iter()
-            .map(|e| make_estimator(&sc.model, e, est_ts, sc))
+            .map(|e| e.method.build(sc.model.clone(), &e.options))
             .collect::<Result<Vec<_>>>()?;
         // A method listed more than once is numbered by its place among its kind: `feedback-1`, ...
         let names: Vec<String> = sc
@@ -203,7 +170,7 @@ impl<'s> Simulation<'s> {
                 if sc.estimators.iter().filter(same).count() > 1 {
                     format!("{}-{}", e.method, sc.estimators[..j].iter().filter(same).count() + 1)
                 } else {
-                    e.method.clone()
+                    e.method.to_string()
                 }
             })
             .collect();
@@ -217,10 +184,9 @@ impl<'s> Simulation<'s> {
         };
         let m = estimators.len();
         Ok(Self {
-            sc,
             n,
-            plant_dyn: Dynamics::new(&sc.plant),
-            model_dyn: Dynamics::new(&sc.model),
+            plant_dyn: Dynamics::new(sc.plant.clone()),
+            model_dyn: Dynamics::new(sc.model.clone()),
             estimators,
             names,
             steps: (sc.duration / sc.ts).round() as u64,
@@ -248,6 +214,7 @@ impl<'s> Simulation<'s> {
             stuck: vec![None; sc.faults.len()],
             detected: vec![None; m],
             after_fault: (0..m).map(|_| Stats::new()).collect(),
+            sc,
         })
     }
 
@@ -270,7 +237,7 @@ impl<'s> Simulation<'s> {
     /// and report to `sink`. Returns the time the estimators and the controller took \[ns\] (the
     /// controller's computation, which a real-time loop must fit into the period).
     pub fn control(&mut self, k: u64, sink: &mut dyn Sink) -> Result<f64> {
-        let sc = self.sc;
+        let sc = Arc::clone(&self.sc);
         let n = self.n;
         let t = k as Real * sc.ts;
         let desired = sc.desired.as_ref().map(|p| {
@@ -316,18 +283,9 @@ impl<'s> Simulation<'s> {
         // Estimate.
         for (j, est) in self.estimators.iter_mut().enumerate() {
             if k == 0 {
-                est.reset(sc.start, &self.q);
-                let status = if matches!(sc.estimators[j].method.as_str(), "newton" | "newton-x") {
-                    est.step(&Sample {
-                        q: &self.q,
-                        dq: None,
-                        ddq: None,
-                        desired: desired.map(|d| d.pose),
-                        missed: 0,
-                    })
-                } else {
-                    Status::Updated
-                };
+                let sample =
+                    Sample { q: &self.q, dq: None, ddq: None, desired: desired.map(|d| d.pose), missed: 0 };
+                let status = est.start(sc.start, &sample);
                 self.estimates[j] = (est.pose(), status);
             } else if k.is_multiple_of(u64::from(sc.estimation_every)) {
                 let sample = Sample {
@@ -479,7 +437,7 @@ impl<'s> Simulation<'s> {
 
     /// Integrates the plant over [t_k, t_k+1) with the torques of period k held.
     pub fn advance(&mut self, k: u64) -> Result<()> {
-        let sc = self.sc;
+        let sc = Arc::clone(&self.sc);
         if matches!(sc.controller, Controller::Ideal) {
             return Ok(());
         }
@@ -499,7 +457,7 @@ impl<'s> Simulation<'s> {
     /// The figures of the run so far.
     #[must_use]
     pub fn summary(&self) -> Summary {
-        let sc = self.sc;
+        let sc = Arc::clone(&self.sc);
         let estimators = self
             .names
             .iter()
@@ -530,7 +488,7 @@ impl<'s> Simulation<'s> {
 }
 
 /// Runs a scenario, reporting each control period to `sink`.
-pub fn simulate(sc: &Scenario, sink: &mut dyn Sink) -> Result<Summary> {
+pub fn simulate(sc: impl Into<Arc<Scenario>>, sink: &mut dyn Sink) -> Result<Summary> {
     let mut sim = Simulation::new(sc)?;
     for k in 0..=sim.steps() {
         sim.control(k, sink)?;

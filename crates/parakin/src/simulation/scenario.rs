@@ -2,7 +2,9 @@
 
 use serde::Deserialize;
 
-use crate::direct::Gain;
+use std::sync::Arc;
+
+use crate::direct::{Gain, Method, MethodOptions};
 use crate::dynamics::Distribution;
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, Vector2};
@@ -77,7 +79,7 @@ pub struct ControllerEntry {
 #[allow(missing_docs)]
 pub struct EstimatorEntry {
     pub method: String,
-    pub gain: Option<toml::Value>,
+    pub gain: Option<Gain>,
     pub compensate_lead: Option<bool>,
     pub calibration_tolerance: Option<Real>,
 }
@@ -246,23 +248,19 @@ pub enum Controller {
 /// One estimator to run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EstimatorSpec {
-    /// `newton`, `newton-x`, `feedforward` or `feedback`.
-    pub method: String,
-    /// The feedback gain.
-    pub gain: Gain,
-    /// Feedback: remove the one-sample lead.
-    pub compensate_lead: bool,
-    /// `newton-fdi`: the calibration tolerance of its threshold \[m\].
-    pub calibration_tolerance: Real,
+    /// The method.
+    pub method: Method,
+    /// Its options (Ts is the estimation period; the counts are the sensor's).
+    pub options: MethodOptions,
 }
 
 /// A resolved scenario.
 #[derive(Debug, Clone)]
 pub struct Scenario {
     /// The plant (with its calibration errors applied).
-    pub plant: Robot,
+    pub plant: Arc<Robot>,
     /// The controller's and estimators' robot.
-    pub model: Robot,
+    pub model: Arc<Robot>,
     /// Duration \[s\].
     pub duration: Real,
     /// Control period Ts \[s\].
@@ -283,8 +281,6 @@ pub struct Scenario {
     pub substeps: u32,
     /// Injected measurement faults.
     pub faults: Vec<Fault>,
-    /// The model's leave-one-out robots (for `newton-fdi`; empty otherwise).
-    pub model_subsets: Vec<Robot>,
 }
 
 impl ScenarioFile {
@@ -378,62 +374,41 @@ impl ScenarioFile {
         if desired.is_none() && !matches!(controller, Controller::OpenLoop(_)) {
             return Err(bad("a closed-loop scenario needs a `path`".into()));
         }
+        let s = self.sensor.clone().unwrap_or_default();
+        let counts = s.counts.unwrap_or(0);
+        let model = Arc::new(model);
         let estimators = self
             .estimator
             .iter()
             .map(|e| {
-                if !["newton", "newton-x", "newton-fdi", "feedforward", "feedback"]
-                    .contains(&e.method.as_str())
-                {
+                let method: Method = e.method.parse()?;
+                if method.needs_redundancy() && n < 4 {
                     return Err(bad(format!(
-                        "estimator method `{}`: newton, newton-x, newton-fdi, feedforward or feedback",
-                        e.method
+                        "estimator `{method}` needs a redundant robot, the model has {n} legs"
                     )));
                 }
-                if e.method == "newton-fdi" && n < 4 {
+                if method.needs_desired() && desired.is_none() {
                     return Err(bad(format!(
-                        "estimator `newton-fdi` needs a redundant robot, the model has {n} legs"
+                        "the {method} estimator needs the desired trajectory (a `path`)"
                     )));
                 }
-                if e.method == "feedforward" && desired.is_none() {
-                    return Err(bad(
-                        "the feedforward estimator needs the desired trajectory (a `path`)".into()
-                    ));
-                }
-                let gain = match &e.gain {
-                    None => Gain::Uniform(10.0),
-                    Some(toml::Value::Float(k)) => Gain::Uniform(*k),
-                    Some(toml::Value::Integer(k)) => Gain::Uniform(*k as Real),
-                    Some(toml::Value::Array(a)) => Gain::PerDrive(
-                        a.iter()
-                            .map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as Real)))
-                            .collect::<Option<Vec<_>>>()
-                            .ok_or_else(|| bad("gain: a number or a list of numbers".into()))?,
-                    ),
-                    Some(_) => return Err(bad("gain: a number or a list of numbers".into())),
-                };
-                let est_ts = self.ts * Real::from(estimation_every);
-                if e.method == "feedback" {
-                    // validates the gain against the stability bound 2 / Ts of the estimation period
-                    crate::direct::Feedback::new(
-                        &model,
-                        crate::direct::FeedbackOptions {
-                            ts: est_ts,
-                            gain: gain.clone(),
-                            ..Default::default()
-                        },
-                    )
-                    .map_err(|x| bad(format!("estimator `feedback`: {x}")))?;
-                }
-                Ok(EstimatorSpec {
-                    method: e.method.clone(),
-                    gain,
+                let defaults = MethodOptions::default();
+                let options = MethodOptions {
+                    ts: self.ts * Real::from(estimation_every),
+                    gain: e.gain.clone().unwrap_or(defaults.gain.clone()),
                     compensate_lead: e.compensate_lead.unwrap_or(false),
-                    calibration_tolerance: e.calibration_tolerance.unwrap_or(5e-4),
-                })
+                    calibration_tolerance: e.calibration_tolerance.unwrap_or(defaults.calibration_tolerance),
+                    counts,
+                    ..defaults
+                };
+                // validates the options (e.g. a feedback gain against the stability bound 2 / Ts
+                // of the estimation period) where the file says them
+                method
+                    .build(model.clone(), &options)
+                    .map_err(|x| bad(format!("estimator `{method}`: {x}")))?;
+                Ok(EstimatorSpec { method, options })
             })
             .collect::<Result<Vec<_>>>()?;
-        let s = self.sensor.clone().unwrap_or_default();
         let velocity = match s.velocity.as_deref().unwrap_or("differenced") {
             "differenced" => VelocitySource::Differenced,
             "measured" => VelocitySource::Measured(s.velocity_noise.unwrap_or(0.0)),
@@ -475,18 +450,13 @@ impl ScenarioFile {
                 Ok(Fault { drive: f.drive - 1, time: f.time, kind })
             })
             .collect::<Result<Vec<_>>>()?;
-        let model_subsets = if estimators.iter().any(|e| e.method == "newton-fdi") {
-            crate::direct::leave_one_out_robots(&model)?
-        } else {
-            Vec::new()
-        };
         let start = self
             .start
             .map(Pose::from)
             .or_else(|| desired.as_ref().map(|p| p.sample(0).pose))
             .unwrap_or(plant.home());
         Ok(Scenario {
-            plant,
+            plant: Arc::new(plant),
             model,
             duration: self.duration,
             ts: self.ts,
@@ -495,16 +465,9 @@ impl ScenarioFile {
             desired,
             controller,
             estimators,
-            sensor: Sensor {
-                counts: s.counts.unwrap_or(0),
-                noise,
-                velocity,
-                seed: s.seed.unwrap_or(1),
-                encoder_offset,
-            },
+            sensor: Sensor { counts, noise, velocity, seed: s.seed.unwrap_or(1), encoder_offset },
             substeps,
             faults,
-            model_subsets,
         })
     }
 }
