@@ -114,3 +114,55 @@ fn steps_and_solves_allocate_nothing() {
         }
     }
 }
+
+/// The controllers' steps (PD, computed torque with both distributions), the saturation, the
+/// inverse dynamics behind them and the plant's RK4 step allocate nothing either (issue 13).
+#[test]
+fn controllers_and_dynamics_allocate_nothing() {
+    use parakin::control::{ComputedTorque, Control, ControlInput, Desired, Pd, Saturation};
+    use parakin::dynamics::{Distribution, Dynamics, State, rk4_step};
+    use std::sync::Arc;
+    for name in ["paper", "paper3", "ring8"] {
+        let robot = Arc::new(Robot::builtin(name).unwrap());
+        let n = robot.n_legs();
+        let poses: Vec<Pose> = (0..200)
+            .map(|k| {
+                let t = k as f64 * 0.002;
+                robot.home() + Pose::new(0.03 * (3.0 * t).sin(), 0.02 * (2.0 * t).cos() - 0.02, 0.1 * t.sin())
+            })
+            .collect();
+        let qs: Vec<Vec<f64>> = poses.iter().map(|x| inverse_kinematics(&robot, x).unwrap().q1()).collect();
+        let dq = vec![0.01; n];
+        let mut u = vec![0.0; n];
+        let mut pd = Pd::new(robot.clone(), 150.0, 6.0);
+        let mut ct = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::MinimumNorm);
+        let mut ctp = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::Preloaded(0.5));
+        let mut limits = Saturation::new(&robot);
+        let dynamics = Dynamics::new(robot.clone());
+        let mut state = State { pose: poses[0], velocity: Pose::zeros() };
+        for c in [&mut pd as &mut dyn Control, &mut ct, &mut ctp] {
+            c.reset();
+        }
+
+        COUNTING.with(|c| c.set(true));
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let mut ok = 0usize;
+        for (k, (x, q)) in poses.iter().zip(&qs).enumerate().skip(1) {
+            let desired =
+                Desired { pose: *x, velocity: Pose::new(0.01, 0.0, 0.0), acceleration: Pose::zeros() };
+            let input = ControlInput { desired, q, dq: &dq, estimate: poses[k - 1] };
+            for c in [&mut pd as &mut dyn Control, &mut ct, &mut ctp] {
+                ok += usize::from(c.step(&input, &mut u).is_ok());
+                limits.apply(&mut u);
+            }
+            if let Ok(next) = rk4_step(&dynamics, &state, &u, 0.0002) {
+                state = next;
+                ok += 1;
+            }
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        COUNTING.with(|c| c.set(false));
+        assert_eq!(after - before, 0, "{name}: {} allocations in the control loop", after - before);
+        assert_eq!(ok, 199 * 4, "{name}: every step succeeded");
+    }
+}

@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 use crate::error::{Error, Result};
 use crate::kinematics::{jacobian_row, leg_ik, leg_rate};
 use crate::math::{Pose, Real, Vector2, perp, rotate};
-use crate::model::Robot;
+use crate::model::{Leg, Robot};
 use std::sync::Arc;
 
 /// The state X = [y; y'] of eq. (3): platform pose and velocity.
@@ -38,6 +38,16 @@ pub enum Distribution {
     /// and do not cross zero torque (backlash) while |u_min,i| < p |z_i| / max|z|. It produces no
     /// platform motion (J1^T z = 0). For n = 3 it equals `MinimumNorm`.
     Preloaded(Real),
+}
+
+/// One row of s, R, R' y', M and g (eqs. 1–2).
+#[derive(Debug, Clone, Copy)]
+struct BodyRow {
+    s: Real,
+    r: Vector3<Real>,
+    bias: Real,
+    mass: Real,
+    g: Real,
 }
 
 /// Per-leg kinematic quantities of one evaluation.
@@ -78,11 +88,11 @@ impl Dynamics {
         &self.robot
     }
 
-    fn legs(&self, x: &State) -> Result<Vec<LegState>> {
+    /// Leg `i`'s kinematic quantities at a state (no allocation).
+    fn leg_state(&self, i: usize, leg: &Leg, x: &State) -> Result<LegState> {
         let (y, yd) = (&x.pose, &x.velocity);
         let (sn, cs) = y.z.sin_cos();
-        let mut out = Vec::with_capacity(self.robot.n_legs());
-        for (i, leg) in self.robot.legs().iter().enumerate() {
+        {
             let ik = leg_ik(&self.robot, i, y)?;
             let row = jacobian_row(leg, i, &ik)?;
             let (qd, row_dot) = leg_rate(leg, i, &ik, yd)?;
@@ -107,72 +117,95 @@ impl Dynamics {
             let c_acc = -w * (yd.z * yd.z);
             let b_acc = (perp(&eq) * qdd_bias - eq * (qd * qd)) * leg.proximal;
             let phidd_bias = pn.dot(&(c_acc - b_acc)) / leg.distal;
-            out.push(LegState { q: ik.q, qd, eq, phi: ik.phi, phid, n, row, phi_row, qdd_bias, phidd_bias });
+            Ok(LegState { q: ik.q, qd, eq, phi: ik.phi, phid, n, row, phi_row, qdd_bias, phidd_bias })
         }
-        Ok(out)
+    }
+
+    /// Every row of s, R and R' y' (eq. 2) at a state, in order (the platform's three, then six per
+    /// leg: proximal arm x, y, theta_1i, distal arm x, y, phi_i), each with its mass and its entry
+    /// of g (eq. 1: gravity, and the viscous friction -b_i q_i' on theta_1i); `drive` gives each
+    /// leg's J1 row. Allocates nothing.
+    fn for_each_row(
+        &self,
+        x: &State,
+        mut row: impl FnMut(&BodyRow),
+        mut drive: impl FnMut(usize, &Vector3<Real>),
+    ) -> Result<()> {
+        let (y, yd) = (&x.pose, &x.velocity);
+        let (sn, cs) = y.z.sin_cos();
+        let p = self.robot.platform();
+        let g = self.robot.gravity();
+        let wc = rotate(cs, sn, &p.com);
+        // platform: com = E + Rot(psi) c
+        row(&BodyRow {
+            s: y.x + wc.x,
+            r: Vector3::new(1.0, 0.0, -wc.y),
+            bias: -wc.x * yd.z * yd.z,
+            mass: p.mass,
+            g: p.mass * g.x,
+        });
+        row(&BodyRow {
+            s: y.y + wc.y,
+            r: Vector3::new(0.0, 1.0, wc.x),
+            bias: -wc.y * yd.z * yd.z,
+            mass: p.mass,
+            g: p.mass * g.y,
+        });
+        row(&BodyRow { s: y.z, r: Vector3::new(0.0, 0.0, 1.0), bias: 0.0, mass: p.inertia, g: 0.0 });
+        for (i, leg) in self.robot.legs().iter().enumerate() {
+            let ls = self.leg_state(i, leg, x)?;
+            let d = &leg.dynamics;
+            drive(i, &ls.row);
+            // proximal arm: com = A + d1 e(q)
+            let c1 = leg.base + ls.eq * d.proximal_com;
+            let pe1 = perp(&ls.eq) * d.proximal_com;
+            let a1 = pe1 * ls.qdd_bias - ls.eq * (d.proximal_com * ls.qd * ls.qd);
+            let m1 = d.proximal_mass;
+            row(&BodyRow { s: c1.x, r: ls.row * pe1.x, bias: a1.x, mass: m1, g: m1 * g.x });
+            row(&BodyRow { s: c1.y, r: ls.row * pe1.y, bias: a1.y, mass: m1, g: m1 * g.y });
+            // q_i' = (row theta_1i of R) . y'
+            let qd: Real = (0..3).map(|k| ls.row[k] * yd[k]).sum();
+            row(&BodyRow {
+                s: ls.q,
+                r: ls.row,
+                bias: ls.qdd_bias,
+                mass: d.proximal_inertia + d.rotor_inertia,
+                g: 0.0 - leg.dynamics.friction * qd,
+            });
+            // distal arm: com = B + d2 n
+            let b = leg.base + ls.eq * leg.proximal;
+            let c2 = b + ls.n * d.distal_com;
+            let pe = perp(&ls.eq) * leg.proximal;
+            let pn2 = perp(&ls.n) * d.distal_com;
+            let v = |k: usize| pe * ls.row[k] + pn2 * ls.phi_row[k];
+            let (v0, v1, v2) = (v(0), v(1), v(2));
+            let b_acc = (perp(&ls.eq) * ls.qdd_bias - ls.eq * (ls.qd * ls.qd)) * leg.proximal;
+            let a2 = b_acc + pn2 * ls.phidd_bias - ls.n * (d.distal_com * ls.phid * ls.phid);
+            let m2 = d.distal_mass;
+            row(&BodyRow { s: c2.x, r: Vector3::new(v0.x, v1.x, v2.x), bias: a2.x, mass: m2, g: m2 * g.x });
+            row(&BodyRow { s: c2.y, r: Vector3::new(v0.y, v1.y, v2.y), bias: a2.y, mass: m2, g: m2 * g.y });
+            row(&BodyRow { s: ls.phi, r: ls.phi_row, bias: ls.phidd_bias, mass: d.distal_inertia, g: 0.0 });
+        }
+        Ok(())
     }
 
     /// s, R and R' y' (eq. 2) at a state.
     pub fn body_motion(&self, x: &State) -> Result<BodyMotion> {
-        let legs = self.legs(x)?;
-        let n = self.robot.n_legs();
-        let dim = 3 + 6 * n;
+        let dim = 3 + 6 * self.robot.n_legs();
         let mut s = DVector::zeros(dim);
         let mut r = DMatrix::zeros(dim, 3);
         let mut bias = DVector::zeros(dim);
-        let (y, yd) = (&x.pose, &x.velocity);
-        let (sn, cs) = y.z.sin_cos();
-        let p = self.robot.platform();
-        let wc = rotate(cs, sn, &p.com);
-        // platform: com = E + Rot(psi) c
-        s[0] = y.x + wc.x;
-        s[1] = y.y + wc.y;
-        s[2] = y.z;
-        r[(0, 0)] = 1.0;
-        r[(1, 1)] = 1.0;
-        r[(0, 2)] = -wc.y;
-        r[(1, 2)] = wc.x;
-        r[(2, 2)] = 1.0;
-        bias[0] = -wc.x * yd.z * yd.z;
-        bias[1] = -wc.y * yd.z * yd.z;
-        for (i, (leg, ls)) in self.robot.legs().iter().zip(&legs).enumerate() {
-            let o = 3 + 6 * i;
-            let d = &leg.dynamics;
-            // proximal arm: com = A + d1 e(q)
-            let c1 = leg.base + ls.eq * d.proximal_com;
-            s[o] = c1.x;
-            s[o + 1] = c1.y;
-            s[o + 2] = ls.q;
-            let pe1 = perp(&ls.eq) * d.proximal_com;
-            for k in 0..3 {
-                r[(o, k)] = pe1.x * ls.row[k];
-                r[(o + 1, k)] = pe1.y * ls.row[k];
-                r[(o + 2, k)] = ls.row[k];
-            }
-            let a1 = pe1 * ls.qdd_bias - ls.eq * (d.proximal_com * ls.qd * ls.qd);
-            bias[o] = a1.x;
-            bias[o + 1] = a1.y;
-            bias[o + 2] = ls.qdd_bias;
-            // distal arm: com = B + d2 n
-            let b = leg.base + ls.eq * leg.proximal;
-            let c2 = b + ls.n * d.distal_com;
-            s[o + 3] = c2.x;
-            s[o + 4] = c2.y;
-            s[o + 5] = ls.phi;
-            let pe = perp(&ls.eq) * leg.proximal;
-            let pn2 = perp(&ls.n) * d.distal_com;
-            for k in 0..3 {
-                let v = pe * ls.row[k] + pn2 * ls.phi_row[k];
-                r[(o + 3, k)] = v.x;
-                r[(o + 4, k)] = v.y;
-                r[(o + 5, k)] = ls.phi_row[k];
-            }
-            let b_acc = (perp(&ls.eq) * ls.qdd_bias - ls.eq * (ls.qd * ls.qd)) * leg.proximal;
-            let a2 = b_acc + pn2 * ls.phidd_bias - ls.n * (d.distal_com * ls.phid * ls.phid);
-            bias[o + 3] = a2.x;
-            bias[o + 4] = a2.y;
-            bias[o + 5] = ls.phidd_bias;
-        }
+        let mut k = 0;
+        self.for_each_row(
+            x,
+            |row| {
+                s[k] = row.s;
+                r.set_row(k, &row.r.transpose());
+                bias[k] = row.bias;
+                k += 1;
+            },
+            |_, _| {},
+        )?;
         Ok(BodyMotion { s, r, bias })
     }
 
@@ -229,23 +262,29 @@ impl Dynamics {
 
     /// The terms of eq. (2) at a state: (R^T M R, R^T M R' y' - R^T g, J1) where R^T T = J1^T.
     pub fn terms(&self, x: &State) -> Result<(Matrix3<Real>, Vector3<Real>, SMatrixN)> {
-        let bm = self.body_motion(x)?;
-        let m = self.mass_diagonal();
+        let mut j1 = SMatrixN::zeros(self.robot.n_legs());
+        let (my, h) = self.terms_into(x, |i, row| j1.set_row(i, &row.transpose()))?;
+        Ok((my, h, j1))
+    }
+
+    /// R^T M R and R^T M R' y' - R^T g of eq. (2), accumulated body row by body row; `drive`
+    /// receives each leg's J1 row. Allocates nothing.
+    pub fn terms_into(
+        &self,
+        x: &State,
+        drive: impl FnMut(usize, &Vector3<Real>),
+    ) -> Result<(Matrix3<Real>, Vector3<Real>)> {
         let mut my = Matrix3::zeros();
         let mut h = Vector3::zeros();
-        // q_i' = (row theta_1i of R) . y'
-        let yd = &x.velocity;
-        let qd: Vec<Real> = (0..self.robot.n_legs())
-            .map(|i| (0..3).map(|k| bm.r[(3 + 6 * i + 2, k)] * yd[k]).sum())
-            .collect();
-        let g = self.right_side(&qd);
-        for row in 0..m.len() {
-            let ri = Vector3::new(bm.r[(row, 0)], bm.r[(row, 1)], bm.r[(row, 2)]);
-            my += ri * ri.transpose() * m[row];
-            h += ri * (m[row] * bm.bias[row] - g[row]);
-        }
-        let j1 = SMatrixN::from_fn(self.robot.n_legs(), |i, k| bm.r[(3 + 6 * i + 2, k)]);
-        Ok((my, h, j1))
+        self.for_each_row(
+            x,
+            |row| {
+                my += row.r * row.r.transpose() * row.mass;
+                h += row.r * (row.mass * row.bias - row.g);
+            },
+            drive,
+        )?;
+        Ok((my, h))
     }
 
     /// Forward dynamics, eq. (2): y'' = (R^T M R)^-1 (R^T T u + R^T g - R^T M R' y').
@@ -253,9 +292,10 @@ impl Dynamics {
         if u.len() != self.robot.n_legs() {
             return Err(Error::Dimension { what: "u", got: u.len(), legs: self.robot.n_legs() });
         }
-        let (my, h, j1) = self.terms(x)?;
-        let tau = j1.transpose() * DVector::from_column_slice(u);
-        let rhs = Vector3::new(tau[0], tau[1], tau[2]) - h;
+        // R^T T u = J1^T u, accumulated leg by leg (no allocation)
+        let mut tau = Vector3::zeros();
+        let (my, h) = self.terms_into(x, |i, row| tau += row * u.get(i).copied().unwrap_or(0.0))?;
+        let rhs = tau - h;
         my.cholesky()
             .map(|c| c.solve(&rhs))
             .ok_or_else(|| Error::InvalidOption("the reduced mass matrix is singular".into()))
@@ -264,41 +304,82 @@ impl Dynamics {
     /// Inverse dynamics with the redundant drive: the torques u with J1^T u = tau, where
     /// tau = R^T M R y'' + R^T M R' y' - R^T g (R^T T = J1^T), distributed as `dist` says.
     pub fn inverse(&self, x: &State, acceleration: &Pose, dist: Distribution) -> Result<Vec<Real>> {
-        let (my, h, j1) = self.terms(x)?;
+        let n = self.robot.n_legs();
+        let mut rows = vec![Vector3::zeros(); n];
+        let mut u = vec![0.0; n];
+        self.inverse_into(x, acceleration, dist, &mut rows, &mut u)?;
+        Ok(u)
+    }
+
+    /// [`Dynamics::inverse`] into `u` (n), with `rows` (n) as the scratch for J1: allocates nothing.
+    pub fn inverse_into(
+        &self,
+        x: &State,
+        acceleration: &Pose,
+        dist: Distribution,
+        rows: &mut [Vector3<Real>],
+        u: &mut [Real],
+    ) -> Result<()> {
+        let n = self.robot.n_legs();
+        if u.len() != n || rows.len() != n {
+            return Err(Error::Dimension { what: "u", got: u.len().min(rows.len()), legs: n });
+        }
+        let (my, h) = self.terms_into(x, |i, row| {
+            if let Some(r) = rows.get_mut(i) {
+                *r = *row;
+            }
+        })?;
         let tau = my * acceleration + h;
         // minimum norm: u = J1 (J1^T J1)^-1 tau
-        let jtj: Matrix3<Real> = Matrix3::from_fn(|a, b| j1.column(a).dot(&j1.column(b)));
-        let k = jtj
-            .cholesky()
-            .ok_or_else(|| Error::InvalidOption("J1 is singular: no torque distribution".into()))?
-            .solve(&tau);
-        let mut u: Vec<Real> = (0..j1.nrows())
-            .map(|i| j1.row(i).transpose().dot(&DVector::from_column_slice(k.as_slice())))
-            .collect();
-        if let Distribution::Preloaded(p) = dist
-            && j1.nrows() > 3
-        {
-            // A null-space vector of J1^T: the projection z = (I - J1 (J1^T J1)^-1 J1^T) c of
-            // c = (1, .., 1) (or of a unit vector, should that lie in the range of J1).
-            let nr = j1.nrows();
-            let project = |c: &DVector<Real>| -> DVector<Real> {
-                let jtc = Vector3::from_fn(|a, _| j1.column(a).dot(c));
-                let k = jtj.cholesky().map(|ch| ch.solve(&jtc)).unwrap_or_else(Vector3::zeros);
-                c - &j1 * k
-            };
-            let candidates = std::iter::once(DVector::from_element(nr, 1.0)).chain((0..nr).map(|i| {
-                let mut e = DVector::zeros(nr);
-                e[i] = 1.0;
-                e
-            }));
-            if let Some(z) = candidates.map(|c| project(&c)).find(|z| z.amax() > 1e-6) {
-                let zmax = z.amax();
-                for (ui, zi) in u.iter_mut().zip(z.iter()) {
-                    *ui += p * zi / zmax;
+        let mut jtj = Matrix3::zeros();
+        for r in rows.iter() {
+            for a in 0..3 {
+                for b in 0..3 {
+                    jtj[(a, b)] += r[a] * r[b];
                 }
             }
         }
-        Ok(u)
+        let chol = jtj
+            .cholesky()
+            .ok_or_else(|| Error::InvalidOption("J1 is singular: no torque distribution".into()))?;
+        let k = chol.solve(&tau);
+        let dot = |r: &Vector3<Real>, k: &Vector3<Real>| r[0] * k[0] + r[1] * k[1] + r[2] * k[2];
+        for (ui, r) in u.iter_mut().zip(rows.iter()) {
+            *ui = dot(r, &k);
+        }
+        if let Distribution::Preloaded(p) = dist
+            && n > 3
+        {
+            // A null-space vector of J1^T: the projection z = (I - J1 (J1^T J1)^-1 J1^T) c of
+            // c = (1, .., 1) (or of a unit vector, should that lie in the range of J1); z_i is
+            // recomputed where it is needed, so nothing is stored.
+            let candidate = |m: usize, i: usize| -> Real {
+                match m {
+                    0 => 1.0,
+                    m if m == i + 1 => 1.0,
+                    _ => 0.0,
+                }
+            };
+            let project = |m: usize| -> Vector3<Real> {
+                let mut jtc = Vector3::zeros();
+                for (i, r) in rows.iter().enumerate() {
+                    jtc += r * candidate(m, i);
+                }
+                chol.solve(&jtc)
+            };
+            let z = |m: usize, kc: &Vector3<Real>, i: usize, r: &Vector3<Real>| candidate(m, i) - dot(r, kc);
+            for m in 0..=n {
+                let kc = project(m);
+                let zmax = rows.iter().enumerate().map(|(i, r)| z(m, &kc, i, r).abs()).fold(0.0, Real::max);
+                if zmax > 1e-6 {
+                    for (i, (ui, r)) in u.iter_mut().zip(rows.iter()).enumerate() {
+                        *ui += p * z(m, &kc, i, r) / zmax;
+                    }
+                    break;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Kinetic energy 1/2 y'^T R^T M R y' \[J\].

@@ -7,12 +7,13 @@ use rand::rngs::SmallRng;
 use rand_distr::{Distribution as _, Normal};
 
 use super::scenario::{Controller, FaultKind, Scenario, VelocitySource};
+use crate::control::{ComputedTorque, Control, ControlInput, Desired, Pd, Saturation};
 use std::sync::Arc;
 
 use crate::direct::{DirectKinematics, Estimator, Sample, Status};
 use crate::dynamics::{Dynamics, State, rk4_step};
 use crate::error::{Error, Result};
-use crate::kinematics::{jacobian, leg_ik, leg_rate};
+use crate::kinematics::{leg_ik, leg_rate};
 use crate::math::{Pose, Real, unwrap_near, wrap_angle};
 use crate::trajectory::TrajectorySample;
 
@@ -112,13 +113,39 @@ impl Stats {
     }
 }
 
+/// One estimator's running figures.
+struct EstimatorStats {
+    /// Errors against the true (plant) pose.
+    true_error: Stats,
+    /// Errors against the desired pose.
+    desired_error: Stats,
+    /// Sum and worst of the step times \[ns\], and the steps timed.
+    step_ns_sum: f64,
+    step_ns_worst: f64,
+    steps: u64,
+    /// Samples flagged ([`Status::flagged`]).
+    flagged: u64,
+}
+
+impl EstimatorStats {
+    fn new() -> Self {
+        Self {
+            true_error: Stats::new(),
+            desired_error: Stats::new(),
+            step_ns_sum: 0.0,
+            step_ns_worst: 0.0,
+            steps: 0,
+            flagged: 0,
+        }
+    }
+}
+
 /// The running state of a simulation, stepped one control period at a time (so a real-time loop
 /// can drive it period by period; [`simulate`] runs it as fast as it goes).
 pub struct Simulation {
     sc: Arc<Scenario>,
     n: usize,
     plant_dyn: Dynamics,
-    model_dyn: Dynamics,
     estimators: Vec<Estimator>,
     names: Vec<String>,
     steps: u64,
@@ -133,11 +160,12 @@ pub struct Simulation {
     dq: Vec<Real>,
     u: Vec<Real>,
     estimates: Vec<(Pose, Status)>,
-    est_stats: Vec<(Stats, Stats, f64, f64, u64, u64)>,
+    est_stats: Vec<EstimatorStats>,
     track: Stats,
-    saturations: Vec<u64>,
-    q_desired: Vec<Real>,
-    have_q_desired: bool,
+    controller: Option<Box<dyn Control + Send>>,
+    saturation: Saturation,
+    /// J1 rows: the ideal case's inverse dynamics scratch.
+    rows: Vec<nalgebra::Vector3<Real>>,
     desired: Option<TrajectorySample>,
     stuck: Vec<Option<Real>>,
     detected: Vec<Option<Real>>,
@@ -186,7 +214,6 @@ impl Simulation {
         Ok(Self {
             n,
             plant_dyn: Dynamics::new(sc.plant.clone()),
-            model_dyn: Dynamics::new(sc.model.clone()),
             estimators,
             names,
             steps: (sc.duration / sc.ts).round() as u64,
@@ -205,11 +232,17 @@ impl Simulation {
             dq: vec![0.0; n],
             u: vec![0.0; n],
             estimates: vec![(sc.start, Status::Updated); m],
-            est_stats: (0..m).map(|_| (Stats::new(), Stats::new(), 0.0, 0.0, 0, 0)).collect(),
+            est_stats: (0..m).map(|_| EstimatorStats::new()).collect(),
             track: Stats::new(),
-            saturations: vec![0; n],
-            q_desired: vec![0.0; n],
-            have_q_desired: false,
+            controller: match &sc.controller {
+                Controller::Pd { kp, kd } => Some(Box::new(Pd::new(sc.model.clone(), *kp, *kd))),
+                Controller::ComputedTorque { kp, kd, distribution, .. } => {
+                    Some(Box::new(ComputedTorque::new(sc.model.clone(), *kp, *kd, *distribution)))
+                }
+                Controller::Ideal | Controller::OpenLoop(_) => None,
+            },
+            saturation: Saturation::new(&sc.plant),
+            rows: vec![nalgebra::Vector3::zeros(); n],
             desired: None,
             stuck: vec![None; sc.faults.len()],
             detected: vec![None; m],
@@ -299,9 +332,9 @@ impl Simulation {
                 let status = est.step(&sample);
                 let dt = s0.elapsed().as_nanos() as f64;
                 let s = &mut self.est_stats[j];
-                s.2 += dt;
-                s.3 = s.3.max(dt);
-                s.4 += 1;
+                s.step_ns_sum += dt;
+                s.step_ns_worst = s.step_ns_worst.max(dt);
+                s.steps += 1;
                 self.estimates[j] = (est.pose(), status);
             }
         }
@@ -314,11 +347,15 @@ impl Simulation {
             Controller::Ideal => match &desired {
                 Some(d) => {
                     let state = State { pose: d.pose, velocity: d.velocity };
-                    let tau = self
-                        .plant_dyn
-                        .inverse(&state, &d.acceleration, crate::dynamics::Distribution::MinimumNorm)
+                    self.plant_dyn
+                        .inverse_into(
+                            &state,
+                            &d.acceleration,
+                            crate::dynamics::Distribution::MinimumNorm,
+                            &mut self.rows,
+                            u,
+                        )
                         .map_err(at)?;
-                    u.copy_from_slice(&tau);
                 }
                 None => u.iter_mut().for_each(|v| *v = 0.0),
             },
@@ -328,54 +365,30 @@ impl Simulation {
                     u.copy_from_slice(uu);
                 }
             }
-            Controller::Pd { kp, kd } => {
-                let d = desired.as_ref().expect("checked at resolve");
-                // q1d = f1(x_d), unwrapped along the run; q1d' = J1(x_d) x_d' (no allocation)
-                for (i, (ui, leg)) in u.iter_mut().zip(sc.model.legs()).enumerate() {
-                    let ik = leg_ik(&sc.model, i, &d.pose).map_err(at)?;
-                    let (qdd, _) = leg_rate(leg, i, &ik, &d.velocity).map_err(at)?;
-                    let reference = if self.have_q_desired { self.q_desired[i] } else { self.q[i] };
-                    let qdes = unwrap_near(ik.q, reference);
-                    self.q_desired[i] = qdes;
-                    *ui = kp * wrap_angle(qdes - self.q[i]) + kd * (qdd - self.dq[i]);
+            Controller::Pd { .. } | Controller::ComputedTorque { .. } => {
+                let (Some(controller), Some(d)) = (self.controller.as_mut(), desired.as_ref()) else {
+                    return Err(at(Error::InvalidOption("a closed-loop controller needs a path".into())));
+                };
+                if k == 0 {
+                    controller.reset();
                 }
-                self.have_q_desired = true;
-            }
-            Controller::ComputedTorque { kp, kd, estimator, distribution } => {
-                let d = desired.as_ref().expect("checked at resolve");
-                let xh = self.estimates[*estimator].0;
-                // x^' = J1^+(x^) q1M' (eq. 25)
-                let j = jacobian(&sc.model, &xh).map_err(at)?;
-                let xhd = j
-                    .svd(true, true)
-                    .solve(&nalgebra::DVector::from_column_slice(&self.dq), 1e-12)
-                    .map_err(|e| at(Error::InvalidOption(e.to_string())))?;
-                let xhd = Pose::new(xhd[0], xhd[1], xhd[2]);
-                let mut e = d.pose - xh;
-                e.z = wrap_angle(e.z);
-                let acc = d.acceleration + (d.velocity - xhd) * *kd + e * *kp;
-                let uu = self
-                    .model_dyn
-                    .inverse(&State { pose: xh, velocity: xhd }, &acc, *distribution)
-                    .map_err(at)?;
-                self.u.copy_from_slice(&uu);
+                let estimate = match &sc.controller {
+                    Controller::ComputedTorque { estimator, .. } => self.estimates[*estimator].0,
+                    _ => self.state.pose,
+                };
+                let input = ControlInput { desired: Desired::from(d), q: &self.q, dq: &self.dq, estimate };
+                controller.step(&input, u).map_err(at)?;
             }
         }
-        for (i, leg) in sc.plant.legs().iter().enumerate() {
-            let lim = leg.dynamics.torque_limit;
-            if self.u[i].abs() > lim {
-                self.u[i] = self.u[i].clamp(-lim, lim);
-                self.saturations[i] += 1;
-            }
-        }
+        self.saturation.apply(&mut self.u);
         let compute_ns = t0.elapsed().as_nanos() as f64;
         for (j, est) in self.estimates.iter().enumerate() {
             let s = &mut self.est_stats[j];
-            s.0.add(&(est.0 - self.state.pose));
+            s.true_error.add(&(est.0 - self.state.pose));
             if let Some(d) = &desired {
-                s.1.add(&(est.0 - d.pose));
+                s.desired_error.add(&(est.0 - d.pose));
             }
-            s.5 += u64::from(est.1.flagged());
+            s.flagged += u64::from(est.1.flagged());
         }
         if let Some(d) = &desired {
             self.track.add(&(self.state.pose - d.pose));
@@ -463,15 +476,15 @@ impl Simulation {
             .iter()
             .zip(&self.est_stats)
             .enumerate()
-            .map(|(j, (name, (st, sd, sum, worst, count, flagged)))| EstimatorSummary {
+            .map(|(j, (name, s))| EstimatorSummary {
                 name: name.clone(),
-                max_error_true: st.max,
-                rms_error_true: st.rms(),
-                max_error_desired: sc.desired.as_ref().map(|_| sd.max),
-                rms_error_desired: sc.desired.as_ref().map(|_| sd.rms()),
-                mean_step_ns: if *count > 0 { sum / *count as f64 } else { 0.0 },
-                worst_step_ns: *worst,
-                flagged: *flagged,
+                max_error_true: s.true_error.max,
+                rms_error_true: s.true_error.rms(),
+                max_error_desired: sc.desired.as_ref().map(|_| s.desired_error.max),
+                rms_error_desired: sc.desired.as_ref().map(|_| s.desired_error.rms()),
+                mean_step_ns: if s.steps > 0 { s.step_ns_sum / s.steps as f64 } else { 0.0 },
+                worst_step_ns: s.step_ns_worst,
+                flagged: s.flagged,
                 fault_detected_after: if sc.faults.is_empty() { None } else { self.detected[j] },
                 max_error_after_fault: (!sc.faults.is_empty()).then(|| self.after_fault[j].max),
             })
@@ -480,7 +493,7 @@ impl Simulation {
             steps: self.steps,
             ts: sc.ts,
             estimators,
-            saturations: self.saturations.clone(),
+            saturations: self.saturation.counts().to_vec(),
             max_tracking_error: sc.desired.as_ref().map(|_| self.track.max),
             rms_tracking_error: sc.desired.as_ref().map(|_| self.track.rms()),
         }

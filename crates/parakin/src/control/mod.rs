@@ -1,0 +1,248 @@
+//! Path controllers of the redundant robot: PD in drive space, computed torque on a
+//! direct-kinematics estimate (with the torque distributions of the redundant drive), and the
+//! saturation at the drives' torque limits.
+//!
+//! Each controller is a cyclic state machine like the estimators: built once (all its state
+//! allocated there), [`Control::reset`] at the start of a run, then [`Control::step`] once per
+//! control period with the measurement and the desired motion, writing the torques. The steps
+//! allocate nothing (`tests/no_alloc.rs`), so `parakin simulate`, `parakin rt` and a user's own
+//! real-time loop share this one implementation:
+//!
+//! ```
+//! use std::sync::Arc;
+//! use parakin::{Pose, Robot};
+//! use parakin::control::{Control, ControlInput, Desired, Pd, Saturation};
+//! use parakin::kinematics::inverse_kinematics;
+//!
+//! let robot = Arc::new(Robot::builtin("paper").expect("built in"));
+//! let mut pd = Pd::new(robot.clone(), 150.0, 6.0);
+//! let mut limits = Saturation::new(&robot);
+//! let target = Pose::new(0.51, 0.5, 0.0);
+//! let q = inverse_kinematics(&robot, &robot.home())?.q1();
+//! let dq = vec![0.0; robot.n_legs()];
+//! let mut u = vec![0.0; robot.n_legs()];
+//! pd.reset();
+//! let input = ControlInput { desired: Desired::at(target), q: &q, dq: &dq, estimate: robot.home() };
+//! pd.step(&input, &mut u)?;
+//! limits.apply(&mut u);
+//! assert!(u.iter().any(|t| t.abs() > 0.0));
+//! # Ok::<(), parakin::Error>(())
+//! ```
+
+use std::sync::Arc;
+
+use nalgebra::Vector3;
+
+use crate::dynamics::{Distribution, Dynamics, State};
+use crate::error::{Error, Result};
+use crate::kinematics::{PinvError, leg_ik, leg_rate, pose_velocity};
+use crate::math::{Pose, Real, unwrap_near, wrap_angle};
+use crate::model::Robot;
+
+/// The desired motion at one control period: x_d, x_d', x_d''.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Desired {
+    /// x_d = (x, y, psi).
+    pub pose: Pose,
+    /// x_d' \[m/s, rad/s\].
+    pub velocity: Pose,
+    /// x_d'' \[m/s², rad/s²\].
+    pub acceleration: Pose,
+}
+
+impl Desired {
+    /// Holding `pose` at rest.
+    #[must_use]
+    pub fn at(pose: Pose) -> Self {
+        Self { pose, velocity: Pose::zeros(), acceleration: Pose::zeros() }
+    }
+}
+
+impl From<&crate::trajectory::TrajectorySample> for Desired {
+    fn from(s: &crate::trajectory::TrajectorySample) -> Self {
+        Self { pose: s.pose, velocity: s.velocity, acceleration: s.acceleration }
+    }
+}
+
+/// What a controller sees in one control period.
+#[derive(Debug, Clone, Copy)]
+pub struct ControlInput<'a> {
+    /// The desired motion.
+    pub desired: Desired,
+    /// Measured drive angles q1M \[rad\] (unwrapped along the run), n values.
+    pub q: &'a [Real],
+    /// Measured (or differenced) drive velocities q1M' \[rad/s\], n values.
+    pub dq: &'a [Real],
+    /// The pose estimate x^ of a direct-kinematics method (used by computed torque).
+    pub estimate: Pose,
+}
+
+/// The common interface of the controllers.
+pub trait Control {
+    /// A short name: `pd` or `computed-torque`.
+    fn name(&self) -> &'static str;
+    /// Forgets the run so far (call before the first period).
+    fn reset(&mut self);
+    /// One control period: writes the drive torques u \[N m\] (n values, not yet saturated).
+    fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()>;
+}
+
+fn check_lengths(robot: &Robot, input: &ControlInput<'_>, u: &[Real]) -> Result<()> {
+    let n = robot.n_legs();
+    for (what, len) in [("q", input.q.len()), ("dq", input.dq.len()), ("u", u.len())] {
+        if len != n {
+            return Err(Error::Dimension { what, got: len, legs: n });
+        }
+    }
+    Ok(())
+}
+
+/// PD control in drive space with the model robot: u = Kp (q1d - q1M) + Kd (q1d' - q1M'), where
+/// q1d = f1(x_d) (eq. 22, unwrapped along the run) and q1d' = J1(x_d) x_d' (eq. 23).
+#[derive(Debug, Clone)]
+pub struct Pd {
+    robot: Arc<Robot>,
+    /// Kp \[N m / rad\].
+    pub kp: Real,
+    /// Kd \[N m s / rad\].
+    pub kd: Real,
+    q_desired: Vec<Real>,
+    started: bool,
+}
+
+impl Pd {
+    /// A PD controller for the model `robot`.
+    #[must_use]
+    pub fn new(robot: impl Into<Arc<Robot>>, kp: Real, kd: Real) -> Self {
+        let robot: Arc<Robot> = robot.into();
+        Self { q_desired: vec![0.0; robot.n_legs()], robot, kp, kd, started: false }
+    }
+}
+
+impl Control for Pd {
+    fn name(&self) -> &'static str {
+        "pd"
+    }
+
+    fn reset(&mut self) {
+        self.started = false;
+    }
+
+    fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()> {
+        check_lengths(&self.robot, input, u)?;
+        let d = &input.desired;
+        for (i, ((ui, leg), qd_i)) in
+            u.iter_mut().zip(self.robot.legs()).zip(self.q_desired.iter_mut()).enumerate()
+        {
+            let ik = leg_ik(&self.robot, i, &d.pose)?;
+            let (qdd, _) = leg_rate(leg, i, &ik, &d.velocity)?;
+            let q = input.q.get(i).copied().unwrap_or(0.0);
+            let reference = if self.started { *qd_i } else { q };
+            let qdes = unwrap_near(ik.q, reference);
+            *qd_i = qdes;
+            *ui = self.kp * wrap_angle(qdes - q) + self.kd * (qdd - input.dq.get(i).copied().unwrap_or(0.0));
+        }
+        self.started = true;
+        Ok(())
+    }
+}
+
+/// Computed torque in Cartesian coordinates on the estimate x^ of a direct-kinematics method:
+/// x'' = x_d'' + Kd (x_d' - x^') + Kp (x_d - x^) with x^' = J1^+(x^) q1M' (eq. 25), and u from the
+/// model's inverse dynamics (eq. 2) with the chosen distribution of the redundant drive.
+#[derive(Debug, Clone)]
+pub struct ComputedTorque {
+    dynamics: Dynamics,
+    /// Kp \[1/s²\].
+    pub kp: Real,
+    /// Kd \[1/s\].
+    pub kd: Real,
+    /// How the redundant drives share the torque.
+    pub distribution: Distribution,
+    rows: Vec<Vector3<Real>>,
+}
+
+impl ComputedTorque {
+    /// A computed-torque controller on the model `robot`.
+    #[must_use]
+    pub fn new(robot: impl Into<Arc<Robot>>, kp: Real, kd: Real, distribution: Distribution) -> Self {
+        let dynamics = Dynamics::new(robot);
+        let n = dynamics.robot().n_legs();
+        Self { dynamics, kp, kd, distribution, rows: vec![Vector3::zeros(); n] }
+    }
+}
+
+impl Control for ComputedTorque {
+    fn name(&self) -> &'static str {
+        "computed-torque"
+    }
+
+    fn reset(&mut self) {}
+
+    fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()> {
+        let robot = self.dynamics.robot();
+        check_lengths(robot, input, u)?;
+        let d = &input.desired;
+        let xh = input.estimate;
+        // x^' = J1^+(x^) q1M' (eq. 25)
+        let xhd = match pose_velocity(robot, &xh, input.dq) {
+            Ok(v) => v,
+            Err(PinvError::Unreachable { leg }) => {
+                // the full reason, with the leg's numbers (an error path: it may allocate)
+                leg_ik(robot, leg - 1, &xh)?;
+                return Err(Error::InvalidOption(format!("leg {leg} cannot reach the estimate")));
+            }
+            Err(PinvError::Singular) => {
+                return Err(Error::InvalidOption(
+                    "J1 is singular at the estimate: no velocity estimate".into(),
+                ));
+            }
+        };
+        let mut e = d.pose - xh;
+        e.z = wrap_angle(e.z);
+        let acc = d.acceleration + (d.velocity - xhd) * self.kd + e * self.kp;
+        self.dynamics.inverse_into(
+            &State { pose: xh, velocity: xhd },
+            &acc,
+            self.distribution,
+            &mut self.rows,
+            u,
+        )
+    }
+}
+
+/// The drives' torque limits (`torque_limit` of each leg): clamps and counts the periods each
+/// drive was saturated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Saturation {
+    limits: Vec<Real>,
+    counts: Vec<u64>,
+}
+
+impl Saturation {
+    /// The limits of `robot`'s drives (the plant's, in a simulation).
+    #[must_use]
+    pub fn new(robot: &Robot) -> Self {
+        let limits: Vec<Real> = robot.legs().iter().map(|l| l.dynamics.torque_limit).collect();
+        Self { counts: vec![0; limits.len()], limits }
+    }
+
+    /// Clamps `u` to the limits; returns whether any drive was saturated. Allocates nothing.
+    pub fn apply(&mut self, u: &mut [Real]) -> bool {
+        let mut any = false;
+        for ((ui, lim), count) in u.iter_mut().zip(&self.limits).zip(self.counts.iter_mut()) {
+            if ui.abs() > *lim {
+                *ui = ui.clamp(-lim, *lim);
+                *count += 1;
+                any = true;
+            }
+        }
+        any
+    }
+
+    /// Per drive, the periods its torque was saturated so far.
+    #[must_use]
+    pub fn counts(&self) -> &[u64] {
+        &self.counts
+    }
+}
