@@ -74,6 +74,41 @@ pub struct IkArgs {
     pub output: PathBuf,
 }
 
+/// Comma-separated numbers, or `None` if any is not a number.
+fn numbers(text: &str) -> Option<Vec<f64>> {
+    text.split(',').map(|s| s.trim().parse::<f64>().ok()).collect()
+}
+
+/// `--start x,y,psi`: three finite numbers.
+pub fn start_pose(text: &str) -> Result<parakin::Pose, String> {
+    let v = numbers(text).ok_or_else(|| format!("--start '{text}' is not three numbers x,y,psi"))?;
+    if v.len() != 3 || !v.iter().all(|x| x.is_finite()) {
+        return Err(format!("--start '{text}' is not three finite numbers x,y,psi"));
+    }
+    Ok(parakin::Pose::new(v[0], v[1], v[2]))
+}
+
+/// `--origin x,y`: two finite numbers.
+pub fn origin_point(text: &str) -> Result<nalgebra::Vector2<f64>, String> {
+    let v: Vec<f64> = text.split(',').filter_map(|s| s.trim().parse().ok()).collect();
+    if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
+        return Err(format!("--origin '{text}' is not two numbers x,y"));
+    }
+    Ok(nalgebra::Vector2::new(v[0], v[1]))
+}
+
+/// `--gain k` or `--gain k1,..,kn` \[1/s\]: one number (K = k I) or one per drive (the count is
+/// checked against the robot when it is known).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GainList(pub Vec<f64>);
+
+/// Parses [`GainList`].
+pub fn gain_list(text: &str) -> Result<GainList, String> {
+    numbers(text)
+        .map(GainList)
+        .ok_or_else(|| format!("--gain '{text}' is not a number or a comma-separated list"))
+}
+
 /// `--method`: the library's registry of direct-kinematics methods, each name with its description
 /// in the help (`parakin fk --help`).
 pub fn method_parser() -> impl clap::builder::TypedValueParser<Value = Method> {
@@ -99,8 +134,8 @@ pub struct FkArgs {
     #[arg(long, value_parser = method_parser(), default_value = "newton")]
     pub method: Method,
     /// Feedback gain K [1/s]: one number (K = k I) or n comma-separated numbers.
-    #[arg(long, default_value = "10", allow_hyphen_values = true)]
-    pub gain: String,
+    #[arg(long, default_value = "10", allow_hyphen_values = true, value_parser = gain_list)]
+    pub gain: GainList,
     /// Sampling period Ts [s] (default: the spacing of the input's t column, which must be uniform).
     #[arg(long)]
     pub ts: Option<f64>,
@@ -108,8 +143,8 @@ pub struct FkArgs {
     #[arg(long)]
     pub desired: Option<PathBuf>,
     /// Start pose x,y,psi (default: the robot's home; feedforward: the first desired pose).
-    #[arg(long, allow_hyphen_values = true)]
-    pub start: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_parser = start_pose)]
+    pub start: Option<parakin::Pose>,
     /// Newton: stop when |dZ| <= epsilon [m, rad].
     #[arg(long, default_value_t = 1e-12)]
     pub epsilon: f64,
@@ -149,8 +184,8 @@ pub struct PlanArgs {
     #[arg(long)]
     pub output: PathBuf,
     /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home, or 0.5,0.5).
-    #[arg(long, allow_hyphen_values = true)]
-    pub origin: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_parser = origin_point)]
+    pub origin: Option<nalgebra::Vector2<f64>>,
     /// G-code: multiply program lengths by this before placing them at --origin (F is not scaled).
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub scale: f64,
@@ -208,8 +243,8 @@ pub struct WorkspaceArgs {
     #[arg(long)]
     pub path: Option<String>,
     /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home).
-    #[arg(long, allow_hyphen_values = true)]
-    pub origin: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_parser = origin_point)]
+    pub origin: Option<nalgebra::Vector2<f64>>,
     /// G-code: multiply program lengths by this before placing them at --origin.
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub scale: f64,

@@ -4,7 +4,19 @@ use clap::Parser;
 use parakin_cli::cli::Cli;
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // A value our own parser refused (--start, --origin, --gain, ...): its one line, as every
+        // other error; clap's own errors (unknown flags, help, version) print as clap prints them.
+        Err(e) if e.kind() == clap::error::ErrorKind::ValueValidation => {
+            match std::error::Error::source(&e) {
+                Some(why) => eprintln!("parakin: error: {why}"),
+                None => eprintln!("parakin: error: {}", e.to_string().lines().next().unwrap_or_default()),
+            }
+            return std::process::ExitCode::FAILURE;
+        }
+        Err(e) => e.exit(),
+    };
     match parakin_cli::cmd::dispatch(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

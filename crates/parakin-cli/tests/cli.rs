@@ -486,7 +486,7 @@ fn simulate_a_scenario_file_with_relative_files() {
         .unwrap();
     fails(
         &parakin(&["simulate", "cfg/bad2.toml", "--output", "bad"], p),
-        &["cfg/bad2.toml: controller.kind `telepathy`"],
+        &["cfg/bad2.toml: line 6: controller.kind `telepathy`: pd, computed-torque, open-loop or ideal"],
     );
     assert!(!p.join("bad").exists());
 }

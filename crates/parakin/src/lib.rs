@@ -120,6 +120,8 @@
 
 extern crate alloc;
 
+#[cfg(feature = "std")]
+mod named;
 mod prelude;
 
 #[cfg(feature = "std")]

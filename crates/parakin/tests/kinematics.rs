@@ -78,7 +78,7 @@ fn ik_three_legs_by_hand() {
         let d = ci - leg.base;
         let r = d.norm();
         let expect = d.y.atan2(d.x)
-            + leg.elbow
+            + leg.elbow.sign()
                 * ((r * r + leg.proximal.powi(2) - leg.distal.powi(2)) / (2.0 * leg.proximal * r)).acos();
         let got = leg_ik(&ring, i, &x).unwrap().q;
         assert!(wrap_angle(got - expect).abs() < 1e-13, "leg {i}");

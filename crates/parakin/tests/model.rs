@@ -21,7 +21,7 @@ fn paper_robot_is_spec_section_3() {
     for (i, leg) in r.legs().iter().enumerate() {
         assert_eq!((leg.base.x, leg.base.y), bases[i]);
         assert_eq!((leg.platform.x, leg.platform.y), plats[i]);
-        assert_eq!((leg.proximal, leg.distal, leg.elbow), (0.45, 0.45, 1.0));
+        assert_eq!((leg.proximal, leg.distal, leg.elbow), (0.45, 0.45, parakin::model::Elbow::Left));
         let d = leg.dynamics;
         assert_eq!((d.proximal_mass, d.proximal_com, d.proximal_inertia), (1.0, 0.225, 0.016875));
         assert_eq!((d.distal_mass, d.distal_com, d.distal_inertia), (0.6, 0.225, 0.010125));

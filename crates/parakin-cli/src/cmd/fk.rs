@@ -6,22 +6,17 @@ use anyhow::{Result, bail};
 use parakin::Pose;
 use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample};
 
-use super::{num, numbered, parse_pose};
+use super::{num, numbered};
 use crate::cli::FkArgs;
 use crate::output::{Table, write_csv};
 
 /// Relative tolerance of "uniformly spaced" and of matching sample times.
 const TIME_TOL: f64 = 1e-6;
 
-fn gains(text: &str, n: usize) -> Result<Gain> {
-    let v: Vec<f64> = text
-        .split(',')
-        .map(|s| s.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| anyhow::anyhow!("--gain '{text}' is not a number or a comma-separated list"))?;
-    match v.len() {
-        1 => Ok(Gain::Uniform(v[0])),
-        len if len == n => Ok(Gain::PerDrive(v)),
+fn gains(list: &crate::cli::GainList, n: usize) -> Result<Gain> {
+    match list.0.len() {
+        1 => Ok(Gain::Uniform(list.0[0])),
+        len if len == n => Ok(Gain::PerDrive(list.0.clone())),
         len => bail!("--gain has {len} values: give one (K = k I) or one per drive ({n})"),
     }
 }
@@ -128,11 +123,17 @@ pub fn run(args: &FkArgs) -> Result<()> {
         }
     };
     let start = match (&args.start, args.method, &desired) {
-        (Some(s), ..) => {
-            let p = parse_pose(s, "--start")?;
-            parakin::kinematics::inverse_kinematics(&robot, &p)
-                .map_err(|e| anyhow::anyhow!("--start {s} is not a pose of robot '{}': {e}", robot.name()))?;
-            p
+        (Some(p), ..) => {
+            parakin::kinematics::inverse_kinematics(&robot, p).map_err(|e| {
+                anyhow::anyhow!(
+                    "--start {},{},{} is not a pose of robot '{}': {e}",
+                    p.x,
+                    p.y,
+                    p.z,
+                    robot.name()
+                )
+            })?;
+            *p
         }
         (None, Method::Feedforward, Some(d)) => d[0],
         _ => robot.home(),

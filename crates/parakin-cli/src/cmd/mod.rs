@@ -63,16 +63,3 @@ pub fn refuse_overwrite(output: &std::path::Path, inputs: &[&std::path::Path]) -
 pub fn numbered(prefix: &str, n: usize) -> Vec<String> {
     (1..=n).map(|i| format!("{prefix}{i}")).collect()
 }
-
-/// Parses `x,y,psi`.
-pub fn parse_pose(text: &str, what: &str) -> Result<parakin::Pose> {
-    let v: Vec<f64> = text
-        .split(',')
-        .map(|s| s.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| anyhow::anyhow!("{what} '{text}' is not three numbers x,y,psi"))?;
-    if v.len() != 3 || !v.iter().all(|x| x.is_finite()) {
-        anyhow::bail!("{what} '{text}' is not three finite numbers x,y,psi");
-    }
-    Ok(parakin::Pose::new(v[0], v[1], v[2]))
-}

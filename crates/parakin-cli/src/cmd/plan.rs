@@ -91,24 +91,6 @@ fn toml_path_error(path: &str, text: &str, e: parakin::Error) -> anyhow::Error {
     }
 }
 
-fn parse_origin(args: &PlanArgs) -> Result<Option<Vector2<f64>>> {
-    origin_arg(args.origin.as_deref())
-}
-
-/// Parses `--origin x,y`.
-pub fn origin_arg(origin: Option<&str>) -> Result<Option<Vector2<f64>>> {
-    match origin {
-        Some(o) => {
-            let v: Vec<f64> = o.split(',').filter_map(|s| s.trim().parse().ok()).collect();
-            if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
-                bail!("--origin '{o}' is not two numbers x,y");
-            }
-            Ok(Some(Vector2::new(v[0], v[1])))
-        }
-        None => Ok(None),
-    }
-}
-
 fn cli_limits(args: &PlanArgs) -> Limits {
     Limits {
         speed: args.speed,
@@ -125,7 +107,7 @@ fn cli_limits(args: &PlanArgs) -> Limits {
 /// applied.
 pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
     let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
-    let origin = parse_origin(args)?;
+    let origin = args.origin;
     let mut spec = read_path(&args.path, home, origin, 1.0, cli_limits(args))?;
     spec.stop_at_curvature_jumps |= args.stop_at_curvature_jumps;
     if let Some(t) = args.tolerance {
@@ -213,7 +195,7 @@ fn run_gcode(args: &PlanArgs, robot: Option<&Robot>) -> Result<()> {
     let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
     let limits = cli_limits(args);
     check_limits(args, &limits, robot)?;
-    let mut gopts = gcode_options(home, parse_origin(args)?, args.scale, limits);
+    let mut gopts = gcode_options(home, args.origin, args.scale, limits);
     gopts.stop_at_curvature_jumps = args.stop_at_curvature_jumps;
     let report = check(&text, &gopts, robot).map_err(|e| gcode_error(path, &e))?;
     for w in &report.warnings {

@@ -33,7 +33,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         if !(args.scale.is_finite() && args.scale > 0.0) {
             bail!("--scale must be a positive number, got {}", args.scale);
         }
-        let origin = super::plan::origin_arg(args.origin.as_deref())?;
+        let origin = args.origin;
         let spec = super::plan::read_path(p, robot.home(), origin, args.scale, Limits::default())?;
         let plan = Plan::new(&spec, 0.01).map_err(|e| anyhow!("{p}: {e}"))?;
         overlay.push((

@@ -19,8 +19,6 @@ use crate::model::Robot;
 
 /// A direct-kinematics method, by its name in files and on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "std", serde(rename_all = "kebab-case"))]
 pub enum Method {
     /// `newton`: Newton's method on Z = [x; q2] (eqs. 17–21).
     Newton,
@@ -153,6 +151,25 @@ impl FromStr for Method {
                 "estimator method `{s}`: newton, newton-x, newton-fdi, feedforward or feedback"
             ))
         })
+    }
+}
+
+/// In files, a method is its name; an unknown name is refused with [`Method::from_str`]'s message.
+#[cfg(feature = "std")]
+impl<'de> serde::Deserialize<'de> for Method {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
+        let s = <String as serde::Deserialize>::deserialize(d)?;
+        s.parse().map_err(|e: Error| match e {
+            Error::InvalidOption(m) => serde::de::Error::custom(m),
+            other => serde::de::Error::custom(other),
+        })
+    }
+}
+
+#[cfg(feature = "std")]
+impl serde::Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
     }
 }
 

@@ -77,7 +77,7 @@ pub fn elbow_point(
     // Law of cosines: B = A + (a d + e h perp(d)) / r, with a the projection of A->B on A->C.
     let a = (r2 + l1 * l1 - l2 * l2) / (2.0 * r);
     let h = (l1 * l1 - a * a).max(0.0).sqrt();
-    let b = leg.base + (d * a + perp(&d) * (leg.elbow * h)) / r;
+    let b = leg.base + (d * a + perp(&d) * (leg.elbow.sign() * h)) / r;
     Ok((w, c, b))
 }
 

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::robot::{Leg, LegDynamics, PlatformDynamics, Robot};
+use super::robot::{Elbow, Leg, LegDynamics, PlatformDynamics, Robot};
 use crate::error::{Error, Result};
 use crate::math::{Pose, Vector2};
 
@@ -107,15 +107,15 @@ impl Robot {
             .iter()
             .enumerate()
             .map(|(i, l)| {
-                if l.elbow != 1 && l.elbow != -1 {
+                let Some(elbow) = Elbow::from_int(l.elbow) else {
                     return Err(Error::Elbow { leg: i + 1, value: l.elbow });
-                }
+                };
                 Ok(Leg {
                     base: Vector2::from(l.base),
                     platform: Vector2::from(l.platform),
                     proximal: l.proximal,
                     distal: l.distal,
-                    elbow: l.elbow as f64,
+                    elbow,
                     dynamics: LegDynamics {
                         proximal_mass: l.proximal_mass.unwrap_or(d.proximal_mass),
                         proximal_com: l.proximal_com.unwrap_or(0.5 * l.proximal),
@@ -159,7 +159,7 @@ impl Robot {
                     platform: [l.platform.x, l.platform.y],
                     proximal: l.proximal,
                     distal: l.distal,
-                    elbow: l.elbow as i64,
+                    elbow: l.elbow.to_int(),
                     proximal_mass: Some(l.dynamics.proximal_mass),
                     proximal_com: Some(l.dynamics.proximal_com),
                     proximal_inertia: Some(l.dynamics.proximal_inertia),

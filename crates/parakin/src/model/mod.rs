@@ -11,4 +11,4 @@ pub mod samples;
 
 #[cfg(feature = "std")]
 pub use file::{LegEntry, PlatformEntry, RobotFile};
-pub use robot::{Leg, LegDynamics, PlatformDynamics, Robot};
+pub use robot::{Elbow, Leg, LegDynamics, PlatformDynamics, Robot};

@@ -62,6 +62,46 @@ impl Default for PlatformDynamics {
     }
 }
 
+/// A leg's working mode e_i (the branch of its inverse kinematics, eq. 22): on which side of the
+/// directed line A_i -> C_i the elbow B_i lies. In the robot file: `elbow = 1` or `elbow = -1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Elbow {
+    /// e_i = +1: B_i left of A_i -> C_i.
+    Left,
+    /// e_i = -1: B_i right of A_i -> C_i.
+    Right,
+}
+
+impl Elbow {
+    /// e_i as the number of eq. (22): +1 or -1.
+    #[must_use]
+    pub const fn sign(self) -> Real {
+        match self {
+            Elbow::Left => 1.0,
+            Elbow::Right => -1.0,
+        }
+    }
+
+    /// The robot file's integer: +1 or -1.
+    #[must_use]
+    pub const fn to_int(self) -> i64 {
+        match self {
+            Elbow::Left => 1,
+            Elbow::Right => -1,
+        }
+    }
+
+    /// From the robot file's integer; `None` unless it is +1 or -1.
+    #[must_use]
+    pub const fn from_int(value: i64) -> Option<Self> {
+        match value {
+            1 => Some(Elbow::Left),
+            -1 => Some(Elbow::Right),
+            _ => None,
+        }
+    }
+}
+
 /// One RRR leg (docs/formats.md#conventions): base joint A_i, proximal arm l1, elbow B_i, distal arm l2, platform joint C_i.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Leg {
@@ -73,8 +113,9 @@ pub struct Leg {
     pub proximal: Real,
     /// Distal arm length l2 \[m\].
     pub distal: Real,
-    /// Working mode e_i: +1 puts B_i left of the directed line A_i -> C_i, -1 right.
-    pub elbow: Real,
+    /// Working mode e_i: [`Elbow::Left`] (+1) puts B_i left of the directed line A_i -> C_i,
+    /// [`Elbow::Right`] (-1) right.
+    pub elbow: Elbow,
     /// Dynamics parameters.
     pub dynamics: LegDynamics,
 }
@@ -144,9 +185,6 @@ impl Robot {
             check_finite(n, "platform y", leg.platform.y)?;
             check_positive(n, "proximal", leg.proximal)?;
             check_positive(n, "distal", leg.distal)?;
-            if leg.elbow != 1.0 && leg.elbow != -1.0 {
-                return Err(Error::Elbow { leg: n, value: leg.elbow as i64 });
-            }
             let d = &leg.dynamics;
             check_positive(n, "proximal_mass", d.proximal_mass)?;
             check_positive(n, "distal_mass", d.distal_mass)?;

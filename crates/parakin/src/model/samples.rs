@@ -1,11 +1,12 @@
 //! The sample robots shared by tests, examples and benchmarks (Pinocchio's `sample-models`).
 
-use super::robot::{Leg, LegDynamics, PlatformDynamics, Robot};
+use super::robot::{Elbow, Leg, LegDynamics, PlatformDynamics, Robot};
 use crate::math::{Pose, Real, Vector2};
 #[allow(unused_imports)]
 use crate::prelude::*;
 
 fn leg(base: [Real; 2], platform: [Real; 2], l1: Real, l2: Real, elbow: Real) -> Leg {
+    let elbow = if elbow < 0.0 { Elbow::Right } else { Elbow::Left };
     Leg {
         base: Vector2::from(base),
         platform: Vector2::from(platform),

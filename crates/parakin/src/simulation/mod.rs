@@ -18,6 +18,6 @@ mod scenario;
 
 pub use run::{EstimatorSummary, Record, Simulation, Sink, Summary, simulate};
 pub use scenario::{
-    Calibration, Controller, EstimatorSpec, Fault, FaultEntry, FaultKind, PAPER_RT, PAPER_SIM, Scenario,
-    ScenarioFile, Sensor, VelocitySource, calibrate,
+    Calibration, Controller, ControllerKind, DistributionKind, EstimatorSpec, Fault, FaultEntry, FaultKind,
+    FaultName, PAPER_RT, PAPER_SIM, Scenario, ScenarioFile, Sensor, VelocityKind, VelocitySource, calibrate,
 };

@@ -9,6 +9,7 @@ use crate::dynamics::Distribution;
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, Vector2};
 use crate::model::{Leg, Robot};
+use crate::named::named_enum;
 use crate::trajectory::Plan;
 
 /// The built-in "simulation" scenario of the paper's Fig. 8: the estimators tested directly on the
@@ -59,16 +60,68 @@ distal = [-0.0002, 0.0003, 0.0002, 0.0]
 encoder_offset = [0.001, -0.0005, 0.0, 0.0008]
 "#;
 
+named_enum! {
+    /// `controller.kind`.
+    pub enum ControllerKind {
+        /// PD control in drive space.
+        Pd = "pd",
+        /// Computed torque on an estimate.
+        ComputedTorque = "computed-torque",
+        /// Torques from a table.
+        OpenLoop = "open-loop",
+        /// The plant follows the desired motion exactly.
+        Ideal = "ideal",
+    }
+    unknown = |other| format!("controller.kind `{other}`: pd, computed-torque, open-loop or ideal")
+}
+
+named_enum! {
+    /// `controller.distribution`.
+    pub enum DistributionKind {
+        /// Least sum of squared torques.
+        MinimumNorm = "minimum-norm",
+        /// Minimum norm plus an internal preload.
+        Preloaded = "preloaded",
+    }
+    unknown = |other| format!("controller.distribution `{other}`: minimum-norm or preloaded")
+}
+
+named_enum! {
+    /// `sensor.velocity`.
+    pub enum VelocityKind {
+        /// Backward differences of the angles.
+        Differenced = "differenced",
+        /// Measured velocities (a tachometer).
+        Measured = "measured",
+    }
+    unknown = |other| format!("sensor.velocity `{other}`: differenced or measured")
+}
+
+named_enum! {
+    /// `fault.kind`.
+    pub enum FaultName {
+        /// An offset of `size` rad from then on.
+        Jump = "jump",
+        /// The reading freezes.
+        Stuck = "stuck",
+        /// A growing offset of `size` rad/s.
+        Drift = "drift",
+        /// One non-finite sample.
+        Nan = "nan",
+    }
+    unknown = |other| format!("fault.kind `{other}`: jump, stuck, drift or nan")
+}
+
 /// `[controller]` of a scenario file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct ControllerEntry {
-    pub kind: String,
+    pub kind: ControllerKind,
     pub kp: Option<Real>,
     pub kd: Option<Real>,
     pub estimator: Option<usize>,
-    pub distribution: Option<String>,
+    pub distribution: Option<DistributionKind>,
     pub preload: Option<Real>,
     pub torques: Option<String>,
 }
@@ -78,7 +131,7 @@ pub struct ControllerEntry {
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct EstimatorEntry {
-    pub method: String,
+    pub method: Method,
     pub gain: Option<Gain>,
     pub compensate_lead: Option<bool>,
     pub calibration_tolerance: Option<Real>,
@@ -91,7 +144,7 @@ pub struct EstimatorEntry {
 pub struct SensorEntry {
     pub counts: Option<u64>,
     pub noise: Option<Real>,
-    pub velocity: Option<String>,
+    pub velocity: Option<VelocityKind>,
     pub velocity_noise: Option<Real>,
     pub seed: Option<u64>,
 }
@@ -149,7 +202,7 @@ pub struct FaultEntry {
     pub time: Real,
     /// `jump` (an offset of `size` rad from then on), `stuck` (the reading freezes), `drift`
     /// (`size` rad/s), or `nan` (one non-finite sample).
-    pub kind: String,
+    pub kind: FaultName,
     /// Size of a jump \[rad\] or a drift \[rad/s\].
     #[serde(default)]
     pub size: Real,
@@ -336,13 +389,13 @@ impl ScenarioFile {
             }
             Ok((p, d))
         };
-        let controller = match c.kind.as_str() {
-            "ideal" => Controller::Ideal,
-            "pd" => {
+        let controller = match c.kind {
+            ControllerKind::Ideal => Controller::Ideal,
+            ControllerKind::Pd => {
                 let (kp, kd) = gains(150.0, 6.0)?;
                 Controller::Pd { kp, kd }
             }
-            "computed-torque" => {
+            ControllerKind::ComputedTorque => {
                 let (kp, kd) = gains(400.0, 40.0)?;
                 let estimator = c.estimator.unwrap_or(1);
                 if estimator == 0 || estimator > self.estimator.len() {
@@ -351,25 +404,15 @@ impl ScenarioFile {
                         self.estimator.len()
                     )));
                 }
-                let distribution = match c.distribution.as_deref().unwrap_or("minimum-norm") {
-                    "minimum-norm" => Distribution::MinimumNorm,
-                    "preloaded" => Distribution::Preloaded(c.preload.unwrap_or(0.5)),
-                    other => {
-                        return Err(bad(format!(
-                            "controller.distribution `{other}`: minimum-norm or preloaded"
-                        )));
-                    }
+                let distribution = match c.distribution.unwrap_or(DistributionKind::MinimumNorm) {
+                    DistributionKind::MinimumNorm => Distribution::MinimumNorm,
+                    DistributionKind::Preloaded => Distribution::Preloaded(c.preload.unwrap_or(0.5)),
                 };
                 Controller::ComputedTorque { kp, kd, estimator: estimator - 1, distribution }
             }
-            "open-loop" => Controller::OpenLoop(
+            ControllerKind::OpenLoop => Controller::OpenLoop(
                 torques.ok_or_else(|| bad("an open-loop controller needs `torques`".into()))?,
             ),
-            other => {
-                return Err(bad(format!(
-                    "controller.kind `{other}`: pd, computed-torque, open-loop or ideal"
-                )));
-            }
         };
         if desired.is_none() && !matches!(controller, Controller::OpenLoop(_)) {
             return Err(bad("a closed-loop scenario needs a `path`".into()));
@@ -381,7 +424,7 @@ impl ScenarioFile {
             .estimator
             .iter()
             .map(|e| {
-                let method: Method = e.method.parse()?;
+                let method = e.method;
                 if method.needs_redundancy() && n < 4 {
                     return Err(bad(format!(
                         "estimator `{method}` needs a redundant robot, the model has {n} legs"
@@ -409,10 +452,9 @@ impl ScenarioFile {
                 Ok(EstimatorSpec { method, options })
             })
             .collect::<Result<Vec<_>>>()?;
-        let velocity = match s.velocity.as_deref().unwrap_or("differenced") {
-            "differenced" => VelocitySource::Differenced,
-            "measured" => VelocitySource::Measured(s.velocity_noise.unwrap_or(0.0)),
-            other => return Err(bad(format!("sensor.velocity `{other}`: differenced or measured"))),
+        let velocity = match s.velocity.unwrap_or(VelocityKind::Differenced) {
+            VelocityKind::Differenced => VelocitySource::Differenced,
+            VelocityKind::Measured => VelocitySource::Measured(s.velocity_noise.unwrap_or(0.0)),
         };
         let offsets = self.calibration.as_ref().map(|c| c.encoder_offset.clone()).unwrap_or_default();
         let encoder_offset = if offsets.is_empty() { vec![0.0; n] } else { offsets };
@@ -437,12 +479,11 @@ impl ScenarioFile {
                 if f.drive == 0 || f.drive > n {
                     return Err(bad(format!("fault.drive = {}: the robot has drives 1 to {n}", f.drive)));
                 }
-                let kind = match f.kind.as_str() {
-                    "jump" => FaultKind::Jump(f.size),
-                    "stuck" => FaultKind::Stuck,
-                    "drift" => FaultKind::Drift(f.size),
-                    "nan" => FaultKind::NotANumber,
-                    other => return Err(bad(format!("fault.kind `{other}`: jump, stuck, drift or nan"))),
+                let kind = match f.kind {
+                    FaultName::Jump => FaultKind::Jump(f.size),
+                    FaultName::Stuck => FaultKind::Stuck,
+                    FaultName::Drift => FaultKind::Drift(f.size),
+                    FaultName::Nan => FaultKind::NotANumber,
                 };
                 if !(f.time.is_finite() && f.size.is_finite()) {
                     return Err(bad("fault time and size must be finite".into()));

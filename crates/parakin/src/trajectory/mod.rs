@@ -31,7 +31,7 @@ pub use checks::{RobotCheck, RobotChecker, RobotReport, check_robot};
 #[cfg(feature = "std")]
 pub use geometry::{Frame, Geometry};
 #[cfg(feature = "std")]
-pub use path::{Limits, Motion, PathSpec, SegmentSpec, Timing};
+pub use path::{Limits, Motion, PathSpec, SegmentKind, SegmentSpec, Timing};
 #[cfg(feature = "std")]
 pub use planner::{CurvatureJump, Plan, PlanOptions, PlanStream, PlanSummary, TrajectorySample};
 

@@ -2,6 +2,8 @@
 
 use serde::Deserialize;
 
+use crate::named::named_enum;
+
 use super::cubic::{Cubic, CubicPath};
 use super::geometry::{Geometry, Line, Spiral};
 use super::spline::bspline;
@@ -187,12 +189,46 @@ pub struct PathSpec {
     pub stop_at_curvature_jumps: bool,
 }
 
+named_enum! {
+    /// A segment's `kind` in a path file.
+    pub enum SegmentKind {
+        /// A straight line to `to`.
+        Line = "line",
+        /// A circular arc about `center` to `to`.
+        Arc = "arc",
+        /// An Archimedean spiral about `center`.
+        Spiral = "spiral",
+        /// A Ferguson (Hermite) cubic with end tangents.
+        Hermite = "hermite",
+        /// A cubic Bézier curve.
+        Bezier = "bezier",
+        /// An interpolating or smoothing B-spline through `points`.
+        Bspline = "bspline",
+    }
+    unknown = |other| format!("unknown kind `{other}` (line, arc, spiral, hermite, bezier, bspline)")
+}
+
+impl SegmentKind {
+    /// The geometry keys this kind takes (the timing keys apply to all).
+    #[must_use]
+    pub fn keys(self) -> &'static [&'static str] {
+        match self {
+            SegmentKind::Line => &["to"],
+            SegmentKind::Arc => &["to", "center", "ccw"],
+            SegmentKind::Spiral => &["center", "turns", "end_radius", "ccw", "start_angle"],
+            SegmentKind::Hermite => &["to", "start_tangent", "end_tangent"],
+            SegmentKind::Bezier => &["controls"],
+            SegmentKind::Bspline => &["points", "smoothing"],
+        }
+    }
+}
+
 /// One `[\[segment\]]` table (docs/planning.md#the-path-file). Which keys apply depends on `kind`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct SegmentEntry {
-    pub kind: String,
+    pub kind: SegmentKind,
     pub to: Option<[Real; 2]>,
     pub center: Option<[Real; 2]>,
     pub ccw: Option<bool>,
@@ -285,17 +321,7 @@ impl PathSpec {
 fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Result<SegmentSpec> {
     let err = |message: String| Error::Path { place: place.to_string(), message };
     let need = |v: Option<[Real; 2]>, key: &str| v.map(v2).ok_or_else(|| err(format!("missing key `{key}`")));
-    let allowed: &[&str] = match e.kind.as_str() {
-        "line" => &["to"],
-        "arc" => &["to", "center", "ccw"],
-        "spiral" => &["center", "turns", "end_radius", "ccw", "start_angle"],
-        "hermite" => &["to", "start_tangent", "end_tangent"],
-        "bezier" => &["controls"],
-        "bspline" => &["points", "smoothing"],
-        other => {
-            return Err(err(format!("unknown kind `{other}` (line, arc, spiral, hermite, bezier, bspline)")));
-        }
-    };
+    let allowed = e.kind.keys();
     let present = [
         ("to", e.to.is_some()),
         ("center", e.center.is_some()),
@@ -315,19 +341,19 @@ fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Resu
         }
     }
     let finite = |vals: &[Real]| vals.iter().all(|v| v.is_finite());
-    let geometry = match e.kind.as_str() {
-        "line" => {
+    let geometry = match e.kind {
+        SegmentKind::Line => {
             let to = need(e.to, "to")?;
             Geometry::Line(Line::new(start, to))
         }
-        "arc" => {
+        SegmentKind::Arc => {
             let (to, c) = (need(e.to, "to")?, need(e.center, "center")?);
             Geometry::Spiral(
                 Spiral::arc(start, c, to, e.ccw.unwrap_or(true), ARC_TOLERANCE)
                     .map_err(|x| err(x.to_string()))?,
             )
         }
-        "spiral" => {
+        SegmentKind::Spiral => {
             let c = need(e.center, "center")?;
             let turns = e.turns.ok_or_else(|| err("missing key `turns`".into()))?;
             let r1 = e.end_radius.ok_or_else(|| err("missing key `end_radius`".into()))?;
@@ -337,7 +363,7 @@ fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Resu
                     .map_err(|x| err(x.to_string()))?,
             )
         }
-        "hermite" => {
+        SegmentKind::Hermite => {
             let (to, t0, t1) = (
                 need(e.to, "to")?,
                 need(e.start_tangent, "start_tangent")?,
@@ -345,14 +371,14 @@ fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Resu
             );
             Geometry::Cubic(CubicPath::new(vec![Cubic::hermite(start, t0, to, t1)]))
         }
-        "bezier" => {
+        SegmentKind::Bezier => {
             let c = e.controls.as_ref().ok_or_else(|| err("missing key `controls`".into()))?;
             if c.len() != 3 {
                 return Err(err(format!("`controls` must be the 3 points after the start, got {}", c.len())));
             }
             Geometry::Cubic(CubicPath::new(vec![Cubic::bezier(start, v2(c[0]), v2(c[1]), v2(c[2]))]))
         }
-        _ => {
+        SegmentKind::Bspline => {
             let p = e.points.as_ref().ok_or_else(|| err("missing key `points`".into()))?;
             let pts: Vec<Vector2<Real>> = p.iter().map(|a| v2(*a)).collect();
             if !pts.iter().all(|q| finite(q.as_slice())) {

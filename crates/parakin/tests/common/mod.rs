@@ -63,7 +63,11 @@ pub fn random_robot(n: usize, rng: &mut Rng) -> Robot {
                     platform: Vector2::new(rp * pa.cos(), rp * pa.sin()),
                     proximal: l1,
                     distal: l2,
-                    elbow: if rng.next_u64().is_multiple_of(2) { 1.0 } else { -1.0 },
+                    elbow: if rng.next_u64().is_multiple_of(2) {
+                        parakin::model::Elbow::Left
+                    } else {
+                        parakin::model::Elbow::Right
+                    },
                     dynamics: LegDynamics::default(),
                 }
             })

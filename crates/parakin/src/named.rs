@@ -1,0 +1,76 @@
+//! Enums with a name in files: one macro gives each its names, `FromStr`, `Display` and serde
+//! (deserialised from the name, so an unknown one is refused with the enum's own message and the
+//! file's line).
+
+/// `named_enum! { /// docs
+///     pub enum Kind { /// docs
+///         A = "a", B = "b" } unknown = |name| format!("... `{name}` ...") }`
+macro_rules! named_enum {
+    (
+        $(#[$meta:meta])*
+        $vis:vis enum $name:ident {
+            $( $(#[$vmeta:meta])* $variant:ident = $text:literal ),+ $(,)?
+        }
+        unknown = |$other:ident| $message:expr
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        $vis enum $name {
+            $( $(#[$vmeta])* $variant ),+
+        }
+
+        impl $name {
+            /// Every value, in the order the documentation lists them.
+            pub const ALL: &'static [$name] = &[$($name::$variant),+];
+
+            /// The name in files.
+            #[must_use]
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $($name::$variant => $text),+
+                }
+            }
+        }
+
+        impl core::fmt::Display for $name {
+            fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl core::str::FromStr for $name {
+            type Err = $crate::error::Error;
+            fn from_str($other: &str) -> $crate::error::Result<Self> {
+                match $other {
+                    $($text => Ok($name::$variant),)+
+                    _ => Err($crate::error::Error::InvalidOption($message)),
+                }
+            }
+        }
+
+        impl TryFrom<String> for $name {
+            type Error = $crate::error::Error;
+            fn try_from(s: String) -> $crate::error::Result<Self> {
+                s.parse()
+            }
+        }
+
+        impl<'de> serde::Deserialize<'de> for $name {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
+                let s = <String as serde::Deserialize>::deserialize(d)?;
+                s.parse().map_err(|e: $crate::error::Error| match e {
+                    $crate::error::Error::InvalidOption(m) => serde::de::Error::custom(m),
+                    other => serde::de::Error::custom(other),
+                })
+            }
+        }
+
+        impl serde::Serialize for $name {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
+                s.serialize_str(self.name())
+            }
+        }
+    };
+}
+
+pub(crate) use named_enum;
