@@ -26,5 +26,5 @@ pub fn load_robot(spec: &str) -> Result<Robot> {
         );
     }
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read robot file {spec}"))?;
-    Robot::from_toml_str(&text).map_err(|e| anyhow::anyhow!("{spec}: {e}"))
+    Robot::from_toml_str(&text).with_context(|| spec.to_string())
 }

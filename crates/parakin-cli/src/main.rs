@@ -22,7 +22,16 @@ fn main() -> std::process::ExitCode {
         Err(e) => {
             // One line: the chain of contexts joined, never a backtrace or a panic.
             // A G-code program's refusals are listed one a line (`file:line: why`).
-            let msg = e.chain().map(|c| c.to_string()).collect::<Vec<_>>().join(": ");
+            // A cause that its parent's message already ends with (the library's errors print
+            // their source) is not repeated.
+            let mut msg = String::new();
+            for cause in e.chain().map(|c| c.to_string()) {
+                if msg.is_empty() {
+                    msg = cause;
+                } else if !msg.ends_with(&cause) {
+                    msg = format!("{msg}: {cause}");
+                }
+            }
             for line in msg.lines() {
                 eprintln!("parakin: error: {line}");
             }

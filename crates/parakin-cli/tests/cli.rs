@@ -1258,3 +1258,17 @@ fn every_interface_takes_exactly_the_registrys_methods() {
         parakin_robot_free(robot);
     }
 }
+
+/// An error with a cause (the library's errors print their source, the command adds the file) is
+/// said once, on one line.
+#[test]
+fn nested_errors_are_said_once() {
+    let d = tmp();
+    let text = Robot::builtin("paper").unwrap().to_toml();
+    let home = text.lines().find(|l| l.starts_with("home = ")).unwrap().to_string();
+    std::fs::write(d.path().join("far.toml"), text.replace(&home, "home = [0.95, 0.95, 0.0]")).unwrap();
+    let out = parakin(&["robot", "show", "far.toml"], d.path());
+    fails(&out, &["far.toml: home pose (0.95, 0.95, 0) does not assemble: leg 1 cannot reach the pose"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("cannot reach").count(), 1, "{err}");
+}

@@ -91,7 +91,7 @@ fn from_status(s: Status) -> ParakinStatus {
         Status::Converged { .. } | Status::Updated => return ParakinStatus::Ok,
         Status::OutOfIterations { .. } => ParakinStatus::NotConverged,
         Status::Singular => ParakinStatus::Singular,
-        Status::NonFinite { .. } => ParakinStatus::NonFinite,
+        Status::NonFinite { .. } | Status::NonFinitePose => ParakinStatus::NonFinite,
         Status::Unreachable { .. } => ParakinStatus::Unreachable,
         Status::Dimension => ParakinStatus::InvalidArgument,
         _ => ParakinStatus::Rejected,

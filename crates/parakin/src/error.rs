@@ -26,8 +26,8 @@ pub enum Error {
     /// A length, mass or inertia that must be positive is not.
     #[error("{}{name} must be positive and finite, got {value}", leg_prefix(*leg))]
     NonPositive {
-        /// Leg number, 1-based (0 for the platform and the robot as a whole).
-        leg: usize,
+        /// Leg number, 1-based (`None` for the platform and the robot as a whole).
+        leg: Option<usize>,
         /// The key that is wrong.
         name: &'static str,
         /// Its value.
@@ -130,7 +130,67 @@ pub enum Error {
         /// Sampling period \[s\].
         ts: f64,
     },
-    /// A sampling period or other option is invalid.
+    /// A sampling period Ts that is not a positive number of seconds.
+    #[error("the sampling period Ts must be positive and finite, got {ts}")]
+    SamplingPeriod {
+        /// The period given \[s\].
+        ts: f64,
+    },
+    /// An estimator's plausible drive step that is not positive.
+    #[error("max_drive_step must be positive, got {value}")]
+    MaxDriveStep {
+        /// The value given \[rad\].
+        value: f64,
+    },
+    /// Fault isolation on a robot without a redundant drive.
+    #[error("fault isolation needs a redundant robot (n > 3), this one has {legs} legs")]
+    NotRedundant {
+        /// The robot's legs.
+        legs: usize,
+    },
+    /// Fault-detection options out of range.
+    #[error(
+        "FDI options: margin and ts must be positive, the tolerance non-negative (got margin {margin}, ts {ts}, tolerance {tolerance})"
+    )]
+    FdiOptions {
+        /// The margin on the bound.
+        margin: f64,
+        /// The sampling period \[s\].
+        ts: f64,
+        /// The calibration tolerance \[m\].
+        tolerance: f64,
+    },
+    /// A linear system without a unique solution: the reduced mass matrix of eq. (2), J1^T J1 of
+    /// the torque distribution, a spline's system.
+    #[error("{what} is singular{consequence}")]
+    SingularSystem {
+        /// Which matrix.
+        what: &'static str,
+        /// What cannot be done therefore ("" or ": ...").
+        consequence: &'static str,
+    },
+    /// A name (of a method, a kind) that is not one of the known ones.
+    #[error("{what} `{name}`: {expected}")]
+    UnknownName {
+        /// What was named: "estimator method", "controller.kind", ...
+        what: &'static str,
+        /// The name given.
+        name: String,
+        /// The known names.
+        expected: &'static str,
+    },
+    /// The plant's state became NaN or infinite in a simulation.
+    #[error("the plant's state is no longer finite (unstable control?)")]
+    UnstablePlant,
+    /// A scenario file that cannot be read: where, and why.
+    #[error("{place}: {message}")]
+    Scenario {
+        /// "line 7" or "scenario".
+        place: String,
+        /// Why.
+        message: String,
+    },
+    /// An option that is invalid for another reason, said in words.
     #[error("{0}")]
     InvalidOption(String),
     /// A path (file or G-code program) that cannot be planned: where, and why.
@@ -180,8 +240,8 @@ pub fn short(v: f64) -> alloc::string::String {
     format!("{r}")
 }
 
-fn leg_prefix(leg: usize) -> String {
-    if leg == 0 { String::new() } else { format!("leg {leg}: ") }
+fn leg_prefix(leg: Option<usize>) -> String {
+    leg.map_or_else(String::new, |leg| format!("leg {leg}: "))
 }
 
 /// Shorthand for results of this crate.

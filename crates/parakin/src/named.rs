@@ -4,7 +4,8 @@
 
 /// `named_enum! { /// docs
 ///     pub enum Kind { /// docs
-///         A = "a", B = "b" } unknown = |name| format!("... `{name}` ...") }`
+///         A = "a", B = "b" } unknown = |name| ("kind", "a or b") }`: an unknown name is
+/// [`Error::UnknownName`](crate::Error::UnknownName) "kind `name`: a or b".
 macro_rules! named_enum {
     (
         $(#[$meta:meta])*
@@ -43,7 +44,10 @@ macro_rules! named_enum {
             fn from_str($other: &str) -> $crate::error::Result<Self> {
                 match $other {
                     $($text => Ok($name::$variant),)+
-                    _ => Err($crate::error::Error::InvalidOption($message)),
+                    _ => {
+                        let (what, expected) = $message;
+                        Err($crate::error::Error::UnknownName { what, name: $other.into(), expected })
+                    }
                 }
             }
         }
@@ -58,10 +62,7 @@ macro_rules! named_enum {
         impl<'de> serde::Deserialize<'de> for $name {
             fn deserialize<D: serde::Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
                 let s = <String as serde::Deserialize>::deserialize(d)?;
-                s.parse().map_err(|e: $crate::error::Error| match e {
-                    $crate::error::Error::InvalidOption(m) => serde::de::Error::custom(m),
-                    other => serde::de::Error::custom(other),
-                })
+                s.parse().map_err(|e: $crate::error::Error| serde::de::Error::custom(e))
             }
         }
 

@@ -1,7 +1,7 @@
 //! `parakin ik`: poses CSV -> joints CSV through q1 = f1(x) (eq. 22), q1' = J1 x' (eq. 23) and
 //! q1'' = J1 x'' + J1' x'. Angles are unwrapped along the file (docs/formats.md#conventions).
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use parakin::Pose;
 use parakin::kinematics::{jacobian_row, leg_ik, leg_rate};
 use parakin::math::unwrap_near;
@@ -46,14 +46,14 @@ pub fn run(args: &IkArgs) -> Result<()> {
         let mut dq = vec![0.0; n];
         let mut ddq = vec![0.0; n];
         for (i, leg) in robot.legs().iter().enumerate() {
-            let ik = leg_ik(&robot, i, &x).map_err(|e| anyhow!("{}: {e}", at()))?;
+            let ik = leg_ik(&robot, i, &x).with_context(at)?;
             q[i] = match &last_q {
                 Some(prev) => unwrap_near(ik.q, prev[i]),
                 None => ik.q,
             };
             if let Some(v) = &v {
-                let row_j = jacobian_row(leg, i, &ik).map_err(|e| anyhow!("{}: {e}", at()))?;
-                let (qd, row_dot) = leg_rate(leg, i, &ik, v).map_err(|e| anyhow!("{}: {e}", at()))?;
+                let row_j = jacobian_row(leg, i, &ik).with_context(at)?;
+                let (qd, row_dot) = leg_rate(leg, i, &ik, v).with_context(at)?;
                 dq[i] = qd;
                 if let Some(a) = &a {
                     // q1'' = J1 x'' + J1' x'

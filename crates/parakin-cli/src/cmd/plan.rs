@@ -124,7 +124,7 @@ pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
 }
 
 fn check_limits(args: &PlanArgs, limits: &Limits, robot: Option<&Robot>) -> Result<()> {
-    limits.validate().map_err(|e| anyhow::anyhow!("{}: {e}", args.path))?;
+    limits.validate().with_context(|| args.path.to_string())?;
     if limits.has_drive_limits() && robot.is_none() {
         bail!("{}: drive limits (--drive-speed, --drive-accel or the path file's) need --robot", args.path);
     }
@@ -243,7 +243,7 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
         for s in stream.by_ref() {
             let s = s.map_err(err)?;
             if let (Some(c), Some(r)) = (checker.as_mut(), robot) {
-                c.check(&s).map_err(|e| anyhow::anyhow!("{path_name} on robot '{}': {e}", r.name()))?;
+                c.check(&s).with_context(|| format!("{path_name} on robot '{}'", r.name()))?;
             }
             peaks.add(&s);
             count += 1;

@@ -202,7 +202,7 @@ pub fn run(args: &RtArgs) -> Result<()> {
     os::tight_timer_slack();
     let spin_ns = (args.spin * 1e3).round() as i128;
     let scenario = std::sync::Arc::new(scenario);
-    let mut sim = Simulation::new(scenario.clone()).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
+    let mut sim = Simulation::new(scenario.clone()).with_context(|| origin.to_string())?;
     let period_ns = (scenario.ts * 1e9).round() as i128;
     let steps = sim.steps();
     let (mut wake, mut comp, mut plant) = (
@@ -223,12 +223,12 @@ pub fn run(args: &RtArgs) -> Result<()> {
             woke = os::now_ns();
         }
         wake.push((woke - deadline).max(0) as f64);
-        let c = sim.control(k, &mut Discard).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
+        let c = sim.control(k, &mut Discard).with_context(|| origin.to_string())?;
         comp.push(c);
         misses += u64::from(c > period_ns as f64);
         let p0 = os::now_ns();
         if k < steps {
-            sim.advance(k).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
+            sim.advance(k).with_context(|| origin.to_string())?;
         }
         let done = os::now_ns();
         plant.push((done - p0) as f64);

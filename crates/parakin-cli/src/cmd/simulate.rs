@@ -5,7 +5,7 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use parakin::direct::Status;
 use parakin::dynamics::State;
@@ -89,27 +89,27 @@ pub struct Overrides {
 /// Reads and resolves a scenario given as text (`origin` names it in messages; `base` resolves
 /// its file names).
 pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> Result<Scenario> {
-    let mut file = ScenarioFile::from_toml_str(text).map_err(|e| anyhow!("{origin}: {e}"))?;
+    let mut file = ScenarioFile::from_toml_str(text).with_context(|| origin.to_string())?;
     if let Some(ts) = over.ts {
         file.ts = ts;
     }
     if let Some(d) = over.duration {
         file.duration = d;
     }
-    file.check_timing().map_err(|e| anyhow!("{origin}: {e}"))?;
+    file.check_timing().with_context(|| origin.to_string())?;
     let robot = crate::load_robot(&resolve(base, &file.robot))?;
     let model = match &file.model {
         Some(m) => crate::load_robot(&resolve(base, m))?,
         None => robot.clone(),
     };
     let plant = match &file.calibration {
-        Some(c) => calibrate(&robot, c).map_err(|e| anyhow!("{origin}: calibration: {e}"))?,
+        Some(c) => calibrate(&robot, c).with_context(|| format!("{origin}: calibration"))?,
         None => robot.clone(),
     };
     let desired = match &file.path {
         Some(p) => {
             let spec = super::plan::read_path(&resolve(base, p), model.home(), None, 1.0, Limits::default())?;
-            Some(Plan::new(&spec, file.ts).map_err(|e| anyhow!("{p}: {e}"))?)
+            Some(Plan::new(&spec, file.ts).with_context(|| p.to_string())?)
         }
         None => None,
     };
@@ -117,7 +117,7 @@ pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> 
         Some(t) => Some(read_torques(&resolve(base, t), model.n_legs())?),
         None => None,
     };
-    file.resolve(plant, model, desired, torques).map_err(|e| anyhow!("{origin}: {e}"))
+    file.resolve(plant, model, desired, torques).with_context(|| origin.to_string())
 }
 
 /// Runs a scenario given as text and writes its outputs into `out`.
@@ -151,7 +151,7 @@ pub fn run_scenario(
         progress,
     };
     let scenario = std::sync::Arc::new(scenario);
-    let summary = simulate(scenario.clone(), &mut sink).map_err(|e| anyhow!("{origin}: {e}"))?;
+    let summary = simulate(scenario.clone(), &mut sink).with_context(|| origin.to_string())?;
     if let Some(p) = &sink.progress {
         p.finish_and_clear();
     }

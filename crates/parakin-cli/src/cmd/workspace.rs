@@ -2,7 +2,7 @@
 //! one orientation, and the range of reachable, well-conditioned orientations over the plane, with
 //! a planned path on top when `--path` is given.
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use parakin::kinematics::workspace_map;
 use parakin::trajectory::{Limits, Plan};
 use plotters::prelude::*;
@@ -35,7 +35,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         }
         let origin = args.origin;
         let spec = super::plan::read_path(p, robot.home(), origin, args.scale, Limits::default())?;
-        let plan = Plan::new(&spec, 0.01).map_err(|e| anyhow!("{p}: {e}"))?;
+        let plan = Plan::new(&spec, 0.01).with_context(|| p.to_string())?;
         overlay.push((
             format!("path {p}"),
             plan.samples().iter().map(|s| (s.pose.x, s.pose.y)).collect::<Vec<_>>(),
@@ -94,10 +94,10 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, m: &M
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
+    root.fill(&WHITE).context("plot")?;
     let root = root
         .titled(&format!("Workspace of robot '{}' (grey: out of reach)", m.name), ("sans-serif", 22))
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     let (a, b) = root.split_horizontally(root.dim_in_pixel().0 / 2);
     heat_map(
         &a,
@@ -119,6 +119,6 @@ where
         "degrees, 0 to 360",
         &m.overlay,
     )?;
-    root.present().map_err(|e| anyhow!("plot: {e}"))?;
+    root.present().context("plot")?;
     Ok(())
 }

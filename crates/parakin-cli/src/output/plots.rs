@@ -114,14 +114,14 @@ where
         .x_label_area_size(36)
         .y_label_area_size(64)
         .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     chart
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(&panel.y_label)
         .label_style(("sans-serif", 13))
         .draw()
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     for (i, s) in panel.series.iter().enumerate() {
         let color = COLORS[s.color.unwrap_or(i) % COLORS.len()];
         let style = color.stroke_width(if s.dashed { 1 } else { 2 });
@@ -130,7 +130,7 @@ where
         } else {
             chart.draw_series(LineSeries::new(s.points.iter().copied(), style))
         }
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
         if !s.name.is_empty() {
             series
                 .label(&s.name)
@@ -143,7 +143,7 @@ where
         .border_style(BLACK)
         .label_font(("sans-serif", 13))
         .draw()
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     Ok(())
 }
 
@@ -157,13 +157,13 @@ fn render<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(|e| anyhow!("plot: {e}"))?;
+    root.fill(&WHITE).context("plot")?;
+    let root = root.titled(title, ("sans-serif", 22)).context("plot")?;
     let areas = root.split_evenly((panels.len(), 1));
     for (a, p) in areas.iter().zip(panels) {
         draw_panel(a, p, x_label, equal)?;
     }
-    root.present().map_err(|e| anyhow!("plot: {e}"))?;
+    root.present().context("plot")?;
     Ok(())
 }
 
@@ -236,14 +236,14 @@ where
         .x_label_area_size(36)
         .y_label_area_size(56)
         .build_cartesian_2d(x0 - dx / 2.0..x1 + dx / 2.0, y0 - dy / 2.0..y1 + dy / 2.0)
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     chart
         .configure_mesh()
         .x_desc("x [m]")
         .y_desc("y [m]")
         .label_style(("sans-serif", 12))
         .draw()
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     let (lo, hi) = scale;
     let cells =
         ys.iter().enumerate().flat_map(|(j, &y)| xs.iter().enumerate().map(move |(i, &x)| (i, j, x, y)));
@@ -258,12 +258,12 @@ where
             };
             Rectangle::new([(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)], color.filled())
         }))
-        .map_err(|e| anyhow!("plot: {e}"))?;
+        .context("plot")?;
     for (k, (name, pts)) in overlay.iter().enumerate() {
         let color = if k == 0 { RED } else { WHITE };
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
-            .map_err(|e| anyhow!("plot: {e}"))?
+            .context("plot")?
             .label(name.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
     }
@@ -273,7 +273,7 @@ where
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()
-            .map_err(|e| anyhow!("plot: {e}"))?;
+            .context("plot")?;
     }
     Ok(())
 }

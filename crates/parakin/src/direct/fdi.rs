@@ -106,9 +106,7 @@ fn without(robot: &Robot, skip: usize) -> Result<Robot> {
 fn leave_one_out_robots(robot: &Robot) -> Result<Vec<Robot>> {
     let n = robot.n_legs();
     if n < 4 {
-        return Err(Error::InvalidOption(format!(
-            "fault isolation needs a redundant robot (n > 3), this one has {n} legs"
-        )));
+        return Err(Error::NotRedundant { legs: n });
     }
     (0..n).map(|i| without(robot, i)).collect()
 }
@@ -121,9 +119,11 @@ impl FaultTolerant {
         let n = robot.n_legs();
         let subsets = leave_one_out_robots(&robot)?;
         if !(options.margin > 0.0 && options.calibration_tolerance >= 0.0 && options.ts > 0.0) {
-            return Err(Error::InvalidOption(
-                "FDI options: margin and ts must be positive, the tolerance non-negative".into(),
-            ));
+            return Err(Error::FdiOptions {
+                margin: options.margin,
+                ts: options.ts,
+                tolerance: options.calibration_tolerance,
+            });
         }
         let subsets = subsets
             .into_iter()

@@ -31,12 +31,10 @@ impl Default for FeedforwardOptions {
 
 pub(crate) fn check_ts(ts: Real, max_drive_step: Real) -> Result<()> {
     if !(ts.is_finite() && ts > 0.0) {
-        return Err(Error::InvalidOption(format!(
-            "the sampling period Ts must be positive and finite, got {ts}"
-        )));
+        return Err(Error::SamplingPeriod { ts });
     }
     if !(max_drive_step > 0.0) {
-        return Err(Error::InvalidOption(format!("max_drive_step must be positive, got {max_drive_step}")));
+        return Err(Error::MaxDriveStep { value: max_drive_step });
     }
     Ok(())
 }
@@ -74,7 +72,7 @@ impl DirectKinematics for Feedforward {
     fn step(&mut self, sample: &Sample<'_>) -> Status {
         let Some(desired) = sample.desired else { return Status::NoDesired };
         if !desired.iter().all(|v| v.is_finite()) {
-            return Status::NonFinite { drive: 0 };
+            return Status::NonFinitePose;
         }
         let dt = match self.history.accept(sample, self.options.ts, self.options.max_drive_step) {
             Ok(dt) => dt,

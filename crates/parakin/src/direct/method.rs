@@ -146,10 +146,10 @@ impl FromStr for Method {
 
     /// A method by its name; an unknown name is an error that lists the known ones.
     fn from_str(s: &str) -> Result<Self> {
-        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
-            Error::InvalidOption(format!(
-                "estimator method `{s}`: newton, newton-x, newton-fdi, feedforward or feedback"
-            ))
+        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| Error::UnknownName {
+            what: "estimator method",
+            name: s.into(),
+            expected: "newton, newton-x, newton-fdi, feedforward or feedback",
         })
     }
 }
@@ -159,10 +159,7 @@ impl FromStr for Method {
 impl<'de> serde::Deserialize<'de> for Method {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
         let s = <String as serde::Deserialize>::deserialize(d)?;
-        s.parse().map_err(|e: Error| match e {
-            Error::InvalidOption(m) => serde::de::Error::custom(m),
-            other => serde::de::Error::custom(other),
-        })
+        s.parse().map_err(|e: Error| serde::de::Error::custom(e))
     }
 }
 

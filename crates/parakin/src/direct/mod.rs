@@ -76,6 +76,8 @@ pub enum Status {
         /// Drive number, 1-based.
         drive: usize,
     },
+    /// A pose given to the method (a start pose, a desired pose) was NaN or infinite.
+    NonFinitePose,
     /// A drive measurement jumped by more than the configured plausible step; the sample was not used.
     Jump {
         /// Drive number, 1-based.
@@ -122,6 +124,7 @@ impl fmt::Display for Status {
             Status::OutOfIterations { .. } => f.write_str("not-converged"),
             Status::Singular => f.write_str("singular"),
             Status::NonFinite { drive } => write!(f, "nonfinite:q{drive}"),
+            Status::NonFinitePose => f.write_str("nonfinite:pose"),
             Status::Jump { drive } => write!(f, "jump:q{drive}"),
             Status::Unreachable { leg } => write!(f, "unreachable:leg{leg}"),
             Status::NoDesired => f.write_str("no-desired"),

@@ -256,7 +256,7 @@ impl Newton {
             return rejected(s);
         }
         if !start.iter().all(|v| v.is_finite()) {
-            return rejected(Status::NonFinite { drive: 0 });
+            return rejected(Status::NonFinitePose);
         }
         let (s, c) = start.z.sin_cos();
         for ((leg, &q), phi) in self.robot.legs().iter().zip(q1).zip(self.trial_phi.iter_mut()) {
@@ -276,7 +276,7 @@ impl Newton {
             return rejected(Status::Dimension);
         }
         if first_non_finite(z0).is_some() {
-            return rejected(Status::NonFinite { drive: 0 });
+            return rejected(Status::NonFinitePose);
         }
         let (x, phi) = z0.split_at(3);
         self.trial_phi.copy_from_slice(phi);
@@ -515,7 +515,7 @@ impl NewtonReduced {
             return rejected(s);
         }
         if !start.iter().all(|v| v.is_finite()) {
-            return rejected(Status::NonFinite { drive: 0 });
+            return rejected(Status::NonFinitePose);
         }
         for (sc, &q) in self.sol.legs.iter_mut().zip(q1) {
             let (s, c) = q.sin_cos();

@@ -298,7 +298,7 @@ impl Dynamics {
         let rhs = tau - h;
         my.cholesky()
             .map(|c| c.solve(&rhs))
-            .ok_or_else(|| Error::InvalidOption("the reduced mass matrix is singular".into()))
+            .ok_or(Error::SingularSystem { what: "the reduced mass matrix", consequence: "" })
     }
 
     /// Inverse dynamics with the redundant drive: the torques u with J1^T u = tau, where
@@ -341,7 +341,7 @@ impl Dynamics {
         }
         let chol = jtj
             .cholesky()
-            .ok_or_else(|| Error::InvalidOption("J1 is singular: no torque distribution".into()))?;
+            .ok_or(Error::SingularSystem { what: "J1", consequence: ": no torque distribution" })?;
         let k = chol.solve(&tau);
         let dot = |r: &Vector3<Real>, k: &Vector3<Real>| r[0] * k[0] + r[1] * k[1] + r[2] * k[2];
         for (ui, r) in u.iter_mut().zip(rows.iter()) {
@@ -437,7 +437,7 @@ impl Dynamics {
         let (my, _, j1) = self.terms(x)?;
         let minv = my
             .try_inverse()
-            .ok_or_else(|| Error::InvalidOption("the reduced mass matrix is singular".into()))?;
+            .ok_or(Error::SingularSystem { what: "the reduced mass matrix", consequence: "" })?;
         let mut b = DMatrix::zeros(6, n);
         for i in 0..n {
             let col = minv * Vector3::new(j1[(i, 0)], j1[(i, 1)], j1[(i, 2)]);

@@ -135,6 +135,7 @@ pub struct Robot {
 }
 
 fn check_positive(leg: usize, name: &'static str, value: Real) -> Result<()> {
+    let leg = (leg > 0).then_some(leg);
     if value.is_finite() && value > 0.0 { Ok(()) } else { Err(Error::NonPositive { leg, name, value }) }
 }
 

@@ -459,10 +459,7 @@ impl Simulation {
             self.state = rk4_step(&self.plant_dyn, &self.state, &self.u, h).map_err(|e| self.at(k, e))?;
         }
         if !self.state.pose.iter().chain(self.state.velocity.iter()).all(|v| v.is_finite()) {
-            return Err(self.at(
-                k,
-                Error::InvalidOption("the plant's state is no longer finite (unstable control?)".into()),
-            ));
+            return Err(self.at(k, Error::UnstablePlant));
         }
         Ok(())
     }

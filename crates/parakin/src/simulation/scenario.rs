@@ -72,7 +72,7 @@ named_enum! {
         /// The plant follows the desired motion exactly.
         Ideal = "ideal",
     }
-    unknown = |other| format!("controller.kind `{other}`: pd, computed-torque, open-loop or ideal")
+    unknown = |other| ("controller.kind", "pd, computed-torque, open-loop or ideal")
 }
 
 named_enum! {
@@ -83,7 +83,7 @@ named_enum! {
         /// Minimum norm plus an internal preload.
         Preloaded = "preloaded",
     }
-    unknown = |other| format!("controller.distribution `{other}`: minimum-norm or preloaded")
+    unknown = |other| ("controller.distribution", "minimum-norm or preloaded")
 }
 
 named_enum! {
@@ -94,7 +94,7 @@ named_enum! {
         /// Measured velocities (a tachometer).
         Measured = "measured",
     }
-    unknown = |other| format!("sensor.velocity `{other}`: differenced or measured")
+    unknown = |other| ("sensor.velocity", "differenced or measured")
 }
 
 named_enum! {
@@ -109,7 +109,7 @@ named_enum! {
         /// One non-finite sample.
         Nan = "nan",
     }
-    unknown = |other| format!("fault.kind `{other}`: jump, stuck, drift or nan")
+    unknown = |other| ("fault.kind", "jump, stuck, drift or nan")
 }
 
 /// `[controller]` of a scenario file.
@@ -241,7 +241,7 @@ impl ScenarioFile {
                 || "scenario".to_string(),
                 |s| format!("line {}", text[..s.start.min(text.len())].matches('\n').count() + 1),
             );
-            Error::Path { place, message }
+            Error::Scenario { place, message }
         })
     }
 }

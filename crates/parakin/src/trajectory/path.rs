@@ -205,7 +205,7 @@ named_enum! {
         /// An interpolating or smoothing B-spline through `points`.
         Bspline = "bspline",
     }
-    unknown = |other| format!("unknown kind `{other}` (line, arc, spiral, hermite, bezier, bspline)")
+    unknown = |other| ("unknown kind", "line, arc, spiral, hermite, bezier or bspline")
 }
 
 impl SegmentKind {

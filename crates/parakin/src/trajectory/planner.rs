@@ -546,7 +546,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     fn new(segments: I, opts: PlanOptions) -> Result<Self> {
         let ts = opts.ts;
         if !(ts.is_finite() && ts > 0.0) {
-            return Err(Error::InvalidOption(format!("the sampling period Ts must be positive, got {ts}")));
+            return Err(Error::SamplingPeriod { ts });
         }
         opts.limits.validate()?;
         if opts.limits.has_drive_limits() && opts.robot.is_none() {

@@ -46,7 +46,7 @@ fn fit(t: &[Real], y: &[Vector2<Real>], lambda: Real) -> Result<Knots> {
     let mut winv = DMatrix::<Real>::identity(n, n);
     winv[(0, 0)] = 0.0;
     let a = &r + &q.transpose() * &winv * &q * lambda;
-    let chol = a.cholesky().ok_or_else(|| Error::InvalidOption("the spline system is singular".into()))?;
+    let chol = a.cholesky().ok_or(Error::SingularSystem { what: "the spline system", consequence: "" })?;
     let mut g = vec![Vector2::zeros(); n];
     let mut gamma = vec![Vector2::zeros(); n];
     for c in 0..2 {
