@@ -7,7 +7,7 @@
 //! can grow is the planner's.
 
 use parakin::Pose;
-use parakin::trajectory::geometry::{Geometry, Line};
+use parakin::trajectory::{Geometry, Line};
 use parakin::trajectory::{Limits, Motion, PlanOptions, PlanStream, SegmentSpec, Timing};
 
 fn peak_rss_kib() -> u64 {

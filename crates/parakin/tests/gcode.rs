@@ -6,8 +6,8 @@
 use std::f64::consts::{PI, TAU};
 
 use nalgebra::Vector2;
+use parakin::trajectory::Geometry;
 use parakin::trajectory::gcode::{GcodeOptions, check, parse};
-use parakin::trajectory::geometry::Geometry;
 use parakin::trajectory::*;
 use parakin::{Error, Pose, Robot};
 

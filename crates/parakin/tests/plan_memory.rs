@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicIsize, Ordering};
 
 use nalgebra::Vector2;
 use parakin::Pose;
-use parakin::trajectory::geometry::{Geometry, Line};
+use parakin::trajectory::{Geometry, Line};
 use parakin::trajectory::{Limits, Motion, PlanOptions, PlanStream, SegmentSpec, Timing};
 
 struct Tracking;

@@ -257,7 +257,7 @@ fn low_feeds_and_high_accelerations_take_the_ramp_minimum() {
 /// A time-optimal reference for a single curve under |s''| <= a and v <= min(feed,
 /// sqrt(a / |kappa(s)|)): the classic forward/backward integration on a fine grid with exact
 /// constant-acceleration steps (bang-bang, no limit on the jerk). Independent of the planner.
-fn time_optimal(g: &parakin::trajectory::geometry::Geometry, feed: f64, a: f64) -> f64 {
+fn time_optimal(g: &parakin::trajectory::Geometry, feed: f64, a: f64) -> f64 {
     let n = 200_000;
     let l = g.length();
     let ds = l / n as f64;
@@ -346,7 +346,7 @@ fn dwell_holds_still() {
         motion: if matches!(timing, Timing::Dwell { .. }) { Motion::Dwell } else { Motion::Feed },
         tolerance: None,
     };
-    use parakin::trajectory::geometry::{Geometry, Line};
+    use parakin::trajectory::{Geometry, Line};
     let a = v(0.5, 0.5);
     let b = v(0.55, 0.5);
     let path = PathSpec {

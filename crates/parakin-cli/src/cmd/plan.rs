@@ -159,7 +159,7 @@ pub const HEADER: [&str; 13] =
 fn options(spec: &PathSpec, ts: f64, robot: Option<&Robot>) -> PlanOptions {
     PlanOptions {
         robot: robot.map(|r| Arc::new(r.clone())),
-        listed_jumps: parakin::trajectory::planner::LISTED_JUMPS,
+        listed_jumps: parakin::trajectory::LISTED_JUMPS,
         ..PlanOptions::of(spec, ts)
     }
 }

@@ -31,7 +31,7 @@ use crate::prelude::*;
 use super::newton::{NewtonOptions, NewtonReduced};
 use super::{DirectKinematics, Sample, Status};
 use crate::error::{Error, Result};
-use crate::kinematics::{elbow_point, jacobian_row, leg_ik};
+use crate::kinematics::{jacobian_row, leg_ik};
 use crate::math::{Pose, Real, wrap_angle};
 use crate::model::Robot;
 use alloc::sync::Arc;
@@ -157,7 +157,7 @@ impl FaultTolerant {
         let (s, c) = x.z.sin_cos();
         let mut sum = 0.0;
         for (i, (leg, e)) in self.robot.legs().iter().zip(self.residual.iter_mut()).enumerate() {
-            let (_, _, b) = elbow_point(leg, i, &x.xy(), c, s).ok()?;
+            let (_, _, b) = leg.elbow_point(i, &x.xy(), c, s).ok()?;
             let p = b - leg.base;
             *e = wrap_angle(q.get(i).copied().unwrap_or(0.0) - p.y.atan2(p.x));
             sum += *e * *e;

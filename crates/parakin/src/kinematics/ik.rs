@@ -1,13 +1,10 @@
 //! Inverse kinematics q1 = f1(x) in closed form (eq. 22).
 
 use crate::error::{Error, Result};
-use crate::math::{Pose, Real, Vector2, perp, rotate};
+use crate::math::{Pose, Real, Vector2};
 use crate::model::{Leg, Robot};
 #[allow(unused_imports)]
 use crate::prelude::*;
-
-/// Relative tolerance within which a distance at the edge of the reach is taken as on it \[-\].
-const REACH_TOL: Real = 1e-12;
 
 /// The inverse kinematics of one leg at one pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,47 +37,6 @@ impl LegIk {
     }
 }
 
-/// The elbow B_i and platform joint C_i of leg `index` (0-based) at the pose with position `e` and
-/// orientation cosine/sine `(cos_psi, sin_psi)`, without any trigonometric call: B_i is the
-/// intersection of the circles |B - A_i| = l1 and |B - C_i| = l2 chosen by the elbow sign (docs/formats.md#conventions).
-///
-/// Returns `(w_i, C_i, B_i)`.
-#[inline]
-pub fn elbow_point(
-    leg: &Leg,
-    index: usize,
-    e: &Vector2<Real>,
-    cos_psi: Real,
-    sin_psi: Real,
-) -> Result<(Vector2<Real>, Vector2<Real>, Vector2<Real>)> {
-    let w = rotate(cos_psi, sin_psi, &leg.platform);
-    let c = e + w;
-    let d = c - leg.base;
-    let r2 = d.norm_squared();
-    let r = r2.sqrt();
-    let (l1, l2) = (leg.proximal, leg.distal);
-    let max_reach = l1 + l2;
-    let min_reach = (l1 - l2).abs();
-    let tol = REACH_TOL * max_reach;
-    if !(r <= max_reach + tol && r >= min_reach - tol && r > tol) {
-        let (side, shortfall) =
-            if r > max_reach || r.is_nan() { ("beyond", r - max_reach) } else { ("short of", min_reach - r) };
-        return Err(Error::Unreachable {
-            leg: index + 1,
-            distance: r,
-            shortfall,
-            side,
-            min_reach,
-            max_reach,
-        });
-    }
-    // Law of cosines: B = A + (a d + e h perp(d)) / r, with a the projection of A->B on A->C.
-    let a = (r2 + l1 * l1 - l2 * l2) / (2.0 * r);
-    let h = (l1 * l1 - a * a).max(0.0).sqrt();
-    let b = leg.base + (d * a + perp(&d) * (leg.elbow.sign() * h)) / r;
-    Ok((w, c, b))
-}
-
 /// Inverse kinematics of one leg (eq. 22, docs/formats.md#conventions):
 /// q_i = atan2(C_i - A_i) + e_i acos((|C_i - A_i|^2 + l1^2 - l2^2) / (2 l1 |C_i - A_i|)),
 /// evaluated through the elbow point so that it costs two atan2 and no acos.
@@ -90,7 +46,7 @@ pub fn leg_ik(robot: &Robot, index: usize, pose: &Pose) -> Result<LegIk> {
     }
     let (s, c) = pose.z.sin_cos();
     let leg = &robot.legs()[index];
-    let (w, cj, b) = elbow_point(leg, index, &pose.xy(), c, s)?;
+    let (w, cj, b) = leg.elbow_point(index, &pose.xy(), c, s)?;
     let p = b - leg.base;
     let u = cj - b;
     Ok(LegIk { w, c: cj, b, q: p.y.atan2(p.x), phi: u.y.atan2(u.x) })
@@ -144,7 +100,7 @@ pub fn inverse_kinematics_into(robot: &Robot, pose: &Pose, q: &mut [Real]) -> Re
     let (s, c) = pose.z.sin_cos();
     let e = pose.xy();
     for (i, (leg, qi)) in robot.legs().iter().zip(q.iter_mut()).enumerate() {
-        let (_, _, b) = elbow_point(leg, i, &e, c, s)?;
+        let (_, _, b) = leg.elbow_point(i, &e, c, s)?;
         let p = b - leg.base;
         *qi = p.y.atan2(p.x);
     }

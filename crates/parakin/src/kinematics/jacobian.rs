@@ -70,7 +70,7 @@ pub fn jacobian_into(robot: &Robot, pose: &Pose, rows: &mut [Vector3<Real>]) -> 
     let (s, c) = pose.z.sin_cos();
     let e = pose.xy();
     for (i, (leg, row)) in robot.legs().iter().zip(rows.iter_mut()).enumerate() {
-        let (w, cj, b) = super::ik::elbow_point(leg, i, &e, c, s)?;
+        let (w, cj, b) = leg.elbow_point(i, &e, c, s)?;
         let ik = LegIk { w, c: cj, b, q: 0.0, phi: 0.0 };
         *row = jacobian_row(leg, i, &ik)?;
     }

@@ -14,7 +14,7 @@ mod singularity;
 mod workspace;
 
 pub use closure::{loop_closure, phi_q1, phi_q1_dot, phi_z, phi_z_dot};
-pub use ik::{InverseKinematics, LegIk, elbow_point, inverse_kinematics, inverse_kinematics_into, leg_ik};
+pub use ik::{InverseKinematics, LegIk, inverse_kinematics, inverse_kinematics_into, leg_ik};
 pub use jacobian::{jacobian, jacobian_dot, jacobian_into, jacobian_row, leg_rate};
 pub use pinv::{PinvError, pose_velocity};
 pub use singularity::{Conditioning, conditioning};

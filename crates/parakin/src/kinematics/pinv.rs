@@ -137,7 +137,6 @@ mod tests {
     }
 }
 
-use crate::kinematics::elbow_point;
 use crate::math::{Pose, Vector2, cross};
 use crate::model::Robot;
 
@@ -177,7 +176,7 @@ where
     let mut square = Matrix3::zeros();
     let mut v3 = Vector3::zeros();
     for (i, leg) in robot.legs().iter().enumerate() {
-        let (w, cj, b) = elbow_point(leg, i, &e, c, s).map_err(|_| PinvError::Unreachable { leg: i + 1 })?;
+        let (w, cj, b) = leg.elbow_point(i, &e, c, s).map_err(|_| PinvError::Unreachable { leg: i + 1 })?;
         let p = b - leg.base;
         let u = cj - b;
         let den = cross(&p, &u);

@@ -1,8 +1,7 @@
 //! The validated robot.
 
 use crate::error::{Error, Result};
-use crate::kinematics;
-use crate::math::{Pose, Real, Vector2};
+use crate::math::{Pose, Real, Vector2, perp, rotate};
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -120,6 +119,55 @@ pub struct Leg {
     pub dynamics: LegDynamics,
 }
 
+/// Relative tolerance within which a distance at the edge of the reach is taken as on it \[-\].
+const REACH_TOL: Real = 1e-12;
+
+impl Leg {
+    /// The elbow B_i and platform joint C_i of leg `index` (0-based) at the pose with position `e` and
+    /// orientation cosine/sine `(cos_psi, sin_psi)`, without any trigonometric call: B_i is the
+    /// intersection of the circles |B - A_i| = l1 and |B - C_i| = l2 chosen by the elbow sign (docs/formats.md#conventions).
+    ///
+    /// Returns `(w_i, C_i, B_i)`.
+    #[inline]
+    pub fn elbow_point(
+        &self,
+        index: usize,
+        e: &Vector2<Real>,
+        cos_psi: Real,
+        sin_psi: Real,
+    ) -> Result<(Vector2<Real>, Vector2<Real>, Vector2<Real>)> {
+        let w = rotate(cos_psi, sin_psi, &self.platform);
+        let c = e + w;
+        let d = c - self.base;
+        let r2 = d.norm_squared();
+        let r = r2.sqrt();
+        let (l1, l2) = (self.proximal, self.distal);
+        let max_reach = l1 + l2;
+        let min_reach = (l1 - l2).abs();
+        let tol = REACH_TOL * max_reach;
+        if !(r <= max_reach + tol && r >= min_reach - tol && r > tol) {
+            let (side, shortfall) = if r > max_reach || r.is_nan() {
+                ("beyond", r - max_reach)
+            } else {
+                ("short of", min_reach - r)
+            };
+            return Err(Error::Unreachable {
+                leg: index + 1,
+                distance: r,
+                shortfall,
+                side,
+                min_reach,
+                max_reach,
+            });
+        }
+        // Law of cosines: B = A + (a d + e h perp(d)) / r, with a the projection of A->B on A->C.
+        let a = (r2 + l1 * l1 - l2 * l2) / (2.0 * r);
+        let h = (l1 * l1 - a * a).max(0.0).sqrt();
+        let b = self.base + (d * a + perp(&d) * (self.elbow.sign() * h)) / r;
+        Ok((w, c, b))
+    }
+}
+
 /// A validated, immutable planar n-RRR parallel robot (n >= 3).
 ///
 /// Built with [`Robot::new`] (which validates), [`Robot::builtin`] or from a robot file. Every
@@ -226,13 +274,16 @@ impl Robot {
             ));
         }
         let robot = Self { name: name.into(), gravity, legs, platform, home, characteristic_length };
-        if let Err(e) = kinematics::inverse_kinematics(&robot, &home) {
-            return Err(Error::HomeDoesNotAssemble {
-                x: home.x,
-                y: home.y,
-                psi: home.z,
-                source: Box::new(e),
-            });
+        let (s, c) = home.z.sin_cos();
+        for (i, leg) in robot.legs.iter().enumerate() {
+            if let Err(e) = leg.elbow_point(i, &home.xy(), c, s) {
+                return Err(Error::HomeDoesNotAssemble {
+                    x: home.x,
+                    y: home.y,
+                    psi: home.z,
+                    source: Box::new(e),
+                });
+            }
         }
         Ok(robot)
     }

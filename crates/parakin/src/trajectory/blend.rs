@@ -26,7 +26,8 @@
 //! theta that peak is about 1.5 theta / d).
 
 use super::cubic::{Piece, PolyPath};
-use super::geometry::{Frame, Geometry};
+use super::frame::Frame;
+use super::geometry::Geometry;
 use crate::math::{Real, Vector2, cross, perp};
 
 /// A quintic piece in power form: P(u) = c0 + c1 u + ... + c5 u^5.

@@ -6,12 +6,12 @@
 //! the square root of a quartic: smooth, and integrated to ~1e-15 relative away from cusps), and
 //! s -> u is inverted by Newton's method from the nearest node, safeguarded by bisection.
 
-use super::geometry::Frame;
+use super::frame::Frame;
 use super::quadrature::gauss8;
 use crate::math::{Real, Vector2, cross};
 
 /// Arc-length table nodes per cubic piece.
-pub const NODES: usize = 32;
+pub(crate) const NODES: usize = 32;
 
 /// A polynomial piece P(u), u in [0, 1], with its first two derivatives: what [`PolyPath`]
 /// needs for its arc-length table and frames.

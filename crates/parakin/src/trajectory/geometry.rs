@@ -6,20 +6,10 @@
 
 use super::blend::BlendCurve;
 use super::cubic::CubicPath;
+use super::frame::Frame;
 use super::quadrature::composite;
 use crate::error::{Error, Result};
 use crate::math::{Real, Vector2, cross, perp};
-
-/// Point, unit tangent and signed curvature at one arc length.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Frame {
-    /// Point \[m\].
-    pub point: Vector2<Real>,
-    /// Unit tangent.
-    pub tangent: Vector2<Real>,
-    /// Signed curvature \[1/m\], positive to the left.
-    pub curvature: Real,
-}
 
 /// A straight line.
 #[derive(Debug, Clone, PartialEq)]
@@ -244,6 +234,6 @@ impl Geometry {
 
 /// The angle \[rad\] between two unit tangents.
 #[must_use]
-pub fn turn_angle(a: &Vector2<Real>, b: &Vector2<Real>) -> Real {
+pub(crate) fn turn_angle(a: &Vector2<Real>, b: &Vector2<Real>) -> Real {
     cross(a, b).atan2(a.dot(b)).abs()
 }

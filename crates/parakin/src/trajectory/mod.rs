@@ -7,33 +7,50 @@
 //! against a robot; [`demo_path`] is the paper's Fig. 7 path.
 
 #[cfg(feature = "std")]
-pub mod blend;
+mod blend;
 #[cfg(feature = "std")]
 mod checks;
 #[cfg(feature = "std")]
-pub mod cubic;
+mod cubic;
+#[cfg(feature = "std")]
+mod frame;
 #[cfg(feature = "std")]
 pub mod gcode;
 #[cfg(feature = "std")]
-pub mod geometry;
+mod geometry;
 #[cfg(feature = "std")]
-pub mod path;
+mod path;
 #[cfg(feature = "std")]
-pub mod planner;
+mod planner;
 #[cfg(feature = "std")]
 mod quadrature;
 #[cfg(feature = "std")]
-pub mod spline;
+mod spline;
 pub mod time_law;
 
+// Each public item has one path: the modules are private and their items are re-exported here
+// (gcode and time_law stay namespaces of their own).
+#[cfg(feature = "std")]
+pub use blend::{Blend, BlendCurve, Quintic, corner_blend};
 #[cfg(feature = "std")]
 pub use checks::{RobotCheck, RobotChecker, RobotReport, check_robot};
 #[cfg(feature = "std")]
-pub use geometry::{Frame, Geometry};
+pub use cubic::{Cubic, CubicPath, Piece, PolyPath};
 #[cfg(feature = "std")]
-pub use path::{Limits, Motion, PathSpec, SegmentKind, SegmentSpec, Timing};
+pub use frame::Frame;
 #[cfg(feature = "std")]
-pub use planner::{CurvatureJump, Plan, PlanOptions, PlanStream, PlanSummary, TrajectorySample};
+pub use geometry::{Geometry, Line, Spiral};
+#[cfg(feature = "std")]
+pub use path::{
+    ARC_TOLERANCE, Limits, Motion, PathFile, PathSpec, SegmentEntry, SegmentKind, SegmentSpec, Timing,
+};
+#[cfg(feature = "std")]
+pub use planner::{
+    Clock, CurvatureJump, LISTED_JUMPS, Piece as PlanPiece, Plan, PlanOptions, PlanStream, PlanSummary,
+    PsiLaw, TrajectorySample,
+};
+#[cfg(feature = "std")]
+pub use spline::{bspline, rms_distance};
 
 /// The paper's demonstration path (Fig. 7) on the `paper` robot, as a path file: from the
 /// workspace centre an Archimedean spiral of 1.5 turns out to a radius of 0.12 m, then an arc back

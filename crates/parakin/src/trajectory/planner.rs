@@ -73,13 +73,13 @@ use crate::math::{Pose, Real, perp};
 use crate::model::Robot;
 
 /// Tangent turn above which a junction is a corner \[rad\].
-pub const CORNER_TOLERANCE: Real = 1e-6;
+pub(crate) const CORNER_TOLERANCE: Real = 1e-6;
 /// Curvature difference above which a junction's normal acceleration jumps \[1/m\].
-pub const CURVATURE_TOLERANCE: Real = 1e-9;
+pub(crate) const CURVATURE_TOLERANCE: Real = 1e-9;
 /// A blend that would leave the path by less than this is left out: the segments join \[m\].
-pub const BLEND_MIN_DEVIATION: Real = 1e-9;
+pub(crate) const BLEND_MIN_DEVIATION: Real = 1e-9;
 /// Corners that turn by more than this (nearly a reversal) are exact stops \[rad\].
-pub const MAX_BLEND_TURN: Real = 179.0 * core::f64::consts::PI / 180.0;
+pub(crate) const MAX_BLEND_TURN: Real = 179.0 * core::f64::consts::PI / 180.0;
 /// Share of the alpha and drive-acceleration limits that the v^2 terms may use (the rest is the
 /// tangential acceleration's).
 const SPEED_SHARE: Real = 0.5;
