@@ -1272,3 +1272,39 @@ fn nested_errors_are_said_once() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.matches("cannot reach").count(), 1, "{err}");
 }
+
+/// FNV-1a, 64 bits: a fingerprint of a file's bytes.
+fn fingerprint(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, b| (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+/// The main job's outputs stay byte for byte what they were when the golden fingerprints were
+/// taken (issue 13's refactoring held them; a change of the numbers must be deliberate: rerun with
+/// PARAKIN_BLESS=1 and say why in the commit). Timings (summary.json, report.html, stdout) vary
+/// from run to run and are not compared.
+#[test]
+fn the_main_jobs_outputs_are_byte_for_byte_the_golden_ones() {
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/run-fingerprints.txt");
+    let d = tmp();
+    ok(&parakin(&["run", "--output", "out"], d.path()));
+    let mut files: Vec<String> = Vec::new();
+    for case in ["sim", "rt"] {
+        let mut names: Vec<String> = std::fs::read_dir(d.path().join("out").join(case))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".csv") || n.ends_with(".svg"))
+            .collect();
+        names.sort();
+        for n in names {
+            let bytes = std::fs::read(d.path().join("out").join(case).join(&n)).unwrap();
+            files.push(format!("{case}/{n} {} {:016x}", bytes.len(), fingerprint(&bytes)));
+        }
+    }
+    let now = files.join("\n") + "\n";
+    if std::env::var_os("PARAKIN_BLESS").is_some() {
+        std::fs::write(&golden, &now).unwrap();
+        return;
+    }
+    let then = std::fs::read_to_string(&golden).unwrap();
+    assert_eq!(now, then, "parakin run's outputs changed (PARAKIN_BLESS=1 to accept deliberately)");
+}

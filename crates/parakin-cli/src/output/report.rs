@@ -164,106 +164,50 @@ pub fn html(
         });
         idx
     };
-    format!(
-        r##"<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{title}</title>
-<style>
-body {{ font-family: sans-serif; margin: 1.5em; color: #222; max-width: 1100px; }}
-table {{ border-collapse: collapse; margin: 1em 0; }} td, th {{ border: 1px solid #bbb; padding: 0.3em 0.6em; text-align: right; }}
-th {{ background: #eee; }} td:first-child {{ text-align: left; }}
-figure {{ margin: 1.5em 0; }} figcaption {{ font-weight: bold; margin-bottom: 0.3em; }}
-figure svg {{ max-width: 100%; height: auto; }}
-#anim {{ width: 600px; height: 600px; border: 1px solid #ccc; background: #fcfcfc; }}
-.controls {{ margin: 0.5em 0; }} #slider {{ width: 420px; vertical-align: middle; }}
-</style></head><body>
-<h1>{title}</h1>
-<h2>Summary</h2>
-{table}
-<h2>The robot moving</h2>
-<svg id="anim" viewBox="{view}" xmlns="http://www.w3.org/2000/svg">
-<g transform="scale(1,-1)">
-<polygon id="frame" fill="none" stroke="#888" stroke-width="0.004"/>
-<polyline id="path" fill="none" stroke="#1f77b4" stroke-width="0.003"/>
-<g id="rapids" fill="none" stroke="#7f7f7f" stroke-width="0.003" stroke-dasharray="0.01 0.006"></g>
-<polyline id="trace" fill="none" stroke="#d62728" stroke-width="0.003"/>
-<g id="arms"></g>
-<polygon id="platform" fill="#ffbf7f" fill-opacity="0.7" stroke="#b35900" stroke-width="0.004"/>
-<circle id="centre" r="0.008" fill="#b35900"/>
-</g></svg>
-<div class="controls"><button id="play">Play</button> <input id="slider" type="range" min="0" value="0"> <span id="time">t = 0 s</span></div>
-<h2>Plots</h2>
-{figures}
-<pre id="selftest"></pre>
-<pre id="errors"></pre>
-<script>
-"use strict";
-window.addEventListener("error", function (e) {{ document.getElementById("errors").textContent += "error: " + e.message + "\n"; }});
-const FRAMES = {frames};
-const BASES = {bases};
-const PATH = {path};
-const RAPIDS = {rapids};
-const ORDER = {order:?};
-const NS = "http://www.w3.org/2000/svg";
-const pts = a => a.map(p => p[0] + "," + p[1]).join(" ");
-document.getElementById("frame").setAttribute("points", pts(BASES));
-document.getElementById("path").setAttribute("points", pts(PATH));
-RAPIDS.forEach(function (r) {{
-  const l = document.createElementNS(NS, "polyline"); l.setAttribute("points", pts(r));
-  document.getElementById("rapids").appendChild(l);
-}});
-const arms = document.getElementById("arms");
-const prox = [], dist = [];
-BASES.forEach(function (a) {{
-  const p = document.createElementNS(NS, "line"); p.setAttribute("stroke", "#2ca02c"); p.setAttribute("stroke-width", "0.008"); arms.appendChild(p); prox.push(p);
-  const d = document.createElementNS(NS, "line"); d.setAttribute("stroke", "#9467bd"); d.setAttribute("stroke-width", "0.006"); arms.appendChild(d); dist.push(d);
-  const m = document.createElementNS(NS, "rect"); m.setAttribute("x", a[0] - 0.015); m.setAttribute("y", a[1] - 0.015); m.setAttribute("width", 0.03); m.setAttribute("height", 0.03); m.setAttribute("fill", "#444"); arms.appendChild(m);
-}});
-const slider = document.getElementById("slider");
-slider.max = FRAMES.length - 1;
-function draw(k) {{
-  const f = FRAMES[k];
-  f.b.forEach(function (b, i) {{
-    const a = BASES[i], c = f.c[i];
-    prox[i].setAttribute("x1", a[0]); prox[i].setAttribute("y1", a[1]); prox[i].setAttribute("x2", b[0]); prox[i].setAttribute("y2", b[1]);
-    dist[i].setAttribute("x1", b[0]); dist[i].setAttribute("y1", b[1]); dist[i].setAttribute("x2", c[0]); dist[i].setAttribute("y2", c[1]);
-  }});
-  document.getElementById("platform").setAttribute("points", pts(ORDER.map(i => f.c[i])));
-  const e = document.getElementById("centre"); e.setAttribute("cx", f.e[0]); e.setAttribute("cy", f.e[1]);
-  document.getElementById("trace").setAttribute("points", pts(FRAMES.slice(0, k + 1).map(g => g.e)));
-  document.getElementById("time").textContent = "t = " + f.t.toFixed(3) + " s";
-  slider.value = k;
-}}
-let playing = false, last = null, k = 0;
-function tick(now) {{
-  if (!playing) return;
-  if (last !== null) {{
-    const t = FRAMES[k].t + (now - last) / 1000;
-    while (k < FRAMES.length - 1 && FRAMES[k + 1].t <= t) k++;
-    if (k >= FRAMES.length - 1) {{ playing = false; document.getElementById("play").textContent = "Play"; }}
-  }}
-  last = now; draw(k);
-  if (playing) requestAnimationFrame(tick);
-}}
-document.getElementById("play").addEventListener("click", function () {{
-  playing = !playing; this.textContent = playing ? "Pause" : "Play"; last = null;
-  if (playing) {{ if (k >= FRAMES.length - 1) k = 0; requestAnimationFrame(tick); }}
-}});
-slider.addEventListener("input", function () {{ k = +slider.value; draw(k); }});
-draw(0);
-if (location.hash === "#selftest") {{
-  const before = document.getElementById("platform").getAttribute("points");
-  slider.value = String(Math.floor((FRAMES.length - 1) / 2));
-  slider.dispatchEvent(new Event("input"));
-  const after = document.getElementById("platform").getAttribute("points");
-  const moved = before !== after;
-  document.getElementById("selftest").textContent = (moved ? "ok" : "FAIL") + " frames=" + FRAMES.length + " moved=" + moved + " time=" + document.getElementById("time").textContent;
-}}
-</script>
-</body></html>
-"##,
-        title = escape(title),
-        order = platform_order,
+    fill(
+        REPORT_TEMPLATE,
+        &[
+            ("title", escape(title).as_str()),
+            ("table", table.as_str()),
+            ("view", view.as_str()),
+            ("figures", figures.as_str()),
+            ("frames", frames.as_str()),
+            ("bases", bases.as_str()),
+            ("path", path.as_str()),
+            ("rapids", rapids.as_str()),
+            ("order", format!("{platform_order:?}").as_str()),
+        ],
     )
+}
+
+/// The report page: HTML, CSS and the animation's script, with `{{name}}` where [`html`] puts
+/// its data.
+const REPORT_TEMPLATE: &str = include_str!("../../assets/report.html");
+
+/// `template` with every `{{name}}` replaced by its value, in one pass (a value is never read
+/// again, so data that happens to contain braces stays as it is).
+fn fill(template: &str, values: &[(&str, &str)]) -> String {
+    let mut out = String::with_capacity(template.len() + values.iter().map(|(_, v)| v.len()).sum::<usize>());
+    let mut rest = template;
+    while let Some(open) = rest.find("{{") {
+        out.push_str(&rest[..open]);
+        let after = &rest[open + 2..];
+        match after
+            .find("}}")
+            .and_then(|close| values.iter().find(|(n, _)| *n == &after[..close]).map(|v| (close, v)))
+        {
+            Some((close, (_, value))) => {
+                out.push_str(value);
+                rest = &after[close + 2..];
+            }
+            None => {
+                out.push_str("{{");
+                rest = after;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
 }
 
 /// Writes the report to `path`, atomically.
