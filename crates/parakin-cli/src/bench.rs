@@ -11,13 +11,12 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use anyhow::Result;
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Owned, Vector3};
+use nalgebra::Vector3;
 use parakin::direct::{
     DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Newton, NewtonOptions,
     NewtonReduced, Sample,
 };
-use parakin::kinematics::{inverse_kinematics, inverse_kinematics_into, jacobian_into, loop_closure, phi_z};
+use parakin::kinematics::{inverse_kinematics, inverse_kinematics_into, jacobian_into};
 use parakin::model::samples::circle_motion;
 use parakin::{Pose, Robot};
 
@@ -114,41 +113,129 @@ pub fn timer_overhead() -> f64 {
     v[v.len() / 2]
 }
 
-/// The paper's Newton problem (eqs. 16–19: min |f(Z, q1)|^2 over Z) for the generic peer solver.
-#[derive(Debug)]
-pub struct LmProblem<'a> {
-    /// The robot.
-    pub robot: &'a Robot,
-    /// Measured drive angles.
-    pub q: Vec<f64>,
-    /// The unknowns Z = [x; q2].
-    pub z: DVector<f64>,
-}
+/// The peers, run beside parakin's own figures when the binary is built with `--features peers`
+/// (they stay out of the shipped binary): a generic Levenberg–Marquardt solver
+/// (`levenberg-marquardt`) on the same Newton problem, and the feedback step through the C
+/// interface (`parakin-ffi`).
+#[cfg(feature = "peers")]
+pub mod peers {
+    use std::hint::black_box;
 
-impl LeastSquaresProblem<f64, Dyn, Dyn> for LmProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-    fn set_params(&mut self, z: &DVector<f64>) {
-        self.z.copy_from(z);
-    }
-    fn params(&self) -> DVector<f64> {
-        self.z.clone()
-    }
-    fn residuals(&self) -> Option<DVector<f64>> {
-        loop_closure(self.robot, self.z.as_slice(), &self.q).ok()
-    }
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        phi_z(self.robot, self.z.as_slice()).ok()
-    }
-}
+    use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+    use nalgebra::{DMatrix, DVector, Dyn, Owned};
+    use parakin::kinematics::{inverse_kinematics, loop_closure, phi_z};
+    use parakin::{Pose, Robot};
 
-/// Z^(0) = [x; q2(x)] for the peer's start.
-fn z_start(robot: &Robot, x: &Pose) -> DVector<f64> {
-    let ik = inverse_kinematics(robot, x).expect("reachable start");
-    let mut z = vec![x.x, x.y, x.z];
-    z.extend(ik.q2());
-    DVector::from_vec(z)
+    use super::{Figure, Fixture, measure};
+
+    /// The paper's Newton problem (eqs. 16–19: min |f(Z, q1)|^2 over Z) for the generic peer solver.
+    #[derive(Debug)]
+    pub struct LmProblem<'a> {
+        /// The robot.
+        pub robot: &'a Robot,
+        /// Measured drive angles.
+        pub q: Vec<f64>,
+        /// The unknowns Z = [x; q2].
+        pub z: DVector<f64>,
+    }
+
+    impl LeastSquaresProblem<f64, Dyn, Dyn> for LmProblem<'_> {
+        type ResidualStorage = Owned<f64, Dyn>;
+        type JacobianStorage = Owned<f64, Dyn, Dyn>;
+        type ParameterStorage = Owned<f64, Dyn>;
+        fn set_params(&mut self, z: &DVector<f64>) {
+            self.z.copy_from(z);
+        }
+        fn params(&self) -> DVector<f64> {
+            self.z.clone()
+        }
+        fn residuals(&self) -> Option<DVector<f64>> {
+            loop_closure(self.robot, self.z.as_slice(), &self.q).ok()
+        }
+        fn jacobian(&self) -> Option<DMatrix<f64>> {
+            phi_z(self.robot, self.z.as_slice()).ok()
+        }
+    }
+
+    /// Z^(0) = [x; q2(x)] for the peer's start.
+    fn z_start(robot: &Robot, x: &Pose) -> DVector<f64> {
+        let ik = inverse_kinematics(robot, x).expect("reachable start");
+        let mut z = vec![x.x, x.y, x.z];
+        z.extend(ik.q2());
+        DVector::from_vec(z)
+    }
+
+    /// The peers' figures, in the order the table lists them.
+    pub fn figures(
+        robot: &Robot,
+        fx: &Fixture,
+        lm_warm_calls: usize,
+        lm_home_calls: usize,
+        ffi_calls: usize,
+    ) -> Vec<Figure> {
+        let m = fx.poses.len();
+        let home = robot.home();
+        let mut out = Vec::new();
+        // The peer: Levenberg–Marquardt (levenberg-marquardt crate, dynamic nalgebra matrices) on the
+        // same least-squares problem with Phi_Z, to comparable tolerances.
+        let lm = || LevenbergMarquardt::new().with_ftol(1e-14).with_xtol(1e-14).with_gtol(1e-14);
+        let starts_warm: Vec<DVector<f64>> =
+            (0..m).map(|k| z_start(robot, &fx.poses[k.saturating_sub(1)])).collect();
+        let start_home = z_start(robot, &home);
+        out.push(measure("newton_warm_lm_peer", lm_warm_calls, |i| {
+            let k = 1 + i % (m - 1);
+            let p = LmProblem { robot, q: fx.q[k].clone(), z: starts_warm[k].clone() };
+            black_box(lm().minimize(p));
+        }));
+        out.push(measure("newton_home_lm_peer", lm_home_calls, |i| {
+            let p = LmProblem { robot, q: fx.q[i % m].clone(), z: start_home.clone() };
+            black_box(lm().minimize(p));
+        }));
+        out.push(ffi_step_figure(fx, ffi_calls));
+        out
+    }
+
+    /// The feedback step through the C interface (`parakin_estimator_step` of parakin-ffi, called
+    /// through its `extern "C"` symbol as a C controller would: argument checks, the panic guard and
+    /// the status mapping included).
+    #[allow(unsafe_code)]
+    fn ffi_step_figure(fx: &Fixture, calls: usize) -> Figure {
+        use parakin_ffi::*;
+        let mut robot: *mut ParakinRobot = std::ptr::null_mut();
+        let mut est: *mut ParakinEstimator = std::ptr::null_mut();
+        let gain = 10.0;
+        let mut pose = [0.0; 3];
+        // SAFETY: valid NUL-terminated name and out-pointers; the handles are freed below.
+        unsafe {
+            parakin_robot_builtin(c"paper".as_ptr(), &mut robot);
+            parakin_feedback_create(robot, fx.ts, &gain, 1, &mut est);
+            parakin_estimator_reset(est, fx.poses[0].as_ptr(), fx.q[0].as_ptr());
+        }
+        let m = fx.poses.len();
+        let fig = measure("feedback_step_ffi", calls, |i| {
+            let k = i % m;
+            // SAFETY: valid handles and arrays of the robot's length.
+            unsafe {
+                if k == 0 {
+                    parakin_estimator_reset(est, fx.poses[0].as_ptr(), fx.q[0].as_ptr());
+                } else {
+                    black_box(parakin_estimator_step(
+                        est,
+                        fx.q[k].as_ptr(),
+                        std::ptr::null(),
+                        std::ptr::null(),
+                        pose.as_mut_ptr(),
+                    ));
+                }
+            }
+        });
+        // SAFETY: the handles came from the constructors above.
+        unsafe {
+            parakin_estimator_free(est);
+            parakin_robot_free(robot);
+        }
+        fig
+    }
 }
 
 /// Runs every benchmark; `scale` multiplies the number of calls.
@@ -190,22 +277,8 @@ pub fn run_all(scale: f64) -> Vec<Figure> {
     out.push(measure("newton_x_home", calls(5e4), |i| {
         black_box(reduced.solve(&fx.q[i % m], &home));
     }));
-    // The peer: Levenberg–Marquardt (levenberg-marquardt crate, dynamic nalgebra matrices) on the
-    // same least-squares problem with Phi_Z, to comparable tolerances.
-    let lm = || LevenbergMarquardt::new().with_ftol(1e-14).with_xtol(1e-14).with_gtol(1e-14);
-    let starts_warm: Vec<DVector<f64>> =
-        (0..m).map(|k| z_start(&robot, &fx.poses[k.saturating_sub(1)])).collect();
-    let start_home = z_start(&robot, &home);
-    out.push(measure("newton_warm_lm_peer", calls(1e4), |i| {
-        let k = 1 + i % (m - 1);
-        let p = LmProblem { robot: &robot, q: fx.q[k].clone(), z: starts_warm[k].clone() };
-        black_box(lm().minimize(p));
-    }));
-    out.push(measure("newton_home_lm_peer", calls(5e3), |i| {
-        let p = LmProblem { robot: &robot, q: fx.q[i % m].clone(), z: start_home.clone() };
-        black_box(lm().minimize(p));
-    }));
-    out.push(ffi_step_figure(&fx, calls(4e5)));
+    #[cfg(feature = "peers")]
+    out.extend(peers::figures(&robot, &fx, calls(1e4), calls(5e3), calls(4e5)));
     for n in 3..=8 {
         let ring = Robot::builtin(&format!("ring{n}")).expect("built in");
         let rf = Fixture::new(&ring, 500);
@@ -220,48 +293,6 @@ pub fn run_all(scale: f64) -> Vec<Figure> {
         }));
     }
     out
-}
-
-/// The feedback step through the C interface (`parakin_estimator_step` of parakin-ffi, called
-/// through its `extern "C"` symbol as a C controller would: argument checks, the panic guard and
-/// the status mapping included).
-#[allow(unsafe_code)]
-fn ffi_step_figure(fx: &Fixture, calls: usize) -> Figure {
-    use parakin_ffi::*;
-    let mut robot: *mut ParakinRobot = std::ptr::null_mut();
-    let mut est: *mut ParakinEstimator = std::ptr::null_mut();
-    let gain = 10.0;
-    let mut pose = [0.0; 3];
-    // SAFETY: valid NUL-terminated name and out-pointers; the handles are freed below.
-    unsafe {
-        parakin_robot_builtin(c"paper".as_ptr(), &mut robot);
-        parakin_feedback_create(robot, fx.ts, &gain, 1, &mut est);
-        parakin_estimator_reset(est, fx.poses[0].as_ptr(), fx.q[0].as_ptr());
-    }
-    let m = fx.poses.len();
-    let fig = measure("feedback_step_ffi", calls, |i| {
-        let k = i % m;
-        // SAFETY: valid handles and arrays of the robot's length.
-        unsafe {
-            if k == 0 {
-                parakin_estimator_reset(est, fx.poses[0].as_ptr(), fx.q[0].as_ptr());
-            } else {
-                black_box(parakin_estimator_step(
-                    est,
-                    fx.q[k].as_ptr(),
-                    std::ptr::null(),
-                    std::ptr::null(),
-                    pose.as_mut_ptr(),
-                ));
-            }
-        }
-    });
-    // SAFETY: the handles came from the constructors above.
-    unsafe {
-        parakin_estimator_free(est);
-        parakin_robot_free(robot);
-    }
-    fig
 }
 
 /// The worst single feedback step over `steps` consecutive steps (a real-time claim needs the
@@ -368,6 +399,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     println!("timer overhead (in every worst case): {overhead:.0} ns; medians over batches of {BATCH} calls");
+    if !cfg!(feature = "peers") {
+        println!(
+            "peers (a generic Levenberg-Marquardt solver, the C interface): not in this build; \
+             cargo run --release --features peers -- bench"
+        );
+    }
     for (ours, peer) in [("newton_warm", "newton_warm_lm_peer"), ("newton_home", "newton_home_lm_peer")] {
         if let (Some(a), Some(b)) = (find(&figs, ours), find(&figs, peer)) {
             println!("{peer} / {ours}: {:.1}x (medians)", b.median_ns / a.median_ns);

@@ -383,20 +383,18 @@ fn bench_json_has_the_spec_shape() {
     let out = ok(&parakin(&["bench", "--json", "--scale", "0.001"], d.path()));
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     let list = v["benchmarks"].as_array().unwrap();
-    for name in [
-        "ik",
-        "jacobian",
-        "feedback_step",
-        "feedforward_step",
-        "newton_warm",
-        "newton_home",
-        "newton_warm_lm_peer",
-    ] {
+    for name in ["ik", "jacobian", "feedback_step", "feedforward_step", "newton_warm", "newton_home"]
+        .into_iter()
+        .chain(cfg!(feature = "peers").then_some("newton_warm_lm_peer"))
+    {
         let b = list.iter().find(|b| b["name"] == name).unwrap_or_else(|| panic!("{name}"));
         assert!(b["median_ns"].as_f64().unwrap() > 0.0);
         assert!(b["worst_ns"].as_f64().unwrap() >= b["median_ns"].as_f64().unwrap() * 0.5);
         assert!(b["iterations"].as_u64().unwrap() > 0);
     }
+    // the peers only where the binary was built with them (`--features peers`)
+    let has_peer = list.iter().any(|b| b["name"].as_str().is_some_and(|n| n.ends_with("_peer")));
+    assert_eq!(has_peer, cfg!(feature = "peers"));
 }
 
 #[test]
