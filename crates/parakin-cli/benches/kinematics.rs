@@ -12,7 +12,8 @@ use parakin::direct::{
     NewtonReduced, Sample,
 };
 use parakin::kinematics::{inverse_kinematics, inverse_kinematics_into, jacobian_into};
-use parakin_cli::bench::{Fixture, LmProblem};
+use parakin_cli::bench::Fixture;
+use parakin_cli::bench::peers::LmProblem;
 
 fn kinematics(c: &mut Criterion) {
     let robot = Robot::builtin("paper").unwrap();
