@@ -112,6 +112,20 @@ named_enum! {
     unknown = |other| ("fault.kind", "jump, stuck, drift or nan")
 }
 
+/// PD gains (Kp \[N m/rad\], Kd \[N m s/rad\]) when the file gives none.
+pub const PD_GAINS: (Real, Real) = (150.0, 6.0);
+/// Computed-torque gains (Kp \[1/s²\], Kd \[1/s\]) when the file gives none.
+pub const COMPUTED_TORQUE_GAINS: (Real, Real) = (400.0, 40.0);
+/// The preload of the `preloaded` distribution when the file gives none \[N m\].
+pub const DEFAULT_PRELOAD: Real = 0.5;
+/// RK4 steps per control period when the file gives none.
+pub const DEFAULT_SUBSTEPS: u32 = 10;
+
+/// A scenario error in words.
+fn bad(message: String) -> Error {
+    Error::InvalidOption(message)
+}
+
 /// `[controller]` of a scenario file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -358,7 +372,6 @@ impl ScenarioFile {
         desired: Option<Plan>,
         torques: Option<Vec<(Real, Vec<Real>)>>,
     ) -> Result<Scenario> {
-        let bad = |m: String| Error::InvalidOption(m);
         self.check_timing()?;
         if plant.n_legs() != model.n_legs() {
             return Err(bad(format!(
@@ -368,35 +381,68 @@ impl ScenarioFile {
             )));
         }
         let n = model.n_legs();
-        let estimation_every = match self.estimation_ts {
-            None => 1,
-            Some(e) => {
-                let m = (e / self.ts).round();
-                if !(m >= 1.0 && (m * self.ts - e).abs() <= 1e-9) {
-                    return Err(bad(format!(
-                        "estimation_ts = {e} must be a whole multiple of ts = {}",
-                        self.ts
-                    )));
-                }
-                m as u32
-            }
-        };
+        let estimation_every = self.estimation_every()?;
+        let controller = self.controller(torques)?;
+        if desired.is_none() && !matches!(controller, Controller::OpenLoop(_)) {
+            return Err(bad("a closed-loop scenario needs a `path`".into()));
+        }
+        let sensor = self.sensor_of(n)?;
+        let model = Arc::new(model);
+        let estimators = self.estimators(&model, desired.is_some(), estimation_every, sensor.counts)?;
+        let substeps = self.substeps.unwrap_or(DEFAULT_SUBSTEPS);
+        if substeps == 0 {
+            return Err(bad("substeps must be at least 1".into()));
+        }
+        let faults = self.faults(n)?;
+        let start = self
+            .start
+            .map(Pose::from)
+            .or_else(|| desired.as_ref().map(|p| p.sample(0).pose))
+            .unwrap_or(plant.home());
+        Ok(Scenario {
+            plant: Arc::new(plant),
+            model,
+            duration: self.duration,
+            ts: self.ts,
+            estimation_every,
+            start,
+            desired,
+            controller,
+            estimators,
+            sensor,
+            substeps,
+            faults,
+        })
+    }
+
+    /// `estimation_ts` as a whole number of control periods.
+    fn estimation_every(&self) -> Result<u32> {
+        let Some(e) = self.estimation_ts else { return Ok(1) };
+        let m = (e / self.ts).round();
+        if !(m >= 1.0 && (m * self.ts - e).abs() <= 1e-9) {
+            return Err(bad(format!("estimation_ts = {e} must be a whole multiple of ts = {}", self.ts)));
+        }
+        Ok(m as u32)
+    }
+
+    /// `[controller]`, with the defaults of each kind.
+    fn controller(&self, torques: Option<Vec<(Real, Vec<Real>)>>) -> Result<Controller> {
         let c = &self.controller;
-        let gains = |kp: Real, kd: Real| -> Result<(Real, Real)> {
+        let gains = |(kp, kd): (Real, Real)| -> Result<(Real, Real)> {
             let (p, d) = (c.kp.unwrap_or(kp), c.kd.unwrap_or(kd));
             if !(p.is_finite() && p >= 0.0 && d.is_finite() && d >= 0.0) {
                 return Err(bad(format!("controller gains must be non-negative, got kp = {p}, kd = {d}")));
             }
             Ok((p, d))
         };
-        let controller = match c.kind {
+        Ok(match c.kind {
             ControllerKind::Ideal => Controller::Ideal,
             ControllerKind::Pd => {
-                let (kp, kd) = gains(150.0, 6.0)?;
+                let (kp, kd) = gains(PD_GAINS)?;
                 Controller::Pd { kp, kd }
             }
             ControllerKind::ComputedTorque => {
-                let (kp, kd) = gains(400.0, 40.0)?;
+                let (kp, kd) = gains(COMPUTED_TORQUE_GAINS)?;
                 let estimator = c.estimator.unwrap_or(1);
                 if estimator == 0 || estimator > self.estimator.len() {
                     return Err(bad(format!(
@@ -406,22 +452,56 @@ impl ScenarioFile {
                 }
                 let distribution = match c.distribution.unwrap_or(DistributionKind::MinimumNorm) {
                     DistributionKind::MinimumNorm => Distribution::MinimumNorm,
-                    DistributionKind::Preloaded => Distribution::Preloaded(c.preload.unwrap_or(0.5)),
+                    DistributionKind::Preloaded => {
+                        Distribution::Preloaded(c.preload.unwrap_or(DEFAULT_PRELOAD))
+                    }
                 };
                 Controller::ComputedTorque { kp, kd, estimator: estimator - 1, distribution }
             }
             ControllerKind::OpenLoop => Controller::OpenLoop(
                 torques.ok_or_else(|| bad("an open-loop controller needs `torques`".into()))?,
             ),
-        };
-        if desired.is_none() && !matches!(controller, Controller::OpenLoop(_)) {
-            return Err(bad("a closed-loop scenario needs a `path`".into()));
-        }
+        })
+    }
+
+    /// `[sensor]` and the calibration's encoder offsets.
+    fn sensor_of(&self, n: usize) -> Result<Sensor> {
         let s = self.sensor.clone().unwrap_or_default();
-        let counts = s.counts.unwrap_or(0);
-        let model = Arc::new(model);
-        let estimators = self
-            .estimator
+        let velocity = match s.velocity.unwrap_or(VelocityKind::Differenced) {
+            VelocityKind::Differenced => VelocitySource::Differenced,
+            VelocityKind::Measured => VelocitySource::Measured(s.velocity_noise.unwrap_or(0.0)),
+        };
+        let offsets = self.calibration.as_ref().map(|c| c.encoder_offset.clone()).unwrap_or_default();
+        let encoder_offset = if offsets.is_empty() { vec![0.0; n] } else { offsets };
+        if encoder_offset.len() != n {
+            return Err(bad(format!(
+                "calibration.encoder_offset has {} values, the robot has {n} drives",
+                encoder_offset.len()
+            )));
+        }
+        let noise = s.noise.unwrap_or(0.0);
+        if !(noise.is_finite() && noise >= 0.0) {
+            return Err(bad(format!("sensor.noise must be non-negative, got {noise}")));
+        }
+        Ok(Sensor {
+            counts: s.counts.unwrap_or(0),
+            noise,
+            velocity,
+            seed: s.seed.unwrap_or(1),
+            encoder_offset,
+        })
+    }
+
+    /// The `[[estimator]]` tables, each built once from the registry to check its options.
+    fn estimators(
+        &self,
+        model: &Arc<Robot>,
+        has_desired: bool,
+        estimation_every: u32,
+        counts: u64,
+    ) -> Result<Vec<EstimatorSpec>> {
+        let n = model.n_legs();
+        self.estimator
             .iter()
             .map(|e| {
                 let method = e.method;
@@ -430,7 +510,7 @@ impl ScenarioFile {
                         "estimator `{method}` needs a redundant robot, the model has {n} legs"
                     )));
                 }
-                if method.needs_desired() && desired.is_none() {
+                if method.needs_desired() && !has_desired {
                     return Err(bad(format!(
                         "the {method} estimator needs the desired trajectory (a `path`)"
                     )));
@@ -451,29 +531,12 @@ impl ScenarioFile {
                     .map_err(|x| bad(format!("estimator `{method}`: {x}")))?;
                 Ok(EstimatorSpec { method, options })
             })
-            .collect::<Result<Vec<_>>>()?;
-        let velocity = match s.velocity.unwrap_or(VelocityKind::Differenced) {
-            VelocityKind::Differenced => VelocitySource::Differenced,
-            VelocityKind::Measured => VelocitySource::Measured(s.velocity_noise.unwrap_or(0.0)),
-        };
-        let offsets = self.calibration.as_ref().map(|c| c.encoder_offset.clone()).unwrap_or_default();
-        let encoder_offset = if offsets.is_empty() { vec![0.0; n] } else { offsets };
-        if encoder_offset.len() != n {
-            return Err(bad(format!(
-                "calibration.encoder_offset has {} values, the robot has {n} drives",
-                encoder_offset.len()
-            )));
-        }
-        let noise = s.noise.unwrap_or(0.0);
-        if !(noise.is_finite() && noise >= 0.0) {
-            return Err(bad(format!("sensor.noise must be non-negative, got {noise}")));
-        }
-        let substeps = self.substeps.unwrap_or(10);
-        if substeps == 0 {
-            return Err(bad("substeps must be at least 1".into()));
-        }
-        let faults = self
-            .fault
+            .collect()
+    }
+
+    /// The `[[fault]]` tables.
+    fn faults(&self, n: usize) -> Result<Vec<Fault>> {
+        self.fault
             .iter()
             .map(|f| {
                 if f.drive == 0 || f.drive > n {
@@ -490,26 +553,7 @@ impl ScenarioFile {
                 }
                 Ok(Fault { drive: f.drive - 1, time: f.time, kind })
             })
-            .collect::<Result<Vec<_>>>()?;
-        let start = self
-            .start
-            .map(Pose::from)
-            .or_else(|| desired.as_ref().map(|p| p.sample(0).pose))
-            .unwrap_or(plant.home());
-        Ok(Scenario {
-            plant: Arc::new(plant),
-            model,
-            duration: self.duration,
-            ts: self.ts,
-            estimation_every,
-            start,
-            desired,
-            controller,
-            estimators,
-            sensor: Sensor { counts, noise, velocity, seed: s.seed.unwrap_or(1), encoder_offset },
-            substeps,
-            faults,
-        })
+            .collect()
     }
 }
 

@@ -219,6 +219,96 @@ struct Word<'a> {
     text: &'a str,
 }
 
+/// One block's words, sorted: the G codes (number, minor, text), the M codes, and the value and
+/// text of every other letter.
+struct Block<'a> {
+    words: Vec<Word<'a>>,
+    gs: Vec<(u32, u32, &'a str)>,
+    ms: Vec<(u32, &'a str)>,
+    val: [Option<Real>; 26],
+    texts: [&'a str; 26],
+}
+
+impl<'a> Block<'a> {
+    /// The words of one line, checked against the dialect; `None`: nothing to do.
+    fn read(text: &'a str) -> core::result::Result<Option<Self>, String> {
+        let Some(words) = lex(text)? else {
+            return Ok(None);
+        };
+        let mut gs: Vec<(u32, u32, &str)> = Vec::new();
+        let mut ms: Vec<(u32, &str)> = Vec::new();
+        let mut val: [Option<Real>; 26] = [None; 26];
+        let mut texts: [&str; 26] = [""; 26];
+        for w in &words {
+            match w.letter {
+                'N' => {}
+                'G' | 'M' => {
+                    let whole = w.value.trunc();
+                    let digits = w.text.chars().filter(char::is_ascii_digit).count();
+                    if w.value < 0.0 || digits > 5 {
+                        return Err(format!("the code number after {} is too long", w.letter));
+                    }
+                    let minor = ((w.value - whole) * 10.0).round() as u32;
+                    if w.letter == 'G' {
+                        gs.push((whole as u32, minor, w.text));
+                    } else {
+                        ms.push((whole as u32, w.text));
+                    }
+                }
+                l => {
+                    let k = (l as u8 - b'A') as usize;
+                    if val[k].is_some() {
+                        return Err(format!("`{}`: {l} is given twice in the block", w.text));
+                    }
+                    val[k] = Some(w.value);
+                    texts[k] = w.text;
+                }
+            }
+        }
+        for (k, v) in val.iter().enumerate() {
+            let letter = (b'A' + k as u8) as char;
+            if v.is_some() && !"XYZABCUVWIJKRFSTPQLHDE".contains(letter) {
+                return Err(format!("`{}`: the word {letter} is not part of the dialect", texts[k]));
+            }
+        }
+        if val[(b'E' - b'A') as usize].is_some() {
+            return Err(format!(
+                "`{}`: E (an extruder) cannot be followed: this reads milling and plotting programs",
+                texts[(b'E' - b'A') as usize]
+            ));
+        }
+        // Codes that cannot be followed, whatever else the block says.
+        for &(g, minor, t) in &gs {
+            let why = match (g, minor) {
+                (41 | 42, _) => {
+                    Some("cutter radius compensation cannot be followed (program the tool's centre path)")
+                }
+                (93, 0) => Some("inverse-time feed (G93) cannot be followed: only units per minute (G94)"),
+                (95, 0) => Some("feed per revolution (G95) cannot be followed: only units per minute (G94)"),
+                (73 | 76 | 81..=89, 0) => {
+                    Some("canned cycles cannot be followed (a planar robot has no drilling axis)")
+                }
+                (33 | 38 | 7 | 8 | 96 | 5, _) => Some("is not a code of the planar dialect"),
+                _ => None,
+            };
+            if let Some(why) = why {
+                return Err(format!("`{t}`: {why}"));
+            }
+        }
+        Ok(Some(Self { words, gs, ms, val, texts }))
+    }
+
+    /// The value of letter `c`, if the block gives it.
+    fn get(&self, c: char) -> Option<Real> {
+        self.val[(c as u8 - b'A') as usize]
+    }
+
+    /// The text of letter `c`'s word ("" if none).
+    fn text_of(&self, c: char) -> &'a str {
+        self.texts[(c as u8 - b'A') as usize]
+    }
+}
+
 /// The words of one line, or why it cannot be read. `None`: nothing to do (empty, a comment, a
 /// deleted block, `%`).
 fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
@@ -524,76 +614,31 @@ impl<'a> Segments<'a> {
 
     /// Interprets one block, in LinuxCNC's order of execution (overview, "G-code Order of
     /// Execution").
+    /// One block (line), in the order of RS274/NGC's execution (g-code.html#gcode:order): the
+    /// words read and checked, the settings and machine codes (2–10), the modal codes (11–19),
+    /// the non-modal group (20), the motion (21), then the stops.
     fn block(&mut self, text: &str, line: usize) -> core::result::Result<(), String> {
-        let Some(words) = lex(text)? else {
+        let Some(b) = Block::read(text)? else {
             return Ok(());
         };
-        let mut gs: Vec<(u32, u32, &str)> = Vec::new();
-        let mut ms: Vec<(u32, &str)> = Vec::new();
-        let mut val: [Option<Real>; 26] = [None; 26];
-        let mut texts: [&str; 26] = [""; 26];
-        for w in &words {
-            match w.letter {
-                'N' => {}
-                'G' | 'M' => {
-                    let whole = w.value.trunc();
-                    let digits = w.text.chars().filter(char::is_ascii_digit).count();
-                    if w.value < 0.0 || digits > 5 {
-                        return Err(format!("the code number after {} is too long", w.letter));
-                    }
-                    let minor = ((w.value - whole) * 10.0).round() as u32;
-                    if w.letter == 'G' {
-                        gs.push((whole as u32, minor, w.text));
-                    } else {
-                        ms.push((whole as u32, w.text));
-                    }
-                }
-                l => {
-                    let k = (l as u8 - b'A') as usize;
-                    if val[k].is_some() {
-                        return Err(format!("`{}`: {l} is given twice in the block", w.text));
-                    }
-                    val[k] = Some(w.value);
-                    texts[k] = w.text;
-                }
-            }
+        let stop_after = self.settings(&b, line)?;
+        let non_modal = self.modal_codes(&b, line)?;
+        if let Some(code) = non_modal
+            && self.non_modal(&b, code, line)?
+        {
+            return self.finish_block(stop_after, line);
         }
-        let get = |c: char| val[(c as u8 - b'A') as usize];
-        let text_of = |c: char| texts[(c as u8 - b'A') as usize];
-        for (k, v) in val.iter().enumerate() {
-            let letter = (b'A' + k as u8) as char;
-            if v.is_some() && !"XYZABCUVWIJKRFSTPQLHDE".contains(letter) {
-                return Err(format!("`{}`: the word {letter} is not part of the dialect", texts[k]));
-            }
-        }
-        if get('E').is_some() {
-            return Err(format!(
-                "`{}`: E (an extruder) cannot be followed: this reads milling and plotting programs",
-                text_of('E')
-            ));
-        }
-        // Codes that cannot be followed, whatever else the block says.
-        for &(g, minor, t) in &gs {
-            let why = match (g, minor) {
-                (41 | 42, _) => {
-                    Some("cutter radius compensation cannot be followed (program the tool's centre path)")
-                }
-                (93, 0) => Some("inverse-time feed (G93) cannot be followed: only units per minute (G94)"),
-                (95, 0) => Some("feed per revolution (G95) cannot be followed: only units per minute (G94)"),
-                (73 | 76 | 81..=89, 0) => {
-                    Some("canned cycles cannot be followed (a planar robot has no drilling axis)")
-                }
-                (33 | 38 | 7 | 8 | 96 | 5, _) => Some("is not a code of the planar dialect"),
-                _ => None,
-            };
-            if let Some(why) = why {
-                return Err(format!("`{t}`: {why}"));
-            }
-        }
+        self.motion_of(&b, line)?;
+        self.track_axes(&|c| b.get(c), line);
+        self.finish_block(stop_after, line)
+    }
+
+    /// F, S, T, H, D and the M codes; the program stop or end the block asks for.
+    fn settings(&mut self, b: &Block<'_>, line: usize) -> core::result::Result<Option<u32>, String> {
         // 2–10: feed mode, F, S, T, M6, spindle, coolant, overrides (m-code.html, g-code.html)
-        if let Some(f) = get('F') {
+        if let Some(f) = b.get('F') {
             if !(f > 0.0) {
-                return Err(format!("`{}`: the feed must be positive", text_of('F')));
+                return Err(format!("`{}`: the feed must be positive", b.text_of('F')));
             }
             let speed = f * self.units / 60.0; // units per minute (G94)
             if speed > self.opt.limits.speed {
@@ -604,20 +649,20 @@ impl<'a> Segments<'a> {
             }
             self.feed = Some(speed.min(self.opt.limits.speed));
         }
-        if get('S').is_some() {
+        if b.get('S').is_some() {
             self.ignore("S".into(), "spindle speed", line);
         }
-        if get('T').is_some() {
+        if b.get('T').is_some() {
             self.ignore("T".into(), "tool select", line);
         }
-        if get('H').is_some() && !gs.iter().any(|g| g.0 == 43) {
+        if b.get('H').is_some() && !b.gs.iter().any(|g| g.0 == 43) {
             self.ignore("H".into(), "tool length offset number", line);
         }
-        if get('D').is_some() {
+        if b.get('D').is_some() {
             self.ignore("D".into(), "cutter radius number", line);
         }
         let mut stop_after: Option<u32> = None;
-        for &(m, t) in &ms {
+        for &(m, t) in &b.ms {
             let what = match m {
                 0 | 1 => {
                     stop_after = Some(m);
@@ -643,9 +688,18 @@ impl<'a> Segments<'a> {
             };
             self.ignore(format!("M{m}"), what, line);
         }
+        Ok(stop_after)
+    }
+
+    /// The modal G codes; the non-modal code of the block, if any.
+    fn modal_codes<'b>(
+        &mut self,
+        b: &Block<'b>,
+        line: usize,
+    ) -> core::result::Result<Option<(u32, u32, &'b str)>, String> {
         // 11: dwell (g-code.html#gcode:g4)
         let mut non_modal: Option<(u32, u32, &str)> = None;
-        for &(g, minor, t) in &gs {
+        for &(g, minor, t) in &b.gs {
             match (g, minor) {
                 (0..=3, 0) => self.motion = Some(g),
                 (80, 0) => {
@@ -689,9 +743,10 @@ impl<'a> Segments<'a> {
                 (61, 0 | 1) => self.tolerance = Some(0.0),
                 (64, 0) => {
                     // g-code.html#gcode:g64: P the tolerance, Q the naive CAM detector
-                    self.tolerance = get('P').map(|p| p.abs() * self.units * self.opt.scale);
-                    self.naive = get('Q').map(|q| q.abs() * self.units * self.opt.scale).filter(|q| *q > 0.0);
-                    if get('P').is_none() {
+                    self.tolerance = b.get('P').map(|p| p.abs() * self.units * self.opt.scale);
+                    self.naive =
+                        b.get('Q').map(|q| q.abs() * self.units * self.opt.scale).filter(|q| *q > 0.0);
+                    if b.get('P').is_none() {
                         self.tolerance = None;
                     }
                 }
@@ -710,74 +765,85 @@ impl<'a> Segments<'a> {
                 }
             }
         }
-        let machine = gs.iter().any(|g| g.0 == 53 && g.1 == 0);
-        let axes_given = "XYCZABUVW".chars().any(|c| get(c).is_some());
-        // 20: home, coordinate data, offsets (the non-modal group)
-        if let Some((g, _, t)) = non_modal {
-            match g {
-                4 => {
-                    // G4 P: dwell P seconds
-                    let p = get('P').ok_or_else(|| format!("`{t}`: a dwell needs P (seconds)"))?;
-                    if !(p >= 0.0) {
-                        return Err(format!("`{t}`: the dwell P must not be negative"));
-                    }
-                    self.push_dwell(p, line);
+        Ok(non_modal)
+    }
+
+    /// The non-modal group (G4, G10, G28/G30, G92); whether it was the whole block.
+    fn non_modal(
+        &mut self,
+        b: &Block<'_>,
+        code: (u32, u32, &str),
+        line: usize,
+    ) -> core::result::Result<bool, String> {
+        let (g, _, t) = code;
+        let axes_given = "XYCZABUVW".chars().any(|c| b.get(c).is_some());
+        // 20: home, coordinate data, offsets
+        match g {
+            4 => {
+                // G4 P: dwell P seconds
+                let p = b.get('P').ok_or_else(|| format!("`{t}`: a dwell needs P (seconds)"))?;
+                if !(p >= 0.0) {
+                    return Err(format!("`{t}`: the dwell P must not be negative"));
                 }
-                10 => self.g10(&get, t, line)?,
-                28 | 30 => {
-                    // g-code.html#gcode:g28-g28.1: to the intermediate point of the given axes,
-                    // then home for those axes (all of them if none is given)
-                    let xy_given = get('X').is_some() || get('Y').is_some();
-                    if xy_given {
-                        let mid = self.target(get('X'), get('Y'), false);
-                        self.push_line(mid, self.psi, Motion::Rapid, self.opt.limits.speed, line, t)?;
-                    }
-                    self.track_axes(&get, line);
-                    if xy_given || !axes_given {
-                        let home = (self.opt.home.xy() - self.opt.origin) / self.opt.scale;
-                        let psi = if get('C').is_some() || !axes_given { self.opt.home.z } else { self.psi };
-                        self.push_line(home, psi, Motion::Rapid, self.opt.limits.speed, line, t)?;
-                    }
-                    return self.finish_block(stop_after, line);
-                }
-                92 => {
-                    // G92: the current point gets the given coordinates
-                    let cur = self.pos - self.offsets[self.coord];
-                    if let Some(x) = get('X') {
-                        self.g92.x = cur.x - x * self.units;
-                    }
-                    if let Some(y) = get('Y') {
-                        self.g92.y = cur.y - y * self.units;
-                    }
-                    self.g92_saved = self.g92;
-                    return self.finish_block(stop_after, line);
-                }
-                _ => {}
+                self.push_dwell(p, line);
             }
-            if g == 10 {
-                return self.finish_block(stop_after, line);
+            10 => self.g10(&|c| b.get(c), t, line)?,
+            28 | 30 => {
+                // g-code.html#gcode:g28-g28.1: to the intermediate point of the given axes,
+                // then home for those axes (all of them if none is given)
+                let xy_given = b.get('X').is_some() || b.get('Y').is_some();
+                if xy_given {
+                    let mid = self.target(b.get('X'), b.get('Y'), false);
+                    self.push_line(mid, self.psi, Motion::Rapid, self.opt.limits.speed, line, t)?;
+                }
+                self.track_axes(&|c| b.get(c), line);
+                if xy_given || !axes_given {
+                    let home = (self.opt.home.xy() - self.opt.origin) / self.opt.scale;
+                    let psi = if b.get('C').is_some() || !axes_given { self.opt.home.z } else { self.psi };
+                    self.push_line(home, psi, Motion::Rapid, self.opt.limits.speed, line, t)?;
+                }
+                return Ok(true);
             }
+            92 => {
+                // G92: the current point gets the given coordinates
+                let cur = self.pos - self.offsets[self.coord];
+                if let Some(x) = b.get('X') {
+                    self.g92.x = cur.x - x * self.units;
+                }
+                if let Some(y) = b.get('Y') {
+                    self.g92.y = cur.y - y * self.units;
+                }
+                self.g92_saved = self.g92;
+                return Ok(true);
+            }
+            _ => {}
         }
+        Ok(g == 10)
+    }
+
+    /// The motion of the block (G0–G3 with the axes it gives).
+    fn motion_of(&mut self, b: &Block<'_>, line: usize) -> core::result::Result<(), String> {
+        let machine = b.gs.iter().any(|g| g.0 == 53 && g.1 == 0);
         // 21: motion
-        let arc_words = get('I').is_some() || get('J').is_some() || get('R').is_some();
-        let plane_axes = get('X').is_some() || get('Y').is_some() || get('C').is_some();
+        let arc_words = b.get('I').is_some() || b.get('J').is_some() || b.get('R').is_some();
+        let plane_axes = b.get('X').is_some() || b.get('Y').is_some() || b.get('C').is_some();
         if plane_axes || arc_words {
             let Some(mode) = self.motion else {
                 return Err(format!(
                     "`{}`: coordinates without a motion mode (G0, G1, G2 or G3)",
-                    words.iter().find(|w| "XYCIJR".contains(w.letter)).map_or("", |w| w.text)
+                    b.words.iter().find(|w| "XYCIJR".contains(w.letter)).map_or("", |w| w.text)
                 ));
             };
             if machine && !self.absolute {
                 return Err("`G53`: machine coordinates need absolute distances (G90)".into());
             }
-            let end = self.target(get('X'), get('Y'), machine);
-            let psi_end = match get('C') {
+            let end = self.target(b.get('X'), b.get('Y'), machine);
+            let psi_end = match b.get('C') {
                 None => self.psi,
                 Some(deg) if self.absolute => deg.to_radians(),
                 Some(deg) => self.psi + deg.to_radians(),
             };
-            let mode_text = gs.iter().find(|g| g.0 <= 3).map_or(format!("G{mode}"), |g| g.2.to_string());
+            let mode_text = b.gs.iter().find(|g| g.0 <= 3).map_or(format!("G{mode}"), |g| g.2.to_string());
             match mode {
                 0 | 1 => {
                     if arc_words {
@@ -803,12 +869,11 @@ impl<'a> Segments<'a> {
                     }
                     let speed =
                         self.feed.ok_or_else(|| format!("`{mode_text}`: G{mode} without a feed rate F"))?;
-                    self.push_arc(end, psi_end, mode == 3, &get, speed, line, &mode_text)?;
+                    self.push_arc(end, psi_end, mode == 3, &|c| b.get(c), speed, line, &mode_text)?;
                 }
             }
         }
-        self.track_axes(&get, line);
-        self.finish_block(stop_after, line)
+        Ok(())
     }
 
     fn finish_block(&mut self, stop_after: Option<u32>, line: usize) -> core::result::Result<(), String> {
