@@ -2,7 +2,8 @@
 //! Run with `cargo run --example 03_plan`.
 
 use parakin::Robot;
-use parakin::trajectory::{Plan, RobotCheck, check_robot, demo_path};
+use parakin::checks::{RobotCheck, check_robot};
+use parakin::trajectory::{Plan, demo_path};
 
 fn main() -> Result<(), parakin::Error> {
     let path = demo_path();

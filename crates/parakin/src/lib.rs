@@ -34,6 +34,8 @@
 //! - [`trajectory`]: paths (lines, arcs, spirals, Ferguson cubics, Bézier curves, B-splines,
 //!   G-code), the paper's time law (eqs. 4–14), the look-ahead feed planner and its streaming form.
 //! - [`dynamics`]: the multibody model of eqs. (1)–(3): forward and inverse dynamics, RK4.
+//! - [`checks`]: a planned trajectory against a robot (reach, conditioning, drive speeds and
+//!   accelerations).
 //! - [`simulation`]: closed-loop path control of a miscalibrated plant with sensor effects and
 //!   injected faults, reported sample by sample to a [`simulation::Sink`].
 //!
@@ -124,6 +126,9 @@ extern crate alloc;
 mod named;
 mod prelude;
 
+#[cfg(feature = "std")]
+#[cfg_attr(docsrs, doc(cfg(feature = "std")))]
+pub mod checks;
 #[cfg(feature = "std")]
 #[cfg_attr(docsrs, doc(cfg(feature = "std")))]
 pub mod control;

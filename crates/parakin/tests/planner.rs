@@ -9,6 +9,7 @@ use std::f64::consts::{PI, TAU};
 use common::{Rng, SegmentKind, random_segment};
 use nalgebra::Vector2;
 use parakin::Robot;
+use parakin::checks::{RobotCheck, check_robot};
 use parakin::trajectory::*;
 use proptest::prelude::*;
 

@@ -8,6 +8,7 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use common::{Rng, SegmentKind, random_segment};
 use nalgebra::Vector2;
+use parakin::checks::{RobotCheck, check_robot};
 use parakin::math::cross;
 use parakin::trajectory::gcode::{GcodeOptions, parse};
 use parakin::trajectory::time_law::{Profile, paper_time, samples_for};

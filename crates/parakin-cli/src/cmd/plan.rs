@@ -7,11 +7,11 @@
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
+use parakin::checks::{RobotCheck, RobotChecker};
 use parakin::math::Vector2;
 use parakin::trajectory::gcode::{GcodeOptions, Segments, check, parse};
 use parakin::trajectory::{
-    Limits, PathSpec, PlanOptions, PlanStream, PlanSummary, RobotCheck, RobotChecker, TrajectorySample,
-    demo_path,
+    Limits, PathSpec, PlanOptions, PlanStream, PlanSummary, TrajectorySample, demo_path,
 };
 use parakin::{Pose, Robot};
 
@@ -228,8 +228,8 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
     robot: Option<&Robot>,
     path_name: &str,
 ) -> Result<()> {
-    let mut checker =
-        robot.map(|r| RobotChecker::new(r, args.ts, RobotCheck { max_condition: args.max_condition }));
+    let mut checker = robot
+        .map(|r| RobotChecker::new(r.clone(), args.ts, RobotCheck { max_condition: args.max_condition }));
     let mut peaks = Peaks::default();
     let mut count: u64 = 0;
     let mut summary = PlanSummary::default();
@@ -267,7 +267,7 @@ fn report(
     peaks: &Peaks,
     count: u64,
     robot: Option<&Robot>,
-    checker: Option<&RobotChecker<'_>>,
+    checker: Option<&RobotChecker>,
 ) {
     let p = peaks.0;
     eprintln!(

@@ -1,15 +1,13 @@
 //! Trajectory planning (the paper's §3): paths of lines, arcs, spirals, Ferguson cubics, Bézier
 //! curves and B-splines, time-parameterised by the acceleration polynomial (eqs. 4–14) and sampled
-//! at t = k Ts (eq. 15); G-code as an input; checks of a planned path against a robot.
+//! at t = k Ts (eq. 15); G-code as an input.
 //!
 //! Entry points: [`PathSpec::from_toml_str`] (docs/planning.md#the-path-file) or [`gcode::parse`] give a [`PathSpec`];
-//! [`Plan::new`] plans it; [`Plan::samples`] samples it; [`check_robot`] checks the samples
+//! [`Plan::new`] plans it; [`Plan::samples`] samples it; [`crate::checks::check_robot`] checks the samples
 //! against a robot; [`demo_path`] is the paper's Fig. 7 path.
 
 #[cfg(feature = "std")]
 mod blend;
-#[cfg(feature = "std")]
-mod checks;
 #[cfg(feature = "std")]
 mod cubic;
 #[cfg(feature = "std")]
@@ -32,8 +30,6 @@ pub mod time_law;
 // (gcode and time_law stay namespaces of their own).
 #[cfg(feature = "std")]
 pub use blend::{Blend, BlendCurve, Quintic, corner_blend};
-#[cfg(feature = "std")]
-pub use checks::{RobotCheck, RobotChecker, RobotReport, check_robot};
 #[cfg(feature = "std")]
 pub use cubic::{Cubic, CubicPath, Piece, PolyPath};
 #[cfg(feature = "std")]

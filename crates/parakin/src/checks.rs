@@ -1,12 +1,15 @@
-//! Checks of a planned trajectory against a robot: every sample reachable, none closer to a
+//! Checks of a planned trajectory against a robot (robot-aware, so outside `trajectory`, which
+//! plans paths without knowing the robot but for its optional drive limits): every sample reachable, none closer to a
 //! singularity than a condition-number limit, and the drive speeds q1' = J1 x' and accelerations
 //! q1'' = J1 x'' + J1' x' (eq. 23) that it asks for.
 
-use super::planner::TrajectorySample;
+use std::sync::Arc;
+
 use crate::error::{Error, Result};
 use crate::kinematics::{conditioning, jacobian_row, leg_ik, leg_rate};
 use crate::math::Real;
 use crate::model::Robot;
+use crate::trajectory::TrajectorySample;
 
 /// What to check.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,17 +38,18 @@ pub struct RobotReport {
 
 /// Checks samples one at a time (a streaming trajectory), gathering the report.
 #[derive(Debug, Clone)]
-pub struct RobotChecker<'r> {
-    robot: &'r Robot,
+pub struct RobotChecker {
+    robot: Arc<Robot>,
     check: RobotCheck,
     ts: Real,
     report: RobotReport,
 }
 
-impl<'r> RobotChecker<'r> {
+impl RobotChecker {
     /// A checker of `robot`'s samples at period `ts`.
     #[must_use]
-    pub fn new(robot: &'r Robot, ts: Real, check: RobotCheck) -> Self {
+    pub fn new(robot: impl Into<Arc<Robot>>, ts: Real, check: RobotCheck) -> Self {
+        let robot: Arc<Robot> = robot.into();
         let n = robot.n_legs();
         Self {
             robot,
@@ -61,7 +65,7 @@ impl<'r> RobotChecker<'r> {
 
     /// Checks one sample; an error names its time, sample, segment and leg.
     pub fn check(&mut self, s: &TrajectorySample) -> Result<()> {
-        let robot = self.robot;
+        let robot = &*self.robot;
         let at = |e: Error| Error::Sample {
             t: s.t,
             sample: (s.t / self.ts).round() as u64,
@@ -104,7 +108,7 @@ pub fn check_robot(
     ts: Real,
     check: &RobotCheck,
 ) -> Result<RobotReport> {
-    let mut checker = RobotChecker::new(robot, ts, *check);
+    let mut checker = RobotChecker::new(robot.clone(), ts, *check);
     for s in samples {
         checker.check(s)?;
     }
