@@ -179,6 +179,9 @@ pub enum Error {
         /// The known names.
         expected: &'static str,
     },
+    /// A closed-loop simulation without a desired path.
+    #[error("a closed-loop controller needs a path")]
+    NoPath,
     /// The plant's state became NaN or infinite in a simulation.
     #[error("the plant's state is no longer finite (unstable control?)")]
     UnstablePlant,
@@ -190,6 +193,31 @@ pub enum Error {
         /// Why.
         message: String,
     },
+    /// A path geometry that cannot be built (with its numbers).
+    #[error("{0}")]
+    Geometry(GeometryError),
+    /// Eq. (6) gives no duration for a distance with these end speeds.
+    #[error(
+        "eq. (6) gives no time for a distance of {distance} with end speeds {v_start} and {v_end}: \
+         the speeds must be non-zero in the direction of motion (a rest-to-rest segment must give a feed `speed`)"
+    )]
+    NoTime {
+        /// The distance \[m\].
+        distance: f64,
+        /// The start speed \[m/s\].
+        v_start: f64,
+        /// The end speed \[m/s\].
+        v_end: f64,
+    },
+    /// A G-code placement that is not usable.
+    #[error("--scale must be positive, got {scale}")]
+    Scale {
+        /// The scale given.
+        scale: f64,
+    },
+    /// A platform whose joints all coincide with its reference point E.
+    #[error("all platform joints coincide with E: the platform's orientation psi is not determined")]
+    DegeneratePlatform,
     /// An option that is invalid for another reason, said in words.
     #[error("{0}")]
     InvalidOption(String),
@@ -230,6 +258,57 @@ pub enum Error {
         /// The configured limit.
         limit: f64,
     },
+}
+
+/// Why a path geometry cannot be built.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum GeometryError {
+    /// A spiral or arc sweeping no positive angle \[rad\].
+    Sweep(f64),
+    /// A negative end radius \[m\].
+    EndRadius(f64),
+    /// A spiral from radius 0 to radius 0.
+    NoLength,
+    /// An arc whose centre is its start point.
+    CentreAtStart,
+    /// An arc whose end is not on the start's circle: start radius, end radius, tolerance \[m\].
+    NotOnCircle {
+        /// |start - centre| \[m\].
+        start: f64,
+        /// |end - centre| \[m\].
+        end: f64,
+        /// The tolerance \[m\].
+        tolerance: f64,
+    },
+    /// A B-spline without points.
+    NoPoints,
+    /// A negative or non-finite smoothing distance \[m\].
+    Smoothing(f64),
+    /// A B-spline with two consecutive equal points.
+    RepeatedPoint,
+}
+
+impl core::fmt::Display for GeometryError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            GeometryError::Sweep(sweep) => {
+                write!(f, "a spiral or arc must sweep a positive angle, got {sweep} rad")
+            }
+            GeometryError::EndRadius(r) => write!(f, "end radius must be non-negative, got {r} m"),
+            GeometryError::NoLength => f.write_str("a spiral with zero start and end radius has no length"),
+            GeometryError::CentreAtStart => f.write_str("an arc's centre must not be its start point"),
+            GeometryError::NotOnCircle { start, end, tolerance } => write!(
+                f,
+                "the arc's end is {end:.9} m from the centre but its start is {start:.9} m: not on one circle (tolerance {tolerance} m)"
+            ),
+            GeometryError::NoPoints => f.write_str("a bspline needs at least one point"),
+            GeometryError::Smoothing(s) => {
+                write!(f, "smoothing must be a non-negative distance [m], got {s}")
+            }
+            GeometryError::RepeatedPoint => f.write_str("a bspline has two consecutive equal points"),
+        }
+    }
 }
 
 /// A number for a message, without float noise: 12 significant digits at most

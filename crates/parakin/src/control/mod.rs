@@ -188,14 +188,15 @@ impl Control for ComputedTorque {
         let xhd = match pose_velocity(robot, &xh, input.dq) {
             Ok(v) => v,
             Err(PinvError::Unreachable { leg }) => {
-                // the full reason, with the leg's numbers (an error path: it may allocate)
+                // the full reason, with the leg's numbers
                 leg_ik(robot, leg - 1, &xh)?;
-                return Err(Error::InvalidOption(format!("leg {leg} cannot reach the estimate")));
+                return Err(Error::SerialSingular { leg });
             }
             Err(PinvError::Singular) => {
-                return Err(Error::InvalidOption(
-                    "J1 is singular at the estimate: no velocity estimate".into(),
-                ));
+                return Err(Error::SingularSystem {
+                    what: "J1 at the estimate",
+                    consequence: ": no velocity estimate",
+                });
             }
         };
         let mut e = d.pose - xh;

@@ -112,7 +112,10 @@ impl Dynamics {
         for k in 0..6 * n {
             b[dim + k] = -gamma[k];
         }
-        let sol = a.svd(true, true).solve(&b, 1e-13).map_err(|e| Error::InvalidOption(e.to_string()))?;
+        let sol = a
+            .svd(true, true)
+            .solve(&b, 1e-13)
+            .map_err(|_| Error::SingularSystem { what: "the DAE's system (eq. 1)", consequence: "" })?;
         Ok((sol.rows(0, dim).into_owned(), sol.rows(dim, 6 * n).into_owned()))
     }
 }

@@ -268,10 +268,7 @@ impl Robot {
         // translation columns: the platform radius, max |b_i| (see `kinematics::singularity`).
         let characteristic_length = legs.iter().map(|l| l.platform.norm()).fold(0.0, Real::max);
         if characteristic_length <= 1e-9 {
-            return Err(Error::InvalidOption(
-                "all platform joints coincide with E: the platform's orientation psi is not determined"
-                    .to_string(),
-            ));
+            return Err(Error::DegeneratePlatform);
         }
         let robot = Self { name: name.into(), gravity, legs, platform, home, characteristic_length };
         let (s, c) = home.z.sin_cos();

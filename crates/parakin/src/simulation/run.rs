@@ -202,12 +202,13 @@ impl Simulation {
                 }
             })
             .collect();
-        let angle_noise =
-            Normal::new(0.0, sc.sensor.noise.max(0.0)).map_err(|e| Error::InvalidOption(e.to_string()))?;
+        let angle_noise = Normal::new(0.0, sc.sensor.noise.max(0.0))
+            .map_err(|_| Error::NonFiniteInput { what: "sensor.noise" })?;
         let vel_noise = match sc.sensor.velocity {
-            VelocitySource::Measured(s) => {
-                Some(Normal::new(0.0, s.max(0.0)).map_err(|e| Error::InvalidOption(e.to_string()))?)
-            }
+            VelocitySource::Measured(s) => Some(
+                Normal::new(0.0, s.max(0.0))
+                    .map_err(|_| Error::NonFiniteInput { what: "sensor.velocity_noise" })?,
+            ),
             VelocitySource::Differenced => None,
         };
         let m = estimators.len();
@@ -367,7 +368,7 @@ impl Simulation {
             }
             Controller::Pd { .. } | Controller::ComputedTorque { .. } => {
                 let (Some(controller), Some(d)) = (self.controller.as_mut(), desired.as_ref()) else {
-                    return Err(at(Error::InvalidOption("a closed-loop controller needs a path".into())));
+                    return Err(at(Error::NoPath));
                 };
                 if k == 0 {
                     controller.reset();

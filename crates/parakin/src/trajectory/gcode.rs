@@ -496,7 +496,7 @@ impl<'a> Segments<'a> {
     pub fn new(src: &'a str, options: GcodeOptions) -> Result<Self> {
         options.limits.validate()?;
         if !(options.scale.is_finite() && options.scale > 0.0) {
-            return Err(Error::InvalidOption(format!("--scale must be positive, got {}", options.scale)));
+            return Err(Error::Scale { scale: options.scale });
         }
         if !options
             .origin
@@ -505,7 +505,7 @@ impl<'a> Segments<'a> {
             .chain(options.home.iter())
             .all(|v| v.is_finite())
         {
-            return Err(Error::InvalidOption("the origin and the start pose must be finite".into()));
+            return Err(Error::NonFiniteInput { what: "the origin or the start pose" });
         }
         Ok(Self {
             lines: src.lines().enumerate(),

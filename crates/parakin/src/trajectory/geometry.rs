@@ -8,7 +8,7 @@ use super::blend::BlendCurve;
 use super::cubic::CubicPath;
 use super::frame::Frame;
 use super::quadrature::composite;
-use crate::error::{Error, Result};
+use crate::error::{Error, GeometryError, Result};
 use crate::math::{Real, Vector2, cross, perp};
 
 /// A straight line.
@@ -60,19 +60,17 @@ impl Spiral {
         start_angle: Real,
     ) -> Result<Self> {
         if !(sweep.is_finite() && sweep > 0.0) {
-            return Err(Error::InvalidOption(format!(
-                "a spiral or arc must sweep a positive angle, got {sweep} rad"
-            )));
+            return Err(Error::Geometry(GeometryError::Sweep(sweep)));
         }
         if !(end_radius.is_finite() && end_radius >= 0.0) {
-            return Err(Error::InvalidOption(format!("end radius must be non-negative, got {end_radius} m")));
+            return Err(Error::Geometry(GeometryError::EndRadius(end_radius)));
         }
         let d = start - center;
         let r0 = d.norm();
         let theta0 = if r0 > 1e-12 { d.y.atan2(d.x) } else { start_angle };
         let b = (end_radius - r0) / sweep;
         if r0 <= 1e-12 && end_radius <= 1e-12 {
-            return Err(Error::InvalidOption("a spiral with zero start and end radius has no length".into()));
+            return Err(Error::Geometry(GeometryError::NoLength));
         }
         let mut s = Self { center, r0, b, theta0, sweep, sense: if ccw { 1.0 } else { -1.0 }, length: 0.0 };
         s.length = s.length_to(sweep);
@@ -91,12 +89,10 @@ impl Spiral {
     ) -> Result<Self> {
         let (r0, r1) = ((start - center).norm(), (end - center).norm());
         if r0 <= 1e-12 {
-            return Err(Error::InvalidOption("an arc's centre must not be its start point".into()));
+            return Err(Error::Geometry(GeometryError::CentreAtStart));
         }
         if (r0 - r1).abs() > tolerance {
-            return Err(Error::InvalidOption(format!(
-                "the arc's end is {r1:.9} m from the centre but its start is {r0:.9} m: not on one circle (tolerance {tolerance} m)"
-            )));
+            return Err(Error::Geometry(GeometryError::NotOnCircle { start: r0, end: r1, tolerance }));
         }
         let (a0, a1) =
             ((start - center).y.atan2((start - center).x), (end - center).y.atan2((end - center).x));

@@ -15,7 +15,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::cubic::{Cubic, CubicPath, Piece as _};
-use crate::error::{Error, Result};
+use crate::error::{Error, GeometryError, Result};
 use crate::math::{Real, Vector2};
 
 /// Values g and second derivatives gamma at the knots.
@@ -91,12 +91,10 @@ fn rms(g: &[Vector2<Real>], y: &[Vector2<Real>]) -> Real {
 /// distance in metres) the points `points`.
 pub fn bspline(start: Vector2<Real>, points: &[Vector2<Real>], smoothing: Real) -> Result<CubicPath> {
     if points.is_empty() {
-        return Err(Error::InvalidOption("a bspline needs at least one point".into()));
+        return Err(Error::Geometry(GeometryError::NoPoints));
     }
     if !(smoothing.is_finite() && smoothing >= 0.0) {
-        return Err(Error::InvalidOption(format!(
-            "smoothing must be a non-negative distance [m], got {smoothing}"
-        )));
+        return Err(Error::Geometry(GeometryError::Smoothing(smoothing)));
     }
     let mut y = vec![start];
     y.extend_from_slice(points);
@@ -104,7 +102,7 @@ pub fn bspline(start: Vector2<Real>, points: &[Vector2<Real>], smoothing: Real) 
     for w in y.windows(2) {
         let d = (w[1] - w[0]).norm();
         if d <= 1e-12 {
-            return Err(Error::InvalidOption("a bspline has two consecutive equal points".into()));
+            return Err(Error::Geometry(GeometryError::RepeatedPoint));
         }
         t.push(t.last().copied().unwrap_or(0.0) + d);
     }

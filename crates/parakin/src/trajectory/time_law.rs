@@ -127,10 +127,7 @@ pub fn paper_time(distance: Real, v_start: Real, v_end: Real) -> Result<Real> {
     }
     let t = 2.0 * distance / sum;
     if sum == 0.0 || !t.is_finite() || t <= 0.0 {
-        return Err(Error::InvalidOption(format!(
-            "eq. (6) gives no time for a distance of {distance} with end speeds {v_start} and {v_end}: \
-             the speeds must be non-zero in the direction of motion (a rest-to-rest segment must give a feed `speed`)"
-        )));
+        return Err(Error::NoTime { distance, v_start, v_end });
     }
     Ok(t)
 }
