@@ -146,25 +146,25 @@ pub struct FkArgs {
     #[arg(long, allow_hyphen_values = true, value_parser = start_pose)]
     pub start: Option<parakin::Pose>,
     /// Newton: stop when |dZ| <= epsilon [m, rad].
-    #[arg(long, default_value_t = 1e-12)]
+    #[arg(long, default_value_t = parakin::direct::NewtonOptions::default().epsilon)]
     pub epsilon: f64,
     /// Newton: most steps per sample.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = parakin::direct::NewtonOptions::default().max_iterations)]
     pub max_iterations: u32,
     /// Feedback: remove the one-sample lead of eq. (35) (compare with the previous sample).
     #[arg(long)]
     pub compensate_lead: bool,
     /// A drive moving more than this between samples is flagged as a jump and not used [rad].
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = parakin::direct::MethodOptions::default().max_drive_step)]
     pub max_drive_step: f64,
     /// Condition number of J1 above which a sample's status says `near-singular` (see `condition`).
     #[arg(long, default_value_t = 1000.0)]
     pub max_condition: f64,
     /// newton-fdi: encoder counts per revolution (its threshold's resolution term; 0: ideal).
-    #[arg(long, default_value_t = 65536)]
+    #[arg(long, default_value_t = parakin::direct::MethodOptions::default().counts)]
     pub counts: u64,
     /// newton-fdi: calibration tolerance [m] (its threshold's calibration term).
-    #[arg(long, default_value_t = 5e-4)]
+    #[arg(long, default_value_t = parakin::direct::MethodOptions::default().calibration_tolerance)]
     pub calibration_tolerance: f64,
 }
 
@@ -190,22 +190,22 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub scale: f64,
     /// Largest allowed condition number of the scaled J1 along the path.
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = parakin::checks::RobotCheck::default().max_condition)]
     pub max_condition: f64,
     /// Stop where the curvature jumps, removing the jumps of the normal acceleration (costs time).
     #[arg(long)]
     pub stop_at_curvature_jumps: bool,
     /// G-code limits: path speed [m/s] (G0 moves at it).
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = parakin::trajectory::Limits::default().speed)]
     pub speed: f64,
     /// G-code limits: tangential and centripetal acceleration [m/s^2].
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = parakin::trajectory::Limits::default().accel)]
     pub accel: f64,
     /// G-code limits: angular speed [rad/s].
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = parakin::trajectory::Limits::default().omega)]
     pub omega: f64,
     /// G-code limits: angular acceleration [rad/s^2].
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = parakin::trajectory::Limits::default().alpha)]
     pub alpha: f64,
     /// Corner tolerance [m]: how far the path may leave a corner so as not to stop there (a
     /// curvature-continuous blend); 0 = exact stop at every corner. Overrides a path file's.
