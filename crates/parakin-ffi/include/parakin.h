@@ -55,6 +55,12 @@ typedef enum ParakinStatus {
 } ParakinStatus;
 
 /*
+ An opaque path controller (PD in drive space or computed torque) with the robot's torque
+ limits: the library's `control` layer, the same code `parakin simulate` and `parakin rt` run.
+ */
+typedef struct ParakinController ParakinController;
+
+/*
  An opaque estimator of any method; it shares the robot (an `Arc`), so the robot handle may be
  freed first.
  */
@@ -210,6 +216,71 @@ enum ParakinStatus parakin_estimator_step(struct ParakinEstimator *est,
  `est` must come from a `parakin_*_create` function and not be used afterwards.
  */
 void parakin_estimator_free(struct ParakinEstimator *est);
+
+/*
+ PD control in drive space: u = kp (q1d - q1M) + kd (q1d' - q1M'), with q1d = f1(x_d) (eq. 22)
+ and q1d' = J1(x_d) x_d' (eq. 23) on the robot's model.
+
+ # Safety
+ `robot` valid; `out` a valid pointer to a handle.
+ */
+enum ParakinStatus parakin_pd_create(const struct ParakinRobot *robot,
+                                     double kp,
+                                     double kd,
+                                     struct ParakinController **out);
+
+/*
+ Computed torque on a pose estimate: x'' = x_d'' + kd (x_d' - x^') + kp (x_d - x^), with
+ x^' = J1^+(x^) q1M' (eq. 25) and u from the inverse dynamics (eq. 2); `preload` > 0 adds an
+ internal preload of the redundant drives along the null space of J1^T \[N m\] (0: the
+ minimum-norm torques).
+
+ # Safety
+ `robot` valid; `out` a valid pointer to a handle.
+ */
+enum ParakinStatus parakin_computed_torque_create(const struct ParakinRobot *robot,
+                                                  double kp,
+                                                  double kd,
+                                                  double preload,
+                                                  struct ParakinController **out);
+
+/*
+ Forgets the run so far (call before the first period).
+
+ # Safety
+ `c` valid.
+ */
+enum ParakinStatus parakin_controller_reset(struct ParakinController *c);
+
+/*
+ One control period: the measured drive angles `q` (n) and velocities `dq` (n), the desired
+ pose `desired` (3), its velocity and acceleration (3 each, or null for rest), and the pose
+ estimate `estimate` (3; used by computed torque, null for PD) give the torques `u_out` (n),
+ clamped at the robot's torque limits; `saturated` (null or writable) receives how many drives
+ were clamped. Allocates nothing.
+
+ # Safety
+ `c` valid; `q`, `dq` n readable doubles; `desired` 3 readable; `desired_velocity`,
+ `desired_acceleration`, `estimate` null or 3 readable; `u_out` n writable; `saturated` null or
+ writable.
+ */
+enum ParakinStatus parakin_controller_step(struct ParakinController *c,
+                                           const double *q,
+                                           const double *dq,
+                                           const double *desired,
+                                           const double *desired_velocity,
+                                           const double *desired_acceleration,
+                                           const double *estimate,
+                                           double *u_out,
+                                           uint32_t *saturated);
+
+/*
+ Frees a controller (null is ignored).
+
+ # Safety
+ `c` must come from a `parakin_*_create` controller function and not be used afterwards.
+ */
+void parakin_controller_free(struct ParakinController *c);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -1,7 +1,8 @@
 //! A stable C ABI for controllers: robots (built-in or from a robot file), inverse kinematics,
 //! J1, Newton's method, and every direct-kinematics method of the library's registry
 //! (`parakin_estimator_create` by name; the feedback (eq. 35) and feedforward (eq. 26) estimators
-//! also with their own options) as create/step/free. Every function returns a [`ParakinStatus`] code (0 = ok); the message of the
+//! also with their own options), and the path controllers of the library's `control` layer (PD,
+//! computed torque, with the torque limits) as create/step/free. Every function returns a [`ParakinStatus`] code (0 = ok); the message of the
 //! last error on the calling thread is [`parakin_last_error`]. No panic crosses the boundary:
 //! every entry point catches unwinding and reports [`ParakinStatus::Panic`].
 //!
@@ -11,12 +12,13 @@
 use std::cell::RefCell;
 use std::ffi::{CStr, CString, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-
 use std::sync::Arc;
 
+use parakin::control::{ComputedTorque, Control, ControlInput, Desired, Pd, Saturation};
 use parakin::direct::{
     DirectKinematics, Estimator, Gain, Method, MethodOptions, Newton, NewtonOptions, Sample, Status,
 };
+use parakin::dynamics::Distribution;
 use parakin::kinematics::{inverse_kinematics_into, jacobian_into};
 use parakin::math::Vector3;
 use parakin::{Error, Pose, Robot};
@@ -477,4 +479,194 @@ pub unsafe extern "C" fn parakin_estimator_free(est: *mut ParakinEstimator) {
     }
     // SAFETY: created by Box::into_raw in make_estimator; the caller gives up the handle.
     drop(unsafe { Box::from_raw(est) });
+}
+
+/// An opaque path controller (PD in drive space or computed torque) with the robot's torque
+/// limits: the library's `control` layer, the same code `parakin simulate` and `parakin rt` run.
+pub struct ParakinController {
+    controller: Box<dyn Control + Send>,
+    saturation: Saturation,
+    n: usize,
+}
+
+impl std::fmt::Debug for ParakinController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ParakinController")
+            .field("kind", &self.controller.name())
+            .field("legs", &self.n)
+            .finish()
+    }
+}
+
+fn put_controller(
+    r: &ParakinRobot,
+    controller: Box<dyn Control + Send>,
+    out: *mut *mut ParakinController,
+) -> ParakinStatus {
+    let c = ParakinController { controller, saturation: Saturation::new(&r.robot), n: r.robot.n_legs() };
+    // SAFETY: `out` checked non-null by the caller of this helper.
+    unsafe { *out = Box::into_raw(Box::new(c)) };
+    ParakinStatus::Ok
+}
+
+/// PD control in drive space: u = kp (q1d - q1M) + kd (q1d' - q1M'), with q1d = f1(x_d) (eq. 22)
+/// and q1d' = J1(x_d) x_d' (eq. 23) on the robot's model.
+///
+/// # Safety
+/// `robot` valid; `out` a valid pointer to a handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_pd_create(
+    robot: *const ParakinRobot,
+    kp: f64,
+    kd: f64,
+    out: *mut *mut ParakinController,
+) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(r) = (unsafe { robot.as_ref() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null robot");
+        };
+        if out.is_null() {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        }
+        if !(kp.is_finite() && kp >= 0.0 && kd.is_finite() && kd >= 0.0) {
+            return fail(
+                ParakinStatus::InvalidArgument,
+                &format!("controller gains must be non-negative, got kp = {kp}, kd = {kd}"),
+            );
+        }
+        put_controller(r, Box::new(Pd::new(r.robot.clone(), kp, kd)), out)
+    })
+}
+
+/// Computed torque on a pose estimate: x'' = x_d'' + kd (x_d' - x^') + kp (x_d - x^), with
+/// x^' = J1^+(x^) q1M' (eq. 25) and u from the inverse dynamics (eq. 2); `preload` > 0 adds an
+/// internal preload of the redundant drives along the null space of J1^T \[N m\] (0: the
+/// minimum-norm torques).
+///
+/// # Safety
+/// `robot` valid; `out` a valid pointer to a handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_computed_torque_create(
+    robot: *const ParakinRobot,
+    kp: f64,
+    kd: f64,
+    preload: f64,
+    out: *mut *mut ParakinController,
+) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(r) = (unsafe { robot.as_ref() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null robot");
+        };
+        if out.is_null() {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        }
+        if !(kp.is_finite()
+            && kp >= 0.0
+            && kd.is_finite()
+            && kd >= 0.0
+            && preload.is_finite()
+            && preload >= 0.0)
+        {
+            return fail(
+                ParakinStatus::InvalidArgument,
+                &format!(
+                    "gains and preload must be non-negative, got kp = {kp}, kd = {kd}, preload = {preload}"
+                ),
+            );
+        }
+        let distribution =
+            if preload > 0.0 { Distribution::Preloaded(preload) } else { Distribution::MinimumNorm };
+        put_controller(r, Box::new(ComputedTorque::new(r.robot.clone(), kp, kd, distribution)), out)
+    })
+}
+
+/// Forgets the run so far (call before the first period).
+///
+/// # Safety
+/// `c` valid.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_controller_reset(c: *mut ParakinController) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(c) = (unsafe { c.as_mut() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null controller");
+        };
+        c.controller.reset();
+        ParakinStatus::Ok
+    })
+}
+
+/// One control period: the measured drive angles `q` (n) and velocities `dq` (n), the desired
+/// pose `desired` (3), its velocity and acceleration (3 each, or null for rest), and the pose
+/// estimate `estimate` (3; used by computed torque, null for PD) give the torques `u_out` (n),
+/// clamped at the robot's torque limits; `saturated` (null or writable) receives how many drives
+/// were clamped. Allocates nothing.
+///
+/// # Safety
+/// `c` valid; `q`, `dq` n readable doubles; `desired` 3 readable; `desired_velocity`,
+/// `desired_acceleration`, `estimate` null or 3 readable; `u_out` n writable; `saturated` null or
+/// writable.
+#[unsafe(no_mangle)]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn parakin_controller_step(
+    c: *mut ParakinController,
+    q: *const f64,
+    dq: *const f64,
+    desired: *const f64,
+    desired_velocity: *const f64,
+    desired_acceleration: *const f64,
+    estimate: *const f64,
+    u_out: *mut f64,
+    saturated: *mut u32,
+) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(c) = (unsafe { c.as_mut() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null controller");
+        };
+        let n = c.n;
+        // SAFETY: as above.
+        let (Some(q), Some(dq), Some(xd), Some(u)) =
+            (unsafe { slice(q, n) }, unsafe { slice(dq, n) }, unsafe { slice(desired, 3) }, unsafe {
+                slice_mut(u_out, n)
+            })
+        else {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        };
+        // SAFETY: null or readable, as promised.
+        let (v, a, e) =
+            unsafe { (slice(desired_velocity, 3), slice(desired_acceleration, 3), slice(estimate, 3)) };
+        let desired = Desired {
+            pose: pose_of(xd),
+            velocity: v.map_or(Pose::zeros(), pose_of),
+            acceleration: a.map_or(Pose::zeros(), pose_of),
+        };
+        let input = ControlInput { desired, q, dq, estimate: e.map_or(desired.pose, pose_of) };
+        if let Err(err) = c.controller.step(&input, u) {
+            return from_error(&err);
+        }
+        let before: u64 = c.saturation.counts().iter().sum();
+        c.saturation.apply(u);
+        if !saturated.is_null() {
+            let after: u64 = c.saturation.counts().iter().sum();
+            // SAFETY: non-null, the caller promises it is writable.
+            unsafe { *saturated = u32::try_from(after - before).unwrap_or(u32::MAX) };
+        }
+        ParakinStatus::Ok
+    })
+}
+
+/// Frees a controller (null is ignored).
+///
+/// # Safety
+/// `c` must come from a `parakin_*_create` controller function and not be used afterwards.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_controller_free(c: *mut ParakinController) {
+    if c.is_null() {
+        return;
+    }
+    // SAFETY: created by Box::into_raw in put_controller; the caller gives up the handle.
+    drop(unsafe { Box::from_raw(c) });
 }

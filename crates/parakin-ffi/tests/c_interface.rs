@@ -105,3 +105,83 @@ fn c_example_matches_rust() {
     eprintln!("C vs Rust: worst difference {worst:e}");
     assert!(worst <= 1e-12, "{worst}");
 }
+
+/// The C controllers are the library's `control` layer: the same torques, bit for bit, as
+/// `Pd` and `ComputedTorque` with `Saturation`, over a motion; bad gains are refused.
+#[test]
+#[allow(unsafe_code)]
+fn c_controllers_are_the_librarys() {
+    use parakin::control::{ComputedTorque, Control, ControlInput, Desired, Pd, Saturation};
+    use parakin::dynamics::Distribution;
+    use parakin_ffi::*;
+    let robot = std::sync::Arc::new(Robot::builtin("paper").unwrap());
+    let n = robot.n_legs();
+    let mut handle: *mut ParakinRobot = std::ptr::null_mut();
+    let (mut pd_c, mut ct_c): (*mut ParakinController, *mut ParakinController) =
+        (std::ptr::null_mut(), std::ptr::null_mut());
+    let mut bad: *mut ParakinController = std::ptr::null_mut();
+    // SAFETY: valid NUL-terminated name and out-pointers; every handle is freed below.
+    unsafe {
+        assert_eq!(parakin_robot_builtin(c"paper".as_ptr(), &mut handle), ParakinStatus::Ok);
+        assert_eq!(parakin_pd_create(handle, 150.0, 6.0, &mut pd_c), ParakinStatus::Ok);
+        assert_eq!(parakin_computed_torque_create(handle, 400.0, 40.0, 0.5, &mut ct_c), ParakinStatus::Ok);
+        assert_eq!(parakin_pd_create(handle, -1.0, 6.0, &mut bad), ParakinStatus::InvalidArgument);
+        assert!(bad.is_null());
+        parakin_controller_reset(pd_c);
+        parakin_controller_reset(ct_c);
+    }
+    let mut pd = Pd::new(robot.clone(), 150.0, 6.0);
+    let mut ct = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::Preloaded(0.5));
+    let (mut sat_pd, mut sat_ct) = (Saturation::new(&robot), Saturation::new(&robot));
+    pd.reset();
+    ct.reset();
+    let ts = 0.002;
+    let (mut u_rust, mut u_c) = (vec![0.0; n], vec![0.0; n]);
+    let mut saturated_c = 0u64;
+    for k in 1..500 {
+        let (x, v, a) = circle_motion(&robot, 0.08, 2.0, k as f64 * ts);
+        // a measurement a little behind the desired motion, so the controllers work
+        let (xm, vm, _) = circle_motion(&robot, 0.08, 2.0, (k as f64 - 3.0) * ts);
+        let q = inverse_kinematics(&robot, &xm).unwrap().q1();
+        let j = parakin::kinematics::jacobian(&robot, &xm).unwrap();
+        let dq: Vec<f64> = (0..n).map(|i| (0..3).map(|c| j[(i, c)] * vm[c]).sum()).collect();
+        let input = ControlInput {
+            desired: Desired { pose: x, velocity: v, acceleration: a },
+            q: &q,
+            dq: &dq,
+            estimate: xm,
+        };
+        for (rust, sat, c) in [(&mut pd as &mut dyn Control, &mut sat_pd, pd_c), (&mut ct, &mut sat_ct, ct_c)]
+        {
+            rust.step(&input, &mut u_rust).unwrap();
+            sat.apply(&mut u_rust);
+            let mut s = 0u32;
+            // SAFETY: valid handle and arrays of the robot's length.
+            let code = unsafe {
+                parakin_controller_step(
+                    c,
+                    q.as_ptr(),
+                    dq.as_ptr(),
+                    x.as_ptr(),
+                    v.as_ptr(),
+                    a.as_ptr(),
+                    xm.as_ptr(),
+                    u_c.as_mut_ptr(),
+                    &mut s,
+                )
+            };
+            assert_eq!(code, ParakinStatus::Ok);
+            saturated_c += u64::from(s);
+            assert_eq!(u_c, u_rust, "sample {k}");
+        }
+    }
+    assert!(u_rust.iter().any(|u| u.abs() > 1e-6), "the controllers produced torques");
+    let saturated_rust: u64 = sat_pd.counts().iter().chain(sat_ct.counts()).sum();
+    assert_eq!(saturated_c, saturated_rust);
+    // SAFETY: the handles came from the constructors above.
+    unsafe {
+        parakin_controller_free(pd_c);
+        parakin_controller_free(ct_c);
+        parakin_robot_free(handle);
+    }
+}
