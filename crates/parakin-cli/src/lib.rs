@@ -1,20 +1,63 @@
 //! The `parakin` command's internals: argument definitions, one module per subcommand, and the
-//! file formats of docs/formats.md#csv-files (CSV tables) with atomic writes. The binary in `main.rs` only parses the
-//! arguments and prints the one-line error.
+//! file formats of docs/formats.md#csv-files (CSV tables) with atomic writes. The binary in
+//! `main.rs` only calls [`main`]; the one public module besides is [`bench`](mod@bench), whose fixtures the
+//! criterion benchmarks share.
 
 pub mod bench;
 // The doc comments of `cli` are clap's help text, plain text with units in brackets.
 #[allow(rustdoc::broken_intra_doc_links)]
-pub mod cli;
-pub mod cmd;
-pub mod output;
+pub(crate) mod cli;
+pub(crate) mod cmd;
+pub(crate) mod output;
+
+/// The `parakin` command: parses the arguments, runs the subcommand, and prints an error as one
+/// line (a G-code program's refusals one a line, `file:line: why`) with a non-zero exit.
+#[must_use]
+pub fn main() -> std::process::ExitCode {
+    use clap::Parser as _;
+    use cli::Cli;
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // A value our own parser refused (--start, --origin, --gain, ...): its one line, as every
+        // other error; clap's own errors (unknown flags, help, version) print as clap prints them.
+        Err(e) if e.kind() == clap::error::ErrorKind::ValueValidation => {
+            match std::error::Error::source(&e) {
+                Some(why) => eprintln!("parakin: error: {why}"),
+                None => eprintln!("parakin: error: {}", e.to_string().lines().next().unwrap_or_default()),
+            }
+            return std::process::ExitCode::FAILURE;
+        }
+        Err(e) => e.exit(),
+    };
+    match cmd::dispatch(cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // One line: the chain of contexts joined, never a backtrace or a panic.
+            // A G-code program's refusals are listed one a line (`file:line: why`).
+            // A cause that its parent's message already ends with (the library's errors print
+            // their source) is not repeated.
+            let mut msg = String::new();
+            for cause in e.chain().map(|c| c.to_string()) {
+                if msg.is_empty() {
+                    msg = cause;
+                } else if !msg.ends_with(&cause) {
+                    msg = format!("{msg}: {cause}");
+                }
+            }
+            for line in msg.lines() {
+                eprintln!("parakin: error: {line}");
+            }
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
 
 use anyhow::{Context, Result, bail};
 use parakin::Robot;
 
 /// Loads `--robot`: a built-in name (`paper`, ...) or a robot file path, with one-line errors that
 /// name the file.
-pub fn load_robot(spec: &str) -> Result<Robot> {
+pub(crate) fn load_robot(spec: &str) -> Result<Robot> {
     if let Some(robot) = Robot::builtin(spec) {
         return Ok(robot);
     }

@@ -49,12 +49,6 @@ impl Table {
         self.rows.len()
     }
 
-    /// Whether there are no rows (never, after `read`).
-    #[must_use]
-    pub fn is_empty(&self) -> bool {
-        self.rows.is_empty()
-    }
-
     /// Whether the header has `name`.
     #[must_use]
     pub fn has(&self, name: &str) -> bool {
