@@ -51,19 +51,19 @@ fn sampling_period(args: &FkArgs, t: &[f64], table: &Table) -> Result<(Option<f6
     Ok((Some(ts), missed))
 }
 
-/// Runs `parakin fk`.
-pub fn run(args: &FkArgs) -> Result<()> {
-    let mut inputs: Vec<&std::path::Path> = vec![&args.input];
-    if let Some(d) = &args.desired {
-        inputs.push(d);
-    }
-    super::refuse_overwrite(&args.output, &inputs)?;
-    if args.max_iterations == 0 {
-        bail!("--max-iterations must be at least 1");
-    }
-    let robot = crate::load_robot(&args.robot)?;
+/// The measured drives of a joints file, row by row.
+struct Joints {
+    table: Table,
+    t: Vec<f64>,
+    q: Vec<Vec<f64>>,
+    dq: Option<Vec<Vec<f64>>>,
+    ddq: Option<Vec<Vec<f64>>>,
+}
+
+/// Reads `--input`: t, q1..qn and the optional dq and ddq groups, for an n-drive robot.
+fn read_joints(path: &std::path::Path, robot: &parakin::Robot) -> Result<Joints> {
     let n = robot.n_legs();
-    let table = Table::read(&args.input)?;
+    let table = Table::read(path)?;
     let t = table.times()?;
     let q_names = numbered("q", n);
     table.require(&q_names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
@@ -89,42 +89,33 @@ pub fn run(args: &FkArgs) -> Result<()> {
     let q = read(&q_names)?;
     let dq = if has_dq { Some(read(&dq_names)?) } else { None };
     let ddq = if has_ddq { Some(read(&ddq_names)?) } else { None };
-    // Only the estimators need Ts; Newton takes any sample times.
-    let ts_result = sampling_period(args, &t, &table);
-    let ts = ts_result.as_ref().ok().and_then(|r| r.0);
-    let missed: Vec<u32> = ts_result.as_ref().map(|r| r.1.clone()).unwrap_or_else(|_| vec![0; t.len()]);
-    let need_ts = || -> Result<f64> {
-        match &ts_result {
-            Err(e) => bail!("{e}"),
-            Ok((None, _)) => bail!("{}: one sample gives no sampling period; give --ts", table.file),
-            Ok((Some(ts), _)) => Ok(*ts),
-        }
-    };
+    Ok(Joints { table, t, q, dq, ddq })
+}
 
-    let desired: Option<Vec<Pose>> = match &args.desired {
-        None => None,
-        Some(path) => {
-            let d = Table::read(path)?;
-            let td = d.times()?;
-            d.require(&["x", "y", "psi"].map(String::from), " (a trajectory has t,x,y,psi,...)")?;
-            if d.len() < table.len() {
-                bail!("{}: {} samples, the joints file has {}", d.file, d.len(), table.len());
-            }
-            for (row, (a, b)) in t.iter().zip(&td).enumerate() {
-                if (a - b).abs() > TIME_TOL * ts.unwrap_or(1.0) {
-                    bail!("{} line {}: t = {b} where {} has t = {a}", d.file, d.line(row), table.file);
-                }
-            }
-            Some(
-                (0..table.len())
-                    .map(|r| Ok(Pose::new(d.finite(r, "x")?, d.finite(r, "y")?, d.finite(r, "psi")?)))
-                    .collect::<Result<_>>()?,
-            )
+/// Reads `--desired`: one pose per joints row, at the same times.
+fn read_desired(path: &std::path::Path, joints: &Joints, ts: Option<f64>) -> Result<Vec<Pose>> {
+    let d = Table::read(path)?;
+    let td = d.times()?;
+    d.require(&["x", "y", "psi"].map(String::from), " (a trajectory has t,x,y,psi,...)")?;
+    if d.len() < joints.table.len() {
+        bail!("{}: {} samples, the joints file has {}", d.file, d.len(), joints.table.len());
+    }
+    for (row, (a, b)) in joints.t.iter().zip(&td).enumerate() {
+        if (a - b).abs() > TIME_TOL * ts.unwrap_or(1.0) {
+            bail!("{} line {}: t = {b} where {} has t = {a}", d.file, d.line(row), joints.table.file);
         }
-    };
-    let start = match (&args.start, args.method, &desired) {
+    }
+    (0..joints.table.len())
+        .map(|r| Ok(Pose::new(d.finite(r, "x")?, d.finite(r, "y")?, d.finite(r, "psi")?)))
+        .collect()
+}
+
+/// The start pose: `--start` (checked against the robot), the first desired pose for the
+/// feedforward estimator, or the robot's home.
+fn start_pose(args: &FkArgs, robot: &parakin::Robot, desired: Option<&[Pose]>) -> Result<Pose> {
+    Ok(match (&args.start, args.method, desired) {
         (Some(p), ..) => {
-            parakin::kinematics::inverse_kinematics(&robot, p).map_err(|e| {
+            parakin::kinematics::inverse_kinematics(robot, p).map_err(|e| {
                 anyhow::anyhow!(
                     "--start {},{},{} is not a pose of robot '{}': {e}",
                     p.x,
@@ -137,25 +128,75 @@ pub fn run(args: &FkArgs) -> Result<()> {
         }
         (None, Method::Feedforward, Some(d)) => d[0],
         _ => robot.home(),
-    };
-    let newton_opts = NewtonOptions { epsilon: args.epsilon, max_iterations: args.max_iterations };
+    })
+}
+
+/// The options of `--method` from the command line (the sampling period only where the method
+/// needs it: Newton's family takes any sample times).
+fn method_options(args: &FkArgs, n: usize, ts: impl FnOnce() -> Result<f64>) -> Result<MethodOptions> {
     if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
         bail!("--epsilon must be positive, got {}", args.epsilon);
     }
-    if args.method.needs_desired() && desired.is_none() {
-        bail!("--method {} needs --desired trajectory.csv (eq. 26 uses the desired pose)", args.method);
-    }
-    let robot = std::sync::Arc::new(robot);
-    let options = MethodOptions {
-        // Newton's family takes any sample times; the others need the sampling period
-        ts: if args.method.needs_sampling_period() { need_ts()? } else { MethodOptions::default().ts },
-        newton: newton_opts,
+    Ok(MethodOptions {
+        ts: if args.method.needs_sampling_period() { ts()? } else { MethodOptions::default().ts },
+        newton: NewtonOptions { epsilon: args.epsilon, max_iterations: args.max_iterations },
         gain: if args.method == Method::Feedback { gains(&args.gain, n)? } else { Gain::Uniform(0.0) },
         compensate_lead: args.compensate_lead,
         max_drive_step: args.max_drive_step,
         counts: args.counts,
         calibration_tolerance: args.calibration_tolerance,
+    })
+}
+
+/// The `status` column: the estimator's status, or for a good sample `near-singular` (J1's
+/// condition above the limit) or `gap:N` (N samples missing before it).
+fn status_label(status: parakin::direct::Status, condition: f64, max_condition: f64, missed: u32) -> String {
+    if !status.is_ok() {
+        status.to_string()
+    } else if !(condition <= max_condition) {
+        "near-singular".to_string()
+    } else if missed > 0 {
+        format!("gap:{missed}")
+    } else {
+        status.to_string()
+    }
+}
+
+/// Runs `parakin fk`: reads the joints (and the desired poses), builds the method from the
+/// registry, estimates row by row and writes the poses with their status.
+pub fn run(args: &FkArgs) -> Result<()> {
+    let mut inputs: Vec<&std::path::Path> = vec![&args.input];
+    if let Some(d) = &args.desired {
+        inputs.push(d);
+    }
+    super::refuse_overwrite(&args.output, &inputs)?;
+    if args.max_iterations == 0 {
+        bail!("--max-iterations must be at least 1");
+    }
+    let robot = crate::load_robot(&args.robot)?;
+    let n = robot.n_legs();
+    let joints = read_joints(&args.input, &robot)?;
+    let (table, t) = (&joints.table, &joints.t);
+    let (q, dq, ddq) = (&joints.q, &joints.dq, &joints.ddq);
+    let (has_dq, has_ddq) = (dq.is_some(), ddq.is_some());
+    // Only the estimators need Ts; Newton takes any sample times.
+    let ts_result = sampling_period(args, t, table);
+    let ts = ts_result.as_ref().ok().and_then(|r| r.0);
+    let missed: Vec<u32> = ts_result.as_ref().map(|r| r.1.clone()).unwrap_or_else(|_| vec![0; t.len()]);
+    let need_ts = || -> Result<f64> {
+        match &ts_result {
+            Err(e) => bail!("{e}"),
+            Ok((None, _)) => bail!("{}: one sample gives no sampling period; give --ts", table.file),
+            Ok((Some(ts), _)) => Ok(*ts),
+        }
     };
+    let desired = args.desired.as_ref().map(|path| read_desired(path, &joints, ts)).transpose()?;
+    let start = start_pose(args, &robot, desired.as_deref())?;
+    if args.method.needs_desired() && desired.is_none() {
+        bail!("--method {} needs --desired trajectory.csv (eq. 26 uses the desired pose)", args.method);
+    }
+    let options = method_options(args, n, need_ts)?;
+    let robot = std::sync::Arc::new(robot);
     let mut estimator = args.method.build(robot.clone(), &options)?;
     let mut header: Vec<String> = ["t", "x", "y", "psi"].map(String::from).to_vec();
     let write_v = args.method.has_rates() && has_dq;
@@ -197,16 +238,7 @@ pub fn run(args: &FkArgs) -> Result<()> {
         // The conditioning at the estimate: how well the drives determine the pose there.
         let condition =
             parakin::kinematics::conditioning(&robot, &x).map_or(f64::INFINITY, |c| c.condition_number);
-        // A gap before an otherwise good sample is reported, too, and so is a pose near a singularity.
-        let label = if !status.is_ok() {
-            status.to_string()
-        } else if !(condition <= args.max_condition) {
-            "near-singular".to_string()
-        } else if missed[k] > 0 {
-            format!("gap:{}", missed[k])
-        } else {
-            status.to_string()
-        };
+        let label = status_label(status, condition, args.max_condition, missed[k]);
         flagged += usize::from(status.is_ok() && label != "ok");
         out.push(label);
         out.push(if condition.is_finite() { num(condition) } else { "inf".to_string() });
