@@ -218,9 +218,9 @@ pub enum Error {
     /// A platform whose joints all coincide with its reference point E.
     #[error("all platform joints coincide with E: the platform's orientation psi is not determined")]
     DegeneratePlatform,
-    /// An option that is invalid for another reason, said in words.
+    /// A scenario file's value that cannot be used (with its numbers).
     #[error("{0}")]
-    InvalidOption(String),
+    ScenarioValue(ScenarioError),
     /// A path (file or G-code program) that cannot be planned: where, and why.
     #[error("{place}: {message}")]
     Path {
@@ -258,6 +258,131 @@ pub enum Error {
         /// The configured limit.
         limit: f64,
     },
+}
+
+/// Why a scenario's values cannot be used (docs/scenario.md).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// `ts` not positive \[s\].
+    Ts(f64),
+    /// `duration` negative or not finite \[s\].
+    Duration(f64),
+    /// The plant's and the model's leg counts differ.
+    Legs {
+        /// The plant's legs.
+        plant: usize,
+        /// The model's legs.
+        model: usize,
+    },
+    /// `estimation_ts` not a whole multiple of `ts` \[s\].
+    EstimationTs {
+        /// `estimation_ts`.
+        estimation_ts: f64,
+        /// `ts`.
+        ts: f64,
+    },
+    /// Negative or non-finite controller gains.
+    Gains {
+        /// Kp.
+        kp: f64,
+        /// Kd.
+        kd: f64,
+    },
+    /// `controller.estimator` out of the `[[estimator]]` list (1-based).
+    EstimatorIndex {
+        /// The index given.
+        index: usize,
+        /// The number of `[[estimator]]` tables.
+        count: usize,
+    },
+    /// An open-loop controller without `torques`.
+    NoTorques,
+    /// A closed-loop scenario without `path`.
+    NoPath,
+    /// `newton-fdi` on a model without a redundant drive.
+    NotRedundant {
+        /// The method.
+        method: &'static str,
+        /// The model's legs.
+        legs: usize,
+    },
+    /// The feedforward estimator without a `path`.
+    NoDesired {
+        /// The method.
+        method: &'static str,
+    },
+    /// An estimator's options refused when it was built.
+    Estimator {
+        /// The method.
+        method: &'static str,
+        /// Why.
+        source: Box<Error>,
+    },
+    /// A per-leg or per-drive list of the wrong length (`calibration.base`, ...).
+    Count {
+        /// The key.
+        key: String,
+        /// Its entries.
+        got: usize,
+        /// The robot's legs or drives.
+        legs: usize,
+        /// "entries" and "legs", or "values" and "drives".
+        drives: bool,
+    },
+    /// `sensor.noise` negative or not finite \[rad\].
+    Noise(f64),
+    /// `substeps = 0`.
+    Substeps,
+    /// `fault.drive` out of 1..=n.
+    FaultDrive {
+        /// The drive given.
+        drive: usize,
+        /// The robot's drives.
+        drives: usize,
+    },
+    /// A fault's time or size not finite.
+    FaultValues,
+}
+
+impl core::fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ScenarioError::Ts(ts) => write!(f, "ts must be positive, got {ts}"),
+            ScenarioError::Duration(d) => write!(f, "duration must be non-negative, got {d}"),
+            ScenarioError::Legs { plant, model } => {
+                write!(f, "the plant has {plant} legs and the model {model}")
+            }
+            ScenarioError::EstimationTs { estimation_ts, ts } => {
+                write!(f, "estimation_ts = {estimation_ts} must be a whole multiple of ts = {ts}")
+            }
+            ScenarioError::Gains { kp, kd } => {
+                write!(f, "controller gains must be non-negative, got kp = {kp}, kd = {kd}")
+            }
+            ScenarioError::EstimatorIndex { index, count } => {
+                write!(f, "controller.estimator = {index}: there are {count} [[estimator]] tables (1-based)")
+            }
+            ScenarioError::NoTorques => f.write_str("an open-loop controller needs `torques`"),
+            ScenarioError::NoPath => f.write_str("a closed-loop scenario needs a `path`"),
+            ScenarioError::NotRedundant { method, legs } => {
+                write!(f, "estimator `{method}` needs a redundant robot, the model has {legs} legs")
+            }
+            ScenarioError::NoDesired { method } => {
+                write!(f, "the {method} estimator needs the desired trajectory (a `path`)")
+            }
+            ScenarioError::Estimator { method, source } => write!(f, "estimator `{method}`: {source}"),
+            ScenarioError::Count { key, got, legs, drives } => {
+                let (what, of) = if *drives { ("values", "drives") } else { ("entries", "legs") };
+                write!(f, "{key} has {got} {what}, the robot has {legs} {of}")
+            }
+            ScenarioError::Noise(v) => write!(f, "sensor.noise must be non-negative, got {v}"),
+            ScenarioError::Substeps => f.write_str("substeps must be at least 1"),
+            ScenarioError::FaultDrive { drive, drives } => {
+                write!(f, "fault.drive = {drive}: the robot has drives 1 to {drives}")
+            }
+            ScenarioError::FaultValues => f.write_str("fault time and size must be finite"),
+        }
+    }
 }
 
 /// Why a path geometry cannot be built.

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::direct::{Gain, Method, MethodOptions};
 use crate::dynamics::Distribution;
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, ScenarioError};
 use crate::math::{Pose, Real, Vector2};
 use crate::model::{Leg, Robot};
 use crate::named::named_enum;
@@ -121,9 +121,9 @@ pub const DEFAULT_PRELOAD: Real = 0.5;
 /// RK4 steps per control period when the file gives none.
 pub const DEFAULT_SUBSTEPS: u32 = 10;
 
-/// A scenario error in words.
-fn bad(message: String) -> Error {
-    Error::InvalidOption(message)
+/// A scenario error.
+fn bad(e: ScenarioError) -> Error {
+    Error::ScenarioValue(e)
 }
 
 /// `[controller]` of a scenario file.
@@ -353,12 +353,11 @@ pub struct Scenario {
 impl ScenarioFile {
     /// Checks the timing keys (ts, duration, estimation_ts) before anything is planned.
     pub fn check_timing(&self) -> Result<()> {
-        let bad = |m: String| Error::InvalidOption(m);
         if !(self.ts.is_finite() && self.ts > 0.0) {
-            return Err(bad(format!("ts must be positive, got {}", self.ts)));
+            return Err(bad(ScenarioError::Ts(self.ts)));
         }
         if !(self.duration.is_finite() && self.duration >= 0.0) {
-            return Err(bad(format!("duration must be non-negative, got {}", self.duration)));
+            return Err(bad(ScenarioError::Duration(self.duration)));
         }
         Ok(())
     }
@@ -374,24 +373,20 @@ impl ScenarioFile {
     ) -> Result<Scenario> {
         self.check_timing()?;
         if plant.n_legs() != model.n_legs() {
-            return Err(bad(format!(
-                "the plant has {} legs and the model {}",
-                plant.n_legs(),
-                model.n_legs()
-            )));
+            return Err(bad(ScenarioError::Legs { plant: plant.n_legs(), model: model.n_legs() }));
         }
         let n = model.n_legs();
         let estimation_every = self.estimation_every()?;
         let controller = self.controller(torques)?;
         if desired.is_none() && !matches!(controller, Controller::OpenLoop(_)) {
-            return Err(bad("a closed-loop scenario needs a `path`".into()));
+            return Err(bad(ScenarioError::NoPath));
         }
         let sensor = self.sensor_of(n)?;
         let model = Arc::new(model);
         let estimators = self.estimators(&model, desired.is_some(), estimation_every, sensor.counts)?;
         let substeps = self.substeps.unwrap_or(DEFAULT_SUBSTEPS);
         if substeps == 0 {
-            return Err(bad("substeps must be at least 1".into()));
+            return Err(bad(ScenarioError::Substeps));
         }
         let faults = self.faults(n)?;
         let start = self
@@ -420,7 +415,7 @@ impl ScenarioFile {
         let Some(e) = self.estimation_ts else { return Ok(1) };
         let m = (e / self.ts).round();
         if !(m >= 1.0 && (m * self.ts - e).abs() <= 1e-9) {
-            return Err(bad(format!("estimation_ts = {e} must be a whole multiple of ts = {}", self.ts)));
+            return Err(bad(ScenarioError::EstimationTs { estimation_ts: e, ts: self.ts }));
         }
         Ok(m as u32)
     }
@@ -431,7 +426,7 @@ impl ScenarioFile {
         let gains = |(kp, kd): (Real, Real)| -> Result<(Real, Real)> {
             let (p, d) = (c.kp.unwrap_or(kp), c.kd.unwrap_or(kd));
             if !(p.is_finite() && p >= 0.0 && d.is_finite() && d >= 0.0) {
-                return Err(bad(format!("controller gains must be non-negative, got kp = {p}, kd = {d}")));
+                return Err(bad(ScenarioError::Gains { kp: p, kd: d }));
             }
             Ok((p, d))
         };
@@ -445,10 +440,10 @@ impl ScenarioFile {
                 let (kp, kd) = gains(COMPUTED_TORQUE_GAINS)?;
                 let estimator = c.estimator.unwrap_or(1);
                 if estimator == 0 || estimator > self.estimator.len() {
-                    return Err(bad(format!(
-                        "controller.estimator = {estimator}: there are {} [[estimator]] tables (1-based)",
-                        self.estimator.len()
-                    )));
+                    return Err(bad(ScenarioError::EstimatorIndex {
+                        index: estimator,
+                        count: self.estimator.len(),
+                    }));
                 }
                 let distribution = match c.distribution.unwrap_or(DistributionKind::MinimumNorm) {
                     DistributionKind::MinimumNorm => Distribution::MinimumNorm,
@@ -458,9 +453,9 @@ impl ScenarioFile {
                 };
                 Controller::ComputedTorque { kp, kd, estimator: estimator - 1, distribution }
             }
-            ControllerKind::OpenLoop => Controller::OpenLoop(
-                torques.ok_or_else(|| bad("an open-loop controller needs `torques`".into()))?,
-            ),
+            ControllerKind::OpenLoop => {
+                Controller::OpenLoop(torques.ok_or_else(|| bad(ScenarioError::NoTorques))?)
+            }
         })
     }
 
@@ -474,14 +469,16 @@ impl ScenarioFile {
         let offsets = self.calibration.as_ref().map(|c| c.encoder_offset.clone()).unwrap_or_default();
         let encoder_offset = if offsets.is_empty() { vec![0.0; n] } else { offsets };
         if encoder_offset.len() != n {
-            return Err(bad(format!(
-                "calibration.encoder_offset has {} values, the robot has {n} drives",
-                encoder_offset.len()
-            )));
+            return Err(bad(ScenarioError::Count {
+                key: "calibration.encoder_offset".into(),
+                got: encoder_offset.len(),
+                legs: n,
+                drives: true,
+            }));
         }
         let noise = s.noise.unwrap_or(0.0);
         if !(noise.is_finite() && noise >= 0.0) {
-            return Err(bad(format!("sensor.noise must be non-negative, got {noise}")));
+            return Err(bad(ScenarioError::Noise(noise)));
         }
         Ok(Sensor {
             counts: s.counts.unwrap_or(0),
@@ -506,14 +503,10 @@ impl ScenarioFile {
             .map(|e| {
                 let method = e.method;
                 if method.needs_redundancy() && n < 4 {
-                    return Err(bad(format!(
-                        "estimator `{method}` needs a redundant robot, the model has {n} legs"
-                    )));
+                    return Err(bad(ScenarioError::NotRedundant { method: method.name(), legs: n }));
                 }
                 if method.needs_desired() && !has_desired {
-                    return Err(bad(format!(
-                        "the {method} estimator needs the desired trajectory (a `path`)"
-                    )));
+                    return Err(bad(ScenarioError::NoDesired { method: method.name() }));
                 }
                 let defaults = MethodOptions::default();
                 let options = MethodOptions {
@@ -526,9 +519,9 @@ impl ScenarioFile {
                 };
                 // validates the options (e.g. a feedback gain against the stability bound 2 / Ts
                 // of the estimation period) where the file says them
-                method
-                    .build(model.clone(), &options)
-                    .map_err(|x| bad(format!("estimator `{method}`: {x}")))?;
+                method.build(model.clone(), &options).map_err(|x| {
+                    bad(ScenarioError::Estimator { method: method.name(), source: Box::new(x) })
+                })?;
                 Ok(EstimatorSpec { method, options })
             })
             .collect()
@@ -540,7 +533,7 @@ impl ScenarioFile {
             .iter()
             .map(|f| {
                 if f.drive == 0 || f.drive > n {
-                    return Err(bad(format!("fault.drive = {}: the robot has drives 1 to {n}", f.drive)));
+                    return Err(bad(ScenarioError::FaultDrive { drive: f.drive, drives: n }));
                 }
                 let kind = match f.kind {
                     FaultName::Jump => FaultKind::Jump(f.size),
@@ -549,7 +542,7 @@ impl ScenarioFile {
                     FaultName::Nan => FaultKind::NotANumber,
                 };
                 if !(f.time.is_finite() && f.size.is_finite()) {
-                    return Err(bad("fault time and size must be finite".into()));
+                    return Err(bad(ScenarioError::FaultValues));
                 }
                 Ok(Fault { drive: f.drive - 1, time: f.time, kind })
             })
@@ -567,9 +560,12 @@ pub fn calibrate(robot: &Robot, cal: &Calibration) -> Result<Robot> {
         ("distal", cal.distal.len()),
     ] {
         if len != 0 && len != n {
-            return Err(Error::InvalidOption(format!(
-                "calibration.{name} has {len} entries, the robot has {n} legs"
-            )));
+            return Err(bad(ScenarioError::Count {
+                key: format!("calibration.{name}"),
+                got: len,
+                legs: n,
+                drives: false,
+            }));
         }
     }
     let legs: Vec<Leg> = robot
