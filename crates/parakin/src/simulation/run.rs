@@ -267,15 +267,11 @@ impl Simulation {
         }
     }
 
-    /// Control period k: measure the plant, step the estimators, compute and saturate the torques,
-    /// and report to `sink`. Returns the time the estimators and the controller took \[ns\] (the
-    /// controller's computation, which a real-time loop must fit into the period).
-    pub fn control(&mut self, k: u64, sink: &mut dyn Sink) -> Result<f64> {
-        let sc = Arc::clone(&self.sc);
-        let n = self.n;
-        let t = k as Real * sc.ts;
-        let desired = sc.desired.as_ref().map(|p| {
-            // Before the path starts / after it ends the plan holds its first / last sample at rest.
+    /// The desired sample of period k: before the path starts / after it ends the plan holds its
+    /// first / last sample at rest.
+    fn desired_at(&self, k: u64) -> Option<TrajectorySample> {
+        let t = k as Real * self.sc.ts;
+        self.sc.desired.as_ref().map(|p| {
             let mut d = p.sample(k.min(p.total_samples()));
             d.t = t;
             if k > p.total_samples() {
@@ -283,16 +279,16 @@ impl Simulation {
                 d.acceleration = Pose::zeros();
             }
             d
-        });
-        self.desired = desired;
-        let segment = desired.map_or(0, |d| d.segment);
-        let at = |e: Error| Error::Sample { t, sample: k, segment, source: Box::new(e) };
-        if let (Controller::Ideal, Some(d)) = (&sc.controller, &desired) {
-            self.state = State { pose: d.pose, velocity: d.velocity };
-        }
-        // Measure the drives of the plant.
-        for i in 0..n {
-            let ik = leg_ik(&sc.plant, i, &self.state.pose).map_err(at)?;
+        })
+    }
+
+    /// Measures the plant's drives at time t: the plant's inverse kinematics, the encoder offset,
+    /// the quantisation, the noise and the injected faults; the angles unwrapped along the run and
+    /// the velocities measured or differenced.
+    fn measure(&mut self, t: Real) -> Result<()> {
+        let sc = Arc::clone(&self.sc);
+        for i in 0..self.n {
+            let ik = leg_ik(&sc.plant, i, &self.state.pose)?;
             let mut m = ik.q + sc.sensor.encoder_offset[i];
             if self.quantum > 0.0 {
                 m = (m / self.quantum).round() * self.quantum;
@@ -305,7 +301,7 @@ impl Simulation {
             self.dq[i] = match (self.vel_noise, self.have_prev) {
                 (Some(noise), _) => {
                     let leg = &sc.plant.legs()[i];
-                    let (qd, _) = leg_rate(leg, i, &ik, &self.state.velocity).map_err(at)?;
+                    let (qd, _) = leg_rate(leg, i, &ik, &self.state.velocity)?;
                     qd + if noise.std_dev() > 0.0 { noise.sample(&mut self.rng) } else { 0.0 }
                 }
                 (None, true) if self.q[i].is_finite() => (self.q[i] - self.q_prev[i]) / sc.ts,
@@ -313,8 +309,40 @@ impl Simulation {
                 (None, false) => 0.0,
             };
         }
-        let t0 = Instant::now();
-        // Estimate.
+        Ok(())
+    }
+
+    /// The running figures of period t: each estimator's errors against the true and the desired
+    /// pose and its flags, the tracking error, and after a fault the detection time.
+    fn account(&mut self, t: Real, desired: Option<&TrajectorySample>) {
+        for (j, est) in self.estimates.iter().enumerate() {
+            let s = &mut self.est_stats[j];
+            s.true_error.add(&(est.0 - self.state.pose));
+            if let Some(d) = desired {
+                s.desired_error.add(&(est.0 - d.pose));
+            }
+            s.flagged += u64::from(est.1.flagged());
+        }
+        if let Some(d) = desired {
+            self.track.add(&(self.state.pose - d.pose));
+        }
+        if let Some(t_fault) = self.first_fault()
+            && t + 1e-12 >= t_fault
+        {
+            for (j, (pose, status)) in self.estimates.iter().enumerate() {
+                self.after_fault[j].add(&(pose - self.state.pose));
+                if self.detected[j].is_none() && !matches!(status, Status::Converged { .. } | Status::Updated)
+                {
+                    self.detected[j] = Some(t - t_fault);
+                }
+            }
+        }
+    }
+
+    /// Steps every estimator (at k = 0 its start, then every `estimation_every` periods), timing
+    /// each step.
+    fn estimate(&mut self, k: u64, desired: Option<&TrajectorySample>) {
+        let sc = Arc::clone(&self.sc);
         for (j, est) in self.estimators.iter_mut().enumerate() {
             if k == 0 {
                 let sample =
@@ -339,24 +367,26 @@ impl Simulation {
                 self.estimates[j] = (est.pose(), status);
             }
         }
-        // Control (with the model robot).
+    }
+
+    /// The torques of period k (not yet saturated) into `self.u`, with the model robot.
+    fn torques(&mut self, k: u64, t: Real, desired: Option<&TrajectorySample>) -> Result<()> {
+        let sc = Arc::clone(&self.sc);
         let u = &mut self.u;
         match &sc.controller {
             // The plant follows the desired motion exactly; the torques are those that motion
             // needs (the plant's inverse dynamics, eq. 2, minimum-norm over the redundant drive):
             // what the drives would have to give, for the torque plot and torques.csv.
-            Controller::Ideal => match &desired {
+            Controller::Ideal => match desired {
                 Some(d) => {
                     let state = State { pose: d.pose, velocity: d.velocity };
-                    self.plant_dyn
-                        .inverse_into(
-                            &state,
-                            &d.acceleration,
-                            crate::dynamics::Distribution::MinimumNorm,
-                            &mut self.rows,
-                            u,
-                        )
-                        .map_err(at)?;
+                    self.plant_dyn.inverse_into(
+                        &state,
+                        &d.acceleration,
+                        crate::dynamics::Distribution::MinimumNorm,
+                        &mut self.rows,
+                        u,
+                    )?;
                 }
                 None => u.iter_mut().for_each(|v| *v = 0.0),
             },
@@ -367,8 +397,8 @@ impl Simulation {
                 }
             }
             Controller::Pd { .. } | Controller::ComputedTorque { .. } => {
-                let (Some(controller), Some(d)) = (self.controller.as_mut(), desired.as_ref()) else {
-                    return Err(at(Error::NoPath));
+                let (Some(controller), Some(d)) = (self.controller.as_mut(), desired) else {
+                    return Err(Error::NoPath);
                 };
                 if k == 0 {
                     controller.reset();
@@ -378,33 +408,32 @@ impl Simulation {
                     _ => self.state.pose,
                 };
                 let input = ControlInput { desired: Desired::from(d), q: &self.q, dq: &self.dq, estimate };
-                controller.step(&input, u).map_err(at)?;
+                controller.step(&input, u)?;
             }
         }
+        Ok(())
+    }
+
+    /// Control period k: measure the plant, step the estimators, compute and saturate the torques,
+    /// and report to `sink`. Returns the time the estimators and the controller took \[ns\] (the
+    /// controller's computation, which a real-time loop must fit into the period).
+    pub fn control(&mut self, k: u64, sink: &mut dyn Sink) -> Result<f64> {
+        let sc = Arc::clone(&self.sc);
+        let t = k as Real * sc.ts;
+        let desired = self.desired_at(k);
+        self.desired = desired;
+        let segment = desired.map_or(0, |d| d.segment);
+        let at = |e: Error| Error::Sample { t, sample: k, segment, source: Box::new(e) };
+        if let (Controller::Ideal, Some(d)) = (&sc.controller, &desired) {
+            self.state = State { pose: d.pose, velocity: d.velocity };
+        }
+        self.measure(t).map_err(at)?;
+        let t0 = Instant::now();
+        self.estimate(k, desired.as_ref());
+        self.torques(k, t, desired.as_ref()).map_err(at)?;
         self.saturation.apply(&mut self.u);
         let compute_ns = t0.elapsed().as_nanos() as f64;
-        for (j, est) in self.estimates.iter().enumerate() {
-            let s = &mut self.est_stats[j];
-            s.true_error.add(&(est.0 - self.state.pose));
-            if let Some(d) = &desired {
-                s.desired_error.add(&(est.0 - d.pose));
-            }
-            s.flagged += u64::from(est.1.flagged());
-        }
-        if let Some(d) = &desired {
-            self.track.add(&(self.state.pose - d.pose));
-        }
-        if let Some(t_fault) = self.first_fault()
-            && t + 1e-12 >= t_fault
-        {
-            for (j, (pose, status)) in self.estimates.iter().enumerate() {
-                self.after_fault[j].add(&(pose - self.state.pose));
-                if self.detected[j].is_none() && !matches!(status, Status::Converged { .. } | Status::Updated)
-                {
-                    self.detected[j] = Some(t - t_fault);
-                }
-            }
-        }
+        self.account(t, desired.as_ref());
         sink.record(&Record {
             k,
             t,
