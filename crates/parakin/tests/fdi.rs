@@ -60,7 +60,7 @@ fn trial(
             }
         }
         let st = fdi.step(&Sample { q: &q, ..Default::default() });
-        assert!(st.is_ok(), "{st:?} at k = {k}, drive {drive}, {kind:?}, state {:?}", fdi.state());
+        assert!(st.updated(), "{st:?} at k = {k}, drive {drive}, {kind:?}, state {:?}", fdi.state());
         let flagged = matches!(st, Status::Isolated { .. });
         if k < fault_at && flagged {
             false_alarms += 1;
@@ -136,4 +136,19 @@ fn fdi_needs_a_redundant_robot() {
     let r3 = Robot::builtin("paper3").unwrap();
     let err = FaultTolerant::new(r3, FdiOptions::default()).unwrap_err().to_string();
     assert!(err.contains("needs a redundant robot (n > 3), this one has 3 legs"), "{err}");
+}
+
+/// An estimate made without an isolated drive is updated but not `ok`: the status column says
+/// `isolated:qI`, and every command counts it as flagged (issue 17).
+#[test]
+fn an_isolated_drive_is_updated_but_not_ok() {
+    let s = Status::Isolated { drive: 2 };
+    assert!(!s.is_ok() && s.updated() && s.flagged());
+    assert_eq!(s.to_string(), "isolated:q2");
+    for ok in [Status::Updated, Status::Converged { iterations: 3, residual: 0.0 }] {
+        assert!(ok.is_ok() && ok.updated() && !ok.flagged(), "{ok:?}");
+    }
+    for bad in [Status::Singular, Status::Jump { drive: 1 }, Status::NonFinitePose, Status::NoDesired] {
+        assert!(!bad.is_ok() && !bad.updated() && bad.flagged(), "{bad:?}");
+    }
 }

@@ -102,7 +102,7 @@ fn steps_and_solves_allocate_nothing() {
                 if x.x != poses[0].x && ok > 2000 {
                     faulty[0] += 0.1;
                 }
-                ok += usize::from(f.step(&Sample { q: &faulty, ..s }).is_ok());
+                ok += usize::from(f.step(&Sample { q: &faulty, ..s }).updated());
             }
         }
         let after = ALLOCATIONS.load(Ordering::SeqCst);

@@ -223,7 +223,7 @@ pub fn run(args: &FkArgs) -> Result<()> {
         };
         // An estimator's first row is its start pose; Newton's family solves it (README, `fk`).
         let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
-        flagged += usize::from(!status.is_ok());
+        flagged += usize::from(status.flagged());
         let x = estimator.pose();
         let mut out = vec![num(t[k]), num(x.x), num(x.y), num(x.z)];
         let blank = || vec![String::new(); 3];
@@ -239,7 +239,7 @@ pub fn run(args: &FkArgs) -> Result<()> {
         let condition =
             parakin::kinematics::conditioning(&robot, &x).map_or(f64::INFINITY, |c| c.condition_number);
         let label = status_label(status, condition, args.max_condition, missed[k]);
-        flagged += usize::from(status.is_ok() && label != "ok");
+        flagged += usize::from(!status.flagged() && label != "ok");
         out.push(label);
         out.push(if condition.is_finite() { num(condition) } else { "inf".to_string() });
         rows.push(out);

@@ -101,18 +101,26 @@ pub enum Status {
 }
 
 impl Status {
-    /// Whether the pose estimate was updated from this sample.
+    /// Whether the sample was used as it came: the status column reads `ok` (converged, or
+    /// updated). An estimate made without an isolated drive is not `ok` (it is [`Status::updated`]).
     #[must_use]
     pub fn is_ok(&self) -> bool {
-        matches!(self, Status::Converged { .. } | Status::Updated | Status::Isolated { .. })
+        matches!(self, Status::Converged { .. } | Status::Updated)
     }
 
-    /// Whether the sample is *flagged*: its status column reads anything but `ok` — a rejected
-    /// sample, and also an estimate made without an isolated drive (which [`Status::is_ok`]
-    /// counts as an estimate). The one definition of a flagged sample for every command.
+    /// Whether the pose estimate was updated from this sample: [`Status::is_ok`], or an estimate
+    /// from the other drives while one is isolated.
+    #[must_use]
+    pub fn updated(&self) -> bool {
+        self.is_ok() || matches!(self, Status::Isolated { .. })
+    }
+
+    /// Whether the sample is *flagged*: its status column reads anything but `ok` (a rejected
+    /// sample, and also an estimate made without an isolated drive). The one definition of a
+    /// flagged sample for every command: `!is_ok()`.
     #[must_use]
     pub fn flagged(&self) -> bool {
-        !matches!(self, Status::Converged { .. } | Status::Updated)
+        !self.is_ok()
     }
 }
 
