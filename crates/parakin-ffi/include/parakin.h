@@ -52,6 +52,11 @@ typedef enum ParakinStatus {
    An internal error (a caught panic); please report it.
    */
   PARAKIN_STATUS_PANIC = 9,
+  /*
+   `newton-fdi` found a drive inconsistent with the others and excluded it: the estimate was
+   updated from the remaining drives and written (the drive is named by `parakin_last_error`).
+   */
+  PARAKIN_STATUS_ISOLATED = 10,
 } ParakinStatus;
 
 /*

@@ -47,6 +47,9 @@ pub enum ParakinStatus {
     Rejected = 8,
     /// An internal error (a caught panic); please report it.
     Panic = 9,
+    /// `newton-fdi` found a drive inconsistent with the others and excluded it: the estimate was
+    /// updated from the remaining drives and written (the drive is named by `parakin_last_error`).
+    Isolated = 10,
 }
 
 /// An opaque robot.
@@ -95,6 +98,7 @@ fn from_status(s: Status) -> ParakinStatus {
         Status::Singular => ParakinStatus::Singular,
         Status::NonFinite { .. } | Status::NonFinitePose => ParakinStatus::NonFinite,
         Status::Unreachable { .. } => ParakinStatus::Unreachable,
+        Status::Isolated { .. } => ParakinStatus::Isolated,
         Status::Dimension => ParakinStatus::InvalidArgument,
         _ => ParakinStatus::Rejected,
     };

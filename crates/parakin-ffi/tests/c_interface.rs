@@ -185,3 +185,37 @@ fn c_controllers_are_the_librarys() {
         parakin_robot_free(handle);
     }
 }
+
+/// `newton-fdi` through the C interface: a jump on one drive is isolated, reported with its own
+/// code, and the estimate from the other drives is written.
+#[test]
+#[allow(unsafe_code)]
+fn c_fault_isolation_has_its_own_code() {
+    use parakin_ffi::*;
+    let robot = Robot::builtin("paper").unwrap();
+    let mut handle: *mut ParakinRobot = std::ptr::null_mut();
+    let mut est: *mut ParakinEstimator = std::ptr::null_mut();
+    let x = robot.home();
+    let mut q = inverse_kinematics(&robot, &x).unwrap().q1();
+    let mut pose = [0.0; 3];
+    // SAFETY: valid strings, handles and arrays of the robot's length; the handles are freed.
+    unsafe {
+        assert_eq!(parakin_robot_builtin(c"paper".as_ptr(), &mut handle), ParakinStatus::Ok);
+        assert_eq!(
+            parakin_estimator_create(handle, c"newton-fdi".as_ptr(), 0.002, &mut est),
+            ParakinStatus::Ok
+        );
+        parakin_estimator_reset(est, x.as_ptr(), q.as_ptr());
+        let step = |q: &[f64], pose: &mut [f64; 3]| {
+            parakin_estimator_step(est, q.as_ptr(), std::ptr::null(), std::ptr::null(), pose.as_mut_ptr())
+        };
+        assert_eq!(step(&q, &mut pose), ParakinStatus::Ok);
+        q[0] += 0.2;
+        assert_eq!(step(&q, &mut pose), ParakinStatus::Isolated);
+        let msg = std::ffi::CStr::from_ptr(parakin_last_error()).to_string_lossy().into_owned();
+        assert!(msg.contains("isolated:q1"), "{msg}");
+        assert!((parakin::Pose::from(pose) - x).norm() < 1e-9, "{pose:?}");
+        parakin_estimator_free(est);
+        parakin_robot_free(handle);
+    }
+}
