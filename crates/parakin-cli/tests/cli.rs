@@ -1306,3 +1306,56 @@ fn the_main_jobs_outputs_are_byte_for_byte_the_golden_ones() {
     let then = std::fs::read_to_string(&golden).unwrap();
     assert_eq!(now, then, "parakin run's outputs changed (PARAKIN_BLESS=1 to accept deliberately)");
 }
+
+/// Issue 17's report: after a one-sample spike on q2 (isolated, recovering), a +0.3 rad step on
+/// q1 gave 101 samples of `singular`. Now the spike isolates q2, the step isolates q1 for the rest
+/// of the run, nothing reads `singular`, and the pose is the true one throughout.
+#[test]
+fn a_spike_then_a_step_is_isolated_not_singular() {
+    let d = tmp();
+    let p = d.path();
+    write_trajectory(&p.join("traj.csv"), 0.002, 1000);
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], p));
+    let (h, rows) = read_csv(&p.join("joints.csv"));
+    let (i1, i2) = (h.iter().position(|c| c == "q1").unwrap(), h.iter().position(|c| c == "q2").unwrap());
+    let mut text = h[..5].join(",") + "\n";
+    for (k, row) in rows.iter().enumerate() {
+        let mut v: Vec<f64> = row[..5].iter().map(|x| x.parse().unwrap()).collect();
+        if k == 200 {
+            v[i2] += 0.5;
+        }
+        if k >= 400 {
+            v[i1] += 0.3;
+        }
+        text += &(v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(",") + "\n");
+    }
+    std::fs::write(p.join("faulty.csv"), text).unwrap();
+    ok(&parakin(
+        &[
+            "fk",
+            "--robot",
+            "paper",
+            "--input",
+            "faulty.csv",
+            "--output",
+            "poses.csv",
+            "--method",
+            "newton-fdi",
+        ],
+        p,
+    ));
+    let (ph, poses) = read_csv(&p.join("poses.csv"));
+    let st = ph.iter().position(|c| c == "status").unwrap();
+    let (_, truth) = read_csv(&p.join("traj.csv"));
+    assert!(poses.iter().all(|r| r[st] != "singular"), "a sample reads singular");
+    assert_eq!(poses[200][st], "isolated:q2");
+    assert!(poses[400..].iter().all(|r| r[st] == "isolated:q1"), "q1 isolated from the step on");
+    let worst = poses
+        .iter()
+        .zip(&truth)
+        .flat_map(|(a, b)| {
+            (1..4).map(move |c| (a[c].parse::<f64>().unwrap() - b[c].parse::<f64>().unwrap()).abs())
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9, "worst pose error {worst}");
+}
