@@ -1359,3 +1359,46 @@ fn a_spike_then_a_step_is_isolated_not_singular() {
         .fold(0.0, f64::max);
     assert!(worst < 1e-9, "worst pose error {worst}");
 }
+
+/// Long jobs show progress on a terminal (and only there): one line within 80 columns with the
+/// remaining time labelled (issue 17). Run under `script`, which gives the command a terminal.
+#[test]
+fn progress_fits_80_columns_on_a_terminal() {
+    let d = tmp();
+    let exe = env!("CARGO_BIN_EXE_parakin");
+    let cmd = format!("{exe} workspace --robot paper --resolution 400 --output m.svg");
+    let Ok(out) = Command::new("script")
+        .args(["-qc", &cmd, "/dev/null"])
+        .current_dir(d.path())
+        .env("COLUMNS", "80")
+        .output()
+    else {
+        eprintln!("SKIPPED progress_fits_80_columns_on_a_terminal: no `script` (util-linux)");
+        return;
+    };
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout).replace('\r', "\n");
+    let strip = |l: &str| {
+        // drop ANSI escape sequences
+        let mut s = String::new();
+        let mut esc = false;
+        for c in l.chars() {
+            match (esc, c) {
+                (false, '\u{1b}') => esc = true,
+                (true, c) if c.is_ascii_alphabetic() => esc = false,
+                (true, _) => {}
+                (false, c) => s.push(c),
+            }
+        }
+        s.trim_end().to_string()
+    };
+    let bars: Vec<String> = text.lines().map(strip).filter(|l| l.contains(" rows, ETA ")).collect();
+    assert!(!bars.is_empty(), "no progress line in: {text}");
+    for b in &bars {
+        assert!(b.chars().count() <= 80, "{} columns: {b}", b.chars().count());
+    }
+    // and none where stderr is not a terminal
+    let plain =
+        parakin(&["workspace", "--robot", "paper", "--resolution", "50", "--output", "n.svg"], d.path());
+    assert!(!String::from_utf8_lossy(&plain.stderr).contains("ETA"));
+}

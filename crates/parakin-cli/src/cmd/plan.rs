@@ -237,7 +237,8 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
     let err = |e: parakin::Error| {
         if gcode { gcode_error(path_name, &e) } else { anyhow::anyhow!("{path_name}: {e}") }
     };
-    write_atomic(&args.output, |w| {
+    let progress = crate::output::progress::counter(path_name, "samples");
+    let written = write_atomic(&args.output, |w| {
         let mut stream = PlanStream::new(segments, opts).map_err(err)?;
         writeln!(w, "{}", HEADER.join(","))?;
         for s in stream.by_ref() {
@@ -247,6 +248,9 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
             }
             peaks.add(&s);
             count += 1;
+            if let Some(p) = progress.as_ref().filter(|_| count % 4096 == 0) {
+                p.set_position(count as u64);
+            }
             write!(w, "{}", num(s.t))?;
             for v in s.pose.iter().chain(s.velocity.iter()).chain(s.acceleration.iter()) {
                 write!(w, ",{}", num(*v))?;
@@ -255,7 +259,11 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
         }
         summary = stream.summary().clone();
         Ok(())
-    })?;
+    });
+    if let Some(p) = progress {
+        p.finish_and_clear();
+    }
+    written?;
     report(args, spec, &summary, &peaks, count, robot, checker.as_ref());
     Ok(())
 }

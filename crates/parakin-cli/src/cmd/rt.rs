@@ -211,6 +211,8 @@ pub fn run(args: &RtArgs) -> Result<()> {
         Vec::with_capacity(steps as usize + 1),
     );
     let (mut misses, mut overruns) = (0u64, 0u64);
+    // The bar redraws from its own thread; the loop only counts (an atomic add).
+    let progress = crate::output::progress::bar(&origin, steps + 1, "periods");
     let t0 = os::now_ns() + period_ns;
     for k in 0..=steps {
         let deadline = t0 + i128::from(k) * period_ns;
@@ -233,6 +235,12 @@ pub fn run(args: &RtArgs) -> Result<()> {
         let done = os::now_ns();
         plant.push((done - p0) as f64);
         overruns += u64::from(done > deadline + period_ns);
+        if let Some(p) = &progress {
+            p.inc(1);
+        }
+    }
+    if let Some(p) = progress {
+        p.finish_and_clear();
     }
     let report = RtReport {
         period_s: scenario.ts,

@@ -2,11 +2,10 @@
 //! (desired), true.csv (plant poses with velocities), joints.csv (measured), `poses-<estimator>.csv`,
 //! torques.csv and summary.json. Relative file names in the scenario are relative to it.
 
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use parakin::direct::Status;
 use parakin::dynamics::State;
 use parakin::simulation::{Record, Scenario, ScenarioFile, Sink, Summary, calibrate, simulate};
@@ -130,14 +129,7 @@ pub fn run_scenario(
     let scenario = load_scenario(text, origin, base, Overrides::default())?;
     let n = scenario.model.n_legs();
     let steps = (scenario.duration / scenario.ts).round() as u64;
-    let progress = std::io::stderr().is_terminal().then(|| {
-        let p = ProgressBar::new(steps);
-        if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} periods ({eta})") {
-            p.set_style(style.progress_chars("=> "));
-        }
-        p.set_message(origin.to_string());
-        p
-    });
+    let progress = crate::output::progress::bar(origin, steps, "periods");
     let mut sink = Collect {
         n,
         names: Vec::new(),

@@ -3,7 +3,7 @@
 //! a planned path on top when `--path` is given.
 
 use anyhow::{Context, Result, bail};
-use parakin::kinematics::workspace_map;
+use parakin::kinematics::workspace_map_with_progress;
 use parakin::trajectory::{Limits, Plan};
 use plotters::prelude::*;
 
@@ -27,7 +27,23 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         bail!("--output {}: the map is written as SVG (*.svg) or PNG (*.png)", args.output.display());
     }
     let robot = crate::load_robot(&args.robot)?;
-    let map = workspace_map(&robot, args.psi, args.resolution, args.psi_samples.max(1), args.max_condition);
+    let rows = args.resolution.max(2);
+    let progress = crate::output::progress::bar(robot.name(), rows as u64, "rows");
+    let map = workspace_map_with_progress(
+        &robot,
+        args.psi,
+        args.resolution,
+        args.psi_samples.max(1),
+        args.max_condition,
+        &mut |done| {
+            if let Some(p) = &progress {
+                p.set_position(done as u64);
+            }
+        },
+    );
+    if let Some(p) = progress {
+        p.finish_and_clear();
+    }
     let mut overlay = Vec::new();
     if let Some(p) = &args.path {
         if !(args.scale.is_finite() && args.scale > 0.0) {

@@ -43,6 +43,19 @@ pub fn workspace_map(
     psi_samples: usize,
     max_condition: Real,
 ) -> WorkspaceMap {
+    workspace_map_with_progress(robot, psi, resolution, psi_samples, max_condition, &mut |_| {})
+}
+
+/// [`workspace_map`], calling `progress` with the number of grid rows done after each row (for a
+/// progress bar over `resolution` rows).
+pub fn workspace_map_with_progress(
+    robot: &Robot,
+    psi: Real,
+    resolution: usize,
+    psi_samples: usize,
+    max_condition: Real,
+    progress: &mut dyn FnMut(usize),
+) -> WorkspaceMap {
     let (x0, x1, y0, y1) = base_box(robot, 0.0);
     let n = resolution.max(2);
     let grid =
@@ -65,6 +78,7 @@ pub fn workspace_map(
             }
             orientation_range[j][i] = count as Real * step;
         }
+        progress(j + 1);
     }
     WorkspaceMap { xs, ys, condition, orientation_range }
 }
