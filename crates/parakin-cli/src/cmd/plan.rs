@@ -248,7 +248,7 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
             }
             peaks.add(&s);
             count += 1;
-            if let Some(p) = progress.as_ref().filter(|_| count % 4096 == 0) {
+            if let Some(p) = progress.as_ref().filter(|_| count.is_multiple_of(4096)) {
                 p.set_position(count as u64);
             }
             write!(w, "{}", num(s.t))?;
