@@ -249,7 +249,7 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
             peaks.add(&s);
             count += 1;
             if let Some(p) = progress.as_ref().filter(|_| count.is_multiple_of(4096)) {
-                p.set_position(count as u64);
+                p.set_position(count);
             }
             write!(w, "{}", num(s.t))?;
             for v in s.pose.iter().chain(s.velocity.iter()).chain(s.acceleration.iter()) {
