@@ -79,13 +79,22 @@ fn numbers(text: &str) -> Option<Vec<f64>> {
     text.split(',').map(|s| s.trim().parse::<f64>().ok()).collect()
 }
 
+/// `--start x,y,psi`: the pose and the text it was given as (for messages).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartPose {
+    /// The pose.
+    pub pose: parakin::Pose,
+    /// As the user wrote it.
+    pub text: String,
+}
+
 /// `--start x,y,psi`: three finite numbers.
-pub fn start_pose(text: &str) -> Result<parakin::Pose, String> {
+pub fn start_pose(text: &str) -> Result<StartPose, String> {
     let v = numbers(text).ok_or_else(|| format!("--start '{text}' is not three numbers x,y,psi"))?;
     if v.len() != 3 || !v.iter().all(|x| x.is_finite()) {
         return Err(format!("--start '{text}' is not three finite numbers x,y,psi"));
     }
-    Ok(parakin::Pose::new(v[0], v[1], v[2]))
+    Ok(StartPose { pose: parakin::Pose::new(v[0], v[1], v[2]), text: text.to_string() })
 }
 
 /// `--origin x,y`: two finite numbers.
@@ -144,7 +153,7 @@ pub struct FkArgs {
     pub desired: Option<PathBuf>,
     /// Start pose x,y,psi (default: the robot's home; feedforward: the first desired pose).
     #[arg(long, allow_hyphen_values = true, value_parser = start_pose)]
-    pub start: Option<parakin::Pose>,
+    pub start: Option<StartPose>,
     /// Newton: stop when |dZ| <= epsilon [m, rad].
     #[arg(long, default_value_t = parakin::direct::NewtonOptions::default().epsilon)]
     pub epsilon: f64,

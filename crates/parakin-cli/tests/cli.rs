@@ -1285,8 +1285,12 @@ fn the_main_jobs_outputs_are_byte_for_byte_the_golden_ones() {
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/run-fingerprints.txt");
     let d = tmp();
     ok(&parakin(&["run", "--output", "out"], d.path()));
+    // and computed torque on a newton-fdi estimate with a fault (the main job has neither)
+    let ct = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"computed-torque\"\nestimator = 1\ndistribution = \"preloaded\"\n[[estimator]]\nmethod = \"newton-fdi\"\n[[estimator]]\nmethod = \"feedback\"\n[sensor]\ncounts = 65536\nnoise = 1e-5\n[[fault]]\ndrive = 2\ntime = 0.5\nkind = \"jump\"\nsize = 0.05\n";
+    std::fs::write(d.path().join("ct.toml"), ct).unwrap();
+    ok(&parakin(&["simulate", "ct.toml", "--output", "out/ct"], d.path()));
     let mut files: Vec<String> = Vec::new();
-    for case in ["sim", "rt"] {
+    for case in ["sim", "rt", "ct"] {
         let mut names: Vec<String> = std::fs::read_dir(d.path().join("out").join(case))
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

@@ -266,8 +266,8 @@ enum ParakinStatus parakin_controller_reset(struct ParakinController *c);
 
  # Safety
  `c` valid; `q`, `dq` n readable doubles; `desired` 3 readable; `desired_velocity`,
- `desired_acceleration`, `estimate` null or 3 readable; `u_out` n writable; `saturated` null or
- writable.
+ `desired_acceleration`, `estimate` null or 3 readable (`estimate` not null for computed torque);
+ `u_out` n writable and not overlapping any input; `saturated` null or writable.
  */
 enum ParakinStatus parakin_controller_step(struct ParakinController *c,
                                            const double *q,

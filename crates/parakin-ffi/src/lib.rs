@@ -82,7 +82,9 @@ fn fail(code: ParakinStatus, msg: &str) -> ParakinStatus {
 fn from_error(e: &Error) -> ParakinStatus {
     let code = match e {
         Error::Unreachable { .. } => ParakinStatus::Unreachable,
-        Error::SerialSingular { .. } | Error::IllConditioned { .. } => ParakinStatus::Singular,
+        Error::SerialSingular { .. } | Error::IllConditioned { .. } | Error::SingularSystem { .. } => {
+            ParakinStatus::Singular
+        }
         Error::NonFiniteInput { .. } => ParakinStatus::NonFinite,
         Error::GainOutOfBounds { .. } => ParakinStatus::GainOutOfBounds,
         Error::RobotFile { .. } | Error::HomeDoesNotAssemble { .. } => ParakinStatus::RobotFile,
@@ -610,8 +612,8 @@ pub unsafe extern "C" fn parakin_controller_reset(c: *mut ParakinController) -> 
 ///
 /// # Safety
 /// `c` valid; `q`, `dq` n readable doubles; `desired` 3 readable; `desired_velocity`,
-/// `desired_acceleration`, `estimate` null or 3 readable; `u_out` n writable; `saturated` null or
-/// writable.
+/// `desired_acceleration`, `estimate` null or 3 readable (`estimate` not null for computed torque);
+/// `u_out` n writable and not overlapping any input; `saturated` null or writable.
 #[unsafe(no_mangle)]
 #[allow(clippy::too_many_arguments)]
 pub unsafe extern "C" fn parakin_controller_step(
@@ -647,7 +649,14 @@ pub unsafe extern "C" fn parakin_controller_step(
             velocity: v.map_or(Pose::zeros(), pose_of),
             acceleration: a.map_or(Pose::zeros(), pose_of),
         };
-        let input = ControlInput { desired, q, dq, estimate: e.map_or(desired.pose, pose_of) };
+        let estimate = match e {
+            Some(e) => pose_of(e),
+            None if c.controller.name() == "computed-torque" => {
+                return fail(ParakinStatus::InvalidArgument, "computed torque needs the pose estimate");
+            }
+            None => desired.pose,
+        };
+        let input = ControlInput { desired, q, dq, estimate };
         if let Err(err) = c.controller.step(&input, u) {
             return from_error(&err);
         }

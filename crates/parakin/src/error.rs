@@ -131,10 +131,12 @@ pub enum Error {
         ts: f64,
     },
     /// A sampling period Ts that is not a positive number of seconds.
-    #[error("the sampling period Ts must be positive and finite, got {ts}")]
+    #[error("the sampling period Ts must be positive{}, got {ts}", if *.finite { " and finite" } else { "" })]
     SamplingPeriod {
         /// The period given \[s\].
         ts: f64,
+        /// Whether the message says "and finite" (the estimators' wording; the planner's omits it).
+        finite: bool,
     },
     /// An estimator's plausible drive step that is not positive.
     #[error("max_drive_step must be positive, got {value}")]
@@ -149,9 +151,7 @@ pub enum Error {
         legs: usize,
     },
     /// Fault-detection options out of range.
-    #[error(
-        "FDI options: margin and ts must be positive, the tolerance non-negative (got margin {margin}, ts {ts}, tolerance {tolerance})"
-    )]
+    #[error("FDI options: margin and ts must be positive, the tolerance non-negative")]
     FdiOptions {
         /// The margin on the bound.
         margin: f64,
@@ -170,13 +170,13 @@ pub enum Error {
         consequence: &'static str,
     },
     /// A name (of a method, a kind) that is not one of the known ones.
-    #[error("{what} `{name}`: {expected}")]
+    #[error("{what} `{name}`{expected}")]
     UnknownName {
         /// What was named: "estimator method", "controller.kind", ...
         what: &'static str,
         /// The name given.
         name: String,
-        /// The known names.
+        /// The known names, with their separator (": a, b or c" or " (a, b, c)").
         expected: &'static str,
     },
     /// A closed-loop simulation without a desired path.
@@ -209,6 +209,9 @@ pub enum Error {
         /// The end speed \[m/s\].
         v_end: f64,
     },
+    /// A G-code placement (origin, start pose) that is not finite.
+    #[error("the origin and the start pose must be finite")]
+    NonFinitePlacement,
     /// A G-code placement that is not usable.
     #[error("--scale must be positive, got {scale}")]
     Scale {

@@ -13,7 +13,7 @@
 //!  robot file ──► model::Robot (immutable, shared as Arc<Robot>)
 //!                   │            │
 //!                   ▼            ▼
-//!             kinematics     dynamics ◄── torques u ── controller (simulation)
+//!             kinematics     dynamics ◄── torques u ── control (PD, computed torque)
 //!        q1 = f1(x) (eq. 22)   y'' = f(y, y', u) (eqs. 1–3)
 //!        J1 (eq. 23), Phi        │
 //!                   │            ▼ plant motion ──► encoders ──► q1M(t_k)
@@ -36,6 +36,8 @@
 //! - [`dynamics`]: the multibody model of eqs. (1)–(3): forward and inverse dynamics, RK4.
 //! - [`checks`]: a planned trajectory against a robot (reach, conditioning, drive speeds and
 //!   accelerations).
+//! - [`control`]: the path controllers (PD in drive space, computed torque on an estimate, the
+//!   torque limits) as allocation-free reset/step state machines.
 //! - [`simulation`]: closed-loop path control of a miscalibrated plant with sensor effects and
 //!   injected faults, reported sample by sample to a [`simulation::Sink`].
 //!

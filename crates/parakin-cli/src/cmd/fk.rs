@@ -114,17 +114,11 @@ fn read_desired(path: &std::path::Path, joints: &Joints, ts: Option<f64>) -> Res
 /// feedforward estimator, or the robot's home.
 fn start_pose(args: &FkArgs, robot: &parakin::Robot, desired: Option<&[Pose]>) -> Result<Pose> {
     Ok(match (&args.start, args.method, desired) {
-        (Some(p), ..) => {
-            parakin::kinematics::inverse_kinematics(robot, p).map_err(|e| {
-                anyhow::anyhow!(
-                    "--start {},{},{} is not a pose of robot '{}': {e}",
-                    p.x,
-                    p.y,
-                    p.z,
-                    robot.name()
-                )
+        (Some(s), ..) => {
+            parakin::kinematics::inverse_kinematics(robot, &s.pose).map_err(|e| {
+                anyhow::anyhow!("--start {} is not a pose of robot '{}': {e}", s.text, robot.name())
             })?;
-            *p
+            s.pose
         }
         (None, Method::Feedforward, Some(d)) => d[0],
         _ => robot.home(),

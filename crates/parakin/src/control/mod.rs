@@ -35,7 +35,7 @@ use nalgebra::Vector3;
 
 use crate::dynamics::{Distribution, Dynamics, State};
 use crate::error::{Error, Result};
-use crate::kinematics::{PinvError, leg_ik, leg_rate, pose_velocity};
+use crate::kinematics::{PinvError, jacobian, leg_ik, leg_rate, pose_velocity};
 use crate::math::{Pose, Real, unwrap_near, wrap_angle};
 use crate::model::Robot;
 
@@ -193,10 +193,18 @@ impl Control for ComputedTorque {
                 return Err(Error::SerialSingular { leg });
             }
             Err(PinvError::Singular) => {
-                return Err(Error::SingularSystem {
-                    what: "J1 at the estimate",
-                    consequence: ": no velocity estimate",
-                });
+                // At (or next to) a singularity the normal equations give no velocity; the
+                // truncated-SVD pseudo-inverse still does (what this controller used before the
+                // allocation-free J1^+; this path allocates, and only here).
+                let j = jacobian(robot, &xh)?;
+                let v = j
+                    .svd(true, true)
+                    .solve(&nalgebra::DVector::from_column_slice(input.dq), 1e-12)
+                    .map_err(|_| Error::SingularSystem {
+                        what: "J1 at the estimate",
+                        consequence: ": no velocity estimate",
+                    })?;
+                Pose::new(v[0], v[1], v[2])
             }
         };
         let mut e = d.pose - xh;

@@ -56,12 +56,31 @@ pub fn error_contraction(k: Real, ts: Real) -> Real {
 
 /// The feedback gain K of eq. (35). In a file: a number (K = k I) or a list of n numbers.
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize), serde(untagged))]
+#[cfg_attr(feature = "std", derive(serde::Serialize), serde(untagged))]
 pub enum Gain {
     /// K = k I \[1/s\].
     Uniform(Real),
     /// K = diag(k_1..k_n) \[1/s\].
     PerDrive(Vec<Real>),
+}
+
+/// A number or a list of numbers; anything else is refused with the one message
+/// "gain: a number or a list of numbers".
+#[cfg(feature = "std")]
+impl<'de> serde::Deserialize<'de> for Gain {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
+        #[derive(serde::Deserialize)]
+        #[serde(untagged)]
+        enum Form {
+            Uniform(Real),
+            PerDrive(Vec<Real>),
+        }
+        match Form::deserialize(d) {
+            Ok(Form::Uniform(k)) => Ok(Gain::Uniform(k)),
+            Ok(Form::PerDrive(k)) => Ok(Gain::PerDrive(k)),
+            Err(_) => Err(serde::de::Error::custom("gain: a number or a list of numbers")),
+        }
+    }
 }
 
 /// Options of the feedback estimator.

@@ -31,7 +31,7 @@ impl Default for FeedforwardOptions {
 
 pub(crate) fn check_ts(ts: Real, max_drive_step: Real) -> Result<()> {
     if !(ts.is_finite() && ts > 0.0) {
-        return Err(Error::SamplingPeriod { ts });
+        return Err(Error::SamplingPeriod { ts, finite: true });
     }
     if !(max_drive_step > 0.0) {
         return Err(Error::MaxDriveStep { value: max_drive_step });

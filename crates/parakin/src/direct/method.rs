@@ -149,7 +149,7 @@ impl FromStr for Method {
         Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| Error::UnknownName {
             what: "estimator method",
             name: s.into(),
-            expected: "newton, newton-x, newton-fdi, feedforward or feedback",
+            expected: ": newton, newton-x, newton-fdi, feedforward or feedback",
         })
     }
 }

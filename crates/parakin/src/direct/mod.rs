@@ -161,7 +161,8 @@ pub struct Sample<'a> {
 /// The common interface of the direct-kinematics methods (the first output row is the
 /// start pose; each later sample applies the method's equation once, from the previous estimate).
 pub trait DirectKinematics {
-    /// A short name: `newton`, `newton-x`, `feedforward` or `feedback`.
+    /// A short name: the [`Method`]'s (`newton`, `newton-x`, `newton-fdi`, `feedforward` or
+    /// `feedback`).
     fn name(&self) -> &'static str;
     /// Sets the estimate to `pose` and takes `q` as the sample at the start (for differences).
     fn reset(&mut self, pose: Pose, q: &[Real]);

@@ -72,7 +72,7 @@ named_enum! {
         /// The plant follows the desired motion exactly.
         Ideal = "ideal",
     }
-    unknown = |other| ("controller.kind", "pd, computed-torque, open-loop or ideal")
+    unknown = |other| ("controller.kind", ": pd, computed-torque, open-loop or ideal")
 }
 
 named_enum! {
@@ -83,7 +83,7 @@ named_enum! {
         /// Minimum norm plus an internal preload.
         Preloaded = "preloaded",
     }
-    unknown = |other| ("controller.distribution", "minimum-norm or preloaded")
+    unknown = |other| ("controller.distribution", ": minimum-norm or preloaded")
 }
 
 named_enum! {
@@ -94,7 +94,7 @@ named_enum! {
         /// Measured velocities (a tachometer).
         Measured = "measured",
     }
-    unknown = |other| ("sensor.velocity", "differenced or measured")
+    unknown = |other| ("sensor.velocity", ": differenced or measured")
 }
 
 named_enum! {
@@ -109,7 +109,7 @@ named_enum! {
         /// One non-finite sample.
         Nan = "nan",
     }
-    unknown = |other| ("fault.kind", "jump, stuck, drift or nan")
+    unknown = |other| ("fault.kind", ": jump, stuck, drift or nan")
 }
 
 /// PD gains (Kp \[N m/rad\], Kd \[N m s/rad\]) when the file gives none.
@@ -381,9 +381,10 @@ impl ScenarioFile {
         if desired.is_none() && !matches!(controller, Controller::OpenLoop(_)) {
             return Err(bad(ScenarioError::NoPath));
         }
-        let sensor = self.sensor_of(n)?;
         let model = Arc::new(model);
-        let estimators = self.estimators(&model, desired.is_some(), estimation_every, sensor.counts)?;
+        let counts = self.sensor.as_ref().and_then(|s| s.counts).unwrap_or(0);
+        let estimators = self.estimators(&model, desired.is_some(), estimation_every, counts)?;
+        let sensor = self.sensor_of(n)?;
         let substeps = self.substeps.unwrap_or(DEFAULT_SUBSTEPS);
         if substeps == 0 {
             return Err(bad(ScenarioError::Substeps));

@@ -505,7 +505,7 @@ impl<'a> Segments<'a> {
             .chain(options.home.iter())
             .all(|v| v.is_finite())
         {
-            return Err(Error::NonFiniteInput { what: "the origin or the start pose" });
+            return Err(Error::NonFinitePlacement);
         }
         Ok(Self {
             lines: src.lines().enumerate(),

@@ -205,7 +205,7 @@ named_enum! {
         /// An interpolating or smoothing B-spline through `points`.
         Bspline = "bspline",
     }
-    unknown = |other| ("unknown kind", "line, arc, spiral, hermite, bezier or bspline")
+    unknown = |other| ("unknown kind", " (line, arc, spiral, hermite, bezier, bspline)")
 }
 
 impl SegmentKind {
@@ -228,7 +228,8 @@ impl SegmentKind {
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct SegmentEntry {
-    pub kind: SegmentKind,
+    /// A [`SegmentKind`] name (read as text, so that an unknown one is reported with its segment).
+    pub kind: String,
     pub to: Option<[Real; 2]>,
     pub center: Option<[Real; 2]>,
     pub ccw: Option<bool>,
@@ -321,7 +322,8 @@ impl PathSpec {
 fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Result<SegmentSpec> {
     let err = |message: String| Error::Path { place: place.to_string(), message };
     let need = |v: Option<[Real; 2]>, key: &str| v.map(v2).ok_or_else(|| err(format!("missing key `{key}`")));
-    let allowed = e.kind.keys();
+    let kind: SegmentKind = e.kind.parse().map_err(|x: Error| err(x.to_string()))?;
+    let allowed = kind.keys();
     let present = [
         ("to", e.to.is_some()),
         ("center", e.center.is_some()),
@@ -341,7 +343,7 @@ fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Resu
         }
     }
     let finite = |vals: &[Real]| vals.iter().all(|v| v.is_finite());
-    let geometry = match e.kind {
+    let geometry = match kind {
         SegmentKind::Line => {
             let to = need(e.to, "to")?;
             Geometry::Line(Line::new(start, to))

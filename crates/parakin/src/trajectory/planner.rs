@@ -546,7 +546,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     fn new(segments: I, opts: PlanOptions) -> Result<Self> {
         let ts = opts.ts;
         if !(ts.is_finite() && ts > 0.0) {
-            return Err(Error::SamplingPeriod { ts });
+            return Err(Error::SamplingPeriod { ts, finite: false });
         }
         opts.limits.validate()?;
         if opts.limits.has_drive_limits() && opts.robot.is_none() {
