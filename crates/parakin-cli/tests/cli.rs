@@ -1406,3 +1406,57 @@ fn progress_fits_80_columns_on_a_terminal() {
         parakin(&["workspace", "--robot", "paper", "--resolution", "50", "--output", "n.svg"], d.path());
     assert!(!String::from_utf8_lossy(&plain.stderr).contains("ETA"));
 }
+
+/// Curves are drawn finer than a pixel (issue 17: whole-pixel coordinates made them look
+/// stepped): the SVG is shown at its size through a viewBox 8 times larger, and the curves'
+/// points fall between the pixels.
+#[test]
+fn svg_curves_have_sub_pixel_coordinates() {
+    let d = tmp();
+    ok(&parakin(&["run", "--output", "out"], d.path()));
+    let svg = std::fs::read_to_string(d.path().join("out/sim/errors.svg")).unwrap();
+    let head = svg.lines().next().unwrap();
+    let num = |key: &str| -> Vec<f64> {
+        let at = head.find(&format!("{key}=\"")).unwrap() + key.len() + 2;
+        head[at..].split('"').next().unwrap().split(' ').map(|v| v.parse().unwrap()).collect()
+    };
+    let (w, view) = (num("width")[0], num("viewBox"));
+    let k = view[2] / w;
+    assert!(k >= 4.0, "{head}");
+    let mut fractional = 0usize;
+    let mut all = 0usize;
+    for poly in svg.split("points=\"").skip(1) {
+        let pts: Vec<f64> = poly
+            .split('"')
+            .next()
+            .unwrap()
+            .split([' ', ','])
+            .filter(|s| !s.is_empty())
+            .map(|v| v.parse().unwrap())
+            .collect();
+        if pts.len() > 40 {
+            all += pts.len();
+            fractional += pts.iter().filter(|v| (*v / k).fract() != 0.0).count();
+        }
+    }
+    assert!(all > 0 && fractional * 2 > all, "{fractional} of {all} coordinates between pixels");
+}
+
+/// A fault's time is marked in the error plots, and the kinematics plot has one unit per axis
+/// (issue 17).
+#[test]
+fn fault_markers_and_one_unit_per_axis() {
+    let d = tmp();
+    let sc = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton-fdi\"\n[[fault]]\ndrive = 2\ntime = 0.5\nkind = \"jump\"\nsize = 0.05\n";
+    std::fs::write(d.path().join("f.toml"), sc).unwrap();
+    ok(&parakin(&["simulate", "f.toml", "--output", "out"], d.path()));
+    let errors = std::fs::read_to_string(d.path().join("out/errors.svg")).unwrap();
+    assert!(errors.contains("fault on q2 at 0.5 s"), "no fault marker in the legend");
+    let kin = std::fs::read_to_string(d.path().join("out/kinematics.svg")).unwrap();
+    for label in
+        ["x, y [m]", "psi [rad]", "vx, vy [m/s]", "omega [rad/s]", "ax, ay [m/s^2]", "alpha [rad/s^2]"]
+    {
+        assert!(kin.contains(label), "{label} not an axis of kinematics.svg");
+    }
+    assert!(!kin.contains("; psi"), "mixed units on one axis");
+}

@@ -148,11 +148,20 @@ pub fn run_scenario(
         p.finish_and_clear();
     }
     sink.names = summary.estimators.iter().map(|e| e.name.clone()).collect();
-    write_dir_atomic(out, |dir| write_outputs(&sink, &summary, dir, origin, &scenario.plant))?;
+    write_dir_atomic(out, |dir| {
+        write_outputs(&sink, &summary, dir, origin, &scenario.plant, &scenario.faults)
+    })?;
     Ok((summary, sink.names.clone(), scenario.model.clone()))
 }
 
-fn write_outputs(c: &Collect, summary: &Summary, out: &Path, origin: &str, plant: &Robot) -> Result<()> {
+fn write_outputs(
+    c: &Collect,
+    summary: &Summary,
+    out: &Path,
+    origin: &str,
+    plant: &Robot,
+    faults: &[parakin::simulation::Fault],
+) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
     if !c.desired.is_empty() {
@@ -186,7 +195,7 @@ fn write_outputs(c: &Collect, summary: &Summary, out: &Path, origin: &str, plant
     write_csv(&out.join("torques.csv"), &h, &rows(&c.t, &c.torques, Clone::clone))?;
     let json = serde_json::to_string_pretty(summary)?;
     write_atomic(&out.join("summary.json"), |w| Ok(w.write_all(json.as_bytes())?))?;
-    let charts = charts(c, plant);
+    let charts = charts(c, plant, faults);
     let mut inline = Vec::new();
     for (file, title, x_label, panels, equal) in &charts {
         // rendered once: the .svg file and the report's inline copy are the same text
@@ -238,7 +247,7 @@ type Chart = (String, String, String, Vec<Panel>, bool);
 /// The run's charts: path in the plane (Figs. 3/7), kinematic components (Fig. 4), errors of each
 /// estimator against the true and the desired pose (Figs. 8–9), desired against computed (Fig. 10),
 /// drive angles and torques with their limits.
-fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
+fn charts(c: &Collect, plant: &Robot, faults: &[parakin::simulation::Fault]) -> Vec<Chart> {
     let series_t = |name: &str, f: &dyn Fn(usize) -> f64| {
         Series::new(name, c.t.iter().enumerate().map(|(k, t)| (*t, f(k))).collect())
     };
@@ -268,26 +277,32 @@ fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
     ));
     if !c.desired.is_empty() {
         let d = &c.desired;
-        let comp = |title: &str,
-                    unit_xy: &str,
-                    unit_psi: &str,
-                    f: &dyn Fn(&TrajectorySample) -> parakin::Pose| Panel {
+        // one unit per axis: the translation (x, y) and the rotation (psi) in panels of their own
+        let xy = |title: &str,
+                  names: [&str; 2],
+                  unit: &str,
+                  f: &dyn Fn(&TrajectorySample) -> parakin::Pose| Panel {
             title: title.into(),
-            y_label: format!("x, y {unit_xy}; psi {unit_psi}"),
-            series: vec![
-                series_t("x", &|k| f(&d[k]).x),
-                series_t("y", &|k| f(&d[k]).y),
-                series_t("psi", &|k| f(&d[k]).z),
-            ],
+            y_label: format!("{}, {} {unit}", names[0], names[1]),
+            series: vec![series_t(names[0], &|k| f(&d[k]).x), series_t(names[1], &|k| f(&d[k]).y)],
         };
+        let rot =
+            |title: &str, name: &str, unit: &str, f: &dyn Fn(&TrajectorySample) -> parakin::Pose| Panel {
+                title: title.into(),
+                y_label: format!("{name} {unit}"),
+                series: vec![colored(series_t(name, &|k| f(&d[k]).z), DESIRED_COLOR)],
+            };
         out.push((
             "kinematics.svg".into(),
             "Desired trajectory: positions, velocities, accelerations".into(),
             "t [s]".into(),
             vec![
-                comp("position", "[m]", "[rad]", &|s| s.pose),
-                comp("velocity", "[m/s]", "[rad/s]", &|s| s.velocity),
-                comp("acceleration", "[m/s^2]", "[rad/s^2]", &|s| s.acceleration),
+                xy("position", ["x", "y"], "[m]", &|s| s.pose),
+                rot("orientation", "psi", "[rad]", &|s| s.pose),
+                xy("velocity", ["vx", "vy"], "[m/s]", &|s| s.velocity),
+                rot("angular velocity", "omega", "[rad/s]", &|s| s.velocity),
+                xy("acceleration", ["ax", "ay"], "[m/s^2]", &|s| s.acceleration),
+                rot("angular acceleration", "alpha", "[rad/s^2]", &|s| s.acceleration),
             ],
             false,
         ));
@@ -334,6 +349,25 @@ fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
                 series_t(name, &|k| parakin::math::wrap_angle(est[k].0.z - c.desired[k].pose.z) * 1e3),
                 col,
             ));
+        }
+    }
+    // a marker at each injected fault's time, across each panel's range
+    for p in &mut panels {
+        let (lo, hi) = p
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|q| q.1))
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        if lo.is_finite() && hi.is_finite() {
+            for f in faults {
+                let mut marker = Series::new(
+                    format!("fault on q{} at {} s", f.drive + 1, f.time),
+                    vec![(f.time, lo), (f.time, hi)],
+                );
+                marker.dashed = true;
+                p.series.push(colored(marker, FAULT_COLOR));
+            }
         }
     }
     out.push(("errors.svg".into(), "Errors of the direct kinematics".into(), "t [s]".into(), panels, false));
@@ -383,6 +417,8 @@ fn charts(c: &Collect, plant: &Robot) -> Vec<Chart> {
 /// Palette places: the desired path, the plant, then one per estimator (the same in every plot).
 const DESIRED_COLOR: usize = 0;
 const TRUE_COLOR: usize = 1;
+/// The injected faults' markers.
+const FAULT_COLOR: usize = 7;
 
 fn estimator_color(i: usize) -> usize {
     2 + i % 5

@@ -86,6 +86,7 @@ fn draw_panel<DB: DrawingBackend>(
     panel: &Panel,
     x_label: &str,
     equal: bool,
+    k: u32,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
@@ -109,43 +110,98 @@ where
         }
     }
     let mut chart = ChartBuilder::on(area)
-        .caption(&panel.title, ("sans-serif", 18))
-        .margin(8)
-        .x_label_area_size(36)
-        .y_label_area_size(64)
+        .caption(&panel.title, ("sans-serif", 18 * k))
+        .margin(8 * k)
+        .x_label_area_size(36 * k)
+        .y_label_area_size(64 * k)
         .build_cartesian_2d(x0..x1, y0..y1)
         .context("plot")?;
     chart
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(&panel.y_label)
-        .label_style(("sans-serif", 13))
+        .label_style(("sans-serif", 13 * k))
+        // plotters' 1 px lines and 5 px ticks, at the drawing's scale
+        .bold_line_style(BLACK.mix(0.2).stroke_width(k))
+        .light_line_style(BLACK.mix(0.1).stroke_width(k))
+        .axis_style(BLACK.stroke_width(k))
+        .set_all_tick_mark_size(5 * k)
         .draw()
         .context("plot")?;
     for (i, s) in panel.series.iter().enumerate() {
         let color = COLORS[s.color.unwrap_or(i) % COLORS.len()];
-        let style = color.stroke_width(if s.dashed { 1 } else { 2 });
+        let style = color.stroke_width(if s.dashed { k } else { 2 * k });
         let series = if s.dashed {
-            chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6, 4, style))
+            chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6 * k, 4 * k, style))
         } else {
             chart.draw_series(LineSeries::new(s.points.iter().copied(), style))
         }
         .context("plot")?;
         if !s.name.is_empty() {
-            series
-                .label(&s.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+            series.label(&s.name).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18 * k as i32, y)], color.stroke_width(2 * k))
+            });
         }
     }
+    let (w, h) = area.dim_in_pixel();
     chart
         .configure_series_labels()
+        .position(legend_corner(panel, (w / k, h / k), (x0, x1), (y0, y1)))
         .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 13))
+        .border_style(BLACK.stroke_width(k))
+        .margin(10 * k)
+        .legend_area_size(30 * k)
+        .label_font(("sans-serif", 13 * k))
         .draw()
         .context("plot")?;
     Ok(())
 }
+
+/// The corner where the legend covers the fewest data points (legends must not sit on the
+/// data): the legend's box in pixels, its estimated size from the entries' names, mapped into
+/// each corner of the plotting range.
+fn legend_corner(
+    panel: &Panel,
+    (w, h): (u32, u32),
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> SeriesLabelPosition {
+    let named: Vec<&Series> = panel.series.iter().filter(|s| !s.name.is_empty()).collect();
+    let longest = named.iter().map(|s| s.name.chars().count()).max().unwrap_or(0);
+    // about 7 px a character at 13 px, the 18 px sample line, 18 px a row, the margins
+    let (box_w, box_h) = (f64::from(7 * longest as u32 + 40), f64::from(18 * named.len() as u32 + 12));
+    // the plotting area is the panel less the label areas (64 px left, 36 px below, the caption)
+    let (pw, ph) = (f64::from(w.saturating_sub(80).max(1)), f64::from(h.saturating_sub(70).max(1)));
+    let (fx, fy) = ((box_w / pw).min(1.0), (box_h / ph).min(1.0));
+    let (dx, dy) = ((x1 - x0) * fx, (y1 - y0) * fy);
+    let corners = [
+        (SeriesLabelPosition::UpperRight, (x1 - dx, x1), (y1 - dy, y1)),
+        (SeriesLabelPosition::UpperLeft, (x0, x0 + dx), (y1 - dy, y1)),
+        (SeriesLabelPosition::LowerRight, (x1 - dx, x1), (y0, y0 + dy)),
+        (SeriesLabelPosition::LowerLeft, (x0, x0 + dx), (y0, y0 + dy)),
+    ];
+    let covered = |(xa, xb): (f64, f64), (ya, yb): (f64, f64)| {
+        panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|(x, y)| *x >= xa && *x <= xb && *y >= ya && *y <= yb)
+            .count()
+    };
+    let mut best = (usize::MAX, SeriesLabelPosition::UpperRight);
+    for (pos, xr, yr) in corners {
+        let c = covered(xr, yr);
+        if c < best.0 {
+            best = (c, pos);
+        }
+    }
+    best.1
+}
+
+/// Charts are drawn this many times larger than their size and shown at their size (the SVG's
+/// viewBox), because plotters writes whole-unit coordinates: curves then have 1/8 px resolution
+/// instead of steps of a pixel.
+pub const SUPERSAMPLE: u32 = 8;
 
 fn render<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
@@ -153,15 +209,16 @@ fn render<DB: DrawingBackend>(
     x_label: &str,
     panels: &[Panel],
     equal: bool,
+    k: u32,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).context("plot")?;
-    let root = root.titled(title, ("sans-serif", 22)).context("plot")?;
+    let root = root.titled(title, ("sans-serif", 22 * k)).context("plot")?;
     let areas = root.split_evenly((panels.len(), 1));
     for (a, p) in areas.iter().zip(panels) {
-        draw_panel(a, p, x_label, equal)?;
+        draw_panel(a, p, x_label, equal, k)?;
     }
     root.present().context("plot")?;
     Ok(())
@@ -176,9 +233,30 @@ pub fn svg_string(
     equal: bool,
 ) -> Result<String> {
     ensure_fonts();
+    let k = SUPERSAMPLE;
     let mut s = String::new();
-    render(SVGBackend::with_string(&mut s, size).into_drawing_area(), title, x_label, panels, equal)?;
-    Ok(s)
+    render(
+        SVGBackend::with_string(&mut s, (size.0 * k, size.1 * k)).into_drawing_area(),
+        title,
+        x_label,
+        panels,
+        equal,
+        k,
+    )?;
+    // shown at its size: the drawing's coordinates are k times finer than a pixel
+    let big = format!(
+        r#"<svg width="{}" height="{}" viewBox="0 0 {} {}""#,
+        size.0 * k,
+        size.1 * k,
+        size.0 * k,
+        size.1 * k
+    );
+    let shown =
+        format!(r#"<svg width="{}" height="{}" viewBox="0 0 {} {}""#, size.0, size.1, size.0 * k, size.1 * k);
+    if !s.starts_with(&big) {
+        anyhow::bail!("plot: unexpected SVG header from plotters");
+    }
+    Ok(s.replacen(&big, &shown, 1))
 }
 
 /// The pixel size of a chart with `panels` panels: 960 wide, 300 a panel and 40 for the title;
