@@ -1460,3 +1460,21 @@ fn fault_markers_and_one_unit_per_axis() {
     }
     assert!(!kin.contains("; psi"), "mixed units on one axis");
 }
+
+/// The workspace maps carry their colour bars and the base joints (issue 17).
+#[test]
+fn workspace_maps_have_colour_bars_and_base_joints() {
+    let d = tmp();
+    ok(&parakin(&["workspace", "--robot", "paper", "--resolution", "40", "--output", "m.svg"], d.path()));
+    let svg = std::fs::read_to_string(d.path().join("m.svg")).unwrap();
+    assert_eq!(svg.matches("base joints (drives)").count(), 2, "the bases' legend on both maps");
+    // the bases: four black dots on each map
+    assert!(svg.matches("<circle").count() >= 8, "{} circles", svg.matches("<circle").count());
+    // each colour bar: 64 steps of the scale, and its value labels
+    let rects = svg.matches("<rect").count();
+    assert!(rects >= 2 * 40 * 40 + 2 * 64, "{rects} rectangles");
+    assert!(
+        svg.contains("300.0") && svg.matches("degrees, 0 to 360").count() >= 2,
+        "the orientation bar and its labels"
+    );
+}

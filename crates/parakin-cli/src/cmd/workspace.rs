@@ -75,6 +75,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         range_deg,
         top,
         overlay,
+        bases: robot.legs().iter().map(|l| (l.base.x, l.base.y)).collect(),
     };
     crate::output::plots::ensure_fonts();
     let size = (1400, 760);
@@ -104,6 +105,7 @@ struct Maps {
     range_deg: Vec<Vec<f64>>,
     top: f64,
     overlay: Vec<(String, Vec<(f64, f64)>)>,
+    bases: Vec<(f64, f64)>,
 }
 
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, plotters::coord::Shift>, m: &Maps) -> Result<()>
@@ -124,6 +126,7 @@ where
         (0.0, m.top),
         &format!("log10, 0 to {:.1}", m.top),
         &m.overlay,
+        &m.bases,
     )?;
     heat_map(
         &b,
@@ -134,6 +137,7 @@ where
         (0.0, 360.0),
         "degrees, 0 to 360",
         &m.overlay,
+        &m.bases,
     )?;
     root.present().context("plot")?;
     Ok(())

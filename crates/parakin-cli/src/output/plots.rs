@@ -301,10 +301,15 @@ pub fn heat_map<DB: DrawingBackend>(
     scale: (f64, f64),
     legend: &str,
     overlay: &[(String, Vec<(f64, f64)>)],
+    bases: &[(f64, f64)],
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
+    // the map, and its colour bar beside it
+    let (map_area, bar_area) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(90));
+    colour_bar(&bar_area, scale, legend)?;
+    let area = &map_area;
     let (x0, x1) = (xs[0], xs[xs.len() - 1]);
     let (y0, y1) = (ys[0], ys[ys.len() - 1]);
     let (dx, dy) = ((x1 - x0) / (xs.len() - 1).max(1) as f64, (y1 - y0) / (ys.len() - 1).max(1) as f64);
@@ -337,6 +342,12 @@ where
             Rectangle::new([(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)], color.filled())
         }))
         .context("plot")?;
+    // the base joints A_i (the drives)
+    chart
+        .draw_series(bases.iter().map(|&p| Circle::new(p, 5, BLACK.filled())))
+        .context("plot")?
+        .label("base joints (drives)")
+        .legend(|(x, y)| Circle::new((x + 9, y), 4, BLACK.filled()));
     for (k, (name, pts)) in overlay.iter().enumerate() {
         let color = if k == 0 { RED } else { WHITE };
         chart
@@ -345,13 +356,49 @@ where
             .label(name.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
     }
-    if !overlay.is_empty() {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .context("plot")?;
-    }
+    chart
+        .configure_series_labels()
+        // the top edge of a workspace map is out of reach (grey) for the usual robots
+        .position(SeriesLabelPosition::UpperMiddle)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .context("plot")?;
+    Ok(())
+}
+
+/// A vertical colour bar of the viridis scale from `lo` to `hi`, labelled with its values.
+fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    (lo, hi): (f64, f64),
+    label: &str,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(40)
+        .margin_bottom(44)
+        .margin_right(8)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .context("plot")?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .disable_y_mesh()
+        .disable_x_axis()
+        .y_desc(label)
+        .label_style(("sans-serif", 12))
+        .draw()
+        .context("plot")?;
+    let steps = 64;
+    chart
+        .draw_series((0..steps).map(|i| {
+            let (a, b) = (i as f64 / steps as f64, (i + 1) as f64 / steps as f64);
+            let color = ViridisRGB::get_color(0.5 * (a + b));
+            Rectangle::new([(0.0, lo + (hi - lo) * a), (1.0, lo + (hi - lo) * b)], color.filled())
+        }))
+        .context("plot")?;
     Ok(())
 }
