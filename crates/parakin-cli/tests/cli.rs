@@ -926,11 +926,13 @@ fn faults_are_flagged_alike_and_their_detection_is_printed() {
         .lines()
         .find(|l| l.trim_start().starts_with("newton-fdi") && l.contains("fault detected"))
         .unwrap_or_else(|| panic!("{out}"));
-    assert!(line.contains("s after it began; from then, max error x"), "{line}");
+    assert!(line.contains("s after it began, q2 isolated; from then, max error x"), "{line}");
     // an isolated drive is a flagged sample here as in fk's status column: 1 s of isolation
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(p.join("out/summary.json")).unwrap()).unwrap();
     let flagged = summary["estimators"][0]["flagged"].as_u64().unwrap();
+    assert_eq!(summary["estimators"][0]["isolated_drive"], 2, "the drive newton-fdi isolated");
+    assert!(summary["estimators"][1]["isolated_drive"].is_null(), "newton isolates none");
     assert!(flagged > 400, "{flagged} flagged samples of newton-fdi");
     let poses = std::fs::read_to_string(p.join("out/poses-newton-fdi.csv")).unwrap();
     let not_ok = poses.lines().skip(1).filter(|l| !l.ends_with(",ok")).count() as u64;

@@ -490,8 +490,9 @@ pub fn print_summary(case: &str, s: &Summary) {
     }
     for e in &s.estimators {
         if let (Some(t), Some(err)) = (e.fault_detected_after, &e.max_error_after_fault) {
+            let isolated = e.isolated_drive.map_or(String::new(), |d| format!(", q{d} isolated"));
             println!(
-                "  {:<14} fault detected {:.4} s after it began; from then, max error x {:.4} mm, y {:.4} mm, psi {:.4} mrad",
+                "  {:<14} fault detected {:.4} s after it began{isolated}; from then, max error x {:.4} mm, y {:.4} mm, psi {:.4} mrad",
                 e.name,
                 t,
                 err[0] * 1e3,

@@ -70,6 +70,9 @@ pub struct EstimatorSummary {
     /// With injected faults: max |error| of x, y \[m\] and psi \[rad\] against the true pose from the
     /// first fault on.
     pub max_error_after_fault: Option<[Real; 3]>,
+    /// With injected faults: the first drive (1-based) this estimator isolated from the first
+    /// fault on (`newton-fdi`; absent when it isolated none).
+    pub isolated_drive: Option<usize>,
 }
 
 /// The figures of a whole run (`summary.json`).
@@ -169,6 +172,7 @@ pub struct Simulation {
     desired: Option<TrajectorySample>,
     stuck: Vec<Option<Real>>,
     detected: Vec<Option<Real>>,
+    isolated: Vec<Option<usize>>,
     after_fault: Vec<Stats>,
 }
 
@@ -247,6 +251,7 @@ impl Simulation {
             desired: None,
             stuck: vec![None; sc.faults.len()],
             detected: vec![None; m],
+            isolated: vec![None; m],
             after_fault: (0..m).map(|_| Stats::new()).collect(),
             sc,
         })
@@ -331,9 +336,11 @@ impl Simulation {
         {
             for (j, (pose, status)) in self.estimates.iter().enumerate() {
                 self.after_fault[j].add(&(pose - self.state.pose));
-                if self.detected[j].is_none() && !matches!(status, Status::Converged { .. } | Status::Updated)
-                {
+                if self.detected[j].is_none() && status.flagged() {
                     self.detected[j] = Some(t - t_fault);
+                }
+                if let (None, Status::Isolated { drive }) = (self.isolated[j], status) {
+                    self.isolated[j] = Some(*drive);
                 }
             }
         }
@@ -514,6 +521,7 @@ impl Simulation {
                 flagged: s.flagged,
                 fault_detected_after: if sc.faults.is_empty() { None } else { self.detected[j] },
                 max_error_after_fault: (!sc.faults.is_empty()).then(|| self.after_fault[j].max),
+                isolated_drive: if sc.faults.is_empty() { None } else { self.isolated[j] },
             })
             .collect();
         Summary {
