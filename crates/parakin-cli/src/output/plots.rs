@@ -402,3 +402,26 @@ where
         .context("plot")?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The legend goes where the data is not (issue 17: legends sat on the data).
+    #[test]
+    fn the_legend_avoids_the_data() {
+        // a curve that rises to the upper right and stays there: the upper right is taken
+        let pts: Vec<(f64, f64)> =
+            (0..=100).map(|i| (f64::from(i), if i < 50 { 0.0 } else { 10.0 })).collect();
+        let panel =
+            Panel { title: String::new(), y_label: String::new(), series: vec![Series::new("data", pts)] };
+        let pos = legend_corner(&panel, (960, 300), (0.0, 100.0), (0.0, 10.0));
+        assert!(!matches!(pos, SeriesLabelPosition::UpperRight), "the legend on the data");
+        // data only in the lower half: the legend goes up
+        let low: Vec<(f64, f64)> = (0..=100).map(|i| (f64::from(i), 0.1 * f64::from(i % 3))).collect();
+        let panel =
+            Panel { title: String::new(), y_label: String::new(), series: vec![Series::new("data", low)] };
+        let pos = legend_corner(&panel, (960, 300), (0.0, 100.0), (0.0, 10.0));
+        assert!(matches!(pos, SeriesLabelPosition::UpperRight | SeriesLabelPosition::UpperLeft));
+    }
+}
