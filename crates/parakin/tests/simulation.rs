@@ -258,3 +258,26 @@ fn repeated_methods_are_numbered_by_their_own_kind() {
     let names: Vec<&str> = s.estimators.iter().map(|e| e.name.as_str()).collect();
     assert_eq!(names, ["newton-x", "newton-1", "newton-2"]);
 }
+
+/// A NaN reading in closed loop (a `nan` fault) no longer ends the run with a non-finite plant:
+/// the controllers hold their previous torques for that period (PD and computed torque alike).
+#[test]
+fn a_nan_reading_in_closed_loop_holds_the_torques() {
+    struct Torques(Vec<Vec<f64>>);
+    impl Sink for Torques {
+        fn record(&mut self, r: &Record<'_>) {
+            self.0.push(r.torques.to_vec());
+        }
+    }
+    for controller in ["kind = \"pd\"", "kind = \"computed-torque\"\nestimator = 1"] {
+        let text = format!(
+            "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n[controller]\n{controller}\n[[estimator]]\nmethod = \"newton-fdi\"\n[[fault]]\ndrive = 2\ntime = 0.5\nkind = \"nan\"\n"
+        );
+        let mut sink = Torques(Vec::new());
+        let s = simulate(scenario(&text, None), &mut sink).unwrap();
+        assert!(sink.0.iter().flatten().all(|u| u.is_finite()), "{controller}: a torque is not finite");
+        let k = 250; // t = 0.5 s: the NaN sample, whose torques are the previous period's
+        assert_eq!(sink.0[k], sink.0[k - 1], "{controller}");
+        assert!(s.max_tracking_error.unwrap()[0] < 5e-3, "{controller}: {:?}", s.max_tracking_error);
+    }
+}

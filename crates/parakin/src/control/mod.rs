@@ -83,8 +83,19 @@ pub trait Control {
     fn name(&self) -> &'static str;
     /// Forgets the run so far (call before the first period).
     fn reset(&mut self);
-    /// One control period: writes the drive torques u \[N m\] (n values, not yet saturated).
+    /// One control period: writes the drive torques u \[N m\] (n values, not yet saturated). A
+    /// period whose input is not finite (an encoder's NaN) holds the previous period's torques.
     fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()>;
+}
+
+/// Whether every number of the input is finite; a NaN or infinite measurement (an encoder fault)
+/// makes a controller hold its previous torques for that period instead of passing the NaN on to
+/// the drives.
+fn finite(input: &ControlInput<'_>) -> bool {
+    input.q.iter().chain(input.dq).all(|v| v.is_finite())
+        && [input.desired.pose, input.desired.velocity, input.desired.acceleration, input.estimate]
+            .iter()
+            .all(|p| p.iter().all(|v| v.is_finite()))
 }
 
 fn check_lengths(robot: &Robot, input: &ControlInput<'_>, u: &[Real]) -> Result<()> {
@@ -107,6 +118,7 @@ pub struct Pd {
     /// Kd \[N m s / rad\].
     pub kd: Real,
     q_desired: Vec<Real>,
+    last_u: Vec<Real>,
     started: bool,
 }
 
@@ -115,7 +127,8 @@ impl Pd {
     #[must_use]
     pub fn new(robot: impl Into<Arc<Robot>>, kp: Real, kd: Real) -> Self {
         let robot: Arc<Robot> = robot.into();
-        Self { q_desired: vec![0.0; robot.n_legs()], robot, kp, kd, started: false }
+        let n = robot.n_legs();
+        Self { q_desired: vec![0.0; n], last_u: vec![0.0; n], robot, kp, kd, started: false }
     }
 }
 
@@ -126,10 +139,15 @@ impl Control for Pd {
 
     fn reset(&mut self) {
         self.started = false;
+        self.last_u.iter_mut().for_each(|v| *v = 0.0);
     }
 
     fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()> {
         check_lengths(&self.robot, input, u)?;
+        if !finite(input) {
+            u.copy_from_slice(&self.last_u);
+            return Ok(());
+        }
         let d = &input.desired;
         for (i, ((ui, leg), qd_i)) in
             u.iter_mut().zip(self.robot.legs()).zip(self.q_desired.iter_mut()).enumerate()
@@ -143,6 +161,7 @@ impl Control for Pd {
             *ui = self.kp * wrap_angle(qdes - q) + self.kd * (qdd - input.dq.get(i).copied().unwrap_or(0.0));
         }
         self.started = true;
+        self.last_u.copy_from_slice(u);
         Ok(())
     }
 }
@@ -160,6 +179,7 @@ pub struct ComputedTorque {
     /// How the redundant drives share the torque.
     pub distribution: Distribution,
     rows: Vec<Vector3<Real>>,
+    last_u: Vec<Real>,
 }
 
 impl ComputedTorque {
@@ -168,7 +188,7 @@ impl ComputedTorque {
     pub fn new(robot: impl Into<Arc<Robot>>, kp: Real, kd: Real, distribution: Distribution) -> Self {
         let dynamics = Dynamics::new(robot);
         let n = dynamics.robot().n_legs();
-        Self { dynamics, kp, kd, distribution, rows: vec![Vector3::zeros(); n] }
+        Self { dynamics, kp, kd, distribution, rows: vec![Vector3::zeros(); n], last_u: vec![0.0; n] }
     }
 }
 
@@ -177,11 +197,17 @@ impl Control for ComputedTorque {
         "computed-torque"
     }
 
-    fn reset(&mut self) {}
+    fn reset(&mut self) {
+        self.last_u.iter_mut().for_each(|v| *v = 0.0);
+    }
 
     fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()> {
         let robot = self.dynamics.robot();
         check_lengths(robot, input, u)?;
+        if !finite(input) {
+            u.copy_from_slice(&self.last_u);
+            return Ok(());
+        }
         let d = &input.desired;
         let xh = input.estimate;
         // x^' = J1^+(x^) q1M' (eq. 25)
@@ -216,7 +242,9 @@ impl Control for ComputedTorque {
             self.distribution,
             &mut self.rows,
             u,
-        )
+        )?;
+        self.last_u.copy_from_slice(u);
+        Ok(())
     }
 }
 
