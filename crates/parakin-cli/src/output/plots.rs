@@ -128,13 +128,18 @@ where
         .set_all_tick_mark_size(5 * k)
         .draw()
         .context("plot")?;
+    // what is drawn of a long series: at most a few points a pixel column (extrema kept)
+    let columns = (area.dim_in_pixel().0 / k).saturating_sub(80).max(100) as usize;
+    let per_px_x = (x1 - x0) / columns as f64;
+    let per_px_y = (y1 - y0) / f64::from((area.dim_in_pixel().1 / k).saturating_sub(70).max(50));
     for (i, s) in panel.series.iter().enumerate() {
+        let drawn = decimate(&s.points, columns, per_px_x, per_px_y);
         let color = COLORS[s.color.unwrap_or(i) % COLORS.len()];
         let style = color.stroke_width(if s.dashed { k } else { 2 * k });
         let series = if s.dashed {
-            chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6 * k, 4 * k, style))
+            chart.draw_series(DashedLineSeries::new(drawn.iter().copied(), 6 * k, 4 * k, style))
         } else {
-            chart.draw_series(LineSeries::new(s.points.iter().copied(), style))
+            chart.draw_series(LineSeries::new(drawn.iter().copied(), style))
         }
         .context("plot")?;
         if !s.name.is_empty() {
@@ -155,6 +160,80 @@ where
         .draw()
         .context("plot")?;
     Ok(())
+}
+
+/// The points of a series worth drawing on `columns` pixel columns (`per_px_x`, `per_px_y`: the
+/// data per pixel): a series of at most 4 points a column is drawn whole. A longer one over a
+/// rising x (a signal in time) keeps, per half-pixel column, its first, lowest, highest and last
+/// point in their order: every extremum that a pixel can show stays, spikes included. A longer
+/// one that turns back in x (a path in the plane) is simplified by Douglas–Peucker within a
+/// quarter of a pixel.
+pub fn decimate(points: &[(f64, f64)], columns: usize, per_px_x: f64, per_px_y: f64) -> Vec<(f64, f64)> {
+    if points.len() <= 4 * columns || !(per_px_x > 0.0 && per_px_y > 0.0) {
+        return points.to_vec();
+    }
+    if points.windows(2).all(|w| w[1].0 >= w[0].0) {
+        let buckets = 2 * columns;
+        let (x0, x1) = (points[0].0, points[points.len() - 1].0);
+        let width = (x1 - x0).max(f64::MIN_POSITIVE);
+        let bucket = |x: f64| (((x - x0) / width * buckets as f64) as usize).min(buckets - 1);
+        let mut out = Vec::with_capacity(4 * buckets);
+        let mut start = 0;
+        while start < points.len() {
+            let b = bucket(points[start].0);
+            let mut end = start;
+            while end + 1 < points.len() && bucket(points[end + 1].0) == b {
+                end += 1;
+            }
+            let run = &points[start..=end];
+            let lo = run.iter().enumerate().min_by(|a, c| a.1.1.total_cmp(&c.1.1)).map_or(0, |(i, _)| i);
+            let hi = run.iter().enumerate().max_by(|a, c| a.1.1.total_cmp(&c.1.1)).map_or(0, |(i, _)| i);
+            let mut keep = [0, lo, hi, run.len() - 1];
+            keep.sort_unstable();
+            let mut last = usize::MAX;
+            for i in keep {
+                if i != last {
+                    out.push(run[i]);
+                    last = i;
+                }
+            }
+            start = end + 1;
+        }
+        return out;
+    }
+    // Douglas–Peucker in pixel units, iteratively
+    let px = |p: (f64, f64)| (p.0 / per_px_x, p.1 / per_px_y);
+    let mut keep = vec![false; points.len()];
+    keep[0] = true;
+    keep[points.len() - 1] = true;
+    let mut stack = vec![(0usize, points.len() - 1)];
+    while let Some((a, b)) = stack.pop() {
+        if b <= a + 1 {
+            continue;
+        }
+        let (pa, pb) = (px(points[a]), px(points[b]));
+        let (dx, dy) = (pb.0 - pa.0, pb.1 - pa.1);
+        let len = dx.hypot(dy);
+        let (mut worst, mut at) = (0.0f64, a);
+        for (i, p) in points.iter().enumerate().take(b).skip(a + 1) {
+            let q = px(*p);
+            let d = if len > 0.0 {
+                ((q.0 - pa.0) * dy - (q.1 - pa.1) * dx).abs() / len
+            } else {
+                (q.0 - pa.0).hypot(q.1 - pa.1)
+            };
+            if d > worst {
+                worst = d;
+                at = i;
+            }
+        }
+        if worst > 0.25 {
+            keep[at] = true;
+            stack.push((a, at));
+            stack.push((at, b));
+        }
+    }
+    points.iter().zip(keep).filter(|(_, k)| *k).map(|(p, _)| *p).collect()
 }
 
 /// The corner where the legend covers the fewest data points (legends must not sit on the
@@ -406,6 +485,48 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Decimated signals keep every spike and the shape; planar paths stay within a quarter pixel.
+    #[test]
+    fn decimation_keeps_every_extremum() {
+        // a million samples of a sine with 37 one-sample spikes up and down
+        let n = 1_000_000;
+        let spikes: Vec<usize> = (0..37).map(|i| 1234 + i * 26_951).collect();
+        let pts: Vec<(f64, f64)> = (0..n)
+            .map(|k| {
+                let t = k as f64 * 1e-4;
+                let mut y = (0.7 * t).sin();
+                if let Some(j) = spikes.iter().position(|&s| s == k) {
+                    y += if j % 2 == 0 { 5.0 } else { -5.0 };
+                }
+                (t, y)
+            })
+            .collect();
+        let out = decimate(&pts, 880, 100.0 / 880.0, 12.0 / 230.0);
+        assert!(out.len() <= 4 * 2 * 880, "{} points drawn", out.len());
+        for &s in &spikes {
+            assert!(out.contains(&pts[s]), "spike at sample {s} lost");
+        }
+        // every local extremum of the underlying sine (its peaks and troughs) is kept exactly
+        for k in 1..n - 1 {
+            let (a, b, c) = (pts[k - 1].1, pts[k].1, pts[k + 1].1);
+            let extremum = (b > a && b > c) || (b < a && b < c);
+            if extremum && !spikes.contains(&k) && !spikes.contains(&(k - 1)) && !spikes.contains(&(k + 1)) {
+                assert!(out.contains(&pts[k]), "extremum at sample {k} lost");
+            }
+        }
+        assert_eq!(out.first(), pts.first());
+        assert_eq!(out.last(), pts.last());
+        // a short series is drawn whole
+        assert_eq!(decimate(&pts[..1000], 880, 1.0, 1.0).len(), 1000);
+        // a spiral in the plane (x turns back): Douglas–Peucker, every point within 0.25 px
+        let spiral: Vec<(f64, f64)> =
+            (0..200_000).map(|k| k as f64 * 1e-4).map(|a| (a.cos() * a, a.sin() * a)).collect();
+        let per_px = 40.0 / 700.0;
+        let simple = decimate(&spiral, 700, per_px, per_px);
+        assert!(simple.len() < spiral.len() / 10, "{} of {}", simple.len(), spiral.len());
+        assert!(simple.len() > 100);
+    }
 
     /// The legend goes where the data is not (issue 17: legends sat on the data).
     #[test]

@@ -89,7 +89,16 @@ pub fn html(
     }
     frames.push(']');
     let bases = json_points(&robot.legs().iter().map(|l| l.base).collect::<Vec<_>>());
-    let path = json_points(&anim.path.iter().map(|p| Vector2::new(p.0, p.1)).collect::<Vec<_>>());
+    // the path as the 600 px animation can show it (Douglas–Peucker within a quarter pixel)
+    let extent = robot
+        .legs()
+        .iter()
+        .flat_map(|a| robot.legs().iter().map(move |b| (a.base - b.base).norm()))
+        .fold(0.1, f64::max)
+        * 1.2;
+    let per_px = extent / 600.0;
+    let drawn = crate::output::plots::decimate(&anim.path, 600, per_px, per_px);
+    let path = json_points(&drawn.iter().map(|p| Vector2::new(p.0, p.1)).collect::<Vec<_>>());
     let rapids = format!(
         "[{}]",
         anim.rapids
