@@ -515,6 +515,45 @@ fn put_controller(
     ParakinStatus::Ok
 }
 
+/// PD (`preload` `None`) or computed torque (`Some`: 0 for the minimum-norm torques) on `robot`.
+///
+/// # Safety
+/// `robot` null or valid; `out` null or a valid pointer to a handle.
+unsafe fn make_controller(
+    robot: *const ParakinRobot,
+    kp: f64,
+    kd: f64,
+    preload: Option<f64>,
+    out: *mut *mut ParakinController,
+) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(r) = (unsafe { robot.as_ref() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null robot");
+        };
+        if out.is_null() {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        }
+        let p = preload.unwrap_or(0.0);
+        if !(kp.is_finite() && kp >= 0.0 && kd.is_finite() && kd >= 0.0 && p.is_finite() && p >= 0.0) {
+            let what = if preload.is_some() { format!(", preload = {p}") } else { String::new() };
+            return fail(
+                ParakinStatus::InvalidArgument,
+                &format!("controller gains must be non-negative, got kp = {kp}, kd = {kd}{what}"),
+            );
+        }
+        let controller: Box<dyn Control + Send> = match preload {
+            None => Box::new(Pd::new(r.robot.clone(), kp, kd)),
+            Some(p) => {
+                let distribution =
+                    if p > 0.0 { Distribution::Preloaded(p) } else { Distribution::MinimumNorm };
+                Box::new(ComputedTorque::new(r.robot.clone(), kp, kd, distribution))
+            }
+        };
+        put_controller(r, controller, out)
+    })
+}
+
 /// PD control in drive space: u = kp (q1d - q1M) + kd (q1d' - q1M'), with q1d = f1(x_d) (eq. 22)
 /// and q1d' = J1(x_d) x_d' (eq. 23) on the robot's model.
 ///
@@ -527,22 +566,8 @@ pub unsafe extern "C" fn parakin_pd_create(
     kd: f64,
     out: *mut *mut ParakinController,
 ) -> ParakinStatus {
-    guard(|| {
-        // SAFETY: the caller's promises, checked for null.
-        let Some(r) = (unsafe { robot.as_ref() }) else {
-            return fail(ParakinStatus::InvalidArgument, "null robot");
-        };
-        if out.is_null() {
-            return fail(ParakinStatus::InvalidArgument, "null argument");
-        }
-        if !(kp.is_finite() && kp >= 0.0 && kd.is_finite() && kd >= 0.0) {
-            return fail(
-                ParakinStatus::InvalidArgument,
-                &format!("controller gains must be non-negative, got kp = {kp}, kd = {kd}"),
-            );
-        }
-        put_controller(r, Box::new(Pd::new(r.robot.clone(), kp, kd)), out)
-    })
+    // SAFETY: the caller's promises, passed on.
+    unsafe { make_controller(robot, kp, kd, None, out) }
 }
 
 /// Computed torque on a pose estimate: x'' = x_d'' + kd (x_d' - x^') + kp (x_d - x^), with
@@ -560,32 +585,8 @@ pub unsafe extern "C" fn parakin_computed_torque_create(
     preload: f64,
     out: *mut *mut ParakinController,
 ) -> ParakinStatus {
-    guard(|| {
-        // SAFETY: the caller's promises, checked for null.
-        let Some(r) = (unsafe { robot.as_ref() }) else {
-            return fail(ParakinStatus::InvalidArgument, "null robot");
-        };
-        if out.is_null() {
-            return fail(ParakinStatus::InvalidArgument, "null argument");
-        }
-        if !(kp.is_finite()
-            && kp >= 0.0
-            && kd.is_finite()
-            && kd >= 0.0
-            && preload.is_finite()
-            && preload >= 0.0)
-        {
-            return fail(
-                ParakinStatus::InvalidArgument,
-                &format!(
-                    "gains and preload must be non-negative, got kp = {kp}, kd = {kd}, preload = {preload}"
-                ),
-            );
-        }
-        let distribution =
-            if preload > 0.0 { Distribution::Preloaded(preload) } else { Distribution::MinimumNorm };
-        put_controller(r, Box::new(ComputedTorque::new(r.robot.clone(), kp, kd, distribution)), out)
-    })
+    // SAFETY: the caller's promises, passed on.
+    unsafe { make_controller(robot, kp, kd, Some(preload), out) }
 }
 
 /// Forgets the run so far (call before the first period).
