@@ -46,6 +46,48 @@ pub fn workspace_map(
     workspace_map_with_progress(robot, psi, resolution, psi_samples, max_condition, &mut |_| {})
 }
 
+/// The grid of [`workspace_map`]: `resolution` (at least 2) coordinates in x and in y over the
+/// base joints' box.
+#[must_use]
+pub fn workspace_grid(robot: &Robot, resolution: usize) -> (Vec<Real>, Vec<Real>) {
+    let (x0, x1, y0, y1) = base_box(robot, 0.0);
+    let n = resolution.max(2);
+    let grid =
+        |a: Real, b: Real| (0..n).map(|i| a + (b - a) * i as Real / (n - 1) as Real).collect::<Vec<_>>();
+    (grid(x0, x1), grid(y0, y1))
+}
+
+/// One row (at `y`) of [`workspace_map`]: per x the condition number at `psi` and the orientation
+/// range. Rows are independent, so a caller may compute them on several threads; the map is the
+/// same whichever order they are computed in.
+#[must_use]
+pub fn workspace_row(
+    robot: &Robot,
+    psi: Real,
+    xs: &[Real],
+    y: Real,
+    psi_samples: usize,
+    max_condition: Real,
+) -> (Vec<Option<Real>>, Vec<Real>) {
+    let step = core::f64::consts::TAU / psi_samples.max(1) as Real;
+    let mut condition = vec![None; xs.len()];
+    let mut range = vec![0.0; xs.len()];
+    for (i, &x) in xs.iter().enumerate() {
+        condition[i] = conditioning(robot, &Pose::new(x, y, psi)).ok().map(|c| c.condition_number);
+        let mut count = 0usize;
+        for k in 0..psi_samples {
+            let p = Pose::new(x, y, -core::f64::consts::PI + k as Real * step);
+            if inverse_kinematics(robot, &p).is_ok()
+                && conditioning(robot, &p).is_ok_and(|c| c.condition_number <= max_condition)
+            {
+                count += 1;
+            }
+        }
+        range[i] = count as Real * step;
+    }
+    (condition, range)
+}
+
 /// [`workspace_map`], calling `progress` with the number of grid rows done after each row (for a
 /// progress bar over `resolution` rows).
 pub fn workspace_map_with_progress(
@@ -56,28 +98,13 @@ pub fn workspace_map_with_progress(
     max_condition: Real,
     progress: &mut dyn FnMut(usize),
 ) -> WorkspaceMap {
-    let (x0, x1, y0, y1) = base_box(robot, 0.0);
-    let n = resolution.max(2);
-    let grid =
-        |a: Real, b: Real| (0..n).map(|i| a + (b - a) * i as Real / (n - 1) as Real).collect::<Vec<_>>();
-    let (xs, ys) = (grid(x0, x1), grid(y0, y1));
-    let step = core::f64::consts::TAU / psi_samples.max(1) as Real;
-    let mut condition = vec![vec![None; n]; n];
-    let mut orientation_range = vec![vec![0.0; n]; n];
+    let (xs, ys) = workspace_grid(robot, resolution);
+    let mut condition = Vec::with_capacity(ys.len());
+    let mut orientation_range = Vec::with_capacity(ys.len());
     for (j, &y) in ys.iter().enumerate() {
-        for (i, &x) in xs.iter().enumerate() {
-            condition[j][i] = conditioning(robot, &Pose::new(x, y, psi)).ok().map(|c| c.condition_number);
-            let mut count = 0usize;
-            for k in 0..psi_samples {
-                let p = Pose::new(x, y, -core::f64::consts::PI + k as Real * step);
-                if inverse_kinematics(robot, &p).is_ok()
-                    && conditioning(robot, &p).is_ok_and(|c| c.condition_number <= max_condition)
-                {
-                    count += 1;
-                }
-            }
-            orientation_range[j][i] = count as Real * step;
-        }
+        let (c, r) = workspace_row(robot, psi, &xs, y, psi_samples, max_condition);
+        condition.push(c);
+        orientation_range.push(r);
         progress(j + 1);
     }
     WorkspaceMap { xs, ys, condition, orientation_range }
