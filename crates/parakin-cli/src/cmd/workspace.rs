@@ -114,20 +114,6 @@ fn parallel_map(
     WorkspaceMap { xs, ys, condition, orientation_range }
 }
 
-#[cfg(test)]
-mod tests {
-    /// The parallel map is the serial one, value for value.
-    #[test]
-    fn the_parallel_map_is_the_serial_one() {
-        for name in ["paper", "ring5"] {
-            let robot = parakin::Robot::builtin(name).unwrap();
-            let serial = parakin::kinematics::workspace_map(&robot, 0.1, 37, 24, 100.0);
-            let parallel = super::parallel_map(&robot, 0.1, 37, 24, 100.0, &|| {});
-            assert_eq!(serial, parallel, "{name}");
-        }
-    }
-}
-
 struct Maps {
     name: String,
     title_c: String,
@@ -173,4 +159,18 @@ where
     )?;
     root.present().context("plot")?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// The parallel map is the serial one, value for value.
+    #[test]
+    fn the_parallel_map_is_the_serial_one() {
+        for name in ["paper", "ring5"] {
+            let robot = parakin::Robot::builtin(name).unwrap();
+            let serial = parakin::kinematics::workspace_map(&robot, 0.1, 37, 24, 100.0);
+            let parallel = super::parallel_map(&robot, 0.1, 37, 24, 100.0, &|| {});
+            assert_eq!(serial, parallel, "{name}");
+        }
+    }
 }
