@@ -18,6 +18,4 @@ pub use ik::{InverseKinematics, LegIk, inverse_kinematics, inverse_kinematics_in
 pub use jacobian::{jacobian, jacobian_dot, jacobian_into, jacobian_row, leg_rate};
 pub use pinv::{PinvError, pose_velocity};
 pub use singularity::{Conditioning, conditioning};
-pub use workspace::{
-    WorkspaceMap, base_box, workspace_grid, workspace_map, workspace_map_with_progress, workspace_row,
-};
+pub use workspace::{WorkspaceMap, base_box, workspace_grid, workspace_map, workspace_row};

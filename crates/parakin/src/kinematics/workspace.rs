@@ -43,7 +43,10 @@ pub fn workspace_map(
     psi_samples: usize,
     max_condition: Real,
 ) -> WorkspaceMap {
-    workspace_map_with_progress(robot, psi, resolution, psi_samples, max_condition, &mut |_| {})
+    let (xs, ys) = workspace_grid(robot, resolution);
+    let (condition, orientation_range) =
+        ys.iter().map(|&y| workspace_row(robot, psi, &xs, y, psi_samples, max_condition)).unzip();
+    WorkspaceMap { xs, ys, condition, orientation_range }
 }
 
 /// The grid of [`workspace_map`]: `resolution` (at least 2) coordinates in x and in y over the
@@ -86,26 +89,4 @@ pub fn workspace_row(
         range[i] = count as Real * step;
     }
     (condition, range)
-}
-
-/// [`workspace_map`], calling `progress` with the number of grid rows done after each row (for a
-/// progress bar over `resolution` rows).
-pub fn workspace_map_with_progress(
-    robot: &Robot,
-    psi: Real,
-    resolution: usize,
-    psi_samples: usize,
-    max_condition: Real,
-    progress: &mut dyn FnMut(usize),
-) -> WorkspaceMap {
-    let (xs, ys) = workspace_grid(robot, resolution);
-    let mut condition = Vec::with_capacity(ys.len());
-    let mut orientation_range = Vec::with_capacity(ys.len());
-    for (j, &y) in ys.iter().enumerate() {
-        let (c, r) = workspace_row(robot, psi, &xs, y, psi_samples, max_condition);
-        condition.push(c);
-        orientation_range.push(r);
-        progress(j + 1);
-    }
-    WorkspaceMap { xs, ys, condition, orientation_range }
 }
