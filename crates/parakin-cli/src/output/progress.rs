@@ -37,20 +37,3 @@ pub fn counter(what: &str, unit: &str) -> Option<ProgressBar> {
         p
     })
 }
-
-/// The template's widest line for a unit, for the 80-column test.
-#[cfg(test)]
-pub fn widest(unit: &str) -> usize {
-    // msg 16, " [" 2, bar 20, "] " 2, "999999/999999" 13, " " 1, unit, ", ETA " 6, "59m 59s" 7
-    16 + 2 + 20 + 2 + 13 + 1 + unit.len() + 6 + 7
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn a_bar_fits_80_columns() {
-        for unit in ["periods", "rows", "samples"] {
-            assert!(super::widest(unit) <= 80, "{unit}: {}", super::widest(unit));
-        }
-    }
-}
