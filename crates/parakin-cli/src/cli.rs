@@ -99,7 +99,7 @@ pub fn start_pose(text: &str) -> Result<StartPose, String> {
 
 /// `--origin x,y`: two finite numbers.
 pub fn origin_point(text: &str) -> Result<nalgebra::Vector2<f64>, String> {
-    let v: Vec<f64> = text.split(',').filter_map(|s| s.trim().parse().ok()).collect();
+    let v = numbers(text).ok_or_else(|| format!("--origin '{text}' is not two numbers x,y"))?;
     if v.len() != 2 || !v.iter().all(|x| x.is_finite()) {
         return Err(format!("--origin '{text}' is not two numbers x,y"));
     }
