@@ -124,7 +124,6 @@
 
 extern crate alloc;
 
-#[cfg(feature = "std")]
 mod named;
 mod prelude;
 

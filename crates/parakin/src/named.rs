@@ -1,10 +1,10 @@
-//! Enums with a name in files: one macro gives each its names, `FromStr`, `Display` and serde
-//! (deserialised from the name, so an unknown one is refused with the enum's own message and the
-//! file's line).
+//! Enums with a name in files and on the command line: one macro gives each its list of values,
+//! its names, `FromStr`, `Display` and (with `std`) serde, deserialised from the name, so an
+//! unknown one is refused with the enum's own message (and, in a file, its line).
 
 /// `named_enum! { /// docs
 ///     pub enum Kind { /// docs
-///         A = "a", B = "b" } unknown = |name| ("kind", "a or b") }`: an unknown name is
+///         A = "a", B = "b" } unknown = |name| ("kind", ": a or b") }`: an unknown name is
 /// [`Error::UnknownName`](crate::Error::UnknownName) "kind `name`: a or b".
 macro_rules! named_enum {
     (
@@ -22,9 +22,9 @@ macro_rules! named_enum {
 
         impl $name {
             /// Every value, in the order the documentation lists them.
-            pub const ALL: &'static [$name] = &[$($name::$variant),+];
+            pub const ALL: [$name; [$($text),+].len()] = [$($name::$variant),+];
 
-            /// The name in files.
+            /// The name in files and on the command line.
             #[must_use]
             pub const fn name(self) -> &'static str {
                 match self {
@@ -52,20 +52,15 @@ macro_rules! named_enum {
             }
         }
 
-        impl TryFrom<String> for $name {
-            type Error = $crate::error::Error;
-            fn try_from(s: String) -> $crate::error::Result<Self> {
-                s.parse()
-            }
-        }
-
+        #[cfg(feature = "std")]
         impl<'de> serde::Deserialize<'de> for $name {
             fn deserialize<D: serde::Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
-                let s = <String as serde::Deserialize>::deserialize(d)?;
+                let s = <alloc::string::String as serde::Deserialize>::deserialize(d)?;
                 s.parse().map_err(|e: $crate::error::Error| serde::de::Error::custom(e))
             }
         }
 
+        #[cfg(feature = "std")]
         impl serde::Serialize for $name {
             fn serialize<S: serde::Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
                 s.serialize_str(self.name())

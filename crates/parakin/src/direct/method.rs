@@ -6,50 +6,36 @@
 use crate::prelude::*;
 
 use alloc::sync::Arc;
-use core::fmt;
-use core::str::FromStr;
 
 use super::{
     DirectKinematics, FaultTolerant, FdiOptions, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions,
     Gain, Newton, NewtonOptions, NewtonReduced, Sample, Status,
 };
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::math::{Pose, Real};
 use crate::model::Robot;
+use crate::named::named_enum;
 
-/// A direct-kinematics method, by its name in files and on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Method {
-    /// `newton`: Newton's method on Z = [x; q2] (eqs. 17–21).
-    Newton,
-    /// `newton-x`: Gauss–Newton on x alone with the distance constraints (the same least-squares
-    /// pose).
-    NewtonX,
-    /// `newton-fdi`: Newton on all drives with fault detection and isolation by the redundant drive.
-    NewtonFdi,
-    /// `feedforward`: the feedforward estimator (eq. 26); needs the desired pose.
-    Feedforward,
-    /// `feedback`: the feedback estimator (eq. 35); gain 0 is eq. (27).
-    Feedback,
+named_enum! {
+    /// A direct-kinematics method, by its name in files and on the command line.
+    pub enum Method {
+        /// `newton`: Newton's method on Z = [x; q2] (eqs. 17–21).
+        Newton = "newton",
+        /// `newton-x`: Gauss–Newton on x alone with the distance constraints (the same
+        /// least-squares pose).
+        NewtonX = "newton-x",
+        /// `newton-fdi`: Newton on all drives with fault detection and isolation by the redundant
+        /// drive.
+        NewtonFdi = "newton-fdi",
+        /// `feedforward`: the feedforward estimator (eq. 26); needs the desired pose.
+        Feedforward = "feedforward",
+        /// `feedback`: the feedback estimator (eq. 35); gain 0 is eq. (27).
+        Feedback = "feedback",
+    }
+    unknown = |s| ("estimator method", ": newton, newton-x, newton-fdi, feedforward or feedback")
 }
 
 impl Method {
-    /// Every method, in the order the help lists them.
-    pub const ALL: [Method; 5] =
-        [Method::Newton, Method::NewtonX, Method::NewtonFdi, Method::Feedforward, Method::Feedback];
-
-    /// The name in files and on the command line.
-    #[must_use]
-    pub const fn name(self) -> &'static str {
-        match self {
-            Method::Newton => "newton",
-            Method::NewtonX => "newton-x",
-            Method::NewtonFdi => "newton-fdi",
-            Method::Feedforward => "feedforward",
-            Method::Feedback => "feedback",
-        }
-    }
-
     /// One line on what the method does (the command line's help).
     #[must_use]
     pub const fn description(self) -> &'static str {
@@ -132,41 +118,6 @@ impl Method {
                 },
             )?),
         })
-    }
-}
-
-impl fmt::Display for Method {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Method {
-    type Err = Error;
-
-    /// A method by its name; an unknown name is an error that lists the known ones.
-    fn from_str(s: &str) -> Result<Self> {
-        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| Error::UnknownName {
-            what: "estimator method",
-            name: s.into(),
-            expected: ": newton, newton-x, newton-fdi, feedforward or feedback",
-        })
-    }
-}
-
-/// In files, a method is its name; an unknown name is refused with [`Method::from_str`]'s message.
-#[cfg(feature = "std")]
-impl<'de> serde::Deserialize<'de> for Method {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
-        let s = <String as serde::Deserialize>::deserialize(d)?;
-        s.parse().map_err(|e: Error| serde::de::Error::custom(e))
-    }
-}
-
-#[cfg(feature = "std")]
-impl serde::Serialize for Method {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
-        s.serialize_str(self.name())
     }
 }
 
