@@ -314,6 +314,25 @@ pub unsafe extern "C" fn parakin_newton(
     })
 }
 
+/// The robot of a `parakin_*_create` call whose handle goes to `out`: "null robot" or "null
+/// argument" when either pointer is null.
+///
+/// # Safety
+/// `robot` null or valid.
+unsafe fn robot_for<'a, T>(
+    robot: *const ParakinRobot,
+    out: *mut *mut T,
+) -> Result<&'a ParakinRobot, ParakinStatus> {
+    // SAFETY: null or valid, as the caller promises.
+    let Some(r) = (unsafe { robot.as_ref() }) else {
+        return Err(fail(ParakinStatus::InvalidArgument, "null robot"));
+    };
+    if out.is_null() {
+        return Err(fail(ParakinStatus::InvalidArgument, "null argument"));
+    }
+    Ok(r)
+}
+
 fn make_estimator(
     r: &ParakinRobot,
     out: *mut *mut ParakinEstimator,
@@ -347,10 +366,11 @@ pub unsafe extern "C" fn parakin_estimator_create(
 ) -> ParakinStatus {
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
-        let Some(r) = (unsafe { robot.as_ref() }) else {
-            return fail(ParakinStatus::InvalidArgument, "null robot");
+        let r = match unsafe { robot_for(robot, out) } {
+            Ok(r) => r,
+            Err(code) => return code,
         };
-        if out.is_null() || method.is_null() {
+        if method.is_null() {
             return fail(ParakinStatus::InvalidArgument, "null argument");
         }
         // SAFETY: non-null, NUL-terminated as promised.
@@ -403,12 +423,10 @@ pub unsafe extern "C" fn parakin_feedforward_create(
 ) -> ParakinStatus {
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
-        let Some(r) = (unsafe { robot.as_ref() }) else {
-            return fail(ParakinStatus::InvalidArgument, "null robot");
+        let r = match unsafe { robot_for(robot, out) } {
+            Ok(r) => r,
+            Err(code) => return code,
         };
-        if out.is_null() {
-            return fail(ParakinStatus::InvalidArgument, "null argument");
-        }
         make_estimator(r, out, Method::Feedforward, &MethodOptions { ts, ..MethodOptions::default() })
     })
 }
@@ -528,12 +546,10 @@ unsafe fn make_controller(
 ) -> ParakinStatus {
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
-        let Some(r) = (unsafe { robot.as_ref() }) else {
-            return fail(ParakinStatus::InvalidArgument, "null robot");
+        let r = match unsafe { robot_for(robot, out) } {
+            Ok(r) => r,
+            Err(code) => return code,
         };
-        if out.is_null() {
-            return fail(ParakinStatus::InvalidArgument, "null argument");
-        }
         let p = preload.unwrap_or(0.0);
         if !(kp.is_finite() && kp >= 0.0 && kd.is_finite() && kd >= 0.0 && p.is_finite() && p >= 0.0) {
             let what = if preload.is_some() { format!(", preload = {p}") } else { String::new() };
