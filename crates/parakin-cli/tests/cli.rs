@@ -1480,3 +1480,19 @@ fn workspace_maps_have_colour_bars_and_base_joints() {
         "the orientation bar and its labels"
     );
 }
+
+/// `--origin` takes two numbers and nothing else (a word among them was once dropped silently).
+#[test]
+fn origin_refuses_words_among_its_numbers() {
+    let d = tmp();
+    for bad in ["0.5,0.5,x", "0.5,x", "0.5"] {
+        fails(
+            &parakin(
+                &["workspace", "--robot", "paper", "--path", "demo", "--origin", bad, "--output", "m.svg"],
+                d.path(),
+            ),
+            &[&format!("--origin '{bad}' is not two numbers x,y")],
+        );
+    }
+    assert!(!d.path().join("m.svg").exists());
+}
