@@ -92,7 +92,7 @@ fn ik_writes_joints_with_velocities_and_accelerations() {
         let q = inverse_kinematics(&robot, &x).unwrap().q1();
         for i in 0..4 {
             // Unwrapped, so equal modulo 2 pi; continuous along the file.
-            assert!(parakin::math::wrap_angle(num(&row[1 + i]) - q[i]).abs() < 1e-13);
+            assert!(parakin::wrap_angle(num(&row[1 + i]) - q[i]).abs() < 1e-13);
             if k > 0 {
                 assert!((num(&row[1 + i]) - num(&rows[k - 1][1 + i])).abs() < 0.5);
             }

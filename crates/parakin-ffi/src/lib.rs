@@ -20,7 +20,7 @@ use parakin::direct::{
 };
 use parakin::dynamics::Distribution;
 use parakin::kinematics::{inverse_kinematics_into, jacobian_into};
-use parakin::math::Vector3;
+use parakin::nalgebra::Vector3;
 use parakin::{Error, Pose, Robot};
 
 /// Result codes of every function.

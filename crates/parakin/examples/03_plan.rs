@@ -18,7 +18,7 @@ fn main() -> Result<(), parakin::Error> {
     let peak = samples.iter().map(|s| s.velocity.xy().norm()).fold(0.0, f64::max);
     println!("peak speed {peak:.4} m/s");
     let robot = Robot::builtin("paper").expect("built in");
-    let report = check_robot(&robot, &samples, plan.ts, &RobotCheck::default())?;
+    let report = check_robot(robot, &samples, plan.ts, &RobotCheck::default())?;
     println!("worst condition {:.2} at t = {:.2} s", report.worst_condition.0, report.worst_condition.1);
     println!("peak drive speeds {:?} rad/s", report.max_drive_speed);
     Ok(())

@@ -6,10 +6,13 @@
 use std::sync::Arc;
 
 use crate::error::{Error, Result};
+use crate::kinematics::inverse_kinematics;
 use crate::kinematics::{conditioning, jacobian_row, leg_ik, leg_rate};
+use crate::math::Pose;
 use crate::math::Real;
 use crate::model::Robot;
-use crate::trajectory::TrajectorySample;
+use crate::trajectory::gcode::{self, GcodeOptions, GcodeReport};
+use crate::trajectory::{SegmentSpec, TrajectorySample};
 
 /// What to check.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,15 +105,52 @@ impl RobotChecker {
 }
 
 /// Checks every sample; the first failing one is an error with its time, sample, segment and leg.
+///
+/// Takes the robot as the estimators do (`Robot` or `Arc<Robot>`): a shared robot is not copied.
 pub fn check_robot(
-    robot: &Robot,
+    robot: impl Into<Arc<Robot>>,
     samples: &[TrajectorySample],
     ts: Real,
     check: &RobotCheck,
 ) -> Result<RobotReport> {
-    let mut checker = RobotChecker::new(robot.clone(), ts, *check);
+    let mut checker = RobotChecker::new(robot, ts, *check);
     for s in samples {
         checker.check(s)?;
     }
     Ok(checker.report)
+}
+
+/// [`gcode::check`] with the robot's reach: the first program line whose toolpath leaves the
+/// workspace is an error naming the line, the margin and what to do (`--origin`, `--scale`).
+pub fn check_gcode(src: &str, options: &GcodeOptions, robot: &Robot) -> Result<GcodeReport> {
+    gcode::check_with(src, options, |seg| reach_error(robot, seg, options))
+}
+
+/// The first point of `seg` out of the robot's reach (checked at the ends and 15 points between,
+/// at the segment's end orientation), as an error naming the line, the margin and what to do.
+fn reach_error(robot: &Robot, seg: &SegmentSpec, options: &GcodeOptions) -> Option<Error> {
+    let g = &seg.geometry;
+    let l = g.length();
+    for j in 0..=16 {
+        let p = g.frame(l * j as Real / 16.0).point;
+        let pose = Pose::new(p.x, p.y, seg.psi_end);
+        if let Err(e) = inverse_kinematics(robot, &pose) {
+            let margin = match &e {
+                Error::Unreachable { leg, shortfall, side, .. } => format!(
+                    "leg {leg} would need {:.3} mm {} its arm range",
+                    shortfall * 1e3,
+                    if *side == "beyond" { "more than" } else { "less than" }
+                ),
+                other => other.to_string(),
+            };
+            return Some(Error::Path {
+                place: format!("line {}", seg.line),
+                message: format!(
+                    "the toolpath leaves the robot's workspace at ({:.6}, {:.6}) m: {margin}; place the part with --origin X,Y (now {}, {}) or shrink it with --scale (now {}); `parakin workspace --path` draws the placed part on the reachable region",
+                    p.x, p.y, options.origin.x, options.origin.y, options.scale
+                ),
+            });
+        }
+    }
+    None
 }

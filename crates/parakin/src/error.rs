@@ -442,7 +442,7 @@ impl core::fmt::Display for GeometryError {
 /// A number for a message, without float noise: 12 significant digits at most
 /// (2/Ts = 200.00000000000426 reads 200).
 #[must_use]
-pub fn short(v: f64) -> alloc::string::String {
+pub(crate) fn short(v: f64) -> alloc::string::String {
     let r = format!("{v:.12e}").parse::<f64>().unwrap_or(v);
     format!("{r}")
 }

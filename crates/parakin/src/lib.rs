@@ -22,10 +22,12 @@
 //!        x^(t_k): Newton (eqs. 17–21), feedforward (eq. 26), feedback (eq. 35), FDI
 //! ```
 //!
-//! - [`math`]: [`Real`], [`Pose`] (x, y, psi), 2-D helpers, angle wrapping.
-//! - [`error`]: the one [`Error`] enum; messages name what is wrong and where.
-//! - [`model`]: the validated, immutable [`Robot`] (legs, platform, dynamics parameters), the
-//!   built-in robots and the robot file.
+//! - At the root, the core types, each reachable by this one path: [`Real`], [`Pose`] (x, y, psi),
+//!   [`wrap_angle`], [`unwrap_near`]; the one [`Error`] enum (messages name what is wrong and
+//!   where) with [`GeometryError`] and [`ScenarioError`]; the validated, immutable [`Robot`]; and
+//!   [`nalgebra`], the vectors and matrices of the API.
+//! - [`model`]: what a [`Robot`] is made of (legs, platform, dynamics parameters), the built-in
+//!   robots and the robot file.
 //! - [`kinematics`]: inverse kinematics (eq. 22), J1 and J1' (eq. 23), the loop closure of eq. (16)
 //!   and its Jacobians, conditioning and singularity measures, workspace maps.
 //! - [`direct`]: direct kinematics. [`direct::Method`] is the registry of methods (names, what each
@@ -137,18 +139,23 @@ pub mod direct;
 #[cfg(feature = "std")]
 #[cfg_attr(docsrs, doc(cfg(feature = "std")))]
 pub mod dynamics;
-pub mod error;
+mod error;
 pub mod kinematics;
-pub mod math;
+mod math;
 pub mod model;
 #[cfg(feature = "std")]
 #[cfg_attr(docsrs, doc(cfg(feature = "std")))]
 pub mod simulation;
 pub mod trajectory;
 
-pub use error::{Error, Result};
-pub use math::{Pose, Real};
-pub use model::Robot;
+// The crate's core types live at the root and only there (each public item has one path): the
+// modules that define them are private or re-export everything else they hold.
+pub use error::{Error, GeometryError, Result, ScenarioError};
+pub use math::{Pose, Real, unwrap_near, wrap_angle};
+pub use model::robot::Robot;
+/// The linear-algebra crate of the public API (vectors, matrices), re-exported so that a user's
+/// `nalgebra` version cannot differ from the one parakin was built with.
+pub use nalgebra;
 
 /// The README's Rust examples, compiled and run as doctests (so the front page cannot go stale).
 #[cfg(doctest)]

@@ -9,7 +9,7 @@ use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra::{DMatrix, DVector, Dyn, Owned, Vector3};
 use parakin::direct::*;
 use parakin::kinematics::{inverse_kinematics, jacobian, loop_closure, phi_z};
-use parakin::math::wrap_angle;
+use parakin::wrap_angle;
 use parakin::{Error, Pose, Robot};
 
 fn robots() -> [Robot; 2] {

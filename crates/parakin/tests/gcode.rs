@@ -6,8 +6,9 @@
 use std::f64::consts::{PI, TAU};
 
 use nalgebra::Vector2;
+use parakin::checks::check_gcode;
 use parakin::trajectory::Geometry;
-use parakin::trajectory::gcode::{GcodeOptions, check, parse};
+use parakin::trajectory::gcode::{GcodeOptions, parse};
 use parakin::trajectory::*;
 use parakin::{Error, Pose, Robot};
 
@@ -284,12 +285,12 @@ fn a_part_outside_the_workspace_is_refused_with_its_line_and_margin() {
     let robot = Robot::builtin("paper").unwrap();
     let o = GcodeOptions::at(v(0.5, 0.5), robot.home(), Limits::default());
     let src = "G21 G90\nG0 X0 Y0\nG1 X100 F600\nX450\nX0\n";
-    let e = check(src, &o, Some(&robot)).unwrap_err().to_string();
+    let e = check_gcode(src, &o, &robot).unwrap_err().to_string();
     assert!(e.starts_with("line 4: the toolpath leaves the robot's workspace at ("), "{e}");
     assert!(e.contains("mm more than its arm range; place the part with --origin X,Y (now 0.5, 0.5) or shrink it with --scale (now 1)"), "{e}");
     let mut o = o;
     o.scale = 0.5;
-    assert!(check(src, &o, Some(&robot)).is_ok(), "half the size fits");
+    assert!(check_gcode(src, &o, &robot).is_ok(), "half the size fits");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -448,7 +449,7 @@ fn corpus_programs_read_as_an_independent_reading_says() {
             let mut o =
                 GcodeOptions::at(v(0.5, 0.5), robot.home(), Limits { tolerance: 1e-4, ..Limits::default() });
             o.scale = scale;
-            match check(&src, &o, Some(&robot)) {
+            match check_gcode(&src, &o, &robot) {
                 Ok(report) => {
                     outcome = Some(Ok((o, report)));
                     break;

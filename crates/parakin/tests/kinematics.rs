@@ -8,7 +8,7 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 use common::{Rng, closure_residual, random_pose, random_robot};
 use nalgebra::{DMatrix, DVector, Vector3};
 use parakin::kinematics::*;
-use parakin::math::wrap_angle;
+use parakin::wrap_angle;
 use parakin::{Error, Pose, Robot};
 use proptest::prelude::*;
 

@@ -198,15 +198,15 @@ fn drive_limits_hold_at_every_sample() {
     let robot = Robot::builtin("paper").unwrap();
     let mut path = demo_path();
     let free = Plan::new(&path, 0.002).unwrap();
-    let free_report = check_robot(&robot, &free.samples(), 0.002, &RobotCheck::default()).unwrap();
+    let free_report = check_robot(robot.clone(), &free.samples(), 0.002, &RobotCheck::default()).unwrap();
     let peak_speed = free_report.max_drive_speed.iter().copied().fold(0.0, f64::max);
     let peak_accel = free_report.max_drive_accel.iter().copied().fold(0.0, f64::max);
     // caps at 60 % of what the unlimited plan asks
     path.limits.drive_speed = 0.6 * peak_speed;
     path.limits.drive_accel = 0.6 * peak_accel;
     assert!(Plan::new(&path, 0.002).is_err(), "drive limits need a robot");
-    let plan = Plan::with_robot(&path, 0.002, &robot).unwrap();
-    let report = check_robot(&robot, &plan.samples(), 0.002, &RobotCheck::default()).unwrap();
+    let plan = Plan::with_robot(&path, 0.002, robot.clone()).unwrap();
+    let report = check_robot(robot.clone(), &plan.samples(), 0.002, &RobotCheck::default()).unwrap();
     for i in 0..4 {
         assert!(report.max_drive_speed[i] <= path.limits.drive_speed * (1.0 + 1e-3), "{report:?}");
         assert!(report.max_drive_accel[i] <= path.limits.drive_accel * (1.0 + 1e-3), "{report:?}");
@@ -414,7 +414,7 @@ proptest! {
         let path = random_path(&mut rng);
         let ts = [0.01, 0.002][(seed % 2) as usize];
         let robot = Robot::builtin("paper").unwrap();
-        let plan = Plan::with_robot(&path, ts, &robot).unwrap();
+        let plan = Plan::with_robot(&path, ts, robot.clone()).unwrap();
         let lim = path.limits;
         let samples = plan.samples();
         prop_assert!(samples[0].velocity.norm() == 0.0);
@@ -429,7 +429,7 @@ proptest! {
             prop_assert!(s.acceleration.z.abs() <= lim.alpha * slack, "alpha {} at {}", s.acceleration.z, s.t);
         }
         if lim.has_drive_limits() {
-            let rep = check_robot(&robot, &samples, ts, &RobotCheck { max_condition: 1e9 }).unwrap();
+            let rep = check_robot(robot.clone(), &samples, ts, &RobotCheck { max_condition: 1e9 }).unwrap();
             for i in 0..4 {
                 // the caps are probed at five points a cell: allow 1 % between probes
                 prop_assert!(rep.max_drive_speed[i] <= lim.drive_speed * 1.01, "{:?}", rep);

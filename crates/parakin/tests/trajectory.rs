@@ -9,7 +9,6 @@ use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use common::{Rng, SegmentKind, random_segment};
 use nalgebra::Vector2;
 use parakin::checks::{RobotCheck, check_robot};
-use parakin::math::cross;
 use parakin::trajectory::gcode::{GcodeOptions, parse};
 use parakin::trajectory::time_law::{Profile, paper_time, samples_for};
 use parakin::trajectory::*;
@@ -42,7 +41,7 @@ fn check_frames(g: &Geometry) {
         let t_fd = (b.point - a.point) / (2.0 * h);
         assert!((t_fd - f.tangent).norm() < 1e-6, "tangent at s = {s}");
         assert!((f.tangent.norm() - 1.0).abs() < 1e-12);
-        let k_fd = cross(&a.tangent, &b.tangent).atan2(a.tangent.dot(&b.tangent)) / (2.0 * h);
+        let k_fd = a.tangent.perp(&b.tangent).atan2(a.tangent.dot(&b.tangent)) / (2.0 * h);
         assert!(
             (k_fd - f.curvature).abs() < 1e-5 * (1.0 + f.curvature.abs()),
             "curvature at s = {s}: {k_fd} vs {}",
@@ -241,7 +240,7 @@ fn demo_path_plans_on_the_paper_robot() {
         let plan = Plan::new(&path, ts).unwrap();
         check_plan(&plan, &path.limits, true);
         let samples = plan.samples();
-        let report = check_robot(&robot, &samples, ts, &RobotCheck::default()).unwrap();
+        let report = check_robot(robot.clone(), &samples, ts, &RobotCheck::default()).unwrap();
         assert!(report.worst_condition.0 < 10.0);
         assert!(samples.iter().any(|s| s.pose.z > 0.2), "psi rises");
         assert!(
@@ -487,7 +486,7 @@ fn robot_checks_name_time_segment_and_leg() {
     let robot = Robot::builtin("paper").unwrap();
     let text = "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [1.2, 0.5]\nspeed = 0.1\n";
     let plan = Plan::new(&PathSpec::from_toml_str(text).unwrap(), 0.02).unwrap();
-    let e = check_robot(&robot, &plan.samples(), 0.02, &RobotCheck::default()).unwrap_err();
+    let e = check_robot(robot.clone(), &plan.samples(), 0.02, &RobotCheck::default()).unwrap_err();
     match &e {
         Error::Sample { segment: 1, source, .. } => assert!(
             matches!(**source, Error::Unreachable { .. }) || matches!(**source, Error::IllConditioned { .. })
@@ -506,6 +505,6 @@ fn gcode_fuzz_findings() {
     let e = parse("G1 X1 F100\nG41234567 X2\n", &opts).unwrap_err().to_string();
     assert_eq!(e, "line 2: the code number after G is too long");
     assert!(parse("(part M1234567)\nG1 X1 F100 ; T99999999\n", &opts).is_ok());
-    assert!((parakin::math::wrap_angle(4.034880275012215e175)).abs() <= PI);
-    assert!((parakin::math::wrap_angle(-1e308)).abs() <= PI);
+    assert!((parakin::wrap_angle(4.034880275012215e175)).abs() <= PI);
+    assert!((parakin::wrap_angle(-1e308)).abs() <= PI);
 }

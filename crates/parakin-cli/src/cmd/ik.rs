@@ -4,7 +4,7 @@
 use anyhow::{Context, Result, bail};
 use parakin::Pose;
 use parakin::kinematics::{jacobian_row, leg_ik, leg_rate};
-use parakin::math::unwrap_near;
+use parakin::unwrap_near;
 
 use super::{num, numbered};
 use crate::cli::IkArgs;

@@ -7,8 +7,8 @@
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use parakin::checks::{RobotCheck, RobotChecker};
-use parakin::math::Vector2;
+use parakin::checks::{RobotCheck, RobotChecker, check_gcode};
+use parakin::nalgebra::Vector2;
 use parakin::trajectory::gcode::{GcodeOptions, Segments, check, parse};
 use parakin::trajectory::{
     Limits, PathSpec, PlanOptions, PlanStream, PlanSummary, TrajectorySample, demo_path,
@@ -197,7 +197,11 @@ fn run_gcode(args: &PlanArgs, robot: Option<&Robot>) -> Result<()> {
     check_limits(args, &limits, robot)?;
     let mut gopts = gcode_options(home, args.origin, args.scale, limits);
     gopts.stop_at_curvature_jumps = args.stop_at_curvature_jumps;
-    let report = check(&text, &gopts, robot).map_err(|e| gcode_error(path, &e))?;
+    let report = match robot {
+        Some(r) => check_gcode(&text, &gopts, r),
+        None => check(&text, &gopts),
+    }
+    .map_err(|e| gcode_error(path, &e))?;
     for w in &report.warnings {
         eprintln!("parakin: warning: {path}: {w}");
     }

@@ -337,7 +337,7 @@ fn charts(c: &Collect, plant: &Robot, faults: &[parakin::simulation::Fault]) -> 
             .series
             .push(colored(series_t(name, &|k| (est[k].0.xy() - c.truth[k].pose.xy()).norm() * 1e3), col));
         panels[1].series.push(colored(
-            series_t(name, &|k| parakin::math::wrap_angle(est[k].0.z - c.truth[k].pose.z) * 1e3),
+            series_t(name, &|k| parakin::wrap_angle(est[k].0.z - c.truth[k].pose.z) * 1e3),
             col,
         ));
         if !c.desired.is_empty() {
@@ -346,7 +346,7 @@ fn charts(c: &Collect, plant: &Robot, faults: &[parakin::simulation::Fault]) -> 
                 col,
             ));
             panels[3].series.push(colored(
-                series_t(name, &|k| parakin::math::wrap_angle(est[k].0.z - c.desired[k].pose.z) * 1e3),
+                series_t(name, &|k| parakin::wrap_angle(est[k].0.z - c.desired[k].pose.z) * 1e3),
                 col,
             ));
         }

@@ -10,7 +10,7 @@ use std::path::Path;
 use anyhow::Result;
 use parakin::Robot;
 use parakin::kinematics::leg_ik;
-use parakin::math::Vector2;
+use parakin::nalgebra::Vector2;
 use parakin::simulation::Summary;
 
 use super::write_atomic;

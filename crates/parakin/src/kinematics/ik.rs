@@ -82,7 +82,7 @@ impl InverseKinematics {
 /// let ik = inverse_kinematics(&robot, &robot.home()).unwrap();
 /// // The paper robot is symmetric at home: each drive is a quarter turn on from the previous one.
 /// let q = ik.q1();
-/// assert!((parakin::math::wrap_angle(q[1] - q[0]) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+/// assert!((parakin::wrap_angle(q[1] - q[0]) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
 /// ```
 pub fn inverse_kinematics(robot: &Robot, pose: &Pose) -> Result<InverseKinematics> {
     let legs = (0..robot.n_legs()).map(|i| leg_ik(robot, i, pose)).collect::<Result<Vec<_>>>()?;

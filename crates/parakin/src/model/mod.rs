@@ -6,9 +6,10 @@
 
 #[cfg(feature = "std")]
 mod file;
-mod robot;
+pub(crate) mod robot;
 pub mod samples;
 
 #[cfg(feature = "std")]
 pub use file::{LegEntry, PlatformEntry, RobotFile};
-pub use robot::{Elbow, Leg, LegDynamics, PlatformDynamics, Robot};
+pub(crate) use robot::Robot;
+pub use robot::{Elbow, Leg, LegDynamics, PlatformDynamics};

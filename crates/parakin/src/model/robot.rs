@@ -207,6 +207,10 @@ fn where_(leg: usize, name: &str) -> String {
     if leg == 0 { name.to_string() } else { format!("leg {leg}: {name}") }
 }
 
+/// Two of a robot file's points closer than this are one point \[m\] (a micrometre is far below
+/// any robot's dimensions and far above rounding): coincident bases, a platform of zero radius.
+const SAME_POINT: Real = 1e-9;
+
 impl Robot {
     /// Validates and builds a robot. Legs are numbered from 1 in error messages.
     ///
@@ -247,7 +251,7 @@ impl Robot {
         }
         for i in 0..legs.len() {
             for j in i + 1..legs.len() {
-                if (legs[i].base - legs[j].base).norm() <= 1e-9 {
+                if (legs[i].base - legs[j].base).norm() <= SAME_POINT {
                     return Err(Error::CoincidentBases {
                         first: i + 1,
                         second: j + 1,
@@ -267,7 +271,7 @@ impl Robot {
         // The characteristic length that makes J1's rotation column commensurable with its
         // translation columns: the platform radius, max |b_i| (see `kinematics::singularity`).
         let characteristic_length = legs.iter().map(|l| l.platform.norm()).fold(0.0, Real::max);
-        if characteristic_length <= 1e-9 {
+        if characteristic_length <= SAME_POINT {
             return Err(Error::DegeneratePlatform);
         }
         let robot = Self { name: name.into(), gravity, legs, platform, home, characteristic_length };

@@ -1,5 +1,6 @@
 //! The simulation loop.
 
+use crate::math::TIME_EPS;
 use std::time::Instant;
 
 use rand::SeedableRng;
@@ -332,7 +333,7 @@ impl Simulation {
             self.track.add(&(self.state.pose - d.pose));
         }
         if let Some(t_fault) = self.first_fault()
-            && t + 1e-12 >= t_fault
+            && t + TIME_EPS >= t_fault
         {
             for (j, (pose, status)) in self.estimates.iter().enumerate() {
                 self.after_fault[j].add(&(pose - self.state.pose));
@@ -467,7 +468,7 @@ impl Simulation {
     fn inject(&mut self, i: usize, t: Real, m: Real) -> Real {
         let mut m = m;
         for (f, stuck) in self.sc.faults.iter().zip(self.stuck.iter_mut()) {
-            if f.drive != i || t + 1e-12 < f.time {
+            if f.drive != i || t + TIME_EPS < f.time {
                 continue;
             }
             match f.kind {

@@ -28,6 +28,7 @@
 use super::cubic::{Piece, PolyPath};
 use super::frame::Frame;
 use super::geometry::Geometry;
+use crate::math::DIVISION_GUARD;
 use crate::math::{Real, Vector2, cross, perp};
 
 /// A quintic piece in power form: P(u) = c0 + c1 u + ... + c5 u^5.
@@ -115,7 +116,7 @@ fn peak_curvature(q: &Quintic) -> Real {
             let u = j as Real / PROBES as Real;
             let (d1, d2) = (q.d1(u), q.d2(u));
             let sp = d1.norm();
-            if sp > 1e-300 { (cross(&d1, &d2) / sp.powi(3)).abs() } else { Real::INFINITY }
+            if sp > DIVISION_GUARD { (cross(&d1, &d2) / sp.powi(3)).abs() } else { Real::INFINITY }
         })
         .fold(0.0, Real::max)
 }

@@ -8,6 +8,7 @@
 
 use super::frame::Frame;
 use super::quadrature::gauss8;
+use crate::math::{DIVISION_GUARD, GEOMETRY_EPS};
 use crate::math::{Real, Vector2, cross};
 
 /// Arc-length table nodes per cubic piece.
@@ -72,7 +73,7 @@ fn max_kappa<P: Piece>(p: &P, a: Real, b: Real) -> Real {
     let kappa = |u: Real| {
         let (d1, d2) = (p.d1(u), p.d2(u));
         let sp = d1.norm();
-        if sp > 1e-12 { (cross(&d1, &d2) / sp.powi(3)).abs() } else { 0.0 }
+        if sp > GEOMETRY_EPS { (cross(&d1, &d2) / sp.powi(3)).abs() } else { 0.0 }
     };
     const N: usize = 4;
     let h = (b - a) / N as Real;
@@ -158,7 +159,7 @@ impl<P: Piece> PolyPath<P> {
                 lo = u;
             }
             let d = speed(p, u);
-            let next = if d > 1e-300 { u - f / d } else { f64::NAN };
+            let next = if d > DIVISION_GUARD { u - f / d } else { f64::NAN };
             // Newton inside the bracket, bisection otherwise.
             let next = if next > lo && next < hi { next } else { 0.5 * (lo + hi) };
             let done = (next - u).abs() <= 1e-17;
@@ -178,7 +179,7 @@ impl<P: Piece> PolyPath<P> {
         let d1 = p.d1(u);
         let d2 = p.d2(u);
         let speed = d1.norm();
-        if speed <= 1e-300 {
+        if speed <= DIVISION_GUARD {
             // A cusp (degenerate control points): the tangent is the direction of P''.
             let t = d2.try_normalize(0.0).unwrap_or(Vector2::new(1.0, 0.0));
             return Frame { point: p.point(u), tangent: t, curvature: 0.0 };
@@ -205,12 +206,12 @@ impl<P: Piece> PolyPath<P> {
         let k = |u: Real| {
             let (d1, d2) = (p.d1(u), p.d2(u));
             let sp = d1.norm();
-            if sp > 1e-300 { cross(&d1, &d2) / sp.powi(3) } else { 0.0 }
+            if sp > DIVISION_GUARD { cross(&d1, &d2) / sp.powi(3) } else { 0.0 }
         };
         let h = 1e-5;
         let (lo, hi) = ((u - h).max(0.0), (u + h).min(1.0));
         let sp = speed(p, u);
-        let slope = if hi > lo && sp > 1e-300 { (k(hi) - k(lo)) / ((hi - lo) * sp) } else { 0.0 };
+        let slope = if hi > lo && sp > DIVISION_GUARD { (k(hi) - k(lo)) / ((hi - lo) * sp) } else { 0.0 };
         (k(u), slope)
     }
 
@@ -257,7 +258,7 @@ impl<P: Piece> PolyPath<P> {
         let kappa = |p: &P, u: Real| {
             let (d1, d2) = (p.d1(u), p.d2(u));
             let sp = d1.norm();
-            if sp > 1e-12 { (cross(&d1, &d2) / sp.powi(3)).abs() } else { 0.0 }
+            if sp > GEOMETRY_EPS { (cross(&d1, &d2) / sp.powi(3)).abs() } else { 0.0 }
         };
         let m_samples = NODES * 8;
         let step = 1.0 / m_samples as Real;

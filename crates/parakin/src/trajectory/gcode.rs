@@ -41,8 +41,8 @@
 use super::geometry::{Geometry, Line, Spiral};
 use super::path::{ARC_TOLERANCE, Limits, Motion, PathSpec, SegmentSpec, Timing};
 use crate::error::{Error, Result};
+use crate::math::{DIVISION_GUARD, GEOMETRY_EPS};
 use crate::math::{Pose, Real, Vector2, perp};
-use crate::model::Robot;
 
 /// Where and how a program is placed and limited.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,7 +118,7 @@ fn program_error(errors: &[GcodeError], more: usize) -> Error {
 
 /// Parses a whole program into a path (both readings: first every error, then the moves).
 pub fn parse(src: &str, options: &GcodeOptions) -> Result<GcodeProgram> {
-    let report = check(src, options, None)?;
+    let report = check(src, options)?;
     let segments = Segments::new(src, *options)?.collect::<Result<Vec<_>>>()?;
     Ok(GcodeProgram {
         path: PathSpec {
@@ -133,14 +133,23 @@ pub fn parse(src: &str, options: &GcodeOptions) -> Result<GcodeProgram> {
 }
 
 /// Reads the whole program once: every error (the first [`LISTED_ERRORS`] listed, each with its
-/// line), the summary warnings, and — with a robot — the first program line whose toolpath
-/// leaves the robot's reach.
-pub fn check(src: &str, options: &GcodeOptions, robot: Option<&Robot>) -> Result<GcodeReport> {
+/// line) and the summary warnings. [`crate::checks::check_gcode`] adds the robot's reach.
+pub fn check(src: &str, options: &GcodeOptions) -> Result<GcodeReport> {
+    check_with(src, options, |_| None)
+}
+
+/// [`check`] that also asks `inspect` about each segment as it is read; the first error it
+/// returns is reported after the program's own errors (which are what a user fixes first).
+pub fn check_with(
+    src: &str,
+    options: &GcodeOptions,
+    mut inspect: impl FnMut(&SegmentSpec) -> Option<Error>,
+) -> Result<GcodeReport> {
     let mut it = Segments::new(src, *options)?;
     let mut report = GcodeReport::default();
     let mut errors = Vec::new();
     let mut more = 0;
-    let mut reach: Option<Error> = None;
+    let mut inspected: Option<Error> = None;
     while let Some(item) = it.next_item() {
         match item {
             Err(e) => {
@@ -159,8 +168,8 @@ pub fn check(src: &str, options: &GcodeOptions, robot: Option<&Robot>) -> Result
                     Timing::Dwell { seconds } => seconds,
                     Timing::Explicit { .. } => 0.0,
                 };
-                if let (Some(r), None) = (robot, &reach) {
-                    reach = reach_error(r, &seg, options);
+                if inspected.is_none() {
+                    inspected = inspect(&seg);
                 }
             }
         }
@@ -171,41 +180,12 @@ pub fn check(src: &str, options: &GcodeOptions, robot: Option<&Robot>) -> Result
     if report.segments == 0 {
         return Err(Error::Path { place: "program".into(), message: "has no motion in the plane".into() });
     }
-    if let Some(e) = reach {
+    if let Some(e) = inspected {
         return Err(e);
     }
     report.warnings = it.summary();
     report.notes = it.notes.clone();
     Ok(report)
-}
-
-/// The first point of `seg` out of the robot's reach (checked at the ends and 15 points between,
-/// at the segment's end orientation), as an error naming the line, the margin and what to do.
-fn reach_error(robot: &Robot, seg: &SegmentSpec, options: &GcodeOptions) -> Option<Error> {
-    let g = &seg.geometry;
-    let l = g.length();
-    for j in 0..=16 {
-        let p = g.frame(l * j as Real / 16.0).point;
-        let pose = Pose::new(p.x, p.y, seg.psi_end);
-        if let Err(e) = crate::kinematics::inverse_kinematics(robot, &pose) {
-            let margin = match &e {
-                Error::Unreachable { leg, shortfall, side, .. } => format!(
-                    "leg {leg} would need {:.3} mm {} its arm range",
-                    shortfall * 1e3,
-                    if *side == "beyond" { "more than" } else { "less than" }
-                ),
-                other => other.to_string(),
-            };
-            return Some(Error::Path {
-                place: format!("line {}", seg.line),
-                message: format!(
-                    "the toolpath leaves the robot's workspace at ({:.6}, {:.6}) m: {margin}; place the part with --origin X,Y (now {}, {}) or shrink it with --scale (now {}); `parakin workspace --path` draws the placed part on the reachable region",
-                    p.x, p.y, options.origin.x, options.origin.y, options.scale
-                ),
-            });
-        }
-    }
-    None
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -977,7 +957,7 @@ impl<'a> Segments<'a> {
     fn approach(&mut self, to: Vector2<Real>, psi: Real, line: usize) {
         self.started = true;
         let from = self.at;
-        if (to - from).norm() <= 1e-12 && (psi - self.at_psi).abs() <= 1e-15 {
+        if (to - from).norm() <= GEOMETRY_EPS && (psi - self.at_psi).abs() <= 1e-15 {
             return;
         }
         self.notes.push(format!(
@@ -1048,7 +1028,7 @@ impl<'a> Segments<'a> {
         let psi0 = self.psi;
         self.psi = psi_end;
         let from = self.run.as_ref().map_or(self.at, |r| *r.points.last().expect("a run has a point"));
-        if (to - from).norm() <= 1e-12 && (psi_end - psi0).abs() <= 1e-15 {
+        if (to - from).norm() <= GEOMETRY_EPS && (psi_end - psi0).abs() <= 1e-15 {
             return Ok(());
         }
         // G64 Q: merge runs of G1 moves that stay within q of one line
@@ -1159,7 +1139,7 @@ impl Iterator for Segments<'_> {
 fn distance_to_line(p: &Vector2<Real>, a: &Vector2<Real>, b: &Vector2<Real>) -> Real {
     let d = b - a;
     let l = d.norm();
-    if l <= 1e-300 { (p - a).norm() } else { crate::math::cross(&d, &(p - a)).abs() / l }
+    if l <= DIVISION_GUARD { (p - a).norm() } else { crate::math::cross(&d, &(p - a)).abs() / l }
 }
 
 /// A number for a message: at most 6 significant digits, no float noise.
@@ -1178,7 +1158,7 @@ fn radius_center(
 ) -> core::result::Result<Vector2<Real>, String> {
     let chord = b - a;
     let d = chord.norm();
-    if d <= 1e-12 {
+    if d <= GEOMETRY_EPS {
         return Err("an R-form arc cannot be a full circle (its end is its start): use I/J".into());
     }
     let half = d / 2.0;

@@ -9,6 +9,7 @@ use super::cubic::CubicPath;
 use super::frame::Frame;
 use super::quadrature::composite;
 use crate::error::{Error, GeometryError, Result};
+use crate::math::GEOMETRY_EPS;
 use crate::math::{Real, Vector2, cross, perp};
 
 /// A straight line.
@@ -67,9 +68,9 @@ impl Spiral {
         }
         let d = start - center;
         let r0 = d.norm();
-        let theta0 = if r0 > 1e-12 { d.y.atan2(d.x) } else { start_angle };
+        let theta0 = if r0 > GEOMETRY_EPS { d.y.atan2(d.x) } else { start_angle };
         let b = (end_radius - r0) / sweep;
-        if r0 <= 1e-12 && end_radius <= 1e-12 {
+        if r0 <= GEOMETRY_EPS && end_radius <= GEOMETRY_EPS {
             return Err(Error::Geometry(GeometryError::NoLength));
         }
         let mut s = Self { center, r0, b, theta0, sweep, sense: if ccw { 1.0 } else { -1.0 }, length: 0.0 };
@@ -88,7 +89,7 @@ impl Spiral {
         tolerance: Real,
     ) -> Result<Self> {
         let (r0, r1) = ((start - center).norm(), (end - center).norm());
-        if r0 <= 1e-12 {
+        if r0 <= GEOMETRY_EPS {
             return Err(Error::Geometry(GeometryError::CentreAtStart));
         }
         if (r0 - r1).abs() > tolerance {
@@ -98,7 +99,7 @@ impl Spiral {
             ((start - center).y.atan2((start - center).x), (end - center).y.atan2((end - center).x));
         let mut sweep = if ccw { a1 - a0 } else { a0 - a1 };
         sweep = sweep.rem_euclid(core::f64::consts::TAU);
-        if sweep <= 1e-12 {
+        if sweep <= GEOMETRY_EPS {
             sweep = core::f64::consts::TAU; // the end is the start: a full circle
         }
         Self::new(start, center, sweep, r1, ccw, 0.0)

@@ -60,6 +60,7 @@
 //! lasts until the next sampling instant, so that a sample sees the robot at rest there and
 //! explicit segments keep starting on whole periods.
 
+use crate::math::{DIVISION_GUARD, TIME_EPS};
 use std::collections::VecDeque;
 use std::sync::Arc;
 
@@ -196,12 +197,12 @@ impl Clock {
         let total = self.frac + duration;
         let mut m = (total / ts).floor();
         let mut rem = total - m * ts;
-        // a remainder within 1e-12 s of a period is that period
-        if ts - rem <= 1e-12 {
+        // a remainder within TIME_EPS of a period is that period
+        if ts - rem <= TIME_EPS {
             m += 1.0;
             rem = 0.0;
         }
-        if rem <= 1e-12 {
+        if rem <= TIME_EPS {
             rem = 0.0;
         }
         self.k += m.max(0.0) as u64;
@@ -1010,7 +1011,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 let (mut s0, mut k0) = (w[0], kappa(w[0]));
                 out.push(s0);
                 while let Some((s1, k1, depth)) = stack.pop() {
-                    let ratio = k0.max(k1) / k0.min(k1).max(1e-300);
+                    let ratio = k0.max(k1) / k0.min(k1).max(DIVISION_GUARD);
                     if ratio > 1.0 + SPIRAL_CELL_CHANGE
                         && s1 - s0 > 2.0 * min_cell
                         && depth < 20
@@ -1039,7 +1040,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             Geometry::Line(_) => 1,
             Geometry::Spiral(sp) => usize::from(!sp.is_arc()) * 7 + 1,
             Geometry::Cubic(c) => {
-                let total = span.curve.length().max(1e-300);
+                let total = span.curve.length().max(DIVISION_GUARD);
                 ((CELLS_PER_CUBIC * c.pieces().len()) as Real * len / total).ceil() as usize
             }
             // no shorter than two periods at the feed (as along spirals): the samples resolve
@@ -1049,7 +1050,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                     SpanKind::Feed { feed } => 2.0 * self.opts.ts * feed,
                     _ => 0.0,
                 };
-                CELLS_PER_BLEND.min((len / min_cell.max(1e-300)).floor() as usize).max(4)
+                CELLS_PER_BLEND.min((len / min_cell.max(DIVISION_GUARD)).floor() as usize).max(4)
             }
         };
         if span.psi.turns() {
@@ -1413,7 +1414,7 @@ fn ramps(len: Real, va: Real, vb: Real, cap: Real, slope: Real) -> Vec<(Real, Re
     let scale = if l_cruise == 0.0 && l_up + l_down > 0.0 { len / (l_up + l_down) } else { 1.0 };
     let mut out = Vec::with_capacity(3);
     for (d, v0, v1) in [(l_up * scale, va, vp), (l_cruise, vp, vp), (l_down * scale, vp, vb)] {
-        if d > 1e-15 * len.max(1e-300) {
+        if d > 1e-15 * len.max(DIVISION_GUARD) {
             out.push((d, v0, v1));
         }
     }
@@ -1469,7 +1470,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> Iterator for PlanStream<I> {
         let k = self.k;
         // Pieces until one starts after t_k (or the plan ends).
         loop {
-            let started = self.pieces.back().is_some_and(|p| p.start.since(k, ts) < -1e-12);
+            let started = self.pieces.back().is_some_and(|p| p.start.since(k, ts) < -TIME_EPS);
             if started || self.maker.finished && self.maker.out.is_empty() {
                 break;
             }
@@ -1482,7 +1483,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> Iterator for PlanStream<I> {
                 None => break,
             }
         }
-        while self.pieces.len() >= 2 && self.pieces[1].start.since(k, ts) >= -1e-12 {
+        while self.pieces.len() >= 2 && self.pieces[1].start.since(k, ts) >= -TIME_EPS {
             self.pieces.pop_front();
         }
         let total = self.maker.clock.k + u64::from(self.maker.clock.frac > 0.0);
@@ -1515,12 +1516,10 @@ impl Plan {
         Self::with_options(path, PlanOptions::of(path, ts))
     }
 
-    /// Plans `path` at `ts` within the drive limits of `robot` (where the limits set them).
-    pub fn with_robot(path: &PathSpec, ts: Real, robot: &Robot) -> Result<Self> {
-        Self::with_options(
-            path,
-            PlanOptions { robot: Some(Arc::new(robot.clone())), ..PlanOptions::of(path, ts) },
-        )
+    /// Plans `path` at `ts` within the drive limits of `robot` (where the limits set them). The
+    /// robot is taken as the estimators take it (`Robot` or `Arc<Robot>`): a shared one is not copied.
+    pub fn with_robot(path: &PathSpec, ts: Real, robot: impl Into<Arc<Robot>>) -> Result<Self> {
+        Self::with_options(path, PlanOptions { robot: Some(robot.into()), ..PlanOptions::of(path, ts) })
     }
 
     /// Plans `path` with explicit options (its start, limits and jump setting are taken from
@@ -1565,7 +1564,7 @@ impl Plan {
     pub fn sample(&self, k: u64) -> TrajectorySample {
         let k = k.min(self.total);
         let ts = self.ts;
-        let i = self.pieces.partition_point(|p| p.start.since(k, ts) >= -1e-12).saturating_sub(1);
+        let i = self.pieces.partition_point(|p| p.start.since(k, ts) >= -TIME_EPS).saturating_sub(1);
         let p = &self.pieces[i];
         p.eval(p.start.since(k, ts), k as Real * ts)
     }

@@ -12,6 +12,7 @@
 //! found by bisection on log(lambda) so that the RMS distance equals it (capped at the straight
 //! least-squares line, lambda -> infinity).
 
+use crate::math::GEOMETRY_EPS;
 use nalgebra::{DMatrix, DVector};
 
 use super::cubic::{Cubic, CubicPath, Piece as _};
@@ -101,7 +102,7 @@ pub fn bspline(start: Vector2<Real>, points: &[Vector2<Real>], smoothing: Real) 
     let mut t = vec![0.0];
     for w in y.windows(2) {
         let d = (w[1] - w[0]).norm();
-        if d <= 1e-12 {
+        if d <= GEOMETRY_EPS {
             return Err(Error::Geometry(GeometryError::RepeatedPoint));
         }
         t.push(t.last().copied().unwrap_or(0.0) + d);

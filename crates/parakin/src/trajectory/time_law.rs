@@ -15,6 +15,7 @@
 //! the time of eq. (6).
 
 use crate::error::{Error, Result};
+use crate::math::DIVISION_GUARD;
 use crate::math::Real;
 #[allow(unused_imports)]
 use crate::prelude::*;
@@ -84,13 +85,13 @@ impl Profile {
     /// Times in (0, T) where the polynomial `c0 + c1 t + c2 t^2` vanishes.
     fn roots(&self, c0: Real, c1: Real, c2: Real) -> impl Iterator<Item = Real> {
         let mut out = [f64::NAN; 2];
-        if c2.abs() > 1e-300 {
+        if c2.abs() > DIVISION_GUARD {
             let d = c1 * c1 - 4.0 * c2 * c0;
             if d >= 0.0 {
                 let sq = d.sqrt();
                 out = [(-c1 - sq) / (2.0 * c2), (-c1 + sq) / (2.0 * c2)];
             }
-        } else if c1.abs() > 1e-300 {
+        } else if c1.abs() > DIVISION_GUARD {
             out[0] = -c0 / c1;
         }
         let t_end = self.duration;

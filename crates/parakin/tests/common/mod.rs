@@ -2,8 +2,8 @@
 #![allow(dead_code)]
 
 use parakin::kinematics::{conditioning, inverse_kinematics};
-use parakin::math::Vector2;
 use parakin::model::{Leg, LegDynamics, PlatformDynamics};
+use parakin::nalgebra::Vector2;
 use parakin::{Pose, Robot};
 
 /// SplitMix64: small, seeded, good enough for test sampling.
