@@ -228,8 +228,8 @@ impl SegmentKind {
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct SegmentEntry {
-    /// A [`SegmentKind`] name (read as text, so that an unknown one is reported with its segment).
-    pub kind: String,
+    /// The segment's kind; an unknown name is reported at its own line.
+    pub kind: SegmentKind,
     pub to: Option<[Real; 2]>,
     pub center: Option<[Real; 2]>,
     pub ccw: Option<bool>,
@@ -322,7 +322,7 @@ impl PathSpec {
 fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Result<SegmentSpec> {
     let err = |message: String| Error::Path { place: place.to_string(), message };
     let need = |v: Option<[Real; 2]>, key: &str| v.map(v2).ok_or_else(|| err(format!("missing key `{key}`")));
-    let kind: SegmentKind = e.kind.parse().map_err(|x: Error| err(x.to_string()))?;
+    let kind = e.kind;
     let allowed = kind.keys();
     let present = [
         ("to", e.to.is_some()),
