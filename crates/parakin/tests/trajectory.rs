@@ -336,7 +336,31 @@ fn path_file_errors() {
         e(&format!("{head}kind = \"line\"\nto = [0.6, 0.5]\nturns = 2\nspeed = 0.1\n"))
             .contains("key `turns` does not apply to a line")
     );
-    assert!(e(&format!("{head}kind = \"circle\"\nspeed = 0.1\n")).contains("unknown kind `circle`"));
+    assert!(
+        e(&format!("{head}kind = \"circle\"\nspeed = 0.1\n")).starts_with("line 3: unknown kind `circle`")
+    );
+    // the keys a kind takes come from its struct: an unknown one lists them, at its own line
+    assert_eq!(
+        e(&format!("{head}kind = \"arc\"\nto = [0.6, 0.5]\ncolor = 1\n")),
+        "line 5: unknown field `color`, expected one of `kind`, `to`, `center`, `ccw`, `psi_end`, `v_end`, `omega_end`, `speed`"
+    );
+    assert_eq!(e(&format!("{head}to = [0.6, 0.5]\nspeed = 0.1\n")), "segment 1 (line 2): missing key `kind`");
+    assert!(e(&format!("{head}kind = 3\n")).starts_with("line 3: `kind` must be a name"));
+    assert!(
+        e(&format!("{head}kind = \"line\"\nto = [0.6, \"x\"]\nspeed = 0.1\n"))
+            .starts_with("line 4: invalid type")
+    );
+    assert!(
+        e("start = [0.5, 0.5, 0.0]\nsegment = 3\n")
+            .starts_with("line 2: `segment` must be an array of tables")
+    );
+    assert!(e("start = [0.5, 0.5, 0.0]\n").ends_with("has no [[segment]]"));
+    assert!(e("start = [0.5, 0.5, 0.0]\ncolour = 2\n").contains("`stop_at_curvature_jumps`, `segment`"));
+    // an inline array of tables is the same file
+    let inline = "start = [0.5, 0.5, 0.0]\nsegment = [{ kind = \"line\", to = [0.6, 0.5], speed = 0.1 }]\n";
+    let table = format!("{head}kind = \"line\"\nto = [0.6, 0.5]\nspeed = 0.1\n");
+    let (a, b) = (PathSpec::from_toml_str(inline).unwrap(), PathSpec::from_toml_str(&table).unwrap());
+    assert_eq!(a.segments[0].geometry, b.segments[0].geometry);
     assert!(
         e(&format!("{head}kind = \"line\"\nto = [0.6, 0.5]\ncolour = 1\n"))
             .starts_with("line 5: unknown field `colour`")

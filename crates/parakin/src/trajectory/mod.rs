@@ -38,7 +38,8 @@ pub use frame::Frame;
 pub use geometry::{Geometry, Line, Spiral};
 #[cfg(feature = "std")]
 pub use path::{
-    ARC_TOLERANCE, Limits, Motion, PathFile, PathSpec, SegmentEntry, SegmentKind, SegmentSpec, Timing,
+    ARC_TOLERANCE, ArcSegment, BezierSegment, BsplineSegment, HermiteSegment, Limits, LineSegment, Motion,
+    PathSpec, SegmentEntry, SegmentKind, SegmentSpec, SpiralSegment, Timing,
 };
 #[cfg(feature = "std")]
 pub use planner::{

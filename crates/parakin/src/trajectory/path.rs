@@ -208,58 +208,142 @@ named_enum! {
     unknown = |other| ("unknown kind", " (line, arc, spiral, hermite, bezier, bspline)")
 }
 
-impl SegmentKind {
-    /// The geometry keys this kind takes (the timing keys apply to all).
-    #[must_use]
-    pub fn keys(self) -> &'static [&'static str] {
-        match self {
-            SegmentKind::Line => &["to"],
-            SegmentKind::Arc => &["to", "center", "ccw"],
-            SegmentKind::Spiral => &["center", "turns", "end_radius", "ccw", "start_angle"],
-            SegmentKind::Hermite => &["to", "start_tangent", "end_tangent"],
-            SegmentKind::Bezier => &["controls"],
-            SegmentKind::Bspline => &["points", "smoothing"],
+/// Declares one struct per segment kind, each with its geometry keys and the timing keys every
+/// kind takes, and the tagged enum [`SegmentEntry`] over them. The keys a kind accepts are the
+/// struct's fields: `KEYS` is generated from the same list, so there is no separate table.
+macro_rules! segment_entries {
+    ($( $(#[$vm:meta])* $variant:ident($name:ident) { $( $(#[$fm:meta])* $field:ident : $ty:ty ),* $(,)? } )*) => {
+        $(
+            $(#[$vm])*
+            #[derive(Debug, Clone, PartialEq, Deserialize)]
+            #[serde(deny_unknown_fields)]
+            pub struct $name {
+                $( $(#[$fm])* pub $field: $ty, )*
+                /// Orientation psi at the segment's end \[rad\] (default: the orientation at its start).
+                pub psi_end: Option<Real>,
+                /// Explicit timing: the path speed at the end \[m/s\] (the paper's time law, eqs. 5–14).
+                pub v_end: Option<Real>,
+                /// Explicit timing: the angular speed at the end \[rad/s\] (with `v_end`).
+                pub omega_end: Option<Real>,
+                /// Feed timing: the path speed \[m/s\] the planner keeps where the limits allow.
+                pub speed: Option<Real>,
+            }
+
+            impl $name {
+                /// The keys of this kind's table (beside `kind`).
+                const KEYS: &'static [&'static str] =
+                    &[$(stringify!($field),)* "psi_end", "v_end", "omega_end", "speed"];
+
+                fn timing(&self) -> TimingKeys {
+                    TimingKeys { psi_end: self.psi_end, v_end: self.v_end, omega_end: self.omega_end, speed: self.speed }
+                }
+            }
+        )*
+
+        /// One `[\[segment\]]` table of a path file (docs/planning.md#the-path-file), tagged by its
+        /// `kind`. Serde reads it with `#[serde(tag = "kind")]`; [`PathSpec::from_toml_str`] reads
+        /// it key by key to report each mistake at its own line.
+        #[derive(Debug, Clone, PartialEq, Deserialize)]
+        #[serde(tag = "kind", rename_all = "lowercase")]
+        pub enum SegmentEntry {
+            $( $(#[$vm])* $variant($name), )*
         }
+
+        impl SegmentEntry {
+            /// The kind of the segment.
+            #[must_use]
+            pub fn kind(&self) -> SegmentKind {
+                match self { $( Self::$variant(_) => SegmentKind::$variant, )* }
+            }
+
+            /// The keys a `kind` takes (beside `kind` itself).
+            #[must_use]
+            pub fn keys(kind: SegmentKind) -> &'static [&'static str] {
+                match kind { $( SegmentKind::$variant => $name::KEYS, )* }
+            }
+
+            fn timing(&self) -> TimingKeys {
+                match self { $( Self::$variant(e) => e.timing(), )* }
+            }
+
+            fn deserialize_kind<'de, D: serde::Deserializer<'de>>(kind: SegmentKind, de: D) -> core::result::Result<Self, D::Error> {
+                Ok(match kind { $( SegmentKind::$variant => Self::$variant($name::deserialize(de)?), )* })
+            }
+        }
+    };
+}
+
+segment_entries! {
+    /// `kind = "line"`: a straight line from the previous end to `to`.
+    Line(LineSegment) {
+        /// The end point \[m\].
+        to: [Real; 2],
+    }
+    /// `kind = "arc"`: a circular arc about `center` to `to` (a radius mismatch up to
+    /// [`ARC_TOLERANCE`] is absorbed by a spiral).
+    Arc(ArcSegment) {
+        /// The end point \[m\].
+        to: [Real; 2],
+        /// The centre \[m\].
+        center: [Real; 2],
+        /// Counter-clockwise (default true).
+        ccw: Option<bool>,
+    }
+    /// `kind = "spiral"`: an Archimedean spiral about `center`.
+    Spiral(SpiralSegment) {
+        /// The centre \[m\].
+        center: [Real; 2],
+        /// The turns swept (> 0).
+        turns: Real,
+        /// The radius at the end \[m\].
+        end_radius: Real,
+        /// Counter-clockwise (default true).
+        ccw: Option<bool>,
+        /// A spiral leaving its own centre: the direction it leaves in \[rad\] (default 0).
+        start_angle: Option<Real>,
+    }
+    /// `kind = "hermite"`: a Ferguson (Hermite) cubic to `to` with the end tangents.
+    Hermite(HermiteSegment) {
+        /// The end point \[m\].
+        to: [Real; 2],
+        /// The tangent r'(0) at the start \[m\].
+        start_tangent: [Real; 2],
+        /// The tangent r'(1) at the end \[m\].
+        end_tangent: [Real; 2],
+    }
+    /// `kind = "bezier"`: a cubic Bézier curve.
+    Bezier(BezierSegment) {
+        /// The 3 control points after the start \[m\].
+        controls: Vec<[Real; 2]>,
+    }
+    /// `kind = "bspline"`: an interpolating or smoothing cubic B-spline.
+    Bspline(BsplineSegment) {
+        /// The points after the start \[m\].
+        points: Vec<[Real; 2]>,
+        /// The RMS distance allowed from the points \[m\] (default 0: through them).
+        smoothing: Option<Real>,
     }
 }
 
-/// One `[\[segment\]]` table (docs/planning.md#the-path-file). Which keys apply depends on `kind`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-#[allow(missing_docs)]
-pub struct SegmentEntry {
-    /// The segment's kind; an unknown name is reported at its own line.
-    pub kind: SegmentKind,
-    pub to: Option<[Real; 2]>,
-    pub center: Option<[Real; 2]>,
-    pub ccw: Option<bool>,
-    pub turns: Option<Real>,
-    pub end_radius: Option<Real>,
-    /// Spiral leaving its own centre: the direction it leaves in \[rad\] (default 0).
-    pub start_angle: Option<Real>,
-    pub start_tangent: Option<[Real; 2]>,
-    pub end_tangent: Option<[Real; 2]>,
-    pub controls: Option<Vec<[Real; 2]>>,
-    pub points: Option<Vec<[Real; 2]>>,
-    pub smoothing: Option<Real>,
-    pub psi_end: Option<Real>,
-    pub v_end: Option<Real>,
-    pub omega_end: Option<Real>,
-    pub speed: Option<Real>,
+/// The keys every kind takes.
+struct TimingKeys {
+    psi_end: Option<Real>,
+    v_end: Option<Real>,
+    omega_end: Option<Real>,
+    speed: Option<Real>,
 }
 
-/// The path file.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+/// The top of a path file: everything but the segments.
+#[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PathFile {
-    /// Start pose x, y, psi.
-    pub start: [Real; 3],
-    /// Limits for feed segments (defaults: [`Limits::default`]).
-    pub limits: Option<Limits>,
-    /// Stop where the curvature jumps (default false: the jumps are reported).
-    pub stop_at_curvature_jumps: Option<bool>,
-    /// The segments.
-    pub segment: Vec<toml::Spanned<SegmentEntry>>,
+struct PathHead {
+    start: [Real; 3],
+    limits: Option<Limits>,
+    stop_at_curvature_jumps: Option<bool>,
+    /// Taken out before the head is read (the segments are read one by one); declared so that an
+    /// unknown key's message lists it among the file's keys.
+    #[allow(dead_code)]
+    segment: Option<serde::de::IgnoredAny>,
 }
 
 /// The tolerance on an arc's radius mismatch between start and end \[m\] (as G-code controllers
@@ -274,34 +358,55 @@ fn v2(a: [Real; 2]) -> Vector2<Real> {
     Vector2::new(a[0], a[1])
 }
 
+/// A TOML or serde error at its line: `line 5: unknown field ...`.
+fn toml_error(text: &str, e: &toml::de::Error, otherwise: &str) -> Error {
+    let message = e.message().trim().replace('\n', "; ");
+    let place =
+        e.span().map_or_else(|| otherwise.to_string(), |s| format!("line {}", line_of(text, s.start)));
+    Error::Path { place, message }
+}
+
 impl PathSpec {
     /// Parses a path file's text. Errors are one line with the line number (and the segment).
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        let file: PathFile = toml::from_str(text).map_err(|e| {
-            let message = e.message().trim().replace('\n', "; ");
-            let place =
-                e.span().map_or_else(|| "path".to_string(), |s| format!("line {}", line_of(text, s.start)));
-            Error::Path { place, message }
-        })?;
-        if !file.start.iter().all(|v| v.is_finite()) {
+        use toml::de::{DeTable, DeValue, Deserializer};
+        let mut root = DeTable::parse(text).map_err(|e| toml_error(text, &e, "path"))?;
+        // the segments are read one by one below; the rest of the file is the head
+        let mut tables = Vec::new();
+        if let Some(key) = root.get_ref().keys().find(|k| k.get_ref() == "segment").cloned() {
+            let value = root.get_mut().remove(&key).expect("the key was found");
+            let span = value.span();
+            match value.into_inner() {
+                DeValue::Array(items) => tables.extend(items),
+                _ => {
+                    return Err(Error::Path {
+                        place: format!("line {}", line_of(text, span.start)),
+                        message: "`segment` must be an array of tables ([[segment]])".into(),
+                    });
+                }
+            }
+        }
+        let head =
+            PathHead::deserialize(Deserializer::from(root)).map_err(|e| toml_error(text, &e, "path"))?;
+        if !head.start.iter().all(|v| v.is_finite()) {
             return Err(Error::Path {
                 place: "start".into(),
                 message: "the start pose must be finite".into(),
             });
         }
-        let limits = file.limits.unwrap_or_default();
+        let limits = head.limits.unwrap_or_default();
         limits.validate()?;
-        let mut at = v2([file.start[0], file.start[1]]);
-        let mut psi = file.start[2];
-        let mut segments = Vec::with_capacity(file.segment.len());
-        if file.segment.is_empty() {
+        if tables.is_empty() {
             return Err(Error::Path { place: "path".into(), message: "has no [[segment]]".into() });
         }
-        for (i, spanned) in file.segment.iter().enumerate() {
-            let line = line_of(text, spanned.span().start);
-            let entry = spanned.get_ref();
-            let place = format!("segment {} ({}, line {line})", i + 1, entry.kind);
-            let mut seg = build(entry, at, psi, &place).map_err(|e| match e {
+        let mut at = v2([head.start[0], head.start[1]]);
+        let mut psi = head.start[2];
+        let mut segments = Vec::with_capacity(tables.len());
+        for (i, table) in tables.into_iter().enumerate() {
+            let line = line_of(text, table.span().start);
+            let entry = read_segment(text, table, i + 1, line)?;
+            let place = format!("segment {} ({}, line {line})", i + 1, entry.kind());
+            let mut seg = build(&entry, at, psi, &place).map_err(|e| match e {
                 Error::Path { .. } => e,
                 other => Error::Path { place: place.clone(), message: other.to_string() },
             })?;
@@ -311,84 +416,122 @@ impl PathSpec {
             segments.push(seg);
         }
         Ok(Self {
-            start: Pose::from(file.start),
+            start: Pose::from(head.start),
             limits,
             segments,
-            stop_at_curvature_jumps: file.stop_at_curvature_jumps.unwrap_or(false),
+            stop_at_curvature_jumps: head.stop_at_curvature_jumps.unwrap_or(false),
         })
     }
 }
 
+/// Reads segment `number` (its table starts at `line`): its kind first, then each key against
+/// the kind's, then the kind's struct, each mistake at its own line where it has one.
+fn read_segment(
+    text: &str,
+    table: toml::Spanned<toml::de::DeValue<'_>>,
+    number: usize,
+    line: usize,
+) -> Result<SegmentEntry> {
+    use toml::de::{DeValue, Deserializer};
+    let span = table.span();
+    let DeValue::Table(mut t) = table.into_inner() else {
+        return Err(Error::Path {
+            place: format!("line {line}"),
+            message: "`segment` must be an array of tables ([[segment]])".into(),
+        });
+    };
+    let Some(kind_key) = t.keys().find(|k| k.get_ref() == "kind").cloned() else {
+        return Err(Error::Path {
+            place: format!("segment {number} (line {line})"),
+            message: "missing key `kind`".into(),
+        });
+    };
+    let kind_value = t.remove(&kind_key).expect("the key was found");
+    let kind_line = line_of(text, kind_value.span().start);
+    let kind: SegmentKind = match kind_value.get_ref() {
+        DeValue::String(name) => name
+            .parse()
+            .map_err(|e: Error| Error::Path { place: format!("line {kind_line}"), message: e.to_string() })?,
+        _ => {
+            return Err(Error::Path {
+                place: format!("line {kind_line}"),
+                message: "`kind` must be a name (line, arc, spiral, hermite, bezier, bspline)".into(),
+            });
+        }
+    };
+    let place = format!("segment {number} ({kind}, line {line})");
+    let keys = SegmentEntry::keys(kind);
+    for key in t.keys() {
+        let name = key.get_ref().as_ref();
+        if keys.contains(&name) {
+            continue;
+        }
+        let of_another = SegmentKind::ALL.iter().any(|k| SegmentEntry::keys(*k).contains(&name));
+        return Err(if of_another {
+            Error::Path { place, message: format!("key `{name}` does not apply to a {kind}") }
+        } else {
+            let expected = keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
+            Error::Path {
+                place: format!("line {}", line_of(text, key.span().start)),
+                message: format!("unknown field `{name}`, expected one of `kind`, {expected}"),
+            }
+        });
+    }
+    SegmentEntry::deserialize_kind(kind, Deserializer::from(toml::Spanned::new(span, t))).map_err(|e| {
+        let message = e.message().trim().replace('\n', "; ");
+        match message.strip_prefix("missing field ") {
+            // a missing key has no line of its own: the segment is the place
+            Some(rest) => Error::Path { place: place.clone(), message: format!("missing key {rest}") },
+            None => toml_error(text, &e, &place),
+        }
+    })
+}
+
 fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Result<SegmentSpec> {
     let err = |message: String| Error::Path { place: place.to_string(), message };
-    let need = |v: Option<[Real; 2]>, key: &str| v.map(v2).ok_or_else(|| err(format!("missing key `{key}`")));
-    let kind = e.kind;
-    let allowed = kind.keys();
-    let present = [
-        ("to", e.to.is_some()),
-        ("center", e.center.is_some()),
-        ("ccw", e.ccw.is_some()),
-        ("turns", e.turns.is_some()),
-        ("end_radius", e.end_radius.is_some()),
-        ("start_angle", e.start_angle.is_some()),
-        ("start_tangent", e.start_tangent.is_some()),
-        ("end_tangent", e.end_tangent.is_some()),
-        ("controls", e.controls.is_some()),
-        ("points", e.points.is_some()),
-        ("smoothing", e.smoothing.is_some()),
-    ];
-    for (key, is) in present {
-        if is && !allowed.contains(&key) {
-            return Err(err(format!("key `{key}` does not apply to a {}", e.kind)));
-        }
-    }
     let finite = |vals: &[Real]| vals.iter().all(|v| v.is_finite());
-    let geometry = match kind {
-        SegmentKind::Line => {
-            let to = need(e.to, "to")?;
-            Geometry::Line(Line::new(start, to))
-        }
-        SegmentKind::Arc => {
-            let (to, c) = (need(e.to, "to")?, need(e.center, "center")?);
+    let geometry = match e {
+        SegmentEntry::Line(l) => Geometry::Line(Line::new(start, v2(l.to))),
+        SegmentEntry::Arc(a) => Geometry::Spiral(
+            Spiral::arc(start, v2(a.center), v2(a.to), a.ccw.unwrap_or(true), ARC_TOLERANCE)
+                .map_err(|x| err(x.to_string()))?,
+        ),
+        SegmentEntry::Spiral(s) => {
+            let sweep = s.turns * core::f64::consts::TAU;
             Geometry::Spiral(
-                Spiral::arc(start, c, to, e.ccw.unwrap_or(true), ARC_TOLERANCE)
-                    .map_err(|x| err(x.to_string()))?,
+                Spiral::new(
+                    start,
+                    v2(s.center),
+                    sweep,
+                    s.end_radius,
+                    s.ccw.unwrap_or(true),
+                    s.start_angle.unwrap_or(0.0),
+                )
+                .map_err(|x| err(x.to_string()))?,
             )
         }
-        SegmentKind::Spiral => {
-            let c = need(e.center, "center")?;
-            let turns = e.turns.ok_or_else(|| err("missing key `turns`".into()))?;
-            let r1 = e.end_radius.ok_or_else(|| err("missing key `end_radius`".into()))?;
-            let sweep = turns * core::f64::consts::TAU;
-            Geometry::Spiral(
-                Spiral::new(start, c, sweep, r1, e.ccw.unwrap_or(true), e.start_angle.unwrap_or(0.0))
-                    .map_err(|x| err(x.to_string()))?,
-            )
-        }
-        SegmentKind::Hermite => {
-            let (to, t0, t1) = (
-                need(e.to, "to")?,
-                need(e.start_tangent, "start_tangent")?,
-                need(e.end_tangent, "end_tangent")?,
-            );
-            Geometry::Cubic(CubicPath::new(vec![Cubic::hermite(start, t0, to, t1)]))
-        }
-        SegmentKind::Bezier => {
-            let c = e.controls.as_ref().ok_or_else(|| err("missing key `controls`".into()))?;
+        SegmentEntry::Hermite(h) => Geometry::Cubic(CubicPath::new(vec![Cubic::hermite(
+            start,
+            v2(h.start_tangent),
+            v2(h.to),
+            v2(h.end_tangent),
+        )])),
+        SegmentEntry::Bezier(b) => {
+            let c = &b.controls;
             if c.len() != 3 {
                 return Err(err(format!("`controls` must be the 3 points after the start, got {}", c.len())));
             }
             Geometry::Cubic(CubicPath::new(vec![Cubic::bezier(start, v2(c[0]), v2(c[1]), v2(c[2]))]))
         }
-        SegmentKind::Bspline => {
-            let p = e.points.as_ref().ok_or_else(|| err("missing key `points`".into()))?;
-            let pts: Vec<Vector2<Real>> = p.iter().map(|a| v2(*a)).collect();
+        SegmentEntry::Bspline(b) => {
+            let pts: Vec<Vector2<Real>> = b.points.iter().map(|a| v2(*a)).collect();
             if !pts.iter().all(|q| finite(q.as_slice())) {
                 return Err(err("`points` must be finite".into()));
             }
-            Geometry::Cubic(bspline(start, &pts, e.smoothing.unwrap_or(0.0)).map_err(|x| err(x.to_string()))?)
+            Geometry::Cubic(bspline(start, &pts, b.smoothing.unwrap_or(0.0)).map_err(|x| err(x.to_string()))?)
         }
     };
+    let e = e.timing();
     let length = geometry.length();
     if !length.is_finite() || !geometry.end().iter().all(|v| v.is_finite()) {
         return Err(err("the geometry is not finite (check the numbers)".into()));
@@ -430,4 +573,29 @@ fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Resu
         motion: Motion::Feed,
         tolerance: None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_segment_table_is_a_serde_tagged_enum() {
+        let e: SegmentEntry =
+            toml::from_str("kind = \"arc\"\nto = [0.6, 0.5]\ncenter = [0.55, 0.5]\nspeed = 0.1").unwrap();
+        assert_eq!(e.kind(), SegmentKind::Arc);
+        let SegmentEntry::Arc(a) = &e else { panic!("{e:?}") };
+        assert_eq!((a.to, a.center, a.ccw, a.speed), ([0.6, 0.5], [0.55, 0.5], None, Some(0.1)));
+        // each kind's struct refuses the keys of the others
+        assert!(toml::from_str::<SegmentEntry>("kind = \"line\"\nto = [0.6, 0.5]\nturns = 1").is_err());
+        // the key lists are the structs' fields, the timing keys in every kind
+        for kind in SegmentKind::ALL {
+            let keys = SegmentEntry::keys(kind);
+            assert!(keys.ends_with(&["psi_end", "v_end", "omega_end", "speed"]), "{kind}: {keys:?}");
+        }
+        assert_eq!(
+            SegmentEntry::keys(SegmentKind::Spiral)[..5],
+            ["center", "turns", "end_radius", "ccw", "start_angle"]
+        );
+    }
 }
