@@ -128,6 +128,8 @@ extern crate alloc;
 
 mod named;
 mod prelude;
+#[cfg(feature = "std")]
+mod tagged;
 
 #[cfg(feature = "std")]
 #[cfg_attr(docsrs, doc(cfg(feature = "std")))]

@@ -3,6 +3,7 @@
 use serde::Deserialize;
 
 use crate::named::named_enum;
+use crate::tagged::{self, TagError, Tagged};
 
 use super::cubic::{Cubic, CubicPath};
 use super::geometry::{Geometry, Line, Spiral};
@@ -266,6 +267,15 @@ macro_rules! segment_entries {
                 match self { $( Self::$variant(e) => e.timing(), )* }
             }
 
+        }
+
+        impl Tagged for SegmentEntry {
+            type Kind = SegmentKind;
+            const TAG: &'static str = "kind";
+            const KINDS: &'static [SegmentKind] = &SegmentKind::ALL;
+            fn keys(kind: SegmentKind) -> &'static [&'static str] {
+                Self::keys(kind)
+            }
             fn deserialize_kind<'de, D: serde::Deserializer<'de>>(kind: SegmentKind, de: D) -> core::result::Result<Self, D::Error> {
                 Ok(match kind { $( SegmentKind::$variant => Self::$variant($name::deserialize(de)?), )* })
             }
@@ -350,19 +360,13 @@ struct PathHead {
 /// allow): absorbed by a spiral that ends exactly at the end point.
 pub const ARC_TOLERANCE: Real = 1e-5;
 
-fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].matches('\n').count() + 1
-}
-
 fn v2(a: [Real; 2]) -> Vector2<Real> {
     Vector2::new(a[0], a[1])
 }
 
 /// A TOML or serde error at its line: `line 5: unknown field ...`.
 fn toml_error(text: &str, e: &toml::de::Error, otherwise: &str) -> Error {
-    let message = e.message().trim().replace('\n', "; ");
-    let place =
-        e.span().map_or_else(|| otherwise.to_string(), |s| format!("line {}", line_of(text, s.start)));
+    let (place, message) = tagged::toml_error(text, e, otherwise);
     Error::Path { place, message }
 }
 
@@ -373,14 +377,13 @@ impl PathSpec {
         let mut root = DeTable::parse(text).map_err(|e| toml_error(text, &e, "path"))?;
         // the segments are read one by one below; the rest of the file is the head
         let mut tables = Vec::new();
-        if let Some(key) = root.get_ref().keys().find(|k| k.get_ref() == "segment").cloned() {
-            let value = root.get_mut().remove(&key).expect("the key was found");
+        if let Some(value) = tagged::take(root.get_mut(), "segment") {
             let span = value.span();
             match value.into_inner() {
                 DeValue::Array(items) => tables.extend(items),
                 _ => {
                     return Err(Error::Path {
-                        place: format!("line {}", line_of(text, span.start)),
+                        place: format!("line {}", tagged::line_of(text, span.start)),
                         message: "`segment` must be an array of tables ([[segment]])".into(),
                     });
                 }
@@ -403,7 +406,7 @@ impl PathSpec {
         let mut psi = head.start[2];
         let mut segments = Vec::with_capacity(tables.len());
         for (i, table) in tables.into_iter().enumerate() {
-            let line = line_of(text, table.span().start);
+            let line = tagged::line_of(text, table.span().start);
             let entry = read_segment(text, table, i + 1, line)?;
             let place = format!("segment {} ({}, line {line})", i + 1, entry.kind());
             let mut seg = build(&entry, at, psi, &place).map_err(|e| match e {
@@ -424,65 +427,38 @@ impl PathSpec {
     }
 }
 
-/// Reads segment `number` (its table starts at `line`): its kind first, then each key against
-/// the kind's, then the kind's struct, each mistake at its own line where it has one.
+/// Reads segment `number` (its table starts at `line`), each mistake at its own line where it has one.
 fn read_segment(
     text: &str,
     table: toml::Spanned<toml::de::DeValue<'_>>,
     number: usize,
     line: usize,
 ) -> Result<SegmentEntry> {
-    use toml::de::{DeValue, Deserializer};
-    let span = table.span();
-    let DeValue::Table(mut t) = table.into_inner() else {
-        return Err(Error::Path {
-            place: format!("line {line}"),
-            message: "`segment` must be an array of tables ([[segment]])".into(),
-        });
-    };
-    let Some(kind_key) = t.keys().find(|k| k.get_ref() == "kind").cloned() else {
-        return Err(Error::Path {
+    let at_line = |l: usize, message: String| Error::Path { place: format!("line {l}"), message };
+    tagged::read::<SegmentEntry>(text, table).map_err(|e| match e {
+        TagError::NotTable(l) => at_line(l, "`segment` must be an array of tables ([[segment]])".into()),
+        TagError::MissingTag => Error::Path {
             place: format!("segment {number} (line {line})"),
             message: "missing key `kind`".into(),
-        });
-    };
-    let kind_value = t.remove(&kind_key).expect("the key was found");
-    let kind_line = line_of(text, kind_value.span().start);
-    let kind: SegmentKind = match kind_value.get_ref() {
-        DeValue::String(name) => name
-            .parse()
-            .map_err(|e: Error| Error::Path { place: format!("line {kind_line}"), message: e.to_string() })?,
-        _ => {
-            return Err(Error::Path {
-                place: format!("line {kind_line}"),
-                message: "`kind` must be a name (line, arc, spiral, hermite, bezier, bspline)".into(),
-            });
+        },
+        TagError::BadTag(l, message) if message.starts_with('`') => {
+            at_line(l, format!("{message} (line, arc, spiral, hermite, bezier, bspline)"))
         }
-    };
-    let place = format!("segment {number} ({kind}, line {line})");
-    let keys = SegmentEntry::keys(kind);
-    for key in t.keys() {
-        let name = key.get_ref().as_ref();
-        if keys.contains(&name) {
-            continue;
+        TagError::BadTag(l, message) => at_line(l, message),
+        TagError::Unknown(l, key, expected) => {
+            at_line(l, format!("unknown field `{key}`, expected one of {expected}"))
         }
-        let of_another = SegmentKind::ALL.iter().any(|k| SegmentEntry::keys(*k).contains(&name));
-        return Err(if of_another {
-            Error::Path { place, message: format!("key `{name}` does not apply to a {kind}") }
-        } else {
-            let expected = keys.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
-            Error::Path {
-                place: format!("line {}", line_of(text, key.span().start)),
-                message: format!("unknown field `{name}`, expected one of `kind`, {expected}"),
-            }
-        });
-    }
-    SegmentEntry::deserialize_kind(kind, Deserializer::from(toml::Spanned::new(span, t))).map_err(|e| {
-        let message = e.message().trim().replace('\n', "; ");
-        match message.strip_prefix("missing field ") {
-            // a missing key has no line of its own: the segment is the place
-            Some(rest) => Error::Path { place: place.clone(), message: format!("missing key {rest}") },
-            None => toml_error(text, &e, &place),
+        TagError::Foreign(kind, key) => Error::Path {
+            place: format!("segment {number} ({kind}, line {line})"),
+            message: format!("key `{key}` does not apply to a {kind}"),
+        },
+        TagError::Missing(kind, key) => Error::Path {
+            place: format!("segment {number} ({kind}, line {line})"),
+            message: format!("missing key {key}"),
+        },
+        TagError::Value(Some(l), message) => at_line(l, message),
+        TagError::Value(None, message) => {
+            Error::Path { place: format!("segment {number} (line {line})"), message }
         }
     })
 }

@@ -1,0 +1,107 @@
+//! Internally tagged TOML tables (`kind = "arc"` beside the kind's own keys), read so that each
+//! mistake keeps its own line.
+//!
+//! Serde's `#[serde(tag = "kind")]` reads such a table into a buffer before it knows the kind, and
+//! the buffer has no spans: every error would point at the table's header. Here the table is taken
+//! from toml's spanned tree (`toml::de::DeTable`), its tag read first, each key checked against the
+//! kind's (the fields of the kind's struct), and only then the kind's struct deserialized from the
+//! spanned table, so that a wrong value is reported at its line. The types keep the serde derive
+//! too (a user may read them with plain serde, with coarser messages).
+
+use core::fmt::Display;
+use core::str::FromStr;
+
+use serde::Deserializer;
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+
+use crate::error::Error;
+
+/// A tagged enum over one struct per kind.
+pub(crate) trait Tagged: Sized {
+    /// The kinds (a `named_enum!`).
+    type Kind: Copy + Display + FromStr<Err = Error> + 'static;
+    /// The name of the tag key.
+    const TAG: &'static str;
+    /// Every kind.
+    const KINDS: &'static [Self::Kind];
+    /// The keys a kind takes, beside the tag (its struct's fields).
+    fn keys(kind: Self::Kind) -> &'static [&'static str];
+    /// Deserializes the kind's struct (the tag removed).
+    fn deserialize_kind<'de, D: Deserializer<'de>>(kind: Self::Kind, de: D) -> Result<Self, D::Error>;
+}
+
+/// What is wrong with a tagged table; each caller words it for its file.
+#[derive(Debug)]
+pub(crate) enum TagError {
+    /// Not a table (its line).
+    NotTable(usize),
+    /// The tag is missing.
+    MissingTag,
+    /// The tag is not a kind's name (its line and the kind's parse message).
+    BadTag(usize, String),
+    /// A key of another kind (the kind and the key).
+    Foreign(String, String),
+    /// A key of no kind (its line, the key, the keys this kind takes).
+    Unknown(usize, String, String),
+    /// A required key is missing (the kind, and the key with its back-quotes).
+    Missing(String, String),
+    /// A wrong value (its line if it has one, and the message).
+    Value(Option<usize>, String),
+}
+
+/// The line (1-based) of a byte offset.
+pub(crate) fn line_of(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].matches('\n').count() + 1
+}
+
+/// A toml error's place (`line N`, or `otherwise` without a span) and its one-line message.
+pub(crate) fn toml_error(text: &str, e: &toml::de::Error, otherwise: &str) -> (String, String) {
+    let message = e.message().trim().replace('\n', "; ");
+    let place =
+        e.span().map_or_else(|| otherwise.to_string(), |s| format!("line {}", line_of(text, s.start)));
+    (place, message)
+}
+
+/// Removes `key` from a table, with its span.
+pub(crate) fn take<'i>(table: &mut DeTable<'i>, key: &str) -> Option<Spanned<DeValue<'i>>> {
+    let found = table.keys().find(|k| k.get_ref() == key).cloned()?;
+    table.remove(&found)
+}
+
+/// Reads one tagged table of `text`.
+pub(crate) fn read<T: Tagged>(text: &str, value: Spanned<DeValue<'_>>) -> Result<T, TagError> {
+    let span = value.span();
+    let DeValue::Table(mut table) = value.into_inner() else {
+        return Err(TagError::NotTable(line_of(text, span.start)));
+    };
+    let tag = take(&mut table, T::TAG).ok_or(TagError::MissingTag)?;
+    let tag_line = line_of(text, tag.span().start);
+    let kind: T::Kind = match tag.get_ref() {
+        DeValue::String(name) => {
+            name.parse().map_err(|e: Error| TagError::BadTag(tag_line, e.to_string()))?
+        }
+        _ => return Err(TagError::BadTag(tag_line, format!("`{}` must be a name", T::TAG))),
+    };
+    let keys = T::keys(kind);
+    for key in table.keys() {
+        let name: &str = key.get_ref();
+        if keys.contains(&name) {
+            continue;
+        }
+        return Err(if T::KINDS.iter().any(|k| T::keys(*k).contains(&name)) {
+            TagError::Foreign(kind.to_string(), name.to_string())
+        } else {
+            let expected = core::iter::once(T::TAG).chain(keys.iter().copied());
+            let expected = expected.map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
+            TagError::Unknown(line_of(text, key.span().start), name.to_string(), expected)
+        });
+    }
+    T::deserialize_kind(kind, toml::de::Deserializer::from(Spanned::new(span, table))).map_err(|e| {
+        let message = e.message().trim().replace('\n', "; ");
+        match message.strip_prefix("missing field ") {
+            Some(key) => TagError::Missing(kind.to_string(), key.to_string()),
+            None => TagError::Value(e.span().map(|s| line_of(text, s.start)), message),
+        }
+    })
+}
