@@ -105,3 +105,75 @@ pub(crate) fn read<T: Tagged>(text: &str, value: Spanned<DeValue<'_>>) -> Result
         }
     })
 }
+
+/// Declares a tagged enum `$enum` over one struct per kind (each kind of the `named_enum!`
+/// `$kind`, variant for variant), with serde's `#[serde(tag = ...)]` and [`Tagged`]. Each struct
+/// gets its own keys and the `common` ones; the keys a kind takes are generated from the same
+/// lists, so there is no separate table of keys.
+macro_rules! tagged_enum {
+    // one kind's struct: its own keys, then the common ones (passed as one token tree, so that
+    // they can be repeated in every kind)
+    (@kind $(#[$vm:meta])* $name:ident { $( $(#[$fm:meta])* $field:ident: $ty:ty ),* }
+        { $( $(#[$cm:meta])* $cfield:ident: $cty:ty ),* $(,)? }) => {
+        $(#[$vm])*
+        #[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            $( $(#[$fm])* pub $field: $ty, )*
+            $( $(#[$cm])* pub $cfield: $cty, )*
+        }
+
+        impl $name {
+            /// The keys of this kind's table, beside the tag.
+            const KEYS: &'static [&'static str] = &[$(stringify!($field),)* $(stringify!($cfield),)*];
+        }
+    };
+    (
+        $(#[$em:meta])*
+        pub enum $enum:ident: $kind:ident, tag $tag:literal;
+        common $common:tt
+        $( $(#[$vm:meta])* $variant:ident($name:ident) = $serde_name:literal {
+            $( $(#[$fm:meta])* $field:ident: $ty:ty ),* $(,)?
+        } )*
+    ) => {
+        $( tagged_enum!(@kind $(#[$vm])* $name { $( $(#[$fm])* $field: $ty ),* } $common); )*
+
+        $(#[$em])*
+        #[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+        #[serde(tag = $tag)]
+        pub enum $enum {
+            $( $(#[$vm])* #[serde(rename = $serde_name)] $variant($name), )*
+        }
+
+        impl $enum {
+            /// The kind.
+            #[must_use]
+            pub fn kind(&self) -> $kind {
+                match self { $( Self::$variant(_) => $kind::$variant, )* }
+            }
+
+            /// The keys a kind's table takes, beside the tag.
+            #[must_use]
+            pub fn keys(kind: $kind) -> &'static [&'static str] {
+                match kind { $( $kind::$variant => $name::KEYS, )* }
+            }
+        }
+
+        impl $crate::tagged::Tagged for $enum {
+            type Kind = $kind;
+            const TAG: &'static str = $tag;
+            const KINDS: &'static [$kind] = &$kind::ALL;
+            fn keys(kind: $kind) -> &'static [&'static str] {
+                Self::keys(kind)
+            }
+            fn deserialize_kind<'de, D: serde::Deserializer<'de>>(
+                kind: $kind,
+                de: D,
+            ) -> core::result::Result<Self, D::Error> {
+                use serde::Deserialize as _;
+                Ok(match kind { $( $kind::$variant => Self::$variant($name::deserialize(de)?), )* })
+            }
+        }
+    };
+}
+pub(crate) use tagged_enum;

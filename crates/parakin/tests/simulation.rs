@@ -187,6 +187,19 @@ fn scenario_errors() {
         f.unwrap_err().to_string()
     };
     let base = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n";
+    // each kind takes only its own keys (the tagged enum), each mistake at its line
+    let ce = |c: &str| e(&format!("{base}[controller]\n{c}"));
+    assert_eq!(
+        ce("kind = \"ideal\"\nkp = 3\n"),
+        "controller: key `kp` does not apply to an ideal controller"
+    );
+    assert_eq!(ce("kind = \"open-loop\"\n"), "controller: an open-loop controller needs `torques`");
+    assert_eq!(ce("kd = 3\n"), "controller: missing key `kind`");
+    assert!(ce("kind = \"pd\"\nkp = \"x\"\n").starts_with("line "), "{}", ce("kind = \"pd\"\nkp = \"x\"\n"));
+    assert!(
+        ce("kind = \"pd\"\ncolour = 3\n")
+            .ends_with("unknown field `colour`, expected one of `kind`, `kp`, `kd`")
+    );
     assert!(e(&format!("{base}[controller]\nkind = \"magic\"\n")).contains("controller.kind `magic`"));
     assert!(
         e(&format!(

@@ -8,7 +8,9 @@ use anyhow::{Context, Result, bail};
 use indicatif::ProgressBar;
 use parakin::direct::Status;
 use parakin::dynamics::State;
-use parakin::simulation::{Record, Scenario, ScenarioFile, Sink, Summary, calibrate, simulate};
+use parakin::simulation::{
+    ControllerEntry, Record, Scenario, ScenarioFile, Sink, Summary, calibrate, simulate,
+};
 use parakin::trajectory::{Limits, Plan, TrajectorySample};
 use parakin::{Pose, Robot};
 
@@ -112,9 +114,9 @@ pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> 
         }
         None => None,
     };
-    let torques = match &file.controller.torques {
-        Some(t) => Some(read_torques(&resolve(base, t), model.n_legs())?),
-        None => None,
+    let torques = match &file.controller {
+        ControllerEntry::OpenLoop(c) => Some(read_torques(&resolve(base, &c.torques), model.n_legs())?),
+        _ => None,
     };
     file.resolve(plant, model, desired, torques).with_context(|| origin.to_string())
 }

@@ -10,6 +10,7 @@ use crate::error::{Error, Result, ScenarioError};
 use crate::math::{Pose, Real, Vector2};
 use crate::model::{Leg, Robot};
 use crate::named::named_enum;
+use crate::tagged::{self, TagError, tagged_enum};
 use crate::trajectory::Plan;
 
 /// The built-in "simulation" scenario of the paper's Fig. 8: the estimators tested directly on the
@@ -121,23 +122,48 @@ pub const DEFAULT_PRELOAD: Real = 0.5;
 /// RK4 steps per control period when the file gives none.
 pub const DEFAULT_SUBSTEPS: u32 = 10;
 
+/// "an" before a vowel ("an ideal controller"), else "a".
+fn article(word: &str) -> &'static str {
+    if word.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" }
+}
+
 /// A scenario error.
 fn bad(e: ScenarioError) -> Error {
     Error::ScenarioValue(e)
 }
 
-/// `[controller]` of a scenario file.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-#[allow(missing_docs)]
-pub struct ControllerEntry {
-    pub kind: ControllerKind,
-    pub kp: Option<Real>,
-    pub kd: Option<Real>,
-    pub estimator: Option<usize>,
-    pub distribution: Option<DistributionKind>,
-    pub preload: Option<Real>,
-    pub torques: Option<String>,
+tagged_enum! {
+    /// `[controller]` of a scenario file (docs/scenario.md), tagged by its `kind`. Each kind takes
+    /// only its own keys: `kp` on an `ideal` controller is an error, not ignored.
+    pub enum ControllerEntry: ControllerKind, tag "kind";
+    common {}
+    /// `kind = "pd"`: PD control in drive space.
+    Pd(PdEntry) = "pd" {
+        /// Kp \[N m/rad\] (default [`PD_GAINS`]).
+        kp: Option<Real>,
+        /// Kd \[N m s/rad\] (default [`PD_GAINS`]).
+        kd: Option<Real>,
+    }
+    /// `kind = "computed-torque"`: computed torque on an estimate.
+    ComputedTorque(ComputedTorqueEntry) = "computed-torque" {
+        /// Kp \[1/s²\] (default [`COMPUTED_TORQUE_GAINS`]).
+        kp: Option<Real>,
+        /// Kd \[1/s\] (default [`COMPUTED_TORQUE_GAINS`]).
+        kd: Option<Real>,
+        /// Which `[[estimator]]` gives x^, 1-based (default 1).
+        estimator: Option<usize>,
+        /// How the redundant drive's torques are chosen (default minimum-norm).
+        distribution: Option<DistributionKind>,
+        /// The `preloaded` distribution's internal torque \[N m\] (default [`DEFAULT_PRELOAD`]).
+        preload: Option<Real>,
+    }
+    /// `kind = "open-loop"`: torques from a table.
+    OpenLoop(OpenLoopEntry) = "open-loop" {
+        /// The torques file: columns t,u1..un \[N m\], each row held over \[t_k, t_k+1).
+        torques: String,
+    }
+    /// `kind = "ideal"`: the plant follows the desired motion exactly.
+    Ideal(IdealEntry) = "ideal" {}
 }
 
 /// One `[\[estimator\]]`.
@@ -249,14 +275,35 @@ pub struct Fault {
 impl ScenarioFile {
     /// Parses a scenario file's text; errors carry the line.
     pub fn from_toml_str(text: &str) -> Result<Self> {
-        toml::from_str(text).map_err(|e| {
-            let message = e.message().trim().replace('\n', "; ");
-            let place = e.span().map_or_else(
-                || "scenario".to_string(),
-                |s| format!("line {}", text[..s.start.min(text.len())].matches('\n').count() + 1),
-            );
+        let error = |e: &toml::de::Error| {
+            let (place, message) = tagged::toml_error(text, e, "scenario");
             Error::Scenario { place, message }
-        })
+        };
+        // `[controller]` is read key by key first: serde's tagged form, which reads it below,
+        // would put each of its mistakes at the table's header line.
+        let mut root = toml::de::DeTable::parse(text).map_err(|e| error(&e))?;
+        if let Some(table) = tagged::take(root.get_mut(), "controller") {
+            let at =
+                |line: usize, message: String| Error::Scenario { place: format!("line {line}"), message };
+            let controller = |message: String| Error::Scenario { place: "controller".into(), message };
+            tagged::read::<ControllerEntry>(text, table).map_err(|e| match e {
+                TagError::NotTable(l) => at(l, "`controller` must be a table ([controller])".into()),
+                TagError::MissingTag => controller("missing key `kind`".into()),
+                TagError::BadTag(l, message) => at(l, message),
+                TagError::Unknown(l, key, expected) => {
+                    at(l, format!("unknown field `{key}`, expected one of {expected}"))
+                }
+                TagError::Foreign(kind, key) => {
+                    controller(format!("key `{key}` does not apply to {} {kind} controller", article(&kind)))
+                }
+                TagError::Missing(kind, key) => {
+                    controller(format!("{} {kind} controller needs {key}", article(&kind)))
+                }
+                TagError::Value(Some(l), message) => at(l, message),
+                TagError::Value(None, message) => controller(message),
+            })?;
+        }
+        toml::from_str(text).map_err(|e| error(&e))
     }
 }
 
@@ -423,22 +470,21 @@ impl ScenarioFile {
 
     /// `[controller]`, with the defaults of each kind.
     fn controller(&self, torques: Option<Vec<(Real, Vec<Real>)>>) -> Result<Controller> {
-        let c = &self.controller;
-        let gains = |(kp, kd): (Real, Real)| -> Result<(Real, Real)> {
-            let (p, d) = (c.kp.unwrap_or(kp), c.kd.unwrap_or(kd));
+        let gains = |kp: Option<Real>, kd: Option<Real>, (kp0, kd0): (Real, Real)| -> Result<(Real, Real)> {
+            let (p, d) = (kp.unwrap_or(kp0), kd.unwrap_or(kd0));
             if !(p.is_finite() && p >= 0.0 && d.is_finite() && d >= 0.0) {
                 return Err(bad(ScenarioError::Gains { kp: p, kd: d }));
             }
             Ok((p, d))
         };
-        Ok(match c.kind {
-            ControllerKind::Ideal => Controller::Ideal,
-            ControllerKind::Pd => {
-                let (kp, kd) = gains(PD_GAINS)?;
+        Ok(match &self.controller {
+            ControllerEntry::Ideal(_) => Controller::Ideal,
+            ControllerEntry::Pd(c) => {
+                let (kp, kd) = gains(c.kp, c.kd, PD_GAINS)?;
                 Controller::Pd { kp, kd }
             }
-            ControllerKind::ComputedTorque => {
-                let (kp, kd) = gains(COMPUTED_TORQUE_GAINS)?;
+            ControllerEntry::ComputedTorque(c) => {
+                let (kp, kd) = gains(c.kp, c.kd, COMPUTED_TORQUE_GAINS)?;
                 let estimator = c.estimator.unwrap_or(1);
                 if estimator == 0 || estimator > self.estimator.len() {
                     return Err(bad(ScenarioError::EstimatorIndex {
@@ -454,7 +500,7 @@ impl ScenarioFile {
                 };
                 Controller::ComputedTorque { kp, kd, estimator: estimator - 1, distribution }
             }
-            ControllerKind::OpenLoop => {
+            ControllerEntry::OpenLoop(_) => {
                 Controller::OpenLoop(torques.ok_or_else(|| bad(ScenarioError::NoTorques))?)
             }
         })

@@ -3,7 +3,7 @@
 use serde::Deserialize;
 
 use crate::named::named_enum;
-use crate::tagged::{self, TagError, Tagged};
+use crate::tagged::{self, TagError, tagged_enum};
 
 use super::cubic::{Cubic, CubicPath};
 use super::geometry::{Geometry, Line, Spiral};
@@ -209,89 +209,29 @@ named_enum! {
     unknown = |other| ("unknown kind", " (line, arc, spiral, hermite, bezier, bspline)")
 }
 
-/// Declares one struct per segment kind, each with its geometry keys and the timing keys every
-/// kind takes, and the tagged enum [`SegmentEntry`] over them. The keys a kind accepts are the
-/// struct's fields: `KEYS` is generated from the same list, so there is no separate table.
-macro_rules! segment_entries {
-    ($( $(#[$vm:meta])* $variant:ident($name:ident) { $( $(#[$fm:meta])* $field:ident : $ty:ty ),* $(,)? } )*) => {
-        $(
-            $(#[$vm])*
-            #[derive(Debug, Clone, PartialEq, Deserialize)]
-            #[serde(deny_unknown_fields)]
-            pub struct $name {
-                $( $(#[$fm])* pub $field: $ty, )*
-                /// Orientation psi at the segment's end \[rad\] (default: the orientation at its start).
-                pub psi_end: Option<Real>,
-                /// Explicit timing: the path speed at the end \[m/s\] (the paper's time law, eqs. 5–14).
-                pub v_end: Option<Real>,
-                /// Explicit timing: the angular speed at the end \[rad/s\] (with `v_end`).
-                pub omega_end: Option<Real>,
-                /// Feed timing: the path speed \[m/s\] the planner keeps where the limits allow.
-                pub speed: Option<Real>,
-            }
-
-            impl $name {
-                /// The keys of this kind's table (beside `kind`).
-                const KEYS: &'static [&'static str] =
-                    &[$(stringify!($field),)* "psi_end", "v_end", "omega_end", "speed"];
-
-                fn timing(&self) -> TimingKeys {
-                    TimingKeys { psi_end: self.psi_end, v_end: self.v_end, omega_end: self.omega_end, speed: self.speed }
-                }
-            }
-        )*
-
-        /// One `[\[segment\]]` table of a path file (docs/planning.md#the-path-file), tagged by its
-        /// `kind`. Serde reads it with `#[serde(tag = "kind")]`; [`PathSpec::from_toml_str`] reads
-        /// it key by key to report each mistake at its own line.
-        #[derive(Debug, Clone, PartialEq, Deserialize)]
-        #[serde(tag = "kind", rename_all = "lowercase")]
-        pub enum SegmentEntry {
-            $( $(#[$vm])* $variant($name), )*
-        }
-
-        impl SegmentEntry {
-            /// The kind of the segment.
-            #[must_use]
-            pub fn kind(&self) -> SegmentKind {
-                match self { $( Self::$variant(_) => SegmentKind::$variant, )* }
-            }
-
-            /// The keys a `kind` takes (beside `kind` itself).
-            #[must_use]
-            pub fn keys(kind: SegmentKind) -> &'static [&'static str] {
-                match kind { $( SegmentKind::$variant => $name::KEYS, )* }
-            }
-
-            fn timing(&self) -> TimingKeys {
-                match self { $( Self::$variant(e) => e.timing(), )* }
-            }
-
-        }
-
-        impl Tagged for SegmentEntry {
-            type Kind = SegmentKind;
-            const TAG: &'static str = "kind";
-            const KINDS: &'static [SegmentKind] = &SegmentKind::ALL;
-            fn keys(kind: SegmentKind) -> &'static [&'static str] {
-                Self::keys(kind)
-            }
-            fn deserialize_kind<'de, D: serde::Deserializer<'de>>(kind: SegmentKind, de: D) -> core::result::Result<Self, D::Error> {
-                Ok(match kind { $( SegmentKind::$variant => Self::$variant($name::deserialize(de)?), )* })
-            }
-        }
-    };
-}
-
-segment_entries! {
+tagged_enum! {
+    /// One `[\[segment\]]` table of a path file (docs/planning.md#the-path-file), tagged by its
+    /// `kind`. Serde reads it with `#[serde(tag = "kind")]`; [`PathSpec::from_toml_str`] reads it
+    /// key by key to report each mistake at its own line.
+    pub enum SegmentEntry: SegmentKind, tag "kind";
+    common {
+        /// Orientation psi at the segment's end \[rad\] (default: the orientation at its start).
+        psi_end: Option<Real>,
+        /// Explicit timing: the path speed at the end \[m/s\] (the paper's time law, eqs. 5–14).
+        v_end: Option<Real>,
+        /// Explicit timing: the angular speed at the end \[rad/s\] (with `v_end`).
+        omega_end: Option<Real>,
+        /// Feed timing: the path speed \[m/s\] the planner keeps where the limits allow.
+        speed: Option<Real>,
+    }
     /// `kind = "line"`: a straight line from the previous end to `to`.
-    Line(LineSegment) {
+    Line(LineSegment) = "line" {
         /// The end point \[m\].
         to: [Real; 2],
     }
     /// `kind = "arc"`: a circular arc about `center` to `to` (a radius mismatch up to
     /// [`ARC_TOLERANCE`] is absorbed by a spiral).
-    Arc(ArcSegment) {
+    Arc(ArcSegment) = "arc" {
         /// The end point \[m\].
         to: [Real; 2],
         /// The centre \[m\].
@@ -300,7 +240,7 @@ segment_entries! {
         ccw: Option<bool>,
     }
     /// `kind = "spiral"`: an Archimedean spiral about `center`.
-    Spiral(SpiralSegment) {
+    Spiral(SpiralSegment) = "spiral" {
         /// The centre \[m\].
         center: [Real; 2],
         /// The turns swept (> 0).
@@ -313,7 +253,7 @@ segment_entries! {
         start_angle: Option<Real>,
     }
     /// `kind = "hermite"`: a Ferguson (Hermite) cubic to `to` with the end tangents.
-    Hermite(HermiteSegment) {
+    Hermite(HermiteSegment) = "hermite" {
         /// The end point \[m\].
         to: [Real; 2],
         /// The tangent r'(0) at the start \[m\].
@@ -322,12 +262,12 @@ segment_entries! {
         end_tangent: [Real; 2],
     }
     /// `kind = "bezier"`: a cubic Bézier curve.
-    Bezier(BezierSegment) {
+    Bezier(BezierSegment) = "bezier" {
         /// The 3 control points after the start \[m\].
         controls: Vec<[Real; 2]>,
     }
     /// `kind = "bspline"`: an interpolating or smoothing cubic B-spline.
-    Bspline(BsplineSegment) {
+    Bspline(BsplineSegment) = "bspline" {
         /// The points after the start \[m\].
         points: Vec<[Real; 2]>,
         /// The RMS distance allowed from the points \[m\] (default 0: through them).
@@ -341,6 +281,19 @@ struct TimingKeys {
     v_end: Option<Real>,
     omega_end: Option<Real>,
     speed: Option<Real>,
+}
+
+impl SegmentEntry {
+    fn timing(&self) -> TimingKeys {
+        macro_rules! common {
+            ($($kind:ident),*) => {
+                match self {
+                    $(Self::$kind(e) => TimingKeys { psi_end: e.psi_end, v_end: e.v_end, omega_end: e.omega_end, speed: e.speed },)*
+                }
+            };
+        }
+        common!(Line, Arc, Spiral, Hermite, Bezier, Bspline)
+    }
 }
 
 /// The top of a path file: everything but the segments.
