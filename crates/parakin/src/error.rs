@@ -301,6 +301,14 @@ pub enum ScenarioError {
     },
     /// An open-loop controller without `torques`.
     NoTorques,
+    /// A key given where it has no effect (`controller.preload` without the preloaded
+    /// distribution).
+    Inapplicable {
+        /// The key.
+        key: &'static str,
+        /// Where it applies.
+        applies: &'static str,
+    },
     /// A closed-loop scenario without `path`.
     NoPath,
     /// `newton-fdi` on a model without a redundant drive.
@@ -366,6 +374,7 @@ impl core::fmt::Display for ScenarioError {
                 write!(f, "controller.estimator = {index}: there are {count} [[estimator]] tables (1-based)")
             }
             ScenarioError::NoTorques => f.write_str("an open-loop controller needs `torques`"),
+            ScenarioError::Inapplicable { key, applies } => write!(f, "`{key}` applies only {applies}"),
             ScenarioError::NoPath => f.write_str("a closed-loop scenario needs a `path`"),
             ScenarioError::NotRedundant { method, legs } => {
                 write!(f, "estimator `{method}` needs a redundant robot, the model has {legs} legs")

@@ -202,6 +202,31 @@ fn scenario_errors() {
     );
     assert!(e(&format!("{base}[controller]\nkind = \"magic\"\n")).contains("controller.kind `magic`"));
     assert!(
+        ce("kind = \"computed-torque\"\npreload = 1\n[[estimator]]\nmethod = \"newton\"\n")
+            .ends_with("`controller.preload` applies only with distribution = \"preloaded\"")
+    );
+    assert!(ce("kind = \"pd\"\nkp = \"x\"\n").starts_with("line 7: invalid type"));
+    // the estimators and faults are tagged the same way
+    let ideal = format!("{base}[controller]\nkind = \"ideal\"\n");
+    assert_eq!(
+        e(&format!(
+            "{ideal}[[estimator]]\nmethod = \"newton\"\n[[estimator]]\nmethod = \"newton\"\ngain = 3\n"
+        )),
+        "estimator 2: key `gain` does not apply to a newton estimator"
+    );
+    assert_eq!(
+        e(&format!("{ideal}[[fault]]\ndrive = 1\ntime = 0.5\nkind = \"stuck\"\nsize = 0.1\n")),
+        "fault 1: key `size` does not apply to a stuck fault"
+    );
+    assert_eq!(
+        e(&format!("{ideal}[[fault]]\ndrive = 1\ntime = 0.5\nkind = \"jump\"\n")),
+        "fault 1: a jump fault needs `size`"
+    );
+    assert!(
+        e(&format!("{ideal}[[fault]]\ndrive = 1\ntime = \"x\"\nkind = \"drift\"\nsize = 1\n"))
+            .starts_with("line 9: invalid type")
+    );
+    assert!(
         e(&format!(
             "{base}[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"feedback\"\ngain = 2000.0\n"
         ))

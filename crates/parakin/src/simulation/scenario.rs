@@ -166,15 +166,29 @@ tagged_enum! {
     Ideal(IdealEntry) = "ideal" {}
 }
 
-/// One `[\[estimator\]]`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-#[allow(missing_docs)]
-pub struct EstimatorEntry {
-    pub method: Method,
-    pub gain: Option<Gain>,
-    pub compensate_lead: Option<bool>,
-    pub calibration_tolerance: Option<Real>,
+tagged_enum! {
+    /// One `[\[estimator\]]` (docs/scenario.md), tagged by its `method`; each method takes only
+    /// its own keys.
+    pub enum EstimatorEntry: Method, tag "method";
+    common {}
+    /// `method = "newton"`: Newton's method on all drives (eqs. 17–21).
+    Newton(NewtonEntry) = "newton" {}
+    /// `method = "newton-x"`: Newton's method on three drives.
+    NewtonX(NewtonXEntry) = "newton-x" {}
+    /// `method = "newton-fdi"`: Newton with fault detection and isolation by the redundant drive.
+    NewtonFdi(NewtonFdiEntry) = "newton-fdi" {
+        /// The calibration term of the detection threshold \[m\] (default: the library's).
+        calibration_tolerance: Option<Real>,
+    }
+    /// `method = "feedforward"`: the feedforward estimator (eq. 26).
+    Feedforward(FeedforwardEntry) = "feedforward" {}
+    /// `method = "feedback"`: the feedback estimator (eq. 35).
+    Feedback(FeedbackEntry) = "feedback" {
+        /// K = k I, or per drive \[1/s\]; below 2 / estimation_ts.
+        gain: Option<Gain>,
+        /// Remove eq. (35)'s one-sample lead (default false).
+        compensate_lead: Option<bool>,
+    }
 }
 
 /// `[sensor]`.
@@ -232,20 +246,43 @@ pub struct ScenarioFile {
     pub fault: Vec<FaultEntry>,
 }
 
-/// One `[\[fault\]]`: a measurement fault injected into one drive's encoder.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FaultEntry {
-    /// Drive, 1-based.
-    pub drive: usize,
-    /// When it starts \[s\].
-    pub time: Real,
-    /// `jump` (an offset of `size` rad from then on), `stuck` (the reading freezes), `drift`
-    /// (`size` rad/s), or `nan` (one non-finite sample).
-    pub kind: FaultName,
-    /// Size of a jump \[rad\] or a drift \[rad/s\].
-    #[serde(default)]
-    pub size: Real,
+tagged_enum! {
+    /// One `[\[fault\]]`: a measurement fault injected into one drive's encoder, tagged by its
+    /// `kind`.
+    pub enum FaultEntry: FaultName, tag "kind";
+    common {
+        /// Drive, 1-based.
+        drive: usize,
+        /// When it starts \[s\].
+        time: Real,
+    }
+    /// `kind = "jump"`: an offset of `size` from then on.
+    Jump(JumpEntry) = "jump" {
+        /// The offset \[rad\].
+        size: Real,
+    }
+    /// `kind = "stuck"`: the reading freezes.
+    Stuck(StuckEntry) = "stuck" {}
+    /// `kind = "drift"`: an offset growing at `size`.
+    Drift(DriftEntry) = "drift" {
+        /// The drift rate \[rad/s\].
+        size: Real,
+    }
+    /// `kind = "nan"`: one non-finite sample.
+    Nan(NanEntry) = "nan" {}
+}
+
+impl FaultEntry {
+    /// The drive (1-based) and the start time \[s\].
+    #[must_use]
+    pub fn when(&self) -> (usize, Real) {
+        match self {
+            Self::Jump(f) => (f.drive, f.time),
+            Self::Stuck(f) => (f.drive, f.time),
+            Self::Drift(f) => (f.drive, f.time),
+            Self::Nan(f) => (f.drive, f.time),
+        }
+    }
 }
 
 /// A measurement fault (see [`FaultEntry`]).
@@ -272,6 +309,32 @@ pub struct Fault {
     pub kind: FaultKind,
 }
 
+/// Reads one tagged table of a scenario (`place`: "controller", "estimator 2"; `noun`: what a kind
+/// of it is called), each mistake at its line where it has one.
+fn read_tagged<T: tagged::Tagged>(
+    text: &str,
+    table: toml::Spanned<toml::de::DeValue<'_>>,
+    place: &str,
+    noun: &str,
+) -> Result<T> {
+    let at = |line: usize, message: String| Error::Scenario { place: format!("line {line}"), message };
+    let here = |message: String| Error::Scenario { place: place.to_string(), message };
+    tagged::read::<T>(text, table).map_err(|e| match e {
+        TagError::NotTable(l) => at(l, format!("`{place}` must be a table")),
+        TagError::MissingTag => here(format!("missing key `{}`", T::TAG)),
+        TagError::BadTag(l, message) => at(l, message),
+        TagError::Unknown(l, key, expected) => {
+            at(l, format!("unknown field `{key}`, expected one of {expected}"))
+        }
+        TagError::Foreign(kind, key) => {
+            here(format!("key `{key}` does not apply to {} {kind} {noun}", article(&kind)))
+        }
+        TagError::Missing(kind, key) => here(format!("{} {kind} {noun} needs {key}", article(&kind))),
+        TagError::Value(Some(l), message) => at(l, message),
+        TagError::Value(None, message) => here(message),
+    })
+}
+
 impl ScenarioFile {
     /// Parses a scenario file's text; errors carry the line.
     pub fn from_toml_str(text: &str) -> Result<Self> {
@@ -279,29 +342,29 @@ impl ScenarioFile {
             let (place, message) = tagged::toml_error(text, e, "scenario");
             Error::Scenario { place, message }
         };
-        // `[controller]` is read key by key first: serde's tagged form, which reads it below,
-        // would put each of its mistakes at the table's header line.
+        // The tagged tables are read key by key first: serde's tagged form, which reads them
+        // below, would put each of their mistakes at the table's header line.
         let mut root = toml::de::DeTable::parse(text).map_err(|e| error(&e))?;
         if let Some(table) = tagged::take(root.get_mut(), "controller") {
-            let at =
-                |line: usize, message: String| Error::Scenario { place: format!("line {line}"), message };
-            let controller = |message: String| Error::Scenario { place: "controller".into(), message };
-            tagged::read::<ControllerEntry>(text, table).map_err(|e| match e {
-                TagError::NotTable(l) => at(l, "`controller` must be a table ([controller])".into()),
-                TagError::MissingTag => controller("missing key `kind`".into()),
-                TagError::BadTag(l, message) => at(l, message),
-                TagError::Unknown(l, key, expected) => {
-                    at(l, format!("unknown field `{key}`, expected one of {expected}"))
+            read_tagged::<ControllerEntry>(text, table, "controller", "controller")?;
+        }
+        for (key, noun) in [("estimator", "estimator"), ("fault", "fault")] {
+            let Some(list) = tagged::take(root.get_mut(), key) else { continue };
+            let line = tagged::line_of(text, list.span().start);
+            let toml::de::DeValue::Array(tables) = list.into_inner() else {
+                return Err(Error::Scenario {
+                    place: format!("line {line}"),
+                    message: format!("`{key}` must be an array of tables ([[{key}]])"),
+                });
+            };
+            for (i, table) in tables.into_iter().enumerate() {
+                let place = format!("{key} {}", i + 1);
+                if key == "estimator" {
+                    read_tagged::<EstimatorEntry>(text, table, &place, noun)?;
+                } else {
+                    read_tagged::<FaultEntry>(text, table, &place, noun)?;
                 }
-                TagError::Foreign(kind, key) => {
-                    controller(format!("key `{key}` does not apply to {} {kind} controller", article(&kind)))
-                }
-                TagError::Missing(kind, key) => {
-                    controller(format!("{} {kind} controller needs {key}", article(&kind)))
-                }
-                TagError::Value(Some(l), message) => at(l, message),
-                TagError::Value(None, message) => controller(message),
-            })?;
+            }
         }
         toml::from_str(text).map_err(|e| error(&e))
     }
@@ -493,6 +556,12 @@ impl ScenarioFile {
                     }));
                 }
                 let distribution = match c.distribution.unwrap_or(DistributionKind::MinimumNorm) {
+                    DistributionKind::MinimumNorm if c.preload.is_some() => {
+                        return Err(bad(ScenarioError::Inapplicable {
+                            key: "controller.preload",
+                            applies: "with distribution = \"preloaded\"",
+                        }));
+                    }
                     DistributionKind::MinimumNorm => Distribution::MinimumNorm,
                     DistributionKind::Preloaded => {
                         Distribution::Preloaded(c.preload.unwrap_or(DEFAULT_PRELOAD))
@@ -548,7 +617,7 @@ impl ScenarioFile {
         self.estimator
             .iter()
             .map(|e| {
-                let method = e.method;
+                let method = e.kind();
                 if method.needs_redundancy() && n < 4 {
                     return Err(bad(ScenarioError::NotRedundant { method: method.name(), legs: n }));
                 }
@@ -558,9 +627,15 @@ impl ScenarioFile {
                 let defaults = MethodOptions::default();
                 let options = MethodOptions {
                     ts: self.ts * Real::from(estimation_every),
-                    gain: e.gain.clone().unwrap_or(defaults.gain.clone()),
-                    compensate_lead: e.compensate_lead.unwrap_or(false),
-                    calibration_tolerance: e.calibration_tolerance.unwrap_or(defaults.calibration_tolerance),
+                    gain: match e {
+                        EstimatorEntry::Feedback(f) => f.gain.clone().unwrap_or(defaults.gain.clone()),
+                        _ => defaults.gain.clone(),
+                    },
+                    compensate_lead: matches!(e, EstimatorEntry::Feedback(f) if f.compensate_lead == Some(true)),
+                    calibration_tolerance: match e {
+                        EstimatorEntry::NewtonFdi(f) => f.calibration_tolerance.unwrap_or(defaults.calibration_tolerance),
+                        _ => defaults.calibration_tolerance,
+                    },
                     counts,
                     ..defaults
                 };
@@ -579,19 +654,20 @@ impl ScenarioFile {
         self.fault
             .iter()
             .map(|f| {
-                if f.drive == 0 || f.drive > n {
-                    return Err(bad(ScenarioError::FaultDrive { drive: f.drive, drives: n }));
+                let (drive, time) = f.when();
+                if drive == 0 || drive > n {
+                    return Err(bad(ScenarioError::FaultDrive { drive, drives: n }));
                 }
-                let kind = match f.kind {
-                    FaultName::Jump => FaultKind::Jump(f.size),
-                    FaultName::Stuck => FaultKind::Stuck,
-                    FaultName::Drift => FaultKind::Drift(f.size),
-                    FaultName::Nan => FaultKind::NotANumber,
+                let (kind, size) = match f {
+                    FaultEntry::Jump(j) => (FaultKind::Jump(j.size), j.size),
+                    FaultEntry::Stuck(_) => (FaultKind::Stuck, 0.0),
+                    FaultEntry::Drift(d) => (FaultKind::Drift(d.size), d.size),
+                    FaultEntry::Nan(_) => (FaultKind::NotANumber, 0.0),
                 };
-                if !(f.time.is_finite() && f.size.is_finite()) {
+                if !(time.is_finite() && size.is_finite()) {
                     return Err(bad(ScenarioError::FaultValues));
                 }
-                Ok(Fault { drive: f.drive - 1, time: f.time, kind })
+                Ok(Fault { drive: drive - 1, time, kind })
             })
             .collect()
     }
