@@ -244,6 +244,12 @@ fn conditioning_measures() {
     let robot = paper();
     let c = conditioning(&robot, &robot.home()).unwrap();
     assert!(c.condition_number >= 1.0 && c.condition_number.is_finite());
+    // the allocation-free number is the same number
+    for dx in [0.0, 0.05, -0.1] {
+        let p = robot.home() + Pose::new(dx, dx / 2.0, dx);
+        let full = conditioning(&robot, &p).unwrap().condition_number;
+        assert_eq!(parakin::kinematics::condition_number(&robot, &p).unwrap().to_bits(), full.to_bits());
+    }
     assert!((c.condition_number - c.sigma_max / c.sigma_min).abs() < 1e-9);
     // At home, each leg's arms meet at the angle phi - q = -2 acos(0.4 sqrt2 / 0.9).
     let s = (2.0 * (0.4 * 2f64.sqrt() / 0.9).acos()).sin().abs();

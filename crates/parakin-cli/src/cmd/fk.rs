@@ -6,9 +6,10 @@ use anyhow::{Result, bail};
 use parakin::Pose;
 use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample};
 
-use super::{num, numbered};
+use super::numbered;
 use crate::cli::FkArgs;
-use crate::output::{Table, write_csv};
+use crate::output::stream::{Column, CsvLine, CsvRows, Times, smallest_step, write_header};
+use crate::output::write_atomic;
 
 /// Relative tolerance of "uniformly spaced" and of matching sample times.
 const TIME_TOL: f64 = 1e-6;
@@ -21,98 +22,128 @@ fn gains(list: &crate::cli::GainList, n: usize) -> Result<Gain> {
     }
 }
 
-/// The sampling period and, per row, the samples missing before it. Ts is `--ts` or the smallest
-/// step of the `t` column; every step must be a whole multiple of it (a larger multiple is a gap
-/// of missing samples, which the estimators integrate over and the status column reports).
-fn sampling_period(args: &FkArgs, t: &[f64], table: &Table) -> Result<(Option<f64>, Vec<u32>)> {
-    let mut missed = vec![0u32; t.len()];
-    let ts = match args.ts {
-        Some(ts) => {
-            if !(ts.is_finite() && ts > 0.0) {
-                bail!("--ts must be a positive number of seconds, got {ts}");
-            }
-            ts
-        }
-        None if t.len() < 2 => return Ok((None, missed)),
-        None => t.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min),
-    };
-    for k in 1..t.len() {
-        let step = t[k] - t[k - 1];
-        let m = (step / ts).round();
-        if m < 1.0 || (step - m * ts).abs() > TIME_TOL * ts * m {
+/// How the sampling period is known: `--ts`, or the smallest step of the `t` column (a first
+/// pass reads that column; the smallest step, not the first, because the steps of a uniform log
+/// differ in their last bits). Where a step is not a whole multiple of it, the methods that need
+/// Ts stop at that row, and the others run again without counting gaps (the output is renamed
+/// into place only at the end), as when the whole file was read first.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Period {
+    /// `--ts`, or the smallest step.
+    Known(f64),
+    /// One sample: no step.
+    OneSample,
+    /// The steps are not whole multiples of one period.
+    Irregular,
+}
+
+/// A run to start again with what it learnt about the period.
+#[derive(Debug)]
+struct Restart(Period);
+
+impl std::fmt::Display for Restart {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "the run starts again with {:?}", self.0)
+    }
+}
+
+impl std::error::Error for Restart {}
+
+/// The columns of a joints file, row by row: t, q1..qn and the optional dq and ddq groups, for
+/// an n-drive robot.
+struct Joints {
+    rows: CsvRows,
+    times: Times,
+    q: Vec<Column>,
+    dq: Option<Vec<Column>>,
+    ddq: Option<Vec<Column>>,
+}
+
+impl Joints {
+    fn open(path: &std::path::Path, robot: &parakin::Robot) -> Result<Self> {
+        let n = robot.n_legs();
+        let rows = CsvRows::open(path)?;
+        let times = Times::of(&rows)?;
+        let q_names = numbered("q", n);
+        rows.require(&q_names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
+        // a file with more drives than the robot: a drive would be silently ignored
+        let extra = format!("q{}", n + 1);
+        if rows.has(&extra) {
             bail!(
-                "{} line {}: the step {step} s is not a whole number of sampling periods of {ts} s; give --ts",
-                table.file,
-                table.line(k)
+                "{}: has a column {extra} but robot '{}' has {n} drives (q1..q{n}): is it the robot the angles were measured on?",
+                rows.file,
+                robot.name()
             );
         }
-        missed[k] = m as u32 - 1;
-    }
-    Ok((Some(ts), missed))
-}
-
-/// The measured drives of a joints file, row by row.
-struct Joints {
-    table: Table,
-    t: Vec<f64>,
-    q: Vec<Vec<f64>>,
-    dq: Option<Vec<Vec<f64>>>,
-    ddq: Option<Vec<Vec<f64>>>,
-}
-
-/// Reads `--input`: t, q1..qn and the optional dq and ddq groups, for an n-drive robot.
-fn read_joints(path: &std::path::Path, robot: &parakin::Robot) -> Result<Joints> {
-    let n = robot.n_legs();
-    let table = Table::read(path)?;
-    let t = table.times()?;
-    let q_names = numbered("q", n);
-    table.require(&q_names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
-    // a file with more drives than the robot: a drive would be silently ignored
-    let extra = format!("q{}", n + 1);
-    if table.has(&extra) {
-        bail!(
-            "{}: has a column {extra} but robot '{}' has {n} drives (q1..q{n}): is it the robot the angles were measured on?",
-            table.file,
-            robot.name()
-        );
-    }
-    let dq_names = numbered("dq", n);
-    let ddq_names = numbered("ddq", n);
-    let has_dq = table.group(&dq_names)?;
-    let has_ddq = table.group(&ddq_names)?;
-    if has_ddq && !has_dq {
-        bail!("{}: has ddq columns but no dq columns", table.file);
-    }
-    let read = |names: &[String]| -> Result<Vec<Vec<f64>>> {
-        (0..table.len()).map(|row| names.iter().map(|c| table.number(row, c)).collect()).collect()
-    };
-    let q = read(&q_names)?;
-    let dq = if has_dq { Some(read(&dq_names)?) } else { None };
-    let ddq = if has_ddq { Some(read(&ddq_names)?) } else { None };
-    Ok(Joints { table, t, q, dq, ddq })
-}
-
-/// Reads `--desired`: one pose per joints row, at the same times.
-fn read_desired(path: &std::path::Path, joints: &Joints, ts: Option<f64>) -> Result<Vec<Pose>> {
-    let d = Table::read(path)?;
-    let td = d.times()?;
-    d.require(&["x", "y", "psi"].map(String::from), " (a trajectory has t,x,y,psi,...)")?;
-    if d.len() < joints.table.len() {
-        bail!("{}: {} samples, the joints file has {}", d.file, d.len(), joints.table.len());
-    }
-    for (row, (a, b)) in joints.t.iter().zip(&td).enumerate() {
-        if (a - b).abs() > TIME_TOL * ts.unwrap_or(1.0) {
-            bail!("{} line {}: t = {b} where {} has t = {a}", d.file, d.line(row), joints.table.file);
+        let dq_names = numbered("dq", n);
+        let ddq_names = numbered("ddq", n);
+        let has_dq = rows.group(&dq_names)?;
+        let has_ddq = rows.group(&ddq_names)?;
+        if has_ddq && !has_dq {
+            bail!("{}: has ddq columns but no dq columns", rows.file);
         }
+        let q = rows.columns(&q_names)?;
+        let dq = if has_dq { Some(rows.columns(&dq_names)?) } else { None };
+        let ddq = if has_ddq { Some(rows.columns(&ddq_names)?) } else { None };
+        Ok(Self { rows, times, q, dq, ddq })
     }
-    (0..joints.table.len())
-        .map(|r| Ok(Pose::new(d.finite(r, "x")?, d.finite(r, "y")?, d.finite(r, "psi")?)))
-        .collect()
+
+    /// The current row's drives into `q`, `dq`, `ddq`.
+    fn read(&self, q: &mut [f64], dq: &mut [f64], ddq: &mut [f64]) -> Result<()> {
+        for (v, c) in q.iter_mut().zip(&self.q) {
+            *v = self.rows.number(c)?;
+        }
+        for (out, cols) in [(dq, &self.dq), (ddq, &self.ddq)] {
+            for (v, c) in out.iter_mut().zip(cols.iter().flatten()) {
+                *v = self.rows.number(c)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `--desired`, read in step with the joints: one pose per joints row, at the same times.
+struct Desired {
+    rows: CsvRows,
+    times: Times,
+    x: Vec<Column>,
+}
+
+impl Desired {
+    fn open(path: &std::path::Path) -> Result<Self> {
+        let rows = CsvRows::open(path)?;
+        let times = Times::of(&rows)?;
+        let names = ["x", "y", "psi"].map(String::from);
+        rows.require(&names, " (a trajectory has t,x,y,psi,...)")?;
+        let x = rows.columns(&names)?;
+        Ok(Self { rows, times, x })
+    }
+
+    /// The desired pose at joints row `joints` (time `t`); `tol` is the time tolerance \[s\].
+    fn next(&mut self, joints: &mut Joints, t: f64, tol: f64) -> Result<Pose> {
+        if !self.rows.next_row()? {
+            // as many samples as the joints file has are needed: say how many that is
+            let have = self.rows.rows();
+            while joints.rows.next_row()? {}
+            bail!("{}: {have} samples, the joints file has {}", self.rows.file, joints.rows.rows());
+        }
+        let td = self.times.next(&self.rows)?;
+        if (t - td).abs() > tol {
+            bail!(
+                "{} line {}: t = {td} where {} has t = {t}",
+                self.rows.file,
+                self.rows.line(),
+                joints.rows.file
+            );
+        }
+        let f = |i: usize| self.rows.finite(&self.x[i]);
+        Ok(Pose::new(f(0)?, f(1)?, f(2)?))
+    }
 }
 
 /// The start pose: `--start` (checked against the robot), the first desired pose for the
 /// feedforward estimator, or the robot's home.
-fn start_pose(args: &FkArgs, robot: &parakin::Robot, desired: Option<&[Pose]>) -> Result<Pose> {
+fn start_pose(args: &FkArgs, robot: &parakin::Robot, desired: Option<Pose>) -> Result<Pose> {
     Ok(match (&args.start, args.method, desired) {
         (Some(s), ..) => {
             parakin::kinematics::inverse_kinematics(robot, &s.pose).map_err(|e| {
@@ -120,7 +151,7 @@ fn start_pose(args: &FkArgs, robot: &parakin::Robot, desired: Option<&[Pose]>) -
             })?;
             s.pose
         }
-        (None, Method::Feedforward, Some(d)) => d[0],
+        (None, Method::Feedforward, Some(d)) => d,
         _ => robot.home(),
     })
 }
@@ -143,21 +174,35 @@ fn method_options(args: &FkArgs, n: usize, ts: impl FnOnce() -> Result<f64>) -> 
 }
 
 /// The `status` column: the estimator's status, or for a good sample `near-singular` (J1's
-/// condition above the limit) or `gap:N` (N samples missing before it).
-fn status_label(status: parakin::direct::Status, condition: f64, max_condition: f64, missed: u32) -> String {
+/// condition above the limit) or `gap:N` (N samples missing before it). Returns whether a good
+/// status was labelled.
+fn status_label(
+    out: &mut Vec<u8>,
+    status: parakin::direct::Status,
+    condition: f64,
+    max_condition: f64,
+    missed: u32,
+) -> bool {
+    use std::io::Write as _;
+    // writing into a Vec cannot fail
     if !status.is_ok() {
-        status.to_string()
+        let _ = write!(out, "{status}");
+        false
     } else if !(condition <= max_condition) {
-        "near-singular".to_string()
+        out.extend_from_slice(b"near-singular");
+        true
     } else if missed > 0 {
-        format!("gap:{missed}")
+        let _ = write!(out, "gap:{missed}");
+        true
     } else {
-        status.to_string()
+        let _ = write!(out, "{status}");
+        false
     }
 }
 
-/// Runs `parakin fk`: reads the joints (and the desired poses), builds the method from the
-/// registry, estimates row by row and writes the poses with their status.
+/// Runs `parakin fk`: reads the joints (and the desired poses) row by row, builds the method
+/// from the registry, estimates and writes the poses with their status as it reads. Memory does
+/// not grow with the file's length.
 pub fn run(args: &FkArgs) -> Result<()> {
     let mut inputs: Vec<&std::path::Path> = vec![&args.input];
     if let Some(d) = &args.desired {
@@ -167,30 +212,76 @@ pub fn run(args: &FkArgs) -> Result<()> {
     if args.max_iterations == 0 {
         bail!("--max-iterations must be at least 1");
     }
-    let robot = crate::load_robot(&args.robot)?;
+    let robot = std::sync::Arc::new(crate::load_robot(&args.robot)?);
+    let mut period = match args.ts {
+        Some(ts) if !(ts.is_finite() && ts > 0.0) => {
+            bail!("--ts must be a positive number of seconds, got {ts}")
+        }
+        Some(ts) => Period::Known(ts),
+        None => match smallest_step(&args.input)? {
+            ts if ts.is_finite() => Period::Known(ts),
+            _ => Period::OneSample,
+        },
+    };
+    loop {
+        let mut done = None;
+        match write_atomic(&args.output, |w| {
+            done = Some(run_once(args, &robot, period, w)?);
+            Ok(())
+        }) {
+            Ok(()) => {
+                let (samples, flagged, name) = done.expect("a finished run counted its samples");
+                eprintln!(
+                    "fk: {samples} samples by {name} on robot '{}'; {flagged} flagged in the status column",
+                    robot.name()
+                );
+                return Ok(());
+            }
+            Err(e) => match e.downcast_ref::<Restart>() {
+                Some(Restart(p)) => period = *p,
+                None => return Err(e),
+            },
+        }
+    }
+}
+
+/// One pass over the input with what is known of the period: the samples, the flagged ones and
+/// the method's name, or a [`Restart`].
+fn run_once(
+    args: &FkArgs,
+    robot: &std::sync::Arc<parakin::Robot>,
+    period: Period,
+    w: &mut dyn std::io::Write,
+) -> Result<(u64, u64, &'static str)> {
     let n = robot.n_legs();
-    let joints = read_joints(&args.input, &robot)?;
-    let (table, t) = (&joints.table, &joints.t);
-    let (q, dq, ddq) = (&joints.q, &joints.dq, &joints.ddq);
-    let (has_dq, has_ddq) = (dq.is_some(), ddq.is_some());
-    // Only the estimators need Ts; Newton takes any sample times.
-    let ts_result = sampling_period(args, t, table);
-    let ts = ts_result.as_ref().ok().and_then(|r| r.0);
-    let missed: Vec<u32> = ts_result.as_ref().map(|r| r.1.clone()).unwrap_or_else(|_| vec![0; t.len()]);
+    let mut joints = Joints::open(&args.input, robot)?;
+    let mut desired = args.desired.as_ref().map(|p| Desired::open(p)).transpose()?;
+    let (has_dq, has_ddq) = (joints.dq.is_some(), joints.ddq.is_some());
+    let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    joints.rows.next_row()?;
+    let t0 = joints.times.next(&joints.rows)?;
+    joints.read(&mut q, &mut dq, &mut ddq)?;
+    let ts = match period {
+        Period::Known(ts) => Some(ts),
+        Period::OneSample | Period::Irregular => None,
+    };
+    let file = joints.rows.file.clone();
     let need_ts = || -> Result<f64> {
-        match &ts_result {
-            Err(e) => bail!("{e}"),
-            Ok((None, _)) => bail!("{}: one sample gives no sampling period; give --ts", table.file),
-            Ok((Some(ts), _)) => Ok(*ts),
+        match ts {
+            Some(ts) => Ok(ts),
+            None => bail!("{file}: one sample gives no sampling period; give --ts"),
         }
     };
-    let desired = args.desired.as_ref().map(|path| read_desired(path, &joints, ts)).transpose()?;
-    let start = start_pose(args, &robot, desired.as_deref())?;
+    let tol = TIME_TOL * ts.unwrap_or(1.0);
+    let d0 = match desired.as_mut() {
+        Some(d) => Some(d.next(&mut joints, t0, tol)?),
+        None => None,
+    };
+    let start = start_pose(args, robot, d0)?;
     if args.method.needs_desired() && desired.is_none() {
         bail!("--method {} needs --desired trajectory.csv (eq. 26 uses the desired pose)", args.method);
     }
     let options = method_options(args, n, need_ts)?;
-    let robot = std::sync::Arc::new(robot);
     let mut estimator = args.method.build(robot.clone(), &options)?;
     let mut header: Vec<String> = ["t", "x", "y", "psi"].map(String::from).to_vec();
     let write_v = args.method.has_rates() && has_dq;
@@ -204,46 +295,71 @@ pub fn run(args: &FkArgs) -> Result<()> {
     header.push("status".into());
     // An extra column (extra columns may follow the fixed ones: docs/formats.md#csv-files): the condition number of J1 at the estimate.
     header.push("condition".into());
+    write_header(w, &header)?;
 
-    let mut rows = Vec::with_capacity(table.len());
-    let mut flagged = 0usize;
-    for k in 0..table.len() {
+    let mut line = CsvLine::default();
+    let (mut flagged, mut k, mut t_prev, mut t, mut x_desired) = (0u64, 0u64, t0, t0, d0);
+    loop {
+        // the samples missing before this one (0 without a period)
+        let mut missed = 0;
+        if k > 0
+            && let Some(ts) = ts
+        {
+            let step = t - t_prev;
+            let m = (step / ts).round();
+            if m < 1.0 || (step - m * ts).abs() > TIME_TOL * ts * m {
+                match period {
+                    _ if args.method.needs_sampling_period() => bail!(
+                        "{} line {}: the step {step} s is not a whole number of sampling periods of {ts} s; give --ts",
+                        joints.rows.file,
+                        joints.rows.line()
+                    ),
+                    _ => return Err(Restart(Period::Irregular).into()),
+                }
+            }
+            missed = m as u32 - 1;
+        }
         let sample = Sample {
-            q: &q[k],
-            dq: dq.as_ref().map(|d| d[k].as_slice()),
-            ddq: ddq.as_ref().map(|d| d[k].as_slice()),
-            desired: desired.as_ref().map(|d| d[k]),
-            missed: missed[k],
+            q: &q,
+            dq: has_dq.then_some(dq.as_slice()),
+            ddq: has_ddq.then_some(ddq.as_slice()),
+            desired: x_desired,
+            missed,
         };
         // An estimator's first row is its start pose; Newton's family solves it (README, `fk`).
         let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
-        flagged += usize::from(status.flagged());
+        flagged += u64::from(status.flagged());
         let x = estimator.pose();
-        let mut out = vec![num(t[k]), num(x.x), num(x.y), num(x.z)];
-        let blank = || vec![String::new(); 3];
-        if write_v {
-            let v = estimator.velocity().filter(|_| status.is_ok());
-            out.extend(v.map_or_else(blank, |v| v.iter().map(|c| num(*c)).collect()));
-        }
-        if write_a {
-            let a = estimator.acceleration().filter(|_| status.is_ok());
-            out.extend(a.map_or_else(blank, |a| a.iter().map(|c| num(*c)).collect()));
+        line.num(t).num(x.x).num(x.y).num(x.z);
+        for (on, rate) in [(write_v, estimator.velocity()), (write_a, estimator.acceleration())] {
+            if on {
+                match rate.filter(|_| status.is_ok()) {
+                    Some(r) => r.iter().for_each(|c| _ = line.num(*c)),
+                    None => _ = line.blank().blank().blank(),
+                }
+            }
         }
         // The conditioning at the estimate: how well the drives determine the pose there.
-        let condition =
-            parakin::kinematics::conditioning(&robot, &x).map_or(f64::INFINITY, |c| c.condition_number);
-        let label = status_label(status, condition, args.max_condition, missed[k]);
-        flagged += usize::from(!status.flagged() && label != "ok");
-        out.push(label);
-        out.push(if condition.is_finite() { num(condition) } else { "inf".to_string() });
-        rows.push(out);
+        let condition = parakin::kinematics::condition_number(robot, &x).unwrap_or(f64::INFINITY);
+        let mut labelled = false;
+        line.with(|out| labelled = status_label(out, status, condition, args.max_condition, missed));
+        flagged += u64::from(!status.flagged() && labelled);
+        if condition.is_finite() {
+            line.num(condition);
+        } else {
+            line.text("inf");
+        }
+        line.end(w)?;
+        k += 1;
+        t_prev = t;
+        if !joints.rows.next_row()? {
+            break;
+        }
+        t = joints.times.next(&joints.rows)?;
+        joints.read(&mut q, &mut dq, &mut ddq)?;
+        if let Some(d) = desired.as_mut() {
+            x_desired = Some(d.next(&mut joints, t, tol)?);
+        }
     }
-    write_csv(&args.output, &header, &rows)?;
-    eprintln!(
-        "fk: {} samples by {} on robot '{}'; {flagged} flagged in the status column",
-        table.len(),
-        estimator.name(),
-        robot.name()
-    );
-    Ok(())
+    Ok((k, flagged, estimator.name()))
 }

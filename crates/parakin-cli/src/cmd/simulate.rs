@@ -18,7 +18,8 @@ use super::{num, numbered};
 use crate::cli::SimulateArgs;
 use crate::output::plots::{Panel, Series, chart_size, svg_string};
 use crate::output::report::{Animation, write_report};
-use crate::output::{Table, write_atomic, write_csv, write_dir_atomic};
+use crate::output::stream::{CsvRows, Times};
+use crate::output::{write_atomic, write_csv, write_dir_atomic};
 
 /// Collects every control period (numbers; CSV, plots and the report are made from them).
 struct Collect {
@@ -69,13 +70,17 @@ fn resolve(base: &Path, name: &str) -> String {
 }
 
 fn read_torques(path: &str, n: usize) -> Result<Vec<(f64, Vec<f64>)>> {
-    let table = Table::read(Path::new(path))?;
-    let t = table.times()?;
+    let mut rows = CsvRows::open(Path::new(path))?;
+    let mut times = Times::of(&rows)?;
     let names = numbered("u", n);
-    table.require(&names, &format!(" (the robot has {n} drives)"))?;
-    (0..table.len())
-        .map(|r| Ok((t[r], names.iter().map(|c| table.finite(r, c)).collect::<Result<Vec<_>>>()?)))
-        .collect()
+    rows.require(&names, &format!(" (the robot has {n} drives)"))?;
+    let columns = rows.columns(&names)?;
+    let mut table = Vec::new();
+    while rows.next_row()? {
+        let t = times.next(&rows)?;
+        table.push((t, columns.iter().map(|c| rows.finite(c)).collect::<Result<Vec<_>>>()?));
+    }
+    Ok(table)
 }
 
 /// Overrides of a scenario's timing (for `parakin rt`).

@@ -1,10 +1,9 @@
-//! File formats: CSV tables with located errors (docs/formats.md#csv-files) and atomic writes (no partial output).
+//! File formats: CSV read and written row by row with located errors (docs/formats.md#csv-files) and atomic writes (no partial output).
 
 pub mod plots;
 pub mod progress;
 pub mod report;
-mod table;
+pub mod stream;
 mod write;
 
-pub use table::Table;
 pub use write::{write_atomic, write_csv, write_dir_atomic};

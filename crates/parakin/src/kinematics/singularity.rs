@@ -40,15 +40,26 @@ pub struct Conditioning {
 
 /// The singularity measures at `pose`. An unreachable pose is an error.
 pub fn conditioning(robot: &Robot, pose: &Pose) -> Result<Conditioning> {
+    let mut leg_sine = Vec::with_capacity(robot.n_legs());
+    let (condition_number, sigma_min, sigma_max) = measures(robot, pose, |s| leg_sine.push(s))?;
+    Ok(Conditioning { condition_number, sigma_min, sigma_max, leg_sine })
+}
+
+/// [`Conditioning::condition_number`] alone, allocating nothing (a per-sample column of a log).
+pub fn condition_number(robot: &Robot, pose: &Pose) -> Result<Real> {
+    Ok(measures(robot, pose, |_| {})?.0)
+}
+
+/// The condition number, sigma_min and sigma_max at `pose`; each leg's sine goes to `sine`.
+fn measures(robot: &Robot, pose: &Pose, mut sine_of: impl FnMut(Real)) -> Result<(Real, Real, Real)> {
     let l = robot.characteristic_length();
     let mut jtj = Matrix3::zeros();
-    let mut leg_sine = Vec::with_capacity(robot.n_legs());
     let mut serial = false;
     for (i, leg) in robot.legs().iter().enumerate() {
         let ik = leg_ik(robot, i, pose)?;
         let (mut n, den) = row_parts(leg, &ik);
         let sine = (den / (leg.proximal * leg.distal)).abs().min(1.0);
-        leg_sine.push(sine);
+        sine_of(sine);
         if sine <= super::jacobian::SERIAL_EPS {
             serial = true;
             continue;
@@ -58,16 +69,11 @@ pub fn conditioning(robot: &Robot, pose: &Pose) -> Result<Conditioning> {
         jtj += row * row.transpose();
     }
     if serial {
-        return Ok(Conditioning {
-            condition_number: Real::INFINITY,
-            sigma_min: 0.0,
-            sigma_max: Real::INFINITY,
-            leg_sine,
-        });
+        return Ok((Real::INFINITY, 0.0, Real::INFINITY));
     }
     let eig = SymmetricEigen::new(jtj).eigenvalues;
     let max = eig.max().max(0.0).sqrt();
     let min = eig.min().max(0.0).sqrt();
     let condition_number = if min > max * 1e-15 { max / min } else { Real::INFINITY };
-    Ok(Conditioning { condition_number, sigma_min: min, sigma_max: max, leg_sine })
+    Ok((condition_number, min, max))
 }

@@ -1,0 +1,419 @@
+//! CSV read and written row by row, in memory independent of the file's length.
+//!
+//! [`CsvRows`] reads one record at a time into a reused `csv::ByteRecord` and parses the numbers
+//! from its bytes; [`CsvLine`] formats one row into a reused buffer with the shortest text that
+//! reads back to the same `f64` ([`push_num`], Ryū), so a row costs no allocation. Errors name
+//! the file, the line and the column, word for word as [`super::Table`]'s.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::{Context, Result, anyhow, bail};
+
+/// A CSV file with a header row, read record by record.
+pub struct CsvRows {
+    /// The file name, for messages.
+    pub file: String,
+    columns: HashMap<String, usize>,
+    reader: csv::Reader<File>,
+    record: csv::ByteRecord,
+    /// Data rows read so far.
+    rows: u64,
+}
+
+fn open(path: &Path, file: &str) -> Result<csv::Reader<File>> {
+    csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(false)
+        .from_path(path)
+        .with_context(|| format!("cannot read {file}"))
+}
+
+impl CsvRows {
+    /// Opens `path` and reads its header.
+    pub fn open(path: &Path) -> Result<Self> {
+        let file = path.display().to_string();
+        let mut reader = open(path, &file)?;
+        let headers = reader.headers().map_err(|e| anyhow!("{file}: {}", csv_error(&e)))?.clone();
+        let mut columns = HashMap::new();
+        for (i, h) in headers.iter().enumerate() {
+            if columns.insert(h.to_string(), i).is_some() {
+                bail!("{file} line 1: column '{h}' appears twice");
+            }
+        }
+        Ok(Self { file, columns, reader, record: csv::ByteRecord::new(), rows: 0 })
+    }
+
+    /// Reads the next data row; `false` at the end of the file. A file without data rows is an
+    /// error at its end.
+    pub fn next_row(&mut self) -> Result<bool> {
+        let more = self
+            .reader
+            .read_byte_record(&mut self.record)
+            .map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e)))?;
+        if more {
+            self.rows += 1;
+        } else if self.rows == 0 {
+            bail!("{}: no data rows after the header", self.file);
+        }
+        Ok(more)
+    }
+
+    /// Data rows read so far.
+    #[must_use]
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// The line number of the current row in the file.
+    #[must_use]
+    pub fn line(&self) -> u64 {
+        self.record.position().map_or(0, csv::Position::line)
+    }
+
+    /// Whether the header has `name`.
+    #[must_use]
+    pub fn has(&self, name: &str) -> bool {
+        self.columns.contains_key(name)
+    }
+
+    /// Requires the columns `names`, or says which is missing.
+    pub fn require(&self, names: &[String], why: &str) -> Result<()> {
+        for n in names {
+            if !self.has(n) {
+                bail!("{}: missing column '{n}'{why}", self.file);
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether all or none of `names` are present; an error if only some are.
+    pub fn group(&self, names: &[String]) -> Result<bool> {
+        let present = names.iter().filter(|n| self.has(n)).count();
+        if present != 0 && present != names.len() {
+            let missing = names.iter().find(|n| !self.has(n)).map_or("", |s| s.as_str());
+            bail!("{}: has some of the columns {} but not '{missing}'", self.file, names.join(","));
+        }
+        Ok(present == names.len())
+    }
+
+    /// The columns `names` (which must be present), for [`CsvRows::number`].
+    pub fn columns(&self, names: &[String]) -> Result<Vec<Column>> {
+        names
+            .iter()
+            .map(|n| {
+                let index =
+                    *self.columns.get(n).ok_or_else(|| anyhow!("{}: missing column '{n}'", self.file))?;
+                Ok(Column { index, name: n.clone() })
+            })
+            .collect()
+    }
+
+    /// The number in column `c` of the current row; NaN and infinities are returned as read, so
+    /// the caller decides (finite-only columns use [`CsvRows::finite`]).
+    pub fn number(&self, c: &Column) -> Result<f64> {
+        let bytes = self.record.get(c.index).unwrap_or_default();
+        std::str::from_utf8(bytes).ok().and_then(|s| s.parse::<f64>().ok()).ok_or_else(|| {
+            anyhow!(
+                "{} line {}, column '{}': '{}' is not a number",
+                self.file,
+                self.line(),
+                c.name,
+                String::from_utf8_lossy(bytes)
+            )
+        })
+    }
+
+    /// Like [`CsvRows::number`], but NaN and infinities are errors too.
+    pub fn finite(&self, c: &Column) -> Result<f64> {
+        let v = self.number(c)?;
+        if !v.is_finite() {
+            bail!("{} line {}, column '{}': {v} is not a finite number", self.file, self.line(), c.name);
+        }
+        Ok(v)
+    }
+}
+
+/// A column of a [`CsvRows`]: its place and name.
+#[derive(Debug, Clone)]
+pub struct Column {
+    index: usize,
+    name: String,
+}
+
+/// The `t` column read row by row: finite and strictly increasing.
+#[derive(Debug, Clone)]
+pub struct Times {
+    column: Column,
+    last: Option<f64>,
+}
+
+impl Times {
+    /// The `t` column of `rows` (required).
+    pub fn of(rows: &CsvRows) -> Result<Self> {
+        rows.require(&["t".to_string()], "")?;
+        Ok(Self { column: rows.columns(&["t".to_string()])?.remove(0), last: None })
+    }
+
+    /// The current row's t, checked against the previous row's.
+    pub fn next(&mut self, rows: &CsvRows) -> Result<f64> {
+        let v = rows.finite(&self.column)?;
+        if let Some(last) = self.last
+            && v <= last
+        {
+            bail!("{} line {}: t = {v} does not increase (previous {last})", rows.file, rows.line());
+        }
+        self.last = Some(v);
+        Ok(v)
+    }
+}
+
+/// Whether the exact decimal expansion of `v` has at most 18 significant digits (0.5, 3.0,
+/// 1 + 2^-17, ...): only then can two shortest texts be equally near `v`, a tie that Ryū breaks
+/// to even and `{:?}` upwards. Full-mantissa values, the usual ones, answer in a few integer
+/// operations.
+fn has_short_expansion(v: f64) -> bool {
+    let bits = v.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let fraction = bits & ((1 << 52) - 1);
+    let (mut m, mut e) = if biased == 0 { (fraction, -1074) } else { (fraction | (1 << 52), biased - 1075) };
+    if m == 0 {
+        return false;
+    }
+    let tz = m.trailing_zeros();
+    m >>= tz;
+    e += tz as i32;
+    let digits = |x: u128| x.checked_ilog10().map_or(1, |d| d + 1);
+    if e >= 0 {
+        // an integer m 2^e: below 10^18 only if it has at most 60 bits
+        64 - m.leading_zeros() + e as u32 <= 60 && digits(u128::from(m) << e) <= 18
+    } else {
+        // m 2^e = m 5^-e / 10^-e: m 5^-e has at least 0.7 (-e) digits
+        -e <= 30 && digits(u128::from(m) * 5u128.pow((-e) as u32)) <= 18
+    }
+}
+
+/// The smallest step of the `t` column of a CSV file: infinite for one row. A first pass over a
+/// file for its sampling period: it splits the lines itself (5x faster than a CSV reader over all
+/// the columns) and hands a file it cannot read that way (quotes, a field that is not a number)
+/// to the CSV reader, whose errors name the line.
+pub fn smallest_step(path: &Path) -> Result<f64> {
+    use std::io::BufRead;
+    let rows = CsvRows::open(path)?;
+    let column = rows.columns(&["t".to_string()]);
+    let fallback = || -> Result<f64> {
+        let mut rows = CsvRows::open(path)?;
+        let mut times = Times::of(&rows)?;
+        let (mut last, mut smallest) = (None, f64::INFINITY);
+        while rows.next_row()? {
+            let t = times.next(&rows)?;
+            if let Some(l) = last {
+                smallest = smallest.min(t - l);
+            }
+            last = Some(t);
+        }
+        Ok(smallest)
+    };
+    let Ok(column) = column else { return fallback() };
+    let mut reader = std::io::BufReader::with_capacity(
+        1 << 20,
+        File::open(path).with_context(|| format!("cannot read {}", rows.file))?,
+    );
+    let mut line = Vec::with_capacity(256);
+    reader.read_until(b'\n', &mut line)?;
+    if line.contains(&b'"') {
+        return fallback();
+    }
+    let (mut last, mut smallest) = (None, f64::INFINITY);
+    loop {
+        line.clear();
+        if reader.read_until(b'\n', &mut line)? == 0 {
+            break;
+        }
+        if line.contains(&b'"') {
+            return fallback();
+        }
+        let Some(field) = line.split(|&c| c == b',').nth(column[0].index) else { return fallback() };
+        let field = field.trim_ascii();
+        let Some(t) = std::str::from_utf8(field).ok().and_then(|s| s.parse::<f64>().ok()) else {
+            // a blank line ends nothing in a CSV file; anything else is the CSV reader's to report
+            if line.trim_ascii().is_empty() {
+                continue;
+            }
+            return fallback();
+        };
+        match last {
+            Some(l) if t > l => smallest = smallest.min(t - l),
+            Some(_) => return fallback(),
+            None => {}
+        }
+        if !t.is_finite() {
+            return fallback();
+        }
+        last = Some(t);
+    }
+    Ok(smallest)
+}
+
+/// Appends the shortest text that reads back to `v` exactly, as Rust's `{:?}` writes it (the CSV
+/// files' number format since the first release): Ryū's digits, with `{:?}`'s notation.
+pub fn push_num(out: &mut Vec<u8>, v: f64) {
+    let a = v.abs();
+    // Ryū writes 1e-5 <= |v| < 1e-4 as 0.0000ddd where `{:?}` writes d.dde-5, and breaks the
+    // ties of short expansions differently: those (and the non-finite values) take the standard
+    // formatter, everything else Ryū's (3x faster); the test compares the two on every class
+    if v.is_finite() && !(1e-5..1e-4).contains(&a) && !has_short_expansion(v) {
+        out.extend_from_slice(ryu::Buffer::new().format_finite(v).as_bytes());
+    } else {
+        // writing into a Vec cannot fail
+        let _ = write!(out, "{v:?}");
+    }
+}
+
+/// One CSV row being formatted: fields separated by commas, then written whole.
+#[derive(Debug, Default)]
+pub struct CsvLine {
+    buf: Vec<u8>,
+    fields: usize,
+}
+
+impl CsvLine {
+    fn sep(&mut self) {
+        if self.fields > 0 {
+            self.buf.push(b',');
+        }
+        self.fields += 1;
+    }
+
+    /// A number field.
+    pub fn num(&mut self, v: f64) -> &mut Self {
+        self.sep();
+        push_num(&mut self.buf, v);
+        self
+    }
+
+    /// A text field, quoted where CSV needs it (a comma, a quote or a line break in it).
+    pub fn text(&mut self, s: &str) -> &mut Self {
+        self.sep();
+        if s.contains([',', '"', '\n', '\r']) {
+            self.buf.push(b'"');
+            self.buf.extend_from_slice(s.replace('"', "\"\"").as_bytes());
+            self.buf.push(b'"');
+        } else {
+            self.buf.extend_from_slice(s.as_bytes());
+        }
+        self
+    }
+
+    /// A field written by `f` (e.g. a `Display` value without a `String`).
+    pub fn with(&mut self, f: impl FnOnce(&mut Vec<u8>)) -> &mut Self {
+        self.sep();
+        f(&mut self.buf);
+        self
+    }
+
+    /// An empty field.
+    pub fn blank(&mut self) -> &mut Self {
+        self.sep();
+        self
+    }
+
+    /// Writes the row and its line end, and empties the buffer.
+    pub fn end(&mut self, w: &mut dyn Write) -> Result<()> {
+        self.buf.push(b'\n');
+        w.write_all(&self.buf)?;
+        self.buf.clear();
+        self.fields = 0;
+        Ok(())
+    }
+}
+
+/// The header row.
+pub fn write_header(w: &mut dyn Write, header: &[String]) -> Result<()> {
+    let mut line = CsvLine::default();
+    for h in header {
+        line.text(h);
+    }
+    line.end(w)
+}
+
+fn csv_error(e: &csv::Error) -> String {
+    match e.kind() {
+        csv::ErrorKind::UnequalLengths { pos, expected_len, len } => format!(
+            "line {}: {len} fields where the header has {expected_len}",
+            pos.as_ref().map_or(0, |p| p.line())
+        ),
+        csv::ErrorKind::Utf8 { pos, .. } => {
+            format!("line {}: not valid UTF-8", pos.as_ref().map_or(0, |p| p.line()))
+        }
+        _ => e.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_written_as_rusts_debug_writes_them() {
+        // the CSV format is `{:?}`'s: every bit pattern class, the notation thresholds and the
+        // specials (a seeded LCG over raw bits covers the exponents evenly)
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut check = |v: f64| {
+            let mut out = Vec::new();
+            push_num(&mut out, v);
+            assert_eq!(String::from_utf8(out).unwrap(), format!("{v:?}"), "{:#x}", v.to_bits());
+        };
+        for _ in 0..200_000 {
+            x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            check(f64::from_bits(x));
+        }
+        for v in [
+            0.0,
+            -0.0,
+            1.0,
+            0.1,
+            1e-4,
+            9.99e-5,
+            1e-5,
+            9.99e-6,
+            1.5e-5,
+            1e15,
+            1e16,
+            9.999e15,
+            5e-324,
+            f64::MAX,
+        ] {
+            check(v);
+            check(-v);
+        }
+        for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            check(v);
+        }
+        for e in -330..310 {
+            check(10f64.powi(e));
+            check(1.5 * 10f64.powi(e));
+        }
+        // dyadic values, where the ties are: 1 + k 2^-d, k 2^d, and realistic data (poses, times)
+        for k in 0..20_000u64 {
+            for d in [3, 10, 17, 20, 24, 30, 40, 45, 50, 52] {
+                check(1.0 + (2 * k + 1) as f64 / 2f64.powi(d));
+                check(0.5 + (2 * k + 1) as f64 / 2f64.powi(d + 1));
+                check((2 * k + 1) as f64 * 2f64.powi(d));
+            }
+            check(k as f64 * 0.0000105);
+            check((k as f64 * 0.618_033_988_749_895).sin() * 3.0);
+        }
+    }
+
+    #[test]
+    fn text_fields_are_quoted_as_csv_needs() {
+        let mut l = CsvLine::default();
+        l.text("ok").text("a,b").text("say \"x\"").num(0.5);
+        let mut out = Vec::new();
+        l.end(&mut out).unwrap();
+        assert_eq!(String::from_utf8(out).unwrap(), "ok,\"a,b\",\"say \"\"x\"\"\",0.5\n");
+    }
+}
