@@ -1496,3 +1496,152 @@ fn origin_refuses_words_among_its_numbers() {
     }
     assert!(!d.path().join("m.svg").exists());
 }
+
+/// Issue 14: `ik` and `fk` stream, and their outputs are byte for byte what the whole-file
+/// versions wrote. The golden fingerprints were taken with the last whole-file build (commit
+/// 9d54ab7's binary, through PARAKIN_GOLDEN_BIN) on the main job's files: a trajectory with
+/// velocities and accelerations, its joints, the same joints with gaps (for `gap:N`) and a
+/// one-row file; every method, feedforward with `--desired`.
+#[test]
+fn streaming_ik_and_fk_write_what_the_whole_file_versions_wrote() {
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/stream-fingerprints.txt");
+    let bin = std::env::var_os("PARAKIN_GOLDEN_BIN")
+        .map_or_else(|| env!("CARGO_BIN_EXE_parakin").into(), std::path::PathBuf::from);
+    let run = |args: &[&str], dir: &Path| Command::new(&bin).args(args).current_dir(dir).output().unwrap();
+    let d = tmp();
+    let p = d.path();
+    // the inputs come from the binary under test's `run` (the main job's test files)
+    ok(&parakin(&["run", "--output", "out"], p));
+    std::fs::copy(p.join("out/rt/trajectory.csv"), p.join("traj.csv")).unwrap();
+    ok(&run(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], p));
+    let (h, rows) = read_csv(&p.join("joints.csv"));
+    let gappy: Vec<String> = rows
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k % 97 != 5 && k % 211 != 7)
+        .map(|(_, r)| r.join(","))
+        .collect();
+    std::fs::write(p.join("gaps.csv"), h.join(",") + "\n" + &gappy.join("\n") + "\n").unwrap();
+    std::fs::write(p.join("one.csv"), h.join(",") + "\n" + &rows[0].join(",") + "\n").unwrap();
+    let mut files = vec!["joints.csv".to_string()];
+    for input in ["joints.csv", "gaps.csv", "one.csv"] {
+        for m in ["newton", "newton-x", "newton-fdi", "feedforward", "feedback"] {
+            if input == "one.csv" && matches!(m, "newton-fdi" | "feedforward" | "feedback") {
+                continue; // they need Ts, which one row does not give
+            }
+            let out = format!("{m}-{input}");
+            let mut args = vec!["fk", "--robot", "paper", "--method", m, "--input", input, "--output", &out];
+            if m == "feedforward" {
+                args.extend(["--desired", "traj.csv"]);
+                if input == "gaps.csv" {
+                    continue; // the desired file has no gaps: its times do not match
+                }
+            }
+            ok(&run(&args, p));
+            files.push(out);
+        }
+    }
+    let now: String = files
+        .iter()
+        .map(|f| {
+            let bytes = std::fs::read(p.join(f)).unwrap();
+            format!("{f} {} {:016x}\n", bytes.len(), fingerprint(&bytes))
+        })
+        .collect();
+    if std::env::var_os("PARAKIN_BLESS").is_some() {
+        std::fs::write(&golden, &now).unwrap();
+        return;
+    }
+    assert_eq!(
+        now,
+        std::fs::read_to_string(&golden).unwrap(),
+        "the streamed outputs differ from the whole-file ones"
+    );
+}
+
+/// The peak memory of one run \[KiB\]: the child's VmHWM, read from /proc while it runs (the
+/// rusage of a finished child would also count the test process's memory, which a spawned child
+/// inherits until it execs).
+#[cfg(target_os = "linux")]
+fn peak_kib(args: &[&str], dir: &Path) -> u64 {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_parakin"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let status = format!("/proc/{}/status", child.id());
+    let mut peak = 0;
+    loop {
+        let hwm = std::fs::read_to_string(&status).ok().and_then(|s| {
+            s.lines().find_map(|l| {
+                l.strip_prefix("VmHWM:").and_then(|v| v.trim().trim_end_matches(" kB").parse::<u64>().ok())
+            })
+        });
+        peak = peak.max(hwm.unwrap_or(0));
+        if let Some(done) = child.try_wait().unwrap() {
+            assert!(done.success(), "{args:?} failed");
+            return peak;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
+/// The data rows of a CSV file, counted without holding it.
+fn count_rows(path: &Path) -> usize {
+    use std::io::BufRead;
+    std::io::BufReader::new(std::fs::File::open(path).unwrap()).lines().count() - 1
+}
+
+/// Issue 14: `plan`, `ik` and `fk` (every method) run in memory flat in the length: ten times
+/// the rows, the same peak within a few MiB, and under 64 MiB. The whole-file versions grew
+/// about 1.4 KiB a row (1.3 GB for 0.77 million rows), which this bound fails at 10^5 rows.
+#[cfg(target_os = "linux")]
+#[test]
+fn long_files_run_in_flat_memory() {
+    let d = tmp();
+    let p = d.path();
+    let mut peaks = Vec::new();
+    for (name, ts) in [("short", "0.000105"), ("long", "0.0000105")] {
+        let traj = format!("{name}-traj.csv");
+        let joints = format!("{name}-joints.csv");
+        let mut peak = vec![peak_kib(&["plan", "--path", "demo", "--ts", ts, "--output", &traj], p)];
+        peak.push(peak_kib(&["ik", "--robot", "paper", "--input", &traj, "--output", &joints], p));
+        for m in ["newton", "newton-fdi", "feedback"] {
+            let out = format!("{name}-{m}.csv");
+            peak.push(peak_kib(
+                &["fk", "--robot", "paper", "--method", m, "--input", &joints, "--output", &out],
+                p,
+            ));
+        }
+        peak.push(peak_kib(
+            &[
+                "fk",
+                "--robot",
+                "paper",
+                "--method",
+                "feedforward",
+                "--input",
+                &joints,
+                "--desired",
+                &traj,
+                "--output",
+                "ff.csv",
+            ],
+            p,
+        ));
+        let rows = count_rows(&p.join(&joints));
+        peaks.push((rows, peak));
+    }
+    eprintln!("rows and peak KiB (plan, ik, fk newton, newton-fdi, feedback, feedforward): {peaks:?}");
+    let (short, long) = (&peaks[0], &peaks[1]);
+    assert!(long.0 >= 9 * short.0 && long.0 > 700_000, "{} and {} rows", short.0, long.0);
+    for (a, b) in short.1.iter().zip(&long.1) {
+        assert!(*b < 64 * 1024, "peak {b} KiB over {} rows: {peaks:?}", long.0);
+        assert!(
+            b.saturating_sub(*a) < 4 * 1024,
+            "the peak grew from {a} to {b} KiB with the length: {peaks:?}"
+        );
+    }
+}
