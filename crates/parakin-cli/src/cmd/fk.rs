@@ -245,8 +245,71 @@ pub fn run(args: &FkArgs) -> Result<()> {
     }
 }
 
+/// Rows read ahead, parsed, in one message from the reading thread.
+#[derive(Default)]
+struct Batch {
+    /// Per row: its line in the joints file, t, and (for `--desired`) the desired pose.
+    rows: Vec<(u64, f64, Option<Pose>)>,
+    /// Per row: q1..qn, then dq1..dqn and ddq1..ddqn where the file has them.
+    values: Vec<f64>,
+}
+
+/// Rows per [`Batch`], and batches in flight: a few hundred KiB whatever the file's length.
+const BATCH_ROWS: usize = 1024;
+const BATCHES: usize = 4;
+
+/// The reading thread: parses the joints (and the desired poses) in step and sends them in
+/// batches, then `Ok(None)` at the end, or the first error. Emptied batches come back for reuse.
+fn read_ahead(
+    mut joints: Joints,
+    mut desired: Option<Desired>,
+    tol: f64,
+    width: usize,
+    send: &std::sync::mpsc::SyncSender<Result<Option<Batch>>>,
+    reuse: &std::sync::mpsc::Receiver<Batch>,
+) {
+    let mut fill = |batch: &mut Batch| -> Result<bool> {
+        let (mut q, mut dq, mut ddq) =
+            (vec![0.0; joints.q.len()], vec![0.0; joints.q.len()], vec![0.0; joints.q.len()]);
+        while batch.rows.len() < BATCH_ROWS {
+            if !joints.rows.next_row()? {
+                return Ok(false);
+            }
+            let t = joints.times.next(&joints.rows)?;
+            let line = joints.rows.line();
+            joints.read(&mut q, &mut dq, &mut ddq)?;
+            let x = match desired.as_mut() {
+                Some(d) => Some(d.next(&mut joints, t, tol)?),
+                None => None,
+            };
+            batch.rows.push((line, t, x));
+            batch.values.extend_from_slice(&q);
+            let rates = [(&dq, joints.dq.is_some()), (&ddq, joints.ddq.is_some())];
+            rates.iter().filter(|r| r.1).for_each(|r| batch.values.extend_from_slice(r.0));
+        }
+        debug_assert_eq!(batch.values.len(), batch.rows.len() * width);
+        Ok(true)
+    };
+    loop {
+        let mut batch = reuse.try_recv().unwrap_or_default();
+        batch.rows.clear();
+        batch.values.clear();
+        let more = fill(&mut batch);
+        let last = !matches!(more, Ok(true));
+        let message = more.map(|_| Some(batch));
+        // a closed channel: the estimating side stopped (an error of its own)
+        if send.send(message).is_err() || last {
+            if last {
+                let _ = send.send(Ok(None));
+            }
+            return;
+        }
+    }
+}
+
 /// One pass over the input with what is known of the period: the samples, the flagged ones and
-/// the method's name, or a [`Restart`].
+/// the method's name, or a [`Restart`]. A reading thread parses the rows ahead (the CSV and the
+/// numbers: about 40% of the work) while this one estimates, conditions and writes them.
 fn run_once(
     args: &FkArgs,
     robot: &std::sync::Arc<parakin::Robot>,
@@ -257,6 +320,7 @@ fn run_once(
     let mut joints = Joints::open(&args.input, robot)?;
     let mut desired = args.desired.as_ref().map(|p| Desired::open(p)).transpose()?;
     let (has_dq, has_ddq) = (joints.dq.is_some(), joints.ddq.is_some());
+    let width = n * (1 + usize::from(has_dq) + usize::from(has_ddq));
     let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     joints.rows.next_row()?;
     let t0 = joints.times.next(&joints.rows)?;
@@ -297,69 +361,82 @@ fn run_once(
     header.push("condition".into());
     write_header(w, &header)?;
 
-    let mut line = CsvLine::default();
-    let (mut flagged, mut k, mut t_prev, mut t, mut x_desired) = (0u64, 0u64, t0, t0, d0);
-    loop {
-        // the samples missing before this one (0 without a period)
-        let mut missed = 0;
-        if k > 0
-            && let Some(ts) = ts
-        {
-            let step = t - t_prev;
-            let m = (step / ts).round();
-            if m < 1.0 || (step - m * ts).abs() > TIME_TOL * ts * m {
-                match period {
-                    _ if args.method.needs_sampling_period() => bail!(
-                        "{} line {}: the step {step} s is not a whole number of sampling periods of {ts} s; give --ts",
-                        joints.rows.file,
-                        joints.rows.line()
-                    ),
-                    _ => return Err(Restart(Period::Irregular).into()),
-                }
-            }
-            missed = m as u32 - 1;
-        }
-        let sample = Sample {
-            q: &q,
-            dq: has_dq.then_some(dq.as_slice()),
-            ddq: has_ddq.then_some(ddq.as_slice()),
-            desired: x_desired,
-            missed,
-        };
-        // An estimator's first row is its start pose; Newton's family solves it (README, `fk`).
-        let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
-        flagged += u64::from(status.flagged());
-        let x = estimator.pose();
-        line.num(t).num(x.x).num(x.y).num(x.z);
-        for (on, rate) in [(write_v, estimator.velocity()), (write_a, estimator.acceleration())] {
-            if on {
-                match rate.filter(|_| status.is_ok()) {
-                    Some(r) => r.iter().for_each(|c| _ = line.num(*c)),
-                    None => _ = line.blank().blank().blank(),
-                }
-            }
-        }
-        // The conditioning at the estimate: how well the drives determine the pose there.
-        let condition = parakin::kinematics::condition_number(robot, &x).unwrap_or(f64::INFINITY);
-        let mut labelled = false;
-        line.with(|out| labelled = status_label(out, status, condition, args.max_condition, missed));
-        flagged += u64::from(!status.flagged() && labelled);
-        if condition.is_finite() {
-            line.num(condition);
-        } else {
-            line.text("inf");
-        }
-        line.end(w)?;
-        k += 1;
-        t_prev = t;
-        if !joints.rows.next_row()? {
-            break;
-        }
-        t = joints.times.next(&joints.rows)?;
-        joints.read(&mut q, &mut dq, &mut ddq)?;
-        if let Some(d) = desired.as_mut() {
-            x_desired = Some(d.next(&mut joints, t, tol)?);
+    let mut first = Batch::default();
+    first.rows.push((joints.rows.line(), t0, d0));
+    first.values.extend_from_slice(&q);
+    for (v, on) in [(&dq, has_dq), (&ddq, has_ddq)] {
+        if on {
+            first.values.extend_from_slice(v);
         }
     }
-    Ok((k, flagged, estimator.name()))
+    let file = joints.rows.file.clone();
+    let (send, batches) = std::sync::mpsc::sync_channel(BATCHES);
+    let (give_back, reuse) = std::sync::mpsc::channel();
+    std::thread::scope(|scope| {
+        scope.spawn(move || read_ahead(joints, desired, tol, width, &send, &reuse));
+        // dropped when this side stops, early or not: a reader blocked on a full channel then
+        // sees it closed and ends, so the scope can join it
+        let batches = batches;
+        let mut line = CsvLine::default();
+        let (mut flagged, mut k, mut t_prev) = (0u64, 0u64, t0);
+        let mut next = Some(first);
+        while let Some(batch) = next.take() {
+            for (r, &(file_line, t, x_desired)) in batch.rows.iter().enumerate() {
+                let v = &batch.values[r * width..(r + 1) * width];
+                // the samples missing before this one (0 without a period)
+                let mut missed = 0;
+                if k > 0
+                    && let Some(ts) = ts
+                {
+                    let step = t - t_prev;
+                    let m = (step / ts).round();
+                    if m < 1.0 || (step - m * ts).abs() > TIME_TOL * ts * m {
+                        if args.method.needs_sampling_period() {
+                            bail!(
+                                "{file} line {file_line}: the step {step} s is not a whole number of sampling periods of {ts} s; give --ts"
+                            );
+                        }
+                        return Err(Restart(Period::Irregular).into());
+                    }
+                    missed = m as u32 - 1;
+                }
+                let sample = Sample {
+                    q: &v[..n],
+                    dq: has_dq.then(|| &v[n..2 * n]),
+                    ddq: has_ddq.then(|| &v[2 * n..3 * n]),
+                    desired: x_desired,
+                    missed,
+                };
+                // An estimator's first row is its start pose; Newton's family solves it (README, `fk`).
+                let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
+                flagged += u64::from(status.flagged());
+                let x = estimator.pose();
+                line.num(t).num(x.x).num(x.y).num(x.z);
+                for (on, rate) in [(write_v, estimator.velocity()), (write_a, estimator.acceleration())] {
+                    if on {
+                        match rate.filter(|_| status.is_ok()) {
+                            Some(r) => r.iter().for_each(|c| _ = line.num(*c)),
+                            None => _ = line.blank().blank().blank(),
+                        }
+                    }
+                }
+                // The conditioning at the estimate: how well the drives determine the pose there.
+                let condition = parakin::kinematics::condition_number(robot, &x).unwrap_or(f64::INFINITY);
+                let mut labelled = false;
+                line.with(|out| labelled = status_label(out, status, condition, args.max_condition, missed));
+                flagged += u64::from(!status.flagged() && labelled);
+                if condition.is_finite() {
+                    line.num(condition);
+                } else {
+                    line.text("inf");
+                }
+                line.end(w)?;
+                k += 1;
+                t_prev = t;
+            }
+            let _ = give_back.send(batch);
+            next = batches.recv().expect("the reading thread ends with a message")?;
+        }
+        Ok((k, flagged, estimator.name()))
+    })
 }

@@ -361,7 +361,7 @@ mod tests {
         // the CSV format is `{:?}`'s: every bit pattern class, the notation thresholds and the
         // specials (a seeded LCG over raw bits covers the exponents evenly)
         let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
-        let mut check = |v: f64| {
+        let check = |v: f64| {
             let mut out = Vec::new();
             push_num(&mut out, v);
             assert_eq!(String::from_utf8(out).unwrap(), format!("{v:?}"), "{:#x}", v.to_bits());
