@@ -372,15 +372,33 @@ fn run_once(
     let file = joints.rows.file.clone();
     let (send, batches) = std::sync::mpsc::sync_channel(BATCHES);
     let (give_back, reuse) = std::sync::mpsc::channel();
+    let (to_format, estimates) = std::sync::mpsc::sync_channel::<Vec<Estimate>>(BATCHES);
+    let (formatted_send, formatted) = std::sync::mpsc::channel::<(Vec<u8>, u64, Vec<Estimate>)>();
+    let max_condition = args.max_condition;
     std::thread::scope(|scope| {
         scope.spawn(move || read_ahead(joints, desired, tol, width, &send, &reuse));
-        // dropped when this side stops, early or not: a reader blocked on a full channel then
+        scope.spawn(move || {
+            format_rows(robot, max_condition, (write_v, write_a), &estimates, &formatted_send)
+        });
+        // dropped when this side stops, early or not: a thread blocked on a full channel then
         // sees it closed and ends, so the scope can join it
-        let batches = batches;
-        let mut line = CsvLine::default();
+        let (batches, to_format) = (batches, to_format);
         let (mut flagged, mut k, mut t_prev) = (0u64, 0u64, t0);
+        let mut spare: Vec<Vec<Estimate>> = Vec::new();
+        let mut write_ready =
+            |block: bool, flagged: &mut u64, spare: &mut Vec<Vec<Estimate>>| -> Result<bool> {
+                let got = if block { formatted.recv().ok() } else { formatted.try_recv().ok() };
+                let Some((bytes, labelled, emptied)) = got else { return Ok(false) };
+                w.write_all(&bytes)?;
+                *flagged += labelled;
+                spare.push(emptied);
+                Ok(true)
+            };
+        let mut sent = 0usize;
         let mut next = Some(first);
         while let Some(batch) = next.take() {
+            let mut out = spare.pop().unwrap_or_default();
+            out.clear();
             for (r, &(file_line, t, x_desired)) in batch.rows.iter().enumerate() {
                 let v = &batch.values[r * width..(r + 1) * width];
                 // the samples missing before this one (0 without a period)
@@ -410,33 +428,89 @@ fn run_once(
                 // An estimator's first row is its start pose; Newton's family solves it (README, `fk`).
                 let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
                 flagged += u64::from(status.flagged());
-                let x = estimator.pose();
-                line.num(t).num(x.x).num(x.y).num(x.z);
-                for (on, rate) in [(write_v, estimator.velocity()), (write_a, estimator.acceleration())] {
-                    if on {
-                        match rate.filter(|_| status.is_ok()) {
-                            Some(r) => r.iter().for_each(|c| _ = line.num(*c)),
-                            None => _ = line.blank().blank().blank(),
-                        }
-                    }
-                }
-                // The conditioning at the estimate: how well the drives determine the pose there.
-                let condition = parakin::kinematics::condition_number(robot, &x).unwrap_or(f64::INFINITY);
-                let mut labelled = false;
-                line.with(|out| labelled = status_label(out, status, condition, args.max_condition, missed));
-                flagged += u64::from(!status.flagged() && labelled);
-                if condition.is_finite() {
-                    line.num(condition);
-                } else {
-                    line.text("inf");
-                }
-                line.end(w)?;
+                let ok = status.is_ok();
+                out.push(Estimate {
+                    t,
+                    x: estimator.pose(),
+                    v: estimator.velocity().filter(|_| ok),
+                    a: estimator.acceleration().filter(|_| ok),
+                    status,
+                    missed,
+                });
                 k += 1;
                 t_prev = t;
             }
             let _ = give_back.send(batch);
+            if to_format.send(out).is_err() {
+                break; // the formatting thread stopped: its error comes with the results
+            }
+            sent += 1;
+            // write what is formatted, keeping a few batches in flight
+            while write_ready(sent > BATCHES, &mut flagged, &mut spare)? {
+                sent -= 1;
+                if sent <= BATCHES {
+                    break;
+                }
+            }
             next = batches.recv().expect("the reading thread ends with a message")?;
+        }
+        drop(to_format);
+        while sent > 0 && write_ready(true, &mut flagged, &mut spare)? {
+            sent -= 1;
         }
         Ok((k, flagged, estimator.name()))
     })
+}
+
+/// One estimate, for the formatting thread.
+#[derive(Debug, Clone, Copy)]
+struct Estimate {
+    t: f64,
+    x: Pose,
+    v: Option<Pose>,
+    a: Option<Pose>,
+    status: parakin::direct::Status,
+    missed: u32,
+}
+
+/// The formatting thread: the conditioning at each estimate (how well the drives determine the
+/// pose there) and the row's text, a batch at a time, back in order with the good samples that
+/// its status column flags.
+fn format_rows(
+    robot: &parakin::Robot,
+    max_condition: f64,
+    (write_v, write_a): (bool, bool),
+    estimates: &std::sync::mpsc::Receiver<Vec<Estimate>>,
+    formatted: &std::sync::mpsc::Sender<(Vec<u8>, u64, Vec<Estimate>)>,
+) {
+    let mut line = CsvLine::default();
+    while let Ok(batch) = estimates.recv() {
+        let mut bytes = Vec::with_capacity(batch.len() * 128);
+        let mut labelled_count = 0;
+        for e in &batch {
+            line.num(e.t).num(e.x.x).num(e.x.y).num(e.x.z);
+            for (on, rate) in [(write_v, e.v), (write_a, e.a)] {
+                if on {
+                    match rate {
+                        Some(r) => r.iter().for_each(|c| _ = line.num(*c)),
+                        None => _ = line.blank().blank().blank(),
+                    }
+                }
+            }
+            let condition = parakin::kinematics::condition_number(robot, &e.x).unwrap_or(f64::INFINITY);
+            let mut labelled = false;
+            line.with(|out| labelled = status_label(out, e.status, condition, max_condition, e.missed));
+            labelled_count += u64::from(!e.status.flagged() && labelled);
+            if condition.is_finite() {
+                line.num(condition);
+            } else {
+                line.text("inf");
+            }
+            // writing into a Vec cannot fail
+            let _ = line.end(&mut bytes);
+        }
+        if formatted.send((bytes, labelled_count, batch)).is_err() {
+            return;
+        }
+    }
 }

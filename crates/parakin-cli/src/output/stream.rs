@@ -24,11 +24,9 @@ pub struct CsvRows {
 }
 
 fn open(path: &Path, file: &str) -> Result<csv::Reader<File>> {
-    csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .flexible(false)
-        .from_path(path)
-        .with_context(|| format!("cannot read {file}"))
+    // no `Trim::All`: the csv crate trims by building a new record per row (an allocation and a
+    // copy); the header names and the numbers are trimmed here instead
+    csv::ReaderBuilder::new().flexible(false).from_path(path).with_context(|| format!("cannot read {file}"))
 }
 
 impl CsvRows {
@@ -38,7 +36,7 @@ impl CsvRows {
         let mut reader = open(path, &file)?;
         let headers = reader.headers().map_err(|e| anyhow!("{file}: {}", csv_error(&e)))?.clone();
         let mut columns = HashMap::new();
-        for (i, h) in headers.iter().enumerate() {
+        for (i, h) in headers.iter().map(str::trim).enumerate() {
             if columns.insert(h.to_string(), i).is_some() {
                 bail!("{file} line 1: column '{h}' appears twice");
             }
@@ -114,7 +112,7 @@ impl CsvRows {
     /// The number in column `c` of the current row; NaN and infinities are returned as read, so
     /// the caller decides (finite-only columns use [`CsvRows::finite`]).
     pub fn number(&self, c: &Column) -> Result<f64> {
-        let bytes = self.record.get(c.index).unwrap_or_default();
+        let bytes = self.record.get(c.index).unwrap_or_default().trim_ascii();
         std::str::from_utf8(bytes).ok().and_then(|s| s.parse::<f64>().ok()).ok_or_else(|| {
             anyhow!(
                 "{} line {}, column '{}': '{}' is not a number",
