@@ -28,13 +28,6 @@ pub fn dispatch(cli: Cli) -> Result<()> {
     }
 }
 
-/// Formats a number for CSV output: the shortest text that reads back to the same `f64`
-/// (exponent notation for very small and very large magnitudes).
-#[must_use]
-pub fn num(v: f64) -> String {
-    format!("{v:?}")
-}
-
 /// Refuses an `output` that is one of the `inputs`: writing it would replace the input (the
 /// output is renamed over it at the end, after a whole run of reading it).
 pub fn refuse_overwrite(output: &std::path::Path, inputs: &[&std::path::Path]) -> Result<()> {

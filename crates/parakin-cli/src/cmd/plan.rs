@@ -15,8 +15,8 @@ use parakin::trajectory::{
 };
 use parakin::{Pose, Robot};
 
-use super::num;
 use crate::cli::PlanArgs;
+use crate::output::stream::CsvLine;
 use crate::output::write_atomic;
 
 /// Whether a path argument names a G-code program (by its extension).
@@ -245,6 +245,7 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
     let written = write_atomic(&args.output, |w| {
         let mut stream = PlanStream::new(segments, opts).map_err(err)?;
         writeln!(w, "{}", HEADER.join(","))?;
+        let mut line = CsvLine::default();
         for s in stream.by_ref() {
             let s = s.map_err(err)?;
             if let (Some(c), Some(r)) = (checker.as_mut(), robot) {
@@ -255,11 +256,12 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
             if let Some(p) = progress.as_ref().filter(|_| count.is_multiple_of(4096)) {
                 p.set_position(count);
             }
-            write!(w, "{}", num(s.t))?;
+            line.num(s.t);
             for v in s.pose.iter().chain(s.velocity.iter()).chain(s.acceleration.iter()) {
-                write!(w, ",{}", num(*v))?;
+                line.num(*v);
             }
-            writeln!(w, ",{},{},{}", s.segment, s.line, s.motion)?;
+            line.display(s.segment).display(s.line).display(s.motion);
+            line.end(w)?;
         }
         summary = stream.summary().clone();
         Ok(())

@@ -14,24 +14,27 @@ use parakin::simulation::{
 use parakin::trajectory::{Limits, Plan, TrajectorySample};
 use parakin::{Pose, Robot};
 
-use super::{num, numbered};
+use super::numbered;
 use crate::cli::SimulateArgs;
 use crate::output::plots::{Panel, Series, chart_size, svg_string};
 use crate::output::report::{Animation, write_report};
+use crate::output::stream::write_rows;
 use crate::output::stream::{CsvRows, Times};
-use crate::output::{write_atomic, write_csv, write_dir_atomic};
+use crate::output::{write_atomic, write_dir_atomic};
 
-/// Collects every control period (numbers; CSV, plots and the report are made from them).
+/// Collects every control period (numbers; CSV, plots and the report are made from them). The
+/// per-drive values are flat, n per period: about 300 bytes a period for the paper's robot and
+/// three estimators (the CSV files are then written from these, row by row).
 struct Collect {
     n: usize,
     names: Vec<String>,
     t: Vec<f64>,
     desired: Vec<TrajectorySample>,
     truth: Vec<State>,
-    q: Vec<Vec<f64>>,
-    dq: Vec<Vec<f64>>,
+    q: Vec<f64>,
+    dq: Vec<f64>,
     est: Vec<Vec<(Pose, Status)>>,
-    torques: Vec<Vec<f64>>,
+    torques: Vec<f64>,
     progress: Option<ProgressBar>,
 }
 
@@ -42,23 +45,29 @@ impl Sink for Collect {
             self.desired.push(*d);
         }
         self.truth.push(*r.plant);
-        self.q.push(r.q.to_vec());
-        self.dq.push(r.dq.to_vec());
+        self.q.extend_from_slice(r.q);
+        self.dq.extend_from_slice(r.dq);
         for (j, e) in r.estimates.iter().enumerate() {
             self.est[j].push(*e);
         }
-        self.torques.push(r.torques.to_vec());
+        self.torques.extend_from_slice(r.torques);
         if let Some(p) = &self.progress {
             p.set_position(r.k);
         }
     }
 }
 
-fn rows<T>(t: &[f64], data: &[T], f: impl Fn(&T) -> Vec<f64>) -> Vec<Vec<String>> {
-    t.iter()
-        .zip(data)
-        .map(|(t, d)| std::iter::once(num(*t)).chain(f(d).into_iter().map(num)).collect())
-        .collect()
+/// Writes `t` and, per row, the numbers `row(k)` gives, as a CSV file (atomically, row by row).
+fn write_series<'a, I: IntoIterator<Item = &'a f64>>(
+    path: &Path,
+    header: &[String],
+    t: &[f64],
+    row: impl Fn(usize) -> I,
+) -> Result<()> {
+    write_rows(path, header, t.len(), |k, line| {
+        line.num(t[k]);
+        row(k).into_iter().for_each(|v| _ = line.num(*v));
+    })
 }
 
 fn resolve(base: &Path, name: &str) -> String {
@@ -171,35 +180,42 @@ fn write_outputs(
 ) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let n = c.n;
     if !c.desired.is_empty() {
-        let r = rows(&c.t, &c.desired, |d| {
-            d.pose.iter().chain(d.velocity.iter()).chain(d.acceleration.iter()).copied().collect()
-        });
-        write_csv(
+        write_series(
             &out.join("trajectory.csv"),
             &s(&["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"]),
-            &r,
+            &c.t,
+            |k| {
+                let d = &c.desired[k];
+                d.pose.iter().chain(d.velocity.iter()).chain(d.acceleration.iter())
+            },
         )?;
     }
-    let r = rows(&c.t, &c.truth, |x| x.pose.iter().chain(x.velocity.iter()).copied().collect());
-    write_csv(&out.join("true.csv"), &s(&["t", "x", "y", "psi", "vx", "vy", "omega"]), &r)?;
+    write_series(&out.join("true.csv"), &s(&["t", "x", "y", "psi", "vx", "vy", "omega"]), &c.t, |k| {
+        c.truth[k].pose.iter().chain(c.truth[k].velocity.iter())
+    })?;
     let mut h = vec!["t".to_string()];
-    h.extend(numbered("q", c.n));
-    h.extend(numbered("dq", c.n));
-    let joints: Vec<Vec<f64>> =
-        c.q.iter().zip(&c.dq).map(|(q, d)| q.iter().chain(d).copied().collect()).collect();
-    write_csv(&out.join("joints.csv"), &h, &rows(&c.t, &joints, Clone::clone))?;
+    h.extend(numbered("q", n));
+    h.extend(numbered("dq", n));
+    write_series(&out.join("joints.csv"), &h, &c.t, |k| {
+        c.q[k * n..(k + 1) * n].iter().chain(&c.dq[k * n..(k + 1) * n])
+    })?;
     for (name, est) in c.names.iter().zip(&c.est) {
-        let r: Vec<Vec<String>> =
-            c.t.iter()
-                .zip(est)
-                .map(|(t, (p, st))| vec![num(*t), num(p.x), num(p.y), num(p.z), st.to_string()])
-                .collect();
-        write_csv(&out.join(format!("poses-{name}.csv")), &s(&["t", "x", "y", "psi", "status"]), &r)?;
+        write_rows(
+            &out.join(format!("poses-{name}.csv")),
+            &s(&["t", "x", "y", "psi", "status"]),
+            c.t.len(),
+            |k, line| {
+                let (p, status) = &est[k];
+                line.num(c.t[k]).num(p.x).num(p.y).num(p.z);
+                line.display(status);
+            },
+        )?;
     }
     let mut h = vec!["t".to_string()];
-    h.extend(numbered("u", c.n));
-    write_csv(&out.join("torques.csv"), &h, &rows(&c.t, &c.torques, Clone::clone))?;
+    h.extend(numbered("u", n));
+    write_series(&out.join("torques.csv"), &h, &c.t, |k| &c.torques[k * n..(k + 1) * n])?;
     let json = serde_json::to_string_pretty(summary)?;
     write_atomic(&out.join("summary.json"), |w| Ok(w.write_all(json.as_bytes())?))?;
     let charts = charts(c, plant, faults);
@@ -406,12 +422,12 @@ fn charts(c: &Collect, plant: &Robot, faults: &[parakin::simulation::Fault]) -> 
         series: Vec::new(),
     };
     for i in 0..c.n {
-        angles.series.push(series_t(&format!("q{}", i + 1), &|k| c.q[k][i]));
-        torques.series.push(series_t(&format!("u{}", i + 1), &|k| c.torques[k][i]));
+        angles.series.push(series_t(&format!("q{}", i + 1), &|k| c.q[k * c.n + i]));
+        torques.series.push(series_t(&format!("u{}", i + 1), &|k| c.torques[k * c.n + i]));
     }
     let lim = plant.legs().iter().map(|l| l.dynamics.torque_limit).fold(0.0, f64::max);
     let (t0, t1) = (c.t.first().copied().unwrap_or(0.0), c.t.last().copied().unwrap_or(0.0));
-    let peak = c.torques.iter().flatten().fold(0.0f64, |m, u| m.max(u.abs()));
+    let peak = c.torques.iter().fold(0.0f64, |m, u| m.max(u.abs()));
     let limits = torque_limit_series(lim, peak, t0, t1);
     if limits.is_empty() {
         torques.title = format!("drive torques (the limits, +-{lim} N m, are far off this scale)");

@@ -305,6 +305,15 @@ impl CsvLine {
         self
     }
 
+    /// A field in its `Display` text, for values whose text has no comma, quote or line break
+    /// (numbers, status words): no `String` is made.
+    pub fn display(&mut self, v: impl std::fmt::Display) -> &mut Self {
+        self.sep();
+        // writing into a Vec cannot fail
+        let _ = write!(self.buf, "{v}");
+        self
+    }
+
     /// A field written by `f` (e.g. a `Display` value without a `String`).
     pub fn with(&mut self, f: impl FnOnce(&mut Vec<u8>)) -> &mut Self {
         self.sep();
@@ -326,6 +335,24 @@ impl CsvLine {
         self.fields = 0;
         Ok(())
     }
+}
+
+/// Writes a CSV file atomically, row by row: `row(k, line)` fills row k of `rows`.
+pub fn write_rows(
+    path: &Path,
+    header: &[String],
+    rows: usize,
+    mut row: impl FnMut(usize, &mut CsvLine),
+) -> Result<()> {
+    super::write_atomic(path, |w| {
+        write_header(w, header)?;
+        let mut line = CsvLine::default();
+        for k in 0..rows {
+            row(k, &mut line);
+            line.end(w)?;
+        }
+        Ok(())
+    })
 }
 
 /// The header row.

@@ -29,19 +29,6 @@ pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> Result<()>
     result
 }
 
-/// Writes a CSV file atomically: a header and rows of already formatted fields.
-pub fn write_csv(path: &Path, header: &[String], rows: &[Vec<String>]) -> Result<()> {
-    write_atomic(path, |w| {
-        let mut csv = csv::Writer::from_writer(w);
-        csv.write_record(header)?;
-        for row in rows {
-            csv.write_record(row)?;
-        }
-        csv.flush()?;
-        Ok(())
-    })
-}
-
 /// Writes a whole output folder atomically: `fill` writes into a fresh temporary folder beside
 /// `out`, which then replaces `out`, so a failing run leaves no half-written folder and an existing
 /// output survives it. An existing `out` is replaced only when it is empty or an earlier parakin
