@@ -1,7 +1,6 @@
 //! Workspace and singularity maps over the plane.
 
-use super::ik::inverse_kinematics;
-use super::singularity::conditioning;
+use super::singularity::condition_number;
 use crate::math::{Pose, Real};
 use crate::model::Robot;
 #[allow(unused_imports)]
@@ -76,13 +75,13 @@ pub fn workspace_row(
     let mut condition = vec![None; xs.len()];
     let mut range = vec![0.0; xs.len()];
     for (i, &x) in xs.iter().enumerate() {
-        condition[i] = conditioning(robot, &Pose::new(x, y, psi)).ok().map(|c| c.condition_number);
+        condition[i] = condition_number(robot, &Pose::new(x, y, psi)).ok();
         let mut count = 0usize;
         for k in 0..psi_samples {
             let p = Pose::new(x, y, -core::f64::consts::PI + k as Real * step);
-            if inverse_kinematics(robot, &p).is_ok()
-                && conditioning(robot, &p).is_ok_and(|c| c.condition_number <= max_condition)
-            {
+            // the condition number fails exactly where the inverse kinematics does (the same leg
+            // solutions), so one call answers both, allocating nothing
+            if condition_number(robot, &p).is_ok_and(|c| c <= max_condition) {
                 count += 1;
             }
         }
