@@ -69,7 +69,7 @@ pub struct IkArgs {
     /// Poses CSV: t,x,y,psi [,vx,vy,omega [,ax,ay,alpha]] (a trajectory CSV works).
     #[arg(long)]
     pub input: PathBuf,
-    /// Joints CSV to write: t,q1..qn [,dq1..dqn [,ddq1..ddqn]].
+    /// Joints CSV to write: t,q1..qn [,dq1..dqn [,ddq1..ddqn]]; `*.npy`: the same columns as a NumPy record array.
     #[arg(long)]
     pub output: PathBuf,
 }
@@ -136,7 +136,7 @@ pub struct FkArgs {
     /// Joints CSV: t,q1..qn [,dq1..dqn [,ddq1..ddqn]].
     #[arg(long)]
     pub input: PathBuf,
-    /// Poses CSV to write: t,x,y,psi [,vx,vy,omega [,ax,ay,alpha]],status.
+    /// Poses CSV to write: t,x,y,psi [,vx,vy,omega [,ax,ay,alpha]],status,condition; `*.npy`: the same columns as a NumPy record array.
     #[arg(long)]
     pub output: PathBuf,
     /// Direct-kinematics method.
@@ -189,7 +189,7 @@ pub struct PlanArgs {
     /// Sampling period Ts [s].
     #[arg(long)]
     pub ts: f64,
-    /// Trajectory CSV to write: t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment,line,motion.
+    /// Trajectory CSV to write: t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment,line,motion; `*.npy`: the same columns as a NumPy record array.
     #[arg(long)]
     pub output: PathBuf,
     /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home, or 0.5,0.5).

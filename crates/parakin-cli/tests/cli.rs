@@ -1645,3 +1645,92 @@ fn long_files_run_in_flat_memory() {
         );
     }
 }
+
+/// Reads an `.npy` record array (NumPy's format 1.0) as its column names and per row the fields
+/// as text (floats in their shortest round-trip form, as the CSV writes them).
+fn read_npy(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00", "magic and version");
+    let len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    assert_eq!((10 + len) % 64, 0, "the data starts 64-byte aligned");
+    let header = std::str::from_utf8(&bytes[10..10 + len]).unwrap();
+    assert!(header.ends_with('\n') && header.contains("'fortran_order': False"), "{header}");
+    let descr = &header[header.find("'descr': [").unwrap() + 10..header.find("], 'fortran_order'").unwrap()];
+    let columns: Vec<(String, String)> = descr
+        .split("), (")
+        .map(|c| {
+            let parts: Vec<&str> = c.trim_matches(|ch| ch == '(' || ch == ')').split(", ").collect();
+            (parts[0].trim_matches('\'').to_string(), parts[1].trim_matches('\'').to_string())
+        })
+        .collect();
+    let shape = &header[header.find("'shape': (").unwrap() + 10..];
+    let rows: usize = shape[..shape.find(',').unwrap()].trim().parse().unwrap();
+    let width = |t: &str| t.strip_prefix("|S").map_or(8, |n| n.parse::<usize>().unwrap());
+    let record: usize = columns.iter().map(|c| width(&c.1)).sum();
+    let data = &bytes[10 + len..];
+    assert_eq!(data.len(), rows * record, "{rows} records of {record} bytes");
+    let table = data
+        .chunks(record)
+        .map(|r| {
+            let mut at = 0;
+            columns
+                .iter()
+                .map(|(_, t)| {
+                    let f = &r[at..at + width(t)];
+                    at += width(t);
+                    match t.as_str() {
+                        "<f8" => {
+                            let v = f64::from_le_bytes(f.try_into().unwrap());
+                            if v.is_nan() { String::new() } else { format!("{v:?}") }
+                        }
+                        "<i8" => i64::from_le_bytes(f.try_into().unwrap()).to_string(),
+                        _ => String::from_utf8(f.iter().copied().take_while(|b| *b != 0).collect()).unwrap(),
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    (columns.into_iter().map(|c| c.0).collect(), table)
+}
+
+/// Issue 14: `--output x.npy` writes the same columns as the CSV, as a NumPy record array
+/// (`numpy.load`, then `pandas.DataFrame`): every float bit for bit, blanks as NaN, the status
+/// and motion words as bytes, the integers as integers.
+#[test]
+fn npy_output_holds_what_the_csv_holds() {
+    let d = tmp();
+    let p = d.path();
+    ok(&parakin(&["plan", "--path", "demo", "--ts", "0.01", "--output", "traj.csv"], p));
+    ok(&parakin(&["plan", "--path", "demo", "--ts", "0.01", "--output", "traj.npy"], p));
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], p));
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.npy"], p));
+    // a fault, so that the status column says more than `ok` and the rates have blanks
+    let (h, mut rows) = read_csv(&p.join("joints.csv"));
+    rows[40][1] = "NaN".into();
+    let text = h.join(",") + "\n" + &rows.iter().map(|r| r.join(",")).collect::<Vec<_>>().join("\n") + "\n";
+    std::fs::write(p.join("faulty.csv"), text).unwrap();
+    for m in ["newton", "feedback"] {
+        for ext in ["csv", "npy"] {
+            let out = format!("{m}.{ext}");
+            ok(&parakin(
+                &["fk", "--robot", "paper", "--method", m, "--input", "faulty.csv", "--output", &out],
+                p,
+            ));
+        }
+    }
+    for name in ["traj", "joints", "newton", "feedback"] {
+        let csv = read_csv(&p.join(format!("{name}.csv")));
+        let npy = read_npy(&p.join(format!("{name}.npy")));
+        assert_eq!(npy.0, csv.0, "{name}: the columns");
+        assert_eq!(npy.1.len(), csv.1.len(), "{name}: the rows");
+        for (k, (a, b)) in npy.1.iter().zip(&csv.1).enumerate() {
+            assert_eq!(a, b, "{name} row {k}");
+        }
+    }
+    let (_, newton) = read_csv(&p.join("newton.csv"));
+    assert!(newton.iter().any(|r| r.iter().any(|f| f == "nonfinite:q1")), "the fault is in the file");
+    assert!(
+        std::fs::metadata(p.join("joints.npy")).unwrap().len()
+            < std::fs::metadata(p.join("joints.csv")).unwrap().len()
+    );
+}

@@ -8,8 +8,9 @@ use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptio
 
 use super::numbered;
 use crate::cli::FkArgs;
-use crate::output::stream::{Column, CsvLine, CsvRows, Times, smallest_step, write_header};
-use crate::output::write_atomic;
+use crate::output::stream::{
+    Column, CsvLine, CsvRows, Kind, TableOut, Times, floats, smallest_step, write_table,
+};
 
 /// Relative tolerance of "uniformly spaced" and of matching sample times.
 const TIME_TOL: f64 = 1e-6;
@@ -225,9 +226,10 @@ pub fn run(args: &FkArgs) -> Result<()> {
     };
     loop {
         let mut done = None;
-        match write_atomic(&args.output, |w| {
-            done = Some(run_once(args, &robot, period, w)?);
-            Ok(())
+        match write_table(&args.output, |out| {
+            let d = run_once(args, &robot, period, out)?;
+            done = Some(d);
+            Ok(d.0)
         }) {
             Ok(()) => {
                 let (samples, flagged, name) = done.expect("a finished run counted its samples");
@@ -314,7 +316,7 @@ fn run_once(
     args: &FkArgs,
     robot: &std::sync::Arc<parakin::Robot>,
     period: Period,
-    w: &mut dyn std::io::Write,
+    out: &mut TableOut<'_>,
 ) -> Result<(u64, u64, &'static str)> {
     let n = robot.n_legs();
     let mut joints = Joints::open(&args.input, robot)?;
@@ -356,10 +358,13 @@ fn run_once(
     if write_a {
         header.extend(["ax", "ay", "alpha"].map(String::from));
     }
-    header.push("status".into());
+    let mut columns = floats(&header);
+    // `.npy`: the longest status is `unreachable:leg` with a two-digit leg, `gap:` with 10 digits
+    columns.push(("status".into(), Kind::Text(20)));
     // An extra column (extra columns may follow the fixed ones: docs/formats.md#csv-files): the condition number of J1 at the estimate.
-    header.push("condition".into());
-    write_header(w, &header)?;
+    columns.push(("condition".into(), Kind::F64));
+    let line = out.header(&columns)?;
+    let w = out.writer();
 
     let mut first = Batch::default();
     first.rows.push((joints.rows.line(), t0, d0));
@@ -378,7 +383,7 @@ fn run_once(
     std::thread::scope(|scope| {
         scope.spawn(move || read_ahead(joints, desired, tol, width, &send, &reuse));
         scope.spawn(move || {
-            format_rows(robot, max_condition, (write_v, write_a), &estimates, &formatted_send)
+            format_rows(robot, max_condition, (write_v, write_a), line, &estimates, &formatted_send)
         });
         // dropped when this side stops, early or not: a thread blocked on a full channel then
         // sees it closed and ends, so the scope can join it
@@ -480,10 +485,10 @@ fn format_rows(
     robot: &parakin::Robot,
     max_condition: f64,
     (write_v, write_a): (bool, bool),
+    mut line: CsvLine,
     estimates: &std::sync::mpsc::Receiver<Vec<Estimate>>,
     formatted: &std::sync::mpsc::Sender<(Vec<u8>, u64, Vec<Estimate>)>,
 ) {
-    let mut line = CsvLine::default();
     while let Ok(batch) = estimates.recv() {
         let mut bytes = Vec::with_capacity(batch.len() * 128);
         let mut labelled_count = 0;

@@ -9,8 +9,7 @@ use parakin::unwrap_near;
 
 use super::numbered;
 use crate::cli::IkArgs;
-use crate::output::stream::{Column, CsvLine, CsvRows, Times, write_header};
-use crate::output::write_atomic;
+use crate::output::stream::{Column, CsvRows, Times, floats, write_table};
 
 fn triple(rows: &CsvRows, c: &[Column]) -> Result<Pose> {
     Ok(Pose::new(rows.finite(&c[0])?, rows.finite(&c[1])?, rows.finite(&c[2])?))
@@ -45,9 +44,9 @@ pub fn run(args: &IkArgs) -> Result<()> {
         header.extend(numbered("ddq", n));
     }
     let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let mut line = CsvLine::default();
-    write_atomic(&args.output, |w| {
-        write_header(w, &header)?;
+    write_table(&args.output, |out| {
+        let mut line = out.header(&floats(&header))?;
+        let w = out.writer();
         let mut first = true;
         while rows.next_row()? {
             let t = times.next(&rows)?;
@@ -80,6 +79,6 @@ pub fn run(args: &IkArgs) -> Result<()> {
             }
             line.end(w)?;
         }
-        Ok(())
+        Ok(rows.rows())
     })
 }

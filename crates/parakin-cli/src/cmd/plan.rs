@@ -16,8 +16,7 @@ use parakin::trajectory::{
 use parakin::{Pose, Robot};
 
 use crate::cli::PlanArgs;
-use crate::output::stream::CsvLine;
-use crate::output::write_atomic;
+use crate::output::stream::{Kind, write_table};
 
 /// Whether a path argument names a G-code program (by its extension).
 pub fn is_gcode(path: &str) -> bool {
@@ -242,10 +241,16 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
         if gcode { gcode_error(path_name, &e) } else { anyhow::anyhow!("{path_name}: {e}") }
     };
     let progress = crate::output::progress::counter(path_name, "samples");
-    let written = write_atomic(&args.output, |w| {
+    let written = write_table(&args.output, |out| {
         let mut stream = PlanStream::new(segments, opts).map_err(err)?;
-        writeln!(w, "{}", HEADER.join(","))?;
-        let mut line = CsvLine::default();
+        let mut columns: Vec<(String, Kind)> =
+            HEADER[..10].iter().map(|c| (c.to_string(), Kind::F64)).collect();
+        // `.npy`: the motion is `rapid`, `feed`, `blend` or `dwell`
+        columns.extend(
+            HEADER[10..].iter().zip([Kind::I64, Kind::I64, Kind::Text(8)]).map(|(c, k)| (c.to_string(), k)),
+        );
+        let mut line = out.header(&columns)?;
+        let w = out.writer();
         for s in stream.by_ref() {
             let s = s.map_err(err)?;
             if let (Some(c), Some(r)) = (checker.as_mut(), robot) {
@@ -264,7 +269,7 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
             line.end(w)?;
         }
         summary = stream.summary().clone();
-        Ok(())
+        Ok(count)
     });
     if let Some(p) = progress {
         p.finish_and_clear();

@@ -270,11 +270,26 @@ pub fn push_num(out: &mut Vec<u8>, v: f64) {
     }
 }
 
-/// One CSV row being formatted: fields separated by commas, then written whole.
-#[derive(Debug, Default)]
+/// A column's type in a binary (`.npy`) table; CSV writes every column as text.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    /// A 64-bit float (`<f8`); a blank field is NaN.
+    F64,
+    /// A 64-bit integer (`<i8`).
+    I64,
+    /// Text of at most this many bytes (`|S<n>`, zero-padded).
+    Text(usize),
+}
+
+/// One row being formatted, then written whole: CSV text (fields separated by commas), or for
+/// an `.npy` table the row's fixed-size record. The same calls write both.
+#[derive(Debug, Clone, Default)]
 pub struct CsvLine {
     buf: Vec<u8>,
     fields: usize,
+    /// The record's columns for `.npy`; `None` for CSV.
+    npy: Option<std::sync::Arc<[Kind]>>,
+    scratch: Vec<u8>,
 }
 
 impl CsvLine {
@@ -285,15 +300,60 @@ impl CsvLine {
         self.fields += 1;
     }
 
+    /// The binary column of the next field.
+    fn kind(&self) -> Option<Kind> {
+        self.npy.as_ref().map(|k| k.get(self.fields).copied().unwrap_or(Kind::F64))
+    }
+
+    /// A binary field from its text.
+    fn binary_text(&mut self, kind: Kind, text: &[u8]) {
+        match kind {
+            Kind::F64 => {
+                let v =
+                    std::str::from_utf8(text).ok().and_then(|t| t.parse::<f64>().ok()).unwrap_or(f64::NAN);
+                self.buf.extend_from_slice(&v.to_le_bytes());
+            }
+            Kind::I64 => {
+                let v = std::str::from_utf8(text).ok().and_then(|t| t.parse::<i64>().ok()).unwrap_or(0);
+                self.buf.extend_from_slice(&v.to_le_bytes());
+            }
+            Kind::Text(width) => {
+                let n = text.len().min(width);
+                self.buf.extend_from_slice(&text[..n]);
+                self.buf.resize(self.buf.len() + width - n, 0);
+            }
+        }
+        self.fields += 1;
+    }
+
     /// A number field.
     pub fn num(&mut self, v: f64) -> &mut Self {
-        self.sep();
-        push_num(&mut self.buf, v);
+        match self.kind() {
+            None => {
+                self.sep();
+                push_num(&mut self.buf, v);
+            }
+            Some(Kind::F64) => {
+                self.buf.extend_from_slice(&v.to_le_bytes());
+                self.fields += 1;
+            }
+            Some(kind) => {
+                let mut text = std::mem::take(&mut self.scratch);
+                text.clear();
+                push_num(&mut text, v);
+                self.binary_text(kind, &text);
+                self.scratch = text;
+            }
+        }
         self
     }
 
     /// A text field, quoted where CSV needs it (a comma, a quote or a line break in it).
     pub fn text(&mut self, s: &str) -> &mut Self {
+        if let Some(kind) = self.kind() {
+            self.binary_text(kind, s.as_bytes());
+            return self;
+        }
         self.sep();
         if s.contains([',', '"', '\n', '\r']) {
             self.buf.push(b'"');
@@ -308,33 +368,130 @@ impl CsvLine {
     /// A field in its `Display` text, for values whose text has no comma, quote or line break
     /// (numbers, status words): no `String` is made.
     pub fn display(&mut self, v: impl std::fmt::Display) -> &mut Self {
-        self.sep();
         // writing into a Vec cannot fail
-        let _ = write!(self.buf, "{v}");
-        self
+        self.with(|b| _ = write!(b, "{v}"))
     }
 
     /// A field written by `f` (e.g. a `Display` value without a `String`).
     pub fn with(&mut self, f: impl FnOnce(&mut Vec<u8>)) -> &mut Self {
+        if let Some(kind) = self.kind() {
+            let mut text = std::mem::take(&mut self.scratch);
+            text.clear();
+            f(&mut text);
+            self.binary_text(kind, &text);
+            self.scratch = text;
+            return self;
+        }
         self.sep();
         f(&mut self.buf);
         self
     }
 
-    /// An empty field.
+    /// An empty field (NaN in a binary float column).
     pub fn blank(&mut self) -> &mut Self {
-        self.sep();
+        match self.kind() {
+            None => self.sep(),
+            Some(kind) => self.binary_text(kind, b""),
+        }
         self
     }
 
-    /// Writes the row and its line end, and empties the buffer.
+    /// Writes the row (with its line end in CSV), and empties the buffer.
     pub fn end(&mut self, w: &mut dyn Write) -> Result<()> {
-        self.buf.push(b'\n');
+        if self.npy.is_none() {
+            self.buf.push(b'\n');
+        }
         w.write_all(&self.buf)?;
         self.buf.clear();
         self.fields = 0;
         Ok(())
     }
+}
+
+/// The `.npy` header (NumPy's format 1.0: a magic string, then a Python dict literal padded to
+/// a multiple of 64 bytes) of a one-dimensional array of `rows` records with `columns`. Its
+/// length does not depend on `rows`: it is written first with 0 and again at the end.
+fn npy_header(columns: &[(String, Kind)], rows: u64) -> Vec<u8> {
+    let descr: Vec<String> = columns
+        .iter()
+        .map(|(name, kind)| {
+            let t = match kind {
+                Kind::F64 => "<f8".to_string(),
+                Kind::I64 => "<i8".to_string(),
+                Kind::Text(n) => format!("|S{n}"),
+            };
+            format!("('{}', '{t}')", name.replace('\'', ""))
+        })
+        .collect();
+    // the row count in a field of fixed width (spaces are allowed inside the tuple)
+    let dict =
+        format!("{{'descr': [{}], 'fortran_order': False, 'shape': ({rows:<20},), }}", descr.join(", "));
+    let mut header = b"\x93NUMPY\x01\x00".to_vec();
+    // magic (6), version (2), the header's length (2), the dict and its newline: 64-byte aligned
+    let total = (10 + dict.len() + 1).div_ceil(64) * 64;
+    let header_len = total - 10;
+    header.extend_from_slice(&(header_len as u16).to_le_bytes());
+    header.extend_from_slice(dict.as_bytes());
+    header.resize(total - 1, b' ');
+    header.push(b'\n');
+    header
+}
+
+/// A table being written: its columns first ([`TableOut::header`]), then its rows.
+pub struct TableOut<'a> {
+    w: &'a mut std::io::BufWriter<File>,
+    npy: bool,
+    columns: Vec<(String, Kind)>,
+}
+
+impl TableOut<'_> {
+    /// Writes the header (CSV) or the placeholder header (`.npy`) and gives the row formatter.
+    pub fn header(&mut self, columns: &[(String, Kind)]) -> Result<CsvLine> {
+        self.columns = columns.to_vec();
+        if self.npy {
+            self.w.write_all(&npy_header(columns, 0))?;
+            let kinds: Vec<Kind> = columns.iter().map(|c| c.1).collect();
+            Ok(CsvLine { npy: Some(kinds.into()), ..CsvLine::default() })
+        } else {
+            let names: Vec<String> = columns.iter().map(|c| c.0.clone()).collect();
+            write_header(self.w, &names)?;
+            Ok(CsvLine::default())
+        }
+    }
+
+    /// Where the rows go.
+    pub fn writer(&mut self) -> &mut dyn Write {
+        self.w
+    }
+}
+
+/// Whether `path` asks for the binary table (`*.npy`).
+#[must_use]
+pub fn is_npy(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("npy"))
+}
+
+/// Writes a table to `path` atomically: CSV, or NumPy's `.npy` (a record array with the same
+/// columns) for `*.npy`. `fill` writes the header and the rows and returns how many rows.
+pub fn write_table(path: &Path, fill: impl FnOnce(&mut TableOut<'_>) -> Result<u64>) -> Result<()> {
+    use std::io::{Seek, SeekFrom};
+    let npy = is_npy(path);
+    super::write::write_atomic_file(path, |w| {
+        let mut out = TableOut { w, npy, columns: Vec::new() };
+        let rows = fill(&mut out)?;
+        if npy {
+            let header = npy_header(&out.columns, rows);
+            out.w.seek(SeekFrom::Start(0))?;
+            out.w.write_all(&header)?;
+        }
+        Ok(())
+    })
+}
+
+/// Float columns named `names`.
+#[must_use]
+pub fn floats(names: &[String]) -> Vec<(String, Kind)> {
+    names.iter().map(|n| (n.clone(), Kind::F64)).collect()
 }
 
 /// Writes a CSV file atomically, row by row: `row(k, line)` fills row k of `rows`.

@@ -14,6 +14,11 @@ fn temp_name(path: &Path) -> PathBuf {
 
 /// Writes `path` through `fill`, atomically.
 pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {
+    write_atomic_file(path, |w| fill(w))
+}
+
+/// [`write_atomic`] with the buffered file itself (which can seek: a header patched at the end).
+pub fn write_atomic_file(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) -> Result<()>) -> Result<()> {
     let tmp = temp_name(path);
     let result = (|| {
         let file = File::create(&tmp).with_context(|| format!("cannot create {}", path.display()))?;
