@@ -387,7 +387,13 @@ fn random_path(rng: &mut Rng) -> PathSpec {
     for i in 0..(2 + rng.next_u64() % 6) {
         let psi = rng.uniform(-0.3, 0.3);
         let feed = rng.uniform(0.01, 0.4);
-        let d = v(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06));
+        let mut d = v(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06));
+        // the walk stays within 0.1 m of the centre, where the paper robot reaches every
+        // orientation of the path with the curves' overshoot (a walk of seven steps could leave
+        // the workspace: seed 18151156940098041950 did)
+        if (at + d - v(0.5, 0.5)).norm() > 0.1 {
+            d = -d;
+        }
         let kind = match (i + rng.next_u64()) % 5 {
             0 | 4 => SegmentKind::Line,
             1 => SegmentKind::Arc { spread: 0.04 },
