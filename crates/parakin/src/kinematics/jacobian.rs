@@ -12,7 +12,7 @@ use nalgebra::DMatrix;
 
 use super::ik::{LegIk, leg_ik};
 use crate::error::{Error, Result};
-use crate::math::{Pose, Real, Vector3, cross, perp};
+use crate::math::{Pose, Real, Vector2, Vector3, cross, perp};
 use crate::model::{Leg, Robot};
 
 /// Below this |sin(phi_i - q_i)| a leg is taken as exactly serial-singular (J1 undefined) \[-\].
@@ -21,9 +21,20 @@ pub(crate) const SERIAL_EPS: Real = 1e-12;
 /// Numerator `n_i = [u_x, u_y, w_i x u_i]` and denominator `p_i x u_i` of row i of J1 (eq. 23).
 #[inline]
 pub(crate) fn row_parts(leg: &Leg, ik: &LegIk) -> (Vector3<Real>, Real) {
-    let u = ik.c - ik.b;
-    let p = ik.b - leg.base;
-    (Vector3::new(u.x, u.y, cross(&ik.w, &u)), cross(&p, &u))
+    row_parts_at(leg, &ik.w, &ik.c, &ik.b)
+}
+
+/// [`row_parts`] from the leg's points: `w` = R(psi) b_i, `c` the platform joint, `b` the elbow
+/// (what [`Leg::elbow_point`] gives: no angle is needed).
+pub(crate) fn row_parts_at(
+    leg: &Leg,
+    w: &Vector2<Real>,
+    c: &Vector2<Real>,
+    b: &Vector2<Real>,
+) -> (Vector3<Real>, Real) {
+    let u = c - b;
+    let p = b - leg.base;
+    (Vector3::new(u.x, u.y, cross(w, &u)), cross(&p, &u))
 }
 
 /// Row i of J1 (eq. 23): dq_i = row . (vx, vy, omega).

@@ -18,9 +18,8 @@
 use crate::prelude::*;
 use nalgebra::{Matrix3, SymmetricEigen};
 
-use super::ik::leg_ik;
-use super::jacobian::row_parts;
-use crate::error::Result;
+use super::jacobian::row_parts_at;
+use crate::error::{Error, Result};
 use crate::math::{Pose, Real};
 use crate::model::Robot;
 
@@ -55,9 +54,14 @@ fn measures(robot: &Robot, pose: &Pose, mut sine_of: impl FnMut(Real)) -> Result
     let l = robot.characteristic_length();
     let mut jtj = Matrix3::zeros();
     let mut serial = false;
+    if !pose.iter().all(|v| v.is_finite()) {
+        return Err(Error::NonFiniteInput { what: "pose" });
+    }
+    // the legs' points as `leg_ik` finds them, without its angles (two atan2 a leg)
+    let (s, c) = pose.z.sin_cos();
     for (i, leg) in robot.legs().iter().enumerate() {
-        let ik = leg_ik(robot, i, pose)?;
-        let (mut n, den) = row_parts(leg, &ik);
+        let (w, cj, b) = leg.elbow_point(i, &pose.xy(), c, s)?;
+        let (mut n, den) = row_parts_at(leg, &w, &cj, &b);
         let sine = (den / (leg.proximal * leg.distal)).abs().min(1.0);
         sine_of(sine);
         if sine <= super::jacobian::SERIAL_EPS {
