@@ -1734,3 +1734,28 @@ fn npy_output_holds_what_the_csv_holds() {
             < std::fs::metadata(p.join("joints.csv")).unwrap().len()
     );
 }
+
+/// Issue 14: a simulation's memory does not grow with its length: 2.5 s and 10 s of the demo at
+/// 0.01 ms (250k and 10^6 periods). Heavy (about a minute): it runs where PARAKIN_LONG_TESTS is
+/// set. The whole-run version needed 1.84 GB for 10^6 periods.
+#[cfg(target_os = "linux")]
+#[test]
+fn long_simulations_run_in_flat_memory() {
+    if std::env::var_os("PARAKIN_LONG_TESTS").is_none() {
+        eprintln!("skipped: set PARAKIN_LONG_TESTS=1 to run the 10^6-period simulation");
+        return;
+    }
+    let d = tmp();
+    let p = d.path();
+    let mut peaks = Vec::new();
+    for duration in ["2.5", "10.0"] {
+        let sc = format!(
+            "robot = \"paper\"\nduration = {duration}\nts = 0.00001\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton\"\n[[estimator]]\nmethod = \"feedback\"\n[sensor]\ncounts = 65536\n"
+        );
+        std::fs::write(p.join("long.toml"), sc).unwrap();
+        peaks.push(peak_kib(&["simulate", "long.toml", "--output", "out"], p));
+    }
+    eprintln!("simulate peaks at 250k and 10^6 periods: {peaks:?} KiB");
+    assert!(peaks[1] < 128 * 1024, "{peaks:?}");
+    assert!(peaks[1].saturating_sub(peaks[0]) < 32 * 1024, "{peaks:?}");
+}

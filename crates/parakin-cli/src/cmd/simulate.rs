@@ -9,7 +9,7 @@ use indicatif::ProgressBar;
 use parakin::direct::Status;
 use parakin::dynamics::State;
 use parakin::simulation::{
-    ControllerEntry, Record, Scenario, ScenarioFile, Sink, Summary, calibrate, simulate,
+    ControllerEntry, Record, Scenario, ScenarioFile, Simulation, Sink, Summary, calibrate,
 };
 use parakin::trajectory::{Limits, Plan, TrajectorySample};
 use parakin::{Pose, Robot};
@@ -18,16 +18,14 @@ use super::numbered;
 use crate::cli::SimulateArgs;
 use crate::output::plots::{Panel, Series, chart_size, svg_string};
 use crate::output::report::{Animation, write_report};
-use crate::output::stream::write_rows;
-use crate::output::stream::{CsvRows, Times};
+use crate::output::stream::{CsvLine, CsvRows, Times, write_header};
 use crate::output::{write_atomic, write_dir_atomic};
 
-/// Collects every control period (numbers; CSV, plots and the report are made from them). The
-/// per-drive values are flat, n per period: about 300 bytes a period for the paper's robot and
-/// three estimators (the CSV files are then written from these, row by row).
-struct Collect {
+/// Control periods kept for the plots and the report. The per-drive values are flat, n per
+/// period: about 300 bytes a period for the paper's robot and three estimators.
+#[derive(Debug, Clone, Default)]
+struct Kept {
     n: usize,
-    names: Vec<String>,
     t: Vec<f64>,
     desired: Vec<TrajectorySample>,
     truth: Vec<State>,
@@ -35,11 +33,18 @@ struct Collect {
     dq: Vec<f64>,
     est: Vec<Vec<(Pose, Status)>>,
     torques: Vec<f64>,
-    progress: Option<ProgressBar>,
 }
 
-impl Sink for Collect {
-    fn record(&mut self, r: &Record<'_>) {
+impl Kept {
+    fn new(n: usize, estimators: usize) -> Self {
+        Self { n, est: vec![Vec::new(); estimators], ..Self::default() }
+    }
+
+    fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    fn push(&mut self, r: &Record<'_>) {
         self.t.push(r.t);
         if let Some(d) = r.desired {
             self.desired.push(*d);
@@ -51,23 +56,288 @@ impl Sink for Collect {
             self.est[j].push(*e);
         }
         self.torques.extend_from_slice(r.torques);
+    }
+
+    /// Period `k` of `other`.
+    fn push_from(&mut self, other: &Kept, k: usize) {
+        let n = self.n;
+        self.t.push(other.t[k]);
+        if let Some(d) = other.desired.get(k) {
+            self.desired.push(*d);
+        }
+        self.truth.push(other.truth[k]);
+        self.q.extend_from_slice(&other.q[k * n..(k + 1) * n]);
+        self.dq.extend_from_slice(&other.dq[k * n..(k + 1) * n]);
+        for (mine, theirs) in self.est.iter_mut().zip(&other.est) {
+            mine.push(theirs[k]);
+        }
+        self.torques.extend_from_slice(&other.torques[k * n..(k + 1) * n]);
+    }
+
+    fn clear(&mut self) {
+        self.t.clear();
+        self.desired.clear();
+        self.truth.clear();
+        self.q.clear();
+        self.dq.clear();
+        self.est.iter_mut().for_each(Vec::clear);
+        self.torques.clear();
+    }
+
+    /// Every quantity a plot draws (or an error between two of them) at period `k`, into `out`.
+    fn quantities(&self, k: usize, out: &mut Vec<f64>) {
+        let n = self.n;
+        out.clear();
+        let truth = &self.truth[k];
+        out.extend(truth.pose.iter().chain(truth.velocity.iter()));
+        let d = self.desired.get(k);
+        if let Some(d) = d {
+            out.extend(d.pose.iter().chain(d.velocity.iter()).chain(d.acceleration.iter()));
+        }
+        // the components of a difference, and its distance in the plane (the error plots' |x^ - x|)
+        let diff = |a: &Pose, b: &Pose| {
+            [a.x - b.x, a.y - b.y, parakin::wrap_angle(a.z - b.z), (a.xy() - b.xy()).norm()]
+        };
+        if let Some(d) = d {
+            out.extend(diff(&truth.pose, &d.pose));
+        }
+        for e in &self.est {
+            let p = &e[k].0;
+            out.extend(p.iter());
+            out.extend(diff(p, &truth.pose));
+            if let Some(d) = d {
+                out.extend(diff(p, &d.pose));
+            }
+        }
+        out.extend(&self.q[k * n..(k + 1) * n]);
+        out.extend(&self.dq[k * n..(k + 1) * n]);
+        out.extend(&self.torques[k * n..(k + 1) * n]);
+    }
+}
+
+/// Runs of up to this many periods are kept whole for the plots and the report; longer ones are
+/// reduced as they run to [`BUCKETS`] stretches of periods, each keeping its first and last
+/// period and those where any plotted quantity is lowest or highest, so that every peak a plot
+/// can show stays and memory does not grow with the run.
+const KEEP_WHOLE: usize = 100_000;
+/// Stretches of a long run (about one a pixel column of a plot).
+const BUCKETS: usize = 1024;
+
+/// The CSV files of a run, written as it runs (each under a temporary name, renamed at the end).
+struct Files {
+    trajectory: Option<StreamFile>,
+    truth: StreamFile,
+    joints: StreamFile,
+    poses: Vec<StreamFile>,
+    torques: StreamFile,
+    line: CsvLine,
+    dir: PathBuf,
+}
+
+impl Files {
+    fn open(dir: &Path, n: usize, names: &[String]) -> Result<Self> {
+        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        let mut joints = vec!["t".to_string()];
+        joints.extend(numbered("q", n));
+        joints.extend(numbered("dq", n));
+        let mut torques = vec!["t".to_string()];
+        torques.extend(numbered("u", n));
+        Ok(Self {
+            trajectory: None,
+            truth: StreamFile::create(
+                &dir.join("true.csv"),
+                &s(&["t", "x", "y", "psi", "vx", "vy", "omega"]),
+            )?,
+            joints: StreamFile::create(&dir.join("joints.csv"), &joints)?,
+            poses: names
+                .iter()
+                .map(|name| {
+                    StreamFile::create(
+                        &dir.join(format!("poses-{name}.csv")),
+                        &s(&["t", "x", "y", "psi", "status"]),
+                    )
+                })
+                .collect::<Result<_>>()?,
+            torques: StreamFile::create(&dir.join("torques.csv"), &torques)?,
+            line: CsvLine::default(),
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    fn write(&mut self, r: &Record<'_>) -> Result<()> {
+        let line = &mut self.line;
+        if let Some(d) = r.desired {
+            if self.trajectory.is_none() {
+                let header =
+                    ["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"].map(String::from);
+                self.trajectory = Some(StreamFile::create(&self.dir.join("trajectory.csv"), &header)?);
+            }
+            line.num(r.t);
+            d.pose
+                .iter()
+                .chain(d.velocity.iter())
+                .chain(d.acceleration.iter())
+                .for_each(|v| _ = line.num(*v));
+            line.end(self.trajectory.as_mut().expect("just opened").writer())?;
+        }
+        line.num(r.t);
+        r.plant.pose.iter().chain(r.plant.velocity.iter()).for_each(|v| _ = line.num(*v));
+        line.end(self.truth.writer())?;
+        line.num(r.t);
+        r.q.iter().chain(r.dq).for_each(|v| _ = line.num(*v));
+        line.end(self.joints.writer())?;
+        for (file, (p, status)) in self.poses.iter_mut().zip(r.estimates) {
+            line.num(r.t).num(p.x).num(p.y).num(p.z).display(status);
+            line.end(file.writer())?;
+        }
+        line.num(r.t);
+        r.torques.iter().for_each(|v| _ = line.num(*v));
+        line.end(self.torques.writer())
+    }
+
+    fn finish(self) -> Result<()> {
+        for f in self
+            .trajectory
+            .into_iter()
+            .chain([self.truth, self.joints])
+            .chain(self.poses)
+            .chain([self.torques])
+        {
+            f.finish()?;
+        }
+        Ok(())
+    }
+}
+
+/// Per quantity in a stretch: its lowest value and period, its highest value and period.
+type Extremes = (f64, usize, f64, usize);
+
+/// Receives every control period: writes it to the CSV files and keeps it (or, in a long run,
+/// what its plots need of it).
+struct Collect {
+    names: Vec<String>,
+    kept: Kept,
+    /// A long run: the current stretch, and its length in periods (0: keep every period).
+    bucket: Kept,
+    bucket_len: usize,
+    files: Option<Files>,
+    error: Option<anyhow::Error>,
+    progress: Option<ProgressBar>,
+    scratch: (Vec<f64>, Vec<Extremes>),
+}
+
+impl Collect {
+    /// Keeps the stretch's first and last periods, and per quantity its lowest and highest,
+    /// and where the motion or an estimator's status changes.
+    fn flush(&mut self) {
+        let b = &self.bucket;
+        if b.len() == 0 {
+            return;
+        }
+        let (values, extremes) = &mut self.scratch;
+        extremes.clear();
+        let mut keep = vec![0, b.len() - 1];
+        let (mut motion_changed, mut status_changed) = (false, vec![false; b.est.len()]);
+        for k in 0..b.len() {
+            b.quantities(k, values);
+            if extremes.is_empty() {
+                extremes.extend(values.iter().map(|&v| (v, k, v, k)));
+            }
+            for (e, &v) in extremes.iter_mut().zip(values.iter()) {
+                if v < e.0 {
+                    (e.0, e.1) = (v, k);
+                }
+                if v > e.2 {
+                    (e.2, e.3) = (v, k);
+                }
+            }
+            // the first change of the motion and of each estimator's status in the stretch (a
+            // status that flickers would otherwise keep every period)
+            if k > 0 {
+                if !motion_changed
+                    && b.desired.get(k).map(|d| d.motion) != b.desired.get(k - 1).map(|d| d.motion)
+                {
+                    motion_changed = true;
+                    keep.extend([k - 1, k]);
+                }
+                for (e, seen) in b.est.iter().zip(status_changed.iter_mut()) {
+                    if !*seen && e[k].1.is_ok() != e[k - 1].1.is_ok() {
+                        *seen = true;
+                        keep.extend([k - 1, k]);
+                    }
+                }
+            }
+        }
+        keep.extend(extremes.iter().flat_map(|e| [e.1, e.3]));
+        keep.sort_unstable();
+        keep.dedup();
+        for k in keep {
+            self.kept.push_from(&self.bucket, k);
+        }
+        self.bucket.clear();
+    }
+}
+
+impl Sink for Collect {
+    fn record(&mut self, r: &Record<'_>) {
+        if let (Some(f), None) = (self.files.as_mut(), &self.error)
+            && let Err(e) = f.write(r)
+        {
+            self.error = Some(e);
+        }
+        if self.bucket_len == 0 {
+            self.kept.push(r);
+        } else {
+            self.bucket.push(r);
+            if self.bucket.len() >= self.bucket_len {
+                self.flush();
+            }
+        }
         if let Some(p) = &self.progress {
             p.set_position(r.k);
         }
     }
 }
 
-/// Writes `t` and, per row, the numbers `row(k)` gives, as a CSV file (atomically, row by row).
-fn write_series<'a, I: IntoIterator<Item = &'a f64>>(
-    path: &Path,
-    header: &[String],
-    t: &[f64],
-    row: impl Fn(usize) -> I,
-) -> Result<()> {
-    write_rows(path, header, t.len(), |k, line| {
-        line.num(t[k]);
-        row(k).into_iter().for_each(|v| _ = line.num(*v));
-    })
+/// A file written as a run goes, under a temporary name until [`StreamFile::finish`] renames it
+/// (dropped unfinished, it is removed).
+struct StreamFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    w: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl StreamFile {
+    fn create(path: &Path, header: &[String]) -> Result<Self> {
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let tmp = path.with_file_name(format!(".{name}.parakin-tmp-{}", std::process::id()));
+        let file =
+            std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut w = std::io::BufWriter::new(file);
+        write_header(&mut w, header)?;
+        Ok(Self { path: path.to_path_buf(), tmp, w: Some(w) })
+    }
+
+    fn writer(&mut self) -> &mut dyn std::io::Write {
+        self.w.as_mut().expect("open until finished")
+    }
+
+    fn finish(mut self) -> Result<()> {
+        let w = self.w.take().expect("finished once");
+        w.into_inner()
+            .map_err(|e| e.into_error())
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
+        std::fs::rename(&self.tmp, &self.path)
+            .with_context(|| format!("cannot write {}", self.path.display()))
+    }
+}
+
+impl Drop for StreamFile {
+    fn drop(&mut self) {
+        if self.w.is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 fn resolve(base: &Path, name: &str) -> String {
@@ -135,90 +405,72 @@ pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> 
     file.resolve(plant, model, desired, torques).with_context(|| origin.to_string())
 }
 
-/// Runs a scenario given as text and writes its outputs into `out`.
+/// Runs a scenario given as text and writes its outputs into `out`: the CSV files as it runs,
+/// then the summary, the plots and the report.
 pub fn run_scenario(
     text: &str,
     origin: &str,
     base: &Path,
     out: &Path,
 ) -> Result<(Summary, Vec<String>, std::sync::Arc<Robot>)> {
-    let scenario = load_scenario(text, origin, base, Overrides::default())?;
+    let scenario = std::sync::Arc::new(load_scenario(text, origin, base, Overrides::default())?);
     let n = scenario.model.n_legs();
-    let steps = (scenario.duration / scenario.ts).round() as u64;
-    let progress = crate::output::progress::bar(origin, steps, "periods");
-    let mut sink = Collect {
-        n,
-        names: Vec::new(),
-        t: Vec::new(),
-        desired: Vec::new(),
-        truth: Vec::new(),
-        q: Vec::new(),
-        dq: Vec::new(),
-        est: vec![Vec::new(); scenario.estimators.len()],
-        torques: Vec::new(),
-        progress,
-    };
-    let scenario = std::sync::Arc::new(scenario);
-    let summary = simulate(scenario.clone(), &mut sink).with_context(|| origin.to_string())?;
-    if let Some(p) = &sink.progress {
-        p.finish_and_clear();
-    }
-    sink.names = summary.estimators.iter().map(|e| e.name.clone()).collect();
+    let mut sim = Simulation::new(scenario.clone()).with_context(|| origin.to_string())?;
+    let steps = sim.steps();
+    let periods = steps as usize + 1;
+    let names = sim.names().to_vec();
+    let mut summary = None;
     write_dir_atomic(out, |dir| {
-        write_outputs(&sink, &summary, dir, origin, &scenario.plant, &scenario.faults)
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut sink = Collect {
+            names: names.clone(),
+            kept: Kept::new(n, names.len()),
+            bucket: Kept::new(n, names.len()),
+            bucket_len: if periods <= KEEP_WHOLE { 0 } else { periods.div_ceil(BUCKETS) },
+            files: Some(Files::open(dir, n, &names)?),
+            error: None,
+            progress: crate::output::progress::bar(origin, steps, "periods"),
+            scratch: (Vec::new(), Vec::new()),
+        };
+        let ran = (|| -> Result<()> {
+            for k in 0..=steps {
+                sim.control(k, &mut sink)?;
+                if k < steps {
+                    sim.advance(k)?;
+                }
+            }
+            Ok(())
+        })()
+        .with_context(|| origin.to_string());
+        if let Some(p) = &sink.progress {
+            p.finish_and_clear();
+        }
+        ran?;
+        if let Some(e) = sink.error.take() {
+            return Err(e);
+        }
+        sink.flush();
+        sink.files.take().expect("the files are open").finish()?;
+        let s = sim.summary();
+        write_outputs(&sink, &s, dir, origin, &scenario.plant, &scenario.faults)?;
+        summary = Some(s);
+        Ok(())
     })?;
-    Ok((summary, sink.names.clone(), scenario.model.clone()))
+    Ok((summary.expect("a finished run has its summary"), names, scenario.model.clone()))
 }
 
 fn write_outputs(
-    c: &Collect,
+    collect: &Collect,
     summary: &Summary,
     out: &Path,
     origin: &str,
     plant: &Robot,
     faults: &[parakin::simulation::Fault],
 ) -> Result<()> {
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-    let n = c.n;
-    if !c.desired.is_empty() {
-        write_series(
-            &out.join("trajectory.csv"),
-            &s(&["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"]),
-            &c.t,
-            |k| {
-                let d = &c.desired[k];
-                d.pose.iter().chain(d.velocity.iter()).chain(d.acceleration.iter())
-            },
-        )?;
-    }
-    write_series(&out.join("true.csv"), &s(&["t", "x", "y", "psi", "vx", "vy", "omega"]), &c.t, |k| {
-        c.truth[k].pose.iter().chain(c.truth[k].velocity.iter())
-    })?;
-    let mut h = vec!["t".to_string()];
-    h.extend(numbered("q", n));
-    h.extend(numbered("dq", n));
-    write_series(&out.join("joints.csv"), &h, &c.t, |k| {
-        c.q[k * n..(k + 1) * n].iter().chain(&c.dq[k * n..(k + 1) * n])
-    })?;
-    for (name, est) in c.names.iter().zip(&c.est) {
-        write_rows(
-            &out.join(format!("poses-{name}.csv")),
-            &s(&["t", "x", "y", "psi", "status"]),
-            c.t.len(),
-            |k, line| {
-                let (p, status) = &est[k];
-                line.num(c.t[k]).num(p.x).num(p.y).num(p.z);
-                line.display(status);
-            },
-        )?;
-    }
-    let mut h = vec!["t".to_string()];
-    h.extend(numbered("u", n));
-    write_series(&out.join("torques.csv"), &h, &c.t, |k| &c.torques[k * n..(k + 1) * n])?;
+    let c = &collect.kept;
     let json = serde_json::to_string_pretty(summary)?;
     write_atomic(&out.join("summary.json"), |w| Ok(w.write_all(json.as_bytes())?))?;
-    let charts = charts(c, plant, faults);
+    let charts = charts(c, &collect.names, plant, faults);
     let mut inline = Vec::new();
     for (file, title, x_label, panels, equal) in &charts {
         // rendered once: the .svg file and the report's inline copy are the same text
@@ -270,7 +522,7 @@ type Chart = (String, String, String, Vec<Panel>, bool);
 /// The run's charts: path in the plane (Figs. 3/7), kinematic components (Fig. 4), errors of each
 /// estimator against the true and the desired pose (Figs. 8–9), desired against computed (Fig. 10),
 /// drive angles and torques with their limits.
-fn charts(c: &Collect, plant: &Robot, faults: &[parakin::simulation::Fault]) -> Vec<Chart> {
+fn charts(c: &Kept, names: &[String], plant: &Robot, faults: &[parakin::simulation::Fault]) -> Vec<Chart> {
     let series_t = |name: &str, f: &dyn Fn(usize) -> f64| {
         Series::new(name, c.t.iter().enumerate().map(|(k, t)| (*t, f(k))).collect())
     };
@@ -285,7 +537,7 @@ fn charts(c: &Collect, plant: &Robot, faults: &[parakin::simulation::Fault]) -> 
         Series::new("true (plant)", c.truth.iter().map(|x| (x.pose.x, x.pose.y)).collect()),
         TRUE_COLOR,
     ));
-    for (i, (name, est)) in c.names.iter().zip(&c.est).enumerate() {
+    for (i, (name, est)) in names.iter().zip(&c.est).enumerate() {
         path.push(colored(
             Series::new(format!("estimate: {name}"), est.iter().map(|(p, _)| (p.x, p.y)).collect()),
             estimator_color(i),
@@ -354,7 +606,7 @@ fn charts(c: &Collect, plant: &Robot, faults: &[parakin::simulation::Fault]) -> 
             series: Vec::new(),
         });
     }
-    for (i, (name, est)) in c.names.iter().zip(&c.est).enumerate() {
+    for (i, (name, est)) in names.iter().zip(&c.est).enumerate() {
         let col = estimator_color(i);
         panels[0]
             .series
@@ -398,7 +650,7 @@ fn charts(c: &Collect, plant: &Robot, faults: &[parakin::simulation::Fault]) -> 
         let mut p = Vec::new();
         for (label, idx, unit) in [("x", 0usize, "[m]"), ("y", 1, "[m]"), ("psi", 2, "[rad]")] {
             let mut series = vec![colored(series_t("desired", &|k| c.desired[k].pose[idx]), DESIRED_COLOR)];
-            for (i, (name, est)) in c.names.iter().zip(&c.est).enumerate() {
+            for (i, (name, est)) in names.iter().zip(&c.est).enumerate() {
                 series.push(colored(
                     series_t(&format!("computed: {name}"), &|k| est[k].0[idx]),
                     estimator_color(i),
@@ -561,5 +813,66 @@ mod tests {
         let c: Vec<usize> = (0..5).map(estimator_color).collect();
         assert_eq!(c, [2, 3, 4, 5, 6]);
         assert!(!c.contains(&DESIRED_COLOR) && !c.contains(&TRUE_COLOR));
+    }
+
+    /// A long run keeps what its plots can show: every one-period spike of any plotted quantity
+    /// (here an error spike, a torque spike and a status flip, each in its own stretch), the
+    /// first and last periods, and no more than a bounded number of periods whatever the length.
+    #[test]
+    fn a_long_run_keeps_every_spike_in_bounded_memory() {
+        let (n, periods) = (4, 400_000usize);
+        let bucket_len = periods.div_ceil(BUCKETS);
+        let mut c = Collect {
+            names: vec!["a".into(), "b".into()],
+            kept: Kept::new(n, 2),
+            bucket: Kept::new(n, 2),
+            bucket_len,
+            files: None,
+            error: None,
+            progress: None,
+            scratch: (Vec::new(), Vec::new()),
+        };
+        let (err_spike, torque_spike, flip) = (123_457, 250_001, 300_003);
+        for k in 0..periods {
+            let t = k as f64 * 1e-4;
+            let x = Pose::new(0.5 + 0.01 * (t * 3.0).sin(), 0.5, 0.01 * t.cos());
+            let d = TrajectorySample {
+                t,
+                pose: x,
+                velocity: Pose::zeros(),
+                acceleration: Pose::zeros(),
+                segment: 1,
+                line: 0,
+                motion: parakin::trajectory::Motion::Feed,
+            };
+            let truth = State { pose: x, velocity: Pose::zeros() };
+            let noise = 1e-6 * ((k * 7919) % 101) as f64;
+            let spike = if k == err_spike { 1e-3 } else { 0.0 };
+            let status = if k == flip { Status::Singular } else { Status::Updated };
+            let est = [(x + Pose::new(noise + spike, 0.0, 0.0), Status::Updated), (x, status)];
+            let u = [0.1, if k == torque_spike { 9.0 } else { 0.2 }, 0.3, 0.4];
+            let q = [t, 2.0 * t, 3.0 * t, 4.0 * t];
+            c.record(&Record {
+                k: k as u64,
+                t,
+                desired: Some(&d),
+                plant: &truth,
+                q: &q,
+                dq: &q,
+                estimates: &est,
+                torques: &u,
+            });
+        }
+        c.flush();
+        let kept: Vec<usize> = c.kept.t.iter().map(|t| (t / 1e-4).round() as usize).collect();
+        for k in [0, err_spike, torque_spike, flip, periods - 1] {
+            assert!(kept.contains(&k), "period {k} kept");
+        }
+        assert!(kept.windows(2).all(|w| w[0] < w[1]), "in order, once each");
+        // two per bucket and quantity at most, and here far fewer: bounded by the buckets
+        assert!(c.kept.len() < BUCKETS * 64, "{} periods kept", c.kept.len());
+        assert!(c.kept.len() > BUCKETS, "{} periods kept", c.kept.len());
+        assert_eq!(c.kept.desired.len(), c.kept.len());
+        assert_eq!(c.kept.q.len(), n * c.kept.len());
     }
 }

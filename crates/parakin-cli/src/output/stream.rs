@@ -494,24 +494,6 @@ pub fn floats(names: &[String]) -> Vec<(String, Kind)> {
     names.iter().map(|n| (n.clone(), Kind::F64)).collect()
 }
 
-/// Writes a CSV file atomically, row by row: `row(k, line)` fills row k of `rows`.
-pub fn write_rows(
-    path: &Path,
-    header: &[String],
-    rows: usize,
-    mut row: impl FnMut(usize, &mut CsvLine),
-) -> Result<()> {
-    super::write_atomic(path, |w| {
-        write_header(w, header)?;
-        let mut line = CsvLine::default();
-        for k in 0..rows {
-            row(k, &mut line);
-            line.end(w)?;
-        }
-        Ok(())
-    })
-}
-
 /// The header row.
 pub fn write_header(w: &mut dyn Write, header: &[String]) -> Result<()> {
     let mut line = CsvLine::default();

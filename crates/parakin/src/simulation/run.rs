@@ -264,6 +264,13 @@ impl Simulation {
         self.steps
     }
 
+    /// The estimators' names, in the order of [`Record::estimates`] (a method listed more than
+    /// once is numbered: `feedback-1`, `feedback-2`).
+    #[must_use]
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
     fn at(&self, k: u64, e: Error) -> Error {
         Error::Sample {
             t: k as Real * self.sc.ts,
