@@ -1499,9 +1499,9 @@ fn origin_refuses_words_among_its_numbers() {
 
 /// Issue 14: `ik` and `fk` stream, and their outputs are byte for byte what the whole-file
 /// versions wrote. The golden fingerprints were taken with the last whole-file build (commit
-/// 9d54ab7's binary, through PARAKIN_GOLDEN_BIN) on the main job's files: a trajectory with
-/// velocities and accelerations, its joints, the same joints with gaps (for `gap:N`) and a
-/// one-row file; every method, feedforward with `--desired`.
+/// aad9edc, through PARAKIN_GOLDEN_BIN) on the main job's files: a trajectory with velocities and
+/// accelerations, its joints, the same joints with gaps (for `gap:N`) and a one-row file; every
+/// method, feedforward with `--desired`.
 #[test]
 fn streaming_ik_and_fk_write_what_the_whole_file_versions_wrote() {
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/stream-fingerprints.txt");
