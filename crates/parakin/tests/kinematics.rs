@@ -344,3 +344,40 @@ fn workspace_map_agrees_with_ik() {
     // The centre of the paper robot turns all the way round.
     assert!((map.orientation_range[20][20] - std::f64::consts::TAU).abs() < 1e-12);
 }
+
+/// The workspace's threshold test decides from eigenvalue bounds where they settle it: its
+/// answer is the condition number's, for random poses (reachable or not, near singularities or
+/// not) and thresholds on both sides of each pose's own condition number, down to 1e-12 from it.
+#[test]
+fn condition_at_most_answers_as_the_condition_number() {
+    use parakin::kinematics::{condition_at_most, condition_number};
+    let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut next = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut decided = 0;
+    for name in ["paper", "paper3", "ring8"] {
+        let robot = Robot::builtin(name).unwrap();
+        for _ in 0..20_000 {
+            let p = robot.home() + Pose::new(0.5 * next() - 0.25, 0.5 * next() - 0.25, 6.3 * next() - 3.15);
+            let exact = condition_number(&robot, &p);
+            let c = match &exact {
+                Ok(c) => *c,
+                Err(_) => {
+                    assert!(condition_at_most(&robot, &p, 100.0).is_err(), "{name} {p:?}");
+                    continue;
+                }
+            };
+            for max in
+                [1.0, 2.0, 10.0, 100.0, 1e4, c, c * (1.0 + 1e-12), c * (1.0 - 1e-12), c * 1.01, c / 1.01]
+            {
+                assert_eq!(condition_at_most(&robot, &p, max).unwrap(), c <= max, "{name} {p:?} {c} {max}");
+                decided += 1;
+            }
+        }
+    }
+    assert!(decided > 100_000, "{decided}");
+}

@@ -95,6 +95,7 @@ fn steps_and_solves_allocate_nothing() {
             ok += usize::from(inverse_kinematics_into(&robot, x, &mut qbuf).is_ok());
             // the per-sample conditioning column of `fk`
             ok += usize::from(parakin::kinematics::condition_number(&robot, x).is_ok_and(f64::is_finite));
+            ok += usize::from(parakin::kinematics::condition_at_most(&robot, x, 1e9).is_ok_and(|b| b));
             // The fault path too.
             let bad = Sample { q: &nan, ..s };
             ok += usize::from(!fb.step(&bad).is_ok());
@@ -110,7 +111,7 @@ fn steps_and_solves_allocate_nothing() {
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         COUNTING.with(|c| c.set(false));
         assert_eq!(after - before, 0, "{name}: {} allocations in the real-time loop", after - before);
-        assert_eq!(ok, 499 * if n > 3 { 11 } else { 10 }, "{name}: every step succeeded");
+        assert_eq!(ok, 499 * if n > 3 { 12 } else { 11 }, "{name}: every step succeeded");
         if let Some(f) = &fdi {
             assert_eq!(f.state().isolated, Some(0), "{name}: the jump was isolated");
         }

@@ -49,8 +49,39 @@ pub fn condition_number(robot: &Robot, pose: &Pose) -> Result<Real> {
     Ok(measures(robot, pose, |_| {})?.0)
 }
 
+/// Whether the condition number at `pose` is at most `max` (a workspace map's test, 72 times a
+/// grid point), deciding from bounds on the eigenvalues of A = J^T J where they settle it and
+/// from the eigenvalues otherwise, so the answer is [`condition_number`]'s. With tr = trace(A)
+/// and det = det(A): lambda_max <= tr and lambda_min >= det / (lambda_1 lambda_2) >= 4 det / tr^2
+/// give cond^2 <= tr^3 / (4 det); lambda_max >= tr / 3 and lambda_min <= det^(1/3) give
+/// cond^2 >= tr / (3 det^(1/3)). A relative margin of 1e-9 keeps the rounding of tr and det (and
+/// of the eigenvalues) off the decision.
+pub fn condition_at_most(robot: &Robot, pose: &Pose, max: Real) -> Result<bool> {
+    let Some(a) = normal_matrix(robot, pose, |_| {})? else { return Ok(Real::INFINITY <= max) };
+    let (tr, det) = (a.trace(), a.determinant());
+    let max2 = max * max;
+    if det > 0.0 && tr > 0.0 {
+        if tr * tr * tr / (4.0 * det) <= max2 * (1.0 - 1e-9) {
+            return Ok(true);
+        }
+        if tr / (3.0 * det.cbrt()) >= max2 * (1.0 + 1e-9) {
+            return Ok(false);
+        }
+    }
+    Ok(from_eigenvalues(&a).0 <= max)
+}
+
 /// The condition number, sigma_min and sigma_max at `pose`; each leg's sine goes to `sine`.
-fn measures(robot: &Robot, pose: &Pose, mut sine_of: impl FnMut(Real)) -> Result<(Real, Real, Real)> {
+fn measures(robot: &Robot, pose: &Pose, sine_of: impl FnMut(Real)) -> Result<(Real, Real, Real)> {
+    Ok(match normal_matrix(robot, pose, sine_of)? {
+        Some(a) => from_eigenvalues(&a),
+        None => (Real::INFINITY, 0.0, Real::INFINITY),
+    })
+}
+
+/// A = J^T J of the scaled J1 at `pose`, or `None` at a leg's serial singularity; each leg's sine
+/// goes to `sine_of`.
+fn normal_matrix(robot: &Robot, pose: &Pose, mut sine_of: impl FnMut(Real)) -> Result<Option<Matrix3<Real>>> {
     let l = robot.characteristic_length();
     let mut jtj = Matrix3::zeros();
     let mut serial = false;
@@ -72,12 +103,14 @@ fn measures(robot: &Robot, pose: &Pose, mut sine_of: impl FnMut(Real)) -> Result
         let row = n / den;
         jtj += row * row.transpose();
     }
-    if serial {
-        return Ok((Real::INFINITY, 0.0, Real::INFINITY));
-    }
-    let eig = SymmetricEigen::new(jtj).eigenvalues;
+    Ok((!serial).then_some(jtj))
+}
+
+/// The condition number, sigma_min and sigma_max from A = J^T J.
+fn from_eigenvalues(a: &Matrix3<Real>) -> (Real, Real, Real) {
+    let eig = SymmetricEigen::new(*a).eigenvalues;
     let max = eig.max().max(0.0).sqrt();
     let min = eig.min().max(0.0).sqrt();
     let condition_number = if min > max * 1e-15 { max / min } else { Real::INFINITY };
-    Ok((condition_number, min, max))
+    (condition_number, min, max)
 }

@@ -1,6 +1,6 @@
 //! Workspace and singularity maps over the plane.
 
-use super::singularity::condition_number;
+use super::singularity::{condition_at_most, condition_number};
 use crate::math::{Pose, Real};
 use crate::model::Robot;
 #[allow(unused_imports)]
@@ -80,8 +80,9 @@ pub fn workspace_row(
         for k in 0..psi_samples {
             let p = Pose::new(x, y, -core::f64::consts::PI + k as Real * step);
             // the condition number fails exactly where the inverse kinematics does (the same leg
-            // solutions), so one call answers both, allocating nothing
-            if condition_number(robot, &p).is_ok_and(|c| c <= max_condition) {
+            // solutions), so one call answers both, allocating nothing (and mostly without the
+            // eigenvalues: `condition_at_most`)
+            if condition_at_most(robot, &p, max_condition).is_ok_and(|ok| ok) {
                 count += 1;
             }
         }
