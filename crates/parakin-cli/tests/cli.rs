@@ -1759,3 +1759,34 @@ fn long_simulations_run_in_flat_memory() {
     assert!(peaks[1] < 128 * 1024, "{peaks:?}");
     assert!(peaks[1].saturating_sub(peaks[0]) < 32 * 1024, "{peaks:?}");
 }
+
+/// `fk` reads its input's `t` column before the run (for the period): a file with carriage
+/// returns alone as line ends reads as the same file, and a pipe is refused with its reason
+/// rather than read wrong or waited on (a review of the streaming `fk` found both).
+#[test]
+fn fk_reads_cr_files_and_refuses_pipes() {
+    let d = tmp();
+    let p = d.path();
+    write_trajectory(&p.join("traj.csv"), 0.002, 300);
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], p));
+    let text = std::fs::read_to_string(p.join("joints.csv")).unwrap();
+    std::fs::write(p.join("cr.csv"), text.replace('\n', "\r")).unwrap();
+    for input in ["joints.csv", "cr.csv"] {
+        let out = format!("poses-{input}");
+        ok(&parakin(
+            &["fk", "--robot", "paper", "--method", "feedback", "--input", input, "--output", &out],
+            p,
+        ));
+    }
+    assert_eq!(
+        std::fs::read(p.join("poses-joints.csv")).unwrap(),
+        std::fs::read(p.join("poses-cr.csv")).unwrap()
+    );
+    if Command::new("mkfifo").arg(p.join("pipe")).status().is_ok_and(|s| s.success()) {
+        let out = parakin(
+            &["fk", "--robot", "paper", "--method", "feedback", "--input", "pipe", "--output", "x.csv"],
+            p,
+        );
+        fails(&out, &["pipe: not a regular file", "write it to a file first"]);
+    }
+}

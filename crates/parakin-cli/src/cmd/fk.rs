@@ -9,7 +9,7 @@ use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptio
 use super::numbered;
 use crate::cli::FkArgs;
 use crate::output::stream::{
-    Column, CsvLine, CsvRows, Kind, TableOut, Times, floats, smallest_step, write_table,
+    Column, CsvLine, CsvRows, Kind, TableOut, Times, floats, scan_times, smallest_step, write_table,
 };
 
 /// Relative tolerance of "uniformly spaced" and of matching sample times.
@@ -23,14 +23,14 @@ fn gains(list: &crate::cli::GainList, n: usize) -> Result<Gain> {
     }
 }
 
-/// How the sampling period is known: `--ts`, or the smallest step of the `t` column (a first
-/// pass reads that column; the smallest step, not the first, because the steps of a uniform log
-/// differ in their last bits). Where a step is not a whole multiple of it, the methods that need
-/// Ts stop at that row, and the others run again without counting gaps (the output is renamed
-/// into place only at the end), as when the whole file was read first.
+/// How the sampling period is known: `--ts`, or the smallest step of the `t` column (the
+/// smallest step, not the first, because the steps of a uniform log differ in their last bits).
+/// Passes over the `t` column decide it before the run (as when the whole file was read first):
+/// where a step is not a whole multiple of it, the methods that need Ts stop at that row, and the
+/// others run without counting gaps.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Period {
-    /// `--ts`, or the smallest step.
+    /// `--ts`, or the smallest step; every step a whole number of it.
     Known(f64),
     /// One sample: no step.
     OneSample,
@@ -38,17 +38,48 @@ enum Period {
     Irregular,
 }
 
-/// A run to start again with what it learnt about the period.
-#[derive(Debug)]
-struct Restart(Period);
-
-impl std::fmt::Display for Restart {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "the run starts again with {:?}", self.0)
+/// The period of `--input` (see [`Period`]), from one or two passes over its `t` column.
+fn period_of(args: &FkArgs) -> Result<Period> {
+    let input = &args.input;
+    if std::fs::metadata(input).is_ok_and(|m| !m.is_file()) {
+        bail!(
+            "{}: not a regular file (a pipe?): fk reads its input more than once (for the sampling period); write it to a file first",
+            input.display()
+        );
+    }
+    let ts = match args.ts {
+        Some(ts) if !(ts.is_finite() && ts > 0.0) => {
+            bail!("--ts must be a positive number of seconds, got {ts}")
+        }
+        Some(ts) => ts,
+        None => match smallest_step(input)? {
+            ts if ts.is_finite() => ts,
+            _ => return Ok(Period::OneSample),
+        },
+    };
+    let (mut last, mut bad): (Option<f64>, Option<(u64, f64)>) = (None, None);
+    scan_times(input, |line, t| {
+        if let Some(l) = last {
+            let step = t - l;
+            let m = (step / ts).round();
+            // a gap is counted in a u32: more periods than that is not a gap but a new log
+            if !(m >= 1.0 && m <= f64::from(u32::MAX)) || (step - m * ts).abs() > TIME_TOL * ts * m {
+                bad = Some((line, step));
+                return false;
+            }
+        }
+        last = Some(t);
+        true
+    })?;
+    match bad {
+        None => Ok(Period::Known(ts)),
+        Some((line, step)) if args.method.needs_sampling_period() => bail!(
+            "{} line {line}: the step {step} s is not a whole number of sampling periods of {ts} s; give --ts",
+            input.display()
+        ),
+        Some(_) => Ok(Period::Irregular),
     }
 }
-
-impl std::error::Error for Restart {}
 
 /// The columns of a joints file, row by row: t, q1..qn and the optional dq and ddq groups, for
 /// an n-drive robot.
@@ -214,37 +245,19 @@ pub fn run(args: &FkArgs) -> Result<()> {
         bail!("--max-iterations must be at least 1");
     }
     let robot = std::sync::Arc::new(crate::load_robot(&args.robot)?);
-    let mut period = match args.ts {
-        Some(ts) if !(ts.is_finite() && ts > 0.0) => {
-            bail!("--ts must be a positive number of seconds, got {ts}")
-        }
-        Some(ts) => Period::Known(ts),
-        None => match smallest_step(&args.input)? {
-            ts if ts.is_finite() => Period::Known(ts),
-            _ => Period::OneSample,
-        },
-    };
-    loop {
-        let mut done = None;
-        match write_table(&args.output, |out| {
-            let d = run_once(args, &robot, period, out)?;
-            done = Some(d);
-            Ok(d.0)
-        }) {
-            Ok(()) => {
-                let (samples, flagged, name) = done.expect("a finished run counted its samples");
-                eprintln!(
-                    "fk: {samples} samples by {name} on robot '{}'; {flagged} flagged in the status column",
-                    robot.name()
-                );
-                return Ok(());
-            }
-            Err(e) => match e.downcast_ref::<Restart>() {
-                Some(Restart(p)) => period = *p,
-                None => return Err(e),
-            },
-        }
-    }
+    let period = period_of(args)?;
+    let mut done = None;
+    write_table(&args.output, |out| {
+        let d = run_once(args, &robot, period, out)?;
+        done = Some(d);
+        Ok(d.0)
+    })?;
+    let (samples, flagged, name) = done.expect("a finished run counted its samples");
+    eprintln!(
+        "fk: {samples} samples by {name} on robot '{}'; {flagged} flagged in the status column",
+        robot.name()
+    );
+    Ok(())
 }
 
 /// Rows read ahead, parsed, in one message from the reading thread.
@@ -374,7 +387,6 @@ fn run_once(
             first.values.extend_from_slice(v);
         }
     }
-    let file = joints.rows.file.clone();
     let (send, batches) = std::sync::mpsc::sync_channel(BATCHES);
     let (give_back, reuse) = std::sync::mpsc::channel();
     let (to_format, estimates) = std::sync::mpsc::sync_channel::<Vec<Estimate>>(BATCHES);
@@ -413,14 +425,8 @@ fn run_once(
                 {
                     let step = t - t_prev;
                     let m = (step / ts).round();
-                    if m < 1.0 || (step - m * ts).abs() > TIME_TOL * ts * m {
-                        if args.method.needs_sampling_period() {
-                            bail!(
-                                "{file} line {file_line}: the step {step} s is not a whole number of sampling periods of {ts} s; give --ts"
-                            );
-                        }
-                        return Err(Restart(Period::Irregular).into());
-                    }
+                    // `period_of` checked every step against this period before the run
+                    debug_assert!(m >= 1.0 && (step - m * ts).abs() <= TIME_TOL * ts * m, "line {file_line}");
                     missed = m as u32 - 1;
                 }
                 let sample = Sample {

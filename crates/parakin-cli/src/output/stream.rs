@@ -193,65 +193,127 @@ fn has_short_expansion(v: f64) -> bool {
     }
 }
 
-/// The smallest step of the `t` column of a CSV file: infinite for one row. A first pass over a
-/// file for its sampling period: it splits the lines itself (5x faster than a CSV reader over all
-/// the columns) and hands a file it cannot read that way (quotes, a field that is not a number)
-/// to the CSV reader, whose errors name the line.
-pub fn smallest_step(path: &Path) -> Result<f64> {
+/// Calls `each(line, t)` for every row of the `t` column of a CSV file, in order (a pass over
+/// a file for its sampling period). It splits the lines itself (5x faster than a CSV reader over
+/// all the columns) and hands a file it cannot read that way (quotes, a lone carriage return, a
+/// field that is not a finite number, a `t` that does not increase) to the CSV reader, whose
+/// errors name the line. `each` returns `false` to stop.
+pub fn scan_times(path: &Path, mut each: impl FnMut(u64, f64) -> bool) -> Result<()> {
     use std::io::BufRead;
     let rows = CsvRows::open(path)?;
     let column = rows.columns(&["t".to_string()]);
-    let fallback = || -> Result<f64> {
+    let fallback = |each: &mut dyn FnMut(u64, f64) -> bool| -> Result<()> {
         let mut rows = CsvRows::open(path)?;
         let mut times = Times::of(&rows)?;
-        let (mut last, mut smallest) = (None, f64::INFINITY);
         while rows.next_row()? {
             let t = times.next(&rows)?;
-            if let Some(l) = last {
-                smallest = smallest.min(t - l);
+            if !each(rows.line(), t) {
+                break;
             }
-            last = Some(t);
         }
-        Ok(smallest)
+        Ok(())
     };
-    let Ok(column) = column else { return fallback() };
+    let Ok(column) = column else { return fallback(&mut each) };
     let mut reader = std::io::BufReader::with_capacity(
         1 << 20,
         File::open(path).with_context(|| format!("cannot read {}", rows.file))?,
     );
+    // a line the fast path cannot take: a quote, or a carriage return that does not end it
+    let odd = |line: &[u8]| {
+        let body = line.strip_suffix(b"\n").unwrap_or(line);
+        let body = body.strip_suffix(b"\r").unwrap_or(body);
+        body.iter().any(|&c| c == b'"' || c == b'\r')
+    };
     let mut line = Vec::with_capacity(256);
     reader.read_until(b'\n', &mut line)?;
-    if line.contains(&b'"') {
-        return fallback();
+    if odd(&line) {
+        return fallback(&mut each);
     }
-    let (mut last, mut smallest) = (None, f64::INFINITY);
+    // the rows are first checked whole, then given to `each`: a fallback starts from the top
+    let (mut number, mut last, mut pending) = (1u64, None::<f64>, Vec::<(u64, f64)>::with_capacity(4096));
+    let flush = |pending: &mut Vec<(u64, f64)>, each: &mut dyn FnMut(u64, f64) -> bool| -> bool {
+        let go = pending.iter().all(|&(l, t)| each(l, t));
+        pending.clear();
+        go
+    };
+    let mut given = 0usize;
     loop {
         line.clear();
         if reader.read_until(b'\n', &mut line)? == 0 {
             break;
         }
-        if line.contains(&b'"') {
-            return fallback();
+        number += 1;
+        if odd(&line) {
+            return if given == 0 {
+                fallback(&mut each)
+            } else {
+                fallback(&mut skip_first(given, &mut each))
+            };
         }
-        let Some(field) = line.split(|&c| c == b',').nth(column[0].index) else { return fallback() };
+        let Some(field) = line.split(|&c| c == b',').nth(column[0].index) else {
+            return if given == 0 {
+                fallback(&mut each)
+            } else {
+                fallback(&mut skip_first(given, &mut each))
+            };
+        };
         let field = field.trim_ascii();
         let Some(t) = std::str::from_utf8(field).ok().and_then(|s| s.parse::<f64>().ok()) else {
             // a blank line ends nothing in a CSV file; anything else is the CSV reader's to report
             if line.trim_ascii().is_empty() {
                 continue;
             }
-            return fallback();
+            return if given == 0 {
+                fallback(&mut each)
+            } else {
+                fallback(&mut skip_first(given, &mut each))
+            };
         };
-        match last {
-            Some(l) if t > l => smallest = smallest.min(t - l),
-            Some(_) => return fallback(),
-            None => {}
-        }
-        if !t.is_finite() {
-            return fallback();
+        if !t.is_finite() || last.is_some_and(|l| t <= l) {
+            return if given == 0 {
+                fallback(&mut each)
+            } else {
+                fallback(&mut skip_first(given, &mut each))
+            };
         }
         last = Some(t);
+        pending.push((number, t));
+        if pending.len() == pending.capacity() {
+            given += pending.len();
+            if !flush(&mut pending, &mut each) {
+                return Ok(());
+            }
+        }
     }
+    flush(&mut pending, &mut each);
+    Ok(())
+}
+
+/// `each`, but the first `n` rows are skipped (they were given already).
+fn skip_first<'a>(
+    mut n: usize,
+    each: &'a mut dyn FnMut(u64, f64) -> bool,
+) -> impl FnMut(u64, f64) -> bool + 'a {
+    move |l, t| {
+        if n > 0 {
+            n -= 1;
+            true
+        } else {
+            each(l, t)
+        }
+    }
+}
+
+/// The smallest step of the `t` column: infinite for one row.
+pub fn smallest_step(path: &Path) -> Result<f64> {
+    let (mut last, mut smallest) = (None, f64::INFINITY);
+    scan_times(path, |_, t| {
+        if let Some(l) = last {
+            smallest = smallest.min(t - l);
+        }
+        last = Some(t);
+        true
+    })?;
     Ok(smallest)
 }
 
@@ -426,11 +488,20 @@ fn npy_header(columns: &[(String, Kind)], rows: u64) -> Vec<u8> {
     // the row count in a field of fixed width (spaces are allowed inside the tuple)
     let dict =
         format!("{{'descr': [{}], 'fortran_order': False, 'shape': ({rows:<20},), }}", descr.join(", "));
-    let mut header = b"\x93NUMPY\x01\x00".to_vec();
-    // magic (6), version (2), the header's length (2), the dict and its newline: 64-byte aligned
-    let total = (10 + dict.len() + 1).div_ceil(64) * 64;
-    let header_len = total - 10;
-    header.extend_from_slice(&(header_len as u16).to_le_bytes());
+    // magic (6), version (2), the header's length (2 bytes in format 1.0; 4 in 2.0, for a dict
+    // over 64 KiB: a robot of thousands of legs), the dict and its newline: 64-byte aligned
+    let fits = |prefix: usize| (prefix + dict.len() + 1).div_ceil(64) * 64 - prefix <= usize::from(u16::MAX);
+    let prefix = if fits(10) { 10 } else { 12 };
+    let total = (prefix + dict.len() + 1).div_ceil(64) * 64;
+    let header_len = total - prefix;
+    let mut header = b"\x93NUMPY".to_vec();
+    if prefix == 10 {
+        header.extend_from_slice(&[1, 0]);
+        header.extend_from_slice(&(header_len as u16).to_le_bytes());
+    } else {
+        header.extend_from_slice(&[2, 0]);
+        header.extend_from_slice(&(header_len as u32).to_le_bytes());
+    }
     header.extend_from_slice(dict.as_bytes());
     header.resize(total - 1, b' ');
     header.push(b'\n');
@@ -579,5 +650,25 @@ mod tests {
         let mut out = Vec::new();
         l.end(&mut out).unwrap();
         assert_eq!(String::from_utf8(out).unwrap(), "ok,\"a,b\",\"say \"\"x\"\"\",0.5\n");
+    }
+
+    #[test]
+    fn npy_headers_are_aligned_whatever_the_row_count_and_width() {
+        for columns in [1usize, 13, 5000] {
+            let cols: Vec<(String, Kind)> = (0..columns)
+                .map(|i| (format!("column{i}"), if i % 3 == 0 { Kind::Text(20) } else { Kind::F64 }))
+                .collect();
+            let (a, b) = (npy_header(&cols, 0), npy_header(&cols, u64::MAX));
+            assert_eq!(a.len(), b.len(), "the length does not depend on the rows");
+            assert_eq!(a.len() % 64, 0);
+            assert!(a.starts_with(b"\x93NUMPY") && a.ends_with(b"\n"));
+            let (version, len) = if a[6] == 1 {
+                (1, usize::from(u16::from_le_bytes([a[8], a[9]])) + 10)
+            } else {
+                (2, u32::from_le_bytes([a[8], a[9], a[10], a[11]]) as usize + 12)
+            };
+            assert_eq!(len, a.len(), "version {version}");
+            assert_eq!(version, if columns == 5000 { 2 } else { 1 });
+        }
     }
 }
