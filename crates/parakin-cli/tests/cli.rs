@@ -1790,3 +1790,35 @@ fn fk_reads_cr_files_and_refuses_pipes() {
         fails(&out, &["pipe: not a regular file", "write it to a file first"]);
     }
 }
+
+/// What a stranger trying today's features met: `fk` says the period it uses and where it came
+/// from (a jittered time stamp halves it, which the gap labels alone did not explain), a `--ts`
+/// that does not fit is not answered with "give --ts", a `.npy` input and a folder as output are
+/// refused with their reasons.
+#[test]
+fn fk_says_its_period_and_refuses_what_it_cannot_read() {
+    let d = tmp();
+    let p = d.path();
+    write_trajectory(&p.join("traj.csv"), 0.002, 100);
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], p));
+    let fk = |extra: &[&str]| {
+        let mut a = vec!["fk", "--robot", "paper", "--method", "feedback", "--output", "o.csv"];
+        a.extend_from_slice(extra);
+        parakin(&a, p)
+    };
+    let out = fk(&["--input", "joints.csv"]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("at Ts = 0.002") && err.contains("(the smallest step of t)"), "{err}");
+    let err = String::from_utf8_lossy(&fk(&["--input", "joints.csv", "--ts", "0.002"]).stderr).into_owned();
+    assert!(err.contains("at Ts = 0.002 s (--ts)"), "{err}");
+    fails(
+        &fk(&["--input", "joints.csv", "--ts", "0.0007"]),
+        &["not a whole number of --ts 0.0007 s", "is --ts the file's sampling period?"],
+    );
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.npy"], p));
+    fails(&fk(&["--input", "joints.npy"]), &["joints.npy: a NumPy table: parakin reads CSV"]);
+    std::fs::create_dir(p.join("folder")).unwrap();
+    let out = parakin(&["fk", "--robot", "paper", "--input", "joints.csv", "--output", "folder/"], p);
+    fails(&out, &["cannot write folder/: it is a directory"]);
+}

@@ -36,16 +36,16 @@ pub(crate) trait Tagged: Sized {
 pub(crate) enum TagError {
     /// Not a table (its line).
     NotTable(usize),
-    /// The tag is missing.
-    MissingTag,
+    /// The tag is missing (the table's line).
+    MissingTag(usize),
     /// The tag is not a kind's name (its line and the kind's parse message).
     BadTag(usize, String),
-    /// A key of another kind (the kind and the key).
-    Foreign(String, String),
+    /// A key of another kind (the kind, the key and its line).
+    Foreign(String, String, usize),
     /// A key of no kind (its line, the key, the keys this kind takes).
     Unknown(usize, String, String),
-    /// A required key is missing (the kind, and the key with its back-quotes).
-    Missing(String, String),
+    /// A required key is missing (the kind, the key with its back-quotes, the table's line).
+    Missing(String, String, usize),
     /// A wrong value (its line if it has one, and the message).
     Value(Option<usize>, String),
 }
@@ -75,7 +75,8 @@ pub(crate) fn read<T: Tagged>(text: &str, value: Spanned<DeValue<'_>>) -> Result
     let DeValue::Table(mut table) = value.into_inner() else {
         return Err(TagError::NotTable(line_of(text, span.start)));
     };
-    let tag = take(&mut table, T::TAG).ok_or(TagError::MissingTag)?;
+    let table_line = line_of(text, span.start);
+    let tag = take(&mut table, T::TAG).ok_or(TagError::MissingTag(table_line))?;
     let tag_line = line_of(text, tag.span().start);
     let kind: T::Kind = match tag.get_ref() {
         DeValue::String(name) => {
@@ -90,7 +91,7 @@ pub(crate) fn read<T: Tagged>(text: &str, value: Spanned<DeValue<'_>>) -> Result
             continue;
         }
         return Err(if T::KINDS.iter().any(|k| T::keys(*k).contains(&name)) {
-            TagError::Foreign(kind.to_string(), name.to_string())
+            TagError::Foreign(kind.to_string(), name.to_string(), line_of(text, key.span().start))
         } else {
             let expected = core::iter::once(T::TAG).chain(keys.iter().copied());
             let expected = expected.map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
@@ -100,7 +101,7 @@ pub(crate) fn read<T: Tagged>(text: &str, value: Spanned<DeValue<'_>>) -> Result
     T::deserialize_kind(kind, toml::de::Deserializer::from(Spanned::new(span, table))).map_err(|e| {
         let message = e.message().trim().replace('\n', "; ");
         match message.strip_prefix("missing field ") {
-            Some(key) => TagError::Missing(kind.to_string(), key.to_string()),
+            Some(key) => TagError::Missing(kind.to_string(), key.to_string(), table_line),
             None => TagError::Value(e.span().map(|s| line_of(text, s.start)), message),
         }
     })

@@ -73,10 +73,16 @@ fn period_of(args: &FkArgs) -> Result<Period> {
     })?;
     match bad {
         None => Ok(Period::Known(ts)),
-        Some((line, step)) if args.method.needs_sampling_period() => bail!(
-            "{} line {line}: the step {step} s is not a whole number of sampling periods of {ts} s; give --ts",
-            input.display()
-        ),
+        Some((line, step)) if args.method.needs_sampling_period() => match args.ts {
+            Some(_) => bail!(
+                "{} line {line}: the step {step} s is not a whole number of --ts {ts} s: is --ts the file's sampling period?",
+                input.display()
+            ),
+            None => bail!(
+                "{} line {line}: the step {step} s is not a whole number of sampling periods of {ts} s (the smallest step of t); give --ts",
+                input.display()
+            ),
+        },
         Some(_) => Ok(Period::Irregular),
     }
 }
@@ -253,8 +259,18 @@ pub fn run(args: &FkArgs) -> Result<()> {
         Ok(d.0)
     })?;
     let (samples, flagged, name) = done.expect("a finished run counted its samples");
+    // the period in use, and where it came from: a jittered time stamp makes the smallest step
+    // (and so Ts) smaller than the log's period, which the gap labels then show
+    // to 12 significant digits: the smallest step of a uniform log is Ts give or take its rounding
+    let short = |ts: f64| format!("{ts:.11e}").parse::<f64>().unwrap_or(ts);
+    let period = match (period, args.ts) {
+        (Period::Known(ts), Some(_)) => format!(" at Ts = {ts} s (--ts)"),
+        (Period::Known(ts), None) => format!(" at Ts = {} s (the smallest step of t)", short(ts)),
+        (Period::OneSample, _) => String::new(),
+        (Period::Irregular, _) => " (steps not whole periods: no gaps counted)".to_string(),
+    };
     eprintln!(
-        "fk: {samples} samples by {name} on robot '{}'; {flagged} flagged in the status column",
+        "fk: {samples} samples by {name} on robot '{}'{period}; {flagged} flagged in the status column",
         robot.name()
     );
     Ok(())

@@ -732,8 +732,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     let (summary, _, _) = run_scenario(&text, &origin, &base, &args.output)?;
     print_summary(&origin, &summary);
+    let trajectory = if args.output.join("trajectory.csv").exists() { "trajectory.csv, " } else { "" };
     println!(
-        "wrote {}: true.csv, joints.csv, poses-*.csv, torques.csv, summary.json, the plots (*.svg) and report.html",
+        "wrote {}: {trajectory}true.csv, joints.csv, poses-*.csv, torques.csv, summary.json, the plots (*.svg) and report.html",
         args.output.display()
     );
     Ok(())

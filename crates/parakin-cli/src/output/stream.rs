@@ -33,6 +33,9 @@ impl CsvRows {
     /// Opens `path` and reads its header.
     pub fn open(path: &Path) -> Result<Self> {
         let file = path.display().to_string();
+        if is_npy(path) {
+            bail!("{file}: a NumPy table: parakin reads CSV (write the input with a .csv name)");
+        }
         let mut reader = open(path, &file)?;
         let headers = reader.headers().map_err(|e| anyhow!("{file}: {}", csv_error(&e)))?.clone();
         let mut columns = HashMap::new();

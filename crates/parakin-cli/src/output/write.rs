@@ -19,6 +19,9 @@ pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> Result<()>
 
 /// [`write_atomic`] with the buffered file itself (which can seek: a header patched at the end).
 pub fn write_atomic_file(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) -> Result<()>) -> Result<()> {
+    if path.is_dir() {
+        anyhow::bail!("cannot write {}: it is a directory (give a file name)", path.display());
+    }
     let tmp = temp_name(path);
     let result = (|| {
         let file = File::create(&tmp).with_context(|| format!("cannot create {}", path.display()))?;

@@ -321,15 +321,17 @@ fn read_tagged<T: tagged::Tagged>(
     let here = |message: String| Error::Scenario { place: place.to_string(), message };
     tagged::read::<T>(text, table).map_err(|e| match e {
         TagError::NotTable(l) => at(l, format!("`{place}` must be a table")),
-        TagError::MissingTag => here(format!("missing key `{}`", T::TAG)),
+        TagError::MissingTag(l) => at(l, format!("{place}: missing key `{}`", T::TAG)),
         TagError::BadTag(l, message) => at(l, message),
         TagError::Unknown(l, key, expected) => {
             at(l, format!("unknown field `{key}`, expected one of {expected}"))
         }
-        TagError::Foreign(kind, key) => {
-            here(format!("key `{key}` does not apply to {} {kind} {noun}", article(&kind)))
+        TagError::Foreign(kind, key, l) => {
+            at(l, format!("{place}: key `{key}` does not apply to {} {kind} {noun}", article(&kind)))
         }
-        TagError::Missing(kind, key) => here(format!("{} {kind} {noun} needs {key}", article(&kind))),
+        TagError::Missing(kind, key, l) => {
+            at(l, format!("{place}: {} {kind} {noun} needs {key}", article(&kind)))
+        }
         TagError::Value(Some(l), message) => at(l, message),
         TagError::Value(None, message) => here(message),
     })

@@ -390,7 +390,7 @@ fn read_segment(
     let at_line = |l: usize, message: String| Error::Path { place: format!("line {l}"), message };
     tagged::read::<SegmentEntry>(text, table).map_err(|e| match e {
         TagError::NotTable(l) => at_line(l, "`segment` must be an array of tables ([[segment]])".into()),
-        TagError::MissingTag => Error::Path {
+        TagError::MissingTag(_) => Error::Path {
             place: format!("segment {number} (line {line})"),
             message: "missing key `kind`".into(),
         },
@@ -401,11 +401,11 @@ fn read_segment(
         TagError::Unknown(l, key, expected) => {
             at_line(l, format!("unknown field `{key}`, expected one of {expected}"))
         }
-        TagError::Foreign(kind, key) => Error::Path {
+        TagError::Foreign(kind, key, _) => Error::Path {
             place: format!("segment {number} ({kind}, line {line})"),
             message: format!("key `{key}` does not apply to a {kind}"),
         },
-        TagError::Missing(kind, key) => Error::Path {
+        TagError::Missing(kind, key, _) => Error::Path {
             place: format!("segment {number} ({kind}, line {line})"),
             message: format!("missing key {key}"),
         },
