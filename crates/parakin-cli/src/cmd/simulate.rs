@@ -19,7 +19,7 @@ use crate::cli::SimulateArgs;
 use crate::output::plots::{Panel, Series, chart_size, svg_string};
 use crate::output::report::{Animation, write_report};
 use crate::output::stream::{CsvLine, CsvRows, Times, write_header};
-use crate::output::{write_atomic, write_dir_atomic};
+use crate::output::{AtomicFile, write_atomic, write_dir_atomic};
 
 /// Control periods kept for the plots and the report. The per-drive values are flat, n per
 /// period: about 300 bytes a period for the paper's robot and three estimators.
@@ -123,13 +123,20 @@ const KEEP_WHOLE: usize = 100_000;
 /// Stretches of a long run (about one a pixel column of a plot).
 const BUCKETS: usize = 1024;
 
+/// A CSV file of a run, its header written: filled as the run goes, renamed into place at the end.
+fn csv_file(path: &Path, header: &[String]) -> Result<AtomicFile> {
+    let mut f = AtomicFile::create(path)?;
+    write_header(f.writer(), header)?;
+    Ok(f)
+}
+
 /// The CSV files of a run, written as it runs (each under a temporary name, renamed at the end).
 struct Files {
-    trajectory: Option<StreamFile>,
-    truth: StreamFile,
-    joints: StreamFile,
-    poses: Vec<StreamFile>,
-    torques: StreamFile,
+    trajectory: Option<AtomicFile>,
+    truth: AtomicFile,
+    joints: AtomicFile,
+    poses: Vec<AtomicFile>,
+    torques: AtomicFile,
     line: CsvLine,
     dir: PathBuf,
 }
@@ -144,21 +151,15 @@ impl Files {
         torques.extend(numbered("u", n));
         Ok(Self {
             trajectory: None,
-            truth: StreamFile::create(
-                &dir.join("true.csv"),
-                &s(&["t", "x", "y", "psi", "vx", "vy", "omega"]),
-            )?,
-            joints: StreamFile::create(&dir.join("joints.csv"), &joints)?,
+            truth: csv_file(&dir.join("true.csv"), &s(&["t", "x", "y", "psi", "vx", "vy", "omega"]))?,
+            joints: csv_file(&dir.join("joints.csv"), &joints)?,
             poses: names
                 .iter()
                 .map(|name| {
-                    StreamFile::create(
-                        &dir.join(format!("poses-{name}.csv")),
-                        &s(&["t", "x", "y", "psi", "status"]),
-                    )
+                    csv_file(&dir.join(format!("poses-{name}.csv")), &s(&["t", "x", "y", "psi", "status"]))
                 })
                 .collect::<Result<_>>()?,
-            torques: StreamFile::create(&dir.join("torques.csv"), &torques)?,
+            torques: csv_file(&dir.join("torques.csv"), &torques)?,
             line: CsvLine::default(),
             dir: dir.to_path_buf(),
         })
@@ -170,7 +171,7 @@ impl Files {
             if self.trajectory.is_none() {
                 let header =
                     ["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"].map(String::from);
-                self.trajectory = Some(StreamFile::create(&self.dir.join("trajectory.csv"), &header)?);
+                self.trajectory = Some(csv_file(&self.dir.join("trajectory.csv"), &header)?);
             }
             line.num(r.t);
             d.pose
@@ -295,47 +296,6 @@ impl Sink for Collect {
         }
         if let Some(p) = &self.progress {
             p.set_position(r.k);
-        }
-    }
-}
-
-/// A file written as a run goes, under a temporary name until [`StreamFile::finish`] renames it
-/// (dropped unfinished, it is removed).
-struct StreamFile {
-    path: PathBuf,
-    tmp: PathBuf,
-    w: Option<std::io::BufWriter<std::fs::File>>,
-}
-
-impl StreamFile {
-    fn create(path: &Path, header: &[String]) -> Result<Self> {
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let tmp = path.with_file_name(format!(".{name}.parakin-tmp-{}", std::process::id()));
-        let file =
-            std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", path.display()))?;
-        let mut w = std::io::BufWriter::new(file);
-        write_header(&mut w, header)?;
-        Ok(Self { path: path.to_path_buf(), tmp, w: Some(w) })
-    }
-
-    fn writer(&mut self) -> &mut dyn std::io::Write {
-        self.w.as_mut().expect("open until finished")
-    }
-
-    fn finish(mut self) -> Result<()> {
-        let w = self.w.take().expect("finished once");
-        w.into_inner()
-            .map_err(|e| e.into_error())
-            .with_context(|| format!("cannot write {}", self.path.display()))?;
-        std::fs::rename(&self.tmp, &self.path)
-            .with_context(|| format!("cannot write {}", self.path.display()))
-    }
-}
-
-impl Drop for StreamFile {
-    fn drop(&mut self) {
-        if self.w.is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
         }
     }
 }

@@ -19,22 +19,58 @@ pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> Result<()>
 
 /// [`write_atomic`] with the buffered file itself (which can seek: a header patched at the end).
 pub fn write_atomic_file(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) -> Result<()>) -> Result<()> {
-    if path.is_dir() {
-        anyhow::bail!("cannot write {}: it is a directory (give a file name)", path.display());
-    }
-    let tmp = temp_name(path);
-    let result = (|| {
+    let mut file = AtomicFile::create(path)?;
+    fill(file.writer())?;
+    file.finish()
+}
+
+/// A file written under a temporary name beside `path` and renamed to it by
+/// [`AtomicFile::finish`]; dropped unfinished (an error on the way), the temporary file is
+/// removed. [`write_atomic`] is one in a closure; a simulation keeps several open as it runs.
+pub struct AtomicFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    w: Option<BufWriter<File>>,
+}
+
+impl AtomicFile {
+    /// Creates the temporary file (a folder at `path` is refused: it would be renamed over).
+    pub fn create(path: &Path) -> Result<Self> {
+        if path.is_dir() {
+            anyhow::bail!("cannot write {}: it is a directory (give a file name)", path.display());
+        }
+        let tmp = temp_name(path);
         let file = File::create(&tmp).with_context(|| format!("cannot create {}", path.display()))?;
-        let mut w = BufWriter::new(file);
-        fill(&mut w)?;
-        w.flush().with_context(|| format!("cannot write {}", path.display()))?;
-        w.into_inner().map_err(|e| e.into_error())?.sync_all().ok();
-        std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        Ok(Self { path: path.to_path_buf(), tmp, w: Some(BufWriter::new(file)) })
     }
-    result
+
+    /// Where the contents go.
+    pub fn writer(&mut self) -> &mut BufWriter<File> {
+        self.w.as_mut().expect("open until finished")
+    }
+
+    /// Flushes, syncs and renames the file into place.
+    pub fn finish(mut self) -> Result<()> {
+        let mut w = self.w.take().expect("finished once");
+        let done = (|| {
+            w.flush().with_context(|| format!("cannot write {}", self.path.display()))?;
+            w.into_inner().map_err(|e| e.into_error())?.sync_all().ok();
+            std::fs::rename(&self.tmp, &self.path)
+                .with_context(|| format!("cannot write {}", self.path.display()))
+        })();
+        if done.is_err() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+        done
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.w.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// Writes a whole output folder atomically: `fill` writes into a fresh temporary folder beside
