@@ -126,15 +126,11 @@ impl Joints {
         Ok(Self { rows, times, q, dq, ddq })
     }
 
-    /// The current row's drives into `q`, `dq`, `ddq`.
-    fn read(&self, q: &mut [f64], dq: &mut [f64], ddq: &mut [f64]) -> Result<()> {
-        for (v, c) in q.iter_mut().zip(&self.q) {
-            *v = self.rows.number(c)?;
-        }
-        for (out, cols) in [(dq, &self.dq), (ddq, &self.ddq)] {
-            for (v, c) in out.iter_mut().zip(cols.iter().flatten()) {
-                *v = self.rows.number(c)?;
-            }
+    /// The current row's q1..qn, then dq1..dqn and ddq1..ddqn where the file has them, appended
+    /// to `values` (a [`Batch`]'s layout).
+    fn read_into(&self, values: &mut Vec<f64>) -> Result<()> {
+        for c in self.q.iter().chain(self.dq.iter().flatten()).chain(self.ddq.iter().flatten()) {
+            values.push(self.rows.number(c)?);
         }
         Ok(())
     }
@@ -300,23 +296,18 @@ fn read_ahead(
     reuse: &std::sync::mpsc::Receiver<Batch>,
 ) {
     let mut fill = |batch: &mut Batch| -> Result<bool> {
-        let (mut q, mut dq, mut ddq) =
-            (vec![0.0; joints.q.len()], vec![0.0; joints.q.len()], vec![0.0; joints.q.len()]);
         while batch.rows.len() < BATCH_ROWS {
             if !joints.rows.next_row()? {
                 return Ok(false);
             }
             let t = joints.times.next(&joints.rows)?;
             let line = joints.rows.line();
-            joints.read(&mut q, &mut dq, &mut ddq)?;
+            joints.read_into(&mut batch.values)?;
             let x = match desired.as_mut() {
                 Some(d) => Some(d.next(&mut joints, t, tol)?),
                 None => None,
             };
             batch.rows.push((line, t, x));
-            batch.values.extend_from_slice(&q);
-            let rates = [(&dq, joints.dq.is_some()), (&ddq, joints.ddq.is_some())];
-            rates.iter().filter(|r| r.1).for_each(|r| batch.values.extend_from_slice(r.0));
         }
         debug_assert_eq!(batch.values.len(), batch.rows.len() * width);
         Ok(true)
@@ -338,8 +329,8 @@ fn read_ahead(
     }
 }
 
-/// One pass over the input with what is known of the period: the samples, the flagged ones and
-/// the method's name, or a [`Restart`]. A reading thread parses the rows ahead (the CSV and the
+/// One pass over the input with its period: the samples, the flagged ones and the method's
+/// name. A reading thread parses the rows ahead (the CSV and the
 /// numbers: about 40% of the work) while this one estimates, conditions and writes them.
 fn run_once(
     args: &FkArgs,
@@ -352,10 +343,12 @@ fn run_once(
     let mut desired = args.desired.as_ref().map(|p| Desired::open(p)).transpose()?;
     let (has_dq, has_ddq) = (joints.dq.is_some(), joints.ddq.is_some());
     let width = n * (1 + usize::from(has_dq) + usize::from(has_ddq));
-    let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    // the first row here: its time and desired pose start the estimator; it is then the first
+    // batch, ahead of the reading thread's
+    let mut first = Batch::default();
     joints.rows.next_row()?;
     let t0 = joints.times.next(&joints.rows)?;
-    joints.read(&mut q, &mut dq, &mut ddq)?;
+    joints.read_into(&mut first.values)?;
     let ts = match period {
         Period::Known(ts) => Some(ts),
         Period::OneSample | Period::Irregular => None,
@@ -395,14 +388,7 @@ fn run_once(
     let line = out.header(&columns)?;
     let w = out.writer();
 
-    let mut first = Batch::default();
     first.rows.push((joints.rows.line(), t0, d0));
-    first.values.extend_from_slice(&q);
-    for (v, on) in [(&dq, has_dq), (&ddq, has_ddq)] {
-        if on {
-            first.values.extend_from_slice(v);
-        }
-    }
     let (send, batches) = std::sync::mpsc::sync_channel(BATCHES);
     let (give_back, reuse) = std::sync::mpsc::channel();
     let (to_format, estimates) = std::sync::mpsc::sync_channel::<Vec<Estimate>>(BATCHES);

@@ -246,39 +246,19 @@ pub fn scan_times(path: &Path, mut each: impl FnMut(u64, f64) -> bool) -> Result
             break;
         }
         number += 1;
-        if odd(&line) {
-            return if given == 0 {
-                fallback(&mut each)
-            } else {
-                fallback(&mut skip_first(given, &mut each))
-            };
-        }
-        let Some(field) = line.split(|&c| c == b',').nth(column[0].index) else {
-            return if given == 0 {
-                fallback(&mut each)
-            } else {
-                fallback(&mut skip_first(given, &mut each))
-            };
-        };
-        let field = field.trim_ascii();
-        let Some(t) = std::str::from_utf8(field).ok().and_then(|s| s.parse::<f64>().ok()) else {
-            // a blank line ends nothing in a CSV file; anything else is the CSV reader's to report
-            if line.trim_ascii().is_empty() {
-                continue;
+        // this line's t, or `None` where the fast path cannot take it (the CSV reader then reads
+        // the file from the top, past the rows already given)
+        let t = if odd(&line) {
+            None
+        } else {
+            let field = line.split(|&c| c == b',').nth(column[0].index).map(<[u8]>::trim_ascii);
+            match field.and_then(|f| std::str::from_utf8(f).ok()?.parse::<f64>().ok()) {
+                // a blank line ends nothing in a CSV file
+                None if line.trim_ascii().is_empty() => continue,
+                t => t.filter(|t| t.is_finite() && last.is_none_or(|l| *t > l)),
             }
-            return if given == 0 {
-                fallback(&mut each)
-            } else {
-                fallback(&mut skip_first(given, &mut each))
-            };
         };
-        if !t.is_finite() || last.is_some_and(|l| t <= l) {
-            return if given == 0 {
-                fallback(&mut each)
-            } else {
-                fallback(&mut skip_first(given, &mut each))
-            };
-        }
+        let Some(t) = t else { return fallback(&mut skip_first(given, &mut each)) };
         last = Some(t);
         pending.push((number, t));
         if pending.len() == pending.capacity() {
