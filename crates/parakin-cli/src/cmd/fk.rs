@@ -95,6 +95,8 @@ struct Joints {
     q: Vec<Column>,
     dq: Option<Vec<Column>>,
     ddq: Option<Vec<Column>>,
+    /// Per drive, the robot file's encoder offset \[rad\]: readings minus it are the angles.
+    offsets: Vec<f64>,
 }
 
 impl Joints {
@@ -123,13 +125,19 @@ impl Joints {
         let q = rows.columns(&q_names)?;
         let dq = if has_dq { Some(rows.columns(&dq_names)?) } else { None };
         let ddq = if has_ddq { Some(rows.columns(&ddq_names)?) } else { None };
-        Ok(Self { rows, times, q, dq, ddq })
+        let offsets = robot.legs().iter().map(|l| l.encoder_offset).collect();
+        Ok(Self { rows, times, q, dq, ddq, offsets })
     }
 
     /// The current row's q1..qn, then dq1..dqn and ddq1..ddqn where the file has them, appended
     /// to `values` (a [`Batch`]'s layout).
+    /// The q values are encoder readings: the robot file's `encoder_offset` is taken off them
+    /// (a constant offset leaves the rates as they are).
     fn read_into(&self, values: &mut Vec<f64>) -> Result<()> {
-        for c in self.q.iter().chain(self.dq.iter().flatten()).chain(self.ddq.iter().flatten()) {
+        for (c, offset) in self.q.iter().zip(&self.offsets) {
+            values.push(self.rows.number(c)? - offset);
+        }
+        for c in self.dq.iter().flatten().chain(self.ddq.iter().flatten()) {
             values.push(self.rows.number(c)?);
         }
         Ok(())

@@ -1,5 +1,6 @@
 //! `parakin ik`: poses CSV -> joints CSV through q1 = f1(x) (eq. 22), q1' = J1 x' (eq. 23) and
-//! q1'' = J1 x'' + J1' x'. Angles are unwrapped along the file (docs/formats.md#conventions).
+//! q1'' = J1 x'' + J1' x'. Angles are unwrapped along the file (docs/formats.md#conventions), and
+//! written as the encoders read them: q + the robot file's `encoder_offset`.
 //! The file is read and written row by row: memory does not grow with its length.
 
 use anyhow::{Context, Result, bail};
@@ -70,7 +71,8 @@ pub fn run(args: &IkArgs) -> Result<()> {
             }
             first = false;
             line.num(t);
-            q.iter().for_each(|v| _ = line.num(*v));
+            // the encoder readings: q + the robot file's encoder_offset (zero without one)
+            q.iter().zip(robot.legs()).for_each(|(v, l)| _ = line.num(*v + l.encoder_offset));
             if has_v {
                 dq.iter().for_each(|v| _ = line.num(*v));
             }

@@ -39,6 +39,9 @@ pub struct LegEntry {
     pub friction: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torque_limit: Option<f64>,
+    /// The encoder's zero offset \[rad\]: the encoder reads q + offset (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub encoder_offset: Option<f64>,
 }
 
 /// The `[platform]` table of a robot file.
@@ -116,6 +119,7 @@ impl Robot {
                     proximal: l.proximal,
                     distal: l.distal,
                     elbow,
+                    encoder_offset: l.encoder_offset.unwrap_or(0.0),
                     dynamics: LegDynamics {
                         proximal_mass: l.proximal_mass.unwrap_or(d.proximal_mass),
                         proximal_com: l.proximal_com.unwrap_or(0.5 * l.proximal),
@@ -145,7 +149,8 @@ impl Robot {
         )
     }
 
-    /// The robot in its file form, with every optional key written out.
+    /// The robot in its file form, with every optional key written out (`encoder_offset` where it
+    /// is not zero).
     #[must_use]
     pub fn to_file(&self) -> RobotFile {
         RobotFile {
@@ -169,6 +174,8 @@ impl Robot {
                     rotor_inertia: Some(l.dynamics.rotor_inertia),
                     friction: Some(l.dynamics.friction),
                     torque_limit: Some(l.dynamics.torque_limit),
+                    // written only where it is not zero, so a robot without offsets reads as before
+                    encoder_offset: (l.encoder_offset != 0.0).then_some(l.encoder_offset),
                 })
                 .collect(),
             platform: PlatformEntry {

@@ -115,6 +115,10 @@ pub struct Leg {
     /// Working mode e_i: [`Elbow::Left`] (+1) puts B_i left of the directed line A_i -> C_i,
     /// [`Elbow::Right`] (-1) right.
     pub elbow: Elbow,
+    /// The drive's encoder zero offset \[rad\]: the encoder reads q_i + offset. Zero unless the
+    /// robot file says `encoder_offset` (a calibration identifies it). The kinematics work in true
+    /// angles; [`Robot::to_readings`] and [`Robot::from_readings`] convert at the file boundary.
+    pub encoder_offset: Real,
     /// Dynamics parameters.
     pub dynamics: LegDynamics,
 }
@@ -236,6 +240,7 @@ impl Robot {
             check_finite(n, "base y", leg.base.y)?;
             check_finite(n, "platform x", leg.platform.x)?;
             check_finite(n, "platform y", leg.platform.y)?;
+            check_finite(n, "encoder_offset", leg.encoder_offset)?;
             check_positive(n, "proximal", leg.proximal)?;
             check_positive(n, "distal", leg.distal)?;
             let d = &leg.dynamics;
@@ -329,6 +334,26 @@ impl Robot {
     #[must_use]
     pub fn characteristic_length(&self) -> Real {
         self.characteristic_length
+    }
+
+    /// Whether any drive has a non-zero encoder offset.
+    #[must_use]
+    pub fn has_encoder_offsets(&self) -> bool {
+        self.legs.iter().any(|l| l.encoder_offset != 0.0)
+    }
+
+    /// True drive angles q_i into encoder readings q_i + offset_i, in place (`q.len()` = n).
+    pub fn to_readings(&self, q: &mut [Real]) {
+        for (v, l) in q.iter_mut().zip(&self.legs) {
+            *v += l.encoder_offset;
+        }
+    }
+
+    /// Encoder readings into true drive angles q_i = reading - offset_i, in place.
+    pub fn from_readings(&self, q: &mut [Real]) {
+        for (v, l) in q.iter_mut().zip(&self.legs) {
+            *v -= l.encoder_offset;
+        }
     }
 
     /// Whether the robot is redundantly actuated (n > 3).

@@ -13,6 +13,7 @@ fn leg(base: [Real; 2], platform: [Real; 2], l1: Real, l2: Real, elbow: Real) ->
         proximal: l1,
         distal: l2,
         elbow,
+        encoder_offset: 0.0,
         dynamics: LegDynamics { proximal_com: 0.5 * l1, distal_com: 0.5 * l2, ..LegDynamics::default() },
     }
 }

@@ -159,6 +159,8 @@ pub struct Simulation {
     vel_noise: Option<Normal<Real>>,
     quantum: Real,
     q: Vec<Real>,
+    /// The readings less the model robot's encoder offsets: the angles the model believes.
+    q_model: Vec<Real>,
     q_prev: Vec<Real>,
     have_prev: bool,
     dq: Vec<Real>,
@@ -233,6 +235,7 @@ impl Simulation {
                 0.0
             },
             q: vec![0.0; n],
+            q_model: vec![0.0; n],
             q_prev: vec![0.0; n],
             have_prev: false,
             dq: vec![0.0; n],
@@ -302,7 +305,9 @@ impl Simulation {
         let sc = Arc::clone(&self.sc);
         for i in 0..self.n {
             let ik = leg_ik(&sc.plant, i, &self.state.pose)?;
-            let mut m = ik.q + sc.sensor.encoder_offset[i];
+            // the reading: the plant robot's own encoder offset (its robot file's) and the
+            // scenario's calibration error
+            let mut m = ik.q + sc.plant.legs()[i].encoder_offset + sc.sensor.encoder_offset[i];
             if self.quantum > 0.0 {
                 m = (m / self.quantum).round() * self.quantum;
             }
@@ -311,6 +316,7 @@ impl Simulation {
             }
             let m = self.inject(i, t, m);
             self.q[i] = if self.have_prev && m.is_finite() { unwrap_near(m, self.q_prev[i]) } else { m };
+            self.q_model[i] = self.q[i] - sc.model.legs()[i].encoder_offset;
             self.dq[i] = match (self.vel_noise, self.have_prev) {
                 (Some(noise), _) => {
                     let leg = &sc.plant.legs()[i];
@@ -360,13 +366,18 @@ impl Simulation {
         let sc = Arc::clone(&self.sc);
         for (j, est) in self.estimators.iter_mut().enumerate() {
             if k == 0 {
-                let sample =
-                    Sample { q: &self.q, dq: None, ddq: None, desired: desired.map(|d| d.pose), missed: 0 };
+                let sample = Sample {
+                    q: &self.q_model,
+                    dq: None,
+                    ddq: None,
+                    desired: desired.map(|d| d.pose),
+                    missed: 0,
+                };
                 let status = est.start(sc.start, &sample);
                 self.estimates[j] = (est.pose(), status);
             } else if k.is_multiple_of(u64::from(sc.estimation_every)) {
                 let sample = Sample {
-                    q: &self.q,
+                    q: &self.q_model,
                     dq: if self.vel_noise.is_some() { Some(&self.dq) } else { None },
                     ddq: None,
                     desired: desired.map(|d| d.pose),
@@ -422,7 +433,8 @@ impl Simulation {
                     Controller::ComputedTorque { estimator, .. } => self.estimates[*estimator].0,
                     _ => self.state.pose,
                 };
-                let input = ControlInput { desired: Desired::from(d), q: &self.q, dq: &self.dq, estimate };
+                let input =
+                    ControlInput { desired: Desired::from(d), q: &self.q_model, dq: &self.dq, estimate };
                 controller.step(&input, u)?;
             }
         }

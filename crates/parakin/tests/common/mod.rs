@@ -68,6 +68,7 @@ pub fn random_robot(n: usize, rng: &mut Rng) -> Robot {
                     } else {
                         parakin::model::Elbow::Right
                     },
+                    encoder_offset: 0.0,
                     dynamics: LegDynamics::default(),
                 }
             })
