@@ -40,6 +40,8 @@ pub enum Command {
     Rt(RtArgs),
     /// Time the real-time operations (median and worst case, with a generic peer solver).
     Bench(BenchArgs),
+    /// Self-calibration: identify the geometry (and the encoder offsets) from logged drive angles alone.
+    Calibrate(CalibrateArgs),
 }
 
 /// `parakin robot ...`
@@ -72,6 +74,46 @@ pub struct IkArgs {
     /// Joints CSV to write: t,q1..qn [,dq1..dqn [,ddq1..ddqn]]; `*.npy`: the same columns as a NumPy record array.
     #[arg(long)]
     pub output: PathBuf,
+}
+
+/// `parakin calibrate`
+#[derive(Debug, Args)]
+#[command(after_help = "\
+The redundant drive makes every sample's drive angles over-determine the pose; the calibration finds the
+geometry that makes them consistent. It identifies each leg's base, platform, proximal, distal and
+encoder_offset, keeping at their values in the nominal robot what drive angles cannot see: leg 1's base
+point, the direction from it to leg 2's base, leg 1's platform point, the direction from it to leg 2's
+platform point and leg 1's proximal length. Poses computed with the calibrated robot are therefore in
+the frame and scale those nominal values define.
+
+A motion that does not identify the geometry (too small, the platform not turning) is refused with the
+combination of parameters it leaves undetermined. --suggest-path writes a path file that excites every
+identifiable parameter within the workspace; plan it, run the robot along it, log the drive angles and
+calibrate from the log. The report (--report) is described in docs/calibration.md.
+
+Example:
+  parakin calibrate --robot paper --suggest-path --output excite.toml
+  parakin calibrate --robot paper --input joints.csv --output calibrated.toml --report report.json
+  parakin fk --robot calibrated.toml --input joints.csv --output poses.csv --method newton")]
+pub struct CalibrateArgs {
+    /// The nominal robot: a built-in name or a robot file. Its dynamics keys are copied.
+    #[arg(long)]
+    pub robot: String,
+    /// Joints CSV of measured drive angles (t,q1..qn as the encoders read them); give it several times to pool recordings.
+    #[arg(long, required_unless_present = "suggest_path")]
+    pub input: Vec<PathBuf>,
+    /// The calibrated robot file to write (with --suggest-path: the path file).
+    #[arg(long)]
+    pub output: PathBuf,
+    /// Also write the report as JSON: residuals before and after, each parameter with its standard deviation, the conditioning.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Write a path file that excites every identifiable parameter instead of calibrating.
+    #[arg(long, conflicts_with_all = ["input", "report"])]
+    pub suggest_path: bool,
+    /// Refuse when a combination of parameters is known worse than this (one standard deviation, m or rad).
+    #[arg(long, default_value_t = 1e-3)]
+    pub max_std: f64,
 }
 
 /// Comma-separated numbers, or `None` if any is not a number.

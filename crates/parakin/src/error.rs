@@ -224,6 +224,9 @@ pub enum Error {
     /// A scenario file's value that cannot be used (with its numbers).
     #[error("{0}")]
     ScenarioValue(ScenarioError),
+    /// A self-calibration that cannot be done, or whose answer would be noise.
+    #[error("{0}")]
+    Calibration(CalibrationError),
     /// A path (file or G-code program) that cannot be planned: where, and why.
     #[error("{place}: {message}")]
     Path {
@@ -261,6 +264,81 @@ pub enum Error {
         /// The configured limit.
         limit: f64,
     },
+}
+
+/// Why a self-calibration ([`crate::calibration`]) cannot be done or was refused.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum CalibrationError {
+    /// Drive angles alone say nothing about a robot without a redundant drive.
+    #[error(
+        "self-calibration needs a redundant robot (more drives than the 3 degrees of freedom): this one has {legs} legs, so its drive angles carry no redundant equation"
+    )]
+    NotRedundant {
+        /// The robot's legs.
+        legs: usize,
+    },
+    /// The readings are not n values a sample.
+    #[error("the readings have {len} values, not a whole number of samples of {legs} drives")]
+    Shape {
+        /// Values given.
+        len: usize,
+        /// Drives of the robot.
+        legs: usize,
+    },
+    /// Fewer redundant equations than unknown parameters.
+    #[error(
+        "{samples} samples give {equations} redundant equations for {parameters} unknown parameters: log at least {needed} samples"
+    )]
+    TooFewSamples {
+        /// Samples given.
+        samples: usize,
+        /// Redundant equations they give (n - 3 a sample).
+        equations: usize,
+        /// Parameters to identify.
+        parameters: usize,
+        /// Samples needed (the rule: ten equations per parameter).
+        needed: usize,
+    },
+    /// A sample that the robot cannot explain by any pose (0-based `sample`).
+    #[error("sample {}: {message}", sample + 1)]
+    Sample {
+        /// The sample (0-based).
+        sample: usize,
+        /// Why.
+        message: String,
+    },
+    /// The motion does not determine a combination of parameters (numerically).
+    #[error(
+        "the motion does not identify {combination} (condition number {condition:.3e}, above {limit:.0e}): {advice}"
+    )]
+    NotIdentifiable {
+        /// The combination, as `0.71 leg3.base.x - 0.71 leg3.platform.x`.
+        combination: String,
+        /// The identification's condition number.
+        condition: f64,
+        /// The largest accepted.
+        limit: f64,
+        /// What motion would help.
+        advice: String,
+    },
+    /// The motion determines a combination only to within more than the accepted uncertainty.
+    #[error(
+        "the motion identifies {combination} only to {std:.3e} (one standard deviation, above {limit:.0e} m or rad): {advice}"
+    )]
+    Imprecise {
+        /// The combination.
+        combination: String,
+        /// Its standard deviation.
+        std: f64,
+        /// The largest accepted.
+        limit: f64,
+        /// What motion would help.
+        advice: String,
+    },
+    /// The identified geometry is not a valid robot (the fit ran away).
+    #[error("the identified geometry is not a valid robot: {0}")]
+    Invalid(String),
 }
 
 /// Why a scenario's values cannot be used (docs/scenario.md).

@@ -133,6 +133,9 @@ mod tagged;
 
 #[cfg(feature = "std")]
 #[cfg_attr(docsrs, doc(cfg(feature = "std")))]
+pub mod calibration;
+#[cfg(feature = "std")]
+#[cfg_attr(docsrs, doc(cfg(feature = "std")))]
 pub mod checks;
 #[cfg(feature = "std")]
 #[cfg_attr(docsrs, doc(cfg(feature = "std")))]
@@ -152,7 +155,7 @@ pub mod trajectory;
 
 // The crate's core types live at the root and only there (each public item has one path): the
 // modules that define them are private or re-export everything else they hold.
-pub use error::{Error, GeometryError, Result, ScenarioError};
+pub use error::{CalibrationError, Error, GeometryError, Result, ScenarioError};
 pub use math::{Pose, Real, unwrap_near, wrap_angle};
 pub use model::robot::Robot;
 /// The linear-algebra crate of the public API (vectors, matrices), re-exported so that a user's

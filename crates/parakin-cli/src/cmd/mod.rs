@@ -1,5 +1,6 @@
 //! One module per subcommand; [`dispatch`] runs the parsed command line.
 
+pub mod calibrate;
 pub mod fk;
 pub mod ik;
 pub mod plan;
@@ -25,6 +26,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Workspace(args) => workspace::run(&args),
         Command::Rt(args) => rt::run(&args),
         Command::Bench(args) => crate::bench::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
     }
 }
 

@@ -1,0 +1,230 @@
+//! `parakin calibrate`: the geometry identified from logged drive angles alone
+//! ([`parakin::calibration`]), or with `--suggest-path` a path file that excites it.
+
+use std::fmt::Write as _;
+
+use anyhow::{Context, Result, bail};
+use parakin::calibration::{Identification, Options, Suggestion, identify, suggest};
+use parakin::{CalibrationError, Error, Robot};
+
+use super::numbered;
+use crate::cli::CalibrateArgs;
+use crate::output::stream::CsvRows;
+use crate::output::write_atomic;
+
+/// The J1 condition number that the suggested motion stays under.
+const SUGGEST_POSE_CONDITION: f64 = 20.0;
+
+/// Measured readings of every input, row by row, and where each sample came from.
+struct Log {
+    readings: Vec<f64>,
+    starts: Vec<usize>,
+    /// Per sample: the input's index and the line.
+    origin: Vec<(usize, u64)>,
+    files: Vec<String>,
+}
+
+fn read_log(args: &CalibrateArgs, robot: &Robot) -> Result<Log> {
+    let n = robot.n_legs();
+    let mut log = Log { readings: Vec::new(), starts: Vec::new(), origin: Vec::new(), files: Vec::new() };
+    for (f, path) in args.input.iter().enumerate() {
+        let mut rows = CsvRows::open(path)?;
+        let names = numbered("q", n);
+        rows.require(&names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
+        let extra = format!("q{}", n + 1);
+        if rows.has(&extra) {
+            bail!(
+                "{}: has a column {extra} but robot '{}' has {n} drives (q1..q{n}): is it the robot the angles were measured on?",
+                rows.file,
+                robot.name()
+            );
+        }
+        let cols = rows.columns(&names)?;
+        log.starts.push(log.origin.len());
+        while rows.next_row()? {
+            for c in &cols {
+                log.readings.push(rows.finite(c)?);
+            }
+            log.origin.push((f, rows.line()));
+        }
+        if rows.rows() == 0 {
+            bail!("{}: has no samples", rows.file);
+        }
+        log.files.push(rows.file.clone());
+    }
+    Ok(log)
+}
+
+/// Runs `parakin calibrate`.
+pub fn run(args: &CalibrateArgs) -> Result<()> {
+    let robot = crate::load_robot(&args.robot)?;
+    if args.suggest_path {
+        return suggest_path(args, &robot);
+    }
+    let inputs: Vec<&std::path::Path> = args.input.iter().map(|p| p.as_path()).collect();
+    super::refuse_overwrite(&args.output, &inputs)?;
+    if let Some(report) = &args.report {
+        super::refuse_overwrite(report, &inputs)?;
+        if report == &args.output {
+            bail!("--report and --output are the same file ({})", report.display());
+        }
+    }
+    if !(args.max_std.is_finite() && args.max_std > 0.0) {
+        bail!("--max-std must be a positive number, got {}", args.max_std);
+    }
+    let log = read_log(args, &robot)?;
+    let options = Options { max_std: args.max_std, ..Options::default() };
+    let started = std::time::Instant::now();
+    let id = identify(&robot, &log.readings, &log.starts, &options).map_err(|e| placed(e, &log))?;
+    let seconds = started.elapsed().as_secs_f64();
+    let report = &id.report;
+    let json = serde_json::to_string_pretty(report)?;
+    let text = robot_file(&id, &log);
+    if let Some(path) = &args.report {
+        write_atomic(path, |w| Ok(w.write_all(json.as_bytes())?))?;
+    }
+    write_atomic(&args.output, |w| Ok(w.write_all(text.as_bytes())?))?;
+    print_summary(&id, &log, seconds);
+    println!(
+        "wrote {}{}",
+        args.output.display(),
+        args.report.as_ref().map_or(String::new(), |r| format!(" and {}", r.display()))
+    );
+    Ok(())
+}
+
+/// A sample's error at its file and line.
+fn placed(e: Error, log: &Log) -> anyhow::Error {
+    match &e {
+        Error::Calibration(CalibrationError::Sample { sample, message }) => {
+            let (f, line) = log.origin[*sample];
+            anyhow::anyhow!("{} line {line}: {message}", log.files[f])
+        }
+        Error::Calibration(CalibrationError::NotIdentifiable { .. } | CalibrationError::Imprecise { .. }) => {
+            anyhow::anyhow!("{e} (`parakin calibrate --suggest-path` writes such a motion)")
+        }
+        _ => e.into(),
+    }
+}
+
+/// The calibrated robot file, with a header saying where it came from.
+fn robot_file(id: &Identification, log: &Log) -> String {
+    let r = &id.report;
+    let mut text = String::new();
+    let _ = writeln!(
+        text,
+        "# parakin calibrate: identified from {} samples of {}",
+        r.samples,
+        log.files.join(", ")
+    );
+    let _ = writeln!(
+        text,
+        "# residual RMS {:.3e} rad before, {:.3e} rad after; condition number {:.1}",
+        r.residual_rms_before, r.residual_rms_after, r.condition.number
+    );
+    let _ =
+        writeln!(text, "# kept at the nominal values (what drive angles cannot see): {}", r.fixed.join(", "));
+    text.push_str(&id.robot.to_toml());
+    text
+}
+
+fn print_summary(id: &Identification, log: &Log, seconds: f64) {
+    let r = &id.report;
+    println!(
+        "parakin calibrate: {} samples from {} file{} in {seconds:.2} s ({} iterations)",
+        r.samples,
+        log.files.len(),
+        if log.files.len() == 1 { "" } else { "s" },
+        r.iterations
+    );
+    println!(
+        "  residual RMS of the redundant equation: {:.3e} rad with the nominal geometry, {:.3e} rad calibrated",
+        r.residual_rms_before, r.residual_rms_after
+    );
+    println!("  condition number {:.1}; kept: {}", r.condition.number, r.fixed.join(", "));
+    println!("  {:<22} {:>12} {:>12} {:>12} {:>10}", "parameter", "nominal", "identified", "change", "std");
+    for p in &r.parameters {
+        println!(
+            "  {:<22} {:>12.6} {:>12.6} {:>12.3e} {:>10.2e}",
+            p.name,
+            p.nominal,
+            p.value,
+            p.value - p.nominal,
+            p.std
+        );
+    }
+    for w in &r.warnings {
+        println!("  warning: {w}");
+    }
+}
+
+/// `--suggest-path`: the motion as a path file, and how well it identifies the geometry.
+fn suggest_path(args: &CalibrateArgs, robot: &Robot) -> Result<()> {
+    let Some(s) = suggest(robot, SUGGEST_POSE_CONDITION)? else {
+        bail!(
+            "robot '{}': no grid of positions about its home pose keeps J1's condition number under {SUGGEST_POSE_CONDITION}: design the exciting motion by hand",
+            robot.name()
+        );
+    };
+    let text = path_file(robot, &s);
+    // the path must plan, in reach, before it is offered
+    let spec = parakin::trajectory::PathSpec::from_toml_str(&text).context("the suggested path")?;
+    parakin::trajectory::Plan::with_robot(&spec, 0.01, robot.clone())
+        .context("planning the suggested path")?;
+    write_atomic(&args.output, |w| Ok(w.write_all(text.as_bytes())?))?;
+    let e = &s.excitation;
+    println!(
+        "parakin calibrate --suggest-path: {} waypoints over ±{:.3} m about the home pose, the platform turning up to ±{:.2} rad",
+        s.waypoints.len(),
+        s.reach,
+        s.waypoints.iter().map(|w| (w.z - robot.home().z).abs()).fold(0.0, f64::max)
+    );
+    println!(
+        "  identification condition number {:.1} (column-scaled); J1's condition number at most {:.1} along it",
+        e.condition, s.max_pose_condition
+    );
+    println!(
+        "  the least determined combination: {:.2} x the encoders' noise over {} samples (std ∝ 1/sqrt(samples))",
+        e.worst_std_per_noise,
+        s.poses.len()
+    );
+    println!("wrote {}", args.output.display());
+    Ok(())
+}
+
+fn path_file(robot: &Robot, s: &Suggestion) -> String {
+    let e = &s.excitation;
+    let mut t = String::new();
+    let _ = writeln!(t, "# parakin calibrate --suggest-path --robot {}", robot.name());
+    let _ = writeln!(
+        t,
+        "# A motion that excites every identifiable parameter: a 5 x 5 grid of positions (±{:.3} m about",
+        s.reach
+    );
+    let _ = writeln!(
+        t,
+        "# home), the platform turned at each to 80 % of its orientation range there, alternately."
+    );
+    let _ = writeln!(
+        t,
+        "# Identification condition number {:.1}; the least determined combination's standard deviation",
+        e.condition
+    );
+    let _ = writeln!(
+        t,
+        "# is {:.2} x the encoders' noise over {} samples along it (it falls as 1/sqrt(samples)).",
+        e.worst_std_per_noise,
+        s.poses.len()
+    );
+    let start = s.waypoints[0];
+    let _ = writeln!(t, "start = [{:?}, {:?}, {:?}]", start.x, start.y, start.z);
+    t.push_str("[limits]\nspeed = 0.1\naccel = 1.0\nomega = 1.0\nalpha = 5.0\n");
+    for w in &s.waypoints[1..] {
+        let _ = writeln!(
+            t,
+            "\n[[segment]]\nkind = \"line\"\nto = [{:?}, {:?}]\npsi_end = {:?}\nspeed = 0.1",
+            w.x, w.y, w.z
+        );
+    }
+    t
+}
