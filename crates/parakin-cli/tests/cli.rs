@@ -407,7 +407,29 @@ fn run_writes_the_papers_scenario_from_a_clean_folder() {
             && out.contains("tracking (true vs desired)"),
         "{out}"
     );
-    for case in ["sim", "rt"] {
+    // the real-time case once more with the model self-calibrated from logged drive angles
+    assert!(out.contains("the rt run's own log cannot be used: the motion hardly excites"), "{out}");
+    assert!(
+        out.contains("nominal -> calibrated model") && out.contains("Against the true poses in that frame"),
+        "{out}"
+    );
+    let cal = d.path().join("parakin-out/calibration");
+    for f in ["excite.toml", "calibrated.toml", "report.json", "run/joints.csv"] {
+        assert!(cal.join(f).exists(), "calibration/{f}");
+    }
+    let calibrated =
+        Robot::from_toml_str(&std::fs::read_to_string(cal.join("calibrated.toml")).unwrap()).unwrap();
+    assert!(calibrated.has_encoder_offsets());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("parakin-out/summary.json")).unwrap())
+            .unwrap();
+    let (before, after) = (&summary["rt"]["estimators"][0], &summary["rt-calibrated"]["estimators"][0]);
+    assert_eq!(before["name"], "newton");
+    // Newton's orientation error: the paper's miscalibration costs ~6 mrad, the calibration
+    // takes most of it away (what remains is the turn of the frame, 0.3 mrad, and noise)
+    let psi = |e: &serde_json::Value| e["rms_error_true"][2].as_f64().unwrap();
+    assert!(psi(after) * 5.0 < psi(before), "{before} {after}");
+    for case in ["sim", "rt", "rt-calibrated"] {
         let dir = d.path().join("parakin-out").join(case);
         for f in [
             "trajectory.csv",
@@ -426,6 +448,8 @@ fn run_writes_the_papers_scenario_from_a_clean_folder() {
         let (_, truth) = read_csv(&dir.join("true.csv"));
         assert_eq!(rows.len(), truth.len());
         assert_eq!(rows.len(), if case == "sim" { 501 } else { 5001 });
+        let summary_of_case = dir.join("summary.json");
+        assert!(summary_of_case.exists());
         let summary: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
         let est = summary["estimators"].as_array().unwrap();
@@ -1821,4 +1845,199 @@ fn fk_says_its_period_and_refuses_what_it_cannot_read() {
     std::fs::create_dir(p.join("folder")).unwrap();
     let out = parakin(&["fk", "--robot", "paper", "--input", "joints.csv", "--output", "folder/"], p);
     fails(&out, &["cannot write folder/: it is a directory"]);
+}
+
+/// A robot like `paper` with every parameter outside the gauge moved by up to a millimetre (or
+/// two milliradians of encoder offset), as a robot file.
+fn perturbed_paper(seed: u64) -> Robot {
+    let nominal = Robot::builtin("paper").unwrap();
+    let gauge = parakin::calibration::Gauge::of(&nominal).unwrap();
+    let mut theta = parakin::calibration::geometry(&nominal);
+    let mut state = seed;
+    let mut next = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for (i, v) in theta.iter_mut().enumerate() {
+        let name = parakin::calibration::parameter_name(i);
+        // leg 2's points move along the fixed direction, the x axis for `paper`
+        if gauge.fixed.contains(&name) {
+            continue;
+        }
+        *v += if name.ends_with("encoder_offset") { 2e-3 } else { 1e-3 } * next();
+    }
+    parakin::calibration::with_geometry(&nominal, "truth", &theta).unwrap()
+}
+
+fn poses_of(path: &Path) -> Vec<[f64; 3]> {
+    let (h, rows) = read_csv(path);
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let (x, y, psi) = (col("x"), col("y"), col("psi"));
+    rows.iter().map(|r| [r[x].parse().unwrap(), r[y].parse().unwrap(), r[psi].parse().unwrap()]).collect()
+}
+
+#[test]
+fn calibrate_from_logged_drive_angles_and_recover_held_out_poses() {
+    let d = tmp();
+    let p = d.path();
+    let truth = perturbed_paper(5);
+    std::fs::write(p.join("truth.toml"), truth.to_toml()).unwrap();
+    // the suggested motion, planned, and the truth's encoders along it (ik writes readings)
+    let out =
+        ok(&parakin(&["calibrate", "--robot", "paper", "--suggest-path", "--output", "excite.toml"], p));
+    assert!(out.contains("identification condition number") && out.contains("wrote excite.toml"), "{out}");
+    ok(&parakin(
+        &["plan", "--robot", "paper", "--path", "excite.toml", "--ts", "0.004", "--output", "excite.csv"],
+        p,
+    ));
+    ok(&parakin(&["ik", "--robot", "truth.toml", "--input", "excite.csv", "--output", "joints.csv"], p));
+    let out = ok(&parakin(
+        &[
+            "calibrate",
+            "--robot",
+            "paper",
+            "--input",
+            "joints.csv",
+            "--output",
+            "cal.toml",
+            "--report",
+            "report.json",
+        ],
+        p,
+    ));
+    assert!(out.contains("residual RMS") && out.contains("leg3.platform.y"), "{out}");
+    // the report's layout
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("report.json")).unwrap()).unwrap();
+    assert!(r["samples"].as_u64().unwrap() > 10_000);
+    let (before, after) =
+        (r["residual_rms_before"].as_f64().unwrap(), r["residual_rms_after"].as_f64().unwrap());
+    assert!(before > 1e-4 && after < 1e-9, "{before} {after}");
+    let params = r["parameters"].as_array().unwrap();
+    assert_eq!(params.len(), 21);
+    assert_eq!(params[0]["name"], "leg1.distal");
+    assert_eq!(params[2]["name"], "leg2.base.x");
+    assert_eq!(params[2]["component"], "x");
+    assert!(params.iter().all(|q| q["leg"].as_u64().is_some()
+        && q["std"].as_f64().is_some()
+        && q["nominal"].as_f64().is_some()));
+    assert_eq!(r["fixed"].as_array().unwrap().len(), 7);
+    assert!(r["condition"]["number"].as_f64().unwrap() > 1.0);
+    assert_eq!(r["condition"]["weak"].as_array().unwrap().len(), 3);
+    assert!(r["warnings"].as_array().unwrap().is_empty(), "{r}");
+    let cal = Robot::from_toml_str(&std::fs::read_to_string(p.join("cal.toml")).unwrap()).unwrap();
+    for (a, b) in parakin::calibration::geometry(&cal).iter().zip(parakin::calibration::geometry(&truth)) {
+        assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    }
+    // a held-out motion: fk --method newton with the calibrated robot and with the nominal one
+    write_trajectory(&p.join("held.csv"), 0.01, 300);
+    ok(&parakin(&["ik", "--robot", "truth.toml", "--input", "held.csv", "--output", "held-joints.csv"], p));
+    let want = poses_of(&p.join("held.csv"));
+    let error = |robot: &str, out: &str| {
+        ok(&parakin(
+            &["fk", "--robot", robot, "--input", "held-joints.csv", "--output", out, "--method", "newton"],
+            p,
+        ));
+        poses_of(&p.join(out))
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]).max(0.1 * (a[2] - b[2]).abs()))
+            .fold(0.0, f64::max)
+    };
+    let (nominal, calibrated) = (error("paper", "nom.csv"), error("cal.toml", "cal.csv"));
+    assert!(calibrated * 10.0 < nominal, "nominal {nominal:.3e}, calibrated {calibrated:.3e}");
+    // encoder offsets round trip: ik then fk on the same robot file
+    assert!(error("truth.toml", "truth.csv") < 1e-9);
+}
+
+#[test]
+fn calibrate_refuses_what_it_cannot_use() {
+    let d = tmp();
+    let p = d.path();
+    // the paper's demo path turns the platform 0.25 rad: not enough
+    ok(&parakin(&["plan", "--robot", "paper", "--path", "demo", "--ts", "0.004", "--output", "demo.csv"], p));
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "demo.csv", "--output", "demo-joints.csv"], p));
+    fails(
+        &parakin(
+            &[
+                "calibrate",
+                "--robot",
+                "paper",
+                "--input",
+                "demo-joints.csv",
+                "--output",
+                "c.toml",
+                "--report",
+                "r.json",
+            ],
+            p,
+        ),
+        &["the motion hardly excites", "leg", "--suggest-path"],
+    );
+    assert!(!p.join("c.toml").exists() && !p.join("r.json").exists());
+    // a reading that is not a number, placed at its line
+    let text = std::fs::read_to_string(p.join("demo-joints.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut cells: Vec<String> = lines[4].split(',').map(String::from).collect();
+    cells[2] = "NaN".into();
+    lines[4] = cells.join(",");
+    std::fs::write(p.join("bad.csv"), lines.join("\n") + "\n").unwrap();
+    fails(
+        &parakin(&["calibrate", "--robot", "paper", "--input", "bad.csv", "--output", "c.toml"], p),
+        &["bad.csv line 5, column 'q2': NaN is not a finite number"],
+    );
+    // a robot without a redundant drive; too few samples
+    std::fs::write(p.join("three.csv"), "t,q1,q2,q3\n0,0,1,2\n").unwrap();
+    fails(
+        &parakin(&["calibrate", "--robot", "paper3", "--input", "three.csv", "--output", "c.toml"], p),
+        &["needs a redundant robot"],
+    );
+    let few: Vec<&str> = text.lines().take(50).collect();
+    std::fs::write(p.join("few.csv"), few.join("\n") + "\n").unwrap();
+    fails(
+        &parakin(&["calibrate", "--robot", "paper", "--input", "few.csv", "--output", "c.toml"], p),
+        &["49 samples give 49 redundant equations for 21 unknown parameters: log at least 210 samples"],
+    );
+    fails(
+        &parakin(
+            &["calibrate", "--robot", "paper", "--input", "demo-joints.csv", "--output", "demo-joints.csv"],
+            p,
+        ),
+        &["is also an input"],
+    );
+    assert!(!p.join("c.toml").exists());
+}
+
+#[test]
+fn simulate_self_calibrates_where_the_scenario_asks() {
+    let d = tmp();
+    let p = d.path();
+    let sc = "robot = \"paper\"\nduration = 2.0\nts = 0.004\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton\"\n[sensor]\ncounts = 65536\n[calibration]\nbase = [[0.0, 0.0], [0.0, 0.0], [-0.0004, 0.0002], [0.0, -0.0005]]\ndistal = [-0.0002, 0.0003, 0.0002, 0.0]\nencoder_offset = [0.001, -0.0005, 0.0, 0.0008]\n[calibrate]\n";
+    std::fs::write(p.join("s.toml"), sc).unwrap();
+    let out = ok(&parakin(&["simulate", "s.toml", "--output", "o"], p));
+    assert!(out.contains("self-calibration from") && out.contains("nominal -> calibrated model"), "{out}");
+    for f in [
+        "nominal/summary.json",
+        "calibrated/summary.json",
+        "calibration/calibrated.toml",
+        "calibration/report.json",
+    ] {
+        assert!(p.join("o").join(f).exists(), "{f}");
+    }
+    // these calibration errors are all outside the gauge: the calibrated model's Newton
+    // estimates come ten times closer to the truth
+    let rms = |f: &str| {
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p.join("o").join(f)).unwrap()).unwrap();
+        let e = &s["estimators"][0]["rms_error_true"];
+        (0..3).map(|k| e[k].as_f64().unwrap()).collect::<Vec<_>>()
+    };
+    let (before, after) = (rms("nominal/summary.json"), rms("calibrated/summary.json"));
+    assert!(
+        after[2] * 10.0 < before[2] && after[0].hypot(after[1]) * 3.0 < before[0].hypot(before[1]),
+        "{before:?} {after:?}"
+    );
+    std::fs::write(p.join("bad.toml"), sc.replace("[calibrate]\n", "[calibrate]\nspeed = 3\n")).unwrap();
+    fails(&parakin(&["simulate", "bad.toml", "--output", "bad"], p), &["bad.toml", "unknown field `speed`"]);
+    assert!(!p.join("bad").exists());
 }

@@ -67,7 +67,9 @@
 //! does not determine a combination is refused ([`CalibrationError::NotIdentifiable`] when the
 //! column-scaled condition number exceeds [`Options::max_condition`],
 //! [`CalibrationError::Imprecise`] when a combination's standard deviation exceeds
-//! [`Options::max_std`]), naming the combination.
+//! [`Options::max_std`], [`CalibrationError::WeaklyExcited`] when the motion would leave it
+//! undetermined by any but noise-free readings, see [`Options::max_amplification`]), naming the
+//! combination.
 
 use std::collections::BTreeMap;
 
@@ -301,6 +303,11 @@ pub struct Options {
     pub max_std: Real,
     /// Above this condition number the report warns that the motion is weakly exciting.
     pub warn_condition: Real,
+    /// The largest accepted sqrt(samples) x (a combination's standard deviation per unit of
+    /// reading noise): how weakly the motion excites its least determined combination, whatever
+    /// the noise. Without it, noise-free readings along a motion that barely turns the platform
+    /// would be accepted. The suggested motion has about 300, the paper's Fig. 7 path 7e5.
+    pub max_amplification: Real,
     /// Samples whose pose has a J1 condition number above this (near a singularity, where the
     /// drive angles determine the pose poorly) are left out of the fit, with a warning.
     pub max_pose_condition: Real,
@@ -313,6 +320,7 @@ impl Default for Options {
             max_condition: 1e8,
             max_std: 1e-3,
             warn_condition: 1e4,
+            max_amplification: 1e4,
             max_pose_condition: 50.0,
         }
     }
@@ -694,6 +702,28 @@ fn check_condition(gauge: &Gauge, h: &DMatrix<Real>, options: &Options) -> Resul
     Ok(number)
 }
 
+/// Refuses a motion whose least determined combination has a standard deviation above
+/// `max_amplification` / sqrt(samples) per unit of reading noise (H⁻¹ is the covariance per unit
+/// noise).
+fn check_amplification(gauge: &Gauge, h: &DMatrix<Real>, samples: usize, options: &Options) -> Result<()> {
+    let Some(inv) = h.clone().cholesky().map(|c| c.inverse()) else {
+        return Ok(()); // check_condition has refused it
+    };
+    let eig = inv.symmetric_eigen();
+    let k = eig.eigenvalues.imax();
+    let amplification = eig.eigenvalues[k].max(0.0).sqrt() * (samples as Real).sqrt();
+    if amplification > options.max_amplification {
+        let v = eig.eigenvectors.column(k).into_owned();
+        return Err(Error::Calibration(CalibrationError::WeaklyExcited {
+            combination: combination_text(gauge, &v),
+            amplification,
+            limit: options.max_amplification,
+            advice: ADVICE.to_string(),
+        }));
+    }
+    Ok(())
+}
+
 /// Identifies the geometry of `nominal` from encoder readings alone.
 ///
 /// `readings` holds N samples of the n drives' readings (row by row, N x n, radians, as the
@@ -769,6 +799,7 @@ pub fn identify(
     let (h0, _) = to_matrices(&normal);
     // the motion judged at the nominal geometry, before any step: a poor one is refused as such
     check_condition(&gauge, &h0, options)?;
+    check_amplification(&gauge, &h0, samples, options)?;
 
     let mut pvec = DVector::zeros(p);
     let mut lambda = 1e-6;
@@ -807,6 +838,7 @@ pub fn identify(
     let theta = gauge.theta(&theta0, pvec.as_slice());
     let (h, _) = to_matrices(&normal);
     let number = check_condition(&gauge, &h, options)?;
+    check_amplification(&gauge, &h, samples, options)?;
     let dof = (equations - p) as Real;
     let sigma2 = normal.ssr / dof;
     let cov = h.clone().cholesky().map(|c| c.inverse()).ok_or_else(|| {
@@ -1104,4 +1136,86 @@ pub fn suggest(robot: &Robot, max_pose_condition: Real) -> Result<Option<Suggest
         }
     }
     Ok(best)
+}
+
+/// The similarity that expresses a robot in the gauge of another: where drive angles alone put
+/// the frames. A calibration from drive angles identifies the true robot *as seen in the gauge*:
+/// the base frame placed by leg 1's base point and the direction to leg 2's, the platform frame
+/// by leg 1's platform point and the direction to leg 2's, the scale by leg 1's proximal length,
+/// all at the nominal values. [`GaugeFrame::robot`] is the true robot so expressed (what a
+/// perfect calibration returns) and [`GaugeFrame::pose`] a true pose so expressed (what the
+/// calibrated robot's direct kinematics returns).
+///
+/// With s = l1_1,nom / l1_1, α the turn from the true direction A_1 -> A_2 to the nominal one and
+/// β the same for the platform points: A_j' = s Rot(α) (A_j - A_1) + A_1,nom,
+/// b_j' = s Rot(β) (b_j - b_1) + b_1,nom, lengths scaled by s, offsets o_j' = o_j - α, and a
+/// pose (E, psi) becomes psi' = psi + α - β, E' = s Rot(α) (E + Rot(psi) b_1 - A_1) + A_1,nom -
+/// Rot(psi') b_1,nom. Every reading is unchanged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaugeFrame {
+    /// s.
+    pub scale: Real,
+    /// α \[rad\].
+    pub alpha: Real,
+    /// β \[rad\].
+    pub beta: Real,
+    a1: Vector2<Real>,
+    b1: Vector2<Real>,
+    a1_nominal: Vector2<Real>,
+    b1_nominal: Vector2<Real>,
+}
+
+fn angle(v: &Vector2<Real>) -> Real {
+    v.y.atan2(v.x)
+}
+
+impl GaugeFrame {
+    /// The frame that puts `truth` in `nominal`'s gauge.
+    #[must_use]
+    pub fn of(nominal: &Robot, truth: &Robot) -> Self {
+        let (n, t) = (nominal.legs(), truth.legs());
+        Self {
+            scale: n[0].proximal / t[0].proximal,
+            alpha: wrap_angle(angle(&(n[1].base - n[0].base)) - angle(&(t[1].base - t[0].base))),
+            beta: wrap_angle(
+                angle(&(n[1].platform - n[0].platform)) - angle(&(t[1].platform - t[0].platform)),
+            ),
+            a1: t[0].base,
+            b1: t[0].platform,
+            a1_nominal: n[0].base,
+            b1_nominal: n[0].platform,
+        }
+    }
+
+    /// A pose of the true robot, expressed in the gauge.
+    #[must_use]
+    pub fn pose(&self, pose: &Pose) -> Pose {
+        let (sa, ca) = self.alpha.sin_cos();
+        let (s, c) = pose.z.sin_cos();
+        let psi = pose.z + self.alpha - self.beta;
+        let (s2, c2) = psi.sin_cos();
+        let c1 = pose.xy() + rotate(c, s, &self.b1) - self.a1;
+        let e = rotate(ca, sa, &c1) * self.scale + self.a1_nominal - rotate(c2, s2, &self.b1_nominal);
+        Pose::new(e.x, e.y, psi)
+    }
+
+    /// The true robot expressed in the gauge (its name and dynamics kept).
+    pub fn robot(&self, truth: &Robot) -> Result<Robot> {
+        let (sa, ca) = self.alpha.sin_cos();
+        let (sb, cb) = self.beta.sin_cos();
+        let legs = truth
+            .legs()
+            .iter()
+            .map(|l| {
+                let mut l = *l;
+                l.base = rotate(ca, sa, &(l.base - self.a1)) * self.scale + self.a1_nominal;
+                l.platform = rotate(cb, sb, &(l.platform - self.b1)) * self.scale + self.b1_nominal;
+                l.proximal *= self.scale;
+                l.distal *= self.scale;
+                l.encoder_offset -= self.alpha;
+                l
+            })
+            .collect();
+        Robot::new(truth.name(), truth.gravity(), legs, *truth.platform(), self.pose(&truth.home()))
+    }
 }

@@ -336,6 +336,22 @@ pub enum CalibrationError {
         /// What motion would help.
         advice: String,
     },
+    /// The motion excites a combination so weakly that only noise-free readings would determine
+    /// it: its standard deviation per unit of reading noise, times sqrt(samples), is above the
+    /// limit.
+    #[error(
+        "the motion hardly excites {combination}: its standard deviation would be {amplification:.3e} times the readings' noise over the square root of the samples (above {limit:.0e}): {advice}"
+    )]
+    WeaklyExcited {
+        /// The combination.
+        combination: String,
+        /// sqrt(samples) times its standard deviation per unit of reading noise.
+        amplification: f64,
+        /// The largest accepted.
+        limit: f64,
+        /// What motion would help.
+        advice: String,
+    },
     /// The identified geometry is not a valid robot (the fit ran away).
     #[error("the identified geometry is not a valid robot: {0}")]
     Invalid(String),

@@ -319,11 +319,19 @@ fn a_motion_that_cannot_identify_the_geometry_is_refused_by_name() {
     let m = readings(&truth, &lissajous(4000, 0.2, 0.0, 0.0), true);
     let e = identify(&nominal, &m, &[], &Options::default()).unwrap_err();
     let text = e.to_string();
-    assert!(matches!(e, Error::Calibration(CalibrationError::NotIdentifiable { .. })), "{text}");
+    // (numerically it is not quite exact: the poses fitted with the nominal geometry turn by
+    // fractions of a milliradian, so the refusal may come from the weak excitation instead)
     assert!(
-        text.starts_with("the motion does not identify ")
-            && text.contains(".base.")
-            && text.contains(".platform."),
+        matches!(
+            e,
+            Error::Calibration(
+                CalibrationError::NotIdentifiable { .. } | CalibrationError::WeaklyExcited { .. }
+            )
+        ),
+        "{text}"
+    );
+    assert!(
+        text.starts_with("the motion ") && text.contains(".base.") && text.contains(".platform."),
         "{text}"
     );
     assert!(text.contains("turns the platform"), "{text}");
@@ -333,11 +341,19 @@ fn a_motion_that_cannot_identify_the_geometry_is_refused_by_name() {
     assert!(
         matches!(
             e,
-            Error::Calibration(CalibrationError::NotIdentifiable { .. } | CalibrationError::Imprecise { .. })
+            Error::Calibration(
+                CalibrationError::NotIdentifiable { .. }
+                    | CalibrationError::Imprecise { .. }
+                    | CalibrationError::WeaklyExcited { .. }
+            )
         ),
         "{e}"
     );
     assert!(e.to_string().contains("leg"), "{e}");
+    // noise-free readings along a motion that barely excites the geometry: refused all the same
+    let m = readings(&truth, &lissajous(4000, 0.1, 0.05, 0.0), false);
+    let e = identify(&nominal, &m, &[], &Options::default()).unwrap_err();
+    assert!(matches!(e, Error::Calibration(CalibrationError::WeaklyExcited { .. })), "{e}");
     // too few samples, and a robot without a redundant drive
     let e = identify(&nominal, &m[..4 * 100], &[], &Options::default()).unwrap_err();
     assert_eq!(
@@ -397,4 +413,38 @@ fn the_suggested_motion_excites_every_parameter_within_the_limits() {
         assert!((p.value - theta[theta_index(&p.name)]).abs() <= 3.0 * p.std, "{}", p.name);
     }
     assert!(calibration::suggest(&Robot::builtin("paper3").unwrap(), 20.0).is_err());
+}
+
+#[test]
+fn a_robot_in_another_gauge_reads_the_same_and_calibrates_to_its_gauge_image() {
+    // a truth perturbed in every parameter, the gauge ones too
+    let nominal = paper();
+    let mut theta = geometry(&nominal);
+    let mut rng = Rng(21);
+    for v in theta.iter_mut() {
+        *v += 1e-3 * rng.next();
+    }
+    let truth = with_geometry(&nominal, "truth", &theta).unwrap();
+    let frame = calibration::GaugeFrame::of(&nominal, &truth);
+    let image = frame.robot(&truth).unwrap();
+    // the image has the nominal gauge values and reads exactly as the truth does
+    let (g, n) = (geometry(&image), geometry(&nominal));
+    for name in Gauge::of(&nominal).unwrap().fixed {
+        let i = theta_index(&name);
+        assert!((g[i] - n[i]).abs() < 1e-15, "{name}: {} vs {}", g[i], n[i]);
+    }
+    let poses = exciting(200, 0.0);
+    let a = readings(&truth, &poses, false);
+    let mapped: Vec<Pose> = poses.iter().map(|x| frame.pose(x)).collect();
+    let b = readings(&image, &mapped, false);
+    for (u, v) in a.iter().zip(&b) {
+        assert!(parakin::wrap_angle(u - v).abs() < 1e-13, "{u} vs {v}");
+    }
+    // and the calibration from the truth's readings finds the image
+    let m = readings(&truth, &exciting(20_000, 0.0), true);
+    let id = identify(&nominal, &m, &[], &Options::default()).unwrap();
+    for p in &id.report.parameters {
+        let want = g[theta_index(&p.name)];
+        assert!((p.value - want).abs() <= 3.0 * p.std, "{}: {} vs {want} (std {})", p.name, p.value, p.std);
+    }
 }

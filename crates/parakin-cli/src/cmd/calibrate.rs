@@ -24,10 +24,10 @@ struct Log {
     files: Vec<String>,
 }
 
-fn read_log(args: &CalibrateArgs, robot: &Robot) -> Result<Log> {
+fn read_log(inputs: &[std::path::PathBuf], robot: &Robot) -> Result<Log> {
     let n = robot.n_legs();
     let mut log = Log { readings: Vec::new(), starts: Vec::new(), origin: Vec::new(), files: Vec::new() };
-    for (f, path) in args.input.iter().enumerate() {
+    for (f, path) in inputs.iter().enumerate() {
         let mut rows = CsvRows::open(path)?;
         let names = numbered("q", n);
         rows.require(&names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
@@ -72,7 +72,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     if !(args.max_std.is_finite() && args.max_std > 0.0) {
         bail!("--max-std must be a positive number, got {}", args.max_std);
     }
-    let log = read_log(args, &robot)?;
+    let log = read_log(&args.input, &robot)?;
     let options = Options { max_std: args.max_std, ..Options::default() };
     let started = std::time::Instant::now();
     let id = identify(&robot, &log.readings, &log.starts, &options).map_err(|e| placed(e, &log))?;
@@ -100,7 +100,11 @@ fn placed(e: Error, log: &Log) -> anyhow::Error {
             let (f, line) = log.origin[*sample];
             anyhow::anyhow!("{} line {line}: {message}", log.files[f])
         }
-        Error::Calibration(CalibrationError::NotIdentifiable { .. } | CalibrationError::Imprecise { .. }) => {
+        Error::Calibration(
+            CalibrationError::NotIdentifiable { .. }
+            | CalibrationError::Imprecise { .. }
+            | CalibrationError::WeaklyExcited { .. },
+        ) => {
             anyhow::anyhow!("{e} (`parakin calibrate --suggest-path` writes such a motion)")
         }
         _ => e.into(),
@@ -227,4 +231,155 @@ fn path_file(robot: &Robot, s: &Suggestion) -> String {
         );
     }
     t
+}
+
+/// What [`self_calibrate`] did: the calibrated robot's file and the identification.
+#[derive(Debug)]
+pub struct SelfCalibration {
+    /// The calibrated robot file written.
+    pub robot_file: std::path::PathBuf,
+    /// The identification.
+    pub identification: Identification,
+    /// The path the logged motion followed, and whether it was the suggested one.
+    pub path: String,
+    /// How long the logged motion ran \[s\].
+    pub duration: f64,
+}
+
+/// A scenario's `[calibrate]`: runs the scenario's plant, controller and sensors along the
+/// calibration motion (the entry's path, or the suggested exciting one), identifies `model`'s
+/// geometry from the logged drive angles, and writes into `dir`: `excite.toml` (when suggested),
+/// `run/` (the logged run), `calibrated.toml` and `report.json`.
+pub fn self_calibrate(
+    text: &str,
+    origin: &str,
+    base: &std::path::Path,
+    dir: &std::path::Path,
+    model: &Robot,
+    entry: &parakin::simulation::CalibrateEntry,
+) -> Result<SelfCalibration> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path = match &entry.path {
+        Some(p) => super::simulate::resolve(base, p),
+        None => {
+            let Some(s) = suggest(model, SUGGEST_POSE_CONDITION)? else {
+                bail!(
+                    "{origin}: [calibrate]: no exciting motion keeps robot '{}' well conditioned: give calibrate.path",
+                    model.name()
+                );
+            };
+            let file = dir.join("excite.toml");
+            let text = path_file(model, &s);
+            write_atomic(&file, |w| Ok(w.write_all(text.as_bytes())?))?;
+            file.display().to_string()
+        }
+    };
+    let file = parakin::simulation::ScenarioFile::from_toml_str(text).with_context(|| origin.to_string())?;
+    let duration = match entry.duration {
+        Some(d) => d,
+        None => {
+            let spec = super::plan::read_path(
+                &path,
+                model.home(),
+                None,
+                1.0,
+                parakin::trajectory::Limits::default(),
+            )?;
+            parakin::trajectory::Plan::new(&spec, file.ts).with_context(|| path.clone())?.duration() + 0.2
+        }
+    };
+    let over = super::simulate::Overrides {
+        path: Some(path.clone()),
+        duration: Some(duration),
+        ..super::simulate::Overrides::default()
+    };
+    let run = dir.join("run");
+    super::simulate::run_scenario_with(text, &format!("{origin} (calibration motion)"), base, &run, over)?;
+    let log = read_log(&[run.join("joints.csv")], model)?;
+    let options =
+        Options { max_std: entry.max_std.unwrap_or(Options::default().max_std), ..Options::default() };
+    let identification = identify(model, &log.readings, &log.starts, &options)
+        .map_err(|e| placed(e, &log))
+        .with_context(|| format!("{origin}: [calibrate]"))?;
+    let json = serde_json::to_string_pretty(&identification.report)?;
+    write_atomic(&dir.join("report.json"), |w| Ok(w.write_all(json.as_bytes())?))?;
+    let robot_file = dir.join("calibrated.toml");
+    let text = self::robot_file(&identification, &log);
+    write_atomic(&robot_file, |w| Ok(w.write_all(text.as_bytes())?))?;
+    Ok(SelfCalibration { robot_file, identification, path, duration })
+}
+
+/// Three lines on a self-calibration.
+pub fn print_brief(cal: &SelfCalibration) {
+    let r = &cal.identification.report;
+    println!();
+    println!(
+        "self-calibration from {} logged samples ({:.1} s along {}): residual RMS {:.3e} -> {:.3e} rad, condition number {:.1}",
+        r.samples, cal.duration, cal.path, r.residual_rms_before, r.residual_rms_after, r.condition.number
+    );
+    let worst = r.parameters.iter().map(|p| p.std).fold(0.0, f64::max);
+    println!(
+        "  {} parameters identified (largest std {:.2e}); kept at nominal (what drive angles cannot see): {}",
+        r.parameters.len(),
+        worst,
+        r.fixed.join(", ")
+    );
+    for w in &r.warnings {
+        println!("  warning: {w}");
+    }
+}
+
+/// Whether a joints log identifies `model`'s geometry (`Err` says why not).
+pub fn try_log(path: &std::path::Path, model: &Robot) -> Result<()> {
+    let log = read_log(&[path.to_path_buf()], model)?;
+    identify(model, &log.readings, &log.starts, &Options::default()).map_err(|e| placed(e, &log))?;
+    Ok(())
+}
+
+/// An estimator's name, largest and RMS errors (x, y, psi) against the truth in the gauge.
+pub type GaugeErrors = (String, [f64; 3], [f64; 3]);
+
+/// Each estimator's largest and RMS errors in a run's folder against the true poses expressed in
+/// the calibration's gauge ([`parakin::calibration::GaugeFrame`]): what the calibration achieved,
+/// apart from the frame and scale that drive angles cannot see.
+pub fn gauge_errors(
+    dir: &std::path::Path,
+    names: &[String],
+    frame: &parakin::calibration::GaugeFrame,
+) -> Result<Vec<GaugeErrors>> {
+    let xyz = ["x", "y", "psi"].map(String::from);
+    let read = |file: &std::path::Path| -> Result<Vec<parakin::Pose>> {
+        let mut rows = CsvRows::open(file)?;
+        let cols = rows.columns(&xyz)?;
+        let mut out = Vec::new();
+        while rows.next_row()? {
+            out.push(parakin::Pose::new(
+                rows.number(&cols[0])?,
+                rows.number(&cols[1])?,
+                rows.number(&cols[2])?,
+            ));
+        }
+        Ok(out)
+    };
+    let truth: Vec<parakin::Pose> = read(&dir.join("true.csv"))?.iter().map(|x| frame.pose(x)).collect();
+    names
+        .iter()
+        .map(|name| {
+            let est = read(&dir.join(format!("poses-{name}.csv")))?;
+            let (mut max, mut sum) = ([0.0f64; 3], [0.0f64; 3]);
+            let mut count = 0usize;
+            for (e, t) in est.iter().zip(&truth) {
+                let d = [e.x - t.x, e.y - t.y, parakin::wrap_angle(e.z - t.z)];
+                if d.iter().all(|v| v.is_finite()) {
+                    count += 1;
+                    for k in 0..3 {
+                        max[k] = max[k].max(d[k].abs());
+                        sum[k] += d[k] * d[k];
+                    }
+                }
+            }
+            let rms = sum.map(|s| (s / count.max(1) as f64).sqrt());
+            Ok((name.clone(), max, rms))
+        })
+        .collect()
 }

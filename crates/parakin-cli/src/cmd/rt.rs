@@ -169,8 +169,12 @@ pub fn run(args: &RtArgs) -> Result<()> {
     {
         bail!("--period must be at least 1e-5 s, got {p}");
     }
-    let scenario =
-        load_scenario(&text, &origin, &base, Overrides { ts: args.period, duration: args.duration })?;
+    let scenario = load_scenario(
+        &text,
+        &origin,
+        &base,
+        Overrides { ts: args.period, duration: args.duration, ..Overrides::default() },
+    )?;
     if let Some(p) = args.priority
         && !(1..=99).contains(&p)
     {

@@ -13,9 +13,13 @@
 use std::path::Path;
 
 use anyhow::Result;
-use parakin::simulation::{PAPER_RT, PAPER_SIM};
+use parakin::Robot;
+use parakin::calibration::GaugeFrame;
+use parakin::simulation::{CalibrateEntry, PAPER_RT, PAPER_SIM};
 
-use super::simulate::{print_summary, run_scenario};
+use super::simulate::{
+    Overrides, load_scenario, print_before_after, print_summary, run_scenario, run_scenario_with,
+};
 use crate::cli::RunArgs;
 
 /// Runs `parakin run`.
@@ -24,6 +28,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     println!("  path: Fig. 7 (Archimedean spiral out of the centre, arc back; psi up to 0.25 rad and back)");
     let mut summaries = serde_json::Map::new();
     let mut printed = Vec::new();
+    let mut calibrated = None;
     crate::output::write_dir_atomic(&args.output, |dir| {
         for (tag, text, what) in [
             ("sim", PAPER_SIM, "simulation, Ts = 0.02 s, estimators on the ideal trajectory (Fig. 8)"),
@@ -33,6 +38,31 @@ pub fn run(args: &RunArgs) -> Result<()> {
             summaries.insert(tag.to_string(), serde_json::to_value(&summary)?);
             printed.push((tag, what, summary));
         }
+        // Self-calibration: the real-time case once more, its model calibrated from logged drive
+        // angles. The rt run's own log is tried first; its path turns the platform only 0.25 rad,
+        // so the identification refuses it, and the plant is run along the suggested exciting
+        // motion instead (the same controller and encoders), as a user would before production.
+        let model = Robot::builtin("paper").expect("built in");
+        let own = super::calibrate::try_log(&dir.join("rt/joints.csv"), &model);
+        let entry = CalibrateEntry::default();
+        let cal = super::calibrate::self_calibrate(
+            PAPER_RT,
+            "rt",
+            Path::new("."),
+            &dir.join("calibration"),
+            &model,
+            &entry,
+        )?;
+        let over = Overrides { model: Some(cal.robot_file.display().to_string()), ..Overrides::default() };
+        let (after, _, _) =
+            run_scenario_with(PAPER_RT, "rt-calibrated", Path::new("."), &dir.join("rt-calibrated"), over)?;
+        summaries.insert("rt-calibrated".to_string(), serde_json::to_value(&after)?);
+        let plant = load_scenario(PAPER_RT, "rt", Path::new("."), Overrides::default())?.plant;
+        let frame = GaugeFrame::of(&model, &plant);
+        let names: Vec<String> = after.estimators.iter().map(|e| e.name.clone()).collect();
+        let in_gauge = super::calibrate::gauge_errors(&dir.join("rt-calibrated"), &names, &frame)?;
+        summaries.insert("calibration".to_string(), serde_json::to_value(&cal.identification.report)?);
+        calibrated = Some((own, cal, after, frame, in_gauge));
         let json = serde_json::to_string_pretty(&serde_json::Value::Object(summaries.clone()))?;
         crate::output::write_atomic(&dir.join("summary.json"), |w| Ok(w.write_all(json.as_bytes())?))
     })?;
@@ -41,10 +71,47 @@ pub fn run(args: &RunArgs) -> Result<()> {
         println!("{what}");
         print_summary(tag, summary);
     }
+    if let Some((own, cal, after, frame, in_gauge)) = &calibrated {
+        println!();
+        println!("the real-time case once more, the model self-calibrated from logged drive angles alone");
+        match own {
+            Ok(()) => println!("  (the rt run's own log identifies the geometry too)"),
+            Err(e) => println!("  the rt run's own log cannot be used: {e}"),
+        }
+        println!(
+            "  so the plant first follows the exciting motion of `parakin calibrate --suggest-path`, logged by its encoders"
+        );
+        super::calibrate::print_brief(cal);
+        print_summary("rt-calibrated", after);
+        if let Some((_, _, before)) = printed.iter().find(|(tag, _, _)| *tag == "rt") {
+            print_before_after(before, after);
+        }
+        println!(
+            "  the calibrated model lives in the frame drive angles define: leg 1's base point, the direction to leg 2's base and leg 1's arm length at"
+        );
+        println!(
+            "  their nominal values. The plant's leg 1 is 0.5 mm off, leg 2's base 0.3 mm, leg 1's arm 0.3 mm long: its frame is shifted, turned by {:.3} mrad",
+            frame.alpha * 1e3
+        );
+        println!(
+            "  and scaled by {:.6}. Against the true poses in that frame, the calibrated model's errors (max; RMS):",
+            frame.scale
+        );
+        for (name, max, rms) in in_gauge {
+            println!(
+                "  {name:<12} x {:.3} mm ({:.3}), y {:.3} mm ({:.3}), psi {:.3} mrad ({:.3})",
+                max[0] * 1e3,
+                rms[0] * 1e3,
+                max[1] * 1e3,
+                rms[1] * 1e3,
+                max[2] * 1e3,
+                rms[2] * 1e3
+            );
+        }
+    }
     println!();
     println!(
-        "wrote {}/sim and {}/rt: trajectory.csv, true.csv, joints.csv, poses-*.csv, torques.csv, summary.json, the plots (*.svg) and report.html",
-        args.output.display(),
+        "wrote {0}/sim, {0}/rt and {0}/rt-calibrated: trajectory.csv, true.csv, joints.csv, poses-*.csv, torques.csv, summary.json, the plots (*.svg) and report.html; {0}/calibration: the logged motion, calibrated.toml and report.json",
         args.output.display()
     );
     Ok(())

@@ -300,7 +300,7 @@ impl Sink for Collect {
     }
 }
 
-fn resolve(base: &Path, name: &str) -> String {
+pub fn resolve(base: &Path, name: &str) -> String {
     if Robot::builtin(name).is_some() || name == "demo" || Path::new(name).is_absolute() {
         name.to_string()
     } else {
@@ -323,12 +323,16 @@ fn read_torques(path: &str, n: usize) -> Result<Vec<(f64, Vec<f64>)>> {
 }
 
 /// Overrides of a scenario's timing (for `parakin rt`).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct Overrides {
     /// Control period \[s\].
     pub ts: Option<f64>,
     /// Duration \[s\].
     pub duration: Option<f64>,
+    /// Another path (a file name as the scenario would give it); the plant then starts at its start.
+    pub path: Option<String>,
+    /// Another model robot (a built-in name or a robot file).
+    pub model: Option<String>,
 }
 
 /// Reads and resolves a scenario given as text (`origin` names it in messages; `base` resolves
@@ -340,6 +344,13 @@ pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> 
     }
     if let Some(d) = over.duration {
         file.duration = d;
+    }
+    if let Some(p) = over.path {
+        file.path = Some(p);
+        file.start = None;
+    }
+    if let Some(m) = over.model {
+        file.model = Some(m);
     }
     file.check_timing().with_context(|| origin.to_string())?;
     let robot = crate::load_robot(&resolve(base, &file.robot))?;
@@ -373,7 +384,18 @@ pub fn run_scenario(
     base: &Path,
     out: &Path,
 ) -> Result<(Summary, Vec<String>, std::sync::Arc<Robot>)> {
-    let scenario = std::sync::Arc::new(load_scenario(text, origin, base, Overrides::default())?);
+    run_scenario_with(text, origin, base, out, Overrides::default())
+}
+
+/// [`run_scenario`] with some of the scenario's keys overridden.
+pub fn run_scenario_with(
+    text: &str,
+    origin: &str,
+    base: &Path,
+    out: &Path,
+    over: Overrides,
+) -> Result<(Summary, Vec<String>, std::sync::Arc<Robot>)> {
+    let scenario = std::sync::Arc::new(load_scenario(text, origin, base, over)?);
     let n = scenario.model.n_legs();
     let mut sim = Simulation::new(scenario.clone()).with_context(|| origin.to_string())?;
     let steps = sim.steps();
@@ -690,6 +712,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     if args.output.exists() && !args.output.is_dir() {
         bail!("{} exists and is not a folder", args.output.display());
     }
+    let file = ScenarioFile::from_toml_str(&text).with_context(|| origin.clone())?;
+    if let Some(entry) = &file.calibrate {
+        return run_calibrated(&text, &origin, &base, &file, entry, &args.output);
+    }
     let (summary, _, _) = run_scenario(&text, &origin, &base, &args.output)?;
     print_summary(&origin, &summary);
     let trajectory = if args.output.join("trajectory.csv").exists() { "trajectory.csv, " } else { "" };
@@ -698,6 +724,72 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         args.output.display()
     );
     Ok(())
+}
+
+/// `simulate` of a scenario with `[calibrate]`: the run with the nominal model (`nominal/`), the
+/// calibration run and the identification (`calibration/`), the run with the calibrated model
+/// (`calibrated/`), and the errors before and after.
+fn run_calibrated(
+    text: &str,
+    origin: &str,
+    base: &Path,
+    file: &ScenarioFile,
+    entry: &parakin::simulation::CalibrateEntry,
+    out: &Path,
+) -> Result<()> {
+    let model = file.model.as_deref().unwrap_or(&file.robot);
+    let model_robot = crate::load_robot(&resolve(base, model))?;
+    let mut printed = None;
+    write_dir_atomic(out, |dir| {
+        let (before, _, _) = run_scenario(text, origin, base, &dir.join("nominal"))?;
+        let cal = super::calibrate::self_calibrate(
+            text,
+            origin,
+            base,
+            &dir.join("calibration"),
+            &model_robot,
+            entry,
+        )?;
+        let over = Overrides { model: Some(cal.robot_file.display().to_string()), ..Overrides::default() };
+        let (after, _, _) =
+            run_scenario_with(text, &format!("{origin} (calibrated)"), base, &dir.join("calibrated"), over)?;
+        printed = Some((before, cal, after));
+        Ok(())
+    })?;
+    let (before, cal, after) = printed.expect("the runs finished");
+    print_summary(&format!("{origin}, nominal model"), &before);
+    super::calibrate::print_brief(&cal);
+    print_summary(&format!("{origin}, calibrated model"), &after);
+    print_before_after(&before, &after);
+    println!(
+        "wrote {0}/nominal, {0}/calibration (the logged motion, calibrated.toml, report.json) and {0}/calibrated",
+        out.display()
+    );
+    Ok(())
+}
+
+/// Each estimator's largest errors against the true pose with the nominal and the calibrated
+/// model.
+pub fn print_before_after(before: &Summary, after: &Summary) {
+    println!("  error vs true, nominal -> calibrated model (max; RMS):");
+    for (b, a) in before.estimators.iter().zip(&after.estimators) {
+        let part = |k: usize, scale: f64, unit: &str, name: &str| {
+            format!(
+                "{name} {:.3} -> {:.3} {unit} ({:.3} -> {:.3})",
+                b.max_error_true[k] * scale,
+                a.max_error_true[k] * scale,
+                b.rms_error_true[k] * scale,
+                a.rms_error_true[k] * scale
+            )
+        };
+        println!(
+            "  {:<12} {}; {}; {}",
+            b.name,
+            part(0, 1e3, "mm", "x"),
+            part(1, 1e3, "mm", "y"),
+            part(2, 1e3, "mrad", "psi")
+        );
+    }
 }
 
 /// A table a person can read in ten seconds.

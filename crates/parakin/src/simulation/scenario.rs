@@ -242,8 +242,25 @@ pub struct ScenarioFile {
     pub estimator: Vec<EstimatorEntry>,
     pub sensor: Option<SensorEntry>,
     pub calibration: Option<Calibration>,
+    pub calibrate: Option<CalibrateEntry>,
     #[serde(default)]
     pub fault: Vec<FaultEntry>,
+}
+
+/// `[calibrate]`: self-calibrate the model from logged drive angles before the run
+/// (docs/scenario.md#self-calibration). The run that logs them, the identification and the
+/// runs with the nominal and the calibrated model are the command line's business; the library's
+/// part is [`crate::calibration`].
+#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrateEntry {
+    /// The motion to log: a path file (default: the exciting motion that
+    /// [`crate::calibration::suggest`] designs for the model robot).
+    pub path: Option<String>,
+    /// How long to log it \[s\] (default: the planned motion's duration).
+    pub duration: Option<Real>,
+    /// The largest standard deviation accepted for a combination of parameters (default 1e-3).
+    pub max_std: Option<Real>,
 }
 
 tagged_enum! {
