@@ -185,6 +185,10 @@ pub struct Newton {
 /// entries are O(1): sums of unit vectors' products).
 const LAMBDA_START: Real = 1e-3;
 const LAMBDA_MIN: Real = 1e-9;
+/// The rounding of a loop-closure residual's component \[m\]: sums and differences of joint
+/// positions of order 1 m carry a few ulps, ~1e-16 m each; ten times that, for robots of a few
+/// metres.
+const F_ROUNDING: Real = 1e-15;
 /// Gauss–Newton steps (eq. 18 as the paper writes it) before the second-order terms join in.
 const GAUSS_NEWTON_ITERATIONS: u32 = 10;
 
@@ -351,8 +355,12 @@ impl Newton {
             }
             let trial = self.evaluate(&x, &phi, lower, second);
             iterations += 1;
-            // (a rise at the rounding level of |f|^2 — 1e-12 of it near the minimum — is no rise)
-            if trial <= f2 * (1.0 + 1e-9) + 1e-30 || !trial.is_finite() {
+            // (a rise at the rounding level of |f|^2 is no rise: 1e-9 of it, or what rounding f's
+            // components by F_ROUNDING each changes it by, 2 |f| F_ROUNDING sqrt(2n) — at a small
+            // residual of inconsistent readings, e.g. 1e-8 m, the relative term alone is too
+            // strict, and near-converged steps were refused until the iterations ran out)
+            let slack = f2 * 1e-9 + 2.0 * f2.sqrt() * F_ROUNDING * ((2 * self.robot.n_legs()) as Real).sqrt();
+            if trial <= f2 + slack + 1e-30 || !trial.is_finite() {
                 f2 = trial;
                 let damped = lambda > 0.0;
                 lambda = lower;
