@@ -253,7 +253,13 @@ impl Gauge {
                 entries: vec![(index, d.x), (index + 1, d.y)],
                 reported: (index + along, d[along]),
             });
-            fixed.push(parameter_name(index + across));
+            // the other component is fixed where the direction runs along an axis; otherwise it
+            // follows the line, and the gauge fixes the direction itself
+            fixed.push(if d[across] == 0.0 {
+                parameter_name(index + across)
+            } else {
+                format!("leg2.{key} (on the line from leg1.{key} to its nominal place)")
+            });
         }
         for k in 4..PER_LEG {
             free.push(single(PER_LEG + k));
@@ -317,7 +323,7 @@ impl Default for Options {
     fn default() -> Self {
         Self {
             max_iterations: 50,
-            max_condition: 1e8,
+            max_condition: 1e6,
             max_std: 1e-3,
             warn_condition: 1e4,
             max_amplification: 1e4,
@@ -464,16 +470,22 @@ fn normal3(s: &Scratch) -> (Matrix3<Real>, Vector3<Real>) {
     (n3, b)
 }
 
-/// The longest position step of the pose's Gauss–Newton iteration \[m\].
-const MAX_STEP_XY: Real = 0.02;
+/// The longest position step of the pose's Gauss–Newton iteration, in platform radii (max |b_j|):
+/// 0.2 of it is 28 mm for `paper`.
+const MAX_STEP_XY: Real = 0.2;
 /// The longest orientation step \[rad\].
 const MAX_STEP_PSI: Real = 0.1;
+/// Gauss–Newton steps of one pose at most (with the trust region, 12 platform radii from the start).
+const POSE_STEPS: usize = 60;
 
 /// The least-squares pose of one sample for fixed geometry (Gauss–Newton from `pose`, halving a
 /// step that leaves the reach). Leaves the residuals and derivatives at the solution in `s`.
 fn solve_pose(legs: &[Leg], m: &[Real], pose: &mut Pose, s: &mut Scratch) -> Result<Real> {
     let mut ssr = evaluate(legs, m, pose, s)?;
-    for _ in 0..40 {
+    let max_xy = MAX_STEP_XY * legs.iter().map(|l| l.platform.norm()).fold(0.0, Real::max);
+    let mut last = Real::INFINITY;
+    let mut gain = Real::INFINITY;
+    for _ in 0..POSE_STEPS {
         let (n3, b) = normal3(s);
         let Some(inv) = n3.try_inverse() else {
             return Err(Error::SingularSystem {
@@ -485,33 +497,61 @@ fn solve_pose(legs: &[Leg], m: &[Real], pose: &mut Pose, s: &mut Scratch) -> Res
         let step = Pose::new(delta.x, delta.y, delta.z);
         // a trust region: a sample's pose is near its start (the previous sample's), and a long
         // Gauss–Newton step near a singularity would jump to another assembly of the robot
-        let mut scale = (MAX_STEP_XY / delta.xy().norm()).min(MAX_STEP_PSI / delta.z.abs()).min(1.0);
-        let mut accepted = false;
+        let mut scale = (max_xy / delta.xy().norm()).min(MAX_STEP_PSI / delta.z.abs()).min(1.0);
+        let start = *pose;
+        let f0 = ssr;
+        let mut accepted = None;
         for _ in 0..30 {
-            let trial = *pose + step * scale;
-            let saved = *pose;
-            match evaluate(legs, m, &trial, s) {
-                Ok(v) if v <= ssr * (1.0 + 1e-12) + 1e-30 => {
-                    *pose = trial;
-                    ssr = v;
-                    accepted = true;
+            match evaluate(legs, m, &(start + step * scale), s) {
+                Ok(v) if v <= f0 * (1.0 + 1e-12) + 1e-30 => {
+                    accepted = Some(v);
                     break;
                 }
-                _ => {
-                    *pose = saved;
-                    scale *= 0.5;
+                _ => scale *= 0.5,
+            }
+        }
+        let Some(f1) = accepted else {
+            // no step lowers the residual: back at the last pose (a minimum to rounding)
+            return evaluate(legs, m, pose, s);
+        };
+        // a line search along the step: where the residuals are large against the curvature (a
+        // miscalibrated model near a singularity) Gauss–Newton overshoots and converges slowly,
+        // so take the best of the step, its half and the parabola through f(0), f(h/2), f(h)
+        let (mut best, mut best_f) = (scale, f1);
+        if let Ok(fh) = evaluate(legs, m, &(start + step * (0.5 * scale)), s) {
+            if fh < best_f {
+                (best, best_f) = (0.5 * scale, fh);
+            }
+            let c = 2.0 * (f1 - 2.0 * fh + f0);
+            let bq = f1 - f0 - c;
+            if c > 0.0 {
+                let a = (-bq / (2.0 * c)).clamp(0.05, 1.0) * scale;
+                if let Ok(fa) = evaluate(legs, m, &(start + step * a), s)
+                    && fa < best_f
+                {
+                    best = a;
                 }
             }
         }
-        if !accepted {
-            // no step lowers the residual: back at the last pose (a minimum to rounding)
-            return evaluate(legs, m, pose, s);
-        }
-        if step.amax() * scale <= 1e-14 {
+        *pose = start + step * best;
+        ssr = evaluate(legs, m, pose, s)?;
+        last = step.amax() * best;
+        gain = f0 - ssr;
+        if last <= 1e-14 {
             return Ok(ssr);
         }
     }
-    Ok(ssr)
+    // steps at the rounding level of the pose (well under a nanometre), or a residual that no
+    // longer falls (a flat valley, where the pose is poorly determined), have settled it too
+    if last <= 1e-9 || gain <= 1e-12 * ssr {
+        return Ok(ssr);
+    }
+    Err(Error::Calibration(CalibrationError::Sample {
+        sample: 0,
+        message: format!(
+            "no pose explains the readings: the least squares did not settle in {POSE_STEPS} steps"
+        ),
+    }))
 }
 
 /// Adds sample's reduced normal equations: B = P A with A = dr/dp, H += BᵀB, g += Bᵀ r.
@@ -598,7 +638,11 @@ fn normal_equations(
 }
 
 fn sample_error(sample: usize, e: &Error) -> Error {
-    Error::Calibration(CalibrationError::Sample { sample, message: e.to_string() })
+    let message = match e {
+        Error::Calibration(CalibrationError::Sample { message, .. }) => message.clone(),
+        other => other.to_string(),
+    };
+    Error::Calibration(CalibrationError::Sample { sample, message })
 }
 
 /// The first poses: each sample's least-squares pose for the nominal geometry, from the previous
@@ -611,7 +655,8 @@ fn initial_poses(robot: &Robot, readings: &[Real], starts: &[usize]) -> Result<V
     let mut pose = robot.home();
     let mut rate = Pose::zeros();
     for (i, m) in readings.chunks_exact(n).enumerate() {
-        if i == 0 || starts.contains(&i) {
+        let fresh = i == 0 || starts.contains(&i);
+        if fresh {
             pose = robot.home();
             rate = Pose::zeros();
         }
@@ -626,11 +671,8 @@ fn initial_poses(robot: &Robot, readings: &[Real], starts: &[usize]) -> Result<V
             }
         };
         let next = ok.map_err(|e| sample_error(i, &e))?;
-        rate = if poses.len() > starts.iter().filter(|&&k| k <= i).count() {
-            next - pose
-        } else {
-            Pose::zeros()
-        };
+        // the first pose of a recording was found from home: no step to go on from
+        rate = if fresh { Pose::zeros() } else { next - pose };
         pose = next;
         poses.push(pose);
     }
@@ -804,6 +846,7 @@ pub fn identify(
     let mut pvec = DVector::zeros(p);
     let mut lambda = 1e-6;
     let mut iterations = 0;
+    let mut converged = false;
     while iterations < options.max_iterations {
         iterations += 1;
         let (h, g) = to_matrices(&normal);
@@ -816,8 +859,12 @@ pub fn identify(
         let mut trial_poses = poses.clone();
         match normal_equations(nominal, &theta, readings, &mut trial_poses, &map, p) {
             Ok(next) if next.ssr <= normal.ssr => {
-                let gain = normal.ssr - next.ssr;
-                let done = gain <= 1e-10 * normal.ssr || next.ssr <= 1e-30 * samples as Real;
+                // converged when the undamped Gauss–Newton step would lower the residual by a
+                // negligible fraction (a damped step's own gain can be small far from the optimum)
+                let (h1, g1) = to_matrices(&next);
+                let predicted = lm_step(&h1, &g1, 0.0).map_or(0.0, |d| -g1.dot(&d));
+                let done = predicted <= 1e-10 * next.ssr || next.ssr <= 1e-30 * samples as Real;
+                converged |= done;
                 pvec = trial;
                 poses = trial_poses;
                 normal = next;
@@ -902,7 +949,7 @@ pub fn identify(
             options.warn_condition
         ));
     }
-    if iterations >= options.max_iterations {
+    if !converged {
         warnings.push(format!("stopped after {iterations} iterations before the residual settled"));
     }
     for q in &parameters {

@@ -268,6 +268,8 @@ fn newton_poses(robot: &Robot, m: &[Real]) -> Vec<Pose> {
         .map(|m| {
             let mut q = m.to_vec();
             robot.from_readings(&mut q);
+            // (quantised readings are inconsistent at the 1e-8 m level: Newton converges all the
+            // same, its rounding-level rises of |f|^2 no longer refused)
             let report = newton.solve(&q, &start);
             assert!(report.status.is_ok(), "{:?}", report.status);
             start = newton.pose();
@@ -447,4 +449,26 @@ fn a_robot_in_another_gauge_reads_the_same_and_calibrates_to_its_gauge_image() {
         let want = g[theta_index(&p.name)];
         assert!((p.value - want).abs() <= 3.0 * p.std, "{}: {} vs {want} (std {})", p.name, p.value, p.std);
     }
+}
+
+#[test]
+fn pooled_recordings_each_start_from_home() {
+    // two recordings: the exciting motion, then a circle far from where it ended; each one's
+    // first pose is found from home, not predicted on from the other's last steps
+    let (truth, theta) = perturbed(9);
+    let circle: Vec<Pose> = (0..3000)
+        .map(|i| {
+            let s = std::f64::consts::TAU * i as Real / 3000.0;
+            Pose::new(0.62 + 0.08 * s.cos(), 0.41 + 0.08 * s.sin(), 0.3 * s.sin())
+        })
+        .collect();
+    let mut m = readings(&truth, &exciting(12_000, 0.0), true);
+    m.extend(readings(&truth, &circle, true));
+    let id = identify(&paper(), &m, &[0, 12_000], &Options::default()).unwrap();
+    assert_eq!(id.report.samples, 15_000);
+    assert!((id.poses[12_000].xy() - circle[0].xy()).norm() < 1e-4, "{:?}", id.poses[12_000]);
+    for p in &id.report.parameters {
+        assert!((p.value - theta[theta_index(&p.name)]).abs() <= 3.0 * p.std, "{}", p.name);
+    }
+    assert!(id.report.warnings.is_empty(), "{:?}", id.report.warnings);
 }
