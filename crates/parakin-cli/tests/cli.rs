@@ -410,7 +410,8 @@ fn run_writes_the_papers_scenario_from_a_clean_folder() {
     // the real-time case once more with the model self-calibrated from logged drive angles
     assert!(out.contains("the rt run's own log cannot be used: the motion "), "{out}");
     assert!(
-        out.contains("nominal -> calibrated model") && out.contains("Against the true poses in that frame"),
+        out.contains("nominal -> calibrated model")
+            && out.contains("Against the true poses expressed in that frame"),
         "{out}"
     );
     let cal = d.path().join("parakin-out/calibration");
@@ -2003,7 +2004,41 @@ fn calibrate_refuses_what_it_cannot_use() {
             &["calibrate", "--robot", "paper", "--input", "demo-joints.csv", "--output", "demo-joints.csv"],
             p,
         ),
-        &["is also an input"],
+        &["--output demo-joints.csv is also an input"],
+    );
+    fails(
+        &parakin(
+            &[
+                "calibrate",
+                "--robot",
+                "paper",
+                "--input",
+                "demo-joints.csv",
+                "--output",
+                "c.toml",
+                "--report",
+                "demo-joints.csv",
+            ],
+            p,
+        ),
+        &["--report demo-joints.csv is also an input"],
+    );
+    fails(
+        &parakin(
+            &[
+                "calibrate",
+                "--robot",
+                "paper",
+                "--input",
+                "demo-joints.csv",
+                "--input",
+                "./demo-joints.csv",
+                "--output",
+                "c.toml",
+            ],
+            p,
+        ),
+        &["--input ./demo-joints.csv is given twice"],
     );
     assert!(!p.join("c.toml").exists());
 }
@@ -2013,8 +2048,10 @@ fn simulate_self_calibrates_where_the_scenario_asks() {
     let d = tmp();
     let p = d.path();
     let sc = "robot = \"paper\"\nduration = 2.0\nts = 0.004\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton\"\n[sensor]\ncounts = 65536\n[calibration]\nbase = [[0.0, 0.0], [0.0, 0.0], [-0.0004, 0.0002], [0.0, -0.0005]]\ndistal = [-0.0002, 0.0003, 0.0002, 0.0]\nencoder_offset = [0.001, -0.0005, 0.0, 0.0008]\n[calibrate]\n";
-    std::fs::write(p.join("s.toml"), sc).unwrap();
-    let out = ok(&parakin(&["simulate", "s.toml", "--output", "o"], p));
+    // the scenario in a folder of its own, the output relative to where the command runs
+    std::fs::create_dir(p.join("cfg")).unwrap();
+    std::fs::write(p.join("cfg/s.toml"), sc).unwrap();
+    let out = ok(&parakin(&["simulate", "cfg/s.toml", "--output", "o"], p));
     assert!(out.contains("self-calibration from") && out.contains("nominal -> calibrated model"), "{out}");
     for f in [
         "nominal/summary.json",
@@ -2039,5 +2076,10 @@ fn simulate_self_calibrates_where_the_scenario_asks() {
     );
     std::fs::write(p.join("bad.toml"), sc.replace("[calibrate]\n", "[calibrate]\nspeed = 3\n")).unwrap();
     fails(&parakin(&["simulate", "bad.toml", "--output", "bad"], p), &["bad.toml", "unknown field `speed`"]);
+    std::fs::write(p.join("bad.toml"), sc.replace("[calibrate]\n", "[calibrate]\nmax_std = -1.0\n")).unwrap();
+    fails(
+        &parakin(&["simulate", "bad.toml", "--output", "bad"], p),
+        &["bad.toml: [calibrate]: max_std must be a positive number, got -1"],
+    );
     assert!(!p.join("bad").exists());
 }

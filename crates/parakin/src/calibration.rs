@@ -314,6 +314,9 @@ pub struct Options {
     /// the noise. Without it, noise-free readings along a motion that barely turns the platform
     /// would be accepted. The suggested motion has about 300, the paper's Fig. 7 path 7e5.
     pub max_amplification: Real,
+    /// The largest residual RMS accepted after the fit \[rad\]: above it the fit has not
+    /// explained the readings (5e-4 rad is five counts of a 2^16-count encoder).
+    pub max_residual_rms: Real,
     /// Samples whose pose has a J1 condition number above this (near a singularity, where the
     /// drive angles determine the pose poorly) are left out of the fit, with a warning.
     pub max_pose_condition: Real,
@@ -327,6 +330,7 @@ impl Default for Options {
             max_std: 1e-3,
             warn_condition: 1e4,
             max_amplification: 1e4,
+            max_residual_rms: 5e-4,
             max_pose_condition: 50.0,
         }
     }
@@ -414,23 +418,28 @@ struct Normal {
     h: Vec<Real>,
     g: Vec<Real>,
     ssr: Real,
+    /// Samples whose pose did not settle.
+    unsettled: usize,
 }
 
 impl Normal {
     fn zeros(p: usize) -> Self {
-        Self { h: vec![0.0; p * p], g: vec![0.0; p], ssr: 0.0 }
+        Self { h: vec![0.0; p * p], g: vec![0.0; p], ssr: 0.0, unsettled: 0 }
     }
 
     fn add(mut self, other: &Normal) -> Self {
         self.h.iter_mut().zip(&other.h).for_each(|(a, b)| *a += b);
         self.g.iter_mut().zip(&other.g).for_each(|(a, b)| *a += b);
         self.ssr += other.ssr;
+        self.unsettled += other.unsettled;
         self
     }
 }
 
 /// Per-thread scratch of the per-sample work.
 struct Scratch {
+    /// The last pose solved did not settle within [`POSE_STEPS`].
+    unsettled: bool,
     r: Vec<Real>,
     jx: Vec<[Real; 3]>,
     jg: Vec<[Real; PER_LEG]>,
@@ -439,7 +448,13 @@ struct Scratch {
 
 impl Scratch {
     fn new(n: usize, p: usize) -> Self {
-        Self { r: vec![0.0; n], jx: vec![[0.0; 3]; n], jg: vec![[0.0; PER_LEG]; n], a: vec![0.0; n * p] }
+        Self {
+            unsettled: false,
+            r: vec![0.0; n],
+            jx: vec![[0.0; 3]; n],
+            jg: vec![[0.0; PER_LEG]; n],
+            a: vec![0.0; n * p],
+        }
     }
 }
 
@@ -481,6 +496,7 @@ const POSE_STEPS: usize = 60;
 /// The least-squares pose of one sample for fixed geometry (Gauss–Newton from `pose`, halving a
 /// step that leaves the reach). Leaves the residuals and derivatives at the solution in `s`.
 fn solve_pose(legs: &[Leg], m: &[Real], pose: &mut Pose, s: &mut Scratch) -> Result<Real> {
+    s.unsettled = false;
     let mut ssr = evaluate(legs, m, pose, s)?;
     let max_xy = MAX_STEP_XY * legs.iter().map(|l| l.platform.norm()).fold(0.0, Real::max);
     let mut last = Real::INFINITY;
@@ -543,15 +559,11 @@ fn solve_pose(legs: &[Leg], m: &[Real], pose: &mut Pose, s: &mut Scratch) -> Res
     }
     // steps at the rounding level of the pose (well under a nanometre), or a residual that no
     // longer falls (a flat valley, where the pose is poorly determined), have settled it too
-    if last <= 1e-9 || gain <= 1e-12 * ssr {
-        return Ok(ssr);
-    }
-    Err(Error::Calibration(CalibrationError::Sample {
-        sample: 0,
-        message: format!(
-            "no pose explains the readings: the least squares did not settle in {POSE_STEPS} steps"
-        ),
-    }))
+    // otherwise the best pose found stands, marked: far from the solution (the nominal
+    // geometry, a large residual) Gauss–Newton crawls, and the next geometry's pass goes on
+    // from here; at the identified geometry it settles (a pose still unsettled there is warned of)
+    s.unsettled = !(last <= 1e-9 || gain <= 1e-12 * ssr);
+    Ok(ssr)
 }
 
 /// Adds sample's reduced normal equations: B = P A with A = dr/dp, H += BᵀB, g += Bᵀ r.
@@ -592,6 +604,10 @@ fn accumulate(s: &mut Scratch, map: &[Vec<(usize, usize, Real)>], p: usize, acc:
     }
 }
 
+/// The longest step of a geometric parameter in one LM iteration, in platform radii (and the
+/// same number in radians for an offset): 0.02 is 2.8 mm for `paper`.
+const MAX_GEOMETRY_STEP: Real = 0.02;
+
 /// Samples a parallel chunk holds.
 const CHUNK: usize = 2048;
 
@@ -616,9 +632,33 @@ fn normal_equations(
         .map(|(c, (poses, readings))| {
             let mut s = Scratch::new(n, p);
             let mut acc = Normal::zeros(p);
+            // the previous sample's pose and residual at this geometry, in this pass
+            let mut previous: Option<(Pose, Real)> = None;
             for (i, (pose, m)) in poses.iter_mut().zip(readings.chunks_exact(n)).enumerate() {
-                let ssr = solve_pose(legs, m, pose, &mut s).map_err(|e| sample_error(c * CHUNK + i, &e))?;
+                let own = solve_pose(legs, m, pose, &mut s);
+                // a pose far worse than its neighbour's may sit in another basin (carried from
+                // a poorer geometry): try again from the neighbour's, keep the better
+                let ssr = match (own, previous) {
+                    (Ok(v), Some((x, pv))) if v > 4.0 * pv + 1e-20 => {
+                        let mut other = x;
+                        match solve_pose(legs, m, &mut other, &mut s) {
+                            Ok(w) if w < v => {
+                                *pose = other;
+                                w
+                            }
+                            // back to the own solution, its derivatives in the scratch
+                            _ => solve_pose(legs, m, pose, &mut s)?,
+                        }
+                    }
+                    (Err(_), Some((x, _))) => {
+                        *pose = x;
+                        solve_pose(legs, m, pose, &mut s).map_err(|e| sample_error(c * CHUNK + i, &e))?
+                    }
+                    (own, _) => own.map_err(|e| sample_error(c * CHUNK + i, &e))?,
+                };
+                previous = Some((*pose, ssr));
                 acc.ssr += ssr;
+                acc.unsettled += usize::from(s.unsettled);
                 accumulate(&mut s, map, p, &mut acc);
             }
             Ok(acc)
@@ -843,6 +883,7 @@ pub fn identify(
     check_condition(&gauge, &h0, options)?;
     check_amplification(&gauge, &h0, samples, options)?;
 
+    let max_step = MAX_GEOMETRY_STEP * nominal.characteristic_length();
     let mut pvec = DVector::zeros(p);
     let mut lambda = 1e-6;
     let mut iterations = 0;
@@ -850,15 +891,28 @@ pub fn identify(
     while iterations < options.max_iterations {
         iterations += 1;
         let (h, g) = to_matrices(&normal);
-        let Some(delta) = lm_step(&h, &g, lambda) else {
+        let Some(mut delta) = lm_step(&h, &g, lambda) else {
             lambda *= 10.0;
             continue;
         };
+        // a trust region on the geometry: far from the solution the linear model is poor, and a
+        // long first step (centimetres for millimetres of error) lands in another minimum, with
+        // poses on other branches
+        let longest = delta.amax();
+        if longest > max_step {
+            delta *= max_step / longest;
+        }
         let trial = &pvec + &delta;
         let theta = gauge.theta(&theta0, trial.as_slice());
         let mut trial_poses = poses.clone();
         match normal_equations(nominal, &theta, readings, &mut trial_poses, &map, p) {
-            Ok(next) if next.ssr <= normal.ssr => {
+            // the gain ratio: the actual decrease against the linear model's,
+            // |r + B δ|^2 = ssr + 2 gᵀδ + δᵀ H δ; a step that does much worse than its model
+            // (along a weak valley, where the model's curvature is tiny) is refused
+            Ok(next)
+                if next.ssr <= normal.ssr
+                    && normal.ssr - next.ssr >= 0.25 * -(2.0 * g.dot(&delta) + delta.dot(&(&h * &delta))) =>
+            {
                 // converged when the undamped Gauss–Newton step would lower the residual by a
                 // negligible fraction (a damped step's own gain can be small far from the optimum)
                 let (h1, g1) = to_matrices(&next);
@@ -888,6 +942,14 @@ pub fn identify(
     check_amplification(&gauge, &h, samples, options)?;
     let dof = (equations - p) as Real;
     let sigma2 = normal.ssr / dof;
+    let rms_after = (normal.ssr / equations as Real).sqrt();
+    if rms_after > options.max_residual_rms {
+        return Err(Error::Calibration(CalibrationError::PoorFit {
+            rms: rms_after,
+            limit: options.max_residual_rms,
+            iterations,
+        }));
+    }
     let cov = h.clone().cholesky().map(|c| c.inverse()).ok_or_else(|| {
         Error::Calibration(CalibrationError::Invalid(
             "the reduced normal matrix is not positive definite".into(),
@@ -947,6 +1009,12 @@ pub fn identify(
         warnings.push(format!(
             "the condition number {number:.3e} is above {:.0e}: the motion excites some combinations weakly (see condition.weak)",
             options.warn_condition
+        ));
+    }
+    if normal.unsettled > 0 {
+        warnings.push(format!(
+            "{} samples' poses did not settle within {POSE_STEPS} Gauss–Newton steps at the identified geometry",
+            normal.unsettled
         ));
     }
     if !converged {

@@ -352,6 +352,18 @@ pub enum CalibrationError {
         /// What motion would help.
         advice: String,
     },
+    /// The fit stopped without explaining the readings.
+    #[error(
+        "the fit leaves a residual RMS of {rms:.3e} rad after {iterations} iterations (above {limit:.0e} rad; encoders are good to a few 1e-5): the real robot may be too far from the nominal one for the fit to find it (it converges from within about 2 mm and 5 mrad along the suggested motion), or the readings are not this robot's"
+    )]
+    PoorFit {
+        /// The residual RMS after the fit \[rad\].
+        rms: f64,
+        /// The largest accepted.
+        limit: f64,
+        /// Iterations taken.
+        iterations: usize,
+    },
     /// The identified geometry is not a valid robot (the fit ran away).
     #[error("the identified geometry is not a valid robot: {0}")]
     Invalid(String),

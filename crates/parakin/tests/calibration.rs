@@ -472,3 +472,22 @@ fn pooled_recordings_each_start_from_home() {
     }
     assert!(id.report.warnings.is_empty(), "{:?}", id.report.warnings);
 }
+
+#[test]
+fn a_nominal_robot_too_far_from_the_real_one_is_said_to_be() {
+    // 2 mm of leg 3's base along the weakest direction converges; 4 mm stops in another
+    // minimum, and the message says so rather than blaming the motion
+    let nominal = paper();
+    let s = calibration::suggest(&nominal, 20.0).unwrap().unwrap();
+    let fit = |size: Real| {
+        let mut theta = geometry(&nominal);
+        theta[2 * PER_LEG] += size;
+        let truth = with_geometry(&nominal, "t", &theta).unwrap();
+        identify(&nominal, &readings(&truth, &s.poses, false), &[], &Options::default())
+    };
+    let id = fit(2e-3).unwrap();
+    assert!(id.report.residual_rms_after < 1e-12);
+    let e = fit(4e-3).unwrap_err();
+    assert!(matches!(e, Error::Calibration(CalibrationError::PoorFit { .. })), "{e}");
+    assert!(e.to_string().contains("too far from the nominal one"), "{e}");
+}

@@ -7,7 +7,6 @@ use anyhow::{Context, Result, bail};
 use parakin::calibration::{Identification, Options, Suggestion, identify, suggest};
 use parakin::{CalibrationError, Error, Robot};
 
-use super::numbered;
 use crate::cli::CalibrateArgs;
 use crate::output::stream::CsvRows;
 use crate::output::write_atomic;
@@ -25,21 +24,10 @@ struct Log {
 }
 
 fn read_log(inputs: &[std::path::PathBuf], robot: &Robot) -> Result<Log> {
-    let n = robot.n_legs();
     let mut log = Log { readings: Vec::new(), starts: Vec::new(), origin: Vec::new(), files: Vec::new() };
     for (f, path) in inputs.iter().enumerate() {
         let mut rows = CsvRows::open(path)?;
-        let names = numbered("q", n);
-        rows.require(&names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
-        let extra = format!("q{}", n + 1);
-        if rows.has(&extra) {
-            bail!(
-                "{}: has a column {extra} but robot '{}' has {n} drives (q1..q{n}): is it the robot the angles were measured on?",
-                rows.file,
-                robot.name()
-            );
-        }
-        let cols = rows.columns(&names)?;
+        let cols = super::drive_columns(&rows, robot)?;
         log.starts.push(log.origin.len());
         while rows.next_row()? {
             for c in &cols {
@@ -63,8 +51,15 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     }
     let inputs: Vec<&std::path::Path> = args.input.iter().map(|p| p.as_path()).collect();
     super::refuse_overwrite(&args.output, &inputs)?;
+    let mut seen = std::collections::HashSet::new();
+    for input in &args.input {
+        if !seen.insert(std::fs::canonicalize(input).unwrap_or_else(|_| input.clone())) {
+            bail!("--input {} is given twice: its samples would count double", input.display());
+        }
+    }
     if let Some(report) = &args.report {
-        super::refuse_overwrite(report, &inputs)?;
+        super::refuse_overwrite(report, &inputs)
+            .map_err(|e| anyhow::anyhow!(e.to_string().replacen("--output", "--report", 1)))?;
         if report == &args.output {
             bail!("--report and --output are the same file ({})", report.display());
         }
@@ -173,24 +168,26 @@ fn suggest_path(args: &CalibrateArgs, robot: &Robot) -> Result<()> {
     let text = path_file(robot, &s);
     // the path must plan, in reach, before it is offered
     let spec = parakin::trajectory::PathSpec::from_toml_str(&text).context("the suggested path")?;
-    parakin::trajectory::Plan::with_robot(&spec, 0.01, robot.clone())
+    let plan = parakin::trajectory::Plan::with_robot(&spec, 0.01, robot.clone())
         .context("planning the suggested path")?;
     write_atomic(&args.output, |w| Ok(w.write_all(text.as_bytes())?))?;
     let e = &s.excitation;
     println!(
-        "parakin calibrate --suggest-path: {} waypoints over ±{:.3} m about the home pose, the platform turning up to ±{:.2} rad",
+        "parakin calibrate --suggest-path: {} waypoints over ±{:.3} m about the home pose, the platform turning up to ±{:.2} rad; {:.1} s at 0.1 m/s",
         s.waypoints.len(),
         s.reach,
-        s.waypoints.iter().map(|w| (w.z - robot.home().z).abs()).fold(0.0, f64::max)
+        s.waypoints.iter().map(|w| (w.z - robot.home().z).abs()).fold(0.0, f64::max),
+        plan.duration()
     );
     println!(
-        "  identification condition number {:.1} (column-scaled); J1's condition number at most {:.1} along it",
+        "  identification condition number {:.1} (column-scaled, judged on the straight lines; calibrate reports the logged motion's own); J1's condition number at most {:.1}",
         e.condition, s.max_pose_condition
     );
+    let amplification = e.worst_std_per_noise * (s.poses.len() as f64).sqrt();
+    let samples = (plan.duration() / 0.004).round();
     println!(
-        "  the least determined combination: {:.2} x the encoders' noise over {} samples (std ∝ 1/sqrt(samples))",
-        e.worst_std_per_noise,
-        s.poses.len()
+        "  the least determined combination's standard deviation is {amplification:.0} x the encoders' noise / sqrt(samples): e.g. {:.1e} with 2^16-count encoders (2.8e-5 rad) logged at Ts = 0.004 s ({samples} samples)",
+        amplification * 2.77e-5 / samples.sqrt()
     );
     println!("wrote {}", args.output.display());
     Ok(())
@@ -216,10 +213,10 @@ fn path_file(robot: &Robot, s: &Suggestion) -> String {
     );
     let _ = writeln!(
         t,
-        "# is {:.2} x the encoders' noise over {} samples along it (it falls as 1/sqrt(samples)).",
-        e.worst_std_per_noise,
-        s.poses.len()
+        "# is {:.0} x the encoders' noise / sqrt(samples). Plan it with --ts 0.004 or coarser: samples a few",
+        e.worst_std_per_noise * (s.poses.len() as f64).sqrt()
     );
+    let _ = writeln!(t, "# encoder counts apart keep the quantisation errors independent.");
     let start = s.waypoints[0];
     let _ = writeln!(t, "start = [{:?}, {:?}, {:?}]", start.x, start.y, start.z);
     t.push_str("[limits]\nspeed = 0.1\naccel = 1.0\nomega = 1.0\nalpha = 5.0\n");
@@ -240,7 +237,7 @@ pub struct SelfCalibration {
     pub robot_file: std::path::PathBuf,
     /// The identification.
     pub identification: Identification,
-    /// The path the logged motion followed, and whether it was the suggested one.
+    /// The path the logged motion followed, as the user knows it.
     pub path: String,
     /// How long the logged motion ran \[s\].
     pub duration: f64,
@@ -259,8 +256,15 @@ pub fn self_calibrate(
     entry: &parakin::simulation::CalibrateEntry,
 ) -> Result<SelfCalibration> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let path = match &entry.path {
-        Some(p) => super::simulate::resolve(base, p),
+    for (key, value) in [("max_std", entry.max_std), ("duration", entry.duration)] {
+        if let Some(v) = value
+            && !(v.is_finite() && v > 0.0)
+        {
+            bail!("{origin}: [calibrate]: {key} must be a positive number, got {v}");
+        }
+    }
+    let (path, shown) = match &entry.path {
+        Some(p) => (super::simulate::resolve(base, p), p.clone()),
         None => {
             let Some(s) = suggest(model, SUGGEST_POSE_CONDITION)? else {
                 bail!(
@@ -268,10 +272,14 @@ pub fn self_calibrate(
                     model.name()
                 );
             };
-            let file = dir.join("excite.toml");
+            // absolute: the scenario's own relative names are relative to its folder
+            let file = std::path::absolute(dir.join("excite.toml"))?;
             let text = path_file(model, &s);
             write_atomic(&file, |w| Ok(w.write_all(text.as_bytes())?))?;
-            file.display().to_string()
+            (
+                file.display().to_string(),
+                "the suggested exciting motion (calibration/excite.toml)".to_string(),
+            )
         }
     };
     let file = parakin::simulation::ScenarioFile::from_toml_str(text).with_context(|| origin.to_string())?;
@@ -303,10 +311,11 @@ pub fn self_calibrate(
         .with_context(|| format!("{origin}: [calibrate]"))?;
     let json = serde_json::to_string_pretty(&identification.report)?;
     write_atomic(&dir.join("report.json"), |w| Ok(w.write_all(json.as_bytes())?))?;
-    let robot_file = dir.join("calibrated.toml");
+    // absolute, like the path: the caller names it as the scenario's model
+    let robot_file = std::path::absolute(dir.join("calibrated.toml"))?;
     let text = self::robot_file(&identification, &log);
     write_atomic(&robot_file, |w| Ok(w.write_all(text.as_bytes())?))?;
-    Ok(SelfCalibration { robot_file, identification, path, duration })
+    Ok(SelfCalibration { robot_file, identification, path: shown, duration })
 }
 
 /// Three lines on a self-calibration.
@@ -382,4 +391,35 @@ pub fn gauge_errors(
             Ok((name.clone(), max, rms))
         })
         .collect()
+}
+
+/// The paragraph on the gauge: how the plant's frame differs from the one drive angles define, and
+/// the calibrated model's errors against the true poses in that frame.
+pub fn print_gauge(frame: &parakin::calibration::GaugeFrame, in_gauge: &[GaugeErrors]) {
+    println!(
+        "  the calibrated model lives in the frame drive angles define: leg 1's base point and platform point, the directions from them to"
+    );
+    println!(
+        "  leg 2's and leg 1's proximal length at their nominal values. The plant's own differ: its frame is shifted, turned by {:.3} mrad",
+        frame.alpha * 1e3
+    );
+    println!(
+        "  and scaled by {:.6} (its platform frame turned by {:.3} mrad). Against the true poses expressed in that frame (max; RMS):",
+        frame.scale,
+        frame.beta * 1e3
+    );
+    for (name, max, rms) in in_gauge {
+        println!(
+            "  {name:<12} x {:.3} mm ({:.3}), y {:.3} mm ({:.3}), psi {:.3} mrad ({:.3})",
+            max[0] * 1e3,
+            rms[0] * 1e3,
+            max[1] * 1e3,
+            rms[1] * 1e3,
+            max[2] * 1e3,
+            rms[2] * 1e3
+        );
+    }
+    println!(
+        "  (the feedforward estimator follows the desired trajectory, which is in the nominal frame: its errors are not the model's)"
+    );
 }

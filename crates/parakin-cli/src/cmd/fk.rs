@@ -104,17 +104,7 @@ impl Joints {
         let n = robot.n_legs();
         let rows = CsvRows::open(path)?;
         let times = Times::of(&rows)?;
-        let q_names = numbered("q", n);
-        rows.require(&q_names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
-        // a file with more drives than the robot: a drive would be silently ignored
-        let extra = format!("q{}", n + 1);
-        if rows.has(&extra) {
-            bail!(
-                "{}: has a column {extra} but robot '{}' has {n} drives (q1..q{n}): is it the robot the angles were measured on?",
-                rows.file,
-                robot.name()
-            );
-        }
+        let q = super::drive_columns(&rows, robot)?;
         let dq_names = numbered("dq", n);
         let ddq_names = numbered("ddq", n);
         let has_dq = rows.group(&dq_names)?;
@@ -122,7 +112,6 @@ impl Joints {
         if has_ddq && !has_dq {
             bail!("{}: has ddq columns but no dq columns", rows.file);
         }
-        let q = rows.columns(&q_names)?;
         let dq = if has_dq { Some(rows.columns(&dq_names)?) } else { None };
         let ddq = if has_ddq { Some(rows.columns(&ddq_names)?) } else { None };
         let offsets = robot.legs().iter().map(|l| l.encoder_offset).collect();

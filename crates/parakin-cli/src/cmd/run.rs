@@ -86,28 +86,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
         if let Some((_, _, before)) = printed.iter().find(|(tag, _, _)| *tag == "rt") {
             print_before_after(before, after);
         }
-        println!(
-            "  the calibrated model lives in the frame drive angles define: leg 1's base point, the direction to leg 2's base and leg 1's arm length at"
-        );
-        println!(
-            "  their nominal values. The plant's leg 1 is 0.5 mm off, leg 2's base 0.3 mm, leg 1's arm 0.3 mm long: its frame is shifted, turned by {:.3} mrad",
-            frame.alpha * 1e3
-        );
-        println!(
-            "  and scaled by {:.6}. Against the true poses in that frame, the calibrated model's errors (max; RMS):",
-            frame.scale
-        );
-        for (name, max, rms) in in_gauge {
-            println!(
-                "  {name:<12} x {:.3} mm ({:.3}), y {:.3} mm ({:.3}), psi {:.3} mrad ({:.3})",
-                max[0] * 1e3,
-                rms[0] * 1e3,
-                max[1] * 1e3,
-                rms[1] * 1e3,
-                max[2] * 1e3,
-                rms[2] * 1e3
-            );
-        }
+        super::calibrate::print_gauge(frame, in_gauge);
     }
     println!();
     println!(

@@ -753,14 +753,19 @@ fn run_calibrated(
         let over = Overrides { model: Some(cal.robot_file.display().to_string()), ..Overrides::default() };
         let (after, _, _) =
             run_scenario_with(text, &format!("{origin} (calibrated)"), base, &dir.join("calibrated"), over)?;
-        printed = Some((before, cal, after));
+        let plant = load_scenario(text, origin, base, Overrides::default())?.plant;
+        let frame = parakin::calibration::GaugeFrame::of(&model_robot, &plant);
+        let names: Vec<String> = after.estimators.iter().map(|e| e.name.clone()).collect();
+        let in_gauge = super::calibrate::gauge_errors(&dir.join("calibrated"), &names, &frame)?;
+        printed = Some((before, cal, after, frame, in_gauge));
         Ok(())
     })?;
-    let (before, cal, after) = printed.expect("the runs finished");
+    let (before, cal, after, frame, in_gauge) = printed.expect("the runs finished");
     print_summary(&format!("{origin}, nominal model"), &before);
     super::calibrate::print_brief(&cal);
     print_summary(&format!("{origin}, calibrated model"), &after);
     print_before_after(&before, &after);
+    super::calibrate::print_gauge(&frame, &in_gauge);
     println!(
         "wrote {0}/nominal, {0}/calibration (the logged motion, calibrated.toml, report.json) and {0}/calibrated",
         out.display()
