@@ -567,7 +567,7 @@ fn solve_pose(legs: &[Leg], m: &[Real], pose: &mut Pose, s: &mut Scratch) -> Res
 }
 
 /// Adds sample's reduced normal equations: B = P A with A = dr/dp, H += BᵀB, g += Bᵀ r.
-fn accumulate(s: &mut Scratch, map: &[Vec<(usize, usize, Real)>], p: usize, acc: &mut Normal) {
+fn accumulate(s: &mut Scratch, map: &[Vec<(usize, usize, Real)>], p: usize, acc: &mut Normal, weight: Real) {
     let n = s.r.len();
     // A = dr/dp = -dm/dθ G (n x p)
     s.a.iter_mut().for_each(|v| *v = 0.0);
@@ -596,9 +596,9 @@ fn accumulate(s: &mut Scratch, map: &[Vec<(usize, usize, Real)>], p: usize, acc:
             if bk == 0.0 {
                 continue;
             }
-            acc.g[k] += bk * s.r[j];
+            acc.g[k] += weight * bk * s.r[j];
             for (l, &bl) in row.iter().enumerate().skip(k) {
-                acc.h[k * p + l] += bk * bl;
+                acc.h[k * p + l] += weight * bk * bl;
             }
         }
     }
@@ -607,6 +607,9 @@ fn accumulate(s: &mut Scratch, map: &[Vec<(usize, usize, Real)>], p: usize, acc:
 /// The longest step of a geometric parameter in one LM iteration, in platform radii (and the
 /// same number in radians for an offset): 0.02 is 2.8 mm for `paper`.
 const MAX_GEOMETRY_STEP: Real = 0.02;
+
+/// Rounds of the robust fit at most (each with its scale from the residual it starts at).
+const ROBUST_ROUNDS: usize = 6;
 
 /// Samples a parallel chunk holds.
 const CHUNK: usize = 2048;
@@ -620,6 +623,7 @@ fn normal_equations(
     poses: &mut [Pose],
     map: &[Vec<(usize, usize, Real)>],
     p: usize,
+    robust: Option<Real>,
 ) -> Result<Normal> {
     let n = nominal.n_legs();
     let mut legs = nominal.legs().to_vec();
@@ -657,9 +661,20 @@ fn normal_equations(
                     (own, _) => own.map_err(|e| sample_error(c * CHUNK + i, &e))?,
                 };
                 previous = Some((*pose, ssr));
-                acc.ssr += ssr;
                 acc.unsettled += usize::from(s.unsettled);
-                accumulate(&mut s, map, p, &mut acc);
+                // Cauchy's robust loss c² ln(1 + ssr_i / c²), by iteratively reweighted least
+                // squares: weight 1 / (1 + ssr_i / c²)
+                let weight = match robust {
+                    Some(c2) => {
+                        acc.ssr += c2 * (ssr / c2).ln_1p();
+                        1.0 / (1.0 + ssr / c2)
+                    }
+                    None => {
+                        acc.ssr += ssr;
+                        1.0
+                    }
+                };
+                accumulate(&mut s, map, p, &mut acc, weight);
             }
             Ok(acc)
         })
@@ -806,6 +821,83 @@ fn check_amplification(gauge: &Gauge, h: &DMatrix<Real>, samples: usize, options
     Ok(())
 }
 
+/// What a Levenberg–Marquardt run leaves: the free parameters, the poses, the normal equations at
+/// them, the iterations and whether it converged.
+type Fitted = (DVector<Real>, Vec<Pose>, Normal, usize, bool);
+
+/// Levenberg–Marquardt on the reduced problem from `pvec` (with `poses` and `normal` at it), on
+/// the plain or the robust cost.
+#[allow(clippy::too_many_arguments)]
+fn levenberg_marquardt(
+    nominal: &Robot,
+    gauge: &Gauge,
+    readings: &[Real],
+    map: &[Vec<(usize, usize, Real)>],
+    options: &Options,
+    robust: Option<Real>,
+    mut pvec: DVector<Real>,
+    mut poses: Vec<Pose>,
+    mut normal: Normal,
+) -> Fitted {
+    let p = gauge.free.len();
+    let samples = poses.len();
+    let theta0 = geometry(nominal);
+    let to_matrices = |nm: &Normal| (DMatrix::from_row_slice(p, p, &nm.h), DVector::from_column_slice(&nm.g));
+    let max_step = MAX_GEOMETRY_STEP * nominal.characteristic_length();
+    let mut lambda = 1e-6;
+    let mut iterations = 0;
+    let mut converged = false;
+    while iterations < options.max_iterations {
+        iterations += 1;
+        let (h, g) = to_matrices(&normal);
+        let Some(mut delta) = lm_step(&h, &g, lambda) else {
+            lambda *= 10.0;
+            continue;
+        };
+        // a trust region on the geometry: far from the solution the linear model is poor, and a
+        // long first step (centimetres for millimetres of error) lands in another minimum, with
+        // poses on other branches
+        let longest = delta.amax();
+        if longest > max_step {
+            delta *= max_step / longest;
+        }
+        let trial = &pvec + &delta;
+        let theta = gauge.theta(&theta0, trial.as_slice());
+        let mut trial_poses = poses.clone();
+        match normal_equations(nominal, &theta, readings, &mut trial_poses, map, p, robust) {
+            // the gain ratio: the actual decrease against the linear model's,
+            // |r + B δ|^2 = ssr + 2 gᵀδ + δᵀ H δ; a step that does much worse than its model
+            // (along a weak valley, where the model's curvature is tiny) is refused
+            Ok(next)
+                if next.ssr <= normal.ssr
+                    && normal.ssr - next.ssr >= 0.25 * -(2.0 * g.dot(&delta) + delta.dot(&(&h * &delta))) =>
+            {
+                // converged when the undamped Gauss–Newton step would lower the residual by a
+                // negligible fraction (a damped step's own gain can be small far from the optimum)
+                let (h1, g1) = to_matrices(&next);
+                let predicted = lm_step(&h1, &g1, 0.0).map_or(0.0, |d| -g1.dot(&d));
+                let done = predicted <= 1e-10 * next.ssr || next.ssr <= 1e-30 * samples as Real;
+                converged |= done;
+                pvec = trial;
+                poses = trial_poses;
+                normal = next;
+                lambda = (lambda / 10.0).max(1e-12);
+                if done {
+                    break;
+                }
+            }
+            _ => {
+                lambda *= 10.0;
+                if lambda > 1e12 {
+                    break;
+                }
+            }
+        }
+    }
+
+    (pvec, poses, normal, iterations, converged)
+}
+
 /// Identifies the geometry of `nominal` from encoder readings alone.
 ///
 /// `readings` holds N samples of the n drives' readings (row by row, N x n, radians, as the
@@ -875,7 +967,7 @@ pub fn identify(
     let equations = samples * (n - 3);
     let map = gauge.per_leg(n);
     let theta0 = geometry(nominal);
-    let mut normal = normal_equations(nominal, &theta0, readings, &mut poses, &map, p).map_err(renumber)?;
+    let normal = normal_equations(nominal, &theta0, readings, &mut poses, &map, p, None).map_err(renumber)?;
     let ssr_before = normal.ssr;
     let to_matrices = |nm: &Normal| (DMatrix::from_row_slice(p, p, &nm.h), DVector::from_column_slice(&nm.g));
     let (h0, _) = to_matrices(&normal);
@@ -883,58 +975,56 @@ pub fn identify(
     check_condition(&gauge, &h0, options)?;
     check_amplification(&gauge, &h0, samples, options)?;
 
-    let max_step = MAX_GEOMETRY_STEP * nominal.characteristic_length();
-    let mut pvec = DVector::zeros(p);
-    let mut lambda = 1e-6;
-    let mut iterations = 0;
-    let mut converged = false;
-    while iterations < options.max_iterations {
-        iterations += 1;
-        let (h, g) = to_matrices(&normal);
-        let Some(mut delta) = lm_step(&h, &g, lambda) else {
-            lambda *= 10.0;
-            continue;
+    // First on Cauchy's robust cost, its scale the mean per-sample residual at the nominal
+    // geometry: with the nominal geometry a sample's least-squares pose is off by the readings'
+    // inconsistency times J1's condition number, and the samples whose poses are far off would
+    // pull the first steps into another minimum. Then plain least squares from there (its
+    // residuals and covariance are the report's).
+    let (mut pvec, mut poses, mut normal, mut iterations) = (DVector::zeros(p), poses, normal, 0);
+    // rounds of the robust fit, the scale re-estimated from where the last one ended, while they
+    // lower the plain residual markedly
+    for _ in 0..ROBUST_ROUNDS {
+        let c2 = normal.ssr / samples as Real;
+        if !(c2 > 0.0) {
+            break;
+        }
+        let theta = gauge.theta(&theta0, pvec.as_slice());
+        let Ok(robust) = normal_equations(nominal, &theta, readings, &mut poses.clone(), &map, p, Some(c2))
+        else {
+            break;
         };
-        // a trust region on the geometry: far from the solution the linear model is poor, and a
-        // long first step (centimetres for millimetres of error) lands in another minimum, with
-        // poses on other branches
-        let longest = delta.amax();
-        if longest > max_step {
-            delta *= max_step / longest;
+        let (p1, poses1, _, it1, _) = levenberg_marquardt(
+            nominal,
+            &gauge,
+            readings,
+            &map,
+            options,
+            Some(c2),
+            pvec.clone(),
+            poses.clone(),
+            robust,
+        );
+        let mut again = poses1;
+        let Ok(plain) = normal_equations(
+            nominal,
+            &gauge.theta(&theta0, p1.as_slice()),
+            readings,
+            &mut again,
+            &map,
+            p,
+            None,
+        ) else {
+            break;
+        };
+        if !(plain.ssr < 0.5 * normal.ssr) {
+            break;
         }
-        let trial = &pvec + &delta;
-        let theta = gauge.theta(&theta0, trial.as_slice());
-        let mut trial_poses = poses.clone();
-        match normal_equations(nominal, &theta, readings, &mut trial_poses, &map, p) {
-            // the gain ratio: the actual decrease against the linear model's,
-            // |r + B δ|^2 = ssr + 2 gᵀδ + δᵀ H δ; a step that does much worse than its model
-            // (along a weak valley, where the model's curvature is tiny) is refused
-            Ok(next)
-                if next.ssr <= normal.ssr
-                    && normal.ssr - next.ssr >= 0.25 * -(2.0 * g.dot(&delta) + delta.dot(&(&h * &delta))) =>
-            {
-                // converged when the undamped Gauss–Newton step would lower the residual by a
-                // negligible fraction (a damped step's own gain can be small far from the optimum)
-                let (h1, g1) = to_matrices(&next);
-                let predicted = lm_step(&h1, &g1, 0.0).map_or(0.0, |d| -g1.dot(&d));
-                let done = predicted <= 1e-10 * next.ssr || next.ssr <= 1e-30 * samples as Real;
-                converged |= done;
-                pvec = trial;
-                poses = trial_poses;
-                normal = next;
-                lambda = (lambda / 10.0).max(1e-12);
-                if done {
-                    break;
-                }
-            }
-            _ => {
-                lambda *= 10.0;
-                if lambda > 1e12 {
-                    break;
-                }
-            }
-        }
+        (pvec, poses, normal) = (p1, again, plain);
+        iterations += it1;
     }
+    let (pvec, poses, normal, more, converged) =
+        levenberg_marquardt(nominal, &gauge, readings, &map, options, None, pvec, poses, normal);
+    let iterations = iterations + more;
 
     let theta = gauge.theta(&theta0, pvec.as_slice());
     let (h, _) = to_matrices(&normal);
@@ -1079,7 +1169,7 @@ pub fn excitation(robot: &Robot, poses: &[Pose]) -> Result<Excitation> {
         robot.to_readings(m);
     }
     let mut fitted = poses.to_vec();
-    let normal = normal_equations(robot, &geometry(robot), &readings, &mut fitted, &map, p)?;
+    let normal = normal_equations(robot, &geometry(robot), &readings, &mut fitted, &map, p, None)?;
     let h = DMatrix::from_row_slice(p, p, &normal.h);
     let (_, _, condition) = scaled_condition(&h);
     let cov = h.cholesky().map(|c| c.inverse());

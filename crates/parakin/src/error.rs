@@ -354,7 +354,7 @@ pub enum CalibrationError {
     },
     /// The fit stopped without explaining the readings.
     #[error(
-        "the fit leaves a residual RMS of {rms:.3e} rad after {iterations} iterations (above {limit:.0e} rad; encoders are good to a few 1e-5): the real robot may be too far from the nominal one for the fit to find it (it converges from within about 2 mm and 5 mrad along the suggested motion), or the readings are not this robot's"
+        "the fit leaves a residual RMS of {rms:.3e} rad after {iterations} iterations (above {limit:.0e} rad; encoders are good to a few 1e-5): the real robot may be too far from the nominal one for the fit to find it (along the suggested motion it converges from about 3 mm and 5 mrad off per parameter, farther for some), or the readings are not this robot's"
     )]
     PoorFit {
         /// The residual RMS after the fit \[rad\].

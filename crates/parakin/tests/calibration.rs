@@ -475,19 +475,24 @@ fn pooled_recordings_each_start_from_home() {
 
 #[test]
 fn a_nominal_robot_too_far_from_the_real_one_is_said_to_be() {
-    // 2 mm of leg 3's base along the weakest direction converges; 4 mm stops in another
-    // minimum, and the message says so rather than blaming the motion
+    // the fit converges from several millimetres off (a robust first stage keeps the samples whose
+    // nominal poses are far off from leading it astray); from 2 cm it stops in another minimum,
+    // and the message says so rather than blaming the motion
     let nominal = paper();
     let s = calibration::suggest(&nominal, 20.0).unwrap().unwrap();
-    let fit = |size: Real| {
+    let fit = |k: usize, size: Real| {
         let mut theta = geometry(&nominal);
-        theta[2 * PER_LEG] += size;
+        theta[k] += size;
         let truth = with_geometry(&nominal, "t", &theta).unwrap();
         identify(&nominal, &readings(&truth, &s.poses, false), &[], &Options::default())
     };
-    let id = fit(2e-3).unwrap();
-    assert!(id.report.residual_rms_after < 1e-12);
-    let e = fit(4e-3).unwrap_err();
+    for (k, size) in
+        [(2 * PER_LEG, 8e-3), (3 * PER_LEG + 5, 3e-3), (PER_LEG + 6, 5e-3), (3 * PER_LEG + 4, 5e-3)]
+    {
+        let id = fit(k, size).unwrap_or_else(|e| panic!("{} + {size}: {e}", parameter_name(k)));
+        assert!(id.report.residual_rms_after < 1e-12, "{}", parameter_name(k));
+    }
+    let e = fit(2 * PER_LEG, 2e-2).unwrap_err();
     assert!(matches!(e, Error::Calibration(CalibrationError::PoorFit { .. })), "{e}");
     assert!(e.to_string().contains("too far from the nominal one"), "{e}");
 }
