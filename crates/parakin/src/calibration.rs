@@ -37,7 +37,7 @@
 //! projector P_i = I - J_x (J_xᵀ J_x)⁻¹ J_xᵀ onto what no pose change can explain gives the
 //! Schur complement `H = Σ_i J_θᵀ P_i J_θ` of the joint normal equations. Each sample
 //! costs O(n p²) for p parameters and the samples are independent, so they run on every core:
-//! 10^5 samples take about a second on two cores. H⁻¹ σ² is the parameters' covariance with the
+//! 10^5 samples take about two seconds on two cores. H⁻¹ σ² is the parameters' covariance with the
 //! poses marginalised out.
 //!
 //! ## The gauge: what drive angles cannot see
@@ -975,56 +975,68 @@ pub fn identify(
     check_condition(&gauge, &h0, options)?;
     check_amplification(&gauge, &h0, samples, options)?;
 
-    // First on Cauchy's robust cost, its scale the mean per-sample residual at the nominal
-    // geometry: with the nominal geometry a sample's least-squares pose is off by the readings'
-    // inconsistency times J1's condition number, and the samples whose poses are far off would
-    // pull the first steps into another minimum. Then plain least squares from there (its
-    // residuals and covariance are the report's).
-    let (mut pvec, mut poses, mut normal, mut iterations) = (DVector::zeros(p), poses, normal, 0);
-    // rounds of the robust fit, the scale re-estimated from where the last one ended, while they
-    // lower the plain residual markedly
-    for _ in 0..ROBUST_ROUNDS {
-        let c2 = normal.ssr / samples as Real;
-        if !(c2 > 0.0) {
-            break;
+    // Plain least squares from the nominal geometry first: it converges from a few millimetres.
+    let start = (poses.clone(), normal.clone());
+    let plain =
+        levenberg_marquardt(nominal, &gauge, readings, &map, options, None, DVector::zeros(p), poses, normal);
+    let explained = |nm: &Normal| (nm.ssr / equations as Real).sqrt() <= options.max_residual_rms;
+    let (pvec, poses, normal, iterations, converged) = if explained(&plain.2) {
+        plain
+    } else {
+        // Where it stops without explaining the readings, again on Cauchy's robust cost: with the
+        // nominal geometry a sample's least-squares pose is off by the readings' inconsistency
+        // times J1's condition number, and the samples whose poses are far off pull the first
+        // steps into another minimum; the robust cost weighs them down. Rounds of it, the scale
+        // re-estimated from where the last one ended while they lower the plain residual
+        // markedly, then plain least squares from there (its residuals and covariance are the
+        // report's); the better of the two answers stands.
+        let (mut poses, mut normal) = start;
+        let (mut pvec, mut iterations) = (DVector::zeros(p), plain.3);
+        for _ in 0..ROBUST_ROUNDS {
+            let c2 = normal.ssr / samples as Real;
+            if !(c2 > 0.0) {
+                break;
+            }
+            let theta = gauge.theta(&theta0, pvec.as_slice());
+            let Ok(robust) =
+                normal_equations(nominal, &theta, readings, &mut poses.clone(), &map, p, Some(c2))
+            else {
+                break;
+            };
+            let (p1, poses1, _, it1, _) = levenberg_marquardt(
+                nominal,
+                &gauge,
+                readings,
+                &map,
+                options,
+                Some(c2),
+                pvec.clone(),
+                poses.clone(),
+                robust,
+            );
+            let mut again = poses1;
+            let Ok(plain) = normal_equations(
+                nominal,
+                &gauge.theta(&theta0, p1.as_slice()),
+                readings,
+                &mut again,
+                &map,
+                p,
+                None,
+            ) else {
+                break;
+            };
+            if !(plain.ssr < 0.5 * normal.ssr) {
+                break;
+            }
+            (pvec, poses, normal) = (p1, again, plain);
+            iterations += it1;
         }
-        let theta = gauge.theta(&theta0, pvec.as_slice());
-        let Ok(robust) = normal_equations(nominal, &theta, readings, &mut poses.clone(), &map, p, Some(c2))
-        else {
-            break;
-        };
-        let (p1, poses1, _, it1, _) = levenberg_marquardt(
-            nominal,
-            &gauge,
-            readings,
-            &map,
-            options,
-            Some(c2),
-            pvec.clone(),
-            poses.clone(),
-            robust,
-        );
-        let mut again = poses1;
-        let Ok(plain) = normal_equations(
-            nominal,
-            &gauge.theta(&theta0, p1.as_slice()),
-            readings,
-            &mut again,
-            &map,
-            p,
-            None,
-        ) else {
-            break;
-        };
-        if !(plain.ssr < 0.5 * normal.ssr) {
-            break;
-        }
-        (pvec, poses, normal) = (p1, again, plain);
-        iterations += it1;
-    }
-    let (pvec, poses, normal, more, converged) =
-        levenberg_marquardt(nominal, &gauge, readings, &map, options, None, pvec, poses, normal);
-    let iterations = iterations + more;
+        let (pvec, poses, normal, more, converged) =
+            levenberg_marquardt(nominal, &gauge, readings, &map, options, None, pvec, poses, normal);
+        let robust = (pvec, poses, normal, iterations + more, converged);
+        if robust.2.ssr < plain.2.ssr { robust } else { plain }
+    };
 
     let theta = gauge.theta(&theta0, pvec.as_slice());
     let (h, _) = to_matrices(&normal);
