@@ -40,6 +40,12 @@
 //! 10^5 samples take about two seconds on two cores. H⁻¹ σ² is the parameters' covariance with the
 //! poses marginalised out.
 //!
+//! Where plain least squares from the nominal geometry stops without explaining the readings, the
+//! fit is run again on Cauchy's robust cost (iteratively reweighted): with the nominal geometry a
+//! sample's pose is off by the readings' inconsistency times J1's condition number, and those far
+//! off pull the first steps into another minimum. Along the suggested motion this converges from
+//! several millimetres and milliradians off (tested); farther, [`CalibrationError::PoorFit`] says so.
+//!
 //! ## The gauge: what drive angles cannot see
 //!
 //! Seven motions of the parameters leave every reading unchanged, whatever the motion:
