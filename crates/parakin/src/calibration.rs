@@ -433,6 +433,12 @@ impl Normal {
         Self { h: vec![0.0; p * p], g: vec![0.0; p], ssr: 0.0, unsettled: 0 }
     }
 
+    /// H (p x p) and g as matrices.
+    fn matrices(&self) -> (DMatrix<Real>, DVector<Real>) {
+        let p = self.g.len();
+        (DMatrix::from_row_slice(p, p, &self.h), DVector::from_column_slice(&self.g))
+    }
+
     fn add(mut self, other: &Normal) -> Self {
         self.h.iter_mut().zip(&other.h).for_each(|(a, b)| *a += b);
         self.g.iter_mut().zip(&other.g).for_each(|(a, b)| *a += b);
@@ -805,20 +811,52 @@ fn check_condition(gauge: &Gauge, h: &DMatrix<Real>, options: &Options) -> Resul
     Ok(number)
 }
 
+/// The covariance per unit of reading noise H⁻¹ and its principal axes, the least well
+/// determined first.
+struct Axes {
+    cov: DMatrix<Real>,
+    values: Vec<Real>,
+    vectors: Vec<DVector<Real>>,
+}
+
+impl Axes {
+    /// `None` where H is not positive definite.
+    fn of(h: &DMatrix<Real>) -> Option<Self> {
+        let cov = h.clone().cholesky()?.inverse();
+        let eig = cov.clone().symmetric_eigen();
+        let mut order: Vec<usize> = (0..h.nrows()).collect();
+        order.sort_by(|a, b| eig.eigenvalues[*b].total_cmp(&eig.eigenvalues[*a]));
+        let values = order.iter().map(|&k| eig.eigenvalues[k].max(0.0)).collect();
+        let vectors = order.iter().map(|&k| eig.eigenvectors.column(k).into_owned()).collect();
+        Some(Self { cov, values, vectors })
+    }
+
+    /// The three weakest combinations, their standard deviations for reading noise `sigma`.
+    fn weak(&self, gauge: &Gauge, sigma: Real) -> Vec<Weak> {
+        self.values
+            .iter()
+            .zip(&self.vectors)
+            .take(3)
+            .map(|(value, v)| Weak {
+                std: sigma * value.sqrt(),
+                combination: v
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| c.abs() >= 0.1)
+                    .map(|(i, c)| (gauge.free[i].name.clone(), *c))
+                    .collect(),
+            })
+            .collect()
+    }
+}
+
 /// Refuses a motion whose least determined combination has a standard deviation above
-/// `max_amplification` / sqrt(samples) per unit of reading noise (H⁻¹ is the covariance per unit
-/// noise).
-fn check_amplification(gauge: &Gauge, h: &DMatrix<Real>, samples: usize, options: &Options) -> Result<()> {
-    let Some(inv) = h.clone().cholesky().map(|c| c.inverse()) else {
-        return Ok(()); // check_condition has refused it
-    };
-    let eig = inv.symmetric_eigen();
-    let k = eig.eigenvalues.imax();
-    let amplification = eig.eigenvalues[k].max(0.0).sqrt() * (samples as Real).sqrt();
+/// `max_amplification` / sqrt(samples) per unit of reading noise.
+fn check_amplification(gauge: &Gauge, axes: &Axes, samples: usize, options: &Options) -> Result<()> {
+    let amplification = axes.values[0].sqrt() * (samples as Real).sqrt();
     if amplification > options.max_amplification {
-        let v = eig.eigenvectors.column(k).into_owned();
         return Err(Error::Calibration(CalibrationError::WeaklyExcited {
-            combination: combination_text(gauge, &v),
+            combination: combination_text(gauge, &axes.vectors[0]),
             amplification,
             limit: options.max_amplification,
             advice: ADVICE.to_string(),
@@ -848,14 +886,13 @@ fn levenberg_marquardt(
     let p = gauge.free.len();
     let samples = poses.len();
     let theta0 = geometry(nominal);
-    let to_matrices = |nm: &Normal| (DMatrix::from_row_slice(p, p, &nm.h), DVector::from_column_slice(&nm.g));
     let max_step = MAX_GEOMETRY_STEP * nominal.characteristic_length();
     let mut lambda = 1e-6;
     let mut iterations = 0;
     let mut converged = false;
     while iterations < options.max_iterations {
         iterations += 1;
-        let (h, g) = to_matrices(&normal);
+        let (h, g) = normal.matrices();
         let Some(mut delta) = lm_step(&h, &g, lambda) else {
             lambda *= 10.0;
             continue;
@@ -880,7 +917,7 @@ fn levenberg_marquardt(
             {
                 // converged when the undamped Gauss–Newton step would lower the residual by a
                 // negligible fraction (a damped step's own gain can be small far from the optimum)
-                let (h1, g1) = to_matrices(&next);
+                let (h1, g1) = next.matrices();
                 let predicted = lm_step(&h1, &g1, 0.0).map_or(0.0, |d| -g1.dot(&d));
                 let done = predicted <= 1e-10 * next.ssr || next.ssr <= 1e-30 * samples as Real;
                 converged |= done;
@@ -975,11 +1012,12 @@ pub fn identify(
     let theta0 = geometry(nominal);
     let normal = normal_equations(nominal, &theta0, readings, &mut poses, &map, p, None).map_err(renumber)?;
     let ssr_before = normal.ssr;
-    let to_matrices = |nm: &Normal| (DMatrix::from_row_slice(p, p, &nm.h), DVector::from_column_slice(&nm.g));
-    let (h0, _) = to_matrices(&normal);
+    let (h0, _) = normal.matrices();
     // the motion judged at the nominal geometry, before any step: a poor one is refused as such
     check_condition(&gauge, &h0, options)?;
-    check_amplification(&gauge, &h0, samples, options)?;
+    if let Some(axes) = Axes::of(&h0) {
+        check_amplification(&gauge, &axes, samples, options)?;
+    }
 
     // Plain least squares from the nominal geometry first: it converges from a few millimetres.
     let start = (poses.clone(), normal.clone());
@@ -1045,9 +1083,12 @@ pub fn identify(
     };
 
     let theta = gauge.theta(&theta0, pvec.as_slice());
-    let (h, _) = to_matrices(&normal);
+    let (h, _) = normal.matrices();
     let number = check_condition(&gauge, &h, options)?;
-    check_amplification(&gauge, &h, samples, options)?;
+    let axes = Axes::of(&h);
+    if let Some(axes) = &axes {
+        check_amplification(&gauge, axes, samples, options)?;
+    }
     let dof = (equations - p) as Real;
     let sigma2 = normal.ssr / dof;
     let rms_after = (normal.ssr / equations as Real).sqrt();
@@ -1058,35 +1099,19 @@ pub fn identify(
             iterations,
         }));
     }
-    let cov = h.clone().cholesky().map(|c| c.inverse()).ok_or_else(|| {
+    let axes = axes.ok_or_else(|| {
         Error::Calibration(CalibrationError::Invalid(
             "the reduced normal matrix is not positive definite".into(),
         ))
-    })? * sigma2;
+    })?;
+    let cov = &axes.cov * sigma2;
     // the principal axes of the covariance: the least well determined combinations
-    let eig = cov.clone().symmetric_eigen();
-    let mut order: Vec<usize> = (0..p).collect();
-    order.sort_by(|a, b| eig.eigenvalues[*b].total_cmp(&eig.eigenvalues[*a]));
-    let weak: Vec<Weak> = order
-        .iter()
-        .take(3)
-        .map(|&k| {
-            let v = eig.eigenvectors.column(k);
-            let combination = v
-                .iter()
-                .enumerate()
-                .filter(|(_, c)| c.abs() >= 0.1)
-                .map(|(i, c)| (gauge.free[i].name.clone(), *c))
-                .collect();
-            Weak { std: eig.eigenvalues[k].max(0.0).sqrt(), combination }
-        })
-        .collect();
+    let weak = axes.weak(&gauge, sigma2.sqrt());
     if let Some(w) = weak.first()
         && w.std > options.max_std
     {
-        let v = eig.eigenvectors.column(order[0]).into_owned();
         return Err(Error::Calibration(CalibrationError::Imprecise {
-            combination: combination_text(&gauge, &v),
+            combination: combination_text(&gauge, &axes.vectors[0]),
             std: w.std,
             limit: options.max_std,
             advice: ADVICE.to_string(),
@@ -1190,30 +1215,7 @@ pub fn excitation(robot: &Robot, poses: &[Pose]) -> Result<Excitation> {
     let normal = normal_equations(robot, &geometry(robot), &readings, &mut fitted, &map, p, None)?;
     let h = DMatrix::from_row_slice(p, p, &normal.h);
     let (_, _, condition) = scaled_condition(&h);
-    let cov = h.cholesky().map(|c| c.inverse());
-    let weak = match &cov {
-        Some(cov) => {
-            let eig = cov.clone().symmetric_eigen();
-            let mut order: Vec<usize> = (0..p).collect();
-            order.sort_by(|a, b| eig.eigenvalues[*b].total_cmp(&eig.eigenvalues[*a]));
-            order
-                .iter()
-                .take(3)
-                .map(|&k| Weak {
-                    std: eig.eigenvalues[k].max(0.0).sqrt(),
-                    combination: eig
-                        .eigenvectors
-                        .column(k)
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, c)| c.abs() >= 0.1)
-                        .map(|(i, c)| (gauge.free[i].name.clone(), *c))
-                        .collect(),
-                })
-                .collect()
-        }
-        None => Vec::new(),
-    };
+    let weak = Axes::of(&h).map_or_else(Vec::new, |axes| axes.weak(&gauge, 1.0));
     Ok(Excitation { condition, worst_std_per_noise: weak.first().map_or(Real::INFINITY, |w| w.std), weak })
 }
 

@@ -348,14 +348,17 @@ pub fn try_log(path: &std::path::Path, model: &Robot) -> Result<()> {
 /// An estimator's name, largest and RMS errors (x, y, psi) against the truth in the gauge.
 pub type GaugeErrors = (String, [f64; 3], [f64; 3]);
 
-/// Each estimator's largest and RMS errors in a run's folder against the true poses expressed in
-/// the calibration's gauge ([`parakin::calibration::GaugeFrame`]): what the calibration achieved,
-/// apart from the frame and scale that drive angles cannot see.
+/// The frame that puts `plant` in `nominal`'s gauge ([`parakin::calibration::GaugeFrame`]), and
+/// each estimator of `summary`'s run (its outputs in `dir`) with its largest and RMS errors
+/// against the true poses expressed in it: what the calibration achieved, apart from the frame
+/// and scale that drive angles cannot see.
 pub fn gauge_errors(
     dir: &std::path::Path,
-    names: &[String],
-    frame: &parakin::calibration::GaugeFrame,
-) -> Result<Vec<GaugeErrors>> {
+    summary: &parakin::simulation::Summary,
+    nominal: &Robot,
+    plant: &Robot,
+) -> Result<(parakin::calibration::GaugeFrame, Vec<GaugeErrors>)> {
+    let frame = parakin::calibration::GaugeFrame::of(nominal, plant);
     let xyz = ["x", "y", "psi"].map(String::from);
     let read = |file: &std::path::Path| -> Result<Vec<parakin::Pose>> {
         let mut rows = CsvRows::open(file)?;
@@ -371,9 +374,11 @@ pub fn gauge_errors(
         Ok(out)
     };
     let truth: Vec<parakin::Pose> = read(&dir.join("true.csv"))?.iter().map(|x| frame.pose(x)).collect();
-    names
+    let errors = summary
+        .estimators
         .iter()
-        .map(|name| {
+        .map(|e| {
+            let name = &e.name;
             let est = read(&dir.join(format!("poses-{name}.csv")))?;
             let (mut max, mut sum) = ([0.0f64; 3], [0.0f64; 3]);
             let mut count = 0usize;
@@ -390,7 +395,8 @@ pub fn gauge_errors(
             let rms = sum.map(|s| (s / count.max(1) as f64).sqrt());
             Ok((name.clone(), max, rms))
         })
-        .collect()
+        .collect::<Result<Vec<_>>>()?;
+    Ok((frame, errors))
 }
 
 /// The paragraph on the gauge: how the plant's frame differs from the one drive angles define, and

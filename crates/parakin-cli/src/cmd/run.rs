@@ -14,12 +14,9 @@ use std::path::Path;
 
 use anyhow::Result;
 use parakin::Robot;
-use parakin::calibration::GaugeFrame;
 use parakin::simulation::{CalibrateEntry, PAPER_RT, PAPER_SIM};
 
-use super::simulate::{
-    Overrides, load_scenario, print_before_after, print_summary, run_scenario, run_scenario_with,
-};
+use super::simulate::{Overrides, print_before_after, print_summary, run_scenario, run_scenario_with};
 use crate::cli::RunArgs;
 
 /// Runs `parakin run`.
@@ -34,7 +31,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
             ("sim", PAPER_SIM, "simulation, Ts = 0.02 s, estimators on the ideal trajectory (Fig. 8)"),
             ("rt", PAPER_RT, "real-time setting, Ts = 0.002 s, PD control, miscalibrated plant (Figs. 9-10)"),
         ] {
-            let (summary, _, _) = run_scenario(text, tag, Path::new("."), &dir.join(tag))?;
+            let (summary, _) = run_scenario(text, tag, Path::new("."), &dir.join(tag))?;
             summaries.insert(tag.to_string(), serde_json::to_value(&summary)?);
             printed.push((tag, what, summary));
         }
@@ -54,13 +51,11 @@ pub fn run(args: &RunArgs) -> Result<()> {
             &entry,
         )?;
         let over = Overrides { model: Some(cal.robot_file.display().to_string()), ..Overrides::default() };
-        let (after, _, _) =
+        let (after, scenario) =
             run_scenario_with(PAPER_RT, "rt-calibrated", Path::new("."), &dir.join("rt-calibrated"), over)?;
         summaries.insert("rt-calibrated".to_string(), serde_json::to_value(&after)?);
-        let plant = load_scenario(PAPER_RT, "rt", Path::new("."), Overrides::default())?.plant;
-        let frame = GaugeFrame::of(&model, &plant);
-        let names: Vec<String> = after.estimators.iter().map(|e| e.name.clone()).collect();
-        let in_gauge = super::calibrate::gauge_errors(&dir.join("rt-calibrated"), &names, &frame)?;
+        let (frame, in_gauge) =
+            super::calibrate::gauge_errors(&dir.join("rt-calibrated"), &after, &model, &scenario.plant)?;
         summaries.insert("calibration".to_string(), serde_json::to_value(&cal.identification.report)?);
         calibrated = Some((own, cal, after, frame, in_gauge));
         let json = serde_json::to_string_pretty(&serde_json::Value::Object(summaries.clone()))?;

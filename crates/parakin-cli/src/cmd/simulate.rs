@@ -383,18 +383,19 @@ pub fn run_scenario(
     origin: &str,
     base: &Path,
     out: &Path,
-) -> Result<(Summary, Vec<String>, std::sync::Arc<Robot>)> {
+) -> Result<(Summary, std::sync::Arc<Scenario>)> {
     run_scenario_with(text, origin, base, out, Overrides::default())
 }
 
-/// [`run_scenario`] with some of the scenario's keys overridden.
+/// [`run_scenario`] with some of the scenario's keys overridden. Returns the summary and the
+/// scenario as it ran (its plant and model robots, ...).
 pub fn run_scenario_with(
     text: &str,
     origin: &str,
     base: &Path,
     out: &Path,
     over: Overrides,
-) -> Result<(Summary, Vec<String>, std::sync::Arc<Robot>)> {
+) -> Result<(Summary, std::sync::Arc<Scenario>)> {
     let scenario = std::sync::Arc::new(load_scenario(text, origin, base, over)?);
     let n = scenario.model.n_legs();
     let mut sim = Simulation::new(scenario.clone()).with_context(|| origin.to_string())?;
@@ -438,7 +439,7 @@ pub fn run_scenario_with(
         summary = Some(s);
         Ok(())
     })?;
-    Ok((summary.expect("a finished run has its summary"), names, scenario.model.clone()))
+    Ok((summary.expect("a finished run has its summary"), scenario))
 }
 
 fn write_outputs(
@@ -714,9 +715,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     let file = ScenarioFile::from_toml_str(&text).with_context(|| origin.clone())?;
     if let Some(entry) = &file.calibrate {
-        return run_calibrated(&text, &origin, &base, &file, entry, &args.output);
+        return run_calibrated(&text, &origin, &base, entry, &args.output);
     }
-    let (summary, _, _) = run_scenario(&text, &origin, &base, &args.output)?;
+    let (summary, _) = run_scenario(&text, &origin, &base, &args.output)?;
     print_summary(&origin, &summary);
     let trajectory = if args.output.join("trajectory.csv").exists() { "trajectory.csv, " } else { "" };
     println!(
@@ -733,30 +734,29 @@ fn run_calibrated(
     text: &str,
     origin: &str,
     base: &Path,
-    file: &ScenarioFile,
     entry: &parakin::simulation::CalibrateEntry,
     out: &Path,
 ) -> Result<()> {
-    let model = file.model.as_deref().unwrap_or(&file.robot);
-    let model_robot = crate::load_robot(&resolve(base, model))?;
     let mut printed = None;
     write_dir_atomic(out, |dir| {
-        let (before, _, _) = run_scenario(text, origin, base, &dir.join("nominal"))?;
+        let (before, scenario) = run_scenario(text, origin, base, &dir.join("nominal"))?;
         let cal = super::calibrate::self_calibrate(
             text,
             origin,
             base,
             &dir.join("calibration"),
-            &model_robot,
+            &scenario.model,
             entry,
         )?;
         let over = Overrides { model: Some(cal.robot_file.display().to_string()), ..Overrides::default() };
-        let (after, _, _) =
+        let (after, _) =
             run_scenario_with(text, &format!("{origin} (calibrated)"), base, &dir.join("calibrated"), over)?;
-        let plant = load_scenario(text, origin, base, Overrides::default())?.plant;
-        let frame = parakin::calibration::GaugeFrame::of(&model_robot, &plant);
-        let names: Vec<String> = after.estimators.iter().map(|e| e.name.clone()).collect();
-        let in_gauge = super::calibrate::gauge_errors(&dir.join("calibrated"), &names, &frame)?;
+        let (frame, in_gauge) = super::calibrate::gauge_errors(
+            &dir.join("calibrated"),
+            &after,
+            &scenario.model,
+            &scenario.plant,
+        )?;
         printed = Some((before, cal, after, frame, in_gauge));
         Ok(())
     })?;
