@@ -20,7 +20,7 @@ pub struct Cli {
 pub enum Command {
     /// The main job: the paper's scenario end to end, built in.
     Run(RunArgs),
-    /// Robot files: print a built-in robot or a validated file.
+    /// Robot files: print a built-in robot or a validated file, or export it for MuJoCo.
     Robot {
         /// What to do with the robot.
         #[command(subcommand)]
@@ -52,6 +52,31 @@ pub enum RobotAction {
         /// A built-in name (paper, paper3, ring3..ring8) or a robot file.
         robot: String,
     },
+    /// Write the robot as a model for another simulator, on stdout.
+    #[command(
+        after_help = "The MuJoCo model (--format mjcf): per leg the bodies legI_proximal (hinge qI, the \
+drive angle, with the rotor inertia as armature and the friction as damping) and legI_distal (hinge \
+legI_elbow), the body `platform` (slides x, y and hinge psi: its frame at E, turned by psi), one \
+equality constraint legI_closure per leg closing its loop, the motors drive1..driveN (torque in N m, \
+limited to torque_limit) and the keyframe `home` (assembled at rest at the home pose). Contacts are \
+off. Example:
+  parakin robot export --format mjcf paper > paper.xml
+  python -c \"import mujoco; m = mujoco.MjModel.from_xml_path('paper.xml'); print(m.nu)\""
+    )]
+    Export {
+        /// The format: mjcf (MuJoCo's XML).
+        #[arg(long, value_enum)]
+        format: ExportFormat,
+        /// A built-in name (paper, paper3, ring3..ring8) or a robot file.
+        robot: String,
+    },
+}
+
+/// A format of `parakin robot export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// MuJoCo's MJCF XML.
+    Mjcf,
 }
 
 /// `parakin run`

@@ -10,6 +10,14 @@ pub(crate) mod cli;
 pub(crate) mod cmd;
 pub(crate) mod output;
 
+/// The command's readers of robots, paths and scenarios, for the other front ends (the Python
+/// package): the same files read the same way, with the same one-line messages.
+pub mod files {
+    pub use crate::cmd::plan::{gcode_error, gcode_options, is_gcode};
+    pub use crate::cmd::simulate::{Overrides, load_scenario};
+    pub use crate::load_robot;
+}
+
 /// The `parakin` command: parses the arguments, runs the subcommand, and prints an error as one
 /// line (a G-code program's refusals one a line, `file:line: why`) with a non-zero exit.
 #[must_use]
@@ -57,7 +65,7 @@ use parakin::Robot;
 
 /// Loads `--robot`: a built-in name (`paper`, ...) or a robot file path, with one-line errors that
 /// name the file.
-pub(crate) fn load_robot(spec: &str) -> Result<Robot> {
+pub fn load_robot(spec: &str) -> Result<Robot> {
     if let Some(robot) = Robot::builtin(spec) {
         return Ok(robot);
     }

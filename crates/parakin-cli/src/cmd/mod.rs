@@ -19,6 +19,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(args) => run::run(&args),
         Command::Robot { action: RobotAction::Show { robot } } => robot::show(&robot),
+        Command::Robot { action: RobotAction::Export { format, robot } } => robot::export(&robot, format),
         Command::Ik(args) => ik::run(&args),
         Command::Fk(args) => fk::run(&args),
         Command::Plan(args) => plan::run(&args),

@@ -1,4 +1,5 @@
-//! `parakin robot show NAME|FILE`: prints the robot as a robot file (docs/formats.md#robot-file), every key written out.
+//! `parakin robot show NAME|FILE`: prints the robot as a robot file (docs/formats.md#robot-file), every key written out;
+//! `parakin robot export --format mjcf NAME|FILE`: prints it as a MuJoCo model (docs/mujoco.md).
 
 use anyhow::Result;
 
@@ -6,5 +7,14 @@ use anyhow::Result;
 pub fn show(spec: &str) -> Result<()> {
     let robot = crate::load_robot(spec)?;
     print!("# parakin robot file (docs/formats.md#robot-file); {} legs\n{}", robot.n_legs(), robot.to_toml());
+    Ok(())
+}
+
+/// Prints the robot in another simulator's format.
+pub fn export(spec: &str, format: crate::cli::ExportFormat) -> Result<()> {
+    let robot = crate::load_robot(spec)?;
+    match format {
+        crate::cli::ExportFormat::Mjcf => print!("{}", parakin::model::mjcf::to_mjcf(&robot)?),
+    }
     Ok(())
 }

@@ -1,0 +1,184 @@
+"""parakin: kinematics, direct kinematics, path planning and simulation of planar, redundantly
+actuated parallel robots (after Böhm, Belda and Valášek, "The Direct Kinematics for Path Control
+of Redundant Parallel Robots").
+
+The work is done in Rust over whole arrays, with the GIL released:
+
+>>> import numpy as np, parakin
+>>> robot = parakin.Robot.builtin("paper")
+>>> q = robot.ik([[0.55, 0.45, 0.1], [0.5, 0.5, 0.0]])          # (N, 3) poses -> (N, 4) drive angles
+>>> poses, status = robot.fk(q, method="newton")                  # back again
+>>> bool(np.allclose(poses, [[0.55, 0.45, 0.1], [0.5, 0.5, 0.0]], atol=1e-12))
+True
+
+Units are SI: metres, radians, seconds, kilograms, newton metres. Errors are exceptions derived
+from :class:`ParakinError`, itself a ``ValueError``, with the library's messages (what is wrong
+and where).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, Dict, Optional, Tuple, Union
+
+from ._parakin import (  # noqa: F401  (re-exported)
+    METHODS,
+    CalibrationError,
+    Estimator,
+    EstimatorError,
+    FileError,
+    ParakinError,
+    PathError,
+    Robot,
+    RobotError,
+    ScenarioError,
+    UnreachableError,
+    __version__,
+)
+from . import _parakin
+
+__all__ = [
+    "Robot",
+    "Estimator",
+    "plan",
+    "simulate",
+    "METHODS",
+    "ParakinError",
+    "RobotError",
+    "UnreachableError",
+    "EstimatorError",
+    "PathError",
+    "ScenarioError",
+    "CalibrationError",
+    "FileError",
+]
+
+_GCODE_EXTENSIONS = (".ngc", ".gcode", ".nc", ".tap")
+
+
+def _read_text(path: str, what: str) -> str:
+    try:
+        with open(path, encoding="utf-8") as f:
+            return f.read()
+    except OSError as e:
+        raise FileError(f"cannot read {what} {path}: {e.strerror or e}") from None
+    except UnicodeDecodeError as e:
+        raise FileError(f"{path}: not a text file ({e.reason} at byte {e.start})") from None
+
+
+def _looks_like_gcode(text: str) -> bool:
+    for line in text.splitlines():
+        line = line.strip()
+        if not line or line[0] in "(;%":
+            continue
+        return len(line) > 1 and line[0].upper() in "GMNXYFTS" and (line[1].isdigit() or line[1] in " -")
+    return False
+
+
+def plan(
+    path: Union[str, os.PathLike],
+    ts: float,
+    robot: Optional[Robot] = None,
+    *,
+    gcode: Optional[bool] = None,
+    origin: Optional[Tuple[float, float]] = None,
+    scale: float = 1.0,
+    stop_at_curvature_jumps: bool = False,
+    as_frame: Optional[bool] = None,
+    speed: Optional[float] = None,
+    accel: Optional[float] = None,
+    omega: Optional[float] = None,
+    alpha: Optional[float] = None,
+    tolerance: Optional[float] = None,
+    drive_speed: Optional[float] = None,
+    drive_accel: Optional[float] = None,
+) -> Any:
+    """Plan a path into a trajectory sampled every ``ts`` seconds (the paper's time law, eqs. 4-15).
+
+    ``path`` is a path file (TOML), a G-code program (``*.ngc``, ``*.nc``, ``*.gcode``,
+    ``*.tap``), ``"demo"`` (the built-in demonstration path), or the text of a path file or
+    program itself (``gcode=True`` says it is G-code; otherwise it is guessed from its first
+    line). ``robot`` places G-code (program zero at its home position unless ``origin``) and
+    enables the drive limits.
+
+    The limits (``speed`` [m/s], ``accel`` [m/s^2], ``omega`` [rad/s], ``alpha`` [rad/s^2],
+    ``tolerance`` [m] of the corner blends, ``drive_speed`` [rad/s], ``drive_accel`` [rad/s^2]),
+    where given, replace the path file's and G-code's defaults.
+
+    Returns the trajectory's columns ``t, x, y, psi, vx, vy, omega, ax, ay, alpha, segment,
+    line, motion``: a pandas DataFrame when pandas is installed (``as_frame=None``, the default,
+    or ``True``), a dict of NumPy arrays otherwise (or with ``as_frame=False``). G-code warnings
+    are issued as Python warnings.
+    """
+    name = os.fspath(path)
+    if name == "demo":
+        text, origin_name, is_gcode = "demo", "demo", False
+    elif "\n" not in name and os.path.exists(name):
+        text = _read_text(name, "path file")
+        origin_name = name
+        is_gcode = gcode if gcode is not None else name.lower().endswith(_GCODE_EXTENSIONS)
+    elif "\n" not in name and name.lower().endswith(_GCODE_EXTENSIONS + (".toml",)):
+        raise FileError(f"cannot read {name}: no such file")
+    else:
+        text, origin_name = name, "path"
+        is_gcode = gcode if gcode is not None else _looks_like_gcode(name)
+    limits = {
+        "speed": speed,
+        "accel": accel,
+        "omega": omega,
+        "alpha": alpha,
+        "tolerance": tolerance,
+        "drive_speed": drive_speed,
+        "drive_accel": drive_accel,
+    }
+    out = _parakin._plan(
+        text, origin_name, is_gcode, float(ts), robot, limits, origin, float(scale), stop_at_curvature_jumps
+    )
+    if out["warnings"]:
+        import warnings
+
+        for w in out["warnings"]:
+            warnings.warn(f"{origin_name}: {w}", stacklevel=2)
+    return _frame(out["columns"], as_frame)
+
+
+def _frame(columns: Dict[str, Any], as_frame: Optional[bool]) -> Any:
+    if as_frame is False:
+        return columns
+    try:
+        import pandas
+    except ImportError:
+        if as_frame:
+            raise
+        return columns
+    return pandas.DataFrame(columns)
+
+
+def simulate(scenario: Union[str, os.PathLike], *, base: Optional[Union[str, os.PathLike]] = None) -> Dict[str, Any]:
+    """Run a scenario: closed-loop path control of a (miscalibrated) plant with encoders, the
+    estimators beside it (the command ``parakin simulate`` without its files and plots).
+
+    ``scenario`` is a scenario file (TOML) or its text; its file names are resolved against
+    the file's folder (or ``base``, default the current folder, for text).
+
+    Returns a dict of NumPy arrays, one row per control period: ``t`` (N), ``desired``,
+    ``plant`` and ``plant_velocity`` (N, 3; ``desired`` is NaN in open loop, where there is no
+    path), ``q`` and ``dq`` (N, n: the measured drive angles and velocities), ``torque`` (N, n,
+    the applied torques [N m]), ``estimates`` (a dict: estimator name -> (N, 3) poses),
+    ``status`` (estimator name -> N status strings), ``names`` (the estimators in order) and
+    ``summary`` (the run's figures, as ``summary.json`` of the command).
+    """
+    name = os.fspath(scenario)
+    if "\n" not in name and os.path.exists(name):
+        text = _read_text(name, "scenario")
+        folder = os.path.dirname(os.path.abspath(name))
+        origin_name = name
+    else:
+        if "\n" not in name and name.lower().endswith(".toml"):
+            raise FileError(f"cannot read scenario {name}: no such file")
+        text, origin_name = name, "scenario"
+        folder = os.path.abspath(os.fspath(base) if base is not None else os.getcwd())
+    out = _parakin._simulate(text, origin_name, folder)
+    out["summary"] = json.loads(out.pop("summary_json"))
+    return out

@@ -1,0 +1,1300 @@
+//! The native part of the Python package `parakin` (module `parakin._parakin`; the package's
+//! `__init__.py` re-exports it and adds the pandas conversion of `plan`).
+//!
+//! Every array call converts its input once (any array-like of numbers), runs the library over
+//! the whole array in Rust with the GIL released (inverse kinematics and the workspace map on
+//! every core, the estimators' recursions in order) and hands the result to NumPy without a copy.
+//! Errors are Python exceptions, all subclasses of `ParakinError(ValueError)`, carrying the
+//! library's messages; nothing here panics on a user's input.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArrayLikeDyn, PyUntypedArrayMethods};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use rayon::prelude::*;
+
+use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample, Status};
+use parakin::dynamics::{Dynamics, State, rk4_step};
+use parakin::kinematics::{condition_number, conditioning, inverse_kinematics_into, jacobian};
+use parakin::trajectory::gcode::parse as parse_gcode;
+use parakin::trajectory::{Limits, PathSpec, PlanOptions, PlanStream, demo_path};
+use parakin::{Pose, Real};
+
+create_exception!(
+    parakin,
+    ParakinError,
+    PyValueError,
+    "Any error of parakin (a ValueError): the message says what is wrong and where."
+);
+create_exception!(
+    parakin,
+    RobotError,
+    ParakinError,
+    "A robot that cannot be built: a robot file's mistake, an invalid geometry, an unknown name."
+);
+create_exception!(
+    parakin,
+    UnreachableError,
+    ParakinError,
+    "A pose out of a leg's reach, or at a leg's serial singularity."
+);
+create_exception!(
+    parakin,
+    EstimatorError,
+    ParakinError,
+    "An estimator that cannot be built or run: a method name, a gain, Ts, the input's shape."
+);
+create_exception!(
+    parakin,
+    PathError,
+    ParakinError,
+    "A path file or G-code program that cannot be planned (with its line)."
+);
+create_exception!(parakin, ScenarioError, ParakinError, "A scenario that cannot be read or run.");
+create_exception!(
+    parakin,
+    CalibrationError,
+    ParakinError,
+    "A self-calibration that cannot be done, or whose answer would be noise."
+);
+create_exception!(parakin, FileError, ParakinError, "A file that cannot be read.");
+
+/// The exception class of a library error.
+fn error_class(e: &parakin::Error) -> fn(String) -> PyErr {
+    use parakin::Error as E;
+    match e {
+        E::RobotFile { .. }
+        | E::TooFewLegs { .. }
+        | E::NonPositive { .. }
+        | E::NotFinite { .. }
+        | E::Elbow { .. }
+        | E::CoincidentBases { .. }
+        | E::HomeDoesNotAssemble { .. }
+        | E::DegeneratePlatform => RobotError::new_err,
+        E::Unreachable { .. } | E::SerialSingular { .. } | E::IllConditioned { .. } => {
+            UnreachableError::new_err
+        }
+        E::GainOutOfBounds { .. }
+        | E::SamplingPeriod { .. }
+        | E::MaxDriveStep { .. }
+        | E::NotRedundant { .. }
+        | E::FdiOptions { .. }
+        | E::Dimension { .. } => EstimatorError::new_err,
+        E::Path { .. }
+        | E::Program { .. }
+        | E::Geometry(_)
+        | E::NoTime { .. }
+        | E::NonFinitePlacement
+        | E::Scale { .. }
+        | E::Sample { .. } => PathError::new_err,
+        E::Scenario { .. } | E::ScenarioValue(_) | E::NoPath | E::UnstablePlant => ScenarioError::new_err,
+        E::Calibration(_) => CalibrationError::new_err,
+        _ => ParakinError::new_err,
+    }
+}
+
+/// A library error as its exception, with `context` (where) in front of its message.
+fn lib_err(context: &str, e: &parakin::Error) -> PyErr {
+    let message = if context.is_empty() { e.to_string() } else { format!("{context}: {e}") };
+    error_class(e)(message)
+}
+
+/// A reader's error (a chain of contexts) as one message, the command's way: each cause added
+/// unless the message already ends with it; the class from the library error in the chain.
+fn any_err(e: &anyhow::Error) -> PyErr {
+    let mut msg = String::new();
+    for cause in e.chain().map(ToString::to_string) {
+        if msg.is_empty() {
+            msg = cause;
+        } else if !msg.ends_with(&cause) {
+            msg = format!("{msg}: {cause}");
+        }
+    }
+    if let Some(lib) = e.chain().find_map(|c| c.downcast_ref::<parakin::Error>()) {
+        return error_class(lib)(msg);
+    }
+    if e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some()) {
+        return FileError::new_err(msg);
+    }
+    ParakinError::new_err(msg)
+}
+
+/// An input array as contiguous f64 values with its shape, checked to be (N, width) — or
+/// (width,), one row, when `single` allows it. Returns (values, rows, was a single row).
+fn rows_of(
+    what: &str,
+    array: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+    width: usize,
+    columns: &str,
+) -> PyResult<(Vec<f64>, usize, bool)> {
+    let shape = array.shape().to_vec();
+    let (rows, single) = match shape.as_slice() {
+        [w] if *w == width => (1, true),
+        [r, w] if *w == width => (*r, false),
+        _ => {
+            return Err(ParakinError::new_err(format!(
+                "{what} must be an (N, {width}) array ({columns} per row) or one row of {width}, got shape {shape:?}"
+            )));
+        }
+    };
+    let values: Vec<f64> = array.as_array().iter().copied().collect();
+    Ok((values, rows, single))
+}
+
+/// The first row whose values are not all finite, and its column.
+fn first_non_finite(values: &[f64], width: usize) -> Option<(usize, usize)> {
+    values.iter().position(|v| !v.is_finite()).map(|i| (i / width, i % width))
+}
+
+fn pose_of(what: &str, p: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<Pose> {
+    let (v, _, single) = rows_of(what, p, 3, "x [m], y [m], psi [rad]")?;
+    if !single {
+        return Err(ParakinError::new_err(format!(
+            "{what} must be one pose (x, y, psi), got an array of poses"
+        )));
+    }
+    if let Some((_, c)) = first_non_finite(&v, 3) {
+        return Err(ParakinError::new_err(format!(
+            "{what}: {} is not finite ({})",
+            ["x", "y", "psi"][c],
+            v[c]
+        )));
+    }
+    Ok(Pose::new(v[0], v[1], v[2]))
+}
+
+fn vector_of(
+    what: &str,
+    p: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+    n: usize,
+    names: &str,
+) -> PyResult<Vec<f64>> {
+    let (v, _, single) = rows_of(what, p, n, names)?;
+    if !single {
+        return Err(ParakinError::new_err(format!(
+            "{what} must be one row of {n} values, got an array of rows"
+        )));
+    }
+    if let Some((_, c)) = first_non_finite(&v, n) {
+        return Err(ParakinError::new_err(format!("{what}: value {} is not finite ({})", c + 1, v[c])));
+    }
+    Ok(v)
+}
+
+/// An (rows, cols) NumPy array (or a (cols,) one for a single row) owning `values`.
+fn to_array<'py>(
+    py: Python<'py>,
+    values: Vec<f64>,
+    rows: usize,
+    cols: usize,
+    single: bool,
+) -> Bound<'py, PyAny> {
+    if single {
+        Array1::from_vec(values).into_pyarray(py).into_any()
+    } else {
+        // the length is rows * cols by construction
+        Array2::from_shape_vec((rows, cols), values).map_or_else(
+            |_| PyArray1::<f64>::zeros(py, 0, false).into_any(),
+            |a| a.into_pyarray(py).into_any(),
+        )
+    }
+}
+
+/// A planar, redundantly actuated parallel robot: n RRR legs (base joint A_i with the drive,
+/// proximal arm, elbow B_i, distal arm, platform joint C_i) holding a platform with pose
+/// (x, y, psi). Immutable; build it with `Robot.builtin`, `Robot.from_file` or `Robot.from_toml`.
+///
+/// Units: metres, radians, seconds, kilograms, newton metres. Drive angles in and out of the
+/// array methods are encoder readings: the robot file's `encoder_offset` is added by `ik` and
+/// taken off by `fk` and the estimators, as the command line does (zero unless calibrated).
+#[pyclass(module = "parakin", frozen)]
+#[derive(Debug, Clone)]
+pub struct Robot {
+    inner: Arc<parakin::Robot>,
+}
+
+#[pymethods]
+impl Robot {
+    /// A built-in robot by name: `paper` (the paper's 4-leg robot), `paper3` (its first three
+    /// legs), `ring3` .. `ring8`. `Robot.builtin_names()` lists them.
+    #[staticmethod]
+    fn builtin(name: &str) -> PyResult<Self> {
+        parakin::Robot::builtin(name).map(|r| Self { inner: Arc::new(r) }).ok_or_else(|| {
+            RobotError::new_err(format!(
+                "no built-in robot '{name}' (there are {})",
+                parakin::Robot::BUILTIN_NAMES.join(", ")
+            ))
+        })
+    }
+
+    /// The names `Robot.builtin` takes.
+    #[staticmethod]
+    fn builtin_names() -> Vec<&'static str> {
+        parakin::Robot::BUILTIN_NAMES.to_vec()
+    }
+
+    /// A robot file (TOML, the format `parakin robot show` prints), validated.
+    #[staticmethod]
+    fn from_file(path: PathBuf) -> PyResult<Self> {
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| FileError::new_err(format!("cannot read robot file {shown}: {e}")))?;
+        parakin::Robot::from_toml_str(&text)
+            .map(|r| Self { inner: Arc::new(r) })
+            .map_err(|e| lib_err(&shown, &e))
+    }
+
+    /// A robot from the text of a robot file (TOML), validated.
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        parakin::Robot::from_toml_str(text)
+            .map(|r| Self { inner: Arc::new(r) })
+            .map_err(|e| lib_err("robot", &e))
+    }
+
+    /// The robot's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name().to_string()
+    }
+
+    /// The number of legs (and drives) n.
+    #[getter]
+    fn n_legs(&self) -> usize {
+        self.inner.n_legs()
+    }
+
+    /// Whether the robot has more drives than the platform's three degrees of freedom.
+    #[getter]
+    fn is_redundant(&self) -> bool {
+        self.inner.is_redundant()
+    }
+
+    /// The home pose (x [m], y [m], psi [rad]), as an array of 3.
+    #[getter]
+    fn home<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let h = self.inner.home();
+        Array1::from_vec(vec![h.x, h.y, h.z]).into_pyarray(py)
+    }
+
+    /// The gravity vector in the plane (gx, gy) [m/s^2].
+    #[getter]
+    fn gravity(&self) -> (f64, f64) {
+        let g = self.inner.gravity();
+        (g.x, g.y)
+    }
+
+    /// The platform's radius, the length that scales psi against x and y in the conditioning [m].
+    #[getter]
+    fn characteristic_length(&self) -> f64 {
+        self.inner.characteristic_length()
+    }
+
+    /// The platform: a dict of `mass` [kg], `inertia` [kg m^2] and `com` (x, y) in platform
+    /// coordinates [m].
+    #[getter]
+    fn platform<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = self.inner.platform();
+        let d = PyDict::new(py);
+        d.set_item("mass", p.mass)?;
+        d.set_item("inertia", p.inertia)?;
+        d.set_item("com", (p.com.x, p.com.y))?;
+        Ok(d)
+    }
+
+    /// The legs, in drive order, each a dict with the robot file's keys: `base` (A_i, base
+    /// frame) and `platform` (b_i, platform coordinates) as (x, y) [m], `proximal` and `distal`
+    /// lengths [m], `elbow` (+1 or -1), `encoder_offset` [rad] and the dynamics parameters
+    /// (`proximal_mass`, `proximal_com`, `proximal_inertia`, `distal_mass`, `distal_com`,
+    /// `distal_inertia`, `rotor_inertia`, `friction`, `torque_limit`).
+    #[getter]
+    fn legs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for leg in self.inner.legs() {
+            let d = PyDict::new(py);
+            d.set_item("base", (leg.base.x, leg.base.y))?;
+            d.set_item("platform", (leg.platform.x, leg.platform.y))?;
+            d.set_item("proximal", leg.proximal)?;
+            d.set_item("distal", leg.distal)?;
+            d.set_item("elbow", leg.elbow.to_int())?;
+            d.set_item("encoder_offset", leg.encoder_offset)?;
+            let y = &leg.dynamics;
+            for (k, v) in [
+                ("proximal_mass", y.proximal_mass),
+                ("proximal_com", y.proximal_com),
+                ("proximal_inertia", y.proximal_inertia),
+                ("distal_mass", y.distal_mass),
+                ("distal_com", y.distal_com),
+                ("distal_inertia", y.distal_inertia),
+                ("rotor_inertia", y.rotor_inertia),
+                ("friction", y.friction),
+                ("torque_limit", y.torque_limit),
+            ] {
+                d.set_item(k, v)?;
+            }
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+
+    /// The robot file's text (TOML), every key written out.
+    fn to_toml(&self) -> String {
+        self.inner.to_toml()
+    }
+
+    /// The robot as a MuJoCo model (MJCF XML): bodies `legI_proximal`, `legI_distal` and
+    /// `platform`, hinges `qI` (the drive angles), the loops closed by equality constraints, the
+    /// motors `drive1`..`driveN` and the keyframe `home`. `mujoco.MjModel.from_xml_string` loads it.
+    fn to_mjcf(&self) -> PyResult<String> {
+        parakin::model::mjcf::to_mjcf(&self.inner).map_err(|e| lib_err("mjcf", &e))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Robot('{}', {} legs)", self.inner.name(), self.inner.n_legs())
+    }
+
+    /// Inverse kinematics (eq. 22): the drive angles of each pose.
+    ///
+    /// `poses`: an (N, 3) array of (x [m], y [m], psi [rad]), or one pose of 3. Returns an (N, n)
+    /// array of drive readings [rad] (an array of n for one pose): the angles in (-pi, pi], or
+    /// with `unwrap=True` each drive continued from the previous row (no jump of 2 pi along a
+    /// motion, as `parakin ik` writes a trajectory's joints), plus the robot file's encoder
+    /// offsets. Computed on every core with the GIL released. A pose out of reach raises
+    /// `UnreachableError` naming the first such row and the leg.
+    #[pyo3(signature = (poses, unwrap = false))]
+    fn ik<'py>(
+        &self,
+        py: Python<'py>,
+        poses: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        unwrap: bool,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (x, rows, single) = rows_of("poses", &poses, 3, "x [m], y [m], psi [rad]")?;
+        let robot = self.inner.clone();
+        let n = robot.n_legs();
+        let result = py.detach(move || -> Result<Vec<f64>, (usize, parakin::Error)> {
+            let mut q = vec![0.0; rows * n];
+            const CHUNK: usize = 4096;
+            let failures: Vec<(usize, parakin::Error)> = q
+                .par_chunks_mut(CHUNK * n)
+                .zip(x.par_chunks(CHUNK * 3))
+                .enumerate()
+                .filter_map(|(c, (qc, xc))| {
+                    for (r, (qr, xr)) in qc.chunks_mut(n).zip(xc.chunks(3)).enumerate() {
+                        if let Err(e) = inverse_kinematics_into(&robot, &Pose::new(xr[0], xr[1], xr[2]), qr) {
+                            return Some((c * CHUNK + r, e));
+                        }
+                    }
+                    None
+                })
+                .collect();
+            if let Some(f) = failures.into_iter().min_by_key(|f| f.0) {
+                return Err(f);
+            }
+            if unwrap {
+                // in order: each row continues the previous one (the first as it comes)
+                for k in 1..rows {
+                    let (done, row) = q.split_at_mut(k * n);
+                    let prev = &done[(k - 1) * n..];
+                    for (v, p) in row[..n].iter_mut().zip(prev) {
+                        *v = parakin::unwrap_near(*v, *p);
+                    }
+                }
+            }
+            q.par_chunks_mut(CHUNK * n).for_each(|c| c.chunks_mut(n).for_each(|r| robot.to_readings(r)));
+            Ok(q)
+        });
+        match result {
+            Ok(q) => Ok(to_array(py, q, rows, n, single)),
+            Err((row, e)) => Err(lib_err(&format!("poses row {row}"), &e)),
+        }
+    }
+
+    /// The passive angles phi_i of eq. (16) (the distal arms' directions B_i -> C_i from the
+    /// x-axis) at each pose: an (N, n) array in (-pi, pi] (an array of n for one pose), the
+    /// second half of the inverse kinematics. A pose out of reach raises `UnreachableError`.
+    fn passive<'py>(
+        &self,
+        py: Python<'py>,
+        poses: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (x, rows, single) = rows_of("poses", &poses, 3, "x [m], y [m], psi [rad]")?;
+        let n = self.inner.n_legs();
+        let mut phi = Vec::with_capacity(rows * n);
+        for (row, p) in x.chunks(3).enumerate() {
+            let ik = parakin::kinematics::inverse_kinematics(&self.inner, &Pose::new(p[0], p[1], p[2]))
+                .map_err(|e| lib_err(&format!("poses row {row}"), &e))?;
+            phi.extend(ik.q2());
+        }
+        Ok(to_array(py, phi, rows, n, single))
+    }
+
+    /// The Jacobian J1 = dq1/dx of eq. (23) at one pose: an (n, 3) array, row i the derivative
+    /// of drive angle q_i by (x, y, psi).
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let x = pose_of("pose", &pose)?;
+        let j = jacobian(&self.inner, &x).map_err(|e| lib_err("jacobian", &e))?;
+        let n = self.inner.n_legs();
+        let values: Vec<f64> =
+            (0..n).flat_map(|i| (0..3).map(move |k| (i, k))).map(|(i, k)| j[(i, k)]).collect();
+        Ok(to_array(py, values, n, 3, false))
+    }
+
+    /// The singularity measures at one pose: a dict of `condition_number` (of J1 with the
+    /// rotation column scaled by the platform radius; inf at a singularity), `sigma_min`,
+    /// `sigma_max` (its singular values [rad/m]) and `leg_sine` (per leg, |sin| of the angle
+    /// between the arms: 0 at a leg's serial singularity).
+    fn conditioning<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let x = pose_of("pose", &pose)?;
+        let c = conditioning(&self.inner, &x).map_err(|e| lib_err("conditioning", &e))?;
+        let d = PyDict::new(py);
+        d.set_item("condition_number", c.condition_number)?;
+        d.set_item("sigma_min", c.sigma_min)?;
+        d.set_item("sigma_max", c.sigma_max)?;
+        d.set_item("leg_sine", c.leg_sine)?;
+        Ok(d)
+    }
+
+    /// The condition number of the scaled J1 at each pose of an (N, 3) array: an array of N
+    /// (inf at a singularity), on every core with the GIL released. A pose out of reach raises
+    /// `UnreachableError`.
+    fn condition_number<'py>(
+        &self,
+        py: Python<'py>,
+        poses: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (x, rows, single) = rows_of("poses", &poses, 3, "x [m], y [m], psi [rad]")?;
+        let robot = self.inner.clone();
+        let out: Vec<Result<f64, parakin::Error>> = py.detach(move || {
+            x.par_chunks(3).map(|p| condition_number(&robot, &Pose::new(p[0], p[1], p[2]))).collect()
+        });
+        let mut values = Vec::with_capacity(rows);
+        for (row, v) in out.into_iter().enumerate() {
+            values.push(v.map_err(|e| lib_err(&format!("poses row {row}"), &e))?);
+        }
+        Ok(if single {
+            values[0].into_pyobject(py)?.into_any()
+        } else {
+            Array1::from_vec(values).into_pyarray(py).into_any()
+        })
+    }
+
+    /// The workspace map over the base joints' box (the command `parakin workspace` draws it):
+    /// a dict of `x` and `y` (the grid, arrays of `resolution`), `reachable` (bool,
+    /// (resolution, resolution), indexed [j, i] for (x[i], y[j])), `condition` (the condition
+    /// number at orientation `psi`; NaN exactly where `reachable` is False) and
+    /// `orientation_range` (the measure [rad] of the orientations in [-pi, pi), sampled at
+    /// `psi_samples`, at which the point is reachable with a condition number at most
+    /// `max_condition`). On every core, the GIL released.
+    #[pyo3(signature = (resolution = 100, psi = 0.0, psi_samples = 72, max_condition = 100.0))]
+    fn workspace<'py>(
+        &self,
+        py: Python<'py>,
+        resolution: usize,
+        psi: f64,
+        psi_samples: usize,
+        max_condition: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if !(2..=4000).contains(&resolution) {
+            return Err(ParakinError::new_err(format!(
+                "resolution must be between 2 and 4000, got {resolution}"
+            )));
+        }
+        if !(max_condition > 1.0) || !psi.is_finite() || psi_samples == 0 {
+            return Err(ParakinError::new_err(format!(
+                "workspace: max_condition must be above 1 (got {max_condition}), psi finite (got {psi}), psi_samples at least 1 (got {psi_samples})"
+            )));
+        }
+        let robot = self.inner.clone();
+        let (xs, ys, rows) = py.detach(move || {
+            let (xs, ys) = parakin::kinematics::workspace_grid(&robot, resolution);
+            let rows: Vec<(Vec<Option<f64>>, Vec<f64>)> = ys
+                .par_iter()
+                .map(|&y| parakin::kinematics::workspace_row(&robot, psi, &xs, y, psi_samples, max_condition))
+                .collect();
+            (xs, ys, rows)
+        });
+        let r = resolution;
+        let mut condition = Vec::with_capacity(r * r);
+        let mut reachable = Vec::with_capacity(r * r);
+        let mut range = Vec::with_capacity(r * r);
+        for (c, o) in rows {
+            condition.extend(c.iter().map(|v| v.unwrap_or(f64::NAN)));
+            reachable.extend(c.iter().map(Option::is_some));
+            range.extend(o);
+        }
+        let d = PyDict::new(py);
+        d.set_item("x", Array1::from_vec(xs).into_pyarray(py))?;
+        d.set_item("y", Array1::from_vec(ys).into_pyarray(py))?;
+        let shape =
+            |v: Vec<f64>| Array2::from_shape_vec((r, r), v).map_err(|e| ParakinError::new_err(e.to_string()));
+        d.set_item("condition", shape(condition)?.into_pyarray(py))?;
+        d.set_item("orientation_range", shape(range)?.into_pyarray(py))?;
+        let reach =
+            Array2::from_shape_vec((r, r), reachable).map_err(|e| ParakinError::new_err(e.to_string()))?;
+        d.set_item("reachable", reach.into_pyarray(py))?;
+        Ok(d)
+    }
+
+    /// Direct kinematics over a whole log of drive readings, in Rust with the GIL released.
+    ///
+    /// `q`: an (N, n) array of drive readings [rad], one row per sample at the period `ts`.
+    /// `method`: `newton` (Newton's method, eqs. 17-21, warm-started from the previous row),
+    /// `newton-x`, `newton-fdi` (fault isolation by the redundant drive), `feedforward` (eq. 26;
+    /// needs `desired`) or `feedback` (eq. 35). `ts` [s] is needed by all but `newton` and
+    /// `newton-x`; `gain` is K of eq. (35) [1/s], one number (K = k I) or n. `start` is the first
+    /// estimate (default: the home pose; feedforward: the first desired pose); `dq` the measured
+    /// drive velocities (N, n) (default: backward differences of `q`), `desired` the (N, 3)
+    /// desired poses.
+    ///
+    /// Returns `(poses, status)`: an (N, 3) array of estimates and an array of N status strings
+    /// (`ok`, `not-converged`, `singular`, `jump:q2`, `nonfinite:q1`, `isolated:q3`, ...), as the
+    /// `status` column of `parakin fk`. The first row is the start pose for the estimators
+    /// (Newton's family solves it); a flagged sample keeps the previous estimate.
+    #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn fk<'py>(
+        &self,
+        py: Python<'py>,
+        q: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        method: &str,
+        ts: Option<f64>,
+        gain: Option<GainArg>,
+        start: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
+        desired: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
+        dq: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
+        epsilon: Option<f64>,
+        max_iterations: Option<u32>,
+        compensate_lead: bool,
+        max_drive_step: Option<f64>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let n = self.inner.n_legs();
+        let names = format!("q1..q{n} [rad]");
+        let (mut qv, rows, _) = rows_of("q", &q, n, &names)?;
+        if rows == 0 {
+            return Err(EstimatorError::new_err("q has no rows"));
+        }
+        let desired = match desired {
+            Some(d) => {
+                let (v, r, _) = rows_of("desired", &d, 3, "x [m], y [m], psi [rad]")?;
+                if r != rows {
+                    return Err(EstimatorError::new_err(format!("desired has {r} rows, q has {rows}")));
+                }
+                if let Some((r, c)) = first_non_finite(&v, 3) {
+                    return Err(EstimatorError::new_err(format!(
+                        "desired row {r}: {} is not finite",
+                        ["x", "y", "psi"][c]
+                    )));
+                }
+                Some(v.chunks(3).map(|p| Pose::new(p[0], p[1], p[2])).collect::<Vec<_>>())
+            }
+            None => None,
+        };
+        let dq = match dq {
+            Some(d) => {
+                let (v, r, _) = rows_of("dq", &d, n, &format!("dq1..dq{n} [rad/s]"))?;
+                if r != rows {
+                    return Err(EstimatorError::new_err(format!("dq has {r} rows, q has {rows}")));
+                }
+                Some(v)
+            }
+            None => None,
+        };
+        let options = Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step };
+        let (method, opts) = options.build(n)?;
+        if method.needs_desired() && desired.is_none() {
+            return Err(EstimatorError::new_err(format!(
+                "method {method} needs desired poses (eq. 26 uses them)"
+            )));
+        }
+        let start = match (start, &desired) {
+            (Some(s), _) => {
+                let p = pose_of("start", &s)?;
+                parakin::kinematics::inverse_kinematics(&self.inner, &p).map_err(|e| {
+                    lib_err(&format!("start is not a pose of robot '{}'", self.inner.name()), &e)
+                })?;
+                p
+            }
+            (None, Some(d)) if method == Method::Feedforward => d[0],
+            _ => self.inner.home(),
+        };
+        let robot = self.inner.clone();
+        let mut estimator = method.build(robot.clone(), &opts).map_err(|e| lib_err(method.name(), &e))?;
+        for row in qv.chunks_mut(n) {
+            robot.from_readings(row);
+        }
+        let (poses, codes, labels) = py.detach(move || {
+            let mut poses = vec![0.0; rows * 3];
+            let mut codes = vec![0u32; rows];
+            let mut labels = Labels::default();
+            for k in 0..rows {
+                let sample = Sample {
+                    q: &qv[k * n..(k + 1) * n],
+                    dq: dq.as_ref().map(|d| &d[k * n..(k + 1) * n]),
+                    ddq: None,
+                    desired: desired.as_ref().map(|d| d[k]),
+                    missed: 0,
+                };
+                let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
+                let x = estimator.pose();
+                poses[3 * k..3 * k + 3].copy_from_slice(&[x.x, x.y, x.z]);
+                codes[k] = labels.code(status);
+            }
+            (poses, codes, labels)
+        });
+        let status = labels.array(py, codes)?;
+        Ok((to_array(py, poses, rows, 3, false), status))
+    }
+
+    /// The platform's acceleration (eq. 2) at a state under drive torques: `pose` and
+    /// `velocity` (x, y, psi and their rates), `torques` an array of n [N m]. Returns an array
+    /// of 3 (ax, ay, alpha).
+    fn forward_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        velocity: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        torques: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.inner.n_legs();
+        let state = State { pose: pose_of("pose", &pose)?, velocity: pose_of("velocity", &velocity)? };
+        let u = vector_of("torques", &torques, n, &format!("u1..u{n} [N m]"))?;
+        let a = Dynamics::new(self.inner.clone())
+            .forward(&state, &u)
+            .map_err(|e| lib_err("forward dynamics", &e))?;
+        Ok(Array1::from_vec(vec![a.x, a.y, a.z]).into_pyarray(py))
+    }
+
+    /// The plant's motion under open-loop drive torques: eq. (3) integrated by RK4 (the
+    /// simulation's plant), each row of `torques` (N, n) [N m] held for one period `h` [s] and
+    /// integrated in `substeps` RK4 steps. Starts at `start` (default: home) with `velocity`
+    /// (default: at rest). Returns a dict of `t` (N + 1), `pose` and `velocity` ((N + 1, 3)) and
+    /// `q` ((N + 1, n), the drive angles without encoder offsets).
+    #[pyo3(signature = (torques, h, start = None, velocity = None, substeps = 1))]
+    fn integrate<'py>(
+        &self,
+        py: Python<'py>,
+        torques: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        h: f64,
+        start: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
+        velocity: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
+        substeps: u32,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.inner.n_legs();
+        if !(h.is_finite() && h > 0.0) || substeps == 0 {
+            return Err(ParakinError::new_err(format!(
+                "h must be positive (got {h}) and substeps at least 1 (got {substeps})"
+            )));
+        }
+        let (u, rows, _) = rows_of("torques", &torques, n, &format!("u1..u{n} [N m]"))?;
+        if let Some((r, c)) = first_non_finite(&u, n) {
+            return Err(ParakinError::new_err(format!("torques row {r}: u{} is not finite", c + 1)));
+        }
+        let pose = match start {
+            Some(s) => pose_of("start", &s)?,
+            None => self.inner.home(),
+        };
+        let vel = match velocity {
+            Some(v) => pose_of("velocity", &v)?,
+            None => Pose::zeros(),
+        };
+        let robot = self.inner.clone();
+        // pose, velocity and drive angles per period, or the period that failed
+        type Motion = (Vec<f64>, Vec<f64>, Vec<f64>);
+        let out = py.detach(move || -> Result<Motion, (usize, parakin::Error)> {
+            let dynamics = Dynamics::new(robot.clone());
+            let mut x = State { pose, velocity: vel };
+            let (mut p, mut v, mut q) = (
+                Vec::with_capacity(3 * (rows + 1)),
+                Vec::with_capacity(3 * (rows + 1)),
+                vec![0.0; n * (rows + 1)],
+            );
+            let dt = h / Real::from(substeps);
+            for k in 0..=rows {
+                p.extend_from_slice(&[x.pose.x, x.pose.y, x.pose.z]);
+                v.extend_from_slice(&[x.velocity.x, x.velocity.y, x.velocity.z]);
+                inverse_kinematics_into(&robot, &x.pose, &mut q[k * n..(k + 1) * n]).map_err(|e| (k, e))?;
+                if k < rows {
+                    for _ in 0..substeps {
+                        x = rk4_step(&dynamics, &x, &u[k * n..(k + 1) * n], dt).map_err(|e| (k, e))?;
+                    }
+                }
+            }
+            Ok((p, v, q))
+        });
+        let (p, v, q) =
+            out.map_err(|(k, e)| lib_err(&format!("integrate, period {k} (t = {} s)", k as f64 * h), &e))?;
+        let d = PyDict::new(py);
+        let t: Vec<f64> = (0..=rows).map(|k| k as f64 * h).collect();
+        d.set_item("t", Array1::from_vec(t).into_pyarray(py))?;
+        d.set_item("pose", to_array(py, p, rows + 1, 3, false))?;
+        d.set_item("velocity", to_array(py, v, rows + 1, 3, false))?;
+        d.set_item("q", to_array(py, q, rows + 1, n, false))?;
+        Ok(d)
+    }
+}
+
+/// A gain argument: one number or a sequence of n.
+#[derive(Debug, FromPyObject)]
+enum GainArg {
+    Uniform(f64),
+    PerDrive(Vec<f64>),
+}
+
+/// The options an estimator is built from (shared by `Robot.fk` and `Estimator`).
+struct Options<'a> {
+    method: &'a str,
+    ts: Option<f64>,
+    gain: Option<GainArg>,
+    epsilon: Option<f64>,
+    max_iterations: Option<u32>,
+    compensate_lead: bool,
+    max_drive_step: Option<f64>,
+}
+
+impl Options<'_> {
+    fn build(self, n: usize) -> PyResult<(Method, MethodOptions)> {
+        let method: Method =
+            self.method.parse().map_err(|e: parakin::Error| EstimatorError::new_err(e.to_string()))?;
+        let defaults = MethodOptions::default();
+        let ts = match self.ts {
+            Some(ts) => ts,
+            None if method.needs_sampling_period() => {
+                return Err(EstimatorError::new_err(format!(
+                    "method {method} needs ts, the sampling period [s]"
+                )));
+            }
+            None => defaults.ts,
+        };
+        let gain = match (self.gain, method) {
+            (None, Method::Feedback) => defaults.gain,
+            (None, _) => Gain::Uniform(0.0),
+            (Some(_), m) if m != Method::Feedback => {
+                return Err(EstimatorError::new_err(format!(
+                    "gain is the feedback estimator's (eq. 35); method {m} takes none"
+                )));
+            }
+            (Some(GainArg::Uniform(k)), _) => Gain::Uniform(k),
+            (Some(GainArg::PerDrive(k)), _) if k.len() == n => Gain::PerDrive(k),
+            (Some(GainArg::PerDrive(k)), _) => {
+                return Err(EstimatorError::new_err(format!(
+                    "gain has {} values: give one (K = k I) or one per drive ({n})",
+                    k.len()
+                )));
+            }
+        };
+        let mut newton = NewtonOptions::default();
+        if let Some(e) = self.epsilon {
+            if !(e.is_finite() && e > 0.0) {
+                return Err(EstimatorError::new_err(format!("epsilon must be positive, got {e}")));
+            }
+            newton.epsilon = e;
+        }
+        if let Some(m) = self.max_iterations {
+            if m == 0 {
+                return Err(EstimatorError::new_err("max_iterations must be at least 1"));
+            }
+            newton.max_iterations = m;
+        }
+        Ok((
+            method,
+            MethodOptions {
+                ts,
+                newton,
+                gain,
+                compensate_lead: self.compensate_lead,
+                max_drive_step: self.max_drive_step.unwrap_or(defaults.max_drive_step),
+                ..defaults
+            },
+        ))
+    }
+}
+
+/// Status strings, each stored once: codes per sample, then one NumPy array of strings.
+#[derive(Debug, Default)]
+struct Labels {
+    names: Vec<String>,
+    last: Option<(Status, u32)>,
+}
+
+impl Labels {
+    fn code(&mut self, status: Status) -> u32 {
+        if let Some((s, c)) = self.last
+            && s == status
+        {
+            return c;
+        }
+        let name = status.to_string();
+        let c = match self.names.iter().position(|n| *n == name) {
+            Some(i) => i as u32,
+            None => {
+                self.names.push(name);
+                (self.names.len() - 1) as u32
+            }
+        };
+        self.last = Some((status, c));
+        c
+    }
+
+    /// numpy.asarray(names)[codes]: an array of strings.
+    fn array<'py>(&self, py: Python<'py>, codes: Vec<u32>) -> PyResult<Bound<'py, PyAny>> {
+        let np = py.import("numpy")?;
+        let names = np.call_method1("asarray", (self.names.clone(),))?;
+        let codes = Array1::from_vec(codes).into_pyarray(py);
+        names.get_item(codes)
+    }
+}
+
+/// A direct-kinematics estimator for a user's own loop: `reset` (or `start`), then `step` once
+/// per sample, allocation-free in Rust. `Robot.fk` runs the same estimator over a whole array
+/// and gives the same poses.
+///
+/// `Estimator(robot, method, ts=None, gain=None, ...)` takes the options of `Robot.fk`.
+/// Drive angles are readings (the robot's encoder offsets are taken off).
+#[pyclass(module = "parakin")]
+#[derive(Debug)]
+pub struct Estimator {
+    inner: parakin::direct::Estimator,
+    robot: Arc<parakin::Robot>,
+    q: Vec<f64>,
+}
+
+impl Estimator {
+    fn readings(&mut self, q: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
+        let n = self.robot.n_legs();
+        let (v, _, single) = rows_of("q", q, n, &format!("q1..q{n} [rad]"))?;
+        if !single {
+            return Err(EstimatorError::new_err(
+                "q must be one sample of n drive readings; Robot.fk takes arrays",
+            ));
+        }
+        self.q.copy_from_slice(&v);
+        self.robot.from_readings(&mut self.q);
+        Ok(())
+    }
+
+    fn sample_step(
+        &mut self,
+        q: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+        dq: Option<&PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        desired: Option<&PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        missed: u32,
+        first: Option<Pose>,
+    ) -> PyResult<String> {
+        self.readings(q)?;
+        let n = self.robot.n_legs();
+        // a measurement's NaN is the estimator's to flag (a status), not an error
+        let dq = match dq {
+            Some(d) => {
+                let (v, _, single) = rows_of("dq", d, n, "drive velocities [rad/s]")?;
+                if !single {
+                    return Err(EstimatorError::new_err("dq must be one sample of n drive velocities"));
+                }
+                Some(v)
+            }
+            None => None,
+        };
+        let desired = desired.map(|d| pose_of("desired", d)).transpose()?;
+        let sample = Sample { q: &self.q, dq: dq.as_deref(), ddq: None, desired, missed };
+        let status = match first {
+            Some(start) => self.inner.start(start, &sample),
+            None => self.inner.step(&sample),
+        };
+        Ok(status.to_string())
+    }
+}
+
+#[pymethods]
+impl Estimator {
+    #[new]
+    #[pyo3(signature = (robot, method = "feedback", ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        robot: &Robot,
+        method: &str,
+        ts: Option<f64>,
+        gain: Option<GainArg>,
+        epsilon: Option<f64>,
+        max_iterations: Option<u32>,
+        compensate_lead: bool,
+        max_drive_step: Option<f64>,
+    ) -> PyResult<Self> {
+        let n = robot.inner.n_legs();
+        let (method, opts) =
+            Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step }
+                .build(n)?;
+        let inner = method.build(robot.inner.clone(), &opts).map_err(|e| lib_err(method.name(), &e))?;
+        Ok(Self { inner, robot: robot.inner.clone(), q: vec![0.0; n] })
+    }
+
+    /// The method's name (`newton`, `newton-x`, `newton-fdi`, `feedforward`, `feedback`).
+    #[getter]
+    fn method(&self) -> &'static str {
+        self.inner.method().name()
+    }
+
+    /// Sets the estimate to `pose` (x, y, psi) and takes the readings `q` (n) as the sample
+    /// there (for the differences).
+    fn reset(
+        &mut self,
+        pose: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+        q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+    ) -> PyResult<()> {
+        let pose = pose_of("pose", &pose)?;
+        self.readings(&q)?;
+        self.inner.reset(pose, &self.q);
+        Ok(())
+    }
+
+    /// The first sample of a run, as `Robot.fk` treats it: `reset(pose, q)`, then Newton's
+    /// family solves the sample from `pose` while the estimators keep `pose`. Returns the status.
+    #[pyo3(signature = (pose, q, dq = None, desired = None))]
+    fn start(
+        &mut self,
+        pose: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+        q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+        dq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        desired: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+    ) -> PyResult<String> {
+        let pose = pose_of("pose", &pose)?;
+        self.sample_step(&q, dq.as_ref(), desired.as_ref(), 0, Some(pose))
+    }
+
+    /// One sample: the readings `q` (n) [rad], optionally measured velocities `dq` (n) [rad/s],
+    /// the desired pose (feedforward) and the samples `missed` since the previous one. Returns
+    /// the status string (`ok` when the sample was used); the estimate is `pose`.
+    #[pyo3(signature = (q, dq = None, desired = None, missed = 0))]
+    fn step(
+        &mut self,
+        q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+        dq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        desired: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        missed: u32,
+    ) -> PyResult<String> {
+        self.sample_step(&q, dq.as_ref(), desired.as_ref(), missed, None)
+    }
+
+    /// The current pose estimate (x, y, psi), an array of 3.
+    #[getter]
+    fn pose<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let x = self.inner.pose();
+        Array1::from_vec(vec![x.x, x.y, x.z]).into_pyarray(py)
+    }
+
+    /// The velocity estimate (vx, vy, omega) where the method has one (Newton's, eq. 20), else None.
+    #[getter]
+    fn velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.velocity().map(|v| Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Estimator('{}', robot '{}')", self.inner.method().name(), self.robot.name())
+    }
+}
+
+/// Plans a path into a trajectory sampled at `ts` (the native part of `parakin.plan`).
+///
+/// `source` is the path file's or G-code program's text (`gcode` says which) or `demo`;
+/// `origin_name` names it in messages. Returns a dict of columns.
+#[pyfunction]
+#[pyo3(signature = (source, origin_name, gcode, ts, robot = None, limits = None, origin = None, scale = 1.0, stop_at_curvature_jumps = false))]
+#[allow(clippy::too_many_arguments)]
+fn _plan<'py>(
+    py: Python<'py>,
+    source: &str,
+    origin_name: &str,
+    gcode: bool,
+    ts: f64,
+    robot: Option<&Robot>,
+    limits: Option<&Bound<'py, PyDict>>,
+    origin: Option<(f64, f64)>,
+    scale: f64,
+    stop_at_curvature_jumps: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    if !(ts.is_finite() && ts > 0.0) {
+        return Err(PathError::new_err(format!("ts must be a positive number of seconds, got {ts}")));
+    }
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(PathError::new_err(format!("scale must be a positive number, got {scale}")));
+    }
+    let robot = robot.map(|r| r.inner.clone());
+    let home = robot.as_deref().map_or(Pose::new(0.5, 0.5, 0.0), parakin::Robot::home);
+    // the limits given override the path file's (and G-code's defaults)
+    let given = |name: &str| -> PyResult<Option<f64>> {
+        match limits {
+            Some(d) => match d.get_item(name)? {
+                Some(v) if !v.is_none() => Ok(Some(v.extract()?)),
+                _ => Ok(None),
+            },
+            None => Ok(None),
+        }
+    };
+    let apply = |l: &mut Limits| -> PyResult<()> {
+        for (name, slot) in [
+            ("speed", &mut l.speed),
+            ("accel", &mut l.accel),
+            ("omega", &mut l.omega),
+            ("alpha", &mut l.alpha),
+            ("tolerance", &mut l.tolerance),
+            ("drive_speed", &mut l.drive_speed),
+            ("drive_accel", &mut l.drive_accel),
+        ] {
+            if let Some(v) = given(name)? {
+                *slot = v;
+            }
+        }
+        Ok(())
+    };
+    let mut warnings = Vec::new();
+    let mut spec: PathSpec = if source == "demo" && !gcode {
+        demo_path()
+    } else if gcode {
+        let mut l = Limits::default();
+        apply(&mut l)?;
+        l.validate().map_err(|e| lib_err(origin_name, &e))?;
+        let origin = origin.map(|(x, y)| parakin::nalgebra::Vector2::new(x, y));
+        let mut g = parakin_cli::files::gcode_options(home, origin, scale, l);
+        g.stop_at_curvature_jumps = stop_at_curvature_jumps;
+        let program = parse_gcode(source, &g).map_err(|e| {
+            let msg = parakin_cli::files::gcode_error(origin_name, &e).to_string();
+            PathError::new_err(msg)
+        })?;
+        warnings = program.warnings;
+        program.path
+    } else {
+        if scale != 1.0 || origin.is_some() {
+            return Err(PathError::new_err(format!(
+                "{origin_name}: origin and scale place G-code programs; this is a path file"
+            )));
+        }
+        PathSpec::from_toml_str(source).map_err(|e| lib_err(origin_name, &e))?
+    };
+    if !gcode {
+        apply(&mut spec.limits)?;
+    }
+    spec.stop_at_curvature_jumps |= stop_at_curvature_jumps;
+    spec.limits.validate().map_err(|e| lib_err(origin_name, &e))?;
+    if spec.limits.has_drive_limits() && robot.is_none() {
+        return Err(PathError::new_err(format!(
+            "{origin_name}: drive limits (drive_speed, drive_accel) need a robot"
+        )));
+    }
+    let options = PlanOptions { robot: robot.clone(), ..PlanOptions::of(&spec, ts) };
+    let name = origin_name.to_string();
+    // per sample: t, pose, velocity, acceleration; segment, line, motion
+    type Samples = (Vec<[f64; 10]>, Vec<(i64, i64, &'static str)>);
+    let columns = py.detach(move || -> Result<Samples, parakin::Error> {
+        let mut stream = PlanStream::new(spec.segments.into_iter().map(Ok), options)?;
+        let (mut f, mut tags) = (Vec::new(), Vec::new());
+        for s in &mut stream {
+            let s = s?;
+            let (p, v, a) = (s.pose, s.velocity, s.acceleration);
+            f.push([s.t, p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z]);
+            tags.push((s.segment as i64, s.line as i64, s.motion.name()));
+        }
+        Ok((f, tags))
+    });
+    let (f, tags) = columns.map_err(|e| lib_err(&name, &e))?;
+    let d = PyDict::new(py);
+    for (c, key) in ["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"].iter().enumerate() {
+        let col: Vec<f64> = f.iter().map(|r| r[c]).collect();
+        d.set_item(*key, Array1::from_vec(col).into_pyarray(py))?;
+    }
+    d.set_item("segment", Array1::from_vec(tags.iter().map(|t| t.0).collect()).into_pyarray(py))?;
+    d.set_item("line", Array1::from_vec(tags.iter().map(|t| t.1).collect()).into_pyarray(py))?;
+    let np = py.import("numpy")?;
+    d.set_item("motion", np.call_method1("asarray", (tags.iter().map(|t| t.2).collect::<Vec<_>>(),))?)?;
+    let w = PyList::new(py, warnings)?;
+    let out = PyDict::new(py);
+    out.set_item("columns", d)?;
+    out.set_item("warnings", w)?;
+    Ok(out)
+}
+
+/// Collects a simulation's records as columns.
+#[derive(Debug, Default)]
+struct Columns {
+    t: Vec<f64>,
+    desired: Vec<f64>,
+    plant: Vec<f64>,
+    velocity: Vec<f64>,
+    q: Vec<f64>,
+    dq: Vec<f64>,
+    torque: Vec<f64>,
+    estimates: Vec<Vec<f64>>,
+    codes: Vec<Vec<u32>>,
+    labels: Vec<Labels>,
+}
+
+impl parakin::simulation::Sink for Columns {
+    fn record(&mut self, r: &parakin::simulation::Record<'_>) {
+        self.t.push(r.t);
+        match r.desired {
+            Some(d) => self.desired.extend_from_slice(&[d.pose.x, d.pose.y, d.pose.z]),
+            None => self.desired.extend_from_slice(&[f64::NAN; 3]),
+        }
+        let (p, v) = (r.plant.pose, r.plant.velocity);
+        self.plant.extend_from_slice(&[p.x, p.y, p.z]);
+        self.velocity.extend_from_slice(&[v.x, v.y, v.z]);
+        self.q.extend_from_slice(r.q);
+        self.dq.extend_from_slice(r.dq);
+        self.torque.extend_from_slice(r.torques);
+        for (i, (x, status)) in r.estimates.iter().enumerate() {
+            self.estimates[i].extend_from_slice(&[x.x, x.y, x.z]);
+            let c = self.labels[i].code(*status);
+            self.codes[i].push(c);
+        }
+    }
+}
+
+/// Runs a scenario (the native part of `parakin.simulate`): `text` is the scenario file's
+/// text, `origin_name` names it, `base` resolves its file names.
+#[pyfunction]
+fn _simulate<'py>(
+    py: Python<'py>,
+    text: &str,
+    origin_name: &str,
+    base: PathBuf,
+) -> PyResult<Bound<'py, PyDict>> {
+    let scenario =
+        parakin_cli::files::load_scenario(text, origin_name, &base, parakin_cli::files::Overrides::default())
+            .map_err(|e| any_err(&e))?;
+    let scenario = Arc::new(scenario);
+    let n = scenario.model.n_legs();
+    let mut sim =
+        parakin::simulation::Simulation::new(scenario.clone()).map_err(|e| lib_err(origin_name, &e))?;
+    let names = sim.names().to_vec();
+    let k = names.len();
+    let name = origin_name.to_string();
+    let (cols, summary) = py
+        .detach(move || -> Result<(Columns, parakin::simulation::Summary), parakin::Error> {
+            let mut c = Columns {
+                estimates: vec![Vec::new(); k],
+                codes: vec![Vec::new(); k],
+                labels: (0..k).map(|_| Labels::default()).collect(),
+                ..Columns::default()
+            };
+            let steps = sim.steps();
+            for j in 0..=steps {
+                sim.control(j, &mut c)?;
+                if j < steps {
+                    sim.advance(j)?;
+                }
+            }
+            Ok((c, sim.summary()))
+        })
+        .map_err(|e| lib_err(&name, &e))?;
+    let rows = cols.t.len();
+    let d = PyDict::new(py);
+    d.set_item("names", names.clone())?;
+    d.set_item("t", Array1::from_vec(cols.t).into_pyarray(py))?;
+    d.set_item("desired", to_array(py, cols.desired, rows, 3, false))?;
+    d.set_item("plant", to_array(py, cols.plant, rows, 3, false))?;
+    d.set_item("plant_velocity", to_array(py, cols.velocity, rows, 3, false))?;
+    d.set_item("q", to_array(py, cols.q, rows, n, false))?;
+    d.set_item("dq", to_array(py, cols.dq, rows, n, false))?;
+    d.set_item("torque", to_array(py, cols.torque, rows, n, false))?;
+    let estimates = PyDict::new(py);
+    let status = PyDict::new(py);
+    for (i, ((e, codes), labels)) in cols.estimates.into_iter().zip(cols.codes).zip(&cols.labels).enumerate()
+    {
+        estimates.set_item(&names[i], to_array(py, e, rows, 3, false))?;
+        status.set_item(&names[i], labels.array(py, codes)?)?;
+    }
+    d.set_item("estimates", estimates)?;
+    d.set_item("status", status)?;
+    let json = serde_json::to_string(&summary).map_err(|e| ParakinError::new_err(e.to_string()))?;
+    d.set_item("summary_json", json)?;
+    Ok(d)
+}
+
+/// Times the Rust loop of `Robot.fk` alone over readings already in Rust (for the benchmark
+/// that sets the Python call beside it): `repeats` runs, returns each run's seconds.
+#[pyfunction]
+#[pyo3(signature = (robot, q, method, ts, repeats = 5))]
+fn _time_rust_fk(
+    py: Python<'_>,
+    robot: &Robot,
+    q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+    method: &str,
+    ts: f64,
+    repeats: usize,
+) -> PyResult<Vec<f64>> {
+    let n = robot.inner.n_legs();
+    let (mut qv, rows, _) = rows_of("q", &q, n, "drive readings")?;
+    let (method, opts) = Options {
+        method,
+        ts: Some(ts),
+        gain: None,
+        epsilon: None,
+        max_iterations: None,
+        compensate_lead: false,
+        max_drive_step: None,
+    }
+    .build(n)?;
+    let r = robot.inner.clone();
+    let mut estimator = method.build(r.clone(), &opts).map_err(|e| lib_err(method.name(), &e))?;
+    Ok(py.detach(move || {
+        (0..repeats)
+            .map(|_| {
+                let started = std::time::Instant::now();
+                let mut q = std::mem::take(&mut qv);
+                for row in q.chunks_mut(n) {
+                    r.from_readings(row);
+                }
+                let mut poses = vec![0.0; rows * 3];
+                let mut codes = vec![0u32; rows];
+                let mut labels = Labels::default();
+                for k in 0..rows {
+                    let sample = Sample { q: &q[k * n..(k + 1) * n], ..Sample::default() };
+                    let status =
+                        if k == 0 { estimator.start(r.home(), &sample) } else { estimator.step(&sample) };
+                    let x = estimator.pose();
+                    poses[3 * k..3 * k + 3].copy_from_slice(&[x.x, x.y, x.z]);
+                    codes[k] = labels.code(status);
+                }
+                std::hint::black_box((&poses, &codes));
+                let s = started.elapsed().as_secs_f64();
+                for row in q.chunks_mut(n) {
+                    r.to_readings(row);
+                }
+                qv = q;
+                s
+            })
+            .collect()
+    }))
+}
+
+/// The native module `parakin._parakin`.
+#[pymodule]
+fn _parakin(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<Robot>()?;
+    m.add_class::<Estimator>()?;
+    m.add_function(wrap_pyfunction!(_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(_simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(_time_rust_fk, m)?)?;
+    m.add("ParakinError", py.get_type::<ParakinError>())?;
+    m.add("RobotError", py.get_type::<RobotError>())?;
+    m.add("UnreachableError", py.get_type::<UnreachableError>())?;
+    m.add("EstimatorError", py.get_type::<EstimatorError>())?;
+    m.add("PathError", py.get_type::<PathError>())?;
+    m.add("ScenarioError", py.get_type::<ScenarioError>())?;
+    m.add("CalibrationError", py.get_type::<CalibrationError>())?;
+    m.add("FileError", py.get_type::<FileError>())?;
+    m.add("METHODS", Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

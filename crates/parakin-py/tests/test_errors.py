@@ -1,0 +1,121 @@
+"""Every error path raises a ParakinError (a ValueError) of its kind with the library's message:
+never a crash, never a silent NaN."""
+
+import numpy as np
+import pytest
+
+import parakin
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return parakin.Robot.builtin("paper")
+
+
+def raises(kind, match):
+    return pytest.raises(kind, match=match)
+
+
+def test_the_classes_are_value_errors():
+    for kind in [parakin.RobotError, parakin.UnreachableError, parakin.EstimatorError, parakin.PathError,
+                 parakin.ScenarioError, parakin.CalibrationError, parakin.FileError]:
+        assert issubclass(kind, parakin.ParakinError) and issubclass(kind, ValueError)
+
+
+def test_robot_errors(tmp_path, paper):
+    with raises(parakin.RobotError, r"no built-in robot 'papr' \(there are paper, paper3, ring3"):
+        parakin.Robot.builtin("papr")
+    with raises(parakin.FileError, r"cannot read robot file .*missing.toml"):
+        parakin.Robot.from_file(tmp_path / "missing.toml")
+    bad = paper.to_toml().replace("proximal = 0.45", "proximal = -0.45", 1)
+    with raises(parakin.RobotError, r"leg 1: proximal must be positive and finite, got -0.45"):
+        parakin.Robot.from_toml(bad)
+    with raises(parakin.RobotError, r"line \d+"):
+        parakin.Robot.from_toml("name = 'x'\n[[leg]]\nbase = [0.0]\n")
+    f = tmp_path / "bad.toml"
+    f.write_text(bad)
+    with raises(parakin.RobotError, r"bad.toml: leg 1: proximal"):
+        parakin.Robot.from_file(f)
+
+
+def test_kinematics_errors(paper):
+    with raises(parakin.UnreachableError, r"poses row 1: leg \d cannot reach the pose"):
+        paper.ik([[0.5, 0.5, 0.0], [3.0, 0.5, 0.0], [4.0, 0.5, 0.0]])
+    with raises(parakin.ParakinError, r"poses row 0: pose is not finite"):
+        paper.ik([[np.nan, 0.5, 0.0]])
+    with raises(parakin.ParakinError, r"poses must be an \(N, 3\) array .* got shape \[4, 2\]"):
+        paper.ik(np.zeros((4, 2)))
+    with raises(parakin.ParakinError, r"pose must be one pose"):
+        paper.jacobian(np.zeros((2, 3)) + 0.5)
+    with raises(parakin.UnreachableError, r"leg"):
+        paper.conditioning([2.0, 2.0, 0.0])
+    with raises(parakin.ParakinError, r"resolution must be between 2 and 4000"):
+        paper.workspace(resolution=1)
+
+
+def test_estimator_errors(paper):
+    q = paper.ik([paper.home, paper.home])
+    with raises(parakin.EstimatorError, r"estimator method `newtn`: newton, newton-x, newton-fdi"):
+        paper.fk(q, method="newtn")
+    with raises(parakin.EstimatorError, r"method feedback needs ts"):
+        paper.fk(q, method="feedback")
+    with raises(parakin.EstimatorError, r"method feedforward needs desired poses"):
+        paper.fk(q, method="feedforward", ts=0.002)
+    with raises(parakin.EstimatorError, r"gain has 3 values: give one \(K = k I\) or one per drive \(4\)"):
+        paper.fk(q, method="feedback", ts=0.002, gain=[1, 2, 3])
+    with raises(parakin.EstimatorError, r"gain"):
+        paper.fk(q, method="feedback", ts=0.002, gain=1e9)
+    with raises(parakin.EstimatorError, r"sampling period Ts must be positive"):
+        paper.fk(q, method="feedback", ts=-1.0)
+    with raises(parakin.EstimatorError, r"desired has 1 rows, q has 2"):
+        paper.fk(q, method="feedforward", ts=0.002, desired=[paper.home])
+    with raises(parakin.ParakinError, r"q must be an \(N, 4\) array"):
+        paper.fk(np.zeros((2, 3)))
+    with raises(parakin.EstimatorError, r"fault isolation needs a redundant robot"):
+        parakin.Estimator(parakin.Robot.builtin("paper3"), "newton-fdi", ts=0.002)
+    with raises(parakin.UnreachableError, r"start is not a pose of robot 'paper'"):
+        paper.fk(q, start=[3.0, 3.0, 0.0])
+    with raises(parakin.EstimatorError, r"q must be one sample"):
+        parakin.Estimator(paper, "feedback", ts=0.002).step(q)
+
+
+def test_a_measurement_fault_is_a_status_not_an_error(paper):
+    q = paper.ik([paper.home] * 3)
+    q[1, 0] = np.inf
+    x, status = paper.fk(q, method="feedback", ts=0.002)
+    assert list(status) == ["ok", "nonfinite:q1", "ok"] and np.all(np.isfinite(x))
+
+
+def test_plan_errors(tmp_path, paper):
+    with raises(parakin.PathError, r"ts must be a positive number of seconds, got 0"):
+        parakin.plan("demo", 0.0)
+    with raises(parakin.PathError, r"path: line 2"):
+        parakin.plan("[limits]\nspeed = 'fast'\n", 0.002)
+    with raises(parakin.PathError, r"path:2: .*"):
+        parakin.plan("G21 G90\nG2 X10 Y0 I0 J0 F600\n", 0.002, paper, gcode=True)
+    with raises(parakin.FileError, r"cannot read .*nothere.ngc"):
+        parakin.plan(str(tmp_path / "nothere.ngc"), 0.002)
+    with raises(parakin.PathError, r"drive limits .* need a robot"):
+        parakin.plan("demo", 0.002, drive_speed=1.0)
+    with raises(parakin.PathError, r"speed"):
+        parakin.plan("demo", 0.002, speed=-1.0)
+
+
+def test_simulate_errors(tmp_path):
+    with raises(parakin.ScenarioError, r"scenario: line 1"):
+        parakin.simulate("robot = 3\n")
+    with raises(parakin.ScenarioError, r"ts"):
+        parakin.simulate('robot = "paper"\nduration = 1.0\nts = -0.002\npath = "demo"\n[controller]\nkind = "pd"\n')
+    with raises(parakin.FileError, r"cannot read scenario .*none.toml"):
+        parakin.simulate(str(tmp_path / "none.toml"))
+    with raises(parakin.ParakinError, r"robot '.*nobody' is neither a built-in robot"):
+        parakin.simulate('robot = "nobody"\nduration = 1.0\nts = 0.002\npath = "demo"\n[controller]\nkind = "pd"\n')
+
+
+def test_dynamics_errors(paper):
+    with raises(parakin.ParakinError, r"torques row 1: u2 is not finite"):
+        paper.integrate([[0, 0, 0, 0], [0, np.nan, 0, 0]], 0.001)
+    with raises(parakin.ParakinError, r"h must be positive"):
+        paper.integrate([[0, 0, 0, 0]], 0.0)
+    with raises(parakin.ParakinError, r"torques must be one row of 4"):
+        paper.forward_dynamics(paper.home, [0, 0, 0], [[0, 0, 0, 0]] * 2)

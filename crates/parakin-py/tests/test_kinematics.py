@@ -1,0 +1,187 @@
+"""Inverse and direct kinematics from Python against the command line, round trips, and the
+estimator objects against the vectorised call."""
+
+import numpy as np
+import pytest
+
+import parakin
+from conftest import random_poses, read_csv, write_csv
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return parakin.Robot.builtin("paper")
+
+
+def test_robot_properties(paper):
+    assert paper.name == "paper" and paper.n_legs == 4 and paper.is_redundant
+    assert np.allclose(paper.home, [0.5, 0.5, 0.0])
+    assert paper.legs[2]["base"] == (1.0, 1.0) and paper.legs[0]["elbow"] == 1
+    assert "paper" in parakin.Robot.builtin_names() and "newton" in parakin.METHODS
+    again = parakin.Robot.from_toml(paper.to_toml())
+    assert np.array_equal(again.ik(again.home), paper.ik(paper.home))
+    assert repr(paper) == "Robot('paper', 4 legs)"
+
+
+def test_robot_from_file(tmp_path, paper):
+    f = tmp_path / "r.toml"
+    f.write_text(paper.to_toml())
+    assert parakin.Robot.from_file(f).legs == paper.legs
+    assert parakin.Robot.from_file(str(f)).name == "paper"
+
+
+@pytest.mark.parametrize("name", ["paper", "paper3", "ring5"])
+def test_ik_and_fk_agree_with_the_command_line(tmp_path, run_cli, name):
+    robot = parakin.Robot.builtin(name)
+    poses = random_poses(robot, 300, seed=7, walk=True)
+    t = np.arange(len(poses)) * 0.01
+    write_csv(tmp_path / "poses.csv", ["t", "x", "y", "psi"], np.column_stack([t, poses]))
+    run_cli("ik", "--robot", name, "--input", tmp_path / "poses.csv", "--output", tmp_path / "joints.csv")
+    _, cli = read_csv(tmp_path / "joints.csv")
+    n = robot.n_legs
+    q_cli = np.column_stack([cli[f"q{i + 1}"] for i in range(n)])
+    # the command continues each drive from the previous row, as unwrap=True does
+    q = robot.ik(poses, unwrap=True)
+    assert q.shape == (len(poses), n)
+    assert np.max(np.abs(q - q_cli)) <= 1e-12
+    wrapped = robot.ik(poses)
+    assert np.all(np.abs(wrapped) <= np.pi)
+    assert np.max(np.abs(np.angle(np.exp(1j * (wrapped - q_cli))))) <= 1e-12
+    # Newton, row by row from the previous solution, as `parakin fk` does
+    # (the command labels good samples above --max-condition `near-singular`; Robot.fk gives the
+    # estimator's own status, so the label is kept out of the comparison)
+    run_cli("fk", "--robot", name, "--input", tmp_path / "joints.csv", "--output", tmp_path / "fk.csv",
+            "--method", "newton", "--max-condition", "1e300")
+    _, fk_cli = read_csv(tmp_path / "fk.csv")
+    x, status = robot.fk(q_cli, method="newton")
+    x_cli = np.column_stack([fk_cli["x"], fk_cli["y"], fk_cli["psi"]])
+    assert list(status) == list(fk_cli["status"])
+    assert np.max(np.abs(x - x_cli)) <= 1e-12
+    # the round trip: the poses come back
+    assert np.max(np.abs(x - poses)) <= 1e-10
+
+
+def test_feedback_agrees_with_the_command_line(tmp_path, run_cli, paper):
+    run_cli("plan", "--path", "demo", "--ts", "0.002", "--output", tmp_path / "traj.csv")
+    run_cli("ik", "--robot", "paper", "--input", tmp_path / "traj.csv", "--output", tmp_path / "joints.csv")
+    _, joints = read_csv(tmp_path / "joints.csv")
+    q = np.column_stack([joints[f"q{i + 1}"] for i in range(4)])
+    dq = np.column_stack([joints[f"dq{i + 1}"] for i in range(4)])
+    assert np.max(np.abs(paper.ik(np.column_stack([read_csv(tmp_path / "traj.csv")[1][c] for c in "x y psi".split()]),
+                                  unwrap=True) - q)) <= 1e-12
+    for method, extra in [("feedback", ["--gain", "20"]), ("newton-fdi", [])]:
+        run_cli("fk", "--robot", "paper", "--input", tmp_path / "joints.csv", "--output", tmp_path / "fk.csv",
+                "--method", method, "--ts", "0.002", *extra)
+        _, cli = read_csv(tmp_path / "fk.csv")
+        # the joints file has the drive velocities: the command's fk uses them, so does ours
+        x, status = paper.fk(q, method=method, ts=0.002, dq=dq, **({"gain": 20.0} if extra else {}))
+        assert np.max(np.abs(x - np.column_stack([cli["x"], cli["y"], cli["psi"]]))) <= 1e-12, method
+        assert list(status) == list(cli["status"]), method
+
+
+@pytest.mark.parametrize("name", ["paper", "paper3", "ring5"])
+def test_round_trips_from_home(name):
+    """Poses drawn independently over the workspace, each solved by Newton from home."""
+    robot = parakin.Robot.builtin(name)
+    poses = random_poses(robot, 300, seed=5)
+    q = robot.ik(poses)
+    newton = parakin.Estimator(robot, "newton")
+    for p, qk in zip(poses, q):
+        assert newton.start(robot.home, qk) == "ok"
+        assert np.max(np.abs(newton.pose - p)) <= 1e-10, p
+
+
+def test_encoder_offsets_are_readings(tmp_path, run_cli, paper):
+    text = paper.to_toml().replace("elbow = 1\n", "elbow = 1\nencoder_offset = 0.01\n", 1)
+    robot = parakin.Robot.from_toml(text)
+    assert robot.legs[0]["encoder_offset"] == 0.01
+    poses = random_poses(robot, 20, seed=3)
+    q = robot.ik(poses)
+    assert np.allclose(q[:, 0] - paper.ik(poses)[:, 0], 0.01, atol=1e-15)
+    x, _ = robot.fk(q)
+    assert np.max(np.abs(x - poses)) <= 1e-10
+
+
+def test_single_pose_and_array_likes(paper):
+    q = paper.ik([0.55, 0.45, 0.1])
+    assert q.shape == (4,)
+    assert np.array_equal(q, paper.ik(np.array([[0.55, 0.45, 0.1]]))[0])
+    # integer input, non-contiguous slices
+    big = np.zeros((10, 6))
+    big[:, 0], big[:, 2], big[:, 4] = 0.5, 0.5, np.linspace(-0.2, 0.2, 10)
+    assert np.array_equal(paper.ik(big[:, ::2]), paper.ik(np.ascontiguousarray(big[:, ::2])))
+    assert paper.ik(np.zeros((0, 3))).shape == (0, 4)
+
+
+def test_jacobian_is_the_derivative_of_ik(paper):
+    x = np.array([0.52, 0.47, 0.1])
+    j = paper.jacobian(x)
+    assert j.shape == (4, 3)
+    h = 1e-6
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = h
+        fd = (paper.ik(x + e) - paper.ik(x - e)) / (2 * h)
+        assert np.max(np.abs(fd - j[:, k])) < 1e-7
+
+
+def test_conditioning_and_workspace(paper):
+    c = paper.conditioning(paper.home)
+    assert c["condition_number"] == pytest.approx(paper.condition_number(paper.home))
+    assert len(c["leg_sine"]) == 4
+    w = paper.workspace(resolution=40)
+    assert w["condition"].shape == (40, 40) and w["reachable"].dtype == bool
+    assert np.array_equal(np.isnan(w["condition"]), ~w["reachable"])
+    # every point marked reachable is one that ik reaches, and the others are not
+    for j in range(0, 40, 7):
+        for i in range(0, 40, 7):
+            p = [w["x"][i], w["y"][j], 0.0]
+            try:
+                paper.ik(p)
+                ok = True
+            except parakin.UnreachableError:
+                ok = False
+            assert ok == bool(w["reachable"][j, i]), p
+
+
+def test_estimator_objects_equal_the_vectorised_call(paper):
+    plan = parakin.plan("demo", 0.002, paper, as_frame=False)
+    poses = np.column_stack([plan["x"], plan["y"], plan["psi"]])[:1500]
+    q = paper.ik(poses)
+    rng = np.random.default_rng(1)
+    q = q + rng.normal(0, 1e-4, q.shape)
+    q[700, 2] = np.nan  # a measurement fault: flagged, the run goes on
+    for method, kw in [("feedback", {"ts": 0.002, "gain": [10, 12, 14, 16]}), ("newton", {}),
+                       ("feedforward", {"ts": 0.002}), ("newton-fdi", {"ts": 0.002})]:
+        desired = poses if method == "feedforward" else None
+        x, status = paper.fk(q, method=method, desired=desired, **kw)
+        est = parakin.Estimator(paper, method, **kw)
+        start = poses[0] if method == "feedforward" else paper.home
+        own = [est.start(start, q[0], desired=None if desired is None else desired[0])]
+        xs = [est.pose]
+        for k in range(1, len(q)):
+            own.append(est.step(q[k], desired=None if desired is None else desired[k]))
+            xs.append(est.pose)
+        assert np.array_equal(np.array(xs), x), method
+        assert own == list(status), method
+        assert status[700] == "nonfinite:q3", method
+        assert np.max(np.abs(x[1000:] - poses[1000:])) < 2e-3, method
+
+
+def test_estimator_reset_and_velocity(paper):
+    est = parakin.Estimator(paper, "newton")
+    q = paper.ik(paper.home)
+    est.reset(paper.home, q)
+    assert est.step(q) == "ok" and np.allclose(est.pose, paper.home, atol=1e-12)
+    assert est.velocity is None  # Newton estimates the velocity from measured ones (eq. 20)
+    assert est.step(q, dq=np.zeros(4)) == "ok" and np.allclose(est.velocity, 0.0, atol=1e-12)
+    assert est.method == "newton"
+    fb = parakin.Estimator(paper, "feedback", ts=0.002)
+    assert fb.velocity is None
+
+
+def test_docstrings_read_well():
+    assert "Inverse kinematics (eq. 22)" in parakin.Robot.ik.__doc__
+    assert "GIL released" in parakin.Robot.fk.__doc__
+    assert "pandas DataFrame" in parakin.plan.__doc__
+    assert parakin.Robot.__doc__.startswith("A planar, redundantly actuated parallel robot")

@@ -1,0 +1,120 @@
+"""The MJCF export, loaded by MuJoCo: its geometry against parakin's inverse kinematics, and its
+forward dynamics under open-loop torques against parakin's own plant (eqs. 1-3 by RK4)."""
+
+import numpy as np
+import pytest
+
+import parakin
+from conftest import random_poses
+
+import mujoco
+
+
+def gravity_robot():
+    """The paper robot standing upright (gravity in the plane) with its platform's centre of
+    mass off E and unequal legs: every dynamics parameter of the export in play."""
+    text = parakin.Robot.builtin("paper").to_toml()
+    text = text.replace("gravity = [0.0, 0.0]", "gravity = [0.0, -9.81]")
+    text = text.replace("distal_mass = 0.6", "distal_mass = 0.8", 1).replace("friction = 0.02", "friction = 0.05", 1)
+    assert "com = [0.0, 0.0]" in text
+    text = text.replace("com = [0.0, 0.0]", "com = [0.02, -0.01]")
+    return parakin.Robot.from_toml(text)
+
+
+def holding_torques(robot):
+    """The least torques that hold the robot at rest at home: the acceleration of eq. (2) is
+    affine in the torques, a = a0 + B u; solve B u = -a0."""
+    home, rest = robot.home, np.zeros(3)
+    n = robot.n_legs
+    a0 = robot.forward_dynamics(home, rest, np.zeros(n))
+    b = np.column_stack([robot.forward_dynamics(home, rest, np.eye(n)[i]) - a0 for i in range(n)])
+    u = np.linalg.lstsq(b, -a0, rcond=None)[0]
+    assert np.max(np.abs(robot.forward_dynamics(home, rest, u))) < 1e-9
+    return u
+
+
+ROBOTS = {"paper": lambda: parakin.Robot.builtin("paper"), "ring3": lambda: parakin.Robot.builtin("ring3"),
+          "upright": gravity_robot}
+
+
+def load(robot):
+    model = mujoco.MjModel.from_xml_string(robot.to_mjcf())
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    return model, data
+
+
+def addresses(model, names):
+    return [model.joint(n).qposadr[0] for n in names]
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_the_model_has_the_fixed_names(name):
+    robot = ROBOTS[name]()
+    model, data = load(robot)
+    n = robot.n_legs
+    assert model.nu == n and [model.actuator(i).name for i in range(n)] == [f"drive{i + 1}" for i in range(n)]
+    assert model.body("platform").id > 0 and model.key("home").id == 0
+    # the platform's frame is at E turned by psi; the home keyframe is the home pose, at rest
+    assert np.allclose(data.body("platform").xpos[:2], robot.home[:2], atol=1e-15)
+    assert np.all(data.qvel == 0)
+    for i in range(n):
+        lo, hi = model.actuator(i).ctrlrange
+        assert hi == robot.legs[i]["torque_limit"] and lo == -hi
+        assert model.body(f"leg{i + 1}_proximal").mass[0] == robot.legs[i]["proximal_mass"]
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_static_poses_match_the_inverse_kinematics(name):
+    """At poses across the workspace the export's chains close where parakin's IK puts the arms,
+    and MuJoCo's drive joints read parakin's drive angles."""
+    robot = ROBOTS[name]()
+    model, data = load(robot)
+    n = robot.n_legs
+    q_adr = addresses(model, [f"q{i + 1}" for i in range(n)])
+    e_adr = addresses(model, [f"leg{i + 1}_elbow" for i in range(n)])
+    p_adr = addresses(model, ["x", "y", "psi"])
+    # the keyframe's drive angles are the IK's at home
+    assert np.max(np.abs(data.qpos[q_adr] - robot.ik(robot.home))) <= 1e-12
+    for pose in random_poses(robot, 20, seed=11):
+        q, phi = robot.ik(pose), robot.passive(pose)
+        data.qpos[q_adr], data.qpos[e_adr], data.qpos[p_adr] = q, phi - q, pose
+        mujoco.mj_forward(model, data)
+        for i in range(n):
+            gap = data.site(f"leg{i + 1}_C").xpos - data.site(f"platform_C{i + 1}").xpos
+            assert np.max(np.abs(gap)) <= 1e-9, (pose, i)
+        assert np.max(np.abs(np.angle(np.exp(1j * (data.qpos[q_adr] - q))))) <= 1e-9
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_forward_dynamics_agree_with_the_plant(name):
+    """The same open-loop torques for 0.5 s (upright: on top of those holding it at home): the
+    platform's pose from MuJoCo (RK4, 0.2 ms, stiff loop constraints) and from parakin's plant
+    (RK4 on eq. 3, 0.1 ms) agree to 1e-6 m and 1e-6 rad (measured: about 1e-8)."""
+    robot = ROBOTS[name]()
+    model, data = load(robot)
+    n = robot.n_legs
+    h = 0.001
+    duration = 0.5
+    t = np.arange(int(round(duration / h))) * h
+    u = np.stack([0.3 * np.sin(2 * np.pi * 1.5 * t + i) + 0.15 * np.cos(2 * np.pi * 0.7 * (i + 1) * t)
+                  for i in range(n)], axis=1)
+    if name == "upright":
+        u = u + holding_torques(robot)
+    ours = robot.integrate(u, h, substeps=10)
+    p_adr = addresses(model, ["x", "y", "psi"])
+    q_adr = addresses(model, [f"q{i + 1}" for i in range(n)])
+    substeps = int(round(h / model.opt.timestep))
+    worst_xy, worst_psi, worst_q = 0.0, 0.0, 0.0
+    for k in range(len(t)):
+        data.ctrl[:] = u[k]
+        for _ in range(substeps):
+            mujoco.mj_step(model, data)
+        x = data.qpos[p_adr]
+        worst_xy = max(worst_xy, np.max(np.abs(x[:2] - ours["pose"][k + 1, :2])))
+        worst_psi = max(worst_psi, abs(x[2] - ours["pose"][k + 1, 2]))
+        worst_q = max(worst_q, np.max(np.abs(data.qpos[q_adr] - ours["q"][k + 1])))
+    moved = np.max(np.abs(ours["pose"][-1, :2] - ours["pose"][0, :2]))
+    assert moved > 0.02, "the torques must move the platform for the comparison to mean anything"
+    assert worst_xy <= 1e-6 and worst_psi <= 1e-6 and worst_q <= 1e-5, (worst_xy, worst_psi, worst_q)

@@ -1,0 +1,78 @@
+"""Planning and simulation from Python against the command line."""
+
+import json
+
+import numpy as np
+import pytest
+
+import parakin
+from conftest import read_csv
+
+COLUMNS = ["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha", "segment", "line", "motion"]
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return parakin.Robot.builtin("paper")
+
+
+@pytest.mark.parametrize("path", ["demo", "examples/paths/square.toml", "examples/part.ngc"])
+def test_plan_equals_the_command_line(tmp_path, repo, run_cli, paper, path):
+    source = path if path == "demo" else str(repo / path)
+    run_cli("plan", "--robot", "paper", "--path", source, "--ts", "0.004", "--tolerance", "0.0005",
+            "--output", tmp_path / "traj.csv")
+    header, cli = read_csv(tmp_path / "traj.csv")
+    assert header == COLUMNS
+    ours = parakin.plan(source, 0.004, paper, tolerance=0.0005, as_frame=False)
+    assert list(ours) == COLUMNS
+    for c in COLUMNS[:12]:
+        assert np.max(np.abs(ours[c] - cli[c])) <= 1e-12 * max(1.0, np.max(np.abs(cli[c]))), c
+    assert list(ours["motion"]) == list(cli["motion"])
+
+
+def test_plan_text_gcode_and_frames(paper):
+    program = "G21 G90\nG1 X0 Y0 F600\nG1 X20 Y0\nG3 X20 Y20 I0 J10\n"
+    frame = parakin.plan(program, 0.002, paper)  # pandas is installed here: a DataFrame
+    assert list(frame.columns) == COLUMNS
+    assert np.allclose(np.diff(frame["t"]), 0.002)
+    # the program's zero is at the robot's home position; 20 mm right and 20 mm up at the end
+    end = frame.iloc[-1]
+    assert end["x"] == pytest.approx(0.52, abs=1e-12) and end["y"] == pytest.approx(0.52, abs=1e-12)
+    d = parakin.plan(program, 0.002, paper, origin=(0.45, 0.45), as_frame=False)
+    assert d["x"][-1] == pytest.approx(0.47, abs=1e-12)
+    slow = parakin.plan(program, 0.002, paper, speed=0.005, as_frame=False)
+    assert slow["t"][-1] > d["t"][-1]
+
+
+def test_simulate_equals_the_command_line(tmp_path, repo, run_cli):
+    text = (repo / "examples" / "scenario.toml").read_text().replace("duration = 4.0", "duration = 0.6")
+    scenario = tmp_path / "examples" / "s.toml"
+    (tmp_path / "examples").mkdir()
+    (tmp_path / "examples" / "paths").mkdir()
+    (tmp_path / "examples" / "paths" / "square.toml").write_text((repo / "examples/paths/square.toml").read_text())
+    scenario.write_text(text)
+    run_cli("simulate", scenario, "--output", tmp_path / "out")
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    r = parakin.simulate(scenario)
+    assert r["names"] == ["newton", "feedback"]
+    n = len(r["t"])
+    assert n == 301 and r["plant"].shape == (n, 3) and r["q"].shape == (n, 4) and r["torque"].shape == (n, 4)
+    assert r["estimates"]["feedback"].shape == (n, 3) and r["status"]["newton"].shape == (n,)
+    for e_py, e_cli in zip(r["summary"]["estimators"], summary["estimators"]):
+        assert e_py["name"] == e_cli["name"]
+        assert np.allclose(e_py["rms_error_true"], e_cli["rms_error_true"], rtol=1e-12, atol=0)
+    # the plant's log in the command's CSV, row by row
+    _, plant = read_csv(tmp_path / "out" / "true.csv")
+    assert np.max(np.abs(r["plant"][:, 0] - plant["x"])) <= 1e-12
+    _, feedback = read_csv(tmp_path / "out" / "poses-feedback.csv")
+    assert np.max(np.abs(r["estimates"]["feedback"][:, 2] - feedback["psi"])) <= 1e-12
+    assert list(r["status"]["feedback"]) == list(feedback["status"])
+    # the estimate follows the true pose to a fraction of a millimetre
+    assert np.max(np.abs(r["estimates"]["newton"][:, :2] - r["plant"][:, :2])) < 1e-3
+
+
+def test_simulate_text_with_base(repo):
+    text = 'robot = "paper"\nduration = 0.2\nts = 0.002\npath = "paths/square.toml"\n[controller]\nkind = "pd"\n' \
+           '[[estimator]]\nmethod = "feedback"\n'
+    r = parakin.simulate(text, base=repo / "examples")
+    assert len(r["t"]) == 101 and not np.any(np.isnan(r["desired"]))

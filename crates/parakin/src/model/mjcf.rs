@@ -1,0 +1,202 @@
+//! The robot as a MuJoCo model (MJCF XML): the closed chains of the dynamics model of eqs. (1)–(3)
+//! written for a general simulator.
+//!
+//! The model, body by body (every axis is the plane's normal z, every length in metres):
+//!
+//! - per leg i, `leg{i}_proximal`: at the base joint A_i, turned by the hinge `q{i}` whose value is
+//!   the drive angle q_i itself (the arm lies along the body's x-axis, so q_i = 0 points it along
+//!   the base frame's x-axis, as in eq. 22). Its centre of mass sits `proximal_com` along the arm;
+//!   the drive's rotor inertia is the joint's `armature`, its viscous friction the joint's
+//!   `damping` (both act on q_i, as in eq. 1);
+//! - its child `leg{i}_distal`: at the elbow B_i (the proximal arm's end), turned by the hinge
+//!   `leg{i}_elbow` whose value is phi_i - q_i (phi_i, the distal arm's absolute angle of eq. 16);
+//!   its end carries the site `leg{i}_C`, the platform joint C_i;
+//! - `platform`: free in the plane by the joints `x`, `y` (slides) and `psi` (a hinge), so that
+//!   its frame is at E, turned by psi; the site `platform_C{i}` is its joint point b_i;
+//! - the loops are closed by one equality constraint `leg{i}_closure` per leg, a `connect` of the
+//!   sites `leg{i}_C` and `platform_C{i}` (MuJoCo enforces it softly: see `solref` below);
+//! - the motors `drive1`..`driveN` apply the drive torques u_i \[N m\] to the joints `q{i}`, limited
+//!   to the robot file's `torque_limit` (unlimited where it is 0);
+//! - the keyframe `home` is the robot assembled at rest at its home pose.
+//!
+//! Choices where MuJoCo needs more than the robot file says: the planar bodies' inertia about the
+//! x- and y-axes is set equal to the one about z (no joint turns about them, so it has no effect;
+//! MuJoCo only asks that the three satisfy the triangle inequality), and an inertia of 0 is
+//! written as 1e-12 kg m^2 (MuJoCo refuses massless or inertia-free moving bodies). Contacts are
+//! off (the arms of a planar robot pass over each other), the integrator is RK4 with a 0.2 ms step
+//! and the loop constraints are stiff (`solref` time constant 1 ms, `solimp` 0.99–0.999): with
+//! these MuJoCo's motion agrees with parakin's own plant to about 1e-5 m over half a second (the
+//! tests of the Python package measure it).
+
+use core::fmt::Write as _;
+
+use crate::error::Result;
+use crate::kinematics::inverse_kinematics;
+use crate::math::{Real, wrap_angle};
+use crate::model::Robot;
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+/// Radius of the drawn arms and joints \[m\] (geometry only: no mass, no contact).
+const DRAW_RADIUS: Real = 0.01;
+
+/// The smallest inertia written \[kg m^2\]: MuJoCo refuses a moving body without one.
+const MIN_INERTIA: Real = 1e-12;
+
+/// The MJCF model of `robot` (see the module documentation for its bodies, joints and names).
+///
+/// ```
+/// let robot = parakin::Robot::builtin("paper").unwrap();
+/// let xml = parakin::model::mjcf::to_mjcf(&robot).unwrap();
+/// assert!(xml.contains(r#"<body name="platform""#));
+/// assert!(xml.contains(r#"<motor name="drive4""#));
+/// assert!(xml.contains(r#"<key name="home""#));
+/// ```
+///
+/// # Errors
+///
+/// None for a robot built by [`Robot::new`] (it assembles at its home pose); the inverse
+/// kinematics' error otherwise.
+pub fn to_mjcf(robot: &Robot) -> Result<String> {
+    let inertia = |i: Real| i.max(MIN_INERTIA);
+    let g = robot.gravity();
+    let home = robot.home();
+    let ik = inverse_kinematics(robot, &home)?;
+    let mut x = String::new();
+    let w = &mut x;
+    // write! to a String cannot fail
+    let _ = writeln!(
+        w,
+        "<!-- A parakin robot as a MuJoCo model ({} legs; the model's name is the robot's). -->",
+        robot.n_legs()
+    );
+    let _ = writeln!(
+        w,
+        "<!-- Joint q{{i}} is drive i's angle q_i [rad], leg{{i}}_elbow is phi_i - q_i, x/y/psi the platform's pose; motors drive{{i}} take torques [N m]. -->"
+    );
+    let _ = writeln!(w, "<mujoco model=\"{}\">", escape(robot.name()));
+    let _ = writeln!(w, "  <compiler angle=\"radian\" inertiafromgeom=\"false\" autolimits=\"true\"/>");
+    let _ = writeln!(w, "  <option timestep=\"0.0002\" integrator=\"RK4\" gravity=\"{} {} 0\">", g.x, g.y);
+    let _ = writeln!(w, "    <flag contact=\"disable\"/>");
+    let _ = writeln!(w, "  </option>");
+    let _ = writeln!(w, "  <default>");
+    let _ = writeln!(w, "    <geom contype=\"0\" conaffinity=\"0\" rgba=\"0.6 0.6 0.7 1\"/>");
+    let _ = writeln!(w, "    <equality solref=\"0.001 1\" solimp=\"0.99 0.999 0.001\"/>");
+    let _ = writeln!(w, "  </default>");
+    let _ = writeln!(w, "  <worldbody>");
+    for (i, leg) in robot.legs().iter().enumerate() {
+        let n = i + 1;
+        let d = &leg.dynamics;
+        let _ = writeln!(w, "    <body name=\"leg{n}_proximal\" pos=\"{} {} 0\">", leg.base.x, leg.base.y);
+        let _ = writeln!(
+            w,
+            "      <joint name=\"q{n}\" type=\"hinge\" axis=\"0 0 1\" armature=\"{}\" damping=\"{}\"/>",
+            d.rotor_inertia, d.friction
+        );
+        let i1 = inertia(d.proximal_inertia);
+        let _ = writeln!(
+            w,
+            "      <inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{i1} {i1} {i1}\"/>",
+            d.proximal_com, d.proximal_mass
+        );
+        let _ = writeln!(
+            w,
+            "      <geom type=\"capsule\" fromto=\"0 0 0 {} 0 0\" size=\"{DRAW_RADIUS}\"/>",
+            leg.proximal
+        );
+        let _ = writeln!(w, "      <body name=\"leg{n}_distal\" pos=\"{} 0 0\">", leg.proximal);
+        let _ = writeln!(w, "        <joint name=\"leg{n}_elbow\" type=\"hinge\" axis=\"0 0 1\"/>");
+        let i2 = inertia(d.distal_inertia);
+        let _ = writeln!(
+            w,
+            "        <inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{i2} {i2} {i2}\"/>",
+            d.distal_com, d.distal_mass
+        );
+        let _ = writeln!(
+            w,
+            "        <geom type=\"capsule\" fromto=\"0 0 0 {} 0 0\" size=\"{}\" rgba=\"0.4 0.6 0.8 1\"/>",
+            leg.distal,
+            DRAW_RADIUS * 0.8
+        );
+        let _ = writeln!(w, "        <site name=\"leg{n}_C\" pos=\"{} 0 0\"/>", leg.distal);
+        let _ = writeln!(w, "      </body>");
+        let _ = writeln!(w, "    </body>");
+    }
+    let p = robot.platform();
+    let ip = inertia(p.inertia);
+    let _ = writeln!(w, "    <body name=\"platform\">");
+    let _ = writeln!(w, "      <joint name=\"x\" type=\"slide\" axis=\"1 0 0\"/>");
+    let _ = writeln!(w, "      <joint name=\"y\" type=\"slide\" axis=\"0 1 0\"/>");
+    let _ = writeln!(w, "      <joint name=\"psi\" type=\"hinge\" axis=\"0 0 1\"/>");
+    let _ = writeln!(
+        w,
+        "      <inertial pos=\"{} {} 0\" mass=\"{}\" diaginertia=\"{ip} {ip} {ip}\"/>",
+        p.com.x, p.com.y, p.mass
+    );
+    for (i, leg) in robot.legs().iter().enumerate() {
+        let n = i + 1;
+        let _ = writeln!(
+            w,
+            "      <site name=\"platform_C{n}\" pos=\"{} {} 0\"/>",
+            leg.platform.x, leg.platform.y
+        );
+        let _ = writeln!(
+            w,
+            "      <geom type=\"capsule\" fromto=\"0 0 0 {} {} 0\" size=\"{}\" rgba=\"0.8 0.5 0.2 1\"/>",
+            leg.platform.x,
+            leg.platform.y,
+            DRAW_RADIUS * 1.2
+        );
+    }
+    let _ = writeln!(w, "    </body>");
+    let _ = writeln!(w, "  </worldbody>");
+    let _ = writeln!(w, "  <equality>");
+    for n in 1..=robot.n_legs() {
+        let _ =
+            writeln!(w, "    <connect name=\"leg{n}_closure\" site1=\"leg{n}_C\" site2=\"platform_C{n}\"/>");
+    }
+    let _ = writeln!(w, "  </equality>");
+    let _ = writeln!(w, "  <actuator>");
+    for (i, leg) in robot.legs().iter().enumerate() {
+        let n = i + 1;
+        let limit = leg.dynamics.torque_limit;
+        if limit > 0.0 {
+            let _ = writeln!(
+                w,
+                "    <motor name=\"drive{n}\" joint=\"q{n}\" gear=\"1\" ctrlrange=\"{} {limit}\"/>",
+                -limit
+            );
+        } else {
+            let _ = writeln!(w, "    <motor name=\"drive{n}\" joint=\"q{n}\" gear=\"1\"/>");
+        }
+    }
+    let _ = writeln!(w, "  </actuator>");
+    // qpos in the order the joints appear: per leg q_i and phi_i - q_i, then x, y, psi
+    let mut qpos: Vec<String> = Vec::with_capacity(2 * robot.n_legs() + 3);
+    for l in &ik.legs {
+        qpos.push(format!("{}", l.q));
+        qpos.push(format!("{}", wrap_angle(l.phi - l.q)));
+    }
+    qpos.extend([home.x, home.y, home.z].iter().map(|v| format!("{v}")));
+    let _ = writeln!(w, "  <keyframe>");
+    let _ = writeln!(w, "    <key name=\"home\" qpos=\"{}\"/>", qpos.join(" "));
+    let _ = writeln!(w, "  </keyframe>");
+    let _ = writeln!(w, "</mujoco>");
+    Ok(x)
+}
+
+/// `text` with XML's special characters escaped (a robot's name is the user's).
+fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
