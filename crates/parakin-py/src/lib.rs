@@ -416,7 +416,8 @@ impl Robot {
 
     /// The passive angles phi_i of eq. (16) (the distal arms' directions B_i -> C_i from the
     /// x-axis) at each pose: an (N, n) array in (-pi, pi] (an array of n for one pose), the
-    /// second half of the inverse kinematics. A pose out of reach raises `UnreachableError`.
+    /// second half of the inverse kinematics (the GIL released). A pose out of reach raises
+    /// `UnreachableError`.
     fn passive<'py>(
         &self,
         py: Python<'py>,
@@ -424,12 +425,17 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyAny>> {
         let (x, rows, single) = rows_of("poses", &poses, 3, "x [m], y [m], psi [rad]")?;
         let n = self.inner.n_legs();
-        let mut phi = Vec::with_capacity(rows * n);
-        for (row, p) in x.chunks(3).enumerate() {
-            let ik = parakin::kinematics::inverse_kinematics(&self.inner, &Pose::new(p[0], p[1], p[2]))
-                .map_err(|e| lib_err(&format!("poses row {row}"), &e))?;
-            phi.extend(ik.q2());
-        }
+        let robot = self.inner.clone();
+        let phi = py.detach(move || -> Result<Vec<f64>, (usize, parakin::Error)> {
+            let mut phi = Vec::with_capacity(rows * n);
+            for (row, p) in x.chunks(3).enumerate() {
+                let ik = parakin::kinematics::inverse_kinematics(&robot, &Pose::new(p[0], p[1], p[2]))
+                    .map_err(|e| (row, e))?;
+                phi.extend(ik.q2());
+            }
+            Ok(phi)
+        });
+        let phi = phi.map_err(|(row, e)| lib_err(&format!("poses row {row}"), &e))?;
         Ok(to_array(py, phi, rows, n, single))
     }
 

@@ -185,3 +185,36 @@ def test_docstrings_read_well():
     assert "GIL released" in parakin.Robot.fk.__doc__
     assert "pandas DataFrame" in parakin.plan.__doc__
     assert parakin.Robot.__doc__.startswith("A planar, redundantly actuated parallel robot")
+
+
+def test_the_array_calls_release_the_gil(paper):
+    """While a long fk or ik runs in one thread, Python code in another keeps running: with the
+    GIL held it could not run from the moment the call starts until it returns, so the longest
+    pause between its steps would be the call's whole length."""
+    import threading
+    import time
+
+    t = np.arange(400_000) * 0.002
+    poses = np.column_stack([0.5 + 0.05 * np.cos(t), 0.5 + 0.05 * np.sin(t), 0.2 * np.sin(0.3 * t)])
+    q = paper.ik(poses, unwrap=True)
+    for name, call in [("fk", lambda: paper.fk(q, method="newton")), ("ik", lambda: paper.ik(np.tile(poses, (10, 1))))]:
+        done = threading.Event()
+        length = []
+
+        def work():
+            t0 = time.perf_counter()
+            call()
+            length.append(time.perf_counter() - t0)
+            done.set()
+
+        worker = threading.Thread(target=work)
+        last = time.perf_counter()
+        longest = 0.0
+        worker.start()
+        while not done.is_set():
+            now = time.perf_counter()
+            longest = max(longest, now - last)
+            last = now
+        worker.join()
+        assert length[0] > 0.05, f"{name}: the call must be long for the test to mean anything"
+        assert longest < 0.5 * length[0], (name, longest, length[0])

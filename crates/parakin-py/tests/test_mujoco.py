@@ -33,8 +33,45 @@ def holding_torques(robot):
     return u
 
 
+def set_key(block, key, value):
+    """A [[leg]] block with `key = value` (replaced, or added)."""
+    lines = [l for l in block.splitlines() if not l.startswith(f"{key} = ")]
+    return "\n".join(lines[:1] + [f"{key} = {value}"] + lines[1:]) + "\n"
+
+
+def varied_robot():
+    """ring6 with every leg different: centres of mass off the middle of the arms, mixed elbows,
+    encoder offsets, its own inertias, friction and torque limit; gravity with an x component and
+    a platform centre of mass off E. Whatever the export mixes up, this robot shows."""
+    text = parakin.Robot.builtin("ring6").to_toml()
+    head, *legs = text.split("[[leg]]")
+    last, platform = legs[-1].split("[platform]")
+    legs[-1] = last
+    for i, leg in enumerate(legs):
+        for key, value in [("elbow", -1 if i % 2 else 1), ("encoder_offset", round(0.3 * (i + 1) - 1.0, 3)),
+                           ("proximal_mass", 0.5 + 0.2 * i), ("distal_mass", 0.3 + 0.15 * i),
+                           ("proximal_com", 0.05 + 0.03 * i), ("distal_com", 0.2 - 0.025 * i),
+                           ("proximal_inertia", 0.004 + 0.002 * i), ("distal_inertia", 0.01 - 0.001 * i),
+                           ("rotor_inertia", 0.001 * (i + 1)), ("friction", 0.01 + 0.03 * i),
+                           ("torque_limit", 20.0 + i)]:
+            leg = set_key(leg, key, value)
+        legs[i] = leg
+    text = head + "".join("[[leg]]" + leg for leg in legs) + "[platform]" + platform
+    text = text.replace("gravity = [0.0, 0.0]", "gravity = [3.0, -9.81]")
+    assert "com = [0.0, 0.0]" in text
+    text = text.replace("com = [0.0, 0.0]", "com = [0.03, -0.02]")
+    robot = parakin.Robot.from_toml(text)
+    assert [leg["elbow"] for leg in robot.legs] == [1, -1, 1, -1, 1, -1]
+    return robot
+
+
+def true_angles(robot, readings):
+    """Drive readings minus the robot file's encoder offsets: the joints' true angles."""
+    return readings - np.array([leg["encoder_offset"] for leg in robot.legs])
+
+
 ROBOTS = {"paper": lambda: parakin.Robot.builtin("paper"), "ring3": lambda: parakin.Robot.builtin("ring3"),
-          "upright": gravity_robot}
+          "upright": gravity_robot, "varied": varied_robot}
 
 
 def load(robot):
@@ -75,10 +112,10 @@ def test_static_poses_match_the_inverse_kinematics(name):
     q_adr = addresses(model, [f"q{i + 1}" for i in range(n)])
     e_adr = addresses(model, [f"leg{i + 1}_elbow" for i in range(n)])
     p_adr = addresses(model, ["x", "y", "psi"])
-    # the keyframe's drive angles are the IK's at home
-    assert np.max(np.abs(data.qpos[q_adr] - robot.ik(robot.home))) <= 1e-12
+    # the keyframe's drive angles are the IK's at home (true angles: the offsets are the encoders')
+    assert np.max(np.abs(data.qpos[q_adr] - true_angles(robot, robot.ik(robot.home)))) <= 1e-12
     for pose in random_poses(robot, 20, seed=11):
-        q, phi = robot.ik(pose), robot.passive(pose)
+        q, phi = true_angles(robot, robot.ik(pose)), robot.passive(pose)
         data.qpos[q_adr], data.qpos[e_adr], data.qpos[p_adr] = q, phi - q, pose
         mujoco.mj_forward(model, data)
         for i in range(n):
@@ -100,7 +137,7 @@ def test_forward_dynamics_agree_with_the_plant(name):
     t = np.arange(int(round(duration / h))) * h
     u = np.stack([0.3 * np.sin(2 * np.pi * 1.5 * t + i) + 0.15 * np.cos(2 * np.pi * 0.7 * (i + 1) * t)
                   for i in range(n)], axis=1)
-    if name == "upright":
+    if name in ("upright", "varied"):
         u = u + holding_torques(robot)
     ours = robot.integrate(u, h, substeps=10)
     p_adr = addresses(model, ["x", "y", "psi"])
@@ -114,7 +151,29 @@ def test_forward_dynamics_agree_with_the_plant(name):
         x = data.qpos[p_adr]
         worst_xy = max(worst_xy, np.max(np.abs(x[:2] - ours["pose"][k + 1, :2])))
         worst_psi = max(worst_psi, abs(x[2] - ours["pose"][k + 1, 2]))
-        worst_q = max(worst_q, np.max(np.abs(data.qpos[q_adr] - ours["q"][k + 1])))
+        worst_q = max(worst_q, np.max(np.abs(np.angle(np.exp(1j * (data.qpos[q_adr] - ours["q"][k + 1]))))))
     moved = np.max(np.abs(ours["pose"][-1, :2] - ours["pose"][0, :2]))
     assert moved > 0.02, "the torques must move the platform for the comparison to mean anything"
     assert worst_xy <= 1e-6 and worst_psi <= 1e-6 and worst_q <= 1e-5, (worst_xy, worst_psi, worst_q)
+
+
+def test_the_motors_saturate_at_the_torque_limit():
+    """Torques above the robot file's limit: MuJoCo clamps them (ctrlrange) as the simulation's
+    saturation does, so its motion is the plant's under the clamped torques."""
+    text = parakin.Robot.builtin("paper").to_toml().replace("torque_limit = 15.0", "torque_limit = 0.2")
+    robot = parakin.Robot.from_toml(text)
+    model, data = load(robot)
+    h = 0.001
+    t = np.arange(500) * h
+    u = np.stack([0.45 * np.sin(2 * np.pi * 1.5 * t + i) for i in range(4)], axis=1)
+    clamped = np.clip(u, -0.2, 0.2)
+    assert np.max(np.abs(u - clamped)) > 0.2
+    ours = robot.integrate(clamped, h, substeps=10)
+    p_adr = addresses(model, ["x", "y", "psi"])
+    worst = 0.0
+    for k in range(len(t)):
+        data.ctrl[:] = u[k]
+        for _ in range(int(round(h / model.opt.timestep))):
+            mujoco.mj_step(model, data)
+        worst = max(worst, np.max(np.abs(data.qpos[p_adr][:2] - ours["pose"][k + 1, :2])))
+    assert worst <= 1e-6, worst

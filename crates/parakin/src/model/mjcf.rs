@@ -16,17 +16,20 @@
 //! - the loops are closed by one equality constraint `leg{i}_closure` per leg, a `connect` of the
 //!   sites `leg{i}_C` and `platform_C{i}` (MuJoCo enforces it softly: see `solref` below);
 //! - the motors `drive1`..`driveN` apply the drive torques u_i \[N m\] to the joints `q{i}`, limited
-//!   to the robot file's `torque_limit` (unlimited where it is 0);
+//!   to the robot file's `torque_limit` (`ctrlrange`: MuJoCo clamps a larger control, as the
+//!   simulation's saturation does; the dynamics of eq. 2 alone take any torque);
 //! - the keyframe `home` is the robot assembled at rest at its home pose.
 //!
 //! Choices where MuJoCo needs more than the robot file says: the planar bodies' inertia about the
 //! x- and y-axes is set equal to the one about z (no joint turns about them, so it has no effect;
-//! MuJoCo only asks that the three satisfy the triangle inequality), and an inertia of 0 is
-//! written as 1e-12 kg m^2 (MuJoCo refuses massless or inertia-free moving bodies). Contacts are
-//! off (the arms of a planar robot pass over each other), the integrator is RK4 with a 0.2 ms step
-//! and the loop constraints are stiff (`solref` time constant 1 ms, `solimp` 0.99–0.999): with
-//! these MuJoCo's motion agrees with parakin's own plant to about 1e-5 m over half a second (the
-//! tests of the Python package measure it).
+//! MuJoCo only asks that the three satisfy the triangle inequality), and a mass or an inertia
+//! below 1e-12 (kg, kg m^2) is written as 1e-12 (MuJoCo refuses massless or inertia-free moving
+//! bodies). Contacts are off (the arms of a planar robot pass over each other), the integrator is
+//! RK4 with a 0.2 ms step and the loop constraints are stiff (`solref` time constant 1 ms,
+//! `solimp` 0.99–0.999). MuJoCo's constraints are soft: its acceleration at one instant differs
+//! from eq. (2)'s by about 1 % of the constraint forces' share, but the violation settles within
+//! milliseconds, and its motion under the same torques agrees with parakin's own plant to about
+//! 1e-8 m over half a second (the tests of the Python package measure it).
 
 use core::fmt::Write as _;
 
@@ -40,8 +43,12 @@ use crate::prelude::*;
 /// Radius of the drawn arms and joints \[m\] (geometry only: no mass, no contact).
 const DRAW_RADIUS: Real = 0.01;
 
-/// The smallest inertia written \[kg m^2\]: MuJoCo refuses a moving body without one.
+/// The smallest mass \[kg\] and inertia \[kg m^2\] written: MuJoCo refuses a moving body without.
 const MIN_INERTIA: Real = 1e-12;
+
+/// A platform joint this close to E \[m\] is drawn without an arm (MuJoCo refuses a capsule of
+/// zero length).
+const DRAW_MIN_LENGTH: Real = 1e-9;
 
 /// The MJCF model of `robot` (see the module documentation for its bodies, joints and names).
 ///
@@ -97,7 +104,8 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
         let _ = writeln!(
             w,
             "      <inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{i1} {i1} {i1}\"/>",
-            d.proximal_com, d.proximal_mass
+            d.proximal_com,
+            inertia(d.proximal_mass)
         );
         let _ = writeln!(
             w,
@@ -110,7 +118,8 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
         let _ = writeln!(
             w,
             "        <inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{i2} {i2} {i2}\"/>",
-            d.distal_com, d.distal_mass
+            d.distal_com,
+            inertia(d.distal_mass)
         );
         let _ = writeln!(
             w,
@@ -131,7 +140,9 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
     let _ = writeln!(
         w,
         "      <inertial pos=\"{} {} 0\" mass=\"{}\" diaginertia=\"{ip} {ip} {ip}\"/>",
-        p.com.x, p.com.y, p.mass
+        p.com.x,
+        p.com.y,
+        inertia(p.mass)
     );
     for (i, leg) in robot.legs().iter().enumerate() {
         let n = i + 1;
@@ -140,13 +151,15 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
             "      <site name=\"platform_C{n}\" pos=\"{} {} 0\"/>",
             leg.platform.x, leg.platform.y
         );
-        let _ = writeln!(
-            w,
-            "      <geom type=\"capsule\" fromto=\"0 0 0 {} {} 0\" size=\"{}\" rgba=\"0.8 0.5 0.2 1\"/>",
-            leg.platform.x,
-            leg.platform.y,
-            DRAW_RADIUS * 1.2
-        );
+        if leg.platform.norm() > DRAW_MIN_LENGTH {
+            let _ = writeln!(
+                w,
+                "      <geom type=\"capsule\" fromto=\"0 0 0 {} {} 0\" size=\"{}\" rgba=\"0.8 0.5 0.2 1\"/>",
+                leg.platform.x,
+                leg.platform.y,
+                DRAW_RADIUS * 1.2
+            );
+        }
     }
     let _ = writeln!(w, "    </body>");
     let _ = writeln!(w, "  </worldbody>");
@@ -160,15 +173,12 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
     for (i, leg) in robot.legs().iter().enumerate() {
         let n = i + 1;
         let limit = leg.dynamics.torque_limit;
-        if limit > 0.0 {
-            let _ = writeln!(
-                w,
-                "    <motor name=\"drive{n}\" joint=\"q{n}\" gear=\"1\" ctrlrange=\"{} {limit}\"/>",
-                -limit
-            );
-        } else {
-            let _ = writeln!(w, "    <motor name=\"drive{n}\" joint=\"q{n}\" gear=\"1\"/>");
-        }
+        // Robot::new keeps every torque limit positive and finite
+        let _ = writeln!(
+            w,
+            "    <motor name=\"drive{n}\" joint=\"q{n}\" gear=\"1\" ctrlrange=\"{} {limit}\"/>",
+            -limit
+        );
     }
     let _ = writeln!(w, "  </actuator>");
     // qpos in the order the joints appear: per leg q_i and phi_i - q_i, then x, y, psi
@@ -185,11 +195,14 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
     Ok(x)
 }
 
-/// `text` with XML's special characters escaped (a robot's name is the user's).
+/// `text` with XML's special characters escaped and the control characters that XML cannot hold
+/// replaced by U+FFFD (a robot's name is the user's).
 fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
         match c {
+            '\t' | '\n' | '\r' => out.push(c),
+            c if c.is_control() && (c as u32) < 0x20 => out.push('\u{fffd}'),
             '&' => out.push_str("&amp;"),
             '<' => out.push_str("&lt;"),
             '>' => out.push_str("&gt;"),
