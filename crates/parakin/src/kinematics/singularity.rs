@@ -20,7 +20,7 @@ use nalgebra::{Matrix3, SymmetricEigen};
 
 use super::jacobian::row_parts_at;
 use crate::error::{Error, Result};
-use crate::math::{Pose, Real};
+use crate::math::{Pose, Real, Vector2};
 use crate::model::Robot;
 
 /// Singularity measures at one pose (see the module documentation).
@@ -57,7 +57,23 @@ pub fn condition_number(robot: &Robot, pose: &Pose) -> Result<Real> {
 /// cond^2 >= tr / (3 det^(1/3)). A relative margin of 1e-9 keeps the rounding of tr and det (and
 /// of the eigenvalues) off the decision.
 pub fn condition_at_most(robot: &Robot, pose: &Pose, max: Real) -> Result<bool> {
-    let Some(a) = normal_matrix(robot, pose, |_| {})? else { return Ok(Real::INFINITY <= max) };
+    if !pose.iter().all(|v| v.is_finite()) {
+        return Err(Error::NonFiniteInput { what: "pose" });
+    }
+    let (s, c) = pose.z.sin_cos();
+    condition_at_most_at(robot, &pose.xy(), c, s, max)
+}
+
+/// [`condition_at_most`] at the position `e` and the orientation of cosine `c` and sine `s`
+/// (a caller that tries many positions at the same orientations computes each sine once).
+pub(crate) fn condition_at_most_at(
+    robot: &Robot,
+    e: &Vector2<Real>,
+    c: Real,
+    s: Real,
+    max: Real,
+) -> Result<bool> {
+    let Some(a) = normal_matrix_at(robot, e, c, s, |_| {})? else { return Ok(Real::INFINITY <= max) };
     let (tr, det) = (a.trace(), a.determinant());
     let max2 = max * max;
     if det > 0.0 && tr > 0.0 {
@@ -81,17 +97,28 @@ fn measures(robot: &Robot, pose: &Pose, sine_of: impl FnMut(Real)) -> Result<(Re
 
 /// A = J^T J of the scaled J1 at `pose`, or `None` at a leg's serial singularity; each leg's sine
 /// goes to `sine_of`.
-fn normal_matrix(robot: &Robot, pose: &Pose, mut sine_of: impl FnMut(Real)) -> Result<Option<Matrix3<Real>>> {
-    let l = robot.characteristic_length();
-    let mut jtj = Matrix3::zeros();
-    let mut serial = false;
+fn normal_matrix(robot: &Robot, pose: &Pose, sine_of: impl FnMut(Real)) -> Result<Option<Matrix3<Real>>> {
     if !pose.iter().all(|v| v.is_finite()) {
         return Err(Error::NonFiniteInput { what: "pose" });
     }
-    // the legs' points as `leg_ik` finds them, without its angles (two atan2 a leg)
     let (s, c) = pose.z.sin_cos();
+    normal_matrix_at(robot, &pose.xy(), c, s, sine_of)
+}
+
+/// [`normal_matrix`] at the position `e` and the orientation's cosine `c` and sine `s`.
+fn normal_matrix_at(
+    robot: &Robot,
+    e: &Vector2<Real>,
+    c: Real,
+    s: Real,
+    mut sine_of: impl FnMut(Real),
+) -> Result<Option<Matrix3<Real>>> {
+    let l = robot.characteristic_length();
+    let mut jtj = Matrix3::zeros();
+    let mut serial = false;
+    // the legs' points as `leg_ik` finds them, without its angles (two atan2 a leg)
     for (i, leg) in robot.legs().iter().enumerate() {
-        let (w, cj, b) = leg.elbow_point(i, &pose.xy(), c, s)?;
+        let (w, cj, b) = leg.elbow_point(i, e, c, s)?;
         let (mut n, den) = row_parts_at(leg, &w, &cj, &b);
         let sine = (den / (leg.proximal * leg.distal)).abs().min(1.0);
         sine_of(sine);

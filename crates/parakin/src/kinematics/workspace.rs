@@ -1,7 +1,7 @@
 //! Workspace and singularity maps over the plane.
 
-use super::singularity::{condition_at_most, condition_number};
-use crate::math::{Pose, Real};
+use super::singularity::{condition_at_most_at, condition_number};
+use crate::math::{Pose, Real, Vector2};
 use crate::model::Robot;
 #[allow(unused_imports)]
 use crate::prelude::*;
@@ -74,19 +74,40 @@ pub fn workspace_row(
     let step = core::f64::consts::TAU / psi_samples.max(1) as Real;
     let mut condition = vec![None; xs.len()];
     let mut range = vec![0.0; xs.len()];
+    // the orientations' sines, once for the row (the same values a pose at each would give)
+    let turns: Vec<(Real, Real)> =
+        (0..psi_samples).map(|k| (-core::f64::consts::PI + k as Real * step).sin_cos()).collect();
     for (i, &x) in xs.iter().enumerate() {
         condition[i] = condition_number(robot, &Pose::new(x, y, psi)).ok();
+        let e = Vector2::new(x, y);
+        if !(x.is_finite() && y.is_finite()) || out_of_reach_at_every_orientation(robot, &e) {
+            continue;
+        }
         let mut count = 0usize;
-        for k in 0..psi_samples {
-            let p = Pose::new(x, y, -core::f64::consts::PI + k as Real * step);
+        for &(s, c) in &turns {
             // the condition number fails exactly where the inverse kinematics does (the same leg
             // solutions), so one call answers both, allocating nothing (and mostly without the
             // eigenvalues: `condition_at_most`)
-            if condition_at_most(robot, &p, max_condition).is_ok_and(|ok| ok) {
+            if condition_at_most_at(robot, &e, c, s, max_condition).is_ok_and(|ok| ok) {
                 count += 1;
             }
         }
         range[i] = count as Real * step;
     }
     (condition, range)
+}
+
+/// Whether some leg cannot reach the platform at position `e` whatever its orientation: its
+/// platform joint C_i = E + Rot(psi) b_i stays within |E - A_i| ± |b_i| of the base joint, so the
+/// leg fails at every psi when that band misses its reach [|l1 - l2|, l1 + l2]. A margin of 1e-9
+/// of the reach (far above the rounding, far below any map's resolution) leaves the borderline
+/// points to the full test, so the map is the one the full test gives.
+fn out_of_reach_at_every_orientation(robot: &Robot, e: &Vector2<Real>) -> bool {
+    robot.legs().iter().any(|leg| {
+        let d = (e - leg.base).norm();
+        let b = leg.platform.norm();
+        let (l1, l2) = (leg.proximal, leg.distal);
+        let margin = 1e-9 * (l1 + l2);
+        d - b > l1 + l2 + margin || d + b < (l1 - l2).abs() - margin
+    })
 }
