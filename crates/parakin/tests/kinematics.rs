@@ -345,6 +345,36 @@ fn workspace_map_agrees_with_ik() {
     assert!((map.orientation_range[20][20] - std::f64::consts::TAU).abs() < 1e-12);
 }
 
+/// The orientation range of every grid point, against the scan written out: each of the samples
+/// tested by `condition_at_most` on its own pose (no shared sines, no point skipped as out of
+/// reach at every orientation), for robots whose legs reach differently, at a resolution whose
+/// grid passes close to the edges of the reach.
+#[test]
+fn the_orientation_range_is_the_plain_scans() {
+    use parakin::kinematics::{condition_at_most, workspace_grid, workspace_row};
+    for name in ["paper", "ring3", "ring7"] {
+        let robot = Robot::builtin(name).unwrap();
+        let (xs, ys) = workspace_grid(&robot, 61);
+        let (samples, limit) = (48, 80.0);
+        let step = std::f64::consts::TAU / samples as f64;
+        let mut skipped_kinds = (0, 0);
+        for &y in &ys {
+            let (_, range) = workspace_row(&robot, 0.1, &xs, y, samples, limit);
+            for (i, &x) in xs.iter().enumerate() {
+                let count = (0..samples)
+                    .filter(|&k| {
+                        let p = Pose::new(x, y, -PI + k as f64 * step);
+                        condition_at_most(&robot, &p, limit).is_ok_and(|ok| ok)
+                    })
+                    .count();
+                assert_eq!(range[i], count as f64 * step, "{name} at ({x}, {y})");
+                if count == 0 { skipped_kinds.0 += 1 } else { skipped_kinds.1 += 1 }
+            }
+        }
+        assert!(skipped_kinds.0 > 100 && skipped_kinds.1 > 100, "{name}: {skipped_kinds:?}");
+    }
+}
+
 /// The workspace's threshold test decides from eigenvalue bounds where they settle it: its
 /// answer is the condition number's, for random poses (reachable or not, near singularities or
 /// not) and thresholds on both sides of each pose's own condition number, down to 1e-12 from it.
