@@ -118,8 +118,14 @@ fn any_err(e: &anyhow::Error) -> PyErr {
     if let Some(lib) = e.chain().find_map(|c| c.downcast_ref::<parakin::Error>()) {
         return error_class(lib)(msg);
     }
-    if e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some()) {
+    // The readers' own refusals carry no library error: a file that is not there (an io error,
+    // or the CSV reader's, which says so in its text), a robot name that is neither built in nor a
+    // file.
+    if e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some()) || msg.contains("(os error ") {
         return FileError::new_err(msg);
+    }
+    if msg.contains("is neither a built-in robot") {
+        return RobotError::new_err(msg);
     }
     ParakinError::new_err(msg)
 }
@@ -145,6 +151,42 @@ fn rows_of(
     let values: Vec<f64> = array.as_array().iter().copied().collect();
     Ok((values, rows, single))
 }
+
+/// A count argument in `lo..=hi`, as an i64 (so that a negative or huge value is this error,
+/// not Python's OverflowError).
+fn count_arg(what: &str, value: i64, lo: i64, hi: i64) -> PyResult<u32> {
+    if (lo..=hi).contains(&value) {
+        Ok(value as u32)
+    } else {
+        Err(ParakinError::new_err(format!("{what} must be between {lo} and {hi}, got {value}")))
+    }
+}
+
+/// A gain argument: one number (K = k I) or n numbers (a sequence or an array).
+fn gain_arg(gain: &Bound<'_, PyAny>) -> PyResult<GainArg> {
+    let wrong =
+        || EstimatorError::new_err("gain must be a number (K = k I) or a sequence of one number per drive");
+    if gain.is_instance_of::<pyo3::types::PyBool>() || gain.is_instance_of::<pyo3::types::PyString>() {
+        return Err(wrong());
+    }
+    if let Ok(k) = gain.extract::<f64>() {
+        return Ok(GainArg::Uniform(k));
+    }
+    let values: Vec<f64> = gain.extract().map_err(|_| wrong())?;
+    Ok(match values.as_slice() {
+        [k] => GainArg::Uniform(*k),
+        _ => GainArg::PerDrive(values),
+    })
+}
+
+/// Takes the GIL for a moment to let Python see a Ctrl-C (a long call checks every few thousand
+/// samples, from code that runs with the GIL released).
+fn interrupted() -> PyResult<()> {
+    Python::attach(|py| py.check_signals())
+}
+
+/// Samples (rows) between two looks at Ctrl-C.
+const CHECK_EVERY: usize = 1 << 16;
 
 /// The first row whose values are not all finite, and its column.
 fn first_non_finite(values: &[f64], width: usize) -> Option<(usize, usize)> {
@@ -358,6 +400,17 @@ impl Robot {
         format!("Robot('{}', {} legs)", self.inner.name(), self.inner.n_legs())
     }
 
+    /// Two robots are equal when every parameter is (their robot files say the same).
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<Robot>().is_ok_and(|o| *o.get().inner == *self.inner)
+    }
+
+    /// Pickling (multiprocessing, copy): the robot file's text, read back by `Robot.from_toml`.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let from_toml = py.get_type::<Robot>().getattr("from_toml")?;
+        Ok((from_toml, (self.inner.to_toml(),)))
+    }
+
     /// Inverse kinematics (eq. 22): the drive angles of each pose.
     ///
     /// `poses`: an (N, 3) array of (x [m], y [m], psi [rad]), or one pose of 3. Returns an (N, n)
@@ -503,25 +556,24 @@ impl Robot {
     /// number at orientation `psi`; NaN exactly where `reachable` is False) and
     /// `orientation_range` (the measure [rad] of the orientations in [-pi, pi), sampled at
     /// `psi_samples`, at which the point is reachable with a condition number at most
-    /// `max_condition`). On every core, the GIL released.
+    /// `max_condition`). `resolution` is 2 to 4000 points a side, `psi_samples` 1 to 3600. On
+    /// every core, the GIL released.
     #[pyo3(signature = (resolution = 100, psi = 0.0, psi_samples = 72, max_condition = 100.0))]
     fn workspace<'py>(
         &self,
         py: Python<'py>,
-        resolution: usize,
+        resolution: i64,
         psi: f64,
-        psi_samples: usize,
+        psi_samples: i64,
         max_condition: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        if !(2..=4000).contains(&resolution) {
-            return Err(ParakinError::new_err(format!(
-                "resolution must be between 2 and 4000, got {resolution}"
-            )));
+        let resolution = count_arg("resolution", resolution, 2, 4000)? as usize;
+        let psi_samples = count_arg("psi_samples", psi_samples, 1, 3600)? as usize;
+        if !(max_condition > 1.0) {
+            return Err(ParakinError::new_err(format!("max_condition must be above 1, got {max_condition}")));
         }
-        if !(max_condition > 1.0) || !psi.is_finite() || psi_samples == 0 {
-            return Err(ParakinError::new_err(format!(
-                "workspace: max_condition must be above 1 (got {max_condition}), psi finite (got {psi}), psi_samples at least 1 (got {psi_samples})"
-            )));
+        if !psi.is_finite() {
+            return Err(ParakinError::new_err(format!("psi must be finite, got {psi}")));
         }
         let robot = self.inner.clone();
         let (xs, ys, rows) = py.detach(move || {
@@ -563,12 +615,21 @@ impl Robot {
     /// `newton-x`; `gain` is K of eq. (35) [1/s], one number (K = k I) or n. `start` is the first
     /// estimate (default: the home pose; feedforward: the first desired pose); `dq` the measured
     /// drive velocities (N, n) (default: backward differences of `q`), `desired` the (N, 3)
-    /// desired poses.
+    /// desired poses. `newton-x` is Gauss-Newton on the pose alone with the distance
+    /// constraints: the same least-squares pose as `newton`, about a third faster.
+    /// Newton's family: `epsilon` [m or rad] is the step size at which it has converged, and
+    /// `max_iterations` its limit (1 to 1000). The estimators: `compensate_lead=True` removes the
+    /// one-sample lead of eq. (35) while moving; `max_drive_step` [rad] is the largest plausible
+    /// change of a reading between samples (default 1 rad; larger is a `jump`).
     ///
-    /// Returns `(poses, status)`: an (N, 3) array of estimates and an array of N status strings
-    /// (`ok`, `not-converged`, `singular`, `jump:q2`, `nonfinite:q1`, `isolated:q3`, ...), as the
-    /// `status` column of `parakin fk`. The first row is the start pose for the estimators
-    /// (Newton's family solves it); a flagged sample keeps the previous estimate.
+    /// Returns `(poses, status)`: an (N, 3) array of estimates and an array of N status strings,
+    /// as the `status` column of `parakin fk`: `ok`; `not-converged`, `singular`,
+    /// `unreachable:leg2` (the estimate left where it was); `nonfinite:q1`, `jump:q2` (a
+    /// reading refused); `isolated:q3` (newton-fdi: the pose from the other drives);
+    /// `no-desired`. The first row is the start pose for the estimators (Newton's family solves
+    /// it); a flagged sample keeps the previous estimate. Newton's `ok` means converged: for
+    /// readings that no pose explains (a faulty drive, a robot other than the model) it is the
+    /// least-squares pose, which `newton-fdi` checks against the redundant drive.
     #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None))]
     #[allow(clippy::too_many_arguments)]
     fn fk<'py>(
@@ -577,12 +638,12 @@ impl Robot {
         q: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
         method: &str,
         ts: Option<f64>,
-        gain: Option<GainArg>,
+        gain: Option<Bound<'py, PyAny>>,
         start: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
         desired: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
         dq: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
         epsilon: Option<f64>,
-        max_iterations: Option<u32>,
+        max_iterations: Option<i64>,
         compensate_lead: bool,
         max_drive_step: Option<f64>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
@@ -618,6 +679,8 @@ impl Robot {
             }
             None => None,
         };
+        let gain = gain.as_ref().map(gain_arg).transpose()?;
+        let max_iterations = max_iterations.map(|m| count_arg("max_iterations", m, 1, 1000)).transpose()?;
         let options = Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step };
         let (method, opts) = options.build(n)?;
         if method.needs_desired() && desired.is_none() {
@@ -657,9 +720,12 @@ impl Robot {
                 let x = estimator.pose();
                 poses[3 * k..3 * k + 3].copy_from_slice(&[x.x, x.y, x.z]);
                 codes[k] = labels.code(status);
+                if k % CHECK_EVERY == CHECK_EVERY - 1 {
+                    interrupted()?;
+                }
             }
-            (poses, codes, labels)
-        });
+            Ok::<_, PyErr>((poses, codes, labels))
+        })?;
         let status = labels.array(py, codes)?;
         Ok((to_array(py, poses, rows, 3, false), status))
     }
@@ -680,6 +746,11 @@ impl Robot {
         let a = Dynamics::new(self.inner.clone())
             .forward(&state, &u)
             .map_err(|e| lib_err("forward dynamics", &e))?;
+        if !a.iter().all(|v| v.is_finite()) {
+            return Err(ParakinError::new_err(format!(
+                "forward dynamics: the acceleration is not finite at this state (a velocity or torque too large?): {a:?}"
+            )));
+        }
         Ok(Array1::from_vec(vec![a.x, a.y, a.z]).into_pyarray(py))
     }
 
@@ -696,14 +767,13 @@ impl Robot {
         h: f64,
         start: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
         velocity: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
-        substeps: u32,
+        substeps: i64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.inner.n_legs();
-        if !(h.is_finite() && h > 0.0) || substeps == 0 {
-            return Err(ParakinError::new_err(format!(
-                "h must be positive (got {h}) and substeps at least 1 (got {substeps})"
-            )));
+        if !(h.is_finite() && h > 0.0) {
+            return Err(ParakinError::new_err(format!("h must be a positive number of seconds, got {h}")));
         }
+        let substeps = count_arg("substeps", substeps, 1, 1_000_000)?;
         let (u, rows, _) = rows_of("torques", &torques, n, &format!("u1..u{n} [N m]"))?;
         if let Some((r, c)) = first_non_finite(&u, n) {
             return Err(ParakinError::new_err(format!("torques row {r}: u{} is not finite", c + 1)));
@@ -775,6 +845,30 @@ impl Options<'_> {
         let method: Method =
             self.method.parse().map_err(|e: parakin::Error| EstimatorError::new_err(e.to_string()))?;
         let defaults = MethodOptions::default();
+        if let Some(ts) = self.ts
+            && !(ts.is_finite() && ts > 0.0)
+        {
+            return Err(EstimatorError::new_err(format!(
+                "ts must be a positive number of seconds, got {ts}"
+            )));
+        }
+        if self.max_drive_step.is_some() && !matches!(method, Method::Feedback | Method::Feedforward) {
+            return Err(EstimatorError::new_err(format!(
+                "max_drive_step is the feedback and feedforward estimators' (method {method} solves each sample on its own)"
+            )));
+        }
+        if (self.epsilon.is_some() || self.max_iterations.is_some())
+            && !matches!(method, Method::Newton | Method::NewtonX)
+        {
+            return Err(EstimatorError::new_err(format!(
+                "epsilon and max_iterations are Newton's (newton, newton-x); method {method} takes neither"
+            )));
+        }
+        if self.compensate_lead && method != Method::Feedback {
+            return Err(EstimatorError::new_err(format!(
+                "compensate_lead is the feedback estimator's; method {method} has no lead"
+            )));
+        }
         let ts = match self.ts {
             Some(ts) => ts,
             None if method.needs_sampling_period() => {
@@ -809,9 +903,6 @@ impl Options<'_> {
             newton.epsilon = e;
         }
         if let Some(m) = self.max_iterations {
-            if m == 0 {
-                return Err(EstimatorError::new_err("max_iterations must be at least 1"));
-            }
             newton.max_iterations = m;
         }
         Ok((
@@ -878,6 +969,14 @@ pub struct Estimator {
 }
 
 impl Estimator {
+    /// A pose argument that the robot can take (its inverse kinematics exists).
+    fn reachable(&self, what: &str, pose: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<Pose> {
+        let p = pose_of(what, pose)?;
+        parakin::kinematics::inverse_kinematics(&self.robot, &p)
+            .map_err(|e| lib_err(&format!("{what} is not a pose of robot '{}'", self.robot.name()), &e))?;
+        Ok(p)
+    }
+
     fn readings(&mut self, q: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
         let n = self.robot.n_legs();
         let (v, _, single) = rows_of("q", q, n, &format!("q1..q{n} [rad]"))?;
@@ -931,13 +1030,15 @@ impl Estimator {
         robot: &Robot,
         method: &str,
         ts: Option<f64>,
-        gain: Option<GainArg>,
+        gain: Option<Bound<'_, PyAny>>,
         epsilon: Option<f64>,
-        max_iterations: Option<u32>,
+        max_iterations: Option<i64>,
         compensate_lead: bool,
         max_drive_step: Option<f64>,
     ) -> PyResult<Self> {
         let n = robot.inner.n_legs();
+        let gain = gain.as_ref().map(gain_arg).transpose()?;
+        let max_iterations = max_iterations.map(|m| count_arg("max_iterations", m, 1, 1000)).transpose()?;
         let (method, opts) =
             Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step }
                 .build(n)?;
@@ -951,21 +1052,28 @@ impl Estimator {
         self.inner.method().name()
     }
 
-    /// Sets the estimate to `pose` (x, y, psi) and takes the readings `q` (n) as the sample
-    /// there (for the differences).
+    /// Sets the estimate to `pose` (x, y, psi), a pose of the robot, and takes the readings `q`
+    /// (n, finite) as the sample there (for the differences).
     fn reset(
         &mut self,
         pose: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
     ) -> PyResult<()> {
-        let pose = pose_of("pose", &pose)?;
+        let pose = self.reachable("pose", &pose)?;
         self.readings(&q)?;
+        if let Some((_, c)) = first_non_finite(&self.q, self.q.len()) {
+            return Err(EstimatorError::new_err(format!(
+                "reset: reading q{} is not finite (a start needs a good sample; step() flags bad ones)",
+                c + 1
+            )));
+        }
         self.inner.reset(pose, &self.q);
         Ok(())
     }
 
     /// The first sample of a run, as `Robot.fk` treats it: `reset(pose, q)`, then Newton's
-    /// family solves the sample from `pose` while the estimators keep `pose`. Returns the status.
+    /// family solves the sample from `pose` while the estimators keep `pose`. `pose` must be a
+    /// pose of the robot; a non-finite reading is flagged in the status. Returns the status.
     #[pyo3(signature = (pose, q, dq = None, desired = None))]
     fn start(
         &mut self,
@@ -974,7 +1082,7 @@ impl Estimator {
         dq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         desired: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
     ) -> PyResult<String> {
-        let pose = pose_of("pose", &pose)?;
+        let pose = self.reachable("pose", &pose)?;
         self.sample_step(&q, dq.as_ref(), desired.as_ref(), 0, Some(pose))
     }
 
@@ -987,8 +1095,9 @@ impl Estimator {
         q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         dq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         desired: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
-        missed: u32,
+        missed: i64,
     ) -> PyResult<String> {
+        let missed = count_arg("missed", missed, 0, i64::from(u32::MAX))?;
         self.sample_step(&q, dq.as_ref(), desired.as_ref(), missed, None)
     }
 
@@ -999,7 +1108,8 @@ impl Estimator {
         Array1::from_vec(vec![x.x, x.y, x.z]).into_pyarray(py)
     }
 
-    /// The velocity estimate (vx, vy, omega) where the method has one (Newton's, eq. 20), else None.
+    /// The velocity estimate (vx, vy, omega), or None where there is none: Newton's family has
+    /// one (eq. 20) only from measured drive velocities (`dq`), the estimators their last step's.
     #[getter]
     fn velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.velocity().map(|v| Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py))
@@ -1015,7 +1125,7 @@ impl Estimator {
 /// `source` is the path file's or G-code program's text (`gcode` says which) or `demo`;
 /// `origin_name` names it in messages. Returns a dict of columns.
 #[pyfunction]
-#[pyo3(signature = (source, origin_name, gcode, ts, robot = None, limits = None, origin = None, scale = 1.0, stop_at_curvature_jumps = false))]
+#[pyo3(signature = (source, origin_name, gcode, ts, robot = None, limits = None, origin = None, scale = 1.0, stop_at_curvature_jumps = false, max_condition = None, max_samples = 20_000_000))]
 #[allow(clippy::too_many_arguments)]
 fn _plan<'py>(
     py: Python<'py>,
@@ -1028,7 +1138,10 @@ fn _plan<'py>(
     origin: Option<(f64, f64)>,
     scale: f64,
     stop_at_curvature_jumps: bool,
+    max_condition: Option<f64>,
+    max_samples: i64,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let max_samples = count_arg("max_samples", max_samples, 1, i64::from(u32::MAX))? as usize;
     if !(ts.is_finite() && ts > 0.0) {
         return Err(PathError::new_err(format!("ts must be a positive number of seconds, got {ts}")));
     }
@@ -1101,18 +1214,44 @@ fn _plan<'py>(
     let name = origin_name.to_string();
     // per sample: t, pose, velocity, acceleration; segment, line, motion
     type Samples = (Vec<[f64; 10]>, Vec<(i64, i64, &'static str)>);
-    let columns = py.detach(move || -> Result<Samples, parakin::Error> {
-        let mut stream = PlanStream::new(spec.segments.into_iter().map(Ok), options)?;
+    // with a robot, every sample is checked against it as `parakin plan --robot` does (reach,
+    // conditioning, drive speeds)
+    let check = parakin::checks::RobotCheck {
+        max_condition: max_condition.unwrap_or(parakin::checks::RobotCheck::default().max_condition),
+    };
+    if !(check.max_condition > 1.0) {
+        return Err(PathError::new_err(format!(
+            "max_condition must be above 1, got {}",
+            check.max_condition
+        )));
+    }
+    let mut checker = robot.as_ref().map(|r| parakin::checks::RobotChecker::new(r.clone(), ts, check));
+    let on_robot = robot.as_ref().map(|r| format!("{name} on robot '{}'", r.name())).unwrap_or_default();
+    let columns = py.detach(move || -> PyResult<Samples> {
+        let mut stream =
+            PlanStream::new(spec.segments.into_iter().map(Ok), options).map_err(|e| lib_err(&name, &e))?;
         let (mut f, mut tags) = (Vec::new(), Vec::new());
         for s in &mut stream {
-            let s = s?;
+            let s = s.map_err(|e| lib_err(&name, &e))?;
+            if let Some(c) = checker.as_mut() {
+                c.check(&s).map_err(|e| lib_err(&on_robot, &e))?;
+            }
+            if f.len() >= max_samples {
+                return Err(PathError::new_err(format!(
+                    "{name}: more than max_samples = {max_samples} samples at ts = {ts} s (the path lasts longer than {} s): give a larger ts, or a larger max_samples",
+                    max_samples as f64 * ts
+                )));
+            }
             let (p, v, a) = (s.pose, s.velocity, s.acceleration);
             f.push([s.t, p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z]);
             tags.push((s.segment as i64, s.line as i64, s.motion.name()));
+            if f.len().is_multiple_of(CHECK_EVERY) {
+                interrupted()?;
+            }
         }
         Ok((f, tags))
     });
-    let (f, tags) = columns.map_err(|e| lib_err(&name, &e))?;
+    let (f, tags) = columns?;
     let d = PyDict::new(py);
     for (c, key) in ["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"].iter().enumerate() {
         let col: Vec<f64> = f.iter().map(|r| r[c]).collect();
@@ -1166,13 +1305,16 @@ impl parakin::simulation::Sink for Columns {
 }
 
 /// Runs a scenario (the native part of `parakin.simulate`): `text` is the scenario file's
-/// text, `origin_name` names it, `base` resolves its file names.
+/// text, `origin_name` names it, `base` resolves its file names; `max_periods` bounds the arrays
+/// kept.
 #[pyfunction]
+#[pyo3(signature = (text, origin_name, base, max_periods = 20_000_000))]
 fn _simulate<'py>(
     py: Python<'py>,
     text: &str,
     origin_name: &str,
     base: PathBuf,
+    max_periods: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let scenario =
         parakin_cli::files::load_scenario(text, origin_name, &base, parakin_cli::files::Overrides::default())
@@ -1184,24 +1326,32 @@ fn _simulate<'py>(
     let names = sim.names().to_vec();
     let k = names.len();
     let name = origin_name.to_string();
-    let (cols, summary) = py
-        .detach(move || -> Result<(Columns, parakin::simulation::Summary), parakin::Error> {
-            let mut c = Columns {
-                estimates: vec![Vec::new(); k],
-                codes: vec![Vec::new(); k],
-                labels: (0..k).map(|_| Labels::default()).collect(),
-                ..Columns::default()
-            };
-            let steps = sim.steps();
-            for j in 0..=steps {
-                sim.control(j, &mut c)?;
-                if j < steps {
-                    sim.advance(j)?;
-                }
+    let periods = sim.steps().saturating_add(1);
+    if periods > max_periods {
+        return Err(ScenarioError::new_err(format!(
+            "{name}: {periods} control periods (duration / ts) is more than max_periods = {max_periods}: a shorter duration, a larger ts, or a larger max_periods (the command `parakin simulate` streams any length to files)"
+        )));
+    }
+    let (cols, summary) = py.detach(move || -> PyResult<(Columns, parakin::simulation::Summary)> {
+        let mut c = Columns {
+            estimates: vec![Vec::new(); k],
+            codes: vec![Vec::new(); k],
+            labels: (0..k).map(|_| Labels::default()).collect(),
+            ..Columns::default()
+        };
+        let steps = sim.steps();
+        let fail = |e: parakin::Error| lib_err(&name, &e);
+        for j in 0..=steps {
+            sim.control(j, &mut c).map_err(fail)?;
+            if j < steps {
+                sim.advance(j).map_err(fail)?;
             }
-            Ok((c, sim.summary()))
-        })
-        .map_err(|e| lib_err(&name, &e))?;
+            if j % 4096 == 4095 {
+                interrupted()?;
+            }
+        }
+        Ok((c, sim.summary()))
+    })?;
     let rows = cols.t.len();
     let d = PyDict::new(py);
     d.set_item("names", names.clone())?;
@@ -1287,6 +1437,9 @@ fn _time_rust_fk(
 #[pymodule]
 fn _parakin(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
+    // NumPy's C API is fetched here, at import, not inside the first call that returns an array
+    // (where a Ctrl-C arriving meanwhile would turn into a panic)
+    let _ = PyArray1::<f64>::zeros(py, 0, false);
     m.add_class::<Robot>()?;
     m.add_class::<Estimator>()?;
     m.add_function(wrap_pyfunction!(_plan, m)?)?;

@@ -65,7 +65,7 @@ def test_estimator_errors(paper):
         paper.fk(q, method="feedback", ts=0.002, gain=[1, 2, 3])
     with raises(parakin.EstimatorError, r"gain"):
         paper.fk(q, method="feedback", ts=0.002, gain=1e9)
-    with raises(parakin.EstimatorError, r"sampling period Ts must be positive"):
+    with raises(parakin.EstimatorError, r"ts must be a positive number of seconds, got -1"):
         paper.fk(q, method="feedback", ts=-1.0)
     with raises(parakin.EstimatorError, r"desired has 1 rows, q has 2"):
         paper.fk(q, method="feedforward", ts=0.002, desired=[paper.home])
@@ -115,7 +115,91 @@ def test_simulate_errors(tmp_path):
 def test_dynamics_errors(paper):
     with raises(parakin.ParakinError, r"torques row 1: u2 is not finite"):
         paper.integrate([[0, 0, 0, 0], [0, np.nan, 0, 0]], 0.001)
-    with raises(parakin.ParakinError, r"h must be positive"):
+    with raises(parakin.ParakinError, r"h must be a positive number of seconds, got 0"):
         paper.integrate([[0, 0, 0, 0]], 0.0)
     with raises(parakin.ParakinError, r"torques must be one row of 4"):
         paper.forward_dynamics(paper.home, [0, 0, 0], [[0, 0, 0, 0]] * 2)
+
+
+def test_arguments_out_of_range_are_parakin_errors(paper):
+    q = paper.ik([paper.home, paper.home])
+    with raises(parakin.ParakinError, r"substeps must be between 1 and"):
+        paper.integrate([[0, 0, 0, 0]], 0.001, substeps=-1)
+    with raises(parakin.ParakinError, r"max_iterations must be between 1 and 1000, got -1"):
+        paper.fk(q, max_iterations=-1)
+    with raises(parakin.ParakinError, r"missed must be between 0 and"):
+        parakin.Estimator(paper, "feedback", ts=0.002).step(q[0], missed=-1)
+    with raises(parakin.ParakinError, r"resolution must be between 2 and 4000, got -1"):
+        paper.workspace(resolution=-1)
+    with raises(parakin.ParakinError, r"psi_samples must be between 1 and 3600, got 0"):
+        paper.workspace(psi_samples=0)
+    with raises(parakin.EstimatorError, r"gain must be a number \(K = k I\) or a sequence"):
+        paper.fk(q, method="feedback", ts=0.002, gain="10")
+    with raises(parakin.EstimatorError, r"gain must be a number"):
+        paper.fk(q, method="feedback", ts=0.002, gain=True)
+    one, _ = paper.fk(q, method="feedback", ts=0.002, gain=[12.0])
+    assert np.array_equal(one, paper.fk(q, method="feedback", ts=0.002, gain=12.0)[0])
+    with raises(parakin.EstimatorError, r"max_drive_step is the feedback and feedforward estimators'"):
+        paper.fk(q, method="newton", max_drive_step=0.1)
+    with raises(parakin.EstimatorError, r"epsilon and max_iterations are Newton's"):
+        paper.fk(q, method="feedback", ts=0.002, epsilon=1e-9)
+    with raises(parakin.EstimatorError, r"ts must be a positive number of seconds, got -1"):
+        parakin.Estimator(paper, "newton", ts=-1.0)
+
+
+def test_estimator_starts_where_the_robot_can_be(paper):
+    est = parakin.Estimator(paper, "feedforward", ts=0.002)
+    q = paper.ik(paper.home)
+    with raises(parakin.UnreachableError, r"pose is not a pose of robot 'paper'"):
+        est.start([5.0, 5.0, 0.0], q)
+    with raises(parakin.UnreachableError, r"pose is not a pose of robot 'paper'"):
+        est.reset([5.0, 5.0, 0.0], q)
+    with raises(parakin.EstimatorError, r"reset: reading q2 is not finite"):
+        est.reset(paper.home, [q[0], np.nan, q[2], q[3]])
+    # a bad reading at the start is a measurement fault, flagged as in Robot.fk
+    assert parakin.Estimator(paper, "newton").start(paper.home, [np.nan, *q[1:]]) == "nonfinite:q1"
+
+
+def test_forward_dynamics_never_returns_nan(paper):
+    with raises(parakin.ParakinError, r"the acceleration is not finite"):
+        paper.forward_dynamics(paper.home, [1e200, 0.0, 0.0], [0, 0, 0, 0])
+
+
+def test_plan_arguments(paper):
+    with raises(parakin.PathError, r"origin must be two finite numbers"):
+        parakin.plan("G21\nG1 X1 F600\n", 0.01, paper, origin=(0.5,))
+    with raises(parakin.FileError, r"cannot read path file nope.path: no such file"):
+        parakin.plan("nope.path", 0.01)
+    with raises(parakin.FileError, r"cannot read path file Demo"):
+        parakin.plan("Demo", 0.01)
+    assert len(parakin.plan(b"demo", 0.01, as_frame=False)["t"]) > 100
+    # a program that starts with an O-word is G-code (and its O-word is refused by the reader)
+    with raises(parakin.PathError, r"path:1: `O1000`: O-word"):
+        parakin.plan("O1000\nG21 G90\nG1 X1 F600\n", 0.01, paper)
+    with raises(parakin.PathError, r"more than max_samples = 1000 samples at ts = 0.001 s"):
+        parakin.plan("demo", 0.001, max_samples=1000)
+    # with a robot every sample is checked against it, as `parakin plan --robot` does
+    with raises(parakin.PathError, r"path on robot 'paper': t = .* leg \d cannot reach the pose"):
+        parakin.plan("G21 G90\nG1 X1000 F600\n", 0.01, paper)
+
+
+def test_simulate_arguments(tmp_path):
+    base = 'robot = "paper"\nduration = 1.0\nts = 0.002\n'
+    with raises(parakin.ScenarioError, r"501 control periods .* more than max_periods = 100"):
+        parakin.simulate(base + 'path = "demo"\n[controller]\nkind = "pd"\n', max_periods=100)
+    with raises(parakin.FileError, r"nope.csv"):
+        parakin.simulate(base + '[controller]\nkind = "open-loop"\ntorques = "nope.csv"\n', base=tmp_path)
+    with raises(parakin.RobotError, r"robot '.*papr' is neither a built-in robot"):
+        parakin.simulate(base.replace('"paper"', '"papr"') + 'path = "demo"\n[controller]\nkind = "pd"\n')
+    with raises(parakin.FileError, r"cannot read scenario nope: no such file"):
+        parakin.simulate("nope")
+
+
+def test_robots_compare_and_pickle(paper):
+    import copy
+    import pickle
+
+    assert paper == parakin.Robot.builtin("paper") and paper != parakin.Robot.builtin("paper3")
+    assert paper != "paper"
+    again = pickle.loads(pickle.dumps(paper))
+    assert again == paper and copy.deepcopy(paper) == paper

@@ -72,8 +72,22 @@ def _looks_like_gcode(text: str) -> bool:
         line = line.strip()
         if not line or line[0] in "(;%":
             continue
-        return len(line) > 1 and line[0].upper() in "GMNXYFTS" and (line[1].isdigit() or line[1] in " -")
+        return len(line) > 1 and line[0].upper() in "GMNOXYFTS" and (line[1].isdigit() or line[1] in " -")
     return False
+
+
+def _name(path: Any, what: str) -> str:
+    if isinstance(path, bytes):
+        return os.fsdecode(path)
+    try:
+        return os.fspath(path)
+    except TypeError:
+        raise ParakinError(f"{what} must be a file name or a file's text, got {type(path).__name__}") from None
+
+
+def _missing(name: str, looks_like_text: bool) -> bool:
+    """Whether a one-line argument that names no file is a mistyped file name rather than text."""
+    return "\n" not in name and not os.path.exists(name) and not looks_like_text
 
 
 def plan(
@@ -93,6 +107,8 @@ def plan(
     tolerance: Optional[float] = None,
     drive_speed: Optional[float] = None,
     drive_accel: Optional[float] = None,
+    max_condition: Optional[float] = None,
+    max_samples: int = 20_000_000,
 ) -> Any:
     """Plan a path into a trajectory sampled every ``ts`` seconds (the paper's time law, eqs. 4-15).
 
@@ -104,25 +120,35 @@ def plan(
 
     The limits (``speed`` [m/s], ``accel`` [m/s^2], ``omega`` [rad/s], ``alpha`` [rad/s^2],
     ``tolerance`` [m] of the corner blends, ``drive_speed`` [rad/s], ``drive_accel`` [rad/s^2]),
-    where given, replace the path file's and G-code's defaults.
+    where given, replace the path file's and G-code's defaults. With a robot every sample is
+    checked against it as ``parakin plan --robot`` does: reach, the condition number of J1
+    (``max_condition``, default 1000) and the drive limits. ``max_samples`` bounds the arrays
+    (the command ``parakin plan`` streams any length to a file).
 
     Returns the trajectory's columns ``t, x, y, psi, vx, vy, omega, ax, ay, alpha, segment,
     line, motion``: a pandas DataFrame when pandas is installed (``as_frame=None``, the default,
     or ``True``), a dict of NumPy arrays otherwise (or with ``as_frame=False``). G-code warnings
     are issued as Python warnings.
     """
-    name = os.fspath(path)
+    name = _name(path, "path")
     if name == "demo":
         text, origin_name, is_gcode = "demo", "demo", False
     elif "\n" not in name and os.path.exists(name):
         text = _read_text(name, "path file")
         origin_name = name
         is_gcode = gcode if gcode is not None else name.lower().endswith(_GCODE_EXTENSIONS)
-    elif "\n" not in name and name.lower().endswith(_GCODE_EXTENSIONS + (".toml",)):
-        raise FileError(f"cannot read {name}: no such file")
+    elif _missing(name, "=" in name or _looks_like_gcode(name) or bool(gcode)):
+        raise FileError(f"cannot read path file {name}: no such file (nor is it a path file's or a program's text)")
     else:
         text, origin_name = name, "path"
         is_gcode = gcode if gcode is not None else _looks_like_gcode(name)
+    if origin is not None:
+        try:
+            origin = tuple(float(v) for v in origin)
+        except (TypeError, ValueError):
+            raise PathError(f"origin must be two numbers (x, y) [m], got {origin!r}") from None
+        if len(origin) != 2 or not all(v == v and abs(v) != float("inf") for v in origin):
+            raise PathError(f"origin must be two finite numbers (x, y) [m], got {origin!r}")
     limits = {
         "speed": speed,
         "accel": accel,
@@ -133,7 +159,17 @@ def plan(
         "drive_accel": drive_accel,
     }
     out = _parakin._plan(
-        text, origin_name, is_gcode, float(ts), robot, limits, origin, float(scale), stop_at_curvature_jumps
+        text,
+        origin_name,
+        is_gcode,
+        float(ts),
+        robot,
+        limits,
+        origin,
+        float(scale),
+        stop_at_curvature_jumps,
+        max_condition,
+        max_samples,
     )
     if out["warnings"]:
         import warnings
@@ -155,7 +191,12 @@ def _frame(columns: Dict[str, Any], as_frame: Optional[bool]) -> Any:
     return pandas.DataFrame(columns)
 
 
-def simulate(scenario: Union[str, os.PathLike], *, base: Optional[Union[str, os.PathLike]] = None) -> Dict[str, Any]:
+def simulate(
+    scenario: Union[str, os.PathLike],
+    *,
+    base: Optional[Union[str, os.PathLike]] = None,
+    max_periods: int = 20_000_000,
+) -> Dict[str, Any]:
     """Run a scenario: closed-loop path control of a (miscalibrated) plant with encoders, the
     estimators beside it (the command ``parakin simulate`` without its files and plots).
 
@@ -167,18 +208,20 @@ def simulate(scenario: Union[str, os.PathLike], *, base: Optional[Union[str, os.
     path), ``q`` and ``dq`` (N, n: the measured drive angles and velocities), ``torque`` (N, n,
     the applied torques [N m]), ``estimates`` (a dict: estimator name -> (N, 3) poses),
     ``status`` (estimator name -> N status strings), ``names`` (the estimators in order) and
-    ``summary`` (the run's figures, as ``summary.json`` of the command).
+    ``summary`` (the run's figures, as ``summary.json`` of the command). A run of more than
+    ``max_periods`` periods is refused before it starts (the command ``parakin simulate`` streams
+    any length to files). The readers' notes on G-code go to stderr, as the command's do.
     """
-    name = os.fspath(scenario)
+    name = _name(scenario, "scenario")
     if "\n" not in name and os.path.exists(name):
         text = _read_text(name, "scenario")
         folder = os.path.dirname(os.path.abspath(name))
         origin_name = name
     else:
-        if "\n" not in name and name.lower().endswith(".toml"):
-            raise FileError(f"cannot read scenario {name}: no such file")
+        if _missing(name, "=" in name):
+            raise FileError(f"cannot read scenario {name}: no such file (nor is it a scenario's text)")
         text, origin_name = name, "scenario"
         folder = os.path.abspath(os.fspath(base) if base is not None else os.getcwd())
-    out = _parakin._simulate(text, origin_name, folder)
+    out = _parakin._simulate(text, origin_name, folder, int(max_periods))
     out["summary"] = json.loads(out.pop("summary_json"))
     return out

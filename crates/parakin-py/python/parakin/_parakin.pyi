@@ -56,9 +56,10 @@ class Robot:
     @property
     def legs(self) -> List[Dict[str, Any]]: ...
     def to_toml(self) -> str: ...
+    def __eq__(self, other: object) -> bool: ...
     def to_mjcf(self) -> str:
         """The robot as a MuJoCo model (MJCF XML)."""
-    def ik(self, poses: ArrayLike) -> FloatArray:
+    def ik(self, poses: ArrayLike, unwrap: bool = False) -> FloatArray:
         """Inverse kinematics (eq. 22): (N, 3) poses -> (N, n) drive readings [rad]."""
     def passive(self, poses: ArrayLike) -> FloatArray:
         """The passive angles phi_i of eq. (16): (N, 3) poses -> (N, n) [rad]."""
@@ -137,6 +138,10 @@ def _plan(
     origin: Optional[Tuple[float, float]] = None,
     scale: float = 1.0,
     stop_at_curvature_jumps: bool = False,
+    max_condition: Optional[float] = None,
+    max_samples: int = 20_000_000,
 ) -> Dict[str, Any]: ...
-def _simulate(text: str, origin_name: str, base: Union[str, PathLike[str]]) -> Dict[str, Any]: ...
+def _simulate(
+    text: str, origin_name: str, base: Union[str, PathLike[str]], max_periods: int = 20_000_000
+) -> Dict[str, Any]: ...
 def _time_rust_fk(robot: Robot, q: ArrayLike, method: str, ts: float, repeats: int = 5) -> List[float]: ...
