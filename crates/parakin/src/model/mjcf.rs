@@ -100,32 +100,18 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
             "      <joint name=\"q{n}\" type=\"hinge\" axis=\"0 0 1\" armature=\"{}\" damping=\"{}\"/>",
             d.rotor_inertia, d.friction
         );
-        let i1 = inertia(d.proximal_inertia);
-        let _ = writeln!(
-            w,
-            "      <inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{i1} {i1} {i1}\"/>",
-            d.proximal_com,
-            inertia(d.proximal_mass)
-        );
-        let _ = writeln!(
-            w,
-            "      <geom type=\"capsule\" fromto=\"0 0 0 {} 0 0\" size=\"{DRAW_RADIUS}\"/>",
-            leg.proximal
-        );
+        arm(w, "      ", d.proximal_com, d.proximal_mass, d.proximal_inertia, leg.proximal, DRAW_RADIUS, "");
         let _ = writeln!(w, "      <body name=\"leg{n}_distal\" pos=\"{} 0 0\">", leg.proximal);
         let _ = writeln!(w, "        <joint name=\"leg{n}_elbow\" type=\"hinge\" axis=\"0 0 1\"/>");
-        let i2 = inertia(d.distal_inertia);
-        let _ = writeln!(
+        arm(
             w,
-            "        <inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{i2} {i2} {i2}\"/>",
+            "        ",
             d.distal_com,
-            inertia(d.distal_mass)
-        );
-        let _ = writeln!(
-            w,
-            "        <geom type=\"capsule\" fromto=\"0 0 0 {} 0 0\" size=\"{}\" rgba=\"0.4 0.6 0.8 1\"/>",
+            d.distal_mass,
+            d.distal_inertia,
             leg.distal,
-            DRAW_RADIUS * 0.8
+            DRAW_RADIUS * 0.8,
+            " rgba=\"0.4 0.6 0.8 1\"",
         );
         let _ = writeln!(w, "        <site name=\"leg{n}_C\" pos=\"{} 0 0\"/>", leg.distal);
         let _ = writeln!(w, "      </body>");
@@ -193,6 +179,27 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
     let _ = writeln!(w, "  </keyframe>");
     let _ = writeln!(w, "</mujoco>");
     Ok(x)
+}
+
+/// An arm's `inertial` (its centre of mass `com` along the body's x-axis, `mass`, the inertia about
+/// z on every axis) and its drawing, a capsule of `length` and `radius`, at indentation `indent`.
+#[allow(clippy::too_many_arguments)]
+fn arm(
+    w: &mut String,
+    indent: &str,
+    com: Real,
+    mass: Real,
+    inertia: Real,
+    length: Real,
+    radius: Real,
+    colour: &str,
+) {
+    let (m, i) = (mass.max(MIN_INERTIA), inertia.max(MIN_INERTIA));
+    let _ = writeln!(w, "{indent}<inertial pos=\"{com} 0 0\" mass=\"{m}\" diaginertia=\"{i} {i} {i}\"/>");
+    let _ = writeln!(
+        w,
+        "{indent}<geom type=\"capsule\" fromto=\"0 0 0 {length} 0 0\" size=\"{radius}\"{colour}/>"
+    );
 }
 
 /// `text` with XML's special characters escaped and the control characters that XML cannot hold
