@@ -337,6 +337,11 @@ fn run_once(
 ) -> Result<(u64, u64, &'static str)> {
     let n = robot.n_legs();
     let mut joints = Joints::open(&args.input, robot)?;
+    // the drive accelerations serve Newton's eq. (21) alone: the other methods do not read them
+    // (a third of a joints file's numbers)
+    if !args.method.has_rates() {
+        joints.ddq = None;
+    }
     let mut desired = args.desired.as_ref().map(|p| Desired::open(p)).transpose()?;
     let (has_dq, has_ddq) = (joints.dq.is_some(), joints.ddq.is_some());
     let width = n * (1 + usize::from(has_dq) + usize::from(has_ddq));
