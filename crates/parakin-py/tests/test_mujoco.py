@@ -177,3 +177,30 @@ def test_the_motors_saturate_at_the_torque_limit():
             mujoco.mj_step(model, data)
         worst = max(worst, np.max(np.abs(data.qpos[p_adr][:2] - ours["pose"][k + 1, :2])))
     assert worst <= 1e-6, worst
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_mujoco_finds_the_inverse_kinematics_of_a_static_pose(name):
+    """The platform held at a pose by three joint equalities and the arms started 20-30 mrad off:
+    MuJoCo's own constraint solver closes the loops (no gravity, some damping, 2 s), and its
+    drive angles come to rest at parakin's inverse kinematics to 1e-9 rad."""
+    robot = ROBOTS[name]()
+    n = robot.n_legs
+    for pose in random_poses(robot, 5, seed=13):
+        held = "".join(f'    <joint joint1="{j}" polycoef="{float(v)!r} 0 0 0 0"/>\n'
+                       for j, v in zip(("x", "y", "psi"), pose))
+        model = mujoco.MjModel.from_xml_string(robot.to_mjcf().replace("  </equality>", held + "  </equality>"))
+        data = mujoco.MjData(model)
+        model.opt.gravity[:] = 0.0
+        model.dof_damping[:] += 0.2
+        q_adr = addresses(model, [f"q{i + 1}" for i in range(n)])
+        e_adr = addresses(model, [f"leg{i + 1}_elbow" for i in range(n)])
+        q, phi = true_angles(robot, robot.ik(pose)), robot.passive(pose)
+        data.qpos[q_adr], data.qpos[e_adr] = q + 0.02, phi - q - 0.03
+        data.qpos[addresses(model, ["x", "y", "psi"])] = pose
+        mujoco.mj_forward(model, data)
+        assert np.max(np.abs(data.efc_pos)) > 1e-3, "the loops start open"
+        for _ in range(10000):
+            mujoco.mj_step(model, data)
+        assert np.max(np.abs(data.qvel)) < 1e-9
+        assert np.max(np.abs(np.angle(np.exp(1j * (data.qpos[q_adr] - q))))) <= 1e-9, pose
