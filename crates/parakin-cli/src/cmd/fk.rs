@@ -57,33 +57,42 @@ fn period_of(args: &FkArgs) -> Result<Period> {
             _ => return Ok(Period::OneSample),
         },
     };
+    if args.method.needs_sampling_period() {
+        // every step must then be a whole number of periods: the run checks each as it comes
+        // (one pass over the file fewer), and refuses the first that is not, as here
+        return Ok(Period::Known(ts));
+    }
     let (mut last, mut bad): (Option<f64>, Option<(u64, f64)>) = (None, None);
     scan_times(input, |line, t| {
-        if let Some(l) = last {
-            let step = t - l;
-            let m = (step / ts).round();
-            // a gap is counted in a u32: more periods than that is not a gap but a new log
-            if !(m >= 1.0 && m <= f64::from(u32::MAX)) || (step - m * ts).abs() > TIME_TOL * ts * m {
-                bad = Some((line, step));
-                return false;
-            }
+        if let Some(l) = last
+            && periods_in(t - l, ts).is_none()
+        {
+            bad = Some((line, t - l));
+            return false;
         }
         last = Some(t);
         true
     })?;
-    match bad {
-        None => Ok(Period::Known(ts)),
-        Some((line, step)) if args.method.needs_sampling_period() => match args.ts {
-            Some(_) => bail!(
-                "{} line {line}: the step {step} s is not a whole number of --ts {ts} s: is --ts the file's sampling period?",
-                input.display()
-            ),
-            None => bail!(
-                "{} line {line}: the step {step} s is not a whole number of sampling periods of {ts} s (the smallest step of t); give --ts",
-                input.display()
-            ),
-        },
-        Some(_) => Ok(Period::Irregular),
+    Ok(if bad.is_none() { Period::Known(ts) } else { Period::Irregular })
+}
+
+/// The whole number of periods `ts` in `step`, if it is one (at least 1; a gap is counted in a
+/// u32: more periods than that is not a gap but a new log).
+fn periods_in(step: f64, ts: f64) -> Option<u32> {
+    let m = (step / ts).round();
+    (m >= 1.0 && m <= f64::from(u32::MAX) && (step - m * ts).abs() <= TIME_TOL * ts * m).then_some(m as u32)
+}
+
+/// The refusal of a step that is not a whole number of periods, for the methods that need them.
+fn not_whole(args: &FkArgs, line: u64, step: f64, ts: f64) -> anyhow::Error {
+    let input = args.input.display();
+    match args.ts {
+        Some(_) => anyhow::anyhow!(
+            "{input} line {line}: the step {step} s is not a whole number of --ts {ts} s: is --ts the file's sampling period?"
+        ),
+        None => anyhow::anyhow!(
+            "{input} line {line}: the step {step} s is not a whole number of sampling periods of {ts} s (the smallest step of t); give --ts"
+        ),
     }
 }
 
@@ -427,11 +436,12 @@ fn run_once(
                 if k > 0
                     && let Some(ts) = ts
                 {
-                    let step = t - t_prev;
-                    let m = (step / ts).round();
-                    // `period_of` checked every step against this period before the run
-                    debug_assert!(m >= 1.0 && (step - m * ts).abs() <= TIME_TOL * ts * m, "line {file_line}");
-                    missed = m as u32 - 1;
+                    // `period_of` checked the steps of the methods without a period before the
+                    // run; those that need one are checked here
+                    match periods_in(t - t_prev, ts) {
+                        Some(m) => missed = m - 1,
+                        None => return Err(not_whole(args, file_line, t - t_prev, ts)),
+                    }
                 }
                 let sample = Sample {
                     q: &v[..n],
