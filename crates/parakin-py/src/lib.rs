@@ -235,16 +235,15 @@ fn to_array<'py>(
     rows: usize,
     cols: usize,
     single: bool,
-) -> Bound<'py, PyAny> {
+) -> PyResult<Bound<'py, PyAny>> {
     if single {
-        Array1::from_vec(values).into_pyarray(py).into_any()
-    } else {
-        // the length is rows * cols by construction
-        Array2::from_shape_vec((rows, cols), values).map_or_else(
-            |_| PyArray1::<f64>::zeros(py, 0, false).into_any(),
-            |a| a.into_pyarray(py).into_any(),
-        )
+        return Ok(Array1::from_vec(values).into_pyarray(py).into_any());
     }
+    // the length is rows * cols by construction; were it not, this says so instead of guessing
+    let len = values.len();
+    Array2::from_shape_vec((rows, cols), values)
+        .map(|a| a.into_pyarray(py).into_any())
+        .map_err(|_| ParakinError::new_err(format!("internal: {len} values for a ({rows}, {cols}) array")))
 }
 
 /// A planar, redundantly actuated parallel robot: n RRR legs (base joint A_i with the drive,
@@ -462,7 +461,7 @@ impl Robot {
             Ok(q)
         });
         match result {
-            Ok(q) => Ok(to_array(py, q, rows, n, single)),
+            Ok(q) => to_array(py, q, rows, n, single),
             Err((row, e)) => Err(lib_err(&format!("poses row {row}"), &e)),
         }
     }
@@ -489,7 +488,7 @@ impl Robot {
             Ok(phi)
         });
         let phi = phi.map_err(|(row, e)| lib_err(&format!("poses row {row}"), &e))?;
-        Ok(to_array(py, phi, rows, n, single))
+        to_array(py, phi, rows, n, single)
     }
 
     /// The Jacobian J1 = dq1/dx of eq. (23) at one pose: an (n, 3) array, row i the derivative
@@ -504,7 +503,7 @@ impl Robot {
         let n = self.inner.n_legs();
         let values: Vec<f64> =
             (0..n).flat_map(|i| (0..3).map(move |k| (i, k))).map(|(i, k)| j[(i, k)]).collect();
-        Ok(to_array(py, values, n, 3, false))
+        to_array(py, values, n, 3, false)
     }
 
     /// The singularity measures at one pose: a dict of `condition_number` (of J1 with the
@@ -727,7 +726,7 @@ impl Robot {
             Ok::<_, PyErr>((poses, codes, labels))
         })?;
         let status = labels.array(py, codes)?;
-        Ok((to_array(py, poses, rows, 3, false), status))
+        Ok((to_array(py, poses, rows, 3, false)?, status))
     }
 
     /// The platform's acceleration (eq. 2) at a state under drive torques: `pose` and
@@ -815,9 +814,9 @@ impl Robot {
         let d = PyDict::new(py);
         let t: Vec<f64> = (0..=rows).map(|k| k as f64 * h).collect();
         d.set_item("t", Array1::from_vec(t).into_pyarray(py))?;
-        d.set_item("pose", to_array(py, p, rows + 1, 3, false))?;
-        d.set_item("velocity", to_array(py, v, rows + 1, 3, false))?;
-        d.set_item("q", to_array(py, q, rows + 1, n, false))?;
+        d.set_item("pose", to_array(py, p, rows + 1, 3, false)?)?;
+        d.set_item("velocity", to_array(py, v, rows + 1, 3, false)?)?;
+        d.set_item("q", to_array(py, q, rows + 1, n, false)?)?;
         Ok(d)
     }
 }
@@ -1356,17 +1355,17 @@ fn _simulate<'py>(
     let d = PyDict::new(py);
     d.set_item("names", names.clone())?;
     d.set_item("t", Array1::from_vec(cols.t).into_pyarray(py))?;
-    d.set_item("desired", to_array(py, cols.desired, rows, 3, false))?;
-    d.set_item("plant", to_array(py, cols.plant, rows, 3, false))?;
-    d.set_item("plant_velocity", to_array(py, cols.velocity, rows, 3, false))?;
-    d.set_item("q", to_array(py, cols.q, rows, n, false))?;
-    d.set_item("dq", to_array(py, cols.dq, rows, n, false))?;
-    d.set_item("torque", to_array(py, cols.torque, rows, n, false))?;
+    d.set_item("desired", to_array(py, cols.desired, rows, 3, false)?)?;
+    d.set_item("plant", to_array(py, cols.plant, rows, 3, false)?)?;
+    d.set_item("plant_velocity", to_array(py, cols.velocity, rows, 3, false)?)?;
+    d.set_item("q", to_array(py, cols.q, rows, n, false)?)?;
+    d.set_item("dq", to_array(py, cols.dq, rows, n, false)?)?;
+    d.set_item("torque", to_array(py, cols.torque, rows, n, false)?)?;
     let estimates = PyDict::new(py);
     let status = PyDict::new(py);
     for (i, ((e, codes), labels)) in cols.estimates.into_iter().zip(cols.codes).zip(&cols.labels).enumerate()
     {
-        estimates.set_item(&names[i], to_array(py, e, rows, 3, false))?;
+        estimates.set_item(&names[i], to_array(py, e, rows, 3, false)?)?;
         status.set_item(&names[i], labels.array(py, codes)?)?;
     }
     d.set_item("estimates", estimates)?;
