@@ -221,17 +221,12 @@ pub fn scan_times(path: &Path, mut each: impl FnMut(u64, f64) -> bool) -> Result
         1 << 20,
         File::open(path).with_context(|| format!("cannot read {}", rows.file))?,
     );
-    // a line the fast path cannot take: a quote, or a carriage return that does not end it
-    let odd = |line: &[u8]| {
-        let body = line.strip_suffix(b"\n").unwrap_or(line);
-        let body = body.strip_suffix(b"\r").unwrap_or(body);
-        body.iter().any(|&c| c == b'"' || c == b'\r')
-    };
     let mut line = Vec::with_capacity(256);
     reader.read_until(b'\n', &mut line)?;
-    if odd(&line) {
+    if odd_line(&line) {
         return fallback(&mut each);
     }
+    let index = column[0].index;
     // the rows are first checked whole, then given to `each`: a fallback starts from the top
     let (mut number, mut last, mut pending) = (1u64, None::<f64>, Vec::<(u64, f64)>::with_capacity(4096));
     let flush = |pending: &mut Vec<(u64, f64)>, each: &mut dyn FnMut(u64, f64) -> bool| -> bool {
@@ -241,22 +236,29 @@ pub fn scan_times(path: &Path, mut each: impl FnMut(u64, f64) -> bool) -> Result
     };
     let mut given = 0usize;
     loop {
-        line.clear();
-        if reader.read_until(b'\n', &mut line)? == 0 {
+        // the next line, read in place from the reader's buffer where it lies whole there (no
+        // copy), else gathered into `line`
+        let buf = reader.fill_buf()?;
+        if buf.is_empty() {
             break;
         }
+        let (t, used) = match memchr::memchr(b'\n', buf) {
+            Some(end) => (line_t(&buf[..=end], index), end + 1),
+            None => {
+                line.clear();
+                reader.read_until(b'\n', &mut line)?;
+                (line_t(&line, index), 0)
+            }
+        };
+        reader.consume(used);
         number += 1;
         // this line's t, or `None` where the fast path cannot take it (the CSV reader then reads
         // the file from the top, past the rows already given)
-        let t = if odd(&line) {
-            None
-        } else {
-            let field = line.split(|&c| c == b',').nth(column[0].index).map(<[u8]>::trim_ascii);
-            match field.and_then(|f| std::str::from_utf8(f).ok()?.parse::<f64>().ok()) {
-                // a blank line ends nothing in a CSV file
-                None if line.trim_ascii().is_empty() => continue,
-                t => t.filter(|t| t.is_finite() && last.is_none_or(|l| *t > l)),
-            }
+        let t = match t {
+            // a blank line ends nothing in a CSV file
+            LineT::Blank => continue,
+            LineT::T(t) => Some(t).filter(|t| last.is_none_or(|l| *t > l)),
+            LineT::Other => None,
         };
         let Some(t) = t else { return fallback(&mut skip_first(given, &mut each)) };
         last = Some(t);
@@ -287,8 +289,13 @@ fn skip_first<'a>(
     }
 }
 
-/// The smallest step of the `t` column: infinite for one row.
+/// The smallest step of the `t` column: infinite for one row. A large file is read in two halves
+/// on two threads where every line takes the fast path of [`scan_times`]; otherwise (quotes, a
+/// bad or decreasing `t`: what only the CSV reader names well) in one pass by [`scan_times`].
 pub fn smallest_step(path: &Path) -> Result<f64> {
+    if let Some(step) = smallest_step_in_halves(path)? {
+        return Ok(step);
+    }
     let (mut last, mut smallest) = (None, f64::INFINITY);
     scan_times(path, |_, t| {
         if let Some(l) = last {
@@ -298,6 +305,122 @@ pub fn smallest_step(path: &Path) -> Result<f64> {
         true
     })?;
     Ok(smallest)
+}
+
+/// Files smaller than this are read in one pass \[bytes\] (two threads would not pay).
+const SPLIT_AT_LEAST: u64 = 1 << 22;
+
+/// What one half of a file says of its `t` column: the first and last t and the smallest step
+/// between its rows.
+#[derive(Debug, Clone, Copy)]
+struct Half {
+    first: f64,
+    last: f64,
+    smallest: f64,
+}
+
+/// [`smallest_step`] from two halves read at once, or `None` where the fast path cannot take the
+/// file (the one-pass reading then decides, and names any error).
+fn smallest_step_in_halves(path: &Path) -> Result<Option<f64>> {
+    use std::io::{BufRead, Read, Seek, SeekFrom};
+    let len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    if len < SPLIT_AT_LEAST {
+        return Ok(None);
+    }
+    let rows = CsvRows::open(path)?;
+    let Ok(column) = rows.columns(&["t".to_string()]) else { return Ok(None) };
+    let index = column[0].index;
+    let open = || File::open(path).with_context(|| format!("cannot read {}", rows.file));
+    // the header's end, and the end of the line that holds the middle byte
+    let mut head = std::io::BufReader::new(open()?);
+    let mut header = Vec::new();
+    let start = head.read_until(b'\n', &mut header)? as u64;
+    if odd_line(&header) {
+        return Ok(None);
+    }
+    let mut middle = open()?;
+    middle.seek(SeekFrom::Start(len / 2))?;
+    let mut probe = vec![0u8; 1 << 16];
+    let got = middle.read(&mut probe)?;
+    let Some(newline) = memchr::memchr(b'\n', &probe[..got]) else { return Ok(None) };
+    let split = len / 2 + newline as u64 + 1;
+    if split <= start || split >= len {
+        return Ok(None);
+    }
+    let half = |from: u64, to: u64| -> Result<Option<Half>> {
+        let mut file = open()?;
+        file.seek(SeekFrom::Start(from))?;
+        let mut reader = std::io::BufReader::with_capacity(1 << 20, file.take(to - from));
+        let mut line = Vec::with_capacity(256);
+        let mut seen: Option<Half> = None;
+        loop {
+            let buf = reader.fill_buf()?;
+            if buf.is_empty() {
+                return Ok(seen);
+            }
+            let (t, used) = match memchr::memchr(b'\n', buf) {
+                Some(end) => (line_t(&buf[..=end], index), end + 1),
+                None => {
+                    line.clear();
+                    reader.read_until(b'\n', &mut line)?;
+                    (line_t(&line, index), 0)
+                }
+            };
+            reader.consume(used);
+            let t = match t {
+                LineT::Blank => continue,
+                LineT::Other => return Ok(None),
+                LineT::T(t) => t,
+            };
+            seen = match seen {
+                None => Some(Half { first: t, last: t, smallest: f64::INFINITY }),
+                Some(h) if t > h.last => Some(Half { last: t, smallest: h.smallest.min(t - h.last), ..h }),
+                Some(_) => return Ok(None),
+            };
+        }
+    };
+    let (a, b) = std::thread::scope(|scope| {
+        let second = scope.spawn(|| half(split, len));
+        let first = half(start, split);
+        (first, second.join().unwrap_or_else(|_| Ok(None)))
+    });
+    Ok(match (a?, b?) {
+        (Some(a), Some(b)) if b.first > a.last => Some(a.smallest.min(b.smallest).min(b.first - a.last)),
+        _ => None,
+    })
+}
+
+/// What the fast path makes of a line: its `t`, a blank line, or something only the CSV reader
+/// can judge (a quote, a lone carriage return, a missing or non-numeric or non-finite `t`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum LineT {
+    T(f64),
+    Blank,
+    Other,
+}
+
+/// A line the fast path cannot take: a quote, or a carriage return that does not end it.
+fn odd_line(line: &[u8]) -> bool {
+    let body = line.strip_suffix(b"\n").unwrap_or(line);
+    let body = body.strip_suffix(b"\r").unwrap_or(body);
+    memchr::memchr2(b'"', b'\r', body).is_some()
+}
+
+/// The `t` (column `index`) of one line, by the fast path's split.
+fn line_t(line: &[u8], index: usize) -> LineT {
+    if odd_line(line) {
+        return LineT::Other;
+    }
+    let field = if index == 0 {
+        Some(&line[..memchr::memchr(b',', line).unwrap_or(line.len())])
+    } else {
+        line.split(|&c| c == b',').nth(index)
+    };
+    match field.and_then(|f| std::str::from_utf8(f.trim_ascii()).ok()?.parse::<f64>().ok()) {
+        Some(t) if t.is_finite() => LineT::T(t),
+        None if line.trim_ascii().is_empty() => LineT::Blank,
+        _ => LineT::Other,
+    }
 }
 
 /// Appends the shortest text that reads back to `v` exactly, as Rust's `{:?}` writes it (the CSV
@@ -573,6 +696,66 @@ fn csv_error(e: &csv::Error) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The smallest step read in two halves is the one-pass reading's, wherever the smallest
+    /// step lies (the seeds put it in either half and, in one file, by the split), with CRLF
+    /// line ends, blank lines and `t` in another column; a file the fast path cannot take (a
+    /// quote, a `t` that goes back) is left to the one-pass reading, which names the line.
+    #[test]
+    fn the_smallest_step_in_halves_is_the_one_pass_reading() {
+        let dir = tempfile::tempdir().unwrap();
+        let serial = |path: &Path| {
+            let (mut last, mut smallest) = (None, f64::INFINITY);
+            scan_times(path, |_, t| {
+                if let Some(l) = last {
+                    smallest = smallest.min(t - l);
+                }
+                last = Some(t);
+                true
+            })
+            .map(|()| smallest)
+        };
+        let rows = 90_000usize;
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        for case in 0..8 {
+            let path = dir.path().join(format!("t{case}.csv"));
+            let crlf = case % 3 == 1;
+            let t_second = case % 4 == 2;
+            let mut text = String::from(if t_second { "q1,t,q2" } else { "t,q1,q2" });
+            text.push_str(if crlf { "\r\n" } else { "\n" });
+            let mut t = 0.0f64;
+            // the smallest step somewhere: a row chosen by the seed (case 7: the middle row)
+            x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            let short = if case == 7 { rows / 2 } else { (x >> 33) as usize % rows };
+            for k in 0..rows {
+                t += if k == short { 0.0004 } else { 0.001 + 1e-7 * ((k * 7919) % 13) as f64 };
+                let q = 1.234_567_890_123_456_7 + k as f64 * 1e-6;
+                let line = if t_second { format!("{q:?},{t:?},{q:?}") } else { format!("{t:?},{q:?},{q:?}") };
+                text.push_str(&line);
+                text.push_str(if crlf { "\r\n" } else { "\n" });
+                if k % 20_000 == 5 {
+                    text.push('\n');
+                }
+            }
+            std::fs::write(&path, &text).unwrap();
+            assert!(text.len() as u64 > SPLIT_AT_LEAST, "{}", text.len());
+            let halves = smallest_step_in_halves(&path).unwrap().expect("the fast path takes it");
+            assert_eq!(halves, serial(&path).unwrap(), "case {case}");
+            assert_eq!(smallest_step(&path).unwrap(), halves);
+        }
+        // a quote in the second half, and a t that goes back there: the one-pass reading decides
+        let mut text = String::from("t,q1\n");
+        for k in 0..300_000 {
+            text.push_str(&format!("{:?},1.0000000000001\n", k as f64 * 0.001));
+        }
+        let quoted = text.replacen("250.0,", "\"250.0\",", 1);
+        std::fs::write(dir.path().join("q.csv"), &quoted).unwrap();
+        assert_eq!(smallest_step_in_halves(&dir.path().join("q.csv")).unwrap(), None);
+        let back = text.replacen("250.0,", "0.5,", 1);
+        std::fs::write(dir.path().join("b.csv"), &back).unwrap();
+        assert_eq!(smallest_step_in_halves(&dir.path().join("b.csv")).unwrap(), None);
+        assert!(smallest_step(&dir.path().join("b.csv")).unwrap_err().to_string().contains("line "));
+    }
 
     #[test]
     fn numbers_are_written_as_rusts_debug_writes_them() {
