@@ -236,21 +236,7 @@ pub fn scan_times(path: &Path, mut each: impl FnMut(u64, f64) -> bool) -> Result
     };
     let mut given = 0usize;
     loop {
-        // the next line, read in place from the reader's buffer where it lies whole there (no
-        // copy), else gathered into `line`
-        let buf = reader.fill_buf()?;
-        if buf.is_empty() {
-            break;
-        }
-        let (t, used) = match memchr::memchr(b'\n', buf) {
-            Some(end) => (line_t(&buf[..=end], index), end + 1),
-            None => {
-                line.clear();
-                reader.read_until(b'\n', &mut line)?;
-                (line_t(&line, index), 0)
-            }
-        };
-        reader.consume(used);
+        let Some(t) = next_line_t(&mut reader, &mut line, index)? else { break };
         number += 1;
         // this line's t, or `None` where the fast path cannot take it (the CSV reader then reads
         // the file from the top, past the rows already given)
@@ -354,19 +340,7 @@ fn smallest_step_in_halves(path: &Path) -> Result<Option<f64>> {
         let mut line = Vec::with_capacity(256);
         let mut seen: Option<Half> = None;
         loop {
-            let buf = reader.fill_buf()?;
-            if buf.is_empty() {
-                return Ok(seen);
-            }
-            let (t, used) = match memchr::memchr(b'\n', buf) {
-                Some(end) => (line_t(&buf[..=end], index), end + 1),
-                None => {
-                    line.clear();
-                    reader.read_until(b'\n', &mut line)?;
-                    (line_t(&line, index), 0)
-                }
-            };
-            reader.consume(used);
+            let Some(t) = next_line_t(&mut reader, &mut line, index)? else { return Ok(seen) };
             let t = match t {
                 LineT::Blank => continue,
                 LineT::Other => return Ok(None),
@@ -397,6 +371,29 @@ enum LineT {
     T(f64),
     Blank,
     Other,
+}
+
+/// The next line's [`LineT`] (`None` at the end), read in place from the reader's buffer where
+/// the line lies whole there (no copy), else gathered into `line`.
+fn next_line_t(
+    reader: &mut impl std::io::BufRead,
+    line: &mut Vec<u8>,
+    index: usize,
+) -> Result<Option<LineT>> {
+    let buf = reader.fill_buf()?;
+    if buf.is_empty() {
+        return Ok(None);
+    }
+    let (t, used) = match memchr::memchr(b'\n', buf) {
+        Some(end) => (line_t(&buf[..=end], index), end + 1),
+        None => {
+            line.clear();
+            reader.read_until(b'\n', line)?;
+            (line_t(line, index), 0)
+        }
+    };
+    reader.consume(used);
+    Ok(Some(t))
 }
 
 /// A line the fast path cannot take: a quote, or a carriage return that does not end it.
