@@ -345,6 +345,22 @@ fn workspace_map_agrees_with_ik() {
     assert!((map.orientation_range[20][20] - std::f64::consts::TAU).abs() < 1e-12);
 }
 
+/// The parallel map is the serial one, value for value.
+#[test]
+fn the_parallel_map_is_the_serial_one() {
+    use parakin::kinematics::workspace_map_parallel;
+    for name in ["paper", "ring5"] {
+        let robot = Robot::builtin(name).unwrap();
+        let serial = workspace_map(&robot, 0.1, 37, 24, 100.0);
+        let rows = std::sync::atomic::AtomicUsize::new(0);
+        let parallel = workspace_map_parallel(&robot, 0.1, 37, 24, 100.0, &|| {
+            rows.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        });
+        assert_eq!(serial, parallel, "{name}");
+        assert_eq!(rows.into_inner(), 37, "{name}: one tick a row");
+    }
+}
+
 /// The orientation range of every grid point, against the scan written out: each of the samples
 /// tested by `condition_at_most` on its own pose (no shared sines, no point skipped as out of
 /// reach at every orientation), for robots whose legs reach differently, at a resolution whose

@@ -3,10 +3,9 @@
 //! a planned path on top when `--path` is given.
 
 use anyhow::{Context, Result, bail};
-use parakin::kinematics::{WorkspaceMap, workspace_grid, workspace_row};
+use parakin::kinematics::workspace_map_parallel;
 use parakin::trajectory::{Limits, Plan};
 use plotters::prelude::*;
-use rayon::prelude::*;
 
 use crate::cli::WorkspaceArgs;
 use crate::output::plots::{heat_map, write_png_atomic};
@@ -30,12 +29,18 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     let robot = crate::load_robot(&args.robot)?;
     let rows = args.resolution.max(2);
     let progress = crate::output::progress::bar(robot.name(), rows as u64, "rows");
-    let map =
-        parallel_map(&robot, args.psi, args.resolution, args.psi_samples.max(1), args.max_condition, &|| {
+    let map = workspace_map_parallel(
+        &robot,
+        args.psi,
+        args.resolution,
+        args.psi_samples.max(1),
+        args.max_condition,
+        &|| {
             if let Some(p) = &progress {
                 p.inc(1);
             }
-        });
+        },
+    );
     if let Some(p) = progress {
         p.finish_and_clear();
     }
@@ -91,29 +96,6 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     Ok(())
 }
 
-/// The workspace map with its rows on every core (rayon): each row is the library's
-/// `workspace_row`, so the map is the serial `workspace_map`'s, value for value.
-fn parallel_map(
-    robot: &parakin::Robot,
-    psi: f64,
-    resolution: usize,
-    psi_samples: usize,
-    max_condition: f64,
-    row_done: &(dyn Fn() + Sync),
-) -> WorkspaceMap {
-    let (xs, ys) = workspace_grid(robot, resolution);
-    let rows: Vec<(Vec<Option<f64>>, Vec<f64>)> = ys
-        .par_iter()
-        .map(|&y| {
-            let row = workspace_row(robot, psi, &xs, y, psi_samples, max_condition);
-            row_done();
-            row
-        })
-        .collect();
-    let (condition, orientation_range) = rows.into_iter().unzip();
-    WorkspaceMap { xs, ys, condition, orientation_range }
-}
-
 struct Maps {
     name: String,
     title_c: String,
@@ -159,18 +141,4 @@ where
     )?;
     root.present().context("plot")?;
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    /// The parallel map is the serial one, value for value.
-    #[test]
-    fn the_parallel_map_is_the_serial_one() {
-        for name in ["paper", "ring5"] {
-            let robot = parakin::Robot::builtin(name).unwrap();
-            let serial = parakin::kinematics::workspace_map(&robot, 0.1, 37, 24, 100.0);
-            let parallel = super::parallel_map(&robot, 0.1, 37, 24, 100.0, &|| {});
-            assert_eq!(serial, parallel, "{name}");
-        }
-    }
 }

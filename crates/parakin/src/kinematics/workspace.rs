@@ -48,6 +48,33 @@ pub fn workspace_map(
     WorkspaceMap { xs, ys, condition, orientation_range }
 }
 
+/// [`workspace_map`] with its rows on every core (rayon), calling `row_done` after each row (a
+/// progress bar's tick). Each row is [`workspace_row`], so the map is the serial one, value for
+/// value.
+#[cfg(feature = "std")]
+#[must_use]
+pub fn workspace_map_parallel(
+    robot: &Robot,
+    psi: Real,
+    resolution: usize,
+    psi_samples: usize,
+    max_condition: Real,
+    row_done: &(dyn Fn() + Sync),
+) -> WorkspaceMap {
+    use rayon::prelude::*;
+    let (xs, ys) = workspace_grid(robot, resolution);
+    let rows: Vec<(Vec<Option<Real>>, Vec<Real>)> = ys
+        .par_iter()
+        .map(|&y| {
+            let row = workspace_row(robot, psi, &xs, y, psi_samples, max_condition);
+            row_done();
+            row
+        })
+        .collect();
+    let (condition, orientation_range) = rows.into_iter().unzip();
+    WorkspaceMap { xs, ys, condition, orientation_range }
+}
+
 /// The grid of [`workspace_map`]: `resolution` (at least 2) coordinates in x and in y over the
 /// base joints' box.
 #[must_use]
