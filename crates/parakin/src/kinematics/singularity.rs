@@ -57,11 +57,7 @@ pub fn condition_number(robot: &Robot, pose: &Pose) -> Result<Real> {
 /// cond^2 >= tr / (3 det^(1/3)). A relative margin of 1e-9 keeps the rounding of tr and det (and
 /// of the eigenvalues) off the decision.
 pub fn condition_at_most(robot: &Robot, pose: &Pose, max: Real) -> Result<bool> {
-    if !pose.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFiniteInput { what: "pose" });
-    }
-    let (s, c) = pose.z.sin_cos();
-    condition_at_most_at(robot, &pose.xy(), c, s, max)
+    Ok(normal_at_most(normal_matrix(robot, pose, |_| {})?, max))
 }
 
 /// [`condition_at_most`] at the position `e` and the orientation of cosine `c` and sine `s`
@@ -73,18 +69,23 @@ pub(crate) fn condition_at_most_at(
     s: Real,
     max: Real,
 ) -> Result<bool> {
-    let Some(a) = normal_matrix_at(robot, e, c, s, |_| {})? else { return Ok(Real::INFINITY <= max) };
+    Ok(normal_at_most(normal_matrix_at(robot, e, c, s, |_| {})?, max))
+}
+
+/// [`condition_at_most`]'s decision from A = J^T J (`None` at a leg's serial singularity).
+fn normal_at_most(a: Option<Matrix3<Real>>, max: Real) -> bool {
+    let Some(a) = a else { return Real::INFINITY <= max };
     let (tr, det) = (a.trace(), a.determinant());
     let max2 = max * max;
     if det > 0.0 && tr > 0.0 {
         if tr * tr * tr / (4.0 * det) <= max2 * (1.0 - 1e-9) {
-            return Ok(true);
+            return true;
         }
         if tr / (3.0 * det.cbrt()) >= max2 * (1.0 + 1e-9) {
-            return Ok(false);
+            return false;
         }
     }
-    Ok(from_eigenvalues(&a).0 <= max)
+    from_eigenvalues(&a).0 <= max
 }
 
 /// The condition number, sigma_min and sigma_max at `pose`; each leg's sine goes to `sine`.
