@@ -16,6 +16,22 @@ pub mod files {
     pub use crate::cmd::plan::{gcode_error, gcode_options, is_gcode};
     pub use crate::cmd::simulate::{Overrides, load_scenario};
     pub use crate::load_robot;
+
+    /// An error's chain of contexts joined into the one message the command prints: each cause after
+    /// a `: `, except a cause that its parent's message already ends with (the library's errors
+    /// print their source).
+    #[must_use]
+    pub fn error_message(e: &anyhow::Error) -> String {
+        let mut msg = String::new();
+        for cause in e.chain().map(ToString::to_string) {
+            if msg.is_empty() {
+                msg = cause;
+            } else if !msg.ends_with(&cause) {
+                msg = format!("{msg}: {cause}");
+            }
+        }
+        msg
+    }
 }
 
 /// The `parakin` command: parses the arguments, runs the subcommand, and prints an error as one
@@ -42,17 +58,7 @@ pub fn main() -> std::process::ExitCode {
         Err(e) => {
             // One line: the chain of contexts joined, never a backtrace or a panic.
             // A G-code program's refusals are listed one a line (`file:line: why`).
-            // A cause that its parent's message already ends with (the library's errors print
-            // their source) is not repeated.
-            let mut msg = String::new();
-            for cause in e.chain().map(|c| c.to_string()) {
-                if msg.is_empty() {
-                    msg = cause;
-                } else if !msg.ends_with(&cause) {
-                    msg = format!("{msg}: {cause}");
-                }
-            }
-            for line in msg.lines() {
+            for line in files::error_message(&e).lines() {
                 eprintln!("parakin: error: {line}");
             }
             std::process::ExitCode::FAILURE
