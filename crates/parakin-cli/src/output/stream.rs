@@ -279,9 +279,14 @@ fn skip_first<'a>(
 /// on two threads where every line takes the fast path of [`scan_times`]; otherwise (quotes, a
 /// bad or decreasing `t`: what only the CSV reader names well) in one pass by [`scan_times`].
 pub fn smallest_step(path: &Path) -> Result<f64> {
-    if let Some(step) = smallest_step_in_halves(path)? {
-        return Ok(step);
+    match smallest_step_in_halves(path)? {
+        Some(step) => Ok(step),
+        None => smallest_step_in_one_pass(path),
     }
+}
+
+/// [`smallest_step`] by one pass of [`scan_times`].
+fn smallest_step_in_one_pass(path: &Path) -> Result<f64> {
     let (mut last, mut smallest) = (None, f64::INFINITY);
     scan_times(path, |_, t| {
         if let Some(l) = last {
@@ -701,17 +706,6 @@ mod tests {
     #[test]
     fn the_smallest_step_in_halves_is_the_one_pass_reading() {
         let dir = tempfile::tempdir().unwrap();
-        let serial = |path: &Path| {
-            let (mut last, mut smallest) = (None, f64::INFINITY);
-            scan_times(path, |_, t| {
-                if let Some(l) = last {
-                    smallest = smallest.min(t - l);
-                }
-                last = Some(t);
-                true
-            })
-            .map(|()| smallest)
-        };
         let rows = 90_000usize;
         let mut x = 0x2545_f491_4f6c_dd1d_u64;
         for case in 0..8 {
@@ -737,7 +731,7 @@ mod tests {
             std::fs::write(&path, &text).unwrap();
             assert!(text.len() as u64 > SPLIT_AT_LEAST, "{}", text.len());
             let halves = smallest_step_in_halves(&path).unwrap().expect("the fast path takes it");
-            assert_eq!(halves, serial(&path).unwrap(), "case {case}");
+            assert_eq!(halves, smallest_step_in_one_pass(&path).unwrap(), "case {case}");
             assert_eq!(smallest_step(&path).unwrap(), halves);
         }
         // a quote in the second half, and a t that goes back there: the one-pass reading decides
