@@ -107,14 +107,7 @@ fn lib_err(context: &str, e: &parakin::Error) -> PyErr {
 /// A reader's error (a chain of contexts) as one message, the command's way: each cause added
 /// unless the message already ends with it; the class from the library error in the chain.
 fn any_err(e: &anyhow::Error) -> PyErr {
-    let mut msg = String::new();
-    for cause in e.chain().map(ToString::to_string) {
-        if msg.is_empty() {
-            msg = cause;
-        } else if !msg.ends_with(&cause) {
-            msg = format!("{msg}: {cause}");
-        }
-    }
+    let msg = parakin_cli::files::error_message(e);
     if let Some(lib) = e.chain().find_map(|c| c.downcast_ref::<parakin::Error>()) {
         return error_class(lib)(msg);
     }
@@ -162,20 +155,67 @@ fn count_arg(what: &str, value: i64, lo: i64, hi: i64) -> PyResult<u32> {
     }
 }
 
+/// The run of `Robot.fk` over the angles `q` (n a row, offsets taken off): the estimator started
+/// at `start` on the first row and stepped on each later one, with the rows of `dq` and `desired`
+/// where given. Returns the poses (3 a row), the status codes and their labels; looks at Ctrl-C
+/// every [`CHECK_EVERY`] rows.
+fn run_estimator(
+    estimator: &mut parakin::direct::Estimator,
+    start: Pose,
+    n: usize,
+    q: &[f64],
+    dq: Option<&[f64]>,
+    desired: Option<&[Pose]>,
+) -> PyResult<(Vec<f64>, Vec<u32>, Labels)> {
+    let rows = q.len() / n;
+    let mut poses = vec![0.0; rows * 3];
+    let mut codes = vec![0u32; rows];
+    let mut labels = Labels::default();
+    for k in 0..rows {
+        let sample = Sample {
+            q: &q[k * n..(k + 1) * n],
+            dq: dq.map(|d| &d[k * n..(k + 1) * n]),
+            ddq: None,
+            desired: desired.map(|d| d[k]),
+            missed: 0,
+        };
+        let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
+        let x = estimator.pose();
+        poses[3 * k..3 * k + 3].copy_from_slice(&[x.x, x.y, x.z]);
+        codes[k] = labels.code(status);
+        if k % CHECK_EVERY == CHECK_EVERY - 1 {
+            interrupted()?;
+        }
+    }
+    Ok((poses, codes, labels))
+}
+
+/// A pose argument that `robot` can take (its inverse kinematics exists).
+fn reachable_pose(
+    robot: &parakin::Robot,
+    what: &str,
+    pose: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+) -> PyResult<Pose> {
+    let p = pose_of(what, pose)?;
+    parakin::kinematics::inverse_kinematics(robot, &p)
+        .map_err(|e| lib_err(&format!("{what} is not a pose of robot '{}'", robot.name()), &e))?;
+    Ok(p)
+}
+
 /// A gain argument: one number (K = k I) or n numbers (a sequence or an array).
-fn gain_arg(gain: &Bound<'_, PyAny>) -> PyResult<GainArg> {
+fn gain_arg(gain: &Bound<'_, PyAny>) -> PyResult<Gain> {
     let wrong =
         || EstimatorError::new_err("gain must be a number (K = k I) or a sequence of one number per drive");
     if gain.is_instance_of::<pyo3::types::PyBool>() || gain.is_instance_of::<pyo3::types::PyString>() {
         return Err(wrong());
     }
     if let Ok(k) = gain.extract::<f64>() {
-        return Ok(GainArg::Uniform(k));
+        return Ok(Gain::Uniform(k));
     }
     let values: Vec<f64> = gain.extract().map_err(|_| wrong())?;
     Ok(match values.as_slice() {
-        [k] => GainArg::Uniform(*k),
-        _ => GainArg::PerDrive(values),
+        [k] => Gain::Uniform(*k),
+        _ => Gain::PerDrive(values),
     })
 }
 
@@ -575,26 +615,23 @@ impl Robot {
             return Err(ParakinError::new_err(format!("psi must be finite, got {psi}")));
         }
         let robot = self.inner.clone();
-        let (xs, ys, rows) = py.detach(move || {
-            let (xs, ys) = parakin::kinematics::workspace_grid(&robot, resolution);
-            let rows: Vec<(Vec<Option<f64>>, Vec<f64>)> = ys
-                .par_iter()
-                .map(|&y| parakin::kinematics::workspace_row(&robot, psi, &xs, y, psi_samples, max_condition))
-                .collect();
-            (xs, ys, rows)
+        let map = py.detach(move || {
+            parakin::kinematics::workspace_map_parallel(
+                &robot,
+                psi,
+                resolution,
+                psi_samples,
+                max_condition,
+                &|| {},
+            )
         });
         let r = resolution;
-        let mut condition = Vec::with_capacity(r * r);
-        let mut reachable = Vec::with_capacity(r * r);
-        let mut range = Vec::with_capacity(r * r);
-        for (c, o) in rows {
-            condition.extend(c.iter().map(|v| v.unwrap_or(f64::NAN)));
-            reachable.extend(c.iter().map(Option::is_some));
-            range.extend(o);
-        }
+        let condition: Vec<f64> = map.condition.iter().flatten().map(|v| v.unwrap_or(f64::NAN)).collect();
+        let reachable: Vec<bool> = map.condition.iter().flatten().map(Option::is_some).collect();
+        let range: Vec<f64> = map.orientation_range.into_iter().flatten().collect();
         let d = PyDict::new(py);
-        d.set_item("x", Array1::from_vec(xs).into_pyarray(py))?;
-        d.set_item("y", Array1::from_vec(ys).into_pyarray(py))?;
+        d.set_item("x", Array1::from_vec(map.xs).into_pyarray(py))?;
+        d.set_item("y", Array1::from_vec(map.ys).into_pyarray(py))?;
         let shape =
             |v: Vec<f64>| Array2::from_shape_vec((r, r), v).map_err(|e| ParakinError::new_err(e.to_string()));
         d.set_item("condition", shape(condition)?.into_pyarray(py))?;
@@ -678,8 +715,6 @@ impl Robot {
             }
             None => None,
         };
-        let gain = gain.as_ref().map(gain_arg).transpose()?;
-        let max_iterations = max_iterations.map(|m| count_arg("max_iterations", m, 1, 1000)).transpose()?;
         let options = Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step };
         let (method, opts) = options.build(n)?;
         if method.needs_desired() && desired.is_none() {
@@ -688,13 +723,7 @@ impl Robot {
             )));
         }
         let start = match (start, &desired) {
-            (Some(s), _) => {
-                let p = pose_of("start", &s)?;
-                parakin::kinematics::inverse_kinematics(&self.inner, &p).map_err(|e| {
-                    lib_err(&format!("start is not a pose of robot '{}'", self.inner.name()), &e)
-                })?;
-                p
-            }
+            (Some(s), _) => reachable_pose(&self.inner, "start", &s)?,
             (None, Some(d)) if method == Method::Feedforward => d[0],
             _ => self.inner.home(),
         };
@@ -704,26 +733,7 @@ impl Robot {
             robot.from_readings(row);
         }
         let (poses, codes, labels) = py.detach(move || {
-            let mut poses = vec![0.0; rows * 3];
-            let mut codes = vec![0u32; rows];
-            let mut labels = Labels::default();
-            for k in 0..rows {
-                let sample = Sample {
-                    q: &qv[k * n..(k + 1) * n],
-                    dq: dq.as_ref().map(|d| &d[k * n..(k + 1) * n]),
-                    ddq: None,
-                    desired: desired.as_ref().map(|d| d[k]),
-                    missed: 0,
-                };
-                let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
-                let x = estimator.pose();
-                poses[3 * k..3 * k + 3].copy_from_slice(&[x.x, x.y, x.z]);
-                codes[k] = labels.code(status);
-                if k % CHECK_EVERY == CHECK_EVERY - 1 {
-                    interrupted()?;
-                }
-            }
-            Ok::<_, PyErr>((poses, codes, labels))
+            run_estimator(&mut estimator, start, n, &qv, dq.as_deref(), desired.as_deref())
         })?;
         let status = labels.array(py, codes)?;
         Ok((to_array(py, poses, rows, 3, false)?, status))
@@ -821,26 +831,23 @@ impl Robot {
     }
 }
 
-/// A gain argument: one number or a sequence of n.
-#[derive(Debug, FromPyObject)]
-enum GainArg {
-    Uniform(f64),
-    PerDrive(Vec<f64>),
-}
-
-/// The options an estimator is built from (shared by `Robot.fk` and `Estimator`).
-struct Options<'a> {
+/// The options an estimator is built from, as Python gives them (shared by `Robot.fk` and
+/// `Estimator`).
+struct Options<'a, 'py> {
     method: &'a str,
     ts: Option<f64>,
-    gain: Option<GainArg>,
+    gain: Option<Bound<'py, PyAny>>,
     epsilon: Option<f64>,
-    max_iterations: Option<u32>,
+    max_iterations: Option<i64>,
     compensate_lead: bool,
     max_drive_step: Option<f64>,
 }
 
-impl Options<'_> {
+impl Options<'_, '_> {
     fn build(self, n: usize) -> PyResult<(Method, MethodOptions)> {
+        let gain = self.gain.as_ref().map(gain_arg).transpose()?;
+        let max_iterations =
+            self.max_iterations.map(|m| count_arg("max_iterations", m, 1, 1000)).transpose()?;
         let method: Method =
             self.method.parse().map_err(|e: parakin::Error| EstimatorError::new_err(e.to_string()))?;
         let defaults = MethodOptions::default();
@@ -856,7 +863,7 @@ impl Options<'_> {
                 "max_drive_step is the feedback and feedforward estimators' (method {method} solves each sample on its own)"
             )));
         }
-        if (self.epsilon.is_some() || self.max_iterations.is_some())
+        if (self.epsilon.is_some() || max_iterations.is_some())
             && !matches!(method, Method::Newton | Method::NewtonX)
         {
             return Err(EstimatorError::new_err(format!(
@@ -877,7 +884,7 @@ impl Options<'_> {
             }
             None => defaults.ts,
         };
-        let gain = match (self.gain, method) {
+        let gain = match (gain, method) {
             (None, Method::Feedback) => defaults.gain,
             (None, _) => Gain::Uniform(0.0),
             (Some(_), m) if m != Method::Feedback => {
@@ -885,14 +892,13 @@ impl Options<'_> {
                     "gain is the feedback estimator's (eq. 35); method {m} takes none"
                 )));
             }
-            (Some(GainArg::Uniform(k)), _) => Gain::Uniform(k),
-            (Some(GainArg::PerDrive(k)), _) if k.len() == n => Gain::PerDrive(k),
-            (Some(GainArg::PerDrive(k)), _) => {
+            (Some(Gain::PerDrive(k)), _) if k.len() != n => {
                 return Err(EstimatorError::new_err(format!(
                     "gain has {} values: give one (K = k I) or one per drive ({n})",
                     k.len()
                 )));
             }
+            (Some(g), _) => g,
         };
         let mut newton = NewtonOptions::default();
         if let Some(e) = self.epsilon {
@@ -901,7 +907,7 @@ impl Options<'_> {
             }
             newton.epsilon = e;
         }
-        if let Some(m) = self.max_iterations {
+        if let Some(m) = max_iterations {
             newton.max_iterations = m;
         }
         Ok((
@@ -968,14 +974,6 @@ pub struct Estimator {
 }
 
 impl Estimator {
-    /// A pose argument that the robot can take (its inverse kinematics exists).
-    fn reachable(&self, what: &str, pose: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<Pose> {
-        let p = pose_of(what, pose)?;
-        parakin::kinematics::inverse_kinematics(&self.robot, &p)
-            .map_err(|e| lib_err(&format!("{what} is not a pose of robot '{}'", self.robot.name()), &e))?;
-        Ok(p)
-    }
-
     fn readings(&mut self, q: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
         let n = self.robot.n_legs();
         let (v, _, single) = rows_of("q", q, n, &format!("q1..q{n} [rad]"))?;
@@ -1036,8 +1034,6 @@ impl Estimator {
         max_drive_step: Option<f64>,
     ) -> PyResult<Self> {
         let n = robot.inner.n_legs();
-        let gain = gain.as_ref().map(gain_arg).transpose()?;
-        let max_iterations = max_iterations.map(|m| count_arg("max_iterations", m, 1, 1000)).transpose()?;
         let (method, opts) =
             Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step }
                 .build(n)?;
@@ -1058,7 +1054,7 @@ impl Estimator {
         pose: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
     ) -> PyResult<()> {
-        let pose = self.reachable("pose", &pose)?;
+        let pose = reachable_pose(&self.robot, "pose", &pose)?;
         self.readings(&q)?;
         if let Some((_, c)) = first_non_finite(&self.q, self.q.len()) {
             return Err(EstimatorError::new_err(format!(
@@ -1081,7 +1077,7 @@ impl Estimator {
         dq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         desired: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
     ) -> PyResult<String> {
-        let pose = self.reachable("pose", &pose)?;
+        let pose = reachable_pose(&self.robot, "pose", &pose)?;
         self.sample_step(&q, dq.as_ref(), desired.as_ref(), 0, Some(pose))
     }
 
@@ -1211,8 +1207,8 @@ fn _plan<'py>(
     }
     let options = PlanOptions { robot: robot.clone(), ..PlanOptions::of(&spec, ts) };
     let name = origin_name.to_string();
-    // per sample: t, pose, velocity, acceleration; segment, line, motion
-    type Samples = (Vec<[f64; 10]>, Vec<(i64, i64, &'static str)>);
+    // the columns t, pose, velocity, acceleration; segment, line, motion
+    type PlanColumns = ([Vec<f64>; 10], Vec<i64>, Vec<i64>, Vec<&'static str>);
     // with a robot, every sample is checked against it as `parakin plan --robot` does (reach,
     // conditioning, drive speeds)
     let check = parakin::checks::RobotCheck {
@@ -1226,40 +1222,44 @@ fn _plan<'py>(
     }
     let mut checker = robot.as_ref().map(|r| parakin::checks::RobotChecker::new(r.clone(), ts, check));
     let on_robot = robot.as_ref().map(|r| format!("{name} on robot '{}'", r.name())).unwrap_or_default();
-    let columns = py.detach(move || -> PyResult<Samples> {
+    let columns = py.detach(move || -> PyResult<PlanColumns> {
         let mut stream =
             PlanStream::new(spec.segments.into_iter().map(Ok), options).map_err(|e| lib_err(&name, &e))?;
-        let (mut f, mut tags) = (Vec::new(), Vec::new());
+        let (mut f, mut segment, mut line, mut motion) =
+            (<[Vec<f64>; 10]>::default(), Vec::new(), Vec::new(), Vec::new());
         for s in &mut stream {
             let s = s.map_err(|e| lib_err(&name, &e))?;
             if let Some(c) = checker.as_mut() {
                 c.check(&s).map_err(|e| lib_err(&on_robot, &e))?;
             }
-            if f.len() >= max_samples {
+            if segment.len() >= max_samples {
                 return Err(PathError::new_err(format!(
                     "{name}: more than max_samples = {max_samples} samples at ts = {ts} s (the path lasts longer than {} s): give a larger ts, or a larger max_samples",
                     max_samples as f64 * ts
                 )));
             }
             let (p, v, a) = (s.pose, s.velocity, s.acceleration);
-            f.push([s.t, p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z]);
-            tags.push((s.segment as i64, s.line as i64, s.motion.name()));
-            if f.len().is_multiple_of(CHECK_EVERY) {
+            for (c, value) in f.iter_mut().zip([s.t, p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z]) {
+                c.push(value);
+            }
+            segment.push(s.segment as i64);
+            line.push(s.line as i64);
+            motion.push(s.motion.name());
+            if segment.len().is_multiple_of(CHECK_EVERY) {
                 interrupted()?;
             }
         }
-        Ok((f, tags))
+        Ok((f, segment, line, motion))
     });
-    let (f, tags) = columns?;
+    let (f, segment, line, motion) = columns?;
     let d = PyDict::new(py);
-    for (c, key) in ["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"].iter().enumerate() {
-        let col: Vec<f64> = f.iter().map(|r| r[c]).collect();
-        d.set_item(*key, Array1::from_vec(col).into_pyarray(py))?;
+    for (key, col) in ["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"].into_iter().zip(f) {
+        d.set_item(key, Array1::from_vec(col).into_pyarray(py))?;
     }
-    d.set_item("segment", Array1::from_vec(tags.iter().map(|t| t.0).collect()).into_pyarray(py))?;
-    d.set_item("line", Array1::from_vec(tags.iter().map(|t| t.1).collect()).into_pyarray(py))?;
+    d.set_item("segment", Array1::from_vec(segment).into_pyarray(py))?;
+    d.set_item("line", Array1::from_vec(line).into_pyarray(py))?;
     let np = py.import("numpy")?;
-    d.set_item("motion", np.call_method1("asarray", (tags.iter().map(|t| t.2).collect::<Vec<_>>(),))?)?;
+    d.set_item("motion", np.call_method1("asarray", (motion,))?)?;
     let w = PyList::new(py, warnings)?;
     let out = PyDict::new(py);
     out.set_item("columns", d)?;
@@ -1388,7 +1388,7 @@ fn _time_rust_fk(
     repeats: usize,
 ) -> PyResult<Vec<f64>> {
     let n = robot.inner.n_legs();
-    let (mut qv, rows, _) = rows_of("q", &q, n, "drive readings")?;
+    let (mut qv, _, _) = rows_of("q", &q, n, "drive readings")?;
     let (method, opts) = Options {
         method,
         ts: Some(ts),
@@ -1401,7 +1401,7 @@ fn _time_rust_fk(
     .build(n)?;
     let r = robot.inner.clone();
     let mut estimator = method.build(r.clone(), &opts).map_err(|e| lib_err(method.name(), &e))?;
-    Ok(py.detach(move || {
+    py.detach(move || {
         (0..repeats)
             .map(|_| {
                 let started = std::time::Instant::now();
@@ -1409,27 +1409,17 @@ fn _time_rust_fk(
                 for row in q.chunks_mut(n) {
                     r.from_readings(row);
                 }
-                let mut poses = vec![0.0; rows * 3];
-                let mut codes = vec![0u32; rows];
-                let mut labels = Labels::default();
-                for k in 0..rows {
-                    let sample = Sample { q: &q[k * n..(k + 1) * n], ..Sample::default() };
-                    let status =
-                        if k == 0 { estimator.start(r.home(), &sample) } else { estimator.step(&sample) };
-                    let x = estimator.pose();
-                    poses[3 * k..3 * k + 3].copy_from_slice(&[x.x, x.y, x.z]);
-                    codes[k] = labels.code(status);
-                }
-                std::hint::black_box((&poses, &codes));
+                let run = run_estimator(&mut estimator, r.home(), n, &q, None, None)?;
+                std::hint::black_box(&run);
                 let s = started.elapsed().as_secs_f64();
                 for row in q.chunks_mut(n) {
                     r.to_readings(row);
                 }
                 qv = q;
-                s
+                Ok(s)
             })
             .collect()
-    }))
+    })
 }
 
 /// The native module `parakin._parakin`.

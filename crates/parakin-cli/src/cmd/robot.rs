@@ -1,5 +1,5 @@
 //! `parakin robot show NAME|FILE`: prints the robot as a robot file (docs/formats.md#robot-file), every key written out;
-//! `parakin robot export --format mjcf NAME|FILE`: prints it as a MuJoCo model (docs/mujoco.md).
+//! `parakin robot export --format mjcf NAME|FILE`: prints it as a MuJoCo model (docs/python.md#mujoco).
 
 use anyhow::Result;
 
