@@ -1,7 +1,7 @@
 //! CSV read and written row by row, in memory independent of the file's length.
 //!
-//! [`CsvRows`] reads one record at a time into a reused `csv::ByteRecord` and parses the numbers
-//! from its bytes; [`CsvLine`] formats one row into a reused buffer with the shortest text that
+//! [`CsvRows`] reads one line at a time into a reused buffer, splits it at its commas and parses
+//! the numbers from its text (the `csv` crate reads what is not a plain line); [`CsvLine`] formats one row into a reused buffer with the shortest text that
 //! reads back to the same `f64` ([`push_num`], Ryū), so a row costs no allocation. Errors name
 //! the file, the line and the column, word for word as [`super::Table`]'s.
 
@@ -13,14 +13,91 @@ use std::path::Path;
 use anyhow::{Context, Result, anyhow, bail};
 
 /// A CSV file with a header row, read record by record.
+///
+/// Lines without quotes and carriage returns inside them (what parakin and every logger
+/// write) are split at their commas here, at several times the CSV reader's speed; from the
+/// first line that is not such a line (a quoted field, a lone carriage return, text that is not
+/// UTF-8), the `csv` crate reads the rest, the rows already given skipped, so every file reads as
+/// the CSV reader reads it.
 pub struct CsvRows {
     /// The file name, for messages.
     pub file: String,
+    path: std::path::PathBuf,
     columns: HashMap<String, usize>,
-    reader: csv::Reader<File>,
-    record: csv::ByteRecord,
+    /// Fields in the header: every row must have as many.
+    width: usize,
+    source: Source,
     /// Data rows read so far.
     rows: u64,
+}
+
+/// Where [`CsvRows`] takes its rows from.
+enum Source {
+    /// The fast path's lines.
+    Lines(Lines),
+    /// The CSV reader (quoted fields and the like).
+    Csv { reader: Box<csv::Reader<File>>, record: csv::ByteRecord },
+}
+
+/// The fast path of [`CsvRows`]: a line at a time, its fields found by their commas.
+struct Lines {
+    reader: std::io::BufReader<File>,
+    /// The current line, without its line end.
+    text: String,
+    /// Where each field of `text` ends (the next field starts one byte later).
+    ends: Vec<usize>,
+    /// The current line's number in the file (blank lines counted).
+    line: u64,
+}
+
+/// What [`Lines::next`] found.
+enum Next {
+    Row,
+    End,
+    /// A line only the CSV reader reads right.
+    Odd,
+}
+
+impl Lines {
+    fn next(&mut self) -> std::io::Result<Next> {
+        use std::io::BufRead;
+        loop {
+            let mut bytes = std::mem::take(&mut self.text).into_bytes();
+            bytes.clear();
+            if self.reader.read_until(b'\n', &mut bytes)? == 0 {
+                return Ok(Next::End);
+            }
+            self.line += 1;
+            if odd_line(&bytes) {
+                return Ok(Next::Odd);
+            }
+            let body = bytes.strip_suffix(b"\n").unwrap_or(&bytes);
+            let body = body.strip_suffix(b"\r").unwrap_or(body).len();
+            bytes.truncate(body);
+            self.text = match String::from_utf8(bytes) {
+                Ok(text) => text,
+                Err(_) => return Ok(Next::Odd),
+            };
+            // a blank line is no record, as in the CSV reader
+            if self.text.is_empty() {
+                continue;
+            }
+            self.ends.clear();
+            self.ends.extend(memchr::memchr_iter(b',', self.text.as_bytes()));
+            self.ends.push(self.text.len());
+            return Ok(Next::Row);
+        }
+    }
+
+    /// Field `index` of the current line (empty past its end).
+    fn field(&self, index: usize) -> &str {
+        let start = match index {
+            0 => 0,
+            i => self.ends.get(i - 1).map_or(self.text.len(), |e| e + 1),
+        };
+        let end = self.ends.get(index).copied().unwrap_or(start);
+        self.text.get(start..end).unwrap_or_default()
+    }
 }
 
 fn open(path: &Path, file: &str) -> Result<csv::Reader<File>> {
@@ -32,6 +109,12 @@ fn open(path: &Path, file: &str) -> Result<csv::Reader<File>> {
 impl CsvRows {
     /// Opens `path` and reads its header.
     pub fn open(path: &Path) -> Result<Self> {
+        Self::open_with(path, true)
+    }
+
+    /// [`CsvRows::open`], with the fast path or (`fast` false) the CSV reader alone.
+    fn open_with(path: &Path, fast: bool) -> Result<Self> {
+        use std::io::BufRead;
         let file = path.display().to_string();
         if is_npy(path) {
             bail!("{file}: a NumPy table: parakin reads CSV (write the input with a .csv name)");
@@ -44,22 +127,82 @@ impl CsvRows {
                 bail!("{file} line 1: column '{h}' appears twice");
             }
         }
-        Ok(Self { file, columns, reader, record: csv::ByteRecord::new(), rows: 0 })
+        // the fast path where the header is one plain line (what the CSV reader read of it)
+        let mut lines = std::io::BufReader::with_capacity(
+            1 << 16,
+            File::open(path).with_context(|| format!("cannot read {file}"))?,
+        );
+        let mut header = Vec::with_capacity(256);
+        lines.read_until(b'\n', &mut header)?;
+        let plain = fast
+            && !odd_line(&header)
+            && header.ends_with(b"\n")
+            && csv::ReaderBuilder::new()
+                .has_headers(false)
+                .from_reader(header.as_slice())
+                .byte_records()
+                .next()
+                .and_then(|r| r.ok())
+                .is_some_and(|r| r.len() == headers.len());
+        let source = if plain {
+            Source::Lines(Lines {
+                reader: lines,
+                text: String::with_capacity(256),
+                ends: Vec::new(),
+                line: 1,
+            })
+        } else {
+            Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new() }
+        };
+        Ok(Self { file, path: path.to_path_buf(), columns, width: headers.len(), source, rows: 0 })
     }
 
     /// Reads the next data row; `false` at the end of the file. A file without data rows is an
     /// error at its end.
     pub fn next_row(&mut self) -> Result<bool> {
-        let more = self
-            .reader
-            .read_byte_record(&mut self.record)
-            .map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e)))?;
+        let more = match &mut self.source {
+            Source::Lines(lines) => {
+                match lines.next().with_context(|| format!("cannot read {}", self.file))? {
+                    Next::Row if lines.ends.len() != self.width => bail!(
+                        "{}: line {}: {} fields where the header has {}",
+                        self.file,
+                        lines.line,
+                        lines.ends.len(),
+                        self.width
+                    ),
+                    Next::Row => true,
+                    Next::End => false,
+                    Next::Odd => return self.read_on_by_csv(),
+                }
+            }
+            Source::Csv { reader, record } => {
+                reader.read_byte_record(record).map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e)))?
+            }
+        };
         if more {
             self.rows += 1;
         } else if self.rows == 0 {
             bail!("{}: no data rows after the header", self.file);
         }
         Ok(more)
+    }
+
+    /// From here on the CSV reader reads the file: it starts from the top, skips the rows given
+    /// already, and reads the next.
+    fn read_on_by_csv(&mut self) -> Result<bool> {
+        let mut reader = open(&self.path, &self.file)?;
+        reader.headers().map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e)))?;
+        let mut record = csv::ByteRecord::new();
+        for _ in 0..self.rows {
+            if !reader
+                .read_byte_record(&mut record)
+                .map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e)))?
+            {
+                bail!("{}: changed while it was read", self.file);
+            }
+        }
+        self.source = Source::Csv { reader: Box::new(reader), record };
+        self.next_row()
     }
 
     /// Data rows read so far.
@@ -71,7 +214,10 @@ impl CsvRows {
     /// The line number of the current row in the file.
     #[must_use]
     pub fn line(&self) -> u64 {
-        self.record.position().map_or(0, csv::Position::line)
+        match &self.source {
+            Source::Lines(lines) => lines.line,
+            Source::Csv { record, .. } => record.position().map_or(0, csv::Position::line),
+        }
     }
 
     /// Whether the header has `name`.
@@ -115,7 +261,16 @@ impl CsvRows {
     /// The number in column `c` of the current row; NaN and infinities are returned as read, so
     /// the caller decides (finite-only columns use [`CsvRows::finite`]).
     pub fn number(&self, c: &Column) -> Result<f64> {
-        let bytes = self.record.get(c.index).unwrap_or_default().trim_ascii();
+        let bytes = match &self.source {
+            Source::Lines(lines) => {
+                let text = lines.field(c.index).trim_ascii();
+                if let Ok(v) = text.parse::<f64>() {
+                    return Ok(v);
+                }
+                text.as_bytes()
+            }
+            Source::Csv { record, .. } => record.get(c.index).unwrap_or_default().trim_ascii(),
+        };
         std::str::from_utf8(bytes).ok().and_then(|s| s.parse::<f64>().ok()).ok_or_else(|| {
             anyhow!(
                 "{} line {}, column '{}': '{}' is not a number",
@@ -746,6 +901,142 @@ mod tests {
         std::fs::write(dir.path().join("b.csv"), &back).unwrap();
         assert_eq!(smallest_step_in_halves(&dir.path().join("b.csv")).unwrap(), None);
         assert!(smallest_step(&dir.path().join("b.csv")).unwrap_err().to_string().contains("line "));
+    }
+
+    /// Everything [`CsvRows`] gives for a file: per row its line and each column's number or
+    /// message, then how the reading ended.
+    fn read_all(path: &Path, fast: bool) -> (Vec<(u64, Vec<String>)>, String) {
+        let mut rows = match CsvRows::open_with(path, fast) {
+            Ok(rows) => rows,
+            Err(e) => return (Vec::new(), format!("{e:#}")),
+        };
+        let names: Vec<String> = {
+            let mut n: Vec<(&String, &usize)> = rows.columns.iter().collect();
+            n.sort_by_key(|(_, i)| **i);
+            n.into_iter().map(|(name, _)| name.clone()).collect()
+        };
+        let columns = rows.columns(&names).unwrap();
+        let mut got = Vec::new();
+        loop {
+            match rows.next_row() {
+                Ok(true) => {}
+                Ok(false) => return (got, "end".into()),
+                Err(e) => return (got, format!("{e:#}")),
+            }
+            let values = columns
+                .iter()
+                .map(|c| match rows.number(c) {
+                    Ok(v) => format!("{:#x}", v.to_bits()),
+                    Err(e) => format!("{e:#}"),
+                })
+                .collect();
+            got.push((rows.line(), values));
+        }
+    }
+
+    /// The fast path reads what the CSV reader reads: the same rows, numbers (bit for bit) and
+    /// messages, over seeded random files with LF and CRLF line ends, blank and whitespace-only
+    /// lines, quoted fields (some over two lines), lone carriage returns, missing and extra
+    /// fields, words, empty fields, bytes that are not UTF-8, a byte order mark and a last line
+    /// without its line end. Its line numbers are the file's own, blank lines counted; the CSV
+    /// reader's are the same where no blank line or CRLF comes before (it counts neither).
+    #[test]
+    fn the_fast_path_reads_what_the_csv_reader_reads() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut x = 0x853c_49e6_748f_ea9b_u64;
+        let mut next = move |n: u64| {
+            x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (x >> 33) % n
+        };
+        let (mut fell_back, mut fast_whole) = (0, 0);
+        for case in 0..400 {
+            let crlf = next(3) == 0;
+            let nl: &[u8] = if crlf { b"\r\n" } else { b"\n" };
+            let mut text: Vec<u8> = Vec::new();
+            if next(20) == 0 {
+                text.extend_from_slice(b"\xef\xbb\xbf");
+            }
+            text.extend_from_slice(b"t, q1 ,q2");
+            text.extend_from_slice(nl);
+            // the file's own line of each data row, where no quote came before
+            let (mut line, mut true_lines, mut quoted) = (1u64, Vec::new(), false);
+            // mostly clean files; an odd line in some
+            let odd_rate = if case % 2 == 0 { 0 } else { 40 };
+            for k in 0..(5 + next(60)) {
+                line += 1;
+                let r = if odd_rate == 0 { 100 } else { next(odd_rate) };
+                let row: Vec<u8> = match r {
+                    0 => b"\"1.5\",2,3".to_vec(),
+                    1 => b"1.5,\"2\n.5\",3".to_vec(),
+                    2 => b"1.5,2\r3,4".to_vec(),
+                    3 => b"1.5,2".to_vec(),
+                    4 => b"1.5,2,3,4".to_vec(),
+                    5 => b"1.5,x,3".to_vec(),
+                    6 => b"1.5,,3".to_vec(),
+                    7 => b"1.5,\xff,3".to_vec(),
+                    8 => b"   ".to_vec(),
+                    _ => format!(
+                        "{:?}, {:?} ,{}",
+                        k as f64 * 0.001,
+                        (k as f64).sin(),
+                        ["nan", "inf", "-0.0", "1e-7", "+3"][k as usize % 5]
+                    )
+                    .into_bytes(),
+                };
+                // from the first odd line on, the CSV reader reads (and numbers) the rows
+                quoted |= matches!(r, 0 | 1 | 2 | 7);
+                text.extend_from_slice(&row);
+                if r == 1 {
+                    line += 1;
+                }
+                if !quoted {
+                    true_lines.push(line);
+                }
+                text.extend_from_slice(nl);
+                if next(8) == 0 {
+                    text.extend_from_slice(nl);
+                    line += 1;
+                }
+            }
+            if next(4) == 0 {
+                text.truncate(text.len() - nl.len());
+            }
+            let path = dir.path().join(format!("f{case}.csv"));
+            std::fs::write(&path, &text).unwrap();
+            let (fast, fast_end) = read_all(&path, true);
+            let (csv, csv_end) = read_all(&path, false);
+            let show = String::from_utf8_lossy(&text);
+            let values = |rows: &[(u64, Vec<String>)]| -> Vec<Vec<String>> {
+                rows.iter().map(|(_, v)| v.iter().map(|s| without_lines(s)).collect()).collect()
+            };
+            assert_eq!(values(&fast), values(&csv), "{show}");
+            assert_eq!(without_lines(&fast_end), without_lines(&csv_end), "{show}");
+            // the fast path's lines are the file's, up to the first odd line
+            let lines: Vec<u64> = fast.iter().map(|r| r.0).take(true_lines.len()).collect();
+            assert_eq!(lines, true_lines[..lines.len()], "{show}");
+            if quoted {
+                fell_back += 1;
+            } else {
+                fast_whole += 1;
+            }
+            if !crlf && !text.windows(2).any(|w| w == b"\n\n") && !quoted {
+                assert_eq!(fast, csv, "{show}");
+                assert_eq!(fast_end, csv_end, "{show}");
+            }
+        }
+        assert!(fell_back > 20 && fast_whole > 150, "{fell_back} {fast_whole}");
+    }
+
+    /// A message without its line numbers.
+    fn without_lines(s: &str) -> String {
+        let mut out = String::new();
+        let mut rest = s;
+        while let Some(i) = rest.find("line ") {
+            out.push_str(&rest[..i + 5]);
+            rest = rest[i + 5..].trim_start_matches(|c: char| c.is_ascii_digit());
+        }
+        out.push_str(rest);
+        out
     }
 
     #[test]
