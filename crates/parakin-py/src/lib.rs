@@ -15,7 +15,7 @@ use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArrayLikeDyn, PyUntypedArr
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
 
 use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample, Status};
@@ -155,39 +155,54 @@ fn count_arg(what: &str, value: i64, lo: i64, hi: i64) -> PyResult<u32> {
     }
 }
 
+/// What [`run_estimator`] gives: the poses (3 a row), the status codes and their labels, and
+/// where asked the velocities and accelerations (3 a row, NaN where a row has none).
+type Run = (Vec<f64>, Vec<u32>, Labels, Option<(Vec<f64>, Vec<f64>)>);
+
 /// The run of `Robot.fk` over the angles `q` (n a row, offsets taken off): the estimator started
-/// at `start` on the first row and stepped on each later one, with the rows of `dq` and `desired`
-/// where given. Returns the poses (3 a row), the status codes and their labels; looks at Ctrl-C
-/// every [`CHECK_EVERY`] rows.
+/// at `start` on the first row and stepped on each later one, with the rows of `dq`, `ddq` and
+/// `desired` where given, and with `rates` the estimator's velocity and acceleration after each
+/// good row (`parakin fk`'s vx..alpha columns). Looks at Ctrl-C every [`CHECK_EVERY`] rows.
 fn run_estimator(
     estimator: &mut parakin::direct::Estimator,
     start: Pose,
     n: usize,
     q: &[f64],
-    dq: Option<&[f64]>,
+    (dq, ddq): (Option<&[f64]>, Option<&[f64]>),
     desired: Option<&[Pose]>,
-) -> PyResult<(Vec<f64>, Vec<u32>, Labels)> {
+    rates: bool,
+) -> PyResult<Run> {
     let rows = q.len() / n;
     let mut poses = vec![0.0; rows * 3];
     let mut codes = vec![0u32; rows];
     let mut labels = Labels::default();
+    let mut rate_rows = rates.then(|| (vec![f64::NAN; rows * 3], vec![f64::NAN; rows * 3]));
     for k in 0..rows {
         let sample = Sample {
             q: &q[k * n..(k + 1) * n],
             dq: dq.map(|d| &d[k * n..(k + 1) * n]),
-            ddq: None,
+            ddq: ddq.map(|d| &d[k * n..(k + 1) * n]),
             desired: desired.map(|d| d[k]),
             missed: 0,
         };
         let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
         let x = estimator.pose();
         poses[3 * k..3 * k + 3].copy_from_slice(&[x.x, x.y, x.z]);
+        if let Some((v, a)) = rate_rows.as_mut()
+            && status.is_ok()
+        {
+            for (to, rate) in [(v, estimator.velocity()), (a, estimator.acceleration())] {
+                if let Some(r) = rate {
+                    to[3 * k..3 * k + 3].copy_from_slice(&[r.x, r.y, r.z]);
+                }
+            }
+        }
         codes[k] = labels.code(status);
         if k % CHECK_EVERY == CHECK_EVERY - 1 {
             interrupted()?;
         }
     }
-    Ok((poses, codes, labels))
+    Ok((poses, codes, labels, rate_rows))
 }
 
 /// A pose argument that `robot` can take (its inverse kinematics exists).
@@ -666,7 +681,12 @@ impl Robot {
     /// it); a flagged sample keeps the previous estimate. Newton's `ok` means converged: for
     /// readings that no pose explains (a faulty drive, a robot other than the model) it is the
     /// least-squares pose, which `newton-fdi` checks against the redundant drive.
-    #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None))]
+    ///
+    /// `rates=True` returns `(poses, status, velocities, accelerations)`, each (N, 3) [m/s,
+    /// rad/s; m/s^2, rad/s^2] with NaN where a row has none: Newton's family gives the velocity
+    /// (eq. 20) from `dq` and the acceleration (eq. 21) from `ddq` (N, n) [rad/s^2] too; the
+    /// estimators give their step's velocity; a flagged row has neither.
+    #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, ddq = None, rates = false))]
     #[allow(clippy::too_many_arguments)]
     fn fk<'py>(
         &self,
@@ -682,7 +702,9 @@ impl Robot {
         max_iterations: Option<i64>,
         compensate_lead: bool,
         max_drive_step: Option<f64>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        ddq: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
+        rates: bool,
+    ) -> PyResult<Bound<'py, PyTuple>> {
         let n = self.inner.n_legs();
         let names = format!("q1..q{n} [rad]");
         let (mut qv, rows, _) = rows_of("q", &q, n, &names)?;
@@ -717,6 +739,24 @@ impl Robot {
         };
         let options = Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step };
         let (method, opts) = options.build(n)?;
+        let ddq = match ddq {
+            Some(_) if !method.has_rates() => {
+                return Err(EstimatorError::new_err(format!(
+                    "method {method} does not use ddq: the drive accelerations serve Newton's eq. (21) alone"
+                )));
+            }
+            Some(_) if dq.is_none() => {
+                return Err(EstimatorError::new_err("ddq needs dq (eq. 21 uses the velocity of eq. 20)"));
+            }
+            Some(d) => {
+                let (v, r, _) = rows_of("ddq", &d, n, &format!("ddq1..ddq{n} [rad/s^2]"))?;
+                if r != rows {
+                    return Err(EstimatorError::new_err(format!("ddq has {r} rows, q has {rows}")));
+                }
+                Some(v)
+            }
+            None => None,
+        };
         if method.needs_desired() && desired.is_none() {
             return Err(EstimatorError::new_err(format!(
                 "method {method} needs desired poses (eq. 26 uses them)"
@@ -732,11 +772,16 @@ impl Robot {
         for row in qv.chunks_mut(n) {
             robot.from_readings(row);
         }
-        let (poses, codes, labels) = py.detach(move || {
-            run_estimator(&mut estimator, start, n, &qv, dq.as_deref(), desired.as_deref())
+        let (poses, codes, labels, rate_rows) = py.detach(move || {
+            let rows = (dq.as_deref(), ddq.as_deref());
+            run_estimator(&mut estimator, start, n, &qv, rows, desired.as_deref(), rates)
         })?;
-        let status = labels.array(py, codes)?;
-        Ok((to_array(py, poses, rows, 3, false)?, status))
+        let mut out = vec![to_array(py, poses, rows, 3, false)?, labels.array(py, codes)?];
+        if let Some((v, a)) = rate_rows {
+            out.push(to_array(py, v, rows, 3, false)?);
+            out.push(to_array(py, a, rows, 3, false)?);
+        }
+        PyTuple::new(py, out)
     }
 
     /// The platform's acceleration (eq. 2) at a state under drive torques: `pose` and
@@ -973,6 +1018,9 @@ pub struct Estimator {
     q: Vec<f64>,
 }
 
+/// An optional array argument, borrowed.
+type OptionalArray<'a, 'py> = Option<&'a PyArrayLikeDyn<'py, f64, AllowTypeChange>>;
+
 impl Estimator {
     fn readings(&mut self, q: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
         let n = self.robot.n_legs();
@@ -990,7 +1038,7 @@ impl Estimator {
     fn sample_step(
         &mut self,
         q: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-        dq: Option<&PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        (dq, ddq): (OptionalArray<'_, '_>, OptionalArray<'_, '_>),
         desired: Option<&PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         missed: u32,
         first: Option<Pose>,
@@ -998,18 +1046,29 @@ impl Estimator {
         self.readings(q)?;
         let n = self.robot.n_legs();
         // a measurement's NaN is the estimator's to flag (a status), not an error
-        let dq = match dq {
-            Some(d) => {
-                let (v, _, single) = rows_of("dq", d, n, "drive velocities [rad/s]")?;
+        let one = |what: &str, d: OptionalArray<'_, '_>, unit: &str| {
+            d.map(|d| {
+                let (v, _, single) = rows_of(what, d, n, unit)?;
                 if !single {
-                    return Err(EstimatorError::new_err("dq must be one sample of n drive velocities"));
+                    return Err(EstimatorError::new_err(format!("{what} must be one sample of n {unit}")));
                 }
-                Some(v)
-            }
-            None => None,
+                Ok(v)
+            })
+            .transpose()
         };
+        if ddq.is_some() && !self.inner.method().has_rates() {
+            return Err(EstimatorError::new_err(format!(
+                "method {} does not use ddq: the drive accelerations serve Newton's eq. (21) alone",
+                self.inner.method()
+            )));
+        }
+        if ddq.is_some() && dq.is_none() {
+            return Err(EstimatorError::new_err("ddq needs dq (eq. 21 uses the velocity of eq. 20)"));
+        }
+        let dq = one("dq", dq, "drive velocities [rad/s]")?;
+        let ddq = one("ddq", ddq, "drive accelerations [rad/s^2]")?;
         let desired = desired.map(|d| pose_of("desired", d)).transpose()?;
-        let sample = Sample { q: &self.q, dq: dq.as_deref(), ddq: None, desired, missed };
+        let sample = Sample { q: &self.q, dq: dq.as_deref(), ddq: ddq.as_deref(), desired, missed };
         let status = match first {
             Some(start) => self.inner.start(start, &sample),
             None => self.inner.step(&sample),
@@ -1069,31 +1128,34 @@ impl Estimator {
     /// The first sample of a run, as `Robot.fk` treats it: `reset(pose, q)`, then Newton's
     /// family solves the sample from `pose` while the estimators keep `pose`. `pose` must be a
     /// pose of the robot; a non-finite reading is flagged in the status. Returns the status.
-    #[pyo3(signature = (pose, q, dq = None, desired = None))]
+    #[pyo3(signature = (pose, q, dq = None, desired = None, ddq = None))]
     fn start(
         &mut self,
         pose: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         dq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         desired: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        ddq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
     ) -> PyResult<String> {
         let pose = reachable_pose(&self.robot, "pose", &pose)?;
-        self.sample_step(&q, dq.as_ref(), desired.as_ref(), 0, Some(pose))
+        self.sample_step(&q, (dq.as_ref(), ddq.as_ref()), desired.as_ref(), 0, Some(pose))
     }
 
-    /// One sample: the readings `q` (n) [rad], optionally measured velocities `dq` (n) [rad/s],
-    /// the desired pose (feedforward) and the samples `missed` since the previous one. Returns
-    /// the status string (`ok` when the sample was used); the estimate is `pose`.
-    #[pyo3(signature = (q, dq = None, desired = None, missed = 0))]
+    /// One sample: the readings `q` (n) [rad], optionally measured velocities `dq` (n) [rad/s]
+    /// and (Newton's family, eq. 21) accelerations `ddq` (n) [rad/s^2], the desired pose
+    /// (feedforward) and the samples `missed` since the previous one. Returns the status string
+    /// (`ok` when the sample was used); the estimate is `pose`.
+    #[pyo3(signature = (q, dq = None, desired = None, missed = 0, ddq = None))]
     fn step(
         &mut self,
         q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         dq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         desired: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
         missed: i64,
+        ddq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
     ) -> PyResult<String> {
         let missed = count_arg("missed", missed, 0, i64::from(u32::MAX))?;
-        self.sample_step(&q, dq.as_ref(), desired.as_ref(), missed, None)
+        self.sample_step(&q, (dq.as_ref(), ddq.as_ref()), desired.as_ref(), missed, None)
     }
 
     /// The current pose estimate (x, y, psi), an array of 3.
@@ -1108,6 +1170,13 @@ impl Estimator {
     #[getter]
     fn velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         self.inner.velocity().map(|v| Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py))
+    }
+
+    /// The acceleration estimate (ax, ay, alpha), or None: Newton's family has one (eq. 21)
+    /// only from measured drive velocities and accelerations (`dq` and `ddq`).
+    #[getter]
+    fn acceleration<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.inner.acceleration().map(|v| Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py))
     }
 
     fn __repr__(&self) -> String {
@@ -1409,7 +1478,7 @@ fn _time_rust_fk(
                 for row in q.chunks_mut(n) {
                     r.from_readings(row);
                 }
-                let run = run_estimator(&mut estimator, r.home(), n, &q, None, None)?;
+                let run = run_estimator(&mut estimator, r.home(), n, &q, (None, None), None, false)?;
                 std::hint::black_box(&run);
                 let s = started.elapsed().as_secs_f64();
                 for row in q.chunks_mut(n) {

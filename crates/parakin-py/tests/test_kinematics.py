@@ -168,6 +168,59 @@ def test_estimator_objects_equal_the_vectorised_call(paper):
         assert np.max(np.abs(x[1000:] - poses[1000:])) < 2e-3, method
 
 
+def test_rates_agree_with_the_command_line(tmp_path, run_cli, paper):
+    """Newton's velocities (eq. 20) and accelerations (eq. 21) from the drives' rates, as the
+    command's vx..alpha columns; the estimators' velocities, as their objects give them."""
+    run_cli("plan", "--path", "demo", "--ts", "0.002", "--output", tmp_path / "traj.csv")
+    run_cli("ik", "--robot", "paper", "--input", tmp_path / "traj.csv", "--output", tmp_path / "joints.csv")
+    _, j = read_csv(tmp_path / "joints.csv")
+    q, dq, ddq = (np.column_stack([j[f"{g}{i + 1}"] for i in range(4)]) for g in ("q", "dq", "ddq"))
+    q[300, 1] = np.nan  # a flagged row has no rates, in both
+    write_csv(tmp_path / "faulty.csv", list(j), np.column_stack([j["t"], q, dq, ddq]))
+    for method in ["newton", "newton-x"]:
+        run_cli("fk", "--robot", "paper", "--input", tmp_path / "faulty.csv", "--output", tmp_path / "fk.csv",
+                "--method", method, "--max-condition", "1e300")
+        _, cli = read_csv(tmp_path / "fk.csv")
+        x, status, v, a = paper.fk(q, method=method, dq=dq, ddq=ddq, rates=True)
+        assert list(status) == list(cli["status"]) and status[300] != "ok", method
+        for got, names in [(x, "x y psi"), (v, "vx vy omega"), (a, "ax ay alpha")]:
+            want = np.column_stack([cli[c] for c in names.split()])
+            assert np.array_equal(np.isnan(got), np.isnan(want)), (method, names)
+            assert np.nanmax(np.abs(got - want)) <= 1e-12, (method, names)
+        assert np.isnan(v[300]).all() and np.isfinite(v[301:]).all(), method
+        # the poses are those of the call without rates
+        assert np.array_equal(paper.fk(q, method=method, dq=dq, ddq=ddq)[0], x), method
+        # stepped one by one, the object gives the same
+        est = parakin.Estimator(paper, method)
+        est.start(paper.home, q[0], dq=dq[0], ddq=ddq[0])
+        for k in range(1, 400):
+            if est.step(q[k], dq=dq[k], ddq=ddq[k]) == "ok":
+                assert np.array_equal(est.velocity, v[k]), (method, k)
+                assert np.array_equal(est.acceleration, a[k]), (method, k)
+    # without ddq Newton has velocities and no accelerations; feedback its step's velocity
+    _, _, v, a = paper.fk(q, method="newton", dq=dq, rates=True)
+    assert np.isfinite(v[1:300]).all() and np.isnan(a).all()
+    x, status, v, a = paper.fk(q, method="feedback", ts=0.002, dq=dq, rates=True)
+    est = parakin.Estimator(paper, "feedback", ts=0.002)
+    est.start(paper.home, q[0], dq=dq[0])
+    for k in range(1, 400):
+        est.step(q[k], dq=dq[k])
+        if status[k] == "ok":
+            assert np.array_equal(est.velocity, v[k]), k
+    assert np.isnan(a).all() and np.isnan(v[300]).all()
+    assert np.max(np.abs(v[200:290] - np.gradient(x[:, :], 0.002, axis=0)[200:290])) < 1e-3
+    # ddq where it serves nothing, or without dq, is refused
+    for method in ["feedback", "feedforward", "newton-fdi"]:
+        with pytest.raises(parakin.EstimatorError, match="does not use ddq"):
+            paper.fk(q, method=method, ts=0.002, dq=dq, ddq=ddq)
+    with pytest.raises(parakin.EstimatorError, match="ddq needs dq"):
+        paper.fk(q, method="newton", ddq=ddq)
+    with pytest.raises(parakin.EstimatorError, match="ddq has 3 rows"):
+        paper.fk(q, method="newton", dq=dq, ddq=ddq[:3])
+    with pytest.raises(parakin.EstimatorError, match="does not use ddq"):
+        parakin.Estimator(paper, "feedback", ts=0.002).step(q[0], dq=dq[0], ddq=ddq[0])
+
+
 def test_estimator_reset_and_velocity(paper):
     est = parakin.Estimator(paper, "newton")
     q = paper.ik(paper.home)

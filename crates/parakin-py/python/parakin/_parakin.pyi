@@ -86,8 +86,11 @@ class Robot:
         max_iterations: Optional[int] = None,
         compensate_lead: bool = False,
         max_drive_step: Optional[float] = None,
-    ) -> Tuple[FloatArray, npt.NDArray[np.str_]]:
-        """Direct kinematics over (N, n) drive readings: (poses (N, 3), status (N,))."""
+        ddq: Optional[ArrayLike] = None,
+        rates: bool = False,
+    ) -> Tuple[Any, ...]:
+        """Direct kinematics over (N, n) drive readings: (poses (N, 3), status (N,)), and with
+        rates=True also (velocities (N, 3), accelerations (N, 3)), NaN where a row has none."""
     def forward_dynamics(self, pose: ArrayLike, velocity: ArrayLike, torques: ArrayLike) -> FloatArray:
         """The platform's acceleration (eq. 2) under drive torques."""
     def integrate(
@@ -120,12 +123,24 @@ class Estimator:
     def pose(self) -> FloatArray: ...
     @property
     def velocity(self) -> Optional[FloatArray]: ...
+    @property
+    def acceleration(self) -> Optional[FloatArray]: ...
     def reset(self, pose: ArrayLike, q: ArrayLike) -> None: ...
     def start(
-        self, pose: ArrayLike, q: ArrayLike, dq: Optional[ArrayLike] = None, desired: Optional[ArrayLike] = None
+        self,
+        pose: ArrayLike,
+        q: ArrayLike,
+        dq: Optional[ArrayLike] = None,
+        desired: Optional[ArrayLike] = None,
+        ddq: Optional[ArrayLike] = None,
     ) -> str: ...
     def step(
-        self, q: ArrayLike, dq: Optional[ArrayLike] = None, desired: Optional[ArrayLike] = None, missed: int = 0
+        self,
+        q: ArrayLike,
+        dq: Optional[ArrayLike] = None,
+        desired: Optional[ArrayLike] = None,
+        missed: int = 0,
+        ddq: Optional[ArrayLike] = None,
     ) -> str: ...
 
 def _plan(
