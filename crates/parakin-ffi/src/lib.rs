@@ -98,7 +98,10 @@ fn from_status(s: Status) -> ParakinStatus {
         Status::Converged { .. } | Status::Updated => return ParakinStatus::Ok,
         Status::OutOfIterations { .. } => ParakinStatus::NotConverged,
         Status::Singular => ParakinStatus::Singular,
-        Status::NonFinite { .. } | Status::NonFinitePose => ParakinStatus::NonFinite,
+        Status::NonFinite { .. }
+        | Status::NonFinitePose
+        | Status::NonFiniteVelocity { .. }
+        | Status::NonFiniteAcceleration { .. } => ParakinStatus::NonFinite,
         Status::Unreachable { .. } => ParakinStatus::Unreachable,
         Status::Isolated { .. } => ParakinStatus::Isolated,
         Status::Dimension => ParakinStatus::InvalidArgument,

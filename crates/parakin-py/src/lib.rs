@@ -676,7 +676,9 @@ impl Robot {
     /// Returns `(poses, status)`: an (N, 3) array of estimates and an array of N status strings,
     /// as the `status` column of `parakin fk`: `ok`; `not-converged`, `singular`,
     /// `unreachable:leg2` (the estimate left where it was); `nonfinite:q1`, `jump:q2` (a
-    /// reading refused); `isolated:q3` (newton-fdi: the pose from the other drives);
+    /// reading refused); `nonfinite:dq1`, `nonfinite:ddq1` (a NaN in `dq` or `ddq`: Newton
+    /// keeps its pose without the rates); `isolated:q3` (newton-fdi: the pose from the other
+    /// drives);
     /// `no-desired`. The first row is the start pose for the estimators (Newton's family solves
     /// it); a flagged sample keeps the previous estimate. Newton's `ok` means converged: for
     /// readings that no pose explains (a faulty drive, a robot other than the model) it is the

@@ -84,6 +84,15 @@ def test_a_measurement_fault_is_a_status_not_an_error(paper):
     q[1, 0] = np.inf
     x, status = paper.fk(q, method="feedback", ts=0.002)
     assert list(status) == ["ok", "nonfinite:q1", "ok"] and np.all(np.isfinite(x))
+    # a NaN in a rate names the rate's column
+    dq = np.zeros_like(q)
+    dq[1, 2] = np.nan
+    q[1, 0] = q[0, 0]
+    assert list(paper.fk(q, method="feedback", ts=0.002, dq=dq)[1]) == ["ok", "nonfinite:dq3", "ok"]
+    ddq = np.zeros_like(q)
+    ddq[2, 3] = np.nan
+    _, status, v, a = paper.fk(q, method="newton", dq=np.zeros_like(q), ddq=ddq, rates=True)
+    assert list(status) == ["ok", "ok", "nonfinite:ddq4"] and np.isnan(a[2]).all() and np.isnan(v[2]).all()
 
 
 def test_plan_errors(tmp_path, paper):

@@ -57,6 +57,44 @@ fn every_method_builds_and_recovers_a_pose() {
     assert!(Method::Newton.build(robot, &bad_gain).is_ok(), "Newton does not use the gain");
 }
 
+/// A NaN names its column: a reading `nonfinite:qI`, a measured velocity `nonfinite:dqI`, an
+/// acceleration `nonfinite:ddqI` (not `q`, which sent a user to the wrong column), for every
+/// method; Newton keeps the pose it solved and drops the rates it could not compute.
+#[test]
+fn a_non_finite_rate_names_its_column() {
+    let robot = Arc::new(Robot::builtin("paper").unwrap());
+    let x = Pose::new(0.52, 0.47, 0.1);
+    let q = inverse_kinematics(&robot, &x).unwrap().q1();
+    let (zero, mut bad) = ([0.0; 4], [0.0; 4]);
+    bad[1] = f64::NAN;
+    let mut bad_q = q.clone();
+    bad_q[2] = f64::INFINITY;
+    let options = MethodOptions { ts: 0.002, ..MethodOptions::default() };
+    for m in Method::ALL {
+        let mut e = m.build(robot.clone(), &options).unwrap();
+        let good = Sample { q: &q, dq: Some(&zero), ddq: Some(&zero), desired: Some(x), missed: 0 };
+        assert!(e.start(x, &good).is_ok(), "{m}");
+        let status = e.step(&Sample { q: &bad_q, dq: Some(&bad), ..good });
+        assert_eq!(status.to_string(), "nonfinite:q3", "{m}: the reading comes first");
+        let status = e.step(&Sample { dq: Some(&bad), ..good });
+        if m == Method::NewtonFdi {
+            // fault isolation uses the readings alone
+            assert!(status.is_ok(), "{m}: {status}");
+            continue;
+        }
+        assert_eq!(status, Status::NonFiniteVelocity { drive: 2 }, "{m}");
+        assert_eq!(status.to_string(), "nonfinite:dq2", "{m}");
+        assert!(status.flagged() && (e.pose() - x).norm() < 1e-9, "{m}");
+        if m.has_rates() {
+            assert!(e.velocity().is_none(), "{m}");
+            let status = e.step(&Sample { ddq: Some(&bad), ..good });
+            assert_eq!(status.to_string(), "nonfinite:ddq2", "{m}");
+            assert!(e.velocity().is_some() && e.acceleration().is_none(), "{m}");
+        }
+        assert!(e.step(&good).is_ok(), "{m}: the next good sample is used");
+    }
+}
+
 /// The estimators own their robot: a controller stores both, moves to another thread and keeps
 /// working after the caller's handle is gone.
 #[test]

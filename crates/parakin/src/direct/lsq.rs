@@ -69,9 +69,9 @@ impl DriveHistory {
         if sample.q.len() != n || sample.dq.is_some_and(|d| d.len() != n) {
             return Err(Status::Dimension);
         }
-        let bad = super::first_non_finite(sample.q)
-            .or_else(|| sample.dq.and_then(super::first_non_finite))
-            .map(|drive| Status::NonFinite { drive });
+        let bad = super::first_non_finite(sample.q).map(|drive| Status::NonFinite { drive }).or_else(|| {
+            sample.dq.and_then(super::first_non_finite).map(|drive| Status::NonFiniteVelocity { drive })
+        });
         let bad = bad.or_else(|| {
             if !self.valid {
                 return None;

@@ -78,6 +78,18 @@ pub enum Status {
     },
     /// A pose given to the method (a start pose, a desired pose) was NaN or infinite.
     NonFinitePose,
+    /// A measured drive velocity (1-based `drive`, the `dq` of the sample) was NaN or infinite:
+    /// the estimators do not use the sample; Newton keeps the pose it solved and has no rates.
+    NonFiniteVelocity {
+        /// Drive number, 1-based.
+        drive: usize,
+    },
+    /// A drive acceleration (`ddq`) was NaN or infinite: Newton keeps the pose and velocity it
+    /// solved and has no acceleration.
+    NonFiniteAcceleration {
+        /// Drive number, 1-based.
+        drive: usize,
+    },
     /// A drive measurement jumped by more than the configured plausible step; the sample was not used.
     Jump {
         /// Drive number, 1-based.
@@ -133,6 +145,8 @@ impl fmt::Display for Status {
             Status::Singular => f.write_str("singular"),
             Status::NonFinite { drive } => write!(f, "nonfinite:q{drive}"),
             Status::NonFinitePose => f.write_str("nonfinite:pose"),
+            Status::NonFiniteVelocity { drive } => write!(f, "nonfinite:dq{drive}"),
+            Status::NonFiniteAcceleration { drive } => write!(f, "nonfinite:ddq{drive}"),
             Status::Jump { drive } => write!(f, "jump:q{drive}"),
             Status::Unreachable { leg } => write!(f, "unreachable:leg{leg}"),
             Status::NoDesired => f.write_str("no-desired"),

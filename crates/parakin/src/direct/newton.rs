@@ -142,14 +142,14 @@ impl Solution {
         self.acceleration = None;
         let Some(dq) = dq else { return Status::Updated };
         if let Some(d) = first_non_finite(dq) {
-            return Status::NonFinite { drive: d };
+            return Status::NonFiniteVelocity { drive: d };
         }
         let Some(chol) = self.normal.factor() else { return Status::Singular };
         let xd = self.velocities(robot, &chol, dq);
         self.velocity = Some(xd);
         if let Some(ddq) = ddq {
             if let Some(d) = first_non_finite(ddq) {
-                return Status::NonFinite { drive: d };
+                return Status::NonFiniteAcceleration { drive: d };
             }
             self.acceleration = Some(self.accelerations(robot, &chol, &xd, dq, ddq));
         }
