@@ -117,7 +117,8 @@ pub enum Error {
     },
     /// An estimator gain is outside its stability bound.
     #[error(
-        "feedback gain k{drive} = {gain} is outside the stability bound 0 <= k < 2/Ts = {} (Ts = {ts} s)",
+        "feedback gain k{drive} = {} is outside the stability bound 0 <= k < 2/Ts = {} (Ts = {ts} s)",
+        crate::error::short(*.gain),
         crate::error::short(*.bound)
     )]
     GainOutOfBounds {
@@ -559,7 +560,8 @@ impl core::fmt::Display for GeometryError {
 #[must_use]
 pub(crate) fn short(v: f64) -> alloc::string::String {
     let r = format!("{v:.12e}").parse::<f64>().unwrap_or(v);
-    format!("{r}")
+    // Display writes every digit of 1e300 (or of 1e-300's zeros): such values in exponent form
+    if r != 0.0 && !(1e-5..1e16).contains(&r.abs()) { format!("{r:e}") } else { format!("{r}") }
 }
 
 fn leg_prefix(leg: Option<usize>) -> String {

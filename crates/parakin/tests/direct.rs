@@ -277,6 +277,10 @@ fn gain_bound_is_enforced() {
     );
     assert!(matches!(bad(Gain::Uniform(-1.0)), Error::GainOutOfBounds { .. }));
     assert!(matches!(bad(Gain::Uniform(f64::NAN)), Error::GainOutOfBounds { .. }));
+    // a huge or tiny gain reads in exponent form, not as 300 digits
+    assert!(bad(Gain::Uniform(1e300)).to_string().starts_with("feedback gain k1 = 1e300 is outside"));
+    assert!(bad(Gain::Uniform(-1e-300)).to_string().starts_with("feedback gain k1 = -1e-300 is outside"));
+    assert!(bad(Gain::Uniform(f64::NAN)).to_string().starts_with("feedback gain k1 = NaN is outside"));
     assert!(matches!(
         bad(Gain::PerDrive(vec![10.0, 10.0, 150.0, 10.0])),
         Error::GainOutOfBounds { drive: 3, .. }
