@@ -14,7 +14,7 @@ pub(crate) mod output;
 /// package): the same files read the same way, with the same one-line messages.
 pub mod files {
     pub use crate::cmd::plan::{gcode_error, gcode_options, is_gcode};
-    pub use crate::cmd::simulate::{Overrides, load_scenario};
+    pub use crate::cmd::simulate::{Overrides, load_scenario, load_scenario_noting};
     pub use crate::load_robot;
 
     /// An error's chain of contexts joined into the one message the command prints: each cause after

@@ -1386,9 +1386,16 @@ fn _simulate<'py>(
     base: PathBuf,
     max_periods: u64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let scenario =
-        parakin_cli::files::load_scenario(text, origin_name, &base, parakin_cli::files::Overrides::default())
-            .map_err(|e| any_err(&e))?;
+    // the G-code reader's notes on the scenario's path: Python warnings (in `parakin.simulate`)
+    let mut notes = Vec::new();
+    let scenario = parakin_cli::files::load_scenario_noting(
+        text,
+        origin_name,
+        &base,
+        parakin_cli::files::Overrides::default(),
+        &mut |w| notes.push(w),
+    )
+    .map_err(|e| any_err(&e))?;
     let scenario = Arc::new(scenario);
     let n = scenario.model.n_legs();
     let mut sim =
@@ -1425,6 +1432,7 @@ fn _simulate<'py>(
     let rows = cols.t.len();
     let d = PyDict::new(py);
     d.set_item("names", names.clone())?;
+    d.set_item("notes", notes)?;
     d.set_item("t", Array1::from_vec(cols.t).into_pyarray(py))?;
     d.set_item("desired", to_array(py, cols.desired, rows, 3, false)?)?;
     d.set_item("plant", to_array(py, cols.plant, rows, 3, false)?)?;

@@ -71,6 +71,16 @@ def test_simulate_equals_the_command_line(tmp_path, repo, run_cli):
     assert np.max(np.abs(r["estimates"]["newton"][:, :2] - r["plant"][:, :2])) < 1e-3
 
 
+def test_simulate_gcode_notes_are_warnings(repo):
+    """A scenario whose path is G-code: the reader's notes (the approach move from the robot's
+    home to the program's start) arrive as warnings, not on stderr."""
+    text = 'robot = "paper"\nduration = 0.1\nts = 0.002\npath = "part.ngc"\n[controller]\nkind = "pd"\n' \
+           '[[estimator]]\nmethod = "feedback"\n'
+    with pytest.warns(UserWarning, match=r"part.ngc: approach: a G0 move"):
+        r = parakin.simulate(text, base=repo / "examples")
+    assert "notes" not in r and len(r["t"]) == 51
+
+
 def test_simulate_text_with_base(repo):
     text = 'robot = "paper"\nduration = 0.2\nts = 0.002\npath = "paths/square.toml"\n[controller]\nkind = "pd"\n' \
            '[[estimator]]\nmethod = "feedback"\n'

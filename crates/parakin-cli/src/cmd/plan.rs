@@ -56,6 +56,18 @@ pub fn read_path(
     scale: f64,
     limits: Limits,
 ) -> Result<PathSpec> {
+    read_path_noting(path, home, origin, scale, limits, &mut |w| eprintln!("parakin: warning: {w}"))
+}
+
+/// [`read_path`], the G-code reader's notes (`file: note`) handed to `note`.
+pub fn read_path_noting(
+    path: &str,
+    home: Pose,
+    origin: Option<Vector2<f64>>,
+    scale: f64,
+    limits: Limits,
+    note: &mut dyn FnMut(String),
+) -> Result<PathSpec> {
     if path == "demo" {
         return Ok(demo_path());
     }
@@ -64,7 +76,7 @@ pub fn read_path(
         let program =
             parse(&text, &gcode_options(home, origin, scale, limits)).map_err(|e| gcode_error(path, &e))?;
         for w in &program.warnings {
-            eprintln!("parakin: warning: {path}: {w}");
+            note(format!("{path}: {w}"));
         }
         Ok(program.path)
     } else {

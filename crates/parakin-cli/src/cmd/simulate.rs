@@ -338,6 +338,18 @@ pub struct Overrides {
 /// Reads and resolves a scenario given as text (`origin` names it in messages; `base` resolves
 /// its file names).
 pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> Result<Scenario> {
+    load_scenario_noting(text, origin, base, over, &mut |w| eprintln!("parakin: warning: {w}"))
+}
+
+/// [`load_scenario`], the G-code reader's notes on its path (`file: note`) handed to `note`
+/// instead of printed.
+pub fn load_scenario_noting(
+    text: &str,
+    origin: &str,
+    base: &Path,
+    over: Overrides,
+    note: &mut dyn FnMut(String),
+) -> Result<Scenario> {
     let mut file = ScenarioFile::from_toml_str(text).with_context(|| origin.to_string())?;
     if let Some(ts) = over.ts {
         file.ts = ts;
@@ -364,7 +376,14 @@ pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> 
     };
     let desired = match &file.path {
         Some(p) => {
-            let spec = super::plan::read_path(&resolve(base, p), model.home(), None, 1.0, Limits::default())?;
+            let spec = super::plan::read_path_noting(
+                &resolve(base, p),
+                model.home(),
+                None,
+                1.0,
+                Limits::default(),
+                note,
+            )?;
             Some(Plan::new(&spec, file.ts).with_context(|| p.to_string())?)
         }
         None => None,

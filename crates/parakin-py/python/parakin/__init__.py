@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from typing import Any, Dict, Optional, Tuple, Union
 
 from ._parakin import (  # noqa: F401  (re-exported)
@@ -171,11 +172,8 @@ def plan(
         max_condition,
         max_samples,
     )
-    if out["warnings"]:
-        import warnings
-
-        for w in out["warnings"]:
-            warnings.warn(f"{origin_name}: {w}", stacklevel=2)
+    for w in out["warnings"]:
+        warnings.warn(f"{origin_name}: {w}", stacklevel=2)
     return _frame(out["columns"], as_frame)
 
 
@@ -210,7 +208,8 @@ def simulate(
     ``status`` (estimator name -> N status strings), ``names`` (the estimators in order) and
     ``summary`` (the run's figures, as ``summary.json`` of the command). A run of more than
     ``max_periods`` periods is refused before it starts (the command ``parakin simulate`` streams
-    any length to files). The readers' notes on G-code go to stderr, as the command's do.
+    any length to files). The G-code reader's notes on the scenario's path arrive as Python
+    warnings (``UserWarning``), as ``plan``'s do.
     """
     name = _name(scenario, "scenario")
     if "\n" not in name and os.path.exists(name):
@@ -223,5 +222,7 @@ def simulate(
         text, origin_name = name, "scenario"
         folder = os.path.abspath(os.fspath(base) if base is not None else os.getcwd())
     out = _parakin._simulate(text, origin_name, folder, int(max_periods))
+    for note in out.pop("notes"):
+        warnings.warn(note, stacklevel=2)
     out["summary"] = json.loads(out.pop("summary_json"))
     return out
