@@ -235,6 +235,10 @@ fn run_gcode(args: &PlanArgs, robot: Option<&Robot>) -> Result<()> {
     Ok(())
 }
 
+/// Samples per batch handed to the writing thread, and batches in flight (a few MiB at most).
+const BATCH_ROWS: usize = 4096;
+const BATCHES: usize = 4;
+
 fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpec>>>(
     args: &PlanArgs,
     spec: &PathSpec,
@@ -263,25 +267,55 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
         );
         let mut line = out.header(&columns)?;
         let w = out.writer();
-        for s in stream.by_ref() {
-            let s = s.map_err(err)?;
-            if let (Some(c), Some(r)) = (checker.as_mut(), robot) {
-                c.check(&s).with_context(|| format!("{path_name} on robot '{}'", r.name()))?;
+        // the samples are planned and checked here, and formatted and written by a second thread
+        // a batch at a time (the text is most of the work)
+        let (send, planned) = std::sync::mpsc::sync_channel::<Vec<TrajectorySample>>(BATCHES);
+        let (give_back, reuse) = std::sync::mpsc::channel::<Vec<TrajectorySample>>();
+        std::thread::scope(|scope| -> Result<u64> {
+            let writer = scope.spawn(move || -> Result<()> {
+                for batch in planned {
+                    for s in &batch {
+                        line.num(s.t);
+                        for v in s.pose.iter().chain(s.velocity.iter()).chain(s.acceleration.iter()) {
+                            line.num(*v);
+                        }
+                        line.display(s.segment).display(s.line).display(s.motion);
+                        line.end(w)?;
+                    }
+                    let _ = give_back.send(batch);
+                }
+                Ok(())
+            });
+            // (an error here drops `send` on the way out: the writing thread then ends)
+            let mut batch = Vec::with_capacity(BATCH_ROWS);
+            for s in stream.by_ref() {
+                let s = s.map_err(err)?;
+                if let (Some(c), Some(r)) = (checker.as_mut(), robot) {
+                    c.check(&s).with_context(|| format!("{path_name} on robot '{}'", r.name()))?;
+                }
+                peaks.add(&s);
+                count += 1;
+                if let Some(p) = progress.as_ref().filter(|_| count.is_multiple_of(4096)) {
+                    p.set_position(count);
+                }
+                batch.push(s);
+                if batch.len() == BATCH_ROWS {
+                    let next = reuse.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH_ROWS));
+                    // a closed channel: the writing thread stopped, with its error
+                    if send.send(std::mem::replace(&mut batch, next)).is_err() {
+                        break;
+                    }
+                    batch.clear();
+                }
             }
-            peaks.add(&s);
-            count += 1;
-            if let Some(p) = progress.as_ref().filter(|_| count.is_multiple_of(4096)) {
-                p.set_position(count);
-            }
-            line.num(s.t);
-            for v in s.pose.iter().chain(s.velocity.iter()).chain(s.acceleration.iter()) {
-                line.num(*v);
-            }
-            line.display(s.segment).display(s.line).display(s.motion);
-            line.end(w)?;
-        }
-        summary = stream.summary().clone();
-        Ok(count)
+            let _ = send.send(batch);
+            drop(send);
+            writer
+                .join()
+                .unwrap_or_else(|_| Err(anyhow::anyhow!("internal: the writing thread panicked")))?;
+            summary = stream.summary().clone();
+            Ok(count)
+        })
     });
     if let Some(p) = progress {
         p.finish_and_clear();

@@ -793,8 +793,8 @@ impl TableOut<'_> {
         }
     }
 
-    /// Where the rows go.
-    pub fn writer(&mut self) -> &mut dyn Write {
+    /// Where the rows go (a thread of their own may write them).
+    pub fn writer(&mut self) -> &mut (dyn Write + Send) {
         self.w
     }
 }
