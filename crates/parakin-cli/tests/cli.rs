@@ -1573,6 +1573,84 @@ fn origin_refuses_words_among_its_numbers() {
 /// aad9edc, through PARAKIN_GOLDEN_BIN) on the main job's files: a trajectory with velocities and
 /// accelerations, its joints, the same joints with gaps (for `gap:N`) and a one-row file; every
 /// method, feedforward with `--desired`.
+/// `ik` and `fk --desired` read a pipe as they read the file: the header and the rows arrive in
+/// pieces, a pause between them (the reader must not open a pipe twice: a second open would take
+/// the rows that the first read ahead); a file whose lines end in carriage returns alone reads as
+/// the same file with LF line ends.
+#[test]
+fn pipes_and_carriage_returns_read_as_files() {
+    use std::io::Write as _;
+    let d = tmp();
+    ok(&parakin(&["plan", "--path", "demo", "--ts", "0.002", "--output", "traj.csv"], d.path()));
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "file.csv"], d.path()));
+    let text = std::fs::read(d.path().join("traj.csv")).unwrap();
+    let header_end = text.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let piped = |args: &[&str]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_parakin"))
+            .args(args)
+            .current_dir(d.path())
+            .stdin(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stdin = child.stdin.take().unwrap();
+        stdin.write_all(&text[..header_end]).unwrap();
+        stdin.flush().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        for chunk in text[header_end..].chunks(5000) {
+            stdin.write_all(chunk).unwrap();
+        }
+        drop(stdin);
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    piped(&["ik", "--robot", "paper", "--input", "/dev/stdin", "--output", "pipe.csv"]);
+    let file = std::fs::read(d.path().join("file.csv")).unwrap();
+    assert_eq!(std::fs::read(d.path().join("pipe.csv")).unwrap(), file);
+    ok(&parakin(
+        &[
+            "fk",
+            "--robot",
+            "paper",
+            "--input",
+            "file.csv",
+            "--desired",
+            "traj.csv",
+            "--method",
+            "feedforward",
+            "--ts",
+            "0.002",
+            "--output",
+            "ff_file.csv",
+        ],
+        d.path(),
+    ));
+    piped(&[
+        "fk",
+        "--robot",
+        "paper",
+        "--input",
+        "file.csv",
+        "--desired",
+        "/dev/stdin",
+        "--method",
+        "feedforward",
+        "--ts",
+        "0.002",
+        "--output",
+        "ff_pipe.csv",
+    ]);
+    assert_eq!(
+        std::fs::read(d.path().join("ff_pipe.csv")).unwrap(),
+        std::fs::read(d.path().join("ff_file.csv")).unwrap()
+    );
+    // carriage returns alone: no line feed in the whole file
+    let cr: Vec<u8> = text.iter().map(|&b| if b == b'\n' { b'\r' } else { b }).collect();
+    std::fs::write(d.path().join("cr.csv"), cr).unwrap();
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "cr.csv", "--output", "cr_out.csv"], d.path()));
+    assert_eq!(std::fs::read(d.path().join("cr_out.csv")).unwrap(), file);
+}
+
 #[test]
 fn streaming_ik_and_fk_write_what_the_whole_file_versions_wrote() {
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/stream-fingerprints.txt");

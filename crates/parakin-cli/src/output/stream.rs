@@ -60,15 +60,15 @@ enum Next {
 
 impl Lines {
     fn next(&mut self) -> std::io::Result<Next> {
-        use std::io::BufRead;
         loop {
             let mut bytes = std::mem::take(&mut self.text).into_bytes();
             bytes.clear();
-            if self.reader.read_until(b'\n', &mut bytes)? == 0 {
+            if read_line(&mut self.reader, &mut bytes)? == 0 {
                 return Ok(Next::End);
             }
             self.line += 1;
-            if odd_line(&bytes) {
+            // (a line longer than the bound: carriage returns alone as line ends, most likely)
+            if odd_line(&bytes) || (bytes.len() == LINE_BOUND && !bytes.ends_with(b"\n")) {
                 return Ok(Next::Odd);
             }
             let body = bytes.strip_suffix(b"\n").unwrap_or(&bytes);
@@ -100,6 +100,16 @@ impl Lines {
     }
 }
 
+/// The longest line the fast path gathers \[bytes\]: a longer one (a file whose lines end in
+/// carriage returns alone has no `\n` at all) goes to the CSV reader, which streams it.
+const LINE_BOUND: usize = 1 << 20;
+
+/// The next line with its `\n`, appended to `bytes`, but at most [`LINE_BOUND`] bytes of it.
+fn read_line(reader: &mut std::io::BufReader<File>, bytes: &mut Vec<u8>) -> std::io::Result<usize> {
+    use std::io::{BufRead, Read};
+    reader.by_ref().take(LINE_BOUND as u64).read_until(b'\n', bytes)
+}
+
 fn open(path: &Path, file: &str) -> Result<csv::Reader<File>> {
     // no `Trim::All`: the csv crate trims by building a new record per row (an allocation and a
     // copy); the header names and the numbers are trimmed here instead
@@ -114,7 +124,6 @@ impl CsvRows {
 
     /// [`CsvRows::open`], with the fast path or (`fast` false) the CSV reader alone.
     fn open_with(path: &Path, fast: bool) -> Result<Self> {
-        use std::io::BufRead;
         let file = path.display().to_string();
         if is_npy(path) {
             bail!("{file}: a NumPy table: parakin reads CSV (write the input with a .csv name)");
@@ -127,15 +136,27 @@ impl CsvRows {
                 bail!("{file} line 1: column '{h}' appears twice");
             }
         }
-        // the fast path where the header is one plain line (what the CSV reader read of it)
+        // the fast path where the file is a regular one (a pipe cannot be opened twice: the CSV
+        // reader alone reads it) and its header one plain line (what the CSV reader read of it)
+        let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
+        if !(fast && regular) {
+            let source = Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new() };
+            return Ok(Self {
+                file,
+                path: path.to_path_buf(),
+                columns,
+                width: headers.len(),
+                source,
+                rows: 0,
+            });
+        }
         let mut lines = std::io::BufReader::with_capacity(
             1 << 16,
             File::open(path).with_context(|| format!("cannot read {file}"))?,
         );
         let mut header = Vec::with_capacity(256);
-        lines.read_until(b'\n', &mut header)?;
-        let plain = fast
-            && !odd_line(&header)
+        read_line(&mut lines, &mut header).with_context(|| format!("cannot read {file}"))?;
+        let plain = !odd_line(&header)
             && header.ends_with(b"\n")
             && csv::ReaderBuilder::new()
                 .has_headers(false)
