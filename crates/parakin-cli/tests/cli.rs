@@ -1607,39 +1607,14 @@ fn pipes_and_carriage_returns_read_as_files() {
     piped(&["ik", "--robot", "paper", "--input", "/dev/stdin", "--output", "pipe.csv"]);
     let file = std::fs::read(d.path().join("file.csv")).unwrap();
     assert_eq!(std::fs::read(d.path().join("pipe.csv")).unwrap(), file);
-    ok(&parakin(
-        &[
-            "fk",
-            "--robot",
-            "paper",
-            "--input",
-            "file.csv",
-            "--desired",
-            "traj.csv",
-            "--method",
-            "feedforward",
-            "--ts",
-            "0.002",
-            "--output",
-            "ff_file.csv",
-        ],
-        d.path(),
-    ));
-    piped(&[
-        "fk",
-        "--robot",
-        "paper",
-        "--input",
-        "file.csv",
-        "--desired",
-        "/dev/stdin",
-        "--method",
-        "feedforward",
-        "--ts",
-        "0.002",
-        "--output",
-        "ff_pipe.csv",
-    ]);
+    let ff = |desired: &'static str, output: &'static str| {
+        ["fk", "--robot", "paper", "--input", "file.csv", "--desired", desired]
+            .into_iter()
+            .chain(["--method", "feedforward", "--ts", "0.002", "--output", output])
+            .collect::<Vec<_>>()
+    };
+    ok(&parakin(&ff("traj.csv", "ff_file.csv"), d.path()));
+    piped(&ff("/dev/stdin", "ff_pipe.csv"));
     assert_eq!(
         std::fs::read(d.path().join("ff_pipe.csv")).unwrap(),
         std::fs::read(d.path().join("ff_file.csv")).unwrap()

@@ -302,7 +302,7 @@ fn read_ahead(
     send: &std::sync::mpsc::SyncSender<Result<Option<Batch>>>,
     reuse: &std::sync::mpsc::Receiver<Batch>,
 ) {
-    let mut fill = |batch: &mut Batch| -> Result<bool> {
+    let fill = |batch: &mut Batch| -> Result<bool> {
         while batch.rows.len() < BATCH_ROWS {
             if !joints.rows.next_row()? {
                 return Ok(false);
@@ -319,21 +319,11 @@ fn read_ahead(
         debug_assert_eq!(batch.values.len(), batch.rows.len() * width);
         Ok(true)
     };
-    loop {
-        let mut batch = reuse.try_recv().unwrap_or_default();
+    let clear = |batch: &mut Batch| {
         batch.rows.clear();
         batch.values.clear();
-        let more = fill(&mut batch);
-        let last = !matches!(more, Ok(true));
-        let message = more.map(|_| Some(batch));
-        // a closed channel: the estimating side stopped (an error of its own)
-        if send.send(message).is_err() || last {
-            if last {
-                let _ = send.send(Ok(None));
-            }
-            return;
-        }
-    }
+    };
+    super::send_batches(fill, clear, send, reuse);
 }
 
 /// One pass over the input with its period: the samples, the flagged ones and the method's

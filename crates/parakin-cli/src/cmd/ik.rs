@@ -112,7 +112,7 @@ fn solve_ahead(
     let n = robot.n_legs();
     let (mut q, mut dq, mut ddq) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut first = true;
-    let mut fill = |batch: &mut Batch| -> Result<bool> {
+    let fill = |batch: &mut Batch| -> Result<bool> {
         while batch.t.len() < BATCH_ROWS {
             if !rows.next_row()? {
                 return Ok(false);
@@ -149,20 +149,9 @@ fn solve_ahead(
         debug_assert_eq!(batch.values.len(), batch.t.len() * width);
         Ok(true)
     };
-    loop {
-        let mut batch = reuse.try_recv().unwrap_or_default();
+    let clear = |batch: &mut Batch| {
         batch.t.clear();
         batch.values.clear();
-        let more = fill(&mut batch);
-        let last = !matches!(more, Ok(true));
-        // a file without data rows is refused by `next_row` at its end, so an empty last batch
-        // is only the end
-        let message = more.map(|_| Some(batch));
-        if send.send(message).is_err() || last {
-            if last {
-                let _ = send.send(Ok(None));
-            }
-            return;
-        }
-    }
+    };
+    super::send_batches(fill, clear, send, reuse);
 }

@@ -14,6 +14,31 @@ use anyhow::Result;
 
 use crate::cli::{Cli, Command, RobotAction};
 
+/// The producing end of a command's pipeline of batches: takes an emptied batch back from
+/// `reuse` (or a new one), empties it with `clear`, has `fill` fill it (`Ok(false)` at the end of
+/// the input) and sends it, until the end: then `Ok(None)`, or the first error. A closed channel
+/// (the other side stopped, with an error of its own) ends it too.
+pub(crate) fn send_batches<B: Default>(
+    mut fill: impl FnMut(&mut B) -> Result<bool>,
+    clear: impl Fn(&mut B),
+    send: &std::sync::mpsc::SyncSender<Result<Option<B>>>,
+    reuse: &std::sync::mpsc::Receiver<B>,
+) {
+    loop {
+        let mut batch = reuse.try_recv().unwrap_or_default();
+        clear(&mut batch);
+        let more = fill(&mut batch);
+        let last = !matches!(more, Ok(true));
+        let message = more.map(|_| Some(batch));
+        if send.send(message).is_err() || last {
+            if last {
+                let _ = send.send(Ok(None));
+            }
+            return;
+        }
+    }
+}
+
 /// Runs a parsed command line.
 pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {

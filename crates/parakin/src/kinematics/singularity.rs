@@ -318,33 +318,12 @@ mod tests {
 
     /// The eigenvalues without the eigenvectors are the full decomposition's, bit for bit (the
     /// QR iteration does not depend on whether the rotations are accumulated), for random
-    /// symmetric matrices of every conditioning up to 1e12, repeated eigenvalues, diagonal and
+    /// symmetric matrices of every conditioning up to 1e15 ([`symmetric_cases`]), repeated eigenvalues, diagonal and
     /// singular ones: the condition numbers printed before this change are printed still.
     #[test]
     fn the_eigenvalues_alone_are_the_full_decompositions() {
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let mut cases: Vec<Matrix3<f64>> = vec![
-            Matrix3::identity() * 2.5,
-            Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 1.0, 4.0)),
-            Matrix3::from_diagonal(&nalgebra::Vector3::new(3.0, 0.0, 1.0)),
-            Matrix3::from_diagonal(&nalgebra::Vector3::new(5.0, 5.0, 5.0 + 1e-9)),
-        ];
-        for k in 0..3000 {
-            let decades = (k % 13) as f64;
-            let l = nalgebra::Vector3::new(1.0, 10f64.powf(-decades * uniform()), 10f64.powf(-decades));
-            let (a, b, c) = (uniform() * 6.3, uniform() * 6.3, uniform() * 6.3);
-            let r = nalgebra::Rotation3::from_euler_angles(a, b, c).into_inner();
-            cases.push(r * Matrix3::from_diagonal(&l) * r.transpose() * (0.1 + 10.0 * uniform()));
-        }
-        for m in &cases {
-            let m = (m + m.transpose()) * 0.5;
-            let full = SymmetricEigen::new(m).eigenvalues;
+        for m in &symmetric_cases() {
+            let full = SymmetricEigen::new(*m).eigenvalues;
             let alone = m.symmetric_eigenvalues();
             assert_eq!(full.as_slice(), alone.as_slice(), "{m}");
         }
