@@ -5,7 +5,9 @@
 //! How it measures: each operation runs over a precomputed trajectory (the shared circle motion at
 //! Ts = 2 ms). The median is over batches of [`BATCH`] calls (per-call mean of each batch); the
 //! worst case is the slowest *single* call, timed one by one, and so includes the timer's own cost
-//! (reported as `timer_overhead_ns`).
+//! (reported as `timer_overhead_ns`), or where a batch's mean was slower still (a batch preempted
+//! on a busy machine, its calls not timed one by one), that mean: the worst is never below the
+//! median.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -91,10 +93,13 @@ pub fn measure(name: &str, calls: usize, mut f: impl FnMut(usize)) -> Figure {
     }
     per_call.sort_by(f64::total_cmp);
     single.sort_by(f64::total_cmp);
+    // a batch's mean is a lower bound of its slowest call: with few batches on a busy machine it
+    // can exceed every single call timed apart (a worst below the median)
+    let worst = single[single.len() - 1].max(per_call[per_call.len() - 1]);
     Figure {
         name: name.to_string(),
         median_ns: per_call[per_call.len() / 2],
-        worst_ns: single[single.len() - 1],
+        worst_ns: worst,
         p999_ns: single[(single.len() * 999) / 1000],
         iterations: 2 * batches * BATCH,
     }

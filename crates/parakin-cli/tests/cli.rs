@@ -435,7 +435,7 @@ fn bench_json_has_the_spec_shape() {
     {
         let b = list.iter().find(|b| b["name"] == name).unwrap_or_else(|| panic!("{name}"));
         assert!(b["median_ns"].as_f64().unwrap() > 0.0);
-        assert!(b["worst_ns"].as_f64().unwrap() >= b["median_ns"].as_f64().unwrap() * 0.5);
+        assert!(b["worst_ns"].as_f64().unwrap() >= b["median_ns"].as_f64().unwrap(), "{b}");
         assert!(b["iterations"].as_u64().unwrap() > 0);
     }
     // the peers only where the binary was built with them (`--features peers`)
