@@ -1886,7 +1886,8 @@ fn long_simulations_run_in_flat_memory() {
 
 /// `fk` reads its input's `t` column before the run (for the period): a file with carriage
 /// returns alone as line ends reads as the same file, and a pipe is refused with its reason
-/// rather than read wrong or waited on (a review of the streaming `fk` found both).
+/// rather than read wrong or waited on (a review of the streaming `fk` found both); with `--ts`
+/// no pass comes first, and a pipe reads as the file.
 #[test]
 fn fk_reads_cr_files_and_refuses_pipes() {
     let d = tmp();
@@ -1911,7 +1912,23 @@ fn fk_reads_cr_files_and_refuses_pipes() {
             &["fk", "--robot", "paper", "--method", "feedback", "--input", "pipe", "--output", "x.csv"],
             p,
         );
-        fails(&out, &["pipe: not a regular file", "write it to a file first"]);
+        fails(&out, &["pipe: not a regular file", "--ts saves that pass", "write it to a file first"]);
+        // with --ts, a method that needs the period reads the pipe once, as it reads the file
+        let file = p.join("joints.csv");
+        let writer = std::thread::spawn({
+            let fifo = p.join("pipe");
+            move || std::fs::write(fifo, std::fs::read(file).unwrap()).unwrap()
+        });
+        let args = |input: &'static str, output: &'static str| {
+            [
+                "fk", "--robot", "paper", "--method", "feedback", "--ts", "0.002", "--input", input,
+                "--output", output,
+            ]
+        };
+        ok(&parakin(&args("pipe", "piped.csv"), p));
+        writer.join().unwrap();
+        ok(&parakin(&args("joints.csv", "filed.csv"), p));
+        assert_eq!(std::fs::read(p.join("piped.csv")).unwrap(), std::fs::read(p.join("filed.csv")).unwrap());
     }
 }
 

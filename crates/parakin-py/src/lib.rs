@@ -205,6 +205,26 @@ fn run_estimator(
     Ok((poses, codes, labels, rate_rows))
 }
 
+/// Refuses the drive rates that `method` would ignore: `ddq` (eq. 21) serves `newton` and
+/// `newton-x` alone and needs `dq`; `newton-fdi` uses neither (it isolates a drive from the
+/// readings alone).
+fn check_rates(method: Method, dq: bool, ddq: bool) -> PyResult<()> {
+    if dq && method == Method::NewtonFdi {
+        return Err(EstimatorError::new_err(
+            "method newton-fdi does not use dq: it isolates a faulty drive from the readings alone (its velocity is the backward difference of its poses)",
+        ));
+    }
+    if ddq && !method.has_rates() {
+        return Err(EstimatorError::new_err(format!(
+            "method {method} does not use ddq: the drive accelerations serve eq. (21) of newton and newton-x alone"
+        )));
+    }
+    if ddq && !dq {
+        return Err(EstimatorError::new_err("ddq needs dq (eq. 21 uses the velocity of eq. 20)"));
+    }
+    Ok(())
+}
+
 /// A pose argument that `robot` can take (its inverse kinematics exists).
 fn reachable_pose(
     robot: &parakin::Robot,
@@ -685,9 +705,10 @@ impl Robot {
     /// least-squares pose, which `newton-fdi` checks against the redundant drive.
     ///
     /// `rates=True` returns `(poses, status, velocities, accelerations)`, each (N, 3) [m/s,
-    /// rad/s; m/s^2, rad/s^2] with NaN where a row has none: Newton's family gives the velocity
-    /// (eq. 20) from `dq` and the acceleration (eq. 21) from `ddq` (N, n) [rad/s^2] too; the
-    /// estimators give their step's velocity; a flagged row has neither.
+    /// rad/s; m/s^2, rad/s^2] with NaN where a row has none: `newton` and `newton-x` give the
+    /// velocity (eq. 20) from `dq` and the acceleration (eq. 21) from `ddq` (N, n) [rad/s^2]
+    /// too; the estimators give their step's velocity; `newton-fdi` (which takes neither `dq`
+    /// nor `ddq`) the backward difference of its poses; a flagged row has neither.
     #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, ddq = None, rates = false))]
     #[allow(clippy::too_many_arguments)]
     fn fk<'py>(
@@ -741,15 +762,8 @@ impl Robot {
         };
         let options = Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step };
         let (method, opts) = options.build(n)?;
+        check_rates(method, dq.is_some(), ddq.is_some())?;
         let ddq = match ddq {
-            Some(_) if !method.has_rates() => {
-                return Err(EstimatorError::new_err(format!(
-                    "method {method} does not use ddq: the drive accelerations serve Newton's eq. (21) alone"
-                )));
-            }
-            Some(_) if dq.is_none() => {
-                return Err(EstimatorError::new_err("ddq needs dq (eq. 21 uses the velocity of eq. 20)"));
-            }
             Some(d) => {
                 let (v, r, _) = rows_of("ddq", &d, n, &format!("ddq1..ddq{n} [rad/s^2]"))?;
                 if r != rows {
@@ -1018,6 +1032,9 @@ pub struct Estimator {
     inner: parakin::direct::Estimator,
     robot: Arc<parakin::Robot>,
     q: Vec<f64>,
+    /// Whether the last sample was used: a flagged one has no rates (as `Robot.fk`'s NaN rows),
+    /// whatever the estimator kept from before.
+    rates_current: bool,
 }
 
 /// An optional array argument, borrowed.
@@ -1058,15 +1075,7 @@ impl Estimator {
             })
             .transpose()
         };
-        if ddq.is_some() && !self.inner.method().has_rates() {
-            return Err(EstimatorError::new_err(format!(
-                "method {} does not use ddq: the drive accelerations serve Newton's eq. (21) alone",
-                self.inner.method()
-            )));
-        }
-        if ddq.is_some() && dq.is_none() {
-            return Err(EstimatorError::new_err("ddq needs dq (eq. 21 uses the velocity of eq. 20)"));
-        }
+        check_rates(self.inner.method(), dq.is_some(), ddq.is_some())?;
         let dq = one("dq", dq, "drive velocities [rad/s]")?;
         let ddq = one("ddq", ddq, "drive accelerations [rad/s^2]")?;
         let desired = desired.map(|d| pose_of("desired", d)).transpose()?;
@@ -1075,6 +1084,7 @@ impl Estimator {
             Some(start) => self.inner.start(start, &sample),
             None => self.inner.step(&sample),
         };
+        self.rates_current = status.is_ok();
         Ok(status.to_string())
     }
 }
@@ -1099,7 +1109,7 @@ impl Estimator {
             Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step }
                 .build(n)?;
         let inner = method.build(robot.inner.clone(), &opts).map_err(|e| lib_err(method.name(), &e))?;
-        Ok(Self { inner, robot: robot.inner.clone(), q: vec![0.0; n] })
+        Ok(Self { inner, robot: robot.inner.clone(), q: vec![0.0; n], rates_current: false })
     }
 
     /// The method's name (`newton`, `newton-x`, `newton-fdi`, `feedforward`, `feedback`).
@@ -1124,6 +1134,7 @@ impl Estimator {
             )));
         }
         self.inner.reset(pose, &self.q);
+        self.rates_current = false;
         Ok(())
     }
 
@@ -1167,18 +1178,23 @@ impl Estimator {
         Array1::from_vec(vec![x.x, x.y, x.z]).into_pyarray(py)
     }
 
-    /// The velocity estimate (vx, vy, omega), or None where there is none: Newton's family has
-    /// one (eq. 20) only from measured drive velocities (`dq`), the estimators their last step's.
+    /// The velocity estimate (vx, vy, omega) of the last sample, or None where there is none:
+    /// `newton` and `newton-x` have one (eq. 20) only from measured drive velocities (`dq`),
+    /// the estimators their step's, `newton-fdi` the backward difference of its poses; a
+    /// flagged sample (and a reset) has none, as `Robot.fk(rates=True)`'s NaN rows.
     #[getter]
     fn velocity<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.inner.velocity().map(|v| Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py))
+        let v = self.inner.velocity().filter(|_| self.rates_current)?;
+        Some(Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py))
     }
 
-    /// The acceleration estimate (ax, ay, alpha), or None: Newton's family has one (eq. 21)
-    /// only from measured drive velocities and accelerations (`dq` and `ddq`).
+    /// The acceleration estimate (ax, ay, alpha) of the last sample, or None: `newton` and
+    /// `newton-x` have one (eq. 21) only from measured drive velocities and accelerations (`dq`
+    /// and `ddq`); a flagged sample has none.
     #[getter]
     fn acceleration<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.inner.acceleration().map(|v| Array1::from_vec(vec![v.x, v.y, v.z]).into_pyarray(py))
+        let a = self.inner.acceleration().filter(|_| self.rates_current)?;
+        Some(Array1::from_vec(vec![a.x, a.y, a.z]).into_pyarray(py))
     }
 
     fn __repr__(&self) -> String {

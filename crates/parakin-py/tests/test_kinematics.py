@@ -73,8 +73,10 @@ def test_feedback_agrees_with_the_command_line(tmp_path, run_cli, paper):
         run_cli("fk", "--robot", "paper", "--input", tmp_path / "joints.csv", "--output", tmp_path / "fk.csv",
                 "--method", method, "--ts", "0.002", *extra)
         _, cli = read_csv(tmp_path / "fk.csv")
-        # the joints file has the drive velocities: the command's fk uses them, so does ours
-        x, status = paper.fk(q, method=method, ts=0.002, dq=dq, **({"gain": 20.0} if extra else {}))
+        # the joints file has the drive velocities: the command's feedback uses them, so does
+        # ours (newton-fdi uses the readings alone, and refuses dq)
+        rates = {"dq": dq} if method == "feedback" else {}
+        x, status = paper.fk(q, method=method, ts=0.002, **rates, **({"gain": 20.0} if extra else {}))
         assert np.max(np.abs(x - np.column_stack([cli["x"], cli["y"], cli["psi"]]))) <= 1e-12, method
         assert list(status) == list(cli["status"]), method
 
@@ -210,7 +212,7 @@ def test_rates_agree_with_the_command_line(tmp_path, run_cli, paper):
     assert np.isnan(a).all() and np.isnan(v[300]).all()
     assert np.max(np.abs(v[200:290] - np.gradient(x[:, :], 0.002, axis=0)[200:290])) < 1e-3
     # ddq where it serves nothing, or without dq, is refused
-    for method in ["feedback", "feedforward", "newton-fdi"]:
+    for method in ["feedback", "feedforward"]:
         with pytest.raises(parakin.EstimatorError, match="does not use ddq"):
             paper.fk(q, method=method, ts=0.002, dq=dq, ddq=ddq)
     with pytest.raises(parakin.EstimatorError, match="ddq needs dq"):
@@ -219,6 +221,22 @@ def test_rates_agree_with_the_command_line(tmp_path, run_cli, paper):
         paper.fk(q, method="newton", dq=dq, ddq=ddq[:3])
     with pytest.raises(parakin.EstimatorError, match="does not use ddq"):
         parakin.Estimator(paper, "feedback", ts=0.002).step(q[0], dq=dq[0], ddq=ddq[0])
+    with pytest.raises(parakin.EstimatorError, match="newton-fdi does not use dq"):
+        paper.fk(q, method="newton-fdi", ts=0.002, dq=dq)
+    with pytest.raises(parakin.EstimatorError, match="newton-fdi does not use dq"):
+        parakin.Estimator(paper, "newton-fdi", ts=0.002).step(q[0], dq=dq[0])
+    # a flagged step has no rates in the object either (it kept the previous step's)
+    for method, kw in [("newton", {"ddq": ddq}), ("feedback", {"ts": 0.002})]:
+        est = parakin.Estimator(paper, method, ts=kw.get("ts"))
+        est.start(paper.home, q[0], dq=dq[0], ddq=None if method != "newton" else ddq[0])
+        rates = {"ddq": ddq[1]} if method == "newton" else {}
+        assert est.step(q[1], dq=dq[1], **rates) == "ok" and est.velocity is not None, method
+        assert est.step(q[300], dq=dq[300], **({"ddq": ddq[300]} if method == "newton" else {})) != "ok"
+        assert est.velocity is None and est.acceleration is None, method
+        assert est.step(q[2], dq=dq[2], **({"ddq": ddq[2]} if method == "newton" else {})) == "ok"
+        assert est.velocity is not None, method
+        est.reset(paper.home, q[0])
+        assert est.velocity is None, method
 
 
 def test_estimator_reset_and_velocity(paper):

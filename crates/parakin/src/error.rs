@@ -117,9 +117,10 @@ pub enum Error {
     },
     /// An estimator gain is outside its stability bound.
     #[error(
-        "feedback gain k{drive} = {} is outside the stability bound 0 <= k < 2/Ts = {} (Ts = {ts} s)",
+        "feedback gain k{drive} = {} is outside the stability bound 0 <= k < 2/Ts = {} (Ts = {} s)",
         crate::error::short(*.gain),
-        crate::error::short(*.bound)
+        crate::error::short(*.bound),
+        crate::error::short(*.ts)
     )]
     GainOutOfBounds {
         /// Drive number, 1-based.

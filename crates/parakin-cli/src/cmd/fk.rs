@@ -41,18 +41,28 @@ enum Period {
 /// The period of `--input` (see [`Period`]), from one or two passes over its `t` column.
 fn period_of(args: &FkArgs) -> Result<Period> {
     let input = &args.input;
-    if std::fs::metadata(input).is_ok_and(|m| !m.is_file()) {
-        bail!(
-            "{}: not a regular file (a pipe?): fk reads its input more than once (for the sampling period); write it to a file first",
-            input.display()
-        );
-    }
+    // a pass before the run needs a file (a pipe can be read once): without --ts for the period,
+    // and for the methods without a period to count the gaps
+    let file_first = || -> Result<()> {
+        if std::fs::metadata(input).is_ok_and(|m| !m.is_file()) {
+            bail!(
+                "{}: not a regular file (a pipe?): fk reads its input twice here ({}); write it to a file first",
+                input.display(),
+                if args.ts.is_none() {
+                    "first for the sampling period: --ts saves that pass"
+                } else {
+                    "first for its gaps"
+                }
+            );
+        }
+        Ok(())
+    };
     let ts = match args.ts {
         Some(ts) if !(ts.is_finite() && ts > 0.0) => {
             bail!("--ts must be a positive number of seconds, got {ts}")
         }
         Some(ts) => ts,
-        None => match smallest_step(input)? {
+        None => match file_first().and_then(|()| smallest_step(input))? {
             ts if ts.is_finite() => ts,
             _ => return Ok(Period::OneSample),
         },
@@ -62,6 +72,7 @@ fn period_of(args: &FkArgs) -> Result<Period> {
         // (one pass over the file fewer), and refuses the first that is not, as here
         return Ok(Period::Known(ts));
     }
+    file_first()?;
     let (mut last, mut bad): (Option<f64>, Option<(u64, f64)>) = (None, None);
     scan_times(input, |line, t| {
         if let Some(l) = last
@@ -88,10 +99,10 @@ fn not_whole(args: &FkArgs, line: u64, step: f64, ts: f64) -> anyhow::Error {
     let input = args.input.display();
     match args.ts {
         Some(_) => anyhow::anyhow!(
-            "{input} line {line}: the step {step} s is not a whole number of --ts {ts} s: is --ts the file's sampling period?"
+            "{input} line {line}: the step {step:?} s is not a whole number of --ts {ts:?} s: is --ts the file's sampling period?"
         ),
         None => anyhow::anyhow!(
-            "{input} line {line}: the step {step} s is not a whole number of sampling periods of {ts} s (the smallest step of t); give --ts"
+            "{input} line {line}: the step {step:?} s is not a whole number of sampling periods of {ts:?} s (the smallest step of t); give --ts"
         ),
     }
 }
@@ -266,7 +277,8 @@ pub fn run(args: &FkArgs) -> Result<()> {
     // to 12 significant digits: the smallest step of a uniform log is Ts give or take its rounding
     let short = |ts: f64| format!("{ts:.11e}").parse::<f64>().unwrap_or(ts);
     let period = match (period, args.ts) {
-        (Period::Known(ts), Some(_)) => format!(" at Ts = {ts} s (--ts)"),
+        // (`{:?}`: 1e-300 as such, not as 300 digits)
+        (Period::Known(ts), Some(_)) => format!(" at Ts = {ts:?} s (--ts)"),
         (Period::Known(ts), None) => format!(" at Ts = {} s (the smallest step of t)", short(ts)),
         (Period::OneSample, _) => String::new(),
         (Period::Irregular, _) => " (steps not whole periods: no gaps counted)".to_string(),
