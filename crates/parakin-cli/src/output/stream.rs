@@ -35,8 +35,8 @@ pub struct CsvRows {
 enum Source {
     /// The fast path's lines.
     Lines(Lines),
-    /// The CSV reader (quoted fields and the like).
-    Csv { reader: Box<csv::Reader<File>>, record: csv::ByteRecord },
+    /// The CSV reader (quoted fields and the like), and the current row's line.
+    Csv { reader: Box<CsvReader>, record: csv::ByteRecord, line: u64 },
 }
 
 /// The fast path of [`CsvRows`]: a line at a time, its fields found by their commas.
@@ -110,10 +110,93 @@ fn read_line(reader: &mut std::io::BufReader<File>, bytes: &mut Vec<u8>) -> std:
     reader.by_ref().take(LINE_BOUND as u64).read_until(b'\n', bytes)
 }
 
-fn open(path: &Path, file: &str) -> Result<csv::Reader<File>> {
+/// The CSV reader of a file, its line ends counted.
+type CsvReader = csv::Reader<LineCounter<File>>;
+
+fn open(path: &Path, file: &str) -> Result<CsvReader> {
+    let f = File::open(path).with_context(|| format!("cannot read {file}"))?;
     // no `Trim::All`: the csv crate trims by building a new record per row (an allocation and a
     // copy); the header names and the numbers are trimmed here instead
-    csv::ReaderBuilder::new().flexible(false).from_path(path).with_context(|| format!("cannot read {file}"))
+    Ok(csv::ReaderBuilder::new().flexible(false).from_reader(LineCounter::new(f)))
+}
+
+/// A reader that notes where the line ends (`\n`, `\r\n`, a lone `\r`) of what it reads lie, so
+/// that a row that the CSV reader gives is named by its line in the file: the csv crate counts
+/// neither blank lines nor the `\n` of a CRLF, nor lone carriage returns. Holds the line ends
+/// between the last row asked about and what was read ahead (a few KiB of the file).
+struct LineCounter<R> {
+    inner: R,
+    /// Bytes read so far.
+    read: u64,
+    /// A carriage return at the end of what was read, whose line end a `\n` may continue.
+    pending_cr: Option<u64>,
+    /// The line ends not yet passed by a row: (first byte, one past the last), in order.
+    ends: std::collections::VecDeque<(u64, u64)>,
+    /// The line ends passed.
+    passed: u64,
+}
+
+impl<R> LineCounter<R> {
+    fn new(inner: R) -> Self {
+        Self { inner, read: 0, pending_cr: None, ends: std::collections::VecDeque::new(), passed: 0 }
+    }
+
+    /// The line of the row that the CSV reader started reading at byte `p` (its `Position`: the
+    /// blank lines before the row and the `\n` of the previous row's CRLF lie from there on);
+    /// rows are asked about in order.
+    fn line_at(&mut self, p: u64) -> u64 {
+        let mut first = p;
+        while let Some(&(start, end)) = self.ends.front() {
+            if end <= first {
+                // a line end before the row
+            } else if start <= first {
+                // a blank line or the rest of a CRLF at the row's start: the row begins after it
+                first = end;
+            } else {
+                break;
+            }
+            self.ends.pop_front();
+            self.passed += 1;
+        }
+        self.passed + 1
+    }
+}
+
+impl<R: std::io::Read> std::io::Read for LineCounter<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        let base = self.read;
+        if n == 0 {
+            if let Some(p) = self.pending_cr.take() {
+                self.ends.push_back((p, p + 1));
+            }
+            return Ok(0);
+        }
+        for i in memchr::memchr2_iter(b'\n', b'\r', &buf[..n]) {
+            let at = base + i as u64;
+            if let Some(p) = self.pending_cr.take() {
+                if buf[i] == b'\n' && p + 1 == at {
+                    self.ends.push_back((p, at + 1));
+                    continue;
+                }
+                self.ends.push_back((p, p + 1));
+            }
+            if buf[i] == b'\n' {
+                self.ends.push_back((at, at + 1));
+            } else {
+                self.pending_cr = Some(at);
+            }
+        }
+        // a carriage return followed by other bytes ends its line alone
+        if let Some(p) = self.pending_cr
+            && p + 1 < base + n as u64
+        {
+            self.ends.push_back((p, p + 1));
+            self.pending_cr = None;
+        }
+        self.read += n as u64;
+        Ok(n)
+    }
 }
 
 impl CsvRows {
@@ -129,7 +212,7 @@ impl CsvRows {
             bail!("{file}: a NumPy table: parakin reads CSV (write the input with a .csv name)");
         }
         let mut reader = open(path, &file)?;
-        let headers = reader.headers().map_err(|e| anyhow!("{file}: {}", csv_error(&e)))?.clone();
+        let headers = reader.headers().map_err(|e| anyhow!("{file}: {}", csv_error(&e, 1)))?.clone();
         let mut columns = HashMap::new();
         for (i, h) in headers.iter().map(str::trim).enumerate() {
             if columns.insert(h.to_string(), i).is_some() {
@@ -140,7 +223,7 @@ impl CsvRows {
         // reader alone reads it) and its header one plain line (what the CSV reader read of it)
         let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
         if !(fast && regular) {
-            let source = Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new() };
+            let source = Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new(), line: 0 };
             return Ok(Self {
                 file,
                 path: path.to_path_buf(),
@@ -173,7 +256,7 @@ impl CsvRows {
                 line: 1,
             })
         } else {
-            Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new() }
+            Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new(), line: 0 }
         };
         Ok(Self { file, path: path.to_path_buf(), columns, width: headers.len(), source, rows: 0 })
     }
@@ -196,8 +279,8 @@ impl CsvRows {
                     Next::Odd => return self.read_on_by_csv(),
                 }
             }
-            Source::Csv { reader, record } => {
-                reader.read_byte_record(record).map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e)))?
+            Source::Csv { reader, record, line } => {
+                next_csv_row(reader, record, line).map_err(|e| anyhow!("{}: {e}", self.file))?
             }
         };
         if more {
@@ -212,17 +295,16 @@ impl CsvRows {
     /// already, and reads the next.
     fn read_on_by_csv(&mut self) -> Result<bool> {
         let mut reader = open(&self.path, &self.file)?;
-        reader.headers().map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e)))?;
-        let mut record = csv::ByteRecord::new();
+        reader.headers().map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e, 1)))?;
+        let (mut record, mut line) = (csv::ByteRecord::new(), 0);
         for _ in 0..self.rows {
-            if !reader
-                .read_byte_record(&mut record)
-                .map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e)))?
+            if !next_csv_row(&mut reader, &mut record, &mut line)
+                .map_err(|e| anyhow!("{}: {e}", self.file))?
             {
                 bail!("{}: changed while it was read", self.file);
             }
         }
-        self.source = Source::Csv { reader: Box::new(reader), record };
+        self.source = Source::Csv { reader: Box::new(reader), record, line };
         self.next_row()
     }
 
@@ -237,7 +319,7 @@ impl CsvRows {
     pub fn line(&self) -> u64 {
         match &self.source {
             Source::Lines(lines) => lines.line,
-            Source::Csv { record, .. } => record.position().map_or(0, csv::Position::line),
+            Source::Csv { line, .. } => *line,
         }
     }
 
@@ -858,15 +940,38 @@ pub fn write_header(w: &mut dyn Write, header: &[String]) -> Result<()> {
     line.end(w)
 }
 
-fn csv_error(e: &csv::Error) -> String {
-    match e.kind() {
-        csv::ErrorKind::UnequalLengths { pos, expected_len, len } => format!(
-            "line {}: {len} fields where the header has {expected_len}",
-            pos.as_ref().map_or(0, |p| p.line())
-        ),
-        csv::ErrorKind::Utf8 { pos, .. } => {
-            format!("line {}: not valid UTF-8", pos.as_ref().map_or(0, |p| p.line()))
+/// The CSV reader's next row into `record` and its line (the file's own) into `line`; an error
+/// as its message, with the file's line.
+fn next_csv_row(
+    reader: &mut CsvReader,
+    record: &mut csv::ByteRecord,
+    line: &mut u64,
+) -> Result<bool, String> {
+    match reader.read_byte_record(record) {
+        Ok(more) => {
+            if more {
+                *line = reader.get_mut().line_at(record.position().map_or(0, csv::Position::byte));
+            }
+            Ok(more)
         }
+        Err(e) => {
+            let at = match e.kind() {
+                csv::ErrorKind::UnequalLengths { pos: Some(p), .. }
+                | csv::ErrorKind::Utf8 { pos: Some(p), .. } => reader.get_mut().line_at(p.byte()),
+                _ => 0,
+            };
+            Err(csv_error(&e, at))
+        }
+    }
+}
+
+/// A CSV reader's error as a message, its row at `line` of the file (the header's: line 1).
+fn csv_error(e: &csv::Error, line: u64) -> String {
+    match e.kind() {
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+            format!("line {line}: {len} fields where the header has {expected_len}")
+        }
+        csv::ErrorKind::Utf8 { .. } => format!("line {line}: not valid UTF-8"),
         _ => e.to_string(),
     }
 }
@@ -955,12 +1060,13 @@ mod tests {
         }
     }
 
-    /// The fast path reads what the CSV reader reads: the same rows, numbers (bit for bit) and
-    /// messages, over seeded random files with LF and CRLF line ends, blank and whitespace-only
-    /// lines, quoted fields (some over two lines), lone carriage returns, missing and extra
-    /// fields, words, empty fields, bytes that are not UTF-8, a byte order mark and a last line
-    /// without its line end. Its line numbers are the file's own, blank lines counted; the CSV
-    /// reader's are the same where no blank line or CRLF comes before (it counts neither).
+    /// The fast path reads what the CSV reader reads: the same rows, numbers (bit for bit),
+    /// messages and line numbers, over seeded random files with LF, CRLF and CR-only line ends,
+    /// blank and whitespace-only lines, quoted fields (some over two lines), lone carriage
+    /// returns, missing and extra fields, words, empty fields, bytes that are not UTF-8, a byte
+    /// order mark and a last line without its line end. Both name every row by its own line in
+    /// the file, blank lines counted (the csv crate's own count skips blank lines and CRLF's LF:
+    /// [`LineCounter`] counts them).
     #[test]
     fn the_fast_path_reads_what_the_csv_reader_reads() {
         let dir = tempfile::tempdir().unwrap();
@@ -969,17 +1075,20 @@ mod tests {
             x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
             (x >> 33) % n
         };
-        let (mut fell_back, mut fast_whole) = (0, 0);
+        let (mut fell_back, mut fast_whole, mut named_ends) = (0, 0, 0);
         for case in 0..400 {
-            let crlf = next(3) == 0;
-            let nl: &[u8] = if crlf { b"\r\n" } else { b"\n" };
+            let nl: &[u8] = match next(6) {
+                0 | 1 => b"\r\n",
+                2 => b"\r",
+                _ => b"\n",
+            };
             let mut text: Vec<u8> = Vec::new();
             if next(20) == 0 {
                 text.extend_from_slice(b"\xef\xbb\xbf");
             }
             text.extend_from_slice(b"t, q1 ,q2");
             text.extend_from_slice(nl);
-            // the file's own line of each data row, where no quote came before
+            // the file's own line of each data row (its first)
             let (mut line, mut true_lines, mut quoted) = (1u64, Vec::new(), false);
             // mostly clean files; an odd line in some
             let odd_rate = if case % 2 == 0 { 0 } else { 40 };
@@ -1007,11 +1116,9 @@ mod tests {
                 // from the first odd line on, the CSV reader reads (and numbers) the rows
                 quoted |= matches!(r, 0 | 1 | 2 | 7);
                 text.extend_from_slice(&row);
+                true_lines.push(line);
                 if r == 1 {
                     line += 1;
-                }
-                if !quoted {
-                    true_lines.push(line);
                 }
                 text.extend_from_slice(nl);
                 if next(8) == 0 {
@@ -1027,37 +1134,28 @@ mod tests {
             let (fast, fast_end) = read_all(&path, true);
             let (csv, csv_end) = read_all(&path, false);
             let show = String::from_utf8_lossy(&text);
-            let values = |rows: &[(u64, Vec<String>)]| -> Vec<Vec<String>> {
-                rows.iter().map(|(_, v)| v.iter().map(|s| without_lines(s)).collect()).collect()
-            };
-            assert_eq!(values(&fast), values(&csv), "{show}");
-            assert_eq!(without_lines(&fast_end), without_lines(&csv_end), "{show}");
-            // the fast path's lines are the file's, up to the first odd line
-            let lines: Vec<u64> = fast.iter().map(|r| r.0).take(true_lines.len()).collect();
+            assert_eq!(fast, csv, "{show}");
+            assert_eq!(fast_end, csv_end, "{show}");
+            // the lines are the file's
+            let lines: Vec<u64> = fast.iter().map(|r| r.0).collect();
             assert_eq!(lines, true_lines[..lines.len()], "{show}");
-            if quoted {
+            if let Some(at) = fast_end.find(" line ").filter(|_| fast.len() < true_lines.len()) {
+                // a message about the row after the last one given names that row's line
+                let named: u64 =
+                    fast_end[at + 6..].split(|c: char| !c.is_ascii_digit()).next().unwrap().parse().unwrap();
+                assert_eq!(named, true_lines[fast.len()], "{show}: {fast_end}");
+                named_ends += 1;
+            }
+            if quoted || nl == b"\r" {
                 fell_back += 1;
             } else {
                 fast_whole += 1;
             }
-            if !crlf && !text.windows(2).any(|w| w == b"\n\n") && !quoted {
-                assert_eq!(fast, csv, "{show}");
-                assert_eq!(fast_end, csv_end, "{show}");
-            }
         }
-        assert!(fell_back > 20 && fast_whole > 150, "{fell_back} {fast_whole}");
-    }
-
-    /// A message without its line numbers.
-    fn without_lines(s: &str) -> String {
-        let mut out = String::new();
-        let mut rest = s;
-        while let Some(i) = rest.find("line ") {
-            out.push_str(&rest[..i + 5]);
-            rest = rest[i + 5..].trim_start_matches(|c: char| c.is_ascii_digit());
-        }
-        out.push_str(rest);
-        out
+        assert!(
+            fell_back > 50 && fast_whole > 150 && named_ends > 50,
+            "{fell_back} {fast_whole} {named_ends}"
+        );
     }
 
     #[test]
