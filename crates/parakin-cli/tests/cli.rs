@@ -184,6 +184,12 @@ fn ik_bad_inputs_leave_no_output() {
             vec!["has some of the columns vx,vy,omega but not 'omega'"],
         ),
         ("empty.csv", "t,x,y,psi\n", vec!["empty.csv: no data rows"]),
+        ("nothing.csv", "", vec!["nothing.csv: empty: no header row"]),
+        ("blank.csv", "\n\r\n\n", vec!["blank.csv: empty: no header row"]),
+        // the line in the file, whatever the line ends and blank lines before it
+        ("crlf.csv", "t,x,y,psi\r\n\r\n0,0.5,0.5,0\r\n0.1,0.5,q,0\r\n", vec!["crlf.csv line 4, column 'y'"]),
+        ("cr.csv", "t,x,y,psi\r0,0.5,0.5,0\r\r0.1,0.5,q,0\r", vec!["cr.csv line 4, column 'y'"]),
+        ("quoted.csv", "t,x,y,psi\n\"0\",0.5,0.5,0\n\n0.1,0.5,q,0\n", vec!["quoted.csv line 4, column 'y'"]),
     ];
     for (name, text, needles) in cases {
         std::fs::write(p.join(name), text).unwrap();

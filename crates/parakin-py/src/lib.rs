@@ -784,7 +784,8 @@ impl Robot {
             _ => self.inner.home(),
         };
         let robot = self.inner.clone();
-        let mut estimator = method.build(robot.clone(), &opts).map_err(|e| lib_err(method.name(), &e))?;
+        let mut estimator =
+            method.build(robot.clone(), &opts).map_err(|e| lib_err(&format!("method {method}"), &e))?;
         for row in qv.chunks_mut(n) {
             robot.from_readings(row);
         }
@@ -1108,7 +1109,8 @@ impl Estimator {
         let (method, opts) =
             Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step }
                 .build(n)?;
-        let inner = method.build(robot.inner.clone(), &opts).map_err(|e| lib_err(method.name(), &e))?;
+        let inner =
+            method.build(robot.inner.clone(), &opts).map_err(|e| lib_err(&format!("method {method}"), &e))?;
         Ok(Self { inner, robot: robot.inner.clone(), q: vec![0.0; n], rates_current: false })
     }
 

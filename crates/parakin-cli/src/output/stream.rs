@@ -213,6 +213,9 @@ impl CsvRows {
         }
         let mut reader = open(path, &file)?;
         let headers = reader.headers().map_err(|e| anyhow!("{file}: {}", csv_error(&e, 1)))?.clone();
+        if headers.iter().all(|h| h.trim().is_empty()) {
+            bail!("{file}: empty: no header row (a CSV file starts with its column names)");
+        }
         let mut columns = HashMap::new();
         for (i, h) in headers.iter().map(str::trim).enumerate() {
             if columns.insert(h.to_string(), i).is_some() {
