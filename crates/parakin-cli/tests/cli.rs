@@ -1630,6 +1630,27 @@ fn pipes_and_carriage_returns_read_as_files() {
     std::fs::write(d.path().join("cr.csv"), cr).unwrap();
     ok(&parakin(&["ik", "--robot", "paper", "--input", "cr.csv", "--output", "cr_out.csv"], d.path()));
     assert_eq!(std::fs::read(d.path().join("cr_out.csv")).unwrap(), file);
+    // ... and such a file is streamed, not gathered whole as one long "line" (by `fk`'s pass
+    // over `t`, or by the reader of the run): CR-only files of 40 and 60 MB in a bounded peak
+    let to_cr = |name: &str, cr_name: &str| {
+        let bytes = std::fs::read(d.path().join(name)).unwrap();
+        let cr: Vec<u8> = bytes.iter().map(|&b| if b == b'\n' { b'\r' } else { b }).collect();
+        std::fs::write(d.path().join(cr_name), &cr).unwrap();
+        cr.len() >> 20
+    };
+    write_trajectory(&d.path().join("big.csv"), 0.0001, 200_000);
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "big.csv", "--output", "big_joints.csv"], d.path()));
+    for (command, input, cr_input) in
+        [("ik", "big.csv", "big_cr.csv"), ("fk", "big_joints.csv", "big_joints_cr.csv")]
+    {
+        let mb = to_cr(input, cr_input);
+        let mut args = vec![command, "--robot", "paper", "--input", cr_input, "--output", "big_out.csv"];
+        if command == "fk" {
+            args.extend(["--method", "feedback"]);
+        }
+        let peak = peak_kib(&args, d.path());
+        assert!(mb >= 30 && peak < 24 * 1024, "{command} on a CR-only file of {mb} MB: peak {peak} KiB");
+    }
 }
 
 #[test]

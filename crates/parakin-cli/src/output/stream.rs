@@ -68,7 +68,7 @@ impl Lines {
             }
             self.line += 1;
             // (a line longer than the bound: carriage returns alone as line ends, most likely)
-            if odd_line(&bytes) || (bytes.len() == LINE_BOUND && !bytes.ends_with(b"\n")) {
+            if odd_line(&bytes) || cut_short(&bytes) {
                 return Ok(Next::Odd);
             }
             let body = bytes.strip_suffix(b"\n").unwrap_or(&bytes);
@@ -105,9 +105,14 @@ impl Lines {
 const LINE_BOUND: usize = 1 << 20;
 
 /// The next line with its `\n`, appended to `bytes`, but at most [`LINE_BOUND`] bytes of it.
-fn read_line(reader: &mut std::io::BufReader<File>, bytes: &mut Vec<u8>) -> std::io::Result<usize> {
+fn read_line(reader: &mut impl std::io::BufRead, bytes: &mut Vec<u8>) -> std::io::Result<usize> {
     use std::io::{BufRead, Read};
     reader.by_ref().take(LINE_BOUND as u64).read_until(b'\n', bytes)
+}
+
+/// Whether [`read_line`] stopped at its bound, not at a line end: what it read is no whole line.
+fn cut_short(bytes: &[u8]) -> bool {
+    bytes.len() == LINE_BOUND && !bytes.ends_with(b"\n")
 }
 
 /// The CSV reader of a file, its line ends counted.
@@ -463,7 +468,6 @@ fn has_short_expansion(v: f64) -> bool {
 /// field that is not a finite number, a `t` that does not increase) to the CSV reader, whose
 /// errors name the line. `each` returns `false` to stop.
 pub fn scan_times(path: &Path, mut each: impl FnMut(u64, f64) -> bool) -> Result<()> {
-    use std::io::BufRead;
     let rows = CsvRows::open(path)?;
     let column = rows.columns(&["t".to_string()]);
     let fallback = |each: &mut dyn FnMut(u64, f64) -> bool| -> Result<()> {
@@ -483,8 +487,8 @@ pub fn scan_times(path: &Path, mut each: impl FnMut(u64, f64) -> bool) -> Result
         File::open(path).with_context(|| format!("cannot read {}", rows.file))?,
     );
     let mut line = Vec::with_capacity(256);
-    reader.read_until(b'\n', &mut line)?;
-    if odd_line(&line) {
+    read_line(&mut reader, &mut line)?;
+    if odd_line(&line) || cut_short(&line) {
         return fallback(&mut each);
     }
     let index = column[0].index;
@@ -574,7 +578,7 @@ struct Half {
 /// [`smallest_step`] from two halves read at once, or `None` where the fast path cannot take the
 /// file (the one-pass reading then decides, and names any error).
 fn smallest_step_in_halves(path: &Path) -> Result<Option<f64>> {
-    use std::io::{BufRead, Read, Seek, SeekFrom};
+    use std::io::{Read, Seek, SeekFrom};
     let len = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
     if len < SPLIT_AT_LEAST {
         return Ok(None);
@@ -586,8 +590,8 @@ fn smallest_step_in_halves(path: &Path) -> Result<Option<f64>> {
     // the header's end, and the end of the line that holds the middle byte
     let mut head = std::io::BufReader::new(open()?);
     let mut header = Vec::new();
-    let start = head.read_until(b'\n', &mut header)? as u64;
-    if odd_line(&header) {
+    let start = read_line(&mut head, &mut header)? as u64;
+    if odd_line(&header) || cut_short(&header) {
         return Ok(None);
     }
     let mut middle = open()?;
@@ -654,8 +658,9 @@ fn next_line_t(
         Some(end) => (line_t(&buf[..=end], index), end + 1),
         None => {
             line.clear();
-            reader.read_until(b'\n', line)?;
-            (line_t(line, index), 0)
+            read_line(reader, line)?;
+            // (a line longer than the bound: carriage returns alone as line ends, most likely)
+            (if cut_short(line) { LineT::Other } else { line_t(line, index) }, 0)
         }
     };
     reader.consume(used);
