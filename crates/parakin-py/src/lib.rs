@@ -734,12 +734,18 @@ impl Robot {
         if rows == 0 {
             return Err(EstimatorError::new_err("q has no rows"));
         }
+        // an array beside q: one row per sample of q
+        let beside =
+            |what: &str, a: &PyArrayLikeDyn<'py, f64, AllowTypeChange>, width: usize, names: &str| {
+                let (v, r, _) = rows_of(what, a, width, names)?;
+                if r != rows {
+                    return Err(EstimatorError::new_err(format!("{what} has {r} rows, q has {rows}")));
+                }
+                Ok(v)
+            };
         let desired = match desired {
             Some(d) => {
-                let (v, r, _) = rows_of("desired", &d, 3, "x [m], y [m], psi [rad]")?;
-                if r != rows {
-                    return Err(EstimatorError::new_err(format!("desired has {r} rows, q has {rows}")));
-                }
+                let v = beside("desired", &d, 3, "x [m], y [m], psi [rad]")?;
                 if let Some((r, c)) = first_non_finite(&v, 3) {
                     return Err(EstimatorError::new_err(format!(
                         "desired row {r}: {} is not finite",
@@ -750,29 +756,11 @@ impl Robot {
             }
             None => None,
         };
-        let dq = match dq {
-            Some(d) => {
-                let (v, r, _) = rows_of("dq", &d, n, &format!("dq1..dq{n} [rad/s]"))?;
-                if r != rows {
-                    return Err(EstimatorError::new_err(format!("dq has {r} rows, q has {rows}")));
-                }
-                Some(v)
-            }
-            None => None,
-        };
+        let dq = dq.map(|d| beside("dq", &d, n, &format!("dq1..dq{n} [rad/s]"))).transpose()?;
         let options = Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step };
         let (method, opts) = options.build(n)?;
         check_rates(method, dq.is_some(), ddq.is_some())?;
-        let ddq = match ddq {
-            Some(d) => {
-                let (v, r, _) = rows_of("ddq", &d, n, &format!("ddq1..ddq{n} [rad/s^2]"))?;
-                if r != rows {
-                    return Err(EstimatorError::new_err(format!("ddq has {r} rows, q has {rows}")));
-                }
-                Some(v)
-            }
-            None => None,
-        };
+        let ddq = ddq.map(|d| beside("ddq", &d, n, &format!("ddq1..ddq{n} [rad/s^2]"))).transpose()?;
         if method.needs_desired() && desired.is_none() {
             return Err(EstimatorError::new_err(format!(
                 "method {method} needs desired poses (eq. 26 uses them)"

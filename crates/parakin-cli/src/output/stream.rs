@@ -59,6 +59,27 @@ enum Next {
 }
 
 impl Lines {
+    /// The fast path over `path` from its second line, where its first line is one plain line
+    /// of `width` fields (the header the CSV reader read); `None` otherwise.
+    fn after_plain_header(path: &Path, file: &str, width: usize) -> Result<Option<Self>> {
+        let mut reader = std::io::BufReader::with_capacity(
+            1 << 16,
+            File::open(path).with_context(|| format!("cannot read {file}"))?,
+        );
+        let mut header = Vec::with_capacity(256);
+        read_line(&mut reader, &mut header).with_context(|| format!("cannot read {file}"))?;
+        let plain = !odd_line(&header)
+            && header.ends_with(b"\n")
+            && csv::ReaderBuilder::new()
+                .has_headers(false)
+                .from_reader(header.as_slice())
+                .byte_records()
+                .next()
+                .and_then(|r| r.ok())
+                .is_some_and(|r| r.len() == width);
+        Ok(plain.then(|| Self { reader, text: String::with_capacity(256), ends: Vec::new(), line: 1 }))
+    }
+
     fn next(&mut self) -> std::io::Result<Next> {
         loop {
             let mut bytes = std::mem::take(&mut self.text).into_bytes();
@@ -230,41 +251,11 @@ impl CsvRows {
         // the fast path where the file is a regular one (a pipe cannot be opened twice: the CSV
         // reader alone reads it) and its header one plain line (what the CSV reader read of it)
         let regular = std::fs::metadata(path).is_ok_and(|m| m.is_file());
-        if !(fast && regular) {
-            let source = Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new(), line: 0 };
-            return Ok(Self {
-                file,
-                path: path.to_path_buf(),
-                columns,
-                width: headers.len(),
-                source,
-                rows: 0,
-            });
-        }
-        let mut lines = std::io::BufReader::with_capacity(
-            1 << 16,
-            File::open(path).with_context(|| format!("cannot read {file}"))?,
-        );
-        let mut header = Vec::with_capacity(256);
-        read_line(&mut lines, &mut header).with_context(|| format!("cannot read {file}"))?;
-        let plain = !odd_line(&header)
-            && header.ends_with(b"\n")
-            && csv::ReaderBuilder::new()
-                .has_headers(false)
-                .from_reader(header.as_slice())
-                .byte_records()
-                .next()
-                .and_then(|r| r.ok())
-                .is_some_and(|r| r.len() == headers.len());
-        let source = if plain {
-            Source::Lines(Lines {
-                reader: lines,
-                text: String::with_capacity(256),
-                ends: Vec::new(),
-                line: 1,
-            })
-        } else {
-            Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new(), line: 0 }
+        let lines =
+            if fast && regular { Lines::after_plain_header(path, &file, headers.len())? } else { None };
+        let source = match lines {
+            Some(lines) => Source::Lines(lines),
+            None => Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new(), line: 0 },
         };
         Ok(Self { file, path: path.to_path_buf(), columns, width: headers.len(), source, rows: 0 })
     }

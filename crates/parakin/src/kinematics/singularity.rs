@@ -317,9 +317,8 @@ mod tests {
     use nalgebra::SymmetricEigen;
 
     /// The eigenvalues without the eigenvectors are the full decomposition's, bit for bit (the
-    /// QR iteration does not depend on whether the rotations are accumulated), for random
-    /// symmetric matrices of every conditioning up to 1e15 ([`symmetric_cases`]), repeated eigenvalues, diagonal and
-    /// singular ones: the condition numbers printed before this change are printed still.
+    /// QR iteration does not depend on whether the rotations are accumulated), for the matrices
+    /// of [`symmetric_cases`]: the condition numbers printed before this change are printed still.
     #[test]
     fn the_eigenvalues_alone_are_the_full_decompositions() {
         for m in &symmetric_cases() {
@@ -399,7 +398,7 @@ mod tests {
     }
 
     /// condition_numbers is condition_number at every pose, bit for bit, for odd and even
-    /// counts, with unreachable, non-finite and serially singular poses among them.
+    /// counts, with unreachable and non-finite poses among them.
     #[test]
     fn the_condition_numbers_are_condition_number_at_each_pose() {
         for name in crate::model::Robot::BUILTIN_NAMES {
