@@ -11,7 +11,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use numpy::ndarray::{Array1, Array2};
-use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArrayLikeDyn, PyUntypedArrayMethods};
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArrayDescrMethods, PyArrayLikeDyn, PyUntypedArray,
+    PyUntypedArrayMethods,
+};
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -123,14 +126,62 @@ fn any_err(e: &anyhow::Error) -> PyErr {
     ParakinError::new_err(msg)
 }
 
+/// An array argument as NumPy float64 values: any array-like of real numbers (an ndarray of
+/// bools, integers or floats, nested lists or tuples, a pandas frame), without a copy for a
+/// float64 array. A string, None, a complex number, an object or rows of different lengths is
+/// refused with an error naming `what` (NumPy would cast complex values and strings of digits
+/// silently, and say nothing of which argument was wrong).
+fn numbers<'py>(
+    what: &str,
+    value: &Bound<'py, PyAny>,
+) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
+    let refuse =
+        |got: String| ParakinError::new_err(format!("{what} must be an array of real numbers, got {got}"));
+    let type_name = || value.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
+    if value.is_none() {
+        return Err(refuse("None".into()));
+    }
+    let given = value.cast::<PyUntypedArray>().ok().cloned();
+    let array = match given.clone() {
+        Some(a) => a,
+        None => {
+            let asarray = value.py().import("numpy")?.getattr("asarray")?;
+            let converted = asarray.call1((value,)).map_err(|e| {
+                if e.value(value.py()).to_string().contains("inhomogeneous") {
+                    refuse("rows of different lengths".into())
+                } else {
+                    refuse(format!("{} ({e})", type_name()))
+                }
+            })?;
+            converted.cast_into::<PyUntypedArray>().map_err(|_| refuse(type_name()))?
+        }
+    };
+    let dtype = array.dtype();
+    if !matches!(dtype.kind(), b'b' | b'i' | b'u' | b'f') {
+        let held = match dtype.kind() {
+            b'U' | b'S' => "strings".to_owned(),
+            b'c' => "complex numbers".to_owned(),
+            b'O' => "objects (None, or rows of different lengths?)".to_owned(),
+            _ => dtype.getattr("name").map_or_else(|_| "?".into(), |n| format!("{n} values")),
+        };
+        return Err(refuse(match given {
+            Some(_) => format!("an array of {held}"),
+            None if array.ndim() == 0 => type_name(),
+            None => format!("a {} of {held}", type_name()),
+        }));
+    }
+    array.extract().map_err(|e| refuse(format!("{} ({e})", type_name())))
+}
+
 /// An input array as contiguous f64 values with its shape, checked to be (N, width) — or
 /// (width,), one row, when `single` allows it. Returns (values, rows, was a single row).
 fn rows_of(
     what: &str,
-    array: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+    value: &Bound<'_, PyAny>,
     width: usize,
     columns: &str,
 ) -> PyResult<(Vec<f64>, usize, bool)> {
+    let array = numbers(what, value)?;
     let shape = array.shape().to_vec();
     let (rows, single) = match shape.as_slice() {
         [w] if *w == width => (1, true),
@@ -226,11 +277,7 @@ fn check_rates(method: Method, dq: bool, ddq: bool) -> PyResult<()> {
 }
 
 /// A pose argument that `robot` can take (its inverse kinematics exists).
-fn reachable_pose(
-    robot: &parakin::Robot,
-    what: &str,
-    pose: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-) -> PyResult<Pose> {
+fn reachable_pose(robot: &parakin::Robot, what: &str, pose: &Bound<'_, PyAny>) -> PyResult<Pose> {
     let p = pose_of(what, pose)?;
     parakin::kinematics::inverse_kinematics(robot, &p)
         .map_err(|e| lib_err(&format!("{what} is not a pose of robot '{}'", robot.name()), &e))?;
@@ -268,7 +315,7 @@ fn first_non_finite(values: &[f64], width: usize) -> Option<(usize, usize)> {
     values.iter().position(|v| !v.is_finite()).map(|i| (i / width, i % width))
 }
 
-fn pose_of(what: &str, p: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<Pose> {
+fn pose_of(what: &str, p: &Bound<'_, PyAny>) -> PyResult<Pose> {
     let (v, _, single) = rows_of(what, p, 3, "x [m], y [m], psi [rad]")?;
     if !single {
         return Err(ParakinError::new_err(format!(
@@ -285,12 +332,7 @@ fn pose_of(what: &str, p: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult
     Ok(Pose::new(v[0], v[1], v[2]))
 }
 
-fn vector_of(
-    what: &str,
-    p: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-    n: usize,
-    names: &str,
-) -> PyResult<Vec<f64>> {
+fn vector_of(what: &str, p: &Bound<'_, PyAny>, n: usize, names: &str) -> PyResult<Vec<f64>> {
     let (v, _, single) = rows_of(what, p, n, names)?;
     if !single {
         return Err(ParakinError::new_err(format!(
@@ -497,7 +539,7 @@ impl Robot {
     fn ik<'py>(
         &self,
         py: Python<'py>,
-        poses: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        poses: Bound<'py, PyAny>,
         unwrap: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (x, rows, single) = rows_of("poses", &poses, 3, "x [m], y [m], psi [rad]")?;
@@ -545,11 +587,7 @@ impl Robot {
     /// x-axis) at each pose: an (N, n) array in (-pi, pi] (an array of n for one pose), the
     /// second half of the inverse kinematics (the GIL released). A pose out of reach raises
     /// `UnreachableError`.
-    fn passive<'py>(
-        &self,
-        py: Python<'py>,
-        poses: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyAny>> {
+    fn passive<'py>(&self, py: Python<'py>, poses: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let (x, rows, single) = rows_of("poses", &poses, 3, "x [m], y [m], psi [rad]")?;
         let n = self.inner.n_legs();
         let robot = self.inner.clone();
@@ -568,11 +606,7 @@ impl Robot {
 
     /// The Jacobian J1 = dq1/dx of eq. (23) at one pose: an (n, 3) array, row i the derivative
     /// of drive angle q_i by (x, y, psi).
-    fn jacobian<'py>(
-        &self,
-        py: Python<'py>,
-        pose: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyAny>> {
+    fn jacobian<'py>(&self, py: Python<'py>, pose: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let x = pose_of("pose", &pose)?;
         let j = jacobian(&self.inner, &x).map_err(|e| lib_err("jacobian", &e))?;
         let n = self.inner.n_legs();
@@ -585,11 +619,7 @@ impl Robot {
     /// rotation column scaled by the platform radius; inf at a singularity), `sigma_min`,
     /// `sigma_max` (its singular values [rad/m]) and `leg_sine` (per leg, |sin| of the angle
     /// between the arms: 0 at a leg's serial singularity).
-    fn conditioning<'py>(
-        &self,
-        py: Python<'py>,
-        pose: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    fn conditioning<'py>(&self, py: Python<'py>, pose: Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
         let x = pose_of("pose", &pose)?;
         let c = conditioning(&self.inner, &x).map_err(|e| lib_err("conditioning", &e))?;
         let d = PyDict::new(py);
@@ -606,7 +636,7 @@ impl Robot {
     fn condition_number<'py>(
         &self,
         py: Python<'py>,
-        poses: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        poses: Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (x, rows, single) = rows_of("poses", &poses, 3, "x [m], y [m], psi [rad]")?;
         let robot = self.inner.clone();
@@ -714,18 +744,18 @@ impl Robot {
     fn fk<'py>(
         &self,
         py: Python<'py>,
-        q: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        q: Bound<'py, PyAny>,
         method: &str,
         ts: Option<f64>,
         gain: Option<Bound<'py, PyAny>>,
-        start: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
-        desired: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
-        dq: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
+        start: Option<Bound<'py, PyAny>>,
+        desired: Option<Bound<'py, PyAny>>,
+        dq: Option<Bound<'py, PyAny>>,
         epsilon: Option<f64>,
         max_iterations: Option<i64>,
         compensate_lead: bool,
         max_drive_step: Option<f64>,
-        ddq: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
+        ddq: Option<Bound<'py, PyAny>>,
         rates: bool,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let n = self.inner.n_legs();
@@ -735,14 +765,13 @@ impl Robot {
             return Err(EstimatorError::new_err("q has no rows"));
         }
         // an array beside q: one row per sample of q
-        let beside =
-            |what: &str, a: &PyArrayLikeDyn<'py, f64, AllowTypeChange>, width: usize, names: &str| {
-                let (v, r, _) = rows_of(what, a, width, names)?;
-                if r != rows {
-                    return Err(EstimatorError::new_err(format!("{what} has {r} rows, q has {rows}")));
-                }
-                Ok(v)
-            };
+        let beside = |what: &str, a: &Bound<'py, PyAny>, width: usize, names: &str| {
+            let (v, r, _) = rows_of(what, a, width, names)?;
+            if r != rows {
+                return Err(EstimatorError::new_err(format!("{what} has {r} rows, q has {rows}")));
+            }
+            Ok(v)
+        };
         let desired = match desired {
             Some(d) => {
                 let v = beside("desired", &d, 3, "x [m], y [m], psi [rad]")?;
@@ -795,9 +824,9 @@ impl Robot {
     fn forward_dynamics<'py>(
         &self,
         py: Python<'py>,
-        pose: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-        velocity: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
-        torques: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        pose: Bound<'py, PyAny>,
+        velocity: Bound<'py, PyAny>,
+        torques: Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.inner.n_legs();
         let state = State { pose: pose_of("pose", &pose)?, velocity: pose_of("velocity", &velocity)? };
@@ -822,10 +851,10 @@ impl Robot {
     fn integrate<'py>(
         &self,
         py: Python<'py>,
-        torques: PyArrayLikeDyn<'py, f64, AllowTypeChange>,
+        torques: Bound<'py, PyAny>,
         h: f64,
-        start: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
-        velocity: Option<PyArrayLikeDyn<'py, f64, AllowTypeChange>>,
+        start: Option<Bound<'py, PyAny>>,
+        velocity: Option<Bound<'py, PyAny>>,
         substeps: i64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.inner.n_legs();
@@ -1027,10 +1056,10 @@ pub struct Estimator {
 }
 
 /// An optional array argument, borrowed.
-type OptionalArray<'a, 'py> = Option<&'a PyArrayLikeDyn<'py, f64, AllowTypeChange>>;
+type OptionalArray<'a, 'py> = Option<&'a Bound<'py, PyAny>>;
 
 impl Estimator {
-    fn readings(&mut self, q: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> PyResult<()> {
+    fn readings(&mut self, q: &Bound<'_, PyAny>) -> PyResult<()> {
         let n = self.robot.n_legs();
         let (v, _, single) = rows_of("q", q, n, &format!("q1..q{n} [rad]"))?;
         if !single {
@@ -1045,9 +1074,9 @@ impl Estimator {
 
     fn sample_step(
         &mut self,
-        q: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+        q: &Bound<'_, PyAny>,
         (dq, ddq): (OptionalArray<'_, '_>, OptionalArray<'_, '_>),
-        desired: Option<&PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        desired: Option<&Bound<'_, PyAny>>,
         missed: u32,
         first: Option<Pose>,
     ) -> PyResult<String> {
@@ -1110,11 +1139,7 @@ impl Estimator {
 
     /// Sets the estimate to `pose` (x, y, psi), a pose of the robot, and takes the readings `q`
     /// (n, finite) as the sample there (for the differences).
-    fn reset(
-        &mut self,
-        pose: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-        q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-    ) -> PyResult<()> {
+    fn reset(&mut self, pose: Bound<'_, PyAny>, q: Bound<'_, PyAny>) -> PyResult<()> {
         let pose = reachable_pose(&self.robot, "pose", &pose)?;
         self.readings(&q)?;
         if let Some((_, c)) = first_non_finite(&self.q, self.q.len()) {
@@ -1134,11 +1159,11 @@ impl Estimator {
     #[pyo3(signature = (pose, q, dq = None, desired = None, ddq = None))]
     fn start(
         &mut self,
-        pose: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-        q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-        dq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
-        desired: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
-        ddq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        pose: Bound<'_, PyAny>,
+        q: Bound<'_, PyAny>,
+        dq: Option<Bound<'_, PyAny>>,
+        desired: Option<Bound<'_, PyAny>>,
+        ddq: Option<Bound<'_, PyAny>>,
     ) -> PyResult<String> {
         let pose = reachable_pose(&self.robot, "pose", &pose)?;
         self.sample_step(&q, (dq.as_ref(), ddq.as_ref()), desired.as_ref(), 0, Some(pose))
@@ -1151,11 +1176,11 @@ impl Estimator {
     #[pyo3(signature = (q, dq = None, desired = None, missed = 0, ddq = None))]
     fn step(
         &mut self,
-        q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
-        dq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
-        desired: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        q: Bound<'_, PyAny>,
+        dq: Option<Bound<'_, PyAny>>,
+        desired: Option<Bound<'_, PyAny>>,
         missed: i64,
-        ddq: Option<PyArrayLikeDyn<'_, f64, AllowTypeChange>>,
+        ddq: Option<Bound<'_, PyAny>>,
     ) -> PyResult<String> {
         let missed = count_arg("missed", missed, 0, i64::from(u32::MAX))?;
         self.sample_step(&q, (dq.as_ref(), ddq.as_ref()), desired.as_ref(), missed, None)
@@ -1467,7 +1492,7 @@ fn _simulate<'py>(
 fn _time_rust_fk(
     py: Python<'_>,
     robot: &Robot,
-    q: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+    q: Bound<'_, PyAny>,
     method: &str,
     ts: f64,
     repeats: usize,

@@ -156,6 +156,54 @@ def test_arguments_out_of_range_are_parakin_errors(paper):
         parakin.Estimator(paper, "newton", ts=-1.0)
 
 
+def test_array_arguments_that_are_not_numbers_name_the_argument(paper):
+    # NumPy alone would raise its own ValueError or TypeError without the argument's name, and
+    # cast complex values (dropping the imaginary part) and strings of digits silently
+    q = paper.ik([paper.home, paper.home])
+    est = parakin.Estimator(paper, "feedback", ts=0.002)
+    est.reset(paper.home, q[0])
+    cases = [
+        (lambda: paper.ik([[0.5, 0.5, 0.0], [0.5, 0.5]]), r"poses must be an array of real numbers, got rows of different lengths$"),
+        (lambda: paper.ik([["0.5", "0.5", "0"]]), r"poses must be an array of real numbers, got a list of strings$"),
+        (lambda: paper.ik(np.array([[0.5 + 1j, 0.5, 0.0]])), r"poses .* got an array of complex numbers$"),
+        (lambda: paper.ik([[0.5 + 1j, 0.5, 0.0]]), r"poses must be an array of real numbers, got a list of complex numbers$"),
+        (lambda: paper.ik(None), r"poses must be an array of real numbers, got None$"),
+        (lambda: paper.ik({"x": 0.5}), r"poses must be an array of real numbers, got dict$"),
+        (lambda: paper.ik([[0.5, None, 0.0]]), r"poses .* got a list of objects"),
+        (lambda: paper.jacobian("0.5 0.5 0"), r"pose must be an array of real numbers, got str$"),
+        (lambda: paper.fk([q[0], q[1][:2]], method="newton"), r"^q must be an array of real numbers, got rows of different"),
+        (lambda: paper.fk(q, method="newton", start="home"), r"^start must be an array of real numbers, got str$"),
+        (lambda: paper.fk(q, method="feedforward", ts=0.002, desired=[["a"] * 3] * 2), r"^desired must be an array"),
+        (lambda: paper.fk(q, method="newton", dq=np.array([["1"] * 4] * 2)), r"^dq must be an array of real numbers, got an array of strings$"),
+        (lambda: est.step(["1", "2", "3", "4"]), r"^q must be an array of real numbers, got a list of strings$"),
+        (lambda: est.step(q[1], dq=object()), r"^dq must be an array of real numbers, got object$"),
+        (lambda: paper.integrate(np.array([[0, 0, 0, 0]], dtype=object), 0.001), r"^torques must be an array of real numbers, got an array of objects"),
+        (lambda: paper.forward_dynamics(paper.home, None, [0, 0, 0, 0]), r"^velocity must be an array of real numbers, got None$"),
+    ]
+    for call, match in cases:
+        with raises(parakin.ParakinError, match):
+            call()
+    # what NumPy reads as real numbers is taken: bools, integers, a pandas frame
+    assert np.array_equal(paper.ik(np.array([[1, 1, 0]]) * 0.5), paper.ik([[0.5, 0.5, 0.0]]))
+    assert np.array_equal(paper.fk(q.astype(np.float32).astype(np.float64), method="newton")[0],
+                          paper.fk(q.astype(np.float32), method="newton")[0])
+
+
+def test_scalar_arguments_name_themselves(paper):
+    with raises(parakin.PathError, r"^ts must be a number, got the string 'x'$"):
+        parakin.plan("demo", "x")
+    with raises(parakin.PathError, r"^speed must be a number, got list$"):
+        parakin.plan("demo", 0.01, speed=[1.0])
+    with raises(parakin.PathError, r"^scale must be a number, got NoneType$"):
+        parakin.plan("demo", 0.01, scale=None)
+    with raises(parakin.PathError, r"^max_samples must be a whole number, got 2.5$"):
+        parakin.plan("demo", 0.01, max_samples=2.5)
+    with raises(parakin.ScenarioError, r"^max_periods must be a whole number, got 'many'$"):
+        parakin.simulate('robot = "paper"\nduration = 1.0\nts = 0.002\npath = "demo"\n', max_periods="many")
+    # NumPy's scalars are numbers
+    assert len(parakin.plan("demo", np.float64(0.01), max_samples=np.int64(10**6), as_frame=False)["t"]) > 100
+
+
 def test_estimator_starts_where_the_robot_can_be(paper):
     est = parakin.Estimator(paper, "feedforward", ts=0.002)
     q = paper.ik(paper.home)

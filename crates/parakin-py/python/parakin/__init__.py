@@ -19,6 +19,7 @@ and where).
 from __future__ import annotations
 
 import json
+import numbers
 import os
 import warnings
 from typing import Any, Dict, Optional, Tuple, Union
@@ -84,6 +85,25 @@ def _name(path: Any, what: str) -> str:
         return os.fspath(path)
     except TypeError:
         raise ParakinError(f"{what} must be a file name or a file's text, got {type(path).__name__}") from None
+
+
+def _number(value: Any, what: str, error: type) -> float:
+    """``value`` as a float, or ``error`` naming ``what`` (``float("x")`` would not say which)."""
+    if isinstance(value, (str, bytes)):
+        raise error(f"{what} must be a number, got the string {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise error(f"{what} must be a number, got {type(value).__name__}") from None
+
+
+def _count(value: Any, what: str, error: type) -> int:
+    """``value`` as an int (an integer, or a float that is one), or ``error`` naming ``what``."""
+    if not isinstance(value, bool) and isinstance(value, numbers.Integral):
+        return int(value)
+    if not isinstance(value, bool) and isinstance(value, numbers.Real) and float(value).is_integer():
+        return int(value)
+    raise error(f"{what} must be a whole number, got {value!r}")
 
 
 def _missing(name: str, looks_like_text: bool) -> bool:
@@ -163,14 +183,14 @@ def plan(
         text,
         origin_name,
         is_gcode,
-        float(ts),
+        _number(ts, "ts", PathError),
         robot,
-        limits,
+        {k: None if v is None else _number(v, k, PathError) for k, v in limits.items()},
         origin,
-        float(scale),
+        _number(scale, "scale", PathError),
         stop_at_curvature_jumps,
-        max_condition,
-        max_samples,
+        None if max_condition is None else _number(max_condition, "max_condition", PathError),
+        _count(max_samples, "max_samples", PathError),
     )
     for w in out["warnings"]:
         warnings.warn(f"{origin_name}: {w}", stacklevel=2)
@@ -221,7 +241,7 @@ def simulate(
             raise FileError(f"cannot read scenario {name}: no such file (nor is it a scenario's text)")
         text, origin_name = name, "scenario"
         folder = os.path.abspath(os.fspath(base) if base is not None else os.getcwd())
-    out = _parakin._simulate(text, origin_name, folder, int(max_periods))
+    out = _parakin._simulate(text, origin_name, folder, _count(max_periods, "max_periods", ScenarioError))
     for note in out.pop("notes"):
         warnings.warn(note, stacklevel=2)
     out["summary"] = json.loads(out.pop("summary_json"))
