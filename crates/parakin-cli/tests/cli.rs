@@ -563,6 +563,13 @@ fn simulate_a_scenario_file_with_relative_files() {
         &parakin(&["simulate", "cfg/bad2.toml", "--output", "bad"], p),
         &["cfg/bad2.toml: line 6: controller.kind `telepathy`: pd, computed-torque, open-loop or ideal"],
     );
+    // Torques that push the plant out of reach: the plant, its period and the leg, said once.
+    std::fs::write(p.join("cfg/push.csv"), "t,u1,u2,u3,u4\n0,50,-50,50,0\n10,50,-50,50,0\n").unwrap();
+    std::fs::write(p.join("cfg/push.toml"), "robot = \"paper\"\nduration = 2.0\nts = 0.002\n[controller]\nkind = \"open-loop\"\ntorques = \"push.csv\"\n").unwrap();
+    let out = parakin(&["simulate", "cfg/push.toml", "--output", "bad"], p);
+    fails(&out, &["cfg/push.toml: t = ", "the plant left the robot's reach, driven there by its torques"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("cannot reach the pose").count(), 1, "{err}");
     assert!(!p.join("bad").exists());
 }
 

@@ -88,6 +88,8 @@ fn error_class(e: &parakin::Error) -> fn(String) -> PyErr {
         | E::NotRedundant { .. }
         | E::FdiOptions { .. }
         | E::Dimension { .. } => EstimatorError::new_err,
+        // a simulated plant that went unstable is the scenario's, not its path's
+        E::Sample { source, .. } if matches!(**source, E::UnstablePlant) => ScenarioError::new_err,
         E::Path { .. }
         | E::Program { .. }
         | E::Geometry(_)
@@ -95,7 +97,9 @@ fn error_class(e: &parakin::Error) -> fn(String) -> PyErr {
         | E::NonFinitePlacement
         | E::Scale { .. }
         | E::Sample { .. } => PathError::new_err,
-        E::Scenario { .. } | E::ScenarioValue(_) | E::NoPath | E::UnstablePlant => ScenarioError::new_err,
+        E::Scenario { .. } | E::ScenarioValue(_) | E::NoPath | E::UnstablePlant | E::Plant { .. } => {
+            ScenarioError::new_err
+        }
         E::Calibration(_) => CalibrationError::new_err,
         _ => ParakinError::new_err,
     }

@@ -119,6 +119,12 @@ def test_simulate_errors(tmp_path):
         parakin.simulate(str(tmp_path / "none.toml"))
     with raises(parakin.ParakinError, r"robot '.*nobody' is neither a built-in robot"):
         parakin.simulate('robot = "nobody"\nduration = 1.0\nts = 0.002\npath = "demo"\n[controller]\nkind = "pd"\n')
+    # torques that push the plant out of reach: the scenario's error, naming the period and the leg
+    (tmp_path / "push.csv").write_text("t,u1,u2,u3,u4\n0,50,-50,50,0\n10,50,-50,50,0\n")
+    with raises(parakin.ScenarioError, r"^scenario: t = [0-9.]+ s \(period \d+\): the plant left the robot's reach, "
+                r"driven there by its torques .*: leg \d cannot reach the pose"):
+        parakin.simulate('robot = "paper"\nduration = 2.0\nts = 0.002\n[controller]\nkind = "open-loop"\n'
+                         'torques = "push.csv"\n', base=tmp_path)
 
 
 def test_dynamics_errors(paper):

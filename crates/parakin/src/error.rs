@@ -258,6 +258,20 @@ pub enum Error {
         /// What is wrong there.
         source: Box<Error>,
     },
+    /// A simulated plant driven where the robot cannot be: out of a leg's reach, or onto a
+    /// leg's serial singularity, where neither its encoders nor its dynamics exist (its
+    /// controller's gains, its torques or their limits took it there).
+    #[error(
+        "t = {t} s (period {period}): the plant left the robot's reach, driven there by its torques (look at the controller's gains, the torque file or the torque limits): {source}"
+    )]
+    Plant {
+        /// Time of the period \[s\].
+        t: f64,
+        /// The control period k (t = k Ts).
+        period: u64,
+        /// What the plant's kinematics or dynamics said.
+        source: Box<Error>,
+    },
     /// A pose is closer to a singularity than allowed.
     #[error("condition number {condition:.1} exceeds the limit {limit} (too close to a singularity)")]
     IllConditioned {

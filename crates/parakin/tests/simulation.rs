@@ -4,7 +4,7 @@
 use parakin::dynamics::{Distribution, Dynamics, State};
 use parakin::simulation::*;
 use parakin::trajectory::{Plan, demo_path};
-use parakin::{Pose, Robot};
+use parakin::{Error, Pose, Robot};
 
 struct Nothing;
 impl Sink for Nothing {
@@ -174,6 +174,30 @@ fn open_loop_reproduces_inverse_dynamics() {
     // measured).
     assert!(worst < 2e-4, "{worst}");
     assert!(norm2(&s.estimators[0].max_error_true) < 1e-9);
+}
+
+#[test]
+fn a_plant_driven_out_of_reach_says_so() {
+    // constant unbalanced torques push the platform until a leg is stretched: the error names
+    // the plant, the period and the leg, not a path segment (an open loop has none)
+    let table = vec![(0.0, vec![50.0, -50.0, 50.0, 0.0]), (10.0, vec![50.0, -50.0, 50.0, 0.0])];
+    let text = "robot = \"paper\"\nduration = 2.0\nts = 0.002\n[controller]\nkind = \"open-loop\"\ntorques = \"u.csv\"\n";
+    struct Count(u64);
+    impl Sink for Count {
+        fn record(&mut self, _: &Record<'_>) {
+            self.0 += 1;
+        }
+    }
+    let mut sink = Count(0);
+    let e = simulate(scenario(text, Some(table)), &mut sink).unwrap_err();
+    let Error::Plant { t, period, ref source } = e else { panic!("not Error::Plant: {e:?}") };
+    assert!(matches!(**source, Error::Unreachable { .. }), "{source:?}");
+    assert!(period > 0 && period < 1000 && (t - period as f64 * 0.002).abs() < 1e-12, "{t} {period}");
+    // the periods before the one that failed were reported, that one was not
+    assert!(sink.0 == period || sink.0 == period + 1, "{} {period}", sink.0);
+    let m = e.to_string();
+    assert!(m.starts_with(&format!("t = {t} s (period {period}): the plant left the robot's reach")), "{m}");
+    assert!(m.contains("cannot reach the pose") && !m.contains("segment"), "{m}");
 }
 
 #[test]

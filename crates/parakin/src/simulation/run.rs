@@ -275,6 +275,10 @@ impl Simulation {
     }
 
     fn at(&self, k: u64, e: Error) -> Error {
+        let e = match plant_left(k as Real * self.sc.ts, k, e) {
+            Ok(left) => return left,
+            Err(e) => e,
+        };
         Error::Sample {
             t: k as Real * self.sc.ts,
             sample: k,
@@ -454,7 +458,7 @@ impl Simulation {
         if let (Controller::Ideal, Some(d)) = (&sc.controller, &desired) {
             self.state = State { pose: d.pose, velocity: d.velocity };
         }
-        self.measure(t).map_err(at)?;
+        self.measure(t).map_err(|e| plant_left(t, k, e).unwrap_or_else(at))?;
         let t0 = Instant::now();
         self.estimate(k, desired.as_ref());
         self.torques(k, t, desired.as_ref()).map_err(at)?;
@@ -552,6 +556,18 @@ impl Simulation {
             max_tracking_error: sc.desired.as_ref().map(|_| self.track.max),
             rms_tracking_error: sc.desired.as_ref().map(|_| self.track.rms()),
         }
+    }
+}
+
+/// The plant's own kinematics or dynamics refusing its state at period k (t = k Ts) as
+/// [`Error::Plant`]: the plant was driven out of the robot's reach. Any other error comes back
+/// as it was.
+fn plant_left(t: Real, k: u64, e: Error) -> core::result::Result<Error, Error> {
+    match e {
+        Error::Unreachable { .. } | Error::SerialSingular { .. } => {
+            Ok(Error::Plant { t, period: k, source: Box::new(e) })
+        }
+        e => Err(e),
     }
 }
 
