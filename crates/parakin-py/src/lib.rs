@@ -1049,7 +1049,7 @@ impl Labels {
 /// `Estimator(robot, method, ts=None, gain=None, ...)` takes the options of `Robot.fk`.
 /// Drive angles are readings (the robot's encoder offsets are taken off).
 #[pyclass(module = "parakin")]
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Estimator {
     inner: parakin::direct::Estimator,
     robot: Arc<parakin::Robot>,
@@ -1218,6 +1218,18 @@ impl Estimator {
 
     fn __repr__(&self) -> String {
         format!("Estimator('{}', robot '{}')", self.inner.method().name(), self.robot.name())
+    }
+
+    /// `copy.copy(estimator)`: an independent estimator in the same state (its estimate, its
+    /// last readings, Newton's warm start), to branch a run: both go on as the original would.
+    /// (An estimator cannot be pickled: its state lives in Rust.)
+    fn __copy__(&self) -> Self {
+        self.clone()
+    }
+
+    /// `copy.deepcopy(estimator)`: as `copy.copy` (the robot it shares is immutable).
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.clone()
     }
 }
 

@@ -251,6 +251,30 @@ def test_estimator_reset_and_velocity(paper):
     assert fb.velocity is None
 
 
+def test_a_copied_estimator_goes_on_as_the_original(paper):
+    import copy
+    import pickle
+
+    plan = parakin.plan("demo", 0.002, paper, as_frame=False)
+    q = paper.ik(np.column_stack([plan["x"], plan["y"], plan["psi"]])[:400])
+    for method, kw in [("feedback", {"ts": 0.002}), ("newton", {}), ("newton-fdi", {"ts": 0.002})]:
+        est = parakin.Estimator(paper, method, **kw)
+        est.start(paper.home, q[0])
+        for k in range(1, 200):
+            est.step(q[k])
+        branch, deep = copy.copy(est), copy.deepcopy(est)
+        assert np.array_equal(branch.pose, est.pose) and branch.method == method
+        # the branch is independent: stepping it elsewhere leaves the original where it was
+        before = est.pose.copy()
+        branch.step(q[210])
+        assert np.array_equal(est.pose, before) and not np.array_equal(branch.pose, before)
+        for k in range(200, 400):
+            a, b = est.step(q[k]), deep.step(q[k])
+            assert a == b and np.array_equal(est.pose, deep.pose), (method, k)
+    with pytest.raises(TypeError, match="pickle"):
+        pickle.dumps(parakin.Estimator(paper, "feedback", ts=0.002))
+
+
 def test_docstrings_read_well():
     assert "Inverse kinematics (eq. 22)" in parakin.Robot.ik.__doc__
     assert "GIL released" in parakin.Robot.fk.__doc__
