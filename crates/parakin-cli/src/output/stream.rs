@@ -17,7 +17,8 @@ use anyhow::{Context, Result, anyhow, bail};
 /// Lines without quotes and carriage returns inside them (what parakin and every logger
 /// write) are split at their commas here, at several times the CSV reader's speed; from the
 /// first line that is not such a line (a quoted field, a lone carriage return, text that is not
-/// UTF-8), the `csv` crate reads the rest, the rows already given skipped, so every file reads as
+/// UTF-8), the `csv` crate reads the rest, from that line on (the lines before it were plain:
+/// the CSV reader would have ended its last record at that line's start), so every file reads as
 /// the CSV reader reads it.
 pub struct CsvRows {
     /// The file name, for messages.
@@ -48,6 +49,11 @@ struct Lines {
     ends: Vec<usize>,
     /// The current line's number in the file (blank lines counted).
     line: u64,
+    /// The header line as it is in the file, with its line end.
+    header: Vec<u8>,
+    /// Bytes of the file read so far, and where the current line starts.
+    read: u64,
+    start: u64,
 }
 
 /// What [`Lines::next`] found.
@@ -77,17 +83,29 @@ impl Lines {
                 .next()
                 .and_then(|r| r.ok())
                 .is_some_and(|r| r.len() == width);
-        Ok(plain.then(|| Self { reader, text: String::with_capacity(256), ends: Vec::new(), line: 1 }))
+        let read = header.len() as u64;
+        Ok(plain.then(|| Self {
+            reader,
+            text: String::with_capacity(256),
+            ends: Vec::new(),
+            line: 1,
+            header,
+            read,
+            start: read,
+        }))
     }
 
     fn next(&mut self) -> std::io::Result<Next> {
         loop {
             let mut bytes = std::mem::take(&mut self.text).into_bytes();
             bytes.clear();
-            if read_line(&mut self.reader, &mut bytes)? == 0 {
+            let n = read_line(&mut self.reader, &mut bytes)?;
+            if n == 0 {
                 return Ok(Next::End);
             }
             self.line += 1;
+            self.start = self.read;
+            self.read += n as u64;
             // (a line longer than the bound: carriage returns alone as line ends, most likely)
             if odd_line(&bytes) || cut_short(&bytes) {
                 return Ok(Next::Odd);
@@ -136,14 +154,26 @@ fn cut_short(bytes: &[u8]) -> bool {
     bytes.len() == LINE_BOUND && !bytes.ends_with(b"\n")
 }
 
+/// What the CSV reader reads: a file, or a file's header line followed by the file from one of
+/// its later lines on.
+type CsvInput = std::io::Chain<std::io::Cursor<Vec<u8>>, File>;
+
 /// The CSV reader of a file, its line ends counted.
-type CsvReader = csv::Reader<LineCounter<File>>;
+type CsvReader = csv::Reader<LineCounter<CsvInput>>;
 
 fn open(path: &Path, file: &str) -> Result<CsvReader> {
+    use std::io::Read;
     let f = File::open(path).with_context(|| format!("cannot read {file}"))?;
+    Ok(csv_reader(std::io::Cursor::new(Vec::new()).chain(f), 0))
+}
+
+/// The CSV reader of `input`, whose line ends are preceded in the file by `skipped` others.
+fn csv_reader(input: CsvInput, skipped: u64) -> CsvReader {
+    let mut counter = LineCounter::new(input);
+    counter.passed = skipped;
     // no `Trim::All`: the csv crate trims by building a new record per row (an allocation and a
     // copy); the header names and the numbers are trimmed here instead
-    Ok(csv::ReaderBuilder::new().flexible(false).from_reader(LineCounter::new(f)))
+    csv::ReaderBuilder::new().flexible(false).from_reader(counter)
 }
 
 /// A reader that notes where the line ends (`\n`, `\r\n`, a lone `\r`) of what it reads lie, so
@@ -290,20 +320,22 @@ impl CsvRows {
         Ok(more)
     }
 
-    /// From here on the CSV reader reads the file: it starts from the top, skips the rows given
-    /// already, and reads the next.
+    /// From here on the CSV reader reads the file, from the start of the line the fast path
+    /// could not take: it reads the header line first (so that it holds every row to the
+    /// header's width), then the file from that line on. (The lines before were plain, whole and
+    /// of the header's width: the CSV reader, had it read them, would be at that line's start,
+    /// their line ends counted as [`LineCounter`] counts them.)
     fn read_on_by_csv(&mut self) -> Result<bool> {
-        let mut reader = open(&self.path, &self.file)?;
+        use std::io::{Read, Seek};
+        let Source::Lines(lines) = &mut self.source else { return self.next_row() };
+        let (header, start, line) = (std::mem::take(&mut lines.header), lines.start, lines.line);
+        let mut f = File::open(&self.path).with_context(|| format!("cannot read {}", self.file))?;
+        f.seek(std::io::SeekFrom::Start(start)).with_context(|| format!("cannot read {}", self.file))?;
+        // the file's line ends before the odd line: the header's, then `line - 2` more; the
+        // header line read here brings the first
+        let mut reader = csv_reader(std::io::Cursor::new(header).chain(f), line - 2);
         reader.headers().map_err(|e| anyhow!("{}: {}", self.file, csv_error(&e, 1)))?;
-        let (mut record, mut line) = (csv::ByteRecord::new(), 0);
-        for _ in 0..self.rows {
-            if !next_csv_row(&mut reader, &mut record, &mut line)
-                .map_err(|e| anyhow!("{}: {e}", self.file))?
-            {
-                bail!("{}: changed while it was read", self.file);
-            }
-        }
-        self.source = Source::Csv { reader: Box::new(reader), record, line };
+        self.source = Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new(), line };
         self.next_row()
     }
 
