@@ -126,6 +126,8 @@
 
 extern crate alloc;
 
+#[cfg(feature = "std")]
+mod exact;
 mod named;
 mod prelude;
 #[cfg(feature = "std")]

@@ -84,6 +84,29 @@ fn syntax_error_has_line_and_column() {
 }
 
 #[test]
+fn arrays_of_the_wrong_length_are_refused_at_their_line() {
+    // toml alone hands [f64; N] its first N elements: gravity = [0, 0, -9.81] read as (0, 0)
+    for (from, to, says) in [
+        ("gravity = [0.0, 0.0]", "gravity = [0.0, 0.0, -9.81]", "3 numbers where 2 belong ([x, y])"),
+        ("home = [0.5, 0.5, 0.0]", "home = [0.5, 0.5, 0.0, 7.0]", "4 numbers where 3 belong ([x, y, psi])"),
+        ("base = [0.0, 0.0]", "base = [0.0, 0.0, 5.0]", "3 numbers where 2 belong"),
+        ("base = [0.0, 0.0]", "base = [0.0]", "1 number where 2 belong"),
+        ("platform = [-0.1, -0.1]", "platform = []", "0 numbers where 2 belong"),
+        ("com = [0.0, 0.0]", "com = [0.0, 0.0, 1.0]", "3 numbers where 2 belong"),
+    ] {
+        let text = paper_text();
+        assert!(text.contains(from), "{from}");
+        let text = text.replacen(from, to, 1);
+        let line = text.lines().position(|l| l.contains(to)).unwrap() + 1;
+        let msg = err(&text);
+        assert!(
+            msg.starts_with(&format!("line {line}, column ")) && msg.contains(says),
+            "{to} (line {line}): {msg}"
+        );
+    }
+}
+
+#[test]
 fn unknown_key() {
     let text = paper_text().replacen("distal = 0.45", "distal = 0.45\ncolour = \"red\"", 1);
     let msg = err(&text);

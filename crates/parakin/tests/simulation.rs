@@ -266,6 +266,11 @@ fn scenario_errors() {
         e(&format!("{base}estimation_ts = 0.003\n[controller]\nkind = \"pd\"\n")).contains("whole multiple")
     );
     assert!(e(&format!("{base}[controller]\nkind = \"computed-torque\"\nestimator = 2\n[[estimator]]\nmethod = \"newton\"\n")).contains("there are 1 [[estimator]]"));
+    // a start of the wrong length (toml alone would keep its first three numbers)
+    assert_eq!(
+        e(&format!("{base}start = [0.5, 0.5, 0.0, 4.0]\n[controller]\nkind = \"pd\"\n")),
+        "line 5: 4 numbers where 3 belong ([x, y, psi])"
+    );
 }
 
 #[test]

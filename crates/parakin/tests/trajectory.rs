@@ -324,6 +324,19 @@ speed = 0.1
 fn path_file_errors() {
     let e = |t: &str| PathSpec::from_toml_str(t).unwrap_err().to_string();
     let head = "start = [0.5, 0.5, 0.0]\n[[segment]]\n";
+    // points of the wrong length, which toml alone cuts to their first elements
+    assert_eq!(
+        e(&format!("{head}kind = \"line\"\nto = [0.6, 0.5, 3.0]\nspeed = 0.1\n")),
+        "line 4: 3 numbers where 2 belong ([x, y])"
+    );
+    assert_eq!(
+        e(&format!("{head}kind = \"bezier\"\ncontrols = [[0.5, 0.6], [0.6], [0.6, 0.5]]\nspeed = 0.1\n")),
+        "line 4: 1 number where 2 belong ([x, y])"
+    );
+    assert_eq!(
+        e("start = [0.5, 0.5]\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\nspeed = 0.1\n"),
+        "line 1: 2 numbers where 3 belong ([x, y, psi])"
+    );
     assert!(
         e(&format!("{head}kind = \"line\"\nto = [0.6, 0.5]\n"))
             .contains("give `v_end` (and `omega_end`) or a feed `speed`")

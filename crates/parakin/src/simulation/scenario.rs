@@ -234,6 +234,7 @@ pub struct ScenarioFile {
     pub duration: Real,
     pub ts: Real,
     pub estimation_ts: Option<Real>,
+    #[serde(default, deserialize_with = "crate::exact::option")]
     pub start: Option<[Real; 3]>,
     pub path: Option<String>,
     pub substeps: Option<u32>,
