@@ -271,6 +271,10 @@ fn scenario_errors() {
         e(&format!("{base}start = [0.5, 0.5, 0.0, 4.0]\n[controller]\nkind = \"pd\"\n")),
         "line 5: 4 numbers where 3 belong ([x, y, psi])"
     );
+    // a start out of the plant's reach is refused before the run
+    let msg = e(&format!("{base}start = [5.0, 5.0, 0.0]\n[controller]\nkind = \"pd\"\n"));
+    assert!(msg.starts_with("start: the start pose (5, 5, 0) is out of the plant's reach: leg "), "{msg}");
+    assert!(msg.contains("cannot reach the pose"), "{msg}");
 }
 
 #[test]

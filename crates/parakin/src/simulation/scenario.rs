@@ -525,6 +525,22 @@ impl ScenarioFile {
             .map(Pose::from)
             .or_else(|| desired.as_ref().map(|p| p.sample(0).pose))
             .unwrap_or(plant.home());
+        // the plant starts there: a pose out of its reach is the scenario's mistake, said before
+        // the run (at period 0 it would read as a plant driven out of reach)
+        if let Err(e) = crate::kinematics::inverse_kinematics(&plant, &start) {
+            let whose = match (self.start, &desired) {
+                (Some(_), _) => "the start pose",
+                (None, Some(_)) => "the path's first pose",
+                (None, None) => "the robot's home",
+            };
+            return Err(Error::Scenario {
+                place: "start".into(),
+                message: format!(
+                    "{whose} ({}, {}, {}) is out of the plant's reach: {e}",
+                    start.x, start.y, start.z
+                ),
+            });
+        }
         Ok(Scenario {
             plant: Arc::new(plant),
             model,
