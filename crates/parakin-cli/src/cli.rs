@@ -271,18 +271,20 @@ pub struct PlanArgs {
     /// Stop where the curvature jumps, removing the jumps of the normal acceleration (costs time).
     #[arg(long)]
     pub stop_at_curvature_jumps: bool,
-    /// G-code limits: path speed [m/s] (G0 moves at it).
-    #[arg(long, default_value_t = parakin::trajectory::Limits::default().speed)]
-    pub speed: f64,
-    /// G-code limits: tangential and centripetal acceleration [m/s^2].
-    #[arg(long, default_value_t = parakin::trajectory::Limits::default().accel)]
-    pub accel: f64,
-    /// G-code limits: angular speed [rad/s].
-    #[arg(long, default_value_t = parakin::trajectory::Limits::default().omega)]
-    pub omega: f64,
-    /// G-code limits: angular acceleration [rad/s^2].
-    #[arg(long, default_value_t = parakin::trajectory::Limits::default().alpha)]
-    pub alpha: f64,
+    /// Path speed limit [m/s] (G-code's G0 moves at it): overrides a path file's `[limits]`;
+    /// G-code's default 0.2.
+    #[arg(long, allow_hyphen_values = true)]
+    pub speed: Option<f64>,
+    /// Tangential and centripetal acceleration limit [m/s^2]: overrides a path file's; G-code's
+    /// default 2.
+    #[arg(long, allow_hyphen_values = true)]
+    pub accel: Option<f64>,
+    /// Angular speed limit [rad/s]: overrides a path file's; G-code's default 2.
+    #[arg(long, allow_hyphen_values = true)]
+    pub omega: Option<f64>,
+    /// Angular acceleration limit [rad/s^2]: overrides a path file's; G-code's default 10.
+    #[arg(long, allow_hyphen_values = true)]
+    pub alpha: Option<f64>,
     /// Corner tolerance [m]: how far the path may leave a corner so as not to stop there (a
     /// curvature-continuous blend); 0 = exact stop at every corner. Overrides a path file's.
     #[arg(long, allow_hyphen_values = true)]

@@ -616,6 +616,33 @@ fn plan_demo_and_files() {
         &["far.toml on robot 'paper': t = ", "segment 1)"],
     );
     assert!(!p.join("b.csv").exists());
+    // the limits given on the command line override a path file's, as Python's plan(speed=...)
+    // does (they were read for G-code alone, and ignored without a word for a path file)
+    let square = "start = [0.48, 0.48, 0.0]\n[limits]\nspeed = 0.1\naccel = 1.0\n[[segment]]\nkind = \"line\"\nto = [0.52, 0.48]\nspeed = 0.05\n[[segment]]\nkind = \"line\"\nto = [0.52, 0.52]\nspeed = 0.05\n";
+    std::fs::write(p.join("sq.toml"), square).unwrap();
+    std::fs::write(
+        p.join("sq-slow.toml"),
+        square.replace("speed = 0.1\naccel = 1.0", "speed = 0.02\naccel = 0.5"),
+    )
+    .unwrap();
+    let plan = |file: &str, extra: &[&str], out: &str| {
+        let mut args = vec!["plan", "--path", file, "--ts", "0.002", "--output", out];
+        args.extend_from_slice(extra);
+        ok(&parakin(&args, p));
+        std::fs::read(p.join(out)).unwrap()
+    };
+    let (given, written, plain) = (
+        plan("sq.toml", &["--speed", "0.02", "--accel", "0.5"], "given.csv"),
+        plan("sq-slow.toml", &[], "written.csv"),
+        plan("sq.toml", &[], "plain.csv"),
+    );
+    assert!(
+        given == written && given.len() > 2 * plain.len(),
+        "{} {} {}",
+        given.len(),
+        written.len(),
+        plain.len()
+    );
 }
 
 #[test]

@@ -1299,10 +1299,17 @@ fn _plan<'py>(
         let origin = origin.map(|(x, y)| parakin::nalgebra::Vector2::new(x, y));
         let mut g = parakin_cli::files::gcode_options(home, origin, scale, l);
         g.stop_at_curvature_jumps = stop_at_curvature_jumps;
-        let program = parse_gcode(source, &g).map_err(|e| {
-            let msg = parakin_cli::files::gcode_error(origin_name, &e).to_string();
-            PathError::new_err(msg)
-        })?;
+        let gcode_err = |e: &parakin::Error| {
+            // the library names the command line's flags; here they are arguments
+            let msg = parakin_cli::files::gcode_error(origin_name, e).to_string();
+            PathError::new_err(msg.replace("--origin X,Y", "origin=(x, y)").replace("--scale", "scale="))
+        };
+        // with a robot, the program's toolpath is checked against its workspace first, as
+        // `parakin plan --robot` does: the line that leaves it, and how to place the part
+        if let Some(r) = robot.as_deref() {
+            parakin::checks::check_gcode(source, &g, r).map_err(|e| gcode_err(&e))?;
+        }
+        let program = parse_gcode(source, &g).map_err(|e| gcode_err(&e))?;
         warnings = program.warnings;
         program.path
     } else {

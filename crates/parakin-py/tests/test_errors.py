@@ -243,6 +243,10 @@ def test_plan_arguments(paper):
         parakin.plan("demo", 0.001, max_samples=1000)
     # with a robot every sample is checked against it, as `parakin plan --robot` does
     with raises(parakin.PathError, r"path on robot 'paper': t = .* leg \d cannot reach the pose"):
+        parakin.plan('start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = "line"\nto = [1.3, 0.5]\nspeed = 0.1\n', 0.01, paper)
+    # a G-code toolpath out of the workspace is named by its line first, as by `parakin plan --robot`
+    with raises(parakin.PathError, r"^path:2: the toolpath leaves the robot's workspace at .* place the part with "
+                r"origin=\(x, y\) \(now 0.5, 0.5\) or shrink it with scale= \(now 1\)"):
         parakin.plan("G21 G90\nG1 X1000 F600\n", 0.01, paper)
 
 

@@ -102,15 +102,17 @@ fn toml_path_error(path: &str, text: &str, e: parakin::Error) -> anyhow::Error {
     }
 }
 
-fn cli_limits(args: &PlanArgs) -> Limits {
+/// The command line's limits over `base` (G-code's defaults, or a path file's `[limits]`): each
+/// one given replaces the base's.
+fn cli_limits(args: &PlanArgs, base: Limits) -> Limits {
     Limits {
-        speed: args.speed,
-        accel: args.accel,
-        omega: args.omega,
-        alpha: args.alpha,
-        tolerance: args.tolerance.unwrap_or(0.0),
-        drive_speed: args.drive_speed.unwrap_or(0.0),
-        drive_accel: args.drive_accel.unwrap_or(0.0),
+        speed: args.speed.unwrap_or(base.speed),
+        accel: args.accel.unwrap_or(base.accel),
+        omega: args.omega.unwrap_or(base.omega),
+        alpha: args.alpha.unwrap_or(base.alpha),
+        tolerance: args.tolerance.unwrap_or(base.tolerance),
+        drive_speed: args.drive_speed.unwrap_or(base.drive_speed),
+        drive_accel: args.drive_accel.unwrap_or(base.drive_accel),
     }
 }
 
@@ -119,17 +121,10 @@ fn cli_limits(args: &PlanArgs) -> Limits {
 pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
     let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
     let origin = args.origin;
-    let mut spec = read_path(&args.path, home, origin, 1.0, cli_limits(args))?;
+    let mut spec = read_path(&args.path, home, origin, 1.0, cli_limits(args, Limits::default()))?;
     spec.stop_at_curvature_jumps |= args.stop_at_curvature_jumps;
-    if let Some(t) = args.tolerance {
-        spec.limits.tolerance = t;
-    }
-    if let Some(v) = args.drive_speed {
-        spec.limits.drive_speed = v;
-    }
-    if let Some(v) = args.drive_accel {
-        spec.limits.drive_accel = v;
-    }
+    // every limit given on the command line overrides the path file's
+    spec.limits = cli_limits(args, spec.limits);
     check_limits(args, &spec.limits, robot)?;
     Ok(spec)
 }
@@ -204,7 +199,7 @@ fn run_gcode(args: &PlanArgs, robot: Option<&Robot>) -> Result<()> {
     let path = &args.path;
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {path}"))?;
     let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
-    let limits = cli_limits(args);
+    let limits = cli_limits(args, Limits::default());
     check_limits(args, &limits, robot)?;
     let mut gopts = gcode_options(home, args.origin, args.scale, limits);
     gopts.stop_at_curvature_jumps = args.stop_at_curvature_jumps;
