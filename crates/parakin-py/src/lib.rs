@@ -684,16 +684,26 @@ impl Robot {
             return Err(ParakinError::new_err(format!("psi must be finite, got {psi}")));
         }
         let robot = self.inner.clone();
-        let map = py.detach(move || {
-            parakin::kinematics::workspace_map_parallel(
-                &robot,
-                psi,
-                resolution,
-                psi_samples,
-                max_condition,
-                &|| {},
-            )
-        });
+        // the rows of `workspace_map_parallel`, a few per core at a time, with a look at Ctrl-C
+        // between (a map of 2000 x 2000 at 360 orientations takes most of a minute)
+        let map = py.detach(move || -> PyResult<parakin::kinematics::WorkspaceMap> {
+            let (xs, ys) = parakin::kinematics::workspace_grid(&robot, resolution);
+            let (mut condition, mut orientation_range) = (Vec::new(), Vec::new());
+            for block in ys.chunks(2 * rayon::current_num_threads()) {
+                let rows: Vec<(Vec<Option<f64>>, Vec<f64>)> = block
+                    .par_iter()
+                    .map(|&y| {
+                        parakin::kinematics::workspace_row(&robot, psi, &xs, y, psi_samples, max_condition)
+                    })
+                    .collect();
+                for (c, r) in rows {
+                    condition.push(c);
+                    orientation_range.push(r);
+                }
+                interrupted()?;
+            }
+            Ok(parakin::kinematics::WorkspaceMap { xs, ys, condition, orientation_range })
+        })?;
         let r = resolution;
         let condition: Vec<f64> = map.condition.iter().flatten().map(|v| v.unwrap_or(f64::NAN)).collect();
         let reachable: Vec<bool> = map.condition.iter().flatten().map(Option::is_some).collect();
@@ -765,9 +775,6 @@ impl Robot {
         let n = self.inner.n_legs();
         let names = format!("q1..q{n} [rad]");
         let (mut qv, rows, _) = rows_of("q", &q, n, &names)?;
-        if rows == 0 {
-            return Err(EstimatorError::new_err("q has no rows"));
-        }
         // an array beside q: one row per sample of q
         let beside = |what: &str, a: &Bound<'py, PyAny>, width: usize, names: &str| {
             let (v, r, _) = rows_of(what, a, width, names)?;
@@ -881,7 +888,10 @@ impl Robot {
         let robot = self.inner.clone();
         // pose, velocity and drive angles per period, or the period that failed
         type Motion = (Vec<f64>, Vec<f64>, Vec<f64>);
-        let out = py.detach(move || -> Result<Motion, (usize, parakin::Error)> {
+        let out = py.detach(move || -> PyResult<Motion> {
+            let failed = |k: usize, e: parakin::Error| {
+                lib_err(&format!("integrate, period {k} (t = {} s)", k as f64 * h), &e)
+            };
             let dynamics = Dynamics::new(robot.clone());
             let mut x = State { pose, velocity: vel };
             let (mut p, mut v, mut q) = (
@@ -893,17 +903,21 @@ impl Robot {
             for k in 0..=rows {
                 p.extend_from_slice(&[x.pose.x, x.pose.y, x.pose.z]);
                 v.extend_from_slice(&[x.velocity.x, x.velocity.y, x.velocity.z]);
-                inverse_kinematics_into(&robot, &x.pose, &mut q[k * n..(k + 1) * n]).map_err(|e| (k, e))?;
+                inverse_kinematics_into(&robot, &x.pose, &mut q[k * n..(k + 1) * n])
+                    .map_err(|e| failed(k, e))?;
                 if k < rows {
                     for _ in 0..substeps {
-                        x = rk4_step(&dynamics, &x, &u[k * n..(k + 1) * n], dt).map_err(|e| (k, e))?;
+                        x = rk4_step(&dynamics, &x, &u[k * n..(k + 1) * n], dt).map_err(|e| failed(k, e))?;
                     }
+                }
+                // Ctrl-C, every few thousand RK4 steps
+                if (k + 1) % (CHECK_EVERY / 16 / substeps as usize).max(1) == 0 {
+                    interrupted()?;
                 }
             }
             Ok((p, v, q))
         });
-        let (p, v, q) =
-            out.map_err(|(k, e)| lib_err(&format!("integrate, period {k} (t = {} s)", k as f64 * h), &e))?;
+        let (p, v, q) = out?;
         let d = PyDict::new(py);
         let t: Vec<f64> = (0..=rows).map(|k| k as f64 * h).collect();
         d.set_item("t", Array1::from_vec(t).into_pyarray(py))?;
@@ -1036,7 +1050,11 @@ impl Labels {
     /// numpy.asarray(names)[codes]: an array of strings.
     fn array<'py>(&self, py: Python<'py>, codes: Vec<u32>) -> PyResult<Bound<'py, PyAny>> {
         let np = py.import("numpy")?;
-        let names = np.call_method1("asarray", (self.names.clone(),))?;
+        // (no rows: an empty array of strings, not NumPy's float64 of an empty list)
+        let names = match self.names.is_empty() {
+            true => np.call_method1("asarray", (vec![String::new()],))?,
+            false => np.call_method1("asarray", (self.names.clone(),))?,
+        };
         let codes = Array1::from_vec(codes).into_pyarray(py);
         names.get_item(codes)
     }
@@ -1114,7 +1132,7 @@ impl Estimator {
 #[pymethods]
 impl Estimator {
     #[new]
-    #[pyo3(signature = (robot, method = "feedback", ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None))]
+    #[pyo3(signature = (robot, method = "newton", ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &Robot,

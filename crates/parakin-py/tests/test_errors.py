@@ -270,3 +270,31 @@ def test_robots_compare_and_pickle(paper):
     assert paper != "paper"
     again = pickle.loads(pickle.dumps(paper))
     assert again == paper and copy.deepcopy(paper) == paper
+
+
+def test_ctrl_c_interrupts_the_long_calls(paper):
+    # each call below runs for tens of seconds; a Ctrl-C (here simulated by interrupt_main, as
+    # the terminal's SIGINT would arrive) must end it with KeyboardInterrupt, not after it is done
+    import _thread
+    import threading
+
+    q = paper.ik([paper.home] * 3_000_000)
+    calls = {
+        "workspace": lambda: paper.workspace(2000, psi_samples=360),
+        "integrate": lambda: paper.integrate(np.zeros((200_000, 4)), 0.001, substeps=50),
+        "fk": lambda: [paper.fk(q, method="newton") for _ in range(20)],
+    }
+    import time
+
+    for name, call in calls.items():
+        timer = threading.Timer(0.3, _thread.interrupt_main)
+        timer.start()
+        started = time.perf_counter()
+        try:
+            with pytest.raises(KeyboardInterrupt):
+                call()
+        finally:
+            timer.cancel()
+        # (a call that ignores Ctrl-C raises it too, once it returns: after 20 s or more. The
+        # bound is loose, for a busy machine: the calls look every few milliseconds)
+        assert time.perf_counter() - started < 10.0, name

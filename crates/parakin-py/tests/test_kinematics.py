@@ -275,6 +275,18 @@ def test_a_copied_estimator_goes_on_as_the_original(paper):
         pickle.dumps(parakin.Estimator(paper, "feedback", ts=0.002))
 
 
+def test_empty_inputs_and_defaults(paper):
+    # no rows in, no rows out, as ik does
+    assert paper.ik(np.zeros((0, 3))).shape == (0, 4)
+    x, status = paper.fk(np.zeros((0, 4)), method="feedback", ts=0.002)
+    assert x.shape == (0, 3) and status.shape == (0,) and status.dtype.kind == "U"
+    x, status, v, a = paper.fk(np.zeros((0, 4)), rates=True)
+    assert x.shape == v.shape == a.shape == (0, 3)
+    # an Estimator's default method is Robot.fk's: newton, which needs no ts
+    est = parakin.Estimator(paper)
+    assert est.method == "newton" and est.step(paper.ik(paper.home)) == "ok"
+
+
 def test_docstrings_read_well():
     assert "Inverse kinematics (eq. 22)" in parakin.Robot.ik.__doc__
     assert "GIL released" in parakin.Robot.fk.__doc__

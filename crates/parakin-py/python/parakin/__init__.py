@@ -143,7 +143,7 @@ def plan(
     ``tolerance`` [m] of the corner blends, ``drive_speed`` [rad/s], ``drive_accel`` [rad/s^2]),
     where given, replace the path file's and G-code's defaults. With a robot every sample is
     checked against it as ``parakin plan --robot`` does: reach, the condition number of J1
-    (``max_condition``, default 1000) and the drive limits. ``max_samples`` bounds the arrays
+    (``max_condition``, default 100) and the drive limits. ``max_samples`` bounds the arrays
     (the command ``parakin plan`` streams any length to a file).
 
     Returns the trajectory's columns ``t, x, y, psi, vx, vy, omega, ax, ay, alpha, segment,

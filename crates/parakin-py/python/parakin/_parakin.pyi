@@ -109,7 +109,7 @@ class Estimator:
     def __init__(
         self,
         robot: Robot,
-        method: str = "feedback",
+        method: str = "newton",
         ts: Optional[float] = None,
         gain: Optional[Gain] = None,
         epsilon: Optional[float] = None,
