@@ -735,7 +735,13 @@ impl Robot {
     /// Newton's family: `epsilon` [m or rad] is the step size at which it has converged, and
     /// `max_iterations` its limit (1 to 1000). The estimators: `compensate_lead=True` removes the
     /// one-sample lead of eq. (35) while moving; `max_drive_step` [rad] is the largest plausible
-    /// change of a reading between samples (default 1 rad; larger is a `jump`).
+    /// change of a reading between samples (default 1 rad; larger is a `jump`). It bounds the
+    /// drive's speed: after k flagged samples a change of (k + 1) `max_drive_step` is accepted,
+    /// so a lasting slip of an encoder is taken in after a few samples; the redundant drive's
+    /// `newton-fdi` is the check for faults that last. `newton-fdi`'s threshold: `counts` (the
+    /// encoders' counts per revolution, for their quantisation; 0: ideal; default 65536) and
+    /// `calibration_tolerance` [m] (default 5e-4), as `parakin fk --counts
+    /// --calibration-tolerance`.
     ///
     /// Returns `(poses, status)`: an (N, 3) array of estimates and an array of N status strings,
     /// as the `status` column of `parakin fk`: `ok`; `not-converged`, `singular`,
@@ -753,7 +759,7 @@ impl Robot {
     /// velocity (eq. 20) from `dq` and the acceleration (eq. 21) from `ddq` (N, n) [rad/s^2]
     /// too; the estimators give their step's velocity; `newton-fdi` (which takes neither `dq`
     /// nor `ddq`) the backward difference of its poses; a flagged row has neither.
-    #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, ddq = None, rates = false))]
+    #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, ddq = None, rates = false, counts = None, calibration_tolerance = None))]
     #[allow(clippy::too_many_arguments)]
     fn fk<'py>(
         &self,
@@ -771,6 +777,8 @@ impl Robot {
         max_drive_step: Option<f64>,
         ddq: Option<Bound<'py, PyAny>>,
         rates: bool,
+        counts: Option<i64>,
+        calibration_tolerance: Option<f64>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let n = self.inner.n_legs();
         let names = format!("q1..q{n} [rad]");
@@ -797,7 +805,17 @@ impl Robot {
             None => None,
         };
         let dq = dq.map(|d| beside("dq", &d, n, &format!("dq1..dq{n} [rad/s]"))).transpose()?;
-        let options = Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step };
+        let options = Options {
+            method,
+            ts,
+            gain,
+            epsilon,
+            max_iterations,
+            compensate_lead,
+            max_drive_step,
+            counts,
+            calibration_tolerance,
+        };
         let (method, opts) = options.build(n)?;
         check_rates(method, dq.is_some(), ddq.is_some())?;
         let ddq = ddq.map(|d| beside("ddq", &d, n, &format!("ddq1..ddq{n} [rad/s^2]"))).transpose()?;
@@ -938,6 +956,9 @@ struct Options<'a, 'py> {
     max_iterations: Option<i64>,
     compensate_lead: bool,
     max_drive_step: Option<f64>,
+    /// newton-fdi's threshold: the encoders' counts per revolution and the calibration tolerance.
+    counts: Option<i64>,
+    calibration_tolerance: Option<f64>,
 }
 
 impl Options<'_, '_> {
@@ -965,6 +986,19 @@ impl Options<'_, '_> {
         {
             return Err(EstimatorError::new_err(format!(
                 "epsilon and max_iterations are Newton's (newton, newton-x); method {method} takes neither"
+            )));
+        }
+        if (self.counts.is_some() || self.calibration_tolerance.is_some()) && method != Method::NewtonFdi {
+            return Err(EstimatorError::new_err(format!(
+                "counts and calibration_tolerance set newton-fdi's threshold; method {method} has none"
+            )));
+        }
+        let counts = self.counts.map(|c| count_arg("counts", c, 0, i64::from(u32::MAX))).transpose()?;
+        if let Some(c) = self.calibration_tolerance
+            && !(c.is_finite() && c >= 0.0)
+        {
+            return Err(EstimatorError::new_err(format!(
+                "calibration_tolerance must be a non-negative length [m], got {c:?}"
             )));
         }
         if self.compensate_lead && method != Method::Feedback {
@@ -1015,6 +1049,8 @@ impl Options<'_, '_> {
                 gain,
                 compensate_lead: self.compensate_lead,
                 max_drive_step: self.max_drive_step.unwrap_or(defaults.max_drive_step),
+                counts: counts.map_or(defaults.counts, u64::from),
+                calibration_tolerance: self.calibration_tolerance.unwrap_or(defaults.calibration_tolerance),
                 ..defaults
             },
         ))
@@ -1132,7 +1168,7 @@ impl Estimator {
 #[pymethods]
 impl Estimator {
     #[new]
-    #[pyo3(signature = (robot, method = "newton", ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None))]
+    #[pyo3(signature = (robot, method = "newton", ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, counts = None, calibration_tolerance = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &Robot,
@@ -1143,11 +1179,22 @@ impl Estimator {
         max_iterations: Option<i64>,
         compensate_lead: bool,
         max_drive_step: Option<f64>,
+        counts: Option<i64>,
+        calibration_tolerance: Option<f64>,
     ) -> PyResult<Self> {
         let n = robot.inner.n_legs();
-        let (method, opts) =
-            Options { method, ts, gain, epsilon, max_iterations, compensate_lead, max_drive_step }
-                .build(n)?;
+        let (method, opts) = Options {
+            method,
+            ts,
+            gain,
+            epsilon,
+            max_iterations,
+            compensate_lead,
+            max_drive_step,
+            counts,
+            calibration_tolerance,
+        }
+        .build(n)?;
         let inner =
             method.build(robot.inner.clone(), &opts).map_err(|e| lib_err(&format!("method {method}"), &e))?;
         Ok(Self { inner, robot: robot.inner.clone(), q: vec![0.0; n], rates_current: false })
@@ -1548,6 +1595,8 @@ fn _time_rust_fk(
         max_iterations: None,
         compensate_lead: false,
         max_drive_step: None,
+        counts: None,
+        calibration_tolerance: None,
     }
     .build(n)?;
     let r = robot.inner.clone();

@@ -79,6 +79,25 @@ def test_feedback_agrees_with_the_command_line(tmp_path, run_cli, paper):
         x, status = paper.fk(q, method=method, ts=0.002, **rates, **({"gain": 20.0} if extra else {}))
         assert np.max(np.abs(x - np.column_stack([cli["x"], cli["y"], cli["psi"]]))) <= 1e-12, method
         assert list(status) == list(cli["status"]), method
+    # newton-fdi's threshold as the command line sets it: ideal encoders, a tight calibration;
+    # a step of 0.01 rad on drive 3 (which the defaults' threshold lets through) is isolated
+    t = joints["t"]
+    faulty = q.copy()
+    faulty[600:, 2] += 0.01
+    write_csv(tmp_path / "faulty.csv", ["t", "q1", "q2", "q3", "q4"], np.column_stack([t, faulty]))
+    run_cli("fk", "--robot", "paper", "--input", tmp_path / "faulty.csv", "--output", tmp_path / "fdi.csv",
+            "--method", "newton-fdi", "--ts", "0.002", "--counts", "0", "--calibration-tolerance", "1e-4")
+    _, cli = read_csv(tmp_path / "fdi.csv")
+    x, status = paper.fk(faulty, method="newton-fdi", ts=0.002, counts=0, calibration_tolerance=1e-4)
+    assert np.max(np.abs(x - np.column_stack([cli["x"], cli["y"], cli["psi"]]))) <= 1e-12
+    assert list(status) == list(cli["status"]) and "isolated:q3" in set(status)
+    est = parakin.Estimator(paper, "newton-fdi", ts=0.002, counts=0, calibration_tolerance=1e-4)
+    own = [est.start(paper.home, faulty[0])] + [est.step(r) for r in faulty[1:]]
+    assert own == list(status)
+    with pytest.raises(parakin.EstimatorError, match="counts and calibration_tolerance set newton-fdi's threshold"):
+        paper.fk(q, method="feedback", ts=0.002, counts=0)
+    with pytest.raises(parakin.EstimatorError, match="calibration_tolerance must be a non-negative length"):
+        paper.fk(q, method="newton-fdi", ts=0.002, calibration_tolerance=-1.0)
 
 
 @pytest.mark.parametrize("name", ["paper", "paper3", "ring5"])

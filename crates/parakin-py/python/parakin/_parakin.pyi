@@ -88,6 +88,8 @@ class Robot:
         max_drive_step: Optional[float] = None,
         ddq: Optional[ArrayLike] = None,
         rates: bool = False,
+        counts: Optional[int] = None,
+        calibration_tolerance: Optional[float] = None,
     ) -> Tuple[Any, ...]:
         """Direct kinematics over (N, n) drive readings: (poses (N, 3), status (N,)), and with
         rates=True also (velocities (N, 3), accelerations (N, 3)), NaN where a row has none."""
@@ -116,6 +118,8 @@ class Estimator:
         max_iterations: Optional[int] = None,
         compensate_lead: bool = False,
         max_drive_step: Optional[float] = None,
+        counts: Optional[int] = None,
+        calibration_tolerance: Optional[float] = None,
     ) -> None: ...
     @property
     def method(self) -> str: ...
