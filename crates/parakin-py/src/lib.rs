@@ -1051,7 +1051,6 @@ impl Options<'_, '_> {
                 max_drive_step: self.max_drive_step.unwrap_or(defaults.max_drive_step),
                 counts: counts.map_or(defaults.counts, u64::from),
                 calibration_tolerance: self.calibration_tolerance.unwrap_or(defaults.calibration_tolerance),
-                ..defaults
             },
         ))
     }
