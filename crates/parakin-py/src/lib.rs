@@ -741,7 +741,9 @@ impl Robot {
     /// `newton-fdi` is the check for faults that last. `newton-fdi`'s threshold: `counts` (the
     /// encoders' counts per revolution, for their quantisation; 0: ideal; default 65536) and
     /// `calibration_tolerance` [m] (default 5e-4), as `parakin fk --counts
-    /// --calibration-tolerance`.
+    /// --calibration-tolerance`. `max_condition` (default: no check) labels a good sample whose
+    /// pose has J1's condition number above it (infinite out of reach) `near-singular`, as
+    /// `parakin fk --max-condition` (whose default is 1000) does.
     ///
     /// Returns `(poses, status)`: an (N, 3) array of estimates and an array of N status strings,
     /// as the `status` column of `parakin fk`: `ok`; `not-converged`, `singular`,
@@ -759,7 +761,7 @@ impl Robot {
     /// velocity (eq. 20) from `dq` and the acceleration (eq. 21) from `ddq` (N, n) [rad/s^2]
     /// too; the estimators give their step's velocity; `newton-fdi` (which takes neither `dq`
     /// nor `ddq`) the backward difference of its poses; a flagged row has neither.
-    #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, ddq = None, rates = false, counts = None, calibration_tolerance = None))]
+    #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, ddq = None, rates = false, counts = None, calibration_tolerance = None, max_condition = None))]
     #[allow(clippy::too_many_arguments)]
     fn fk<'py>(
         &self,
@@ -779,7 +781,13 @@ impl Robot {
         rates: bool,
         counts: Option<i64>,
         calibration_tolerance: Option<f64>,
+        max_condition: Option<f64>,
     ) -> PyResult<Bound<'py, PyTuple>> {
+        if let Some(m) = max_condition
+            && !(m > 1.0)
+        {
+            return Err(EstimatorError::new_err(format!("max_condition must be above 1, got {m:?}")));
+        }
         let n = self.inner.n_legs();
         let names = format!("q1..q{n} [rad]");
         let (mut qv, rows, _) = rows_of("q", &q, n, &names)?;
@@ -835,10 +843,26 @@ impl Robot {
         for row in qv.chunks_mut(n) {
             robot.from_readings(row);
         }
-        let (poses, codes, labels, rate_rows) = py.detach(move || {
+        let (poses, mut codes, mut labels, rate_rows) = py.detach(move || {
             let rows = (dq.as_deref(), ddq.as_deref());
             run_estimator(&mut estimator, start, n, &qv, rows, desired.as_deref(), rates)
         })?;
+        if let Some(limit) = max_condition {
+            // as `parakin fk`'s status column: a good sample whose pose has J1's condition number
+            // above the limit (infinite out of reach) is `near-singular`
+            let at: Vec<Pose> = poses.chunks(3).map(|p| Pose::new(p[0], p[1], p[2])).collect();
+            let robot = self.inner.clone();
+            let conditions: Vec<f64> = py.detach(move || {
+                at.par_chunks(4096)
+                    .flat_map_iter(|chunk| {
+                        let mut out = Vec::with_capacity(chunk.len());
+                        parakin::kinematics::condition_numbers(&robot, chunk, &mut out);
+                        out.into_iter().map(|c| c.unwrap_or(f64::INFINITY))
+                    })
+                    .collect()
+            });
+            labels.near_singular(&mut codes, &conditions, limit);
+        }
         let mut out = vec![to_array(py, poses, rows, 3, false)?, labels.array(py, codes)?];
         if let Some((v, a)) = rate_rows {
             out.push(to_array(py, v, rows, 3, false)?);
@@ -1064,6 +1088,21 @@ struct Labels {
 }
 
 impl Labels {
+    /// Relabels the good samples (`ok`) whose condition number is not at most `limit` as
+    /// `near-singular`.
+    fn near_singular(&mut self, codes: &mut [u32], conditions: &[f64], limit: f64) {
+        let Some(ok) = self.names.iter().position(|n| n == "ok") else { return };
+        let mut near = None;
+        for (c, &condition) in codes.iter_mut().zip(conditions) {
+            if *c == ok as u32 && !(condition <= limit) {
+                *c = *near.get_or_insert_with(|| {
+                    self.names.push("near-singular".to_owned());
+                    (self.names.len() - 1) as u32
+                });
+            }
+        }
+    }
+
     fn code(&mut self, status: Status) -> u32 {
         if let Some((s, c)) = self.last
             && s == status

@@ -30,6 +30,32 @@ def test_robot_from_file(tmp_path, paper):
     assert parakin.Robot.from_file(str(f)).name == "paper"
 
 
+def test_near_singular_samples_are_labelled_as_by_the_command_line(tmp_path, run_cli, paper):
+    # a line from home to the workspace map's worst-conditioned reachable point: the estimates
+    # near its end are ill-conditioned, and the feedback estimate, a sample ahead, leaves the reach
+    w = paper.workspace(resolution=200, psi=0.0)
+    c = np.where(w["reachable"], w["condition"], 0)
+    j, i = np.unravel_index(np.argmax(c), c.shape)
+    n, ts = 500, 0.002
+    poses = np.column_stack([np.linspace(0.5, w["x"][i], n), np.linspace(0.5, w["y"][j], n), np.zeros(n)])
+    q = paper.ik(poses, unwrap=True)
+    write_csv(tmp_path / "j.csv", ["t", "q1", "q2", "q3", "q4"], np.column_stack([np.arange(n) * ts, q]))
+    # a limit that the last tenth of the line exceeds
+    limit = float(np.quantile(paper.condition_number(poses), 0.9))
+    for method, kw in [("feedback", {"ts": ts}), ("newton", {})]:
+        run_cli("fk", "--robot", "paper", "--input", tmp_path / "j.csv", "--output", tmp_path / "f.csv",
+                "--method", method, "--ts", ts, "--max-condition", limit)
+        _, cli = read_csv(tmp_path / "f.csv")
+        x, status = paper.fk(q, method=method, max_condition=limit, **kw)
+        assert list(status) == list(cli["status"]), method
+        assert "near-singular" in set(status), method
+        # without max_condition, no check: the same estimates, `ok`
+        x0, plain = paper.fk(q, method=method, **kw)
+        assert np.array_equal(x, x0) and "near-singular" not in set(plain)
+    with pytest.raises(parakin.EstimatorError, match="max_condition must be above 1, got 0.5"):
+        paper.fk(q, max_condition=0.5)
+
+
 @pytest.mark.parametrize("name", ["paper", "paper3", "ring5"])
 def test_ik_and_fk_agree_with_the_command_line(tmp_path, run_cli, name):
     robot = parakin.Robot.builtin(name)

@@ -90,6 +90,7 @@ class Robot:
         rates: bool = False,
         counts: Optional[int] = None,
         calibration_tolerance: Optional[float] = None,
+        max_condition: Optional[float] = None,
     ) -> Tuple[Any, ...]:
         """Direct kinematics over (N, n) drive readings: (poses (N, 3), status (N,)), and with
         rates=True also (velocities (N, 3), accelerations (N, 3)), NaN where a row has none."""
