@@ -24,7 +24,7 @@ pub enum Error {
         legs: usize,
     },
     /// A length, mass or inertia that must be positive is not.
-    #[error("{}{name} must be positive and finite, got {value}", leg_prefix(*leg))]
+    #[error("{}{name} must be positive and finite, got {}", leg_prefix(*leg), short(*value))]
     NonPositive {
         /// Leg number, 1-based (`None` for the platform and the robot as a whole).
         leg: Option<usize>,
@@ -34,7 +34,7 @@ pub enum Error {
         value: f64,
     },
     /// A value that must be finite (or non-negative) is not.
-    #[error("{what} must be finite{extra}, got {value}")]
+    #[error("{what} must be finite{extra}, got {}", short(*value))]
     NotFinite {
         /// Which value.
         what: String,
@@ -141,7 +141,7 @@ pub enum Error {
         finite: bool,
     },
     /// An estimator's plausible drive step that is not positive.
-    #[error("max_drive_step must be positive, got {value}")]
+    #[error("max_drive_step must be positive, got {}", short(*value))]
     MaxDriveStep {
         /// The value given \[rad\].
         value: f64,

@@ -130,6 +130,9 @@ fn missing_key() {
 fn non_positive_lengths_and_masses() {
     let msg = err(&paper_text().replacen("proximal = 0.45", "proximal = -0.45", 1));
     assert_eq!(msg, "leg 1: proximal must be positive and finite, got -0.45");
+    // a huge or tiny value in exponent form, not its 300 digits
+    let huge = paper_text().replacen("proximal = 0.45", "proximal = -1e300", 1);
+    assert_eq!(err(&huge), "leg 1: proximal must be positive and finite, got -1e300");
     let text = paper_text();
     // The third leg's distal arm.
     let mut n = 0;
