@@ -151,7 +151,12 @@ fn numbers<'py>(
         None => {
             let asarray = value.py().import("numpy")?.getattr("asarray")?;
             let converted = asarray.call1((value,)).map_err(|e| {
-                if e.value(value.py()).to_string().contains("inhomogeneous") {
+                // (a Ctrl-C or a MemoryError while NumPy converts is that, not a wrong argument)
+                if !(e.is_instance_of::<PyValueError>(value.py())
+                    || e.is_instance_of::<pyo3::exceptions::PyTypeError>(value.py()))
+                {
+                    e
+                } else if e.value(value.py()).to_string().contains("inhomogeneous") {
                     refuse("rows of different lengths".into())
                 } else {
                     refuse(format!("{} ({e})", type_name()))
@@ -161,6 +166,17 @@ fn numbers<'py>(
         }
     };
     let dtype = array.dtype();
+    // an object array of numbers (a pandas frame with a nullable Int64 column, an integer above
+    // 2^63) is cast as NumPy casts it; one holding None or other objects is refused below
+    if dtype.kind() == b'O' {
+        // (NumPy would read None as NaN: a missing value is refused, not made a silent NaN)
+        let mut items = array.call_method0("ravel")?.try_iter()?;
+        if !items.any(|v| v.is_ok_and(|v| v.is_none()))
+            && let Ok(cast) = array.extract::<PyArrayLikeDyn<'py, f64, AllowTypeChange>>()
+        {
+            return Ok(cast);
+        }
+    }
     if !matches!(dtype.kind(), b'b' | b'i' | b'u' | b'f') {
         let held = match dtype.kind() {
             b'U' | b'S' => "strings".to_owned(),
@@ -834,7 +850,9 @@ impl Robot {
         }
         let start = match (start, &desired) {
             (Some(s), _) => reachable_pose(&self.inner, "start", &s)?,
-            (None, Some(d)) if method == Method::Feedforward => d[0],
+            (None, Some(d)) if method == Method::Feedforward => {
+                d.first().copied().unwrap_or(self.inner.home())
+            }
             _ => self.inner.home(),
         };
         let robot = self.inner.clone();
@@ -1206,7 +1224,7 @@ impl Estimator {
 #[pymethods]
 impl Estimator {
     #[new]
-    #[pyo3(signature = (robot, method = "newton", ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, counts = None, calibration_tolerance = None))]
+    #[pyo3(signature = (robot, method = "feedback", ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, counts = None, calibration_tolerance = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &Robot,

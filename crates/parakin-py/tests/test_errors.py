@@ -183,13 +183,24 @@ def test_array_arguments_that_are_not_numbers_name_the_argument(paper):
         (lambda: paper.fk(q, method="newton", dq=np.array([["1"] * 4] * 2)), r"^dq must be an array of real numbers, got an array of strings$"),
         (lambda: est.step(["1", "2", "3", "4"]), r"^q must be an array of real numbers, got a list of strings$"),
         (lambda: est.step(q[1], dq=object()), r"^dq must be an array of real numbers, got object$"),
-        (lambda: paper.integrate(np.array([[0, 0, 0, 0]], dtype=object), 0.001), r"^torques must be an array of real numbers, got an array of objects"),
         (lambda: paper.forward_dynamics(paper.home, None, [0, 0, 0, 0]), r"^velocity must be an array of real numbers, got None$"),
     ]
     for call, match in cases:
         with raises(parakin.ParakinError, match):
             call()
-    # what NumPy reads as real numbers is taken: bools, integers, a pandas frame
+    # what NumPy reads as real numbers is taken: bools, integers, object arrays of numbers (a
+    # pandas frame with a nullable integer column, an integer above 2^63)
+    big = paper.ik(np.array([[0.5, 0.5, 0.0]], dtype=object))
+    assert np.array_equal(big, paper.ik([[0.5, 0.5, 0.0]]))
+    try:
+        import pandas
+    except ImportError:
+        pandas = None
+    if pandas is not None:
+        frame = pandas.DataFrame({"x": [0.5], "y": [0.5], "psi": pandas.array([0], dtype="Int64")})
+        assert np.array_equal(paper.ik(frame), paper.ik([[0.5, 0.5, 0.0]]))
+    with raises(parakin.ParakinError, r"^torques .* got an array of objects"):
+        paper.integrate(np.array([[0, None, 0, 0]], dtype=object), 0.001)
     assert np.array_equal(paper.ik(np.array([[1, 1, 0]]) * 0.5), paper.ik([[0.5, 0.5, 0.0]]))
     assert np.array_equal(paper.fk(q.astype(np.float32).astype(np.float64), method="newton")[0],
                           paper.fk(q.astype(np.float32), method="newton")[0])

@@ -327,9 +327,12 @@ def test_empty_inputs_and_defaults(paper):
     assert x.shape == (0, 3) and status.shape == (0,) and status.dtype.kind == "U"
     x, status, v, a = paper.fk(np.zeros((0, 4)), rates=True)
     assert x.shape == v.shape == a.shape == (0, 3)
-    # an Estimator's default method is Robot.fk's: newton, which needs no ts
-    est = parakin.Estimator(paper)
-    assert est.method == "newton" and est.step(paper.ik(paper.home)) == "ok"
+    x, status = paper.fk(np.zeros((0, 4)), method="feedforward", ts=0.002, desired=np.zeros((0, 3)))
+    assert x.shape == (0, 3) and status.shape == (0,)
+    # an Estimator's default method is the feedback estimator, which needs ts
+    with pytest.raises(parakin.EstimatorError, match="method feedback needs ts"):
+        parakin.Estimator(paper)
+    assert parakin.Estimator(paper, ts=0.002).method == "feedback"
 
 
 def test_docstrings_read_well():

@@ -201,6 +201,30 @@ fn a_plant_driven_out_of_reach_says_so() {
 }
 
 #[test]
+fn an_ideal_plant_on_a_path_out_of_reach_blames_the_path() {
+    // the ideal controller puts the plant on the path: where the path leaves the reach, the
+    // error is the path sample's (its segment), not a plant driven there by torques
+    let spec = parakin::trajectory::PathSpec::from_toml_str(
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [1.5, 0.5]\nspeed = 0.2\n",
+    )
+    .unwrap();
+    let plan = Plan::new(&spec, 0.002).unwrap();
+    let file = ScenarioFile::from_toml_str(
+        "robot = \"paper\"\nduration = 6.0\nts = 0.002\npath = \"line.toml\"\n[controller]\nkind = \"ideal\"\n",
+    )
+    .unwrap();
+    let robot = Robot::builtin("paper").unwrap();
+    let sc = file.resolve(robot.clone(), robot, Some(plan), None).unwrap();
+    struct Nothing;
+    impl Sink for Nothing {
+        fn record(&mut self, _: &Record<'_>) {}
+    }
+    let e = simulate(sc, &mut Nothing).unwrap_err();
+    assert!(matches!(e, Error::Sample { segment: 1, .. }), "{e:?}");
+    assert!(e.to_string().contains("cannot reach the pose") && !e.to_string().contains("torques"), "{e}");
+}
+
+#[test]
 fn scenario_errors() {
     let e = |t: &str| {
         let f = ScenarioFile::from_toml_str(t).and_then(|f| {
@@ -270,6 +294,13 @@ fn scenario_errors() {
     assert_eq!(
         e(&format!("{base}start = [0.5, 0.5, 0.0, 4.0]\n[controller]\nkind = \"pd\"\n")),
         "line 5: 4 numbers where 3 belong ([x, y, psi])"
+    );
+    // a calibration offset of the wrong length
+    assert_eq!(
+        e(&format!(
+            "{base}[controller]\nkind = \"pd\"\n[calibration]\nbase = [[0.0, 0.0], [0.001, 0.0, 0.003], [0.0, 0.0], [0.0, 0.0]]\n"
+        )),
+        "line 8: 3 numbers where 2 belong ([x, y])"
     );
     // a start out of the plant's reach is refused before the run
     let msg = e(&format!("{base}start = [5.0, 5.0, 0.0]\n[controller]\nkind = \"pd\"\n"));

@@ -112,7 +112,7 @@ class Estimator:
     def __init__(
         self,
         robot: Robot,
-        method: str = "newton",
+        method: str = "feedback",
         ts: Optional[float] = None,
         gain: Optional[Gain] = None,
         epsilon: Optional[float] = None,

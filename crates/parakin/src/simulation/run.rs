@@ -458,7 +458,10 @@ impl Simulation {
         if let (Controller::Ideal, Some(d)) = (&sc.controller, &desired) {
             self.state = State { pose: d.pose, velocity: d.velocity };
         }
-        self.measure(t).map_err(|e| plant_left(t, k, e).unwrap_or_else(at))?;
+        // the ideal controller puts the plant on the path: out of reach there, the path is the
+        // cause (a path sample's error), not torques
+        let ideal = matches!(sc.controller, Controller::Ideal);
+        self.measure(t).map_err(|e| if ideal { at(e) } else { plant_left(t, k, e).unwrap_or_else(at) })?;
         let t0 = Instant::now();
         self.estimate(k, desired.as_ref());
         self.torques(k, t, desired.as_ref()).map_err(at)?;

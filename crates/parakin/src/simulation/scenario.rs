@@ -208,10 +208,10 @@ pub struct SensorEntry {
 #[serde(deny_unknown_fields)]
 pub struct Calibration {
     /// Per leg, the base joint's offset \[m\].
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::exact::list")]
     pub base: Vec<[Real; 2]>,
     /// Per leg, the platform joint's offset in platform coordinates \[m\].
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::exact::list")]
     pub platform: Vec<[Real; 2]>,
     /// Per leg, the proximal arm's length error \[m\].
     #[serde(default)]
