@@ -261,6 +261,13 @@ def test_plan_arguments(paper):
         parakin.plan("G21 G90\nG1 X1000 F600\n", 0.01, paper)
 
 
+def test_gcode_in_a_file_of_another_name_gets_the_command_lines_hint(tmp_path, paper):
+    (tmp_path / "part.txt").write_text("G21 G90\nG1 X10 Y0 F600\n")
+    with raises(parakin.PathError, r"part.txt: .*\(this looks like G-code: name it \*.ngc, .* or pass gcode=True\)$"):
+        parakin.plan(tmp_path / "part.txt", 0.002)
+    assert len(parakin.plan(tmp_path / "part.txt", 0.002, gcode=True, as_frame=False)["t"]) > 10
+
+
 def test_simulate_arguments(tmp_path):
     base = 'robot = "paper"\nduration = 1.0\nts = 0.002\n'
     with raises(parakin.ScenarioError, r"501 control periods .* more than max_periods = 100"):

@@ -179,10 +179,7 @@ def plan(
         "drive_speed": drive_speed,
         "drive_accel": drive_accel,
     }
-    out = _parakin._plan(
-        text,
-        origin_name,
-        is_gcode,
+    arguments = (
         _number(ts, "ts", PathError),
         robot,
         {k: None if v is None else _number(v, k, PathError) for k, v in limits.items()},
@@ -192,6 +189,14 @@ def plan(
         None if max_condition is None else _number(max_condition, "max_condition", PathError),
         _count(max_samples, "max_samples", PathError),
     )
+    try:
+        out = _parakin._plan(text, origin_name, is_gcode, *arguments)
+    except PathError as e:
+        if not is_gcode and _looks_like_gcode(text):
+            # as `parakin plan` says of a program in a file of another name
+            hint = "this looks like G-code: name it *.ngc, *.nc, *.gcode or *.tap, or pass gcode=True"
+            raise PathError(f"{e} ({hint})") from None
+        raise
     for w in out["warnings"]:
         warnings.warn(f"{origin_name}: {w}", stacklevel=2)
     return _frame(out["columns"], as_frame)
