@@ -146,7 +146,8 @@ fn numbers<'py>(
         return Err(refuse("None".into()));
     }
     let given = value.cast::<PyUntypedArray>().ok().cloned();
-    let array = match given.clone() {
+    let was_array = given.is_some();
+    let array = match given {
         Some(a) => a,
         None => {
             let asarray = value.py().import("numpy")?.getattr("asarray")?;
@@ -184,10 +185,12 @@ fn numbers<'py>(
             b'O' => "objects (None, or rows of different lengths?)".to_owned(),
             _ => dtype.getattr("name").map_or_else(|_| "?".into(), |n| format!("{n} values")),
         };
-        return Err(refuse(match given {
-            Some(_) => format!("an array of {held}"),
-            None if array.ndim() == 0 => type_name(),
-            None => format!("a {} of {held}", type_name()),
+        return Err(refuse(if was_array {
+            format!("an array of {held}")
+        } else if array.ndim() == 0 {
+            type_name()
+        } else {
+            format!("a {} of {held}", type_name())
         }));
     }
     array.extract().map_err(|e| refuse(format!("{} ({e})", type_name())))
@@ -869,7 +872,6 @@ impl Robot {
             // as `parakin fk`'s status column: a good sample whose pose has J1's condition number
             // above the limit (infinite out of reach) is `near-singular`
             let at: Vec<Pose> = poses.chunks(3).map(|p| Pose::new(p[0], p[1], p[2])).collect();
-            let robot = self.inner.clone();
             let conditions: Vec<f64> = py.detach(move || {
                 at.par_chunks(4096)
                     .flat_map_iter(|chunk| {
@@ -1143,9 +1145,10 @@ impl Labels {
     fn array<'py>(&self, py: Python<'py>, codes: Vec<u32>) -> PyResult<Bound<'py, PyAny>> {
         let np = py.import("numpy")?;
         // (no rows: an empty array of strings, not NumPy's float64 of an empty list)
-        let names = match self.names.is_empty() {
-            true => np.call_method1("asarray", (vec![String::new()],))?,
-            false => np.call_method1("asarray", (self.names.clone(),))?,
+        let names = if self.names.is_empty() {
+            np.call_method1("asarray", (vec![String::new()],))?
+        } else {
+            np.call_method1("asarray", (self.names.clone(),))?
         };
         let codes = Array1::from_vec(codes).into_pyarray(py);
         names.get_item(codes)

@@ -274,16 +274,21 @@ impl Simulation {
         &self.names
     }
 
+    /// The plant's error `e` at period k (t = k Ts): its own kinematics or dynamics refusing its
+    /// state is [`Error::Plant`] (the plant was driven out of the robot's reach); any other error
+    /// is the period's sample's.
     fn at(&self, k: u64, e: Error) -> Error {
-        let e = match plant_left(k as Real * self.sc.ts, k, e) {
-            Ok(left) => return left,
-            Err(e) => e,
-        };
-        Error::Sample {
-            t: k as Real * self.sc.ts,
-            sample: k,
-            segment: self.desired.map_or(0, |d| d.segment),
-            source: Box::new(e),
+        let t = k as Real * self.sc.ts;
+        match e {
+            Error::Unreachable { .. } | Error::SerialSingular { .. } => {
+                Error::Plant { t, period: k, source: Box::new(e) }
+            }
+            e => Error::Sample {
+                t,
+                sample: k,
+                segment: self.desired.map_or(0, |d| d.segment),
+                source: Box::new(e),
+            },
         }
     }
 
@@ -461,7 +466,7 @@ impl Simulation {
         // the ideal controller puts the plant on the path: out of reach there, the path is the
         // cause (a path sample's error), not torques
         let ideal = matches!(sc.controller, Controller::Ideal);
-        self.measure(t).map_err(|e| if ideal { at(e) } else { plant_left(t, k, e).unwrap_or_else(at) })?;
+        self.measure(t).map_err(|e| if ideal { at(e) } else { self.at(k, e) })?;
         let t0 = Instant::now();
         self.estimate(k, desired.as_ref());
         self.torques(k, t, desired.as_ref()).map_err(at)?;
@@ -559,18 +564,6 @@ impl Simulation {
             max_tracking_error: sc.desired.as_ref().map(|_| self.track.max),
             rms_tracking_error: sc.desired.as_ref().map(|_| self.track.rms()),
         }
-    }
-}
-
-/// The plant's own kinematics or dynamics refusing its state at period k (t = k Ts) as
-/// [`Error::Plant`]: the plant was driven out of the robot's reach. Any other error comes back
-/// as it was.
-fn plant_left(t: Real, k: u64, e: Error) -> core::result::Result<Error, Error> {
-    match e {
-        Error::Unreachable { .. } | Error::SerialSingular { .. } => {
-            Ok(Error::Plant { t, period: k, source: Box::new(e) })
-        }
-        e => Err(e),
     }
 }
 
