@@ -318,6 +318,61 @@ fn fk_flags_faults_and_carries_on() {
     }
 }
 
+/// A dead encoder (q2 reads NaN from sample 10 to 59): `newton-fdi` isolates it and goes on with
+/// the other three drives, the status column saying `isolated:q2`, and takes it back after its
+/// readings return; `newton` holds its estimate there (`nonfinite:q2`).
+#[test]
+fn fk_newton_fdi_goes_on_without_a_dead_encoder() {
+    let d = tmp();
+    let p = d.path();
+    let robot = Robot::builtin("paper").unwrap();
+    let mut s = String::from("t,q1,q2,q3,q4\n");
+    let mut truth = Vec::new();
+    for k in 0..200 {
+        let x = circle_motion(&robot, 0.08, 2.0, k as f64 * 0.002).0;
+        let mut q = inverse_kinematics(&robot, &x).unwrap().q1();
+        if (10..60).contains(&k) {
+            q[1] = f64::NAN;
+        }
+        truth.push(x);
+        s += &format!(
+            "{},{}\n",
+            k as f64 * 0.002,
+            q.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",")
+        );
+    }
+    std::fs::write(p.join("j.csv"), s).unwrap();
+    let start = format!("{},{},{}", truth[0].x, truth[0].y, truth[0].z);
+    for method in ["newton-fdi", "newton"] {
+        let args = ["fk", "--robot", "paper", "--input", "j.csv", "--output", "o.csv", "--method", method];
+        let out = parakin(&[&args[..], &["--start", &start]].concat(), p);
+        ok(&out);
+        let err = String::from_utf8_lossy(&out.stderr);
+        // newton-fdi: the 50 dead samples and the 49 before q2's readmission (50 clean samples)
+        let flagged = if method == "newton" { "50 flagged" } else { "99 flagged" };
+        assert!(err.contains(flagged), "{method}: {err}");
+        let (_, rows) = read_csv(&p.join("o.csv"));
+        let status = |k: usize| rows[k][rows[k].len() - 2].clone();
+        let error = |k: usize| {
+            let (x, y) = (rows[k][1].parse::<f64>().unwrap(), rows[k][2].parse::<f64>().unwrap());
+            (x - truth[k].x).hypot(y - truth[k].y)
+        };
+        if method == "newton-fdi" {
+            assert!(
+                (10..60).all(|k| status(k) == "isolated:q2"),
+                "{:?}",
+                (10..60).map(status).collect::<Vec<_>>()
+            );
+            assert!((10..60).all(|k| error(k) < 1e-9), "the three other drives give the pose");
+            assert!((60..109).all(|k| status(k) == "isolated:q2") && (109..200).all(|k| status(k) == "ok"));
+        } else {
+            assert!((10..60).all(|k| status(k) == "nonfinite:q2"));
+            assert!(error(59) > 1e-3, "held 50 samples behind the motion");
+        }
+        assert!((0..10).all(|k| status(k) == "ok"));
+    }
+}
+
 #[test]
 fn fk_reports_and_bridges_missing_samples() {
     // Drop samples 30 and 31 of a joints file: the estimators integrate over the gap and the

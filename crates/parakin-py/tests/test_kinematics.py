@@ -211,7 +211,8 @@ def test_estimator_objects_equal_the_vectorised_call(paper):
             xs.append(est.pose)
         assert np.array_equal(np.array(xs), x), method
         assert own == list(status), method
-        assert status[700] == "nonfinite:q3", method
+        # newton-fdi estimates without a dead drive; the others hold their estimate
+        assert status[700] == ("isolated:q3" if method == "newton-fdi" else "nonfinite:q3"), method
         assert np.max(np.abs(x[1000:] - poses[1000:])) < 2e-3, method
 
 

@@ -152,3 +152,68 @@ fn an_isolated_drive_is_updated_but_not_ok() {
         assert!(!bad.is_ok() && !bad.updated() && bad.flagged(), "{bad:?}");
     }
 }
+
+/// A dead encoder (its reading NaN or infinite from a sample on, e.g. a cut cable) is isolated at
+/// once: the estimate follows the other three drives instead of being held where the reading
+/// died. When the reading comes back it is readmitted after `recover_samples` clean samples. Two
+/// dead drives, or a dead drive beside one already isolated, hold the estimate (`nonfinite`).
+#[test]
+fn a_dead_encoder_is_isolated_and_readmitted() {
+    let robot = Arc::new(Robot::builtin("paper").unwrap());
+    let pose = |k: usize| circle_motion(&robot, 0.04, 2.0, k as f64 * TS).0;
+    let q_at = |k: usize| -> Vec<f64> {
+        inverse_kinematics(&robot, &pose(k)).unwrap().q1().into_iter().map(quantize).collect()
+    };
+    let options = FdiOptions { counts: COUNTS, ts: TS, recover_samples: 20, ..Default::default() };
+    for drive in 0..4 {
+        for dead in [f64::NAN, f64::INFINITY] {
+            let mut fdi = FaultTolerant::new(robot.clone(), options).unwrap();
+            fdi.reset(pose(0), &q_at(0));
+            let mut worst: f64 = 0.0;
+            for k in 1..400 {
+                let mut q = q_at(k);
+                let is_dead = (100..250).contains(&k);
+                if is_dead {
+                    q[drive] = dead;
+                }
+                let st = fdi.step(&Sample { q: &q, ..Default::default() });
+                if is_dead {
+                    assert_eq!(st, Status::Isolated { drive: drive + 1 }, "k = {k}, drive {drive}");
+                    assert_eq!(fdi.state().isolated, Some(drive));
+                    assert!(fdi.state().threshold.is_finite() && fdi.state().residual == f64::INFINITY);
+                    worst = worst.max((fdi.pose().xy() - pose(k).xy()).norm());
+                } else if !(100..250 + 20).contains(&k) {
+                    // before the fault, and from recover_samples after the reading's return
+                    assert!(st.is_ok(), "{st:?} at k = {k}, drive {drive}");
+                }
+            }
+            // The estimate moved with the robot: the circle's radius is 40 mm, the error stays
+            // at the encoder resolution of three drives.
+            assert!(worst < 1e-4, "drive {drive}: {worst}");
+            assert!((fdi.pose().xy() - pose(399).xy()).norm() < 1e-4);
+        }
+    }
+    // Two dead drives: held.
+    let mut fdi = FaultTolerant::new(robot.clone(), options).unwrap();
+    fdi.reset(pose(0), &q_at(0));
+    let mut q = q_at(1);
+    q[1] = f64::NAN;
+    q[3] = f64::NAN;
+    let held = fdi.pose();
+    assert_eq!(fdi.step(&Sample { q: &q, ..Default::default() }), Status::NonFinite { drive: 2 });
+    assert_eq!(fdi.pose(), held);
+    // A dead drive beside an isolated one (a jump on q1, then q3 dies): held too.
+    let mut fdi = FaultTolerant::new(robot.clone(), options).unwrap();
+    fdi.reset(pose(0), &q_at(0));
+    for k in 1..10 {
+        let mut q = q_at(k);
+        q[0] += 0.1;
+        assert_eq!(fdi.step(&Sample { q: &q, ..Default::default() }), Status::Isolated { drive: 1 });
+    }
+    let mut q = q_at(10);
+    q[0] += 0.1;
+    q[2] = f64::NAN;
+    let held = fdi.pose();
+    assert_eq!(fdi.step(&Sample { q: &q, ..Default::default() }), Status::NonFinite { drive: 3 });
+    assert_eq!(fdi.pose(), held);
+}

@@ -106,6 +106,12 @@ fn steps_and_solves_allocate_nothing() {
                     faulty[0] += 0.1;
                 }
                 ok += usize::from(f.step(&Sample { q: &faulty, ..s }).updated());
+                // and a dead encoder on the isolated drive (its NaN isolated, not held)
+                if ok > 2000 {
+                    faulty[0] = f64::NAN;
+                    let dead = f.step(&Sample { q: &faulty, ..s });
+                    assert!(dead.updated(), "{name}: {dead:?}");
+                }
             }
         }
         let after = ALLOCATIONS.load(Ordering::SeqCst);

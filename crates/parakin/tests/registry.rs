@@ -75,13 +75,17 @@ fn a_non_finite_rate_names_its_column() {
         let good = Sample { q: &q, dq: Some(&zero), ddq: Some(&zero), desired: Some(x), missed: 0 };
         assert!(e.start(x, &good).is_ok(), "{m}");
         let status = e.step(&Sample { q: &bad_q, dq: Some(&bad), ..good });
-        assert_eq!(status.to_string(), "nonfinite:q3", "{m}: the reading comes first");
-        let status = e.step(&Sample { dq: Some(&bad), ..good });
         if m == Method::NewtonFdi {
-            // fault isolation uses the readings alone
-            assert!(status.is_ok(), "{m}: {status}");
+            // a dead encoder is isolated: the pose comes from the other drives
+            assert_eq!(status.to_string(), "isolated:q3", "{m}");
+            assert!((e.pose() - x).norm() < 1e-9, "{m}");
+            // fault isolation uses the readings alone (q3 is still to be readmitted)
+            let status = e.step(&Sample { dq: Some(&bad), ..good });
+            assert!(status.updated(), "{m}: {status}");
             continue;
         }
+        assert_eq!(status.to_string(), "nonfinite:q3", "{m}: the reading comes first");
+        let status = e.step(&Sample { dq: Some(&bad), ..good });
         assert_eq!(status, Status::NonFiniteVelocity { drive: 2 }, "{m}");
         assert_eq!(status.to_string(), "nonfinite:dq2", "{m}");
         assert!(status.flagged() && (e.pose() - x).norm() < 1e-9, "{m}");

@@ -22,6 +22,10 @@
 //! the pose of the other drives; the drive is readmitted when its residual against that pose stays
 //! below τ for [`FdiOptions::recover_samples`] samples.
 //!
+//! **A dead encoder** (a reading NaN or infinite, e.g. a cut cable) needs no residual: the drive
+//! is isolated at that sample and readmitted as above. Two such drives, or one beside a drive
+//! already isolated, hold the estimate (`NonFinite`): n = 4 leaves no redundancy for two faults.
+//!
 //! A drive with a vanishing component in the parity relation cannot be detected at that pose;
 //! away from singular poses the n - 1 remaining drives still determine the pose.
 
@@ -194,6 +198,35 @@ impl FaultTolerant {
 }
 
 impl FaultTolerant {
+    /// A sample whose drive `drive` (1-based, the first) is NaN or infinite: a dead encoder (a cut
+    /// cable, a sensor reporting no value). When it is the only such drive, it is isolated at once
+    /// and the pose comes from the other n - 1 drives, as for any other fault; no residual is
+    /// needed to find it. It is readmitted as any isolated drive is, once its readings agree with
+    /// the others' pose for [`FdiOptions::recover_samples`] samples. With two or more such drives,
+    /// with another drive already isolated (two faults: four drives leave no redundancy to tell
+    /// them apart), or when the others' pose cannot be solved, the estimate is held and the
+    /// status says `NonFinite`, as the other methods do.
+    fn non_finite(&mut self, q: &[Real], drive: usize, start: &Pose) -> Status {
+        let i = drive - 1;
+        let others_finite = q.iter().enumerate().all(|(j, v)| j == i || v.is_finite());
+        if !others_finite {
+            return Status::NonFinite { drive };
+        }
+        // Another drive already isolated: two faults, and n = 4 leaves no redundancy to tell.
+        if self.state.isolated.is_some_and(|j| j != i) {
+            return Status::NonFinite { drive };
+        }
+        let Some(xi) = self.leave_one_out(q, i, start) else {
+            return Status::NonFinite { drive };
+        };
+        // No residual of all drives exists; infinity, as when their pose cannot be solved.
+        self.state.residual = Real::INFINITY;
+        self.state.threshold = self.threshold(&xi);
+        self.state.isolated = Some(i);
+        self.clean = 0;
+        self.accept(q, xi)
+    }
+
     /// Takes `x` as the new estimate and updates the per-drive stuck bookkeeping.
     fn accept(&mut self, q: &[Real], x: Pose) -> Status {
         self.velocity = (x - self.x) / self.options.ts;
@@ -256,10 +289,10 @@ impl DirectKinematics for FaultTolerant {
         if q.len() != self.robot.n_legs() {
             return Status::Dimension;
         }
-        if let Some(d) = super::first_non_finite(q) {
-            return Status::NonFinite { drive: d };
-        }
         let start = self.x;
+        if let Some(d) = super::first_non_finite(q) {
+            return self.non_finite(q, d, &start);
+        }
         let predicted = self.x + self.velocity * self.options.ts;
         let l = self.robot.characteristic_length();
         let distance = |a: &Pose, b: &Pose| {
