@@ -97,9 +97,12 @@ fn error_class(e: &parakin::Error) -> fn(String) -> PyErr {
         | E::NonFinitePlacement
         | E::Scale { .. }
         | E::Sample { .. } => PathError::new_err,
-        E::Scenario { .. } | E::ScenarioValue(_) | E::NoPath | E::UnstablePlant | E::Plant { .. } => {
-            ScenarioError::new_err
-        }
+        E::Scenario { .. }
+        | E::ScenarioValue(_)
+        | E::NoPath
+        | E::UnstablePlant
+        | E::Plant { .. }
+        | E::PlantUnobserved { .. } => ScenarioError::new_err,
         E::Calibration(_) => CalibrationError::new_err,
         _ => ParakinError::new_err,
     }

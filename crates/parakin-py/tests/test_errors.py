@@ -125,6 +125,11 @@ def test_simulate_errors(tmp_path):
                 r"driven there by its torques .*: leg \d cannot reach the pose"):
         parakin.simulate('robot = "paper"\nduration = 2.0\nts = 0.002\n[controller]\nkind = "open-loop"\n'
                          'torques = "push.csv"\n', base=tmp_path)
+    # a dead encoder under PD: the torques held, the plant drifts away; the error names the drive
+    with raises(parakin.ScenarioError, r"^scenario: t = [0-9.]+ s \(period \d+\): the plant left the robot's reach "
+                r"while the controller held its torques: drive 2's reading has not been finite since t = 1 s"):
+        parakin.simulate('robot = "paper"\nduration = 3.0\nts = 0.002\npath = "demo"\n[controller]\nkind = "pd"\n'
+                         '[[fault]]\nkind = "dead"\ndrive = 2\ntime = 1.0\n')
 
 
 def test_dynamics_errors(paper):

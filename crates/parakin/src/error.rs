@@ -272,6 +272,23 @@ pub enum Error {
         /// What the plant's kinematics or dynamics said.
         source: Box<Error>,
     },
+    /// The plant left the robot's reach while the controller held its torques because a drive's
+    /// reading was not finite (a dead encoder): the cause is the sensor, not the gains.
+    #[error(
+        "t = {t} s (period {period}): the plant left the robot's reach while the controller held its torques: drive {drive}'s reading has not been finite since t = {since} s (a controller holds its torques while it cannot see a drive): {source}"
+    )]
+    PlantUnobserved {
+        /// Time of the period \[s\].
+        t: f64,
+        /// The control period k (t = k Ts).
+        period: u64,
+        /// The drive whose reading is not finite (1-based, the first).
+        drive: usize,
+        /// Since when its readings have not been finite \[s\].
+        since: f64,
+        /// What the plant's kinematics or dynamics said.
+        source: Box<Error>,
+    },
     /// A pose is closer to a singularity than allowed.
     #[error("condition number {condition:.1} exceeds the limit {limit} (too close to a singularity)")]
     IllConditioned {

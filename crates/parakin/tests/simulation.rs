@@ -332,12 +332,11 @@ fn injected_faults_are_detected_and_isolated_in_the_loop() {
         // A jump or a lost sample is isolated at once (error at the encoder's resolution); a stuck
         // encoder only once the drive has moved by a few counts: the estimate, and the controller
         // that uses it, follow the frozen reading until then (stated bound 3 mm and 10 mrad).
-        // A NaN removes drive 1 for good: from then on the pose comes from three 16-bit encoders
-        // (1e-4 rad a count) through the 3-drive J1, which amplifies their quantisation more
-        // (2.6e-4 m measured on the demo path planned by the look-ahead planner).
+        // A NaN sample isolates drive 1 at once, and it is readmitted 50 samples later (4.0e-5 m
+        // measured; the estimate was held there and off by 2.6e-4 m before newton-fdi isolated
+        // a dead reading).
         let (bound_xy, bound_psi) = match name {
             "stuck" => (3e-3, 1e-2),
-            "nan" => (4e-4, 1e-3),
             _ => (2e-4, 1e-3),
         };
         assert!(norm2(&e) < bound_xy && e[2] < bound_psi, "{name}: {e:?}");
@@ -350,6 +349,52 @@ fn injected_faults_are_detected_and_isolated_in_the_loop() {
             assert_eq!(delay, 0.0);
         }
     }
+}
+
+/// A dead encoder (`kind = "dead"`: q2 reads NaN from t = 1 s to the end). With the ideal
+/// controller the plant follows the path whatever the sensors say: `newton-fdi` isolates q2 at
+/// once and keeps the pose from the other three drives, while plain Newton holds its last estimate
+/// and falls behind the motion. In closed loop, PD control on the readings holds its torques
+/// (a controller cannot servo a drive it cannot see) and the plant drifts out of reach: the error
+/// names the dead drive as the cause, not the gains.
+#[test]
+fn a_dead_encoder_is_isolated_for_good() {
+    let base = "robot = \"paper\"\nduration = 3.0\nts = 0.002\npath = \"demo\"\n";
+    let tail = "[[estimator]]\nmethod = \"newton-fdi\"\n[[estimator]]\nmethod = \"newton\"\n[sensor]\ncounts = 65536\n[[fault]]\nkind = \"dead\"\ndrive = 2\ntime = 1.0\n";
+    let text = format!("{base}[controller]\nkind = \"ideal\"\n{tail}");
+    struct Statuses(Vec<String>);
+    impl Sink for Statuses {
+        fn record(&mut self, r: &Record<'_>) {
+            if r.t > 1.0 - 1e-9 {
+                self.0.push(r.estimates[0].1.to_string());
+            }
+        }
+    }
+    let mut seen = Statuses(Vec::new());
+    let s = simulate(scenario(&text, None), &mut seen).unwrap();
+    let (fdi, plain) = (&s.estimators[0], &s.estimators[1]);
+    assert_eq!(fdi.fault_detected_after, Some(0.0));
+    assert_eq!(fdi.isolated_drive, Some(2));
+    assert!(!seen.0.is_empty() && seen.0.iter().all(|st| st == "isolated:q2"), "{:?}", &seen.0[..5]);
+    let e = fdi.max_error_after_fault.unwrap();
+    // three 16-bit encoders through the 3-drive J1 (the nan case's bound above)
+    assert!(norm2(&e) < 4e-4 && e[2] < 1e-3, "{e:?}");
+    // plain Newton is held where the reading died: off by the path travelled since
+    let held = plain.max_error_after_fault.unwrap();
+    assert!(norm2(&held) > 100.0 * norm2(&e), "{held:?} vs {e:?}");
+    // In closed loop with PD on the readings.
+    let text = format!("{base}[controller]\nkind = \"pd\"\n{tail}");
+    let e = simulate(scenario(&text, None), &mut Nothing).unwrap_err();
+    let Error::PlantUnobserved { t, drive: 2, since, .. } = e else { panic!("{e:?}") };
+    assert!(t > 1.0 && (since - 1.0).abs() < 1e-9, "{t} {since}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains(
+            "while the controller held its torques: drive 2's reading has not been finite since t = 1"
+        ),
+        "{msg}"
+    );
+    assert!(!msg.contains("gains"), "{msg}");
 }
 
 #[test]

@@ -174,6 +174,9 @@ pub struct Simulation {
     rows: Vec<nalgebra::Vector3<Real>>,
     desired: Option<TrajectorySample>,
     stuck: Vec<Option<Real>>,
+    /// Since when (and for which drive, 1-based) the readings have not all been finite: the
+    /// controllers hold their torques meanwhile.
+    unobserved: Option<(Real, usize)>,
     detected: Vec<Option<Real>>,
     isolated: Vec<Option<usize>>,
     after_fault: Vec<Stats>,
@@ -254,6 +257,7 @@ impl Simulation {
             rows: vec![nalgebra::Vector3::zeros(); n],
             desired: None,
             stuck: vec![None; sc.faults.len()],
+            unobserved: None,
             detected: vec![None; m],
             isolated: vec![None; m],
             after_fault: (0..m).map(|_| Stats::new()).collect(),
@@ -280,9 +284,12 @@ impl Simulation {
     fn at(&self, k: u64, e: Error) -> Error {
         let t = k as Real * self.sc.ts;
         match e {
-            Error::Unreachable { .. } | Error::SerialSingular { .. } => {
-                Error::Plant { t, period: k, source: Box::new(e) }
-            }
+            Error::Unreachable { .. } | Error::SerialSingular { .. } => match self.unobserved {
+                Some((since, drive)) if !matches!(self.sc.controller, Controller::Ideal) => {
+                    Error::PlantUnobserved { t, period: k, drive, since, source: Box::new(e) }
+                }
+                _ => Error::Plant { t, period: k, source: Box::new(e) },
+            },
             e => Error::Sample {
                 t,
                 sample: k,
@@ -337,6 +344,12 @@ impl Simulation {
                 (None, false) => 0.0,
             };
         }
+        let blind = self.q.iter().chain(&self.dq).position(|v| !v.is_finite());
+        self.unobserved = match (blind, self.unobserved) {
+            (None, _) => None,
+            (Some(_), Some(since)) => Some(since),
+            (Some(i), None) => Some((t, i % self.n + 1)),
+        };
         Ok(())
     }
 
@@ -512,6 +525,7 @@ impl Simulation {
                         m = Real::NAN;
                     }
                 }
+                FaultKind::Dead => m = Real::NAN,
             }
         }
         m

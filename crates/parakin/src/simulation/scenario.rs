@@ -109,8 +109,10 @@ named_enum! {
         Drift = "drift",
         /// One non-finite sample.
         Nan = "nan",
+        /// Non-finite samples from then on.
+        Dead = "dead",
     }
-    unknown = |other| ("fault.kind", ": jump, stuck, drift or nan")
+    unknown = |other| ("fault.kind", ": jump, stuck, drift, nan or dead")
 }
 
 /// PD gains (Kp \[N m/rad\], Kd \[N m s/rad\]) when the file gives none.
@@ -288,6 +290,8 @@ tagged_enum! {
     }
     /// `kind = "nan"`: one non-finite sample.
     Nan(NanEntry) = "nan" {}
+    /// `kind = "dead"`: the encoder gives no value (NaN) from then on: a cut cable.
+    Dead(DeadEntry) = "dead" {}
 }
 
 impl FaultEntry {
@@ -299,6 +303,7 @@ impl FaultEntry {
             Self::Stuck(f) => (f.drive, f.time),
             Self::Drift(f) => (f.drive, f.time),
             Self::Nan(f) => (f.drive, f.time),
+            Self::Dead(f) => (f.drive, f.time),
         }
     }
 }
@@ -314,6 +319,8 @@ pub enum FaultKind {
     Drift(Real),
     /// One non-finite sample.
     NotANumber,
+    /// Non-finite samples from then on.
+    Dead,
 }
 
 /// A resolved fault.
@@ -699,6 +706,7 @@ impl ScenarioFile {
                     FaultEntry::Stuck(_) => (FaultKind::Stuck, 0.0),
                     FaultEntry::Drift(d) => (FaultKind::Drift(d.size), d.size),
                     FaultEntry::Nan(_) => (FaultKind::NotANumber, 0.0),
+                    FaultEntry::Dead(_) => (FaultKind::Dead, 0.0),
                 };
                 if !(time.is_finite() && size.is_finite()) {
                     return Err(bad(ScenarioError::FaultValues));
