@@ -2315,3 +2315,53 @@ fn simulate_self_calibrates_where_the_scenario_asks() {
     );
     assert!(!p.join("bad").exists());
 }
+
+/// An output path that is a symbolic link is written through (the link stays, its target gets
+/// the contents), a dangling link creates its target, a link to an output folder keeps the link,
+/// and a FIFO is written into, not replaced by a regular file (as `/dev/stdout` or `/dev/null`
+/// would be: a stranger's trial replaced the machine's `/dev/stdout`).
+#[cfg(unix)]
+#[test]
+fn outputs_write_through_links_and_into_fifos() {
+    use std::os::unix::fs::symlink;
+    let d = tmp();
+    let p = d.path();
+    write_trajectory(&p.join("traj.csv"), 0.002, 50);
+    std::fs::write(p.join("real.csv"), "original\n").unwrap();
+    symlink("real.csv", p.join("link.csv")).unwrap();
+    symlink("new.csv", p.join("dangling.csv")).unwrap();
+    for out in ["link.csv", "dangling.csv"] {
+        ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", out], p));
+        assert!(std::fs::symlink_metadata(p.join(out)).unwrap().file_type().is_symlink(), "{out}");
+    }
+    let direct = std::fs::read_to_string(p.join("real.csv")).unwrap();
+    assert!(direct.starts_with("t,q1,q2,q3,q4"), "{direct}");
+    assert_eq!(std::fs::read_to_string(p.join("new.csv")).unwrap(), direct);
+    // a FIFO, with a reader on the other end
+    let fifo = p.join("pipe");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "pipe"], p));
+    assert_eq!(reader.join().unwrap(), direct);
+    assert!(!std::fs::symlink_metadata(&fifo).unwrap().file_type().is_file(), "still a FIFO");
+    // a PNG through a link, and the main job's folder through a link
+    symlink("map.png", p.join("map-link.png")).unwrap();
+    ok(&parakin(&["workspace", "--robot", "paper", "--output", "map-link.png", "--resolution", "20"], p));
+    assert!(std::fs::read(p.join("map.png")).unwrap().starts_with(b"\x89PNG"));
+    std::fs::create_dir(p.join("folder")).unwrap();
+    symlink("folder", p.join("out-link")).unwrap();
+    let scenario = "robot = \"paper\"\nduration = 0.02\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"ideal\"\n[[estimator]]\nmethod = \"newton\"\n";
+    std::fs::write(p.join("s.toml"), scenario).unwrap();
+    ok(&parakin(&["simulate", "s.toml", "--output", "out-link"], p));
+    assert!(std::fs::symlink_metadata(p.join("out-link")).unwrap().file_type().is_symlink());
+    assert!(p.join("folder/summary.json").exists());
+    let left: Vec<_> = std::fs::read_dir(p)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("parakin-tmp") || n.contains("parakin-old"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}

@@ -352,19 +352,15 @@ pub fn write_png_atomic(
     draw: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
 ) -> Result<()> {
     ensure_fonts();
-    let tmp = path.with_extension(format!("parakin-tmp-{}.png", std::process::id()));
-    let result = draw(BitMapBackend::new(&tmp, size).into_drawing_area())
+    let target = super::write::Target::of(path, ".png")?;
+    let result = draw(BitMapBackend::new(&target.tmp, size).into_drawing_area())
         .map_err(|e| {
             // the image library's error names no file: say which, and why in one line
             let why = e.root_cause().to_string();
             anyhow!("cannot write {}: {why}", path.display())
         })
-        .and_then(|()| {
-            std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
-        });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
+        .and_then(|()| target.commit(path));
+    target.discard();
     result
 }
 

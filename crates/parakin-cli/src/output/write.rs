@@ -1,5 +1,11 @@
 //! Atomic output: every file is written under a temporary name beside it and renamed on success, so
 //! an error leaves no partial file and an existing output is not destroyed by a failing run.
+//!
+//! The output path is resolved first ([`Target::of`]): a symbolic link is written through (the
+//! file it points to is replaced, the link stays), and a path that is not a regular file (a FIFO,
+//! `/dev/stdout`, `/dev/null`, a terminal) is written into, never replaced: the contents are made
+//! in a temporary file in the system's temporary folder and copied into it on success, so a
+//! reader still gets all or nothing.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -7,9 +13,74 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
-fn temp_name(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    path.with_file_name(format!(".{name}.parakin-tmp-{}", std::process::id()))
+/// Where an output goes and how it is put there.
+#[derive(Debug, Clone)]
+pub struct Target {
+    /// The file that receives the contents (a link's target; the path itself otherwise).
+    pub path: PathBuf,
+    /// Whether it is not a regular file (a FIFO, a device): copied into, not renamed over.
+    pub special: bool,
+    /// The temporary file the contents are made in.
+    pub tmp: PathBuf,
+}
+
+impl Target {
+    /// Resolves `path` (a folder is refused: it would be renamed over); `suffix` ends the
+    /// temporary file's name (an image format is chosen by it).
+    pub fn of(path: &Path, suffix: &str) -> Result<Self> {
+        let pid = std::process::id();
+        let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let is_link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
+        let (target, special) = match std::fs::metadata(path) {
+            Ok(m) if m.is_dir() => {
+                anyhow::bail!("cannot write {}: it is a directory (give a file name)", path.display())
+            }
+            Ok(m) if m.is_file() => (
+                if is_link {
+                    std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
+                } else {
+                    path.to_path_buf()
+                },
+                false,
+            ),
+            Ok(_) => (path.to_path_buf(), true),
+            // a dangling link: create the file it names
+            Err(_) if is_link => match std::fs::read_link(path) {
+                Ok(to) => (path.parent().map_or_else(|| to.clone(), |d| d.join(&to)), false),
+                Err(_) => (path.to_path_buf(), false),
+            },
+            Err(_) => (path.to_path_buf(), false),
+        };
+        let tmp = if special {
+            std::env::temp_dir().join(format!("parakin-tmp-{pid}-{}{suffix}", name(&target)))
+        } else {
+            target.with_file_name(format!(".{}.parakin-tmp-{pid}{suffix}", name(&target)))
+        };
+        Ok(Self { path: target, special, tmp })
+    }
+
+    /// Puts the finished temporary file in place: renamed over a regular file, copied into a
+    /// special one. The temporary file is gone afterwards, whatever happened; `shown` names the
+    /// output in an error.
+    pub fn commit(&self, shown: &Path) -> Result<()> {
+        let done = if self.special {
+            (|| -> std::io::Result<()> {
+                let mut from = File::open(&self.tmp)?;
+                let mut to = std::fs::OpenOptions::new().write(true).open(&self.path)?;
+                std::io::copy(&mut from, &mut to)?;
+                to.flush()
+            })()
+        } else {
+            std::fs::rename(&self.tmp, &self.path)
+        };
+        let _ = std::fs::remove_file(&self.tmp);
+        done.with_context(|| format!("cannot write {}", shown.display()))
+    }
+
+    /// Removes the temporary file (an error on the way).
+    pub fn discard(&self) {
+        let _ = std::fs::remove_file(&self.tmp);
+    }
 }
 
 /// Writes `path` through `fill`, atomically.
@@ -25,23 +96,21 @@ pub fn write_atomic_file(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) ->
 }
 
 /// A file written under a temporary name beside `path` and renamed to it by
-/// [`AtomicFile::finish`]; dropped unfinished (an error on the way), the temporary file is
-/// removed. [`write_atomic`] is one in a closure; a simulation keeps several open as it runs.
+/// [`AtomicFile::finish`] (copied into it when it is a FIFO or a device, see [`Target`]); dropped
+/// unfinished (an error on the way), the temporary file is removed. [`write_atomic`] is one in a
+/// closure; a simulation keeps several open as it runs.
 pub struct AtomicFile {
     path: PathBuf,
-    tmp: PathBuf,
+    target: Target,
     w: Option<BufWriter<File>>,
 }
 
 impl AtomicFile {
     /// Creates the temporary file (a folder at `path` is refused: it would be renamed over).
     pub fn create(path: &Path) -> Result<Self> {
-        if path.is_dir() {
-            anyhow::bail!("cannot write {}: it is a directory (give a file name)", path.display());
-        }
-        let tmp = temp_name(path);
-        let file = File::create(&tmp).with_context(|| format!("cannot create {}", path.display()))?;
-        Ok(Self { path: path.to_path_buf(), tmp, w: Some(BufWriter::new(file)) })
+        let target = Target::of(path, "")?;
+        let file = File::create(&target.tmp).with_context(|| format!("cannot create {}", path.display()))?;
+        Ok(Self { path: path.to_path_buf(), target, w: Some(BufWriter::new(file)) })
     }
 
     /// Where the contents go.
@@ -52,23 +121,25 @@ impl AtomicFile {
     /// Flushes, syncs and renames the file into place.
     pub fn finish(mut self) -> Result<()> {
         let mut w = self.w.take().expect("finished once");
-        let done = (|| {
+        let flushed = (|| {
             w.flush().with_context(|| format!("cannot write {}", self.path.display()))?;
             w.into_inner().map_err(|e| e.into_error())?.sync_all().ok();
-            std::fs::rename(&self.tmp, &self.path)
-                .with_context(|| format!("cannot write {}", self.path.display()))
+            Ok(())
         })();
-        if done.is_err() {
-            let _ = std::fs::remove_file(&self.tmp);
+        match flushed {
+            Ok(()) => self.target.commit(&self.path),
+            Err(e) => {
+                self.target.discard();
+                Err(e)
+            }
         }
-        done
     }
 }
 
 impl Drop for AtomicFile {
     fn drop(&mut self) {
         if self.w.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
+            self.target.discard();
         }
     }
 }
@@ -79,6 +150,13 @@ impl Drop for AtomicFile {
 /// output (it holds `summary.json`); any other existing folder is written into file by file
 /// (each file still atomic) and nothing in it is removed.
 pub fn write_dir_atomic(out: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    // a link to a folder: replace the folder it points to, not the link
+    let resolved = if std::fs::symlink_metadata(out).is_ok_and(|m| m.file_type().is_symlink()) {
+        std::fs::canonicalize(out).ok()
+    } else {
+        None
+    };
+    let out = resolved.as_deref().unwrap_or(out);
     let replaceable = !out.exists()
         || out.join("summary.json").exists()
         || std::fs::read_dir(out).map(|mut d| d.next().is_none()).unwrap_or(false);
