@@ -209,10 +209,10 @@ pub struct FkArgs {
     /// Direct-kinematics method.
     #[arg(long, value_parser = method_parser(), default_value = "newton")]
     pub method: Method,
-    /// Feedback gain K [1/s]: one number (K = k I) or n comma-separated numbers.
-    #[arg(long, default_value = "10", allow_hyphen_values = true, value_parser = gain_list)]
-    pub gain: GainList,
-    /// Sampling period Ts [s] (default: the spacing of the input's t column, which must be uniform).
+    /// Feedback gain K [1/s]: one number (K = k I) or n comma-separated numbers [default: 10].
+    #[arg(long, allow_hyphen_values = true, value_parser = gain_list)]
+    pub gain: Option<GainList>,
+    /// Sampling period Ts [s] (default: the smallest step of the input's t column; a longer step is a gap of whole periods, flagged `gap:N`).
     #[arg(long)]
     pub ts: Option<f64>,
     /// Desired trajectory CSV (t,x,y,psi,...) for the feedforward estimator, sampled as the input.
@@ -221,27 +221,27 @@ pub struct FkArgs {
     /// Start pose x,y,psi (default: the robot's home; feedforward: the first desired pose).
     #[arg(long, allow_hyphen_values = true, value_parser = start_pose)]
     pub start: Option<StartPose>,
-    /// Newton: stop when |dZ| <= epsilon [m, rad].
-    #[arg(long, default_value_t = parakin::direct::NewtonOptions::default().epsilon)]
-    pub epsilon: f64,
-    /// Newton: most steps per sample.
-    #[arg(long, default_value_t = parakin::direct::NewtonOptions::default().max_iterations)]
-    pub max_iterations: u32,
-    /// Feedback: remove the one-sample lead of eq. (35) (compare with the previous sample).
+    /// newton, newton-x: stop when |dZ| <= epsilon [m, rad] [default: 1e-12].
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// newton, newton-x: most steps per sample [default: 50].
+    #[arg(long)]
+    pub max_iterations: Option<u32>,
+    /// feedback: remove the one-sample lead of eq. (35) (compare with the previous sample).
     #[arg(long)]
     pub compensate_lead: bool,
-    /// A drive moving more than this between samples is flagged as a jump and not used [rad].
-    #[arg(long, default_value_t = parakin::direct::MethodOptions::default().max_drive_step)]
-    pub max_drive_step: f64,
+    /// feedforward, feedback: a drive moving more than this between samples is flagged as a jump and not used [rad] [default: 1].
+    #[arg(long)]
+    pub max_drive_step: Option<f64>,
     /// Condition number of J1 above which a sample's status says `near-singular` (see `condition`).
     #[arg(long, default_value_t = 1000.0)]
     pub max_condition: f64,
-    /// newton-fdi: encoder counts per revolution (its threshold's resolution term; 0: ideal).
-    #[arg(long, default_value_t = parakin::direct::MethodOptions::default().counts)]
-    pub counts: u64,
-    /// newton-fdi: calibration tolerance [m] (its threshold's calibration term).
-    #[arg(long, default_value_t = parakin::direct::MethodOptions::default().calibration_tolerance)]
-    pub calibration_tolerance: f64,
+    /// newton-fdi: encoder counts per revolution (its threshold's resolution term; 0: ideal) [default: 65536].
+    #[arg(long)]
+    pub counts: Option<u64>,
+    /// newton-fdi: calibration tolerance [m] (its threshold's calibration term) [default: 0.0005].
+    #[arg(long)]
+    pub calibration_tolerance: Option<f64>,
 }
 
 /// `parakin plan`

@@ -44,10 +44,25 @@ pub fn main() -> std::process::ExitCode {
         Ok(cli) => cli,
         // A value our own parser refused (--start, --origin, --gain, ...): its one line, as every
         // other error; clap's own errors (unknown flags, help, version) print as clap prints them.
+        // A number's parser names no option ("invalid digit found in string"): the option and
+        // the value are put before it.
         Err(e) if e.kind() == clap::error::ErrorKind::ValueValidation => {
-            match std::error::Error::source(&e) {
-                Some(why) => eprintln!("parakin: error: {why}"),
-                None => eprintln!("parakin: error: {}", e.to_string().lines().next().unwrap_or_default()),
+            use clap::error::{ContextKind, ContextValue};
+            let context = |kind| match e.get(kind) {
+                Some(ContextValue::String(s)) => Some(s.clone()),
+                _ => None,
+            };
+            let flag =
+                context(ContextKind::InvalidArg).map(|a| a.split(' ').next().unwrap_or_default().to_string());
+            match (std::error::Error::source(&e), flag) {
+                (Some(why), Some(flag)) if !why.to_string().contains(&flag) => {
+                    let value = context(ContextKind::InvalidValue).unwrap_or_default();
+                    eprintln!("parakin: error: {flag} '{value}': {why}");
+                }
+                (Some(why), _) => eprintln!("parakin: error: {why}"),
+                (None, _) => {
+                    eprintln!("parakin: error: {}", e.to_string().lines().next().unwrap_or_default())
+                }
             }
             return std::process::ExitCode::FAILURE;
         }

@@ -481,6 +481,42 @@ fn fk_bad_inputs() {
     fails(&fk(&["--method", "feedback", "--ts", "0.02", "--gain", "1,2"]), &["--gain has 2 values"]);
     fails(&fk(&["--method", "feedforward", "--ts", "0.02"]), &["needs --desired"]);
     fails(&fk(&["--start", "0.5,0.5"]), &["--start '0.5,0.5' is not three finite numbers"]);
+    // an option the method does not use is refused, not ignored (a stranger's glitched reading
+    // came out of newton as an `ok` pose 26 cm off with --max-drive-step given)
+    for (extra, why) in [
+        (
+            &["--max-drive-step", "0.5"][..],
+            "--max-drive-step is the feedback and feedforward estimators' (method newton solves",
+        ),
+        (
+            &["--method", "newton-fdi", "--max-drive-step", "0.5"],
+            "method newton-fdi solves each sample on its own; newton-fdi isolates",
+        ),
+        (&["--gain", "5"], "--gain is the feedback estimator's (eq. 35); method newton takes none"),
+        (&["--compensate-lead"], "--compensate-lead is the feedback estimator's; method newton has no lead"),
+        (
+            &["--method", "feedback", "--ts", "0.1", "--epsilon", "1e-9"],
+            "--epsilon and --max-iterations are Newton's",
+        ),
+        (
+            &["--method", "newton-x", "--counts", "4096"],
+            "--counts and --calibration-tolerance set newton-fdi's threshold; method newton-x",
+        ),
+        (
+            &["--method", "feedback", "--max-drive-step=-1"],
+            "--max-drive-step must be a positive angle [rad], got -1",
+        ),
+        (
+            &["--method", "newton-fdi", "--calibration-tolerance", "nan"],
+            "--calibration-tolerance must be a non-negative length [m], got NaN",
+        ),
+        (&["--max-iterations", "0"], "--max-iterations must be at least 1"),
+        // a number's parser names the option and the value
+        (&["--method", "newton-fdi", "--counts=-5"], "--counts '-5': invalid digit"),
+        (&["--epsilon", "abc"], "--epsilon 'abc': invalid float literal"),
+    ] {
+        fails(&fk(extra), &[why]);
+    }
     assert!(!p.join("o.csv").exists());
 }
 

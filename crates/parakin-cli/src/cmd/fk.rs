@@ -208,19 +208,58 @@ fn start_pose(args: &FkArgs, robot: &parakin::Robot, desired: Option<Pose>) -> R
 }
 
 /// The options of `--method` from the command line (the sampling period only where the method
-/// needs it: Newton's family takes any sample times).
+/// needs it: Newton's family takes any sample times). An option the method does not use is
+/// refused, naming whose it is, as the Python package does: it would otherwise be ignored.
 fn method_options(args: &FkArgs, n: usize, ts: impl FnOnce() -> Result<f64>) -> Result<MethodOptions> {
-    if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
-        bail!("--epsilon must be positive, got {}", args.epsilon);
+    let m = args.method;
+    let defaults = MethodOptions::default();
+    let newton = matches!(m, Method::Newton | Method::NewtonX);
+    if (args.epsilon.is_some() || args.max_iterations.is_some()) && !newton {
+        bail!("--epsilon and --max-iterations are Newton's (newton, newton-x); method {m} takes neither");
     }
+    if args.max_drive_step.is_some() && !matches!(m, Method::Feedback | Method::Feedforward) {
+        bail!(
+            "--max-drive-step is the feedback and feedforward estimators' (method {m} solves each sample on its own; newton-fdi isolates a drive that jumps)"
+        );
+    }
+    if (args.counts.is_some() || args.calibration_tolerance.is_some()) && m != Method::NewtonFdi {
+        bail!("--counts and --calibration-tolerance set newton-fdi's threshold; method {m} has none");
+    }
+    if args.gain.is_some() && m != Method::Feedback {
+        bail!("--gain is the feedback estimator's (eq. 35); method {m} takes none");
+    }
+    if args.compensate_lead && m != Method::Feedback {
+        bail!("--compensate-lead is the feedback estimator's; method {m} has no lead");
+    }
+    let epsilon = args.epsilon.unwrap_or(defaults.newton.epsilon);
+    if !(epsilon.is_finite() && epsilon > 0.0) {
+        bail!("--epsilon must be positive, got {epsilon}");
+    }
+    let max_iterations = args.max_iterations.unwrap_or(defaults.newton.max_iterations);
+    if max_iterations == 0 {
+        bail!("--max-iterations must be at least 1");
+    }
+    let max_drive_step = args.max_drive_step.unwrap_or(defaults.max_drive_step);
+    if !(max_drive_step.is_finite() && max_drive_step > 0.0) {
+        bail!("--max-drive-step must be a positive angle [rad], got {max_drive_step}");
+    }
+    let calibration_tolerance = args.calibration_tolerance.unwrap_or(defaults.calibration_tolerance);
+    if !(calibration_tolerance.is_finite() && calibration_tolerance >= 0.0) {
+        bail!("--calibration-tolerance must be a non-negative length [m], got {calibration_tolerance}");
+    }
+    let gain = match &args.gain {
+        Some(g) => gains(g, n)?,
+        None if m == Method::Feedback => defaults.gain.clone(),
+        None => Gain::Uniform(0.0),
+    };
     Ok(MethodOptions {
-        ts: if args.method.needs_sampling_period() { ts()? } else { MethodOptions::default().ts },
-        newton: NewtonOptions { epsilon: args.epsilon, max_iterations: args.max_iterations },
-        gain: if args.method == Method::Feedback { gains(&args.gain, n)? } else { Gain::Uniform(0.0) },
+        ts: if m.needs_sampling_period() { ts()? } else { defaults.ts },
+        newton: NewtonOptions { epsilon, max_iterations },
+        gain,
         compensate_lead: args.compensate_lead,
-        max_drive_step: args.max_drive_step,
-        counts: args.counts,
-        calibration_tolerance: args.calibration_tolerance,
+        max_drive_step,
+        counts: args.counts.unwrap_or(defaults.counts),
+        calibration_tolerance,
     })
 }
 
@@ -260,9 +299,6 @@ pub fn run(args: &FkArgs) -> Result<()> {
         inputs.push(d);
     }
     super::refuse_overwrite(&args.output, &inputs)?;
-    if args.max_iterations == 0 {
-        bail!("--max-iterations must be at least 1");
-    }
     let robot = std::sync::Arc::new(crate::load_robot(&args.robot)?);
     let period = period_of(args)?;
     let mut done = None;
