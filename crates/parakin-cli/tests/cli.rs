@@ -2217,6 +2217,26 @@ fn calibrate_from_logged_drive_angles_and_recover_held_out_poses() {
     assert!(calibrated * 10.0 < nominal, "nominal {nominal:.3e}, calibrated {calibrated:.3e}");
     // encoder offsets round trip: ik then fk on the same robot file
     assert!(error("truth.toml", "truth.csv") < 1e-9);
+    // an output that cannot be created leaves no report behind
+    let out = parakin(
+        &[
+            "calibrate",
+            "--robot",
+            "paper",
+            "--input",
+            "joints.csv",
+            "--output",
+            "no/such/dir/c.toml",
+            "--report",
+            "r2.json",
+        ],
+        p,
+    );
+    assert!(
+        !out.status.success()
+            && String::from_utf8_lossy(&out.stderr).contains("cannot create no/such/dir/c.toml")
+    );
+    assert!(!p.join("r2.json").exists(), "the report of a failed run");
 }
 
 #[test]

@@ -9,7 +9,7 @@ use parakin::{CalibrationError, Error, Robot};
 
 use crate::cli::CalibrateArgs;
 use crate::output::stream::CsvRows;
-use crate::output::write_atomic;
+use crate::output::{AtomicFile, write_atomic};
 
 /// The J1 condition number that the suggested motion stays under.
 const SUGGEST_POSE_CONDITION: f64 = 20.0;
@@ -75,10 +75,19 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     let report = &id.report;
     let json = serde_json::to_string_pretty(report)?;
     let text = robot_file(&id, &log);
-    if let Some(path) = &args.report {
-        write_atomic(path, |w| Ok(w.write_all(json.as_bytes())?))?;
+    use std::io::Write as _;
+    // Both files are made before either is put in place: an output that cannot be created
+    // leaves no report behind (and the other way round).
+    let mut robot_out = AtomicFile::create(&args.output)?;
+    let mut report_out = args.report.as_deref().map(AtomicFile::create).transpose()?;
+    robot_out.writer().write_all(text.as_bytes())?;
+    if let Some(r) = report_out.as_mut() {
+        r.writer().write_all(json.as_bytes())?;
     }
-    write_atomic(&args.output, |w| Ok(w.write_all(text.as_bytes())?))?;
+    robot_out.finish()?;
+    if let Some(r) = report_out {
+        r.finish()?;
+    }
     print_summary(&id, &log, seconds);
     println!(
         "wrote {}{}",
