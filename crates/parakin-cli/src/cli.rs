@@ -271,6 +271,10 @@ pub struct PlanArgs {
     /// Stop where the curvature jumps, removing the jumps of the normal acceleration (costs time).
     #[arg(long)]
     pub stop_at_curvature_jumps: bool,
+    /// Refuse a trajectory of more samples than this (a limit far too small, say `speed = 1e-9`,
+    /// would otherwise fill the disk): about 12 GB of CSV at the default.
+    #[arg(long, default_value_t = 100_000_000)]
+    pub max_samples: u64,
     /// Path speed limit [m/s] (G-code's G0 moves at it): overrides a path file's `[limits]`;
     /// G-code's default 0.2.
     #[arg(long, allow_hyphen_values = true)]

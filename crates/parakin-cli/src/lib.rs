@@ -40,6 +40,13 @@ pub mod files {
 pub fn main() -> std::process::ExitCode {
     use clap::Parser as _;
     use cli::Cli;
+    // An interrupted run (Ctrl-C, SIGTERM, SIGHUP) removes its temporary outputs and exits with
+    // the shell's code for SIGINT; the outputs it was replacing are left as they were.
+    let _ = ctrlc::set_handler(|| {
+        output::remove_live_temporaries();
+        eprintln!("parakin: interrupted: no output written");
+        std::process::exit(130);
+    });
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         // A value our own parser refused (--start, --origin, --gain, ...): its one line, as every

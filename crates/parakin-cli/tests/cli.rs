@@ -2421,3 +2421,52 @@ fn outputs_write_through_links_and_into_fifos() {
         .collect();
     assert!(left.is_empty(), "{left:?}");
 }
+
+/// A limit far too small (`speed = 1e-6` m/s: 10^5 s of trajectory) is refused once the
+/// trajectory passes `--max-samples`, and an interrupted run (SIGINT, SIGTERM) leaves no hidden
+/// temporary file beside its output (a stranger's Ctrl-C left 114 MB of one).
+#[cfg(unix)]
+#[test]
+fn plan_refuses_endless_trajectories_and_cleans_up_when_interrupted() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("slow.toml"),
+        "start = [0.5, 0.5, 0.0]\n[limits]\nspeed = 1e-6\naccel = 0.5\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\nspeed = 1e-6\n",
+    )
+    .unwrap();
+    let plan = ["plan", "--path", "slow.toml", "--ts", "0.002", "--output", "t.csv"];
+    fails(
+        &parakin(&[&plan[..], &["--max-samples", "1000"]].concat(), p),
+        &[
+            "slow.toml: more than --max-samples 1000 samples at Ts = 0.002 s (the trajectory lasts longer than 2 s)",
+        ],
+    );
+    for signal in ["INT", "TERM"] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_parakin"))
+            .args(plan)
+            .current_dir(p)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // wait until the temporary file exists, then interrupt
+        let hidden = || {
+            std::fs::read_dir(p)
+                .unwrap()
+                .any(|e| e.unwrap().file_name().to_string_lossy().contains("parakin-tmp"))
+        };
+        let started = std::time::Instant::now();
+        while !hidden() && started.elapsed().as_secs() < 20 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(hidden(), "the run made its temporary file");
+        assert!(
+            Command::new("kill").args(["-s", signal, &child.id().to_string()]).status().unwrap().success()
+        );
+        let out = child.wait_with_output().unwrap();
+        assert_eq!(out.status.code(), Some(130), "{signal}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("parakin: interrupted: no output written"));
+        assert!(!hidden(), "{signal}: a temporary file was left");
+        assert!(!p.join("t.csv").exists());
+    }
+}

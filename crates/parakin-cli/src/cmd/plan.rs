@@ -290,6 +290,14 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
                 }
                 peaks.add(&s);
                 count += 1;
+                if count > args.max_samples {
+                    bail!(
+                        "{path_name}: more than --max-samples {} samples at Ts = {} s (the trajectory lasts longer than {} s): give a larger --ts or --max-samples, or look at the limits",
+                        args.max_samples,
+                        args.ts,
+                        args.max_samples as f64 * args.ts
+                    );
+                }
                 if let Some(p) = progress.as_ref().filter(|_| count.is_multiple_of(4096)) {
                     p.set_position(count);
                 }

@@ -6,4 +6,4 @@ pub mod report;
 pub mod stream;
 mod write;
 
-pub use write::{AtomicFile, write_atomic, write_dir_atomic};
+pub use write::{AtomicFile, remove_live_temporaries, write_atomic, write_dir_atomic};

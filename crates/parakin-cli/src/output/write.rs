@@ -13,6 +13,33 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 
+/// The temporary files and folders being written: what an interrupted run (Ctrl-C, SIGTERM,
+/// SIGHUP) removes before it exits, so it leaves no hidden partial file beside the output.
+static LIVE: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    LIVE.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn register(tmp: &Path) {
+    live().push(tmp.to_path_buf());
+}
+
+fn unregister(tmp: &Path) {
+    live().retain(|p| p != tmp);
+}
+
+/// Removes every temporary file and folder still being written (the interrupt handler's work).
+pub fn remove_live_temporaries() {
+    for p in live().drain(..) {
+        if p.is_dir() {
+            let _ = std::fs::remove_dir_all(&p);
+        } else {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
+}
+
 /// Where an output goes and how it is put there.
 #[derive(Debug, Clone)]
 pub struct Target {
@@ -56,6 +83,7 @@ impl Target {
         } else {
             target.with_file_name(format!(".{}.parakin-tmp-{pid}{suffix}", name(&target)))
         };
+        register(&tmp);
         Ok(Self { path: target, special, tmp })
     }
 
@@ -74,12 +102,14 @@ impl Target {
             std::fs::rename(&self.tmp, &self.path)
         };
         let _ = std::fs::remove_file(&self.tmp);
+        unregister(&self.tmp);
         done.with_context(|| format!("cannot write {}", shown.display()))
     }
 
     /// Removes the temporary file (an error on the way).
     pub fn discard(&self) {
         let _ = std::fs::remove_file(&self.tmp);
+        unregister(&self.tmp);
     }
 }
 
@@ -173,7 +203,10 @@ pub fn write_dir_atomic(out: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> R
     let old = parent.join(format!(".{name}.parakin-old-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    if let Err(e) = fill(&tmp) {
+    register(&tmp);
+    let filled = fill(&tmp);
+    unregister(&tmp);
+    if let Err(e) = filled {
         let _ = std::fs::remove_dir_all(&tmp);
         return Err(e);
     }
