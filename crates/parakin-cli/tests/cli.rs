@@ -2443,7 +2443,7 @@ fn plan_refuses_endless_trajectories_and_cleans_up_when_interrupted() {
         ],
     );
     for signal in ["INT", "TERM"] {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_parakin"))
+        let child = Command::new(env!("CARGO_BIN_EXE_parakin"))
             .args(plan)
             .current_dir(p)
             .stderr(std::process::Stdio::piped())
