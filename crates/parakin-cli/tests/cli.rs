@@ -2470,3 +2470,50 @@ fn plan_refuses_endless_trajectories_and_cleans_up_when_interrupted() {
         assert!(!p.join("t.csv").exists());
     }
 }
+
+/// An estimate that a wild sample took out of the robot's reach is labelled `unreachable:legI`
+/// (it read `near-singular`, as a good estimate with a large condition number would), and the
+/// feedback estimator recovers with the good samples after it.
+#[test]
+fn fk_labels_an_estimate_out_of_reach_and_recovers() {
+    let d = tmp();
+    let p = d.path();
+    let robot = Robot::builtin("paper").unwrap();
+    let q = inverse_kinematics(&robot, &robot.home()).unwrap().q1();
+    let good = q.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",");
+    let mut s = String::from("t,q1,q2,q3,q4\n");
+    for k in 0..800 {
+        let row = match k {
+            1 => "0,0,0,0".to_string(),
+            2 => "3,3,3,3".to_string(),
+            _ => good.clone(),
+        };
+        s += &format!("{},{row}\n", k as f64 * 0.002);
+    }
+    std::fs::write(p.join("j.csv"), s).unwrap();
+    ok(&parakin(
+        &[
+            "fk",
+            "--robot",
+            "paper",
+            "--input",
+            "j.csv",
+            "--output",
+            "o.csv",
+            "--method",
+            "feedback",
+            "--max-drive-step",
+            "10",
+        ],
+        p,
+    ));
+    let (_, rows) = read_csv(&p.join("o.csv"));
+    let status = |k: usize| rows[k][rows[k].len() - 2].clone();
+    assert!(status(1).starts_with("unreachable:leg"), "{}", status(1));
+    assert!(!rows.iter().any(|r| r[r.len() - 2] == "near-singular"));
+    assert_eq!(status(799), "ok");
+    let home = robot.home();
+    let last = &rows[799];
+    let x: Vec<f64> = last[1..4].iter().map(|v| v.parse().unwrap()).collect();
+    assert!((x[0] - home.x).abs() < 1e-9 && (x[1] - home.y).abs() < 1e-9, "{x:?}");
+}

@@ -518,3 +518,31 @@ fn non_finite_inputs_are_rejected_and_the_estimate_recovers() {
         );
     }
 }
+
+/// One wild sample (all drives read 0, then 3 rad, with the jump check opened wide) integrates
+/// the feedback estimate out of the robot's reach, where J1 does not exist. The estimator goes
+/// back to its last estimate that had one and corrects from there: it recovers with the next
+/// good samples instead of staying `unreachable` for the rest of the run.
+#[test]
+fn feedback_recovers_from_a_wild_sample() {
+    use parakin::direct::Status;
+    let robot = Robot::builtin("paper").unwrap();
+    let x = Pose::new(0.52, 0.47, 0.1);
+    let q = inverse_kinematics(&robot, &x).unwrap().q1();
+    let options = FeedbackOptions { max_drive_step: 10.0, ..FeedbackOptions::default() };
+    let mut fb = Feedback::new(robot.clone(), options).unwrap();
+    fb.reset(x, &q);
+    let step = |fb: &mut Feedback, q: &[f64]| fb.step(&Sample { q, ..Default::default() });
+    assert!(step(&mut fb, &q).is_ok());
+    assert!(step(&mut fb, &[0.0; 4]).is_ok(), "integrated from a pose with J1");
+    assert!(inverse_kinematics(&robot, &fb.pose()).is_err(), "out of reach");
+    let st = step(&mut fb, &[3.0; 4]);
+    assert!(matches!(st, Status::Unreachable { .. }), "{st:?}");
+    assert!(inverse_kinematics(&robot, &fb.pose()).is_ok(), "back at its last pose with J1");
+    let mut last = Status::Updated;
+    for _ in 0..1500 {
+        last = step(&mut fb, &q);
+    }
+    assert!(last.is_ok(), "{last:?}");
+    assert!((fb.pose() - x).norm() < 1e-9, "recovered: {:?}", fb.pose() - x);
+}

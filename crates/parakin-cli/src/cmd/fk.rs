@@ -574,6 +574,14 @@ fn format_rows(
         poses.extend(batch.iter().map(|e| e.x));
         parakin::kinematics::condition_numbers(robot, &poses, &mut conditions);
         for (e, condition) in batch.iter().zip(&conditions) {
+            // an estimate the method gave out of the robot's reach is `unreachable:legI`, not a
+            // good estimate that is near-singular
+            let (status, out_of_reach) = match condition {
+                Err(parakin::Error::Unreachable { leg, .. }) if e.status.is_ok() => {
+                    (parakin::direct::Status::Unreachable { leg: *leg }, true)
+                }
+                _ => (e.status, false),
+            };
             let condition = *condition.as_ref().unwrap_or(&f64::INFINITY);
             line.num(e.t).num(e.x.x).num(e.x.y).num(e.x.z);
             for (on, rate) in [(write_v, e.v), (write_a, e.a)] {
@@ -585,8 +593,8 @@ fn format_rows(
                 }
             }
             let mut labelled = false;
-            line.with(|out| labelled = status_label(out, e.status, condition, max_condition, e.missed));
-            labelled_count += u64::from(!e.status.flagged() && labelled);
+            line.with(|out| labelled = status_label(out, status, condition, max_condition, e.missed));
+            labelled_count += u64::from(out_of_reach || (!e.status.flagged() && labelled));
             if condition.is_finite() {
                 line.num(condition);
             } else {

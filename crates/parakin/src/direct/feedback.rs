@@ -33,7 +33,7 @@
 //! δ_k = (1 - k Ts) δ_{k-1} + O(Ts^2): the same stability bound, no lead.
 
 use super::feedforward::check_ts;
-use super::lsq::{DriveHistory, integrate, pinv_apply};
+use super::lsq::{DriveHistory, PinvError, integrate, pinv_apply};
 use super::{DirectKinematics, Sample, Status};
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, wrap_angle};
@@ -113,6 +113,9 @@ pub struct Feedback {
     k: Vec<Real>,
     x: Pose,
     xd: Option<Pose>,
+    /// The last estimate at which J1^+ could be applied: where an estimate that left the reach
+    /// (one wild sample integrated) goes back to, so that the estimator recovers.
+    anchor: Option<Pose>,
     history: DriveHistory,
     residual: Vec<Real>,
 }
@@ -142,6 +145,7 @@ impl Feedback {
             k,
             x: robot.home(),
             xd: None,
+            anchor: None,
             history: DriveHistory::new(n),
             residual: vec![0.0; n],
             robot,
@@ -174,6 +178,7 @@ impl DirectKinematics for Feedback {
     fn reset(&mut self, pose: Pose, q: &[Real]) {
         self.x = pose;
         self.xd = None;
+        self.anchor = None;
         self.history.reset(q);
     }
 
@@ -203,6 +208,17 @@ impl DirectKinematics for Feedback {
             }
             d + ki * e * correction_scale
         });
+        // An estimate out of the reach (a wild sample integrated) has no J1: go back to the last
+        // one that had, and correct from there with the next samples, instead of staying lost.
+        match &result {
+            Ok(_) => self.anchor = Some(self.x),
+            Err(PinvError::Unreachable { .. }) => {
+                if let Some(a) = self.anchor {
+                    self.x = a;
+                }
+            }
+            Err(PinvError::Singular) => {}
+        }
         integrate(&mut self.x, &mut self.xd, result, dt)
     }
 
