@@ -250,7 +250,7 @@ pub struct PlanArgs {
     /// Robot to check the trajectory against (reach, conditioning, drive speeds); a built-in name or a file.
     #[arg(long)]
     pub robot: Option<String>,
-    /// Path file (docs/planning.md#the-path-file), G-code (*.ngc, *.gcode, *.nc), or `demo` (the paper's Fig. 7 path).
+    /// Path file (docs/planning.md#the-path-file), G-code (*.ngc, *.gcode, *.nc, *.tap), or `demo` (the paper's Fig. 7 path).
     #[arg(long)]
     pub path: String,
     /// Sampling period Ts [s].

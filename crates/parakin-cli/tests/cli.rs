@@ -2517,3 +2517,39 @@ fn fk_labels_an_estimate_out_of_reach_and_recovers() {
     let x: Vec<f64> = last[1..4].iter().map(|v| v.parse().unwrap()).collect();
     assert!((x[0] - home.x).abs() < 1e-9 && (x[1] - home.y).abs() < 1e-9, "{x:?}");
 }
+
+/// Segments with `v_end` are planned as written: a path of them that breaks the limits it was
+/// given is planned, with a warning naming each limit broken (it passed without a word).
+#[test]
+fn plan_warns_when_explicit_segments_break_the_limits() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("fast.toml"),
+        "start = [0.5, 0.5, 0.0]\n[limits]\nspeed = 0.1\naccel = 0.5\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\nv_end = 2.0\n[[segment]]\nkind = \"line\"\nto = [0.7, 0.5]\nv_end = 0.0\n",
+    )
+    .unwrap();
+    let out = parakin(
+        &[
+            "plan",
+            "--robot",
+            "paper",
+            "--path",
+            "fast.toml",
+            "--ts",
+            "0.002",
+            "--output",
+            "t.csv",
+            "--drive-speed",
+            "0.5",
+        ],
+        p,
+    );
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("parakin: warning: fast.toml: the trajectory exceeds its limits (speed 2.0000 m/s > 0.1, tangential accel 30.0000 m/s^2 > 0.5, drive speed"), "{err}");
+    // a feed path within its limits: no warning
+    let out = parakin(&["plan", "--path", "demo", "--ts", "0.002", "--output", "d.csv"], p);
+    ok(&out);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("exceeds its limits"));
+}

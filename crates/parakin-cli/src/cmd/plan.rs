@@ -387,6 +387,39 @@ fn report(
             );
         }
     }
+    // Feed segments keep the limits; segments with `v_end` are planned as written, so a path of
+    // them can exceed the limits it was given: say so rather than let it pass.
+    let l = &spec.limits;
+    let mut over: Vec<String> = [
+        ("speed", p[0], l.speed, "m/s"),
+        ("tangential accel", p[1], l.accel, "m/s^2"),
+        ("normal accel", p[2], l.accel, "m/s^2"),
+        ("omega", p[3].abs(), l.omega, "rad/s"),
+        ("alpha", p[4].abs(), l.alpha, "rad/s^2"),
+    ]
+    .iter()
+    .filter(|(_, peak, limit, _)| *limit > 0.0 && *peak > limit * (1.0 + 1e-6))
+    .map(|(name, peak, limit, unit)| format!("{name} {peak:.4} {unit} > {limit}"))
+    .collect();
+    if let Some(c) = checker {
+        let rep = c.report();
+        let top = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        for (name, peak, limit, unit) in [
+            ("drive speed", top(&rep.max_drive_speed), l.drive_speed, "rad/s"),
+            ("drive accel", top(&rep.max_drive_accel), l.drive_accel, "rad/s^2"),
+        ] {
+            if limit > 0.0 && peak > limit * (1.0 + 1e-6) {
+                over.push(format!("{name} {peak:.4} {unit} > {limit}"));
+            }
+        }
+    }
+    if !over.is_empty() {
+        eprintln!(
+            "parakin: warning: {}: the trajectory exceeds its limits ({}): segments with `v_end` are planned as written, the limits bound feed segments (give `speed` instead to have them kept)",
+            args.path,
+            over.join(", ")
+        );
+    }
     if let (Some(r), Some(c)) = (robot, checker) {
         let rep = c.report();
         eprintln!(
