@@ -2553,3 +2553,24 @@ fn plan_warns_when_explicit_segments_break_the_limits() {
     ok(&out);
     assert!(!String::from_utf8_lossy(&out.stderr).contains("exceeds its limits"));
 }
+
+/// A scenario without estimators writes no `poses-*.csv`, and says so.
+#[test]
+fn simulate_without_estimators_lists_what_it_wrote() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("s.toml"),
+        "robot = \"paper\"\nduration = 0.02\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n",
+    )
+    .unwrap();
+    let out = ok(&parakin(&["simulate", "s.toml", "--output", "o"], p));
+    assert!(out.contains("wrote o: trajectory.csv, true.csv, joints.csv, torques.csv"), "{out}");
+    assert!(
+        !std::fs::read_dir(p.join("o")).unwrap().any(|e| e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .starts_with("poses-"))
+    );
+}

@@ -434,7 +434,10 @@ pub fn print_gauge(frame: &parakin::calibration::GaugeFrame, in_gauge: &[GaugeEr
             rms[2] * 1e3
         );
     }
-    println!(
-        "  (the feedforward estimator follows the desired trajectory, which is in the nominal frame: its errors are not the model's)"
-    );
+    // (the estimators are named by their method, numbered when repeated: `feedforward-1`)
+    if in_gauge.iter().any(|(name, ..)| name.starts_with("feedforward")) {
+        println!(
+            "  (the feedforward estimator follows the desired trajectory, which is in the nominal frame: its errors are not the model's)"
+        );
+    }
 }

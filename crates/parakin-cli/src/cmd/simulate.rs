@@ -739,8 +739,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let (summary, _) = run_scenario(&text, &origin, &base, &args.output)?;
     print_summary(&origin, &summary);
     let trajectory = if args.output.join("trajectory.csv").exists() { "trajectory.csv, " } else { "" };
+    let poses = if summary.estimators.is_empty() { "" } else { "poses-*.csv, " };
     println!(
-        "wrote {}: {trajectory}true.csv, joints.csv, poses-*.csv, torques.csv, summary.json, the plots (*.svg) and report.html",
+        "wrote {}: {trajectory}true.csv, joints.csv, {poses}torques.csv, summary.json, the plots (*.svg) and report.html",
         args.output.display()
     );
     Ok(())
