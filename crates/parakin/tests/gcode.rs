@@ -212,10 +212,27 @@ fn refused_constructs_name_line_word_and_why() {
         ("G1 X1 X2 F100\n", "line 1: `X2`: X is given twice in the block"),
         ("G1 X F100\n", "line 1: `X`: X needs a number after it"),
         ("G1 X1 F100 (open\n", "line 1: `(open`: a comment that is not closed on its line"),
+        // words that would change nothing here while the program means something by them
+        (
+            "G0 X10 Y0\nG3 X10 Y0 I-10 J0 P3 F1200\n",
+            "line 2: `P3`: an arc of 3 turns (P) cannot be followed: give each turn as an arc of its own",
+        ),
+        (
+            "G1 X10 F600 P3\n",
+            "line 1: `P3`: no command of this block takes P (G4's dwell, G10, G64's tolerance, an arc's turns)",
+        ),
+        ("G0 X10 Y0\nG3 X0 Y10 I-10 J0 L2 F600\n", "line 2: `L2`: no command of this block takes L (G10)"),
+        ("G1 X1 F100 Q2\n", "line 1: `Q2`: no command of this block takes Q (G64's naive-CAM tolerance)"),
+        ("G1 G0 X10 F600\n", "line 1: `G1 G0`: two motion codes (G0, G1, G2, G3) in one block"),
+        ("G64 P-1\nG1 X10 F600\n", "line 1: `P-1`: G64's tolerance must not be negative"),
     ];
     for (src, msg) in cases {
         assert_eq!(err(src), msg, "{src}");
     }
+    // what stays accepted: an arc of one turn (P1), G4 P, G64 P Q, G10 L2 P, M66's P and L,
+    // and `G80 G00` or `G0 G80` on a Fanuc-style safety line (the motion holds)
+    assert_eq!(segs("G0 X10 Y0\nG3 X0 Y10 I-10 J0 P1 F600\nG4 P0.5\nG64 P0.01 Q0.01\nG1 X5 F600\n").len(), 4);
+    assert_eq!(segs("G10 L2 P1 X0 Y0\nM66 P0 L3\nG80 G00 X1\nG0 G80 X2\n").len(), 2);
     // block delete skips the line
     assert_eq!(segs("G1 X1 F100\n/M05\n/G81 X1\nX2\n").len(), 2);
     // nested comments (Estlcam) are one comment

@@ -602,7 +602,9 @@ impl<'a> Segments<'a> {
             return Ok(());
         };
         let stop_after = self.settings(&b, line)?;
+        Self::one_motion_code(&b)?;
         let non_modal = self.modal_codes(&b, line)?;
+        self.words_used(&b)?;
         if let Some(code) = non_modal
             && self.non_modal(&b, code, line)?
         {
@@ -611,6 +613,59 @@ impl<'a> Segments<'a> {
         self.motion_of(&b, line)?;
         self.track_axes(&|c| b.get(c), line);
         self.finish_block(stop_after, line)
+    }
+
+    /// Two of G0, G1, G2 and G3 in one block are an error, as in LinuxCNC: which one moves would
+    /// be a guess. (G80 beside one of them is taken, as Fanuc-style programs write `G80 G00` on a
+    /// safety line: it cancels canned cycles, which are not followed here, and the motion holds.)
+    fn one_motion_code(b: &Block<'_>) -> core::result::Result<(), String> {
+        let mut motion = b.gs.iter().filter(|g| matches!((g.0, g.1), (0..=3, 0)));
+        if let (Some(first), Some(second)) = (motion.next(), motion.next()) {
+            return Err(format!(
+                "`{} {}`: two motion codes (G0, G1, G2, G3) in one block",
+                first.2, second.2
+            ));
+        }
+        Ok(())
+    }
+
+    /// P, Q and L must belong to a command of the block (after its modal codes are read): a word
+    /// no command uses would change nothing here while the program means something by it (an
+    /// arc's P is its number of turns in LinuxCNC).
+    fn words_used(&self, b: &Block<'_>) -> core::result::Result<(), String> {
+        let g = |code: u32| b.gs.iter().any(|x| x.0 == code && x.1 == 0);
+        // M62–M68 (digital and analog outputs) and user M codes take P, Q, L, E: ignored with them
+        let m_words = b.ms.iter().any(|&(m, _)| (62..=68).contains(&m) || m >= 100);
+        let moves =
+            "XYC".chars().any(|c| b.get(c).is_some()) || ['I', 'J', 'R'].iter().any(|&c| b.get(c).is_some());
+        let arc =
+            moves && matches!(self.motion, Some(2 | 3)) && !g(4) && !g(10) && !g(28) && !g(30) && !g(92);
+        if let Some(p) = b.get('P') {
+            if arc {
+                // one turn is the arc as written; more go round the circle again
+                if p != 1.0 {
+                    return Err(format!(
+                        "`{}`: an arc of {p} turns (P) cannot be followed: give each turn as an arc of its own",
+                        b.text_of('P')
+                    ));
+                }
+            } else if !(g(4) || g(10) || g(64) || m_words) {
+                return Err(format!(
+                    "`{}`: no command of this block takes P (G4's dwell, G10, G64's tolerance, an arc's turns)",
+                    b.text_of('P')
+                ));
+            }
+        }
+        if b.get('Q').is_some() && !(g(64) || m_words) {
+            return Err(format!(
+                "`{}`: no command of this block takes Q (G64's naive-CAM tolerance)",
+                b.text_of('Q')
+            ));
+        }
+        if b.get('L').is_some() && !(g(10) || m_words) {
+            return Err(format!("`{}`: no command of this block takes L (G10)", b.text_of('L')));
+        }
+        Ok(())
     }
 
     /// F, S, T, H, D and the M codes; the program stop or end the block asks for.
@@ -683,7 +738,10 @@ impl<'a> Segments<'a> {
             match (g, minor) {
                 (0..=3, 0) => self.motion = Some(g),
                 (80, 0) => {
-                    self.motion = None;
+                    // beside a motion code (`G80 G00`, `G0 G80`) the motion holds
+                    if !b.gs.iter().any(|x| matches!((x.0, x.1), (0..=3, 0))) {
+                        self.motion = None;
+                    }
                     self.ignore("G80".into(), "cancel canned cycle", line);
                 }
                 (4, 0) | (10, 0) | (28, 0) | (30, 0) | (53, 0) | (92, 0) => {
@@ -723,7 +781,12 @@ impl<'a> Segments<'a> {
                 (61, 0 | 1) => self.tolerance = Some(0.0),
                 (64, 0) => {
                     // g-code.html#gcode:g64: P the tolerance, Q the naive CAM detector
-                    self.tolerance = b.get('P').map(|p| p.abs() * self.units * self.opt.scale);
+                    for c in ['P', 'Q'] {
+                        if b.get(c).is_some_and(|v| !(v >= 0.0)) {
+                            return Err(format!("`{}`: G64's tolerance must not be negative", b.text_of(c)));
+                        }
+                    }
+                    self.tolerance = b.get('P').map(|p| p * self.units * self.opt.scale);
                     self.naive =
                         b.get('Q').map(|q| q.abs() * self.units * self.opt.scale).filter(|q| *q > 0.0);
                     if b.get('P').is_none() {
