@@ -514,6 +514,7 @@ fn fk_bad_inputs() {
         // a number's parser names the option and the value
         (&["--method", "newton-fdi", "--counts=-5"], "--counts '-5': invalid digit"),
         (&["--epsilon", "abc"], "--epsilon 'abc': invalid float literal"),
+        (&["--max-condition", "nan"], "--max-condition must be above 1 (a condition number), got NaN"),
     ] {
         fails(&fk(extra), &[why]);
     }
@@ -2573,4 +2574,27 @@ fn simulate_without_estimators_lists_what_it_wrote() {
             .to_string_lossy()
             .starts_with("poses-"))
     );
+}
+
+/// Values that would make a meaningless output are refused: a workspace map scanning fewer than
+/// two orientations (it drew an all-grey orientation map), a fault after the run's end (it was
+/// reported "not detected").
+#[test]
+fn meaningless_values_are_refused() {
+    let d = tmp();
+    let p = d.path();
+    fails(
+        &parakin(&["workspace", "--robot", "paper", "--output", "m.svg", "--psi-samples", "0"], p),
+        &["--psi-samples must be at least 2 (the orientations scanned at each point), got 0"],
+    );
+    std::fs::write(
+        p.join("late.toml"),
+        "robot = \"paper\"\nduration = 0.1\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[fault]]\nkind = \"jump\"\ndrive = 2\ntime = 5.0\nsize = 0.1\n",
+    )
+    .unwrap();
+    fails(
+        &parakin(&["simulate", "late.toml", "--output", "o"], p),
+        &["late.toml: fault time = 5 s is after the run's end (duration = 0.1 s): it would never happen"],
+    );
+    assert!(!p.join("m.svg").exists() && !p.join("o").exists());
 }

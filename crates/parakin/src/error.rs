@@ -493,6 +493,13 @@ pub enum ScenarioError {
     },
     /// A fault's time or size not finite.
     FaultValues,
+    /// A fault that starts after the run's end: it would never happen.
+    FaultAfterEnd {
+        /// The fault's time \[s\].
+        time: f64,
+        /// The run's duration \[s\].
+        duration: f64,
+    },
 }
 
 impl core::fmt::Display for ScenarioError {
@@ -532,6 +539,10 @@ impl core::fmt::Display for ScenarioError {
                 write!(f, "fault.drive = {drive}: the robot has drives 1 to {drives}")
             }
             ScenarioError::FaultValues => f.write_str("fault time and size must be finite"),
+            ScenarioError::FaultAfterEnd { time, duration } => write!(
+                f,
+                "fault time = {time} s is after the run's end (duration = {duration} s): it would never happen"
+            ),
         }
     }
 }

@@ -299,6 +299,9 @@ pub fn run(args: &FkArgs) -> Result<()> {
         inputs.push(d);
     }
     super::refuse_overwrite(&args.output, &inputs)?;
+    if !(args.max_condition > 1.0) {
+        bail!("--max-condition must be above 1 (a condition number), got {}", args.max_condition);
+    }
     let robot = std::sync::Arc::new(crate::load_robot(&args.robot)?);
     let period = period_of(args)?;
     let mut done = None;

@@ -181,6 +181,9 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     if !(args.scale.is_finite() && args.scale > 0.0) {
         bail!("--scale must be a positive number, got {}", args.scale);
     }
+    if !(args.max_condition > 1.0) {
+        bail!("--max-condition must be above 1 (a condition number), got {}", args.max_condition);
+    }
     if is_gcode(&args.path) {
         return run_gcode(args, robot.as_ref());
     }

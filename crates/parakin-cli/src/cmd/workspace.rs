@@ -19,6 +19,12 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     if !(args.max_condition > 1.0) {
         bail!("--max-condition must be above 1, got {}", args.max_condition);
     }
+    if args.psi_samples < 2 {
+        bail!(
+            "--psi-samples must be at least 2 (the orientations scanned at each point), got {}",
+            args.psi_samples
+        );
+    }
     if !args.psi.is_finite() {
         bail!("--psi must be a finite angle [rad], got {}", args.psi);
     }

@@ -711,6 +711,9 @@ impl ScenarioFile {
                 if !(time.is_finite() && size.is_finite()) {
                     return Err(bad(ScenarioError::FaultValues));
                 }
+                if time > self.duration {
+                    return Err(bad(ScenarioError::FaultAfterEnd { time, duration: self.duration }));
+                }
                 Ok(Fault { drive: drive - 1, time, kind })
             })
             .collect()
