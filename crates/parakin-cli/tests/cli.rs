@@ -2576,8 +2576,8 @@ fn simulate_without_estimators_lists_what_it_wrote() {
     );
 }
 
-/// Values that would make a meaningless output are refused: a workspace map scanning fewer than
-/// two orientations (it drew an all-grey orientation map), a fault after the run's end (it was
+/// Values that would make a meaningless output are refused: a workspace map scanning no
+/// orientation (it drew an all-grey orientation map), a fault after the run's end (it was
 /// reported "not detected").
 #[test]
 fn meaningless_values_are_refused() {
@@ -2585,7 +2585,7 @@ fn meaningless_values_are_refused() {
     let p = d.path();
     fails(
         &parakin(&["workspace", "--robot", "paper", "--output", "m.svg", "--psi-samples", "0"], p),
-        &["--psi-samples must be at least 2 (the orientations scanned at each point), got 0"],
+        &["--psi-samples must be between 1 and 3600 (the orientations scanned at each point), got 0"],
     );
     std::fs::write(
         p.join("late.toml"),

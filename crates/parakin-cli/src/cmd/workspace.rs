@@ -19,9 +19,9 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     if !(args.max_condition > 1.0) {
         bail!("--max-condition must be above 1, got {}", args.max_condition);
     }
-    if args.psi_samples < 2 {
+    if !(1..=3600).contains(&args.psi_samples) {
         bail!(
-            "--psi-samples must be at least 2 (the orientations scanned at each point), got {}",
+            "--psi-samples must be between 1 and 3600 (the orientations scanned at each point), got {}",
             args.psi_samples
         );
     }
