@@ -2238,6 +2238,39 @@ fn calibrate_from_logged_drive_angles_and_recover_held_out_poses() {
             && String::from_utf8_lossy(&out.stderr).contains("cannot create no/such/dir/c.toml")
     );
     assert!(!p.join("r2.json").exists(), "the report of a failed run");
+    // one glitched reading (q3 + 0.05 rad on one line) biases the fit: a warning names the line
+    let text = std::fs::read_to_string(p.join("joints.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let mut cells: Vec<String> = lines[5000].split(',').map(str::to_string).collect();
+    cells[3] = (cells[3].parse::<f64>().unwrap() + 0.05).to_string();
+    lines[5000] = cells.join(",");
+    std::fs::write(p.join("glitch.csv"), lines.join("\n") + "\n").unwrap();
+    let out = ok(&parakin(
+        &[
+            "calibrate",
+            "--robot",
+            "paper",
+            "--input",
+            "glitch.csv",
+            "--output",
+            "g.toml",
+            "--report",
+            "g.json",
+        ],
+        p,
+    ));
+    assert!(
+        out.contains("times the RMS: a glitch in the log")
+            && out.contains("that sample is glitch.csv line 5001"),
+        "{out}"
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("g.json")).unwrap()).unwrap();
+    assert_eq!(r["outlier"]["sample"], 4999);
+    // the clean log has none
+    let clean: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("report.json")).unwrap()).unwrap();
+    assert!(clean["outlier"].is_null(), "{clean}");
 }
 
 #[test]

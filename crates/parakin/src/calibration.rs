@@ -402,7 +402,30 @@ pub struct Report {
     pub warnings: Vec<String>,
     /// Levenberg–Marquardt iterations taken.
     pub iterations: usize,
+    /// The largest residual of one drive at one sample, when it stands far out of the rest: a
+    /// glitch in the log (a jump of one reading), which biases the fit (a warning says so).
+    pub outlier: Option<Outlier>,
 }
+
+/// One sample's drive whose residual stands far out of the rest (see [`Report::outlier`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Outlier {
+    /// The sample's number in the caller's readings (0-based).
+    pub sample: usize,
+    /// The drive (1-based) where the sample's residual is largest (not always the glitched one:
+    /// one redundant equation spreads a glitch over every drive).
+    pub drive: usize,
+    /// Its residual at the identified geometry and the sample's fitted pose \[rad\].
+    pub residual: Real,
+    /// The residual over the RMS of the redundant residual \[-\].
+    pub ratio: Real,
+}
+
+/// A residual this many times the RMS (and above [`OUTLIER_FLOOR`]) is reported as an outlier:
+/// Gaussian noise puts the largest of 10^5 residuals near 4.5 RMS.
+pub const OUTLIER_RATIO: Real = 20.0;
+/// Residuals below this are rounding, not glitches \[rad\].
+pub const OUTLIER_FLOOR: Real = 1e-7;
 
 /// A calibrated robot with its report.
 #[derive(Debug, Clone, PartialEq)]
@@ -1165,18 +1188,43 @@ pub fn identify(
     let robot = with_geometry(nominal, &format!("{} (calibrated)", nominal.name()), &theta)
         .map_err(|e| Error::Calibration(CalibrationError::Invalid(e.to_string())))?;
     let rms = |ssr: Real| (ssr / equations as Real).sqrt();
+    // the largest residual of one drive: a glitch stands far out of the rest
+    let mut worst: Option<(usize, usize, Real)> = None;
+    for (k, x) in poses.iter().enumerate() {
+        let Ok(ik) = crate::kinematics::inverse_kinematics(&robot, x) else { continue };
+        for (i, (q, leg)) in ik.q1().iter().zip(robot.legs()).enumerate() {
+            let e = crate::math::wrap_angle(readings[k * n + i] - (q + leg.encoder_offset)).abs();
+            if worst.is_none_or(|w| e > w.2) {
+                worst = Some((index[k], i + 1, e));
+            }
+        }
+    }
+    let rms_after = rms(normal.ssr);
+    let outlier = worst
+        .filter(|w| w.2 > OUTLIER_FLOOR && w.2 > OUTLIER_RATIO * rms_after)
+        .map(|(sample, drive, residual)| Outlier { sample, drive, residual, ratio: residual / rms_after });
+    if let Some(o) = &outlier {
+        warnings.push(format!(
+            "sample {}: its residual {:.3e} rad (largest at q{}) is {:.0} times the RMS: a glitch in the log (a jump of one reading, which the redundant equation sees but cannot pin on a drive) biases the fit; leave that sample out",
+            o.sample + 1,
+            o.residual,
+            o.drive,
+            o.ratio
+        ));
+    }
     Ok(Identification {
         robot,
         report: Report {
             samples,
             left_out,
             residual_rms_before: rms(ssr_before),
-            residual_rms_after: rms(normal.ssr),
+            residual_rms_after: rms_after,
             parameters,
             fixed: gauge.fixed.clone(),
             condition: Condition { number, weak },
             warnings,
             iterations,
+            outlier,
         },
         poses,
         used: index,

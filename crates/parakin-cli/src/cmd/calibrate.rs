@@ -164,6 +164,12 @@ fn print_summary(id: &Identification, log: &Log, seconds: f64) {
     for w in &r.warnings {
         println!("  warning: {w}");
     }
+    // where the outlier is in the files
+    if let Some(o) = &r.outlier
+        && let Some((f, line)) = log.origin.get(o.sample)
+    {
+        println!("  warning: that sample is {} line {line}", log.files[*f]);
+    }
 }
 
 /// `--suggest-path`: the motion as a path file, and how well it identifies the geometry.
