@@ -146,6 +146,20 @@ fn path_control_modes_set_the_corner_tolerance() {
     // a corner breaks the run
     let s = segs("G64 P0.01 Q0.01\nG1 X1 F100\nX2 Y1\n");
     assert_eq!(s.len(), 2);
+    // so does going back along the line or past its end (a stranger's trial: a V-carve's tips
+    // were cut off, the spike to X30 and back became one line from X0 to X-10)
+    let s = segs(
+        "G21 G90 G64 P0.1 Q0.1\nG1 X0 Y0 F1200\nG1 X10 Y0\nG1 X20 Y0\nG1 X30 Y0.05\nG1 X5 Y0\nG1 X-10 Y0\n",
+    );
+    let length: f64 = s.iter().map(|x| x.geometry.length()).sum();
+    assert!((length - 0.07005).abs() < 1e-4, "{length}: the spike is kept");
+    assert!(
+        s.iter().any(|x| (x.geometry.end() - mm(30.0, 0.05)).norm() < 1e-9),
+        "its tip is a segment's end"
+    );
+    // a forward run with a small step back (within q) still merges
+    let s = segs("G64 P0.01 Q0.01\nG1 X1 F100\nX0.995\nX3\nY5\n");
+    assert_eq!(s.len(), 2);
 }
 
 #[test]

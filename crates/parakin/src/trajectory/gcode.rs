@@ -1102,7 +1102,7 @@ impl<'a> Segments<'a> {
                 let fits = run.speed == speed
                     && run.tolerance == self.tolerance
                     && run.points.len() < 256
-                    && run.points.iter().all(|p| distance_to_line(p, &run.start, &to) <= q);
+                    && follows_line(&run.points, &run.start, &to, q);
                 if fits {
                     run.points.push(to);
                     return Ok(());
@@ -1203,6 +1203,26 @@ fn distance_to_line(p: &Vector2<Real>, a: &Vector2<Real>, b: &Vector2<Real>) -> 
     let d = b - a;
     let l = d.norm();
     if l <= DIVISION_GUARD { (p - a).norm() } else { crate::math::cross(&d, &(p - a)).abs() / l }
+}
+
+/// Whether the run's points, in order, stay within `q` of the segment a -> b and go along it
+/// without turning back by more than `q`: only then is the line the path they make (a run that goes
+/// out along the line and comes back, or past its end, is not a line from its first point to its
+/// last; a stranger's V-carve lost its tips when the distance was to the infinite line).
+fn follows_line(points: &[Vector2<Real>], a: &Vector2<Real>, b: &Vector2<Real>, q: Real) -> bool {
+    let d = b - a;
+    let l = d.norm();
+    if l <= DIVISION_GUARD {
+        return points.iter().all(|p| (p - a).norm() <= q);
+    }
+    let mut furthest: Real = 0.0;
+    points.iter().all(|p| {
+        // the distance along the line from a [m]
+        let s = (p - a).dot(&d) / l;
+        let ok = distance_to_line(p, a, b) <= q && s >= -q && s <= l + q && s >= furthest - q;
+        furthest = furthest.max(s);
+        ok
+    })
 }
 
 /// A number for a message: at most 6 significant digits, no float noise.
