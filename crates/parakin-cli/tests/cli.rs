@@ -2631,3 +2631,25 @@ fn meaningless_values_are_refused() {
     );
     assert!(!p.join("m.svg").exists() && !p.join("o").exists());
 }
+
+/// A program that leaves every corner an exact stop (a bare G64, no tolerance anywhere) plans, with
+/// a hint on how to blend them (dense CAM output crawled: 61 s of plan for 0.9 s of moves).
+#[test]
+fn plan_hints_at_a_tolerance_when_every_corner_stops() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("bare.ngc"),
+        "G20 G90 G64\nG0 X0 Y0\nG1 X1 Y0 F60\nG1 X1.0005 Y0.0004\nG1 X1.0010 Y0.0009\nG1 X1.0015 Y0.0013\nG1 X1.0020 Y0.0018\nM2\n",
+    )
+    .unwrap();
+    let plan = ["plan", "--path", "bare.ngc", "--ts", "0.002", "--output", "t.csv", "--origin", "0.48,0.5"];
+    let out = parakin(&plan, p);
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("plan: hint: the robot stops at each of the 5 corners"), "{err}");
+    let out = parakin(&[&plan[..], &["--tolerance", "0.00005"]].concat(), p);
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("4 blended") && !err.contains("hint"), "{err}");
+}

@@ -358,6 +358,12 @@ fn report(
         "plan: corners: {} blended within {} m (largest deviation {:.3e} m), {} exact, {} joined without a blend (turn below the tolerances)",
         summary.blends, tol, summary.max_deviation, summary.exact_stops, summary.joined
     );
+    if summary.exact_stops > 0 && summary.blends == 0 && tol == 0.0 {
+        eprintln!(
+            "plan: hint: the robot stops at each of the {} corners: no tolerance lets it blend them (a G64 without P, no G64, no `tolerance` in [limits]); --tolerance 0.00005 blends them within 0.05 mm where the program does not ask for exact stops (G61)",
+            summary.exact_stops
+        );
+    }
     eprintln!(
         "plan: the acceleration is continuous (the paper's polynomial for every change of speed); largest jerk {:.4} m/s^3 along the path, {:.4} m/s^3 in the plane; {} polynomial pieces",
         summary.max_jerk, summary.max_path_jerk, summary.pieces
