@@ -764,8 +764,8 @@ impl Robot {
     /// encoders' counts per revolution, for their quantisation; 0: ideal; default 65536) and
     /// `calibration_tolerance` [m] (default 5e-4), as `parakin fk --counts
     /// --calibration-tolerance`. `max_condition` (default: no check) labels a good sample whose
-    /// pose has J1's condition number above it (infinite out of reach) `near-singular`, as
-    /// `parakin fk --max-condition` (whose default is 1000) does.
+    /// pose has J1's condition number above it `near-singular`, and one out of the robot's reach
+    /// `unreachable:legI`, as `parakin fk --max-condition` (whose default is 1000) does.
     ///
     /// Returns `(poses, status)`: an (N, 3) array of estimates and an array of N status strings,
     /// as the `status` column of `parakin fk`: `ok`; `not-converged`, `singular`,
@@ -873,14 +873,18 @@ impl Robot {
         })?;
         if let Some(limit) = max_condition {
             // as `parakin fk`'s status column: a good sample whose pose has J1's condition number
-            // above the limit (infinite out of reach) is `near-singular`
+            // above the limit is `near-singular`, one out of the robot's reach `unreachable:legI`
             let at: Vec<Pose> = poses.chunks(3).map(|p| Pose::new(p[0], p[1], p[2])).collect();
-            let conditions: Vec<f64> = py.detach(move || {
+            let conditions: Vec<(f64, Option<usize>)> = py.detach(move || {
                 at.par_chunks(4096)
                     .flat_map_iter(|chunk| {
                         let mut out = Vec::with_capacity(chunk.len());
                         parakin::kinematics::condition_numbers(&robot, chunk, &mut out);
-                        out.into_iter().map(|c| c.unwrap_or(f64::INFINITY))
+                        out.into_iter().map(|c| match c {
+                            Ok(c) => (c, None),
+                            Err(parakin::Error::Unreachable { leg, .. }) => (f64::INFINITY, Some(leg)),
+                            Err(_) => (f64::INFINITY, None),
+                        })
                     })
                     .collect()
             });
@@ -1111,13 +1115,18 @@ struct Labels {
 }
 
 impl Labels {
-    /// Relabels the good samples (`ok`) whose condition number is not at most `limit` as
-    /// `near-singular`.
-    fn near_singular(&mut self, codes: &mut [u32], conditions: &[f64], limit: f64) {
+    /// Relabels the good samples (`ok`) out of the robot's reach as `unreachable:legI`, and those
+    /// whose condition number is not at most `limit` as `near-singular`.
+    fn near_singular(&mut self, codes: &mut [u32], conditions: &[(f64, Option<usize>)], limit: f64) {
         let Some(ok) = self.names.iter().position(|n| n == "ok") else { return };
         let mut near = None;
-        for (c, &condition) in codes.iter_mut().zip(conditions) {
-            if *c == ok as u32 && !(condition <= limit) {
+        for (c, &(condition, out_of_reach)) in codes.iter_mut().zip(conditions) {
+            if *c != ok as u32 {
+                continue;
+            }
+            if let Some(leg) = out_of_reach {
+                *c = self.code(Status::Unreachable { leg });
+            } else if !(condition <= limit) {
                 *c = *near.get_or_insert_with(|| {
                     self.names.push("near-singular".to_owned());
                     (self.names.len() - 1) as u32
