@@ -1191,9 +1191,10 @@ pub fn identify(
     // the largest residual of one drive: a glitch stands far out of the rest
     let mut worst: Option<(usize, usize, Real)> = None;
     for (k, x) in poses.iter().enumerate() {
-        let Ok(ik) = crate::kinematics::inverse_kinematics(&robot, x) else { continue };
-        for (i, (q, leg)) in ik.q1().iter().zip(robot.legs()).enumerate() {
-            let e = crate::math::wrap_angle(readings[k * n + i] - (q + leg.encoder_offset)).abs();
+        for (i, leg) in robot.legs().iter().enumerate() {
+            // the fit's own model of a reading (eq. 16)
+            let Ok(model) = leg_reading(leg, i, x) else { continue };
+            let e = wrap_angle(readings[k * n + i] - model.reading).abs();
             if worst.is_none_or(|w| e > w.2) {
                 worst = Some((index[k], i + 1, e));
             }

@@ -360,7 +360,10 @@ pub fn write_png_atomic(
             anyhow!("cannot write {}: {why}", path.display())
         })
         .and_then(|()| target.commit(path));
-    target.discard();
+    // (`commit` removes the temporary file itself, whatever happens)
+    if result.is_err() {
+        target.discard();
+    }
     result
 }
 

@@ -40,6 +40,14 @@ pub fn remove_live_temporaries() {
     }
 }
 
+/// What `path` points to when it is a symbolic link to something that exists.
+fn link_target(path: &Path) -> Option<PathBuf> {
+    std::fs::symlink_metadata(path)
+        .is_ok_and(|m| m.file_type().is_symlink())
+        .then(|| std::fs::canonicalize(path).ok())
+        .flatten()
+}
+
 /// Where an output goes and how it is put there.
 #[derive(Debug, Clone)]
 pub struct Target {
@@ -62,14 +70,7 @@ impl Target {
             Ok(m) if m.is_dir() => {
                 anyhow::bail!("cannot write {}: it is a directory (give a file name)", path.display())
             }
-            Ok(m) if m.is_file() => (
-                if is_link {
-                    std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
-                } else {
-                    path.to_path_buf()
-                },
-                false,
-            ),
+            Ok(m) if m.is_file() => (link_target(path).unwrap_or_else(|| path.to_path_buf()), false),
             Ok(_) => (path.to_path_buf(), true),
             // a dangling link: create the file it names
             Err(_) if is_link => match std::fs::read_link(path) {
@@ -139,7 +140,13 @@ impl AtomicFile {
     /// Creates the temporary file (a folder at `path` is refused: it would be renamed over).
     pub fn create(path: &Path) -> Result<Self> {
         let target = Target::of(path, "")?;
-        let file = File::create(&target.tmp).with_context(|| format!("cannot create {}", path.display()))?;
+        let file = match File::create(&target.tmp) {
+            Ok(file) => file,
+            Err(e) => {
+                target.discard();
+                return Err(e).with_context(|| format!("cannot create {}", path.display()));
+            }
+        };
         Ok(Self { path: path.to_path_buf(), target, w: Some(BufWriter::new(file)) })
     }
 
@@ -181,11 +188,7 @@ impl Drop for AtomicFile {
 /// (each file still atomic) and nothing in it is removed.
 pub fn write_dir_atomic(out: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     // a link to a folder: replace the folder it points to, not the link
-    let resolved = if std::fs::symlink_metadata(out).is_ok_and(|m| m.file_type().is_symlink()) {
-        std::fs::canonicalize(out).ok()
-    } else {
-        None
-    };
+    let resolved = link_target(out);
     let out = resolved.as_deref().unwrap_or(out);
     let replaceable = !out.exists()
         || out.join("summary.json").exists()
