@@ -84,3 +84,248 @@ pub fn wrap_angle(a: Real) -> Real {
 pub fn unwrap_near(angle: Real, reference: Real) -> Real {
     reference + wrap_angle(angle - reference)
 }
+
+/// tan(pi/8) = sqrt(2) - 1.
+const TAN_PI_8: Real = 0.414_213_562_373_095_03;
+
+/// `K = q + s c` as `(hi, lo)` for the quadrant cases `q + s phi` (x >= 0 and |y| <= |x|:
+/// `phi`; x >= 0, |y| > |x|: `pi/2 - phi`; x < 0, |y| <= |x|: `pi - phi`; x < 0, |y| > |x|:
+/// `pi/2 + phi`), three `c` each (0, atan(1/2), pi/4); from `mpmath` at 50 digits.
+const ATAN2_K: [(Real, Real); 12] = {
+    use core::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    [
+        (0.0, 0.0),
+        (0.463_647_609_000_806_1, 2.269_877_745_296_168_7e-17),
+        (FRAC_PI_4, 3.061_616_997_868_383e-17),
+        (FRAC_PI_2, 6.123_233_995_736_766e-17),
+        (1.107_148_717_794_090_4, 9.404_471_373_566_38e-17),
+        (FRAC_PI_4, 3.061_616_997_868_383e-17),
+        (PI, 1.224_646_799_147_353_2e-16),
+        (2.677_945_044_588_987, 1.552_770_536_930_314_7e-16),
+        (2.356_194_490_192_345, 9.184_850_993_605_148e-17),
+        (FRAC_PI_2, 6.123_233_995_736_766e-17),
+        (2.034_443_935_795_702_7, 2.841_996_617_907_152e-17),
+        (2.356_194_490_192_345, 9.184_850_993_605_148e-17),
+    ]
+};
+
+/// `a` if `c`, else `b`, by a bitwise select (no branch).
+#[inline(always)]
+fn pick(c: bool, a: Real, b: Real) -> Real {
+    let m = u64::from(c).wrapping_neg();
+    Real::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+
+/// The angle of the vector `(x, y)`, in `[-pi, pi]`: the four-quadrant arctangent, as
+/// `f64::atan2` for finite arguments (signed zeros and `atan2(±0, x < 0) = ±pi` included; NaN in,
+/// NaN out), without a library call, so that the feedback estimator's step (eq. 35) evaluates it
+/// once a leg at the cost of one division and a few dozen multiplications and additions.
+///
+/// How (the reduction of fdlibm's `atan`, taken from the vector instead of from y/x):
+/// - the angle of `(|x|, |y|)` is `phi` or `pi/2 - phi`, where `phi` in `[0, pi/4]` is the angle of
+///   `(max, min)` of the two;
+/// - `phi = c + atan(z)` with `(c, z)` one of `(0, min/max)`, `(atan(1/2), (2 min - max)/(2 max +
+///   min))` and `(pi/4, (min - max)/(min + max))`, by whether `min/max` is below tan(pi/8), below
+///   11/16 or above: `|z| <= tan(pi/8)`, and each numerator is exact (Sterbenz);
+/// - `atan(z) = z + z w P(w)`, `w = z^2`, with `P` of degree 10 fitted at Chebyshev nodes
+///   (`mpmath.chebyfit` at 60 digits on `[0, 1.002 tan^2(pi/8)]`; relative error 7e-18 with the
+///   coefficients rounded to `f64`, 1/30 of an ulp);
+/// - the multiple of pi/4 and `c` that the quadrant adds are one constant in two parts (`hi` and
+///   the rounding `lo` of it), so that pi's rounding does not count.
+///
+/// Measured against the exact angle (`mpmath` at 40 digits, 3 * 10^5 points): within 1.42 ulp
+/// (the rounding of `min/max` counts fully where `atan(z)` is in the binade below `z`), glibc's
+/// `atan2` within 0.52 ulp; against glibc's, within 1 ulp on this crate's 2 * 10^6 test points
+/// (`math::tests`), the same last bit for 97 % of them.
+///
+/// Arguments that are both infinite give NaN (`f64::atan2` gives an odd multiple of pi/4); the
+/// estimator calls it on an arm vector of length l1.
+///
+/// ```
+/// let (y, x) = (0.3, -0.7);
+/// assert!((parakin::atan2(y, x) - y.atan2(x)).abs() <= 4.0 * f64::EPSILON);
+/// assert_eq!(parakin::atan2(-0.0, -1.0), -std::f64::consts::PI);
+/// ```
+#[inline]
+#[must_use]
+pub fn atan2(y: Real, x: Real) -> Real {
+    let (ax, ay) = (x.abs(), y.abs());
+    let swap = ay > ax;
+    // Every choice below is a bitwise select, not a branch: the regions change from leg to leg
+    // and a mispredicted branch costs more than computing both sides.
+    let small = pick(swap, ax, ay);
+    let big = pick(swap, ay, ax);
+    let first = small <= TAN_PI_8 * big;
+    let second = small <= 0.6875 * big;
+    let num = pick(first, small, pick(second, 2.0 * small - big, small - big));
+    let den = pick(first, big, pick(second, 2.0 * big + small, small + big));
+    // (small = 0 keeps the origin's angle 0 or pi instead of 0/0)
+    let z = pick(first && small == 0.0, 0.0, num / den);
+    let c = usize::from(!first) + usize::from(!second);
+    let w = z * z;
+    // P(w) by Estrin's scheme: short chains instead of one of ten steps.
+    let w2 = w * w;
+    let w4 = w2 * w2;
+    let p01 = -0.333_333_333_333_333_3 + 0.199_999_999_999_954_38 * w;
+    let p23 = -0.142_857_142_846_491_8 + 0.111_111_110_138_613_9 * w;
+    let p45 = -0.090_909_045_215_001_48 + 0.076_921_818_766_966_24 * w;
+    let p67 = -0.066_644_929_550_813_26 + 0.058_579_884_306_572_266 * w;
+    let p89 = -0.050_846_107_775_821_89 + 0.039_207_445_320_545_6 * w;
+    let p = (p01 + p23 * w2) + (p45 + p67 * w2) * w4 + (p89 + -0.019_147_263_763_236_98 * w2) * (w4 * w4);
+    let r = z + z * (w * p);
+    // x = -0 counts as negative, as for f64::atan2
+    let negative_x = x.is_sign_negative();
+    let (hi, lo) = ATAN2_K[6 * usize::from(negative_x) + 3 * usize::from(swap) + c];
+    let r = pick(negative_x == swap, r, -r);
+    // y's sign, signed zero included (a NaN stays NaN)
+    (hi + (lo + r)).copysign(y)
+}
+
+/// [`atan2`] of four vectors at once, lane for lane the same numbers (the same operations in the
+/// same order), written one operation on all four lanes at a time so that the compiler packs
+/// them into SIMD instructions: what the feedback estimator calls for four legs.
+#[inline]
+#[must_use]
+pub fn atan2_4(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
+    type L = [Real; 4];
+    type M = [u64; 4];
+    #[inline(always)]
+    fn map(f: impl Fn(usize) -> Real) -> L {
+        [f(0), f(1), f(2), f(3)]
+    }
+    #[inline(always)]
+    fn mask(f: impl Fn(usize) -> bool) -> M {
+        [0, 1, 2, 3].map(|j| u64::from(f(j)).wrapping_neg())
+    }
+    #[inline(always)]
+    fn sel(m: &M, a: &L, b: &L) -> L {
+        map(|j| Real::from_bits((a[j].to_bits() & m[j]) | (b[j].to_bits() & !m[j])))
+    }
+    let ax = map(|j| x[j].abs());
+    let ay = map(|j| y[j].abs());
+    let swap = mask(|j| ay[j] > ax[j]);
+    let small = sel(&swap, &ax, &ay);
+    let big = sel(&swap, &ay, &ax);
+    let first = mask(|j| small[j] <= TAN_PI_8 * big[j]);
+    let second = mask(|j| small[j] <= 0.6875 * big[j]);
+    let num =
+        sel(&first, &small, &sel(&second, &map(|j| 2.0 * small[j] - big[j]), &map(|j| small[j] - big[j])));
+    let den =
+        sel(&first, &big, &sel(&second, &map(|j| 2.0 * big[j] + small[j]), &map(|j| small[j] + big[j])));
+    let origin = mask(|j| first[j] != 0 && small[j] == 0.0);
+    let z = sel(&origin, &[0.0; 4], &map(|j| num[j] / den[j]));
+    let w = map(|j| z[j] * z[j]);
+    let w2 = map(|j| w[j] * w[j]);
+    let w4 = map(|j| w2[j] * w2[j]);
+    let p01 = map(|j| -0.333_333_333_333_333_3 + 0.199_999_999_999_954_38 * w[j]);
+    let p23 = map(|j| -0.142_857_142_846_491_8 + 0.111_111_110_138_613_9 * w[j]);
+    let p45 = map(|j| -0.090_909_045_215_001_48 + 0.076_921_818_766_966_24 * w[j]);
+    let p67 = map(|j| -0.066_644_929_550_813_26 + 0.058_579_884_306_572_266 * w[j]);
+    let p89 = map(|j| -0.050_846_107_775_821_89 + 0.039_207_445_320_545_6 * w[j]);
+    let p = map(|j| {
+        (p01[j] + p23[j] * w2[j])
+            + (p45[j] + p67[j] * w2[j]) * w4[j]
+            + (p89[j] + -0.019_147_263_763_236_98 * w2[j]) * (w4[j] * w4[j])
+    });
+    let r = map(|j| z[j] + z[j] * (w[j] * p[j]));
+    let negative_x = [0, 1, 2, 3].map(|j| x[j].is_sign_negative());
+    let keep = mask(|j| negative_x[j] == (swap[j] != 0));
+    let r = sel(&keep, &r, &map(|j| -r[j]));
+    let index = [0, 1, 2, 3].map(|j| {
+        6 * usize::from(negative_x[j])
+            + 3 * usize::from(swap[j] != 0)
+            + usize::from(first[j] == 0)
+            + usize::from(second[j] == 0)
+    });
+    map(|j| {
+        let (hi, lo) = ATAN2_K[index[j]];
+        (hi + (lo + r[j])).copysign(y[j])
+    })
+}
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+
+    /// Units in the last place between two floats of the same sign.
+    fn ulps(a: Real, b: Real) -> u64 {
+        if a == b {
+            return 0;
+        }
+        assert_eq!(a.is_sign_negative(), b.is_sign_negative(), "{a} and {b}");
+        a.to_bits().abs_diff(b.to_bits())
+    }
+
+    /// A small deterministic generator (the library has no `rand` without `std`).
+    fn lcg(state: &mut u64) -> Real {
+        *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (*state >> 11) as Real / (1u64 << 53) as Real
+    }
+
+    #[test]
+    fn atan2_is_within_an_ulp_of_the_c_librarys() {
+        let mut state = 7;
+        let (mut worst, mut differ, mut total) = (0, 0, 0);
+        let mut check = |y: Real, x: Real| {
+            let (a, b) = (atan2(y, x), y.atan2(x));
+            let d = ulps(a, b);
+            assert!(d <= 1, "atan2({y:e}, {x:e}) = {a:e}, the C library's {b:e}: {d} ulp");
+            worst = worst.max(d);
+            differ += usize::from(d > 0);
+            total += 1;
+        };
+        for _ in 0..1_000_000 {
+            // every direction at lengths from 1e-6 to 1e6, and the octant boundaries closely
+            let t = (lcg(&mut state) * 2.0 - 1.0) * core::f64::consts::PI;
+            let r = 10f64.powf(lcg(&mut state) * 12.0 - 6.0);
+            check(r * t.sin(), r * t.cos());
+            let k = (lcg(&mut state) * 8.0).floor() * core::f64::consts::FRAC_PI_8;
+            let t = k + (lcg(&mut state) - 0.5) * 1e-9;
+            check(t.sin(), t.cos());
+        }
+        for (y, x) in
+            [(0.0, 1.0), (-0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (1.0, 0.0), (1.0, -0.0), (-1.0, 0.0)]
+        {
+            check(y, x);
+        }
+        for (y, x) in [(0.0, 0.0), (-0.0, 0.0), (0.0, -0.0), (-0.0, -0.0), (1e-300, 1e300), (1e300, -1e-300)]
+        {
+            assert_eq!(atan2(y, x).to_bits(), y.atan2(x).to_bits(), "atan2({y:e}, {x:e})");
+        }
+        assert!(
+            atan2(Real::NAN, 1.0).is_nan()
+                && atan2(1.0, Real::NAN).is_nan()
+                && atan2(0.0, Real::NAN).is_nan()
+        );
+        assert_eq!(atan2(1.0, Real::INFINITY), 0.0);
+        assert_eq!(atan2(1.0, Real::NEG_INFINITY), core::f64::consts::PI);
+        assert_eq!(atan2(-Real::INFINITY, 1.0), -core::f64::consts::FRAC_PI_2);
+        // the four-lane version gives the same bits lane for lane
+        let mut state = 3;
+        for _ in 0..100_000 {
+            let mut y = [0.0; 4];
+            let mut x = [0.0; 4];
+            for j in 0..4 {
+                let t = (lcg(&mut state) * 2.0 - 1.0) * core::f64::consts::PI;
+                (y[j], x[j]) = (t.sin(), t.cos());
+            }
+            let four = atan2_4(y, x);
+            for j in 0..4 {
+                assert_eq!(
+                    four[j].to_bits(),
+                    atan2(y[j], x[j]).to_bits(),
+                    "lane {j}: atan2({}, {})",
+                    y[j],
+                    x[j]
+                );
+            }
+        }
+        let special = ([0.0, -0.0, 1.0, Real::NAN], [-0.0, -1.0, -0.0, 1.0]);
+        let four = atan2_4(special.0, special.1);
+        for (j, a) in four.iter().take(3).enumerate() {
+            assert_eq!(a.to_bits(), special.0[j].atan2(special.1[j]).to_bits());
+        }
+        assert!(four[3].is_nan());
+        std::println!("atan2: worst {worst} ulp from the C library's, {differ} of {total} differ");
+    }
+}

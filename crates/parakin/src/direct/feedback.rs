@@ -31,12 +31,20 @@
 //! paper's algorithm and the default. [`FeedbackOptions::compensate_lead`] compares the measurement
 //! with q1(x(t_{k-1})) + q1M' Ts instead (the residual at t_{k-1}), which leaves
 //! δ_k = (1 - k Ts) δ_{k-1} + O(Ts^2): the same stability bound, no lead.
+//!
+//! # How the step is computed
+//! For n > 3 legs the step evaluates eq. (35) in closed form, four legs at a time
+//! (`kinematics::pinv::pinv_apply_closed`): J1^T J1 and J1^T v are accumulated from each leg's
+//! elbow by Heron's product without dividing a row out, the 3x3 system is solved by its adjugate,
+//! and q1(x(t_{k-1})) is [`crate::atan2`] of the proximal arm (a polynomial, within 1.42 ulp of the
+//! exact angle). It gives the same statuses as the general path (`pinv_apply`, which n = 3 keeps
+//! for eq. 24's square solve) and poses equal to rounding, in about half the time.
 
 use super::feedforward::check_ts;
-use super::lsq::{DriveHistory, PinvError, integrate, pinv_apply};
+use super::lsq::{DriveHistory, LegConstants, PinvError, integrate, pinv_apply, pinv_apply_closed};
 use super::{DirectKinematics, Sample, Status};
 use crate::error::{Error, Result};
-use crate::math::{Pose, Real, wrap_angle};
+use crate::math::{Pose, Real, atan2, atan2_4, wrap_angle};
 use crate::model::Robot;
 #[allow(unused_imports)]
 use crate::prelude::*;
@@ -118,6 +126,8 @@ pub struct Feedback {
     anchor: Option<Pose>,
     history: DriveHistory,
     residual: Vec<Real>,
+    /// The legs' constants of the closed-form step (n > 3; eq. 24's square case keeps its LU).
+    legs: LegConstants,
 }
 
 impl Feedback {
@@ -148,6 +158,7 @@ impl Feedback {
             anchor: None,
             history: DriveHistory::new(n),
             residual: vec![0.0; n],
+            legs: LegConstants::of(&robot),
             robot,
         })
     }
@@ -168,6 +179,29 @@ impl Feedback {
     pub fn gains(&self) -> &[Real] {
         &self.k
     }
+}
+
+/// The bracket of eq. (35) for drive i, q1M'_i + k_i (q1M_i - q1_i(x)) (scaled after a gap), with
+/// q1_i(x) = `q`; the residual e_i is stored. Past the last drive (a lane of the closed-form
+/// kernel that holds no leg) it is 0 and stores nothing.
+#[inline(always)]
+fn drive_rate(
+    i: usize,
+    (q_m, dq, k): (&[Real], &[Real], &[Real]),
+    (lead, correction_scale): (Real, Real),
+    residual: &mut [Real],
+    q: Real,
+) -> Real {
+    let (qm, d, ki) = (
+        q_m.get(i).copied().unwrap_or(0.0),
+        dq.get(i).copied().unwrap_or(0.0),
+        k.get(i).copied().unwrap_or(0.0),
+    );
+    let e = wrap_angle(qm - lead * d - q);
+    if let Some(r) = residual.get_mut(i) {
+        *r = e;
+    }
+    d + ki * e * correction_scale
 }
 
 impl DirectKinematics for Feedback {
@@ -195,19 +229,21 @@ impl DirectKinematics for Feedback {
         // eq. (35): x(t_k) = x(t_{k-1}) + J1^+(x(t_{k-1})) (q1M'(t_k) + K (q1M(t_k) - q1(x(t_{k-1})))) Ts
         // with q1(x(t_{k-1})) = atan2 of the elbow's arm vector p_i (eq. 22), the residual e of
         // eq. (28) folded into (-pi, pi] so that unwrapped measurements work.
-        let result = pinv_apply(&self.robot, &self.x, |i, p| {
-            // (lengths were checked by `accept`: `get` only keeps a panic path out of the step)
-            let (qm, d, ki) = (
-                q_m.get(i).copied().unwrap_or(0.0),
-                dq.get(i).copied().unwrap_or(0.0),
-                k.get(i).copied().unwrap_or(0.0),
-            );
-            let e = wrap_angle(qm - lead * d - p.y.atan2(p.x));
-            if let Some(r) = residual.get_mut(i) {
-                *r = e;
-            }
-            d + ki * e * correction_scale
-        });
+        // e_i from the direction (px, py) of the proximal arm, whose angle is q_i(x(t_{k-1}));
+        // (lengths were checked by `accept`: `get` only keeps a panic path out of the step)
+        let result = if self.legs.len() == 3 {
+            pinv_apply(&self.robot, &self.x, |i, p| {
+                let q = atan2(p.y, p.x);
+                drive_rate(i, (q_m, dq, k), (lead, correction_scale), residual, q)
+            })
+        } else {
+            pinv_apply_closed(&self.legs, &self.x, |first, py, px, v| {
+                let q = atan2_4(*py, *px);
+                for (j, (v, q)) in v.iter_mut().zip(q).enumerate() {
+                    *v = drive_rate(first + j, (q_m, dq, k), (lead, correction_scale), residual, q);
+                }
+            })
+        };
         // An estimate out of the reach (a wild sample integrated) has no J1: go back to the last
         // one that had, and correct from there with the next samples, instead of staying lost.
         match &result {

@@ -4,7 +4,9 @@
 use crate::prelude::*;
 
 use super::Status;
-pub(crate) use crate::kinematics::pinv::{Chol3, Normal3, PinvError, pinv_apply};
+pub(crate) use crate::kinematics::pinv::{
+    Chol3, LegConstants, Normal3, PinvError, pinv_apply, pinv_apply_closed,
+};
 use crate::math::{Pose, Real, Vector3};
 
 impl From<PinvError> for Status {

@@ -57,6 +57,45 @@ impl Normal3 {
         self.r += a * (w * b);
     }
 
+    /// S^-1 r by the adjugate, `adj(S) r / det(S)`: one division and no square root, so that the
+    /// feedback step's solve is a few multiplications deep instead of the Cholesky factor's chain
+    /// of three square roots and nine divisions. `None` under the same test as [`Self::factor`]:
+    /// the pivots of S = L D L^T (the squares of the Cholesky factor's diagonal) are `s00`,
+    /// `A22 / s00` and `det / A22` (`A22` the leading 2x2 minor), each compared with the same
+    /// tolerance, here without a division.
+    ///
+    /// Its forward error is, as the Cholesky solve's, of order cond(S) eps: S is 3x3 and its
+    /// condition number below 1e13 (the pivot test), 1e6 in the workspace.
+    #[inline]
+    pub fn solve_adjugate(&self) -> Option<Vector3<Real>> {
+        let s = &self.s;
+        let (s00, s01, s02, s11, s12, s22) =
+            (s[(0, 0)], s[(0, 1)], s[(0, 2)], s[(1, 1)], s[(1, 2)], s[(2, 2)]);
+        let scale = s00 + s11 + s22;
+        if !(scale.is_finite() && scale > 0.0) {
+            return None;
+        }
+        let tol = PIVOT_EPS * scale;
+        // the cofactors of the symmetric S
+        let a00 = s11 * s22 - s12 * s12;
+        let a01 = s02 * s12 - s01 * s22;
+        let a02 = s01 * s12 - s02 * s11;
+        let a11 = s00 * s22 - s02 * s02;
+        let a12 = s01 * s02 - s00 * s12;
+        let a22 = s00 * s11 - s01 * s01;
+        let det = s00 * a00 + s01 * a01 + s02 * a02;
+        if !(s00 > tol && a22 > tol * s00 && det > tol * a22) {
+            return None;
+        }
+        let r = &self.r;
+        let inv = 1.0 / det;
+        Some(Vector3::new(
+            (a00 * r.x + a01 * r.y + a02 * r.z) * inv,
+            (a01 * r.x + a11 * r.y + a12 * r.z) * inv,
+            (a02 * r.x + a12 * r.y + a22 * r.z) * inv,
+        ))
+    }
+
     /// The Cholesky factor of S, or `None` when S is (numerically) singular.
     #[inline]
     pub fn factor(&self) -> Option<Chol3> {
@@ -139,6 +178,7 @@ mod tests {
 
 use crate::math::{Pose, Vector2, cross};
 use crate::model::Robot;
+use crate::model::robot::REACH_TOL;
 
 /// Why J1^+ could not be applied at a pose.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -205,5 +245,282 @@ where
     } else {
         // eq. (25): x' = (J1^T J1)^-1 J1^T q1'
         Ok(normal.factor().ok_or(PinvError::Singular)?.solve(&normal.r))
+    }
+}
+
+/// The legs that [`pinv_apply_closed`] takes at once: a chunk fills the lanes of the vector unit
+/// (two SSE2 or one AVX register of `f64`s each way the compiler maps it).
+pub(crate) const LANES: usize = 4;
+
+/// One value per leg of a chunk.
+pub(crate) type Lanes = [Real; LANES];
+
+/// Four legs' constants for [`pinv_apply_closed`], one array per quantity (structure of arrays),
+/// so that each step of the kernel is one operation on all four legs.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct LegChunk {
+    ax: Lanes,
+    ay: Lanes,
+    bx: Lanes,
+    by: Lanes,
+    /// l1^2 - l2^2 \[m^2\].
+    k: Lanes,
+    /// (l1 + l2)^2 and (l1 - l2)^2 \[m^2\].
+    outer: Lanes,
+    inner: Lanes,
+    /// [`crate::model::Leg::elbow_point`]'s reach test on rho = |C_i - A_i|^2: the leg reaches
+    /// when `reach_min <= rho <= reach_max` and `rho > reach_zero` \[m^2\].
+    reach_max: Lanes,
+    reach_min: Lanes,
+    reach_zero: Lanes,
+    /// The D at or below which the leg is serial-singular: |p_i x u_i| = sqrt(D)/2 <= 1e-12 l1 l2,
+    /// the test of [`pinv_apply`] \[m^4\].
+    singular: Lanes,
+    /// The working mode e_i (eq. 22).
+    sign: Lanes,
+    /// 1 for a leg, 0 for a lane past the last leg (it repeats the first leg and counts nothing).
+    live: Lanes,
+    /// The number of legs in the chunk (1..=LANES).
+    count: usize,
+}
+
+/// A robot's legs in chunks of [`LANES`], computed once (what the feedback estimator keeps).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct LegConstants {
+    chunks: Vec<LegChunk>,
+}
+
+impl LegConstants {
+    /// The constants of every leg of `robot`, in order.
+    pub fn of(robot: &Robot) -> Self {
+        let legs = robot.legs();
+        let chunks = legs
+            .chunks(LANES)
+            .map(|part| {
+                let mut ch = LegChunk {
+                    ax: [0.0; LANES],
+                    ay: [0.0; LANES],
+                    bx: [0.0; LANES],
+                    by: [0.0; LANES],
+                    k: [0.0; LANES],
+                    outer: [0.0; LANES],
+                    inner: [0.0; LANES],
+                    reach_max: [0.0; LANES],
+                    reach_min: [0.0; LANES],
+                    reach_zero: [0.0; LANES],
+                    singular: [0.0; LANES],
+                    sign: [0.0; LANES],
+                    live: [0.0; LANES],
+                    count: part.len(),
+                };
+                for j in 0..LANES {
+                    let (leg, live) = match part.get(j) {
+                        Some(leg) => (leg, 1.0),
+                        None => (&part[0], 0.0),
+                    };
+                    let (l1, l2) = (leg.proximal, leg.distal);
+                    let (max, min) = (l1 + l2, (l1 - l2).abs());
+                    let tol = REACH_TOL * max;
+                    let low = min - tol;
+                    ch.ax[j] = leg.base.x;
+                    ch.ay[j] = leg.base.y;
+                    ch.bx[j] = leg.platform.x;
+                    ch.by[j] = leg.platform.y;
+                    ch.k[j] = l1 * l1 - l2 * l2;
+                    ch.outer[j] = max * max;
+                    ch.inner[j] = min * min;
+                    ch.reach_max[j] = (max + tol) * (max + tol);
+                    ch.reach_min[j] = if low > 0.0 { low * low } else { Real::NEG_INFINITY };
+                    ch.reach_zero[j] = tol * tol;
+                    ch.singular[j] = 4.0 * (1e-12 * l1 * l2) * (1e-12 * l1 * l2);
+                    ch.sign[j] = leg.elbow.sign();
+                    ch.live[j] = live;
+                }
+                ch
+            })
+            .collect();
+        Self { chunks }
+    }
+
+    /// The number of legs.
+    pub fn len(&self) -> usize {
+        self.chunks.iter().map(|c| c.count).sum()
+    }
+}
+
+/// [`pinv_apply`] for n > 3 in closed form and four legs at a time: the same
+/// x' = (J1^T J1)^-1 J1^T v of eq. (25) and the same statuses, in about a third of the time.
+/// `drive(first, py, px, v)` fills `v` for legs `first..first + LANES` from `(px, py)`, a
+/// positive multiple of each leg's proximal arm vector p_i (its angle is q_i); lanes past the
+/// last leg are ignored. Allocates nothing.
+///
+/// With d = C_i - A_i, rho = |d|^2 and k = l1^2 - l2^2, the law of cosines gives the elbow without
+/// dividing by |d|: 2 rho p_i = (rho + k) d + e_i sqrt(D) perp(d) and 2 rho u_i = (rho - k) d -
+/// e_i sqrt(D) perp(d) (u_i = C_i - B_i), where D = 4 l1^2 rho - (rho + k)^2 =
+/// ((l1 + l2)^2 - rho) (rho - (l1 - l2)^2) is Heron's product (16 times the squared area of the
+/// triangle A_i B_i C_i), which loses no digits near the edges of the reach. Then
+/// p_i x u_i = p_i x d = -e_i sqrt(D) / 2, so row i of J1 (eq. 23), `[u, w_i x u] / (p_i x u_i)`,
+/// is `-e_i U / (rho sqrt(D))` with U = (2 rho u_i, w_i x 2 rho u_i): each leg adds
+/// U U^T / (rho^2 D) to J1^T J1 and -e_i U v_i / (rho sqrt(D)) to J1^T v, one division and one
+/// square root a leg where [`pinv_apply`] takes six divisions and two roots. The 3x3 system is
+/// solved by its adjugate ([`Normal3::solve_adjugate`]).
+#[inline]
+pub(crate) fn pinv_apply_closed<F>(
+    legs: &LegConstants,
+    x: &Pose,
+    mut drive: F,
+) -> Result<Vector3<Real>, PinvError>
+where
+    F: FnMut(usize, &Lanes, &Lanes, &mut Lanes),
+{
+    let (s, c) = x.z.sin_cos();
+    // per lane: the six entries of J1^T J1's upper triangle, then J1^T v
+    let mut acc = [[0.0; LANES]; 9];
+    for (number, ch) in legs.chunks.iter().enumerate() {
+        let first = number * LANES;
+        let (mut wx, mut wy, mut dx, mut dy, mut rho, mut heron) =
+            ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for j in 0..LANES {
+            wx[j] = c * ch.bx[j] - s * ch.by[j];
+            wy[j] = s * ch.bx[j] + c * ch.by[j];
+            dx[j] = (x.x + wx[j]) - ch.ax[j];
+            dy[j] = (x.y + wy[j]) - ch.ay[j];
+            rho[j] = dx[j] * dx[j] + dy[j] * dy[j];
+            heron[j] = ((ch.outer[j] - rho[j]) * (rho[j] - ch.inner[j])).max(0.0);
+        }
+        for j in 0..ch.count {
+            if !(rho[j] <= ch.reach_max[j] && rho[j] >= ch.reach_min[j] && rho[j] > ch.reach_zero[j]) {
+                return Err(PinvError::Unreachable { leg: first + j + 1 });
+            }
+            if heron[j] <= ch.singular[j] {
+                return Err(PinvError::Singular);
+            }
+        }
+        let (mut px, mut py, mut root) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for j in 0..LANES {
+            root[j] = ch.sign[j] * heron[j].sqrt();
+            let plus = rho[j] + ch.k[j];
+            // 2 rho p_i
+            px[j] = dx[j] * plus - dy[j] * root[j];
+            py[j] = dy[j] * plus + dx[j] * root[j];
+        }
+        let mut v = [0.0; LANES];
+        drive(first, &py, &px, &mut v);
+        for j in 0..LANES {
+            let minus = rho[j] - ch.k[j];
+            // U = (2 rho u_i, w_i x 2 rho u_i)
+            let ux = dx[j] * minus + dy[j] * root[j];
+            let uy = dy[j] * minus - dx[j] * root[j];
+            let uz = wx[j] * uy - wy[j] * ux;
+            let g = ch.live[j] / (rho[j] * rho[j] * heron[j]);
+            let (gx, gy, gz) = (ux * g, uy * g, uz * g);
+            let b = -root[j] * rho[j] * g * v[j];
+            acc[0][j] += gx * ux;
+            acc[1][j] += gx * uy;
+            acc[2][j] += gx * uz;
+            acc[3][j] += gy * uy;
+            acc[4][j] += gy * uz;
+            acc[5][j] += gz * uz;
+            acc[6][j] += ux * b;
+            acc[7][j] += uy * b;
+            acc[8][j] += uz * b;
+        }
+    }
+    let sum = |l: &Lanes| (l[0] + l[1]) + (l[2] + l[3]);
+    let mut normal = Normal3::new();
+    normal.s[(0, 0)] = sum(&acc[0]);
+    normal.s[(0, 1)] = sum(&acc[1]);
+    normal.s[(0, 2)] = sum(&acc[2]);
+    normal.s[(1, 1)] = sum(&acc[3]);
+    normal.s[(1, 2)] = sum(&acc[4]);
+    normal.s[(2, 2)] = sum(&acc[5]);
+    normal.r = Vector3::new(sum(&acc[6]), sum(&acc[7]), sum(&acc[8]));
+    normal.solve_adjugate().ok_or(PinvError::Singular)
+}
+
+#[cfg(all(test, feature = "std"))]
+#[allow(clippy::unwrap_used)]
+mod closed_tests {
+    use super::*;
+
+    fn lcg(state: &mut u64) -> Real {
+        *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (*state >> 11) as Real / (1u64 << 53) as Real
+    }
+
+    /// The closed form agrees with the reference path (elbow points, rows divided out, Cholesky)
+    /// to rounding times the condition number, and gives the same status, at random poses of the
+    /// paper robot and the 4- to 8-leg rings: inside the reach, near its edge, out of it and at a
+    /// serial singularity.
+    #[test]
+    fn the_closed_form_is_the_reference_pseudo_inverse() {
+        let mut state = 11;
+        let (mut compared, mut statuses) = (0, 0);
+        for name in ["paper", "ring4", "ring5", "ring6", "ring7", "ring8"] {
+            let robot = Robot::builtin(name).unwrap();
+            let legs = LegConstants::of(&robot);
+            assert_eq!(legs.len(), robot.n_legs());
+            let home = robot.home();
+            for k in 0..20_000 {
+                let spread = if k % 4 == 0 { 0.6 } else { 0.15 };
+                let x = home
+                    + Pose::new(
+                        (lcg(&mut state) - 0.5) * spread,
+                        (lcg(&mut state) - 0.5) * spread,
+                        (lcg(&mut state) - 0.5) * 2.0 * spread,
+                    );
+                let v: Vec<Real> = (0..robot.n_legs()).map(|_| lcg(&mut state) - 0.5).collect();
+                let reference = pinv_apply(&robot, &x, |i, _| v[i]);
+                let mut seen = vec![false; robot.n_legs()];
+                let closed = pinv_apply_closed(&legs, &x, |first, _, _, out| {
+                    for (j, o) in out.iter_mut().enumerate() {
+                        if let Some(vi) = v.get(first + j) {
+                            *o = *vi;
+                            seen[first + j] = true;
+                        }
+                    }
+                });
+                match (reference, closed) {
+                    (Ok(a), Ok(b)) => {
+                        let condition = crate::kinematics::condition_number(&robot, &x).unwrap_or(1e6);
+                        let tol = 1e-14 * condition * condition * a.norm().max(1.0);
+                        assert!(
+                            (a - b).norm() <= tol,
+                            "{name} at {x:?}: {a:?} against {b:?} (cond {condition:e})"
+                        );
+                        assert!(seen.iter().all(|s| *s));
+                        compared += 1;
+                    }
+                    (a, b) => {
+                        assert_eq!(a.err(), b.err(), "{name} at {x:?}");
+                        statuses += 1;
+                    }
+                }
+            }
+        }
+        // the sample reached both sides
+        assert!(compared > 50_000 && statuses > 1_000, "{compared} solved, {statuses} refused");
+    }
+
+    /// At a leg's serial singularity (the leg stretched: |C - A| = l1 + l2) both say `Singular`,
+    /// and a pose out of reach names the same leg.
+    #[test]
+    fn the_closed_form_names_the_same_leg_and_singularity() {
+        let robot = Robot::builtin("paper").unwrap();
+        let legs = LegConstants::of(&robot);
+        let leg = robot.legs()[2];
+        let home = robot.home();
+        let (s, c) = home.z.sin_cos();
+        let cj = home.xy() + crate::math::rotate(c, s, &leg.platform);
+        let out = (cj - leg.base).normalize();
+        for (stretch, want) in [(1.0, PinvError::Singular), (1.0 + 1e-6, PinvError::Unreachable { leg: 3 })] {
+            let reach = (leg.proximal + leg.distal) * stretch;
+            let target = leg.base + out * reach;
+            let x = Pose::new(home.x + (target - cj).x, home.y + (target - cj).y, home.z);
+            let reference = pinv_apply(&robot, &x, |_, _| 1.0).unwrap_err();
+            let closed = pinv_apply_closed(&legs, &x, |_, _, _, v| *v = [1.0; LANES]).unwrap_err();
+            assert_eq!(reference, want);
+            assert_eq!(closed, want);
+        }
     }
 }

@@ -124,7 +124,7 @@ pub struct Leg {
 }
 
 /// Relative tolerance within which a distance at the edge of the reach is taken as on it \[-\].
-const REACH_TOL: Real = 1e-12;
+pub(crate) const REACH_TOL: Real = 1e-12;
 
 impl Leg {
     /// The elbow B_i and platform joint C_i of leg `index` (0-based) at the pose with position `e` and
