@@ -168,7 +168,14 @@ fn other_axes_and_machine_codes_are_summarised_once() {
     let p = parse(src, &opts()).unwrap();
     let w = &p.warnings;
     assert!(w.contains(&"Z moved in 5 blocks (first at line 4, from -1 to 5 program units): not an axis of the planar robot, its moves take no time here".to_string()), "{w:?}");
-    assert!(w.iter().any(|x| x.starts_with("A moved in 1 block (first at line 8")));
+    // (A is given once: it is not said to move from 10 to 10)
+    assert!(
+        w.contains(
+            &"A given in 1 block (first at line 8), always 10 program units: not an axis of the planar robot"
+                .to_string()
+        ),
+        "{w:?}"
+    );
     for code in [
         "T (tool select) in 1 block, first at line 2",
         "M6 (tool change) in 1 block, first at line 2",
@@ -637,4 +644,46 @@ fn corpus_programs_read_as_an_independent_reading_says() {
         seen += 1;
     }
     assert!(seen >= 12, "{seen} programs planned");
+}
+
+/// What real controllers' programs carry around the moves (the stranger's corpus of the fourth
+/// session): a Fanuc/Haas program number is skipped, M17/M18/M84 are summarised, a Z that never
+/// changes is not said to move "from 0 to 0", and a dwell of 10 s or more is pointed out.
+#[test]
+fn program_numbers_stepper_codes_still_axes_and_long_dwells() {
+    let p = parse(
+        "%\nO0001 (PART 7)\nG21 G90\nM17\nG1 X10 Z0 F100\nX20 Z0\nG4 P150\nM18\nM84\nM30\n%\n",
+        &opts(),
+    )
+    .unwrap();
+    let moves: Vec<_> =
+        p.path.segments.iter().filter(|s| !matches!(s.timing, Timing::Dwell { .. })).collect();
+    assert_eq!(moves.len(), 2);
+    assert!((moves[1].geometry.end() - mm(20.0, 0.0)).norm() < 1e-12);
+    let w = &p.warnings;
+    assert!(
+        w.contains(
+            &"Z given in 2 blocks (first at line 5), always 0 program units: not an axis of the planar robot"
+                .to_string()
+        ),
+        "{w:?}"
+    );
+    assert!(
+        w.iter().any(|x| x.starts_with("M17 (stepper motors on or off) in 1 block, first at line 4")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter().any(|x| x.starts_with("M84 (stepper motors on or off) in 1 block, first at line 9")),
+        "{w:?}"
+    );
+    assert!(
+        w.iter().any(|x| x.starts_with("line 7: `G4 P150` dwells 150 s") && x.ends_with("write P0.15)")),
+        "{w:?}"
+    );
+    // a short dwell and a moving Z say nothing new
+    let p = parse("G1 X10 Z1 F100\nX20 Z2\nG4 P2\n", &opts()).unwrap();
+    assert!(!p.warnings.iter().any(|x| x.contains("dwells") || x.contains("given in")), "{:?}", p.warnings);
+    // LinuxCNC's O-words stay refused, a program number beside words too
+    assert!(err("o100 call\n").contains("`o100 call`: O-word subroutines"));
+    assert!(err("G1 X1 O12 F100\n").contains("`O12 F100`: O-word subroutines"));
 }

@@ -14,22 +14,25 @@
 //!
 //! **What the robot follows**: G0, G1, G2/G3 (I/J or R) with F (units per minute, G94); G17;
 //! G20/G21; G90/G91 and G90.1/G91.1 (arc centres absolute or relative: G91.1, LinuxCNC's
-//! default, unless told); G4 P (a dwell, seconds); G61/G61.1 (exact stop: tolerance 0) and
+//! default, unless told); G4 P (a dwell, seconds; 10 s or more is warned about, since Marlin
+//! and plotter firmwares mean milliseconds); G61/G61.1 (exact stop: tolerance 0) and
 //! G64 [P tol] [Q q] (blending within P program units; G64 alone: the path limits' tolerance; Q
 //! merges runs of G1 moves that stay within q of one line, LinuxCNC's naive CAM detector);
 //! G54–G59.3 with G10 L2/L20; G92, G92.1, G92.2, G92.3; G53 (machine coordinates for one move);
 //! G28/G30 (to the robot's home pose, through the given intermediate point, for the given axes);
-//! M0/M1 (a stop); M2/M30 (the end); the C axis (degrees) is psi.
+//! M0/M1 (a stop); M2/M30 (the end); the C axis (degrees) is psi. A program number (`O0001` alone
+//! on its line, as Fanuc, Haas and Mastercam write it) is skipped.
 //!
 //! **What the planar robot does not have**: Z and the other axes (A, B, U, V, W) are tracked,
 //! not followed: a move of them alone leaves the robot still, and each is summarised once (how
 //! many blocks moved it, the first line, its range). Tool, spindle, coolant and other machine
-//! codes (T, M6, S, M3/M4/M5, M7–M9, G40, G43/G49 H, G80, G94, M62–M65, M100+, ...) are accepted
+//! codes (T, M6, S, M3/M4/M5, M7–M9, M17/M18/M84 (stepper motors), G40, G43/G49 H, G80, G94,
+//! M62–M65, M100+, ...) are accepted
 //! with one summary warning per code (count and first line).
 //!
 //! **What cannot be followed** is an error: arcs in G18/G19 (the plane selection alone is
 //! accepted), cutter compensation G41/G42, inverse-time and per-revolution feeds G93/G95, canned
-//! cycles G73/G76/G81–G89, O-word subroutines and control flow, `#` parameters and `[ ]`
+//! cycles G73/G76/G81–G89, O-word subroutines and control flow (`o100 sub`, `o100 call`), `#` parameters and `[ ]`
 //! expressions, and words the dialect does not have.
 //!
 //! **Placement**: machine coordinates (program units, after G20/G21) are multiplied by `scale`
@@ -339,6 +342,14 @@ fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
                 i += 1;
                 if letter == 'O' {
                     let end = line[i..].find([';', '(']).map_or(line.len(), |e| i + e);
+                    let number = line[i..end].trim();
+                    if words.is_empty() && !number.is_empty() && number.bytes().all(|b| b.is_ascii_digit()) {
+                        // A program number (Fanuc, Haas, Mastercam: `O0001 (PART)` on its own line
+                        // after `%`) names the program and does nothing; LinuxCNC's O-words always
+                        // carry a keyword (`o100 sub`, `o100 call`) and stay refused below.
+                        i = end;
+                        continue;
+                    }
                     return Err(format!(
                         "`{}`: O-word subroutines and control flow cannot be followed (expand them into moves)",
                         line[start..end].trim()
@@ -403,6 +414,9 @@ fn balanced_end(text: &str, open: char, close: char, stops: &[char]) -> Option<u
 
 // ---------------------------------------------------------------------------------------------
 // The interpreter
+
+/// A dwell this long (G4 P, seconds) is more likely milliseconds meant: warned about \[s\].
+const LONG_DWELL: Real = 10.0;
 
 /// An axis the robot does not have, tracked: blocks that moved it, the first line, its range.
 #[derive(Debug, Clone, Copy)]
@@ -532,15 +546,24 @@ impl<'a> Segments<'a> {
         let mut out = Vec::new();
         for (k, t) in self.tracked.iter().enumerate() {
             if let Some(t) = t {
-                out.push(format!(
-                    "{} moved in {} block{} (first at line {}, from {} to {} program units): not an axis of the planar robot, its moves take no time here",
-                    OTHER_AXES[k],
-                    t.blocks,
-                    if t.blocks == 1 { "" } else { "s" },
-                    t.first,
-                    fmt_num(t.lo),
-                    fmt_num(t.hi)
-                ));
+                let blocks = format!("{} block{}", t.blocks, if t.blocks == 1 { "" } else { "s" });
+                out.push(if t.lo == t.hi {
+                    // given but never moved (a `Z0` on every line): no range to speak of
+                    format!(
+                        "{} given in {blocks} (first at line {}), always {} program units: not an axis of the planar robot",
+                        OTHER_AXES[k],
+                        t.first,
+                        fmt_num(t.lo)
+                    )
+                } else {
+                    format!(
+                        "{} moved in {blocks} (first at line {}, from {} to {} program units): not an axis of the planar robot, its moves take no time here",
+                        OTHER_AXES[k],
+                        t.first,
+                        fmt_num(t.lo),
+                        fmt_num(t.hi)
+                    )
+                });
             }
         }
         for i in &self.ignored {
@@ -714,6 +737,7 @@ impl<'a> Segments<'a> {
                 9 => "coolant off",
                 48..=53 => "override switches",
                 60 => "pallet change pause",
+                17 | 18 | 84 => "stepper motors on or off",
                 61 => "set current tool",
                 62..=68 => "digital or analog output",
                 70..=73 => "modal state save and restore",
@@ -827,6 +851,16 @@ impl<'a> Segments<'a> {
                 let p = b.get('P').ok_or_else(|| format!("`{t}`: a dwell needs P (seconds)"))?;
                 if !(p >= 0.0) {
                     return Err(format!("`{t}`: the dwell P must not be negative"));
+                }
+                if p >= LONG_DWELL {
+                    // Marlin and some plotter firmwares read G4 P in milliseconds (and S in
+                    // seconds): a program written for them dwells a thousand times longer here.
+                    self.notes.push(format!(
+                        "line {line}: `{t} P{}` dwells {} s (P is seconds here, as in LinuxCNC and Fanuc; a program for Marlin or a plotter means milliseconds: write P{})",
+                        fmt_num(p),
+                        fmt_num(p),
+                        fmt_num(p / 1000.0)
+                    ));
                 }
                 self.push_dwell(p, line);
             }
