@@ -1107,6 +1107,31 @@ fn inputs_that_were_accepted_and_should_not_be() {
         &parakin(&["rt", "s.toml", "--priority", "200"], p),
         &["--priority must be a SCHED_FIFO priority from 1 to 99, got 200"],
     );
+    // --origin and --scale place G-code: with a path file or the demo they would be ignored
+    std::fs::write(
+        p.join("line.toml"),
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [0.55, 0.5]\n",
+    )
+    .unwrap();
+    for (path, what) in [("line.toml", "a path file"), ("demo", "the built-in demo path")] {
+        for flag in [["--origin", "0.4,0.5"], ["--scale", "2"]] {
+            fails(
+                &parakin(&["plan", "--path", path, "--ts", "0.01", flag[0], flag[1], "--output", "t.csv"], p),
+                &[&format!(
+                    "--origin and --scale place G-code programs; {path} is {what}, already in the robot's frame"
+                )],
+            );
+        }
+    }
+    assert!(!p.join("t.csv").exists());
+    // a spin of the whole 2 ms period would never sleep
+    fails(
+        &parakin(&["rt", "s.toml", "--spin", "2000"], p),
+        &[
+            "--spin 2000 us: it must be at least 0 and shorter than the period, 2000 us (a longer spin never sleeps)",
+        ],
+    );
+    fails(&parakin(&["rt", "s.toml", "--spin=-1"], p), &["--spin -1 us: it must be at least 0"]);
     let out = ok(&parakin(&["rt", "s.toml", "--cpu", "0"], p));
     assert!(
         out.contains("real-time priority: not asked; CPU: pinned to 0")

@@ -68,6 +68,13 @@ pub fn read_path_noting(
     limits: Limits,
     note: &mut dyn FnMut(String),
 ) -> Result<PathSpec> {
+    // a placement given for a path that is already in the robot's frame would be ignored
+    if (path == "demo" || !is_gcode(path)) && (origin.is_some() || scale != 1.0) {
+        let what = if path == "demo" { "the built-in demo path" } else { "a path file" };
+        bail!(
+            "--origin and --scale place G-code programs; {path} is {what}, already in the robot's frame (move its points instead)"
+        );
+    }
     if path == "demo" {
         return Ok(demo_path());
     }
@@ -121,7 +128,7 @@ fn cli_limits(args: &PlanArgs, base: Limits) -> Limits {
 pub fn load_path(args: &PlanArgs, robot: Option<&Robot>) -> Result<PathSpec> {
     let home = robot.map_or(Pose::new(0.5, 0.5, 0.0), Robot::home);
     let origin = args.origin;
-    let mut spec = read_path(&args.path, home, origin, 1.0, cli_limits(args, Limits::default()))?;
+    let mut spec = read_path(&args.path, home, origin, args.scale, cli_limits(args, Limits::default()))?;
     spec.stop_at_curvature_jumps |= args.stop_at_curvature_jumps;
     // every limit given on the command line overrides the path file's
     spec.limits = cli_limits(args, spec.limits);
@@ -186,9 +193,6 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     }
     if is_gcode(&args.path) {
         return run_gcode(args, robot.as_ref());
-    }
-    if args.scale != 1.0 {
-        bail!("--scale applies to G-code programs; {} is a path file", args.path);
     }
     let spec = load_path(args, robot.as_ref())?;
     let opts = options(&spec, args.ts, robot.as_ref());

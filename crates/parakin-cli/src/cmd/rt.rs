@@ -203,6 +203,14 @@ pub fn run(args: &RtArgs) -> Result<()> {
         }
         ok
     });
+    // a spin of the whole period or more would never sleep: the CPU spins for the run
+    if !(args.spin.is_finite() && args.spin >= 0.0 && args.spin * 1e-6 < scenario.ts) {
+        bail!(
+            "--spin {} us: it must be at least 0 and shorter than the period, {} us (a longer spin never sleeps)",
+            args.spin,
+            scenario.ts * 1e6
+        );
+    }
     os::tight_timer_slack();
     let spin_ns = (args.spin * 1e3).round() as i128;
     let scenario = std::sync::Arc::new(scenario);
