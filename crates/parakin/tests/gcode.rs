@@ -223,8 +223,8 @@ fn refused_constructs_name_line_word_and_why() {
             "line 1: `X[1+2]`: # parameters and [ ] expressions cannot be followed (write the numbers out)",
         ),
         (
-            "G18\nG2 X1 Z1 I1 F100\n",
-            "line 2: `G2`: an arc in the XZ plane (G18) cannot be followed: only XY-plane arcs (G17)",
+            "G18\nG2 X1 Y1 Z1 I1 F100\n",
+            "line 2: `G2`: a helix (Y moving with an arc in the XZ plane) cannot be followed: its projection on the robot's plane is a curve",
         ),
         (
             "G1 X1 E2 F100\n",
@@ -686,4 +686,58 @@ fn program_numbers_stepper_codes_still_axes_and_long_dwells() {
     // LinuxCNC's O-words stay refused, a program number beside words too
     assert!(err("o100 call\n").contains("`o100 call`: O-word subroutines"));
     assert!(err("G1 X1 O12 F100\n").contains("`O12 F100`: O-word subroutines"));
+}
+
+/// Arcs in the XZ and YZ planes (CAM's lead-ins and lead-outs) are followed as their projection
+/// on the robot's plane: a line along X (G18) or Y (G19), out to the arc's extreme and back where
+/// the arc passes one. The sense is G2 clockwise seen from +Y (G18) or +X (G19).
+#[test]
+fn arcs_in_the_xz_and_yz_planes_are_followed_as_their_projection() {
+    // from (x 0, z 5) about (5, 5) to (5, 0): G2 the quarter below the centre, straight to x 5;
+    // G3 the other three quarters, out to x 10 first
+    let head = "G21 G90\nG0 X0 Y0 Z5\nG18\n";
+    assert!(close(&ends(&format!("{head}G2 X5 Z0 I5 K0 F100\n")), &[mm(5.0, 0.0)]));
+    assert!(close(&ends(&format!("{head}G3 X5 Z0 I5 K0 F100\n")), &[mm(10.0, 0.0), mm(5.0, 0.0)]));
+    // the same arcs by their radius (R > 0 the short way), and a full circle from its left end
+    assert!(close(&ends(&format!("{head}G2 X5 Z0 R5 F100\n")), &[mm(5.0, 0.0)]));
+    assert!(close(&ends(&format!("{head}G2 X0 Z5 I5 K0 F100\n")), &[mm(10.0, 0.0), mm(0.0, 0.0)]));
+    // in G91 and with the absolute centre of G90.1
+    assert!(close(&ends("G21 G91\nG0 Z5\nG18\nG3 X5 Z-5 I5 K0 F100\n"), &[mm(10.0, 0.0), mm(5.0, 0.0)]));
+    assert!(close(&ends(&format!("{head}G90.1\nG3 X5 Z0 I5 K5 F100\n")), &[mm(10.0, 0.0), mm(5.0, 0.0)]));
+    // YZ: a half circle down in Z about (y 0, z -2.5), Y out to +2.5 (G2) or -2.5 (G3) and back
+    let head = "G21 G90\nG0 X0 Y0 Z0\nG19\n";
+    assert!(close(&ends(&format!("{head}G2 Z-5 K-2.5 F100\n")), &[mm(0.0, 2.5), mm(0.0, 0.0)]));
+    assert!(close(&ends(&format!("{head}G3 Z-5 K-2.5 F100\n")), &[mm(0.0, -2.5), mm(0.0, 0.0)]));
+    // at F along the projection, with one note per plane
+    let p = parse("G21 G90\nG18\nG2 X5 Z5 I5 F120\nG2 X10 Z0 I5 F120\nG19\nG2 Z-5 K-2.5\n", &opts()).unwrap();
+    assert!(
+        p.path
+            .segments
+            .iter()
+            .all(|s| matches!(s.timing, Timing::Feed { speed } if (speed - 0.002).abs() < 1e-15))
+    );
+    let notes: Vec<_> = p
+        .warnings
+        .iter()
+        .filter(|w| w.contains("followed as their projection on the robot's plane"))
+        .collect();
+    assert_eq!(notes.len(), 2, "{:?}", p.warnings);
+    assert!(
+        notes[0].starts_with("line 3: arcs in the XZ plane (G18)") && notes[0].contains("a line along X")
+    );
+    assert!(
+        notes[1].starts_with("line 6: arcs in the YZ plane (G19)") && notes[1].contains("a line along Y")
+    );
+    // refused: an end off the circle, the wrong centre word, C
+    assert!(
+        err("G21\nG18\nG2 X5 Z1 I5 F100\n")
+            .contains("`G2`: the arc's end is not on its circle about the centre")
+    );
+    assert!(
+        err("G21\nG18\nG2 X5 J5 F100\n").contains("`G2`: J is not a centre word of an arc in the XZ plane")
+    );
+    assert!(
+        err("G21\nG19\nG2 Z5 K2.5 C10 F100\n")
+            .contains("`G2`: C with an arc in the YZ plane cannot be followed")
+    );
 }

@@ -30,8 +30,11 @@
 //! M62–M65, M100+, ...) are accepted
 //! with one summary warning per code (count and first line).
 //!
-//! **What cannot be followed** is an error: arcs in G18/G19 (the plane selection alone is
-//! accepted), cutter compensation G41/G42, inverse-time and per-revolution feeds G93/G95, canned
+//! **Arcs in G18/G19** (CAM's lead-ins) are followed as their projection on the robot's plane: a
+//! line along X (XZ) or Y (YZ), out to the arc's extreme and back where it passes one; a helix in
+//! those planes is refused.
+//!
+//! **What cannot be followed** is an error: cutter compensation G41/G42, inverse-time and per-revolution feeds G93/G95, canned
 //! cycles G73/G76/G81–G89, O-word subroutines and control flow (`o100 sub`, `o100 call`), `#` parameters and `[ ]`
 //! expressions, and words the dialect does not have.
 //!
@@ -459,6 +462,8 @@ pub struct Segments<'a> {
     arc_absolute: bool,
     motion: Option<u32>,
     plane: u32,
+    /// Whether an XZ (G18) or YZ (G19) arc was followed as its projection (noted once each).
+    projected: [bool; 2],
     feed: Option<Real>,
     coord: usize,
     offsets: [Vector2<Real>; 9],
@@ -509,6 +514,7 @@ impl<'a> Segments<'a> {
             arc_absolute: false,
             motion: None,
             plane: 17,
+            projected: [false; 2],
             feed: None,
             coord: 0,
             offsets: [Vector2::zeros(); 9],
@@ -790,7 +796,11 @@ impl<'a> Segments<'a> {
                 (17, 0) => self.plane = 17,
                 (18, 0) | (19, 0) => {
                     self.plane = g;
-                    self.ignore(format!("G{g}"), "plane selection (arcs are followed only in G17)", line);
+                    self.ignore(
+                        format!("G{g}"),
+                        "plane selection (its arcs are followed as their projection)",
+                        line,
+                    );
                 }
                 (20, 0) => self.units = 0.0254,
                 (21, 0) => self.units = 1e-3,
@@ -902,7 +912,11 @@ impl<'a> Segments<'a> {
     fn motion_of(&mut self, b: &Block<'_>, line: usize) -> core::result::Result<(), String> {
         let machine = b.gs.iter().any(|g| g.0 == 53 && g.1 == 0);
         // 21: motion
-        let arc_words = b.get('I').is_some() || b.get('J').is_some() || b.get('R').is_some();
+        // (K is an arc word outside the XY plane: a YZ arc may give only Z and K)
+        let arc_words = b.get('I').is_some()
+            || b.get('J').is_some()
+            || b.get('R').is_some()
+            || (self.plane != 17 && b.get('K').is_some());
         let plane_axes = b.get('X').is_some() || b.get('Y').is_some() || b.get('C').is_some();
         if plane_axes || arc_words {
             let Some(mode) = self.motion else {
@@ -937,16 +951,13 @@ impl<'a> Segments<'a> {
                     self.push_line(end, psi_end, motion, speed, line, &mode_text)?;
                 }
                 _ => {
-                    if self.plane != 17 {
-                        return Err(format!(
-                            "`{mode_text}`: an arc in the {} plane (G{}) cannot be followed: only XY-plane arcs (G17)",
-                            if self.plane == 18 { "XZ" } else { "YZ" },
-                            self.plane
-                        ));
-                    }
                     let speed =
                         self.feed.ok_or_else(|| format!("`{mode_text}`: G{mode} without a feed rate F"))?;
-                    self.push_arc(end, psi_end, mode == 3, &|c| b.get(c), speed, line, &mode_text)?;
+                    if self.plane != 17 {
+                        self.push_projected_arc(b, end, mode == 3, speed, line, &mode_text)?;
+                    } else {
+                        self.push_arc(end, psi_end, mode == 3, &|c| b.get(c), speed, line, &mode_text)?;
+                    }
                 }
             }
         }
@@ -1203,6 +1214,126 @@ impl<'a> Segments<'a> {
         let seg = self.segment(geometry, psi_end, Timing::Feed { speed }, Motion::Feed, line, code);
         self.emit(seg);
         Ok(())
+    }
+
+    /// An arc in the XZ (G18) or YZ (G19) plane, followed as its projection on the robot's plane:
+    /// a line along X (G18) or Y (G19) from the start to the end, out to the arc's extreme and back
+    /// where it passes one, at F along the projection (as a G1 that moves Z too: the Z motion takes
+    /// no time here). CAM programs use such arcs for lead-ins and lead-outs.
+    ///
+    /// The arc is worked out in its plane's axes (u, v) = (Z, X) for G18 and (Y, Z) for G19, the
+    /// order in which G2 is clockwise (g-code.html#gcode:g2-g3), with the centre from I/K or J/K
+    /// (relative to the start in G91.1, absolute in G90.1) or from R. A helix (the third axis of
+    /// the plane, Y in G18, X in G19, moving too) and C are refused: their projection is a curve.
+    fn push_projected_arc(
+        &mut self,
+        b: &Block<'_>,
+        end: Vector2<Real>,
+        ccw: bool,
+        speed: Real,
+        line: usize,
+        code: &str,
+    ) -> core::result::Result<(), String> {
+        let xz = self.plane == 18;
+        let (name, across, along) = if xz { ("XZ", 'Y', 'X') } else { ("YZ", 'X', 'Y') };
+        let (off_axis, centre_letters) = if xz { ('J', ('K', 'I')) } else { ('I', ('J', 'K')) };
+        let start = self.pos;
+        let fixed = usize::from(xz); // the XY component that must not move: y for G18, x for G19
+        if (end[fixed] - start[fixed]).abs() > GEOMETRY_EPS {
+            return Err(format!(
+                "`{code}`: a helix ({across} moving with an arc in the {name} plane) cannot be followed: its projection on the robot's plane is a curve"
+            ));
+        }
+        if b.get('C').is_some() {
+            return Err(format!("`{code}`: C with an arc in the {name} plane cannot be followed"));
+        }
+        if b.get(off_axis).is_some() {
+            return Err(format!("`{code}`: {off_axis} is not a centre word of an arc in the {name} plane"));
+        }
+        // Z in program units times the units, as the tracked axis holds it (its offsets are not
+        // followed; only differences count here)
+        let z0 = self.tracked[0].map_or(0.0, |t| t.value);
+        let z1 = match b.get('Z') {
+            None => z0,
+            Some(v) if self.absolute => v,
+            Some(v) => z0 + v,
+        };
+        let (z0, z1) = (z0 * self.units, z1 * self.units);
+        // (u, v): (Z, X) for G18, (Y, Z) for G19
+        let uv = |xy: &Vector2<Real>, z: Real| if xz { Vector2::new(z, xy.x) } else { Vector2::new(xy.y, z) };
+        let (a, e) = (uv(&start, z0), uv(&end, z1));
+        let (cu, cv) = (b.get(centre_letters.0), b.get(centre_letters.1));
+        let centre = match (cu.is_some() || cv.is_some(), b.get('R')) {
+            (true, Some(_)) => return Err(format!("`{code}`: an arc takes a centre or R, not both")),
+            (true, None) => {
+                let d = Vector2::new(cu.unwrap_or(0.0), cv.unwrap_or(0.0)) * self.units;
+                if self.arc_absolute {
+                    let o = self.offset();
+                    d + if xz { Vector2::new(0.0, o.x) } else { Vector2::new(o.y, 0.0) }
+                } else {
+                    a + d
+                }
+            }
+            (false, Some(r)) => {
+                radius_center(a, e, r * self.units, ccw).map_err(|m| format!("`{code}` R: {m}"))?
+            }
+            (false, None) => {
+                return Err(format!(
+                    "`{code}`: an arc in the {name} plane needs {} and {} or R",
+                    centre_letters.0, centre_letters.1
+                ));
+            }
+        };
+        let radius = (a - centre).norm();
+        if !(radius > GEOMETRY_EPS) || ((e - centre).norm() - radius).abs() > ARC_TOLERANCE.max(1e-3 * radius)
+        {
+            return Err(format!("`{code}`: the arc's end is not on its circle about the centre"));
+        }
+        let angle = |p: Vector2<Real>| (p.y - centre.y).atan2(p.x - centre.x);
+        let (t0, t1) = (angle(a), angle(e));
+        let full = (e - a).norm() <= GEOMETRY_EPS;
+        let tau = core::f64::consts::TAU;
+        // the sweep, positive for G3: in (0, 2 pi], a full turn when the arc ends where it starts
+        let sweep = if full { tau } else { (t1 - t0).rem_euclid(tau) };
+        let sweep = if ccw {
+            sweep
+        } else if full {
+            -tau
+        } else {
+            -((t0 - t1).rem_euclid(tau))
+        };
+        // where the followed coordinate (v = X for G18, u = Y for G19) turns back: at the angles
+        // where it is extreme, passed strictly inside the sweep
+        let extremes = if xz {
+            [core::f64::consts::FRAC_PI_2, -core::f64::consts::FRAC_PI_2]
+        } else {
+            [0.0, core::f64::consts::PI]
+        };
+        let mut turns: Vec<Real> = extremes
+            .iter()
+            .map(|&t| if sweep > 0.0 { (t - t0).rem_euclid(tau) } else { (t0 - t).rem_euclid(tau) })
+            .filter(|&f| f > 1e-12 && f < sweep.abs() - 1e-12)
+            .collect();
+        turns.sort_by(Real::total_cmp);
+        if !self.projected[usize::from(!xz)] {
+            self.projected[usize::from(!xz)] = true;
+            self.notes.push(format!(
+                "line {line}: arcs in the {name} plane (G{}) are followed as their projection on the robot's plane, a line along {along} (the Z motion takes no time here)",
+                self.plane
+            ));
+        }
+        let psi = self.psi;
+        for f in turns {
+            let t = if sweep > 0.0 { t0 + f } else { t0 - f };
+            let mut p = start;
+            if xz {
+                p.x = centre.y + radius * t.sin();
+            } else {
+                p.y = centre.x + radius * t.cos();
+            }
+            self.push_line(p, psi, Motion::Feed, speed, line, code)?;
+        }
+        self.push_line(end, psi, Motion::Feed, speed, line, code)
     }
 
     fn push_dwell(&mut self, seconds: Real, line: usize) {
