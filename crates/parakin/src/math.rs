@@ -85,6 +85,9 @@ pub fn unwrap_near(angle: Real, reference: Real) -> Real {
     reference + wrap_angle(angle - reference)
 }
 
+/// 2^60: `atan2` scales huge and subnormal arguments by it or its inverse (exactly).
+const TWO_60: Real = 1_152_921_504_606_846_976.0;
+
 /// tan(pi/8) = sqrt(2) - 1.
 const TAN_PI_8: Real = 0.414_213_562_373_095_03;
 
@@ -133,7 +136,7 @@ fn pick(c: bool, a: Real, b: Real) -> Real {
 /// - the multiple of pi/4 and `c` that the quadrant adds are one constant in two parts (`hi` and
 ///   the rounding `lo` of it), so that pi's rounding does not count.
 ///
-/// Measured against the exact angle (`mpmath` at 40 digits, 3 * 10^5 points): within 1.42 ulp
+/// Measured against the exact angle (`mpmath` at 40 digits, 3 * 10^5 points): within 1.43 ulp
 /// (the rounding of `min/max` counts fully where `atan(z)` is in the binade below `z`), glibc's
 /// `atan2` within 0.52 ulp; against glibc's, within 1 ulp on this crate's 2 * 10^6 test points
 /// (`math::tests`), the same last bit for 97 % of them.
@@ -155,6 +158,10 @@ pub fn atan2(y: Real, x: Real) -> Real {
     // and a mispredicted branch costs more than computing both sides.
     let small = pick(swap, ax, ay);
     let big = pick(swap, ay, ax);
+    // both scaled by a power of two (exact) where 2 big would overflow or TAN_PI_8 big round in
+    // the subnormals
+    let k = pick(big > 1e300, 1.0 / TWO_60, pick(big < 1e-300, TWO_60, 1.0));
+    let (small, big) = (small * k, big * k);
     let first = small <= TAN_PI_8 * big;
     let second = small <= 0.6875 * big;
     let num = pick(first, small, pick(second, 2.0 * small - big, small - big));
@@ -206,6 +213,9 @@ pub fn atan2_4(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
     let swap = mask(|j| ay[j] > ax[j]);
     let small = sel(&swap, &ax, &ay);
     let big = sel(&swap, &ay, &ax);
+    let k = map(|j| pick(big[j] > 1e300, 1.0 / TWO_60, pick(big[j] < 1e-300, TWO_60, 1.0)));
+    let small = map(|j| small[j] * k[j]);
+    let big = map(|j| big[j] * k[j]);
     let first = mask(|j| small[j] <= TAN_PI_8 * big[j]);
     let second = mask(|j| small[j] <= 0.6875 * big[j]);
     let num =
@@ -287,6 +297,27 @@ mod tests {
             [(0.0, 1.0), (-0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (1.0, 0.0), (1.0, -0.0), (-1.0, 0.0)]
         {
             check(y, x);
+        }
+        // near overflow and in the subnormals (a reviewer's cases: 2 big overflowed, and
+        // TAN_PI_8 big rounded, before both were scaled)
+        for (y, x) in [
+            (1e308, 1.5e308),
+            (6e307, 1e308),
+            (1.7e308, 1.6e308),
+            (-1.7e308, -1.6e308),
+            (5e-324, 1e-323),
+            (-3e-322, 2e-322),
+        ] {
+            check(y, x);
+        }
+        for _ in 0..200_000 {
+            let t = (lcg(&mut state) * 2.0 - 1.0) * core::f64::consts::PI;
+            for r in [1.7e308 * lcg(&mut state), 1e-310 * lcg(&mut state)] {
+                let (y, x) = (r * t.sin(), r * t.cos());
+                if x != 0.0 || y != 0.0 {
+                    check(y, x);
+                }
+            }
         }
         for (y, x) in [(0.0, 0.0), (-0.0, 0.0), (0.0, -0.0), (-0.0, -0.0), (1e-300, 1e300), (1e300, -1e-300)]
         {

@@ -35,10 +35,12 @@
 //! # How the step is computed
 //! For n > 3 legs the step evaluates eq. (35) in closed form, four legs at a time
 //! (`kinematics::pinv::pinv_apply_closed`): J1^T J1 and J1^T v are accumulated from each leg's
-//! elbow by Heron's product without dividing a row out, the 3x3 system is solved by its adjugate,
-//! and q1(x(t_{k-1})) is [`crate::atan2`] of the proximal arm (a polynomial, within 1.42 ulp of the
-//! exact angle). It gives the same statuses as the general path (`pinv_apply`, which n = 3 keeps
-//! for eq. 24's square solve) and poses equal to rounding, in about half the time.
+//! elbow by Heron's product without dividing a row out, the 3x3 system is solved by L D L^T, and
+//! q1(x(t_{k-1})) is [`crate::atan2`] of the proximal arm (a polynomial, within 1.43 ulp of the
+//! exact angle). It gives the statuses of the general path (`pinv_apply`, which n = 3 keeps for
+//! eq. 24's square solve), except within about 1e-13 (relative) of a leg's reach edge, where the
+//! general path's own singular test is limited by rounding, and poses equal to rounding, in about
+//! half the time (BENCHMARKS.md).
 
 use super::feedforward::check_ts;
 use super::lsq::{DriveHistory, LegConstants, PinvError, integrate, pinv_apply, pinv_apply_closed};
@@ -168,7 +170,8 @@ impl Feedback {
         Self::new(robot, FeedbackOptions { ts, gain: Gain::Uniform(0.0), ..FeedbackOptions::default() })
     }
 
-    /// The residual e = q1M - q1(x(t_{k-1})) of eq. (28) used by the last step \[rad\].
+    /// The residual e = q1M - q1(x(t_{k-1})) of eq. (28) used by the last step \[rad\]. After a
+    /// step that failed (a status other than `ok`) it is partly that step's and partly older.
     #[must_use]
     pub fn residual(&self) -> &[Real] {
         &self.residual

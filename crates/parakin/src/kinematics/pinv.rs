@@ -57,43 +57,47 @@ impl Normal3 {
         self.r += a * (w * b);
     }
 
-    /// S^-1 r by the adjugate, `adj(S) r / det(S)`: one division and no square root, so that the
-    /// feedback step's solve is a few multiplications deep instead of the Cholesky factor's chain
-    /// of three square roots and nine divisions. `None` under the same test as [`Self::factor`]:
-    /// the pivots of S = L D L^T (the squares of the Cholesky factor's diagonal) are `s00`,
-    /// `A22 / s00` and `det / A22` (`A22` the leading 2x2 minor), each compared with the same
-    /// tolerance, here without a division.
-    ///
-    /// Its forward error is, as the Cholesky solve's, of order cond(S) eps: S is 3x3 and its
-    /// condition number below 1e13 (the pivot test), 1e6 in the workspace.
+    /// S^-1 r by S = L D L^T: the Cholesky factorisation without its square roots (three
+    /// divisions, by the pivots, where [`Self::factor`] and [`Chol3::solve`] take three roots and
+    /// nine divisions), so that the feedback step's solve is shorter. The pivots d0, d1, d2 are the
+    /// squares of the Cholesky factor's diagonal, compared with the same tolerance: `None` exactly
+    /// where [`Self::factor`] says singular, up to rounding. Backward stable as Cholesky is (a
+    /// reviewer measured the adjugate, tried first, at a 24 % error where a leg is 1e-10 from its
+    /// reach edge and S is one large rank-one term plus moderate ones; this keeps the reference's
+    /// 1e-9).
     #[inline]
-    pub fn solve_adjugate(&self) -> Option<Vector3<Real>> {
+    pub fn solve_ldl(&self) -> Option<Vector3<Real>> {
         let s = &self.s;
-        let (s00, s01, s02, s11, s12, s22) =
-            (s[(0, 0)], s[(0, 1)], s[(0, 2)], s[(1, 1)], s[(1, 2)], s[(2, 2)]);
-        let scale = s00 + s11 + s22;
+        let scale = s[(0, 0)] + s[(1, 1)] + s[(2, 2)];
         if !(scale.is_finite() && scale > 0.0) {
             return None;
         }
         let tol = PIVOT_EPS * scale;
-        // the cofactors of the symmetric S
-        let a00 = s11 * s22 - s12 * s12;
-        let a01 = s02 * s12 - s01 * s22;
-        let a02 = s01 * s12 - s02 * s11;
-        let a11 = s00 * s22 - s02 * s02;
-        let a12 = s01 * s02 - s00 * s12;
-        let a22 = s00 * s11 - s01 * s01;
-        let det = s00 * a00 + s01 * a01 + s02 * a02;
-        if !(s00 > tol && a22 > tol * s00 && det > tol * a22) {
+        let d0 = s[(0, 0)];
+        if d0 <= tol {
             return None;
         }
+        let l10 = s[(0, 1)] / d0;
+        let l20 = s[(0, 2)] / d0;
+        let d1 = s[(1, 1)] - l10 * s[(0, 1)];
+        if d1 <= tol {
+            return None;
+        }
+        let t = s[(1, 2)] - l20 * s[(0, 1)];
+        let l21 = t / d1;
+        let d2 = s[(2, 2)] - l20 * s[(0, 2)] - l21 * t;
+        if d2 <= tol {
+            return None;
+        }
+        // L y = r, D z = y, L^T x = z
         let r = &self.r;
-        let inv = 1.0 / det;
-        Some(Vector3::new(
-            (a00 * r.x + a01 * r.y + a02 * r.z) * inv,
-            (a01 * r.x + a11 * r.y + a12 * r.z) * inv,
-            (a02 * r.x + a12 * r.y + a22 * r.z) * inv,
-        ))
+        let y0 = r.x;
+        let y1 = r.y - l10 * y0;
+        let y2 = r.z - l20 * y0 - l21 * y1;
+        let x2 = y2 / d2;
+        let x1 = y1 / d1 - l21 * x2;
+        let x0 = y0 / d0 - l10 * x1 - l20 * x2;
+        Some(Vector3::new(x0, x1, x2))
     }
 
     /// The Cholesky factor of S, or `None` when S is (numerically) singular.
@@ -349,7 +353,10 @@ impl LegConstants {
 }
 
 /// [`pinv_apply`] for n > 3 in closed form and four legs at a time: the same
-/// x' = (J1^T J1)^-1 J1^T v of eq. (25) and the same statuses, in about a third of the time.
+/// x' = (J1^T J1)^-1 J1^T v of eq. (25), in about half the time, and the same statuses except
+/// within about 1e-13 (relative) of a leg's reach edge: there the reach test on rho against
+/// squared bounds, and [`pinv_apply`]'s singular test on its rounded |p x u|, can each fall on
+/// the other side.
 /// `drive(first, py, px, v)` fills `v` for legs `first..first + LANES` from `(px, py)`, a
 /// positive multiple of each leg's proximal arm vector p_i (its angle is q_i); lanes past the
 /// last leg are ignored. Allocates nothing.
@@ -363,7 +370,7 @@ impl LegConstants {
 /// is `-e_i U / (rho sqrt(D))` with U = (2 rho u_i, w_i x 2 rho u_i): each leg adds
 /// U U^T / (rho^2 D) to J1^T J1 and -e_i U v_i / (rho sqrt(D)) to J1^T v, one division and one
 /// square root a leg where [`pinv_apply`] takes six divisions and two roots. The 3x3 system is
-/// solved by its adjugate ([`Normal3::solve_adjugate`]).
+/// solved by L D L^T ([`Normal3::solve_ldl`]).
 #[inline]
 pub(crate) fn pinv_apply_closed<F>(
     legs: &LegConstants,
@@ -435,7 +442,7 @@ where
     normal.s[(1, 2)] = sum(&acc[4]);
     normal.s[(2, 2)] = sum(&acc[5]);
     normal.r = Vector3::new(sum(&acc[6]), sum(&acc[7]), sum(&acc[8]));
-    normal.solve_adjugate().ok_or(PinvError::Singular)
+    normal.solve_ldl().ok_or(PinvError::Singular)
 }
 
 #[cfg(all(test, feature = "std"))]
@@ -500,6 +507,83 @@ mod closed_tests {
         }
         // the sample reached both sides
         assert!(compared > 50_000 && statuses > 1_000, "{compared} solved, {statuses} refused");
+    }
+
+    /// A robot with unequal arms and mixed working modes (the built-in ones have neither).
+    fn mixed() -> Robot {
+        let paper = Robot::builtin("paper").unwrap();
+        let mut legs = paper.legs().to_vec();
+        for (i, leg) in legs.iter_mut().enumerate() {
+            if i % 2 == 1 {
+                leg.elbow = crate::model::Elbow::Right;
+            }
+            (leg.proximal, leg.distal) = if i < 2 { (0.5, 0.4) } else { (0.4, 0.45) };
+        }
+        Robot::new("mixed", Vector2::zeros(), legs, crate::model::PlatformDynamics::default(), paper.home())
+            .unwrap()
+    }
+
+    /// Where one leg is within (l1 + l2) 10^-k of its outer reach (or of its inner one, l1 != l2),
+    /// k = 4..11, J1^T J1 is one large rank-one term plus moderate ones: the closed form keeps the
+    /// reference's accuracy there (an adjugate solve, tried first, was 24 % off at 1e-10), and
+    /// gives its status.
+    #[test]
+    fn the_closed_form_holds_at_the_edges_of_the_reach() {
+        let mut state = 5;
+        let mut compared = 0;
+        for robot in [mixed(), Robot::builtin("ring5").unwrap()] {
+            let legs = LegConstants::of(&robot);
+            for k in 4..=11 {
+                for _ in 0..60 {
+                    let i = (lcg(&mut state) * robot.n_legs() as Real) as usize % robot.n_legs();
+                    let leg = robot.legs()[i];
+                    let x0 = robot.home()
+                        + Pose::new(
+                            (lcg(&mut state) - 0.5) * 0.1,
+                            (lcg(&mut state) - 0.5) * 0.1,
+                            (lcg(&mut state) - 0.5) * 0.4,
+                        );
+                    let (s, c) = x0.z.sin_cos();
+                    let d = x0.xy() + crate::math::rotate(c, s, &leg.platform) - leg.base;
+                    let (l1, l2) = (leg.proximal, leg.distal);
+                    let edge = if l1 != l2 && lcg(&mut state) < 0.5 {
+                        (l1 - l2).abs() * (1.0 + 10f64.powi(-k))
+                    } else {
+                        (l1 + l2) * (1.0 - 10f64.powi(-k))
+                    };
+                    let step = d.normalize() * (edge - d.norm());
+                    let x = Pose::new(x0.x + step.x, x0.y + step.y, x0.z);
+                    let v: Vec<Real> = (0..robot.n_legs()).map(|_| lcg(&mut state) - 0.5).collect();
+                    let reference = pinv_apply(&robot, &x, |j, _| v[j]);
+                    let closed = pinv_apply_closed(&legs, &x, |first, _, _, out| {
+                        for (j, o) in out.iter_mut().enumerate() {
+                            *o = v.get(first + j).copied().unwrap_or(0.0);
+                        }
+                    });
+                    match (reference, closed) {
+                        (Ok(a), Ok(b)) => {
+                            let condition = crate::kinematics::condition_number(&robot, &x).unwrap();
+                            let tol = 1e-14 * condition * condition * a.norm().max(1.0);
+                            assert!(
+                                (a - b).norm() <= tol,
+                                "{} leg {} at 1e-{k} of its edge: {a:?} against {b:?} (cond {condition:e})",
+                                robot.name(),
+                                i + 1
+                            );
+                            compared += 1;
+                        }
+                        (a, b) => assert_eq!(
+                            a.err(),
+                            b.err(),
+                            "{} leg {} at 1e-{k} of its edge",
+                            robot.name(),
+                            i + 1
+                        ),
+                    }
+                }
+            }
+        }
+        assert!(compared > 300, "{compared} solved");
     }
 
     /// At a leg's serial singularity (the leg stretched: |C - A| = l1 + l2) both say `Singular`,
