@@ -252,9 +252,11 @@ def test_plan_arguments(paper):
     with raises(parakin.FileError, r"cannot read path file Demo"):
         parakin.plan("Demo", 0.01)
     assert len(parakin.plan(b"demo", 0.01, as_frame=False)["t"]) > 100
-    # a program that starts with an O-word is G-code (and its O-word is refused by the reader)
-    with raises(parakin.PathError, r"path:1: `O1000`: O-word"):
-        parakin.plan("O1000\nG21 G90\nG1 X1 F600\n", 0.01, paper)
+    # a program that starts with an O-word is G-code: a program number (Fanuc, Haas) is skipped,
+    # a LinuxCNC subroutine is refused by the reader
+    assert len(parakin.plan("O1000\nG21 G90\nG1 X1 F600\n", 0.01, paper, as_frame=False)["t"]) > 1
+    with raises(parakin.PathError, r"path:1: `o100 sub`: O-word"):
+        parakin.plan("o100 sub\nG21 G90\nG1 X1 F600\n", 0.01, paper)
     with raises(parakin.PathError, r"more than max_samples = 1000 samples at ts = 0.001 s"):
         parakin.plan("demo", 0.001, max_samples=1000)
     # with a robot every sample is checked against it, as `parakin plan --robot` does
