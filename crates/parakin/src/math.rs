@@ -138,8 +138,8 @@ fn pick(c: bool, a: Real, b: Real) -> Real {
 ///
 /// Measured against the exact angle (`mpmath` at 40 digits, 3 * 10^5 points): within 1.43 ulp
 /// (the rounding of `min/max` counts fully where `atan(z)` is in the binade below `z`), glibc's
-/// `atan2` within 0.52 ulp; against glibc's, within 1 ulp on this crate's 2 * 10^6 test points
-/// (`math::tests`), the same last bit for 97 % of them.
+/// `atan2` within 0.52 ulp; against glibc's, within 1 ulp on this crate's 2.4 * 10^6 test points
+/// (`math::tests`), the same last bit for 96 % of them.
 ///
 /// Arguments that are both infinite give NaN (`f64::atan2` gives an odd multiple of pi/4); the
 /// estimator calls it on an arm vector of length l1.
