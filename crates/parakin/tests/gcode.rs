@@ -676,10 +676,18 @@ fn program_numbers_stepper_codes_still_axes_and_long_dwells() {
         w.iter().any(|x| x.starts_with("M84 (stepper motors on or off) in 1 block, first at line 9")),
         "{w:?}"
     );
+    assert!(w.contains(&"G4 P of 10 s or more in 1 block, first at line 7 (P150), 150 s of dwells in all: P is seconds here, as in LinuxCNC and Fanuc; a program for Marlin or a plotter means milliseconds (P150 would be 0.15 s)".to_string()), "{w:?}");
+    // a plotter's pen lifts: one warning with the count, not one a block
+    let p = parse(&"G1 X1 F100\nG4 P150\n".repeat(40), &opts()).unwrap();
+    let dwells: Vec<_> = p.warnings.iter().filter(|x| x.contains("G4 P of 10 s")).collect();
+    assert_eq!(dwells.len(), 1, "{:?}", p.warnings);
     assert!(
-        w.iter().any(|x| x.starts_with("line 7: `G4 P150` dwells 150 s") && x.ends_with("write P0.15)")),
-        "{w:?}"
+        dwells[0].contains("in 40 blocks, first at line 2 (P150), 6000 s of dwells in all"),
+        "{dwells:?}"
     );
+    // Marlin's end code names motors after M84/M17: not a move, not an error
+    let p = parse("G1 X10 F100\nM84 X Y E\nM17 X0\nM18\n", &opts()).unwrap();
+    assert!(close(&p.path.segments.iter().map(|s| s.geometry.end()).collect::<Vec<_>>(), &[mm(10.0, 0.0)]));
     // a short dwell and a moving Z say nothing new
     let p = parse("G1 X10 Z1 F100\nX20 Z2\nG4 P2\n", &opts()).unwrap();
     assert!(!p.warnings.iter().any(|x| x.contains("dwells") || x.contains("given in")), "{:?}", p.warnings);
@@ -729,10 +737,30 @@ fn arcs_in_the_xz_and_yz_planes_are_followed_as_their_projection() {
         notes[1].starts_with("line 6: arcs in the YZ plane (G19)") && notes[1].contains("a line along Y")
     );
     // refused: an end off the circle, the wrong centre word, C
+    let off = err("G21\nG18\nG2 X5 Z1 I5 F100\n");
     assert!(
-        err("G21\nG18\nG2 X5 Z1 I5 F100\n")
-            .contains("`G2`: the arc's end is not on its circle about the centre")
+        off.contains("`G2`: the arc's end is 0.001000000 m from the centre but its start is 0.005000000 m: not on one circle (tolerance 0.00001 m)"),
+        "{off}"
     );
+    assert!(
+        err("G21\nG18\nG2 X0 Z0 I0 K0 F100\n").contains("`G2`: an arc's centre must not be its start point")
+    );
+    // a Y that moves by rounding only (0.1 nm) is not a helix; one that moves 0.1 mm is
+    assert!(close(
+        &ends("G21 G90\nG0 X0 Y0 Z5\nG18\nG2 X5 Y0.0000001 Z0 I5 K0 F100\n"),
+        &[mm(5.0, 0.0000001)]
+    ));
+    assert!(err("G21 G90\nG0 X0 Y0 Z5\nG18\nG2 X5 Y0.1 Z0 I5 K0 F100\n").contains("a helix"));
+    // the arc's dip in Z counts in Z's range; the plane codes are not listed as ignored
+    let p = parse("G21 G90\nG0 X0 Y0 Z0\nG18 G2 X10 Z0 I5 K0 F600\n", &opts()).unwrap();
+    assert!(
+        p.warnings
+            .iter()
+            .any(|w| w.starts_with("Z moved in 2 blocks (first at line 2, from -5 to 0 program units)")),
+        "{:?}",
+        p.warnings
+    );
+    assert!(!p.warnings.iter().any(|w| w.starts_with("G18")), "{:?}", p.warnings);
     assert!(
         err("G21\nG18\nG2 X5 J5 F100\n").contains("`G2`: J is not a centre word of an arc in the XZ plane")
     );

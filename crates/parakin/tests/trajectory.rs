@@ -449,7 +449,7 @@ fn gcode_errors_name_their_line() {
     assert_eq!(e("G21\nG1 X10\n"), "line 2: `G1`: G1 without a feed rate F");
     assert_eq!(
         e("G1 X1 F100\nG18\nG2 X3 Z1 I1\n"),
-        "line 3: `G2`: the arc's end is not on its circle about the centre"
+        "line 3: `G2`: the arc's end is 0.001414214 m from the centre but its start is 0.001000000 m: not on one circle (tolerance 0.00001 m)"
     );
     assert_eq!(e("G1 X1 F100\nG5 X3\n"), "line 2: `G5`: is not a code of the planar dialect");
     assert!(

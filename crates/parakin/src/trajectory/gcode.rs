@@ -388,6 +388,10 @@ fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
                     return Err(format!("`{text}`: not a finite number"));
                 }
                 words.push(Word { letter, value, text });
+                if letter == 'M' && matches!(value, 17.0 | 18.0 | 84.0) {
+                    // Marlin's `M84 X Y E`: the letters after it name motors, not a move
+                    break;
+                }
             }
             other => return Err(format!("`{other}` is not a word of G-code here")),
         }
@@ -464,6 +468,8 @@ pub struct Segments<'a> {
     plane: u32,
     /// Whether an XZ (G18) or YZ (G19) arc was followed as its projection (noted once each).
     projected: [bool; 2],
+    /// Dwells of LONG_DWELL or more: the first line and its P, how many, their sum \[s\].
+    long_dwells: Option<(usize, Real, usize, Real)>,
     feed: Option<Real>,
     coord: usize,
     offsets: [Vector2<Real>; 9],
@@ -515,6 +521,7 @@ impl<'a> Segments<'a> {
             motion: None,
             plane: 17,
             projected: [false; 2],
+            long_dwells: None,
             feed: None,
             coord: 0,
             offsets: [Vector2::zeros(); 9],
@@ -580,6 +587,17 @@ impl<'a> Segments<'a> {
                 i.count,
                 if i.count == 1 { "" } else { "s" },
                 i.first
+            ));
+        }
+        if let Some((line, p, n, total)) = self.long_dwells {
+            out.push(format!(
+                "G4 P of {} s or more in {n} block{}, first at line {line} (P{}), {} s of dwells in all: P is seconds here, as in LinuxCNC and Fanuc; a program for Marlin or a plotter means milliseconds (P{} would be {} s)",
+                fmt_num(LONG_DWELL),
+                if n == 1 { "" } else { "s" },
+                fmt_num(p),
+                fmt_num(total),
+                fmt_num(p),
+                fmt_num(p / 1000.0)
             ));
         }
         if let Some((line, f, n)) = self.capped {
@@ -794,14 +812,8 @@ impl<'a> Segments<'a> {
                 (92, 2) => self.g92 = Vector2::zeros(),
                 (92, 3) => self.g92 = self.g92_saved,
                 (17, 0) => self.plane = 17,
-                (18, 0) | (19, 0) => {
-                    self.plane = g;
-                    self.ignore(
-                        format!("G{g}"),
-                        "plane selection (its arcs are followed as their projection)",
-                        line,
-                    );
-                }
+                // (its arcs are noted where the first is followed)
+                (18, 0) | (19, 0) => self.plane = g,
                 (20, 0) => self.units = 0.0254,
                 (21, 0) => self.units = 1e-3,
                 (40, 0) => self.ignore("G40".into(), "cutter compensation off", line),
@@ -865,12 +877,10 @@ impl<'a> Segments<'a> {
                 if p >= LONG_DWELL {
                     // Marlin and some plotter firmwares read G4 P in milliseconds (and S in
                     // seconds): a program written for them dwells a thousand times longer here.
-                    self.notes.push(format!(
-                        "line {line}: `{t} P{}` dwells {} s (P is seconds here, as in LinuxCNC and Fanuc; a program for Marlin or a plotter means milliseconds: write P{})",
-                        fmt_num(p),
-                        fmt_num(p),
-                        fmt_num(p / 1000.0)
-                    ));
+                    // Summarised once (a plotter program has one per pen lift).
+                    let d = self.long_dwells.get_or_insert((line, p, 0, 0.0));
+                    d.2 += 1;
+                    d.3 += p;
                 }
                 self.push_dwell(p, line);
             }
@@ -1239,7 +1249,9 @@ impl<'a> Segments<'a> {
         let (off_axis, centre_letters) = if xz { ('J', ('K', 'I')) } else { ('I', ('J', 'K')) };
         let start = self.pos;
         let fixed = usize::from(xz); // the XY component that must not move: y for G18, x for G19
-        if (end[fixed] - start[fixed]).abs() > GEOMETRY_EPS {
+        // (the placed tolerance of the arcs, in machine metres)
+        let tol = ARC_TOLERANCE * self.opt.scale.max(1.0) / self.opt.scale;
+        if (end[fixed] - start[fixed]).abs() > tol {
             return Err(format!(
                 "`{code}`: a helix ({across} moving with an arc in the {name} plane) cannot be followed: its projection on the robot's plane is a curve"
             ));
@@ -1285,9 +1297,18 @@ impl<'a> Segments<'a> {
             }
         };
         let radius = (a - centre).norm();
-        if !(radius > GEOMETRY_EPS) || ((e - centre).norm() - radius).abs() > ARC_TOLERANCE.max(1e-3 * radius)
-        {
-            return Err(format!("`{code}`: the arc's end is not on its circle about the centre"));
+        if !(radius > GEOMETRY_EPS) {
+            return Err(format!("`{code}`: {}", crate::error::GeometryError::CentreAtStart));
+        }
+        let end_radius = (e - centre).norm();
+        if !((end_radius - radius).abs() <= tol) {
+            let scale = self.opt.scale;
+            let why = crate::error::GeometryError::NotOnCircle {
+                start: radius * scale,
+                end: end_radius * scale,
+                tolerance: tol * scale,
+            };
+            return Err(format!("`{code}`: {why}"));
         }
         let angle = |p: Vector2<Real>| (p.y - centre.y).atan2(p.x - centre.x);
         let (t0, t1) = (angle(a), angle(e));
@@ -1315,6 +1336,25 @@ impl<'a> Segments<'a> {
             .filter(|&f| f > 1e-12 && f < sweep.abs() - 1e-12)
             .collect();
         turns.sort_by(Real::total_cmp);
+        // Z's own extremes inside the sweep widen its tracked range (its ends are tracked by the
+        // block's Z word): u = Z for G18 (extreme at 0 and pi), v = Z for G19 (at +-pi/2)
+        let z_extremes = if xz { [0.0, core::f64::consts::PI] } else { extremes };
+        for t in z_extremes {
+            let f = if sweep > 0.0 { (t - t0).rem_euclid(tau) } else { (t0 - t).rem_euclid(tau) };
+            if f > 1e-12 && f < sweep.abs() - 1e-12 {
+                let z =
+                    if xz { centre.x + radius * t.cos() } else { centre.y + radius * t.sin() } / self.units;
+                let tr = self.tracked[0].get_or_insert(Tracked {
+                    value: z0 / self.units,
+                    blocks: 0,
+                    first: line,
+                    lo: z,
+                    hi: z,
+                });
+                tr.lo = tr.lo.min(z);
+                tr.hi = tr.hi.max(z);
+            }
+        }
         if !self.projected[usize::from(!xz)] {
             self.projected[usize::from(!xz)] = true;
             self.notes.push(format!(
