@@ -691,7 +691,11 @@ fn program_numbers_stepper_codes_still_axes_and_long_dwells() {
     // a short dwell and a moving Z say nothing new
     let p = parse("G1 X10 Z1 F100\nX20 Z2\nG4 P2\n", &opts()).unwrap();
     assert!(!p.warnings.iter().any(|x| x.contains("dwells") || x.contains("given in")), "{:?}", p.warnings);
-    // LinuxCNC's O-words stay refused, a program number beside words too
+    // a program number behind a line number, or before the first codes of its line
+    assert!(close(&ends("N10 O0001 (NAME)\nO0002 G21 G90\nG1 X10 F100\n"), &[mm(10.0, 0.0)]));
+    assert!(err("O100 SUB\n").contains("`O100 SUB`: O-word subroutines"));
+    assert!(err("N5 o101 if [1]\n").contains("O-word subroutines"));
+    // LinuxCNC's O-words stay refused, a program number after other words too
     assert!(err("o100 call\n").contains("`o100 call`: O-word subroutines"));
     assert!(err("G1 X1 O12 F100\n").contains("`O12 F100`: O-word subroutines"));
 }

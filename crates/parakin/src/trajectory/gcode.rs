@@ -20,8 +20,9 @@
 //! merges runs of G1 moves that stay within q of one line, LinuxCNC's naive CAM detector);
 //! G54–G59.3 with G10 L2/L20; G92, G92.1, G92.2, G92.3; G53 (machine coordinates for one move);
 //! G28/G30 (to the robot's home pose, through the given intermediate point, for the given axes);
-//! M0/M1 (a stop); M2/M30 (the end); the C axis (degrees) is psi. A program number (`O0001` alone
-//! on its line, as Fanuc, Haas and Mastercam write it) is skipped.
+//! M0/M1 (a stop); M2/M30 (the end); the C axis (degrees) is psi. A program number (`O0001`,
+//! an O number without a LinuxCNC keyword after it, as Fanuc, Haas and Mastercam write it) is
+//! skipped.
 //!
 //! **What the planar robot does not have**: Z and the other axes (A, B, U, V, W) are tracked,
 //! not followed: a move of them alone leaves the robot still, and each is summarised once (how
@@ -295,6 +296,26 @@ impl<'a> Block<'a> {
     }
 }
 
+/// The keywords of LinuxCNC's O-words (o-code.html): an O number followed by one of them is a
+/// subroutine or control flow, not a program number.
+const O_KEYWORDS: [&str; 15] = [
+    "sub",
+    "endsub",
+    "call",
+    "do",
+    "while",
+    "endwhile",
+    "if",
+    "elseif",
+    "else",
+    "endif",
+    "repeat",
+    "endrepeat",
+    "return",
+    "break",
+    "continue",
+];
+
 /// The words of one line, or why it cannot be read. `None`: nothing to do (empty, a comment, a
 /// deleted block, `%`).
 fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
@@ -345,12 +366,18 @@ fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
                 i += 1;
                 if letter == 'O' {
                     let end = line[i..].find([';', '(']).map_or(line.len(), |e| i + e);
-                    let number = line[i..end].trim();
-                    if words.is_empty() && !number.is_empty() && number.bytes().all(|b| b.is_ascii_digit()) {
-                        // A program number (Fanuc, Haas, Mastercam: `O0001 (PART)` on its own line
-                        // after `%`) names the program and does nothing; LinuxCNC's O-words always
-                        // carry a keyword (`o100 sub`, `o100 call`) and stay refused below.
-                        i = end;
+                    let rest = &line[i..end];
+                    let after =
+                        rest.trim_start_matches(|c: char| c.is_ascii_digit() || c == ' ' || c == '\t');
+                    let number = rest[..rest.len() - after.len()].trim();
+                    let keyword = after.split(|c: char| !c.is_ascii_alphabetic()).next().unwrap_or("");
+                    let control = O_KEYWORDS.iter().any(|k| k.eq_ignore_ascii_case(keyword));
+                    if words.iter().all(|w: &Word<'_>| w.letter == 'N') && !number.is_empty() && !control {
+                        // A program number (Fanuc, Haas, Mastercam: `O0001 (PART)` after `%`, also
+                        // behind a line number or before the first codes) names the program and
+                        // does nothing; LinuxCNC's O-words carry a keyword (`o100 sub`, `o100
+                        // call`) and stay refused below.
+                        i = end - after.len();
                         continue;
                     }
                     return Err(format!(
