@@ -57,6 +57,15 @@ impl Normal3 {
         self.r += a * (w * b);
     }
 
+    /// The pivot below which S counts as singular, relative to its trace; `None` when the trace is
+    /// not a positive number (the test that [`Self::factor`] and [`Self::solve_ldl`] share).
+    #[inline]
+    fn pivot_tolerance(&self) -> Option<Real> {
+        let s = &self.s;
+        let scale = s[(0, 0)] + s[(1, 1)] + s[(2, 2)];
+        (scale.is_finite() && scale > 0.0).then_some(PIVOT_EPS * scale)
+    }
+
     /// S^-1 r by S = L D L^T: the Cholesky factorisation without its square roots (three
     /// divisions, by the pivots, where [`Self::factor`] and [`Chol3::solve`] take three roots and
     /// nine divisions), so that the feedback step's solve is shorter. The pivots d0, d1, d2 are the
@@ -68,11 +77,7 @@ impl Normal3 {
     #[inline]
     pub fn solve_ldl(&self) -> Option<Vector3<Real>> {
         let s = &self.s;
-        let scale = s[(0, 0)] + s[(1, 1)] + s[(2, 2)];
-        if !(scale.is_finite() && scale > 0.0) {
-            return None;
-        }
-        let tol = PIVOT_EPS * scale;
+        let tol = self.pivot_tolerance()?;
         let d0 = s[(0, 0)];
         if d0 <= tol {
             return None;
@@ -104,11 +109,7 @@ impl Normal3 {
     #[inline]
     pub fn factor(&self) -> Option<Chol3> {
         let s = &self.s;
-        let scale = s[(0, 0)] + s[(1, 1)] + s[(2, 2)];
-        if !(scale.is_finite() && scale > 0.0) {
-            return None;
-        }
-        let tol = PIVOT_EPS * scale;
+        let tol = self.pivot_tolerance()?;
         let d0 = s[(0, 0)];
         if d0 <= tol {
             return None;
