@@ -1357,18 +1357,18 @@ impl<'a> Segments<'a> {
         } else {
             [0.0, core::f64::consts::PI]
         };
-        let mut turns: Vec<Real> = extremes
-            .iter()
-            .map(|&t| if sweep > 0.0 { (t - t0).rem_euclid(tau) } else { (t0 - t).rem_euclid(tau) })
-            .filter(|&f| f > 1e-12 && f < sweep.abs() - 1e-12)
-            .collect();
+        // how far along the sweep the angle t comes, where it is passed strictly inside it
+        let passed = |t: Real| {
+            let f = if sweep > 0.0 { (t - t0).rem_euclid(tau) } else { (t0 - t).rem_euclid(tau) };
+            (f > 1e-12 && f < sweep.abs() - 1e-12).then_some(f)
+        };
+        let mut turns: Vec<Real> = extremes.iter().filter_map(|&t| passed(t)).collect();
         turns.sort_by(Real::total_cmp);
         // Z's own extremes inside the sweep widen its tracked range (its ends are tracked by the
         // block's Z word): u = Z for G18 (extreme at 0 and pi), v = Z for G19 (at +-pi/2)
         let z_extremes = if xz { [0.0, core::f64::consts::PI] } else { extremes };
         for t in z_extremes {
-            let f = if sweep > 0.0 { (t - t0).rem_euclid(tau) } else { (t0 - t).rem_euclid(tau) };
-            if f > 1e-12 && f < sweep.abs() - 1e-12 {
+            if passed(t).is_some() {
                 let z =
                     if xz { centre.x + radius * t.cos() } else { centre.y + radius * t.sin() } / self.units;
                 let tr = self.tracked[0].get_or_insert(Tracked {
