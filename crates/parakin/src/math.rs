@@ -51,6 +51,14 @@ pub(crate) fn rotate(c: Real, s: Real, v: &Vector2<Real>) -> Vector2<Real> {
     Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
 }
 
+#[cfg(feature = "std")]
+/// Whether `a` and `b` are the same bits (0.0 and -0.0 differ, a NaN equals its own bits).
+#[inline]
+#[must_use]
+pub(crate) fn same_bits(a: Real, b: Real) -> bool {
+    a.to_bits() == b.to_bits()
+}
+
 /// Folds an angle difference into `(-pi, pi]`.
 ///
 /// ```

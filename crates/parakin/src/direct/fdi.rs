@@ -116,6 +116,12 @@ fn leave_one_out_robots(robot: &Robot) -> Result<Vec<Robot>> {
 }
 
 impl FaultTolerant {
+    /// The robot.
+    #[must_use]
+    pub fn robot(&self) -> &Arc<Robot> {
+        &self.robot
+    }
+
     /// A detector for a redundant robot (n > 3); builds its n leave-one-out robots (each
     /// without one leg) and all its state here, so a step allocates nothing.
     pub fn new(robot: impl Into<Arc<Robot>>, options: FdiOptions) -> Result<Self> {

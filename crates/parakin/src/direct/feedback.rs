@@ -133,6 +133,12 @@ pub struct Feedback {
 }
 
 impl Feedback {
+    /// The robot.
+    #[must_use]
+    pub fn robot(&self) -> &Arc<Robot> {
+        &self.robot
+    }
+
     /// An estimator for `robot` starting at its home pose. Rejects gains that are negative, not
     /// finite or at or above [`stability_bound`], and a per-drive gain of the wrong length.
     pub fn new(robot: impl Into<Arc<Robot>>, options: FeedbackOptions) -> Result<Self> {
@@ -181,6 +187,35 @@ impl Feedback {
     #[must_use]
     pub fn gains(&self) -> &[Real] {
         &self.k
+    }
+
+    #[cfg(feature = "std")]
+    /// Whether the error of eq. (35) contracts at every pose (every k_i > 0; the stability
+    /// bound holds by construction): then two runs over the same samples from different starts
+    /// come together, which [`super::run`] uses to run a log on several cores.
+    pub(crate) fn contracts(&self) -> bool {
+        self.k.iter().all(|&k| k > 0.0)
+    }
+
+    #[cfg(feature = "std")]
+    /// Whether `other` (an estimator of the same robot and options) holds bit for bit the same
+    /// state: from here on both give the same bits for the same samples. Bits, not values: -0.0
+    /// and 0.0 can part later (atan2), and NaN never equals itself.
+    pub(crate) fn same_state(&self, other: &Self) -> bool {
+        use crate::math::same_bits;
+        let pose = |a: &Pose, b: &Pose| a.iter().zip(b.iter()).all(|(a, b)| same_bits(*a, *b));
+        let maybe = |a: &Option<Pose>, b: &Option<Pose>| match (a, b) {
+            (Some(a), Some(b)) => pose(a, b),
+            (None, None) => true,
+            _ => false,
+        };
+        let all =
+            |a: &[Real], b: &[Real]| a.len() == b.len() && a.iter().zip(b).all(|(a, b)| same_bits(*a, *b));
+        pose(&self.x, &other.x)
+            && maybe(&self.xd, &other.xd)
+            && maybe(&self.anchor, &other.anchor)
+            && self.history.same_state(&other.history)
+            && all(&self.residual, &other.residual)
     }
 }
 

@@ -50,6 +50,12 @@ pub struct Feedforward {
 }
 
 impl Feedforward {
+    /// The robot.
+    #[must_use]
+    pub fn robot(&self) -> &Arc<Robot> {
+        &self.robot
+    }
+
     /// An estimator for `robot` starting at its home pose.
     pub fn new(robot: impl Into<Arc<Robot>>, options: FeedforwardOptions) -> Result<Self> {
         check_ts(options.ts, options.max_drive_step)?;

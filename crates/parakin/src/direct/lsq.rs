@@ -53,6 +53,18 @@ impl DriveHistory {
         Self { last_q: vec![0.0; n], valid: false, gap: 1, dq: vec![0.0; n] }
     }
 
+    #[cfg(feature = "std")]
+    /// Bit for bit the same history (see `Feedback::same_state`).
+    pub fn same_state(&self, other: &Self) -> bool {
+        let all = |a: &[Real], b: &[Real]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(a, b)| crate::math::same_bits(*a, *b))
+        };
+        self.valid == other.valid
+            && self.gap == other.gap
+            && all(&self.last_q, &other.last_q)
+            && all(&self.dq, &other.dq)
+    }
+
     pub fn reset(&mut self, q: &[Real]) {
         self.valid = q.len() == self.last_q.len() && q.iter().all(|v| v.is_finite());
         if self.valid {
@@ -74,31 +86,31 @@ impl DriveHistory {
         let bad = super::first_non_finite(sample.q).map(|drive| Status::NonFinite { drive }).or_else(|| {
             sample.dq.and_then(super::first_non_finite).map(|drive| Status::NonFiniteVelocity { drive })
         });
-        let bad = bad.or_else(|| {
-            if !self.valid {
-                return None;
-            }
-            sample
-                .q
-                .iter()
-                .zip(&self.last_q)
-                .position(|(q, last)| crate::math::wrap_angle(q - last).abs() > max_step * self.gap as Real)
-                .map(|i| Status::Jump { drive: i + 1 })
-        });
         if let Some(status) = bad {
             self.gap = self.gap.saturating_add(1);
             return Err(status);
         }
         let dt = ts * self.gap as Real;
         let valid = self.valid;
-        for (i, ((d, q), last)) in self.dq.iter_mut().zip(sample.q).zip(&self.last_q).enumerate() {
-            *d = match sample.dq.and_then(|m| m.get(i)) {
-                Some(m) => *m,
-                // Without a reference sample (the start sample was bad) the first good one is
-                // taken as at rest.
-                None if !valid => 0.0,
-                None => crate::math::wrap_angle(q - last) / dt,
-            };
+        if valid {
+            // Each drive's wrapped step, once: checked against the plausible step, then divided
+            // into the backward difference. (After a jump `dq` holds these steps; it is only read
+            // after an accepted sample.)
+            let limit = max_step * self.gap as Real;
+            for ((d, q), last) in self.dq.iter_mut().zip(sample.q).zip(&self.last_q) {
+                *d = crate::math::wrap_angle(q - last);
+            }
+            if let Some(i) = self.dq.iter().position(|d| d.abs() > limit) {
+                self.gap = self.gap.saturating_add(1);
+                return Err(Status::Jump { drive: i + 1 });
+            }
+        }
+        match sample.dq {
+            Some(measured) => self.dq.iter_mut().zip(measured).for_each(|(d, m)| *d = *m),
+            // Without a reference sample (the start sample was bad) the first good one is taken
+            // as at rest.
+            None if !valid => self.dq.fill(0.0),
+            None => self.dq.iter_mut().for_each(|d| *d /= dt),
         }
         self.valid = true;
         self.last_q.copy_from_slice(sample.q);

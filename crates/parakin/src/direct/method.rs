@@ -212,6 +212,40 @@ impl Estimator {
         }
     }
 
+    #[cfg(feature = "std")]
+    /// Whether two runs of this estimator over the same samples from different states come
+    /// together bit for bit, so that [`super::run`] may start later parts of a log on other
+    /// cores and check where they meet the exact run: the feedback estimator with every gain
+    /// above 0 (its error contracts by about 1 - k Ts a sample).
+    pub(crate) fn merges(&self) -> bool {
+        match self {
+            Estimator::Feedback(e) => e.contracts(),
+            _ => false,
+        }
+    }
+
+    #[cfg(feature = "std")]
+    /// Whether `other` holds bit for bit this estimator's state (for [`Estimator::merges`]'s
+    /// methods; `false` for the others).
+    pub(crate) fn same_state(&self, other: &Estimator) -> bool {
+        match (self, other) {
+            (Estimator::Feedback(a), Estimator::Feedback(b)) => a.same_state(b),
+            _ => false,
+        }
+    }
+
+    /// The robot.
+    #[must_use]
+    pub fn robot(&self) -> &Arc<Robot> {
+        match self {
+            Estimator::Newton(e) => e.robot(),
+            Estimator::NewtonX(e) => e.robot(),
+            Estimator::NewtonFdi(e) => e.robot(),
+            Estimator::Feedforward(e) => e.robot(),
+            Estimator::Feedback(e) => e.robot(),
+        }
+    }
+
     /// The first sample of a run: the estimate set to `start` with `q` as its sample; Newton's
     /// family then solves that sample (from `start`), the estimators keep `start` as their first
     /// output. The one definition of a run's first row for every caller.
@@ -235,11 +269,24 @@ impl DirectKinematics for Estimator {
     fn reset(&mut self, pose: Pose, q: &[Real]) {
         self.as_dyn_mut().reset(pose, q);
     }
+    // (the two calls of every sample by a direct call, not through `as_dyn`'s table)
     fn step(&mut self, sample: &Sample<'_>) -> Status {
-        self.as_dyn_mut().step(sample)
+        match self {
+            Estimator::Newton(e) => e.step(sample),
+            Estimator::NewtonX(e) => e.step(sample),
+            Estimator::NewtonFdi(e) => e.step(sample),
+            Estimator::Feedforward(e) => e.step(sample),
+            Estimator::Feedback(e) => e.step(sample),
+        }
     }
     fn pose(&self) -> Pose {
-        self.as_dyn().pose()
+        match self {
+            Estimator::Newton(e) => e.pose(),
+            Estimator::NewtonX(e) => e.pose(),
+            Estimator::NewtonFdi(e) => e.pose(),
+            Estimator::Feedforward(e) => e.pose(),
+            Estimator::Feedback(e) => e.pose(),
+        }
     }
     fn velocity(&self) -> Option<Pose> {
         self.as_dyn().velocity()

@@ -38,6 +38,8 @@ mod feedforward;
 mod lsq;
 mod method;
 mod newton;
+#[cfg(feature = "std")]
+pub mod run;
 
 pub use fdi::{FaultTolerant, FdiOptions, FdiState};
 pub use feedback::{Feedback, FeedbackOptions, Gain, error_contraction, stability_bound};
@@ -133,6 +135,55 @@ impl Status {
     #[must_use]
     pub fn flagged(&self) -> bool {
         !self.is_ok()
+    }
+
+    /// A number that two statuses share exactly when they print the same (their status column):
+    /// the kind times 2^24 plus the drive or leg, 0 for `ok`. What an array of statuses keeps;
+    /// [`Status::from_code`] gives a status of that column back.
+    #[must_use]
+    pub fn code(&self) -> u32 {
+        let (kind, number) = match *self {
+            Status::Converged { .. } | Status::Updated => (0, 0),
+            Status::OutOfIterations { .. } => (1, 0),
+            Status::Singular => (2, 0),
+            Status::NonFinite { drive } => (3, drive),
+            Status::NonFinitePose => (4, 0),
+            Status::NonFiniteVelocity { drive } => (5, drive),
+            Status::NonFiniteAcceleration { drive } => (6, drive),
+            Status::Jump { drive } => (7, drive),
+            Status::Unreachable { leg } => (8, leg),
+            Status::NoDesired => (9, 0),
+            Status::Dimension => (10, 0),
+            Status::Isolated { drive } => (11, drive),
+        };
+        // (a robot has far fewer than 2^24 legs; a larger number is clamped, not mixed in)
+        (kind << 24) | (number.min(Self::NUMBER) as u32)
+    }
+
+    /// The largest drive or leg number a [`Status::code`] holds.
+    const NUMBER: usize = (1 << 24) - 1;
+
+    /// A status whose [`Status::code`] is `code` (`Updated` for `ok`; Newton's iterations and
+    /// residual are 0), or `None` for a number that is no status's code.
+    #[must_use]
+    pub fn from_code(code: u32) -> Option<Status> {
+        let number = (code as usize) & Self::NUMBER;
+        let plain = |s: Status| (number == 0).then_some(s);
+        match code >> 24 {
+            0 => plain(Status::Updated),
+            1 => plain(Status::OutOfIterations { iterations: 0, residual: 0.0 }),
+            2 => plain(Status::Singular),
+            3 => Some(Status::NonFinite { drive: number }),
+            4 => plain(Status::NonFinitePose),
+            5 => Some(Status::NonFiniteVelocity { drive: number }),
+            6 => Some(Status::NonFiniteAcceleration { drive: number }),
+            7 => Some(Status::Jump { drive: number }),
+            8 => Some(Status::Unreachable { leg: number }),
+            9 => plain(Status::NoDesired),
+            10 => plain(Status::Dimension),
+            11 => Some(Status::Isolated { drive: number }),
+            _ => None,
+        }
     }
 }
 

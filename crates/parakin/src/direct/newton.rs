@@ -193,6 +193,12 @@ const F_ROUNDING: Real = 1e-15;
 const GAUSS_NEWTON_ITERATIONS: u32 = 10;
 
 impl Newton {
+    /// The robot.
+    #[must_use]
+    pub fn robot(&self) -> &Arc<Robot> {
+        &self.robot
+    }
+
     /// A solver for `robot`, starting from its home pose; allocates its workspace once.
     #[must_use]
     pub fn new(robot: impl Into<Arc<Robot>>, options: NewtonOptions) -> Self {
@@ -485,6 +491,12 @@ pub struct NewtonReduced {
 }
 
 impl NewtonReduced {
+    /// The robot.
+    #[must_use]
+    pub fn robot(&self) -> &Arc<Robot> {
+        &self.robot
+    }
+
     /// A solver for `robot`, starting from its home pose; allocates its workspace once.
     #[must_use]
     pub fn new(robot: impl Into<Arc<Robot>>, options: NewtonOptions) -> Self {
