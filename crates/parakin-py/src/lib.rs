@@ -21,6 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
 
+use parakin::direct::run::{Log, run};
 use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample, Status};
 use parakin::dynamics::{Dynamics, State, rk4_step};
 use parakin::kinematics::{condition_number, conditioning, inverse_kinematics_into, jacobian};
@@ -218,7 +219,11 @@ fn rows_of(
             )));
         }
     };
-    let values: Vec<f64> = array.as_array().iter().copied().collect();
+    // (a C-ordered array is one copy of memory; any other layout is walked in its logical order)
+    let values: Vec<f64> = match array.as_slice() {
+        Ok(v) => v.to_vec(),
+        Err(_) => array.as_array().iter().copied().collect(),
+    };
     Ok((values, rows, single))
 }
 
@@ -239,7 +244,8 @@ type Run = (Vec<f64>, Vec<u32>, Labels, Option<(Vec<f64>, Vec<f64>)>);
 /// The run of `Robot.fk` over the angles `q` (n a row, offsets taken off): the estimator started
 /// at `start` on the first row and stepped on each later one, with the rows of `dq`, `ddq` and
 /// `desired` where given, and with `rates` the estimator's velocity and acceleration after each
-/// good row (`parakin fk`'s vx..alpha columns). Looks at Ctrl-C every [`CHECK_EVERY`] rows.
+/// good row (`parakin fk`'s vx..alpha columns). On every core where the method allows it
+/// ([`parakin::direct::run`]: the bits of one core). Looks at Ctrl-C every few thousand rows.
 fn run_estimator(
     estimator: &mut parakin::direct::Estimator,
     start: Pose,
@@ -250,36 +256,61 @@ fn run_estimator(
     rates: bool,
 ) -> PyResult<Run> {
     let rows = q.len() / n;
-    let mut poses = vec![0.0; rows * 3];
+    let log = Log { n, q, dq, ddq, desired };
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let mut stopped = None;
+    let mut cancel = || match interrupted() {
+        Ok(()) => false,
+        Err(e) => {
+            stopped = Some(e);
+            true
+        }
+    };
+    let fail = |stopped: Option<PyErr>| stopped.unwrap_or_else(|| ParakinError::new_err("interrupted"));
+    // The arrays are written in place, each core its rows: the poses, Status::code of each
+    // row (turned into labels after the run), and with `rates` the velocities and accelerations
+    // after a good row (NaN elsewhere, as the command line's vx..alpha columns).
+    let mut poses = vec![0.0; 3 * rows];
     let mut codes = vec![0u32; rows];
-    let mut labels = Labels::default();
-    let mut rate_rows = rates.then(|| (vec![f64::NAN; rows * 3], vec![f64::NAN; rows * 3]));
-    for k in 0..rows {
-        let sample = Sample {
-            q: &q[k * n..(k + 1) * n],
-            dq: dq.map(|d| &d[k * n..(k + 1) * n]),
-            ddq: ddq.map(|d| &d[k * n..(k + 1) * n]),
-            desired: desired.map(|d| d[k]),
-            missed: 0,
-        };
-        let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
-        let x = estimator.pose();
-        poses[3 * k..3 * k + 3].copy_from_slice(&[x.x, x.y, x.z]);
-        if let Some((v, a)) = rate_rows.as_mut()
-            && status.is_ok()
-        {
-            for (to, rate) in [(v, estimator.velocity()), (a, estimator.acceleration())] {
-                if let Some(r) = rate {
-                    to[3 * k..3 * k + 3].copy_from_slice(&[r.x, r.y, r.z]);
+    let (pose_rows, _) = poses.as_chunks_mut::<3>();
+    let ran = if rates {
+        let (mut v, mut a) = (vec![f64::NAN; 3 * rows], vec![f64::NAN; 3 * rows]);
+        let out = ((pose_rows, codes.as_mut_slice()), (v.as_chunks_mut::<3>().0, a.as_chunks_mut::<3>().0));
+        type Out<'a> = ((&'a mut [[f64; 3]], &'a mut [u32]), (&'a mut [[f64; 3]], &'a mut [[f64; 3]]));
+        let record = |o: &mut Out<'_>, i: usize, e: &parakin::direct::Estimator, s: Status| {
+            let ((p, c), (v, a)) = o;
+            put(p, i, e.pose());
+            if let Some(c) = c.get_mut(i) {
+                *c = s.code();
+            }
+            for (to, rate) in [(v, e.velocity()), (a, e.acceleration())] {
+                if let Some(r) = rate.filter(|_| s.is_ok()) {
+                    put(to, i, r);
                 }
             }
-        }
-        codes[k] = labels.code(status);
-        if k % CHECK_EVERY == CHECK_EVERY - 1 {
-            interrupted()?;
-        }
-    }
+        };
+        run(estimator, start, &log, out, record, threads, &mut cancel).map(|()| Some((v, a)))
+    } else {
+        let record =
+            |o: &mut (&mut [[f64; 3]], &mut [u32]), i: usize, e: &parakin::direct::Estimator, s: Status| {
+                put(o.0, i, e.pose());
+                if let Some(c) = o.1.get_mut(i) {
+                    *c = s.code();
+                }
+            };
+        run(estimator, start, &log, (pose_rows, codes.as_mut_slice()), record, threads, &mut cancel)
+            .map(|()| None)
+    };
+    let Ok(rate_rows) = ran else { return Err(fail(stopped)) };
+    let labels = Labels::of_codes(&mut codes);
     Ok((poses, codes, labels, rate_rows))
+}
+
+/// Row `i` of an array of poses (3 a row) set to `x`.
+fn put(rows: &mut [[f64; 3]], i: usize, x: Pose) {
+    if let Some(r) = rows.get_mut(i) {
+        *r = [x.x, x.y, x.z];
+    }
 }
 
 /// Refuses the drive rates that `method` would ignore: `ddq` (eq. 21) serves `newton` and
@@ -1133,6 +1164,26 @@ impl Labels {
                 });
             }
         }
+    }
+
+    /// The labels of an array of [`Status::code`]s, which become the labels' numbers (in the
+    /// order the labels first appear).
+    fn of_codes(codes: &mut [u32]) -> Self {
+        let mut labels = Labels::default();
+        let mut last = None;
+        for c in codes.iter_mut() {
+            let number = match last {
+                Some((code, number)) if code == *c => number,
+                _ => {
+                    let status = Status::from_code(*c).unwrap_or(Status::Dimension);
+                    let number = labels.code(status);
+                    last = Some((*c, number));
+                    number
+                }
+            };
+            *c = number;
+        }
+        labels
     }
 
     fn code(&mut self, status: Status) -> u32 {
