@@ -202,6 +202,18 @@ pub fn atan2(y: Real, x: Real) -> Real {
 #[inline]
 #[must_use]
 pub fn atan2_4(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    if simd::has_avx() {
+        return simd::atan2_4(y, x);
+    }
+    atan2_4_lanes(y, x)
+}
+
+/// [`atan2_4`] in plain Rust, lane by lane (what runs without AVX, and the reference of the AVX
+/// twin in `simd`).
+#[inline]
+#[must_use]
+pub(crate) fn atan2_4_lanes(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
     type L = [Real; 4];
     type M = [u64; 4];
     #[inline(always)]
@@ -259,6 +271,124 @@ pub fn atan2_4(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
         let (hi, lo) = ATAN2_K[index[j]];
         (hi + (lo + r[j])).copysign(y[j])
     })
+}
+
+/// AVX twins of the four-lane kernels, on x86_64 processors that have AVX (found at run time):
+/// the same IEEE operations in the same order on the four lanes of one register, so the same
+/// bits (the tests compare them). No fused multiply-add: it would round differently.
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+pub(crate) mod simd {
+    use super::{ATAN2_K, Real, TAN_PI_8, TWO_60};
+    use core::arch::x86_64::*;
+
+    /// Whether this processor has AVX (`std` caches the answer).
+    #[inline]
+    pub(crate) fn has_avx() -> bool {
+        std::is_x86_feature_detected!("avx")
+    }
+
+    /// Four lanes into a register.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    pub(crate) fn load(a: &[Real; 4]) -> __m256d {
+        _mm256_set_pd(a[3], a[2], a[1], a[0])
+    }
+
+    /// A register into four lanes.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    pub(crate) fn store(v: __m256d) -> [Real; 4] {
+        let (lo, hi) = (_mm256_castpd256_pd128(v), _mm256_extractf128_pd::<1>(v));
+        [
+            _mm_cvtsd_f64(lo),
+            _mm_cvtsd_f64(_mm_unpackhi_pd(lo, lo)),
+            _mm_cvtsd_f64(hi),
+            _mm_cvtsd_f64(_mm_unpackhi_pd(hi, hi)),
+        ]
+    }
+
+    /// `m ? a : b` lane by lane (`m` all ones or all zeros).
+    #[inline]
+    #[target_feature(enable = "avx")]
+    pub(crate) fn sel(m: __m256d, a: __m256d, b: __m256d) -> __m256d {
+        _mm256_blendv_pd(b, a, m)
+    }
+
+    /// [`super::atan2_4_lanes`] on AVX.
+    pub(crate) fn atan2_4(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
+        // SAFETY: called only after `has_avx` said yes; the function only computes on registers.
+        #[allow(unsafe_code)]
+        unsafe {
+            atan2_4_avx(y, x)
+        }
+    }
+
+    #[target_feature(enable = "avx")]
+    fn atan2_4_avx(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
+        let (yv, xv) = (load(&y), load(&x));
+        let sign = _mm256_set1_pd(-0.0);
+        let c = |v: Real| _mm256_set1_pd(v);
+        let ax = _mm256_andnot_pd(sign, xv);
+        let ay = _mm256_andnot_pd(sign, yv);
+        let swap = _mm256_cmp_pd::<_CMP_GT_OQ>(ay, ax);
+        let small = sel(swap, ax, ay);
+        let big = sel(swap, ay, ax);
+        let k = sel(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(big, c(1e300)),
+            c(1.0 / TWO_60),
+            sel(_mm256_cmp_pd::<_CMP_LT_OQ>(big, c(1e-300)), c(TWO_60), c(1.0)),
+        );
+        let (small, big) = (_mm256_mul_pd(small, k), _mm256_mul_pd(big, k));
+        let first = _mm256_cmp_pd::<_CMP_LE_OQ>(small, _mm256_mul_pd(c(TAN_PI_8), big));
+        let second = _mm256_cmp_pd::<_CMP_LE_OQ>(small, _mm256_mul_pd(c(0.6875), big));
+        let num = sel(
+            first,
+            small,
+            sel(second, _mm256_sub_pd(_mm256_mul_pd(c(2.0), small), big), _mm256_sub_pd(small, big)),
+        );
+        let den = sel(
+            first,
+            big,
+            sel(second, _mm256_add_pd(_mm256_mul_pd(c(2.0), big), small), _mm256_add_pd(small, big)),
+        );
+        let origin = _mm256_and_pd(first, _mm256_cmp_pd::<_CMP_EQ_OQ>(small, _mm256_setzero_pd()));
+        let z = sel(origin, _mm256_setzero_pd(), _mm256_div_pd(num, den));
+        let w = _mm256_mul_pd(z, z);
+        let w2 = _mm256_mul_pd(w, w);
+        let w4 = _mm256_mul_pd(w2, w2);
+        let pair = |a: Real, b: Real| _mm256_add_pd(c(a), _mm256_mul_pd(c(b), w));
+        let p01 = pair(-0.333_333_333_333_333_3, 0.199_999_999_999_954_38);
+        let p23 = pair(-0.142_857_142_846_491_8, 0.111_111_110_138_613_9);
+        let p45 = pair(-0.090_909_045_215_001_48, 0.076_921_818_766_966_24);
+        let p67 = pair(-0.066_644_929_550_813_26, 0.058_579_884_306_572_266);
+        let p89 = pair(-0.050_846_107_775_821_89, 0.039_207_445_320_545_6);
+        let p = _mm256_add_pd(
+            _mm256_add_pd(
+                _mm256_add_pd(p01, _mm256_mul_pd(p23, w2)),
+                _mm256_mul_pd(_mm256_add_pd(p45, _mm256_mul_pd(p67, w2)), w4),
+            ),
+            _mm256_mul_pd(
+                _mm256_add_pd(p89, _mm256_mul_pd(c(-0.019_147_263_763_236_98), w2)),
+                _mm256_mul_pd(w4, w4),
+            ),
+        );
+        let r = _mm256_add_pd(z, _mm256_mul_pd(z, _mm256_mul_pd(w, p)));
+        // -r where x's sign and the swap differ: a flip of the sign bit, as `-r` is
+        let flip = _mm256_xor_pd(_mm256_and_pd(xv, sign), _mm256_and_pd(swap, sign));
+        let r = _mm256_xor_pd(r, flip);
+        let (negative_x, swapped) = (_mm256_movemask_pd(xv), _mm256_movemask_pd(swap));
+        let (not_first, not_second) = (!_mm256_movemask_pd(first), !_mm256_movemask_pd(second));
+        let index = |j: i32| {
+            let bit = |m: i32| ((m >> j) & 1) as usize;
+            6 * bit(negative_x) + 3 * bit(swapped) + bit(not_first) + bit(not_second)
+        };
+        let (k0, k1, k2, k3) = (ATAN2_K[index(0)], ATAN2_K[index(1)], ATAN2_K[index(2)], ATAN2_K[index(3)]);
+        let hi = _mm256_set_pd(k3.0, k2.0, k1.0, k0.0);
+        let lo = _mm256_set_pd(k3.1, k2.1, k1.1, k0.1);
+        let t = _mm256_add_pd(hi, _mm256_add_pd(lo, r));
+        // y's sign on t's magnitude (copysign)
+        store(_mm256_or_pd(_mm256_andnot_pd(sign, t), _mm256_and_pd(sign, yv)))
+    }
 }
 
 #[cfg(all(test, feature = "std"))]
@@ -339,24 +469,61 @@ mod tests {
         assert_eq!(atan2(1.0, Real::INFINITY), 0.0);
         assert_eq!(atan2(1.0, Real::NEG_INFINITY), core::f64::consts::PI);
         assert_eq!(atan2(-Real::INFINITY, 1.0), -core::f64::consts::FRAC_PI_2);
-        // the four-lane version gives the same bits lane for lane
+        // the four-lane versions (plain, and AVX where the processor has it) give the same bits
+        // lane for lane, over every octant and magnitude and at the special values
+        type Four = fn([Real; 4], [Real; 4]) -> [Real; 4];
+        let fours: Vec<(&str, Four)> = {
+            let mut v: Vec<(&str, Four)> = vec![("lanes", atan2_4_lanes), ("dispatched", atan2_4)];
+            #[cfg(target_arch = "x86_64")]
+            if simd::has_avx() {
+                v.push(("avx", simd::atan2_4));
+            }
+            v
+        };
+        let scales = [1.0, 1e-310, 1e-290, 1e-150, 1e150, 1e299, 1e306, Real::MAX / 2.0];
         let mut state = 3;
-        for _ in 0..100_000 {
+        for n in 0..100_000 {
             let mut y = [0.0; 4];
             let mut x = [0.0; 4];
             for j in 0..4 {
                 let t = (lcg(&mut state) * 2.0 - 1.0) * core::f64::consts::PI;
-                (y[j], x[j]) = (t.sin(), t.cos());
+                let scale = scales[(n + j) % scales.len()];
+                (y[j], x[j]) = (t.sin() * scale, t.cos() * scale);
             }
-            let four = atan2_4(y, x);
-            for j in 0..4 {
-                assert_eq!(
-                    four[j].to_bits(),
-                    atan2(y[j], x[j]).to_bits(),
-                    "lane {j}: atan2({}, {})",
-                    y[j],
-                    x[j]
-                );
+            for (name, f) in &fours {
+                let four = f(y, x);
+                for j in 0..4 {
+                    assert_eq!(
+                        four[j].to_bits(),
+                        atan2(y[j], x[j]).to_bits(),
+                        "{name} lane {j}: atan2({}, {})",
+                        y[j],
+                        x[j]
+                    );
+                }
+            }
+        }
+        let inf = Real::INFINITY;
+        let special = [0.0, -0.0, 1.0, -1.0, inf, -inf, Real::NAN, 5e-324, -5e-324, Real::MAX];
+        for (a, b, c, d) in (0..special.len().pow(4)).map(|i| {
+            let m = special.len();
+            (i % m, i / m % m, i / m / m % m, i / m / m / m)
+        }) {
+            let (y, x) = (
+                [special[a], special[b], special[c], special[d]],
+                [special[d], special[c], special[a], special[b]],
+            );
+            for (name, f) in &fours {
+                let four = f(y, x);
+                for j in 0..4 {
+                    assert_eq!(
+                        four[j].to_bits(),
+                        atan2(y[j], x[j]).to_bits(),
+                        "{name} lane {j}: atan2({}, {})",
+                        y[j],
+                        x[j]
+                    );
+                }
             }
         }
         let special = ([0.0, -0.0, 1.0, Real::NAN], [-0.0, -1.0, -0.0, 1.0]);
