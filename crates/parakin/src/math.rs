@@ -201,19 +201,7 @@ pub fn atan2(y: Real, x: Real) -> Real {
 /// them into SIMD instructions: what the feedback estimator calls for four legs.
 #[inline]
 #[must_use]
-pub fn atan2_4(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
-    #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    if simd::has_avx() {
-        return simd::atan2_4(y, x);
-    }
-    atan2_4_lanes(y, x)
-}
-
-/// [`atan2_4`] in plain Rust, lane by lane (what runs without AVX, and the reference of the AVX
-/// twin in `simd`).
-#[inline]
-#[must_use]
-pub(crate) fn atan2_4_lanes(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
+pub(crate) fn atan2_4(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
     type L = [Real; 4];
     type M = [u64; 4];
     #[inline(always)]
@@ -314,7 +302,8 @@ pub(crate) mod simd {
         _mm256_blendv_pd(b, a, m)
     }
 
-    /// [`super::atan2_4_lanes`] on AVX.
+    /// [`super::atan2_4`] on AVX (what the tests compare; the feedback kernel calls [`atan2_v`]).
+    #[cfg(test)]
     pub(crate) fn atan2_4(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
         // SAFETY: called only after `has_avx` said yes; the function only computes on registers.
         #[allow(unsafe_code)]
@@ -323,9 +312,16 @@ pub(crate) mod simd {
         }
     }
 
+    #[cfg(test)]
     #[target_feature(enable = "avx")]
     fn atan2_4_avx(y: [Real; 4], x: [Real; 4]) -> [Real; 4] {
-        let (yv, xv) = (load(&y), load(&x));
+        store(atan2_v(load(&y), load(&x)))
+    }
+
+    /// [`super::atan2_4`] on registers.
+    #[inline]
+    #[target_feature(enable = "avx")]
+    pub(crate) fn atan2_v(yv: __m256d, xv: __m256d) -> __m256d {
         let sign = _mm256_set1_pd(-0.0);
         let c = |v: Real| _mm256_set1_pd(v);
         let ax = _mm256_andnot_pd(sign, xv);
@@ -387,7 +383,7 @@ pub(crate) mod simd {
         let lo = _mm256_set_pd(k3.1, k2.1, k1.1, k0.1);
         let t = _mm256_add_pd(hi, _mm256_add_pd(lo, r));
         // y's sign on t's magnitude (copysign)
-        store(_mm256_or_pd(_mm256_andnot_pd(sign, t), _mm256_and_pd(sign, yv)))
+        _mm256_or_pd(_mm256_andnot_pd(sign, t), _mm256_and_pd(sign, yv))
     }
 }
 
@@ -473,7 +469,7 @@ mod tests {
         // lane for lane, over every octant and magnitude and at the special values
         type Four = fn([Real; 4], [Real; 4]) -> [Real; 4];
         let fours: Vec<(&str, Four)> = {
-            let mut v: Vec<(&str, Four)> = vec![("lanes", atan2_4_lanes), ("dispatched", atan2_4)];
+            let mut v: Vec<(&str, Four)> = vec![("lanes", atan2_4)];
             #[cfg(target_arch = "x86_64")]
             if simd::has_avx() {
                 v.push(("avx", simd::atan2_4));

@@ -46,6 +46,7 @@ use super::feedforward::check_ts;
 use super::lsq::{DriveHistory, LegConstants, PinvError, integrate, pinv_apply, pinv_apply_closed};
 use super::{DirectKinematics, Sample, Status};
 use crate::error::{Error, Result};
+use crate::kinematics::pinv::Drives;
 use crate::math::{Pose, Real, atan2, atan2_4, wrap_angle};
 use crate::model::Robot;
 #[allow(unused_imports)]
@@ -242,6 +243,39 @@ fn drive_rate(
     d + ki * e * correction_scale
 }
 
+/// Whether the AVX kernel can run here.
+#[inline]
+fn has_avx() -> bool {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    return crate::math::simd::has_avx();
+    #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+    false
+}
+
+/// The step of eq. (35) for n > 3 (the closed form of `pinv_apply_closed`): on AVX registers
+/// with `avx` (the caller asked [`has_avx`]), else in plain Rust; the same bits either way.
+#[inline]
+fn closed_step(
+    legs: &LegConstants,
+    x: &Pose,
+    drives: &Drives<'_>,
+    residual: &mut [Real],
+    avx: bool,
+) -> core::result::Result<crate::math::Vector3<Real>, PinvError> {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    if avx {
+        return crate::kinematics::pinv::simd::feedback_closed(legs, x, drives, residual);
+    }
+    let _ = avx;
+    let Drives { q_m, dq, k, lead, scale } = *drives;
+    pinv_apply_closed(legs, x, |first, py, px, v| {
+        let q = atan2_4(*py, *px);
+        for (j, (v, q)) in v.iter_mut().zip(q).enumerate() {
+            *v = drive_rate(first + j, (q_m, dq, k), (lead, scale), residual, q);
+        }
+    })
+}
+
 impl DirectKinematics for Feedback {
     fn name(&self) -> &'static str {
         "feedback"
@@ -275,12 +309,8 @@ impl DirectKinematics for Feedback {
                 drive_rate(i, (q_m, dq, k), (lead, correction_scale), residual, q)
             })
         } else {
-            pinv_apply_closed(&self.legs, &self.x, |first, py, px, v| {
-                let q = atan2_4(*py, *px);
-                for (j, (v, q)) in v.iter_mut().zip(q).enumerate() {
-                    *v = drive_rate(first + j, (q_m, dq, k), (lead, correction_scale), residual, q);
-                }
-            })
+            let drives = Drives { q_m, dq, k, lead, scale: correction_scale };
+            closed_step(&self.legs, &self.x, &drives, residual, has_avx())
         };
         // An estimate out of the reach (a wild sample integrated) has no J1: go back to the last
         // one that had, and correct from there with the next samples, instead of staying lost.
@@ -302,5 +332,72 @@ impl DirectKinematics for Feedback {
 
     fn velocity(&self) -> Option<Pose> {
         self.xd
+    }
+}
+
+#[cfg(all(test, feature = "std", target_arch = "x86_64"))]
+#[allow(clippy::unwrap_used, clippy::indexing_slicing, clippy::panic)]
+mod avx_tests {
+    use super::*;
+
+    fn lcg(state: &mut u64) -> Real {
+        *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+        (*state >> 11) as Real / (1u64 << 53) as Real
+    }
+
+    /// The AVX step and the plain one give the same bits (the update or the same error, and the
+    /// residuals) at random poses of the 4- to 8-leg robots, inside, near and out of the reach,
+    /// with readings near the pose's and some a turn or more away (the wrap), NaN among them,
+    /// with and without the lead and after a gap.
+    #[test]
+    fn the_avx_step_gives_the_plain_steps_bits() {
+        if !has_avx() {
+            std::println!("no AVX here: nothing to compare");
+            return;
+        }
+        let mut state = 5;
+        let (mut solved, mut refused, mut wrapped) = (0, 0, 0);
+        for name in ["paper", "ring4", "ring5", "ring6", "ring7", "ring8"] {
+            let robot = Robot::builtin(name).unwrap();
+            let legs = LegConstants::of(&robot);
+            let n = robot.n_legs();
+            let home = robot.home();
+            for t in 0..20_000 {
+                let spread = if t % 4 == 0 { 0.6 } else { 0.15 };
+                let mut r = || lcg(&mut state) - 0.5;
+                let x = home + Pose::new(r() * spread, r() * spread, r() * 2.0 * spread);
+                let near = crate::kinematics::inverse_kinematics(&robot, &home).unwrap().q1();
+                let mut q_m: Vec<Real> = near.iter().map(|q| q + r() * 0.2).collect();
+                match t % 10 {
+                    0 => q_m[t % n] += 7.0,
+                    1 => q_m[t % n] -= 20.0 * core::f64::consts::PI,
+                    2 => q_m[t % n] = Real::NAN,
+                    _ => {}
+                }
+                let dq: Vec<Real> = (0..n).map(|_| r() * 3.0).collect();
+                let k: Vec<Real> = (0..n).map(|_| (r() + 0.5) * 50.0).collect();
+                let lead = if t % 3 == 0 { 0.002 } else { 0.0 };
+                let scale = if t % 7 == 0 { 0.5 } else { 1.0 };
+                let drives = Drives { q_m: &q_m, dq: &dq, k: &k, lead, scale };
+                let (mut plain_e, mut avx_e) = (vec![9.0; n], vec![9.0; n]);
+                let plain = closed_step(&legs, &x, &drives, &mut plain_e, false);
+                let avx = closed_step(&legs, &x, &drives, &mut avx_e, true);
+                match (plain, avx) {
+                    (Ok(a), Ok(b)) => {
+                        let bits = |v: crate::math::Vector3<Real>| v.map(Real::to_bits);
+                        assert_eq!(bits(a), bits(b), "{name} at {x:?}");
+                        solved += 1;
+                    }
+                    (a, b) => {
+                        assert_eq!(a.err(), b.err(), "{name} at {x:?}");
+                        refused += 1;
+                    }
+                }
+                let bits = |v: &[Real]| v.iter().map(|e| e.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&plain_e), bits(&avx_e), "{name} at {x:?}: the residuals");
+                wrapped += usize::from(t % 10 < 2);
+            }
+        }
+        assert!(solved > 60_000 && refused > 1_000 && wrapped > 0, "{solved} solved, {refused} refused");
     }
 }

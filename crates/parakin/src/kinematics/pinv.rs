@@ -446,6 +446,164 @@ where
     normal.solve_ldl().ok_or(PinvError::Singular)
 }
 
+/// What the feedback estimator's bracket of eq. (35), q1M'_i + k_i (q1M_i - lead q1M'_i -
+/// q1_i(x)) Ts/dt, takes for each drive: the readings, their rates and the gains (n each), the
+/// lead (0, or dt with `compensate_lead`) and the correction's scale Ts/dt.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Drives<'a> {
+    pub q_m: &'a [Real],
+    pub dq: &'a [Real],
+    pub k: &'a [Real],
+    pub lead: Real,
+    pub scale: Real,
+}
+
+/// The feedback step of eq. (35) on AVX registers for n > 3: [`pinv_apply_closed`] with the
+/// drive angle q1_i(x) = atan2 of the proximal arm and the bracket of [`Drives`], fused so that
+/// the legs' values stay in registers from the pose to the normal equations. The same operations
+/// in the same order as `direct::feedback`'s plain path ([`pinv_apply_closed`],
+/// [`crate::math::atan2_4`] and its `drive_rate`), so the same bits and statuses; the residuals
+/// e_i are written to `residual`.
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+pub(crate) mod simd {
+    use super::{Drives, LANES, LegChunk, LegConstants, Normal3, PinvError};
+    use crate::math::simd::{atan2_v, load, store};
+    use crate::math::{Pose, Real, Vector3, wrap_angle};
+    use core::arch::x86_64::*;
+
+    /// [`simd`](self)'s step; call only where [`crate::math::simd::has_avx`] says yes.
+    pub(crate) fn feedback_closed(
+        legs: &LegConstants,
+        x: &Pose,
+        drives: &Drives<'_>,
+        residual: &mut [Real],
+    ) -> Result<Vector3<Real>, PinvError> {
+        // SAFETY: the callers ask `has_avx` first; the function only computes on registers and
+        // reads and writes through safe references.
+        #[allow(unsafe_code)]
+        unsafe {
+            feedback_avx(legs, x, drives, residual)
+        }
+    }
+
+    /// Lanes `first..first + 4` of `v`, 0 past its end.
+    #[inline(always)]
+    fn lanes(v: &[Real], first: usize) -> [Real; LANES] {
+        core::array::from_fn(|j| v.get(first + j).copied().unwrap_or(0.0))
+    }
+
+    #[target_feature(enable = "avx")]
+    fn feedback_avx(
+        legs: &LegConstants,
+        x: &Pose,
+        drives: &Drives<'_>,
+        residual: &mut [Real],
+    ) -> Result<Vector3<Real>, PinvError> {
+        let (s, c) = x.z.sin_cos();
+        let (sv, cv) = (_mm256_set1_pd(s), _mm256_set1_pd(c));
+        let (xv, yv) = (_mm256_set1_pd(x.x), _mm256_set1_pd(x.y));
+        let zero = _mm256_setzero_pd();
+        let sign = _mm256_set1_pd(-0.0);
+        let mut acc = [zero; 9];
+        for (number, ch) in legs.chunks.iter().enumerate() {
+            let first = number * LANES;
+            let LegChunk {
+                ax, ay, bx, by, k, outer, inner, reach_max, reach_min, reach_zero, singular, ..
+            } = ch;
+            let (bx, by) = (load(bx), load(by));
+            let wx = _mm256_sub_pd(_mm256_mul_pd(cv, bx), _mm256_mul_pd(sv, by));
+            let wy = _mm256_add_pd(_mm256_mul_pd(sv, bx), _mm256_mul_pd(cv, by));
+            let dx = _mm256_sub_pd(_mm256_add_pd(xv, wx), load(ax));
+            let dy = _mm256_sub_pd(_mm256_add_pd(yv, wy), load(ay));
+            let rho = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+            let product = _mm256_mul_pd(_mm256_sub_pd(load(outer), rho), _mm256_sub_pd(rho, load(inner)));
+            // (max returns its second operand, 0, for a NaN product, as f64::max does)
+            let heron = _mm256_max_pd(product, zero);
+            let reaches = _mm256_and_pd(
+                _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LE_OQ>(rho, load(reach_max)),
+                    _mm256_cmp_pd::<_CMP_GE_OQ>(rho, load(reach_min)),
+                ),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(rho, load(reach_zero)),
+            );
+            let singular_leg = _mm256_cmp_pd::<_CMP_LE_OQ>(heron, load(singular));
+            let live_lanes = (1 << ch.count) - 1;
+            if (!_mm256_movemask_pd(reaches) | _mm256_movemask_pd(singular_leg)) & live_lanes != 0 {
+                // the plain kernel's verdict, leg by leg in order
+                let (rho, heron) = (store(rho), store(heron));
+                for j in 0..ch.count {
+                    if !(rho[j] <= reach_max[j] && rho[j] >= reach_min[j] && rho[j] > reach_zero[j]) {
+                        return Err(PinvError::Unreachable { leg: first + j + 1 });
+                    }
+                    if heron[j] <= singular[j] {
+                        return Err(PinvError::Singular);
+                    }
+                }
+            }
+            let root = _mm256_mul_pd(load(&ch.sign), _mm256_sqrt_pd(heron));
+            let plus = _mm256_add_pd(rho, load(k));
+            let px = _mm256_sub_pd(_mm256_mul_pd(dx, plus), _mm256_mul_pd(dy, root));
+            let py = _mm256_add_pd(_mm256_mul_pd(dy, plus), _mm256_mul_pd(dx, root));
+            let q = atan2_v(py, px);
+            // the bracket of eq. (35): e = wrap(q1M - lead q1M' - q), v = q1M' + k e Ts/dt
+            let (q_m, d, gain) =
+                (lanes(drives.q_m, first), load(&lanes(drives.dq, first)), lanes(drives.k, first));
+            let lead = _mm256_mul_pd(_mm256_set1_pd(drives.lead), d);
+            let mut e = _mm256_sub_pd(_mm256_sub_pd(load(&q_m), lead), q);
+            let pi = _mm256_set1_pd(core::f64::consts::PI);
+            let inside = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(e, _mm256_xor_pd(pi, sign)),
+                _mm256_cmp_pd::<_CMP_LE_OQ>(e, pi),
+            );
+            if _mm256_movemask_pd(inside) != 0b1111 {
+                e = load(&store(e).map(wrap_angle));
+            }
+            for (j, e) in store(e).into_iter().enumerate() {
+                if let Some(r) = residual.get_mut(first + j) {
+                    *r = e;
+                }
+            }
+            let v =
+                _mm256_add_pd(d, _mm256_mul_pd(_mm256_mul_pd(load(&gain), e), _mm256_set1_pd(drives.scale)));
+            let minus = _mm256_sub_pd(rho, load(k));
+            let ux = _mm256_add_pd(_mm256_mul_pd(dx, minus), _mm256_mul_pd(dy, root));
+            let uy = _mm256_sub_pd(_mm256_mul_pd(dy, minus), _mm256_mul_pd(dx, root));
+            let uz = _mm256_sub_pd(_mm256_mul_pd(wx, uy), _mm256_mul_pd(wy, ux));
+            let g = _mm256_div_pd(load(&ch.live), _mm256_mul_pd(_mm256_mul_pd(rho, rho), heron));
+            let (gx, gy, gz) = (_mm256_mul_pd(ux, g), _mm256_mul_pd(uy, g), _mm256_mul_pd(uz, g));
+            let b = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_xor_pd(root, sign), rho), g), v);
+            let terms = [
+                _mm256_mul_pd(gx, ux),
+                _mm256_mul_pd(gx, uy),
+                _mm256_mul_pd(gx, uz),
+                _mm256_mul_pd(gy, uy),
+                _mm256_mul_pd(gy, uz),
+                _mm256_mul_pd(gz, uz),
+                _mm256_mul_pd(ux, b),
+                _mm256_mul_pd(uy, b),
+                _mm256_mul_pd(uz, b),
+            ];
+            for (a, t) in acc.iter_mut().zip(terms) {
+                *a = _mm256_add_pd(*a, t);
+            }
+        }
+        // (l0 + l1) + (l2 + l3), as the plain kernel sums its lanes
+        let sum = |v: __m256d| {
+            let l = store(v);
+            (l[0] + l[1]) + (l[2] + l[3])
+        };
+        let mut normal = Normal3::new();
+        normal.s[(0, 0)] = sum(acc[0]);
+        normal.s[(0, 1)] = sum(acc[1]);
+        normal.s[(0, 2)] = sum(acc[2]);
+        normal.s[(1, 1)] = sum(acc[3]);
+        normal.s[(1, 2)] = sum(acc[4]);
+        normal.s[(2, 2)] = sum(acc[5]);
+        normal.r = Vector3::new(sum(acc[6]), sum(acc[7]), sum(acc[8]));
+        normal.solve_ldl().ok_or(PinvError::Singular)
+    }
+}
+
 #[cfg(all(test, feature = "std"))]
 #[allow(clippy::unwrap_used)]
 mod closed_tests {
