@@ -2,7 +2,8 @@
 
 - `Robot.ik` over N poses against the same closed form (eq. 22) vectorised in NumPy;
 - `Robot.fk(..., method="feedback")` over N samples against the same Rust loop timed inside
-  Rust (`_time_rust_fk`: no conversion, no Python), and against the same recursion (eq. 35)
+  Rust (`_time_rust_fk`: no conversion, no Python; on all cores as `Robot.fk`, and on one),
+  and against the same recursion (eq. 35)
   written as a Python loop over NumPy, which is what a user without parakin writes (a recursive
   estimator cannot be vectorised). The NumPy versions are checked against parakin's results
   before they are timed.
@@ -111,6 +112,9 @@ def main():
     (x_pk, status), t_call = timed(lambda: robot.fk(q, method="feedback", ts=ts, gain=10.0), args.repeats)
     rust = parakin._parakin._time_rust_fk(robot, q, "feedback", ts, args.repeats)
     t_rust = {"median_s": statistics.median(rust), "worst_s": max(rust), "runs": len(rust)}
+    # the same loop on one core (Robot.fk splits a long feedback run over the cores; same bits)
+    one = parakin._parakin._time_rust_fk(robot, q, "feedback", ts, args.repeats, threads=1)
+    t_one = {"median_s": statistics.median(one), "worst_s": max(one), "runs": len(one)}
     m = args.loop_samples
     x_loop, t_loop = timed(lambda: numpy_feedback_loop(geometry, q[:m], ts, 10.0, robot.home), 1)
     agree = float(np.max(np.abs(x_loop - x_pk[:m])))
@@ -123,6 +127,8 @@ def main():
         "parakin_call": t_call,
         "rust_loop": t_rust,
         "call_over_rust_loop": t_call["median_s"] / t_rust["median_s"],
+        "rust_loop_one_core": t_one,
+        "one_core_over_all_cores": t_one["median_s"] / t_rust["median_s"],
         "numpy_python_loop": {**t_loop, "samples": m, "per_sample_s": per_loop},
         "numpy_python_loop_pinv": {**t_text, "samples": m, "per_sample_s": t_text["median_s"] / m},
         "speedup_over_python_loop_pinv": t_text["median_s"] / m / per_call,

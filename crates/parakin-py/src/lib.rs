@@ -244,8 +244,10 @@ type Run = (Vec<f64>, Vec<u32>, Labels, Option<(Vec<f64>, Vec<f64>)>);
 /// The run of `Robot.fk` over the angles `q` (n a row, offsets taken off): the estimator started
 /// at `start` on the first row and stepped on each later one, with the rows of `dq`, `ddq` and
 /// `desired` where given, and with `rates` the estimator's velocity and acceleration after each
-/// good row (`parakin fk`'s vx..alpha columns). On every core where the method allows it
-/// ([`parakin::direct::run`]: the bits of one core). Looks at Ctrl-C every few thousand rows.
+/// good row (`parakin fk`'s vx..alpha columns). On up to `threads` cores where the method
+/// allows it ([`parakin::direct::run`]: the bits of one core). Looks at Ctrl-C every few
+/// thousand rows.
+#[allow(clippy::too_many_arguments)]
 fn run_estimator(
     estimator: &mut parakin::direct::Estimator,
     start: Pose,
@@ -254,10 +256,10 @@ fn run_estimator(
     (dq, ddq): (Option<&[f64]>, Option<&[f64]>),
     desired: Option<&[Pose]>,
     rates: bool,
+    threads: usize,
 ) -> PyResult<Run> {
     let rows = q.len() / n;
     let log = Log { n, q, dq, ddq, desired };
-    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
     let mut stopped = None;
     let mut cancel = || match interrupted() {
         Ok(()) => false,
@@ -283,10 +285,11 @@ fn run_estimator(
             if let Some(c) = c.get_mut(i) {
                 *c = s.code();
             }
+            // (every column of the row is written: a row the exact run rewrites keeps nothing of
+            // the part's own)
+            let nan = Pose::from_element(f64::NAN);
             for (to, rate) in [(v, e.velocity()), (a, e.acceleration())] {
-                if let Some(r) = rate.filter(|_| s.is_ok()) {
-                    put(to, i, r);
-                }
+                put(to, i, rate.filter(|_| s.is_ok()).unwrap_or(nan));
             }
         };
         run(estimator, start, &log, out, record, threads, &mut cancel).map(|()| Some((v, a)))
@@ -900,7 +903,7 @@ impl Robot {
         }
         let (poses, mut codes, mut labels, rate_rows) = py.detach(move || {
             let rows = (dq.as_deref(), ddq.as_deref());
-            run_estimator(&mut estimator, start, n, &qv, rows, desired.as_deref(), rates)
+            run_estimator(&mut estimator, start, n, &qv, rows, desired.as_deref(), rates, cores())
         })?;
         if let Some(limit) = max_condition {
             // as `parakin fk`'s status column: a good sample whose pose has J1's condition number
@@ -1695,10 +1698,17 @@ fn _simulate<'py>(
     Ok(d)
 }
 
+/// The cores `Robot.fk` runs on (every core the process may use).
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |t| t.get())
+}
+
 /// Times the Rust loop of `Robot.fk` alone over readings already in Rust (for the benchmark
-/// that sets the Python call beside it): `repeats` runs, returns each run's seconds.
+/// that sets the Python call beside it): `repeats` runs on `threads` cores (default: as
+/// `Robot.fk`), returns each run's seconds.
 #[pyfunction]
-#[pyo3(signature = (robot, q, method, ts, repeats = 5))]
+#[pyo3(signature = (robot, q, method, ts, repeats = 5, threads = None))]
+#[allow(clippy::too_many_arguments)]
 fn _time_rust_fk(
     py: Python<'_>,
     robot: &Robot,
@@ -1706,7 +1716,9 @@ fn _time_rust_fk(
     method: &str,
     ts: f64,
     repeats: usize,
+    threads: Option<usize>,
 ) -> PyResult<Vec<f64>> {
+    let threads = threads.unwrap_or_else(cores).max(1);
     let n = robot.inner.n_legs();
     let (mut qv, _, _) = rows_of("q", &q, n, "drive readings")?;
     let (method, opts) = Options {
@@ -1731,7 +1743,7 @@ fn _time_rust_fk(
                 for row in q.chunks_mut(n) {
                     r.from_readings(row);
                 }
-                let run = run_estimator(&mut estimator, r.home(), n, &q, (None, None), None, false)?;
+                let run = run_estimator(&mut estimator, r.home(), n, &q, (None, None), None, false, threads)?;
                 std::hint::black_box(&run);
                 let s = started.elapsed().as_secs_f64();
                 for row in q.chunks_mut(n) {

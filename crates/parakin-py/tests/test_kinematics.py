@@ -216,6 +216,34 @@ def test_estimator_objects_equal_the_vectorised_call(paper):
         assert np.max(np.abs(x[1000:] - poses[1000:])) < 2e-3, method
 
 
+def test_a_long_feedback_run_on_every_core_equals_the_estimator_stepped_alone(paper):
+    """Robot.fk cuts a long feedback run into one part a core (every gain above 0: the runs
+    come together) and checks where each part meets the exact run: the poses, statuses and
+    rates are those of the estimator stepped sample by sample, to the last bit, with faults at
+    the cut of two parts."""
+    n = 2 * 20_000 + 1000  # two parts of at least 20 000 samples where there are two cores
+    t = np.arange(n) * 0.002
+    poses = np.column_stack([0.5 + 0.08 * np.cos(0.5 * t), 0.5 + 0.08 * np.sin(0.5 * t), 0.3 * np.sin(0.2 * t)])
+    q = paper.ik(poses, unwrap=True)
+    cut = n // 2
+    q[cut - 1, 0] = np.nan
+    q[cut, 2] = np.inf
+    q[cut + 1, 1] += 3.0  # a jump
+    x, status, v, a = paper.fk(q, method="feedback", ts=0.002, gain=10.0, rates=True)
+    est = parakin.Estimator(paper, "feedback", ts=0.002, gain=10.0)
+    own = [est.start(paper.home, q[0])]
+    xs, vs = [est.pose], [np.full(3, np.nan)]
+    for k in range(1, n):
+        own.append(est.step(q[k]))
+        xs.append(est.pose)
+        vs.append(est.velocity if own[-1] == "ok" else np.full(3, np.nan))
+    assert np.array_equal(np.array(xs), x)
+    assert own == list(status)
+    assert np.array_equal(np.array(vs), v, equal_nan=True)
+    assert [status[cut - 1], status[cut], status[cut + 1]] == ["nonfinite:q1", "nonfinite:q3", "jump:q2"]
+    assert np.isnan(a).all()  # the estimators have no acceleration
+
+
 def test_rates_agree_with_the_command_line(tmp_path, run_cli, paper):
     """Newton's velocities (eq. 20) and accelerations (eq. 21) from the drives' rates, as the
     command's vx..alpha columns; the estimators' velocities, as their objects give them."""

@@ -108,7 +108,8 @@ impl<A: Rows, B: Rows> Rows for (A, B) {
 
 /// Runs `estimator` over `log`: [`Estimator::start`] at `start` on sample 0, then a step a
 /// sample, calling `record(out, i, estimator, status)` after each to write row i of `out`'s piece
-/// (the sample's row in `out` for a run on one core), and leaves `estimator` in its state after
+/// (the sample's row in `out` for a run on one core). `record` must write the whole row: a row
+/// that the exact run rewrites must keep nothing of the guess's. Leaves `estimator` in its state after
 /// the last sample. `out` has a row a sample (the samples past its rows are not run). Up to
 /// `threads` cores (see the module docs); the rows are those of one core bit for bit. `cancel`
 /// is asked every few thousand samples, on the calling thread; when it says `true` the run stops
