@@ -253,7 +253,7 @@ fn has_avx() -> bool {
 }
 
 /// The step of eq. (35) for n > 3 (the closed form of `pinv_apply_closed`): on AVX registers
-/// with `avx` (the caller asked [`has_avx`]), else in plain Rust; the same bits either way.
+/// with `avx` where the processor has AVX, else in plain Rust; the same bits either way.
 #[inline]
 fn closed_step(
     legs: &LegConstants,
@@ -263,8 +263,8 @@ fn closed_step(
     avx: bool,
 ) -> core::result::Result<crate::math::Vector3<Real>, PinvError> {
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    if avx {
-        return crate::kinematics::pinv::simd::feedback_closed(legs, x, drives, residual);
+    if avx && let Some(step) = crate::kinematics::pinv::simd::feedback_closed(legs, x, drives, residual) {
+        return step;
     }
     let _ = avx;
     let Drives { q_m, dq, k, lead, scale } = *drives;

@@ -100,7 +100,8 @@ impl DriveHistory {
             for ((d, q), last) in self.dq.iter_mut().zip(sample.q).zip(&self.last_q) {
                 *d = crate::math::wrap_angle(q - last);
             }
-            if let Some(i) = self.dq.iter().position(|d| d.abs() > limit) {
+            // (`!(<=)`: a step that is not a number, q - last overflowing to infinity, is a jump)
+            if let Some(i) = self.dq.iter().position(|d| !(d.abs() <= limit)) {
                 self.gap = self.gap.saturating_add(1);
                 return Err(Status::Jump { drive: i + 1 });
             }

@@ -498,6 +498,30 @@ mod tests {
     }
 
     #[test]
+    fn a_reading_step_that_overflows_is_a_jump_not_a_nan_pose() {
+        // -1e308 is a plausible step from 0 (it wraps to 0.56 rad); 1e308 after it is an
+        // infinite step, whose wrap is NaN: it used to pass the plausibility test (NaN > limit is
+        // false) and integrate a NaN rate into the pose
+        for method in [Method::Feedback, Method::Feedforward] {
+            let robot = Arc::new(crate::Robot::builtin("paper").unwrap());
+            let mut e = method.build(robot.clone(), &MethodOptions::default()).unwrap();
+            let home = robot.home();
+            let mut q = crate::kinematics::inverse_kinematics(&robot, &home).unwrap().q1();
+            q[0] = 0.0;
+            e.reset(home, &q);
+            let desired = Some(home);
+            let mut step = |v: Real| {
+                q[0] = v;
+                e.step(&Sample { q: &q, dq: None, ddq: None, desired, missed: 0 })
+            };
+            assert!(crate::math::wrap_angle(-1e308 - 0.0).abs() < 1.0);
+            let _ = step(-1e308);
+            assert_eq!(step(1e308), Status::Jump { drive: 1 }, "{method}");
+            assert!(e.pose().iter().all(|v| v.is_finite()), "{method}: {:?}", e.pose());
+        }
+    }
+
+    #[test]
     fn cancel_stops_every_core() {
         let e = feedback(Gain::Uniform(10.0));
         let robot = e.robot().clone();

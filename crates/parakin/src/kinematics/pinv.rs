@@ -471,19 +471,21 @@ pub(crate) mod simd {
     use crate::math::{Pose, Real, Vector3, wrap_angle};
     use core::arch::x86_64::*;
 
-    /// [`simd`](self)'s step; call only where [`crate::math::simd::has_avx`] says yes.
+    /// [`simd`](self)'s step, or `None` on a processor without AVX.
+    #[inline]
     pub(crate) fn feedback_closed(
         legs: &LegConstants,
         x: &Pose,
         drives: &Drives<'_>,
         residual: &mut [Real],
-    ) -> Result<Vector3<Real>, PinvError> {
-        // SAFETY: the callers ask `has_avx` first; the function only computes on registers and
-        // reads and writes through safe references.
-        #[allow(unsafe_code)]
-        unsafe {
-            feedback_avx(legs, x, drives, residual)
+    ) -> Option<Result<Vector3<Real>, PinvError>> {
+        if !crate::math::simd::has_avx() {
+            return None;
         }
+        // SAFETY: AVX was just found on this processor; the function only computes on
+        // registers and reads and writes through safe references.
+        #[allow(unsafe_code)]
+        Some(unsafe { feedback_avx(legs, x, drives, residual) })
     }
 
     /// Lanes `first..first + 4` of `v`, 0 past its end.
