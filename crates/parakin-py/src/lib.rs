@@ -219,10 +219,17 @@ fn rows_of(
             )));
         }
     };
-    // (a C-ordered array is one copy of memory; any other layout is walked in its logical order)
+    // A C-ordered array is one copy of memory, made on every core for a long one (the GIL is
+    // held: no Python code can write to the array meanwhile); any other layout (Fortran order,
+    // strides) is walked in its logical order. (`as_slice` alone would also take a Fortran-ordered
+    // array, in its memory order: column by column.)
     let values: Vec<f64> = match array.as_slice() {
-        Ok(v) => v.to_vec(),
-        Err(_) => array.as_array().iter().copied().collect(),
+        Ok(v) if array.is_c_contiguous() => {
+            let mut out = vec![0.0; v.len()];
+            out.par_chunks_mut(1 << 16).zip(v.par_chunks(1 << 16)).for_each(|(o, v)| o.copy_from_slice(v));
+            out
+        }
+        _ => array.as_array().iter().copied().collect(),
     };
     Ok((values, rows, single))
 }
@@ -268,7 +275,11 @@ fn run_estimator(
             true
         }
     };
-    let fail = |stopped: Option<PyErr>| stopped.unwrap_or_else(|| ParakinError::new_err("interrupted"));
+    // (without a Python error the run was stopped by a helper thread that ended early: it cannot,
+    // its steps have no panic path, but were it to, this says so)
+    let fail = |stopped: Option<PyErr>| {
+        stopped.unwrap_or_else(|| ParakinError::new_err("internal: a helper thread of the run stopped early"))
+    };
     // The arrays are written in place, each core its rows: the poses, Status::code of each
     // row (turned into labels after the run), and with `rates` the velocities and accelerations
     // after a good row (NaN elsewhere, as the command line's vx..alpha columns).
@@ -1207,17 +1218,28 @@ impl Labels {
         c
     }
 
-    /// numpy.asarray(names)[codes]: an array of strings.
+    /// numpy.asarray(names)[codes]: an array of strings (NumPy's `<U` of the longest label),
+    /// written here as its UCS-4 bytes and viewed, not gathered by NumPy (a tenth of the time
+    /// for 10^6 rows).
     fn array<'py>(&self, py: Python<'py>, codes: Vec<u32>) -> PyResult<Bound<'py, PyAny>> {
-        let np = py.import("numpy")?;
-        // (no rows: an empty array of strings, not NumPy's float64 of an empty list)
-        let names = if self.names.is_empty() {
-            np.call_method1("asarray", (vec![String::new()],))?
-        } else {
-            np.call_method1("asarray", (self.names.clone(),))?
-        };
-        let codes = Array1::from_vec(codes).into_pyarray(py);
-        names.get_item(codes)
+        let width = self.names.iter().map(|n| n.chars().count()).max().unwrap_or(0).max(1);
+        let templates: Vec<Vec<u8>> = self
+            .names
+            .iter()
+            .map(|n| {
+                let mut t: Vec<u8> = n.chars().flat_map(|c| u32::from(c).to_le_bytes()).collect();
+                t.resize(4 * width, 0);
+                t
+            })
+            .collect();
+        let mut bytes = Vec::with_capacity(codes.len() * 4 * width);
+        for &c in &codes {
+            match templates.get(c as usize) {
+                Some(t) => bytes.extend_from_slice(t),
+                None => return Err(ParakinError::new_err(format!("internal: status code {c} has no label"))),
+            }
+        }
+        Array1::from_vec(bytes).into_pyarray(py).call_method1("view", (format!("<U{width}"),))
     }
 }
 

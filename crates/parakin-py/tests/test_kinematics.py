@@ -244,6 +244,22 @@ def test_a_long_feedback_run_on_every_core_equals_the_estimator_stepped_alone(pa
     assert np.isnan(a).all()  # the estimators have no acceleration
 
 
+def test_fortran_ordered_and_strided_arrays_are_read_by_rows(paper):
+    """An (N, w) array in Fortran order (NumPy's .T of a (w, N) one, asfortranarray) or with
+    strides is read row by row, as a C-ordered one (its memory is column by column)."""
+    t = np.linspace(0.0, 1.0, 50)
+    poses = np.column_stack([0.5 + 0.05 * t, 0.5 - 0.03 * t, 0.2 * t])
+    q = paper.ik(poses)
+    for variant in [np.asfortranarray(poses), np.array([poses[:, 0], poses[:, 1], poses[:, 2]]).T,
+                    np.repeat(poses, 2, axis=0)[::2]]:
+        assert np.array_equal(paper.ik(variant), q)
+    for method in ["newton", "feedback"]:
+        x, status = paper.fk(q, method=method, ts=0.002) if method == "feedback" else paper.fk(q, method=method)
+        x_f, status_f = (paper.fk(np.asfortranarray(q), method=method, ts=0.002) if method == "feedback"
+                         else paper.fk(np.asfortranarray(q), method=method))
+        assert np.array_equal(x, x_f) and list(status) == list(status_f), method
+
+
 def test_rates_agree_with_the_command_line(tmp_path, run_cli, paper):
     """Newton's velocities (eq. 20) and accelerations (eq. 21) from the drives' rates, as the
     command's vx..alpha columns; the estimators' velocities, as their objects give them."""
