@@ -219,16 +219,13 @@ fn rows_of(
             )));
         }
     };
-    // A C-ordered array is one copy of memory, made on every core for a long one (the GIL is
-    // held: no Python code can write to the array meanwhile); any other layout (Fortran order,
-    // strides) is walked in its logical order. (`as_slice` alone would also take a Fortran-ordered
-    // array, in its memory order: column by column.)
+    // A C-ordered array is one copy of memory; any other layout (Fortran order, strides) is
+    // walked in its logical order. (`as_slice` alone would also take a Fortran-ordered array, in
+    // its memory order: column by column.) One core: rayon's workers, which keep spinning for a
+    // while after a job, took a core from the estimator's run that follows (measured: the call
+    // 1.5-1.8x the run instead of 1.2-1.3x).
     let values: Vec<f64> = match array.as_slice() {
-        Ok(v) if array.is_c_contiguous() => {
-            let mut out = vec![0.0; v.len()];
-            out.par_chunks_mut(1 << 16).zip(v.par_chunks(1 << 16)).for_each(|(o, v)| o.copy_from_slice(v));
-            out
-        }
+        Ok(v) if array.is_c_contiguous() => v.to_vec(),
         _ => array.as_array().iter().copied().collect(),
     };
     Ok((values, rows, single))
@@ -909,9 +906,7 @@ impl Robot {
         let robot = self.inner.clone();
         let mut estimator =
             method.build(robot.clone(), &opts).map_err(|e| lib_err(&format!("method {method}"), &e))?;
-        for row in qv.chunks_mut(n) {
-            robot.from_readings(row);
-        }
+        angles_of_readings(&robot, &mut qv);
         let (poses, mut codes, mut labels, rate_rows) = py.detach(move || {
             let rows = (dq.as_deref(), ddq.as_deref());
             run_estimator(&mut estimator, start, n, &qv, rows, desired.as_deref(), rates, cores())
@@ -1720,6 +1715,14 @@ fn _simulate<'py>(
     Ok(d)
 }
 
+/// Readings (n a row) into drive angles in place: the robot's encoder offsets taken off, and no
+/// pass over the rows where every offset is +0 (q - 0 is q, bit for bit).
+fn angles_of_readings(robot: &parakin::Robot, q: &mut [f64]) {
+    if robot.legs().iter().any(|l| l.encoder_offset.to_bits() != 0) {
+        q.chunks_mut(robot.n_legs()).for_each(|row| robot.from_readings(row));
+    }
+}
+
 /// The cores `Robot.fk` runs on (every core the process may use).
 fn cores() -> usize {
     std::thread::available_parallelism().map_or(1, |t| t.get())
@@ -1762,9 +1765,7 @@ fn _time_rust_fk(
             .map(|_| {
                 let started = std::time::Instant::now();
                 let mut q = std::mem::take(&mut qv);
-                for row in q.chunks_mut(n) {
-                    r.from_readings(row);
-                }
+                angles_of_readings(&r, &mut q);
                 let run = run_estimator(&mut estimator, r.home(), n, &q, (None, None), None, false, threads)?;
                 std::hint::black_box(&run);
                 let s = started.elapsed().as_secs_f64();
