@@ -93,7 +93,8 @@ class Robot:
         max_condition: Optional[float] = None,
     ) -> Tuple[Any, ...]:
         """Direct kinematics over (N, n) drive readings: (poses (N, 3), status (N,)), and with
-        rates=True also (velocities (N, 3), accelerations (N, 3)), NaN where a row has none."""
+        rates=True also (velocities (N, 3), accelerations (N, 3)), NaN where a row has none.
+        A long feedback run is split over the cores, with the bits of one core."""
     def forward_dynamics(self, pose: ArrayLike, velocity: ArrayLike, torques: ArrayLike) -> FloatArray:
         """The platform's acceleration (eq. 2) under drive torques."""
     def integrate(

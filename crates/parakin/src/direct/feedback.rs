@@ -40,7 +40,10 @@
 //! exact angle). It gives the statuses of the general path (`pinv_apply`, which n = 3 keeps for
 //! eq. 24's square solve), except within about 1e-13 (relative) of a leg's reach edge, where the
 //! general path's own singular test is limited by rounding, and poses equal to rounding, in about
-//! half the time (BENCHMARKS.md).
+//! half the time (BENCHMARKS.md). On an x86_64 processor with AVX (found at run time) the same
+//! operations run on AVX registers, the pose's chunk of four legs in one register from the
+//! rotation to the normal equations (`kinematics::pinv::simd`): the same bits (tested), a fifth
+//! less time.
 
 use super::feedforward::check_ts;
 use super::lsq::{DriveHistory, LegConstants, PinvError, integrate, pinv_apply, pinv_apply_closed};

@@ -8,6 +8,9 @@
 //! - [`Feedback`]: eq. (35), integrating J1^+(x) (q1M' + K e) with the residual e of eq. (28);
 //!   with K = 0 it is the uncorrected eq. (27).
 //!
+//! [`run::run`] steps an estimator over a whole log, on several cores where the feedback
+//! estimator's contraction allows it, with the bits of one core.
+//!
 //! Naming: `*Options` are plain option structs with `Default`; every step returns a [`Status`]
 //! (an outcome, never a panic). Inputs with NaN or infinity are rejected by status and the
 //! estimate is held, so it stays finite.
