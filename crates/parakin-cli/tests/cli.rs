@@ -828,6 +828,17 @@ fn gcode_errors_warnings_placement() {
         &parakin(&["plan", "--path", "part.txt", "--ts", "0.002", "--output", "x.csv"], p),
         &["part.txt: ", "(this looks like G-code: name it *.ngc, *.nc, *.gcode or *.tap)"],
     );
+    // and placed: named as a program under another name, not as a path file (a Fanuc O number
+    // first, as CAM writes *.cnc)
+    std::fs::write(p.join("part.cnc"), "%\nO1001 (PART)\nG21 G90\nG1 X10 F600\n").unwrap();
+    fails(
+        &parakin(
+            &["plan", "--path", "part.cnc", "--ts", "0.002", "--origin", "0.5,0.5", "--output", "x.csv"],
+            p,
+        ),
+        &["part.cnc looks like G-code, name it *.ngc, *.nc, *.gcode or *.tap"],
+    );
+    assert!(!p.join("x.csv").exists());
     // placement: --origin and --scale, the approach said on stderr, summaries once per code
     std::fs::write(
         p.join("part.ngc"),

@@ -693,6 +693,10 @@ fn program_numbers_stepper_codes_still_axes_and_long_dwells() {
     assert!(!p.warnings.iter().any(|x| x.contains("dwells") || x.contains("given in")), "{:?}", p.warnings);
     // a program number behind a line number, or before the first codes of its line
     assert!(close(&ends("N10 O0001 (NAME)\nO0002 G21 G90\nG1 X10 F100\n"), &[mm(10.0, 0.0)]));
+    // Fanuc's ISO program number, with or without its O
+    assert!(close(&ends("%\n:1001 (NAME)\n:O1002\nN5 :1003 G21\nG1 X10 F100\n"), &[mm(10.0, 0.0)]));
+    assert!(err(":(X)\n").contains("`:(X)`: `:` is a program number here"));
+    assert!(err("G1 X1 :12\n").contains("`:` is not a word"));
     assert!(err("O100 SUB\n").contains("`O100 SUB`: O-word subroutines"));
     assert!(err("N5 o101 if [1]\n").contains("O-word subroutines"));
     // LinuxCNC's O-words stay refused, a program number after other words too

@@ -70,6 +70,12 @@ pub fn read_path_noting(
 ) -> Result<PathSpec> {
     // a placement given for a path that is already in the robot's frame would be ignored
     if (path == "demo" || !is_gcode(path)) && (origin.is_some() || scale != 1.0) {
+        // (a program under another extension, *.cnc say, is named as one, not as a path file)
+        if path != "demo" && std::fs::read_to_string(path).is_ok_and(|t| looks_like_gcode(&t)) {
+            bail!(
+                "--origin and --scale place G-code programs, read by their names: {path} looks like G-code, name it *.ngc, *.nc, *.gcode or *.tap"
+            );
+        }
         let what = if path == "demo" { "the built-in demo path" } else { "a path file" };
         bail!(
             "--origin and --scale place G-code programs; {path} is {what}, already in the robot's frame (move its points instead)"
@@ -91,18 +97,21 @@ pub fn read_path_noting(
     }
 }
 
-/// A path file's error; where the file is not TOML at all, a hint at G-code's extensions.
-fn toml_path_error(path: &str, text: &str, e: parakin::Error) -> anyhow::Error {
-    let looks_like_gcode = text
-        .lines()
+/// Whether a text's first line of content reads as a G-code block (a word letter and a number).
+fn looks_like_gcode(text: &str) -> bool {
+    text.lines()
         .map(str::trim)
         .find(|l| !l.is_empty() && !l.starts_with('(') && !l.starts_with(';') && !l.starts_with('%'))
         .is_some_and(|l| {
             let c = l.chars().next().unwrap_or(' ').to_ascii_uppercase();
-            matches!(c, 'G' | 'M' | 'N' | 'X' | 'Y' | 'F' | 'T' | 'S')
+            matches!(c, 'G' | 'M' | 'N' | 'X' | 'Y' | 'F' | 'T' | 'S' | 'O')
                 && l.chars().nth(1).is_some_and(|d| d.is_ascii_digit() || d == ' ' || d == '-')
-        });
-    if looks_like_gcode {
+        })
+}
+
+/// A path file's error; where the file is not TOML at all, a hint at G-code's extensions.
+fn toml_path_error(path: &str, text: &str, e: parakin::Error) -> anyhow::Error {
+    if looks_like_gcode(text) {
         anyhow::anyhow!("{path}: {e} (this looks like G-code: name it *.ngc, *.nc, *.gcode or *.tap)")
     } else {
         anyhow::anyhow!("{path}: {e}")

@@ -21,8 +21,8 @@
 //! G54–G59.3 with G10 L2/L20; G92, G92.1, G92.2, G92.3; G53 (machine coordinates for one move);
 //! G28/G30 (to the robot's home pose, through the given intermediate point, for the given axes);
 //! M0/M1 (a stop); M2/M30 (the end); the C axis (degrees) is psi. A program number (`O0001`,
-//! an O number without a LinuxCNC keyword after it, as Fanuc, Haas and Mastercam write it) is
-//! skipped.
+//! an O number without a LinuxCNC keyword after it, as Fanuc, Haas and Mastercam write it, and
+//! Fanuc's ISO `:1001` or `:O1001`) is skipped.
 //!
 //! **What the planar robot does not have**: Z and the other axes (A, B, U, V, W) are tracked,
 //! not followed: a move of them alone leaves the robot still, and each is summarised once (how
@@ -418,6 +418,21 @@ fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
                 if letter == 'M' && matches!(value, 17.0 | 18.0 | 84.0) {
                     // Marlin's `M84 X Y E`: the letters after it name motors, not a move
                     break;
+                }
+            }
+            // Fanuc's ISO form of a program number, `:1001` (also written `:O1001`), at the start of
+            // a block: skipped as `O1001` is
+            ':' if words.iter().all(|w: &Word<'_>| w.letter == 'N') => {
+                i += 1;
+                let rest = &line[i..];
+                let after = rest.trim_start_matches(|c: char| c.is_ascii_digit());
+                if after.len() < rest.len() {
+                    i += rest.len() - after.len();
+                } else if !after.starts_with(['O', 'o']) {
+                    return Err(format!(
+                        "`{}`: `:` is a program number here, and needs digits after it",
+                        line[i - 1..].trim_end()
+                    ));
                 }
             }
             other => return Err(format!("`{other}` is not a word of G-code here")),
