@@ -208,6 +208,18 @@ fn rows_of(
     width: usize,
     columns: &str,
 ) -> PyResult<(Vec<f64>, usize, bool)> {
+    let (array, rows, single) = rows_view(what, value, width, columns)?;
+    Ok((values_of(&array), rows, single))
+}
+
+/// [`rows_of`] without the copy: the array (NumPy's own where it is already float64), its rows
+/// and whether it was a single row.
+fn rows_view<'py>(
+    what: &str,
+    value: &Bound<'py, PyAny>,
+    width: usize,
+    columns: &str,
+) -> PyResult<(PyArrayLikeDyn<'py, f64, AllowTypeChange>, usize, bool)> {
     let array = numbers(what, value)?;
     let shape = array.shape().to_vec();
     let (rows, single) = match shape.as_slice() {
@@ -219,16 +231,24 @@ fn rows_of(
             )));
         }
     };
-    // A C-ordered array is one copy of memory; any other layout (Fortran order, strides) is
-    // walked in its logical order. (`as_slice` alone would also take a Fortran-ordered array, in
-    // its memory order: column by column.) One core: rayon's workers, which keep spinning for a
-    // while after a job, took a core from the estimator's run that follows (measured: the call
-    // 1.5-1.8x the run instead of 1.2-1.3x).
-    let values: Vec<f64> = match array.as_slice() {
-        Ok(v) if array.is_c_contiguous() => v.to_vec(),
-        _ => array.as_array().iter().copied().collect(),
-    };
-    Ok((values, rows, single))
+    Ok((array, rows, single))
+}
+
+/// The values of an array by rows: a C-ordered array is one copy of memory; any other layout
+/// (Fortran order, strides) is walked in its logical order. (`as_slice` alone would also take a
+/// Fortran-ordered array, in its memory order: column by column.) One core: rayon's workers,
+/// which keep spinning for a while after a job, took a core from the estimator's run that
+/// follows (measured: the call 1.5-1.8x the run instead of 1.2-1.3x).
+fn values_of(array: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> Vec<f64> {
+    match c_ordered(array) {
+        Some(v) => v.to_vec(),
+        None => array.as_array().iter().copied().collect(),
+    }
+}
+
+/// The array's values in place where it is C-ordered (its memory is its rows).
+fn c_ordered<'a>(array: &'a PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> Option<&'a [f64]> {
+    array.as_slice().ok().filter(|_| array.is_c_contiguous())
 }
 
 /// A count argument in `lo..=hi`, as an i64 (so that a negative or huge value is this error,
@@ -857,7 +877,7 @@ impl Robot {
         }
         let n = self.inner.n_legs();
         let names = format!("q1..q{n} [rad]");
-        let (mut qv, rows, _) = rows_of("q", &q, n, &names)?;
+        let (q_array, rows, _) = rows_view("q", &q, n, &names)?;
         // an array beside q: one row per sample of q
         let beside = |what: &str, a: &Bound<'py, PyAny>, width: usize, names: &str| {
             let (v, r, _) = rows_of(what, a, width, names)?;
@@ -909,10 +929,22 @@ impl Robot {
         let robot = self.inner.clone();
         let mut estimator =
             method.build(robot.clone(), &opts).map_err(|e| lib_err(&format!("method {method}"), &e))?;
-        angles_of_readings(&robot, &mut qv);
+        // The readings are read where NumPy keeps them when they are already the drive angles
+        // (float64, C order, no encoder offsets), as NumPy's own functions read their arrays
+        // with the GIL released; else converted into a copy.
+        let owned: Vec<f64>;
+        let qv: &[f64] = match c_ordered(&q_array).filter(|_| !has_offsets(&robot)) {
+            Some(v) => v,
+            None => {
+                let mut v = values_of(&q_array);
+                angles_of_readings(&robot, &mut v);
+                owned = v;
+                &owned
+            }
+        };
         let (poses, mut codes, mut labels, rate_rows) = py.detach(move || {
             let rows = (dq.as_deref(), ddq.as_deref());
-            run_estimator(&mut estimator, start, n, &qv, rows, desired.as_deref(), rates, cores())
+            run_estimator(&mut estimator, start, n, qv, rows, desired.as_deref(), rates, cores())
         })?;
         if let Some(limit) = max_condition {
             // as `parakin fk`'s status column: a good sample whose pose has J1's condition number
@@ -1721,9 +1753,14 @@ fn _simulate<'py>(
 /// Readings (n a row) into drive angles in place: the robot's encoder offsets taken off, and no
 /// pass over the rows where every offset is +0 (q - 0 is q, bit for bit).
 fn angles_of_readings(robot: &parakin::Robot, q: &mut [f64]) {
-    if robot.legs().iter().any(|l| l.encoder_offset.to_bits() != 0) {
+    if has_offsets(robot) {
         q.chunks_mut(robot.n_legs()).for_each(|row| robot.from_readings(row));
     }
+}
+
+/// Whether a robot's readings differ from its drive angles (an encoder offset other than +0).
+fn has_offsets(robot: &parakin::Robot) -> bool {
+    robot.legs().iter().any(|l| l.encoder_offset.to_bits() != 0)
 }
 
 /// The cores `Robot.fk` runs on (every core the process may use).

@@ -253,8 +253,11 @@ def test_fortran_ordered_and_strided_arrays_are_read_by_rows(paper):
     for variant in [np.asfortranarray(poses), np.array([poses[:, 0], poses[:, 1], poses[:, 2]]).T,
                     np.repeat(poses, 2, axis=0)[::2]]:
         assert np.array_equal(paper.ik(variant), q)
+    kept = q.copy()
     for method in ["newton", "feedback"]:
         x, status = paper.fk(q, method=method, ts=0.002) if method == "feedback" else paper.fk(q, method=method)
+        # fk reads the readings where NumPy keeps them, and leaves them as they were, writable
+        assert np.array_equal(q, kept) and q.flags.writeable, method
         x_f, status_f = (paper.fk(np.asfortranarray(q), method=method, ts=0.002) if method == "feedback"
                          else paper.fk(np.asfortranarray(q), method=method))
         assert np.array_equal(x, x_f) and list(status) == list(status_f), method
