@@ -476,6 +476,21 @@ mod tests {
             }
             v
         };
+        let same_as_scalar = |y: [Real; 4], x: [Real; 4]| {
+            for (name, f) in &fours {
+                let four = f(y, x);
+                for j in 0..4 {
+                    let scalar = atan2(y[j], x[j]);
+                    assert_eq!(
+                        four[j].to_bits(),
+                        scalar.to_bits(),
+                        "{name} lane {j}: atan2({}, {})",
+                        y[j],
+                        x[j]
+                    );
+                }
+            }
+        };
         let scales = [1.0, 1e-310, 1e-290, 1e-150, 1e150, 1e299, 1e306, Real::MAX / 2.0];
         let mut state = 3;
         for n in 0..100_000 {
@@ -486,18 +501,7 @@ mod tests {
                 let scale = scales[(n + j) % scales.len()];
                 (y[j], x[j]) = (t.sin() * scale, t.cos() * scale);
             }
-            for (name, f) in &fours {
-                let four = f(y, x);
-                for j in 0..4 {
-                    assert_eq!(
-                        four[j].to_bits(),
-                        atan2(y[j], x[j]).to_bits(),
-                        "{name} lane {j}: atan2({}, {})",
-                        y[j],
-                        x[j]
-                    );
-                }
-            }
+            same_as_scalar(y, x);
         }
         let inf = Real::INFINITY;
         let special = [0.0, -0.0, 1.0, -1.0, inf, -inf, Real::NAN, 5e-324, -5e-324, Real::MAX];
@@ -509,18 +513,7 @@ mod tests {
                 [special[a], special[b], special[c], special[d]],
                 [special[d], special[c], special[a], special[b]],
             );
-            for (name, f) in &fours {
-                let four = f(y, x);
-                for j in 0..4 {
-                    assert_eq!(
-                        four[j].to_bits(),
-                        atan2(y[j], x[j]).to_bits(),
-                        "{name} lane {j}: atan2({}, {})",
-                        y[j],
-                        x[j]
-                    );
-                }
-            }
+            same_as_scalar(y, x);
         }
         let special = ([0.0, -0.0, 1.0, Real::NAN], [-0.0, -1.0, -0.0, 1.0]);
         let four = atan2_4(special.0, special.1);
