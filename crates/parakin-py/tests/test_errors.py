@@ -301,8 +301,20 @@ def test_ctrl_c_interrupts_the_long_calls(paper):
     # each call below runs for tens of seconds; a Ctrl-C (here simulated by interrupt_main, as
     # the terminal's SIGINT would arrive) must end it with KeyboardInterrupt, not after it is done
     import _thread
+    import signal
     import threading
 
+    # (a process started in the background of a non-interactive shell inherits SIGINT ignored,
+    # and Python then leaves it so: interrupt_main would do nothing. Ctrl-C's handler, as in a
+    # terminal, for the length of the test)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _interrupt_the_long_calls(paper, _thread, threading)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _interrupt_the_long_calls(paper, _thread, threading):
     q = paper.ik([paper.home] * 3_000_000)
     calls = {
         "workspace": lambda: paper.workspace(2000, psi_samples=360),
