@@ -59,6 +59,21 @@ pub(crate) fn same_bits(a: Real, b: Real) -> bool {
     a.to_bits() == b.to_bits()
 }
 
+#[cfg(feature = "std")]
+/// [`same_bits`] element by element, and the same length.
+#[must_use]
+pub(crate) fn same_bits_all(a: &[Real], b: &[Real]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(a, b)| same_bits(*a, *b))
+}
+
+/// The tests' uniform numbers in [0, 1) (a 64-bit LCG, its top 53 bits): reproducible without a
+/// crate, the same generator for every module's tests.
+#[cfg(test)]
+pub(crate) fn lcg(state: &mut u64) -> Real {
+    *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+    (*state >> 11) as Real / (1u64 << 53) as Real
+}
+
 /// Folds an angle difference into `(-pi, pi]`.
 ///
 /// ```
@@ -401,11 +416,6 @@ mod tests {
     }
 
     /// A small deterministic generator (the library has no `rand` without `std`).
-    fn lcg(state: &mut u64) -> Real {
-        *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        (*state >> 11) as Real / (1u64 << 53) as Real
-    }
-
     #[test]
     fn atan2_is_within_an_ulp_of_the_c_librarys() {
         let mut state = 7;

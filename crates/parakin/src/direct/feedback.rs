@@ -206,20 +206,18 @@ impl Feedback {
     /// state: from here on both give the same bits for the same samples. Bits, not values: -0.0
     /// and 0.0 can part later (atan2), and NaN never equals itself.
     pub(crate) fn same_state(&self, other: &Self) -> bool {
-        use crate::math::same_bits;
-        let pose = |a: &Pose, b: &Pose| a.iter().zip(b.iter()).all(|(a, b)| same_bits(*a, *b));
+        use crate::math::same_bits_all;
+        let pose = |a: &Pose, b: &Pose| same_bits_all(a.as_slice(), b.as_slice());
         let maybe = |a: &Option<Pose>, b: &Option<Pose>| match (a, b) {
             (Some(a), Some(b)) => pose(a, b),
             (None, None) => true,
             _ => false,
         };
-        let all =
-            |a: &[Real], b: &[Real]| a.len() == b.len() && a.iter().zip(b).all(|(a, b)| same_bits(*a, *b));
         pose(&self.x, &other.x)
             && maybe(&self.xd, &other.xd)
             && maybe(&self.anchor, &other.anchor)
             && self.history.same_state(&other.history)
-            && all(&self.residual, &other.residual)
+            && same_bits_all(&self.residual, &other.residual)
     }
 }
 
@@ -343,10 +341,7 @@ impl DirectKinematics for Feedback {
 mod avx_tests {
     use super::*;
 
-    fn lcg(state: &mut u64) -> Real {
-        *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        (*state >> 11) as Real / (1u64 << 53) as Real
-    }
+    use crate::math::lcg;
 
     /// The AVX step and the plain one give the same bits (the update or the same error, and the
     /// residuals) at random poses of the 4- to 8-leg robots, inside, near and out of the reach,

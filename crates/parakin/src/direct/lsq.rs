@@ -93,13 +93,11 @@ impl DriveHistory {
     #[cfg(feature = "std")]
     /// Bit for bit the same history (see `Feedback::same_state`).
     pub fn same_state(&self, other: &Self) -> bool {
-        let all = |a: &[Real], b: &[Real]| {
-            a.len() == b.len() && a.iter().zip(b).all(|(a, b)| crate::math::same_bits(*a, *b))
-        };
+        use crate::math::same_bits_all;
         self.valid == other.valid
             && self.gap == other.gap
-            && all(&self.last_q, &other.last_q)
-            && all(&self.dq, &other.dq)
+            && same_bits_all(&self.last_q, &other.last_q)
+            && same_bits_all(&self.dq, &other.dq)
     }
 
     pub fn reset(&mut self, q: &[Real]) {
@@ -175,10 +173,7 @@ impl DriveHistory {
 mod tests {
     use super::*;
 
-    fn lcg(state: &mut u64) -> Real {
-        *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        (*state >> 11) as Real / (1u64 << 53) as Real
-    }
+    use crate::math::lcg;
 
     /// The one-pass case of four drives gives the general path's result and state, bit for bit,
     /// over random histories and samples: steps near the plausible bound, across +-pi (the

@@ -611,10 +611,7 @@ pub(crate) mod simd {
 mod closed_tests {
     use super::*;
 
-    fn lcg(state: &mut u64) -> Real {
-        *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
-        (*state >> 11) as Real / (1u64 << 53) as Real
-    }
+    use crate::math::lcg;
 
     /// The closed form agrees with the reference path (elbow points, rows divided out, Cholesky)
     /// to rounding times the condition number, and gives the same status, at random poses of the
