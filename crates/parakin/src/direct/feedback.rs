@@ -244,30 +244,22 @@ fn drive_rate(
     d + ki * e * correction_scale
 }
 
-/// Whether the AVX kernel can run here.
-#[inline]
-fn has_avx() -> bool {
-    #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    return crate::math::simd::has_avx();
-    #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
-    false
-}
-
-/// The step of eq. (35) for n > 3 (the closed form of `pinv_apply_closed`): on AVX registers
-/// with `avx` where the processor has AVX, else in plain Rust; the same bits either way.
+/// The step of eq. (35) for n > 3 (the closed form of `pinv_apply_closed`): with `try_avx` on
+/// AVX registers where the processor has AVX (the kernel asks), else in plain Rust; the same
+/// bits either way.
 #[inline]
 fn closed_step(
     legs: &LegConstants,
     x: &Pose,
     drives: &Drives<'_>,
     residual: &mut [Real],
-    avx: bool,
+    try_avx: bool,
 ) -> core::result::Result<crate::math::Vector3<Real>, PinvError> {
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    if avx && let Some(step) = crate::kinematics::pinv::simd::feedback_closed(legs, x, drives, residual) {
+    if try_avx && let Some(step) = crate::kinematics::pinv::simd::feedback_closed(legs, x, drives, residual) {
         return step;
     }
-    let _ = avx;
+    let _ = try_avx;
     let Drives { q_m, dq, k, lead, scale } = *drives;
     pinv_apply_closed(legs, x, |first, py, px, v| {
         let q = atan2_4(*py, *px);
@@ -311,7 +303,7 @@ impl DirectKinematics for Feedback {
             })
         } else {
             let drives = Drives { q_m, dq, k, lead, scale: correction_scale };
-            closed_step(&self.legs, &self.x, &drives, residual, has_avx())
+            closed_step(&self.legs, &self.x, &drives, residual, true)
         };
         // An estimate out of the reach (a wild sample integrated) has no J1: go back to the last
         // one that had, and correct from there with the next samples, instead of staying lost.
@@ -349,7 +341,7 @@ mod avx_tests {
     /// with and without the lead and after a gap.
     #[test]
     fn the_avx_step_gives_the_plain_steps_bits() {
-        if !has_avx() {
+        if !crate::math::simd::has_avx() {
             std::println!("no AVX here: nothing to compare");
             return;
         }

@@ -152,11 +152,8 @@ where
 {
     let rows = log.rows().min(out.rows());
     let parts = if estimator.merges() { threads.min(rows / MIN_PART).max(1) } else { 1 };
-    let bounds: Vec<usize> = (0..=parts).map(|j| rows * j / parts).collect();
-    let span = |j: usize| {
-        let (a, b) = (bounds.get(j).copied().unwrap_or(rows), bounds.get(j + 1).copied().unwrap_or(rows));
-        a..b
-    };
+    // part j: samples rows j / parts .. rows (j + 1) / parts
+    let span = |j: usize| rows * j / parts..rows * (j + 1) / parts;
     let mut pieces = Vec::with_capacity(parts);
     let mut rest = out;
     for j in 0..parts {
@@ -195,13 +192,11 @@ where
     for (j, part) in (1..parts).zip(later) {
         let Some((ahead, mut piece, snapshots)) = part else { return Err(Cancelled) };
         // the exact run rewrites the part's rows until it meets one of the part's copies
-        match run_exact(estimator, None, log, span(j), &mut piece, &record, cancel, Some(&snapshots))? {
-            Some(at) => {
-                met.push(Some(at));
-                *estimator = ahead;
-            }
-            None => met.push(None),
+        let meets = run_exact(estimator, None, log, span(j), &mut piece, &record, cancel, Some(&snapshots))?;
+        if meets.is_some() {
+            *estimator = ahead;
         }
+        met.push(meets);
     }
     Ok(())
 }
