@@ -306,13 +306,10 @@ fn run_estimator(
     let ran = if rates {
         let (mut v, mut a) = (vec![f64::NAN; 3 * rows], vec![f64::NAN; 3 * rows]);
         let out = ((pose_rows, codes.as_mut_slice()), (v.as_chunks_mut::<3>().0, a.as_chunks_mut::<3>().0));
-        type Out<'a> = ((&'a mut [[f64; 3]], &'a mut [u32]), (&'a mut [[f64; 3]], &'a mut [[f64; 3]]));
+        type Out<'a> = (PosesAndCodes<'a>, (&'a mut [[f64; 3]], &'a mut [[f64; 3]]));
         let record = |o: &mut Out<'_>, i: usize, e: &parakin::direct::Estimator, s: Status| {
-            let ((p, c), (v, a)) = o;
-            put(p, i, e.pose());
-            if let Some(c) = c.get_mut(i) {
-                *c = s.code();
-            }
+            let (first, (v, a)) = o;
+            pose_and_code(first, i, e, s);
             // (every column of the row is written: a row the exact run rewrites keeps nothing of
             // the part's own)
             let nan = Pose::from_element(f64::NAN);
@@ -322,19 +319,23 @@ fn run_estimator(
         };
         run(estimator, start, &log, out, record, threads, &mut cancel).map(|()| Some((v, a)))
     } else {
-        let record =
-            |o: &mut (&mut [[f64; 3]], &mut [u32]), i: usize, e: &parakin::direct::Estimator, s: Status| {
-                put(o.0, i, e.pose());
-                if let Some(c) = o.1.get_mut(i) {
-                    *c = s.code();
-                }
-            };
-        run(estimator, start, &log, (pose_rows, codes.as_mut_slice()), record, threads, &mut cancel)
-            .map(|()| None)
+        let out = (pose_rows, codes.as_mut_slice());
+        run(estimator, start, &log, out, pose_and_code, threads, &mut cancel).map(|()| None)
     };
     let Ok(rate_rows) = ran else { return Err(fail(stopped)) };
     let labels = Labels::of_codes(&mut codes);
     Ok((poses, codes, labels, rate_rows))
+}
+
+/// The two columns every run of `Robot.fk` writes: the poses (3 a row) and the status codes.
+type PosesAndCodes<'a> = (&'a mut [[f64; 3]], &'a mut [u32]);
+
+/// Row `i` of the poses and codes: the estimator's pose and [`Status::code`] after the sample.
+fn pose_and_code(o: &mut PosesAndCodes<'_>, i: usize, e: &parakin::direct::Estimator, s: Status) {
+    put(o.0, i, e.pose());
+    if let Some(c) = o.1.get_mut(i) {
+        *c = s.code();
+    }
 }
 
 /// Row `i` of an array of poses (3 a row) set to `x`.
@@ -1214,18 +1215,9 @@ impl Labels {
     /// order the labels first appear).
     fn of_codes(codes: &mut [u32]) -> Self {
         let mut labels = Labels::default();
-        let mut last = None;
         for c in codes.iter_mut() {
-            let number = match last {
-                Some((code, number)) if code == *c => number,
-                _ => {
-                    let status = Status::from_code(*c).unwrap_or(Status::Dimension);
-                    let number = labels.code(status);
-                    last = Some((*c, number));
-                    number
-                }
-            };
-            *c = number;
+            // (`code` keeps the last status's number: a run of equal codes is one comparison each)
+            *c = labels.code(Status::from_code(*c).unwrap_or(Status::Dimension));
         }
         labels
     }
