@@ -14,9 +14,10 @@ use std::time::Instant;
 
 use anyhow::Result;
 use nalgebra::Vector3;
+use parakin::direct::run::Log;
 use parakin::direct::{
-    DirectKinematics, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Newton, NewtonOptions,
-    NewtonReduced, Sample,
+    DirectKinematics, Estimator, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Newton,
+    NewtonOptions, NewtonReduced, Sample, Status,
 };
 use parakin::kinematics::{inverse_kinematics, inverse_kinematics_into, jacobian_into};
 use parakin::model::samples::circle_motion;
@@ -282,6 +283,7 @@ pub fn run_all(scale: f64) -> Vec<Figure> {
     out.push(measure("newton_x_home", calls(5e4), |i| {
         black_box(reduced.solve(&fx.q[i % m], &home));
     }));
+    out.extend(log_figures(&robot, scale));
     #[cfg(feature = "peers")]
     out.extend(peers::figures(&robot, &fx, calls(1e4), calls(5e3), calls(4e5)));
     for n in 3..=8 {
@@ -374,6 +376,71 @@ fn step_figure<'r>(
     })
 }
 
+/// The feedback estimator over a whole log of 2·10^5 samples, per sample: `fk_log_sequential`
+/// a plain loop of steps (the peer), `fk_log_one_core` `direct::run` on one core (two parts of
+/// the log stepped at once, interleaved), `fk_log` `direct::run` on every core (what `fk` in
+/// Python runs). The three alternate, run after run, so that the machine's noise falls on each.
+fn log_figures(robot: &Robot, scale: f64) -> Vec<Figure> {
+    let rows = 200_000;
+    let runs = ((7.0 * scale) as usize).max(3);
+    let fx = Fixture::new(robot, rows);
+    let q: Vec<f64> = fx.q.concat();
+    let log = Log { n: robot.n_legs(), q: &q, dq: None, ddq: None, desired: None };
+    let robot = std::sync::Arc::new(robot.clone());
+    let feedback =
+        Estimator::Feedback(Feedback::new(robot.clone(), FeedbackOptions::default()).expect("valid"));
+    let cores = std::thread::available_parallelism().map_or(1, usize::from);
+    let mut out = vec![(Pose::zeros(), 0u32); rows];
+    let record = |o: &mut &mut [(Pose, u32)], i: usize, e: &Estimator, s: Status| {
+        if let Some(row) = o.get_mut(i) {
+            *row = (e.pose(), s.code());
+        }
+    };
+    let names = ["fk_log_sequential", "fk_log_one_core", "fk_log"];
+    let mut times: [Vec<f64>; 3] = Default::default();
+    for _ in 0..runs {
+        for (mode, t) in times.iter_mut().enumerate() {
+            let mut e = feedback.clone();
+            let t0 = Instant::now();
+            if mode == 0 {
+                for (k, row) in out.iter_mut().enumerate() {
+                    let sample = log.sample(k);
+                    let s = if k == 0 { e.start(fx.poses[0], &sample) } else { e.step(&sample) };
+                    *row = (e.pose(), s.code());
+                }
+            } else {
+                let threads = if mode == 1 { 1 } else { cores };
+                let _ = parakin::direct::run::run(
+                    &mut e,
+                    fx.poses[0],
+                    &log,
+                    out.as_mut_slice(),
+                    record,
+                    threads,
+                    &mut || false,
+                );
+            }
+            t.push(t0.elapsed().as_nanos() as f64 / rows as f64);
+            black_box(&out);
+        }
+    }
+    names
+        .iter()
+        .zip(times)
+        .map(|(name, mut t)| {
+            t.sort_by(f64::total_cmp);
+            let (median, worst) = (t[t.len() / 2], t[t.len() - 1]);
+            Figure {
+                name: (*name).to_string(),
+                median_ns: median,
+                worst_ns: worst,
+                p999_ns: worst,
+                iterations: t.len(),
+            }
+        })
+        .collect()
+}
+
 fn find<'a>(figs: &'a [Figure], name: &str) -> Option<&'a Figure> {
     figs.iter().find(|f| f.name == name)
 }
@@ -419,6 +486,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         ("newton_x_warm", "newton_warm"),
         ("newton_x_home", "newton_home"),
         ("feedback_step_ffi", "feedback_step"),
+        ("fk_log_one_core", "fk_log_sequential"),
+        ("fk_log", "fk_log_sequential"),
     ] {
         if let (Some(x), Some(y)) = (find(&figs, a), find(&figs, b)) {
             println!("{a} / {b}: {:.2} (medians)", x.median_ns / y.median_ns);

@@ -219,6 +219,101 @@ impl Feedback {
             && self.history.same_state(&other.history)
             && same_bits_all(&self.residual, &other.residual)
     }
+
+    /// The bracket of eq. (35) for the accepted `sample`, over the `dt` since the last one.
+    fn drives<'a>(&'a self, q_m: &'a [Real], dt: Real) -> Drives<'a> {
+        let lead = if self.compensate_lead { dt } else { 0.0 };
+        // After rejected samples the velocity term integrates over the whole gap dt, while the
+        // correction is applied once with Ts, so the contraction 1 - k Ts (and the bound) is kept.
+        Drives { q_m, dq: &self.history.dq, k: &self.k, lead, scale: self.ts / dt }
+    }
+
+    /// x' of eq. (35) for the accepted `sample`, writing the residuals.
+    fn solve(
+        &mut self,
+        sample: &Sample<'_>,
+        dt: Real,
+    ) -> core::result::Result<crate::math::Vector3<Real>, PinvError> {
+        // eq. (35): x(t_k) = x(t_{k-1}) + J1^+(x(t_{k-1})) (q1M'(t_k) + K (q1M(t_k) - q1(x(t_{k-1})))) Ts
+        // with q1(x(t_{k-1})) = atan2 of the elbow's arm vector p_i (eq. 22), the residual e of
+        // eq. (28) folded into (-pi, pi] so that unwrapped measurements work.
+        // e_i from the direction (px, py) of the proximal arm, whose angle is q_i(x(t_{k-1}));
+        // (lengths were checked by `accept`: `get` only keeps a panic path out of the step)
+        let mut residual = core::mem::take(&mut self.residual);
+        let drives = self.drives(sample.q, dt);
+        let result = if self.legs.len() == 3 {
+            let Drives { q_m, dq, k, lead, scale } = drives;
+            pinv_apply(&self.robot, &self.x, |i, p| {
+                let q = atan2(p.y, p.x);
+                drive_rate(i, (q_m, dq, k), (lead, scale), &mut residual, q)
+            })
+        } else {
+            closed_step(&self.legs, &self.x, &drives, &mut residual, true)
+        };
+        self.residual = residual;
+        result
+    }
+
+    /// The pose after x' (or the step's failure) over `dt`.
+    fn finish(
+        &mut self,
+        result: core::result::Result<crate::math::Vector3<Real>, PinvError>,
+        dt: Real,
+    ) -> Status {
+        // An estimate out of the reach (a wild sample integrated) has no J1: go back to the last
+        // one that had, and correct from there with the next samples, instead of staying lost.
+        match &result {
+            Ok(_) => self.anchor = Some(self.x),
+            Err(PinvError::Unreachable { .. }) => {
+                if let Some(a) = self.anchor {
+                    self.x = a;
+                }
+            }
+            Err(PinvError::Singular) => {}
+        }
+        integrate(&mut self.x, &mut self.xd, result, dt)
+    }
+
+    /// [`DirectKinematics::step`] of two estimators of the same robot (a clone of one another)
+    /// on their own samples, with the bits and statuses of `a.step(sa)` and `b.step(sb)`: where
+    /// both samples are accepted and the robot has more than three legs, the two steps of eq.
+    /// (35) run interleaved on AVX registers (`kinematics::pinv::simd`), so that one's chain of
+    /// dependent operations fills the other's waits. What [`super::run`] runs on each core.
+    #[cfg(feature = "std")]
+    pub(crate) fn step_two(a: &mut Self, b: &mut Self, sa: &Sample<'_>, sb: &Sample<'_>) -> (Status, Status) {
+        let dta = a.history.accept(sa, a.ts, a.max_drive_step);
+        let dtb = b.history.accept(sb, b.ts, b.max_drive_step);
+        let (dta, dtb) = match (dta, dtb) {
+            (Ok(dta), Ok(dtb)) => (dta, dtb),
+            (ra, rb) => {
+                let finish = |e: &mut Self, r: core::result::Result<Real, Status>, s: &Sample<'_>| match r {
+                    Ok(dt) => {
+                        let result = e.solve(s, dt);
+                        e.finish(result, dt)
+                    }
+                    Err(status) => status,
+                };
+                return (finish(a, ra, sa), finish(b, rb, sb));
+            }
+        };
+        #[cfg(target_arch = "x86_64")]
+        if a.legs.len() > 3 && Arc::ptr_eq(&a.robot, &b.robot) {
+            let (mut ea, mut eb) = (core::mem::take(&mut a.residual), core::mem::take(&mut b.residual));
+            let two = crate::kinematics::pinv::simd::feedback_closed_two(
+                &a.legs,
+                [&a.x, &b.x],
+                [&a.drives(sa.q, dta), &b.drives(sb.q, dtb)],
+                [&mut ea, &mut eb],
+            );
+            (a.residual, b.residual) = (ea, eb);
+            if let Some([ra, rb]) = two {
+                return (a.finish(ra, dta), b.finish(rb, dtb));
+            }
+        }
+        let ra = a.solve(sa, dta);
+        let rb = b.solve(sb, dtb);
+        (a.finish(ra, dta), b.finish(rb, dtb))
+    }
 }
 
 /// The bracket of eq. (35) for drive i, q1M'_i + k_i (q1M_i - q1_i(x)) (scaled after a gap), with
@@ -282,41 +377,13 @@ impl DirectKinematics for Feedback {
     }
 
     fn step(&mut self, sample: &Sample<'_>) -> Status {
-        let dt = match self.history.accept(sample, self.ts, self.max_drive_step) {
-            Ok(dt) => dt,
-            Err(s) => return s,
-        };
-        let (dq, k, q_m, residual) = (&self.history.dq, &self.k, sample.q, &mut self.residual);
-        let lead = if self.compensate_lead { dt } else { 0.0 };
-        // After rejected samples the velocity term integrates over the whole gap dt, while the
-        // correction is applied once with Ts, so the contraction 1 - k Ts (and the bound) is kept.
-        let correction_scale = self.ts / dt;
-        // eq. (35): x(t_k) = x(t_{k-1}) + J1^+(x(t_{k-1})) (q1M'(t_k) + K (q1M(t_k) - q1(x(t_{k-1})))) Ts
-        // with q1(x(t_{k-1})) = atan2 of the elbow's arm vector p_i (eq. 22), the residual e of
-        // eq. (28) folded into (-pi, pi] so that unwrapped measurements work.
-        // e_i from the direction (px, py) of the proximal arm, whose angle is q_i(x(t_{k-1}));
-        // (lengths were checked by `accept`: `get` only keeps a panic path out of the step)
-        let result = if self.legs.len() == 3 {
-            pinv_apply(&self.robot, &self.x, |i, p| {
-                let q = atan2(p.y, p.x);
-                drive_rate(i, (q_m, dq, k), (lead, correction_scale), residual, q)
-            })
-        } else {
-            let drives = Drives { q_m, dq, k, lead, scale: correction_scale };
-            closed_step(&self.legs, &self.x, &drives, residual, true)
-        };
-        // An estimate out of the reach (a wild sample integrated) has no J1: go back to the last
-        // one that had, and correct from there with the next samples, instead of staying lost.
-        match &result {
-            Ok(_) => self.anchor = Some(self.x),
-            Err(PinvError::Unreachable { .. }) => {
-                if let Some(a) = self.anchor {
-                    self.x = a;
-                }
+        match self.history.accept(sample, self.ts, self.max_drive_step) {
+            Ok(dt) => {
+                let result = self.solve(sample, dt);
+                self.finish(result, dt)
             }
-            Err(PinvError::Singular) => {}
+            Err(s) => s,
         }
-        integrate(&mut self.x, &mut self.xd, result, dt)
     }
 
     fn pose(&self) -> Pose {
@@ -389,5 +456,138 @@ mod avx_tests {
             }
         }
         assert!(solved > 60_000 && refused > 1_000 && wrapped > 0, "{solved} solved, {refused} refused");
+    }
+
+    /// The kernel for two poses gives each pose its own kernel's bits and residuals, or `None`
+    /// exactly where one of them fails a leg's check (then the steps run one at a time).
+    #[test]
+    fn the_two_pose_kernel_gives_each_pose_its_own_bits() {
+        use crate::kinematics::pinv::simd::{feedback_closed, feedback_closed_two};
+        if !crate::math::simd::has_avx() {
+            std::println!("no AVX here: nothing to compare");
+            return;
+        }
+        let mut state = 11;
+        let (mut two, mut one_by_one) = (0, 0);
+        for name in ["paper", "ring4", "ring5", "ring8"] {
+            let robot = Robot::builtin(name).unwrap();
+            let legs = LegConstants::of(&robot);
+            let n = robot.n_legs();
+            let home = robot.home();
+            let near = crate::kinematics::inverse_kinematics(&robot, &home).unwrap().q1();
+            for t in 0..10_000 {
+                let mut r = || lcg(&mut state) - 0.5;
+                let spread = if t % 5 == 0 { 0.7 } else { 0.15 };
+                let x: [Pose; 2] =
+                    core::array::from_fn(|_| home + Pose::new(r() * spread, r() * spread, r() * spread));
+                let q_m: [Vec<Real>; 2] = core::array::from_fn(|p| {
+                    let mut q: Vec<Real> = near.iter().map(|q| q + r() * 0.2).collect();
+                    if (t + p) % 9 == 0 {
+                        q[t % n] += 9.0;
+                    }
+                    q
+                });
+                let dq: [Vec<Real>; 2] = core::array::from_fn(|_| (0..n).map(|_| r() * 3.0).collect());
+                let k: Vec<Real> = (0..n).map(|_| (r() + 0.5) * 50.0).collect();
+                let d: [Drives<'_>; 2] = core::array::from_fn(|p| Drives {
+                    q_m: &q_m[p],
+                    dq: &dq[p],
+                    k: &k,
+                    lead: if p == 0 { 0.0 } else { 0.002 },
+                    scale: if t % 4 == p { 0.5 } else { 1.0 },
+                });
+                let mut alone = [vec![9.0; n], vec![9.0; n]];
+                let singles: [_; 2] =
+                    core::array::from_fn(|p| feedback_closed(&legs, &x[p], &d[p], &mut alone[p]).unwrap());
+                let [mut ea, mut eb] = [vec![9.0; n], vec![9.0; n]];
+                let bits = |v: &[Real]| v.iter().map(|e| e.to_bits()).collect::<Vec<_>>();
+                match feedback_closed_two(&legs, [&x[0], &x[1]], [&d[0], &d[1]], [&mut ea, &mut eb]) {
+                    Some(pair) => {
+                        for (p, (a, b)) in pair.into_iter().zip(singles).enumerate() {
+                            let v = |r: core::result::Result<crate::math::Vector3<Real>, PinvError>| {
+                                r.map(|v| v.map(Real::to_bits))
+                            };
+                            assert_eq!(v(a), v(b), "{name}, pose {p} at {:?}", x[p]);
+                        }
+                        assert_eq!((bits(&ea), bits(&eb)), (bits(&alone[0]), bits(&alone[1])), "{name}");
+                        two += 1;
+                    }
+                    None => {
+                        // a leg check failed: then one of the poses' own steps says so
+                        assert!(singles.iter().any(|r| r.is_err()), "{name}: {singles:?}");
+                        one_by_one += 1;
+                    }
+                }
+            }
+        }
+        assert!(two > 30_000 && one_by_one > 1_000, "{two} pairs, {one_by_one} one by one");
+    }
+}
+
+#[cfg(all(test, feature = "std"))]
+#[allow(clippy::unwrap_used, clippy::indexing_slicing, clippy::panic)]
+mod two_tests {
+    use super::*;
+    use crate::math::lcg;
+
+    /// `step_two` leaves each estimator in the state, bit for bit, and with the status of its
+    /// own `step`: over long runs with NaN readings, jumps, readings that throw the estimate out
+    /// of the reach (the anchor), gaps and a lead, for robots of 3 (no closed form), 4, 5 and 8
+    /// legs.
+    #[test]
+    fn two_steps_at_once_are_the_two_steps() {
+        let mut state = 3;
+        let mut statuses = std::collections::BTreeSet::new();
+        let (mut ok, mut steps) = (0, 0);
+        for name in ["paper3", "paper", "ring5", "ring8"] {
+            let robot = Arc::new(Robot::builtin(name).unwrap());
+            let n = robot.n_legs();
+            let home = robot.home();
+            for lead in [false, true] {
+                let options = FeedbackOptions { compensate_lead: lead, ..FeedbackOptions::default() };
+                let base = Feedback::new(robot.clone(), options).unwrap();
+                let (mut a, mut b) = (base.clone(), base.clone());
+                let start = crate::kinematics::inverse_kinematics(&robot, &home).unwrap().q1();
+                a.reset(home, &start);
+                b.reset(home + Pose::new(0.01, -0.02, 0.03), &start);
+                let (mut a1, mut b1) = (a.clone(), b.clone());
+                let mut walk = [start.clone(), start.clone()];
+                for t in 0..4_000 {
+                    let samples: [Vec<Real>; 2] = core::array::from_fn(|p| {
+                        let mut r = || lcg(&mut state) - 0.5;
+                        for q in walk[p].iter_mut() {
+                            *q += r() * 0.01;
+                        }
+                        let mut q = walk[p].clone();
+                        match (t + 7 * p) % 41 {
+                            0 => q[t % n] = Real::NAN,
+                            1 => q[t % n] += 5.0,
+                            // a plausible step that the gain turns into a wild rate
+                            2 => q[t % n] += 0.9,
+                            _ => {}
+                        }
+                        q
+                    });
+                    let [sa, sb] = [0, 1].map(|p| Sample {
+                        q: &samples[p],
+                        dq: None,
+                        ddq: None,
+                        desired: None,
+                        missed: 0,
+                    });
+                    let (ta, tb) = Feedback::step_two(&mut a, &mut b, &sa, &sb);
+                    let (ua, ub) = (a1.step(&sa), b1.step(&sb));
+                    assert_eq!((ta, tb), (ua, ub), "{name} at {t}");
+                    assert!(a.same_state(&a1) && b.same_state(&b1), "{name} at {t}");
+                    statuses.extend([ta.to_string(), tb.to_string()]);
+                    ok += usize::from(ta.is_ok()) + usize::from(tb.is_ok());
+                    steps += 2;
+                }
+            }
+        }
+        // every kind of step was seen
+        let has = |s: &str| statuses.iter().any(|t| t.starts_with(s));
+        assert!(has("jump") && has("nonfinite") && has("unreachable"), "{statuses:?}");
+        assert!(ok * 2 > steps, "{ok} of {steps} steps ok: the pairs are the common case");
     }
 }

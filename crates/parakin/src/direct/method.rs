@@ -234,6 +234,21 @@ impl Estimator {
         }
     }
 
+    #[cfg(feature = "std")]
+    /// `a.step(sa)` and `b.step(sb)`, with their bits: two feedback estimators of the same robot
+    /// step at once, interleaved (`Feedback::step_two`); others one after the other.
+    pub(crate) fn step_two(
+        a: &mut Estimator,
+        b: &mut Estimator,
+        sa: &Sample<'_>,
+        sb: &Sample<'_>,
+    ) -> (Status, Status) {
+        match (a, b) {
+            (Estimator::Feedback(a), Estimator::Feedback(b)) => Feedback::step_two(a, b, sa, sb),
+            (a, b) => (a.step(sa), b.step(sb)),
+        }
+    }
+
     /// The robot.
     #[must_use]
     pub fn robot(&self) -> &Arc<Robot> {

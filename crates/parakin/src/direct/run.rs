@@ -7,9 +7,13 @@
 //! runs over the same samples from different estimates come together, first to the last digit
 //! and then, once rounding makes them equal, bit for bit; from there they are the same run.
 //! [`run`] uses this (a speculative split checked exactly):
-//! 1. the log is cut into one part per core. The first part runs from the caller's start; each
-//!    later part runs at the same time from a guess (Newton's solution of the sample before it),
-//!    keeping a copy of its whole state every [`SNAPSHOT_EVERY`] samples;
+//! 1. the log is cut into [`PARTS_PER_CORE`] parts a core. The first part runs from the
+//!    caller's start; each later part runs at the same time from a guess (Newton's solution of
+//!    the sample before it), keeping a copy of its whole state every [`SNAPSHOT_EVERY`] samples.
+//!    A core steps its two parts at once, interleaved (`Estimator::step_two`): one step's chain
+//!    of dependent operations (rotation, elbow root, `atan2`, solve) fills the other's waits, so
+//!    one core runs a log about 1.2x as fast as a plain loop of steps (`parakin bench`'s
+//!    `fk_log_one_core` against `fk_log_sequential`);
 //! 2. then, part after part, the exact run goes on from where the previous part ended and
 //!    rewrites that part's rows until its state equals the part's copy bit for bit. From there
 //!    the part's own rows are the exact ones. A part that never meets (a gain so small that the
@@ -17,8 +21,9 @@
 //!
 //! The result is the sequential run's to the last bit for any samples (faults and gaps
 //! included); the tests compare the two. With the paper's K = 10 1/s and Ts = 2 ms the runs meet
-//! after about 1500 samples, so a log of 10^6 samples on two cores takes about half the time.
-//! Other methods, and logs too short to split, run on the calling thread as before.
+//! after about 1500 samples, so the rewritten rows are a fraction of a per cent of a log of 10^6
+//! samples. Other methods, and logs too short to split ([`MIN_PART`] samples a part), run on the
+//! calling thread as one loop.
 
 #[allow(unused_imports)]
 use crate::prelude::*;
@@ -33,6 +38,10 @@ pub const SNAPSHOT_EVERY: usize = 256;
 
 /// The fewest samples a part of a split log has: shorter logs run on one core.
 pub const MIN_PART: usize = 20_000;
+
+/// The parts of a log that one core runs at once, interleaved (`Estimator::step_two`: one
+/// feedback step's chain of dependent operations fills the other's waits).
+pub const PARTS_PER_CORE: usize = 2;
 
 /// How often (in samples) a run looks at `cancel` and a helper at the stop flag.
 const CHECK_EVERY: usize = 4096;
@@ -151,7 +160,7 @@ where
     F: Fn(&mut O, usize, &Estimator, Status) + Sync,
 {
     let rows = log.rows().min(out.rows());
-    let parts = if estimator.merges() { threads.min(rows / MIN_PART).max(1) } else { 1 };
+    let parts = parts_of(estimator, rows, threads);
     // part j: samples rows j / parts .. rows (j + 1) / parts
     let span = |j: usize| rows * j / parts..rows * (j + 1) / parts;
     let mut pieces = Vec::with_capacity(parts);
@@ -161,48 +170,155 @@ where
         pieces.push(piece);
         rest = after;
     }
-    let mut pieces = pieces.into_iter();
-    let Some(mut first) = pieces.next() else { return Ok(()) };
     if parts == 1 {
+        let Some(mut first) = pieces.pop() else { return Ok(()) };
         run_exact(estimator, Some(start), log, span(0), &mut first, &record, cancel, None)?;
         return Ok(());
     }
+    // every part a lane: the first from `start`, the later ones from a guess, with copies
+    let mut lanes: Vec<Lane<O>> = pieces
+        .into_iter()
+        .enumerate()
+        .map(|(j, out)| {
+            let mut e = estimator.clone();
+            let rows = span(j);
+            let (start, snapshots) = if j == 0 {
+                (Some(start), None)
+            } else {
+                guess(&mut e, start, log, rows.start);
+                (None, Some(Vec::with_capacity(rows.len() / SNAPSHOT_EVERY + 1)))
+            };
+            Lane { estimator: e, rows, out, start, snapshots }
+        })
+        .collect();
+    // core w runs the parts (w parts / cores)..((w + 1) parts / cores), one or two, at once
+    let cores = threads.clamp(1, parts);
+    let mut groups: Vec<Vec<Lane<O>>> = Vec::with_capacity(cores);
+    for w in 0..cores {
+        let count = (w + 1) * parts / cores - w * parts / cores;
+        groups.push(lanes.drain(..count).collect());
+    }
     let stop = AtomicBool::new(false);
-    let (first_run, later) = std::thread::scope(|s| {
-        let helpers: Vec<_> = pieces
-            .enumerate()
-            .map(|(j, mut piece)| {
-                let mut e = estimator.clone();
-                let (record, stop, rows) = (&record, &stop, span(j + 1));
+    let record = &record;
+    let (own, others) = std::thread::scope(|s| {
+        let mut groups = groups.into_iter();
+        let own = groups.next();
+        let helpers: Vec<_> = groups
+            .map(|mut group| {
+                let stop = &stop;
                 s.spawn(move || {
-                    speculate(&mut e, start, log, rows, &mut piece, record, stop)
-                        .map(|snaps| (e, piece, snaps))
+                    run_lanes(&mut group, log, record, &mut || stop.load(Ordering::Relaxed)).map(|()| group)
                 })
             })
             .collect();
-        let first_run = run_exact(estimator, Some(start), log, span(0), &mut first, &record, cancel, None);
-        if first_run.is_err() {
-            stop.store(true, Ordering::Relaxed);
-        }
+        let own = own.map(|mut group| {
+            let mut halt = || {
+                let halt = cancel();
+                if halt {
+                    stop.store(true, Ordering::Relaxed);
+                }
+                halt
+            };
+            run_lanes(&mut group, log, record, &mut halt).map(|()| group)
+        });
         // a helper that panicked (it cannot: the steps have no panic path) counts as stopped
-        let later: Vec<_> = helpers.into_iter().map(|h| h.join().ok().flatten()).collect();
-        (first_run, later)
+        let others: Vec<_> =
+            helpers.into_iter().map(|h| h.join().map_err(|_| Cancelled).and_then(|r| r)).collect();
+        (own, others)
     });
-    first_run?;
-    for (j, part) in (1..parts).zip(later) {
-        let Some((ahead, mut piece, snapshots)) = part else { return Err(Cancelled) };
+    let mut lanes = Vec::with_capacity(parts);
+    for group in own.into_iter().chain(others) {
+        lanes.extend(group?);
+    }
+    let mut lanes = lanes.into_iter();
+    let Some(first) = lanes.next() else { return Ok(()) };
+    *estimator = first.estimator;
+    for (j, mut part) in (1..parts).zip(lanes) {
         // the exact run rewrites the part's rows until it meets one of the part's copies
-        let meets = run_exact(estimator, None, log, span(j), &mut piece, &record, cancel, Some(&snapshots))?;
+        let snapshots = part.snapshots.take().unwrap_or_default();
+        let meets =
+            run_exact(estimator, None, log, span(j), &mut part.out, record, cancel, Some(&snapshots))?;
         if meets.is_some() {
-            *estimator = ahead;
+            *estimator = part.estimator;
         }
         met.push(meets);
     }
     Ok(())
 }
 
+/// The number of parts [`run`] cuts a log of `rows` samples into for `threads` cores.
+fn parts_of(estimator: &Estimator, rows: usize, threads: usize) -> usize {
+    if estimator.merges() { (threads.max(1) * PARTS_PER_CORE).min(rows / MIN_PART).max(1) } else { 1 }
+}
+
 /// The copies of a later part's state: (sample, state after it).
 type Snapshots = Vec<(usize, Estimator)>;
+
+/// A part of the log as a core runs it: the first part from the run's `start`, a later one from
+/// its guess, keeping [`Snapshots`].
+struct Lane<O> {
+    estimator: Estimator,
+    rows: core::ops::Range<usize>,
+    out: O,
+    start: Option<Pose>,
+    snapshots: Option<Snapshots>,
+}
+
+impl<O> Lane<O> {
+    /// After the lane's sample `i`: its record, and a copy of the state every
+    /// [`SNAPSHOT_EVERY`] samples of a later part.
+    #[inline]
+    fn after(
+        &mut self,
+        i: usize,
+        status: Status,
+        record: &(impl Fn(&mut O, usize, &Estimator, Status) + Sync),
+    ) {
+        record(&mut self.out, i, &self.estimator, status);
+        if let Some(copies) = self.snapshots.as_mut()
+            && (i + 1).is_multiple_of(SNAPSHOT_EVERY)
+        {
+            copies.push((self.rows.start + i, self.estimator.clone()));
+        }
+    }
+}
+
+/// One core's lanes (one or two), sample by sample: two lanes' steps at once
+/// ([`Estimator::step_two`]) where both have the sample. `halt` is asked every few thousand
+/// samples.
+fn run_lanes<O>(
+    lanes: &mut [Lane<O>],
+    log: &Log<'_>,
+    record: &(impl Fn(&mut O, usize, &Estimator, Status) + Sync),
+    halt: &mut dyn FnMut() -> bool,
+) -> Result<(), Cancelled> {
+    let longest = lanes.iter().map(|l| l.rows.len()).max().unwrap_or(0);
+    let starts = |l: &Lane<O>, i: usize| i == 0 && l.start.is_some();
+    for i in 0..longest {
+        match &mut *lanes {
+            [a, b] if i < a.rows.len() && i < b.rows.len() && !starts(a, i) && !starts(b, i) => {
+                let (sa, sb) = (log.sample(a.rows.start + i), log.sample(b.rows.start + i));
+                let (ta, tb) = Estimator::step_two(&mut a.estimator, &mut b.estimator, &sa, &sb);
+                a.after(i, ta, record);
+                b.after(i, tb, record);
+            }
+            lanes => {
+                for lane in lanes.iter_mut().filter(|l| i < l.rows.len()) {
+                    let sample = log.sample(lane.rows.start + i);
+                    let status = match lane.start {
+                        Some(pose) if i == 0 => lane.estimator.start(pose, &sample),
+                        _ => lane.estimator.step(&sample),
+                    };
+                    lane.after(i, status, record);
+                }
+            }
+        }
+        if i % CHECK_EVERY == CHECK_EVERY - 1 && halt() {
+            return Err(Cancelled);
+        }
+    }
+    Ok(())
+}
 
 /// The exact run over the samples `rows`, writing row `k - rows.start` of `out` after sample k
 /// (`start`: the first sample is the run's sample 0). With `meet`, stops at the first copy whose
@@ -240,38 +356,16 @@ fn run_exact<O>(
     Ok(None)
 }
 
-/// A later part, from a guess: Newton's solution of the sample before it (from `start`; `start`
-/// itself if Newton fails), keeping a copy of the state every [`SNAPSHOT_EVERY`] samples. `None`
-/// when `stop` was raised.
-#[allow(clippy::too_many_arguments)]
-fn speculate<O>(
-    estimator: &mut Estimator,
-    start: Pose,
-    log: &Log<'_>,
-    rows: core::ops::Range<usize>,
-    out: &mut O,
-    record: &(impl Fn(&mut O, usize, &Estimator, Status) + Sync),
-    stop: &AtomicBool,
-) -> Option<Snapshots> {
-    let before = log.sample(rows.start.saturating_sub(1));
+/// A later part's start, sample `at`: the estimator reset to a guess, Newton's solution of the
+/// sample before it (from `start`; `start` itself if Newton fails).
+fn guess(estimator: &mut Estimator, start: Pose, log: &Log<'_>, at: usize) {
+    let before = log.sample(at.saturating_sub(1));
     let guess = Method::Newton
         .build(estimator.robot().clone(), &MethodOptions::default())
         .ok()
         .and_then(|mut newton| newton.start(start, &before).is_ok().then(|| newton.pose()))
         .unwrap_or(start);
     estimator.reset(guess, before.q);
-    let mut snapshots = Vec::with_capacity(rows.len() / SNAPSHOT_EVERY + 1);
-    for (i, k) in rows.enumerate() {
-        let status = estimator.step(&log.sample(k));
-        record(out, i, estimator, status);
-        if (i + 1) % SNAPSHOT_EVERY == 0 {
-            snapshots.push((k, estimator.clone()));
-        }
-        if i % CHECK_EVERY == CHECK_EVERY - 1 && stop.load(Ordering::Relaxed) {
-            return None;
-        }
-    }
-    Some(snapshots)
 }
 
 #[cfg(test)]
@@ -321,8 +415,20 @@ mod tests {
         let mut out = rows(log);
         let mut met = Vec::new();
         run_with(&mut e, home, log, out.as_mut_slice(), record, threads, &mut || false, &mut met).unwrap();
-        let parts = if estimator.merges() { threads.min(log.rows() / MIN_PART).max(1) } else { 1 };
-        assert_eq!(met.len(), parts - 1);
+        assert_eq!(met.len(), parts_of(estimator, log.rows(), threads) - 1);
+        (out, e)
+    }
+
+    /// The records and the final state of the run sample after sample, as one loop.
+    fn sequential(estimator: &Estimator, log: &Log<'_>) -> (Vec<Record>, Estimator) {
+        let mut e = estimator.clone();
+        let home = e.robot().home();
+        let mut out = rows(log);
+        for (k, row) in out.iter_mut().enumerate() {
+            let sample = log.sample(k);
+            let status = if k == 0 { e.start(home, &sample) } else { e.step(&sample) };
+            *row = bits(&e, status);
+        }
         (out, e)
     }
 
@@ -334,9 +440,9 @@ mod tests {
 
     fn same_as_one_core(estimator: &Estimator, q: &[Real]) {
         let log = Log { n: 4, q, dq: None, ddq: None, desired: None };
-        let (one, end) = on(estimator, &log, 1);
+        let (one, end) = sequential(estimator, &log);
         assert_eq!(one.len(), log.rows());
-        for threads in [2, 3] {
+        for threads in [1, 2, 3] {
             let (many, many_end) = on(estimator, &log, threads);
             assert_eq!(many.len(), one.len());
             if let Some(k) = (0..one.len()).find(|&k| one[k] != many[k]) {
@@ -353,10 +459,10 @@ mod tests {
         let e = feedback(Gain::Uniform(10.0));
         assert!(e.merges());
         let robot = e.robot().clone();
-        let rows = 3 * MIN_PART;
+        let rows = 4 * MIN_PART;
         same_as_one_core(&e, &log(&robot, rows, &[]));
-        // faults at and beside the cuts of two and three parts, and inside the first part
-        let cuts = [rows / 3, rows / 2, 2 * rows / 3];
+        // faults at and beside the cuts of two, three and four parts, and inside the first part
+        let cuts = [rows / 4, rows / 3, rows / 2, 2 * rows / 3, 3 * rows / 4];
         let mut faults = vec![(100, 0, Real::NAN), (5000, 2, 3.0)];
         for c in cuts {
             faults.extend([
@@ -367,8 +473,9 @@ mod tests {
             ]);
         }
         same_as_one_core(&e, &log(&robot, rows, &faults));
-        // a per-drive gain
-        same_as_one_core(&feedback(Gain::PerDrive(vec![10.0, 20.0, 5.0, 40.0])), &log(&robot, rows, &[]));
+        // a per-drive gain, over three parts (two on one core, or one a core)
+        let three = 3 * MIN_PART;
+        same_as_one_core(&feedback(Gain::PerDrive(vec![10.0, 20.0, 5.0, 40.0])), &log(&robot, three, &[]));
     }
 
     #[test]
