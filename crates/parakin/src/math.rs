@@ -211,6 +211,50 @@ pub fn atan2(y: Real, x: Real) -> Real {
     (hi + (lo + r)).copysign(y)
 }
 
+/// sin x and cos x: for |x| <= pi/4 (a platform's orientation, as a rule) the polynomials of
+/// fdlibm's kernels (`k_sin.c`, `k_cos.c` of FreeBSD's libm, with no tail: x is exact), within an
+/// ulp of the C library's on this crate's test points (`math::tests`); elsewhere, and for a NaN,
+/// the C library's `sin_cos` itself. The feedback step's rotation of the platform points: about
+/// a third of the C library's instructions (no range reduction, no call), and a shorter chain at
+/// the head of the step. Inlined, it is the same operations on any processor (no FMA), so the
+/// step's AVX path and its plain path keep the same bits.
+#[inline]
+#[must_use]
+pub(crate) fn sin_cos(x: Real) -> (Real, Real) {
+    if !(x.abs() <= core::f64::consts::FRAC_PI_4) {
+        return x.sin_cos();
+    }
+    // (fdlibm's coefficients, the same doubles: S1 = 0xBFC5555555555549, ..., C6 = 0xBDA8FAE9BE8838D4)
+    const S1: Real = -0.166_666_666_666_666_32;
+    const S2: Real = 0.008_333_333_333_322_49;
+    const S3: Real = -0.000_198_412_698_298_579_5;
+    const S4: Real = 2.755_731_370_707_006_8e-6;
+    const S5: Real = -2.505_076_025_340_686_3e-8;
+    const S6: Real = 1.589_690_995_211_55e-10;
+    const C1: Real = 0.041_666_666_666_666_6;
+    const C2: Real = -0.001_388_888_888_887_411;
+    const C3: Real = 2.480_158_728_947_673e-5;
+    const C4: Real = -2.755_731_435_139_066_3e-7;
+    const C5: Real = 2.087_572_321_298_175e-9;
+    const C6: Real = -1.135_964_755_778_819_5e-11;
+    // (as the kernels: x itself and 1 where x^2 is below half an ulp of 1, -0 keeping its sign)
+    if x.abs() < 7.450_580_596_923_828e-9 {
+        return (x, 1.0);
+    }
+    let z = x * x;
+    let w = z * z;
+    // __kernel_sin(x, 0, 0): x + x^3 (S1 + z (S2 + ...))
+    let r = (S2 + z * (S3 + z * S4)) + z * w * (S5 + z * S6);
+    let v = z * x;
+    let sin = x + v * (S1 + z * r);
+    // __kernel_cos(x, 0): 1 - z/2 + z r, with 1 - z/2 split so that its rounding is kept
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let one = 1.0 - hz;
+    let cos = one + (((1.0 - one) - hz) + z * r);
+    (sin, cos)
+}
+
 /// [`atan2`] of four vectors at once, lane for lane the same numbers (the same operations in the
 /// same order), written one operation on all four lanes at a time so that the compiler packs
 /// them into SIMD instructions: what the feedback estimator calls for four legs.
@@ -413,6 +457,52 @@ mod tests {
         }
         assert_eq!(a.is_sign_negative(), b.is_sign_negative(), "{a} and {b}");
         a.to_bits().abs_diff(b.to_bits())
+    }
+
+    /// The polynomials are within an ulp of the C library's sin and cos over |x| <= pi/4 (from
+    /// the subnormals to the edge, both signs, zeros), and outside it are the C library's.
+    #[test]
+    fn sin_cos_is_within_an_ulp_of_the_c_librarys() {
+        use core::f64::consts::FRAC_PI_4;
+        let mut state = 5;
+        let (mut worst, mut differ, mut total) = (0, 0, 0);
+        let mut check = |x: Real| {
+            let ((s, c), (s0, c0)) = (sin_cos(x), x.sin_cos());
+            let d = ulps(s, s0).max(ulps(c, c0));
+            assert!(d <= 1, "sin_cos({x:e}) = ({s:e}, {c:e}), the C library's ({s0:e}, {c0:e}): {d} ulp");
+            worst = worst.max(d);
+            differ += usize::from(d > 0);
+            total += 1;
+        };
+        for _ in 0..1_000_000 {
+            check((lcg(&mut state) * 2.0 - 1.0) * FRAC_PI_4);
+        }
+        for _ in 0..200_000 {
+            // every magnitude down to the subnormals
+            let e = -(lcg(&mut state) * 1070.0);
+            check(((lcg(&mut state) - 0.5) * 2.0 * FRAC_PI_4 * 2f64.powf(e)).clamp(-FRAC_PI_4, FRAC_PI_4));
+        }
+        for x in [0.0, -0.0, 5e-324, -5e-324, 1e-300, FRAC_PI_4, -FRAC_PI_4, 0.5, 0.785] {
+            check(x);
+        }
+        assert!(sin_cos(-0.0).0.is_sign_negative() && sin_cos(0.0).0.is_sign_positive());
+        // outside, the C library's own
+        for x in [
+            FRAC_PI_4.next_up(),
+            -FRAC_PI_4.next_up(),
+            1.0,
+            -3.0,
+            1e6,
+            1e300,
+            Real::INFINITY,
+            Real::NEG_INFINITY,
+        ] {
+            let ((s, c), (s0, c0)) = (sin_cos(x), x.sin_cos());
+            assert!(same_bits(s, s0) && same_bits(c, c0), "{x}");
+        }
+        let (s, c) = sin_cos(Real::NAN);
+        assert!(s.is_nan() && c.is_nan());
+        std::println!("sin_cos: {differ} of {total} differ from the C library's by an ulp (worst {worst})");
     }
 
     /// A small deterministic generator (the library has no `rand` without `std`).

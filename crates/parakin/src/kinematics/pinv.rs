@@ -381,7 +381,7 @@ pub(crate) fn pinv_apply_closed<F>(
 where
     F: FnMut(usize, &Lanes, &Lanes, &mut Lanes),
 {
-    let (s, c) = x.z.sin_cos();
+    let (s, c) = crate::math::sin_cos(x.z);
     // per lane: the six entries of J1^T J1's upper triangle, then J1^T v
     let mut acc = [[0.0; LANES]; 9];
     for (number, ch) in legs.chunks.iter().enumerate() {
@@ -536,7 +536,7 @@ pub(crate) mod simd {
         drives: [&Drives<'_>; P],
         mut residual: [&mut [Real]; P],
     ) -> Option<[Result<Vector3<Real>, PinvError>; P]> {
-        let sc: [(Real, Real); P] = core::array::from_fn(|p| x[p].z.sin_cos());
+        let sc: [(Real, Real); P] = core::array::from_fn(|p| crate::math::sin_cos(x[p].z));
         let sv = each::<P>(|p| _mm256_set1_pd(sc[p].0));
         let cv = each::<P>(|p| _mm256_set1_pd(sc[p].1));
         let xv = each::<P>(|p| _mm256_set1_pd(x[p].x));
