@@ -89,8 +89,17 @@ pub fn wrap_angle(a: Real) -> Real {
         return a;
     }
     // `%` is exact (fmod), so this stays in range for any magnitude (a found by fuzzing: the
-    // round-based form left multiples of 2 pi of 1e175-rad inputs unreduced).
-    let r = a % TAU;
+    // round-based form left multiples of 2 pi of 1e175-rad inputs unreduced). Within two turns
+    // it is a itself or a -+ 2 pi, which is exact there (Sterbenz): the same number without the
+    // call, for readings unwrapped by a turn or so.
+    let r = if a.abs() < TAU {
+        a
+    } else if a.abs() < 2.0 * TAU {
+        // (with a's sign, as fmod's: -2 pi gives -0)
+        (a.abs() - TAU).copysign(a)
+    } else {
+        a % TAU
+    };
     if r > PI {
         r - TAU
     } else if r <= -PI {
@@ -218,7 +227,7 @@ pub fn atan2(y: Real, x: Real) -> Real {
 /// a third of the C library's instructions (no range reduction, no call), and a shorter chain at
 /// the head of the step. Inlined, it is the same operations on any processor (no FMA), so the
 /// step's AVX path and its plain path keep the same bits.
-#[inline]
+#[inline(always)]
 #[must_use]
 pub(crate) fn sin_cos(x: Real) -> (Real, Real) {
     if !(x.abs() <= core::f64::consts::FRAC_PI_4) {
@@ -457,6 +466,35 @@ mod tests {
         }
         assert_eq!(a.is_sign_negative(), b.is_sign_negative(), "{a} and {b}");
         a.to_bits().abs_diff(b.to_bits())
+    }
+
+    /// Within two turns, wrap_angle's shortcut is the remainder's own number.
+    #[test]
+    fn wrap_angle_within_two_turns_is_the_remainders() {
+        use core::f64::consts::{PI, TAU};
+        let reference = |a: Real| {
+            let r = a % TAU;
+            if r > PI {
+                r - TAU
+            } else if r <= -PI {
+                r + TAU
+            } else {
+                r
+            }
+        };
+        let mut state = 9;
+        let mut edges = vec![];
+        for e in [PI, TAU, 2.0 * TAU, 3.0 * PI] {
+            for v in [e, -e] {
+                edges.extend([v, v.next_up(), v.next_down()]);
+            }
+        }
+        let random = (0..1_000_000).map(|_| (lcg(&mut state) - 0.5) * 6.0 * TAU);
+        for a in edges.into_iter().chain(random) {
+            if !(a > -PI && a <= PI) {
+                assert!(same_bits(wrap_angle(a), reference(a)), "{a:e}");
+            }
+        }
     }
 
     /// The polynomials are within an ulp of the C library's sin and cos over |x| <= pi/4 (from

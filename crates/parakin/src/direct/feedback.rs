@@ -220,14 +220,6 @@ impl Feedback {
             && same_bits_all(&self.residual, &other.residual)
     }
 
-    /// The bracket of eq. (35) for the accepted `sample`, over the `dt` since the last one.
-    fn drives<'a>(&'a self, q_m: &'a [Real], dt: Real) -> Drives<'a> {
-        let lead = if self.compensate_lead { dt } else { 0.0 };
-        // After rejected samples the velocity term integrates over the whole gap dt, while the
-        // correction is applied once with Ts, so the contraction 1 - k Ts (and the bound) is kept.
-        Drives { q_m, dq: &self.history.dq, k: &self.k, lead, scale: self.ts / dt }
-    }
-
     /// x' of eq. (35) for the accepted `sample`, writing the residuals.
     fn solve(
         &mut self,
@@ -239,19 +231,17 @@ impl Feedback {
         // eq. (28) folded into (-pi, pi] so that unwrapped measurements work.
         // e_i from the direction (px, py) of the proximal arm, whose angle is q_i(x(t_{k-1}));
         // (lengths were checked by `accept`: `get` only keeps a panic path out of the step)
-        let mut residual = core::mem::take(&mut self.residual);
-        let drives = self.drives(sample.q, dt);
-        let result = if self.legs.len() == 3 {
+        let Self { robot, legs, x, history, k, residual, ts, compensate_lead, .. } = self;
+        let drives = drives(&history.dq, k, sample.q, (*ts, *compensate_lead), dt);
+        if legs.len() == 3 {
             let Drives { q_m, dq, k, lead, scale } = drives;
-            pinv_apply(&self.robot, &self.x, |i, p| {
+            pinv_apply(robot, x, |i, p| {
                 let q = atan2(p.y, p.x);
-                drive_rate(i, (q_m, dq, k), (lead, scale), &mut residual, q)
+                drive_rate(i, (q_m, dq, k), (lead, scale), residual, q)
             })
         } else {
-            closed_step(&self.legs, &self.x, &drives, &mut residual, true)
-        };
-        self.residual = residual;
-        result
+            closed_step(legs, x, &drives, residual, true)
+        }
     }
 
     /// The pose after x' (or the step's failure) over `dt`.
@@ -298,14 +288,14 @@ impl Feedback {
         };
         #[cfg(target_arch = "x86_64")]
         if a.legs.len() > 3 && Arc::ptr_eq(&a.robot, &b.robot) {
-            let (mut ea, mut eb) = (core::mem::take(&mut a.residual), core::mem::take(&mut b.residual));
+            let da = drives(&a.history.dq, &a.k, sa.q, (a.ts, a.compensate_lead), dta);
+            let db = drives(&b.history.dq, &b.k, sb.q, (b.ts, b.compensate_lead), dtb);
             let two = crate::kinematics::pinv::simd::feedback_closed_two(
                 &a.legs,
                 [&a.x, &b.x],
-                [&a.drives(sa.q, dta), &b.drives(sb.q, dtb)],
-                [&mut ea, &mut eb],
+                [&da, &db],
+                [&mut a.residual, &mut b.residual],
             );
-            (a.residual, b.residual) = (ea, eb);
             if let Some([ra, rb]) = two {
                 return (a.finish(ra, dta), b.finish(rb, dtb));
             }
@@ -314,6 +304,22 @@ impl Feedback {
         let rb = b.solve(sb, dtb);
         (a.finish(ra, dta), b.finish(rb, dtb))
     }
+}
+
+/// The bracket of eq. (35) for an accepted sample of readings `q_m`, `dt` after the last one
+/// (a multiple of Ts after rejected samples), with the rates `dq` and gains `k`.
+#[inline]
+fn drives<'a>(
+    dq: &'a [Real],
+    k: &'a [Real],
+    q_m: &'a [Real],
+    (ts, compensate_lead): (Real, bool),
+    dt: Real,
+) -> Drives<'a> {
+    let lead = if compensate_lead { dt } else { 0.0 };
+    // After rejected samples the velocity term integrates over the whole gap dt, while the
+    // correction is applied once with Ts, so the contraction 1 - k Ts (and the bound) is kept.
+    Drives { q_m, dq, k, lead, scale: ts / dt }
 }
 
 /// The bracket of eq. (35) for drive i, q1M'_i + k_i (q1M_i - q1_i(x)) (scaled after a gap), with

@@ -112,6 +112,7 @@ impl DriveHistory {
     /// difference over the time since the last accepted sample. On a bad sample, returns its status
     /// and counts it as a gap. On success returns the time since the last accepted sample \[s\]: the
     /// step over which the estimator integrates (Ts, or a multiple after rejected samples).
+    #[inline]
     pub fn accept(&mut self, sample: &super::Sample<'_>, ts: Real, max_step: Real) -> Result<Real, Status> {
         self.gap = self.gap.saturating_add(sample.missed);
         if let Some(dt) = self.accept_four(sample, ts, max_step) {
@@ -120,7 +121,9 @@ impl DriveHistory {
         self.accept_general(sample, ts, max_step)
     }
 
-    /// [`Self::accept`] for every case, after the gap is counted.
+    /// [`Self::accept`] for every case, after the gap is counted (out of line, so that the
+    /// common case inlines small).
+    #[inline(never)]
     fn accept_general(
         &mut self,
         sample: &super::Sample<'_>,

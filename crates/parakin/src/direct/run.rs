@@ -265,6 +265,22 @@ struct Lane<O> {
 }
 
 impl<O> Lane<O> {
+    /// The lane's sample `i` on its own (the first part's sample 0 is its start).
+    #[inline]
+    fn single(
+        &mut self,
+        i: usize,
+        log: &Log<'_>,
+        record: &(impl Fn(&mut O, usize, &Estimator, Status) + Sync),
+    ) {
+        let sample = log.sample(self.rows.start + i);
+        let status = match self.start {
+            Some(pose) if i == 0 => self.estimator.start(pose, &sample),
+            _ => self.estimator.step(&sample),
+        };
+        self.after(i, status, record);
+    }
+
     /// After the lane's sample `i`: its record, and a copy of the state every
     /// [`SNAPSHOT_EVERY`] samples of a later part.
     #[inline]
@@ -284,37 +300,38 @@ impl<O> Lane<O> {
 }
 
 /// One core's lanes (one or two), sample by sample: two lanes' steps at once
-/// ([`Estimator::step_two`]) where both have the sample. `halt` is asked every few thousand
-/// samples.
+/// ([`Estimator::step_two`]) while both have samples, then the longer one's last. `halt` is
+/// asked every few thousand samples.
 fn run_lanes<O>(
     lanes: &mut [Lane<O>],
     log: &Log<'_>,
     record: &(impl Fn(&mut O, usize, &Estimator, Status) + Sync),
     halt: &mut dyn FnMut() -> bool,
 ) -> Result<(), Cancelled> {
-    let longest = lanes.iter().map(|l| l.rows.len()).max().unwrap_or(0);
-    let starts = |l: &Lane<O>, i: usize| i == 0 && l.start.is_some();
-    for i in 0..longest {
-        match &mut *lanes {
-            [a, b] if i < a.rows.len() && i < b.rows.len() && !starts(a, i) && !starts(b, i) => {
-                let (sa, sb) = (log.sample(a.rows.start + i), log.sample(b.rows.start + i));
-                let (ta, tb) = Estimator::step_two(&mut a.estimator, &mut b.estimator, &sa, &sb);
-                a.after(i, ta, record);
-                b.after(i, tb, record);
-            }
-            lanes => {
-                for lane in lanes.iter_mut().filter(|l| i < l.rows.len()) {
-                    let sample = log.sample(lane.rows.start + i);
-                    let status = match lane.start {
-                        Some(pose) if i == 0 => lane.estimator.start(pose, &sample),
-                        _ => lane.estimator.step(&sample),
-                    };
-                    lane.after(i, status, record);
-                }
-            }
+    let mut check =
+        |i: usize| if i % CHECK_EVERY == CHECK_EVERY - 1 && halt() { Err(Cancelled) } else { Ok(()) };
+    let mut from = 0;
+    if let [a, b] = lanes {
+        // (a first part's sample 0 is its start, on its own)
+        let both = a.rows.len().min(b.rows.len());
+        let first = usize::from(a.start.is_some() || b.start.is_some()).min(both);
+        for i in 0..first {
+            a.single(i, log, record);
+            b.single(i, log, record);
         }
-        if i % CHECK_EVERY == CHECK_EVERY - 1 && halt() {
-            return Err(Cancelled);
+        for i in first..both {
+            let (sa, sb) = (log.sample(a.rows.start + i), log.sample(b.rows.start + i));
+            let (ta, tb) = Estimator::step_two(&mut a.estimator, &mut b.estimator, &sa, &sb);
+            a.after(i, ta, record);
+            b.after(i, tb, record);
+            check(i)?;
+        }
+        from = both;
+    }
+    for lane in lanes.iter_mut() {
+        for i in from..lane.rows.len() {
+            lane.single(i, log, record);
+            check(i)?;
         }
     }
     Ok(())

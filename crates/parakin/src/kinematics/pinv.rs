@@ -293,6 +293,8 @@ pub(crate) struct LegChunk {
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct LegConstants {
     chunks: Vec<LegChunk>,
+    /// The number of legs.
+    legs: usize,
 }
 
 impl LegConstants {
@@ -344,12 +346,13 @@ impl LegConstants {
                 ch
             })
             .collect();
-        Self { chunks }
+        Self { chunks, legs: legs.len() }
     }
 
     /// The number of legs.
+    #[inline]
     pub fn len(&self) -> usize {
-        self.chunks.iter().map(|c| c.count).sum()
+        self.legs
     }
 }
 
@@ -536,7 +539,11 @@ pub(crate) mod simd {
         drives: [&Drives<'_>; P],
         mut residual: [&mut [Real]; P],
     ) -> Option<[Result<Vector3<Real>, PinvError>; P]> {
-        let sc: [(Real, Real); P] = core::array::from_fn(|p| crate::math::sin_cos(x[p].z));
+        // (a loop, not `from_fn`: the call was left out of line)
+        let mut sc = [(0.0, 0.0); P];
+        for (sc, x) in sc.iter_mut().zip(x) {
+            *sc = crate::math::sin_cos(x.z);
+        }
         let sv = each::<P>(|p| _mm256_set1_pd(sc[p].0));
         let cv = each::<P>(|p| _mm256_set1_pd(sc[p].1));
         let xv = each::<P>(|p| _mm256_set1_pd(x[p].x));
