@@ -807,9 +807,10 @@ impl Robot {
     }
 
     /// Direct kinematics over a whole log of drive readings, in Rust with the GIL released.
-    /// A long `feedback` run (every gain above 0, 40 000 rows or more) is split over the cores:
-    /// later parts start from a guess, and each is checked against the exact run until the two
-    /// hold the same state bit for bit, so the results are those of one core to the last bit.
+    /// A long `feedback` run (every gain above 0, 40 000 rows or more) is split into parts, two
+    /// a core, stepped at once: later parts start from a guess, and each is checked against the
+    /// exact run until the two hold the same state bit for bit, so the results are those of one
+    /// step after the other to the last bit.
     ///
     /// `q`: an (N, n) array of drive readings [rad], one row per sample at the period `ts`.
     /// `method`: `newton` (Newton's method, eqs. 17-21, warm-started from the previous row),
