@@ -201,6 +201,13 @@ impl Feedback {
         self.k.iter().all(|&k| k > 0.0)
     }
 
+    /// Whether [`Self::step_two`] runs two steps at once here: more than three legs (the closed
+    /// form) on an x86_64 processor with AVX.
+    #[cfg(feature = "std")]
+    pub(crate) fn pairs(&self) -> bool {
+        cfg!(target_arch = "x86_64") && self.legs.len() > 3 && avx()
+    }
+
     #[cfg(feature = "std")]
     /// Whether `other` (an estimator of the same robot and options) holds bit for bit the same
     /// state: from here on both give the same bits for the same samples. Bits, not values: -0.0
@@ -304,6 +311,15 @@ impl Feedback {
         let rb = b.solve(sb, dtb);
         (a.finish(ra, dta), b.finish(rb, dtb))
     }
+}
+
+/// Whether this processor has AVX (`false` off x86_64).
+#[cfg(feature = "std")]
+fn avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return crate::math::simd::has_avx();
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
 }
 
 /// The bracket of eq. (35) for an accepted sample of readings `q_m`, `dt` after the last one

@@ -225,6 +225,16 @@ impl Estimator {
     }
 
     #[cfg(feature = "std")]
+    /// Whether [`Estimator::step_two`] steps two of these estimators at once on this processor
+    /// (interleaved, the two-pose AVX kernel), rather than one after the other.
+    pub(crate) fn pairs(&self) -> bool {
+        match self {
+            Estimator::Feedback(e) => e.pairs(),
+            _ => false,
+        }
+    }
+
+    #[cfg(feature = "std")]
     /// Whether `other` holds bit for bit this estimator's state (for [`Estimator::merges`]'s
     /// methods; `false` for the others).
     pub(crate) fn same_state(&self, other: &Estimator) -> bool {

@@ -7,8 +7,9 @@
 //! runs over the same samples from different estimates come together, first to the last digit
 //! and then, once rounding makes them equal, bit for bit; from there they are the same run.
 //! [`run`] uses this (a speculative split checked exactly):
-//! 1. the log is cut into [`PARTS_PER_CORE`] parts a core. The first part runs from the
-//!    caller's start; each later part runs at the same time from a guess (Newton's solution of
+//! 1. the log is cut into [`PARTS_PER_CORE`] parts a core (where the robot has more than three
+//!    legs and the processor AVX, so that a core can step two at once; else one a core), every
+//!    core the same number. The first part runs from the caller's start; each later part runs at the same time from a guess (Newton's solution of
 //!    the sample before it), keeping a copy of its whole state every [`SNAPSHOT_EVERY`] samples.
 //!    A core steps its two parts at once, interleaved (`Estimator::step_two`): one step's chain
 //!    of dependent operations (rotation, elbow root, `atan2`, solve) fills the other's waits, so
@@ -122,7 +123,7 @@ impl<A: Rows, B: Rows> Rows for (A, B) {
 /// the last sample. `out` has a row a sample (the samples past its rows are not run). Up to
 /// `threads` cores (see the module docs); the rows are those of one core bit for bit. `cancel`
 /// is asked every few thousand samples, on the calling thread; when it says `true` the run stops
-/// (the helpers too) and `out` is partly written.
+/// (the helpers too), `out` is partly written and the estimator's state is unspecified.
 ///
 /// # Errors
 /// [`Cancelled`] when `cancel` stopped the run.
@@ -191,12 +192,11 @@ where
             Lane { estimator: e, rows, out, start, snapshots }
         })
         .collect();
-    // core w runs the parts (w parts / cores)..((w + 1) parts / cores), one or two, at once
-    let cores = threads.clamp(1, parts);
+    // core w runs the parts w each..(w + 1) each at once
+    let (cores, each) = cores_and_parts(estimator, rows, threads);
     let mut groups: Vec<Vec<Lane<O>>> = Vec::with_capacity(cores);
-    for w in 0..cores {
-        let count = (w + 1) * parts / cores - w * parts / cores;
-        groups.push(lanes.drain(..count).collect());
+    for _ in 0..cores {
+        groups.push(lanes.drain(..each.min(lanes.len())).collect());
     }
     let stop = AtomicBool::new(false);
     let record = &record;
@@ -246,9 +246,26 @@ where
     Ok(())
 }
 
+/// The cores [`run`] uses for a log of `rows` samples and the parts each of them runs: every
+/// core the same number of parts (so that none waits for another's extra part, and the calling
+/// thread, which asks `cancel`, works to the end), [`PARTS_PER_CORE`] where the log is long
+/// enough and the estimator steps two parts at once on this processor (`Estimator::pairs`),
+/// else one. `(1, 1)` for estimators that do not merge.
+fn cores_and_parts(estimator: &Estimator, rows: usize, threads: usize) -> (usize, usize) {
+    if !estimator.merges() {
+        return (1, 1);
+    }
+    let most = (rows / MIN_PART).max(1);
+    let cores = threads.clamp(1, most);
+    let each =
+        if estimator.pairs() && most >= cores.saturating_mul(PARTS_PER_CORE) { PARTS_PER_CORE } else { 1 };
+    (cores, each)
+}
+
 /// The number of parts [`run`] cuts a log of `rows` samples into for `threads` cores.
 fn parts_of(estimator: &Estimator, rows: usize, threads: usize) -> usize {
-    if estimator.merges() { (threads.max(1) * PARTS_PER_CORE).min(rows / MIN_PART).max(1) } else { 1 }
+    let (cores, each) = cores_and_parts(estimator, rows, threads);
+    cores * each
 }
 
 /// The copies of a later part's state: (sample, state after it).
@@ -490,6 +507,8 @@ mod tests {
             ]);
         }
         same_as_one_core(&e, &log(&robot, rows, &faults));
+        // parts of unequal lengths (a core's second part a sample longer than its first)
+        same_as_one_core(&e, &log(&robot, rows + 3, &[(rows / 2 + 1, 2, Real::NAN)]));
         // a per-drive gain, over three parts (two on one core, or one a core)
         let three = 3 * MIN_PART;
         same_as_one_core(&feedback(Gain::PerDrive(vec![10.0, 20.0, 5.0, 40.0])), &log(&robot, three, &[]));
@@ -651,8 +670,17 @@ mod tests {
             asked += 1;
             asked == 2
         };
-        let r = run(&mut e.clone(), robot.home(), &log, rows(&log).as_mut_slice(), record, 2, &mut cancel);
+        let written = core::sync::atomic::AtomicUsize::new(0);
+        let counted = |o: &mut &mut [Record], i: usize, e: &Estimator, s: Status| {
+            written.fetch_add(1, Ordering::Relaxed);
+            record(o, i, e, s);
+        };
+        let r = run(&mut e.clone(), robot.home(), &log, rows(&log).as_mut_slice(), counted, 2, &mut cancel);
         assert_eq!(r.err(), Some(Cancelled));
         assert_eq!(asked, 2);
+        // the calling thread stopped after 2 CHECK_EVERY samples of each of its parts, and the
+        // helper at its next look at the flag: far from the log's rows
+        let written = written.load(Ordering::Relaxed);
+        assert!(written < log.rows() / 2, "{written} of {} rows written after cancel", log.rows());
     }
 }
