@@ -661,26 +661,34 @@ mod tests {
 
     #[test]
     fn cancel_stops_every_core() {
+        use core::sync::atomic::AtomicUsize;
         let e = feedback(Gain::Uniform(10.0));
         let robot = e.robot().clone();
         let q = log(&robot, 2 * MIN_PART, &[]);
         let log = Log { n: 4, q: &q, dq: None, ddq: None, desired: None };
+        // The helper waits at its 1000th row until cancel has been asked twice (so that it
+        // cannot finish first, however the threads are scheduled); from there it may only run to
+        // its next look at the stop flag or the one after.
+        let main = std::thread::current().id();
+        let (asked_twice, helper_rows) = (AtomicBool::new(false), AtomicUsize::new(0));
+        let counted = |o: &mut &mut [Record], i: usize, e: &Estimator, s: Status| {
+            if std::thread::current().id() != main && helper_rows.fetch_add(1, Ordering::SeqCst) == 999 {
+                while !asked_twice.load(Ordering::SeqCst) {
+                    std::hint::spin_loop();
+                }
+            }
+            record(o, i, e, s);
+        };
         let mut asked = 0;
         let mut cancel = || {
             asked += 1;
+            asked_twice.store(asked >= 2, Ordering::SeqCst);
             asked == 2
-        };
-        let written = core::sync::atomic::AtomicUsize::new(0);
-        let counted = |o: &mut &mut [Record], i: usize, e: &Estimator, s: Status| {
-            written.fetch_add(1, Ordering::Relaxed);
-            record(o, i, e, s);
         };
         let r = run(&mut e.clone(), robot.home(), &log, rows(&log).as_mut_slice(), counted, 2, &mut cancel);
         assert_eq!(r.err(), Some(Cancelled));
         assert_eq!(asked, 2);
-        // the calling thread stopped after 2 CHECK_EVERY samples of each of its parts, and the
-        // helper at its next look at the flag: far from the log's rows
-        let written = written.load(Ordering::Relaxed);
-        assert!(written < log.rows() / 2, "{written} of {} rows written after cancel", log.rows());
+        let helper = helper_rows.load(Ordering::SeqCst);
+        assert!((1000..=2 * CHECK_EVERY).contains(&helper), "the helper wrote {helper} rows of {}", MIN_PART);
     }
 }
