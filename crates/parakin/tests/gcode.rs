@@ -245,6 +245,28 @@ fn refused_constructs_name_line_word_and_why() {
         ("G0 X10 Y0\nG3 X0 Y10 I-10 J0 L2 F600\n", "line 2: `L2`: no command of this block takes L (G10)"),
         ("G1 X1 F100 Q2\n", "line 1: `Q2`: no command of this block takes Q (G64's naive-CAM tolerance)"),
         ("G1 G0 X10 F600\n", "line 1: `G1 G0`: two motion codes (G0, G1, G2, G3) in one block"),
+        // two codes of one modal group: which one the block means would be a guess
+        (
+            "G17 G18 G2 X1 Y0 I0.5 F100\n",
+            "line 1: `G17 G18`: two codes of the plane group (G17, G18, G19) in one block",
+        ),
+        (
+            "G1 X1 F100\nG90 G91 X2\n",
+            "line 2: `G90 G91`: two codes of the distance group (G90, G91) in one block",
+        ),
+        ("G21 G20 G1 X1 F100\n", "line 1: `G21 G20`: two codes of the units group (G20, G21) in one block"),
+        (
+            "G90.1 G91.1\nG1 X1 F100\n",
+            "line 1: `G90.1 G91.1`: two codes of the arc distance group (G90.1, G91.1) in one block",
+        ),
+        (
+            "G54 G55 G1 X1 F100\n",
+            "line 1: `G54 G55`: two codes of the coordinate system group (G54 to G59.3) in one block",
+        ),
+        (
+            "G61 G64 P0.01\nG1 X1 F100\n",
+            "line 1: `G61 G64`: two codes of the path control group (G61, G61.1, G64) in one block",
+        ),
         ("G64 P-1\nG1 X10 F600\n", "line 1: `P-1`: G64's tolerance must not be negative"),
     ];
     for (src, msg) in cases {
@@ -254,6 +276,8 @@ fn refused_constructs_name_line_word_and_why() {
     // and `G80 G00` or `G0 G80` on a Fanuc-style safety line (the motion holds)
     assert_eq!(segs("G0 X10 Y0\nG3 X0 Y10 I-10 J0 P1 F600\nG4 P0.5\nG64 P0.01 Q0.01\nG1 X5 F600\n").len(), 4);
     assert_eq!(segs("G10 L2 P1 X0 Y0\nM66 P0 L3\nG80 G00 X1\nG0 G80 X2\n").len(), 2);
+    // the same modal code twice says one thing, and codes of different groups go together
+    assert_eq!(segs("G90 G90 G21 G17 G54 G1 X1 F100\nG91 G20 G1 X1\n").len(), 2);
     // block delete skips the line
     assert_eq!(segs("G1 X1 F100\n/M05\n/G81 X1\nX2\n").len(), 2);
     // nested comments (Estlcam) are one comment

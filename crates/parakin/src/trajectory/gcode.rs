@@ -707,6 +707,11 @@ impl<'a> Segments<'a> {
     /// Two of G0, G1, G2 and G3 in one block are an error, as in LinuxCNC: which one moves would
     /// be a guess. (G80 beside one of them is taken, as Fanuc-style programs write `G80 G00` on a
     /// safety line: it cancels canned cycles, which are not followed here, and the motion holds.)
+    /// Two different codes of another modal group followed here (plane, distance, arc
+    /// distance, units, coordinate system, path control, tool length, canned-cycle return) are
+    /// refused the same way, where the block would otherwise take the last: `G17 G18` is a
+    /// program error, not a choice (LinuxCNC refuses both; the same code twice says one thing
+    /// and is taken).
     fn one_motion_code(b: &Block<'_>) -> core::result::Result<(), String> {
         let mut motion = b.gs.iter().filter(|g| matches!((g.0, g.1), (0..=3, 0)));
         if let (Some(first), Some(second)) = (motion.next(), motion.next()) {
@@ -714,6 +719,31 @@ impl<'a> Segments<'a> {
                 "`{} {}`: two motion codes (G0, G1, G2, G3) in one block",
                 first.2, second.2
             ));
+        }
+        // (name, codes as (G, minor)) of LinuxCNC's modal groups 2, 3, 4, 6, 8, 10, 12, 13
+        let group = |g: u32, minor: u32| -> Option<(&'static str, &'static str)> {
+            Some(match (g, minor) {
+                (17..=19, 0) => ("plane", "G17, G18, G19"),
+                (90 | 91, 0) => ("distance", "G90, G91"),
+                (90 | 91, 1) => ("arc distance", "G90.1, G91.1"),
+                (20 | 21, 0) => ("units", "G20, G21"),
+                (43, _) | (49, 0) => ("tool length offset", "G43, G49"),
+                (98 | 99, 0) => ("canned-cycle return", "G98, G99"),
+                (54..=58, 0) | (59, 0..=3) => ("coordinate system", "G54 to G59.3"),
+                (61, 0 | 1) | (64, 0) => ("path control", "G61, G61.1, G64"),
+                _ => return None,
+            })
+        };
+        for (i, &(g, minor, t)) in b.gs.iter().enumerate() {
+            let Some(this) = group(g, minor) else { continue };
+            if let Some(&(_, _, other)) =
+                b.gs.iter().skip(i + 1).find(|x| group(x.0, x.1) == Some(this) && (x.0, x.1) != (g, minor))
+            {
+                return Err(format!(
+                    "`{t} {other}`: two codes of the {} group ({}) in one block",
+                    this.0, this.1
+                ));
+            }
         }
         Ok(())
     }
