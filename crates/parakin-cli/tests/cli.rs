@@ -869,7 +869,7 @@ fn gcode_errors_warnings_placement() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("plan: approach: a G0 move from the robot's start (0.500000, 0.500000) to the program's first position (0.450000, 0.450000), 70.711 mm, before line 3"), "{err}");
     assert!(
-        err.contains("warning: part.ngc: Z moved in 3 blocks (first at line 2, from -1 to 5 program units)"),
+        err.contains("warning: part.ngc: Z moved in 3 blocks (first at line 2, from -1 to 5 mm)"),
         "{err}"
     );
     assert!(err.contains("corners: 2 blended within 0.0001 m"), "{err}"); // the approach into the first cut, and the cut's corner

@@ -167,7 +167,26 @@ fn other_axes_and_machine_codes_are_summarised_once() {
     let src = "G21 G90\nT1 M6\nS1000 M3\nG0 Z5\nG1 X10 Z-1 F100\nZ5\nG1 X20 Z-1\nG0 Z5 A10\nM5 M9\nM30\n";
     let p = parse(src, &opts()).unwrap();
     let w = &p.warnings;
-    assert!(w.contains(&"Z moved in 5 blocks (first at line 4, from -1 to 5 program units): not an axis of the planar robot, its moves take no time here".to_string()), "{w:?}");
+    assert!(w.contains(&"Z moved in 5 blocks (first at line 4, from -1 to 5 mm): not an axis of the planar robot, its moves take no time here".to_string()), "{w:?}");
+    // Z in mm across a switch of units (it used to mix -1 mm with 0.5 in as "-1 to 0.5"); A
+    // is rotary: G20 does not change it
+    let switch = parse("G21 G1 X1 Z-1 F100\nG20 G1 Z0.5 A2\nG1 A3\n", &opts()).unwrap();
+    assert!(
+        switch
+            .warnings
+            .iter()
+            .any(|w| w.starts_with("Z moved in 2 blocks (first at line 1, from -1 to 12.7 mm)")),
+        "{:?}",
+        switch.warnings
+    );
+    assert!(
+        switch
+            .warnings
+            .iter()
+            .any(|w| w.starts_with("A moved in 2 blocks (first at line 2, from 2 to 3 program units)")),
+        "{:?}",
+        switch.warnings
+    );
     // (A is given once: it is not said to move from 10 to 10)
     assert!(
         w.contains(
@@ -687,7 +706,7 @@ fn program_numbers_stepper_codes_still_axes_and_long_dwells() {
     let w = &p.warnings;
     assert!(
         w.contains(
-            &"Z given in 2 blocks (first at line 5), always 0 program units: not an axis of the planar robot"
+            &"Z given in 2 blocks (first at line 5), always 0 mm: not an axis of the planar robot"
                 .to_string()
         ),
         "{w:?}"
@@ -786,9 +805,7 @@ fn arcs_in_the_xz_and_yz_planes_are_followed_as_their_projection() {
     // the arc's dip in Z counts in Z's range; the plane codes are not listed as ignored
     let p = parse("G21 G90\nG0 X0 Y0 Z0\nG18 G2 X10 Z0 I5 K0 F600\n", &opts()).unwrap();
     assert!(
-        p.warnings
-            .iter()
-            .any(|w| w.starts_with("Z moved in 2 blocks (first at line 2, from -5 to 0 program units)")),
+        p.warnings.iter().any(|w| w.starts_with("Z moved in 2 blocks (first at line 2, from -5 to 0 mm)")),
         "{:?}",
         p.warnings
     );

@@ -538,6 +538,12 @@ pub struct Segments<'a> {
 /// The axes tracked but not followed.
 const OTHER_AXES: [char; 6] = ['Z', 'A', 'B', 'U', 'V', 'W'];
 
+/// Whether tracked axis `k` is linear (Z, U, V, W: tracked in mm) rather than rotary (A, B:
+/// in the program's own numbers, degrees as a rule, which G20/G21 do not change).
+fn linear(k: usize) -> bool {
+    !matches!(OTHER_AXES.get(k), Some('A' | 'B'))
+}
+
 impl<'a> Segments<'a> {
     /// The reader of `src` with `options`.
     pub fn new(src: &'a str, options: GcodeOptions) -> Result<Self> {
@@ -602,17 +608,18 @@ impl<'a> Segments<'a> {
         for (k, t) in self.tracked.iter().enumerate() {
             if let Some(t) = t {
                 let blocks = format!("{} block{}", t.blocks, if t.blocks == 1 { "" } else { "s" });
+                let units = if linear(k) { "mm" } else { "program units" };
                 out.push(if t.lo == t.hi {
                     // given but never moved (a `Z0` on every line): no range to speak of
                     format!(
-                        "{} given in {blocks} (first at line {}), always {} program units: not an axis of the planar robot",
+                        "{} given in {blocks} (first at line {}), always {} {units}: not an axis of the planar robot",
                         OTHER_AXES[k],
                         t.first,
                         fmt_num(t.lo)
                     )
                 } else {
                     format!(
-                        "{} moved in {blocks} (first at line {}, from {} to {} program units): not an axis of the planar robot, its moves take no time here",
+                        "{} moved in {blocks} (first at line {}, from {} to {} {units}): not an axis of the planar robot, its moves take no time here",
                         OTHER_AXES[k],
                         t.first,
                         fmt_num(t.lo),
@@ -1103,9 +1110,16 @@ impl<'a> Segments<'a> {
         Vector2::new(axis(x, 0), axis(y, 1))
     }
 
+    /// Millimetres per program unit (G20: 25.4, G21: 1).
+    fn mm_per_unit(&self) -> Real {
+        if self.units == 0.0254 { 25.4 } else { 1.0 }
+    }
+
     fn track_axes(&mut self, get: &dyn Fn(char) -> Option<Real>, line: usize) {
         for (k, axis) in OTHER_AXES.iter().enumerate() {
             if let Some(v) = get(*axis) {
+                // (linear axes in mm, whatever the units of the block: a program may switch)
+                let v = if linear(k) { v * self.mm_per_unit() } else { v };
                 let prev = self.tracked[k].map_or(0.0, |t| t.value);
                 let value = if self.absolute { v } else { prev + v };
                 let t = self.tracked[k].get_or_insert(Tracked {
@@ -1334,15 +1348,15 @@ impl<'a> Segments<'a> {
         if b.get(off_axis).is_some() {
             return Err(format!("`{code}`: {off_axis} is not a centre word of an arc in the {name} plane"));
         }
-        // Z in program units times the units, as the tracked axis holds it (its offsets are not
-        // followed; only differences count here)
+        // Z in mm, as the tracked axis holds it (its offsets are not followed; only differences
+        // count here), then in m
         let z0 = self.tracked[0].map_or(0.0, |t| t.value);
         let z1 = match b.get('Z') {
             None => z0,
-            Some(v) if self.absolute => v,
-            Some(v) => z0 + v,
+            Some(v) if self.absolute => v * self.mm_per_unit(),
+            Some(v) => z0 + v * self.mm_per_unit(),
         };
-        let (z0, z1) = (z0 * self.units, z1 * self.units);
+        let (z0, z1) = (z0 * 1e-3, z1 * 1e-3);
         // (u, v): (Z, X) for G18, (Y, Z) for G19
         let uv = |xy: &Vector2<Real>, z: Real| if xz { Vector2::new(z, xy.x) } else { Vector2::new(xy.y, z) };
         let (a, e) = (uv(&start, z0), uv(&end, z1));
@@ -1414,10 +1428,9 @@ impl<'a> Segments<'a> {
         let z_extremes = if xz { [0.0, core::f64::consts::PI] } else { extremes };
         for t in z_extremes {
             if passed(t).is_some() {
-                let z =
-                    if xz { centre.x + radius * t.cos() } else { centre.y + radius * t.sin() } / self.units;
+                let z = if xz { centre.x + radius * t.cos() } else { centre.y + radius * t.sin() } * 1e3;
                 let tr = self.tracked[0].get_or_insert(Tracked {
-                    value: z0 / self.units,
+                    value: z0 * 1e3,
                     blocks: 0,
                     first: line,
                     lo: z,
