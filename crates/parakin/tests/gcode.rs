@@ -56,7 +56,9 @@ fn arc_centres_absolute_and_relative() {
     // G91.1 (the default): I, J from the arc's start; G90.1: absolute in program coordinates
     let a = segs("G1 X10 Y0 F100\nG3 X0 Y10 I-10 J0\n");
     let b = segs("G1 X10 Y0 F100\nG90.1\nG3 X0 Y10 I0 J0\n");
-    for s in [&a[1], &b[1]] {
+    // G91.1 takes a centre word left out as an offset of 0 (J here)
+    let c = segs("G1 X10 Y0 F100\nG3 X0 Y10 I-10\n");
+    for s in [&a[1], &b[1], &c[1]] {
         let f = s.geometry.frame(s.geometry.length() / 2.0);
         assert!((f.point - mm(10.0 * (PI / 4.0).cos(), 10.0 * (PI / 4.0).sin())).norm() < 1e-12);
         assert!((s.geometry.length() - 10e-3 * PI / 2.0).abs() < 1e-15);
@@ -287,6 +289,19 @@ fn refused_constructs_name_line_word_and_why() {
             "line 1: `G61 G64`: two codes of the path control group (G61, G61.1, G64) in one block",
         ),
         ("G64 P-1\nG1 X10 F600\n", "line 1: `P-1`: G64's tolerance must not be negative"),
+        // G90.1: a centre word left out has no default (G91.1 takes it as an offset of 0)
+        (
+            "G1 X10 Y0 F100\nG90.1\nG3 X0 Y10 J0\n",
+            "line 3: `G3`: I missing: in G90.1 an arc's centre needs both I and J (absolute)",
+        ),
+        (
+            "G1 X10 Y0 F100\nG90.1\nG3 X0 Y10 I0\n",
+            "line 3: `G3`: J missing: in G90.1 an arc's centre needs both I and J (absolute)",
+        ),
+        (
+            "G21 G90\nG0 X0 Y0 Z5\nG18\nG90.1\nG3 X5 Z0 I5 F100\n",
+            "line 5: `G3`: K missing: in G90.1 an arc's centre needs both I and K (absolute)",
+        ),
     ];
     for (src, msg) in cases {
         assert_eq!(err(src), msg, "{src}");

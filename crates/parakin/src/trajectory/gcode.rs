@@ -1292,6 +1292,11 @@ impl<'a> Segments<'a> {
         let center = match (i.is_some() || j.is_some(), r) {
             (true, Some(_)) => return Err(format!("`{code}`: an arc takes I/J or R, not both")),
             (true, None) => {
+                // (interp_convert.cc: "I word missing in absolute center arc"; G91.1 takes a
+                // missing offset as 0, G90.1 has no such default: the centre would be on an axis)
+                if self.arc_absolute {
+                    absolute_centre_given(code, ('I', i), ('J', j))?;
+                }
                 let ij = Vector2::new(i.unwrap_or(0.0), j.unwrap_or(0.0)) * self.units;
                 if self.arc_absolute { self.offset() + ij } else { start + ij }
             }
@@ -1364,6 +1369,9 @@ impl<'a> Segments<'a> {
         let centre = match (cu.is_some() || cv.is_some(), b.get('R')) {
             (true, Some(_)) => return Err(format!("`{code}`: an arc takes a centre or R, not both")),
             (true, None) => {
+                if self.arc_absolute {
+                    absolute_centre_given(code, (centre_letters.0, cu), (centre_letters.1, cv))?;
+                }
                 let d = Vector2::new(cu.unwrap_or(0.0), cv.unwrap_or(0.0)) * self.units;
                 if self.arc_absolute {
                     let o = self.offset();
@@ -1520,6 +1528,27 @@ fn fmt_num(v: Real) -> String {
     let s = format!("{v:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" { "0".into() } else { s.to_string() }
+}
+
+/// In G90.1 an arc's centre is given by both its words: a missing one is an error, as in
+/// LinuxCNC ("I word missing in absolute center arc"); in G91.1 it is an offset of 0.
+fn absolute_centre_given(
+    code: &str,
+    (a, u): (char, Option<Real>),
+    (b, v): (char, Option<Real>),
+) -> core::result::Result<(), String> {
+    // (the two letters in the alphabet's order: I and K for G18, whose arc is worked in (Z, X))
+    let (first, second) = (a.min(b), a.max(b));
+    let missing = |l: char| {
+        Err(format!(
+            "`{code}`: {l} missing: in G90.1 an arc's centre needs both {first} and {second} (absolute)"
+        ))
+    };
+    match (u, v) {
+        (None, _) => missing(a),
+        (_, None) => missing(b),
+        _ => Ok(()),
+    }
 }
 
 /// The centre of an R-form arc from `a` to `b`: R > 0 the short way (<= 180 deg), R < 0 the long way.
