@@ -336,7 +336,9 @@ pub struct WorkspaceArgs {
     /// Grid points per side.
     #[arg(long, default_value_t = 100)]
     pub resolution: usize,
-    /// Orientations sampled for the orientation range.
+    /// Orientations sampled for the orientation range: psi = -pi + k·2pi/N, k = 0..N, over the
+    /// whole turn [-pi, pi). A point's range is the measure of those it reaches with a condition
+    /// number at most --max-condition (count × 2pi/N, in degrees on the map), not one interval.
     #[arg(long, default_value_t = 72)]
     pub psi_samples: usize,
     /// Condition numbers above this count as singular in the orientation range (and top the scale).

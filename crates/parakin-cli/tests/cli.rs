@@ -1374,6 +1374,15 @@ fn rt_loop_reports_latency_and_computation() {
     // The human form and a refused option.
     let text = ok(&parakin(&["rt", "s.toml", "--duration", "0.05", "--spin", "50"], p));
     assert!(text.contains("OS wake-up latency") && text.contains("computation misses"));
+    // rt and simulate count one run alike: 25 periods of Ts, 26 control steps (k = 0 to 25)
+    let said = "25 periods of 0.002 s";
+    let steps = "(26 control steps, k = 0 to 25)";
+    assert!(text.contains(said) && text.contains(steps), "{text}");
+    let short =
+        std::fs::read_to_string(p.join("s.toml")).unwrap().replace("duration = 0.4", "duration = 0.05");
+    std::fs::write(p.join("short.toml"), short).unwrap();
+    let sim = ok(&parakin(&["simulate", "short.toml", "--output", "sim"], p));
+    assert!(sim.contains(said) && sim.contains(steps), "{sim}");
     fails(&parakin(&["rt", "s.toml", "--period", "0"], p), &["--period must be at least"]);
 }
 

@@ -73,7 +73,8 @@ impl Histogram {
 pub struct RtReport {
     /// The period \[s\].
     pub period_s: f64,
-    /// Periods run.
+    /// Control steps run, k = 0 ..= the summary's `steps` (so `steps` + 1: the plant is advanced
+    /// between them, `steps` times; `simulate` counts the same run as `steps` periods).
     pub periods: u64,
     /// OS wake-up latency after each deadline (the jitter of the timer, not of parakin).
     pub wakeup_latency: Histogram,
@@ -270,7 +271,11 @@ pub fn run(args: &RtArgs) -> Result<()> {
         println!("{}", serde_json::json!({ "rt": report, "summary": summary }));
         return Ok(());
     }
-    println!("parakin rt: {} periods of {} s from {origin}", report.periods, report.period_s);
+    // the same count as `simulate`'s "N periods of Ts", with the control steps at both ends
+    println!(
+        "parakin rt: {} periods of {} s from {origin} ({} control steps, k = 0 to {})",
+        summary.steps, report.period_s, report.periods, summary.steps
+    );
     let said = |asked: Option<bool>, yes: String, no: String| match asked {
         Some(true) => yes,
         Some(false) => no,

@@ -819,7 +819,14 @@ pub fn print_before_after(before: &Summary, after: &Summary) {
 
 /// A table a person can read in ten seconds.
 pub fn print_summary(case: &str, s: &Summary) {
-    println!("{case}: {} periods of {} s", s.steps, s.ts);
+    // (`rt` counts the same: N periods, N + 1 control steps)
+    println!(
+        "{case}: {} periods of {} s ({} control steps, k = 0 to {})",
+        s.steps,
+        s.ts,
+        s.steps + 1,
+        s.steps
+    );
     // two header lines whose columns sit over the numbers (11 wide each)
     println!(
         "  {:<14} {:^33}   {:^33} {:>11} {:>8}",

@@ -72,9 +72,16 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         .collect();
     let top = args.max_condition.log10();
     let title_c = format!("condition number at psi = {} rad", args.psi);
+    // what the second map measures, on the map itself: of the whole turn, the orientations at
+    // which the point is reached with a condition number at most --max-condition
+    let title_r = format!(
+        "orientation range: psi of [-180, 180) deg with condition <= {} ({} sampled)",
+        args.max_condition, args.psi_samples
+    );
     let maps = Maps {
         name: robot.name().to_string(),
         title_c,
+        title_r,
         xs: map.xs.clone(),
         ys: map.ys.clone(),
         log_cond,
@@ -105,6 +112,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
 struct Maps {
     name: String,
     title_c: String,
+    title_r: String,
     xs: Vec<f64>,
     ys: Vec<f64>,
     log_cond: Vec<Vec<f64>>,
@@ -136,7 +144,7 @@ where
     )?;
     heat_map(
         &b,
-        "orientation range",
+        &m.title_r,
         &m.xs,
         &m.ys,
         &m.range_deg,
