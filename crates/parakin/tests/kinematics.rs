@@ -427,3 +427,42 @@ fn condition_at_most_answers_as_the_condition_number() {
     }
     assert!(decided > 100_000, "{decided}");
 }
+
+/// x' from the drives read (`pose_velocity_seen`): with every drive, `pose_velocity`'s x' to
+/// rounding; without any one drive of a redundant robot, still the x' that made the drive
+/// velocities (q1' = J1 x', eq. 23: the rows kept determine it), whatever the unread drive's
+/// value; with fewer than three drives, singular.
+#[test]
+fn pose_velocity_from_the_drives_read() {
+    let mut rng = Rng(0x5eed_0fd1_ed00);
+    let mut robots: Vec<Robot> =
+        ["paper", "ring8", "paper3"].iter().map(|n| Robot::builtin(n).unwrap()).collect();
+    robots.extend((0..6).map(|k| random_robot(4 + k % 3, &mut rng)));
+    for robot in &robots {
+        let n = robot.n_legs();
+        for _ in 0..50 {
+            let x = random_pose(robot, &mut rng, 0.05, 50.0);
+            let v = Pose::new(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), rng.uniform(-1.0, 1.0));
+            let j = jacobian(robot, &x).unwrap();
+            let dq: Vec<f64> = (0..n).map(|i| (j.row(i) * v)[0]).collect();
+            let all = pose_velocity_seen(robot, &x, &dq, |_| true).unwrap();
+            let plain = pose_velocity(robot, &x, &dq).unwrap();
+            assert!((all - plain).norm() <= 1e-12 * (1.0 + v.norm()), "{}: {all} vs {plain}", robot.name());
+            assert!((all - v).norm() <= 1e-9 * (1.0 + v.norm()), "{}", robot.name());
+            if n > 3 {
+                for out in 0..n {
+                    let mut bad = dq.clone();
+                    bad[out] = f64::NAN;
+                    let got = pose_velocity_seen(robot, &x, &bad, |i| i != out).unwrap();
+                    assert!(
+                        (got - v).norm() <= 1e-9 * (1.0 + v.norm()),
+                        "{} without {out}: {got} vs {v}",
+                        robot.name()
+                    );
+                }
+            }
+            // three rows is the least
+            assert_eq!(pose_velocity_seen(robot, &x, &dq, |i| i < 2), Err(PinvError::Singular));
+        }
+    }
+}

@@ -143,6 +143,7 @@ fn controllers_and_dynamics_allocate_nothing() {
         let qs: Vec<Vec<f64>> = poses.iter().map(|x| inverse_kinematics(&robot, x).unwrap().q1()).collect();
         let dq = vec![0.01; n];
         let mut u = vec![0.0; n];
+        let mut q_dead = vec![0.0; n];
         let mut pd = Pd::new(robot.clone(), 150.0, 6.0);
         let mut ct = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::MinimumNorm);
         let mut ctp = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::Preloaded(0.5));
@@ -164,6 +165,12 @@ fn controllers_and_dynamics_allocate_nothing() {
                 ok += usize::from(c.step(&input, &mut u).is_ok());
                 limits.apply(&mut u);
             }
+            // a dead encoder on drive 1: computed torque goes on from the other drives' rows
+            // (`pose_velocity_seen`), or holds on the three-drive robot
+            q_dead.copy_from_slice(q);
+            q_dead[0] = f64::NAN;
+            let dead = ControlInput { q: &q_dead, ..input };
+            ok += usize::from(ct.step(&dead, &mut u).is_ok() && ct.held() == (n == 3));
             if let Ok(next) = rk4_step(&dynamics, &state, &u, 0.0002) {
                 state = next;
                 ok += 1;
@@ -172,6 +179,6 @@ fn controllers_and_dynamics_allocate_nothing() {
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         COUNTING.with(|c| c.set(false));
         assert_eq!(after - before, 0, "{name}: {} allocations in the control loop", after - before);
-        assert_eq!(ok, 199 * 4, "{name}: every step succeeded");
+        assert_eq!(ok, 199 * 5, "{name}: every step succeeded");
     }
 }

@@ -397,6 +397,84 @@ fn a_dead_encoder_is_isolated_for_good() {
     assert!(!msg.contains("gains"), "{msg}");
 }
 
+/// The differenced drive velocities across a non-finite reading: the other drives go on with
+/// their one-period differences (they used to be differenced from the last all-finite sample,
+/// which a dead encoder froze for good), and the drive that read NaN is differenced over the
+/// gap when it reads again.
+#[test]
+fn velocities_are_differenced_per_drive_across_a_bad_reading() {
+    struct Readings(Vec<(Vec<f64>, Vec<f64>)>);
+    impl Sink for Readings {
+        fn record(&mut self, r: &Record<'_>) {
+            self.0.push((r.q.to_vec(), r.dq.to_vec()));
+        }
+    }
+    for kind in ["nan", "dead"] {
+        let text = format!(
+            "robot = \"paper\"\nduration = 0.6\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"ideal\"\n[[estimator]]\nmethod = \"newton-fdi\"\n[[fault]]\ndrive = 2\ntime = 0.5\nkind = \"{kind}\"\n"
+        );
+        let mut seen = Readings(Vec::new());
+        simulate(scenario(&text, None), &mut seen).unwrap();
+        let r = &seen.0;
+        let ts = 0.002;
+        for k in 240..r.len() {
+            for i in [0, 2, 3] {
+                let expected = (r[k].0[i] - r[k - 1].0[i]) / ts;
+                assert_eq!(r[k].1[i], expected, "{kind}: drive {} at k = {k}", i + 1);
+            }
+            assert_eq!(r[k].0[1].is_finite(), k < 250 || (kind == "nan" && k != 250), "{kind} k = {k}");
+        }
+        if kind == "nan" {
+            // q2 again at k = 251: its velocity over the two periods since k = 249
+            assert_eq!(r[251].1[1], (r[251].0[1] - r[249].0[1]) / (2.0 * ts));
+            assert_eq!(r[252].1[1], (r[252].0[1] - r[251].0[1]) / ts);
+        }
+    }
+}
+
+/// Computed torque on newton-fdi's pose goes on with a dead encoder (q2 NaN from t = 1 s to the
+/// end of a 3 s run): newton-fdi isolates q2 and gives the pose from the other three drives, and
+/// the controller takes x^' from their velocities (three rows of J1 remain on the redundant
+/// robot), so the robot follows its path as in the run without the fault, where PD (above) and
+/// the three-drive robot (no drive to spare) hold their torques until the plant leaves reach.
+#[test]
+fn computed_torque_goes_on_with_a_dead_encoder() {
+    struct Torques(Vec<(f64, Vec<f64>)>);
+    impl Sink for Torques {
+        fn record(&mut self, r: &Record<'_>) {
+            self.0.push((r.t, r.torques.to_vec()));
+        }
+    }
+    let base = "robot = \"paper\"\nduration = 3.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"computed-torque\"\nestimator = 1\n[[estimator]]\nmethod = \"newton-fdi\"\n[sensor]\ncounts = 65536\n";
+    let clean = simulate(scenario(base, None), &mut Nothing).unwrap();
+    let faulty = format!("{base}[[fault]]\nkind = \"dead\"\ndrive = 2\ntime = 1.0\n");
+    let mut torques = Torques(Vec::new());
+    let s = simulate(scenario(&faulty, None), &mut torques).unwrap();
+    let (track, track_clean) = (s.max_tracking_error.unwrap(), clean.max_tracking_error.unwrap());
+    eprintln!("tracking error: {track:?} with q2 dead from t = 1 s, {track_clean:?} without");
+    let fdi = &s.estimators[0];
+    assert_eq!(fdi.isolated_drive, Some(2));
+    let e = fdi.max_error_after_fault.unwrap();
+    assert!(norm2(&e) < 4e-4 && e[2] < 1e-3, "{e:?}");
+    // the path is tracked as well as without the fault, to the three encoders' resolution
+    assert!(norm2(&track) < 2.0 * norm2(&track_clean) + 2e-4, "{track:?} vs {track_clean:?}");
+    assert!(track[2] < 2.0 * track_clean[2] + 1e-3, "{track:?} vs {track_clean:?}");
+    // the torques after the fault are computed each period, not held
+    let after: Vec<&Vec<f64>> = torques.0.iter().filter(|(t, _)| *t > 1.0).map(|(_, u)| u).collect();
+    assert!(after.len() > 900 && after.iter().flat_map(|u| u.iter()).all(|u| u.is_finite()));
+    let changed = after.windows(2).filter(|w| w[0] != w[1]).count();
+    assert!(changed + 5 > after.len(), "{changed} of {} periods changed the torques", after.len());
+    // drive 2's motor still takes its share (minimum-norm over all four drives)
+    assert!(after.iter().any(|u| u[1].abs() > 1e-3));
+    // Three drives, one dead: nothing left to see the platform with. The controller holds, and
+    // the plant leaves reach with the dead drive named as the cause.
+    // (newton-fdi needs a drive to spare: plain Newton, which holds its pose)
+    let three = faulty.replace("robot = \"paper\"", "robot = \"paper3\"").replace("newton-fdi", "newton");
+    let err = simulate(scenario(&three, None), &mut Nothing).unwrap_err();
+    let Error::PlantUnobserved { drive: 2, since, .. } = err else { panic!("{err:?}") };
+    assert!((since - 1.0).abs() < 1e-9, "{since}");
+}
+
 #[test]
 fn repeated_methods_are_numbered_by_their_own_kind() {
     // Regression: `newton-x` listed first used to shift the numbers of the `newton`s after it.
@@ -407,7 +485,8 @@ fn repeated_methods_are_numbered_by_their_own_kind() {
 }
 
 /// A NaN reading in closed loop (a `nan` fault) no longer ends the run with a non-finite plant:
-/// the controllers hold their previous torques for that period (PD and computed torque alike).
+/// PD holds its previous torques for that period; computed torque on newton-fdi's pose goes on
+/// with the other three drives' velocities (the next test).
 #[test]
 fn a_nan_reading_in_closed_loop_holds_the_torques() {
     struct Torques(Vec<Vec<f64>>);
@@ -423,8 +502,12 @@ fn a_nan_reading_in_closed_loop_holds_the_torques() {
         let mut sink = Torques(Vec::new());
         let s = simulate(scenario(&text, None), &mut sink).unwrap();
         assert!(sink.0.iter().flatten().all(|u| u.is_finite()), "{controller}: a torque is not finite");
-        let k = 250; // t = 0.5 s: the NaN sample, whose torques are the previous period's
-        assert_eq!(sink.0[k], sink.0[k - 1], "{controller}");
+        let k = 250; // t = 0.5 s: the NaN sample, whose torques are the previous period's for PD
+        if controller.contains("pd") {
+            assert_eq!(sink.0[k], sink.0[k - 1], "{controller}");
+        } else {
+            assert_ne!(sink.0[k], sink.0[k - 1], "{controller}");
+        }
         assert!(s.max_tracking_error.unwrap()[0] < 5e-3, "{controller}: {:?}", s.max_tracking_error);
     }
 }

@@ -35,7 +35,7 @@ use nalgebra::Vector3;
 
 use crate::dynamics::{Distribution, Dynamics, State};
 use crate::error::{Error, Result};
-use crate::kinematics::{PinvError, jacobian, leg_ik, leg_rate, pose_velocity};
+use crate::kinematics::{PinvError, jacobian, leg_ik, leg_rate, pose_velocity, pose_velocity_seen};
 use crate::math::{Pose, Real, unwrap_near, wrap_angle};
 use crate::model::Robot;
 
@@ -84,18 +84,35 @@ pub trait Control {
     /// Forgets the run so far (call before the first period).
     fn reset(&mut self);
     /// One control period: writes the drive torques u \[N m\] (n values, not yet saturated). A
-    /// period whose input is not finite (an encoder's NaN) holds the previous period's torques.
+    /// period whose input it cannot use (an encoder's NaN) holds the previous period's torques;
+    /// [`ComputedTorque`] goes on without a drive it cannot read where three others remain.
     fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()>;
+    /// Whether the last [`Control::step`] held the previous torques (its input could not be
+    /// used). Default: never.
+    fn held(&self) -> bool {
+        false
+    }
 }
 
 /// Whether every number of the input is finite; a NaN or infinite measurement (an encoder fault)
 /// makes a controller hold its previous torques for that period instead of passing the NaN on to
 /// the drives.
 fn finite(input: &ControlInput<'_>) -> bool {
-    input.q.iter().chain(input.dq).all(|v| v.is_finite())
-        && [input.desired.pose, input.desired.velocity, input.desired.acceleration, input.estimate]
-            .iter()
-            .all(|p| p.iter().all(|v| v.is_finite()))
+    input.q.iter().chain(input.dq).all(|v| v.is_finite()) && poses_finite(input)
+}
+
+/// Whether the desired motion and the estimate are finite (what computed torque needs besides
+/// the drive velocities).
+fn poses_finite(input: &ControlInput<'_>) -> bool {
+    [input.desired.pose, input.desired.velocity, input.desired.acceleration, input.estimate]
+        .iter()
+        .all(|p| p.iter().all(|v| v.is_finite()))
+}
+
+/// Whether drive i can be read this period: its angle and velocity both finite (a dead encoder
+/// reads NaN, and the velocity differenced from it is not to be trusted either).
+fn readable(input: &ControlInput<'_>, i: usize) -> bool {
+    input.q.get(i).is_some_and(|v| v.is_finite()) && input.dq.get(i).is_some_and(|v| v.is_finite())
 }
 
 fn check_lengths(robot: &Robot, input: &ControlInput<'_>, u: &[Real]) -> Result<()> {
@@ -120,6 +137,7 @@ pub struct Pd {
     q_desired: Vec<Real>,
     last_u: Vec<Real>,
     started: bool,
+    held: bool,
 }
 
 impl Pd {
@@ -128,7 +146,7 @@ impl Pd {
     pub fn new(robot: impl Into<Arc<Robot>>, kp: Real, kd: Real) -> Self {
         let robot: Arc<Robot> = robot.into();
         let n = robot.n_legs();
-        Self { q_desired: vec![0.0; n], last_u: vec![0.0; n], robot, kp, kd, started: false }
+        Self { q_desired: vec![0.0; n], last_u: vec![0.0; n], robot, kp, kd, started: false, held: false }
     }
 }
 
@@ -139,12 +157,21 @@ impl Control for Pd {
 
     fn reset(&mut self) {
         self.started = false;
+        self.held = false;
         self.last_u.iter_mut().for_each(|v| *v = 0.0);
+    }
+
+    fn held(&self) -> bool {
+        self.held
     }
 
     fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()> {
         check_lengths(&self.robot, input, u)?;
-        if !finite(input) {
+        // PD servos each drive on its own reading: a drive it cannot read it cannot servo, so
+        // the period holds (`estimate` is not a measurement here: a simulation passes the plant's
+        // true pose)
+        self.held = !finite(input);
+        if self.held {
             u.copy_from_slice(&self.last_u);
             return Ok(());
         }
@@ -169,6 +196,12 @@ impl Control for Pd {
 /// Computed torque in Cartesian coordinates on the estimate x^ of a direct-kinematics method:
 /// x'' = x_d'' + Kd (x_d' - x^') + Kp (x_d - x^) with x^' = J1^+(x^) q1M' (eq. 25), and u from the
 /// model's inverse dynamics (eq. 2) with the chosen distribution of the redundant drive.
+///
+/// A drive that cannot be read (its angle or velocity not finite: a dead encoder) is left out of
+/// x^' when at least three drives remain, so with a fault-isolating estimator (`newton-fdi`) the
+/// robot goes on along its path on the other drives' readings; the unread drive's motor keeps
+/// its share of the torque. With fewer drives read, or a non-finite x^, the period holds its
+/// torques ([`Control::held`]).
 #[derive(Debug, Clone)]
 pub struct ComputedTorque {
     dynamics: Dynamics,
@@ -180,6 +213,7 @@ pub struct ComputedTorque {
     pub distribution: Distribution,
     rows: Vec<Vector3<Real>>,
     last_u: Vec<Real>,
+    held: bool,
 }
 
 impl ComputedTorque {
@@ -188,7 +222,15 @@ impl ComputedTorque {
     pub fn new(robot: impl Into<Arc<Robot>>, kp: Real, kd: Real, distribution: Distribution) -> Self {
         let dynamics = Dynamics::new(robot);
         let n = dynamics.robot().n_legs();
-        Self { dynamics, kp, kd, distribution, rows: vec![Vector3::zeros(); n], last_u: vec![0.0; n] }
+        Self {
+            dynamics,
+            kp,
+            kd,
+            distribution,
+            rows: vec![Vector3::zeros(); n],
+            last_u: vec![0.0; n],
+            held: false,
+        }
     }
 }
 
@@ -198,18 +240,41 @@ impl Control for ComputedTorque {
     }
 
     fn reset(&mut self) {
+        self.held = false;
         self.last_u.iter_mut().for_each(|v| *v = 0.0);
+    }
+
+    fn held(&self) -> bool {
+        self.held
     }
 
     fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()> {
         let robot = self.dynamics.robot();
         check_lengths(robot, input, u)?;
-        if !finite(input) {
+        self.held = false;
+        if !poses_finite(input) {
+            self.held = true;
             u.copy_from_slice(&self.last_u);
             return Ok(());
         }
         let d = &input.desired;
         let xh = input.estimate;
+        if !finite(input) {
+            // A drive that cannot be read (a dead encoder: its angle NaN). The controller needs
+            // the drive angles only through x^, which a fault-isolating estimator (newton-fdi)
+            // still gives from the other drives; and x^' = J_S^+(x^) q1M_S' (eq. 25 on the rows
+            // S of the drives read) exists while three drives remain: the redundant drive's
+            // use. The unread drive's motor still works and keeps its share of the torque.
+            // Fewer than three drives read, or a singular J_S: the period holds.
+            match pose_velocity_seen(robot, &xh, input.dq, |i| readable(input, i)) {
+                Ok(xhd) => return self.torques(d, xh, xhd, u),
+                Err(_) => {
+                    self.held = true;
+                    u.copy_from_slice(&self.last_u);
+                    return Ok(());
+                }
+            }
+        }
         // x^' = J1^+(x^) q1M' (eq. 25)
         let xhd = match pose_velocity(robot, &xh, input.dq) {
             Ok(v) => v,
@@ -233,6 +298,14 @@ impl Control for ComputedTorque {
                 Pose::new(v[0], v[1], v[2])
             }
         };
+        self.torques(d, xh, xhd, u)
+    }
+}
+
+impl ComputedTorque {
+    /// u from x^ and x^': x'' = x_d'' + Kd (x_d' - x^') + Kp (x_d - x^) and the model's inverse
+    /// dynamics (eq. 2) with the chosen distribution.
+    fn torques(&mut self, d: &Desired, xh: Pose, xhd: Pose, u: &mut [Real]) -> Result<()> {
         let mut e = d.pose - xh;
         e.z = wrap_angle(e.z);
         let acc = d.acceleration + (d.velocity - xhd) * self.kd + e * self.kp;

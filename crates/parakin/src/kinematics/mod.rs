@@ -16,7 +16,7 @@ mod workspace;
 pub use closure::{loop_closure, phi_q1, phi_q1_dot, phi_z, phi_z_dot};
 pub use ik::{InverseKinematics, LegIk, inverse_kinematics, inverse_kinematics_into, leg_ik};
 pub use jacobian::{jacobian, jacobian_dot, jacobian_into, jacobian_row, leg_rate};
-pub use pinv::{PinvError, pose_velocity};
+pub use pinv::{PinvError, pose_velocity, pose_velocity_seen};
 pub use singularity::{Conditioning, condition_at_most, condition_number, condition_numbers, conditioning};
 #[cfg(feature = "std")]
 pub use workspace::workspace_map_parallel;

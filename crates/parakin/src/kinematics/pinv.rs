@@ -204,6 +204,45 @@ pub fn pose_velocity(robot: &Robot, x: &Pose, dq: &[Real]) -> Result<Pose, PinvE
     pinv_apply(robot, x, |i, _| dq.get(i).copied().unwrap_or(0.0))
 }
 
+/// The platform velocity from the drives that can be read: x' = J_S^+(x) q1_S', the left
+/// pseudo-inverse of eq. (25) over the rows S of J1 whose drive is in `seen` (a dead encoder's
+/// drive left out). With n > 3 drives, one drive lost still leaves three rows: the redundant
+/// drive is what lets a controller go on. Fewer than three rows, or a singular J_S, is
+/// [`PinvError::Singular`]. With every drive seen this is [`pose_velocity`]'s x' to rounding (the
+/// same normal equations; n = 3 solves them where [`pose_velocity`] solves eq. 24). Allocates
+/// nothing.
+pub fn pose_velocity_seen(
+    robot: &Robot,
+    x: &Pose,
+    dq: &[Real],
+    seen: impl Fn(usize) -> bool,
+) -> Result<Pose, PinvError> {
+    let (s, c) = x.z.sin_cos();
+    let e = x.xy();
+    let mut normal = Normal3::new();
+    let mut rows = 0usize;
+    for (i, leg) in robot.legs().iter().enumerate() {
+        if !seen(i) {
+            continue;
+        }
+        let (w, cj, b) = leg.elbow_point(i, &e, c, s).map_err(|_| PinvError::Unreachable { leg: i + 1 })?;
+        let p = b - leg.base;
+        let u = cj - b;
+        // row i of J1: n_i / d_i, n_i = [u_x, u_y, w_i x u_i], d_i = p_i x u_i (eq. 23)
+        let den = cross(&p, &u);
+        if den.abs() <= 1e-12 * leg.proximal * leg.distal {
+            return Err(PinvError::Singular);
+        }
+        normal.add(&(Vector3::new(u.x, u.y, cross(&w, &u)) / den), dq.get(i).copied().unwrap_or(0.0));
+        rows += 1;
+    }
+    if rows < 3 {
+        return Err(PinvError::Singular);
+    }
+    // eq. (25) on the rows kept: x' = (J_S^T J_S)^-1 J_S^T q1_S'
+    Ok(normal.factor().ok_or(PinvError::Singular)?.solve(&normal.r))
+}
+
 /// x' = J1^+(x) v (eq. 24 for n = 3, the left pseudo-inverse of eq. 25 for n > 3), with
 /// v_i = `drive(i, p_i)` computed from the proximal arm vector p_i = B_i(x) - A_i, so that the
 /// feedback estimator can form its residual without another inverse kinematics. Allocates nothing.

@@ -161,8 +161,11 @@ pub struct Simulation {
     q: Vec<Real>,
     /// The readings less the model robot's encoder offsets: the angles the model believes.
     q_model: Vec<Real>,
+    /// Per drive, its last finite reading, and how many periods ago it was taken (0: none yet):
+    /// a drive's velocity is differenced over the gap a non-finite reading left, and the other
+    /// drives' are not disturbed by it.
     q_prev: Vec<Real>,
-    have_prev: bool,
+    prev_age: Vec<u32>,
     dq: Vec<Real>,
     u: Vec<Real>,
     estimates: Vec<(Pose, Status)>,
@@ -174,8 +177,8 @@ pub struct Simulation {
     rows: Vec<nalgebra::Vector3<Real>>,
     desired: Option<TrajectorySample>,
     stuck: Vec<Option<Real>>,
-    /// Since when (and for which drive, 1-based) the readings have not all been finite: the
-    /// controllers hold their torques meanwhile.
+    /// Since when (and for which drive, 1-based) the readings have not all been finite while
+    /// the controller held its torques (cleared by a period it did not hold).
     unobserved: Option<(Real, usize)>,
     detected: Vec<Option<Real>>,
     isolated: Vec<Option<usize>>,
@@ -240,7 +243,7 @@ impl Simulation {
             q: vec![0.0; n],
             q_model: vec![0.0; n],
             q_prev: vec![0.0; n],
-            have_prev: false,
+            prev_age: vec![0; n],
             dq: vec![0.0; n],
             u: vec![0.0; n],
             estimates: vec![(sc.start, Status::Updated); m],
@@ -331,15 +334,18 @@ impl Simulation {
                 m += self.angle_noise.sample(&mut self.rng);
             }
             let m = self.inject(i, t, m);
-            self.q[i] = if self.have_prev && m.is_finite() { unwrap_near(m, self.q_prev[i]) } else { m };
+            let age = self.prev_age[i];
+            self.q[i] = if age > 0 && m.is_finite() { unwrap_near(m, self.q_prev[i]) } else { m };
             self.q_model[i] = self.q[i] - sc.model.legs()[i].encoder_offset;
-            self.dq[i] = match (self.vel_noise, self.have_prev) {
+            self.dq[i] = match (self.vel_noise, age > 0) {
                 (Some(noise), _) => {
                     let leg = &sc.plant.legs()[i];
                     let (qd, _) = leg_rate(leg, i, &ik, &self.state.velocity)?;
                     qd + if noise.std_dev() > 0.0 { noise.sample(&mut self.rng) } else { 0.0 }
                 }
-                (None, true) if self.q[i].is_finite() => (self.q[i] - self.q_prev[i]) / sc.ts,
+                (None, true) if self.q[i].is_finite() => {
+                    (self.q[i] - self.q_prev[i]) / (Real::from(age) * sc.ts)
+                }
                 (None, true) => 0.0,
                 (None, false) => 0.0,
             };
@@ -458,6 +464,11 @@ impl Simulation {
                 let input =
                     ControlInput { desired: Desired::from(d), q: &self.q_model, dq: &self.dq, estimate };
                 controller.step(&input, u)?;
+                // the plant is unobserved only while the controller holds its torques for want
+                // of a reading (computed torque goes on without one drive: its period is not)
+                if !controller.held() {
+                    self.unobserved = None;
+                }
             }
         }
         Ok(())
@@ -496,10 +507,15 @@ impl Simulation {
             estimates: &self.estimates,
             torques: &self.u,
         });
-        // a non-finite sample is not a reference for the next difference
-        if self.q.iter().all(|v| v.is_finite()) {
-            self.q_prev.copy_from_slice(&self.q);
-            self.have_prev = true;
+        // a non-finite reading is not a reference for the next difference: its drive keeps its
+        // last finite one (one period older), the others go on as usual
+        for ((prev, age), q) in self.q_prev.iter_mut().zip(&mut self.prev_age).zip(&self.q) {
+            if q.is_finite() {
+                *prev = *q;
+                *age = 1;
+            } else if *age > 0 {
+                *age = age.saturating_add(1);
+            }
         }
         Ok(compute_ns)
     }
