@@ -1961,8 +1961,12 @@ fn long_files_run_in_flat_memory() {
     assert!(long.0 >= 9 * short.0 && long.0 > 700_000, "{} and {} rows", short.0, long.0);
     for (a, b) in short.1.iter().zip(&long.1) {
         assert!(*b < 64 * 1024, "peak {b} KiB over {} rows: {peaks:?}", long.0);
+        // (growth within the batches in flight: `fk` keeps up to about 13 MiB of them whatever
+        // the length, and how many are in flight depends on the threads' timing on a loaded
+        // machine: 4.6 MiB was seen once under the whole test suite; a peak that grew with the
+        // rows would be ten times the short file's)
         assert!(
-            b.saturating_sub(*a) < 4 * 1024,
+            b.saturating_sub(*a) < 8 * 1024,
             "the peak grew from {a} to {b} KiB with the length: {peaks:?}"
         );
     }

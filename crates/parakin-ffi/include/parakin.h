@@ -57,6 +57,11 @@ typedef enum ParakinStatus {
    updated from the remaining drives and written (the drive is named by `parakin_last_error`).
    */
   PARAKIN_STATUS_ISOLATED = 10,
+  /*
+   `newton-fdi` found the drives inconsistent with each other but cannot tell which drive is
+   at fault (a slow fault): the estimate is the least-squares pose of all drives, written.
+   */
+  PARAKIN_STATUS_INCONSISTENT = 11,
 } ParakinStatus;
 
 /*

@@ -50,6 +50,9 @@ pub enum ParakinStatus {
     /// `newton-fdi` found a drive inconsistent with the others and excluded it: the estimate was
     /// updated from the remaining drives and written (the drive is named by `parakin_last_error`).
     Isolated = 10,
+    /// `newton-fdi` found the drives inconsistent with each other but cannot tell which drive is
+    /// at fault (a slow fault): the estimate is the least-squares pose of all drives, written.
+    Inconsistent = 11,
 }
 
 /// An opaque robot.
@@ -104,6 +107,7 @@ fn from_status(s: Status) -> ParakinStatus {
         | Status::NonFiniteAcceleration { .. } => ParakinStatus::NonFinite,
         Status::Unreachable { .. } => ParakinStatus::Unreachable,
         Status::Isolated { .. } => ParakinStatus::Isolated,
+        Status::Inconsistent => ParakinStatus::Inconsistent,
         Status::Dimension => ParakinStatus::InvalidArgument,
         _ => ParakinStatus::Rejected,
     };

@@ -839,7 +839,8 @@ impl Robot {
     /// `unreachable:leg2` (the estimate left where it was); `nonfinite:q1`, `jump:q2` (a
     /// reading refused); `nonfinite:dq1`, `nonfinite:ddq1` (a NaN in `dq` or `ddq`: Newton
     /// keeps its pose without the rates); `isolated:q3` (newton-fdi: the pose from the other
-    /// drives);
+    /// drives); `inconsistent` (newton-fdi: the drives disagree and none stands out as the
+    /// cause; the least-squares pose of all drives);
     /// `no-desired`. The first row is the start pose for the estimators (Newton's family solves
     /// it); a flagged sample keeps the previous estimate. Newton's `ok` means converged: for
     /// readings that no pose explains (a faulty drive, a robot other than the model) it is the

@@ -131,6 +131,77 @@ fn isolation_picks_the_faulty_drive() {
     assert!(worst_error < 2e-3, "{worst_error}");
 }
 
+/// A slow fault: drive `drive` drifts at `rate` rad/s from sample 200 on (the robot on a circle
+/// as in [`trial`]). One parity relation (n = 4) says that the readings disagree once the drift
+/// is large enough, but the detection comes late, when no drive's leave-one-out pose stands out:
+/// `newton-fdi` then says `inconsistent` (the least-squares pose, flagged) instead of blaming a
+/// drive. It used to isolate the drive nearest a prediction that already carried part of the
+/// drift, a wrong one in most trials (q4 for a drift of q1, q2 or q3 on the paper's demo),
+/// under a status that said the fault was handled. Returns the samples flagged `inconsistent`,
+/// the drives isolated, and the worst pose error after the first flag \[m\].
+fn drift_trial(robot: &Arc<Robot>, rng: &mut Rng, drive: usize, rate: f64) -> (u32, Vec<usize>, f64) {
+    let offset = Pose::new(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(-0.3, 0.3));
+    let (radius, speed) = (rng.uniform(0.02, 0.06), rng.uniform(1.0, 3.0));
+    let pose = |k: usize| circle_motion(robot, radius, speed, k as f64 * TS).0 + offset;
+    let mut fdi = FaultTolerant::new(
+        robot.clone(),
+        FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
+    )
+    .unwrap();
+    let q0: Vec<f64> = inverse_kinematics(robot, &pose(0)).unwrap().q1().into_iter().map(quantize).collect();
+    fdi.reset(pose(0), &q0);
+    let (mut inconsistent, mut isolated, mut worst, mut flagged) = (0u32, Vec::new(), 0.0f64, false);
+    for k in 1..1200 {
+        let x = pose(k);
+        let mut q: Vec<f64> = inverse_kinematics(robot, &x).unwrap().q1().into_iter().map(quantize).collect();
+        if k >= 200 {
+            q[drive] = quantize(q[drive] + rate * (k - 200) as f64 * TS);
+        }
+        let st = fdi.step(&Sample { q: &q, ..Default::default() });
+        assert!(st.updated(), "{st:?} at k = {k}");
+        match st {
+            Status::Inconsistent => inconsistent += 1,
+            Status::Isolated { drive: d } if !isolated.contains(&(d - 1)) => isolated.push(d - 1),
+            _ => {}
+        }
+        flagged |= st.flagged();
+        if flagged {
+            worst = worst.max((fdi.pose().xy() - x.xy()).norm());
+        }
+    }
+    (inconsistent, isolated, worst)
+}
+
+#[test]
+fn a_slow_drift_is_flagged_but_no_drive_is_blamed_wrongly() {
+    let robot = Arc::new(Robot::builtin("paper").unwrap());
+    let mut rng = Rng(2027);
+    let (mut trials, mut flagged_trials, mut right, mut worst_error) = (0u32, 0u32, 0u32, 0.0f64);
+    for drive in 0..4 {
+        for rate in [0.01, 0.02, 0.05] {
+            for _ in 0..5 {
+                let (inconsistent, isolated, err) = drift_trial(&robot, &mut rng, drive, rate);
+                trials += 1;
+                // never a drive other than the drifting one
+                assert!(
+                    isolated.iter().all(|&d| d == drive),
+                    "drive {drive} at {rate} rad/s: isolated {isolated:?}"
+                );
+                if inconsistent > 0 || !isolated.is_empty() {
+                    flagged_trials += 1;
+                    worst_error = worst_error.max(err);
+                }
+                right += u32::from(isolated == [drive]);
+            }
+        }
+    }
+    eprintln!(
+        "drift sweep: {trials} trials (4 drives x 3 rates x 5 circles): {flagged_trials} flagged, {right} isolated to the drifting drive, none to another; worst pose error after the flag {worst_error:.2e} m"
+    );
+    // every drift of 0.02 rad/s and more reaches the threshold within the 2 s after it began
+    assert_eq!(flagged_trials, trials);
+}
+
 #[test]
 fn fdi_needs_a_redundant_robot() {
     let r3 = Robot::builtin("paper3").unwrap();

@@ -22,6 +22,21 @@
 //! the pose of the other drives; the drive is readmitted when its residual against that pose stays
 //! below τ for [`FdiOptions::recover_samples`] samples.
 //!
+//! **Ambiguity.** The prediction tells the faulty drive only when the fault is abrupt: its
+//! leave-one-out pose is then far nearer the prediction than any other (measured on the paper's
+//! robot: 50–100 times nearer for jumps of 0.01–0.05 rad). A slow fault (a drift) crosses τ long
+//! after it began, when the estimate and so the prediction already carry part of it, and the
+//! n leave-one-out poses are about equally far from the prediction (within a factor 1.6 in the
+//! same measurements). The same holds for the stuck-encoder test (a reading frozen while the
+//! estimate asks it to move): a drive merely at rest while another drifts passes it, since the
+//! estimate carries the drift; so a frozen drive is taken as stuck only if the residual was at
+//! most τ/2 when its reading stopped (a stuck encoder freezes while the drives still agree).
+//! Otherwise a drive is isolated only when the runner-up is at least
+//! [`ISOLATION_RATIO`] times farther from the prediction than the nearest; otherwise the sample
+//! says [`Status::Inconsistent`] with the least-squares pose of all drives, and the test is made
+//! again at the next sample. Blaming the wrong drive would give the pose of a robot with the
+//! faulty drive in it and a good drive left out, with a status that says the fault was handled.
+//!
 //! **A dead encoder** (a reading NaN or infinite, e.g. a cut cable) needs no residual: the drive
 //! is isolated at that sample and readmitted as above. Two such drives, or one beside a drive
 //! already isolated, hold the estimate (`NonFinite`): n = 4 leaves no redundancy for two faults.
@@ -39,6 +54,10 @@ use crate::kinematics::{jacobian_row, leg_ik};
 use crate::math::{Pose, Real, wrap_angle};
 use crate::model::Robot;
 use alloc::sync::Arc;
+
+/// How much farther from the prediction the second-nearest leave-one-out pose must be than the
+/// nearest for the nearest's drive to be isolated (module docs, "Ambiguity").
+pub const ISOLATION_RATIO: Real = 4.0;
 
 /// Options of the fault detector.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,6 +110,8 @@ pub struct FaultTolerant {
     unchanged: Vec<u32>,
     expected_motion: Vec<Real>,
     last_model_q: Vec<Real>,
+    /// Per drive: the residual ‖e‖₂ at the sample its reading last changed \[rad\].
+    residual_at_change: Vec<Real>,
 }
 
 /// A robot without leg `skip` (for the leave-one-out poses).
@@ -151,6 +172,7 @@ impl FaultTolerant {
             last_q: vec![0.0; n],
             unchanged: vec![0; n],
             expected_motion: vec![0.0; n],
+            residual_at_change: vec![0.0; n],
             last_model_q: vec![0.0; n],
             robot,
         })
@@ -255,6 +277,9 @@ impl FaultTolerant {
                 } else {
                     *un = 0;
                     *mo = 0.0;
+                    if let Some(r) = self.residual_at_change.get_mut(i) {
+                        *r = self.state.residual;
+                    }
                 }
                 *last = qi;
                 *lm = model_q;
@@ -283,6 +308,7 @@ impl DirectKinematics for FaultTolerant {
         }
         self.unchanged.iter_mut().for_each(|u| *u = 0);
         self.expected_motion.iter_mut().for_each(|m| *m = 0.0);
+        self.residual_at_change.iter_mut().for_each(|r| *r = 0.0);
         if self.residuals(q, &pose).is_some() {
             for ((m, e), qi) in self.last_model_q.iter_mut().zip(&self.residual).zip(q) {
                 *m = qi - e;
@@ -315,7 +341,10 @@ impl DirectKinematics for FaultTolerant {
             None if res_all <= tau => x_all,
             None => {
                 // Detected. A stuck encoder: a drive whose reading has not changed while the pose
-                // asked it to move by more than four counts is the culprit.
+                // asked it to move by more than four counts is the culprit, if the drives agreed
+                // when its reading stopped (residual at most τ/2). A drive merely at rest while
+                // another drifts stopped with the residual already near τ, and the estimate that
+                // "asked it to move" carried the drift: not a stuck encoder (module docs).
                 let quantum = if self.options.counts > 0 {
                     core::f64::consts::TAU / self.options.counts as Real
                 } else {
@@ -325,6 +354,7 @@ impl DirectKinematics for FaultTolerant {
                     .filter(|&i| {
                         self.unchanged.get(i).is_some_and(|&u| u >= 3)
                             && self.expected_motion.get(i).is_some_and(|&m| m > 4.0 * quantum)
+                            && self.residual_at_change.get(i).is_some_and(|&r| r <= 0.5 * tau)
                     })
                     .max_by(|&a, &b| {
                         self.expected_motion
@@ -339,21 +369,38 @@ impl DirectKinematics for FaultTolerant {
                     self.clean = 0;
                     return self.accept(q, xi);
                 }
-                // Otherwise (a jump): leave-one-out against the prediction.
+                // Otherwise (a jump): leave-one-out against the prediction, the nearest and the
+                // runner-up's distance.
                 let mut best: Option<(usize, Pose, Real)> = None;
+                let mut second = Real::INFINITY;
                 for i in 0..self.robot.n_legs() {
                     if let Some(xi) = self.leave_one_out(q, i, &start) {
                         let d = distance(&xi, &predicted);
-                        if best.is_none_or(|(_, _, bd)| d < bd) {
-                            best = Some((i, xi, d));
+                        match best {
+                            Some((_, _, bd)) if d >= bd => second = second.min(d),
+                            _ => {
+                                second = best.map_or(second, |(_, _, bd)| bd);
+                                best = Some((i, xi, d));
+                            }
                         }
                     }
                 }
-                best.map(|(i, xi, _)| {
-                    self.state.isolated = Some(i);
-                    self.clean = 0;
-                    xi
-                })
+                match best {
+                    // one drive stands out: isolated
+                    Some((i, xi, d)) if second >= ISOLATION_RATIO * d => {
+                        self.state.isolated = Some(i);
+                        self.clean = 0;
+                        Some(xi)
+                    }
+                    // none does: the drives disagree, and which is at fault is not known. The
+                    // least-squares pose of all drives (or, where the disagreement is too large
+                    // for it to be solved, the nearest leave-one-out pose), flagged
+                    Some((_, xb, _)) => {
+                        self.accept(q, x_all.unwrap_or(xb));
+                        return Status::Inconsistent;
+                    }
+                    None => None,
+                }
             }
             Some(i) => {
                 let xi = self.leave_one_out(q, i, &start);

@@ -22,6 +22,7 @@
 //! | missing samples (a gap in time) | the caller says so in [`Sample::missed`] (`fk`: from the `t` column) | `gap:N` in `fk` | the estimators integrate over the whole gap; the feedback correction is applied once (the bound 2/Ts keeps holding) |
 //! | encoder jump (spike) | feedback, feedforward: a step above `max_drive_step`; `newton-fdi`: the parity residual | `jump:qI`; `isolated:qI` | sample not used (feedback/feedforward) or the drive excluded (`newton-fdi`) |
 //! | stuck encoder | `newton-fdi`: a frozen reading the pose says should move, once the parity residual exceeds its threshold | `isolated:qI` | the drive is excluded until it agrees with the others again |
+//! | slow fault (a drift) | `newton-fdi`: the parity residual, when no drive's leave-one-out pose stands out | `inconsistent` | the least-squares pose of all drives, flagged: one parity relation cannot say which drive drifts |
 //! | out of reach / singular | every method | `unreachable:legI`, `singular`; `fk` adds `near-singular` and the condition number | estimate held |
 //!
 //! A single estimator without redundancy (feedback, feedforward, Newton on n = 3) cannot tell a
@@ -115,6 +116,10 @@ pub enum Status {
         /// Drive number, 1-based.
         drive: usize,
     },
+    /// The drives disagree by more than the fault threshold, but the disagreement does not say
+    /// which drive is at fault (a slow fault such as a drift: no drive's leave-one-out pose stands
+    /// out; `FaultTolerant`). The estimate is the least-squares pose of all drives, flagged.
+    Inconsistent,
 }
 
 impl Status {
@@ -129,7 +134,7 @@ impl Status {
     /// from the other drives while one is isolated.
     #[must_use]
     pub fn updated(&self) -> bool {
-        self.is_ok() || matches!(self, Status::Isolated { .. })
+        self.is_ok() || matches!(self, Status::Isolated { .. } | Status::Inconsistent)
     }
 
     /// Whether the sample is *flagged*: its status column reads anything but `ok` (a rejected
@@ -158,6 +163,7 @@ impl Status {
             Status::NoDesired => (9, 0),
             Status::Dimension => (10, 0),
             Status::Isolated { drive } => (11, drive),
+            Status::Inconsistent => (12, 0),
         };
         // (a robot has far fewer than 2^24 legs; a larger number is clamped, not mixed in)
         (kind << 24) | (number.min(Self::NUMBER) as u32)
@@ -185,6 +191,7 @@ impl Status {
             9 => plain(Status::NoDesired),
             10 => plain(Status::Dimension),
             11 => Some(Status::Isolated { drive: number }),
+            12 => plain(Status::Inconsistent),
             _ => None,
         }
     }
@@ -206,6 +213,7 @@ impl fmt::Display for Status {
             Status::NoDesired => f.write_str("no-desired"),
             Status::Dimension => f.write_str("dimension"),
             Status::Isolated { drive } => write!(f, "isolated:q{drive}"),
+            Status::Inconsistent => f.write_str("inconsistent"),
         }
     }
 }

@@ -612,6 +612,7 @@ mod tests {
             Status::NonFinitePose,
             Status::NoDesired,
             Status::Dimension,
+            Status::Inconsistent,
         ];
         for i in [1, 2, 4, 9, 1000] {
             all.extend([
@@ -631,7 +632,8 @@ mod tests {
             }
         }
         assert_eq!(Status::Updated.code(), 0);
-        assert_eq!(Status::from_code(12 << 24), None);
+        assert_eq!(Status::from_code(13 << 24), None);
+        assert_eq!(Status::from_code((12 << 24) | 1), None);
         assert_eq!(Status::from_code((2 << 24) | 5), None);
     }
 
