@@ -59,7 +59,7 @@ typedef enum ParakinStatus {
   PARAKIN_STATUS_ISOLATED = 10,
   /*
    `newton-fdi` found the drives inconsistent with each other but cannot tell which drive is
-   at fault (a slow fault): the estimate is the least-squares pose of all drives, written.
+   at fault (a slow fault): the estimate (the least-squares pose of all drives) is written.
    */
   PARAKIN_STATUS_INCONSISTENT = 11,
 } ParakinStatus;

@@ -51,7 +51,7 @@ pub enum ParakinStatus {
     /// updated from the remaining drives and written (the drive is named by `parakin_last_error`).
     Isolated = 10,
     /// `newton-fdi` found the drives inconsistent with each other but cannot tell which drive is
-    /// at fault (a slow fault): the estimate is the least-squares pose of all drives, written.
+    /// at fault (a slow fault): the estimate (the least-squares pose of all drives) is written.
     Inconsistent = 11,
 }
 

@@ -62,7 +62,8 @@ fn trial(
         let st = fdi.step(&Sample { q: &q, ..Default::default() });
         assert!(st.updated(), "{st:?} at k = {k}, drive {drive}, {kind:?}, state {:?}", fdi.state());
         let flagged = matches!(st, Status::Isolated { .. });
-        if k < fault_at && flagged {
+        // a false alarm is any flag before the fault (`inconsistent` too)
+        if k < fault_at && st.flagged() {
             false_alarms += 1;
         }
         if k >= fault_at && flagged && detected.is_none() {
@@ -198,8 +199,40 @@ fn a_slow_drift_is_flagged_but_no_drive_is_blamed_wrongly() {
     eprintln!(
         "drift sweep: {trials} trials (4 drives x 3 rates x 5 circles): {flagged_trials} flagged, {right} isolated to the drifting drive, none to another; worst pose error after the flag {worst_error:.2e} m"
     );
-    // every drift of 0.02 rad/s and more reaches the threshold within the 2 s after it began
+    // every drift of 0.01 rad/s and more reaches the threshold within the 2.4 s after it began,
+    // and the flagged least-squares pose stays within 5 cm (2.8 cm measured)
     assert_eq!(flagged_trials, trials);
+    assert!(worst_error < 5e-2, "{worst_error}");
+    // At rest (the end of a path, a dwell) every reading is frozen, and a drift on one drive
+    // makes the estimate ask the resting ones to move: no drive may be taken for stuck then.
+    for drive in 0..4 {
+        for k0 in [0usize, 7, 19] {
+            let x = circle_motion(&robot, 0.04, 2.0, k0 as f64 * 0.1).0;
+            let mut fdi = FaultTolerant::new(
+                robot.clone(),
+                FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
+            )
+            .unwrap();
+            let q0: Vec<f64> =
+                inverse_kinematics(&robot, &x).unwrap().q1().into_iter().map(quantize).collect();
+            fdi.reset(x, &q0);
+            let mut flagged = 0;
+            for k in 1..2000 {
+                let mut q = q0.clone();
+                if k >= 100 {
+                    q[drive] = quantize(q[drive] + 0.01 * (k - 100) as f64 * TS);
+                }
+                let st = fdi.step(&Sample { q: &q, ..Default::default() });
+                assert!(
+                    !matches!(st, Status::Isolated { drive: d } if d != drive + 1),
+                    "at rest, a drift of q{} blamed on {st} at k = {k}",
+                    drive + 1
+                );
+                flagged += u32::from(st.flagged());
+            }
+            assert!(flagged > 0, "drive {drive}: the drift was never flagged");
+        }
+    }
 }
 
 #[test]

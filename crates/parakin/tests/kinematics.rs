@@ -461,6 +461,24 @@ fn pose_velocity_from_the_drives_read() {
                     );
                 }
             }
+            // readings no pose explains (noise on every drive): the least-squares x' of the rows
+            // kept, against an SVD solve of J1 without the row
+            if n > 3 {
+                let noisy: Vec<f64> = dq.iter().map(|v| v + rng.uniform(-0.05, 0.05)).collect();
+                for out in 0..n {
+                    let rows: Vec<usize> = (0..n).filter(|&i| i != out).collect();
+                    let js = DMatrix::from_fn(n - 1, 3, |r, c| j[(rows[r], c)]);
+                    let b = DVector::from_iterator(n - 1, rows.iter().map(|&i| noisy[i]));
+                    let want = js.svd(true, true).solve(&b, 1e-14).unwrap();
+                    let got = pose_velocity_seen(robot, &x, &noisy, |i| i != out).unwrap();
+                    let err = (got - Vector3::new(want[0], want[1], want[2])).norm();
+                    assert!(
+                        err <= 1e-8 * (1.0 + want.norm()),
+                        "{} without {out}: {got} vs {want}",
+                        robot.name()
+                    );
+                }
+            }
             // three rows is the least
             assert_eq!(pose_velocity_seen(robot, &x, &dq, |i| i < 2), Err(PinvError::Singular));
         }

@@ -466,6 +466,12 @@ fn computed_torque_goes_on_with_a_dead_encoder() {
     assert!(changed + 5 > after.len(), "{changed} of {} periods changed the torques", after.len());
     // drive 2's motor still takes its share (minimum-norm over all four drives)
     assert!(after.iter().any(|u| u[1].abs() > 1e-3));
+    // An estimator that holds its pose through the dead reading (plain Newton): the pose is
+    // stale, so the controller holds as PD does, and the error names the dead drive.
+    let held = faulty.replace("newton-fdi", "newton");
+    let err = simulate(scenario(&held, None), &mut Nothing).unwrap_err();
+    let Error::PlantUnobserved { drive: 2, since, .. } = err else { panic!("{err:?}") };
+    assert!((since - 1.0).abs() < 1e-9, "{since}");
     // Three drives, one dead: nothing left to see the platform with. The controller holds, and
     // the plant leaves reach with the dead drive named as the cause.
     // (newton-fdi needs a drive to spare: plain Newton, which holds its pose)

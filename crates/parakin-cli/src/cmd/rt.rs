@@ -225,7 +225,7 @@ pub fn run(args: &RtArgs) -> Result<()> {
     );
     let (mut misses, mut overruns) = (0u64, 0u64);
     // The bar redraws from its own thread; the loop only counts (an atomic add).
-    let progress = crate::output::progress::bar(&origin, steps + 1, "periods");
+    let progress = crate::output::progress::bar(&origin, steps + 1, "control steps");
     let t0 = os::now_ns() + period_ns;
     for k in 0..=steps {
         let deadline = t0 + i128::from(k) * period_ns;

@@ -166,6 +166,7 @@ impl Control for Pd {
     }
 
     fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()> {
+        self.held = false;
         check_lengths(&self.robot, input, u)?;
         // PD servos each drive on its own reading: a drive it cannot read it cannot servo, so
         // the period holds (`estimate` is not a measurement here: a simulation passes the plant's
@@ -201,7 +202,10 @@ impl Control for Pd {
 /// x^' when at least three drives remain, so with a fault-isolating estimator (`newton-fdi`) the
 /// robot goes on along its path on the other drives' readings; the unread drive's motor keeps
 /// its share of the torque. With fewer drives read, or a non-finite x^, the period holds its
-/// torques ([`Control::held`]).
+/// torques ([`Control::held`]). So a caller whose estimator did not update x^ from a period with
+/// an unread drive (it held its last pose: `newton`, `feedback`, `feedforward` with a dead
+/// encoder; [`crate::direct::Status::updated`] false) passes x^ as NaN, and the controller holds
+/// instead of servoing on a stale pose (`simulate` does).
 #[derive(Debug, Clone)]
 pub struct ComputedTorque {
     dynamics: Dynamics,
@@ -249,9 +253,9 @@ impl Control for ComputedTorque {
     }
 
     fn step(&mut self, input: &ControlInput<'_>, u: &mut [Real]) -> Result<()> {
+        self.held = false;
         let robot = self.dynamics.robot();
         check_lengths(robot, input, u)?;
-        self.held = false;
         if !poses_finite(input) {
             self.held = true;
             u.copy_from_slice(&self.last_u);

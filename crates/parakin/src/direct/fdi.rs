@@ -30,7 +30,9 @@
 //! same measurements). The same holds for the stuck-encoder test (a reading frozen while the
 //! estimate asks it to move): a drive merely at rest while another drifts passes it, since the
 //! estimate carries the drift; so a frozen drive is taken as stuck only if the residual was at
-//! most τ/2 when its reading stopped (a stuck encoder freezes while the drives still agree).
+//! most τ/2 when its reading stopped (a stuck encoder freezes while the drives still agree)
+//! and two other drives' readings changed since (the robot moved: at rest only a drifting
+//! drive's reading changes).
 //! Otherwise a drive is isolated only when the runner-up is at least
 //! [`ISOLATION_RATIO`] times farther from the prediction than the nearest; otherwise the sample
 //! says [`Status::Inconsistent`] with the least-squares pose of all drives, and the test is made
@@ -355,6 +357,16 @@ impl DirectKinematics for FaultTolerant {
                         self.unchanged.get(i).is_some_and(|&u| u >= 3)
                             && self.expected_motion.get(i).is_some_and(|&m| m > 4.0 * quantum)
                             && self.residual_at_change.get(i).is_some_and(|&r| r <= 0.5 * tau)
+                            // and the robot moved meanwhile: two other drives' readings changed
+                            // since this one froze (at rest every reading is frozen but the
+                            // drifting one, and a drift makes the estimate ask the resting
+                            // drives to move)
+                            && self.unchanged.get(i).is_some_and(|&ui| {
+                                (0..self.robot.n_legs())
+                                    .filter(|&j| j != i && self.unchanged.get(j).is_some_and(|&uj| uj < ui))
+                                    .count()
+                                    >= 2
+                            })
                     })
                     .max_by(|&a, &b| {
                         self.expected_motion

@@ -118,7 +118,8 @@ pub enum Status {
     },
     /// The drives disagree by more than the fault threshold, but the disagreement does not say
     /// which drive is at fault (a slow fault such as a drift: no drive's leave-one-out pose stands
-    /// out; `FaultTolerant`). The estimate is the least-squares pose of all drives, flagged.
+    /// out; `FaultTolerant`). The estimate is the least-squares pose of all drives (the nearest
+    /// leave-one-out pose where that cannot be solved), flagged.
     Inconsistent,
 }
 
@@ -130,8 +131,9 @@ impl Status {
         matches!(self, Status::Converged { .. } | Status::Updated)
     }
 
-    /// Whether the pose estimate was updated from this sample: [`Status::is_ok`], or an estimate
-    /// from the other drives while one is isolated.
+    /// Whether the pose estimate was updated from this sample: [`Status::is_ok`], an estimate
+    /// from the other drives while one is isolated, or `newton-fdi`'s pose of drives that
+    /// disagree ([`Status::Inconsistent`]).
     #[must_use]
     pub fn updated(&self) -> bool {
         self.is_ok() || matches!(self, Status::Isolated { .. } | Status::Inconsistent)

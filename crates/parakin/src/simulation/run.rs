@@ -458,7 +458,14 @@ impl Simulation {
                     controller.reset();
                 }
                 let estimate = match &sc.controller {
-                    Controller::ComputedTorque { estimator, .. } => self.estimates[*estimator].0,
+                    // a pose the estimator held through an unread drive is stale: NaN, so that
+                    // computed torque holds rather than servo on it (it goes on where the
+                    // estimator updated from the other drives: newton-fdi)
+                    Controller::ComputedTorque { estimator, .. } => {
+                        let (pose, status) = self.estimates[*estimator];
+                        let read = self.q_model.iter().chain(&self.dq).all(|v| v.is_finite());
+                        if read || status.updated() { pose } else { Pose::repeat(Real::NAN) }
+                    }
                     _ => self.state.pose,
                 };
                 let input =
