@@ -19,6 +19,19 @@ fn quantize(q: f64) -> f64 {
     (q / d).round() * d
 }
 
+/// `newton-fdi` with 16-bit encoders and a 0.5 mm calibration tolerance, started at `x` (its
+/// quantised readings).
+fn detector_at(robot: &Arc<Robot>, x: &Pose) -> FaultTolerant {
+    let mut fdi = FaultTolerant::new(
+        robot.clone(),
+        FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
+    )
+    .unwrap();
+    let q0: Vec<f64> = inverse_kinematics(robot, x).unwrap().q1().into_iter().map(quantize).collect();
+    fdi.reset(*x, &q0);
+    fdi
+}
+
 #[derive(Clone, Copy, Debug)]
 enum Kind {
     Jump(f64),
@@ -37,13 +50,7 @@ fn trial(
     let offset = Pose::new(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(-0.3, 0.3));
     let (radius, rate) = (rng.uniform(0.02, 0.06), rng.uniform(1.0, 3.0));
     let pose = |k: usize| circle_motion(robot, radius, rate, k as f64 * TS).0 + offset;
-    let mut fdi = FaultTolerant::new(
-        robot.clone(),
-        FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
-    )
-    .unwrap();
-    let q0: Vec<f64> = inverse_kinematics(robot, &pose(0)).unwrap().q1().into_iter().map(quantize).collect();
-    fdi.reset(pose(0), &q0);
+    let mut fdi = detector_at(robot, &pose(0));
     let (mut false_alarms, mut detected, mut isolated, mut worst) = (0u32, None, None, 0.0f64);
     let fault_at = 200;
     let mut stuck_value = 0.0;
@@ -144,13 +151,7 @@ fn drift_trial(robot: &Arc<Robot>, rng: &mut Rng, drive: usize, rate: f64) -> (u
     let offset = Pose::new(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(-0.3, 0.3));
     let (radius, speed) = (rng.uniform(0.02, 0.06), rng.uniform(1.0, 3.0));
     let pose = |k: usize| circle_motion(robot, radius, speed, k as f64 * TS).0 + offset;
-    let mut fdi = FaultTolerant::new(
-        robot.clone(),
-        FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
-    )
-    .unwrap();
-    let q0: Vec<f64> = inverse_kinematics(robot, &pose(0)).unwrap().q1().into_iter().map(quantize).collect();
-    fdi.reset(pose(0), &q0);
+    let mut fdi = detector_at(robot, &pose(0));
     let (mut inconsistent, mut isolated, mut worst, mut flagged) = (0u32, Vec::new(), 0.0f64, false);
     for k in 1..1200 {
         let x = pose(k);
@@ -208,14 +209,9 @@ fn a_slow_drift_is_flagged_but_no_drive_is_blamed_wrongly() {
     for drive in 0..4 {
         for k0 in [0usize, 7, 19] {
             let x = circle_motion(&robot, 0.04, 2.0, k0 as f64 * 0.1).0;
-            let mut fdi = FaultTolerant::new(
-                robot.clone(),
-                FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
-            )
-            .unwrap();
+            let mut fdi = detector_at(&robot, &x);
             let q0: Vec<f64> =
                 inverse_kinematics(&robot, &x).unwrap().q1().into_iter().map(quantize).collect();
-            fdi.reset(x, &q0);
             let mut flagged = 0;
             for k in 1..2000 {
                 let mut q = q0.clone();

@@ -225,15 +225,8 @@ pub fn pose_velocity_seen(
         if !seen(i) {
             continue;
         }
-        let (w, cj, b) = leg.elbow_point(i, &e, c, s).map_err(|_| PinvError::Unreachable { leg: i + 1 })?;
-        let p = b - leg.base;
-        let u = cj - b;
-        // row i of J1: n_i / d_i, n_i = [u_x, u_y, w_i x u_i], d_i = p_i x u_i (eq. 23)
-        let den = cross(&p, &u);
-        if den.abs() <= 1e-12 * leg.proximal * leg.distal {
-            return Err(PinvError::Singular);
-        }
-        normal.add(&(Vector3::new(u.x, u.y, cross(&w, &u)) / den), dq.get(i).copied().unwrap_or(0.0));
+        let (row, _) = j1_row(leg, i, &e, c, s)?;
+        normal.add(&row, dq.get(i).copied().unwrap_or(0.0));
         rows += 1;
     }
     if rows < 3 {
@@ -241,6 +234,27 @@ pub fn pose_velocity_seen(
     }
     // eq. (25) on the rows kept: x' = (J_S^T J_S)^-1 J_S^T q1_S'
     Ok(normal.factor().ok_or(PinvError::Singular)?.solve(&normal.r))
+}
+
+/// Row i of J1 at the platform position `e` and orientation (cos, sin) = (`c`, `s`), with the
+/// proximal arm vector p_i = B_i - A_i: n_i / d_i, n_i = [u_x, u_y, w_i x u_i], d_i = p_i x u_i
+/// (eq. 23). A leg out of reach or at its serial singularity is an error.
+#[inline]
+fn j1_row(
+    leg: &crate::model::Leg,
+    i: usize,
+    e: &Vector2<Real>,
+    c: Real,
+    s: Real,
+) -> Result<(Vector3<Real>, Vector2<Real>), PinvError> {
+    let (w, cj, b) = leg.elbow_point(i, e, c, s).map_err(|_| PinvError::Unreachable { leg: i + 1 })?;
+    let p = b - leg.base;
+    let u = cj - b;
+    let den = cross(&p, &u);
+    if den.abs() <= 1e-12 * leg.proximal * leg.distal {
+        return Err(PinvError::Singular);
+    }
+    Ok((Vector3::new(u.x, u.y, cross(&w, &u)) / den, p))
 }
 
 /// x' = J1^+(x) v (eq. 24 for n = 3, the left pseudo-inverse of eq. 25 for n > 3), with
@@ -260,14 +274,7 @@ where
     let mut square = Matrix3::zeros();
     let mut v3 = Vector3::zeros();
     for (i, leg) in robot.legs().iter().enumerate() {
-        let (w, cj, b) = leg.elbow_point(i, &e, c, s).map_err(|_| PinvError::Unreachable { leg: i + 1 })?;
-        let p = b - leg.base;
-        let u = cj - b;
-        let den = cross(&p, &u);
-        if den.abs() <= 1e-12 * leg.proximal * leg.distal {
-            return Err(PinvError::Singular);
-        }
-        let row = Vector3::new(u.x, u.y, cross(&w, &u)) / den;
+        let (row, p) = j1_row(leg, i, &e, c, s)?;
         let v = drive(i, &p);
         if n_legs == 3 {
             square.set_row(i, &row.transpose());
