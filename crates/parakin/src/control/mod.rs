@@ -98,7 +98,12 @@ pub trait Control {
 /// makes a controller hold its previous torques for that period instead of passing the NaN on to
 /// the drives.
 fn finite(input: &ControlInput<'_>) -> bool {
-    input.q.iter().chain(input.dq).all(|v| v.is_finite()) && poses_finite(input)
+    readings_finite(input) && poses_finite(input)
+}
+
+/// Whether every drive angle and velocity of the input is finite.
+fn readings_finite(input: &ControlInput<'_>) -> bool {
+    input.q.iter().chain(input.dq).all(|v| v.is_finite())
 }
 
 /// Whether the desired motion and the estimate are finite (what computed torque needs besides
@@ -263,7 +268,7 @@ impl Control for ComputedTorque {
         }
         let d = &input.desired;
         let xh = input.estimate;
-        if !finite(input) {
+        if !readings_finite(input) {
             // A drive that cannot be read (a dead encoder: its angle NaN). The controller needs
             // the drive angles only through x^, which a fault-isolating estimator (newton-fdi)
             // still gives from the other drives; and x^' = J_S^+(x^) q1M_S' (eq. 25 on the rows

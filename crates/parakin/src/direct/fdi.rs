@@ -354,19 +354,19 @@ impl DirectKinematics for FaultTolerant {
                 };
                 let stuck = (0..self.robot.n_legs())
                     .filter(|&i| {
-                        self.unchanged.get(i).is_some_and(|&u| u >= 3)
-                            && self.expected_motion.get(i).is_some_and(|&m| m > 4.0 * quantum)
-                            && self.residual_at_change.get(i).is_some_and(|&r| r <= 0.5 * tau)
-                            // and the robot moved meanwhile: two other drives' readings changed
-                            // since this one froze (at rest every reading is frozen but the
-                            // drifting one, and a drift makes the estimate ask the resting
-                            // drives to move)
-                            && self.unchanged.get(i).is_some_and(|&ui| {
-                                (0..self.robot.n_legs())
-                                    .filter(|&j| j != i && self.unchanged.get(j).is_some_and(|&uj| uj < ui))
-                                    .count()
-                                    >= 2
-                            })
+                        let (Some(&frozen), Some(&motion), Some(&agreed)) = (
+                            self.unchanged.get(i),
+                            self.expected_motion.get(i),
+                            self.residual_at_change.get(i),
+                        ) else {
+                            return false;
+                        };
+                        // the robot moved meanwhile: two other drives' readings changed since
+                        // this one froze (at rest every reading is frozen but the drifting one,
+                        // and a drift makes the estimate ask the resting drives to move)
+                        let moved =
+                            self.unchanged.iter().enumerate().filter(|&(j, &u)| j != i && u < frozen).count();
+                        frozen >= 3 && motion > 4.0 * quantum && agreed <= 0.5 * tau && moved >= 2
                     })
                     .max_by(|&a, &b| {
                         self.expected_motion

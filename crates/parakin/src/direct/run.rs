@@ -161,7 +161,9 @@ where
     F: Fn(&mut O, usize, &Estimator, Status) + Sync,
 {
     let rows = log.rows().min(out.rows());
-    let parts = parts_of(estimator, rows, threads);
+    // core w runs the parts w each..(w + 1) each at once
+    let (cores, each) = cores_and_parts(estimator, rows, threads);
+    let parts = cores * each;
     // part j: samples rows j / parts .. rows (j + 1) / parts
     let span = |j: usize| rows * j / parts..rows * (j + 1) / parts;
     let mut pieces = Vec::with_capacity(parts);
@@ -192,8 +194,6 @@ where
             Lane { estimator: e, rows, out, start, snapshots }
         })
         .collect();
-    // core w runs the parts w each..(w + 1) each at once
-    let (cores, each) = cores_and_parts(estimator, rows, threads);
     let mut groups: Vec<Vec<Lane<O>>> = Vec::with_capacity(cores);
     for _ in 0..cores {
         groups.push(lanes.drain(..each.min(lanes.len())).collect());
@@ -260,12 +260,6 @@ fn cores_and_parts(estimator: &Estimator, rows: usize, threads: usize) -> (usize
     let each =
         if estimator.pairs() && most >= cores.saturating_mul(PARTS_PER_CORE) { PARTS_PER_CORE } else { 1 };
     (cores, each)
-}
-
-/// The number of parts [`run`] cuts a log of `rows` samples into for `threads` cores.
-fn parts_of(estimator: &Estimator, rows: usize, threads: usize) -> usize {
-    let (cores, each) = cores_and_parts(estimator, rows, threads);
-    cores * each
 }
 
 /// The copies of a later part's state: (sample, state after it).
@@ -449,7 +443,8 @@ mod tests {
         let mut out = rows(log);
         let mut met = Vec::new();
         run_with(&mut e, home, log, out.as_mut_slice(), record, threads, &mut || false, &mut met).unwrap();
-        assert_eq!(met.len(), parts_of(estimator, log.rows(), threads) - 1);
+        let (cores, each) = cores_and_parts(estimator, log.rows(), threads);
+        assert_eq!(met.len(), cores * each - 1);
         (out, e)
     }
 
