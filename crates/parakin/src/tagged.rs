@@ -50,17 +50,34 @@ pub(crate) enum TagError {
     Value(Option<usize>, String),
 }
 
-/// The line (1-based) of a byte offset.
-pub(crate) fn line_of(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].matches('\n').count() + 1
+/// A file's line starts, found in one pass, so that the line of any byte offset is a binary search:
+/// a file of N tables is located in O(N log N), where counting the newlines before each offset
+/// took O(N^2) (a 16 000-segment path file spent half a minute there).
+#[derive(Debug)]
+pub(crate) struct Lines {
+    /// The byte offset of each line's first character (the first is 0).
+    starts: Vec<usize>,
 }
 
-/// A toml error's place (`line N`, or `otherwise` without a span) and its one-line message.
-pub(crate) fn toml_error(text: &str, e: &toml::de::Error, otherwise: &str) -> (String, String) {
-    let message = e.message().trim().replace('\n', "; ");
-    let place =
-        e.span().map_or_else(|| otherwise.to_string(), |s| format!("line {}", line_of(text, s.start)));
-    (place, message)
+impl Lines {
+    /// Indexes `text`.
+    pub(crate) fn new(text: &str) -> Self {
+        let newlines = text.bytes().enumerate().filter(|&(_, b)| b == b'\n').map(|(i, _)| i + 1);
+        Self { starts: core::iter::once(0).chain(newlines).collect() }
+    }
+
+    /// The line (1-based) of a byte offset.
+    pub(crate) fn line_of(&self, offset: usize) -> usize {
+        self.starts.partition_point(|&start| start <= offset)
+    }
+
+    /// A toml error's place (`line N`, or `otherwise` without a span) and its one-line message.
+    pub(crate) fn toml_error(&self, e: &toml::de::Error, otherwise: &str) -> (String, String) {
+        let message = e.message().trim().replace('\n', "; ");
+        let place =
+            e.span().map_or_else(|| otherwise.to_string(), |s| format!("line {}", self.line_of(s.start)));
+        (place, message)
+    }
 }
 
 /// Removes `key` from a table, with its span.
@@ -69,15 +86,15 @@ pub(crate) fn take<'i>(table: &mut DeTable<'i>, key: &str) -> Option<Spanned<DeV
     table.remove(&found)
 }
 
-/// Reads one tagged table of `text`.
-pub(crate) fn read<T: Tagged>(text: &str, value: Spanned<DeValue<'_>>) -> Result<T, TagError> {
+/// Reads one tagged table of the text that `lines` indexes.
+pub(crate) fn read<T: Tagged>(lines: &Lines, value: Spanned<DeValue<'_>>) -> Result<T, TagError> {
     let span = value.span();
     let DeValue::Table(mut table) = value.into_inner() else {
-        return Err(TagError::NotTable(line_of(text, span.start)));
+        return Err(TagError::NotTable(lines.line_of(span.start)));
     };
-    let table_line = line_of(text, span.start);
+    let table_line = lines.line_of(span.start);
     let tag = take(&mut table, T::TAG).ok_or(TagError::MissingTag(table_line))?;
-    let tag_line = line_of(text, tag.span().start);
+    let tag_line = lines.line_of(tag.span().start);
     let kind: T::Kind = match tag.get_ref() {
         DeValue::String(name) => {
             name.parse().map_err(|e: Error| TagError::BadTag(tag_line, e.to_string()))?
@@ -91,18 +108,18 @@ pub(crate) fn read<T: Tagged>(text: &str, value: Spanned<DeValue<'_>>) -> Result
             continue;
         }
         return Err(if T::KINDS.iter().any(|k| T::keys(*k).contains(&name)) {
-            TagError::Foreign(kind.to_string(), name.to_string(), line_of(text, key.span().start))
+            TagError::Foreign(kind.to_string(), name.to_string(), lines.line_of(key.span().start))
         } else {
             let expected = core::iter::once(T::TAG).chain(keys.iter().copied());
             let expected = expected.map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
-            TagError::Unknown(line_of(text, key.span().start), name.to_string(), expected)
+            TagError::Unknown(lines.line_of(key.span().start), name.to_string(), expected)
         });
     }
     T::deserialize_kind(kind, toml::de::Deserializer::from(Spanned::new(span, table))).map_err(|e| {
         let message = e.message().trim().replace('\n', "; ");
         match message.strip_prefix("missing field ") {
             Some(key) => TagError::Missing(kind.to_string(), key.to_string(), table_line),
-            None => TagError::Value(e.span().map(|s| line_of(text, s.start)), message),
+            None => TagError::Value(e.span().map(|s| lines.line_of(s.start)), message),
         }
     })
 }
@@ -178,3 +195,22 @@ macro_rules! tagged_enum {
     };
 }
 pub(crate) use tagged_enum;
+
+#[cfg(test)]
+mod tests {
+    use super::Lines;
+
+    /// The index gives the line that counting the newlines before the offset gives, at every offset
+    /// (line ends, empty lines, CRLF, a text without a final newline, offsets past the end).
+    #[test]
+    fn lines_agree_with_counting_newlines() {
+        for text in ["", "\n", "a", "a\nb", "a\n\nb\n", "x\r\ny\r\n", "\n\n\nlast", "é\nü\n"] {
+            let lines = Lines::new(text);
+            for offset in 0..=text.len() + 2 {
+                let counted =
+                    text.as_bytes()[..offset.min(text.len())].iter().filter(|&&b| b == b'\n').count() + 1;
+                assert_eq!(lines.line_of(offset), counted, "{text:?} at {offset}");
+            }
+        }
+    }
+}

@@ -337,14 +337,14 @@ pub struct Fault {
 /// Reads one tagged table of a scenario (`place`: "controller", "estimator 2"; `noun`: what a kind
 /// of it is called), each mistake at its line where it has one.
 fn read_tagged<T: tagged::Tagged>(
-    text: &str,
+    lines: &tagged::Lines,
     table: toml::Spanned<toml::de::DeValue<'_>>,
     place: &str,
     noun: &str,
 ) -> Result<T> {
     let at = |line: usize, message: String| Error::Scenario { place: format!("line {line}"), message };
     let here = |message: String| Error::Scenario { place: place.to_string(), message };
-    tagged::read::<T>(text, table).map_err(|e| match e {
+    tagged::read::<T>(lines, table).map_err(|e| match e {
         TagError::NotTable(l) => at(l, format!("`{place}` must be a table")),
         TagError::MissingTag(l) => at(l, format!("{place}: missing key `{}`", T::TAG)),
         TagError::BadTag(l, message) => at(l, message),
@@ -365,19 +365,20 @@ fn read_tagged<T: tagged::Tagged>(
 impl ScenarioFile {
     /// Parses a scenario file's text; errors carry the line.
     pub fn from_toml_str(text: &str) -> Result<Self> {
+        let lines = tagged::Lines::new(text);
         let error = |e: &toml::de::Error| {
-            let (place, message) = tagged::toml_error(text, e, "scenario");
+            let (place, message) = lines.toml_error(e, "scenario");
             Error::Scenario { place, message }
         };
         // The tagged tables are read key by key first: serde's tagged form, which reads them
         // below, would put each of their mistakes at the table's header line.
         let mut root = toml::de::DeTable::parse(text).map_err(|e| error(&e))?;
         if let Some(table) = tagged::take(root.get_mut(), "controller") {
-            read_tagged::<ControllerEntry>(text, table, "controller", "controller")?;
+            read_tagged::<ControllerEntry>(&lines, table, "controller", "controller")?;
         }
         for (key, noun) in [("estimator", "estimator"), ("fault", "fault")] {
             let Some(list) = tagged::take(root.get_mut(), key) else { continue };
-            let line = tagged::line_of(text, list.span().start);
+            let line = lines.line_of(list.span().start);
             let toml::de::DeValue::Array(tables) = list.into_inner() else {
                 return Err(Error::Scenario {
                     place: format!("line {line}"),
@@ -387,9 +388,9 @@ impl ScenarioFile {
             for (i, table) in tables.into_iter().enumerate() {
                 let place = format!("{key} {}", i + 1);
                 if key == "estimator" {
-                    read_tagged::<EstimatorEntry>(text, table, &place, noun)?;
+                    read_tagged::<EstimatorEntry>(&lines, table, &place, noun)?;
                 } else {
-                    read_tagged::<FaultEntry>(text, table, &place, noun)?;
+                    read_tagged::<FaultEntry>(&lines, table, &place, noun)?;
                 }
             }
         }

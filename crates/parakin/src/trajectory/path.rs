@@ -328,8 +328,8 @@ fn v2(a: [Real; 2]) -> Vector2<Real> {
 }
 
 /// A TOML or serde error at its line: `line 5: unknown field ...`.
-fn toml_error(text: &str, e: &toml::de::Error, otherwise: &str) -> Error {
-    let (place, message) = tagged::toml_error(text, e, otherwise);
+fn toml_error(lines: &tagged::Lines, e: &toml::de::Error, otherwise: &str) -> Error {
+    let (place, message) = lines.toml_error(e, otherwise);
     Error::Path { place, message }
 }
 
@@ -337,7 +337,8 @@ impl PathSpec {
     /// Parses a path file's text. Errors are one line with the line number (and the segment).
     pub fn from_toml_str(text: &str) -> Result<Self> {
         use toml::de::{DeTable, DeValue, Deserializer};
-        let mut root = DeTable::parse(text).map_err(|e| toml_error(text, &e, "path"))?;
+        let lines = tagged::Lines::new(text);
+        let mut root = DeTable::parse(text).map_err(|e| toml_error(&lines, &e, "path"))?;
         // the segments are read one by one below; the rest of the file is the head
         let mut tables = Vec::new();
         if let Some(value) = tagged::take(root.get_mut(), "segment") {
@@ -346,14 +347,14 @@ impl PathSpec {
                 DeValue::Array(items) => tables.extend(items),
                 _ => {
                     return Err(Error::Path {
-                        place: format!("line {}", tagged::line_of(text, span.start)),
+                        place: format!("line {}", lines.line_of(span.start)),
                         message: "`segment` must be an array of tables ([[segment]])".into(),
                     });
                 }
             }
         }
         let head =
-            PathHead::deserialize(Deserializer::from(root)).map_err(|e| toml_error(text, &e, "path"))?;
+            PathHead::deserialize(Deserializer::from(root)).map_err(|e| toml_error(&lines, &e, "path"))?;
         if !head.start.iter().all(|v| v.is_finite()) {
             return Err(Error::Path {
                 place: "start".into(),
@@ -369,8 +370,8 @@ impl PathSpec {
         let mut psi = head.start[2];
         let mut segments = Vec::with_capacity(tables.len());
         for (i, table) in tables.into_iter().enumerate() {
-            let line = tagged::line_of(text, table.span().start);
-            let entry = read_segment(text, table, i + 1, line)?;
+            let line = lines.line_of(table.span().start);
+            let entry = read_segment(&lines, table, i + 1, line)?;
             let place = format!("segment {} ({}, line {line})", i + 1, entry.kind());
             let mut seg = build(&entry, at, psi, &place).map_err(|e| match e {
                 Error::Path { .. } => e,
@@ -392,13 +393,13 @@ impl PathSpec {
 
 /// Reads segment `number` (its table starts at `line`), each mistake at its own line where it has one.
 fn read_segment(
-    text: &str,
+    lines: &tagged::Lines,
     table: toml::Spanned<toml::de::DeValue<'_>>,
     number: usize,
     line: usize,
 ) -> Result<SegmentEntry> {
     let at_line = |l: usize, message: String| Error::Path { place: format!("line {l}"), message };
-    tagged::read::<SegmentEntry>(text, table).map_err(|e| match e {
+    tagged::read::<SegmentEntry>(lines, table).map_err(|e| match e {
         TagError::NotTable(l) => at_line(l, "`segment` must be an array of tables ([[segment]])".into()),
         TagError::MissingTag(_) => Error::Path {
             place: format!("segment {number} (line {line})"),
