@@ -220,6 +220,54 @@ pub fn atan2(y: Real, x: Real) -> Real {
     (hi + (lo + r)).copysign(y)
 }
 
+/// sin x and cos x of an angle up to 4 rad either way (a drive angle, wrapped or nearly so): x
+/// reduced by the nearest multiple n pi/2 (fdlibm's Cody–Waite split of pi/2: its first 33 bits,
+/// so that n pi/2's first part and x - n pi/2 are exact for |n| <= 3, and the rest), then
+/// [`sin_cos`]'s kernels and the quadrant's swap of signs. The reduction's error is below 1e-25
+/// (absolute), so sin and cos are within 1e-16 of the C library's (absolute: relative, they differ
+/// more only where one of them is below 1e-10, a drive at a multiple of pi/2 to 1e-10 rad); above
+/// 4 rad, and for a NaN, the C library's. A third of the C library's instructions.
+#[inline(always)]
+#[must_use]
+pub(crate) fn sin_cos_drive(x: Real) -> (Real, Real) {
+    // fdlibm's pio2_1 (the first 33 bits of pi/2) and pio2_1t (pi/2 - pio2_1)
+    const PIO2_1: Real = 1.570_796_326_734_125_6;
+    const PIO2_1T: Real = 6.077_100_506_506_192e-11;
+    if !(x.abs() <= 4.0) {
+        return x.sin_cos();
+    }
+    let n = (x * core::f64::consts::FRAC_2_PI).round();
+    let r = (x - n * PIO2_1) - n * PIO2_1T;
+    let (s, c) = sin_cos(r);
+    // (n in -3..=3: its quadrant, n mod 4)
+    match (n as i32).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// sin x and cos x of a small angle (a Newton step's turn of a passive angle): for |x| <= 2^-10
+/// the Taylor series to x^5 and x^4 (the first terms left out, x^7/5040 and x^6/720, are below
+/// 1e-21 relative there: under an ulp), elsewhere [`sin_cos`]. Within an ulp or two of the C
+/// library's on the tests' points, in a third of the kernels' operations.
+#[inline(always)]
+#[must_use]
+pub(crate) fn sin_cos_small(x: Real) -> (Real, Real) {
+    if !(x.abs() <= 9.765_625e-4) {
+        return sin_cos(x);
+    }
+    // (x and 1 where x^2 is below half an ulp of 1, -0 keeping its sign, as the kernels)
+    if x.abs() < 7.450_580_596_923_828e-9 {
+        return (x, 1.0);
+    }
+    let z = x * x;
+    let sin = x + x * z * (-1.0 / 6.0 + z * (1.0 / 120.0));
+    let cos = 1.0 + z * (-0.5 + z * (1.0 / 24.0));
+    (sin, cos)
+}
+
 /// sin x and cos x: for |x| <= pi/4 (a platform's orientation, as a rule) the polynomials of
 /// fdlibm's kernels (`k_sin.c`, `k_cos.c` of FreeBSD's libm, with no tail: x is exact), within an
 /// ulp of the C library's on this crate's test points (`math::tests`); elsewhere, and for a NaN,
@@ -495,6 +543,69 @@ mod tests {
                 assert!(same_bits(wrap_angle(a), reference(a)), "{a:e}");
             }
         }
+    }
+
+    /// The drive angles' reduction: sin and cos within 1.2e-16 (absolute) of the C library's over
+    /// |x| <= 4 (uniform points, points next to each multiple of pi/4, zeros), and the C library's
+    /// own beyond.
+    #[test]
+    fn drive_angles_sin_cos_is_within_1e_16_of_the_c_librarys() {
+        let mut state = 23;
+        let mut worst: Real = 0.0;
+        let mut check = |x: Real| {
+            let ((s, c), (s0, c0)) = (sin_cos_drive(x), x.sin_cos());
+            let d = (s - s0).abs().max((c - c0).abs());
+            assert!(d <= 1.2e-16, "sin_cos_drive({x:e}) = ({s:e}, {c:e}), the C library's ({s0:e}, {c0:e})");
+            worst = worst.max(d);
+        };
+        for _ in 0..1_000_000 {
+            check((lcg(&mut state) * 2.0 - 1.0) * 4.0);
+        }
+        for k in -5..=5 {
+            let m = k as Real * core::f64::consts::FRAC_PI_4;
+            for _ in 0..2000 {
+                let e = -(lcg(&mut state) * 60.0);
+                check((m + (lcg(&mut state) - 0.5) * 2f64.powf(e)).clamp(-4.0, 4.0));
+            }
+        }
+        for x in [0.0, -0.0, 4.0, -4.0, core::f64::consts::PI, -core::f64::consts::PI, 5e-324] {
+            check(x);
+        }
+        for x in [4.0f64.next_up(), -5.0, 1e6, Real::INFINITY] {
+            let ((s, c), (s0, c0)) = (sin_cos_drive(x), x.sin_cos());
+            assert!(same_bits(s, s0) && same_bits(c, c0), "{x}");
+        }
+        assert!(sin_cos_drive(Real::NAN).0.is_nan());
+        std::println!("sin_cos_drive: worst {worst:e}");
+    }
+
+    /// The small angles' series is within two ulps of the C library's sin and cos over
+    /// |x| <= 2^-10 (every magnitude, both signs, zeros), and the kernels' beyond.
+    #[test]
+    fn small_angles_sin_cos_is_within_two_ulps_of_the_c_librarys() {
+        let mut state = 11;
+        let mut worst = 0;
+        let mut check = |x: Real| {
+            let ((s, c), (s0, c0)) = (sin_cos_small(x), x.sin_cos());
+            let d = ulps(s, s0).max(ulps(c, c0));
+            assert!(
+                d <= 2,
+                "sin_cos_small({x:e}) = ({s:e}, {c:e}), the C library's ({s0:e}, {c0:e}): {d} ulp"
+            );
+            worst = worst.max(d);
+        };
+        for _ in 0..1_000_000 {
+            check((lcg(&mut state) * 2.0 - 1.0) * 9.765_625e-4);
+        }
+        for _ in 0..200_000 {
+            let e = -(lcg(&mut state) * 1060.0);
+            check((lcg(&mut state) - 0.5) * 2e-3 * 2f64.powf(e));
+        }
+        for x in [0.0, -0.0, 5e-324, 9.765_625e-4, -9.765_625e-4, 1e-3, 0.5, -2.0, 7.450_580_596_923_828e-9] {
+            check(x);
+        }
+        assert!(sin_cos_small(-0.0).0.is_sign_negative());
+        std::println!("sin_cos_small: worst {worst} ulp");
     }
 
     /// The polynomials are within an ulp of the C library's sin and cos over |x| <= pi/4 (from

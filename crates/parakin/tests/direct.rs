@@ -546,3 +546,30 @@ fn feedback_recovers_from_a_wild_sample() {
     assert!(last.is_ok(), "{last:?}");
     assert!((fb.pose() - x).norm() < 1e-9, "recovered: {:?}", fb.pose() - x);
 }
+
+/// The plain Gauss–Newton steps keep each distal direction n_i by turning it with its dphi_i, beside
+/// phi_i itself: along a warm-started motion (the real-time use), and from home, the passive
+/// angles stay those of the pose (the inverse kinematics' q2, to 1e-13 rad after hundreds of
+/// solves), the pose is the reduced formulation's (which takes n_i from the geometry), and the
+/// steps are few (no damped fallback on consistent readings).
+#[test]
+fn plain_steps_keep_the_passive_angles_of_the_pose() {
+    let robot = Robot::builtin("paper").unwrap();
+    let mut newton = Newton::new(robot.clone(), NewtonOptions::default());
+    let mut reduced = NewtonReduced::new(robot.clone(), NewtonOptions::default());
+    let mut previous = robot.home();
+    for k in 0..600 {
+        let (x, _, _) = circle(&robot, 0.08, 2.0, 0.002 * k as f64);
+        let ik = inverse_kinematics(&robot, &x).unwrap();
+        let start = if k % 100 == 0 { robot.home() } else { previous };
+        let r = newton.solve(&ik.q1(), &start);
+        assert!(r.status.is_ok() && r.iterations <= 8, "sample {k}: {r:?}");
+        assert!((newton.pose() - x).norm() < 1e-13, "sample {k}: {:?} vs {x:?}", newton.pose());
+        for (i, (a, b)) in newton.q2().iter().zip(ik.q2()).enumerate() {
+            assert!(wrap_angle(a - b).abs() < 1e-13, "sample {k}, leg {}: {a} vs {b}", i + 1);
+        }
+        assert!(reduced.solve(&ik.q1(), &start).status.is_ok());
+        assert!((reduced.pose() - newton.pose()).norm() < 1e-14);
+        previous = newton.pose();
+    }
+}

@@ -29,7 +29,9 @@
 
 use super::lsq::{Chol3, Normal3};
 use super::{DirectKinematics, Sample, Status, first_non_finite};
-use crate::math::{Pose, Real, Vector2, Vector3, cross, perp, rotate, unwrap_near};
+use crate::math::{
+    Pose, Real, Vector2, Vector3, cross, perp, rotate, sin_cos, sin_cos_drive, sin_cos_small, unwrap_near,
+};
 use crate::model::Robot;
 #[allow(unused_imports)]
 use crate::prelude::*;
@@ -178,6 +180,10 @@ pub struct Newton {
     trial_phi: Vec<Real>,
     /// A step's base point and direction of the passive coordinates.
     base_phi: Vec<Real>,
+    /// The distal directions at the step's base point (cos, sin of `base_phi`).
+    base_n: Vec<Vector2<Real>>,
+    /// 1 / l2 of each leg (the plain step's dphi_i is a product, not a division).
+    inv_distal: Vec<Real>,
     dir_phi: Vec<Real>,
 }
 
@@ -209,6 +215,8 @@ impl Newton {
             sol: Solution::new(&robot),
             trial_phi: vec![0.0; n],
             base_phi: vec![0.0; n],
+            base_n: vec![Vector2::zeros(); n],
+            inv_distal: robot.legs().iter().map(|leg| 1.0 / leg.distal).collect(),
             dir_phi: vec![0.0; n],
             robot,
         }
@@ -221,15 +229,19 @@ impl Newton {
     /// (g_i = f_i + G_i dx): dphi_i = l2 perp(n_i).g_i / (l2^2 + lambda), which leaves
     /// (n_i.g_i)^2 + mu_i (perp(n_i).g_i)^2 with mu_i = lambda / (l2^2 + lambda): the rows a_i
     /// (weight 1) and b_i = G_i^T perp(n_i) (weight mu_i), plus lambda I for dx.
-    fn evaluate(&mut self, x: &Pose, phi: &[Real], lambda: Real, second_order: bool) -> Real {
-        let (s, c) = x.z.sin_cos();
+    ///
+    /// The distal directions n_i = (cos phi_i, sin phi_i) are the legs' `n`, kept by the caller
+    /// beside phi (`iterate` turns them by each step's dphi_i), so that an evaluation takes one
+    /// sine and cosine (of psi) where it took n + 1.
+    // (inlined: in the plain steps, lambda = 0 and no second order fold the branches away)
+    #[inline(always)]
+    fn evaluate(&mut self, x: &Pose, lambda: Real, second_order: bool) -> Real {
+        let (s, c) = sin_cos(x.z);
         let e = x.xy();
         let mut normal = Normal3::new();
         let mut f2 = 0.0;
-        for ((leg, sc), &ph) in self.robot.legs().iter().zip(self.sol.legs.iter_mut()).zip(phi) {
-            let (sp, cp) = ph.sin_cos();
+        for (leg, sc) in self.robot.legs().iter().zip(self.sol.legs.iter_mut()) {
             sc.w = rotate(c, s, &leg.platform);
-            sc.n = Vector2::new(cp, sp);
             sc.f = e + sc.w - leg.base - sc.eq * leg.proximal - sc.n * leg.distal;
             f2 += sc.f.norm_squared();
             let a = Vector3::new(sc.n.x, sc.n.y, cross(&sc.w, &sc.n));
@@ -268,13 +280,20 @@ impl Newton {
         if !start.iter().all(|v| v.is_finite()) {
             return rejected(Status::NonFinitePose);
         }
-        let (s, c) = start.z.sin_cos();
-        for ((leg, &q), phi) in self.robot.legs().iter().zip(q1).zip(self.trial_phi.iter_mut()) {
-            let (sq, cq) = q.sin_cos();
-            let u = start.xy() + rotate(c, s, &leg.platform) - leg.base - Vector2::new(cq, sq) * leg.proximal;
+        let (s, c) = sin_cos(start.z);
+        for (((leg, &q), phi), sc) in
+            self.robot.legs().iter().zip(q1).zip(self.trial_phi.iter_mut()).zip(self.sol.legs.iter_mut())
+        {
+            let (sq, cq) = sin_cos_drive(q);
+            sc.eq = Vector2::new(cq, sq);
+            let u = start.xy() + rotate(c, s, &leg.platform) - leg.base - sc.eq * leg.proximal;
             *phi = u.y.atan2(u.x);
+            // (cos phi, sin phi) of that phi, without taking them: u's direction (a point on
+            // the base joint, u = 0, has no direction: phi = atan2(0, 0) = 0 then)
+            let r = u.norm();
+            sc.n = if r > 0.0 { u / r } else { Vector2::new(1.0, 0.0) };
         }
-        self.iterate(q1, *start)
+        self.iterate(*start)
     }
 
     /// Solves f(Z, q1) = 0 from an explicit Z^(0) = [x^(0); q2^(0)] (3 + n values).
@@ -290,20 +309,113 @@ impl Newton {
         }
         let (x, phi) = z0.split_at(3);
         self.trial_phi.copy_from_slice(phi);
-        self.iterate(q1, Pose::from_column_slice(x))
-    }
-
-    fn iterate(&mut self, q1: &[Real], mut x: Pose) -> NewtonReport {
-        for (sc, &q) in self.sol.legs.iter_mut().zip(q1) {
+        for ((sc, &q), &ph) in self.sol.legs.iter_mut().zip(q1).zip(phi) {
             let (s, c) = q.sin_cos();
             sc.eq = Vector2::new(c, s);
+            let (s, c) = ph.sin_cos();
+            sc.n = Vector2::new(c, s);
         }
+        self.iterate(Pose::from_column_slice(x))
+    }
+
+    /// Iterates from x and the passive angles in `trial_phi`, the legs' `eq` = (cos q_i, sin q_i)
+    /// and `n` = (cos phi_i, sin phi_i) set by the caller.
+    ///
+    /// First the plain Gauss–Newton steps of eqs. (18)–(19) ([`Self::plain`]); only where they do
+    /// not converge (a step that raises |f|^2, a singular normal matrix, no convergence within
+    /// `GAUSS_NEWTON_ITERATIONS`), the damped, globally convergent solve from the same start
+    /// ([`Self::damped`]), whose report counts the plain steps too. Where every plain step is
+    /// accepted the damped solve would take the same steps (lambda stays 0, no second-order
+    /// terms for the first `GAUSS_NEWTON_ITERATIONS`): the same iterates, bit for bit, without
+    /// its bookkeeping (the trial's base point, the refusal's slack), which cost 40 % of a warm
+    /// solve.
+    fn iterate(&mut self, x: Pose) -> NewtonReport {
         let mut phi = core::mem::take(&mut self.trial_phi);
+        // the start, for the damped solve
+        self.base_phi.copy_from_slice(&phi);
+        for (n, sc) in self.base_n.iter_mut().zip(&self.sol.legs) {
+            *n = sc.n;
+        }
+        let mut end = x;
+        let report = match self.plain(&mut end, &mut phi) {
+            Ok(report) => report,
+            Err(tried) => {
+                phi.copy_from_slice(&self.base_phi);
+                for (sc, n) in self.sol.legs.iter_mut().zip(&self.base_n) {
+                    sc.n = *n;
+                }
+                end = x;
+                let mut report = self.damped(&mut end, &mut phi);
+                report.iterations += tried;
+                report
+            }
+        };
+        if report.status.is_ok() {
+            self.sol.x = end;
+            for (p, &new) in self.sol.phi.iter_mut().zip(&phi) {
+                *p = unwrap_near(new, *p);
+            }
+        }
+        self.trial_phi = phi;
+        report
+    }
+
+    /// Plain Gauss–Newton, eqs. (18)–(19): the converged report, or the number of steps taken
+    /// before a step raised |f|^2 (beyond its rounding), the normal matrix was singular, |f| was
+    /// not finite, or `GAUSS_NEWTON_ITERATIONS` (at most `max_iterations`) passed.
+    fn plain(&mut self, x: &mut Pose, phi: &mut [Real]) -> Result<NewtonReport, u32> {
+        let limit = GAUSS_NEWTON_ITERATIONS.min(self.options.max_iterations);
+        let rounding = 2.0 * F_ROUNDING * ((2 * self.robot.n_legs()) as Real).sqrt();
+        let mut f2 = self.evaluate(x, 0.0, false);
+        for iterations in 1..=limit {
+            // (S = L D L^T: no roots, three divisions; the same singularity test as the Cholesky
+            // factor's, which eqs. (20)-(21) take at the solution)
+            let dx = self.sol.normal.solve_ldl().ok_or(iterations - 1)?;
+            let mut d2 = dx.norm_squared();
+            // eq. (19): Z^(k+1) = Z^(k) + dZ^(k), each n_i turned by dphi_i with phi_i
+            *x += dx;
+            for ((&inv_l2, sc), p) in self.inv_distal.iter().zip(self.sol.legs.iter_mut()).zip(phi.iter_mut())
+            {
+                let g = sc.f + dx.xy() + perp(&sc.w) * dx.z;
+                // the damped step's dphi_i with lambda = 0 and no second-order term:
+                // l2 perp(n).g / l2^2 = perp(n).g / l2
+                let dir = perp(&sc.n).dot(&g) * inv_l2;
+                d2 += dir * dir;
+                *p += dir;
+                let (sd, cd) = sin_cos_small(dir);
+                sc.n = rotate(cd, sd, &sc.n);
+            }
+            let trial = self.evaluate(x, 0.0, false);
+            // the damped solve's acceptance (its slack needs a root: only where the first test fails)
+            let accepted =
+                trial <= f2 + f2 * 1e-9 || trial <= f2 + (f2 * 1e-9 + f2.sqrt() * rounding) + 1e-30;
+            if !(accepted && trial.is_finite()) {
+                return Err(iterations);
+            }
+            f2 = trial;
+            let step = d2.sqrt();
+            if step <= self.options.epsilon {
+                let residual = f2.sqrt();
+                return Ok(NewtonReport {
+                    status: Status::Converged { iterations, residual },
+                    iterations,
+                    residual,
+                    step,
+                });
+            }
+        }
+        Err(limit)
+    }
+
+    /// Gauss–Newton with Levenberg–Marquardt damping and, after `GAUSS_NEWTON_ITERATIONS`, the
+    /// second-order terms: converges from where the plain steps do not.
+    fn damped(&mut self, x_out: &mut Pose, phi: &mut [Real]) -> NewtonReport {
+        let mut x = *x_out;
         let mut step = Real::INFINITY;
         let mut iterations = 0;
         let mut lambda: Real = 0.0;
         let mut second = false;
-        let mut f2 = self.evaluate(&x, &phi, lambda, second);
+        let mut f2 = self.evaluate(&x, lambda, second);
         // Gauss–Newton on the least-squares problem (eq. 18), made globally convergent by
         // Levenberg–Marquardt damping: with inconsistent drive readings (a large residual) the
         // undamped step can overshoot and cycle. A step that does not lower |f|^2 is refused and
@@ -326,32 +438,34 @@ impl Newton {
                     // the Newton model is not convex here: damp it
                     lambda = (lambda * 10.0).max(LAMBDA_START);
                     iterations += 1;
-                    f2 = self.evaluate(&x, &phi, lambda, second);
+                    f2 = self.evaluate(&x, lambda, second);
                     continue;
                 }
                 break NewtonReport { status: Status::Singular, iterations, residual: f2.sqrt(), step };
             };
             let dx = chol.solve(&self.sol.normal.r);
             let mut d2 = dx.norm_squared();
-            for (((leg, sc), dir), (base, &ph)) in self
+            let x0 = x;
+            // eq. (19): Z^(k+1) = Z^(k) + dZ^(k); each n_i turned by dphi_i with it, from the
+            // step's base direction (kept in `base_n` for a refused step)
+            x = x0 + dx;
+            for (((leg, sc), (dir, base_n)), (base, p)) in self
                 .robot
                 .legs()
                 .iter()
-                .zip(&self.sol.legs)
-                .zip(self.dir_phi.iter_mut())
-                .zip(self.base_phi.iter_mut().zip(phi.iter()))
+                .zip(self.sol.legs.iter_mut())
+                .zip(self.dir_phi.iter_mut().zip(self.base_n.iter_mut()))
+                .zip(self.base_phi.iter_mut().zip(phi.iter_mut()))
             {
                 let g = sc.f + dx.xy() + perp(&sc.w) * dx.z;
                 let s2 = if second { leg.distal * sc.n.dot(&sc.f) } else { 0.0 };
                 *dir = leg.distal * perp(&sc.n).dot(&g) / (leg.distal * leg.distal + s2 + lambda);
-                *base = ph;
                 d2 += *dir * *dir;
-            }
-            let x0 = x;
-            // eq. (19): Z^(k+1) = Z^(k) + dZ^(k)
-            x = x0 + dx;
-            for ((p, &b), &d) in phi.iter_mut().zip(&self.base_phi).zip(&self.dir_phi) {
-                *p = b + d;
+                *base = *p;
+                *p += *dir;
+                *base_n = sc.n;
+                let (sd, cd) = sin_cos_small(*dir);
+                sc.n = rotate(cd, sd, base_n);
             }
             let lower = if lambda * 0.1 < LAMBDA_MIN { 0.0 } else { lambda * 0.1 };
             // after GAUSS_NEWTON_ITERATIONS without convergence the residual is large (the drives
@@ -359,7 +473,7 @@ impl Newton {
             if iterations + 1 >= GAUSS_NEWTON_ITERATIONS {
                 second = true;
             }
-            let trial = self.evaluate(&x, &phi, lower, second);
+            let trial = self.evaluate(&x, lower, second);
             iterations += 1;
             // (a rise at the rounding level of |f|^2 is no rise: 1e-9 of it, or what rounding f's
             // components by F_ROUNDING each changes it by, 2 |f| F_ROUNDING sqrt(2n) — at a small
@@ -384,22 +498,19 @@ impl Newton {
                 // refused: back to Z^(k), more damping
                 x = x0;
                 phi.copy_from_slice(&self.base_phi);
+                for (sc, n) in self.sol.legs.iter_mut().zip(&self.base_n) {
+                    sc.n = *n;
+                }
                 lambda = (lambda * 10.0).max(LAMBDA_START);
                 second = true;
-                f2 = self.evaluate(&x, &phi, lambda, second);
+                f2 = self.evaluate(&x, lambda, second);
             }
         };
         if report.status.is_ok() && (second || lambda > 0.0) {
             // eqs. (20)-(21) reuse the normal equations at the solution: the plain J^T J
-            self.evaluate(&x, &phi, 0.0, false);
+            self.evaluate(&x, 0.0, false);
         }
-        if report.status.is_ok() {
-            self.sol.x = x;
-            for (p, &new) in self.sol.phi.iter_mut().zip(&phi) {
-                *p = unwrap_near(new, *p);
-            }
-        }
-        self.trial_phi = phi;
+        *x_out = x;
         report
     }
 
