@@ -97,6 +97,7 @@ fn error_class(e: &parakin::Error) -> fn(String) -> PyErr {
         | E::NoTime { .. }
         | E::NonFinitePlacement
         | E::Scale { .. }
+        | E::OutOfReach(_)
         | E::Sample { .. } => PathError::new_err,
         E::Scenario { .. }
         | E::ScenarioValue(_)
@@ -1536,9 +1537,15 @@ fn _plan<'py>(
         let mut g = parakin_cli::files::gcode_options(home, origin, scale, l);
         g.stop_at_curvature_jumps = stop_at_curvature_jumps;
         let gcode_err = |e: &parakin::Error| {
-            // the library names the command line's flags; here they are arguments
-            let msg = parakin_cli::files::gcode_error(origin_name, e).to_string();
-            PathError::new_err(msg.replace("--origin X,Y", "origin=(x, y)").replace("--scale", "scale="))
+            let msg = match e {
+                // the placement by this function's arguments, at "name:line:" as every refusal
+                parakin::Error::OutOfReach(reach) => {
+                    let text = reach.describe("origin=(x, y)", "scale=");
+                    format!("{origin_name}:{}", text.strip_prefix("line ").unwrap_or(&text))
+                }
+                other => parakin_cli::files::gcode_error(origin_name, other).to_string(),
+            };
+            PathError::new_err(msg)
         };
         // with a robot, the program's toolpath is checked against its workspace first, as
         // `parakin plan --robot` does: the line that leaves it, and how to place the part

@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, OutOfReach, Result};
 use crate::kinematics::inverse_kinematics;
 use crate::kinematics::{conditioning, jacobian_row, leg_ik, leg_rate};
 use crate::math::Pose;
@@ -121,36 +121,25 @@ pub fn check_robot(
 }
 
 /// [`gcode::check`] with the robot's reach: the first program line whose toolpath leaves the
-/// workspace is an error naming the line, the margin and what to do (`--origin`, `--scale`).
+/// workspace is an [`Error::OutOfReach`] (the line, the point, why, and the placement).
 pub fn check_gcode(src: &str, options: &GcodeOptions, robot: &Robot) -> Result<GcodeReport> {
     gcode::check_with(src, options, |seg| reach_error(robot, seg, options))
 }
 
 /// The first point of `seg` out of the robot's reach (checked at the ends and 15 points between,
-/// at the segment's end orientation), as an error naming the line, the margin and what to do.
+/// at the segment's end orientation).
 fn reach_error(robot: &Robot, seg: &SegmentSpec, options: &GcodeOptions) -> Option<Error> {
     let g = &seg.geometry;
     let l = g.length();
-    for j in 0..=16 {
+    (0..=16).find_map(|j| {
         let p = g.frame(l * j as Real / 16.0).point;
-        let pose = Pose::new(p.x, p.y, seg.psi_end);
-        if let Err(e) = inverse_kinematics(robot, &pose) {
-            let margin = match &e {
-                Error::Unreachable { leg, shortfall, side, .. } => format!(
-                    "leg {leg} would need {:.3} mm {} its arm range",
-                    shortfall * 1e3,
-                    if *side == "beyond" { "more than" } else { "less than" }
-                ),
-                other => other.to_string(),
-            };
-            return Some(Error::Path {
-                place: format!("line {}", seg.line),
-                message: format!(
-                    "the toolpath leaves the robot's workspace at ({:.6}, {:.6}) m: {margin}; place the part with --origin X,Y (now {}, {}) or shrink it with --scale (now {}); `parakin workspace --path` draws the placed part on the reachable region",
-                    p.x, p.y, options.origin.x, options.origin.y, options.scale
-                ),
-            });
-        }
-    }
-    None
+        let cause = inverse_kinematics(robot, &Pose::new(p.x, p.y, seg.psi_end)).err()?;
+        Some(Error::OutOfReach(Box::new(OutOfReach {
+            line: seg.line,
+            point: [p.x, p.y],
+            cause,
+            origin: [options.origin.x, options.origin.y],
+            scale: options.scale,
+        })))
+    })
 }

@@ -215,7 +215,7 @@ pub enum Error {
     #[error("the origin and the start pose must be finite")]
     NonFinitePlacement,
     /// A G-code placement that is not usable.
-    #[error("--scale must be positive, got {scale}")]
+    #[error("scale must be positive, got {scale}")]
     Scale {
         /// The scale given.
         scale: f64,
@@ -246,6 +246,9 @@ pub enum Error {
         /// "line 3: ...\nline 9: ...".
         message: String,
     },
+    /// A placed G-code program whose toolpath leaves the robot's reach (the first such point).
+    #[error("{}", .0.describe("`origin`", "`scale`"))]
+    OutOfReach(Box<OutOfReach>),
     /// A trajectory sample fails a check against the robot.
     #[error("t = {t} s (sample {sample}, segment {segment}): {source}")]
     Sample {
@@ -613,3 +616,42 @@ fn leg_prefix(leg: Option<usize>) -> String {
 
 /// Shorthand for results of this crate.
 pub type Result<T> = core::result::Result<T, Error>;
+
+/// Where a placed G-code program leaves the robot's reach, and the placement that put it there:
+/// the numbers of [`Error::OutOfReach`], which each front end words with its own names for the
+/// placement ([`OutOfReach::describe`]: the command's `--origin X,Y` and `--scale`, Python's
+/// `origin=(x, y)` and `scale=`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OutOfReach {
+    /// The program line of the move, 1-based.
+    pub line: usize,
+    /// The first point of the move out of reach, in the robot frame \[m\].
+    pub point: [f64; 2],
+    /// Why the inverse kinematics refused it there (as a rule [`Error::Unreachable`]).
+    pub cause: Error,
+    /// The robot-frame position of program zero \[m\].
+    pub origin: [f64; 2],
+    /// The program's scale.
+    pub scale: f64,
+}
+
+impl OutOfReach {
+    /// "line N: the toolpath leaves the robot's workspace at (x, y) m: leg 2 would need 1.234 mm
+    /// more than its arm range; place the part with ORIGIN (now ox, oy) or shrink it with SCALE
+    /// (now s)", with the front end's names of the two placement settings.
+    #[must_use]
+    pub fn describe(&self, origin: &str, scale: &str) -> String {
+        let margin = match &self.cause {
+            Error::Unreachable { leg, shortfall, side, .. } => format!(
+                "leg {leg} would need {:.3} mm {} its arm range",
+                shortfall * 1e3,
+                if *side == "beyond" { "more than" } else { "less than" }
+            ),
+            other => other.to_string(),
+        };
+        format!(
+            "line {}: the toolpath leaves the robot's workspace at ({:.6}, {:.6}) m: {margin}; place the part with {origin} (now {}, {}) or shrink it with {scale} (now {})",
+            self.line, self.point[0], self.point[1], self.origin[0], self.origin[1], self.scale
+        )
+    }
+}

@@ -381,9 +381,19 @@ fn a_part_outside_the_workspace_is_refused_with_its_line_and_margin() {
     let robot = Robot::builtin("paper").unwrap();
     let o = GcodeOptions::at(v(0.5, 0.5), robot.home(), Limits::default());
     let src = "G21 G90\nG0 X0 Y0\nG1 X100 F600\nX450\nX0\n";
-    let e = check_gcode(src, &o, &robot).unwrap_err().to_string();
+    let error = check_gcode(src, &o, &robot).unwrap_err();
+    // the numbers, typed: the front ends word the placement with their own names
+    let parakin::Error::OutOfReach(reach) = &error else { panic!("{error:?}") };
+    assert_eq!((reach.line, reach.origin, reach.scale), (4, [0.5, 0.5], 1.0));
+    assert!(matches!(reach.cause, parakin::Error::Unreachable { side: "beyond", .. }), "{:?}", reach.cause);
+    assert!(
+        reach
+            .describe("ORIGIN", "SCALE")
+            .contains("with ORIGIN (now 0.5, 0.5) or shrink it with SCALE (now 1)")
+    );
+    let e = error.to_string();
     assert!(e.starts_with("line 4: the toolpath leaves the robot's workspace at ("), "{e}");
-    assert!(e.contains("mm more than its arm range; place the part with --origin X,Y (now 0.5, 0.5) or shrink it with --scale (now 1)"), "{e}");
+    assert!(e.contains("mm more than its arm range; place the part with `origin` (now 0.5, 0.5) or shrink it with `scale` (now 1)"), "{e}");
     let mut o = o;
     o.scale = 0.5;
     assert!(check_gcode(src, &o, &robot).is_ok(), "half the size fits");

@@ -28,6 +28,11 @@ pub fn is_gcode(path: &str) -> bool {
 pub fn gcode_error(path: &str, e: &parakin::Error) -> anyhow::Error {
     let lines = match e {
         parakin::Error::Program { message, .. } => message.clone(),
+        // the placement by the command's flags, and where to see it
+        parakin::Error::OutOfReach(reach) => format!(
+            "{}; `parakin workspace --path` draws the placed part on the reachable region",
+            reach.describe("--origin X,Y", "--scale")
+        ),
         other => other.to_string(),
     };
     let text: Vec<String> = lines

@@ -553,7 +553,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         if opts.limits.has_drive_limits() && opts.robot.is_none() {
             return Err(path_err(
                 "limits",
-                "drive_speed and drive_accel need a robot (plan with --robot)".into(),
+                "drive_speed and drive_accel need a robot (PlanOptions::robot) to be checked against".into(),
             ));
         }
         if !opts.start.iter().all(|v| v.is_finite()) {
