@@ -599,7 +599,7 @@ impl Robot {
     /// `platform`, hinges `qI` (the drive angles), the loops closed by equality constraints, the
     /// motors `drive1`..`driveN` and the keyframe `home`. `mujoco.MjModel.from_xml_string` loads it.
     fn to_mjcf(&self) -> PyResult<String> {
-        parakin::model::mjcf::to_mjcf(&self.inner).map_err(|e| lib_err("mjcf", &e))
+        parakin::files::mjcf::to_mjcf(&self.inner).map_err(|e| lib_err("mjcf", &e))
     }
 
     fn __repr__(&self) -> String {

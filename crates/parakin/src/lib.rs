@@ -147,6 +147,9 @@ pub mod direct;
 #[cfg_attr(docsrs, doc(cfg(feature = "std")))]
 pub mod dynamics;
 mod error;
+#[cfg(feature = "files")]
+#[cfg_attr(docsrs, doc(cfg(feature = "files")))]
+pub mod files;
 pub mod kinematics;
 mod math;
 pub mod model;

@@ -7,6 +7,7 @@ pub mod plan;
 pub mod robot;
 pub mod rt;
 pub mod run;
+pub mod scenario;
 pub mod simulate;
 pub mod workspace;
 
@@ -48,7 +49,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Ik(args) => ik::run(&args),
         Command::Fk(args) => fk::run(&args),
         Command::Plan(args) => plan::run(&args),
-        Command::Simulate(args) => simulate::run(&args),
+        Command::Simulate(args) => scenario::run(&args),
         Command::Workspace(args) => workspace::run(&args),
         Command::Rt(args) => rt::run(&args),
         Command::Bench(args) => crate::bench::run(&args),

@@ -14,7 +14,7 @@ pub fn show(spec: &str) -> Result<()> {
 pub fn export(spec: &str, format: crate::cli::ExportFormat) -> Result<()> {
     let robot = crate::load_robot(spec)?;
     match format {
-        crate::cli::ExportFormat::Mjcf => print!("{}", parakin::model::mjcf::to_mjcf(&robot)?),
+        crate::cli::ExportFormat::Mjcf => print!("{}", parakin::files::mjcf::to_mjcf(&robot)?),
     }
     Ok(())
 }

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use indicatif::ProgressBar;
 use parakin::direct::Status;
 use parakin::dynamics::State;
@@ -15,7 +15,6 @@ use parakin::trajectory::{Limits, Plan, TrajectorySample};
 use parakin::{Pose, Robot};
 
 use super::numbered;
-use crate::cli::SimulateArgs;
 use crate::output::plots::{Panel, Series, chart_size, svg_string};
 use crate::output::report::{Animation, write_report};
 use crate::output::stream::{CsvLine, CsvRows, Times, write_header};
@@ -723,71 +722,15 @@ fn torque_limit_series(limit: f64, peak: f64, t0: f64, t1: f64) -> Vec<Series> {
         .collect()
 }
 
-/// Runs `parakin simulate`.
-pub fn run(args: &SimulateArgs) -> Result<()> {
-    let text = std::fs::read_to_string(&args.scenario)
-        .with_context(|| format!("cannot read {}", args.scenario.display()))?;
-    let base: PathBuf = args.scenario.parent().map(Path::to_path_buf).unwrap_or_default();
-    let origin = args.scenario.display().to_string();
-    if args.output.exists() && !args.output.is_dir() {
-        bail!("{} exists and is not a folder", args.output.display());
-    }
-    let file = ScenarioFile::from_toml_str(&text).with_context(|| origin.clone())?;
-    if let Some(entry) = &file.calibrate {
-        return run_calibrated(&text, &origin, &base, entry, &args.output);
-    }
-    let (summary, _) = run_scenario(&text, &origin, &base, &args.output)?;
-    print_summary(&origin, &summary);
-    let trajectory = if args.output.join("trajectory.csv").exists() { "trajectory.csv, " } else { "" };
+/// `parakin simulate` of a scenario without `[calibrate]`: runs it into `out` and prints its
+/// summary (`cmd::scenario` decides).
+pub fn run_text(text: &str, origin: &str, base: &Path, out: &Path) -> Result<()> {
+    let (summary, _) = run_scenario(text, origin, base, out)?;
+    print_summary(origin, &summary);
+    let trajectory = if out.join("trajectory.csv").exists() { "trajectory.csv, " } else { "" };
     let poses = if summary.estimators.is_empty() { "" } else { "poses-*.csv, " };
     println!(
         "wrote {}: {trajectory}true.csv, joints.csv, {poses}torques.csv, summary.json, the plots (*.svg) and report.html",
-        args.output.display()
-    );
-    Ok(())
-}
-
-/// `simulate` of a scenario with `[calibrate]`: the run with the nominal model (`nominal/`), the
-/// calibration run and the identification (`calibration/`), the run with the calibrated model
-/// (`calibrated/`), and the errors before and after.
-fn run_calibrated(
-    text: &str,
-    origin: &str,
-    base: &Path,
-    entry: &parakin::simulation::CalibrateEntry,
-    out: &Path,
-) -> Result<()> {
-    let mut printed = None;
-    write_dir_atomic(out, |dir| {
-        let (before, scenario) = run_scenario(text, origin, base, &dir.join("nominal"))?;
-        let cal = super::calibrate::self_calibrate(
-            text,
-            origin,
-            base,
-            &dir.join("calibration"),
-            &scenario.model,
-            entry,
-        )?;
-        let over = Overrides { model: Some(cal.robot_file.display().to_string()), ..Overrides::default() };
-        let (after, _) =
-            run_scenario_with(text, &format!("{origin} (calibrated)"), base, &dir.join("calibrated"), over)?;
-        let (frame, in_gauge) = super::calibrate::gauge_errors(
-            &dir.join("calibrated"),
-            &after,
-            &scenario.model,
-            &scenario.plant,
-        )?;
-        printed = Some((before, cal, after, frame, in_gauge));
-        Ok(())
-    })?;
-    let (before, cal, after, frame, in_gauge) = printed.expect("the runs finished");
-    print_summary(&format!("{origin}, nominal model"), &before);
-    super::calibrate::print_brief(&cal);
-    print_summary(&format!("{origin}, calibrated model"), &after);
-    print_before_after(&before, &after);
-    super::calibrate::print_gauge(&frame, &in_gauge);
-    println!(
-        "wrote {0}/nominal, {0}/calibration (the logged motion, calibrated.toml, report.json) and {0}/calibrated",
         out.display()
     );
     Ok(())

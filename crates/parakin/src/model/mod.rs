@@ -6,7 +6,6 @@
 
 #[cfg(feature = "std")]
 mod file;
-pub mod mjcf;
 pub(crate) mod robot;
 pub mod samples;
 

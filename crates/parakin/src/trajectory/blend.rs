@@ -25,58 +25,11 @@
 //! multiples the one with the smallest peak curvature is taken (for a line–line corner of angle
 //! theta that peak is about 1.5 theta / d).
 
-use super::cubic::{Piece, PolyPath};
+use super::cubic::{BlendCurve, Piece, Quintic};
 use super::frame::Frame;
 use super::geometry::Geometry;
 use crate::math::DIVISION_GUARD;
 use crate::math::{Real, Vector2, cross, perp};
-
-/// A quintic piece in power form: P(u) = c0 + c1 u + ... + c5 u^5.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Quintic {
-    /// Coefficients c0..c5.
-    pub c: [Vector2<Real>; 6],
-}
-
-impl Quintic {
-    /// The quintic Hermite curve with end points `p0`, `p1`, first derivatives `v0`, `v1` and
-    /// second derivatives `a0`, `a1` (at u = 0 and u = 1).
-    #[must_use]
-    pub fn hermite(
-        p0: Vector2<Real>,
-        v0: Vector2<Real>,
-        a0: Vector2<Real>,
-        p1: Vector2<Real>,
-        v1: Vector2<Real>,
-        a1: Vector2<Real>,
-    ) -> Self {
-        // The quintic Hermite basis written in powers of u.
-        let c3 = (p1 - p0) * 10.0 - v0 * 6.0 - v1 * 4.0 - a0 * 1.5 + a1 * 0.5;
-        let c4 = (p0 - p1) * 15.0 + v0 * 8.0 + v1 * 7.0 + a0 * 1.5 - a1;
-        let c5 = (p1 - p0) * 6.0 - v0 * 3.0 - v1 * 3.0 - a0 * 0.5 + a1 * 0.5;
-        Self { c: [p0, v0, a0 * 0.5, c3, c4, c5] }
-    }
-}
-
-impl Piece for Quintic {
-    fn point(&self, u: Real) -> Vector2<Real> {
-        let c = &self.c;
-        c[0] + (c[1] + (c[2] + (c[3] + (c[4] + c[5] * u) * u) * u) * u) * u
-    }
-
-    fn d1(&self, u: Real) -> Vector2<Real> {
-        let c = &self.c;
-        c[1] + (c[2] * 2.0 + (c[3] * 3.0 + (c[4] * 4.0 + c[5] * (5.0 * u)) * u) * u) * u
-    }
-
-    fn d2(&self, u: Real) -> Vector2<Real> {
-        let c = &self.c;
-        c[2] * 2.0 + (c[3] * 6.0 + (c[4] * 12.0 + c[5] * (20.0 * u)) * u) * u
-    }
-}
-
-/// A blend curve (one quintic piece with its arc-length table).
-pub type BlendCurve = PolyPath<Quintic>;
 
 /// Points of the blend on which its deviation and peak curvature are measured.
 const PROBES: usize = 64;

@@ -4,8 +4,7 @@
 //! (positive turning left), so that the acceleration x'' = T s'' + N kappa s'^2 has its
 //! centripetal term.
 
-use super::blend::BlendCurve;
-use super::cubic::CubicPath;
+use super::cubic::{BlendCurve, CubicPath};
 use super::frame::Frame;
 use super::quadrature::composite;
 use crate::error::{Error, GeometryError, Result};

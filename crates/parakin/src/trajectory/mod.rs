@@ -29,9 +29,9 @@ pub mod time_law;
 // Each public item has one path: the modules are private and their items are re-exported here
 // (gcode and time_law stay namespaces of their own).
 #[cfg(feature = "std")]
-pub use blend::{Blend, BlendCurve, Quintic, corner_blend};
+pub use blend::{Blend, corner_blend};
 #[cfg(feature = "std")]
-pub use cubic::{Cubic, CubicPath, Piece, PolyPath};
+pub use cubic::{BlendCurve, Cubic, CubicPath, Piece, PolyPath, Quintic};
 #[cfg(feature = "std")]
 pub use frame::Frame;
 #[cfg(feature = "std")]

@@ -54,7 +54,7 @@ const DRAW_MIN_LENGTH: Real = 1e-9;
 ///
 /// ```
 /// let robot = parakin::Robot::builtin("paper").unwrap();
-/// let xml = parakin::model::mjcf::to_mjcf(&robot).unwrap();
+/// let xml = parakin::files::mjcf::to_mjcf(&robot).unwrap();
 /// assert!(xml.contains(r#"<body name="platform""#));
 /// assert!(xml.contains(r#"<motor name="drive4""#));
 /// assert!(xml.contains(r#"<key name="home""#));
