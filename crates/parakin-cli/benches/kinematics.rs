@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the real-time operations (issue 3); `parakin bench` prints the same set
+//! Criterion benchmarks of the real-time operations; `parakin bench` prints the same set
 //! with worst cases. The peer (Levenberg–Marquardt on the same problem) runs in the same process.
 
 use std::hint::black_box;

@@ -527,7 +527,7 @@ mod tests {
         assert!(simple.len() > 100);
     }
 
-    /// The legend goes where the data is not (issue 17: legends sat on the data).
+    /// The legend goes where the data is not (a legend in a fixed corner sat on the curves).
     #[test]
     fn the_legend_avoids_the_data() {
         // a curve that rises to the upper right and stays there: the upper right is taken

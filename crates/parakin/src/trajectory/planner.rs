@@ -56,7 +56,7 @@
 //! and each jump is reported; `stop_at_curvature_jumps` stops there instead.
 //!
 //! **Time.** The polynomials last what eq. (6) gives, not whole periods (rounding each ramp up to
-//! whole periods made short ramps overshoot their caps: the low-feed bug of issue 11). Every stop
+//! whole periods made short ramps overshoot their caps: short moves at a low feed went faster than it). Every stop
 //! lasts until the next sampling instant, so that a sample sees the robot at rest there and
 //! explicit segments keep starting on whole periods.
 
