@@ -62,7 +62,7 @@ fn period_of(args: &FkArgs) -> Result<Period> {
             bail!("--ts must be a positive number of seconds, got {ts}")
         }
         Some(ts) => ts,
-        None => match file_first().and_then(|()| smallest_step(input))? {
+        None => match file_first().and_then(|()| Ok(smallest_step(input)?))? {
             ts if ts.is_finite() => ts,
             _ => return Ok(Period::OneSample),
         },

@@ -103,5 +103,5 @@ pub fn drive_columns(
             robot.name()
         );
     }
-    rows.columns(&names)
+    Ok(rows.columns(&names)?)
 }

@@ -316,7 +316,7 @@ fn read_torques(path: &str, n: usize) -> Result<Vec<(f64, Vec<f64>)>> {
     let mut table = Vec::new();
     while rows.next_row()? {
         let t = times.next(&rows)?;
-        table.push((t, columns.iter().map(|c| rows.finite(c)).collect::<Result<Vec<_>>>()?));
+        table.push((t, columns.iter().map(|c| rows.finite(c)).collect::<Result<Vec<_>, _>>()?));
     }
     Ok(table)
 }
