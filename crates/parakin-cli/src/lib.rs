@@ -10,28 +10,20 @@ pub(crate) mod cli;
 pub(crate) mod cmd;
 pub(crate) mod output;
 
-/// The command's readers of robots, paths and scenarios, for the other front ends (the Python
-/// package): the same files read the same way, with the same one-line messages.
-pub mod files {
-    pub use crate::cmd::plan::{gcode_error, gcode_options, is_gcode};
-    pub use crate::cmd::simulate::{Overrides, load_scenario, load_scenario_noting};
-    pub use crate::load_robot;
-
-    /// An error's chain of contexts joined into the one message the command prints: each cause after
-    /// a `: `, except a cause that its parent's message already ends with (the library's errors
-    /// print their source).
-    #[must_use]
-    pub fn error_message(e: &anyhow::Error) -> String {
-        let mut msg = String::new();
-        for cause in e.chain().map(ToString::to_string) {
-            if msg.is_empty() {
-                msg = cause;
-            } else if !msg.ends_with(&cause) {
-                msg = format!("{msg}: {cause}");
-            }
+/// An error's chain of contexts joined into the one message the command prints: each cause after
+/// a `: `, except a cause that its parent's message already ends with (the library's errors
+/// print their source).
+#[must_use]
+pub(crate) fn error_message(e: &anyhow::Error) -> String {
+    let mut msg = String::new();
+    for cause in e.chain().map(ToString::to_string) {
+        if msg.is_empty() {
+            msg = cause;
+        } else if !msg.ends_with(&cause) {
+            msg = format!("{msg}: {cause}");
         }
-        msg
     }
+    msg
 }
 
 /// The `parakin` command: parses the arguments, runs the subcommand, and prints an error as one
@@ -80,7 +72,7 @@ pub fn main() -> std::process::ExitCode {
         Err(e) => {
             // One line: the chain of contexts joined, never a backtrace or a panic.
             // A G-code program's refusals are listed one a line (`file:line: why`).
-            for line in files::error_message(&e).lines() {
+            for line in error_message(&e).lines() {
                 eprintln!("parakin: error: {line}");
             }
             std::process::ExitCode::FAILURE
@@ -88,22 +80,11 @@ pub fn main() -> std::process::ExitCode {
     }
 }
 
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use parakin::Robot;
 
 /// Loads `--robot`: a built-in name (`paper`, ...) or a robot file path, with one-line errors that
 /// name the file.
 pub fn load_robot(spec: &str) -> Result<Robot> {
-    if let Some(robot) = Robot::builtin(spec) {
-        return Ok(robot);
-    }
-    let path = std::path::Path::new(spec);
-    if !path.exists() {
-        bail!(
-            "robot '{spec}' is neither a built-in robot ({}) nor an existing file",
-            Robot::BUILTIN_NAMES.join(", ")
-        );
-    }
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read robot file {spec}"))?;
-    Robot::from_toml_str(&text).with_context(|| spec.to_string())
+    Ok(parakin::files::load_robot(spec)?)
 }

@@ -116,23 +116,21 @@ fn lib_err(context: &str, e: &parakin::Error) -> PyErr {
     error_class(e)(message)
 }
 
-/// A reader's error (a chain of contexts) as one message, the command's way: each cause added
-/// unless the message already ends with it; the class from the library error in the chain.
-fn any_err(e: &anyhow::Error) -> PyErr {
-    let msg = parakin_cli::files::error_message(e);
-    if let Some(lib) = e.chain().find_map(|c| c.downcast_ref::<parakin::Error>()) {
+/// A reader's error as one message (the command's: each cause after a `: `), its class from the
+/// library error inside where there is one, else from the reader's own kind: a file that cannot
+/// be read, a robot name that is neither built in nor a file, a placement of a path.
+fn any_err(e: &parakin::files::FileError) -> PyErr {
+    use parakin::files::{FileError as F, table::TableError};
+    let msg = parakin::files::message(e);
+    if let Some(lib) = e.library_error() {
         return error_class(lib)(msg);
     }
-    // The readers' own refusals carry no library error: a file that is not there (an io error,
-    // or the CSV reader's, which says so in its text), a robot name that is neither built in nor a
-    // file.
-    if e.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some()) || msg.contains("(os error ") {
-        return FileError::new_err(msg);
+    match e {
+        F::Read { .. } | F::Table(TableError::Read { .. }) => FileError::new_err(msg),
+        F::UnknownRobot { .. } => RobotError::new_err(msg),
+        F::Placement(_) => PathError::new_err(msg),
+        _ => ParakinError::new_err(msg),
     }
-    if msg.contains("is neither a built-in robot") {
-        return RobotError::new_err(msg);
-    }
-    ParakinError::new_err(msg)
 }
 
 /// An array argument as NumPy float64 values: any array-like of real numbers (an ndarray of
@@ -1534,18 +1532,11 @@ fn _plan<'py>(
         apply(&mut l)?;
         l.validate().map_err(|e| lib_err(origin_name, &e))?;
         let origin = origin.map(|(x, y)| parakin::nalgebra::Vector2::new(x, y));
-        let mut g = parakin_cli::files::gcode_options(home, origin, scale, l);
+        let mut g = parakin::files::gcode_options(home, origin, scale, l);
         g.stop_at_curvature_jumps = stop_at_curvature_jumps;
+        // the refusals as `name:line: why`, the placement by this function's arguments
         let gcode_err = |e: &parakin::Error| {
-            let msg = match e {
-                // the placement by this function's arguments, at "name:line:" as every refusal
-                parakin::Error::OutOfReach(reach) => {
-                    let text = reach.describe("origin=(x, y)", "scale=");
-                    format!("{origin_name}:{}", text.strip_prefix("line ").unwrap_or(&text))
-                }
-                other => parakin_cli::files::gcode_error(origin_name, other).to_string(),
-            };
-            PathError::new_err(msg)
+            PathError::new_err(parakin::files::program_message(origin_name, e, "origin=(x, y)", "scale="))
         };
         // with a robot, the program's toolpath is checked against its workspace first, as
         // `parakin plan --robot` does: the line that leaves it, and how to place the part
@@ -1685,11 +1676,11 @@ fn _simulate<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     // the G-code reader's notes on the scenario's path: Python warnings (in `parakin.simulate`)
     let mut notes = Vec::new();
-    let scenario = parakin_cli::files::load_scenario_noting(
+    let scenario = parakin::files::load_scenario(
         text,
         origin_name,
         &base,
-        parakin_cli::files::Overrides::default(),
+        parakin::files::Overrides::default(),
         &mut |w| notes.push(w),
     )
     .map_err(|e| any_err(&e))?;

@@ -190,3 +190,23 @@ fn the_files_of_a_folder_module_use_each_other_without_a_circle() {
     }
     assert!(folders >= 8, "the folder modules were found");
 }
+
+/// The Python package stands on the library alone: its manifest names neither the command line's
+/// crate nor its argument, plotting or terminal crates (it used to depend on `parakin-cli` for
+/// the readers, and so compiled clap, plotters and indicatif).
+#[test]
+fn the_python_package_depends_on_the_library_alone() {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR")).join("../parakin-py/Cargo.toml");
+    let text = std::fs::read_to_string(manifest).unwrap();
+    let dependencies = text.split("[dependencies]").nth(1).unwrap().split("\n[").next().unwrap();
+    let names: Vec<&str> = dependencies
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .filter_map(|l| l.split([' ', '=']).next())
+        .collect();
+    assert!(names.contains(&"parakin"), "{names:?}");
+    for banned in ["parakin-cli", "clap", "plotters", "indicatif", "anyhow"] {
+        assert!(!names.contains(&banned), "parakin-py depends on {banned}: {names:?}");
+    }
+}

@@ -8,48 +8,38 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use parakin::checks::{RobotCheck, RobotChecker, check_gcode};
+use parakin::files::{FileError, gcode_options};
 use parakin::nalgebra::Vector2;
-use parakin::trajectory::gcode::{GcodeOptions, Segments, check, parse};
-use parakin::trajectory::{
-    Limits, PathSpec, PlanOptions, PlanStream, PlanSummary, TrajectorySample, demo_path,
-};
+use parakin::trajectory::gcode::{Segments, check};
+use parakin::trajectory::{Limits, PathSpec, PlanOptions, PlanStream, PlanSummary, TrajectorySample};
 use parakin::{Pose, Robot};
 
 use crate::cli::PlanArgs;
 use crate::output::stream::{Kind, write_table};
 
-/// Whether a path argument names a G-code program (by its extension).
-pub fn is_gcode(path: &str) -> bool {
-    let lower = path.to_ascii_lowercase();
-    [".ngc", ".gcode", ".nc", ".tap"].iter().any(|e| lower.ends_with(e))
-}
+pub use parakin::files::is_gcode;
 
-/// A G-code reading's error as the user reads it: `file:line: why`, one line each.
+/// What follows the refusal of a placed program that leaves the robot's reach.
+const WORKSPACE_HINT: &str = "; `parakin workspace --path` draws the placed part on the reachable region";
+
+/// A G-code reading's error as the user reads it: `file:line: why`, one line each, the placement
+/// by the command's flags.
 pub fn gcode_error(path: &str, e: &parakin::Error) -> anyhow::Error {
-    let lines = match e {
-        parakin::Error::Program { message, .. } => message.clone(),
-        // the placement by the command's flags, and where to see it
-        parakin::Error::OutOfReach(reach) => format!(
-            "{}; `parakin workspace --path` draws the placed part on the reachable region",
-            reach.describe("--origin X,Y", "--scale")
-        ),
-        other => other.to_string(),
-    };
-    let text: Vec<String> = lines
-        .lines()
-        .map(|l| match l.strip_prefix("line ").and_then(|r| r.split_once(": ")) {
-            Some((n, why)) if n.chars().all(|c| c.is_ascii_digit()) => format!("{path}:{n}: {why}"),
-            _ => format!("{path}: {l}"),
-        })
-        .collect();
-    anyhow::anyhow!("{}", text.join("\n"))
+    let mut text = parakin::files::program_message(path, e, "--origin X,Y", "--scale");
+    if matches!(e, parakin::Error::OutOfReach(_)) {
+        text.push_str(WORKSPACE_HINT);
+    }
+    anyhow::anyhow!("{text}")
 }
 
-/// G-code placement: program zero at `origin` (default: the home position), lengths times
-/// `scale`, the robot starting at `home`.
-pub fn gcode_options(home: Pose, origin: Option<Vector2<f64>>, scale: f64, limits: Limits) -> GcodeOptions {
-    let origin = origin.unwrap_or(home.xy());
-    GcodeOptions { origin, scale, start: home, home, limits, stop_at_curvature_jumps: false }
+/// A reader's error in the command's words: a program's refusals as [`gcode_error`] gives them,
+/// a placement by the flags `--origin` and `--scale`, the rest as the library words them.
+pub fn file_error(e: FileError) -> anyhow::Error {
+    match &e {
+        FileError::Program { file, error } => gcode_error(file, error),
+        FileError::Placement(p) => anyhow::anyhow!("{}", p.describe("--origin", "--scale")),
+        _ => anyhow::Error::new(e),
+    }
 }
 
 /// Reads a path: `demo`, G-code (placed at `origin`, default the home position, with `limits`),
@@ -61,66 +51,8 @@ pub fn read_path(
     scale: f64,
     limits: Limits,
 ) -> Result<PathSpec> {
-    read_path_noting(path, home, origin, scale, limits, &mut |w| eprintln!("parakin: warning: {w}"))
-}
-
-/// [`read_path`], the G-code reader's notes (`file: note`) handed to `note`.
-pub fn read_path_noting(
-    path: &str,
-    home: Pose,
-    origin: Option<Vector2<f64>>,
-    scale: f64,
-    limits: Limits,
-    note: &mut dyn FnMut(String),
-) -> Result<PathSpec> {
-    // a placement given for a path that is already in the robot's frame would be ignored
-    if (path == "demo" || !is_gcode(path)) && (origin.is_some() || scale != 1.0) {
-        // (a program under another extension, *.cnc say, is named as one, not as a path file)
-        if path != "demo" && std::fs::read_to_string(path).is_ok_and(|t| looks_like_gcode(&t)) {
-            bail!(
-                "--origin and --scale place G-code programs, read by their names: {path} looks like G-code, name it *.ngc, *.nc, *.gcode or *.tap"
-            );
-        }
-        let what = if path == "demo" { "the built-in demo path" } else { "a path file" };
-        bail!(
-            "--origin and --scale place G-code programs; {path} is {what}, already in the robot's frame (move its points instead)"
-        );
-    }
-    if path == "demo" {
-        return Ok(demo_path());
-    }
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {path}"))?;
-    if is_gcode(path) {
-        let program =
-            parse(&text, &gcode_options(home, origin, scale, limits)).map_err(|e| gcode_error(path, &e))?;
-        for w in &program.warnings {
-            note(format!("{path}: {w}"));
-        }
-        Ok(program.path)
-    } else {
-        PathSpec::from_toml_str(&text).map_err(|e| toml_path_error(path, &text, e))
-    }
-}
-
-/// Whether a text's first line of content reads as a G-code block (a word letter and a number).
-fn looks_like_gcode(text: &str) -> bool {
-    text.lines()
-        .map(str::trim)
-        .find(|l| !l.is_empty() && !l.starts_with('(') && !l.starts_with(';') && !l.starts_with('%'))
-        .is_some_and(|l| {
-            let c = l.chars().next().unwrap_or(' ').to_ascii_uppercase();
-            matches!(c, 'G' | 'M' | 'N' | 'X' | 'Y' | 'F' | 'T' | 'S' | 'O')
-                && l.chars().nth(1).is_some_and(|d| d.is_ascii_digit() || d == ' ' || d == '-')
-        })
-}
-
-/// A path file's error; where the file is not TOML at all, a hint at G-code's extensions.
-fn toml_path_error(path: &str, text: &str, e: parakin::Error) -> anyhow::Error {
-    if looks_like_gcode(text) {
-        anyhow::anyhow!("{path}: {e} (this looks like G-code: name it *.ngc, *.nc, *.gcode or *.tap)")
-    } else {
-        anyhow::anyhow!("{path}: {e}")
-    }
+    parakin::files::read_path(path, home, origin, scale, limits, &mut |w| eprintln!("parakin: warning: {w}"))
+        .map_err(file_error)
 }
 
 /// The command line's limits over `base` (G-code's defaults, or a path file's `[limits]`): each

@@ -8,16 +8,14 @@ use anyhow::{Context, Result};
 use indicatif::ProgressBar;
 use parakin::direct::Status;
 use parakin::dynamics::State;
-use parakin::simulation::{
-    ControllerEntry, Record, Scenario, ScenarioFile, Simulation, Sink, Summary, calibrate,
-};
-use parakin::trajectory::{Limits, Plan, TrajectorySample};
+use parakin::simulation::{Record, Scenario, Simulation, Sink, Summary};
+use parakin::trajectory::TrajectorySample;
 use parakin::{Pose, Robot};
 
 use super::numbered;
 use crate::output::plots::{Panel, Series, chart_size, svg_string};
 use crate::output::report::{Animation, write_report};
-use crate::output::stream::{CsvLine, CsvRows, Times, write_header};
+use crate::output::stream::{CsvLine, write_header};
 use crate::output::{AtomicFile, write_atomic, write_dir_atomic};
 
 /// Control periods kept for the plots and the report. The per-drive values are flat, n per
@@ -299,99 +297,13 @@ impl Sink for Collect {
     }
 }
 
-pub fn resolve(base: &Path, name: &str) -> String {
-    if Robot::builtin(name).is_some() || name == "demo" || Path::new(name).is_absolute() {
-        name.to_string()
-    } else {
-        base.join(name).display().to_string()
-    }
-}
-
-fn read_torques(path: &str, n: usize) -> Result<Vec<(f64, Vec<f64>)>> {
-    let mut rows = CsvRows::open(Path::new(path))?;
-    let mut times = Times::of(&rows)?;
-    let names = numbered("u", n);
-    rows.require(&names, &format!(" (the robot has {n} drives)"))?;
-    let columns = rows.columns(&names)?;
-    let mut table = Vec::new();
-    while rows.next_row()? {
-        let t = times.next(&rows)?;
-        table.push((t, columns.iter().map(|c| rows.finite(c)).collect::<Result<Vec<_>, _>>()?));
-    }
-    Ok(table)
-}
-
-/// Overrides of a scenario's timing (for `parakin rt`).
-#[derive(Debug, Clone, Default)]
-pub struct Overrides {
-    /// Control period \[s\].
-    pub ts: Option<f64>,
-    /// Duration \[s\].
-    pub duration: Option<f64>,
-    /// Another path (a file name as the scenario would give it); the plant then starts at its start.
-    pub path: Option<String>,
-    /// Another model robot (a built-in name or a robot file).
-    pub model: Option<String>,
-}
+pub use parakin::files::{Overrides, resolve};
 
 /// Reads and resolves a scenario given as text (`origin` names it in messages; `base` resolves
-/// its file names).
+/// its file names); the G-code reader's notes on its path go to stderr.
 pub fn load_scenario(text: &str, origin: &str, base: &Path, over: Overrides) -> Result<Scenario> {
-    load_scenario_noting(text, origin, base, over, &mut |w| eprintln!("parakin: warning: {w}"))
-}
-
-/// [`load_scenario`], the G-code reader's notes on its path (`file: note`) handed to `note`
-/// instead of printed.
-pub fn load_scenario_noting(
-    text: &str,
-    origin: &str,
-    base: &Path,
-    over: Overrides,
-    note: &mut dyn FnMut(String),
-) -> Result<Scenario> {
-    let mut file = ScenarioFile::from_toml_str(text).with_context(|| origin.to_string())?;
-    if let Some(ts) = over.ts {
-        file.ts = ts;
-    }
-    if let Some(d) = over.duration {
-        file.duration = d;
-    }
-    if let Some(p) = over.path {
-        file.path = Some(p);
-        file.start = None;
-    }
-    if let Some(m) = over.model {
-        file.model = Some(m);
-    }
-    file.check_timing().with_context(|| origin.to_string())?;
-    let robot = crate::load_robot(&resolve(base, &file.robot))?;
-    let model = match &file.model {
-        Some(m) => crate::load_robot(&resolve(base, m))?,
-        None => robot.clone(),
-    };
-    let plant = match &file.calibration {
-        Some(c) => calibrate(&robot, c).with_context(|| format!("{origin}: calibration"))?,
-        None => robot.clone(),
-    };
-    let desired = match &file.path {
-        Some(p) => {
-            let spec = super::plan::read_path_noting(
-                &resolve(base, p),
-                model.home(),
-                None,
-                1.0,
-                Limits::default(),
-                note,
-            )?;
-            Some(Plan::new(&spec, file.ts).with_context(|| p.to_string())?)
-        }
-        None => None,
-    };
-    let torques = match &file.controller {
-        ControllerEntry::OpenLoop(c) => Some(read_torques(&resolve(base, &c.torques), model.n_legs())?),
-        _ => None,
-    };
-    file.resolve(plant, model, desired, torques).with_context(|| origin.to_string())
+    parakin::files::load_scenario(text, origin, base, over, &mut |w| eprintln!("parakin: warning: {w}"))
+        .map_err(super::plan::file_error)
 }
 
 /// Runs a scenario given as text and writes its outputs into `out`: the CSV files as it runs,

@@ -2,12 +2,19 @@
 //! format writes what the model, the kinematics and the planner compute), behind the default-on
 //! feature `files`, so that a `no_std` or embedded user keeps a small core.
 //!
-//! Now here: [`mjcf`], the robot as a MuJoCo model (it needs the inverse kinematics for its home
-//! keyframe, which is why it is not in `model`); [`table`], the CSV tables read row by row. The robot, path and scenario files are still
-//! read by `Robot::from_toml_str`, `trajectory::PathSpec::from_toml_str` and
-//! `simulation::ScenarioFile::from_toml_str`; the readers that take a file name (and the tables'
-//! writers) are the front ends' own for now and move here next (ARCHITECTURE.md, "Where things
-//! are going").
+//! Here: the readers that take a file name ([`load_robot`], [`read_path`], [`load_scenario`],
+//! each error a [`FileError`]), which the command line and the Python package share, so that a
+//! file reads the same way with the same messages from both; [`table`], the CSV tables read row by
+//! row; [`mjcf`], the robot as a MuJoCo model (it needs the inverse kinematics for its home
+//! keyframe, which is why it is not in `model`). The texts themselves are parsed by
+//! `Robot::from_toml_str`, `trajectory::PathSpec::from_toml_str` and
+//! `simulation::ScenarioFile::from_toml_str`; the tables' writers are still the command's.
 
 pub mod mjcf;
+mod read;
 pub mod table;
+
+pub use read::{
+    FileError, Overrides, Placement, gcode_options, is_gcode, load_robot, load_scenario, looks_like_gcode,
+    message, program_message, read_path, resolve,
+};
