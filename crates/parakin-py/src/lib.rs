@@ -22,7 +22,9 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
 
 use parakin::direct::run::{Log, run};
-use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample, Status};
+use parakin::direct::{
+    DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample, SampleLabel, Status,
+};
 use parakin::dynamics::{Dynamics, State, rk4_step};
 use parakin::kinematics::{condition_number, conditioning, inverse_kinematics_into, jacobian};
 use parakin::trajectory::gcode::parse as parse_gcode;
@@ -1192,22 +1194,26 @@ struct Labels {
 }
 
 impl Labels {
-    /// Relabels the good samples (`ok`) out of the robot's reach as `unreachable:legI`, and those
-    /// whose condition number is not at most `limit` as `near-singular`.
+    /// Relabels the good samples (`ok`) as `parakin fk` does ([`SampleLabel`]): out of the robot's
+    /// reach `unreachable:legI`, a condition number not at most `limit` `near-singular`.
     fn near_singular(&mut self, codes: &mut [u32], conditions: &[(f64, Option<usize>)], limit: f64) {
         let Some(ok) = self.names.iter().position(|n| n == "ok") else { return };
+        // (every good status reads `ok`: `Updated` stands for them)
+        let status = Status::Updated;
         let mut near = None;
         for (c, &(condition, out_of_reach)) in codes.iter_mut().zip(conditions) {
             if *c != ok as u32 {
                 continue;
             }
-            if let Some(leg) = out_of_reach {
-                *c = self.code(Status::Unreachable { leg });
-            } else if !(condition <= limit) {
-                *c = *near.get_or_insert_with(|| {
-                    self.names.push("near-singular".to_owned());
-                    (self.names.len() - 1) as u32
-                });
+            match SampleLabel::of(status, out_of_reach, condition, limit, 0) {
+                SampleLabel::Status(s) if s != status => *c = self.code(s),
+                SampleLabel::NearSingular => {
+                    *c = *near.get_or_insert_with(|| {
+                        self.names.push(SampleLabel::NearSingular.to_string());
+                        (self.names.len() - 1) as u32
+                    });
+                }
+                _ => {}
             }
         }
     }

@@ -573,3 +573,20 @@ fn plain_steps_keep_the_passive_angles_of_the_pose() {
         previous = newton.pose();
     }
 }
+
+/// The status column's one rule (`parakin fk` and the Python `fk` both label by it): a status
+/// that is not good stays; a good sample is out of reach first, then near-singular (a NaN
+/// condition counts as above the limit), then after a gap; otherwise it reads `ok`.
+#[test]
+fn a_samples_label_follows_one_order() {
+    use parakin::direct::SampleLabel as L;
+    let ok = Status::Updated;
+    let bad = Status::Singular;
+    assert_eq!(L::of(bad, Some(2), f64::NAN, 10.0, 3), L::Status(bad));
+    assert_eq!(L::of(ok, Some(2), 1.0, 10.0, 3).to_string(), "unreachable:leg2");
+    assert_eq!(L::of(ok, None, 11.0, 10.0, 3), L::NearSingular);
+    assert_eq!(L::of(ok, None, f64::NAN, 10.0, 0).to_string(), "near-singular");
+    assert_eq!(L::of(ok, None, 10.0, 10.0, 3).to_string(), "gap:3");
+    assert_eq!(L::of(ok, None, 1.0, 10.0, 0).to_string(), "ok");
+    assert!(!L::of(ok, None, 1.0, 10.0, 0).relabels(ok) && L::of(ok, None, 1.0, 10.0, 1).relabels(ok));
+}

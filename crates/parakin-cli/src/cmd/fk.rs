@@ -4,7 +4,7 @@
 
 use anyhow::{Result, bail};
 use parakin::Pose;
-use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample};
+use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample, SampleLabel};
 
 use super::numbered;
 use crate::cli::FkArgs;
@@ -261,33 +261,6 @@ fn method_options(args: &FkArgs, n: usize, ts: impl FnOnce() -> Result<f64>) -> 
         counts: args.counts.unwrap_or(defaults.counts),
         calibration_tolerance,
     })
-}
-
-/// The `status` column: the estimator's status, or for a good sample `near-singular` (J1's
-/// condition above the limit) or `gap:N` (N samples missing before it). Returns whether a good
-/// status was labelled.
-fn status_label(
-    out: &mut Vec<u8>,
-    status: parakin::direct::Status,
-    condition: f64,
-    max_condition: f64,
-    missed: u32,
-) -> bool {
-    use std::io::Write as _;
-    // writing into a Vec cannot fail
-    if !status.is_ok() {
-        let _ = write!(out, "{status}");
-        false
-    } else if !(condition <= max_condition) {
-        out.extend_from_slice(b"near-singular");
-        true
-    } else if missed > 0 {
-        let _ = write!(out, "gap:{missed}");
-        true
-    } else {
-        let _ = write!(out, "{status}");
-        false
-    }
 }
 
 /// Runs `parakin fk`: reads the joints (and the desired poses) row by row, builds the method
@@ -579,13 +552,13 @@ fn format_rows(
         for (e, condition) in batch.iter().zip(&conditions) {
             // an estimate the method gave out of the robot's reach is `unreachable:legI`, not a
             // good estimate that is near-singular
-            let (status, out_of_reach) = match condition {
-                Err(parakin::Error::Unreachable { leg, .. }) if e.status.is_ok() => {
-                    (parakin::direct::Status::Unreachable { leg: *leg }, true)
-                }
-                _ => (e.status, false),
+            let leg = match condition {
+                Err(parakin::Error::Unreachable { leg, .. }) => Some(*leg),
+                _ => None,
             };
             let condition = *condition.as_ref().unwrap_or(&f64::INFINITY);
+            let label = SampleLabel::of(e.status, leg, condition, max_condition, e.missed);
+            let out_of_reach = e.status.is_ok() && leg.is_some();
             line.num(e.t).num(e.x.x).num(e.x.y).num(e.x.z);
             for (on, rate) in [(write_v, e.v), (write_a, e.a)] {
                 if on {
@@ -595,8 +568,9 @@ fn format_rows(
                     }
                 }
             }
-            let mut labelled = false;
-            line.with(|out| labelled = status_label(out, status, condition, max_condition, e.missed));
+            let labelled = label.relabels(e.status) && !out_of_reach;
+            // writing into a Vec cannot fail
+            line.with(|out| _ = std::io::Write::write_fmt(out, format_args!("{label}")));
             labelled_count += u64::from(out_of_reach || (!e.status.flagged() && labelled));
             if condition.is_finite() {
                 line.num(condition);

@@ -55,6 +55,63 @@ use core::fmt;
 
 use crate::math::{Pose, Real};
 
+/// What a sample's status column says (`parakin fk`'s `status`, the Python `fk`'s labels): the
+/// estimator's status, or, for a good sample, what was found beside it: out of the robot's reach
+/// (`unreachable:legI`, the status of the pose's inverse kinematics), J1's condition number above
+/// the limit (`near-singular`), or samples missing before it (`gap:N`). The one rule of both front
+/// ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SampleLabel {
+    /// The status as it is (or a good sample's `unreachable:legI`).
+    Status(Status),
+    /// A good sample whose condition number is not at most the limit.
+    NearSingular,
+    /// A good sample after this many missing ones.
+    Gap(u32),
+}
+
+impl SampleLabel {
+    /// The label of a sample with `status`: `out_of_reach` the leg (1-based) whose reach the
+    /// estimated pose leaves, else J1's `condition` there against `max_condition` (a NaN counts
+    /// as above it), then the `missed` samples before it.
+    #[must_use]
+    pub fn of(
+        status: Status,
+        out_of_reach: Option<usize>,
+        condition: Real,
+        max_condition: Real,
+        missed: u32,
+    ) -> Self {
+        if !status.is_ok() {
+            Self::Status(status)
+        } else if let Some(leg) = out_of_reach {
+            Self::Status(Status::Unreachable { leg })
+        } else if !(condition <= max_condition) {
+            Self::NearSingular
+        } else if missed > 0 {
+            Self::Gap(missed)
+        } else {
+            Self::Status(status)
+        }
+    }
+
+    /// Whether the label is not the status itself.
+    #[must_use]
+    pub fn relabels(&self, status: Status) -> bool {
+        *self != Self::Status(status)
+    }
+}
+
+impl core::fmt::Display for SampleLabel {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Status(s) => write!(f, "{s}"),
+            Self::NearSingular => f.write_str("near-singular"),
+            Self::Gap(n) => write!(f, "gap:{n}"),
+        }
+    }
+}
+
 /// The outcome of one solve or estimator step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
