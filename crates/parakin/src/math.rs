@@ -223,10 +223,12 @@ pub fn atan2(y: Real, x: Real) -> Real {
 /// sin x and cos x of an angle up to 4 rad either way (a drive angle, wrapped or nearly so): x
 /// reduced by the nearest multiple n pi/2 (fdlibm's Cody–Waite split of pi/2: its first 33 bits,
 /// so that n pi/2's first part and x - n pi/2 are exact for |n| <= 3, and the rest), then
-/// [`sin_cos`]'s kernels and the quadrant's swap of signs. The reduction's error is below 1e-25
-/// (absolute), so sin and cos are within 1e-16 of the C library's (absolute: relative, they differ
-/// more only where one of them is below 1e-10, a drive at a multiple of pi/2 to 1e-10 rad); above
-/// 4 rad, and for a NaN, the C library's. A third of the C library's instructions.
+/// [`sin_cos`]'s kernels and the quadrant's swap of signs. The reduction's error is below 3e-26
+/// before the reduced angle is rounded to a double (fdlibm keeps that rounding as a tail; here
+/// it is dropped, up to 5.6e-17), so sin and cos are within 1.2e-16 of the C library's
+/// (absolute: relative, they differ more where one of them is below 1e-10, a drive at a multiple
+/// of pi/2 to 1e-10 rad); within pi/4 of 0 the kernels alone (no reduction, -0 keeps its sign);
+/// above 4 rad, and for a NaN, the C library's. A third of the C library's instructions.
 #[inline(always)]
 #[must_use]
 pub(crate) fn sin_cos_drive(x: Real) -> (Real, Real) {
@@ -235,6 +237,9 @@ pub(crate) fn sin_cos_drive(x: Real) -> (Real, Real) {
     const PIO2_1T: Real = 6.077_100_506_506_192e-11;
     if !(x.abs() <= 4.0) {
         return x.sin_cos();
+    }
+    if x.abs() <= core::f64::consts::FRAC_PI_4 {
+        return sin_cos(x);
     }
     let n = (x * core::f64::consts::FRAC_2_PI).round();
     let r = (x - n * PIO2_1) - n * PIO2_1T;
@@ -249,8 +254,8 @@ pub(crate) fn sin_cos_drive(x: Real) -> (Real, Real) {
 }
 
 /// sin x and cos x of a small angle (a Newton step's turn of a passive angle): for |x| <= 2^-10
-/// the Taylor series to x^5 and x^4 (the first terms left out, x^7/5040 and x^6/720, are below
-/// 1e-21 relative there: under an ulp), elsewhere [`sin_cos`]. Within an ulp or two of the C
+/// the Taylor series to x^5 and x^4 (the first terms left out, x^7/5040 and x^6/720, are at most
+/// 1.2e-21 there: far under an ulp), elsewhere [`sin_cos`]. Within an ulp or two of the C
 /// library's on the tests' points, in a third of the kernels' operations.
 #[inline(always)]
 #[must_use]
@@ -576,6 +581,7 @@ mod tests {
             assert!(same_bits(s, s0) && same_bits(c, c0), "{x}");
         }
         assert!(sin_cos_drive(Real::NAN).0.is_nan());
+        assert!(sin_cos_drive(-0.0).0.is_sign_negative() && sin_cos_drive(0.0).0.is_sign_positive());
         std::println!("sin_cos_drive: worst {worst:e}");
     }
 

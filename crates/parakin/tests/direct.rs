@@ -162,6 +162,10 @@ fn large_inconsistencies_converge_to_the_least_squares_pose() {
         q[drive] += [0.25, 0.27, 0.3, -0.3][k % 4];
         let r = newton.solve(&q, &x);
         assert!(r.status.is_ok(), "drive {} +0.25..0.3 rad: {r:?}", drive + 1);
+        // the steps of a solve that fell back to the damped one count once, alike in the report
+        // and its status, within the plain steps' ten and the damped solve's budget
+        let Status::Converged { iterations, .. } = r.status else { unreachable!() };
+        assert!(iterations == r.iterations && r.iterations <= 10 + 50, "{r:?}");
         converged += 1;
         let (z, _) = lm_from(&robot, &q, &x);
         let lm_residual = loop_closure(&robot, z.as_slice(), &q).unwrap().norm();

@@ -98,7 +98,8 @@ impl SampleLabel {
     /// Whether the label is not the status itself.
     #[must_use]
     pub fn relabels(&self, status: Status) -> bool {
-        *self != Self::Status(status)
+        // (by the statuses' codes: a status holds numbers, and a NaN residual is not equal to itself)
+        !matches!(self, Self::Status(s) if s.code() == status.code())
     }
 }
 

@@ -310,7 +310,7 @@ impl Newton {
         let (x, phi) = z0.split_at(3);
         self.trial_phi.copy_from_slice(phi);
         for ((sc, &q), &ph) in self.sol.legs.iter_mut().zip(q1).zip(phi) {
-            let (s, c) = q.sin_cos();
+            let (s, c) = sin_cos_drive(q);
             sc.eq = Vector2::new(c, s);
             let (s, c) = ph.sin_cos();
             sc.n = Vector2::new(c, s);
@@ -324,11 +324,11 @@ impl Newton {
     /// First the plain Gauss–Newton steps of eqs. (18)–(19) ([`Self::plain`]); only where they do
     /// not converge (a step that raises |f|^2, a singular normal matrix, no convergence within
     /// `GAUSS_NEWTON_ITERATIONS`), the damped, globally convergent solve from the same start
-    /// ([`Self::damped`]), whose report counts the plain steps too. Where every plain step is
-    /// accepted the damped solve would take the same steps (lambda stays 0, no second-order
-    /// terms for the first `GAUSS_NEWTON_ITERATIONS`): the same iterates, bit for bit, without
-    /// its bookkeeping (the trial's base point, the refusal's slack), which cost 40 % of a warm
-    /// solve.
+    /// ([`Self::damped`]), whose report and status count the plain steps too. Where every plain
+    /// step is accepted the damped solve would take the same steps (lambda stays 0, no
+    /// second-order terms for the first `GAUSS_NEWTON_ITERATIONS`): the same iterates up to
+    /// rounding (the plain step divides by l2 once and solves by L D L^T), without its
+    /// bookkeeping (the trial's base point, the refusal's slack), which cost 40 % of a warm solve.
     fn iterate(&mut self, x: Pose) -> NewtonReport {
         let mut phi = core::mem::take(&mut self.trial_phi);
         // the start, for the damped solve
@@ -346,7 +346,15 @@ impl Newton {
                 }
                 end = x;
                 let mut report = self.damped(&mut end, &mut phi);
+                // every step taken counts, in the report and in its status alike (so a solve that
+                // falls back takes at most GAUSS_NEWTON_ITERATIONS + max_iterations steps)
                 report.iterations += tried;
+                match &mut report.status {
+                    Status::Converged { iterations, .. } | Status::OutOfIterations { iterations, .. } => {
+                        *iterations += tried;
+                    }
+                    _ => {}
+                }
                 report
             }
         };

@@ -410,7 +410,7 @@ impl CsvRows {
             return Err(TableError::Npy { file });
         }
         let mut reader = open(path, &file)?;
-        let headers = reader.headers().map_err(|e| csv_error(&file, &e, 1))?.clone();
+        let headers = reader.headers().map_err(|e| csv_error(&file, e, 1))?.clone();
         if headers.iter().all(|h| h.trim().is_empty()) {
             return Err(TableError::Empty { file });
         }
@@ -473,7 +473,7 @@ impl CsvRows {
         // the file's line ends before the odd line: the header's, then `line - 2` more; the
         // header line read here brings the first
         let mut reader = csv_reader(std::io::Cursor::new(header).chain(f), line - 2);
-        reader.headers().map_err(|e| csv_error(&self.file, &e, 1))?;
+        reader.headers().map_err(|e| csv_error(&self.file, e, 1))?;
         self.source = Source::Csv { reader: Box::new(reader), record: csv::ByteRecord::new(), line };
         self.next_row()
     }
@@ -874,20 +874,23 @@ fn next_csv_row(
                 | csv::ErrorKind::Utf8 { pos: Some(p), .. } => reader.get_mut().line_at(p.byte()),
                 _ => 0,
             };
-            Err(csv_error(file, &e, at))
+            Err(csv_error(file, e, at))
         }
     }
 }
 
 /// A CSV reader's error, its row at `line` of the file (the header's: line 1).
-fn csv_error(file: &str, e: &csv::Error, line: u64) -> TableError {
+fn csv_error(file: &str, e: csv::Error, line: u64) -> TableError {
     let file = file.to_string();
-    match e.kind() {
+    let message = e.to_string();
+    match e.into_kind() {
         csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
-            TableError::Fields { file, line, got: *len as usize, want: *expected_len as usize }
+            TableError::Fields { file, line, got: len as usize, want: expected_len as usize }
         }
         csv::ErrorKind::Utf8 { .. } => TableError::Utf8 { file, line },
-        _ => TableError::Csv { file, message: e.to_string() },
+        // a failure of the reading itself (a folder opened as a file, a device): the system's
+        csv::ErrorKind::Io(source) => TableError::Read { file, source },
+        _ => TableError::Csv { file, message },
     }
 }
 
