@@ -1,0 +1,65 @@
+//! The documentation runs: the README's tour, command by command as written.
+
+use std::path::Path;
+
+use crate::common::{ok, parakin, read_csv, tmp};
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
+}
+
+/// The README's tour, line by line as written, on the repository's `examples/` (copied into a
+/// temporary folder). `bench` and `run` are left out here: `run` is CI's main job, and `bench`
+/// times the estimators for seconds.
+#[test]
+fn the_readme_tour_runs_as_written() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let tour = readme
+        .split("## A short tour")
+        .nth(1)
+        .unwrap()
+        .split("```sh\n")
+        .nth(1)
+        .unwrap()
+        .split("```")
+        .next()
+        .unwrap();
+    let d = tmp();
+    let p = d.path();
+    copy_dir(&root.join("examples"), &p.join("examples"));
+    let mut ran = 0;
+    for line in tour.lines() {
+        let command = line.split('#').next().unwrap().trim();
+        let Some(rest) = command.strip_prefix("parakin ") else { continue };
+        let (args, redirect) = match rest.split_once(" > ") {
+            Some((a, file)) => (a, Some(file.trim())),
+            None => (rest, None),
+        };
+        let args: Vec<&str> = args.split_whitespace().collect();
+        if matches!(args[0], "bench" | "run") {
+            continue;
+        }
+        let out = parakin(&args, p);
+        assert!(out.status.success(), "`{command}` failed: {}", String::from_utf8_lossy(&out.stderr));
+        if let Some(file) = redirect {
+            std::fs::write(p.join(file), &out.stdout).unwrap();
+        }
+        ran += 1;
+    }
+    assert!(ran >= 11, "{ran} commands");
+    // the chain: the robot file reads back, Newton gave velocities, the simulation wrote its report
+    ok(&parakin(&["robot", "show", "paper.toml"], p));
+    let (h, _) = read_csv(&p.join("est.csv"));
+    assert!(h.contains(&"status".to_string()));
+    assert!(p.join("out/report.html").exists() && p.join("map.png").exists());
+}

@@ -1,0 +1,174 @@
+//! Bad inputs across the commands: values once accepted that should not be, meaningless values, and
+//! an error with a cause said once.
+
+use parakin::Robot;
+
+use crate::common::{fails, ok, parakin, tmp, write_trajectory};
+
+#[test]
+fn inputs_that_were_accepted_and_should_not_be() {
+    let d = tmp();
+    let p = d.path();
+    write_trajectory(&p.join("poses.csv"), 0.01, 50);
+    let before = std::fs::read(p.join("poses.csv")).unwrap();
+    // the output may not replace an input
+    fails(
+        &parakin(&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "poses.csv"], p),
+        &["--output poses.csv is also an input (poses.csv): it would be replaced; write to another file"],
+    );
+    fails(
+        &parakin(&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "./poses.csv"], p),
+        &["it would be replaced"],
+    );
+    assert_eq!(std::fs::read(p.join("poses.csv")).unwrap(), before, "the input is untouched");
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "joints.csv"], p));
+    let fk = |extra: &[&str]| {
+        let mut a = vec!["fk", "--robot", "paper", "--input", "joints.csv", "--output", "est.csv"];
+        a.extend_from_slice(extra);
+        parakin(&a, p)
+    };
+    fails(
+        &fk(&["--method", "newton", "--start", "5,5,0"]),
+        &["--start 5,5,0 is not a pose of robot 'paper': leg 1 cannot reach the pose"],
+    );
+    fails(&fk(&["--method", "newton", "--max-iterations", "0"]), &["--max-iterations must be at least 1"]);
+    fails(&fk(&["--method", "feedback", "--gain", "-1"]), &["outside the stability bound"]);
+    fails(
+        &parakin(
+            &[
+                "fk",
+                "--robot",
+                "paper3",
+                "--input",
+                "joints.csv",
+                "--output",
+                "est.csv",
+                "--method",
+                "newton",
+            ],
+            p,
+        ),
+        &["joints.csv: has a column q4 but robot 'paper3' has 3 drives (q1..q3)"],
+    );
+    fails(
+        &parakin(
+            &[
+                "fk",
+                "--robot",
+                "paper",
+                "--input",
+                "joints.csv",
+                "--output",
+                "joints.csv",
+                "--method",
+                "newton",
+            ],
+            p,
+        ),
+        &["it would be replaced"],
+    );
+    assert!(!p.join("est.csv").exists());
+    // workspace: the map's format by its name; a finite psi
+    fails(
+        &parakin(&["workspace", "--robot", "paper", "--output", "m.jpg", "--resolution", "10"], p),
+        &["--output m.jpg: the map is written as SVG (*.svg) or PNG (*.png)"],
+    );
+    fails(
+        &parakin(
+            &["workspace", "--robot", "paper", "--output", "m.svg", "--psi", "nan", "--resolution", "10"],
+            p,
+        ),
+        &["--psi must be a finite angle [rad], got NaN"],
+    );
+    fails(
+        &parakin(
+            &["workspace", "--robot", "paper", "--output", "no/such/dir/m.png", "--resolution", "10"],
+            p,
+        ),
+        &["cannot write no/such/dir/m.png: "],
+    );
+    // rt: a CPU the machine has, a SCHED_FIFO priority
+    std::fs::write(
+        p.join("s.toml"),
+        "robot = \"paper\"\nduration = 0.1\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n",
+    )
+    .unwrap();
+    let cpus = std::thread::available_parallelism().unwrap().get();
+    let too_many = cpus.to_string();
+    fails(
+        &parakin(&["rt", "s.toml", "--cpu", &too_many], p),
+        &[&format!("--cpu {cpus}: this machine has {cpus} CPUs, numbered 0 to {}", cpus - 1)],
+    );
+    fails(
+        &parakin(&["rt", "s.toml", "--priority", "200"], p),
+        &["--priority must be a SCHED_FIFO priority from 1 to 99, got 200"],
+    );
+    // --origin and --scale place G-code: with a path file or the demo they would be ignored
+    std::fs::write(
+        p.join("line.toml"),
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [0.55, 0.5]\n",
+    )
+    .unwrap();
+    for (path, what) in [("line.toml", "a path file"), ("demo", "the built-in demo path")] {
+        for flag in [["--origin", "0.4,0.5"], ["--scale", "2"]] {
+            fails(
+                &parakin(&["plan", "--path", path, "--ts", "0.01", flag[0], flag[1], "--output", "t.csv"], p),
+                &[&format!(
+                    "--origin and --scale place G-code programs; {path} is {what}, already in the robot's frame"
+                )],
+            );
+        }
+    }
+    assert!(!p.join("t.csv").exists());
+    // a spin of the whole 2 ms period would never sleep
+    fails(
+        &parakin(&["rt", "s.toml", "--spin", "2000"], p),
+        &[
+            "--spin 2000 us: it must be at least 0 and shorter than the period, 2000 us (a longer spin never sleeps)",
+        ],
+    );
+    fails(&parakin(&["rt", "s.toml", "--spin=-1"], p), &["--spin -1 us: it must be at least 0"]);
+    let out = ok(&parakin(&["rt", "s.toml", "--cpu", "0"], p));
+    assert!(
+        out.contains("real-time priority: not asked; CPU: pinned to 0")
+            || out.contains("CPU: pinning refused by the OS"),
+        "{out}"
+    );
+}
+
+/// An error with a cause (the library's errors print their source, the command adds the file) is
+/// said once, on one line.
+#[test]
+fn nested_errors_are_said_once() {
+    let d = tmp();
+    let text = Robot::builtin("paper").unwrap().to_toml();
+    let home = text.lines().find(|l| l.starts_with("home = ")).unwrap().to_string();
+    std::fs::write(d.path().join("far.toml"), text.replace(&home, "home = [0.95, 0.95, 0.0]")).unwrap();
+    let out = parakin(&["robot", "show", "far.toml"], d.path());
+    fails(&out, &["far.toml: home pose (0.95, 0.95, 0) does not assemble: leg 1 cannot reach the pose"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("cannot reach").count(), 1, "{err}");
+}
+
+/// Values that would make a meaningless output are refused: a workspace map scanning no
+/// orientation (it drew an all-grey orientation map), a fault after the run's end (it was
+/// reported "not detected").
+#[test]
+fn meaningless_values_are_refused() {
+    let d = tmp();
+    let p = d.path();
+    fails(
+        &parakin(&["workspace", "--robot", "paper", "--output", "m.svg", "--psi-samples", "0"], p),
+        &["--psi-samples must be between 1 and 3600 (the orientations scanned at each point), got 0"],
+    );
+    std::fs::write(
+        p.join("late.toml"),
+        "robot = \"paper\"\nduration = 0.1\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[fault]]\nkind = \"jump\"\ndrive = 2\ntime = 5.0\nsize = 0.1\n",
+    )
+    .unwrap();
+    fails(
+        &parakin(&["simulate", "late.toml", "--output", "o"], p),
+        &["late.toml: fault time = 5 s is after the run's end (duration = 0.1 s): it would never happen"],
+    );
+    assert!(!p.join("m.svg").exists() && !p.join("o").exists());
+}

@@ -1,0 +1,248 @@
+//! `parakin plan` on the demo and on path files: limits, blended corners, explicit segments
+//! (`v_end`), endless trajectories and interruptions.
+
+use std::path::Path;
+use std::process::Command;
+
+use crate::common::{fails, ok, parakin, read_csv, tmp};
+
+#[test]
+fn plan_demo_and_files() {
+    let d = tmp();
+    let p = d.path();
+    let out =
+        parakin(&["plan", "--robot", "paper", "--path", "demo", "--ts", "0.02", "--output", "t.csv"], p);
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("plan: 2 segments, length 0.7896") && err.contains("worst condition number"),
+        "{err}"
+    );
+    let (h, rows) = read_csv(&p.join("t.csv"));
+    assert_eq!(h.join(","), "t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment,line,motion");
+    assert!(rows.len() > 400);
+    assert!(rows.iter().all(|r| r[12] == "feed") && rows[0][11] == "8" && rows.last().unwrap()[11] == "16");
+    // The trajectory feeds `ik` directly.
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "t.csv", "--output", "j.csv"], p));
+    // G-code with a warning.
+    std::fs::write(p.join("part.ngc"), "G21 G90\nM3 S100\nG1 X10 Y0 F600\nG2 X20 Y0 R5\nM30\n").unwrap();
+    let out =
+        parakin(&["plan", "--robot", "paper", "--path", "part.ngc", "--ts", "0.002", "--output", "g.csv"], p);
+    ok(&out);
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("warning: part.ngc: M3 (spindle on) in 1 block, first at line 2: ignored")
+    );
+    // Bad programs and paths: one line, no output.
+    std::fs::write(p.join("bad.ngc"), "G21\nG1 X10 F600\nG7 X1\n").unwrap();
+    fails(
+        &parakin(&["plan", "--path", "bad.ngc", "--ts", "0.002", "--output", "b.csv"], p),
+        &["bad.ngc:3: `G7`: is not a code of the planar dialect"],
+    );
+    std::fs::write(
+        p.join("far.toml"),
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [1.3, 0.5]\nspeed = 0.1\n",
+    )
+    .unwrap();
+    fails(
+        &parakin(&["plan", "--robot", "paper", "--path", "far.toml", "--ts", "0.02", "--output", "b.csv"], p),
+        &["far.toml on robot 'paper': t = ", "segment 1)"],
+    );
+    assert!(!p.join("b.csv").exists());
+    // the limits given on the command line override a path file's, as Python's plan(speed=...)
+    // does (they were read for G-code alone, and ignored without a word for a path file)
+    let square = "start = [0.48, 0.48, 0.0]\n[limits]\nspeed = 0.1\naccel = 1.0\n[[segment]]\nkind = \"line\"\nto = [0.52, 0.48]\nspeed = 0.05\n[[segment]]\nkind = \"line\"\nto = [0.52, 0.52]\nspeed = 0.05\n";
+    std::fs::write(p.join("sq.toml"), square).unwrap();
+    std::fs::write(
+        p.join("sq-slow.toml"),
+        square.replace("speed = 0.1\naccel = 1.0", "speed = 0.02\naccel = 0.5"),
+    )
+    .unwrap();
+    let plan = |file: &str, extra: &[&str], out: &str| {
+        let mut args = vec!["plan", "--path", file, "--ts", "0.002", "--output", out];
+        args.extend_from_slice(extra);
+        ok(&parakin(&args, p));
+        std::fs::read(p.join(out)).unwrap()
+    };
+    let (given, written, plain) = (
+        plan("sq.toml", &["--speed", "0.02", "--accel", "0.5"], "given.csv"),
+        plan("sq-slow.toml", &[], "written.csv"),
+        plan("sq.toml", &[], "plain.csv"),
+    );
+    assert!(
+        given == written && given.len() > 2 * plain.len(),
+        "{} {} {}",
+        given.len(),
+        written.len(),
+        plain.len()
+    );
+}
+
+#[test]
+fn plan_blends_corners_within_the_tolerance() {
+    let d = tmp();
+    let p = d.path();
+    // a square of 20 mm: three corners inside the path
+    let mut text = String::from("start = [0.45, 0.45, 0.0]\n[limits]\nspeed = 0.1\naccel = 1.0\n");
+    for (x, y) in [(0.47, 0.45), (0.47, 0.47), (0.45, 0.47), (0.45, 0.45)] {
+        text += &format!("[[segment]]\nkind = \"line\"\nto = [{x}, {y}]\nspeed = 0.05\n");
+    }
+    std::fs::write(p.join("square.toml"), &text).unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["plan", "--path", "square.toml", "--ts", "0.002", "--output", "s.csv"];
+        args.extend_from_slice(extra);
+        let out = parakin(&args, p);
+        ok(&out);
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let exact = run(&[]);
+    assert!(exact.contains("corners: 0 blended within 0 m") && exact.contains("3 exact"), "{exact}");
+    let dur =
+        |e: &str| -> f64 { e.split("duration ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap() };
+    let blended = run(&["--tolerance", "0.0005"]);
+    assert!(
+        blended.contains("corners: 3 blended within 0.0005 m") && blended.contains("0 exact"),
+        "{blended}"
+    );
+    assert!(dur(&blended) < dur(&exact), "{blended}\n{exact}");
+    let (_, rows) = read_csv(&p.join("s.csv"));
+    assert!(rows.iter().any(|r| r[12] == "blend"), "blend samples are marked");
+    // the largest deviation stated is within the tolerance
+    let dev: f64 =
+        blended.split("largest deviation ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    assert!(dev > 0.0 && dev <= 0.0005);
+    // drive limits need a robot; with one they slow the plan down
+    fails(
+        &parakin(
+            &["plan", "--path", "square.toml", "--ts", "0.002", "--output", "x.csv", "--drive-speed", "0.2"],
+            p,
+        ),
+        &["square.toml: drive limits (--drive-speed, --drive-accel or the path file's) need --robot"],
+    );
+    assert!(!p.join("x.csv").exists());
+    let limited = run(&["--robot", "paper", "--tolerance", "0.0005", "--drive-speed", "0.05"]);
+    assert!(dur(&limited) > dur(&blended), "{limited}");
+    let peak: f64 = limited
+        .split("peak drive speeds [")
+        .nth(1)
+        .unwrap()
+        .split(']')
+        .next()
+        .unwrap()
+        .split(", ")
+        .map(|x| x.parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
+    assert!(peak <= 0.05 * 1.01, "{limited}");
+    fails(
+        &parakin(
+            &["plan", "--path", "square.toml", "--ts", "0.002", "--output", "x.csv", "--tolerance", "-1"],
+            p,
+        ),
+        &["square.toml: limits: tolerance must be zero or positive, got -1"],
+    );
+}
+
+/// Explicit segments (the paper's v_end/omega_end) keep their time law exactly: the golden file
+/// is the output of the binary before the look-ahead planner (commit cb4a2d1) on the same path;
+/// the new output has two columns more (line, motion) and is otherwise byte for byte the same.
+#[test]
+fn explicit_segments_plan_as_before_byte_for_byte() {
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
+    let d = tmp();
+    let p = d.path();
+    std::fs::copy(golden.join("explicit.toml"), p.join("explicit.toml")).unwrap();
+    ok(&parakin(&["plan", "--path", "explicit.toml", "--ts", "0.05", "--output", "t.csv"], p));
+    let new = std::fs::read_to_string(p.join("t.csv")).unwrap();
+    let old = std::fs::read_to_string(golden.join("explicit-ts0.05.csv")).unwrap();
+    let cut: Vec<String> = new.lines().map(|l| l.split(',').take(11).collect::<Vec<_>>().join(",")).collect();
+    let old: Vec<&str> = old.lines().collect();
+    assert_eq!(cut.len(), old.len());
+    for (k, (a, b)) in cut.iter().zip(&old).enumerate() {
+        assert_eq!(a, b, "line {}", k + 1);
+    }
+}
+
+/// A limit far too small (`speed = 1e-6` m/s: 10^5 s of trajectory) is refused once the
+/// trajectory passes `--max-samples`, and an interrupted run (SIGINT, SIGTERM) leaves no hidden
+/// temporary file beside its output (a stranger's Ctrl-C left 114 MB of one).
+#[cfg(unix)]
+#[test]
+fn plan_refuses_endless_trajectories_and_cleans_up_when_interrupted() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("slow.toml"),
+        "start = [0.5, 0.5, 0.0]\n[limits]\nspeed = 1e-6\naccel = 0.5\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\nspeed = 1e-6\n",
+    )
+    .unwrap();
+    let plan = ["plan", "--path", "slow.toml", "--ts", "0.002", "--output", "t.csv"];
+    fails(
+        &parakin(&[&plan[..], &["--max-samples", "1000"]].concat(), p),
+        &[
+            "slow.toml: more than --max-samples 1000 samples at Ts = 0.002 s (the trajectory lasts longer than 2 s)",
+        ],
+    );
+    for signal in ["INT", "TERM"] {
+        let child = Command::new(env!("CARGO_BIN_EXE_parakin"))
+            .args(plan)
+            .current_dir(p)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // wait until the temporary file exists, then interrupt
+        let hidden = || {
+            std::fs::read_dir(p)
+                .unwrap()
+                .any(|e| e.unwrap().file_name().to_string_lossy().contains("parakin-tmp"))
+        };
+        let started = std::time::Instant::now();
+        while !hidden() && started.elapsed().as_secs() < 20 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(hidden(), "the run made its temporary file");
+        assert!(
+            Command::new("kill").args(["-s", signal, &child.id().to_string()]).status().unwrap().success()
+        );
+        let out = child.wait_with_output().unwrap();
+        assert_eq!(out.status.code(), Some(130), "{signal}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("parakin: interrupted: no output written"));
+        assert!(!hidden(), "{signal}: a temporary file was left");
+        assert!(!p.join("t.csv").exists());
+    }
+}
+
+/// Segments with `v_end` are planned as written: a path of them that breaks the limits it was
+/// given is planned, with a warning naming each limit broken (it passed without a word).
+#[test]
+fn plan_warns_when_explicit_segments_break_the_limits() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("fast.toml"),
+        "start = [0.5, 0.5, 0.0]\n[limits]\nspeed = 0.1\naccel = 0.5\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\nv_end = 2.0\n[[segment]]\nkind = \"line\"\nto = [0.7, 0.5]\nv_end = 0.0\n",
+    )
+    .unwrap();
+    let out = parakin(
+        &[
+            "plan",
+            "--robot",
+            "paper",
+            "--path",
+            "fast.toml",
+            "--ts",
+            "0.002",
+            "--output",
+            "t.csv",
+            "--drive-speed",
+            "0.5",
+        ],
+        p,
+    );
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("parakin: warning: fast.toml: the trajectory exceeds its limits (speed 2.0000 m/s > 0.1, tangential accel 30.0000 m/s^2 > 0.5, drive speed"), "{err}");
+    // a feed path within its limits: no warning
+    let out = parakin(&["plan", "--path", "demo", "--ts", "0.002", "--output", "d.csv"], p);
+    ok(&out);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("exceeds its limits"));
+}

@@ -1,0 +1,262 @@
+//! `parakin simulate` and `parakin run` (the main job): scenario files, faults, the output folder,
+//! and the main job's golden outputs.
+
+use std::path::Path;
+
+use parakin::Robot;
+
+use crate::common::{fails, ok, parakin, read_csv, tmp};
+use crate::golden::fingerprint;
+
+#[test]
+fn run_writes_the_papers_scenario_from_a_clean_folder() {
+    let d = tmp();
+    let out = ok(&parakin(&["run"], d.path()));
+    assert!(
+        out.contains("feedback")
+            && out.contains("Ts = 0.002 s")
+            && out.contains("tracking (true vs desired)"),
+        "{out}"
+    );
+    // the real-time case once more with the model self-calibrated from logged drive angles
+    assert!(out.contains("the rt run's own log cannot be used: the motion "), "{out}");
+    assert!(
+        out.contains("nominal -> calibrated model")
+            && out.contains("Against the true poses expressed in that frame"),
+        "{out}"
+    );
+    let cal = d.path().join("parakin-out/calibration");
+    for f in ["excite.toml", "calibrated.toml", "report.json", "run/joints.csv"] {
+        assert!(cal.join(f).exists(), "calibration/{f}");
+    }
+    let calibrated =
+        Robot::from_toml_str(&std::fs::read_to_string(cal.join("calibrated.toml")).unwrap()).unwrap();
+    assert!(calibrated.has_encoder_offsets());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("parakin-out/summary.json")).unwrap())
+            .unwrap();
+    let (before, after) = (&summary["rt"]["estimators"][0], &summary["rt-calibrated"]["estimators"][0]);
+    assert_eq!(before["name"], "newton");
+    // Newton's orientation error: the paper's miscalibration costs ~6 mrad, the calibration
+    // takes most of it away (what remains is the turn of the frame, 0.3 mrad, and noise)
+    let psi = |e: &serde_json::Value| e["rms_error_true"][2].as_f64().unwrap();
+    assert!(psi(after) * 5.0 < psi(before), "{before} {after}");
+    for case in ["sim", "rt", "rt-calibrated"] {
+        let dir = d.path().join("parakin-out").join(case);
+        for f in [
+            "trajectory.csv",
+            "true.csv",
+            "joints.csv",
+            "torques.csv",
+            "summary.json",
+            "poses-newton.csv",
+            "poses-feedforward.csv",
+            "poses-feedback.csv",
+        ] {
+            assert!(dir.join(f).exists(), "{case}/{f}");
+        }
+        let (h, rows) = read_csv(&dir.join("poses-feedback.csv"));
+        assert_eq!(h.join(","), "t,x,y,psi,status");
+        let (_, truth) = read_csv(&dir.join("true.csv"));
+        assert_eq!(rows.len(), truth.len());
+        assert_eq!(rows.len(), if case == "sim" { 501 } else { 5001 });
+        let summary_of_case = dir.join("summary.json");
+        assert!(summary_of_case.exists());
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+        let est = summary["estimators"].as_array().unwrap();
+        assert_eq!(est.len(), 3);
+        for e in est {
+            let m = e["max_error_true"].as_array().unwrap();
+            assert!(m.iter().all(|v| v.as_f64().unwrap().is_finite()));
+            // every estimator within a centimetre of the truth on the paper's scenario
+            assert!(m[0].as_f64().unwrap() < 0.01 && m[1].as_f64().unwrap() < 0.01, "{case}: {e}");
+        }
+        // the recorded errors agree with the CSVs
+        let fb = est.iter().find(|e| e["name"] == "feedback").unwrap();
+        let max_x = rows
+            .iter()
+            .zip(&truth)
+            .map(|(r, t)| (r[1].parse::<f64>().unwrap() - t[1].parse::<f64>().unwrap()).abs())
+            .fold(0.0, f64::max);
+        assert!((max_x - fb["max_error_true"][0].as_f64().unwrap()).abs() < 1e-12, "{case}: {max_x}");
+    }
+}
+
+#[test]
+fn simulate_a_scenario_file_with_relative_files() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::create_dir(p.join("cfg")).unwrap();
+    std::fs::write(p.join("cfg/robot.toml"), Robot::builtin("paper").unwrap().to_toml()).unwrap();
+    std::fs::write(
+        p.join("cfg/path.toml"),
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [0.55, 0.5]\nspeed = 0.05\n",
+    )
+    .unwrap();
+    std::fs::write(p.join("cfg/u.csv"), "t,u1,u2,u3,u4\n0,0,0,0,0\n").unwrap();
+    let sc = "robot = \"robot.toml\"\nduration = 2.0\nts = 0.002\npath = \"path.toml\"\n[controller]\nkind = \"computed-torque\"\n[[estimator]]\nmethod = \"newton\"\n[[estimator]]\nmethod = \"feedback\"\ngain = [10, 10, 10, 10]\n[sensor]\ncounts = 131072\nnoise = 1e-5\nseed = 7\n";
+    std::fs::write(p.join("cfg/s.toml"), sc).unwrap();
+    let out = ok(&parakin(&["simulate", "cfg/s.toml", "--output", "o"], p));
+    assert!(out.contains("newton") && out.contains("wrote o"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("o/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 1000);
+    let track = summary["max_tracking_error"].as_array().unwrap();
+    assert!(track[0].as_f64().unwrap() < 1e-3, "{summary}");
+    // Open loop with zero torques: the robot stays at rest.
+    std::fs::write(p.join("cfg/ol.toml"), "robot = \"paper\"\nduration = 0.5\nts = 0.002\n[controller]\nkind = \"open-loop\"\ntorques = \"u.csv\"\n").unwrap();
+    ok(&parakin(&["simulate", "cfg/ol.toml", "--output", "ol"], p));
+    let (_, truth) = read_csv(&p.join("ol/true.csv"));
+    assert!(truth.iter().all(|r| r[1] == "0.5" && r[2] == "0.5"));
+    assert!(!p.join("ol/trajectory.csv").exists(), "no desired trajectory in open loop");
+    // Errors: one line, nothing written.
+    std::fs::write(p.join("cfg/bad.toml"), sc.replace("ts = 0.002", "ts = -1")).unwrap();
+    fails(
+        &parakin(&["simulate", "cfg/bad.toml", "--output", "bad"], p),
+        &["cfg/bad.toml: ts must be positive, got -1"],
+    );
+    std::fs::write(p.join("cfg/bad2.toml"), sc.replace("kind = \"computed-torque\"", "kind = \"telepathy\""))
+        .unwrap();
+    fails(
+        &parakin(&["simulate", "cfg/bad2.toml", "--output", "bad"], p),
+        &["cfg/bad2.toml: line 6: controller.kind `telepathy`: pd, computed-torque, open-loop or ideal"],
+    );
+    // Torques that push the plant out of reach: the plant, its period and the leg, said once.
+    std::fs::write(p.join("cfg/push.csv"), "t,u1,u2,u3,u4\n0,50,-50,50,0\n10,50,-50,50,0\n").unwrap();
+    std::fs::write(p.join("cfg/push.toml"), "robot = \"paper\"\nduration = 2.0\nts = 0.002\n[controller]\nkind = \"open-loop\"\ntorques = \"push.csv\"\n").unwrap();
+    let out = parakin(&["simulate", "cfg/push.toml", "--output", "bad"], p);
+    fails(&out, &["cfg/push.toml: t = ", "the plant left the robot's reach, driven there by its torques"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("cannot reach the pose").count(), 1, "{err}");
+    assert!(!p.join("bad").exists());
+}
+
+#[test]
+fn faults_are_flagged_alike_and_their_detection_is_printed() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("f.toml"),
+        "robot = \"paper\"\nduration = 2.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton-fdi\"\n[[estimator]]\nmethod = \"newton\"\n[[fault]]\nkind = \"jump\"\ndrive = 2\ntime = 1.0\nsize = 0.05\n",
+    )
+    .unwrap();
+    let out = ok(&parakin(&["simulate", "f.toml", "--output", "out"], p));
+    let line = out
+        .lines()
+        .find(|l| l.trim_start().starts_with("newton-fdi") && l.contains("fault detected"))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(line.contains("s after it began, q2 isolated; from then, max error x"), "{line}");
+    // an isolated drive is a flagged sample here as in fk's status column: 1 s of isolation
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p.join("out/summary.json")).unwrap()).unwrap();
+    let flagged = summary["estimators"][0]["flagged"].as_u64().unwrap();
+    assert_eq!(summary["estimators"][0]["isolated_drive"], 2, "the drive newton-fdi isolated");
+    assert!(summary["estimators"][1]["isolated_drive"].is_null(), "newton isolates none");
+    assert!(flagged > 400, "{flagged} flagged samples of newton-fdi");
+    let poses = std::fs::read_to_string(p.join("out/poses-newton-fdi.csv")).unwrap();
+    let not_ok = poses.lines().skip(1).filter(|l| !l.ends_with(",ok")).count() as u64;
+    assert_eq!(not_ok, flagged, "the summary counts what the status column shows");
+}
+
+#[test]
+fn a_failing_run_leaves_the_output_folder_as_it_was() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(p.join("s.toml"), "robot = \"paper\"\nduration = 0.2\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"feedback\"\n").unwrap();
+    ok(&parakin(&["simulate", "s.toml", "--output", "out"], p));
+    let snapshot = |dir: &Path| -> Vec<(String, Vec<u8>)> {
+        let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap())
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let before = snapshot(&p.join("out"));
+    assert!(before.iter().any(|(n, _)| n == "summary.json"));
+    // A scenario that fails mid-run: its path leaves the workspace after a few seconds.
+    std::fs::write(
+        p.join("far.toml"),
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [1.3, 0.5]\nspeed = 0.2\n",
+    )
+    .unwrap();
+    std::fs::write(p.join("bad.toml"), "robot = \"paper\"\nduration = 6.0\nts = 0.01\npath = \"far.toml\"\n[controller]\nkind = \"ideal\"\n[[estimator]]\nmethod = \"feedback\"\n").unwrap();
+    let out = parakin(&["simulate", "bad.toml", "--output", "out"], p);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot reach"));
+    assert_eq!(snapshot(&p.join("out")), before, "the earlier output is intact");
+    let leftovers: Vec<String> = std::fs::read_dir(p)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("parakin-tmp") || n.contains("parakin-old"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    // A successful run replaces it whole.
+    ok(&parakin(&["simulate", "s.toml", "--output", "out"], p));
+    // A folder that is not a parakin output is written into, not replaced.
+    std::fs::create_dir(p.join("mine")).unwrap();
+    std::fs::write(p.join("mine/notes.txt"), "keep me").unwrap();
+    ok(&parakin(&["simulate", "s.toml", "--output", "mine"], p));
+    assert_eq!(std::fs::read_to_string(p.join("mine/notes.txt")).unwrap(), "keep me");
+    assert!(p.join("mine/summary.json").exists());
+}
+
+/// The main job's outputs stay byte for byte what they were when the golden fingerprints were
+/// taken (issue 13's refactoring held them; a change of the numbers must be deliberate: rerun with
+/// PARAKIN_BLESS=1 and say why in the commit). Timings (summary.json, report.html, stdout) vary
+/// from run to run and are not compared.
+#[test]
+fn the_main_jobs_outputs_are_byte_for_byte_the_golden_ones() {
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/run-fingerprints.txt");
+    let d = tmp();
+    ok(&parakin(&["run", "--output", "out"], d.path()));
+    // and computed torque on a newton-fdi estimate with a fault (the main job has neither)
+    let ct = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"computed-torque\"\nestimator = 1\ndistribution = \"preloaded\"\n[[estimator]]\nmethod = \"newton-fdi\"\n[[estimator]]\nmethod = \"feedback\"\n[sensor]\ncounts = 65536\nnoise = 1e-5\n[[fault]]\ndrive = 2\ntime = 0.5\nkind = \"jump\"\nsize = 0.05\n";
+    std::fs::write(d.path().join("ct.toml"), ct).unwrap();
+    ok(&parakin(&["simulate", "ct.toml", "--output", "out/ct"], d.path()));
+    let mut files: Vec<String> = Vec::new();
+    for case in ["sim", "rt", "ct"] {
+        let mut names: Vec<String> = std::fs::read_dir(d.path().join("out").join(case))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".csv") || n.ends_with(".svg"))
+            .collect();
+        names.sort();
+        for n in names {
+            let bytes = std::fs::read(d.path().join("out").join(case).join(&n)).unwrap();
+            files.push(format!("{case}/{n} {} {:016x}", bytes.len(), fingerprint(&bytes)));
+        }
+    }
+    let now = files.join("\n") + "\n";
+    if std::env::var_os("PARAKIN_BLESS").is_some() {
+        std::fs::write(&golden, &now).unwrap();
+        return;
+    }
+    let then = std::fs::read_to_string(&golden).unwrap();
+    assert_eq!(now, then, "parakin run's outputs changed (PARAKIN_BLESS=1 to accept deliberately)");
+}
+
+/// A scenario without estimators writes no `poses-*.csv`, and says so.
+#[test]
+fn simulate_without_estimators_lists_what_it_wrote() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("s.toml"),
+        "robot = \"paper\"\nduration = 0.02\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n",
+    )
+    .unwrap();
+    let out = ok(&parakin(&["simulate", "s.toml", "--output", "o"], p));
+    assert!(out.contains("wrote o: trajectory.csv, true.csv, joints.csv, torques.csv"), "{out}");
+    assert!(
+        !std::fs::read_dir(p.join("o")).unwrap().any(|e| e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .starts_with("poses-"))
+    );
+}
