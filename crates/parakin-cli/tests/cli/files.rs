@@ -7,11 +7,6 @@ use std::process::Command;
 use crate::common::{fails, ok, parakin, peak_kib, read_csv, read_npy, tmp, write_trajectory};
 use crate::golden::fingerprint;
 
-/// Issue 14: `ik` and `fk` stream, and their outputs are byte for byte what the whole-file
-/// versions wrote. The golden fingerprints were taken with the last whole-file build (commit
-/// aad9edc, through PARAKIN_GOLDEN_BIN) on the main job's files: a trajectory with velocities and
-/// accelerations, its joints, the same joints with gaps (for `gap:N`) and a one-row file; every
-/// method, feedforward with `--desired`.
 /// `ik` and `fk --desired` read a pipe as they read the file: the header and the rows arrive in
 /// pieces, a pause between them (the reader must not open a pipe twice: a second open would take
 /// the rows that the first read ahead); a file whose lines end in carriage returns alone reads as
@@ -86,6 +81,11 @@ fn pipes_and_carriage_returns_read_as_files() {
     }
 }
 
+/// Issue 14: `ik` and `fk` stream, and their outputs are byte for byte what the whole-file
+/// versions wrote. The golden fingerprints were taken with the last whole-file build (commit
+/// aad9edc, through PARAKIN_GOLDEN_BIN) on the main job's files: a trajectory with velocities and
+/// accelerations, its joints, the same joints with gaps (for `gap:N`) and a one-row file; every
+/// method, feedforward with `--desired`.
 #[test]
 fn streaming_ik_and_fk_write_what_the_whole_file_versions_wrote() {
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/stream-fingerprints.txt");
