@@ -6,7 +6,7 @@ use std::path::Path;
 use parakin::Robot;
 
 use crate::common::{fails, ok, parakin, read_csv, tmp};
-use crate::golden::fingerprint;
+use crate::golden::{differences, fingerprint, plot_summary};
 
 #[test]
 fn run_writes_the_papers_scenario_from_a_clean_folder() {
@@ -205,20 +205,30 @@ fn a_failing_run_leaves_the_output_folder_as_it_was() {
     assert!(p.join("mine/summary.json").exists());
 }
 
-/// The main job's outputs stay byte for byte what they were when the golden fingerprints were
-/// taken (issue 13's refactoring held them; a change of the numbers must be deliberate: rerun with
-/// PARAKIN_BLESS=1 and say why in the commit). Timings (summary.json, report.html, stdout) vary
-/// from run to run and are not compared.
+/// The main job's outputs stay what they were when the golden files were taken (issue 13's
+/// refactoring held them; a change must be deliberate: rerun with PARAKIN_BLESS=1 and say why in
+/// the commit): the CSV files byte for byte (their fingerprints, run-fingerprints.txt), the SVG
+/// plots by what they show (run-plots.txt: the texts, each series with its points and extent, the
+/// axes, grids and legends in runs; see `golden::plot_summary`), so that a curve, a label or an
+/// axis that moves fails it and a byte the SVG writer chose alone (attribute order, the spelling of
+/// a number) does not. Timings (summary.json, report.html, stdout) vary from run to run and are
+/// not compared.
 #[test]
 fn the_main_jobs_outputs_are_byte_for_byte_the_golden_ones() {
-    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/run-fingerprints.txt");
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
+    let (fingerprints, plots) = (golden.join("run-fingerprints.txt"), golden.join("run-plots.txt"));
     let d = tmp();
     ok(&parakin(&["run", "--output", "out"], d.path()));
     // and computed torque on a newton-fdi estimate with a fault (the main job has neither)
     let ct = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"computed-torque\"\nestimator = 1\ndistribution = \"preloaded\"\n[[estimator]]\nmethod = \"newton-fdi\"\n[[estimator]]\nmethod = \"feedback\"\n[sensor]\ncounts = 65536\nnoise = 1e-5\n[[fault]]\ndrive = 2\ntime = 0.5\nkind = \"jump\"\nsize = 0.05\n";
     std::fs::write(d.path().join("ct.toml"), ct).unwrap();
     ok(&parakin(&["simulate", "ct.toml", "--output", "out/ct"], d.path()));
-    let mut files: Vec<String> = Vec::new();
+    let mut files = String::new();
+    let mut shown = String::from(
+        "# What the SVG plots of `parakin run` (and of a computed-torque simulation, ct/) show, as\n\
+         # tests/cli/golden.rs's plot_summary reads them: written by PARAKIN_BLESS=1 cargo test -p\n\
+         # parakin-cli --test cli the_main_jobs_outputs (coordinates in px).\n",
+    );
     for case in ["sim", "rt", "ct"] {
         let mut names: Vec<String> = std::fs::read_dir(d.path().join("out").join(case))
             .unwrap()
@@ -228,16 +238,24 @@ fn the_main_jobs_outputs_are_byte_for_byte_the_golden_ones() {
         names.sort();
         for n in names {
             let bytes = std::fs::read(d.path().join("out").join(case).join(&n)).unwrap();
-            files.push(format!("{case}/{n} {} {:016x}", bytes.len(), fingerprint(&bytes)));
+            if n.ends_with(".svg") {
+                shown += &format!("\n== {case}/{n}\n");
+                for line in plot_summary(std::str::from_utf8(&bytes).unwrap()) {
+                    shown += &(line + "\n");
+                }
+            } else {
+                files += &format!("{case}/{n} {} {:016x}\n", bytes.len(), fingerprint(&bytes));
+            }
         }
     }
-    let now = files.join("\n") + "\n";
     if std::env::var_os("PARAKIN_BLESS").is_some() {
-        std::fs::write(&golden, &now).unwrap();
+        std::fs::write(&fingerprints, &files).unwrap();
+        std::fs::write(&plots, &shown).unwrap();
         return;
     }
-    let then = std::fs::read_to_string(&golden).unwrap();
-    assert_eq!(now, then, "parakin run's outputs changed (PARAKIN_BLESS=1 to accept deliberately)");
+    let changed: Vec<String> =
+        [differences(&fingerprints, &files), differences(&plots, &shown)].into_iter().flatten().collect();
+    assert!(changed.is_empty(), "parakin run's outputs changed:\n{}", changed.join("\n"));
 }
 
 /// A scenario without estimators writes no `poses-*.csv`, and says so.
