@@ -26,6 +26,54 @@ pub(crate) fn error_message(e: &anyhow::Error) -> String {
     msg
 }
 
+/// A library error in the command's words (its flags for the library's names), keeping the
+/// library's kind for the exit code.
+#[derive(Debug)]
+pub(crate) struct Worded {
+    /// The library's kind.
+    pub kind: parakin::ErrorKind,
+    /// The message, as the command says it.
+    pub text: String,
+}
+
+impl std::fmt::Display for Worded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+impl std::error::Error for Worded {}
+
+/// The kind of the outermost library error in `e`'s chain, if there is one.
+fn kind_of(e: &anyhow::Error) -> Option<parakin::ErrorKind> {
+    use parakin::files::{FileError, table::TableError};
+    e.chain().find_map(|c| {
+        c.downcast_ref::<parakin::Error>()
+            .map(parakin::Error::kind)
+            .or_else(|| c.downcast_ref::<FileError>().map(FileError::kind))
+            .or_else(|| c.downcast_ref::<TableError>().map(|_| parakin::ErrorKind::File))
+            .or_else(|| c.downcast_ref::<Worded>().map(|w| w.kind))
+    })
+}
+
+/// The exit code of a failed command: the one map from the library's error kinds to the
+/// command's codes (README.md, "Exit codes"; `parakin --help`). 1 is what the command refused
+/// itself (a flag's value, a combination of flags, an output it will not overwrite) and the
+/// library's input and option errors; 2 is a usage error (clap's); 130 an interrupted run.
+#[must_use]
+pub fn exit_code(kind: Option<parakin::ErrorKind>) -> u8 {
+    use parakin::ErrorKind as K;
+    match kind {
+        Some(K::File) => 3,
+        Some(K::Robot) => 4,
+        Some(K::Unreachable | K::Singular | K::Numerical) => 5,
+        Some(K::Path | K::Gcode) => 6,
+        Some(K::Simulation) => 7,
+        Some(K::Calibration) => 8,
+        _ => 1,
+    }
+}
+
 /// The `parakin` command: parses the arguments, runs the subcommand, and prints an error as one
 /// line (a G-code program's refusals one a line, `file:line: why`) with a non-zero exit.
 #[must_use]
@@ -75,7 +123,7 @@ pub fn main() -> std::process::ExitCode {
             for line in error_message(&e).lines() {
                 eprintln!("parakin: error: {line}");
             }
-            std::process::ExitCode::FAILURE
+            std::process::ExitCode::from(exit_code(kind_of(&e)))
         }
     }
 }

@@ -21,7 +21,7 @@ use parakin::direct::{
 use parakin::dynamics::Distribution;
 use parakin::kinematics::{inverse_kinematics_into, jacobian_into};
 use parakin::nalgebra::Vector3;
-use parakin::{Error, Pose, Robot};
+use parakin::{Error, ErrorKind, Pose, Robot};
 
 /// Result codes of every function.
 #[repr(C)]
@@ -82,18 +82,20 @@ fn fail(code: ParakinStatus, msg: &str) -> ParakinStatus {
     code
 }
 
-fn from_error(e: &Error) -> ParakinStatus {
-    let code = match e {
-        Error::Unreachable { .. } => ParakinStatus::Unreachable,
-        Error::SerialSingular { .. } | Error::IllConditioned { .. } | Error::SingularSystem { .. } => {
-            ParakinStatus::Singular
-        }
-        Error::NonFiniteInput { .. } => ParakinStatus::NonFinite,
-        Error::GainOutOfBounds { .. } => ParakinStatus::GainOutOfBounds,
-        Error::RobotFile { .. } | Error::HomeDoesNotAssemble { .. } => ParakinStatus::RobotFile,
+/// The status of an error's kind: the one map from the library's kinds to the C codes.
+fn kind_status(kind: ErrorKind) -> ParakinStatus {
+    match kind {
+        ErrorKind::Unreachable => ParakinStatus::Unreachable,
+        ErrorKind::Singular | ErrorKind::Numerical => ParakinStatus::Singular,
+        ErrorKind::NonFinite => ParakinStatus::NonFinite,
+        ErrorKind::StabilityBound => ParakinStatus::GainOutOfBounds,
+        ErrorKind::Robot | ErrorKind::File => ParakinStatus::RobotFile,
         _ => ParakinStatus::InvalidArgument,
-    };
-    fail(code, &e.to_string())
+    }
+}
+
+fn from_error(e: &Error) -> ParakinStatus {
+    fail(kind_status(e.kind()), &e.to_string())
 }
 
 fn from_status(s: Status) -> ParakinStatus {
@@ -169,13 +171,9 @@ pub unsafe extern "C" fn parakin_robot_from_file(
         }
         // SAFETY: checked non-null; the caller promises a NUL-terminated string.
         let path = unsafe { CStr::from_ptr(path) }.to_string_lossy().into_owned();
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) => return fail(ParakinStatus::RobotFile, &format!("cannot read {path}: {e}")),
-        };
-        match Robot::from_toml_str(&text) {
+        match parakin::files::read_robot(&path) {
             Ok(r) => put_robot(r, out),
-            Err(e) => fail(ParakinStatus::RobotFile, &format!("{path}: {e}")),
+            Err(e) => fail(kind_status(e.kind()), &parakin::files::message(&e)),
         }
     })
 }

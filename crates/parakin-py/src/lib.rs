@@ -23,7 +23,7 @@ use rayon::prelude::*;
 
 use parakin::direct::run::{Log, run};
 use parakin::direct::{
-    DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample, SampleLabel, Status,
+    DirectKinematics, Gain, Method, MethodOptions, OptionRequest, Sample, SampleLabel, Status,
 };
 use parakin::dynamics::{Dynamics, State, rk4_step};
 use parakin::kinematics::{condition_number, conditioning, inverse_kinematics_into, jacobian};
@@ -70,46 +70,25 @@ create_exception!(
 );
 create_exception!(parakin, FileError, ParakinError, "A file that cannot be read.");
 
-/// The exception class of a library error.
-fn error_class(e: &parakin::Error) -> fn(String) -> PyErr {
-    use parakin::Error as E;
-    match e {
-        E::RobotFile { .. }
-        | E::TooFewLegs { .. }
-        | E::NonPositive { .. }
-        | E::NotFinite { .. }
-        | E::Elbow { .. }
-        | E::CoincidentBases { .. }
-        | E::HomeDoesNotAssemble { .. }
-        | E::DegeneratePlatform => RobotError::new_err,
-        E::Unreachable { .. } | E::SerialSingular { .. } | E::IllConditioned { .. } => {
-            UnreachableError::new_err
-        }
-        E::GainOutOfBounds { .. }
-        | E::SamplingPeriod { .. }
-        | E::MaxDriveStep { .. }
-        | E::NotRedundant { .. }
-        | E::FdiOptions { .. }
-        | E::Dimension { .. } => EstimatorError::new_err,
-        // a simulated plant that went unstable is the scenario's, not its path's
-        E::Sample { source, .. } if matches!(**source, E::UnstablePlant) => ScenarioError::new_err,
-        E::Path { .. }
-        | E::Program { .. }
-        | E::Geometry(_)
-        | E::NoTime { .. }
-        | E::NonFinitePlacement
-        | E::Scale { .. }
-        | E::OutOfReach(_)
-        | E::Sample { .. } => PathError::new_err,
-        E::Scenario { .. }
-        | E::ScenarioValue(_)
-        | E::NoPath
-        | E::UnstablePlant
-        | E::Plant { .. }
-        | E::PlantUnobserved { .. } => ScenarioError::new_err,
-        E::Calibration(_) => CalibrationError::new_err,
+/// The exception class of an error's kind: the one map from the library's kinds to Python's
+/// classes.
+fn kind_class(kind: parakin::ErrorKind) -> fn(String) -> PyErr {
+    use parakin::ErrorKind as K;
+    match kind {
+        K::Robot => RobotError::new_err,
+        K::Unreachable | K::Singular => UnreachableError::new_err,
+        K::Estimator | K::StabilityBound => EstimatorError::new_err,
+        K::Path | K::Gcode => PathError::new_err,
+        K::Simulation => ScenarioError::new_err,
+        K::Calibration => CalibrationError::new_err,
+        K::File => FileError::new_err,
         _ => ParakinError::new_err,
     }
+}
+
+/// The exception class of a library error.
+fn error_class(e: &parakin::Error) -> fn(String) -> PyErr {
+    kind_class(e.kind())
 }
 
 /// A library error as its exception, with `context` (where) in front of its message.
@@ -122,17 +101,7 @@ fn lib_err(context: &str, e: &parakin::Error) -> PyErr {
 /// library error inside where there is one, else from the reader's own kind: a file that cannot
 /// be read, a robot name that is neither built in nor a file, a placement of a path.
 fn any_err(e: &parakin::files::FileError) -> PyErr {
-    use parakin::files::{FileError as F, table::TableError};
-    let msg = parakin::files::message(e);
-    if let Some(lib) = e.library_error() {
-        return error_class(lib)(msg);
-    }
-    match e {
-        F::Read { .. } | F::Table(TableError::Read { .. }) => FileError::new_err(msg),
-        F::UnknownRobot { .. } => RobotError::new_err(msg),
-        F::Placement(_) => PathError::new_err(msg),
-        _ => ParakinError::new_err(msg),
-    }
+    kind_class(e.kind())(parakin::files::message(e))
 }
 
 /// An array argument as NumPy float64 values: any array-like of real numbers (an ndarray of
@@ -489,12 +458,9 @@ impl Robot {
     /// A robot file (TOML, the format `parakin robot show` prints), validated.
     #[staticmethod]
     fn from_file(path: PathBuf) -> PyResult<Self> {
-        let shown = path.display().to_string();
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| FileError::new_err(format!("cannot read robot file {shown}: {e}")))?;
-        parakin::Robot::from_toml_str(&text)
+        parakin::files::read_robot(&path.display().to_string())
             .map(|r| Self { inner: Arc::new(r) })
-            .map_err(|e| lib_err(&shown, &e))
+            .map_err(|e| any_err(&e))
     }
 
     /// A robot from the text of a robot file (TOML), validated.
@@ -763,9 +729,7 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyDict>> {
         let resolution = count_arg("resolution", resolution, 2, 4000)? as usize;
         let psi_samples = count_arg("psi_samples", psi_samples, 1, 3600)? as usize;
-        if !(max_condition > 1.0) {
-            return Err(ParakinError::new_err(format!("max_condition must be above 1, got {max_condition}")));
-        }
+        parakin::direct::max_condition(max_condition).map_err(|e| ParakinError::new_err(e.to_string()))?;
         if !psi.is_finite() {
             return Err(ParakinError::new_err(format!("psi must be finite, got {psi}")));
         }
@@ -874,10 +838,8 @@ impl Robot {
         calibration_tolerance: Option<f64>,
         max_condition: Option<f64>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        if let Some(m) = max_condition
-            && !(m > 1.0)
-        {
-            return Err(EstimatorError::new_err(format!("max_condition must be above 1, got {m:?}")));
+        if let Some(m) = max_condition {
+            parakin::direct::max_condition(m).map_err(|e| EstimatorError::new_err(e.to_string()))?;
         }
         let n = self.inner.n_legs();
         let names = format!("q1..q{n} [rad]");
@@ -1094,95 +1056,22 @@ struct Options<'a, 'py> {
 impl Options<'_, '_> {
     fn build(self, n: usize) -> PyResult<(Method, MethodOptions)> {
         let gain = self.gain.as_ref().map(gain_arg).transpose()?;
-        let max_iterations =
-            self.max_iterations.map(|m| count_arg("max_iterations", m, 1, 1000)).transpose()?;
         let method: Method =
             self.method.parse().map_err(|e: parakin::Error| EstimatorError::new_err(e.to_string()))?;
-        let defaults = MethodOptions::default();
-        if let Some(ts) = self.ts
-            && !(ts.is_finite() && ts > 0.0)
-        {
-            return Err(EstimatorError::new_err(format!(
-                "ts must be a positive number of seconds, got {ts}"
-            )));
-        }
-        if self.max_drive_step.is_some() && !matches!(method, Method::Feedback | Method::Feedforward) {
-            return Err(EstimatorError::new_err(format!(
-                "max_drive_step is the feedback and feedforward estimators' (method {method} solves each sample on its own)"
-            )));
-        }
-        if (self.epsilon.is_some() || max_iterations.is_some())
-            && !matches!(method, Method::Newton | Method::NewtonX)
-        {
-            return Err(EstimatorError::new_err(format!(
-                "epsilon and max_iterations are Newton's (newton, newton-x); method {method} takes neither"
-            )));
-        }
-        if (self.counts.is_some() || self.calibration_tolerance.is_some()) && method != Method::NewtonFdi {
-            return Err(EstimatorError::new_err(format!(
-                "counts and calibration_tolerance set newton-fdi's threshold; method {method} has none"
-            )));
-        }
         let counts = self.counts.map(|c| count_arg("counts", c, 0, i64::from(u32::MAX))).transpose()?;
-        if let Some(c) = self.calibration_tolerance
-            && !(c.is_finite() && c >= 0.0)
-        {
-            return Err(EstimatorError::new_err(format!(
-                "calibration_tolerance must be a non-negative length [m], got {c:?}"
-            )));
-        }
-        if self.compensate_lead && method != Method::Feedback {
-            return Err(EstimatorError::new_err(format!(
-                "compensate_lead is the feedback estimator's; method {method} has no lead"
-            )));
-        }
-        let ts = match self.ts {
-            Some(ts) => ts,
-            None if method.needs_sampling_period() => {
-                return Err(EstimatorError::new_err(format!(
-                    "method {method} needs ts, the sampling period [s]"
-                )));
-            }
-            None => defaults.ts,
+        let request = OptionRequest {
+            ts: self.ts,
+            gain,
+            epsilon: self.epsilon,
+            // a negative count is as few iterations as 0 (the library's "at least 1")
+            max_iterations: self.max_iterations.map(|m| u32::try_from(m.max(0)).unwrap_or(u32::MAX)),
+            compensate_lead: self.compensate_lead,
+            max_drive_step: self.max_drive_step,
+            counts: counts.map(u64::from),
+            calibration_tolerance: self.calibration_tolerance,
         };
-        let gain = match (gain, method) {
-            (None, Method::Feedback) => defaults.gain,
-            (None, _) => Gain::Uniform(0.0),
-            (Some(_), m) if m != Method::Feedback => {
-                return Err(EstimatorError::new_err(format!(
-                    "gain is the feedback estimator's (eq. 35); method {m} takes none"
-                )));
-            }
-            (Some(Gain::PerDrive(k)), _) if k.len() != n => {
-                return Err(EstimatorError::new_err(format!(
-                    "gain has {} values: give one (K = k I) or one per drive ({n})",
-                    k.len()
-                )));
-            }
-            (Some(g), _) => g,
-        };
-        let mut newton = NewtonOptions::default();
-        if let Some(e) = self.epsilon {
-            if !(e.is_finite() && e > 0.0) {
-                return Err(EstimatorError::new_err(format!("epsilon must be positive, got {e}")));
-            }
-            newton.epsilon = e;
-        }
-        if let Some(m) = max_iterations {
-            newton.max_iterations = m;
-        }
-        Ok((
-            method,
-            MethodOptions {
-                ts,
-                newton,
-                gain,
-                compensate_lead: self.compensate_lead,
-                max_drive_step: self.max_drive_step.unwrap_or(defaults.max_drive_step),
-                counts: counts.map_or(defaults.counts, u64::from),
-                calibration_tolerance: self.calibration_tolerance.unwrap_or(defaults.calibration_tolerance),
-            },
-        ))
+        let options = request.resolve(method, n).map_err(|e| EstimatorError::new_err(e.to_string()))?;
+        Ok((method, options))
     }
 }
 
@@ -1579,12 +1468,7 @@ fn _plan<'py>(
     let check = parakin::checks::RobotCheck {
         max_condition: max_condition.unwrap_or(parakin::checks::RobotCheck::default().max_condition),
     };
-    if !(check.max_condition > 1.0) {
-        return Err(PathError::new_err(format!(
-            "max_condition must be above 1, got {}",
-            check.max_condition
-        )));
-    }
+    parakin::direct::max_condition(check.max_condition).map_err(|e| PathError::new_err(e.to_string()))?;
     let mut checker = robot.as_ref().map(|r| parakin::checks::RobotChecker::new(r.clone(), ts, check));
     let on_robot = robot.as_ref().map(|r| format!("{name} on robot '{}'", r.name())).unwrap_or_default();
     let columns = py.detach(move || -> PyResult<PlanColumns> {

@@ -145,7 +145,7 @@ def test_arguments_out_of_range_are_parakin_errors(paper):
     q = paper.ik([paper.home, paper.home])
     with raises(parakin.ParakinError, r"substeps must be between 1 and"):
         paper.integrate([[0, 0, 0, 0]], 0.001, substeps=-1)
-    with raises(parakin.ParakinError, r"max_iterations must be between 1 and 1000, got -1"):
+    with raises(parakin.ParakinError, r"max_iterations must be at least 1"):
         paper.fk(q, max_iterations=-1)
     with raises(parakin.ParakinError, r"missed must be between 0 and"):
         parakin.Estimator(paper, "feedback", ts=0.002).step(q[0], missed=-1)

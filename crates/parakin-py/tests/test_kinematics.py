@@ -52,7 +52,7 @@ def test_near_singular_samples_are_labelled_as_by_the_command_line(tmp_path, run
         # without max_condition, no check: the same estimates, `ok`
         x0, plain = paper.fk(q, method=method, **kw)
         assert np.array_equal(x, x0) and "near-singular" not in set(plain)
-    with pytest.raises(parakin.EstimatorError, match="max_condition must be above 1, got 0.5"):
+    with pytest.raises(parakin.EstimatorError, match=r"max_condition must be above 1 \(a condition number\), got 0.5"):
         paper.fk(q, max_condition=0.5)
 
 

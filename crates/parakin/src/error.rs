@@ -292,6 +292,10 @@ pub enum Error {
         /// What the plant's kinematics or dynamics said.
         source: Box<Error>,
     },
+    /// An estimator's options refused (a method given options it does not take, a value out of
+    /// range).
+    #[error("{0}")]
+    Option(OptionError),
     /// A pose is closer to a singularity than allowed.
     #[error("condition number {condition:.1} exceeds the limit {limit} (too close to a singularity)")]
     IllConditioned {
@@ -300,6 +304,122 @@ pub enum Error {
         /// The configured limit.
         limit: f64,
     },
+}
+
+/// What kind of thing went wrong, by domain: the one key by which each front end words and codes
+/// an error (the command's exit code, Python's exception class, the C interface's status). A
+/// front end maps these kinds once; a new error variant gets its kind here, in [`Error::kind`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// An argument of the wrong shape or name: a slice of the wrong length, an unknown name.
+    Input,
+    /// A NaN or an infinity where a number is needed.
+    NonFinite,
+    /// The model: a robot (file or values) that is not a valid robot.
+    Robot,
+    /// The kinematics: a pose out of a leg's reach.
+    Unreachable,
+    /// The kinematics: a pose at or too near a singularity.
+    Singular,
+    /// A linear system without a unique solution (a mass matrix, a spline's system).
+    Numerical,
+    /// The direct kinematics: an estimator's options or gains out of range.
+    Estimator,
+    /// A feedback gain outside its stability bound 0 <= k < 2/Ts.
+    StabilityBound,
+    /// Planning: a path or trajectory that cannot be planned or sampled.
+    Path,
+    /// G-code: a program's lines that cannot be followed, or its placement.
+    Gcode,
+    /// Simulation: a scenario that cannot be run, or a plant that left the reach.
+    Simulation,
+    /// Self-calibration that cannot be done, or whose answer would be noise.
+    Calibration,
+    /// A file that cannot be read or has not the file format's shape.
+    File,
+}
+
+impl ErrorKind {
+    /// Every kind.
+    pub const ALL: [ErrorKind; 13] = [
+        ErrorKind::Input,
+        ErrorKind::NonFinite,
+        ErrorKind::Robot,
+        ErrorKind::Unreachable,
+        ErrorKind::Singular,
+        ErrorKind::Numerical,
+        ErrorKind::Estimator,
+        ErrorKind::StabilityBound,
+        ErrorKind::Path,
+        ErrorKind::Gcode,
+        ErrorKind::Simulation,
+        ErrorKind::Calibration,
+        ErrorKind::File,
+    ];
+
+    /// The kind's name, as a front end may show it (`unreachable`, `stability-bound`).
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            ErrorKind::Input => "input",
+            ErrorKind::NonFinite => "non-finite",
+            ErrorKind::Robot => "robot",
+            ErrorKind::Unreachable => "unreachable",
+            ErrorKind::Singular => "singular",
+            ErrorKind::Numerical => "numerical",
+            ErrorKind::Estimator => "estimator",
+            ErrorKind::StabilityBound => "stability-bound",
+            ErrorKind::Path => "path",
+            ErrorKind::Gcode => "gcode",
+            ErrorKind::Simulation => "simulation",
+            ErrorKind::Calibration => "calibration",
+            ErrorKind::File => "file",
+        }
+    }
+}
+
+impl Error {
+    /// The error's kind (its domain), by which front ends word and code it.
+    #[must_use]
+    pub fn kind(&self) -> ErrorKind {
+        use ErrorKind as K;
+        match self {
+            Error::RobotFile { .. }
+            | Error::TooFewLegs { .. }
+            | Error::NonPositive { .. }
+            | Error::NotFinite { .. }
+            | Error::Elbow { .. }
+            | Error::CoincidentBases { .. }
+            | Error::HomeDoesNotAssemble { .. }
+            | Error::DegeneratePlatform => K::Robot,
+            Error::Unreachable { .. } => K::Unreachable,
+            Error::SerialSingular { .. } | Error::IllConditioned { .. } => K::Singular,
+            Error::SingularSystem { .. } => K::Numerical,
+            Error::NonFiniteInput { .. } => K::NonFinite,
+            Error::Dimension { .. } | Error::UnknownName { .. } => K::Input,
+            Error::GainOutOfBounds { .. } => K::StabilityBound,
+            Error::SamplingPeriod { .. }
+            | Error::MaxDriveStep { .. }
+            | Error::NotRedundant { .. }
+            | Error::FdiOptions { .. }
+            | Error::Option(_) => K::Estimator,
+            // a simulated plant that went unstable is the scenario's, not its path's
+            Error::Sample { source, .. } if matches!(**source, Error::UnstablePlant) => K::Simulation,
+            Error::Path { .. } | Error::Geometry(_) | Error::NoTime { .. } | Error::Sample { .. } => K::Path,
+            Error::Program { .. }
+            | Error::OutOfReach(_)
+            | Error::NonFinitePlacement
+            | Error::Scale { .. } => K::Gcode,
+            Error::Scenario { .. }
+            | Error::ScenarioValue(_)
+            | Error::NoPath
+            | Error::UnstablePlant
+            | Error::Plant { .. }
+            | Error::PlantUnobserved { .. } => K::Simulation,
+            Error::Calibration(_) => K::Calibration,
+        }
+    }
 }
 
 /// Why a self-calibration ([`crate::calibration`]) cannot be done or was refused.
@@ -601,6 +721,141 @@ impl core::fmt::Display for GeometryError {
     }
 }
 
+/// An estimator option, by what it sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Opt {
+    /// The sampling period Ts \[s\].
+    Ts,
+    /// The feedback gain K of eq. (35).
+    Gain,
+    /// Newton's step tolerance.
+    Epsilon,
+    /// Newton's iteration limit.
+    MaxIterations,
+    /// The feedback estimator's lead compensation.
+    CompensateLead,
+    /// The feedback and feedforward estimators' plausible drive step.
+    MaxDriveStep,
+    /// `newton-fdi`'s encoder counts per revolution.
+    Counts,
+    /// `newton-fdi`'s calibration tolerance.
+    CalibrationTolerance,
+    /// The largest condition number of J1 a good sample may have.
+    MaxCondition,
+}
+
+impl Opt {
+    /// The option's name in the API and the files: `max_iterations`. The command line's flag is
+    /// the same words with hyphens (`--max-iterations`).
+    #[must_use]
+    pub const fn key(self) -> &'static str {
+        match self {
+            Opt::Ts => "ts",
+            Opt::Gain => "gain",
+            Opt::Epsilon => "epsilon",
+            Opt::MaxIterations => "max_iterations",
+            Opt::CompensateLead => "compensate_lead",
+            Opt::MaxDriveStep => "max_drive_step",
+            Opt::Counts => "counts",
+            Opt::CalibrationTolerance => "calibration_tolerance",
+            Opt::MaxCondition => "max_condition",
+        }
+    }
+}
+
+/// Why an estimator's options were refused.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum OptionError {
+    /// Options given to a method that does not take them.
+    NotTaken {
+        /// The options (one family: Newton's two, `newton-fdi`'s two, ...).
+        options: &'static [Opt],
+        /// The method named.
+        method: &'static str,
+    },
+    /// A value out of its range.
+    OutOfRange {
+        /// The option.
+        option: Opt,
+        /// Its value.
+        value: f64,
+    },
+    /// `max_iterations = 0`.
+    NoIterations,
+    /// A method that needs the sampling period, without it.
+    NeedsTs {
+        /// The method.
+        method: &'static str,
+    },
+    /// A per-drive gain with a number of values that is neither one nor the robot's drives.
+    GainCount {
+        /// Values given.
+        got: usize,
+        /// The robot's drives.
+        drives: usize,
+    },
+}
+
+impl OptionError {
+    /// The message, with each option called by `name` (the API's [`Opt::key`] in `Display`).
+    #[must_use]
+    pub fn describe(&self, name: impl Fn(Opt) -> String) -> String {
+        match self {
+            OptionError::NotTaken { options, method } => {
+                let names: Vec<String> = options.iter().map(|&o| name(o)).collect();
+                let names = names.join(" and ");
+                match options.first() {
+                    Some(Opt::Epsilon) => {
+                        format!("{names} are Newton's (newton, newton-x); method {method} takes neither")
+                    }
+                    Some(Opt::MaxDriveStep) => format!(
+                        "{names} is the feedback and feedforward estimators' (method {method} solves each sample on its own; newton-fdi isolates a drive that jumps)"
+                    ),
+                    Some(Opt::Counts) => {
+                        format!("{names} set newton-fdi's threshold; method {method} has none")
+                    }
+                    Some(Opt::Gain) => {
+                        format!("{names} is the feedback estimator's (eq. 35); method {method} takes none")
+                    }
+                    Some(Opt::CompensateLead) => {
+                        format!("{names} is the feedback estimator's; method {method} has no lead")
+                    }
+                    _ => format!("method {method} does not take {names}"),
+                }
+            }
+            OptionError::OutOfRange { option, value } => {
+                let what = match option {
+                    Opt::Ts => "must be a positive number of seconds",
+                    Opt::Epsilon => "must be positive",
+                    Opt::MaxDriveStep => "must be a positive angle [rad]",
+                    Opt::CalibrationTolerance => "must be a non-negative length [m]",
+                    Opt::MaxCondition => "must be above 1 (a condition number)",
+                    _ => "is out of range",
+                };
+                format!("{} {what}, got {value}", name(*option))
+            }
+            OptionError::NoIterations => format!("{} must be at least 1", name(Opt::MaxIterations)),
+            OptionError::NeedsTs { method } => {
+                format!("method {method} needs {}, the sampling period [s]", name(Opt::Ts))
+            }
+            OptionError::GainCount { got, drives } => format!(
+                "{} has {got} values: give one (K = k I) or one per drive ({drives})",
+                name(Opt::Gain)
+            ),
+        }
+    }
+}
+
+impl core::fmt::Display for OptionError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(&self.describe(|o| o.key().into()))
+    }
+}
+
+impl core::error::Error for OptionError {}
+
 /// A number for a message, without float noise: 12 significant digits at most
 /// (2/Ts = 200.00000000000426 reads 200).
 #[must_use]
@@ -653,5 +908,66 @@ impl OutOfReach {
             "line {}: the toolpath leaves the robot's workspace at ({:.6}, {:.6}) m: {margin}; place the part with {origin} (now {}, {}) or shrink it with {scale} (now {})",
             self.line, self.point[0], self.point[1], self.origin[0], self.origin[1], self.scale
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The kinds the errors of each domain take, as the front ends rely on them: a robot's
+    /// values, a pose, an estimator's options, a plan and a simulation each have their own, and a
+    /// sample wrapping an unstable plant is the simulation's.
+    #[test]
+    fn each_domain_has_its_kind() {
+        let cases = [
+            (Error::TooFewLegs { legs: 2 }, ErrorKind::Robot),
+            (Error::DegeneratePlatform, ErrorKind::Robot),
+            (
+                Error::Unreachable {
+                    leg: 1,
+                    distance: 1.0,
+                    shortfall: 0.1,
+                    side: "beyond",
+                    min_reach: 0.0,
+                    max_reach: 0.9,
+                },
+                ErrorKind::Unreachable,
+            ),
+            (Error::SerialSingular { leg: 2 }, ErrorKind::Singular),
+            (Error::IllConditioned { condition: 1e9, limit: 1e6 }, ErrorKind::Singular),
+            (Error::SingularSystem { what: "M", consequence: "" }, ErrorKind::Numerical),
+            (Error::NonFiniteInput { what: "pose" }, ErrorKind::NonFinite),
+            (Error::Dimension { what: "q", got: 3, legs: 4 }, ErrorKind::Input),
+            (
+                Error::GainOutOfBounds { drive: 1, gain: 1e4, bound: 1e3, ts: 0.002 },
+                ErrorKind::StabilityBound,
+            ),
+            (Error::Option(OptionError::NoIterations), ErrorKind::Estimator),
+            (Error::NoTime { distance: 1.0, v_start: 0.0, v_end: 0.0 }, ErrorKind::Path),
+            (Error::Scale { scale: -1.0 }, ErrorKind::Gcode),
+            (Error::UnstablePlant, ErrorKind::Simulation),
+            (
+                Error::Sample { t: 0.0, sample: 0, segment: 1, source: Box::new(Error::UnstablePlant) },
+                ErrorKind::Simulation,
+            ),
+            (
+                Error::Sample {
+                    t: 0.0,
+                    sample: 0,
+                    segment: 1,
+                    source: Box::new(Error::SerialSingular { leg: 1 }),
+                },
+                ErrorKind::Path,
+            ),
+            (Error::Calibration(CalibrationError::NotRedundant { legs: 3 }), ErrorKind::Calibration),
+        ];
+        for (e, kind) in cases {
+            assert_eq!(e.kind(), kind, "{e}");
+        }
+        let mut names: Vec<&str> = ErrorKind::ALL.iter().map(|k| k.name()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), ErrorKind::ALL.len(), "kind names are distinct");
     }
 }

@@ -4,7 +4,9 @@
 
 use anyhow::{Result, bail};
 use parakin::Pose;
-use parakin::direct::{DirectKinematics, Gain, Method, MethodOptions, NewtonOptions, Sample, SampleLabel};
+use parakin::direct::{
+    DirectKinematics, Gain, Method, MethodOptions, OptionError, OptionRequest, Sample, SampleLabel,
+};
 
 use super::numbered;
 use crate::cli::FkArgs;
@@ -15,11 +17,10 @@ use crate::output::stream::{
 /// Relative tolerance of "uniformly spaced" and of matching sample times.
 const TIME_TOL: f64 = 1e-6;
 
-fn gains(list: &crate::cli::GainList, n: usize) -> Result<Gain> {
-    match list.0.len() {
-        1 => Ok(Gain::Uniform(list.0[0])),
-        len if len == n => Ok(Gain::PerDrive(list.0.clone())),
-        len => bail!("--gain has {len} values: give one (K = k I) or one per drive ({n})"),
+fn gains(list: &crate::cli::GainList) -> Gain {
+    match list.0.as_slice() {
+        [k] => Gain::Uniform(*k),
+        k => Gain::PerDrive(k.to_vec()),
     }
 }
 
@@ -210,56 +211,23 @@ fn start_pose(args: &FkArgs, robot: &parakin::Robot, desired: Option<Pose>) -> R
 /// The options of `--method` from the command line (the sampling period only where the method
 /// needs it: Newton's family takes any sample times). An option the method does not use is
 /// refused, naming whose it is, as the Python package does: it would otherwise be ignored.
-fn method_options(args: &FkArgs, n: usize, ts: impl FnOnce() -> Result<f64>) -> Result<MethodOptions> {
+fn method_options(args: &FkArgs, n: usize, ts: Option<f64>, file: &str) -> Result<MethodOptions> {
     let m = args.method;
-    let defaults = MethodOptions::default();
-    let newton = matches!(m, Method::Newton | Method::NewtonX);
-    if (args.epsilon.is_some() || args.max_iterations.is_some()) && !newton {
-        bail!("--epsilon and --max-iterations are Newton's (newton, newton-x); method {m} takes neither");
-    }
-    if args.max_drive_step.is_some() && !matches!(m, Method::Feedback | Method::Feedforward) {
-        bail!(
-            "--max-drive-step is the feedback and feedforward estimators' (method {m} solves each sample on its own; newton-fdi isolates a drive that jumps)"
-        );
-    }
-    if (args.counts.is_some() || args.calibration_tolerance.is_some()) && m != Method::NewtonFdi {
-        bail!("--counts and --calibration-tolerance set newton-fdi's threshold; method {m} has none");
-    }
-    if args.gain.is_some() && m != Method::Feedback {
-        bail!("--gain is the feedback estimator's (eq. 35); method {m} takes none");
-    }
-    if args.compensate_lead && m != Method::Feedback {
-        bail!("--compensate-lead is the feedback estimator's; method {m} has no lead");
-    }
-    let epsilon = args.epsilon.unwrap_or(defaults.newton.epsilon);
-    if !(epsilon.is_finite() && epsilon > 0.0) {
-        bail!("--epsilon must be positive, got {epsilon}");
-    }
-    let max_iterations = args.max_iterations.unwrap_or(defaults.newton.max_iterations);
-    if max_iterations == 0 {
-        bail!("--max-iterations must be at least 1");
-    }
-    let max_drive_step = args.max_drive_step.unwrap_or(defaults.max_drive_step);
-    if !(max_drive_step.is_finite() && max_drive_step > 0.0) {
-        bail!("--max-drive-step must be a positive angle [rad], got {max_drive_step}");
-    }
-    let calibration_tolerance = args.calibration_tolerance.unwrap_or(defaults.calibration_tolerance);
-    if !(calibration_tolerance.is_finite() && calibration_tolerance >= 0.0) {
-        bail!("--calibration-tolerance must be a non-negative length [m], got {calibration_tolerance}");
-    }
-    let gain = match &args.gain {
-        Some(g) => gains(g, n)?,
-        None if m == Method::Feedback => defaults.gain.clone(),
-        None => Gain::Uniform(0.0),
-    };
-    Ok(MethodOptions {
-        ts: if m.needs_sampling_period() { ts()? } else { defaults.ts },
-        newton: NewtonOptions { epsilon, max_iterations },
-        gain,
+    let request = OptionRequest {
+        ts: if m.needs_sampling_period() { ts } else { None },
+        gain: args.gain.as_ref().map(gains),
+        epsilon: args.epsilon,
+        max_iterations: args.max_iterations,
         compensate_lead: args.compensate_lead,
-        max_drive_step,
-        counts: args.counts.unwrap_or(defaults.counts),
-        calibration_tolerance,
+        max_drive_step: args.max_drive_step,
+        counts: args.counts,
+        calibration_tolerance: args.calibration_tolerance,
+    };
+    request.resolve(m, n).map_err(|e| match e {
+        OptionError::NeedsTs { .. } => {
+            anyhow::anyhow!("{file}: one sample gives no sampling period; give --ts")
+        }
+        e => super::option_error(e),
     })
 }
 
@@ -272,9 +240,7 @@ pub fn run(args: &FkArgs) -> Result<()> {
         inputs.push(d);
     }
     super::refuse_overwrite(&args.output, &inputs)?;
-    if !(args.max_condition > 1.0) {
-        bail!("--max-condition must be above 1 (a condition number), got {}", args.max_condition);
-    }
+    parakin::direct::max_condition(args.max_condition).map_err(super::option_error)?;
     let robot = std::sync::Arc::new(crate::load_robot(&args.robot)?);
     let period = period_of(args)?;
     let mut done = None;
@@ -380,12 +346,6 @@ fn run_once(
         Period::OneSample | Period::Irregular => None,
     };
     let file = joints.rows.file.clone();
-    let need_ts = || -> Result<f64> {
-        match ts {
-            Some(ts) => Ok(ts),
-            None => bail!("{file}: one sample gives no sampling period; give --ts"),
-        }
-    };
     let tol = TIME_TOL * ts.unwrap_or(1.0);
     let d0 = match desired.as_mut() {
         Some(d) => Some(d.next(&mut joints, t0, tol)?),
@@ -395,7 +355,7 @@ fn run_once(
     if args.method.needs_desired() && desired.is_none() {
         bail!("--method {} needs --desired trajectory.csv (eq. 26 uses the desired pose)", args.method);
     }
-    let options = method_options(args, n, need_ts)?;
+    let options = method_options(args, n, ts, &file)?;
     let mut estimator = args.method.build(robot.clone(), &options)?;
     let mut header: Vec<String> = ["t", "x", "y", "psi"].map(String::from).to_vec();
     let write_v = args.method.has_rates() && has_dq;

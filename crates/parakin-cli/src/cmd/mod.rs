@@ -41,6 +41,13 @@ pub(crate) fn send_batches<B: Default>(
 }
 
 /// Runs a parsed command line.
+/// An estimator option's refusal in the command's words: each option by its flag
+/// (`max_iterations` is `--max-iterations`).
+pub(crate) fn option_error(e: parakin::direct::OptionError) -> anyhow::Error {
+    let text = e.describe(|o| format!("--{}", o.key().replace('_', "-")));
+    anyhow::Error::new(crate::Worded { kind: parakin::ErrorKind::Estimator, text })
+}
+
 pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(args) => run::run(&args),

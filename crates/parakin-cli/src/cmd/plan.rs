@@ -29,7 +29,7 @@ pub fn gcode_error(path: &str, e: &parakin::Error) -> anyhow::Error {
     if matches!(e, parakin::Error::OutOfReach(_)) {
         text.push_str(WORKSPACE_HINT);
     }
-    anyhow::anyhow!("{text}")
+    anyhow::Error::new(crate::Worded { kind: e.kind(), text })
 }
 
 /// A reader's error in the command's words: a program's refusals as [`gcode_error`] gives them,
@@ -37,7 +37,9 @@ pub fn gcode_error(path: &str, e: &parakin::Error) -> anyhow::Error {
 pub fn file_error(e: FileError) -> anyhow::Error {
     match &e {
         FileError::Program { file, error } => gcode_error(file, error),
-        FileError::Placement(p) => anyhow::anyhow!("{}", p.describe("--origin", "--scale")),
+        FileError::Placement(p) => {
+            anyhow::Error::new(crate::Worded { kind: e.kind(), text: p.describe("--origin", "--scale") })
+        }
         _ => anyhow::Error::new(e),
     }
 }
@@ -134,9 +136,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     if !(args.scale.is_finite() && args.scale > 0.0) {
         bail!("--scale must be a positive number, got {}", args.scale);
     }
-    if !(args.max_condition > 1.0) {
-        bail!("--max-condition must be above 1 (a condition number), got {}", args.max_condition);
-    }
+    parakin::direct::max_condition(args.max_condition).map_err(super::option_error)?;
     if is_gcode(&args.path) {
         return run_gcode(args, robot.as_ref());
     }

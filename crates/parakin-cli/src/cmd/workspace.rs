@@ -16,9 +16,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     if args.resolution < 2 || args.resolution > 2000 {
         bail!("--resolution must be between 2 and 2000, got {}", args.resolution);
     }
-    if !(args.max_condition > 1.0) {
-        bail!("--max-condition must be above 1, got {}", args.max_condition);
-    }
+    parakin::direct::max_condition(args.max_condition).map_err(super::option_error)?;
     if !(1..=3600).contains(&args.psi_samples) {
         bail!(
             "--psi-samples must be between 1 and 3600 (the orientations scanned at each point), got {}",

@@ -17,9 +17,15 @@ pub fn ok(out: &Output) -> String {
     String::from_utf8(out.stdout.clone()).unwrap()
 }
 
-/// A failing run: exit code 1, exactly one line on stderr, which contains each of `needles`.
+/// A failing run: a failure's exit code (1, or 3 to 8 by the error's kind: README.md, "Exit
+/// codes"; not 2, a usage error), exactly one line on stderr, which contains each of `needles`.
 pub fn fails(out: &Output, needles: &[&str]) {
-    assert_eq!(out.status.code(), Some(1), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        matches!(out.status.code(), Some(1 | 3..=8)),
+        "exit {:?}, stderr: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
     assert!(err.starts_with("parakin: error: "), "{err}");

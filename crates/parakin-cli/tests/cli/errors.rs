@@ -172,3 +172,44 @@ fn meaningless_values_are_refused() {
     );
     assert!(!p.join("m.svg").exists() && !p.join("o").exists());
 }
+
+/// The exit code says the error's kind (README.md, "Exit codes"), one case a kind: the map from
+/// the library's kinds to the codes is the command's one table, and a script can tell a file it
+/// cannot read from a path it cannot plan.
+#[test]
+fn exit_codes_say_what_kind_of_thing_went_wrong() {
+    let d = tmp();
+    let p = d.path();
+    write_trajectory(&p.join("poses.csv"), 0.01, 20);
+    std::fs::write(p.join("bad.toml"), "name = 'x'\n[[leg]]\nbase = [0.0, 0.0]\n").unwrap();
+    std::fs::write(p.join("far.ngc"), "G21 G90\nG1 X500 Y0 F1000\n").unwrap();
+    std::fs::write(p.join("unstable.toml"), "robot = \"paper\"\nduration = 0.5\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\nkp = -5.0\n").unwrap();
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "joints.csv"], p));
+    let code = |args: &[&str]| parakin(args, p).status.code();
+    let cases: [(&[&str], i32); 6] = [
+        (
+            &[
+                "fk",
+                "--robot",
+                "paper",
+                "--input",
+                "joints.csv",
+                "--output",
+                "o.csv",
+                "--method",
+                "newton",
+                "--epsilon",
+                "0",
+            ],
+            1,
+        ),
+        (&["ik", "--robot", "paper", "--input", "missing.csv", "--output", "o.csv"], 3),
+        (&["robot", "show", "bad.toml"], 4),
+        (&["robot", "show", "paper", "--no-such-flag"], 2),
+        (&["plan", "--path", "far.ngc", "--ts", "0.002", "--output", "o.csv", "--robot", "paper"], 6),
+        (&["simulate", "unstable.toml", "--output", "out"], 7),
+    ];
+    for (args, expected) in cases {
+        assert_eq!(code(args), Some(expected), "parakin {}", args.join(" "));
+    }
+}

@@ -10,7 +10,7 @@ fn gcode_errors_warnings_placement() {
     // every refusal of the file, one line each as file:line, and nothing written
     std::fs::write(p.join("many.ngc"), "G21\nG1 X1 F100\nG81 X1 Y1\nO100 sub\n#1=2\nG41 X2\n").unwrap();
     let out = parakin(&["plan", "--path", "many.ngc", "--ts", "0.002", "--output", "m.csv"], p);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(6), "a program that cannot be planned");
     let err = String::from_utf8_lossy(&out.stderr);
     let lines: Vec<_> = err.lines().collect();
     assert_eq!(

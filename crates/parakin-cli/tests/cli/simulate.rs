@@ -186,7 +186,8 @@ fn a_failing_run_leaves_the_output_folder_as_it_was() {
     .unwrap();
     std::fs::write(p.join("bad.toml"), "robot = \"paper\"\nduration = 6.0\nts = 0.01\npath = \"far.toml\"\n[controller]\nkind = \"ideal\"\n[[estimator]]\nmethod = \"feedback\"\n").unwrap();
     let out = parakin(&["simulate", "bad.toml", "--output", "out"], p);
-    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    // a path the robot cannot follow: exit 6
+    assert_eq!(out.status.code(), Some(6), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot reach"));
     assert_eq!(snapshot(&p.join("out")), before, "the earlier output is intact");
     let leftovers: Vec<String> = std::fs::read_dir(p)

@@ -42,6 +42,7 @@ mod feedforward;
 mod lsq;
 mod method;
 mod newton;
+mod options;
 #[cfg(feature = "std")]
 pub mod run;
 
@@ -50,6 +51,7 @@ pub use feedback::{Feedback, FeedbackOptions, Gain, error_contraction, stability
 pub use feedforward::{Feedforward, FeedforwardOptions};
 pub use method::{Estimator, Method, MethodOptions};
 pub use newton::{Newton, NewtonOptions, NewtonReduced, NewtonReport};
+pub use options::{Opt, OptionError, OptionRequest, max_condition};
 
 use core::fmt;
 

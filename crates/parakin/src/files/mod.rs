@@ -16,5 +16,5 @@ pub mod table;
 
 pub use read::{
     FileError, Overrides, Placement, gcode_options, is_gcode, load_robot, load_scenario, looks_like_gcode,
-    message, program_message, read_path, resolve,
+    message, program_message, read_path, read_robot, resolve,
 };

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use super::table::{CsvRows, TableError, Times};
-use crate::error::Error;
+use crate::error::{Error, ErrorKind};
 use crate::math::{Pose, Vector2};
 use crate::model::Robot;
 use crate::simulation::{ControllerEntry, Scenario, ScenarioFile, calibrate};
@@ -90,6 +90,20 @@ impl FileError {
             _ => None,
         }
     }
+
+    /// The error's kind: the library error's inside, else a file that cannot be read or has
+    /// not its format's shape ([`ErrorKind::File`]), a robot name that names nothing
+    /// ([`ErrorKind::Robot`]), a placement given to a path in the robot's frame
+    /// ([`ErrorKind::Gcode`]).
+    #[must_use]
+    pub fn kind(&self) -> ErrorKind {
+        match (self.library_error(), self) {
+            (Some(e), _) => e.kind(),
+            (None, Self::UnknownRobot { .. }) => ErrorKind::Robot,
+            (None, Self::Placement(_)) => ErrorKind::Gcode,
+            (None, _) => ErrorKind::File,
+        }
+    }
 }
 
 /// A placement given for a path in the robot's frame: the demo, a path file, or a file whose text
@@ -164,8 +178,13 @@ pub fn load_robot(spec: &str) -> Result<Robot, FileError> {
     if !path.exists() {
         return Err(FileError::UnknownRobot { spec: spec.to_string() });
     }
-    let text = read_text("robot file ", spec)?;
-    Robot::from_toml_str(&text).map_err(|error| FileError::Robot { file: spec.to_string(), error })
+    read_robot(spec)
+}
+
+/// A robot file (not a built-in name), validated; its errors name the file as given.
+pub fn read_robot(file: &str) -> Result<Robot, FileError> {
+    let text = read_text("robot file ", file)?;
+    Robot::from_toml_str(&text).map_err(|error| FileError::Robot { file: file.to_string(), error })
 }
 
 fn read_text(what: &'static str, file: &str) -> Result<String, FileError> {

@@ -4,7 +4,7 @@ use serde::Deserialize;
 
 use std::sync::Arc;
 
-use crate::direct::{Gain, Method, MethodOptions};
+use crate::direct::{Gain, Method, MethodOptions, OptionRequest};
 use crate::dynamics::Distribution;
 use crate::error::{Error, Result, ScenarioError};
 use crate::math::{Pose, Real, Vector2};
@@ -668,21 +668,27 @@ impl ScenarioFile {
                 if method.needs_desired() && !has_desired {
                     return Err(bad(ScenarioError::NoDesired { method: method.name() }));
                 }
-                let defaults = MethodOptions::default();
-                let options = MethodOptions {
-                    ts: self.ts * Real::from(estimation_every),
-                    gain: match e {
-                        EstimatorEntry::Feedback(f) => f.gain.clone().unwrap_or(defaults.gain.clone()),
-                        _ => defaults.gain.clone(),
-                    },
-                    compensate_lead: matches!(e, EstimatorEntry::Feedback(f) if f.compensate_lead == Some(true)),
-                    calibration_tolerance: match e {
-                        EstimatorEntry::NewtonFdi(f) => f.calibration_tolerance.unwrap_or(defaults.calibration_tolerance),
-                        _ => defaults.calibration_tolerance,
-                    },
-                    counts,
-                    ..defaults
+                let mut request = OptionRequest {
+                    ts: Some(self.ts * Real::from(estimation_every)),
+                    ..OptionRequest::default()
                 };
+                match e {
+                    EstimatorEntry::Feedback(f) => {
+                        request.gain = f.gain.clone();
+                        request.compensate_lead = f.compensate_lead == Some(true);
+                    }
+                    EstimatorEntry::NewtonFdi(f) => {
+                        request.calibration_tolerance = f.calibration_tolerance;
+                        request.counts = Some(counts);
+                    }
+                    _ => {}
+                }
+                let options = request.resolve(method, n).map_err(|x| {
+                    bad(ScenarioError::Estimator {
+                        method: method.name(),
+                        source: Box::new(Error::Option(x)),
+                    })
+                })?;
                 // validates the options (e.g. a feedback gain against the stability bound 2 / Ts
                 // of the estimation period) where the file says them
                 method.build(model.clone(), &options).map_err(|x| {
