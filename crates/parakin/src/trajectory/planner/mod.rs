@@ -1,0 +1,551 @@
+//! Planning: from segments to a time-parameterised trajectory sampled at t = k Ts (eq. 15), in a
+//! streaming fashion (memory bounded by the look-ahead, not by the path's length).
+//!
+//! **Explicit segments** (the paper's formulation): T = max(2s/(v_i+v_f), 2 dpsi/(omega_i+omega_f))
+//! (eq. 6) rounded up to a whole multiple of Ts; s(t) and psi(t) follow the acceleration polynomial
+//! (eqs. 7–14) over the same T, as the quintic where the rounding or the other coordinate's longer
+//! time requires it (`time_law`). Their end speeds are fixed; a corner at a non-zero fixed speed is
+//! an error.
+//!
+//! **Feed segments: look-ahead over the whole path.** The path is cut into *cells* along its arc
+//! length. Each cell has a speed cap — the smallest over the cell of the feed, `limits.speed`,
+//! the centripetal limit sqrt(accel / |kappa(s)|) with the *local* curvature, omega / |psi'(s)|,
+//! and, with a robot and drive limits, qd_max / |g_i(s)| — and an acceleration cap (accel, and the
+//! shares of alpha and of the drive accelerations that the tangential acceleration may use; see
+//! below). A change of speed v_a -> v_b over a distance ds by the paper's polynomial with zero
+//! border accelerations (eq. 9 with a(0) = a(T) = 0, T = 2 ds / (v_a + v_b) from eq. 6) peaks at
+//! 1.5 |v_b - v_a| / T = 0.75 |v_b^2 - v_a^2| / ds in acceleration: in the (s, v^2) plane a ramp at
+//! the limit is a line of slope (4/3) a_max. The node speeds between cells are the largest that
+//! a forward pass (from each node, how fast the robot can be after accelerating) and a backward
+//! pass (how fast it may be and still slow down for every later cap, however many segments ahead,
+//! down to the stop at the end) allow, with that slope. Each cell is then one polynomial of eq. (9)
+//! between its node speeds, and runs of cells on one curve that form one monotone ramp (or one
+//! cruise) within all their caps are merged into a single polynomial: same time, lower jerk. So
+//! the acceleration is continuous everywhere and zero at every polynomial's ends; a full ramp from
+//! v_a to v_b takes 1.5 |v_b - v_a| / a_max, as long as a constant acceleration of (2/3) a_max
+//! would: that factor is the price of the continuous acceleration against a time-optimal
+//! (bang-bang) profile. The jerk of a polynomial is 6 |v_b - v_a| / T^2 at its ends; the plan
+//! reports its largest ([`PlanSummary::max_jerk`]).
+//!
+//! **Streaming.** Cells enter a look-ahead window as segments arrive. A backward pass from a
+//! pretended stop at the window's end is pessimistic; every node where it does not lower the
+//! forward speed is final (no later constraint can reach it), and the cells before it leave the
+//! window as polynomials, then as samples. The window spans about the stopping distance, so
+//! memory does not grow with the path.
+//!
+//! **Orientation.** Along a feed segment psi follows the path, not the clock: psi(s) = psi_a +
+//! dpsi h(sigma), sigma the fraction of the segment's (unblended) length, h = 10 sigma^3 -
+//! 15 sigma^4 + 6 sigma^5 (zero slope and curvature at both ends, like the quintic of eq. 9's
+//! completion). Then omega = psi'(s) v and alpha = psi''(s) v^2 + psi'(s) a: the omega limit
+//! caps v, and alpha is split in half between the v^2 part (a speed cap) and the a part (an
+//! acceleration cap). A segment without length (a pure rotation) is a stop with a rest-to-rest
+//! turn in time, as fast as omega and alpha allow.
+//!
+//! **Drive limits** (with a robot): q' = J1 x' = v g(s) and q'' = J1 x'' + J1' x' = a g(s) +
+//! v^2 h(s) (eq. 23), with g = J1 (T, psi') and h = J1 (kappa N, psi'') + J1'(T, psi') (T, psi').
+//! |q_i'| <= qd_max caps v; |q_i''| <= qdd_max is split in half like alpha.
+//!
+//! **Corners.** With `tolerance` = 0 a junction whose tangent turns by more than
+//! [`CORNER_TOLERANCE`] is an exact stop. With `tolerance` > 0 it is replaced by a
+//! curvature-continuous blend (`blend.rs`) within the tolerance, passed as fast as the caps
+//! allow; where the blend would leave the path by less than [`BLEND_MIN_DEVIATION`] the segments
+//! join without one; a reversal (a turn above [`MAX_BLEND_TURN`]) stays a stop. Each blend takes
+//! at most half of each neighbouring segment, so blends never overlap. Where a tangent-continuous
+//! junction joins different curvatures (a line into an arc), the normal acceleration must jump:
+//! the node speed is capped so that the jump v^2 |kappa_after - kappa_before| is at most `accel`,
+//! and each jump is reported; `stop_at_curvature_jumps` stops there instead.
+//!
+//! **Time.** The polynomials last what eq. (6) gives, not whole periods (rounding each ramp up to
+//! whole periods made short ramps overshoot their caps: short moves at a low feed went faster than it). Every stop
+//! lasts until the next sampling instant, so that a sample sees the robot at rest there and
+//! explicit segments keep starting on whole periods.
+
+use crate::math::{DIVISION_GUARD, TIME_EPS};
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+use super::blend::corner_blend;
+use super::geometry::{Geometry, turn_angle};
+use super::path::{Limits, Motion, PathSpec, SegmentSpec, Timing};
+use super::time_law::{Profile, paper_time, samples_for};
+use crate::error::{Error, Result};
+use crate::kinematics::{jacobian_row, leg_ik, leg_rate};
+use crate::math::{Pose, Real, perp};
+use crate::model::Robot;
+
+/// Tangent turn above which a junction is a corner \[rad\].
+pub(crate) const CORNER_TOLERANCE: Real = 1e-6;
+/// Curvature difference above which a junction's normal acceleration jumps \[1/m\].
+pub(crate) const CURVATURE_TOLERANCE: Real = 1e-9;
+/// A blend that would leave the path by less than this is left out: the segments join \[m\].
+pub(crate) const BLEND_MIN_DEVIATION: Real = 1e-9;
+/// Corners that turn by more than this (nearly a reversal) are exact stops \[rad\].
+pub(crate) const MAX_BLEND_TURN: Real = 179.0 * core::f64::consts::PI / 180.0;
+/// Share of the alpha and drive-acceleration limits that the v^2 terms may use (the rest is the
+/// tangential acceleration's).
+const SPEED_SHARE: Real = 0.5;
+/// Peak velocity factor of a rest-to-rest quintic: max s' = 1.875 s / T.
+const QUINTIC_PEAK_SPEED: Real = 1.875;
+/// Peak acceleration factor of a rest-to-rest quintic: max |s''| = (10 / sqrt 3) s / T^2.
+const QUINTIC_PEAK_ACCEL: Real = 5.773_502_691_896_258;
+/// The most cells one span is cut into.
+const MAX_CELLS: usize = 4096;
+/// Relative curvature change per cell along a spiral (so that the speed follows it to ~1 %),
+/// down to cells of two periods at the feed.
+const SPIRAL_CELL_CHANGE: Real = 0.01;
+/// Cells per cubic piece and per blend.
+const CELLS_PER_CUBIC: usize = 32;
+const CELLS_PER_BLEND: usize = 16;
+/// Cells along a segment that turns the platform.
+const CELLS_TURNING: usize = 32;
+/// Cell length where drive limits apply (J1 changes over centimetres) \[m\].
+const DRIVE_CELL: Real = 2e-3;
+/// Spans shorter than this are left out (what rounding leaves of a segment that its two blends
+/// consumed) \[m\].
+const MIN_SPAN: Real = 1e-12;
+/// Jumps listed in a streaming plan's summary (all are counted).
+pub const LISTED_JUMPS: usize = 20;
+
+/// How psi moves over a piece.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PsiLaw {
+    /// Along the path: psi(s) = psi_a + dpsi h((s - from) / (to - from)), constant outside
+    /// [from, to] (s the arc length on the piece's curve; h the quintic smoothstep).
+    Along {
+        /// psi at `from` \[rad\].
+        psi_a: Real,
+        /// Change over [from, to] \[rad\].
+        dpsi: Real,
+        /// Start of the turn on the curve \[m\].
+        from: Real,
+        /// End of the turn on the curve \[m\].
+        to: Real,
+    },
+    /// In time: psi(t) = psi0 + the profile at the piece's local time (eqs. 11–14).
+    Timed {
+        /// psi at the piece's start \[rad\].
+        psi0: Real,
+        /// The profile.
+        profile: Profile,
+    },
+}
+
+/// The quintic smoothstep h(sigma) = 10 sigma^3 - 15 sigma^4 + 6 sigma^5 and its two derivatives.
+fn smoothstep(sigma: Real) -> (Real, Real, Real) {
+    let x = sigma.clamp(0.0, 1.0);
+    let x2 = x * x;
+    (
+        x2 * x * (10.0 + x * (-15.0 + 6.0 * x)),
+        30.0 * x2 * (1.0 - x) * (1.0 - x),
+        60.0 * x * (1.0 - x) * (1.0 - 2.0 * x),
+    )
+}
+
+impl PsiLaw {
+    /// (psi, dpsi/ds, d2psi/ds2) at arc length `s` (Along); (psi0, 0, 0) for Timed.
+    fn along(&self, s: Real) -> (Real, Real, Real) {
+        match *self {
+            PsiLaw::Along { psi_a, dpsi, from, to } => {
+                let l = to - from;
+                if dpsi == 0.0 || l <= 0.0 {
+                    return (psi_a + if l <= 0.0 && s >= to { dpsi } else { 0.0 }, 0.0, 0.0);
+                }
+                let (h, h1, h2) = smoothstep((s - from) / l);
+                let inside = s > from && s < to;
+                (
+                    psi_a + dpsi * h,
+                    if inside { dpsi * h1 / l } else { 0.0 },
+                    if inside { dpsi * h2 / (l * l) } else { 0.0 },
+                )
+            }
+            PsiLaw::Timed { psi0, .. } => (psi0, 0.0, 0.0),
+        }
+    }
+
+    fn turns(&self) -> bool {
+        matches!(*self, PsiLaw::Along { dpsi, .. } if dpsi != 0.0)
+    }
+}
+
+/// A point in time on the sampling grid: `k` whole periods and a fraction \[s\] (0 <= frac < Ts).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Clock {
+    /// Whole periods.
+    pub k: u64,
+    /// The remainder \[s\].
+    pub frac: Real,
+}
+
+impl Clock {
+    /// Time \[s\].
+    #[must_use]
+    pub fn t(&self, ts: Real) -> Real {
+        self.k as Real * ts + self.frac
+    }
+
+    /// Local time of sample `k` after this instant \[s\] (negative before it).
+    #[must_use]
+    pub fn since(&self, k: u64, ts: Real) -> Real {
+        if k >= self.k {
+            (k - self.k) as Real * ts - self.frac
+        } else {
+            -((self.k - k) as Real * ts) - self.frac
+        }
+    }
+
+    fn advance(&mut self, duration: Real, ts: Real) {
+        let total = self.frac + duration;
+        let mut m = (total / ts).floor();
+        let mut rem = total - m * ts;
+        // a remainder within TIME_EPS of a period is that period
+        if ts - rem <= TIME_EPS {
+            m += 1.0;
+            rem = 0.0;
+        }
+        if rem <= TIME_EPS {
+            rem = 0.0;
+        }
+        self.k += m.max(0.0) as u64;
+        self.frac = rem.max(0.0);
+    }
+}
+
+/// One polynomial piece of the trajectory: the arc length s = s0 + profile(tau) on `curve`, the
+/// orientation by `psi`, from `start` for `duration`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Piece {
+    /// Where it starts.
+    pub start: Clock,
+    /// Duration \[s\].
+    pub duration: Real,
+    /// The curve it moves along.
+    pub curve: Arc<Geometry>,
+    /// Arc length on the curve at the start \[m\].
+    pub s0: Real,
+    /// The path parameter's profile (eq. 9 or its quintic completion).
+    pub profile: Profile,
+    /// The orientation.
+    pub psi: PsiLaw,
+    /// Segment number, 1-based.
+    pub segment: usize,
+    /// Source line.
+    pub line: usize,
+    /// What kind of move.
+    pub motion: Motion,
+}
+
+impl Piece {
+    fn psi_at_rest(&self) -> bool {
+        match self.psi {
+            PsiLaw::Timed { profile, .. } => profile.v_end == 0.0,
+            PsiLaw::Along { .. } => true,
+        }
+    }
+
+    /// The sample at local time `tau` (clamped to the piece), at global time `t`.
+    #[must_use]
+    pub fn eval(&self, tau: Real, t: Real) -> TrajectorySample {
+        let tau = tau.clamp(0.0, self.duration);
+        let (s, v, a) = self.profile.eval(tau);
+        let sc = self.s0 + s;
+        let f = self.curve.frame(sc);
+        let (psi, omega, alpha) = match self.psi {
+            PsiLaw::Timed { psi0, profile } => {
+                let (d, w, al) = profile.eval(tau);
+                (psi0 + d, w, al)
+            }
+            law => {
+                let (p, p1, p2) = law.along(sc);
+                (p, p1 * v, p2 * v * v + p1 * a)
+            }
+        };
+        let vel = f.tangent * v;
+        // x'' = T s'' + N kappa s'^2: the centripetal term included
+        let acc = f.tangent * a + perp(&f.tangent) * (f.curvature * v * v);
+        TrajectorySample {
+            t,
+            pose: Pose::new(f.point.x, f.point.y, psi),
+            velocity: Pose::new(vel.x, vel.y, omega),
+            acceleration: Pose::new(acc.x, acc.y, alpha),
+            segment: self.segment,
+            line: self.line,
+            motion: self.motion,
+        }
+    }
+
+    /// The largest |jerk| of the path parameter over the piece \[m/s^3\] (exact).
+    #[must_use]
+    pub fn max_jerk(&self) -> Real {
+        let [a1, a2, a3] = self.profile.a;
+        let t_end = self.profile.duration;
+        let j = |t: Real| (a1 + t * (2.0 * a2 + t * 3.0 * a3)).abs();
+        let mut m = j(0.0).max(j(t_end));
+        if a3 != 0.0 {
+            let tv = -a2 / (3.0 * a3);
+            if tv > 0.0 && tv < t_end {
+                m = m.max(j(tv));
+            }
+        }
+        m
+    }
+}
+
+impl Piece {
+    /// The largest |x'''| of the path (the jerk vector in the plane) over the piece, evaluated at
+    /// five instants \[m/s^3\]: with T, N the path's unit tangent and normal,
+    /// x''' = (s''' - kappa^2 v^3) T + (3 kappa v a + kappa_s v^3) N (kappa_s = d kappa / ds).
+    #[must_use]
+    pub fn max_path_jerk(&self) -> Real {
+        let [a1, a2, a3] = self.profile.a;
+        let dur = self.profile.duration;
+        let constant = match &*self.curve {
+            Geometry::Line(_) => Some(0.0),
+            Geometry::Spiral(sp) if sp.is_arc() => Some(self.curve.frame(0.0).curvature),
+            _ => None,
+        };
+        let len = self.curve.length();
+        let mut m: Real = 0.0;
+        for q in 0..=4 {
+            let t = dur * q as Real / 4.0;
+            let (s, v, a) = self.profile.eval(t);
+            let j = a1 + t * (2.0 * a2 + t * 3.0 * a3);
+            let sc = self.s0 + s;
+            let (k, ks) = match constant {
+                Some(k) => (k, 0.0),
+                None => match &*self.curve {
+                    Geometry::Cubic(c) => c.curvature_slope(sc),
+                    Geometry::Blend(b) => b.curvature_slope(sc),
+                    _ => {
+                        let h = 1e-6 * len.max(1e-9);
+                        let (lo, hi) = ((sc - h).max(0.0), (sc + h).min(len));
+                        let k = self.curve.frame(sc).curvature;
+                        let ks = if hi > lo {
+                            (self.curve.frame(hi).curvature - self.curve.frame(lo).curvature) / (hi - lo)
+                        } else {
+                            0.0
+                        };
+                        (k, ks)
+                    }
+                },
+            };
+            let tangential = j - k * k * v * v * v;
+            let normal = 3.0 * k * v * a + ks * v * v * v;
+            m = m.max(tangential.hypot(normal));
+        }
+        m
+    }
+}
+
+/// A jump of the normal acceleration at a junction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CurvatureJump {
+    /// Time of the junction \[s\].
+    pub t: Real,
+    /// The segment that starts there (1-based).
+    pub segment: usize,
+    /// |v^2 (kappa_after - kappa_before)| \[m/s^2\].
+    pub size: Real,
+}
+
+/// One trajectory sample (the trajectory CSV's columns, with the segment, source line and motion).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrajectorySample {
+    /// t = k Ts \[s\].
+    pub t: Real,
+    /// (x, y, psi).
+    pub pose: Pose,
+    /// (vx, vy, omega).
+    pub velocity: Pose,
+    /// (ax, ay, alpha).
+    pub acceleration: Pose,
+    /// Segment number, 1-based.
+    pub segment: usize,
+    /// Source line of the segment (0 if none).
+    pub line: usize,
+    /// What kind of move.
+    pub motion: Motion,
+}
+
+/// What the planner did, for the summary on stderr.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlanSummary {
+    /// Segments planned.
+    pub segments: usize,
+    /// Length of the planned path, blends included \[m\].
+    pub length: Real,
+    /// Duration \[s\] (the last sample's time).
+    pub duration: Real,
+    /// Corners replaced by blends.
+    pub blends: usize,
+    /// Corners passed at rest (exact stops), not counting the start and the end.
+    pub exact_stops: usize,
+    /// Junctions joined without a blend because their turn was below the tolerances.
+    pub joined: usize,
+    /// The largest deviation of a blend from the programmed path \[m\].
+    pub max_deviation: Real,
+    /// The largest corner tolerance a blend was made within \[m\] (G-code's G64 P may set it
+    /// per block).
+    pub max_tolerance: Real,
+    /// Number of jumps of the normal acceleration.
+    pub jump_count: usize,
+    /// The jumps (all of them for [`Plan`], the first [`LISTED_JUMPS`] for a stream).
+    pub jumps: Vec<CurvatureJump>,
+    /// The largest |jerk| of the path parameter s''' \[m/s^3\] (exact).
+    pub max_jerk: Real,
+    /// The largest |x'''| of the path in the plane, the curvature's share included \[m/s^3\]
+    /// (evaluated at five instants of every piece).
+    pub max_path_jerk: Real,
+    /// Polynomial pieces of the trajectory.
+    pub pieces: u64,
+}
+
+/// Planner inputs besides the segments.
+#[derive(Debug, Clone)]
+pub struct PlanOptions {
+    /// Sampling period Ts \[s\].
+    pub ts: Real,
+    /// Start pose, at rest.
+    pub start: Pose,
+    /// The limits.
+    pub limits: Limits,
+    /// Stop where the curvature jumps.
+    pub stop_at_curvature_jumps: bool,
+    /// The robot, for the drive limits.
+    pub robot: Option<Arc<Robot>>,
+    /// How many jumps to list (all are counted).
+    pub listed_jumps: usize,
+}
+
+impl PlanOptions {
+    /// The options of `path` at `ts`, without a robot.
+    #[must_use]
+    pub fn of(path: &PathSpec, ts: Real) -> Self {
+        Self {
+            ts,
+            start: path.start,
+            limits: path.limits,
+            stop_at_curvature_jumps: path.stop_at_curvature_jumps,
+            robot: None,
+            listed_jumps: usize::MAX,
+        }
+    }
+}
+
+fn path_err(place: &str, message: String) -> Error {
+    Error::Path { place: place.to_string(), message }
+}
+
+/// Shortest time of a rest-to-rest quintic turn of `dpsi` within the limits \[s\].
+fn psi_time(dpsi: Real, limits: &Limits) -> Real {
+    let d = dpsi.abs();
+    (QUINTIC_PEAK_SPEED * d / limits.omega).max((QUINTIC_PEAK_ACCEL * d / limits.alpha).sqrt())
+}
+
+// ---------------------------------------------------------------------------------------------
+// Spans and cells
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum SpanKind {
+    /// Feed motion at a feed speed (already capped by limits.speed).
+    Feed { feed: Real },
+    /// The paper's explicit segment.
+    Explicit { v_end: Real, omega_start: Real, omega_end: Real, psi0: Real, dpsi: Real },
+    /// At rest for a duration (a dwell, or a pure rotation with its profile).
+    Hold { samples: u64, psi0: Real, turn: Option<Profile> },
+}
+
+/// A stretch of one curve with one law of motion.
+#[derive(Debug, Clone)]
+struct Span {
+    curve: Arc<Geometry>,
+    sa: Real,
+    sb: Real,
+    psi: PsiLaw,
+    kind: SpanKind,
+    segment: usize,
+    line: usize,
+    motion: Motion,
+    place: Arc<str>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    span: u64,
+    s0: Real,
+    s1: Real,
+    cap: Real,
+    acc: Real,
+    feed: bool,
+    /// The span's only cell: its speed may rise above both node speeds inside it (ramp up,
+    /// cruise, ramp down: exact for a constant cap). Cells of spans cut finer follow their node
+    /// speeds, so that a cap that varies along the span gives no bumps.
+    whole: bool,
+}
+
+impl Cell {
+    fn len(&self) -> Real {
+        self.s1 - self.s0
+    }
+    /// (4/3) a ds: the largest change of v^2 over the cell.
+    fn reach(&self) -> Real {
+        self.acc * self.len() / 0.75
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    /// Forward speed (final once finalised).
+    v: Real,
+    cap: Real,
+    fixed: bool,
+    /// Curvature difference across the node, if it jumps.
+    jump: Option<Real>,
+}
+
+impl Node {
+    fn open(cap: Real) -> Self {
+        Self { v: 0.0, cap, fixed: false, jump: None }
+    }
+}
+
+/// Cuts segments into spans and cells and turns finalised cells into pieces.
+#[derive(Debug)]
+struct PieceMaker<I> {
+    segments: I,
+    opts: PlanOptions,
+    // shaping
+    pending: Option<Pending>,
+    index: usize,
+    at: crate::math::Vector2<Real>,
+    psi: Real,
+    omega: Real,
+    input_done: bool,
+    // look-ahead window
+    spans: VecDeque<Span>,
+    span_base: u64,
+    cells: VecDeque<Cell>,
+    nodes: VecDeque<Node>,
+    since_pass: usize,
+    // output
+    clock: Clock,
+    out: VecDeque<Piece>,
+    summary: PlanSummary,
+    finished: bool,
+    failed: bool,
+}
+
+#[derive(Debug)]
+struct Pending {
+    spec: SegmentSpec,
+    curve: Arc<Geometry>,
+    index: usize,
+    start_trim: Real,
+    psi_start: Real,
+}
+
+mod cells;
+mod passes;
+mod stream;
+mod window;
+
+pub use stream::{Plan, PlanStream};

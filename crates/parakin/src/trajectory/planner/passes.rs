@@ -1,0 +1,284 @@
+//! The backward pass and finalisation: nodes no later constraint can reach become final, runs
+//! of cells become polynomials of eq. (9), and the polynomials become pieces on the clock.
+
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use super::*;
+
+impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
+    /// Runs the backward pass over the window (from a pretended stop at its end unless `last`),
+    /// finalises every node it does not lower and turns the cells before it into pieces.
+    pub(super) fn finalise(&mut self, last: bool) -> Result<()> {
+        self.since_pass = 0;
+        let n = self.cells.len();
+        if n == 0 {
+            return Ok(());
+        }
+        let mut vb: Vec<Real> = self.nodes.iter().map(|x| x.v).collect();
+        if !last && !self.nodes[n].fixed {
+            vb[n] = 0.0;
+        }
+        for i in (0..n).rev() {
+            let c = &self.cells[i];
+            if c.feed && !self.nodes[i].fixed {
+                vb[i] = vb[i].min((vb[i + 1] * vb[i + 1] + c.reach()).sqrt());
+            }
+        }
+        // The last node the pretended stop did not lower is final, and so is all before it.
+        let k = if last { n } else { (0..n).rev().find(|&i| vb[i] >= self.nodes[i].v).unwrap_or(0) };
+        if k == 0 {
+            return Ok(());
+        }
+        // Check the fixed speeds can be met (a fixed node cannot be lowered).
+        for i in 0..k {
+            let c = &self.cells[i];
+            if c.feed {
+                let dv2 = (vb[i + 1] * vb[i + 1] - vb[i] * vb[i]).abs();
+                if dv2 > c.reach() * (1.0 + 1e-9) + 1e-15 {
+                    let span = &self.spans[(c.span - self.span_base) as usize];
+                    return Err(path_err(
+                        &span.place,
+                        format!(
+                            "cannot change speed from {} to {} m/s within its length at the acceleration limit {} m/s^2 (needs {:.6} m)",
+                            vb[i],
+                            vb[i + 1],
+                            self.opts.limits.accel,
+                            0.75 * dv2 / self.opts.limits.accel
+                        ),
+                    ));
+                }
+            }
+        }
+        // Pieces from cells 0..k; the last run stays in the window unless this is the end (a
+        // later cell may extend it).
+        let mut i = 0;
+        let mut runs = Vec::new();
+        while i < k {
+            let j = self.run_end(i, k, &vb);
+            runs.push((i, j));
+            i = j;
+        }
+        let emit_to = if last { k } else { runs.last().map_or(0, |r| r.0) };
+        for &(a, b) in &runs {
+            if b > emit_to {
+                break;
+            }
+            self.emit_run(a, b, &vb)?;
+        }
+        // drop the emitted cells and nodes; the new first node is final
+        for _ in 0..emit_to {
+            self.cells.pop_front();
+            self.nodes.pop_front();
+        }
+        for (i, node) in self.nodes.iter_mut().enumerate() {
+            if i <= k - emit_to {
+                node.v = vb[i + emit_to];
+                if i == 0 || i == k - emit_to {
+                    node.fixed = true;
+                }
+            }
+        }
+        // drop finished spans
+        let first_span = self.cells.front().map_or(self.span_base + self.spans.len() as u64, |c| c.span);
+        while self.span_base < first_span {
+            self.spans.pop_front();
+            self.span_base += 1;
+        }
+        Ok(())
+    }
+
+    /// The end (exclusive) of the run of cells from `i` that one polynomial can cover.
+    pub(super) fn run_end(&self, i: usize, k: usize, vb: &[Real]) -> usize {
+        let first = &self.cells[i];
+        if !first.feed || first.whole {
+            return i + 1;
+        }
+        let sign = |a: Real, b: Real| {
+            let d = b - a;
+            if d.abs() <= 1e-12 * a.abs().max(b.abs()) {
+                0
+            } else if d > 0.0 {
+                1
+            } else {
+                -1
+            }
+        };
+        let dir = sign(vb[i], vb[i + 1]);
+        let (mut cap, mut acc) = (first.cap, first.acc);
+        let mut j = i + 1;
+        while j < k {
+            let c = &self.cells[j];
+            if !c.feed || c.span != first.span || sign(vb[j], vb[j + 1]) != dir {
+                break;
+            }
+            let (cap2, acc2) = (cap.min(c.cap), acc.min(c.acc));
+            let (va, vb_) = (vb[i], vb[j + 1]);
+            let ds = c.s1 - first.s0;
+            let peak = 0.75 * (vb_ * vb_ - va * va).abs() / ds;
+            if va.max(vb_) > cap2 * (1.0 + 1e-12) || peak > acc2 * (1.0 + 1e-9) {
+                break;
+            }
+            cap = cap2;
+            acc = acc2;
+            j += 1;
+        }
+        j
+    }
+
+    /// Turns cells a..b (one run) into a piece (or an explicit segment's or a hold's pieces).
+    pub(super) fn emit_run(&mut self, a: usize, b: usize, vb: &[Real]) -> Result<()> {
+        let ts = self.opts.ts;
+        let cell = self.cells[a];
+        let span = self.spans[(cell.span - self.span_base) as usize].clone();
+        let (va, v_end) = (vb[a], vb[b]);
+        // a curvature jump at the run's start
+        if let Some(dk) = self.nodes[a].jump
+            && va > 0.0
+        {
+            self.summary.jump_count += 1;
+            let jump = CurvatureJump { t: self.clock.t(ts), segment: span.segment, size: va * va * dk };
+            if self.summary.jumps.len() < self.opts.listed_jumps {
+                self.summary.jumps.push(jump);
+            }
+        }
+        let piece = |start: Clock, duration: Real, s0: Real, profile: Profile, psi: PsiLaw| Piece {
+            start,
+            duration,
+            curve: span.curve.clone(),
+            s0,
+            profile,
+            psi,
+            segment: span.segment,
+            line: span.line,
+            motion: span.motion,
+        };
+        match span.kind {
+            SpanKind::Feed { .. } => {
+                let s0 = cell.s0;
+                let ds = self.cells[b - 1].s1 - s0;
+                let phases = if cell.whole {
+                    ramps(ds, va, v_end, cell.cap, cell.reach() / ds)
+                } else {
+                    vec![(ds, va, v_end)]
+                };
+                let mut s = s0;
+                for (dist, v0, v1) in phases {
+                    let sum = v0 + v1;
+                    if !(sum > 0.0) {
+                        return Err(path_err(
+                            &span.place,
+                            "the planner found no speed to move at (a limit is zero here)".into(),
+                        ));
+                    }
+                    let t = 2.0 * dist / sum; // eq. (6)
+                    let profile = Profile::with_duration(dist, v0, v1, t);
+                    self.push_piece(piece(self.clock, t, s, profile, span.psi));
+                    s += dist;
+                }
+            }
+            SpanKind::Explicit { v_end: vf, omega_start, omega_end, psi0, dpsi } => {
+                let l = span.sb - span.sa;
+                let t1 = paper_time(l, va, vf).map_err(|e| path_err(&span.place, e.to_string()))?;
+                let t2 = paper_time(dpsi, omega_start, omega_end)
+                    .map_err(|e| path_err(&span.place, format!("orientation: {e}")))?;
+                // eq. (6): the larger time, rounded up to a whole multiple of Ts
+                let samples = samples_for(t1.max(t2), ts);
+                if samples == 0 {
+                    return Err(path_err(&span.place, "has neither length nor rotation".into()));
+                }
+                let t = samples as Real * ts;
+                let profile = Profile::with_duration(l, va, vf, t);
+                let (lo, _) = profile.speed_range();
+                if lo < -1e-12 {
+                    return Err(path_err(
+                        &span.place,
+                        format!(
+                            "with its time rounded up to {t} s the path speed would reverse (min {lo:.3e} m/s); choose end speeds whose eq. (6) time is longer"
+                        ),
+                    ));
+                }
+                let psi =
+                    PsiLaw::Timed { psi0, profile: Profile::with_duration(dpsi, omega_start, omega_end, t) };
+                let p = piece(self.clock, t, 0.0, profile, psi);
+                self.push_piece_whole(p, samples);
+            }
+            SpanKind::Hold { samples, psi0, turn } => {
+                let psi = PsiLaw::Timed {
+                    psi0,
+                    profile: turn.unwrap_or(Profile::with_duration(0.0, 0.0, 0.0, 0.0)),
+                };
+                let t = samples as Real * ts;
+                let p = piece(self.clock, t, span.sb, Profile::with_duration(0.0, 0.0, 0.0, t), psi);
+                self.push_piece_whole(p, samples);
+            }
+        }
+        Ok(())
+    }
+
+    /// What every piece adds to the summary.
+    pub(super) fn account(&mut self, p: &Piece) {
+        self.summary.max_jerk = self.summary.max_jerk.max(p.max_jerk());
+        self.summary.max_path_jerk = self.summary.max_path_jerk.max(p.max_path_jerk());
+        self.summary.pieces += 1;
+    }
+
+    pub(super) fn push_piece(&mut self, p: Piece) {
+        let ts = self.opts.ts;
+        let at_rest = p.profile.v_end == 0.0 && p.psi_at_rest();
+        self.account(&p);
+        self.clock.advance(p.duration, ts);
+        // A stop lasts until the next sampling instant.
+        let hold = (at_rest && self.clock.frac > 0.0).then(|| {
+            let rest = ts - self.clock.frac;
+            let end = p.eval(p.duration, 0.0);
+            Piece {
+                start: self.clock,
+                duration: rest,
+                s0: p.s0 + p.profile.distance,
+                profile: Profile::with_duration(0.0, 0.0, 0.0, rest),
+                psi: PsiLaw::Timed { psi0: end.pose.z, profile: Profile::with_duration(0.0, 0.0, 0.0, 0.0) },
+                ..p.clone()
+            }
+        });
+        self.out.push_back(p);
+        if let Some(hold) = hold {
+            self.clock = Clock { k: self.clock.k + 1, frac: 0.0 };
+            self.summary.pieces += 1;
+            self.out.push_back(hold);
+        }
+    }
+
+    pub(super) fn push_piece_whole(&mut self, p: Piece, samples: u64) {
+        self.account(&p);
+        self.clock.k += samples;
+        self.out.push_back(p);
+    }
+}
+
+/// Ramp up, cruise and ramp down over `len` between node speeds `va`, `vb` under `cap`, with
+/// v^2 changing by at most `slope` per metre: (distance, v_start, v_end) of each phase.
+pub(super) fn ramps(len: Real, va: Real, vb: Real, cap: Real, slope: Real) -> Vec<(Real, Real, Real)> {
+    // the peak speed the length allows: (vp^2 - va^2) / slope + (vp^2 - vb^2) / slope = len
+    let vp = cap.min(((slope * len + va * va + vb * vb) / 2.0).sqrt()).max(va.max(vb));
+    let l_up = ((vp * vp - va * va) / slope).max(0.0);
+    let l_down = ((vp * vp - vb * vb) / slope).max(0.0);
+    let l_cruise = (len - l_up - l_down).max(0.0);
+    // a rounding remainder (l_up + l_down > len) is spread over the ramps
+    let scale = if l_cruise == 0.0 && l_up + l_down > 0.0 { len / (l_up + l_down) } else { 1.0 };
+    let mut out = Vec::with_capacity(3);
+    for (d, v0, v1) in [(l_up * scale, va, vp), (l_cruise, vp, vp), (l_down * scale, vp, vb)] {
+        if d > 1e-15 * len.max(DIVISION_GUARD) {
+            out.push((d, v0, v1));
+        }
+    }
+    if out.is_empty() {
+        out.push((len, va, vb));
+    }
+    // the phases add up to the length exactly
+    let sum: Real = out.iter().map(|p| p.0).sum();
+    if let Some(last) = out.last_mut() {
+        last.0 += len - sum;
+    }
+    out
+}

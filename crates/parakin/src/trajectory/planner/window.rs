@@ -1,0 +1,451 @@
+//! The look-ahead window: segments in, corners blended, spans cut into cells, the forward pass
+//! node by node.
+
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use super::*;
+
+impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
+    pub(super) fn new(segments: I, opts: PlanOptions) -> Result<Self> {
+        let ts = opts.ts;
+        if !(ts.is_finite() && ts > 0.0) {
+            return Err(Error::SamplingPeriod { ts, finite: false });
+        }
+        opts.limits.validate()?;
+        if opts.limits.has_drive_limits() && opts.robot.is_none() {
+            return Err(path_err(
+                "limits",
+                "drive_speed and drive_accel need a robot (PlanOptions::robot) to be checked against".into(),
+            ));
+        }
+        if !opts.start.iter().all(|v| v.is_finite()) {
+            return Err(path_err("start", "the start pose must be finite".into()));
+        }
+        let mut nodes = VecDeque::new();
+        nodes.push_back(Node { v: 0.0, cap: 0.0, fixed: true, jump: None });
+        Ok(Self {
+            segments,
+            at: opts.start.xy(),
+            psi: opts.start.z,
+            opts,
+            pending: None,
+            index: 0,
+            omega: 0.0,
+            input_done: false,
+            spans: VecDeque::new(),
+            span_base: 0,
+            cells: VecDeque::new(),
+            nodes,
+            since_pass: 0,
+            clock: Clock::default(),
+            out: VecDeque::new(),
+            summary: PlanSummary::default(),
+            finished: false,
+            failed: false,
+        })
+    }
+
+    /// The next piece, planning as far ahead as it takes.
+    pub(super) fn next_piece(&mut self) -> Option<Result<Piece>> {
+        loop {
+            if let Some(p) = self.out.pop_front() {
+                return Some(Ok(p));
+            }
+            if self.finished || self.failed {
+                return None;
+            }
+            if let Err(e) = self.advance() {
+                self.failed = true;
+                return Some(Err(e));
+            }
+        }
+    }
+
+    /// Takes in one more segment (or finishes) and finalises what it can.
+    pub(super) fn advance(&mut self) -> Result<()> {
+        if self.input_done {
+            self.finish()?;
+            return Ok(());
+        }
+        match self.segments.next() {
+            Some(seg) => {
+                let seg = seg?;
+                self.take(seg)?;
+                if self.since_pass >= 256 && self.since_pass * 2 >= self.cells.len() {
+                    self.finalise(false)?;
+                }
+            }
+            None => {
+                self.input_done = true;
+                if let Some(p) = self.pending.take() {
+                    self.emit_segment(p, None)?;
+                } else if self.index == 0 {
+                    return Err(path_err("path", "has no segments".into()));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub(super) fn finish(&mut self) -> Result<()> {
+        // End at rest (an explicit last segment keeps its v_end).
+        let last_explicit =
+            self.cells.back().is_some_and(|c| !c.feed) && self.nodes.back().is_some_and(|n| n.fixed);
+        if let Some(n) = self.nodes.back_mut()
+            && !last_explicit
+        {
+            n.cap = 0.0;
+            n.fixed = true;
+            n.v = 0.0;
+        }
+        self.close_last_node();
+        self.finalise(true)?;
+        self.summary.duration = self.clock.t(self.opts.ts);
+        self.finished = true;
+        Ok(())
+    }
+
+    // --- shaping: segments to spans ------------------------------------------------------
+
+    pub(super) fn take(&mut self, spec: SegmentSpec) -> Result<()> {
+        self.index += 1;
+        self.summary.segments += 1;
+        let start = spec.geometry.frame(0.0).point;
+        if (start - self.at).norm() > 1e-9 {
+            return Err(path_err(
+                &spec.place,
+                format!(
+                    "starts at ({}, {}) but the previous segment ends at ({}, {})",
+                    start.x, start.y, self.at.x, self.at.y
+                ),
+            ));
+        }
+        self.at = spec.geometry.end();
+        let curve = Arc::new(spec.geometry.clone());
+        let next = Pending { curve, index: self.index, start_trim: 0.0, psi_start: self.psi, spec };
+        self.psi = next.spec.psi_end;
+        match self.pending.take() {
+            None => self.pending = Some(next),
+            Some(prev) => {
+                let next = self.emit_segment(prev, Some(next))?;
+                self.pending = next;
+            }
+        }
+        Ok(())
+    }
+
+    /// Emits the spans of `seg` (trimmed at its end by the junction with `next`), then the
+    /// junction; returns `next` with its start trim.
+    pub(super) fn emit_segment(&mut self, seg: Pending, next: Option<Pending>) -> Result<Option<Pending>> {
+        let limits = self.opts.limits;
+        let l = seg.curve.length();
+        let dpsi = seg.spec.psi_end - seg.psi_start;
+        let place: Arc<str> = Arc::from(seg.spec.place.as_str());
+        let is_feed = |p: &Pending| matches!(p.spec.timing, Timing::Feed { .. }) && p.curve.length() > 0.0;
+        // The junction with the next segment.
+        enum Junction {
+            End,
+            Stop,
+            Smooth,
+            Blend(crate::trajectory::blend::Blend),
+        }
+        // the corner's tolerance: the smaller of its two segments' (G61/G64 per block)
+        let tolerance = next.as_ref().map_or(0.0, |n| {
+            seg.spec.tolerance.unwrap_or(limits.tolerance).min(n.spec.tolerance.unwrap_or(limits.tolerance))
+        });
+        let junction = match &next {
+            None => Junction::End,
+            Some(n) => {
+                let before = seg.curve.frame(l).tangent;
+                let after = n.curve.frame(0.0).tangent;
+                let angle = turn_angle(&before, &after);
+                let zero = l == 0.0 || n.curve.length() == 0.0;
+                if !(is_feed(&seg) && is_feed(n)) || zero {
+                    if zero || angle > CORNER_TOLERANCE { Junction::Stop } else { Junction::Smooth }
+                } else if tolerance == 0.0 {
+                    if angle > CORNER_TOLERANCE { Junction::Stop } else { Junction::Smooth }
+                } else if angle <= 1e-12 {
+                    Junction::Smooth
+                } else if angle > MAX_BLEND_TURN {
+                    Junction::Stop
+                } else {
+                    let share = |p: &Pending, len: Real| {
+                        let turning = p.spec.psi_end != p.psi_start;
+                        len * if turning { 0.25 } else { 0.5 }
+                    };
+                    let max_trim =
+                        share(&seg, l).min(share(n, n.curve.length())).min(l - seg.start_trim).max(0.0);
+                    match corner_blend(&seg.curve, &n.curve, tolerance, max_trim) {
+                        Some(b) if b.deviation < BLEND_MIN_DEVIATION => Junction::Smooth,
+                        Some(b) => Junction::Blend(b),
+                        None => Junction::Stop,
+                    }
+                }
+            }
+        };
+        let end_trim = if let Junction::Blend(b) = &junction { b.trim } else { 0.0 };
+        // The segment's own span.
+        let (sa, sb) = (seg.start_trim, (l - end_trim).max(seg.start_trim));
+        match seg.spec.timing {
+            Timing::Explicit { v_end, omega_end } => {
+                let span = Span {
+                    curve: seg.curve.clone(),
+                    sa: 0.0,
+                    sb: l,
+                    psi: PsiLaw::Timed {
+                        psi0: seg.psi_start,
+                        profile: Profile::with_duration(0.0, 0.0, 0.0, 0.0),
+                    },
+                    kind: SpanKind::Explicit {
+                        v_end,
+                        omega_start: self.omega,
+                        omega_end,
+                        psi0: seg.psi_start,
+                        dpsi,
+                    },
+                    segment: seg.index,
+                    line: seg.spec.line,
+                    motion: seg.spec.motion,
+                    place: place.clone(),
+                };
+                self.omega = omega_end;
+                self.push_span(span)?;
+            }
+            Timing::Feed { speed } => {
+                if self.omega != 0.0 {
+                    return Err(path_err(
+                        &place,
+                        format!(
+                            "a feed segment starts with omega = 0, but the previous segment ends with omega_end = {}",
+                            self.omega
+                        ),
+                    ));
+                }
+                if l == 0.0 {
+                    if dpsi == 0.0 {
+                        return Err(path_err(&place, "has neither length nor rotation".into()));
+                    }
+                    let samples = samples_for(psi_time(dpsi, &limits), self.opts.ts).max(1);
+                    let turn = Profile::with_duration(dpsi, 0.0, 0.0, samples as Real * self.opts.ts);
+                    self.push_hold(&seg, place.clone(), samples, Some(turn))?;
+                } else {
+                    let span = Span {
+                        curve: seg.curve.clone(),
+                        sa,
+                        sb,
+                        psi: PsiLaw::Along { psi_a: seg.psi_start, dpsi, from: sa, to: sb },
+                        kind: SpanKind::Feed { feed: speed.min(limits.speed) },
+                        segment: seg.index,
+                        line: seg.spec.line,
+                        motion: seg.spec.motion,
+                        place: place.clone(),
+                    };
+                    // a body that the blends at both ends consumed (up to rounding) is left out
+                    if sb - sa > MIN_SPAN {
+                        self.push_span(span)?;
+                    }
+                }
+            }
+            Timing::Dwell { seconds } => {
+                let samples = samples_for(seconds.max(0.0), self.opts.ts);
+                if samples > 0 {
+                    self.push_hold(&seg, place.clone(), samples, None)?;
+                }
+            }
+        }
+        let mut next = next;
+        match junction {
+            Junction::End => {}
+            Junction::Stop => {
+                if l > 0.0 && next.as_ref().is_some_and(|n| n.curve.length() > 0.0) {
+                    self.summary.exact_stops += 1;
+                }
+                let explicit_end = matches!(seg.spec.timing, Timing::Explicit { v_end, .. } if v_end > 0.0);
+                if explicit_end {
+                    let n = next.as_ref().expect("a junction has a next segment");
+                    let before = seg.curve.frame(l).tangent;
+                    let after = n.curve.frame(0.0).tangent;
+                    let Timing::Explicit { v_end, .. } = seg.spec.timing else { unreachable!() };
+                    return Err(path_err(
+                        &place,
+                        format!(
+                            "ends at a corner (the tangent turns by {:.3} deg) with v_end = {} m/s: the velocity would jump; use v_end = 0",
+                            turn_angle(&before, &after).to_degrees(),
+                            v_end
+                        ),
+                    ));
+                }
+                if let Some(n) = self.nodes.back_mut() {
+                    n.cap = 0.0;
+                }
+            }
+            Junction::Smooth => {
+                let n = next.as_ref().expect("a junction has a next segment");
+                if is_feed(&seg)
+                    && is_feed(n)
+                    && turn_angle(&seg.curve.frame(l).tangent, &n.curve.frame(0.0).tangent) > CORNER_TOLERANCE
+                {
+                    self.summary.joined += 1;
+                }
+                let dk = (n.curve.frame(0.0).curvature - seg.curve.frame(l).curvature).abs();
+                if dk > CURVATURE_TOLERANCE {
+                    let stop = self.opts.stop_at_curvature_jumps;
+                    if let Some(node) = self.nodes.back_mut() {
+                        node.cap = node.cap.min(if stop { 0.0 } else { (limits.accel / dk).sqrt() });
+                        node.jump = Some(dk);
+                    }
+                }
+            }
+            Junction::Blend(b) => {
+                self.summary.blends += 1;
+                self.summary.max_deviation = self.summary.max_deviation.max(b.deviation);
+                self.summary.max_tolerance = self.summary.max_tolerance.max(tolerance);
+                let trim = b.trim;
+                let curve = Arc::new(Geometry::Blend(b.curve));
+                let len = curve.length();
+                let n = next.as_mut().expect("a junction has a next segment");
+                n.start_trim = trim;
+                let feed = match (seg.spec.timing, n.spec.timing) {
+                    (Timing::Feed { speed: a }, Timing::Feed { speed: b }) => a.min(b).min(limits.speed),
+                    _ => limits.speed,
+                };
+                let motion = if seg.spec.motion == Motion::Rapid && n.spec.motion == Motion::Rapid {
+                    Motion::Rapid
+                } else {
+                    Motion::Blend
+                };
+                self.push_span(Span {
+                    curve,
+                    sa: 0.0,
+                    sb: len,
+                    psi: PsiLaw::Along { psi_a: seg.spec.psi_end, dpsi: 0.0, from: 0.0, to: len },
+                    kind: SpanKind::Feed { feed },
+                    segment: seg.index,
+                    line: seg.spec.line,
+                    motion,
+                    place,
+                })?;
+            }
+        }
+        Ok(next)
+    }
+
+    pub(super) fn push_hold(
+        &mut self,
+        seg: &Pending,
+        place: Arc<str>,
+        samples: u64,
+        turn: Option<Profile>,
+    ) -> Result<()> {
+        if let Some(n) = self.nodes.back_mut() {
+            n.cap = 0.0;
+        }
+        let l = seg.curve.length();
+        self.push_span(Span {
+            curve: seg.curve.clone(),
+            sa: l,
+            sb: l,
+            psi: PsiLaw::Timed {
+                psi0: seg.psi_start,
+                profile: turn.unwrap_or(Profile::with_duration(0.0, 0.0, 0.0, 0.0)),
+            },
+            kind: SpanKind::Hold { samples, psi0: seg.psi_start, turn },
+            segment: seg.index,
+            line: seg.spec.line,
+            motion: if turn.is_some() { seg.spec.motion } else { Motion::Dwell },
+            place,
+        })
+    }
+
+    // --- cells ---------------------------------------------------------------------------
+
+    pub(super) fn push_span(&mut self, span: Span) -> Result<()> {
+        let id = self.span_base + self.spans.len() as u64;
+        self.summary.length += span.sb - span.sa;
+        match span.kind {
+            SpanKind::Feed { feed } => {
+                // a whole blend: cells in its parameter, with their largest curvatures (cheap)
+                let ranges: Vec<(Real, Real, Option<Real>)> = match &*span.curve {
+                    Geometry::Blend(b) if span.sa == 0.0 && span.sb == b.length() => b
+                        .parameter_cells(self.cell_count(&span))
+                        .into_iter()
+                        .map(|(a, c, k)| (a, c, Some(k)))
+                        .collect(),
+                    _ => self.cell_bounds(&span).windows(2).map(|w| (w[0], w[1], None)).collect(),
+                };
+                let n = ranges.len();
+                let mut cells = Vec::with_capacity(n);
+                for (s0, s1, kmax) in ranges {
+                    let (cap, acc) = self.cell_limits(&span, s0, s1, feed, kmax)?;
+                    cells.push(Cell { span: id, s0, s1, cap, acc, feed: true, whole: n == 1 });
+                }
+                self.spans.push_back(span);
+                for c in cells {
+                    self.push_cell(c, None);
+                }
+            }
+            SpanKind::Explicit { v_end, .. } => {
+                let (sa, sb) = (span.sa, span.sb);
+                self.spans.push_back(span);
+                self.push_cell(
+                    Cell {
+                        span: id,
+                        s0: sa,
+                        s1: sb,
+                        cap: Real::INFINITY,
+                        acc: Real::INFINITY,
+                        feed: false,
+                        whole: true,
+                    },
+                    Some(v_end),
+                );
+            }
+            SpanKind::Hold { .. } => {
+                let s = span.sb;
+                self.spans.push_back(span);
+                if let Some(n) = self.nodes.back_mut() {
+                    n.cap = 0.0;
+                }
+                self.push_cell(
+                    Cell { span: id, s0: s, s1: s, cap: 0.0, acc: Real::INFINITY, feed: false, whole: true },
+                    Some(0.0),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Closes the open node (its forward speed, now that both its cells are known) and appends
+    /// `cell` with a new open node (fixed at `end_speed` if given).
+    pub(super) fn push_cell(&mut self, cell: Cell, end_speed: Option<Real>) {
+        if cell.feed
+            && let Some(n) = self.nodes.back_mut()
+        {
+            n.cap = n.cap.min(cell.cap);
+        }
+        self.close_last_node();
+        self.cells.push_back(cell);
+        let node = match end_speed {
+            Some(v) => Node { v, cap: v, fixed: true, jump: None },
+            None => Node::open(cell.cap),
+        };
+        self.nodes.push_back(node);
+        self.since_pass += 1;
+    }
+
+    /// The forward pass at the last node: v = min(cap, sqrt(v_prev^2 + (4/3) a ds)).
+    pub(super) fn close_last_node(&mut self) {
+        let len = self.nodes.len();
+        if len < 2 {
+            return;
+        }
+        let prev_v = self.nodes[len - 2].v;
+        let cell = self.cells[len - 2];
+        let node = &mut self.nodes[len - 1];
+        if node.fixed {
+            return;
+        }
+        node.v = if cell.feed { node.cap.min((prev_v * prev_v + cell.reach()).sqrt()) } else { node.cap };
+    }
+}
