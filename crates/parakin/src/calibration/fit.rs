@@ -353,78 +353,128 @@ pub(super) fn lm_step(h: &DMatrix<Real>, g: &DVector<Real>, lambda: Real) -> Opt
     m.cholesky().map(|c| -c.solve(g))
 }
 
-/// What a Levenberg–Marquardt run leaves: the free parameters, the poses, the normal equations at
-/// them, the iterations and whether it converged.
-pub(super) type Fitted = (DVector<Real>, Vec<Pose>, Normal, usize, bool);
+/// The least-squares problem of one identification: the nominal robot and its gauge, the kept
+/// readings (N x n) and the map from a leg's parameters to the free ones.
+pub(super) struct Problem<'a> {
+    /// The nominal robot (θ0, the starting geometry).
+    pub(super) nominal: &'a Robot,
+    /// Which parameters are free.
+    pub(super) gauge: &'a Gauge,
+    /// The readings the fit explains.
+    pub(super) readings: &'a [Real],
+    /// A leg's parameters in the free vector ([`Gauge::per_leg`]).
+    pub(super) map: &'a [Vec<(usize, usize, Real)>],
+    /// The iteration limit and the tolerances.
+    pub(super) options: &'a Options,
+    /// The nominal geometry θ0.
+    pub(super) theta0: Vec<Real>,
+}
 
-/// Levenberg–Marquardt on the reduced problem from `pvec` (with `poses` and `normal` at it), on
-/// the plain or the robust cost.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn levenberg_marquardt(
-    nominal: &Robot,
-    gauge: &Gauge,
-    readings: &[Real],
-    map: &[Vec<(usize, usize, Real)>],
-    options: &Options,
-    robust: Option<Real>,
-    mut pvec: DVector<Real>,
-    mut poses: Vec<Pose>,
-    mut normal: Normal,
-) -> Fitted {
-    let p = gauge.free.len();
-    let samples = poses.len();
-    let theta0 = geometry(nominal);
-    let max_step = MAX_GEOMETRY_STEP * nominal.characteristic_length();
-    let mut lambda = 1e-6;
-    let mut iterations = 0;
-    let mut converged = false;
-    while iterations < options.max_iterations {
-        iterations += 1;
-        let (h, g) = normal.matrices();
-        let Some(mut delta) = lm_step(&h, &g, lambda) else {
-            lambda *= 10.0;
-            continue;
-        };
-        // a trust region on the geometry: far from the solution the linear model is poor, and a
-        // long first step (centimetres for millimetres of error) lands in another minimum, with
-        // poses on other branches
-        let longest = delta.amax();
-        if longest > max_step {
-            delta *= max_step / longest;
-        }
-        let trial = &pvec + &delta;
-        let theta = gauge.theta(&theta0, trial.as_slice());
-        let mut trial_poses = poses.clone();
-        match normal_equations(nominal, &theta, readings, &mut trial_poses, map, p, robust) {
-            // the gain ratio: the actual decrease against the linear model's,
-            // |r + B δ|^2 = ssr + 2 gᵀδ + δᵀ H δ; a step that does much worse than its model
-            // (along a weak valley, where the model's curvature is tiny) is refused
-            Ok(next)
-                if next.ssr <= normal.ssr
-                    && normal.ssr - next.ssr >= 0.25 * -(2.0 * g.dot(&delta) + delta.dot(&(&h * &delta))) =>
-            {
-                // converged when the undamped Gauss–Newton step would lower the residual by a
-                // negligible fraction (a damped step's own gain can be small far from the optimum)
-                let (h1, g1) = next.matrices();
-                let predicted = lm_step(&h1, &g1, 0.0).map_or(0.0, |d| -g1.dot(&d));
-                let done = predicted <= 1e-10 * next.ssr || next.ssr <= 1e-30 * samples as Real;
-                converged |= done;
-                pvec = trial;
-                poses = trial_poses;
-                normal = next;
-                lambda = (lambda / 10.0).max(1e-12);
-                if done {
-                    break;
-                }
-            }
-            _ => {
-                lambda *= 10.0;
-                if lambda > 1e12 {
-                    break;
-                }
-            }
-        }
+/// Where a fit stands: the free parameters, the samples' poses and the normal equations there.
+#[derive(Debug, Clone)]
+pub(super) struct Estimate {
+    /// The free parameters (the offsets from θ0 along the gauge's free directions).
+    pub(super) pvec: DVector<Real>,
+    /// Each sample's pose at that geometry.
+    pub(super) poses: Vec<Pose>,
+    /// The reduced normal equations at them.
+    pub(super) normal: Normal,
+}
+
+/// What a Levenberg–Marquardt run leaves: where it ended, its iterations and whether it
+/// converged.
+#[derive(Debug, Clone)]
+pub(super) struct Fitted {
+    /// The last accepted estimate.
+    pub(super) estimate: Estimate,
+    /// Iterations taken.
+    pub(super) iterations: usize,
+    /// Whether the residual settled.
+    pub(super) converged: bool,
+}
+
+impl Problem<'_> {
+    /// The geometry θ of the free parameters `pvec`.
+    pub(super) fn theta(&self, pvec: &DVector<Real>) -> Vec<Real> {
+        self.gauge.theta(&self.theta0, pvec.as_slice())
     }
 
-    (pvec, poses, normal, iterations, converged)
+    /// The normal equations at the free parameters `pvec`, the poses solved from `poses` (and
+    /// left there), on the plain (`robust` None) or Cauchy's robust cost of scale `robust`.
+    pub(super) fn normal_at(
+        &self,
+        pvec: &DVector<Real>,
+        poses: &mut [Pose],
+        robust: Option<Real>,
+    ) -> Result<Normal> {
+        normal_equations(
+            self.nominal,
+            &self.theta(pvec),
+            self.readings,
+            poses,
+            self.map,
+            self.gauge.free.len(),
+            robust,
+        )
+    }
+
+    /// Levenberg–Marquardt on the reduced problem from `start`, on the plain or the robust cost.
+    pub(super) fn levenberg_marquardt(&self, robust: Option<Real>, start: Estimate) -> Fitted {
+        let Estimate { mut pvec, mut poses, mut normal } = start;
+        let (nominal, options) = (self.nominal, self.options);
+        let samples = poses.len();
+        let max_step = MAX_GEOMETRY_STEP * nominal.characteristic_length();
+        let mut lambda = 1e-6;
+        let mut iterations = 0;
+        let mut converged = false;
+        while iterations < options.max_iterations {
+            iterations += 1;
+            let (h, g) = normal.matrices();
+            let Some(mut delta) = lm_step(&h, &g, lambda) else {
+                lambda *= 10.0;
+                continue;
+            };
+            // a trust region on the geometry: far from the solution the linear model is poor, and a
+            // long first step (centimetres for millimetres of error) lands in another minimum, with
+            // poses on other branches
+            let longest = delta.amax();
+            if longest > max_step {
+                delta *= max_step / longest;
+            }
+            let trial = &pvec + &delta;
+            let mut trial_poses = poses.clone();
+            match self.normal_at(&trial, &mut trial_poses, robust) {
+                // the gain ratio: the actual decrease against the linear model's,
+                // |r + B δ|^2 = ssr + 2 gᵀδ + δᵀ H δ; a step that does much worse than its model
+                // (along a weak valley, where the model's curvature is tiny) is refused
+                Ok(next)
+                    if next.ssr <= normal.ssr
+                        && normal.ssr - next.ssr
+                            >= 0.25 * -(2.0 * g.dot(&delta) + delta.dot(&(&h * &delta))) =>
+                {
+                    // converged when the undamped Gauss–Newton step would lower the residual by a
+                    // negligible fraction (a damped step's own gain can be small far from the optimum)
+                    let (h1, g1) = next.matrices();
+                    let predicted = lm_step(&h1, &g1, 0.0).map_or(0.0, |d| -g1.dot(&d));
+                    let done = predicted <= 1e-10 * next.ssr || next.ssr <= 1e-30 * samples as Real;
+                    converged |= done;
+                    pvec = trial;
+                    poses = trial_poses;
+                    normal = next;
+                    lambda = (lambda / 10.0).max(1e-12);
+                    if done {
+                        break;
+                    }
+                }
+                _ => {
+                    lambda *= 10.0;
+                    if lambda > 1e12 {
+                        break;
+                    }
+                }
+            }
+        }
+
+        Fitted { estimate: Estimate { pvec, poses, normal }, iterations, converged }
+    }
 }

@@ -3,7 +3,7 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::fit::{Normal, POSE_STEPS, ROBUST_ROUNDS, initial_poses, levenberg_marquardt, normal_equations};
+use super::fit::{Estimate, Fitted, POSE_STEPS, Problem, ROBUST_ROUNDS, initial_poses};
 use super::refusals::{ADVICE, Axes, check_amplification, check_condition, combination_text};
 use super::*;
 
@@ -14,6 +14,11 @@ use super::*;
 /// begins (the first sample always does), so that each recording's first pose is found from the
 /// home pose. Returns the calibrated robot (the nominal one's name with ` (calibrated)`, its
 /// dynamics and home pose), the report and the fitted poses.
+///
+/// The steps: the readings checked ([`check_readings`]), the samples near a singularity left out
+/// ([`Kept::select`]), the motion judged at the nominal geometry, the fit ([`fit`]: plain least
+/// squares, then the robust cost where that does not explain the readings), the refusals at the
+/// answer, and the report ([`report`]).
 pub fn identify(
     nominal: &Robot,
     readings: &[Real],
@@ -21,6 +26,51 @@ pub fn identify(
     options: &Options,
 ) -> Result<Identification> {
     let n = nominal.n_legs();
+    check_readings(n, readings)?;
+    let gauge = Gauge::of(nominal)?;
+    let p = gauge.free.len();
+    let needed = (10 * p).div_ceil(n - 3);
+    let too_few = |samples: usize| {
+        Error::Calibration(CalibrationError::TooFewSamples {
+            samples,
+            equations: samples * (n - 3),
+            parameters: p,
+            needed,
+        })
+    };
+    if readings.len() / n < needed {
+        return Err(too_few(readings.len() / n));
+    }
+    let mut kept = Kept::select(nominal, readings, starts, options)?;
+    if kept.index.len() < needed {
+        return Err(too_few(kept.index.len()));
+    }
+    let map = gauge.per_leg(n);
+    let problem = Problem {
+        nominal,
+        gauge: &gauge,
+        readings: &kept.readings,
+        map: &map,
+        options,
+        theta0: geometry(nominal),
+    };
+    let zero = DVector::zeros(p);
+    let normal = problem.normal_at(&zero, &mut kept.poses, None).map_err(|e| kept.renumber(e))?;
+    let ssr_before = normal.ssr;
+    let (h0, _) = normal.matrices();
+    // the motion judged at the nominal geometry, before any step: a poor one is refused as such
+    check_condition(&gauge, &h0, options)?;
+    if let Some(axes) = Axes::of(&h0) {
+        check_amplification(&gauge, &axes, kept.index.len(), options)?;
+    }
+    let start = Estimate { pvec: zero, poses: core::mem::take(&mut kept.poses), normal };
+    let fitted = fit(&problem, start);
+    report(&problem, &kept, fitted, ssr_before)
+}
+
+/// The readings' shape and values: n > 3 drives (the redundant equation), whole samples of n
+/// values, every one finite.
+fn check_readings(n: usize, readings: &[Real]) -> Result<()> {
     if n <= 3 {
         return Err(Error::Calibration(CalibrationError::NotRedundant { legs: n }));
     }
@@ -33,127 +83,120 @@ pub fn identify(
             message: format!("drive {}'s reading is not finite ({})", i % n + 1, readings[i]),
         }));
     }
-    let gauge = Gauge::of(nominal)?;
-    let p = gauge.free.len();
-    let all = readings.len() / n;
-    let needed = (10 * p).div_ceil(n - 3);
-    let too_few = |samples: usize| {
-        Error::Calibration(CalibrationError::TooFewSamples {
-            samples,
-            equations: samples * (n - 3),
-            parameters: p,
-            needed,
-        })
-    };
-    if all < needed {
-        return Err(too_few(all));
+    Ok(())
+}
+
+/// The samples the fit uses: those whose nominal pose is away from a singularity.
+struct Kept {
+    /// Each kept sample's number in the caller's readings.
+    index: Vec<usize>,
+    /// Their readings (kept x n).
+    readings: Vec<Real>,
+    /// Their poses at the nominal geometry (then at the fitted one).
+    poses: Vec<Pose>,
+    /// The samples left out.
+    left_out: usize,
+    /// All the samples given.
+    all: usize,
+}
+
+impl Kept {
+    /// The samples whose nominal pose (found from the home pose at each recording's start) has
+    /// J1's condition number at most `options.max_pose_condition`.
+    fn select(nominal: &Robot, readings: &[Real], starts: &[usize], options: &Options) -> Result<Self> {
+        let n = nominal.n_legs();
+        let all = readings.len() / n;
+        let first = initial_poses(nominal, readings, starts)?;
+        let mut kept = Kept {
+            index: Vec::with_capacity(all),
+            readings: Vec::with_capacity(readings.len()),
+            poses: Vec::with_capacity(all),
+            left_out: 0,
+            all,
+        };
+        for (i, x) in first.iter().enumerate() {
+            if crate::kinematics::condition_number(nominal, x).is_ok_and(|c| c <= options.max_pose_condition)
+            {
+                kept.index.push(i);
+                kept.readings.extend_from_slice(&readings[i * n..(i + 1) * n]);
+                kept.poses.push(*x);
+            }
+        }
+        kept.left_out = all - kept.index.len();
+        Ok(kept)
     }
-    // the poses of the nominal geometry; samples near a singularity are left out
-    let first = initial_poses(nominal, readings, starts)?;
-    let mut index = Vec::with_capacity(all);
-    let mut kept = Vec::with_capacity(readings.len());
-    let mut poses = Vec::with_capacity(all);
-    for (i, x) in first.iter().enumerate() {
-        if crate::kinematics::condition_number(nominal, x).is_ok_and(|c| c <= options.max_pose_condition) {
-            index.push(i);
-            kept.extend_from_slice(&readings[i * n..(i + 1) * n]);
-            poses.push(*x);
+
+    /// A sample's number in an error is its number in the caller's readings.
+    fn renumber(&self, e: Error) -> Error {
+        match e {
+            Error::Calibration(CalibrationError::Sample { sample, message }) => {
+                Error::Calibration(CalibrationError::Sample { sample: self.index[sample], message })
+            }
+            other => other,
         }
     }
-    let left_out = all - index.len();
-    let samples = index.len();
-    if samples < needed {
-        return Err(too_few(samples));
+}
+
+/// The fit from the nominal geometry: plain least squares first (it converges from a few
+/// millimetres); where that stops without explaining the readings, rounds on Cauchy's robust cost
+/// and plain least squares from there, the better answer standing.
+fn fit(problem: &Problem<'_>, start: Estimate) -> Fitted {
+    let (options, samples) = (problem.options, start.poses.len());
+    let equations = problem.readings.len() / problem.nominal.n_legs() * (problem.nominal.n_legs() - 3);
+    let plain = problem.levenberg_marquardt(None, start.clone());
+    if (plain.estimate.normal.ssr / equations as Real).sqrt() <= options.max_residual_rms {
+        return plain;
     }
-    let readings = &kept[..];
-    // a sample's number in an error is its number in the caller's readings
-    let renumber = |e: Error| match e {
-        Error::Calibration(CalibrationError::Sample { sample, message }) => {
-            Error::Calibration(CalibrationError::Sample { sample: index[sample], message })
+    // With the nominal geometry a sample's least-squares pose is off by the readings'
+    // inconsistency times J1's condition number, and the samples whose poses are far off pull the
+    // first steps into another minimum; the robust cost weighs them down. Rounds of it, the scale
+    // re-estimated from where the last one ended while they lower the plain residual markedly,
+    // then plain least squares from there (its residuals and covariance are the report's).
+    let mut at = start;
+    let mut iterations = plain.iterations;
+    for _ in 0..ROBUST_ROUNDS {
+        let c2 = at.normal.ssr / samples as Real;
+        if !(c2 > 0.0) {
+            break;
         }
-        other => other,
-    };
+        let Ok(robust) = problem.normal_at(&at.pvec, &mut at.poses.clone(), Some(c2)) else {
+            break;
+        };
+        let round = problem.levenberg_marquardt(Some(c2), Estimate { normal: robust, ..at.clone() });
+        let Estimate { pvec, mut poses, .. } = round.estimate;
+        let Ok(normal) = problem.normal_at(&pvec, &mut poses, None) else {
+            break;
+        };
+        if !(normal.ssr < 0.5 * at.normal.ssr) {
+            break;
+        }
+        at = Estimate { pvec, poses, normal };
+        iterations += round.iterations;
+    }
+    let mut robust = problem.levenberg_marquardt(None, at);
+    robust.iterations += iterations;
+    if robust.estimate.normal.ssr < plain.estimate.normal.ssr { robust } else { plain }
+}
+
+/// The refusals at the answer (condition, excitation, residual, precision) and the report: each
+/// parameter with its standard deviation, the weakest combinations, the warnings and the largest
+/// single residual.
+fn report(problem: &Problem<'_>, kept: &Kept, fitted: Fitted, ssr_before: Real) -> Result<Identification> {
+    let (nominal, gauge, options) = (problem.nominal, problem.gauge, problem.options);
+    let Fitted { estimate: Estimate { pvec, poses, normal }, iterations, converged } = fitted;
+    let n = nominal.n_legs();
+    let samples = kept.index.len();
     let equations = samples * (n - 3);
-    let map = gauge.per_leg(n);
-    let theta0 = geometry(nominal);
-    let normal = normal_equations(nominal, &theta0, readings, &mut poses, &map, p, None).map_err(renumber)?;
-    let ssr_before = normal.ssr;
-    let (h0, _) = normal.matrices();
-    // the motion judged at the nominal geometry, before any step: a poor one is refused as such
-    check_condition(&gauge, &h0, options)?;
-    if let Some(axes) = Axes::of(&h0) {
-        check_amplification(&gauge, &axes, samples, options)?;
-    }
-
-    // Plain least squares from the nominal geometry first: it converges from a few millimetres.
-    let start = (poses.clone(), normal.clone());
-    let plain =
-        levenberg_marquardt(nominal, &gauge, readings, &map, options, None, DVector::zeros(p), poses, normal);
-    let explained = |nm: &Normal| (nm.ssr / equations as Real).sqrt() <= options.max_residual_rms;
-    let (pvec, poses, normal, iterations, converged) = if explained(&plain.2) {
-        plain
-    } else {
-        // Where it stops without explaining the readings, again on Cauchy's robust cost: with the
-        // nominal geometry a sample's least-squares pose is off by the readings' inconsistency
-        // times J1's condition number, and the samples whose poses are far off pull the first
-        // steps into another minimum; the robust cost weighs them down. Rounds of it, the scale
-        // re-estimated from where the last one ended while they lower the plain residual
-        // markedly, then plain least squares from there (its residuals and covariance are the
-        // report's); the better of the two answers stands.
-        let (mut poses, mut normal) = start;
-        let (mut pvec, mut iterations) = (DVector::zeros(p), plain.3);
-        for _ in 0..ROBUST_ROUNDS {
-            let c2 = normal.ssr / samples as Real;
-            if !(c2 > 0.0) {
-                break;
-            }
-            let theta = gauge.theta(&theta0, pvec.as_slice());
-            let Ok(robust) =
-                normal_equations(nominal, &theta, readings, &mut poses.clone(), &map, p, Some(c2))
-            else {
-                break;
-            };
-            let (p1, poses1, _, it1, _) = levenberg_marquardt(
-                nominal,
-                &gauge,
-                readings,
-                &map,
-                options,
-                Some(c2),
-                pvec.clone(),
-                poses.clone(),
-                robust,
-            );
-            let mut again = poses1;
-            let Ok(plain) = normal_equations(
-                nominal,
-                &gauge.theta(&theta0, p1.as_slice()),
-                readings,
-                &mut again,
-                &map,
-                p,
-                None,
-            ) else {
-                break;
-            };
-            if !(plain.ssr < 0.5 * normal.ssr) {
-                break;
-            }
-            (pvec, poses, normal) = (p1, again, plain);
-            iterations += it1;
-        }
-        let (pvec, poses, normal, more, converged) =
-            levenberg_marquardt(nominal, &gauge, readings, &map, options, None, pvec, poses, normal);
-        let robust = (pvec, poses, normal, iterations + more, converged);
-        if robust.2.ssr < plain.2.ssr { robust } else { plain }
-    };
-
-    let theta = gauge.theta(&theta0, pvec.as_slice());
+    let p = gauge.free.len();
+    let theta0 = &problem.theta0;
+    let readings = problem.readings;
+    let (index, left_out, all) = (&kept.index, kept.left_out, kept.all);
+    let theta = problem.theta(&pvec);
     let (h, _) = normal.matrices();
-    let number = check_condition(&gauge, &h, options)?;
+    let number = check_condition(gauge, &h, options)?;
     let axes = Axes::of(&h);
     if let Some(axes) = &axes {
-        check_amplification(&gauge, axes, samples, options)?;
+        check_amplification(gauge, axes, samples, options)?;
     }
     let dof = (equations - p) as Real;
     let sigma2 = normal.ssr / dof;
@@ -172,12 +215,12 @@ pub fn identify(
     })?;
     let cov = &axes.cov * sigma2;
     // the principal axes of the covariance: the least well determined combinations
-    let weak = axes.weak(&gauge, sigma2.sqrt());
+    let weak = axes.weak(gauge, sigma2.sqrt());
     if let Some(w) = weak.first()
         && w.std > options.max_std
     {
         return Err(Error::Calibration(CalibrationError::Imprecise {
-            combination: combination_text(&gauge, &axes.vectors[0]),
+            combination: combination_text(gauge, &axes.vectors[0]),
             std: w.std,
             limit: options.max_std,
             advice: ADVICE.to_string(),
@@ -271,6 +314,6 @@ pub fn identify(
             outlier,
         },
         poses,
-        used: index,
+        used: index.clone(),
     })
 }
