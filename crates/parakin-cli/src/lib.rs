@@ -83,7 +83,7 @@ pub fn main() -> std::process::ExitCode {
     // An interrupted run (Ctrl-C, SIGTERM, SIGHUP) removes its temporary outputs and exits with
     // the shell's code for SIGINT; the outputs it was replacing are left as they were.
     let _ = ctrlc::set_handler(|| {
-        output::remove_live_temporaries();
+        parakin::files::atomic::remove_live_temporaries();
         eprintln!("parakin: interrupted: no output written");
         std::process::exit(130);
     });

@@ -8,8 +8,8 @@ use parakin::calibration::{Identification, Options, Suggestion, identify, sugges
 use parakin::{CalibrationError, Error, Robot};
 
 use crate::cli::CalibrateArgs;
-use crate::output::stream::CsvRows;
 use crate::output::{AtomicFile, write_atomic};
+use parakin::files::table::CsvRows;
 
 /// The J1 condition number that the suggested motion stays under.
 const SUGGEST_POSE_CONDITION: f64 = 20.0;

@@ -10,8 +10,9 @@ use parakin::direct::{
 
 use super::numbered;
 use crate::cli::FkArgs;
-use crate::output::stream::{
-    Column, CsvLine, CsvRows, Kind, TableOut, Times, floats, scan_times, smallest_step, write_table,
+use crate::output::write_table;
+use parakin::files::table::{
+    Column, CsvLine, CsvRows, Kind, TableOut, Times, floats, scan_times, smallest_step,
 };
 
 /// Relative tolerance of "uniformly spaced" and of matching sample times.

@@ -10,7 +10,8 @@ use parakin::unwrap_near;
 
 use super::numbered;
 use crate::cli::IkArgs;
-use crate::output::stream::{Column, CsvRows, Times, floats, write_table};
+use crate::output::write_table;
+use parakin::files::table::{Column, CsvRows, Times, floats};
 
 fn triple(rows: &CsvRows, c: &[Column]) -> Result<Pose> {
     Ok(Pose::new(rows.finite(&c[0])?, rows.finite(&c[1])?, rows.finite(&c[2])?))

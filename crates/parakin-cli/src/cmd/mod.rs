@@ -96,9 +96,9 @@ pub fn numbered(prefix: &str, n: usize) -> Vec<String> {
 /// A joints file's `q1..qn` columns for `robot`: all present, and no `q(n+1)` (a file with more
 /// drives than the robot would have one silently ignored).
 pub fn drive_columns(
-    rows: &crate::output::stream::CsvRows,
+    rows: &parakin::files::table::CsvRows,
     robot: &parakin::Robot,
-) -> Result<Vec<crate::output::stream::Column>> {
+) -> Result<Vec<parakin::files::table::Column>> {
     let n = robot.n_legs();
     let names = numbered("q", n);
     rows.require(&names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;

@@ -15,7 +15,8 @@ use parakin::trajectory::{Limits, PathSpec, PlanOptions, PlanStream, PlanSummary
 use parakin::{Pose, Robot};
 
 use crate::cli::PlanArgs;
-use crate::output::stream::{Kind, write_table};
+use crate::output::write_table;
+use parakin::files::table::Kind;
 
 pub use parakin::files::is_gcode;
 

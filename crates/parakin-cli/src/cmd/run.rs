@@ -26,7 +26,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let mut summaries = serde_json::Map::new();
     let mut printed = Vec::new();
     let mut calibrated = None;
-    crate::output::write_dir_atomic(&args.output, |dir| {
+    parakin::files::atomic::write_dir_atomic(&args.output, |dir| {
         for (tag, text, what) in [
             ("sim", PAPER_SIM, "simulation, Ts = 0.02 s, estimators on the ideal trajectory (Fig. 8)"),
             ("rt", PAPER_RT, "real-time setting, Ts = 0.002 s, PD control, miscalibrated plant (Figs. 9-10)"),

@@ -15,8 +15,8 @@ use parakin::{Pose, Robot};
 use super::numbered;
 use crate::output::plots::{Panel, Series, chart_size, svg_string};
 use crate::output::report::{Animation, write_report};
-use crate::output::stream::{CsvLine, write_header};
 use crate::output::{AtomicFile, write_atomic, write_dir_atomic};
+use parakin::files::table::{CsvLine, write_header};
 
 /// Control periods kept for the plots and the report. The per-drive values are flat, n per
 /// period: about 300 bytes a period for the paper's robot and three estimators.
@@ -190,7 +190,7 @@ impl Files {
         }
         line.num(r.t);
         r.torques.iter().for_each(|v| _ = line.num(*v));
-        line.end(self.torques.writer())
+        Ok(line.end(self.torques.writer())?)
     }
 
     fn finish(self) -> Result<()> {

@@ -352,14 +352,14 @@ pub fn write_png_atomic(
     draw: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
 ) -> Result<()> {
     ensure_fonts();
-    let target = super::write::Target::of(path, ".png")?;
+    let target = parakin::files::atomic::Target::of(path, ".png")?;
     let result = draw(BitMapBackend::new(&target.tmp, size).into_drawing_area())
         .map_err(|e| {
             // the image library's error names no file: say which, and why in one line
             let why = e.root_cause().to_string();
             anyhow!("cannot write {}: {why}", path.display())
         })
-        .and_then(|()| target.commit(path));
+        .and_then(|()| Ok(target.commit(path)?));
     // (`commit` removes the temporary file itself, whatever happens)
     if result.is_err() {
         target.discard();

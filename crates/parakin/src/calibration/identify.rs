@@ -15,10 +15,9 @@ use super::*;
 /// home pose. Returns the calibrated robot (the nominal one's name with ` (calibrated)`, its
 /// dynamics and home pose), the report and the fitted poses.
 ///
-/// The steps: the readings checked ([`check_readings`]), the samples near a singularity left out
-/// ([`Kept::select`]), the motion judged at the nominal geometry, the fit ([`fit`]: plain least
-/// squares, then the robust cost where that does not explain the readings), the refusals at the
-/// answer, and the report ([`report`]).
+/// The steps: the readings checked, the samples near a singularity left out, the motion judged
+/// at the nominal geometry, the fit (plain least squares, then the robust cost where that does
+/// not explain the readings), the refusals at the answer, and the report.
 pub fn identify(
     nominal: &Robot,
     readings: &[Real],

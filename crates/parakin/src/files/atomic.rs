@@ -1,4 +1,4 @@
-//! Atomic output: every file is written under a temporary name beside it and renamed on success, so
+//! Atomic output (the command's, and any program's that writes what parakin computes): every file is written under a temporary name beside it and renamed on success, so
 //! an error leaves no partial file and an existing output is not destroyed by a failing run.
 //!
 //! The output path is resolved first ([`Target::of`]): a symbolic link is written through (the
@@ -11,7 +11,48 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+/// Why an output could not be written: each with the file as named.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WriteError {
+    /// The output is a folder: it would be renamed over.
+    #[error("cannot write {file}: it is a directory (give a file name)")]
+    Directory {
+        /// The output.
+        file: String,
+    },
+    /// The temporary file or a folder cannot be made.
+    #[error("cannot create {file}")]
+    Create {
+        /// What was to be made.
+        file: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The contents cannot be written or put in place.
+    #[error("cannot write {file}")]
+    Write {
+        /// The output.
+        file: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An existing output folder cannot be moved aside.
+    #[error("cannot replace {file}")]
+    Replace {
+        /// The output.
+        file: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn shown(p: &Path) -> String {
+    p.display().to_string()
+}
 
 /// The temporary files and folders being written: what an interrupted run (Ctrl-C, SIGTERM,
 /// SIGHUP) removes before it exits, so it leaves no hidden partial file beside the output.
@@ -62,14 +103,15 @@ pub struct Target {
 impl Target {
     /// Resolves `path` (a folder is refused: it would be renamed over); `suffix` ends the
     /// temporary file's name (an image format is chosen by it).
-    pub fn of(path: &Path, suffix: &str) -> Result<Self> {
+    ///
+    /// # Errors
+    /// [`WriteError::Directory`] for a folder.
+    pub fn of(path: &Path, suffix: &str) -> Result<Self, WriteError> {
         let pid = std::process::id();
         let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let is_link = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink());
         let (target, special) = match std::fs::metadata(path) {
-            Ok(m) if m.is_dir() => {
-                anyhow::bail!("cannot write {}: it is a directory (give a file name)", path.display())
-            }
+            Ok(m) if m.is_dir() => return Err(WriteError::Directory { file: shown(path) }),
             Ok(m) if m.is_file() => (link_target(path).unwrap_or_else(|| path.to_path_buf()), false),
             Ok(_) => (path.to_path_buf(), true),
             // a dangling link: create the file it names
@@ -91,7 +133,10 @@ impl Target {
     /// Puts the finished temporary file in place: renamed over a regular file, copied into a
     /// special one. The temporary file is gone afterwards, whatever happened; `shown` names the
     /// output in an error.
-    pub fn commit(&self, shown: &Path) -> Result<()> {
+    ///
+    /// # Errors
+    /// [`WriteError::Write`] when it cannot be renamed or copied.
+    pub fn commit(&self, output: &Path) -> Result<(), WriteError> {
         let done = if self.special {
             (|| -> std::io::Result<()> {
                 let mut from = File::open(&self.tmp)?;
@@ -104,7 +149,7 @@ impl Target {
         };
         let _ = std::fs::remove_file(&self.tmp);
         unregister(&self.tmp);
-        done.with_context(|| format!("cannot write {}", shown.display()))
+        done.map_err(|source| WriteError::Write { file: shown(output), source })
     }
 
     /// Removes the temporary file (an error on the way).
@@ -114,22 +159,36 @@ impl Target {
     }
 }
 
-/// Writes `path` through `fill`, atomically.
-pub fn write_atomic(path: &Path, fill: impl FnOnce(&mut dyn Write) -> Result<()>) -> Result<()> {
+/// Writes `path` through `fill`, atomically; `fill`'s error (any type a [`WriteError`] converts
+/// into) leaves no file.
+///
+/// # Errors
+/// `fill`'s, or a [`WriteError`].
+pub fn write_atomic<E: From<WriteError>>(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> Result<(), E>,
+) -> Result<(), E> {
     write_atomic_file(path, |w| fill(w))
 }
 
 /// [`write_atomic`] with the buffered file itself (which can seek: a header patched at the end).
-pub fn write_atomic_file(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) -> Result<()>) -> Result<()> {
+///
+/// # Errors
+/// `fill`'s, or a [`WriteError`].
+pub fn write_atomic_file<E: From<WriteError>>(
+    path: &Path,
+    fill: impl FnOnce(&mut BufWriter<File>) -> Result<(), E>,
+) -> Result<(), E> {
     let mut file = AtomicFile::create(path)?;
     fill(file.writer())?;
-    file.finish()
+    Ok(file.finish()?)
 }
 
 /// A file written under a temporary name beside `path` and renamed to it by
 /// [`AtomicFile::finish`] (copied into it when it is a FIFO or a device, see [`Target`]); dropped
 /// unfinished (an error on the way), the temporary file is removed. [`write_atomic`] is one in a
 /// closure; a simulation keeps several open as it runs.
+#[derive(Debug)]
 pub struct AtomicFile {
     path: PathBuf,
     target: Target,
@@ -138,13 +197,16 @@ pub struct AtomicFile {
 
 impl AtomicFile {
     /// Creates the temporary file (a folder at `path` is refused: it would be renamed over).
-    pub fn create(path: &Path) -> Result<Self> {
+    ///
+    /// # Errors
+    /// [`WriteError::Directory`], or [`WriteError::Create`] when the temporary file cannot be made.
+    pub fn create(path: &Path) -> Result<Self, WriteError> {
         let target = Target::of(path, "")?;
         let file = match File::create(&target.tmp) {
             Ok(file) => file,
             Err(e) => {
                 target.discard();
-                return Err(e).with_context(|| format!("cannot create {}", path.display()));
+                return Err(WriteError::Create { file: shown(path), source: e });
             }
         };
         Ok(Self { path: path.to_path_buf(), target, w: Some(BufWriter::new(file)) })
@@ -156,13 +218,17 @@ impl AtomicFile {
     }
 
     /// Flushes, syncs and renames the file into place.
-    pub fn finish(mut self) -> Result<()> {
+    ///
+    /// # Errors
+    /// [`WriteError::Write`] when the contents cannot be flushed or put in place.
+    pub fn finish(mut self) -> Result<(), WriteError> {
         let mut w = self.w.take().expect("finished once");
         let flushed = (|| {
-            w.flush().with_context(|| format!("cannot write {}", self.path.display()))?;
-            w.into_inner().map_err(|e| e.into_error())?.sync_all().ok();
+            w.flush()?;
+            w.into_inner().map_err(std::io::IntoInnerError::into_error)?.sync_all().ok();
             Ok(())
-        })();
+        })()
+        .map_err(|source| WriteError::Write { file: shown(&self.path), source });
         match flushed {
             Ok(()) => self.target.commit(&self.path),
             Err(e) => {
@@ -186,7 +252,13 @@ impl Drop for AtomicFile {
 /// output survives it. An existing `out` is replaced only when it is empty or an earlier parakin
 /// output (it holds `summary.json`); any other existing folder is written into file by file
 /// (each file still atomic) and nothing in it is removed.
-pub fn write_dir_atomic(out: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+///
+/// # Errors
+/// `fill`'s, or a [`WriteError`].
+pub fn write_dir_atomic<E: From<WriteError>>(
+    out: &Path,
+    fill: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
     // a link to a folder: replace the folder it points to, not the link
     let resolved = link_target(out);
     let out = resolved.as_deref().unwrap_or(out);
@@ -201,11 +273,11 @@ pub fn write_dir_atomic(out: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> R
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    std::fs::create_dir_all(&parent).with_context(|| format!("cannot create {}", parent.display()))?;
+    std::fs::create_dir_all(&parent).map_err(|source| WriteError::Create { file: shown(&parent), source })?;
     let tmp = parent.join(format!(".{name}.parakin-tmp-{}", std::process::id()));
     let old = parent.join(format!(".{name}.parakin-old-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    std::fs::create_dir(&tmp).map_err(|source| WriteError::Create { file: shown(&tmp), source })?;
     register(&tmp);
     let filled = fill(&tmp);
     unregister(&tmp);
@@ -214,12 +286,12 @@ pub fn write_dir_atomic(out: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> R
         return Err(e);
     }
     if out.exists() {
-        std::fs::rename(out, &old).with_context(|| format!("cannot replace {}", out.display()))?;
+        std::fs::rename(out, &old).map_err(|source| WriteError::Replace { file: shown(out), source })?;
     }
     if let Err(e) = std::fs::rename(&tmp, out) {
         let _ = std::fs::rename(&old, out);
         let _ = std::fs::remove_dir_all(&tmp);
-        return Err(e).with_context(|| format!("cannot write {}", out.display()));
+        return Err(WriteError::Write { file: shown(out), source: e }.into());
     }
     let _ = std::fs::remove_dir_all(&old);
     Ok(())

@@ -1,5 +1,5 @@
-//! CSV and `.npy` tables written row by row, in memory independent of the file's length; the
-//! readers are the library's (`parakin::files::table`), re-exported here.
+//! CSV and `.npy` tables written row by row, in memory independent of the file's length, each
+//! written atomically ([`super::super::atomic`]).
 //!
 //! [`CsvLine`] formats one row into a reused buffer with the shortest text that reads back to the
 //! same `f64` ([`push_num`], Ryū), so a row costs no allocation.
@@ -8,8 +8,10 @@ use std::fs::File;
 use std::io::Write;
 use std::path::Path;
 
-use anyhow::Result;
-pub use parakin::files::table::{Column, CsvRows, Times, is_npy, scan_times, smallest_step};
+use super::is_npy;
+use crate::files::atomic::{WriteError, write_atomic_file};
+
+type Result<T> = std::io::Result<T>;
 
 /// Whether the exact decimal expansion of `v` has at most 18 significant digits (0.5, 3.0,
 /// 1 + 2^-17, ...): only then can two shortest texts be equally near `v`, a tie that Ryū breaks
@@ -178,6 +180,9 @@ impl CsvLine {
     }
 
     /// Writes the row (with its line end in CSV), and empties the buffer.
+    ///
+    /// # Errors
+    /// The writer's.
     pub fn end(&mut self, w: &mut dyn Write) -> Result<()> {
         if self.npy.is_none() {
             self.buf.push(b'\n');
@@ -228,6 +233,7 @@ fn npy_header(columns: &[(String, Kind)], rows: u64) -> Vec<u8> {
 }
 
 /// A table being written: its columns first ([`TableOut::header`]), then its rows.
+#[derive(Debug)]
 pub struct TableOut<'a> {
     w: &'a mut std::io::BufWriter<File>,
     npy: bool,
@@ -236,6 +242,9 @@ pub struct TableOut<'a> {
 
 impl TableOut<'_> {
     /// Writes the header (CSV) or the placeholder header (`.npy`) and gives the row formatter.
+    ///
+    /// # Errors
+    /// The writer's.
     pub fn header(&mut self, columns: &[(String, Kind)]) -> Result<CsvLine> {
         self.columns = columns.to_vec();
         if self.npy {
@@ -257,10 +266,16 @@ impl TableOut<'_> {
 
 /// Writes a table to `path` atomically: CSV, or NumPy's `.npy` (a record array with the same
 /// columns) for `*.npy`. `fill` writes the header and the rows and returns how many rows.
-pub fn write_table(path: &Path, fill: impl FnOnce(&mut TableOut<'_>) -> Result<u64>) -> Result<()> {
+///
+/// # Errors
+/// `fill`'s, an I/O error of the header's rewrite, or a [`WriteError`].
+pub fn write_table<E: From<WriteError> + From<std::io::Error>>(
+    path: &Path,
+    fill: impl FnOnce(&mut TableOut<'_>) -> core::result::Result<u64, E>,
+) -> core::result::Result<(), E> {
     use std::io::{Seek, SeekFrom};
     let npy = is_npy(path);
-    super::write::write_atomic_file(path, |w| {
+    write_atomic_file(path, |w| {
         let mut out = TableOut { w, npy, columns: Vec::new() };
         let rows = fill(&mut out)?;
         if npy {
@@ -279,6 +294,9 @@ pub fn floats(names: &[String]) -> Vec<(String, Kind)> {
 }
 
 /// The header row.
+///
+/// # Errors
+/// The writer's.
 pub fn write_header(w: &mut dyn Write, header: &[String]) -> Result<()> {
     let mut line = CsvLine::default();
     for h in header {

@@ -4,7 +4,12 @@
 //! the numbers from its text (the `csv` crate reads what is not a plain line), so a row costs no
 //! allocation; [`Times`] checks the `t` column; [`scan_times`] and [`smallest_step`] pass over a
 //! file's `t` column alone. Errors are [`TableError`]s: they name the file, the line and the
-//! column. The command's writers of these tables (CSV and `.npy`) are still its own.
+//! column. The writers ([`write_table`], [`CsvLine`]) write CSV and `.npy` row by row, with the
+//! shortest text that reads back to the same number ([`push_num`]).
+
+mod write;
+
+pub use write::{CsvLine, Kind, TableOut, floats, push_num, write_header, write_table};
 
 use std::collections::HashMap;
 use std::fs::File;
