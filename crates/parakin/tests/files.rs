@@ -108,3 +108,54 @@ fn a_scenario_reads_every_file_it_names_and_says_which_one_failed() {
     );
     let _ = Robot::builtin("paper");
 }
+
+/// The table writer's rows read back through the table reader (CSV) and as NumPy's format
+/// (`.npy`: the header's shape is the rows written); a fill that fails leaves no file and the
+/// earlier output as it was; a folder is refused as an output, typed.
+#[test]
+fn tables_are_written_whole_or_not_at_all() {
+    use parakin::files::atomic::WriteError;
+    use parakin::files::table::{CsvRows, Kind, write_table};
+    let d = tmp();
+    let columns = vec![
+        ("t".to_string(), Kind::F64),
+        ("x".to_string(), Kind::F64),
+        ("status".to_string(), Kind::Text(8)),
+    ];
+    let rows: Vec<[f64; 2]> = (0..5).map(|k| [k as f64 * 0.002, (k as f64).sin() / 3.0]).collect();
+    let write = |path: &Path, fail: bool| {
+        write_table(path, |out| -> Result<u64, Box<dyn std::error::Error>> {
+            let mut line = out.header(&columns)?;
+            for r in &rows {
+                line.num(r[0]).num(r[1]).text("ok").end(out.writer())?;
+            }
+            if fail {
+                return Err("the fill failed".into());
+            }
+            Ok(rows.len() as u64)
+        })
+    };
+    let csv = d.path().join("t.csv");
+    write(&csv, false).unwrap();
+    let mut reader = CsvRows::open(&csv).unwrap();
+    let c = reader.columns(&["t".to_string(), "x".to_string()]).unwrap();
+    let mut back = Vec::new();
+    while reader.next_row().unwrap() {
+        back.push([reader.number(&c[0]).unwrap(), reader.number(&c[1]).unwrap()]);
+    }
+    assert_eq!(back, rows, "every number reads back exactly");
+    let before = std::fs::read(&csv).unwrap();
+    assert!(write(&csv, true).is_err());
+    assert_eq!(std::fs::read(&csv).unwrap(), before, "a failed write keeps the earlier output");
+    let leftovers: Vec<_> = std::fs::read_dir(d.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(leftovers.len(), 1, "no temporary file is left: {leftovers:?}");
+    let npy = d.path().join("t.npy");
+    write(&npy, false).unwrap();
+    let bytes = std::fs::read(&npy).unwrap();
+    let header = String::from_utf8_lossy(&bytes[10..128]);
+    assert!(header.contains("'shape': (5"), "{header}");
+    assert_eq!((bytes.len() - bytes.iter().position(|&b| b == b'\n').unwrap() - 1) % (8 + 8 + 8), 0);
+    let e = write(d.path(), false).unwrap_err();
+    let e = e.downcast_ref::<WriteError>().expect("a WriteError");
+    assert!(matches!(e, WriteError::Directory { .. }), "{e}");
+}
