@@ -7,16 +7,15 @@
 //! Errors are Python exceptions, all subclasses of `ParakinError(ValueError)`, carrying the
 //! library's messages; nothing here panics on a user's input.
 
+mod arrays;
+mod errors;
+mod interrupt;
+
 use std::path::PathBuf;
 use std::sync::Arc;
 
 use numpy::ndarray::{Array1, Array2};
-use numpy::{
-    AllowTypeChange, IntoPyArray, PyArray1, PyArrayDescrMethods, PyArrayLikeDyn, PyUntypedArray,
-    PyUntypedArrayMethods,
-};
-use pyo3::create_exception;
-use pyo3::exceptions::PyValueError;
+use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
@@ -31,205 +30,14 @@ use parakin::trajectory::gcode::parse as parse_gcode;
 use parakin::trajectory::{Limits, PathSpec, PlanOptions, PlanStream, demo_path};
 use parakin::{Pose, Real};
 
-create_exception!(
-    parakin,
-    ParakinError,
-    PyValueError,
-    "Any error of parakin (a ValueError): the message says what is wrong and where."
-);
-create_exception!(
-    parakin,
-    RobotError,
-    ParakinError,
-    "A robot that cannot be built: a robot file's mistake, an invalid geometry, an unknown name."
-);
-create_exception!(
-    parakin,
-    UnreachableError,
-    ParakinError,
-    "A pose out of a leg's reach, or at a leg's serial singularity."
-);
-create_exception!(
-    parakin,
-    EstimatorError,
-    ParakinError,
-    "An estimator that cannot be built or run: a method name, a gain, Ts, the input's shape."
-);
-create_exception!(
-    parakin,
-    PathError,
-    ParakinError,
-    "A path file or G-code program that cannot be planned (with its line)."
-);
-create_exception!(parakin, ScenarioError, ParakinError, "A scenario that cannot be read or run.");
-create_exception!(
-    parakin,
-    CalibrationError,
-    ParakinError,
-    "A self-calibration that cannot be done, or whose answer would be noise."
-);
-create_exception!(parakin, FileError, ParakinError, "A file that cannot be read.");
-
-/// The exception class of an error's kind: the one map from the library's kinds to Python's
-/// classes.
-fn kind_class(kind: parakin::ErrorKind) -> fn(String) -> PyErr {
-    use parakin::ErrorKind as K;
-    match kind {
-        K::Robot => RobotError::new_err,
-        K::Unreachable | K::Singular => UnreachableError::new_err,
-        K::Estimator | K::StabilityBound => EstimatorError::new_err,
-        K::Path | K::Gcode => PathError::new_err,
-        K::Simulation => ScenarioError::new_err,
-        K::Calibration => CalibrationError::new_err,
-        K::File => FileError::new_err,
-        _ => ParakinError::new_err,
-    }
-}
-
-/// The exception class of a library error.
-fn error_class(e: &parakin::Error) -> fn(String) -> PyErr {
-    kind_class(e.kind())
-}
-
-/// A library error as its exception, with `context` (where) in front of its message.
-fn lib_err(context: &str, e: &parakin::Error) -> PyErr {
-    let message = if context.is_empty() { e.to_string() } else { format!("{context}: {e}") };
-    error_class(e)(message)
-}
-
-/// A reader's error as one message (the command's: each cause after a `: `), its class from the
-/// library error inside where there is one, else from the reader's own kind: a file that cannot
-/// be read, a robot name that is neither built in nor a file, a placement of a path.
-fn any_err(e: &parakin::files::FileError) -> PyErr {
-    kind_class(e.kind())(parakin::files::message(e))
-}
-
-/// An array argument as NumPy float64 values: any array-like of real numbers (an ndarray of
-/// bools, integers or floats, nested lists or tuples, a pandas frame), without a copy for a
-/// float64 array. A string, None, a complex number, an object or rows of different lengths is
-/// refused with an error naming `what` (NumPy would cast complex values and strings of digits
-/// silently, and say nothing of which argument was wrong).
-fn numbers<'py>(
-    what: &str,
-    value: &Bound<'py, PyAny>,
-) -> PyResult<PyArrayLikeDyn<'py, f64, AllowTypeChange>> {
-    let refuse =
-        |got: String| ParakinError::new_err(format!("{what} must be an array of real numbers, got {got}"));
-    let type_name = || value.get_type().name().map_or_else(|_| "?".to_owned(), |n| n.to_string());
-    if value.is_none() {
-        return Err(refuse("None".into()));
-    }
-    let given = value.cast::<PyUntypedArray>().ok().cloned();
-    let was_array = given.is_some();
-    let array = match given {
-        Some(a) => a,
-        None => {
-            let asarray = value.py().import("numpy")?.getattr("asarray")?;
-            let converted = asarray.call1((value,)).map_err(|e| {
-                // (a Ctrl-C or a MemoryError while NumPy converts is that, not a wrong argument)
-                if !(e.is_instance_of::<PyValueError>(value.py())
-                    || e.is_instance_of::<pyo3::exceptions::PyTypeError>(value.py()))
-                {
-                    e
-                } else if e.value(value.py()).to_string().contains("inhomogeneous") {
-                    refuse("rows of different lengths".into())
-                } else {
-                    refuse(format!("{} ({e})", type_name()))
-                }
-            })?;
-            converted.cast_into::<PyUntypedArray>().map_err(|_| refuse(type_name()))?
-        }
-    };
-    let dtype = array.dtype();
-    // an object array of numbers (a pandas frame with a nullable Int64 column, an integer above
-    // 2^63) is cast as NumPy casts it; one holding None or other objects is refused below
-    if dtype.kind() == b'O' {
-        // (NumPy would read None as NaN: a missing value is refused, not made a silent NaN)
-        let mut items = array.call_method0("ravel")?.try_iter()?;
-        if !items.any(|v| v.is_ok_and(|v| v.is_none()))
-            && let Ok(cast) = array.extract::<PyArrayLikeDyn<'py, f64, AllowTypeChange>>()
-        {
-            return Ok(cast);
-        }
-    }
-    if !matches!(dtype.kind(), b'b' | b'i' | b'u' | b'f') {
-        let held = match dtype.kind() {
-            b'U' | b'S' => "strings".to_owned(),
-            b'c' => "complex numbers".to_owned(),
-            b'O' => "objects (None, or rows of different lengths?)".to_owned(),
-            _ => dtype.getattr("name").map_or_else(|_| "?".into(), |n| format!("{n} values")),
-        };
-        return Err(refuse(if was_array {
-            format!("an array of {held}")
-        } else if array.ndim() == 0 {
-            type_name()
-        } else {
-            format!("a {} of {held}", type_name())
-        }));
-    }
-    array.extract().map_err(|e| refuse(format!("{} ({e})", type_name())))
-}
-
-/// An input array as contiguous f64 values with its shape, checked to be (N, width) — or
-/// (width,), one row, when `single` allows it. Returns (values, rows, was a single row).
-fn rows_of(
-    what: &str,
-    value: &Bound<'_, PyAny>,
-    width: usize,
-    columns: &str,
-) -> PyResult<(Vec<f64>, usize, bool)> {
-    let (array, rows, single) = rows_view(what, value, width, columns)?;
-    Ok((values_of(&array), rows, single))
-}
-
-/// [`rows_of`] without the copy: the array (NumPy's own where it is already float64), its rows
-/// and whether it was a single row.
-fn rows_view<'py>(
-    what: &str,
-    value: &Bound<'py, PyAny>,
-    width: usize,
-    columns: &str,
-) -> PyResult<(PyArrayLikeDyn<'py, f64, AllowTypeChange>, usize, bool)> {
-    let array = numbers(what, value)?;
-    let shape = array.shape().to_vec();
-    let (rows, single) = match shape.as_slice() {
-        [w] if *w == width => (1, true),
-        [r, w] if *w == width => (*r, false),
-        _ => {
-            return Err(ParakinError::new_err(format!(
-                "{what} must be an (N, {width}) array ({columns} per row) or one row of {width}, got shape {shape:?}"
-            )));
-        }
-    };
-    Ok((array, rows, single))
-}
-
-/// The values of an array by rows: a C-ordered array is one copy of memory; any other layout
-/// (Fortran order, strides) is walked in its logical order. (`as_slice` alone would also take a
-/// Fortran-ordered array, in its memory order: column by column.) One core: rayon's workers,
-/// which keep spinning for a while after a job, took a core from the estimator's run that
-/// follows (measured: the call 1.5-1.8x the run instead of 1.2-1.3x).
-fn values_of(array: &PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> Vec<f64> {
-    match c_ordered(array) {
-        Some(v) => v.to_vec(),
-        None => array.as_array().iter().copied().collect(),
-    }
-}
-
-/// The array's values in place where it is C-ordered (its memory is its rows).
-fn c_ordered<'a>(array: &'a PyArrayLikeDyn<'_, f64, AllowTypeChange>) -> Option<&'a [f64]> {
-    array.as_slice().ok().filter(|_| array.is_c_contiguous())
-}
-
-/// A count argument in `lo..=hi`, as an i64 (so that a negative or huge value is this error,
-/// not Python's OverflowError).
-fn count_arg(what: &str, value: i64, lo: i64, hi: i64) -> PyResult<u32> {
-    if (lo..=hi).contains(&value) {
-        Ok(value as u32)
-    } else {
-        Err(ParakinError::new_err(format!("{what} must be between {lo} and {hi}, got {value}")))
-    }
-}
+use crate::arrays::{
+    c_ordered, count_arg, first_non_finite, pose_of, rows_of, rows_view, to_array, values_of, vector_of,
+};
+use crate::errors::{
+    CalibrationError, EstimatorError, FileError, ParakinError, PathError, RobotError, ScenarioError,
+    UnreachableError, any_err, lib_err,
+};
+use crate::interrupt::{CHECK_EVERY, interrupted};
 
 /// What [`run_estimator`] gives: the poses (3 a row), the status codes and their labels, and
 /// where asked the velocities and accelerations (3 a row, NaN where a row has none).
@@ -358,68 +166,6 @@ fn gain_arg(gain: &Bound<'_, PyAny>) -> PyResult<Gain> {
         [k] => Gain::Uniform(*k),
         _ => Gain::PerDrive(values),
     })
-}
-
-/// Takes the GIL for a moment to let Python see a Ctrl-C (a long call checks every few thousand
-/// samples, from code that runs with the GIL released).
-fn interrupted() -> PyResult<()> {
-    Python::attach(|py| py.check_signals())
-}
-
-/// Samples (rows) between two looks at Ctrl-C.
-const CHECK_EVERY: usize = 1 << 16;
-
-/// The first row whose values are not all finite, and its column.
-fn first_non_finite(values: &[f64], width: usize) -> Option<(usize, usize)> {
-    values.iter().position(|v| !v.is_finite()).map(|i| (i / width, i % width))
-}
-
-fn pose_of(what: &str, p: &Bound<'_, PyAny>) -> PyResult<Pose> {
-    let (v, _, single) = rows_of(what, p, 3, "x [m], y [m], psi [rad]")?;
-    if !single {
-        return Err(ParakinError::new_err(format!(
-            "{what} must be one pose (x, y, psi), got an array of poses"
-        )));
-    }
-    if let Some((_, c)) = first_non_finite(&v, 3) {
-        return Err(ParakinError::new_err(format!(
-            "{what}: {} is not finite ({})",
-            ["x", "y", "psi"][c],
-            v[c]
-        )));
-    }
-    Ok(Pose::new(v[0], v[1], v[2]))
-}
-
-fn vector_of(what: &str, p: &Bound<'_, PyAny>, n: usize, names: &str) -> PyResult<Vec<f64>> {
-    let (v, _, single) = rows_of(what, p, n, names)?;
-    if !single {
-        return Err(ParakinError::new_err(format!(
-            "{what} must be one row of {n} values, got an array of rows"
-        )));
-    }
-    if let Some((_, c)) = first_non_finite(&v, n) {
-        return Err(ParakinError::new_err(format!("{what}: value {} is not finite ({})", c + 1, v[c])));
-    }
-    Ok(v)
-}
-
-/// An (rows, cols) NumPy array (or a (cols,) one for a single row) owning `values`.
-fn to_array<'py>(
-    py: Python<'py>,
-    values: Vec<f64>,
-    rows: usize,
-    cols: usize,
-    single: bool,
-) -> PyResult<Bound<'py, PyAny>> {
-    if single {
-        return Ok(Array1::from_vec(values).into_pyarray(py).into_any());
-    }
-    // the length is rows * cols by construction; were it not, this says so instead of guessing
-    let len = values.len();
-    Array2::from_shape_vec((rows, cols), values)
-        .map(|a| a.into_pyarray(py).into_any())
-        .map_err(|_| ParakinError::new_err(format!("internal: {len} values for a ({rows}, {cols}) array")))
 }
 
 /// A planar, redundantly actuated parallel robot: n RRR legs (base joint A_i with the drive,
