@@ -1,0 +1,170 @@
+//! `_plan`, the native part of `parakin.plan`: a path file, a G-code program or the demo path
+//! planned into columns sampled at `ts`, checked sample by sample against a robot where one is
+//! given.
+
+use numpy::IntoPyArray;
+use numpy::ndarray::Array1;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use parakin::Pose;
+use parakin::trajectory::gcode::parse as parse_gcode;
+use parakin::trajectory::{Limits, PathSpec, PlanOptions, PlanStream, demo_path};
+
+use crate::arrays::count_arg;
+use crate::errors::{PathError, lib_err};
+use crate::interrupt::{CHECK_EVERY, interrupted};
+use crate::robot::Robot;
+
+/// Plans a path into a trajectory sampled at `ts` (the native part of `parakin.plan`).
+///
+/// `source` is the path file's or G-code program's text (`gcode` says which) or `demo`;
+/// `origin_name` names it in messages. Returns a dict of columns.
+#[pyfunction]
+#[pyo3(signature = (source, origin_name, gcode, ts, robot = None, limits = None, origin = None, scale = 1.0, stop_at_curvature_jumps = false, max_condition = None, max_samples = 20_000_000))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn _plan<'py>(
+    py: Python<'py>,
+    source: &str,
+    origin_name: &str,
+    gcode: bool,
+    ts: f64,
+    robot: Option<&Robot>,
+    limits: Option<&Bound<'py, PyDict>>,
+    origin: Option<(f64, f64)>,
+    scale: f64,
+    stop_at_curvature_jumps: bool,
+    max_condition: Option<f64>,
+    max_samples: i64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let max_samples = count_arg("max_samples", max_samples, 1, i64::from(u32::MAX))? as usize;
+    if !(ts.is_finite() && ts > 0.0) {
+        return Err(PathError::new_err(format!("ts must be a positive number of seconds, got {ts}")));
+    }
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(PathError::new_err(format!("scale must be a positive number, got {scale}")));
+    }
+    let robot = robot.map(|r| r.inner.clone());
+    let home = robot.as_deref().map_or(Pose::new(0.5, 0.5, 0.0), parakin::Robot::home);
+    // the limits given override the path file's (and G-code's defaults)
+    let given = |name: &str| -> PyResult<Option<f64>> {
+        match limits {
+            Some(d) => match d.get_item(name)? {
+                Some(v) if !v.is_none() => Ok(Some(v.extract()?)),
+                _ => Ok(None),
+            },
+            None => Ok(None),
+        }
+    };
+    let apply = |l: &mut Limits| -> PyResult<()> {
+        for (name, slot) in [
+            ("speed", &mut l.speed),
+            ("accel", &mut l.accel),
+            ("omega", &mut l.omega),
+            ("alpha", &mut l.alpha),
+            ("tolerance", &mut l.tolerance),
+            ("drive_speed", &mut l.drive_speed),
+            ("drive_accel", &mut l.drive_accel),
+        ] {
+            if let Some(v) = given(name)? {
+                *slot = v;
+            }
+        }
+        Ok(())
+    };
+    let mut warnings = Vec::new();
+    let mut spec: PathSpec = if source == "demo" && !gcode {
+        demo_path()
+    } else if gcode {
+        let mut l = Limits::default();
+        apply(&mut l)?;
+        l.validate().map_err(|e| lib_err(origin_name, &e))?;
+        let origin = origin.map(|(x, y)| parakin::nalgebra::Vector2::new(x, y));
+        let mut g = parakin::files::gcode_options(home, origin, scale, l);
+        g.stop_at_curvature_jumps = stop_at_curvature_jumps;
+        // the refusals as `name:line: why`, the placement by this function's arguments
+        let gcode_err = |e: &parakin::Error| {
+            PathError::new_err(parakin::files::program_message(origin_name, e, "origin=(x, y)", "scale="))
+        };
+        // with a robot, the program's toolpath is checked against its workspace first, as
+        // `parakin plan --robot` does: the line that leaves it, and how to place the part
+        if let Some(r) = robot.as_deref() {
+            parakin::checks::check_gcode(source, &g, r).map_err(|e| gcode_err(&e))?;
+        }
+        let program = parse_gcode(source, &g).map_err(|e| gcode_err(&e))?;
+        warnings = program.warnings;
+        program.path
+    } else {
+        if scale != 1.0 || origin.is_some() {
+            return Err(PathError::new_err(format!(
+                "{origin_name}: origin and scale place G-code programs; this is a path file"
+            )));
+        }
+        PathSpec::from_toml_str(source).map_err(|e| lib_err(origin_name, &e))?
+    };
+    if !gcode {
+        apply(&mut spec.limits)?;
+    }
+    spec.stop_at_curvature_jumps |= stop_at_curvature_jumps;
+    spec.limits.validate().map_err(|e| lib_err(origin_name, &e))?;
+    if spec.limits.has_drive_limits() && robot.is_none() {
+        return Err(PathError::new_err(format!(
+            "{origin_name}: drive limits (drive_speed, drive_accel) need a robot"
+        )));
+    }
+    let options = PlanOptions { robot: robot.clone(), ..PlanOptions::of(&spec, ts) };
+    let name = origin_name.to_string();
+    // the columns t, pose, velocity, acceleration; segment, line, motion
+    type PlanColumns = ([Vec<f64>; 10], Vec<i64>, Vec<i64>, Vec<&'static str>);
+    // with a robot, every sample is checked against it as `parakin plan --robot` does (reach,
+    // conditioning, drive speeds)
+    let check = parakin::checks::RobotCheck {
+        max_condition: max_condition.unwrap_or(parakin::checks::RobotCheck::default().max_condition),
+    };
+    parakin::direct::max_condition(check.max_condition).map_err(|e| PathError::new_err(e.to_string()))?;
+    let mut checker = robot.as_ref().map(|r| parakin::checks::RobotChecker::new(r.clone(), ts, check));
+    let on_robot = robot.as_ref().map(|r| format!("{name} on robot '{}'", r.name())).unwrap_or_default();
+    let columns = py.detach(move || -> PyResult<PlanColumns> {
+        let mut stream =
+            PlanStream::new(spec.segments.into_iter().map(Ok), options).map_err(|e| lib_err(&name, &e))?;
+        let (mut f, mut segment, mut line, mut motion) =
+            (<[Vec<f64>; 10]>::default(), Vec::new(), Vec::new(), Vec::new());
+        for s in &mut stream {
+            let s = s.map_err(|e| lib_err(&name, &e))?;
+            if let Some(c) = checker.as_mut() {
+                c.check(&s).map_err(|e| lib_err(&on_robot, &e))?;
+            }
+            if segment.len() >= max_samples {
+                return Err(PathError::new_err(format!(
+                    "{name}: more than max_samples = {max_samples} samples at ts = {ts} s (the path lasts longer than {} s): give a larger ts, or a larger max_samples",
+                    max_samples as f64 * ts
+                )));
+            }
+            let (p, v, a) = (s.pose, s.velocity, s.acceleration);
+            for (c, value) in f.iter_mut().zip([s.t, p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z]) {
+                c.push(value);
+            }
+            segment.push(s.segment as i64);
+            line.push(s.line as i64);
+            motion.push(s.motion.name());
+            if segment.len().is_multiple_of(CHECK_EVERY) {
+                interrupted()?;
+            }
+        }
+        Ok((f, segment, line, motion))
+    });
+    let (f, segment, line, motion) = columns?;
+    let d = PyDict::new(py);
+    for (key, col) in ["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha"].into_iter().zip(f) {
+        d.set_item(key, Array1::from_vec(col).into_pyarray(py))?;
+    }
+    d.set_item("segment", Array1::from_vec(segment).into_pyarray(py))?;
+    d.set_item("line", Array1::from_vec(line).into_pyarray(py))?;
+    let np = py.import("numpy")?;
+    d.set_item("motion", np.call_method1("asarray", (motion,))?)?;
+    let w = PyList::new(py, warnings)?;
+    let out = PyDict::new(py);
+    out.set_item("columns", d)?;
+    out.set_item("warnings", w)?;
+    Ok(out)
+}
