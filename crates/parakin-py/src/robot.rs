@@ -13,6 +13,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
 
 use parakin::direct::Method;
+use parakin::direct::run::Log;
 use parakin::dynamics::{Dynamics, State, rk4_step};
 use parakin::kinematics::{condition_number, conditioning, inverse_kinematics_into, jacobian};
 use parakin::{Pose, Real};
@@ -512,8 +513,8 @@ impl Robot {
             }
         };
         let (poses, mut codes, mut labels, rate_rows) = py.detach(move || {
-            let rows = (dq.as_deref(), ddq.as_deref());
-            run_estimator(&mut estimator, start, n, qv, rows, desired.as_deref(), rates, cores())
+            let log = Log { n, q: qv, dq: dq.as_deref(), ddq: ddq.as_deref(), desired: desired.as_deref() };
+            run_estimator(&mut estimator, start, &log, rates, cores())
         })?;
         if let Some(limit) = max_condition {
             // as `parakin fk`'s status column: a good sample whose pose has J1's condition number

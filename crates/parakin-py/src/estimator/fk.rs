@@ -20,25 +20,20 @@ use crate::robot::Robot;
 /// where asked the velocities and accelerations (3 a row, NaN where a row has none).
 pub(crate) type Run = (Vec<f64>, Vec<u32>, Labels, Option<(Vec<f64>, Vec<f64>)>);
 
-/// The run of `Robot.fk` over the angles `q` (n a row, offsets taken off): the estimator started
-/// at `start` on the first row and stepped on each later one, with the rows of `dq`, `ddq` and
-/// `desired` where given, and with `rates` the estimator's velocity and acceleration after each
-/// good row (`parakin fk`'s vx..alpha columns). On up to `threads` cores where the method
+/// The run of `Robot.fk` over `log` (its angles `q` with the offsets taken off, and the rows of
+/// `dq`, `ddq` and `desired` where given): the estimator started at `start` on the first row and
+/// stepped on each later one, and with `rates` the estimator's velocity and acceleration after
+/// each good row (`parakin fk`'s vx..alpha columns). On up to `threads` cores where the method
 /// allows it ([`parakin::direct::run`]: the bits of one core). Looks at Ctrl-C every few
 /// thousand rows.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn run_estimator(
     estimator: &mut parakin::direct::Estimator,
     start: Pose,
-    n: usize,
-    q: &[f64],
-    (dq, ddq): (Option<&[f64]>, Option<&[f64]>),
-    desired: Option<&[Pose]>,
+    log: &Log<'_>,
     rates: bool,
     threads: usize,
 ) -> PyResult<Run> {
-    let rows = q.len() / n;
-    let log = Log { n, q, dq, ddq, desired };
+    let rows = log.rows();
     let mut stopped = None;
     let mut cancel = || match interrupted() {
         Ok(()) => false,
@@ -72,10 +67,10 @@ pub(crate) fn run_estimator(
                 put(to, i, rate.filter(|_| s.is_ok()).unwrap_or(nan));
             }
         };
-        run(estimator, start, &log, out, record, threads, &mut cancel).map(|()| Some((v, a)))
+        run(estimator, start, log, out, record, threads, &mut cancel).map(|()| Some((v, a)))
     } else {
         let out = (pose_rows, codes.as_mut_slice());
-        run(estimator, start, &log, out, pose_and_code, threads, &mut cancel).map(|()| None)
+        run(estimator, start, log, out, pose_and_code, threads, &mut cancel).map(|()| None)
     };
     let Ok(rate_rows) = ran else { return Err(fail(stopped)) };
     let labels = Labels::of_codes(&mut codes);
@@ -156,7 +151,8 @@ pub(crate) fn _time_rust_fk(
                 let started = std::time::Instant::now();
                 let mut q = std::mem::take(&mut qv);
                 angles_of_readings(&r, &mut q);
-                let run = run_estimator(&mut estimator, r.home(), n, &q, (None, None), None, false, threads)?;
+                let log = Log { n, q: &q, dq: None, ddq: None, desired: None };
+                let run = run_estimator(&mut estimator, r.home(), &log, false, threads)?;
                 std::hint::black_box(&run);
                 let s = started.elapsed().as_secs_f64();
                 for row in q.chunks_mut(n) {
