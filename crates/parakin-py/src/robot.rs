@@ -12,18 +12,14 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
 
-use parakin::direct::Method;
-use parakin::direct::run::Log;
 use parakin::dynamics::{Dynamics, State, rk4_step};
 use parakin::kinematics::{condition_number, conditioning, inverse_kinematics_into, jacobian};
 use parakin::{Pose, Real};
 
-use crate::arrays::{
-    c_ordered, count_arg, first_non_finite, pose_of, rows_of, rows_view, to_array, values_of, vector_of,
-};
-use crate::errors::{EstimatorError, ParakinError, RobotError, any_err, lib_err};
-use crate::estimator::fk::{angles_of_readings, cores, has_offsets, run_estimator};
-use crate::estimator::{Options, check_rates, reachable_pose};
+use crate::arrays::{count_arg, first_non_finite, pose_of, rows_of, to_array, vector_of};
+use crate::errors::{ParakinError, RobotError, any_err, lib_err};
+use crate::estimator::Options;
+use crate::estimator::fk::FkRequest;
 use crate::interrupt::{CHECK_EVERY, interrupted};
 
 /// A planar, redundantly actuated parallel robot: n RRR legs (base joint A_i with the drive,
@@ -421,6 +417,9 @@ impl Robot {
     /// too; the estimators give their step's velocity; `newton-fdi` (which takes neither `dq`
     /// nor `ddq`) the backward difference of its poses; a flagged row has neither.
     #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, ddq = None, rates = false, counts = None, calibration_tolerance = None, max_condition = None))]
+    // Python's keywords are this method's parameters (the signature above, which is the
+    // interface): they are gathered into an FkRequest (the estimator's Options among them) at
+    // once, and estimator/fk.rs runs that.
     #[allow(clippy::too_many_arguments)]
     fn fk<'py>(
         &self,
@@ -442,34 +441,6 @@ impl Robot {
         calibration_tolerance: Option<f64>,
         max_condition: Option<f64>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        if let Some(m) = max_condition {
-            parakin::direct::max_condition(m).map_err(|e| EstimatorError::new_err(e.to_string()))?;
-        }
-        let n = self.inner.n_legs();
-        let names = format!("q1..q{n} [rad]");
-        let (q_array, rows, _) = rows_view("q", &q, n, &names)?;
-        // an array beside q: one row per sample of q
-        let beside = |what: &str, a: &Bound<'py, PyAny>, width: usize, names: &str| {
-            let (v, r, _) = rows_of(what, a, width, names)?;
-            if r != rows {
-                return Err(EstimatorError::new_err(format!("{what} has {r} rows, q has {rows}")));
-            }
-            Ok(v)
-        };
-        let desired = match desired {
-            Some(d) => {
-                let v = beside("desired", &d, 3, "x [m], y [m], psi [rad]")?;
-                if let Some((r, c)) = first_non_finite(&v, 3) {
-                    return Err(EstimatorError::new_err(format!(
-                        "desired row {r}: {} is not finite",
-                        ["x", "y", "psi"][c]
-                    )));
-                }
-                Some(v.chunks(3).map(|p| Pose::new(p[0], p[1], p[2])).collect::<Vec<_>>())
-            }
-            None => None,
-        };
-        let dq = dq.map(|d| beside("dq", &d, n, &format!("dq1..dq{n} [rad/s]"))).transpose()?;
         let options = Options {
             method,
             ts,
@@ -481,66 +452,7 @@ impl Robot {
             counts,
             calibration_tolerance,
         };
-        let (method, opts) = options.build(n)?;
-        check_rates(method, dq.is_some(), ddq.is_some())?;
-        let ddq = ddq.map(|d| beside("ddq", &d, n, &format!("ddq1..ddq{n} [rad/s^2]"))).transpose()?;
-        if method.needs_desired() && desired.is_none() {
-            return Err(EstimatorError::new_err(format!(
-                "method {method} needs desired poses (eq. 26 uses them)"
-            )));
-        }
-        let start = match (start, &desired) {
-            (Some(s), _) => reachable_pose(&self.inner, "start", &s)?,
-            (None, Some(d)) if method == Method::Feedforward => {
-                d.first().copied().unwrap_or(self.inner.home())
-            }
-            _ => self.inner.home(),
-        };
-        let robot = self.inner.clone();
-        let mut estimator =
-            method.build(robot.clone(), &opts).map_err(|e| lib_err(&format!("method {method}"), &e))?;
-        // The readings are read where NumPy keeps them when they are already the drive angles
-        // (float64, C order, no encoder offsets), as NumPy's own functions read their arrays
-        // with the GIL released; else converted into a copy.
-        let owned: Vec<f64>;
-        let qv: &[f64] = match c_ordered(&q_array).filter(|_| !has_offsets(&robot)) {
-            Some(v) => v,
-            None => {
-                let mut v = values_of(&q_array);
-                angles_of_readings(&robot, &mut v);
-                owned = v;
-                &owned
-            }
-        };
-        let (poses, mut codes, mut labels, rate_rows) = py.detach(move || {
-            let log = Log { n, q: qv, dq: dq.as_deref(), ddq: ddq.as_deref(), desired: desired.as_deref() };
-            run_estimator(&mut estimator, start, &log, rates, cores())
-        })?;
-        if let Some(limit) = max_condition {
-            // as `parakin fk`'s status column: a good sample whose pose has J1's condition number
-            // above the limit is `near-singular`, one out of the robot's reach `unreachable:legI`
-            let at: Vec<Pose> = poses.chunks(3).map(|p| Pose::new(p[0], p[1], p[2])).collect();
-            let conditions: Vec<(f64, Option<usize>)> = py.detach(move || {
-                at.par_chunks(4096)
-                    .flat_map_iter(|chunk| {
-                        let mut out = Vec::with_capacity(chunk.len());
-                        parakin::kinematics::condition_numbers(&robot, chunk, &mut out);
-                        out.into_iter().map(|c| match c {
-                            Ok(c) => (c, None),
-                            Err(parakin::Error::Unreachable { leg, .. }) => (f64::INFINITY, Some(leg)),
-                            Err(_) => (f64::INFINITY, None),
-                        })
-                    })
-                    .collect()
-            });
-            labels.near_singular(&mut codes, &conditions, limit);
-        }
-        let mut out = vec![to_array(py, poses, rows, 3, false)?, labels.array(py, codes)?];
-        if let Some((v, a)) = rate_rows {
-            out.push(to_array(py, v, rows, 3, false)?);
-            out.push(to_array(py, a, rows, 3, false)?);
-        }
-        PyTuple::new(py, out)
+        FkRequest { q, options, start, desired, dq, ddq, rates, max_condition }.run(py, &self.inner)
     }
 
     /// The platform's acceleration (eq. 2) at a state under drive torques: `pose` and

@@ -1,20 +1,162 @@
-//! `Robot.fk` over a whole log: the estimator's run with the GIL released, on several cores
-//! where the method allows it ([`run_estimator`]), the readings taken where NumPy keeps them
-//! where they are already the drive angles, and `_time_rust_fk`, the benchmark's timing of that
-//! Rust loop alone.
+//! `Robot.fk` over a whole log: its arguments as one request ([`FkRequest`], gathered at the
+//! method's entry in robot.rs) checked step by step, the estimator's run with the GIL released,
+//! on several cores where the method allows it ([`run_estimator`]), the readings taken where
+//! NumPy keeps them where they are already the drive angles; and `_time_rust_fk`, the
+//! benchmark's timing of that Rust loop alone.
 
+use std::borrow::Cow;
+use std::sync::Arc;
+
+use numpy::{AllowTypeChange, PyArrayLikeDyn};
 use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+use rayon::prelude::*;
 
 use parakin::Pose;
 use parakin::direct::run::{Log, run};
-use parakin::direct::{DirectKinematics, Status};
+use parakin::direct::{DirectKinematics, Method, Status};
 
-use super::Options;
-use crate::arrays::rows_of;
-use crate::errors::{ParakinError, lib_err};
+use super::{Options, check_rates, reachable_pose};
+use crate::arrays::{c_ordered, first_non_finite, rows_of, rows_view, to_array, values_of};
+use crate::errors::{EstimatorError, ParakinError, lib_err};
 use crate::interrupt::interrupted;
 use crate::labels::Labels;
 use crate::robot::Robot;
+
+/// What Python asked of `Robot.fk`, gathered at its entry: the readings `q` (N, n), the
+/// estimator's options, the first estimate `start`, the arrays beside `q` (the `desired` poses,
+/// the drive rates `dq` and `ddq`), whether to return the `rates` and the `max_condition` that
+/// labels near-singular samples. The method's docs (robot.rs) say what each means.
+pub(crate) struct FkRequest<'a, 'py> {
+    pub(crate) q: Bound<'py, PyAny>,
+    pub(crate) options: Options<'a, 'py>,
+    pub(crate) start: Option<Bound<'py, PyAny>>,
+    pub(crate) desired: Option<Bound<'py, PyAny>>,
+    pub(crate) dq: Option<Bound<'py, PyAny>>,
+    pub(crate) ddq: Option<Bound<'py, PyAny>>,
+    pub(crate) rates: bool,
+    pub(crate) max_condition: Option<f64>,
+}
+
+impl<'py> FkRequest<'_, 'py> {
+    /// `Robot.fk` on `robot`: the arguments checked in the order the messages promise (the
+    /// limit, `q`, the arrays beside it, the options, the rates the method uses), the estimator
+    /// run over the log with the GIL released, the good samples relabelled against
+    /// `max_condition`, and the arrays returned as `(poses, status[, velocities,
+    /// accelerations])`.
+    pub(crate) fn run(self, py: Python<'py>, robot: &Arc<parakin::Robot>) -> PyResult<Bound<'py, PyTuple>> {
+        let FkRequest { q, options, start, desired, dq, ddq, rates, max_condition } = self;
+        if let Some(m) = max_condition {
+            parakin::direct::max_condition(m).map_err(|e| EstimatorError::new_err(e.to_string()))?;
+        }
+        let n = robot.n_legs();
+        let names = format!("q1..q{n} [rad]");
+        let (q_array, rows, _) = rows_view("q", &q, n, &names)?;
+        let desired = desired.map(|d| desired_poses(&d, rows)).transpose()?;
+        let dq = dq.map(|d| beside(rows, "dq", &d, n, &format!("dq1..dq{n} [rad/s]"))).transpose()?;
+        let (method, opts) = options.build(n)?;
+        check_rates(method, dq.is_some(), ddq.is_some())?;
+        let ddq = ddq.map(|d| beside(rows, "ddq", &d, n, &format!("ddq1..ddq{n} [rad/s^2]"))).transpose()?;
+        if method.needs_desired() && desired.is_none() {
+            return Err(EstimatorError::new_err(format!(
+                "method {method} needs desired poses (eq. 26 uses them)"
+            )));
+        }
+        let start = start_pose(robot, start, desired.as_deref(), method)?;
+        let mut estimator =
+            method.build(robot.clone(), &opts).map_err(|e| lib_err(&format!("method {method}"), &e))?;
+        let qv = drive_angles(robot, &q_array);
+        let (poses, mut codes, mut labels, rate_rows) = py.detach(move || {
+            let log = Log { n, q: &qv, dq: dq.as_deref(), ddq: ddq.as_deref(), desired: desired.as_deref() };
+            run_estimator(&mut estimator, start, &log, rates, cores())
+        })?;
+        if let Some(limit) = max_condition {
+            let conditions = conditions_at(py, robot.clone(), &poses);
+            labels.near_singular(&mut codes, &conditions, limit);
+        }
+        let mut out = vec![to_array(py, poses, rows, 3, false)?, labels.array(py, codes)?];
+        if let Some((v, a)) = rate_rows {
+            out.push(to_array(py, v, rows, 3, false)?);
+            out.push(to_array(py, a, rows, 3, false)?);
+        }
+        PyTuple::new(py, out)
+    }
+}
+
+/// An array beside q: one row per sample of q (`rows` of them), `width` values a row.
+fn beside(rows: usize, what: &str, a: &Bound<'_, PyAny>, width: usize, names: &str) -> PyResult<Vec<f64>> {
+    let (v, r, _) = rows_of(what, a, width, names)?;
+    if r != rows {
+        return Err(EstimatorError::new_err(format!("{what} has {r} rows, q has {rows}")));
+    }
+    Ok(v)
+}
+
+/// The desired poses, a finite pose beside each row of q.
+fn desired_poses(d: &Bound<'_, PyAny>, rows: usize) -> PyResult<Vec<Pose>> {
+    let v = beside(rows, "desired", d, 3, "x [m], y [m], psi [rad]")?;
+    if let Some((r, c)) = first_non_finite(&v, 3) {
+        return Err(EstimatorError::new_err(format!(
+            "desired row {r}: {} is not finite",
+            ["x", "y", "psi"][c]
+        )));
+    }
+    Ok(v.chunks(3).map(|p| Pose::new(p[0], p[1], p[2])).collect::<Vec<_>>())
+}
+
+/// The first estimate: `start` where given (a pose of the robot), else the first desired pose
+/// for the feedforward estimator, else the robot's home.
+fn start_pose(
+    robot: &parakin::Robot,
+    start: Option<Bound<'_, PyAny>>,
+    desired: Option<&[Pose]>,
+    method: Method,
+) -> PyResult<Pose> {
+    Ok(match (start, desired) {
+        (Some(s), _) => reachable_pose(robot, "start", &s)?,
+        (None, Some(d)) if method == Method::Feedforward => d.first().copied().unwrap_or(robot.home()),
+        _ => robot.home(),
+    })
+}
+
+/// The drive angles of the readings. They are read where NumPy keeps them when they are already
+/// the drive angles (float64, C order, no encoder offsets), as NumPy's own functions read their
+/// arrays with the GIL released; else converted into a copy.
+fn drive_angles<'a>(
+    robot: &parakin::Robot,
+    q_array: &'a PyArrayLikeDyn<'_, f64, AllowTypeChange>,
+) -> Cow<'a, [f64]> {
+    match c_ordered(q_array).filter(|_| !has_offsets(robot)) {
+        Some(v) => Cow::Borrowed(v),
+        None => {
+            let mut v = values_of(q_array);
+            angles_of_readings(robot, &mut v);
+            Cow::Owned(v)
+        }
+    }
+}
+
+/// The condition number of J1 at each estimated pose (3 a row), and the leg out of reach where
+/// a pose is out of the robot's reach (then the condition is infinite), on every core with the
+/// GIL released: what `max_condition` labels, as `parakin fk`'s status column does (a good
+/// sample whose pose has J1's condition number above the limit is `near-singular`, one out of
+/// the robot's reach `unreachable:legI`).
+fn conditions_at(py: Python<'_>, robot: Arc<parakin::Robot>, poses: &[f64]) -> Vec<(f64, Option<usize>)> {
+    let at: Vec<Pose> = poses.chunks(3).map(|p| Pose::new(p[0], p[1], p[2])).collect();
+    py.detach(move || {
+        at.par_chunks(4096)
+            .flat_map_iter(|chunk| {
+                let mut out = Vec::with_capacity(chunk.len());
+                parakin::kinematics::condition_numbers(&robot, chunk, &mut out);
+                out.into_iter().map(|c| match c {
+                    Ok(c) => (c, None),
+                    Err(parakin::Error::Unreachable { leg, .. }) => (f64::INFINITY, Some(leg)),
+                    Err(_) => (f64::INFINITY, None),
+                })
+            })
+            .collect()
+    })
+}
 
 /// What [`run_estimator`] gives: the poses (3 a row), the status codes and their labels, and
 /// where asked the velocities and accelerations (3 a row, NaN where a row has none).
