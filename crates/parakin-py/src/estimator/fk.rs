@@ -260,7 +260,6 @@ pub(crate) fn cores() -> usize {
 /// `Robot.fk`), returns each run's seconds.
 #[pyfunction]
 #[pyo3(signature = (robot, q, method, ts, repeats = 5, threads = None))]
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn _time_rust_fk(
     py: Python<'_>,
     robot: &Robot,

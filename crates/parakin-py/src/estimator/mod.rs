@@ -173,6 +173,8 @@ impl Estimator {
 impl Estimator {
     #[new]
     #[pyo3(signature = (robot, method = "feedback", ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, counts = None, calibration_tolerance = None))]
+    // Python's keywords are this constructor's parameters (the signature above: the options of
+    // Robot.fk): they are gathered into the estimator's Options at once, which build it.
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &Robot,
@@ -186,8 +188,7 @@ impl Estimator {
         counts: Option<i64>,
         calibration_tolerance: Option<f64>,
     ) -> PyResult<Self> {
-        let n = robot.inner.n_legs();
-        let (method, opts) = Options {
+        let options = Options {
             method,
             ts,
             gain,
@@ -197,8 +198,9 @@ impl Estimator {
             max_drive_step,
             counts,
             calibration_tolerance,
-        }
-        .build(n)?;
+        };
+        let n = robot.inner.n_legs();
+        let (method, opts) = options.build(n)?;
         let inner =
             method.build(robot.inner.clone(), &opts).map_err(|e| lib_err(&format!("method {method}"), &e))?;
         Ok(Self { inner, robot: robot.inner.clone(), q: vec![0.0; n], rates_current: false })
