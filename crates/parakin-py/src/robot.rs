@@ -1,7 +1,11 @@
 //! The `Robot` class: a robot built in, from a robot file or its TOML, its parameters as Python
 //! values, its robot file and MuJoCo model, and the calls on it: the kinematics over arrays
 //! (`ik`, `passive`, `jacobian`, `conditioning`, `condition_number`), the workspace map, direct
-//! kinematics over a log (`fk`) and the dynamics (`forward_dynamics`, `integrate`).
+//! kinematics over a log (`fk`: its arguments gathered here, its run in estimator/fk.rs) and the
+//! dynamics (`forward_dynamics`, `integrate`).
+//!
+//! PyO3 takes one `#[pymethods]` block a class (more need its `multiple-pymethods` feature and
+//! the `inventory` crate), so every method Python sees, with its docstring, is in this file.
 
 use std::path::PathBuf;
 use std::sync::Arc;
