@@ -3,6 +3,7 @@
 //! singularity than a condition-number limit, and the drive speeds q1' = J1 x' and accelerations
 //! q1'' = J1 x'' + J1' x' (eq. 23) that it asks for.
 
+use crate::error::{GcodeError, KinematicsError, PlanError};
 use std::sync::Arc;
 
 use crate::error::{Error, OutOfReach, Result};
@@ -69,18 +70,20 @@ impl RobotChecker {
     /// Checks one sample; an error names its time, sample, segment and leg.
     pub fn check(&mut self, s: &TrajectorySample) -> Result<()> {
         let robot = &*self.robot;
-        let at = |e: Error| Error::Sample {
-            t: s.t,
-            sample: (s.t / self.ts).round() as u64,
-            segment: s.segment,
-            source: Box::new(e),
+        let at = |e: Error| {
+            Error::Plan(PlanError::Sample {
+                t: s.t,
+                sample: (s.t / self.ts).round() as u64,
+                segment: s.segment,
+                source: Box::new(e),
+            })
         };
         let c = conditioning(robot, &s.pose).map_err(at)?;
         if !(c.condition_number <= self.check.max_condition) {
-            return Err(at(Error::IllConditioned {
+            return Err(at(Error::Kinematics(KinematicsError::IllConditioned {
                 condition: c.condition_number,
                 limit: self.check.max_condition,
-            }));
+            })));
         }
         if c.condition_number > self.report.worst_condition.0 {
             self.report.worst_condition = (c.condition_number, s.t);
@@ -121,7 +124,7 @@ pub fn check_robot(
 }
 
 /// [`gcode::check`] with the robot's reach: the first program line whose toolpath leaves the
-/// workspace is an [`Error::OutOfReach`] (the line, the point, why, and the placement).
+/// workspace is an [`GcodeError::OutOfReach`] (the line, the point, why, and the placement).
 pub fn check_gcode(src: &str, options: &GcodeOptions, robot: &Robot) -> Result<GcodeReport> {
     gcode::check_with(src, options, |seg| reach_error(robot, seg, options))
 }
@@ -134,12 +137,12 @@ fn reach_error(robot: &Robot, seg: &SegmentSpec, options: &GcodeOptions) -> Opti
     (0..=16).find_map(|j| {
         let p = g.frame(l * j as Real / 16.0).point;
         let cause = inverse_kinematics(robot, &Pose::new(p.x, p.y, seg.psi_end)).err()?;
-        Some(Error::OutOfReach(Box::new(OutOfReach {
+        Some(Error::Gcode(GcodeError::OutOfReach(Box::new(OutOfReach {
             line: seg.line,
             point: [p.x, p.y],
             cause,
             origin: [options.origin.x, options.origin.y],
             scale: options.scale,
-        })))
+        }))))
     })
 }

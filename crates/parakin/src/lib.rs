@@ -160,7 +160,10 @@ pub mod trajectory;
 
 // The crate's core types live at the root and only there (each public item has one path): the
 // modules that define them are private or re-export everything else they hold.
-pub use error::{CalibrationError, Error, ErrorKind, GeometryError, OutOfReach, Result, ScenarioError};
+pub use error::{
+    CalibrationError, DirectError, Error, ErrorKind, GcodeError, GeometryError, InputError, KinematicsError,
+    ModelError, OutOfReach, PlanError, Result, ScenarioError, SimulationError,
+};
 pub use math::{Pose, Real, atan2, unwrap_near, wrap_angle};
 pub use model::robot::Robot;
 /// The linear-algebra crate of the public API (vectors, matrices), re-exported so that a user's

@@ -5,7 +5,7 @@
 /// `named_enum! { /// docs
 ///     pub enum Kind { /// docs
 ///         A = "a", B = "b" } unknown = |name| ("kind", ": a or b") }`: an unknown name is
-/// [`Error::UnknownName`](crate::Error::UnknownName) "kind `name`: a or b".
+/// [`InputError::UnknownName`](crate::InputError::UnknownName) "kind `name`: a or b".
 macro_rules! named_enum {
     (
         $(#[$meta:meta])*
@@ -46,7 +46,7 @@ macro_rules! named_enum {
                     $($text => Ok($name::$variant),)+
                     _ => {
                         let (what, expected) = $message;
-                        Err($crate::error::Error::UnknownName { what, name: $other.into(), expected })
+                        Err($crate::error::Error::Input($crate::error::InputError::UnknownName { what, name: $other.into(), expected }))
                     }
                 }
             }

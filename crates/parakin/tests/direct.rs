@@ -10,6 +10,7 @@ use nalgebra::{DMatrix, DVector, Dyn, Owned, Vector3};
 use parakin::direct::*;
 use parakin::kinematics::{inverse_kinematics, jacobian, loop_closure, phi_z};
 use parakin::wrap_angle;
+use parakin::{DirectError, InputError};
 use parakin::{Error, Pose, Robot};
 
 fn robots() -> [Robot; 2] {
@@ -274,22 +275,22 @@ fn gain_bound_is_enforced() {
         Feedback::new(robot.clone(), FeedbackOptions { ts: 0.02, gain, ..Default::default() }).unwrap_err()
     };
     let e = bad(Gain::Uniform(100.0));
-    assert!(matches!(e, Error::GainOutOfBounds { drive: 1, .. }));
+    assert!(matches!(e, Error::Direct(DirectError::GainOutOfBounds { drive: 1, .. })));
     assert_eq!(
         e.to_string(),
         "feedback gain k1 = 100 is outside the stability bound 0 <= k < 2/Ts = 100 (Ts = 0.02 s)"
     );
-    assert!(matches!(bad(Gain::Uniform(-1.0)), Error::GainOutOfBounds { .. }));
-    assert!(matches!(bad(Gain::Uniform(f64::NAN)), Error::GainOutOfBounds { .. }));
+    assert!(matches!(bad(Gain::Uniform(-1.0)), Error::Direct(DirectError::GainOutOfBounds { .. })));
+    assert!(matches!(bad(Gain::Uniform(f64::NAN)), Error::Direct(DirectError::GainOutOfBounds { .. })));
     // a huge or tiny gain reads in exponent form, not as 300 digits
     assert!(bad(Gain::Uniform(1e300)).to_string().starts_with("feedback gain k1 = 1e300 is outside"));
     assert!(bad(Gain::Uniform(-1e-300)).to_string().starts_with("feedback gain k1 = -1e-300 is outside"));
     assert!(bad(Gain::Uniform(f64::NAN)).to_string().starts_with("feedback gain k1 = NaN is outside"));
     assert!(matches!(
         bad(Gain::PerDrive(vec![10.0, 10.0, 150.0, 10.0])),
-        Error::GainOutOfBounds { drive: 3, .. }
+        Error::Direct(DirectError::GainOutOfBounds { drive: 3, .. })
     ));
-    assert!(matches!(bad(Gain::PerDrive(vec![10.0; 3])), Error::Dimension { .. }));
+    assert!(matches!(bad(Gain::PerDrive(vec![10.0; 3])), Error::Input(InputError::Dimension { .. })));
     assert!(Feedback::new(robot.clone(), FeedbackOptions { ts: 0.0, ..Default::default() }).is_err());
     assert!(
         Feedback::new(

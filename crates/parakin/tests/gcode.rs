@@ -3,6 +3,7 @@
 //! programs (tests/gcode-corpus, origins in its ORIGINS.md) read end to end and checked against an
 //! independent reading of their moves.
 
+use parakin::{GcodeError, KinematicsError, PlanError};
 use std::f64::consts::{PI, TAU};
 
 use nalgebra::Vector2;
@@ -323,7 +324,7 @@ fn every_refusal_of_a_file_is_listed_at_once() {
     let src = "G21\nG1 X1 F100\nG81 X1\nG1 X2\nO100 sub\n#1=2\nG42 X3\n";
     let e = parse(src, &opts()).unwrap_err();
     match &e {
-        Error::Program { count, message } => {
+        Error::Gcode(GcodeError::Program { count, message }) => {
             assert_eq!(*count, 4);
             let lines: Vec<_> = message.lines().collect();
             assert_eq!(lines.len(), 4);
@@ -335,7 +336,7 @@ fn every_refusal_of_a_file_is_listed_at_once() {
     // more than 20: the first 20 and a count of the rest
     let many: String = (0..30).map(|_| "G81 X1\n").collect();
     match parse(&many, &opts()).unwrap_err() {
-        Error::Program { count, message } => {
+        Error::Gcode(GcodeError::Program { count, message }) => {
             assert_eq!(count, 30);
             assert_eq!(message.lines().count(), 21);
             assert_eq!(message.lines().last(), Some("... and 10 more"));
@@ -383,9 +384,16 @@ fn a_part_outside_the_workspace_is_refused_with_its_line_and_margin() {
     let src = "G21 G90\nG0 X0 Y0\nG1 X100 F600\nX450\nX0\n";
     let error = check_gcode(src, &o, &robot).unwrap_err();
     // the numbers, typed: the front ends word the placement with their own names
-    let parakin::Error::OutOfReach(reach) = &error else { panic!("{error:?}") };
+    let parakin::Error::Gcode(GcodeError::OutOfReach(reach)) = &error else { panic!("{error:?}") };
     assert_eq!((reach.line, reach.origin, reach.scale), (4, [0.5, 0.5], 1.0));
-    assert!(matches!(reach.cause, parakin::Error::Unreachable { side: "beyond", .. }), "{:?}", reach.cause);
+    assert!(
+        matches!(
+            reach.cause,
+            parakin::Error::Kinematics(KinematicsError::Unreachable { side: "beyond", .. })
+        ),
+        "{:?}",
+        reach.cause
+    );
     assert!(
         reach
             .describe("ORIGIN", "SCALE")
@@ -560,7 +568,7 @@ fn corpus_programs_read_as_an_independent_reading_says() {
                     outcome = Some(Ok((o, report)));
                     break;
                 }
-                Err(e @ (Error::Program { .. } | Error::Path { .. }))
+                Err(e @ (Error::Gcode(GcodeError::Program { .. }) | Error::Plan(PlanError::Path { .. })))
                     if !e.to_string().contains("workspace") =>
                 {
                     outcome = Some(Err(e));

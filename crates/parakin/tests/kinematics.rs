@@ -3,6 +3,7 @@
 
 mod common;
 
+use parakin::{InputError, KinematicsError};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
 use common::{Rng, closure_residual, random_pose, random_robot};
@@ -100,7 +101,7 @@ fn unreachable_names_leg_and_shortfall() {
     let robot = paper();
     let x = Pose::new(1.2, 0.5, 0.0);
     match inverse_kinematics(&robot, &x) {
-        Err(Error::Unreachable { leg, shortfall, side, .. }) => {
+        Err(Error::Kinematics(KinematicsError::Unreachable { leg, shortfall, side, .. })) => {
             assert_eq!(leg, 1);
             assert_eq!(side, "beyond");
             let expect = (1.1f64.powi(2) + 0.4f64.powi(2)).sqrt() - 0.9;
@@ -113,7 +114,7 @@ fn unreachable_names_leg_and_shortfall() {
     assert!(msg.contains(" m beyond the arm range"), "{msg}");
     assert!(matches!(
         inverse_kinematics(&robot, &Pose::new(f64::NAN, 0.5, 0.0)),
-        Err(Error::NonFiniteInput { .. })
+        Err(Error::Input(InputError::NonFiniteInput { .. }))
     ));
     let mut q = [0.0; 4];
     assert!(inverse_kinematics_into(&robot, &x, &mut q).is_err());
@@ -285,14 +286,19 @@ fn serial_singularity_is_an_error_not_nan() {
     let x = Pose::new(1.0, 0.1, 0.0);
     let ik = leg_ik(&robot, 0, &x).unwrap();
     assert!((ik.b - nalgebra::Vector2::new(0.45, 0.0)).norm() < 1e-15);
-    assert!(matches!(jacobian_row(&robot.legs()[0], 0, &ik), Err(Error::SerialSingular { leg: 1 })));
+    assert!(matches!(
+        jacobian_row(&robot.legs()[0], 0, &ik),
+        Err(Error::Kinematics(KinematicsError::SerialSingular { leg: 1 }))
+    ));
     // Within rounding of a stretch (diagonal), J1 is huge but finite, or undefined: never NaN.
     let x = Pose::new(0.1 + 0.9 / 2f64.sqrt(), 0.1 + 0.9 / 2f64.sqrt(), 0.0);
     let c = conditioning(&robot, &x).unwrap();
     assert!(c.condition_number > 1e6 && !c.condition_number.is_nan() && c.leg_sine[0] < 1e-6);
     match jacobian(&robot, &x) {
         Ok(j) => assert!(j.iter().all(|v| v.is_finite())),
-        Err(e) => assert!(matches!(e, Error::SerialSingular { leg: 1 })),
+        Err(e) => {
+            assert!(matches!(e, Error::Kinematics(KinematicsError::SerialSingular { leg: 1 })))
+        }
     }
 }
 

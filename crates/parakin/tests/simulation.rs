@@ -5,6 +5,7 @@ use parakin::dynamics::{Distribution, Dynamics, State};
 use parakin::simulation::*;
 use parakin::trajectory::{Plan, demo_path};
 use parakin::{Error, Pose, Robot};
+use parakin::{KinematicsError, PlanError, SimulationError};
 
 struct Nothing;
 impl Sink for Nothing {
@@ -190,8 +191,10 @@ fn a_plant_driven_out_of_reach_says_so() {
     }
     let mut sink = Count(0);
     let e = simulate(scenario(text, Some(table)), &mut sink).unwrap_err();
-    let Error::Plant { t, period, ref source } = e else { panic!("not Error::Plant: {e:?}") };
-    assert!(matches!(**source, Error::Unreachable { .. }), "{source:?}");
+    let Error::Simulation(SimulationError::Plant { t, period, ref source }) = e else {
+        panic!("not Error::Simulation(SimulationError::Plant): {e:?}")
+    };
+    assert!(matches!(**source, Error::Kinematics(KinematicsError::Unreachable { .. })), "{source:?}");
     assert!(period > 0 && period < 1000 && (t - period as f64 * 0.002).abs() < 1e-12, "{t} {period}");
     // the periods before the one that failed were reported, that one was not
     assert!(sink.0 == period || sink.0 == period + 1, "{} {period}", sink.0);
@@ -220,7 +223,7 @@ fn an_ideal_plant_on_a_path_out_of_reach_blames_the_path() {
         fn record(&mut self, _: &Record<'_>) {}
     }
     let e = simulate(sc, &mut Nothing).unwrap_err();
-    assert!(matches!(e, Error::Sample { segment: 1, .. }), "{e:?}");
+    assert!(matches!(e, Error::Plan(PlanError::Sample { segment: 1, .. })), "{e:?}");
     assert!(e.to_string().contains("cannot reach the pose") && !e.to_string().contains("torques"), "{e}");
 }
 
@@ -385,7 +388,9 @@ fn a_dead_encoder_is_isolated_for_good() {
     // In closed loop with PD on the readings.
     let text = format!("{base}[controller]\nkind = \"pd\"\n{tail}");
     let e = simulate(scenario(&text, None), &mut Nothing).unwrap_err();
-    let Error::PlantUnobserved { t, drive: 2, since, .. } = e else { panic!("{e:?}") };
+    let Error::Simulation(SimulationError::PlantUnobserved { t, drive: 2, since, .. }) = e else {
+        panic!("{e:?}")
+    };
     assert!(t > 1.0 && (since - 1.0).abs() < 1e-9, "{t} {since}");
     let msg = e.to_string();
     assert!(
@@ -470,14 +475,18 @@ fn computed_torque_goes_on_with_a_dead_encoder() {
     // stale, so the controller holds as PD does, and the error names the dead drive.
     let held = faulty.replace("newton-fdi", "newton");
     let err = simulate(scenario(&held, None), &mut Nothing).unwrap_err();
-    let Error::PlantUnobserved { drive: 2, since, .. } = err else { panic!("{err:?}") };
+    let Error::Simulation(SimulationError::PlantUnobserved { drive: 2, since, .. }) = err else {
+        panic!("{err:?}")
+    };
     assert!((since - 1.0).abs() < 1e-9, "{since}");
     // Three drives, one dead: nothing left to see the platform with. The controller holds, and
     // the plant leaves reach with the dead drive named as the cause.
     // (newton-fdi needs a drive to spare: plain Newton, which holds its pose)
     let three = faulty.replace("robot = \"paper\"", "robot = \"paper3\"").replace("newton-fdi", "newton");
     let err = simulate(scenario(&three, None), &mut Nothing).unwrap_err();
-    let Error::PlantUnobserved { drive: 2, since, .. } = err else { panic!("{err:?}") };
+    let Error::Simulation(SimulationError::PlantUnobserved { drive: 2, since, .. }) = err else {
+        panic!("{err:?}")
+    };
     assert!((since - 1.0).abs() < 1e-9, "{since}");
 }
 

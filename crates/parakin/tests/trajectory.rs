@@ -4,6 +4,7 @@
 
 mod common;
 
+use parakin::{KinematicsError, PlanError};
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 use common::{Rng, SegmentKind, random_segment};
@@ -525,8 +526,9 @@ fn robot_checks_name_time_segment_and_leg() {
     let plan = Plan::new(&PathSpec::from_toml_str(text).unwrap(), 0.02).unwrap();
     let e = check_robot(robot.clone(), &plan.samples(), 0.02, &RobotCheck::default()).unwrap_err();
     match &e {
-        Error::Sample { segment: 1, source, .. } => assert!(
-            matches!(**source, Error::Unreachable { .. }) || matches!(**source, Error::IllConditioned { .. })
+        Error::Plan(PlanError::Sample { segment: 1, source, .. }) => assert!(
+            matches!(**source, Error::Kinematics(KinematicsError::Unreachable { .. }))
+                || matches!(**source, Error::Kinematics(KinematicsError::IllConditioned { .. }))
         ),
         other => panic!("{other}"),
     }

@@ -3,6 +3,7 @@
 //! a file that cannot be read is an error.
 
 use anyhow::{Result, bail};
+use parakin::KinematicsError;
 use parakin::Pose;
 use parakin::direct::{
     DirectKinematics, Gain, Method, MethodOptions, OptionError, OptionRequest, Sample, SampleLabel,
@@ -514,7 +515,7 @@ fn format_rows(
             // an estimate the method gave out of the robot's reach is `unreachable:legI`, not a
             // good estimate that is near-singular
             let leg = match condition {
-                Err(parakin::Error::Unreachable { leg, .. }) => Some(*leg),
+                Err(parakin::Error::Kinematics(KinematicsError::Unreachable { leg, .. })) => Some(*leg),
                 _ => None,
             };
             let condition = *condition.as_ref().unwrap_or(&f64::INFINITY);

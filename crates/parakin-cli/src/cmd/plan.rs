@@ -4,6 +4,7 @@
 //! programmed path, the jumps of the normal acceleration, the jerk, and (with `--robot`) the worst
 //! conditioning and the drive speeds.
 
+use parakin::GcodeError;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
@@ -27,7 +28,7 @@ const WORKSPACE_HINT: &str = "; `parakin workspace --path` draws the placed part
 /// by the command's flags.
 pub fn gcode_error(path: &str, e: &parakin::Error) -> anyhow::Error {
     let mut text = parakin::files::program_message(path, e, "--origin X,Y", "--scale");
-    if matches!(e, parakin::Error::OutOfReach(_)) {
+    if matches!(e, parakin::Error::Gcode(GcodeError::OutOfReach(_))) {
         text.push_str(WORKSPACE_HINT);
     }
     anyhow::Error::new(crate::Worded { kind: e.kind(), text })

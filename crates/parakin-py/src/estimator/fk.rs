@@ -150,7 +150,9 @@ fn conditions_at(py: Python<'_>, robot: Arc<parakin::Robot>, poses: &[f64]) -> V
                 parakin::kinematics::condition_numbers(&robot, chunk, &mut out);
                 out.into_iter().map(|c| match c {
                     Ok(c) => (c, None),
-                    Err(parakin::Error::Unreachable { leg, .. }) => (f64::INFINITY, Some(leg)),
+                    Err(parakin::Error::Kinematics(parakin::KinematicsError::Unreachable {
+                        leg, ..
+                    })) => (f64::INFINITY, Some(leg)),
                     Err(_) => (f64::INFINITY, None),
                 })
             })

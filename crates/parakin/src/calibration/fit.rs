@@ -2,6 +2,7 @@
 //! equations (a Schur complement, over the samples in parallel), and Levenberg-Marquardt steps
 //! on the geometry.
 
+use crate::error::KinematicsError;
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -108,10 +109,10 @@ pub(super) fn solve_pose(legs: &[Leg], m: &[Real], pose: &mut Pose, s: &mut Scra
     for _ in 0..POSE_STEPS {
         let (n3, b) = normal3(s);
         let Some(inv) = n3.try_inverse() else {
-            return Err(Error::SingularSystem {
+            return Err(Error::Kinematics(KinematicsError::SingularSystem {
                 what: "the pose's least-squares matrix",
                 consequence: ": the pose is at a parallel singularity",
-            });
+            }));
         };
         let delta = inv * b;
         let step = Pose::new(delta.x, delta.y, delta.z);

@@ -1,6 +1,7 @@
 //! The parameter vector θ (per leg: base, platform, lengths, encoder offset) and the drive
 //! readings a leg gives at a pose.
 
+use crate::error::{InputError, KinematicsError};
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -54,7 +55,11 @@ pub(super) fn set_geometry(legs: &mut [Leg], theta: &[Real]) {
 /// A robot like `nominal` (name, dynamics, home pose) with the geometry θ, validated.
 pub fn with_geometry(nominal: &Robot, name: &str, theta: &[Real]) -> Result<Robot> {
     if theta.len() != PER_LEG * nominal.n_legs() {
-        return Err(Error::Dimension { what: "θ", got: theta.len(), legs: nominal.n_legs() });
+        return Err(Error::Input(InputError::Dimension {
+            what: "θ",
+            got: theta.len(),
+            legs: nominal.n_legs(),
+        }));
     }
     let mut legs = nominal.legs().to_vec();
     set_geometry(&mut legs, theta);
@@ -90,7 +95,7 @@ pub(super) fn reading_at(leg: &Leg, index: usize, e: &Vector2<Real>, c: Real, s:
     // l1 sin(phi - q): zero where the arms align
     let denom = leg.proximal * cross(&uq, &uphi);
     if denom.abs() <= 1e-9 * leg.proximal {
-        return Err(Error::SerialSingular { leg: index + 1 });
+        return Err(Error::Kinematics(KinematicsError::SerialSingular { leg: index + 1 }));
     }
     let k = 1.0 / denom;
     let g = uphi * k;

@@ -29,6 +29,7 @@
 //! # Ok::<(), parakin::Error>(())
 //! ```
 
+use crate::error::{InputError, KinematicsError};
 use std::sync::Arc;
 
 use nalgebra::Vector3;
@@ -124,7 +125,7 @@ fn check_lengths(robot: &Robot, input: &ControlInput<'_>, u: &[Real]) -> Result<
     let n = robot.n_legs();
     for (what, len) in [("q", input.q.len()), ("dq", input.dq.len()), ("u", u.len())] {
         if len != n {
-            return Err(Error::Dimension { what, got: len, legs: n });
+            return Err(Error::Input(InputError::Dimension { what, got: len, legs: n }));
         }
     }
     Ok(())
@@ -290,7 +291,7 @@ impl Control for ComputedTorque {
             Err(PinvError::Unreachable { leg }) => {
                 // the full reason, with the leg's numbers
                 leg_ik(robot, leg - 1, &xh)?;
-                return Err(Error::SerialSingular { leg });
+                return Err(Error::Kinematics(KinematicsError::SerialSingular { leg }));
             }
             Err(PinvError::Singular) => {
                 // At (or next to) a singularity the normal equations give no velocity; the
@@ -300,9 +301,11 @@ impl Control for ComputedTorque {
                 let v = j
                     .svd(true, true)
                     .solve(&nalgebra::DVector::from_column_slice(input.dq), 1e-12)
-                    .map_err(|_| Error::SingularSystem {
-                        what: "J1 at the estimate",
-                        consequence: ": no velocity estimate",
+                    .map_err(|_| {
+                        Error::Kinematics(KinematicsError::SingularSystem {
+                            what: "J1 at the estimate",
+                            consequence: ": no velocity estimate",
+                        })
                     })?;
                 Pose::new(v[0], v[1], v[2])
             }

@@ -46,6 +46,7 @@
 //! A drive with a vanishing component in the parity relation cannot be detected at that pose;
 //! away from singular poses the n - 1 remaining drives still determine the pose.
 
+use crate::error::DirectError;
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -133,7 +134,7 @@ fn without(robot: &Robot, skip: usize) -> Result<Robot> {
 fn leave_one_out_robots(robot: &Robot) -> Result<Vec<Robot>> {
     let n = robot.n_legs();
     if n < 4 {
-        return Err(Error::NotRedundant { legs: n });
+        return Err(Error::Direct(DirectError::NotRedundant { legs: n }));
     }
     (0..n).map(|i| without(robot, i)).collect()
 }
@@ -152,11 +153,11 @@ impl FaultTolerant {
         let n = robot.n_legs();
         let subsets = leave_one_out_robots(&robot)?;
         if !(options.margin > 0.0 && options.calibration_tolerance >= 0.0 && options.ts > 0.0) {
-            return Err(Error::FdiOptions {
+            return Err(Error::Direct(DirectError::FdiOptions {
                 margin: options.margin,
                 ts: options.ts,
                 tolerance: options.calibration_tolerance,
-            });
+            }));
         }
         let subsets = subsets
             .into_iter()

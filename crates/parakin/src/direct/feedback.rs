@@ -48,6 +48,7 @@
 use super::feedforward::check_ts;
 use super::lsq::{DriveHistory, LegConstants, PinvError, integrate, pinv_apply, pinv_apply_closed};
 use super::{DirectKinematics, Sample, Status};
+use crate::error::{DirectError, InputError};
 use crate::error::{Error, Result};
 use crate::kinematics::pinv::Drives;
 use crate::math::{Pose, Real, atan2, atan2_4, wrap_angle};
@@ -152,12 +153,19 @@ impl Feedback {
         let k = match options.gain {
             Gain::Uniform(k) => vec![k; n],
             Gain::PerDrive(k) if k.len() == n => k,
-            Gain::PerDrive(k) => return Err(Error::Dimension { what: "the gain", got: k.len(), legs: n }),
+            Gain::PerDrive(k) => {
+                return Err(Error::Input(InputError::Dimension { what: "the gain", got: k.len(), legs: n }));
+            }
         };
         let bound = stability_bound(options.ts);
         for (i, &g) in k.iter().enumerate() {
             if !(g.is_finite() && g >= 0.0 && g < bound) {
-                return Err(Error::GainOutOfBounds { drive: i + 1, gain: g, bound, ts: options.ts });
+                return Err(Error::Direct(DirectError::GainOutOfBounds {
+                    drive: i + 1,
+                    gain: g,
+                    bound,
+                    ts: options.ts,
+                }));
             }
         }
         Ok(Self {

@@ -7,6 +7,7 @@
 
 use super::lsq::{DriveHistory, integrate, pinv_apply};
 use super::{DirectKinematics, Sample, Status};
+use crate::error::DirectError;
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real};
 use crate::model::Robot;
@@ -31,10 +32,10 @@ impl Default for FeedforwardOptions {
 
 pub(crate) fn check_ts(ts: Real, max_drive_step: Real) -> Result<()> {
     if !(ts.is_finite() && ts > 0.0) {
-        return Err(Error::SamplingPeriod { ts, finite: true });
+        return Err(Error::Direct(DirectError::SamplingPeriod { ts, finite: true }));
     }
     if !(max_drive_step > 0.0) {
-        return Err(Error::MaxDriveStep { value: max_drive_step });
+        return Err(Error::Direct(DirectError::MaxDriveStep { value: max_drive_step }));
     }
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! Eq. (2) assembled body by body.
 
+use crate::error::{InputError, KinematicsError};
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 
 use crate::error::{Error, Result};
@@ -290,15 +291,20 @@ impl Dynamics {
     /// Forward dynamics, eq. (2): y'' = (R^T M R)^-1 (R^T T u + R^T g - R^T M R' y').
     pub fn forward(&self, x: &State, u: &[Real]) -> Result<Pose> {
         if u.len() != self.robot.n_legs() {
-            return Err(Error::Dimension { what: "u", got: u.len(), legs: self.robot.n_legs() });
+            return Err(Error::Input(InputError::Dimension {
+                what: "u",
+                got: u.len(),
+                legs: self.robot.n_legs(),
+            }));
         }
         // R^T T u = J1^T u, accumulated leg by leg (no allocation)
         let mut tau = Vector3::zeros();
         let (my, h) = self.terms_into(x, |i, row| tau += row * u.get(i).copied().unwrap_or(0.0))?;
         let rhs = tau - h;
-        my.cholesky()
-            .map(|c| c.solve(&rhs))
-            .ok_or(Error::SingularSystem { what: "the reduced mass matrix", consequence: "" })
+        my.cholesky().map(|c| c.solve(&rhs)).ok_or(Error::Kinematics(KinematicsError::SingularSystem {
+            what: "the reduced mass matrix",
+            consequence: "",
+        }))
     }
 
     /// Inverse dynamics with the redundant drive: the torques u with J1^T u = tau, where
@@ -322,7 +328,11 @@ impl Dynamics {
     ) -> Result<()> {
         let n = self.robot.n_legs();
         if u.len() != n || rows.len() != n {
-            return Err(Error::Dimension { what: "u", got: u.len().min(rows.len()), legs: n });
+            return Err(Error::Input(InputError::Dimension {
+                what: "u",
+                got: u.len().min(rows.len()),
+                legs: n,
+            }));
         }
         let (my, h) = self.terms_into(x, |i, row| {
             if let Some(r) = rows.get_mut(i) {
@@ -339,9 +349,10 @@ impl Dynamics {
                 }
             }
         }
-        let chol = jtj
-            .cholesky()
-            .ok_or(Error::SingularSystem { what: "J1", consequence: ": no torque distribution" })?;
+        let chol = jtj.cholesky().ok_or(Error::Kinematics(KinematicsError::SingularSystem {
+            what: "J1",
+            consequence: ": no torque distribution",
+        }))?;
         let k = chol.solve(&tau);
         let dot = |r: &Vector3<Real>, k: &Vector3<Real>| r[0] * k[0] + r[1] * k[1] + r[2] * k[2];
         for (ui, r) in u.iter_mut().zip(rows.iter()) {
@@ -435,9 +446,10 @@ impl Dynamics {
             }
         }
         let (my, _, j1) = self.terms(x)?;
-        let minv = my
-            .try_inverse()
-            .ok_or(Error::SingularSystem { what: "the reduced mass matrix", consequence: "" })?;
+        let minv = my.try_inverse().ok_or(Error::Kinematics(KinematicsError::SingularSystem {
+            what: "the reduced mass matrix",
+            consequence: "",
+        }))?;
         let mut b = DMatrix::zeros(6, n);
         for i in 0..n {
             let col = minv * Vector3::new(j1[(i, 0)], j1[(i, 1)], j1[(i, 2)]);

@@ -8,6 +8,7 @@
 //!
 //! with e(theta) = (cos theta, sin theta) and c_P the platform's centre of mass.
 
+use crate::error::KinematicsError;
 use nalgebra::{DMatrix, DVector};
 
 use super::body::{Dynamics, State};
@@ -112,10 +113,12 @@ impl Dynamics {
         for k in 0..6 * n {
             b[dim + k] = -gamma[k];
         }
-        let sol = a
-            .svd(true, true)
-            .solve(&b, 1e-13)
-            .map_err(|_| Error::SingularSystem { what: "the DAE's system (eq. 1)", consequence: "" })?;
+        let sol = a.svd(true, true).solve(&b, 1e-13).map_err(|_| {
+            Error::Kinematics(KinematicsError::SingularSystem {
+                what: "the DAE's system (eq. 1)",
+                consequence: "",
+            })
+        })?;
         Ok((sol.rows(0, dim).into_owned(), sol.rows(dim, 6 * n).into_owned()))
     }
 }

@@ -3,6 +3,7 @@
 //! [`FileError`] that names the file. The command line and the Python package read through these,
 //! so that a file reads the same way, with the same messages, from both.
 
+use crate::error::GcodeError;
 use std::path::Path;
 
 use super::table::{CsvRows, TableError, Times};
@@ -57,7 +58,7 @@ pub enum FileError {
     Program {
         /// The file.
         file: String,
-        /// The reader's error (as a rule [`Error::Program`] or [`Error::OutOfReach`]).
+        /// The reader's error (as a rule [`GcodeError::Program`] or [`GcodeError::OutOfReach`]).
         error: Error,
     },
     /// A placement (origin, scale) given for a path that is already in the robot's frame.
@@ -139,8 +140,8 @@ impl Placement {
 #[must_use]
 pub fn program_message(file: &str, e: &Error, origin: &str, scale: &str) -> String {
     let lines = match e {
-        Error::Program { message, .. } => message.clone(),
-        Error::OutOfReach(reach) => reach.describe(origin, scale),
+        Error::Gcode(GcodeError::Program { message, .. }) => message.clone(),
+        Error::Gcode(GcodeError::OutOfReach(reach)) => reach.describe(origin, scale),
         other => other.to_string(),
     };
     lines

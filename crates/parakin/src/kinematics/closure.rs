@@ -7,6 +7,7 @@
 //! perp(w_i) in column psi, and `l2 (sin phi_i, -cos phi_i)` in column 3+i; Phi_q1 has
 //! `l1 (sin q_i, -cos q_i)` in column i.
 
+use crate::error::InputError;
 #[allow(unused_imports)]
 use crate::prelude::*;
 use nalgebra::{DMatrix, DVector};
@@ -17,10 +18,10 @@ use crate::model::Robot;
 
 fn check(robot: &Robot, z: &[Real], what: &'static str, len: usize) -> Result<()> {
     if z.len() != len {
-        return Err(Error::Dimension { what, got: z.len(), legs: robot.n_legs() });
+        return Err(Error::Input(InputError::Dimension { what, got: z.len(), legs: robot.n_legs() }));
     }
     if !z.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFiniteInput { what });
+        return Err(Error::Input(InputError::NonFiniteInput { what }));
     }
     Ok(())
 }

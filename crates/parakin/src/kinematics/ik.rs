@@ -1,5 +1,6 @@
 //! Inverse kinematics q1 = f1(x) in closed form (eq. 22).
 
+use crate::error::InputError;
 use crate::error::{Error, Result};
 use crate::math::{Pose, Real, Vector2};
 use crate::model::{Leg, Robot};
@@ -42,7 +43,7 @@ impl LegIk {
 /// evaluated through the elbow point so that it costs two atan2 and no acos.
 pub fn leg_ik(robot: &Robot, index: usize, pose: &Pose) -> Result<LegIk> {
     if !pose.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFiniteInput { what: "pose" });
+        return Err(Error::Input(InputError::NonFiniteInput { what: "pose" }));
     }
     let (s, c) = pose.z.sin_cos();
     let leg = &robot.legs()[index];
@@ -92,10 +93,10 @@ pub fn inverse_kinematics(robot: &Robot, pose: &Pose) -> Result<InverseKinematic
 /// Drive coordinates q1 = f1(x) (eq. 22) written into `q` (length n); allocates nothing.
 pub fn inverse_kinematics_into(robot: &Robot, pose: &Pose, q: &mut [Real]) -> Result<()> {
     if q.len() != robot.n_legs() {
-        return Err(Error::Dimension { what: "q", got: q.len(), legs: robot.n_legs() });
+        return Err(Error::Input(InputError::Dimension { what: "q", got: q.len(), legs: robot.n_legs() }));
     }
     if !pose.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFiniteInput { what: "pose" });
+        return Err(Error::Input(InputError::NonFiniteInput { what: "pose" }));
     }
     let (s, c) = pose.z.sin_cos();
     let e = pose.xy();

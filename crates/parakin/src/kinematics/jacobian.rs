@@ -6,6 +6,7 @@
 //! `[u_x, u_y, w_i x u_i] / (p_i x u_i)`.
 //! The denominator p_i x u_i = l1 l2 sin(phi_i - q_i) vanishes at the leg's serial singularity.
 
+use crate::error::{InputError, KinematicsError};
 #[allow(unused_imports)]
 use crate::prelude::*;
 use nalgebra::DMatrix;
@@ -41,7 +42,7 @@ pub(crate) fn row_parts_at(
 pub fn jacobian_row(leg: &Leg, index: usize, ik: &LegIk) -> Result<Vector3<Real>> {
     let (n, den) = row_parts(leg, ik);
     if den.abs() <= SERIAL_EPS * leg.proximal * leg.distal {
-        return Err(Error::SerialSingular { leg: index + 1 });
+        return Err(Error::Kinematics(KinematicsError::SerialSingular { leg: index + 1 }));
     }
     Ok(n / den)
 }
@@ -73,10 +74,14 @@ pub fn jacobian(robot: &Robot, pose: &Pose) -> Result<DMatrix<Real>> {
 /// The rows of J1 (eq. 23) at `pose` written into `rows` (length n); allocates nothing.
 pub fn jacobian_into(robot: &Robot, pose: &Pose, rows: &mut [Vector3<Real>]) -> Result<()> {
     if rows.len() != robot.n_legs() {
-        return Err(Error::Dimension { what: "rows", got: rows.len(), legs: robot.n_legs() });
+        return Err(Error::Input(InputError::Dimension {
+            what: "rows",
+            got: rows.len(),
+            legs: robot.n_legs(),
+        }));
     }
     if !pose.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFiniteInput { what: "pose" });
+        return Err(Error::Input(InputError::NonFiniteInput { what: "pose" }));
     }
     let (s, c) = pose.z.sin_cos();
     let e = pose.xy();
@@ -92,7 +97,7 @@ pub fn jacobian_into(robot: &Robot, pose: &Pose, rows: &mut [Vector3<Real>]) -> 
 pub fn leg_rate(leg: &Leg, index: usize, ik: &LegIk, vel: &Pose) -> Result<(Real, Vector3<Real>)> {
     let (n, den) = row_parts(leg, ik);
     if den.abs() <= SERIAL_EPS * leg.proximal * leg.distal {
-        return Err(Error::SerialSingular { leg: index + 1 });
+        return Err(Error::Kinematics(KinematicsError::SerialSingular { leg: index + 1 }));
     }
     let row = n / den;
     let qd = row.dot(vel);
@@ -112,7 +117,7 @@ pub fn leg_rate(leg: &Leg, index: usize, ik: &LegIk, vel: &Pose) -> Result<(Real
 /// q1'' = J1 x'' + J1' x' (from eq. 23).
 pub fn jacobian_dot(robot: &Robot, pose: &Pose, vel: &Pose) -> Result<DMatrix<Real>> {
     if !vel.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFiniteInput { what: "velocity" });
+        return Err(Error::Input(InputError::NonFiniteInput { what: "velocity" }));
     }
     let mut j = DMatrix::zeros(robot.n_legs(), 3);
     for (i, leg) in robot.legs().iter().enumerate() {

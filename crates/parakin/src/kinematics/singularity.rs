@@ -14,6 +14,7 @@
 //!   arms: 0 when they are aligned (stretched or folded, the serial singularity of that leg: the
 //!   drive then loses control of the elbow's motion along the arm), 1 at right angles.
 
+use crate::error::InputError;
 #[allow(unused_imports)]
 use crate::prelude::*;
 use nalgebra::Matrix3;
@@ -130,7 +131,7 @@ fn measures(robot: &Robot, pose: &Pose, sine_of: impl FnMut(Real)) -> Result<(Re
 /// goes to `sine_of`.
 fn normal_matrix(robot: &Robot, pose: &Pose, sine_of: impl FnMut(Real)) -> Result<Option<Matrix3<Real>>> {
     if !pose.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFiniteInput { what: "pose" });
+        return Err(Error::Input(InputError::NonFiniteInput { what: "pose" }));
     }
     let (s, c) = pose.z.sin_cos();
     normal_matrix_at(robot, &pose.xy(), c, s, sine_of)

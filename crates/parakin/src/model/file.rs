@@ -1,5 +1,6 @@
 //! The robot file (docs/formats.md#robot-file): serde form, parsing with one-line errors, and writing.
 
+use crate::error::ModelError;
 use serde::{Deserialize, Serialize};
 
 use super::robot::{Elbow, Leg, LegDynamics, PlatformDynamics, Robot};
@@ -100,7 +101,7 @@ impl Robot {
                 }
                 None => message,
             };
-            Error::RobotFile { message }
+            Error::Model(ModelError::RobotFile { message })
         })?;
         Self::from_file(&file)
     }
@@ -114,7 +115,7 @@ impl Robot {
             .enumerate()
             .map(|(i, l)| {
                 let Some(elbow) = Elbow::from_int(l.elbow) else {
-                    return Err(Error::Elbow { leg: i + 1, value: l.elbow });
+                    return Err(Error::Model(ModelError::Elbow { leg: i + 1, value: l.elbow }));
                 };
                 Ok(Leg {
                     base: Vector2::from(l.base),

@@ -1,6 +1,7 @@
 //! The validated robot.
 
 use crate::error::{Error, Result};
+use crate::error::{KinematicsError, ModelError};
 use crate::math::{Pose, Real, Vector2, perp, rotate};
 #[allow(unused_imports)]
 use crate::prelude::*;
@@ -155,14 +156,14 @@ impl Leg {
             } else {
                 ("short of", min_reach - r)
             };
-            return Err(Error::Unreachable {
+            return Err(Error::Kinematics(KinematicsError::Unreachable {
                 leg: index + 1,
                 distance: r,
                 shortfall,
                 side,
                 min_reach,
                 max_reach,
-            });
+            }));
         }
         // Law of cosines: B = A + (a d + e h perp(d)) / r, with a the projection of A->B on A->C.
         let a = (r2 + l1 * l1 - l2 * l2) / (2.0 * r);
@@ -188,14 +189,22 @@ pub struct Robot {
 
 fn check_positive(leg: usize, name: &'static str, value: Real) -> Result<()> {
     let leg = (leg > 0).then_some(leg);
-    if value.is_finite() && value > 0.0 { Ok(()) } else { Err(Error::NonPositive { leg, name, value }) }
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Model(ModelError::NonPositive { leg, name, value }))
+    }
 }
 
 fn check_non_negative(leg: usize, name: &'static str, value: Real) -> Result<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(Error::NotFinite { what: where_(leg, name), extra: ", and non-negative", value })
+        Err(Error::Model(ModelError::NotFinite {
+            what: where_(leg, name),
+            extra: ", and non-negative",
+            value,
+        }))
     }
 }
 
@@ -203,7 +212,7 @@ fn check_finite(leg: usize, name: &'static str, value: Real) -> Result<()> {
     if value.is_finite() {
         Ok(())
     } else {
-        Err(Error::NotFinite { what: where_(leg, name), extra: "", value })
+        Err(Error::Model(ModelError::NotFinite { what: where_(leg, name), extra: "", value }))
     }
 }
 
@@ -230,7 +239,7 @@ impl Robot {
         home: Pose,
     ) -> Result<Self> {
         if legs.len() < 3 {
-            return Err(Error::TooFewLegs { legs: legs.len() });
+            return Err(Error::Model(ModelError::TooFewLegs { legs: legs.len() }));
         }
         check_finite(0, "gravity x", gravity.x)?;
         check_finite(0, "gravity y", gravity.y)?;
@@ -257,12 +266,12 @@ impl Robot {
         for i in 0..legs.len() {
             for j in i + 1..legs.len() {
                 if (legs[i].base - legs[j].base).norm() <= SAME_POINT {
-                    return Err(Error::CoincidentBases {
+                    return Err(Error::Model(ModelError::CoincidentBases {
                         first: i + 1,
                         second: j + 1,
                         x: legs[i].base.x,
                         y: legs[i].base.y,
-                    });
+                    }));
                 }
             }
         }
@@ -277,18 +286,18 @@ impl Robot {
         // translation columns: the platform radius, max |b_i| (see `kinematics::singularity`).
         let characteristic_length = legs.iter().map(|l| l.platform.norm()).fold(0.0, Real::max);
         if characteristic_length <= SAME_POINT {
-            return Err(Error::DegeneratePlatform);
+            return Err(Error::Model(ModelError::DegeneratePlatform));
         }
         let robot = Self { name: name.into(), gravity, legs, platform, home, characteristic_length };
         let (s, c) = home.z.sin_cos();
         for (i, leg) in robot.legs.iter().enumerate() {
             if let Err(e) = leg.elbow_point(i, &home.xy(), c, s) {
-                return Err(Error::HomeDoesNotAssemble {
+                return Err(Error::Model(ModelError::HomeDoesNotAssemble {
                     x: home.x,
                     y: home.y,
                     psi: home.z,
                     source: Box::new(e),
-                });
+                }));
             }
         }
         Ok(robot)

@@ -1,5 +1,6 @@
 //! The simulation loop.
 
+use crate::error::{InputError, KinematicsError, PlanError, SimulationError};
 use crate::math::TIME_EPS;
 use std::time::Instant;
 
@@ -216,14 +217,14 @@ impl Simulation {
             })
             .collect();
         let angle_noise = Normal::new(0.0, sc.sensor.noise.max(0.0))
-            .map_err(|_| Error::NonFiniteInput { what: "sensor.noise" })?;
-        let vel_noise = match sc.sensor.velocity {
-            VelocitySource::Measured(s) => Some(
-                Normal::new(0.0, s.max(0.0))
-                    .map_err(|_| Error::NonFiniteInput { what: "sensor.velocity_noise" })?,
-            ),
-            VelocitySource::Differenced => None,
-        };
+            .map_err(|_| Error::Input(InputError::NonFiniteInput { what: "sensor.noise" }))?;
+        let vel_noise =
+            match sc.sensor.velocity {
+                VelocitySource::Measured(s) => Some(Normal::new(0.0, s.max(0.0)).map_err(|_| {
+                    Error::Input(InputError::NonFiniteInput { what: "sensor.velocity_noise" })
+                })?),
+                VelocitySource::Differenced => None,
+            };
         let m = estimators.len();
         Ok(Self {
             n,
@@ -282,23 +283,30 @@ impl Simulation {
     }
 
     /// The plant's error `e` at period k (t = k Ts): its own kinematics or dynamics refusing its
-    /// state is [`Error::Plant`] (the plant was driven out of the robot's reach); any other error
+    /// state is [`SimulationError::Plant`] (the plant was driven out of the robot's reach); any other error
     /// is the period's sample's.
     fn at(&self, k: u64, e: Error) -> Error {
         let t = k as Real * self.sc.ts;
         match e {
-            Error::Unreachable { .. } | Error::SerialSingular { .. } => match self.unobserved {
+            Error::Kinematics(KinematicsError::Unreachable { .. })
+            | Error::Kinematics(KinematicsError::SerialSingular { .. }) => match self.unobserved {
                 Some((since, drive)) if !matches!(self.sc.controller, Controller::Ideal) => {
-                    Error::PlantUnobserved { t, period: k, drive, since, source: Box::new(e) }
+                    Error::Simulation(SimulationError::PlantUnobserved {
+                        t,
+                        period: k,
+                        drive,
+                        since,
+                        source: Box::new(e),
+                    })
                 }
-                _ => Error::Plant { t, period: k, source: Box::new(e) },
+                _ => Error::Simulation(SimulationError::Plant { t, period: k, source: Box::new(e) }),
             },
-            e => Error::Sample {
+            e => Error::Plan(PlanError::Sample {
                 t,
                 sample: k,
                 segment: self.desired.map_or(0, |d| d.segment),
                 source: Box::new(e),
-            },
+            }),
         }
     }
 
@@ -452,7 +460,7 @@ impl Simulation {
             }
             Controller::Pd { .. } | Controller::ComputedTorque { .. } => {
                 let (Some(controller), Some(d)) = (self.controller.as_mut(), desired) else {
-                    return Err(Error::NoPath);
+                    return Err(Error::Simulation(SimulationError::NoPath));
                 };
                 if k == 0 {
                     controller.reset();
@@ -490,7 +498,7 @@ impl Simulation {
         let desired = self.desired_at(k);
         self.desired = desired;
         let segment = desired.map_or(0, |d| d.segment);
-        let at = |e: Error| Error::Sample { t, sample: k, segment, source: Box::new(e) };
+        let at = |e: Error| Error::Plan(PlanError::Sample { t, sample: k, segment, source: Box::new(e) });
         if let (Controller::Ideal, Some(d)) = (&sc.controller, &desired) {
             self.state = State { pose: d.pose, velocity: d.velocity };
         }
@@ -565,7 +573,7 @@ impl Simulation {
             self.state = rk4_step(&self.plant_dyn, &self.state, &self.u, h).map_err(|e| self.at(k, e))?;
         }
         if !self.state.pose.iter().chain(self.state.velocity.iter()).all(|v| v.is_finite()) {
-            return Err(self.at(k, Error::UnstablePlant));
+            return Err(self.at(k, Error::Simulation(SimulationError::UnstablePlant)));
         }
         Ok(())
     }

@@ -1,5 +1,6 @@
 //! The scenario: its file form and its resolved form.
 
+use crate::error::{DirectError, SimulationError};
 use serde::Deserialize;
 
 use std::sync::Arc;
@@ -131,7 +132,7 @@ fn article(word: &str) -> &'static str {
 
 /// A scenario error.
 fn bad(e: ScenarioError) -> Error {
-    Error::ScenarioValue(e)
+    Error::Simulation(SimulationError::ScenarioValue(e))
 }
 
 tagged_enum! {
@@ -342,8 +343,11 @@ fn read_tagged<T: tagged::Tagged>(
     place: &str,
     noun: &str,
 ) -> Result<T> {
-    let at = |line: usize, message: String| Error::Scenario { place: format!("line {line}"), message };
-    let here = |message: String| Error::Scenario { place: place.to_string(), message };
+    let at = |line: usize, message: String| {
+        Error::Simulation(SimulationError::Scenario { place: format!("line {line}"), message })
+    };
+    let here =
+        |message: String| Error::Simulation(SimulationError::Scenario { place: place.to_string(), message });
     tagged::read::<T>(lines, table).map_err(|e| match e {
         TagError::NotTable(l) => at(l, format!("`{place}` must be a table")),
         TagError::MissingTag(l) => at(l, format!("{place}: missing key `{}`", T::TAG)),
@@ -368,7 +372,7 @@ impl ScenarioFile {
         let lines = tagged::Lines::new(text);
         let error = |e: &toml::de::Error| {
             let (place, message) = lines.toml_error(e, "scenario");
-            Error::Scenario { place, message }
+            Error::Simulation(SimulationError::Scenario { place, message })
         };
         // The tagged tables are read key by key first: serde's tagged form, which reads them
         // below, would put each of their mistakes at the table's header line.
@@ -380,10 +384,10 @@ impl ScenarioFile {
             let Some(list) = tagged::take(root.get_mut(), key) else { continue };
             let line = lines.line_of(list.span().start);
             let toml::de::DeValue::Array(tables) = list.into_inner() else {
-                return Err(Error::Scenario {
+                return Err(Error::Simulation(SimulationError::Scenario {
                     place: format!("line {line}"),
                     message: format!("`{key}` must be an array of tables ([[{key}]])"),
-                });
+                }));
             };
             for (i, table) in tables.into_iter().enumerate() {
                 let place = format!("{key} {}", i + 1);
@@ -541,13 +545,13 @@ impl ScenarioFile {
                 (None, Some(_)) => "the path's first pose",
                 (None, None) => "the robot's home",
             };
-            return Err(Error::Scenario {
+            return Err(Error::Simulation(SimulationError::Scenario {
                 place: "start".into(),
                 message: format!(
                     "{whose} ({}, {}, {}) is out of the plant's reach: {e}",
                     start.x, start.y, start.z
                 ),
-            });
+            }));
         }
         Ok(Scenario {
             plant: Arc::new(plant),
@@ -686,7 +690,7 @@ impl ScenarioFile {
                 let options = request.resolve(method, n).map_err(|x| {
                     bad(ScenarioError::Estimator {
                         method: method.name(),
-                        source: Box::new(Error::Option(x)),
+                        source: Box::new(Error::Direct(DirectError::Option(x))),
                     })
                 })?;
                 // validates the options (e.g. a feedback gain against the stability bound 2 / Ts

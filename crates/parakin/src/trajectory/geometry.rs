@@ -7,6 +7,7 @@
 use super::cubic::{BlendCurve, CubicPath};
 use super::frame::Frame;
 use super::quadrature::composite;
+use crate::error::PlanError;
 use crate::error::{Error, GeometryError, Result};
 use crate::math::GEOMETRY_EPS;
 use crate::math::{Real, Vector2, cross, perp};
@@ -60,17 +61,17 @@ impl Spiral {
         start_angle: Real,
     ) -> Result<Self> {
         if !(sweep.is_finite() && sweep > 0.0) {
-            return Err(Error::Geometry(GeometryError::Sweep(sweep)));
+            return Err(Error::Plan(PlanError::Geometry(GeometryError::Sweep(sweep))));
         }
         if !(end_radius.is_finite() && end_radius >= 0.0) {
-            return Err(Error::Geometry(GeometryError::EndRadius(end_radius)));
+            return Err(Error::Plan(PlanError::Geometry(GeometryError::EndRadius(end_radius))));
         }
         let d = start - center;
         let r0 = d.norm();
         let theta0 = if r0 > GEOMETRY_EPS { d.y.atan2(d.x) } else { start_angle };
         let b = (end_radius - r0) / sweep;
         if r0 <= GEOMETRY_EPS && end_radius <= GEOMETRY_EPS {
-            return Err(Error::Geometry(GeometryError::NoLength));
+            return Err(Error::Plan(PlanError::Geometry(GeometryError::NoLength)));
         }
         let mut s = Self { center, r0, b, theta0, sweep, sense: if ccw { 1.0 } else { -1.0 }, length: 0.0 };
         s.length = s.length_to(sweep);
@@ -89,10 +90,14 @@ impl Spiral {
     ) -> Result<Self> {
         let (r0, r1) = ((start - center).norm(), (end - center).norm());
         if r0 <= GEOMETRY_EPS {
-            return Err(Error::Geometry(GeometryError::CentreAtStart));
+            return Err(Error::Plan(PlanError::Geometry(GeometryError::CentreAtStart)));
         }
         if (r0 - r1).abs() > tolerance {
-            return Err(Error::Geometry(GeometryError::NotOnCircle { start: r0, end: r1, tolerance }));
+            return Err(Error::Plan(PlanError::Geometry(GeometryError::NotOnCircle {
+                start: r0,
+                end: r1,
+                tolerance,
+            })));
         }
         let (a0, a1) =
             ((start - center).y.atan2((start - center).x), (end - center).y.atan2((end - center).x));

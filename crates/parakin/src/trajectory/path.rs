@@ -1,5 +1,6 @@
 //! The path file (docs/planning.md#the-path-file) and the path specification the planner takes.
 
+use crate::error::PlanError;
 use serde::Deserialize;
 
 use crate::named::named_enum;
@@ -59,10 +60,10 @@ impl Limits {
             [("speed", self.speed), ("accel", self.accel), ("omega", self.omega), ("alpha", self.alpha)]
         {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::Path {
+                return Err(Error::Plan(PlanError::Path {
                     place: "limits".into(),
                     message: format!("{name} must be positive, got {v}"),
-                });
+                }));
             }
         }
         for (name, v) in [
@@ -71,10 +72,10 @@ impl Limits {
             ("drive_accel", self.drive_accel),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::Path {
+                return Err(Error::Plan(PlanError::Path {
                     place: "limits".into(),
                     message: format!("{name} must be zero or positive, got {v}"),
-                });
+                }));
             }
         }
         Ok(())
@@ -330,7 +331,7 @@ fn v2(a: [Real; 2]) -> Vector2<Real> {
 /// A TOML or serde error at its line: `line 5: unknown field ...`.
 fn toml_error(lines: &tagged::Lines, e: &toml::de::Error, otherwise: &str) -> Error {
     let (place, message) = lines.toml_error(e, otherwise);
-    Error::Path { place, message }
+    Error::Plan(PlanError::Path { place, message })
 }
 
 impl PathSpec {
@@ -346,25 +347,28 @@ impl PathSpec {
             match value.into_inner() {
                 DeValue::Array(items) => tables.extend(items),
                 _ => {
-                    return Err(Error::Path {
+                    return Err(Error::Plan(PlanError::Path {
                         place: format!("line {}", lines.line_of(span.start)),
                         message: "`segment` must be an array of tables ([[segment]])".into(),
-                    });
+                    }));
                 }
             }
         }
         let head =
             PathHead::deserialize(Deserializer::from(root)).map_err(|e| toml_error(&lines, &e, "path"))?;
         if !head.start.iter().all(|v| v.is_finite()) {
-            return Err(Error::Path {
+            return Err(Error::Plan(PlanError::Path {
                 place: "start".into(),
                 message: "the start pose must be finite".into(),
-            });
+            }));
         }
         let limits = head.limits.unwrap_or_default();
         limits.validate()?;
         if tables.is_empty() {
-            return Err(Error::Path { place: "path".into(), message: "has no [[segment]]".into() });
+            return Err(Error::Plan(PlanError::Path {
+                place: "path".into(),
+                message: "has no [[segment]]".into(),
+            }));
         }
         let mut at = v2([head.start[0], head.start[1]]);
         let mut psi = head.start[2];
@@ -374,8 +378,8 @@ impl PathSpec {
             let entry = read_segment(&lines, table, i + 1, line)?;
             let place = format!("segment {} ({}, line {line})", i + 1, entry.kind());
             let mut seg = build(&entry, at, psi, &place).map_err(|e| match e {
-                Error::Path { .. } => e,
-                other => Error::Path { place: place.clone(), message: other.to_string() },
+                Error::Plan(PlanError::Path { .. }) => e,
+                other => Error::Plan(PlanError::Path { place: place.clone(), message: other.to_string() }),
             })?;
             seg.line = line;
             at = seg.geometry.end();
@@ -398,13 +402,14 @@ fn read_segment(
     number: usize,
     line: usize,
 ) -> Result<SegmentEntry> {
-    let at_line = |l: usize, message: String| Error::Path { place: format!("line {l}"), message };
+    let at_line =
+        |l: usize, message: String| Error::Plan(PlanError::Path { place: format!("line {l}"), message });
     tagged::read::<SegmentEntry>(lines, table).map_err(|e| match e {
         TagError::NotTable(l) => at_line(l, "`segment` must be an array of tables ([[segment]])".into()),
-        TagError::MissingTag(_) => Error::Path {
+        TagError::MissingTag(_) => Error::Plan(PlanError::Path {
             place: format!("segment {number} (line {line})"),
             message: "missing key `kind`".into(),
-        },
+        }),
         TagError::BadTag(l, message) if message.starts_with('`') => {
             at_line(l, format!("{message} (line, arc, spiral, hermite, bezier, bspline)"))
         }
@@ -412,23 +417,23 @@ fn read_segment(
         TagError::Unknown(l, key, expected) => {
             at_line(l, format!("unknown field `{key}`, expected one of {expected}"))
         }
-        TagError::Foreign(kind, key, _) => Error::Path {
+        TagError::Foreign(kind, key, _) => Error::Plan(PlanError::Path {
             place: format!("segment {number} ({kind}, line {line})"),
             message: format!("key `{key}` does not apply to a {kind}"),
-        },
-        TagError::Missing(kind, key, _) => Error::Path {
+        }),
+        TagError::Missing(kind, key, _) => Error::Plan(PlanError::Path {
             place: format!("segment {number} ({kind}, line {line})"),
             message: format!("missing key {key}"),
-        },
+        }),
         TagError::Value(Some(l), message) => at_line(l, message),
         TagError::Value(None, message) => {
-            Error::Path { place: format!("segment {number} (line {line})"), message }
+            Error::Plan(PlanError::Path { place: format!("segment {number} (line {line})"), message })
         }
     })
 }
 
 fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Result<SegmentSpec> {
-    let err = |message: String| Error::Path { place: place.to_string(), message };
+    let err = |message: String| Error::Plan(PlanError::Path { place: place.to_string(), message });
     let finite = |vals: &[Real]| vals.iter().all(|v| v.is_finite());
     let geometry = match e {
         SegmentEntry::Line(l) => Geometry::Line(Line::new(start, v2(l.to))),

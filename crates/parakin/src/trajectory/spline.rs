@@ -12,6 +12,7 @@
 //! found by bisection on log(lambda) so that the RMS distance equals it (capped at the straight
 //! least-squares line, lambda -> infinity).
 
+use crate::error::{KinematicsError, PlanError};
 use crate::math::GEOMETRY_EPS;
 use nalgebra::{DMatrix, DVector};
 
@@ -47,7 +48,10 @@ fn fit(t: &[Real], y: &[Vector2<Real>], lambda: Real) -> Result<Knots> {
     let mut winv = DMatrix::<Real>::identity(n, n);
     winv[(0, 0)] = 0.0;
     let a = &r + &q.transpose() * &winv * &q * lambda;
-    let chol = a.cholesky().ok_or(Error::SingularSystem { what: "the spline system", consequence: "" })?;
+    let chol = a.cholesky().ok_or(Error::Kinematics(KinematicsError::SingularSystem {
+        what: "the spline system",
+        consequence: "",
+    }))?;
     let mut g = vec![Vector2::zeros(); n];
     let mut gamma = vec![Vector2::zeros(); n];
     for c in 0..2 {
@@ -92,10 +96,10 @@ fn rms(g: &[Vector2<Real>], y: &[Vector2<Real>]) -> Real {
 /// distance in metres) the points `points`.
 pub fn bspline(start: Vector2<Real>, points: &[Vector2<Real>], smoothing: Real) -> Result<CubicPath> {
     if points.is_empty() {
-        return Err(Error::Geometry(GeometryError::NoPoints));
+        return Err(Error::Plan(PlanError::Geometry(GeometryError::NoPoints)));
     }
     if !(smoothing.is_finite() && smoothing >= 0.0) {
-        return Err(Error::Geometry(GeometryError::Smoothing(smoothing)));
+        return Err(Error::Plan(PlanError::Geometry(GeometryError::Smoothing(smoothing))));
     }
     let mut y = vec![start];
     y.extend_from_slice(points);
@@ -103,7 +107,7 @@ pub fn bspline(start: Vector2<Real>, points: &[Vector2<Real>], smoothing: Real) 
     for w in y.windows(2) {
         let d = (w[1] - w[0]).norm();
         if d <= GEOMETRY_EPS {
-            return Err(Error::Geometry(GeometryError::RepeatedPoint));
+            return Err(Error::Plan(PlanError::Geometry(GeometryError::RepeatedPoint)));
         }
         t.push(t.last().copied().unwrap_or(0.0) + d);
     }

@@ -14,6 +14,7 @@
 //! so A3 = 0 — the quartic of eq. (9), a2 = 6 (v_i - v_f) / T^3, a1 = -a2 T — exactly when T is
 //! the time of eq. (6).
 
+use crate::error::PlanError;
 use crate::error::{Error, Result};
 use crate::math::DIVISION_GUARD;
 use crate::math::Real;
@@ -128,7 +129,7 @@ pub fn paper_time(distance: Real, v_start: Real, v_end: Real) -> Result<Real> {
     }
     let t = 2.0 * distance / sum;
     if sum == 0.0 || !t.is_finite() || t <= 0.0 {
-        return Err(Error::NoTime { distance, v_start, v_end });
+        return Err(Error::Plan(PlanError::NoTime { distance, v_start, v_end }));
     }
     Ok(t)
 }

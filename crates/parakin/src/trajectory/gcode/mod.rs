@@ -50,6 +50,7 @@
 use super::geometry::{Geometry, Line, Spiral};
 use super::path::{ARC_TOLERANCE, Limits, Motion, PathSpec, SegmentSpec, Timing};
 use crate::error::{Error, Result};
+use crate::error::{GcodeError, PlanError};
 use crate::math::{DIVISION_GUARD, GEOMETRY_EPS};
 use crate::math::{Pose, Real, Vector2, perp};
 
@@ -80,7 +81,7 @@ impl GcodeOptions {
 
 /// One refusal: the line, and what and why.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct GcodeError {
+pub struct RefusedLine {
     /// Source line, 1-based.
     pub line: usize,
     /// "G81: canned cycles cannot be followed (...)".
@@ -117,12 +118,12 @@ pub struct GcodeProgram {
     pub report: GcodeReport,
 }
 
-fn program_error(errors: &[GcodeError], more: usize) -> Error {
+fn program_error(errors: &[RefusedLine], more: usize) -> Error {
     let mut message: Vec<String> = errors.iter().map(|e| format!("line {}: {}", e.line, e.message)).collect();
     if more > 0 {
         message.push(format!("... and {more} more"));
     }
-    Error::Program { count: errors.len() + more, message: message.join("\n") }
+    Error::Gcode(GcodeError::Program { count: errors.len() + more, message: message.join("\n") })
 }
 
 /// Parses a whole program into a path (both readings: first every error, then the moves).
@@ -187,7 +188,10 @@ pub fn check_with(
         return Err(program_error(&errors, more));
     }
     if report.segments == 0 {
-        return Err(Error::Path { place: "program".into(), message: "has no motion in the plane".into() });
+        return Err(Error::Plan(PlanError::Path {
+            place: "program".into(),
+            message: "has no motion in the plane".into(),
+        }));
     }
     if let Some(e) = inspected {
         return Err(e);

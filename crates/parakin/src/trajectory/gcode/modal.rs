@@ -1,6 +1,7 @@
 //! The interpreter, block by block: the modal state, settings, modal and non-modal codes, and
 //! the motion of each block (G-code reference: "Order of Execution", "Modal Groups").
 
+use crate::error::{GcodeError, PlanError};
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -12,7 +13,7 @@ impl<'a> Segments<'a> {
     pub fn new(src: &'a str, options: GcodeOptions) -> Result<Self> {
         options.limits.validate()?;
         if !(options.scale.is_finite() && options.scale > 0.0) {
-            return Err(Error::Scale { scale: options.scale });
+            return Err(Error::Gcode(GcodeError::Scale { scale: options.scale }));
         }
         if !options
             .origin
@@ -21,7 +22,7 @@ impl<'a> Segments<'a> {
             .chain(options.home.iter())
             .all(|v| v.is_finite())
         {
-            return Err(Error::NonFinitePlacement);
+            return Err(Error::Gcode(GcodeError::NonFinitePlacement));
         }
         Ok(Self {
             lines: src.lines().enumerate(),
@@ -131,7 +132,7 @@ impl<'a> Segments<'a> {
     }
 
     /// The next segment or error.
-    pub(super) fn next_item(&mut self) -> Option<core::result::Result<SegmentSpec, GcodeError>> {
+    pub(super) fn next_item(&mut self) -> Option<core::result::Result<SegmentSpec, RefusedLine>> {
         loop {
             if let Some(s) = self.queue.pop_front() {
                 return Some(Ok(s));
@@ -146,7 +147,7 @@ impl<'a> Segments<'a> {
             };
             let line = i + 1;
             if let Err(message) = self.block(text, line) {
-                return Some(Err(GcodeError { line, message }));
+                return Some(Err(RefusedLine { line, message }));
             }
         }
     }
@@ -613,7 +614,10 @@ impl Iterator for Segments<'_> {
     type Item = Result<SegmentSpec>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        self.next_item()
-            .map(|r| r.map_err(|e| Error::Path { place: format!("line {}", e.line), message: e.message }))
+        self.next_item().map(|r| {
+            r.map_err(|e| {
+                Error::Plan(PlanError::Path { place: format!("line {}", e.line), message: e.message })
+            })
+        })
     }
 }

@@ -1,6 +1,7 @@
 //! The look-ahead window: segments in, corners blended, spans cut into cells, the forward pass
 //! node by node.
 
+use crate::error::DirectError;
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -10,7 +11,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     pub(super) fn new(segments: I, opts: PlanOptions) -> Result<Self> {
         let ts = opts.ts;
         if !(ts.is_finite() && ts > 0.0) {
-            return Err(Error::SamplingPeriod { ts, finite: false });
+            return Err(Error::Direct(DirectError::SamplingPeriod { ts, finite: false }));
         }
         opts.limits.validate()?;
         if opts.limits.has_drive_limits() && opts.robot.is_none() {

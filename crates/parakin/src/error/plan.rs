@@ -1,0 +1,115 @@
+//! A path or trajectory that cannot be planned or sampled: [`PlanError`].
+
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use super::{Error, ErrorKind, SimulationError};
+
+/// Why a path or trajectory that cannot be planned or sampled, with the numbers that explain it.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// A path (file or G-code program) that cannot be planned: where, and why.
+    #[error("{place}: {message}")]
+    Path {
+        /// Where: "segment 3 (arc, line 12)", "line 17", or "path".
+        place: String,
+        /// Why.
+        message: String,
+    },
+    /// A path geometry that cannot be built (with its numbers).
+    #[error("{0}")]
+    Geometry(GeometryError),
+    /// Eq. (6) gives no duration for a distance with these end speeds.
+    #[error(
+        "eq. (6) gives no time for a distance of {distance} with end speeds {v_start} and {v_end}: \
+         the speeds must be non-zero in the direction of motion (a rest-to-rest segment must give a feed `speed`)"
+    )]
+    NoTime {
+        /// The distance \[m\].
+        distance: f64,
+        /// The start speed \[m/s\].
+        v_start: f64,
+        /// The end speed \[m/s\].
+        v_end: f64,
+    },
+    /// A trajectory sample fails a check against the robot.
+    #[error("t = {t} s (sample {sample}, segment {segment}): {source}")]
+    Sample {
+        /// Time of the sample \[s\].
+        t: f64,
+        /// Sample index k (t = k Ts).
+        sample: u64,
+        /// Segment number, 1-based.
+        segment: usize,
+        /// What is wrong there.
+        source: Box<Error>,
+    },
+}
+
+impl PlanError {
+    /// The error's kind, by which the front ends word and code it.
+    #[must_use]
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            // a simulated plant that went unstable is the scenario's, not its path's
+            Self::Sample { source, .. }
+                if matches!(**source, Error::Simulation(SimulationError::UnstablePlant)) =>
+            {
+                ErrorKind::Simulation
+            }
+            _ => ErrorKind::Path,
+        }
+    }
+}
+
+/// Why a path geometry cannot be built.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum GeometryError {
+    /// A spiral or arc sweeping no positive angle \[rad\].
+    Sweep(f64),
+    /// A negative end radius \[m\].
+    EndRadius(f64),
+    /// A spiral from radius 0 to radius 0.
+    NoLength,
+    /// An arc whose centre is its start point.
+    CentreAtStart,
+    /// An arc whose end is not on the start's circle: start radius, end radius, tolerance \[m\].
+    NotOnCircle {
+        /// |start - centre| \[m\].
+        start: f64,
+        /// |end - centre| \[m\].
+        end: f64,
+        /// The tolerance \[m\].
+        tolerance: f64,
+    },
+    /// A B-spline without points.
+    NoPoints,
+    /// A negative or non-finite smoothing distance \[m\].
+    Smoothing(f64),
+    /// A B-spline with two consecutive equal points.
+    RepeatedPoint,
+}
+
+impl core::fmt::Display for GeometryError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            GeometryError::Sweep(sweep) => {
+                write!(f, "a spiral or arc must sweep a positive angle, got {sweep} rad")
+            }
+            GeometryError::EndRadius(r) => write!(f, "end radius must be non-negative, got {r} m"),
+            GeometryError::NoLength => f.write_str("a spiral with zero start and end radius has no length"),
+            GeometryError::CentreAtStart => f.write_str("an arc's centre must not be its start point"),
+            GeometryError::NotOnCircle { start, end, tolerance } => write!(
+                f,
+                "the arc's end is {end:.9} m from the centre but its start is {start:.9} m: not on one circle (tolerance {tolerance} m)"
+            ),
+            GeometryError::NoPoints => f.write_str("a bspline needs at least one point"),
+            GeometryError::Smoothing(s) => {
+                write!(f, "smoothing must be a non-negative distance [m], got {s}")
+            }
+            GeometryError::RepeatedPoint => f.write_str("a bspline has two consecutive equal points"),
+        }
+    }
+}
