@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use nalgebra::Vector3;
-use parakin::direct::run::Log;
+use parakin::direct::batch::Log;
 use parakin::direct::{
     DirectKinematics, Estimator, Feedback, FeedbackOptions, Feedforward, FeedforwardOptions, Newton,
     NewtonOptions, NewtonReduced, Sample, Status,
@@ -377,8 +377,8 @@ fn step_figure<'r>(
 }
 
 /// The feedback estimator over a whole log of 2·10^5 samples, per sample: `fk_log_sequential`
-/// a plain loop of steps (the peer), `fk_log_one_core` `direct::run` on one core (two parts of
-/// the log stepped at once, interleaved), `fk_log` `direct::run` on every core (what `fk` in
+/// a plain loop of steps (the peer), `fk_log_one_core` `direct::batch::run` on one core (two parts of
+/// the log stepped at once, interleaved), `fk_log` `direct::batch::run` on every core (what `fk` in
 /// Python runs). The three alternate, run after run, so that the machine's noise falls on each.
 fn log_figures(robot: &Robot, scale: f64) -> Vec<Figure> {
     let rows = 200_000;
@@ -410,7 +410,7 @@ fn log_figures(robot: &Robot, scale: f64) -> Vec<Figure> {
                 }
             } else {
                 let threads = if mode == 1 { 1 } else { cores };
-                let _ = parakin::direct::run::run(
+                let _ = parakin::direct::batch::run(
                     &mut e,
                     fx.poses[0],
                     &log,

@@ -126,12 +126,8 @@
 
 extern crate alloc;
 
-#[cfg(feature = "std")]
-mod exact;
-mod named;
 mod prelude;
-#[cfg(feature = "std")]
-mod tagged;
+mod syntax;
 
 #[cfg(feature = "std")]
 #[cfg_attr(docsrs, doc(cfg(feature = "std")))]
@@ -164,7 +160,7 @@ pub use error::{
     CalibrationError, DirectError, Error, ErrorKind, GcodeError, GeometryError, InputError, KinematicsError,
     ModelError, OutOfReach, PlanError, Result, ScenarioError, SimulationError,
 };
-pub use math::{Pose, Real, atan2, unwrap_near, wrap_angle};
+pub use math::{Pose, Real, unwrap_near, wrap_angle};
 pub use model::robot::Robot;
 /// The linear-algebra crate of the public API (vectors, matrices), re-exported so that a user's
 /// `nalgebra` version cannot differ from the one parakin was built with.

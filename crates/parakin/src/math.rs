@@ -174,16 +174,11 @@ fn pick(c: bool, a: Real, b: Real) -> Real {
 /// (`math::tests`), the same last bit for 96 % of them.
 ///
 /// Arguments that are both infinite give NaN (`f64::atan2` gives an odd multiple of pi/4); the
-/// estimator calls it on an arm vector of length l1.
-///
-/// ```
-/// let (y, x) = (0.3, -0.7);
-/// assert!((parakin::atan2(y, x) - y.atan2(x)).abs() <= 4.0 * f64::EPSILON);
-/// assert_eq!(parakin::atan2(-0.0, -1.0), -std::f64::consts::PI);
-/// ```
+/// estimator calls it on an arm vector of length l1. (A kernel of the feedback estimator's, not
+/// an API of the crate: `f64::atan2` is the one for users.)
 #[inline]
 #[must_use]
-pub fn atan2(y: Real, x: Real) -> Real {
+pub(crate) fn atan2(y: Real, x: Real) -> Real {
     let (ax, ay) = (x.abs(), y.abs());
     let swap = ay > ax;
     // Every choice below is a bitwise select, not a branch: the regions change from leg to leg
@@ -510,6 +505,15 @@ pub(crate) mod simd {
 
 #[cfg(all(test, feature = "std"))]
 mod tests {
+
+    #[test]
+    fn atan2_keeps_the_signs_of_zero_and_the_quadrant() {
+        let (y, x) = (0.3, -0.7);
+        assert!((atan2(y, x) - y.atan2(x)).abs() <= 4.0 * f64::EPSILON);
+        assert_eq!(atan2(-0.0, -1.0), -core::f64::consts::PI);
+        assert_eq!(atan2(0.0, -1.0), core::f64::consts::PI);
+    }
+
     use super::*;
 
     /// Units in the last place between two floats of the same sign.

@@ -59,7 +59,7 @@ fn no_string_in_the_library_names_a_command_line_flag() {
 const LAYERS: &[&[&str]] = &[
     &["prelude"],
     &["math", "error"],
-    &["named", "tagged", "exact"],
+    &["syntax"],
     &["model"],
     &["kinematics"],
     &["direct", "trajectory", "dynamics", "calibration"],

@@ -16,7 +16,7 @@ fn scenario(text: &str, torques: Option<Vec<(f64, Vec<f64>)>>) -> Scenario {
     let file = ScenarioFile::from_toml_str(text).unwrap();
     let robot = Robot::builtin(&file.robot).unwrap();
     let plant = match &file.calibration {
-        Some(c) => calibrate(&robot, c).unwrap(),
+        Some(c) => apply_calibration_errors(&robot, c).unwrap(),
         None => robot.clone(),
     };
     let desired = file.path.as_ref().map(|_| Plan::new(&demo_path(), file.ts).unwrap());

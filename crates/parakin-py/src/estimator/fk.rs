@@ -13,7 +13,7 @@ use pyo3::types::PyTuple;
 use rayon::prelude::*;
 
 use parakin::Pose;
-use parakin::direct::run::{Log, run};
+use parakin::direct::batch::{Log, run};
 use parakin::direct::{DirectKinematics, Method, Status};
 
 use super::{Options, check_rates, reachable_pose};
@@ -168,7 +168,7 @@ pub(crate) type Run = (Vec<f64>, Vec<u32>, Labels, Option<(Vec<f64>, Vec<f64>)>)
 /// `dq`, `ddq` and `desired` where given): the estimator started at `start` on the first row and
 /// stepped on each later one, and with `rates` the estimator's velocity and acceleration after
 /// each good row (`parakin fk`'s vx..alpha columns). On up to `threads` cores where the method
-/// allows it ([`parakin::direct::run`]: the bits of one core). Looks at Ctrl-C every few
+/// allows it ([`parakin::direct::batch::run`]: the bits of one core). Looks at Ctrl-C every few
 /// thousand rows.
 pub(crate) fn run_estimator(
     estimator: &mut parakin::direct::Estimator,

@@ -36,7 +36,7 @@
 //! For n > 3 legs the step evaluates eq. (35) in closed form, four legs at a time
 //! (`kinematics::pinv::pinv_apply_closed`): J1^T J1 and J1^T v are accumulated from each leg's
 //! elbow by Heron's product without dividing a row out, the 3x3 system is solved by L D L^T, and
-//! q1(x(t_{k-1})) is [`crate::atan2`] of the proximal arm (a polynomial, within 1.43 ulp of the
+//! q1(x(t_{k-1})) is the crate's own `atan2` of the proximal arm (a polynomial, within 1.43 ulp of the
 //! exact angle). It gives the statuses of the general path (`pinv_apply`, which n = 3 keeps for
 //! eq. 24's square solve), except within about 1e-13 (relative) of a leg's reach edge, where the
 //! general path's own singular test is limited by rounding, and poses equal to rounding, in about
@@ -204,7 +204,7 @@ impl Feedback {
     #[cfg(feature = "std")]
     /// Whether the error of eq. (35) contracts at every pose (every k_i > 0; the stability
     /// bound holds by construction): then two runs over the same samples from different starts
-    /// come together, which [`super::run`] uses to run a log on several cores.
+    /// come together, which [`super::batch::run`] uses to run a log on several cores.
     pub(crate) fn contracts(&self) -> bool {
         self.k.iter().all(|&k| k > 0.0)
     }
@@ -283,7 +283,7 @@ impl Feedback {
     /// on their own samples, with the bits and statuses of `a.step(sa)` and `b.step(sb)`: where
     /// both samples are accepted and the robot has more than three legs, the two steps of eq.
     /// (35) run interleaved on AVX registers (`kinematics::pinv::simd`), so that one's chain of
-    /// dependent operations fills the other's waits. What [`super::run`] runs on each core.
+    /// dependent operations fills the other's waits. What [`super::batch::run`] runs on each core.
     #[cfg(feature = "std")]
     pub(crate) fn step_two(a: &mut Self, b: &mut Self, sa: &Sample<'_>, sb: &Sample<'_>) -> (Status, Status) {
         let dta = a.history.accept(sa, a.ts, a.max_drive_step);

@@ -14,7 +14,7 @@ use super::{
 use crate::error::Result;
 use crate::math::{Pose, Real};
 use crate::model::Robot;
-use crate::named::named_enum;
+use crate::syntax::names::named_enum;
 
 named_enum! {
     /// A direct-kinematics method, by its name in files and on the command line.
@@ -214,7 +214,7 @@ impl Estimator {
 
     #[cfg(feature = "std")]
     /// Whether two runs of this estimator over the same samples from different states come
-    /// together bit for bit, so that [`super::run`] may start later parts of a log on other
+    /// together bit for bit, so that [`super::batch::run`] may start later parts of a log on other
     /// cores and check where they meet the exact run: the feedback estimator with every gain
     /// above 0 (its error contracts by about 1 - k Ts a sample).
     pub(crate) fn merges(&self) -> bool {

@@ -8,7 +8,7 @@
 //! - [`Feedback`]: eq. (35), integrating J1^+(x) (q1M' + K e) with the residual e of eq. (28);
 //!   with K = 0 it is the uncorrected eq. (27).
 //!
-//! [`run::run`] steps an estimator over a whole log, on several cores where the feedback
+//! [`batch::run`] steps an estimator over a whole log, on several cores where the feedback
 //! estimator's contraction allows it, with the bits of one core.
 //!
 //! Naming: `*Options` are plain option structs with `Default`; every step returns a [`Status`]
@@ -36,6 +36,8 @@
 
 #[allow(unused_imports)]
 use crate::prelude::*;
+#[cfg(feature = "std")]
+pub mod batch;
 mod fdi;
 mod feedback;
 mod feedforward;
@@ -43,8 +45,6 @@ mod lsq;
 mod method;
 mod newton;
 mod options;
-#[cfg(feature = "std")]
-pub mod run;
 
 pub use fdi::{FaultTolerant, FdiOptions, FdiState};
 pub use feedback::{Feedback, FeedbackOptions, Gain, error_contraction, stability_bound};

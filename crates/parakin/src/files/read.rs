@@ -10,7 +10,7 @@ use super::table::{CsvRows, TableError, Times};
 use crate::error::{Error, ErrorKind};
 use crate::math::{Pose, Vector2};
 use crate::model::Robot;
-use crate::simulation::{ControllerEntry, Scenario, ScenarioFile, calibrate};
+use crate::simulation::{ControllerEntry, Scenario, ScenarioFile, apply_calibration_errors};
 use crate::trajectory::gcode::{GcodeOptions, parse};
 use crate::trajectory::{Limits, PathSpec, Plan, demo_path};
 
@@ -331,7 +331,7 @@ pub fn load_scenario(
         None => robot.clone(),
     };
     let plant = match &file.calibration {
-        Some(c) => calibrate(&robot, c).map_err(at(&format!("{origin}: calibration")))?,
+        Some(c) => apply_calibration_errors(&robot, c).map_err(at(&format!("{origin}: calibration")))?,
         None => robot.clone(),
     };
     let desired = match &file.path {

@@ -13,10 +13,10 @@ use crate::math::{Pose, Vector2};
 #[allow(missing_docs)]
 pub struct LegEntry {
     /// A_i \[m\].
-    #[serde(deserialize_with = "crate::exact::array")]
+    #[serde(deserialize_with = "crate::syntax::arrays::array")]
     pub base: [f64; 2],
     /// b_i \[m\], platform coordinates.
-    #[serde(deserialize_with = "crate::exact::array")]
+    #[serde(deserialize_with = "crate::syntax::arrays::array")]
     pub platform: [f64; 2],
     /// l1 \[m\].
     pub proximal: f64,
@@ -58,10 +58,14 @@ pub struct PlatformEntry {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inertia: Option<f64>,
     /// Centre of mass, platform coordinates \[m\] (default E).
-    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "crate::exact::option")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::syntax::arrays::option"
+    )]
     pub com: Option<[f64; 2]>,
     /// A pose `[x, y, psi]` where the robot assembles.
-    #[serde(deserialize_with = "crate::exact::array")]
+    #[serde(deserialize_with = "crate::syntax::arrays::array")]
     pub home: [f64; 3],
 }
 
@@ -72,7 +76,11 @@ pub struct RobotFile {
     /// The robot's name.
     pub name: String,
     /// In-plane gravity \[m/s^2\] (default (0, 0)).
-    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "crate::exact::option")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::syntax::arrays::option"
+    )]
     pub gravity: Option<[f64; 2]>,
     /// The legs, at least three.
     pub leg: Vec<LegEntry>,

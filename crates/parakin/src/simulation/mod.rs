@@ -21,5 +21,6 @@ pub use scenario::{
     COMPUTED_TORQUE_GAINS, CalibrateEntry, Calibration, ComputedTorqueEntry, Controller, ControllerEntry,
     ControllerKind, DEFAULT_PRELOAD, DEFAULT_SUBSTEPS, DistributionKind, EstimatorEntry, EstimatorSpec,
     Fault, FaultEntry, FaultKind, FaultName, IdealEntry, OpenLoopEntry, PAPER_RT, PAPER_SIM, PD_GAINS,
-    PdEntry, Scenario, ScenarioFile, Sensor, SensorEntry, VelocityKind, VelocitySource, calibrate,
+    PdEntry, Scenario, ScenarioFile, Sensor, SensorEntry, VelocityKind, VelocitySource,
+    apply_calibration_errors,
 };

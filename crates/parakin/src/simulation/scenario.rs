@@ -10,8 +10,8 @@ use crate::dynamics::Distribution;
 use crate::error::{Error, Result, ScenarioError};
 use crate::math::{Pose, Real, Vector2};
 use crate::model::{Leg, Robot};
-use crate::named::named_enum;
-use crate::tagged::{self, TagError, tagged_enum};
+use crate::syntax::names::named_enum;
+use crate::syntax::tagged_tables::{self as tagged, TagError, tagged_enum};
 use crate::trajectory::Plan;
 
 /// The built-in "simulation" scenario of the paper's Fig. 8: the estimators tested directly on the
@@ -211,10 +211,10 @@ pub struct SensorEntry {
 #[serde(deny_unknown_fields)]
 pub struct Calibration {
     /// Per leg, the base joint's offset \[m\].
-    #[serde(default, deserialize_with = "crate::exact::list")]
+    #[serde(default, deserialize_with = "crate::syntax::arrays::list")]
     pub base: Vec<[Real; 2]>,
     /// Per leg, the platform joint's offset in platform coordinates \[m\].
-    #[serde(default, deserialize_with = "crate::exact::list")]
+    #[serde(default, deserialize_with = "crate::syntax::arrays::list")]
     pub platform: Vec<[Real; 2]>,
     /// Per leg, the proximal arm's length error \[m\].
     #[serde(default)]
@@ -237,7 +237,7 @@ pub struct ScenarioFile {
     pub duration: Real,
     pub ts: Real,
     pub estimation_ts: Option<Real>,
-    #[serde(default, deserialize_with = "crate::exact::option")]
+    #[serde(default, deserialize_with = "crate::syntax::arrays::option")]
     pub start: Option<[Real; 3]>,
     pub path: Option<String>,
     pub substeps: Option<u32>,
@@ -731,8 +731,8 @@ impl ScenarioFile {
     }
 }
 
-/// The plant: `robot` with the calibration errors applied (and validated again).
-pub fn calibrate(robot: &Robot, cal: &Calibration) -> Result<Robot> {
+/// The plant: `robot` with the scenario's calibration errors applied (and validated again).
+pub fn apply_calibration_errors(robot: &Robot, cal: &Calibration) -> Result<Robot> {
     let n = robot.n_legs();
     for (name, len) in [
         ("base", cal.base.len()),

@@ -43,8 +43,8 @@ pub use path::{
 };
 #[cfg(feature = "std")]
 pub use planner::{
-    Clock, CurvatureJump, LISTED_JUMPS, Piece as PlanPiece, Plan, PlanOptions, PlanStream, PlanSummary,
-    PsiLaw, TrajectorySample,
+    Clock, CurvatureJump, LISTED_JUMPS, Plan, PlanOptions, PlanPiece, PlanStream, PlanSummary, PsiLaw,
+    TrajectorySample,
 };
 #[cfg(feature = "std")]
 pub use spline::{bspline, rms_distance};

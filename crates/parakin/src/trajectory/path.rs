@@ -3,8 +3,8 @@
 use crate::error::PlanError;
 use serde::Deserialize;
 
-use crate::named::named_enum;
-use crate::tagged::{self, TagError, tagged_enum};
+use crate::syntax::names::named_enum;
+use crate::syntax::tagged_tables::{self as tagged, TagError, tagged_enum};
 
 use super::cubic::{Cubic, CubicPath};
 use super::geometry::{Geometry, Line, Spiral};
@@ -228,17 +228,17 @@ tagged_enum! {
     /// `kind = "line"`: a straight line from the previous end to `to`.
     Line(LineSegment) = "line" {
         /// The end point \[m\].
-        #[serde(deserialize_with = "crate::exact::array")]
+        #[serde(deserialize_with = "crate::syntax::arrays::array")]
         to: [Real; 2],
     }
     /// `kind = "arc"`: a circular arc about `center` to `to` (a radius mismatch up to
     /// [`ARC_TOLERANCE`] is absorbed by a spiral).
     Arc(ArcSegment) = "arc" {
         /// The end point \[m\].
-        #[serde(deserialize_with = "crate::exact::array")]
+        #[serde(deserialize_with = "crate::syntax::arrays::array")]
         to: [Real; 2],
         /// The centre \[m\].
-        #[serde(deserialize_with = "crate::exact::array")]
+        #[serde(deserialize_with = "crate::syntax::arrays::array")]
         center: [Real; 2],
         /// Counter-clockwise (default true).
         ccw: Option<bool>,
@@ -246,7 +246,7 @@ tagged_enum! {
     /// `kind = "spiral"`: an Archimedean spiral about `center`.
     Spiral(SpiralSegment) = "spiral" {
         /// The centre \[m\].
-        #[serde(deserialize_with = "crate::exact::array")]
+        #[serde(deserialize_with = "crate::syntax::arrays::array")]
         center: [Real; 2],
         /// The turns swept (> 0).
         turns: Real,
@@ -260,25 +260,25 @@ tagged_enum! {
     /// `kind = "hermite"`: a Ferguson (Hermite) cubic to `to` with the end tangents.
     Hermite(HermiteSegment) = "hermite" {
         /// The end point \[m\].
-        #[serde(deserialize_with = "crate::exact::array")]
+        #[serde(deserialize_with = "crate::syntax::arrays::array")]
         to: [Real; 2],
         /// The tangent r'(0) at the start \[m\].
-        #[serde(deserialize_with = "crate::exact::array")]
+        #[serde(deserialize_with = "crate::syntax::arrays::array")]
         start_tangent: [Real; 2],
         /// The tangent r'(1) at the end \[m\].
-        #[serde(deserialize_with = "crate::exact::array")]
+        #[serde(deserialize_with = "crate::syntax::arrays::array")]
         end_tangent: [Real; 2],
     }
     /// `kind = "bezier"`: a cubic Bézier curve.
     Bezier(BezierSegment) = "bezier" {
         /// The 3 control points after the start \[m\].
-        #[serde(deserialize_with = "crate::exact::list")]
+        #[serde(deserialize_with = "crate::syntax::arrays::list")]
         controls: Vec<[Real; 2]>,
     }
     /// `kind = "bspline"`: an interpolating or smoothing cubic B-spline.
     Bspline(BsplineSegment) = "bspline" {
         /// The points after the start \[m\].
-        #[serde(deserialize_with = "crate::exact::list")]
+        #[serde(deserialize_with = "crate::syntax::arrays::list")]
         points: Vec<[Real; 2]>,
         /// The RMS distance allowed from the points \[m\] (default 0: through them).
         smoothing: Option<Real>,
@@ -310,7 +310,7 @@ impl SegmentEntry {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PathHead {
-    #[serde(deserialize_with = "crate::exact::array")]
+    #[serde(deserialize_with = "crate::syntax::arrays::array")]
     start: [Real; 3],
     limits: Option<Limits>,
     stop_at_curvature_jumps: Option<bool>,

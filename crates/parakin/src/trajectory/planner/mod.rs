@@ -214,7 +214,7 @@ impl Clock {
 /// One polynomial piece of the trajectory: the arc length s = s0 + profile(tau) on `curve`, the
 /// orientation by `psi`, from `start` for `duration`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Piece {
+pub struct PlanPiece {
     /// Where it starts.
     pub start: Clock,
     /// Duration \[s\].
@@ -235,7 +235,7 @@ pub struct Piece {
     pub motion: Motion,
 }
 
-impl Piece {
+impl PlanPiece {
     fn psi_at_rest(&self) -> bool {
         match self.psi {
             PsiLaw::Timed { profile, .. } => profile.v_end == 0.0,
@@ -291,7 +291,7 @@ impl Piece {
     }
 }
 
-impl Piece {
+impl PlanPiece {
     /// The largest |x'''| of the path (the jerk vector in the plane) over the piece, evaluated at
     /// five instants \[m/s^3\]: with T, N the path's unit tangent and normal,
     /// x''' = (s''' - kappa^2 v^3) T + (3 kappa v a + kappa_s v^3) N (kappa_s = d kappa / ds).
@@ -529,7 +529,7 @@ struct PieceMaker<I> {
     since_pass: usize,
     // output
     clock: Clock,
-    out: VecDeque<Piece>,
+    out: VecDeque<PlanPiece>,
     summary: PlanSummary,
     finished: bool,
     failed: bool,

@@ -142,7 +142,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 self.summary.jumps.push(jump);
             }
         }
-        let piece = |start: Clock, duration: Real, s0: Real, profile: Profile, psi: PsiLaw| Piece {
+        let piece = |start: Clock, duration: Real, s0: Real, profile: Profile, psi: PsiLaw| PlanPiece {
             start,
             duration,
             curve: span.curve.clone(),
@@ -217,13 +217,13 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     }
 
     /// What every piece adds to the summary.
-    pub(super) fn account(&mut self, p: &Piece) {
+    pub(super) fn account(&mut self, p: &PlanPiece) {
         self.summary.max_jerk = self.summary.max_jerk.max(p.max_jerk());
         self.summary.max_path_jerk = self.summary.max_path_jerk.max(p.max_path_jerk());
         self.summary.pieces += 1;
     }
 
-    pub(super) fn push_piece(&mut self, p: Piece) {
+    pub(super) fn push_piece(&mut self, p: PlanPiece) {
         let ts = self.opts.ts;
         let at_rest = p.profile.v_end == 0.0 && p.psi_at_rest();
         self.account(&p);
@@ -232,7 +232,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         let hold = (at_rest && self.clock.frac > 0.0).then(|| {
             let rest = ts - self.clock.frac;
             let end = p.eval(p.duration, 0.0);
-            Piece {
+            PlanPiece {
                 start: self.clock,
                 duration: rest,
                 s0: p.s0 + p.profile.distance,
@@ -249,7 +249,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         }
     }
 
-    pub(super) fn push_piece_whole(&mut self, p: Piece, samples: u64) {
+    pub(super) fn push_piece_whole(&mut self, p: PlanPiece, samples: u64) {
         self.account(&p);
         self.clock.k += samples;
         self.out.push_back(p);

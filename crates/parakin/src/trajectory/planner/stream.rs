@@ -10,7 +10,7 @@ use super::*;
 #[derive(Debug)]
 pub struct PlanStream<I> {
     maker: PieceMaker<I>,
-    pieces: VecDeque<Piece>,
+    pieces: VecDeque<PlanPiece>,
     k: u64,
     done: bool,
 }
@@ -77,7 +77,7 @@ pub struct Plan {
     /// Sampling period Ts \[s\].
     pub ts: Real,
     /// The polynomial pieces, in order.
-    pub pieces: Vec<Piece>,
+    pub pieces: Vec<PlanPiece>,
     /// What the planner did.
     pub summary: PlanSummary,
     total: u64,

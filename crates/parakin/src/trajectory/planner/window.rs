@@ -48,7 +48,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     }
 
     /// The next piece, planning as far ahead as it takes.
-    pub(super) fn next_piece(&mut self) -> Option<Result<Piece>> {
+    pub(super) fn next_piece(&mut self) -> Option<Result<PlanPiece>> {
         loop {
             if let Some(p) = self.out.pop_front() {
                 return Some(Ok(p));

@@ -177,7 +177,7 @@ macro_rules! tagged_enum {
             }
         }
 
-        impl $crate::tagged::Tagged for $enum {
+        impl $crate::syntax::tagged_tables::Tagged for $enum {
             type Kind = $kind;
             const TAG: &'static str = $tag;
             const KINDS: &'static [$kind] = &$kind::ALL;
