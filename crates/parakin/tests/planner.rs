@@ -456,3 +456,21 @@ proptest! {
         prop_assert!(plan.summary.max_deviation <= lim.tolerance);
     }
 }
+
+/// Issue 31's "the jerk `plan` states is wrong", as the proptest above once met it (seed
+/// 7171163892882055553, on main before and after the planner's move into planner/): the samples'
+/// acceleration changes at 43.2 m/s^3 where the summary says at most 38.5. About one seed in
+/// several hundred shows it; the proptest draws 40. Ignored until the planner reports its jerk
+/// from the curvature's change as well (issue 31, item 2): `cargo test --test planner -- --ignored`.
+#[test]
+#[ignore = "known fault, issue 31: the stated largest jerk misses the curvature's change"]
+fn the_stated_jerk_bounds_the_samples_on_a_path_where_it_did_not() {
+    let seed = 7_171_163_892_882_055_553_u64;
+    let mut rng = Rng(seed);
+    let path = random_path(&mut rng);
+    let ts = [0.01, 0.002][(seed % 2) as usize];
+    let plan = Plan::with_robot(&path, ts, Robot::builtin("paper").unwrap()).unwrap();
+    let rate = largest_accel_rate(&plan.samples(), ts);
+    assert_eq!(plan.summary.jump_count, 0);
+    assert!(rate <= plan.summary.max_path_jerk * 1.1 + 1e-6, "{rate} > {}", plan.summary.max_path_jerk);
+}
