@@ -3,7 +3,7 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::fit::{Estimate, Fitted, POSE_STEPS, Problem, ROBUST_ROUNDS, initial_poses};
+use super::fit::{Estimate, Fitted, Normal, POSE_STEPS, Problem, ROBUST_ROUNDS, initial_poses};
 use super::refusals::{ADVICE, Axes, check_amplification, check_condition, combination_text};
 use super::*;
 
@@ -189,7 +189,7 @@ fn report(problem: &Problem<'_>, kept: &Kept, fitted: Fitted, ssr_before: Real) 
     let p = gauge.free.len();
     let theta0 = &problem.theta0;
     let readings = problem.readings;
-    let (index, left_out, all) = (&kept.index, kept.left_out, kept.all);
+    let (index, left_out) = (&kept.index, kept.left_out);
     let theta = problem.theta(&pvec);
     let (h, _) = normal.matrices();
     let number = check_condition(gauge, &h, options)?;
@@ -199,10 +199,10 @@ fn report(problem: &Problem<'_>, kept: &Kept, fitted: Fitted, ssr_before: Real) 
     }
     let dof = (equations - p) as Real;
     let sigma2 = normal.ssr / dof;
-    let rms_after = (normal.ssr / equations as Real).sqrt();
-    if rms_after > options.max_residual_rms {
+    let rms_fit = (normal.ssr / equations as Real).sqrt();
+    if rms_fit > options.max_residual_rms {
         return Err(Error::Calibration(CalibrationError::PoorFit {
-            rms: rms_after,
+            rms: rms_fit,
             limit: options.max_residual_rms,
             iterations,
         }));
@@ -239,54 +239,12 @@ fn report(problem: &Problem<'_>, kept: &Kept, fitted: Fitted, ssr_before: Real) 
             std: f.reported.1.abs() * cov[(k, k)].max(0.0).sqrt(),
         })
         .collect();
-    let mut warnings = Vec::new();
-    if left_out > 0 {
-        warnings.push(format!(
-            "{left_out} of {all} samples were left out: near a singularity (J1's condition number above {}), the drive angles determine the pose poorly",
-            options.max_pose_condition
-        ));
-    }
-    if number > options.warn_condition {
-        warnings.push(format!(
-            "the condition number {number:.3e} is above {:.0e}: the motion excites some combinations weakly (see condition.weak)",
-            options.warn_condition
-        ));
-    }
-    if normal.unsettled > 0 {
-        warnings.push(format!(
-            "{} samples' poses did not settle within {POSE_STEPS} Gauss–Newton steps at the identified geometry",
-            normal.unsettled
-        ));
-    }
-    if !converged {
-        warnings.push(format!("stopped after {iterations} iterations before the residual settled"));
-    }
-    for q in &parameters {
-        if (q.value - q.nominal).abs() > 0.01 {
-            warnings.push(format!(
-                "{} moved by {:.4} from its nominal value: is the nominal robot the one the readings came from?",
-                q.name,
-                q.value - q.nominal
-            ));
-        }
-    }
+    let mut warnings = fit_warnings(options, kept, number, &normal, &parameters, (iterations, converged));
     let robot = with_geometry(nominal, &format!("{} (calibrated)", nominal.name()), &theta)
         .map_err(|e| Error::Calibration(CalibrationError::Invalid(e.to_string())))?;
     let rms = |ssr: Real| (ssr / equations as Real).sqrt();
-    // the largest residual of one drive: a glitch stands far out of the rest
-    let mut worst: Option<(usize, usize, Real)> = None;
-    for (k, x) in poses.iter().enumerate() {
-        for (i, leg) in robot.legs().iter().enumerate() {
-            // the fit's own model of a reading (eq. 16)
-            let Ok(model) = leg_reading(leg, i, x) else { continue };
-            let e = wrap_angle(readings[k * n + i] - model.reading).abs();
-            if worst.is_none_or(|w| e > w.2) {
-                worst = Some((index[k], i + 1, e));
-            }
-        }
-    }
     let rms_after = rms(normal.ssr);
-    let outlier = worst
+    let outlier = largest_residual(&robot, readings, &poses, index)
         .filter(|w| w.2 > OUTLIER_FLOOR && w.2 > OUTLIER_RATIO * rms_after)
         .map(|(sample, drive, residual)| Outlier { sample, drive, residual, ratio: residual / rms_after });
     if let Some(o) = &outlier {
@@ -315,4 +273,74 @@ fn report(problem: &Problem<'_>, kept: &Kept, fitted: Fitted, ssr_before: Real) 
         poses,
         used: index.clone(),
     })
+}
+
+/// The report's warnings on the fit: samples left out, a high condition number, poses that did
+/// not settle, a fit that stopped early (`run`: its iterations and whether it converged), and
+/// parameters that moved far from their nominal values.
+fn fit_warnings(
+    options: &Options,
+    kept: &Kept,
+    number: Real,
+    normal: &Normal,
+    parameters: &[ParameterReport],
+    run: (usize, bool),
+) -> Vec<String> {
+    let (left_out, all) = (kept.left_out, kept.all);
+    let (iterations, converged) = run;
+    let mut warnings = Vec::new();
+    if left_out > 0 {
+        warnings.push(format!(
+            "{left_out} of {all} samples were left out: near a singularity (J1's condition number above {}), the drive angles determine the pose poorly",
+            options.max_pose_condition
+        ));
+    }
+    if number > options.warn_condition {
+        warnings.push(format!(
+            "the condition number {number:.3e} is above {:.0e}: the motion excites some combinations weakly (see condition.weak)",
+            options.warn_condition
+        ));
+    }
+    if normal.unsettled > 0 {
+        warnings.push(format!(
+            "{} samples' poses did not settle within {POSE_STEPS} Gauss–Newton steps at the identified geometry",
+            normal.unsettled
+        ));
+    }
+    if !converged {
+        warnings.push(format!("stopped after {iterations} iterations before the residual settled"));
+    }
+    for q in parameters {
+        if (q.value - q.nominal).abs() > 0.01 {
+            warnings.push(format!(
+                "{} moved by {:.4} from its nominal value: is the nominal robot the one the readings came from?",
+                q.name,
+                q.value - q.nominal
+            ));
+        }
+    }
+    warnings
+}
+
+/// The largest residual of one drive over the fit's samples, as (the sample's number in the
+/// caller's readings, the drive (1-based), the residual \[rad\]): a glitch stands far out of the
+/// rest. The residual is the reading less the fit's own model of it (eq. 16) at the sample's pose.
+fn largest_residual(
+    robot: &Robot,
+    readings: &[Real],
+    poses: &[Pose],
+    index: &[usize],
+) -> Option<(usize, usize, Real)> {
+    let n = robot.n_legs();
+    let mut worst: Option<(usize, usize, Real)> = None;
+    for (k, x) in poses.iter().enumerate() {
+        for (i, leg) in robot.legs().iter().enumerate() {
+            let Ok(model) = leg_reading(leg, i, x) else { continue };
+            let e = wrap_angle(readings[k * n + i] - model.reading).abs();
+            if worst.is_none_or(|w| e > w.2) {
+                worst = Some((index[k], i + 1, e));
+            }
+        }
+    }
+    worst
 }

@@ -7,6 +7,23 @@ use crate::prelude::*;
 
 use super::*;
 
+/// How a segment meets the next one.
+enum Junction {
+    /// The path's end.
+    End,
+    /// An exact stop.
+    Stop,
+    /// Tangent-continuous: no stop, no blend.
+    Smooth,
+    /// A corner replaced by a blend.
+    Blend(crate::trajectory::blend::Blend),
+}
+
+/// Whether a segment is a feed move with a length (a blend joins two of them).
+fn is_feed(p: &Pending) -> bool {
+    matches!(p.spec.timing, Timing::Feed { .. }) && p.curve.length() > 0.0
+}
+
 impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     pub(super) fn new(segments: I, opts: PlanOptions) -> Result<Self> {
         let ts = opts.ts;
@@ -139,30 +156,39 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     /// Emits the spans of `seg` (trimmed at its end by the junction with `next`), then the
     /// junction; returns `next` with its start trim.
     pub(super) fn emit_segment(&mut self, seg: Pending, next: Option<Pending>) -> Result<Option<Pending>> {
+        let place: Arc<str> = Arc::from(seg.spec.place.as_str());
+        let (junction, tolerance) = self.junction(&seg, next.as_ref());
+        let end_trim = if let Junction::Blend(b) = &junction { b.trim } else { 0.0 };
+        self.push_body(&seg, &place, end_trim)?;
+        let mut next = next;
+        match junction {
+            Junction::End => {}
+            Junction::Stop => self.stop_at(&seg, next.as_ref(), &place)?,
+            Junction::Smooth => self.join(&seg, next.as_ref().expect("a junction has a next segment")),
+            Junction::Blend(b) => {
+                let n = next.as_mut().expect("a junction has a next segment");
+                self.push_blend(&seg, n, b, tolerance, place)?;
+            }
+        }
+        Ok(next)
+    }
+
+    /// How `seg` meets `next`, and the corner's tolerance: the smaller of its two segments' (G61/G64
+    /// per block).
+    fn junction(&self, seg: &Pending, next: Option<&Pending>) -> (Junction, Real) {
         let limits = self.opts.limits;
         let l = seg.curve.length();
-        let dpsi = seg.spec.psi_end - seg.psi_start;
-        let place: Arc<str> = Arc::from(seg.spec.place.as_str());
-        let is_feed = |p: &Pending| matches!(p.spec.timing, Timing::Feed { .. }) && p.curve.length() > 0.0;
-        // The junction with the next segment.
-        enum Junction {
-            End,
-            Stop,
-            Smooth,
-            Blend(crate::trajectory::blend::Blend),
-        }
-        // the corner's tolerance: the smaller of its two segments' (G61/G64 per block)
-        let tolerance = next.as_ref().map_or(0.0, |n| {
+        let tolerance = next.map_or(0.0, |n| {
             seg.spec.tolerance.unwrap_or(limits.tolerance).min(n.spec.tolerance.unwrap_or(limits.tolerance))
         });
-        let junction = match &next {
+        let junction = match next {
             None => Junction::End,
             Some(n) => {
                 let before = seg.curve.frame(l).tangent;
                 let after = n.curve.frame(0.0).tangent;
                 let angle = turn_angle(&before, &after);
                 let zero = l == 0.0 || n.curve.length() == 0.0;
-                if !(is_feed(&seg) && is_feed(n)) || zero {
+                if !(is_feed(seg) && is_feed(n)) || zero {
                     if zero || angle > CORNER_TOLERANCE { Junction::Stop } else { Junction::Smooth }
                 } else if tolerance == 0.0 {
                     if angle > CORNER_TOLERANCE { Junction::Stop } else { Junction::Smooth }
@@ -176,7 +202,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                         len * if turning { 0.25 } else { 0.5 }
                     };
                     let max_trim =
-                        share(&seg, l).min(share(n, n.curve.length())).min(l - seg.start_trim).max(0.0);
+                        share(seg, l).min(share(n, n.curve.length())).min(l - seg.start_trim).max(0.0);
                     match corner_blend(&seg.curve, &n.curve, tolerance, max_trim) {
                         Some(b) if b.deviation < BLEND_MIN_DEVIATION => Junction::Smooth,
                         Some(b) => Junction::Blend(b),
@@ -185,8 +211,16 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 }
             }
         };
-        let end_trim = if let Junction::Blend(b) = &junction { b.trim } else { 0.0 };
-        // The segment's own span.
+        (junction, tolerance)
+    }
+
+    /// The segment's own span, between its start trim and `end_trim` before its end: an
+    /// explicit segment's timed span, a feed span (or a turn in place, for a segment without
+    /// length), or a dwell's hold.
+    fn push_body(&mut self, seg: &Pending, place: &Arc<str>, end_trim: Real) -> Result<()> {
+        let limits = self.opts.limits;
+        let l = seg.curve.length();
+        let dpsi = seg.spec.psi_end - seg.psi_start;
         let (sa, sb) = (seg.start_trim, (l - end_trim).max(seg.start_trim));
         match seg.spec.timing {
             Timing::Explicit { v_end, omega_end } => {
@@ -216,7 +250,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             Timing::Feed { speed } => {
                 if self.omega != 0.0 {
                     return Err(path_err(
-                        &place,
+                        place,
                         format!(
                             "a feed segment starts with omega = 0, but the previous segment ends with omega_end = {}",
                             self.omega
@@ -225,11 +259,11 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 }
                 if l == 0.0 {
                     if dpsi == 0.0 {
-                        return Err(path_err(&place, "has neither length nor rotation".into()));
+                        return Err(path_err(place, "has neither length nor rotation".into()));
                     }
                     let samples = samples_for(psi_time(dpsi, &limits), self.opts.ts).max(1);
                     let turn = Profile::with_duration(dpsi, 0.0, 0.0, samples as Real * self.opts.ts);
-                    self.push_hold(&seg, place.clone(), samples, Some(turn))?;
+                    self.push_hold(seg, place.clone(), samples, Some(turn))?;
                 } else {
                     let span = Span {
                         curve: seg.curve.clone(),
@@ -251,85 +285,101 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             Timing::Dwell { seconds } => {
                 let samples = samples_for(seconds.max(0.0), self.opts.ts);
                 if samples > 0 {
-                    self.push_hold(&seg, place.clone(), samples, None)?;
+                    self.push_hold(seg, place.clone(), samples, None)?;
                 }
             }
         }
-        let mut next = next;
-        match junction {
-            Junction::End => {}
-            Junction::Stop => {
-                if l > 0.0 && next.as_ref().is_some_and(|n| n.curve.length() > 0.0) {
-                    self.summary.exact_stops += 1;
-                }
-                let explicit_end = matches!(seg.spec.timing, Timing::Explicit { v_end, .. } if v_end > 0.0);
-                if explicit_end {
-                    let n = next.as_ref().expect("a junction has a next segment");
-                    let before = seg.curve.frame(l).tangent;
-                    let after = n.curve.frame(0.0).tangent;
-                    let Timing::Explicit { v_end, .. } = seg.spec.timing else { unreachable!() };
-                    return Err(path_err(
-                        &place,
-                        format!(
-                            "ends at a corner (the tangent turns by {:.3} deg) with v_end = {} m/s: the velocity would jump; use v_end = 0",
-                            turn_angle(&before, &after).to_degrees(),
-                            v_end
-                        ),
-                    ));
-                }
-                if let Some(n) = self.nodes.back_mut() {
-                    n.cap = 0.0;
-                }
-            }
-            Junction::Smooth => {
-                let n = next.as_ref().expect("a junction has a next segment");
-                if is_feed(&seg)
-                    && is_feed(n)
-                    && turn_angle(&seg.curve.frame(l).tangent, &n.curve.frame(0.0).tangent) > CORNER_TOLERANCE
-                {
-                    self.summary.joined += 1;
-                }
-                let dk = (n.curve.frame(0.0).curvature - seg.curve.frame(l).curvature).abs();
-                if dk > CURVATURE_TOLERANCE {
-                    let stop = self.opts.stop_at_curvature_jumps;
-                    if let Some(node) = self.nodes.back_mut() {
-                        node.cap = node.cap.min(if stop { 0.0 } else { (limits.accel / dk).sqrt() });
-                        node.jump = Some(dk);
-                    }
-                }
-            }
-            Junction::Blend(b) => {
-                self.summary.blends += 1;
-                self.summary.max_deviation = self.summary.max_deviation.max(b.deviation);
-                self.summary.max_tolerance = self.summary.max_tolerance.max(tolerance);
-                let trim = b.trim;
-                let curve = Arc::new(Geometry::Blend(b.curve));
-                let len = curve.length();
-                let n = next.as_mut().expect("a junction has a next segment");
-                n.start_trim = trim;
-                let feed = match (seg.spec.timing, n.spec.timing) {
-                    (Timing::Feed { speed: a }, Timing::Feed { speed: b }) => a.min(b).min(limits.speed),
-                    _ => limits.speed,
-                };
-                let motion = if seg.spec.motion == Motion::Rapid && n.spec.motion == Motion::Rapid {
-                    Motion::Rapid
-                } else {
-                    Motion::Blend
-                };
-                self.push_span(Span {
-                    curve,
-                    sa: 0.0,
-                    sb: len,
-                    psi: PsiLaw::Along { psi_a: seg.spec.psi_end, dpsi: 0.0, from: 0.0, to: len },
-                    kind: SpanKind::Feed { feed },
-                    segment: seg.index,
-                    line: seg.spec.line,
-                    motion,
-                    place,
-                })?;
+        Ok(())
+    }
+
+    /// An exact stop where `seg` meets `next`: counted (between two moves), refused after an
+    /// explicit segment that ends moving, and the node there capped at 0.
+    fn stop_at(&mut self, seg: &Pending, next: Option<&Pending>, place: &Arc<str>) -> Result<()> {
+        let l = seg.curve.length();
+        if l > 0.0 && next.is_some_and(|n| n.curve.length() > 0.0) {
+            self.summary.exact_stops += 1;
+        }
+        let explicit_end = matches!(seg.spec.timing, Timing::Explicit { v_end, .. } if v_end > 0.0);
+        if explicit_end {
+            let n = next.expect("a junction has a next segment");
+            let before = seg.curve.frame(l).tangent;
+            let after = n.curve.frame(0.0).tangent;
+            let Timing::Explicit { v_end, .. } = seg.spec.timing else { unreachable!() };
+            return Err(path_err(
+                place,
+                format!(
+                    "ends at a corner (the tangent turns by {:.3} deg) with v_end = {} m/s: the velocity would jump; use v_end = 0",
+                    turn_angle(&before, &after).to_degrees(),
+                    v_end
+                ),
+            ));
+        }
+        if let Some(n) = self.nodes.back_mut() {
+            n.cap = 0.0;
+        }
+        Ok(())
+    }
+
+    /// A junction passed without a stop or a blend: counted as joined where the tangent still
+    /// turns (by more than [`CORNER_TOLERANCE`], a blend too small to keep), and where the curvature jumps the node's speed capped so that the normal
+    /// acceleration's jump v^2 |dkappa| stays within `accel` (or a stop).
+    fn join(&mut self, seg: &Pending, n: &Pending) {
+        let limits = self.opts.limits;
+        let l = seg.curve.length();
+        if is_feed(seg)
+            && is_feed(n)
+            && turn_angle(&seg.curve.frame(l).tangent, &n.curve.frame(0.0).tangent) > CORNER_TOLERANCE
+        {
+            self.summary.joined += 1;
+        }
+        let dk = (n.curve.frame(0.0).curvature - seg.curve.frame(l).curvature).abs();
+        if dk > CURVATURE_TOLERANCE {
+            let stop = self.opts.stop_at_curvature_jumps;
+            if let Some(node) = self.nodes.back_mut() {
+                node.cap = node.cap.min(if stop { 0.0 } else { (limits.accel / dk).sqrt() });
+                node.jump = Some(dk);
             }
         }
-        Ok(next)
+    }
+
+    /// The corner's blend as a feed span of its own, at the slower of the two feeds; `n` starts
+    /// after the blend's trim.
+    fn push_blend(
+        &mut self,
+        seg: &Pending,
+        n: &mut Pending,
+        b: crate::trajectory::blend::Blend,
+        tolerance: Real,
+        place: Arc<str>,
+    ) -> Result<()> {
+        let limits = self.opts.limits;
+        self.summary.blends += 1;
+        self.summary.max_deviation = self.summary.max_deviation.max(b.deviation);
+        self.summary.max_tolerance = self.summary.max_tolerance.max(tolerance);
+        let trim = b.trim;
+        let curve = Arc::new(Geometry::Blend(b.curve));
+        let len = curve.length();
+        n.start_trim = trim;
+        let feed = match (seg.spec.timing, n.spec.timing) {
+            (Timing::Feed { speed: a }, Timing::Feed { speed: b }) => a.min(b).min(limits.speed),
+            _ => limits.speed,
+        };
+        let motion = if seg.spec.motion == Motion::Rapid && n.spec.motion == Motion::Rapid {
+            Motion::Rapid
+        } else {
+            Motion::Blend
+        };
+        self.push_span(Span {
+            curve,
+            sa: 0.0,
+            sb: len,
+            psi: PsiLaw::Along { psi_a: seg.spec.psi_end, dpsi: 0.0, from: 0.0, to: len },
+            kind: SpanKind::Feed { feed },
+            segment: seg.index,
+            line: seg.spec.line,
+            motion,
+            place,
+        })
     }
 
     pub(super) fn push_hold(
