@@ -6,6 +6,7 @@ use crate::error::{GcodeError, PlanError};
 use crate::prelude::*;
 
 use super::lex::Block;
+use super::moves::Source;
 use super::*;
 
 impl<'a> Segments<'a> {
@@ -513,7 +514,14 @@ impl<'a> Segments<'a> {
                     if self.plane != 17 {
                         self.push_projected_arc(b, end, mode == 3, speed, line, &mode_text)?;
                     } else {
-                        self.push_arc(end, psi_end, mode == 3, &|c| b.get(c), speed, line, &mode_text)?;
+                        self.push_arc(
+                            end,
+                            psi_end,
+                            mode == 3,
+                            &|c| b.get(c),
+                            speed,
+                            Source { line, code: &mode_text },
+                        )?;
                     }
                 }
             }

@@ -7,6 +7,107 @@ use crate::prelude::*;
 use super::lex::Block;
 use super::*;
 
+/// Where a move comes from: its program line and its motion code as written (`G2`), which name
+/// its segment's place.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Source<'a> {
+    /// The program line, 1-based.
+    pub(super) line: usize,
+    /// The motion code as written.
+    pub(super) code: &'a str,
+}
+
+/// The plane of an arc followed as its projection: XZ (G18) or YZ (G19), with its axes' names.
+struct ArcPlane {
+    /// G18 (else G19).
+    xz: bool,
+    /// "XZ" or "YZ".
+    name: &'static str,
+    /// The XY axis that must not move (Y for G18, X for G19): it would make a helix.
+    across: char,
+    /// The XY axis followed (X for G18, Y for G19).
+    along: char,
+    /// The XY centre word the plane does not have (J for G18, I for G19).
+    off_axis: char,
+    /// The centre words of (u, v).
+    centre_letters: (char, char),
+}
+
+impl ArcPlane {
+    fn of(plane: u32) -> Self {
+        if plane == 18 {
+            Self { xz: true, name: "XZ", across: 'Y', along: 'X', off_axis: 'J', centre_letters: ('K', 'I') }
+        } else {
+            Self { xz: false, name: "YZ", across: 'X', along: 'Y', off_axis: 'I', centre_letters: ('J', 'K') }
+        }
+    }
+
+    /// (u, v) of an XY point at height `z`: (Z, X) for G18, (Y, Z) for G19, the order in which G2
+    /// is clockwise.
+    fn uv(&self, xy: &Vector2<Real>, z: Real) -> Vector2<Real> {
+        if self.xz { Vector2::new(z, xy.x) } else { Vector2::new(xy.y, z) }
+    }
+
+    /// What cannot be followed: a helix (the plane's third axis moving), C, the other plane's
+    /// centre word.
+    fn check(
+        &self,
+        b: &Block<'_>,
+        start: Vector2<Real>,
+        end: Vector2<Real>,
+        tol: Real,
+        code: &str,
+    ) -> core::result::Result<(), String> {
+        let (name, across, off_axis) = (self.name, self.across, self.off_axis);
+        let fixed = usize::from(self.xz); // the XY component that must not move: y for G18, x for G19
+        if (end[fixed] - start[fixed]).abs() > tol {
+            return Err(format!(
+                "`{code}`: a helix ({across} moving with an arc in the {name} plane) cannot be followed: its projection on the robot's plane is a curve"
+            ));
+        }
+        if b.get('C').is_some() {
+            return Err(format!("`{code}`: C with an arc in the {name} plane cannot be followed"));
+        }
+        if b.get(off_axis).is_some() {
+            return Err(format!("`{code}`: {off_axis} is not a centre word of an arc in the {name} plane"));
+        }
+        Ok(())
+    }
+}
+
+/// An arc's angles about its centre: where it starts and how far it sweeps (positive for G3).
+struct SweptArc {
+    t0: Real,
+    sweep: Real,
+}
+
+impl SweptArc {
+    /// The arc from `a` to `e` about `centre`: a sweep in (0, 2 pi] (a full turn when it ends
+    /// where it starts), negative for G2.
+    fn new(centre: Vector2<Real>, a: Vector2<Real>, e: Vector2<Real>, ccw: bool) -> Self {
+        let angle = |p: Vector2<Real>| (p.y - centre.y).atan2(p.x - centre.x);
+        let (t0, t1) = (angle(a), angle(e));
+        let full = (e - a).norm() <= GEOMETRY_EPS;
+        let tau = core::f64::consts::TAU;
+        let sweep = if full { tau } else { (t1 - t0).rem_euclid(tau) };
+        let sweep = if ccw {
+            sweep
+        } else if full {
+            -tau
+        } else {
+            -((t0 - t1).rem_euclid(tau))
+        };
+        Self { t0, sweep }
+    }
+
+    /// How far along the sweep the angle `t` comes, where it is passed strictly inside it.
+    fn passed(&self, t: Real) -> Option<Real> {
+        let tau = core::f64::consts::TAU;
+        let f = if self.sweep > 0.0 { (t - self.t0).rem_euclid(tau) } else { (self.t0 - t).rem_euclid(tau) };
+        (f > 1e-12 && f < self.sweep.abs() - 1e-12).then_some(f)
+    }
+}
+
 impl Segments<'_> {
     pub(super) fn segment(
         &self,
@@ -137,7 +238,8 @@ impl Segments<'_> {
         Ok(())
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// An arc in the XY plane (G2/G3) from the current position to `end`, its centre from the
+    /// block's I/J or R (`get`), at `speed`.
     pub(super) fn push_arc(
         &mut self,
         end: Vector2<Real>,
@@ -145,9 +247,9 @@ impl Segments<'_> {
         ccw: bool,
         get: &dyn Fn(char) -> Option<Real>,
         speed: Real,
-        line: usize,
-        code: &str,
+        from: Source<'_>,
     ) -> core::result::Result<(), String> {
+        let Source { line, code } = from;
         if !self.started {
             let zero = self.place(&self.pos);
             self.approach(zero, self.psi, line);
@@ -206,24 +308,11 @@ impl Segments<'_> {
         line: usize,
         code: &str,
     ) -> core::result::Result<(), String> {
-        let xz = self.plane == 18;
-        let (name, across, along) = if xz { ("XZ", 'Y', 'X') } else { ("YZ", 'X', 'Y') };
-        let (off_axis, centre_letters) = if xz { ('J', ('K', 'I')) } else { ('I', ('J', 'K')) };
+        let plane = ArcPlane::of(self.plane);
         let start = self.pos;
-        let fixed = usize::from(xz); // the XY component that must not move: y for G18, x for G19
         // (the placed tolerance of the arcs, in machine metres)
         let tol = ARC_TOLERANCE * self.opt.scale.max(1.0) / self.opt.scale;
-        if (end[fixed] - start[fixed]).abs() > tol {
-            return Err(format!(
-                "`{code}`: a helix ({across} moving with an arc in the {name} plane) cannot be followed: its projection on the robot's plane is a curve"
-            ));
-        }
-        if b.get('C').is_some() {
-            return Err(format!("`{code}`: C with an arc in the {name} plane cannot be followed"));
-        }
-        if b.get(off_axis).is_some() {
-            return Err(format!("`{code}`: {off_axis} is not a centre word of an arc in the {name} plane"));
-        }
+        plane.check(b, start, end, tol, code)?;
         // Z in mm, as the tracked axis holds it (its offsets are not followed; only differences
         // count here), then in m
         let z0 = self.tracked[0].map_or(0.0, |t| t.value);
@@ -233,34 +322,8 @@ impl Segments<'_> {
             Some(v) => z0 + v * self.mm_per_unit(),
         };
         let (z0, z1) = (z0 * 1e-3, z1 * 1e-3);
-        // (u, v): (Z, X) for G18, (Y, Z) for G19
-        let uv = |xy: &Vector2<Real>, z: Real| if xz { Vector2::new(z, xy.x) } else { Vector2::new(xy.y, z) };
-        let (a, e) = (uv(&start, z0), uv(&end, z1));
-        let (cu, cv) = (b.get(centre_letters.0), b.get(centre_letters.1));
-        let centre = match (cu.is_some() || cv.is_some(), b.get('R')) {
-            (true, Some(_)) => return Err(format!("`{code}`: an arc takes a centre or R, not both")),
-            (true, None) => {
-                if self.arc_absolute {
-                    absolute_centre_given(code, (centre_letters.0, cu), (centre_letters.1, cv))?;
-                }
-                let d = Vector2::new(cu.unwrap_or(0.0), cv.unwrap_or(0.0)) * self.units;
-                if self.arc_absolute {
-                    let o = self.offset();
-                    d + if xz { Vector2::new(0.0, o.x) } else { Vector2::new(o.y, 0.0) }
-                } else {
-                    a + d
-                }
-            }
-            (false, Some(r)) => {
-                radius_center(a, e, r * self.units, ccw).map_err(|m| format!("`{code}` R: {m}"))?
-            }
-            (false, None) => {
-                return Err(format!(
-                    "`{code}`: an arc in the {name} plane needs {} and {} or R",
-                    centre_letters.0, centre_letters.1
-                ));
-            }
-        };
+        let (a, e) = (plane.uv(&start, z0), plane.uv(&end, z1));
+        let centre = self.projected_centre(&plane, b, (a, e), ccw, code)?;
         let radius = (a - centre).norm();
         if !(radius > GEOMETRY_EPS) {
             return Err(format!("`{code}`: {}", crate::error::GeometryError::CentreAtStart));
@@ -275,39 +338,23 @@ impl Segments<'_> {
             };
             return Err(format!("`{code}`: {why}"));
         }
-        let angle = |p: Vector2<Real>| (p.y - centre.y).atan2(p.x - centre.x);
-        let (t0, t1) = (angle(a), angle(e));
-        let full = (e - a).norm() <= GEOMETRY_EPS;
-        let tau = core::f64::consts::TAU;
-        // the sweep, positive for G3: in (0, 2 pi], a full turn when the arc ends where it starts
-        let sweep = if full { tau } else { (t1 - t0).rem_euclid(tau) };
-        let sweep = if ccw {
-            sweep
-        } else if full {
-            -tau
-        } else {
-            -((t0 - t1).rem_euclid(tau))
-        };
+        let arc = SweptArc::new(centre, a, e, ccw);
         // where the followed coordinate (v = X for G18, u = Y for G19) turns back: at the angles
         // where it is extreme, passed strictly inside the sweep
-        let extremes = if xz {
+        let extremes = if plane.xz {
             [core::f64::consts::FRAC_PI_2, -core::f64::consts::FRAC_PI_2]
         } else {
             [0.0, core::f64::consts::PI]
         };
-        // how far along the sweep the angle t comes, where it is passed strictly inside it
-        let passed = |t: Real| {
-            let f = if sweep > 0.0 { (t - t0).rem_euclid(tau) } else { (t0 - t).rem_euclid(tau) };
-            (f > 1e-12 && f < sweep.abs() - 1e-12).then_some(f)
-        };
-        let mut turns: Vec<Real> = extremes.iter().filter_map(|&t| passed(t)).collect();
+        let mut turns: Vec<Real> = extremes.iter().filter_map(|&t| arc.passed(t)).collect();
         turns.sort_by(Real::total_cmp);
         // Z's own extremes inside the sweep widen its tracked range (its ends are tracked by the
         // block's Z word): u = Z for G18 (extreme at 0 and pi), v = Z for G19 (at +-pi/2)
-        let z_extremes = if xz { [0.0, core::f64::consts::PI] } else { extremes };
+        let z_extremes = if plane.xz { [0.0, core::f64::consts::PI] } else { extremes };
         for t in z_extremes {
-            if passed(t).is_some() {
-                let z = if xz { centre.x + radius * t.cos() } else { centre.y + radius * t.sin() } * 1e3;
+            if arc.passed(t).is_some() {
+                let z =
+                    if plane.xz { centre.x + radius * t.cos() } else { centre.y + radius * t.sin() } * 1e3;
                 let tr = self.tracked[0].get_or_insert(Tracked {
                     value: z0 * 1e3,
                     blocks: 0,
@@ -319,18 +366,18 @@ impl Segments<'_> {
                 tr.hi = tr.hi.max(z);
             }
         }
-        if !self.projected[usize::from(!xz)] {
-            self.projected[usize::from(!xz)] = true;
+        if !self.projected[usize::from(!plane.xz)] {
+            self.projected[usize::from(!plane.xz)] = true;
             self.notes.push(format!(
-                "line {line}: arcs in the {name} plane (G{}) are followed as their projection on the robot's plane, a line along {along} (the Z motion takes no time here)",
-                self.plane
+                "line {line}: arcs in the {} plane (G{}) are followed as their projection on the robot's plane, a line along {} (the Z motion takes no time here)",
+                plane.name, self.plane, plane.along
             ));
         }
         let psi = self.psi;
         for f in turns {
-            let t = if sweep > 0.0 { t0 + f } else { t0 - f };
+            let t = if arc.sweep > 0.0 { arc.t0 + f } else { arc.t0 - f };
             let mut p = start;
-            if xz {
+            if plane.xz {
                 p.x = centre.y + radius * t.sin();
             } else {
                 p.y = centre.x + radius * t.cos();
@@ -338,6 +385,42 @@ impl Segments<'_> {
             self.push_line(p, psi, Motion::Feed, speed, line, code)?;
         }
         self.push_line(end, psi, Motion::Feed, speed, line, code)
+    }
+
+    /// The centre of an arc in `plane` from `a` to `e` (in its (u, v) axes): from the block's
+    /// centre words (relative to the start in G91.1, absolute in G90.1) or from R.
+    fn projected_centre(
+        &self,
+        plane: &ArcPlane,
+        b: &Block<'_>,
+        (a, e): (Vector2<Real>, Vector2<Real>),
+        ccw: bool,
+        code: &str,
+    ) -> core::result::Result<Vector2<Real>, String> {
+        let letters = plane.centre_letters;
+        let (cu, cv) = (b.get(letters.0), b.get(letters.1));
+        match (cu.is_some() || cv.is_some(), b.get('R')) {
+            (true, Some(_)) => Err(format!("`{code}`: an arc takes a centre or R, not both")),
+            (true, None) => {
+                if self.arc_absolute {
+                    absolute_centre_given(code, (letters.0, cu), (letters.1, cv))?;
+                }
+                let d = Vector2::new(cu.unwrap_or(0.0), cv.unwrap_or(0.0)) * self.units;
+                Ok(if self.arc_absolute {
+                    let o = self.offset();
+                    d + if plane.xz { Vector2::new(0.0, o.x) } else { Vector2::new(o.y, 0.0) }
+                } else {
+                    a + d
+                })
+            }
+            (false, Some(r)) => {
+                radius_center(a, e, r * self.units, ccw).map_err(|m| format!("`{code}` R: {m}"))
+            }
+            (false, None) => Err(format!(
+                "`{code}`: an arc in the {} plane needs {} and {} or R",
+                plane.name, letters.0, letters.1
+            )),
+        }
     }
 
     pub(super) fn push_dwell(&mut self, seconds: Real, line: usize) {
