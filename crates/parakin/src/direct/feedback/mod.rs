@@ -42,7 +42,7 @@
 //! general path's own singular test is limited by rounding, and poses equal to rounding, in about
 //! half the time (BENCHMARKS.md). On an x86_64 processor with AVX (found at run time) the same
 //! operations run on AVX registers, the pose's chunk of four legs in one register from the
-//! rotation to the normal equations (`kinematics::pinv::simd`): the same bits (tested), a fifth
+//! rotation to the normal equations (`direct::feedback::simd`): the same bits (tested), a fifth
 //! less time.
 
 use super::feedforward::check_ts;
@@ -50,12 +50,26 @@ use super::lsq::{DriveHistory, LegConstants, PinvError, integrate, pinv_apply, p
 use super::{DirectKinematics, Sample, Status};
 use crate::error::{DirectError, InputError};
 use crate::error::{Error, Result};
-use crate::kinematics::pinv::Drives;
 use crate::math::{Pose, Real, atan2, atan2_4, wrap_angle};
 use crate::model::Robot;
 #[allow(unused_imports)]
 use crate::prelude::*;
 use alloc::sync::Arc;
+
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+mod simd;
+
+/// What the feedback estimator's bracket of eq. (35), q1M'_i + k_i (q1M_i - lead q1M'_i -
+/// q1_i(x)) Ts/dt, takes for each drive: the readings, their rates and the gains (n each), the
+/// lead (0, or dt with `compensate_lead`) and the correction's scale Ts/dt.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Drives<'a> {
+    pub q_m: &'a [Real],
+    pub dq: &'a [Real],
+    pub k: &'a [Real],
+    pub lead: Real,
+    pub scale: Real,
+}
 
 /// The largest gain (exclusive) for which eq. (35) is stable at sampling period `ts`: 2/Ts \[1/s\].
 #[must_use]
@@ -282,7 +296,7 @@ impl Feedback {
     /// [`DirectKinematics::step`] of two estimators of the same robot (a clone of one another)
     /// on their own samples, with the bits and statuses of `a.step(sa)` and `b.step(sb)`: where
     /// both samples are accepted and the robot has more than three legs, the two steps of eq.
-    /// (35) run interleaved on AVX registers (`kinematics::pinv::simd`), so that one's chain of
+    /// (35) run interleaved on AVX registers (`direct::feedback::simd`), so that one's chain of
     /// dependent operations fills the other's waits. What [`super::batch::run`] runs on each core.
     #[cfg(feature = "std")]
     pub(crate) fn step_two(a: &mut Self, b: &mut Self, sa: &Sample<'_>, sb: &Sample<'_>) -> (Status, Status) {
@@ -305,7 +319,7 @@ impl Feedback {
         if a.legs.len() > 3 && Arc::ptr_eq(&a.robot, &b.robot) {
             let da = drives(&a.history.dq, &a.k, sa.q, (a.ts, a.compensate_lead), dta);
             let db = drives(&b.history.dq, &b.k, sb.q, (b.ts, b.compensate_lead), dtb);
-            let two = crate::kinematics::pinv::simd::feedback_closed_two(
+            let two = simd::feedback_closed_two(
                 &a.legs,
                 [&a.x, &b.x],
                 [&da, &db],
@@ -381,7 +395,7 @@ fn closed_step(
     try_avx: bool,
 ) -> core::result::Result<crate::math::Vector3<Real>, PinvError> {
     #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    if try_avx && let Some(step) = crate::kinematics::pinv::simd::feedback_closed(legs, x, drives, residual) {
+    if try_avx && let Some(step) = simd::feedback_closed(legs, x, drives, residual) {
         return step;
     }
     let _ = try_avx;
@@ -492,7 +506,7 @@ mod avx_tests {
     /// exactly where one of them fails a leg's check (then the steps run one at a time).
     #[test]
     fn the_two_pose_kernel_gives_each_pose_its_own_bits() {
-        use crate::kinematics::pinv::simd::{feedback_closed, feedback_closed_two};
+        use simd::{feedback_closed, feedback_closed_two};
         if !crate::math::simd::has_avx() {
             std::println!("no AVX here: nothing to compare");
             return;
