@@ -65,13 +65,23 @@ const DRAW_MIN_LENGTH: Real = 1e-9;
 /// None for a robot built by [`Robot::new`] (it assembles at its home pose); the inverse
 /// kinematics' error otherwise.
 pub fn to_mjcf(robot: &Robot) -> Result<String> {
-    let inertia = |i: Real| i.max(MIN_INERTIA);
-    let g = robot.gravity();
     let home = robot.home();
     let ik = inverse_kinematics(robot, &home)?;
     let mut x = String::new();
     let w = &mut x;
-    // write! to a String cannot fail
+    write_header(w, robot);
+    write_legs(w, robot);
+    write_platform(w, robot);
+    write_constraints(w, robot);
+    write_keyframe(w, &ik, &home);
+    Ok(x)
+}
+
+// write! to a String cannot fail: the results below are dropped.
+
+/// The comments, the compiler's and the simulator's options and the defaults, then `<worldbody>`.
+fn write_header(w: &mut String, robot: &Robot) {
+    let g = robot.gravity();
     let _ = writeln!(
         w,
         "<!-- A parakin robot as a MuJoCo model ({} legs; the model's name is the robot's). -->",
@@ -91,6 +101,10 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
     let _ = writeln!(w, "    <equality solref=\"0.001 1\" solimp=\"0.99 0.999 0.001\"/>");
     let _ = writeln!(w, "  </default>");
     let _ = writeln!(w, "  <worldbody>");
+}
+
+/// Each leg: the proximal arm on its drive's hinge at the base, the distal arm on the elbow.
+fn write_legs(w: &mut String, robot: &Robot) {
     for (i, leg) in robot.legs().iter().enumerate() {
         let n = i + 1;
         let d = &leg.dynamics;
@@ -100,24 +114,36 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
             "      <joint name=\"q{n}\" type=\"hinge\" axis=\"0 0 1\" armature=\"{}\" damping=\"{}\"/>",
             d.rotor_inertia, d.friction
         );
-        arm(w, "      ", d.proximal_com, d.proximal_mass, d.proximal_inertia, leg.proximal, DRAW_RADIUS, "");
+        let proximal = Arm {
+            com: d.proximal_com,
+            mass: d.proximal_mass,
+            inertia: d.proximal_inertia,
+            length: leg.proximal,
+            radius: DRAW_RADIUS,
+            colour: "",
+        };
+        proximal.write(w, "      ");
         let _ = writeln!(w, "      <body name=\"leg{n}_distal\" pos=\"{} 0 0\">", leg.proximal);
         let _ = writeln!(w, "        <joint name=\"leg{n}_elbow\" type=\"hinge\" axis=\"0 0 1\"/>");
-        arm(
-            w,
-            "        ",
-            d.distal_com,
-            d.distal_mass,
-            d.distal_inertia,
-            leg.distal,
-            DRAW_RADIUS * 0.8,
-            " rgba=\"0.4 0.6 0.8 1\"",
-        );
+        let distal = Arm {
+            com: d.distal_com,
+            mass: d.distal_mass,
+            inertia: d.distal_inertia,
+            length: leg.distal,
+            radius: DRAW_RADIUS * 0.8,
+            colour: " rgba=\"0.4 0.6 0.8 1\"",
+        };
+        distal.write(w, "        ");
         let _ = writeln!(w, "        <site name=\"leg{n}_C\" pos=\"{} 0 0\"/>", leg.distal);
         let _ = writeln!(w, "      </body>");
         let _ = writeln!(w, "    </body>");
     }
+}
+
+/// The platform on its x, y and psi joints, with its joint sites and drawing; `</worldbody>`.
+fn write_platform(w: &mut String, robot: &Robot) {
     let p = robot.platform();
+    let inertia = |i: Real| i.max(MIN_INERTIA);
     let ip = inertia(p.inertia);
     let _ = writeln!(w, "    <body name=\"platform\">");
     let _ = writeln!(w, "      <joint name=\"x\" type=\"slide\" axis=\"1 0 0\"/>");
@@ -149,6 +175,10 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
     }
     let _ = writeln!(w, "    </body>");
     let _ = writeln!(w, "  </worldbody>");
+}
+
+/// The loop closures (each leg's elbow end on its platform joint) and the drives' motors.
+fn write_constraints(w: &mut String, robot: &Robot) {
     let _ = writeln!(w, "  <equality>");
     for n in 1..=robot.n_legs() {
         let _ =
@@ -167,8 +197,12 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
         );
     }
     let _ = writeln!(w, "  </actuator>");
+}
+
+/// The home pose as a keyframe and the end of the model.
+fn write_keyframe(w: &mut String, ik: &crate::kinematics::InverseKinematics, home: &crate::math::Pose) {
     // qpos in the order the joints appear: per leg q_i and phi_i - q_i, then x, y, psi
-    let mut qpos: Vec<String> = Vec::with_capacity(2 * robot.n_legs() + 3);
+    let mut qpos: Vec<String> = Vec::with_capacity(2 * ik.legs.len() + 3);
     for l in &ik.legs {
         qpos.push(format!("{}", l.q));
         qpos.push(format!("{}", wrap_angle(l.phi - l.q)));
@@ -178,28 +212,31 @@ pub fn to_mjcf(robot: &Robot) -> Result<String> {
     let _ = writeln!(w, "    <key name=\"home\" qpos=\"{}\"/>", qpos.join(" "));
     let _ = writeln!(w, "  </keyframe>");
     let _ = writeln!(w, "</mujoco>");
-    Ok(x)
 }
 
 /// An arm's `inertial` (its centre of mass `com` along the body's x-axis, `mass`, the inertia about
-/// z on every axis) and its drawing, a capsule of `length` and `radius`, at indentation `indent`.
-#[allow(clippy::too_many_arguments)]
-fn arm(
-    w: &mut String,
-    indent: &str,
+/// z on every axis) and its drawing, a capsule of `length` and `radius`.
+struct Arm<'a> {
     com: Real,
     mass: Real,
     inertia: Real,
     length: Real,
     radius: Real,
-    colour: &str,
-) {
-    let (m, i) = (mass.max(MIN_INERTIA), inertia.max(MIN_INERTIA));
-    let _ = writeln!(w, "{indent}<inertial pos=\"{com} 0 0\" mass=\"{m}\" diaginertia=\"{i} {i} {i}\"/>");
-    let _ = writeln!(
-        w,
-        "{indent}<geom type=\"capsule\" fromto=\"0 0 0 {length} 0 0\" size=\"{radius}\"{colour}/>"
-    );
+    /// Extra attributes of the capsule (its colour), or "".
+    colour: &'a str,
+}
+
+impl Arm<'_> {
+    /// The arm's elements at indentation `indent`.
+    fn write(&self, w: &mut String, indent: &str) {
+        let (com, length, radius, colour) = (self.com, self.length, self.radius, self.colour);
+        let (m, i) = (self.mass.max(MIN_INERTIA), self.inertia.max(MIN_INERTIA));
+        let _ = writeln!(w, "{indent}<inertial pos=\"{com} 0 0\" mass=\"{m}\" diaginertia=\"{i} {i} {i}\"/>");
+        let _ = writeln!(
+            w,
+            "{indent}<geom type=\"capsule\" fromto=\"0 0 0 {length} 0 0\" size=\"{radius}\"{colour}/>"
+        );
+    }
 }
 
 /// `text` with XML's special characters escaped and the control characters that XML cannot hold
