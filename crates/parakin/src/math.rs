@@ -665,6 +665,9 @@ mod tests {
     }
 
     /// A small deterministic generator (the library has no `rand` without `std`).
+    // Long on purpose: the argument classes one after another (every direction and length, the
+    // octant boundaries, signed zeros, near overflow, subnormals, the specials, the four-lane
+    // versions), each checked against the C library.
     #[test]
     fn atan2_is_within_an_ulp_of_the_c_librarys() {
         let mut state = 7;

@@ -319,6 +319,8 @@ impl DirectKinematics for FaultTolerant {
         }
     }
 
+    // Long on purpose: one period of the real-time loop, in the period's order (the checks, Newton
+    // on all drives, the parity test, isolation, readmission), allocation-free, on one page.
     fn step(&mut self, sample: &Sample<'_>) -> Status {
         let q = sample.q;
         if q.len() != self.robot.n_legs() {

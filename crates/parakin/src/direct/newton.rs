@@ -417,6 +417,9 @@ impl Newton {
 
     /// Gauss–Newton with Levenberg–Marquardt damping and, after `GAUSS_NEWTON_ITERATIONS`, the
     /// second-order terms: converges from where the plain steps do not.
+    ///
+    /// Long on purpose: one loop whose state (the damping, the switch to second order, the best
+    /// step so far) every part reads and writes, allocation-free on the real-time path.
     fn damped(&mut self, x_out: &mut Pose, phi: &mut [Real]) -> NewtonReport {
         let mut x = *x_out;
         let mut step = Real::INFINITY;

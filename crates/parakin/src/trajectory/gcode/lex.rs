@@ -125,6 +125,10 @@ pub(super) const O_KEYWORDS: [&str; 15] = [
 
 /// The words of one line, or why it cannot be read. `None`: nothing to do (empty, a comment, a
 /// deleted block, `%`).
+///
+/// Long on purpose: one scanner loop over the line's bytes whose arms are the grammar's cases
+/// (comments, a letter and its number, the O keywords, what the dialect refuses), read top to
+/// bottom like the grammar; split, each part would pass the position back and forth.
 pub(super) fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, String> {
     let trimmed = line.trim_start();
     // Block delete (LinuxCNC overview, "Block Delete"): a line starting with `/` is skipped, as
