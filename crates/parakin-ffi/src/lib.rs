@@ -637,6 +637,8 @@ pub unsafe extern "C" fn parakin_controller_reset(c: *mut ParakinController) -> 
 /// `desired_acceleration`, `estimate` null or 3 readable (`estimate` not null for computed torque);
 /// `u_out` n writable and not overlapping any input; `saturated` null or writable.
 #[unsafe(no_mangle)]
+// The C signature is the interface (include/parakin.h): a C caller passes plain arrays, one
+// argument each, so the arguments cannot be grouped into a Rust type here.
 #[allow(clippy::too_many_arguments)]
 pub unsafe extern "C" fn parakin_controller_step(
     c: *mut ParakinController,

@@ -140,12 +140,10 @@ where
     O: Rows,
     F: Fn(&mut O, usize, &Estimator, Status) + Sync,
 {
-    run_with(estimator, start, log, out, record, threads, cancel, &mut Vec::new())
+    run_with(estimator, start, log, out, record, threads, cancel).map(|_| ())
 }
 
-/// [`run`], saying in `met` for each later part where the exact run met it (`None`: rewritten
-/// whole).
-#[allow(clippy::too_many_arguments)]
+/// [`run`], returning for each later part where the exact run met it (`None`: rewritten whole).
 fn run_with<O, F>(
     estimator: &mut Estimator,
     start: Pose,
@@ -154,8 +152,7 @@ fn run_with<O, F>(
     record: F,
     threads: usize,
     cancel: &mut dyn FnMut() -> bool,
-    met: &mut Vec<Option<usize>>,
-) -> Result<(), Cancelled>
+) -> Result<Vec<Option<usize>>, Cancelled>
 where
     O: Rows,
     F: Fn(&mut O, usize, &Estimator, Status) + Sync,
@@ -174,9 +171,10 @@ where
         rest = after;
     }
     if parts == 1 {
-        let Some(mut first) = pieces.pop() else { return Ok(()) };
-        run_exact(estimator, Some(start), log, span(0), &mut first, &record, cancel, None)?;
-        return Ok(());
+        let Some(mut first) = pieces.pop() else { return Ok(Vec::new()) };
+        let part = Part { rows: span(0), out: &mut first };
+        run_exact(estimator, Some(start), log, part, &record, cancel, None)?;
+        return Ok(Vec::new());
     }
     // every part a lane: the first from `start`, the later ones from a guess, with copies
     let mut lanes: Vec<Lane<O>> = pieces
@@ -231,19 +229,20 @@ where
         lanes.extend(group?);
     }
     let mut lanes = lanes.into_iter();
-    let Some(first) = lanes.next() else { return Ok(()) };
+    let Some(first) = lanes.next() else { return Ok(Vec::new()) };
     *estimator = first.estimator;
-    for (j, mut part) in (1..parts).zip(lanes) {
+    let mut met = Vec::with_capacity(parts - 1);
+    for (j, mut lane) in (1..parts).zip(lanes) {
         // the exact run rewrites the part's rows until it meets one of the part's copies
-        let snapshots = part.snapshots.take().unwrap_or_default();
-        let meets =
-            run_exact(estimator, None, log, span(j), &mut part.out, record, cancel, Some(&snapshots))?;
+        let snapshots = lane.snapshots.take().unwrap_or_default();
+        let part = Part { rows: span(j), out: &mut lane.out };
+        let meets = run_exact(estimator, None, log, part, record, cancel, Some(&snapshots))?;
         if meets.is_some() {
-            *estimator = part.estimator;
+            *estimator = lane.estimator;
         }
         met.push(meets);
     }
-    Ok(())
+    Ok(met)
 }
 
 /// The cores [`run`] uses for a log of `rows` samples and the parts each of them runs: every
@@ -348,20 +347,26 @@ fn run_lanes<O>(
     Ok(())
 }
 
-/// The exact run over the samples `rows`, writing row `k - rows.start` of `out` after sample k
-/// (`start`: the first sample is the run's sample 0). With `meet`, stops at the first copy whose
-/// state it equals and returns its sample (the rows from there on are the part's own, exact).
-#[allow(clippy::too_many_arguments)]
+/// A part of a run: the samples `rows` and the rows of the output they write (row
+/// `k - rows.start` after sample k).
+struct Part<'o, O> {
+    rows: core::ops::Range<usize>,
+    out: &'o mut O,
+}
+
+/// The exact run over a part (`start`: the part's first sample is the run's sample 0). With
+/// `meet`, stops at the first copy whose state it equals and returns its sample (the rows from
+/// there on are the part's own, exact).
 fn run_exact<O>(
     estimator: &mut Estimator,
     start: Option<Pose>,
     log: &Log<'_>,
-    rows: core::ops::Range<usize>,
-    out: &mut O,
+    part: Part<'_, O>,
     record: &(impl Fn(&mut O, usize, &Estimator, Status) + Sync),
     cancel: &mut dyn FnMut() -> bool,
     meet: Option<&Snapshots>,
 ) -> Result<Option<usize>, Cancelled> {
+    let Part { rows, out } = part;
     let mut copies = meet.map(|m| m.iter().peekable());
     let first = rows.start;
     for k in rows {
@@ -441,8 +446,7 @@ mod tests {
         let mut e = estimator.clone();
         let home = e.robot().home();
         let mut out = rows(log);
-        let mut met = Vec::new();
-        run_with(&mut e, home, log, out.as_mut_slice(), record, threads, &mut || false, &mut met).unwrap();
+        let met = run_with(&mut e, home, log, out.as_mut_slice(), record, threads, &mut || false).unwrap();
         let (cores, each) = cores_and_parts(estimator, log.rows(), threads);
         assert_eq!(met.len(), cores * each - 1);
         (out, e)
@@ -519,15 +523,13 @@ mod tests {
         let log = Log { n: 4, q: &q, dq: None, ddq: None, desired: None };
         let mut copy = e.clone();
         let home = robot.home();
-        let mut met = Vec::new();
-        run_with(&mut copy, home, &log, rows(&log).as_mut_slice(), record, 2, &mut || false, &mut met)
-            .unwrap();
+        let met =
+            run_with(&mut copy, home, &log, rows(&log).as_mut_slice(), record, 2, &mut || false).unwrap();
         assert_eq!(met, vec![None]);
         same_as_one_core(&e, &q);
         // the paper's gain meets within a few thousand samples
-        let mut met = Vec::new();
         let mut out = rows(&log);
-        run_with(
+        let met = run_with(
             &mut feedback(Gain::Uniform(10.0)),
             home,
             &log,
@@ -535,7 +537,6 @@ mod tests {
             record,
             2,
             &mut || false,
-            &mut met,
         )
         .unwrap();
         let at = met[0].unwrap();
