@@ -27,7 +27,7 @@ pub use gcode::GcodeError;
 pub use input::InputError;
 pub use kinematics::KinematicsError;
 pub use model::ModelError;
-pub use plan::{GeometryError, PlanError};
+pub use plan::{GeometryError, PlanError, Refusal};
 pub use simulation::{ScenarioError, SimulationError};
 
 /// Everything that can go wrong in `parakin`, by domain, with the numbers that explain it.

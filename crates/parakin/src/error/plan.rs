@@ -17,6 +17,14 @@ pub enum PlanError {
         /// Why.
         message: String,
     },
+    /// A path the planner refuses: where (the segment's place), and why, typed.
+    #[error("{place}: {why}")]
+    Refused {
+        /// Where: "segment 3 (arc, line 12)", "line 17 (G1)", "path", "start" or "limits".
+        place: String,
+        /// Why.
+        why: Refusal,
+    },
     /// A path geometry that cannot be built (with its numbers).
     #[error("{0}")]
     Geometry(GeometryError),
@@ -44,6 +52,91 @@ pub enum PlanError {
         segment: usize,
         /// What is wrong there.
         source: Box<Error>,
+    },
+}
+
+/// Why the planner refuses a path, with its numbers.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Refusal {
+    /// Drive limits without a robot to check them on.
+    #[error("drive_speed and drive_accel need a robot (PlanOptions::robot) to be checked against")]
+    DriveLimitsNeedRobot,
+    /// A start pose with NaN or infinity.
+    #[error("the start pose must be finite")]
+    NonFiniteStart,
+    /// A path without segments.
+    #[error("has no segments")]
+    NoSegments,
+    /// A segment that does not start where the previous one ends \[m\].
+    #[error("starts at ({}, {}) but the previous segment ends at ({}, {})", .start[0], .start[1], .previous_end[0], .previous_end[1])]
+    Discontinuous {
+        /// The segment's start.
+        start: [f64; 2],
+        /// The previous segment's end.
+        previous_end: [f64; 2],
+    },
+    /// A feed segment after an explicit one that ends turning \[rad/s\].
+    #[error(
+        "a feed segment starts with omega = 0, but the previous segment ends with omega_end = {omega_end}"
+    )]
+    FeedAfterTurning {
+        /// The previous segment's end rate.
+        omega_end: f64,
+    },
+    /// A segment that neither moves nor turns.
+    #[error("has neither length nor rotation")]
+    NoLengthNorRotation,
+    /// An explicit segment that ends moving at a corner.
+    #[error(
+        "ends at a corner (the tangent turns by {turn_deg:.3} deg) with v_end = {v_end} m/s: the velocity would jump; use v_end = 0"
+    )]
+    CornerAtSpeed {
+        /// The tangent's turn \[deg\].
+        turn_deg: f64,
+        /// The segment's end speed \[m/s\].
+        v_end: f64,
+    },
+    /// A speed change that the acceleration limit does not allow within the span's length.
+    #[error(
+        "cannot change speed from {from} to {to} m/s within its length at the acceleration limit {accel} m/s^2 (needs {needs:.6} m)"
+    )]
+    SpeedChange {
+        /// The start speed \[m/s\].
+        from: f64,
+        /// The end speed \[m/s\].
+        to: f64,
+        /// The acceleration limit \[m/s^2\].
+        accel: f64,
+        /// The distance the change needs \[m\].
+        needs: f64,
+    },
+    /// No speed to move at (a limit is zero).
+    #[error("the planner found no speed to move at (a limit is zero here)")]
+    NoSpeed,
+    /// An explicit segment whose rounded-up time would reverse the path speed.
+    #[error(
+        "with its time rounded up to {t} s the path speed would reverse (min {min:.3e} m/s); choose end speeds whose eq. (6) time is longer"
+    )]
+    Reversal {
+        /// The rounded time \[s\].
+        t: f64,
+        /// The lowest speed it would reach \[m/s\].
+        min: f64,
+    },
+    /// Eq. (6) gives no time for the path coordinate.
+    #[error("{0}")]
+    Time(Box<Error>),
+    /// Eq. (6) gives no time for the orientation.
+    #[error("orientation: {0}")]
+    OrientationTime(Box<Error>),
+    /// A pose where the drive limits cannot be evaluated (out of reach, singular).
+    #[error("the drive limits cannot be evaluated at ({:.6}, {:.6}, {:.6}): {cause}", .pose[0], .pose[1], .pose[2])]
+    DriveLimitsUnevaluable {
+        /// The pose (x, y, psi).
+        pose: [f64; 3],
+        /// What the kinematics said.
+        cause: Box<Error>,
     },
 }
 

@@ -142,13 +142,8 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 let an = Pose::new(nk.x, nk.y, p2);
                 for (i, leg) in robot.legs().iter().enumerate() {
                     let fail = |e: Error| {
-                        path_err(
-                            &span.place,
-                            format!(
-                                "the drive limits cannot be evaluated at ({:.6}, {:.6}, {:.6}): {e}",
-                                pose.x, pose.y, pose.z
-                            ),
-                        )
+                        let pose = [pose.x, pose.y, pose.z];
+                        refused(&span.place, Refusal::DriveLimitsUnevaluable { pose, cause: Box::new(e) })
                     };
                     let ik = leg_ik(robot, i, &pose).map_err(fail)?;
                     let row = jacobian_row(leg, i, &ik).map_err(fail)?;

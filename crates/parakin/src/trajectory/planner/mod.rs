@@ -60,7 +60,7 @@
 //! lasts until the next sampling instant, so that a sample sees the robot at rest there and
 //! explicit segments keep starting on whole periods.
 
-use crate::error::PlanError;
+use crate::error::{PlanError, Refusal};
 use crate::math::{DIVISION_GUARD, TIME_EPS};
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -432,8 +432,8 @@ impl PlanOptions {
     }
 }
 
-fn path_err(place: &str, message: String) -> Error {
-    Error::Plan(PlanError::Path { place: place.to_string(), message })
+fn refused(place: &str, why: Refusal) -> Error {
+    Error::Plan(PlanError::Refused { place: place.to_string(), why })
 }
 
 /// Shortest time of a rest-to-rest quintic turn of `dpsi` within the limits \[s\].

@@ -37,15 +37,14 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 let dv2 = (vb[i + 1] * vb[i + 1] - vb[i] * vb[i]).abs();
                 if dv2 > c.reach() * (1.0 + 1e-9) + 1e-15 {
                     let span = &self.spans[(c.span - self.span_base) as usize];
-                    return Err(path_err(
+                    return Err(refused(
                         &span.place,
-                        format!(
-                            "cannot change speed from {} to {} m/s within its length at the acceleration limit {} m/s^2 (needs {:.6} m)",
-                            vb[i],
-                            vb[i + 1],
-                            self.opts.limits.accel,
-                            0.75 * dv2 / self.opts.limits.accel
-                        ),
+                        Refusal::SpeedChange {
+                            from: vb[i],
+                            to: vb[i + 1],
+                            accel: self.opts.limits.accel,
+                            needs: 0.75 * dv2 / self.opts.limits.accel,
+                        },
                     ));
                 }
             }
@@ -166,10 +165,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 for (dist, v0, v1) in phases {
                     let sum = v0 + v1;
                     if !(sum > 0.0) {
-                        return Err(path_err(
-                            &span.place,
-                            "the planner found no speed to move at (a limit is zero here)".into(),
-                        ));
+                        return Err(refused(&span.place, Refusal::NoSpeed));
                     }
                     let t = 2.0 * dist / sum; // eq. (6)
                     let profile = Profile::with_duration(dist, v0, v1, t);
@@ -179,24 +175,20 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             }
             SpanKind::Explicit { v_end: vf, omega_start, omega_end, psi0, dpsi } => {
                 let l = span.sb - span.sa;
-                let t1 = paper_time(l, va, vf).map_err(|e| path_err(&span.place, e.to_string()))?;
+                let t1 =
+                    paper_time(l, va, vf).map_err(|e| refused(&span.place, Refusal::Time(Box::new(e))))?;
                 let t2 = paper_time(dpsi, omega_start, omega_end)
-                    .map_err(|e| path_err(&span.place, format!("orientation: {e}")))?;
+                    .map_err(|e| refused(&span.place, Refusal::OrientationTime(Box::new(e))))?;
                 // eq. (6): the larger time, rounded up to a whole multiple of Ts
                 let samples = samples_for(t1.max(t2), ts);
                 if samples == 0 {
-                    return Err(path_err(&span.place, "has neither length nor rotation".into()));
+                    return Err(refused(&span.place, Refusal::NoLengthNorRotation));
                 }
                 let t = samples as Real * ts;
                 let profile = Profile::with_duration(l, va, vf, t);
                 let (lo, _) = profile.speed_range();
                 if lo < -1e-12 {
-                    return Err(path_err(
-                        &span.place,
-                        format!(
-                            "with its time rounded up to {t} s the path speed would reverse (min {lo:.3e} m/s); choose end speeds whose eq. (6) time is longer"
-                        ),
-                    ));
+                    return Err(refused(&span.place, Refusal::Reversal { t, min: lo }));
                 }
                 let psi =
                     PsiLaw::Timed { psi0, profile: Profile::with_duration(dpsi, omega_start, omega_end, t) };

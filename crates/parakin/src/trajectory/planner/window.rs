@@ -32,13 +32,10 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         }
         opts.limits.validate()?;
         if opts.limits.has_drive_limits() && opts.robot.is_none() {
-            return Err(path_err(
-                "limits",
-                "drive_speed and drive_accel need a robot (PlanOptions::robot) to be checked against".into(),
-            ));
+            return Err(refused("limits", Refusal::DriveLimitsNeedRobot));
         }
         if !opts.start.iter().all(|v| v.is_finite()) {
-            return Err(path_err("start", "the start pose must be finite".into()));
+            return Err(refused("start", Refusal::NonFiniteStart));
         }
         let mut nodes = VecDeque::new();
         nodes.push_back(Node { v: 0.0, cap: 0.0, fixed: true, jump: None });
@@ -99,7 +96,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 if let Some(p) = self.pending.take() {
                     self.emit_segment(p, None)?;
                 } else if self.index == 0 {
-                    return Err(path_err("path", "has no segments".into()));
+                    return Err(refused("path", Refusal::NoSegments));
                 }
             }
         }
@@ -131,12 +128,9 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         self.summary.segments += 1;
         let start = spec.geometry.frame(0.0).point;
         if (start - self.at).norm() > 1e-9 {
-            return Err(path_err(
+            return Err(refused(
                 &spec.place,
-                format!(
-                    "starts at ({}, {}) but the previous segment ends at ({}, {})",
-                    start.x, start.y, self.at.x, self.at.y
-                ),
+                Refusal::Discontinuous { start: [start.x, start.y], previous_end: [self.at.x, self.at.y] },
             ));
         }
         self.at = spec.geometry.end();
@@ -249,17 +243,11 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             }
             Timing::Feed { speed } => {
                 if self.omega != 0.0 {
-                    return Err(path_err(
-                        place,
-                        format!(
-                            "a feed segment starts with omega = 0, but the previous segment ends with omega_end = {}",
-                            self.omega
-                        ),
-                    ));
+                    return Err(refused(place, Refusal::FeedAfterTurning { omega_end: self.omega }));
                 }
                 if l == 0.0 {
                     if dpsi == 0.0 {
-                        return Err(path_err(place, "has neither length nor rotation".into()));
+                        return Err(refused(place, Refusal::NoLengthNorRotation));
                     }
                     let samples = samples_for(psi_time(dpsi, &limits), self.opts.ts).max(1);
                     let turn = Profile::with_duration(dpsi, 0.0, 0.0, samples as Real * self.opts.ts);
@@ -305,13 +293,9 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             let before = seg.curve.frame(l).tangent;
             let after = n.curve.frame(0.0).tangent;
             let Timing::Explicit { v_end, .. } = seg.spec.timing else { unreachable!() };
-            return Err(path_err(
+            return Err(refused(
                 place,
-                format!(
-                    "ends at a corner (the tangent turns by {:.3} deg) with v_end = {} m/s: the velocity would jump; use v_end = 0",
-                    turn_angle(&before, &after).to_degrees(),
-                    v_end
-                ),
+                Refusal::CornerAtSpeed { turn_deg: turn_angle(&before, &after).to_degrees(), v_end },
             ));
         }
         if let Some(n) = self.nodes.back_mut() {
