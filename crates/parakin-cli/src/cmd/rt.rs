@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use parakin::simulation::{Record, Simulation, Sink};
+use parakin::simulation::{Record, Simulation, Sink, Summary};
 use serde::Serialize;
 
 use super::simulate::{Overrides, load_scenario};
@@ -159,8 +159,41 @@ mod os {
     }
 }
 
-/// Runs `parakin rt`.
+/// Runs `parakin rt`: checks the options and loads the scenario, asks the OS for what was
+/// asked (priority, pinning), runs the control steps on the timer and reports their times.
 pub fn run(args: &RtArgs) -> Result<()> {
+    let (scenario, origin) = load(args)?;
+    check_priority_and_cpu(args)?;
+    let (realtime_priority, pinned) = ask_the_os(args);
+    check_spin(args, scenario.ts)?;
+    os::tight_timer_slack();
+    let spin_ns = (args.spin * 1e3).round() as i128;
+    let scenario = std::sync::Arc::new(scenario);
+    let mut sim = Simulation::new(scenario.clone()).with_context(|| origin.to_string())?;
+    let timings = run_periods(&mut sim, scenario.ts, spin_ns, &origin)?;
+    let report = RtReport {
+        period_s: scenario.ts,
+        periods: sim.steps() + 1,
+        wakeup_latency: Histogram::of(timings.wake),
+        computation: Histogram::of(timings.computation),
+        plant: Histogram::of(timings.plant),
+        computation_misses: timings.misses,
+        overruns: timings.overruns,
+        realtime_priority,
+        pinned,
+    };
+    let summary = sim.summary();
+    if args.json {
+        println!("{}", serde_json::json!({ "rt": report, "summary": summary }));
+        return Ok(());
+    }
+    print_report(args, &origin, &report, &summary);
+    Ok(())
+}
+
+/// Reads the scenario with `--period` and `--duration` in place of its own (`--period` checked
+/// first); returns it and the name messages give it.
+fn load(args: &RtArgs) -> Result<(parakin::simulation::Scenario, String)> {
     let text = std::fs::read_to_string(&args.scenario)
         .with_context(|| format!("cannot read {}", args.scenario.display()))?;
     let base: PathBuf = args.scenario.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -176,6 +209,11 @@ pub fn run(args: &RtArgs) -> Result<()> {
         &base,
         Overrides { ts: args.period, duration: args.duration, ..Overrides::default() },
     )?;
+    Ok((scenario, origin))
+}
+
+/// Refuses a `--priority` outside SCHED_FIFO's range and a `--cpu` this machine does not have.
+fn check_priority_and_cpu(args: &RtArgs) -> Result<()> {
     if let Some(p) = args.priority
         && !(1..=99).contains(&p)
     {
@@ -187,6 +225,12 @@ pub fn run(args: &RtArgs) -> Result<()> {
             bail!("--cpu {c}: this machine has {n} CPUs, numbered 0 to {}", n - 1);
         }
     }
+    Ok(())
+}
+
+/// Asks for `--priority` (with the memory locked) and `--cpu`, warning of each refusal: whether
+/// SCHED_FIFO and the pinning were obtained (None: not asked).
+fn ask_the_os(args: &RtArgs) -> (Option<bool>, Option<bool>) {
     let realtime_priority = args.priority.map(|p| {
         if !os::lock_memory() {
             eprintln!("parakin: warning: locking memory (mlockall) was not permitted; page faults may delay the loop");
@@ -204,28 +248,46 @@ pub fn run(args: &RtArgs) -> Result<()> {
         }
         ok
     });
+    (realtime_priority, pinned)
+}
+
+/// Refuses a `--spin` that is negative or not shorter than the period `ts` \[s\].
+fn check_spin(args: &RtArgs, ts: f64) -> Result<()> {
     // a spin of the whole period or more would never sleep: the CPU spins for the run
-    if !(args.spin.is_finite() && args.spin >= 0.0 && args.spin * 1e-6 < scenario.ts) {
+    if !(args.spin.is_finite() && args.spin >= 0.0 && args.spin * 1e-6 < ts) {
         bail!(
             "--spin {} us: it must be at least 0 and shorter than the period, {} us (a longer spin never sleeps)",
             args.spin,
-            scenario.ts * 1e6
+            ts * 1e6
         );
     }
-    os::tight_timer_slack();
-    let spin_ns = (args.spin * 1e3).round() as i128;
-    let scenario = std::sync::Arc::new(scenario);
-    let mut sim = Simulation::new(scenario.clone()).with_context(|| origin.to_string())?;
-    let period_ns = (scenario.ts * 1e9).round() as i128;
+    Ok(())
+}
+
+/// What the loop measured, per control step \[ns\], and its counts.
+struct Timings {
+    wake: Vec<f64>,
+    computation: Vec<f64>,
+    plant: Vec<f64>,
+    misses: u64,
+    overruns: u64,
+}
+
+/// The control steps k = 0 ..= `sim.steps()` on the timer of period `ts` \[s\], each woken
+/// `spin_ns` early to spin to its deadline, the plant advanced between them; a progress bar
+/// named `origin` counts them.
+fn run_periods(sim: &mut Simulation, ts: f64, spin_ns: i128, origin: &str) -> Result<Timings> {
+    let period_ns = (ts * 1e9).round() as i128;
     let steps = sim.steps();
-    let (mut wake, mut comp, mut plant) = (
-        Vec::with_capacity(steps as usize + 1),
-        Vec::with_capacity(steps as usize + 1),
-        Vec::with_capacity(steps as usize + 1),
-    );
-    let (mut misses, mut overruns) = (0u64, 0u64);
+    let mut timings = Timings {
+        wake: Vec::with_capacity(steps as usize + 1),
+        computation: Vec::with_capacity(steps as usize + 1),
+        plant: Vec::with_capacity(steps as usize + 1),
+        misses: 0,
+        overruns: 0,
+    };
     // The bar redraws from its own thread; the loop only counts (an atomic add).
-    let progress = crate::output::progress::bar(&origin, steps + 1, "control steps");
+    let progress = crate::output::progress::bar(origin, steps + 1, "control steps");
     let t0 = os::now_ns() + period_ns;
     for k in 0..=steps {
         let deadline = t0 + i128::from(k) * period_ns;
@@ -237,17 +299,17 @@ pub fn run(args: &RtArgs) -> Result<()> {
             std::hint::spin_loop();
             woke = os::now_ns();
         }
-        wake.push((woke - deadline).max(0) as f64);
+        timings.wake.push((woke - deadline).max(0) as f64);
         let c = sim.control(k, &mut Discard).with_context(|| origin.to_string())?;
-        comp.push(c);
-        misses += u64::from(c > period_ns as f64);
+        timings.computation.push(c);
+        timings.misses += u64::from(c > period_ns as f64);
         let p0 = os::now_ns();
         if k < steps {
             sim.advance(k).with_context(|| origin.to_string())?;
         }
         let done = os::now_ns();
-        plant.push((done - p0) as f64);
-        overruns += u64::from(done > deadline + period_ns);
+        timings.plant.push((done - p0) as f64);
+        timings.overruns += u64::from(done > deadline + period_ns);
         if let Some(p) = &progress {
             p.inc(1);
         }
@@ -255,22 +317,12 @@ pub fn run(args: &RtArgs) -> Result<()> {
     if let Some(p) = progress {
         p.finish_and_clear();
     }
-    let report = RtReport {
-        period_s: scenario.ts,
-        periods: steps + 1,
-        wakeup_latency: Histogram::of(wake),
-        computation: Histogram::of(comp),
-        plant: Histogram::of(plant),
-        computation_misses: misses,
-        overruns,
-        realtime_priority,
-        pinned,
-    };
-    let summary = sim.summary();
-    if args.json {
-        println!("{}", serde_json::json!({ "rt": report, "summary": summary }));
-        return Ok(());
-    }
+    Ok(timings)
+}
+
+/// The report as text: the run, what the OS granted, the times' table and histograms, and the
+/// tracking error.
+fn print_report(args: &RtArgs, origin: &str, report: &RtReport, summary: &Summary) {
     // the same count as `simulate`'s "N periods of Ts", with the control steps at both ends
     println!(
         "parakin rt: {} periods of {} s from {origin} ({} control steps, k = 0 to {})",
@@ -310,6 +362,19 @@ pub fn run(args: &RtArgs) -> Result<()> {
     }
     println!("  computation misses (longer than the period): {}", report.computation_misses);
     println!("  overruns (the period's work, plant included, past the next deadline): {}", report.overruns);
+    print_histograms(report);
+    if let Some(t) = summary.max_tracking_error {
+        println!(
+            "  tracking error: max x {:.4} mm, y {:.4} mm, psi {:.4} mrad",
+            t[0] * 1e3,
+            t[1] * 1e3,
+            t[2] * 1e3
+        );
+    }
+}
+
+/// The wake-up and computation histograms, each count under its bucket's label.
+fn print_histograms(report: &RtReport) {
     let labels: Vec<String> = BUCKETS_NS
         .iter()
         .map(|e| format!("<{}us", e / 1000))
@@ -328,13 +393,4 @@ pub fn run(args: &RtArgs) -> Result<()> {
                 .join(" ")
         );
     }
-    if let Some(t) = summary.max_tracking_error {
-        println!(
-            "  tracking error: max x {:.4} mm, y {:.4} mm, psi {:.4} mrad",
-            t[0] * 1e3,
-            t[1] * 1e3,
-            t[2] * 1e3
-        );
-    }
-    Ok(())
 }
