@@ -41,6 +41,11 @@ impl Kept {
         self.t.len()
     }
 
+    /// The series `name` of `f(k)`, the value at kept period `k`, over the kept periods' times.
+    fn over_time(&self, name: &str, f: &dyn Fn(usize) -> f64) -> Series {
+        Series::new(name, self.t.iter().enumerate().map(|(k, t)| (*t, f(k))).collect())
+    }
+
     fn push(&mut self, r: &Record<'_>) {
         self.t.push(r.t);
         if let Some(d) = r.desired {
@@ -434,12 +439,19 @@ type Chart = (String, String, String, Vec<Panel>, bool);
 
 /// The run's charts: path in the plane (Figs. 3/7), kinematic components (Fig. 4), errors of each
 /// estimator against the true and the desired pose (Figs. 8–9), desired against computed (Fig. 10),
-/// drive angles and torques with their limits.
+/// drive angles and torques with their limits. Those of the desired trajectory only where the run
+/// has one.
 fn charts(c: &Kept, names: &[String], plant: &Robot, faults: &[parakin::simulation::Fault]) -> Vec<Chart> {
-    let series_t = |name: &str, f: &dyn Fn(usize) -> f64| {
-        Series::new(name, c.t.iter().enumerate().map(|(k, t)| (*t, f(k))).collect())
-    };
-    let mut out = Vec::new();
+    let mut out = vec![path_chart(c, names)];
+    out.extend(kinematics_chart(c));
+    out.push(errors_chart(c, names, faults));
+    out.extend(tracking_chart(c, names));
+    out.push(drives_chart(c, plant));
+    out
+}
+
+/// The path in the plane: the desired one (if any), the plant's, and each estimator's.
+fn path_chart(c: &Kept, names: &[String]) -> Chart {
     let mut path = Vec::new();
     if !c.desired.is_empty() {
         // the desired path as solid stretches where it cuts (feeds, blends, dwells) and dashed
@@ -456,45 +468,52 @@ fn charts(c: &Kept, names: &[String], plant: &Robot, faults: &[parakin::simulati
             estimator_color(i),
         ));
     }
-    out.push((
+    (
         "path.svg".into(),
         "Path in the plane".into(),
         "x [m]".into(),
         vec![Panel { title: String::new(), y_label: "y [m]".into(), series: path }],
         true,
-    ));
-    if !c.desired.is_empty() {
-        let d = &c.desired;
-        // one unit per axis: the translation (x, y) and the rotation (psi) in panels of their own
-        let xy = |title: &str,
-                  names: [&str; 2],
-                  unit: &str,
-                  f: &dyn Fn(&TrajectorySample) -> parakin::Pose| Panel {
+    )
+}
+
+/// The desired trajectory's positions, velocities and accelerations (none without one).
+fn kinematics_chart(c: &Kept) -> Option<Chart> {
+    if c.desired.is_empty() {
+        return None;
+    }
+    let d = &c.desired;
+    // one unit per axis: the translation (x, y) and the rotation (psi) in panels of their own
+    let xy =
+        |title: &str, names: [&str; 2], unit: &str, f: &dyn Fn(&TrajectorySample) -> parakin::Pose| Panel {
             title: title.into(),
             y_label: format!("{}, {} {unit}", names[0], names[1]),
-            series: vec![series_t(names[0], &|k| f(&d[k]).x), series_t(names[1], &|k| f(&d[k]).y)],
+            series: vec![c.over_time(names[0], &|k| f(&d[k]).x), c.over_time(names[1], &|k| f(&d[k]).y)],
         };
-        let rot =
-            |title: &str, name: &str, unit: &str, f: &dyn Fn(&TrajectorySample) -> parakin::Pose| Panel {
-                title: title.into(),
-                y_label: format!("{name} {unit}"),
-                series: vec![colored(series_t(name, &|k| f(&d[k]).z), DESIRED_COLOR)],
-            };
-        out.push((
-            "kinematics.svg".into(),
-            "Desired trajectory: positions, velocities, accelerations".into(),
-            "t [s]".into(),
-            vec![
-                xy("position", ["x", "y"], "[m]", &|s| s.pose),
-                rot("orientation", "psi", "[rad]", &|s| s.pose),
-                xy("velocity", ["vx", "vy"], "[m/s]", &|s| s.velocity),
-                rot("angular velocity", "omega", "[rad/s]", &|s| s.velocity),
-                xy("acceleration", ["ax", "ay"], "[m/s^2]", &|s| s.acceleration),
-                rot("angular acceleration", "alpha", "[rad/s^2]", &|s| s.acceleration),
-            ],
-            false,
-        ));
-    }
+    let rot = |title: &str, name: &str, unit: &str, f: &dyn Fn(&TrajectorySample) -> parakin::Pose| Panel {
+        title: title.into(),
+        y_label: format!("{name} {unit}"),
+        series: vec![colored(c.over_time(name, &|k| f(&d[k]).z), DESIRED_COLOR)],
+    };
+    Some((
+        "kinematics.svg".into(),
+        "Desired trajectory: positions, velocities, accelerations".into(),
+        "t [s]".into(),
+        vec![
+            xy("position", ["x", "y"], "[m]", &|s| s.pose),
+            rot("orientation", "psi", "[rad]", &|s| s.pose),
+            xy("velocity", ["vx", "vy"], "[m/s]", &|s| s.velocity),
+            rot("angular velocity", "omega", "[rad/s]", &|s| s.velocity),
+            xy("acceleration", ["ax", "ay"], "[m/s^2]", &|s| s.acceleration),
+            rot("angular acceleration", "alpha", "[rad/s^2]", &|s| s.acceleration),
+        ],
+        false,
+    ))
+}
+
+/// Each estimator's position and orientation errors against the true pose, and against the
+/// desired one where the run has it, with the injected faults marked.
+fn errors_chart(c: &Kept, names: &[String], faults: &[parakin::simulation::Fault]) -> Chart {
     let mut panels = vec![
         Panel {
             title: "position error against the true pose".into(),
@@ -523,24 +542,30 @@ fn charts(c: &Kept, names: &[String], plant: &Robot, faults: &[parakin::simulati
         let col = estimator_color(i);
         panels[0]
             .series
-            .push(colored(series_t(name, &|k| (est[k].0.xy() - c.truth[k].pose.xy()).norm() * 1e3), col));
+            .push(colored(c.over_time(name, &|k| (est[k].0.xy() - c.truth[k].pose.xy()).norm() * 1e3), col));
         panels[1].series.push(colored(
-            series_t(name, &|k| parakin::wrap_angle(est[k].0.z - c.truth[k].pose.z) * 1e3),
+            c.over_time(name, &|k| parakin::wrap_angle(est[k].0.z - c.truth[k].pose.z) * 1e3),
             col,
         ));
         if !c.desired.is_empty() {
             panels[2].series.push(colored(
-                series_t(name, &|k| (est[k].0.xy() - c.desired[k].pose.xy()).norm() * 1e3),
+                c.over_time(name, &|k| (est[k].0.xy() - c.desired[k].pose.xy()).norm() * 1e3),
                 col,
             ));
             panels[3].series.push(colored(
-                series_t(name, &|k| parakin::wrap_angle(est[k].0.z - c.desired[k].pose.z) * 1e3),
+                c.over_time(name, &|k| parakin::wrap_angle(est[k].0.z - c.desired[k].pose.z) * 1e3),
                 col,
             ));
         }
     }
-    // a marker at each injected fault's time, across each panel's range
-    for p in &mut panels {
+    mark_faults(&mut panels, faults);
+    ("errors.svg".into(), "Errors of the direct kinematics".into(), "t [s]".into(), panels, false)
+}
+
+/// A marker at each injected fault's time, across each panel's range (none in a panel without
+/// finite values).
+fn mark_faults(panels: &mut [Panel], faults: &[parakin::simulation::Fault]) {
+    for p in panels {
         let (lo, hi) = p
             .series
             .iter()
@@ -558,27 +583,29 @@ fn charts(c: &Kept, names: &[String], plant: &Robot, faults: &[parakin::simulati
             }
         }
     }
-    out.push(("errors.svg".into(), "Errors of the direct kinematics".into(), "t [s]".into(), panels, false));
-    if !c.desired.is_empty() {
-        let mut p = Vec::new();
-        for (label, idx, unit) in [("x", 0usize, "[m]"), ("y", 1, "[m]"), ("psi", 2, "[rad]")] {
-            let mut series = vec![colored(series_t("desired", &|k| c.desired[k].pose[idx]), DESIRED_COLOR)];
-            for (i, (name, est)) in names.iter().zip(&c.est).enumerate() {
-                series.push(colored(
-                    series_t(&format!("computed: {name}"), &|k| est[k].0[idx]),
-                    estimator_color(i),
-                ));
-            }
-            p.push(Panel { title: label.into(), y_label: format!("{label} {unit}"), series });
-        }
-        out.push((
-            "tracking.svg".into(),
-            "Desired against computed trajectory".into(),
-            "t [s]".into(),
-            p,
-            false,
-        ));
+}
+
+/// The desired pose against each estimator's, per component (none without a desired trajectory).
+fn tracking_chart(c: &Kept, names: &[String]) -> Option<Chart> {
+    if c.desired.is_empty() {
+        return None;
     }
+    let mut p = Vec::new();
+    for (label, idx, unit) in [("x", 0usize, "[m]"), ("y", 1, "[m]"), ("psi", 2, "[rad]")] {
+        let mut series = vec![colored(c.over_time("desired", &|k| c.desired[k].pose[idx]), DESIRED_COLOR)];
+        for (i, (name, est)) in names.iter().zip(&c.est).enumerate() {
+            series.push(colored(
+                c.over_time(&format!("computed: {name}"), &|k| est[k].0[idx]),
+                estimator_color(i),
+            ));
+        }
+        p.push(Panel { title: label.into(), y_label: format!("{label} {unit}"), series });
+    }
+    Some(("tracking.svg".into(), "Desired against computed trajectory".into(), "t [s]".into(), p, false))
+}
+
+/// The measured drive angles, and the drive torques with the plant's limits where they come near.
+fn drives_chart(c: &Kept, plant: &Robot) -> Chart {
     let mut angles =
         Panel { title: "measured drive angles".into(), y_label: "q [rad]".into(), series: Vec::new() };
     let mut torques = Panel {
@@ -587,8 +614,8 @@ fn charts(c: &Kept, names: &[String], plant: &Robot, faults: &[parakin::simulati
         series: Vec::new(),
     };
     for i in 0..c.n {
-        angles.series.push(series_t(&format!("q{}", i + 1), &|k| c.q[k * c.n + i]));
-        torques.series.push(series_t(&format!("u{}", i + 1), &|k| c.torques[k * c.n + i]));
+        angles.series.push(c.over_time(&format!("q{}", i + 1), &|k| c.q[k * c.n + i]));
+        torques.series.push(c.over_time(&format!("u{}", i + 1), &|k| c.torques[k * c.n + i]));
     }
     let lim = plant.legs().iter().map(|l| l.dynamics.torque_limit).fold(0.0, f64::max);
     let (t0, t1) = (c.t.first().copied().unwrap_or(0.0), c.t.last().copied().unwrap_or(0.0));
@@ -598,8 +625,7 @@ fn charts(c: &Kept, names: &[String], plant: &Robot, faults: &[parakin::simulati
         torques.title = format!("drive torques (the limits, +-{lim} N m, are far off this scale)");
     }
     torques.series.extend(limits);
-    out.push(("drives.svg".into(), "Drives".into(), "t [s]".into(), vec![angles, torques], false));
-    out
+    ("drives.svg".into(), "Drives".into(), "t [s]".into(), vec![angles, torques], false)
 }
 
 /// Palette places: the desired path, the plant, then one per estimator (the same in every plot).
