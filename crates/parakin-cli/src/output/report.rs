@@ -44,7 +44,8 @@ fn json_points(points: &[Vector2<f64>]) -> String {
     s
 }
 
-/// The report as HTML text.
+/// The report as HTML text: the template filled with the summary table, the plots, and the
+/// animation's data.
 pub fn html(
     title: &str,
     robot: &Robot,
@@ -52,6 +53,40 @@ pub fn html(
     plots: &[(String, String)],
     anim: &Animation,
 ) -> String {
+    let frames = frames_json(robot, anim);
+    let bases = json_points(&robot.legs().iter().map(|l| l.base).collect::<Vec<_>>());
+    let path = path_json(robot, &anim.path);
+    let rapids = format!(
+        "[{}]",
+        anim.rapids
+            .iter()
+            .map(|r| json_points(&r.iter().map(|p| Vector2::new(p.0, p.1)).collect::<Vec<_>>()))
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    let table = summary_table(summary);
+    let figures = figures_html(plots);
+    let view = view_box(robot);
+    let platform_order = platform_order(robot);
+    fill(
+        REPORT_TEMPLATE,
+        &[
+            ("title", escape(title).as_str()),
+            ("table", table.as_str()),
+            ("view", view.as_str()),
+            ("figures", figures.as_str()),
+            ("frames", frames.as_str()),
+            ("bases", bases.as_str()),
+            ("path", path.as_str()),
+            ("rapids", rapids.as_str()),
+            ("order", format!("{platform_order:?}").as_str()),
+        ],
+    )
+}
+
+/// The animation's frames as JSON, at most 800: per frame its time, the platform's pose and the
+/// legs' joints B and C (at the base where a leg cannot reach the pose).
+fn frames_json(robot: &Robot, anim: &Animation) -> String {
     let n = robot.n_legs();
     // At most 800 frames.
     let stride = anim.t.len().div_ceil(800).max(1);
@@ -88,8 +123,12 @@ pub fn html(
         );
     }
     frames.push(']');
-    let bases = json_points(&robot.legs().iter().map(|l| l.base).collect::<Vec<_>>());
-    // the path as the 600 px animation can show it (Douglas–Peucker within a quarter pixel)
+    frames
+}
+
+/// The desired path as JSON, as the 600 px animation can show it (Douglas–Peucker within a
+/// quarter pixel).
+fn path_json(robot: &Robot, path: &[(f64, f64)]) -> String {
     let extent = robot
         .legs()
         .iter()
@@ -97,16 +136,12 @@ pub fn html(
         .fold(0.1, f64::max)
         * 1.2;
     let per_px = extent / 600.0;
-    let drawn = crate::output::plots::decimate(&anim.path, 600, per_px, per_px);
-    let path = json_points(&drawn.iter().map(|p| Vector2::new(p.0, p.1)).collect::<Vec<_>>());
-    let rapids = format!(
-        "[{}]",
-        anim.rapids
-            .iter()
-            .map(|r| json_points(&r.iter().map(|p| Vector2::new(p.0, p.1)).collect::<Vec<_>>()))
-            .collect::<Vec<_>>()
-            .join(",")
-    );
+    let drawn = crate::output::plots::decimate(path, 600, per_px, per_px);
+    json_points(&drawn.iter().map(|p| Vector2::new(p.0, p.1)).collect::<Vec<_>>())
+}
+
+/// The summary as an HTML table, a row per estimator, then the tracking error where there is one.
+fn summary_table(summary: &Summary) -> String {
     let mut table = String::from(
         "<table><tr><th>estimator</th><th>max |e| vs true<br>x, y [mm]</th><th>psi [mrad]</th><th>RMS vs true<br>x, y [mm]</th><th>psi [mrad]</th><th>max |e| vs desired<br>x, y [mm]</th><th>psi [mrad]</th><th>mean step [ns]</th><th>worst step [ns]</th><th>flagged</th></tr>",
     );
@@ -143,6 +178,11 @@ pub fn html(
             summary.ts
         );
     }
+    table
+}
+
+/// The plots (title, SVG text) as captioned figures, their SVG inline.
+fn figures_html(plots: &[(String, String)]) -> String {
     let mut figures = String::new();
     for (name, svg) in plots {
         let _ = write!(
@@ -152,41 +192,33 @@ pub fn html(
             svg.trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>")
         );
     }
+    figures
+}
+
+/// The animation's SVG viewBox: the base joints' bounding box, padded, with y up.
+fn view_box(robot: &Robot) -> String {
     let (lo, hi) = robot.legs().iter().fold(
         (Vector2::new(f64::INFINITY, f64::INFINITY), Vector2::new(f64::NEG_INFINITY, f64::NEG_INFINITY)),
         |(lo, hi), l| (lo.inf(&l.base), hi.sup(&l.base)),
     );
     let pad = 0.1 * (hi - lo).norm().max(0.1);
-    let view = format!(
+    format!(
         "{:.4} {:.4} {:.4} {:.4}",
         lo.x - pad,
         -(hi.y + pad),
         hi.x - lo.x + 2.0 * pad,
         hi.y - lo.y + 2.0 * pad
-    );
-    let platform_order: Vec<usize> = {
-        // platform polygon: joints sorted by angle around E
-        let mut idx: Vec<usize> = (0..n).collect();
-        idx.sort_by(|&a, &b| {
-            let (pa, pb) = (robot.legs()[a].platform, robot.legs()[b].platform);
-            pa.y.atan2(pa.x).total_cmp(&pb.y.atan2(pb.x))
-        });
-        idx
-    };
-    fill(
-        REPORT_TEMPLATE,
-        &[
-            ("title", escape(title).as_str()),
-            ("table", table.as_str()),
-            ("view", view.as_str()),
-            ("figures", figures.as_str()),
-            ("frames", frames.as_str()),
-            ("bases", bases.as_str()),
-            ("path", path.as_str()),
-            ("rapids", rapids.as_str()),
-            ("order", format!("{platform_order:?}").as_str()),
-        ],
     )
+}
+
+/// The platform polygon's corners: the legs' platform joints sorted by angle around E.
+fn platform_order(robot: &Robot) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..robot.n_legs()).collect();
+    idx.sort_by(|&a, &b| {
+        let (pa, pb) = (robot.legs()[a].platform, robot.legs()[b].platform);
+        pa.y.atan2(pa.x).total_cmp(&pb.y.atan2(pb.x))
+    });
+    idx
 }
 
 /// The report page: HTML, CSS and the animation's script, with `{{name}}` where [`html`] puts
