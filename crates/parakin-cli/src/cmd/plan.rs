@@ -283,6 +283,9 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
     Ok(())
 }
 
+/// The plan's summary on stderr: the path and its peaks, the corners, the acceleration's
+/// continuity and jumps, what stopping at the curvature jumps costs, the limits it exceeds, and
+/// (with `--robot`) the conditioning and the drives.
 fn report(
     args: &PlanArgs,
     spec: &PathSpec,
@@ -292,6 +295,27 @@ fn report(
     robot: Option<&Robot>,
     checker: Option<&RobotChecker>,
 ) {
+    report_path(args, summary, peaks, count);
+    report_corners(spec, summary);
+    report_acceleration(summary);
+    if spec.stop_at_curvature_jumps {
+        report_cost_of_stops(args, spec, summary, robot);
+    }
+    let over = over_limits(&spec.limits, peaks, checker);
+    if !over.is_empty() {
+        eprintln!(
+            "parakin: warning: {}: the trajectory exceeds its limits ({}): segments with `v_end` are planned as written, the limits bound feed segments (give `speed` instead to have them kept)",
+            args.path,
+            over.join(", ")
+        );
+    }
+    if let (Some(r), Some(c)) = (robot, checker) {
+        report_robot(args, r, c);
+    }
+}
+
+/// Segments, length, duration and samples; the peak speeds and accelerations.
+fn report_path(args: &PlanArgs, summary: &PlanSummary, peaks: &Peaks, count: u64) {
     let p = peaks.0;
     eprintln!(
         "plan: {}, length {:.6} m, duration {:.6} s, {} at Ts = {} s",
@@ -305,6 +329,10 @@ fn report(
         "plan: peak speed {:.4} m/s, tangential accel {:.4} m/s^2, normal accel {:.4} m/s^2, omega {:.4} rad/s, alpha {:.4} rad/s^2",
         p[0], p[1], p[2], p[3], p[4]
     );
+}
+
+/// The corners blended, stopped at and joined, with a hint where no tolerance lets any blend.
+fn report_corners(spec: &PathSpec, summary: &PlanSummary) {
     let tol = if summary.blends > 0 { summary.max_tolerance } else { spec.limits.tolerance };
     eprintln!(
         "plan: corners: {} blended within {} m (largest deviation {:.3e} m), {} exact, {} joined without a blend (turn below the tolerances)",
@@ -316,6 +344,10 @@ fn report(
             summary.exact_stops
         );
     }
+}
+
+/// The largest jerk, and the jumps of the normal acceleration (the first 20 listed).
+fn report_acceleration(summary: &PlanSummary) {
     eprintln!(
         "plan: the acceleration is continuous (the paper's polynomial for every change of speed); largest jerk {:.4} m/s^3 along the path, {:.4} m/s^3 in the plane; {} polynomial pieces",
         summary.max_jerk, summary.max_path_jerk, summary.pieces
@@ -331,26 +363,34 @@ fn report(
             eprintln!("plan:   t = {:.6} s, into segment {}: {:.4} m/s^2", j.t, j.segment, j.size);
         }
     }
-    if spec.stop_at_curvature_jumps {
-        let mut free = spec.clone();
-        free.stop_at_curvature_jumps = false;
-        let mut opts = options(&free, args.ts, robot);
-        opts.stop_at_curvature_jumps = false;
-        if let Ok(mut other) = PlanStream::new(free.segments.iter().cloned().map(Ok), opts)
-            && other.by_ref().all(|s| s.is_ok())
-        {
-            let o = other.summary();
-            eprintln!(
-                "plan: stopping at {} costs {:.6} s ({:.6} s without the stops)",
-                plural(o.jump_count as u64, "curvature jump", "curvature jumps"),
-                summary.duration - o.duration,
-                o.duration
-            );
-        }
+}
+
+/// What `--stop-at-curvature-jumps` costs: the path planned again without the stops (nothing
+/// said if that plan fails).
+fn report_cost_of_stops(args: &PlanArgs, spec: &PathSpec, summary: &PlanSummary, robot: Option<&Robot>) {
+    let mut free = spec.clone();
+    free.stop_at_curvature_jumps = false;
+    let mut opts = options(&free, args.ts, robot);
+    opts.stop_at_curvature_jumps = false;
+    if let Ok(mut other) = PlanStream::new(free.segments.iter().cloned().map(Ok), opts)
+        && other.by_ref().all(|s| s.is_ok())
+    {
+        let o = other.summary();
+        eprintln!(
+            "plan: stopping at {} costs {:.6} s ({:.6} s without the stops)",
+            plural(o.jump_count as u64, "curvature jump", "curvature jumps"),
+            summary.duration - o.duration,
+            o.duration
+        );
     }
+}
+
+/// Each of `limits` the trajectory's peaks exceed (and with a robot, its drives' peaks), as
+/// "name peak unit > limit".
+fn over_limits(l: &Limits, peaks: &Peaks, checker: Option<&RobotChecker>) -> Vec<String> {
+    let p = peaks.0;
     // Feed segments keep the limits; segments with `v_end` are planned as written, so a path of
     // them can exceed the limits it was given: say so rather than let it pass.
-    let l = &spec.limits;
     let mut over: Vec<String> = [
         ("speed", p[0], l.speed, "m/s"),
         ("tangential accel", p[1], l.accel, "m/s^2"),
@@ -374,27 +414,23 @@ fn report(
             }
         }
     }
-    if !over.is_empty() {
-        eprintln!(
-            "parakin: warning: {}: the trajectory exceeds its limits ({}): segments with `v_end` are planned as written, the limits bound feed segments (give `speed` instead to have them kept)",
-            args.path,
-            over.join(", ")
-        );
-    }
-    if let (Some(r), Some(c)) = (robot, checker) {
-        let rep = c.report();
-        eprintln!(
-            "plan: robot '{}': worst condition number {:.3} at t = {:.6} s (limit {})",
-            r.name(),
-            rep.worst_condition.0,
-            rep.worst_condition.1,
-            args.max_condition
-        );
-        let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", ");
-        eprintln!(
-            "plan: peak drive speeds [{}] rad/s, accelerations [{}] rad/s^2",
-            fmt(&rep.max_drive_speed),
-            fmt(&rep.max_drive_accel)
-        );
-    }
+    over
+}
+
+/// The robot's worst conditioning on the trajectory, and its drives' peak speeds and accelerations.
+fn report_robot(args: &PlanArgs, robot: &Robot, checker: &RobotChecker) {
+    let rep = checker.report();
+    eprintln!(
+        "plan: robot '{}': worst condition number {:.3} at t = {:.6} s (limit {})",
+        robot.name(),
+        rep.worst_condition.0,
+        rep.worst_condition.1,
+        args.max_condition
+    );
+    let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", ");
+    eprintln!(
+        "plan: peak drive speeds [{}] rad/s, accelerations [{}] rad/s^2",
+        fmt(&rep.max_drive_speed),
+        fmt(&rep.max_drive_accel)
+    );
 }
