@@ -6,7 +6,7 @@ use anyhow::{Result, bail};
 use parakin::KinematicsError;
 use parakin::Pose;
 use parakin::direct::{
-    DirectKinematics, Gain, Method, MethodOptions, OptionError, OptionRequest, Sample, SampleLabel,
+    DirectKinematics, Estimator, Gain, Method, MethodOptions, OptionError, OptionRequest, Sample, SampleLabel,
 };
 
 use super::numbered;
@@ -327,41 +327,154 @@ fn run_once(
     period: Period,
     out: &mut TableOut<'_>,
 ) -> Result<(u64, u64, &'static str)> {
-    let n = robot.n_legs();
-    let mut joints = Joints::open(&args.input, robot)?;
-    // the drive accelerations serve Newton's eq. (21) alone: the other methods do not read them
-    // (a third of a joints file's numbers)
-    if !args.method.has_rates() {
-        joints.ddq = None;
+    let Inputs { joints, desired, layout, first, ts, tol, file } = Inputs::open(args, robot, period)?;
+    let (start, estimator) = estimator(args, robot, first.rows[0], desired.is_some(), ts, &file)?;
+    let (columns, rates) = pose_columns(args, layout);
+    let line = out.header(&columns)?;
+    let w = out.writer();
+
+    let (send, batches) = std::sync::mpsc::sync_channel(BATCHES);
+    let (give_back, reuse) = std::sync::mpsc::channel();
+    let (to_format, estimates) = std::sync::mpsc::sync_channel::<Vec<Estimate>>(BATCHES);
+    let (formatted_send, formatted) = std::sync::mpsc::channel::<Formatted>();
+    // the written text buffers go back to the formatting thread: a batch's text is half a MiB,
+    // and buffers made in one thread and freed in another grow the allocator's arenas
+    let (written_send, written) = std::sync::mpsc::channel::<Vec<u8>>();
+    let max_condition = args.max_condition;
+    let width = layout.width();
+    std::thread::scope(|scope| {
+        scope.spawn(move || read_ahead(joints, desired, tol, width, &send, &reuse));
+        scope.spawn(move || {
+            format_rows(robot, max_condition, rates, line, &estimates, (&formatted_send, &written))
+        });
+        // dropped when this side stops, early or not: a thread blocked on a full channel then
+        // sees it closed and ends, so the scope can join it
+        let (batches, to_format) = (batches, to_format);
+        let mut stepper =
+            Stepper { args, estimator, start, ts, layout, k: 0, flagged: 0, t_prev: first.rows[0].1 };
+        let mut writing = Writing {
+            formatted,
+            buffers_back: written_send,
+            w,
+            labelled: 0,
+            spare: Vec::new(),
+            in_flight: 0,
+        };
+        let mut next = Some(first);
+        while let Some(batch) = next.take() {
+            let mut out = writing.spare.pop().unwrap_or_default();
+            out.clear();
+            stepper.estimate(&batch, &mut out)?;
+            let _ = give_back.send(batch);
+            if to_format.send(out).is_err() {
+                break; // the formatting thread stopped: its error comes with the results
+            }
+            writing.in_flight += 1;
+            writing.keep_up()?;
+            next = batches.recv().expect("the reading thread ends with a message")?;
+        }
+        drop(to_format);
+        writing.finish()?;
+        Ok((stepper.k, stepper.flagged + writing.labelled, stepper.estimator.name()))
+    })
+}
+
+/// What a row of values in a [`Batch`] holds: q1..qn, then dq1..dqn and ddq1..ddqn where read.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    n: usize,
+    has_dq: bool,
+    has_ddq: bool,
+}
+
+impl Layout {
+    /// Values per row.
+    fn width(self) -> usize {
+        self.n * (1 + usize::from(self.has_dq) + usize::from(self.has_ddq))
     }
-    let mut desired = args.desired.as_ref().map(|p| Desired::open(p)).transpose()?;
-    let (has_dq, has_ddq) = (joints.dq.is_some(), joints.ddq.is_some());
-    let width = n * (1 + usize::from(has_dq) + usize::from(has_ddq));
-    // the first row here: its time and desired pose start the estimator; it is then the first
-    // batch, ahead of the reading thread's
-    let mut first = Batch::default();
-    joints.rows.next_row()?;
-    let t0 = joints.times.next(&joints.rows)?;
-    joints.read_into(&mut first.values)?;
-    let ts = match period {
-        Period::Known(ts) => Some(ts),
-        Period::OneSample | Period::Irregular => None,
-    };
-    let file = joints.rows.file.clone();
-    let tol = TIME_TOL * ts.unwrap_or(1.0);
-    let d0 = match desired.as_mut() {
-        Some(d) => Some(d.next(&mut joints, t0, tol)?),
-        None => None,
-    };
+
+    /// The sample of a row's values `v`, with its desired pose and the samples missed before it.
+    fn sample(self, v: &[f64], desired: Option<Pose>, missed: u32) -> Sample<'_> {
+        let n = self.n;
+        Sample {
+            q: &v[..n],
+            dq: self.has_dq.then(|| &v[n..2 * n]),
+            ddq: self.has_ddq.then(|| &v[2 * n..3 * n]),
+            desired,
+            missed,
+        }
+    }
+}
+
+/// The inputs opened and their first row read (its time and desired pose start the estimator):
+/// the files for the reading thread, and that row as the first batch, ahead of the thread's.
+struct Inputs {
+    joints: Joints,
+    desired: Option<Desired>,
+    layout: Layout,
+    first: Batch,
+    /// The sampling period where it is known, and the tolerance of the sample times \[s\].
+    ts: Option<f64>,
+    tol: f64,
+    /// The joints file's name in messages.
+    file: String,
+}
+
+impl Inputs {
+    fn open(args: &FkArgs, robot: &parakin::Robot, period: Period) -> Result<Self> {
+        let n = robot.n_legs();
+        let mut joints = Joints::open(&args.input, robot)?;
+        // the drive accelerations serve Newton's eq. (21) alone: the other methods do not read them
+        // (a third of a joints file's numbers)
+        if !args.method.has_rates() {
+            joints.ddq = None;
+        }
+        let mut desired = args.desired.as_ref().map(|p| Desired::open(p)).transpose()?;
+        let layout = Layout { n, has_dq: joints.dq.is_some(), has_ddq: joints.ddq.is_some() };
+        let mut first = Batch::default();
+        joints.rows.next_row()?;
+        let t0 = joints.times.next(&joints.rows)?;
+        joints.read_into(&mut first.values)?;
+        let ts = match period {
+            Period::Known(ts) => Some(ts),
+            Period::OneSample | Period::Irregular => None,
+        };
+        let file = joints.rows.file.clone();
+        let tol = TIME_TOL * ts.unwrap_or(1.0);
+        let d0 = match desired.as_mut() {
+            Some(d) => Some(d.next(&mut joints, t0, tol)?),
+            None => None,
+        };
+        first.rows.push((joints.rows.line(), t0, d0));
+        Ok(Self { joints, desired, layout, first, ts, tol, file })
+    }
+}
+
+/// The pose the estimator starts from and the estimator of `--method`, built with the command
+/// line's options: the first row `(line, t, desired pose)` gives the feedforward estimator its
+/// start; `has_desired`: `--desired` was given.
+fn estimator(
+    args: &FkArgs,
+    robot: &std::sync::Arc<parakin::Robot>,
+    (_, _, d0): (u64, f64, Option<Pose>),
+    has_desired: bool,
+    ts: Option<f64>,
+    file: &str,
+) -> Result<(Pose, Estimator)> {
     let start = start_pose(args, robot, d0)?;
-    if args.method.needs_desired() && desired.is_none() {
+    if args.method.needs_desired() && !has_desired {
         bail!("--method {} needs --desired trajectory.csv (eq. 26 uses the desired pose)", args.method);
     }
-    let options = method_options(args, n, ts, &file)?;
-    let mut estimator = args.method.build(robot.clone(), &options)?;
+    let options = method_options(args, robot.n_legs(), ts, file)?;
+    Ok((start, args.method.build(robot.clone(), &options)?))
+}
+
+/// The columns of the poses file, and whether it has the velocity and the acceleration (where
+/// the method estimates them from the rates the joints file has).
+fn pose_columns(args: &FkArgs, layout: Layout) -> (Vec<(String, Kind)>, (bool, bool)) {
     let mut header: Vec<String> = ["t", "x", "y", "psi"].map(String::from).to_vec();
-    let write_v = args.method.has_rates() && has_dq;
-    let write_a = args.method.has_rates() && has_ddq;
+    let write_v = args.method.has_rates() && layout.has_dq;
+    let write_a = args.method.has_rates() && layout.has_ddq;
     if write_v {
         header.extend(["vx", "vy", "omega"].map(String::from));
     }
@@ -373,107 +486,109 @@ fn run_once(
     columns.push(("status".into(), Kind::Text(20)));
     // An extra column (extra columns may follow the fixed ones: docs/formats.md#csv-files): the condition number of J1 at the estimate.
     columns.push(("condition".into(), Kind::F64));
-    let line = out.header(&columns)?;
-    let w = out.writer();
+    (columns, (write_v, write_a))
+}
 
-    first.rows.push((joints.rows.line(), t0, d0));
-    let (send, batches) = std::sync::mpsc::sync_channel(BATCHES);
-    let (give_back, reuse) = std::sync::mpsc::channel();
-    let (to_format, estimates) = std::sync::mpsc::sync_channel::<Vec<Estimate>>(BATCHES);
-    let (formatted_send, formatted) = std::sync::mpsc::channel::<Formatted>();
-    // the written text buffers go back to the formatting thread: a batch's text is half a MiB,
-    // and buffers made in one thread and freed in another grow the allocator's arenas
-    let (written_send, written) = std::sync::mpsc::channel::<Vec<u8>>();
-    let max_condition = args.max_condition;
-    std::thread::scope(|scope| {
-        scope.spawn(move || read_ahead(joints, desired, tol, width, &send, &reuse));
-        scope.spawn(move || {
-            format_rows(
-                robot,
-                max_condition,
-                (write_v, write_a),
-                line,
-                &estimates,
-                (&formatted_send, &written),
-            )
-        });
-        // dropped when this side stops, early or not: a thread blocked on a full channel then
-        // sees it closed and ends, so the scope can join it
-        let (batches, to_format) = (batches, to_format);
-        let (mut flagged, mut k, mut t_prev) = (0u64, 0u64, t0);
-        let mut spare: Vec<Vec<Estimate>> = Vec::new();
-        let mut write_ready =
-            |block: bool, flagged: &mut u64, spare: &mut Vec<Vec<Estimate>>| -> Result<bool> {
-                let got = if block { formatted.recv().ok() } else { formatted.try_recv().ok() };
-                let Some((bytes, labelled, emptied)) = got else { return Ok(false) };
-                w.write_all(&bytes)?;
-                *flagged += labelled;
-                spare.push(emptied);
-                // (a stopped formatting thread needs no buffer)
-                let _ = written_send.send(bytes);
-                Ok(true)
+/// The estimator going through the rows, a batch at a time: the rows so far, the flagged ones,
+/// and the last one's time (each step is checked against the sampling period).
+struct Stepper<'a> {
+    args: &'a FkArgs,
+    estimator: Estimator,
+    start: Pose,
+    ts: Option<f64>,
+    layout: Layout,
+    k: u64,
+    flagged: u64,
+    t_prev: f64,
+}
+
+impl Stepper<'_> {
+    /// The estimates of `batch`'s rows, into `out`.
+    fn estimate(&mut self, batch: &Batch, out: &mut Vec<Estimate>) -> Result<()> {
+        let width = self.layout.width();
+        for (r, &(file_line, t, x_desired)) in batch.rows.iter().enumerate() {
+            let missed = self.missed_before(file_line, t)?;
+            let sample = self.layout.sample(&batch.values[r * width..(r + 1) * width], x_desired, missed);
+            // An estimator's first row is its start pose; Newton's family solves it (README, `fk`).
+            let e = &mut self.estimator;
+            let status = if self.k == 0 { e.start(self.start, &sample) } else { e.step(&sample) };
+            self.flagged += u64::from(status.flagged());
+            let ok = status.is_ok();
+            out.push(Estimate {
+                t,
+                x: e.pose(),
+                v: e.velocity().filter(|_| ok),
+                a: e.acceleration().filter(|_| ok),
+                status,
+                missed,
+            });
+            self.k += 1;
+            self.t_prev = t;
+        }
+        Ok(())
+    }
+
+    /// The samples missing before the row at `t`, line `file_line` (0 without a period); a
+    /// step that is not a whole number of periods is refused.
+    fn missed_before(&self, file_line: u64, t: f64) -> Result<u32> {
+        if self.k > 0
+            && let Some(ts) = self.ts
+        {
+            // `period_of` checked the steps of the methods without a period before the
+            // run; those that need one are checked here
+            return match periods_in(t - self.t_prev, ts) {
+                Some(m) => Ok(m - 1),
+                None => Err(not_whole(self.args, file_line, t - self.t_prev, ts)),
             };
-        let mut sent = 0usize;
-        let mut next = Some(first);
-        while let Some(batch) = next.take() {
-            let mut out = spare.pop().unwrap_or_default();
-            out.clear();
-            for (r, &(file_line, t, x_desired)) in batch.rows.iter().enumerate() {
-                let v = &batch.values[r * width..(r + 1) * width];
-                // the samples missing before this one (0 without a period)
-                let mut missed = 0;
-                if k > 0
-                    && let Some(ts) = ts
-                {
-                    // `period_of` checked the steps of the methods without a period before the
-                    // run; those that need one are checked here
-                    match periods_in(t - t_prev, ts) {
-                        Some(m) => missed = m - 1,
-                        None => return Err(not_whole(args, file_line, t - t_prev, ts)),
-                    }
-                }
-                let sample = Sample {
-                    q: &v[..n],
-                    dq: has_dq.then(|| &v[n..2 * n]),
-                    ddq: has_ddq.then(|| &v[2 * n..3 * n]),
-                    desired: x_desired,
-                    missed,
-                };
-                // An estimator's first row is its start pose; Newton's family solves it (README, `fk`).
-                let status = if k == 0 { estimator.start(start, &sample) } else { estimator.step(&sample) };
-                flagged += u64::from(status.flagged());
-                let ok = status.is_ok();
-                out.push(Estimate {
-                    t,
-                    x: estimator.pose(),
-                    v: estimator.velocity().filter(|_| ok),
-                    a: estimator.acceleration().filter(|_| ok),
-                    status,
-                    missed,
-                });
-                k += 1;
-                t_prev = t;
-            }
-            let _ = give_back.send(batch);
-            if to_format.send(out).is_err() {
-                break; // the formatting thread stopped: its error comes with the results
-            }
-            sent += 1;
-            // write what is formatted, keeping a few batches in flight
-            while write_ready(sent > BATCHES, &mut flagged, &mut spare)? {
-                sent -= 1;
-                if sent <= BATCHES {
-                    break;
-                }
-            }
-            next = batches.recv().expect("the reading thread ends with a message")?;
         }
-        drop(to_format);
-        while sent > 0 && write_ready(true, &mut flagged, &mut spare)? {
-            sent -= 1;
+        Ok(0)
+    }
+}
+
+/// This side of the formatting thread: writes its formatted batches in order, keeping a few in
+/// flight, and counts the samples their status column labels. The emptied estimates are kept
+/// for reuse and the text buffers sent back.
+struct Writing<'a> {
+    formatted: std::sync::mpsc::Receiver<Formatted>,
+    buffers_back: std::sync::mpsc::Sender<Vec<u8>>,
+    w: &'a mut (dyn std::io::Write + Send),
+    labelled: u64,
+    spare: Vec<Vec<Estimate>>,
+    /// Batches sent to be formatted and not yet written.
+    in_flight: usize,
+}
+
+impl Writing<'_> {
+    /// Writes the next formatted batch, waiting for it if `block`: false if none was there.
+    fn write_next(&mut self, block: bool) -> Result<bool> {
+        let got = if block { self.formatted.recv().ok() } else { self.formatted.try_recv().ok() };
+        let Some((bytes, labelled, emptied)) = got else { return Ok(false) };
+        self.w.write_all(&bytes)?;
+        self.labelled += labelled;
+        self.spare.push(emptied);
+        // (a stopped formatting thread needs no buffer)
+        let _ = self.buffers_back.send(bytes);
+        Ok(true)
+    }
+
+    /// Writes what is formatted, waiting while more than [`BATCHES`] are in flight.
+    fn keep_up(&mut self) -> Result<()> {
+        while self.write_next(self.in_flight > BATCHES)? {
+            self.in_flight -= 1;
+            if self.in_flight <= BATCHES {
+                break;
+            }
         }
-        Ok((k, flagged, estimator.name()))
-    })
+        Ok(())
+    }
+
+    /// Writes every batch still in flight.
+    fn finish(&mut self) -> Result<()> {
+        while self.in_flight > 0 && self.write_next(true)? {
+            self.in_flight -= 1;
+        }
+        Ok(())
+    }
 }
 
 /// One estimate, for the formatting thread.
