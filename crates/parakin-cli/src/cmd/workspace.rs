@@ -8,7 +8,7 @@ use parakin::trajectory::{Limits, Plan};
 use plotters::prelude::*;
 
 use crate::cli::WorkspaceArgs;
-use crate::output::plots::{heat_map, write_png_atomic};
+use crate::output::plots::{HeatMap, Overlay, heat_map, write_png_atomic};
 use crate::output::write_atomic;
 
 /// Runs `parakin workspace`.
@@ -129,28 +129,25 @@ where
         .titled(&format!("Workspace of robot '{}' (grey: out of reach)", m.name), ("sans-serif", 22))
         .context("plot")?;
     let (a, b) = root.split_horizontally(root.dim_in_pixel().0 / 2);
-    heat_map(
-        &a,
-        &m.title_c,
-        &m.xs,
-        &m.ys,
-        &m.log_cond,
-        (0.0, m.top),
-        &format!("log10, 0 to {:.1}", m.top),
-        &m.overlay,
-        &m.bases,
-    )?;
-    heat_map(
-        &b,
-        &m.title_r,
-        &m.xs,
-        &m.ys,
-        &m.range_deg,
-        (0.0, 360.0),
-        "degrees, 0 to 360",
-        &m.overlay,
-        &m.bases,
-    )?;
+    let overlay = Overlay { paths: &m.overlay, bases: &m.bases };
+    let conditions = HeatMap {
+        title: &m.title_c,
+        xs: &m.xs,
+        ys: &m.ys,
+        values: &m.log_cond,
+        scale: (0.0, m.top),
+        legend: &format!("log10, 0 to {:.1}", m.top),
+    };
+    heat_map(&a, &conditions, &overlay)?;
+    let orientations = HeatMap {
+        title: &m.title_r,
+        xs: &m.xs,
+        ys: &m.ys,
+        values: &m.range_deg,
+        scale: (0.0, 360.0),
+        legend: "degrees, 0 to 360",
+    };
+    heat_map(&b, &orientations, &overlay)?;
     root.present().context("plot")?;
     Ok(())
 }

@@ -367,23 +367,43 @@ pub fn write_png_atomic(
     result
 }
 
-/// A heat map of `values` (NaN: unreachable, drawn grey) over a grid, with optional overlaid
-/// paths; `legend` describes the colour scale. Returns nothing; writes `path` atomically.
-#[allow(clippy::too_many_arguments)]
+/// A quantity over a grid of the plane, as [`heat_map`] draws it.
+#[derive(Debug, Clone, Copy)]
+pub struct HeatMap<'a> {
+    /// The map's title.
+    pub title: &'a str,
+    /// The grid's x \[m\], rising.
+    pub xs: &'a [f64],
+    /// The grid's y \[m\], rising.
+    pub ys: &'a [f64],
+    /// The value at (`xs[i]`, `ys[j]`) is `values[j][i]` (NaN: unreachable, drawn grey).
+    pub values: &'a [Vec<f64>],
+    /// The values at the bottom and the top of the colour scale.
+    pub scale: (f64, f64),
+    /// What the colour scale shows (beside the title and on the colour bar).
+    pub legend: &'a str,
+}
+
+/// What is drawn over a heat map.
+#[derive(Debug, Clone, Copy)]
+pub struct Overlay<'a> {
+    /// Named paths in the plane (the first red, the others white).
+    pub paths: &'a [(String, Vec<(f64, f64)>)],
+    /// The base joints A_i (the drives).
+    pub bases: &'a [(f64, f64)],
+}
+
+/// Draws `map` into `area` with its colour bar beside it, and `overlay` over it.
 pub fn heat_map<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
-    title: &str,
-    xs: &[f64],
-    ys: &[f64],
-    values: &[Vec<f64>],
-    scale: (f64, f64),
-    legend: &str,
-    overlay: &[(String, Vec<(f64, f64)>)],
-    bases: &[(f64, f64)],
+    map: &HeatMap<'_>,
+    overlay: &Overlay<'_>,
 ) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
+    let HeatMap { title, xs, ys, values, scale, legend } = *map;
+    let Overlay { paths, bases } = *overlay;
     // the map, and its colour bar beside it
     let (map_area, bar_area) = area.split_horizontally(area.dim_in_pixel().0.saturating_sub(90));
     colour_bar(&bar_area, scale, legend)?;
@@ -426,7 +446,7 @@ where
         .context("plot")?
         .label("base joints (drives)")
         .legend(|(x, y)| Circle::new((x + 9, y), 4, BLACK.filled()));
-    for (k, (name, pts)) in overlay.iter().enumerate() {
+    for (k, (name, pts)) in paths.iter().enumerate() {
         let color = if k == 0 { RED } else { WHITE };
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
