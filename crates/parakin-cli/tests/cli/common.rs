@@ -39,6 +39,19 @@ pub fn tmp() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
 }
 
+/// The main job's output folder (`parakin run --output <folder>`), run once for every test that
+/// only reads it (the run takes seconds; the tests that read its plots, its report, its golden
+/// files and its trajectory share it). A test that writes must write into a folder of its own.
+pub fn main_job() -> &'static Path {
+    static RUN: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    RUN.get_or_init(|| {
+        let d = tmp();
+        ok(&parakin(&["run", "--output", "out"], d.path()));
+        d
+    })
+    .path()
+}
+
 pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let mut r = csv::Reader::from_path(path).unwrap();
     let h = r.headers().unwrap().iter().map(String::from).collect();

@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use crate::common::{fails, ok, parakin, peak_kib, read_csv, read_npy, tmp, write_trajectory};
+use crate::common::{fails, main_job, ok, parakin, peak_kib, read_csv, read_npy, tmp, write_trajectory};
 use crate::golden::fingerprint;
 
 /// `ik` and `fk --desired` read a pipe as they read the file: the header and the rows arrive in
@@ -95,8 +95,7 @@ fn streaming_ik_and_fk_write_what_the_whole_file_versions_wrote() {
     let d = tmp();
     let p = d.path();
     // the inputs come from the binary under test's `run` (the main job's test files)
-    ok(&parakin(&["run", "--output", "out"], p));
-    std::fs::copy(p.join("out/rt/trajectory.csv"), p.join("traj.csv")).unwrap();
+    std::fs::copy(main_job().join("out/rt/trajectory.csv"), p.join("traj.csv")).unwrap();
     ok(&run(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], p));
     let (h, rows) = read_csv(&p.join("joints.csv"));
     let gappy: Vec<String> = rows

@@ -3,7 +3,7 @@
 
 use std::process::Command;
 
-use crate::common::{fails, ok, parakin, read_csv, tmp};
+use crate::common::{fails, main_job, ok, parakin, read_csv, tmp};
 
 #[test]
 fn rapids_and_feeds_are_drawn_apart() {
@@ -58,10 +58,9 @@ fn polyline_counts(svg: &str) -> Vec<usize> {
 
 #[test]
 fn plots_are_valid_and_carry_their_data() {
+    let dir = main_job().join("out/sim");
     let d = tmp();
     let p = d.path();
-    ok(&parakin(&["run", "--output", "o"], p));
-    let dir = p.join("o/sim");
     let samples = read_csv(&dir.join("true.csv")).1.len();
     for f in ["path.svg", "kinematics.svg", "errors.svg", "tracking.svg", "drives.svg"] {
         let svg = std::fs::read_to_string(dir.join(f)).unwrap();
@@ -141,10 +140,7 @@ fn report_works_in_a_browser() {
         eprintln!("SKIPPED report_works_in_a_browser: Chromium is not installed (apt-get install chromium)");
         return;
     };
-    let d = tmp();
-    let p = d.path();
-    ok(&parakin(&["run", "--output", "o"], p));
-    let report = p.join("o/rt/report.html");
+    let report = main_job().join("out/rt/report.html");
     let url = format!("file://{}#selftest", report.display());
     let profile = tempfile::tempdir().unwrap();
     let flags = [
@@ -245,9 +241,7 @@ fn progress_fits_80_columns_on_a_terminal() {
 /// points fall between the pixels.
 #[test]
 fn svg_curves_have_sub_pixel_coordinates() {
-    let d = tmp();
-    ok(&parakin(&["run", "--output", "out"], d.path()));
-    let svg = std::fs::read_to_string(d.path().join("out/sim/errors.svg")).unwrap();
+    let svg = std::fs::read_to_string(main_job().join("out/sim/errors.svg")).unwrap();
     let head = svg.lines().next().unwrap();
     let num = |key: &str| -> Vec<f64> {
         let at = head.find(&format!("{key}=\"")).unwrap() + key.len() + 2;

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use parakin::Robot;
 
-use crate::common::{fails, ok, parakin, read_csv, tmp};
+use crate::common::{fails, main_job, ok, parakin, read_csv, tmp};
 use crate::golden::{differences, fingerprint, plot_summary};
 
 #[test]
@@ -219,8 +219,7 @@ fn the_main_jobs_outputs_are_byte_for_byte_the_golden_ones() {
     let golden = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden");
     let (fingerprints, plots) = (golden.join("run-fingerprints.txt"), golden.join("run-plots.txt"));
     let d = tmp();
-    ok(&parakin(&["run", "--output", "out"], d.path()));
-    // and computed torque on a newton-fdi estimate with a fault (the main job has neither)
+    // the main job's outputs (shared), and computed torque on a newton-fdi estimate with a fault (the main job has neither)
     let ct = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"computed-torque\"\nestimator = 1\ndistribution = \"preloaded\"\n[[estimator]]\nmethod = \"newton-fdi\"\n[[estimator]]\nmethod = \"feedback\"\n[sensor]\ncounts = 65536\nnoise = 1e-5\n[[fault]]\ndrive = 2\ntime = 0.5\nkind = \"jump\"\nsize = 0.05\n";
     std::fs::write(d.path().join("ct.toml"), ct).unwrap();
     ok(&parakin(&["simulate", "ct.toml", "--output", "out/ct"], d.path()));
@@ -231,14 +230,15 @@ fn the_main_jobs_outputs_are_byte_for_byte_the_golden_ones() {
          # parakin-cli --test cli the_main_jobs_outputs (coordinates in px).\n",
     );
     for case in ["sim", "rt", "ct"] {
-        let mut names: Vec<String> = std::fs::read_dir(d.path().join("out").join(case))
+        let folder = if case == "ct" { d.path().join("out/ct") } else { main_job().join("out").join(case) };
+        let mut names: Vec<String> = std::fs::read_dir(&folder)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
             .filter(|n| n.ends_with(".csv") || n.ends_with(".svg"))
             .collect();
         names.sort();
         for n in names {
-            let bytes = std::fs::read(d.path().join("out").join(case).join(&n)).unwrap();
+            let bytes = std::fs::read(folder.join(&n)).unwrap();
             if n.ends_with(".svg") {
                 shown += &format!("\n== {case}/{n}\n");
                 for line in plot_summary(std::str::from_utf8(&bytes).unwrap()) {
