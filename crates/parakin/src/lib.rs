@@ -23,9 +23,12 @@
 //! ```
 //!
 //! - At the root, the core types, each reachable by this one path: [`Real`], [`Pose`] (x, y, psi),
-//!   [`wrap_angle`], [`unwrap_near`]; the one [`Error`] enum (messages name what is wrong and
-//!   where) with [`GeometryError`] and [`ScenarioError`]; the validated, immutable [`Robot`]; and
-//!   [`nalgebra`], the vectors and matrices of the API.
+//!   [`wrap_angle`], [`unwrap_near`]; the [`Error`] enum, one variant per domain, each holding
+//!   that domain's enum with typed fields ([`ModelError`], [`KinematicsError`], [`InputError`],
+//!   [`DirectError`], [`PlanError`], [`GcodeError`], [`SimulationError`], [`CalibrationError`];
+//!   messages name what is wrong and where), and [`ErrorKind`], the kind by which the command line,
+//!   Python and C word and code an error; the validated, immutable [`Robot`]; and [`nalgebra`],
+//!   the vectors and matrices of the API.
 //! - [`model`]: what a [`Robot`] is made of (legs, platform, dynamics parameters), the built-in
 //!   robots and the robot file.
 //! - [`kinematics`]: inverse kinematics (eq. 22), J1 and J1' (eq. 23), the loop closure of eq. (16)
