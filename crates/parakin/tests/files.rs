@@ -61,7 +61,10 @@ fn a_programs_refusals_are_file_line_why_and_its_warnings_notes() {
     let name = bad.to_str().unwrap();
     let e = files::read_path(name, home, None, 1.0, Limits::default(), &mut |_| {}).unwrap_err();
     let FileError::Program { error, .. } = &e else { panic!("{e:?}") };
-    assert!(matches!(error, parakin::Error::Gcode(GcodeError::Program { count: 2, .. })), "{error:?}");
+    assert!(
+        matches!(error, parakin::Error::Gcode(GcodeError::Program { refused, more: 0 }) if refused.len() == 2),
+        "{error:?}"
+    );
     let lines: Vec<String> = e.to_string().lines().map(str::to_string).collect();
     assert_eq!(lines.len(), 2, "{lines:?}");
     assert!(

@@ -324,8 +324,14 @@ fn every_refusal_of_a_file_is_listed_at_once() {
     let src = "G21\nG1 X1 F100\nG81 X1\nG1 X2\nO100 sub\n#1=2\nG42 X3\n";
     let e = parse(src, &opts()).unwrap_err();
     match &e {
-        Error::Gcode(GcodeError::Program { count, message }) => {
-            assert_eq!(*count, 4);
+        Error::Gcode(program @ GcodeError::Program { refused, .. }) => {
+            assert_eq!(program.refused_count(), 4);
+            assert_eq!(
+                refused.iter().map(|r| r.line).collect::<Vec<_>>(),
+                [3, 5, 6, 7],
+                "typed, with their lines"
+            );
+            let message = program.to_string();
             let lines: Vec<_> = message.lines().collect();
             assert_eq!(lines.len(), 4);
             assert!(lines[0].starts_with("line 3: `G81`") && lines[1].starts_with("line 5: `O100 sub`"));
@@ -336,8 +342,9 @@ fn every_refusal_of_a_file_is_listed_at_once() {
     // more than 20: the first 20 and a count of the rest
     let many: String = (0..30).map(|_| "G81 X1\n").collect();
     match parse(&many, &opts()).unwrap_err() {
-        Error::Gcode(GcodeError::Program { count, message }) => {
-            assert_eq!(count, 30);
+        Error::Gcode(program @ GcodeError::Program { .. }) => {
+            assert_eq!(program.refused_count(), 30);
+            let message = program.to_string();
             assert_eq!(message.lines().count(), 21);
             assert_eq!(message.lines().last(), Some("... and 10 more"));
         }

@@ -23,7 +23,7 @@ mod simulation;
 
 pub use calibration::CalibrationError;
 pub use direct::{DirectError, Opt, OptionError};
-pub use gcode::GcodeError;
+pub use gcode::{GcodeError, RefusedLine};
 pub use input::InputError;
 pub use kinematics::KinematicsError;
 pub use model::ModelError;

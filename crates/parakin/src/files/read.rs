@@ -140,7 +140,7 @@ impl Placement {
 #[must_use]
 pub fn program_message(file: &str, e: &Error, origin: &str, scale: &str) -> String {
     let lines = match e {
-        Error::Gcode(GcodeError::Program { message, .. }) => message.clone(),
+        Error::Gcode(program @ GcodeError::Program { .. }) => program.to_string(),
         Error::Gcode(GcodeError::OutOfReach(reach)) => reach.describe(origin, scale),
         other => other.to_string(),
     };

@@ -79,14 +79,7 @@ impl GcodeOptions {
     }
 }
 
-/// One refusal: the line, and what and why.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct RefusedLine {
-    /// Source line, 1-based.
-    pub line: usize,
-    /// "G81: canned cycles cannot be followed (...)".
-    pub message: String,
-}
+pub use crate::error::RefusedLine;
 
 /// The errors of a program listed at once.
 pub const LISTED_ERRORS: usize = 20;
@@ -119,11 +112,7 @@ pub struct GcodeProgram {
 }
 
 fn program_error(errors: &[RefusedLine], more: usize) -> Error {
-    let mut message: Vec<String> = errors.iter().map(|e| format!("line {}: {}", e.line, e.message)).collect();
-    if more > 0 {
-        message.push(format!("... and {more} more"));
-    }
-    Error::Gcode(GcodeError::Program { count: errors.len() + more, message: message.join("\n") })
+    Error::Gcode(GcodeError::Program { refused: errors.to_vec(), more })
 }
 
 /// Parses a whole program into a path (both readings: first every error, then the moves).
