@@ -1,47 +1,17 @@
 //! `parakin calibrate`: the geometry identified from logged drive angles alone
 //! ([`parakin::calibration`]), or with `--suggest-path` a path file that excites it.
 
-use std::fmt::Write as _;
-
 use anyhow::{Context, Result, bail};
-use parakin::calibration::{Identification, Options, Suggestion, identify, suggest};
+use parakin::calibration::{Identification, Options, identify, suggest};
 use parakin::{CalibrationError, Error, Robot};
 
 use crate::cli::CalibrateArgs;
 use crate::output::{AtomicFile, write_atomic};
+use parakin::files::calibration::{Readings, calibrated_robot_file, suggested_path_file};
 use parakin::files::table::CsvRows;
 
 /// The J1 condition number that the suggested motion stays under.
 const SUGGEST_POSE_CONDITION: f64 = 20.0;
-
-/// Measured readings of every input, row by row, and where each sample came from.
-struct Log {
-    readings: Vec<f64>,
-    starts: Vec<usize>,
-    /// Per sample: the input's index and the line.
-    origin: Vec<(usize, u64)>,
-    files: Vec<String>,
-}
-
-fn read_log(inputs: &[std::path::PathBuf], robot: &Robot) -> Result<Log> {
-    let mut log = Log { readings: Vec::new(), starts: Vec::new(), origin: Vec::new(), files: Vec::new() };
-    for (f, path) in inputs.iter().enumerate() {
-        let mut rows = CsvRows::open(path)?;
-        let cols = super::drive_columns(&rows, robot)?;
-        log.starts.push(log.origin.len());
-        while rows.next_row()? {
-            for c in &cols {
-                log.readings.push(rows.finite(c)?);
-            }
-            log.origin.push((f, rows.line()));
-        }
-        if rows.rows() == 0 {
-            bail!("{}: has no samples", rows.file);
-        }
-        log.files.push(rows.file.clone());
-    }
-    Ok(log)
-}
 
 /// Runs `parakin calibrate`.
 pub fn run(args: &CalibrateArgs) -> Result<()> {
@@ -67,14 +37,15 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     if !(args.max_std.is_finite() && args.max_std > 0.0) {
         bail!("--max-std must be a positive number, got {}", args.max_std);
     }
-    let log = read_log(&args.input, &robot)?;
+    let inputs: Vec<&std::path::Path> = args.input.iter().map(|p| p.as_path()).collect();
+    let log = Readings::read(&inputs, &robot)?;
     let options = Options { max_std: args.max_std, ..Options::default() };
     let started = std::time::Instant::now();
     let id = identify(&robot, &log.readings, &log.starts, &options).map_err(|e| placed(e, &log))?;
     let seconds = started.elapsed().as_secs_f64();
     let report = &id.report;
     let json = serde_json::to_string_pretty(report)?;
-    let text = robot_file(&id, &log);
+    let text = calibrated_robot_file(&id, &log.files);
     use std::io::Write as _;
     // Both files are made before either is put in place: an output that cannot be created
     // leaves no report behind (and the other way round).
@@ -97,46 +68,25 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     Ok(())
 }
 
-/// A sample's error at its file and line.
-fn placed(e: Error, log: &Log) -> anyhow::Error {
-    match &e {
-        Error::Calibration(CalibrationError::Sample { sample, message }) => {
-            let (f, line) = log.origin[*sample];
-            anyhow::anyhow!("{} line {line}: {message}", log.files[f])
-        }
+/// A sample's error at its file and line; a motion that cannot identify the geometry, with the
+/// command that writes one that can. The kind stays the library's (exit code 8).
+fn placed(e: Error, log: &Readings) -> anyhow::Error {
+    let text = match &e {
+        Error::Calibration(CalibrationError::Sample { sample, message }) => match log.origin_of(*sample) {
+            Some((file, line)) => format!("{file} line {line}: {message}"),
+            None => return e.into(),
+        },
         Error::Calibration(
             CalibrationError::NotIdentifiable { .. }
             | CalibrationError::Imprecise { .. }
             | CalibrationError::WeaklyExcited { .. },
-        ) => {
-            anyhow::anyhow!("{e} (`parakin calibrate --suggest-path` writes such a motion)")
-        }
-        _ => e.into(),
-    }
+        ) => format!("{e} (`parakin calibrate --suggest-path` writes such a motion)"),
+        _ => return e.into(),
+    };
+    anyhow::Error::new(crate::Worded { kind: e.kind(), text })
 }
 
-/// The calibrated robot file, with a header saying where it came from.
-fn robot_file(id: &Identification, log: &Log) -> String {
-    let r = &id.report;
-    let mut text = String::new();
-    let _ = writeln!(
-        text,
-        "# parakin calibrate: identified from {} samples of {}",
-        r.samples,
-        log.files.join(", ")
-    );
-    let _ = writeln!(
-        text,
-        "# residual RMS {:.3e} rad before, {:.3e} rad after; condition number {:.1}",
-        r.residual_rms_before, r.residual_rms_after, r.condition.number
-    );
-    let _ =
-        writeln!(text, "# kept at the nominal values (what drive angles cannot see): {}", r.fixed.join(", "));
-    text.push_str(&id.robot.to_toml());
-    text
-}
-
-fn print_summary(id: &Identification, log: &Log, seconds: f64) {
+fn print_summary(id: &Identification, log: &Readings, seconds: f64) {
     let r = &id.report;
     println!(
         "parakin calibrate: {} samples from {} file{} in {seconds:.2} s ({} iterations)",
@@ -166,9 +116,9 @@ fn print_summary(id: &Identification, log: &Log, seconds: f64) {
     }
     // where the outlier is in the files
     if let Some(o) = &r.outlier
-        && let Some((f, line)) = log.origin.get(o.sample)
+        && let Some((file, line)) = log.origin_of(o.sample)
     {
-        println!("  warning: that sample is {} line {line}", log.files[*f]);
+        println!("  warning: that sample is {file} line {line}");
     }
 }
 
@@ -180,7 +130,7 @@ fn suggest_path(args: &CalibrateArgs, robot: &Robot) -> Result<()> {
             robot.name()
         );
     };
-    let text = path_file(robot, &s);
+    let text = suggested_path_file(&format!("parakin calibrate --suggest-path --robot {}", robot.name()), &s);
     // the path must plan, in reach, before it is offered
     let spec = parakin::trajectory::PathSpec::from_toml_str(&text).context("the suggested path")?;
     let plan = parakin::trajectory::Plan::with_robot(&spec, 0.01, robot.clone())
@@ -206,43 +156,6 @@ fn suggest_path(args: &CalibrateArgs, robot: &Robot) -> Result<()> {
     );
     println!("wrote {}", args.output.display());
     Ok(())
-}
-
-fn path_file(robot: &Robot, s: &Suggestion) -> String {
-    let e = &s.excitation;
-    let mut t = String::new();
-    let _ = writeln!(t, "# parakin calibrate --suggest-path --robot {}", robot.name());
-    let _ = writeln!(
-        t,
-        "# A motion that excites every identifiable parameter: a 5 x 5 grid of positions (±{:.3} m about",
-        s.reach
-    );
-    let _ = writeln!(
-        t,
-        "# home), the platform turned at each to 80 % of its orientation range there, alternately."
-    );
-    let _ = writeln!(
-        t,
-        "# Identification condition number {:.1}; the least determined combination's standard deviation",
-        e.condition
-    );
-    let _ = writeln!(
-        t,
-        "# is {:.0} x the encoders' noise / sqrt(samples). Plan it with --ts 0.004 or coarser: samples a few",
-        e.worst_std_per_noise * (s.poses.len() as f64).sqrt()
-    );
-    let _ = writeln!(t, "# encoder counts apart keep the quantisation errors independent.");
-    let start = s.waypoints[0];
-    let _ = writeln!(t, "start = [{:?}, {:?}, {:?}]", start.x, start.y, start.z);
-    t.push_str("[limits]\nspeed = 0.1\naccel = 1.0\nomega = 1.0\nalpha = 5.0\n");
-    for w in &s.waypoints[1..] {
-        let _ = writeln!(
-            t,
-            "\n[[segment]]\nkind = \"line\"\nto = [{:?}, {:?}]\npsi_end = {:?}\nspeed = 0.1",
-            w.x, w.y, w.z
-        );
-    }
-    t
 }
 
 /// What [`self_calibrate`] did: the calibrated robot's file and the identification.
@@ -289,7 +202,10 @@ pub fn self_calibrate(
             };
             // absolute: the scenario's own relative names are relative to its folder
             let file = std::path::absolute(dir.join("excite.toml"))?;
-            let text = path_file(model, &s);
+            let text = suggested_path_file(
+                &format!("parakin calibrate --suggest-path --robot {}", model.name()),
+                &s,
+            );
             write_atomic(&file, |w| Ok(w.write_all(text.as_bytes())?))?;
             (
                 file.display().to_string(),
@@ -318,7 +234,7 @@ pub fn self_calibrate(
     };
     let run = dir.join("run");
     super::simulate::run_scenario_with(text, &format!("{origin} (calibration motion)"), base, &run, over)?;
-    let log = read_log(&[run.join("joints.csv")], model)?;
+    let log = Readings::read(&[run.join("joints.csv").as_path()], model)?;
     let options =
         Options { max_std: entry.max_std.unwrap_or(Options::default().max_std), ..Options::default() };
     let identification = identify(model, &log.readings, &log.starts, &options)
@@ -328,7 +244,7 @@ pub fn self_calibrate(
     write_atomic(&dir.join("report.json"), |w| Ok(w.write_all(json.as_bytes())?))?;
     // absolute, like the path: the caller names it as the scenario's model
     let robot_file = std::path::absolute(dir.join("calibrated.toml"))?;
-    let text = self::robot_file(&identification, &log);
+    let text = calibrated_robot_file(&identification, &log.files);
     write_atomic(&robot_file, |w| Ok(w.write_all(text.as_bytes())?))?;
     Ok(SelfCalibration { robot_file, identification, path: shown, duration })
 }
@@ -355,7 +271,7 @@ pub fn print_brief(cal: &SelfCalibration) {
 
 /// Whether a joints log identifies `model`'s geometry (`Err` says why not).
 pub fn try_log(path: &std::path::Path, model: &Robot) -> Result<()> {
-    let log = read_log(&[path.to_path_buf()], model)?;
+    let log = Readings::read(&[path], model)?;
     identify(model, &log.readings, &log.starts, &Options::default()).map_err(|e| placed(e, &log))?;
     Ok(())
 }

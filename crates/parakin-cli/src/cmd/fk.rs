@@ -127,7 +127,7 @@ impl Joints {
         let n = robot.n_legs();
         let rows = CsvRows::open(path)?;
         let times = Times::of(&rows)?;
-        let q = super::drive_columns(&rows, robot)?;
+        let q = rows.drive_columns(robot)?;
         let dq_names = numbered("dq", n);
         let ddq_names = numbered("ddq", n);
         let has_dq = rows.group(&dq_names)?;

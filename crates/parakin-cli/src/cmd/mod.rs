@@ -92,23 +92,3 @@ pub fn refuse_overwrite(output: &std::path::Path, inputs: &[&std::path::Path]) -
 pub fn numbered(prefix: &str, n: usize) -> Vec<String> {
     (1..=n).map(|i| format!("{prefix}{i}")).collect()
 }
-
-/// A joints file's `q1..qn` columns for `robot`: all present, and no `q(n+1)` (a file with more
-/// drives than the robot would have one silently ignored).
-pub fn drive_columns(
-    rows: &parakin::files::table::CsvRows,
-    robot: &parakin::Robot,
-) -> Result<Vec<parakin::files::table::Column>> {
-    let n = robot.n_legs();
-    let names = numbered("q", n);
-    rows.require(&names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
-    let extra = format!("q{}", n + 1);
-    if rows.has(&extra) {
-        anyhow::bail!(
-            "{}: has a column {extra} but robot '{}' has {n} drives (q1..q{n}): is it the robot the angles were measured on?",
-            rows.file,
-            robot.name()
-        );
-    }
-    Ok(rows.columns(&names)?)
-}

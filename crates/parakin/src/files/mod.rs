@@ -13,6 +13,7 @@
 //! `simulation::ScenarioFile::from_toml_str`.
 
 pub mod atomic;
+pub mod calibration;
 pub mod mjcf;
 mod read;
 pub mod table;

@@ -94,6 +94,26 @@ pub enum TableError {
         /// " (the robot has 4 drives)", or "".
         why: String,
     },
+    /// A file without samples (a header alone) where samples are needed.
+    #[error("{file}: has no samples")]
+    NoSamples {
+        /// The file.
+        file: String,
+    },
+    /// A joints file with a drive column past the robot's drives (it would be silently ignored).
+    #[error(
+        "{file}: has a column {column} but robot '{robot}' has {drives} drives (q1..q{drives}): is it the robot the angles were measured on?"
+    )]
+    ExtraDrive {
+        /// The file.
+        file: String,
+        /// The column (`q5`).
+        column: String,
+        /// The robot's name.
+        robot: String,
+        /// Its drives.
+        drives: usize,
+    },
     /// Some columns of a group that goes together, not all.
     #[error("{file}: has some of the columns {} but not '{missing}'", .group.join(","))]
     PartOfGroup {
@@ -516,6 +536,24 @@ impl CsvRows {
             }
         }
         Ok(())
+    }
+
+    /// A joints file's drive columns `q1..qn` for `robot`: all present, and no `q(n+1)` (a file
+    /// with more drives than the robot would have one silently ignored).
+    pub fn drive_columns(&self, robot: &crate::Robot) -> Result<Vec<Column>> {
+        let n = robot.n_legs();
+        let names: Vec<String> = (1..=n).map(|i| format!("q{i}")).collect();
+        self.require(&names, &format!(" (robot '{}' has {n} drives)", robot.name()))?;
+        let extra = format!("q{}", n + 1);
+        if self.has(&extra) {
+            return Err(TableError::ExtraDrive {
+                file: self.file.clone(),
+                column: extra,
+                robot: robot.name().to_string(),
+                drives: n,
+            });
+        }
+        self.columns(&names)
     }
 
     /// Whether all or none of `names` are present; an error if only some are.
