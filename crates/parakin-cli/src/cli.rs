@@ -14,10 +14,10 @@ use parakin::direct::Method;
     about,
     long_about = None,
     after_help = "Exit codes: 0 done; 1 a value or flag the command refused; 2 usage (an unknown flag, a \
-                  missing argument); 3 a file that cannot be read or is not in its format; 4 a robot that is \
-                  not valid; 5 a pose out of reach or singular; 6 a path or G-code program that cannot be \
-                  planned; 7 a simulation that cannot run; 8 a calibration that cannot be done; 130 \
-                  interrupted. Errors are one line on stderr, `parakin: error: ...`."
+                  missing argument); 3 a file that cannot be read or written, or is not in its format; 4 a \
+                  robot that is not valid; 5 a pose out of reach or singular; 6 a path or G-code program \
+                  that cannot be planned, placed or followed by the robot; 7 a simulation that cannot \
+                  run; 8 a calibration that cannot be done; 130 interrupted. Errors are one line on stderr, `parakin: error: ...`."
 )]
 pub struct Cli {
     /// What to do.

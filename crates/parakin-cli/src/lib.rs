@@ -44,20 +44,24 @@ impl std::fmt::Display for Worded {
 
 impl std::error::Error for Worded {}
 
-/// The kind of the outermost library error in `e`'s chain, if there is one.
+/// The kind of the outermost library error in `e`'s chain, if there is one: a file that cannot
+/// be read or written (an I/O error, the library's `WriteError`) is a file's.
 fn kind_of(e: &anyhow::Error) -> Option<parakin::ErrorKind> {
-    use parakin::files::{FileError, table::TableError};
+    use parakin::files::{FileError, atomic::WriteError, table::TableError};
     e.chain().find_map(|c| {
         c.downcast_ref::<parakin::Error>()
             .map(parakin::Error::kind)
             .or_else(|| c.downcast_ref::<FileError>().map(FileError::kind))
-            .or_else(|| c.downcast_ref::<TableError>().map(|_| parakin::ErrorKind::File))
             .or_else(|| c.downcast_ref::<Worded>().map(|w| w.kind))
+            .or_else(|| {
+                (c.is::<TableError>() || c.is::<WriteError>() || c.is::<std::io::Error>())
+                    .then_some(parakin::ErrorKind::File)
+            })
     })
 }
 
 /// The exit code of a failed command: the one map from the library's error kinds to the
-/// command's codes (README.md, "Exit codes"; `parakin --help`). 1 is what the command refused
+/// command's codes (README.md's table of exit codes; `parakin --help`). 1 is what the command refused
 /// itself (a flag's value, a combination of flags, an output it will not overwrite) and the
 /// library's input and option errors; 2 is a usage error (clap's); 130 an interrupted run.
 #[must_use]

@@ -171,7 +171,7 @@ pub unsafe extern "C" fn parakin_robot_from_file(
         }
         // SAFETY: checked non-null; the caller promises a NUL-terminated string.
         let path = unsafe { CStr::from_ptr(path) }.to_string_lossy().into_owned();
-        match parakin::files::read_robot(&path) {
+        match parakin::files::read_robot(std::path::Path::new(&path)) {
             Ok(r) => put_robot(r, out),
             Err(e) => fail(kind_status(e.kind()), &parakin::files::message(&e)),
         }

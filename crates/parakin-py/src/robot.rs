@@ -62,9 +62,7 @@ impl Robot {
     /// A robot file (TOML, the format `parakin robot show` prints), validated.
     #[staticmethod]
     fn from_file(path: PathBuf) -> PyResult<Self> {
-        parakin::files::read_robot(&path.display().to_string())
-            .map(|r| Self { inner: Arc::new(r) })
-            .map_err(|e| any_err(&e))
+        parakin::files::read_robot(&path).map(|r| Self { inner: Arc::new(r) }).map_err(|e| any_err(&e))
     }
 
     /// A robot from the text of a robot file (TOML), validated.

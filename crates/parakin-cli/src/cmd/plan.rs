@@ -204,7 +204,11 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
     let mut summary = PlanSummary::default();
     let gcode = is_gcode(path_name);
     let err = |e: parakin::Error| {
-        if gcode { gcode_error(path_name, &e) } else { anyhow::anyhow!("{path_name}: {e}") }
+        if gcode {
+            gcode_error(path_name, &e)
+        } else {
+            anyhow::Error::new(crate::Worded { kind: e.kind(), text: format!("{path_name}: {e}") })
+        }
     };
     let progress = crate::output::progress::counter(path_name, "samples");
     let written = write_table(&args.output, |out| {

@@ -185,8 +185,14 @@ fn exit_codes_say_what_kind_of_thing_went_wrong() {
     std::fs::write(p.join("far.ngc"), "G21 G90\nG1 X500 Y0 F1000\n").unwrap();
     std::fs::write(p.join("unstable.toml"), "robot = \"paper\"\nduration = 0.5\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\nkp = -5.0\n").unwrap();
     ok(&parakin(&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "joints.csv"], p));
+    std::fs::write(p.join("far.csv"), "t,x,y,psi\n0,5,5,0\n").unwrap();
+    std::fs::write(
+        p.join("still.toml"),
+        "start = [0.5, 0.5, 0.0]\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\nspeed = 0.1\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\nspeed = 0.1\n",
+    )
+    .unwrap();
     let code = |args: &[&str]| parakin(args, p).status.code();
-    let cases: [(&[&str], i32); 6] = [
+    let cases: [(&[&str], i32); 12] = [
         (
             &[
                 "fk",
@@ -208,6 +214,15 @@ fn exit_codes_say_what_kind_of_thing_went_wrong() {
         (&["robot", "show", "paper", "--no-such-flag"], 2),
         (&["plan", "--path", "far.ngc", "--ts", "0.002", "--output", "o.csv", "--robot", "paper"], 6),
         (&["simulate", "unstable.toml", "--output", "out"], 7),
+        // a pose out of reach given to the command, a file it cannot write, a G-code file and a
+        // scenario it cannot read, a path file the planner refuses, a calibration without enough
+        // samples
+        (&["ik", "--robot", "paper", "--input", "far.csv", "--output", "o.csv"], 5),
+        (&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "no-such-folder/o.csv"], 3),
+        (&["plan", "--path", "missing.ngc", "--ts", "0.002", "--output", "o.csv"], 3),
+        (&["simulate", "missing.toml", "--output", "out"], 3),
+        (&["plan", "--path", "still.toml", "--ts", "0.002", "--output", "o.csv"], 6),
+        (&["calibrate", "--robot", "paper", "--input", "joints.csv", "--output", "c.toml"], 8),
     ];
     for (args, expected) in cases {
         assert_eq!(code(args), Some(expected), "parakin {}", args.join(" "));

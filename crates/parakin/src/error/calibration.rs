@@ -105,3 +105,11 @@ pub enum CalibrationError {
     #[error("the identified geometry is not a valid robot: {0}")]
     Invalid(String),
 }
+
+impl CalibrationError {
+    /// The error's kind, by which the front ends word and code it.
+    #[must_use]
+    pub fn kind(&self) -> super::ErrorKind {
+        super::ErrorKind::Calibration
+    }
+}

@@ -149,7 +149,7 @@ impl Error {
             Error::Plan(e) => e.kind(),
             Error::Gcode(e) => e.kind(),
             Error::Simulation(e) => e.kind(),
-            Error::Calibration(_) => ErrorKind::Calibration,
+            Error::Calibration(e) => e.kind(),
         }
     }
 }

@@ -179,13 +179,18 @@ pub fn load_robot(spec: &str) -> Result<Robot, FileError> {
     if !path.exists() {
         return Err(FileError::UnknownRobot { spec: spec.to_string() });
     }
-    read_robot(spec)
+    read_robot(path)
 }
 
 /// A robot file (not a built-in name), validated; its errors name the file as given.
-pub fn read_robot(file: &str) -> Result<Robot, FileError> {
-    let text = read_text("robot file ", file)?;
-    Robot::from_toml_str(&text).map_err(|error| FileError::Robot { file: file.to_string(), error })
+pub fn read_robot(path: &Path) -> Result<Robot, FileError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| FileError::Read {
+        what: "robot file ",
+        file: file.clone(),
+        source,
+    })?;
+    Robot::from_toml_str(&text).map_err(|error| FileError::Robot { file, error })
 }
 
 fn read_text(what: &'static str, file: &str) -> Result<String, FileError> {
