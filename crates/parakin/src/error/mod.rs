@@ -23,7 +23,9 @@ mod simulation;
 
 pub use calibration::CalibrationError;
 pub use direct::{DirectError, Opt, OptionError};
-pub use gcode::{GcodeError, RefusedLine};
+pub use gcode::GcodeError;
+#[cfg(feature = "std")]
+pub use gcode::RefusedLine;
 pub use input::InputError;
 pub use kinematics::KinematicsError;
 pub use model::ModelError;
