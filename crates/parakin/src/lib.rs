@@ -161,7 +161,7 @@ pub mod trajectory;
 // modules that define them are private or re-export everything else they hold.
 pub use error::{
     CalibrationError, DirectError, Error, ErrorKind, GcodeError, GeometryError, InputError, KinematicsError,
-    ModelError, OutOfReach, PlanError, Refusal, Result, ScenarioError, SimulationError,
+    ModelError, OutOfReach, PlanError, Refusal, Result, SampleFault, ScenarioError, SimulationError,
 };
 pub use math::{Pose, Real, unwrap_near, wrap_angle};
 pub use model::robot::Robot;

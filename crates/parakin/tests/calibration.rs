@@ -369,6 +369,17 @@ fn a_motion_that_cannot_identify_the_geometry_is_refused_by_name() {
     bad[4 * 17 + 2] = Real::NAN;
     let e = identify(&nominal, &bad, &[], &Options::default()).unwrap_err();
     assert_eq!(e.to_string(), "sample 18: drive 3's reading is not finite (NaN)");
+    // typed: the sample, the drive and the value, not a sentence
+    assert!(
+        matches!(
+            &e,
+            parakin::Error::Calibration(parakin::CalibrationError::Sample {
+                sample: 17,
+                why: parakin::SampleFault::NonFiniteReading { drive: 3, value },
+            }) if value.is_nan()
+        ),
+        "{e:?}"
+    );
 }
 
 #[test]

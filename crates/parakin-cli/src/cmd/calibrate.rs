@@ -72,8 +72,8 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
 /// command that writes one that can. The kind stays the library's (exit code 8).
 fn placed(e: Error, log: &Readings) -> anyhow::Error {
     let text = match &e {
-        Error::Calibration(CalibrationError::Sample { sample, message }) => match log.origin_of(*sample) {
-            Some((file, line)) => format!("{file} line {line}: {message}"),
+        Error::Calibration(CalibrationError::Sample { sample, why }) => match log.origin_of(*sample) {
+            Some((file, line)) => format!("{file} line {line}: {why}"),
             None => return e.into(),
         },
         Error::Calibration(

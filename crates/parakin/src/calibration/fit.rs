@@ -8,6 +8,7 @@ use crate::prelude::*;
 
 use super::parameters::{reading_at, set_geometry};
 use super::*;
+use crate::error::SampleFault;
 
 /// Per-sample sums: the reduced normal equations.
 #[derive(Debug, Clone)]
@@ -304,11 +305,11 @@ pub(super) fn normal_equations(
 }
 
 pub(super) fn sample_error(sample: usize, e: &Error) -> Error {
-    let message = match e {
-        Error::Calibration(CalibrationError::Sample { message, .. }) => message.clone(),
-        other => other.to_string(),
+    let why = match e {
+        Error::Calibration(CalibrationError::Sample { why, .. }) => why.clone(),
+        other => SampleFault::Unexplained(Box::new(other.clone())),
     };
-    Error::Calibration(CalibrationError::Sample { sample, message })
+    Error::Calibration(CalibrationError::Sample { sample, why })
 }
 
 /// The first poses: each sample's least-squares pose for the nominal geometry, from the previous

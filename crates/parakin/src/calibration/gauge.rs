@@ -62,10 +62,8 @@ impl Gauge {
             let d = to - from;
             let length = d.norm();
             if length <= 1e-9 {
-                return Err(Error::Calibration(CalibrationError::Invalid(format!(
-                    "legs 1 and 2 have the same {} point, so the gauge (the direction from leg 1's to leg 2's) is not defined",
-                    KEYS[offset].0
-                ))));
+                let point = if offset == 0 { "base" } else { "platform" };
+                return Err(Error::Calibration(CalibrationError::SameGaugePoint { point }));
             }
             let d = d / length;
             let (along, across) = if d.x.abs() >= d.y.abs() { (0, 1) } else { (1, 0) };

@@ -6,6 +6,7 @@ use crate::prelude::*;
 use super::fit::{Estimate, Fitted, Normal, POSE_STEPS, Problem, ROBUST_ROUNDS, initial_poses};
 use super::refusals::{ADVICE, Axes, check_amplification, check_condition, combination_text};
 use super::*;
+use crate::error::SampleFault;
 
 /// Identifies the geometry of `nominal` from encoder readings alone.
 ///
@@ -79,7 +80,7 @@ fn check_readings(n: usize, readings: &[Real]) -> Result<()> {
     if let Some(i) = readings.iter().position(|v| !v.is_finite()) {
         return Err(Error::Calibration(CalibrationError::Sample {
             sample: i / n,
-            message: format!("drive {}'s reading is not finite ({})", i % n + 1, readings[i]),
+            why: SampleFault::NonFiniteReading { drive: i % n + 1, value: readings[i] },
         }));
     }
     Ok(())
@@ -128,8 +129,8 @@ impl Kept {
     /// A sample's number in an error is its number in the caller's readings.
     fn renumber(&self, e: Error) -> Error {
         match e {
-            Error::Calibration(CalibrationError::Sample { sample, message }) => {
-                Error::Calibration(CalibrationError::Sample { sample: self.index[sample], message })
+            Error::Calibration(CalibrationError::Sample { sample, why }) => {
+                Error::Calibration(CalibrationError::Sample { sample: self.index[sample], why })
             }
             other => other,
         }
@@ -207,11 +208,7 @@ fn report(problem: &Problem<'_>, kept: &Kept, fitted: Fitted, ssr_before: Real) 
             iterations,
         }));
     }
-    let axes = axes.ok_or_else(|| {
-        Error::Calibration(CalibrationError::Invalid(
-            "the reduced normal matrix is not positive definite".into(),
-        ))
-    })?;
+    let axes = axes.ok_or(Error::Calibration(CalibrationError::NotPositiveDefinite))?;
     let cov = &axes.cov * sigma2;
     // the principal axes of the covariance: the least well determined combinations
     let weak = axes.weak(gauge, sigma2.sqrt());
@@ -241,7 +238,7 @@ fn report(problem: &Problem<'_>, kept: &Kept, fitted: Fitted, ssr_before: Real) 
         .collect();
     let mut warnings = fit_warnings(options, kept, number, &normal, &parameters, (iterations, converged));
     let robot = with_geometry(nominal, &format!("{} (calibrated)", nominal.name()), &theta)
-        .map_err(|e| Error::Calibration(CalibrationError::Invalid(e.to_string())))?;
+        .map_err(|e| Error::Calibration(CalibrationError::Invalid(Box::new(e))))?;
     let rms = |ssr: Real| (ssr / equations as Real).sqrt();
     let rms_after = rms(normal.ssr);
     let outlier = largest_residual(&robot, readings, &poses, index)

@@ -37,13 +37,14 @@ pub enum CalibrationError {
         /// Samples needed (the rule: ten equations per parameter).
         needed: usize,
     },
-    /// A sample that the robot cannot explain by any pose (0-based `sample`).
-    #[error("sample {}: {message}", sample + 1)]
+    /// A sample that cannot be used: a reading that is not finite, or readings the robot cannot
+    /// explain by any pose (0-based `sample`).
+    #[error("sample {}: {why}", sample + 1)]
     Sample {
         /// The sample (0-based).
         sample: usize,
         /// Why.
-        message: String,
+        why: SampleFault,
     },
     /// The motion does not determine a combination of parameters (numerically).
     #[error(
@@ -101,9 +102,40 @@ pub enum CalibrationError {
         /// Iterations taken.
         iterations: usize,
     },
-    /// The identified geometry is not a valid robot (the fit ran away).
+    /// The identified geometry is not a valid robot (the fit ran away): why not.
     #[error("the identified geometry is not a valid robot: {0}")]
-    Invalid(String),
+    Invalid(Box<super::Error>),
+    /// Legs 1 and 2 share a base or platform point, so the gauge (the direction from leg 1's to
+    /// leg 2's) is not defined.
+    #[error(
+        "the identified geometry is not a valid robot: legs 1 and 2 have the same {point} point, so the gauge (the direction from leg 1's to leg 2's) is not defined"
+    )]
+    SameGaugePoint {
+        /// "base" or "platform".
+        point: &'static str,
+    },
+    /// The reduced normal matrix at the answer is not positive definite.
+    #[error(
+        "the identified geometry is not a valid robot: the reduced normal matrix is not positive definite"
+    )]
+    NotPositiveDefinite,
+}
+
+/// Why a sample cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SampleFault {
+    /// A drive's reading that is not finite.
+    #[error("drive {drive}'s reading is not finite ({value})")]
+    NonFiniteReading {
+        /// The drive, 1-based.
+        drive: usize,
+        /// The reading.
+        value: f64,
+    },
+    /// No pose explains the readings: what the pose's solve said.
+    #[error("{0}")]
+    Unexplained(Box<super::Error>),
 }
 
 impl CalibrationError {

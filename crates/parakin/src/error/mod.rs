@@ -21,7 +21,7 @@ mod model;
 mod plan;
 mod simulation;
 
-pub use calibration::CalibrationError;
+pub use calibration::{CalibrationError, SampleFault};
 pub use direct::{DirectError, Opt, OptionError};
 pub use gcode::GcodeError;
 #[cfg(feature = "std")]
