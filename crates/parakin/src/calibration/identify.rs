@@ -240,7 +240,7 @@ fn report(problem: &Problem<'_>, kept: &Kept, fitted: Fitted, ssr_before: Real) 
     let robot = with_geometry(nominal, &format!("{} (calibrated)", nominal.name()), &theta)
         .map_err(|e| Error::Calibration(CalibrationError::Invalid(Box::new(e))))?;
     let rms = |ssr: Real| (ssr / equations as Real).sqrt();
-    let rms_after = rms(normal.ssr);
+    let rms_after = rms_fit;
     let outlier = largest_residual(&robot, readings, &poses, index)
         .filter(|w| w.2 > OUTLIER_FLOOR && w.2 > OUTLIER_RATIO * rms_after)
         .map(|(sample, drive, residual)| Outlier { sample, drive, residual, ratio: residual / rms_after });

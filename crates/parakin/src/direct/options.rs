@@ -75,13 +75,10 @@ impl OptionRequest {
             }
             c => c.unwrap_or(defaults.calibration_tolerance),
         };
-        let ts = match self.ts {
-            Some(ts) => positive(Opt::Ts, Some(ts), ts)?,
-            None if method.needs_sampling_period() => {
-                return Err(OptionError::NeedsTs { method: method.name() });
-            }
-            None => defaults.ts,
-        };
+        if self.ts.is_none() && method.needs_sampling_period() {
+            return Err(OptionError::NeedsTs { method: method.name() });
+        }
+        let ts = positive(Opt::Ts, self.ts, defaults.ts)?;
         let gain = match self.gain {
             // one value is K = k I
             Some(Gain::PerDrive(k))

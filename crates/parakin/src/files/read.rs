@@ -184,17 +184,16 @@ pub fn load_robot(spec: &str) -> Result<Robot, FileError> {
 
 /// A robot file (not a built-in name), validated; its errors name the file as given.
 pub fn read_robot(path: &Path) -> Result<Robot, FileError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| FileError::Read {
-        what: "robot file ",
-        file: file.clone(),
-        source,
-    })?;
-    Robot::from_toml_str(&text).map_err(|error| FileError::Robot { file, error })
+    let text = read_text("robot file ", path)?;
+    Robot::from_toml_str(&text).map_err(|error| FileError::Robot { file: path.display().to_string(), error })
 }
 
-fn read_text(what: &'static str, file: &str) -> Result<String, FileError> {
-    std::fs::read_to_string(file).map_err(|source| FileError::Read { what, file: file.to_string(), source })
+fn read_text(what: &'static str, path: &Path) -> Result<String, FileError> {
+    std::fs::read_to_string(path).map_err(|source| FileError::Read {
+        what,
+        file: path.display().to_string(),
+        source,
+    })
 }
 
 /// Whether a path names a G-code program (by its extension: `.ngc`, `.gcode`, `.nc`, `.tap`).
@@ -246,7 +245,7 @@ pub fn read_path(
     if path == "demo" {
         return Ok(demo_path());
     }
-    let text = read_text("", path)?;
+    let text = read_text("", Path::new(path))?;
     if is_gcode(path) {
         let program = parse(&text, &gcode_options(home, origin, scale, limits))
             .map_err(|error| FileError::Program { file: path.to_string(), error })?;

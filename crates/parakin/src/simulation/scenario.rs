@@ -1,6 +1,6 @@
 //! The scenario: its file form and its resolved form.
 
-use crate::error::{DirectError, SimulationError};
+use crate::error::SimulationError;
 use serde::Deserialize;
 
 use std::sync::Arc;
@@ -688,10 +688,7 @@ impl ScenarioFile {
                     _ => {}
                 }
                 let options = request.resolve(method, n).map_err(|x| {
-                    bad(ScenarioError::Estimator {
-                        method: method.name(),
-                        source: Box::new(Error::Direct(DirectError::Option(x))),
-                    })
+                    bad(ScenarioError::Estimator { method: method.name(), source: Box::new(x.into()) })
                 })?;
                 // validates the options (e.g. a feedback gain against the stability bound 2 / Ts
                 // of the estimation period) where the file says them
