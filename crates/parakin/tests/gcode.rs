@@ -575,7 +575,7 @@ fn corpus_programs_read_as_an_independent_reading_says() {
                     outcome = Some(Ok((o, report)));
                     break;
                 }
-                Err(e @ (Error::Gcode(GcodeError::Program { .. }) | Error::Plan(PlanError::Path { .. })))
+                Err(e @ (Error::Gcode(GcodeError::Program { .. }) | Error::Plan(PlanError::NoMotion)))
                     if !e.to_string().contains("workspace") =>
                 {
                     outcome = Some(Err(e));

@@ -240,12 +240,12 @@ fn scenario_errors() {
     let base = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n";
     // each kind takes only its own keys (the tagged enum), each mistake at its line
     let ce = |c: &str| e(&format!("{base}[controller]\n{c}"));
+    assert_eq!(ce("kind = \"ideal\"\nkp = 3\n"), "line 7: key `kp` does not apply to an ideal controller");
     assert_eq!(
-        ce("kind = \"ideal\"\nkp = 3\n"),
-        "line 7: controller: key `kp` does not apply to an ideal controller"
+        ce("kind = \"open-loop\"\n"),
+        "controller (open-loop, line 5): an open-loop controller needs `torques`"
     );
-    assert_eq!(ce("kind = \"open-loop\"\n"), "line 5: controller: an open-loop controller needs `torques`");
-    assert_eq!(ce("kd = 3\n"), "line 5: controller: missing key `kind`");
+    assert_eq!(ce("kd = 3\n"), "controller (line 5): missing key `kind`");
     assert!(ce("kind = \"pd\"\nkp = \"x\"\n").starts_with("line "), "{}", ce("kind = \"pd\"\nkp = \"x\"\n"));
     assert!(
         ce("kind = \"pd\"\ncolour = 3\n")
@@ -263,15 +263,15 @@ fn scenario_errors() {
         e(&format!(
             "{ideal}[[estimator]]\nmethod = \"newton\"\n[[estimator]]\nmethod = \"newton\"\ngain = 3\n"
         )),
-        "line 11: estimator 2: key `gain` does not apply to a newton estimator"
+        "line 11: key `gain` does not apply to a newton estimator"
     );
     assert_eq!(
         e(&format!("{ideal}[[fault]]\ndrive = 1\ntime = 0.5\nkind = \"stuck\"\nsize = 0.1\n")),
-        "line 11: fault 1: key `size` does not apply to a stuck fault"
+        "line 11: key `size` does not apply to a stuck fault"
     );
     assert_eq!(
         e(&format!("{ideal}[[fault]]\ndrive = 1\ntime = 0.5\nkind = \"jump\"\n")),
-        "line 7: fault 1: a jump fault needs `size`"
+        "fault 1 (jump, line 7): a jump fault needs `size`"
     );
     assert!(
         e(&format!("{ideal}[[fault]]\ndrive = 1\ntime = \"x\"\nkind = \"drift\"\nsize = 1\n"))

@@ -344,11 +344,11 @@ fn path_file_errors() {
     );
     assert!(
         e(&format!("{head}kind = \"arc\"\nto = [0.6, 0.5]\nspeed = 0.1\n"))
-            .contains("segment 1 (arc, line 2): missing key `center`")
+            .contains("segment 1 (arc, line 2): an arc segment needs `center`")
     );
     assert!(
         e(&format!("{head}kind = \"line\"\nto = [0.6, 0.5]\nturns = 2\nspeed = 0.1\n"))
-            .contains("key `turns` does not apply to a line")
+            .contains("line 5: key `turns` does not apply to a line segment")
     );
     assert!(
         e(&format!("{head}kind = \"circle\"\nspeed = 0.1\n")).starts_with("line 3: unknown kind `circle`")
@@ -387,6 +387,56 @@ fn path_file_errors() {
         e(&format!("{head}kind = \"arc\"\ncenter = [0.55, 0.5]\nto = [0.7, 0.5]\nspeed = 0.1\n"))
             .contains("not on one circle")
     );
+}
+
+/// A path file's refusals are typed: the place and the fault are fields a caller can match on,
+/// and the robot, path and scenario readers share them (one mistake reads the same in each file).
+#[test]
+fn file_refusals_are_typed_and_shared_by_the_three_readers() {
+    use parakin::simulation::ScenarioFile;
+    use parakin::{ModelError, Place, SegmentFault, SimulationError, SyntaxError, SyntaxFault};
+    let path = |t: &str| PathSpec::from_toml_str(t).unwrap_err();
+    let head = "start = [0.5, 0.5, 0.0]\n[[segment]]\n";
+    let e = path(&format!("{head}kind = \"line\"\nto = [0.6, 0.5]\nturns = 2\nspeed = 0.1\n"));
+    let Error::Plan(PlanError::Syntax(syntax)) = &e else { panic!("{e:?}") };
+    let SyntaxError { place, fault } = &**syntax;
+    assert_eq!(place, &Some(Place::Line(5)));
+    assert_eq!(fault, &SyntaxFault::ForeignKey { key: "turns".into(), kind: "line".into(), noun: "segment" });
+    let e = path(&format!("{head}kind = \"arc\"\nto = [0.6, 0.5]\nspeed = 0.1\n"));
+    let Error::Plan(PlanError::Syntax(syntax)) = &e else { panic!("{e:?}") };
+    let SyntaxError { place: Some(place), fault } = &**syntax else { panic!("{syntax:?}") };
+    assert_eq!(place, &Place::Entry { table: "segment", number: Some(1), kind: Some("arc".into()), line: 2 });
+    assert!(matches!(fault, SyntaxFault::MissingKey { key, .. } if key == "center"), "{fault:?}");
+    let e = path(&format!("{head}kind = \"line\"\nto = [0.6, 0.5]\nspeed = -1.0\n"));
+    assert!(
+        matches!(&e, Error::Plan(PlanError::Segment { why: SegmentFault::Speed { speed }, .. }) if *speed == -1.0),
+        "{e:?}"
+    );
+    let e = path(
+        "start = [0.5, 0.5, 0.0]\n[limits]\naccel = 0.0\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\n",
+    );
+    assert!(
+        matches!(e, Error::Plan(PlanError::Limit { name: "accel", value: 0.0, zero_allowed: false })),
+        "{e:?}"
+    );
+    assert_eq!(e.to_string(), "limits: accel must be positive, got 0");
+    // the robot file: line and column
+    let e = Robot::from_toml_str("name = \"r\"\nlegs = 3 3\n").unwrap_err();
+    let Error::Model(ModelError::RobotFile(syntax)) = &e else { panic!("{e:?}") };
+    assert!(matches!(syntax.place, Some(Place::LineColumn { line: 2, .. })), "{syntax:?}");
+    // the same mistake in a scenario: the same fault, worded the same
+    let s = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"ideal\"\nkp = 3\n";
+    let e = ScenarioFile::from_toml_str(s)
+        .and_then(|f| {
+            let r = Robot::builtin("paper").unwrap();
+            f.resolve(r.clone(), r, None, None)
+        })
+        .unwrap_err();
+    let Error::Simulation(SimulationError::Syntax(syntax)) = &e else { panic!("{e:?}") };
+    let SyntaxError { place, fault } = &**syntax;
+    assert_eq!(place, &Some(Place::Line(7)));
+    assert!(matches!(fault, SyntaxFault::ForeignKey { noun: "controller", .. }), "{fault:?}");
+    assert_eq!(e.to_string(), "line 7: key `kp` does not apply to an ideal controller");
 }
 
 #[test]

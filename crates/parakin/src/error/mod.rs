@@ -20,6 +20,7 @@ mod kinematics;
 mod model;
 mod plan;
 mod simulation;
+mod syntax;
 
 pub use calibration::{CalibrationError, SampleFault};
 pub use direct::{DirectError, Opt, OptionError};
@@ -29,8 +30,9 @@ pub use gcode::RefusedLine;
 pub use input::InputError;
 pub use kinematics::KinematicsError;
 pub use model::ModelError;
-pub use plan::{GeometryError, PlanError, Refusal};
+pub use plan::{GeometryError, PlanError, Refusal, SegmentFault};
 pub use simulation::{ScenarioError, SimulationError};
+pub use syntax::{Place, SyntaxError, SyntaxFault};
 
 /// Everything that can go wrong in `parakin`, by domain, with the numbers that explain it.
 ///

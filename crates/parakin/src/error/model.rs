@@ -3,18 +3,16 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::{Error, ErrorKind, leg_prefix, short};
+use super::{Error, ErrorKind, SyntaxError, leg_prefix, short};
 
 /// Why a robot (file or values) that is not a valid robot, with the numbers that explain it.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 #[non_exhaustive]
 pub enum ModelError {
-    /// The robot file is not valid TOML or does not have the expected shape.
-    #[error("{message}")]
-    RobotFile {
-        /// What the parser said, with line and column where it knows them.
-        message: String,
-    },
+    /// The robot file is not valid TOML or does not have the expected shape: where (line and
+    /// column where the parser knows them), and what.
+    #[error("{0}")]
+    RobotFile(Box<SyntaxError>),
     /// A robot has fewer than three legs.
     #[error("a planar parallel robot needs at least 3 legs, this one has {legs}")]
     TooFewLegs {

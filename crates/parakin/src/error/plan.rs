@@ -3,20 +3,42 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::{Error, ErrorKind, SimulationError};
+use super::{Error, ErrorKind, SimulationError, SyntaxError};
 
 /// Why a path or trajectory that cannot be planned or sampled, with the numbers that explain it.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 #[non_exhaustive]
 pub enum PlanError {
-    /// A path (file or G-code program) that cannot be planned: where, and why.
-    #[error("{place}: {message}")]
-    Path {
-        /// Where: "segment 3 (arc, line 12)", "line 17", or "path".
+    /// A path file whose text is not a path file: where, and what is wrong.
+    #[error("{0}")]
+    Syntax(Box<SyntaxError>),
+    /// A path file's segment that cannot be built: its place, and why.
+    #[error("{place}: {why}")]
+    Segment {
+        /// "segment 3 (arc, line 12)".
         place: String,
         /// Why.
-        message: String,
+        why: SegmentFault,
     },
+    /// A path file's limit out of its range.
+    #[error("limits: {name} must be {}, got {value}", if *.zero_allowed { "zero or positive" } else { "positive" })]
+    Limit {
+        /// The limit's key.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// Whether zero is allowed (zero: no such limit).
+        zero_allowed: bool,
+    },
+    /// A path file's start pose that is not finite.
+    #[error("start: the start pose must be finite")]
+    StartNotFinite,
+    /// A path file without segments.
+    #[error("path: has no [[segment]]")]
+    NoSegments,
+    /// A program without motion in the plane.
+    #[error("program: has no motion in the plane")]
+    NoMotion,
     /// A path the planner refuses: where (the segment's place), and why, typed.
     #[error("{place}: {why}")]
     Refused {
@@ -205,4 +227,51 @@ impl core::fmt::Display for GeometryError {
             GeometryError::RepeatedPoint => f.write_str("a bspline has two consecutive equal points"),
         }
     }
+}
+
+/// Why a path file's segment cannot be built, with its numbers.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum SegmentFault {
+    /// A Bezier segment without its 3 control points after the start.
+    #[error("`controls` must be the 3 points after the start, got {got}")]
+    ControlPoints {
+        /// How many it has.
+        got: usize,
+    },
+    /// A key whose numbers must be finite and are not.
+    #[error("`{key}` must be finite")]
+    NotFinite {
+        /// The key.
+        key: &'static str,
+    },
+    /// A geometry whose length or end is not finite.
+    #[error("the geometry is not finite (check the numbers)")]
+    GeometryNotFinite,
+    /// Both timings given.
+    #[error("give either a feed `speed` or `v_end`/`omega_end`, not both")]
+    FeedAndEndSpeed,
+    /// `omega_end` beside a feed.
+    #[error("`omega_end` goes with `v_end`, not with a feed `speed`")]
+    OmegaWithFeed,
+    /// Neither timing given.
+    #[error("give `v_end` (and `omega_end`) or a feed `speed`")]
+    NoTiming,
+    /// A feed that is not a positive speed.
+    #[error("`speed` must be positive, got {speed}")]
+    Speed {
+        /// The feed \[m/s\].
+        speed: f64,
+    },
+    /// End speeds out of range.
+    #[error("`v_end` must be a non-negative speed and `omega_end` finite, got {v_end}, {omega_end}")]
+    EndSpeeds {
+        /// \[m/s\].
+        v_end: f64,
+        /// \[rad/s\].
+        omega_end: f64,
+    },
+    /// The geometry's own refusal (an arc whose ends are not on one circle, a spline's system).
+    #[error("{0}")]
+    Geometry(Box<Error>),
 }

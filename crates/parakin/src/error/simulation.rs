@@ -3,7 +3,7 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-use super::{Error, ErrorKind};
+use super::{Error, ErrorKind, SyntaxError};
 
 /// Why a scenario that cannot be run, or a plant driven out of the reach, with the numbers that explain it.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -15,13 +15,18 @@ pub enum SimulationError {
     /// The plant's state became NaN or infinite in a simulation.
     #[error("the plant's state is no longer finite (unstable control?)")]
     UnstablePlant,
-    /// A scenario file that cannot be read: where, and why.
-    #[error("{place}: {message}")]
-    Scenario {
-        /// "line 7" or "scenario".
-        place: String,
-        /// Why.
-        message: String,
+    /// A scenario file whose text is not a scenario file: where, and what is wrong.
+    #[error("{0}")]
+    Syntax(Box<SyntaxError>),
+    /// A scenario whose plant would start out of its reach.
+    #[error("start: {whose} ({}, {}, {}) is out of the plant's reach: {source}", .pose[0], .pose[1], .pose[2])]
+    StartOutOfReach {
+        /// "the start pose", "the path's first pose" or "the robot's home".
+        whose: &'static str,
+        /// The pose (x, y, psi).
+        pose: [f64; 3],
+        /// What the plant's inverse kinematics said.
+        source: Box<Error>,
     },
     /// A scenario file's value that cannot be used (with its numbers).
     #[error("{0}")]

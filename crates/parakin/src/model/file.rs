@@ -1,6 +1,7 @@
 //! The robot file (docs/formats.md#robot-file): serde form, parsing with one-line errors, and writing.
 
-use crate::error::ModelError;
+use crate::error::{ModelError, Place, SyntaxError};
+use crate::syntax::tagged_tables::toml_fault;
 use serde::{Deserialize, Serialize};
 
 use super::robot::{Elbow, Leg, LegDynamics, PlatformDynamics, Robot};
@@ -101,15 +102,11 @@ impl Robot {
     /// the line and column.
     pub fn from_toml_str(text: &str) -> Result<Self> {
         let file: RobotFile = toml::from_str(text).map_err(|e| {
-            let message = e.message().trim().replace('\n', "; ");
-            let message = match e.span() {
-                Some(span) => {
-                    let (line, col) = line_col(text, span.start);
-                    format!("line {line}, column {col}: {message}")
-                }
-                None => message,
-            };
-            Error::Model(ModelError::RobotFile { message })
+            let place = e.span().map(|span| {
+                let (line, column) = line_col(text, span.start);
+                Place::LineColumn { line, column }
+            });
+            Error::Model(ModelError::RobotFile(Box::new(SyntaxError { place, fault: toml_fault(&e) })))
         })?;
         Self::from_file(&file)
     }

@@ -1,6 +1,6 @@
 //! The scenario: its file form and its resolved form.
 
-use crate::error::SimulationError;
+use crate::error::{Place, SimulationError, SyntaxError, SyntaxFault};
 use serde::Deserialize;
 
 use std::sync::Arc;
@@ -11,7 +11,7 @@ use crate::error::{Error, Result, ScenarioError};
 use crate::math::{Pose, Real, Vector2};
 use crate::model::{Leg, Robot};
 use crate::syntax::names::named_enum;
-use crate::syntax::tagged_tables::{self as tagged, TagError, tagged_enum};
+use crate::syntax::tagged_tables::{self as tagged, tagged_enum};
 use crate::trajectory::Plan;
 
 /// The built-in "simulation" scenario of the paper's Fig. 8: the estimators tested directly on the
@@ -124,11 +124,6 @@ pub const COMPUTED_TORQUE_GAINS: (Real, Real) = (400.0, 40.0);
 pub const DEFAULT_PRELOAD: Real = 0.5;
 /// RK4 steps per control period when the file gives none.
 pub const DEFAULT_SUBSTEPS: u32 = 10;
-
-/// "an" before a vowel ("an ideal controller"), else "a".
-fn article(word: &str) -> &'static str {
-    if word.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" }
-}
 
 /// A scenario error.
 fn bad(e: ScenarioError) -> Error {
@@ -335,66 +330,44 @@ pub struct Fault {
     pub kind: FaultKind,
 }
 
-/// Reads one tagged table of a scenario (`place`: "controller", "estimator 2"; `noun`: what a kind
-/// of it is called), each mistake at its line where it has one.
+/// Reads one tagged table of a scenario, each mistake at its line where it has one.
 fn read_tagged<T: tagged::Tagged>(
     lines: &tagged::Lines,
     table: toml::Spanned<toml::de::DeValue<'_>>,
-    place: &str,
-    noun: &str,
+    entry: tagged::Entry,
 ) -> Result<T> {
-    let at = |line: usize, message: String| {
-        Error::Simulation(SimulationError::Scenario { place: format!("line {line}"), message })
-    };
-    let here =
-        |message: String| Error::Simulation(SimulationError::Scenario { place: place.to_string(), message });
-    tagged::read::<T>(lines, table).map_err(|e| match e {
-        TagError::NotTable(l) => at(l, format!("`{place}` must be a table")),
-        TagError::MissingTag(l) => at(l, format!("{place}: missing key `{}`", T::TAG)),
-        TagError::BadTag(l, message) => at(l, message),
-        TagError::Unknown(l, key, expected) => {
-            at(l, format!("unknown field `{key}`, expected one of {expected}"))
-        }
-        TagError::Foreign(kind, key, l) => {
-            at(l, format!("{place}: key `{key}` does not apply to {} {kind} {noun}", article(&kind)))
-        }
-        TagError::Missing(kind, key, l) => {
-            at(l, format!("{place}: {} {kind} {noun} needs {key}", article(&kind)))
-        }
-        TagError::Value(Some(l), message) => at(l, message),
-        TagError::Value(None, message) => here(message),
-    })
+    tagged::read::<T>(lines, table, entry).map_err(|e| Error::Simulation(SimulationError::Syntax(e)))
 }
 
 impl ScenarioFile {
     /// Parses a scenario file's text; errors carry the line.
     pub fn from_toml_str(text: &str) -> Result<Self> {
         let lines = tagged::Lines::new(text);
-        let error = |e: &toml::de::Error| {
-            let (place, message) = lines.toml_error(e, "scenario");
-            Error::Simulation(SimulationError::Scenario { place, message })
-        };
+        let error =
+            |e: &toml::de::Error| Error::Simulation(SimulationError::Syntax(lines.toml_error(e, "scenario")));
         // The tagged tables are read key by key first: serde's tagged form, which reads them
         // below, would put each of their mistakes at the table's header line.
         let mut root = toml::de::DeTable::parse(text).map_err(|e| error(&e))?;
         if let Some(table) = tagged::take(root.get_mut(), "controller") {
-            read_tagged::<ControllerEntry>(&lines, table, "controller", "controller")?;
+            let entry = tagged::Entry { table: "controller", number: None, noun: "controller" };
+            read_tagged::<ControllerEntry>(&lines, table, entry)?;
         }
         for (key, noun) in [("estimator", "estimator"), ("fault", "fault")] {
             let Some(list) = tagged::take(root.get_mut(), key) else { continue };
             let line = lines.line_of(list.span().start);
             let toml::de::DeValue::Array(tables) = list.into_inner() else {
-                return Err(Error::Simulation(SimulationError::Scenario {
-                    place: format!("line {line}"),
-                    message: format!("`{key}` must be an array of tables ([[{key}]])"),
-                }));
+                let fault = SyntaxFault::NotTable { key, array: true };
+                return Err(Error::Simulation(SimulationError::Syntax(SyntaxError::at(
+                    Place::Line(line),
+                    fault,
+                ))));
             };
             for (i, table) in tables.into_iter().enumerate() {
-                let place = format!("{key} {}", i + 1);
+                let entry = tagged::Entry { table: key, number: Some(i + 1), noun };
                 if key == "estimator" {
-                    read_tagged::<EstimatorEntry>(&lines, table, &place, noun)?;
+                    read_tagged::<EstimatorEntry>(&lines, table, entry)?;
                 } else {
-                    read_tagged::<FaultEntry>(&lines, table, &place, noun)?;
+                    read_tagged::<FaultEntry>(&lines, table, entry)?;
                 }
             }
         }
@@ -545,12 +518,11 @@ impl ScenarioFile {
                 (None, Some(_)) => "the path's first pose",
                 (None, None) => "the robot's home",
             };
-            return Err(Error::Simulation(SimulationError::Scenario {
-                place: "start".into(),
-                message: format!(
-                    "{whose} ({}, {}, {}) is out of the plant's reach: {e}",
-                    start.x, start.y, start.z
-                ),
+            let pose = [start.x, start.y, start.z];
+            return Err(Error::Simulation(SimulationError::StartOutOfReach {
+                whose,
+                pose,
+                source: Box::new(e),
             }));
         }
         Ok(Scenario {

@@ -15,7 +15,7 @@ use serde::Deserializer;
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
-use crate::error::Error;
+use crate::error::{Error, Place, SyntaxError, SyntaxFault};
 
 /// A tagged enum over one struct per kind.
 pub(crate) trait Tagged: Sized {
@@ -29,25 +29,6 @@ pub(crate) trait Tagged: Sized {
     fn keys(kind: Self::Kind) -> &'static [&'static str];
     /// Deserializes the kind's struct (the tag removed).
     fn deserialize_kind<'de, D: Deserializer<'de>>(kind: Self::Kind, de: D) -> Result<Self, D::Error>;
-}
-
-/// What is wrong with a tagged table; each caller words it for its file.
-#[derive(Debug)]
-pub(crate) enum TagError {
-    /// Not a table (its line).
-    NotTable(usize),
-    /// The tag is missing (the table's line).
-    MissingTag(usize),
-    /// The tag is not a kind's name (its line and the kind's parse message).
-    BadTag(usize, String),
-    /// A key of another kind (the kind, the key and its line).
-    Foreign(String, String, usize),
-    /// A key of no kind (its line, the key, the keys this kind takes).
-    Unknown(usize, String, String),
-    /// A required key is missing (the kind, the key with its back-quotes, the table's line).
-    Missing(String, String, usize),
-    /// A wrong value (its line if it has one, and the message).
-    Value(Option<usize>, String),
 }
 
 /// A file's line starts, found in one pass, so that the line of any byte offset is a binary search:
@@ -71,13 +52,16 @@ impl Lines {
         self.starts.partition_point(|&start| start <= offset)
     }
 
-    /// A toml error's place (`line N`, or `otherwise` without a span) and its one-line message.
-    pub(crate) fn toml_error(&self, e: &toml::de::Error, otherwise: &str) -> (String, String) {
-        let message = e.message().trim().replace('\n', "; ");
-        let place =
-            e.span().map_or_else(|| otherwise.to_string(), |s| format!("line {}", self.line_of(s.start)));
-        (place, message)
+    /// A toml error at its line (at `otherwise` without a span), its message on one line.
+    pub(crate) fn toml_error(&self, e: &toml::de::Error, otherwise: &'static str) -> Box<SyntaxError> {
+        let place = e.span().map_or(Place::Part(otherwise), |s| Place::Line(self.line_of(s.start)));
+        SyntaxError::at(place, toml_fault(e))
     }
+}
+
+/// A toml error's message, on one line.
+pub(crate) fn toml_fault(e: &toml::de::Error) -> SyntaxFault {
+    SyntaxFault::Toml { message: e.message().trim().replace('\n', "; ") }
 }
 
 /// Removes `key` from a table, with its span.
@@ -86,40 +70,87 @@ pub(crate) fn take<'i>(table: &mut DeTable<'i>, key: &str) -> Option<Spanned<DeV
     table.remove(&found)
 }
 
-/// Reads one tagged table of the text that `lines` indexes.
-pub(crate) fn read<T: Tagged>(lines: &Lines, value: Spanned<DeValue<'_>>) -> Result<T, TagError> {
+/// Which table is read: its key, its number in its array (`None` for a lone table) and what a
+/// kind of it is called (`segment`, `controller`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Entry {
+    /// The table's key.
+    pub(crate) table: &'static str,
+    /// Its number, 1-based.
+    pub(crate) number: Option<usize>,
+    /// What a kind of it is called.
+    pub(crate) noun: &'static str,
+}
+
+/// Reads one tagged table of the text that `lines` indexes, each mistake at its own line where it
+/// has one, else at the table's.
+pub(crate) fn read<T: Tagged>(
+    lines: &Lines,
+    value: Spanned<DeValue<'_>>,
+    entry: Entry,
+) -> Result<T, Box<SyntaxError>> {
     let span = value.span();
+    let line = lines.line_of(span.start);
+    let Entry { table: key, number, noun } = entry;
+    let at_entry =
+        |kind: Option<String>, fault| SyntaxError::at(Place::Entry { table: key, number, kind, line }, fault);
     let DeValue::Table(mut table) = value.into_inner() else {
-        return Err(TagError::NotTable(lines.line_of(span.start)));
+        return Err(SyntaxError::at(
+            Place::Line(line),
+            SyntaxFault::NotTable { key, array: number.is_some() },
+        ));
     };
-    let table_line = lines.line_of(span.start);
-    let tag = take(&mut table, T::TAG).ok_or(TagError::MissingTag(table_line))?;
-    let tag_line = lines.line_of(tag.span().start);
+    let Some(tag) = take(&mut table, T::TAG) else {
+        return Err(at_entry(None, SyntaxFault::MissingTag { tag: T::TAG }));
+    };
+    let tag_line = Place::Line(lines.line_of(tag.span().start));
     let kind: T::Kind = match tag.get_ref() {
-        DeValue::String(name) => {
-            name.parse().map_err(|e: Error| TagError::BadTag(tag_line, e.to_string()))?
+        DeValue::String(name) => name.parse().map_err(|e: Error| {
+            let fault = match e {
+                Error::Input(e) => SyntaxFault::UnknownKind(e),
+                other => SyntaxFault::Toml { message: other.to_string() },
+            };
+            SyntaxError::at(tag_line.clone(), fault)
+        })?,
+        _ => {
+            let kinds = T::KINDS.iter().map(ToString::to_string).collect();
+            return Err(SyntaxError::at(tag_line, SyntaxFault::TagNotName { tag: T::TAG, kinds }));
         }
-        _ => return Err(TagError::BadTag(tag_line, format!("`{}` must be a name", T::TAG))),
     };
     let keys = T::keys(kind);
-    for key in table.keys() {
-        let name: &str = key.get_ref();
+    for k in table.keys() {
+        let name: &str = k.get_ref();
         if keys.contains(&name) {
             continue;
         }
-        return Err(if T::KINDS.iter().any(|k| T::keys(*k).contains(&name)) {
-            TagError::Foreign(kind.to_string(), name.to_string(), lines.line_of(key.span().start))
+        let key = name.to_string();
+        let fault = if T::KINDS.iter().any(|other| T::keys(*other).contains(&name)) {
+            SyntaxFault::ForeignKey { key, kind: kind.to_string(), noun }
         } else {
-            let expected = core::iter::once(T::TAG).chain(keys.iter().copied());
-            let expected = expected.map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
-            TagError::Unknown(lines.line_of(key.span().start), name.to_string(), expected)
-        });
+            SyntaxFault::UnknownKey {
+                key,
+                expected: core::iter::once(T::TAG).chain(keys.iter().copied()).collect(),
+            }
+        };
+        return Err(SyntaxError::at(Place::Line(lines.line_of(k.span().start)), fault));
     }
     T::deserialize_kind(kind, toml::de::Deserializer::from(Spanned::new(span, table))).map_err(|e| {
         let message = e.message().trim().replace('\n', "; ");
         match message.strip_prefix("missing field ") {
-            Some(key) => TagError::Missing(kind.to_string(), key.to_string(), table_line),
-            None => TagError::Value(e.span().map(|s| lines.line_of(s.start)), message),
+            Some(missing) => at_entry(
+                Some(kind.to_string()),
+                SyntaxFault::MissingKey {
+                    key: missing.trim_matches('`').to_string(),
+                    kind: kind.to_string(),
+                    noun,
+                },
+            ),
+            None => match e.span() {
+                Some(s) => {
+                    SyntaxError::at(Place::Line(lines.line_of(s.start)), SyntaxFault::Toml { message })
+                }
+                None => at_entry(Some(kind.to_string()), SyntaxFault::Toml { message }),
+            },
         }
     })
 }

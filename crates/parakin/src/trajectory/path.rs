@@ -1,10 +1,10 @@
 //! The path file (docs/planning.md#the-path-file) and the path specification the planner takes.
 
-use crate::error::PlanError;
+use crate::error::{Place, PlanError, SegmentFault, SyntaxError, SyntaxFault};
 use serde::Deserialize;
 
 use crate::syntax::names::named_enum;
-use crate::syntax::tagged_tables::{self as tagged, TagError, tagged_enum};
+use crate::syntax::tagged_tables::{self as tagged, tagged_enum};
 
 use super::cubic::{Cubic, CubicPath};
 use super::geometry::{Geometry, Line, Spiral};
@@ -60,10 +60,7 @@ impl Limits {
             [("speed", self.speed), ("accel", self.accel), ("omega", self.omega), ("alpha", self.alpha)]
         {
             if !(v.is_finite() && v > 0.0) {
-                return Err(Error::Plan(PlanError::Path {
-                    place: "limits".into(),
-                    message: format!("{name} must be positive, got {v}"),
-                }));
+                return Err(Error::Plan(PlanError::Limit { name, value: v, zero_allowed: false }));
             }
         }
         for (name, v) in [
@@ -72,10 +69,7 @@ impl Limits {
             ("drive_accel", self.drive_accel),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::Plan(PlanError::Path {
-                    place: "limits".into(),
-                    message: format!("{name} must be zero or positive, got {v}"),
-                }));
+                return Err(Error::Plan(PlanError::Limit { name, value: v, zero_allowed: true }));
             }
         }
         Ok(())
@@ -329,9 +323,8 @@ fn v2(a: [Real; 2]) -> Vector2<Real> {
 }
 
 /// A TOML or serde error at its line: `line 5: unknown field ...`.
-fn toml_error(lines: &tagged::Lines, e: &toml::de::Error, otherwise: &str) -> Error {
-    let (place, message) = lines.toml_error(e, otherwise);
-    Error::Plan(PlanError::Path { place, message })
+fn toml_error(lines: &tagged::Lines, e: &toml::de::Error, otherwise: &'static str) -> Error {
+    Error::Plan(PlanError::Syntax(lines.toml_error(e, otherwise)))
 }
 
 impl PathSpec {
@@ -347,40 +340,31 @@ impl PathSpec {
             match value.into_inner() {
                 DeValue::Array(items) => tables.extend(items),
                 _ => {
-                    return Err(Error::Plan(PlanError::Path {
-                        place: format!("line {}", lines.line_of(span.start)),
-                        message: "`segment` must be an array of tables ([[segment]])".into(),
-                    }));
+                    let fault = SyntaxFault::NotTable { key: "segment", array: true };
+                    let place = Place::Line(lines.line_of(span.start));
+                    return Err(Error::Plan(PlanError::Syntax(SyntaxError::at(place, fault))));
                 }
             }
         }
         let head =
             PathHead::deserialize(Deserializer::from(root)).map_err(|e| toml_error(&lines, &e, "path"))?;
         if !head.start.iter().all(|v| v.is_finite()) {
-            return Err(Error::Plan(PlanError::Path {
-                place: "start".into(),
-                message: "the start pose must be finite".into(),
-            }));
+            return Err(Error::Plan(PlanError::StartNotFinite));
         }
         let limits = head.limits.unwrap_or_default();
         limits.validate()?;
         if tables.is_empty() {
-            return Err(Error::Plan(PlanError::Path {
-                place: "path".into(),
-                message: "has no [[segment]]".into(),
-            }));
+            return Err(Error::Plan(PlanError::NoSegments));
         }
         let mut at = v2([head.start[0], head.start[1]]);
         let mut psi = head.start[2];
         let mut segments = Vec::with_capacity(tables.len());
         for (i, table) in tables.into_iter().enumerate() {
             let line = lines.line_of(table.span().start);
-            let entry = read_segment(&lines, table, i + 1, line)?;
+            let entry = read_segment(&lines, table, i + 1)?;
             let place = format!("segment {} ({}, line {line})", i + 1, entry.kind());
-            let mut seg = build(&entry, at, psi, &place).map_err(|e| match e {
-                Error::Plan(PlanError::Path { .. }) => e,
-                other => Error::Plan(PlanError::Path { place: place.clone(), message: other.to_string() }),
-            })?;
+            let mut seg = build(&entry, at, psi, &place)
+                .map_err(|why| Error::Plan(PlanError::Segment { place: place.clone(), why }))?;
             seg.line = line;
             at = seg.geometry.end();
             psi = seg.psi_end;
@@ -395,51 +379,29 @@ impl PathSpec {
     }
 }
 
-/// Reads segment `number` (its table starts at `line`), each mistake at its own line where it has one.
+/// Reads segment `number`, each mistake at its own line where it has one.
 fn read_segment(
     lines: &tagged::Lines,
     table: toml::Spanned<toml::de::DeValue<'_>>,
     number: usize,
-    line: usize,
 ) -> Result<SegmentEntry> {
-    let at_line =
-        |l: usize, message: String| Error::Plan(PlanError::Path { place: format!("line {l}"), message });
-    tagged::read::<SegmentEntry>(lines, table).map_err(|e| match e {
-        TagError::NotTable(l) => at_line(l, "`segment` must be an array of tables ([[segment]])".into()),
-        TagError::MissingTag(_) => Error::Plan(PlanError::Path {
-            place: format!("segment {number} (line {line})"),
-            message: "missing key `kind`".into(),
-        }),
-        TagError::BadTag(l, message) if message.starts_with('`') => {
-            at_line(l, format!("{message} (line, arc, spiral, hermite, bezier, bspline)"))
-        }
-        TagError::BadTag(l, message) => at_line(l, message),
-        TagError::Unknown(l, key, expected) => {
-            at_line(l, format!("unknown field `{key}`, expected one of {expected}"))
-        }
-        TagError::Foreign(kind, key, _) => Error::Plan(PlanError::Path {
-            place: format!("segment {number} ({kind}, line {line})"),
-            message: format!("key `{key}` does not apply to a {kind}"),
-        }),
-        TagError::Missing(kind, key, _) => Error::Plan(PlanError::Path {
-            place: format!("segment {number} ({kind}, line {line})"),
-            message: format!("missing key {key}"),
-        }),
-        TagError::Value(Some(l), message) => at_line(l, message),
-        TagError::Value(None, message) => {
-            Error::Plan(PlanError::Path { place: format!("segment {number} (line {line})"), message })
-        }
-    })
+    let entry = tagged::Entry { table: "segment", number: Some(number), noun: "segment" };
+    tagged::read::<SegmentEntry>(lines, table, entry).map_err(|e| Error::Plan(PlanError::Syntax(e)))
 }
 
-fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Result<SegmentSpec> {
-    let err = |message: String| Error::Plan(PlanError::Path { place: place.to_string(), message });
+fn build(
+    e: &SegmentEntry,
+    start: Vector2<Real>,
+    psi: Real,
+    place: &str,
+) -> core::result::Result<SegmentSpec, SegmentFault> {
+    let geometry_fault = |x: Error| SegmentFault::Geometry(Box::new(x));
     let finite = |vals: &[Real]| vals.iter().all(|v| v.is_finite());
     let geometry = match e {
         SegmentEntry::Line(l) => Geometry::Line(Line::new(start, v2(l.to))),
         SegmentEntry::Arc(a) => Geometry::Spiral(
             Spiral::arc(start, v2(a.center), v2(a.to), a.ccw.unwrap_or(true), ARC_TOLERANCE)
-                .map_err(|x| err(x.to_string()))?,
+                .map_err(geometry_fault)?,
         ),
         SegmentEntry::Spiral(s) => {
             let sweep = s.turns * core::f64::consts::TAU;
@@ -452,7 +414,7 @@ fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Resu
                     s.ccw.unwrap_or(true),
                     s.start_angle.unwrap_or(0.0),
                 )
-                .map_err(|x| err(x.to_string()))?,
+                .map_err(geometry_fault)?,
             )
         }
         SegmentEntry::Hermite(h) => Geometry::Cubic(CubicPath::new(vec![Cubic::hermite(
@@ -464,50 +426,48 @@ fn build(e: &SegmentEntry, start: Vector2<Real>, psi: Real, place: &str) -> Resu
         SegmentEntry::Bezier(b) => {
             let c = &b.controls;
             if c.len() != 3 {
-                return Err(err(format!("`controls` must be the 3 points after the start, got {}", c.len())));
+                return Err(SegmentFault::ControlPoints { got: c.len() });
             }
             Geometry::Cubic(CubicPath::new(vec![Cubic::bezier(start, v2(c[0]), v2(c[1]), v2(c[2]))]))
         }
         SegmentEntry::Bspline(b) => {
             let pts: Vec<Vector2<Real>> = b.points.iter().map(|a| v2(*a)).collect();
             if !pts.iter().all(|q| finite(q.as_slice())) {
-                return Err(err("`points` must be finite".into()));
+                return Err(SegmentFault::NotFinite { key: "points" });
             }
-            Geometry::Cubic(bspline(start, &pts, b.smoothing.unwrap_or(0.0)).map_err(|x| err(x.to_string()))?)
+            Geometry::Cubic(bspline(start, &pts, b.smoothing.unwrap_or(0.0)).map_err(geometry_fault)?)
         }
     };
     let e = e.timing();
     let length = geometry.length();
     if !length.is_finite() || !geometry.end().iter().all(|v| v.is_finite()) {
-        return Err(err("the geometry is not finite (check the numbers)".into()));
+        return Err(SegmentFault::GeometryNotFinite);
     }
     let psi_end = e.psi_end.unwrap_or(psi);
     let timing = match (e.speed, e.v_end) {
         (Some(_), Some(_)) => {
-            return Err(err("give either a feed `speed` or `v_end`/`omega_end`, not both".into()));
+            return Err(SegmentFault::FeedAndEndSpeed);
         }
         (Some(speed), None) => {
             if e.omega_end.is_some() {
-                return Err(err("`omega_end` goes with `v_end`, not with a feed `speed`".into()));
+                return Err(SegmentFault::OmegaWithFeed);
             }
             if !(speed.is_finite() && speed > 0.0) {
-                return Err(err(format!("`speed` must be positive, got {speed}")));
+                return Err(SegmentFault::Speed { speed });
             }
             Timing::Feed { speed }
         }
         (None, Some(v_end)) => {
             let omega_end = e.omega_end.unwrap_or(0.0);
             if !(v_end.is_finite() && v_end >= 0.0 && omega_end.is_finite()) {
-                return Err(err(format!(
-                    "`v_end` must be a non-negative speed and `omega_end` finite, got {v_end}, {omega_end}"
-                )));
+                return Err(SegmentFault::EndSpeeds { v_end, omega_end });
             }
             Timing::Explicit { v_end, omega_end }
         }
-        (None, None) => return Err(err("give `v_end` (and `omega_end`) or a feed `speed`".into())),
+        (None, None) => return Err(SegmentFault::NoTiming),
     };
     if !psi_end.is_finite() {
-        return Err(err("`psi_end` must be finite".into()));
+        return Err(SegmentFault::NotFinite { key: "psi_end" });
     }
     Ok(SegmentSpec {
         geometry,

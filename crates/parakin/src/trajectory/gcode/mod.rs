@@ -177,10 +177,7 @@ pub fn check_with(
         return Err(program_error(&errors, more));
     }
     if report.segments == 0 {
-        return Err(Error::Plan(PlanError::Path {
-            place: "program".into(),
-            message: "has no motion in the plane".into(),
-        }));
+        return Err(Error::Plan(PlanError::NoMotion));
     }
     if let Some(e) = inspected {
         return Err(e);

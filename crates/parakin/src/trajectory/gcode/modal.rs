@@ -1,7 +1,7 @@
 //! The interpreter, block by block: the modal state, settings, modal and non-modal codes, and
 //! the motion of each block (G-code reference: "Order of Execution", "Modal Groups").
 
-use crate::error::{GcodeError, PlanError};
+use crate::error::GcodeError;
 #[allow(unused_imports)]
 use crate::prelude::*;
 
@@ -622,10 +622,7 @@ impl Iterator for Segments<'_> {
     type Item = Result<SegmentSpec>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        self.next_item().map(|r| {
-            r.map_err(|e| {
-                Error::Plan(PlanError::Path { place: format!("line {}", e.line), message: e.message })
-            })
-        })
+        self.next_item()
+            .map(|r| r.map_err(|e| Error::Gcode(GcodeError::Program { refused: vec![e], more: 0 })))
     }
 }
