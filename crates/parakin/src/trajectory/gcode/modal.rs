@@ -439,13 +439,25 @@ impl<'a> Segments<'a> {
                 let xy_given = b.get('X').is_some() || b.get('Y').is_some();
                 if xy_given {
                     let mid = self.target(b.get('X'), b.get('Y'), false);
-                    self.push_line(mid, self.psi, Motion::Rapid, self.opt.limits.speed, line, t)?;
+                    self.push_line(
+                        mid,
+                        self.psi,
+                        Motion::Rapid,
+                        self.opt.limits.speed,
+                        Source { line, code: t },
+                    )?;
                 }
                 self.track_axes(&|c| b.get(c), line);
                 if xy_given || !axes_given {
                     let home = (self.opt.home.xy() - self.opt.origin) / self.opt.scale;
                     let psi = if b.get('C').is_some() || !axes_given { self.opt.home.z } else { self.psi };
-                    self.push_line(home, psi, Motion::Rapid, self.opt.limits.speed, line, t)?;
+                    self.push_line(
+                        home,
+                        psi,
+                        Motion::Rapid,
+                        self.opt.limits.speed,
+                        Source { line, code: t },
+                    )?;
                 }
                 return Ok(true);
             }
@@ -506,13 +518,13 @@ impl<'a> Segments<'a> {
                             self.feed.ok_or_else(|| format!("`{mode_text}`: G1 without a feed rate F"))?,
                         )
                     };
-                    self.push_line(end, psi_end, motion, speed, line, &mode_text)?;
+                    self.push_line(end, psi_end, motion, speed, Source { line, code: &mode_text })?;
                 }
                 _ => {
                     let speed =
                         self.feed.ok_or_else(|| format!("`{mode_text}`: G{mode} without a feed rate F"))?;
                     if self.plane != 17 {
-                        self.push_projected_arc(b, end, mode == 3, speed, line, &mode_text)?;
+                        self.push_projected_arc(b, end, mode == 3, speed, Source { line, code: &mode_text })?;
                     } else {
                         self.push_arc(
                             end,

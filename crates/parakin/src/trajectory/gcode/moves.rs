@@ -185,9 +185,9 @@ impl Segments<'_> {
         psi_end: Real,
         motion: Motion,
         speed: Real,
-        line: usize,
-        code: &str,
+        src: Source<'_>,
     ) -> core::result::Result<(), String> {
+        let Source { line, code } = src;
         let to = self.place(&end);
         if !self.started {
             if motion == Motion::Rapid && self.absolute {
@@ -305,9 +305,9 @@ impl Segments<'_> {
         end: Vector2<Real>,
         ccw: bool,
         speed: Real,
-        line: usize,
-        code: &str,
+        src: Source<'_>,
     ) -> core::result::Result<(), String> {
+        let Source { line, code } = src;
         let plane = ArcPlane::of(self.plane);
         let start = self.pos;
         // (the placed tolerance of the arcs, in machine metres)
@@ -382,9 +382,9 @@ impl Segments<'_> {
             } else {
                 p.y = centre.x + radius * t.cos();
             }
-            self.push_line(p, psi, Motion::Feed, speed, line, code)?;
+            self.push_line(p, psi, Motion::Feed, speed, src)?;
         }
-        self.push_line(end, psi, Motion::Feed, speed, line, code)
+        self.push_line(end, psi, Motion::Feed, speed, src)
     }
 
     /// The centre of an arc in `plane` from `a` to `e` (in its (u, v) axes): from the block's
