@@ -148,7 +148,7 @@ fn count_rows(path: &Path) -> usize {
     std::io::BufReader::new(std::fs::File::open(path).unwrap()).lines().count() - 1
 }
 
-/// Issue 14: `plan`, `ik` and `fk` (every method) run in memory flat in the length: ten times
+/// `plan` (with and without a robot), `ik` and `fk` (every method) run in memory flat in the length: ten times
 /// the rows, the same peak within a few MiB, and under 64 MiB. The whole-file versions grew
 /// about 1.4 KiB a row (1.3 GB for 0.77 million rows), which this bound fails at 10^5 rows.
 #[cfg(target_os = "linux")]
@@ -161,6 +161,14 @@ fn long_files_run_in_flat_memory() {
         let traj = format!("{name}-traj.csv");
         let joints = format!("{name}-joints.csv");
         let mut peak = vec![peak_kib(&["plan", "--path", "demo", "--ts", ts, "--output", &traj], p)];
+        // with a robot every sample is checked against it (reach, conditioning, drive limits):
+        // still sample by sample, in the same memory
+        let checked = format!("{name}-checked.csv");
+        peak.push(peak_kib(
+            &["plan", "--robot", "paper", "--path", "demo", "--ts", ts, "--output", &checked],
+            p,
+        ));
+        std::fs::remove_file(p.join(&checked)).unwrap();
         peak.push(peak_kib(&["ik", "--robot", "paper", "--input", &traj, "--output", &joints], p));
         for m in ["newton", "newton-fdi", "feedback"] {
             let out = format!("{name}-{m}.csv");
@@ -188,7 +196,9 @@ fn long_files_run_in_flat_memory() {
         let rows = count_rows(&p.join(&joints));
         peaks.push((rows, peak));
     }
-    eprintln!("rows and peak KiB (plan, ik, fk newton, newton-fdi, feedback, feedforward): {peaks:?}");
+    eprintln!(
+        "rows and peak KiB (plan, plan --robot, ik, fk newton, newton-fdi, feedback, feedforward): {peaks:?}"
+    );
     let (short, long) = (&peaks[0], &peaks[1]);
     assert!(long.0 >= 9 * short.0 && long.0 > 700_000, "{} and {} rows", short.0, long.0);
     for (a, b) in short.1.iter().zip(&long.1) {
