@@ -310,6 +310,10 @@ pub struct PlanArgs {
     /// path file's.
     #[arg(long, allow_hyphen_values = true)]
     pub drive_accel: Option<f64>,
+    /// Cap on the platform's jerk |da/dt| in the plane [m/s^3], from speed and curvature changes
+    /// alike; 0 = none. Overrides a path file's.
+    #[arg(long, allow_hyphen_values = true)]
+    pub jerk: Option<f64>,
 }
 
 /// `parakin simulate`

@@ -186,6 +186,7 @@ impl<'py> PlanRequest<'_, 'py> {
             ("tolerance", &mut l.tolerance),
             ("drive_speed", &mut l.drive_speed),
             ("drive_accel", &mut l.drive_accel),
+            ("jerk", &mut l.jerk),
         ] {
             if let Some(v) = given(name)? {
                 *slot = v;

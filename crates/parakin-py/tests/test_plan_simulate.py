@@ -44,6 +44,20 @@ def test_plan_text_gcode_and_frames(paper):
     assert slow["t"][-1] > d["t"][-1]
 
 
+def test_plan_with_a_jerk_limit_equals_the_command_line(tmp_path, run_cli, paper):
+    run_cli("plan", "--path", "demo", "--ts", "0.002", "--jerk", "10", "--output", tmp_path / "traj.csv")
+    _, cli = read_csv(tmp_path / "traj.csv")
+    ours = parakin.plan("demo", 0.002, jerk=10.0, as_frame=False)
+    assert len(ours["t"]) == len(cli["t"])
+    assert np.max(np.abs(ours["ax"] - cli["ax"])) <= 1e-9
+    rate = np.hypot(np.diff(ours["ax"]), np.diff(ours["ay"])) / 0.002
+    assert rate.max() <= 10.0 * 1.02
+    free = parakin.plan("demo", 0.002, as_frame=False)
+    assert ours["t"][-1] > free["t"][-1]
+    with pytest.raises(parakin.PathError, match="jerk must be zero or positive"):
+        parakin.plan("demo", 0.002, jerk=-1.0)
+
+
 def test_simulate_equals_the_command_line(tmp_path, repo, run_cli):
     text = (repo / "examples" / "scenario.toml").read_text().replace("duration = 4.0", "duration = 0.6")
     scenario = tmp_path / "examples" / "s.toml"

@@ -457,13 +457,11 @@ proptest! {
     }
 }
 
-/// Issue 31's "the jerk `plan` states is wrong", as the proptest above once met it (seed
-/// 7171163892882055553, on main before and after the planner's move into planner/): the samples'
-/// acceleration changes at 43.2 m/s^3 where the summary says at most 38.5. About one seed in
-/// several hundred shows it; the proptest draws 40. Ignored until the planner reports its jerk
-/// from the curvature's change as well (issue 31, item 2): `cargo test --test planner -- --ignored`.
+/// A path on which the jerk the summary stated (a piece's jerk in the plane, evaluated at five
+/// instants) was below what the samples show: 38.5 against 43.2 m/s^3, the curvature's change
+/// peaking between the instants (seed 7171163892882055553 of the proptest above). Nine instants
+/// see it.
 #[test]
-#[ignore = "known fault, issue 31: the stated largest jerk misses the curvature's change"]
 fn the_stated_jerk_bounds_the_samples_on_a_path_where_it_did_not() {
     let seed = 7_171_163_892_882_055_553_u64;
     let mut rng = Rng(seed);
@@ -473,4 +471,99 @@ fn the_stated_jerk_bounds_the_samples_on_a_path_where_it_did_not() {
     let rate = largest_accel_rate(&plan.samples(), ts);
     assert_eq!(plan.summary.jump_count, 0);
     assert!(rate <= plan.summary.max_path_jerk * 1.1 + 1e-6, "{rate} > {}", plan.summary.max_path_jerk);
+}
+
+/// `random_path` with a jerk limit of its own, about what its speeds and accelerations need.
+fn jerk_limited_path(rng: &mut Rng) -> PathSpec {
+    let mut path = random_path(rng);
+    path.limits.jerk = rng.uniform(2.0, 60.0);
+    path
+}
+
+/// The change of acceleration between samples, per period, at or below the jerk limit (+2 %)
+/// everywhere, on paths of every kind of segment, with and without corner blends and drive
+/// limits, at two periods; the summary of a stream states what the samples show; and the limit
+/// costs time, never saves it.
+#[test]
+fn the_jerk_limit_holds_between_every_two_samples() {
+    let (mut seen, mut log_ratio) = (0, 0.0);
+    for seed in 0..60u64 {
+        let mut rng = Rng(0x5eed_0000 + seed);
+        let path = jerk_limited_path(&mut rng);
+        let ts = [0.01, 0.002, 0.001][(seed % 3) as usize];
+        let robot = Robot::builtin("paper").unwrap();
+        let plan = match Plan::with_robot(&path, ts, robot.clone()) {
+            Ok(p) => p,
+            // a speed fixed at both ends that the limit cannot join is refused, named
+            Err(e) => {
+                assert!(e.to_string().contains("jerk limit"), "seed {seed}: {e}");
+                continue;
+            }
+        };
+        seen += 1;
+        let samples = plan.samples();
+        let rate = largest_accel_rate(&samples, ts);
+        let j = path.limits.jerk;
+        assert!(rate <= j * 1.02, "seed {seed}: {rate} m/s^3 between samples, limit {j}");
+        assert_eq!(plan.sampled_jerk(), rate, "seed {seed}");
+        let opts = PlanOptions { robot: Some(robot.clone().into()), ..PlanOptions::of(&path, ts) };
+        let mut stream = PlanStream::new(path.segments.iter().cloned().map(Ok), opts).unwrap();
+        let streamed: Vec<TrajectorySample> = stream.by_ref().map(Result::unwrap).collect();
+        assert_eq!(streamed.len(), samples.len());
+        assert_eq!(stream.summary().max_sampled_jerk, rate, "seed {seed}");
+        let mut free = path.clone();
+        free.limits.jerk = 0.0;
+        let free = Plan::with_robot(&free, ts, robot).unwrap();
+        assert!(
+            plan.duration() >= free.duration() - ts,
+            "seed {seed}: {} < {}",
+            plan.duration(),
+            free.duration()
+        );
+        log_ratio += (plan.duration() / free.duration()).ln();
+    }
+    assert!(seen >= 50, "only {seen} of 60 paths planned");
+    let mean = (log_ratio / f64::from(seen)).exp();
+    eprintln!("time with the jerk limit over without: geometric mean {mean:.3} over {seen} paths");
+}
+
+/// A rest-to-rest line under a jerk limit: the ramps are the shortest the paper's polynomial
+/// allows, T = max(1.5 v / a, sqrt(6 v / j)) each way, so the duration is known in closed form.
+#[test]
+fn a_jerk_limited_line_takes_the_closed_form_time() {
+    for (feed, accel, jerk) in [(0.2_f64, 2.0_f64, 5.0_f64), (0.2, 2.0, 500.0), (0.05, 0.5, 1.0)] {
+        let len = 0.2;
+        let text = format!(
+            "start = [0.4, 0.5, 0.0]\n[limits]\nspeed = {feed}\naccel = {accel}\njerk = {jerk}\n[[segment]]\nkind = \"line\"\nto = [{}, 0.5]\nspeed = {feed}\n",
+            0.4 + len
+        );
+        let path = PathSpec::from_toml_str(&text).unwrap();
+        let plan = Plan::new(&path, 1e-4).unwrap();
+        let t_ramp = (1.5 * feed / accel).max((6.0 * feed / jerk).sqrt());
+        // each ramp covers v T / 2; the cruise the rest
+        let expected = 2.0 * t_ramp + (len - feed * t_ramp) / feed;
+        assert!(
+            (plan.duration() - expected).abs() <= 2e-4,
+            "{feed} {accel} {jerk}: {} s against {expected} s",
+            plan.duration()
+        );
+        assert!(plan.sampled_jerk() <= jerk * 1.001, "{}", plan.sampled_jerk());
+    }
+}
+
+/// Spirals and arcs: the curvature's own jerk (kappa^2 v^3 turning the normal acceleration,
+/// kappa_s v^3 as the curvature changes) is held too, and a curvature jump is passed where its
+/// step fits in one period of the limit.
+#[test]
+fn the_jerk_limit_holds_on_spirals_arcs_and_curvature_jumps() {
+    for jerk in [2.0, 10.0, 50.0] {
+        for ts in [0.002, 0.0005] {
+            let mut path = demo_path();
+            path.limits.jerk = jerk;
+            let plan = Plan::new(&path, ts).unwrap();
+            let rate = largest_accel_rate(&plan.samples(), ts);
+            assert!(rate <= jerk * 1.02, "demo, jerk {jerk}, Ts {ts}: {rate}");
+            assert!(plan.summary.jump_count > 0, "the demo's spiral meets its arc at a curvature jump");
+        }
+    }
 }

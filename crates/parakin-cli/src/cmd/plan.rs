@@ -70,6 +70,7 @@ fn cli_limits(args: &PlanArgs, base: Limits) -> Limits {
         tolerance: args.tolerance.unwrap_or(base.tolerance),
         drive_speed: args.drive_speed.unwrap_or(base.drive_speed),
         drive_accel: args.drive_accel.unwrap_or(base.drive_accel),
+        jerk: args.jerk.unwrap_or(base.jerk),
     }
 }
 
@@ -301,7 +302,7 @@ fn report(
 ) {
     report_path(args, summary, peaks, count);
     report_corners(spec, summary);
-    report_acceleration(summary);
+    report_acceleration(summary, &spec.limits);
     if spec.stop_at_curvature_jumps {
         report_cost_of_stops(args, spec, summary, robot);
     }
@@ -351,10 +352,12 @@ fn report_corners(spec: &PathSpec, summary: &PlanSummary) {
 }
 
 /// The largest jerk, and the jumps of the normal acceleration (the first 20 listed).
-fn report_acceleration(summary: &PlanSummary) {
+fn report_acceleration(summary: &PlanSummary, limits: &Limits) {
     eprintln!(
-        "plan: the acceleration is continuous (the paper's polynomial for every change of speed); largest jerk {:.4} m/s^3 along the path, {:.4} m/s^3 in the plane; {} polynomial pieces",
-        summary.max_jerk, summary.max_path_jerk, summary.pieces
+        "plan: the acceleration is continuous (the paper's polynomial for every change of speed); largest jerk {:.4} m/s^3 in the plane (the change of acceleration between samples, per period){}; {} polynomial pieces",
+        summary.max_sampled_jerk,
+        if limits.jerk > 0.0 { format!(", limit {} m/s^3", limits.jerk) } else { String::new() },
+        summary.pieces
     );
     if summary.jump_count == 0 {
         eprintln!("plan: no jumps of the normal acceleration");

@@ -246,3 +246,42 @@ fn plan_warns_when_explicit_segments_break_the_limits() {
     ok(&out);
     assert!(!String::from_utf8_lossy(&out.stderr).contains("exceeds its limits"));
 }
+
+/// `--jerk`: the change of acceleration between the CSV's samples stays within it, and the
+/// summary states the largest such change, as the samples show it (to its four decimals); a
+/// G-code program is limited alike.
+#[test]
+fn the_jerk_limit_and_the_stated_jerk_are_what_the_samples_show() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("part.ngc"),
+        "G21 G90 G64 P0.05\nG0 X0 Y0\nG1 X20 Y0 F1200\nG3 X30 Y10 R10\nG1 X30 Y25\nG1 X5 Y30\nM30\n",
+    )
+    .unwrap();
+    for (path, ts, jerk) in [("demo", "0.002", "10"), ("demo", "0.0005", "40"), ("part.ngc", "0.001", "25")] {
+        let out = parakin(&["plan", "--path", path, "--ts", ts, "--jerk", jerk, "--output", "j.csv"], p);
+        ok(&out);
+        let err = String::from_utf8_lossy(&out.stderr);
+        let stated: f64 = err
+            .split("largest jerk ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no largest jerk in {err}"));
+        assert!(err.contains(&format!("limit {jerk} m/s^3")), "{err}");
+        let (h, rows) = read_csv(&p.join("j.csv"));
+        let (ax, ay) = (h.iter().position(|c| c == "ax").unwrap(), h.iter().position(|c| c == "ay").unwrap());
+        let ts: f64 = ts.parse().unwrap();
+        let a: Vec<(f64, f64)> =
+            rows.iter().map(|r| (r[ax].parse().unwrap(), r[ay].parse().unwrap())).collect();
+        let sampled = a.windows(2).map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1) / ts).fold(0.0, f64::max);
+        let limit: f64 = jerk.parse().unwrap();
+        assert!(sampled <= limit * 1.02, "{path}: {sampled} m/s^3 between samples, limit {limit}");
+        // the CSV's numbers are rounded: the stated figure is theirs within that rounding
+        assert!(
+            (stated - sampled).abs() <= 1e-3 * sampled.max(1.0),
+            "{path}: stated {stated}, samples {sampled}"
+        );
+    }
+}

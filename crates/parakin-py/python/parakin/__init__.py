@@ -128,6 +128,7 @@ def plan(
     tolerance: Optional[float] = None,
     drive_speed: Optional[float] = None,
     drive_accel: Optional[float] = None,
+    jerk: Optional[float] = None,
     max_condition: Optional[float] = None,
     max_samples: int = 20_000_000,
 ) -> Any:
@@ -140,8 +141,8 @@ def plan(
     enables the drive limits.
 
     The limits (``speed`` [m/s], ``accel`` [m/s^2], ``omega`` [rad/s], ``alpha`` [rad/s^2],
-    ``tolerance`` [m] of the corner blends, ``drive_speed`` [rad/s], ``drive_accel`` [rad/s^2]),
-    where given, replace the path file's and G-code's defaults. With a robot every sample is
+    ``tolerance`` [m] of the corner blends, ``drive_speed`` [rad/s], ``drive_accel`` [rad/s^2],
+    ``jerk`` [m/s^3], the cap on the platform's jerk in the plane), where given, replace the path file's and G-code's defaults. With a robot every sample is
     checked against it as ``parakin plan --robot`` does: reach, the condition number of J1
     (``max_condition``, default 100) and the drive limits. ``max_samples`` bounds the arrays
     (the command ``parakin plan`` streams any length to a file).
@@ -178,6 +179,7 @@ def plan(
         "tolerance": tolerance,
         "drive_speed": drive_speed,
         "drive_accel": drive_accel,
+        "jerk": jerk,
     }
     arguments = (
         _number(ts, "ts", PathError),

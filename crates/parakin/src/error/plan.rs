@@ -133,6 +133,17 @@ pub enum Refusal {
         /// The distance the change needs \[m\].
         needs: f64,
     },
+    /// A change of speed fixed at both ends (an explicit segment's, a stop's) that needs more
+    /// jerk in the plane than the limit.
+    #[error(
+        "the jerk limit {limit} m/s^3 cannot be kept here: the speeds fixed at its ends need {needs:.4} m/s^3"
+    )]
+    Jerk {
+        /// The jerk it needs \[m/s^3\].
+        needs: f64,
+        /// The limit \[m/s^3\].
+        limit: f64,
+    },
     /// No speed to move at (a limit is zero).
     #[error("the planner found no speed to move at (a limit is zero here)")]
     NoSpeed,

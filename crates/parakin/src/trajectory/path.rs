@@ -38,6 +38,10 @@ pub struct Limits {
     /// Cap on every drive acceleration |q_i''| \[rad/s^2\]; 0 = none (needs a robot).
     #[serde(default)]
     pub drive_accel: Real,
+    /// Cap on the length of the platform's planar jerk vector |d a / dt| \[m/s^3\], from the
+    /// changes of speed and of curvature (v^3 dkappa/ds) alike; 0 = none.
+    #[serde(default)]
+    pub jerk: Real,
 }
 
 impl Limits {
@@ -67,12 +71,19 @@ impl Limits {
             ("tolerance", self.tolerance),
             ("drive_speed", self.drive_speed),
             ("drive_accel", self.drive_accel),
+            ("jerk", self.jerk),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::Plan(PlanError::Limit { name, value: v, zero_allowed: true }));
             }
         }
         Ok(())
+    }
+
+    /// The jerk limit, infinite where none is set \[m/s^3\].
+    #[must_use]
+    pub fn jerk_limit(&self) -> Real {
+        if self.jerk > 0.0 { self.jerk } else { Real::INFINITY }
     }
 
     /// Whether drive-space limits are set (they need a robot).
@@ -94,6 +105,7 @@ impl Default for Limits {
             tolerance: 0.0,
             drive_speed: 0.0,
             drive_accel: 0.0,
+            jerk: 0.0,
         }
     }
 }

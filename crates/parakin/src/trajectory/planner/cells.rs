@@ -16,10 +16,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         bounds.push(sb);
         // no shorter than two periods at the feed: the samples resolve every polynomial, and
         // the jerk 6 |dv| / T^2 of the short ramps stays bounded
-        let min_cell = match span.kind {
-            SpanKind::Feed { feed } => 2.0 * self.opts.ts * feed,
-            _ => 0.0,
-        };
+        let min_cell = self.min_cell(span);
         if let Geometry::Spiral(sp) = &*span.curve
             && !sp.is_arc()
         {
@@ -66,10 +63,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             // no shorter than two periods at the feed (as along spirals): the samples resolve
             // every polynomial and the jerk of the short ramps stays bounded
             Geometry::Blend(_) => {
-                let min_cell = match span.kind {
-                    SpanKind::Feed { feed } => 2.0 * self.opts.ts * feed,
-                    _ => 0.0,
-                };
+                let min_cell = 2.0 * self.opts.ts * span_feed(span);
                 CELLS_PER_BLEND.min((len / min_cell.max(DIVISION_GUARD)).floor() as usize).max(4)
             }
         };
@@ -79,10 +73,37 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         if self.opts.robot.is_some() && self.opts.limits.has_drive_limits() {
             n = n.max((len / DRIVE_CELL).ceil() as usize);
         }
+        // Under a jerk limit each cell's change of speed is one polynomial, and a chain of short
+        // ones needs far more jerk than one long ramp (N cells: N times it, at the same time):
+        // the cells are no shorter than a share of the ramp from rest to the feed, the caps
+        // taken over them by denser probes (longer cells take the smallest cap over more path).
+        let jerk_cell = self.jerk_cell(span);
+        if jerk_cell > 0.0 {
+            n = n.min((len / jerk_cell).floor() as usize);
+        }
         n.clamp(1, MAX_CELLS)
     }
 
-    /// The speed cap and the tangential acceleration cap over [s0, s1] of `span`.
+    /// The shortest cell of a span: two periods at its feed (the samples resolve every
+    /// polynomial), and under a jerk limit [`Self::jerk_cell`].
+    pub(super) fn min_cell(&self, span: &Span) -> Real {
+        (2.0 * self.opts.ts * span_feed(span)).max(self.jerk_cell(span))
+    }
+
+    /// Under a jerk limit j, a share ([`JERK_CELL_SHARE`]) of the distance over which the
+    /// paper's polynomial takes the span from rest to its feed v with the jerk alone,
+    /// sqrt(1.5 (32/27) v^3 / j) ([`Cell::ramp_length`] with its envelope); 0 without a limit.
+    pub(super) fn jerk_cell(&self, span: &Span) -> Real {
+        let jerk = self.opts.limits.jerk_limit();
+        if !jerk.is_finite() {
+            return 0.0;
+        }
+        let v = span_feed(span);
+        JERK_CELL_SHARE * (1.5 * 32.0 / 27.0 * v * v * v / jerk).sqrt()
+    }
+
+    /// The speed cap, the tangential acceleration cap, the largest |kappa| and kappa^2 + |kappa_s|,
+    /// and the jerk limit over [s0, s1] of `span`.
     pub(super) fn cell_limits(
         &self,
         span: &Span,
@@ -90,17 +111,21 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         s1: Real,
         feed: Real,
         kmax: Option<Real>,
-    ) -> Result<(Real, Real)> {
+    ) -> Result<Caps> {
         let lim = &self.opts.limits;
         let mut cap = feed;
         let mut acc = lim.accel;
         let curved = !matches!(&*span.curve, Geometry::Line(_));
         let turning = span.psi.turns();
         let robot = self.opts.robot.as_deref().filter(|_| lim.has_drive_limits());
+        let jerk = lim.jerk_limit();
         if !curved && !turning && robot.is_none() {
-            return Ok((cap, acc));
+            return Ok(Caps { cap, acc, kappa: 0.0, k3: 0.0, jerk });
         }
-        let mut probes: Vec<Real> = (0..=4).map(|j| s0 + (s1 - s0) * j as Real / 4.0).collect();
+        // five probes a cell, and (where the cells are long, under a jerk limit) no further apart
+        // than the drive limits' cells
+        let m = if robot.is_some() { ((s1 - s0) / DRIVE_CELL).ceil().max(4.0) as usize } else { 4 };
+        let mut probes: Vec<Real> = (0..=m).map(|j| s0 + (s1 - s0) * j as Real / m as Real).collect();
         if let PsiLaw::Along { from, to, .. } = span.psi {
             // where |h'| and |h''| peak: sigma = 1/2 and 1/2 +- sqrt(3)/6
             for sigma in [0.5, 0.5 - 0.288_675_134_594_812_9, 0.5 + 0.288_675_134_594_812_9] {
@@ -123,6 +148,25 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         };
         if kmax > 0.0 {
             cap = cap.min((lim.accel / kmax).sqrt());
+        }
+        // the jerk of the curvature at speed v: kappa^2 v^3 along the tangent (the turning of the
+        // normal acceleration) and kappa_s v^3 along the normal (the jerk vector of
+        // `PlanPiece::max_path_jerk`), their largest sum over the cell held within a share of
+        // the limit
+        let mut k3_max = 0.0;
+        if jerk.is_finite() && curved {
+            // (every half millimetre, at least 8 and at most 256 a cell)
+            let m = ((s1 - s0) / 5e-4).ceil().clamp(8.0, 256.0) as usize;
+            let k3 = (0..=m)
+                .map(|j| {
+                    let (k, ks) = curvature_and_slope(&span.curve, s0 + (s1 - s0) * j as Real / m as Real);
+                    k * k + ks.abs()
+                })
+                .fold(kmax * kmax, Real::max);
+            if k3 > 0.0 {
+                cap = cap.min((JERK_SPEED_SHARE * jerk / k3).cbrt());
+            }
+            k3_max = k3;
         }
         let needs_probes = turning || robot.is_some();
         for &s in probes.iter().filter(|_| needs_probes) {
@@ -163,6 +207,24 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 }
             }
         }
-        Ok((cap, acc))
+        Ok(Caps { cap, acc, kappa: kmax, k3: k3_max, jerk })
     }
+}
+
+/// The feed of a feed span (0 for others).
+fn span_feed(span: &Span) -> Real {
+    match span.kind {
+        SpanKind::Feed { feed } => feed,
+        _ => 0.0,
+    }
+}
+
+/// A cell's limits (see [`Cell`]).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Caps {
+    pub(super) cap: Real,
+    pub(super) acc: Real,
+    pub(super) kappa: Real,
+    pub(super) k3: Real,
+    pub(super) jerk: Real,
 }

@@ -104,6 +104,23 @@ const DRIVE_CELL: Real = 2e-3;
 /// Spans shorter than this are left out (what rounding leaves of a segment that its two blends
 /// consumed) \[m\].
 const MIN_SPAN: Real = 1e-12;
+/// Instants (intervals) at which a piece's jerk in the plane is evaluated for the summary.
+const PATH_JERK_INSTANTS: usize = 8;
+/// Share of the jerk limit that the curvature's terms (kappa^2 + |kappa_s|) v^3 may use at a
+/// cell's speed cap (the rest is what lets the speed change there).
+const JERK_SPEED_SHARE: Real = 0.9;
+/// With a jerk limit, the step of the normal acceleration at a curvature jump is at most this
+/// share of jerk x Ts (what one period of the limit allows, with room for the jerk of the speed
+/// changes beside it, whose share is halved in the two cells that meet there).
+const JUMP_JERK_SHARE: Real = 0.4;
+/// Under a jerk limit, the shortest cell as a share of the ramp from rest to the feed: shorter
+/// cells chain more polynomials through a change of speed (each needing its own jerk), longer
+/// ones take the smallest cap over more of the path. Chosen on 60 random paths of every segment
+/// kind (tests/planner.rs): the plan's time over the jerk-free one had a geometric mean of 1.37
+/// with no floor, 1.25 at 0.3 to 0.5, 1.31 at 1 and 1.36 at 2.
+const JERK_CELL_SHARE: Real = 0.4;
+/// Bisection steps for the speeds and peaks under a jerk limit (2^-60 of the bracket).
+const JERK_BISECTIONS: usize = 60;
 /// Jumps listed in a streaming plan's summary (all are counted).
 pub const LISTED_JUMPS: usize = 20;
 
@@ -293,48 +310,57 @@ impl PlanPiece {
 
 impl PlanPiece {
     /// The largest |x'''| of the path (the jerk vector in the plane) over the piece, evaluated at
-    /// five instants \[m/s^3\]: with T, N the path's unit tangent and normal,
+    /// nine instants \[m/s^3\]: with T, N the path's unit tangent and normal,
     /// x''' = (s''' - kappa^2 v^3) T + (3 kappa v a + kappa_s v^3) N (kappa_s = d kappa / ds).
     #[must_use]
     pub fn max_path_jerk(&self) -> Real {
         let [a1, a2, a3] = self.profile.a;
         let dur = self.profile.duration;
-        let constant = match &*self.curve {
-            Geometry::Line(_) => Some(0.0),
-            Geometry::Spiral(sp) if sp.is_arc() => Some(self.curve.frame(0.0).curvature),
-            _ => None,
-        };
-        let len = self.curve.length();
         let mut m: Real = 0.0;
-        for q in 0..=4 {
-            let t = dur * q as Real / 4.0;
+        for q in 0..=PATH_JERK_INSTANTS {
+            let t = dur * q as Real / PATH_JERK_INSTANTS as Real;
             let (s, v, a) = self.profile.eval(t);
             let j = a1 + t * (2.0 * a2 + t * 3.0 * a3);
-            let sc = self.s0 + s;
-            let (k, ks) = match constant {
-                Some(k) => (k, 0.0),
-                None => match &*self.curve {
-                    Geometry::Cubic(c) => c.curvature_slope(sc),
-                    Geometry::Blend(b) => b.curvature_slope(sc),
-                    _ => {
-                        let h = 1e-6 * len.max(1e-9);
-                        let (lo, hi) = ((sc - h).max(0.0), (sc + h).min(len));
-                        let k = self.curve.frame(sc).curvature;
-                        let ks = if hi > lo {
-                            (self.curve.frame(hi).curvature - self.curve.frame(lo).curvature) / (hi - lo)
-                        } else {
-                            0.0
-                        };
-                        (k, ks)
-                    }
-                },
-            };
+            let (k, ks) = curvature_and_slope(&self.curve, self.s0 + s);
             let tangential = j - k * k * v * v * v;
             let normal = 3.0 * k * v * a + ks * v * v * v;
             m = m.max(tangential.hypot(normal));
         }
         m
     }
+}
+
+/// The curvature kappa and its slope d kappa / ds at arc length `s` of `curve`: exact for lines,
+/// arcs, cubics and blends, a central difference along a spiral.
+pub(crate) fn curvature_and_slope(curve: &Geometry, s: Real) -> (Real, Real) {
+    match curve {
+        Geometry::Line(_) => (0.0, 0.0),
+        Geometry::Spiral(sp) if sp.is_arc() => (curve.frame(0.0).curvature, 0.0),
+        Geometry::Cubic(c) => c.curvature_slope(s),
+        Geometry::Blend(b) => b.curvature_slope(s),
+        Geometry::Spiral(_) => {
+            let len = curve.length();
+            let h = 1e-6 * len.max(1e-9);
+            let (lo, hi) = ((s - h).max(0.0), (s + h).min(len));
+            let k = curve.frame(s).curvature;
+            let ks = if hi > lo {
+                (curve.frame(hi).curvature - curve.frame(lo).curvature) / (hi - lo)
+            } else {
+                0.0
+            };
+            (k, ks)
+        }
+    }
+}
+
+/// D (v0 + v1) = (vm - vl) (vm + vl)^2 of a ramp between a lower speed vl and a higher vm, or
+/// where vl < vm / 3 its largest value over vl' >= vl, 32/27 vm^3: the smallest bound that does not
+/// grow as vl rises. The planner's passes need that: a node that a pretended stop at the end of
+/// the look-ahead does not slow is final only if no later speed above zero can slow it either
+/// (with the exact term, slowing to a small speed would need more jerk than stopping).
+fn ramp_cube(v0: Real, v1: Real) -> Real {
+    let (vl, vm) = (v0.min(v1), v0.max(v1));
+    if vl < vm / 3.0 { 32.0 / 27.0 * vm * vm * vm } else { (vm - vl) * (vm + vl) * (vm + vl) }
 }
 
 /// A jump of the normal acceleration at a junction.
@@ -398,6 +424,10 @@ pub struct PlanSummary {
     pub max_path_jerk: Real,
     /// Polynomial pieces of the trajectory.
     pub pieces: u64,
+    /// The largest change of the acceleration in the plane between consecutive samples, per
+    /// period: max |a(t_k+1) - a(t_k)| / Ts \[m/s^3\], what the samples show (kept by
+    /// [`PlanStream`] as it samples; a [`Plan`] gives it by [`Plan::sampled_jerk`]).
+    pub max_sampled_jerk: Real,
 }
 
 /// Planner inputs besides the segments.
@@ -481,6 +511,14 @@ struct Cell {
     /// cruise, ramp down: exact for a constant cap). Cells of spans cut finer follow their node
     /// speeds, so that a cap that varies along the span gives no bumps.
     whole: bool,
+    /// The largest |kappa| over the cell \[1/m\] (for the jerk's cross term 3 kappa v a).
+    kappa: Real,
+    /// The largest kappa^2 + |kappa_s| over the cell \[1/m^2\]: times v^3, the jerk of the
+    /// curvature at speed v.
+    k3: Real,
+    /// The jerk limit over the cell \[m/s^3\] (halved beside a curvature jump); infinite
+    /// without one.
+    jerk: Real,
 }
 
 impl Cell {
@@ -490,6 +528,71 @@ impl Cell {
     /// (4/3) a ds: the largest change of v^2 over the cell.
     fn reach(&self) -> Real {
         self.acc * self.len() / 0.75
+    }
+
+    /// The shortest distance over which one polynomial of eq. (9) with zero border accelerations
+    /// changes the speed from `v0` to `v1` within the cell's acceleration and jerk. With
+    /// D = |v1^2 - v0^2| over d: T = 2 d / (v0 + v1) (eq. 6), the peak acceleration
+    /// 1.5 |v1 - v0| / T = 0.75 D / d, and the jerk 6 |v1 - v0| / T^2 = 1.5 D (v0 + v1) / d^2 at
+    /// the ends. The jerk in the plane, (s_ttt - kappa^2 v^3) T + (3 kappa v a + kappa_s v^3) N,
+    /// is at most |s_ttt| + 3 kappa v |a| + (kappa^2 + |kappa_s|) v^3, which with
+    /// v <= vm = max(v0, v1) gives A / d^2 + B / d <= j - k3 vm^3 with A = 1.5 D (v0 + v1) and
+    /// B = 2.25 kappa vm D. So d is the larger of 0.75 D / acc and that root (infinite where the
+    /// curvature's jerk alone uses the limit up). D (v0 + v1) is taken as its envelope
+    /// [`ramp_cube`], so that the length never grows as the lower speed rises.
+    fn ramp_length(&self, v0: Real, v1: Real) -> Real {
+        self.ramp_length_by(v0, v1, ramp_cube)
+    }
+
+    /// [`Cell::ramp_length`] with D (v0 + v1) itself, for the ramps inside a cell whose end
+    /// speeds are known (the passes use the envelope).
+    fn exact_ramp_length(&self, v0: Real, v1: Real) -> Real {
+        self.ramp_length_by(v0, v1, |v0, v1| (v1 * v1 - v0 * v0).abs() * (v0 + v1))
+    }
+
+    fn ramp_length_by(&self, v0: Real, v1: Real, cube: fn(Real, Real) -> Real) -> Real {
+        let d2 = (v1 * v1 - v0 * v0).abs();
+        let by_accel = 0.75 * d2 / self.acc;
+        if !self.jerk.is_finite() || d2 == 0.0 {
+            return by_accel;
+        }
+        let vm = v0.max(v1);
+        let left = self.jerk - self.k3 * vm * vm * vm;
+        if left <= 0.0 {
+            return Real::INFINITY;
+        }
+        let a = 1.5 * cube(v0, v1);
+        let b = 2.25 * self.kappa * vm * d2;
+        // 1/d = (-B + sqrt(B^2 + 4 A j)) / (2 A), in the form without cancellation
+        let inverse = 2.0 * left / (b + (b * b + 4.0 * a * left).sqrt());
+        by_accel.max(1.0 / inverse)
+    }
+
+    /// The jerk bound of [`Cell::ramp_length`] for a polynomial from `v0` to `v1` over the
+    /// whole cell \[m/s^3\].
+    fn ramp_jerk(&self, v0: Real, v1: Real) -> Real {
+        let (d2, d, vm) = ((v1 * v1 - v0 * v0).abs(), self.len(), v0.max(v1));
+        1.5 * ramp_cube(v0, v1) / (d * d) + 2.25 * self.kappa * vm * d2 / d + self.k3 * vm * vm * vm
+    }
+
+    /// The fastest speed the cell reaches from `v` at one end (either way: the bounds are
+    /// symmetric in the two speeds): sqrt(v^2 + (4/3) a ds), and under a jerk limit the largest
+    /// speed whose ramp fits the cell (by bisection: the ramp's length grows with the speed).
+    fn next_speed(&self, v: Real) -> Real {
+        let hi = (v * v + self.reach()).sqrt();
+        if !self.jerk.is_finite() || self.ramp_length(v, hi) <= self.len() {
+            return hi;
+        }
+        let (mut lo, mut hi) = (v, hi);
+        for _ in 0..JERK_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            if self.ramp_length(v, mid) <= self.len() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
     }
 }
 

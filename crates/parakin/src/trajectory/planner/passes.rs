@@ -22,7 +22,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         for i in (0..n).rev() {
             let c = &self.cells[i];
             if c.feed && !self.nodes[i].fixed {
-                vb[i] = vb[i].min((vb[i + 1] * vb[i + 1] + c.reach()).sqrt());
+                vb[i] = vb[i].min(c.next_speed(vb[i + 1]));
             }
         }
         // The last node the pretended stop did not lower is final, and so is all before it.
@@ -35,6 +35,14 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             let c = &self.cells[i];
             if c.feed {
                 let dv2 = (vb[i + 1] * vb[i + 1] - vb[i] * vb[i]).abs();
+                let jerk_fails =
+                    c.jerk.is_finite() && c.ramp_length(vb[i], vb[i + 1]) > c.len() * (1.0 + 1e-9);
+                if jerk_fails && dv2 <= c.reach() * (1.0 + 1e-9) + 1e-15 {
+                    let span = &self.spans[(c.span - self.span_base) as usize];
+                    let limit = self.opts.limits.jerk;
+                    let needs = c.ramp_jerk(vb[i], vb[i + 1]) * limit / c.jerk;
+                    return Err(refused(&span.place, Refusal::Jerk { needs, limit }));
+                }
                 if dv2 > c.reach() * (1.0 + 1e-9) + 1e-15 {
                     let span = &self.spans[(c.span - self.span_base) as usize];
                     return Err(refused(
@@ -105,6 +113,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         };
         let dir = sign(vb[i], vb[i + 1]);
         let (mut cap, mut acc) = (first.cap, first.acc);
+        let (mut kappa, mut k3, mut jerk) = (first.kappa, first.k3, first.jerk);
         let mut j = i + 1;
         while j < k {
             let c = &self.cells[j];
@@ -118,8 +127,21 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             if va.max(vb_) > cap2 * (1.0 + 1e-12) || peak > acc2 * (1.0 + 1e-9) {
                 break;
             }
+            // under a jerk limit, the one polynomial over the run within the smallest jerk left
+            // and the largest curvature of its cells
+            let (kappa2, k32, jerk2) = (kappa.max(c.kappa), k3.max(c.k3), jerk.min(c.jerk));
+            if jerk2.is_finite() {
+                let run =
+                    Cell { s0: first.s0, s1: c.s1, acc: acc2, kappa: kappa2, k3: k32, jerk: jerk2, ..*first };
+                if run.ramp_length(va, vb_) > ds * (1.0 + 1e-9) {
+                    break;
+                }
+            }
             cap = cap2;
             acc = acc2;
+            kappa = kappa2;
+            k3 = k32;
+            jerk = jerk2;
             j += 1;
         }
         j
@@ -156,7 +178,9 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             SpanKind::Feed { .. } => {
                 let s0 = cell.s0;
                 let ds = self.cells[b - 1].s1 - s0;
-                let phases = if cell.whole {
+                let phases = if cell.whole && cell.jerk.is_finite() {
+                    jerk_ramps(&cell, va, v_end)
+                } else if cell.whole {
                     ramps(ds, va, v_end, cell.cap, cell.reach() / ds)
                 } else {
                     vec![(ds, va, v_end)]
@@ -193,6 +217,12 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 let psi =
                     PsiLaw::Timed { psi0, profile: Profile::with_duration(dpsi, omega_start, omega_end, t) };
                 let p = piece(self.clock, t, 0.0, profile, psi);
+                // the paper's segment keeps its time (eq. 6): under a jerk limit it is checked,
+                // not reshaped
+                let limit = self.opts.limits.jerk;
+                if limit > 0.0 && p.max_path_jerk() > limit * (1.0 + 1e-9) {
+                    return Err(refused(&span.place, Refusal::Jerk { needs: p.max_path_jerk(), limit }));
+                }
                 self.push_piece_whole(p, samples);
             }
             SpanKind::Hold { samples, psi0, turn } => {
@@ -268,6 +298,44 @@ pub(super) fn ramps(len: Real, va: Real, vb: Real, cap: Real, slope: Real) -> Ve
         out.push((len, va, vb));
     }
     // the phases add up to the length exactly
+    let sum: Real = out.iter().map(|p| p.0).sum();
+    if let Some(last) = out.last_mut() {
+        last.0 += len - sum;
+    }
+    out
+}
+
+/// [`ramps`] under a jerk limit: the peak speed vp in [max(va, vb), cap] the cell's length allows
+/// for a ramp up and a ramp down of [`Cell::exact_ramp_length`] (bisection: their lengths grow
+/// with vp), then a cruise at vp over the rest.
+pub(super) fn jerk_ramps(cell: &Cell, va: Real, vb: Real) -> Vec<(Real, Real, Real)> {
+    let len = cell.len();
+    let fits = |vp: Real| cell.exact_ramp_length(va, vp) + cell.exact_ramp_length(vp, vb) <= len;
+    let floor = va.max(vb);
+    let vp = if fits(cell.cap.max(floor)) {
+        cell.cap.max(floor)
+    } else {
+        let (mut lo, mut hi) = (floor, cell.cap.max(floor));
+        for _ in 0..JERK_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            if fits(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    };
+    let (l_up, l_down) = (cell.exact_ramp_length(va, vp), cell.exact_ramp_length(vp, vb));
+    let mut out = Vec::with_capacity(3);
+    for (d, v0, v1) in [(l_up, va, vp), ((len - l_up - l_down).max(0.0), vp, vp), (l_down, vp, vb)] {
+        if d > 1e-15 * len.max(DIVISION_GUARD) {
+            out.push((d, v0, v1));
+        }
+    }
+    if out.is_empty() {
+        out.push((len, va, vb));
+    }
     let sum: Real = out.iter().map(|p| p.0).sum();
     if let Some(last) = out.last_mut() {
         last.0 += len - sum;

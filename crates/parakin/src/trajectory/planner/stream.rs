@@ -13,12 +13,15 @@ pub struct PlanStream<I> {
     pieces: VecDeque<PlanPiece>,
     k: u64,
     done: bool,
+    /// The previous sample's acceleration in the plane (for the sampled jerk).
+    last_accel: Option<crate::math::Vector2<Real>>,
 }
 
 impl<I: Iterator<Item = Result<SegmentSpec>>> PlanStream<I> {
     /// Plans `segments` (each starting where the previous ends) with `options`.
     pub fn new(segments: I, options: PlanOptions) -> Result<Self> {
-        Ok(Self { maker: PieceMaker::new(segments, options)?, pieces: VecDeque::new(), k: 0, done: false })
+        let maker = PieceMaker::new(segments, options)?;
+        Ok(Self { maker, pieces: VecDeque::new(), k: 0, done: false, last_accel: None })
     }
 
     /// What the planner did so far (complete once the stream is exhausted).
@@ -66,6 +69,12 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> Iterator for PlanStream<I> {
         }
         let p = self.pieces.front()?;
         let s = p.eval(p.start.since(k, ts), k as Real * ts);
+        let a = s.acceleration.xy();
+        if let Some(last) = self.last_accel {
+            let sampled = &mut self.maker.summary.max_sampled_jerk;
+            *sampled = sampled.max((a - last).norm() / ts);
+        }
+        self.last_accel = Some(a);
         self.k += 1;
         Some(Ok(s))
     }
@@ -140,6 +149,20 @@ impl Plan {
         let i = self.pieces.partition_point(|p| p.start.since(k, ts) >= -TIME_EPS).saturating_sub(1);
         let p = &self.pieces[i];
         p.eval(p.start.since(k, ts), k as Real * ts)
+    }
+
+    /// The largest change of the acceleration in the plane between consecutive samples, per
+    /// period \[m/s^3\] (see [`PlanSummary::max_sampled_jerk`]; this samples the whole plan).
+    #[must_use]
+    pub fn sampled_jerk(&self) -> Real {
+        let mut last = self.sample(0).acceleration.xy();
+        let mut m: Real = 0.0;
+        for k in 1..=self.total {
+            let a = self.sample(k).acceleration.xy();
+            m = m.max((a - last).norm() / self.ts);
+            last = a;
+        }
+        m
     }
 
     /// All samples, k = 0 ..= total.

@@ -319,9 +319,24 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         let dk = (n.curve.frame(0.0).curvature - seg.curve.frame(l).curvature).abs();
         if dk > CURVATURE_TOLERANCE {
             let stop = self.opts.stop_at_curvature_jumps;
+            // Under a jerk limit the step is what one period of it allows (a share of jerk x Ts,
+            // seen by the samples as one period's change), and the cells on either side change
+            // their speed with half their jerk, so that the period across the jump stays within
+            // jerk x Ts.
+            let jerk = limits.jerk_limit();
+            let step = if jerk.is_finite() {
+                limits.accel.min(JUMP_JERK_SHARE * jerk * self.opts.ts)
+            } else {
+                limits.accel
+            };
             if let Some(node) = self.nodes.back_mut() {
-                node.cap = node.cap.min(if stop { 0.0 } else { (limits.accel / dk).sqrt() });
+                node.cap = node.cap.min(if stop { 0.0 } else { (step / dk).sqrt() });
                 node.jump = Some(dk);
+            }
+            if jerk.is_finite()
+                && let Some(cell) = self.cells.back_mut()
+            {
+                cell.jerk *= 0.5;
             }
         }
     }
@@ -412,8 +427,20 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 let n = ranges.len();
                 let mut cells = Vec::with_capacity(n);
                 for (s0, s1, kmax) in ranges {
-                    let (cap, acc) = self.cell_limits(&span, s0, s1, feed, kmax)?;
-                    cells.push(Cell { span: id, s0, s1, cap, acc, feed: true, whole: n == 1 });
+                    let cells::Caps { cap, acc, kappa, k3, jerk } =
+                        self.cell_limits(&span, s0, s1, feed, kmax)?;
+                    cells.push(Cell {
+                        span: id,
+                        s0,
+                        s1,
+                        cap,
+                        acc,
+                        feed: true,
+                        whole: n == 1,
+                        kappa,
+                        k3,
+                        jerk,
+                    });
                 }
                 self.spans.push_back(span);
                 for c in cells {
@@ -432,6 +459,9 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                         acc: Real::INFINITY,
                         feed: false,
                         whole: true,
+                        kappa: 0.0,
+                        k3: 0.0,
+                        jerk: Real::INFINITY,
                     },
                     Some(v_end),
                 );
@@ -443,7 +473,18 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                     n.cap = 0.0;
                 }
                 self.push_cell(
-                    Cell { span: id, s0: s, s1: s, cap: 0.0, acc: Real::INFINITY, feed: false, whole: true },
+                    Cell {
+                        span: id,
+                        s0: s,
+                        s1: s,
+                        cap: 0.0,
+                        acc: Real::INFINITY,
+                        feed: false,
+                        whole: true,
+                        kappa: 0.0,
+                        k3: 0.0,
+                        jerk: Real::INFINITY,
+                    },
                     Some(0.0),
                 );
             }
@@ -454,6 +495,11 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     /// Closes the open node (its forward speed, now that both its cells are known) and appends
     /// `cell` with a new open node (fixed at `end_speed` if given).
     pub(super) fn push_cell(&mut self, cell: Cell, end_speed: Option<Real>) {
+        let mut cell = cell;
+        if self.nodes.back().is_some_and(|n| n.jump.is_some()) {
+            // the cell after a curvature jump: half the jerk limit (see `join`)
+            cell.jerk *= 0.5;
+        }
         if cell.feed
             && let Some(n) = self.nodes.back_mut()
         {
@@ -469,7 +515,8 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         self.since_pass += 1;
     }
 
-    /// The forward pass at the last node: v = min(cap, sqrt(v_prev^2 + (4/3) a ds)).
+    /// The forward pass at the last node: v = min(cap, sqrt(v_prev^2 + (4/3) a ds)), within the
+    /// jerk limit where one is set ([`Cell::next_speed`]).
     pub(super) fn close_last_node(&mut self) {
         let len = self.nodes.len();
         if len < 2 {
@@ -481,6 +528,6 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         if node.fixed {
             return;
         }
-        node.v = if cell.feed { node.cap.min((prev_v * prev_v + cell.reach()).sqrt()) } else { node.cap };
+        node.v = if cell.feed { node.cap.min(cell.next_speed(prev_v)) } else { node.cap };
     }
 }
