@@ -567,3 +567,36 @@ fn the_jerk_limit_holds_on_spirals_arcs_and_curvature_jumps() {
         }
     }
 }
+
+/// A spiral holds its feed where its curvature allows it (>= 97 % of min(feed, sqrt(accel /
+/// kappa)) outside the ramps from and to rest). Known fault (issue 31): where a spiral's cells
+/// are long (its curvature changes slowly, at its outer end) a cell between two node speeds
+/// spreads its change of speed over all its length, so the robot slows from the feed over the
+/// whole last cell: 0.35 s of braking where 0.075 s do (0.035 m/s at r = 0.12 m, 0.2 s before
+/// the end, on 16 spirals of 0.5-3 turns). Ignored until a run ramps and then cruises.
+#[test]
+#[ignore = "known fault, issue 31: a spiral's long cells spread their change of speed"]
+fn a_spiral_holds_its_feed_where_the_curvature_allows() {
+    let (feed, accel, ts) = (0.1, 2.0, 0.002);
+    let ramp = 1.5 * feed / accel;
+    for (r0, end_radius, turns) in
+        [(0.01, 0.12, 3.0), (0.05, 0.15, 3.0), (0.15, 0.02, 3.0), (0.15, 0.12, 1.0)]
+    {
+        let text = format!(
+            "start = [{}, 0.5, 0.0]\n[limits]\nspeed = 0.2\naccel = {accel}\n[[segment]]\nkind = \"spiral\"\ncenter = [0.5, 0.5]\nturns = {turns}\nend_radius = {end_radius}\nspeed = {feed}\n",
+            0.5 + r0
+        );
+        let plan = Plan::new(&PathSpec::from_toml_str(&text).unwrap(), ts).unwrap();
+        let end = plan.duration();
+        for s in plan.samples().iter().filter(|s| s.t > 2.0 * ramp && s.t < end - 2.0 * ramp) {
+            let (v, _, an) = split(s);
+            let kappa = an / (v * v);
+            let allowed = feed.min((accel / kappa).sqrt());
+            assert!(
+                v >= 0.97 * allowed,
+                "r0 {r0} to {end_radius}, {turns} turns: {v} m/s at t = {}, {allowed} allowed",
+                s.t
+            );
+        }
+    }
+}
