@@ -84,6 +84,17 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         n.clamp(1, MAX_CELLS)
     }
 
+    /// The jerk the cells keep within: the path's limit where it sets one, else the one that
+    /// keeps the acceleration continuous as the samples see it, accel / ([`SAMPLED_RAMP_PERIODS`]
+    /// Ts): no change of speed quicker than the samples resolve (a polynomial of a period or two
+    /// whose acceleration rises and falls between two samples reads as a step), no curvature
+    /// that turns the normal acceleration faster (a blend passed in a period). Curvature jumps
+    /// stay limited by `accel` alone then, as programmed.
+    pub(super) fn jerk_bound(&self) -> Real {
+        let lim = &self.opts.limits;
+        if lim.jerk > 0.0 { lim.jerk } else { lim.accel / (SAMPLED_RAMP_PERIODS * self.opts.ts) }
+    }
+
     /// The shortest cell of a span: two periods at its feed (the samples resolve every
     /// polynomial), and under a jerk limit [`Self::jerk_cell`].
     pub(super) fn min_cell(&self, span: &Span) -> Real {
@@ -118,7 +129,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         let curved = !matches!(&*span.curve, Geometry::Line(_));
         let turning = span.psi.turns();
         let robot = self.opts.robot.as_deref().filter(|_| lim.has_drive_limits());
-        let jerk = lim.jerk_limit();
+        let jerk = self.jerk_bound();
         if !curved && !turning && robot.is_none() {
             return Ok(Caps { cap, acc, kappa: 0.0, k3: 0.0, jerk });
         }

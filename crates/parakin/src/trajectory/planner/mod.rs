@@ -119,6 +119,9 @@ const JUMP_JERK_SHARE: Real = 0.4;
 /// kind (tests/planner.rs): the plan's time over the jerk-free one had a geometric mean of 1.37
 /// with no floor, 1.25 at 0.3 to 0.5, 1.31 at 1 and 1.36 at 2.
 const JERK_CELL_SHARE: Real = 0.4;
+/// Without a jerk limit, the fewest periods over which the acceleration may change by `accel`
+/// (the jerk bound accel / (this Ts) of `PieceMaker::jerk_bound`).
+const SAMPLED_RAMP_PERIODS: Real = 2.0;
 /// Bisection steps for the speeds and peaks under a jerk limit (2^-60 of the bracket).
 const JERK_BISECTIONS: usize = 60;
 /// Jumps listed in a streaming plan's summary (all are counted).
@@ -604,11 +607,83 @@ struct Node {
     fixed: bool,
     /// Curvature difference across the node, if it jumps.
     jump: Option<Real>,
+    /// The forward pass's ramp that arrives here and may go on (`None` where one starts here).
+    run: Option<Run>,
 }
 
 impl Node {
     fn open(cap: Real) -> Self {
-        Self { v: 0.0, cap, fixed: false, jump: None }
+        Self { v: 0.0, cap, fixed: false, jump: None, run: None }
+    }
+
+    fn fixed_at(v: Real) -> Self {
+        Self { v, cap: v, fixed: true, jump: None, run: None }
+    }
+}
+
+/// A change of speed under way in a pass, as one polynomial of eq. (9) over several cells of one
+/// span: from its origin (a node where the acceleration is zero: a cap, a stop, where a span
+/// starts), with the tightest limits of its cells. A chain of cells, each its own polynomial,
+/// makes the acceleration fall to zero at every cell's end: under a jerk bound it needs far more
+/// time than one polynomial through them, so the passes carry the run along and take whichever
+/// reaches the faster speed.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    span: u64,
+    /// The origin's place on the span's curve \[m\] and its speed \[m/s\].
+    at: Real,
+    v0: Real,
+    acc: Real,
+    jerk: Real,
+    kappa: Real,
+    k3: Real,
+    cap: Real,
+}
+
+impl Run {
+    /// A run from speed `v0` at the end `at` of cell `c` (its start or its end), over `c`.
+    fn start(v0: Real, at: Real, c: &Cell) -> Self {
+        Self { span: c.span, at, v0, acc: c.acc, jerk: c.jerk, kappa: c.kappa, k3: c.k3, cap: c.cap }
+    }
+
+    /// The run taken over the next cell `c` too, where one polynomial can cross it.
+    fn extend(&self, c: &Cell) -> Option<Self> {
+        (c.feed && !c.whole && c.span == self.span).then(|| Self {
+            acc: self.acc.min(c.acc),
+            jerk: self.jerk.min(c.jerk),
+            kappa: self.kappa.max(c.kappa),
+            k3: self.k3.max(c.k3),
+            cap: self.cap.min(c.cap),
+            ..*self
+        })
+    }
+
+    /// The run as one cell from its origin to `to` (a cell's other end), the cell `c` its template.
+    fn as_cell(&self, to: Real, c: &Cell) -> Cell {
+        Cell {
+            s0: self.at.min(to),
+            s1: self.at.max(to),
+            cap: self.cap,
+            acc: self.acc,
+            kappa: self.kappa,
+            k3: self.k3,
+            jerk: self.jerk,
+            whole: false,
+            ..*c
+        }
+    }
+
+    /// The fastest speed at `to` that one polynomial from the origin reaches (or comes from),
+    /// within the run's caps.
+    fn reach(&self, to: Real, c: &Cell) -> Real {
+        self.as_cell(to, c).next_speed(self.v0).min(self.cap)
+    }
+
+    /// Whether one polynomial from the origin's speed to `v` at `to` keeps every limit of the run.
+    fn admits(&self, v: Real, to: Real, c: &Cell) -> bool {
+        let cell = self.as_cell(to, c);
+        self.v0.max(v) <= self.cap * (1.0 + 1e-12)
+            && cell.ramp_length(self.v0, v) <= cell.len() * (1.0 + 1e-9)
     }
 }
 

@@ -19,43 +19,31 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         if !last && !self.nodes[n].fixed {
             vb[n] = 0.0;
         }
+        // the backward pass, a node's speed the fastest that still slows down for what follows:
+        // through the cell after it alone, or by one polynomial with the ramp under way (its
+        // origin ahead)
+        let mut run: Option<Run> = None;
         for i in (0..n).rev() {
             let c = &self.cells[i];
-            if c.feed && !self.nodes[i].fixed {
-                vb[i] = vb[i].min(c.next_speed(vb[i + 1]));
+            if !c.feed || self.nodes[i].fixed {
+                run = None;
+                continue;
             }
+            let mut best = (c.next_speed(vb[i + 1]).min(c.cap), Run::start(vb[i + 1], c.s1, c));
+            if let Some(r) = run.and_then(|r| r.extend(c)) {
+                let v = r.reach(c.s0, c);
+                if v > best.0 {
+                    best = (v, r);
+                }
+            }
+            let v = vb[i].min(best.0);
+            run = (v >= best.0).then_some(best.1);
+            vb[i] = v;
         }
         // The last node the pretended stop did not lower is final, and so is all before it.
         let k = if last { n } else { (0..n).rev().find(|&i| vb[i] >= self.nodes[i].v).unwrap_or(0) };
         if k == 0 {
             return Ok(());
-        }
-        // Check the fixed speeds can be met (a fixed node cannot be lowered).
-        for i in 0..k {
-            let c = &self.cells[i];
-            if c.feed {
-                let dv2 = (vb[i + 1] * vb[i + 1] - vb[i] * vb[i]).abs();
-                let jerk_fails =
-                    c.jerk.is_finite() && c.ramp_length(vb[i], vb[i + 1]) > c.len() * (1.0 + 1e-9);
-                if jerk_fails && dv2 <= c.reach() * (1.0 + 1e-9) + 1e-15 {
-                    let span = &self.spans[(c.span - self.span_base) as usize];
-                    let limit = self.opts.limits.jerk;
-                    let needs = c.ramp_jerk(vb[i], vb[i + 1]) * limit / c.jerk;
-                    return Err(refused(&span.place, Refusal::Jerk { needs, limit }));
-                }
-                if dv2 > c.reach() * (1.0 + 1e-9) + 1e-15 {
-                    let span = &self.spans[(c.span - self.span_base) as usize];
-                    return Err(refused(
-                        &span.place,
-                        Refusal::SpeedChange {
-                            from: vb[i],
-                            to: vb[i + 1],
-                            accel: self.opts.limits.accel,
-                            needs: 0.75 * dv2 / self.opts.limits.accel,
-                        },
-                    ));
-                }
-            }
         }
         // Pieces from cells 0..k; the last run stays in the window unless this is the end (a
         // later cell may extend it).
@@ -81,10 +69,17 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         for (i, node) in self.nodes.iter_mut().enumerate() {
             if i <= k - emit_to {
                 node.v = vb[i + emit_to];
+                node.run = None;
                 if i == 0 || i == k - emit_to {
                     node.fixed = true;
                 }
             }
+        }
+        // the ramps of the forward pass beyond the final nodes started before them, at speeds
+        // the final nodes may no longer have: the pass again from there (the last node stays
+        // open)
+        for j in (k - emit_to + 1)..self.nodes.len().saturating_sub(1) {
+            self.close_node(j);
         }
         // drop finished spans
         let first_span = self.cells.front().map_or(self.span_base + self.spans.len() as u64, |c| c.span);
@@ -95,7 +90,10 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         Ok(())
     }
 
-    /// The end (exclusive) of the run of cells from `i` that one polynomial can cover.
+    /// The end (exclusive) of the run of cells from `i` that one polynomial covers: the farthest
+    /// node, along speeds that rise (or fall, or stay) all the way, that one polynomial from node
+    /// i's speed reaches within every cap, acceleration and jerk of the cells between (the passes
+    /// made the speeds so that one does). A single cell where none does.
     pub(super) fn run_end(&self, i: usize, k: usize, vb: &[Real]) -> usize {
         let first = &self.cells[i];
         if !first.feed || first.whole {
@@ -112,39 +110,24 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             }
         };
         let dir = sign(vb[i], vb[i + 1]);
-        let (mut cap, mut acc) = (first.cap, first.acc);
-        let (mut kappa, mut k3, mut jerk) = (first.kappa, first.k3, first.jerk);
-        let mut j = i + 1;
-        while j < k {
+        let mut run = Run::start(vb[i], first.s0, first);
+        let mut end = i + 1;
+        let mut j = i;
+        loop {
             let c = &self.cells[j];
-            if !c.feed || c.span != first.span || sign(vb[j], vb[j + 1]) != dir {
-                break;
+            if run.admits(vb[j + 1], c.s1, c) {
+                end = j + 1;
             }
-            let (cap2, acc2) = (cap.min(c.cap), acc.min(c.acc));
-            let (va, vb_) = (vb[i], vb[j + 1]);
-            let ds = c.s1 - first.s0;
-            let peak = 0.75 * (vb_ * vb_ - va * va).abs() / ds;
-            if va.max(vb_) > cap2 * (1.0 + 1e-12) || peak > acc2 * (1.0 + 1e-9) {
-                break;
-            }
-            // under a jerk limit, the one polynomial over the run within the smallest jerk left
-            // and the largest curvature of its cells
-            let (kappa2, k32, jerk2) = (kappa.max(c.kappa), k3.max(c.k3), jerk.min(c.jerk));
-            if jerk2.is_finite() {
-                let run =
-                    Cell { s0: first.s0, s1: c.s1, acc: acc2, kappa: kappa2, k3: k32, jerk: jerk2, ..*first };
-                if run.ramp_length(va, vb_) > ds * (1.0 + 1e-9) {
-                    break;
-                }
-            }
-            cap = cap2;
-            acc = acc2;
-            kappa = kappa2;
-            k3 = k32;
-            jerk = jerk2;
             j += 1;
+            if j >= k || sign(vb[j], vb[j + 1]) != dir {
+                break;
+            }
+            match run.extend(&self.cells[j]) {
+                Some(r) => run = r,
+                None => break,
+            }
         }
-        j
+        end
     }
 
     /// Turns cells a..b (one run) into a piece (or an explicit segment's or a hold's pieces).
@@ -178,6 +161,9 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             SpanKind::Feed { .. } => {
                 let s0 = cell.s0;
                 let ds = self.cells[b - 1].s1 - s0;
+                if !cell.whole {
+                    self.check_run(a, b, vb, &span)?;
+                }
                 let phases = if cell.whole && cell.jerk.is_finite() {
                     jerk_ramps(&cell, va, v_end)
                 } else if cell.whole {
@@ -234,6 +220,37 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 let p = piece(self.clock, t, span.sb, Profile::with_duration(0.0, 0.0, 0.0, t), psi);
                 self.push_piece_whole(p, samples);
             }
+        }
+        Ok(())
+    }
+
+    /// Refuses the run of cells a..b from speed vb\[a\] to vb\[b\] where no polynomial keeps
+    /// its limits: a speed fixed at both ends (a stop, an explicit segment's end, a node made
+    /// final) that its length cannot join.
+    fn check_run(&self, a: usize, b: usize, vb: &[Real], span: &Span) -> Result<()> {
+        let first = &self.cells[a];
+        let mut run = Run::start(vb[a], first.s0, first);
+        for c in self.cells.range(a + 1..b) {
+            run = run.extend(c).unwrap_or(run);
+        }
+        let last = &self.cells[b - 1];
+        let cell = run.as_cell(last.s1, last);
+        let dv2 = (vb[b] * vb[b] - vb[a] * vb[a]).abs();
+        if dv2 > cell.reach() * (1.0 + 1e-9) + 1e-15 {
+            return Err(refused(
+                &span.place,
+                Refusal::SpeedChange {
+                    from: vb[a],
+                    to: vb[b],
+                    accel: self.opts.limits.accel,
+                    needs: 0.75 * dv2 / self.opts.limits.accel,
+                },
+            ));
+        }
+        if self.opts.limits.jerk > 0.0 && cell.ramp_length(vb[a], vb[b]) > cell.len() * (1.0 + 1e-9) {
+            let limit = self.opts.limits.jerk;
+            let needs = cell.ramp_jerk(vb[a], vb[b]) * limit / cell.jerk;
+            return Err(refused(&span.place, Refusal::Jerk { needs, limit }));
         }
         Ok(())
     }

@@ -151,6 +151,16 @@ impl Plan {
         p.eval(p.start.since(k, ts), k as Real * ts)
     }
 
+    /// The trajectory at any time t in [0, duration] \[s\], between the samples too (its
+    /// velocity and acceleration as at a sample): to see what happens within a period.
+    #[must_use]
+    pub fn at(&self, t: Real) -> TrajectorySample {
+        let t = t.clamp(0.0, self.duration());
+        let i = self.pieces.partition_point(|p| p.start.t(self.ts) <= t + TIME_EPS).saturating_sub(1);
+        let p = &self.pieces[i];
+        p.eval((t - p.start.t(self.ts)).max(0.0), t)
+    }
+
     /// The largest change of the acceleration in the plane between consecutive samples, per
     /// period \[m/s^3\] (see [`PlanSummary::max_sampled_jerk`]; this samples the whole plan).
     #[must_use]

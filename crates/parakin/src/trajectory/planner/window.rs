@@ -38,7 +38,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             return Err(refused("start", Refusal::NonFiniteStart));
         }
         let mut nodes = VecDeque::new();
-        nodes.push_back(Node { v: 0.0, cap: 0.0, fixed: true, jump: None });
+        nodes.push_back(Node::fixed_at(0.0));
         Ok(Self {
             segments,
             at: opts.start.xy(),
@@ -508,26 +508,47 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         self.close_last_node();
         self.cells.push_back(cell);
         let node = match end_speed {
-            Some(v) => Node { v, cap: v, fixed: true, jump: None },
+            Some(v) => Node::fixed_at(v),
             None => Node::open(cell.cap),
         };
         self.nodes.push_back(node);
         self.since_pass += 1;
     }
 
-    /// The forward pass at the last node: v = min(cap, sqrt(v_prev^2 + (4/3) a ds)), within the
-    /// jerk limit where one is set ([`Cell::next_speed`]).
+    /// The forward pass at the last node ([`Self::close_node`]).
     pub(super) fn close_last_node(&mut self) {
         let len = self.nodes.len();
-        if len < 2 {
-            return;
+        if len >= 2 {
+            self.close_node(len - 1);
         }
-        let prev_v = self.nodes[len - 2].v;
-        let cell = self.cells[len - 2];
-        let node = &mut self.nodes[len - 1];
+    }
+
+    /// The forward pass at node `j`: the fastest speed within its cap that the cell before it
+    /// reaches from node j - 1 (v = sqrt(v_prev^2 + (4/3) a ds) within the jerk bound,
+    /// [`Cell::next_speed`]), or that the ramp arriving at node j - 1 reaches if it goes on
+    /// through that cell as one polynomial ([`Run`]).
+    pub(super) fn close_node(&mut self, j: usize) {
+        let prev = self.nodes[j - 1];
+        let cell = self.cells[j - 1];
+        let node = &mut self.nodes[j];
         if node.fixed {
+            node.run = None;
             return;
         }
-        node.v = if cell.feed { node.cap.min(cell.next_speed(prev_v)) } else { node.cap };
+        if !cell.feed {
+            node.v = node.cap;
+            node.run = None;
+            return;
+        }
+        let mut best = (cell.next_speed(prev.v).min(cell.cap), Run::start(prev.v, cell.s0, &cell));
+        if let Some(run) = prev.run.and_then(|r| r.extend(&cell)) {
+            let v = run.reach(cell.s1, &cell);
+            if v > best.0 {
+                best = (v, run);
+            }
+        }
+        node.v = node.cap.min(best.0);
+        // a node whose cap stops the ramp is where the next one starts
+        node.run = (node.v >= best.0).then_some(best.1);
     }
 }
