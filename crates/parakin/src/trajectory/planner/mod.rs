@@ -121,7 +121,7 @@ const JUMP_JERK_SHARE: Real = 0.4;
 const JERK_CELL_SHARE: Real = 0.4;
 /// Without a jerk limit, the fewest periods over which the acceleration may change by `accel`
 /// (the jerk bound accel / (this Ts) of `PieceMaker::jerk_bound`).
-const SAMPLED_RAMP_PERIODS: Real = 2.0;
+const SAMPLED_RAMP_PERIODS: Real = 1.0;
 /// Bisection steps for the speeds and peaks under a jerk limit (2^-60 of the bracket).
 const JERK_BISECTIONS: usize = 60;
 /// Jumps listed in a streaming plan's summary (all are counted).
@@ -609,15 +609,18 @@ struct Node {
     jump: Option<Real>,
     /// The forward pass's ramp that arrives here and may go on (`None` where one starts here).
     run: Option<Run>,
+    /// Where the forward pass's ramp that made `v` started: its span and place on the span's
+    /// curve (`None` where no ramp did: a fixed speed, a cap alone).
+    from: Option<(u64, Real)>,
 }
 
 impl Node {
     fn open(cap: Real) -> Self {
-        Self { v: 0.0, cap, fixed: false, jump: None, run: None }
+        Self { v: 0.0, cap, fixed: false, jump: None, run: None, from: None }
     }
 
     fn fixed_at(v: Real) -> Self {
-        Self { v, cap: v, fixed: true, jump: None, run: None }
+        Self { v, cap: v, fixed: true, jump: None, run: None, from: None }
     }
 }
 

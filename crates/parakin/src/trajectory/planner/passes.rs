@@ -23,6 +23,8 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         // through the cell after it alone, or by one polynomial with the ramp under way (its
         // origin ahead)
         let mut run: Option<Run> = None;
+        // where the ramp that made each node's backward speed ends (span, place)
+        let mut ends: Vec<Option<(u64, Real)>> = vec![None; n + 1];
         for i in (0..n).rev() {
             let c = &self.cells[i];
             if !c.feed || self.nodes[i].fixed {
@@ -38,6 +40,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             }
             let v = vb[i].min(best.0);
             run = (v >= best.0).then_some(best.1);
+            ends[i] = Some((best.1.span, best.1.at));
             vb[i] = v;
         }
         // The last node the pretended stop did not lower is final, and so is all before it.
@@ -50,7 +53,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         let mut i = 0;
         let mut runs = Vec::new();
         while i < k {
-            let j = self.run_end(i, k, &vb);
+            let j = self.run_end(i, k, &vb, &ends);
             runs.push((i, j));
             i = j;
         }
@@ -90,11 +93,13 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         Ok(())
     }
 
-    /// The end (exclusive) of the run of cells from `i` that one polynomial covers: the farthest
-    /// node, along speeds that rise (or fall, or stay) all the way, that one polynomial from node
-    /// i's speed reaches within every cap, acceleration and jerk of the cells between (the passes
-    /// made the speeds so that one does). A single cell where none does.
-    pub(super) fn run_end(&self, i: usize, k: usize, vb: &[Real]) -> usize {
+    /// The end (exclusive) of the run of cells from `i` that one polynomial covers: where the
+    /// passes' ramp through node i ends. Rising, the nodes whose forward ramp started at node i;
+    /// falling, up to where the backward ramp that made node i's speed (`ends`) ends; level, as
+    /// far as the speed stays. Each within one span, its speeds going one way. The pass's ramp
+    /// keeps every limit (a check, and the farthest run that does if not; a single cell where
+    /// none does).
+    pub(super) fn run_end(&self, i: usize, k: usize, vb: &[Real], ends: &[Option<(u64, Real)>]) -> usize {
         let first = &self.cells[i];
         if !first.feed || first.whole {
             return i + 1;
@@ -110,24 +115,50 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             }
         };
         let dir = sign(vb[i], vb[i + 1]);
-        let mut run = Run::start(vb[i], first.s0, first);
+        // may the run go on through cell j (to node j + 1)?
+        let goes_on = |j: usize| {
+            let c = &self.cells[j];
+            j < k && c.feed && !c.whole && c.span == first.span && sign(vb[j], vb[j + 1]) == dir
+        };
+        let origin = (first.span, first.s0);
         let mut end = i + 1;
-        let mut j = i;
-        loop {
+        match dir {
+            1 if self.nodes[i + 1].from == Some(origin) => {
+                while goes_on(end) && self.nodes[end + 1].from == Some(origin) {
+                    end += 1;
+                }
+            }
+            -1 => {
+                if let Some((span, at)) = ends[i].filter(|e| e.0 == first.span) {
+                    while self.cells[end - 1].s1 != at && goes_on(end) && span == first.span {
+                        end += 1;
+                    }
+                }
+            }
+            0 => {
+                while goes_on(end) {
+                    end += 1;
+                }
+            }
+            _ => {}
+        }
+        // the check: the run's polynomial within every limit of its cells, or the farthest that is
+        let mut run = Run::start(vb[i], first.s0, first);
+        let mut admitted = None;
+        for j in i..end {
+            if j > i {
+                run = run.extend(&self.cells[j]).unwrap_or(run);
+            }
             let c = &self.cells[j];
             if run.admits(vb[j + 1], c.s1, c) {
-                end = j + 1;
-            }
-            j += 1;
-            if j >= k || sign(vb[j], vb[j + 1]) != dir {
-                break;
-            }
-            match run.extend(&self.cells[j]) {
-                Some(r) => run = r,
-                None => break,
+                admitted = Some(j + 1);
             }
         }
-        end
+        match admitted {
+            Some(a) if a == end => end,
+            Some(a) => a,
+            None => i + 1,
+        }
     }
 
     /// Turns cells a..b (one run) into a piece (or an explicit segment's or a hold's pieces).

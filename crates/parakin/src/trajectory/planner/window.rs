@@ -531,6 +531,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         let prev = self.nodes[j - 1];
         let cell = self.cells[j - 1];
         let node = &mut self.nodes[j];
+        node.from = None;
         if node.fixed {
             node.run = None;
             return;
@@ -548,6 +549,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             }
         }
         node.v = node.cap.min(best.0);
+        node.from = Some((best.1.span, best.1.at));
         // a node whose cap stops the ramp is where the next one starts
         node.run = (node.v >= best.0).then_some(best.1);
     }
