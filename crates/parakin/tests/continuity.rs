@@ -4,14 +4,6 @@
 //! Ts / 10 changes by at most a tenth of that between its samples: a continuous change shrinks
 //! ten times, a step would not. Programmed curvature jumps (a line into an arc, tangent) are the
 //! exception the plan lists, limited by `accel` as before.
-//!
-//! Known fault (issue 31, item 1): the planner does not keep this yet. Its cells each change the
-//! speed by a polynomial of their own, whose acceleration falls to zero where cells meet, and
-//! short cells (blends on short moves, what blends leave of a move) make polynomials of a period
-//! or two: the acceleration rises and falls between two samples. A jerk bound of accel / (2 Ts)
-//! keeps it continuous but, cell by cell, costs up to 3.6 times the time of a program of short
-//! moves: the passes must carry one polynomial over many cells first. The three tests of it are
-//! ignored until then (`cargo test -p parakin --test continuity -- --ignored` shows the faults).
 
 mod common;
 
@@ -111,7 +103,6 @@ fn gcode_plan(src: &str, limits: Limits, ts: f64) -> Plan {
 }
 
 #[test]
-#[ignore = "known fault, issue 31 item 1: steps of the acceleration between samples"]
 fn cam_like_runs_of_short_moves_keep_the_acceleration_continuous() {
     for seed in 0..6u64 {
         let mut rng = Rng(0xca11_0000 + seed);
@@ -129,7 +120,6 @@ fn cam_like_runs_of_short_moves_keep_the_acceleration_continuous() {
 }
 
 #[test]
-#[ignore = "known fault, issue 31 item 1: steps of the acceleration between samples"]
 fn the_demo_keeps_its_acceleration_continuous_but_at_its_curvature_jump() {
     for ts in [0.01, 0.002, 0.0005] {
         let plan = Plan::new(&demo_path(), ts).unwrap();
@@ -139,7 +129,6 @@ fn the_demo_keeps_its_acceleration_continuous_but_at_its_curvature_jump() {
 }
 
 #[test]
-#[ignore = "known fault, issue 31 item 1: steps of the acceleration between samples"]
 fn the_corpus_keeps_its_acceleration_continuous() {
     let robot = Robot::builtin("paper").unwrap();
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/gcode-corpus");
@@ -175,26 +164,5 @@ fn the_plan_between_samples_meets_its_samples() {
     for k in (0..plan.total_samples()).step_by(37) {
         let (a, b) = (plan.sample(k), plan.at(k as f64 * 0.002));
         assert!((a.pose - b.pose).norm() < 1e-12 && (a.acceleration - b.acceleration).norm() < 1e-9, "k {k}");
-    }
-}
-
-#[test]
-#[ignore]
-fn scratch_fanuc() {
-    let robot = Robot::builtin("paper").unwrap();
-    let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/gcode-corpus/linuxcnc-rgh-fanuc-style.ngc")).unwrap();
-    let limits = Limits { tolerance: 1e-4, ..Limits::default() };
-    let o = [1.0, 0.5, 0.2].into_iter().find_map(|scale| {
-        let mut o = GcodeOptions::at(Vector2::new(0.5, 0.5), robot.home(), limits);
-        o.scale = scale;
-        check_gcode(&src, &o, &robot).ok().map(|_| o)
-    }).unwrap();
-    eprintln!("scale {}", o.scale);
-    let program = parse(&src, &o).unwrap();
-    let plan = Plan::new(&program.path, 0.002).unwrap();
-    eprintln!("duration {} blends {} stops {}", plan.duration(), plan.summary.blends, plan.summary.exact_stops);
-    let t0 = 5.562;
-    for p in plan.pieces.iter().filter(|p| { let t = p.start.t(0.002); t > t0 - 0.01 && t < t0 + 0.01 }) {
-        eprintln!("piece t {:.5} dur {:.5} seg {} motion {:?} v {:.5}->{:.5} dist {:.3e} curve {:?}", p.start.t(0.002), p.duration, p.segment, p.motion, p.profile.v_start, p.profile.v_end, p.profile.distance, std::mem::discriminant(&*p.curve));
     }
 }

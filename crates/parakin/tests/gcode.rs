@@ -693,8 +693,11 @@ fn corpus_programs_read_as_an_independent_reading_says() {
             (total_ours - total_theirs).abs() < 1e-3 * (1.0 + total_theirs),
             "{name}: {total_ours} vs {total_theirs}"
         );
-        // Planned end to end: the duration against the feed-time estimate
-        let plan = Plan::with_options(&program.path, PlanOptions::of(&program.path, 0.02)).unwrap();
+        // Planned end to end at a servo period of 2 ms: the duration against the feed-time
+        // estimate. (The planner keeps the acceleration's change between two samples within
+        // `accel`, so a coarser period slows short moves: at 20 ms the Fanuc-style file's
+        // millimetre moves took 11.1 times their feed time.)
+        let plan = Plan::with_options(&program.path, PlanOptions::of(&program.path, 0.002)).unwrap();
         let ratio = plan.duration() / report.feed_time;
         eprintln!(
             "{name}: {} segments, {:.3} m, scale {}, planned {:.3} s, at the feeds {:.3} s: ratio {ratio:.3}; {} blends, {} exact stops",

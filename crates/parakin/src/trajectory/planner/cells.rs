@@ -84,15 +84,16 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         n.clamp(1, MAX_CELLS)
     }
 
-    /// The jerk the cells keep within: the path's limit where it sets one, else the one that
-    /// keeps the acceleration continuous as the samples see it, accel / ([`SAMPLED_RAMP_PERIODS`]
+    /// The jerk the cells keep within: the path's limit where it sets a lower one, else the one
+    /// that keeps the acceleration continuous as the samples see it, accel / ([`SAMPLED_RAMP_PERIODS`]
     /// Ts): no change of speed quicker than the samples resolve (a polynomial of a period or two
     /// whose acceleration rises and falls between two samples reads as a step), no curvature
     /// that turns the normal acceleration faster (a blend passed in a period). Curvature jumps
     /// stay limited by `accel` alone then, as programmed.
     pub(super) fn jerk_bound(&self) -> Real {
         let lim = &self.opts.limits;
-        if lim.jerk > 0.0 { lim.jerk } else { lim.accel / (SAMPLED_RAMP_PERIODS * self.opts.ts) }
+        let sampled = lim.accel / (SAMPLED_RAMP_PERIODS * self.opts.ts);
+        if lim.jerk > 0.0 { lim.jerk.min(sampled) } else { sampled }
     }
 
     /// The shortest cell of a span: two periods at its feed (the samples resolve every

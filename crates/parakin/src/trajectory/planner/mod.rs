@@ -124,6 +124,8 @@ const JERK_CELL_SHARE: Real = 0.4;
 const SAMPLED_RAMP_PERIODS: Real = 1.0;
 /// Bisection steps for the speeds and peaks under a jerk limit (2^-60 of the bracket).
 const JERK_BISECTIONS: usize = 60;
+/// Newton steps for a cell's fastest speed under a jerk bound (a few settle it).
+const JERK_NEWTON_STEPS: usize = 12;
 /// Jumps listed in a streaming plan's summary (all are counted).
 pub const LISTED_JUMPS: usize = 20;
 
@@ -579,17 +581,51 @@ impl Cell {
     }
 
     /// The fastest speed the cell reaches from `v` at one end (either way: the bounds are
-    /// symmetric in the two speeds): sqrt(v^2 + (4/3) a ds), and under a jerk limit the largest
-    /// speed whose ramp fits the cell (by bisection: the ramp's length grows with the speed).
+    /// symmetric in the two speeds): sqrt(v^2 + (4/3) a ds), and under a jerk bound the largest
+    /// speed w whose ramp fits the cell. That is the root of g(w) = 1.5 D(v, w) (v + w) / ds^2 +
+    /// 2.25 kappa w (w^2 - v^2) / ds + k3 w^3 - jerk ([`Cell::ramp_length`] with d = ds), convex
+    /// and rising in w >= v: Newton's steps from the acceleration's bound approach it from above,
+    /// and the last step back below it (bisection where they do not settle).
     fn next_speed(&self, v: Real) -> Real {
         let hi = (v * v + self.reach()).sqrt();
-        if !self.jerk.is_finite() || self.ramp_length(v, hi) <= self.len() {
+        let len = self.len();
+        if !self.jerk.is_finite() || self.ramp_length(v, hi) <= len {
             return hi;
         }
-        let (mut lo, mut hi) = (v, hi);
+        let g = |w: Real| {
+            let vm3 = w * w * w;
+            1.5 * ramp_cube(v, w) / (len * len)
+                + 2.25 * self.kappa * w * (w * w - v * v) / len
+                + self.k3 * vm3
+                - self.jerk
+        };
+        let slope = |w: Real| {
+            let cube = if v < w / 3.0 { 32.0 / 9.0 * w * w } else { (w + v) * (3.0 * w - v) };
+            1.5 * cube / (len * len) + 2.25 * self.kappa * (3.0 * w * w - v * v) / len + 3.0 * self.k3 * w * w
+        };
+        let mut w = hi;
+        for _ in 0..JERK_NEWTON_STEPS {
+            let (gw, dg) = (g(w), slope(w));
+            if !(gw > 0.0 && dg > 0.0) {
+                break;
+            }
+            let next = (w - gw / dg).max(v);
+            if next >= w * (1.0 - 1e-15) {
+                break;
+            }
+            w = next;
+        }
+        // from above: the root is below w; a step down past it, checked as the passes check
+        for _ in 0..4 {
+            if self.ramp_length(v, w) <= len {
+                return w;
+            }
+            w = v + (w - v) * (1.0 - 1e-9);
+        }
+        let (mut lo, mut hi) = (v, w);
         for _ in 0..JERK_BISECTIONS {
             let mid = 0.5 * (lo + hi);
-            if self.ramp_length(v, mid) <= self.len() {
+            if self.ramp_length(v, mid) <= len {
                 lo = mid;
             } else {
                 hi = mid;

@@ -15,34 +15,47 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         if n == 0 {
             return Ok(());
         }
-        let mut vb: Vec<Real> = self.nodes.iter().map(|x| x.v).collect();
+        // The backward pass: each node's fastest speed that still slows down for what follows
+        // (`bw`, the nodes' caps its only other bound), through the cell after it alone or by
+        // one polynomial with the ramp under way (its end ahead); then the slower of that and the
+        // forward speed. The backward speeds ignore the forward ones, so that a faster end of the
+        // look-ahead never makes one of them slower (a ramp cut where a forward speed bound it
+        // would be, and a node made final by a pretended stop could not slow down any more).
+        let mut bw: Vec<Real> = self.nodes.iter().map(|x| x.v).collect();
         if !last && !self.nodes[n].fixed {
-            vb[n] = 0.0;
+            bw[n] = 0.0;
         }
-        // the backward pass, a node's speed the fastest that still slows down for what follows:
-        // through the cell after it alone, or by one polynomial with the ramp under way (its
-        // origin ahead)
         let mut run: Option<Run> = None;
         // where the ramp that made each node's backward speed ends (span, place)
         let mut ends: Vec<Option<(u64, Real)>> = vec![None; n + 1];
         for i in (0..n).rev() {
             let c = &self.cells[i];
-            if !c.feed || self.nodes[i].fixed {
+            if !c.feed {
                 run = None;
                 continue;
             }
-            let mut best = (c.next_speed(vb[i + 1]).min(c.cap), Run::start(vb[i + 1], c.s1, c));
+            let mut best = (c.next_speed(bw[i + 1]).min(c.cap), Run::start(bw[i + 1], c.s1, c));
             if let Some(r) = run.and_then(|r| r.extend(c)) {
                 let v = r.reach(c.s0, c);
                 if v > best.0 {
                     best = (v, r);
                 }
             }
-            let v = vb[i].min(best.0);
+            if self.nodes[i].fixed {
+                // a speed made final: the ramp that allowed it goes on from it (where it still
+                // does), and the ramps before start there
+                if self.nodes[i].v <= best.0 * (1.0 + 1e-12) {
+                    ends[i] = Some((best.1.span, best.1.at));
+                }
+                run = None;
+                continue;
+            }
+            let v = self.nodes[i].cap.min(best.0);
             run = (v >= best.0).then_some(best.1);
             ends[i] = Some((best.1.span, best.1.at));
-            vb[i] = v;
+            bw[i] = v;
         }
+        let vb: Vec<Real> = self.nodes.iter().zip(&bw).map(|(node, &b)| node.v.min(b)).collect();
         // The last node the pretended stop did not lower is final, and so is all before it.
         let k = if last { n } else { (0..n).rev().find(|&i| vb[i] >= self.nodes[i].v).unwrap_or(0) };
         if k == 0 {
