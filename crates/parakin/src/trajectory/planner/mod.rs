@@ -18,14 +18,27 @@
 //! the limit is a line of slope (4/3) a_max. The node speeds between cells are the largest that
 //! a forward pass (from each node, how fast the robot can be after accelerating) and a backward
 //! pass (how fast it may be and still slow down for every later cap, however many segments ahead,
-//! down to the stop at the end) allow, with that slope. Each cell is then one polynomial of eq. (9)
-//! between its node speeds, and runs of cells on one curve that form one monotone ramp (or one
-//! cruise) within all their caps are merged into a single polynomial: same time, lower jerk. So
-//! the acceleration is continuous everywhere and zero at every polynomial's ends; a full ramp from
-//! v_a to v_b takes 1.5 |v_b - v_a| / a_max, as long as a constant acceleration of (2/3) a_max
-//! would: that factor is the price of the continuous acceleration against a time-optimal
-//! (bang-bang) profile. The jerk of a polynomial is 6 |v_b - v_a| / T^2 at its ends; the plan
-//! reports its largest ([`PlanSummary::max_jerk`]).
+//! down to the stop at the end) allow. A full ramp from v_a to v_b takes 1.5 |v_b - v_a| / a_max,
+//! as long as a constant acceleration of (2/3) a_max would: that factor is the price of the
+//! continuous acceleration against a time-optimal (bang-bang) profile.
+//!
+//! **Ramps over many cells, and the jerk.** A polynomial's acceleration is zero at its ends, so a
+//! chain of cells each changing the speed by its own polynomial makes the acceleration rise and
+//! fall once a cell: on short cells (a blend on a short CAM move) within a period or two, which
+//! the samples see as steps. Every change of speed is therefore held within a jerk bound (the
+//! path's `jerk` where it sets a lower one, else accel / Ts, so that the acceleration changes by
+//! at most `accel` from one sample to the next and is linear within a period: read at Ts / 10 it
+//! changes ten times less), with the jerk of the curvature (kappa^2 + |kappa_s|) v^3 as a speed
+//! cap ([`Cell::ramp_length`]). And the passes carry a change of speed over many cells as one
+//! polynomial ([`Run`]): at each node the faster of the cell after it alone and of the ramp under
+//! way taken on through it. The forward pass's ramps start where a cap stops one; the backward
+//! pass's end where the next begins, and it ignores the forward speeds (a node a pretended stop
+//! at the look-ahead's end does not slow is final only if no faster end could slow it either).
+//! The pieces then follow the passes' ramps: rising, to where the forward ramp from the run's
+//! start ends; falling, to where the backward ramp that made the start's speed ends; level, as
+//! far as the speed stays (`run_end`). The jerk of a polynomial is 6 |v_b - v_a| / T^2 at its
+//! ends; the plan reports the largest change of acceleration between samples
+//! ([`PlanSummary::max_sampled_jerk`]).
 //!
 //! **Streaming.** Cells enter a look-ahead window as segments arrive. A backward pass from a
 //! pretended stop at the window's end is pessimistic; every node where it does not lower the
