@@ -18,14 +18,27 @@
 //! the limit is a line of slope (4/3) a_max. The node speeds between cells are the largest that
 //! a forward pass (from each node, how fast the robot can be after accelerating) and a backward
 //! pass (how fast it may be and still slow down for every later cap, however many segments ahead,
-//! down to the stop at the end) allow, with that slope. Each cell is then one polynomial of eq. (9)
-//! between its node speeds, and runs of cells on one curve that form one monotone ramp (or one
-//! cruise) within all their caps are merged into a single polynomial: same time, lower jerk. So
-//! the acceleration is continuous everywhere and zero at every polynomial's ends; a full ramp from
-//! v_a to v_b takes 1.5 |v_b - v_a| / a_max, as long as a constant acceleration of (2/3) a_max
-//! would: that factor is the price of the continuous acceleration against a time-optimal
-//! (bang-bang) profile. The jerk of a polynomial is 6 |v_b - v_a| / T^2 at its ends; the plan
-//! reports its largest ([`PlanSummary::max_jerk`]).
+//! down to the stop at the end) allow. A full ramp from v_a to v_b takes 1.5 |v_b - v_a| / a_max,
+//! as long as a constant acceleration of (2/3) a_max would: that factor is the price of the
+//! continuous acceleration against a time-optimal (bang-bang) profile.
+//!
+//! **Ramps over many cells, and the jerk.** A polynomial's acceleration is zero at its ends, so a
+//! chain of cells each changing the speed by its own polynomial makes the acceleration rise and
+//! fall once a cell: on short cells (a blend on a short CAM move) within a period or two, which
+//! the samples see as steps. Every change of speed is therefore held within a jerk bound (the
+//! path's `jerk` where it sets a lower one, else accel / Ts, so that the acceleration changes by
+//! at most `accel` from one sample to the next and is linear within a period: read at Ts / 10 it
+//! changes ten times less), with the jerk of the curvature (kappa^2 + |kappa_s|) v^3 as a speed
+//! cap ([`Cell::ramp_length`]). And the passes carry a change of speed over many cells as one
+//! polynomial ([`Run`]): at each node the faster of the cell after it alone and of the ramp under
+//! way taken on through it. The forward pass's ramps start where a cap stops one; the backward
+//! pass's end where the next begins, and it ignores the forward speeds (a node a pretended stop
+//! at the look-ahead's end does not slow is final only if no faster end could slow it either).
+//! The pieces then follow the passes' ramps: rising, to where the forward ramp from the run's
+//! start ends; falling, to where the backward ramp that made the start's speed ends; level, as
+//! far as the speed stays (`run_end`). The jerk of a polynomial is 6 |v_b - v_a| / T^2 at its
+//! ends; the plan reports the largest change of acceleration between samples
+//! ([`PlanSummary::max_sampled_jerk`]).
 //!
 //! **Streaming.** Cells enter a look-ahead window as segments arrive. A backward pass from a
 //! pretended stop at the window's end is pessimistic; every node where it does not lower the
@@ -119,8 +132,13 @@ const JUMP_JERK_SHARE: Real = 0.4;
 /// kind (tests/planner.rs): the plan's time over the jerk-free one had a geometric mean of 1.37
 /// with no floor, 1.25 at 0.3 to 0.5, 1.31 at 1 and 1.36 at 2.
 const JERK_CELL_SHARE: Real = 0.4;
+/// Without a jerk limit, the fewest periods over which the acceleration may change by `accel`
+/// (the jerk bound accel / (this Ts) of `PieceMaker::jerk_bound`).
+const SAMPLED_RAMP_PERIODS: Real = 1.0;
 /// Bisection steps for the speeds and peaks under a jerk limit (2^-60 of the bracket).
 const JERK_BISECTIONS: usize = 60;
+/// Newton steps for a cell's fastest speed under a jerk bound (a few settle it).
+const JERK_NEWTON_STEPS: usize = 12;
 /// Jumps listed in a streaming plan's summary (all are counted).
 pub const LISTED_JUMPS: usize = 20;
 
@@ -576,17 +594,51 @@ impl Cell {
     }
 
     /// The fastest speed the cell reaches from `v` at one end (either way: the bounds are
-    /// symmetric in the two speeds): sqrt(v^2 + (4/3) a ds), and under a jerk limit the largest
-    /// speed whose ramp fits the cell (by bisection: the ramp's length grows with the speed).
+    /// symmetric in the two speeds): sqrt(v^2 + (4/3) a ds), and under a jerk bound the largest
+    /// speed w whose ramp fits the cell. That is the root of g(w) = 1.5 D(v, w) (v + w) / ds^2 +
+    /// 2.25 kappa w (w^2 - v^2) / ds + k3 w^3 - jerk ([`Cell::ramp_length`] with d = ds), convex
+    /// and rising in w >= v: Newton's steps from the acceleration's bound approach it from above,
+    /// and the last step back below it (bisection where they do not settle).
     fn next_speed(&self, v: Real) -> Real {
         let hi = (v * v + self.reach()).sqrt();
-        if !self.jerk.is_finite() || self.ramp_length(v, hi) <= self.len() {
+        let len = self.len();
+        if !self.jerk.is_finite() || self.ramp_length(v, hi) <= len {
             return hi;
         }
-        let (mut lo, mut hi) = (v, hi);
+        let g = |w: Real| {
+            let vm3 = w * w * w;
+            1.5 * ramp_cube(v, w) / (len * len)
+                + 2.25 * self.kappa * w * (w * w - v * v) / len
+                + self.k3 * vm3
+                - self.jerk
+        };
+        let slope = |w: Real| {
+            let cube = if v < w / 3.0 { 32.0 / 9.0 * w * w } else { (w + v) * (3.0 * w - v) };
+            1.5 * cube / (len * len) + 2.25 * self.kappa * (3.0 * w * w - v * v) / len + 3.0 * self.k3 * w * w
+        };
+        let mut w = hi;
+        for _ in 0..JERK_NEWTON_STEPS {
+            let (gw, dg) = (g(w), slope(w));
+            if !(gw > 0.0 && dg > 0.0) {
+                break;
+            }
+            let next = (w - gw / dg).max(v);
+            if next >= w * (1.0 - 1e-15) {
+                break;
+            }
+            w = next;
+        }
+        // from above: the root is below w; a step down past it, checked as the passes check
+        for _ in 0..4 {
+            if self.ramp_length(v, w) <= len {
+                return w;
+            }
+            w = v + (w - v) * (1.0 - 1e-9);
+        }
+        let (mut lo, mut hi) = (v, w);
         for _ in 0..JERK_BISECTIONS {
             let mid = 0.5 * (lo + hi);
-            if self.ramp_length(v, mid) <= self.len() {
+            if self.ramp_length(v, mid) <= len {
                 lo = mid;
             } else {
                 hi = mid;
@@ -604,11 +656,86 @@ struct Node {
     fixed: bool,
     /// Curvature difference across the node, if it jumps.
     jump: Option<Real>,
+    /// The forward pass's ramp that arrives here and may go on (`None` where one starts here).
+    run: Option<Run>,
+    /// Where the forward pass's ramp that made `v` started: its span and place on the span's
+    /// curve (`None` where no ramp did: a fixed speed, a cap alone).
+    from: Option<(u64, Real)>,
 }
 
 impl Node {
     fn open(cap: Real) -> Self {
-        Self { v: 0.0, cap, fixed: false, jump: None }
+        Self { v: 0.0, cap, fixed: false, jump: None, run: None, from: None }
+    }
+
+    fn fixed_at(v: Real) -> Self {
+        Self { v, cap: v, fixed: true, jump: None, run: None, from: None }
+    }
+}
+
+/// A change of speed under way in a pass, as one polynomial of eq. (9) over several cells of one
+/// span: from its origin (a node where the acceleration is zero: a cap, a stop, where a span
+/// starts), with the tightest limits of its cells. A chain of cells, each its own polynomial,
+/// makes the acceleration fall to zero at every cell's end: under a jerk bound it needs far more
+/// time than one polynomial through them, so the passes carry the run along and take whichever
+/// reaches the faster speed.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    span: u64,
+    /// The origin's place on the span's curve \[m\] and its speed \[m/s\].
+    at: Real,
+    v0: Real,
+    acc: Real,
+    jerk: Real,
+    kappa: Real,
+    k3: Real,
+    cap: Real,
+}
+
+impl Run {
+    /// A run from speed `v0` at the end `at` of cell `c` (its start or its end), over `c`.
+    fn start(v0: Real, at: Real, c: &Cell) -> Self {
+        Self { span: c.span, at, v0, acc: c.acc, jerk: c.jerk, kappa: c.kappa, k3: c.k3, cap: c.cap }
+    }
+
+    /// The run taken over the next cell `c` too, where one polynomial can cross it.
+    fn extend(&self, c: &Cell) -> Option<Self> {
+        (c.feed && !c.whole && c.span == self.span).then(|| Self {
+            acc: self.acc.min(c.acc),
+            jerk: self.jerk.min(c.jerk),
+            kappa: self.kappa.max(c.kappa),
+            k3: self.k3.max(c.k3),
+            cap: self.cap.min(c.cap),
+            ..*self
+        })
+    }
+
+    /// The run as one cell from its origin to `to` (a cell's other end), the cell `c` its template.
+    fn as_cell(&self, to: Real, c: &Cell) -> Cell {
+        Cell {
+            s0: self.at.min(to),
+            s1: self.at.max(to),
+            cap: self.cap,
+            acc: self.acc,
+            kappa: self.kappa,
+            k3: self.k3,
+            jerk: self.jerk,
+            whole: false,
+            ..*c
+        }
+    }
+
+    /// The fastest speed at `to` that one polynomial from the origin reaches (or comes from),
+    /// within the run's caps.
+    fn reach(&self, to: Real, c: &Cell) -> Real {
+        self.as_cell(to, c).next_speed(self.v0).min(self.cap)
+    }
+
+    /// Whether one polynomial from the origin's speed to `v` at `to` keeps every limit of the run.
+    fn admits(&self, v: Real, to: Real, c: &Cell) -> bool {
+        let cell = self.as_cell(to, c);
+        self.v0.max(v) <= self.cap * (1.0 + 1e-12)
+            && cell.ramp_length(self.v0, v) <= cell.len() * (1.0 + 1e-9)
     }
 }
 

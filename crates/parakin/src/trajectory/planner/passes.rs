@@ -15,54 +15,58 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         if n == 0 {
             return Ok(());
         }
-        let mut vb: Vec<Real> = self.nodes.iter().map(|x| x.v).collect();
+        // The backward pass: each node's fastest speed that still slows down for what follows
+        // (`bw`, the nodes' caps its only other bound), through the cell after it alone or by
+        // one polynomial with the ramp under way (its end ahead); then the slower of that and the
+        // forward speed. The backward speeds ignore the forward ones, so that a faster end of the
+        // look-ahead never makes one of them slower (a ramp cut where a forward speed bound it
+        // would be, and a node made final by a pretended stop could not slow down any more).
+        let mut bw: Vec<Real> = self.nodes.iter().map(|x| x.v).collect();
         if !last && !self.nodes[n].fixed {
-            vb[n] = 0.0;
+            bw[n] = 0.0;
         }
+        let mut run: Option<Run> = None;
+        // where the ramp that made each node's backward speed ends (span, place)
+        let mut ends: Vec<Option<(u64, Real)>> = vec![None; n + 1];
         for i in (0..n).rev() {
             let c = &self.cells[i];
-            if c.feed && !self.nodes[i].fixed {
-                vb[i] = vb[i].min(c.next_speed(vb[i + 1]));
+            if !c.feed {
+                run = None;
+                continue;
             }
+            let mut best = (c.next_speed(bw[i + 1]).min(c.cap), Run::start(bw[i + 1], c.s1, c));
+            if let Some(r) = run.and_then(|r| r.extend(c)) {
+                let v = r.reach(c.s0, c);
+                if v > best.0 {
+                    best = (v, r);
+                }
+            }
+            if self.nodes[i].fixed {
+                // a speed made final: the ramp that allowed it goes on from it (where it still
+                // does), and the ramps before start there
+                if self.nodes[i].v <= best.0 * (1.0 + 1e-12) {
+                    ends[i] = Some((best.1.span, best.1.at));
+                }
+                run = None;
+                continue;
+            }
+            let v = self.nodes[i].cap.min(best.0);
+            run = (v >= best.0).then_some(best.1);
+            ends[i] = Some((best.1.span, best.1.at));
+            bw[i] = v;
         }
+        let vb: Vec<Real> = self.nodes.iter().zip(&bw).map(|(node, &b)| node.v.min(b)).collect();
         // The last node the pretended stop did not lower is final, and so is all before it.
         let k = if last { n } else { (0..n).rev().find(|&i| vb[i] >= self.nodes[i].v).unwrap_or(0) };
         if k == 0 {
             return Ok(());
-        }
-        // Check the fixed speeds can be met (a fixed node cannot be lowered).
-        for i in 0..k {
-            let c = &self.cells[i];
-            if c.feed {
-                let dv2 = (vb[i + 1] * vb[i + 1] - vb[i] * vb[i]).abs();
-                let jerk_fails =
-                    c.jerk.is_finite() && c.ramp_length(vb[i], vb[i + 1]) > c.len() * (1.0 + 1e-9);
-                if jerk_fails && dv2 <= c.reach() * (1.0 + 1e-9) + 1e-15 {
-                    let span = &self.spans[(c.span - self.span_base) as usize];
-                    let limit = self.opts.limits.jerk;
-                    let needs = c.ramp_jerk(vb[i], vb[i + 1]) * limit / c.jerk;
-                    return Err(refused(&span.place, Refusal::Jerk { needs, limit }));
-                }
-                if dv2 > c.reach() * (1.0 + 1e-9) + 1e-15 {
-                    let span = &self.spans[(c.span - self.span_base) as usize];
-                    return Err(refused(
-                        &span.place,
-                        Refusal::SpeedChange {
-                            from: vb[i],
-                            to: vb[i + 1],
-                            accel: self.opts.limits.accel,
-                            needs: 0.75 * dv2 / self.opts.limits.accel,
-                        },
-                    ));
-                }
-            }
         }
         // Pieces from cells 0..k; the last run stays in the window unless this is the end (a
         // later cell may extend it).
         let mut i = 0;
         let mut runs = Vec::new();
         while i < k {
-            let j = self.run_end(i, k, &vb);
+            let j = self.run_end(i, k, &vb, &ends);
             runs.push((i, j));
             i = j;
         }
@@ -81,10 +85,17 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         for (i, node) in self.nodes.iter_mut().enumerate() {
             if i <= k - emit_to {
                 node.v = vb[i + emit_to];
+                node.run = None;
                 if i == 0 || i == k - emit_to {
                     node.fixed = true;
                 }
             }
+        }
+        // the ramps of the forward pass beyond the final nodes started before them, at speeds
+        // the final nodes may no longer have: the pass again from there (the last node stays
+        // open)
+        for j in (k - emit_to + 1)..self.nodes.len().saturating_sub(1) {
+            self.close_node(j);
         }
         // drop finished spans
         let first_span = self.cells.front().map_or(self.span_base + self.spans.len() as u64, |c| c.span);
@@ -95,8 +106,13 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         Ok(())
     }
 
-    /// The end (exclusive) of the run of cells from `i` that one polynomial can cover.
-    pub(super) fn run_end(&self, i: usize, k: usize, vb: &[Real]) -> usize {
+    /// The end (exclusive) of the run of cells from `i` that one polynomial covers: where the
+    /// passes' ramp through node i ends. Rising, the nodes whose forward ramp started at node i;
+    /// falling, up to where the backward ramp that made node i's speed (`ends`) ends; level, as
+    /// far as the speed stays. Each within one span, its speeds going one way. The pass's ramp
+    /// keeps every limit (a check, and the farthest run that does if not; a single cell where
+    /// none does).
+    pub(super) fn run_end(&self, i: usize, k: usize, vb: &[Real], ends: &[Option<(u64, Real)>]) -> usize {
         let first = &self.cells[i];
         if !first.feed || first.whole {
             return i + 1;
@@ -112,39 +128,50 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             }
         };
         let dir = sign(vb[i], vb[i + 1]);
-        let (mut cap, mut acc) = (first.cap, first.acc);
-        let (mut kappa, mut k3, mut jerk) = (first.kappa, first.k3, first.jerk);
-        let mut j = i + 1;
-        while j < k {
+        // may the run go on through cell j (to node j + 1)?
+        let goes_on = |j: usize| {
             let c = &self.cells[j];
-            if !c.feed || c.span != first.span || sign(vb[j], vb[j + 1]) != dir {
-                break;
-            }
-            let (cap2, acc2) = (cap.min(c.cap), acc.min(c.acc));
-            let (va, vb_) = (vb[i], vb[j + 1]);
-            let ds = c.s1 - first.s0;
-            let peak = 0.75 * (vb_ * vb_ - va * va).abs() / ds;
-            if va.max(vb_) > cap2 * (1.0 + 1e-12) || peak > acc2 * (1.0 + 1e-9) {
-                break;
-            }
-            // under a jerk limit, the one polynomial over the run within the smallest jerk left
-            // and the largest curvature of its cells
-            let (kappa2, k32, jerk2) = (kappa.max(c.kappa), k3.max(c.k3), jerk.min(c.jerk));
-            if jerk2.is_finite() {
-                let run =
-                    Cell { s0: first.s0, s1: c.s1, acc: acc2, kappa: kappa2, k3: k32, jerk: jerk2, ..*first };
-                if run.ramp_length(va, vb_) > ds * (1.0 + 1e-9) {
-                    break;
+            j < k && c.feed && !c.whole && c.span == first.span && sign(vb[j], vb[j + 1]) == dir
+        };
+        let origin = (first.span, first.s0);
+        let mut end = i + 1;
+        match dir {
+            1 if self.nodes[i + 1].from == Some(origin) => {
+                while goes_on(end) && self.nodes[end + 1].from == Some(origin) {
+                    end += 1;
                 }
             }
-            cap = cap2;
-            acc = acc2;
-            kappa = kappa2;
-            k3 = k32;
-            jerk = jerk2;
-            j += 1;
+            -1 => {
+                if let Some((span, at)) = ends[i].filter(|e| e.0 == first.span) {
+                    while self.cells[end - 1].s1 != at && goes_on(end) && span == first.span {
+                        end += 1;
+                    }
+                }
+            }
+            0 => {
+                while goes_on(end) {
+                    end += 1;
+                }
+            }
+            _ => {}
         }
-        j
+        // the check: the run's polynomial within every limit of its cells, or the farthest that is
+        let mut run = Run::start(vb[i], first.s0, first);
+        let mut admitted = None;
+        for j in i..end {
+            if j > i {
+                run = run.extend(&self.cells[j]).unwrap_or(run);
+            }
+            let c = &self.cells[j];
+            if run.admits(vb[j + 1], c.s1, c) {
+                admitted = Some(j + 1);
+            }
+        }
+        match admitted {
+            Some(a) if a == end => end,
+            Some(a) => a,
+            None => i + 1,
+        }
     }
 
     /// Turns cells a..b (one run) into a piece (or an explicit segment's or a hold's pieces).
@@ -178,12 +205,15 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             SpanKind::Feed { .. } => {
                 let s0 = cell.s0;
                 let ds = self.cells[b - 1].s1 - s0;
+                if !cell.whole {
+                    self.check_run(a, b, vb, &span)?;
+                }
                 let phases = if cell.whole && cell.jerk.is_finite() {
                     jerk_ramps(&cell, va, v_end)
                 } else if cell.whole {
                     ramps(ds, va, v_end, cell.cap, cell.reach() / ds)
                 } else {
-                    vec![(ds, va, v_end)]
+                    self.ramp_then_cruise(a, b, va, v_end)
                 };
                 let mut s = s0;
                 for (dist, v0, v1) in phases {
@@ -236,6 +266,62 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             }
         }
         Ok(())
+    }
+
+    /// Refuses the run of cells a..b from speed vb\[a\] to vb\[b\] where no polynomial keeps
+    /// its limits: a speed fixed at both ends (a stop, an explicit segment's end, a node made
+    /// final) that its length cannot join.
+    fn check_run(&self, a: usize, b: usize, vb: &[Real], span: &Span) -> Result<()> {
+        let first = &self.cells[a];
+        let mut run = Run::start(vb[a], first.s0, first);
+        for c in self.cells.range(a + 1..b) {
+            run = run.extend(c).unwrap_or(run);
+        }
+        let last = &self.cells[b - 1];
+        let cell = run.as_cell(last.s1, last);
+        let dv2 = (vb[b] * vb[b] - vb[a] * vb[a]).abs();
+        if dv2 > cell.reach() * (1.0 + 1e-9) + 1e-15 {
+            return Err(refused(
+                &span.place,
+                Refusal::SpeedChange {
+                    from: vb[a],
+                    to: vb[b],
+                    accel: self.opts.limits.accel,
+                    needs: 0.75 * dv2 / self.opts.limits.accel,
+                },
+            ));
+        }
+        if self.opts.limits.jerk > 0.0 && cell.ramp_length(vb[a], vb[b]) > cell.len() * (1.0 + 1e-9) {
+            let limit = self.opts.limits.jerk;
+            let needs = cell.ramp_jerk(vb[a], vb[b]) * limit / cell.jerk;
+            return Err(refused(&span.place, Refusal::Jerk { needs, limit }));
+        }
+        Ok(())
+    }
+
+    /// The phases of a run of cells a..b that rises (or falls) from `va` to `vb`: the change of
+    /// speed as one polynomial no longer than the run's tightest acceleration (and jerk) needs,
+    /// the rest a cruise at the higher speed, after the rise or before the fall. Spread over the
+    /// whole run, a change of speed would hold the robot below the speeds its nodes allow (a
+    /// long cell at a spiral's end slowed from the feed over all its length); the cruise is at a
+    /// speed every cell of the run allows (`run_end` keeps both speeds within all their caps),
+    /// and it reaches `vb` where the run ends, as the passes require.
+    fn ramp_then_cruise(&self, a: usize, b: usize, va: Real, vb: Real) -> Vec<(Real, Real, Real)> {
+        let first = self.cells[a];
+        let mut run = Cell { s1: self.cells[b - 1].s1, ..first };
+        for c in self.cells.range(a + 1..b) {
+            run.acc = run.acc.min(c.acc);
+            run.jerk = run.jerk.min(c.jerk);
+            run.kappa = run.kappa.max(c.kappa);
+            run.k3 = run.k3.max(c.k3);
+        }
+        let len = run.len();
+        let ramp = run.exact_ramp_length(va, vb).min(len);
+        let cruise = len - ramp;
+        if va == vb || cruise <= 1e-12 * len.max(DIVISION_GUARD) {
+            return vec![(len, va, vb)];
+        }
+        if vb > va { vec![(ramp, va, vb), (cruise, vb, vb)] } else { vec![(cruise, va, va), (ramp, va, vb)] }
     }
 
     /// What every piece adds to the summary.
