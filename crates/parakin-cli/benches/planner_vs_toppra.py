@@ -41,6 +41,12 @@ def cases():
     pts = [(0.5 + 0.1 * math.cos(2 * math.pi * i / n), 0.5 + 0.1 * math.sin(2 * math.pi * i / n)) for i in range(n + 1)]
     yield "300-gon circle r 0.1 m, tolerance 10 um, 0.1 m/s, 2 m/s^2", 0.1, 2.0, polyline(
         pts, 0.1, "speed = 0.2\naccel = 2.0\ntolerance = 1e-5")
+    yield "cubic Bezier 0.25 m, 0.1 m/s, 0.5 m/s^2", 0.1, 0.5, (
+        'start = [0.4, 0.45, 0.0]\n[limits]\nspeed = 0.2\naccel = 0.5\n'
+        '[[segment]]\nkind = "bezier"\ncontrols = [[0.45, 0.6], [0.55, 0.35], [0.6, 0.5]]\nspeed = 0.1\n')
+    yield "B-spline through 6 points, 0.1 m/s, 0.5 m/s^2", 0.1, 0.5, (
+        'start = [0.4, 0.5, 0.0]\n[limits]\nspeed = 0.2\naccel = 0.5\n'
+        '[[segment]]\nkind = "bspline"\npoints = [[0.44, 0.56], [0.48, 0.46], [0.52, 0.55], [0.56, 0.45], [0.6, 0.52]]\nspeed = 0.1\n')
     # a zigzag of 2 mm moves turning by 90 degrees (a pocket's raster), blended within 50 um
     zz = [(0.45, 0.45)]
     for i in range(40):

@@ -73,14 +73,6 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         if self.opts.robot.is_some() && self.opts.limits.has_drive_limits() {
             n = n.max((len / DRIVE_CELL).ceil() as usize);
         }
-        // Under a jerk limit each cell's change of speed is one polynomial, and a chain of short
-        // ones needs far more jerk than one long ramp (N cells: N times it, at the same time):
-        // the cells are no shorter than a share of the ramp from rest to the feed, the caps
-        // taken over them by denser probes (longer cells take the smallest cap over more path).
-        let jerk_cell = self.jerk_cell(span);
-        if jerk_cell > 0.0 {
-            n = n.min((len / jerk_cell).floor() as usize);
-        }
         n.clamp(1, MAX_CELLS)
     }
 
@@ -97,21 +89,9 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     }
 
     /// The shortest cell of a span: two periods at its feed (the samples resolve every
-    /// polynomial), and under a jerk limit [`Self::jerk_cell`].
+    /// polynomial).
     pub(super) fn min_cell(&self, span: &Span) -> Real {
-        (2.0 * self.opts.ts * span_feed(span)).max(self.jerk_cell(span))
-    }
-
-    /// Under a jerk limit j, a share ([`JERK_CELL_SHARE`]) of the distance over which the
-    /// paper's polynomial takes the span from rest to its feed v with the jerk alone,
-    /// sqrt(1.5 (32/27) v^3 / j) ([`Cell::ramp_length`] with its envelope); 0 without a limit.
-    pub(super) fn jerk_cell(&self, span: &Span) -> Real {
-        let jerk = self.opts.limits.jerk_limit();
-        if !jerk.is_finite() {
-            return 0.0;
-        }
-        let v = span_feed(span);
-        JERK_CELL_SHARE * (1.5 * 32.0 / 27.0 * v * v * v / jerk).sqrt()
+        2.0 * self.opts.ts * span_feed(span)
     }
 
     /// The speed cap, the tangential acceleration cap, the largest |kappa| and kappa^2 + |kappa_s|,
@@ -134,8 +114,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         if !curved && !turning && robot.is_none() {
             return Ok(Caps { cap, acc, kappa: 0.0, k3: 0.0, jerk });
         }
-        // five probes a cell, and (where the cells are long, under a jerk limit) no further apart
-        // than the drive limits' cells
+        // five probes a cell, and no further apart than the drive limits' cells
         let m = if robot.is_some() { ((s1 - s0) / DRIVE_CELL).ceil().max(4.0) as usize } else { 4 };
         let mut probes: Vec<Real> = (0..=m).map(|j| s0 + (s1 - s0) * j as Real / m as Real).collect();
         if let PsiLaw::Along { from, to, .. } = span.psi {

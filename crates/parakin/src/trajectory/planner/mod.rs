@@ -126,14 +126,8 @@ const JERK_SPEED_SHARE: Real = 0.9;
 /// share of jerk x Ts (what one period of the limit allows, with room for the jerk of the speed
 /// changes beside it, whose share is halved in the two cells that meet there).
 const JUMP_JERK_SHARE: Real = 0.4;
-/// Under a jerk limit, the shortest cell as a share of the ramp from rest to the feed: shorter
-/// cells chain more polynomials through a change of speed (each needing its own jerk), longer
-/// ones take the smallest cap over more of the path. Chosen on 60 random paths of every segment
-/// kind (tests/planner.rs): the plan's time over the jerk-free one had a geometric mean of 1.37
-/// with no floor, 1.25 at 0.3 to 0.5, 1.31 at 1 and 1.36 at 2.
-const JERK_CELL_SHARE: Real = 0.4;
-/// Without a jerk limit, the fewest periods over which the acceleration may change by `accel`
-/// (the jerk bound accel / (this Ts) of `PieceMaker::jerk_bound`).
+/// The fewest periods over which the acceleration may change by `accel` (the jerk bound
+/// accel / (this Ts) of `PieceMaker::jerk_bound`, where the path sets no lower jerk limit).
 const SAMPLED_RAMP_PERIODS: Real = 1.0;
 /// Bisection steps for the speeds and peaks under a jerk limit (2^-60 of the bracket).
 const JERK_BISECTIONS: usize = 60;
