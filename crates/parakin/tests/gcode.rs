@@ -160,9 +160,12 @@ fn path_control_modes_set_the_corner_tolerance() {
         s.iter().any(|x| (x.geometry.end() - mm(30.0, 0.05)).norm() < 1e-9),
         "its tip is a segment's end"
     );
-    // a forward run with a small step back (within q) still merges
-    let s = segs("G64 P0.01 Q0.01\nG1 X1 F100\nX0.995\nX3\nY5\n");
+    // a forward run with a small step back (within the merge's tolerance: Q, or half of P where
+    // that is less) still merges, and a larger one does not
+    let s = segs("G64 P0.01 Q0.01\nG1 X1 F100\nX0.997\nX3\nY5\n");
     assert_eq!(s.len(), 2);
+    let s = segs("G64 P0.01 Q0.01\nG1 X1 F100\nX0.993\nX3\nY5\n");
+    assert_eq!(s.len(), 4);
 }
 
 #[test]
@@ -860,4 +863,68 @@ fn arcs_in_the_xz_and_yz_planes_are_followed_as_their_projection() {
         err("G21\nG19\nG2 Z5 K2.5 C10 F100\n")
             .contains("`G2`: C with an arc in the YZ plane cannot be followed")
     );
+}
+
+/// The distance from `p` to the segment from `a` to `b`.
+fn distance_to_segment(p: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    let d = b - a;
+    let t = if d.norm_squared() > 0.0 { ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + d * t)).norm()
+}
+
+/// Off the programmed path only where the plan says so, and within the tolerance: on runs of
+/// short CAM moves with noise-sized wiggles (merged by G64 Q) and corners between them (blended
+/// within G64 P), every sample that leaves the programmed polyline is labelled `blend`, and none
+/// leaves it by more than P. (A plasma program had samples 4.4 um off labelled `feed`, and a
+/// blend at a merged line's end 11.7 um off with P = 10 um: the merge's deviation and the
+/// blend's added up.)
+#[test]
+fn off_the_programmed_path_only_in_blends_and_within_the_tolerance() {
+    let mut state = 0xffa7_u64;
+    let mut next = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for (p, q) in [(0.01, 0.01), (0.02, 0.005), (0.005, 0.02)] {
+        let mut text = format!("G21 G90 G64 P{p} Q{q}\nG1 X0 Y0 F1200\n");
+        let mut points = vec![(0.0_f64, 0.0_f64)];
+        let (mut x, mut y, mut heading) = (0.0_f64, 0.0_f64, 0.0_f64);
+        for _ in 0..12 {
+            // a run of 10-20 moves of 0.3-1 mm along one direction, each point off it by up to 4 um
+            let n = 10 + (next() * 10.0) as usize;
+            for _ in 0..n {
+                let len = 0.3 + 0.7 * next();
+                x += len * heading.cos();
+                y += len * heading.sin();
+                let wiggle = (next() - 0.5) * 0.008;
+                let (px, py) = (x - wiggle * heading.sin(), y + wiggle * heading.cos());
+                text += &format!("G1 X{px:.4} Y{py:.4}\n");
+                points.push(((px * 1e4).round() / 1e4, (py * 1e4).round() / 1e4));
+            }
+            heading += (30.0 + 60.0 * next()).to_radians();
+        }
+        let program = parse(&text, &opts()).unwrap();
+        let plan = Plan::new(&program.path, 0.002).unwrap();
+        assert!(plan.summary.blends > 5, "P {p} Q {q}: {} blends", plan.summary.blends);
+        let poly: Vec<Vector2<f64>> = points.iter().map(|&(x, y)| mm(x, y)).collect();
+        let (mut off, mut worst) = (0, 0.0_f64);
+        for s in plan.samples() {
+            let at = s.pose.xy();
+            let d =
+                poly.windows(2).map(|w| distance_to_segment(&at, &w[0], &w[1])).fold(f64::INFINITY, f64::min);
+            worst = worst.max(d);
+            if d > 1e-9 {
+                off += 1;
+                assert_eq!(
+                    s.motion,
+                    Motion::Blend,
+                    "P {p} Q {q}: t = {} s is {d} m off the program, labelled {:?}",
+                    s.t,
+                    s.motion
+                );
+            }
+        }
+        assert!(off > 0, "P {p} Q {q}: no sample left the program");
+        assert!(worst <= p * 1e-3 + 1e-9, "P {p} Q {q}: {worst} m off the program");
+    }
 }

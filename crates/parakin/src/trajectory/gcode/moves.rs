@@ -166,17 +166,37 @@ impl Segments<'_> {
     pub(super) fn flush_run(&mut self) {
         if let Some(run) = self.run.take() {
             let end = *run.points.last().expect("a run has a point");
+            // how far the programmed moves are from the one line that stands for them
+            let (inner, _) = run.points.split_at(run.points.len() - 1);
+            let deviation = inner.iter().map(|p| distance_to_line(p, &run.start, &end)).fold(0.0, Real::max);
+            let off_path = deviation > GEOMETRY_EPS;
             let mut seg = self.segment(
                 Geometry::Line(Line::new(run.start, end)),
                 self.at_psi,
                 Timing::Feed { speed: run.speed },
-                Motion::Feed,
+                // off the programmed path, as a blend is (within the tolerance: see `merge_within`)
+                if off_path { Motion::Blend } else { Motion::Feed },
                 run.line,
                 "G1",
             );
-            seg.tolerance = run.tolerance;
+            // its corners blended within what the merge left of the corner tolerance, so that the
+            // path stays within it of the program
+            seg.tolerance = if off_path {
+                Some((run.tolerance.unwrap_or(self.opt.limits.tolerance) - deviation).max(0.0))
+            } else {
+                run.tolerance
+            };
             self.emit(seg);
         }
+    }
+
+    /// G64 Q's tolerance as merged: Q, but no more than half the corner tolerance P where there
+    /// is one, so that the blends at a merged line's ends keep at least half of P and the path
+    /// stays within P of the program. (LinuxCNC lets the two add up; a path that leaves the
+    /// program by more than the tolerance it was given would not say so.)
+    fn merge_within(&self, q: Real) -> Real {
+        let p = self.tolerance.unwrap_or(self.opt.limits.tolerance);
+        if p > 0.0 { q.min(0.5 * p) } else { q }
     }
 
     pub(super) fn push_line(
@@ -211,6 +231,7 @@ impl Segments<'_> {
         if let (Some(q), Motion::Feed) = (self.naive, motion)
             && psi_end == psi0
         {
+            let q = self.merge_within(q);
             if let Some(run) = &mut self.run {
                 let fits = run.speed == speed
                     && run.tolerance == self.tolerance
