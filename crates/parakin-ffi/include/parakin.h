@@ -255,6 +255,20 @@ enum ParakinStatus parakin_computed_torque_create(const struct ParakinRobot *rob
                                                   struct ParakinController **out);
 
 /*
+ Computed torque as [`parakin_computed_torque_create`], its torques the least-norm ones within
+ every drive's `torque_limit` (the minimum-norm torques where they are within; else moved along
+ the null space of J1^T just far enough, a weaker drive taking less; where no split is within
+ the limits, the one whose largest share of its limit is least).
+
+ # Safety
+ `robot` valid; `out` a valid pointer to a handle.
+ */
+enum ParakinStatus parakin_computed_torque_optimal_create(const struct ParakinRobot *robot,
+                                                          double kp,
+                                                          double kd,
+                                                          struct ParakinController **out);
+
+/*
  Forgets the run so far (call before the first period).
 
  # Safety

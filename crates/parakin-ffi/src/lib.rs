@@ -538,7 +538,18 @@ fn put_controller(
     ParakinStatus::Ok
 }
 
-/// PD (`preload` `None`) or computed torque (`Some`: 0 for the minimum-norm torques) on `robot`.
+/// Which controller [`make_controller`] makes.
+#[derive(Clone, Copy)]
+enum Made {
+    /// PD in drive space.
+    Pd,
+    /// Computed torque with a preload (0: the minimum-norm torques).
+    Preloaded(f64),
+    /// Computed torque with the optimal split.
+    Optimal,
+}
+
+/// PD or computed torque on `robot`, as `made` says.
 ///
 /// # Safety
 /// `robot` null or valid; `out` null or a valid pointer to a handle.
@@ -546,9 +557,14 @@ unsafe fn make_controller(
     robot: *const ParakinRobot,
     kp: f64,
     kd: f64,
-    preload: Option<f64>,
+    made: Made,
     out: *mut *mut ParakinController,
 ) -> ParakinStatus {
+    let preload = match made {
+        Made::Pd => None,
+        Made::Preloaded(p) => Some(p),
+        Made::Optimal => Some(0.0),
+    };
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
         let r = match unsafe { robot_for(robot, out) } {
@@ -563,13 +579,14 @@ unsafe fn make_controller(
                 &format!("controller gains must be non-negative, got kp = {kp}, kd = {kd}{what}"),
             );
         }
-        let controller: Box<dyn Control + Send> = match preload {
-            None => Box::new(Pd::new(r.robot.clone(), kp, kd)),
-            Some(p) => {
+        let controller: Box<dyn Control + Send> = match made {
+            Made::Pd => Box::new(Pd::new(r.robot.clone(), kp, kd)),
+            Made::Preloaded(p) => {
                 let distribution =
                     if p > 0.0 { Distribution::Preloaded(p) } else { Distribution::MinimumNorm };
                 Box::new(ComputedTorque::new(r.robot.clone(), kp, kd, distribution))
             }
+            Made::Optimal => Box::new(ComputedTorque::new(r.robot.clone(), kp, kd, Distribution::Optimal)),
         };
         put_controller(r, controller, out)
     })
@@ -588,7 +605,7 @@ pub unsafe extern "C" fn parakin_pd_create(
     out: *mut *mut ParakinController,
 ) -> ParakinStatus {
     // SAFETY: the caller's promises, passed on.
-    unsafe { make_controller(robot, kp, kd, None, out) }
+    unsafe { make_controller(robot, kp, kd, Made::Pd, out) }
 }
 
 /// Computed torque on a pose estimate: x'' = x_d'' + kd (x_d' - x^') + kp (x_d - x^), with
@@ -607,7 +624,25 @@ pub unsafe extern "C" fn parakin_computed_torque_create(
     out: *mut *mut ParakinController,
 ) -> ParakinStatus {
     // SAFETY: the caller's promises, passed on.
-    unsafe { make_controller(robot, kp, kd, Some(preload), out) }
+    unsafe { make_controller(robot, kp, kd, Made::Preloaded(preload), out) }
+}
+
+/// Computed torque as [`parakin_computed_torque_create`], its torques the least-norm ones within
+/// every drive's `torque_limit` (the minimum-norm torques where they are within; else moved along
+/// the null space of J1^T just far enough, a weaker drive taking less; where no split is within
+/// the limits, the one whose largest share of its limit is least).
+///
+/// # Safety
+/// `robot` valid; `out` a valid pointer to a handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_computed_torque_optimal_create(
+    robot: *const ParakinRobot,
+    kp: f64,
+    kd: f64,
+    out: *mut *mut ParakinController,
+) -> ParakinStatus {
+    // SAFETY: the caller's promises, passed on.
+    unsafe { make_controller(robot, kp, kd, Made::Optimal, out) }
 }
 
 /// Forgets the run so far (call before the first period).

@@ -119,6 +119,8 @@ fn c_controllers_are_the_librarys() {
     let mut handle: *mut ParakinRobot = std::ptr::null_mut();
     let (mut pd_c, mut ct_c): (*mut ParakinController, *mut ParakinController) =
         (std::ptr::null_mut(), std::ptr::null_mut());
+    // the optimal split too: the same torques through C as in Rust
+    let mut opt_c: *mut ParakinController = std::ptr::null_mut();
     let mut bad: *mut ParakinController = std::ptr::null_mut();
     // SAFETY: valid NUL-terminated name and out-pointers; every handle is freed below.
     unsafe {
@@ -127,14 +129,27 @@ fn c_controllers_are_the_librarys() {
         assert_eq!(parakin_computed_torque_create(handle, 400.0, 40.0, 0.5, &mut ct_c), ParakinStatus::Ok);
         assert_eq!(parakin_pd_create(handle, -1.0, 6.0, &mut bad), ParakinStatus::InvalidArgument);
         assert!(bad.is_null());
+        assert_eq!(
+            parakin_computed_torque_optimal_create(handle, 400.0, 40.0, &mut opt_c),
+            ParakinStatus::Ok
+        );
+        assert_eq!(
+            parakin_computed_torque_optimal_create(handle, 400.0, -1.0, &mut bad),
+            ParakinStatus::InvalidArgument
+        );
+        assert!(bad.is_null());
         parakin_controller_reset(pd_c);
         parakin_controller_reset(ct_c);
+        parakin_controller_reset(opt_c);
     }
     let mut pd = Pd::new(robot.clone(), 150.0, 6.0);
     let mut ct = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::Preloaded(0.5));
-    let (mut sat_pd, mut sat_ct) = (Saturation::new(&robot), Saturation::new(&robot));
+    let mut opt = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::Optimal);
+    let (mut sat_pd, mut sat_ct, mut sat_opt) =
+        (Saturation::new(&robot), Saturation::new(&robot), Saturation::new(&robot));
     pd.reset();
     ct.reset();
+    opt.reset();
     let ts = 0.002;
     let (mut u_rust, mut u_c) = (vec![0.0; n], vec![0.0; n]);
     let mut saturated_c = 0u64;
@@ -151,8 +166,11 @@ fn c_controllers_are_the_librarys() {
             dq: &dq,
             estimate: xm,
         };
-        for (rust, sat, c) in [(&mut pd as &mut dyn Control, &mut sat_pd, pd_c), (&mut ct, &mut sat_ct, ct_c)]
-        {
+        for (rust, sat, c) in [
+            (&mut pd as &mut dyn Control, &mut sat_pd, pd_c),
+            (&mut ct, &mut sat_ct, ct_c),
+            (&mut opt, &mut sat_opt, opt_c),
+        ] {
             rust.step(&input, &mut u_rust).unwrap();
             sat.apply(&mut u_rust);
             let mut s = 0u32;
@@ -176,12 +194,13 @@ fn c_controllers_are_the_librarys() {
         }
     }
     assert!(u_rust.iter().any(|u| u.abs() > 1e-6), "the controllers produced torques");
-    let saturated_rust: u64 = sat_pd.counts().iter().chain(sat_ct.counts()).sum();
+    let saturated_rust: u64 = sat_pd.counts().iter().chain(sat_ct.counts()).chain(sat_opt.counts()).sum();
     assert_eq!(saturated_c, saturated_rust);
     // SAFETY: the handles came from the constructors above.
     unsafe {
         parakin_controller_free(pd_c);
         parakin_controller_free(ct_c);
+        parakin_controller_free(opt_c);
         parakin_robot_free(handle);
     }
 }

@@ -66,7 +66,7 @@ fn inverse_dynamics_round_trips_through_forward() {
         for _ in 0..50 {
             let x = random_state(&robot, &mut rng);
             let a = Pose::new(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0), rng.uniform(-5.0, 5.0));
-            for dist in [Distribution::MinimumNorm, Distribution::Preloaded(1.0)] {
+            for dist in [Distribution::MinimumNorm, Distribution::Preloaded(1.0), Distribution::Optimal] {
                 let u = dynamics.inverse(&x, &a, dist).unwrap();
                 let back = dynamics.forward(&x, &u).unwrap();
                 assert!((back - a).norm() < 1e-9 * (1.0 + a.norm()), "{name} {dist:?}: {back:?} vs {a:?}");
@@ -81,6 +81,69 @@ fn inverse_dynamics_round_trips_through_forward() {
             }
         }
     }
+}
+
+/// The optimal split (`Distribution::Optimal`) against a scan of the null-space line: it gives
+/// the same wrench as the minimum-norm split (J1^T u equal to 1e-9), is the minimum-norm split
+/// where that is within every drive's limit, is otherwise the torques of least norm within the
+/// limits (none nearer the minimum-norm ones on the line is), and where no split is within them,
+/// has the least largest |u_i| / limit_i a fine scan finds. With one drive at half the others'
+/// limit, it reaches accelerations the minimum-norm split cannot.
+#[test]
+fn the_optimal_split_is_the_least_norm_within_the_limits() {
+    let base = Robot::builtin("paper").unwrap();
+    let mut file = base.to_file();
+    file.leg[1].torque_limit = Some(0.5 * base.legs()[1].dynamics.torque_limit);
+    let robot = Robot::from_file(&file).unwrap();
+    let dynamics = Dynamics::new(robot.clone());
+    let limits: Vec<f64> = robot.legs().iter().map(|l| l.dynamics.torque_limit).collect();
+    let peak = |u: &[f64]| u.iter().zip(&limits).map(|(u, l)| u.abs() / l).fold(0.0, f64::max);
+    let mut rng = Rng(31);
+    let (mut within, mut rescued, mut beyond) = (0, 0, 0);
+    for _ in 0..400 {
+        let x = random_state(&robot, &mut rng);
+        let scale = rng.uniform(0.5, 40.0);
+        let a = Pose::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-3.0, 3.0)) * scale;
+        let um = dynamics.inverse(&x, &a, Distribution::MinimumNorm).unwrap();
+        let uo = dynamics.inverse(&x, &a, Distribution::Optimal).unwrap();
+        let back = dynamics.forward(&x, &uo).unwrap();
+        assert!((back - a).norm() < 1e-9 * (1.0 + a.norm()), "{back:?} vs {a:?}");
+        // the null-space direction: what separates the two splits
+        let d: Vec<f64> = uo.iter().zip(&um).map(|(o, m)| o - m).collect();
+        let lambda = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if peak(&um) <= 1.0 {
+            within += 1;
+            assert!(lambda < 1e-12, "within the limits the minimum-norm split stands: {um:?} vs {uo:?}");
+            continue;
+        }
+        // a scan along the line through the minimum-norm torques in the direction of the change
+        // (or of any null-space vector where there is none)
+        let z: Vec<f64> = if lambda > 1e-12 {
+            d.iter().map(|v| v / lambda).collect()
+        } else {
+            let u2 = dynamics.inverse(&x, &a, Distribution::Preloaded(1.0)).unwrap();
+            let z: Vec<f64> = u2.iter().zip(&um).map(|(p, m)| p - m).collect();
+            let n = z.iter().map(|v| v * v).sum::<f64>().sqrt();
+            z.iter().map(|v| v / n).collect()
+        };
+        let at = |l: f64| -> Vec<f64> { um.iter().zip(&z).map(|(m, z)| m + l * z).collect() };
+        let scan_best = (-20000..=20000).map(|k| peak(&at(k as f64 * 1e-3))).fold(f64::INFINITY, f64::min);
+        if peak(&uo) <= 1.0 + 1e-9 {
+            rescued += 1;
+            // the least norm within the limits: a step of 1e-6 towards the minimum-norm torques
+            // leaves them
+            let closer = at(lambda - 1e-6);
+            assert!(peak(&closer) > 1.0 - 1e-12 || lambda < 1e-6, "{uo:?} is not the nearest");
+        } else {
+            beyond += 1;
+            assert!(scan_best > 1.0 - 1e-6, "the scan found a split within the limits: {scan_best}");
+            assert!(peak(&uo) <= scan_best + 1e-6, "{} against the scan's {scan_best}", peak(&uo));
+        }
+    }
+    eprintln!(
+        "optimal split: {within} within the limits as minimum norm, {rescued} brought within, {beyond} beyond any split"
+    );
+    assert!(within > 20 && rescued > 20 && beyond > 20, "{within} {rescued} {beyond}");
 }
 
 #[test]

@@ -68,6 +68,44 @@ fn computed_torque_tracks_the_demo_path_on_a_perfect_plant() {
     assert!(s.saturations.iter().all(|&c| c == 0));
 }
 
+/// `distribution = "optimal"` in a scenario: with one drive limited to 70 % of the largest
+/// torque the minimum-norm split asks of it along the demo path, the minimum-norm split saturates
+/// it, the optimal one keeps every drive within its limit (the others take its share) and tracks
+/// within the bound of the full-strength robot.
+#[test]
+fn the_optimal_distribution_keeps_a_weak_drive_within_its_limit() {
+    struct Peak(Vec<f64>);
+    impl Sink for Peak {
+        fn record(&mut self, r: &Record<'_>) {
+            for (p, u) in self.0.iter_mut().zip(r.torques) {
+                *p = p.max(u.abs());
+            }
+        }
+    }
+    let text =
+        |dist: &str| CT.replace("estimator = 1\n", &format!("estimator = 1\ndistribution = \"{dist}\"\n"));
+    let run = |robot: &Robot, dist: &str, sink: &mut dyn Sink| {
+        let f = ScenarioFile::from_toml_str(&text(dist)).unwrap();
+        let plan = Plan::new(&demo_path(), f.ts).unwrap();
+        simulate(f.resolve(robot.clone(), robot.clone(), Some(plan), None).unwrap(), sink).unwrap()
+    };
+    let base = Robot::builtin("paper").unwrap();
+    let mut peak = Peak(vec![0.0; 4]);
+    run(&base, "minimum-norm", &mut peak);
+    let mut file = base.to_file();
+    file.leg[2].torque_limit = Some(0.7 * peak.0[2]);
+    let weak = Robot::from_file(&file).unwrap();
+    let (minimum, optimal) = (run(&weak, "minimum-norm", &mut Nothing), run(&weak, "optimal", &mut Nothing));
+    eprintln!(
+        "peaks {:?}; saturated periods: minimum norm {:?}, optimal {:?}",
+        peak.0, minimum.saturations, optimal.saturations
+    );
+    assert!(minimum.saturations[2] > 0, "the weak drive saturates under the minimum-norm split");
+    assert!(optimal.saturations.iter().all(|&c| c == 0), "{:?}", optimal.saturations);
+    let track = optimal.max_tracking_error.unwrap();
+    assert!(norm2(&track) < 1e-4 && track[2] < 1e-4, "{track:?}");
+}
+
 #[test]
 fn calibration_errors_raise_the_error() {
     let perfect = simulate(scenario(CT, None), &mut Nothing).unwrap();

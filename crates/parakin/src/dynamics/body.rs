@@ -39,6 +39,14 @@ pub enum Distribution {
     /// and do not cross zero torque (backlash) while |u_min,i| < p |z_i| / max|z|. It produces no
     /// platform motion (J1^T z = 0). For n = 3 it equals `MinimumNorm`.
     Preloaded(Real),
+    /// The least-norm torques within every drive's `torque_limit`: u = u_min + lambda z along the
+    /// null space of J1^T (n > 3), lambda the one nearest 0 that keeps every |u_i| <= limit_i
+    /// (the minimum-norm split where that is within the limits; u_min is orthogonal to z, so the
+    /// norm grows with |lambda|), and where no lambda does, the one with the least largest
+    /// |u_i| / limit_i. A weaker drive gets the smaller share. For n = 3 it equals
+    /// `MinimumNorm`; for n > 4, the line is the one `Preloaded` uses, one direction of the null
+    /// space.
+    Optimal,
 }
 
 /// One row of s, R, R' y', M and g (eqs. 1–2).
@@ -358,9 +366,7 @@ impl Dynamics {
         for (ui, r) in u.iter_mut().zip(rows.iter()) {
             *ui = dot(r, &k);
         }
-        if let Distribution::Preloaded(p) = dist
-            && n > 3
-        {
+        if matches!(dist, Distribution::Preloaded(_) | Distribution::Optimal) && n > 3 {
             // A null-space vector of J1^T: the projection z = (I - J1 (J1^T J1)^-1 J1^T) c of
             // c = (1, .., 1) (or of a unit vector, should that lie in the range of J1); z_i is
             // recomputed where it is needed, so nothing is stored.
@@ -383,14 +389,63 @@ impl Dynamics {
                 let kc = project(m);
                 let zmax = rows.iter().enumerate().map(|(i, r)| z(m, &kc, i, r).abs()).fold(0.0, Real::max);
                 if zmax > 1e-6 {
-                    for (i, (ui, r)) in u.iter_mut().zip(rows.iter()).enumerate() {
-                        *ui += p * z(m, &kc, i, r) / zmax;
+                    let zi = |i: usize| z(m, &kc, i, &rows[i]) / zmax;
+                    let lambda = match dist {
+                        Distribution::Preloaded(p) => p,
+                        _ => self.within_limits(u, &zi),
+                    };
+                    for (i, ui) in u.iter_mut().enumerate() {
+                        *ui += lambda * zi(i);
                     }
                     break;
                 }
             }
         }
         Ok(())
+    }
+
+    /// The lambda of [`Distribution::Optimal`] for the torques `u` and the null-space direction
+    /// `z` (|z|_max = 1): the point nearest 0 of the interval where every |u_i + lambda z_i| <=
+    /// limit_i, or where that interval is empty the least largest |u_i + lambda z_i| / limit_i,
+    /// which is convex and piecewise linear in lambda, so at lambda = 0 or where two of its
+    /// lines cross. Allocation-free.
+    fn within_limits(&self, u: &[Real], z: &impl Fn(usize) -> Real) -> Real {
+        let legs = self.robot.legs();
+        let limit = |i: usize| legs[i].dynamics.torque_limit;
+        let (mut lo, mut hi) = (Real::NEG_INFINITY, Real::INFINITY);
+        for (i, &ui) in u.iter().enumerate() {
+            let (zi, l) = (z(i), limit(i));
+            if zi.abs() > 1e-12 {
+                let (a, b) = ((-l - ui) / zi, (l - ui) / zi);
+                lo = lo.max(a.min(b));
+                hi = hi.min(a.max(b));
+            } else if ui.abs() > l {
+                lo = Real::INFINITY;
+            }
+        }
+        if lo <= hi {
+            return 0.0_f64.clamp(lo, hi);
+        }
+        let peak = |lambda: Real| {
+            u.iter().enumerate().map(|(i, &ui)| (ui + lambda * z(i)).abs() / limit(i)).fold(0.0, Real::max)
+        };
+        let (mut best, mut best_peak) = (0.0, peak(0.0));
+        for i in 0..u.len() {
+            for j in 0..u.len() {
+                // (u_i + l z_i) / limit_i = +-(u_j + l z_j) / limit_j
+                for sign in [1.0, -1.0] {
+                    let den = z(i) / limit(i) - sign * z(j) / limit(j);
+                    if den.abs() > 1e-12 {
+                        let lambda = (sign * u[j] / limit(j) - u[i] / limit(i)) / den;
+                        let p = peak(lambda);
+                        if p < best_peak {
+                            (best, best_peak) = (lambda, p);
+                        }
+                    }
+                }
+            }
+        }
+        best
     }
 
     /// Kinetic energy 1/2 y'^T R^T M R y' \[J\].

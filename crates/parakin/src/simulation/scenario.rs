@@ -84,8 +84,10 @@ named_enum! {
         MinimumNorm = "minimum-norm",
         /// Minimum norm plus an internal preload.
         Preloaded = "preloaded",
+        /// The least-norm torques within every drive's torque limit.
+        Optimal = "optimal",
     }
-    unknown = |other| ("controller.distribution", ": minimum-norm or preloaded")
+    unknown = |other| ("controller.distribution", ": minimum-norm, preloaded or optimal")
 }
 
 named_enum! {
@@ -583,6 +585,13 @@ impl ScenarioFile {
                         }));
                     }
                     DistributionKind::MinimumNorm => Distribution::MinimumNorm,
+                    DistributionKind::Optimal if c.preload.is_some() => {
+                        return Err(bad(ScenarioError::Inapplicable {
+                            key: "controller.preload",
+                            applies: "with distribution = \"preloaded\"",
+                        }));
+                    }
+                    DistributionKind::Optimal => Distribution::Optimal,
                     DistributionKind::Preloaded => {
                         Distribution::Preloaded(c.preload.unwrap_or(DEFAULT_PRELOAD))
                     }
