@@ -338,9 +338,15 @@ fn path_file_errors() {
         e("start = [0.5, 0.5]\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\nspeed = 0.1\n"),
         "line 1: 2 numbers where 3 belong ([x, y, psi])"
     );
+    // a segment without a timing of its own moves at the path's speed limit (as G-code's F)
+    let text = format!("{head}kind = \"line\"\nto = [0.6, 0.5]\n[limits]\nspeed = 0.07\n");
+    let p = PathSpec::from_toml_str(&text).unwrap();
+    assert_eq!(p.segments[0].timing, Timing::Feed { speed: 0.07 });
+    let p = PathSpec::from_toml_str(&format!("{head}kind = \"line\"\nto = [0.6, 0.5]\n")).unwrap();
+    assert_eq!(p.segments[0].timing, Timing::Feed { speed: Limits::default().speed });
     assert!(
-        e(&format!("{head}kind = \"line\"\nto = [0.6, 0.5]\n"))
-            .contains("give `v_end` (and `omega_end`) or a feed `speed`")
+        e(&format!("{head}kind = \"line\"\nto = [0.6, 0.5]\nomega_end = 0.1\n"))
+            .contains("`omega_end` goes with `v_end`")
     );
     assert!(
         e(&format!("{head}kind = \"arc\"\nto = [0.6, 0.5]\nspeed = 0.1\n"))

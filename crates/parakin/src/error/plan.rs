@@ -262,12 +262,9 @@ pub enum SegmentFault {
     /// Both timings given.
     #[error("give either a feed `speed` or `v_end`/`omega_end`, not both")]
     FeedAndEndSpeed,
-    /// `omega_end` beside a feed.
+    /// `omega_end` beside a feed (given, or the path's speed limit).
     #[error("`omega_end` goes with `v_end`, not with a feed `speed`")]
     OmegaWithFeed,
-    /// Neither timing given.
-    #[error("give `v_end` (and `omega_end`) or a feed `speed`")]
-    NoTiming,
     /// A feed that is not a positive speed.
     #[error("`speed` must be positive, got {speed}")]
     Speed {

@@ -375,7 +375,7 @@ impl PathSpec {
             let line = lines.line_of(table.span().start);
             let entry = read_segment(&lines, table, i + 1)?;
             let place = format!("segment {} ({}, line {line})", i + 1, entry.kind());
-            let mut seg = build(&entry, at, psi, &place)
+            let mut seg = build(&entry, at, psi, &place, limits.speed)
                 .map_err(|why| Error::Plan(PlanError::Segment { place: place.clone(), why }))?;
             seg.line = line;
             at = seg.geometry.end();
@@ -406,6 +406,7 @@ fn build(
     start: Vector2<Real>,
     psi: Real,
     place: &str,
+    default_feed: Real,
 ) -> core::result::Result<SegmentSpec, SegmentFault> {
     let geometry_fault = |x: Error| SegmentFault::Geometry(Box::new(x));
     let finite = |vals: &[Real]| vals.iter().all(|v| v.is_finite());
@@ -476,7 +477,9 @@ fn build(
             }
             Timing::Explicit { v_end, omega_end }
         }
-        (None, None) => return Err(SegmentFault::NoTiming),
+        // no timing of its own: the path's speed limit is its feed, as G-code's modal F is
+        (None, None) if e.omega_end.is_some() => return Err(SegmentFault::OmegaWithFeed),
+        (None, None) => Timing::Feed { speed: default_feed },
     };
     if !psi_end.is_finite() {
         return Err(SegmentFault::NotFinite { key: "psi_end" });
