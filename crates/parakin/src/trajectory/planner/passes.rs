@@ -204,17 +204,11 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         match span.kind {
             SpanKind::Feed { .. } => {
                 let s0 = cell.s0;
-                let ds = self.cells[b - 1].s1 - s0;
                 if !cell.whole {
                     self.check_run(a, b, vb, &span)?;
                 }
-                let phases = if cell.whole && cell.jerk.is_finite() {
-                    jerk_ramps(&cell, va, v_end)
-                } else if cell.whole {
-                    ramps(ds, va, v_end, cell.cap, cell.reach() / ds)
-                } else {
-                    self.ramp_then_cruise(a, b, va, v_end)
-                };
+                let phases =
+                    if cell.whole { ramps(&cell, va, v_end) } else { self.ramp_then_cruise(a, b, va, v_end) };
                 let mut s = s0;
                 for (dist, v0, v1) in phases {
                     let sum = v0 + v1;
@@ -364,37 +358,11 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     }
 }
 
-/// Ramp up, cruise and ramp down over `len` between node speeds `va`, `vb` under `cap`, with
-/// v^2 changing by at most `slope` per metre: (distance, v_start, v_end) of each phase.
-pub(super) fn ramps(len: Real, va: Real, vb: Real, cap: Real, slope: Real) -> Vec<(Real, Real, Real)> {
-    // the peak speed the length allows: (vp^2 - va^2) / slope + (vp^2 - vb^2) / slope = len
-    let vp = cap.min(((slope * len + va * va + vb * vb) / 2.0).sqrt()).max(va.max(vb));
-    let l_up = ((vp * vp - va * va) / slope).max(0.0);
-    let l_down = ((vp * vp - vb * vb) / slope).max(0.0);
-    let l_cruise = (len - l_up - l_down).max(0.0);
-    // a rounding remainder (l_up + l_down > len) is spread over the ramps
-    let scale = if l_cruise == 0.0 && l_up + l_down > 0.0 { len / (l_up + l_down) } else { 1.0 };
-    let mut out = Vec::with_capacity(3);
-    for (d, v0, v1) in [(l_up * scale, va, vp), (l_cruise, vp, vp), (l_down * scale, vp, vb)] {
-        if d > 1e-15 * len.max(DIVISION_GUARD) {
-            out.push((d, v0, v1));
-        }
-    }
-    if out.is_empty() {
-        out.push((len, va, vb));
-    }
-    // the phases add up to the length exactly
-    let sum: Real = out.iter().map(|p| p.0).sum();
-    if let Some(last) = out.last_mut() {
-        last.0 += len - sum;
-    }
-    out
-}
-
-/// [`ramps`] under a jerk limit: the peak speed vp in [max(va, vb), cap] the cell's length allows
-/// for a ramp up and a ramp down of [`Cell::exact_ramp_length`] (bisection: their lengths grow
-/// with vp), then a cruise at vp over the rest.
-pub(super) fn jerk_ramps(cell: &Cell, va: Real, vb: Real) -> Vec<(Real, Real, Real)> {
+/// Ramp up, cruise and ramp down over a whole cell between node speeds `va`, `vb`: the peak speed
+/// vp in [max(va, vb), cap] the cell's length allows for a ramp up and a ramp down of
+/// [`Cell::exact_ramp_length`] (within its acceleration and jerk bound; bisection: their lengths
+/// grow with vp), then a cruise at vp over the rest: (distance, v_start, v_end) of each phase.
+pub(super) fn ramps(cell: &Cell, va: Real, vb: Real) -> Vec<(Real, Real, Real)> {
     let len = cell.len();
     let fits = |vp: Real| cell.exact_ramp_length(va, vp) + cell.exact_ramp_length(vp, vb) <= len;
     let floor = va.max(vb);
