@@ -133,7 +133,9 @@ fn suggest_path(args: &CalibrateArgs, robot: &Robot) -> Result<()> {
     let text = suggested_path_file(&format!("parakin calibrate --suggest-path --robot {}", robot.name()), &s);
     // the path must plan, in reach, before it is offered
     let spec = parakin::trajectory::PathSpec::from_toml_str(&text).context("the suggested path")?;
-    let plan = parakin::trajectory::Plan::with_robot(&spec, 0.01, robot.clone())
+    // planned at the period its comment advises, so that the count below is the plan's own
+    let ts = 0.004;
+    let plan = parakin::trajectory::Plan::with_robot(&spec, ts, robot.clone())
         .context("planning the suggested path")?;
     write_atomic(&args.output, |w| Ok(w.write_all(text.as_bytes())?))?;
     let e = &s.excitation;
@@ -149,10 +151,10 @@ fn suggest_path(args: &CalibrateArgs, robot: &Robot) -> Result<()> {
         e.condition, s.max_pose_condition
     );
     let amplification = e.worst_std_per_noise * (s.poses.len() as f64).sqrt();
-    let samples = (plan.duration() / 0.004).round();
+    let samples = plan.total_samples() + 1;
     println!(
         "  the least determined combination's standard deviation is {amplification:.0} x the encoders' noise / sqrt(samples): e.g. {:.1e} with 2^16-count encoders (2.8e-5 rad) logged at Ts = 0.004 s ({samples} samples)",
-        amplification * 2.77e-5 / samples.sqrt()
+        amplification * 2.77e-5 / (samples as f64).sqrt()
     );
     println!("wrote {}", args.output.display());
     Ok(())

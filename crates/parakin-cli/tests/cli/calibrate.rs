@@ -45,10 +45,15 @@ fn calibrate_from_logged_drive_angles_and_recover_held_out_poses() {
     let out =
         ok(&parakin(&["calibrate", "--robot", "paper", "--suggest-path", "--output", "excite.toml"], p));
     assert!(out.contains("identification condition number") && out.contains("wrote excite.toml"), "{out}");
-    ok(&parakin(
+    let planned = parakin(
         &["plan", "--robot", "paper", "--path", "excite.toml", "--ts", "0.004", "--output", "excite.csv"],
         p,
-    ));
+    );
+    ok(&planned);
+    // the samples it promises are the plan's (it said 13 035 where the plan made 13 025)
+    let promised = out.split("Ts = 0.004 s (").nth(1).and_then(|r| r.split(' ').next()).unwrap();
+    let made = String::from_utf8_lossy(&planned.stderr);
+    assert!(made.contains(&format!(" {promised} samples at Ts = 0.004 s")), "{promised} promised: {made}");
     ok(&parakin(&["ik", "--robot", "truth.toml", "--input", "excite.csv", "--output", "joints.csv"], p));
     let out = ok(&parakin(
         &[
