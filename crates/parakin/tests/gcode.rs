@@ -355,6 +355,27 @@ fn every_refusal_of_a_file_is_listed_at_once() {
     }
 }
 
+/// What comes before a program's first move in the plane (a Z move, a dwell, a stop) happens at
+/// the robot's start, and the approach goes to the first programmed point, not to program zero.
+#[test]
+fn a_dwell_before_the_first_move_happens_at_the_start() {
+    let start = Pose::new(0.45, 0.52, 0.0);
+    let o = GcodeOptions::at(v(0.5, 0.5), start, Limits::default());
+    let program = parse("G21 G90\nG0 Z5\nG4 P1\nM0\nG0 X10 Y10\nG1 X20 F600\nM2\n", &o).unwrap();
+    let s = &program.path.segments;
+    let ends: Vec<Vector2<f64>> = s.iter().map(|x| x.geometry.end()).collect();
+    assert_eq!(s[0].motion, Motion::Dwell, "{ends:?}");
+    assert!((ends[0] - start.xy()).norm() < 1e-12 && (ends[1] - start.xy()).norm() < 1e-12, "{ends:?}");
+    assert!(
+        s.iter().all(|x| (x.geometry.end() - v(0.5, 0.5)).norm() > 1e-3),
+        "program zero visited: {ends:?}"
+    );
+    let approach = s.iter().find(|x| x.place.contains("approach")).unwrap();
+    assert!((approach.geometry.end() - mm(10.0, 10.0)).norm() < 1e-12);
+    assert!((approach.geometry.frame(0.0).point - start.xy()).norm() < 1e-12);
+    Plan::new(&program.path, 0.002).unwrap();
+}
+
 #[test]
 fn approach_move_and_scale() {
     // the robot starts at its home (0.5, 0.5); program zero placed at (0.45, 0.5)

@@ -444,11 +444,10 @@ impl Segments<'_> {
         }
     }
 
+    /// A dwell or a stop where the robot is. Before the program's first move in the plane it
+    /// happens at the robot's start: the approach goes to the first programmed point afterwards
+    /// (to program zero it went, a point the program never commands, perhaps out of reach).
     pub(super) fn push_dwell(&mut self, seconds: Real, line: usize) {
-        if !self.started {
-            let zero = self.place(&self.pos);
-            self.approach(zero, self.psi, line);
-        }
         self.flush_run();
         let p = self.at;
         let seg = self.segment(
