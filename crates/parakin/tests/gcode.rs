@@ -260,8 +260,12 @@ fn refused_constructs_name_line_word_and_why() {
         ("G1 X1 F100 (open\n", "line 1: `(open`: a comment that is not closed on its line"),
         // words that would change nothing here while the program means something by them
         (
-            "G0 X10 Y0\nG3 X10 Y0 I-10 J0 P3 F1200\n",
-            "line 2: `P3`: an arc of 3 turns (P) cannot be followed: give each turn as an arc of its own",
+            "G0 X10 Y0\nG3 X10 Y0 I-10 J0 P2.5 F1200\n",
+            "line 2: `P2.5`: an arc's turns P must be a whole number of at least 1, got 2.5",
+        ),
+        (
+            "G18\nG0 X10 Y0\nG3 X0 Z0 I-5 K0 P2 F1200\n",
+            "line 3: `P2`: an arc of 2 turns in the XZ plane cannot be followed (its projection): give each turn as an arc of its own",
         ),
         (
             "G1 X10 F600 P3\n",
@@ -374,6 +378,42 @@ fn a_dwell_before_the_first_move_happens_at_the_start() {
     assert!((approach.geometry.end() - mm(10.0, 10.0)).norm() < 1e-12);
     assert!((approach.geometry.frame(0.0).point - start.xy()).norm() < 1e-12);
     Plan::new(&program.path, 0.002).unwrap();
+}
+
+/// An arc of P turns (LinuxCNC's full turns): P - 1 full circles about its centre, then the arc
+/// as written, one path of the whole length, the orientation turning over all of it.
+#[test]
+fn an_arc_of_p_turns_goes_round_the_circle_first() {
+    let s = segs("G0 X0 Y0\nG2 X10 Y0 I5 J0 P3 C30 F600\n");
+    let arcs: Vec<&SegmentSpec> = s.iter().filter(|x| matches!(x.geometry, Geometry::Spiral(_))).collect();
+    assert_eq!(arcs.len(), 3, "{:?}", s.iter().map(|x| x.place.clone()).collect::<Vec<_>>());
+    let length: f64 = arcs.iter().map(|x| x.geometry.length()).sum();
+    let r = 5e-3;
+    assert!((length - (2.0 * TAU * r + PI * r)).abs() < 1e-9, "{length}");
+    assert!(
+        (arcs[0].geometry.end() - mm(0.0, 0.0)).norm() < 1e-12
+            && (arcs[2].geometry.end() - mm(10.0, 0.0)).norm() < 1e-12
+    );
+    // the orientation shares the turns by length, ending at C
+    let psi: Vec<f64> = arcs.iter().map(|x| x.psi_end).collect();
+    let c = 30f64.to_radians();
+    assert!(
+        (psi[0] - c * 2.0 / 5.0).abs() < 1e-12
+            && (psi[1] - c * 4.0 / 5.0).abs() < 1e-12
+            && (psi[2] - c).abs() < 1e-12,
+        "{psi:?}"
+    );
+    // P1 is the arc as written
+    assert_eq!(
+        segs("G0 X0 Y0\nG2 X10 Y0 I5 J0 P1 F600\n")
+            .iter()
+            .filter(|x| matches!(x.geometry, Geometry::Spiral(_)))
+            .count(),
+        1
+    );
+    let program = parse("G0 X0 Y0\nG2 X10 Y0 I5 J0 P3 F600\n", &opts()).unwrap();
+    let plan = Plan::new(&program.path, 0.002).unwrap();
+    assert!((plan.length() - (2.0 * TAU * r + PI * r + 0.0)).abs() < 1e-9, "{}", plan.length());
 }
 
 #[test]

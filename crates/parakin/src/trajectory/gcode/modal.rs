@@ -233,11 +233,19 @@ impl<'a> Segments<'a> {
             moves && matches!(self.motion, Some(2 | 3)) && !g(4) && !g(10) && !g(28) && !g(30) && !g(92);
         if let Some(p) = b.get('P') {
             if arc {
-                // one turn is the arc as written; more go round the circle again
-                if p != 1.0 {
+                // one turn is the arc as written; more go round the circle again first (LinuxCNC's
+                // full turns): a whole number, in the XY plane
+                if !(p >= 1.0 && p.fract() == 0.0) {
                     return Err(format!(
-                        "`{}`: an arc of {p} turns (P) cannot be followed: give each turn as an arc of its own",
+                        "`{}`: an arc's turns P must be a whole number of at least 1, got {p}",
                         b.text_of('P')
+                    ));
+                }
+                if p != 1.0 && self.plane != 17 {
+                    return Err(format!(
+                        "`{}`: an arc of {p} turns in the {} plane cannot be followed (its projection): give each turn as an arc of its own",
+                        b.text_of('P'),
+                        if self.plane == 18 { "XZ" } else { "YZ" }
                     ));
                 }
             } else if !(g(4) || g(10) || g(64) || m_words) {

@@ -300,13 +300,26 @@ impl Segments<'_> {
             (false, None) => return Err(format!("`{code}`: an arc needs I/J or R")),
         };
         let (a, b, c) = (self.place(&start), self.place(&end), self.place(&center));
+        let tolerance = ARC_TOLERANCE * self.opt.scale.max(1.0);
+        // P turns: P - 1 full circles about the centre first (LinuxCNC's full turns), the
+        // orientation turning over all of them (each circle its share), then the arc as written
+        let turns = get('P').map_or(1, |p| p as u32).max(1);
+        let psi0 = self.psi;
+        let full =
+            Geometry::Spiral(Spiral::arc(a, c, a, ccw, tolerance).map_err(|e| format!("`{code}`: {e}"))?);
+        let partial =
+            Geometry::Spiral(Spiral::arc(a, c, b, ccw, tolerance).map_err(|e| format!("`{code}`: {e}"))?);
+        let total = Real::from(turns - 1) * full.length() + partial.length();
+        let mut done = 0.0;
+        for _ in 1..turns {
+            done += full.length();
+            let psi = psi0 + (psi_end - psi0) * done / total;
+            let seg = self.segment(full.clone(), psi, Timing::Feed { speed }, Motion::Feed, line, code);
+            self.emit(seg);
+        }
         self.pos = end;
         self.psi = psi_end;
-        let geometry = Geometry::Spiral(
-            Spiral::arc(a, c, b, ccw, ARC_TOLERANCE * self.opt.scale.max(1.0))
-                .map_err(|e| format!("`{code}`: {e}"))?,
-        );
-        let seg = self.segment(geometry, psi_end, Timing::Feed { speed }, Motion::Feed, line, code);
+        let seg = self.segment(partial, psi_end, Timing::Feed { speed }, Motion::Feed, line, code);
         self.emit(seg);
         Ok(())
     }
