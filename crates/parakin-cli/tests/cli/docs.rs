@@ -63,3 +63,26 @@ fn the_readme_tour_runs_as_written() {
     assert!(h.contains(&"status".to_string()));
     assert!(p.join("out/report.html").exists() && p.join("map.png").exists());
 }
+
+/// docs/formats.md's robot-file block is a complete robot file: `robot show` reads it as the
+/// paper's robot (a block that a user copies must work as it is).
+#[test]
+fn the_formats_robot_block_is_a_robot_file() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let doc = std::fs::read_to_string(root.join("docs/formats.md")).unwrap();
+    let block = doc
+        .split("## Robot file")
+        .nth(1)
+        .unwrap()
+        .split("```toml\n")
+        .nth(1)
+        .unwrap()
+        .split("```")
+        .next()
+        .unwrap();
+    let d = tmp();
+    std::fs::write(d.path().join("r.toml"), block).unwrap();
+    let shown = ok(&parakin(&["robot", "show", "r.toml"], d.path()));
+    let paper = ok(&parakin(&["robot", "show", "paper"], d.path()));
+    assert_eq!(shown, paper, "the block is the paper's robot");
+}
