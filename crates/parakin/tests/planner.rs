@@ -611,3 +611,13 @@ fn a_spiral_holds_its_feed_where_the_curvature_allows() {
         }
     }
 }
+
+/// Periods far from a servo loop's (a year, a nanosecond's multiple) plan or are refused: never
+/// a panic (1e300 s once indexed past the look-ahead window).
+#[test]
+fn extreme_periods_plan_or_are_refused() {
+    for ts in [1e300, 1e6, 10.0, 1.0, 1e-6] {
+        let r = std::panic::catch_unwind(|| Plan::new(&demo_path(), ts).map(|p| p.duration()));
+        assert!(r.is_ok(), "Ts {ts}: a panic");
+    }
+}

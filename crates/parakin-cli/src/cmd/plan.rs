@@ -144,9 +144,41 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         return run_gcode(args, robot.as_ref());
     }
     let spec = load_path(args, robot.as_ref())?;
+    check_budget(args, spec.feed_time(), &args.path)?;
     let opts = options(&spec, args.ts, robot.as_ref());
     let segments = spec.segments.iter().cloned().map(Ok);
     write_plan(args, &spec, opts, segments, robot.as_ref(), &args.path)
+}
+
+/// Refuses, before anything is planned or written, a trajectory whose samples at `--ts` would
+/// exceed `--max-samples` by the path's time at its feeds alone (`least` \[s\], a lower bound of
+/// its duration): a `--ts` far too small, or a dwell of days, would otherwise fill a disk first;
+/// and a `--ts` longer than that whole time, whose samples would not resolve the motion.
+fn check_budget(args: &PlanArgs, least: f64, path_name: &str) -> Result<()> {
+    if least > 0.0 && args.ts > least {
+        bail!(
+            "{path_name}: --ts {} s is longer than the whole motion ({} s at its feeds): its samples would not resolve it; give a Ts of a few milliseconds",
+            readable(args.ts),
+            readable(least)
+        );
+    }
+    let samples = least / args.ts;
+    if samples > args.max_samples as f64 {
+        bail!(
+            "{path_name}: at least {} samples at Ts = {} s (the moves at their feeds and the dwells take {} s), more than --max-samples {}: give a larger --ts or --max-samples",
+            readable(samples.ceil()),
+            args.ts,
+            readable(least),
+            args.max_samples
+        );
+    }
+    Ok(())
+}
+
+/// A number for a message: fixed up to a billion, in exponent form beyond (1e300 s would print
+/// three hundred digits).
+fn readable(v: f64) -> String {
+    if v.abs() < 1e9 { format!("{v}") } else { format!("{v:.3e}") }
 }
 
 /// `parakin plan` on G-code: one reading for every error and the warnings, then the moves
@@ -164,6 +196,7 @@ fn run_gcode(args: &PlanArgs, robot: Option<&Robot>) -> Result<()> {
         None => check(&text, &gopts),
     }
     .map_err(|e| gcode_error(path, &e))?;
+    check_budget(args, report.feed_time, path)?;
     for w in &report.warnings {
         eprintln!("parakin: warning: {path}: {w}");
     }

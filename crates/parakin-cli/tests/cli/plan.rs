@@ -285,3 +285,27 @@ fn the_jerk_limit_and_the_stated_jerk_are_what_the_samples_show() {
         );
     }
 }
+
+/// Budgets checked before the work: a `--ts` whose samples would exceed `--max-samples` by the
+/// path's time at its feeds alone is refused before anything is planned or written (it wrote
+/// ~15 GB for 110 s first), so is a `--ts` longer than the whole motion (it printed a duration of
+/// 300 digits), path file and G-code alike; exit 1 (a value the command refused).
+#[test]
+fn budgets_are_checked_before_the_work() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(p.join("part.ngc"), "G21 G90\nG0 X0 Y0\nG1 X10 F600\nG4 P100\nM2\n").unwrap();
+    for (path, ts, needle) in [
+        ("demo", "1e-9", "more than --max-samples 100000000"),
+        ("part.ngc", "1e-7", "more than --max-samples 100000000"),
+        ("demo", "1e300", "--ts 1.000e300 s is longer than the whole motion"),
+        ("part.ngc", "1000", "is longer than the whole motion"),
+    ] {
+        let out = parakin(&["plan", "--path", path, "--ts", ts, "--output", "t.csv"], p);
+        fails(&out, &[needle]);
+        assert_eq!(out.status.code(), Some(1), "{path} at {ts}");
+        assert!(!p.join("t.csv").exists(), "{path} at {ts}: an output was written");
+    }
+    // within the budget, the same program plans
+    ok(&parakin(&["plan", "--path", "part.ngc", "--ts", "0.002", "--output", "t.csv"], p));
+}

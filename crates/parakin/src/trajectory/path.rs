@@ -340,6 +340,21 @@ fn toml_error(lines: &tagged::Lines, e: &toml::de::Error, otherwise: &'static st
 }
 
 impl PathSpec {
+    /// The time of the path at its feeds, without acceleration, dwells included \[s\]: a lower
+    /// bound of the planned duration (each feed segment at the smaller of its feed and
+    /// `limits.speed`; explicit segments count nothing), for a budget checked before planning.
+    #[must_use]
+    pub fn feed_time(&self) -> Real {
+        self.segments
+            .iter()
+            .map(|s| match s.timing {
+                Timing::Feed { speed } => s.geometry.length() / speed.min(self.limits.speed),
+                Timing::Dwell { seconds } => seconds,
+                Timing::Explicit { .. } => 0.0,
+            })
+            .sum()
+    }
+
     /// Parses a path file's text. Errors are one line with the line number (and the segment).
     pub fn from_toml_str(text: &str) -> Result<Self> {
         use toml::de::{DeTable, DeValue, Deserializer};

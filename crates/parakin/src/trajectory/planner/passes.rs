@@ -130,8 +130,10 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         let dir = sign(vb[i], vb[i + 1]);
         // may the run go on through cell j (to node j + 1)?
         let goes_on = |j: usize| {
-            let c = &self.cells[j];
-            j < k && c.feed && !c.whole && c.span == first.span && sign(vb[j], vb[j + 1]) == dir
+            j < k && {
+                let c = &self.cells[j];
+                c.feed && !c.whole && c.span == first.span && sign(vb[j], vb[j + 1]) == dir
+            }
         };
         let origin = (first.span, first.s0);
         let mut end = i + 1;
