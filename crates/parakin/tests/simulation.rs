@@ -5,7 +5,7 @@ use parakin::dynamics::{Distribution, Dynamics, State};
 use parakin::simulation::*;
 use parakin::trajectory::{Plan, demo_path};
 use parakin::{Error, Pose, Robot};
-use parakin::{KinematicsError, PlanError, SimulationError};
+use parakin::{KinematicsError, PlanError, ScenarioError, SimulationError};
 
 struct Nothing;
 impl Sink for Nothing {
@@ -263,6 +263,26 @@ fn an_ideal_plant_on_a_path_out_of_reach_blames_the_path() {
     let e = simulate(sc, &mut Nothing).unwrap_err();
     assert!(matches!(e, Error::Plan(PlanError::Sample { segment: 1, .. })), "{e:?}");
     assert!(e.to_string().contains("cannot reach the pose") && !e.to_string().contains("torques"), "{e}");
+}
+
+/// A scenario's length is checked before it runs: `duration = 1e12` at 2 ms ran without end.
+#[test]
+fn a_scenario_longer_than_the_budget_is_refused_before_it_runs() {
+    let text = CT.replace("duration = 10.0", "duration = 1e12");
+    let e = ScenarioFile::from_toml_str(&text).and_then(|f| f.check_timing()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::Simulation(SimulationError::ScenarioValue(ScenarioError::TooManyPeriods {
+                max: MAX_PERIODS,
+                ..
+            }))
+        ),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("5.000e14 control periods, more than 100000000"), "{e}");
+    let ok = CT.replace("duration = 10.0", "duration = 200000.0");
+    ScenarioFile::from_toml_str(&ok).unwrap().check_timing().unwrap();
 }
 
 #[test]

@@ -80,6 +80,13 @@ pub enum ScenarioError {
     Ts(f64),
     /// `duration` negative or not finite \[s\].
     Duration(f64),
+    /// More control periods (duration / ts) than a run may take.
+    TooManyPeriods {
+        /// duration / ts, rounded up.
+        periods: f64,
+        /// The most a run may take.
+        max: u64,
+    },
     /// The plant's and the model's leg counts differ.
     Legs {
         /// The plant's legs.
@@ -177,6 +184,11 @@ impl core::fmt::Display for ScenarioError {
         match self {
             ScenarioError::Ts(ts) => write!(f, "ts must be positive, got {ts}"),
             ScenarioError::Duration(d) => write!(f, "duration must be non-negative, got {d}"),
+            ScenarioError::TooManyPeriods { periods, max } => write!(
+                f,
+                "duration / ts = {} control periods, more than {max}: shorten the duration or give a larger ts",
+                if *periods < 1e12 { format!("{periods}") } else { format!("{periods:.3e}") }
+            ),
             ScenarioError::Legs { plant, model } => {
                 write!(f, "the plant has {plant} legs and the model {model}")
             }

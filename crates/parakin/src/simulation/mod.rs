@@ -20,7 +20,7 @@ pub use run::{EstimatorSummary, Record, Simulation, Sink, Summary, simulate};
 pub use scenario::{
     COMPUTED_TORQUE_GAINS, CalibrateEntry, Calibration, ComputedTorqueEntry, Controller, ControllerEntry,
     ControllerKind, DEFAULT_PRELOAD, DEFAULT_SUBSTEPS, DistributionKind, EstimatorEntry, EstimatorSpec,
-    Fault, FaultEntry, FaultKind, FaultName, IdealEntry, OpenLoopEntry, PAPER_RT, PAPER_SIM, PD_GAINS,
-    PdEntry, Scenario, ScenarioFile, Sensor, SensorEntry, VelocityKind, VelocitySource,
+    Fault, FaultEntry, FaultKind, FaultName, IdealEntry, MAX_PERIODS, OpenLoopEntry, PAPER_RT, PAPER_SIM,
+    PD_GAINS, PdEntry, Scenario, ScenarioFile, Sensor, SensorEntry, VelocityKind, VelocitySource,
     apply_calibration_errors,
 };

@@ -467,6 +467,10 @@ pub struct Scenario {
     pub faults: Vec<Fault>,
 }
 
+/// The most control periods a scenario may run (duration / ts): 10^8, as many as `plan`'s default
+/// `--max-samples`, hours of simulation.
+pub const MAX_PERIODS: u64 = 100_000_000;
+
 impl ScenarioFile {
     /// Checks the timing keys (ts, duration, estimation_ts) before anything is planned.
     pub fn check_timing(&self) -> Result<()> {
@@ -475,6 +479,11 @@ impl ScenarioFile {
         }
         if !(self.duration.is_finite() && self.duration >= 0.0) {
             return Err(bad(ScenarioError::Duration(self.duration)));
+        }
+        // checked before the run, not met in its hundredth hour
+        let periods = (self.duration / self.ts).ceil();
+        if periods > MAX_PERIODS as f64 {
+            return Err(bad(ScenarioError::TooManyPeriods { periods, max: MAX_PERIODS }));
         }
         Ok(())
     }
