@@ -759,7 +759,26 @@ pub fn print_summary(case: &str, s: &Summary) {
             s.saturations
         );
     }
+    // a controller saturated most of the run does not control: said loudly, once per drive set
+    let steps = s.steps.max(1) as f64;
+    let saturated: Vec<String> = s
+        .saturations
+        .iter()
+        .enumerate()
+        .filter(|&(_, &c)| c as f64 > SATURATED_SHARE * steps)
+        .map(|(i, &c)| format!("drive {} in {:.0} %", i + 1, 100.0 * c as f64 / steps))
+        .collect();
+    if !saturated.is_empty() {
+        eprintln!(
+            "parakin: warning: the torques were at their limits most of the run ({} of {} periods): the controller cannot follow the path; look at the gains (kp, kd) or the torque limits",
+            saturated.join(", "),
+            s.steps
+        );
+    }
 }
+
+/// The share of a run's periods above which a drive's saturated torque is warned of.
+const SATURATED_SHARE: f64 = 0.5;
 
 #[cfg(test)]
 mod tests {

@@ -279,3 +279,25 @@ fn simulate_without_estimators_lists_what_it_wrote() {
             .starts_with("poses-"))
     );
 }
+
+/// A controller whose torques are at their limits most of the run is warned of loudly (kp = 1e7
+/// saturated every period, psi 1.9 rad off, and said nothing); a sound one is not.
+#[test]
+fn a_controller_saturated_most_of_the_run_is_warned_of() {
+    let d = tmp();
+    let p = d.path();
+    let scenario = |kp: &str| {
+        format!(
+            "robot = \"paper\"\nduration = 0.3\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\nkp = {kp}\n[[estimator]]\nmethod = \"newton\"\n"
+        )
+    };
+    std::fs::write(p.join("hard.toml"), scenario("1e7")).unwrap();
+    std::fs::write(p.join("sound.toml"), scenario("150")).unwrap();
+    let hard = parakin(&["simulate", "hard.toml", "--output", "hard"], p);
+    ok(&hard);
+    let err = String::from_utf8_lossy(&hard.stderr);
+    assert!(err.contains("warning: the torques were at their limits most of the run (drive 1 in"), "{err}");
+    let sound = parakin(&["simulate", "sound.toml", "--output", "sound"], p);
+    ok(&sound);
+    assert!(!String::from_utf8_lossy(&sound.stderr).contains("at their limits"));
+}
