@@ -347,7 +347,7 @@ pub struct WorkspaceArgs {
     /// The map: SVG, or PNG for `*.png`.
     #[arg(long)]
     pub output: PathBuf,
-    /// Grid points per side.
+    /// Grid points per side (2 to 2000; an SVG map at most 400: a PNG draws finer ones).
     #[arg(long, default_value_t = 100)]
     pub resolution: usize,
     /// Orientations sampled for the orientation range: psi = -pi + k·2pi/N, k = 0..N, over the

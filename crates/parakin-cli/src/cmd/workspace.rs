@@ -11,6 +11,9 @@ use crate::cli::WorkspaceArgs;
 use crate::output::plots::{HeatMap, Overlay, heat_map, write_png_atomic};
 use crate::output::write_atomic;
 
+/// The finest grid an SVG map is drawn at (cells a side); PNG takes up to 2000.
+const MAX_SVG_RESOLUTION: usize = 400;
+
 /// Runs `parakin workspace`.
 pub fn run(args: &WorkspaceArgs) -> Result<()> {
     if args.resolution < 2 || args.resolution > 2000 {
@@ -29,6 +32,15 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     let ext = args.output.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
     if !matches!(ext.as_deref(), Some("svg" | "png")) {
         bail!("--output {}: the map is written as SVG (*.svg) or PNG (*.png)", args.output.display());
+    }
+    // an SVG draws a rectangle a cell (three maps of them): 2000 x 2000 made 690 MB in 105 s
+    if ext.as_deref() == Some("svg") && args.resolution > MAX_SVG_RESOLUTION {
+        bail!(
+            "--resolution {} draws {} cells into an SVG (at most {MAX_SVG_RESOLUTION} a side, a few MB): write a PNG (--output {}) for a finer map",
+            args.resolution,
+            args.resolution * args.resolution * 3,
+            args.output.with_extension("png").display()
+        );
     }
     let robot = crate::load_robot(&args.robot)?;
     let rows = args.resolution.max(2);

@@ -118,6 +118,12 @@ fn plots_are_valid_and_carry_their_data() {
         &parakin(&["workspace", "--robot", "paper", "--resolution", "1", "--output", "x.svg"], p),
         &["--resolution"],
     );
+    // an SVG's grid is capped (a rectangle a cell: 2000 a side made 690 MB); a PNG takes it
+    fails(
+        &parakin(&["workspace", "--robot", "paper", "--resolution", "2000", "--output", "x.svg"], p),
+        &["--resolution 2000", "write a PNG (--output x.png)"],
+    );
+    assert!(!p.join("x.svg").exists());
 }
 
 fn chromium() -> Option<std::path::PathBuf> {
