@@ -229,9 +229,12 @@ pub fn self_calibrate(
             parakin::trajectory::Plan::new(&spec, file.ts).with_context(|| path.clone())?.duration() + 0.2
         }
     };
+    // the faults act on the runs the scenario is about, not on the motion the model is
+    // calibrated from (docs/scenario.md)
     let over = super::simulate::Overrides {
         path: Some(path.clone()),
         duration: Some(duration),
+        without_faults: true,
         ..super::simulate::Overrides::default()
     };
     let run = dir.join("run");

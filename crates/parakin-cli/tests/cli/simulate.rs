@@ -301,3 +301,23 @@ fn a_controller_saturated_most_of_the_run_is_warned_of() {
     ok(&sound);
     assert!(!String::from_utf8_lossy(&sound.stderr).contains("at their limits"));
 }
+
+/// A scenario's `[[fault]]`s act on the runs it is about, not on the motion `[calibrate]` logs to
+/// calibrate the model: a drive dead from the start left the calibration NaN readings ("NaN is not
+/// a finite number") and docs/scenario.md's example left the reach at t = 43.1 s.
+#[test]
+fn faults_do_not_act_on_the_calibration_motion() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("f.toml"),
+        "robot = \"paper\"\nduration = 0.4\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton\"\n[calibration]\nbase = [[0.0005, 0.0], [0.0, 0.0003], [-0.0004, 0.0002], [0.0, -0.0005]]\n[calibrate]\n[[fault]]\ndrive = 2\ntime = 0.0\nkind = \"dead\"\n",
+    )
+    .unwrap();
+    let out = ok(&parakin(&["simulate", "f.toml", "--output", "out"], p));
+    assert!(out.contains("wrote out/nominal, out/calibration"), "{out}");
+    // the runs themselves have the fault: the nominal run's readings of drive 2 are NaN
+    let (h, rows) = read_csv(&p.join("out/nominal/joints.csv"));
+    let q2 = h.iter().position(|c| c == "q2").unwrap();
+    assert!(rows.iter().skip(1).all(|r| r[q2] == "NaN"), "{:?}", &rows[1]);
+}

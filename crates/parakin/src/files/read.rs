@@ -273,6 +273,9 @@ pub struct Overrides {
     pub path: Option<String>,
     /// Another model robot (a built-in name or a robot file).
     pub model: Option<String>,
+    /// Leave the scenario's `[[fault]]`s out (the logged motion of `[calibrate]`: the faults
+    /// belong to the runs the scenario is about, not to the readings the model is calibrated on).
+    pub without_faults: bool,
 }
 
 /// A file name of a scenario, resolved against the scenario's folder `base` (built-in robots,
@@ -327,6 +330,9 @@ pub fn load_scenario(
     }
     if let Some(m) = over.model {
         file.model = Some(m);
+    }
+    if over.without_faults {
+        file.fault.clear();
     }
     file.check_timing().map_err(at(origin))?;
     let robot = load_robot(&resolve(base, &file.robot))?;
