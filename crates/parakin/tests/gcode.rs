@@ -267,6 +267,13 @@ fn refused_constructs_name_line_word_and_why() {
             "G18\nG0 X10 Y0\nG3 X0 Z0 I-5 K0 P2 F1200\n",
             "line 3: `P2`: an arc of 2 turns in the XZ plane cannot be followed (its projection): give each turn as an arc of its own",
         ),
+        ("G1 X1e3 F100\n", "line 1: `X1e3`: G-code numbers have no exponent (write the number out)"),
+        ("G1 X5 Y2.5E-2 F100\n", "line 1: `Y2.5E-2`: G-code numbers have no exponent (write the number out)"),
+        (
+            "G1 X5 E3 F100\n",
+            "line 1: `E3`: E (an extruder) cannot be followed: this reads milling and plotting programs",
+        ),
+        ("G1 X5 K3 F100\n", "line 1: `G1`: I, J, K or R on a straight move"),
         (
             "G1 X10 F600 P3\n",
             "line 1: `P3`: no command of this block takes P (G4's dwell, G10, G64's tolerance, an arc's turns)",

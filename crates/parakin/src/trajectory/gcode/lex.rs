@@ -211,6 +211,21 @@ pub(super) fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, Str
                     }
                 }
                 let text = line[start..i].trim_end();
+                // `X1e3`: an exponent written right after the number (no space), not an E word
+                if !digits.is_empty()
+                    && (bytes[i - 1].is_ascii_digit() || bytes[i - 1] == b'.')
+                    && i + 1 < bytes.len()
+                    && matches!(bytes[i], b'e' | b'E')
+                    && (bytes[i + 1].is_ascii_digit() || matches!(bytes[i + 1], b'-' | b'+'))
+                {
+                    let end = line[i + 1..]
+                        .find(|c: char| !(c.is_ascii_digit() || c == '-' || c == '+'))
+                        .map_or(line.len(), |e| i + 1 + e);
+                    return Err(format!(
+                        "`{}`: G-code numbers have no exponent (write the number out)",
+                        &line[start..end]
+                    ));
+                }
                 if i < bytes.len() && (bytes[i] == b'#' || bytes[i] == b'[') {
                     // the word as written: through its balanced brackets, or to the next space
                     let end = balanced_end(&line[i..], '[', ']', &[' ', '\t', ';', '('])

@@ -515,8 +515,8 @@ impl<'a> Segments<'a> {
             let mode_text = b.gs.iter().find(|g| g.0 <= 3).map_or(format!("G{mode}"), |g| g.2.to_string());
             match mode {
                 0 | 1 => {
-                    if arc_words {
-                        return Err(format!("`{mode_text}`: I, J or R on a straight move"));
+                    if arc_words || b.get('K').is_some() {
+                        return Err(format!("`{mode_text}`: I, J, K or R on a straight move"));
                     }
                     let (motion, speed) = if mode == 0 {
                         (Motion::Rapid, self.opt.limits.speed)
