@@ -176,10 +176,25 @@ fn plan_refuses_endless_trajectories_and_cleans_up_when_interrupted() {
     )
     .unwrap();
     let plan = ["plan", "--path", "slow.toml", "--ts", "0.002", "--output", "t.csv"];
+    // refused before the work by its time at the feed alone (10^5 s)
     fails(
         &parakin(&[&plan[..], &["--max-samples", "1000"]].concat(), p),
+        &["slow.toml: at least 50000000 samples at Ts = 0.002 s", "more than --max-samples 1000"],
+    );
+    // and where the feed time fits but the ramps do not (1.9 s at the feed, 2.2 s planned), while
+    // sampling
+    std::fs::write(
+        p.join("ramps.toml"),
+        "start = [0.5, 0.5, 0.0]\n[limits]\nspeed = 0.1\naccel = 0.5\n[[segment]]\nkind = \"line\"\nto = [0.69, 0.5]\nspeed = 0.1\n",
+    )
+    .unwrap();
+    fails(
+        &parakin(
+            &["plan", "--path", "ramps.toml", "--ts", "0.002", "--output", "t.csv", "--max-samples", "1000"],
+            p,
+        ),
         &[
-            "slow.toml: more than --max-samples 1000 samples at Ts = 0.002 s (the trajectory lasts longer than 2 s)",
+            "ramps.toml: more than --max-samples 1000 samples at Ts = 0.002 s (the trajectory lasts longer than 2 s)",
         ],
     );
     for signal in ["INT", "TERM"] {
