@@ -147,7 +147,7 @@ pub struct CalibrateArgs {
     #[arg(long, conflicts_with_all = ["input", "report"])]
     pub suggest_path: bool,
     /// Refuse when a combination of parameters is known worse than this (one standard deviation, m or rad).
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_hyphen_values = true)]
     pub max_std: f64,
 }
 
@@ -223,7 +223,7 @@ pub struct FkArgs {
     #[arg(long, allow_hyphen_values = true, value_parser = gain_list)]
     pub gain: Option<GainList>,
     /// Sampling period Ts [s] (default: the smallest step of the input's t column; a longer step is a gap of whole periods, flagged `gap:N`).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub ts: Option<f64>,
     /// Desired trajectory CSV (t,x,y,psi,...) for the feedforward estimator, sampled as the input.
     #[arg(long)]
@@ -232,7 +232,7 @@ pub struct FkArgs {
     #[arg(long, allow_hyphen_values = true, value_parser = start_pose)]
     pub start: Option<StartPose>,
     /// newton, newton-x: stop when |dZ| <= epsilon [m, rad] [default: 1e-12].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub epsilon: Option<f64>,
     /// newton, newton-x: most steps per sample [default: 50].
     #[arg(long)]
@@ -241,16 +241,16 @@ pub struct FkArgs {
     #[arg(long)]
     pub compensate_lead: bool,
     /// feedforward, feedback: a drive moving more than this between samples is flagged as a jump and not used [rad] [default: 1].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub max_drive_step: Option<f64>,
     /// Condition number of J1 above which a sample's status says `near-singular` (see `condition`).
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, allow_hyphen_values = true)]
     pub max_condition: f64,
     /// newton-fdi: encoder counts per revolution (its threshold's resolution term; 0: ideal) [default: 65536].
     #[arg(long)]
     pub counts: Option<u64>,
     /// newton-fdi: calibration tolerance [m] (its threshold's calibration term) [default: 0.0005].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub calibration_tolerance: Option<f64>,
 }
 
@@ -264,7 +264,7 @@ pub struct PlanArgs {
     #[arg(long)]
     pub path: String,
     /// Sampling period Ts [s].
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub ts: f64,
     /// Trajectory CSV to write: t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment,line,motion; `*.npy`: the same columns as a NumPy record array.
     #[arg(long)]
@@ -276,7 +276,7 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub scale: f64,
     /// Largest allowed condition number of the scaled J1 along the path.
-    #[arg(long, default_value_t = parakin::checks::RobotCheck::default().max_condition)]
+    #[arg(long, default_value_t = parakin::checks::RobotCheck::default().max_condition, allow_hyphen_values = true)]
     pub max_condition: f64,
     /// Stop where the curvature jumps, removing the jumps of the normal acceleration (costs time).
     #[arg(long)]
@@ -356,7 +356,7 @@ pub struct WorkspaceArgs {
     #[arg(long, default_value_t = 72)]
     pub psi_samples: usize,
     /// Condition numbers above this count as singular in the orientation range (and top the scale).
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, allow_hyphen_values = true)]
     pub max_condition: f64,
 }
 
@@ -366,10 +366,10 @@ pub struct RtArgs {
     /// Scenario file (see docs/scenario.md).
     pub scenario: PathBuf,
     /// Period [s] (default: the scenario's ts).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub period: Option<f64>,
     /// Duration [s] (default: the scenario's).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub duration: Option<f64>,
     /// Ask for SCHED_FIFO with this priority (1–99).
     #[arg(long)]
@@ -378,7 +378,7 @@ pub struct RtArgs {
     #[arg(long)]
     pub cpu: Option<usize>,
     /// Sleep until this many microseconds before each deadline, then spin (0: sleep only).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub spin: f64,
     /// Print one JSON object (the report and the run's summary).
     #[arg(long)]
@@ -392,7 +392,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub json: bool,
     /// Scale the number of timed calls (1.0 is a few seconds in all).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub scale: f64,
     /// Also time this many consecutive feedback steps one by one for the worst case (e.g. 10000000).
     #[arg(long, default_value_t = 0)]

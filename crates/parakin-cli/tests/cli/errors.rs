@@ -228,3 +228,42 @@ fn exit_codes_say_what_kind_of_thing_went_wrong() {
         assert_eq!(code(args), Some(expected), "parakin {}", args.join(" "));
     }
 }
+
+/// Negative numbers are values, refused with their range (clap said "unexpected argument '-0'").
+#[test]
+fn negative_values_are_refused_by_their_range() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("s.toml"),
+        "robot = \"paper\"\nduration = 0.1\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n",
+    )
+    .unwrap();
+    std::fs::write(p.join("j.csv"), "t,q1,q2,q3,q4\n0,0,0,0,0\n").unwrap();
+    for (args, needle) in [
+        (
+            vec!["plan", "--path", "demo", "--ts", "-0.002", "--output", "t.csv"],
+            "Ts must be positive, got -0.002",
+        ),
+        (vec!["rt", "s.toml", "--duration", "-1"], "duration must be non-negative, got -1"),
+        (
+            vec![
+                "calibrate",
+                "--robot",
+                "paper",
+                "--input",
+                "j.csv",
+                "--max-std",
+                "-1",
+                "--output",
+                "c.toml",
+            ],
+            "--max-std must be a positive number, got -1",
+        ),
+        (vec!["fk", "--robot", "paper", "--input", "j.csv", "--output", "e.csv", "--ts", "-1"], "-1"),
+    ] {
+        let out = parakin(&args, p);
+        fails(&out, &[needle]);
+        assert!(!String::from_utf8_lossy(&out.stderr).contains("unexpected argument"), "{args:?}");
+    }
+}
