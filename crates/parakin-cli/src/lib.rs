@@ -119,6 +119,23 @@ pub fn main() -> std::process::ExitCode {
         }
         Err(e) => e.exit(),
     };
+    // `-` is not standard output here: every output is written whole, atomically, to a file (a
+    // file named `-` was made)
+    let args: Vec<String> = std::env::args().collect();
+    let dash = args.windows(2).find_map(|w| {
+        let flag = matches!(w[0].as_str(), "--output" | "--report") && w[1] == "-";
+        flag.then(|| w[0].clone())
+    });
+    let joined = args
+        .iter()
+        .find(|a| matches!(a.as_str(), "--output=-" | "--report=-"))
+        .map(|a| a[..a.len() - 2].to_string());
+    if let Some(flag) = dash.or(joined) {
+        eprintln!(
+            "parakin: error: {flag} -: the outputs are files, written whole (no standard output): give a file name"
+        );
+        return std::process::ExitCode::FAILURE;
+    }
     match cmd::dispatch(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

@@ -267,3 +267,19 @@ fn negative_values_are_refused_by_their_range() {
         assert!(!String::from_utf8_lossy(&out.stderr).contains("unexpected argument"), "{args:?}");
     }
 }
+
+/// `--output -` is refused (a file named `-` was written): the outputs are files, written whole.
+#[test]
+fn a_dash_is_not_an_output() {
+    let d = tmp();
+    let p = d.path();
+    for args in [
+        vec!["plan", "--path", "demo", "--ts", "0.002", "--output", "-"],
+        vec!["plan", "--path", "demo", "--ts", "0.002", "--output=-"],
+        vec!["ik", "--robot", "paper", "--input", "in.csv", "--output", "-"],
+    ] {
+        let out = parakin(&args, p);
+        fails(&out, &["-: the outputs are files, written whole (no standard output)"]);
+        assert!(!p.join("-").exists(), "{args:?}");
+    }
+}
