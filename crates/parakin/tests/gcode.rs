@@ -387,6 +387,18 @@ fn a_dwell_before_the_first_move_happens_at_the_start() {
     Plan::new(&program.path, 0.002).unwrap();
 }
 
+/// A machine code that is followed as a warning takes its words with it: a printer's `M73 P100`
+/// (progress) was refused as "no command of this block takes P".
+#[test]
+fn ignored_machine_codes_take_their_words() {
+    let p = parse("G21 G90\nM73 P100\nM3 S1000 P2\nG1 X5 F100\nM2\n", &opts()).unwrap();
+    assert_eq!(p.path.segments.len(), 1);
+    let report = parakin::trajectory::gcode::check("G21 G90\nM73 P100\nG1 X5 F100\n", &opts()).unwrap();
+    assert!(report.warnings.iter().any(|w| w.contains("M73")), "{:?}", report.warnings);
+    // a stop takes none: M0 P1 is still refused
+    assert!(err("M0 P1\nG1 X5 F100\n").contains("no command of this block takes P"));
+}
+
 /// An arc of P turns (LinuxCNC's full turns): P - 1 full circles about its centre, then the arc
 /// as written, one path of the whole length, the orientation turning over all of it.
 #[test]

@@ -225,8 +225,9 @@ impl<'a> Segments<'a> {
     /// arc's P is its number of turns in LinuxCNC).
     pub(super) fn words_used(&self, b: &Block<'_>) -> core::result::Result<(), String> {
         let g = |code: u32| b.gs.iter().any(|x| x.0 == code && x.1 == 0);
-        // M62–M68 (digital and analog outputs) and user M codes take P, Q, L, E: ignored with them
-        let m_words = b.ms.iter().any(|&(m, _)| (62..=68).contains(&m) || m >= 100);
+        // the M codes followed as warnings (all but the stops and ends) take their words with them
+        // (M62–M68's P and Q, a user M code's, a printer's M73 P progress): ignored alike
+        let m_words = b.ms.iter().any(|&(m, _)| !matches!(m, 0 | 1 | 2 | 30));
         let moves =
             "XYC".chars().any(|c| b.get(c).is_some()) || ['I', 'J', 'R'].iter().any(|&c| b.get(c).is_some());
         let arc =
