@@ -387,6 +387,20 @@ fn a_dwell_before_the_first_move_happens_at_the_start() {
     Plan::new(&program.path, 0.002).unwrap();
 }
 
+/// A G64 Q run that comes back to its start (out and back within Q, then a rapid) is not merged
+/// into a line of no length: "line 3 (G1): has neither length nor rotation" refused a LinuxCNC
+/// test program of short moves with Q added.
+#[test]
+fn a_merged_run_back_to_its_start_keeps_its_moves() {
+    let src = "G21 G90 G64 P0.1 Q0.1\nG1 X0 Y0 F1000\nG1 X0.05 Y0\nG1 X0 Y0\nG0 X5 Y0\nM2\n";
+    let program = parse(src, &opts()).unwrap();
+    let lengths: Vec<f64> = program.path.segments.iter().map(|s| s.geometry.length()).collect();
+    // the two short moves out and back and the rapid, each with its length
+    assert!(lengths.iter().all(|&l| l > 1e-9), "{lengths:?}");
+    assert!((lengths.iter().sum::<f64>() - 0.0051).abs() < 1e-9, "{lengths:?}");
+    Plan::new(&program.path, 0.002).unwrap();
+}
+
 /// A machine code that is followed as a warning takes its words with it: a printer's `M73 P100`
 /// (progress) was refused as "no command of this block takes P".
 #[test]

@@ -166,6 +166,27 @@ impl Segments<'_> {
     pub(super) fn flush_run(&mut self) {
         if let Some(run) = self.run.take() {
             let end = *run.points.last().expect("a run has a point");
+            if (end - run.start).norm() <= GEOMETRY_EPS {
+                // a run that comes back to its start (out and back within Q) would merge into a
+                // line of no length: its moves as programmed instead
+                let mut from = run.start;
+                for &p in &run.points {
+                    if (p - from).norm() > GEOMETRY_EPS {
+                        let mut seg = self.segment(
+                            Geometry::Line(Line::new(from, p)),
+                            self.at_psi,
+                            Timing::Feed { speed: run.speed },
+                            Motion::Feed,
+                            run.line,
+                            "G1",
+                        );
+                        seg.tolerance = run.tolerance;
+                        self.emit(seg);
+                        from = p;
+                    }
+                }
+                return;
+            }
             // how far the programmed moves are from the one line that stands for them
             let (inner, _) = run.points.split_at(run.points.len() - 1);
             let deviation = inner.iter().map(|p| distance_to_line(p, &run.start, &end)).fold(0.0, Real::max);
