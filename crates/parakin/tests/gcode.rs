@@ -268,6 +268,12 @@ fn refused_constructs_name_line_word_and_why() {
             "line 3: `P2`: an arc of 2 turns in the XZ plane cannot be followed (its projection): give each turn as an arc of its own",
         ),
         ("G1 X1e3 F100\n", "line 1: `X1e3`: G-code numbers have no exponent (write the number out)"),
+        // the character as written, and a long word cut to 24 characters
+        ("G1 X5 \u{3a9} F100\n", "line 1: `\u{3a9}` is not a word of G-code here"),
+        (
+            &format!("G1 X{} F100\n", "1".repeat(5000)),
+            "line 1: `X11111111111111111111111`: not a finite number",
+        ),
         ("G1 X5 Y2.5E-2 F100\n", "line 1: `Y2.5E-2`: G-code numbers have no exponent (write the number out)"),
         (
             "G1 X5 E3 F100\n",

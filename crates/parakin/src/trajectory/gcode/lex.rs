@@ -210,7 +210,8 @@ pub(super) fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, Str
                         break;
                     }
                 }
-                let text = line[start..i].trim_end();
+                // (a word as the messages echo it: its first 24 characters where it is longer)
+                let text = clip(line[start..i].trim_end());
                 // `X1e3`: an exponent written right after the number (no space), not an E word
                 if !digits.is_empty()
                     && (bytes[i - 1].is_ascii_digit() || bytes[i - 1] == b'.')
@@ -261,7 +262,11 @@ pub(super) fn lex(line: &str) -> core::result::Result<Option<Vec<Word<'_>>>, Str
                     ));
                 }
             }
-            other => return Err(format!("`{other}` is not a word of G-code here")),
+            _ => {
+                // the character as written (its bytes read one by one made `Ω` read `Î`)
+                let other = line[i..].chars().next().unwrap_or(c);
+                return Err(format!("`{other}` is not a word of G-code here"));
+            }
         }
     }
     Ok(if words.is_empty() { None } else { Some(words) })
@@ -285,4 +290,11 @@ pub(super) fn balanced_end(text: &str, open: char, close: char, stops: &[char]) 
         }
     }
     None
+}
+
+/// A word for a message: the word itself, or its first 24 characters where it is longer (a number
+/// of 5000 digits was echoed whole). The words here are ASCII (anything else is refused
+/// before), so a byte index is a character's.
+fn clip(word: &str) -> &str {
+    if word.len() > 24 && word.is_char_boundary(24) { &word[..24] } else { word }
 }
