@@ -17,6 +17,11 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
+/// The text of the first code block opened by `fence` after `heading` in `doc`.
+fn first_block<'a>(doc: &'a str, heading: &str, fence: &str) -> &'a str {
+    doc.split(heading).nth(1).unwrap().split(fence).nth(1).unwrap().split("```").next().unwrap()
+}
+
 /// The README's tour, line by line as written, on the repository's `examples/` (copied into a
 /// temporary folder). `bench` and `run` are left out here: `run` is CI's main job, and `bench`
 /// times the estimators for seconds.
@@ -24,16 +29,7 @@ fn copy_dir(from: &Path, to: &Path) {
 fn the_readme_tour_runs_as_written() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
-    let tour = readme
-        .split("## A short tour")
-        .nth(1)
-        .unwrap()
-        .split("```sh\n")
-        .nth(1)
-        .unwrap()
-        .split("```")
-        .next()
-        .unwrap();
+    let tour = first_block(&readme, "## A short tour", "```sh\n");
     let d = tmp();
     let p = d.path();
     copy_dir(&root.join("examples"), &p.join("examples"));
@@ -70,16 +66,7 @@ fn the_readme_tour_runs_as_written() {
 fn the_formats_robot_block_is_a_robot_file() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let doc = std::fs::read_to_string(root.join("docs/formats.md")).unwrap();
-    let block = doc
-        .split("## Robot file")
-        .nth(1)
-        .unwrap()
-        .split("```toml\n")
-        .nth(1)
-        .unwrap()
-        .split("```")
-        .next()
-        .unwrap();
+    let block = first_block(&doc, "## Robot file", "```toml\n");
     let d = tmp();
     std::fs::write(d.path().join("r.toml"), block).unwrap();
     let shown = ok(&parakin(&["robot", "show", "r.toml"], d.path()));

@@ -534,6 +534,23 @@ struct Cell {
 }
 
 impl Cell {
+    /// The one cell of a span timed by itself (an explicit segment, a hold): not a feed, no
+    /// limits of the feed passes but its speed `cap`.
+    fn timed(span: u64, s0: Real, s1: Real, cap: Real) -> Self {
+        Self {
+            span,
+            s0,
+            s1,
+            cap,
+            acc: Real::INFINITY,
+            feed: false,
+            whole: true,
+            kappa: 0.0,
+            k3: 0.0,
+            jerk: Real::INFINITY,
+        }
+    }
+
     fn len(&self) -> Real {
         self.s1 - self.s0
     }

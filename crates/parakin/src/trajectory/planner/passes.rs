@@ -264,17 +264,23 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         Ok(())
     }
 
-    /// Refuses the run of cells a..b from speed vb\[a\] to vb\[b\] where no polynomial keeps
-    /// its limits: a speed fixed at both ends (a stop, an explicit segment's end, a node made
-    /// final) that its length cannot join.
-    fn check_run(&self, a: usize, b: usize, vb: &[Real], span: &Span) -> Result<()> {
+    /// The cells a..b of one run as one cell: its length, and the tightest acceleration, jerk and
+    /// caps and the largest curvature terms of its cells ([`Run`]).
+    fn run_cell(&self, a: usize, b: usize) -> Cell {
         let first = &self.cells[a];
-        let mut run = Run::start(vb[a], first.s0, first);
+        let mut run = Run::start(0.0, first.s0, first);
         for c in self.cells.range(a + 1..b) {
             run = run.extend(c).unwrap_or(run);
         }
         let last = &self.cells[b - 1];
-        let cell = run.as_cell(last.s1, last);
+        run.as_cell(last.s1, last)
+    }
+
+    /// Refuses the run of cells a..b from speed vb\[a\] to vb\[b\] where no polynomial keeps
+    /// its limits: a speed fixed at both ends (a stop, an explicit segment's end, a node made
+    /// final) that its length cannot join.
+    fn check_run(&self, a: usize, b: usize, vb: &[Real], span: &Span) -> Result<()> {
+        let cell = self.run_cell(a, b);
         let dv2 = (vb[b] * vb[b] - vb[a] * vb[a]).abs();
         if dv2 > cell.reach() * (1.0 + 1e-9) + 1e-15 {
             return Err(refused(
@@ -303,14 +309,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     /// speed every cell of the run allows (`run_end` keeps both speeds within all their caps),
     /// and it reaches `vb` where the run ends, as the passes require.
     fn ramp_then_cruise(&self, a: usize, b: usize, va: Real, vb: Real) -> Vec<(Real, Real, Real)> {
-        let first = self.cells[a];
-        let mut run = Cell { s1: self.cells[b - 1].s1, ..first };
-        for c in self.cells.range(a + 1..b) {
-            run.acc = run.acc.min(c.acc);
-            run.jerk = run.jerk.min(c.jerk);
-            run.kappa = run.kappa.max(c.kappa);
-            run.k3 = run.k3.max(c.k3);
-        }
+        let run = self.run_cell(a, b);
         let len = run.len();
         let ramp = run.exact_ramp_length(va, vb).min(len);
         let cruise = len - ramp;

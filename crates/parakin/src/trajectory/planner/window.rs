@@ -450,21 +450,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             SpanKind::Explicit { v_end, .. } => {
                 let (sa, sb) = (span.sa, span.sb);
                 self.spans.push_back(span);
-                self.push_cell(
-                    Cell {
-                        span: id,
-                        s0: sa,
-                        s1: sb,
-                        cap: Real::INFINITY,
-                        acc: Real::INFINITY,
-                        feed: false,
-                        whole: true,
-                        kappa: 0.0,
-                        k3: 0.0,
-                        jerk: Real::INFINITY,
-                    },
-                    Some(v_end),
-                );
+                self.push_cell(Cell::timed(id, sa, sb, Real::INFINITY), Some(v_end));
             }
             SpanKind::Hold { .. } => {
                 let s = span.sb;
@@ -472,21 +458,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 if let Some(n) = self.nodes.back_mut() {
                     n.cap = 0.0;
                 }
-                self.push_cell(
-                    Cell {
-                        span: id,
-                        s0: s,
-                        s1: s,
-                        cap: 0.0,
-                        acc: Real::INFINITY,
-                        feed: false,
-                        whole: true,
-                        kappa: 0.0,
-                        k3: 0.0,
-                        jerk: Real::INFINITY,
-                    },
-                    Some(0.0),
-                );
+                self.push_cell(Cell::timed(id, s, s, 0.0), Some(0.0));
             }
         }
         Ok(())
