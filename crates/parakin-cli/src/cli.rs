@@ -266,7 +266,7 @@ pub struct PlanArgs {
     /// Sampling period Ts [s].
     #[arg(long, allow_hyphen_values = true)]
     pub ts: f64,
-    /// Trajectory CSV to write: t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment,line,motion; `*.npy`: the same columns as a NumPy record array.
+    /// Trajectory CSV to write: t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment,line,motion (with --dynamics then tau1..tauN); `*.npy`: the same columns as a NumPy record array.
     #[arg(long)]
     pub output: PathBuf,
     /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home, or 0.5,0.5).
@@ -314,6 +314,15 @@ pub struct PlanArgs {
     /// alike; 0 = none. Overrides a path file's.
     #[arg(long, allow_hyphen_values = true)]
     pub jerk: Option<f64>,
+    /// Keep every drive's torque within the robot file's `torque_limit` (needs --robot): the
+    /// torques of the dynamics model split optimally among the drives (the redundant one
+    /// included), written as the columns tau1..tauN [N m].
+    #[arg(long)]
+    pub dynamics: bool,
+    /// With --dynamics, a backlash-free preload [N m]: every drive keeps |tau_i| >= this with a
+    /// sign that never changes, stops included; 0 = none. Overrides a path file's `torque_min`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub torque_min: Option<f64>,
 }
 
 /// `parakin simulate`

@@ -24,7 +24,7 @@ use crate::robot::Robot;
 /// `source` is the path file's or G-code program's text (`gcode` says which) or `demo`;
 /// `origin_name` names it in messages. Returns a dict of columns.
 #[pyfunction]
-#[pyo3(signature = (source, origin_name, gcode, ts, robot = None, limits = None, origin = None, scale = 1.0, stop_at_curvature_jumps = false, max_condition = None, max_samples = 20_000_000))]
+#[pyo3(signature = (source, origin_name, gcode, ts, robot = None, limits = None, origin = None, scale = 1.0, stop_at_curvature_jumps = false, max_condition = None, max_samples = 20_000_000, dynamics = false))]
 // Python's keywords are this function's parameters (the signature above, which `parakin.plan`
 // calls): they are gathered into a PlanRequest at once, whose steps plan the path.
 #[allow(clippy::too_many_arguments)]
@@ -41,6 +41,7 @@ pub(crate) fn _plan<'py>(
     stop_at_curvature_jumps: bool,
     max_condition: Option<f64>,
     max_samples: i64,
+    dynamics: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let robot = robot.map(|r| r.inner.clone());
     PlanRequest {
@@ -55,6 +56,7 @@ pub(crate) fn _plan<'py>(
         stop_at_curvature_jumps,
         max_condition,
         max_samples,
+        dynamics,
     }
     .plan(py)
 }
@@ -76,10 +78,11 @@ struct PlanRequest<'a, 'py> {
     stop_at_curvature_jumps: bool,
     max_condition: Option<f64>,
     max_samples: i64,
+    dynamics: bool,
 }
 
-/// The columns t, pose, velocity, acceleration; segment, line, motion.
-type PlanColumns = ([Vec<f64>; 10], Vec<i64>, Vec<i64>, Vec<&'static str>);
+/// The columns t, pose, velocity, acceleration; segment, line, motion; the drive torques.
+type PlanColumns = ([Vec<f64>; 10], Vec<i64>, Vec<i64>, Vec<&'static str>, Vec<Vec<f64>>);
 
 impl<'py> PlanRequest<'_, 'py> {
     /// The plan, step by step: the numbers checked, the path read with its limits, the robot's
@@ -96,7 +99,24 @@ impl<'py> PlanRequest<'_, 'py> {
         }
         let (spec, warnings) = self.path()?;
         let robot = self.robot.clone();
-        let options = PlanOptions { robot: robot.clone(), ..PlanOptions::of(&spec, ts) };
+        if self.dynamics && robot.is_none() {
+            return Err(PathError::new_err(format!(
+                "{}: dynamics=True needs a robot (the torque limits and the dynamics are the robot's)",
+                self.origin_name
+            )));
+        }
+        if spec.limits.torque_min > 0.0 && !self.dynamics {
+            return Err(PathError::new_err(format!(
+                "{}: torque_min {} N m (a preload of the drives' torques) needs dynamics=True and a robot",
+                self.origin_name, spec.limits.torque_min
+            )));
+        }
+        let torques = robot
+            .clone()
+            .filter(|_| self.dynamics)
+            .map(|r| parakin::trajectory::PlanTorques::new(r, spec.limits.torque_min));
+        let options =
+            PlanOptions { robot: robot.clone(), torques: self.dynamics, ..PlanOptions::of(&spec, ts) };
         let name = self.origin_name.to_string();
         let sampling = Sampling {
             checker: self.robot_checker()?,
@@ -104,6 +124,7 @@ impl<'py> PlanRequest<'_, 'py> {
             name,
             max_samples,
             ts,
+            torques,
         };
         let columns = py.detach(move || sampling.columns(spec, options))?;
         columns_dict(py, columns, warnings)
@@ -187,6 +208,7 @@ impl<'py> PlanRequest<'_, 'py> {
             ("drive_speed", &mut l.drive_speed),
             ("drive_accel", &mut l.drive_accel),
             ("jerk", &mut l.jerk),
+            ("torque_min", &mut l.torque_min),
         ] {
             if let Some(v) = given(name)? {
                 *slot = v;
@@ -213,6 +235,7 @@ struct Sampling {
     checker: Option<RobotChecker>,
     max_samples: usize,
     ts: f64,
+    torques: Option<parakin::trajectory::PlanTorques>,
 }
 
 impl Sampling {
@@ -220,14 +243,22 @@ impl Sampling {
     /// [`CHECK_EVERY`] samples (runs with the GIL released).
     fn columns(mut self, spec: PathSpec, options: PlanOptions) -> PyResult<PlanColumns> {
         let (name, max_samples, ts) = (&self.name, self.max_samples, self.ts);
+        let legs = options.robot.as_ref().filter(|_| self.torques.is_some()).map_or(0, |r| r.n_legs());
         let mut stream =
             PlanStream::new(spec.segments.into_iter().map(Ok), options).map_err(|e| lib_err(name, &e))?;
         let (mut f, mut segment, mut line, mut motion) =
             (<[Vec<f64>; 10]>::default(), Vec::new(), Vec::new(), Vec::new());
+        let mut tau: Vec<Vec<f64>> = vec![Vec::new(); legs];
         for s in &mut stream {
             let s = s.map_err(|e| lib_err(name, &e))?;
             if let Some(c) = self.checker.as_mut() {
                 c.check(&s).map_err(|e| lib_err(&self.on_robot, &e))?;
+            }
+            if let Some(t) = self.torques.as_mut() {
+                let u = t.at(&s).map_err(|e| lib_err(name, &e))?;
+                for (col, x) in tau.iter_mut().zip(u) {
+                    col.push(*x);
+                }
             }
             if segment.len() >= max_samples {
                 return Err(PathError::new_err(format!(
@@ -246,7 +277,7 @@ impl Sampling {
                 interrupted()?;
             }
         }
-        Ok((f, segment, line, motion))
+        Ok((f, segment, line, motion, tau))
     }
 }
 
@@ -254,7 +285,7 @@ impl Sampling {
 /// ay, alpha, segment, line, motion) and the G-code reader's `warnings`.
 fn columns_dict<'py>(
     py: Python<'py>,
-    (f, segment, line, motion): PlanColumns,
+    (f, segment, line, motion, tau): PlanColumns,
     warnings: Vec<String>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -265,6 +296,9 @@ fn columns_dict<'py>(
     d.set_item("line", Array1::from_vec(line).into_pyarray(py))?;
     let np = py.import("numpy")?;
     d.set_item("motion", np.call_method1("asarray", (motion,))?)?;
+    for (i, col) in tau.into_iter().enumerate() {
+        d.set_item(format!("tau{}", i + 1), Array1::from_vec(col).into_pyarray(py))?;
+    }
     let w = PyList::new(py, warnings)?;
     let out = PyDict::new(py);
     out.set_item("columns", d)?;

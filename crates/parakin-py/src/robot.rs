@@ -457,6 +457,54 @@ impl Robot {
         FkRequest { q, options, start, desired, dq, ddq, rates, max_condition }.run(py, &self.inner)
     }
 
+    /// Inverse dynamics (eq. 2) with the redundant drive: the drive torques [N m] (an array of
+    /// n) that give the platform `acceleration` at the state `pose`, `velocity`, split as
+    /// `distribution` says: `minimum-norm`, `optimal` (least-norm within every `torque_limit`),
+    /// `preloaded` (the minimum-norm torques plus `torque_min` along the null space) or
+    /// `backlash-free` (every |u_i| >= `torque_min` with the null space's signs, drive 1
+    /// positive). With `wrench=True` it returns the wrench J1^T u (3) that every split gives.
+    #[pyo3(signature = (pose, velocity, acceleration, distribution = "minimum-norm", torque_min = 0.0, wrench = false))]
+    // Python's keywords are the parameters
+    #[allow(clippy::too_many_arguments)]
+    fn inverse_dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        pose: Bound<'py, PyAny>,
+        velocity: Bound<'py, PyAny>,
+        acceleration: Bound<'py, PyAny>,
+        distribution: &str,
+        torque_min: f64,
+        wrench: bool,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        use parakin::dynamics::Distribution;
+        let state = State { pose: pose_of("pose", &pose)?, velocity: pose_of("velocity", &velocity)? };
+        let acc = pose_of("acceleration", &acceleration)?;
+        if !(torque_min.is_finite() && torque_min >= 0.0) {
+            return Err(ParakinError::new_err(format!(
+                "torque_min must be zero or a positive torque [N m], got {torque_min}"
+            )));
+        }
+        let dist = match distribution {
+            "minimum-norm" => Distribution::MinimumNorm,
+            "optimal" => Distribution::Optimal,
+            "preloaded" => Distribution::Preloaded(torque_min),
+            "backlash-free" => Distribution::BacklashFree(torque_min),
+            other => {
+                return Err(ParakinError::new_err(format!(
+                    "distribution must be one of minimum-norm, optimal, preloaded, backlash-free, got {other:?}"
+                )));
+            }
+        };
+        let dynamics = Dynamics::new(self.inner.clone());
+        let u = dynamics.inverse(&state, &acc, dist).map_err(|e| lib_err("inverse dynamics", &e))?;
+        if wrench {
+            let j = jacobian(&self.inner, &state.pose).map_err(|e| lib_err("inverse dynamics", &e))?;
+            let w: Vec<f64> = (0..3).map(|k| (0..u.len()).map(|i| j[(i, k)] * u[i]).sum()).collect();
+            return Ok(Array1::from_vec(w).into_pyarray(py));
+        }
+        Ok(Array1::from_vec(u).into_pyarray(py))
+    }
+
     /// The platform's acceleration (eq. 2) at a state under drive torques: `pose` and
     /// `velocity` (x, y, psi and their rates), `torques` an array of n [N m]. Returns an array
     /// of 3 (ax, ay, alpha).

@@ -53,6 +53,7 @@ fn main() {
         limits: Limits { tolerance: tol, ..Limits::default() },
         stop_at_curvature_jumps: false,
         robot: None,
+        torques: false,
         listed_jumps: 20,
     };
     let t0 = std::time::Instant::now();

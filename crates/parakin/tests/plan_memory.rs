@@ -51,9 +51,10 @@ fn vertex(i: u64) -> Vector2<f64> {
     Vector2::new(0.46 + 1e-3 * k.div_ceil(2) as f64, 0.49 + 0.5e-3 * (k / 2) as f64)
 }
 
-/// Plans `n` segments as a stream; returns (samples, the peak of the bytes in use above the
-/// start).
-fn stream(n: u64) -> (u64, isize) {
+/// Plans `n` segments as a stream (with `torques`, within the `paper` robot's torque limits at
+/// 0.3 N m, their split computed for every sample as `plan --dynamics` does); returns (samples,
+/// the peak of the bytes in use above the start).
+fn stream(n: u64, torques: bool) -> (u64, isize) {
     let segments = (0..n).map(|i| {
         Ok(SegmentSpec {
             geometry: Geometry::Line(Line::new(vertex(i), vertex(i + 1))),
@@ -72,14 +73,27 @@ fn stream(n: u64) -> (u64, isize) {
         limits: Limits { tolerance: 1e-4, ..Limits::default() },
         stop_at_curvature_jumps: false,
         robot: None,
+        torques,
         listed_jumps: 20,
     };
+    let robot = torques.then(|| {
+        let text = parakin::Robot::builtin("paper")
+            .unwrap()
+            .to_toml()
+            .replace("torque_limit = 15.0", "torque_limit = 0.3");
+        std::sync::Arc::new(parakin::Robot::from_toml_str(&text).unwrap())
+    });
+    let options = PlanOptions { robot: robot.clone(), ..options };
+    let mut split = robot.map(|r| parakin::trajectory::PlanTorques::new(r, 0.0));
     let base = IN_USE.load(Ordering::SeqCst);
     PEAK.store(base, Ordering::SeqCst);
     let mut plan = PlanStream::new(segments, options).unwrap();
     let mut count = 0;
     for s in plan.by_ref() {
-        s.unwrap();
+        let s = s.unwrap();
+        if let Some(t) = split.as_mut() {
+            t.at(&s).unwrap();
+        }
         count += 1;
     }
     assert_eq!(plan.summary().segments as u64, n);
@@ -88,8 +102,18 @@ fn stream(n: u64) -> (u64, isize) {
 
 #[test]
 fn peak_memory_does_not_grow_with_the_path() {
-    let (short_samples, short_peak) = stream(2_000);
-    let (long_samples, long_peak) = stream(40_000);
+    flat(false);
+}
+
+/// With torque limits too (`plan --dynamics`), 0.3 N m drives that slow the raster.
+#[test]
+fn peak_memory_with_torque_limits_does_not_grow_with_the_path() {
+    flat(true);
+}
+
+fn flat(torques: bool) {
+    let (short_samples, short_peak) = stream(2_000, torques);
+    let (long_samples, long_peak) = stream(40_000, torques);
     eprintln!(
         "2 000 segments: {short_samples} samples, peak {short_peak} B; 40 000: {long_samples} samples, peak {long_peak} B"
     );

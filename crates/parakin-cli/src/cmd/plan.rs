@@ -71,6 +71,7 @@ fn cli_limits(args: &PlanArgs, base: Limits) -> Limits {
         drive_speed: args.drive_speed.unwrap_or(base.drive_speed),
         drive_accel: args.drive_accel.unwrap_or(base.drive_accel),
         jerk: args.jerk.unwrap_or(base.jerk),
+        torque_min: args.torque_min.unwrap_or(base.torque_min),
     }
 }
 
@@ -91,6 +92,19 @@ fn check_limits(args: &PlanArgs, limits: &Limits, robot: Option<&Robot>) -> Resu
     limits.validate().with_context(|| args.path.to_string())?;
     if limits.has_drive_limits() && robot.is_none() {
         bail!("{}: drive limits (--drive-speed, --drive-accel or the path file's) need --robot", args.path);
+    }
+    if args.dynamics && robot.is_none() {
+        bail!(
+            "{}: --dynamics needs --robot (the torque limits and the dynamics are the robot file's)",
+            args.path
+        );
+    }
+    if limits.torque_min > 0.0 && !args.dynamics {
+        bail!(
+            "{}: torque_min {} N m (a preload of the drives' torques) needs --dynamics and --robot",
+            args.path,
+            limits.torque_min
+        );
     }
     Ok(())
 }
@@ -120,9 +134,10 @@ impl Peaks {
 pub const HEADER: [&str; 13] =
     ["t", "x", "y", "psi", "vx", "vy", "omega", "ax", "ay", "alpha", "segment", "line", "motion"];
 
-fn options(spec: &PathSpec, ts: f64, robot: Option<&Robot>) -> PlanOptions {
+fn options(args: &PlanArgs, spec: &PathSpec, ts: f64, robot: Option<&Robot>) -> PlanOptions {
     PlanOptions {
         robot: robot.map(|r| Arc::new(r.clone())),
+        torques: args.dynamics && robot.is_some(),
         listed_jumps: parakin::trajectory::LISTED_JUMPS,
         ..PlanOptions::of(spec, ts)
     }
@@ -145,9 +160,24 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     }
     let spec = load_path(args, robot.as_ref())?;
     check_budget(args, spec.feed_time(), &args.path)?;
-    let opts = options(&spec, args.ts, robot.as_ref());
+    let opts = options(args, &spec, args.ts, robot.as_ref());
     let segments = spec.segments.iter().cloned().map(Ok);
-    write_plan(args, &spec, opts, segments, robot.as_ref(), &args.path)
+    let whole_path =
+        || preload_hint(options(args, &spec, args.ts, robot.as_ref()), spec.segments.iter().cloned().map(Ok));
+    write_plan(args, &spec, opts, segments, robot.as_ref(), &args.path, &whole_path)
+}
+
+/// Where a preload cannot be kept: the largest `torque_min` the whole path allows, and where
+/// (the path planned again without torque limits; nothing said if that fails).
+fn preload_hint(
+    opts: PlanOptions,
+    segments: impl Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpec>>,
+) -> Option<String> {
+    let (best, at) = parakin::trajectory::largest_preload(segments, opts).ok()?;
+    Some(format!(
+        "along the whole path the largest torque_min is {best:.4} N m (smallest at ({:.6}, {:.6}, {:.6}))",
+        at.x, at.y, at.z
+    ))
 }
 
 /// Refuses, before anything is planned or written, a trajectory whose samples at `--ts` would
@@ -209,9 +239,13 @@ fn run_gcode(args: &PlanArgs, robot: Option<&Robot>) -> Result<()> {
         segments: Vec::new(),
         stop_at_curvature_jumps: gopts.stop_at_curvature_jumps,
     };
-    let opts = options(&spec, args.ts, robot);
+    let opts = options(args, &spec, args.ts, robot);
     let segments = Segments::new(&text, gopts).map_err(|e| gcode_error(path, &e))?;
-    write_plan(args, &spec, opts, segments, robot, path)?;
+    let whole_path = || {
+        let segments = Segments::new(&text, gopts).ok()?;
+        preload_hint(options(args, &spec, args.ts, robot), segments)
+    };
+    write_plan(args, &spec, opts, segments, robot, path, &whole_path)?;
     eprintln!(
         "plan: the program's moves at their feeds take {:.6} s (length {:.6} m, {} segments, the approach included), without acceleration",
         report.feed_time, report.length, report.segments
@@ -230,6 +264,7 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
     segments: I,
     robot: Option<&Robot>,
     path_name: &str,
+    whole_path: &dyn Fn() -> Option<String>,
 ) -> Result<()> {
     let mut checker = robot
         .map(|r| RobotChecker::new(r.clone(), args.ts, RobotCheck { max_condition: args.max_condition }));
@@ -238,12 +273,28 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
     let mut summary = PlanSummary::default();
     let gcode = is_gcode(path_name);
     let err = |e: parakin::Error| {
-        if gcode {
+        let mut out = if gcode {
             gcode_error(path_name, &e)
         } else {
             anyhow::Error::new(crate::Worded { kind: e.kind(), text: format!("{path_name}: {e}") })
+        };
+        // a preload that cannot be kept somewhere: what the whole path allows
+        if let parakin::Error::Plan(parakin::PlanError::Refused {
+            why: parakin::Refusal::Torques { torque_min, .. },
+            ..
+        }) = &e
+            && *torque_min > 0.0
+            && let Some(hint) = whole_path()
+        {
+            out = anyhow::Error::new(crate::Worded { kind: e.kind(), text: format!("{out}; {hint}") });
         }
+        out
     };
+    let mut torques = robot
+        .filter(|_| args.dynamics)
+        .map(|r| parakin::trajectory::PlanTorques::new(Arc::new(r.clone()), spec.limits.torque_min));
+    let legs = torques.as_ref().map_or(0, |_| robot.map_or(0, Robot::n_legs));
+    let mut peak_torques = vec![0.0_f64; legs];
     let progress = crate::output::progress::counter(path_name, "samples");
     let written = write_table(&args.output, |out| {
         let mut stream = PlanStream::new(segments, opts).map_err(err)?;
@@ -253,21 +304,27 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
         columns.extend(
             HEADER[10..].iter().zip([Kind::I64, Kind::I64, Kind::Text(8)]).map(|(c, k)| (c.to_string(), k)),
         );
+        columns.extend((1..=legs).map(|i| (format!("tau{i}"), Kind::F64)));
         let mut line = out.header(&columns)?;
         let w = out.writer();
         // the samples are planned and checked here, and formatted and written by a second thread
         // a batch at a time (the text is most of the work)
-        let (send, planned) = std::sync::mpsc::sync_channel::<Vec<TrajectorySample>>(BATCHES);
-        let (give_back, reuse) = std::sync::mpsc::channel::<Vec<TrajectorySample>>();
+        // a batch: the samples, and with --dynamics their torques (`legs` a sample)
+        type Batch = (Vec<TrajectorySample>, Vec<f64>);
+        let (send, planned) = std::sync::mpsc::sync_channel::<Batch>(BATCHES);
+        let (give_back, reuse) = std::sync::mpsc::channel::<Batch>();
         std::thread::scope(|scope| -> Result<u64> {
             let writer = scope.spawn(move || -> Result<()> {
                 for batch in planned {
-                    for s in &batch {
+                    for (k, s) in batch.0.iter().enumerate() {
                         line.num(s.t);
                         for v in s.pose.iter().chain(s.velocity.iter()).chain(s.acceleration.iter()) {
                             line.num(*v);
                         }
                         line.display(s.segment).display(s.line).display(s.motion);
+                        for tau in &batch.1[k * legs..(k + 1) * legs] {
+                            line.num(*tau);
+                        }
                         line.end(w)?;
                     }
                     let _ = give_back.send(batch);
@@ -275,11 +332,18 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
                 Ok(())
             });
             // (an error here drops `send` on the way out: the writing thread then ends)
-            let mut batch = Vec::with_capacity(BATCH_ROWS);
+            let mut batch: Batch = (Vec::with_capacity(BATCH_ROWS), Vec::with_capacity(BATCH_ROWS * legs));
             for s in stream.by_ref() {
                 let s = s.map_err(err)?;
                 if let (Some(c), Some(r)) = (checker.as_mut(), robot) {
                     c.check(&s).with_context(|| format!("{path_name} on robot '{}'", r.name()))?;
+                }
+                if let Some(t) = torques.as_mut() {
+                    let u = t.at(&s).map_err(err)?;
+                    for (peak, x) in peak_torques.iter_mut().zip(u) {
+                        *peak = peak.max(x.abs());
+                    }
+                    batch.1.extend_from_slice(u);
                 }
                 peaks.add(&s);
                 count += 1;
@@ -294,14 +358,17 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
                 if let Some(p) = progress.as_ref().filter(|_| count.is_multiple_of(4096)) {
                     p.set_position(count);
                 }
-                batch.push(s);
-                if batch.len() == BATCH_ROWS {
-                    let next = reuse.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH_ROWS));
+                batch.0.push(s);
+                if batch.0.len() == BATCH_ROWS {
+                    let next = reuse.try_recv().unwrap_or_else(|_| {
+                        (Vec::with_capacity(BATCH_ROWS), Vec::with_capacity(BATCH_ROWS * legs))
+                    });
                     // a closed channel: the writing thread stopped, with its error
                     if send.send(std::mem::replace(&mut batch, next)).is_err() {
                         break;
                     }
-                    batch.clear();
+                    batch.0.clear();
+                    batch.1.clear();
                 }
             }
             let _ = send.send(batch);
@@ -318,6 +385,24 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
     }
     written?;
     report(args, spec, &summary, &peaks, count, robot, checker.as_ref());
+    if let (Some(r), Some(t)) = (robot, torques.as_ref()) {
+        let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", ");
+        let limits: Vec<f64> = r.legs().iter().map(|l| l.dynamics.torque_limit).collect();
+        eprintln!(
+            "plan: drive torques ({}): peaks [{}] N m, limits [{}] N m{}",
+            match t.distribution() {
+                parakin::dynamics::Distribution::BacklashFree(_) => "backlash-free, signs kept",
+                _ => "split optimally",
+            },
+            fmt(&peak_torques),
+            fmt(&limits),
+            if spec.limits.torque_min > 0.0 {
+                format!(", every |tau_i| >= {} N m", spec.limits.torque_min)
+            } else {
+                String::new()
+            }
+        );
+    }
     Ok(())
 }
 
@@ -410,7 +495,7 @@ fn report_acceleration(summary: &PlanSummary, limits: &Limits) {
 fn report_cost_of_stops(args: &PlanArgs, spec: &PathSpec, summary: &PlanSummary, robot: Option<&Robot>) {
     let mut free = spec.clone();
     free.stop_at_curvature_jumps = false;
-    let mut opts = options(&free, args.ts, robot);
+    let mut opts = options(args, &free, args.ts, robot);
     opts.stop_at_curvature_jumps = false;
     if let Ok(mut other) = PlanStream::new(free.segments.iter().cloned().map(Ok), opts)
         && other.by_ref().all(|s| s.is_ok())

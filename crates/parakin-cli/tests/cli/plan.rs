@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use crate::common::{fails, ok, parakin, read_csv, tmp};
+use crate::common::{fails, ok, parakin, read_csv, read_npy, tmp};
 
 #[test]
 fn plan_demo_and_files() {
@@ -323,4 +323,110 @@ fn budgets_are_checked_before_the_work() {
     }
     // within the budget, the same program plans
     ok(&parakin(&["plan", "--path", "part.ngc", "--ts", "0.002", "--output", "t.csv"], p));
+}
+
+/// `--dynamics`: the trajectory gains tau1..tau4 (CSV and `.npy` alike), every one within the
+/// robot file's torque_limit and near it somewhere, the plan slower than without (the torques,
+/// not the path's limits, set the pace on examples/robots/light-drives.toml); with
+/// `--torque-min` every |tau_i| is at least that with the signs of the first sample. Refused in
+/// one line: `--dynamics` without `--robot`, a `torque_min` without `--dynamics`, a preload the
+/// path cannot hold (with the largest it can).
+#[test]
+fn dynamics_keeps_the_torques_within_their_limits_and_writes_them() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let d = tmp();
+    let p = d.path();
+    let (robot, path) =
+        (root.join("examples/robots/light-drives.toml"), root.join("examples/paths/fast-circle.toml"));
+    let (robot, path) = (robot.to_str().unwrap(), path.to_str().unwrap());
+    let duration = |err: &str| -> f64 {
+        err.split("duration ").nth(1).and_then(|r| r.split(' ').next()).and_then(|v| v.parse().ok()).unwrap()
+    };
+    let free = parakin(&["plan", "--robot", robot, "--path", path, "--ts", "0.002", "--output", "f.csv"], p);
+    ok(&free);
+    let mut durations = vec![duration(&String::from_utf8_lossy(&free.stderr))];
+    for (extra, out, least) in [(None, "t.csv", 0.0), (None, "t.npy", 0.0), (Some("0.3"), "m.csv", 0.3)] {
+        let mut args =
+            vec!["plan", "--robot", robot, "--dynamics", "--path", path, "--ts", "0.002", "--output", out];
+        if let Some(t) = extra {
+            args.extend(["--torque-min", t]);
+        }
+        let run = parakin(&args, p);
+        ok(&run);
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(err.contains("plan: drive torques ("), "{err}");
+        durations.push(duration(&err));
+        let (h, rows) = if out.ends_with(".npy") { read_npy(&p.join(out)) } else { read_csv(&p.join(out)) };
+        let cols: Vec<usize> =
+            (1..=4).map(|i| h.iter().position(|c| c == &format!("tau{i}")).unwrap()).collect();
+        assert_eq!(cols[0], 13, "{h:?}");
+        let mut top: f64 = 0.0;
+        let first: Vec<f64> = cols.iter().map(|&c| rows[0][c].parse::<f64>().unwrap().signum()).collect();
+        for r in &rows {
+            for (k, &c) in cols.iter().enumerate() {
+                let tau: f64 = r[c].parse().unwrap();
+                assert!(tau.abs() <= 1.5 * (1.0 + 1e-9), "{out}: tau{} = {tau}", k + 1);
+                top = top.max(tau.abs());
+                if least > 0.0 {
+                    assert!(
+                        tau.abs() >= least * (1.0 - 1e-9) && tau.signum() == first[k],
+                        "{out}: tau{} = {tau}",
+                        k + 1
+                    );
+                }
+            }
+        }
+        assert!(top > 1.45, "{out}: the torques never near their limit ({top})");
+    }
+    assert!(durations[1] > 5.0 * durations[0] && durations[3] > durations[1], "{durations:?}");
+    fails(
+        &parakin(&["plan", "--dynamics", "--path", path, "--ts", "0.002", "--output", "x.csv"], p),
+        &["--dynamics needs --robot"],
+    );
+    fails(
+        &parakin(
+            &[
+                "plan",
+                "--robot",
+                robot,
+                "--torque-min",
+                "0.2",
+                "--path",
+                path,
+                "--ts",
+                "0.002",
+                "--output",
+                "x.csv",
+            ],
+            p,
+        ),
+        &["torque_min 0.2 N m", "needs --dynamics"],
+    );
+    let out = parakin(
+        &[
+            "plan",
+            "--robot",
+            robot,
+            "--dynamics",
+            "--torque-min",
+            "1.2",
+            "--path",
+            path,
+            "--ts",
+            "0.002",
+            "--output",
+            "x.csv",
+        ],
+        p,
+    );
+    fails(
+        &out,
+        &[
+            "torque_min 1.2 N m cannot be kept at (",
+            "the largest preload there is",
+            "along the whole path the largest torque_min is 0.",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(6));
+    assert!(!p.join("x.csv").exists());
 }

@@ -129,6 +129,8 @@ def plan(
     drive_speed: Optional[float] = None,
     drive_accel: Optional[float] = None,
     jerk: Optional[float] = None,
+    dynamics: bool = False,
+    torque_min: Optional[float] = None,
     max_condition: Optional[float] = None,
     max_samples: int = 20_000_000,
 ) -> Any:
@@ -142,13 +144,17 @@ def plan(
 
     The limits (``speed`` [m/s], ``accel`` [m/s^2], ``omega`` [rad/s], ``alpha`` [rad/s^2],
     ``tolerance`` [m] of the corner blends, ``drive_speed`` [rad/s], ``drive_accel`` [rad/s^2],
-    ``jerk`` [m/s^3], the cap on the platform's jerk in the plane), where given, replace the path file's and G-code's defaults. With a robot every sample is
+    ``jerk`` [m/s^3], the cap on the platform's jerk in the plane), where given, replace the path file's and G-code's defaults.
+    ``dynamics=True`` (with a robot) keeps every drive's torque within its ``torque_limit``, the
+    torques of the dynamics model split optimally among the drives, and adds the columns
+    ``tau1..tauN`` [N m]; ``torque_min`` [N m] then preloads them (every ``|tau_i| >= torque_min``,
+    the signs never changing). With a robot every sample is
     checked against it as ``parakin plan --robot`` does: reach, the condition number of J1
     (``max_condition``, default 100) and the drive limits. ``max_samples`` bounds the arrays
     (the command ``parakin plan`` streams any length to a file).
 
     Returns the trajectory's columns ``t, x, y, psi, vx, vy, omega, ax, ay, alpha, segment,
-    line, motion``: a pandas DataFrame when pandas is installed (``as_frame=None``, the default,
+    line, motion`` (and with ``dynamics``, ``tau1..tauN``): a pandas DataFrame when pandas is installed (``as_frame=None``, the default,
     or ``True``), a dict of NumPy arrays otherwise (or with ``as_frame=False``). G-code warnings
     are issued as Python warnings.
     """
@@ -180,6 +186,7 @@ def plan(
         "drive_speed": drive_speed,
         "drive_accel": drive_accel,
         "jerk": jerk,
+        "torque_min": torque_min,
     }
     arguments = (
         _number(ts, "ts", PathError),
@@ -190,6 +197,7 @@ def plan(
         stop_at_curvature_jumps,
         None if max_condition is None else _number(max_condition, "max_condition", PathError),
         _count(max_samples, "max_samples", PathError),
+        bool(dynamics),
     )
     try:
         out = _parakin._plan(text, origin_name, is_gcode, *arguments)

@@ -97,6 +97,17 @@ class Robot:
         A long feedback run is split over the cores, with the bits of one core."""
     def forward_dynamics(self, pose: ArrayLike, velocity: ArrayLike, torques: ArrayLike) -> FloatArray:
         """The platform's acceleration (eq. 2) under drive torques."""
+    def inverse_dynamics(
+        self,
+        pose: ArrayLike,
+        velocity: ArrayLike,
+        acceleration: ArrayLike,
+        distribution: str = "minimum-norm",
+        torque_min: float = 0.0,
+        wrench: bool = False,
+    ) -> FloatArray:
+        """The drive torques (n) of a platform acceleration at a state (eq. 2), split as
+        `distribution` says; with wrench=True the wrench J1^T u (3) they give."""
     def integrate(
         self,
         torques: ArrayLike,
@@ -163,6 +174,7 @@ def _plan(
     stop_at_curvature_jumps: bool = False,
     max_condition: Optional[float] = None,
     max_samples: int = 20_000_000,
+    dynamics: bool = False,
 ) -> Dict[str, Any]: ...
 def _simulate(
     text: str, origin_name: str, base: Union[str, PathLike[str]], max_periods: int = 20_000_000

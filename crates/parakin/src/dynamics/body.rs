@@ -47,6 +47,15 @@ pub enum Distribution {
     /// `MinimumNorm`; for n > 4, the line is the one `Preloaded` uses, one direction of the null
     /// space.
     Optimal,
+    /// Backlash-free: every drive keeps |u_i| >= `torque_min` \[N m\] with a sign that never
+    /// changes, sign(z_i) of the null-space direction z of J1^T oriented so that drive 1's is
+    /// positive (at rest, where J1^T u = 0, only u = lambda z can do that; on the `paper` robot
+    /// z ~ (1, -1, 1, -1)): u = u_min + lambda z with lambda the one nearest 0 that keeps every
+    /// sign(z_i) u_i >= torque_min and every |u_i| <= limit_i. Where no lambda keeps both, the
+    /// largest lambda within the limits (the limits are the drives' own; a preload short of
+    /// `torque_min` is what remains). Drives with z_i = 0 cannot be preloaded and are left out of
+    /// the preload's bound. For n = 3 it equals `MinimumNorm`.
+    BacklashFree(Real),
 }
 
 /// One row of s, R, R' y', M and g (eqs. 1–2).
@@ -348,6 +357,19 @@ impl Dynamics {
             }
         })?;
         let tau = my * acceleration + h;
+        self.distribute(rows, tau, dist, u)
+    }
+
+    /// The torques u (n) with J1^T u = `tau` for the J1 rows `rows`, distributed as `dist` says.
+    /// Allocates nothing.
+    pub(crate) fn distribute(
+        &self,
+        rows: &[Vector3<Real>],
+        tau: Vector3<Real>,
+        dist: Distribution,
+        u: &mut [Real],
+    ) -> Result<()> {
+        let n = rows.len();
         // minimum norm: u = J1 (J1^T J1)^-1 tau
         let mut jtj = Matrix3::zeros();
         for r in rows.iter() {
@@ -366,7 +388,9 @@ impl Dynamics {
         for (ui, r) in u.iter_mut().zip(rows.iter()) {
             *ui = dot(r, &k);
         }
-        if matches!(dist, Distribution::Preloaded(_) | Distribution::Optimal) && n > 3 {
+        if matches!(dist, Distribution::Preloaded(_) | Distribution::Optimal | Distribution::BacklashFree(_))
+            && n > 3
+        {
             // A null-space vector of J1^T: the projection z = (I - J1 (J1^T J1)^-1 J1^T) c of
             // c = (1, .., 1) (or of a unit vector, should that lie in the range of J1); z_i is
             // recomputed where it is needed, so nothing is stored.
@@ -389,9 +413,14 @@ impl Dynamics {
                 let kc = project(m);
                 let zmax = rows.iter().enumerate().map(|(i, r)| z(m, &kc, i, r).abs()).fold(0.0, Real::max);
                 if zmax > 1e-6 {
-                    let zi = |i: usize| z(m, &kc, i, &rows[i]) / zmax;
+                    // (backlash-free: oriented so that drive 1's share is positive)
+                    let first = z(m, &kc, 0, &rows[0]);
+                    let orient =
+                        if matches!(dist, Distribution::BacklashFree(_)) && first < 0.0 { -1.0 } else { 1.0 };
+                    let zi = |i: usize| z(m, &kc, i, &rows[i]) / zmax * orient;
                     let lambda = match dist {
                         Distribution::Preloaded(p) => p,
+                        Distribution::BacklashFree(t0) => self.preload_within_limits(u, &zi, t0),
                         _ => self.within_limits(u, &zi),
                     };
                     for (i, ui) in u.iter_mut().enumerate() {
@@ -446,6 +475,28 @@ impl Dynamics {
             }
         }
         best
+    }
+
+    /// The lambda of [`Distribution::BacklashFree`] for the torques `u` and the oriented
+    /// null-space direction `z` (|z|_max = 1): every sign(z_i) (u_i + lambda z_i) >= `t0` bounds
+    /// lambda from below, every |u_i + lambda z_i| <= limit_i from both sides; the point nearest 0
+    /// of that interval, or where it is empty the largest lambda within the limits.
+    /// Allocation-free.
+    fn preload_within_limits(&self, u: &[Real], z: &impl Fn(usize) -> Real, t0: Real) -> Real {
+        let legs = self.robot.legs();
+        let (mut lo, mut hi, mut floor) = (Real::NEG_INFINITY, Real::INFINITY, Real::NEG_INFINITY);
+        for (i, &ui) in u.iter().enumerate() {
+            let (zi, l) = (z(i), legs[i].dynamics.torque_limit);
+            if zi.abs() > 1e-12 {
+                let (a, b) = ((-l - ui) / zi, (l - ui) / zi);
+                floor = floor.max(a.min(b));
+                hi = hi.min(a.max(b));
+                // sign(z_i) (u_i + lambda z_i) >= t0
+                lo = lo.max((t0 - zi.signum() * ui) / zi.abs());
+            }
+        }
+        let lo = lo.max(floor);
+        if lo <= hi { 0.0_f64.clamp(lo, hi) } else { hi }
     }
 
     /// Kinetic energy 1/2 y'^T R^T M R y' \[J\].

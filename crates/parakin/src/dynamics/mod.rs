@@ -13,11 +13,14 @@
 //!
 //! Entry points: [`Dynamics::new`], [`Dynamics::forward`] (eq. 2), [`Dynamics::inverse`],
 //! [`Dynamics::state_derivative`] (eq. 3), [`Dynamics::linearize`], [`Dynamics::kinetic_energy`],
+//! [`Dynamics::torque_caps`] (what the drives allow along a path: the zonotope of their wrenches),
 //! and [`rk4_step`].
 
 mod body;
+mod capacity;
 pub mod dae;
 mod integrate;
 
 pub use body::{BodyMotion, Distribution, Dynamics, State};
+pub use capacity::{CapsFault, TorqueCaps};
 pub use integrate::rk4_step;

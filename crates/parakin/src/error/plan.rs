@@ -30,6 +30,26 @@ pub enum PlanError {
         /// Whether zero is allowed (zero: no such limit).
         zero_allowed: bool,
     },
+    /// A planned sample whose drive torque leaves its box (a segment with `v_end`, which is
+    /// timed as written, or a dwell where the robot cannot hold the preload).
+    #[error(
+        "t = {t:.6} s (segment {segment}): drive {leg} needs {torque:.4} N m, {}",
+        if *.torque_min > 0.0 && .torque.abs() <= *.limit { format!("below torque_min {} N m (or of the wrong sign)", .torque_min) } else { format!("beyond its torque_limit {} N m", .limit) }
+    )]
+    Torque {
+        /// The sample's time \[s\].
+        t: f64,
+        /// Its segment (1-based).
+        segment: usize,
+        /// The drive (1-based).
+        leg: usize,
+        /// Its torque \[N m\].
+        torque: f64,
+        /// Its limit \[N m\].
+        limit: f64,
+        /// The preload asked for \[N m\] (0: none).
+        torque_min: f64,
+    },
     /// A path file's start pose that is not finite.
     #[error("start: the start pose must be finite")]
     StartNotFinite,
@@ -163,6 +183,24 @@ pub enum Refusal {
     /// Eq. (6) gives no time for the orientation.
     #[error("orientation: {0}")]
     OrientationTime(Box<Error>),
+    /// A place where the drives' torques cannot stay within their box even at rest: a preload
+    /// (`torque_min`) larger than the robot holds there, or gravity beyond the torque limits.
+    #[error(
+        "{} at ({:.6}, {:.6}, {:.6}): {}",
+        if *.torque_min > 0.0 { format!("torque_min {} N m cannot be kept", .torque_min) } else { "the drives' torque limits cannot hold the robot".to_string() },
+        .pose[0], .pose[1], .pose[2],
+        if *.torque_min > 0.0 {
+            if *.largest_preload > 0.0 { format!("the largest preload there is {:.4} N m (torque_min at most that, or a path away from this place)", .largest_preload) } else { "no preload can be kept there (a robot without a redundant drive, or a drive the null space leaves out)".to_string() }
+        } else { "not even at rest".to_string() }
+    )]
+    Torques {
+        /// The pose (x, y, psi).
+        pose: [f64; 3],
+        /// The preload asked for \[N m\].
+        torque_min: f64,
+        /// The largest preload that the robot holds at rest there \[N m\].
+        largest_preload: f64,
+    },
     /// A pose where the drive limits cannot be evaluated (out of reach, singular).
     #[error("the drive limits cannot be evaluated at ({:.6}, {:.6}, {:.6}): {cause}", .pose[0], .pose[1], .pose[2])]
     DriveLimitsUnevaluable {

@@ -25,6 +25,8 @@ mod quadrature;
 #[cfg(feature = "std")]
 mod spline;
 pub mod time_law;
+#[cfg(feature = "std")]
+mod torques;
 
 // Each public item has one path: the modules are private and their items are re-exported here
 // (gcode and time_law stay namespaces of their own).
@@ -48,6 +50,8 @@ pub use planner::{
 };
 #[cfg(feature = "std")]
 pub use spline::{bspline, rms_distance};
+#[cfg(feature = "std")]
+pub use torques::{PlanTorques, largest_preload};
 
 /// The paper's demonstration path (Fig. 7) on the `paper` robot, as a path file: from the
 /// workspace centre an Archimedean spiral of 1.5 turns out to a radius of 0.12 m, then an arc back

@@ -42,6 +42,10 @@ pub struct Limits {
     /// changes of speed and of curvature (v^3 dkappa/ds) alike; 0 = none.
     #[serde(default)]
     pub jerk: Real,
+    /// Backlash-free preload \[N m\]: with torque limits (`plan --dynamics`), every drive keeps
+    /// |tau_i| >= this with a sign that never changes, stops included; 0 = none.
+    #[serde(default)]
+    pub torque_min: Real,
 }
 
 impl Limits {
@@ -72,6 +76,7 @@ impl Limits {
             ("drive_speed", self.drive_speed),
             ("drive_accel", self.drive_accel),
             ("jerk", self.jerk),
+            ("torque_min", self.torque_min),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::Plan(PlanError::Limit { name, value: v, zero_allowed: true }));
@@ -106,6 +111,7 @@ impl Default for Limits {
             drive_speed: 0.0,
             drive_accel: 0.0,
             jerk: 0.0,
+            torque_min: 0.0,
         }
     }
 }

@@ -5,6 +5,7 @@
 use crate::prelude::*;
 
 use super::*;
+use crate::dynamics::{CapsFault, TorqueCaps};
 
 impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     /// spiral bisected further until the curvature changes by at most [`SPIRAL_CELL_CHANGE`]
@@ -70,7 +71,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         if span.psi.turns() {
             n = n.max(CELLS_TURNING);
         }
-        if self.opts.robot.is_some() && self.opts.limits.has_drive_limits() {
+        if self.opts.robot.is_some() && (self.opts.limits.has_drive_limits() || self.opts.torques) {
             n = n.max((len / DRIVE_CELL).ceil() as usize);
         }
         n.clamp(1, MAX_CELLS)
@@ -109,10 +110,11 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         let mut acc = lim.accel;
         let curved = !matches!(&*span.curve, Geometry::Line(_));
         let turning = span.psi.turns();
-        let robot = self.opts.robot.as_deref().filter(|_| lim.has_drive_limits());
+        let robot = self.opts.robot.as_deref().filter(|_| lim.has_drive_limits() || self.opts.torques);
         let jerk = self.jerk_bound();
+        let mut torques = TorqueCaps { accel: Real::INFINITY, speed: Real::INFINITY, friction: 0.0 };
         if !curved && !turning && robot.is_none() {
-            return Ok(Caps { cap, acc, kappa: 0.0, k3: 0.0, jerk });
+            return Ok(Caps { cap, acc, kappa: 0.0, k3: 0.0, jerk, torques });
         }
         // five probes a cell, and no further apart than the drive limits' cells
         let m = if robot.is_some() { ((s1 - s0) / DRIVE_CELL).ceil().max(4.0) as usize } else { 4 };
@@ -184,6 +186,9 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                     let row = jacobian_row(leg, i, &ik).map_err(fail)?;
                     let (g, row_dot) = leg_rate(leg, i, &ik, &w).map_err(fail)?;
                     let h = row.dot(&an) + row_dot.dot(&w);
+                    if !lim.has_drive_limits() {
+                        continue;
+                    }
                     if lim.drive_speed > 0.0 && g != 0.0 {
                         cap = cap.min(lim.drive_speed / g.abs());
                     }
@@ -196,9 +201,38 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                         }
                     }
                 }
+                // the drives' torques (eqs. 1-3): the wrench A a + B v^2 + F v + G within the
+                // zonotope of the torque box (`TorqueCaps`)
+                if let (true, Some(shared)) = (self.opts.torques, &self.opts.robot) {
+                    let dynamics = crate::dynamics::Dynamics::new(shared.clone());
+                    let fail = |e: Error| {
+                        let pose = [pose.x, pose.y, pose.z];
+                        refused(&span.place, Refusal::DriveLimitsUnevaluable { pose, cause: Box::new(e) })
+                    };
+                    // the curvature bounded by the cell's largest, psi'' by itself
+                    let bent = perp(&f.tangent) * kmax;
+                    let terms = [Pose::new(bent.x, bent.y, 0.0), Pose::new(0.0, 0.0, p2)];
+                    match dynamics.torque_caps(&pose, &w, &terms, lim.torque_min).map_err(fail)? {
+                        Ok(t) => {
+                            torques = TorqueCaps {
+                                accel: torques.accel.min(t.accel),
+                                speed: torques.speed.min(t.speed),
+                                friction: torques.friction.max(t.friction),
+                            };
+                        }
+                        Err(CapsFault::AtRest { largest_preload }) => {
+                            let pose = [pose.x, pose.y, pose.z];
+                            return Err(refused(
+                                &span.place,
+                                Refusal::Torques { pose, torque_min: lim.torque_min, largest_preload },
+                            ));
+                        }
+                    }
+                }
             }
         }
-        Ok(Caps { cap, acc, kappa: kmax, k3: k3_max, jerk })
+        cap = cap.min(torques.speed);
+        Ok(Caps { cap, acc, kappa: kmax, k3: k3_max, jerk, torques })
     }
 }
 
@@ -218,4 +252,5 @@ pub(super) struct Caps {
     pub(super) kappa: Real,
     pub(super) k3: Real,
     pub(super) jerk: Real,
+    pub(super) torques: TorqueCaps,
 }

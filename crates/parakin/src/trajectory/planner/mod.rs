@@ -82,10 +82,14 @@ use super::blend::corner_blend;
 use super::geometry::{Geometry, turn_angle};
 use super::path::{Limits, Motion, PathSpec, SegmentSpec, Timing};
 use super::time_law::{Profile, paper_time, samples_for};
+use crate::dynamics::TorqueCaps;
 use crate::error::{Error, Result};
 use crate::kinematics::{jacobian_row, leg_ik, leg_rate};
 use crate::math::{Pose, Real, perp};
 use crate::model::Robot;
+
+/// No torque limits.
+const NO_TORQUE_CAPS: TorqueCaps = TorqueCaps { accel: Real::INFINITY, speed: Real::INFINITY, friction: 0.0 };
 
 /// Tangent turn above which a junction is a corner \[rad\].
 pub(crate) const CORNER_TOLERANCE: Real = 1e-6;
@@ -455,6 +459,11 @@ pub struct PlanOptions {
     pub stop_at_curvature_jumps: bool,
     /// The robot, for the drive limits.
     pub robot: Option<Arc<Robot>>,
+    /// Keep every drive's torque within its `torque_limit` (and above `limits.torque_min`), the
+    /// torques of the dynamics model (eqs. 1-3) split optimally among the drives
+    /// ([`crate::dynamics::Distribution::Optimal`], or `BacklashFree` with a `torque_min`;
+    /// needs `robot`).
+    pub torques: bool,
     /// How many jumps to list (all are counted).
     pub listed_jumps: usize,
 }
@@ -469,6 +478,7 @@ impl PlanOptions {
             limits: path.limits,
             stop_at_curvature_jumps: path.stop_at_curvature_jumps,
             robot: None,
+            torques: false,
             listed_jumps: usize::MAX,
         }
     }
@@ -531,6 +541,9 @@ struct Cell {
     /// The jerk limit over the cell \[m/s^3\] (halved beside a curvature jump); infinite
     /// without one.
     jerk: Real,
+    /// With torque limits: the tangential acceleration the drives' torques allow, by speed
+    /// ([`Cell::acc_at`]); infinite without.
+    torques: TorqueCaps,
 }
 
 impl Cell {
@@ -548,15 +561,39 @@ impl Cell {
             kappa: 0.0,
             k3: 0.0,
             jerk: Real::INFINITY,
+            torques: NO_TORQUE_CAPS,
         }
+    }
+
+    /// The tangential acceleration the cell allows at speeds up to `vm`: `acc`, and what the
+    /// drives' torques leave ([`TorqueCaps::accel_at`]: below every facet's bound).
+    fn acc_at(&self, vm: Real) -> Real {
+        self.acc.min(self.torques.accel_at(vm))
     }
 
     fn len(&self) -> Real {
         self.s1 - self.s0
     }
-    /// (4/3) a ds: the largest change of v^2 over the cell.
-    fn reach(&self) -> Real {
-        self.acc * self.len() / 0.75
+    /// The fastest speed from `v` by the acceleration's bound alone: sqrt(v^2 + (4/3) a ds)
+    /// with a = `acc`, and with the torques' a(w) = A (1 - theta w / V - (1 - theta) w^2 / V^2)
+    /// the root of (1 + q (1 - theta) / V^2) w^2 + (q theta / V) w - (v^2 + q), q = (4/3) A ds.
+    /// Never below `v`.
+    fn accel_reach(&self, v: Real) -> Real {
+        let q = self.len() / 0.75;
+        let mut w = (v * v + self.acc * q).sqrt();
+        let t = &self.torques;
+        if t.accel.is_finite() {
+            let q = t.accel * q;
+            let (a, b) = if t.speed.is_finite() {
+                (1.0 + q * (1.0 - t.friction) / (t.speed * t.speed), q * t.friction / t.speed)
+            } else {
+                (1.0, 0.0)
+            };
+            let c = v * v + q;
+            // w = (-b + sqrt(b^2 + 4 a c)) / (2 a), without cancellation
+            w = w.min(2.0 * c / (b + (b * b + 4.0 * a * c).sqrt()));
+        }
+        w.max(v)
     }
 
     /// The shortest distance over which one polynomial of eq. (9) with zero border accelerations
@@ -581,11 +618,14 @@ impl Cell {
 
     fn ramp_length_by(&self, v0: Real, v1: Real, cube: fn(Real, Real) -> Real) -> Real {
         let d2 = (v1 * v1 - v0 * v0).abs();
-        let by_accel = 0.75 * d2 / self.acc;
-        if !self.jerk.is_finite() || d2 == 0.0 {
+        let vm = v0.max(v1);
+        if d2 == 0.0 {
+            return 0.0;
+        }
+        let by_accel = 0.75 * d2 / self.acc_at(vm);
+        if !self.jerk.is_finite() {
             return by_accel;
         }
-        let vm = v0.max(v1);
         let left = self.jerk - self.k3 * vm * vm * vm;
         if left <= 0.0 {
             return Real::INFINITY;
@@ -611,7 +651,7 @@ impl Cell {
     /// and rising in w >= v: Newton's steps from the acceleration's bound approach it from above,
     /// and the last step back below it (bisection where they do not settle).
     fn next_speed(&self, v: Real) -> Real {
-        let hi = (v * v + self.reach()).sqrt();
+        let hi = self.accel_reach(v);
         let len = self.len();
         if !self.jerk.is_finite() || self.ramp_length(v, hi) <= len {
             return hi;
@@ -701,12 +741,23 @@ struct Run {
     kappa: Real,
     k3: Real,
     cap: Real,
+    torques: TorqueCaps,
 }
 
 impl Run {
     /// A run from speed `v0` at the end `at` of cell `c` (its start or its end), over `c`.
     fn start(v0: Real, at: Real, c: &Cell) -> Self {
-        Self { span: c.span, at, v0, acc: c.acc, jerk: c.jerk, kappa: c.kappa, k3: c.k3, cap: c.cap }
+        Self {
+            span: c.span,
+            at,
+            v0,
+            acc: c.acc,
+            jerk: c.jerk,
+            kappa: c.kappa,
+            k3: c.k3,
+            cap: c.cap,
+            torques: c.torques,
+        }
     }
 
     /// The run taken over the next cell `c` too, where one polynomial can cross it.
@@ -717,6 +768,11 @@ impl Run {
             kappa: self.kappa.max(c.kappa),
             k3: self.k3.max(c.k3),
             cap: self.cap.min(c.cap),
+            torques: TorqueCaps {
+                accel: self.torques.accel.min(c.torques.accel),
+                speed: self.torques.speed.min(c.torques.speed),
+                friction: self.torques.friction.max(c.torques.friction),
+            },
             ..*self
         })
     }
@@ -731,6 +787,7 @@ impl Run {
             kappa: self.kappa,
             k3: self.k3,
             jerk: self.jerk,
+            torques: self.torques,
             whole: false,
             ..*c
         }

@@ -282,15 +282,11 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     fn check_run(&self, a: usize, b: usize, vb: &[Real], span: &Span) -> Result<()> {
         let cell = self.run_cell(a, b);
         let dv2 = (vb[b] * vb[b] - vb[a] * vb[a]).abs();
-        if dv2 > cell.reach() * (1.0 + 1e-9) + 1e-15 {
+        let accel = cell.acc_at(vb[a].max(vb[b]));
+        if dv2 > accel * cell.len() / 0.75 * (1.0 + 1e-9) + 1e-15 {
             return Err(refused(
                 &span.place,
-                Refusal::SpeedChange {
-                    from: vb[a],
-                    to: vb[b],
-                    accel: self.opts.limits.accel,
-                    needs: 0.75 * dv2 / self.opts.limits.accel,
-                },
+                Refusal::SpeedChange { from: vb[a], to: vb[b], accel, needs: 0.75 * dv2 / accel },
             ));
         }
         if self.opts.limits.jerk > 0.0 && cell.ramp_length(vb[a], vb[b]) > cell.len() * (1.0 + 1e-9) {

@@ -427,7 +427,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 let n = ranges.len();
                 let mut cells = Vec::with_capacity(n);
                 for (s0, s1, kmax) in ranges {
-                    let cells::Caps { cap, acc, kappa, k3, jerk } =
+                    let cells::Caps { cap, acc, kappa, k3, jerk, torques } =
                         self.cell_limits(&span, s0, s1, feed, kmax)?;
                     cells.push(Cell {
                         span: id,
@@ -440,6 +440,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                         kappa,
                         k3,
                         jerk,
+                        torques,
                     });
                 }
                 self.spans.push_back(span);
