@@ -269,6 +269,21 @@ enum ParakinStatus parakin_computed_torque_optimal_create(const struct ParakinRo
                                                           struct ParakinController **out);
 
 /*
+ Computed torque as [`parakin_computed_torque_create`], its torques backlash-free: every drive
+ keeps |u_i| >= `torque_min` \[N m\] with a sign that never changes (the signs of the null
+ space of J1^T, drive 1 positive: (+, -, +, -) on the `paper` robot), the least such preload
+ within every drive's `torque_limit`; where none is within them, the largest preload that is.
+
+ # Safety
+ `robot` valid; `out` a valid pointer to a handle.
+ */
+enum ParakinStatus parakin_computed_torque_backlash_free_create(const struct ParakinRobot *robot,
+                                                                double kp,
+                                                                double kd,
+                                                                double torque_min,
+                                                                struct ParakinController **out);
+
+/*
  Forgets the run so far (call before the first period).
 
  # Safety

@@ -547,6 +547,8 @@ enum Made {
     Preloaded(f64),
     /// Computed torque with the optimal split.
     Optimal,
+    /// Computed torque with the backlash-free split and its least torque.
+    BacklashFree(f64),
 }
 
 /// PD or computed torque on `robot`, as `made` says.
@@ -564,6 +566,7 @@ unsafe fn make_controller(
         Made::Pd => None,
         Made::Preloaded(p) => Some(p),
         Made::Optimal => Some(0.0),
+        Made::BacklashFree(t) => Some(t),
     };
     guard(|| {
         // SAFETY: the caller's promises, checked for null.
@@ -573,7 +576,11 @@ unsafe fn make_controller(
         };
         let p = preload.unwrap_or(0.0);
         if !(kp.is_finite() && kp >= 0.0 && kd.is_finite() && kd >= 0.0 && p.is_finite() && p >= 0.0) {
-            let what = if preload.is_some() { format!(", preload = {p}") } else { String::new() };
+            let what = match made {
+                Made::BacklashFree(_) => format!(", torque_min = {p}"),
+                _ if preload.is_some() => format!(", preload = {p}"),
+                _ => String::new(),
+            };
             return fail(
                 ParakinStatus::InvalidArgument,
                 &format!("controller gains must be non-negative, got kp = {kp}, kd = {kd}{what}"),
@@ -587,6 +594,9 @@ unsafe fn make_controller(
                 Box::new(ComputedTorque::new(r.robot.clone(), kp, kd, distribution))
             }
             Made::Optimal => Box::new(ComputedTorque::new(r.robot.clone(), kp, kd, Distribution::Optimal)),
+            Made::BacklashFree(t) => {
+                Box::new(ComputedTorque::new(r.robot.clone(), kp, kd, Distribution::BacklashFree(t)))
+            }
         };
         put_controller(r, controller, out)
     })
@@ -643,6 +653,25 @@ pub unsafe extern "C" fn parakin_computed_torque_optimal_create(
 ) -> ParakinStatus {
     // SAFETY: the caller's promises, passed on.
     unsafe { make_controller(robot, kp, kd, Made::Optimal, out) }
+}
+
+/// Computed torque as [`parakin_computed_torque_create`], its torques backlash-free: every drive
+/// keeps |u_i| >= `torque_min` \[N m\] with a sign that never changes (the signs of the null
+/// space of J1^T, drive 1 positive: (+, -, +, -) on the `paper` robot), the least such preload
+/// within every drive's `torque_limit`; where none is within them, the largest preload that is.
+///
+/// # Safety
+/// `robot` valid; `out` a valid pointer to a handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_computed_torque_backlash_free_create(
+    robot: *const ParakinRobot,
+    kp: f64,
+    kd: f64,
+    torque_min: f64,
+    out: *mut *mut ParakinController,
+) -> ParakinStatus {
+    // SAFETY: the caller's promises, passed on.
+    unsafe { make_controller(robot, kp, kd, Made::BacklashFree(torque_min), out) }
 }
 
 /// Forgets the run so far (call before the first period).

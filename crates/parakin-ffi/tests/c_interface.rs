@@ -121,6 +121,8 @@ fn c_controllers_are_the_librarys() {
         (std::ptr::null_mut(), std::ptr::null_mut());
     // the optimal split too: the same torques through C as in Rust
     let mut opt_c: *mut ParakinController = std::ptr::null_mut();
+    // and the backlash-free one
+    let mut bf_c: *mut ParakinController = std::ptr::null_mut();
     let mut bad: *mut ParakinController = std::ptr::null_mut();
     // SAFETY: valid NUL-terminated name and out-pointers; every handle is freed below.
     unsafe {
@@ -138,6 +140,16 @@ fn c_controllers_are_the_librarys() {
             ParakinStatus::InvalidArgument
         );
         assert!(bad.is_null());
+        assert_eq!(
+            parakin_computed_torque_backlash_free_create(handle, 400.0, 40.0, 0.5, &mut bf_c),
+            ParakinStatus::Ok
+        );
+        assert_eq!(
+            parakin_computed_torque_backlash_free_create(handle, 400.0, 40.0, -0.5, &mut bad),
+            ParakinStatus::InvalidArgument
+        );
+        assert!(bad.is_null());
+        parakin_controller_reset(bf_c);
         parakin_controller_reset(pd_c);
         parakin_controller_reset(ct_c);
         parakin_controller_reset(opt_c);
@@ -145,11 +157,13 @@ fn c_controllers_are_the_librarys() {
     let mut pd = Pd::new(robot.clone(), 150.0, 6.0);
     let mut ct = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::Preloaded(0.5));
     let mut opt = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::Optimal);
-    let (mut sat_pd, mut sat_ct, mut sat_opt) =
-        (Saturation::new(&robot), Saturation::new(&robot), Saturation::new(&robot));
+    let mut bf = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::BacklashFree(0.5));
+    let (mut sat_pd, mut sat_ct, mut sat_opt, mut sat_bf) =
+        (Saturation::new(&robot), Saturation::new(&robot), Saturation::new(&robot), Saturation::new(&robot));
     pd.reset();
     ct.reset();
     opt.reset();
+    bf.reset();
     let ts = 0.002;
     let (mut u_rust, mut u_c) = (vec![0.0; n], vec![0.0; n]);
     let mut saturated_c = 0u64;
@@ -170,6 +184,7 @@ fn c_controllers_are_the_librarys() {
             (&mut pd as &mut dyn Control, &mut sat_pd, pd_c),
             (&mut ct, &mut sat_ct, ct_c),
             (&mut opt, &mut sat_opt, opt_c),
+            (&mut bf, &mut sat_bf, bf_c),
         ] {
             rust.step(&input, &mut u_rust).unwrap();
             sat.apply(&mut u_rust);
@@ -192,15 +207,22 @@ fn c_controllers_are_the_librarys() {
             saturated_c += u64::from(s);
             assert_eq!(u_c, u_rust, "sample {k}");
         }
+        // the backlash-free torques (the last ones): the paper robot's signs, at least 0.5 N m
+        assert!(
+            u_c.iter().zip([1.0, -1.0, 1.0, -1.0]).all(|(u, s)| u * s >= 0.5 * (1.0 - 1e-9)),
+            "sample {k}: {u_c:?}"
+        );
     }
     assert!(u_rust.iter().any(|u| u.abs() > 1e-6), "the controllers produced torques");
-    let saturated_rust: u64 = sat_pd.counts().iter().chain(sat_ct.counts()).chain(sat_opt.counts()).sum();
+    let saturated_rust: u64 =
+        sat_pd.counts().iter().chain(sat_ct.counts()).chain(sat_opt.counts()).chain(sat_bf.counts()).sum();
     assert_eq!(saturated_c, saturated_rust);
     // SAFETY: the handles came from the constructors above.
     unsafe {
         parakin_controller_free(pd_c);
         parakin_controller_free(ct_c);
         parakin_controller_free(opt_c);
+        parakin_controller_free(bf_c);
         parakin_robot_free(handle);
     }
 }

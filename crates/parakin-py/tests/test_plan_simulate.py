@@ -58,6 +58,51 @@ def test_plan_with_a_jerk_limit_equals_the_command_line(tmp_path, run_cli, paper
         parakin.plan("demo", 0.002, jerk=-1.0)
 
 
+def test_plan_with_dynamics_equals_the_command_line(tmp_path, repo, run_cli):
+    robot_file, path = repo / "examples/robots/light-drives.toml", repo / "examples/paths/fast-circle.toml"
+    robot = parakin.Robot.from_file(robot_file)
+    for extra, torque_min in (((), None), (("--torque-min", "0.3"), 0.3)):
+        run_cli("plan", "--robot", robot_file, "--dynamics", *extra, "--path", path, "--ts", "0.002",
+                "--output", tmp_path / "traj.csv")
+        header, cli = read_csv(tmp_path / "traj.csv")
+        assert header == COLUMNS + ["tau1", "tau2", "tau3", "tau4"]
+        ours = parakin.plan(str(path), 0.002, robot, dynamics=True, torque_min=torque_min, as_frame=False)
+        assert list(ours) == header
+        for c in header[:10] + header[13:]:
+            assert np.max(np.abs(ours[c] - cli[c])) <= 1e-12 * max(1.0, np.max(np.abs(cli[c]))), c
+        taus = np.stack([ours[f"tau{i}"] for i in range(1, 5)], 1)
+        assert np.abs(taus).max() <= 1.5 * (1 + 1e-9) and np.abs(taus).max() > 1.45
+        if torque_min:
+            assert (np.abs(taus) >= torque_min * (1 - 1e-9)).all()
+            assert (np.sign(taus) == np.sign(taus[0])).all()
+        # J1^T tau is the wrench the dynamics model needs at every tenth sample
+        for k in range(0, len(ours["t"]), 10):
+            pose = [ours["x"][k], ours["y"][k], ours["psi"][k]]
+            vel = [ours["vx"][k], ours["vy"][k], ours["omega"][k]]
+            acc = [ours["ax"][k], ours["ay"][k], ours["alpha"][k]]
+            w = robot.inverse_dynamics(pose, vel, acc, wrench=True)
+            assert np.allclose(robot.jacobian(pose).T @ taus[k], w, rtol=1e-9, atol=1e-12)
+    with pytest.raises(parakin.PathError, match="dynamics=True needs a robot"):
+        parakin.plan(str(path), 0.002, dynamics=True)
+    with pytest.raises(parakin.PathError, match="torque_min 0.2 N m"):
+        parakin.plan(str(path), 0.002, robot, torque_min=0.2)
+    with pytest.raises(parakin.PathError, match="torque_min 1.2 N m cannot be kept"):
+        parakin.plan(str(path), 0.002, robot, dynamics=True, torque_min=1.2)
+
+
+def test_inverse_dynamics_distributions(paper):
+    pose, vel, acc = [0.55, 0.45, 0.1], [0.1, -0.05, 0.2], [1.0, 0.5, -2.0]
+    w = paper.inverse_dynamics(pose, vel, acc, wrench=True)
+    j = paper.jacobian(pose)
+    for dist in ("minimum-norm", "optimal", "preloaded", "backlash-free"):
+        u = paper.inverse_dynamics(pose, vel, acc, distribution=dist, torque_min=0.5)
+        assert np.allclose(j.T @ u, w, rtol=1e-9, atol=1e-12), dist
+    u = paper.inverse_dynamics(pose, vel, acc, distribution="backlash-free", torque_min=0.5)
+    assert (u * np.array([1, -1, 1, -1]) >= 0.5 - 1e-9).all()
+    with pytest.raises(parakin.ParakinError, match="distribution must be one of"):
+        paper.inverse_dynamics(pose, vel, acc, distribution="fair")
+
+
 def test_simulate_equals_the_command_line(tmp_path, repo, run_cli):
     text = (repo / "examples" / "scenario.toml").read_text().replace("duration = 4.0", "duration = 0.6")
     scenario = tmp_path / "examples" / "s.toml"

@@ -148,10 +148,11 @@ fn controllers_and_dynamics_allocate_nothing() {
         let mut ct = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::MinimumNorm);
         let mut ctp = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::Preloaded(0.5));
         let mut cto = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::Optimal);
+        let mut ctb = ComputedTorque::new(robot.clone(), 400.0, 40.0, Distribution::BacklashFree(0.5));
         let mut limits = Saturation::new(&robot);
         let dynamics = Dynamics::new(robot.clone());
         let mut state = State { pose: poses[0], velocity: Pose::zeros() };
-        for c in [&mut pd as &mut dyn Control, &mut ct, &mut ctp, &mut cto] {
+        for c in [&mut pd as &mut dyn Control, &mut ct, &mut ctp, &mut cto, &mut ctb] {
             c.reset();
         }
 
@@ -162,7 +163,7 @@ fn controllers_and_dynamics_allocate_nothing() {
             let desired =
                 Desired { pose: *x, velocity: Pose::new(0.01, 0.0, 0.0), acceleration: Pose::zeros() };
             let input = ControlInput { desired, q, dq: &dq, estimate: poses[k - 1] };
-            for c in [&mut pd as &mut dyn Control, &mut ct, &mut ctp, &mut cto] {
+            for c in [&mut pd as &mut dyn Control, &mut ct, &mut ctp, &mut cto, &mut ctb] {
                 ok += usize::from(c.step(&input, &mut u).is_ok());
                 limits.apply(&mut u);
             }
@@ -180,6 +181,6 @@ fn controllers_and_dynamics_allocate_nothing() {
         let after = ALLOCATIONS.load(Ordering::SeqCst);
         COUNTING.with(|c| c.set(false));
         assert_eq!(after - before, 0, "{name}: {} allocations in the control loop", after - before);
-        assert_eq!(ok, 199 * 6, "{name}: every step succeeded");
+        assert_eq!(ok, 199 * 7, "{name}: every step succeeded");
     }
 }

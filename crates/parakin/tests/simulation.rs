@@ -584,3 +584,70 @@ fn a_nan_reading_in_closed_loop_holds_the_torques() {
         assert!(s.max_tracking_error.unwrap()[0] < 5e-3, "{controller}: {:?}", s.max_tracking_error);
     }
 }
+
+/// The paper robot with `backlash` rad between every motor and its arm.
+fn with_backlash(b: f64) -> Robot {
+    let text = Robot::builtin("paper")
+        .unwrap()
+        .to_toml()
+        .replace("torque_limit = 15.0", &format!("torque_limit = 15.0\nbacklash = {b}"));
+    let robot = Robot::from_toml_str(&text).unwrap();
+    assert!(robot.legs().iter().all(|l| l.dynamics.backlash == b));
+    robot
+}
+
+/// Drive backlash in the plant (issue 31): with the minimum-norm split the torques cross zero
+/// and every motor crosses its gap again and again, the tracking suffers; the backlash-free split
+/// keeps the signs, crosses no gap after the start and tracks as well as on a plant without
+/// backlash. Without backlash nothing is counted.
+#[test]
+fn backlash_free_split_removes_what_backlash_does_to_tracking() {
+    let run = |distribution: &str, plant: Robot| {
+        let text = CT
+            .replace("duration = 10.0", "duration = 4.0")
+            .replace("kind = \"computed-torque\"", &format!("kind = \"computed-torque\"\n{distribution}"));
+        let file = ScenarioFile::from_toml_str(&text).unwrap();
+        let desired = Some(Plan::new(&demo_path(), file.ts).unwrap());
+        let sc = file.resolve(plant, Robot::builtin("paper").unwrap(), desired, None).unwrap();
+        simulate(sc, &mut Nothing).unwrap()
+    };
+    let (mn, bf) = ("distribution = \"minimum-norm\"", "distribution = \"backlash-free\"\ntorque_min = 0.5");
+    let loose = run(mn, with_backlash(0.01));
+    let held = run(bf, with_backlash(0.01));
+    let clean = run(bf, Robot::builtin("paper").unwrap());
+    assert!(loose.backlash_crossings.iter().all(|&c| c >= 2), "{:?}", loose.backlash_crossings);
+    assert_eq!(held.backlash_crossings, vec![0; 4]);
+    assert!(clean.backlash_crossings.is_empty());
+    let (l, h, c) = (
+        loose.max_tracking_error.unwrap(),
+        held.max_tracking_error.unwrap(),
+        clean.max_tracking_error.unwrap(),
+    );
+    eprintln!(
+        "max tracking error: minimum-norm with backlash {l:?}, backlash-free {h:?}, backlash-free without backlash {c:?}"
+    );
+    // no component worse, the orientation (which the drives' antagonism holds) several times better
+    assert!((0..3).all(|k| l[k] >= 0.99 * h[k]) && l[2] > 3.0 * h[2], "{l:?} against {h:?}");
+    for k in 0..3 {
+        assert!(h[k] < 1.2 * c[k], "{h:?} against {c:?} without backlash");
+    }
+    // the key's place: torque_min only with backlash-free, not negative
+    for (bad, needle) in [
+        (
+            "distribution = \"optimal\"\ntorque_min = 0.5",
+            "`controller.torque_min` applies only with distribution = \"backlash-free\"",
+        ),
+        (
+            "distribution = \"backlash-free\"\ntorque_min = -1.0",
+            "controller.torque_min must be zero or a positive torque [N m], got -1",
+        ),
+        ("distribution = \"backlash-free\"\npreload = 1.0", "`controller.preload` applies only"),
+    ] {
+        let text = CT.replace("kind = \"computed-torque\"", &format!("kind = \"computed-torque\"\n{bad}"));
+        let file = ScenarioFile::from_toml_str(&text).unwrap();
+        let desired = Some(Plan::new(&demo_path(), file.ts).unwrap());
+        let robot = Robot::builtin("paper").unwrap();
+        let e = file.resolve(robot.clone(), robot, desired, None).unwrap_err().to_string();
+        assert!(e.contains(needle), "{e}");
+    }
+}

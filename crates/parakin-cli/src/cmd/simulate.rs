@@ -759,6 +759,12 @@ pub fn print_summary(case: &str, s: &Summary) {
             s.saturations
         );
     }
+    if !s.backlash_crossings.is_empty() {
+        println!(
+            "  backlash: the motors left their contact and crossed the gap {:?} times (per drive; the arm unpowered meanwhile)",
+            s.backlash_crossings
+        );
+    }
     // a controller saturated most of the run does not control: said loudly, once per drive set
     let steps = s.steps.max(1) as f64;
     let saturated: Vec<String> = s

@@ -321,3 +321,42 @@ fn faults_do_not_act_on_the_calibration_motion() {
     let q2 = h.iter().position(|c| c == "q2").unwrap();
     assert!(rows.iter().skip(1).all(|r| r[q2] == "NaN"), "{:?}", &rows[1]);
 }
+
+/// examples/backlash.toml as shipped (minimum-norm on a plant with drive backlash) and with the
+/// backlash-free split that docs/scenario.md shows: the gap crossings in the summary and in
+/// summary.json, none with the preload, and its orientation tracking better.
+#[test]
+fn the_backlash_example_runs_and_the_backlash_free_split_crosses_no_gap() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let d = tmp();
+    let p = d.path();
+    for dir in ["robots", "paths"] {
+        std::fs::create_dir_all(p.join(dir)).unwrap();
+        for e in std::fs::read_dir(root.join("examples").join(dir)).unwrap() {
+            let e = e.unwrap();
+            std::fs::copy(e.path(), p.join(dir).join(e.file_name())).unwrap();
+        }
+    }
+    let text = std::fs::read_to_string(root.join("examples/backlash.toml")).unwrap();
+    std::fs::write(p.join("loose.toml"), &text).unwrap();
+    let held = text
+        .replace("distribution = \"minimum-norm\"", "distribution = \"backlash-free\"")
+        .replace("# torque_min = 0.5 ", "torque_min = 0.5   ");
+    assert_ne!(held, text);
+    std::fs::write(p.join("held.toml"), held).unwrap();
+    let mut psi = Vec::new();
+    for (name, crossing) in [("loose", true), ("held", false)] {
+        let out = parakin(&["simulate", &format!("{name}.toml"), "--output", name], p);
+        let stdout = ok(&out);
+        assert!(stdout.contains("backlash: the motors left their contact and crossed the gap"), "{stdout}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p.join(name).join("summary.json")).unwrap())
+                .unwrap();
+        let crossings: Vec<u64> =
+            summary["backlash_crossings"].as_array().unwrap().iter().map(|c| c.as_u64().unwrap()).collect();
+        assert_eq!(crossings.iter().all(|&c| c > 0), crossing, "{name}: {crossings:?}");
+        assert!(crossing || crossings.iter().all(|&c| c == 0), "{name}: {crossings:?}");
+        psi.push(summary["max_tracking_error"][2].as_f64().unwrap());
+    }
+    assert!(psi[0] > 3.0 * psi[1], "{psi:?}");
+}

@@ -125,6 +125,8 @@ pub enum ScenarioError {
         /// Where it applies.
         applies: &'static str,
     },
+    /// A `controller.torque_min` that is not a torque of zero or more \[N m\].
+    TorqueMin(f64),
     /// A closed-loop scenario without `path`.
     NoPath,
     /// `newton-fdi` on a model without a redundant drive.
@@ -203,6 +205,9 @@ impl core::fmt::Display for ScenarioError {
             }
             ScenarioError::NoTorques => f.write_str("an open-loop controller needs `torques`"),
             ScenarioError::Inapplicable { key, applies } => write!(f, "`{key}` applies only {applies}"),
+            ScenarioError::TorqueMin(v) => {
+                write!(f, "controller.torque_min must be zero or a positive torque [N m], got {v}")
+            }
             ScenarioError::NoPath => f.write_str("a closed-loop scenario needs a `path`"),
             ScenarioError::NotRedundant { method, legs } => {
                 write!(f, "estimator `{method}` needs a redundant robot, the model has {legs} legs")

@@ -43,6 +43,9 @@ pub struct LegEntry {
     pub friction: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub torque_limit: Option<f64>,
+    /// Backlash between motor and arm in the simulated plant \[rad\] (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub backlash: Option<f64>,
     /// The encoder's zero offset \[rad\]: the encoder reads q + offset (default 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub encoder_offset: Option<f64>,
@@ -139,6 +142,7 @@ impl Robot {
                         rotor_inertia: l.rotor_inertia.unwrap_or(d.rotor_inertia),
                         friction: l.friction.unwrap_or(d.friction),
                         torque_limit: l.torque_limit.unwrap_or(d.torque_limit),
+                        backlash: l.backlash.unwrap_or(0.0),
                     },
                 })
             })
@@ -183,6 +187,8 @@ impl Robot {
                     rotor_inertia: Some(l.dynamics.rotor_inertia),
                     friction: Some(l.dynamics.friction),
                     torque_limit: Some(l.dynamics.torque_limit),
+                    // written only where it is not zero, as the encoder offset
+                    backlash: (l.dynamics.backlash != 0.0).then_some(l.dynamics.backlash),
                     // written only where it is not zero, so a robot without offsets reads as before
                     encoder_offset: (l.encoder_offset != 0.0).then_some(l.encoder_offset),
                 })

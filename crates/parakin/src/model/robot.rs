@@ -27,6 +27,10 @@ pub struct LegDynamics {
     pub friction: Real,
     /// Torque limit of the drive \[N m\].
     pub torque_limit: Real,
+    /// Backlash between the motor and the arm \[rad\]: a dead zone the motor crosses before its
+    /// torque reaches the arm again, where the torque changes sign (in the simulated plant; the
+    /// model's kinematics and dynamics ignore it). 0 = none.
+    pub backlash: Real,
 }
 
 impl Default for LegDynamics {
@@ -41,6 +45,7 @@ impl Default for LegDynamics {
             rotor_inertia: 0.002,
             friction: 0.02,
             torque_limit: 15.0,
+            backlash: 0.0,
         }
     }
 }
@@ -261,6 +266,7 @@ impl Robot {
             check_non_negative(n, "distal_inertia", d.distal_inertia)?;
             check_non_negative(n, "rotor_inertia", d.rotor_inertia)?;
             check_non_negative(n, "friction", d.friction)?;
+            check_non_negative(n, "backlash", d.backlash)?;
             check_positive(n, "torque_limit", d.torque_limit)?;
         }
         for i in 0..legs.len() {

@@ -13,6 +13,7 @@
 //! torques with the *model* robot; they are saturated at the plant's torque limits and held while
 //! the plant is integrated over [t_k, t_k+1) by RK4 with `substeps` steps.
 
+mod backlash;
 mod run;
 mod scenario;
 

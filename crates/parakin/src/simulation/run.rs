@@ -88,6 +88,10 @@ pub struct Summary {
     pub estimators: Vec<EstimatorSummary>,
     /// Per drive, the number of periods its torque was saturated.
     pub saturations: Vec<u64>,
+    /// With a plant whose drives have backlash: per drive, how many times its motor left a
+    /// contact to cross its gap, the arm without torque meanwhile (empty without backlash).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub backlash_crossings: Vec<u64>,
     /// Max |x_true - x_desired| in x, y \[m\] and psi \[rad\] (the tracking error; absent in open loop).
     pub max_tracking_error: Option<[Real; 3]>,
     /// RMS tracking error.
@@ -174,6 +178,9 @@ pub struct Simulation {
     track: Stats,
     controller: Option<Box<dyn Control + Send>>,
     saturation: Saturation,
+    /// The plant's drive backlash, and the torques its arms receive (`u` where none).
+    backlash: Option<super::backlash::Backlash>,
+    u_arm: Vec<Real>,
     /// J1 rows: the ideal case's inverse dynamics scratch.
     rows: Vec<nalgebra::Vector3<Real>>,
     desired: Option<TrajectorySample>,
@@ -258,6 +265,8 @@ impl Simulation {
                 Controller::Ideal | Controller::OpenLoop(_) => None,
             },
             saturation: Saturation::new(&sc.plant),
+            backlash: super::backlash::Backlash::of(&sc.plant),
+            u_arm: vec![0.0; n],
             rows: vec![nalgebra::Vector3::zeros(); n],
             desired: None,
             stuck: vec![None; sc.faults.len()],
@@ -570,7 +579,14 @@ impl Simulation {
         }
         let h = sc.ts / Real::from(sc.substeps);
         for _ in 0..sc.substeps {
-            self.state = rk4_step(&self.plant_dyn, &self.state, &self.u, h).map_err(|e| self.at(k, e))?;
+            let u = match self.backlash.as_mut() {
+                Some(b) => {
+                    b.step(&self.u, h, &mut self.u_arm);
+                    &self.u_arm
+                }
+                None => &self.u,
+            };
+            self.state = rk4_step(&self.plant_dyn, &self.state, u, h).map_err(|e| self.at(k, e))?;
         }
         if !self.state.pose.iter().chain(self.state.velocity.iter()).all(|v| v.is_finite()) {
             return Err(self.at(k, Error::Simulation(SimulationError::UnstablePlant)));
@@ -606,6 +622,7 @@ impl Simulation {
             ts: sc.ts,
             estimators,
             saturations: self.saturation.counts().to_vec(),
+            backlash_crossings: self.backlash.as_ref().map_or_else(Vec::new, |b| b.crossings().to_vec()),
             max_tracking_error: sc.desired.as_ref().map(|_| self.track.max),
             rms_tracking_error: sc.desired.as_ref().map(|_| self.track.rms()),
         }

@@ -86,8 +86,10 @@ named_enum! {
         Preloaded = "preloaded",
         /// The least-norm torques within every drive's torque limit.
         Optimal = "optimal",
+        /// Every drive's torque at least `torque_min` with a sign that never changes.
+        BacklashFree = "backlash-free",
     }
-    unknown = |other| ("controller.distribution", ": minimum-norm, preloaded or optimal")
+    unknown = |other| ("controller.distribution", ": minimum-norm, preloaded, optimal or backlash-free")
 }
 
 named_enum! {
@@ -156,6 +158,8 @@ tagged_enum! {
         distribution: Option<DistributionKind>,
         /// The `preloaded` distribution's internal torque \[N m\] (default [`DEFAULT_PRELOAD`]).
         preload: Option<Real>,
+        /// The `backlash-free` distribution's least torque \[N m\] (default [`DEFAULT_PRELOAD`]).
+        torque_min: Option<Real>,
     }
     /// `kind = "open-loop"`: torques from a table.
     OpenLoop(OpenLoopEntry) = "open-loop" {
@@ -586,7 +590,14 @@ impl ScenarioFile {
                         count: self.estimator.len(),
                     }));
                 }
-                let distribution = match c.distribution.unwrap_or(DistributionKind::MinimumNorm) {
+                let kind = c.distribution.unwrap_or(DistributionKind::MinimumNorm);
+                if c.torque_min.is_some() && kind != DistributionKind::BacklashFree {
+                    return Err(bad(ScenarioError::Inapplicable {
+                        key: "controller.torque_min",
+                        applies: "with distribution = \"backlash-free\"",
+                    }));
+                }
+                let distribution = match kind {
                     DistributionKind::MinimumNorm if c.preload.is_some() => {
                         return Err(bad(ScenarioError::Inapplicable {
                             key: "controller.preload",
@@ -603,6 +614,19 @@ impl ScenarioFile {
                     DistributionKind::Optimal => Distribution::Optimal,
                     DistributionKind::Preloaded => {
                         Distribution::Preloaded(c.preload.unwrap_or(DEFAULT_PRELOAD))
+                    }
+                    DistributionKind::BacklashFree if c.preload.is_some() => {
+                        return Err(bad(ScenarioError::Inapplicable {
+                            key: "controller.preload",
+                            applies: "with distribution = \"preloaded\" (backlash-free takes `torque_min`)",
+                        }));
+                    }
+                    DistributionKind::BacklashFree => {
+                        let t = c.torque_min.unwrap_or(DEFAULT_PRELOAD);
+                        if !(t.is_finite() && t >= 0.0) {
+                            return Err(bad(ScenarioError::TorqueMin(t)));
+                        }
+                        Distribution::BacklashFree(t)
                     }
                 };
                 Controller::ComputedTorque { kp, kd, estimator: estimator - 1, distribution }
