@@ -78,6 +78,8 @@ def cases():
     yield "B-spline wave off-centre, drive 2 at half", bspline(wave, (0.1, -0.1)), weak, False
     yield "line 0.2 m rest to rest", line((0.4, 0.5), (0.6, 0.5)), equal, False
     yield "line 0.2 m off-centre, drive 2 at half", line((0.5, 0.35), (0.7, 0.45)), weak, False
+    yield "line 0.2 m at x = 0.35, drive 2 at half", line((0.35, 0.55), (0.35, 0.75)), weak, False
+    yield "circle r 0.08 m at (0.38, 0.62), 2 turns, drive 2 at half", circle(0.38, 0.62, 0.08), weak, True
 
 
 def facets(gens):
