@@ -73,3 +73,37 @@ fn the_formats_robot_block_is_a_robot_file() {
     let paper = ok(&parakin(&["robot", "show", "paper"], d.path()));
     assert_eq!(shown, paper, "the block is the paper's robot");
 }
+
+/// docs/planning.md's command blocks run as written, on the repository's `examples/`, and say
+/// what the page quotes: each `#   ` line after a command lists, separated by `; `, parts of what
+/// it prints (a successful run); a `#!  ` line, parts of the one line of a refusal.
+#[test]
+fn the_planning_pages_commands_say_what_it_quotes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let doc = std::fs::read_to_string(root.join("docs/planning.md")).unwrap();
+    let d = tmp();
+    let p = d.path();
+    copy_dir(&root.join("examples"), &p.join("examples"));
+    let mut checked = 0;
+    for block in doc.split("```sh\n").skip(1) {
+        let block = block.split("```").next().unwrap();
+        let mut last: Option<(String, std::process::Output)> = None;
+        for line in block.lines() {
+            if let Some(rest) = line.strip_prefix("parakin ") {
+                let args: Vec<&str> = rest.split_whitespace().collect();
+                last = Some((line.to_string(), parakin(&args, p)));
+            } else if let Some((quoted, fails)) =
+                line.strip_prefix("#   ").map(|q| (q, false)).or_else(|| line.strip_prefix("#!  ").map(|q| (q, true)))
+            {
+                let (command, out) = last.as_ref().expect("a quote follows a command");
+                assert_eq!(!out.status.success(), fails, "`{command}`: {}", String::from_utf8_lossy(&out.stderr));
+                let said = String::from_utf8_lossy(&out.stderr);
+                for part in quoted.split("; ") {
+                    assert!(said.contains(part.trim()), "`{command}` does not say `{part}`:\n{said}");
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked >= 8, "{checked} quotes");
+}
