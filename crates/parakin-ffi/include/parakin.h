@@ -65,6 +65,29 @@ typedef enum ParakinStatus {
 } ParakinStatus;
 
 /*
+ How [`parakin_inverse_dynamics`] splits the torques among the drives.
+ */
+typedef enum ParakinDistribution {
+  /*
+   The least sum of squared torques.
+   */
+  PARAKIN_DISTRIBUTION_MINIMUM_NORM = 0,
+  /*
+   The least-norm torques within every drive's `torque_limit` (`plan --dynamics`).
+   */
+  PARAKIN_DISTRIBUTION_OPTIMAL = 1,
+  /*
+   The minimum-norm torques plus `torque_min` along the null space of J1^T.
+   */
+  PARAKIN_DISTRIBUTION_PRELOADED = 2,
+  /*
+   Every |u_i| >= `torque_min` with the null space's signs, drive 1 positive (`plan
+   --dynamics` with a `torque_min`).
+   */
+  PARAKIN_DISTRIBUTION_BACKLASH_FREE = 3,
+} ParakinDistribution;
+
+/*
  An opaque path controller (PD in drive space or computed torque) with the robot's torque
  limits: the library's `control` layer, the same code `parakin simulate` and `parakin rt` run.
  */
@@ -140,6 +163,24 @@ enum ParakinStatus parakin_ik(const struct ParakinRobot *robot, const double *po
 enum ParakinStatus parakin_jacobian(const struct ParakinRobot *robot,
                                     const double *pose,
                                     double *j);
+
+/*
+ Inverse dynamics (eq. 2) with the redundant drive: the drive torques `u` (n) that give the
+ platform `acceleration` (3) at the state `pose`, `velocity` (3 each), split as `distribution`
+ (a [`ParakinDistribution`]) says (`torque_min` \[N m\] for `Preloaded` and `BacklashFree`, else ignored): the torques
+ `parakin plan --dynamics` writes as tau1..tauN for a trajectory sample (with `Optimal`, or
+ `BacklashFree` and the path's `torque_min`). Allocates nothing.
+
+ # Safety
+ `robot` valid; `pose`, `velocity`, `acceleration` 3 readable doubles each; `u` n writable.
+ */
+enum ParakinStatus parakin_inverse_dynamics(const struct ParakinRobot *robot,
+                                            const double *pose,
+                                            const double *velocity,
+                                            const double *acceleration,
+                                            int32_t distribution,
+                                            double torque_min,
+                                            double *u);
 
 /*
  Newton's method (eqs. 17–19): the pose (least squares for a redundant robot) whose drive

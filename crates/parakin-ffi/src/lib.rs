@@ -278,6 +278,102 @@ pub unsafe extern "C" fn parakin_jacobian(
     })
 }
 
+/// How [`parakin_inverse_dynamics`] splits the torques among the drives.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParakinDistribution {
+    /// The least sum of squared torques.
+    MinimumNorm = 0,
+    /// The least-norm torques within every drive's `torque_limit` (`plan --dynamics`).
+    Optimal = 1,
+    /// The minimum-norm torques plus `torque_min` along the null space of J1^T.
+    Preloaded = 2,
+    /// Every |u_i| >= `torque_min` with the null space's signs, drive 1 positive (`plan
+    /// --dynamics` with a `torque_min`).
+    BacklashFree = 3,
+}
+
+/// Inverse dynamics (eq. 2) with the redundant drive: the drive torques `u` (n) that give the
+/// platform `acceleration` (3) at the state `pose`, `velocity` (3 each), split as `distribution`
+/// (a [`ParakinDistribution`]) says (`torque_min` \[N m\] for `Preloaded` and `BacklashFree`, else ignored): the torques
+/// `parakin plan --dynamics` writes as tau1..tauN for a trajectory sample (with `Optimal`, or
+/// `BacklashFree` and the path's `torque_min`). Allocates nothing.
+///
+/// # Safety
+/// `robot` valid; `pose`, `velocity`, `acceleration` 3 readable doubles each; `u` n writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn parakin_inverse_dynamics(
+    robot: *const ParakinRobot,
+    pose: *const f64,
+    velocity: *const f64,
+    acceleration: *const f64,
+    distribution: i32,
+    torque_min: f64,
+    u: *mut f64,
+) -> ParakinStatus {
+    guard(|| {
+        // SAFETY: the caller's promises, checked for null.
+        let Some(r) = (unsafe { robot.as_ref() }) else {
+            return fail(ParakinStatus::InvalidArgument, "null robot");
+        };
+        let n = r.robot.n_legs();
+        // SAFETY: as above.
+        let (Some(x), Some(v), Some(a), Some(u)) = (
+            unsafe { slice(pose, 3) },
+            unsafe { slice(velocity, 3) },
+            unsafe { slice(acceleration, 3) },
+            unsafe { slice_mut(u, n) },
+        ) else {
+            return fail(ParakinStatus::InvalidArgument, "null argument");
+        };
+        if !(torque_min.is_finite() && torque_min >= 0.0) {
+            return fail(
+                ParakinStatus::InvalidArgument,
+                &format!("torque_min must be zero or positive, got {torque_min}"),
+            );
+        }
+        if !x.iter().chain(v).chain(a).all(|c| c.is_finite()) {
+            return fail(ParakinStatus::NonFinite, "a pose, velocity or acceleration that is not finite");
+        }
+        // (an int, not the enum: C may pass any value, and Rust may not receive an invalid enum)
+        let dist = match distribution {
+            d if d == ParakinDistribution::MinimumNorm as i32 => Distribution::MinimumNorm,
+            d if d == ParakinDistribution::Optimal as i32 => Distribution::Optimal,
+            d if d == ParakinDistribution::Preloaded as i32 => Distribution::Preloaded(torque_min),
+            d if d == ParakinDistribution::BacklashFree as i32 => Distribution::BacklashFree(torque_min),
+            other => {
+                return fail(
+                    ParakinStatus::InvalidArgument,
+                    &format!(
+                        "distribution must be 0 (minimum norm), 1 (optimal), 2 (preloaded) or 3 (backlash-free), got {other}"
+                    ),
+                );
+            }
+        };
+        let state = parakin::dynamics::State { pose: pose_of(x), velocity: pose_of(v) };
+        let mut rows = [Vector3::zeros(); MAX_LEGS];
+        if n > MAX_LEGS {
+            return fail(
+                ParakinStatus::InvalidArgument,
+                "more legs than the C interface's inverse dynamics takes",
+            );
+        }
+        match parakin::dynamics::Dynamics::new(r.robot.clone()).inverse_into(
+            &state,
+            &pose_of(a),
+            dist,
+            &mut rows[..n],
+            u,
+        ) {
+            Ok(()) => ParakinStatus::Ok,
+            Err(e) => from_error(&e),
+        }
+    })
+}
+
+/// The most legs [`parakin_inverse_dynamics`] takes (its scratch is on the stack).
+const MAX_LEGS: usize = 16;
+
 /// Newton's method (eqs. 17–19): the pose (least squares for a redundant robot) whose drive
 /// angles are `q` (n values), from `start` (3 values); writes `pose_out` (3) and, if not null,
 /// the iterations taken.

@@ -260,3 +260,70 @@ fn c_fault_isolation_has_its_own_code() {
         parakin_robot_free(handle);
     }
 }
+
+/// `parakin_inverse_dynamics` gives, for a trajectory's samples, the torques `plan --dynamics`
+/// writes (tau1..tauN: the optimal split, or backlash-free with the path's torque_min); a
+/// distribution code out of range and a negative torque_min are refused.
+#[test]
+#[allow(unsafe_code)]
+fn c_inverse_dynamics_gives_the_plans_torques() {
+    use parakin::trajectory::{PathSpec, Plan, PlanOptions, PlanTorques};
+    use parakin_ffi::*;
+    let text =
+        Robot::builtin("paper").unwrap().to_toml().replace("torque_limit = 15.0", "torque_limit = 1.5");
+    let robot = std::sync::Arc::new(Robot::from_toml_str(&text).unwrap());
+    let path = PathSpec::from_toml_str(
+        "start = [0.5, 0.5, 0.0]\n[limits]\nspeed = 3.0\naccel = 200.0\ntolerance = 0.001\n[[segment]]\nkind = \"line\"\nto = [0.6, 0.5]\n[[segment]]\nkind = \"arc\"\ncenter = [0.5, 0.5]\nto = [0.4, 0.5]\n",
+    )
+    .unwrap();
+    let file = std::env::temp_dir().join(format!("parakin-c-inverse-dynamics-{}.toml", std::process::id()));
+    std::fs::write(&file, robot.to_toml()).unwrap();
+    let name = std::ffi::CString::new(file.to_str().unwrap()).unwrap();
+    let mut handle: *mut ParakinRobot = std::ptr::null_mut();
+    // SAFETY: a valid NUL-terminated path and out-pointer.
+    assert_eq!(unsafe { parakin_robot_from_file(name.as_ptr(), &mut handle) }, ParakinStatus::Ok);
+    std::fs::remove_file(&file).unwrap();
+    for (torque_min, code) in [(0.0, ParakinDistribution::Optimal), (0.3, ParakinDistribution::BacklashFree)]
+    {
+        let mut p = path.clone();
+        p.limits.torque_min = torque_min;
+        let plan = Plan::with_options(
+            &p,
+            PlanOptions { robot: Some(robot.clone()), torques: true, ..PlanOptions::of(&p, 0.002) },
+        )
+        .unwrap();
+        let mut torques = PlanTorques::new(robot.clone(), torque_min);
+        let mut u = [0.0; 4];
+        for s in plan.samples() {
+            let (x, v, a) = (s.pose, s.velocity, s.acceleration);
+            // SAFETY: a valid handle, 3 doubles each, 4 writable.
+            let status = unsafe {
+                parakin_inverse_dynamics(
+                    handle,
+                    x.as_ptr(),
+                    v.as_ptr(),
+                    a.as_ptr(),
+                    code as i32,
+                    torque_min,
+                    u.as_mut_ptr(),
+                )
+            };
+            assert_eq!(status, ParakinStatus::Ok);
+            assert_eq!(&u[..], torques.at(&s).unwrap(), "t = {}", s.t);
+        }
+    }
+    let (x, v, a) = ([0.5, 0.5, 0.0], [0.0; 3], [0.0; 3]);
+    let mut u = [0.0; 4];
+    // SAFETY: as above; then the handle is freed.
+    unsafe {
+        assert_eq!(
+            parakin_inverse_dynamics(handle, x.as_ptr(), v.as_ptr(), a.as_ptr(), 7, 0.0, u.as_mut_ptr()),
+            ParakinStatus::InvalidArgument
+        );
+        assert_eq!(
+            parakin_inverse_dynamics(handle, x.as_ptr(), v.as_ptr(), a.as_ptr(), 3, -1.0, u.as_mut_ptr()),
+            ParakinStatus::InvalidArgument
+        );
+        parakin_robot_free(handle);
+    }
+}
