@@ -52,6 +52,83 @@ pub enum Command {
     Bench(BenchArgs),
     /// Self-calibration: identify the geometry (and the encoder offsets) from logged drive angles alone.
     Calibrate(CalibrateArgs),
+    /// parakin inside LinuxCNC: build and install the kinematics module, write a configuration, run a program headless (docs/linuxcnc.md).
+    Linuxcnc {
+        /// What to do.
+        #[command(subcommand)]
+        action: LinuxcncAction,
+    },
+}
+
+/// `parakin linuxcnc ...`
+#[derive(Debug, Subcommand)]
+pub enum LinuxcncAction {
+    /// Build the kinematics module `parakinkins` (parakin's static library and its C half) and install it where LinuxCNC finds its modules.
+    Install(LinuxcncInstallArgs),
+    /// Write a LinuxCNC configuration for a robot: INI, HAL, the robot file, and with --sim a loopback of commands to feedback.
+    Config(LinuxcncConfigArgs),
+    /// Run a G-code program through LinuxCNC headless on a --sim configuration and record every servo period.
+    Run(LinuxcncRunArgs),
+}
+
+/// `parakin linuxcnc install`
+#[derive(Debug, Args)]
+pub struct LinuxcncInstallArgs {
+    /// The parakin source tree (its Cargo workspace) to build the static library from [default: the one this binary was built from].
+    #[arg(long)]
+    pub source: Option<PathBuf>,
+    /// Where LinuxCNC's modules are [default: Makefile.modinc's, /usr/lib/linuxcnc/modules].
+    #[arg(long)]
+    pub modules: Option<PathBuf>,
+}
+
+/// `parakin linuxcnc config`
+#[derive(Debug, Args)]
+pub struct LinuxcncConfigArgs {
+    /// A built-in robot name or a robot file.
+    #[arg(long)]
+    pub robot: String,
+    /// The configuration's folder (made; an existing one is refused unless empty).
+    #[arg(long)]
+    pub output: PathBuf,
+    /// A simulated machine: the joints' commands looped back as their feedback, with a fault injection on one joint.
+    #[arg(long)]
+    pub sim: bool,
+    /// Every drive's speed limit [rad/s]: the axis velocities are chosen so that no drive exceeds it anywhere in the workspace [default: 6].
+    #[arg(long, allow_hyphen_values = true)]
+    pub drive_speed: Option<f64>,
+    /// Every drive's acceleration limit [rad/s^2] [default: 60].
+    #[arg(long, allow_hyphen_values = true)]
+    pub drive_accel: Option<f64>,
+    /// Servo period [s].
+    #[arg(long, default_value_t = 0.001, allow_hyphen_values = true)]
+    pub servo_period: f64,
+    /// The C axis (orientation) range is +-this [deg].
+    #[arg(long, default_value_t = 15.0, allow_hyphen_values = true)]
+    pub psi_range: f64,
+    /// The X/Y range is the largest square around home where every pose's condition number is at most this (near a singularity the drives' accelerations grow fast, and the axis limits with them shrink).
+    #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
+    pub max_condition: f64,
+}
+
+/// `parakin linuxcnc run`
+#[derive(Debug, Args)]
+pub struct LinuxcncRunArgs {
+    /// A configuration written by `parakin linuxcnc config --sim`.
+    #[arg(long)]
+    pub config: PathBuf,
+    /// The G-code program (millimetres of the robot's base frame, C in degrees).
+    #[arg(long)]
+    pub program: PathBuf,
+    /// The samples CSV: t,x,y,c,q1..qN,x_est,y_est,psi_est,residual,status, then q1_fb..qN_fb.
+    #[arg(long)]
+    pub output: PathBuf,
+    /// A step on one joint's feedback, JOINT:STEP_RAD@T_S (JOINT from 1, T_S seconds after the program starts).
+    #[arg(long)]
+    pub fault: Option<String>,
+    /// Seconds the program may take.
+    #[arg(long, default_value_t = 600.0, allow_hyphen_values = true)]
+    pub timeout: f64,
 }
 
 /// `parakin robot ...`

@@ -3,6 +3,7 @@
 pub mod calibrate;
 pub mod fk;
 pub mod ik;
+pub mod linuxcnc;
 pub mod plan;
 pub mod robot;
 pub mod rt;
@@ -13,7 +14,7 @@ pub mod workspace;
 
 use anyhow::Result;
 
-use crate::cli::{Cli, Command, RobotAction};
+use crate::cli::{Cli, Command, LinuxcncAction, RobotAction};
 
 /// The producing end of a command's pipeline of batches: takes an emptied batch back from
 /// `reuse` (or a new one), empties it with `clear`, has `fill` fill it (`Ok(false)` at the end of
@@ -61,6 +62,9 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         Command::Rt(args) => rt::run(&args),
         Command::Bench(args) => crate::bench::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
+        Command::Linuxcnc { action: LinuxcncAction::Install(args) } => linuxcnc::install(&args),
+        Command::Linuxcnc { action: LinuxcncAction::Config(args) } => linuxcnc::config(&args),
+        Command::Linuxcnc { action: LinuxcncAction::Run(args) } => linuxcnc::run(&args),
     }
 }
 

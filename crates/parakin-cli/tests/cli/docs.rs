@@ -92,11 +92,18 @@ fn the_planning_pages_commands_say_what_it_quotes() {
             if let Some(rest) = line.strip_prefix("parakin ") {
                 let args: Vec<&str> = rest.split_whitespace().collect();
                 last = Some((line.to_string(), parakin(&args, p)));
-            } else if let Some((quoted, fails)) =
-                line.strip_prefix("#   ").map(|q| (q, false)).or_else(|| line.strip_prefix("#!  ").map(|q| (q, true)))
+            } else if let Some((quoted, fails)) = line
+                .strip_prefix("#   ")
+                .map(|q| (q, false))
+                .or_else(|| line.strip_prefix("#!  ").map(|q| (q, true)))
             {
                 let (command, out) = last.as_ref().expect("a quote follows a command");
-                assert_eq!(!out.status.success(), fails, "`{command}`: {}", String::from_utf8_lossy(&out.stderr));
+                assert_eq!(
+                    !out.status.success(),
+                    fails,
+                    "`{command}`: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
                 let said = String::from_utf8_lossy(&out.stderr);
                 for part in quoted.split("; ") {
                     assert!(said.contains(part.trim()), "`{command}` does not say `{part}`:\n{said}");

@@ -14,6 +14,7 @@ mod files;
 mod fk;
 mod gcode;
 mod ik;
+mod linuxcnc;
 mod plan;
 mod plots;
 mod robot;

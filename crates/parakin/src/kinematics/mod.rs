@@ -6,6 +6,8 @@
 //! (J1 of eq. 23 and its time derivative), [`loop_closure`] with [`phi_z`], [`phi_q1`],
 //! [`phi_z_dot`], [`phi_q1_dot`] (eqs. 16, 18, 20, 21), and [`conditioning`] (singularity measures).
 
+#[cfg(feature = "std")]
+mod axis_limits;
 mod closure;
 mod ik;
 mod jacobian;
@@ -13,6 +15,8 @@ pub(crate) mod pinv;
 mod singularity;
 mod workspace;
 
+#[cfg(feature = "std")]
+pub use axis_limits::{AxisLimits, PoseBox, axis_limits, conditioned_box};
 pub use closure::{loop_closure, phi_q1, phi_q1_dot, phi_z, phi_z_dot};
 pub use ik::{InverseKinematics, LegIk, inverse_kinematics, inverse_kinematics_into, leg_ik};
 pub use jacobian::{jacobian, jacobian_dot, jacobian_into, jacobian_row, leg_rate};

@@ -1,0 +1,197 @@
+//! parakin inside LinuxCNC itself (issue 32): the module built and installed, a --sim
+//! configuration, a program with lines, arcs and C moves run headless, and a fault on one joint.
+//! Needs LinuxCNC (Debian's linuxcnc-uspace and linuxcnc-uspace-dev): where it is missing the
+//! test says so and skips, unless PARAKIN_REQUIRE_LINUXCNC is set (CI sets it after installing
+//! LinuxCNC), where that is a failure. One test: LinuxCNC runs one instance at a time.
+
+use std::path::Path;
+
+use parakin::direct::{Newton, NewtonOptions};
+use parakin::kinematics::inverse_kinematics;
+use parakin::{Pose, Robot};
+
+use crate::common::{fails, ok, parakin, read_csv, tmp};
+
+const PROGRAM: &str = "G21 G90 G64 P0.01
+G0 X500 Y500 C0
+G1 X560 Y500 F6000
+G3 X560 Y560 I0 J30
+G1 X500 Y560 C10
+G2 X470 Y530 I0 J-30
+G1 X470 Y470 C-8
+G1 X500 Y500 C0
+M2
+";
+
+fn column(h: &[String], rows: &[Vec<String>], name: &str) -> Vec<f64> {
+    let c = h.iter().position(|x| x == name).unwrap_or_else(|| panic!("no column {name} in {h:?}"));
+    rows.iter().map(|r| r[c].parse().unwrap()).collect()
+}
+
+/// Each drive angle on the turn within pi of its home angle (the module's rule).
+fn joints(robot: &Robot, pose: &Pose, home: &[f64]) -> Vec<f64> {
+    let q = inverse_kinematics(robot, pose).unwrap().q1();
+    let tau = std::f64::consts::TAU;
+    q.iter().zip(home).map(|(q, h)| q + tau * ((h - q) / tau).round()).collect()
+}
+
+#[test]
+fn linuxcnc_runs_the_module_and_its_fault_isolation() {
+    let present = Path::new("/usr/share/linuxcnc/Makefile.modinc").exists()
+        && std::process::Command::new("linuxcnc").arg("-h").output().is_ok();
+    if !present {
+        assert!(
+            std::env::var_os("PARAKIN_REQUIRE_LINUXCNC").is_none(),
+            "LinuxCNC is required here but not installed"
+        );
+        eprintln!(
+            "SKIPPED linuxcnc_runs_the_module_and_its_fault_isolation: LinuxCNC is not installed (apt-get install linuxcnc-uspace linuxcnc-uspace-dev)"
+        );
+        return;
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let d = tmp();
+    let p = d.path();
+    // the module, built in a target folder of its own (this test runs inside cargo's)
+    let target = root.join("target/linuxcnc-module");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_parakin"))
+        .args(["linuxcnc", "install", "--source", root.to_str().unwrap()])
+        .env("CARGO_TARGET_DIR", &target)
+        .output()
+        .unwrap();
+    ok(&out);
+    ok(&parakin(
+        &[
+            "linuxcnc",
+            "config",
+            "--robot",
+            "paper",
+            "--sim",
+            "--output",
+            "sim",
+            "--drive-speed",
+            "6",
+            "--drive-accel",
+            "60",
+        ],
+        p,
+    ));
+    let ini = std::fs::read_to_string(p.join("sim/parakin.ini")).unwrap();
+    assert!(ini.contains("# The axis limits.") && ini.contains("KINEMATICS = parakinkins robot="), "{ini}");
+    std::fs::write(p.join("part.ngc"), PROGRAM).unwrap();
+    ok(&parakin(&["linuxcnc", "run", "--config", "sim", "--program", "part.ngc", "--output", "s.csv"], p));
+    let (h, rows) = read_csv(&p.join("s.csv"));
+    assert!(rows.len() > 1000, "{} periods", rows.len());
+    let robot = Robot::builtin("paper").unwrap();
+    let home = inverse_kinematics(&robot, &robot.home()).unwrap().q1();
+    let (x, y, c) = (column(&h, &rows, "x"), column(&h, &rows, "y"), column(&h, &rows, "c"));
+    let q: Vec<Vec<f64>> = (1..=4).map(|i| column(&h, &rows, &format!("q{i}"))).collect();
+    let fb: Vec<Vec<f64>> = (1..=4).map(|i| column(&h, &rows, &format!("q{i}_fb"))).collect();
+    let est = [column(&h, &rows, "x_est"), column(&h, &rows, "y_est"), column(&h, &rows, "psi_est")];
+    let pose = |k: usize| Pose::new(x[k] / 1000.0, y[k] / 1000.0, c[k].to_radians());
+    let ik: Vec<Vec<f64>> = (0..rows.len()).map(|k| joints(&robot, &pose(k), &home)).collect();
+    // the joint commands: LinuxCNC's interpolation of our inverse kinematics of its axis commands
+    let mut worst: f64 = 0.0;
+    for k in 3..rows.len() {
+        for i in 0..4 {
+            let cubic = (ik[k - 3][i] + 4.0 * ik[k - 2][i] + ik[k - 1][i]) / 6.0;
+            worst = worst.max((q[i][k] - cubic).abs());
+        }
+    }
+    assert!(worst <= 1e-9, "joint commands against the interpolated inverse kinematics: {worst} rad");
+    // the estimate: our direct kinematics of the joints the module was given
+    let mut newton = Newton::new(std::sync::Arc::new(robot.clone()), NewtonOptions::default());
+    let mut worst: f64 = 0.0;
+    for k in 1..rows.len() {
+        let given: Vec<f64> = (0..4).map(|i| fb[i][k]).collect();
+        newton.solve(&given, &Pose::new(est[0][k - 1], est[1][k - 1], est[2][k - 1]));
+        let n = newton.pose();
+        worst = worst.max((n.x - est[0][k]).abs()).max((n.y - est[1][k]).abs()).max((n.z - est[2][k]).abs());
+    }
+    assert!(worst <= 1e-9, "the module's estimate against Newton's method on its joints: {worst}");
+    // the drives within the limits given to `config`
+    let ts = 0.001;
+    let (mut speed, mut accel): (f64, f64) = (0.0, 0.0);
+    for qi in &q {
+        for k in 1..rows.len() - 1 {
+            speed = speed.max((qi[k + 1] - qi[k - 1]).abs() / (2.0 * ts));
+            accel = accel.max((qi[k + 1] - 2.0 * qi[k] + qi[k - 1]).abs() / (ts * ts));
+        }
+    }
+    // (the axis limits hold the worst pose of the box: near its centre the drives keep well below)
+    eprintln!("largest drive speed {speed:.4} rad/s (limit 6), acceleration {accel:.4} rad/s^2 (limit 60)");
+    assert!(speed <= 6.0 && accel <= 60.0, "drive speed {speed} rad/s, acceleration {accel} rad/s^2");
+    assert!(speed > 0.1, "the program moves the drives ({speed} rad/s)");
+    let statuses: Vec<&str> =
+        rows.iter().map(|r| r[h.iter().position(|x| x == "status").unwrap()].as_str()).collect();
+    assert!(statuses.iter().all(|s| *s == "ok"), "{:?}", statuses.iter().find(|s| **s != "ok"));
+
+    // a step of 0.05 rad on joint 2's feedback half a second into the program
+    ok(&parakin(
+        &[
+            "linuxcnc",
+            "run",
+            "--config",
+            "sim",
+            "--program",
+            "part.ngc",
+            "--output",
+            "f.csv",
+            "--fault",
+            "2:0.05@0.5",
+        ],
+        p,
+    ));
+    let (h, rows) = read_csv(&p.join("f.csv"));
+    let q: Vec<Vec<f64>> = (1..=4).map(|i| column(&h, &rows, &format!("q{i}"))).collect();
+    let fb2 = column(&h, &rows, "q2_fb");
+    let est = [column(&h, &rows, "x_est"), column(&h, &rows, "y_est"), column(&h, &rows, "psi_est")];
+    let status: Vec<String> =
+        rows.iter().map(|r| r[h.iter().position(|x| x == "status").unwrap()].clone()).collect();
+    let step = (1..rows.len()).find(|&k| (fb2[k] - q[1][k - 1]).abs() > 0.04).expect("the fault's step");
+    let named = (step..rows.len()).find(|&k| status[k] == "isolated:q2").expect("joint 2 isolated");
+    assert!(named - step < 5, "isolated {} periods after the step", named - step);
+    assert!(status[..step].iter().all(|s| s == "ok"));
+    let mut worst: f64 = 0.0;
+    for k in named..rows.len() {
+        // the joints commanded a period before (the loopback's feedback), without the fault
+        let cmd: Vec<f64> = (0..4).map(|i| q[i][k - 1]).collect();
+        newton.solve(&cmd, &Pose::new(est[0][k], est[1][k], est[2][k]));
+        let n = newton.pose();
+        worst = worst.max((n.x - est[0][k]).abs()).max((n.y - est[1][k]).abs()).max((n.z - est[2][k]).abs());
+    }
+    assert!(worst <= 1e-6, "the estimate with joint 2 isolated: {worst} from the commanded pose");
+
+    // a program LinuxCNC refuses: one line, a failure's exit code, no samples file
+    std::fs::write(p.join("far.ngc"), "G21 G90\nG1 X2000 Y500 F600\nM2\n").unwrap();
+    let out =
+        parakin(&["linuxcnc", "run", "--config", "sim", "--program", "far.ngc", "--output", "x.csv"], p);
+    fails(&out, &["far.ngc: LinuxCNC: "]);
+    assert!(!p.join("x.csv").exists());
+    // a configuration `run` cannot drive, and bad flags
+    fails(
+        &parakin(
+            &["linuxcnc", "run", "--config", "nowhere", "--program", "part.ngc", "--output", "x.csv"],
+            p,
+        ),
+        &["--config nowhere"],
+    );
+    fails(
+        &parakin(
+            &[
+                "linuxcnc",
+                "run",
+                "--config",
+                "sim",
+                "--program",
+                "part.ngc",
+                "--output",
+                "x.csv",
+                "--fault",
+                "5:0.1@1",
+            ],
+            p,
+        ),
+        &["--fault 5:0.1@1: give JOINT:STEP_RAD@T_S"],
+    );
+}
