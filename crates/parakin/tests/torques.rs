@@ -273,3 +273,32 @@ fn preloaded_plans_keep_torque_min_with_constant_signs_or_say_how_much_is_possib
         Plan::with_options(&path, PlanOptions { limits: path.limits, ..opts }).unwrap();
     }
 }
+
+/// Where the orientation turns (along a line, and in place: a segment of no length), the
+/// torques stay within their limits too; a robot of five drives is refused (its split moves
+/// along one null-space direction only, short of the zonotope).
+#[test]
+fn turning_motions_keep_the_limits_and_five_drives_are_refused() {
+    let robot = robot([1.5; 4]);
+    let turning = format!(
+        "start = [0.5, 0.5, 0.0]\n[limits]\n{FAST}\n\
+         [[segment]]\nkind = \"line\"\nto = [0.52, 0.52]\npsi_end = -0.3\n\
+         [[segment]]\nkind = \"line\"\nto = [0.52, 0.52]\npsi_end = 0.4\n\
+         [[segment]]\nkind = \"line\"\nto = [0.5, 0.5]\npsi_end = 0.0\n"
+    );
+    for torque_min in [0.0, 0.2] {
+        let plan = plan(&turning, &robot, true, torque_min).unwrap();
+        let mut torques = PlanTorques::new(robot.clone(), torque_min);
+        let mut top: f64 = 0.0;
+        for s in plan.samples() {
+            let u = torques.at(&s).unwrap_or_else(|e| panic!("torque_min {torque_min}: {e}")).to_vec();
+            top = top.max(u.iter().fold(0.0, |m: f64, x| m.max(x.abs())));
+        }
+        assert!(top > 1.4, "torque_min {torque_min}: the limits bind ({top})");
+    }
+    let ring5 = Arc::new(Robot::builtin("ring5").unwrap());
+    match plan(&circle(0.5, 0.5, 0.05), &ring5, true, 0.0) {
+        Err(Error::Plan(PlanError::Refused { why: Refusal::TorquesNeedRobot { legs: Some(5) }, .. })) => {}
+        other => panic!("{:?}", other.map(|p| p.summary.duration)),
+    }
+}

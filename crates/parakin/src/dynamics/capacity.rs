@@ -11,8 +11,11 @@
 //! |t_i| <= 1, c = sum_i J1_i^T (lo_i + hi_i) / 2 and the generators g_i = J1_i^T (hi_i - lo_i) / 2.
 //! In 3-D its facets are spanned by pairs of generators: normal n_ij = g_i x g_j (unit), offset
 //! d_ij = sum_k |n_ij . g_k|, and W is reachable iff |n_ij . (W - c)| <= d_ij for every pair (12
-//! half-spaces for four drives). The optimal split ([`Distribution::Optimal`]) reaches every
-//! such wrench; the minimum-norm split only those whose least-norm torques are within the limits.
+//! half-spaces for four drives). With three or four drives the optimal split
+//! ([`Distribution::Optimal`]) reaches every such wrench (its torques of one wrench form a point or
+//! a line); the minimum-norm split only those whose least-norm torques are within the limits. With
+//! five or more drives the split moves along one null-space direction only and reaches less: the
+//! planner's torque limits take three or four drives.
 //! With a preload ([`Distribution::BacklashFree`]) the box is sign(z_i) u_i in [torque_min, limit_i],
 //! the signs those of the null-space direction z (drive 1 positive).
 //!
@@ -56,7 +59,9 @@ impl TorqueCaps {
             return self.accel;
         }
         let x = v / self.speed;
-        (self.accel * (1.0 - self.friction * x - (1.0 - self.friction) * x * x)).max(0.0)
+        let left = 1.0 - self.friction * x - (1.0 - self.friction) * x * x;
+        // (an infinite accel with a finite speed: no limit below the speed, none above it)
+        if left <= 0.0 { 0.0 } else { self.accel * left }
     }
 }
 

@@ -104,6 +104,15 @@ pub enum Refusal {
     /// Drive limits without a robot to check them on.
     #[error("drive_speed and drive_accel need a robot (PlanOptions::robot) to be checked against")]
     DriveLimitsNeedRobot,
+    /// Torque limits without a robot, or with one whose drives the split cannot share optimally.
+    #[error("{}", match .legs {
+        None => "torque limits (and torque_min) need a robot (PlanOptions::robot) with its dynamics".to_string(),
+        Some(n) => format!("torque limits take a robot of 3 or 4 drives, this one has {n} (the split moves along one null-space direction only)"),
+    })]
+    TorquesNeedRobot {
+        /// The robot's drives, if there is one.
+        legs: Option<usize>,
+    },
     /// A start pose with NaN or infinity.
     #[error("the start pose must be finite")]
     NonFiniteStart,

@@ -117,7 +117,14 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             return Ok(Caps { cap, acc, kappa: 0.0, k3: 0.0, jerk, torques });
         }
         // five probes a cell, and no further apart than the drive limits' cells
-        let m = if robot.is_some() { ((s1 - s0) / DRIVE_CELL).ceil().max(4.0) as usize } else { 4 };
+        // (and no more than PSI_PROBE of orientation apart: a turning span changes the drives'
+        // leverage with psi as much as with the position)
+        let m = if robot.is_some() {
+            let turn = (span.psi.along(s1).0 - span.psi.along(s0).0).abs();
+            ((s1 - s0) / DRIVE_CELL).ceil().max((turn / PSI_PROBE).ceil()).max(4.0) as usize
+        } else {
+            4
+        };
         let mut probes: Vec<Real> = (0..=m).map(|j| s0 + (s1 - s0) * j as Real / m as Real).collect();
         if let PsiLaw::Along { from, to, .. } = span.psi {
             // where |h'| and |h''| peak: sigma = 1/2 and 1/2 +- sqrt(3)/6

@@ -118,6 +118,8 @@ const CELLS_PER_BLEND: usize = 16;
 const CELLS_TURNING: usize = 32;
 /// Cell length where drive limits apply (J1 changes over centimetres) \[m\].
 const DRIVE_CELL: Real = 2e-3;
+/// The most orientation between two probes of a cell's drive and torque limits \[rad\].
+const PSI_PROBE: Real = 5e-3;
 /// Spans shorter than this are left out (what rounding leaves of a segment that its two blends
 /// consumed) \[m\].
 const MIN_SPAN: Real = 1e-12;

@@ -6,6 +6,7 @@ use crate::error::DirectError;
 use crate::prelude::*;
 
 use super::*;
+use crate::dynamics::TorqueCaps;
 
 /// How a segment meets the next one.
 enum Junction {
@@ -33,6 +34,17 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         opts.limits.validate()?;
         if opts.limits.has_drive_limits() && opts.robot.is_none() {
             return Err(refused("limits", Refusal::DriveLimitsNeedRobot));
+        }
+        if opts.torques || opts.limits.torque_min > 0.0 {
+            match opts.robot.as_deref().map(Robot::n_legs) {
+                Some(3 | 4) if opts.torques => {}
+                legs => {
+                    return Err(refused(
+                        "limits",
+                        Refusal::TorquesNeedRobot { legs: legs.filter(|_| opts.torques) },
+                    ));
+                }
+            }
         }
         if !opts.start.iter().all(|v| v.is_finite()) {
             return Err(refused("start", Refusal::NonFiniteStart));
@@ -249,7 +261,8 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                     if dpsi == 0.0 {
                         return Err(refused(place, Refusal::NoLengthNorRotation));
                     }
-                    let samples = samples_for(psi_time(dpsi, &limits), self.opts.ts).max(1);
+                    let least = psi_time(dpsi, &limits).max(self.turn_time_for_torques(seg, dpsi, place)?);
+                    let samples = samples_for(least, self.opts.ts).max(1);
                     let turn = Profile::with_duration(dpsi, 0.0, 0.0, samples as Real * self.opts.ts);
                     self.push_hold(seg, place.clone(), samples, Some(turn))?;
                 } else {
@@ -379,6 +392,67 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
             motion,
             place,
         })
+    }
+
+    /// With torque limits, the shortest time of a rest-to-rest turn of `dpsi` in place (the
+    /// quintic of eq. 9's completion: peak speed 1.875 dpsi / T, peak acceleration
+    /// 5.7735 dpsi / T^2) whose peak acceleration stays within the torques' cap at its peak
+    /// speed (`TorqueCaps` with psi as the path parameter, the smallest over nine probes of the
+    /// turn): T doubled until it fits, then bisected. 0 without torque limits.
+    fn turn_time_for_torques(&self, seg: &Pending, dpsi: Real, place: &Arc<str>) -> Result<Real> {
+        let Some(robot) = self.opts.robot.clone().filter(|_| self.opts.torques) else { return Ok(0.0) };
+        let dynamics = crate::dynamics::Dynamics::new(robot);
+        let at = seg.curve.frame(0.0).point;
+        let mut caps = TorqueCaps { accel: Real::INFINITY, speed: Real::INFINITY, friction: 0.0 };
+        for k in 0..=8 {
+            let pose = Pose::new(at.x, at.y, seg.psi_start + dpsi * k as Real / 8.0);
+            let fail = |e: Error| {
+                refused(
+                    place,
+                    Refusal::DriveLimitsUnevaluable { pose: [pose.x, pose.y, pose.z], cause: Box::new(e) },
+                )
+            };
+            match dynamics
+                .torque_caps(&pose, &Pose::new(0.0, 0.0, 1.0), &[], self.opts.limits.torque_min)
+                .map_err(fail)?
+            {
+                Ok(t) => {
+                    caps = TorqueCaps {
+                        accel: caps.accel.min(t.accel),
+                        speed: caps.speed.min(t.speed),
+                        friction: caps.friction.max(t.friction),
+                    };
+                }
+                Err(crate::dynamics::CapsFault::AtRest { largest_preload }) => {
+                    let pose = [pose.x, pose.y, pose.z];
+                    return Err(refused(
+                        place,
+                        Refusal::Torques { pose, torque_min: self.opts.limits.torque_min, largest_preload },
+                    ));
+                }
+            }
+        }
+        let d = dpsi.abs();
+        let fits = |t: Real| QUINTIC_PEAK_ACCEL * d / (t * t) <= caps.accel_at(QUINTIC_PEAK_SPEED * d / t);
+        let mut hi = 1e-3_f64.max(QUINTIC_PEAK_SPEED * d / caps.speed.min(Real::MAX));
+        let mut tries = 0;
+        while !fits(hi) {
+            hi *= 2.0;
+            tries += 1;
+            if tries > 80 {
+                return Err(refused(place, Refusal::NoSpeed));
+            }
+        }
+        let mut lo = 0.5 * hi;
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if fits(mid) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Ok(hi)
     }
 
     pub(super) fn push_hold(
