@@ -400,6 +400,19 @@ pub struct PlanArgs {
     /// sign that never changes, stops included; 0 = none. Overrides a path file's `torque_min`.
     #[arg(long, allow_hyphen_values = true)]
     pub torque_min: Option<f64>,
+    /// Who reads a G-code program: parakin's own reader, or LinuxCNC's interpreter (the whole
+    /// RS274/NGC dialect: O-words, parameters, expressions, canned cycles; needs LinuxCNC, docs/linuxcnc.md).
+    #[arg(long, value_enum, default_value_t = Interpreter::Builtin)]
+    pub interpreter: Interpreter,
+}
+
+/// `plan --interpreter`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Interpreter {
+    /// parakin's reader (docs/gcode.md).
+    Builtin,
+    /// LinuxCNC's interpreter, through its Python module `gcode`.
+    Rs274,
 }
 
 /// `parakin simulate`

@@ -221,6 +221,9 @@ fn run_gcode(args: &PlanArgs, robot: Option<&Robot>) -> Result<()> {
     check_limits(args, &limits, robot)?;
     let mut gopts = gcode_options(home, args.origin, args.scale, limits);
     gopts.stop_at_curvature_jumps = args.stop_at_curvature_jumps;
+    if args.interpreter == crate::cli::Interpreter::Rs274 {
+        return run_rs274(args, robot, &gopts);
+    }
     let report = match robot {
         Some(r) => check_gcode(&text, &gopts, r),
         None => check(&text, &gopts),
@@ -251,6 +254,182 @@ fn run_gcode(args: &PlanArgs, robot: Option<&Robot>) -> Result<()> {
         report.feed_time, report.length, report.segments
     );
     Ok(())
+}
+
+/// LinuxCNC's interpreter as the reader: its canonical commands (the script `canon_rs274.py`,
+/// run with LinuxCNC's /usr/bin/python3, whose `gcode` module is the interpreter), turned into
+/// segments by the library and planned as the built-in reader's are. The interpreter gets what a
+/// program expects of a machine: a parameter file whose G28 and G30 positions are the robot's
+/// home in the program's machine coordinates (where the built-in reader sends them), tools
+/// without offsets, the program's folder as the subroutine path.
+fn run_rs274(
+    args: &PlanArgs,
+    robot: Option<&Robot>,
+    gopts: &parakin::trajectory::gcode::GcodeOptions,
+) -> Result<()> {
+    let path = &args.path;
+    let python = "/usr/bin/python3";
+    let ok = std::process::Command::new(python)
+        .args(["-c", "import gcode, rs274.interpret"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        bail!(crate::Worded {
+            kind: parakin::ErrorKind::Gcode,
+            text: format!(
+                "{path}: --interpreter rs274 needs LinuxCNC's interpreter (its Python module `gcode` for {python}): apt-get install linuxcnc-uspace, or --interpreter builtin"
+            ),
+        });
+    }
+    let program = std::fs::canonicalize(path).with_context(|| format!("cannot read {path}"))?;
+    let folder = program.parent().map_or_else(|| std::path::PathBuf::from("."), std::path::Path::to_path_buf);
+    let work =
+        std::env::temp_dir().join(format!("parakin-rs274-{}-{}", std::process::id(), args.ts.to_bits()));
+    std::fs::create_dir_all(&work)?;
+    // G28 and G30 at the robot's home, in the program's machine millimetres
+    let h = (gopts.home.xy() - gopts.origin) / gopts.scale * 1000.0;
+    let c = gopts.home.z.to_degrees();
+    std::fs::write(
+        work.join("rs.var"),
+        format!(
+            "5161\t{}\n5162\t{}\n5163\t0\n5166\t{c}\n5181\t{}\n5182\t{}\n5183\t0\n5186\t{c}\n5220\t1\n",
+            h.x, h.y, h.x, h.y
+        ),
+    )?;
+    std::fs::write(
+        work.join("rs.ini"),
+        format!(
+            "[RS274NGC]\nPARAMETER_FILE = {}\nSUBROUTINE_PATH = {}\n",
+            work.join("rs.var").display(),
+            folder.display()
+        ),
+    )?;
+    // (LinuxCNC 2.9's module crashes on tool changes and tool length offsets, T, M6 with G43 H,
+    // without a running LinuxCNC's tool data: the words go; neither moves a planar robot)
+    let source = std::fs::read_to_string(&program).with_context(|| format!("cannot read {path}"))?;
+    let (stripped, tools) = without_tool_selects(&source);
+    let read = work.join(program.file_name().unwrap_or_default());
+    std::fs::write(&read, stripped)?;
+    if tools > 0 {
+        eprintln!(
+            "parakin: warning: {path}: {} of tool changes and tool length offsets (T, M6, G43, H) left out before LinuxCNC's interpreter reads the program (its standalone module crashes on them; neither moves the planar robot)",
+            plural(tools as u64, "word", "words")
+        );
+    }
+    let script = work.join("canon_rs274.py");
+    std::fs::write(&script, include_str!("canon_rs274.py"))?;
+    let out = std::process::Command::new(python)
+        .arg(&script)
+        .arg(&read)
+        .arg(work.join("rs.var"))
+        .env("INI_FILE_NAME", work.join("rs.ini"))
+        .current_dir(&folder)
+        .output();
+    let _ = std::fs::remove_dir_all(&work);
+    if let Ok(o) = &out
+        && o.status.code().is_none()
+    {
+        bail!(crate::Worded {
+            kind: parakin::ErrorKind::Gcode,
+            text: format!("{path}: LinuxCNC's interpreter crashed ({}) reading the program", o.status),
+        });
+    }
+    let out = out.with_context(|| format!("{path}: cannot run LinuxCNC's interpreter"))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let why = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("refused").trim().to_string();
+        bail!(crate::Worded {
+            kind: parakin::ErrorKind::Gcode,
+            text: format!("{path}: LinuxCNC's interpreter: {why}")
+        });
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let canonical =
+        parakin::trajectory::gcode::canonical_segments(&text, gopts).map_err(|e| gcode_error(path, &e))?;
+    for w in &canonical.warnings {
+        eprintln!("parakin: warning: {path}: {w}");
+    }
+    for n in &canonical.notes {
+        eprintln!("plan: {n}");
+    }
+    let feed_time: f64 = canonical
+        .segments
+        .iter()
+        .map(|s| match s.timing {
+            parakin::trajectory::Timing::Feed { speed } if speed > 0.0 => s.geometry.length() / speed,
+            parakin::trajectory::Timing::Dwell { seconds } => seconds,
+            _ => 0.0,
+        })
+        .sum();
+    check_budget(args, feed_time, path)?;
+    let spec = PathSpec {
+        start: gopts.start,
+        limits: gopts.limits,
+        segments: Vec::new(),
+        stop_at_curvature_jumps: gopts.stop_at_curvature_jumps,
+    };
+    let opts = options(args, &spec, args.ts, robot);
+    let count = canonical.segments.len();
+    let segments = canonical.segments.into_iter().map(Ok);
+    let none = || None;
+    write_plan(args, &spec, opts, segments, robot, path, &none)?;
+    eprintln!(
+        "plan: LinuxCNC's interpreter read the program: {count} segments, the approach included; at their feeds they take {feed_time:.6} s"
+    );
+    Ok(())
+}
+
+/// `text` without its tool changes and tool length offsets: the words T (any number), M6, G43
+/// (and G43.1, G43.2) and H, outside comments and `<...>` names, each replaced by spaces so that
+/// every word keeps its place; and how many words went.
+fn without_tool_selects(text: &str) -> (String, usize) {
+    let tool_word = |letter: char, value: &str| match letter.to_ascii_uppercase() {
+        'T' | 'H' => true,
+        'M' => value.parse::<f64>().is_ok_and(|v| v == 6.0),
+        'G' => value.parse::<f64>().is_ok_and(|v| v == 43.0 || v == 43.1 || v == 43.2),
+        _ => false,
+    };
+    let mut out = String::with_capacity(text.len());
+    let mut count = 0;
+    for line in text.split_inclusive('\n') {
+        let chars: Vec<char> = line.chars().collect();
+        let (mut depth, mut name, mut rest) = (0usize, false, false);
+        let mut i = 0;
+        while i < chars.len() {
+            let c = chars[i];
+            match c {
+                '(' if !name => depth += 1,
+                ')' if depth > 0 => depth -= 1,
+                ';' if depth == 0 && !name => rest = true,
+                '<' if depth == 0 && !rest => name = true,
+                '>' if name => name = false,
+                c if c.is_ascii_alphabetic() && depth == 0 && !name && !rest => {
+                    // the word's number: spaces, then digits and a point
+                    let mut j = i + 1;
+                    while j < chars.len() && chars[j] == ' ' {
+                        j += 1;
+                    }
+                    let from = j;
+                    while j < chars.len() && (chars[j].is_ascii_digit() || chars[j] == '.') {
+                        j += 1;
+                    }
+                    // (a letter inside a keyword or function name, `ATAN`, `RETURN`: no number follows)
+                    let prev_letter = i > 0 && chars[i - 1].is_ascii_alphabetic();
+                    let value: String = chars[from..j].iter().collect();
+                    if j > from && !prev_letter && tool_word(c, &value) {
+                        out.extend(std::iter::repeat_n(' ', j - i));
+                        count += 1;
+                        i = j;
+                        continue;
+                    }
+                }
+                _ => {}
+            }
+            out.push(c);
+            i += 1;
+        }
+    }
+    (out, count)
 }
 
 /// Samples per batch handed to the writing thread, and batches in flight (a few MiB at most).

@@ -195,3 +195,135 @@ fn linuxcnc_runs_the_module_and_its_fault_isolation() {
         &["--fault 5:0.1@1: give JOINT:STEP_RAD@T_S"],
     );
 }
+
+/// Each sample's distance to the other trajectory's polyline, the other's samples near it in
+/// arc length (both follow the path in order): the largest [m].
+fn path_distance(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
+    let arc = |p: &[(f64, f64)]| {
+        let mut s = vec![0.0];
+        for w in p.windows(2) {
+            s.push(s.last().unwrap() + (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1));
+        }
+        s
+    };
+    let (sa, sb) = (arc(a), arc(b));
+    let mut worst: f64 = 0.0;
+    let mut lo = 0;
+    for (k, p) in a.iter().enumerate() {
+        while lo + 1 < b.len() && sb[lo + 1] < sa[k] - 0.005 {
+            lo += 1;
+        }
+        let mut best = f64::INFINITY;
+        let mut j = lo;
+        while j + 1 < b.len() && sb[j] <= sa[k] + 0.005 {
+            let (q0, q1) = (b[j], b[j + 1]);
+            let (dx, dy) = (q1.0 - q0.0, q1.1 - q0.1);
+            let l2 = dx * dx + dy * dy;
+            let t =
+                if l2 > 0.0 { (((p.0 - q0.0) * dx + (p.1 - q0.1) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+            best = best.min((p.0 - q0.0 - t * dx).hypot(p.1 - q0.1 - t * dy));
+            j += 1;
+        }
+        if best.is_finite() {
+            worst = worst.max(best);
+        }
+    }
+    worst
+}
+
+/// `plan --interpreter rs274`: LinuxCNC's interpreter reads the corpus's programs that the
+/// built-in reader reads too and gives the same moves (the same end, the path within the
+/// blending tolerances), reads what the built-in reader refuses (O-word subroutines with
+/// parameters and expressions, a canned cycle), and its refusals are one line naming the line.
+#[test]
+fn linuxcncs_interpreter_reads_the_same_moves_and_the_whole_dialect() {
+    let present = std::process::Command::new("/usr/bin/python3")
+        .args(["-c", "import gcode, rs274.interpret"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !present {
+        assert!(
+            std::env::var_os("PARAKIN_REQUIRE_LINUXCNC").is_none(),
+            "LinuxCNC is required here but not installed"
+        );
+        eprintln!(
+            "SKIPPED linuxcncs_interpreter_reads_the_same_moves_and_the_whole_dialect: LinuxCNC's Python module gcode is missing"
+        );
+        return;
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let corpus = root.join("crates/parakin/tests/gcode-corpus");
+    let d = tmp();
+    let p = d.path();
+    let xy = |file: &str| {
+        let (h, rows) = read_csv(&p.join(file));
+        let (x, y) = (column(&h, &rows, "x"), column(&h, &rows, "y"));
+        x.into_iter().zip(y).collect::<Vec<_>>()
+    };
+    for name in [
+        "linuxcnc-arcspiral-r.ngc",
+        "linuxcnc-steve-g91_1.ngc",
+        "linuxcnc-skeleton.ngc",
+        "sketchucam-arc-rword.gcode",
+        "vectric-demo.gcode",
+        "fusion360-grbl-hole-boring.nc",
+        "gcodetools-longmill-line.nc",
+        "pcb2gcode-back.ngc",
+    ] {
+        let program = corpus.join(name);
+        let program = program.to_str().unwrap();
+        let common =
+            ["plan", "--robot", "paper", "--path", program, "--ts", "0.005", "--tolerance", "0.0001"];
+        ok(&parakin(&[&common[..], &["--output", "b.csv"]].concat(), p));
+        let out = parakin(&[&common[..], &["--output", "r.csv", "--interpreter", "rs274"]].concat(), p);
+        ok(&out);
+        assert!(String::from_utf8_lossy(&out.stderr).contains("LinuxCNC's interpreter read the program"));
+        let (b, r) = (xy("b.csv"), xy("r.csv"));
+        let (eb, er) = (b.last().unwrap(), r.last().unwrap());
+        assert!(
+            (eb.0 - er.0).abs() < 1e-9 && (eb.1 - er.1).abs() < 1e-9,
+            "{name}: ends at {er:?} against {eb:?}"
+        );
+        let apart = path_distance(&r, &b).max(path_distance(&b, &r));
+        eprintln!("{name}: the two readers' paths at most {:.3} um apart", apart * 1e6);
+        // (the built-in reader blends within the program's own G64 P, at most 0.1 mm here; the
+        // interpreter's moves within --tolerance)
+        assert!(apart <= 2.5e-4, "{name}: the paths {apart} m apart");
+    }
+    // what only the interpreter reads: subroutines with parameters and expressions, a canned cycle
+    std::fs::write(
+        p.join("sub.ngc"),
+        "G21 G90\n#1 = 10\no100 sub\n  G1 X[#1 * 2] Y[#2 + 1] F600\no100 endsub\nG0 X0 Y0\no100 call [5] [3]\nG1 X[#1] Y0\nM2\n",
+    )
+    .unwrap();
+    for program in ["sub.ngc", corpus.join("err-pcb2gcode-drill-g81.ngc").to_str().unwrap()] {
+        let common = ["plan", "--robot", "paper", "--path", program, "--ts", "0.005"];
+        assert!(
+            !parakin(&[&common[..], &["--output", "b.csv"]].concat(), p).status.success(),
+            "{program}: the built-in reader refuses it"
+        );
+        ok(&parakin(&[&common[..], &["--output", "r.csv", "--interpreter", "rs274"]].concat(), p));
+    }
+    let r = xy("r.csv");
+    assert!(r.len() > 10);
+    ok(&parakin(
+        &["plan", "--path", "sub.ngc", "--ts", "0.005", "--output", "s.csv", "--interpreter", "rs274"],
+        p,
+    ));
+    let s = xy("s.csv");
+    let end = s.last().unwrap();
+    // o100 call [5] [3]: X = 10, Y = 4 mm (its own #1, #2), then X = #1 = 10 mm, Y 0: program zero at the home
+    assert!((end.0 - 0.51).abs() < 1e-12 && (end.1 - 0.5).abs() < 1e-12, "{end:?}");
+    assert!(
+        s.iter().any(|q| (q.0 - 0.51).abs() < 1e-9 && (q.1 - 0.504).abs() < 1e-9),
+        "the subroutine's move to (10, 4) mm"
+    );
+    std::fs::write(p.join("bad.ngc"), "G21\nG1 X1 F100\nG1 X[1/0]\nM2\n").unwrap();
+    fails(
+        &parakin(
+            &["plan", "--path", "bad.ngc", "--ts", "0.005", "--output", "x.csv", "--interpreter", "rs274"],
+            p,
+        ),
+        &["bad.ngc: LinuxCNC's interpreter: line 3: Attempt to divide by zero"],
+    );
+}

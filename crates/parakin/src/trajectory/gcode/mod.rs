@@ -80,6 +80,7 @@ impl GcodeOptions {
 }
 
 pub use crate::error::RefusedLine;
+pub use canonical::{CanonicalProgram, canonical_segments};
 
 /// The errors of a program listed at once.
 pub const LISTED_ERRORS: usize = 20;
@@ -187,6 +188,7 @@ pub fn check_with(
     Ok(report)
 }
 
+mod canonical;
 mod lex;
 mod modal;
 mod moves;
