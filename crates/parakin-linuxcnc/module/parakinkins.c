@@ -6,7 +6,8 @@
  *   loadrt parakinkins robot=/path/robot.toml period=1000000 counts=65536
  *
  * Units: the axes X, Y in millimetres of the robot's base frame and C (the platform's
- * orientation) in degrees; the joints 0..n-1 are the drives, angular, in degrees.
+ * orientation) in degrees; the joints 0..n-1 are the drives, angular, in degrees. Z (and any
+ * other axis) is no joint's: a program's Z moves are followed by nothing.
  *
  * kinematicsInverse: the inverse kinematics; kinematicsForward: Newton's method on all joints
  * from the pose LinuxCNC passes in (least squares where they disagree); both return -1 where the
@@ -79,12 +80,11 @@ int kinematicsForward(const double *joints, EmcPose *pos, const KINEMATICS_FORWA
     (void)fflags;
     (void)iflags;
     if (pk_forward(joints, w) != 0) return -1;
+    /* the plane's coordinates; Z (which the configs carry so that programs with Z moves run)
+       and the others are no joint's: left as LinuxCNC passed them */
     pos->tran.x = w[0];
     pos->tran.y = w[1];
-    pos->tran.z = 0.0;
-    pos->a = pos->b = 0.0;
     pos->c = w[2];
-    pos->u = pos->v = pos->w = 0.0;
     return 0;
 }
 

@@ -166,12 +166,13 @@ pub fn config(args: &LinuxcncConfigArgs) -> Result<()> {
     std::fs::write(dir.join("parakin.hal"), hal_text(n, args.sim))?;
     std::fs::write(dir.join("robot.toml"), robot.to_toml())?;
     std::fs::write(dir.join("tool.tbl"), "T1 P1 D0 Z0 ;no tool\n")?;
-    // G28 (5161..) and G30 (5181..) at the robot's home: where the built-in reader sends them
+    // G28 (5161..) and G30 (5181..) at the robot's home: where the built-in reader sends them;
+    // G54 (5221..) with program zero at the home too, as the built-in reader places a program
     let (hx, hy, hc) = (home.x * MM, home.y * MM, home.z * DEG);
     std::fs::write(
         dir.join("parakin.var"),
         format!(
-            "5161\t{hx}\n5162\t{hy}\n5163\t0\n5166\t{hc}\n5181\t{hx}\n5182\t{hy}\n5183\t0\n5186\t{hc}\n5220\t1\n"
+            "5161\t{hx}\n5162\t{hy}\n5163\t0\n5166\t{hc}\n5181\t{hx}\n5182\t{hy}\n5183\t0\n5186\t{hc}\n5220\t1\n5221\t{hx}\n5222\t{hy}\n5223\t0\n5226\t{hc}\n"
         ),
     )?;
     std::fs::write(dir.join("headless.py"), HEADLESS)?;
@@ -274,7 +275,8 @@ SERVO_PERIOD = {period_ns}
 HALFILE = {d}/parakin.hal
 
 [TRAJ]
-COORDINATES = XYC
+# Z is no joint's (a planar robot): it is here so that programs with Z moves run; they move nothing
+COORDINATES = XYZC
 LINEAR_UNITS = mm
 ANGULAR_UNITS = degree
 DEFAULT_LINEAR_VELOCITY = {dv:.6}
@@ -296,6 +298,13 @@ MAX_ACCELERATION = {ax:.6}
 [AXIS_Y]
 MIN_LIMIT = {y0:.6}
 MAX_LIMIT = {y1:.6}
+MAX_VELOCITY = {vx:.6}
+MAX_ACCELERATION = {ax:.6}
+
+[AXIS_Z]
+# no joint's: programs' Z moves are accepted and move nothing
+MIN_LIMIT = -1000
+MAX_LIMIT = 1000
 MAX_VELOCITY = {vx:.6}
 MAX_ACCELERATION = {ax:.6}
 

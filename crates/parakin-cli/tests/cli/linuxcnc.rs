@@ -12,14 +12,15 @@ use parakin::{Pose, Robot};
 
 use crate::common::{fails, ok, parakin, read_csv, tmp};
 
+/// Program zero at the robot's home (the config's G54), millimetres and degrees.
 const PROGRAM: &str = "G21 G90 G64 P0.01
-G0 X500 Y500 C0
-G1 X560 Y500 F6000
-G3 X560 Y560 I0 J30
-G1 X500 Y560 C10
-G2 X470 Y530 I0 J-30
-G1 X470 Y470 C-8
-G1 X500 Y500 C0
+G0 X0 Y0 C0
+G1 X60 Y0 F6000
+G3 X60 Y60 I0 J30
+G1 X0 Y60 C10
+G2 X-30 Y30 I0 J-30
+G1 X-30 Y-30 C-8
+G1 X0 Y0 C0
 M2
 ";
 
@@ -126,6 +127,18 @@ fn linuxcnc_runs_the_module_and_its_fault_isolation() {
         rows.iter().map(|r| r[h.iter().position(|x| x == "status").unwrap()].as_str()).collect();
     assert!(statuses.iter().all(|s| *s == "ok"), "{:?}", statuses.iter().find(|s| **s != "ok"));
 
+    // a CAM-style program as shipped: Z moves, a tool change, spindle words, a dwell
+    let part = root.join("examples/part.ngc");
+    ok(&parakin(
+        &["linuxcnc", "run", "--config", "sim", "--program", part.to_str().unwrap(), "--output", "part.csv"],
+        p,
+    ));
+    let (hp, rp) = read_csv(&p.join("part.csv"));
+    let (px, py) = (column(&hp, &rp, "x"), column(&hp, &rp, "y"));
+    // its outline ends at (-10, -10) mm from program zero, the robot's home
+    let last = rp.len() - 1;
+    assert!((px[last] - 490.0).abs() < 1e-9 && (py[last] - 490.0).abs() < 1e-9, "{} {}", px[last], py[last]);
+
     // a step of 0.05 rad on joint 2's feedback half a second into the program
     ok(&parakin(
         &[
@@ -163,7 +176,7 @@ fn linuxcnc_runs_the_module_and_its_fault_isolation() {
     assert!(worst <= 1e-6, "the estimate with joint 2 isolated: {worst} from the commanded pose");
 
     // a program LinuxCNC refuses: one line, a failure's exit code, no samples file
-    std::fs::write(p.join("far.ngc"), "G21 G90\nG1 X2000 Y500 F600\nM2\n").unwrap();
+    std::fs::write(p.join("far.ngc"), "G21 G90\nG1 X1500 Y0 F600\nM2\n").unwrap();
     let out =
         parakin(&["linuxcnc", "run", "--config", "sim", "--program", "far.ngc", "--output", "x.csv"], p);
     fails(&out, &["far.ngc: LinuxCNC: "]);
