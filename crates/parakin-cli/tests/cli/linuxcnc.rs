@@ -36,6 +36,63 @@ fn joints(robot: &Robot, pose: &Pose, home: &[f64]) -> Vec<f64> {
     q.iter().zip(home).map(|(q, h)| q + tau * ((h - q) / tau).round()).collect()
 }
 
+/// A recording of a fault-free run: the joint commands are LinuxCNC's interpolation of our
+/// inverse kinematics of its axis commands (1e-9 rad), the module's estimate is Newton's method on
+/// the joints it was given (1e-9), every period's status `ok`, and the drives within the limits
+/// given to `config` (6 rad/s, 60 rad/s^2).
+fn check_recording(file: &Path, robot: &Robot, newton: &mut Newton) {
+    let (h, rows) = read_csv(file);
+    assert!(rows.len() > 1000, "{} periods", rows.len());
+    let home = inverse_kinematics(robot, &robot.home()).unwrap().q1();
+    let (x, y, c) = (column(&h, &rows, "x"), column(&h, &rows, "y"), column(&h, &rows, "c"));
+    let q: Vec<Vec<f64>> = (1..=4).map(|i| column(&h, &rows, &format!("q{i}"))).collect();
+    let fb: Vec<Vec<f64>> = (1..=4).map(|i| column(&h, &rows, &format!("q{i}_fb"))).collect();
+    let est = [column(&h, &rows, "x_est"), column(&h, &rows, "y_est"), column(&h, &rows, "psi_est")];
+    let pose = |k: usize| Pose::new(x[k] / 1000.0, y[k] / 1000.0, c[k].to_radians());
+    let ik: Vec<Vec<f64>> = (0..rows.len()).map(|k| joints(robot, &pose(k), &home)).collect();
+    let mut worst: f64 = 0.0;
+    for k in 3..rows.len() {
+        for i in 0..4 {
+            let cubic = (ik[k - 3][i] + 4.0 * ik[k - 2][i] + ik[k - 1][i]) / 6.0;
+            worst = worst.max((q[i][k] - cubic).abs());
+        }
+    }
+    assert!(
+        worst <= 1e-9,
+        "{}: joint commands against the interpolated inverse kinematics: {worst} rad",
+        file.display()
+    );
+    let mut worst: f64 = 0.0;
+    for k in 1..rows.len() {
+        let given: Vec<f64> = (0..4).map(|i| fb[i][k]).collect();
+        newton.solve(&given, &Pose::new(est[0][k - 1], est[1][k - 1], est[2][k - 1]));
+        let n = newton.pose();
+        worst = worst.max((n.x - est[0][k]).abs()).max((n.y - est[1][k]).abs()).max((n.z - est[2][k]).abs());
+    }
+    assert!(
+        worst <= 1e-9,
+        "{}: the module's estimate against Newton's method on its joints: {worst}",
+        file.display()
+    );
+    let ts = 0.001;
+    let (mut speed, mut accel): (f64, f64) = (0.0, 0.0);
+    for qi in &q {
+        for k in 1..rows.len() - 1 {
+            speed = speed.max((qi[k + 1] - qi[k - 1]).abs() / (2.0 * ts));
+            accel = accel.max((qi[k + 1] - 2.0 * qi[k] + qi[k - 1]).abs() / (ts * ts));
+        }
+    }
+    // (the axis limits hold the worst pose of the box: near its centre the drives keep well below)
+    eprintln!(
+        "{}: largest drive speed {speed:.4} rad/s (limit 6), acceleration {accel:.4} rad/s^2 (limit 60)",
+        file.display()
+    );
+    assert!(speed <= 6.0 && accel <= 60.0, "drive speed {speed} rad/s, acceleration {accel} rad/s^2");
+    assert!(speed > 0.1, "the program moves the drives ({speed} rad/s)");
+    let status = h.iter().position(|x| x == "status").unwrap();
+    assert!(rows.iter().all(|r| r[status] == "ok"), "{:?}", rows.iter().find(|r| r[status] != "ok"));
+}
+
 #[test]
 fn linuxcnc_runs_the_module_and_its_fault_isolation() {
     let present = Path::new("/usr/share/linuxcnc/Makefile.modinc").exists()
@@ -81,58 +138,16 @@ fn linuxcnc_runs_the_module_and_its_fault_isolation() {
     assert!(ini.contains("# The axis limits.") && ini.contains("KINEMATICS = parakinkins robot="), "{ini}");
     std::fs::write(p.join("part.ngc"), PROGRAM).unwrap();
     ok(&parakin(&["linuxcnc", "run", "--config", "sim", "--program", "part.ngc", "--output", "s.csv"], p));
-    let (h, rows) = read_csv(&p.join("s.csv"));
-    assert!(rows.len() > 1000, "{} periods", rows.len());
     let robot = Robot::builtin("paper").unwrap();
-    let home = inverse_kinematics(&robot, &robot.home()).unwrap().q1();
-    let (x, y, c) = (column(&h, &rows, "x"), column(&h, &rows, "y"), column(&h, &rows, "c"));
-    let q: Vec<Vec<f64>> = (1..=4).map(|i| column(&h, &rows, &format!("q{i}"))).collect();
-    let fb: Vec<Vec<f64>> = (1..=4).map(|i| column(&h, &rows, &format!("q{i}_fb"))).collect();
-    let est = [column(&h, &rows, "x_est"), column(&h, &rows, "y_est"), column(&h, &rows, "psi_est")];
-    let pose = |k: usize| Pose::new(x[k] / 1000.0, y[k] / 1000.0, c[k].to_radians());
-    let ik: Vec<Vec<f64>> = (0..rows.len()).map(|k| joints(&robot, &pose(k), &home)).collect();
-    // the joint commands: LinuxCNC's interpolation of our inverse kinematics of its axis commands
-    let mut worst: f64 = 0.0;
-    for k in 3..rows.len() {
-        for i in 0..4 {
-            let cubic = (ik[k - 3][i] + 4.0 * ik[k - 2][i] + ik[k - 1][i]) / 6.0;
-            worst = worst.max((q[i][k] - cubic).abs());
-        }
-    }
-    assert!(worst <= 1e-9, "joint commands against the interpolated inverse kinematics: {worst} rad");
-    // the estimate: our direct kinematics of the joints the module was given
     let mut newton = Newton::new(std::sync::Arc::new(robot.clone()), NewtonOptions::default());
-    let mut worst: f64 = 0.0;
-    for k in 1..rows.len() {
-        let given: Vec<f64> = (0..4).map(|i| fb[i][k]).collect();
-        newton.solve(&given, &Pose::new(est[0][k - 1], est[1][k - 1], est[2][k - 1]));
-        let n = newton.pose();
-        worst = worst.max((n.x - est[0][k]).abs()).max((n.y - est[1][k]).abs()).max((n.z - est[2][k]).abs());
-    }
-    assert!(worst <= 1e-9, "the module's estimate against Newton's method on its joints: {worst}");
-    // the drives within the limits given to `config`
-    let ts = 0.001;
-    let (mut speed, mut accel): (f64, f64) = (0.0, 0.0);
-    for qi in &q {
-        for k in 1..rows.len() - 1 {
-            speed = speed.max((qi[k + 1] - qi[k - 1]).abs() / (2.0 * ts));
-            accel = accel.max((qi[k + 1] - 2.0 * qi[k] + qi[k - 1]).abs() / (ts * ts));
-        }
-    }
-    // (the axis limits hold the worst pose of the box: near its centre the drives keep well below)
-    eprintln!("largest drive speed {speed:.4} rad/s (limit 6), acceleration {accel:.4} rad/s^2 (limit 60)");
-    assert!(speed <= 6.0 && accel <= 60.0, "drive speed {speed} rad/s, acceleration {accel} rad/s^2");
-    assert!(speed > 0.1, "the program moves the drives ({speed} rad/s)");
-    let statuses: Vec<&str> =
-        rows.iter().map(|r| r[h.iter().position(|x| x == "status").unwrap()].as_str()).collect();
-    assert!(statuses.iter().all(|s| *s == "ok"), "{:?}", statuses.iter().find(|s| **s != "ok"));
-
+    check_recording(&p.join("s.csv"), &robot, &mut newton);
     // a CAM-style program as shipped: Z moves, a tool change, spindle words, a dwell
     let part = root.join("examples/part.ngc");
     ok(&parakin(
         &["linuxcnc", "run", "--config", "sim", "--program", part.to_str().unwrap(), "--output", "part.csv"],
         p,
     ));
+    check_recording(&p.join("part.csv"), &robot, &mut newton);
     let (hp, rp) = read_csv(&p.join("part.csv"));
     let (px, py) = (column(&hp, &rp, "x"), column(&hp, &rp, "y"));
     // its outline ends at (-10, -10) mm from program zero, the robot's home
