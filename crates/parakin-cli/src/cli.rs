@@ -17,7 +17,7 @@ use parakin::direct::Method;
                   missing argument); 3 a file that cannot be read or written, or is not in its format; 4 a \
                   robot that is not valid; 5 a pose out of reach or singular; 6 a path or G-code program \
                   that cannot be planned, placed or followed by the robot; 7 a simulation that cannot \
-                  run; 8 a calibration that cannot be done; 130 interrupted. Errors are one line on stderr, `parakin: error: ...`."
+                  run; 8 a calibration that cannot be done; 130, 143, 129 interrupted, terminated, hung up (128 + the signal). Errors are one line on stderr, `parakin: error: ...`."
 )]
 pub struct Cli {
     /// What to do.
@@ -212,7 +212,7 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub robot: String,
     /// Joints CSV of measured drive angles (t,q1..qn as the encoders read them); give it several times to pool recordings.
-    #[arg(long, required_unless_present = "suggest_path")]
+    #[arg(long)]
     pub input: Vec<PathBuf>,
     /// The calibrated robot file to write (with --suggest-path: the path file).
     #[arg(long)]
@@ -305,7 +305,7 @@ pub struct FkArgs {
     /// Desired trajectory CSV (t,x,y,psi,...) for the feedforward estimator, sampled as the input.
     #[arg(long)]
     pub desired: Option<PathBuf>,
-    /// Start pose x,y,psi (default: the robot's home; feedforward: the first desired pose).
+    /// Start pose x,y,psi [m, m, rad] (default: the robot's home; feedforward: the first desired pose).
     #[arg(long, allow_hyphen_values = true, value_parser = start_pose)]
     pub start: Option<StartPose>,
     /// newton, newton-x: stop when |dZ| <= epsilon [m, rad] [default: 1e-12].
@@ -346,7 +346,7 @@ pub struct PlanArgs {
     /// Trajectory CSV to write: t,x,y,psi,vx,vy,omega,ax,ay,alpha,segment,line,motion (with --dynamics then tau1..tauN); `*.npy`: the same columns as a NumPy record array.
     #[arg(long)]
     pub output: PathBuf,
-    /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home, or 0.5,0.5).
+    /// G-code: robot-frame position of program (0, 0), as x,y [m, m] (default: the robot's home, or 0.5,0.5).
     #[arg(long, allow_hyphen_values = true, value_parser = origin_point)]
     pub origin: Option<nalgebra::Vector2<f64>>,
     /// G-code: multiply program lengths by this before placing them at --origin (F is not scaled).
@@ -418,8 +418,12 @@ pub enum Interpreter {
 /// `parakin simulate`
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Scenario file (see docs/scenario.md).
-    pub scenario: PathBuf,
+    /// Scenario file (see docs/scenario.md); or give it as --scenario.
+    #[arg(value_name = "SCENARIO", required_unless_present = "scenario_flag")]
+    pub scenario: Option<PathBuf>,
+    /// Scenario file, as a flag (as the other commands take their inputs).
+    #[arg(long = "scenario", id = "scenario_flag", value_name = "SCENARIO", conflicts_with = "scenario")]
+    pub scenario_flag: Option<PathBuf>,
     /// Output folder.
     #[arg(long, default_value = "parakin-out")]
     pub output: PathBuf,
@@ -437,7 +441,7 @@ pub struct WorkspaceArgs {
     /// A path (file, G-code or `demo`) to draw on top.
     #[arg(long)]
     pub path: Option<String>,
-    /// G-code: robot-frame position [m] of program (0, 0), as x,y (default: the robot's home).
+    /// G-code: robot-frame position of program (0, 0), as x,y [m, m] (default: the robot's home).
     #[arg(long, allow_hyphen_values = true, value_parser = origin_point)]
     pub origin: Option<nalgebra::Vector2<f64>>,
     /// G-code: multiply program lengths by this before placing them at --origin.
@@ -462,8 +466,12 @@ pub struct WorkspaceArgs {
 /// `parakin rt`
 #[derive(Debug, Args)]
 pub struct RtArgs {
-    /// Scenario file (see docs/scenario.md).
-    pub scenario: PathBuf,
+    /// Scenario file (see docs/scenario.md); or give it as --scenario.
+    #[arg(value_name = "SCENARIO", required_unless_present = "scenario_flag")]
+    pub scenario: Option<PathBuf>,
+    /// Scenario file, as a flag (as the other commands take their inputs).
+    #[arg(long = "scenario", id = "scenario_flag", value_name = "SCENARIO", conflicts_with = "scenario")]
+    pub scenario_flag: Option<PathBuf>,
     /// Period [s] (default: the scenario's ts).
     #[arg(long, allow_hyphen_values = true)]
     pub period: Option<f64>,
@@ -496,4 +504,20 @@ pub struct BenchArgs {
     /// Also time this many consecutive feedback steps one by one for the worst case (e.g. 10000000).
     #[arg(long, default_value_t = 0)]
     pub worst_of: u64,
+}
+
+impl SimulateArgs {
+    /// The scenario file, given either way.
+    #[must_use]
+    pub fn scenario(&self) -> &std::path::Path {
+        self.scenario.as_deref().or(self.scenario_flag.as_deref()).unwrap_or(std::path::Path::new(""))
+    }
+}
+
+impl RtArgs {
+    /// The scenario file, given either way.
+    #[must_use]
+    pub fn scenario(&self) -> &std::path::Path {
+        self.scenario.as_deref().or(self.scenario_flag.as_deref()).unwrap_or(std::path::Path::new(""))
+    }
 }

@@ -63,7 +63,7 @@ fn kind_of(e: &anyhow::Error) -> Option<parakin::ErrorKind> {
 /// The exit code of a failed command: the one map from the library's error kinds to the
 /// command's codes (README.md's table of exit codes; `parakin --help`). 1 is what the command refused
 /// itself (a flag's value, a combination of flags, an output it will not overwrite) and the
-/// library's input and option errors; 2 is a usage error (clap's); 130 an interrupted run.
+/// library's input and option errors; 2 is a usage error (clap's); 128 + a signal's number an interrupted or terminated run.
 #[must_use]
 pub fn exit_code(kind: Option<parakin::ErrorKind>) -> u8 {
     use parakin::ErrorKind as K;
@@ -85,12 +85,9 @@ pub fn main() -> std::process::ExitCode {
     use clap::Parser as _;
     use cli::Cli;
     // An interrupted run (Ctrl-C, SIGTERM, SIGHUP) removes its temporary outputs and exits with
-    // the shell's code for SIGINT; the outputs it was replacing are left as they were.
-    let _ = ctrlc::set_handler(|| {
-        parakin::files::atomic::remove_live_temporaries();
-        eprintln!("parakin: interrupted: no output written");
-        std::process::exit(130);
-    });
+    // the shell's code for its signal, 128 + its number (130, 143, 129); the outputs it was
+    // replacing are left as they were.
+    on_signals();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         // A value our own parser refused (--start, --origin, --gain, ...): its one line, as every
@@ -156,4 +153,45 @@ use parakin::Robot;
 /// name the file.
 pub fn load_robot(spec: &str) -> Result<Robot> {
     Ok(parakin::files::load_robot(spec)?)
+}
+
+/// The signals that end a run (SIGINT, SIGTERM, SIGHUP) go to one thread, which removes the
+/// run's temporary outputs and exits with 128 + the signal's number: they are blocked in every
+/// thread (the mask is set before any thread starts, and threads inherit it) and taken by
+/// `sigwait` there. Child processes start with the mask cleared (the standard library's spawn
+/// resets it).
+#[cfg(unix)]
+#[allow(unsafe_code)]
+fn on_signals() {
+    // SAFETY: plain libc calls on a local signal set, before any other thread exists.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+            libc::sigaddset(&mut set, sig);
+        }
+        if libc::pthread_sigmask(libc::SIG_BLOCK, &set, std::ptr::null_mut()) != 0 {
+            return;
+        }
+        let set = set;
+        std::thread::spawn(move || {
+            let mut sig: libc::c_int = 0;
+            // SAFETY: a valid signal set and an out-pointer.
+            if libc::sigwait(&set, &mut sig) == 0 {
+                parakin::files::atomic::remove_live_temporaries();
+                let what = if sig == libc::SIGINT { "interrupted" } else { "terminated" };
+                eprintln!("parakin: {what}: no output written");
+                std::process::exit(128 + sig);
+            }
+        });
+    }
+}
+
+#[cfg(not(unix))]
+fn on_signals() {
+    let _ = ctrlc::set_handler(|| {
+        parakin::files::atomic::remove_live_temporaries();
+        eprintln!("parakin: interrupted: no output written");
+        std::process::exit(130);
+    });
 }

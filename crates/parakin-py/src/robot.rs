@@ -318,7 +318,7 @@ impl Robot {
     /// number at orientation `psi`; NaN exactly where `reachable` is False) and
     /// `orientation_range` (the measure [rad] of the orientations in [-pi, pi), sampled at
     /// `psi_samples`, at which the point is reachable with a condition number at most
-    /// `max_condition`). `resolution` is 2 to 4000 points a side, `psi_samples` 1 to 3600. On
+    /// `max_condition`). `resolution` is 2 to 2000 points a side (as `parakin workspace`), `psi_samples` 1 to 3600. On
     /// every core, the GIL released.
     #[pyo3(signature = (resolution = 100, psi = 0.0, psi_samples = 72, max_condition = 100.0))]
     fn workspace<'py>(
@@ -329,7 +329,8 @@ impl Robot {
         psi_samples: i64,
         max_condition: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let resolution = count_arg("resolution", resolution, 2, 4000)? as usize;
+        let most = parakin::kinematics::MAX_MAP_RESOLUTION as i64;
+        let resolution = count_arg("resolution", resolution, 2, most)? as usize;
         let psi_samples = count_arg("psi_samples", psi_samples, 1, 3600)? as usize;
         parakin::direct::max_condition(max_condition).map_err(|e| ParakinError::new_err(e.to_string()))?;
         if !psi.is_finite() {
@@ -418,7 +419,7 @@ impl Robot {
     /// velocity (eq. 20) from `dq` and the acceleration (eq. 21) from `ddq` (N, n) [rad/s^2]
     /// too; the estimators give their step's velocity; `newton-fdi` (which takes neither `dq`
     /// nor `ddq`) the backward difference of its poses; a flagged row has neither.
-    #[pyo3(signature = (q, method = "newton", ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, ddq = None, rates = false, counts = None, calibration_tolerance = None, max_condition = None))]
+    #[pyo3(signature = (q, method = None, ts = None, gain = None, start = None, desired = None, dq = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, ddq = None, rates = false, counts = None, calibration_tolerance = None, max_condition = None))]
     // Python's keywords are this method's parameters (the signature above, which is the
     // interface): they are gathered into an FkRequest (the estimator's Options among them) at
     // once, and estimator/fk.rs runs that.
@@ -427,7 +428,7 @@ impl Robot {
         &self,
         py: Python<'py>,
         q: Bound<'py, PyAny>,
-        method: &str,
+        method: Option<Bound<'py, PyAny>>,
         ts: Option<f64>,
         gain: Option<Bound<'py, PyAny>>,
         start: Option<Bound<'py, PyAny>>,
@@ -443,8 +444,9 @@ impl Robot {
         calibration_tolerance: Option<f64>,
         max_condition: Option<f64>,
     ) -> PyResult<Bound<'py, PyTuple>> {
+        let method = crate::estimator::method_name(method.as_ref(), "newton")?;
         let options = Options {
-            method,
+            method: &method,
             ts,
             gain,
             epsilon,

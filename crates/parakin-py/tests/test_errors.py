@@ -335,3 +335,21 @@ def _interrupt_the_long_calls(paper, _thread, threading):
         # (a call that ignores Ctrl-C raises it too, once it returns: after 20 s or more. The
         # bound is loose, for a busy machine: the calls look every few milliseconds)
         assert time.perf_counter() - started < 10.0, name
+
+
+def test_a_newcomers_python_messages():
+    """Issue 33: one line of text that is no file but has TOML's marks is read as a scenario,
+    so its TOML error shows (it said "no such file"); `method=3` names the methods (PyO3's own
+    error said only that an int is not a string); `workspace()` stops where the command does."""
+    with pytest.raises(parakin.ScenarioError) as e:
+        parakin.simulate("not toml [[")
+    assert "no such file" not in str(e.value)
+    robot = parakin.Robot.builtin("paper")
+    q = robot.ik([[0.5, 0.5, 0.0], [0.51, 0.5, 0.0]])
+    with pytest.raises(parakin.EstimatorError, match=r"method must be a method's name, one of newton, .*; got 3 \(int\)"):
+        robot.fk(q, method=3)
+    with pytest.raises(parakin.EstimatorError, match="method must be a method's name"):
+        parakin.Estimator(robot, method=["feedback"])
+    assert robot.fk(q)[0].shape == (2, 3)  # the default is still newton
+    with pytest.raises(parakin.ParakinError, match="resolution must be between 2 and 2000, got 4000"):
+        robot.workspace(resolution=4000)

@@ -90,8 +90,18 @@ fn a_scenario_reads_every_file_it_names_and_says_which_one_failed() {
     let d = tmp();
     let text = "robot = \"paper\"\nts = 0.002\nduration = 0.1\npath = \"missing.toml\"\n[controller]\nkind = \"pd\"\nkp = 100.0\nkd = 10.0\n";
     let e = files::load_scenario(text, "s.toml", d.path(), Overrides::default(), &mut |_| {}).unwrap_err();
-    assert!(matches!(&e, FileError::Read { what: "", file, .. } if file.ends_with("missing.toml")), "{e:?}");
-    assert!(files::message(&e).starts_with("cannot read ") && files::message(&e).contains("(os error 2)"));
+    // named with the scenario and its key (issue 33), the reader's error inside
+    let FileError::Named { scenario, key, value, error } = &e else { panic!("{e:?}") };
+    assert_eq!((scenario.as_str(), *key, value.as_str()), ("s.toml", "path", "missing.toml"));
+    assert!(
+        matches!(&**error, FileError::Read { what: "", file, .. } if file.ends_with("missing.toml")),
+        "{e:?}"
+    );
+    let said = files::message(&e);
+    assert!(
+        said.starts_with("s.toml: path = \"missing.toml\": cannot read ") && said.contains("(os error 2)"),
+        "{said}"
+    );
     // an open-loop controller's torque table: its own errors, with the file and the line
     let torques = d.path().join("u.csv");
     std::fs::write(&torques, "t,u1,u2,u3\n0,0,0,0\n").unwrap();

@@ -19,6 +19,12 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     if args.suggest_path {
         return suggest_path(args, &robot);
     }
+    if args.input.is_empty() {
+        bail!(
+            "calibrate needs --input JOINTS.csv (the drive angles logged along a motion); to plan a motion that excites the geometry: parakin calibrate --robot {} --suggest-path --output excite.toml",
+            args.robot
+        );
+    }
     let inputs: Vec<&std::path::Path> = args.input.iter().map(|p| p.as_path()).collect();
     super::refuse_overwrite(&args.output, &inputs)?;
     let mut seen = std::collections::HashSet::new();

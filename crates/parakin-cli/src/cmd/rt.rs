@@ -194,10 +194,10 @@ pub fn run(args: &RtArgs) -> Result<()> {
 /// Reads the scenario with `--period` and `--duration` in place of its own (`--period` checked
 /// first); returns it and the name messages give it.
 fn load(args: &RtArgs) -> Result<(parakin::simulation::Scenario, String)> {
-    let text = std::fs::read_to_string(&args.scenario)
-        .with_context(|| format!("cannot read {}", args.scenario.display()))?;
-    let base: PathBuf = args.scenario.parent().map(Path::to_path_buf).unwrap_or_default();
-    let origin = args.scenario.display().to_string();
+    let text = std::fs::read_to_string(args.scenario())
+        .with_context(|| format!("cannot read {}", args.scenario().display()))?;
+    let base: PathBuf = args.scenario().parent().map(Path::to_path_buf).unwrap_or_default();
+    let origin = args.scenario().display().to_string();
     if let Some(p) = args.period
         && !(p.is_finite() && p >= 1e-5)
     {

@@ -15,10 +15,10 @@ use crate::output::write_dir_atomic;
 
 /// Runs `parakin simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
-    let text = std::fs::read_to_string(&args.scenario)
-        .with_context(|| format!("cannot read {}", args.scenario.display()))?;
-    let base: PathBuf = args.scenario.parent().map(Path::to_path_buf).unwrap_or_default();
-    let origin = args.scenario.display().to_string();
+    let text = std::fs::read_to_string(args.scenario())
+        .with_context(|| format!("cannot read {}", args.scenario().display()))?;
+    let base: PathBuf = args.scenario().parent().map(Path::to_path_buf).unwrap_or_default();
+    let origin = args.scenario().display().to_string();
     if args.output.exists() && !args.output.is_dir() {
         bail!("{} exists and is not a folder", args.output.display());
     }

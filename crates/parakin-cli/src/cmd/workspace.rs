@@ -16,8 +16,9 @@ const MAX_SVG_RESOLUTION: usize = 400;
 
 /// Runs `parakin workspace`.
 pub fn run(args: &WorkspaceArgs) -> Result<()> {
-    if args.resolution < 2 || args.resolution > 2000 {
-        bail!("--resolution must be between 2 and 2000, got {}", args.resolution);
+    let most = parakin::kinematics::MAX_MAP_RESOLUTION;
+    if args.resolution < 2 || args.resolution > most {
+        bail!("--resolution must be between 2 and {most}, got {}", args.resolution);
     }
     parakin::direct::max_condition(args.max_condition).map_err(super::option_error)?;
     if !(1..=3600).contains(&args.psi_samples) {

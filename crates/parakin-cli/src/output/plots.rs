@@ -353,10 +353,22 @@ pub fn write_png_atomic(
 ) -> Result<()> {
     ensure_fonts();
     let target = parakin::files::atomic::Target::of(path, ".png")?;
+    // the file first: a folder that is missing or read-only is the operating system's one-line
+    // reason, not the image library's Debug chain
+    if let Err(e) = std::fs::File::create(&target.tmp) {
+        target.discard();
+        return Err(anyhow!("cannot write {}: {e}", path.display()));
+    }
     let result = draw(BitMapBackend::new(&target.tmp, size).into_drawing_area())
         .map_err(|e| {
-            // the image library's error names no file: say which, and why in one line
-            let why = e.root_cause().to_string();
+            // the image library's error names no file: say which, and why in one line (its
+            // text is a Debug chain: the I/O error's own message where it has one)
+            let text = e.root_cause().to_string();
+            let why = text
+                .split("message: \"")
+                .nth(1)
+                .and_then(|m| m.split('"').next())
+                .map_or(text.clone(), str::to_string);
             anyhow!("cannot write {}: {why}", path.display())
         })
         .and_then(|()| Ok(target.commit(path)?));

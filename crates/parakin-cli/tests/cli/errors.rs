@@ -1,6 +1,8 @@
 //! Bad inputs across the commands: values once accepted that should not be, meaningless values, and
 //! an error with a cause said once.
 
+use std::path::Path;
+
 use parakin::Robot;
 
 use crate::common::{fails, ok, parakin, tmp, write_trajectory};
@@ -282,4 +284,57 @@ fn a_dash_is_not_an_output() {
         fails(&out, &["-: the outputs are files, written whole (no standard output)"]);
         assert!(!p.join("-").exists(), "{args:?}");
     }
+}
+
+/// What a newcomer met (issue 33): a PNG that cannot be written names the file and the reason in
+/// one line (it printed the image library's Debug chain); an output folder that cannot be made
+/// is named as asked (not its temporary sibling); a scenario's missing path file is named with
+/// the scenario and the key; `calibrate` without `--input` points to `--suggest-path`;
+/// `simulate` and `rt` take `--scenario` as the other commands take their inputs; `--help`
+/// gives the units of `--start` and `--origin`.
+#[test]
+fn a_newcomers_messages_name_what_and_where() {
+    let d = tmp();
+    let p = d.path();
+    let out = parakin(
+        &["workspace", "--robot", "paper", "--resolution", "50", "--output", "no/such/dir/map.png"],
+        p,
+    );
+    fails(&out, &["cannot write no/such/dir/map.png: No such file or directory"]);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("ImageError"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let scenario = root.join("examples/scenario.toml");
+    let scenario = scenario.to_str().unwrap();
+    // (/proc refuses a new folder even to root)
+    let out = parakin(&["simulate", scenario, "--output", "/proc/parakin-no-folder"], p);
+    fails(&out, &["cannot create /proc/parakin-no-folder"]);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("parakin-tmp"));
+    std::fs::write(
+        p.join("s.toml"),
+        "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"missing.toml\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton\"\n",
+    )
+    .unwrap();
+    fails(
+        &parakin(&["simulate", "s.toml", "--output", "out"], p),
+        &["s.toml: path = \"missing.toml\": cannot read", "missing.toml"],
+    );
+    fails(
+        &parakin(&["calibrate", "--robot", "paper", "--output", "c.toml"], p),
+        &["needs --input", "--suggest-path"],
+    );
+    let short = std::fs::read_to_string(scenario).unwrap().replace("duration = 4.0", "duration = 0.2");
+    std::fs::create_dir_all(p.join("paths")).unwrap();
+    std::fs::copy(root.join("examples/paths/square.toml"), p.join("paths/square.toml")).unwrap();
+    std::fs::write(p.join("short.toml"), short).unwrap();
+    ok(&parakin(&["simulate", "--scenario", "short.toml", "--output", "sim"], p));
+    assert!(p.join("sim/summary.json").exists());
+    ok(&parakin(&["rt", "--scenario", "short.toml", "--duration", "0.05"], p));
+    // both ways at once: a usage error
+    let both = parakin(&["simulate", "short.toml", "--scenario", "short.toml"], p);
+    assert_eq!(both.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&both.stderr).contains("cannot be used with '--scenario"));
+    let help = ok(&parakin(&["fk", "--help"], p));
+    assert!(help.contains("x,y,psi [m, m, rad]"), "{help}");
+    let help = ok(&parakin(&["plan", "--help"], p));
+    assert!(help.contains("as x,y [m, m]"), "{help}");
 }

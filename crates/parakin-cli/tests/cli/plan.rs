@@ -197,7 +197,9 @@ fn plan_refuses_endless_trajectories_and_cleans_up_when_interrupted() {
             "ramps.toml: more than --max-samples 1000 samples at Ts = 0.002 s (the trajectory lasts longer than 2 s)",
         ],
     );
-    for signal in ["INT", "TERM"] {
+    for (signal, code, said) in
+        [("INT", 130, "interrupted"), ("TERM", 143, "terminated"), ("HUP", 129, "terminated")]
+    {
         let child = Command::new(env!("CARGO_BIN_EXE_parakin"))
             .args(plan)
             .current_dir(p)
@@ -219,8 +221,11 @@ fn plan_refuses_endless_trajectories_and_cleans_up_when_interrupted() {
             Command::new("kill").args(["-s", signal, &child.id().to_string()]).status().unwrap().success()
         );
         let out = child.wait_with_output().unwrap();
-        assert_eq!(out.status.code(), Some(130), "{signal}");
-        assert!(String::from_utf8_lossy(&out.stderr).contains("parakin: interrupted: no output written"));
+        // the shell's code for the signal: 128 + its number
+        assert_eq!(out.status.code(), Some(code), "{signal}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(&format!("parakin: {said}: no output written"))
+        );
         assert!(!hidden(), "{signal}: a temporary file was left");
         assert!(!p.join("t.csv").exists());
     }

@@ -252,7 +252,8 @@ def simulate(
         folder = os.path.dirname(os.path.abspath(name))
         origin_name = name
     else:
-        if _missing(name, "=" in name):
+        # (one line that names no file: text where it has TOML's marks, whose errors then show)
+        if _missing(name, any(c in name for c in '=[]{}"')):
             raise FileError(f"cannot read scenario {name}: no such file (nor is it a scenario's text)")
         text, origin_name = name, "scenario"
         folder = os.path.abspath(os.fspath(base) if base is not None else os.getcwd())

@@ -63,6 +63,21 @@ fn gain_arg(gain: &Bound<'_, PyAny>) -> PyResult<Gain> {
     })
 }
 
+/// A `method=` argument: a method's name (`default` where none is given); anything else is an
+/// `EstimatorError` that lists the names (PyO3's own says only that an int is not a string).
+pub(crate) fn method_name(method: Option<&Bound<'_, PyAny>>, default: &str) -> PyResult<String> {
+    let Some(m) = method.filter(|m| !m.is_none()) else { return Ok(default.to_string()) };
+    m.extract::<String>().map_err(|_| {
+        let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+        let kind = m.get_type().name().map_or_else(|_| "?".to_string(), |n| n.to_string());
+        let shown = m.repr().map_or_else(|_| "?".to_string(), |r| r.to_string());
+        EstimatorError::new_err(format!(
+            "method must be a method's name, one of {}; got {shown} ({kind})",
+            names.join(", ")
+        ))
+    })
+}
+
 /// The options an estimator is built from, as Python gives them (shared by `Robot.fk` and
 /// `Estimator`).
 pub(crate) struct Options<'a, 'py> {
@@ -172,13 +187,13 @@ impl Estimator {
 #[pymethods]
 impl Estimator {
     #[new]
-    #[pyo3(signature = (robot, method = "feedback", ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, counts = None, calibration_tolerance = None))]
+    #[pyo3(signature = (robot, method = None, ts = None, gain = None, epsilon = None, max_iterations = None, compensate_lead = false, max_drive_step = None, counts = None, calibration_tolerance = None))]
     // Python's keywords are this constructor's parameters (the signature above: the options of
     // Robot.fk): they are gathered into the estimator's Options at once, which build it.
     #[allow(clippy::too_many_arguments)]
     fn new(
         robot: &Robot,
-        method: &str,
+        method: Option<Bound<'_, PyAny>>,
         ts: Option<f64>,
         gain: Option<Bound<'_, PyAny>>,
         epsilon: Option<f64>,
@@ -188,8 +203,9 @@ impl Estimator {
         counts: Option<i64>,
         calibration_tolerance: Option<f64>,
     ) -> PyResult<Self> {
+        let method = method_name(method.as_ref(), "feedback")?;
         let options = Options {
-            method,
+            method: &method,
             ts,
             gain,
             epsilon,

@@ -277,7 +277,8 @@ pub fn write_dir_atomic<E: From<WriteError>>(
     let tmp = parent.join(format!(".{name}.parakin-tmp-{}", std::process::id()));
     let old = parent.join(format!(".{name}.parakin-old-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir(&tmp).map_err(|source| WriteError::Create { file: shown(&tmp), source })?;
+    // (the message names the folder asked for, not the temporary one beside it)
+    std::fs::create_dir(&tmp).map_err(|source| WriteError::Create { file: shown(out), source })?;
     register(&tmp);
     let filled = fill(&tmp);
     unregister(&tmp);

@@ -76,6 +76,20 @@ pub enum FileError {
         /// What is wrong.
         error: Error,
     },
+    /// A file a scenario names (its `path`, `robot` or `model`) that cannot be read
+    /// or used: the scenario and the key, then what the file's reader said.
+    #[error("{scenario}: {key} = \"{value}\"")]
+    Named {
+        /// The scenario, as named.
+        scenario: String,
+        /// The key.
+        key: &'static str,
+        /// The key's value as written.
+        value: String,
+        /// What the file's reader said.
+        #[source]
+        error: Box<FileError>,
+    },
 }
 
 impl FileError {
@@ -88,6 +102,7 @@ impl FileError {
             | Self::PathFile { error, .. }
             | Self::Program { error, .. }
             | Self::Scenario { error, .. } => Some(error),
+            Self::Named { error, .. } => error.library_error(),
             _ => None,
         }
     }
@@ -100,6 +115,7 @@ impl FileError {
     pub fn kind(&self) -> ErrorKind {
         match (self.library_error(), self) {
             (Some(e), _) => e.kind(),
+            (None, Self::Named { error, .. }) => error.kind(),
             (None, Self::UnknownRobot { .. }) => ErrorKind::Robot,
             (None, Self::Placement(_)) => ErrorKind::Gcode,
             (None, _) => ErrorKind::File,
@@ -335,9 +351,14 @@ pub fn load_scenario(
         file.fault.clear();
     }
     file.check_timing().map_err(at(origin))?;
-    let robot = load_robot(&resolve(base, &file.robot))?;
+    // a file the scenario names: its reader's error under the scenario's name and key
+    let named = |key: &'static str, value: &str| {
+        let (scenario, value) = (origin.to_string(), value.to_string());
+        move |error: FileError| FileError::Named { scenario, key, value, error: Box::new(error) }
+    };
+    let robot = load_robot(&resolve(base, &file.robot)).map_err(named("robot", &file.robot))?;
     let model = match &file.model {
-        Some(m) => load_robot(&resolve(base, m))?,
+        Some(m) => load_robot(&resolve(base, m)).map_err(named("model", m))?,
         None => robot.clone(),
     };
     let plant = match &file.calibration {
@@ -346,7 +367,8 @@ pub fn load_scenario(
     };
     let desired = match &file.path {
         Some(p) => {
-            let spec = read_path(&resolve(base, p), model.home(), None, 1.0, Limits::default(), note)?;
+            let spec = read_path(&resolve(base, p), model.home(), None, 1.0, Limits::default(), note)
+                .map_err(named("path", p))?;
             Some(Plan::new(&spec, file.ts).map_err(at(p))?)
         }
         None => None,

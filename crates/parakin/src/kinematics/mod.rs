@@ -24,4 +24,6 @@ pub use pinv::{PinvError, pose_velocity, pose_velocity_seen};
 pub use singularity::{Conditioning, condition_at_most, condition_number, condition_numbers, conditioning};
 #[cfg(feature = "std")]
 pub use workspace::workspace_map_parallel;
-pub use workspace::{WorkspaceMap, base_box, workspace_grid, workspace_map, workspace_row};
+pub use workspace::{
+    MAX_MAP_RESOLUTION, WorkspaceMap, base_box, workspace_grid, workspace_map, workspace_row,
+};

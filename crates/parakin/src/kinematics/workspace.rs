@@ -22,6 +22,10 @@ pub struct WorkspaceMap {
     pub orientation_range: Vec<Vec<Real>>,
 }
 
+/// The finest workspace map the front ends draw: points a side (a finer one takes memory and
+/// time for detail no screen shows).
+pub const MAX_MAP_RESOLUTION: usize = 2000;
+
 /// The bounding box of the base joints, widened by `margin` \[m\].
 #[must_use]
 pub fn base_box(robot: &Robot, margin: Real) -> (Real, Real, Real, Real) {
