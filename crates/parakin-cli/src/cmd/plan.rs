@@ -534,8 +534,8 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
                         args.max_samples as f64 * args.ts
                     );
                 }
-                if let Some(p) = progress.as_ref().filter(|_| count.is_multiple_of(4096)) {
-                    p.set_position(count);
+                if count.is_multiple_of(4096) {
+                    progress.set_position(count);
                 }
                 batch.0.push(s);
                 if batch.0.len() == BATCH_ROWS {
@@ -559,9 +559,7 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
             Ok(count)
         })
     });
-    if let Some(p) = progress {
-        p.finish_and_clear();
-    }
+    progress.finish();
     written?;
     report(args, spec, &summary, &peaks, count, robot, checker.as_ref());
     if let (Some(r), Some(t)) = (robot, torques.as_ref()) {

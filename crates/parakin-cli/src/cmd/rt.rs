@@ -310,13 +310,9 @@ fn run_periods(sim: &mut Simulation, ts: f64, spin_ns: i128, origin: &str) -> Re
         let done = os::now_ns();
         timings.plant.push((done - p0) as f64);
         timings.overruns += u64::from(done > deadline + period_ns);
-        if let Some(p) = &progress {
-            p.inc(1);
-        }
+        progress.inc(1);
     }
-    if let Some(p) = progress {
-        p.finish_and_clear();
-    }
+    progress.finish();
     Ok(timings)
 }
 

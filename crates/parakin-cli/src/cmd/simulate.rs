@@ -5,7 +5,6 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use indicatif::ProgressBar;
 use parakin::direct::Status;
 use parakin::dynamics::State;
 use parakin::simulation::{Record, Scenario, Simulation, Sink, Summary};
@@ -225,7 +224,7 @@ struct Collect {
     bucket_len: usize,
     files: Option<Files>,
     error: Option<anyhow::Error>,
-    progress: Option<ProgressBar>,
+    progress: Option<crate::output::progress::Progress>,
     scratch: (Vec<f64>, Vec<Extremes>),
 }
 
@@ -347,7 +346,7 @@ pub fn run_scenario_with(
             bucket_len: if periods <= KEEP_WHOLE { 0 } else { periods.div_ceil(BUCKETS) },
             files: Some(Files::open(dir, n, &names)?),
             error: None,
-            progress: crate::output::progress::bar(origin, steps, "periods"),
+            progress: Some(crate::output::progress::bar(origin, steps, "periods")),
             scratch: (Vec::new(), Vec::new()),
         };
         let ran = (|| -> Result<()> {
@@ -360,8 +359,8 @@ pub fn run_scenario_with(
             Ok(())
         })()
         .with_context(|| origin.to_string());
-        if let Some(p) = &sink.progress {
-            p.finish_and_clear();
+        if let Some(p) = sink.progress.take() {
+            p.finish();
         }
         ran?;
         if let Some(e) = sink.error.take() {

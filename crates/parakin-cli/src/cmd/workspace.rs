@@ -53,14 +53,10 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         args.psi_samples.max(1),
         args.max_condition,
         &|| {
-            if let Some(p) = &progress {
-                p.inc(1);
-            }
+            progress.inc(1);
         },
     );
-    if let Some(p) = progress {
-        p.finish_and_clear();
-    }
+    progress.finish();
     let mut overlay = Vec::new();
     if let Some(p) = &args.path {
         if !(args.scale.is_finite() && args.scale > 0.0) {

@@ -338,3 +338,24 @@ fn a_newcomers_messages_name_what_and_where() {
     let help = ok(&parakin(&["plan", "--help"], p));
     assert!(help.contains("as x,y [m, m]"), "{help}");
 }
+
+/// A long job in a pipe says that it runs and, at its end, how long it took (it printed
+/// nothing for 105 s); a short one says nothing more than before (PARAKIN_PIPED_AFTER_MS sets
+/// how long "long" is, 2 s by default).
+#[test]
+fn a_piped_long_job_says_when_it_started_and_ended() {
+    let d = tmp();
+    let p = d.path();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_parakin"))
+        .args(["plan", "--path", "demo", "--ts", "0.0002", "--output", "t.csv"])
+        .env("PARAKIN_PIPED_AFTER_MS", "0")
+        .current_dir(p)
+        .output()
+        .unwrap();
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("parakin: demo: running, started 0.0 s ago"), "{err}");
+    assert!(err.contains("parakin: demo: done in "), "{err}");
+    let out = parakin(&["plan", "--path", "demo", "--ts", "0.002", "--output", "t.csv"], p);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("running"), "a short job");
+}
