@@ -317,3 +317,58 @@ fn a_dead_encoder_is_isolated_and_readmitted() {
     assert_eq!(fdi.step(&Sample { q: &q, ..Default::default() }), Status::NonFinite { drive: 3 });
     assert_eq!(fdi.pose(), held);
 }
+
+/// A spike on one drive, then a step on another (issue 33: the first drive stayed isolated, the
+/// second fault left three drives without redundancy, 270 samples `singular`, 85.6 mm off at the
+/// end): over spike sizes, step sizes, the pairs of drives and the delays between them, the
+/// spiked drive is readmitted as the drives agree again, the stepped one isolated, and the
+/// estimate stays on the true pose; never `singular`.
+#[test]
+fn after_a_spike_the_drive_returns_and_a_second_fault_is_isolated() {
+    let robot = Arc::new(Robot::builtin("paper").unwrap());
+    let options = FdiOptions { counts: 0, ts: 0.002, ..FdiOptions::default() };
+    let pose = |k: usize| Pose::new(0.5 + 0.05 * (0.01 * k as f64).sin(), 0.5, 0.0);
+    let mut cases = 0;
+    for spike in [0.02, 0.05, 0.3] {
+        for step in [0.05, 0.3] {
+            for delay in [5, 30, 80] {
+                for a in 0..4 {
+                    for b in (0..4).filter(|&b| b != a) {
+                        let mut fdi = FaultTolerant::new(robot.clone(), options).unwrap();
+                        let q0 = inverse_kinematics(&robot, &pose(0)).unwrap().q1();
+                        fdi.reset(pose(0), &q0);
+                        let at = 100;
+                        let mut last = Status::Updated;
+                        for k in 1..400 {
+                            let mut q = inverse_kinematics(&robot, &pose(k)).unwrap().q1();
+                            if k == at {
+                                q[a] += spike;
+                            }
+                            if k >= at + delay {
+                                q[b] += step;
+                            }
+                            last = fdi.step(&Sample { q: &q, ..Sample::default() });
+                            let what = format!(
+                                "spike {spike} on q{}, step {step} on q{} {delay} later, k = {k}",
+                                a + 1,
+                                b + 1
+                            );
+                            assert_ne!(last, Status::Singular, "{what}");
+                            let e = fdi.pose() - pose(k);
+                            assert!(
+                                e.xy().norm() < 1e-9 && e.z.abs() < 1e-9,
+                                "{what}: off by {e:?} ({last:?})"
+                            );
+                            if k >= at + delay {
+                                assert_eq!(last, Status::Isolated { drive: b + 1 }, "{what}");
+                            }
+                        }
+                        assert_eq!(last, Status::Isolated { drive: b + 1 });
+                        cases += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(cases, 3 * 2 * 3 * 12);
+}

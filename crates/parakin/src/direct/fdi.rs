@@ -62,6 +62,10 @@ use alloc::sync::Arc;
 /// nearest for the nearest's drive to be isolated (module docs, "Ambiguity").
 pub const ISOLATION_RATIO: Real = 4.0;
 
+/// Samples in a row in which all drives, an isolated one included, agree before its fault is
+/// taken as over: a new disagreement is then a new fault, perhaps another drive's.
+pub const AGREED_AGAIN: u32 = 3;
+
 /// Options of the fault detector.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FdiOptions {
@@ -106,6 +110,10 @@ pub struct FaultTolerant {
     velocity: Pose,
     state: FdiState,
     clean: u32,
+    /// Whether all drives, the isolated one included, have agreed [`AGREED_AGAIN`] samples in a
+    /// row since it was isolated (its fault is over: a new disagreement is a new fault, which
+    /// may be another drive's).
+    recovered: bool,
     residual: Vec<Real>,
     /// Per drive: the last measured value, samples since it changed, and the motion the
     /// estimate asked of it since then \[rad\].
@@ -171,6 +179,7 @@ impl FaultTolerant {
             velocity: Pose::zeros(),
             state: FdiState { residual: 0.0, threshold: 0.0, isolated: None },
             clean: 0,
+            recovered: false,
             residual: vec![0.0; n],
             last_q: vec![0.0; n],
             unchanged: vec![0; n],
@@ -255,6 +264,7 @@ impl FaultTolerant {
         self.state.threshold = self.threshold(&xi);
         self.state.isolated = Some(i);
         self.clean = 0;
+        self.recovered = false;
         self.accept(q, xi)
     }
 
@@ -305,6 +315,7 @@ impl DirectKinematics for FaultTolerant {
         self.velocity = Pose::zeros();
         self.state.isolated = None;
         self.clean = 0;
+        self.recovered = false;
         self.full.reset(pose, q);
         for (dst, v) in self.last_q.iter_mut().zip(q) {
             *dst = *v;
@@ -382,6 +393,7 @@ impl DirectKinematics for FaultTolerant {
                 {
                     self.state.isolated = Some(i);
                     self.clean = 0;
+                    self.recovered = false;
                     return self.accept(q, xi);
                 }
                 // Otherwise (a jump): leave-one-out against the prediction, the nearest and the
@@ -405,6 +417,7 @@ impl DirectKinematics for FaultTolerant {
                     Some((i, xi, d)) if second >= ISOLATION_RATIO * d => {
                         self.state.isolated = Some(i);
                         self.clean = 0;
+                        self.recovered = false;
                         Some(xi)
                     }
                     // none does: the drives disagree, and which is at fault is not known. The
@@ -417,23 +430,65 @@ impl DirectKinematics for FaultTolerant {
                     None => None,
                 }
             }
-            Some(i) => {
+            // All drives agree again, the isolated one included: its fault is over (a spike,
+            // an encoder that recovered). Still the pose of the others (within the threshold
+            // an agreement may be off by the calibration tolerance), the drive readmitted
+            // once they have agreed for `recover_samples` samples (a drive that comes and goes
+            // is not trusted at its first good reading).
+            Some(i) if res_all <= tau && x_all.is_some() => {
+                // the isolated drive's own residual at the others' pose, as the test of its
+                // agreement (the least-squares residual of all spreads its error over them)
                 let xi = self.leave_one_out(q, i, &start);
-                // Readmit the drive when it agrees with the others' pose for long enough.
-                if let Some(x) = xi
-                    && self.residuals(q, &x).is_some()
-                {
-                    let e_i = self.residual.get(i).copied().unwrap_or(Real::INFINITY).abs();
-                    if e_i <= tau {
-                        self.clean += 1;
-                    } else {
-                        self.clean = 0;
-                    }
-                    if self.clean >= self.options.recover_samples {
-                        self.state.isolated = None;
+                let agrees = xi.is_some_and(|x| {
+                    self.residuals(q, &x).is_some()
+                        && self.residual.get(i).copied().unwrap_or(Real::INFINITY).abs() <= tau
+                });
+                self.clean = if agrees { self.clean + 1 } else { 0 };
+                // (a stuck encoder agrees for a sample or two as the drive passes its value;
+                // an encoder whose fault is over goes on agreeing)
+                self.recovered |= self.clean >= AGREED_AGAIN;
+                if self.clean >= self.options.recover_samples {
+                    self.state.isolated = None;
+                    x_all
+                } else {
+                    xi.or(x_all)
+                }
+            }
+            Some(i) => {
+                self.clean = 0;
+                // The drives disagree. Where they all agreed since the isolation (the isolated
+                // drive's fault is over), this is a new fault: which drive now? Leave-one-out
+                // over all of them, as at a detection; another drive standing out is isolated
+                // in the first one's place. Otherwise (the first fault goes on, or none stands
+                // out) the isolated drive stays isolated.
+                if !self.recovered {
+                    return match self.leave_one_out(q, i, &start) {
+                        Some(x) => self.accept(q, x),
+                        None => Status::Singular,
+                    };
+                }
+                let mut best: Option<(usize, Pose, Real)> = None;
+                let mut second = Real::INFINITY;
+                for j in 0..self.robot.n_legs() {
+                    if let Some(xj) = self.leave_one_out(q, j, &start) {
+                        let d = distance(&xj, &predicted);
+                        match best {
+                            Some((_, _, bd)) if d >= bd => second = second.min(d),
+                            _ => {
+                                second = best.map_or(second, |(_, _, bd)| bd);
+                                best = Some((j, xj, d));
+                            }
+                        }
                     }
                 }
-                xi
+                match best {
+                    Some((j, xj, d)) if j != i && second >= ISOLATION_RATIO * d => {
+                        self.state.isolated = Some(j);
+                        self.recovered = false;
+                        Some(xj)
+                    }
+                    _ => self.leave_one_out(q, i, &start),
+                }
             }
         };
         match new_x {
