@@ -157,3 +157,32 @@ fn plan_hints_at_a_tolerance_when_every_corner_stops() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("4 blended") && !err.contains("hint"), "{err}");
 }
+
+/// The blending defaults as docs/gcode.md states them beside LinuxCNC's: a program starts with
+/// `--tolerance` (0: exact stops, with the hint), `G64` alone is `--tolerance` too, `G64 P0` a
+/// tolerance of 0 whatever `--tolerance` says.
+#[test]
+fn the_blending_defaults_are_the_documented_ones() {
+    let d = tmp();
+    let p = d.path();
+    let corners = |program: &str, tolerance: Option<&str>| -> (String, bool) {
+        std::fs::write(p.join("b.ngc"), program).unwrap();
+        let mut args = vec!["plan", "--path", "b.ngc", "--ts", "0.002", "--output", "b.csv"];
+        if let Some(t) = tolerance {
+            args.extend(["--tolerance", t]);
+        }
+        let out = parakin(&args, p);
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(out.status.success(), "{err}");
+        let line = err.lines().find(|l| l.starts_with("plan: corners:")).unwrap().to_string();
+        (line, err.contains("plan: hint: the robot stops at each of the"))
+    };
+    let (plain, hint) = corners("G21\nG1 X10 F600\nG1 Y10\nM2\n", None);
+    assert!(plain.contains("0 blended") && plain.contains("1 exact") && hint, "{plain}");
+    for program in ["G21\nG1 X10 F600\nG1 Y10\nM2\n", "G21\nG64\nG1 X10 F600\nG1 Y10\nM2\n"] {
+        let (line, _) = corners(program, Some("0.0001"));
+        assert!(line.contains("1 blended within 0.0001 m"), "{program}: {line}");
+    }
+    let (line, _) = corners("G21\nG64 P0\nG1 X10 F600\nG1 Y10\nM2\n", Some("0.0001"));
+    assert!(line.contains("0 blended") && line.contains("1 exact"), "{line}");
+}
