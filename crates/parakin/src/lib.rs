@@ -161,8 +161,8 @@ pub mod trajectory;
 // modules that define them are private or re-export everything else they hold.
 pub use error::{
     CalibrationError, DirectError, Error, ErrorKind, GcodeError, GeometryError, InputError, KinematicsError,
-    ModelError, OutOfReach, Place, PlanError, Refusal, Result, SampleFault, ScenarioError, SegmentFault,
-    SimulationError, SyntaxError, SyntaxFault,
+    ModelError, OutOfReach, Place, PlanError, Readable, Refusal, Result, SampleFault, ScenarioError,
+    SegmentFault, SimulationError, SyntaxError, SyntaxFault,
 };
 pub use math::{Pose, Real, unwrap_near, wrap_angle};
 pub use model::robot::Robot;

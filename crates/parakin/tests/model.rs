@@ -201,3 +201,21 @@ fn non_finite_values() {
     let msg = err(&paper_text().replacen("home = [0.5, 0.5, 0.0]", "home = [0.5, inf, 0.0]", 1));
     assert_eq!(msg, "home y must be finite, got inf");
 }
+
+/// A pose a hair out of reach says by how much (issue 33: `0.000000 m beyond the arm range`).
+#[test]
+fn a_shortfall_below_a_micrometre_is_shown() {
+    let robot = Robot::builtin("paper").unwrap();
+    // leg 1 at its full reach plus 3 nm
+    let reach = robot.legs()[0].proximal + robot.legs()[0].distal;
+    let b = robot.legs()[0].platform;
+    let dir = nalgebra::Vector2::new(1.0, 1.0).normalize();
+    let c = robot.legs()[0].base + dir * (reach + 3e-9);
+    let pose = parakin::Pose::new(c.x - b.x, c.y - b.y, 0.0);
+    let msg = parakin::kinematics::inverse_kinematics(&robot, &pose).unwrap_err().to_string();
+    assert!(
+        msg.contains("m is 3e-9 m beyond the arm range") || msg.contains("e-9 m beyond the arm range"),
+        "{msg}"
+    );
+    assert!(!msg.contains("0.000000 m beyond"), "{msg}");
+}

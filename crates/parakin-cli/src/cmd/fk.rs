@@ -254,8 +254,8 @@ pub fn run(args: &FkArgs) -> Result<()> {
     let (samples, flagged, name) = done.expect("a finished run counted its samples");
     // the period in use, and where it came from: a jittered time stamp makes the smallest step
     // (and so Ts) smaller than the log's period, which the gap labels then show
-    // to 12 significant digits: the smallest step of a uniform log is Ts give or take its rounding
-    let short = |ts: f64| format!("{ts:.11e}").parse::<f64>().unwrap_or(ts);
+    // to ten significant digits: the smallest step of a uniform log is Ts give or take its rounding
+    let short = parakin::Readable;
     let period = match (period, args.ts) {
         // (`{:?}`: 1e-300 as such, not as 300 digits)
         (Period::Known(ts), Some(_)) => format!(" at Ts = {ts:?} s (--ts)"),

@@ -120,6 +120,8 @@ where
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(&panel.y_label)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .label_style(("sans-serif", 13 * k))
         // plotters' 1 px lines and 5 px ticks, at the drawing's scale
         .bold_line_style(BLACK.mix(0.2).stroke_width(k))
@@ -338,6 +340,13 @@ pub fn svg_string(
     Ok(s.replacen(&big, &shown, 1))
 }
 
+/// A tick label: the value as a person reads it (`0.15`, not `0.15000000000000002`), and a
+/// value within rounding of zero as `0` (plotters' own labels wrote `-0.0` there).
+fn tick(v: &f64) -> String {
+    let v = if v.abs() < 1e-12 { 0.0 } else { *v };
+    parakin::Readable(v).to_string()
+}
+
 /// The pixel size of a chart with `panels` panels: 960 wide, 300 a panel and 40 for the title;
 /// 960 x 760 for a plane drawn at equal scale.
 #[must_use]
@@ -434,6 +443,8 @@ where
         .configure_mesh()
         .x_desc("x [m]")
         .y_desc("y [m]")
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
         .label_style(("sans-serif", 12))
         .draw()
         .context("plot")?;
@@ -499,6 +510,7 @@ where
         .disable_y_mesh()
         .disable_x_axis()
         .y_desc(label)
+        .y_label_formatter(&tick)
         .label_style(("sans-serif", 12))
         .draw()
         .context("plot")?;
@@ -515,6 +527,14 @@ where
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn tick_labels_have_no_negative_zero() {
+        assert_eq!(super::tick(&-1.3877787807814457e-17), "0");
+        assert_eq!(super::tick(&-0.0), "0");
+        assert_eq!(super::tick(&0.15000000000000002), "0.15");
+        assert_eq!(super::tick(&-0.5), "-0.5");
+    }
+
     use super::*;
 
     /// Decimated signals keep every spike and the shape; planar paths stay within a quarter pixel.

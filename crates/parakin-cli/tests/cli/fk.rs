@@ -519,3 +519,23 @@ fn fk_labels_an_estimate_out_of_reach_and_recovers() {
     let x: Vec<f64> = last[1..4].iter().map(|v| v.parse().unwrap()).collect();
     assert!((x[0] - home.x).abs() < 1e-9 && (x[1] - home.y).abs() < 1e-9, "{x:?}");
 }
+
+/// The period `fk` infers is said as a person reads it (issue 33: `Ts = 0.00199999999995 s`).
+#[test]
+fn the_inferred_period_reads_as_a_number() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(
+        p.join("poses.csv"),
+        "t,x,y,psi\n0,0.5,0.5,0\n0.00199999999995,0.5,0.5,0\n0.004,0.5,0.5,0\n0.006,0.5,0.5,0\n",
+    )
+    .unwrap();
+    ok(&parakin(&["ik", "--robot", "paper", "--input", "poses.csv", "--output", "q.csv"], p));
+    let out = parakin(
+        &["fk", "--robot", "paper", "--input", "q.csv", "--output", "e.csv", "--method", "newton"],
+        p,
+    );
+    ok(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("at Ts = 0.002 s (the smallest step of t)"), "{err}");
+}

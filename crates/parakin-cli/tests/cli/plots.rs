@@ -307,7 +307,7 @@ fn workspace_maps_have_colour_bars_and_base_joints() {
     let rects = svg.matches("<rect").count();
     assert!(rects >= 2 * 40 * 40 + 2 * 64, "{rects} rectangles");
     assert!(
-        svg.contains("300.0") && svg.matches("degrees, 0 to 360").count() >= 2,
+        svg.contains("\n300\n") && svg.matches("degrees, 0 to 360").count() >= 2,
         "the orientation bar and its labels"
     );
 }

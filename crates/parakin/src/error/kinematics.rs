@@ -11,7 +11,8 @@ use super::ErrorKind;
 pub enum KinematicsError {
     /// A pose is out of reach of a leg (inverse kinematics has no solution).
     #[error(
-        "leg {leg} cannot reach the pose: base-to-platform-joint distance {distance:.6} m is {shortfall:.6} m {side} the arm range [{min_reach:.6}, {max_reach:.6}] m"
+        "leg {leg} cannot reach the pose: base-to-platform-joint distance {distance:.6} m is {} m {side} the arm range [{min_reach:.6}, {max_reach:.6}] m",
+        Shortfall(*.shortfall)
     )]
     Unreachable {
         /// Leg number, 1-based.
@@ -60,6 +61,20 @@ impl KinematicsError {
             Self::Unreachable { .. } => ErrorKind::Unreachable,
             Self::SerialSingular { .. } | Self::IllConditioned { .. } => ErrorKind::Singular,
             Self::SingularSystem { .. } => ErrorKind::Numerical,
+        }
+    }
+}
+
+/// A leg's shortfall in a message: to the micrometre, as the distances beside it, and below a
+/// micrometre in exponent form (`3.2e-9 m`, where `0.000000 m` said nothing).
+struct Shortfall(f64);
+
+impl core::fmt::Display for Shortfall {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.0.abs() >= 1e-6 {
+            write!(f, "{:.6}", self.0)
+        } else {
+            write!(f, "{}", super::Readable(self.0))
         }
     }
 }

@@ -19,6 +19,7 @@ mod input;
 mod kinematics;
 mod model;
 mod plan;
+mod readable;
 mod simulation;
 mod syntax;
 
@@ -31,6 +32,7 @@ pub use input::InputError;
 pub use kinematics::KinematicsError;
 pub use model::ModelError;
 pub use plan::{GeometryError, PlanError, Refusal, SegmentFault};
+pub use readable::Readable;
 pub use simulation::{ScenarioError, SimulationError};
 pub use syntax::{Place, SyntaxError, SyntaxFault};
 

@@ -84,7 +84,7 @@ pub enum PlanError {
         v_end: f64,
     },
     /// A trajectory sample fails a check against the robot.
-    #[error("t = {t} s (sample {sample}, segment {segment}): {source}")]
+    #[error("t = {} s (sample {sample}, segment {segment}): {source}", super::Readable(*.t))]
     Sample {
         /// Time of the sample \[s\].
         t: f64,

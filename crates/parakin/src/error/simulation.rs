@@ -35,7 +35,8 @@ pub enum SimulationError {
     /// leg's serial singularity, where neither its encoders nor its dynamics exist (its
     /// controller's gains, its torques or their limits took it there).
     #[error(
-        "t = {t} s (period {period}): the plant left the robot's reach, driven there by its torques (look at the controller's gains, the torque file or the torque limits): {source}"
+        "t = {} s (period {period}): the plant left the robot's reach, driven there by its torques (look at the controller's gains, the torque file or the torque limits): {source}",
+        super::Readable(*.t)
     )]
     Plant {
         /// Time of the period \[s\].
@@ -48,7 +49,8 @@ pub enum SimulationError {
     /// The plant left the robot's reach while the controller held its torques because a drive's
     /// reading was not finite (a dead encoder): the cause is the sensor, not the gains.
     #[error(
-        "t = {t} s (period {period}): the plant left the robot's reach while the controller held its torques: drive {drive}'s reading has not been finite since t = {since} s (a controller holds its torques while it cannot see a drive): {source}"
+        "t = {} s (period {period}): the plant left the robot's reach while the controller held its torques: drive {drive}'s reading has not been finite since t = {} s (a controller holds its torques while it cannot see a drive): {source}",
+        super::Readable(*.t), super::Readable(*.since)
     )]
     PlantUnobserved {
         /// Time of the period \[s\].
