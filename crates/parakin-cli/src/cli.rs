@@ -48,7 +48,7 @@ pub enum Command {
     Workspace(WorkspaceArgs),
     /// Run the control and estimation step on a periodic real-time timer against the simulated plant.
     Rt(RtArgs),
-    /// Time the real-time operations (median and worst case, with a generic peer solver).
+    /// Time the real-time operations: medians and worst cases (beside a generic peer solver and the C interface in a build with `--features peers`: `cargo run --release --features peers -- bench`).
     Bench(BenchArgs),
     /// Self-calibration: identify the geometry (and the encoder offsets) from logged drive angles alone.
     Calibrate(CalibrateArgs),

@@ -49,7 +49,7 @@ def test_kinematics_errors(paper):
         paper.jacobian(np.zeros((2, 3)) + 0.5)
     with raises(parakin.UnreachableError, r"leg"):
         paper.conditioning([2.0, 2.0, 0.0])
-    with raises(parakin.ParakinError, r"resolution must be between 2 and 4000"):
+    with raises(parakin.ParakinError, r"resolution must be between 2 and 2000"):
         paper.workspace(resolution=1)
 
 
@@ -149,7 +149,7 @@ def test_arguments_out_of_range_are_parakin_errors(paper):
         paper.fk(q, max_iterations=-1)
     with raises(parakin.ParakinError, r"missed must be between 0 and"):
         parakin.Estimator(paper, "feedback", ts=0.002).step(q[0], missed=-1)
-    with raises(parakin.ParakinError, r"resolution must be between 2 and 4000, got -1"):
+    with raises(parakin.ParakinError, r"resolution must be between 2 and 2000, got -1"):
         paper.workspace(resolution=-1)
     with raises(parakin.ParakinError, r"psi_samples must be between 1 and 3600, got 0"):
         paper.workspace(psi_samples=0)

@@ -359,3 +359,14 @@ fn a_piped_long_job_says_when_it_started_and_ended() {
     let out = parakin(&["plan", "--path", "demo", "--ts", "0.002", "--output", "t.csv"], p);
     assert!(!String::from_utf8_lossy(&out.stderr).contains("running"), "a short job");
 }
+
+/// `bench --help` promises its peers only where the build has them (issue 33: it promised a
+/// generic solver that the default build lacks).
+#[test]
+fn bench_says_where_its_peers_come_from() {
+    let d = tmp();
+    let help = ok(&parakin(&["bench", "--help"], d.path()));
+    assert!(help.contains("--features peers"), "{help}");
+    let list = ok(&parakin(&["--help"], d.path()));
+    assert!(list.contains("--features peers"), "{list}");
+}
