@@ -166,6 +166,33 @@ fn summary_table(summary: &Summary) -> String {
         );
     }
     table.push_str("</table>");
+    // a scenario with faults: how long each estimator took to notice, and what it did then
+    for e in &summary.estimators {
+        let (Some(err), name) = (&e.max_error_after_fault, escape(&e.name)) else { continue };
+        match e.fault_detected_after {
+            Some(t) => {
+                let isolated =
+                    e.isolated_drive.map_or_else(String::new, |d| format!(", drive q{d} isolated"));
+                let _ = write!(
+                    table,
+                    "<p>Fault: {name} detected it {:.1} ms after it began{isolated}; from then, max error x {:.4} mm, y {:.4} mm, psi {:.4} mrad.</p>",
+                    t * 1e3,
+                    err[0] * 1e3,
+                    err[1] * 1e3,
+                    err[2] * 1e3
+                );
+            }
+            None => {
+                let _ = write!(
+                    table,
+                    "<p>Fault: {name} did not detect it; from its start, max error x {:.4} mm, y {:.4} mm, psi {:.4} mrad.</p>",
+                    err[0] * 1e3,
+                    err[1] * 1e3,
+                    err[2] * 1e3
+                );
+            }
+        }
+    }
     if let Some(t) = summary.max_tracking_error {
         let _ = write!(
             table,

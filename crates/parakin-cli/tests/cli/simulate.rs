@@ -157,6 +157,17 @@ fn faults_are_flagged_alike_and_their_detection_is_printed() {
     let poses = std::fs::read_to_string(p.join("out/poses-newton-fdi.csv")).unwrap();
     let not_ok = poses.lines().skip(1).filter(|l| !l.ends_with(",ok")).count() as u64;
     assert_eq!(not_ok, flagged, "the summary counts what the status column shows");
+    // the report says how long each estimator took to notice (issue 33)
+    let report = std::fs::read_to_string(p.join("out/report.html")).unwrap();
+    assert!(
+        report.contains("Fault: newton-fdi detected it ")
+            && report.contains("ms after it began, drive q2 isolated"),
+        "the report"
+    );
+    assert!(
+        report.contains("Fault: newton did not detect it") || report.contains("Fault: newton detected it"),
+        "the report"
+    );
 }
 
 #[test]
