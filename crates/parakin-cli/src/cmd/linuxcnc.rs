@@ -176,7 +176,7 @@ pub fn config(args: &LinuxcncConfigArgs) -> Result<()> {
         ),
     )?;
     std::fs::write(dir.join("headless.py"), HEADLESS)?;
-    set_executable(&dir.join("headless.py"))?;
+    set_mode(&dir.join("headless.py"), 0o755)?;
     eprintln!(
         "linuxcnc: wrote {} (parakin.ini, parakin.hal, robot.toml, parakin.var, tool.tbl, headless.py): X {:.1}..{:.1} mm, Y {:.1}..{:.1} mm, C {:.1}..{:.1} deg; axis velocity {:.3} mm/s (C {:.3} deg/s), acceleration {:.3} mm/s^2 (C {:.3} deg/s^2) for drives within {ws} rad/s and {wa} rad/s^2",
         dir.display(),
@@ -194,15 +194,17 @@ pub fn config(args: &LinuxcncConfigArgs) -> Result<()> {
     Ok(())
 }
 
+/// Sets a file's or folder's permission bits (`0o755` a script LinuxCNC starts, `0o777` a
+/// folder the user LinuxCNC falls back to writes in); nothing where there are none.
 #[cfg(unix)]
-fn set_executable(path: &Path) -> Result<()> {
+fn set_mode(path: &Path, mode: u32) -> Result<()> {
     use std::os::unix::fs::PermissionsExt;
-    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o755))?;
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(mode))?;
     Ok(())
 }
 
 #[cfg(not(unix))]
-fn set_executable(_: &Path) -> Result<()> {
+fn set_mode(_: &Path, _: u32) -> Result<()> {
     Ok(())
 }
 
@@ -513,7 +515,7 @@ pub fn run(args: &LinuxcncRunArgs) -> Result<()> {
         let uid =
             nobody.map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).unwrap_or_else(|| "65534".into());
         cmd.env("RTAPI_UID", uid).env("RTAPI_FIFO_PATH", work.join("rtapi_fifo"));
-        set_world_writable(&work)?;
+        set_mode(&work, 0o777)?;
     }
     let out = cmd.output().map_err(|e| linuxcnc_error(format!("cannot start linuxcnc: {e}")));
     let _ = std::fs::remove_file(&run_ini);
@@ -538,18 +540,6 @@ pub fn run(args: &LinuxcncRunArgs) -> Result<()> {
         dir.display(),
         args.output.display()
     );
-    Ok(())
-}
-
-#[cfg(unix)]
-fn set_world_writable(path: &Path) -> Result<()> {
-    use std::os::unix::fs::PermissionsExt;
-    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o777))?;
-    Ok(())
-}
-
-#[cfg(not(unix))]
-fn set_world_writable(_: &Path) -> Result<()> {
     Ok(())
 }
 

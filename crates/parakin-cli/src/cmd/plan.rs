@@ -352,25 +352,19 @@ fn run_rs274(
     for n in &canonical.notes {
         eprintln!("plan: {n}");
     }
-    let feed_time: f64 = canonical
-        .segments
-        .iter()
-        .map(|s| match s.timing {
-            parakin::trajectory::Timing::Feed { speed } if speed > 0.0 => s.geometry.length() / speed,
-            parakin::trajectory::Timing::Dwell { seconds } => seconds,
-            _ => 0.0,
-        })
-        .sum();
-    check_budget(args, feed_time, path)?;
-    let spec = PathSpec {
+    // (the segments' time at their feeds, as a path file's: `PathSpec::feed_time`)
+    let mut spec = PathSpec {
         start: gopts.start,
         limits: gopts.limits,
-        segments: Vec::new(),
+        segments: canonical.segments,
         stop_at_curvature_jumps: gopts.stop_at_curvature_jumps,
     };
+    let feed_time = spec.feed_time();
+    check_budget(args, feed_time, path)?;
+    let segments = std::mem::take(&mut spec.segments);
+    let count = segments.len();
     let opts = options(args, &spec, args.ts, robot);
-    let count = canonical.segments.len();
-    let segments = canonical.segments.into_iter().map(Ok);
+    let segments = segments.into_iter().map(Ok);
     let none = || None;
     write_plan(args, &spec, opts, segments, robot, path, &none)?;
     eprintln!(

@@ -36,6 +36,19 @@ fn joints(robot: &Robot, pose: &Pose, home: &[f64]) -> Vec<f64> {
     q.iter().zip(home).map(|(q, h)| q + tau * ((h - q) / tau).round()).collect()
 }
 
+/// Whether test `test` skips for want of LinuxCNC (`present` false): said on stderr with `why`;
+/// where PARAKIN_REQUIRE_LINUXCNC is set (CI, after installing it), a failure instead.
+fn skipped(present: bool, test: &str, why: &str) -> bool {
+    if !present {
+        assert!(
+            std::env::var_os("PARAKIN_REQUIRE_LINUXCNC").is_none(),
+            "LinuxCNC is required here but not installed"
+        );
+        eprintln!("SKIPPED {test}: {why}");
+    }
+    !present
+}
+
 /// A recording of a fault-free run: the joint commands are LinuxCNC's interpolation of our
 /// inverse kinematics of its axis commands (1e-9 rad), the module's estimate is Newton's method on
 /// the joints it was given (1e-9), every period's status `ok`, and the drives within the limits
@@ -97,14 +110,11 @@ fn check_recording(file: &Path, robot: &Robot, newton: &mut Newton) {
 fn linuxcnc_runs_the_module_and_its_fault_isolation() {
     let present = Path::new("/usr/share/linuxcnc/Makefile.modinc").exists()
         && std::process::Command::new("linuxcnc").arg("-h").output().is_ok();
-    if !present {
-        assert!(
-            std::env::var_os("PARAKIN_REQUIRE_LINUXCNC").is_none(),
-            "LinuxCNC is required here but not installed"
-        );
-        eprintln!(
-            "SKIPPED linuxcnc_runs_the_module_and_its_fault_isolation: LinuxCNC is not installed (apt-get install linuxcnc-uspace linuxcnc-uspace-dev)"
-        );
+    if skipped(
+        present,
+        "linuxcnc_runs_the_module_and_its_fault_isolation",
+        "LinuxCNC is not installed (apt-get install linuxcnc-uspace linuxcnc-uspace-dev)",
+    ) {
         return;
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -269,14 +279,11 @@ fn linuxcncs_interpreter_reads_the_same_moves_and_the_whole_dialect() {
         .args(["-c", "import gcode, rs274.interpret"])
         .output()
         .is_ok_and(|o| o.status.success());
-    if !present {
-        assert!(
-            std::env::var_os("PARAKIN_REQUIRE_LINUXCNC").is_none(),
-            "LinuxCNC is required here but not installed"
-        );
-        eprintln!(
-            "SKIPPED linuxcncs_interpreter_reads_the_same_moves_and_the_whole_dialect: LinuxCNC's Python module gcode is missing"
-        );
+    if skipped(
+        present,
+        "linuxcncs_interpreter_reads_the_same_moves_and_the_whole_dialect",
+        "LinuxCNC's Python module gcode is missing",
+    ) {
         return;
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");

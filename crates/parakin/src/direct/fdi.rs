@@ -226,6 +226,36 @@ impl FaultTolerant {
         o.margin * n.sqrt() * (quantum / 2.0 + o.calibration_tolerance * gain) + 1e-9
     }
 
+    /// The leave-one-out pose nearest the prediction `predicted` (its drive, pose and distance,
+    /// lengths and rho times angles), and the runner-up's distance: what a detection, and a new
+    /// disagreement while a drive is isolated, judge which drive stands out by.
+    fn nearest_leave_one_out(
+        &mut self,
+        q: &[Real],
+        start: &Pose,
+        predicted: &Pose,
+    ) -> (Option<(usize, Pose, Real)>, Real) {
+        let l = self.robot.characteristic_length();
+        let distance = |a: &Pose, b: &Pose| {
+            ((a.xy() - b.xy()).norm_squared() + (l * wrap_angle(a.z - b.z)).powi(2)).sqrt()
+        };
+        let mut best: Option<(usize, Pose, Real)> = None;
+        let mut second = Real::INFINITY;
+        for i in 0..self.robot.n_legs() {
+            if let Some(xi) = self.leave_one_out(q, i, start) {
+                let d = distance(&xi, predicted);
+                match best {
+                    Some((_, _, bd)) if d >= bd => second = second.min(d),
+                    _ => {
+                        second = best.map_or(second, |(_, _, bd)| bd);
+                        best = Some((i, xi, d));
+                    }
+                }
+            }
+        }
+        (best, second)
+    }
+
     /// The pose from all drives but `skip`, solved from `start`.
     fn leave_one_out(&mut self, q: &[Real], skip: usize, start: &Pose) -> Option<Pose> {
         let (newton, qs) = self.subsets.get_mut(skip)?;
@@ -342,10 +372,6 @@ impl DirectKinematics for FaultTolerant {
             return self.non_finite(q, d, &start);
         }
         let predicted = self.x + self.velocity * self.options.ts;
-        let l = self.robot.characteristic_length();
-        let distance = |a: &Pose, b: &Pose| {
-            ((a.xy() - b.xy()).norm_squared() + (l * wrap_angle(a.z - b.z)).powi(2)).sqrt()
-        };
         // The least-squares pose of all drives and its residual.
         let full = self.full.solve(q, &start);
         let x_all = if full.status.is_ok() { Some(self.full.pose()) } else { None };
@@ -398,20 +424,7 @@ impl DirectKinematics for FaultTolerant {
                 }
                 // Otherwise (a jump): leave-one-out against the prediction, the nearest and the
                 // runner-up's distance.
-                let mut best: Option<(usize, Pose, Real)> = None;
-                let mut second = Real::INFINITY;
-                for i in 0..self.robot.n_legs() {
-                    if let Some(xi) = self.leave_one_out(q, i, &start) {
-                        let d = distance(&xi, &predicted);
-                        match best {
-                            Some((_, _, bd)) if d >= bd => second = second.min(d),
-                            _ => {
-                                second = best.map_or(second, |(_, _, bd)| bd);
-                                best = Some((i, xi, d));
-                            }
-                        }
-                    }
-                }
+                let (best, second) = self.nearest_leave_one_out(q, &start, &predicted);
                 match best {
                     // one drive stands out: isolated
                     Some((i, xi, d)) if second >= ISOLATION_RATIO * d => {
@@ -467,20 +480,7 @@ impl DirectKinematics for FaultTolerant {
                         None => Status::Singular,
                     };
                 }
-                let mut best: Option<(usize, Pose, Real)> = None;
-                let mut second = Real::INFINITY;
-                for j in 0..self.robot.n_legs() {
-                    if let Some(xj) = self.leave_one_out(q, j, &start) {
-                        let d = distance(&xj, &predicted);
-                        match best {
-                            Some((_, _, bd)) if d >= bd => second = second.min(d),
-                            _ => {
-                                second = best.map_or(second, |(_, _, bd)| bd);
-                                best = Some((j, xj, d));
-                            }
-                        }
-                    }
-                }
+                let (best, second) = self.nearest_leave_one_out(q, &start, &predicted);
                 match best {
                     Some((j, xj, d)) if j != i && second >= ISOLATION_RATIO * d => {
                         self.state.isolated = Some(j);

@@ -51,6 +51,20 @@ pub struct TorqueCaps {
 }
 
 impl TorqueCaps {
+    /// No torque limits.
+    pub const NONE: Self = Self { accel: Real::INFINITY, speed: Real::INFINITY, friction: 0.0 };
+
+    /// Caps below both `self` and `other` (the smaller accelerations and speeds, the larger
+    /// friction share: the bound falls in each, so this one is below both).
+    #[must_use]
+    pub fn tighter(self, other: Self) -> Self {
+        Self {
+            accel: self.accel.min(other.accel),
+            speed: self.speed.min(other.speed),
+            friction: self.friction.max(other.friction),
+        }
+    }
+
     /// The largest |path acceleration| the caps allow at speeds up to `v` \[m/s^2\] (0 above
     /// `speed`).
     #[must_use]
@@ -107,7 +121,7 @@ impl Dynamics {
         let a = my * w;
         let velocity_terms = h1 - gravity - friction;
         let (center, gens) = self.torque_box(&rows, torque_min)?;
-        let mut caps = TorqueCaps { accel: Real::INFINITY, speed: Real::INFINITY, friction: 0.0 };
+        let mut caps = TorqueCaps::NONE;
         if !self.holds_at_rest(&rows, gravity, torque_min)? {
             return Ok(Err(CapsFault::AtRest {
                 largest_preload: self.planned_preload_of(pose, &rows, gravity)?,

@@ -101,15 +101,15 @@ pub fn canonical_segments(text: &str, options: &GcodeOptions) -> Result<Canonica
             "dwell" => {
                 want(2)?;
                 let p = at;
-                out.segments.push(SegmentSpec {
-                    geometry: Geometry::Line(Line::new(p, p)),
-                    psi_end: psi,
-                    timing: Timing::Dwell { seconds: nums[1].max(0.0) },
-                    place: format!("line {line} (G4)"),
+                let timing = Timing::Dwell { seconds: nums[1].max(0.0) };
+                out.segments.push(segment(
+                    Geometry::Line(Line::new(p, p)),
+                    psi,
+                    timing,
+                    Motion::Dwell,
                     line,
-                    motion: Motion::Dwell,
-                    tolerance: None,
-                });
+                    "G4",
+                ));
             }
             "rapid" | "feed" => {
                 want(7)?;
@@ -128,15 +128,9 @@ pub fn canonical_segments(text: &str, options: &GcodeOptions) -> Result<Canonica
                     approach(&mut out, options, &mut at, psi, line);
                 }
                 started = true;
-                out.segments.push(SegmentSpec {
-                    geometry: Geometry::Line(Line::new(at, to)),
-                    psi_end,
-                    timing: Timing::Feed { speed },
-                    place: format!("line {line} ({})", if rapid { "G0" } else { "G1" }),
-                    line,
-                    motion: if rapid { Motion::Rapid } else { Motion::Feed },
-                    tolerance: None,
-                });
+                let (motion, code) = if rapid { (Motion::Rapid, "G0") } else { (Motion::Feed, "G1") };
+                let line_to = Geometry::Line(Line::new(at, to));
+                out.segments.push(segment(line_to, psi_end, Timing::Feed { speed }, motion, line, code));
                 (at, psi) = (to, psi_end);
             }
             "arc" => {
@@ -170,25 +164,24 @@ pub fn canonical_segments(text: &str, options: &GcodeOptions) -> Result<Canonica
                 let psi0 = psi;
                 for _ in 0..circles {
                     done += full.length();
-                    out.segments.push(SegmentSpec {
-                        geometry: full.clone(),
-                        psi_end: psi0 + (psi_end - psi0) * done / total,
-                        timing: Timing::Feed { speed },
-                        place: format!("line {line} ({code})"),
+                    let psi = psi0 + (psi_end - psi0) * done / total;
+                    out.segments.push(segment(
+                        full.clone(),
+                        psi,
+                        Timing::Feed { speed },
+                        Motion::Feed,
                         line,
-                        motion: Motion::Feed,
-                        tolerance: None,
-                    });
+                        code,
+                    ));
                 }
-                out.segments.push(SegmentSpec {
-                    geometry: partial,
+                out.segments.push(segment(
+                    partial,
                     psi_end,
-                    timing: Timing::Feed { speed },
-                    place: format!("line {line} ({code})"),
+                    Timing::Feed { speed },
+                    Motion::Feed,
                     line,
-                    motion: Motion::Feed,
-                    tolerance: None,
-                });
+                    code,
+                ));
                 (at, psi) = (end, psi_end);
             }
             other => {
@@ -203,6 +196,27 @@ pub fn canonical_segments(text: &str, options: &GcodeOptions) -> Result<Canonica
         out.warnings.push(format!("F above the speed limit {} m/s: capped to it", options.limits.speed));
     }
     Ok(out)
+}
+
+/// A segment of the program's line `line`, named as the built-in reader names it:
+/// "line N (G1)".
+fn segment(
+    geometry: Geometry,
+    psi_end: Real,
+    timing: Timing,
+    motion: Motion,
+    line: usize,
+    code: &str,
+) -> SegmentSpec {
+    SegmentSpec {
+        geometry,
+        psi_end,
+        timing,
+        place: format!("line {line} ({code})"),
+        line,
+        motion,
+        tolerance: None,
+    }
 }
 
 /// The feed speed of a feed move: F, capped at the speed limit (noted once); a feed move at F0 is
@@ -234,14 +248,15 @@ fn approach(
         "approach: a G0 move from the robot's start ({:.6}, {:.6}) to ({:.6}, {:.6}), before line {line}",
         at.x, at.y, to.x, to.y
     ));
-    out.segments.push(SegmentSpec {
-        geometry: Geometry::Line(Line::new(*at, to)),
-        psi_end: psi,
-        timing: Timing::Feed { speed: options.limits.speed },
-        place: "approach".into(),
+    let mut seg = segment(
+        Geometry::Line(Line::new(*at, to)),
+        psi,
+        Timing::Feed { speed: options.limits.speed },
+        Motion::Rapid,
         line,
-        motion: Motion::Rapid,
-        tolerance: None,
-    });
+        "approach",
+    );
+    seg.place = "approach".into();
+    out.segments.push(seg);
     *at = to;
 }

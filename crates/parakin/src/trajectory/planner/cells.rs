@@ -5,7 +5,6 @@
 use crate::prelude::*;
 
 use super::*;
-use crate::dynamics::{CapsFault, TorqueCaps};
 
 impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
     /// spiral bisected further until the curvature changes by at most [`SPIRAL_CELL_CHANGE`]
@@ -112,7 +111,7 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         let turning = span.psi.turns();
         let robot = self.opts.robot.as_deref().filter(|_| lim.has_drive_limits() || self.opts.torques);
         let jerk = self.jerk_bound();
-        let mut torques = TorqueCaps { accel: Real::INFINITY, speed: Real::INFINITY, friction: 0.0 };
+        let mut torques = TorqueCaps::NONE;
         if !curved && !turning && robot.is_none() {
             return Ok(Caps { cap, acc, kappa: 0.0, k3: 0.0, jerk, torques });
         }
@@ -212,29 +211,11 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
                 // zonotope of the torque box (`TorqueCaps`)
                 if let (true, Some(shared)) = (self.opts.torques, &self.opts.robot) {
                     let dynamics = crate::dynamics::Dynamics::new(shared.clone());
-                    let fail = |e: Error| {
-                        let pose = [pose.x, pose.y, pose.z];
-                        refused(&span.place, Refusal::DriveLimitsUnevaluable { pose, cause: Box::new(e) })
-                    };
                     // the curvature bounded by the cell's largest, psi'' by itself
                     let bent = perp(&f.tangent) * kmax;
                     let terms = [Pose::new(bent.x, bent.y, 0.0), Pose::new(0.0, 0.0, p2)];
-                    match dynamics.torque_caps(&pose, &w, &terms, lim.torque_min).map_err(fail)? {
-                        Ok(t) => {
-                            torques = TorqueCaps {
-                                accel: torques.accel.min(t.accel),
-                                speed: torques.speed.min(t.speed),
-                                friction: torques.friction.max(t.friction),
-                            };
-                        }
-                        Err(CapsFault::AtRest { largest_preload }) => {
-                            let pose = [pose.x, pose.y, pose.z];
-                            return Err(refused(
-                                &span.place,
-                                Refusal::Torques { pose, torque_min: lim.torque_min, largest_preload },
-                            ));
-                        }
-                    }
+                    let probe = probe_torque_caps(&dynamics, &pose, &w, &terms, lim.torque_min, &span.place)?;
+                    torques = torques.tighter(probe);
                 }
             }
         }

@@ -82,14 +82,11 @@ use super::blend::corner_blend;
 use super::geometry::{Geometry, turn_angle};
 use super::path::{Limits, Motion, PathSpec, SegmentSpec, Timing};
 use super::time_law::{Profile, paper_time, samples_for};
-use crate::dynamics::TorqueCaps;
+use crate::dynamics::{CapsFault, Dynamics, TorqueCaps};
 use crate::error::{Error, Result};
 use crate::kinematics::{jacobian_row, leg_ik, leg_rate};
 use crate::math::{Pose, Real, perp};
 use crate::model::Robot;
-
-/// No torque limits.
-const NO_TORQUE_CAPS: TorqueCaps = TorqueCaps { accel: Real::INFINITY, speed: Real::INFINITY, friction: 0.0 };
 
 /// Tangent turn above which a junction is a corner \[rad\].
 pub(crate) const CORNER_TOLERANCE: Real = 1e-6;
@@ -490,6 +487,26 @@ fn refused(place: &str, why: Refusal) -> Error {
     Error::Plan(PlanError::Refused { place: place.to_string(), why })
 }
 
+/// The torque caps at one probe of `place`: [`Dynamics::torque_caps`] for the path direction
+/// `w` and the terms `ws` of its derivative, its faults as the planner's refusals (a pose where
+/// they cannot be evaluated; a preload, or gravity, that the drives cannot hold there at rest).
+fn probe_torque_caps(
+    dynamics: &Dynamics,
+    pose: &Pose,
+    w: &Pose,
+    ws: &[Pose],
+    torque_min: Real,
+    place: &str,
+) -> Result<TorqueCaps> {
+    let at = [pose.x, pose.y, pose.z];
+    let caps = dynamics
+        .torque_caps(pose, w, ws, torque_min)
+        .map_err(|e| refused(place, Refusal::DriveLimitsUnevaluable { pose: at, cause: Box::new(e) }))?;
+    caps.map_err(|CapsFault::AtRest { largest_preload }| {
+        refused(place, Refusal::Torques { pose: at, torque_min, largest_preload })
+    })
+}
+
 /// Shortest time of a rest-to-rest quintic turn of `dpsi` within the limits \[s\].
 fn psi_time(dpsi: Real, limits: &Limits) -> Real {
     let d = dpsi.abs();
@@ -563,7 +580,7 @@ impl Cell {
             kappa: 0.0,
             k3: 0.0,
             jerk: Real::INFINITY,
-            torques: NO_TORQUE_CAPS,
+            torques: TorqueCaps::NONE,
         }
     }
 
@@ -770,11 +787,7 @@ impl Run {
             kappa: self.kappa.max(c.kappa),
             k3: self.k3.max(c.k3),
             cap: self.cap.min(c.cap),
-            torques: TorqueCaps {
-                accel: self.torques.accel.min(c.torques.accel),
-                speed: self.torques.speed.min(c.torques.speed),
-                friction: self.torques.friction.max(c.torques.friction),
-            },
+            torques: self.torques.tighter(c.torques),
             ..*self
         })
     }

@@ -6,7 +6,6 @@ use crate::error::DirectError;
 use crate::prelude::*;
 
 use super::*;
-use crate::dynamics::TorqueCaps;
 
 /// How a segment meets the next one.
 enum Junction {
@@ -403,34 +402,18 @@ impl<I: Iterator<Item = Result<SegmentSpec>>> PieceMaker<I> {
         let Some(robot) = self.opts.robot.clone().filter(|_| self.opts.torques) else { return Ok(0.0) };
         let dynamics = crate::dynamics::Dynamics::new(robot);
         let at = seg.curve.frame(0.0).point;
-        let mut caps = TorqueCaps { accel: Real::INFINITY, speed: Real::INFINITY, friction: 0.0 };
+        let mut caps = TorqueCaps::NONE;
         for k in 0..=8 {
             let pose = Pose::new(at.x, at.y, seg.psi_start + dpsi * k as Real / 8.0);
-            let fail = |e: Error| {
-                refused(
-                    place,
-                    Refusal::DriveLimitsUnevaluable { pose: [pose.x, pose.y, pose.z], cause: Box::new(e) },
-                )
-            };
-            match dynamics
-                .torque_caps(&pose, &Pose::new(0.0, 0.0, 1.0), &[], self.opts.limits.torque_min)
-                .map_err(fail)?
-            {
-                Ok(t) => {
-                    caps = TorqueCaps {
-                        accel: caps.accel.min(t.accel),
-                        speed: caps.speed.min(t.speed),
-                        friction: caps.friction.max(t.friction),
-                    };
-                }
-                Err(crate::dynamics::CapsFault::AtRest { largest_preload }) => {
-                    let pose = [pose.x, pose.y, pose.z];
-                    return Err(refused(
-                        place,
-                        Refusal::Torques { pose, torque_min: self.opts.limits.torque_min, largest_preload },
-                    ));
-                }
-            }
+            let w = Pose::new(0.0, 0.0, 1.0);
+            caps = caps.tighter(probe_torque_caps(
+                &dynamics,
+                &pose,
+                &w,
+                &[],
+                self.opts.limits.torque_min,
+                place,
+            )?);
         }
         let d = dpsi.abs();
         let fits = |t: Real| QUINTIC_PEAK_ACCEL * d / (t * t) <= caps.accel_at(QUINTIC_PEAK_SPEED * d / t);
