@@ -358,9 +358,10 @@ pub struct PlanArgs {
     /// Stop where the curvature jumps, removing the jumps of the normal acceleration (costs time).
     #[arg(long)]
     pub stop_at_curvature_jumps: bool,
-    /// Refuse a trajectory of more samples than this (a limit far too small, say `speed = 1e-9`,
-    /// would otherwise fill the disk): about 12 GB of CSV at the default.
-    #[arg(long, default_value_t = 100_000_000)]
+    /// Refuse a trajectory of more samples than this, counted from its duration before anything
+    /// is sampled (a tiny --ts, a long dwell or `speed = 1e-9` would otherwise fill the disk):
+    /// the default is about 600 MB of CSV, 5.5 h at Ts = 2 ms; a longer job asks for more.
+    #[arg(long, default_value_t = parakin::trajectory::SAMPLE_BUDGET)]
     pub max_samples: u64,
     /// Path speed limit [m/s] (G-code's G0 moves at it): overrides a path file's `[limits]`;
     /// G-code's default 0.2.
@@ -450,7 +451,8 @@ pub struct WorkspaceArgs {
     /// The map: SVG, or PNG for `*.png`.
     #[arg(long)]
     pub output: PathBuf,
-    /// Grid points per side (2 to 2000; an SVG map at most 400: a PNG draws finer ones).
+    /// Grid points per side (2 to 2000; an SVG map at most 400: a PNG draws finer ones). Above 500
+    /// a drawn cell is a block of grid points, the worst of them (a thin singular curve shows).
     #[arg(long, default_value_t = 100)]
     pub resolution: usize,
     /// Orientations sampled for the orientation range: psi = -pi + k·2pi/N, k = 0..N, over the

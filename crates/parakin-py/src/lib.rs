@@ -58,6 +58,8 @@ fn _parakin(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CalibrationError", py.get_type::<CalibrationError>())?;
     m.add("FileError", py.get_type::<FileError>())?;
     m.add("METHODS", Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>())?;
+    // plan's max_samples and simulate's max_periods default to the library's one budget
+    m.add("SAMPLE_BUDGET", parakin::trajectory::SAMPLE_BUDGET)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -24,7 +24,7 @@ use crate::robot::Robot;
 /// `source` is the path file's or G-code program's text (`gcode` says which) or `demo`;
 /// `origin_name` names it in messages. Returns a dict of columns.
 #[pyfunction]
-#[pyo3(signature = (source, origin_name, gcode, ts, robot = None, limits = None, origin = None, scale = 1.0, stop_at_curvature_jumps = false, max_condition = None, max_samples = 20_000_000, dynamics = false))]
+#[pyo3(signature = (source, origin_name, gcode, ts, robot = None, limits = None, origin = None, scale = 1.0, stop_at_curvature_jumps = false, max_condition = None, max_samples = parakin::trajectory::SAMPLE_BUDGET as i64, dynamics = false))]
 // Python's keywords are this function's parameters (the signature above, which `parakin.plan`
 // calls): they are gathered into a PlanRequest at once, whose steps plan the path.
 #[allow(clippy::too_many_arguments)]

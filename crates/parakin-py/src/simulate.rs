@@ -54,7 +54,7 @@ impl parakin::simulation::Sink for Columns {
 /// text, `origin_name` names it, `base` resolves its file names; `max_periods` bounds the arrays
 /// kept.
 #[pyfunction]
-#[pyo3(signature = (text, origin_name, base, max_periods = 20_000_000))]
+#[pyo3(signature = (text, origin_name, base, max_periods = parakin::trajectory::SAMPLE_BUDGET))]
 pub(crate) fn _simulate<'py>(
     py: Python<'py>,
     text: &str,

@@ -367,6 +367,61 @@ fn the_parallel_map_is_the_serial_one() {
     }
 }
 
+/// A map reduced a block at a time is the whole map's blocks, each the worst of its points (the
+/// largest condition number of the reachable ones, none when none is; the smallest range), the
+/// partial blocks at the end included (37 = 12 x 3 + 1), with the reachable points counted on the
+/// whole grid and one tick a grid row; with blocks of one it is the parallel map itself.
+#[test]
+fn a_map_in_blocks_is_the_worst_of_each_block() {
+    use parakin::kinematics::{workspace_map_blocks, workspace_map_parallel};
+    for name in ["paper", "ring5"] {
+        let robot = Robot::builtin(name).unwrap();
+        let whole = workspace_map(&robot, 0.1, 37, 24, 100.0);
+        let (one, reachable) = workspace_map_blocks(&robot, 0.1, 37, 1, 24, 100.0, &|| ());
+        assert_eq!(one, workspace_map_parallel(&robot, 0.1, 37, 24, 100.0, &|| ()), "{name}");
+        assert_eq!(reachable, whole.condition.iter().flatten().filter(|c| c.is_some()).count());
+        let rows = std::sync::atomic::AtomicUsize::new(0);
+        let (blocks, reachable3) = workspace_map_blocks(&robot, 0.1, 37, 3, 24, 100.0, &|| {
+            rows.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        });
+        assert_eq!(rows.into_inner(), 37, "{name}: one tick a grid row");
+        assert_eq!(reachable3, reachable, "{name}");
+        assert_eq!((blocks.xs.len(), blocks.ys.len()), (13, 13), "{name}");
+        let step = (whole.xs[36] - whole.xs[0]) / 36.0;
+        for b in 0..13 {
+            // the centre of a full block is its middle point
+            assert!((blocks.xs[b] - (whole.xs[0] + step * (3 * b + 1) as f64)).abs() < 1e-12);
+            assert!(
+                (blocks.ys[b]
+                    - (whole.ys[0] + step * 0.0 + (whole.ys[36] - whole.ys[0]) / 36.0 * (3 * b + 1) as f64))
+                    .abs()
+                    < 1e-12
+            );
+            for a in 0..13 {
+                let points = || {
+                    (3 * b..(3 * b + 3).min(37))
+                        .flat_map(|j| (3 * a..(3 * a + 3).min(37)).map(move |i| (j, i)))
+                };
+                let worst = points()
+                    .filter_map(|(j, i)| whole.condition[j][i])
+                    .fold(None, |w: Option<f64>, c| Some(w.map_or(c, |w| w.max(c))));
+                let least =
+                    points().map(|(j, i)| whole.orientation_range[j][i]).fold(f64::INFINITY, f64::min);
+                assert_eq!(blocks.condition[b][a], worst, "{name}: block ({a}, {b})");
+                assert_eq!(blocks.orientation_range[b][a], least, "{name}: block ({a}, {b})");
+            }
+        }
+        // the edge of the reach runs through blocks: one reachable where its middle point is not
+        let edge = (0..13).any(|b| {
+            (0..13).any(|a| {
+                blocks.condition[b][a].is_some()
+                    && whole.condition[(3 * b + 1).min(36)][(3 * a + 1).min(36)].is_none()
+            })
+        });
+        assert!(edge, "{name}");
+    }
+}
+
 /// The orientation range of every grid point, against the scan written out: each of the samples
 /// tested by `condition_at_most` on its own pose (no shared sines, no point skipped as out of
 /// reach at every orientation), for robots whose legs reach differently, at a resolution whose

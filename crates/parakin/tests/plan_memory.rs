@@ -1,6 +1,7 @@
 //! The streaming planner's memory does not grow with the path (issue 11): a global allocator that
 //! tracks the bytes in use and their peak watches a plan of 2 000 and of 40 000 segments (a
 //! raster with a blend at every corner). The whole-path design held every sample (~1 KB each).
+//! The same allocator watches a workspace map drawn in blocks (`workspace --resolution 2000`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicIsize, Ordering};
@@ -124,4 +125,28 @@ fn flat(torques: bool) {
     // holding the samples (as the whole-path design did) needs this much
     let whole = long_samples as usize * std::mem::size_of::<parakin::trajectory::TrajectorySample>();
     assert!((long_peak as usize) * 50 < whole, "{long_peak} B against {whole} B for the samples");
+}
+
+/// A workspace map reduced a block at a time (`parakin workspace` above 500 points a side) keeps
+/// the drawn cells, not the grid: at 480 points a side in blocks of 8 its peak is that of 120 in
+/// blocks of 2 (the same 60 x 60 drawn cells) within the bands of rows in flight, and a tenth of
+/// the whole 480-a-side map (5.5 MB; at 2000 a side the map held 160 MB).
+#[test]
+fn a_map_in_blocks_keeps_the_drawn_cells_not_the_grid() {
+    use parakin::kinematics::workspace_map_blocks;
+    let robot = parakin::Robot::builtin("paper").unwrap();
+    let peak = |resolution: usize, block: usize| {
+        let base = IN_USE.load(Ordering::SeqCst);
+        PEAK.store(base, Ordering::SeqCst);
+        let (map, _) = workspace_map_blocks(&robot, 0.0, resolution, block, 1, 100.0, &|| ());
+        let peak = PEAK.load(Ordering::SeqCst) - base;
+        assert_eq!((map.xs.len(), map.condition.len()), (60, 60));
+        peak
+    };
+    peak(120, 2); // the thread pool's own allocations, once
+    let (small, large) = (peak(120, 2), peak(480, 8));
+    let whole = 480 * 480 * (std::mem::size_of::<Option<f64>>() + std::mem::size_of::<f64>());
+    eprintln!("120 in blocks of 2: peak {small} B; 480 in blocks of 8: {large} B; the whole map {whole} B");
+    assert!((large as usize) * 10 < whole, "{large} B against {whole} B for the whole map");
+    assert!(large < 4 * small, "{large} B against {small} B");
 }

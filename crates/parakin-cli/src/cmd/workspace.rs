@@ -3,7 +3,7 @@
 //! a planned path on top when `--path` is given.
 
 use anyhow::{Context, Result, bail};
-use parakin::kinematics::workspace_map_parallel;
+use parakin::kinematics::workspace_map_blocks;
 use parakin::trajectory::{Limits, Plan};
 use plotters::prelude::*;
 
@@ -13,6 +13,11 @@ use crate::output::write_atomic;
 
 /// The finest grid an SVG map is drawn at (cells a side); PNG takes up to 2000.
 const MAX_SVG_RESOLUTION: usize = 400;
+
+/// The most cells a side a map is drawn with: a panel's plot area is about 540 pixels wide, so
+/// a finer grid is drawn a block of grid points a cell, the worst of them
+/// ([`workspace_map_blocks`]), and its memory stays that of 500 x 500 cells.
+const MAX_DRAWN_CELLS: usize = 500;
 
 /// Runs `parakin workspace`.
 pub fn run(args: &WorkspaceArgs) -> Result<()> {
@@ -46,10 +51,12 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     let robot = crate::load_robot(&args.robot)?;
     let rows = args.resolution.max(2);
     let progress = crate::output::progress::bar(robot.name(), rows as u64, "rows");
-    let map = workspace_map_parallel(
+    let block = args.resolution.div_ceil(MAX_DRAWN_CELLS);
+    let (map, reachable) = workspace_map_blocks(
         &robot,
         args.psi,
         args.resolution,
+        block,
         args.psi_samples.max(1),
         args.max_condition,
         &|| {
@@ -106,12 +113,16 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         draw(SVGBackend::with_string(&mut s, size).into_drawing_area(), &maps)?;
         write_atomic(&args.output, |w| Ok(w.write_all(s.as_bytes())?))?;
     }
-    let reachable = map.condition.iter().flatten().filter(|c| c.is_some()).count();
     eprintln!(
-        "workspace: {} of {} grid points reachable at psi = {}",
+        "workspace: {} of {} grid points reachable at psi = {}{}",
         reachable,
         args.resolution * args.resolution,
-        args.psi
+        args.psi,
+        if block > 1 {
+            format!(" (drawn {block} x {block} points a cell, the worst of them)")
+        } else {
+            String::new()
+        }
     );
     Ok(())
 }

@@ -309,15 +309,23 @@ fn the_jerk_limit_and_the_stated_jerk_are_what_the_samples_show() {
 /// Budgets checked before the work: a `--ts` whose samples would exceed `--max-samples` by the
 /// path's time at its feeds alone is refused before anything is planned or written (it wrote
 /// ~15 GB for 110 s first), so is a `--ts` longer than the whole motion (it printed a duration of
-/// 300 digits), path file and G-code alike; exit 1 (a value the command refused).
+/// 300 digits), path file and G-code alike; exit 1 (a value the command refused). A dwell of a
+/// day at Ts = 2 ms (`G4 P100000`, 5·10^7 samples) is past the default budget of 10^7 (it
+/// wrote 2.9 GB within the old one of 10^8) and plans at a Ts within it.
 #[test]
 fn budgets_are_checked_before_the_work() {
     let d = tmp();
     let p = d.path();
     std::fs::write(p.join("part.ngc"), "G21 G90\nG0 X0 Y0\nG1 X10 F600\nG4 P100\nM2\n").unwrap();
+    std::fs::write(p.join("dwell.ngc"), "G21 G90\nG0 X10 Y0\nG4 P100000\nG1 X20 F600\nM2\n").unwrap();
     for (path, ts, needle) in [
-        ("demo", "1e-9", "more than --max-samples 100000000"),
-        ("part.ngc", "1e-7", "more than --max-samples 100000000"),
+        ("demo", "1e-9", "more than --max-samples 10000000"),
+        ("part.ngc", "1e-7", "more than --max-samples 10000000"),
+        (
+            "dwell.ngc",
+            "0.002",
+            "at least 50000525 samples at Ts = 0.002 s (the moves at their feeds and the dwells take 100001.05 s), more than --max-samples 10000000",
+        ),
         ("demo", "1e300", "--ts 1.000e300 s is longer than the whole motion"),
         ("part.ngc", "1000", "is longer than the whole motion"),
     ] {
@@ -328,6 +336,8 @@ fn budgets_are_checked_before_the_work() {
     }
     // within the budget, the same program plans
     ok(&parakin(&["plan", "--path", "part.ngc", "--ts", "0.002", "--output", "t.csv"], p));
+    // the dwell is refused by the budget alone: at a Ts within it, the program plans
+    ok(&parakin(&["plan", "--path", "dwell.ngc", "--ts", "1", "--output", "d.csv"], p));
 }
 
 /// `--dynamics`: the trajectory gains tau1..tau4 (CSV and `.npy` alike), every one within the

@@ -124,6 +124,30 @@ fn plots_are_valid_and_carry_their_data() {
         &["--resolution 2000", "write a PNG (--output x.png)"],
     );
     assert!(!p.join("x.svg").exists());
+    // finer than a panel's pixels, a PNG map is drawn in blocks, the worst of each, and says so
+    // (the grid's points all counted): memory stays that of the drawn cells (plan_memory.rs)
+    let out = parakin(
+        &[
+            "workspace",
+            "--robot",
+            "paper",
+            "--resolution",
+            "1001",
+            "--psi-samples",
+            "1",
+            "--output",
+            "fine.png",
+        ],
+        p,
+    );
+    ok(&out);
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("of 1002001 grid points reachable")
+            && said.contains("(drawn 3 x 3 points a cell, the worst of them)"),
+        "{said}"
+    );
+    assert_eq!(&std::fs::read(p.join("fine.png")).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
 }
 
 fn chromium() -> Option<std::path::PathBuf> {

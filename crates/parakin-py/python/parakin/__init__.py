@@ -26,6 +26,7 @@ from typing import Any, Dict, Optional, Tuple, Union
 
 from ._parakin import (  # noqa: F401  (re-exported)
     METHODS,
+    SAMPLE_BUDGET,
     CalibrationError,
     Estimator,
     EstimatorError,
@@ -46,6 +47,7 @@ __all__ = [
     "plan",
     "simulate",
     "METHODS",
+    "SAMPLE_BUDGET",
     "ParakinError",
     "RobotError",
     "UnreachableError",
@@ -132,7 +134,7 @@ def plan(
     dynamics: bool = False,
     torque_min: Optional[float] = None,
     max_condition: Optional[float] = None,
-    max_samples: int = 20_000_000,
+    max_samples: int = SAMPLE_BUDGET,
 ) -> Any:
     """Plan a path into a trajectory sampled every ``ts`` seconds (the paper's time law, eqs. 4-15).
 
@@ -150,7 +152,7 @@ def plan(
     ``tau1..tauN`` [N m]; ``torque_min`` [N m] then preloads them (every ``|tau_i| >= torque_min``,
     the signs never changing). With a robot every sample is
     checked against it as ``parakin plan --robot`` does: reach, the condition number of J1
-    (``max_condition``, default 100) and the drive limits. ``max_samples`` bounds the arrays
+    (``max_condition``, default 100) and the drive limits. ``max_samples`` (default ``SAMPLE_BUDGET``, 10^7) bounds the arrays
     (the command ``parakin plan`` streams any length to a file).
 
     Returns the trajectory's columns ``t, x, y, psi, vx, vy, omega, ax, ay, alpha, segment,
@@ -228,7 +230,7 @@ def simulate(
     scenario: Union[str, os.PathLike],
     *,
     base: Optional[Union[str, os.PathLike]] = None,
-    max_periods: int = 20_000_000,
+    max_periods: int = SAMPLE_BUDGET,
 ) -> Dict[str, Any]:
     """Run a scenario: closed-loop path control of a (miscalibrated) plant with encoders, the
     estimators beside it (the command ``parakin simulate`` without its files and plots).

@@ -14,6 +14,7 @@ Gain = Union[float, Sequence[float]]
 
 __version__: str
 METHODS: List[str]
+SAMPLE_BUDGET: int
 
 class ParakinError(ValueError): ...
 class RobotError(ParakinError): ...
@@ -173,11 +174,11 @@ def _plan(
     scale: float = 1.0,
     stop_at_curvature_jumps: bool = False,
     max_condition: Optional[float] = None,
-    max_samples: int = 20_000_000,
+    max_samples: int = 10_000_000,
     dynamics: bool = False,
 ) -> Dict[str, Any]: ...
 def _simulate(
-    text: str, origin_name: str, base: Union[str, PathLike[str]], max_periods: int = 20_000_000
+    text: str, origin_name: str, base: Union[str, PathLike[str]], max_periods: int = 10_000_000
 ) -> Dict[str, Any]: ...
 def _time_rust_fk(
     robot: Robot, q: ArrayLike, method: str, ts: float, repeats: int = 5, threads: Optional[int] = None

@@ -22,8 +22,8 @@ pub use ik::{InverseKinematics, LegIk, inverse_kinematics, inverse_kinematics_in
 pub use jacobian::{jacobian, jacobian_dot, jacobian_into, jacobian_row, leg_rate};
 pub use pinv::{PinvError, pose_velocity, pose_velocity_seen};
 pub use singularity::{Conditioning, condition_at_most, condition_number, condition_numbers, conditioning};
-#[cfg(feature = "std")]
-pub use workspace::workspace_map_parallel;
 pub use workspace::{
     MAX_MAP_RESOLUTION, WorkspaceMap, base_box, workspace_grid, workspace_map, workspace_row,
 };
+#[cfg(feature = "std")]
+pub use workspace::{workspace_map_blocks, workspace_map_parallel};

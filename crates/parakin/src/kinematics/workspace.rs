@@ -79,6 +79,67 @@ pub fn workspace_map_parallel(
     WorkspaceMap { xs, ys, condition, orientation_range }
 }
 
+/// A workspace map too fine to draw cell by cell, reduced as it is computed: every `block` x
+/// `block` grid points of [`workspace_map`] at `resolution` become one drawn cell, the worst of
+/// them (the largest condition number among the reachable ones, out of reach only when all are;
+/// the smallest orientation range), so that a singular curve thinner than a drawn cell still
+/// shows. The rows are computed a band of `block` at a time on every core (rayon) and only the
+/// reduced map is kept: memory grows with the drawn cells, not with `resolution` (a 2000-a-side
+/// map held 160 MB as a whole). Blocks at the grid's end may be partial. With `block` 1 this is
+/// [`workspace_map_parallel`], value for value. `row_done` is called after each grid row.
+/// Returns the reduced map (`xs`, `ys`: the blocks' centres at a uniform spacing of `block` grid
+/// steps) and how many of the `resolution`² grid points are reachable at `psi`.
+#[cfg(feature = "std")]
+#[must_use]
+pub fn workspace_map_blocks(
+    robot: &Robot,
+    psi: Real,
+    resolution: usize,
+    block: usize,
+    psi_samples: usize,
+    max_condition: Real,
+    row_done: &(dyn Fn() + Sync),
+) -> (WorkspaceMap, usize) {
+    use rayon::prelude::*;
+    let block = block.max(1);
+    let (xs, ys) = workspace_grid(robot, resolution);
+    let centres = |g: &[Real]| {
+        if block == 1 {
+            return g.to_vec();
+        }
+        let step = (g[g.len() - 1] - g[0]) / (g.len() - 1) as Real;
+        (0..g.len().div_ceil(block))
+            .map(|b| g[0] + step * ((b * block) as Real + (block - 1) as Real / 2.0))
+            .collect::<Vec<_>>()
+    };
+    let (bx, by) = (centres(&xs), centres(&ys));
+    type Band = (Vec<Option<Real>>, Vec<Real>, usize);
+    let bands: Vec<Band> = ys
+        .par_chunks(block)
+        .map(|band| {
+            let mut worst: Vec<Option<Real>> = vec![None; bx.len()];
+            let mut least = vec![Real::INFINITY; bx.len()];
+            let mut reachable = 0;
+            for &y in band {
+                let (condition, range) = workspace_row(robot, psi, &xs, y, psi_samples, max_condition);
+                for (i, (c, r)) in condition.iter().zip(&range).enumerate() {
+                    let b = i / block;
+                    if let Some(c) = *c {
+                        reachable += 1;
+                        worst[b] = Some(worst[b].map_or(c, |w: Real| w.max(c)));
+                    }
+                    least[b] = least[b].min(*r);
+                }
+                row_done();
+            }
+            (worst, least, reachable)
+        })
+        .collect();
+    let reachable = bands.iter().map(|b| b.2).sum();
+    let (condition, orientation_range) = bands.into_iter().map(|(c, r, _)| (c, r)).unzip();
+    (WorkspaceMap { xs: bx, ys: by, condition, orientation_range }, reachable)
+}
+
 /// The grid of [`workspace_map`]: `resolution` (at least 2) coordinates in x and in y over the
 /// base joints' box.
 #[must_use]

@@ -471,9 +471,9 @@ pub struct Scenario {
     pub faults: Vec<Fault>,
 }
 
-/// The most control periods a scenario may run (duration / ts): 10^8, as many as `plan`'s default
-/// `--max-samples`, hours of simulation.
-pub const MAX_PERIODS: u64 = 100_000_000;
+/// The most control periods a scenario may run (duration / ts): the sample budget of `plan`
+/// ([`crate::trajectory::SAMPLE_BUDGET`]), hours of simulation.
+pub const MAX_PERIODS: u64 = crate::trajectory::SAMPLE_BUDGET;
 
 impl ScenarioFile {
     /// Checks the timing keys (ts, duration, estimation_ts) before anything is planned.

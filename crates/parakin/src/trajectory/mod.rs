@@ -53,6 +53,13 @@ pub use spline::{bspline, rms_distance};
 #[cfg(feature = "std")]
 pub use torques::{PlanTorques, largest_preload};
 
+/// The most samples a trajectory or a simulation may have unless the caller asks for more: 10^7,
+/// about 600 MB of `plan` CSV, 5.5 h at Ts = 2 ms, 17 min at 10 kHz. One budget for `plan
+/// --max-samples`, Python's `max_samples` and a scenario's periods, checked from the duration
+/// before anything is sampled: a dwell of a day (`G4 P100000`) wrote 2.9 GB within the old
+/// budget of 10^8 before anyone could look at it.
+pub const SAMPLE_BUDGET: u64 = 10_000_000;
+
 /// The paper's demonstration path (Fig. 7) on the `paper` robot, as a path file: from the
 /// workspace centre an Archimedean spiral of 1.5 turns out to a radius of 0.12 m, then an arc back
 /// to the centre; the orientation follows a slow sine-like trend (up to 0.25 rad on the spiral,
