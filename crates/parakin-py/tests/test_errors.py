@@ -1,6 +1,8 @@
 """Every error path raises a ParakinError (a ValueError) of its kind with the library's message:
 never a crash, never a silent NaN."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -353,3 +355,33 @@ def test_a_newcomers_python_messages():
     assert robot.fk(q)[0].shape == (2, 3)  # the default is still newton
     with pytest.raises(parakin.ParakinError, match="resolution must be between 2 and 2000, got 4000"):
         robot.workspace(resolution=4000)
+
+
+def test_rows_and_samples_count_from_zero_in_every_message():
+    """Every message that names a row or a sample counts it from 0, NumPy's index, so that
+    ``array[k]`` is the row named: the poses of ik, passive and condition_number, the torques of
+    integrate, fk's desired poses, and plan's samples (t = k ts)."""
+    robot = parakin.Robot.builtin("paper")
+    poses = np.array([[0.5, 0.5, 0.0], [0.5, 0.5, 0.0], [5.0, 5.0, 0.0]])
+    for call in (robot.ik, robot.passive, robot.condition_number):
+        with raises(parakin.UnreachableError, r"^poses row 2: leg 1 cannot reach the pose"):
+            call(poses)
+    torques = np.zeros((3, 4))
+    torques[1, 2] = np.nan
+    with raises(parakin.ParakinError, r"^torques row 1: u3 is not finite$"):
+        robot.integrate(torques, 0.002)
+    q = robot.ik(poses[:2])
+    desired = poses[:2].copy()
+    desired[1, 0] = np.inf
+    with raises(parakin.EstimatorError, r"^desired row 1: "):
+        robot.fk(q, method="feedback", ts=0.002, desired=desired)
+    # a path out of the robot's reach: the sample named is the one at t = k ts
+    path = (
+        "start = [0.5, 0.5, 0.0]\n[limits]\nspeed = 0.1\naccel = 1.0\n"
+        "[[segment]]\nkind = \"line\"\nto = [1.5, 0.5]\n"
+    )
+    with pytest.raises(parakin.PathError) as e:
+        parakin.plan(path, 0.01, robot=robot)
+    found = re.search(r"t = ([0-9.]+) s \(sample ([0-9]+),", str(e.value))
+    assert found, str(e.value)
+    assert abs(float(found.group(1)) - 0.01 * int(found.group(2))) < 1e-9, str(e.value)

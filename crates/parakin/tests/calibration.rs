@@ -368,7 +368,9 @@ fn a_motion_that_cannot_identify_the_geometry_is_refused_by_name() {
     let mut bad = readings(&truth, &exciting(400, 0.0), true);
     bad[4 * 17 + 2] = Real::NAN;
     let e = identify(&nominal, &bad, &[], &Options::default()).unwrap_err();
-    assert_eq!(e.to_string(), "sample 18: drive 3's reading is not finite (NaN)");
+    // samples count from 0 in messages, as the readings' index (Python's rows and plan's samples
+    // alike)
+    assert_eq!(e.to_string(), "sample 17: drive 3's reading is not finite (NaN)");
     // typed: the sample, the drive and the value, not a sentence
     assert!(
         matches!(

@@ -154,7 +154,8 @@ fn calibrate_from_logged_drive_angles_and_recover_held_out_poses() {
         p,
     ));
     assert!(
-        out.contains("times the RMS: a glitch in the log")
+        out.contains("sample 4999: its residual")
+            && out.contains("times the RMS: a glitch in the log")
             && out.contains("that sample is glitch.csv line 5001"),
         "{out}"
     );

@@ -247,7 +247,7 @@ fn report(problem: &Problem<'_>, kept: &Kept, fitted: Fitted, ssr_before: Real) 
     if let Some(o) = &outlier {
         warnings.push(format!(
             "sample {}: its residual {:.3e} rad (largest at q{}) is {:.0} times the RMS: a glitch in the log (a jump of one reading, which the redundant equation sees but cannot pin on a drive) biases the fit; leave that sample out",
-            o.sample + 1,
+            o.sample,
             o.residual,
             o.drive,
             o.ratio

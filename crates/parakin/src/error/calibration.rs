@@ -38,8 +38,9 @@ pub enum CalibrationError {
         needed: usize,
     },
     /// A sample that cannot be used: a reading that is not finite, or readings the robot cannot
-    /// explain by any pose (0-based `sample`).
-    #[error("sample {}: {why}", sample + 1)]
+    /// explain by any pose. `sample` counts from 0, as every sample and row in the library's
+    /// messages does (the index into the caller's readings; the command line names file lines).
+    #[error("sample {sample}: {why}")]
     Sample {
         /// The sample (0-based).
         sample: usize,
