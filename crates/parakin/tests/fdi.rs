@@ -40,18 +40,19 @@ enum Kind {
 
 /// One trial: the robot on a circle about a random centre offset, a fault on `drive` from sample
 /// 200 on; returns (false alarms before the fault, detection delay in samples, isolated drive,
-/// worst pose error after isolation [m]).
+/// worst pose error after isolation [m], samples to the first flag of any kind).
 fn trial(
     robot: &Arc<Robot>,
     rng: &mut Rng,
     drive: usize,
     kind: Kind,
-) -> (u32, Option<u32>, Option<usize>, f64) {
+) -> (u32, Option<u32>, Option<usize>, f64, Option<u32>) {
     let offset = Pose::new(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(-0.3, 0.3));
     let (radius, rate) = (rng.uniform(0.02, 0.06), rng.uniform(1.0, 3.0));
     let pose = |k: usize| circle_motion(robot, radius, rate, k as f64 * TS).0 + offset;
     let mut fdi = detector_at(robot, &pose(0));
     let (mut false_alarms, mut detected, mut isolated, mut worst) = (0u32, None, None, 0.0f64);
+    let mut first_flag = None;
     let fault_at = 200;
     let mut stuck_value = 0.0;
     for k in 1..600 {
@@ -73,6 +74,9 @@ fn trial(
         if k < fault_at && st.flagged() {
             false_alarms += 1;
         }
+        if k >= fault_at && st.flagged() && first_flag.is_none() {
+            first_flag = Some((k - fault_at) as u32);
+        }
         if k >= fault_at && flagged && detected.is_none() {
             detected = Some((k - fault_at) as u32);
             isolated = fdi.state().isolated;
@@ -81,7 +85,7 @@ fn trial(
             worst = worst.max((fdi.pose().xy() - x.xy()).norm());
         }
     }
-    (false_alarms, detected, isolated, worst)
+    (false_alarms, detected, isolated, worst, first_flag)
 }
 
 #[test]
@@ -90,14 +94,17 @@ fn isolation_picks_the_faulty_drive() {
     let mut rng = Rng(2026);
     let kinds = [Kind::Jump(0.03), Kind::Jump(0.1), Kind::Jump(-0.3), Kind::Stuck];
     let (mut trials, mut detections, mut correct, mut false_alarm_samples) = (0u32, 0u32, 0u32, 0u32);
-    let mut delays_stuck = Vec::new();
+    let (mut delays_stuck, mut flags_stuck) = (Vec::new(), Vec::new());
     let mut missed_jumps = 0u32;
     let mut worst_error: f64 = 0.0;
     for drive in 0..4 {
         for kind in kinds {
             for _ in 0..10 {
-                let (fa, det, iso, err) = trial(&robot, &mut rng, drive, kind);
+                let (fa, det, iso, err, flag) = trial(&robot, &mut rng, drive, kind);
                 trials += 1;
+                if matches!(kind, Kind::Stuck) {
+                    flags_stuck.push(flag.unwrap_or(u32::MAX));
+                }
                 false_alarm_samples += fa;
                 if det.is_none() && matches!(kind, Kind::Jump(_)) {
                     missed_jumps += 1;
@@ -120,23 +127,32 @@ fn isolation_picks_the_faulty_drive() {
     let isolation_rate = f64::from(correct) / f64::from(detections.max(1));
     let false_alarm_rate = f64::from(false_alarm_samples) / f64::from(fault_free_samples);
     delays_stuck.sort_unstable();
+    flags_stuck.sort_unstable();
     eprintln!(
         "FDI sweep: {trials} trials (4 drives x 4 fault kinds x 10 poses): detection rate {detection_rate:.3}, correct isolation {isolation_rate:.3}, \
-         false alarms {false_alarm_samples} in {fault_free_samples} fault-free samples ({false_alarm_rate:.2e}); stuck-encoder delays {:?} samples; \
-         worst pose error after isolation {worst_error:.2e} m",
-        delays_stuck
+         false alarms {false_alarm_samples} in {fault_free_samples} fault-free samples ({false_alarm_rate:.2e}); stuck-encoder delays {:?} samples \
+         (to the first flag: {:?}); worst pose error after isolation {worst_error:.2e} m",
+        delays_stuck, flags_stuck
     );
     // Stated rates: every jump of 0.03 rad and more detected at once; stuck encoders detected
     // once the robot has moved the drive by enough counts (at least 95 % within the 0.8 s after
     // the fault: a drive that hardly moves there cannot be told from a stuck one); at least 95 %
     // isolated to the right drive; no false alarm in the fault-free samples.
     assert_eq!(missed_jumps, 0);
+    // A stuck encoder as soon as its residual has grown beyond rounding and calibration while
+    // the drive moves (the early stuck test; it waited for the threshold τ, 15-362 samples with
+    // a median of 43): 85 % isolated within 15 samples (30 ms), every one flagged within 100 (a
+    // drive frozen at its turning point is flagged `inconsistent` before it can be told apart).
+    let within = |v: &[u32], n: u32| v.iter().filter(|&&d| d <= n).count();
+    assert!(within(&delays_stuck, 15) * 100 >= 85 * delays_stuck.len(), "{delays_stuck:?}");
+    assert_eq!(within(&flags_stuck, 100), flags_stuck.len(), "{flags_stuck:?}");
     assert!(detection_rate >= 0.95 * 0.25 + 0.75, "{detection_rate}");
     assert!(isolation_rate >= 0.95, "{isolation_rate}");
     assert_eq!(false_alarm_samples, 0);
-    // The three remaining drives keep the pose within 2 mm (three drives can be much worse
-    // conditioned than four: the singular poses the redundant drive is there to remove).
-    assert!(worst_error < 2e-3, "{worst_error}");
+    // The three remaining drives keep the pose within 0.3 mm (three drives can be much worse
+    // conditioned than four: the singular poses the redundant drive is there to remove; 1.04 mm
+    // when a stuck encoder was isolated only at τ, 6.5e-5 m measured since).
+    assert!(worst_error < 3e-4, "{worst_error}");
 }
 
 /// A slow fault: drive `drive` drifts at `rate` rad/s from sample 200 on (the robot on a circle
@@ -371,4 +387,56 @@ fn after_a_spike_the_drive_returns_and_a_second_fault_is_isolated() {
         }
     }
     assert_eq!(cases, 3 * 2 * 3 * 12);
+}
+
+/// No false alarm from a miscalibrated robot: the plant is examples/miscalibrated.toml (arms and
+/// joints up to 0.4 mm off the drawing, encoder offsets up to 1 mrad), the detector the nominal
+/// `paper` robot with its 0.5 mm tolerance, 16-bit encoders. Circles fast and slow about offset
+/// centres turn every drive round at some point, where its reading stays the same for many
+/// samples while the others move: the early stuck test (a frozen reading whose residual grew
+/// beyond rounding and calibration) must not take such a drive for stuck.
+#[test]
+fn a_miscalibrated_robot_raises_no_alarm() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let plant =
+        Robot::from_toml_str(&std::fs::read_to_string(root.join("examples/miscalibrated.toml")).unwrap())
+            .unwrap();
+    let model = Arc::new(Robot::builtin("paper").unwrap());
+    let mut rng = Rng(2028);
+    let (mut samples, mut frozen_while_moving) = (0u32, 0u32);
+    for _ in 0..24 {
+        let offset = Pose::new(rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), rng.uniform(-0.3, 0.3));
+        let (radius, rate) = (rng.uniform(0.01, 0.06), rng.uniform(0.2, 3.0));
+        let pose = |k: usize| circle_motion(&model, radius, rate, k as f64 * TS).0 + offset;
+        let read = |x: &Pose| -> Vec<f64> {
+            let q = inverse_kinematics(&plant, x).unwrap().q1();
+            q.iter().zip(plant.legs()).map(|(q, l)| quantize(q + l.encoder_offset)).collect()
+        };
+        let mut fdi = FaultTolerant::new(
+            model.clone(),
+            FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
+        )
+        .unwrap();
+        fdi.reset(pose(0), &read(&pose(0)));
+        let mut last = read(&pose(0));
+        let mut same = [0u32; 4];
+        for k in 1..1500 {
+            let q = read(&pose(k));
+            for i in 0..4 {
+                same[i] = if q[i] == last[i] { same[i] + 1 } else { 0 };
+            }
+            // a drive at rest for 5 samples and more while two others move
+            frozen_while_moving +=
+                u32::from((0..4).any(|i| same[i] >= 5 && same.iter().filter(|&&s| s == 0).count() >= 2));
+            last.clone_from(&q);
+            let st = fdi.step(&Sample { q: &q, ..Default::default() });
+            assert!(!st.flagged(), "{st} at k = {k}, circle r = {radius}, rate {rate}: {:?}", fdi.state());
+            samples += 1;
+        }
+    }
+    eprintln!(
+        "miscalibrated plant: {samples} samples, none flagged; {frozen_while_moving} with a drive at rest while others move"
+    );
+    // the test met what it guards against
+    assert!(frozen_while_moving > 500, "{frozen_while_moving}");
 }

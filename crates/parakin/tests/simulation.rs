@@ -280,8 +280,8 @@ fn a_scenario_longer_than_the_budget_is_refused_before_it_runs() {
         ),
         "{e:?}"
     );
-    assert!(e.to_string().contains("5.000e14 control periods, more than 100000000"), "{e}");
-    let ok = CT.replace("duration = 10.0", "duration = 200000.0");
+    assert!(e.to_string().contains("5.000e14 control periods, more than 10000000"), "{e}");
+    let ok = CT.replace("duration = 10.0", "duration = 20000.0");
     ScenarioFile::from_toml_str(&ok).unwrap().check_timing().unwrap();
 }
 
@@ -388,16 +388,19 @@ fn injected_faults_are_detected_and_isolated_in_the_loop() {
             fdi.fault_detected_after, fdi.max_error_after_fault, plain.max_error_after_fault
         );
         let delay = fdi.fault_detected_after.expect("detected");
-        assert!(delay < 0.5, "{name}: {delay}");
+        // a stuck encoder once its residual has grown beyond the encoders' rounding (24 ms
+        // measured; 100 ms when it waited for the threshold)
+        assert!(delay < if name == "stuck" { 0.04 } else { 0.5 }, "{name}: {delay}");
         let e = fdi.max_error_after_fault.unwrap();
         // A jump or a lost sample is isolated at once (error at the encoder's resolution); a stuck
         // encoder only once the drive has moved by a few counts: the estimate, and the controller
-        // that uses it, follow the frozen reading until then (stated bound 3 mm and 10 mrad).
+        // that uses it, follow the frozen reading until then (stated bound 0.5 mm and 2 mrad;
+        // 0.17 mm and 0.7 mrad measured, 1.9 mm and 8 mrad when it waited for the threshold).
         // A NaN sample isolates drive 1 at once, and it is readmitted 50 samples later (4.0e-5 m
         // measured; the estimate was held there and off by 2.6e-4 m before newton-fdi isolated
         // a dead reading).
         let (bound_xy, bound_psi) = match name {
-            "stuck" => (3e-3, 1e-2),
+            "stuck" => (5e-4, 2e-3),
             _ => (2e-4, 1e-3),
         };
         assert!(norm2(&e) < bound_xy && e[2] < bound_psi, "{name}: {e:?}");

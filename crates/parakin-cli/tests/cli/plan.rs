@@ -200,8 +200,10 @@ fn plan_refuses_endless_trajectories_and_cleans_up_when_interrupted() {
     for (signal, code, said) in
         [("INT", 130, "interrupted"), ("TERM", 143, "terminated"), ("HUP", 129, "terminated")]
     {
+        // (past the default budget: a long run on purpose)
         let child = Command::new(env!("CARGO_BIN_EXE_parakin"))
             .args(plan)
+            .args(["--max-samples", "100000000"])
             .current_dir(p)
             .stderr(std::process::Stdio::piped())
             .spawn()

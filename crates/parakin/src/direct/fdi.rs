@@ -39,6 +39,22 @@
 //! again at the next sample. Blaming the wrong drive would give the pose of a robot with the
 //! faulty drive in it and a good drive left out, with a status that says the fault was handled.
 //!
+//! **A stuck encoder, early.** Below τ the residual already tells a frozen reading from a drive
+//! at rest: with the drives agreeing when its reading froze (at x_f), the residual vector moves
+//! from e(x_f) only by the readings' rounding (at most a count Δ each) and the change of the
+//! calibration's effect, so a frozen reading whose residual has grown by more than
+//! τ_Δ = margin · sqrt(n) · (Δ + δ max_j ‖J1_j,xy(x) − J1_j,xy(x_f)‖) while two other drives
+//! moved is a fault (an encoder offset, constant, cancels). Which drive is told by the kink a
+//! freeze makes: the stuck drive's leave-one-out pose goes on along the motion fitted to the last
+//! [`HISTORY`] estimates before the freeze (a parabola: a drive that freezes at its turning point
+//! deviates at second order), every other one turns away; the nearest must be [`STUCK_RATIO`]
+//! times nearer than the runner-up. Otherwise the sample says [`Status::Inconsistent`] until
+//! the drive can be told. Measured on the paper's robot with 16-bit encoders (tests/fdi.rs): 36
+//! of 40 stuck encoders isolated within 13 samples of the freeze (15–362 samples with a median
+//! of 43 when the test waited for τ), every one flagged within 76; none of 36 000 samples of a
+//! robot 0.4 mm off its drawing flagged. A drive isolated as stuck agrees again only once its
+//! reading has changed.
+//!
 //! **A dead encoder** (a reading NaN or infinite, e.g. a cut cable) needs no residual: the drive
 //! is isolated at that sample and readmitted as above. Two such drives, or one beside a drive
 //! already isolated, hold the estimate (`NonFinite`): n = 4 leaves no redundancy for two faults.
@@ -62,9 +78,30 @@ use alloc::sync::Arc;
 /// nearest for the nearest's drive to be isolated (module docs, "Ambiguity").
 pub const ISOLATION_RATIO: Real = 4.0;
 
+/// How much farther from the motion predicted at a freeze the second-nearest leave-one-out pose
+/// must be than the frozen drive's, for the early stuck test ([`ISOLATION_RATIO`] for a jump):
+/// the frozen reading and a residual grown beyond rounding are evidence already.
+pub const STUCK_RATIO: Real = 2.0;
+
+/// Estimates in the straight-line fit of the motion a frozen reading is judged against.
+pub const HISTORY: usize = 12;
+
+/// Samples a reading must have stayed the same (the first included) before the drive may be
+/// taken as stuck.
+pub const STUCK_SAMPLES: u32 = 3;
+
 /// Samples in a row in which all drives, an isolated one included, agree before its fault is
 /// taken as over: a new disagreement is then a new fault, perhaps another drive's.
 pub const AGREED_AGAIN: u32 = 3;
+
+/// What the early stuck test found (`FaultTolerant::early_stuck`).
+enum Frozen {
+    /// This drive's reading is frozen while the robot moves it: the pose of the others.
+    Stuck(usize, Pose),
+    /// A frozen reading with a residual grown beyond rounding and calibration, but no drive
+    /// stands out.
+    Undecided,
+}
 
 /// Options of the fault detector.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -123,6 +160,18 @@ pub struct FaultTolerant {
     last_model_q: Vec<Real>,
     /// Per drive: the residual ‖e‖₂ at the sample its reading last changed \[rad\].
     residual_at_change: Vec<Real>,
+    /// Per drive i, at the sample its reading last changed: the residual vector e (n values at
+    /// `i * n`), the estimate and its velocity (the early stuck test's reference and prediction).
+    residuals_at_change: Vec<Real>,
+    poses_at_change: Vec<[Pose; 3]>,
+    /// The last [`HISTORY`] estimates (a ring, `head` the oldest), whose straight-line fit gives
+    /// the motion a frozen reading is judged against: the velocity of one difference carries
+    /// the encoders' rounding (measured: 0.02 m/s on the paper's robot with 16-bit encoders).
+    history: [Pose; HISTORY],
+    head: usize,
+    /// Whether the isolated drive was isolated as stuck: it agrees again only once its reading
+    /// has changed (a frozen reading agrees with the others' pose as the drive passes it).
+    stuck_isolated: bool,
 }
 
 /// A robot without leg `skip` (for the leave-one-out poses).
@@ -185,6 +234,11 @@ impl FaultTolerant {
             unchanged: vec![0; n],
             expected_motion: vec![0.0; n],
             residual_at_change: vec![0.0; n],
+            residuals_at_change: vec![0.0; n * n],
+            poses_at_change: vec![[robot.home(), Pose::zeros(), Pose::zeros()]; n],
+            history: [robot.home(); HISTORY],
+            head: 0,
+            stuck_isolated: false,
             last_model_q: vec![0.0; n],
             robot,
         })
@@ -256,6 +310,99 @@ impl FaultTolerant {
         (best, second)
     }
 
+    /// The early stuck test, below the threshold τ (module docs, "A stuck encoder"): a drive
+    /// whose reading has stayed the same for [`STUCK_SAMPLES`] samples while two other drives'
+    /// readings changed, whose drives agreed when it froze (residual at most τ/2), and since then
+    /// the residual vector e at `x_all` (in `self.residual`) has moved by more than
+    /// τ_Δ = margin · sqrt(n) · (Δ + δ max_j ‖J1_j,xy(x) − J1_j,xy(x_f)‖): each reading's rounding
+    /// changes by at most a count Δ, and the calibration's effect by δ times the change of the
+    /// drives' sensitivity between the pose x_f at the freeze and x (its constant part, an
+    /// encoder offset, cancels). Which drive is at fault is then told by the kink the freeze
+    /// makes: the leave-one-out pose of the stuck drive goes on along the motion predicted from
+    /// the estimate and velocity at the freeze, every other one turns away from it; the nearest
+    /// must be [`ISOLATION_RATIO`] times nearer than the runner-up. Returns the drive and the
+    /// pose of the others.
+    fn early_stuck(&mut self, q: &[Real], start: &Pose, x_all: &Pose, tau: Real) -> Option<Frozen> {
+        let n = self.robot.n_legs();
+        let mut suspect = false;
+        let o = self.options;
+        let quantum = if o.counts > 0 { core::f64::consts::TAU / o.counts as Real } else { 0.0 };
+        let rounding = o.margin * (n as Real).sqrt() * quantum;
+        for i in 0..n {
+            let frozen = *self.unchanged.get(i)?;
+            let moved = self.unchanged.iter().enumerate().filter(|&(j, &u)| j != i && u < frozen).count();
+            // the reading now, the one at the change and those between: frozen + 2 samples
+            let same = q.get(i) == self.last_q.get(i);
+            if !same
+                || frozen + 2 < STUCK_SAMPLES
+                || moved < 2
+                || *self.residual_at_change.get(i)? > 0.5 * tau
+            {
+                continue;
+            }
+            let at_change = self.residuals_at_change.get(i * n..(i + 1) * n)?;
+            let grown =
+                self.residual.iter().zip(at_change).map(|(a, b)| (a - b).powi(2)).sum::<Real>().sqrt();
+            // cheap first: rounding alone explains it
+            if grown <= rounding + 1e-9 {
+                continue;
+            }
+            let [x_f, v_f, c_f] = *self.poses_at_change.get(i)?;
+            let mut change: Real = 0.0;
+            for (j, leg) in self.robot.legs().iter().enumerate() {
+                let row =
+                    |x: &Pose| leg_ik(&self.robot, j, x).ok().and_then(|ik| jacobian_row(leg, j, &ik).ok());
+                let (Some(a), Some(b)) = (row(x_all), row(&x_f)) else { return None };
+                change = change.max((a.x - b.x).hypot(a.y - b.y));
+            }
+            let allowed = o.margin * (n as Real).sqrt() * (quantum + o.calibration_tolerance * change) + 1e-9;
+            if grown <= allowed {
+                continue;
+            }
+            // the fit is centred (HISTORY - 1) / 2 samples before the change, frozen + 1 ago
+            let ahead = Real::from(frozen) + 1.0 + (HISTORY - 1) as Real / 2.0;
+            let predicted = x_f + v_f * ahead + c_f * (ahead * ahead);
+            if let (Some((j, xj, d)), second) = self.nearest_leave_one_out(q, start, &predicted)
+                && j == i
+                && second >= STUCK_RATIO * d
+            {
+                return Some(Frozen::Stuck(i, xj));
+            }
+            suspect = true;
+        }
+        suspect.then_some(Frozen::Undecided)
+    }
+
+    /// The parabola through the last [`HISTORY`] estimates (least squares, in samples from the
+    /// middle of the window): the pose at the middle, its change per sample and half its second
+    /// change per sample², so that the pose t samples after the middle is a + b t + c t². A
+    /// parabola, not a line: a drive that freezes at its turning point (its velocity crossing
+    /// zero) deviates from the motion only at second order.
+    fn motion_fit(&self) -> [Pose; 3] {
+        let centre = (HISTORY - 1) as Real / 2.0;
+        let at = |k: usize| {
+            let mut x = self.history.get((self.head + k) % HISTORY).map_or_else(Pose::zeros, |h| h - self.x);
+            x.z = wrap_angle(x.z);
+            x
+        };
+        let (mut s0, mut s1, mut s2) = (Pose::zeros(), Pose::zeros(), Pose::zeros());
+        let (mut d2, mut d4) = (0.0, 0.0);
+        for k in 0..HISTORY {
+            let d = k as Real - centre;
+            let x = at(k);
+            s0 += x;
+            s1 += x * d;
+            s2 += x * (d * d);
+            d2 += d * d;
+            d4 += d * d * d * d;
+        }
+        let h = HISTORY as Real;
+        let det = h * d4 - d2 * d2;
+        let a = (s0 * d4 - s2 * d2) / det;
+        let c = (s2 * h - s0 * d2) / det;
+        [self.x + a, s1 / d2, c]
+    }
+
     /// The pose from all drives but `skip`, solved from `start`.
     fn leave_one_out(&mut self, q: &[Real], skip: usize, start: &Pose) -> Option<Pose> {
         let (newton, qs) = self.subsets.get_mut(skip)?;
@@ -302,6 +449,11 @@ impl FaultTolerant {
     fn accept(&mut self, q: &[Real], x: Pose) -> Status {
         self.velocity = (x - self.x) / self.options.ts;
         self.x = x;
+        if let Some(h) = self.history.get_mut(self.head) {
+            *h = x;
+        }
+        self.head = (self.head + 1) % HISTORY;
+        let fit = self.motion_fit();
         if self.residuals(q, &x).is_some() {
             for i in 0..self.robot.n_legs() {
                 let (Some(&qi), Some(&e)) = (q.get(i), self.residual.get(i)) else { continue };
@@ -322,6 +474,16 @@ impl FaultTolerant {
                     *mo = 0.0;
                     if let Some(r) = self.residual_at_change.get_mut(i) {
                         *r = self.state.residual;
+                    }
+                    let n = self.residual.len();
+                    if let Some(dst) = self.residuals_at_change.get_mut(i * n..(i + 1) * n) {
+                        dst.copy_from_slice(&self.residual);
+                    }
+                    if let Some(p) = self.poses_at_change.get_mut(i) {
+                        *p = fit;
+                    }
+                    if self.state.isolated == Some(i) {
+                        self.stuck_isolated = false;
                     }
                 }
                 *last = qi;
@@ -352,10 +514,23 @@ impl DirectKinematics for FaultTolerant {
         }
         self.unchanged.iter_mut().for_each(|u| *u = 0);
         self.expected_motion.iter_mut().for_each(|m| *m = 0.0);
-        self.residual_at_change.iter_mut().for_each(|r| *r = 0.0);
+        // no reference for the early stuck test until a drive's reading changes (the residual
+        // at the pose given is not the one at the least-squares pose the test compares with)
+        self.residual_at_change.iter_mut().for_each(|r| *r = Real::INFINITY);
+        self.stuck_isolated = false;
+        self.poses_at_change.iter_mut().for_each(|p| *p = [pose, Pose::zeros(), Pose::zeros()]);
+        self.history = [pose; HISTORY];
+        self.head = 0;
+        self.residuals_at_change.iter_mut().for_each(|r| *r = 0.0);
         if self.residuals(q, &pose).is_some() {
             for ((m, e), qi) in self.last_model_q.iter_mut().zip(&self.residual).zip(q) {
                 *m = qi - e;
+            }
+            let n = self.residual.len();
+            for i in 0..n {
+                if let Some(dst) = self.residuals_at_change.get_mut(i * n..(i + 1) * n) {
+                    dst.copy_from_slice(&self.residual);
+                }
             }
         }
     }
@@ -380,7 +555,27 @@ impl DirectKinematics for FaultTolerant {
         self.state.residual = res_all;
         self.state.threshold = tau;
         let new_x = match self.state.isolated {
-            None if res_all <= tau => x_all,
+            // Below the threshold, a frozen reading whose residual has grown since it froze by
+            // more than rounding and calibration allow (the early stuck test): isolated before
+            // the residual reaches τ, the estimate following the frozen reading meanwhile.
+            None if res_all <= tau => match x_all.and_then(|x| self.early_stuck(q, &start, &x, tau)) {
+                Some(Frozen::Stuck(i, xi)) => {
+                    self.state.isolated = Some(i);
+                    self.clean = 0;
+                    self.recovered = false;
+                    self.stuck_isolated = true;
+                    return self.accept(q, xi);
+                }
+                // the readings disagree beyond rounding and calibration, and which drive is
+                // not yet known (a drive frozen at its turning point): the pose of all, flagged
+                Some(Frozen::Undecided) => {
+                    if let Some(x) = x_all {
+                        self.accept(q, x);
+                    }
+                    return Status::Inconsistent;
+                }
+                None => x_all,
+            },
             None => {
                 // Detected. A stuck encoder: a drive whose reading has not changed while the pose
                 // asked it to move by more than four counts is the culprit, if the drives agreed
@@ -420,6 +615,7 @@ impl DirectKinematics for FaultTolerant {
                     self.state.isolated = Some(i);
                     self.clean = 0;
                     self.recovered = false;
+                    self.stuck_isolated = true;
                     return self.accept(q, xi);
                 }
                 // Otherwise (a jump): leave-one-out against the prediction, the nearest and the
@@ -452,10 +648,12 @@ impl DirectKinematics for FaultTolerant {
                 // the isolated drive's own residual at the others' pose, as the test of its
                 // agreement (the least-squares residual of all spreads its error over them)
                 let xi = self.leave_one_out(q, i, &start);
-                let agrees = xi.is_some_and(|x| {
-                    self.residuals(q, &x).is_some()
-                        && self.residual.get(i).copied().unwrap_or(Real::INFINITY).abs() <= tau
-                });
+                // (a drive isolated as stuck agrees only once its reading has changed)
+                let agrees = !self.stuck_isolated
+                    && xi.is_some_and(|x| {
+                        self.residuals(q, &x).is_some()
+                            && self.residual.get(i).copied().unwrap_or(Real::INFINITY).abs() <= tau
+                    });
                 self.clean = if agrees { self.clean + 1 } else { 0 };
                 // (a stuck encoder agrees for a sample or two as the drive passes its value;
                 // an encoder whose fault is over goes on agreeing)
