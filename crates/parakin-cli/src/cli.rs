@@ -6,6 +6,9 @@ use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand};
 use parakin::direct::Method;
 
+#[allow(clippy::wildcard_imports)]
+use crate::help::*;
+
 /// Kinematics and direct kinematics for the path control of planar redundant parallel robots.
 #[derive(Debug, Parser)]
 #[command(
@@ -29,6 +32,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// The main job: the paper's scenario end to end, built in.
+    #[command(after_help = RUN_HELP)]
     Run(RunArgs),
     /// Robot files: print a built-in robot or a validated file, or export it for MuJoCo.
     Robot {
@@ -37,20 +41,28 @@ pub enum Command {
         action: RobotAction,
     },
     /// Inverse kinematics: a poses CSV to a joints CSV (eq. 22, eq. 23).
+    #[command(after_help = IK_HELP)]
     Ik(IkArgs),
     /// Direct kinematics: a joints CSV to a poses CSV (Newton, feedforward or feedback).
+    #[command(after_help = fk_help())]
     Fk(FkArgs),
     /// Plan a path (path file or G-code) into a trajectory sampled at Ts (eqs. 4–15).
+    #[command(after_help = PLAN_HELP)]
     Plan(PlanArgs),
     /// Simulate path control: planner, controller, dynamics, sensors and estimators (docs/scenario.md).
+    #[command(after_help = SIMULATE_HELP)]
     Simulate(SimulateArgs),
     /// Draw the reachable region, a conditioning heat map and the orientation range over the plane.
+    #[command(after_help = WORKSPACE_HELP)]
     Workspace(WorkspaceArgs),
     /// Run the control and estimation step on a periodic real-time timer against the simulated plant.
+    #[command(after_help = RT_HELP)]
     Rt(RtArgs),
     /// Time the real-time operations: medians and worst cases (beside a generic peer solver and the C interface in a build with `--features peers`: `cargo run --release --features peers -- bench`).
+    #[command(after_help = BENCH_HELP)]
     Bench(BenchArgs),
     /// Self-calibration: identify the geometry (and the encoder offsets) from logged drive angles alone.
+    #[command(after_help = CALIBRATE_HELP)]
     Calibrate(CalibrateArgs),
     /// parakin inside LinuxCNC: build and install the kinematics module, write a configuration, run a program headless (docs/linuxcnc.md).
     Linuxcnc {
@@ -64,10 +76,13 @@ pub enum Command {
 #[derive(Debug, Subcommand)]
 pub enum LinuxcncAction {
     /// Build the kinematics module `parakinkins` (parakin's static library and its C half) and install it where LinuxCNC finds its modules.
+    #[command(after_help = LINUXCNC_INSTALL_HELP)]
     Install(LinuxcncInstallArgs),
     /// Write a LinuxCNC configuration for a robot: INI, HAL, the robot file, and with --sim a loopback of commands to feedback.
+    #[command(after_help = LINUXCNC_CONFIG_HELP)]
     Config(LinuxcncConfigArgs),
     /// Run a G-code program through LinuxCNC headless on a --sim configuration and record every servo period.
+    #[command(after_help = LINUXCNC_RUN_HELP)]
     Run(LinuxcncRunArgs),
 }
 
@@ -135,21 +150,13 @@ pub struct LinuxcncRunArgs {
 #[derive(Debug, Subcommand)]
 pub enum RobotAction {
     /// Print a robot as a robot file (docs/formats.md#robot-file).
+    #[command(after_help = ROBOT_SHOW_HELP)]
     Show {
         /// A built-in name (paper, paper3, ring3..ring8) or a robot file.
         robot: String,
     },
     /// Write the robot as a model for another simulator, on stdout.
-    #[command(
-        after_help = "The MuJoCo model (--format mjcf): per leg the bodies legI_proximal (hinge qI, the \
-drive angle, with the rotor inertia as armature and the friction as damping) and legI_distal (hinge \
-legI_elbow), the body `platform` (slides x, y and hinge psi: its frame at E, turned by psi), one \
-equality constraint legI_closure per leg closing its loop, the motors drive1..driveN (torque in N m, \
-limited to torque_limit) and the keyframe `home` (assembled at rest at the home pose). Contacts are \
-off. Example:
-  parakin robot export --format mjcf paper > paper.xml
-  python -c \"import mujoco; m = mujoco.MjModel.from_xml_path('paper.xml'); print(m.nu)\""
-    )]
+    #[command(after_help = ROBOT_EXPORT_HELP)]
     Export {
         /// The format: mjcf (MuJoCo's XML).
         #[arg(long, value_enum)]
@@ -162,7 +169,8 @@ off. Example:
 /// A format of `parakin robot export`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ExportFormat {
-    /// MuJoCo's MJCF XML.
+    // MuJoCo's MJCF XML (a plain comment: a variant's doc would switch `--help` to clap's long
+    // layout, unlike every other command's)
     Mjcf,
 }
 
@@ -190,23 +198,6 @@ pub struct IkArgs {
 
 /// `parakin calibrate`
 #[derive(Debug, Args)]
-#[command(after_help = "\
-The redundant drive makes every sample's drive angles over-determine the pose; the calibration finds the
-geometry that makes them consistent. It identifies each leg's base, platform, proximal, distal and
-encoder_offset, keeping at their values in the nominal robot what drive angles cannot see: leg 1's base
-point, the direction from it to leg 2's base, leg 1's platform point, the direction from it to leg 2's
-platform point and leg 1's proximal length. Poses computed with the calibrated robot are therefore in
-the frame and scale those nominal values define.
-
-A motion that does not identify the geometry (too small, the platform not turning) is refused with the
-combination of parameters it leaves undetermined. --suggest-path writes a path file that excites every
-identifiable parameter within the workspace; plan it, run the robot along it, log the drive angles and
-calibrate from the log. The report (--report) is described in docs/calibration.md.
-
-Example:
-  parakin calibrate --robot paper --suggest-path --output excite.toml
-  parakin calibrate --robot paper --input joints.csv --output calibrated.toml --report report.json
-  parakin fk --robot calibrated.toml --input joints.csv --output poses.csv --method newton")]
 pub struct CalibrateArgs {
     /// The nominal robot: a built-in name or a robot file. Its dynamics keys are copied.
     #[arg(long)]
@@ -272,13 +263,11 @@ pub fn gain_list(text: &str) -> Result<GainList, String> {
         .ok_or_else(|| format!("--gain '{text}' is not a number or a comma-separated list"))
 }
 
-/// `--method`: the library's registry of direct-kinematics methods, each name with its description
-/// in the help (`parakin fk --help`).
+/// `--method`: the library's registry of direct-kinematics methods (their descriptions are listed
+/// after the options, [`fk_help`], so that `fk --help` keeps the layout of every other command).
 pub fn method_parser() -> impl clap::builder::TypedValueParser<Value = Method> {
-    clap::builder::PossibleValuesParser::new(
-        Method::ALL.map(|m| clap::builder::PossibleValue::new(m.name()).help(m.description())),
-    )
-    .try_map(|s| s.parse::<Method>())
+    clap::builder::PossibleValuesParser::new(Method::ALL.map(|m| clap::builder::PossibleValue::new(m.name())))
+        .try_map(|s| s.parse::<Method>())
 }
 
 /// `parakin fk`
@@ -312,13 +301,13 @@ pub struct FkArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub epsilon: Option<f64>,
     /// newton, newton-x: most steps per sample [default: 50].
-    #[arg(long)]
+    #[arg(long, value_name = "N")]
     pub max_iterations: Option<u32>,
     /// feedback: remove the one-sample lead of eq. (35) (compare with the previous sample).
     #[arg(long)]
     pub compensate_lead: bool,
     /// feedforward, feedback: a drive moving more than this between samples is flagged as a jump and not used [rad] [default: 1].
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_name = "RAD")]
     pub max_drive_step: Option<f64>,
     /// Condition number of J1 above which a sample's status says `near-singular` (see `condition`).
     #[arg(long, default_value_t = 1000.0, allow_hyphen_values = true)]
@@ -327,7 +316,7 @@ pub struct FkArgs {
     #[arg(long)]
     pub counts: Option<u64>,
     /// newton-fdi: calibration tolerance [m] (its threshold's calibration term) [default: 0.0005].
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_name = "METRES")]
     pub calibration_tolerance: Option<f64>,
 }
 
@@ -410,9 +399,9 @@ pub struct PlanArgs {
 /// `plan --interpreter`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Interpreter {
-    /// parakin's reader (docs/gcode.md).
+    // parakin's reader (docs/gcode.md); plain comments, as on `ExportFormat`
     Builtin,
-    /// LinuxCNC's interpreter, through its Python module `gcode`.
+    // LinuxCNC's interpreter, through its Python module `gcode`
     Rs274,
 }
 

@@ -8,6 +8,7 @@ pub mod bench;
 #[allow(rustdoc::broken_intra_doc_links)]
 pub(crate) mod cli;
 pub(crate) mod cmd;
+pub(crate) mod help;
 pub(crate) mod output;
 
 /// An error's chain of contexts joined into the one message the command prints: each cause after

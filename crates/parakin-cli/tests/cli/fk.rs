@@ -324,12 +324,17 @@ fn every_interface_takes_exactly_the_registrys_methods() {
     let p = d.path();
     // The command line: the help lists the registry, every name runs, another name is refused.
     let help = ok(&parakin(&["fk", "--help"], p));
+    // (after the options: "Methods (--method):", a name and its description a line)
     let listed: Vec<&str> = help
+        .split("Methods (--method):\n")
+        .nth(1)
+        .unwrap_or("")
         .lines()
-        .filter_map(|l| l.trim_start().strip_prefix("- "))
-        .filter_map(|l| l.split(':').next())
+        .take_while(|l| !l.trim().is_empty())
+        .filter_map(|l| l.split_whitespace().next())
         .collect();
     assert_eq!(listed, names, "{help}");
+    assert!(help.contains(&format!("[possible values: {}]", names.join(", "))), "{help}");
     write_trajectory(&p.join("traj.csv"), 0.002, 20);
     ok(&parakin(&["ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv"], p));
     for m in &names {
