@@ -4,7 +4,7 @@ use std::path::Path;
 
 use crate::common::{ok, parakin, read_csv, tmp};
 
-fn copy_dir(from: &Path, to: &Path) {
+pub fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap() {
         let e = e.unwrap();
@@ -113,4 +113,106 @@ fn the_planning_pages_commands_say_what_it_quotes() {
         }
     }
     assert!(checked >= 8, "{checked} quotes");
+}
+
+/// The `parakin ...` commands of a page's ```sh blocks, in order, as their argument lists: a line
+/// ending in `\` goes on on the next, `# ...` is a comment.
+pub fn page_commands(doc: &str) -> Vec<Vec<String>> {
+    let mut commands = Vec::new();
+    for block in doc.split("```sh\n").skip(1) {
+        let block = block.split("```").next().unwrap();
+        let mut line = String::new();
+        for part in block.lines() {
+            let part = part.split(" #").next().unwrap();
+            if let Some(head) = part.trim_end().strip_suffix('\\') {
+                line.push_str(head);
+                continue;
+            }
+            line.push_str(part);
+            if let Some(rest) = line.trim().strip_prefix("parakin ") {
+                commands.push(rest.split_whitespace().map(String::from).collect());
+            }
+            line.clear();
+        }
+    }
+    commands
+}
+
+/// Runs `args` in `dir`, failing the test with the page's line if it fails.
+fn runs(page: &str, args: &[String], dir: &Path) -> std::process::Output {
+    let words: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = parakin(&words, dir);
+    assert!(
+        out.status.success(),
+        "{page}: `parakin {}` failed: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// docs/calibration.md's workflow runs as written from the repository's root: the exciting path,
+/// its plan, the calibration from a log and Newton on the calibrated robot. The log, which the
+/// page leaves to the real robot (a comment line), is the README tour's stand-in: the plan's
+/// poses through the inverse kinematics of examples/miscalibrated.toml. The report has every key
+/// the page's excerpt shows.
+#[test]
+fn the_calibration_pages_workflow_runs_as_written() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let doc = std::fs::read_to_string(root.join("docs/calibration.md")).unwrap();
+    let d = tmp();
+    let p = d.path();
+    copy_dir(&root.join("examples"), &p.join("examples"));
+    let commands = page_commands(&doc);
+    assert_eq!(commands.len(), 4, "{commands:?}");
+    for args in &commands {
+        if args[0] == "calibrate" && args.contains(&"--input".to_string()) {
+            // "... run the robot along excite.csv and log its encoders as joints.csv ..."
+            let log = "ik --robot examples/miscalibrated.toml --input excite.csv --output joints.csv";
+            runs("docs/calibration.md", &log.split(' ').map(String::from).collect::<Vec<_>>(), p);
+        }
+        runs("docs/calibration.md", args, p);
+    }
+    let report = std::fs::read_to_string(p.join("report.json")).unwrap();
+    let report: serde_json::Value = serde_json::from_str(&report).unwrap();
+    let excerpt = first_block(&doc, "## The report", "```json\n");
+    // the keys: each `"name":` of the excerpt
+    let keys: Vec<&str> = excerpt
+        .split("\":")
+        .filter_map(|before| before.rsplit('"').next())
+        .filter(|k| !k.is_empty() && k.chars().all(|c| c.is_ascii_lowercase() || c == '_'))
+        .collect();
+    assert!(keys.len() >= 15, "{keys:?}");
+    for key in keys {
+        let found = report.get(key).is_some()
+            || report["parameters"][0].get(key).is_some()
+            || report["condition"].get(key).is_some()
+            || report["condition"]["weak"][0].get(key).is_some();
+        assert!(found, "docs/calibration.md shows `{key}`, the report has none");
+    }
+    let (h, rows) = read_csv(&p.join("poses.csv"));
+    assert!(h.contains(&"status".to_string()) && rows.len() > 1000);
+}
+
+/// docs/gcode.md's command runs as written (its line goes on after a `\`), and the refusal the
+/// page quotes is what a program with those lines gets: both lines, nothing written.
+#[test]
+fn the_gcode_pages_command_and_refusal_are_as_written() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let doc = std::fs::read_to_string(root.join("docs/gcode.md")).unwrap();
+    let d = tmp();
+    let p = d.path();
+    copy_dir(&root.join("examples"), &p.join("examples"));
+    let commands = page_commands(&doc);
+    assert!(!commands.is_empty());
+    for args in &commands {
+        runs("docs/gcode.md", args, p);
+    }
+    let quoted = first_block(&doc, "listed at once", "```\n").trim_end();
+    std::fs::write(p.join("part.ngc"), "G21 G90\nG0 X0 Y0\nG81 X1 Y1 Z-1 R1\nG1 X2 F600\n#1=2\nM2\n")
+        .unwrap();
+    let out = parakin(&["plan", "--path", "part.ngc", "--ts", "0.002", "--output", "x.csv"], p);
+    assert!(!out.status.success());
+    assert_eq!(String::from_utf8_lossy(&out.stderr).trim_end(), quoted);
+    assert!(!p.join("x.csv").exists());
 }

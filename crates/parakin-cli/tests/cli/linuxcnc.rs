@@ -200,6 +200,33 @@ fn linuxcnc_runs_the_module_and_its_fault_isolation() {
     }
     assert!(worst <= 1e-6, "the estimate with joint 2 isolated: {worst} from the commanded pose");
 
+    // docs/linuxcnc.md's commands as written (but `install`, done above into a target folder of
+    // this test's, and the apt line), from a folder with the repository's examples/
+    let page = std::fs::read_to_string(root.join("docs/linuxcnc.md")).unwrap();
+    let q = tmp();
+    crate::docs::copy_dir(&root.join("examples"), &q.path().join("examples"));
+    let mut ran = 0;
+    for args in crate::docs::page_commands(&page) {
+        if args[..2] == ["linuxcnc", "install"] {
+            continue;
+        }
+        let words: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = parakin(&words, q.path());
+        assert!(
+            out.status.success(),
+            "docs/linuxcnc.md: `parakin {}`: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        ran += 1;
+    }
+    assert_eq!(ran, 4, "config, two runs and the rs274 plan");
+    check_recording(&q.path().join("samples.csv"), &robot, &mut newton);
+    let (h, rows) = read_csv(&q.path().join("faulty.csv"));
+    let status = h.iter().position(|x| x == "status").unwrap();
+    assert!(rows.iter().any(|r| r[status] == "isolated:q2"), "the page's fault is isolated");
+    assert!(q.path().join("part.csv").exists());
+
     // a program LinuxCNC refuses: one line, a failure's exit code, no samples file
     std::fs::write(p.join("far.ngc"), "G21 G90\nG1 X1500 Y0 F600\nM2\n").unwrap();
     let out =
