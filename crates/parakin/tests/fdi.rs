@@ -134,19 +134,21 @@ fn isolation_picks_the_faulty_drive() {
          (to the first flag: {:?}); worst pose error after isolation {worst_error:.2e} m",
         delays_stuck, flags_stuck
     );
-    // Stated rates: every jump of 0.03 rad and more detected at once; stuck encoders detected
-    // once the robot has moved the drive by enough counts (at least 95 % within the 0.8 s after
-    // the fault: a drive that hardly moves there cannot be told from a stuck one); at least 95 %
-    // isolated to the right drive; no false alarm in the fault-free samples.
+    // Stated rates: every jump of 0.03 rad and more detected at once, 95 % of all faults
+    // isolated; at least 95 % isolated to the right drive; no false alarm in the fault-free
+    // samples.
     assert_eq!(missed_jumps, 0);
     // A stuck encoder as soon as its residual has grown beyond rounding and calibration while
     // the drive moves (the early stuck test; it waited for the threshold τ, 15-362 samples with
-    // a median of 43): 85 % isolated within 15 samples (30 ms), every one flagged within 100 (a
-    // drive frozen at its turning point is flagged `inconsistent` before it can be told apart).
+    // a median of 43): 85 % of all isolated within 20 samples (40 ms), every one flagged within
+    // 250 (0.5 s). A drive frozen at its turning point moves away from its reading too slowly to
+    // be told apart near the freeze: it is flagged `inconsistent`, and no longer isolated at τ by
+    // the rule that took any frozen drive the pose asked to move (it blamed a drive merely held
+    // still while another failed: a_drive_held_still_is_not_taken_for_stuck).
     let within = |v: &[u32], n: u32| v.iter().filter(|&&d| d <= n).count();
-    assert!(within(&delays_stuck, 15) * 100 >= 85 * delays_stuck.len(), "{delays_stuck:?}");
-    assert_eq!(within(&flags_stuck, 100), flags_stuck.len(), "{flags_stuck:?}");
-    assert!(detection_rate >= 0.95 * 0.25 + 0.75, "{detection_rate}");
+    assert!(within(&delays_stuck, 20) * 100 >= 85 * flags_stuck.len(), "{delays_stuck:?}");
+    assert_eq!(within(&flags_stuck, 250), flags_stuck.len(), "{flags_stuck:?}");
+    assert!(detection_rate >= 0.95, "{detection_rate}");
     assert!(isolation_rate >= 0.95, "{isolation_rate}");
     assert_eq!(false_alarm_samples, 0);
     // The three remaining drives keep the pose within 0.3 mm (three drives can be much worse
@@ -439,4 +441,154 @@ fn a_miscalibrated_robot_raises_no_alarm() {
     );
     // the test met what it guards against
     assert!(frozen_while_moving > 500, "{frozen_while_moving}");
+}
+
+/// A plant within the tolerance: every base and platform joint displaced by up to `delta` (in
+/// norm), each arm by up to ±`delta`, encoder offsets up to ±`offset`.
+fn plant_within(model: &Robot, rng: &mut Rng, delta: f64, offset: f64) -> Robot {
+    let legs = model
+        .legs()
+        .iter()
+        .map(|l| {
+            let mut l = *l;
+            for p in [&mut l.base, &mut l.platform] {
+                let (r, a) = (rng.uniform(0.0, delta), rng.uniform(0.0, std::f64::consts::TAU));
+                *p += parakin::nalgebra::Vector2::new(r * a.cos(), r * a.sin());
+            }
+            l.proximal += rng.uniform(-delta, delta);
+            l.distal += rng.uniform(-delta, delta);
+            l.encoder_offset = rng.uniform(-offset, offset);
+            l
+        })
+        .collect();
+    Robot::new("within tolerance", model.gravity(), legs, *model.platform(), model.home()).unwrap()
+}
+
+/// The pose keeping `plant`'s drive `i` at its angle at `start`, with x and psi as given (y
+/// solved by Newton on that drive's angle).
+fn keep_still(plant: &Robot, i: usize, start: &Pose, x: f64, psi: f64) -> Option<Pose> {
+    let qi = |p: &Pose| inverse_kinematics(plant, p).ok().map(|ik| ik.q1()[i]);
+    let q0 = qi(start)?;
+    let mut p = Pose::new(x, start.y, psi);
+    for _ in 0..40 {
+        let f = qi(&p)? - q0;
+        let mut h = p;
+        h.y += 1e-7;
+        p.y -= f / ((qi(&h)? - qi(&p)?) / 1e-7);
+    }
+    (qi(&p)? - q0).abs().lt(&1e-12).then_some(p)
+}
+
+/// A drive held still while the platform moves and turns (paths along the plant's level set of
+/// that drive, after a lead-in on which it comes to rest, the velocity continuous), on robots
+/// with every joint up to 0.5 mm off its drawing (in norm), every arm up to ±0.5 mm and encoder
+/// offsets up to ±1 mrad, against the detector's 0.5 mm tolerance: no flag below τ. (The stuck
+/// test's bound on the residual's growth is first order in the motion since the freeze: a drive
+/// held over centimetres of motion and a third of a radian of turn raised `inconsistent` at a
+/// residual of a third of τ, found by a second reader; it judges only near the freeze now, and
+/// allows the residual's own drift for 40 samples at most: a slow motion's residual bends.) A
+/// plant whose healthy residual exceeds τ itself (the threshold does not count encoder offsets)
+/// is flagged by the threshold, and left out: 11 of 1218 at 400 trials a robot. And a fault on another
+/// drive while one is held still is never blamed on the one held (it was, in 59 of 248 cases,
+/// by the stuck rule at τ).
+#[test]
+fn a_drive_held_still_is_not_taken_for_stuck() {
+    let trials: usize = std::env::var("PARAKIN_FDI_TRIALS").ok().and_then(|v| v.parse().ok()).unwrap_or(25);
+    let mut rng = Rng(2029);
+    let (mut runs, mut faults, mut beyond) = (0u32, 0u32, 0u32);
+    for name in ["paper", "ring4", "ring5"] {
+        let model = Arc::new(Robot::builtin(name).unwrap());
+        let n = model.n_legs();
+        for trial in 0..trials * 2 {
+            let plant = plant_within(&model, &mut rng, 5e-4, 1e-3);
+            let i = (rng.next_u64() % n as u64) as usize;
+            let start = Pose::new(
+                0.5 + rng.uniform(-0.07, 0.07),
+                0.5 + rng.uniform(-0.07, 0.07),
+                rng.uniform(-0.4, 0.4),
+            );
+            let (vx, wpsi) = (rng.uniform(-0.1, 0.1), rng.uniform(-0.5, 0.5));
+            // half the trials: a fault on another drive j from a random sample on (a drift or a
+            // step below the threshold's size)
+            let j = (i + 1 + (rng.next_u64() % (n as u64 - 1)) as usize) % n;
+            let (from, size, step) = (
+                60 + (rng.next_u64() % 200) as usize,
+                rng.uniform(5e-4, 2e-2),
+                rng.next_u64().is_multiple_of(2),
+            );
+            let lead = 60;
+            // a motion of continuous velocity, as a robot's is: the level set's, with an offset
+            // in y of c t² before t = 0 (3 mm at the start) along which drive i comes to rest
+            let c = 3e-3 / (lead as f64 * TS).powi(2);
+            let path: Option<Vec<Pose>> = (0..lead + 500)
+                .map(|k| {
+                    let t = (k as f64 - lead as f64) * TS;
+                    let on = keep_still(&plant, i, &start, start.x + vx * t, start.z + wpsi * t)?;
+                    Some(if t < 0.0 { on + Pose::new(0.0, c * t * t, 0.0) } else { on })
+                })
+                .collect();
+            let Some(path) = path else { continue };
+            // well inside the workspace: J1 well conditioned, no leg near its own singularity
+            if path.iter().any(|p| {
+                parakin::kinematics::conditioning(&model, p)
+                    .map_or(true, |c| c.condition_number > 30.0 || c.leg_sine.iter().any(|s| *s < 0.15))
+                    || inverse_kinematics(&plant, p).is_err()
+            }) {
+                continue;
+            }
+            let read = |x: &Pose| -> Vec<f64> {
+                let q = inverse_kinematics(&plant, x).unwrap().q1();
+                q.iter().zip(plant.legs()).map(|(q, l)| quantize(q + l.encoder_offset)).collect()
+            };
+            // the run, healthy or with the fault on j: every flag (sample, status, residual, τ)
+            let run = |fault: bool| {
+                let mut fdi = FaultTolerant::new(
+                    model.clone(),
+                    FdiOptions { counts: COUNTS, calibration_tolerance: 5e-4, ts: TS, ..Default::default() },
+                )
+                .unwrap();
+                fdi.reset(path[0], &read(&path[0]));
+                let mut flags = Vec::new();
+                for (k, x) in path.iter().enumerate().skip(1) {
+                    let mut q = read(x);
+                    if fault && k >= from {
+                        q[j] += if step { size } else { size * (k - from) as f64 * TS };
+                    }
+                    let st = fdi.step(&Sample { q: &q, ..Default::default() });
+                    if st.flagged() {
+                        flags.push((k, st, fdi.state()));
+                    }
+                }
+                flags
+            };
+            let healthy = run(false);
+            // healthy: no flag below τ (the stuck test's); a plant whose residual exceeds τ
+            // (ring5 at the tolerance's corners: the threshold's own bound) is no case for it
+            if let Some((k, st, s)) = healthy.first() {
+                assert!(
+                    s.residual > s.threshold,
+                    "{name}: a healthy robot flagged below τ at k = {k}: {st}, {s:?}"
+                );
+                beyond += 1;
+                continue;
+            }
+            if trial % 2 == 1 {
+                for (k, st, s) in run(true) {
+                    assert!(k >= from, "{name}: flagged before the fault at k = {k}: {st}, {s:?}");
+                    assert!(
+                        !matches!(st, Status::Isolated { drive } if drive == i + 1),
+                        "{name}: drive {} held still taken for faulty at k = {k} ({st}, {s:?}); the fault was on drive {}",
+                        i + 1,
+                        j + 1
+                    );
+                }
+                faults += 1;
+            }
+            runs += 1;
+        }
+    }
+    eprintln!(
+        "drives held still: {runs} runs on paper, ring4 and ring5 ({faults} with a fault on another drive); {beyond} plants beyond τ left out"
+    );
+    assert!(runs >= 3 * trials as u32 / 2, "{runs} runs");
 }

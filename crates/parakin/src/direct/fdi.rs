@@ -41,19 +41,25 @@
 //!
 //! **A stuck encoder, early.** Below τ the residual already tells a frozen reading from a drive
 //! at rest: with the drives agreeing when its reading froze (at x_f), the residual vector moves
-//! from e(x_f) only by the readings' rounding (at most a count Δ each) and the change of the
-//! calibration's effect, so a frozen reading whose residual has grown by more than
-//! τ_Δ = margin · sqrt(n) · (Δ + δ max_j ‖J1_j,xy(x) − J1_j,xy(x_f)‖) while two other drives
-//! moved is a fault (an encoder offset, constant, cancels). Which drive is told by the kink a
-//! freeze makes: the stuck drive's leave-one-out pose goes on along the motion fitted to the last
-//! [`HISTORY`] estimates before the freeze (a parabola: a drive that freezes at its turning point
-//! deviates at second order), every other one turns away; the nearest must be [`STUCK_RATIO`]
-//! times nearer than the runner-up. Otherwise the sample says [`Status::Inconsistent`] until
-//! the drive can be told. Measured on the paper's robot with 16-bit encoders (tests/fdi.rs): 36
-//! of 40 stuck encoders isolated within 13 samples of the freeze (15–362 samples with a median
-//! of 43 when the test waited for τ), every one flagged within 76; none of 36 000 samples of a
-//! robot 0.4 mm off its drawing flagged. A drive isolated as stuck agrees again only once its
-//! reading has changed.
+//! from e(x_f) only by the readings' rounding (at most a count Δ each), the change of the
+//! calibration's effect and the drift the residual already had (a healthy robot's residual
+//! drifts with the motion), so a frozen reading whose residual has grown by more than
+//! τ_Δ = margin · (sqrt(n) · (Δ + δ (max_j ‖J1_j,xy(x) − J1_j,xy(x_f)‖ + max_j ‖J1_j,xy‖ |ψ − ψ_f|)) +
+//! drift · samples) while two other drives moved is a fault. The bound is first order in the
+//! motion since the freeze, so a drive is judged only within [`STUCK_AGE`] samples,
+//! [`STUCK_REACH`] and [`STUCK_TURN`] of it. Which drive is told by the kink a freeze makes: the
+//! stuck drive's leave-one-out pose goes on along the motion fitted to the last [`HISTORY`]
+//! estimates before the freeze (a parabola: a drive that freezes at its turning point deviates at
+//! second order), every other one turns away; the nearest must be [`STUCK_RATIO`] times nearer
+//! than the runner-up. Otherwise the sample says [`Status::Inconsistent`]. Above τ the same test
+//! decides whether a frozen drive is the culprit (a drive merely held still while another fails
+//! has no kink of its own: taking any frozen drive the pose asked to move blamed it in 59 of 248
+//! such cases, found by a second reader). Measured on the paper's robot with 16-bit encoders
+//! (tests/fdi.rs): 35 of 40 stuck encoders isolated within 20 samples of the freeze (15–362
+//! samples with a median of 43 when the test waited for τ), every one flagged within 205; no
+//! flag below τ in 36 000 samples of a robot 0.4 mm off its drawing, nor in 1 200 runs with a
+//! drive held still on robots up to 0.5 mm and 1 mrad off. A drive isolated as stuck agrees
+//! again only once its reading has changed.
 //!
 //! **A dead encoder** (a reading NaN or infinite, e.g. a cut cable) needs no residual: the drive
 //! is isolated at that sample and readmitted as above. Two such drives, or one beside a drive
@@ -82,6 +88,19 @@ pub const ISOLATION_RATIO: Real = 4.0;
 /// must be than the frozen drive's, for the early stuck test ([`ISOLATION_RATIO`] for a jump):
 /// the frozen reading and a residual grown beyond rounding are evidence already.
 pub const STUCK_RATIO: Real = 2.0;
+
+/// How far the estimate may have moved in the plane \[m\] since a drive's reading froze for the
+/// stuck test to judge it: its bound on the residual's growth is first order in that motion, and
+/// the motion fitted before the freeze a good prediction only near it (a drive held still over
+/// centimetres of motion raised false alarms; a stuck encoder is found within a few millimetres).
+pub const STUCK_REACH: Real = 5e-3;
+
+/// The same for the orientation \[rad\].
+pub const STUCK_TURN: Real = 0.02;
+
+/// The same in samples: the residual's drift before the freeze, which the bound lets go on,
+/// is a straight line only that far (a slow motion's residual bends over hundreds of samples).
+pub const STUCK_AGE: u32 = 40;
 
 /// Estimates in the straight-line fit of the motion a frozen reading is judged against.
 pub const HISTORY: usize = 12;
@@ -152,12 +171,9 @@ pub struct FaultTolerant {
     /// may be another drive's).
     recovered: bool,
     residual: Vec<Real>,
-    /// Per drive: the last measured value, samples since it changed, and the motion the
-    /// estimate asked of it since then \[rad\].
+    /// Per drive: the last measured value and the samples since it changed.
     last_q: Vec<Real>,
     unchanged: Vec<u32>,
-    expected_motion: Vec<Real>,
-    last_model_q: Vec<Real>,
     /// Per drive: the residual ‖e‖₂ at the sample its reading last changed \[rad\].
     residual_at_change: Vec<Real>,
     /// Per drive i, at the sample its reading last changed: the residual vector e (n values at
@@ -169,6 +185,12 @@ pub struct FaultTolerant {
     /// the encoders' rounding (measured: 0.02 m/s on the paper's robot with 16-bit encoders).
     history: [Pose; HISTORY],
     head: usize,
+    /// The residual vectors at those estimates (n values each, in the same ring), and per drive
+    /// the residual's drift per sample over the window before its reading last changed: a
+    /// healthy robot's residual drifts with the motion (the calibration's effect seen through a
+    /// projection that turns with the pose), and the stuck test allows that drift to go on.
+    residual_history: Vec<Real>,
+    drift_at_change: Vec<Real>,
     /// Whether the isolated drive was isolated as stuck: it agrees again only once its reading
     /// has changed (a frozen reading agrees with the others' pose as the drive passes it).
     stuck_isolated: bool,
@@ -232,14 +254,14 @@ impl FaultTolerant {
             residual: vec![0.0; n],
             last_q: vec![0.0; n],
             unchanged: vec![0; n],
-            expected_motion: vec![0.0; n],
             residual_at_change: vec![0.0; n],
             residuals_at_change: vec![0.0; n * n],
             poses_at_change: vec![[robot.home(), Pose::zeros(), Pose::zeros()]; n],
             history: [robot.home(); HISTORY],
             head: 0,
+            residual_history: vec![Real::INFINITY; HISTORY * n],
+            drift_at_change: vec![Real::INFINITY; n],
             stuck_isolated: false,
-            last_model_q: vec![0.0; n],
             robot,
         })
     }
@@ -310,19 +332,30 @@ impl FaultTolerant {
         (best, second)
     }
 
-    /// The early stuck test, below the threshold τ (module docs, "A stuck encoder"): a drive
-    /// whose reading has stayed the same for [`STUCK_SAMPLES`] samples while two other drives'
-    /// readings changed, whose drives agreed when it froze (residual at most τ/2), and since then
-    /// the residual vector e at `x_all` (in `self.residual`) has moved by more than
-    /// τ_Δ = margin · sqrt(n) · (Δ + δ max_j ‖J1_j,xy(x) − J1_j,xy(x_f)‖): each reading's rounding
-    /// changes by at most a count Δ, and the calibration's effect by δ times the change of the
-    /// drives' sensitivity between the pose x_f at the freeze and x (its constant part, an
-    /// encoder offset, cancels). Which drive is at fault is then told by the kink the freeze
-    /// makes: the leave-one-out pose of the stuck drive goes on along the motion predicted from
-    /// the estimate and velocity at the freeze, every other one turns away from it; the nearest
-    /// must be [`ISOLATION_RATIO`] times nearer than the runner-up. Returns the drive and the
-    /// pose of the others.
-    fn early_stuck(&mut self, q: &[Real], start: &Pose, x_all: &Pose, tau: Real) -> Option<Frozen> {
+    /// The stuck test (module docs, "A stuck encoder, early"): a drive whose reading has stayed
+    /// the same for [`STUCK_SAMPLES`] samples while two other drives' readings changed, whose
+    /// drives agreed when it froze (residual at most τ/2), and which froze at most
+    /// [`STUCK_AGE`] samples ago, the estimate moving less than [`STUCK_REACH`] and
+    /// [`STUCK_TURN`] since (the bound below is first order in that motion, and the prediction
+    /// good near the freeze only). Below τ (`below`) the residual
+    /// vector e at `x_all` (in `self.residual`) must also have moved by more than
+    /// τ_Δ = margin · sqrt(n) · (Δ + δ (max_j ‖J1_j,xy(x) − J1_j,xy(x_f)‖ + max_j ‖J1_j,xy‖ |ψ − ψ_f|)):
+    /// each reading's rounding changes by at most a count Δ, the calibration's effect by δ times
+    /// the change of the drives' sensitivity between the pose x_f at the freeze and x, and by δ
+    /// times the sensitivity for the turn of the platform's joints (an encoder offset, constant,
+    /// cancels to first order). Which drive is at fault is told by the kink the freeze makes:
+    /// the leave-one-out pose of the stuck drive goes on along the motion fitted before the
+    /// freeze, every other one turns away from it; the nearest must be [`STUCK_RATIO`] times
+    /// nearer than the runner-up. `Undecided`: below τ, a frozen drive's residual grew beyond
+    /// the bound and no drive stands out.
+    fn frozen_drive(
+        &mut self,
+        q: &[Real],
+        start: &Pose,
+        x_all: &Pose,
+        tau: Real,
+        below: bool,
+    ) -> Option<Frozen> {
         let n = self.robot.n_legs();
         let mut suspect = false;
         let o = self.options;
@@ -340,35 +373,47 @@ impl FaultTolerant {
             {
                 continue;
             }
-            let at_change = self.residuals_at_change.get(i * n..(i + 1) * n)?;
-            let grown =
-                self.residual.iter().zip(at_change).map(|(a, b)| (a - b).powi(2)).sum::<Real>().sqrt();
-            // cheap first: rounding alone explains it
-            if grown <= rounding + 1e-9 {
-                continue;
-            }
             let [x_f, v_f, c_f] = *self.poses_at_change.get(i)?;
-            let mut change: Real = 0.0;
-            for (j, leg) in self.robot.legs().iter().enumerate() {
-                let row =
-                    |x: &Pose| leg_ik(&self.robot, j, x).ok().and_then(|ik| jacobian_row(leg, j, &ik).ok());
-                let (Some(a), Some(b)) = (row(x_all), row(&x_f)) else { return None };
-                change = change.max((a.x - b.x).hypot(a.y - b.y));
-            }
-            let allowed = o.margin * (n as Real).sqrt() * (quantum + o.calibration_tolerance * change) + 1e-9;
-            if grown <= allowed {
+            let turn = wrap_angle(x_all.z - x_f.z).abs();
+            if frozen + 1 > STUCK_AGE || (x_all.xy() - x_f.xy()).norm() > STUCK_REACH || turn > STUCK_TURN {
                 continue;
+            }
+            if below {
+                let at_change = self.residuals_at_change.get(i * n..(i + 1) * n)?;
+                let grown =
+                    self.residual.iter().zip(at_change).map(|(a, b)| (a - b).powi(2)).sum::<Real>().sqrt();
+                // cheap first: rounding alone explains it
+                if grown <= rounding + 1e-9 {
+                    continue;
+                }
+                let (mut change, mut gain): (Real, Real) = (0.0, 0.0);
+                for (j, leg) in self.robot.legs().iter().enumerate() {
+                    let row = |x: &Pose| {
+                        leg_ik(&self.robot, j, x).ok().and_then(|ik| jacobian_row(leg, j, &ik).ok())
+                    };
+                    let (Some(a), Some(b)) = (row(x_all), row(&x_f)) else { return None };
+                    change = change.max((a.x - b.x).hypot(a.y - b.y));
+                    gain = gain.max(a.x.hypot(a.y));
+                }
+                let calibration = o.calibration_tolerance * (change + gain * turn);
+                // the drift the residual had before the freeze, going on since
+                let drift = *self.drift_at_change.get(i)? * (Real::from(frozen) + 1.0);
+                if !(grown > o.margin * ((n as Real).sqrt() * (quantum + calibration) + drift) + 1e-9) {
+                    continue;
+                }
             }
             // the fit is centred (HISTORY - 1) / 2 samples before the change, frozen + 1 ago
             let ahead = Real::from(frozen) + 1.0 + (HISTORY - 1) as Real / 2.0;
             let predicted = x_f + v_f * ahead + c_f * (ahead * ahead);
+            // (a runner-up is needed: the others' poses are what the kink is told from)
             if let (Some((j, xj, d)), second) = self.nearest_leave_one_out(q, start, &predicted)
                 && j == i
+                && second.is_finite()
                 && second >= STUCK_RATIO * d
             {
                 return Some(Frozen::Stuck(i, xj));
             }
-            suspect = true;
+            suspect |= below;
         }
         suspect.then_some(Frozen::Undecided)
     }
@@ -449,29 +494,33 @@ impl FaultTolerant {
     fn accept(&mut self, q: &[Real], x: Pose) -> Status {
         self.velocity = (x - self.x) / self.options.ts;
         self.x = x;
-        if let Some(h) = self.history.get_mut(self.head) {
+        let slot = self.head;
+        if let Some(h) = self.history.get_mut(slot) {
             *h = x;
         }
         self.head = (self.head + 1) % HISTORY;
         let fit = self.motion_fit();
         if self.residuals(q, &x).is_some() {
+            let n = self.residual.len();
+            if let Some(dst) = self.residual_history.get_mut(slot * n..(slot + 1) * n) {
+                dst.copy_from_slice(&self.residual);
+            }
+            // (infinite until the window holds residuals of its own: no stuck test before)
+            let drift =
+                self.residual_history.get(self.head * n..(self.head + 1) * n).map_or(Real::INFINITY, |old| {
+                    let d = self.residual.iter().zip(old).map(|(a, b)| (a - b).powi(2)).sum::<Real>().sqrt();
+                    if d.is_finite() { d / (HISTORY - 1) as Real } else { Real::INFINITY }
+                });
             for i in 0..self.robot.n_legs() {
-                let (Some(&qi), Some(&e)) = (q.get(i), self.residual.get(i)) else { continue };
-                let model_q = qi - e;
-                let (Some(last), Some(un), Some(mo), Some(lm)) = (
-                    self.last_q.get_mut(i),
-                    self.unchanged.get_mut(i),
-                    self.expected_motion.get_mut(i),
-                    self.last_model_q.get_mut(i),
-                ) else {
+                let (Some(&qi), Some(last), Some(un)) =
+                    (q.get(i), self.last_q.get_mut(i), self.unchanged.get_mut(i))
+                else {
                     continue;
                 };
                 if qi == *last {
                     *un += 1;
-                    *mo += wrap_angle(model_q - *lm).abs();
                 } else {
                     *un = 0;
-                    *mo = 0.0;
                     if let Some(r) = self.residual_at_change.get_mut(i) {
                         *r = self.state.residual;
                     }
@@ -482,12 +531,14 @@ impl FaultTolerant {
                     if let Some(p) = self.poses_at_change.get_mut(i) {
                         *p = fit;
                     }
+                    if let Some(d) = self.drift_at_change.get_mut(i) {
+                        *d = drift;
+                    }
                     if self.state.isolated == Some(i) {
                         self.stuck_isolated = false;
                     }
                 }
                 *last = qi;
-                *lm = model_q;
             }
         }
         match self.state.isolated {
@@ -513,7 +564,6 @@ impl DirectKinematics for FaultTolerant {
             *dst = *v;
         }
         self.unchanged.iter_mut().for_each(|u| *u = 0);
-        self.expected_motion.iter_mut().for_each(|m| *m = 0.0);
         // no reference for the early stuck test until a drive's reading changes (the residual
         // at the pose given is not the one at the least-squares pose the test compares with)
         self.residual_at_change.iter_mut().for_each(|r| *r = Real::INFINITY);
@@ -521,11 +571,10 @@ impl DirectKinematics for FaultTolerant {
         self.poses_at_change.iter_mut().for_each(|p| *p = [pose, Pose::zeros(), Pose::zeros()]);
         self.history = [pose; HISTORY];
         self.head = 0;
+        self.residual_history.iter_mut().for_each(|r| *r = Real::INFINITY);
+        self.drift_at_change.iter_mut().for_each(|d| *d = Real::INFINITY);
         self.residuals_at_change.iter_mut().for_each(|r| *r = 0.0);
         if self.residuals(q, &pose).is_some() {
-            for ((m, e), qi) in self.last_model_q.iter_mut().zip(&self.residual).zip(q) {
-                *m = qi - e;
-            }
             let n = self.residual.len();
             for i in 0..n {
                 if let Some(dst) = self.residuals_at_change.get_mut(i * n..(i + 1) * n) {
@@ -549,7 +598,11 @@ impl DirectKinematics for FaultTolerant {
         let predicted = self.x + self.velocity * self.options.ts;
         // The least-squares pose of all drives and its residual.
         let full = self.full.solve(q, &start);
-        let x_all = if full.status.is_ok() { Some(self.full.pose()) } else { None };
+        // (a solve out of iterations still gives a pose, whose residual is the least-squares
+        // one or larger: its test can only err towards a detection; taking it as none detected
+        // a fault on healthy samples where Gauss-Newton converges slowly, on a large residual)
+        let converged = full.status.is_ok() || matches!(full.status, Status::OutOfIterations { .. });
+        let x_all = Some(self.full.pose()).filter(|x| converged && x.iter().all(|v| v.is_finite()));
         let res_all = x_all.and_then(|x| self.residuals(q, &x)).unwrap_or(Real::INFINITY);
         let tau = self.threshold(&x_all.unwrap_or(start));
         self.state.residual = res_all;
@@ -558,7 +611,11 @@ impl DirectKinematics for FaultTolerant {
             // Below the threshold, a frozen reading whose residual has grown since it froze by
             // more than rounding and calibration allow (the early stuck test): isolated before
             // the residual reaches τ, the estimate following the frozen reading meanwhile.
-            None if res_all <= tau => match x_all.and_then(|x| self.early_stuck(q, &start, &x, tau)) {
+            // (on a converged pose only: elsewhere the residual carries the solver's own error)
+            None if res_all <= tau => match x_all
+                .filter(|_| full.status.is_ok())
+                .and_then(|x| self.frozen_drive(q, &start, &x, tau, true))
+            {
                 Some(Frozen::Stuck(i, xi)) => {
                     self.state.isolated = Some(i);
                     self.clean = 0;
@@ -577,40 +634,13 @@ impl DirectKinematics for FaultTolerant {
                 None => x_all,
             },
             None => {
-                // Detected. A stuck encoder: a drive whose reading has not changed while the pose
-                // asked it to move by more than four counts is the culprit, if the drives agreed
-                // when its reading stopped (residual at most τ/2). A drive merely at rest while
-                // another drifts stopped with the residual already near τ, and the estimate that
-                // "asked it to move" carried the drift: not a stuck encoder (module docs).
-                let quantum = if self.options.counts > 0 {
-                    core::f64::consts::TAU / self.options.counts as Real
-                } else {
-                    1e-9
-                };
-                let stuck = (0..self.robot.n_legs())
-                    .filter(|&i| {
-                        let (Some(&frozen), Some(&motion), Some(&agreed)) = (
-                            self.unchanged.get(i),
-                            self.expected_motion.get(i),
-                            self.residual_at_change.get(i),
-                        ) else {
-                            return false;
-                        };
-                        // the robot moved meanwhile: two other drives' readings changed since
-                        // this one froze (at rest every reading is frozen but the drifting one,
-                        // and a drift makes the estimate ask the resting drives to move)
-                        let moved =
-                            self.unchanged.iter().enumerate().filter(|&(j, &u)| j != i && u < frozen).count();
-                        frozen >= 3 && motion > 4.0 * quantum && agreed <= 0.5 * tau && moved >= 2
-                    })
-                    .max_by(|&a, &b| {
-                        self.expected_motion
-                            .get(a)
-                            .unwrap_or(&0.0)
-                            .total_cmp(self.expected_motion.get(b).unwrap_or(&0.0))
-                    });
-                if let Some(i) = stuck
-                    && let Some(xi) = self.leave_one_out(q, i, &start)
+                // Detected. A stuck encoder: a frozen drive whose leave-one-out pose goes on along
+                // the motion fitted before its freeze, near the freeze (the same test as below τ,
+                // `frozen_drive`). A drive merely at rest while another drifts or jumps is not
+                // one: its reading froze before the fault, and the kink is another drive's (it
+                // was blamed when any frozen drive that the pose asked to move was taken).
+                if let Some(x) = x_all
+                    && let Some(Frozen::Stuck(i, xi)) = self.frozen_drive(q, &start, &x, tau, false)
                 {
                     self.state.isolated = Some(i);
                     self.clean = 0;
