@@ -412,6 +412,11 @@ fn injected_faults_are_detected_and_isolated_in_the_loop() {
         if name == "nan" {
             assert_eq!(delay, 0.0);
         }
+        // The plant follows the path on the other drives: computed torque leaves the isolated
+        // drive out of its velocity x^' (a stuck encoder's zero velocity kept in pulled the
+        // plant 6.3 mm and 25 mrad off the path after the isolation; 0.06 mm without a fault)
+        let track = s.max_tracking_error.unwrap();
+        assert!(norm2(&track) < 1e-3 && track[2] < 5e-3, "{name}: tracking {track:?}");
     }
 }
 

@@ -207,7 +207,9 @@ impl Control for Pd {
 /// A drive that cannot be read (its angle or velocity not finite: a dead encoder) is left out of
 /// x^' when at least three drives remain, so with a fault-isolating estimator (`newton-fdi`) the
 /// robot goes on along its path on the other drives' readings; the unread drive's motor keeps
-/// its share of the torque. With fewer drives read, or a non-finite x^, the period holds its
+/// its share of the torque. A drive the estimator isolated (`isolated:qN`, a stuck or jumping
+/// encoder whose reading is finite but wrong) is to be passed the same way, its velocity NaN:
+/// `simulate` does (kept in, a stuck encoder's zero velocity pulled the plant 6.3 mm off the path). With fewer drives read, or a non-finite x^, the period holds its
 /// torques ([`Control::held`]). So a caller whose estimator did not update x^ from a period with
 /// an unread drive (it held its last pose: `newton`, `feedback`, `feedforward` with a dead
 /// encoder; [`crate::direct::Status::updated`] false) passes x^ as NaN, and the controller holds

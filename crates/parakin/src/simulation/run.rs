@@ -172,6 +172,8 @@ pub struct Simulation {
     q_prev: Vec<Real>,
     prev_age: Vec<u32>,
     dq: Vec<Real>,
+    /// The drive velocities computed torque sees: `dq` without a drive its estimator isolated.
+    dq_seen: Vec<Real>,
     u: Vec<Real>,
     estimates: Vec<(Pose, Status)>,
     est_stats: Vec<EstimatorStats>,
@@ -253,6 +255,7 @@ impl Simulation {
             q_prev: vec![0.0; n],
             prev_age: vec![0; n],
             dq: vec![0.0; n],
+            dq_seen: vec![0.0; n],
             u: vec![0.0; n],
             estimates: vec![(sc.start, Status::Updated); m],
             est_stats: (0..m).map(|_| EstimatorStats::new()).collect(),
@@ -474,19 +477,28 @@ impl Simulation {
                 if k == 0 {
                     controller.reset();
                 }
+                self.dq_seen.copy_from_slice(&self.dq);
                 let estimate = match &sc.controller {
                     // a pose the estimator held through an unread drive is stale: NaN, so that
                     // computed torque holds rather than servo on it (it goes on where the
                     // estimator updated from the other drives: newton-fdi)
                     Controller::ComputedTorque { estimator, .. } => {
                         let (pose, status) = self.estimates[*estimator];
+                        // a drive the estimator isolated is left out of x^' as an unread one is
+                        // (a stuck encoder's zero velocity pulled the plant 6 mm off the path
+                        // after its isolation)
+                        if let crate::direct::Status::Isolated { drive } = status
+                            && let Some(v) = self.dq_seen.get_mut(drive - 1)
+                        {
+                            *v = Real::NAN;
+                        }
                         let read = self.q_model.iter().chain(&self.dq).all(|v| v.is_finite());
                         if read || status.updated() { pose } else { Pose::repeat(Real::NAN) }
                     }
                     _ => self.state.pose,
                 };
                 let input =
-                    ControlInput { desired: Desired::from(d), q: &self.q_model, dq: &self.dq, estimate };
+                    ControlInput { desired: Desired::from(d), q: &self.q_model, dq: &self.dq_seen, estimate };
                 controller.step(&input, u)?;
                 // the plant is unobserved only while the controller holds its torques for want
                 // of a reading (computed torque goes on without one drive: its period is not)
