@@ -197,7 +197,7 @@ fn check_budget(args: &PlanArgs, least: f64, path_name: &str) -> Result<()> {
         bail!(
             "{path_name}: at least {} samples at Ts = {} s (the moves at their feeds and the dwells take {} s), more than --max-samples {}: give a larger --ts or --max-samples",
             readable(samples.ceil()),
-            args.ts,
+            readable(args.ts),
             readable(least),
             args.max_samples
         );
@@ -205,10 +205,10 @@ fn check_budget(args: &PlanArgs, least: f64, path_name: &str) -> Result<()> {
     Ok(())
 }
 
-/// A number for a message: fixed up to a billion, in exponent form beyond (1e300 s would print
-/// three hundred digits).
+/// A number for a message: [`parakin::Readable`]'s significant digits (1e300 s printed three
+/// hundred digits; a sum of feed times printed 0.000999999999995449 s).
 fn readable(v: f64) -> String {
-    if v.abs() < 1e9 { format!("{v}") } else { format!("{v:.3e}") }
+    parakin::Readable(v).to_string()
 }
 
 /// `parakin plan` on G-code: one reading for every error and the warnings, then the moves
@@ -524,8 +524,8 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
                     bail!(
                         "{path_name}: more than --max-samples {} samples at Ts = {} s (the trajectory lasts longer than {} s): give a larger --ts or --max-samples, or look at the limits",
                         args.max_samples,
-                        args.ts,
-                        args.max_samples as f64 * args.ts
+                        readable(args.ts),
+                        readable(args.max_samples as f64 * args.ts)
                     );
                 }
                 if count.is_multiple_of(4096) {
@@ -568,7 +568,7 @@ fn write_plan<I: Iterator<Item = parakin::Result<parakin::trajectory::SegmentSpe
             fmt(&peak_torques),
             fmt(&limits),
             if spec.limits.torque_min > 0.0 {
-                format!(", every |tau_i| >= {} N m", spec.limits.torque_min)
+                format!(", every |tau_i| >= {} N m", readable(spec.limits.torque_min))
             } else {
                 String::new()
             }
@@ -617,7 +617,7 @@ fn report_path(args: &PlanArgs, summary: &PlanSummary, peaks: &Peaks, count: u64
         summary.length,
         summary.duration,
         plural(count, "sample", "samples"),
-        args.ts
+        readable(args.ts)
     );
     eprintln!(
         "plan: peak speed {:.4} m/s, tangential accel {:.4} m/s^2, normal accel {:.4} m/s^2, omega {:.4} rad/s, alpha {:.4} rad/s^2",
@@ -630,7 +630,11 @@ fn report_corners(spec: &PathSpec, summary: &PlanSummary) {
     let tol = if summary.blends > 0 { summary.max_tolerance } else { spec.limits.tolerance };
     eprintln!(
         "plan: corners: {} blended within {} m (largest deviation {:.3e} m), {} exact, {} joined without a blend (turn below the tolerances)",
-        summary.blends, tol, summary.max_deviation, summary.exact_stops, summary.joined
+        summary.blends,
+        readable(tol),
+        summary.max_deviation,
+        summary.exact_stops,
+        summary.joined
     );
     if summary.exact_stops > 0 && summary.blends == 0 && tol == 0.0 {
         eprintln!(
@@ -645,7 +649,7 @@ fn report_acceleration(summary: &PlanSummary, limits: &Limits) {
     eprintln!(
         "plan: the acceleration is continuous (the paper's polynomial for every change of speed); largest jerk {:.4} m/s^3 in the plane (the change of acceleration between samples, per period){}; {} polynomial pieces",
         summary.max_sampled_jerk,
-        if limits.jerk > 0.0 { format!(", limit {} m/s^3", limits.jerk) } else { String::new() },
+        if limits.jerk > 0.0 { format!(", limit {} m/s^3", readable(limits.jerk)) } else { String::new() },
         summary.pieces
     );
     if summary.jump_count == 0 {

@@ -322,7 +322,10 @@ fn print_report(args: &RtArgs, origin: &str, report: &RtReport, summary: &Summar
     // the same count as `simulate`'s "N periods of Ts", with the control steps at both ends
     println!(
         "parakin rt: {} periods of {} s from {origin} ({} control steps, k = 0 to {})",
-        summary.steps, report.period_s, report.periods, summary.steps
+        summary.steps,
+        parakin::Readable(report.period_s),
+        report.periods,
+        summary.steps
     );
     let said = |asked: Option<bool>, yes: String, no: String| match asked {
         Some(true) => yes,

@@ -703,7 +703,7 @@ pub fn print_summary(case: &str, s: &Summary) {
     println!(
         "{case}: {} periods of {} s ({} control steps, k = 0 to {})",
         s.steps,
-        s.ts,
+        parakin::Readable(s.ts),
         s.steps + 1,
         s.steps
     );
@@ -765,7 +765,8 @@ pub fn print_summary(case: &str, s: &Summary) {
         );
     }
     // a controller saturated most of the run does not control: said loudly, once per drive set
-    let steps = s.steps.max(1) as f64;
+    // (the saturations are counted per control step, N + 1 of them for N periods)
+    let steps = (s.steps + 1) as f64;
     let saturated: Vec<String> = s
         .saturations
         .iter()
@@ -775,9 +776,9 @@ pub fn print_summary(case: &str, s: &Summary) {
         .collect();
     if !saturated.is_empty() {
         eprintln!(
-            "parakin: warning: the torques were at their limits most of the run ({} of {} periods): the controller cannot follow the path; look at the gains (kp, kd) or the torque limits",
+            "parakin: warning: the torques were at their limits most of the run ({} of {} control steps): the controller cannot follow the path; look at the gains (kp, kd) or the torque limits",
             saturated.join(", "),
-            s.steps
+            s.steps + 1
         );
     }
 }

@@ -85,7 +85,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         .map(|r| r.iter().map(|v| if *v > 0.0 { v.to_degrees() } else { f64::NAN }).collect())
         .collect();
     let top = args.max_condition.log10();
-    let title_c = format!("condition number at psi = {} rad", args.psi);
+    let title_c = format!("condition number at psi = {} rad", parakin::Readable(args.psi));
     // what the second map measures, on the map itself: of the whole turn, the orientations at
     // which the point is reached with a condition number at most --max-condition
     let title_r = format!(
@@ -117,7 +117,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
         "workspace: {} of {} grid points reachable at psi = {}{}",
         reachable,
         args.resolution * args.resolution,
-        args.psi,
+        parakin::Readable(args.psi),
         if block > 1 {
             format!(" (drawn {block} x {block} points a cell, the worst of them)")
         } else {

@@ -328,7 +328,7 @@ fn budgets_are_checked_before_the_work() {
             "0.002",
             "at least 50000525 samples at Ts = 0.002 s (the moves at their feeds and the dwells take 100001.05 s), more than --max-samples 10000000",
         ),
-        ("demo", "1e300", "--ts 1.000e300 s is longer than the whole motion"),
+        ("demo", "1e300", "--ts 1e300 s is longer than the whole motion"),
         ("part.ngc", "1000", "is longer than the whole motion"),
     ] {
         let out = parakin(&["plan", "--path", path, "--ts", ts, "--output", "t.csv"], p);
@@ -446,4 +446,44 @@ fn dynamics_keeps_the_torques_within_their_limits_and_writes_them() {
     );
     assert_eq!(out.status.code(), Some(6));
     assert!(!p.join("x.csv").exists());
+}
+
+/// Numbers in messages are a person's (issue 33): no run of float noise (more than ten
+/// significant digits, `0.000999999999995449 s`, `100000.20000000001 s`,
+/// `0.000051918794469221496 m`) and no `-0`, across plan's refusals and summaries and
+/// workspace's line, which printed them raw.
+#[test]
+fn messages_print_no_float_noise() {
+    let d = tmp();
+    let p = d.path();
+    std::fs::write(p.join("m73.ngc"), "G21 G90\nG1 X5 Y0 F600\nM73 P100\nG1 X10\nM2\n").unwrap();
+    let mut arcs = String::from("G21 G90 G64 P0.1 Q0.1\nG0 X20 Y0\n");
+    for k in 1..200 {
+        let a = f64::from(k) * 0.05;
+        arcs.push_str(&format!("G1 X{:.4} Y{:.4} F1200\n", 20.0 * a.cos(), 20.0 * a.sin()));
+    }
+    std::fs::write(p.join("arcs.ngc"), arcs + "M2\n").unwrap();
+    std::fs::write(p.join("dwell.ngc"), "G21 G90\nG0 X10 Y0\nG4 P100000.2\nM2\n").unwrap();
+    let runs = [
+        vec![
+            "plan", "--path", "m73.ngc", "--scale", "0.001", "--origin", "0.5,0.5", "--ts", "0.002",
+            "--output", "x.csv",
+        ],
+        vec!["plan", "--path", "arcs.ngc", "--ts", "0.002", "--output", "a.csv"],
+        vec!["plan", "--path", "dwell.ngc", "--ts", "0.002", "--output", "d.csv"],
+        vec!["plan", "--path", "demo", "--ts", "1e-9", "--output", "t.csv"],
+        vec!["workspace", "--robot", "paper", "--psi", "-0.0", "--resolution", "10", "--output", "w.svg"],
+    ];
+    let mut said = String::new();
+    for args in &runs {
+        said.push_str(&String::from_utf8_lossy(&parakin(args, p).stderr));
+    }
+    for word in said.split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-')) {
+        let digits = word.trim_start_matches(['-', '0', '.']).chars().filter(char::is_ascii_digit).count();
+        assert!(digits <= 10, "`{word}` in:\n{said}");
+        assert!(word != "-0", "-0 in:\n{said}");
+    }
+    assert!(said.contains("(0.001 s at its feeds)"), "{said}");
+    assert!(said.contains("the dwells take 100000.25 s"), "{said}");
+    assert!(said.contains("at psi = 0\n"), "{said}");
 }
