@@ -1,7 +1,7 @@
 //! parakin inside LinuxCNC itself (issue 32): the module built and installed, a --sim
 //! configuration, a program with lines, arcs and C moves run headless, and a fault on one joint.
 //! Needs LinuxCNC (Debian's linuxcnc-uspace and linuxcnc-uspace-dev): where it is missing the
-//! test says so and skips, unless PARAKIN_REQUIRE_LINUXCNC is set (CI sets it after installing
+//! test is ignored with the reason (build.rs), unless PARAKIN_REQUIRE_LINUXCNC is set (CI sets it after installing
 //! LinuxCNC), where that is a failure. One test: LinuxCNC runs one instance at a time.
 
 use std::path::Path;
@@ -36,17 +36,11 @@ fn joints(robot: &Robot, pose: &Pose, home: &[f64]) -> Vec<f64> {
     q.iter().zip(home).map(|(q, h)| q + tau * ((h - q) / tau).round()).collect()
 }
 
-/// Whether test `test` skips for want of LinuxCNC (`present` false): said on stderr with `why`;
-/// where PARAKIN_REQUIRE_LINUXCNC is set (CI, after installing it), a failure instead.
-fn skipped(present: bool, test: &str, why: &str) -> bool {
-    if !present {
-        assert!(
-            std::env::var_os("PARAKIN_REQUIRE_LINUXCNC").is_none(),
-            "LinuxCNC is required here but not installed"
-        );
-        eprintln!("SKIPPED {test}: {why}");
-    }
-    !present
+/// The tests here need LinuxCNC: where it is not installed they are ignored with the reason
+/// (build.rs); where PARAKIN_REQUIRE_LINUXCNC is set (CI, after installing it) they run, and
+/// fail without it. This says why a part of LinuxCNC a test needs is missing.
+fn require(present: bool, what: &str) {
+    assert!(present, "{what} is missing (apt-get install linuxcnc-uspace linuxcnc-uspace-dev)");
 }
 
 /// A recording of a fault-free run: the joint commands are LinuxCNC's interpolation of our
@@ -107,16 +101,14 @@ fn check_recording(file: &Path, robot: &Robot, newton: &mut Newton) {
 }
 
 #[test]
+#[cfg_attr(
+    no_linuxcnc,
+    ignore = "LinuxCNC is not installed (apt-get install linuxcnc-uspace linuxcnc-uspace-dev)"
+)]
 fn linuxcnc_runs_the_module_and_its_fault_isolation() {
     let present = Path::new("/usr/share/linuxcnc/Makefile.modinc").exists()
         && std::process::Command::new("linuxcnc").arg("-h").output().is_ok();
-    if skipped(
-        present,
-        "linuxcnc_runs_the_module_and_its_fault_isolation",
-        "LinuxCNC is not installed (apt-get install linuxcnc-uspace linuxcnc-uspace-dev)",
-    ) {
-        return;
-    }
+    require(present, "LinuxCNC");
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let d = tmp();
     let p = d.path();
@@ -301,18 +293,16 @@ fn path_distance(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
 /// blending tolerances), reads what the built-in reader refuses (O-word subroutines with
 /// parameters and expressions, a canned cycle), and its refusals are one line naming the line.
 #[test]
+#[cfg_attr(
+    no_linuxcnc,
+    ignore = "LinuxCNC is not installed (apt-get install linuxcnc-uspace linuxcnc-uspace-dev)"
+)]
 fn linuxcncs_interpreter_reads_the_same_moves_and_the_whole_dialect() {
     let present = std::process::Command::new("/usr/bin/python3")
         .args(["-c", "import gcode, rs274.interpret"])
         .output()
         .is_ok_and(|o| o.status.success());
-    if skipped(
-        present,
-        "linuxcncs_interpreter_reads_the_same_moves_and_the_whole_dialect",
-        "LinuxCNC's Python module gcode is missing",
-    ) {
-        return;
-    }
+    require(present, "LinuxCNC's Python module gcode");
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let corpus = root.join("crates/parakin/tests/gcode-corpus");
     let d = tmp();

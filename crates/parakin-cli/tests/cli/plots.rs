@@ -160,16 +160,13 @@ fn chromium() -> Option<std::path::PathBuf> {
         .find(|p| p.exists())
 }
 
+/// (Ignored, with the reason, where no Chromium is installed: build.rs; where
+/// PARAKIN_REQUIRE_BROWSER is set, as in CI, it runs, and fails without one.)
 #[test]
+#[cfg_attr(no_chromium, ignore = "Chromium is not installed (apt-get install chromium)")]
 fn report_works_in_a_browser() {
-    let Some(browser) = chromium() else {
-        assert!(
-            std::env::var("PARAKIN_REQUIRE_BROWSER").is_err(),
-            "PARAKIN_REQUIRE_BROWSER is set but no Chromium was found"
-        );
-        eprintln!("SKIPPED report_works_in_a_browser: Chromium is not installed (apt-get install chromium)");
-        return;
-    };
+    let browser =
+        chromium().expect("no Chromium found (PARAKIN_REQUIRE_BROWSER is set, or CHROMIUM names none)");
     let report = main_job().join("out/rt/report.html");
     let url = format!("file://{}#selftest", report.display());
     let profile = tempfile::tempdir().unwrap();
@@ -226,19 +223,17 @@ fn report_works_in_a_browser() {
 /// Long jobs show progress on a terminal (and only there): one line within 80 columns with the
 /// remaining time labelled (issue 17). Run under `script`, which gives the command a terminal.
 #[test]
+#[cfg_attr(no_script, ignore = "no `script` (util-linux) to give the command a terminal")]
 fn progress_fits_80_columns_on_a_terminal() {
     let d = tmp();
     let exe = env!("CARGO_BIN_EXE_parakin");
     let cmd = format!("{exe} workspace --robot paper --resolution 400 --output m.svg");
-    let Ok(out) = Command::new("script")
+    let out = Command::new("script")
         .args(["-qc", &cmd, "/dev/null"])
         .current_dir(d.path())
         .env("COLUMNS", "80")
         .output()
-    else {
-        eprintln!("SKIPPED progress_fits_80_columns_on_a_terminal: no `script` (util-linux)");
-        return;
-    };
+        .expect("util-linux's `script` runs");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout).replace('\r', "\n");
     let strip = |l: &str| {
