@@ -444,8 +444,8 @@ fn charts(c: &Kept, names: &[String], plant: &Robot, faults: &[parakin::simulati
     let mut out = vec![path_chart(c, names)];
     out.extend(kinematics_chart(c));
     out.push(errors_chart(c, names, faults));
-    out.extend(tracking_chart(c, names));
-    out.push(drives_chart(c, plant));
+    out.extend(tracking_chart(c, names, faults));
+    out.push(drives_chart(c, plant, faults));
     out
 }
 
@@ -574,7 +574,7 @@ fn mark_faults(panels: &mut [Panel], faults: &[parakin::simulation::Fault]) {
         if lo.is_finite() && hi.is_finite() {
             for f in faults {
                 let mut marker = Series::new(
-                    format!("fault on q{} at {} s", f.drive + 1, f.time),
+                    format!("fault on q{} at {} s", f.drive + 1, parakin::Readable(f.time)),
                     vec![(f.time, lo), (f.time, hi)],
                 );
                 marker.dashed = true;
@@ -585,7 +585,7 @@ fn mark_faults(panels: &mut [Panel], faults: &[parakin::simulation::Fault]) {
 }
 
 /// The desired pose against each estimator's, per component (none without a desired trajectory).
-fn tracking_chart(c: &Kept, names: &[String]) -> Option<Chart> {
+fn tracking_chart(c: &Kept, names: &[String], faults: &[parakin::simulation::Fault]) -> Option<Chart> {
     if c.desired.is_empty() {
         return None;
     }
@@ -600,11 +600,13 @@ fn tracking_chart(c: &Kept, names: &[String]) -> Option<Chart> {
         }
         p.push(Panel { title: label.into(), y_label: format!("{label} {unit}"), series });
     }
+    mark_faults(&mut p, faults);
     Some(("tracking.svg".into(), "Desired against computed trajectory".into(), "t [s]".into(), p, false))
 }
 
-/// The measured drive angles, and the drive torques with the plant's limits where they come near.
-fn drives_chart(c: &Kept, plant: &Robot) -> Chart {
+/// The measured drive angles, and the drive torques with the plant's limits where they come near;
+/// the faults' times marked on both.
+fn drives_chart(c: &Kept, plant: &Robot, faults: &[parakin::simulation::Fault]) -> Chart {
     let mut angles =
         Panel { title: "measured drive angles".into(), y_label: "q [rad]".into(), series: Vec::new() };
     let mut torques = Panel {
@@ -624,7 +626,9 @@ fn drives_chart(c: &Kept, plant: &Robot) -> Chart {
         torques.title = format!("drive torques (the limits, +-{lim} N m, are far off this scale)");
     }
     torques.series.extend(limits);
-    ("drives.svg".into(), "Drives".into(), "t [s]".into(), vec![angles, torques], false)
+    let mut panels = vec![angles, torques];
+    mark_faults(&mut panels, faults);
+    ("drives.svg".into(), "Drives".into(), "t [s]".into(), panels, false)
 }
 
 /// Palette places: the desired path, the plant, then one per estimator (the same in every plot).

@@ -302,8 +302,12 @@ fn fault_markers_and_one_unit_per_axis() {
     let sc = "robot = \"paper\"\nduration = 1.0\nts = 0.002\npath = \"demo\"\n[controller]\nkind = \"pd\"\n[[estimator]]\nmethod = \"newton-fdi\"\n[[fault]]\ndrive = 2\ntime = 0.5\nkind = \"jump\"\nsize = 0.05\n";
     std::fs::write(d.path().join("f.toml"), sc).unwrap();
     ok(&parakin(&["simulate", "f.toml", "--output", "out"], d.path()));
-    let errors = std::fs::read_to_string(d.path().join("out/errors.svg")).unwrap();
-    assert!(errors.contains("fault on q2 at 0.5 s"), "no fault marker in the legend");
+    // every plot over time that shows what the fault did: the estimates' errors, the tracking,
+    // the drives (a stuck q2 shows in drives.svg)
+    for plot in ["errors.svg", "tracking.svg", "drives.svg"] {
+        let svg = std::fs::read_to_string(d.path().join("out").join(plot)).unwrap();
+        assert!(svg.contains("fault on q2 at 0.5 s"), "no fault marker in {plot}'s legend");
+    }
     let kin = std::fs::read_to_string(d.path().join("out/kinematics.svg")).unwrap();
     for label in
         ["x, y [m]", "psi [rad]", "vx, vy [m/s]", "omega [rad/s]", "ax, ay [m/s^2]", "alpha [rad/s^2]"]
