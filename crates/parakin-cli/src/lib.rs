@@ -3,7 +3,27 @@
 //! `main.rs` only calls [`main`]; the one public module besides is [`bench`](mod@bench), whose fixtures the
 //! criterion benchmarks share.
 
+// `println!`, `print!` and `eprintln!` for the whole crate, declared before its
+// modules so that they replace std's there: std's panic when the reader of a pipe has gone
+// (`parakin robot show paper | true` exited 101 with a panic's message). Standard output whose
+// reader has gone ends the command as a pipe's SIGPIPE would (exit 141, 128 + 13) — nothing is
+// left to say, and the files are written (their writes are atomic) — and any other failure to
+// write it is said on stderr with exit 3 (a file that cannot be written); standard error whose
+// reader has gone is given up quietly, there being no one to tell.
+macro_rules! println {
+    () => { $crate::terminal::out(format_args!("\n")) };
+    ($($arg:tt)*) => { $crate::terminal::out(format_args!("{}\n", format_args!($($arg)*))) };
+}
+macro_rules! print {
+    ($($arg:tt)*) => { $crate::terminal::out(format_args!($($arg)*)) };
+}
+macro_rules! eprintln {
+    () => { $crate::terminal::err(format_args!("\n")) };
+    ($($arg:tt)*) => { $crate::terminal::err(format_args!("{}\n", format_args!($($arg)*))) };
+}
+
 pub mod bench;
+pub(crate) mod terminal;
 // The doc comments of `cli` are clap's help text, plain text with units in brackets.
 #[allow(rustdoc::broken_intra_doc_links)]
 pub(crate) mod cli;

@@ -370,3 +370,35 @@ fn bench_says_where_its_peers_come_from() {
     let list = ok(&parakin(&["--help"], d.path()));
     assert!(list.contains("--features peers"), "{list}");
 }
+
+/// A reader that has gone is no panic (a tester's `2>&1 | head -1` exited 101, std's panic on
+/// a closed pipe): standard output ends the command as a pipe's SIGPIPE would (141, nothing left
+/// to say), standard error is given up quietly and the command finishes its work.
+#[test]
+fn a_closed_pipe_is_no_panic() {
+    use std::process::{Command, Stdio};
+    let d = tmp();
+    let run = |args: &[&str], close_stdout: bool| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_parakin"))
+            .args(args)
+            .current_dir(d.path())
+            .stdout(if close_stdout { Stdio::piped() } else { Stdio::null() })
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // the reader goes before the command writes
+        if close_stdout {
+            drop(child.stdout.take());
+        } else {
+            drop(child.stderr.take());
+        }
+        child.wait_with_output().unwrap()
+    };
+    let out = run(&["robot", "show", "paper"], true);
+    assert_eq!(out.status.code(), Some(141), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out =
+        run(&["plan", "--robot", "paper", "--path", "demo", "--ts", "0.002", "--output", "t.csv"], false);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(d.path().join("t.csv").exists(), "the work is done");
+}
