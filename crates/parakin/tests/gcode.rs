@@ -1028,3 +1028,11 @@ fn off_the_programmed_path_only_in_blends_and_within_the_tolerance() {
         assert!(worst <= p * 1e-3 + 1e-9, "P {p} Q {q}: {worst} m off the program");
     }
 }
+
+/// G94 (units per minute) is the feed mode this reader follows: taken without a warning, as G21
+/// and G90 are (it was warned of as "ignored", the warning calling it "the one followed").
+#[test]
+fn g94_is_taken_without_a_warning() {
+    let p = parse("G21 G90 G94\nG1 X5 Y0 F600\nM2\n", &opts()).unwrap();
+    assert!(p.warnings.iter().all(|w| !w.contains("G94")), "{:?}", p.warnings);
+}

@@ -200,8 +200,10 @@ impl Desired {
 fn start_pose(args: &FkArgs, robot: &parakin::Robot, desired: Option<Pose>) -> Result<Pose> {
     Ok(match (&args.start, args.method, desired) {
         (Some(s), ..) => {
-            parakin::kinematics::inverse_kinematics(robot, &s.pose).map_err(|e| {
-                anyhow::anyhow!("--start {} is not a pose of robot '{}': {e}", s.text, robot.name())
+            // (the library's kind: a pose out of reach exits 5)
+            parakin::kinematics::inverse_kinematics(robot, &s.pose).map_err(|e| crate::Worded {
+                kind: e.kind(),
+                text: format!("--start {} is not a pose of robot '{}': {e}", s.text, robot.name()),
             })?;
             s.pose
         }

@@ -42,7 +42,7 @@ pub fn run(args: &WorkspaceArgs) -> Result<()> {
     // an SVG draws a rectangle a cell (three maps of them): 2000 x 2000 made 690 MB in 105 s
     if ext.as_deref() == Some("svg") && args.resolution > MAX_SVG_RESOLUTION {
         bail!(
-            "--resolution {} draws {} cells into an SVG (at most {MAX_SVG_RESOLUTION} a side, a few MB): write a PNG (--output {}) for a finer map",
+            "--resolution {} draws {} cells into an SVG (at most {MAX_SVG_RESOLUTION} a side, about 28 MB): write a PNG (--output {}) for a finer map",
             args.resolution,
             args.resolution * args.resolution * 3,
             args.output.with_extension("png").display()

@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::sync::Once;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -360,13 +360,16 @@ pub fn write_png_atomic(
     size: (u32, u32),
     draw: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
 ) -> Result<()> {
+    // a file that cannot be written: exit 3, as for every other output
+    let file_error =
+        |text: String| anyhow::Error::new(crate::Worded { kind: parakin::ErrorKind::File, text });
     ensure_fonts();
     let target = parakin::files::atomic::Target::of(path, ".png")?;
     // the file first: a folder that is missing or read-only is the operating system's one-line
     // reason, not the image library's Debug chain
     if let Err(e) = std::fs::File::create(&target.tmp) {
         target.discard();
-        return Err(anyhow!("cannot write {}: {e}", path.display()));
+        return Err(file_error(format!("cannot write {}: {e}", path.display())));
     }
     let result = draw(BitMapBackend::new(&target.tmp, size).into_drawing_area())
         .map_err(|e| {
@@ -378,7 +381,7 @@ pub fn write_png_atomic(
                 .nth(1)
                 .and_then(|m| m.split('"').next())
                 .map_or(text.clone(), str::to_string);
-            anyhow!("cannot write {}: {why}", path.display())
+            file_error(format!("cannot write {}: {why}", path.display()))
         })
         .and_then(|()| Ok(target.commit(path)?));
     // (`commit` removes the temporary file itself, whatever happens)

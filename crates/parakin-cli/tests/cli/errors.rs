@@ -29,10 +29,10 @@ fn inputs_that_were_accepted_and_should_not_be() {
         a.extend_from_slice(extra);
         parakin(&a, p)
     };
-    fails(
-        &fk(&["--method", "newton", "--start", "5,5,0"]),
-        &["--start 5,5,0 is not a pose of robot 'paper': leg 1 cannot reach the pose"],
-    );
+    // a pose out of reach: exit 5, as README's table says (it was 1)
+    let out = fk(&["--method", "newton", "--start", "5,5,0"]);
+    fails(&out, &["--start 5,5,0 is not a pose of robot 'paper': leg 1 cannot reach the pose"]);
+    assert_eq!(out.status.code(), Some(5));
     fails(&fk(&["--method", "newton", "--max-iterations", "0"]), &["--max-iterations must be at least 1"]);
     fails(&fk(&["--method", "feedback", "--gain", "-1"]), &["outside the stability bound"]);
     fails(
@@ -301,6 +301,8 @@ fn a_newcomers_messages_name_what_and_where() {
         p,
     );
     fails(&out, &["cannot write no/such/dir/map.png: No such file or directory"]);
+    // a file that cannot be written: exit 3, as for an SVG or a CSV (a PNG's was 1)
+    assert_eq!(out.status.code(), Some(3));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("ImageError"));
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let scenario = root.join("examples/scenario.toml");

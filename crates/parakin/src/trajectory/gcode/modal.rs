@@ -400,7 +400,9 @@ impl<'a> Segments<'a> {
                 (91, 0) => self.absolute = false,
                 (90, 1) => self.arc_absolute = true,
                 (91, 1) => self.arc_absolute = false,
-                (94, 0) => self.ignore("G94".into(), "units-per-minute feed mode, the one followed", line),
+                // units per minute: the feed mode this reader follows, set as G21 or G90 set
+                // theirs (it was warned of as ignored, the warning saying it was followed)
+                (94, 0) => {}
                 (97, 0) => self.ignore("G97".into(), "spindle RPM mode", line),
                 (98 | 99, 0) => self.ignore(format!("G{g}"), "canned cycle return level", line),
                 (g, m) => {
