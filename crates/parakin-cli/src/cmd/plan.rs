@@ -409,6 +409,17 @@ fn without_tool_selects(text: &str) -> (String, usize) {
                     }
                     // (a letter inside a keyword or function name, `ATAN`, `RETURN`: no number follows)
                     let prev_letter = i > 0 && chars[i - 1].is_ascii_alphabetic();
+                    // T and H take a parameter or an expression too: `T#<tool>`, `T#5`, `H[#1+1]`
+                    // (LinuxCNC's own 3D_Chips.ngc has `T#<t>M6`; the module crashed on it)
+                    if j == from && !prev_letter && matches!(c.to_ascii_uppercase(), 'T' | 'H') {
+                        let end = parameter_or_expression(&chars, j);
+                        if end > j {
+                            out.extend(std::iter::repeat_n(' ', end - i));
+                            count += 1;
+                            i = end;
+                            continue;
+                        }
+                    }
                     let value: String = chars[from..j].iter().collect();
                     if j > from && !prev_letter && tool_word(c, &value) {
                         out.extend(std::iter::repeat_n(' ', j - i));
@@ -424,6 +435,38 @@ fn without_tool_selects(text: &str) -> (String, usize) {
         }
     }
     (out, count)
+}
+
+/// The end of the parameter (`#5`, `#<name>`, `##1`) or bracketed expression (`[#1 + 1]`,
+/// nested brackets) at `at` in `chars`, or `at` itself where none begins there.
+fn parameter_or_expression(chars: &[char], at: usize) -> usize {
+    match chars.get(at) {
+        Some('#') => match chars.get(at + 1) {
+            Some('<') => chars[at..].iter().position(|&c| c == '>').map_or(at, |k| at + k + 1),
+            Some('#' | '[') => parameter_or_expression(chars, at + 1).max(at + 1),
+            Some(c) if c.is_ascii_digit() => {
+                at + 1 + chars[at + 1..].iter().take_while(|c| c.is_ascii_digit()).count()
+            }
+            _ => at,
+        },
+        Some('[') => {
+            let mut depth = 0usize;
+            for (k, &c) in chars[at..].iter().enumerate() {
+                match c {
+                    '[' => depth += 1,
+                    ']' => {
+                        depth -= 1;
+                        if depth == 0 {
+                            return at + k + 1;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            at
+        }
+        _ => at,
+    }
 }
 
 /// Samples per batch handed to the writing thread, and batches in flight (a few MiB at most).
@@ -733,4 +776,27 @@ fn report_robot(args: &PlanArgs, robot: &Robot, checker: &RobotChecker) {
         fmt(&rep.max_drive_speed),
         fmt(&rep.max_drive_accel)
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::without_tool_selects;
+
+    /// The tool words go, their places kept, whatever their value: a number, a parameter or an
+    /// expression (`T#<t>M6` crashed LinuxCNC's module); comments, names and keywords stay.
+    #[test]
+    fn tool_words_go_with_their_parameters_and_expressions() {
+        for (line, kept, words) in [
+            ("T1 M6\n", "     \n", 2),
+            ("T#<t>M6 G43 H#<t>\n", "                 \n", 4),
+            ("T#5 M06 (T2 M6) G1 X1\n", "        (T2 M6) G1 X1\n", 2),
+            ("H[#1 + [#2 * 2]] G43.1\n", "                      \n", 2),
+            ("#<tool> = 3 (tool <T1>) o<t1> call\n", "#<tool> = 3 (tool <T1>) o<t1> call\n", 0),
+            ("#1 = [ATAN[1]/[2]] ; T3\n", "#1 = [ATAN[1]/[2]] ; T3\n", 0),
+        ] {
+            let (out, n) = without_tool_selects(line);
+            assert_eq!((out.as_str(), n), (kept, words), "{line:?}");
+            assert_eq!(out.chars().count(), line.chars().count(), "{line:?}: places kept");
+        }
+    }
 }

@@ -370,6 +370,20 @@ fn linuxcncs_interpreter_reads_the_same_moves_and_the_whole_dialect() {
         s.iter().any(|q| (q.0 - 0.51).abs() < 1e-9 && (q.1 - 0.504).abs() < 1e-9),
         "the subroutine's move to (10, 4) mm"
     );
+    // a tool chosen by a parameter, as LinuxCNC's own 3D_Chips.ngc does (`T#<t>M6`): the module
+    // crashed on it (the words left out were the numbered ones only)
+    std::fs::write(
+        p.join("tool.ngc"),
+        "G21 G90\n#<t> = 3\nT#<t>M6 G43 H#<t>\nG1 X5 Y0 F600\nT[#<t> + 1] M6\nG1 X10\nM2\n",
+    )
+    .unwrap();
+    let out = parakin(
+        &["plan", "--path", "tool.ngc", "--ts", "0.005", "--output", "t.csv", "--interpreter", "rs274"],
+        p,
+    );
+    ok(&out);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("6 words of tool changes and tool length offsets"));
+    assert!((xy("t.csv").last().unwrap().0 - 0.51).abs() < 1e-12);
     std::fs::write(p.join("bad.ngc"), "G21\nG1 X1 F100\nG1 X[1/0]\nM2\n").unwrap();
     fails(
         &parakin(
