@@ -216,3 +216,18 @@ fn the_gcode_pages_command_and_refusal_are_as_written() {
     assert_eq!(String::from_utf8_lossy(&out.stderr).trim_end(), quoted);
     assert!(!p.join("x.csv").exists());
 }
+
+/// docs/scenario.md's block of every key runs as it stands (it was a reference that did not: a
+/// controller kind refuses the keys of the others, which it now lists as comments), self-
+/// calibration and fault included.
+#[test]
+fn the_scenario_pages_block_runs_as_written() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let doc = std::fs::read_to_string(root.join("docs/scenario.md")).unwrap();
+    let block = first_block(&doc, "# The scenario file", "```toml\n");
+    let d = tmp();
+    std::fs::write(d.path().join("s.toml"), block).unwrap();
+    let out = ok(&parakin(&["simulate", "s.toml", "--output", "out"], d.path()));
+    assert!(out.contains("wrote out/nominal, out/calibration"), "{out}");
+    assert!(d.path().join("out/calibrated/report.html").exists());
+}
