@@ -45,6 +45,14 @@ unsafe impl GlobalAlloc for Tracking {
 #[global_allocator]
 static GLOBAL: Tracking = Tracking;
 
+/// The counters are the process's: `cargo test` runs a binary's tests on threads at once, and
+/// one test's allocations would raise another's peak. Each test holds this while it measures.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn alone() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// A raster: 1 mm across, 0.5 mm up, 40 times, then back down the same way (a reversal).
 fn vertex(i: u64) -> Vector2<f64> {
     let k = i % 160;
@@ -113,6 +121,7 @@ fn peak_memory_with_torque_limits_does_not_grow_with_the_path() {
 }
 
 fn flat(torques: bool) {
+    let _alone = alone();
     let (short_samples, short_peak) = stream(2_000, torques);
     let (long_samples, long_peak) = stream(40_000, torques);
     eprintln!(
@@ -134,6 +143,7 @@ fn flat(torques: bool) {
 #[test]
 fn a_map_in_blocks_keeps_the_drawn_cells_not_the_grid() {
     use parakin::kinematics::workspace_map_blocks;
+    let _alone = alone();
     let robot = parakin::Robot::builtin("paper").unwrap();
     let peak = |resolution: usize, block: usize| {
         let base = IN_USE.load(Ordering::SeqCst);
