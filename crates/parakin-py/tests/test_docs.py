@@ -27,8 +27,11 @@ def test_the_python_pages_session_runs_as_written(monkeypatch):
 def test_the_formats_pages_npy_reading_runs_as_written(tmp_path, parakin_bin):
     import numpy as np
 
+    # (the binary's path may be relative to the folder pytest started in: CI's is)
+    binary = os.path.abspath(parakin_bin)
+
     def run(*args):
-        subprocess.run([parakin_bin, *args], cwd=tmp_path, check=True, capture_output=True)
+        subprocess.run([binary, *args], cwd=tmp_path, check=True, capture_output=True)
 
     run("plan", "--path", "demo", "--ts", "0.01", "--output", "traj.csv")
     run("ik", "--robot", "paper", "--input", "traj.csv", "--output", "joints.csv")
