@@ -370,15 +370,15 @@ fn the_parallel_map_is_the_serial_one() {
 /// A map reduced a block at a time is the whole map's blocks, each the worst of its points (the
 /// largest condition number of the reachable ones, none when none is; the smallest range), the
 /// partial blocks at the end included (37 = 12 x 3 + 1), with the reachable points counted on the
-/// whole grid and one tick a grid row; with blocks of one it is the parallel map itself.
+/// whole grid and one tick a grid row; with blocks of one it is the serial map, value for value.
 #[test]
 fn a_map_in_blocks_is_the_worst_of_each_block() {
-    use parakin::kinematics::{workspace_map_blocks, workspace_map_parallel};
+    use parakin::kinematics::workspace_map_blocks;
     for name in ["paper", "ring5"] {
         let robot = Robot::builtin(name).unwrap();
         let whole = workspace_map(&robot, 0.1, 37, 24, 100.0);
         let (one, reachable) = workspace_map_blocks(&robot, 0.1, 37, 1, 24, 100.0, &|| ());
-        assert_eq!(one, workspace_map_parallel(&robot, 0.1, 37, 24, 100.0, &|| ()), "{name}");
+        assert_eq!(one, whole, "{name}: blocks of one are the serial map");
         assert_eq!(reachable, whole.condition.iter().flatten().filter(|c| c.is_some()).count());
         let rows = std::sync::atomic::AtomicUsize::new(0);
         let (blocks, reachable3) = workspace_map_blocks(&robot, 0.1, 37, 3, 24, 100.0, &|| {

@@ -102,7 +102,7 @@ pub const STUCK_TURN: Real = 0.02;
 /// is a straight line only that far (a slow motion's residual bends over hundreds of samples).
 pub const STUCK_AGE: u32 = 40;
 
-/// Estimates in the straight-line fit of the motion a frozen reading is judged against.
+/// Estimates in the parabola fitted to the motion a frozen reading is judged against.
 pub const HISTORY: usize = 12;
 
 /// Samples a reading must have stayed the same (the first included) before the drive may be
@@ -113,7 +113,7 @@ pub const STUCK_SAMPLES: u32 = 3;
 /// taken as over: a new disagreement is then a new fault, perhaps another drive's.
 pub const AGREED_AGAIN: u32 = 3;
 
-/// What the early stuck test found (`FaultTolerant::early_stuck`).
+/// What the stuck test found (`FaultTolerant::frozen_drive`).
 enum Frozen {
     /// This drive's reading is frozen while the robot moves it: the pose of the others.
     Stuck(usize, Pose),
@@ -177,10 +177,11 @@ pub struct FaultTolerant {
     /// Per drive: the residual ‖e‖₂ at the sample its reading last changed \[rad\].
     residual_at_change: Vec<Real>,
     /// Per drive i, at the sample its reading last changed: the residual vector e (n values at
-    /// `i * n`), the estimate and its velocity (the early stuck test's reference and prediction).
+    /// `i * n`) and the parabola fitted to the estimates before (`motion_fit`): the stuck test's
+    /// reference and prediction.
     residuals_at_change: Vec<Real>,
     poses_at_change: Vec<[Pose; 3]>,
-    /// The last [`HISTORY`] estimates (a ring, `head` the oldest), whose straight-line fit gives
+    /// The last [`HISTORY`] estimates (a ring, `head` the oldest), whose fitted parabola gives
     /// the motion a frozen reading is judged against: the velocity of one difference carries
     /// the encoders' rounding (measured: 0.02 m/s on the paper's robot with 16-bit encoders).
     history: [Pose; HISTORY],
@@ -285,10 +286,16 @@ impl FaultTolerant {
         Some(sum.sqrt())
     }
 
+    /// The encoders' resolution Δ = 2π / counts \[rad\] (0 for ideal encoders).
+    fn quantum(&self) -> Real {
+        let counts = self.options.counts;
+        if counts > 0 { core::f64::consts::TAU / counts as Real } else { 0.0 }
+    }
+
     /// τ at pose `x` (module docs).
     fn threshold(&self, x: &Pose) -> Real {
         let o = &self.options;
-        let quantum = if o.counts > 0 { core::f64::consts::TAU / o.counts as Real } else { 0.0 };
+        let quantum = self.quantum();
         let mut gain: Real = 0.0;
         for (i, leg) in self.robot.legs().iter().enumerate() {
             if let Ok(ik) = leg_ik(&self.robot, i, x)
@@ -359,7 +366,7 @@ impl FaultTolerant {
         let n = self.robot.n_legs();
         let mut suspect = false;
         let o = self.options;
-        let quantum = if o.counts > 0 { core::f64::consts::TAU / o.counts as Real } else { 0.0 };
+        let quantum = self.quantum();
         let rounding = o.margin * (n as Real).sqrt() * quantum;
         for i in 0..n {
             let frozen = *self.unchanged.get(i)?;
@@ -574,14 +581,6 @@ impl DirectKinematics for FaultTolerant {
         self.residual_history.iter_mut().for_each(|r| *r = Real::INFINITY);
         self.drift_at_change.iter_mut().for_each(|d| *d = Real::INFINITY);
         self.residuals_at_change.iter_mut().for_each(|r| *r = 0.0);
-        if self.residuals(q, &pose).is_some() {
-            let n = self.residual.len();
-            for i in 0..n {
-                if let Some(dst) = self.residuals_at_change.get_mut(i * n..(i + 1) * n) {
-                    dst.copy_from_slice(&self.residual);
-                }
-            }
-        }
     }
 
     // Long on purpose: one period of the real-time loop, in the period's order (the checks, Newton

@@ -54,7 +54,7 @@ pub fn workspace_map(
 
 /// [`workspace_map`] with its rows on every core (rayon), calling `row_done` after each row (a
 /// progress bar's tick). Each row is [`workspace_row`], so the map is the serial one, value for
-/// value.
+/// value: [`workspace_map_blocks`] with blocks of one point.
 #[cfg(feature = "std")]
 #[must_use]
 pub fn workspace_map_parallel(
@@ -65,18 +65,7 @@ pub fn workspace_map_parallel(
     max_condition: Real,
     row_done: &(dyn Fn() + Sync),
 ) -> WorkspaceMap {
-    use rayon::prelude::*;
-    let (xs, ys) = workspace_grid(robot, resolution);
-    let rows: Vec<(Vec<Option<Real>>, Vec<Real>)> = ys
-        .par_iter()
-        .map(|&y| {
-            let row = workspace_row(robot, psi, &xs, y, psi_samples, max_condition);
-            row_done();
-            row
-        })
-        .collect();
-    let (condition, orientation_range) = rows.into_iter().unzip();
-    WorkspaceMap { xs, ys, condition, orientation_range }
+    workspace_map_blocks(robot, psi, resolution, 1, psi_samples, max_condition, row_done).0
 }
 
 /// A workspace map too fine to draw cell by cell, reduced as it is computed: every `block` x
@@ -85,8 +74,8 @@ pub fn workspace_map_parallel(
 /// the smallest orientation range), so that a singular curve thinner than a drawn cell still
 /// shows. The rows are computed a band of `block` at a time on every core (rayon) and only the
 /// reduced map is kept: memory grows with the drawn cells, not with `resolution` (a 2000-a-side
-/// map held 160 MB as a whole). Blocks at the grid's end may be partial. With `block` 1 this is
-/// [`workspace_map_parallel`], value for value. `row_done` is called after each grid row.
+/// map held 160 MB as a whole). Blocks at the grid's end may be partial. With `block` 1 it is
+/// [`workspace_map_parallel`]. `row_done` is called after each grid row.
 /// Returns the reduced map (`xs`, `ys`: the blocks' centres at a uniform spacing of `block` grid
 /// steps) and how many of the `resolution`² grid points are reachable at `psi`.
 #[cfg(feature = "std")]

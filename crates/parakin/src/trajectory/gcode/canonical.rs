@@ -27,6 +27,7 @@
 use crate::prelude::*;
 
 use super::GcodeOptions;
+use super::moves::segment;
 use crate::error::{Error, GcodeError, RefusedLine, Result};
 use crate::math::{Real, Vector2};
 use crate::trajectory::geometry::{Geometry, Line, Spiral};
@@ -196,27 +197,6 @@ pub fn canonical_segments(text: &str, options: &GcodeOptions) -> Result<Canonica
         out.warnings.push(format!("F above the speed limit {} m/s: capped to it", options.limits.speed));
     }
     Ok(out)
-}
-
-/// A segment of the program's line `line`, named as the built-in reader names it:
-/// "line N (G1)".
-fn segment(
-    geometry: Geometry,
-    psi_end: Real,
-    timing: Timing,
-    motion: Motion,
-    line: usize,
-    code: &str,
-) -> SegmentSpec {
-    SegmentSpec {
-        geometry,
-        psi_end,
-        timing,
-        place: format!("line {line} ({code})"),
-        line,
-        motion,
-        tolerance: None,
-    }
 }
 
 /// The feed speed of a feed move: F, capped at the speed limit (noted once); a feed move at F0 is

@@ -108,7 +108,29 @@ impl SweptArc {
     }
 }
 
+/// A segment of the program's line `line`, named as both readers name it: "line N (G1)"; no
+/// corner tolerance of its own (the built-in reader's [`Segments::segment`] gives the modal one).
+pub(super) fn segment(
+    geometry: Geometry,
+    psi_end: Real,
+    timing: Timing,
+    motion: Motion,
+    line: usize,
+    code: &str,
+) -> SegmentSpec {
+    SegmentSpec {
+        geometry,
+        psi_end,
+        timing,
+        place: format!("line {line} ({code})"),
+        line,
+        motion,
+        tolerance: None,
+    }
+}
+
 impl Segments<'_> {
+    /// [`segment`] with the program's modal corner tolerance (G64 P).
     pub(super) fn segment(
         &self,
         geometry: Geometry,
@@ -118,15 +140,7 @@ impl Segments<'_> {
         line: usize,
         code: &str,
     ) -> SegmentSpec {
-        SegmentSpec {
-            geometry,
-            psi_end,
-            timing,
-            place: format!("line {line} ({code})"),
-            line,
-            motion,
-            tolerance: self.tolerance,
-        }
+        SegmentSpec { tolerance: self.tolerance, ..segment(geometry, psi_end, timing, motion, line, code) }
     }
 
     /// The approach move before the first one, from where the robot is to the program's start.
