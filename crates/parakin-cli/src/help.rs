@@ -1,7 +1,7 @@
 //! What every command's `--help` says after its options, in one shape: what the command does where
-//! one line does not say it, `Examples:` (each line runs as written from the repository's root,
-//! with the files the README's tour makes), and `More:` (the page that explains it). A test
-//! (`tests/cli/help.rs`) holds every command to this shape and parses every example.
+//! one line does not say it, `Examples:` (each line written to run from the repository's root,
+//! after the README's tour has made its files), and `More:` (the page that explains it). A test
+//! (below) holds every command to this shape and parses every example.
 
 /// `parakin run`.
 pub const RUN_HELP: &str = "\

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use crate::common::{ok, parakin, read_csv, tmp};
 
-pub fn copy_dir(from: &Path, to: &Path) {
+fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap() {
         let e = e.unwrap();
@@ -17,6 +17,16 @@ pub fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
+/// A page of the repository (`README.md`, `docs/gcode.md`, ...) and a temporary folder holding a
+/// copy of its `examples/`, where the page's commands run as written from the root.
+pub fn page_and_folder(page: &str) -> (String, tempfile::TempDir) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let doc = std::fs::read_to_string(root.join(page)).unwrap();
+    let d = tmp();
+    copy_dir(&root.join("examples"), &d.path().join("examples"));
+    (doc, d)
+}
+
 /// The text of the first code block opened by `fence` after `heading` in `doc`.
 fn first_block<'a>(doc: &'a str, heading: &str, fence: &str) -> &'a str {
     doc.split(heading).nth(1).unwrap().split(fence).nth(1).unwrap().split("```").next().unwrap()
@@ -27,12 +37,9 @@ fn first_block<'a>(doc: &'a str, heading: &str, fence: &str) -> &'a str {
 /// times the estimators for seconds.
 #[test]
 fn the_readme_tour_runs_as_written() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let (readme, d) = page_and_folder("README.md");
     let tour = first_block(&readme, "## A short tour", "```sh\n");
-    let d = tmp();
     let p = d.path();
-    copy_dir(&root.join("examples"), &p.join("examples"));
     let mut ran = 0;
     for line in tour.lines() {
         let command = line.split('#').next().unwrap().trim();
@@ -79,11 +86,8 @@ fn the_formats_robot_block_is_a_robot_file() {
 /// it prints (a successful run); a `#!  ` line, parts of the one line of a refusal.
 #[test]
 fn the_planning_pages_commands_say_what_it_quotes() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let doc = std::fs::read_to_string(root.join("docs/planning.md")).unwrap();
-    let d = tmp();
+    let (doc, d) = page_and_folder("docs/planning.md");
     let p = d.path();
-    copy_dir(&root.join("examples"), &p.join("examples"));
     let mut checked = 0;
     for block in doc.split("```sh\n").skip(1) {
         let block = block.split("```").next().unwrap();
@@ -139,7 +143,7 @@ pub fn page_commands(doc: &str) -> Vec<Vec<String>> {
 }
 
 /// Runs `args` in `dir`, failing the test with the page's line if it fails.
-fn runs(page: &str, args: &[String], dir: &Path) -> std::process::Output {
+pub fn runs(page: &str, args: &[String], dir: &Path) -> std::process::Output {
     let words: Vec<&str> = args.iter().map(String::as_str).collect();
     let out = parakin(&words, dir);
     assert!(
@@ -158,11 +162,8 @@ fn runs(page: &str, args: &[String], dir: &Path) -> std::process::Output {
 /// the page's excerpt shows.
 #[test]
 fn the_calibration_pages_workflow_runs_as_written() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let doc = std::fs::read_to_string(root.join("docs/calibration.md")).unwrap();
-    let d = tmp();
+    let (doc, d) = page_and_folder("docs/calibration.md");
     let p = d.path();
-    copy_dir(&root.join("examples"), &p.join("examples"));
     let commands = page_commands(&doc);
     assert_eq!(commands.len(), 4, "{commands:?}");
     for args in &commands {
@@ -198,11 +199,8 @@ fn the_calibration_pages_workflow_runs_as_written() {
 /// page quotes is what a program with those lines gets: both lines, nothing written.
 #[test]
 fn the_gcode_pages_command_and_refusal_are_as_written() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let doc = std::fs::read_to_string(root.join("docs/gcode.md")).unwrap();
-    let d = tmp();
+    let (doc, d) = page_and_folder("docs/gcode.md");
     let p = d.path();
-    copy_dir(&root.join("examples"), &p.join("examples"));
     let commands = page_commands(&doc);
     assert!(!commands.is_empty());
     for args in &commands {

@@ -194,22 +194,13 @@ fn linuxcnc_runs_the_module_and_its_fault_isolation() {
 
     // docs/linuxcnc.md's commands as written (but `install`, done above into a target folder of
     // this test's, and the apt line), from a folder with the repository's examples/
-    let page = std::fs::read_to_string(root.join("docs/linuxcnc.md")).unwrap();
-    let q = tmp();
-    crate::docs::copy_dir(&root.join("examples"), &q.path().join("examples"));
+    let (page, q) = crate::docs::page_and_folder("docs/linuxcnc.md");
     let mut ran = 0;
     for args in crate::docs::page_commands(&page) {
         if args[..2] == ["linuxcnc", "install"] {
             continue;
         }
-        let words: Vec<&str> = args.iter().map(String::as_str).collect();
-        let out = parakin(&words, q.path());
-        assert!(
-            out.status.success(),
-            "docs/linuxcnc.md: `parakin {}`: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&out.stderr)
-        );
+        crate::docs::runs("docs/linuxcnc.md", &args, q.path());
         ran += 1;
     }
     assert_eq!(ran, 4, "config, two runs and the rs274 plan");
